@@ -1,0 +1,10 @@
+//! The analytic model of record: D'Alembert's reduction of the open-chain dynamics (eq. 1) to the
+//! end-effector coordinates (eq. 8). Pure math on nalgebra; it never touches rapier.
+
+mod branch_dynamics;
+mod integrate;
+mod task_space;
+
+pub use branch_dynamics::{BranchDynamics, branch_dynamics, branch_potential};
+pub use integrate::{Dopri5, OdeSystem, Rk4};
+pub use task_space::{TaskSpace, forward_dynamics, mechanical_energy, task_space, task_space_at};

@@ -1,0 +1,268 @@
+//! Robot description: N planar two-link (RR) branches whose tips meet at the end effector.
+//!
+//! This is the single source of truth for geometry and inertia (the MuJoCo "model" idea): the
+//! analytic model, the rapier builder and the controllers' estimated kinematics all read it.
+//! Conventions follow Section IV of the paper: `q = [theta_1..theta_N, phi_1..phi_N]`, where
+//! `theta_i` is link 1's angle from +x and `phi_i` is link 2's angle relative to link 1.
+
+mod kinematics;
+mod presets;
+pub use presets::{PRESET_NAMES, table_i_branch};
+
+pub use kinematics::{
+    ActuationJacobian, AssemblyMode, BRANCH_SINGULAR_EPS, BranchMotion, Configuration, SingularityMeasure,
+    sym2_eigenvalues,
+};
+
+use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Largest number of branches any fixed-size buffer in the crate is sized for.
+pub const MAX_BRANCHES: usize = 8;
+
+/// The sign of the elbow angle `phi_i` a branch is assembled in (its working mode).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ElbowMode {
+    /// `phi_i > 0`: link 2 turns counter-clockwise from link 1.
+    Positive,
+    /// `phi_i < 0`.
+    Negative,
+}
+
+impl ElbowMode {
+    /// +1 or -1.
+    pub fn sign(self) -> f64 {
+        match self {
+            ElbowMode::Positive => 1.0,
+            ElbowMode::Negative => -1.0,
+        }
+    }
+}
+
+/// One two-link branch (Table I per branch). Lengths in m, masses in kg, inertias in kg m^2
+/// about each link's centre of mass.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Branch {
+    /// Base point `A_i` (the active joint), in the robot frame.
+    pub base: [f64; 2],
+    /// Length of link 1, `a_i`.
+    pub a: f64,
+    /// Length of link 2, `b_i`.
+    pub b: f64,
+    /// Distance from the base to link 1's centre of mass, `a_ci`.
+    pub a_c: f64,
+    /// Distance from the elbow to link 2's centre of mass, `b_ci`.
+    pub b_c: f64,
+    /// Mass of link 1, `m1_i`.
+    pub m1: f64,
+    /// Mass of link 2, `m2_i`.
+    pub m2: f64,
+    /// Inertia of link 1 about its centre of mass, `I1_i`.
+    pub i1: f64,
+    /// Inertia of link 2 about its centre of mass, `I2_i`.
+    pub i2: f64,
+    /// Working mode (sign of `phi_i`).
+    pub elbow: ElbowMode,
+}
+
+/// A point mass carried at the end effector.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Payload {
+    /// Mass in kg.
+    pub mass: f64,
+}
+
+/// Viscous joint damping (N m s/rad). Zero by default: the paper's model is frictionless.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct JointDamping {
+    /// On every active (base) joint.
+    pub active: f64,
+    /// On every passive (elbow) joint; the paper's `tau_p` as friction.
+    pub passive: f64,
+}
+
+/// A redundantly (or exactly, N = 2) actuated planar parallel robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Robot {
+    /// The branches; branch 1 carries the end effector in the open-chain form.
+    pub branches: Vec<Branch>,
+    /// Gravity vector in m/s^2.
+    pub gravity: [f64; 2],
+    /// Optional point payload at the end effector.
+    #[serde(default)]
+    pub payload: Option<Payload>,
+    /// Optional viscous joint damping.
+    #[serde(default)]
+    pub damping: JointDamping,
+}
+
+/// A description or state the model cannot work with. Every variant names where it happened.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ModelError {
+    /// A parameter outside its physical range.
+    #[error("branch {branch}: field `{field}` = {value}: {reason}")]
+    BadBranchParameter {
+        /// 1-based branch number.
+        branch: usize,
+        /// Field name as in the description.
+        field: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// Why it is rejected.
+        reason: &'static str,
+    },
+    /// A robot-level parameter outside its range.
+    #[error("robot: field `{field}`: {reason}")]
+    BadRobotParameter {
+        /// Field name.
+        field: &'static str,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// The point is out of a branch's reach.
+    #[error("branch {branch}: point ({x:.6}, {y:.6}) m is unreachable ({reason})")]
+    Unreachable {
+        /// 1-based branch number.
+        branch: usize,
+        /// The point.
+        x: f64,
+        /// The point.
+        y: f64,
+        /// Too far or too near.
+        reason: &'static str,
+    },
+    /// A branch is at (or too near) its serial singularity (`sin phi_i` ~ 0).
+    #[error("branch {branch}: singular configuration, |sin(phi)| = {sin_phi:.3e}")]
+    BranchSingular {
+        /// 1-based branch number.
+        branch: usize,
+        /// `|sin phi_i|`.
+        sin_phi: f64,
+    },
+    /// The actuation Jacobian S is rank deficient or badly conditioned.
+    #[error("S is singular or ill-conditioned: condition number {cond:.3e} > limit {limit:.3e}")]
+    SingularS {
+        /// Condition number of S.
+        cond: f64,
+        /// The limit that was exceeded.
+        limit: f64,
+    },
+    /// Forward kinematics found no assembly for the given active joints.
+    #[error("forward kinematics: no assembly ({reason})")]
+    NoAssembly {
+        /// Why.
+        reason: String,
+    },
+    /// A non-finite value met where a finite one is needed.
+    #[error("non-finite value in `{what}`")]
+    NonFinite {
+        /// What held it.
+        what: &'static str,
+    },
+}
+
+impl Branch {
+    /// Base point as a vector.
+    pub fn base_point(&self) -> Vector2<f64> {
+        Vector2::new(self.base[0], self.base[1])
+    }
+
+    /// Check that the branch is physical; `index` is 0-based.
+    pub fn validate(&self, index: usize) -> Result<(), ModelError> {
+        let bad = |field, value, reason| ModelError::BadBranchParameter {
+            branch: index + 1,
+            field,
+            value,
+            reason,
+        };
+        for (field, v) in [("base[0]", self.base[0]), ("base[1]", self.base[1])] {
+            if !v.is_finite() {
+                return Err(bad(field, v, "must be finite"));
+            }
+        }
+        for (field, v) in [
+            ("a", self.a),
+            ("b", self.b),
+            ("m1", self.m1),
+            ("m2", self.m2),
+            ("i1", self.i1),
+            ("i2", self.i2),
+        ] {
+            if !v.is_finite() || v <= 0.0 {
+                return Err(bad(field, v, "must be finite and positive"));
+            }
+        }
+        if !(self.a_c.is_finite() && (0.0..=self.a).contains(&self.a_c)) {
+            return Err(bad("a_c", self.a_c, "centre of mass must lie on link 1 (0 <= a_c <= a)"));
+        }
+        if !(self.b_c.is_finite() && (0.0..=self.b).contains(&self.b_c)) {
+            return Err(bad("b_c", self.b_c, "centre of mass must lie on link 2 (0 <= b_c <= b)"));
+        }
+        Ok(())
+    }
+}
+
+impl Robot {
+    /// Number of branches N (= number of actuators m).
+    pub fn n(&self) -> usize {
+        self.branches.len()
+    }
+
+    /// Gravity as a vector.
+    pub fn gravity_vec(&self) -> Vector2<f64> {
+        Vector2::new(self.gravity[0], self.gravity[1])
+    }
+
+    /// Payload mass (0 without payload).
+    pub fn payload_mass(&self) -> f64 {
+        self.payload.as_ref().map_or(0.0, |p| p.mass)
+    }
+
+    /// Check every parameter; the model's functions assume a validated robot.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        if self.branches.len() < 2 {
+            return Err(ModelError::BadRobotParameter {
+                field: "branches",
+                reason: format!("needs at least 2 branches, got {}", self.branches.len()),
+            });
+        }
+        if self.branches.len() > MAX_BRANCHES {
+            return Err(ModelError::BadRobotParameter {
+                field: "branches",
+                reason: format!("at most {MAX_BRANCHES} branches, got {}", self.branches.len()),
+            });
+        }
+        for (i, br) in self.branches.iter().enumerate() {
+            br.validate(i)?;
+        }
+        if !self.gravity.iter().all(|g| g.is_finite()) {
+            return Err(ModelError::BadRobotParameter {
+                field: "gravity",
+                reason: "must be finite".into(),
+            });
+        }
+        if let Some(p) = &self.payload {
+            if !p.mass.is_finite() || p.mass < 0.0 {
+                return Err(ModelError::BadRobotParameter {
+                    field: "payload.mass",
+                    reason: format!("must be finite and >= 0, got {}", p.mass),
+                });
+            }
+        }
+        for (field, v) in [("damping.active", self.damping.active), ("damping.passive", self.damping.passive)] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(ModelError::BadRobotParameter {
+                    field,
+                    reason: format!("must be finite and >= 0, got {v}"),
+                });
+            }
+        }
+        Ok(())
+    }
+}
