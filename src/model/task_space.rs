@@ -77,3 +77,15 @@ pub fn mechanical_energy(robot: &Robot, x: &Vector2<f64>, xdot: &Vector2<f64>) -
 pub(crate) fn empty_motion() -> BranchMotion {
     BranchMotion { theta: 0.0, phi: 0.0, theta_dot: 0.0, phi_dot: 0.0, w: Matrix2::zeros(), w_dot: Matrix2::zeros() }
 }
+
+/// The task-space gravity `G = W^T G-bar` (eq. 8) at joint angles `q`, payload included.
+pub fn gravity_at(robot: &Robot, q: &crate::robot::Configuration) -> Result<Vector2<f64>, ModelError> {
+    let g_vec = robot.gravity_vec();
+    let mut g = -robot.payload_mass() * g_vec;
+    for (i, br) in robot.branches.iter().enumerate() {
+        let w = br.inverse_jacobian(q.theta(i), q.phi(i), i)?;
+        let d = branch_dynamics(br, q.theta(i), q.phi(i), 0.0, 0.0, &g_vec);
+        g += w.transpose() * d.g;
+    }
+    Ok(g)
+}
