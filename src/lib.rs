@@ -14,3 +14,6 @@
 
 pub mod model;
 pub mod robot;
+pub mod control;
+pub mod sim;
+pub mod engine;

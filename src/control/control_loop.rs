@@ -1,0 +1,110 @@
+//! One controller with its internal state, torque limits and saturation counts: the piece that
+//! the engine plugin and the analytic runner share, so both apply the law identically.
+
+use super::{ControlError, Controller, Observation};
+
+/// How often the torque limits were hit.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct SaturationStats {
+    /// Control samples taken.
+    pub samples: u64,
+    /// Samples in which at least one actuator was clamped.
+    pub saturated_samples: u64,
+    /// Clamps per actuator.
+    pub per_actuator: Vec<u64>,
+}
+
+/// A controller, its internal state, and the torque it currently commands.
+pub struct ControlLoop {
+    controller: Box<dyn Controller>,
+    state: Vec<f64>,
+    rate: Vec<f64>,
+    tau: Vec<f64>,
+    limits: Option<Vec<f64>>,
+    stats: SaturationStats,
+}
+
+impl ControlLoop {
+    /// Wraps `controller`; `limits` (one per actuator, N m) clamp every torque it commands.
+    pub fn new(controller: Box<dyn Controller>, limits: Option<Vec<f64>>) -> Self {
+        let mut state = vec![0.0; controller.state_dim()];
+        controller.init_state(&mut state);
+        let m = controller.actuators();
+        Self {
+            rate: vec![0.0; state.len()],
+            state,
+            tau: vec![0.0; m],
+            limits,
+            stats: SaturationStats { per_actuator: vec![0; m], ..Default::default() },
+            controller,
+        }
+    }
+
+    /// Evaluates the law at `obs` with the current internal state; the saturated torque is held
+    /// in [`ControlLoop::tau`] and the state's rate is kept for [`ControlLoop::advance`].
+    pub fn sample(&mut self, obs: &Observation) -> Result<&[f64], ControlError> {
+        self.controller.evaluate(obs, &self.state, &mut self.tau, &mut self.rate)?;
+        self.stats.samples += 1;
+        if saturate(self.limits.as_deref(), &mut self.tau, Some(&mut self.stats.per_actuator)) {
+            self.stats.saturated_samples += 1;
+        }
+        Ok(&self.tau)
+    }
+
+    /// Explicit Euler step of the internal state over one control period (the engine's scheme).
+    pub fn advance(&mut self, dt: f64) {
+        for (s, r) in self.state.iter_mut().zip(&self.rate) {
+            *s += dt * r;
+        }
+    }
+
+    /// Evaluates torque and state rate at an arbitrary internal state, without side effects
+    /// (the analytic runner's RK4 stages). Returns whether the torque was clamped.
+    pub fn evaluate_at(&self, obs: &Observation, state: &[f64], tau: &mut [f64], rate: &mut [f64]) -> Result<bool, ControlError> {
+        self.controller.evaluate(obs, state, tau, rate)?;
+        Ok(saturate(self.limits.as_deref(), tau, None))
+    }
+
+    /// The commanded (saturated) torque.
+    pub fn tau(&self) -> &[f64] {
+        &self.tau
+    }
+    /// The internal state (the network weights for the neural PD).
+    pub fn state(&self) -> &[f64] {
+        &self.state
+    }
+    /// Mutable internal state (the analytic runner writes back its integrated weights).
+    pub fn state_mut(&mut self) -> &mut [f64] {
+        &mut self.state
+    }
+    /// The law.
+    pub fn controller(&self) -> &dyn Controller {
+        self.controller.as_ref()
+    }
+    /// Saturation counts so far.
+    pub fn stats(&self) -> &SaturationStats {
+        &self.stats
+    }
+    /// Records a clamp seen outside [`ControlLoop::sample`].
+    pub fn count_saturation(&mut self, clamped: bool) {
+        self.stats.samples += 1;
+        if clamped {
+            self.stats.saturated_samples += 1;
+        }
+    }
+}
+
+fn saturate(limits: Option<&[f64]>, tau: &mut [f64], mut counts: Option<&mut Vec<u64>>) -> bool {
+    let Some(limits) = limits else { return false };
+    let mut any = false;
+    for (i, (t, l)) in tau.iter_mut().zip(limits).enumerate() {
+        if t.abs() > *l {
+            *t = t.clamp(-l, *l);
+            any = true;
+            if let Some(c) = counts.as_deref_mut() {
+                c[i] += 1;
+            }
+        }
+    }
+    any
+}

@@ -1,0 +1,147 @@
+//! The paper's neural PD law, eq. (18), with the weight update of eq. (20):
+//!
+//! `tau_a = (S-hat^T)^+ Kp X~ - Kd q_a' + V-hat^T sigma(q)`
+//!
+//! `V-hat' = -Kv sigma(q) [X' - mu f(X~)]^T S-hat^T - kappa_1 Kv |X~| |X'| V-hat - kappa_2 Kv |X'| V-hat`
+//!
+//! with `X~ = X_d - X`, `f(X~) = X~ / (1 + |X~|)`, and `S-hat` the actuation Jacobian of the
+//! *estimated* kinematics evaluated at the measured joint angles. The weights are the
+//! controller's internal state: the analytic runner integrates them with the robot in the same
+//! RK4 step, the engine plugin advances them by one explicit Euler step per control period.
+
+use super::{ControlError, Controller, MAX_NEURONS, Observation, RbfNetwork, Target};
+use crate::robot::{Configuration, MAX_BRANCHES, Robot};
+use nalgebra::{DMatrix, Matrix2, Vector2};
+
+/// Gains of eqs. (18) and (20).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NeuralPdGains {
+    /// `Kp` (2x2, positive definite).
+    pub kp: Matrix2<f64>,
+    /// `Kd` (m x m, positive definite), damping at the joint level.
+    pub kd: DMatrix<f64>,
+    /// `Kv` ((N2+1) x (N2+1), positive definite), the learning rate.
+    pub kv: DMatrix<f64>,
+    /// `kappa_1`.
+    pub kappa1: f64,
+    /// `kappa_2`.
+    pub kappa2: f64,
+    /// `mu`, bounded by eq. (21).
+    pub mu: f64,
+}
+
+/// The neural PD controller.
+#[derive(Debug, Clone)]
+pub struct NeuralPd {
+    /// Gains.
+    pub gains: NeuralPdGains,
+    /// The network fed with q.
+    pub network: RbfNetwork,
+    /// The kinematics the controller believes in (for S-hat).
+    pub estimated: Robot,
+    /// Set points.
+    pub target: Target,
+    /// Initial weights (zero by default), column-major `(N2+1) x m`.
+    pub initial_weights: Vec<f64>,
+}
+
+/// Every term of eq. (18) at one state (for reports and tests).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NeuralPdTerms {
+    /// `X~ = X_d - X`.
+    pub x_tilde: Vector2<f64>,
+    /// `(S-hat^T)^+ Kp X~`.
+    pub proportional: [f64; MAX_BRANCHES],
+    /// `-Kd q_a'`.
+    pub damping: [f64; MAX_BRANCHES],
+    /// `V-hat^T sigma(q)`.
+    pub network: [f64; MAX_BRANCHES],
+    /// Their sum, eq. (18).
+    pub tau: [f64; MAX_BRANCHES],
+}
+
+impl NeuralPd {
+    /// With zero initial weights.
+    pub fn new(gains: NeuralPdGains, network: RbfNetwork, estimated: Robot, target: Target) -> Self {
+        let initial_weights = vec![0.0; network.weight_count()];
+        Self { gains, network, estimated, target, initial_weights }
+    }
+
+    fn m(&self) -> usize {
+        self.estimated.n()
+    }
+
+    /// The terms of eq. (18) at an observation with weights `v_hat`.
+    pub fn terms(&self, obs: &Observation, v_hat: &[f64]) -> Result<NeuralPdTerms, ControlError> {
+        let m = self.m();
+        let q = Configuration::from_slice(obs.q);
+        let s_hat = self.estimated.s_matrix(&q).map_err(|source| ControlError::Model { controller: "neural_pd", source })?;
+        let x_tilde = self.target.at(obs.t) - obs.x;
+        let mut t = NeuralPdTerms { x_tilde, proportional: [0.0; MAX_BRANCHES], damping: [0.0; MAX_BRANCHES], network: [0.0; MAX_BRANCHES], tau: [0.0; MAX_BRANCHES] };
+        s_hat
+            .pinv_t_mul(&(self.gains.kp * x_tilde), &mut t.proportional[..m])
+            .ok_or(ControlError::Model { controller: "neural_pd", source: crate::robot::ModelError::SingularS { cond: f64::INFINITY, limit: f64::INFINITY } })?;
+        for i in 0..m {
+            t.damping[i] = -(0..m).map(|k| self.gains.kd[(i, k)] * obs.qdot[k]).sum::<f64>();
+        }
+        let mut sigma = [0.0; MAX_NEURONS + 1];
+        self.network.activations(obs.q, &mut sigma);
+        self.network.output(v_hat, &sigma[..=self.network.neurons()], &mut t.network[..m]);
+        for i in 0..m {
+            t.tau[i] = t.proportional[i] + t.damping[i] + t.network[i];
+        }
+        Ok(t)
+    }
+
+    /// `V-hat'` of eq. (20) into `rate`.
+    pub fn weight_rate(&self, obs: &Observation, v_hat: &[f64], x_tilde: &Vector2<f64>, rate: &mut [f64]) -> Result<(), ControlError> {
+        let m = self.m();
+        let g = &self.gains;
+        let q = Configuration::from_slice(obs.q);
+        let s_hat = self.estimated.s_matrix(&q).map_err(|source| ControlError::Model { controller: "neural_pd", source })?;
+        let f = x_tilde / (1.0 + x_tilde.norm());
+        let mut r = [0.0; MAX_BRANCHES];
+        s_hat.mul(&(obs.xdot - g.mu * f), &mut r[..m]);
+        let rows = self.network.neurons() + 1;
+        let mut sigma = [0.0; MAX_NEURONS + 1];
+        self.network.activations(obs.q, &mut sigma);
+        let mut kv_sigma = [0.0; MAX_NEURONS + 1];
+        for j in 0..rows {
+            kv_sigma[j] = (0..rows).map(|l| g.kv[(j, l)] * sigma[l]).sum();
+        }
+        let leak = g.kappa1 * x_tilde.norm() * obs.xdot.norm() + g.kappa2 * obs.xdot.norm();
+        for k in 0..m {
+            for j in 0..rows {
+                let kv_v: f64 = (0..rows).map(|l| g.kv[(j, l)] * v_hat[l + rows * k]).sum();
+                rate[j + rows * k] = -kv_sigma[j] * r[k] - leak * kv_v;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Controller for NeuralPd {
+    fn name(&self) -> &'static str {
+        "neural_pd"
+    }
+    fn actuators(&self) -> usize {
+        self.m()
+    }
+    fn target(&self, t: f64) -> Vector2<f64> {
+        self.target.at(t)
+    }
+    fn state_dim(&self) -> usize {
+        self.network.weight_count()
+    }
+    fn init_state(&self, state: &mut [f64]) {
+        state.copy_from_slice(&self.initial_weights);
+    }
+    fn evaluate(&self, obs: &Observation, state: &[f64], tau: &mut [f64], rate: &mut [f64]) -> Result<(), ControlError> {
+        let t = self.terms(obs, state)?;
+        tau.copy_from_slice(&t.tau[..self.m()]);
+        self.weight_rate(obs, state, &t.x_tilde, rate)
+    }
+    fn weights_norm(&self, state: &[f64]) -> Option<f64> {
+        Some(state.iter().map(|v| v * v).sum::<f64>().sqrt())
+    }
+}

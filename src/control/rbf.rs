@@ -1,0 +1,104 @@
+//! Radial basis function network, eqs. (9)-(10): `y = V^T sigma(x)` with
+//! `sigma = [1, sigma_1(x), .., sigma_N2(x)]` and Gaussian neurons
+//! `sigma_j(x) = prod_i exp(-(x_i - c_ji)^2 / (2 p_ji^2))`.
+
+use nalgebra::DMatrix;
+
+/// Largest number of neurons (fixed-size buffers on the stack).
+pub const MAX_NEURONS: usize = 256;
+
+/// Centres and widths of the N2 neurons over N1 inputs, and N3 outputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RbfNetwork {
+    centres: DMatrix<f64>,
+    widths: DMatrix<f64>,
+    outputs: usize,
+}
+
+/// A network that cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("network: {0}")]
+pub struct RbfError(pub String);
+
+impl RbfNetwork {
+    /// From explicit centres and widths (`N2 x N1` each).
+    pub fn explicit(centres: DMatrix<f64>, widths: DMatrix<f64>, outputs: usize) -> Result<Self, RbfError> {
+        if centres.shape() != widths.shape() {
+            return Err(RbfError(format!("centres are {:?} but widths are {:?}", centres.shape(), widths.shape())));
+        }
+        if centres.nrows() == 0 || centres.nrows() > MAX_NEURONS {
+            return Err(RbfError(format!("needs 1..={MAX_NEURONS} neurons, got {}", centres.nrows())));
+        }
+        if !centres.iter().all(|c| c.is_finite()) {
+            return Err(RbfError("centres must be finite".into()));
+        }
+        if !widths.iter().all(|p| p.is_finite() && *p > 0.0) {
+            return Err(RbfError("widths must be finite and positive".into()));
+        }
+        if outputs == 0 {
+            return Err(RbfError("needs at least one output".into()));
+        }
+        Ok(Self { centres, widths, outputs })
+    }
+
+    /// The paper's layout: `n2` centres evenly spaced on the diagonal from `[span,..,span]` to
+    /// `[-span,..,-span]`, all widths `width` (Section IV: span 10, width 5).
+    pub fn diagonal(inputs: usize, n2: usize, span: f64, width: f64, outputs: usize) -> Result<Self, RbfError> {
+        let centres = DMatrix::from_fn(n2, inputs, |j, _| if n2 == 1 { 0.0 } else { span - 2.0 * span * j as f64 / (n2 - 1) as f64 });
+        Self::explicit(centres, DMatrix::from_element(n2, inputs, width), outputs)
+    }
+
+    /// A full grid with `per_axis` centres on every input axis between `lo` and `hi`.
+    pub fn grid(inputs: usize, per_axis: usize, lo: f64, hi: f64, width: f64, outputs: usize) -> Result<Self, RbfError> {
+        let n2 = per_axis.checked_pow(inputs as u32).filter(|n| *n <= MAX_NEURONS).ok_or_else(|| RbfError(format!("a grid of {per_axis}^{inputs} neurons exceeds {MAX_NEURONS}")))?;
+        let step = if per_axis > 1 { (hi - lo) / (per_axis - 1) as f64 } else { 0.0 };
+        let centres = DMatrix::from_fn(n2, inputs, |j, i| {
+            let digit = (j / per_axis.pow(i as u32)) % per_axis;
+            lo + step * digit as f64
+        });
+        Self::explicit(centres, DMatrix::from_element(n2, inputs, width), outputs)
+    }
+
+    /// N1.
+    pub fn inputs(&self) -> usize {
+        self.centres.ncols()
+    }
+    /// N2.
+    pub fn neurons(&self) -> usize {
+        self.centres.nrows()
+    }
+    /// N3.
+    pub fn outputs(&self) -> usize {
+        self.outputs
+    }
+    /// Number of weights, `(N2 + 1) N3`; stored column-major (`V[j, k]` at `j + (N2+1) k`).
+    pub fn weight_count(&self) -> usize {
+        (self.neurons() + 1) * self.outputs
+    }
+    /// Centres.
+    pub fn centres(&self) -> &DMatrix<f64> {
+        &self.centres
+    }
+
+    /// `sigma(x) = [1, sigma_1, .., sigma_N2]` into `out[..N2+1]`.
+    pub fn activations(&self, x: &[f64], out: &mut [f64]) {
+        out[0] = 1.0;
+        for j in 0..self.neurons() {
+            let mut e = 0.0;
+            for (i, xi) in x.iter().enumerate().take(self.inputs()) {
+                let d = xi - self.centres[(j, i)];
+                let p = self.widths[(j, i)];
+                e += d * d / (2.0 * p * p);
+            }
+            out[j + 1] = (-e).exp();
+        }
+    }
+
+    /// `y = V^T sigma` (eq. 10) into `out[..N3]`.
+    pub fn output(&self, weights: &[f64], sigma: &[f64], out: &mut [f64]) {
+        let rows = self.neurons() + 1;
+        for (k, o) in out.iter_mut().enumerate().take(self.outputs) {
+            *o = weights[k * rows..(k + 1) * rows].iter().zip(sigma).map(|(v, s)| v * s).sum();
+        }
+    }
+}

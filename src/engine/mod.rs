@@ -1,0 +1,38 @@
+//! The rapier adapter: builds the robot into a caller's world (a multibody for the open chain,
+//! revolute impulse joints closing the loops), reads its sensors, applies the active torques,
+//! and runs a controller as a plugin once per step or per control period.
+//!
+//! rapier's API speaks glam-style types in `Real` (f32, or f64 with the `f64` feature); this
+//! module converts to nalgebra `f64` at its boundary, so nothing above it sees rapier types.
+
+mod builder;
+mod driver;
+mod plugin;
+mod sensors;
+
+pub use builder::{BasePose, RobotBuilder, RobotHandles};
+pub use driver::{EngineConfig, EngineSim};
+pub use plugin::ControllerPlugin;
+pub use sensors::Sensors;
+
+#[cfg(feature = "f64")]
+pub use parry2d_f64 as parry;
+#[cfg(feature = "f64")]
+pub use rapier2d_f64 as rapier;
+
+#[cfg(not(feature = "f64"))]
+pub use parry2d as parry;
+#[cfg(not(feature = "f64"))]
+pub use rapier2d as rapier;
+
+use rapier::math::{Real, Vector};
+
+/// nalgebra f64 to rapier.
+pub(crate) fn to_rapier(v: &nalgebra::Vector2<f64>) -> Vector {
+    Vector::new(v[0] as Real, v[1] as Real)
+}
+
+/// rapier to nalgebra f64.
+pub(crate) fn from_rapier(v: Vector) -> nalgebra::Vector2<f64> {
+    nalgebra::Vector2::new(v.x as f64, v.y as f64)
+}

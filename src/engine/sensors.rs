@@ -1,0 +1,88 @@
+//! Sensors and actuators of a built robot, in the robot frame (the ground body's frame).
+//!
+//! `X` and `X'` are measured at the end effector itself (the paper's Remark 7: by a camera, not
+//! by forward kinematics): the tip point of branch 1's last link. Joint angles come from relative
+//! link orientations and are kept continuous against the previous reading.
+
+use super::rapier::prelude::*;
+use super::{RobotHandles, from_rapier};
+use crate::robot::Configuration;
+use nalgebra::Vector2;
+
+/// One reading of the robot's sensors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sensors {
+    /// End-effector position (robot frame), m.
+    pub x: Vector2<f64>,
+    /// End-effector velocity (robot frame), m/s.
+    pub xdot: Vector2<f64>,
+    /// Joint angles `[theta.., phi..]`.
+    pub q: Configuration,
+    /// Joint rates.
+    pub qdot: Configuration,
+    /// Largest distance between branch 1's tip and another branch's tip, m.
+    pub loop_gap: f64,
+}
+
+impl RobotHandles {
+    fn tip_world(&self, bodies: &RigidBodySet, branch: usize) -> Vector {
+        let rb = &bodies[self.links[branch].1];
+        rb.position() * Vector::new(self.robot.branches[branch].b as Real, 0.0)
+    }
+
+    /// Reads every sensor; `previous` keeps the angles continuous.
+    pub fn read_sensors(&self, bodies: &RigidBodySet, previous: Option<&Configuration>) -> Sensors {
+        let g = &bodies[self.ground];
+        let (tg, ag, wg) = (g.translation(), g.rotation().angle() as f64, g.angvel() as f64);
+        let to_robot = |v: Vector| {
+            let (s, c) = ag.sin_cos();
+            let v = from_rapier(v);
+            Vector2::new(c * v[0] + s * v[1], -s * v[0] + c * v[1])
+        };
+        let n = self.robot.n();
+        let mut q = Configuration::zeros(n);
+        let mut qd = Configuration::zeros(n);
+        for (i, (l1, l2)) in self.links.iter().enumerate() {
+            let (b1, b2) = (&bodies[*l1], &bodies[*l2]);
+            let a1 = b1.rotation().angle() as f64;
+            let a2 = b2.rotation().angle() as f64;
+            q.set(i, a1 - ag, a2 - a1);
+            qd.set(i, b1.angvel() as f64 - wg, (b2.angvel() - b1.angvel()) as f64);
+        }
+        match previous {
+            Some(p) => q.unwrap_near(p),
+            None => {
+                // Principal values, as the inverse kinematics gives them.
+                for v in q.as_mut_slice() {
+                    *v = (*v + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+                }
+            }
+        }
+        let tip = self.tip_world(bodies, 0);
+        let x = to_robot(tip - tg);
+        let xdot = to_robot(bodies[self.links[0].1].velocity_at_point(tip) - g.velocity_at_point(tip));
+        let mut loop_gap = 0.0f64;
+        for i in 1..n {
+            loop_gap = loop_gap.max((self.tip_world(bodies, i) - tip).length() as f64);
+        }
+        Sensors { x, xdot, q, qdot: qd, loop_gap }
+    }
+
+    /// Applies the active torques `tau` (N m) at the base joints: `+tau_i` on link 1 of branch
+    /// i and the reaction `-tau_i` on the ground body when it is dynamic. `applied` holds what
+    /// was applied before and is updated, so torques from other sources are left alone.
+    pub fn apply_torques(&self, bodies: &mut RigidBodySet, tau: &[f64], applied: &mut [f64]) {
+        let mut reaction = 0.0;
+        for (i, (l1, _)) in self.links.iter().enumerate() {
+            let delta = tau[i] - applied[i];
+            bodies[*l1].add_torque(delta as Real, true);
+            reaction -= delta;
+            applied[i] = tau[i];
+        }
+        let g = &mut bodies[self.ground];
+        if g.is_dynamic() {
+            g.add_torque(reaction as Real, true);
+        }
+    }
+}
+

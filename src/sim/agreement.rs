@@ -1,0 +1,41 @@
+//! Engine against analytic model: the numbers that say whether the engine can be trusted.
+
+use super::Trace;
+use serde::Serialize;
+
+/// Differences between two runs sampled at the same times.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Agreement {
+    /// Largest `|X_engine - X_analytic|`, m.
+    pub max_dx_m: f64,
+    /// RMS of `|dX|`, m.
+    pub rms_dx_m: f64,
+    /// Largest joint-angle difference, rad.
+    pub max_dq_rad: f64,
+    /// Largest active-torque difference, N m.
+    pub max_dtau_nm: f64,
+    /// Largest loop-closure gap of the engine run, m.
+    pub max_loop_gap_m: f64,
+    /// Number of compared samples.
+    pub samples: usize,
+}
+
+/// Compares two traces sample by sample (they must be recorded at the same times).
+pub fn compare_traces(engine: &Trace, analytic: &Trace) -> Agreement {
+    let n = engine.samples.len().min(analytic.samples.len());
+    let (mut max_dx, mut sum2, mut max_dq, mut max_dtau, mut gap) = (0.0f64, 0.0, 0.0f64, 0.0f64, 0.0f64);
+    for (e, a) in engine.samples.iter().zip(&analytic.samples).take(n) {
+        debug_assert!((e.t - a.t).abs() < 1e-9, "traces sampled at different times");
+        let dx = (e.x[0] - a.x[0]).hypot(e.x[1] - a.x[1]);
+        max_dx = max_dx.max(dx);
+        sum2 += dx * dx;
+        for (qe, qa) in e.q.iter().zip(&a.q) {
+            max_dq = max_dq.max((qe - qa).abs());
+        }
+        for (te, ta) in e.tau.iter().zip(&a.tau) {
+            max_dtau = max_dtau.max((te - ta).abs());
+        }
+        gap = gap.max(e.loop_gap);
+    }
+    Agreement { max_dx_m: max_dx, rms_dx_m: (sum2 / n.max(1) as f64).sqrt(), max_dq_rad: max_dq, max_dtau_nm: max_dtau, max_loop_gap_m: gap, samples: n }
+}

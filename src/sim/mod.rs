@@ -1,0 +1,118 @@
+//! Closed-loop runs: the analytic runner, shared traces and run-time fault checks, and the
+//! engine-versus-analytic agreement harness.
+
+mod agreement;
+mod analytic;
+mod trace;
+
+pub use agreement::{Agreement, compare_traces};
+pub use analytic::AnalyticSim;
+pub use trace::{Sample, Summary, Trace};
+
+use crate::control::ControlError;
+use crate::robot::ModelError;
+use thiserror::Error;
+
+/// Run-time safety limits: a run that passes one stops with a diagnostic.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Limits {
+    /// Largest admissible condition number of S.
+    pub max_cond_s: f64,
+    /// Smallest admissible `|sin phi_i|` of any branch.
+    pub min_sin_phi: f64,
+    /// Largest admissible loop-closure gap in the engine, m.
+    pub max_loop_gap: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self { max_cond_s: 200.0, min_sin_phi: 0.02, max_loop_gap: 1e-3 }
+    }
+}
+
+/// Why a run stopped early. Each variant carries the time and the offending values.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SimError {
+    /// The model failed (unreachable position, branch singularity).
+    #[error("t = {t:.4} s: {source}")]
+    Model {
+        /// Time.
+        t: f64,
+        /// Cause.
+        source: ModelError,
+    },
+    /// The controller failed.
+    #[error("t = {t:.4} s: {source}")]
+    Control {
+        /// Time.
+        t: f64,
+        /// Cause.
+        source: ControlError,
+    },
+    /// A non-finite state, torque or weight.
+    #[error("t = {t:.4} s: non-finite {what} ({values})")]
+    NonFinite {
+        /// Time.
+        t: f64,
+        /// Which quantity.
+        what: &'static str,
+        /// The offending values, formatted.
+        values: String,
+    },
+    /// Too near a singular configuration.
+    #[error("t = {t:.4} s: near a singularity: cond(S) = {cond_s:.3e} (limit {max_cond_s:.3e}), min |sin phi| = {min_sin_phi:.3e} (limit {limit_sin_phi:.3e})")]
+    NearSingular {
+        /// Time.
+        t: f64,
+        /// Condition number of S.
+        cond_s: f64,
+        /// Its limit.
+        max_cond_s: f64,
+        /// Smallest `|sin phi_i|`.
+        min_sin_phi: f64,
+        /// Its limit.
+        limit_sin_phi: f64,
+    },
+    /// The engine's loops came apart.
+    #[error("t = {t:.4} s: loop-closure gap {gap:.3e} m exceeds {limit:.3e} m")]
+    LoopGap {
+        /// Time.
+        t: f64,
+        /// Gap.
+        gap: f64,
+        /// Limit.
+        limit: f64,
+    },
+}
+
+impl SimError {
+    /// A distinct process exit code per cause (used by the CLI).
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            SimError::Model { .. } => 10,
+            SimError::Control { .. } => 11,
+            SimError::NonFinite { .. } => 12,
+            SimError::NearSingular { .. } => 13,
+            SimError::LoopGap { .. } => 14,
+        }
+    }
+}
+
+/// Checks the singularity limits at `q`.
+pub fn check_singularity(robot: &crate::robot::Robot, q: &crate::robot::Configuration, limits: &Limits, t: f64) -> Result<f64, SimError> {
+    let s = robot.singularity(q);
+    if !(s.cond_s <= limits.max_cond_s) || !(s.min_abs_sin_phi >= limits.min_sin_phi) {
+        return Err(SimError::NearSingular { t, cond_s: s.cond_s, max_cond_s: limits.max_cond_s, min_sin_phi: s.min_abs_sin_phi, limit_sin_phi: limits.min_sin_phi });
+    }
+    Ok(s.cond_s)
+}
+
+/// Fails on any non-finite value.
+pub fn check_finite(values: &[f64], what: &'static str, t: f64) -> Result<(), SimError> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(SimError::NonFinite { t, what, values: format!("{values:?}") })
+    }
+}

@@ -1,0 +1,94 @@
+//! A recorded run: one sample per recorded step, and the summary numbers users compare.
+
+use serde::Serialize;
+
+/// One recorded instant.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sample {
+    /// Time, s.
+    pub t: f64,
+    /// End-effector position, m.
+    pub x: [f64; 2],
+    /// End-effector velocity, m/s.
+    pub xdot: [f64; 2],
+    /// Target position, m.
+    pub x_d: [f64; 2],
+    /// Commanded active torques, N m.
+    pub tau: Vec<f64>,
+    /// Joint angles `[theta.., phi..]`, rad.
+    pub q: Vec<f64>,
+    /// Loop-closure gap (engine runs; 0 for the analytic model), m.
+    pub loop_gap: f64,
+    /// Condition number of S.
+    pub cond_s: f64,
+    /// `|V-hat|_F` (neural PD; 0 otherwise).
+    pub weights_norm: f64,
+    /// Lyapunov function (22) when computed.
+    pub lyapunov: Option<f64>,
+}
+
+impl Sample {
+    /// `|X~| = |X_d - X|`.
+    pub fn error_norm(&self) -> f64 {
+        (self.x_d[0] - self.x[0]).hypot(self.x_d[1] - self.x[1])
+    }
+}
+
+/// A recorded run of one model.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Trace {
+    /// "engine" or "analytic".
+    pub model: String,
+    /// Samples in time order.
+    pub samples: Vec<Sample>,
+}
+
+/// The summary of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Model name.
+    pub model: String,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// `|X~|` at the end, m.
+    pub final_error_m: f64,
+    /// Time after which `|X~|` stays within 1 mm (None if it never settles).
+    pub settle_time_1mm_s: Option<f64>,
+    /// Largest `|tau_i|` per actuator, N m.
+    pub peak_torque_nm: Vec<f64>,
+    /// Share of each actuator in the integrated |torque| (sums to 1).
+    pub torque_share: Vec<f64>,
+    /// Largest loop gap (engine runs), m.
+    pub max_loop_gap_m: Option<f64>,
+}
+
+impl Trace {
+    /// Summary numbers; `engine` says whether to report the loop gap.
+    pub fn summary(&self) -> Summary {
+        let s = &self.samples;
+        let m = s.first().map_or(0, |x| x.tau.len());
+        let mut peak = vec![0.0f64; m];
+        let mut integral = vec![0.0f64; m];
+        for x in s {
+            for (i, t) in x.tau.iter().enumerate() {
+                peak[i] = peak[i].max(t.abs());
+                integral[i] += t.abs();
+            }
+        }
+        let total: f64 = integral.iter().sum();
+        let settle = match s.iter().rposition(|x| x.error_norm() > 1e-3) {
+            None => s.first().map(|x| x.t),
+            Some(i) if i + 1 < s.len() => Some(s[i + 1].t),
+            Some(_) => None,
+        };
+        Summary {
+            model: self.model.clone(),
+            duration_s: s.last().map_or(0.0, |x| x.t),
+            final_error_m: s.last().map_or(f64::NAN, |x| x.error_norm()),
+            settle_time_1mm_s: settle,
+            peak_torque_nm: peak,
+            torque_share: integral.iter().map(|v| if total > 0.0 { v / total } else { 0.0 }).collect(),
+            max_loop_gap_m: (self.model == "engine").then(|| s.iter().map(|x| x.loop_gap).fold(0.0, f64::max)),
+        }
+    }
+}
