@@ -17,3 +17,5 @@ pub mod robot;
 pub mod control;
 pub mod sim;
 pub mod engine;
+pub mod scene;
+pub mod record;
