@@ -145,7 +145,16 @@ impl RobotBuilder {
                 h
             };
             let l1 = link(br.base_point(), theta, br.a, br.a_c, br.m1, br.i1);
-            let l2 = link(br.elbow_point(theta), theta + phi, br.b, br.b_c, br.m2, br.i2);
+            // The payload is a point mass at the end effector: carried by branch 1's tip.
+            let (com2, m2, i2) = match (i, robot.payload_mass()) {
+                (0, mp) if mp > 0.0 => {
+                    let m = br.m2 + mp;
+                    let c = (br.m2 * br.b_c + mp * br.b) / m;
+                    (c, m, br.i2 + br.m2 * (br.b_c - c).powi(2) + mp * (br.b - c).powi(2))
+                }
+                _ => (br.b_c, br.m2, br.i2),
+            };
+            let l2 = link(br.elbow_point(theta), theta + phi, br.b, com2, m2, i2);
             let j1 = RevoluteJointBuilder::new().local_anchor1(to_rapier(&br.base_point())).local_anchor2(Vector::ZERO).contacts_enabled(false);
             let j2 = RevoluteJointBuilder::new().local_anchor1(Vector::new(br.a as Real, 0.0)).local_anchor2(Vector::ZERO).contacts_enabled(false);
             let h1 = multibody_joints.insert(ground, l1, j1, true).ok_or_else(|| ModelError::BadRobotParameter { field: "branches", reason: format!("branch {}: rapier refused the base joint", i + 1) })?;

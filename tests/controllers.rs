@@ -1,0 +1,116 @@
+//! The neural PD law term by term, its weight rate, and the closed-loop claims.
+
+use nalgebra::{DMatrix, Matrix2, Vector2};
+use parallel_npd::control::{Controller, NeuralPd, NeuralPdGains, Observation, RbfNetwork, Target};
+use parallel_npd::robot::Robot;
+use parallel_npd::scene;
+use std::path::Path;
+
+fn law() -> NeuralPd {
+    let gains = NeuralPdGains { kp: Matrix2::new(15.0, 0.0, 0.0, 20.0), kd: DMatrix::identity(3, 3) * 0.5, kv: DMatrix::identity(9, 9) * 0.2, kappa1: 0.1, kappa2: 0.3, mu: 0.001 };
+    NeuralPd::new(gains, RbfNetwork::diagonal(6, 8, 10.0, 5.0, 3).unwrap(), Robot::paper(), Target::fixed(Vector2::new(0.1, 0.24)))
+}
+
+#[test]
+fn eq18_terms_match_a_hand_computation() {
+    let c = law();
+    let robot = Robot::paper();
+    let x = Vector2::new(0.147, 0.218);
+    let xdot = Vector2::new(0.01, -0.02);
+    let q = robot.ik(&x).unwrap();
+    let qd = robot.joint_rates(&q, &xdot).unwrap();
+    let obs = Observation { t: 0.0, x, xdot, q: q.as_slice(), qdot: qd.as_slice() };
+    let weights: Vec<f64> = (0..27).map(|i| 0.01 * i as f64 - 0.1).collect();
+    let t = c.terms(&obs, &weights).unwrap();
+    // By hand: S-hat rows are (b cos(t+p), b sin(t+p)) / (a b sin p); (S^T)^+ = S (S^T S)^-1.
+    let rows: Vec<[f64; 2]> = (0..3).map(|i| {
+        let (th, ph) = (q.theta(i), q.phi(i));
+        let d = 0.1 * 0.1 * ph.sin();
+        [0.1 * (th + ph).cos() / d, 0.1 * (th + ph).sin() / d]
+    }).collect();
+    let s = DMatrix::from_fn(3, 2, |i, j| rows[i][j]);
+    let xt = Vector2::new(0.1, 0.24) - x;
+    let u = nalgebra::DVector::from_vec(vec![15.0 * xt[0], 20.0 * xt[1]]);
+    let prop = &s * (s.transpose() * &s).try_inverse().unwrap() * u;
+    let mut sigma = vec![1.0];
+    for j in 0..8 {
+        let cj = 10.0 - 20.0 * j as f64 / 7.0;
+        sigma.push((-(q.as_slice().iter().map(|v| (v - cj).powi(2)).sum::<f64>()) / 50.0).exp());
+    }
+    for i in 0..3 {
+        let nn: f64 = (0..9).map(|j| weights[j + 9 * i] * sigma[j]).sum();
+        assert!((t.proportional[i] - prop[i]).abs() < 1e-12);
+        assert!((t.damping[i] + 0.5 * qd.theta(i)).abs() < 1e-12);
+        assert!((t.network[i] - nn).abs() < 1e-12);
+        assert!((t.tau[i] - (prop[i] - 0.5 * qd.theta(i) + nn)).abs() < 1e-12);
+    }
+    // Eq. (20) by hand.
+    let mut rate = vec![0.0; 27];
+    c.weight_rate(&obs, &weights, &xt, &mut rate).unwrap();
+    let f = xt / (1.0 + xt.norm());
+    let r = &s * nalgebra::DVector::from_vec(vec![xdot[0] - 0.001 * f[0], xdot[1] - 0.001 * f[1]]);
+    let leak = 0.1 * xt.norm() * xdot.norm() + 0.3 * xdot.norm();
+    for k in 0..3 {
+        for j in 0..9 {
+            let expect = -0.2 * sigma[j] * r[k] - leak * 0.2 * weights[j + 9 * k];
+            assert!((rate[j + 9 * k] - expect).abs() < 1e-12, "rate[{j},{k}]");
+        }
+    }
+}
+
+#[test]
+fn network_output_is_linear_in_weights_and_smooth_in_q() {
+    let net = RbfNetwork::diagonal(2, 3, 1.0, 0.7, 1).unwrap();
+    let w = [0.3, -0.2, 0.5, 0.1];
+    let out = |x: &[f64]| {
+        let mut s = [0.0; 4];
+        net.activations(x, &mut s);
+        let mut y = [0.0];
+        net.output(&w, &s, &mut y);
+        y[0]
+    };
+    // d/dx_0 of sum_j w_j exp(-|x - c_j|^2 / (2 p^2)) against central differences.
+    let x = [0.2, -0.1];
+    let h = 1e-6;
+    let fd = (out(&[x[0] + h, x[1]]) - out(&[x[0] - h, x[1]])) / (2.0 * h);
+    let mut s = [0.0; 4];
+    net.activations(&x, &mut s);
+    let centres = [1.0, 0.0, -1.0];
+    let exact: f64 = (0..3).map(|j| w[j + 1] * s[j + 1] * (-(x[0] - centres[j]) / (0.7 * 0.7))).sum();
+    assert!((fd - exact).abs() < 1e-8, "{fd} vs {exact}");
+    assert_eq!(s[0], 1.0, "bias input");
+}
+
+#[test]
+fn tuned_scene_meets_1mm_on_both_models() {
+    for name in ["scenes/tuned.toml", "scenes/tuned_uncertain.toml"] {
+        let p = scene::load(Path::new(name)).unwrap();
+        assert!(p.theorem4().unwrap().unwrap().mu_satisfies_21);
+        for (trace, err) in [p.run_analytic(4.0).unwrap(), p.run_engine(4.0).unwrap()] {
+            assert!(err.is_none());
+            let s = trace.summary();
+            let settle = s.settle_time_1mm_s.expect("settles");
+            assert!(settle <= 2.5, "{name} {}: settles at {settle} s", trace.model);
+            assert!(s.final_error_m < 1e-3);
+        }
+    }
+}
+
+#[test]
+fn pd_plus_exact_gravity_converges_to_the_target() {
+    let p = scene::load(Path::new("scenes/baseline_pd_gravity.toml")).unwrap();
+    let (trace, err) = p.run_analytic(60.0).unwrap();
+    assert!(err.is_none());
+    let e = trace.summary().final_error_m;
+    assert!(e < 1e-4, "final error {e} m");
+}
+
+#[test]
+fn paper_scene_leaves_a_large_residual_as_reported() {
+    // The README's finding, kept honest: with the paper's gains the error stays near 7 cm.
+    let p = scene::load(Path::new("scenes/paper.toml")).unwrap();
+    let (trace, _) = p.run_analytic(10.0).unwrap();
+    let e = trace.summary().final_error_m;
+    assert!((0.05..0.09).contains(&e), "final error {e} m");
+    let _ = law().state_dim();
+}
