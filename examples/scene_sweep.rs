@@ -7,10 +7,25 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let path = args.get(1).map_or("scenes/paper.toml", |s| s.as_str());
     let p = parallel_npd::scene::load(std::path::Path::new(path))?;
-    let duration = args.get(2).map_or(p.scene.simulation.duration, |d| d.parse().unwrap());
+    let duration = args
+        .get(2)
+        .map_or(p.scene.simulation.duration, |d| d.parse().unwrap());
     let (trace, err) = p.run_analytic(duration)?;
-    for s in trace.samples.iter().step_by((trace.samples.len() / 20).max(1)) {
-        println!("t = {:7.3} s  |X~| = {:.3e} m  tau = {:?}  |V| = {:.3}", s.t, s.error_norm(), s.tau.iter().map(|t| (t * 1e3).round() / 1e3).collect::<Vec<_>>(), s.weights_norm);
+    for s in trace
+        .samples
+        .iter()
+        .step_by((trace.samples.len() / 20).max(1))
+    {
+        println!(
+            "t = {:7.3} s  |X~| = {:.3e} m  tau = {:?}  |V| = {:.3}",
+            s.t,
+            s.error_norm(),
+            s.tau
+                .iter()
+                .map(|t| (t * 1e3).round() / 1e3)
+                .collect::<Vec<_>>(),
+            s.weights_norm
+        );
     }
     println!("{}", serde_json::to_string_pretty(&trace.summary())?);
     if let Some(e) = err {

@@ -12,10 +12,10 @@
 //! - [`sim`], [`scene`], [`record`]: runs, scene files, recordings and plots.
 #![warn(missing_docs)]
 
-pub mod model;
-pub mod robot;
 pub mod control;
-pub mod sim;
 pub mod engine;
-pub mod scene;
+pub mod model;
 pub mod record;
+pub mod robot;
+pub mod scene;
+pub mod sim;

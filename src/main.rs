@@ -12,7 +12,11 @@ use std::time::Instant;
 const DEFAULT_SCENE: &str = "scenes/paper.toml";
 
 #[derive(Parser)]
-#[command(name = "parallel-npd", version, about = "Neural PD control of redundantly actuated parallel robots on rapier, checked by an analytic model")]
+#[command(
+    name = "parallel-npd",
+    version,
+    about = "Neural PD control of redundantly actuated parallel robots on rapier, checked by an analytic model"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -79,11 +83,24 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         None => {
-            let out = Outputs { rrd: Some("out/paper.rrd".into()), plots: Some("out".into()), ..Default::default() };
+            let out = Outputs {
+                rrd: Some("out/paper.rrd".into()),
+                plots: Some("out".into()),
+                ..Default::default()
+            };
             run(Path::new(DEFAULT_SCENE), None, None, out)
         }
-        Some(Command::Run { scene, model, duration, out }) => run(&scene, model, duration, out),
-        Some(Command::Compare { scene, duration, json }) => compare(&scene, duration, json),
+        Some(Command::Run {
+            scene,
+            model,
+            duration,
+            out,
+        }) => run(&scene, model, duration, out),
+        Some(Command::Compare {
+            scene,
+            duration,
+            json,
+        }) => compare(&scene, duration, json),
         Some(Command::Check { scene }) => check(&scene),
         Some(Command::List) => list(),
     };
@@ -106,23 +123,37 @@ fn load(path: &Path) -> anyhow::Result<Prepared> {
 
 fn prepare_output(path: &Path) -> anyhow::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create output directory {}", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create output directory {}", dir.display()))?;
     }
-    std::fs::OpenOptions::new().create(true).append(true).open(path).with_context(|| format!("cannot write {}", path.display()))?;
+    std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
 }
 
-fn run(path: &Path, model: Option<ModelChoice>, duration: Option<f64>, out: Outputs) -> anyhow::Result<i32> {
+fn run(
+    path: &Path,
+    model: Option<ModelChoice>,
+    duration: Option<f64>,
+    out: Outputs,
+) -> anyhow::Result<i32> {
     let p = load(path)?;
     let model = model.unwrap_or(p.scene.simulation.model);
     let duration = duration.unwrap_or(p.scene.simulation.duration);
-    anyhow::ensure!(duration.is_finite() && duration > 0.0, "--duration must be positive, got {duration}");
+    anyhow::ensure!(
+        duration.is_finite() && duration > 0.0,
+        "--duration must be positive, got {duration}"
+    );
     // Find output problems before the run.
     for f in [&out.rrd, &out.csv].into_iter().flatten() {
         prepare_output(f)?;
     }
     if let Some(d) = &out.plots {
-        std::fs::create_dir_all(d).with_context(|| format!("cannot create plot directory {}", d.display()))?;
+        std::fs::create_dir_all(d)
+            .with_context(|| format!("cannot create plot directory {}", d.display()))?;
     }
     let start = Instant::now();
     let mut traces = Vec::new();
@@ -156,19 +187,27 @@ fn run(path: &Path, model: Option<ModelChoice>, duration: Option<f64>, out: Outp
         println!("{}", serde_json::to_string_pretty(&json)?);
     } else {
         println!("{}: {}", path.display(), p.scene.description);
-        println!("{:<9} {:>12} {:>14} {:>28} {:>12}", "model", "final |X~|", "settle 1 mm", "peak torque per actuator", "loop gap");
+        println!(
+            "{:<9} {:>12} {:>14} {:>28} {:>12}",
+            "model", "final |X~|", "settle 1 mm", "peak torque per actuator", "loop gap"
+        );
         for s in &summaries {
             let peaks: Vec<String> = s.peak_torque_nm.iter().map(|v| format!("{v:.3}")).collect();
             println!(
                 "{:<9} {:>10.3e} m {:>14} {:>26} Nm {:>12}",
                 s.model,
                 s.final_error_m,
-                s.settle_time_1mm_s.map_or("never".to_string(), |t| format!("{t:.2} s")),
+                s.settle_time_1mm_s
+                    .map_or("never".to_string(), |t| format!("{t:.2} s")),
                 peaks.join(" "),
-                s.max_loop_gap_m.map_or("-".to_string(), |g| format!("{g:.2e} m"))
+                s.max_loop_gap_m
+                    .map_or("-".to_string(), |g| format!("{g:.2e} m"))
             );
         }
-        println!("wall time {wall:.2} s, real-time factor {:.1}", simulated * traces.len() as f64 / wall);
+        println!(
+            "wall time {wall:.2} s, real-time factor {:.1}",
+            simulated * traces.len() as f64 / wall
+        );
         if let Some(r) = &out.rrd {
             println!("open the recording with: rerun {}", r.display());
         }
@@ -185,9 +224,19 @@ fn write_outputs(p: &Prepared, path: &Path, traces: &[Trace], out: &Outputs) -> 
         write_csv(f, traces)?;
     }
     if let Some(d) = &out.plots {
-        let stem = path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().to_string());
-        plot_error(&d.join(format!("{stem}_fig3_error.png")), &format!("{stem}: end-effector position error (Fig. 3)"), traces)?;
-        plot_path(&d.join(format!("{stem}_fig4_path.png")), &format!("{stem}: end-effector path (Fig. 4)"), traces)?;
+        let stem = path
+            .file_stem()
+            .map_or("scene".into(), |s| s.to_string_lossy().to_string());
+        plot_error(
+            &d.join(format!("{stem}_fig3_error.png")),
+            &format!("{stem}: end-effector position error (Fig. 3)"),
+            traces,
+        )?;
+        plot_path(
+            &d.join(format!("{stem}_fig4_path.png")),
+            &format!("{stem}: end-effector path (Fig. 4)"),
+            traces,
+        )?;
     }
     if let Some(f) = &out.rrd {
         record_rerun(&RecordingTarget::File(f.clone()), &p.robot, traces)?;
@@ -196,17 +245,21 @@ fn write_outputs(p: &Prepared, path: &Path, traces: &[Trace], out: &Outputs) -> 
         if which_rerun() {
             record_rerun(&RecordingTarget::Spawn, &p.robot, traces)?;
         } else {
-            eprintln!("--spawn: the rerun viewer is not installed (pip install rerun-sdk==0.36.3); recording not shown");
+            eprintln!(
+                "--spawn: the rerun viewer is not installed (pip install rerun-sdk==0.36.3); recording not shown"
+            );
         }
     }
     if let Some(addr) = &out.connect {
-        record_rerun(&RecordingTarget::Connect(addr.clone()), &p.robot, traces).with_context(|| format!("cannot stream to a viewer at {addr}"))?;
+        record_rerun(&RecordingTarget::Connect(addr.clone()), &p.robot, traces)
+            .with_context(|| format!("cannot stream to a viewer at {addr}"))?;
     }
     Ok(())
 }
 
 fn which_rerun() -> bool {
-    std::env::var_os("PATH").is_some_and(|paths| std::env::split_paths(&paths).any(|d| d.join("rerun").is_file()))
+    std::env::var_os("PATH")
+        .is_some_and(|paths| std::env::split_paths(&paths).any(|d| d.join("rerun").is_file()))
 }
 
 fn compare(path: &Path, duration: Option<f64>, json: bool) -> anyhow::Result<i32> {
@@ -218,8 +271,15 @@ fn compare(path: &Path, duration: Option<f64>, json: bool) -> anyhow::Result<i32
     if json {
         println!("{}", serde_json::to_string_pretty(&a)?);
     } else {
-        println!("{}: engine vs analytic over {duration} s ({} samples)", path.display(), a.samples);
-        println!("max |dX| {:.3e} m, rms |dX| {:.3e} m, max |dq| {:.3e} rad, max |dtau| {:.3e} N m, max loop gap {:.3e} m", a.max_dx_m, a.rms_dx_m, a.max_dq_rad, a.max_dtau_nm, a.max_loop_gap_m);
+        println!(
+            "{}: engine vs analytic over {duration} s ({} samples)",
+            path.display(),
+            a.samples
+        );
+        println!(
+            "max |dX| {:.3e} m, rms |dX| {:.3e} m, max |dq| {:.3e} rad, max |dtau| {:.3e} N m, max loop gap {:.3e} m",
+            a.max_dx_m, a.rms_dx_m, a.max_dq_rad, a.max_dtau_nm, a.max_loop_gap_m
+        );
     }
     if let Some(e) = ee.or(ea) {
         eprintln!("run stopped: {e}");
@@ -233,15 +293,39 @@ fn check(path: &Path) -> anyhow::Result<i32> {
     println!("{}: ok ({})", path.display(), p.scene.description);
     if let Some(r) = p.theorem4()? {
         println!("Theorem 4 at X_d:");
-        println!("  lambda_m{{Kp}} = {:.4}, lambda_M{{M}} = {:.4}, lambda_m{{S^T Kd S}} = {:.4}, lambda_M{{S^T Kd S}}(estimated) = {:.4}", r.lambda_min_kp, r.lambda_max_m, r.lambda_min_st_kd_s, r.lambda_max_shat_kd_shat);
-        println!("  bound (21) with c = {}: min({:.4}, {:.4}, {:.4}) = {:.4}; mu = {} {}", r.c, r.mu_bounds[0], r.mu_bounds[1], r.mu_bounds[2], r.mu_bound, r.mu, if r.mu_satisfies_21 { "satisfies (21)" } else { "VIOLATES (21)" });
-        println!("  gamma_p = {:.4}, gamma_d = {:.4}, k_Delta = {:.4}, cond(S) = {:.3}", r.gamma_p, r.gamma_d, r.k_delta, r.cond_s);
+        println!(
+            "  lambda_m{{Kp}} = {:.4}, lambda_M{{M}} = {:.4}, lambda_m{{S^T Kd S}} = {:.4}, lambda_M{{S^T Kd S}}(estimated) = {:.4}",
+            r.lambda_min_kp, r.lambda_max_m, r.lambda_min_st_kd_s, r.lambda_max_shat_kd_shat
+        );
+        println!(
+            "  bound (21) with c = {}: min({:.4}, {:.4}, {:.4}) = {:.4}; mu = {} {}",
+            r.c,
+            r.mu_bounds[0],
+            r.mu_bounds[1],
+            r.mu_bounds[2],
+            r.mu_bound,
+            r.mu,
+            if r.mu_satisfies_21 {
+                "satisfies (21)"
+            } else {
+                "VIOLATES (21)"
+            }
+        );
+        println!(
+            "  gamma_p = {:.4}, gamma_d = {:.4}, k_Delta = {:.4}, cond(S) = {:.3}",
+            r.gamma_p, r.gamma_d, r.k_delta, r.cond_s
+        );
     }
     Ok(0)
 }
 
 fn list() -> anyhow::Result<i32> {
-    let mut entries: Vec<_> = std::fs::read_dir("scenes").context("no scenes/ directory here")?.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    let mut entries: Vec<_> = std::fs::read_dir("scenes")
+        .context("no scenes/ directory here")?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
     entries.sort();
     for e in entries {
         match scene::load(&e) {

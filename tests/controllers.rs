@@ -7,8 +7,20 @@ use parallel_npd::scene;
 use std::path::Path;
 
 fn law() -> NeuralPd {
-    let gains = NeuralPdGains { kp: Matrix2::new(15.0, 0.0, 0.0, 20.0), kd: DMatrix::identity(3, 3) * 0.5, kv: DMatrix::identity(9, 9) * 0.2, kappa1: 0.1, kappa2: 0.3, mu: 0.001 };
-    NeuralPd::new(gains, RbfNetwork::diagonal(6, 8, 10.0, 5.0, 3).unwrap(), Robot::paper(), Target::fixed(Vector2::new(0.1, 0.24)))
+    let gains = NeuralPdGains {
+        kp: Matrix2::new(15.0, 0.0, 0.0, 20.0),
+        kd: DMatrix::identity(3, 3) * 0.5,
+        kv: DMatrix::identity(9, 9) * 0.2,
+        kappa1: 0.1,
+        kappa2: 0.3,
+        mu: 0.001,
+    };
+    NeuralPd::new(
+        gains,
+        RbfNetwork::diagonal(6, 8, 10.0, 5.0, 3).unwrap(),
+        Robot::paper(),
+        Target::fixed(Vector2::new(0.1, 0.24)),
+    )
 }
 
 #[test]
@@ -19,15 +31,23 @@ fn eq18_terms_match_a_hand_computation() {
     let xdot = Vector2::new(0.01, -0.02);
     let q = robot.ik(&x).unwrap();
     let qd = robot.joint_rates(&q, &xdot).unwrap();
-    let obs = Observation { t: 0.0, x, xdot, q: q.as_slice(), qdot: qd.as_slice() };
+    let obs = Observation {
+        t: 0.0,
+        x,
+        xdot,
+        q: q.as_slice(),
+        qdot: qd.as_slice(),
+    };
     let weights: Vec<f64> = (0..27).map(|i| 0.01 * i as f64 - 0.1).collect();
     let t = c.terms(&obs, &weights).unwrap();
     // By hand: S-hat rows are (b cos(t+p), b sin(t+p)) / (a b sin p); (S^T)^+ = S (S^T S)^-1.
-    let rows: Vec<[f64; 2]> = (0..3).map(|i| {
-        let (th, ph) = (q.theta(i), q.phi(i));
-        let d = 0.1 * 0.1 * ph.sin();
-        [0.1 * (th + ph).cos() / d, 0.1 * (th + ph).sin() / d]
-    }).collect();
+    let rows: Vec<[f64; 2]> = (0..3)
+        .map(|i| {
+            let (th, ph) = (q.theta(i), q.phi(i));
+            let d = 0.1 * 0.1 * ph.sin();
+            [0.1 * (th + ph).cos() / d, 0.1 * (th + ph).sin() / d]
+        })
+        .collect();
     let s = DMatrix::from_fn(3, 2, |i, j| rows[i][j]);
     let xt = Vector2::new(0.1, 0.24) - x;
     let u = nalgebra::DVector::from_vec(vec![15.0 * xt[0], 20.0 * xt[1]]);
@@ -76,7 +96,9 @@ fn network_output_is_linear_in_weights_and_smooth_in_q() {
     let mut s = [0.0; 4];
     net.activations(&x, &mut s);
     let centres = [1.0, 0.0, -1.0];
-    let exact: f64 = (0..3).map(|j| w[j + 1] * s[j + 1] * (-(x[0] - centres[j]) / (0.7 * 0.7))).sum();
+    let exact: f64 = (0..3)
+        .map(|j| w[j + 1] * s[j + 1] * (-(x[0] - centres[j]) / (0.7 * 0.7)))
+        .sum();
     assert!((fd - exact).abs() < 1e-8, "{fd} vs {exact}");
     assert_eq!(s[0], 1.0, "bias input");
 }
@@ -90,7 +112,11 @@ fn tuned_scene_meets_1mm_on_both_models() {
             assert!(err.is_none());
             let s = trace.summary();
             let settle = s.settle_time_1mm_s.expect("settles");
-            assert!(settle <= 2.5, "{name} {}: settles at {settle} s", trace.model);
+            assert!(
+                settle <= 2.5,
+                "{name} {}: settles at {settle} s",
+                trace.model
+            );
             assert!(s.final_error_m < 1e-3);
         }
     }

@@ -12,17 +12,48 @@ fn x0() -> Vector2<f64> {
 
 fn pd_gravity() -> Box<dyn Controller> {
     let robot = Robot::paper();
-    Box::new(PdGravity { model: robot, kp: Matrix2::identity() * 15.0, kd: DMatrix::identity(3, 3) * 0.5, target: Target::fixed(Vector2::new(0.1, 0.24)) })
+    Box::new(PdGravity {
+        model: robot,
+        kp: Matrix2::identity() * 15.0,
+        kd: DMatrix::identity(3, 3) * 0.5,
+        target: Target::fixed(Vector2::new(0.1, 0.24)),
+    })
 }
 
-fn run_both(make: &dyn Fn() -> Box<dyn Controller>, dt: f64, iters: usize, duration: f64, base: BasePose) -> (Trace, Trace) {
+fn run_both(
+    make: &dyn Fn() -> Box<dyn Controller>,
+    dt: f64,
+    iters: usize,
+    duration: f64,
+    base: BasePose,
+) -> (Trace, Trace) {
     let robot = Robot::paper();
-    let config = EngineConfig { dt, solver_iterations: iters, control_substeps: 1 };
-    let mut engine = EngineSim::new(robot.clone(), ControlLoop::new(make(), None), x0(), Vector2::zeros(), base, config).unwrap();
+    let config = EngineConfig {
+        dt,
+        solver_iterations: iters,
+        control_substeps: 1,
+    };
+    let mut engine = EngineSim::new(
+        robot.clone(),
+        ControlLoop::new(make(), None),
+        x0(),
+        Vector2::zeros(),
+        base,
+        config,
+    )
+    .unwrap();
     let every = (1e-2 / dt).round() as usize;
     let (te, err) = engine.run(duration, every);
     assert!(err.is_none(), "engine run failed: {err:?}");
-    let mut analytic = AnalyticSim::new(robot, ControlLoop::new(make(), None), x0(), Vector2::zeros(), dt, 1).unwrap();
+    let mut analytic = AnalyticSim::new(
+        robot,
+        ControlLoop::new(make(), None),
+        x0(),
+        Vector2::zeros(),
+        dt,
+        1,
+    )
+    .unwrap();
     let (ta, err) = analytic.run(duration, every);
     assert!(err.is_none(), "analytic run failed: {err:?}");
     (te, ta)
@@ -39,7 +70,10 @@ fn pd_gravity_engine_matches_analytic_at_1ms() {
     let e = ta.samples.last().unwrap().error_norm();
     // Kd = 0.5 at the joint level is heavy task-space damping (S^T Kd S ~ 150 N s/m against
     // Kp = 15 N/m): the error decays slowly but steadily.
-    assert!(e < 0.8 * ta.samples[0].error_norm(), "PD + exact gravity error {e} m");
+    assert!(
+        e < 0.8 * ta.samples[0].error_norm(),
+        "PD + exact gravity error {e} m"
+    );
 }
 
 #[test]
@@ -60,10 +94,19 @@ fn oscillating_case_matches_at_1ms() {
     let (te, ta) = run_both(&weak_spring, 1e-3, 4, 1.0, BasePose::default());
     let a = compare_traces(&te, &ta);
     eprintln!("swing, dt = 1 ms: {}", serde_json::to_string(&a).unwrap());
-    let amp = ta.samples.iter().map(|s| (Vector2::from(s.x) - x0()).norm()).fold(0.0, f64::max);
+    let amp = ta
+        .samples
+        .iter()
+        .map(|s| (Vector2::from(s.x) - x0()).norm())
+        .fold(0.0, f64::max);
     assert!(amp >= 0.01, "swing amplitude {amp} m");
     // Still swinging after 0.5 s: the speed has not died out.
-    let late_speed = ta.samples.iter().filter(|s| s.t > 0.5).map(|s| Vector2::from(s.xdot).norm()).fold(0.0, f64::max);
+    let late_speed = ta
+        .samples
+        .iter()
+        .filter(|s| s.t > 0.5)
+        .map(|s| Vector2::from(s.xdot).norm())
+        .fold(0.0, f64::max);
     assert!(late_speed > 0.05, "late speed {late_speed} m/s");
     assert!(a.max_dx_m <= 0.5e-3, "max |dX| = {} m", a.max_dx_m);
     assert!(a.max_loop_gap_m <= 5e-6, "loop gap {} m", a.max_loop_gap_m);
@@ -73,11 +116,26 @@ fn oscillating_case_matches_at_1ms() {
 fn a_translated_base_gives_the_same_relative_trajectory() {
     let robot = Robot::paper();
     let run = |base: BasePose| {
-        let mut e = EngineSim::new(robot.clone(), ControlLoop::new(pd_gravity(), None), x0(), Vector2::zeros(), base, EngineConfig::default()).unwrap();
+        let mut e = EngineSim::new(
+            robot.clone(),
+            ControlLoop::new(pd_gravity(), None),
+            x0(),
+            Vector2::zeros(),
+            base,
+            EngineConfig::default(),
+        )
+        .unwrap();
         e.run(0.5, 10).0
     };
     let a = run(BasePose::default());
-    let b = run(BasePose { translation: [0.5, -0.25], angle: 0.0 });
+    let b = run(BasePose {
+        translation: [0.5, -0.25],
+        angle: 0.0,
+    });
     let d = compare_traces(&a, &b);
-    assert!(d.max_dx_m < 1e-6, "relative trajectories differ by {} m", d.max_dx_m);
+    assert!(
+        d.max_dx_m < 1e-6,
+        "relative trajectories differ by {} m",
+        d.max_dx_m
+    );
 }

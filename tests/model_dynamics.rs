@@ -4,7 +4,9 @@
 mod common;
 use common::{PRESETS, random_states};
 use nalgebra::{Matrix2, Vector2};
-use parallel_npd::model::{Dopri5, OdeSystem, Rk4, forward_dynamics, mechanical_energy, task_space_at};
+use parallel_npd::model::{
+    Dopri5, OdeSystem, Rk4, forward_dynamics, mechanical_energy, task_space_at,
+};
 use parallel_npd::robot::{Configuration, ModelError, Payload, Robot};
 
 #[test]
@@ -13,7 +15,10 @@ fn property_1_inertia_is_symmetric_positive_definite() {
         let robot = Robot::preset(name).unwrap();
         for (x, v) in random_states(name, 200, 11) {
             let m = task_space_at(&robot, &x, &v).unwrap().0.m;
-            assert!((m - m.transpose()).norm() < 1e-12 * m.norm(), "{name}: M not symmetric");
+            assert!(
+                (m - m.transpose()).norm() < 1e-12 * m.norm(),
+                "{name}: M not symmetric"
+            );
             let (lo, _) = parallel_npd::robot::sym2_eigenvalues(&m);
             assert!(lo > 0.0, "{name}: M not positive definite at {x}");
         }
@@ -32,7 +37,10 @@ fn property_2_m_dot_minus_2c_is_skew_symmetric() {
             let c = task_space_at(&robot, &x, &v).unwrap().0.c;
             let n = m_dot - 2.0 * c;
             let sym = n + n.transpose();
-            assert!(sym.norm() < 1e-6 * (m_dot.norm() + c.norm()), "{name}: N + N^T = {sym}");
+            assert!(
+                sym.norm() < 1e-6 * (m_dot.norm() + c.norm()),
+                "{name}: N + N^T = {sym}"
+            );
             assert!((m_dot - c - c.transpose()).norm() < 1e-6 * (m_dot.norm() + c.norm()));
         }
     }
@@ -52,7 +60,10 @@ fn kinetic_energy_from_links(robot: &Robot, x: &Vector2<f64>, v: &Vector2<f64>) 
         let (t, p) = (q.theta(i), q.phi(i));
         let u1 = Vector2::new(t.cos(), t.sin());
         let u12 = Vector2::new((t + p).cos(), (t + p).sin());
-        (br.base_point() + br.a_c * u1, br.base_point() + br.a * u1 + br.b_c * u12)
+        (
+            br.base_point() + br.a_c * u1,
+            br.base_point() + br.a * u1 + br.b_c * u12,
+        )
     };
     let mut t = 0.5 * robot.payload_mass() * v.norm_squared();
     for (i, br) in robot.branches.iter().enumerate() {
@@ -76,7 +87,10 @@ fn task_space_kinetic_energy_matches_link_by_link_sum() {
             let m = task_space_at(&robot, &x, &v).unwrap().0.m;
             let t_task = 0.5 * v.dot(&(m * v));
             let t_links = kinetic_energy_from_links(&robot, &x, &v);
-            assert!((t_task - t_links).abs() < 1e-7 * t_links, "{name}: {t_task} vs {t_links}");
+            assert!(
+                (t_task - t_links).abs() < 1e-7 * t_links,
+                "{name}: {t_task} vs {t_links}"
+            );
         }
     }
 }
@@ -94,9 +108,14 @@ fn gravity_is_the_gradient_of_the_potential() {
             for j in 0..2 {
                 let mut e = Vector2::zeros();
                 e[j] = h;
-                fd[j] = (mechanical_energy(&robot, &(x + e), &zero).unwrap() - mechanical_energy(&robot, &(x - e), &zero).unwrap()) / (2.0 * h);
+                fd[j] = (mechanical_energy(&robot, &(x + e), &zero).unwrap()
+                    - mechanical_energy(&robot, &(x - e), &zero).unwrap())
+                    / (2.0 * h);
             }
-            assert!((g - fd).norm() < 1e-6 * g.norm(), "{name}: G = {g}, dU/dX = {fd}");
+            assert!(
+                (g - fd).norm() < 1e-6 * g.norm(),
+                "{name}: G = {g}, dU/dX = {fd}"
+            );
         }
     }
 }
@@ -148,7 +167,15 @@ fn swing(name: &str, gravity: bool, k: f64, v0: Vector2<f64>) -> (Swing, Vec<f64
     }
     let x0 = Robot::preset_home(name).unwrap();
     let qa0 = robot.ik(&x0).unwrap();
-    (Swing { robot, k, qa0, reference: qa0 }, vec![x0[0], x0[1], v0[0], v0[1]])
+    (
+        Swing {
+            robot,
+            k,
+            qa0,
+            reference: qa0,
+        },
+        vec![x0[0], x0[1], v0[0], v0[1]],
+    )
 }
 
 /// Runs 1 s at `dt` with RK4; returns (max |E - E0| / scale, swing amplitude in m).
@@ -165,7 +192,12 @@ fn energy_drift(sys: &mut Swing, mut y: Vec<f64>, dt: f64) -> (f64, f64) {
         sys.reference = q;
         worst = worst.max((sys.energy(&y) - e0).abs());
         amp = amp.max((Vector2::new(y[0], y[1]) - x0).norm());
-        let (ts, _) = task_space_at(&sys.robot, &Vector2::new(y[0], y[1]), &Vector2::new(y[2], y[3])).unwrap();
+        let (ts, _) = task_space_at(
+            &sys.robot,
+            &Vector2::new(y[0], y[1]),
+            &Vector2::new(y[2], y[3]),
+        )
+        .unwrap();
         let v = Vector2::new(y[2], y[3]);
         kin_max = kin_max.max(0.5 * v.dot(&(ts.m * v)));
     }
@@ -208,7 +240,10 @@ fn rk4_converges_at_fourth_order() {
     };
     let (a, b, c) = (run(4e-3), run(2e-3), run(1e-3));
     let ratio = (a - b).norm() / (b - c).norm();
-    assert!((12.0..20.0).contains(&ratio), "self-convergence ratio {ratio} (16 expected)");
+    assert!(
+        (12.0..20.0).contains(&ratio),
+        "self-convergence ratio {ratio} (16 expected)"
+    );
 }
 
 #[test]
@@ -239,7 +274,9 @@ fn the_paper_robot_collapses_under_gravity_alone() {
             break;
         }
         let q = sys.robot.ik(&Vector2::new(y[0], y[1]));
-        if q.map(|q| sys.robot.singularity(&q).distance() < 1e-3).unwrap_or(true) {
+        if q.map(|q| sys.robot.singularity(&q).distance() < 1e-3)
+            .unwrap_or(true)
+        {
             failed_at = Some(k as f64 * 1e-4);
             break;
         }

@@ -34,7 +34,10 @@ fn w_and_s_match_finite_differences_of_the_inverse_kinematics() {
             assert!(err < 1e-7, "{name}: W vs FD relative error {err:e}");
             let s = robot.s_matrix(&q0).unwrap();
             for i in 0..robot.n() {
-                assert!((s.row(i) - w.row(i)).norm() < 1e-12, "S is the active rows of W");
+                assert!(
+                    (s.row(i) - w.row(i)).norm() < 1e-12,
+                    "S is the active rows of W"
+                );
             }
         }
     }
@@ -45,14 +48,19 @@ fn w_dot_matches_finite_differences_along_the_motion() {
     for name in PRESETS {
         let robot = Robot::preset(name).unwrap();
         for (x, v) in random_states(name, 50, 2) {
-            let m = parallel_npd::model::task_space_at(&robot, &x, &v).unwrap().1;
+            let m = parallel_npd::model::task_space_at(&robot, &x, &v)
+                .unwrap()
+                .1;
             let h = 1e-6;
             for (i, br) in robot.branches.iter().enumerate() {
                 let wp = br.motion(&(x + h * v), &v, i).unwrap().w;
                 let wm = br.motion(&(x - h * v), &v, i).unwrap().w;
                 let fd = (wp - wm) / (2.0 * h);
                 let err = (m[i].w_dot - fd).norm() / (fd.norm() + m[i].w.norm() * v.norm());
-                assert!(err < 1e-6, "{name} branch {i}: W' vs FD relative error {err:e}");
+                assert!(
+                    err < 1e-6,
+                    "{name} branch {i}: W' vs FD relative error {err:e}"
+                );
             }
         }
     }
@@ -70,7 +78,10 @@ fn inverse_and_forward_kinematics_round_trip_over_the_workspace() {
             }
             let mode = robot.assembly_mode(q.active(), &x);
             let back = robot.fk(q.active(), mode, 1e-9).unwrap();
-            assert!((back - x).norm() < 1e-10, "{name}: FK(IK(X)) = {back} != {x}");
+            assert!(
+                (back - x).norm() < 1e-10,
+                "{name}: FK(IK(X)) = {back} != {x}"
+            );
             let other = match mode {
                 AssemblyMode::Left => AssemblyMode::Right,
                 AssemblyMode::Right => AssemblyMode::Left,
@@ -79,7 +90,9 @@ fn inverse_and_forward_kinematics_round_trip_over_the_workspace() {
             if let Ok(y) = robot.fk(q.active(), other, f64::INFINITY) {
                 assert!((y - x).norm() > 1e-6);
             }
-            let near = robot.fk_near(q.active(), &(x + Vector2::new(1e-3, 0.0)), 1e-9).unwrap();
+            let near = robot
+                .fk_near(q.active(), &(x + Vector2::new(1e-3, 0.0)), 1e-9)
+                .unwrap();
             assert!((near - x).norm() < 1e-10);
         }
     }
@@ -98,7 +111,9 @@ fn eq7_virtual_work_w_transpose_tau_equals_s_transpose_tau_a() {
             let h = 1e-6;
             let qp = q_at(&robot, &(x + h * v), &q);
             let qm = q_at(&robot, &(x - h * v), &q);
-            let power_joint: f64 = (0..2 * n).map(|r| tau[r] * (qp.as_slice()[r] - qm.as_slice()[r]) / (2.0 * h)).sum();
+            let power_joint: f64 = (0..2 * n)
+                .map(|r| tau[r] * (qp.as_slice()[r] - qm.as_slice()[r]) / (2.0 * h))
+                .sum();
             let f = robot.generalized_force(&q, &tau).unwrap();
             assert!((f.dot(&v) - power_joint).abs() < 1e-6 * (1.0 + power_joint.abs()));
             // With tau_p = 0, eq. (7).
@@ -135,7 +150,8 @@ fn pseudo_inverse_solves_eq12_in_least_squares() {
     // Minimum norm: adding a null-space component of S^T only grows |tau|.
     let null = {
         let (r0, r1, r2) = (s.row(0), s.row(1), s.row(2));
-        let n = nalgebra::Vector3::new(r0[0], r1[0], r2[0]).cross(&nalgebra::Vector3::new(r0[1], r1[1], r2[1]));
+        let n = nalgebra::Vector3::new(r0[0], r1[0], r2[0])
+            .cross(&nalgebra::Vector3::new(r0[1], r1[1], r2[1]));
         [n[0], n[1], n[2]]
     };
     assert!(s.st_mul(&null).norm() < 1e-9);
@@ -161,10 +177,15 @@ fn unreachable_points_are_typed_errors_naming_the_branch() {
     short.branches[0].b = 0.05;
     short.branches[0].b_c = 0.025;
     match short.ik(&Vector2::new(0.01, 0.15)) {
-        Err(ModelError::Unreachable { branch: 1, reason, .. }) => assert!(reason.contains("nearer")),
+        Err(ModelError::Unreachable {
+            branch: 1, reason, ..
+        }) => assert!(reason.contains("nearer")),
         other => panic!("expected Unreachable, got {other:?}"),
     }
-    assert!(matches!(robot.ik(&Vector2::new(f64::NAN, 0.2)), Err(ModelError::NonFinite { .. })));
+    assert!(matches!(
+        robot.ik(&Vector2::new(f64::NAN, 0.2)),
+        Err(ModelError::NonFinite { .. })
+    ));
 }
 
 #[test]
@@ -173,7 +194,10 @@ fn a_singular_s_is_reported_with_its_condition_number() {
     // Fully stretched branch 1: phi_1 = 0 is a branch singularity.
     let mut q = robot.ik(&Vector2::new(0.147, 0.218)).unwrap();
     q.set(0, 0.3, 0.0);
-    assert!(matches!(robot.s_matrix(&q), Err(ModelError::BranchSingular { branch: 1, .. })));
+    assert!(matches!(
+        robot.s_matrix(&q),
+        Err(ModelError::BranchSingular { branch: 1, .. })
+    ));
     let q = robot.ik(&Vector2::new(0.147, 0.218)).unwrap();
     match robot.s_matrix_checked(&q, 1.0) {
         Err(ModelError::SingularS { cond, limit }) => assert!(cond > limit),
@@ -186,17 +210,47 @@ fn non_physical_parameters_are_rejected_naming_branch_and_field() {
     let mut robot = Robot::paper();
     robot.branches[1].m2 = -0.5;
     let e = robot.validate().unwrap_err();
-    assert!(matches!(e, ModelError::BadBranchParameter { branch: 2, field: "m2", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            ModelError::BadBranchParameter {
+                branch: 2,
+                field: "m2",
+                ..
+            }
+        ),
+        "{e}"
+    );
     assert!(e.to_string().contains("branch 2") && e.to_string().contains("m2"));
     let mut robot = Robot::paper();
     robot.branches[2].b_c = 0.2;
-    assert!(matches!(robot.validate(), Err(ModelError::BadBranchParameter { branch: 3, field: "b_c", .. })));
+    assert!(matches!(
+        robot.validate(),
+        Err(ModelError::BadBranchParameter {
+            branch: 3,
+            field: "b_c",
+            ..
+        })
+    ));
     let mut robot = Robot::paper();
     robot.branches[0].a = 0.0;
-    assert!(matches!(robot.validate(), Err(ModelError::BadBranchParameter { branch: 1, field: "a", .. })));
+    assert!(matches!(
+        robot.validate(),
+        Err(ModelError::BadBranchParameter {
+            branch: 1,
+            field: "a",
+            ..
+        })
+    ));
     let mut robot = Robot::paper();
     robot.branches.truncate(1);
-    assert!(matches!(robot.validate(), Err(ModelError::BadRobotParameter { field: "branches", .. })));
+    assert!(matches!(
+        robot.validate(),
+        Err(ModelError::BadRobotParameter {
+            field: "branches",
+            ..
+        })
+    ));
     let mut robot = Robot::paper();
     robot.branches[0].i1 = f64::NAN;
     assert!(robot.validate().is_err());

@@ -5,7 +5,12 @@ use parallel_npd::scene::{self, SceneError};
 use std::path::Path;
 
 fn shipped() -> Vec<std::path::PathBuf> {
-    let mut v: Vec<_> = std::fs::read_dir("scenes").unwrap().flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    let mut v: Vec<_> = std::fs::read_dir("scenes")
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
     v.sort();
     assert!(v.len() >= 10, "expected the shipped scenes, found {v:?}");
     v
@@ -19,14 +24,26 @@ fn every_shipped_scene_checks_and_runs_briefly() {
         let (ta, ea) = p.run_analytic(0.2).unwrap();
         if path.ends_with("baseline_zero_torque.toml") {
             // Falls: both runs stop with a diagnostic near 0.1 s and keep what they recorded.
-            assert!(ee.is_some() && ea.is_some(), "zero torque must end at a singularity");
+            assert!(
+                ee.is_some() && ea.is_some(),
+                "zero torque must end at a singularity"
+            );
             assert!(te.samples.len() > 5 && ta.samples.len() > 5);
             continue;
         }
-        assert!(ee.is_none() && ea.is_none(), "{}: {ee:?} {ea:?}", path.display());
+        assert!(
+            ee.is_none() && ea.is_none(),
+            "{}: {ee:?} {ea:?}",
+            path.display()
+        );
         assert!(te.samples.len() > 10 && ta.samples.len() > 10);
         let a = parallel_npd::sim::compare_traces(&te, &ta);
-        assert!(a.max_dx_m < 0.5e-3, "{}: engine and analytic differ by {} m", path.display(), a.max_dx_m);
+        assert!(
+            a.max_dx_m < 0.5e-3,
+            "{}: engine and analytic differ by {} m",
+            path.display(),
+            a.max_dx_m
+        );
     }
 }
 
@@ -76,14 +93,46 @@ fn syntax_and_type_errors_give_file_line_and_column() {
 #[test]
 fn semantic_errors_name_the_field_and_the_reason() {
     let cases = [
-        (paper_with("x = [0.147, 0.218]", "x = [0.5, 0.5]"), "initial.x", "unreachable"),
-        (paper_with("x = [0.1, 0.24]", "x = [0.9, 0.24]"), "target.x", "unreachable"),
-        (paper_with("kp = 15.0", "kp = -15.0"), "controller.kp", "positive"),
-        (paper_with("kd = 0.5", "kd = [0.5, 0.5]"), "controller.kd", "3 entries"),
-        (paper_with("control_period = 0.001", "control_period = 0.0015"), "simulation.control_period", "multiple"),
-        (paper_with("dt = 0.001", "dt = -0.001"), "simulation.dt", "> 0"),
-        (paper_with("preset = \"paper\"", "preset = \"hexapod\""), "robot.preset", "unknown preset"),
-        (paper_with("mu = 0.001", "mu = nan"), "controller.mu", "finite"),
+        (
+            paper_with("x = [0.147, 0.218]", "x = [0.5, 0.5]"),
+            "initial.x",
+            "unreachable",
+        ),
+        (
+            paper_with("x = [0.1, 0.24]", "x = [0.9, 0.24]"),
+            "target.x",
+            "unreachable",
+        ),
+        (
+            paper_with("kp = 15.0", "kp = -15.0"),
+            "controller.kp",
+            "positive",
+        ),
+        (
+            paper_with("kd = 0.5", "kd = [0.5, 0.5]"),
+            "controller.kd",
+            "3 entries",
+        ),
+        (
+            paper_with("control_period = 0.001", "control_period = 0.0015"),
+            "simulation.control_period",
+            "multiple",
+        ),
+        (
+            paper_with("dt = 0.001", "dt = -0.001"),
+            "simulation.dt",
+            "> 0",
+        ),
+        (
+            paper_with("preset = \"paper\"", "preset = \"hexapod\""),
+            "robot.preset",
+            "unknown preset",
+        ),
+        (
+            paper_with("mu = 0.001", "mu = nan"),
+            "controller.mu",
+            "finite",
+        ),
     ];
     for (text, path, reason) in cases {
         match err(&text) {
@@ -99,5 +148,9 @@ fn semantic_errors_name_the_field_and_the_reason() {
 #[test]
 fn a_mu_that_violates_eq_21_is_a_warning() {
     let p = scene::parse(&paper_with("mu = 0.001", "mu = 5.0"), "t.toml").unwrap();
-    assert!(p.warnings.iter().any(|w| w.contains("eq. (21)")), "{:?}", p.warnings);
+    assert!(
+        p.warnings.iter().any(|w| w.contains("eq. (21)")),
+        "{:?}",
+        p.warnings
+    );
 }

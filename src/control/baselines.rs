@@ -30,14 +30,28 @@ impl Controller for PdGravity {
     fn target(&self, t: f64) -> Vector2<f64> {
         self.target.at(t)
     }
-    fn evaluate(&self, obs: &Observation, _state: &[f64], tau: &mut [f64], _rate: &mut [f64]) -> Result<(), ControlError> {
-        let err = |source| ControlError::Model { controller: "pd_gravity", source };
+    fn evaluate(
+        &self,
+        obs: &Observation,
+        _state: &[f64],
+        tau: &mut [f64],
+        _rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let err = |source| ControlError::Model {
+            controller: "pd_gravity",
+            source,
+        };
         let q = Configuration::from_slice(obs.q);
         let s = self.model.s_matrix(&q).map_err(err)?;
         let g = gravity_at(&self.model, &q).map_err(err)?;
         let u = self.kp * (self.target.at(obs.t) - obs.x) + g;
         let m = self.model.n();
-        s.pinv_t_mul(&u, &mut tau[..m]).ok_or_else(|| err(crate::robot::ModelError::SingularS { cond: f64::INFINITY, limit: f64::INFINITY }))?;
+        s.pinv_t_mul(&u, &mut tau[..m]).ok_or_else(|| {
+            err(crate::robot::ModelError::SingularS {
+                cond: f64::INFINITY,
+                limit: f64::INFINITY,
+            })
+        })?;
         for i in 0..m {
             tau[i] -= (0..m).map(|k| self.kd[(i, k)] * obs.qdot[k]).sum::<f64>();
         }
@@ -61,7 +75,12 @@ pub struct JointPd {
 
 impl JointPd {
     /// Solves the inverse kinematics of every set point in `model`.
-    pub fn new(model: &Robot, kq: DMatrix<f64>, kd: DMatrix<f64>, target: Target) -> Result<Self, crate::robot::ModelError> {
+    pub fn new(
+        model: &Robot,
+        kq: DMatrix<f64>,
+        kd: DMatrix<f64>,
+        target: Target,
+    ) -> Result<Self, crate::robot::ModelError> {
         let mut desired = Vec::new();
         for (_, x) in target.points() {
             let q = model.ik(x)?;
@@ -69,13 +88,29 @@ impl JointPd {
             d[..model.n()].copy_from_slice(q.active());
             desired.push(d);
         }
-        Ok(Self { kq, kd, target, desired, m: model.n() })
+        Ok(Self {
+            kq,
+            kd,
+            target,
+            desired,
+            m: model.n(),
+        })
     }
 
     /// A spring holding the active joints at the angles of `x0` (a set point of itself).
-    pub fn spring(model: &Robot, x0: Vector2<f64>, k: f64, d: f64) -> Result<Self, crate::robot::ModelError> {
+    pub fn spring(
+        model: &Robot,
+        x0: Vector2<f64>,
+        k: f64,
+        d: f64,
+    ) -> Result<Self, crate::robot::ModelError> {
         let m = model.n();
-        Self::new(model, DMatrix::identity(m, m) * k, DMatrix::identity(m, m) * d, Target::fixed(x0))
+        Self::new(
+            model,
+            DMatrix::identity(m, m) * k,
+            DMatrix::identity(m, m) * d,
+            Target::fixed(x0),
+        )
     }
 }
 
@@ -89,7 +124,13 @@ impl Controller for JointPd {
     fn target(&self, t: f64) -> Vector2<f64> {
         self.target.at(t)
     }
-    fn evaluate(&self, obs: &Observation, _state: &[f64], tau: &mut [f64], _rate: &mut [f64]) -> Result<(), ControlError> {
+    fn evaluate(
+        &self,
+        obs: &Observation,
+        _state: &[f64],
+        tau: &mut [f64],
+        _rate: &mut [f64],
+    ) -> Result<(), ControlError> {
         let qd = &self.desired[self.target.index_at(obs.t)];
         let mut e = [0.0; MAX_BRANCHES];
         for i in 0..self.m {
@@ -98,7 +139,9 @@ impl Controller for JointPd {
             e[i] = d - 2.0 * PI * (d / (2.0 * PI)).round();
         }
         for i in 0..self.m {
-            tau[i] = (0..self.m).map(|k| self.kq[(i, k)] * e[k] - self.kd[(i, k)] * obs.qdot[k]).sum();
+            tau[i] = (0..self.m)
+                .map(|k| self.kq[(i, k)] * e[k] - self.kd[(i, k)] * obs.qdot[k])
+                .sum();
         }
         Ok(())
     }
@@ -123,9 +166,14 @@ impl Controller for ZeroTorque {
     fn target(&self, t: f64) -> Vector2<f64> {
         self.target.at(t)
     }
-    fn evaluate(&self, _obs: &Observation, _state: &[f64], tau: &mut [f64], _rate: &mut [f64]) -> Result<(), ControlError> {
+    fn evaluate(
+        &self,
+        _obs: &Observation,
+        _state: &[f64],
+        tau: &mut [f64],
+        _rate: &mut [f64],
+    ) -> Result<(), ControlError> {
         tau.iter_mut().for_each(|t| *t = 0.0);
         Ok(())
     }
 }
-

@@ -35,7 +35,10 @@ impl ControlLoop {
             state,
             tau: vec![0.0; m],
             limits,
-            stats: SaturationStats { per_actuator: vec![0; m], ..Default::default() },
+            stats: SaturationStats {
+                per_actuator: vec![0; m],
+                ..Default::default()
+            },
             controller,
         }
     }
@@ -43,9 +46,14 @@ impl ControlLoop {
     /// Evaluates the law at `obs` with the current internal state; the saturated torque is held
     /// in [`ControlLoop::tau`] and the state's rate is kept for [`ControlLoop::advance`].
     pub fn sample(&mut self, obs: &Observation) -> Result<&[f64], ControlError> {
-        self.controller.evaluate(obs, &self.state, &mut self.tau, &mut self.rate)?;
+        self.controller
+            .evaluate(obs, &self.state, &mut self.tau, &mut self.rate)?;
         self.stats.samples += 1;
-        if saturate(self.limits.as_deref(), &mut self.tau, Some(&mut self.stats.per_actuator)) {
+        if saturate(
+            self.limits.as_deref(),
+            &mut self.tau,
+            Some(&mut self.stats.per_actuator),
+        ) {
             self.stats.saturated_samples += 1;
         }
         Ok(&self.tau)
@@ -60,7 +68,13 @@ impl ControlLoop {
 
     /// Evaluates torque and state rate at an arbitrary internal state, without side effects
     /// (the analytic runner's RK4 stages). Returns whether the torque was clamped.
-    pub fn evaluate_at(&self, obs: &Observation, state: &[f64], tau: &mut [f64], rate: &mut [f64]) -> Result<bool, ControlError> {
+    pub fn evaluate_at(
+        &self,
+        obs: &Observation,
+        state: &[f64],
+        tau: &mut [f64],
+        rate: &mut [f64],
+    ) -> Result<bool, ControlError> {
         self.controller.evaluate(obs, state, tau, rate)?;
         Ok(saturate(self.limits.as_deref(), tau, None))
     }

@@ -62,7 +62,13 @@ pub trait Controller: Send {
     /// Initial internal state.
     fn init_state(&self, _state: &mut [f64]) {}
     /// Torques into `tau` (length m) and the internal state's rate into `rate`.
-    fn evaluate(&self, obs: &Observation, state: &[f64], tau: &mut [f64], rate: &mut [f64]) -> Result<(), ControlError>;
+    fn evaluate(
+        &self,
+        obs: &Observation,
+        state: &[f64],
+        tau: &mut [f64],
+        rate: &mut [f64],
+    ) -> Result<(), ControlError>;
     /// The network weights, if the law has any (for recording |V-hat|_F).
     fn weights_norm(&self, _state: &[f64]) -> Option<f64> {
         None

@@ -62,9 +62,20 @@ pub struct NeuralPdTerms {
 
 impl NeuralPd {
     /// With zero initial weights.
-    pub fn new(gains: NeuralPdGains, network: RbfNetwork, estimated: Robot, target: Target) -> Self {
+    pub fn new(
+        gains: NeuralPdGains,
+        network: RbfNetwork,
+        estimated: Robot,
+        target: Target,
+    ) -> Self {
         let initial_weights = vec![0.0; network.weight_count()];
-        Self { gains, network, estimated, target, initial_weights }
+        Self {
+            gains,
+            network,
+            estimated,
+            target,
+            initial_weights,
+        }
     }
 
     fn m(&self) -> usize {
@@ -75,18 +86,42 @@ impl NeuralPd {
     pub fn terms(&self, obs: &Observation, v_hat: &[f64]) -> Result<NeuralPdTerms, ControlError> {
         let m = self.m();
         let q = Configuration::from_slice(obs.q);
-        let s_hat = self.estimated.s_matrix(&q).map_err(|source| ControlError::Model { controller: "neural_pd", source })?;
+        let s_hat = self
+            .estimated
+            .s_matrix(&q)
+            .map_err(|source| ControlError::Model {
+                controller: "neural_pd",
+                source,
+            })?;
         let x_tilde = self.target.at(obs.t) - obs.x;
-        let mut t = NeuralPdTerms { x_tilde, proportional: [0.0; MAX_BRANCHES], damping: [0.0; MAX_BRANCHES], network: [0.0; MAX_BRANCHES], tau: [0.0; MAX_BRANCHES] };
+        let mut t = NeuralPdTerms {
+            x_tilde,
+            proportional: [0.0; MAX_BRANCHES],
+            damping: [0.0; MAX_BRANCHES],
+            network: [0.0; MAX_BRANCHES],
+            tau: [0.0; MAX_BRANCHES],
+        };
         s_hat
             .pinv_t_mul(&(self.gains.kp * x_tilde), &mut t.proportional[..m])
-            .ok_or(ControlError::Model { controller: "neural_pd", source: crate::robot::ModelError::SingularS { cond: f64::INFINITY, limit: f64::INFINITY } })?;
+            .ok_or(ControlError::Model {
+                controller: "neural_pd",
+                source: crate::robot::ModelError::SingularS {
+                    cond: f64::INFINITY,
+                    limit: f64::INFINITY,
+                },
+            })?;
         for i in 0..m {
-            t.damping[i] = -(0..m).map(|k| self.gains.kd[(i, k)] * obs.qdot[k]).sum::<f64>();
+            t.damping[i] = -(0..m)
+                .map(|k| self.gains.kd[(i, k)] * obs.qdot[k])
+                .sum::<f64>();
         }
         let mut sigma = [0.0; MAX_NEURONS + 1];
         self.network.activations(obs.q, &mut sigma);
-        self.network.output(v_hat, &sigma[..=self.network.neurons()], &mut t.network[..m]);
+        self.network.output(
+            v_hat,
+            &sigma[..=self.network.neurons()],
+            &mut t.network[..m],
+        );
         for i in 0..m {
             t.tau[i] = t.proportional[i] + t.damping[i] + t.network[i];
         }
@@ -94,11 +129,23 @@ impl NeuralPd {
     }
 
     /// `V-hat'` of eq. (20) into `rate`.
-    pub fn weight_rate(&self, obs: &Observation, v_hat: &[f64], x_tilde: &Vector2<f64>, rate: &mut [f64]) -> Result<(), ControlError> {
+    pub fn weight_rate(
+        &self,
+        obs: &Observation,
+        v_hat: &[f64],
+        x_tilde: &Vector2<f64>,
+        rate: &mut [f64],
+    ) -> Result<(), ControlError> {
         let m = self.m();
         let g = &self.gains;
         let q = Configuration::from_slice(obs.q);
-        let s_hat = self.estimated.s_matrix(&q).map_err(|source| ControlError::Model { controller: "neural_pd", source })?;
+        let s_hat = self
+            .estimated
+            .s_matrix(&q)
+            .map_err(|source| ControlError::Model {
+                controller: "neural_pd",
+                source,
+            })?;
         let f = x_tilde / (1.0 + x_tilde.norm());
         let mut r = [0.0; MAX_BRANCHES];
         s_hat.mul(&(obs.xdot - g.mu * f), &mut r[..m]);
@@ -136,7 +183,13 @@ impl Controller for NeuralPd {
     fn init_state(&self, state: &mut [f64]) {
         state.copy_from_slice(&self.initial_weights);
     }
-    fn evaluate(&self, obs: &Observation, state: &[f64], tau: &mut [f64], rate: &mut [f64]) -> Result<(), ControlError> {
+    fn evaluate(
+        &self,
+        obs: &Observation,
+        state: &[f64],
+        tau: &mut [f64],
+        rate: &mut [f64],
+    ) -> Result<(), ControlError> {
         let t = self.terms(obs, state)?;
         tau.copy_from_slice(&t.tau[..self.m()]);
         self.weight_rate(obs, state, &t.x_tilde, rate)

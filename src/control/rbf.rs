@@ -22,12 +22,23 @@ pub struct RbfError(pub String);
 
 impl RbfNetwork {
     /// From explicit centres and widths (`N2 x N1` each).
-    pub fn explicit(centres: DMatrix<f64>, widths: DMatrix<f64>, outputs: usize) -> Result<Self, RbfError> {
+    pub fn explicit(
+        centres: DMatrix<f64>,
+        widths: DMatrix<f64>,
+        outputs: usize,
+    ) -> Result<Self, RbfError> {
         if centres.shape() != widths.shape() {
-            return Err(RbfError(format!("centres are {:?} but widths are {:?}", centres.shape(), widths.shape())));
+            return Err(RbfError(format!(
+                "centres are {:?} but widths are {:?}",
+                centres.shape(),
+                widths.shape()
+            )));
         }
         if centres.nrows() == 0 || centres.nrows() > MAX_NEURONS {
-            return Err(RbfError(format!("needs 1..={MAX_NEURONS} neurons, got {}", centres.nrows())));
+            return Err(RbfError(format!(
+                "needs 1..={MAX_NEURONS} neurons, got {}",
+                centres.nrows()
+            )));
         }
         if !centres.iter().all(|c| c.is_finite()) {
             return Err(RbfError("centres must be finite".into()));
@@ -38,20 +49,54 @@ impl RbfNetwork {
         if outputs == 0 {
             return Err(RbfError("needs at least one output".into()));
         }
-        Ok(Self { centres, widths, outputs })
+        Ok(Self {
+            centres,
+            widths,
+            outputs,
+        })
     }
 
     /// The paper's layout: `n2` centres evenly spaced on the diagonal from `[span,..,span]` to
     /// `[-span,..,-span]`, all widths `width` (Section IV: span 10, width 5).
-    pub fn diagonal(inputs: usize, n2: usize, span: f64, width: f64, outputs: usize) -> Result<Self, RbfError> {
-        let centres = DMatrix::from_fn(n2, inputs, |j, _| if n2 == 1 { 0.0 } else { span - 2.0 * span * j as f64 / (n2 - 1) as f64 });
+    pub fn diagonal(
+        inputs: usize,
+        n2: usize,
+        span: f64,
+        width: f64,
+        outputs: usize,
+    ) -> Result<Self, RbfError> {
+        let centres = DMatrix::from_fn(n2, inputs, |j, _| {
+            if n2 == 1 {
+                0.0
+            } else {
+                span - 2.0 * span * j as f64 / (n2 - 1) as f64
+            }
+        });
         Self::explicit(centres, DMatrix::from_element(n2, inputs, width), outputs)
     }
 
     /// A full grid with `per_axis` centres on every input axis between `lo` and `hi`.
-    pub fn grid(inputs: usize, per_axis: usize, lo: f64, hi: f64, width: f64, outputs: usize) -> Result<Self, RbfError> {
-        let n2 = per_axis.checked_pow(inputs as u32).filter(|n| *n <= MAX_NEURONS).ok_or_else(|| RbfError(format!("a grid of {per_axis}^{inputs} neurons exceeds {MAX_NEURONS}")))?;
-        let step = if per_axis > 1 { (hi - lo) / (per_axis - 1) as f64 } else { 0.0 };
+    pub fn grid(
+        inputs: usize,
+        per_axis: usize,
+        lo: f64,
+        hi: f64,
+        width: f64,
+        outputs: usize,
+    ) -> Result<Self, RbfError> {
+        let n2 = per_axis
+            .checked_pow(inputs as u32)
+            .filter(|n| *n <= MAX_NEURONS)
+            .ok_or_else(|| {
+                RbfError(format!(
+                    "a grid of {per_axis}^{inputs} neurons exceeds {MAX_NEURONS}"
+                ))
+            })?;
+        let step = if per_axis > 1 {
+            (hi - lo) / (per_axis - 1) as f64
+        } else {
+            0.0
+        };
         let centres = DMatrix::from_fn(n2, inputs, |j, i| {
             let digit = (j / per_axis.pow(i as u32)) % per_axis;
             lo + step * digit as f64
@@ -98,7 +143,11 @@ impl RbfNetwork {
     pub fn output(&self, weights: &[f64], sigma: &[f64], out: &mut [f64]) {
         let rows = self.neurons() + 1;
         for (k, o) in out.iter_mut().enumerate().take(self.outputs) {
-            *o = weights[k * rows..(k + 1) * rows].iter().zip(sigma).map(|(v, s)| v * s).sum();
+            *o = weights[k * rows..(k + 1) * rows]
+                .iter()
+                .zip(sigma)
+                .map(|(v, s)| v * s)
+                .sum();
         }
     }
 }

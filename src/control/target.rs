@@ -22,11 +22,16 @@ pub struct Target {
 impl Target {
     /// A single static set point.
     pub fn fixed(x: Vector2<f64>) -> Self {
-        Self { points: vec![(0.0, x)] }
+        Self {
+            points: vec![(0.0, x)],
+        }
     }
     /// A schedule; points are sorted by time and the first applies from `t = 0`.
     pub fn schedule(points: &[TargetPoint]) -> Self {
-        let mut p: Vec<(f64, Vector2<f64>)> = points.iter().map(|p| (p.t, Vector2::new(p.x[0], p.x[1]))).collect();
+        let mut p: Vec<(f64, Vector2<f64>)> = points
+            .iter()
+            .map(|p| (p.t, Vector2::new(p.x[0], p.x[1])))
+            .collect();
         p.sort_by(|a, b| a.0.total_cmp(&b.0));
         Self { points: p }
     }
@@ -46,6 +51,9 @@ impl Target {
     }
     /// The index of the active point at `t`.
     pub fn index_at(&self, t: f64) -> usize {
-        self.points.iter().rposition(|(ti, _)| *ti <= t).unwrap_or(0)
+        self.points
+            .iter()
+            .rposition(|(ti, _)| *ti <= t)
+            .unwrap_or(0)
     }
 }

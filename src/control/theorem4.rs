@@ -51,7 +51,13 @@ fn st_k_s(s: &ActuationJacobian, k: &DMatrix<f64>) -> Matrix2<f64> {
 impl Theorem4Report {
     /// The report at position `x` (joint angles from each robot's own inverse kinematics of the
     /// true configuration: `S-hat` is evaluated at the true q, as the controller measures it).
-    pub fn at(truth: &Robot, estimated: &Robot, gains: &NeuralPdGains, x: &Vector2<f64>, c: f64) -> Result<Self, ModelError> {
+    pub fn at(
+        truth: &Robot,
+        estimated: &Robot,
+        gains: &NeuralPdGains,
+        x: &Vector2<f64>,
+        c: f64,
+    ) -> Result<Self, ModelError> {
         let q = truth.ik(x)?;
         let s = truth.s_matrix(&q)?;
         let s_hat = estimated.s_matrix(&q)?;
@@ -60,12 +66,34 @@ impl Theorem4Report {
         let lambda_max_m = sym2_eigenvalues(&ts.m).1;
         let lambda_min_st_kd_s = sym2_eigenvalues(&st_k_s(&s, &gains.kd)).0;
         let lambda_max_shat_kd_shat = sym2_eigenvalues(&st_k_s(&s_hat, &gains.kd)).1;
-        Ok(Self::from_parts(lambda_min_kp, lambda_max_m, lambda_min_st_kd_s, lambda_max_shat_kd_shat, c, gains.mu, s.diff_norm2(&s_hat), s.cond()))
+        Ok(Self::from_parts(
+            lambda_min_kp,
+            lambda_max_m,
+            lambda_min_st_kd_s,
+            lambda_max_shat_kd_shat,
+            c,
+            gains.mu,
+            s.diff_norm2(&s_hat),
+            s.cond(),
+        ))
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn from_parts(lambda_min_kp: f64, lambda_max_m: f64, lambda_min_st_kd_s: f64, lambda_max_shat_kd_shat: f64, c: f64, mu: f64, k_delta: f64, cond_s: f64) -> Self {
-        let mu_bounds = [(lambda_min_kp / lambda_max_m).sqrt(), lambda_min_st_kd_s / (2.0 * c), 2.0 * lambda_min_kp / lambda_max_shat_kd_shat];
+    fn from_parts(
+        lambda_min_kp: f64,
+        lambda_max_m: f64,
+        lambda_min_st_kd_s: f64,
+        lambda_max_shat_kd_shat: f64,
+        c: f64,
+        mu: f64,
+        k_delta: f64,
+        cond_s: f64,
+    ) -> Self {
+        let mu_bounds = [
+            (lambda_min_kp / lambda_max_m).sqrt(),
+            lambda_min_st_kd_s / (2.0 * c),
+            2.0 * lambda_min_kp / lambda_max_shat_kd_shat,
+        ];
         let mu_bound = mu_bounds.iter().copied().fold(f64::INFINITY, f64::min);
         Self {
             lambda_min_kp,
@@ -88,7 +116,14 @@ impl Theorem4Report {
     pub fn worst(reports: &[Self]) -> Option<Self> {
         let first = reports.first()?;
         let fold = |f: fn(&Self) -> f64, better_low: bool| {
-            reports.iter().map(f).fold(if better_low { f64::INFINITY } else { f64::NEG_INFINITY }, |a, b| if better_low { a.min(b) } else { a.max(b) })
+            reports.iter().map(f).fold(
+                if better_low {
+                    f64::INFINITY
+                } else {
+                    f64::NEG_INFINITY
+                },
+                |a, b| if better_low { a.min(b) } else { a.max(b) },
+            )
         };
         Some(Self::from_parts(
             first.lambda_min_kp,
@@ -105,7 +140,11 @@ impl Theorem4Report {
 
 /// The ideal weights `V` of eq. (15): the least-squares fit of `Psi(q) = (S^T)^+ G` by
 /// `V^T sigma(q)` over the given positions. Column-major `(N2+1) x m`.
-pub fn fit_ideal_weights(truth: &Robot, network: &RbfNetwork, positions: &[Vector2<f64>]) -> Result<Vec<f64>, ModelError> {
+pub fn fit_ideal_weights(
+    truth: &Robot,
+    network: &RbfNetwork,
+    positions: &[Vector2<f64>],
+) -> Result<Vec<f64>, ModelError> {
     let m = truth.n();
     let rows = network.neurons() + 1;
     let mut a = DMatrix::zeros(positions.len(), rows);
@@ -116,7 +155,11 @@ pub fn fit_ideal_weights(truth: &Robot, network: &RbfNetwork, positions: &[Vecto
         let s = truth.s_matrix(&q)?;
         let g = gravity_at(truth, &q)?;
         let mut psi = [0.0; MAX_BRANCHES];
-        s.pinv_t_mul(&g, &mut psi[..m]).ok_or(ModelError::SingularS { cond: f64::INFINITY, limit: f64::INFINITY })?;
+        s.pinv_t_mul(&g, &mut psi[..m])
+            .ok_or(ModelError::SingularS {
+                cond: f64::INFINITY,
+                limit: f64::INFINITY,
+            })?;
         network.activations(q.as_slice(), &mut sigma);
         for j in 0..rows {
             a[(r, j)] = sigma[j];
@@ -125,7 +168,12 @@ pub fn fit_ideal_weights(truth: &Robot, network: &RbfNetwork, positions: &[Vecto
             b[(r, k)] = psi[k];
         }
     }
-    let v = a.svd(true, true).solve(&b, 1e-10).map_err(|_| ModelError::NonFinite { what: "ideal-weight fit" })?;
+    let v = a
+        .svd(true, true)
+        .solve(&b, 1e-10)
+        .map_err(|_| ModelError::NonFinite {
+            what: "ideal-weight fit",
+        })?;
     Ok(v.as_slice().to_vec())
 }
 
@@ -156,14 +204,21 @@ pub fn lyapunov(
     for i in 0..s.m() {
         shat_t_s += s_hat.row(i).transpose() * s.row(i);
     }
-    let s_bar = shat_t_s * s.st_k_s(None).try_inverse().ok_or(ModelError::SingularS { cond: f64::INFINITY, limit: f64::INFINITY })?;
-    let robot_part = 0.5 * xt_dot.dot(&(ts.m * xt_dot)) + 0.5 * xt.dot(&(gains.kp * xt)) - gains.mu * f.dot(&(s_bar * ts.m * xt_dot));
+    let s_bar = shat_t_s
+        * s.st_k_s(None).try_inverse().ok_or(ModelError::SingularS {
+            cond: f64::INFINITY,
+            limit: f64::INFINITY,
+        })?;
+    let robot_part = 0.5 * xt_dot.dot(&(ts.m * xt_dot)) + 0.5 * xt.dot(&(gains.kp * xt))
+        - gains.mu * f.dot(&(s_bar * ts.m * xt_dot));
     let rows = kv_inverse.nrows();
     let mut weight_part = 0.0;
     for k in 0..v_hat.len() / rows {
         for j in 0..rows {
             for l in 0..rows {
-                weight_part += (v_ideal[j + rows * k] - v_hat[j + rows * k]) * kv_inverse[(j, l)] * (v_ideal[l + rows * k] - v_hat[l + rows * k]);
+                weight_part += (v_ideal[j + rows * k] - v_hat[j + rows * k])
+                    * kv_inverse[(j, l)]
+                    * (v_ideal[l + rows * k] - v_hat[l + rows * k]);
             }
         }
     }

@@ -25,7 +25,10 @@ impl BasePose {
     /// Robot-frame point to world.
     pub fn to_world(&self, p: &Vector2<f64>) -> Vector2<f64> {
         let (s, c) = self.angle.sin_cos();
-        Vector2::new(c * p[0] - s * p[1] + self.translation[0], s * p[0] + c * p[1] + self.translation[1])
+        Vector2::new(
+            c * p[0] - s * p[1] + self.translation[0],
+            s * p[0] + c * p[1] + self.translation[1],
+        )
     }
     /// Robot-frame direction to world.
     pub fn rotate(&self, v: &Vector2<f64>) -> Vector2<f64> {
@@ -82,7 +85,19 @@ pub const ROBOT_GROUP: Group = Group::GROUP_32;
 impl RobotBuilder {
     /// The robot in its initial configuration at `x0` (robot frame), at the world origin.
     pub fn new(robot: Robot, x0: Vector2<f64>) -> Self {
-        Self { robot, base: BasePose::default(), x0, ground: None, link_radius: 0.004, groups: InteractionGroups::new(ROBOT_GROUP, Group::ALL ^ ROBOT_GROUP, InteractionTestMode::And), open_chain: false }
+        Self {
+            robot,
+            base: BasePose::default(),
+            x0,
+            ground: None,
+            link_radius: 0.004,
+            groups: InteractionGroups::new(
+                ROBOT_GROUP,
+                Group::ALL ^ ROBOT_GROUP,
+                InteractionTestMode::And,
+            ),
+            open_chain: false,
+        }
     }
     /// Places the robot frame in the world.
     pub fn base_pose(mut self, base: BasePose) -> Self {
@@ -108,19 +123,44 @@ impl RobotBuilder {
     }
 
     /// Inserts the robot into the caller's sets.
-    pub fn build(self, bodies: &mut RigidBodySet, colliders: &mut ColliderSet, impulse_joints: &mut ImpulseJointSet, multibody_joints: &mut MultibodyJointSet) -> Result<RobotHandles, ModelError> {
+    pub fn build(
+        self,
+        bodies: &mut RigidBodySet,
+        colliders: &mut ColliderSet,
+        impulse_joints: &mut ImpulseJointSet,
+        multibody_joints: &mut MultibodyJointSet,
+    ) -> Result<RobotHandles, ModelError> {
         let robot = self.robot;
         robot.validate()?;
         let q0 = robot.ik(&self.x0)?;
         let base = self.base;
         let (ground, base) = match self.ground {
             Some(h) => {
-                let p = bodies.get(h).ok_or_else(|| ModelError::BadRobotParameter { field: "ground", reason: "no such body".into() })?.position();
-                (h, BasePose { translation: [p.translation.x as f64, p.translation.y as f64], angle: p.rotation.angle() as f64 })
+                let p = bodies
+                    .get(h)
+                    .ok_or_else(|| ModelError::BadRobotParameter {
+                        field: "ground",
+                        reason: "no such body".into(),
+                    })?
+                    .position();
+                (
+                    h,
+                    BasePose {
+                        translation: [p.translation.x as f64, p.translation.y as f64],
+                        angle: p.rotation.angle() as f64,
+                    },
+                )
             }
             None => {
                 let t = to_rapier(&Vector2::new(base.translation[0], base.translation[1]));
-                (bodies.insert(RigidBodyBuilder::fixed().translation(t).rotation(base.angle as Real)), base)
+                (
+                    bodies.insert(
+                        RigidBodyBuilder::fixed()
+                            .translation(t)
+                            .rotation(base.angle as Real),
+                    ),
+                    base,
+                )
             }
         };
         let mut links = Vec::new();
@@ -129,47 +169,94 @@ impl RobotBuilder {
         let mut coll = Vec::new();
         for (i, br) in robot.branches.iter().enumerate() {
             let (theta, phi) = (q0.theta(i), q0.phi(i));
-            let mut link = |origin: Vector2<f64>, angle: f64, len: f64, com: f64, mass: f64, inertia: f64| {
-                let mp = MassProperties::new(Vector::new(com as Real, 0.0), mass as Real, inertia as Real);
-                let h = bodies.insert(
-                    RigidBodyBuilder::dynamic()
-                        .translation(to_rapier(&base.to_world(&origin)))
-                        .rotation((base.angle + angle) as Real)
-                        .additional_mass_properties(mp)
-                        .can_sleep(false),
-                );
-                let c = ColliderBuilder::capsule_from_endpoints(Vector::ZERO, Vector::new(len as Real, 0.0), self.link_radius as Real)
+            let mut link =
+                |origin: Vector2<f64>, angle: f64, len: f64, com: f64, mass: f64, inertia: f64| {
+                    let mp = MassProperties::new(
+                        Vector::new(com as Real, 0.0),
+                        mass as Real,
+                        inertia as Real,
+                    );
+                    let h = bodies.insert(
+                        RigidBodyBuilder::dynamic()
+                            .translation(to_rapier(&base.to_world(&origin)))
+                            .rotation((base.angle + angle) as Real)
+                            .additional_mass_properties(mp)
+                            .can_sleep(false),
+                    );
+                    let c = ColliderBuilder::capsule_from_endpoints(
+                        Vector::ZERO,
+                        Vector::new(len as Real, 0.0),
+                        self.link_radius as Real,
+                    )
                     .density(0.0)
                     .collision_groups(self.groups);
-                coll.push(colliders.insert_with_parent(c, h, bodies));
-                h
-            };
+                    coll.push(colliders.insert_with_parent(c, h, bodies));
+                    h
+                };
             let l1 = link(br.base_point(), theta, br.a, br.a_c, br.m1, br.i1);
             // The payload is a point mass at the end effector: carried by branch 1's tip.
             let (com2, m2, i2) = match (i, robot.payload_mass()) {
                 (0, mp) if mp > 0.0 => {
                     let m = br.m2 + mp;
                     let c = (br.m2 * br.b_c + mp * br.b) / m;
-                    (c, m, br.i2 + br.m2 * (br.b_c - c).powi(2) + mp * (br.b - c).powi(2))
+                    (
+                        c,
+                        m,
+                        br.i2 + br.m2 * (br.b_c - c).powi(2) + mp * (br.b - c).powi(2),
+                    )
                 }
                 _ => (br.b_c, br.m2, br.i2),
             };
             let l2 = link(br.elbow_point(theta), theta + phi, br.b, com2, m2, i2);
-            let j1 = RevoluteJointBuilder::new().local_anchor1(to_rapier(&br.base_point())).local_anchor2(Vector::ZERO).contacts_enabled(false);
-            let j2 = RevoluteJointBuilder::new().local_anchor1(Vector::new(br.a as Real, 0.0)).local_anchor2(Vector::ZERO).contacts_enabled(false);
-            let h1 = multibody_joints.insert(ground, l1, j1, true).ok_or_else(|| ModelError::BadRobotParameter { field: "branches", reason: format!("branch {}: rapier refused the base joint", i + 1) })?;
-            let h2 = multibody_joints.insert(l1, l2, j2, true).ok_or_else(|| ModelError::BadRobotParameter { field: "branches", reason: format!("branch {}: rapier refused the elbow joint", i + 1) })?;
+            let j1 = RevoluteJointBuilder::new()
+                .local_anchor1(to_rapier(&br.base_point()))
+                .local_anchor2(Vector::ZERO)
+                .contacts_enabled(false);
+            let j2 = RevoluteJointBuilder::new()
+                .local_anchor1(Vector::new(br.a as Real, 0.0))
+                .local_anchor2(Vector::ZERO)
+                .contacts_enabled(false);
+            let h1 = multibody_joints
+                .insert(ground, l1, j1, true)
+                .ok_or_else(|| ModelError::BadRobotParameter {
+                    field: "branches",
+                    reason: format!("branch {}: rapier refused the base joint", i + 1),
+                })?;
+            let h2 = multibody_joints.insert(l1, l2, j2, true).ok_or_else(|| {
+                ModelError::BadRobotParameter {
+                    field: "branches",
+                    reason: format!("branch {}: rapier refused the elbow joint", i + 1),
+                }
+            })?;
             links.push((l1, l2));
             base_joints.push(h1);
             elbow_joints.push(h2);
         }
         let mut closures = Vec::new();
         let b1 = robot.branches[0].b;
-        for (i, br) in robot.branches.iter().enumerate().skip(1).filter(|_| !self.open_chain) {
-            let j = RevoluteJointBuilder::new().local_anchor1(Vector::new(b1 as Real, 0.0)).local_anchor2(Vector::new(br.b as Real, 0.0)).contacts_enabled(false);
+        for (i, br) in robot
+            .branches
+            .iter()
+            .enumerate()
+            .skip(1)
+            .filter(|_| !self.open_chain)
+        {
+            let j = RevoluteJointBuilder::new()
+                .local_anchor1(Vector::new(b1 as Real, 0.0))
+                .local_anchor2(Vector::new(br.b as Real, 0.0))
+                .contacts_enabled(false);
             closures.push(impulse_joints.insert(links[0].1, links[i].1, j, true));
         }
-        let handles = RobotHandles { robot, base, ground, links, base_joints, elbow_joints, closures, colliders: coll };
+        let handles = RobotHandles {
+            robot,
+            base,
+            ground,
+            links,
+            base_joints,
+            elbow_joints,
+            closures,
+            colliders: coll,
+        };
         handles.set_configuration(bodies, multibody_joints, &q0, &Vector2::zeros())?;
         Ok(handles)
     }
@@ -179,27 +266,52 @@ impl RobotHandles {
     /// Writes the generalized coordinates of every joint (and the rates for `xdot`), then runs
     /// the multibody's forward kinematics and moves the rigid bodies there. Zeroes rapier's
     /// default joint damping unless the description asks for damping.
-    pub fn set_configuration(&self, bodies: &mut RigidBodySet, multibody_joints: &mut MultibodyJointSet, q: &crate::robot::Configuration, xdot: &Vector2<f64>) -> Result<(), ModelError> {
+    pub fn set_configuration(
+        &self,
+        bodies: &mut RigidBodySet,
+        multibody_joints: &mut MultibodyJointSet,
+        q: &crate::robot::Configuration,
+        xdot: &Vector2<f64>,
+    ) -> Result<(), ModelError> {
         let qdot = self.robot.joint_rates(q, xdot)?;
         let ids: Vec<(usize, usize)> = self
             .links
             .iter()
-            .map(|(l1, l2)| (multibody_joints.rigid_body_link(*l1).expect("link").id, multibody_joints.rigid_body_link(*l2).expect("link").id))
+            .map(|(l1, l2)| {
+                (
+                    multibody_joints.rigid_body_link(*l1).expect("link").id,
+                    multibody_joints.rigid_body_link(*l2).expect("link").id,
+                )
+            })
             .collect();
-        let mb_index = multibody_joints.rigid_body_link(self.links[0].0).expect("link of the multibody").multibody;
-        let mb = multibody_joints.get_multibody_mut(mb_index).expect("multibody");
+        let mb_index = multibody_joints
+            .rigid_body_link(self.links[0].0)
+            .expect("link of the multibody")
+            .multibody;
+        let mb = multibody_joints
+            .get_multibody_mut(mb_index)
+            .expect("multibody");
         // The fixed root reports free dofs until its type is refreshed: do that before writing.
         mb.forward_kinematics(bodies, true);
         let ndofs = mb.ndofs();
         if ndofs != 2 * self.robot.n() {
-            return Err(ModelError::BadRobotParameter { field: "ground", reason: format!("the multibody has {ndofs} dofs, expected {} (is the ground body fixed?)", 2 * self.robot.n()) });
+            return Err(ModelError::BadRobotParameter {
+                field: "ground",
+                reason: format!(
+                    "the multibody has {ndofs} dofs, expected {} (is the ground body fixed?)",
+                    2 * self.robot.n()
+                ),
+            });
         }
         let mut target = vec![0.0 as Real; ndofs];
         let mut rates = vec![0.0 as Real; ndofs];
         let mut damping = vec![0.0 as Real; ndofs];
         let mut current = vec![0.0 as Real; ndofs];
         for (i, (id1, id2)) in ids.iter().enumerate() {
-            for (id, value, rate, d) in [(*id1, q.theta(i), qdot.theta(i), self.robot.damping.active), (*id2, q.phi(i), qdot.phi(i), self.robot.damping.passive)] {
+            for (id, value, rate, d) in [
+                (*id1, q.theta(i), qdot.theta(i), self.robot.damping.active),
+                (*id2, q.phi(i), qdot.phi(i), self.robot.damping.passive),
+            ] {
                 let link = mb.link(id).expect("link");
                 let a = link.assembly_id();
                 target[a] = value as Real;

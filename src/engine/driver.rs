@@ -22,7 +22,11 @@ pub struct EngineConfig {
 
 impl Default for EngineConfig {
     fn default() -> Self {
-        Self { dt: 1e-3, solver_iterations: 4, control_substeps: 1 }
+        Self {
+            dt: 1e-3,
+            solver_iterations: 4,
+            control_substeps: 1,
+        }
     }
 }
 
@@ -41,16 +45,34 @@ pub struct EngineSim {
 impl EngineSim {
     /// A new world (gravity from the robot description, rotated by the base pose) holding the
     /// robot at `x0` with velocity `xdot0`.
-    pub fn new(robot: Robot, control: ControlLoop, x0: Vector2<f64>, xdot0: Vector2<f64>, base: BasePose, config: EngineConfig) -> Result<Self, ModelError> {
+    pub fn new(
+        robot: Robot,
+        control: ControlLoop,
+        x0: Vector2<f64>,
+        xdot0: Vector2<f64>,
+        base: BasePose,
+        config: EngineConfig,
+    ) -> Result<Self, ModelError> {
         let mut world = PhysicsWorld::new();
         world.gravity = to_rapier(&base.rotate(&robot.gravity_vec()));
         world.integration_parameters.dt = config.dt as Real;
         world.integration_parameters.num_solver_iterations = config.solver_iterations.max(1);
-        let handles = RobotBuilder::new(robot, x0).base_pose(base).build(&mut world.bodies, &mut world.colliders, &mut world.impulse_joints, &mut world.multibody_joints)?;
+        let handles = RobotBuilder::new(robot, x0).base_pose(base).build(
+            &mut world.bodies,
+            &mut world.colliders,
+            &mut world.impulse_joints,
+            &mut world.multibody_joints,
+        )?;
         let q0 = handles.robot.ik(&x0)?;
         handles.set_configuration(&mut world.bodies, &mut world.multibody_joints, &q0, &xdot0)?;
         let plugin = ControllerPlugin::new(handles, control, config.control_substeps);
-        Ok(Self { world, plugin, limits: Limits::default(), config, steps: 0 })
+        Ok(Self {
+            world,
+            plugin,
+            limits: Limits::default(),
+            config,
+            steps: 0,
+        })
     }
 
     /// Time, s.
@@ -61,16 +83,26 @@ impl EngineSim {
     /// One physics step with the plugin before it, then the fault checks.
     pub fn step(&mut self) -> Result<(), SimError> {
         let t = self.time();
-        self.plugin.before_step(&mut self.world.bodies, t, self.config.dt).map_err(|source| SimError::Control { t, source })?;
+        self.plugin
+            .before_step(&mut self.world.bodies, t, self.config.dt)
+            .map_err(|source| SimError::Control { t, source })?;
         check_finite(self.plugin.control().tau(), "torque", t)?;
         self.world.step();
         self.steps += 1;
         let t = self.time();
         let s = self.plugin.sense(&self.world.bodies);
         check_finite(&[s.x[0], s.x[1], s.xdot[0], s.xdot[1]], "state", t)?;
-        check_finite(self.plugin.control().state(), "controller state (weights)", t)?;
+        check_finite(
+            self.plugin.control().state(),
+            "controller state (weights)",
+            t,
+        )?;
         if !(s.loop_gap <= self.limits.max_loop_gap) {
-            return Err(SimError::LoopGap { t, gap: s.loop_gap, limit: self.limits.max_loop_gap });
+            return Err(SimError::LoopGap {
+                t,
+                gap: s.loop_gap,
+                limit: self.limits.max_loop_gap,
+            });
         }
         check_singularity(&self.plugin.handles().robot, &s.q, &self.limits, t)?;
         Ok(())
@@ -98,7 +130,10 @@ impl EngineSim {
     /// Runs for `duration` s recording every `record_every` steps; on a fault the trace so far
     /// comes back with the error.
     pub fn run(&mut self, duration: f64, record_every: usize) -> (Trace, Option<SimError>) {
-        let mut trace = Trace { model: "engine".into(), samples: vec![] };
+        let mut trace = Trace {
+            model: "engine".into(),
+            samples: vec![],
+        };
         let steps = (duration / self.config.dt).round() as u64;
         for k in 0..steps {
             let before = (self.steps == 0).then(|| self.sample());

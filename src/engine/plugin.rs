@@ -23,19 +23,39 @@ impl ControllerPlugin {
     /// `period_steps` physics steps per control period (1: control every step).
     pub fn new(handles: RobotHandles, control: ControlLoop, period_steps: usize) -> Self {
         let m = handles.robot.n();
-        Self { handles, control, period_steps: period_steps.max(1) as u64, step: 0, applied: vec![0.0; m], q_prev: None, last: None }
+        Self {
+            handles,
+            control,
+            period_steps: period_steps.max(1) as u64,
+            step: 0,
+            applied: vec![0.0; m],
+            q_prev: None,
+            last: None,
+        }
     }
 
     /// Call before every physics step of length `dt` at time `t`.
-    pub fn before_step(&mut self, bodies: &mut RigidBodySet, t: f64, dt: f64) -> Result<&Sensors, ControlError> {
+    pub fn before_step(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        t: f64,
+        dt: f64,
+    ) -> Result<&Sensors, ControlError> {
         let s = self.handles.read_sensors(bodies, self.q_prev.as_ref());
         self.q_prev = Some(s.q);
         if self.step.is_multiple_of(self.period_steps) {
-            let obs = Observation { t, x: s.x, xdot: s.xdot, q: s.q.as_slice(), qdot: s.qdot.as_slice() };
+            let obs = Observation {
+                t,
+                x: s.x,
+                xdot: s.xdot,
+                q: s.q.as_slice(),
+                qdot: s.qdot.as_slice(),
+            };
             self.control.sample(&obs)?;
             self.control.advance(dt * self.period_steps as f64);
         }
-        self.handles.apply_torques(bodies, self.control.tau(), &mut self.applied);
+        self.handles
+            .apply_torques(bodies, self.control.tau(), &mut self.applied);
         self.step += 1;
         self.last = Some(s);
         Ok(self.last.as_ref().expect("just set"))
@@ -56,6 +76,7 @@ impl ControllerPlugin {
     /// Removes the plugin's torques from the bodies (before dropping it).
     pub fn release(&mut self, bodies: &mut RigidBodySet) {
         let zeros = vec![0.0; self.applied.len()];
-        self.handles.apply_torques(bodies, &zeros, &mut self.applied);
+        self.handles
+            .apply_torques(bodies, &zeros, &mut self.applied);
     }
 }

@@ -33,7 +33,11 @@ impl RobotHandles {
     /// Reads every sensor; `previous` keeps the angles continuous.
     pub fn read_sensors(&self, bodies: &RigidBodySet, previous: Option<&Configuration>) -> Sensors {
         let g = &bodies[self.ground];
-        let (tg, ag, wg) = (g.translation(), g.rotation().angle() as f64, g.angvel() as f64);
+        let (tg, ag, wg) = (
+            g.translation(),
+            g.rotation().angle() as f64,
+            g.angvel() as f64,
+        );
         let to_robot = |v: Vector| {
             let (s, c) = ag.sin_cos();
             let v = from_rapier(v);
@@ -47,25 +51,37 @@ impl RobotHandles {
             let a1 = b1.rotation().angle() as f64;
             let a2 = b2.rotation().angle() as f64;
             q.set(i, a1 - ag, a2 - a1);
-            qd.set(i, b1.angvel() as f64 - wg, (b2.angvel() - b1.angvel()) as f64);
+            qd.set(
+                i,
+                b1.angvel() as f64 - wg,
+                (b2.angvel() - b1.angvel()) as f64,
+            );
         }
         match previous {
             Some(p) => q.unwrap_near(p),
             None => {
                 // Principal values, as the inverse kinematics gives them.
                 for v in q.as_mut_slice() {
-                    *v = (*v + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+                    *v = (*v + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+                        - std::f64::consts::PI;
                 }
             }
         }
         let tip = self.tip_world(bodies, 0);
         let x = to_robot(tip - tg);
-        let xdot = to_robot(bodies[self.links[0].1].velocity_at_point(tip) - g.velocity_at_point(tip));
+        let xdot =
+            to_robot(bodies[self.links[0].1].velocity_at_point(tip) - g.velocity_at_point(tip));
         let mut loop_gap = 0.0f64;
         for i in 1..n {
             loop_gap = loop_gap.max((self.tip_world(bodies, i) - tip).length() as f64);
         }
-        Sensors { x, xdot, q, qdot: qd, loop_gap }
+        Sensors {
+            x,
+            xdot,
+            q,
+            qdot: qd,
+            loop_gap,
+        }
     }
 
     /// Applies the active torques `tau` (N m) at the base joints: `+tau_i` on link 1 of branch
@@ -85,4 +101,3 @@ impl RobotHandles {
         }
     }
 }
-

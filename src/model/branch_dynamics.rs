@@ -16,7 +16,14 @@ pub struct BranchDynamics {
 }
 
 /// The branch's dynamics at `(theta, phi)` with rates `(theta', phi')` under `gravity`.
-pub fn branch_dynamics(br: &Branch, theta: f64, phi: f64, theta_dot: f64, phi_dot: f64, gravity: &Vector2<f64>) -> BranchDynamics {
+pub fn branch_dynamics(
+    br: &Branch,
+    theta: f64,
+    phi: f64,
+    theta_dot: f64,
+    phi_dot: f64,
+    gravity: &Vector2<f64>,
+) -> BranchDynamics {
     let (a, bc, ac) = (br.a, br.b_c, br.a_c);
     let (sp, cp) = phi.sin_cos();
     let m11 = br.m1 * ac * ac + br.i1 + br.m2 * (a * a + bc * bc + 2.0 * a * bc * cp) + br.i2;
@@ -34,7 +41,11 @@ pub fn branch_dynamics(br: &Branch, theta: f64, phi: f64, theta_dot: f64, phi_do
         -br.m1 * gravity.dot(&dpc1) - br.m2 * gravity.dot(&dpc2_dtheta),
         -br.m2 * gravity.dot(&dpc2_dphi),
     );
-    BranchDynamics { m: Matrix2::new(m11, m12, m12, m22), c, g }
+    BranchDynamics {
+        m: Matrix2::new(m11, m12, m12, m22),
+        c,
+        g,
+    }
 }
 
 /// Potential energy `U_i = -m1 g.p_c1 - m2 g.p_c2` of a branch (absolute positions).

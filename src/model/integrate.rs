@@ -21,11 +21,20 @@ pub struct Rk4 {
 impl Rk4 {
     /// Buffers for a state of `dim` components.
     pub fn new(dim: usize) -> Self {
-        Self { k: std::array::from_fn(|_| vec![0.0; dim]), tmp: vec![0.0; dim] }
+        Self {
+            k: std::array::from_fn(|_| vec![0.0; dim]),
+            tmp: vec![0.0; dim],
+        }
     }
 
     /// Advances `y` from `t` to `t + h`.
-    pub fn step<S: OdeSystem>(&mut self, sys: &mut S, t: f64, y: &mut [f64], h: f64) -> Result<(), S::Error> {
+    pub fn step<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        y: &mut [f64],
+        h: f64,
+    ) -> Result<(), S::Error> {
         let [k1, k2, k3, k4] = &mut self.k;
         let tmp = &mut self.tmp;
         sys.rhs(t, y, k1)?;
@@ -86,9 +95,30 @@ const A: [[f64; 6]; 7] = [
     [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
     [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
     [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
 ];
 /// Fifth-order minus fourth-order weights (the error estimate).
 const E: [f64; 7] = [
@@ -117,7 +147,13 @@ impl Dopri5 {
 
     /// Integrates `y` from `t0` to exactly `t1`; the step size carries over between calls.
     /// Returns the number of accepted steps.
-    pub fn integrate<S: OdeSystem>(&mut self, sys: &mut S, t0: f64, t1: f64, y: &mut [f64]) -> Result<usize, Dopri5Error<S::Error>> {
+    pub fn integrate<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t0: f64,
+        t1: f64,
+        y: &mut [f64],
+    ) -> Result<usize, Dopri5Error<S::Error>> {
         let n = y.len();
         let span = t1 - t0;
         if span <= 0.0 {
@@ -151,7 +187,8 @@ impl Dopri5 {
                 }
                 let (before, after) = self.k.split_at_mut(s);
                 let _ = before;
-                sys.rhs(t + C[s] * h, &self.tmp, &mut after[0]).map_err(Dopri5Error::Rhs)?;
+                sys.rhs(t + C[s] * h, &self.tmp, &mut after[0])
+                    .map_err(Dopri5Error::Rhs)?;
             }
             let mut err2 = 0.0;
             for i in 0..n {
@@ -165,7 +202,11 @@ impl Dopri5 {
                 have_k1 = false;
                 continue;
             }
-            let factor = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+            let factor = if err == 0.0 {
+                5.0
+            } else {
+                (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+            };
             if err <= 1.0 {
                 t = if last { t1 } else { t + h };
                 y.copy_from_slice(&self.y_new);

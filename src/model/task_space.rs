@@ -35,33 +35,56 @@ pub fn task_space(robot: &Robot, motions: &[BranchMotion]) -> TaskSpace {
         m += wt * d.m * mo.w;
         c += wt * (d.m * mo.w_dot + d.c * mo.w);
         g += wt * d.g;
-        let tau_damp = Vector2::new(-robot.damping.active * mo.theta_dot, -robot.damping.passive * mo.phi_dot);
+        let tau_damp = Vector2::new(
+            -robot.damping.active * mo.theta_dot,
+            -robot.damping.passive * mo.phi_dot,
+        );
         damping_force += wt * tau_damp;
     }
-    TaskSpace { m, c, g, damping_force }
+    TaskSpace {
+        m,
+        c,
+        g,
+        damping_force,
+    }
 }
 
 /// Eq. (8) at `(X, X')`, solving the inverse kinematics of every branch.
-pub fn task_space_at(robot: &Robot, x: &Vector2<f64>, xdot: &Vector2<f64>) -> Result<(TaskSpace, [BranchMotion; MAX_BRANCHES]), ModelError> {
+pub fn task_space_at(
+    robot: &Robot,
+    x: &Vector2<f64>,
+    xdot: &Vector2<f64>,
+) -> Result<(TaskSpace, [BranchMotion; MAX_BRANCHES]), ModelError> {
     let mut motions = [empty_motion(); MAX_BRANCHES];
     robot.motions(x, xdot, &mut motions[..robot.n()])?;
     Ok((task_space(robot, &motions[..robot.n()]), motions))
 }
 
 /// Forward dynamics `X'' = M^-1 (S^T tau_a + W^T tau_damping - C X' - G)`.
-pub fn forward_dynamics(robot: &Robot, x: &Vector2<f64>, xdot: &Vector2<f64>, tau_a: &[f64]) -> Result<Vector2<f64>, ModelError> {
+pub fn forward_dynamics(
+    robot: &Robot,
+    x: &Vector2<f64>,
+    xdot: &Vector2<f64>,
+    tau_a: &[f64],
+) -> Result<Vector2<f64>, ModelError> {
     let (ts, motions) = task_space_at(robot, x, xdot)?;
     let mut st_tau = Vector2::zeros();
     for (i, mo) in motions[..robot.n()].iter().enumerate() {
         st_tau += tau_a[i] * mo.w.row(0).transpose();
     }
     let rhs = st_tau + ts.damping_force - ts.c * xdot - ts.g;
-    let chol = ts.m.cholesky().ok_or(ModelError::NonFinite { what: "task-space inertia M (not positive definite)" })?;
+    let chol = ts.m.cholesky().ok_or(ModelError::NonFinite {
+        what: "task-space inertia M (not positive definite)",
+    })?;
     Ok(chol.solve(&rhs))
 }
 
 /// Kinetic plus potential energy `1/2 X'^T M X' + sum_i U_i - m_p g.X`.
-pub fn mechanical_energy(robot: &Robot, x: &Vector2<f64>, xdot: &Vector2<f64>) -> Result<f64, ModelError> {
+pub fn mechanical_energy(
+    robot: &Robot,
+    x: &Vector2<f64>,
+    xdot: &Vector2<f64>,
+) -> Result<f64, ModelError> {
     let (ts, motions) = task_space_at(robot, x, xdot)?;
     let g = robot.gravity_vec();
     let potential: f64 = robot
@@ -75,11 +98,21 @@ pub fn mechanical_energy(robot: &Robot, x: &Vector2<f64>, xdot: &Vector2<f64>) -
 }
 
 pub(crate) fn empty_motion() -> BranchMotion {
-    BranchMotion { theta: 0.0, phi: 0.0, theta_dot: 0.0, phi_dot: 0.0, w: Matrix2::zeros(), w_dot: Matrix2::zeros() }
+    BranchMotion {
+        theta: 0.0,
+        phi: 0.0,
+        theta_dot: 0.0,
+        phi_dot: 0.0,
+        w: Matrix2::zeros(),
+        w_dot: Matrix2::zeros(),
+    }
 }
 
 /// The task-space gravity `G = W^T G-bar` (eq. 8) at joint angles `q`, payload included.
-pub fn gravity_at(robot: &Robot, q: &crate::robot::Configuration) -> Result<Vector2<f64>, ModelError> {
+pub fn gravity_at(
+    robot: &Robot,
+    q: &crate::robot::Configuration,
+) -> Result<Vector2<f64>, ModelError> {
     let g_vec = robot.gravity_vec();
     let mut g = -robot.payload_mass() * g_vec;
     for (i, br) in robot.branches.iter().enumerate() {

@@ -7,18 +7,46 @@ use std::path::Path;
 /// Writes the traces to `path`.
 pub fn write_csv(path: &Path, traces: &[Trace]) -> anyhow::Result<()> {
     let mut w = csv::Writer::from_path(path)?;
-    let m = traces.iter().find_map(|t| t.samples.first()).map_or(0, |s| s.tau.len());
-    let mut header = vec!["model".to_string(), "t".into(), "x".into(), "y".into(), "vx".into(), "vy".into(), "ex".into(), "ey".into()];
+    let m = traces
+        .iter()
+        .find_map(|t| t.samples.first())
+        .map_or(0, |s| s.tau.len());
+    let mut header = vec![
+        "model".to_string(),
+        "t".into(),
+        "x".into(),
+        "y".into(),
+        "vx".into(),
+        "vy".into(),
+        "ex".into(),
+        "ey".into(),
+    ];
     header.extend((1..=m).map(|i| format!("tau_{i}")));
-    header.extend(["loop_gap".to_string(), "cond_s".into(), "weights_norm".into()]);
+    header.extend([
+        "loop_gap".to_string(),
+        "cond_s".into(),
+        "weights_norm".into(),
+    ]);
     w.write_record(&header)?;
     for trace in traces {
         for s in &trace.samples {
             let mut row = vec![trace.model.clone()];
-            let nums = [s.t, s.x[0], s.x[1], s.xdot[0], s.xdot[1], s.x_d[0] - s.x[0], s.x_d[1] - s.x[1]];
+            let nums = [
+                s.t,
+                s.x[0],
+                s.x[1],
+                s.xdot[0],
+                s.xdot[1],
+                s.x_d[0] - s.x[0],
+                s.x_d[1] - s.x[1],
+            ];
             row.extend(nums.iter().map(|v| format!("{v:.9e}")));
             row.extend(s.tau.iter().map(|v| format!("{v:.9e}")));
-            row.extend([s.loop_gap, s.cond_s, s.weights_norm].iter().map(|v| format!("{v:.9e}")));
+            row.extend(
+                [s.loop_gap, s.cond_s, s.weights_norm]
+                    .iter()
+                    .map(|v| format!("{v:.9e}")),
+            );
             w.write_record(&row)?;
         }
     }

@@ -6,11 +6,18 @@ use plotters::prelude::*;
 use std::path::Path;
 
 fn colour(i: usize) -> RGBColor {
-    [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189)][i % 4]
+    [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+    ][i % 4]
 }
 
 fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
     let pad = ((hi - lo) * 0.05).max(1e-6);
     (lo - pad, hi + pad)
 }
@@ -19,18 +26,50 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<()> {
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE)?;
-    let t_max = traces.iter().flat_map(|t| t.samples.last()).map(|s| s.t).fold(0.0, f64::max).max(1e-3);
-    let (lo, hi) = range(traces.iter().flat_map(|t| t.samples.iter()).flat_map(|s| [s.x_d[0] - s.x[0], s.x_d[1] - s.x[1]]));
-    let mut chart = ChartBuilder::on(&root).caption(title, ("sans-serif", 22)).margin(15).x_label_area_size(45).y_label_area_size(80).build_cartesian_2d(0.0..t_max, lo..hi)?;
-    chart.configure_mesh().x_desc("time t [s]").y_desc("position error X~ [m]").draw()?;
+    let t_max = traces
+        .iter()
+        .flat_map(|t| t.samples.last())
+        .map(|s| s.t)
+        .fold(0.0, f64::max)
+        .max(1e-3);
+    let (lo, hi) = range(
+        traces
+            .iter()
+            .flat_map(|t| t.samples.iter())
+            .flat_map(|s| [s.x_d[0] - s.x[0], s.x_d[1] - s.x[1]]),
+    );
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(0.0..t_max, lo..hi)?;
+    chart
+        .configure_mesh()
+        .x_desc("time t [s]")
+        .y_desc("position error X~ [m]")
+        .draw()?;
     for (i, tr) in traces.iter().enumerate() {
         for (k, (label, style)) in [("x", 0usize), ("y", 1usize)].iter().enumerate() {
             let c = colour(2 * i + k);
-            let pts: Vec<(f64, f64)> = tr.samples.iter().map(|s| (s.t, s.x_d[*style] - s.x[*style])).collect();
-            chart.draw_series(LineSeries::new(pts, c.stroke_width(2)))?.label(format!("{} X~_{label}", tr.model)).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            let pts: Vec<(f64, f64)> = tr
+                .samples
+                .iter()
+                .map(|s| (s.t, s.x_d[*style] - s.x[*style]))
+                .collect();
+            chart
+                .draw_series(LineSeries::new(pts, c.stroke_width(2)))?
+                .label(format!("{} X~_{label}", tr.model))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
         }
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
     root.present()?;
     Ok(())
 }
@@ -42,18 +81,50 @@ pub fn plot_path(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<(
     let all = || traces.iter().flat_map(|t| t.samples.iter());
     let (xl, xh) = range(all().flat_map(|s| [s.x[0], s.x_d[0]]));
     let (yl, yh) = range(all().flat_map(|s| [s.x[1], s.x_d[1]]));
-    let mut chart = ChartBuilder::on(&root).caption(title, ("sans-serif", 22)).margin(15).x_label_area_size(45).y_label_area_size(80).build_cartesian_2d(xl..xh, yl..yh)?;
-    chart.configure_mesh().x_desc("x [m]").y_desc("y [m]").draw()?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(xl..xh, yl..yh)?;
+    chart
+        .configure_mesh()
+        .x_desc("x [m]")
+        .y_desc("y [m]")
+        .draw()?;
     for (i, tr) in traces.iter().enumerate() {
         let c = colour(2 * i);
-        chart.draw_series(LineSeries::new(tr.samples.iter().map(|s| (s.x[0], s.x[1])), c.stroke_width(2)))?.label(format!("{} path", tr.model)).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        chart
+            .draw_series(LineSeries::new(
+                tr.samples.iter().map(|s| (s.x[0], s.x[1])),
+                c.stroke_width(2),
+            ))?
+            .label(format!("{} path", tr.model))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
     if let Some(s) = traces.first().and_then(|t| t.samples.first()) {
-        chart.draw_series([Circle::new((s.x[0], s.x[1]), 6, BLACK.filled())])?.label("X(t0)").legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
+        chart
+            .draw_series([Circle::new((s.x[0], s.x[1]), 6, BLACK.filled())])?
+            .label("X(t0)")
+            .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
     }
-    let targets: Vec<(f64, f64)> = traces.first().map(|t| t.samples.iter().map(|s| (s.x_d[0], s.x_d[1])).collect()).unwrap_or_default();
-    chart.draw_series(targets.iter().map(|p| Cross::new(*p, 8, RED.stroke_width(3))))?.label("X_d").legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+    let targets: Vec<(f64, f64)> = traces
+        .first()
+        .map(|t| t.samples.iter().map(|s| (s.x_d[0], s.x_d[1])).collect())
+        .unwrap_or_default();
+    chart
+        .draw_series(
+            targets
+                .iter()
+                .map(|p| Cross::new(*p, 8, RED.stroke_width(3))),
+        )?
+        .label("X_d")
+        .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
     root.present()?;
     Ok(())
 }

@@ -13,7 +13,12 @@ use crate::sim::Trace;
 use nalgebra::Vector2;
 
 /// Entity path prefixes every recording has (for docs and tests).
-pub const ENTITY_PATHS: [&str; 4] = ["world/target", "plots/error", "plots/torque", "plots/cond_s"];
+pub const ENTITY_PATHS: [&str; 4] = [
+    "world/target",
+    "plots/error",
+    "plots/torque",
+    "plots/cond_s",
+];
 
 /// Where a recording goes.
 #[derive(Debug, Clone)]
@@ -27,7 +32,11 @@ pub enum RecordingTarget {
 }
 
 /// Records the traces (robot geometry from `robot`).
-pub fn record_rerun(target: &RecordingTarget, robot: &Robot, traces: &[Trace]) -> anyhow::Result<()> {
+pub fn record_rerun(
+    target: &RecordingTarget,
+    robot: &Robot,
+    traces: &[Trace],
+) -> anyhow::Result<()> {
     let builder = rerun::RecordingStreamBuilder::new("parallel_npd");
     let rec = match target {
         RecordingTarget::File(p) => builder.save(p)?,
@@ -37,7 +46,11 @@ pub fn record_rerun(target: &RecordingTarget, robot: &Robot, traces: &[Trace]) -
     for (ti, tr) in traces.iter().enumerate() {
         let model = &tr.model;
         let ghost = traces.len() > 1 && model == "analytic";
-        let colour = if ghost { rerun::Color::from_unmultiplied_rgba(150, 150, 150, 120) } else { rerun::Color::from_rgb(40, 110, 220) };
+        let colour = if ghost {
+            rerun::Color::from_unmultiplied_rgba(150, 150, 150, 120)
+        } else {
+            rerun::Color::from_rgb(40, 110, 220)
+        };
         let mut path: Vec<[f32; 2]> = Vec::new();
         for s in &tr.samples {
             rec.set_duration_secs("sim_time", s.t);
@@ -54,21 +67,59 @@ pub fn record_rerun(target: &RecordingTarget, robot: &Robot, traces: &[Trace]) -
             }
             joints.push([s.x[0] as f32, s.x[1] as f32]);
             path.push([s.x[0] as f32, s.x[1] as f32]);
-            rec.log(format!("world/{model}/links"), &rerun::LineStrips2D::new(strips).with_colors([colour]).with_radii([0.003]))?;
-            rec.log(format!("world/{model}/joints"), &rerun::Points2D::new(joints).with_colors([colour]).with_radii([0.005]))?;
-            rec.log(format!("world/{model}/path"), &rerun::LineStrips2D::new([path.clone()]).with_colors([colour]).with_radii([0.001]))?;
+            rec.log(
+                format!("world/{model}/links"),
+                &rerun::LineStrips2D::new(strips)
+                    .with_colors([colour])
+                    .with_radii([0.003]),
+            )?;
+            rec.log(
+                format!("world/{model}/joints"),
+                &rerun::Points2D::new(joints)
+                    .with_colors([colour])
+                    .with_radii([0.005]),
+            )?;
+            rec.log(
+                format!("world/{model}/path"),
+                &rerun::LineStrips2D::new([path.clone()])
+                    .with_colors([colour])
+                    .with_radii([0.001]),
+            )?;
             if ti == 0 {
-                rec.log("world/target", &rerun::Points2D::new([[s.x_d[0] as f32, s.x_d[1] as f32]]).with_colors([rerun::Color::from_rgb(220, 40, 40)]).with_radii([0.006]))?;
+                rec.log(
+                    "world/target",
+                    &rerun::Points2D::new([[s.x_d[0] as f32, s.x_d[1] as f32]])
+                        .with_colors([rerun::Color::from_rgb(220, 40, 40)])
+                        .with_radii([0.006]),
+                )?;
             }
             let (ex, ey) = (s.x_d[0] - s.x[0], s.x_d[1] - s.x[1]);
-            for (name, v) in [("error/{m}/x", ex), ("error/{m}/y", ey), ("error/{m}/norm", ex.hypot(ey)), ("velocity/{m}/x", s.xdot[0]), ("velocity/{m}/y", s.xdot[1]), ("weights_norm/{m}", s.weights_norm), ("loop_gap/{m}", s.loop_gap), ("cond_s/{m}", s.cond_s)] {
-                rec.log(format!("plots/{}", name.replace("{m}", model)), &rerun::Scalars::single(v))?;
+            for (name, v) in [
+                ("error/{m}/x", ex),
+                ("error/{m}/y", ey),
+                ("error/{m}/norm", ex.hypot(ey)),
+                ("velocity/{m}/x", s.xdot[0]),
+                ("velocity/{m}/y", s.xdot[1]),
+                ("weights_norm/{m}", s.weights_norm),
+                ("loop_gap/{m}", s.loop_gap),
+                ("cond_s/{m}", s.cond_s),
+            ] {
+                rec.log(
+                    format!("plots/{}", name.replace("{m}", model)),
+                    &rerun::Scalars::single(v),
+                )?;
             }
             for (i, t) in s.tau.iter().enumerate() {
-                rec.log(format!("plots/torque/{model}/tau_{}", i + 1), &rerun::Scalars::single(*t))?;
+                rec.log(
+                    format!("plots/torque/{model}/tau_{}", i + 1),
+                    &rerun::Scalars::single(*t),
+                )?;
             }
             if let Some(l) = s.lyapunov {
-                rec.log(format!("plots/lyapunov/{model}"), &rerun::Scalars::single(l))?;
+                rec.log(
+                    format!("plots/lyapunov/{model}"),
+                    &rerun::Scalars::single(l),
+                )?;
             }
         }
     }

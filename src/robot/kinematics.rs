@@ -30,7 +30,10 @@ impl Configuration {
     /// All zeros for `n` branches.
     pub fn zeros(n: usize) -> Self {
         assert!(n <= MAX_BRANCHES, "at most {MAX_BRANCHES} branches");
-        Self { n, q: [0.0; 2 * MAX_BRANCHES] }
+        Self {
+            n,
+            q: [0.0; 2 * MAX_BRANCHES],
+        }
     }
     /// From a slice `[theta..., phi...]` of length `2n`.
     pub fn from_slice(q: &[f64]) -> Self {
@@ -70,7 +73,10 @@ impl Configuration {
     /// Shift every angle by a multiple of 2 pi so that it is the nearest to `reference`:
     /// keeps `q` continuous along a run (the network of eq. 16 is fed `q`).
     pub fn unwrap_near(&mut self, reference: &Configuration) {
-        for (v, r) in self.q[..2 * self.n].iter_mut().zip(&reference.q[..2 * self.n]) {
+        for (v, r) in self.q[..2 * self.n]
+            .iter_mut()
+            .zip(&reference.q[..2 * self.n])
+        {
             *v += (2.0 * PI) * ((*r - *v) / (2.0 * PI)).round();
         }
     }
@@ -137,10 +143,18 @@ impl Branch {
     }
 
     /// `W_i = J_i^-1` in closed form (`det J_i = a b sin phi`), or the singularity.
-    pub fn inverse_jacobian(&self, theta: f64, phi: f64, index: usize) -> Result<Matrix2<f64>, ModelError> {
+    pub fn inverse_jacobian(
+        &self,
+        theta: f64,
+        phi: f64,
+        index: usize,
+    ) -> Result<Matrix2<f64>, ModelError> {
         let sp = phi.sin();
         if !(sp.abs() > BRANCH_SINGULAR_EPS) {
-            return Err(ModelError::BranchSingular { branch: index + 1, sin_phi: sp.abs() });
+            return Err(ModelError::BranchSingular {
+                branch: index + 1,
+                sin_phi: sp.abs(),
+            });
         }
         let j = self.jacobian(theta, phi);
         let det = self.a * self.b * sp;
@@ -150,12 +164,19 @@ impl Branch {
     /// Inverse kinematics in the branch's working mode: `X -> (theta_i, phi_i)`, principal values.
     pub fn ik(&self, x: &Vector2<f64>, index: usize) -> Result<(f64, f64), ModelError> {
         if !(x[0].is_finite() && x[1].is_finite()) {
-            return Err(ModelError::NonFinite { what: "end-effector position" });
+            return Err(ModelError::NonFinite {
+                what: "end-effector position",
+            });
         }
         let d = x - self.base_point();
         let r2 = d.norm_squared();
         let c = (r2 - self.a * self.a - self.b * self.b) / (2.0 * self.a * self.b);
-        let unreachable = |reason| ModelError::Unreachable { branch: index + 1, x: x[0], y: x[1], reason };
+        let unreachable = |reason| ModelError::Unreachable {
+            branch: index + 1,
+            x: x[0],
+            y: x[1],
+            reason,
+        };
         if c > 1.0 {
             return Err(unreachable("farther than a + b from the base"));
         }
@@ -170,13 +191,24 @@ impl Branch {
     }
 
     /// Joint angles, rates, `W_i` and `W_i'` of this branch along `(X, X')`.
-    pub fn motion(&self, x: &Vector2<f64>, xdot: &Vector2<f64>, index: usize) -> Result<BranchMotion, ModelError> {
+    pub fn motion(
+        &self,
+        x: &Vector2<f64>,
+        xdot: &Vector2<f64>,
+        index: usize,
+    ) -> Result<BranchMotion, ModelError> {
         let (theta, phi) = self.ik(x, index)?;
         self.motion_at(theta, phi, xdot, index)
     }
 
     /// As [`Branch::motion`], at known joint angles.
-    pub fn motion_at(&self, theta: f64, phi: f64, xdot: &Vector2<f64>, index: usize) -> Result<BranchMotion, ModelError> {
+    pub fn motion_at(
+        &self,
+        theta: f64,
+        phi: f64,
+        xdot: &Vector2<f64>,
+        index: usize,
+    ) -> Result<BranchMotion, ModelError> {
         let w = self.inverse_jacobian(theta, phi, index)?;
         let rates = w * xdot;
         let (td, pd) = (rates[0], rates[1]);
@@ -192,7 +224,14 @@ impl Branch {
             -b * s12 * w12,
         );
         let w_dot = -w * j_dot * w;
-        Ok(BranchMotion { theta, phi, theta_dot: td, phi_dot: pd, w, w_dot })
+        Ok(BranchMotion {
+            theta,
+            phi,
+            theta_dot: td,
+            phi_dot: pd,
+            w,
+            w_dot,
+        })
     }
 }
 
@@ -217,7 +256,10 @@ pub struct ActuationJacobian {
 impl ActuationJacobian {
     /// From rows (tests, estimates).
     pub fn from_rows(rows: &[RowVector2<f64>]) -> Self {
-        let mut s = Self { n: rows.len(), rows: [RowVector2::zeros(); MAX_BRANCHES] };
+        let mut s = Self {
+            n: rows.len(),
+            rows: [RowVector2::zeros(); MAX_BRANCHES],
+        };
         s.rows[..rows.len()].copy_from_slice(rows);
         s
     }
@@ -261,11 +303,18 @@ impl ActuationJacobian {
     /// Condition number (ratio of largest to smallest singular value); infinite if rank < 2.
     pub fn cond(&self) -> f64 {
         let (lo, hi) = sym2_eigenvalues(&self.st_k_s(None));
-        if lo <= 0.0 { f64::INFINITY } else { (hi / lo).sqrt() }
+        if lo <= 0.0 {
+            f64::INFINITY
+        } else {
+            (hi / lo).sqrt()
+        }
     }
     /// Frobenius norm.
     pub fn norm_f(&self) -> f64 {
-        (0..self.n).map(|i| self.rows[i].norm_squared()).sum::<f64>().sqrt()
+        (0..self.n)
+            .map(|i| self.rows[i].norm_squared())
+            .sum::<f64>()
+            .sqrt()
     }
     /// Spectral norm of `self - other` (`k_Delta` of eq. 17).
     pub fn diff_norm2(&self, other: &Self) -> f64 {
@@ -290,7 +339,12 @@ impl Robot {
     }
 
     /// Motion of every branch along `(X, X')`, into `out[..N]`.
-    pub fn motions(&self, x: &Vector2<f64>, xdot: &Vector2<f64>, out: &mut [BranchMotion]) -> Result<(), ModelError> {
+    pub fn motions(
+        &self,
+        x: &Vector2<f64>,
+        xdot: &Vector2<f64>,
+        out: &mut [BranchMotion],
+    ) -> Result<(), ModelError> {
         for (i, br) in self.branches.iter().enumerate() {
             out[i] = br.motion(x, xdot, i)?;
         }
@@ -299,19 +353,32 @@ impl Robot {
 
     /// `S` at joint angles `q` (only `theta_i`, `phi_i` and the link lengths enter).
     pub fn s_matrix(&self, q: &Configuration) -> Result<ActuationJacobian, ModelError> {
-        let mut s = ActuationJacobian { n: self.n(), rows: [RowVector2::zeros(); MAX_BRANCHES] };
+        let mut s = ActuationJacobian {
+            n: self.n(),
+            rows: [RowVector2::zeros(); MAX_BRANCHES],
+        };
         for (i, br) in self.branches.iter().enumerate() {
-            s.rows[i] = br.inverse_jacobian(q.theta(i), q.phi(i), i)?.row(0).into_owned();
+            s.rows[i] = br
+                .inverse_jacobian(q.theta(i), q.phi(i), i)?
+                .row(0)
+                .into_owned();
         }
         Ok(s)
     }
 
     /// `S`, failing when its condition number exceeds `max_cond`.
-    pub fn s_matrix_checked(&self, q: &Configuration, max_cond: f64) -> Result<ActuationJacobian, ModelError> {
+    pub fn s_matrix_checked(
+        &self,
+        q: &Configuration,
+        max_cond: f64,
+    ) -> Result<ActuationJacobian, ModelError> {
         let s = self.s_matrix(q)?;
         let cond = s.cond();
         if !(cond <= max_cond) {
-            return Err(ModelError::SingularS { cond, limit: max_cond });
+            return Err(ModelError::SingularS {
+                cond,
+                limit: max_cond,
+            });
         }
         Ok(s)
     }
@@ -329,7 +396,11 @@ impl Robot {
     }
 
     /// Joint rates `q' = W X'` (eq. 4) at `q`.
-    pub fn joint_rates(&self, q: &Configuration, xdot: &Vector2<f64>) -> Result<Configuration, ModelError> {
+    pub fn joint_rates(
+        &self,
+        q: &Configuration,
+        xdot: &Vector2<f64>,
+    ) -> Result<Configuration, ModelError> {
         let mut qd = Configuration::zeros(self.n());
         for (i, br) in self.branches.iter().enumerate() {
             let r = br.inverse_jacobian(q.theta(i), q.phi(i), i)? * xdot;
@@ -340,7 +411,11 @@ impl Robot {
 
     /// `W^T tau` for joint torques `tau = [tau_a; tau_p]` (eq. 7's left side): the generalized
     /// force on the end effector.
-    pub fn generalized_force(&self, q: &Configuration, tau: &[f64]) -> Result<Vector2<f64>, ModelError> {
+    pub fn generalized_force(
+        &self,
+        q: &Configuration,
+        tau: &[f64],
+    ) -> Result<Vector2<f64>, ModelError> {
         let n = self.n();
         let mut f = Vector2::zeros();
         for (i, br) in self.branches.iter().enumerate() {
@@ -352,15 +427,25 @@ impl Robot {
 
     /// Condition of S and branch singularity distance at `q`.
     pub fn singularity(&self, q: &Configuration) -> SingularityMeasure {
-        let min_abs_sin_phi = (0..self.n()).map(|i| q.phi(i).sin().abs()).fold(f64::INFINITY, f64::min);
+        let min_abs_sin_phi = (0..self.n())
+            .map(|i| q.phi(i).sin().abs())
+            .fold(f64::INFINITY, f64::min);
         let cond_s = self.s_matrix(q).map_or(f64::INFINITY, |s| s.cond());
-        SingularityMeasure { cond_s, min_abs_sin_phi }
+        SingularityMeasure {
+            cond_s,
+            min_abs_sin_phi,
+        }
     }
 
     /// The end effector from the active joints `theta`, closed form through branches 1 and 2
     /// (intersection of the circles of radius `b_1`, `b_2` about the elbows), in the given
     /// assembly mode; the other branches are checked to close within `tol` m.
-    pub fn fk(&self, theta: &[f64], mode: AssemblyMode, tol: f64) -> Result<Vector2<f64>, ModelError> {
+    pub fn fk(
+        &self,
+        theta: &[f64],
+        mode: AssemblyMode,
+        tol: f64,
+    ) -> Result<Vector2<f64>, ModelError> {
         let candidates = self.fk_candidates(theta)?;
         let e1 = self.branches[0].elbow_point(theta[0]);
         let e2 = self.branches[1].elbow_point(theta[1]);
@@ -369,8 +454,12 @@ impl Robot {
             u[0] * v[1] - u[1] * v[0]
         };
         let x = match mode {
-            AssemblyMode::Left => candidates.into_iter().max_by(|p, q| side(p).total_cmp(&side(q))),
-            AssemblyMode::Right => candidates.into_iter().min_by(|p, q| side(p).total_cmp(&side(q))),
+            AssemblyMode::Left => candidates
+                .into_iter()
+                .max_by(|p, q| side(p).total_cmp(&side(q))),
+            AssemblyMode::Right => candidates
+                .into_iter()
+                .min_by(|p, q| side(p).total_cmp(&side(q))),
         }
         .expect("two candidates");
         self.check_closure(theta, &x, tol)?;
@@ -378,9 +467,18 @@ impl Robot {
     }
 
     /// Forward kinematics choosing the assembly nearest to `guess`.
-    pub fn fk_near(&self, theta: &[f64], guess: &Vector2<f64>, tol: f64) -> Result<Vector2<f64>, ModelError> {
+    pub fn fk_near(
+        &self,
+        theta: &[f64],
+        guess: &Vector2<f64>,
+        tol: f64,
+    ) -> Result<Vector2<f64>, ModelError> {
         let [p, q] = self.fk_candidates(theta)?;
-        let x = if (p - guess).norm() <= (q - guess).norm() { p } else { q };
+        let x = if (p - guess).norm() <= (q - guess).norm() {
+            p
+        } else {
+            q
+        };
         self.check_closure(theta, &x, tol)?;
         Ok(x)
     }
@@ -390,12 +488,18 @@ impl Robot {
         let e1 = self.branches[0].elbow_point(theta[0]);
         let e2 = self.branches[1].elbow_point(theta[1]);
         let (u, v) = (e2 - e1, x - e1);
-        if u[0] * v[1] - u[1] * v[0] >= 0.0 { AssemblyMode::Left } else { AssemblyMode::Right }
+        if u[0] * v[1] - u[1] * v[0] >= 0.0 {
+            AssemblyMode::Left
+        } else {
+            AssemblyMode::Right
+        }
     }
 
     fn fk_candidates(&self, theta: &[f64]) -> Result<[Vector2<f64>; 2], ModelError> {
         if theta.len() != self.n() || !theta.iter().all(|t| t.is_finite()) {
-            return Err(ModelError::NoAssembly { reason: format!("need {} finite active angles", self.n()) });
+            return Err(ModelError::NoAssembly {
+                reason: format!("need {} finite active angles", self.n()),
+            });
         }
         let (b1, b2) = (self.branches[0].b, self.branches[1].b);
         let e1 = self.branches[0].elbow_point(theta[0]);
@@ -404,7 +508,11 @@ impl Robot {
         let l = d.norm();
         if l < 1e-12 || l > b1 + b2 || l < (b1 - b2).abs() {
             return Err(ModelError::NoAssembly {
-                reason: format!("elbows 1 and 2 are {l:.6} m apart, links reach {:.6}..{:.6} m", (b1 - b2).abs(), b1 + b2),
+                reason: format!(
+                    "elbows 1 and 2 are {l:.6} m apart, links reach {:.6}..{:.6} m",
+                    (b1 - b2).abs(),
+                    b1 + b2
+                ),
             });
         }
         let along = (l * l + b1 * b1 - b2 * b2) / (2.0 * l);
@@ -427,4 +535,3 @@ impl Robot {
         Ok(())
     }
 }
-

@@ -10,8 +10,8 @@ mod presets;
 pub use presets::{PRESET_NAMES, table_i_branch};
 
 pub use kinematics::{
-    ActuationJacobian, AssemblyMode, BRANCH_SINGULAR_EPS, BranchMotion, Configuration, SingularityMeasure,
-    sym2_eigenvalues,
+    ActuationJacobian, AssemblyMode, BRANCH_SINGULAR_EPS, BranchMotion, Configuration,
+    SingularityMeasure, sym2_eigenvalues,
 };
 
 use nalgebra::Vector2;
@@ -199,10 +199,18 @@ impl Branch {
             }
         }
         if !(self.a_c.is_finite() && (0.0..=self.a).contains(&self.a_c)) {
-            return Err(bad("a_c", self.a_c, "centre of mass must lie on link 1 (0 <= a_c <= a)"));
+            return Err(bad(
+                "a_c",
+                self.a_c,
+                "centre of mass must lie on link 1 (0 <= a_c <= a)",
+            ));
         }
         if !(self.b_c.is_finite() && (0.0..=self.b).contains(&self.b_c)) {
-            return Err(bad("b_c", self.b_c, "centre of mass must lie on link 2 (0 <= b_c <= b)"));
+            return Err(bad(
+                "b_c",
+                self.b_c,
+                "centre of mass must lie on link 2 (0 <= b_c <= b)",
+            ));
         }
         Ok(())
     }
@@ -235,7 +243,10 @@ impl Robot {
         if self.branches.len() > MAX_BRANCHES {
             return Err(ModelError::BadRobotParameter {
                 field: "branches",
-                reason: format!("at most {MAX_BRANCHES} branches, got {}", self.branches.len()),
+                reason: format!(
+                    "at most {MAX_BRANCHES} branches, got {}",
+                    self.branches.len()
+                ),
             });
         }
         for (i, br) in self.branches.iter().enumerate() {
@@ -255,7 +266,10 @@ impl Robot {
                 });
             }
         }
-        for (field, v) in [("damping.active", self.damping.active), ("damping.passive", self.damping.passive)] {
+        for (field, v) in [
+            ("damping.active", self.damping.active),
+            ("damping.passive", self.damping.passive),
+        ] {
             if !v.is_finite() || v < 0.0 {
                 return Err(ModelError::BadRobotParameter {
                     field,

@@ -6,7 +6,18 @@ use nalgebra::Vector2;
 /// Table I of the paper: every branch has a = b = 0.1 m, a_c = b_c = 0.05 m, m = 0.5 kg,
 /// I = 4e-4 kg m^2.
 pub fn table_i_branch(base: [f64; 2], elbow: ElbowMode) -> Branch {
-    Branch { base, a: 0.1, b: 0.1, a_c: 0.05, b_c: 0.05, m1: 0.5, m2: 0.5, i1: 4e-4, i2: 4e-4, elbow }
+    Branch {
+        base,
+        a: 0.1,
+        b: 0.1,
+        a_c: 0.05,
+        b_c: 0.05,
+        m1: 0.5,
+        m2: 0.5,
+        i1: 4e-4,
+        i2: 4e-4,
+        elbow,
+    }
 }
 
 /// The names accepted by [`Robot::preset`].

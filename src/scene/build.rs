@@ -1,7 +1,10 @@
 //! From a parsed [`Scene`] to runnable pieces, with every semantic check.
 
 use super::spec::*;
-use crate::control::{ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity, RbfNetwork, Target, Theorem4Report, ZeroTorque};
+use crate::control::{
+    ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity, RbfNetwork, Target,
+    Theorem4Report, ZeroTorque,
+};
 use crate::engine::{EngineConfig, EngineSim};
 use crate::robot::{ModelError, Robot};
 use crate::sim::{AnalyticSim, SimError, Trace};
@@ -42,13 +45,23 @@ pub enum SceneError {
 }
 
 fn field(path: impl Into<String>, reason: impl Into<String>) -> SceneError {
-    SceneError::Field { path: path.into(), reason: reason.into() }
+    SceneError::Field {
+        path: path.into(),
+        reason: reason.into(),
+    }
 }
 
 fn model_error(prefix: &str, e: ModelError) -> SceneError {
     match &e {
-        ModelError::BadBranchParameter { branch, field: f, .. } => field(format!("{prefix}.branches[{}].{f}", branch - 1), e.to_string()),
-        ModelError::BadRobotParameter { field: f, .. } => field(format!("{prefix}.{f}"), e.to_string()),
+        ModelError::BadBranchParameter {
+            branch, field: f, ..
+        } => field(
+            format!("{prefix}.branches[{}].{f}", branch - 1),
+            e.to_string(),
+        ),
+        ModelError::BadRobotParameter { field: f, .. } => {
+            field(format!("{prefix}.{f}"), e.to_string())
+        }
         _ => field(prefix, e.to_string()),
     }
 }
@@ -78,10 +91,15 @@ fn diag(d: &Diagonal, n: usize, path: &str) -> Result<Vec<f64>, SceneError> {
     let v = match d {
         Diagonal::Scalar(s) => vec![*s; n],
         Diagonal::Entries(e) if e.len() == n => e.clone(),
-        Diagonal::Entries(e) => return Err(field(path, format!("needs {n} entries, got {}", e.len()))),
+        Diagonal::Entries(e) => {
+            return Err(field(path, format!("needs {n} entries, got {}", e.len())));
+        }
     };
     if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
-        return Err(field(path, format!("gains must be finite and positive, got {x}")));
+        return Err(field(
+            path,
+            format!("gains must be finite and positive, got {x}"),
+        ));
     }
     Ok(v)
 }
@@ -90,7 +108,13 @@ fn positive(v: f64, path: &str, allow_zero: bool) -> Result<f64, SceneError> {
     if v.is_finite() && (v > 0.0 || (allow_zero && v == 0.0)) {
         Ok(v)
     } else {
-        Err(field(path, format!("must be finite and {}, got {v}", if allow_zero { ">= 0" } else { "> 0" })))
+        Err(field(
+            path,
+            format!(
+                "must be finite and {}, got {v}",
+                if allow_zero { ">= 0" } else { "> 0" }
+            ),
+        ))
     }
 }
 
@@ -105,14 +129,26 @@ impl Prepared {
             return Err(field("initial", "values must be finite"));
         }
         let limits = scene.limits;
-        for (name, v) in [("limits.max_cond_s", limits.max_cond_s), ("limits.min_sin_phi", limits.min_sin_phi), ("limits.max_loop_gap", limits.max_loop_gap)] {
+        for (name, v) in [
+            ("limits.max_cond_s", limits.max_cond_s),
+            ("limits.min_sin_phi", limits.min_sin_phi),
+            ("limits.max_loop_gap", limits.max_loop_gap),
+        ] {
             positive(v, name, false)?;
         }
         let check_point = |x: &Vector2<f64>, path: &str| -> Result<(), SceneError> {
-            let q = robot.ik(x).map_err(|e| field(path, format!("unreachable: {e}")))?;
+            let q = robot
+                .ik(x)
+                .map_err(|e| field(path, format!("unreachable: {e}")))?;
             let s = robot.singularity(&q);
             if !(s.cond_s <= limits.max_cond_s) || s.min_abs_sin_phi < limits.min_sin_phi {
-                return Err(field(path, format!("too near a singularity: cond(S) = {:.3e}, min |sin phi| = {:.3e}", s.cond_s, s.min_abs_sin_phi)));
+                return Err(field(
+                    path,
+                    format!(
+                        "too near a singularity: cond(S) = {:.3e}, min |sin phi| = {:.3e}",
+                        s.cond_s, s.min_abs_sin_phi
+                    ),
+                ));
             }
             Ok(())
         };
@@ -121,16 +157,30 @@ impl Prepared {
             (Some(x), None) => Target::fixed(Vector2::from(*x)),
             (None, Some(s)) if !s.is_empty() => Target::schedule(s),
             (None, Some(_)) => return Err(field("target.schedule", "is empty")),
-            (Some(_), Some(_)) => return Err(field("target", "give either `x` or `schedule`, not both")),
+            (Some(_), Some(_)) => {
+                return Err(field("target", "give either `x` or `schedule`, not both"));
+            }
             (None, None) => return Err(field("target", "needs `x` or `schedule`")),
         };
         for (i, (t, x)) in target.points().iter().enumerate() {
-            let path = if scene.target.x.is_some() { "target.x".to_string() } else { format!("target.schedule[{i}]") };
+            let path = if scene.target.x.is_some() {
+                "target.x".to_string()
+            } else {
+                format!("target.schedule[{i}]")
+            };
             if !(t.is_finite() && *t >= 0.0) {
-                return Err(field(path, format!("time must be finite and >= 0, got {t}")));
+                return Err(field(
+                    path,
+                    format!("time must be finite and >= 0, got {t}"),
+                ));
             }
             check_point(x, &path)?;
-            estimated.ik(x).map_err(|e| field(&path, format!("unreachable in the estimated kinematics: {e}")))?;
+            estimated.ik(x).map_err(|e| {
+                field(
+                    &path,
+                    format!("unreachable in the estimated kinematics: {e}"),
+                )
+            })?;
         }
         let sim = &scene.simulation;
         positive(sim.dt, "simulation.dt", false)?;
@@ -142,9 +192,24 @@ impl Prepared {
         let ratio = sim.control_period / sim.dt;
         let substeps = ratio.round();
         if substeps < 1.0 || (ratio - substeps).abs() > 1e-9 * ratio.max(1.0) {
-            return Err(field("simulation.control_period", format!("{} s is not a multiple of dt = {} s", sim.control_period, sim.dt)));
+            return Err(field(
+                "simulation.control_period",
+                format!(
+                    "{} s is not a multiple of dt = {} s",
+                    sim.control_period, sim.dt
+                ),
+            ));
         }
-        let mut p = Self { scene, robot, estimated, target, x0, xdot0, substeps: substeps as usize, warnings: vec![] };
+        let mut p = Self {
+            scene,
+            robot,
+            estimated,
+            target,
+            x0,
+            xdot0,
+            substeps: substeps as usize,
+            warnings: vec![],
+        };
         // Build the controller once to surface gain errors now.
         p.controller()?;
         if let Some(r) = p.theorem4()? {
@@ -157,9 +222,27 @@ impl Prepared {
 
     fn true_robot(spec: &RobotSpec) -> Result<Robot, SceneError> {
         let mut robot = match (&spec.preset, &spec.branches) {
-            (Some(name), None) => Robot::preset(name).ok_or_else(|| field("robot.preset", format!("unknown preset `{name}` (known: {})", crate::robot::PRESET_NAMES.join(", "))))?,
-            (None, Some(branches)) => Robot { branches: branches.clone(), gravity: [0.0, -9.8], payload: None, damping: Default::default() },
-            (Some(_), Some(_)) => return Err(field("robot", "give either `preset` or `branches`, not both")),
+            (Some(name), None) => Robot::preset(name).ok_or_else(|| {
+                field(
+                    "robot.preset",
+                    format!(
+                        "unknown preset `{name}` (known: {})",
+                        crate::robot::PRESET_NAMES.join(", ")
+                    ),
+                )
+            })?,
+            (None, Some(branches)) => Robot {
+                branches: branches.clone(),
+                gravity: [0.0, -9.8],
+                payload: None,
+                damping: Default::default(),
+            },
+            (Some(_), Some(_)) => {
+                return Err(field(
+                    "robot",
+                    "give either `preset` or `branches`, not both",
+                ));
+            }
             (None, None) => return Err(field("robot", "needs `preset` or `branches`")),
         };
         if let Some(g) = spec.gravity {
@@ -171,7 +254,9 @@ impl Prepared {
         if let Some(d) = spec.damping {
             robot.damping = d;
         }
-        if !(spec.base_pose.translation.iter().all(|v| v.is_finite()) && spec.base_pose.angle.is_finite()) {
+        if !(spec.base_pose.translation.iter().all(|v| v.is_finite())
+            && spec.base_pose.angle.is_finite())
+        {
             return Err(field("robot.base_pose", "must be finite"));
         }
         robot.validate().map_err(|e| model_error("robot", e))?;
@@ -183,7 +268,10 @@ impl Prepared {
         let Some(spec) = spec else { return Ok(est) };
         if let Some(e) = spec.relative_error {
             if !(e.is_finite() && e > -1.0) {
-                return Err(field("estimate.relative_error", format!("must be finite and > -1, got {e}")));
+                return Err(field(
+                    "estimate.relative_error",
+                    format!("must be finite and > -1, got {e}"),
+                ));
             }
             for br in &mut est.branches {
                 br.a *= 1.0 + e;
@@ -194,7 +282,10 @@ impl Prepared {
         }
         if let Some(l) = &spec.lengths {
             if l.len() != est.n() {
-                return Err(field("estimate.lengths", format!("needs {} entries, got {}", est.n(), l.len())));
+                return Err(field(
+                    "estimate.lengths",
+                    format!("needs {} entries, got {}", est.n(), l.len()),
+                ));
             }
             for (br, [a, b]) in est.branches.iter_mut().zip(l) {
                 br.a_c *= a / br.a;
@@ -205,7 +296,10 @@ impl Prepared {
         }
         if let Some(bases) = &spec.bases {
             if bases.len() != est.n() {
-                return Err(field("estimate.bases", format!("needs {} entries, got {}", est.n(), bases.len())));
+                return Err(field(
+                    "estimate.bases",
+                    format!("needs {} entries, got {}", est.n(), bases.len()),
+                ));
             }
             for (br, p) in est.branches.iter_mut().zip(bases) {
                 br.base = *p;
@@ -216,7 +310,9 @@ impl Prepared {
     }
 
     fn limits_of(&self, d: &Option<Diagonal>) -> Result<Option<Vec<f64>>, SceneError> {
-        d.as_ref().map(|d| diag(d, self.robot.n(), "controller.torque_limit")).transpose()
+        d.as_ref()
+            .map(|d| diag(d, self.robot.n(), "controller.torque_limit"))
+            .transpose()
     }
 
     /// The network of a neural PD scene.
@@ -224,14 +320,29 @@ impl Prepared {
         let n1 = 2 * self.robot.n();
         let m = self.robot.n();
         let r = match spec {
-            NetworkSpec::Diagonal { neurons, span, width } => RbfNetwork::diagonal(n1, *neurons, *span, *width, m),
-            NetworkSpec::Grid { per_axis, lo, hi, width } => RbfNetwork::grid(n1, *per_axis, *lo, *hi, *width, m),
+            NetworkSpec::Diagonal {
+                neurons,
+                span,
+                width,
+            } => RbfNetwork::diagonal(n1, *neurons, *span, *width, m),
+            NetworkSpec::Grid {
+                per_axis,
+                lo,
+                hi,
+                width,
+            } => RbfNetwork::grid(n1, *per_axis, *lo, *hi, *width, m),
             NetworkSpec::Explicit { centres, widths } => {
                 if centres.iter().any(|c| c.len() != n1) {
-                    return Err(field("controller.network.centres", format!("every centre needs {n1} coordinates (all joint angles)")));
+                    return Err(field(
+                        "controller.network.centres",
+                        format!("every centre needs {n1} coordinates (all joint angles)"),
+                    ));
                 }
                 if widths.len() != centres.len() {
-                    return Err(field("controller.network.widths", format!("needs {} widths, got {}", centres.len(), widths.len())));
+                    return Err(field(
+                        "controller.network.widths",
+                        format!("needs {} widths, got {}", centres.len(), widths.len()),
+                    ));
                 }
                 let c = DMatrix::from_fn(centres.len(), n1, |j, i| centres[j][i]);
                 let w = DMatrix::from_fn(centres.len(), n1, |j, _| widths[j]);
@@ -243,58 +354,132 @@ impl Prepared {
 
     /// The neural PD gains, if the scene uses that law.
     pub fn neural_gains(&self) -> Result<Option<(NeuralPdGains, RbfNetwork, f64)>, SceneError> {
-        let ControllerSpec::NeuralPd { kp, kd, kv, kappa1, kappa2, mu, c, network, .. } = &self.scene.controller else { return Ok(None) };
+        let ControllerSpec::NeuralPd {
+            kp,
+            kd,
+            kv,
+            kappa1,
+            kappa2,
+            mu,
+            c,
+            network,
+            ..
+        } = &self.scene.controller
+        else {
+            return Ok(None);
+        };
         let m = self.robot.n();
         let net = self.network(network)?;
         let kp = diag(kp, 2, "controller.kp")?;
         let gains = NeuralPdGains {
             kp: Matrix2::new(kp[0], 0.0, 0.0, kp[1]),
             kd: DMatrix::from_diagonal(&nalgebra::DVector::from_vec(diag(kd, m, "controller.kd")?)),
-            kv: DMatrix::from_diagonal(&nalgebra::DVector::from_vec(diag(kv, net.neurons() + 1, "controller.kv")?)),
+            kv: DMatrix::from_diagonal(&nalgebra::DVector::from_vec(diag(
+                kv,
+                net.neurons() + 1,
+                "controller.kv",
+            )?)),
             kappa1: positive(*kappa1, "controller.kappa1", false)?,
             kappa2: positive(*kappa2, "controller.kappa2", false)?,
             mu: positive(*mu, "controller.mu", false)?,
         };
-        Ok(Some((gains, net, positive(c.unwrap_or(1.0), "controller.c", false)?)))
+        Ok(Some((
+            gains,
+            net,
+            positive(c.unwrap_or(1.0), "controller.c", false)?,
+        )))
     }
 
     /// A fresh controller (each model run gets its own).
     pub fn controller(&self) -> Result<ControlLoop, SceneError> {
         let m = self.robot.n();
-        let dm = |d: &Diagonal, p: &str| diag(d, m, p).map(|v| DMatrix::from_diagonal(&nalgebra::DVector::from_vec(v)));
+        let dm = |d: &Diagonal, p: &str| {
+            diag(d, m, p).map(|v| DMatrix::from_diagonal(&nalgebra::DVector::from_vec(v)))
+        };
         let (law, limits): (Box<dyn Controller>, _) = match &self.scene.controller {
             ControllerSpec::NeuralPd { torque_limit, .. } => {
                 let (gains, net, _) = self.neural_gains()?.expect("neural PD");
-                (Box::new(NeuralPd::new(gains, net, self.estimated.clone(), self.target.clone())), self.limits_of(torque_limit)?)
+                (
+                    Box::new(NeuralPd::new(
+                        gains,
+                        net,
+                        self.estimated.clone(),
+                        self.target.clone(),
+                    )),
+                    self.limits_of(torque_limit)?,
+                )
             }
-            ControllerSpec::PdGravity { kp, kd, torque_limit } => {
+            ControllerSpec::PdGravity {
+                kp,
+                kd,
+                torque_limit,
+            } => {
                 let kp = diag(kp, 2, "controller.kp")?;
-                (Box::new(PdGravity { model: self.robot.clone(), kp: Matrix2::new(kp[0], 0.0, 0.0, kp[1]), kd: dm(kd, "controller.kd")?, target: self.target.clone() }), self.limits_of(torque_limit)?)
+                (
+                    Box::new(PdGravity {
+                        model: self.robot.clone(),
+                        kp: Matrix2::new(kp[0], 0.0, 0.0, kp[1]),
+                        kd: dm(kd, "controller.kd")?,
+                        target: self.target.clone(),
+                    }),
+                    self.limits_of(torque_limit)?,
+                )
             }
-            ControllerSpec::JointPd { kq, kd, torque_limit } => {
-                let law = JointPd::new(&self.estimated, dm(kq, "controller.kq")?, dm(kd, "controller.kd")?, self.target.clone()).map_err(|e| field("target", e.to_string()))?;
+            ControllerSpec::JointPd {
+                kq,
+                kd,
+                torque_limit,
+            } => {
+                let law = JointPd::new(
+                    &self.estimated,
+                    dm(kq, "controller.kq")?,
+                    dm(kd, "controller.kd")?,
+                    self.target.clone(),
+                )
+                .map_err(|e| field("target", e.to_string()))?;
                 (Box::new(law), self.limits_of(torque_limit)?)
             }
-            ControllerSpec::ZeroTorque {} => (Box::new(ZeroTorque { m, target: self.target.clone() }), None),
+            ControllerSpec::ZeroTorque {} => (
+                Box::new(ZeroTorque {
+                    m,
+                    target: self.target.clone(),
+                }),
+                None,
+            ),
         };
         Ok(ControlLoop::new(law, limits))
     }
 
     /// Theorem 4 at the (first) target, for neural PD scenes.
     pub fn theorem4(&self) -> Result<Option<Theorem4Report>, SceneError> {
-        let Some((gains, _, c)) = self.neural_gains()? else { return Ok(None) };
+        let Some((gains, _, c)) = self.neural_gains()? else {
+            return Ok(None);
+        };
         let x_d = self.target.points()[0].1;
-        Theorem4Report::at(&self.robot, &self.estimated, &gains, &x_d, c).map(Some).map_err(|e| field("target", e.to_string()))
+        Theorem4Report::at(&self.robot, &self.estimated, &gains, &x_d, c)
+            .map(Some)
+            .map_err(|e| field("target", e.to_string()))
     }
 
     /// Steps between records (default: every 10 ms).
     pub fn record_every(&self) -> usize {
-        self.scene.simulation.record_every.unwrap_or(((0.01 / self.scene.simulation.dt).round() as usize).max(1))
+        self.scene
+            .simulation
+            .record_every
+            .unwrap_or(((0.01 / self.scene.simulation.dt).round() as usize).max(1))
     }
 
     /// Runs the analytic model.
     pub fn run_analytic(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
-        let mut sim = AnalyticSim::new(self.robot.clone(), self.controller()?, self.x0, self.xdot0, self.scene.simulation.dt, self.substeps).map_err(|e| field("initial", e.to_string()))?;
+        let mut sim = AnalyticSim::new(
+            self.robot.clone(),
+            self.controller()?,
+            self.x0,
+            self.xdot0,
+            self.scene.simulation.dt,
+            self.substeps,
+        )
+        .map_err(|e| field("initial", e.to_string()))?;
         sim.limits = self.scene.limits;
         Ok(sim.run(duration, self.record_every()))
     }
@@ -302,8 +487,20 @@ impl Prepared {
     /// Builds the engine world.
     pub fn engine(&self) -> Result<EngineSim, SceneError> {
         let sim = &self.scene.simulation;
-        let config = EngineConfig { dt: sim.dt, solver_iterations: sim.solver_iterations, control_substeps: self.substeps };
-        let mut e = EngineSim::new(self.robot.clone(), self.controller()?, self.x0, self.xdot0, self.scene.robot.base_pose, config).map_err(|e| model_error("robot", e))?;
+        let config = EngineConfig {
+            dt: sim.dt,
+            solver_iterations: sim.solver_iterations,
+            control_substeps: self.substeps,
+        };
+        let mut e = EngineSim::new(
+            self.robot.clone(),
+            self.controller()?,
+            self.x0,
+            self.xdot0,
+            self.scene.robot.base_pose,
+            config,
+        )
+        .map_err(|e| model_error("robot", e))?;
         e.limits = self.scene.limits;
         Ok(e)
     }

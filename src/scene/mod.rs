@@ -13,7 +13,10 @@ use std::path::Path;
 
 /// Reads and validates a scene file.
 pub fn load(path: &Path) -> Result<Prepared, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io { file: path.display().to_string(), reason: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+        file: path.display().to_string(),
+        reason: e.to_string(),
+    })?;
     parse(&text, &path.display().to_string())
 }
 
@@ -21,7 +24,12 @@ pub fn load(path: &Path) -> Result<Prepared, SceneError> {
 pub fn parse(text: &str, file: &str) -> Result<Prepared, SceneError> {
     let scene: Scene = toml::from_str(text).map_err(|e| {
         let (line, col) = e.span().map(|s| line_col(text, s.start)).unwrap_or((0, 0));
-        SceneError::Syntax { file: file.to_string(), line, col, reason: e.message().to_string() }
+        SceneError::Syntax {
+            file: file.to_string(),
+            line,
+            col,
+            reason: e.message().to_string(),
+        }
     })?;
     Prepared::new(scene)
 }

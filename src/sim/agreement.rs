@@ -23,9 +23,13 @@ pub struct Agreement {
 /// Compares two traces sample by sample (they must be recorded at the same times).
 pub fn compare_traces(engine: &Trace, analytic: &Trace) -> Agreement {
     let n = engine.samples.len().min(analytic.samples.len());
-    let (mut max_dx, mut sum2, mut max_dq, mut max_dtau, mut gap) = (0.0f64, 0.0, 0.0f64, 0.0f64, 0.0f64);
+    let (mut max_dx, mut sum2, mut max_dq, mut max_dtau, mut gap) =
+        (0.0f64, 0.0, 0.0f64, 0.0f64, 0.0f64);
     for (e, a) in engine.samples.iter().zip(&analytic.samples).take(n) {
-        debug_assert!((e.t - a.t).abs() < 1e-9, "traces sampled at different times");
+        debug_assert!(
+            (e.t - a.t).abs() < 1e-9,
+            "traces sampled at different times"
+        );
         let dx = (e.x[0] - a.x[0]).hypot(e.x[1] - a.x[1]);
         max_dx = max_dx.max(dx);
         sum2 += dx * dx;
@@ -37,5 +41,12 @@ pub fn compare_traces(engine: &Trace, analytic: &Trace) -> Agreement {
         }
         gap = gap.max(e.loop_gap);
     }
-    Agreement { max_dx_m: max_dx, rms_dx_m: (sum2 / n.max(1) as f64).sqrt(), max_dq_rad: max_dq, max_dtau_nm: max_dtau, max_loop_gap_m: gap, samples: n }
+    Agreement {
+        max_dx_m: max_dx,
+        rms_dx_m: (sum2 / n.max(1) as f64).sqrt(),
+        max_dq_rad: max_dq,
+        max_dtau_nm: max_dtau,
+        max_loop_gap_m: gap,
+        samples: n,
+    }
 }

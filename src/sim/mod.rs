@@ -27,7 +27,11 @@ pub struct Limits {
 
 impl Default for Limits {
     fn default() -> Self {
-        Self { max_cond_s: 200.0, min_sin_phi: 0.02, max_loop_gap: 1e-3 }
+        Self {
+            max_cond_s: 200.0,
+            min_sin_phi: 0.02,
+            max_loop_gap: 1e-3,
+        }
     }
 }
 
@@ -61,7 +65,9 @@ pub enum SimError {
         values: String,
     },
     /// Too near a singular configuration.
-    #[error("t = {t:.4} s: near a singularity: cond(S) = {cond_s:.3e} (limit {max_cond_s:.3e}), min |sin phi| = {min_sin_phi:.3e} (limit {limit_sin_phi:.3e})")]
+    #[error(
+        "t = {t:.4} s: near a singularity: cond(S) = {cond_s:.3e} (limit {max_cond_s:.3e}), min |sin phi| = {min_sin_phi:.3e} (limit {limit_sin_phi:.3e})"
+    )]
     NearSingular {
         /// Time.
         t: f64,
@@ -100,10 +106,21 @@ impl SimError {
 }
 
 /// Checks the singularity limits at `q`.
-pub fn check_singularity(robot: &crate::robot::Robot, q: &crate::robot::Configuration, limits: &Limits, t: f64) -> Result<f64, SimError> {
+pub fn check_singularity(
+    robot: &crate::robot::Robot,
+    q: &crate::robot::Configuration,
+    limits: &Limits,
+    t: f64,
+) -> Result<f64, SimError> {
     let s = robot.singularity(q);
     if !(s.cond_s <= limits.max_cond_s) || !(s.min_abs_sin_phi >= limits.min_sin_phi) {
-        return Err(SimError::NearSingular { t, cond_s: s.cond_s, max_cond_s: limits.max_cond_s, min_sin_phi: s.min_abs_sin_phi, limit_sin_phi: limits.min_sin_phi });
+        return Err(SimError::NearSingular {
+            t,
+            cond_s: s.cond_s,
+            max_cond_s: limits.max_cond_s,
+            min_sin_phi: s.min_abs_sin_phi,
+            limit_sin_phi: limits.min_sin_phi,
+        });
     }
     Ok(s.cond_s)
 }
@@ -113,6 +130,10 @@ pub fn check_finite(values: &[f64], what: &'static str, t: f64) -> Result<(), Si
     if values.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(SimError::NonFinite { t, what, values: format!("{values:?}") })
+        Err(SimError::NonFinite {
+            t,
+            what,
+            values: format!("{values:?}"),
+        })
     }
 }

@@ -87,8 +87,12 @@ impl Trace {
             final_error_m: s.last().map_or(f64::NAN, |x| x.error_norm()),
             settle_time_1mm_s: settle,
             peak_torque_nm: peak,
-            torque_share: integral.iter().map(|v| if total > 0.0 { v / total } else { 0.0 }).collect(),
-            max_loop_gap_m: (self.model == "engine").then(|| s.iter().map(|x| x.loop_gap).fold(0.0, f64::max)),
+            torque_share: integral
+                .iter()
+                .map(|v| if total > 0.0 { v / total } else { 0.0 })
+                .collect(),
+            max_loop_gap_m: (self.model == "engine")
+                .then(|| s.iter().map(|x| x.loop_gap).fold(0.0, f64::max)),
         }
     }
 }
