@@ -303,10 +303,10 @@ impl RobotHandles {
                 ),
             });
         }
-        let mut target = vec![0.0 as Real; ndofs];
-        let mut rates = vec![0.0 as Real; ndofs];
-        let mut damping = vec![0.0 as Real; ndofs];
-        let mut current = vec![0.0 as Real; ndofs];
+        let mut target = vec![0.0_f32; ndofs];
+        let mut rates = vec![0.0_f32; ndofs];
+        let mut damping = vec![0.0_f32; ndofs];
+        let mut current = vec![0.0_f32; ndofs];
         for (i, (id1, id2)) in ids.iter().enumerate() {
             for (id, value, rate, d) in [
                 (*id1, q.theta(i), qdot.theta(i), self.robot.damping.active),

@@ -258,13 +258,13 @@ impl Robot {
                 reason: "must be finite".into(),
             });
         }
-        if let Some(p) = &self.payload {
-            if !p.mass.is_finite() || p.mass < 0.0 {
-                return Err(ModelError::BadRobotParameter {
-                    field: "payload.mass",
-                    reason: format!("must be finite and >= 0, got {}", p.mass),
-                });
-            }
+        if let Some(p) = &self.payload
+            && (!p.mass.is_finite() || p.mass < 0.0)
+        {
+            return Err(ModelError::BadRobotParameter {
+                field: "payload.mass",
+                reason: format!("must be finite and >= 0, got {}", p.mass),
+            });
         }
         for (field, v) in [
             ("damping.active", self.damping.active),

@@ -212,10 +212,10 @@ impl Prepared {
         };
         // Build the controller once to surface gain errors now.
         p.controller()?;
-        if let Some(r) = p.theorem4()? {
-            if !r.mu_satisfies_21 {
-                p.warnings.push(format!("controller.mu = {} violates eq. (21): the bound at X_d is {:.4e} (terms {:.4e}, {:.4e}, {:.4e})", r.mu, r.mu_bound, r.mu_bounds[0], r.mu_bounds[1], r.mu_bounds[2]));
-            }
+        if let Some(r) = p.theorem4()?
+            && !r.mu_satisfies_21
+        {
+            p.warnings.push(format!("controller.mu = {} violates eq. (21): the bound at X_d is {:.4e} (terms {:.4e}, {:.4e}, {:.4e})", r.mu, r.mu_bound, r.mu_bounds[0], r.mu_bounds[1], r.mu_bounds[2]));
         }
         Ok(p)
     }
