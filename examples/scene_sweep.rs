@@ -24,7 +24,7 @@ fn main() -> anyhow::Result<()> {
                 .iter()
                 .map(|t| (t * 1e3).round() / 1e3)
                 .collect::<Vec<_>>(),
-            s.weights_norm
+            s.weights_norm()
         );
     }
     println!("{}", serde_json::to_string_pretty(&trace.summary())?);

@@ -66,7 +66,7 @@ fn eq18_terms_match_a_hand_computation() {
     }
     // Eq. (20) by hand.
     let mut rate = vec![0.0; 27];
-    c.weight_rate(&obs, &weights, &xt, &mut rate).unwrap();
+    c.weight_rate(&obs, &weights, &mut rate).unwrap();
     let f = xt / (1.0 + xt.norm());
     let r = &s * nalgebra::DVector::from_vec(vec![xdot[0] - 0.001 * f[0], xdot[1] - 0.001 * f[1]]);
     let leak = 0.1 * xt.norm() * xdot.norm() + 0.3 * xdot.norm();
@@ -139,4 +139,29 @@ fn paper_scene_leaves_a_large_residual_as_reported() {
     let e = trace.summary().final_error_m;
     assert!((0.05..0.09).contains(&e), "final error {e} m");
     let _ = law().state_dim();
+}
+
+#[test]
+fn the_lyapunov_function_is_recorded_and_falls_along_a_tuned_run() {
+    let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let (trace, _) = p.run_analytic(4.0).unwrap();
+    let v: Vec<f64> = trace
+        .samples
+        .iter()
+        .map(|s| s.lyapunov.expect("recorded on every sample"))
+        .collect();
+    assert!(v.iter().all(|x| x.is_finite()));
+    let (first, last) = (v[0], *v.last().unwrap());
+    eprintln!("V(0) = {first:e}, V(end) = {last:e}");
+    assert!(last < first, "V(0) = {first}, V(end) = {last}");
+    // Laws without weights get no Lyapunov value.
+    let p = scene::load(Path::new("scenes/baseline_pd_gravity.toml")).unwrap();
+    assert!(
+        p.run_analytic(0.1)
+            .unwrap()
+            .0
+            .samples
+            .iter()
+            .all(|s| s.lyapunov.is_none())
+    );
 }

@@ -4,7 +4,7 @@ use nalgebra::{DMatrix, Matrix2, Vector2};
 use parallel_npd::control::{ControlLoop, Controller, JointPd, PdGravity, Target};
 use parallel_npd::engine::{BasePose, EngineConfig, EngineSim};
 use parallel_npd::robot::Robot;
-use parallel_npd::sim::{AnalyticSim, Trace, compare_traces};
+use parallel_npd::sim::{AnalyticSim, Simulation, Trace, compare_traces};
 
 fn x0() -> Vector2<f64> {
     Vector2::new(0.147, 0.218)

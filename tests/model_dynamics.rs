@@ -134,9 +134,9 @@ impl Swing {
         q.unwrap_near(&self.reference);
         let mut tau = [0.0; 8];
         let mut pot = 0.0;
-        for i in 0..self.robot.n() {
+        for (i, t) in tau.iter_mut().enumerate().take(self.robot.n()) {
             let d = q.theta(i) - self.qa0.theta(i);
-            tau[i] = -self.k * d;
+            *t = -self.k * d;
             pot += 0.5 * self.k * d * d;
         }
         Ok((tau, pot))

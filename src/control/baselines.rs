@@ -1,11 +1,10 @@
 //! The laws the paper compares with: PD plus exact gravity (eq. 14), the joint-level PD of the
 //! paper's ref. [2], and zero torque.
 
-use super::{ControlError, Controller, Observation, Target};
+use super::{ControlError, Controller, Observation, Target, subtract_gain_times};
 use crate::model::gravity_at;
-use crate::robot::{Configuration, MAX_BRANCHES, Robot};
+use crate::robot::{Configuration, MAX_BRANCHES, Robot, wrap_to_pi};
 use nalgebra::{DMatrix, Matrix2, Vector2};
-use std::f64::consts::PI;
 
 /// Eq. (14): `tau_a = (S^T)^+ [Kp X~ + G] - Kd q_a'`, with `S` and `G` of `model` at the measured q.
 #[derive(Debug, Clone)]
@@ -37,24 +36,14 @@ impl Controller for PdGravity {
         tau: &mut [f64],
         _rate: &mut [f64],
     ) -> Result<(), ControlError> {
-        let err = |source| ControlError::Model {
-            controller: "pd_gravity",
-            source,
-        };
+        let err = ControlError::model("pd_gravity");
         let q = Configuration::from_slice(obs.q);
         let s = self.model.s_matrix(&q).map_err(err)?;
         let g = gravity_at(&self.model, &q).map_err(err)?;
         let u = self.kp * (self.target.at(obs.t) - obs.x) + g;
         let m = self.model.n();
-        s.pinv_t_mul(&u, &mut tau[..m]).ok_or_else(|| {
-            err(crate::robot::ModelError::SingularS {
-                cond: f64::INFINITY,
-                limit: f64::INFINITY,
-            })
-        })?;
-        for i in 0..m {
-            tau[i] -= (0..m).map(|k| self.kd[(i, k)] * obs.qdot[k]).sum::<f64>();
-        }
+        s.pinv_t_mul(&u, &mut tau[..m]).map_err(err)?;
+        subtract_gain_times(&self.kd, &obs.qdot[..m], &mut tau[..m]);
         Ok(())
     }
 }
@@ -132,17 +121,19 @@ impl Controller for JointPd {
         _rate: &mut [f64],
     ) -> Result<(), ControlError> {
         let qd = &self.desired[self.target.index_at(obs.t)];
-        let mut e = [0.0; MAX_BRANCHES];
-        for i in 0..self.m {
-            // Shortest angular difference: q is continuous, q_a,d a principal value.
-            let d = qd[i] - obs.q[i];
-            e[i] = d - 2.0 * PI * (d / (2.0 * PI)).round();
-        }
-        for i in 0..self.m {
-            tau[i] = (0..self.m)
-                .map(|k| self.kq[(i, k)] * e[k] - self.kd[(i, k)] * obs.qdot[k])
-                .sum();
-        }
+        let m = self.m;
+        // Shortest angular difference: q is continuous, q_a,d a principal value.
+        let e: [f64; MAX_BRANCHES] = std::array::from_fn(|i| {
+            if i < m {
+                wrap_to_pi(qd[i] - obs.q[i])
+            } else {
+                0.0
+            }
+        });
+        tau[..m].fill(0.0);
+        subtract_gain_times(&self.kq, &e[..m], &mut tau[..m]);
+        tau[..m].iter_mut().for_each(|t| *t = -*t);
+        subtract_gain_times(&self.kd, &obs.qdot[..m], &mut tau[..m]);
         Ok(())
     }
 }

@@ -67,16 +67,18 @@ impl ControlLoop {
     }
 
     /// Evaluates torque and state rate at an arbitrary internal state, without side effects
-    /// (the analytic runner's RK4 stages). Returns whether the torque was clamped.
+    /// (the analytic runner's RK4 stages); the torque is clamped to the limits but not counted:
+    /// only sampled torques are applied.
     pub fn evaluate_at(
         &self,
         obs: &Observation,
         state: &[f64],
         tau: &mut [f64],
         rate: &mut [f64],
-    ) -> Result<bool, ControlError> {
+    ) -> Result<(), ControlError> {
         self.controller.evaluate(obs, state, tau, rate)?;
-        Ok(saturate(self.limits.as_deref(), tau, None))
+        saturate(self.limits.as_deref(), tau, None);
+        Ok(())
     }
 
     /// The commanded (saturated) torque.
@@ -98,13 +100,6 @@ impl ControlLoop {
     /// Saturation counts so far.
     pub fn stats(&self) -> &SaturationStats {
         &self.stats
-    }
-    /// Records a clamp seen outside [`ControlLoop::sample`].
-    pub fn count_saturation(&mut self, clamped: bool) {
-        self.stats.samples += 1;
-        if clamped {
-            self.stats.saturated_samples += 1;
-        }
     }
 }
 

@@ -46,6 +46,20 @@ pub enum ControlError {
     },
 }
 
+impl ControlError {
+    /// Wraps a kinematic failure of the named controller (for `map_err`).
+    pub fn model(controller: &'static str) -> impl Fn(crate::robot::ModelError) -> Self + Copy {
+        move |source| ControlError::Model { controller, source }
+    }
+}
+
+/// `out -= K v` for an `m x m` gain: the joint-level damping `-Kd q_a'` of eqs. (14) and (18).
+pub(crate) fn subtract_gain_times(k: &nalgebra::DMatrix<f64>, v: &[f64], out: &mut [f64]) {
+    for (i, o) in out.iter_mut().enumerate() {
+        *o -= (0..v.len()).map(|j| k[(i, j)] * v[j]).sum::<f64>();
+    }
+}
+
 /// A control law `tau_a = u(observation, internal state)` with an optional internal state that
 /// evolves as `state' = rate(observation, state)` (the network weights of eq. 20).
 pub trait Controller: Send {
@@ -69,8 +83,4 @@ pub trait Controller: Send {
         tau: &mut [f64],
         rate: &mut [f64],
     ) -> Result<(), ControlError>;
-    /// The network weights, if the law has any (for recording |V-hat|_F).
-    fn weights_norm(&self, _state: &[f64]) -> Option<f64> {
-        None
-    }
 }

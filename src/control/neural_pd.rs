@@ -9,8 +9,10 @@
 //! controller's internal state: the analytic runner integrates them with the robot in the same
 //! RK4 step, the engine plugin advances them by one explicit Euler step per control period.
 
-use super::{ControlError, Controller, MAX_NEURONS, Observation, RbfNetwork, Target};
-use crate::robot::{Configuration, MAX_BRANCHES, Robot};
+use super::{
+    ControlError, Controller, MAX_NEURONS, Observation, RbfNetwork, Target, subtract_gain_times,
+};
+use crate::robot::{ActuationJacobian, Configuration, MAX_BRANCHES, Robot};
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
 /// Gains of eqs. (18) and (20).
@@ -82,44 +84,49 @@ impl NeuralPd {
         self.estimated.n()
     }
 
-    /// The terms of eq. (18) at an observation with weights `v_hat`.
-    pub fn terms(&self, obs: &Observation, v_hat: &[f64]) -> Result<NeuralPdTerms, ControlError> {
-        let m = self.m();
+    /// What both equations need from one observation, computed once: `S-hat(q)`, `sigma(q)`
+    /// and `X~`.
+    fn measure(&self, obs: &Observation) -> Result<Measured, ControlError> {
         let q = Configuration::from_slice(obs.q);
         let s_hat = self
             .estimated
             .s_matrix(&q)
-            .map_err(|source| ControlError::Model {
-                controller: "neural_pd",
-                source,
-            })?;
-        let x_tilde = self.target.at(obs.t) - obs.x;
+            .map_err(ControlError::model("neural_pd"))?;
+        let mut sigma = [0.0; MAX_NEURONS + 1];
+        self.network.activations(obs.q, &mut sigma);
+        Ok(Measured {
+            s_hat,
+            sigma,
+            x_tilde: self.target.at(obs.t) - obs.x,
+        })
+    }
+
+    /// The terms of eq. (18) at an observation with weights `v_hat`.
+    pub fn terms(&self, obs: &Observation, v_hat: &[f64]) -> Result<NeuralPdTerms, ControlError> {
+        self.terms_at(obs, v_hat, &self.measure(obs)?)
+    }
+
+    fn terms_at(
+        &self,
+        obs: &Observation,
+        v_hat: &[f64],
+        ms: &Measured,
+    ) -> Result<NeuralPdTerms, ControlError> {
+        let m = self.m();
         let mut t = NeuralPdTerms {
-            x_tilde,
+            x_tilde: ms.x_tilde,
             proportional: [0.0; MAX_BRANCHES],
             damping: [0.0; MAX_BRANCHES],
             network: [0.0; MAX_BRANCHES],
             tau: [0.0; MAX_BRANCHES],
         };
-        s_hat
-            .pinv_t_mul(&(self.gains.kp * x_tilde), &mut t.proportional[..m])
-            .ok_or(ControlError::Model {
-                controller: "neural_pd",
-                source: crate::robot::ModelError::SingularS {
-                    cond: f64::INFINITY,
-                    limit: f64::INFINITY,
-                },
-            })?;
-        for i in 0..m {
-            t.damping[i] = -(0..m)
-                .map(|k| self.gains.kd[(i, k)] * obs.qdot[k])
-                .sum::<f64>();
-        }
-        let mut sigma = [0.0; MAX_NEURONS + 1];
-        self.network.activations(obs.q, &mut sigma);
+        ms.s_hat
+            .pinv_t_mul(&(self.gains.kp * ms.x_tilde), &mut t.proportional[..m])
+            .map_err(ControlError::model("neural_pd"))?;
+        subtract_gain_times(&self.gains.kd, &obs.qdot[..m], &mut t.damping[..m]);
         self.network.output(
             v_hat,
-            &sigma[..=self.network.neurons()],
+            &ms.sigma[..=self.network.neurons()],
             &mut t.network[..m],
         );
         for i in 0..m {
@@ -133,28 +140,23 @@ impl NeuralPd {
         &self,
         obs: &Observation,
         v_hat: &[f64],
-        x_tilde: &Vector2<f64>,
         rate: &mut [f64],
     ) -> Result<(), ControlError> {
+        self.weight_rate_at(obs, v_hat, &self.measure(obs)?, rate);
+        Ok(())
+    }
+
+    fn weight_rate_at(&self, obs: &Observation, v_hat: &[f64], ms: &Measured, rate: &mut [f64]) {
         let m = self.m();
         let g = &self.gains;
-        let q = Configuration::from_slice(obs.q);
-        let s_hat = self
-            .estimated
-            .s_matrix(&q)
-            .map_err(|source| ControlError::Model {
-                controller: "neural_pd",
-                source,
-            })?;
+        let x_tilde = &ms.x_tilde;
         let f = x_tilde / (1.0 + x_tilde.norm());
         let mut r = [0.0; MAX_BRANCHES];
-        s_hat.mul(&(obs.xdot - g.mu * f), &mut r[..m]);
+        ms.s_hat.mul(&(obs.xdot - g.mu * f), &mut r[..m]);
         let rows = self.network.neurons() + 1;
-        let mut sigma = [0.0; MAX_NEURONS + 1];
-        self.network.activations(obs.q, &mut sigma);
         let mut kv_sigma = [0.0; MAX_NEURONS + 1];
-        for j in 0..rows {
-            kv_sigma[j] = (0..rows).map(|l| g.kv[(j, l)] * sigma[l]).sum();
+        for (j, kvs) in kv_sigma.iter_mut().enumerate().take(rows) {
+            *kvs = (0..rows).map(|l| g.kv[(j, l)] * ms.sigma[l]).sum();
         }
         let leak = g.kappa1 * x_tilde.norm() * obs.xdot.norm() + g.kappa2 * obs.xdot.norm();
         for k in 0..m {
@@ -163,8 +165,13 @@ impl NeuralPd {
                 rate[j + rows * k] = -kv_sigma[j] * r[k] - leak * kv_v;
             }
         }
-        Ok(())
     }
+}
+
+struct Measured {
+    s_hat: ActuationJacobian,
+    sigma: [f64; MAX_NEURONS + 1],
+    x_tilde: Vector2<f64>,
 }
 
 impl Controller for NeuralPd {
@@ -190,11 +197,10 @@ impl Controller for NeuralPd {
         tau: &mut [f64],
         rate: &mut [f64],
     ) -> Result<(), ControlError> {
-        let t = self.terms(obs, state)?;
+        let ms = self.measure(obs)?;
+        let t = self.terms_at(obs, state, &ms)?;
         tau.copy_from_slice(&t.tau[..self.m()]);
-        self.weight_rate(obs, state, &t.x_tilde, rate)
-    }
-    fn weights_norm(&self, state: &[f64]) -> Option<f64> {
-        Some(state.iter().map(|v| v * v).sum::<f64>().sqrt())
+        self.weight_rate_at(obs, state, &ms, rate);
+        Ok(())
     }
 }

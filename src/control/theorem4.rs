@@ -3,7 +3,7 @@
 
 use super::{NeuralPdGains, RbfNetwork};
 use crate::model::{gravity_at, task_space_at};
-use crate::robot::{ActuationJacobian, MAX_BRANCHES, ModelError, Robot, sym2_eigenvalues};
+use crate::robot::{MAX_BRANCHES, ModelError, Robot, sym2_eigenvalues};
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use serde::Serialize;
 
@@ -38,16 +38,6 @@ pub struct Theorem4Report {
     pub cond_s: f64,
 }
 
-fn st_k_s(s: &ActuationJacobian, k: &DMatrix<f64>) -> Matrix2<f64> {
-    let mut out = Matrix2::zeros();
-    for i in 0..s.m() {
-        for j in 0..s.m() {
-            out += k[(i, j)] * s.row(i).transpose() * s.row(j);
-        }
-    }
-    out
-}
-
 impl Theorem4Report {
     /// The report at position `x` (joint angles from each robot's own inverse kinematics of the
     /// true configuration: `S-hat` is evaluated at the true q, as the controller measures it).
@@ -64,8 +54,8 @@ impl Theorem4Report {
         let (ts, _) = task_space_at(truth, x, &Vector2::zeros())?;
         let lambda_min_kp = sym2_eigenvalues(&(0.5 * (gains.kp + gains.kp.transpose()))).0;
         let lambda_max_m = sym2_eigenvalues(&ts.m).1;
-        let lambda_min_st_kd_s = sym2_eigenvalues(&st_k_s(&s, &gains.kd)).0;
-        let lambda_max_shat_kd_shat = sym2_eigenvalues(&st_k_s(&s_hat, &gains.kd)).1;
+        let lambda_min_st_kd_s = sym2_eigenvalues(&s.st_k_s(&gains.kd)).0;
+        let lambda_max_shat_kd_shat = sym2_eigenvalues(&s_hat.st_k_s(&gains.kd)).1;
         Ok(Self::from_parts(
             lambda_min_kp,
             lambda_max_m,
@@ -138,7 +128,7 @@ impl Theorem4Report {
     }
 }
 
-/// The ideal weights `V` of eq. (15): the least-squares fit of `Psi(q) = (S^T)^+ G` by
+/// The ideal weights `V` of eq. (15): the (truncated-SVD) least-squares fit of `Psi(q) = (S^T)^+ G` by
 /// `V^T sigma(q)` over the given positions. Column-major `(N2+1) x m`.
 pub fn fit_ideal_weights(
     truth: &Robot,
@@ -155,11 +145,7 @@ pub fn fit_ideal_weights(
         let s = truth.s_matrix(&q)?;
         let g = gravity_at(truth, &q)?;
         let mut psi = [0.0; MAX_BRANCHES];
-        s.pinv_t_mul(&g, &mut psi[..m])
-            .ok_or(ModelError::SingularS {
-                cond: f64::INFINITY,
-                limit: f64::INFINITY,
-            })?;
+        s.pinv_t_mul(&g, &mut psi[..m])?;
         network.activations(q.as_slice(), &mut sigma);
         for j in 0..rows {
             a[(r, j)] = sigma[j];
@@ -168,12 +154,13 @@ pub fn fit_ideal_weights(
             b[(r, k)] = psi[k];
         }
     }
-    let v = a
-        .svd(true, true)
-        .solve(&b, 1e-10)
-        .map_err(|_| ModelError::NonFinite {
-            what: "ideal-weight fit",
-        })?;
+    // Gaussians this wide are nearly collinear over a small workspace: truncate the singular
+    // values relative to the largest, or the "ideal" weights blow up to fit noise.
+    let svd = a.svd(true, true);
+    let tol = 1e-6 * svd.singular_values.max();
+    let v = svd.solve(&b, tol).map_err(|_| ModelError::NonFinite {
+        what: "ideal-weight fit",
+    })?;
     Ok(v.as_slice().to_vec())
 }
 
@@ -205,8 +192,8 @@ pub fn lyapunov(
         shat_t_s += s_hat.row(i).transpose() * s.row(i);
     }
     let s_bar = shat_t_s
-        * s.st_k_s(None).try_inverse().ok_or(ModelError::SingularS {
-            cond: f64::INFINITY,
+        * s.sts().try_inverse().ok_or(ModelError::SingularS {
+            cond: s.cond(),
             limit: f64::INFINITY,
         })?;
     let robot_part = 0.5 * xt_dot.dot(&(ts.m * xt_dot)) + 0.5 * xt.dot(&(gains.kp * xt))

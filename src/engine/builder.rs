@@ -52,6 +52,7 @@ pub struct RobotBuilder {
     robot: Robot,
     base: BasePose,
     x0: Vector2<f64>,
+    xdot0: Vector2<f64>,
     ground: Option<RigidBodyHandle>,
     link_radius: f64,
     groups: InteractionGroups,
@@ -89,6 +90,7 @@ impl RobotBuilder {
             robot,
             base: BasePose::default(),
             x0,
+            xdot0: Vector2::zeros(),
             ground: None,
             link_radius: 0.004,
             groups: InteractionGroups::new(
@@ -98,6 +100,11 @@ impl RobotBuilder {
             ),
             open_chain: false,
         }
+    }
+    /// Initial end-effector velocity (robot frame), m/s; zero by default.
+    pub fn velocity(mut self, xdot0: Vector2<f64>) -> Self {
+        self.xdot0 = xdot0;
+        self
     }
     /// Places the robot frame in the world.
     pub fn base_pose(mut self, base: BasePose) -> Self {
@@ -257,7 +264,7 @@ impl RobotBuilder {
             closures,
             colliders: coll,
         };
-        handles.set_configuration(bodies, multibody_joints, &q0, &Vector2::zeros())?;
+        handles.set_configuration(bodies, multibody_joints, &q0, &self.xdot0)?;
         Ok(handles)
     }
 }

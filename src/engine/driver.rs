@@ -2,10 +2,10 @@
 //! anything else), the plugin, a fixed physics step and solver iterations.
 
 use super::rapier::prelude::*;
-use super::{BasePose, ControllerPlugin, RobotBuilder, to_rapier};
+use super::{BasePose, ControllerPlugin, RobotBuilder, Sensors, to_rapier};
 use crate::control::ControlLoop;
 use crate::robot::{ModelError, Robot};
-use crate::sim::{Limits, Sample, SimError, Trace, check_finite, check_singularity};
+use crate::sim::{Limits, Sample, SimError, Simulation, check_finite, check_singularity};
 use nalgebra::Vector2;
 
 /// Engine settings.
@@ -40,6 +40,7 @@ pub struct EngineSim {
     pub limits: Limits,
     config: EngineConfig,
     steps: u64,
+    sensors: Sensors,
 }
 
 impl EngineSim {
@@ -57,21 +58,24 @@ impl EngineSim {
         world.gravity = to_rapier(&base.rotate(&robot.gravity_vec()));
         world.integration_parameters.dt = config.dt as Real;
         world.integration_parameters.num_solver_iterations = config.solver_iterations.max(1);
-        let handles = RobotBuilder::new(robot, x0).base_pose(base).build(
-            &mut world.bodies,
-            &mut world.colliders,
-            &mut world.impulse_joints,
-            &mut world.multibody_joints,
-        )?;
-        let q0 = handles.robot.ik(&x0)?;
-        handles.set_configuration(&mut world.bodies, &mut world.multibody_joints, &q0, &xdot0)?;
+        let handles = RobotBuilder::new(robot, x0)
+            .velocity(xdot0)
+            .base_pose(base)
+            .build(
+                &mut world.bodies,
+                &mut world.colliders,
+                &mut world.impulse_joints,
+                &mut world.multibody_joints,
+            )?;
         let plugin = ControllerPlugin::new(handles, control, config.control_substeps);
+        let sensors = plugin.sense(&world.bodies);
         Ok(Self {
             world,
             plugin,
             limits: Limits::default(),
             config,
             steps: 0,
+            sensors,
         })
     }
 
@@ -80,24 +84,46 @@ impl EngineSim {
         self.steps as f64 * self.config.dt
     }
 
-    /// One physics step with the plugin before it, then the fault checks.
-    pub fn step(&mut self) -> Result<(), SimError> {
+    /// The sensor reading after the last step.
+    pub fn sensors(&self) -> &Sensors {
+        &self.sensors
+    }
+}
+
+impl Simulation for EngineSim {
+    fn model_name(&self) -> &'static str {
+        "engine"
+    }
+    fn dt(&self) -> f64 {
+        self.config.dt
+    }
+    fn steps_done(&self) -> u64 {
+        self.steps
+    }
+    fn commanded_tau(&self) -> &[f64] {
+        self.plugin.control().tau()
+    }
+
+    /// One physics step with the plugin before it, then the fault checks. The sensors are read
+    /// once per step: after it, for the checks, the record and the next control sample.
+    fn step(&mut self) -> Result<(), SimError> {
         let t = self.time();
         self.plugin
-            .before_step(&mut self.world.bodies, t, self.config.dt)
+            .act(&mut self.world.bodies, &self.sensors, t, self.config.dt)
             .map_err(|source| SimError::Control { t, source })?;
         check_finite(self.plugin.control().tau(), "torque", t)?;
         self.world.step();
         self.steps += 1;
         let t = self.time();
-        let s = self.plugin.sense(&self.world.bodies);
+        self.sensors = self.plugin.sense(&self.world.bodies);
+        let s = &self.sensors;
         check_finite(&[s.x[0], s.x[1], s.xdot[0], s.xdot[1]], "state", t)?;
         check_finite(
             self.plugin.control().state(),
             "controller state (weights)",
             t,
         )?;
-        if !(s.loop_gap <= self.limits.max_loop_gap) {
+        if s.loop_gap.is_nan() || s.loop_gap > self.limits.max_loop_gap {
             return Err(SimError::LoopGap {
                 t,
                 gap: s.loop_gap,
@@ -108,9 +134,8 @@ impl EngineSim {
         Ok(())
     }
 
-    /// The current instant as a trace sample.
-    pub fn sample(&self) -> Sample {
-        let s = self.plugin.sense(&self.world.bodies);
+    fn sample(&self) -> Sample {
+        let s = &self.sensors;
         let c = self.plugin.control();
         let t = self.time();
         Sample {
@@ -122,35 +147,8 @@ impl EngineSim {
             q: s.q.as_slice().to_vec(),
             loop_gap: s.loop_gap,
             cond_s: self.plugin.handles().robot.singularity(&s.q).cond_s,
-            weights_norm: c.controller().weights_norm(c.state()).unwrap_or(0.0),
+            weights: c.state().to_vec(),
             lyapunov: None,
         }
-    }
-
-    /// Runs for `duration` s recording every `record_every` steps; on a fault the trace so far
-    /// comes back with the error.
-    pub fn run(&mut self, duration: f64, record_every: usize) -> (Trace, Option<SimError>) {
-        let mut trace = Trace {
-            model: "engine".into(),
-            samples: vec![],
-        };
-        let steps = (duration / self.config.dt).round() as u64;
-        for k in 0..steps {
-            let before = (self.steps == 0).then(|| self.sample());
-            let r = self.step();
-            if let Some(mut s0) = before {
-                // The state at t = 0 with the torque commanded there.
-                s0.tau = self.plugin.control().tau().to_vec();
-                trace.samples.push(s0);
-            }
-            if let Err(e) = r {
-                trace.samples.push(self.sample());
-                return (trace, Some(e));
-            }
-            if (k + 1) % record_every.max(1) as u64 == 0 || k + 1 == steps {
-                trace.samples.push(self.sample());
-            }
-        }
-        (trace, None)
     }
 }

@@ -16,7 +16,6 @@ pub struct ControllerPlugin {
     step: u64,
     applied: Vec<f64>,
     q_prev: Option<Configuration>,
-    last: Option<Sensors>,
 }
 
 impl ControllerPlugin {
@@ -30,18 +29,32 @@ impl ControllerPlugin {
             step: 0,
             applied: vec![0.0; m],
             q_prev: None,
-            last: None,
         }
     }
 
-    /// Call before every physics step of length `dt` at time `t`.
+    /// Call before every physics step of length `dt` at time `t`: reads the sensors, then
+    /// [`ControllerPlugin::act`]s on them.
     pub fn before_step(
         &mut self,
         bodies: &mut RigidBodySet,
         t: f64,
         dt: f64,
-    ) -> Result<&Sensors, ControlError> {
-        let s = self.handles.read_sensors(bodies, self.q_prev.as_ref());
+    ) -> Result<Sensors, ControlError> {
+        let s = self.sense(bodies);
+        self.act(bodies, &s, t, dt)?;
+        Ok(s)
+    }
+
+    /// The control part of a step, on a reading the caller already has (taken since the last
+    /// physics step): samples the law at control-period boundaries, advances its internal state
+    /// by explicit Euler over the period, and applies the held torque.
+    pub fn act(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        s: &Sensors,
+        t: f64,
+        dt: f64,
+    ) -> Result<(), ControlError> {
         self.q_prev = Some(s.q);
         if self.step.is_multiple_of(self.period_steps) {
             let obs = Observation {
@@ -57,8 +70,7 @@ impl ControllerPlugin {
         self.handles
             .apply_torques(bodies, self.control.tau(), &mut self.applied);
         self.step += 1;
-        self.last = Some(s);
-        Ok(self.last.as_ref().expect("just set"))
+        Ok(())
     }
 
     /// Reads the sensors without stepping the controller.

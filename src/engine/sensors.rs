@@ -6,7 +6,7 @@
 
 use super::rapier::prelude::*;
 use super::{RobotHandles, from_rapier};
-use crate::robot::Configuration;
+use crate::robot::{Configuration, wrap_to_pi};
 use nalgebra::Vector2;
 
 /// One reading of the robot's sensors.
@@ -59,13 +59,11 @@ impl RobotHandles {
         }
         match previous {
             Some(p) => q.unwrap_near(p),
-            None => {
-                // Principal values, as the inverse kinematics gives them.
-                for v in q.as_mut_slice() {
-                    *v = (*v + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
-                        - std::f64::consts::PI;
-                }
-            }
+            // Principal values, as the inverse kinematics gives them.
+            None => q
+                .as_mut_slice()
+                .iter_mut()
+                .for_each(|v| *v = wrap_to_pi(*v)),
         }
         let tip = self.tip_world(bodies, 0);
         let x = to_robot(tip - tg);

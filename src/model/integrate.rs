@@ -175,25 +175,25 @@ impl Dopri5 {
                 sys.rhs(t, y, &mut self.k[0]).map_err(Dopri5Error::Rhs)?;
             }
             for s in 1..7 {
-                for i in 0..n {
-                    let mut acc = y[i];
-                    for (j, a) in A[s][..s].iter().enumerate() {
-                        acc += h * a * self.k[j][i];
-                    }
-                    self.tmp[i] = acc;
+                for (i, (tmp, yi)) in self.tmp.iter_mut().zip(y.iter()).enumerate() {
+                    *tmp = yi
+                        + h * A[s][..s]
+                            .iter()
+                            .zip(&self.k)
+                            .map(|(a, k)| a * k[i])
+                            .sum::<f64>();
                 }
                 if s == 6 {
                     self.y_new.copy_from_slice(&self.tmp);
                 }
-                let (before, after) = self.k.split_at_mut(s);
-                let _ = before;
+                let (_, after) = self.k.split_at_mut(s);
                 sys.rhs(t + C[s] * h, &self.tmp, &mut after[0])
                     .map_err(Dopri5Error::Rhs)?;
             }
             let mut err2 = 0.0;
-            for i in 0..n {
-                let e: f64 = h * (0..7).map(|j| E[j] * self.k[j][i]).sum::<f64>();
-                let sc = self.atol + self.rtol * y[i].abs().max(self.y_new[i].abs());
+            for (i, (yi, yn)) in y.iter().zip(&self.y_new).enumerate() {
+                let e: f64 = h * E.iter().zip(&self.k).map(|(e, k)| e * k[i]).sum::<f64>();
+                let sc = self.atol + self.rtol * yi.abs().max(yn.abs());
                 err2 += (e / sc) * (e / sc);
             }
             let err = (err2 / n as f64).sqrt();

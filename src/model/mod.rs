@@ -8,5 +8,6 @@ mod task_space;
 pub use branch_dynamics::{BranchDynamics, branch_dynamics, branch_potential};
 pub use integrate::{Dopri5, OdeSystem, Rk4};
 pub use task_space::{
-    TaskSpace, forward_dynamics, gravity_at, mechanical_energy, task_space, task_space_at,
+    TaskSpace, forward_dynamics, forward_dynamics_from, gravity_at, mechanical_energy, task_space,
+    task_space_at,
 };

@@ -55,7 +55,7 @@ pub fn task_space_at(
     x: &Vector2<f64>,
     xdot: &Vector2<f64>,
 ) -> Result<(TaskSpace, [BranchMotion; MAX_BRANCHES]), ModelError> {
-    let mut motions = [empty_motion(); MAX_BRANCHES];
+    let mut motions = [BranchMotion::default(); MAX_BRANCHES];
     robot.motions(x, xdot, &mut motions[..robot.n()])?;
     Ok((task_space(robot, &motions[..robot.n()]), motions))
 }
@@ -67,11 +67,24 @@ pub fn forward_dynamics(
     xdot: &Vector2<f64>,
     tau_a: &[f64],
 ) -> Result<Vector2<f64>, ModelError> {
-    let (ts, motions) = task_space_at(robot, x, xdot)?;
-    let mut st_tau = Vector2::zeros();
-    for (i, mo) in motions[..robot.n()].iter().enumerate() {
-        st_tau += tau_a[i] * mo.w.row(0).transpose();
-    }
+    let (_, motions) = task_space_at(robot, x, xdot)?;
+    forward_dynamics_from(robot, &motions[..robot.n()], xdot, tau_a)
+}
+
+/// As [`forward_dynamics`], from branch motions already solved (see [`Robot::motions`]), so a
+/// caller that also needs `q` solves the inverse kinematics once.
+pub fn forward_dynamics_from(
+    robot: &Robot,
+    motions: &[BranchMotion],
+    xdot: &Vector2<f64>,
+    tau_a: &[f64],
+) -> Result<Vector2<f64>, ModelError> {
+    let ts = task_space(robot, motions);
+    let st_tau: Vector2<f64> = motions
+        .iter()
+        .zip(tau_a)
+        .map(|(mo, t)| *t * mo.w.row(0).transpose())
+        .sum();
     let rhs = st_tau + ts.damping_force - ts.c * xdot - ts.g;
     let chol = ts.m.cholesky().ok_or(ModelError::NonFinite {
         what: "task-space inertia M (not positive definite)",
@@ -95,17 +108,6 @@ pub fn mechanical_energy(
         .sum::<f64>()
         - robot.payload_mass() * g.dot(x);
     Ok(0.5 * xdot.dot(&(ts.m * xdot)) + potential)
-}
-
-pub(crate) fn empty_motion() -> BranchMotion {
-    BranchMotion {
-        theta: 0.0,
-        phi: 0.0,
-        theta_dot: 0.0,
-        phi_dot: 0.0,
-        w: Matrix2::zeros(),
-        w_dot: Matrix2::zeros(),
-    }
 }
 
 /// The task-space gravity `G = W^T G-bar` (eq. 8) at joint angles `q`, payload included.

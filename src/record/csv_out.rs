@@ -1,4 +1,4 @@
-//! CSV: `model,t,x,y,vx,vy,ex,ey,tau_1..tau_m,loop_gap,cond_s,weights_norm`, one row per sample,
+//! CSV: `model,t,x,y,vx,vy,ex,ey,tau_1..tau_m,loop_gap,cond_s,weights_norm,lyapunov`, one row per sample,
 //! every model's trace in the same file.
 
 use crate::sim::Trace;
@@ -43,10 +43,11 @@ pub fn write_csv(path: &Path, traces: &[Trace]) -> anyhow::Result<()> {
             row.extend(nums.iter().map(|v| format!("{v:.9e}")));
             row.extend(s.tau.iter().map(|v| format!("{v:.9e}")));
             row.extend(
-                [s.loop_gap, s.cond_s, s.weights_norm]
+                [s.loop_gap, s.cond_s, s.weights_norm()]
                     .iter()
                     .map(|v| format!("{v:.9e}")),
             );
+            row.push(s.lyapunov.map_or(String::new(), |v| format!("{v:.9e}")));
             w.write_record(&row)?;
         }
     }

@@ -100,7 +100,7 @@ pub fn record_rerun(
                 ("error/{m}/norm", ex.hypot(ey)),
                 ("velocity/{m}/x", s.xdot[0]),
                 ("velocity/{m}/y", s.xdot[1]),
-                ("weights_norm/{m}", s.weights_norm),
+                ("weights_norm/{m}", s.weights_norm()),
                 ("loop_gap/{m}", s.loop_gap),
                 ("cond_s/{m}", s.cond_s),
             ] {

@@ -19,6 +19,12 @@ pub fn sym2_eigenvalues(m: &Matrix2<f64>) -> (f64, f64) {
     (0.5 * tr - r, 0.5 * tr + r)
 }
 
+/// The angle equal to `a` modulo 2 pi in `[-pi, pi)`: principal values, and the shortest
+/// difference between two angles.
+pub fn wrap_to_pi(a: f64) -> f64 {
+    (a + PI).rem_euclid(2.0 * PI) - PI
+}
+
 /// Joint angles of every branch, `q = [theta_1..theta_N, phi_1..phi_N]`, in a fixed-size buffer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Configuration {
@@ -77,13 +83,13 @@ impl Configuration {
             .iter_mut()
             .zip(&reference.q[..2 * self.n])
         {
-            *v += (2.0 * PI) * ((*r - *v) / (2.0 * PI)).round();
+            *v = *r + wrap_to_pi(*v - *r);
         }
     }
 }
 
 /// The state of one branch along the end-effector motion `(X, X')`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct BranchMotion {
     /// `theta_i` (principal value).
     pub theta: f64,
@@ -150,7 +156,7 @@ impl Branch {
         index: usize,
     ) -> Result<Matrix2<f64>, ModelError> {
         let sp = phi.sin();
-        if !(sp.abs() > BRANCH_SINGULAR_EPS) {
+        if sp.is_nan() || sp.abs() <= BRANCH_SINGULAR_EPS {
             return Err(ModelError::BranchSingular {
                 branch: index + 1,
                 sin_phi: sp.abs(),
@@ -185,9 +191,7 @@ impl Branch {
         }
         let phi = self.elbow.sign() * c.acos();
         let theta = d[1].atan2(d[0]) - (self.b * phi.sin()).atan2(self.a + self.b * phi.cos());
-        // Principal value in (-pi, pi].
-        let theta = (theta + PI).rem_euclid(2.0 * PI) - PI;
-        Ok((theta, phi))
+        Ok((wrap_to_pi(theta), phi))
     }
 
     /// Joint angles, rates, `W_i` and `W_i'` of this branch along `(X, X')`.
@@ -271,38 +275,46 @@ impl ActuationJacobian {
     pub fn row(&self, i: usize) -> RowVector2<f64> {
         self.rows[i]
     }
-    /// `S^T diag(k) S`; `k = None` gives `S^T S`.
-    pub fn st_k_s(&self, k: Option<&[f64]>) -> Matrix2<f64> {
+    /// `S^T S`.
+    pub fn sts(&self) -> Matrix2<f64> {
+        self.rows[..self.n].iter().map(|r| r.transpose() * r).sum()
+    }
+    /// `S^T K S` for an `m x m` gain `K` (the damping terms of eq. 21).
+    pub fn st_k_s(&self, k: &nalgebra::DMatrix<f64>) -> Matrix2<f64> {
         let mut out = Matrix2::zeros();
         for i in 0..self.n {
-            let ki = k.map_or(1.0, |k| k[i]);
-            out += ki * self.rows[i].transpose() * self.rows[i];
+            for j in 0..self.n {
+                out += k[(i, j)] * self.rows[i].transpose() * self.rows[j];
+            }
         }
         out
     }
     /// `S^T tau_a`.
     pub fn st_mul(&self, tau: &[f64]) -> Vector2<f64> {
-        let mut out = Vector2::zeros();
-        for i in 0..self.n {
-            out += tau[i] * self.rows[i].transpose();
-        }
-        out
+        self.rows[..self.n]
+            .iter()
+            .zip(tau)
+            .map(|(r, t)| *t * r.transpose())
+            .sum()
     }
     /// `S v` into `out` (the active joint rates for `v = X'`, eq. 4).
     pub fn mul(&self, v: &Vector2<f64>, out: &mut [f64]) {
-        for i in 0..self.n {
-            out[i] = (self.rows[i] * v)[0];
+        for (o, r) in out.iter_mut().zip(&self.rows[..self.n]) {
+            *o = r.dot(&v.transpose());
         }
     }
-    /// `(S^T)^+ u = S (S^T S)^-1 u` (eq. 13) into `out`; `None` if `S^T S` is singular.
-    pub fn pinv_t_mul(&self, u: &Vector2<f64>, out: &mut [f64]) -> Option<()> {
-        let y = self.st_k_s(None).try_inverse()? * u;
-        self.mul(&y, out);
-        Some(())
+    /// `(S^T)^+ u = S (S^T S)^-1 u` (eq. 13) into `out`; fails when S has rank < 2.
+    pub fn pinv_t_mul(&self, u: &Vector2<f64>, out: &mut [f64]) -> Result<(), ModelError> {
+        let inv = self.sts().try_inverse().ok_or(ModelError::SingularS {
+            cond: self.cond(),
+            limit: f64::INFINITY,
+        })?;
+        self.mul(&(inv * u), out);
+        Ok(())
     }
     /// Condition number (ratio of largest to smallest singular value); infinite if rank < 2.
     pub fn cond(&self) -> f64 {
-        let (lo, hi) = sym2_eigenvalues(&self.st_k_s(None));
+        let (lo, hi) = sym2_eigenvalues(&self.sts());
         if lo <= 0.0 {
             f64::INFINITY
         } else {
@@ -374,7 +386,7 @@ impl Robot {
     ) -> Result<ActuationJacobian, ModelError> {
         let s = self.s_matrix(q)?;
         let cond = s.cond();
-        if !(cond <= max_cond) {
+        if cond.is_nan() || cond > max_cond {
             return Err(ModelError::SingularS {
                 cond,
                 limit: max_cond,

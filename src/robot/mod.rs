@@ -11,7 +11,7 @@ pub use presets::{PRESET_NAMES, table_i_branch};
 
 pub use kinematics::{
     ActuationJacobian, AssemblyMode, BRANCH_SINGULAR_EPS, BranchMotion, Configuration,
-    SingularityMeasure, sym2_eigenvalues,
+    SingularityMeasure, sym2_eigenvalues, wrap_to_pi,
 };
 
 use nalgebra::Vector2;

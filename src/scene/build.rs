@@ -3,11 +3,11 @@
 use super::spec::*;
 use crate::control::{
     ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity, RbfNetwork, Target,
-    Theorem4Report, ZeroTorque,
+    Theorem4Report, ZeroTorque, fit_ideal_weights, lyapunov,
 };
 use crate::engine::{EngineConfig, EngineSim};
 use crate::robot::{ModelError, Robot};
-use crate::sim::{AnalyticSim, SimError, Trace};
+use crate::sim::{AnalyticSim, SimError, Simulation, Trace};
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use thiserror::Error;
 
@@ -104,6 +104,19 @@ fn diag(d: &Diagonal, n: usize, path: &str) -> Result<Vec<f64>, SceneError> {
     Ok(v)
 }
 
+/// A diagonal gain as a matrix (`n x n`).
+fn diag_matrix(d: &Diagonal, n: usize, path: &str) -> Result<DMatrix<f64>, SceneError> {
+    Ok(DMatrix::from_diagonal(&nalgebra::DVector::from_vec(diag(
+        d, n, path,
+    )?)))
+}
+
+/// A diagonal `Kp` as a 2x2 matrix.
+fn diag_kp(d: &Diagonal) -> Result<Matrix2<f64>, SceneError> {
+    let kp = diag(d, 2, "controller.kp")?;
+    Ok(Matrix2::new(kp[0], 0.0, 0.0, kp[1]))
+}
+
 fn positive(v: f64, path: &str, allow_zero: bool) -> Result<f64, SceneError> {
     if v.is_finite() && (v > 0.0 || (allow_zero && v == 0.0)) {
         Ok(v)
@@ -141,7 +154,10 @@ impl Prepared {
                 .ik(x)
                 .map_err(|e| field(path, format!("unreachable: {e}")))?;
             let s = robot.singularity(&q);
-            if !(s.cond_s <= limits.max_cond_s) || s.min_abs_sin_phi < limits.min_sin_phi {
+            if s.cond_s.is_nan()
+                || s.cond_s > limits.max_cond_s
+                || s.min_abs_sin_phi < limits.min_sin_phi
+            {
                 return Err(field(
                     path,
                     format!(
@@ -370,15 +386,10 @@ impl Prepared {
         };
         let m = self.robot.n();
         let net = self.network(network)?;
-        let kp = diag(kp, 2, "controller.kp")?;
         let gains = NeuralPdGains {
-            kp: Matrix2::new(kp[0], 0.0, 0.0, kp[1]),
-            kd: DMatrix::from_diagonal(&nalgebra::DVector::from_vec(diag(kd, m, "controller.kd")?)),
-            kv: DMatrix::from_diagonal(&nalgebra::DVector::from_vec(diag(
-                kv,
-                net.neurons() + 1,
-                "controller.kv",
-            )?)),
+            kp: diag_kp(kp)?,
+            kd: diag_matrix(kd, m, "controller.kd")?,
+            kv: diag_matrix(kv, net.neurons() + 1, "controller.kv")?,
             kappa1: positive(*kappa1, "controller.kappa1", false)?,
             kappa2: positive(*kappa2, "controller.kappa2", false)?,
             mu: positive(*mu, "controller.mu", false)?,
@@ -393,9 +404,6 @@ impl Prepared {
     /// A fresh controller (each model run gets its own).
     pub fn controller(&self) -> Result<ControlLoop, SceneError> {
         let m = self.robot.n();
-        let dm = |d: &Diagonal, p: &str| {
-            diag(d, m, p).map(|v| DMatrix::from_diagonal(&nalgebra::DVector::from_vec(v)))
-        };
         let (law, limits): (Box<dyn Controller>, _) = match &self.scene.controller {
             ControllerSpec::NeuralPd { torque_limit, .. } => {
                 let (gains, net, _) = self.neural_gains()?.expect("neural PD");
@@ -413,18 +421,15 @@ impl Prepared {
                 kp,
                 kd,
                 torque_limit,
-            } => {
-                let kp = diag(kp, 2, "controller.kp")?;
-                (
-                    Box::new(PdGravity {
-                        model: self.robot.clone(),
-                        kp: Matrix2::new(kp[0], 0.0, 0.0, kp[1]),
-                        kd: dm(kd, "controller.kd")?,
-                        target: self.target.clone(),
-                    }),
-                    self.limits_of(torque_limit)?,
-                )
-            }
+            } => (
+                Box::new(PdGravity {
+                    model: self.robot.clone(),
+                    kp: diag_kp(kp)?,
+                    kd: diag_matrix(kd, m, "controller.kd")?,
+                    target: self.target.clone(),
+                }),
+                self.limits_of(torque_limit)?,
+            ),
             ControllerSpec::JointPd {
                 kq,
                 kd,
@@ -432,8 +437,8 @@ impl Prepared {
             } => {
                 let law = JointPd::new(
                     &self.estimated,
-                    dm(kq, "controller.kq")?,
-                    dm(kd, "controller.kd")?,
+                    diag_matrix(kq, m, "controller.kq")?,
+                    diag_matrix(kd, m, "controller.kd")?,
                     self.target.clone(),
                 )
                 .map_err(|e| field("target", e.to_string()))?;
@@ -481,7 +486,9 @@ impl Prepared {
         )
         .map_err(|e| field("initial", e.to_string()))?;
         sim.limits = self.scene.limits;
-        Ok(sim.run(duration, self.record_every()))
+        let (mut trace, err) = sim.run(duration, self.record_every());
+        self.annotate_lyapunov(&mut trace);
+        Ok((trace, err))
     }
 
     /// Builds the engine world.
@@ -507,6 +514,40 @@ impl Prepared {
 
     /// Runs the engine.
     pub fn run_engine(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
-        Ok(self.engine()?.run(duration, self.record_every()))
+        let (mut trace, err) = self.engine()?.run(duration, self.record_every());
+        self.annotate_lyapunov(&mut trace);
+        Ok((trace, err))
+    }
+
+    /// Evaluates the Lyapunov function (22) on every sample of a neural PD run. The ideal
+    /// weights `V` of eq. (15) are unknown; we take the least-squares fit of
+    /// `(S^T)^+ G` over the positions the run visited (and the targets).
+    pub fn annotate_lyapunov(&self, trace: &mut Trace) {
+        let Ok(Some((gains, net, _))) = self.neural_gains() else {
+            return;
+        };
+        let Some(kv_inverse) = gains.kv.clone().try_inverse() else {
+            return;
+        };
+        let mut positions: Vec<Vector2<f64>> =
+            trace.samples.iter().map(|s| Vector2::from(s.x)).collect();
+        positions.extend(self.target.points().iter().map(|(_, x)| *x));
+        let Ok(v_ideal) = fit_ideal_weights(&self.robot, &net, &positions) else {
+            return;
+        };
+        for s in &mut trace.samples {
+            s.lyapunov = lyapunov(
+                &self.robot,
+                &self.estimated,
+                &gains,
+                &Vector2::from(s.x),
+                &Vector2::from(s.xdot),
+                &Vector2::from(s.x_d),
+                &s.weights,
+                &v_ideal,
+                &kv_inverse,
+            )
+            .ok();
+        }
     }
 }

@@ -6,10 +6,10 @@
 //! step, its rate evaluated at every stage. With `continuous = true` the torque is re-evaluated at
 //! every stage instead (the paper's continuous-time law).
 
-use super::{Limits, Sample, SimError, Trace, check_finite, check_singularity};
+use super::{Limits, Sample, SimError, Simulation, check_finite, check_singularity};
 use crate::control::{ControlLoop, Observation};
-use crate::model::{OdeSystem, Rk4, forward_dynamics};
-use crate::robot::{Configuration, MAX_BRANCHES, Robot};
+use crate::model::{OdeSystem, Rk4, forward_dynamics_from};
+use crate::robot::{BranchMotion, Configuration, MAX_BRANCHES, ModelError, Robot};
 use nalgebra::Vector2;
 
 /// The analytic model in closed loop with one controller.
@@ -17,7 +17,6 @@ pub struct AnalyticSim {
     robot: Robot,
     control: ControlLoop,
     y: Vec<f64>,
-    t: f64,
     q_ref: Configuration,
     rk: Rk4,
     dt: f64,
@@ -37,47 +36,54 @@ struct ClosedLoop<'a> {
     continuous: bool,
 }
 
-impl ClosedLoop<'_> {
-    fn observe(
-        &self,
-        y: &[f64],
-    ) -> Result<(Configuration, Configuration), crate::robot::ModelError> {
-        let x = Vector2::new(y[0], y[1]);
-        let v = Vector2::new(y[2], y[3]);
-        let mut q = self.robot.ik(&x)?;
-        q.unwrap_near(self.q_ref);
-        let qd = self.robot.joint_rates(&q, &v)?;
-        Ok((q, qd))
+/// Branch motions (one inverse kinematics per branch) and the continuous `q`, `q'` they give.
+fn observe(
+    robot: &Robot,
+    q_ref: &Configuration,
+    y: &[f64],
+) -> Result<([BranchMotion; MAX_BRANCHES], Configuration, Configuration), ModelError> {
+    let x = Vector2::new(y[0], y[1]);
+    let v = Vector2::new(y[2], y[3]);
+    let n = robot.n();
+    let mut motions = [BranchMotion::default(); MAX_BRANCHES];
+    robot.motions(&x, &v, &mut motions[..n])?;
+    let mut q = Configuration::zeros(n);
+    let mut qd = Configuration::zeros(n);
+    for (i, mo) in motions[..n].iter().enumerate() {
+        q.set(i, mo.theta, mo.phi);
+        qd.set(i, mo.theta_dot, mo.phi_dot);
     }
+    q.unwrap_near(q_ref);
+    Ok((motions, q, qd))
 }
 
 impl OdeSystem for ClosedLoop<'_> {
     type Error = SimError;
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
-        let (q, qd) = self
-            .observe(y)
-            .map_err(|source| SimError::Model { t, source })?;
-        let x = Vector2::new(y[0], y[1]);
+        let model = |source| SimError::Model { t, source };
+        let (motions, q, qd) = observe(self.robot, self.q_ref, y).map_err(model)?;
         let v = Vector2::new(y[2], y[3]);
-        let obs = Observation {
-            t,
-            x,
-            xdot: v,
-            q: q.as_slice(),
-            qdot: qd.as_slice(),
-        };
         let m = self.robot.n();
         let mut tau = [0.0; MAX_BRANCHES];
-        self.control
-            .evaluate_at(&obs, &y[4..], &mut tau[..m], &mut dy[4..])
-            .map_err(|source| SimError::Control { t, source })?;
+        // A held static law has nothing to evaluate between samples.
+        if self.continuous || !dy[4..].is_empty() {
+            let obs = Observation {
+                t,
+                x: Vector2::new(y[0], y[1]),
+                xdot: v,
+                q: q.as_slice(),
+                qdot: qd.as_slice(),
+            };
+            self.control
+                .evaluate_at(&obs, &y[4..], &mut tau[..m], &mut dy[4..])
+                .map_err(|source| SimError::Control { t, source })?;
+        }
         let tau = if self.continuous {
             &tau[..m]
         } else {
             self.held
         };
-        let a = forward_dynamics(self.robot, &x, &v, tau)
-            .map_err(|source| SimError::Model { t, source })?;
+        let a = forward_dynamics_from(self.robot, &motions[..m], &v, tau).map_err(model)?;
         dy[..4].copy_from_slice(&[v[0], v[1], a[0], a[1]]);
         Ok(())
     }
@@ -94,12 +100,9 @@ impl AnalyticSim {
         dt: f64,
         substeps: usize,
     ) -> Result<Self, SimError> {
-        robot
-            .validate()
-            .map_err(|source| SimError::Model { t: 0.0, source })?;
-        let q_ref = robot
-            .ik(&x0)
-            .map_err(|source| SimError::Model { t: 0.0, source })?;
+        let model = |source| SimError::Model { t: 0.0, source };
+        robot.validate().map_err(model)?;
+        let q_ref = robot.ik(&x0).map_err(model)?;
         let mut y = vec![x0[0], x0[1], xdot0[0], xdot0[1]];
         y.extend_from_slice(control.state());
         let dim = y.len();
@@ -107,7 +110,6 @@ impl AnalyticSim {
             robot,
             control,
             y,
-            t: 0.0,
             q_ref,
             rk: Rk4::new(dim),
             dt,
@@ -120,7 +122,7 @@ impl AnalyticSim {
 
     /// Time, s.
     pub fn time(&self) -> f64 {
-        self.t
+        self.step_count as f64 * self.dt
     }
     /// `X`.
     pub fn x(&self) -> Vector2<f64> {
@@ -142,20 +144,28 @@ impl AnalyticSim {
     pub fn robot(&self) -> &Robot {
         &self.robot
     }
+}
+
+impl Simulation for AnalyticSim {
+    fn model_name(&self) -> &'static str {
+        "analytic"
+    }
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+    fn steps_done(&self) -> u64 {
+        self.step_count
+    }
+    fn commanded_tau(&self) -> &[f64] {
+        self.control.tau()
+    }
 
     /// One integration step of `dt`, sampling the controller at control-period boundaries.
-    pub fn step(&mut self) -> Result<(), SimError> {
-        let t = self.t;
+    /// The controller loop's state mirrors `y[4..]` between steps.
+    fn step(&mut self) -> Result<(), SimError> {
+        let t = self.time();
         if self.step_count.is_multiple_of(self.substeps as u64) {
-            let cl = ClosedLoop {
-                robot: &self.robot,
-                control: &self.control,
-                held: &[],
-                q_ref: &self.q_ref,
-                continuous: true,
-            };
-            let (q, qd) = cl
-                .observe(&self.y)
+            let (_, q, qd) = observe(&self.robot, &self.q_ref, &self.y)
                 .map_err(|source| SimError::Model { t, source })?;
             let obs = Observation {
                 t,
@@ -164,18 +174,14 @@ impl AnalyticSim {
                 q: q.as_slice(),
                 qdot: qd.as_slice(),
             };
-            self.control.state_mut().copy_from_slice(&self.y[4..]);
             let tau = self
                 .control
                 .sample(&obs)
                 .map_err(|source| SimError::Control { t, source })?;
             check_finite(tau, "torque", t)?;
         }
-        let held: [f64; MAX_BRANCHES] = {
-            let mut h = [0.0; MAX_BRANCHES];
-            h[..self.robot.n()].copy_from_slice(self.control.tau());
-            h
-        };
+        let mut held = [0.0; MAX_BRANCHES];
+        held[..self.robot.n()].copy_from_slice(self.control.tau());
         let mut cl = ClosedLoop {
             robot: &self.robot,
             control: &self.control,
@@ -185,79 +191,35 @@ impl AnalyticSim {
         };
         self.rk.step(&mut cl, t, &mut self.y, self.dt)?;
         self.step_count += 1;
-        self.t = self.step_count as f64 * self.dt;
-        check_finite(&self.y[..4], "state", self.t)?;
-        check_finite(&self.y[4..], "controller state (weights)", self.t)?;
+        let t = self.time();
+        check_finite(&self.y[..4], "state", t)?;
+        check_finite(&self.y[4..], "controller state (weights)", t)?;
         let mut q = self
             .robot
             .ik(&self.x())
-            .map_err(|source| SimError::Model { t: self.t, source })?;
+            .map_err(|source| SimError::Model { t, source })?;
         q.unwrap_near(&self.q_ref);
         self.q_ref = q;
         self.control.state_mut().copy_from_slice(&self.y[4..]);
-        check_singularity(&self.robot, &self.q_ref, &self.limits, self.t)?;
+        check_singularity(&self.robot, &self.q_ref, &self.limits, t)?;
         Ok(())
     }
 
-    /// The current instant as a trace sample.
-    pub fn sample(&self) -> Sample {
+    fn sample(&self) -> Sample {
         let q = self.q_ref;
         let c = self.control.controller();
+        let t = self.time();
         Sample {
-            t: self.t,
+            t,
             x: [self.y[0], self.y[1]],
             xdot: [self.y[2], self.y[3]],
-            x_d: c.target(self.t).into(),
+            x_d: c.target(t).into(),
             tau: self.control.tau().to_vec(),
             q: q.as_slice().to_vec(),
             loop_gap: 0.0,
             cond_s: self.robot.singularity(&q).cond_s,
-            weights_norm: c.weights_norm(self.control.state()).unwrap_or(0.0),
+            weights: self.control.state().to_vec(),
             lyapunov: None,
         }
-    }
-
-    /// Runs for `duration` s, recording every `record_every` steps (and the first and last).
-    /// On a fault the trace up to the fault is returned with the error.
-    pub fn run(&mut self, duration: f64, record_every: usize) -> (Trace, Option<SimError>) {
-        let mut trace = Trace {
-            model: "analytic".into(),
-            samples: vec![],
-        };
-        let steps = (duration / self.dt).round() as u64;
-        if self.step_count == 0 {
-            let mut s0 = self.sample();
-            let cl = ClosedLoop {
-                robot: &self.robot,
-                control: &self.control,
-                held: &[],
-                q_ref: &self.q_ref,
-                continuous: true,
-            };
-            if let Ok((q, qd)) = cl.observe(&self.y) {
-                let obs = Observation {
-                    t: 0.0,
-                    x: self.x(),
-                    xdot: self.xdot(),
-                    q: q.as_slice(),
-                    qdot: qd.as_slice(),
-                };
-                let mut rate = vec![0.0; self.y.len() - 4];
-                let _ = self
-                    .control
-                    .evaluate_at(&obs, &self.y[4..], &mut s0.tau, &mut rate);
-            }
-            trace.samples.push(s0);
-        }
-        for k in 0..steps {
-            if let Err(e) = self.step() {
-                trace.samples.push(self.sample());
-                return (trace, Some(e));
-            }
-            if (k + 1) % record_every.max(1) as u64 == 0 || k + 1 == steps {
-                trace.samples.push(self.sample());
-            }
-        }
-        (trace, None)
     }
 }

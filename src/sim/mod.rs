@@ -13,6 +13,50 @@ use crate::control::ControlError;
 use crate::robot::ModelError;
 use thiserror::Error;
 
+/// A closed loop that advances in fixed steps and can be sampled: the analytic model and the
+/// engine. [`Simulation::run`] is the one recording loop both share.
+pub trait Simulation {
+    /// `"engine"` or `"analytic"`.
+    fn model_name(&self) -> &'static str;
+    /// Step length, s.
+    fn dt(&self) -> f64;
+    /// Steps taken so far.
+    fn steps_done(&self) -> u64;
+    /// One step, then the fault checks.
+    fn step(&mut self) -> Result<(), SimError>;
+    /// The current instant.
+    fn sample(&self) -> Sample;
+    /// The torque commanded over the last step.
+    fn commanded_tau(&self) -> &[f64];
+
+    /// Runs for `duration` s, recording the start, every `record_every` steps and the end. On
+    /// a fault the trace up to the fault comes back with the error.
+    fn run(&mut self, duration: f64, record_every: usize) -> (Trace, Option<SimError>) {
+        let mut trace = Trace {
+            model: self.model_name().into(),
+            samples: vec![],
+        };
+        let steps = (duration / self.dt()).round() as u64;
+        for k in 0..steps {
+            let before = (self.steps_done() == 0).then(|| self.sample());
+            let result = self.step();
+            if let Some(mut s0) = before {
+                // The state at t = 0 with the torque commanded there.
+                s0.tau = self.commanded_tau().to_vec();
+                trace.samples.push(s0);
+            }
+            if let Err(e) = result {
+                trace.samples.push(self.sample());
+                return (trace, Some(e));
+            }
+            if (k + 1) % record_every.max(1) as u64 == 0 || k + 1 == steps {
+                trace.samples.push(self.sample());
+            }
+        }
+        (trace, None)
+    }
+}
+
 /// Run-time safety limits: a run that passes one stops with a diagnostic.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -113,7 +157,11 @@ pub fn check_singularity(
     t: f64,
 ) -> Result<f64, SimError> {
     let s = robot.singularity(q);
-    if !(s.cond_s <= limits.max_cond_s) || !(s.min_abs_sin_phi >= limits.min_sin_phi) {
+    if s.cond_s.is_nan()
+        || s.cond_s > limits.max_cond_s
+        || s.min_abs_sin_phi.is_nan()
+        || s.min_abs_sin_phi < limits.min_sin_phi
+    {
         return Err(SimError::NearSingular {
             t,
             cond_s: s.cond_s,

@@ -21,8 +21,8 @@ pub struct Sample {
     pub loop_gap: f64,
     /// Condition number of S.
     pub cond_s: f64,
-    /// `|V-hat|_F` (neural PD; 0 otherwise).
-    pub weights_norm: f64,
+    /// The controller's internal state: the weights `V-hat` of the neural PD (empty otherwise).
+    pub weights: Vec<f64>,
     /// Lyapunov function (22) when computed.
     pub lyapunov: Option<f64>,
 }
@@ -31,6 +31,10 @@ impl Sample {
     /// `|X~| = |X_d - X|`.
     pub fn error_norm(&self) -> f64 {
         (self.x_d[0] - self.x[0]).hypot(self.x_d[1] - self.x[1])
+    }
+    /// `|V-hat|_F` (0 for laws without weights).
+    pub fn weights_norm(&self) -> f64 {
+        self.weights.iter().map(|v| v * v).sum::<f64>().sqrt()
     }
 }
 
@@ -63,7 +67,7 @@ pub struct Summary {
 }
 
 impl Trace {
-    /// Summary numbers; `engine` says whether to report the loop gap.
+    /// Summary numbers (the loop gap for engine runs only).
     pub fn summary(&self) -> Summary {
         let s = &self.samples;
         let m = s.first().map_or(0, |x| x.tau.len());
