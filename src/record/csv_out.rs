@@ -26,6 +26,7 @@ pub fn write_csv(path: &Path, traces: &[Trace]) -> anyhow::Result<()> {
         "loop_gap".to_string(),
         "cond_s".into(),
         "weights_norm".into(),
+        "lyapunov".into(),
     ]);
     w.write_record(&header)?;
     for trace in traces {
