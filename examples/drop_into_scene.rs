@@ -1,20 +1,41 @@
 //! An ordinary rapier scene (ground, a few boxes, a ball that falls onto the robot) into which
-//! the paper's robot and the tuned neural PD are inserted at an offset base pose.
+//! the robot and its controller from `scenes/drop_in.toml` are inserted at the scene's base pose.
+//! The world is the user's: the crate only adds bodies to it and applies torques each step.
 //!
-//! `cargo run --release --example drop_into_scene`
+//! `cargo run --release --example drop_into_scene` (the test suite runs it too).
 
-use nalgebra::{DMatrix, Matrix2, Vector2};
-use parallel_npd::control::{ControlLoop, NeuralPd, NeuralPdGains, RbfNetwork, Target};
+use nalgebra::Vector2;
 use parallel_npd::engine::rapier::prelude::*;
-use parallel_npd::engine::{BasePose, ControllerPlugin, RobotBuilder};
-use parallel_npd::robot::Robot;
+use parallel_npd::engine::{ControllerPlugin, RobotBuilder};
+use std::path::Path;
 
-fn main() -> anyhow::Result<()> {
+/// What happened in the scene.
+#[derive(Debug)]
+pub struct Outcome {
+    /// `|X_d - X|` at the end, m.
+    pub final_error_m: f64,
+    /// Largest loop-closure gap, m.
+    pub worst_loop_gap_m: f64,
+    /// `|X_d - X|` when the ball was released, m.
+    pub error_at_drop_m: f64,
+    /// Largest `|X_d - X|` from the release on, m (how hard the ball hit).
+    pub worst_error_after_drop_m: f64,
+    /// When the ball first touched a robot link, s.
+    pub impact_time_s: Option<f64>,
+}
+
+/// Builds the scene, runs it for the scene's duration and reports.
+pub fn run(verbose: bool) -> anyhow::Result<Outcome> {
+    let prepared = parallel_npd::scene::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/drop_in.toml"),
+    )?;
+    let sim = &prepared.scene.simulation;
+    let dt = sim.dt;
     // The user's world: gravity, ground, boxes and a ball.
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, -9.8);
-    world.integration_parameters.dt = 1e-3;
-    world.integration_parameters.num_solver_iterations = 4;
+    world.integration_parameters.dt = dt as Real;
+    world.integration_parameters.num_solver_iterations = sim.solver_iterations;
     let ground = world.bodies.insert(RigidBodyBuilder::fixed());
     world.colliders.insert_with_parent(
         ColliderBuilder::cuboid(2.0, 0.5).translation(Vector::new(0.0, -0.5)),
@@ -31,76 +52,96 @@ fn main() -> anyhow::Result<()> {
             &mut world.bodies,
         );
     }
-    let base = BasePose {
-        translation: [0.4, 0.1],
-        angle: 0.0,
-    };
-    // A 40 g ball dropped from above the end effector.
-    let x0 = Vector2::new(0.147, 0.218);
-    let above = base.to_world(&Vector2::new(0.1, 0.45));
-    let ball = world.bodies.insert(
-        RigidBodyBuilder::dynamic()
-            .translation(Vector::new(above[0] as Real, above[1] as Real))
-            .ccd_enabled(true),
-    );
-    world.colliders.insert_with_parent(
-        ColliderBuilder::ball(0.015).mass(0.04),
-        ball,
-        &mut world.bodies,
-    );
+    let base = prepared.scene.robot.base_pose;
+    // A 100 g ball, dropped 25 cm above branch 2's distal link (7 cm beside the end effector)
+    // once the robot has settled at the target.
+    let target = prepared.target.at(0.0);
+    let above = base.to_world(&Vector2::new(target[0] + 0.07, target[1] + 0.25));
+    let drop_time = 2.5;
+    let mut ball = None;
 
     // The robot and its controller, dropped in.
-    let robot = Robot::paper();
-    let handles = RobotBuilder::new(robot.clone(), x0).base_pose(base).build(
-        &mut world.bodies,
-        &mut world.colliders,
-        &mut world.impulse_joints,
-        &mut world.multibody_joints,
-    )?;
-    let gains = NeuralPdGains {
-        kp: Matrix2::identity() * 400.0,
-        kd: DMatrix::identity(3, 3) * 0.5,
-        kv: DMatrix::identity(9, 9) * 20.0,
-        kappa1: 0.1,
-        kappa2: 0.3,
-        mu: 2.0,
-    };
-    let target = Target::fixed(Vector2::new(0.1, 0.24));
-    let law = NeuralPd::new(
-        gains,
-        RbfNetwork::diagonal(6, 8, 10.0, 5.0, 3)?,
-        robot,
-        target,
-    );
-    let mut plugin = ControllerPlugin::new(handles, ControlLoop::new(Box::new(law), None), 1);
+    let handles = RobotBuilder::new(prepared.robot.clone(), prepared.x0)
+        .base_pose(base)
+        .build(
+            &mut world.bodies,
+            &mut world.colliders,
+            &mut world.impulse_joints,
+            &mut world.multibody_joints,
+        )?;
+    let links = handles.colliders.clone();
+    let mut plugin = ControllerPlugin::new(handles, prepared.controller()?, prepared.substeps);
 
-    let mut worst_gap = 0.0f64;
-    let mut min_ball_height = f64::INFINITY;
-    for step in 0..4000 {
-        let t = step as f64 * 1e-3;
-        plugin.before_step(&mut world.bodies, t, 1e-3)?;
+    let mut out = Outcome {
+        final_error_m: f64::NAN,
+        worst_loop_gap_m: 0.0,
+        error_at_drop_m: f64::NAN,
+        worst_error_after_drop_m: 0.0,
+        impact_time_s: None,
+    };
+    let steps = (sim.duration / dt).round() as usize;
+    for step in 0..steps {
+        let t = step as f64 * dt;
+        if ball.is_none() && t >= drop_time {
+            let b = world.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .translation(Vector::new(above[0] as Real, above[1] as Real))
+                    .ccd_enabled(true),
+            );
+            let c = world.colliders.insert_with_parent(
+                ColliderBuilder::ball(0.015).mass(0.1),
+                b,
+                &mut world.bodies,
+            );
+            ball = Some((b, c));
+        }
+        plugin.before_step(&mut world.bodies, t, dt)?;
         world.step();
         let s = plugin.sense(&world.bodies);
-        worst_gap = worst_gap.max(s.loop_gap);
-        min_ball_height = min_ball_height.min(world.bodies[ball].translation().y as f64);
-        if step % 500 == 0 {
+        let error = (prepared.target.at(t) - s.x).norm();
+        out.worst_loop_gap_m = out.worst_loop_gap_m.max(s.loop_gap);
+        if let Some((_, c)) = ball
+            && out.impact_time_s.is_none()
+            && links.iter().any(|&l| {
+                world
+                    .narrow_phase
+                    .contact_pair(l, c)
+                    .is_some_and(|p| p.has_any_active_contact())
+            })
+        {
+            out.impact_time_s = Some(t);
+        }
+        if ball.is_some() {
+            if out.error_at_drop_m.is_nan() {
+                out.error_at_drop_m = error;
+            }
+            out.worst_error_after_drop_m = out.worst_error_after_drop_m.max(error);
+        }
+        out.final_error_m = error;
+        if verbose && step % 500 == 0 {
             println!(
-                "t = {t:4.1} s  X = ({:.4}, {:.4}) m  |X~| = {:.2e} m  ball y = {:.3} m",
+                "t = {t:4.1} s  X = ({:.4}, {:.4}) m  |X~| = {error:.2e} m  ball: {}",
                 s.x[0],
                 s.x[1],
-                (Vector2::new(0.1, 0.24) - s.x).norm(),
-                world.bodies[ball].translation().y
+                ball.map_or("not yet dropped".into(), |(b, _)| format!(
+                    "y = {:.3} m",
+                    world.bodies[b].translation().y
+                ))
             );
         }
     }
-    let s = plugin.sense(&world.bodies);
-    println!(
-        "final |X~| = {:.2e} m, worst loop gap = {worst_gap:.2e} m, lowest ball height = {min_ball_height:.3} m",
-        (Vector2::new(0.1, 0.24) - s.x).norm()
-    );
-    println!(
-        "saturation events: {}",
-        plugin.control().stats().saturated_samples
-    );
+    if verbose {
+        println!("{out:#?}");
+        println!(
+            "saturation events: {}",
+            plugin.control().stats().saturated_samples
+        );
+    }
+    Ok(out)
+}
+
+#[allow(dead_code)]
+fn main() -> anyhow::Result<()> {
+    run(true)?;
     Ok(())
 }

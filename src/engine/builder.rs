@@ -46,6 +46,56 @@ impl BasePose {
     }
 }
 
+/// One rigid link: a body whose origin is its proximal joint and whose x axis points along it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkSpec {
+    /// Length, m.
+    pub length: f64,
+    /// Centre of mass along the link from its origin, m.
+    pub com: f64,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Inertia about the centre of mass, kg m^2.
+    pub inertia: f64,
+}
+
+impl LinkSpec {
+    /// Inserts the link as a dynamic body at `origin` (world), pointing along `angle` (world),
+    /// with exactly these mass properties and a massless capsule collider of `radius` in
+    /// `groups`. The robot builder makes every link this way; the single-link and
+    /// double-pendulum checks use it directly.
+    pub fn insert(
+        &self,
+        bodies: &mut RigidBodySet,
+        colliders: &mut ColliderSet,
+        origin: Vector2<f64>,
+        angle: f64,
+        radius: f64,
+        groups: InteractionGroups,
+    ) -> (RigidBodyHandle, ColliderHandle) {
+        let mp = MassProperties::new(
+            Vector::new(self.com as Real, 0.0),
+            self.mass as Real,
+            self.inertia as Real,
+        );
+        let h = bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(to_rapier(&origin))
+                .rotation(angle as Real)
+                .additional_mass_properties(mp)
+                .can_sleep(false),
+        );
+        let c = ColliderBuilder::capsule_from_endpoints(
+            Vector::ZERO,
+            Vector::new(self.length as Real, 0.0),
+            radius as Real,
+        )
+        .density(0.0)
+        .collision_groups(groups);
+        (h, colliders.insert_with_parent(c, h, bodies))
+    }
+}
+
 /// Configures the insertion of a robot.
 #[derive(Debug, Clone)]
 pub struct RobotBuilder {
@@ -176,31 +226,28 @@ impl RobotBuilder {
         let mut coll = Vec::new();
         for (i, br) in robot.branches.iter().enumerate() {
             let (theta, phi) = (q0.theta(i), q0.phi(i));
-            let mut link =
-                |origin: Vector2<f64>, angle: f64, len: f64, com: f64, mass: f64, inertia: f64| {
-                    let mp = MassProperties::new(
-                        Vector::new(com as Real, 0.0),
-                        mass as Real,
-                        inertia as Real,
-                    );
-                    let h = bodies.insert(
-                        RigidBodyBuilder::dynamic()
-                            .translation(to_rapier(&base.to_world(&origin)))
-                            .rotation((base.angle + angle) as Real)
-                            .additional_mass_properties(mp)
-                            .can_sleep(false),
-                    );
-                    let c = ColliderBuilder::capsule_from_endpoints(
-                        Vector::ZERO,
-                        Vector::new(len as Real, 0.0),
-                        self.link_radius as Real,
-                    )
-                    .density(0.0)
-                    .collision_groups(self.groups);
-                    coll.push(colliders.insert_with_parent(c, h, bodies));
-                    h
-                };
-            let l1 = link(br.base_point(), theta, br.a, br.a_c, br.m1, br.i1);
+            let mut link = |origin: Vector2<f64>, angle: f64, spec: LinkSpec| {
+                let (h, c) = spec.insert(
+                    bodies,
+                    colliders,
+                    base.to_world(&origin),
+                    base.angle + angle,
+                    self.link_radius,
+                    self.groups,
+                );
+                coll.push(c);
+                h
+            };
+            let l1 = link(
+                br.base_point(),
+                theta,
+                LinkSpec {
+                    length: br.a,
+                    com: br.a_c,
+                    mass: br.m1,
+                    inertia: br.i1,
+                },
+            );
             // The payload is a point mass at the end effector: carried by branch 1's tip.
             let (com2, m2, i2) = match (i, robot.payload_mass()) {
                 (0, mp) if mp > 0.0 => {
@@ -214,7 +261,16 @@ impl RobotBuilder {
                 }
                 _ => (br.b_c, br.m2, br.i2),
             };
-            let l2 = link(br.elbow_point(theta), theta + phi, br.b, com2, m2, i2);
+            let l2 = link(
+                br.elbow_point(theta),
+                theta + phi,
+                LinkSpec {
+                    length: br.b,
+                    com: com2,
+                    mass: m2,
+                    inertia: i2,
+                },
+            );
             let j1 = RevoluteJointBuilder::new()
                 .local_anchor1(to_rapier(&br.base_point()))
                 .local_anchor2(Vector::ZERO)
@@ -310,10 +366,9 @@ impl RobotHandles {
                 ),
             });
         }
-        let mut target = vec![0.0_f32; ndofs];
-        let mut rates = vec![0.0_f32; ndofs];
-        let mut damping = vec![0.0_f32; ndofs];
-        let mut current = vec![0.0_f32; ndofs];
+        let zeros = || vec![Real::default(); ndofs];
+        let (mut target, mut rates, mut damping, mut current) =
+            (zeros(), zeros(), zeros(), zeros());
         for (i, (id1, id2)) in ids.iter().enumerate() {
             for (id, value, rate, d) in [
                 (*id1, q.theta(i), qdot.theta(i), self.robot.damping.active),

@@ -4,13 +4,15 @@
 //!
 //! rapier's API speaks glam-style types in `Real` (f32, or f64 with the `f64` feature); this
 //! module converts to nalgebra `f64` at its boundary, so nothing above it sees rapier types.
+// `as Real` is a real conversion in f32 builds and a no-op with the `f64` feature.
+#![cfg_attr(feature = "f64", allow(clippy::unnecessary_cast))]
 
 mod builder;
 mod driver;
 mod plugin;
 mod sensors;
 
-pub use builder::{BasePose, RobotBuilder, RobotHandles};
+pub use builder::{BasePose, LinkSpec, ROBOT_GROUP, RobotBuilder, RobotHandles};
 pub use driver::{EngineConfig, EngineSim};
 pub use plugin::ControllerPlugin;
 pub use sensors::Sensors;

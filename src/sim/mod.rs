@@ -3,10 +3,12 @@
 
 mod agreement;
 mod analytic;
+mod convergence;
 mod trace;
 
 pub use agreement::{Agreement, compare_traces};
 pub use analytic::AnalyticSim;
+pub use convergence::{ConvergencePoint, ConvergenceStudy, convergence_study, log_log_slope};
 pub use trace::{Sample, Summary, Trace};
 
 use crate::control::ControlError;

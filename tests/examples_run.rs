@@ -1,0 +1,29 @@
+//! The examples run inside the test suite: their code is compiled in here and executed.
+
+#[path = "../examples/drop_into_scene.rs"]
+mod drop_into_scene;
+
+#[test]
+fn drop_into_scene_runs_the_ball_hits_and_the_robot_recovers() {
+    let out = drop_into_scene::run(false).unwrap();
+    eprintln!("{out:?}");
+    let hit = out.impact_time_s.expect("the ball never touched the robot");
+    assert!(hit > 2.5 && hit < 3.0, "impact at {hit} s");
+    // Settled when the ball lands; the hit pushes the end effector visibly, then the
+    // controller brings it back.
+    assert!(out.error_at_drop_m < 1e-3, "{out:?}");
+    assert!(
+        out.worst_error_after_drop_m > 2.0 * out.error_at_drop_m,
+        "{out:?}"
+    );
+    assert!(
+        out.final_error_m < 1e-3,
+        "final |X~| = {} m",
+        out.final_error_m
+    );
+    assert!(
+        out.worst_loop_gap_m < 1e-4,
+        "loop gap {} m",
+        out.worst_loop_gap_m
+    );
+}
