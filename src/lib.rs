@@ -9,12 +9,14 @@
 //! - [`model`]: the analytic dynamics and integrators (pure math, no rapier);
 //! - [`control`]: controllers that see only an [`control::Observation`] and return torques;
 //! - [`engine`]: the rapier adapter (builder, sensors, actuators, plugin);
-//! - [`sim`], [`scene`], [`record`]: runs, scene files, recordings and plots.
+//! - [`sim`], [`scene`], [`record`]: runs, scene files, recordings and plots;
+//! - [`perf`]: the timed workloads of the benchmarks.
 #![warn(missing_docs)]
 
 pub mod control;
 pub mod engine;
 pub mod model;
+pub mod perf;
 pub mod record;
 pub mod robot;
 pub mod scene;

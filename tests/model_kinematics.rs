@@ -4,7 +4,7 @@
 mod common;
 use common::{PRESETS, Rng, random_states};
 use nalgebra::{DMatrix, Vector2};
-use parallel_npd::robot::{AssemblyMode, Configuration, ModelError, Robot};
+use parallel_npd::robot::{AssemblyMode, BranchTrig, Configuration, ModelError, Robot};
 
 fn q_at(robot: &Robot, x: &Vector2<f64>, reference: &Configuration) -> Configuration {
     let mut q = robot.ik(x).unwrap();
@@ -256,5 +256,36 @@ fn non_physical_parameters_are_rejected_naming_branch_and_field() {
     assert!(robot.validate().is_err());
     for name in PRESETS {
         Robot::preset(name).unwrap().validate().unwrap();
+    }
+}
+
+#[test]
+fn the_inverse_kinematics_sines_and_cosines_are_those_of_its_angles_and_close_the_loop() {
+    for name in PRESETS {
+        let robot = Robot::preset(name).unwrap();
+        for (x, _) in random_states(name, 50, 7) {
+            for (i, br) in robot.branches.iter().enumerate() {
+                let t = br.ik_trig(&x, i).unwrap();
+                let (theta, phi) = t.angles();
+                let exact = BranchTrig::of(theta, phi);
+                for (got, want) in [
+                    (t.s1, theta.sin()),
+                    (t.c1, theta.cos()),
+                    (t.s12, (theta + phi).sin()),
+                    (t.c12, (theta + phi).cos()),
+                    (t.sp, phi.sin()),
+                    (t.cp, phi.cos()),
+                    (exact.sp, phi.sin()),
+                    (exact.cp, phi.cos()),
+                ] {
+                    assert!(
+                        (got - want).abs() < 1e-12,
+                        "{name} branch {i}: {got} vs {want}"
+                    );
+                }
+                assert!((br.tip(theta, phi) - x).norm() < 1e-12);
+                assert!(phi * br.elbow.sign() > 0.0, "{name}: working mode kept");
+            }
+        }
     }
 }

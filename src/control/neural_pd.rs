@@ -13,7 +13,9 @@ use super::{
     ControlError, Controller, MAX_NEURONS, Observation, RbfNetwork, Target, subtract_gain_times,
 };
 use crate::robot::{ActuationJacobian, Configuration, MAX_BRANCHES, Robot};
-use nalgebra::{DMatrix, Matrix2, Vector2};
+use nalgebra::{
+    DMatrix, DMatrixView, DMatrixViewMut, DVectorView, DVectorViewMut, Matrix2, Vector2,
+};
 
 /// Gains of eqs. (18) and (20).
 #[derive(Debug, Clone, PartialEq)]
@@ -84,26 +86,27 @@ impl NeuralPd {
         self.estimated.n()
     }
 
-    /// What both equations need from one observation, computed once: `S-hat(q)`, `sigma(q)`
-    /// and `X~`.
-    fn measure(&self, obs: &Observation) -> Result<Measured, ControlError> {
+    /// What both equations need from one observation, computed once: `S-hat(q)`, `X~`, and
+    /// `sigma(q)` into `sigma` (length N2 + 1).
+    fn measure(&self, obs: &Observation, sigma: &mut [f64]) -> Result<Measured, ControlError> {
         let q = Configuration::from_slice(obs.q);
         let s_hat = self
             .estimated
             .s_matrix(&q)
             .map_err(ControlError::model("neural_pd"))?;
-        let mut sigma = [0.0; MAX_NEURONS + 1];
-        self.network.activations(obs.q, &mut sigma);
+        self.network.activations(obs.q, sigma);
         Ok(Measured {
             s_hat,
-            sigma,
             x_tilde: self.target.at(obs.t) - obs.x,
         })
     }
 
     /// The terms of eq. (18) at an observation with weights `v_hat`.
     pub fn terms(&self, obs: &Observation, v_hat: &[f64]) -> Result<NeuralPdTerms, ControlError> {
-        self.terms_at(obs, v_hat, &self.measure(obs)?)
+        with_scratch(self.network.neurons() + 1, |sigma| {
+            let ms = self.measure(obs, sigma)?;
+            self.terms_at(obs, v_hat, &ms, sigma)
+        })
     }
 
     fn terms_at(
@@ -111,6 +114,7 @@ impl NeuralPd {
         obs: &Observation,
         v_hat: &[f64],
         ms: &Measured,
+        sigma: &[f64],
     ) -> Result<NeuralPdTerms, ControlError> {
         let m = self.m();
         let mut t = NeuralPdTerms {
@@ -124,11 +128,7 @@ impl NeuralPd {
             .pinv_t_mul(&(self.gains.kp * ms.x_tilde), &mut t.proportional[..m])
             .map_err(ControlError::model("neural_pd"))?;
         subtract_gain_times(&self.gains.kd, &obs.qdot[..m], &mut t.damping[..m]);
-        self.network.output(
-            v_hat,
-            &ms.sigma[..=self.network.neurons()],
-            &mut t.network[..m],
-        );
+        self.network.output(v_hat, sigma, &mut t.network[..m]);
         for i in 0..m {
             t.tau[i] = t.proportional[i] + t.damping[i] + t.network[i];
         }
@@ -142,36 +142,63 @@ impl NeuralPd {
         v_hat: &[f64],
         rate: &mut [f64],
     ) -> Result<(), ControlError> {
-        self.weight_rate_at(obs, v_hat, &self.measure(obs)?, rate);
-        Ok(())
+        with_scratch(self.network.neurons() + 1, |sigma| {
+            let ms = self.measure(obs, sigma)?;
+            self.weight_rate_at(obs, v_hat, &ms, sigma, rate);
+            Ok(())
+        })
     }
 
-    fn weight_rate_at(&self, obs: &Observation, v_hat: &[f64], ms: &Measured, rate: &mut [f64]) {
+    /// Eq. (20) as `V-hat' = -Kv [sigma r^T + leak V-hat]` with `r = S-hat (X' - mu f(X~))`
+    /// and `leak = kappa_1 |X~| |X'| + kappa_2 |X'|`: one matrix-vector and one matrix-matrix
+    /// product with `Kv`.
+    fn weight_rate_at(
+        &self,
+        obs: &Observation,
+        v_hat: &[f64],
+        ms: &Measured,
+        sigma: &[f64],
+        rate: &mut [f64],
+    ) {
         let m = self.m();
         let g = &self.gains;
         let x_tilde = &ms.x_tilde;
         let f = x_tilde / (1.0 + x_tilde.norm());
         let mut r = [0.0; MAX_BRANCHES];
         ms.s_hat.mul(&(obs.xdot - g.mu * f), &mut r[..m]);
-        let rows = self.network.neurons() + 1;
-        let mut kv_sigma = [0.0; MAX_NEURONS + 1];
-        for (j, kvs) in kv_sigma.iter_mut().enumerate().take(rows) {
-            *kvs = (0..rows).map(|l| g.kv[(j, l)] * ms.sigma[l]).sum();
-        }
+        let rows = sigma.len();
         let leak = g.kappa1 * x_tilde.norm() * obs.xdot.norm() + g.kappa2 * obs.xdot.norm();
-        for k in 0..m {
-            for j in 0..rows {
-                let kv_v: f64 = (0..rows).map(|l| g.kv[(j, l)] * v_hat[l + rows * k]).sum();
-                rate[j + rows * k] = -kv_sigma[j] * r[k] - leak * kv_v;
+        let v = DMatrixView::from_slice(v_hat, rows, m);
+        let mut out = DMatrixViewMut::from_slice(rate, rows, m);
+        out.gemm(-leak, &g.kv, &v, 0.0);
+        with_scratch(rows, |kv_sigma| {
+            let mut kv_sigma = DVectorViewMut::from_slice(kv_sigma, rows);
+            kv_sigma.gemv(1.0, &g.kv, &DVectorView::from_slice(sigma, rows), 0.0);
+            for k in 0..m {
+                for j in 0..rows {
+                    out[(j, k)] -= kv_sigma[j] * r[k];
+                }
             }
-        }
+        });
     }
 }
 
 struct Measured {
     s_hat: ActuationJacobian,
-    sigma: [f64; MAX_NEURONS + 1],
     x_tilde: Vector2<f64>,
+}
+
+/// Runs `f` on a zeroed buffer of `len` values on the stack: a small one for networks of up
+/// to 63 neurons (the common case, and cheap to zero), the largest otherwise.
+fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
+    const SMALL: usize = 64;
+    if len <= SMALL {
+        let mut buf = [0.0; SMALL];
+        f(&mut buf[..len])
+    } else {
+        let mut buf = [0.0; MAX_NEURONS + 1];
+        f(&mut buf[..len])
+    }
 }
 
 impl Controller for NeuralPd {
@@ -197,10 +224,12 @@ impl Controller for NeuralPd {
         tau: &mut [f64],
         rate: &mut [f64],
     ) -> Result<(), ControlError> {
-        let ms = self.measure(obs)?;
-        let t = self.terms_at(obs, state, &ms)?;
-        tau.copy_from_slice(&t.tau[..self.m()]);
-        self.weight_rate_at(obs, state, &ms, rate);
-        Ok(())
+        with_scratch(self.network.neurons() + 1, |sigma| {
+            let ms = self.measure(obs, sigma)?;
+            let t = self.terms_at(obs, state, &ms, sigma)?;
+            tau.copy_from_slice(&t.tau[..self.m()]);
+            self.weight_rate_at(obs, state, &ms, sigma, rate);
+            Ok(())
+        })
     }
 }

@@ -130,7 +130,11 @@ impl Simulation for EngineSim {
                 limit: self.limits.max_loop_gap,
             });
         }
-        check_singularity(&self.plugin.handles().robot, &s.q, &self.limits, t)?;
+        check_singularity(
+            &self.plugin.handles().robot.singularity(&s.q),
+            &self.limits,
+            t,
+        )?;
         Ok(())
     }
 

@@ -1,7 +1,7 @@
 //! Euler-Lagrange model of one branch as a serial two-link arm (eq. 1 per branch):
 //! `M-bar_i(phi) [theta'', phi''] + C-bar_i [theta', phi'] + G-bar_i = tau_i`.
 
-use crate::robot::Branch;
+use crate::robot::{Branch, BranchTrig};
 use nalgebra::{Matrix2, Vector2};
 
 /// `M-bar_i`, `C-bar_i`, `G-bar_i` of one branch at one state.
@@ -24,16 +24,26 @@ pub fn branch_dynamics(
     phi_dot: f64,
     gravity: &Vector2<f64>,
 ) -> BranchDynamics {
+    branch_dynamics_trig(br, &BranchTrig::of(theta, phi), theta_dot, phi_dot, gravity)
+}
+
+/// As [`branch_dynamics`], from the angles' sines and cosines (no trigonometric call).
+pub fn branch_dynamics_trig(
+    br: &Branch,
+    t: &BranchTrig,
+    theta_dot: f64,
+    phi_dot: f64,
+    gravity: &Vector2<f64>,
+) -> BranchDynamics {
     let (a, bc, ac) = (br.a, br.b_c, br.a_c);
-    let (sp, cp) = phi.sin_cos();
+    let (sp, cp) = (t.sp, t.cp);
     let m11 = br.m1 * ac * ac + br.i1 + br.m2 * (a * a + bc * bc + 2.0 * a * bc * cp) + br.i2;
     let m12 = br.m2 * (bc * bc + a * bc * cp) + br.i2;
     let m22 = br.m2 * bc * bc + br.i2;
     let h = br.m2 * a * bc * sp;
     let c = Matrix2::new(-h * phi_dot, -h * (theta_dot + phi_dot), h * theta_dot, 0.0);
     // G = dU/dq with U = -m1 g.p_c1 - m2 g.p_c2.
-    let (s1, c1) = theta.sin_cos();
-    let (s12, c12) = (theta + phi).sin_cos();
+    let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
     let dpc1 = ac * Vector2::new(-s1, c1);
     let dpc2_dphi = bc * Vector2::new(-s12, c12);
     let dpc2_dtheta = a * Vector2::new(-s1, c1) + dpc2_dphi;

@@ -3,10 +3,14 @@
 
 mod branch_dynamics;
 mod integrate;
+mod open_loop;
 mod task_space;
 
-pub use branch_dynamics::{BranchDynamics, branch_dynamics, branch_potential};
+pub use branch_dynamics::{
+    BranchDynamics, branch_dynamics, branch_dynamics_trig, branch_potential,
+};
 pub use integrate::{Dopri5, OdeSystem, Rk4};
+pub use open_loop::OpenLoop;
 pub use task_space::{
     TaskSpace, forward_dynamics, forward_dynamics_from, gravity_at, mechanical_energy, task_space,
     task_space_at,

@@ -4,7 +4,7 @@
 //! `M-bar` is block diagonal (one block per branch), so every product is a sum over branches of
 //! 2x2 products: `M = sum_i W_i^T M-bar_i W_i`, and nothing here allocates.
 
-use super::branch_dynamics::{branch_dynamics, branch_potential};
+use super::branch_dynamics::{branch_dynamics, branch_dynamics_trig, branch_potential};
 use crate::robot::{BranchMotion, MAX_BRANCHES, ModelError, Robot};
 use nalgebra::{Matrix2, Vector2};
 
@@ -30,7 +30,7 @@ pub fn task_space(robot: &Robot, motions: &[BranchMotion]) -> TaskSpace {
     let mut g = -mp * g_vec;
     let mut damping_force = Vector2::zeros();
     for (br, mo) in robot.branches.iter().zip(motions) {
-        let d = branch_dynamics(br, mo.theta, mo.phi, mo.theta_dot, mo.phi_dot, &g_vec);
+        let d = branch_dynamics_trig(br, &mo.trig, mo.theta_dot, mo.phi_dot, &g_vec);
         let wt = mo.w.transpose();
         m += wt * d.m * mo.w;
         c += wt * (d.m * mo.w_dot + d.c * mo.w);
@@ -104,7 +104,7 @@ pub fn mechanical_energy(
         .branches
         .iter()
         .zip(&motions[..robot.n()])
-        .map(|(br, mo)| branch_potential(br, mo.theta, mo.phi, &g))
+        .map(|(br, mo)| branch_potential(br, mo.theta(), mo.phi(), &g))
         .sum::<f64>()
         - robot.payload_mass() * g.dot(x);
     Ok(0.5 * xdot.dot(&(ts.m * xdot)) + potential)

@@ -22,6 +22,9 @@ pub fn sym2_eigenvalues(m: &Matrix2<f64>) -> (f64, f64) {
 /// The angle equal to `a` modulo 2 pi in `[-pi, pi)`: principal values, and the shortest
 /// difference between two angles.
 pub fn wrap_to_pi(a: f64) -> f64 {
+    if (-PI..PI).contains(&a) {
+        return a;
+    }
     (a + PI).rem_euclid(2.0 * PI) - PI
 }
 
@@ -88,13 +91,50 @@ impl Configuration {
     }
 }
 
+/// Sines and cosines of one branch's angles: `theta_i`, `theta_i + phi_i` and `phi_i`. The
+/// inverse kinematics produces them algebraically (no trigonometric call), and every Jacobian
+/// and dynamics term is written in them, so a forward-dynamics evaluation needs two `atan2`
+/// per branch and nothing else transcendental.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BranchTrig {
+    /// `sin theta`.
+    pub s1: f64,
+    /// `cos theta`.
+    pub c1: f64,
+    /// `sin(theta + phi)`.
+    pub s12: f64,
+    /// `cos(theta + phi)`.
+    pub c12: f64,
+    /// `sin phi`.
+    pub sp: f64,
+    /// `cos phi`.
+    pub cp: f64,
+}
+
+impl BranchTrig {
+    /// `(theta, phi)`, principal values.
+    pub fn angles(&self) -> (f64, f64) {
+        (self.s1.atan2(self.c1), self.sp.atan2(self.cp))
+    }
+
+    /// From the angles (two `sin_cos` calls; `phi`'s by the difference formulas).
+    pub fn of(theta: f64, phi: f64) -> Self {
+        let (s1, c1) = theta.sin_cos();
+        let (s12, c12) = (theta + phi).sin_cos();
+        Self {
+            s1,
+            c1,
+            s12,
+            c12,
+            sp: s12 * c1 - c12 * s1,
+            cp: c12 * c1 + s12 * s1,
+        }
+    }
+}
+
 /// The state of one branch along the end-effector motion `(X, X')`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct BranchMotion {
-    /// `theta_i` (principal value).
-    pub theta: f64,
-    /// `phi_i`.
-    pub phi: f64,
     /// `theta_i'`.
     pub theta_dot: f64,
     /// `phi_i'`.
@@ -103,6 +143,19 @@ pub struct BranchMotion {
     pub w: Matrix2<f64>,
     /// `W_i'` in closed form, `-W_i J_i' W_i`.
     pub w_dot: Matrix2<f64>,
+    /// Sines and cosines of the angles.
+    pub trig: BranchTrig,
+}
+
+impl BranchMotion {
+    /// `theta_i` (principal value).
+    pub fn theta(&self) -> f64 {
+        self.trig.angles().0
+    }
+    /// `phi_i`.
+    pub fn phi(&self) -> f64 {
+        self.trig.angles().1
+    }
 }
 
 /// How far a configuration is from a singularity.
@@ -138,8 +191,12 @@ impl Branch {
 
     /// `J_i = dP_i / d(theta_i, phi_i)`.
     pub fn jacobian(&self, theta: f64, phi: f64) -> Matrix2<f64> {
-        let (s1, c1) = theta.sin_cos();
-        let (s12, c12) = (theta + phi).sin_cos();
+        self.jacobian_trig(&BranchTrig::of(theta, phi))
+    }
+
+    /// `J_i` from the angles' sines and cosines.
+    pub fn jacobian_trig(&self, t: &BranchTrig) -> Matrix2<f64> {
+        let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
         Matrix2::new(
             -self.a * s1 - self.b * s12,
             -self.b * s12,
@@ -155,20 +212,38 @@ impl Branch {
         phi: f64,
         index: usize,
     ) -> Result<Matrix2<f64>, ModelError> {
-        let sp = phi.sin();
+        self.inverse_jacobian_trig(&BranchTrig::of(theta, phi), index)
+    }
+
+    /// `W_i = J_i^-1` from the angles' sines and cosines.
+    pub fn inverse_jacobian_trig(
+        &self,
+        t: &BranchTrig,
+        index: usize,
+    ) -> Result<Matrix2<f64>, ModelError> {
+        let sp = t.sp;
         if sp.is_nan() || sp.abs() <= BRANCH_SINGULAR_EPS {
             return Err(ModelError::BranchSingular {
                 branch: index + 1,
                 sin_phi: sp.abs(),
             });
         }
-        let j = self.jacobian(theta, phi);
+        let j = self.jacobian_trig(t);
         let det = self.a * self.b * sp;
         Ok(Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / det)
     }
 
     /// Inverse kinematics in the branch's working mode: `X -> (theta_i, phi_i)`, principal values.
     pub fn ik(&self, x: &Vector2<f64>, index: usize) -> Result<(f64, f64), ModelError> {
+        self.ik_trig(x, index).map(|t| t.angles())
+    }
+
+    /// As [`Branch::ik`], with the angles' sines and cosines found algebraically: `cos phi` by
+    /// the law of cosines, `u(theta)` by solving `X - A = (a I + b R(phi)) u(theta)` (a scaled
+    /// rotation, inverted in closed form), `u(theta + phi) = R(phi) u(theta)`.
+    /// The angles themselves are [`BranchTrig::angles`] (two `atan2`), left to the callers that
+    /// need them.
+    pub fn ik_trig(&self, x: &Vector2<f64>, index: usize) -> Result<BranchTrig, ModelError> {
         if !(x[0].is_finite() && x[1].is_finite()) {
             return Err(ModelError::NonFinite {
                 what: "end-effector position",
@@ -189,9 +264,24 @@ impl Branch {
         if c < -1.0 {
             return Err(unreachable("nearer than |a - b| to the base"));
         }
-        let phi = self.elbow.sign() * c.acos();
-        let theta = d[1].atan2(d[0]) - (self.b * phi.sin()).atan2(self.a + self.b * phi.cos());
-        Ok((wrap_to_pi(theta), phi))
+        if r2 <= f64::EPSILON * (self.a * self.a + self.b * self.b) {
+            return Err(unreachable("on the base point, where theta is undefined"));
+        }
+        let (a, b) = (self.a, self.b);
+        let cp = c;
+        let sp = self.elbow.sign() * (1.0 - c * c).max(0.0).sqrt();
+        // (a I + b R(phi))^-1 = (a I + b R(phi))^T / r^2, since (a + b cp)^2 + (b sp)^2 = r^2.
+        let (p, q) = (a + b * cp, b * sp);
+        let (c1, s1) = ((p * d[0] + q * d[1]) / r2, (-q * d[0] + p * d[1]) / r2);
+        let (c12, s12) = (cp * c1 - sp * s1, sp * c1 + cp * s1);
+        Ok(BranchTrig {
+            s1,
+            c1,
+            s12,
+            c12,
+            sp,
+            cp,
+        })
     }
 
     /// Joint angles, rates, `W_i` and `W_i'` of this branch along `(X, X')`.
@@ -201,8 +291,7 @@ impl Branch {
         xdot: &Vector2<f64>,
         index: usize,
     ) -> Result<BranchMotion, ModelError> {
-        let (theta, phi) = self.ik(x, index)?;
-        self.motion_at(theta, phi, xdot, index)
+        self.motion_trig(&self.ik_trig(x, index)?, xdot, index)
     }
 
     /// As [`Branch::motion`], at known joint angles.
@@ -213,11 +302,19 @@ impl Branch {
         xdot: &Vector2<f64>,
         index: usize,
     ) -> Result<BranchMotion, ModelError> {
-        let w = self.inverse_jacobian(theta, phi, index)?;
+        self.motion_trig(&BranchTrig::of(theta, phi), xdot, index)
+    }
+
+    fn motion_trig(
+        &self,
+        trig: &BranchTrig,
+        xdot: &Vector2<f64>,
+        index: usize,
+    ) -> Result<BranchMotion, ModelError> {
+        let w = self.inverse_jacobian_trig(trig, index)?;
         let rates = w * xdot;
         let (td, pd) = (rates[0], rates[1]);
-        let (s1, c1) = theta.sin_cos();
-        let (s12, c12) = (theta + phi).sin_cos();
+        let (s1, c1, s12, c12) = (trig.s1, trig.c1, trig.s12, trig.c12);
         let (a, b) = (self.a, self.b);
         // J' = dJ/dtheta theta' + dJ/dphi phi'.
         let w12 = td + pd;
@@ -229,12 +326,11 @@ impl Branch {
         );
         let w_dot = -w * j_dot * w;
         Ok(BranchMotion {
-            theta,
-            phi,
             theta_dot: td,
             phi_dot: pd,
             w,
             w_dot,
+            trig: *trig,
         })
     }
 }
@@ -439,10 +535,31 @@ impl Robot {
 
     /// Condition of S and branch singularity distance at `q`.
     pub fn singularity(&self, q: &Configuration) -> SingularityMeasure {
-        let min_abs_sin_phi = (0..self.n())
-            .map(|i| q.phi(i).sin().abs())
+        let mut trig = [BranchTrig::default(); MAX_BRANCHES];
+        for (i, t) in trig.iter_mut().enumerate().take(self.n()) {
+            *t = BranchTrig::of(q.theta(i), q.phi(i));
+        }
+        self.singularity_trig(&trig[..self.n()])
+    }
+
+    /// As [`Robot::singularity`], from every branch's sines and cosines.
+    pub fn singularity_trig(&self, trig: &[BranchTrig]) -> SingularityMeasure {
+        let min_abs_sin_phi = trig
+            .iter()
+            .map(|t| t.sp.abs())
             .fold(f64::INFINITY, f64::min);
-        let cond_s = self.s_matrix(q).map_or(f64::INFINITY, |s| s.cond());
+        let mut s = ActuationJacobian {
+            n: self.n(),
+            rows: [RowVector2::zeros(); MAX_BRANCHES],
+        };
+        let mut singular = false;
+        for (i, (br, t)) in self.branches.iter().zip(trig).enumerate() {
+            match br.inverse_jacobian_trig(t, i) {
+                Ok(w) => s.rows[i] = w.row(0).into_owned(),
+                Err(_) => singular = true,
+            }
+        }
+        let cond_s = if singular { f64::INFINITY } else { s.cond() };
         SingularityMeasure {
             cond_s,
             min_abs_sin_phi,

@@ -10,7 +10,7 @@ mod presets;
 pub use presets::{PRESET_NAMES, table_i_branch};
 
 pub use kinematics::{
-    ActuationJacobian, AssemblyMode, BRANCH_SINGULAR_EPS, BranchMotion, Configuration,
+    ActuationJacobian, AssemblyMode, BRANCH_SINGULAR_EPS, BranchMotion, BranchTrig, Configuration,
     SingularityMeasure, sym2_eigenvalues, wrap_to_pi,
 };
 

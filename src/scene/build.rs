@@ -474,8 +474,8 @@ impl Prepared {
             .unwrap_or(((0.01 / self.scene.simulation.dt).round() as usize).max(1))
     }
 
-    /// Runs the analytic model.
-    pub fn run_analytic(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
+    /// Builds the analytic closed loop.
+    pub fn analytic(&self) -> Result<AnalyticSim, SceneError> {
         let mut sim = AnalyticSim::new(
             self.robot.clone(),
             self.controller()?,
@@ -486,7 +486,12 @@ impl Prepared {
         )
         .map_err(|e| field("initial", e.to_string()))?;
         sim.limits = self.scene.limits;
-        let (mut trace, err) = sim.run(duration, self.record_every());
+        Ok(sim)
+    }
+
+    /// Runs the analytic model.
+    pub fn run_analytic(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
+        let (mut trace, err) = self.analytic()?.run(duration, self.record_every());
         self.annotate_lyapunov(&mut trace);
         Ok((trace, err))
     }

@@ -9,7 +9,7 @@
 use super::{Limits, Sample, SimError, Simulation, check_finite, check_singularity};
 use crate::control::{ControlLoop, Observation};
 use crate::model::{OdeSystem, Rk4, forward_dynamics_from};
-use crate::robot::{BranchMotion, Configuration, MAX_BRANCHES, ModelError, Robot};
+use crate::robot::{BranchMotion, BranchTrig, Configuration, MAX_BRANCHES, Robot};
 use nalgebra::Vector2;
 
 /// The analytic model in closed loop with one controller.
@@ -22,6 +22,7 @@ pub struct AnalyticSim {
     dt: f64,
     substeps: usize,
     step_count: u64,
+    motions: [BranchMotion; MAX_BRANCHES],
     /// Re-evaluate the torque at every RK4 stage instead of holding it.
     pub continuous: bool,
     /// Run-time safety limits.
@@ -34,42 +35,38 @@ struct ClosedLoop<'a> {
     held: &'a [f64],
     q_ref: &'a Configuration,
     continuous: bool,
+    motions: &'a mut [BranchMotion],
 }
 
-/// Branch motions (one inverse kinematics per branch) and the continuous `q`, `q'` they give.
-fn observe(
-    robot: &Robot,
-    q_ref: &Configuration,
-    y: &[f64],
-) -> Result<([BranchMotion; MAX_BRANCHES], Configuration, Configuration), ModelError> {
-    let x = Vector2::new(y[0], y[1]);
-    let v = Vector2::new(y[2], y[3]);
-    let n = robot.n();
-    let mut motions = [BranchMotion::default(); MAX_BRANCHES];
-    robot.motions(&x, &v, &mut motions[..n])?;
+/// The continuous `q` (unwrapped near `q_ref`) and `q'` of solved branch motions.
+fn joint_state(motions: &[BranchMotion], q_ref: &Configuration) -> (Configuration, Configuration) {
+    let n = motions.len();
     let mut q = Configuration::zeros(n);
     let mut qd = Configuration::zeros(n);
-    for (i, mo) in motions[..n].iter().enumerate() {
-        q.set(i, mo.theta, mo.phi);
+    for (i, mo) in motions.iter().enumerate() {
+        let (theta, phi) = mo.trig.angles();
+        q.set(i, theta, phi);
         qd.set(i, mo.theta_dot, mo.phi_dot);
     }
     q.unwrap_near(q_ref);
-    Ok((motions, q, qd))
+    (q, qd)
 }
 
 impl OdeSystem for ClosedLoop<'_> {
     type Error = SimError;
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
         let model = |source| SimError::Model { t, source };
-        let (motions, q, qd) = observe(self.robot, self.q_ref, y).map_err(model)?;
-        let v = Vector2::new(y[2], y[3]);
+        let (x, v) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
         let m = self.robot.n();
+        let motions = &mut self.motions[..m];
+        self.robot.motions(&x, &v, motions).map_err(model)?;
         let mut tau = [0.0; MAX_BRANCHES];
-        // A held static law has nothing to evaluate between samples.
+        // A held static law has nothing to evaluate between samples (and needs no angles).
         if self.continuous || !dy[4..].is_empty() {
+            let (q, qd) = joint_state(motions, self.q_ref);
             let obs = Observation {
                 t,
-                x: Vector2::new(y[0], y[1]),
+                x,
                 xdot: v,
                 q: q.as_slice(),
                 qdot: qd.as_slice(),
@@ -83,7 +80,7 @@ impl OdeSystem for ClosedLoop<'_> {
         } else {
             self.held
         };
-        let a = forward_dynamics_from(self.robot, &motions[..m], &v, tau).map_err(model)?;
+        let a = forward_dynamics_from(self.robot, motions, &v, tau).map_err(model)?;
         dy[..4].copy_from_slice(&[v[0], v[1], a[0], a[1]]);
         Ok(())
     }
@@ -115,6 +112,7 @@ impl AnalyticSim {
             dt,
             substeps: substeps.max(1),
             step_count: 0,
+            motions: [BranchMotion::default(); MAX_BRANCHES],
             continuous: false,
             limits: Limits::default(),
         })
@@ -164,13 +162,18 @@ impl Simulation for AnalyticSim {
     /// The controller loop's state mirrors `y[4..]` between steps.
     fn step(&mut self) -> Result<(), SimError> {
         let t = self.time();
+        let n = self.robot.n();
         if self.step_count.is_multiple_of(self.substeps as u64) {
-            let (_, q, qd) = observe(&self.robot, &self.q_ref, &self.y)
+            let (x, v) = (self.x(), self.xdot());
+            let motions = &mut self.motions[..n];
+            self.robot
+                .motions(&x, &v, motions)
                 .map_err(|source| SimError::Model { t, source })?;
+            let (q, qd) = joint_state(motions, &self.q_ref);
             let obs = Observation {
                 t,
-                x: self.x(),
-                xdot: self.xdot(),
+                x,
+                xdot: v,
                 q: q.as_slice(),
                 qdot: qd.as_slice(),
             };
@@ -181,27 +184,35 @@ impl Simulation for AnalyticSim {
             check_finite(tau, "torque", t)?;
         }
         let mut held = [0.0; MAX_BRANCHES];
-        held[..self.robot.n()].copy_from_slice(self.control.tau());
+        held[..n].copy_from_slice(self.control.tau());
         let mut cl = ClosedLoop {
             robot: &self.robot,
             control: &self.control,
-            held: &held[..self.robot.n()],
+            held: &held[..n],
             q_ref: &self.q_ref,
             continuous: self.continuous,
+            motions: &mut self.motions,
         };
         self.rk.step(&mut cl, t, &mut self.y, self.dt)?;
         self.step_count += 1;
         let t = self.time();
         check_finite(&self.y[..4], "state", t)?;
         check_finite(&self.y[4..], "controller state (weights)", t)?;
-        let mut q = self
-            .robot
-            .ik(&self.x())
-            .map_err(|source| SimError::Model { t, source })?;
+        // One inverse kinematics gives the new angles and the distance to singularity.
+        let x = self.x();
+        let mut trig = [BranchTrig::default(); MAX_BRANCHES];
+        let mut q = Configuration::zeros(n);
+        for (i, (br, tr)) in self.robot.branches.iter().zip(&mut trig).enumerate() {
+            *tr = br
+                .ik_trig(&x, i)
+                .map_err(|source| SimError::Model { t, source })?;
+            let (theta, phi) = tr.angles();
+            q.set(i, theta, phi);
+        }
         q.unwrap_near(&self.q_ref);
         self.q_ref = q;
         self.control.state_mut().copy_from_slice(&self.y[4..]);
-        check_singularity(&self.robot, &self.q_ref, &self.limits, t)?;
+        check_singularity(&self.robot.singularity_trig(&trig[..n]), &self.limits, t)?;
         Ok(())
     }
 

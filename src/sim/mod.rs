@@ -151,14 +151,12 @@ impl SimError {
     }
 }
 
-/// Checks the singularity limits at `q`.
+/// Checks the singularity limits against a measure (see [`crate::robot::Robot::singularity`]).
 pub fn check_singularity(
-    robot: &crate::robot::Robot,
-    q: &crate::robot::Configuration,
+    s: &crate::robot::SingularityMeasure,
     limits: &Limits,
     t: f64,
 ) -> Result<f64, SimError> {
-    let s = robot.singularity(q);
     if s.cond_s.is_nan()
         || s.cond_s > limits.max_cond_s
         || s.min_abs_sin_phi.is_nan()

@@ -1,0 +1,134 @@
+//! Every speed target measured in one run, as times and ratios (machines here are noisy, the
+//! ratios less so): `cargo run --release --example bench_report [-- --seconds S] [--json]`.
+//!
+//! Each workload of [`parallel_npd::perf`] runs for about `S` seconds (default 2), split in
+//! rounds; the median round gives the time per call.
+
+use clap::Parser;
+use parallel_npd::perf::{Runner, Workload, median_per_call};
+use serde::Serialize;
+
+#[derive(Parser)]
+#[command(about = "Times the analytic model, the controller and the engine; prints ratios")]
+struct Args {
+    /// Seconds per workload.
+    #[arg(long, default_value_t = 2.0)]
+    seconds: f64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The report's JSON object.
+#[derive(Debug, Serialize)]
+struct Report {
+    /// The robot alone (eq. 8, held torque): the target's and MuJoCo's measure.
+    analytic_rk4_step_us: f64,
+    /// The same inside `AnalyticSim` (continuous angles, run-time checks).
+    analytic_sim_step_us: f64,
+    /// The closed loop: the robot and the neural PD, the weights in the RK4 state.
+    analytic_closed_loop_step_us: f64,
+    forward_dynamics_us: f64,
+    controller_step_us: f64,
+    engine_step_us: f64,
+    plugin_step_us: f64,
+    plugin_overhead_pct: f64,
+    engine_realtime_factor: f64,
+    analytic_realtime_factor: f64,
+    /// Engine closed-loop step over the analytic closed-loop step.
+    engine_over_analytic: f64,
+    optimized_build: bool,
+}
+
+fn time(w: Workload, seconds: f64) -> anyhow::Result<f64> {
+    let mut runner = Runner::new(w)?;
+    // Calibrate: how many calls fill a tenth of the budget.
+    let mut calls = 100u64;
+    loop {
+        let t = runner.run(calls)?.as_secs_f64();
+        if t > 0.05 * seconds || calls > 1 << 28 {
+            let per_round = ((0.1 * seconds / t) * calls as f64).max(1.0) as u64;
+            return Ok(median_per_call(&mut runner, per_round, 9)?);
+        }
+        calls *= 4;
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let mut us = std::collections::HashMap::new();
+    for w in Workload::ALL {
+        us.insert(w.name(), 1e6 * time(w, args.seconds)?);
+    }
+    let dt_us = 1e3;
+    let r = Report {
+        analytic_rk4_step_us: us["analytic_rk4_step"],
+        analytic_sim_step_us: us["analytic_sim_step"],
+        analytic_closed_loop_step_us: us["analytic_closed_loop_step"],
+        forward_dynamics_us: us["forward_dynamics"],
+        controller_step_us: us["controller_step"],
+        engine_step_us: us["engine_step"],
+        plugin_step_us: us["plugin_step"],
+        plugin_overhead_pct: 100.0 * us["plugin_step"] / us["engine_step"],
+        engine_realtime_factor: dt_us / us["engine_step"],
+        analytic_realtime_factor: dt_us / us["analytic_closed_loop_step"],
+        engine_over_analytic: us["engine_step"] / us["analytic_closed_loop_step"],
+        optimized_build: !cfg!(debug_assertions),
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    if !r.optimized_build {
+        println!("warning: not an optimized build; run with --release for meaningful numbers");
+    }
+    let verdict = |v: f64, target: f64| if v <= target { "met" } else { "MISSED" };
+    println!(
+        "{:<36} {:>10} {:>10} {:>8}",
+        "paper scene, dt = 1 ms", "value", "target", ""
+    );
+    let rows = [
+        (
+            "RK4 step of eq. 8, robot (us)",
+            r.analytic_rk4_step_us,
+            Some(1.0),
+        ),
+        ("  same, in AnalyticSim (us)", r.analytic_sim_step_us, None),
+        (
+            "analytic RK4 step, closed loop (us)",
+            r.analytic_closed_loop_step_us,
+            None,
+        ),
+        ("forward dynamics (us)", r.forward_dynamics_us, None),
+        (
+            "controller step, eqs. 18+20 (us)",
+            r.controller_step_us,
+            Some(0.5),
+        ),
+        ("engine closed-loop step (us)", r.engine_step_us, Some(20.0)),
+        (
+            "plugin share of the step (%)",
+            r.plugin_overhead_pct,
+            Some(5.0),
+        ),
+    ];
+    for (name, v, target) in rows {
+        match target {
+            Some(t) => println!("{name:<36} {v:>10.3} {t:>10.3} {:>8}", verdict(v, t)),
+            None => println!("{name:<36} {v:>10.3} {:>10} {:>8}", "-", ""),
+        }
+    }
+    println!(
+        "{:<36} {:>10.1}",
+        "engine real-time factor", r.engine_realtime_factor
+    );
+    println!(
+        "{:<36} {:>10.1}",
+        "analytic real-time factor (loop)", r.analytic_realtime_factor
+    );
+    println!(
+        "{:<36} {:>10.2}",
+        "engine / analytic closed loop", r.engine_over_analytic
+    );
+    Ok(())
+}

@@ -1,0 +1,269 @@
+//! The workloads behind the speed targets, shared by the criterion benches (`benches/steps.rs`)
+//! and the ratio report (`examples/bench_report.rs`), so both time exactly the same code.
+//!
+//! Every workload is the paper's scene (Table I robot, neural PD of eqs. 18 and 20, dt = 1 ms,
+//! 4 solver iterations). A [`Runner`] times `n` calls and rebuilds its simulation every
+//! [`RESET_EVERY`] calls outside the timed region, so the state stays near the scene's.
+
+use crate::control::{ControlLoop, Observation, ZeroTorque};
+use crate::engine::EngineSim;
+use crate::model::{OpenLoop, Rk4, forward_dynamics};
+use crate::robot::{Configuration, Robot};
+use crate::scene::{Prepared, SceneError, parse};
+use crate::sim::{AnalyticSim, SimError, Simulation};
+use nalgebra::Vector2;
+use std::time::{Duration, Instant};
+
+/// The shipped paper scene, compiled in.
+pub const PAPER_SCENE: &str = include_str!("../scenes/paper.toml");
+
+/// Calls between two rebuilds of a workload's simulation (2 s of simulated time).
+pub const RESET_EVERY: u64 = 2000;
+
+/// What is timed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Workload {
+    /// One RK4 step (dt = 1 ms) of the robot alone, eq. (8) under a held torque
+    /// ([`crate::model::OpenLoop`]): four evaluations of the forward dynamics, as MuJoCo's step
+    /// of the same robot is timed. The robot rests (no gravity, no torque), which costs the
+    /// same as any motion.
+    AnalyticRk4Step,
+    /// [`AnalyticSim::step`] of the same robot alone: the RK4 step plus the simulation's
+    /// services (continuous joint angles, non-finite and singularity checks).
+    AnalyticSimStep,
+    /// One RK4 step (dt = 1 ms) of the analytic closed loop: four evaluations of eq. (8)
+    /// and of the neural PD, the weights integrated with the robot.
+    AnalyticClosedLoopStep,
+    /// One evaluation of the forward dynamics of eq. (8) (inverse kinematics included).
+    ForwardDynamics,
+    /// One evaluation of eq. (18) with the update (20) and its Euler step.
+    ControllerStep,
+    /// One closed-loop engine step: rapier's step plus the plugin (sensors, law, torques)
+    /// and the run-time checks.
+    EngineStep,
+    /// The plugin's share of an engine step: sensors, law and torques.
+    PluginStep,
+}
+
+impl Workload {
+    /// Every workload, in report order.
+    pub const ALL: [Workload; 7] = [
+        Workload::AnalyticRk4Step,
+        Workload::AnalyticSimStep,
+        Workload::AnalyticClosedLoopStep,
+        Workload::ForwardDynamics,
+        Workload::ControllerStep,
+        Workload::EngineStep,
+        Workload::PluginStep,
+    ];
+
+    /// Short name (criterion id, report row).
+    pub fn name(self) -> &'static str {
+        match self {
+            Workload::AnalyticRk4Step => "analytic_rk4_step",
+            Workload::AnalyticSimStep => "analytic_sim_step",
+            Workload::AnalyticClosedLoopStep => "analytic_closed_loop_step",
+            Workload::ForwardDynamics => "forward_dynamics",
+            Workload::ControllerStep => "controller_step",
+            Workload::EngineStep => "engine_step",
+            Workload::PluginStep => "plugin_step",
+        }
+    }
+}
+
+/// Why a workload could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum PerfError {
+    /// The compiled-in scene did not build.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// The simulation stopped.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The controller failed.
+    #[error(transparent)]
+    Control(#[from] crate::control::ControlError),
+    /// The model failed.
+    #[error(transparent)]
+    Model(#[from] crate::robot::ModelError),
+}
+
+enum State {
+    OpenLoop {
+        robot: Robot,
+        y: [f64; 4],
+        rk: Rk4,
+    },
+    Analytic(Box<AnalyticSim>),
+    Forward {
+        robot: Robot,
+        x: Vector2<f64>,
+        xdot: Vector2<f64>,
+    },
+    Controller {
+        control: ControlLoop,
+        x: Vector2<f64>,
+        q: Configuration,
+    },
+    Engine(Box<EngineSim>),
+}
+
+/// A workload ready to be timed.
+pub struct Runner {
+    workload: Workload,
+    prepared: Prepared,
+    state: State,
+    calls: u64,
+}
+
+impl Runner {
+    /// Builds the workload from the paper scene.
+    pub fn new(workload: Workload) -> Result<Self, PerfError> {
+        let prepared = parse(PAPER_SCENE, "scenes/paper.toml")?;
+        let state = Self::fresh(workload, &prepared)?;
+        Ok(Self {
+            workload,
+            prepared,
+            state,
+            calls: 0,
+        })
+    }
+
+    fn fresh(workload: Workload, p: &Prepared) -> Result<State, PerfError> {
+        Ok(match workload {
+            Workload::AnalyticRk4Step => {
+                let mut robot = p.robot.clone();
+                robot.gravity = [0.0, 0.0];
+                State::OpenLoop {
+                    robot,
+                    y: [p.x0[0], p.x0[1], 0.0, 0.0],
+                    rk: Rk4::new(4),
+                }
+            }
+            Workload::AnalyticSimStep => {
+                let mut robot = p.robot.clone();
+                robot.gravity = [0.0, 0.0];
+                let hold = ZeroTorque {
+                    m: robot.n(),
+                    target: p.target.clone(),
+                };
+                let control = ControlLoop::new(Box::new(hold), None);
+                let dt = p.scene.simulation.dt;
+                State::Analytic(Box::new(AnalyticSim::new(
+                    robot,
+                    control,
+                    p.x0,
+                    Vector2::zeros(),
+                    dt,
+                    1,
+                )?))
+            }
+            Workload::AnalyticClosedLoopStep => State::Analytic(Box::new(p.analytic()?)),
+            Workload::ForwardDynamics => State::Forward {
+                robot: p.robot.clone(),
+                x: p.x0,
+                xdot: Vector2::new(0.05, -0.02),
+            },
+            Workload::ControllerStep => State::Controller {
+                control: p.controller()?,
+                x: p.x0,
+                q: p.robot.ik(&p.x0)?,
+            },
+            Workload::EngineStep | Workload::PluginStep => State::Engine(Box::new(p.engine()?)),
+        })
+    }
+
+    /// The workload.
+    pub fn workload(&self) -> Workload {
+        self.workload
+    }
+
+    /// Makes `n` calls and returns the time they took, rebuilds excluded.
+    pub fn run(&mut self, n: u64) -> Result<Duration, PerfError> {
+        let mut total = Duration::ZERO;
+        let mut left = n;
+        while left > 0 {
+            if self.calls >= RESET_EVERY {
+                self.state = Self::fresh(self.workload, &self.prepared)?;
+                self.calls = 0;
+            }
+            let batch = left.min(RESET_EVERY - self.calls);
+            total += self.batch(batch)?;
+            self.calls += batch;
+            left -= batch;
+        }
+        Ok(total)
+    }
+
+    fn batch(&mut self, n: u64) -> Result<Duration, PerfError> {
+        let dt = self.prepared.scene.simulation.dt;
+        let start = Instant::now();
+        match (&mut self.state, self.workload) {
+            (State::OpenLoop { robot, y, rk }, _) => {
+                let mut system = OpenLoop::new(robot, &[0.0; 3]);
+                for k in 0..n {
+                    rk.step(&mut system, k as f64 * dt, y, dt)?;
+                }
+            }
+            (State::Analytic(sim), _) => {
+                for _ in 0..n {
+                    sim.step()?;
+                }
+            }
+            (State::Forward { robot, x, xdot }, _) => {
+                let tau = [0.1, -0.2, 0.3];
+                for _ in 0..n {
+                    std::hint::black_box(forward_dynamics(
+                        robot,
+                        std::hint::black_box(x),
+                        xdot,
+                        &tau,
+                    )?);
+                }
+            }
+            (State::Controller { control, x, q }, _) => {
+                let qdot = [0.01; 6];
+                for k in 0..n {
+                    let obs = Observation {
+                        t: k as f64 * dt,
+                        x: *std::hint::black_box(&*x),
+                        xdot: Vector2::new(0.01, -0.02),
+                        q: q.as_slice(),
+                        qdot: &qdot,
+                    };
+                    control.sample(&obs)?;
+                    control.advance(dt);
+                }
+            }
+            (State::Engine(sim), Workload::EngineStep) => {
+                for _ in 0..n {
+                    sim.step()?;
+                }
+            }
+            (State::Engine(sim), _) => {
+                // The plugin alone, between two physics steps taken outside the clock.
+                let mut plugin_time = Duration::ZERO;
+                for k in 0..n {
+                    let t0 = Instant::now();
+                    let s = sim.plugin.sense(&sim.world.bodies);
+                    sim.plugin
+                        .act(&mut sim.world.bodies, &s, k as f64 * dt, dt)?;
+                    plugin_time += t0.elapsed();
+                    sim.world.step();
+                }
+                return Ok(plugin_time);
+            }
+        }
+        Ok(start.elapsed())
+    }
+}
+
+/// Median time per call over `rounds` rounds of `calls` calls each.
+pub fn median_per_call(runner: &mut Runner, calls: u64, rounds: usize) -> Result<f64, PerfError> {
+    let mut per_call = Vec::with_capacity(rounds);
+    for _ in 0..rounds.max(1) {
+        per_call.push(runner.run(calls)?.as_secs_f64() / calls as f64);
+    }
+    per_call.sort_by(f64::total_cmp);
+    Ok(per_call[per_call.len() / 2])
+}
