@@ -56,6 +56,9 @@ enum Command {
         /// Override the scene's duration, s.
         #[arg(long)]
         duration: Option<f64>,
+        /// Record every N steps (default: the scene's, or every 10 ms).
+        #[arg(long)]
+        record_every: Option<usize>,
         #[command(flatten)]
         out: Outputs,
     },
@@ -70,8 +73,18 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Validate a scene and print the Theorem 4 report.
+    /// Validate a scene and print the Theorem 4 report, at X_d and worst along a run of the
+    /// analytic model.
     Check {
+        /// Scene file.
+        scene: PathBuf,
+        /// Length of the analytic run for the worst case, s (default: the scene's; 0 skips it).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// Print what a scene resolves to, as JSON: the true and estimated robots, X(t0), the
+    /// joint angles there, the time step (for external tools such as `peers/mujoco`).
+    Describe {
         /// Scene file.
         scene: PathBuf,
     },
@@ -88,20 +101,22 @@ fn main() {
                 plots: Some("out".into()),
                 ..Default::default()
             };
-            run(Path::new(DEFAULT_SCENE), None, None, out)
+            run(Path::new(DEFAULT_SCENE), None, None, None, out)
         }
         Some(Command::Run {
             scene,
             model,
             duration,
+            record_every,
             out,
-        }) => run(&scene, model, duration, out),
+        }) => run(&scene, model, duration, record_every, out),
         Some(Command::Compare {
             scene,
             duration,
             json,
         }) => compare(&scene, duration, json),
-        Some(Command::Check { scene }) => check(&scene),
+        Some(Command::Check { scene, duration }) => check(&scene, duration),
+        Some(Command::Describe { scene }) => describe(&scene),
         Some(Command::List) => list(),
     };
     match result {
@@ -138,9 +153,14 @@ fn run(
     path: &Path,
     model: Option<ModelChoice>,
     duration: Option<f64>,
+    record_every: Option<usize>,
     out: Outputs,
 ) -> anyhow::Result<i32> {
-    let p = load(path)?;
+    let mut p = load(path)?;
+    if let Some(n) = record_every {
+        anyhow::ensure!(n >= 1, "--record-every must be at least 1, got {n}");
+        p.scene.simulation.record_every = Some(n);
+    }
     let model = model.unwrap_or(p.scene.simulation.model);
     let duration = duration.unwrap_or(p.scene.simulation.duration);
     anyhow::ensure!(
@@ -158,16 +178,26 @@ fn run(
     let start = Instant::now();
     let mut traces = Vec::new();
     let mut failure = None;
-    if matches!(model, ModelChoice::Engine | ModelChoice::Both) {
-        let (t, e) = p.run_engine(duration)?;
+    let runs = [ModelChoice::Engine, ModelChoice::Analytic]
+        .into_iter()
+        .filter(|m| model == ModelChoice::Both || model == *m)
+        .collect::<Vec<_>>();
+    let bar = Progress::new(runs.len() as u64);
+    for (i, m) in runs.iter().enumerate() {
+        let name = if *m == ModelChoice::Engine {
+            "engine"
+        } else {
+            "analytic"
+        };
+        let mut report = |done: u64, total: u64| bar.update(i as u64, name, done, total);
+        let (t, e) = match m {
+            ModelChoice::Engine => p.run_engine_with_progress(duration, &mut report)?,
+            _ => p.run_analytic_with_progress(duration, &mut report)?,
+        };
         traces.push(t);
         failure = failure.or(e);
     }
-    if matches!(model, ModelChoice::Analytic | ModelChoice::Both) {
-        let (t, e) = p.run_analytic(duration)?;
-        traces.push(t);
-        failure = failure.or(e);
-    }
+    bar.finish();
     let wall = start.elapsed().as_secs_f64();
     write_outputs(&p, path, &traces, &out)?;
     let summaries: Vec<_> = traces.iter().map(Trace::summary).collect();
@@ -288,35 +318,128 @@ fn compare(path: &Path, duration: Option<f64>, json: bool) -> anyhow::Result<i32
     Ok(0)
 }
 
-fn check(path: &Path) -> anyhow::Result<i32> {
+fn check(path: &Path, duration: Option<f64>) -> anyhow::Result<i32> {
     let p = load(path)?;
     println!("{}: ok ({})", path.display(), p.scene.description);
-    if let Some(r) = p.theorem4()? {
-        println!("Theorem 4 at X_d:");
-        println!(
-            "  lambda_m{{Kp}} = {:.4}, lambda_M{{M}} = {:.4}, lambda_m{{S^T Kd S}} = {:.4}, lambda_M{{S^T Kd S}}(estimated) = {:.4}",
-            r.lambda_min_kp, r.lambda_max_m, r.lambda_min_st_kd_s, r.lambda_max_shat_kd_shat
-        );
-        println!(
-            "  bound (21) with c = {}: min({:.4}, {:.4}, {:.4}) = {:.4}; mu = {} {}",
-            r.c,
-            r.mu_bounds[0],
-            r.mu_bounds[1],
-            r.mu_bounds[2],
-            r.mu_bound,
-            r.mu,
-            if r.mu_satisfies_21 {
-                "satisfies (21)"
-            } else {
-                "VIOLATES (21)"
-            }
-        );
-        println!(
-            "  gamma_p = {:.4}, gamma_d = {:.4}, k_Delta = {:.4}, cond(S) = {:.3}",
-            r.gamma_p, r.gamma_d, r.k_delta, r.cond_s
-        );
+    let Some(r) = p.theorem4()? else {
+        return Ok(0);
+    };
+    print_theorem4("Theorem 4 at X_d:", &r);
+    let duration = duration.unwrap_or(p.scene.simulation.duration);
+    if duration > 0.0 {
+        let (trace, err) = p.run_analytic(duration)?;
+        let end = trace.samples.last().map_or(0.0, |s| s.t);
+        if let Some(w) = p.theorem4_along(&trace)? {
+            print_theorem4(
+                &format!(
+                    "Theorem 4, worst along the analytic run ({} samples over {end:.2} s):",
+                    trace.samples.len()
+                ),
+                &w,
+            );
+        }
+        if let Some(e) = err {
+            println!("  (the run stopped: {e})");
+        }
     }
     Ok(0)
+}
+
+fn print_theorem4(title: &str, r: &parallel_npd::control::Theorem4Report) {
+    println!("{title}");
+    println!(
+        "  lambda_m{{Kp}} = {:.4}, lambda_M{{M}} = {:.4}, lambda_m{{S^T Kd S}} = {:.4}, lambda_M{{S^T Kd S}}(estimated) = {:.4}",
+        r.lambda_min_kp, r.lambda_max_m, r.lambda_min_st_kd_s, r.lambda_max_shat_kd_shat
+    );
+    println!(
+        "  bound (21) with c = {}: min({:.4}, {:.4}, {:.4}) = {:.4}; mu = {} {}",
+        r.c,
+        r.mu_bounds[0],
+        r.mu_bounds[1],
+        r.mu_bounds[2],
+        r.mu_bound,
+        r.mu,
+        if r.mu_satisfies_21 {
+            "satisfies (21)"
+        } else {
+            "VIOLATES (21)"
+        }
+    );
+    println!(
+        "  gamma_p = {:.4}, gamma_d = {:.4}, k_Delta = {:.4}, cond(S) = {:.3}",
+        r.gamma_p, r.gamma_d, r.k_delta, r.cond_s
+    );
+}
+
+fn describe(path: &Path) -> anyhow::Result<i32> {
+    let p = load(path)?;
+    let sim = &p.scene.simulation;
+    let json = serde_json::json!({
+        "scene": path.display().to_string(),
+        "description": p.scene.description,
+        "robot": p.robot,
+        "estimated": p.estimated,
+        "base_pose": p.scene.robot.base_pose,
+        "x0": [p.x0[0], p.x0[1]],
+        "xdot0": [p.xdot0[0], p.xdot0[1]],
+        "q0": p.robot.ik(&p.x0)?.as_slice(),
+        // Joint angles of every set point in the controller's kinematics (joint PD's q_a,d).
+        "targets": p.target.points().iter().map(|(t, x)| {
+            let q = p.estimated.ik(x).map(|q| q.as_slice().to_vec()).ok();
+            serde_json::json!({"t": t, "x": [x[0], x[1]], "q_estimated": q})
+        }).collect::<Vec<_>>(),
+        "dt": sim.dt,
+        "solver_iterations": sim.solver_iterations,
+        "control_period": sim.control_period,
+        "duration": sim.duration,
+    });
+    println!("{}", serde_json::to_string_pretty(&json)?);
+    Ok(0)
+}
+
+/// A progress bar over `runs` runs, shown on a terminal once a run has lasted a second.
+struct Progress {
+    bar: indicatif::ProgressBar,
+    start: Instant,
+    runs: u64,
+}
+
+impl Progress {
+    fn new(runs: u64) -> Self {
+        let bar = indicatif::ProgressBar::with_draw_target(
+            Some(1000 * runs),
+            indicatif::ProgressDrawTarget::hidden(),
+        );
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} {msg} [{bar:40}] {percent:>3}% eta {eta}",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
+        );
+        Self {
+            bar,
+            start: Instant::now(),
+            runs,
+        }
+    }
+    /// Run `run` (of model `name`) has done `done` of its `total` steps.
+    fn update(&self, run: u64, name: &str, done: u64, total: u64) {
+        if self.bar.is_hidden()
+            && self.start.elapsed().as_secs_f64() > 1.0
+            && std::io::IsTerminal::is_terminal(&std::io::stderr())
+        {
+            self.bar
+                .set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+        self.bar
+            .set_message(format!("{name} ({}/{})", run + 1, self.runs));
+        self.bar
+            .set_position(1000 * run + 1000 * done / total.max(1));
+    }
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
 }
 
 fn list() -> anyhow::Result<i32> {

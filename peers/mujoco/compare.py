@@ -1,21 +1,28 @@
 #!/usr/bin/env python3
 """MuJoCo side by side with parallel_npd on the same robot, from the same state, under the same
-torques.
+control law.
 
 What it does, in one run:
   1. asks `parallel-npd describe SCENE` for the robot (Table I for the shipped scenes), X(t0),
-     the joint angles there and the time step;
+     the joint angles there and at the set point, and the time step;
   2. runs the scene with both of our models (`parallel-npd run --model both --record-every 1`),
-     so every step's torque and end-effector position is in a CSV;
+     so every step's end-effector position is in a CSV;
   3. writes the robot as MJCF (hinges about z, gravity along -y, the loops closed by `connect`
-     equality constraints at the end effector, contacts off) and replays our analytic model's
-     torques through MuJoCo's C rollout with its Euler and RK4 integrators;
+     equality constraints at the end effector, contacts off) and drives it with the same
+     joint-level PD (the scene's law must be `joint_pd`: it needs only joint angles and rates,
+     which MuJoCo measures itself), sampled every step and held over it, as ours is, with
+     MuJoCo's Euler, RK4 and implicitfast integrators;
   4. reports how far MuJoCo's end-effector trajectory is from our analytic model's and our
-     engine's at equal time steps, and microseconds per step of MuJoCo (C rollout), our engine
-     and our analytic model (`examples/bench_report --json`), with the ratios.
+     engine's at equal time steps, and microseconds per step of MuJoCo (its C rollout, replaying
+     the torques of its own closed-loop run), our engine and our analytic model
+     (`examples/bench_report --json`), with the ratios.
+
+The law is closed in MuJoCo, not replayed open loop: this robot under held torques is unstable
+(it falls towards a singular configuration), so an open-loop replay measures that instability,
+not the simulators.
 
 Usage (from the repository root, after `pip install mujoco==4.0.1`):
-    python3 peers/mujoco/compare.py [--scene scenes/baseline_pd_gravity.toml] [--duration 2]
+    python3 peers/mujoco/compare.py [--scene scenes/swing.toml] [--duration 2] [--json]
 """
 
 import argparse
@@ -27,6 +34,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 
 try:
     import mujoco
@@ -107,30 +115,51 @@ def read_trace(path):
     return out
 
 
-def mujoco_run(model, torques, nstep):
-    """Replays `torques` (one row per step) from qpos = qvel = 0 through the C rollout; returns
-    the end effector after every step and the wall time of the rollout alone."""
+def joint_pd(scene_path, desc):
+    """The scene's joint PD as a function of MuJoCo's joint angles and rates (our
+    `control::JointPd`: tau = Kq wrap(q_a,d - q_a) - Kd q_a')."""
+    with open(os.path.join(ROOT, scene_path), "rb") as f:
+        ctrl = tomllib.load(f)["controller"]
+    if ctrl.get("law") != "joint_pd":
+        sys.exit(f"{scene_path}: the MuJoCo side implements the joint_pd law only "
+                 f"(got {ctrl.get('law')!r}); try scenes/swing.toml or scenes/baseline_joint_pd.toml")
+    n = len(desc["robot"]["branches"])
+    kq, kd = np.asarray(ctrl["kq"], float), np.asarray(ctrl["kd"], float)
+    kq = np.diag(np.broadcast_to(kq, (n,))) if kq.ndim <= 1 else kq
+    kd = np.diag(np.broadcast_to(kd, (n,))) if kd.ndim <= 1 else kd
+    targets = [(t["t"], np.array(t["q_estimated"][:n])) for t in desc["targets"]]
+
+    def law(t, q_a, qd_a):
+        q_des = [q for (t0, q) in targets if t0 <= t + 1e-12][-1]
+        e = (q_des - q_a + math.pi) % (2 * math.pi) - math.pi
+        return kq @ e - kd @ qd_a
+    return law
+
+
+def mujoco_run(model, desc, law, nstep):
+    """The closed loop in MuJoCo from qpos = qvel = 0 (our X(t0) at rest): every step, reads the
+    active joints, evaluates the law, holds the torque over the step. Returns the end effector
+    at every step, the torques applied and the largest loop-closure gap."""
     data = mujoco.MjData(model)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state0 = np.zeros(mujoco.mj_stateSize(model, spec))
-    mujoco.mj_getState(model, data, state0, spec)
-    ctrl = np.ascontiguousarray(torques[:nstep][None, :, :])
-    t0 = time.perf_counter()
-    states, _ = rollout.rollout(model, data, state0[None, :], ctrl)
-    wall = time.perf_counter() - t0
-    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "b1_tip")
+    n = len(desc["robot"]["branches"])
+    q0 = np.array(desc["q0"][:n])
+    adr = [model.joint(f"b{k}_theta").qposadr[0] for k in range(1, n + 1)]
+    dof = [model.joint(f"b{k}_theta").dofadr[0] for k in range(1, n + 1)]
+    tips = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"b{k}_tip") for k in range(1, n + 1)]
+    mujoco.mj_forward(model, data)
     ee = np.zeros((nstep + 1, 2))
-    mujoco.mj_kinematics(model, data)
-    ee[0] = data.site_xpos[site][:2]
+    torques = np.zeros((nstep, model.nu))
+    ee[0] = data.site_xpos[tips[0]][:2]
     gap = 0.0
-    tips = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"b{k}_tip")
-            for k in range(1, model.nu + 1)]
     for k in range(nstep):
-        mujoco.mj_setState(model, data, states[0, k], spec)
+        q_a = q0 + data.qpos[adr]
+        torques[k] = law(k * model.opt.timestep, q_a, data.qvel[dof])
+        data.ctrl[:] = torques[k]
+        mujoco.mj_step(model, data)
         mujoco.mj_kinematics(model, data)
-        ee[k + 1] = data.site_xpos[site][:2]
-        gap = max(gap, max(np.linalg.norm(data.site_xpos[s] - data.site_xpos[site]) for s in tips))
-    return ee, wall, gap
+        ee[k + 1] = data.site_xpos[tips[0]][:2]
+        gap = max(gap, max(np.linalg.norm(data.site_xpos[s] - data.site_xpos[tips[0]]) for s in tips))
+    return ee, torques, gap
 
 
 def time_rollout(model, torques, nstep, repeats=20):
@@ -151,7 +180,7 @@ def time_rollout(model, torques, nstep, repeats=20):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--scene", default="scenes/baseline_pd_gravity.toml")
+    ap.add_argument("--scene", default="scenes/swing.toml")
     ap.add_argument("--duration", type=float, default=2.0)
     ap.add_argument("--solref", default="0.02 1",
                     help="MuJoCo solref of the loop closures (default: MuJoCo's own)")
@@ -169,9 +198,8 @@ def main():
                               "--json", "--seconds", "1"]))
 
     an = ours["analytic"]
-    # Row k + 1 holds the torque applied over step k (the first row repeats it at t = 0).
-    torques = an["tau"][1:]
-    nstep = len(torques)
+    law = joint_pd(args.scene, desc)
+    nstep = len(an["t"]) - 1
     report = {"scene": args.scene, "duration_s": args.duration, "dt_s": desc["dt"],
               "steps": nstep, "mujoco_version": mujoco.__version__, "solref": args.solref,
               "integrators": {}}
@@ -180,7 +208,7 @@ def main():
                         ("implicitfast", mujoco.mjtIntegrator.mjINT_IMPLICITFAST)]:
         model = mujoco.MjModel.from_xml_string(mjcf(desc, args.solref))
         model.opt.integrator = integ
-        ee, _, gap = mujoco_run(model, torques, nstep)
+        ee, torques, gap = mujoco_run(model, desc, law, nstep)
         d_an = np.linalg.norm(ee - an["x"][: nstep + 1], axis=1)
         entry = {"max_dx_vs_analytic_m": float(d_an.max()),
                  "final_dx_vs_analytic_m": float(d_an[-1]),
@@ -208,7 +236,7 @@ def main():
         return
     print(f"{args.scene}: {nstep} steps of {desc['dt'] * 1e3:g} ms, MuJoCo {mujoco.__version__}, "
           f"loop closures solref = {args.solref}")
-    print(f"{'MuJoCo integrator':<14} {'max|dX| vs analytic':>20} {'vs engine':>12} "
+    print(f"{'MuJoCo':<14} {'max|dX| vs analytic':>20} {'vs engine':>12} "
           f"{'loop gap':>10} {'us/step':>9}")
     for name, e in report["integrators"].items():
         print(f"{name:<14} {e['max_dx_vs_analytic_m'] * 1e3:>17.4f} mm "

@@ -466,6 +466,24 @@ impl Prepared {
             .map_err(|e| field("target", e.to_string()))
     }
 
+    /// Theorem 4's worst values over the positions a run visited and the targets, for neural
+    /// PD scenes: the smallest lower and the largest upper eigenvalues, the largest `k_Delta`.
+    pub fn theorem4_along(&self, trace: &Trace) -> Result<Option<Theorem4Report>, SceneError> {
+        let Some((gains, _, c)) = self.neural_gains()? else {
+            return Ok(None);
+        };
+        let positions = trace
+            .samples
+            .iter()
+            .map(|s| Vector2::from(s.x))
+            .chain(self.target.points().iter().map(|(_, x)| *x));
+        let reports: Vec<Theorem4Report> = positions
+            .map(|x| Theorem4Report::at(&self.robot, &self.estimated, &gains, &x, c))
+            .collect::<Result<_, _>>()
+            .map_err(|e| field("initial", format!("along the run: {e}")))?;
+        Ok(Theorem4Report::worst(&reports))
+    }
+
     /// Steps between records (default: every 10 ms).
     pub fn record_every(&self) -> usize {
         self.scene
@@ -491,7 +509,18 @@ impl Prepared {
 
     /// Runs the analytic model.
     pub fn run_analytic(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
-        let (mut trace, err) = self.analytic()?.run(duration, self.record_every());
+        self.run_analytic_with_progress(duration, &mut |_, _| {})
+    }
+
+    /// Runs the analytic model, reporting progress (see [`Simulation::run_with_progress`]).
+    pub fn run_analytic_with_progress(
+        &self,
+        duration: f64,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<(Trace, Option<SimError>), SceneError> {
+        let (mut trace, err) =
+            self.analytic()?
+                .run_with_progress(duration, self.record_every(), progress);
         self.annotate_lyapunov(&mut trace);
         Ok((trace, err))
     }
@@ -519,7 +548,18 @@ impl Prepared {
 
     /// Runs the engine.
     pub fn run_engine(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
-        let (mut trace, err) = self.engine()?.run(duration, self.record_every());
+        self.run_engine_with_progress(duration, &mut |_, _| {})
+    }
+
+    /// Runs the engine, reporting progress (see [`Simulation::run_with_progress`]).
+    pub fn run_engine_with_progress(
+        &self,
+        duration: f64,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<(Trace, Option<SimError>), SceneError> {
+        let (mut trace, err) =
+            self.engine()?
+                .run_with_progress(duration, self.record_every(), progress);
         self.annotate_lyapunov(&mut trace);
         Ok((trace, err))
     }

@@ -15,6 +15,9 @@ use crate::control::ControlError;
 use crate::robot::ModelError;
 use thiserror::Error;
 
+/// Steps between two progress reports of [`Simulation::run_with_progress`].
+pub const PROGRESS_EVERY: u64 = 1000;
+
 /// A closed loop that advances in fixed steps and can be sampled: the analytic model and the
 /// engine. [`Simulation::run`] is the one recording loop both share.
 pub trait Simulation {
@@ -34,6 +37,17 @@ pub trait Simulation {
     /// Runs for `duration` s, recording the start, every `record_every` steps and the end. On
     /// a fault the trace up to the fault comes back with the error.
     fn run(&mut self, duration: f64, record_every: usize) -> (Trace, Option<SimError>) {
+        self.run_with_progress(duration, record_every, &mut |_, _| {})
+    }
+
+    /// As [`Simulation::run`], calling `progress(steps done, steps in all)` every
+    /// [`PROGRESS_EVERY`] steps and at the end.
+    fn run_with_progress(
+        &mut self,
+        duration: f64,
+        record_every: usize,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> (Trace, Option<SimError>) {
         let mut trace = Trace {
             model: self.model_name().into(),
             samples: vec![],
@@ -53,6 +67,9 @@ pub trait Simulation {
             }
             if (k + 1) % record_every.max(1) as u64 == 0 || k + 1 == steps {
                 trace.samples.push(self.sample());
+            }
+            if (k + 1) % PROGRESS_EVERY == 0 || k + 1 == steps {
+                progress(k + 1, steps);
             }
         }
         (trace, None)
