@@ -175,6 +175,9 @@ fn run(
         std::fs::create_dir_all(d)
             .with_context(|| format!("cannot create plot directory {}", d.display()))?;
     }
+    if let Some(addr) = &out.connect {
+        parallel_npd::record::probe_viewer_address(addr).map_err(anyhow::Error::msg)?;
+    }
     let start = Instant::now();
     let mut traces = Vec::new();
     let mut failure = None;

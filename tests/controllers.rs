@@ -165,3 +165,39 @@ fn the_lyapunov_function_is_recorded_and_falls_along_a_tuned_run() {
             .all(|s| s.lyapunov.is_none())
     );
 }
+
+/// The worst case of Theorem 4 along a path: the smallest lower and the largest upper bounds of
+/// the reports at every point, and (21) re-evaluated on them.
+#[test]
+fn theorem4_worst_case_takes_the_extremes_of_the_path() {
+    use parallel_npd::control::Theorem4Report;
+    let p = scene::load(Path::new("scenes/tuned_uncertain.toml")).unwrap();
+    let (gains, _, c) = p.neural_gains().unwrap().unwrap();
+    let points = [
+        Vector2::new(0.147, 0.218),
+        Vector2::new(0.12, 0.23),
+        Vector2::new(0.1, 0.24),
+    ];
+    let reports: Vec<Theorem4Report> = points
+        .iter()
+        .map(|x| Theorem4Report::at(&p.robot, &p.estimated, &gains, x, c).unwrap())
+        .collect();
+    let w = Theorem4Report::worst(&reports).unwrap();
+    let max = |f: fn(&Theorem4Report) -> f64| reports.iter().map(f).fold(f64::MIN, f64::max);
+    let min = |f: fn(&Theorem4Report) -> f64| reports.iter().map(f).fold(f64::MAX, f64::min);
+    assert_eq!(w.lambda_max_m, max(|r| r.lambda_max_m));
+    assert_eq!(w.lambda_min_st_kd_s, min(|r| r.lambda_min_st_kd_s));
+    assert_eq!(
+        w.lambda_max_shat_kd_shat,
+        max(|r| r.lambda_max_shat_kd_shat)
+    );
+    assert_eq!(w.k_delta, max(|r| r.k_delta));
+    assert!(w.mu_bound <= min(|r| r.mu_bound) + 1e-12);
+    assert_eq!(w.mu_satisfies_21, w.mu < w.mu_bound);
+    // The points differ, so the worst case is not just one of them.
+    assert!(min(|r| r.lambda_max_m) < w.lambda_max_m);
+    // And along a real run it agrees with the scene helper.
+    let (trace, _) = p.run_analytic(0.5).unwrap();
+    let along = p.theorem4_along(&trace).unwrap().unwrap();
+    assert!(along.lambda_max_m >= reports[2].lambda_max_m);
+}

@@ -27,7 +27,17 @@ fn run_both(
     duration: f64,
     base: BasePose,
 ) -> (Trace, Trace) {
-    let robot = Robot::paper();
+    run_robot(Robot::paper(), make, dt, iters, duration, base)
+}
+
+fn run_robot(
+    robot: Robot,
+    make: &dyn Fn() -> Box<dyn Controller>,
+    dt: f64,
+    iters: usize,
+    duration: f64,
+    base: BasePose,
+) -> (Trace, Trace) {
     let config = EngineConfig {
         dt,
         solver_iterations: iters,
@@ -136,6 +146,32 @@ fn a_translated_base_gives_the_same_relative_trajectory() {
     assert!(
         d.max_dx_m < 1e-6,
         "relative trajectories differ by {} m",
+        d.max_dx_m
+    );
+}
+
+#[test]
+fn joint_friction_from_the_description_matches_in_the_engine() {
+    // The description's damping replaces rapier's default on every multibody dof; the analytic
+    // model applies the same viscous torques. A swing, so the friction really works.
+    let mut robot = Robot::paper();
+    robot.damping = parallel_npd::robot::JointDamping {
+        active: 0.005,
+        passive: 0.01,
+    };
+    let (te, ta) = run_robot(robot, &weak_spring, 1e-3, 4, 1.0, BasePose::default());
+    let a = compare_traces(&te, &ta);
+    eprintln!(
+        "swing with friction: {}",
+        serde_json::to_string(&a).unwrap()
+    );
+    assert!(a.max_dx_m <= 0.5e-3, "max |dX| = {} m", a.max_dx_m);
+    // And the friction changes the motion by much more than that.
+    let (free, _) = run_both(&weak_spring, 1e-3, 4, 1.0, BasePose::default());
+    let d = compare_traces(&free, &te);
+    assert!(
+        d.max_dx_m > 5.0 * a.max_dx_m,
+        "friction changed X by only {} m",
         d.max_dx_m
     );
 }

@@ -285,3 +285,49 @@ fn the_paper_robot_collapses_under_gravity_alone() {
     assert!(t < 0.5, "reached a singularity at {t} s");
     let _ = Matrix2::<f64>::zeros();
 }
+
+/// Passive and active joint friction (the description's `damping`) dissipates exactly its
+/// power: `dE/dt = -(d_a sum theta_i'^2 + d_p sum phi_i'^2)` along free motion, on every preset.
+#[test]
+fn joint_friction_dissipates_exactly_its_power() {
+    use parallel_npd::model::OpenLoop;
+    use parallel_npd::robot::JointDamping;
+    for name in PRESETS {
+        let mut robot = Robot::preset(name).unwrap();
+        robot.gravity = [0.0, 0.0];
+        robot.damping = JointDamping {
+            active: 0.02,
+            passive: 0.05,
+        };
+        for (x, v) in random_states(name, 10, 11) {
+            let q = robot.ik(&x).unwrap();
+            let qd = robot.joint_rates(&q, &v).unwrap();
+            let n = robot.n();
+            let power = -(0..n)
+                .map(|i| {
+                    robot.damping.active * qd.theta(i).powi(2)
+                        + robot.damping.passive * qd.phi(i).powi(2)
+                })
+                .sum::<f64>();
+            // dE/dt by a central difference of two short RK4 runs, forwards and backwards.
+            let h = 1e-5;
+            let zero = [0.0; 8];
+            let mut system = OpenLoop::new(&robot, &zero[..n]);
+            let mut rk = Rk4::new(4);
+            let mut fwd = [x[0], x[1], v[0], v[1]];
+            rk.step(&mut system, 0.0, &mut fwd, h).unwrap();
+            let mut back = [x[0], x[1], v[0], v[1]];
+            rk.step(&mut system, 0.0, &mut back, -h).unwrap();
+            let e = |y: &[f64; 4]| {
+                mechanical_energy(&robot, &Vector2::new(y[0], y[1]), &Vector2::new(y[2], y[3]))
+                    .unwrap()
+            };
+            let de_dt = (e(&fwd) - e(&back)) / (2.0 * h);
+            assert!(power < 0.0);
+            assert!(
+                (de_dt - power).abs() <= 1e-6 * power.abs(),
+                "{name}: dE/dt = {de_dt:e} against the friction power {power:e}"
+            );
+        }
+    }
+}

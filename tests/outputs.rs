@@ -52,3 +52,67 @@ fn csv_holds_both_models_with_the_documented_columns() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A recording read back with rerun's own decoder: every documented entity path is there, on
+/// the `sim_time` timeline, with one time point per recorded sample.
+#[test]
+fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points() {
+    use parallel_npd::record::{ENTITY_PATHS, RecordingTarget, record_rerun};
+    use rerun::external::re_log_encoding::DecoderApp;
+    use rerun::log::{Chunk, LogMsg};
+    use std::collections::{BTreeMap, BTreeSet};
+
+    let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let (mut te, _) = p.run_engine(0.2).unwrap();
+    let (mut ta, _) = p.run_analytic(0.2).unwrap();
+    p.annotate_lyapunov(&mut te);
+    p.annotate_lyapunov(&mut ta);
+    let dir = std::env::temp_dir().join(format!("parallel_npd_rrd_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.rrd");
+    record_rerun(
+        &RecordingTarget::File(path.clone()),
+        &p.robot,
+        &[te.clone(), ta],
+    )
+    .unwrap();
+
+    let reader = std::io::BufReader::new(std::fs::File::open(&path).unwrap());
+    let mut times: BTreeMap<String, BTreeSet<i64>> = BTreeMap::new();
+    for msg in DecoderApp::decode_lazy(reader) {
+        if let LogMsg::ArrowMsg(_, arrow) = msg.expect("a valid rrd message") {
+            let chunk = Chunk::from_arrow_msg(&arrow).expect("a valid chunk");
+            let entry = times.entry(chunk.entity_path().to_string()).or_default();
+            if let Some(col) = chunk.timelines().get(&"sim_time".into()) {
+                entry.extend(col.times_raw());
+            }
+        }
+    }
+    let paths: Vec<&String> = times.keys().collect();
+    for prefix in ENTITY_PATHS {
+        assert!(
+            paths
+                .iter()
+                .any(|p| p.trim_start_matches('/').starts_with(prefix)),
+            "no entity under {prefix} in {paths:?}"
+        );
+    }
+    let get = |name: &str| {
+        times
+            .iter()
+            .find(|(k, _)| k.trim_start_matches('/') == name)
+            .map(|(_, v)| v.len())
+            .unwrap_or_else(|| panic!("no entity {name} in {paths:?}"))
+    };
+    let n = te.samples.len();
+    for model in ["engine", "analytic"] {
+        assert_eq!(get(&format!("world/{model}/links")), n);
+        assert_eq!(get(&format!("world/{model}/joints")), n);
+        assert_eq!(get(&format!("plots/error/{model}/norm")), n);
+        assert_eq!(get(&format!("plots/torque/{model}/tau_3")), n);
+        assert_eq!(get(&format!("plots/lyapunov/{model}")), n);
+        assert_eq!(get(&format!("plots/loop_gap/{model}")), n);
+        assert_eq!(get(&format!("plots/weights_norm/{model}")), n);
+    }
+    assert_eq!(get("world/target"), n);
+}

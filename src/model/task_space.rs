@@ -89,7 +89,14 @@ pub fn forward_dynamics_from(
     let chol = ts.m.cholesky().ok_or(ModelError::NonFinite {
         what: "task-space inertia M (not positive definite)",
     })?;
-    Ok(chol.solve(&rhs))
+    let a = chol.solve(&rhs);
+    if !(a[0].is_finite() && a[1].is_finite()) {
+        // Only reachable from a description that `Robot::validate` rejects (e.g. NaN gravity).
+        return Err(ModelError::NonFinite {
+            what: "acceleration X'' (is the description valid?)",
+        });
+    }
+    Ok(a)
 }
 
 /// Kinetic plus potential energy `1/2 X'^T M X' + sum_i U_i - m_p g.X`.

@@ -2,7 +2,8 @@
 //!
 //! Entity paths (`{model}` is `engine` or `analytic`; with both, the analytic robot is the ghost):
 //! - `world/{model}/links`: the links as line strips, `world/{model}/joints`: bases, elbows and
-//!   the end effector as points, `world/{model}/path`: the end-effector path so far;
+//!   the end effector as points, `world/{model}/path`: the end-effector path so far (updated
+//!   about 200 times per run);
 //! - `world/target`: the set point;
 //! - `plots/error/{model}/{x,y,norm}`, `plots/velocity/{model}/{x,y}`,
 //!   `plots/torque/{model}/tau_{i}`, `plots/weights_norm/{model}`, `plots/lyapunov/{model}`,
@@ -31,6 +32,28 @@ pub enum RecordingTarget {
     Connect(String),
 }
 
+/// Checks, before a run, that something listens at a viewer's gRPC address
+/// (`rerun+http://HOST:PORT/proxy`): a TCP connection within one second, or an error naming the
+/// address and the reason.
+pub fn probe_viewer_address(addr: &str) -> Result<(), String> {
+    let rest = addr.split_once("://").map_or(addr, |(_, rest)| rest);
+    let host_port = rest.split('/').next().unwrap_or_default();
+    let sockets: Vec<std::net::SocketAddr> = std::net::ToSocketAddrs::to_socket_addrs(host_port)
+        .map_err(|e| format!("`{addr}` is not a HOST:PORT viewer address ({e})"))?
+        .collect();
+    let timeout = std::time::Duration::from_secs(1);
+    let mut last = String::from("no address");
+    for s in &sockets {
+        match std::net::TcpStream::connect_timeout(s, timeout) {
+            Ok(_) => return Ok(()),
+            Err(e) => last = e.to_string(),
+        }
+    }
+    Err(format!(
+        "nothing is listening at {addr} ({last}); start a viewer first (`rerun`) or drop --connect"
+    ))
+}
+
 /// Records the traces (robot geometry from `robot`).
 pub fn record_rerun(
     target: &RecordingTarget,
@@ -52,7 +75,10 @@ pub fn record_rerun(
             rerun::Color::from_rgb(40, 110, 220)
         };
         let mut path: Vec<[f32; 2]> = Vec::new();
-        for s in &tr.samples {
+        // The path so far is re-logged whole; about 200 updates keep long runs linear in size.
+        let stride = (tr.samples.len() / 200).max(1);
+        let last = tr.samples.len().saturating_sub(1);
+        for (k, s) in tr.samples.iter().enumerate() {
             rec.set_duration_secs("sim_time", s.t);
             let q = Configuration::from_slice(&s.q);
             let mut strips = Vec::new();
@@ -79,12 +105,14 @@ pub fn record_rerun(
                     .with_colors([colour])
                     .with_radii([0.005]),
             )?;
-            rec.log(
-                format!("world/{model}/path"),
-                &rerun::LineStrips2D::new([path.clone()])
-                    .with_colors([colour])
-                    .with_radii([0.001]),
-            )?;
+            if k % stride == 0 || k == last {
+                rec.log(
+                    format!("world/{model}/path"),
+                    &rerun::LineStrips2D::new([path.clone()])
+                        .with_colors([colour])
+                        .with_radii([0.001]),
+                )?;
+            }
             if ti == 0 {
                 rec.log(
                     "world/target",

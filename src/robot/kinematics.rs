@@ -258,6 +258,12 @@ impl Branch {
             y: x[1],
             reason,
         };
+        if !c.is_finite() {
+            // Only an invalid description gets here (`Robot::validate` rejects it first).
+            return Err(ModelError::NonFinite {
+                what: "inverse kinematics (link lengths or base point not finite and positive)",
+            });
+        }
         if c > 1.0 {
             return Err(unreachable("farther than a + b from the base"));
         }

@@ -11,6 +11,9 @@ use crate::sim::{AnalyticSim, SimError, Simulation, Trace};
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use thiserror::Error;
 
+/// The longest run a scene may ask for, in steps (about four months at dt = 1 ms).
+pub const MAX_STEPS: f64 = 1e10;
+
 /// A scene that cannot be used, with where and why.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SceneError {
@@ -202,6 +205,16 @@ impl Prepared {
         positive(sim.dt, "simulation.dt", false)?;
         positive(sim.duration, "simulation.duration", false)?;
         positive(sim.control_period, "simulation.control_period", false)?;
+        let steps = sim.duration / sim.dt;
+        if steps > MAX_STEPS {
+            return Err(field(
+                "simulation.duration",
+                format!(
+                    "{} s at dt = {} s is {steps:.3e} steps; at most {MAX_STEPS:.0e}",
+                    sim.duration, sim.dt
+                ),
+            ));
+        }
         if sim.solver_iterations == 0 {
             return Err(field("simulation.solver_iterations", "must be at least 1"));
         }
