@@ -21,3 +21,8 @@ pub mod record;
 pub mod robot;
 pub mod scene;
 pub mod sim;
+
+/// The README's Rust snippets, compiled and run as doc tests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -6,6 +6,7 @@ use nalgebra::{Matrix2, Vector2};
 use parallel_npd::model::{forward_dynamics, task_space_at};
 use parallel_npd::robot::{Branch, ElbowMode, JointDamping, Payload, Robot, sym2_eigenvalues};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 use proptest::test_runner::TestCaseError;
 
 /// Mostly physical values in `lo..hi`, sometimes a hostile one.
@@ -144,8 +145,10 @@ fn check_identities(
         "M not positive definite: {}",
         ts.m
     );
-    // Property 2: M' = C + C^T (M' - 2C skew), M' by central differences along (X, X').
-    let h = 1e-6;
+    // Property 2: M' = C + C^T (M' - 2C skew), M' by central differences along (X, X'); the
+    // difference error falls as h^2 (checked on the worst case seen: 8e-3 at h = 1e-6, 8e-5 at
+    // 1e-7, relative to |M'| = 3.5e3), so a small h and a relative tolerance.
+    let h = 1e-7;
     let (tp, _) = task_space_at(robot, &(x + h * v), &v).unwrap();
     let (tm, _) = task_space_at(robot, &(x - h * v), &v).unwrap();
     let m_dot = (tp.m - tm.m) / (2.0 * h);
@@ -164,6 +167,8 @@ fn random_descriptions_near_the_presets_pass_properties_1_and_2() {
     let mut runner = proptest::test_runner::TestRunner::new(ProptestConfig {
         cases: 400,
         failure_persistence: None,
+        // Deterministic in CI; change the seed (or drop it) to explore further.
+        rng_seed: RngSeed::Fixed(20261214),
         ..ProptestConfig::default()
     });
     let checked = std::cell::Cell::new(0);
@@ -187,7 +192,9 @@ fn random_descriptions_near_the_presets_pass_properties_1_and_2() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None,
+        // Deterministic in CI; change the seed (or drop it) to explore further.
+        rng_seed: RngSeed::Fixed(20261214), ..ProptestConfig::default() })]
 
     /// Anything goes, hostile values included: a typed error or finite numbers, never a panic.
     #[test]

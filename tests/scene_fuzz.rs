@@ -4,6 +4,7 @@
 
 use parallel_npd::scene::parse;
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 const SCENES: [&str; 4] = [
     include_str!("../scenes/paper.toml"),
@@ -90,7 +91,9 @@ fn apply(text: &str, m: &Mutation) -> String {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None,
+        // Deterministic in CI; change the seed (or drop it) to explore further.
+        rng_seed: RngSeed::Fixed(20261214), ..ProptestConfig::default() })]
 
     #[test]
     fn mutated_scenes_end_in_ok_or_an_error_message(

@@ -210,7 +210,7 @@ impl Prepared {
             return Err(field(
                 "simulation.duration",
                 format!(
-                    "{} s at dt = {} s is {steps:.3e} steps; at most {MAX_STEPS:.0e}",
+                    "{:e} s at dt = {:e} s is {steps:.3e} steps; at most {MAX_STEPS:.0e}",
                     sim.duration, sim.dt
                 ),
             ));
