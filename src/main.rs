@@ -213,6 +213,7 @@ fn run(
             "settle_time_1mm_s": summaries.first().and_then(|s| s.settle_time_1mm_s),
             "peak_torque_nm": summaries.first().map(|s| s.peak_torque_nm.clone()),
             "max_loop_gap_m": summaries.iter().find_map(|s| s.max_loop_gap_m),
+            "saturated_samples": summaries.iter().map(|s| s.saturated_samples).sum::<u64>(),
             "wall_s": wall,
             "realtime_factor": simulated * traces.len() as f64 / wall,
             "failure": failure.as_ref().map(|e| e.to_string()),
@@ -235,6 +236,12 @@ fn run(
                 peaks.join(" "),
                 s.max_loop_gap_m
                     .map_or("-".to_string(), |g| format!("{g:.2e} m"))
+            );
+        }
+        for s in summaries.iter().filter(|s| s.saturated_samples > 0) {
+            println!(
+                "{}: torque limits hit in {} control samples (per actuator: {:?})",
+                s.model, s.saturated_samples, s.saturation_per_actuator
             );
         }
         println!(

@@ -166,3 +166,34 @@ fn describe_gives_the_robot_and_the_initial_angles() {
     assert_eq!(v["q0"].as_array().unwrap().len(), 6);
     assert_eq!(v["dt"], 0.001);
 }
+
+#[test]
+fn torque_saturation_is_counted_and_reported() {
+    let o = bin()
+        .args(["run", "scenes/saturated.toml", "--duration", "1", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let n = v["saturated_samples"].as_u64().unwrap();
+    assert!(n > 0, "no saturation reported: {v}");
+    for run in v["runs"].as_array().unwrap() {
+        let peaks = run["peak_torque_nm"].as_array().unwrap();
+        assert!(
+            peaks.iter().all(|p| p.as_f64().unwrap() <= 1.0 + 1e-12),
+            "{peaks:?}"
+        );
+        assert!(
+            run["saturation_per_actuator"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|c| c.as_u64().unwrap() > 0)
+        );
+    }
+    let table = bin()
+        .args(["run", "scenes/saturated.toml", "--duration", "1"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&table.stdout).contains("torque limits hit in"));
+}

@@ -201,3 +201,113 @@ fn theorem4_worst_case_takes_the_extremes_of_the_path() {
     let along = p.theorem4_along(&trace).unwrap().unwrap();
     assert!(along.lambda_max_m >= reports[2].lambda_max_m);
 }
+
+/// Eq. (20) with a full (non-diagonal) `Kv`, against the equation written out with matrices:
+/// `V' = -Kv sigma r^T - kappa_1 |X~| |X'| Kv V - kappa_2 |X'| Kv V`, `r = S-hat (X' - mu f)`.
+#[test]
+fn weight_rate_with_a_full_kv_matches_eq_20_written_out() {
+    let mut c = law();
+    let l = DMatrix::from_fn(9, 9, |i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1 - 0.2);
+    c.gains.kv = &l * l.transpose() + DMatrix::identity(9, 9) * 0.3;
+    let robot = Robot::paper();
+    let (x, xdot) = (Vector2::new(0.13, 0.225), Vector2::new(-0.03, 0.04));
+    let q = robot.ik(&x).unwrap();
+    let qd = robot.joint_rates(&q, &xdot).unwrap();
+    let obs = Observation {
+        t: 0.0,
+        x,
+        xdot,
+        q: q.as_slice(),
+        qdot: qd.as_slice(),
+    };
+    let v: Vec<f64> = (0..27)
+        .map(|i| ((i * 5) % 11) as f64 * 0.02 - 0.1)
+        .collect();
+    let mut rate = vec![0.0; 27];
+    c.weight_rate(&obs, &v, &mut rate).unwrap();
+    let s = robot.s_matrix(&q).unwrap();
+    let xt = Vector2::new(0.1, 0.24) - x;
+    let f = xt / (1.0 + xt.norm());
+    let mut r = [0.0; 3];
+    s.mul(&(xdot - 0.001 * f), &mut r);
+    let mut sigma = [0.0; 9];
+    c.network.activations(obs.q, &mut sigma);
+    let sigma = nalgebra::DVector::from_column_slice(&sigma);
+    let r = nalgebra::DVector::from_column_slice(&r);
+    let vm = DMatrix::from_column_slice(9, 3, &v);
+    let kv = &c.gains.kv;
+    let expect = -(kv * &sigma) * r.transpose()
+        - 0.1 * xt.norm() * xdot.norm() * (kv * &vm)
+        - 0.3 * xdot.norm() * (kv * &vm);
+    let got = DMatrix::from_column_slice(9, 3, &rate);
+    assert!(
+        (&got - &expect).norm() < 1e-12 * expect.norm(),
+        "{got} vs {expect}"
+    );
+}
+
+/// The weights the analytic model integrates follow eq. (20): their central difference along
+/// a run matches the rate at the middle sample to second order in dt.
+#[test]
+fn the_integrated_weights_follow_their_rate() {
+    use parallel_npd::sim::Simulation;
+    let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let mut sim = p.analytic().unwrap();
+    for _ in 0..300 {
+        sim.step().unwrap();
+    }
+    let dt = sim.dt();
+    let before = sim.control().state().to_vec();
+    sim.step().unwrap();
+    let (x, xdot, q, t) = (sim.x(), sim.xdot(), sim.q(), sim.time());
+    let middle = sim.control().state().to_vec();
+    sim.step().unwrap();
+    let after = sim.control().state().to_vec();
+    let qd = p.robot.joint_rates(&q, &xdot).unwrap();
+    let obs = Observation {
+        t,
+        x,
+        xdot,
+        q: q.as_slice(),
+        qdot: qd.as_slice(),
+    };
+    let law = match p.controller().unwrap().controller().name() {
+        "neural_pd" => p.neural_gains().unwrap().unwrap(),
+        other => panic!("{other}"),
+    };
+    let c = NeuralPd::new(law.0, law.1, p.estimated.clone(), p.target.clone());
+    let mut rate = vec![0.0; middle.len()];
+    c.weight_rate(&obs, &middle, &mut rate).unwrap();
+    let fd: Vec<f64> = after
+        .iter()
+        .zip(&before)
+        .map(|(a, b)| (a - b) / (2.0 * dt))
+        .collect();
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let diff: Vec<f64> = fd.iter().zip(&rate).map(|(a, b)| a - b).collect();
+    assert!(norm(&rate) > 1e-3, "the weights are moving");
+    assert!(
+        norm(&diff) < 1e-3 * norm(&rate),
+        "central difference {} vs rate {}",
+        norm(&fd),
+        norm(&rate)
+    );
+}
+
+/// The neural PD drives the engine and the analytic model alike (the engine issue's bounds).
+#[test]
+fn the_neural_pd_on_engine_and_analytic_model_agree() {
+    for name in ["scenes/paper.toml", "scenes/tuned_uncertain.toml"] {
+        let p = scene::load(Path::new(name)).unwrap();
+        let (te, e1) = p.run_engine(2.0).unwrap();
+        let (ta, e2) = p.run_analytic(2.0).unwrap();
+        assert!(e1.is_none() && e2.is_none());
+        let a = parallel_npd::sim::compare_traces(&te, &ta);
+        assert!(a.max_dx_m <= 0.5e-3, "{name}: max |dX| = {} m", a.max_dx_m);
+        assert!(
+            a.max_loop_gap_m <= 5e-6,
+            "{name}: loop gap {} m",
+            a.max_loop_gap_m
+        );
+    }
+}

@@ -103,6 +103,9 @@ impl Simulation for EngineSim {
     fn commanded_tau(&self) -> &[f64] {
         self.plugin.control().tau()
     }
+    fn saturation(&self) -> &crate::control::SaturationStats {
+        self.plugin.control().stats()
+    }
 
     /// One physics step with the plugin before it, then the fault checks. The sensors are read
     /// once per step: after it, for the checks, the record and the next control sample.

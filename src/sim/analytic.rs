@@ -157,6 +157,9 @@ impl Simulation for AnalyticSim {
     fn commanded_tau(&self) -> &[f64] {
         self.control.tau()
     }
+    fn saturation(&self) -> &crate::control::SaturationStats {
+        self.control.stats()
+    }
 
     /// One integration step of `dt`, sampling the controller at control-period boundaries.
     /// The controller loop's state mirrors `y[4..]` between steps.

@@ -33,6 +33,8 @@ pub trait Simulation {
     fn sample(&self) -> Sample;
     /// The torque commanded over the last step.
     fn commanded_tau(&self) -> &[f64];
+    /// Torque-limit hits so far.
+    fn saturation(&self) -> &crate::control::SaturationStats;
 
     /// Runs for `duration` s, recording the start, every `record_every` steps and the end. On
     /// a fault the trace up to the fault comes back with the error.
@@ -50,7 +52,7 @@ pub trait Simulation {
     ) -> (Trace, Option<SimError>) {
         let mut trace = Trace {
             model: self.model_name().into(),
-            samples: vec![],
+            ..Trace::default()
         };
         let steps = (duration / self.dt()).round() as u64;
         for k in 0..steps {
@@ -63,6 +65,7 @@ pub trait Simulation {
             }
             if let Err(e) = result {
                 trace.samples.push(self.sample());
+                trace.saturation = self.saturation().clone();
                 return (trace, Some(e));
             }
             if (k + 1) % record_every.max(1) as u64 == 0 || k + 1 == steps {
@@ -72,6 +75,7 @@ pub trait Simulation {
                 progress(k + 1, steps);
             }
         }
+        trace.saturation = self.saturation().clone();
         (trace, None)
     }
 }

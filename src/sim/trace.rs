@@ -1,5 +1,6 @@
 //! A recorded run: one sample per recorded step, and the summary numbers users compare.
 
+use crate::control::SaturationStats;
 use serde::Serialize;
 
 /// One recorded instant.
@@ -45,6 +46,8 @@ pub struct Trace {
     pub model: String,
     /// Samples in time order.
     pub samples: Vec<Sample>,
+    /// Torque-limit hits over the whole run (every control sample, recorded or not).
+    pub saturation: SaturationStats,
 }
 
 /// The summary of a run.
@@ -64,6 +67,10 @@ pub struct Summary {
     pub torque_share: Vec<f64>,
     /// Largest loop gap (engine runs), m.
     pub max_loop_gap_m: Option<f64>,
+    /// Control samples in which a torque limit clamped at least one actuator.
+    pub saturated_samples: u64,
+    /// Clamps per actuator.
+    pub saturation_per_actuator: Vec<u64>,
 }
 
 impl Trace {
@@ -97,6 +104,8 @@ impl Trace {
                 .collect(),
             max_loop_gap_m: (self.model == "engine")
                 .then(|| s.iter().map(|x| x.loop_gap).fold(0.0, f64::max)),
+            saturated_samples: self.saturation.saturated_samples,
+            saturation_per_actuator: self.saturation.per_actuator.clone(),
         }
     }
 }
