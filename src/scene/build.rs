@@ -531,11 +531,19 @@ impl Prepared {
         duration: f64,
         progress: &mut dyn FnMut(u64, u64),
     ) -> Result<(Trace, Option<SimError>), SceneError> {
-        let (mut trace, err) =
-            self.analytic()?
-                .run_with_progress(duration, self.record_every(), progress);
+        Ok(self.record(&mut self.analytic()?, duration, progress))
+    }
+
+    /// The shared recording run of both models: the scene's decimation, then eq. (22).
+    fn record(
+        &self,
+        sim: &mut dyn Simulation,
+        duration: f64,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> (Trace, Option<SimError>) {
+        let (mut trace, err) = sim.run_with_progress(duration, self.record_every(), progress);
         self.annotate_lyapunov(&mut trace);
-        Ok((trace, err))
+        (trace, err)
     }
 
     /// Builds the engine world.
@@ -570,11 +578,7 @@ impl Prepared {
         duration: f64,
         progress: &mut dyn FnMut(u64, u64),
     ) -> Result<(Trace, Option<SimError>), SceneError> {
-        let (mut trace, err) =
-            self.engine()?
-                .run_with_progress(duration, self.record_every(), progress);
-        self.annotate_lyapunov(&mut trace);
-        Ok((trace, err))
+        Ok(self.record(&mut self.engine()?, duration, progress))
     }
 
     /// Evaluates the Lyapunov function (22) on every sample of a neural PD run. The ideal
