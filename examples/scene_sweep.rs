@@ -7,9 +7,9 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let path = args.get(1).map_or("scenes/paper.toml", |s| s.as_str());
     let p = parallel_npd::scene::load(std::path::Path::new(path))?;
-    let duration = args
+    let duration: f64 = args
         .get(2)
-        .map_or(p.scene.simulation.duration, |d| d.parse().unwrap());
+        .map_or(Ok(p.scene.simulation.duration), |d| d.parse())?;
     let (trace, err) = p.run_analytic(duration)?;
     for s in trace
         .samples

@@ -162,7 +162,9 @@ impl RobotBuilder {
         self
     }
     /// Roots the multibody at an existing body of the caller's (dynamic or fixed) instead of a
-    /// new fixed ground body; the base points are then in that body's frame at the base pose.
+    /// new fixed ground body; the base points are then in that body's frame. A dynamic base
+    /// (a mobile or floating platform) takes the reaction of every active torque; it must be at
+    /// rest when the robot is built.
     pub fn ground(mut self, body: RigidBodyHandle) -> Self {
         self.ground = Some(body);
         self
@@ -357,18 +359,21 @@ impl RobotHandles {
         // The fixed root reports free dofs until its type is refreshed: do that before writing.
         mb.forward_kinematics(bodies, true);
         let ndofs = mb.ndofs();
-        if ndofs != 2 * self.robot.n() {
+        // A fixed root adds no dofs; a dynamic one (a floating or mobile base) adds its three.
+        let joints = 2 * self.robot.n();
+        if ndofs != joints && ndofs != joints + 3 {
             return Err(ModelError::BadRobotParameter {
                 field: "ground",
                 reason: format!(
-                    "the multibody has {ndofs} dofs, expected {} (is the ground body fixed?)",
-                    2 * self.robot.n()
+                    "the multibody has {ndofs} dofs, expected {joints} (fixed base) or {} (dynamic base)",
+                    joints + 3
                 ),
             });
         }
         let zeros = || vec![Real::default(); ndofs];
-        let (mut target, mut rates, mut damping, mut current) =
-            (zeros(), zeros(), zeros(), zeros());
+        // The root's own coordinates and velocity are left as they are.
+        let (mut target, mut damping, mut current) = (zeros(), zeros(), zeros());
+        let mut rates = mb.generalized_velocity().as_slice().to_vec();
         for (i, (id1, id2)) in ids.iter().enumerate() {
             for (id, value, rate, d) in [
                 (*id1, q.theta(i), qdot.theta(i), self.robot.damping.active),
