@@ -5,14 +5,17 @@
 //! Conventions follow Section IV of the paper: `q = [theta_1..theta_N, phi_1..phi_N]`, where
 //! `theta_i` is link 1's angle from +x and `phi_i` is link 2's angle relative to link 1.
 
+mod actuation;
+mod branch_kinematics;
+mod configuration;
 mod kinematics;
 mod presets;
 pub use presets::{PRESET_NAMES, table_i_branch};
 
-pub use kinematics::{
-    ActuationJacobian, AssemblyMode, BRANCH_SINGULAR_EPS, BranchMotion, BranchTrig, Configuration,
-    SingularityMeasure, sym2_eigenvalues, wrap_to_pi,
-};
+pub use actuation::{ActuationJacobian, SingularityMeasure};
+pub use branch_kinematics::{BRANCH_SINGULAR_EPS, BranchMotion, BranchTrig};
+pub use configuration::{Configuration, sym2_eigenvalues, wrap_to_pi};
+pub use kinematics::AssemblyMode;
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};

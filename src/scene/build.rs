@@ -1,13 +1,8 @@
 //! From a parsed [`Scene`] to runnable pieces, with every semantic check.
 
 use super::spec::*;
-use crate::control::{
-    ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity, RbfNetwork, Target,
-    Theorem4Report, ZeroTorque, fit_ideal_weights, lyapunov,
-};
-use crate::engine::{EngineConfig, EngineSim};
+use crate::control::Target;
 use crate::robot::{ModelError, Robot};
-use crate::sim::{AnalyticSim, SimError, Simulation, Trace};
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use thiserror::Error;
 
@@ -47,14 +42,14 @@ pub enum SceneError {
     },
 }
 
-fn field(path: impl Into<String>, reason: impl Into<String>) -> SceneError {
+pub(super) fn field(path: impl Into<String>, reason: impl Into<String>) -> SceneError {
     SceneError::Field {
         path: path.into(),
         reason: reason.into(),
     }
 }
 
-fn model_error(prefix: &str, e: ModelError) -> SceneError {
+pub(super) fn model_error(prefix: &str, e: ModelError) -> SceneError {
     match &e {
         ModelError::BadBranchParameter {
             branch, field: f, ..
@@ -90,7 +85,7 @@ pub struct Prepared {
     pub warnings: Vec<String>,
 }
 
-fn diag(d: &Diagonal, n: usize, path: &str) -> Result<Vec<f64>, SceneError> {
+pub(super) fn diag(d: &Diagonal, n: usize, path: &str) -> Result<Vec<f64>, SceneError> {
     let v = match d {
         Diagonal::Scalar(s) => vec![*s; n],
         Diagonal::Entries(e) if e.len() == n => e.clone(),
@@ -108,19 +103,19 @@ fn diag(d: &Diagonal, n: usize, path: &str) -> Result<Vec<f64>, SceneError> {
 }
 
 /// A diagonal gain as a matrix (`n x n`).
-fn diag_matrix(d: &Diagonal, n: usize, path: &str) -> Result<DMatrix<f64>, SceneError> {
+pub(super) fn diag_matrix(d: &Diagonal, n: usize, path: &str) -> Result<DMatrix<f64>, SceneError> {
     Ok(DMatrix::from_diagonal(&nalgebra::DVector::from_vec(diag(
         d, n, path,
     )?)))
 }
 
 /// A diagonal `Kp` as a 2x2 matrix.
-fn diag_kp(d: &Diagonal) -> Result<Matrix2<f64>, SceneError> {
+pub(super) fn diag_kp(d: &Diagonal) -> Result<Matrix2<f64>, SceneError> {
     let kp = diag(d, 2, "controller.kp")?;
     Ok(Matrix2::new(kp[0], 0.0, 0.0, kp[1]))
 }
 
-fn positive(v: f64, path: &str, allow_zero: bool) -> Result<f64, SceneError> {
+pub(super) fn positive(v: f64, path: &str, allow_zero: bool) -> Result<f64, SceneError> {
     if v.is_finite() && (v > 0.0 || (allow_zero && v == 0.0)) {
         Ok(v)
     } else {
@@ -336,280 +331,5 @@ impl Prepared {
         }
         est.validate().map_err(|e| model_error("estimate", e))?;
         Ok(est)
-    }
-
-    fn limits_of(&self, d: &Option<Diagonal>) -> Result<Option<Vec<f64>>, SceneError> {
-        d.as_ref()
-            .map(|d| diag(d, self.robot.n(), "controller.torque_limit"))
-            .transpose()
-    }
-
-    /// The network of a neural PD scene.
-    pub fn network(&self, spec: &NetworkSpec) -> Result<RbfNetwork, SceneError> {
-        let n1 = 2 * self.robot.n();
-        let m = self.robot.n();
-        let r = match spec {
-            NetworkSpec::Diagonal {
-                neurons,
-                span,
-                width,
-            } => RbfNetwork::diagonal(n1, *neurons, *span, *width, m),
-            NetworkSpec::Grid {
-                per_axis,
-                lo,
-                hi,
-                width,
-            } => RbfNetwork::grid(n1, *per_axis, *lo, *hi, *width, m),
-            NetworkSpec::Explicit { centres, widths } => {
-                if centres.iter().any(|c| c.len() != n1) {
-                    return Err(field(
-                        "controller.network.centres",
-                        format!("every centre needs {n1} coordinates (all joint angles)"),
-                    ));
-                }
-                if widths.len() != centres.len() {
-                    return Err(field(
-                        "controller.network.widths",
-                        format!("needs {} widths, got {}", centres.len(), widths.len()),
-                    ));
-                }
-                let c = DMatrix::from_fn(centres.len(), n1, |j, i| centres[j][i]);
-                let w = DMatrix::from_fn(centres.len(), n1, |j, _| widths[j]);
-                RbfNetwork::explicit(c, w, m)
-            }
-        };
-        r.map_err(|e| field("controller.network", e.0))
-    }
-
-    /// The neural PD gains, if the scene uses that law.
-    pub fn neural_gains(&self) -> Result<Option<(NeuralPdGains, RbfNetwork, f64)>, SceneError> {
-        let ControllerSpec::NeuralPd {
-            kp,
-            kd,
-            kv,
-            kappa1,
-            kappa2,
-            mu,
-            c,
-            network,
-            ..
-        } = &self.scene.controller
-        else {
-            return Ok(None);
-        };
-        let m = self.robot.n();
-        let net = self.network(network)?;
-        let gains = NeuralPdGains {
-            kp: diag_kp(kp)?,
-            kd: diag_matrix(kd, m, "controller.kd")?,
-            kv: diag_matrix(kv, net.neurons() + 1, "controller.kv")?,
-            kappa1: positive(*kappa1, "controller.kappa1", false)?,
-            kappa2: positive(*kappa2, "controller.kappa2", false)?,
-            mu: positive(*mu, "controller.mu", false)?,
-        };
-        Ok(Some((
-            gains,
-            net,
-            positive(c.unwrap_or(1.0), "controller.c", false)?,
-        )))
-    }
-
-    /// A fresh controller (each model run gets its own).
-    pub fn controller(&self) -> Result<ControlLoop, SceneError> {
-        let m = self.robot.n();
-        let (law, limits): (Box<dyn Controller>, _) = match &self.scene.controller {
-            ControllerSpec::NeuralPd { torque_limit, .. } => {
-                let (gains, net, _) = self.neural_gains()?.expect("neural PD");
-                (
-                    Box::new(NeuralPd::new(
-                        gains,
-                        net,
-                        self.estimated.clone(),
-                        self.target.clone(),
-                    )),
-                    self.limits_of(torque_limit)?,
-                )
-            }
-            ControllerSpec::PdGravity {
-                kp,
-                kd,
-                torque_limit,
-            } => (
-                Box::new(PdGravity {
-                    model: self.robot.clone(),
-                    kp: diag_kp(kp)?,
-                    kd: diag_matrix(kd, m, "controller.kd")?,
-                    target: self.target.clone(),
-                }),
-                self.limits_of(torque_limit)?,
-            ),
-            ControllerSpec::JointPd {
-                kq,
-                kd,
-                torque_limit,
-            } => {
-                let law = JointPd::new(
-                    &self.estimated,
-                    diag_matrix(kq, m, "controller.kq")?,
-                    diag_matrix(kd, m, "controller.kd")?,
-                    self.target.clone(),
-                )
-                .map_err(|e| field("target", e.to_string()))?;
-                (Box::new(law), self.limits_of(torque_limit)?)
-            }
-            ControllerSpec::ZeroTorque {} => (
-                Box::new(ZeroTorque {
-                    m,
-                    target: self.target.clone(),
-                }),
-                None,
-            ),
-        };
-        Ok(ControlLoop::new(law, limits))
-    }
-
-    /// Theorem 4 at the (first) target, for neural PD scenes.
-    pub fn theorem4(&self) -> Result<Option<Theorem4Report>, SceneError> {
-        let Some((gains, _, c)) = self.neural_gains()? else {
-            return Ok(None);
-        };
-        let x_d = self.target.points()[0].1;
-        Theorem4Report::at(&self.robot, &self.estimated, &gains, &x_d, c)
-            .map(Some)
-            .map_err(|e| field("target", e.to_string()))
-    }
-
-    /// Theorem 4's worst values over the positions a run visited and the targets, for neural
-    /// PD scenes: the smallest lower and the largest upper eigenvalues, the largest `k_Delta`.
-    pub fn theorem4_along(&self, trace: &Trace) -> Result<Option<Theorem4Report>, SceneError> {
-        let Some((gains, _, c)) = self.neural_gains()? else {
-            return Ok(None);
-        };
-        let positions = trace
-            .samples
-            .iter()
-            .map(|s| Vector2::from(s.x))
-            .chain(self.target.points().iter().map(|(_, x)| *x));
-        let reports: Vec<Theorem4Report> = positions
-            .map(|x| Theorem4Report::at(&self.robot, &self.estimated, &gains, &x, c))
-            .collect::<Result<_, _>>()
-            .map_err(|e| field("initial", format!("along the run: {e}")))?;
-        Ok(Theorem4Report::worst(&reports))
-    }
-
-    /// Steps between records (default: every 10 ms).
-    pub fn record_every(&self) -> usize {
-        self.scene
-            .simulation
-            .record_every
-            .unwrap_or(((0.01 / self.scene.simulation.dt).round() as usize).max(1))
-    }
-
-    /// Builds the analytic closed loop.
-    pub fn analytic(&self) -> Result<AnalyticSim, SceneError> {
-        let mut sim = AnalyticSim::new(
-            self.robot.clone(),
-            self.controller()?,
-            self.x0,
-            self.xdot0,
-            self.scene.simulation.dt,
-            self.substeps,
-        )
-        .map_err(|e| field("initial", e.to_string()))?;
-        sim.limits = self.scene.limits;
-        Ok(sim)
-    }
-
-    /// Runs the analytic model.
-    pub fn run_analytic(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
-        self.run_analytic_with_progress(duration, &mut |_, _| {})
-    }
-
-    /// Runs the analytic model, reporting progress (see [`Simulation::run_with_progress`]).
-    pub fn run_analytic_with_progress(
-        &self,
-        duration: f64,
-        progress: &mut dyn FnMut(u64, u64),
-    ) -> Result<(Trace, Option<SimError>), SceneError> {
-        Ok(self.record(&mut self.analytic()?, duration, progress))
-    }
-
-    /// The shared recording run of both models: the scene's decimation, then eq. (22).
-    fn record(
-        &self,
-        sim: &mut dyn Simulation,
-        duration: f64,
-        progress: &mut dyn FnMut(u64, u64),
-    ) -> (Trace, Option<SimError>) {
-        let (mut trace, err) = sim.run_with_progress(duration, self.record_every(), progress);
-        self.annotate_lyapunov(&mut trace);
-        (trace, err)
-    }
-
-    /// Builds the engine world.
-    pub fn engine(&self) -> Result<EngineSim, SceneError> {
-        let sim = &self.scene.simulation;
-        let config = EngineConfig {
-            dt: sim.dt,
-            solver_iterations: sim.solver_iterations,
-            control_substeps: self.substeps,
-        };
-        let mut e = EngineSim::new(
-            self.robot.clone(),
-            self.controller()?,
-            self.x0,
-            self.xdot0,
-            self.scene.robot.base_pose,
-            config,
-        )
-        .map_err(|e| model_error("robot", e))?;
-        e.limits = self.scene.limits;
-        Ok(e)
-    }
-
-    /// Runs the engine.
-    pub fn run_engine(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
-        self.run_engine_with_progress(duration, &mut |_, _| {})
-    }
-
-    /// Runs the engine, reporting progress (see [`Simulation::run_with_progress`]).
-    pub fn run_engine_with_progress(
-        &self,
-        duration: f64,
-        progress: &mut dyn FnMut(u64, u64),
-    ) -> Result<(Trace, Option<SimError>), SceneError> {
-        Ok(self.record(&mut self.engine()?, duration, progress))
-    }
-
-    /// Evaluates the Lyapunov function (22) on every sample of a neural PD run. The ideal
-    /// weights `V` of eq. (15) are unknown; we take the least-squares fit of
-    /// `(S^T)^+ G` over the positions the run visited (and the targets).
-    pub fn annotate_lyapunov(&self, trace: &mut Trace) {
-        let Ok(Some((gains, net, _))) = self.neural_gains() else {
-            return;
-        };
-        let Some(kv_inverse) = gains.kv.clone().try_inverse() else {
-            return;
-        };
-        let mut positions: Vec<Vector2<f64>> =
-            trace.samples.iter().map(|s| Vector2::from(s.x)).collect();
-        positions.extend(self.target.points().iter().map(|(_, x)| *x));
-        let Ok(v_ideal) = fit_ideal_weights(&self.robot, &net, &positions) else {
-            return;
-        };
-        for s in &mut trace.samples {
-            s.lyapunov = lyapunov(
-                &self.robot,
-                &self.estimated,
-                &gains,
-                &Vector2::from(s.x),
-                &Vector2::from(s.xdot),
-                &Vector2::from(s.x_d),
-                &s.weights,
-                &v_ideal,
-                &kv_inverse,
-            )
-            .ok();
-        }
     }
 }

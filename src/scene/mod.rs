@@ -4,6 +4,8 @@
 //! types) or the field path and the reason (semantics).
 
 mod build;
+mod controllers;
+mod runs;
 mod spec;
 
 pub use build::{Prepared, SceneError};

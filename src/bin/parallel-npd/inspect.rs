@@ -1,0 +1,129 @@
+//! `compare`, `check`, `describe` and `list`: what a scene is and how its models agree.
+
+use super::load;
+use anyhow::Context;
+use parallel_npd::scene;
+use parallel_npd::sim::compare_traces;
+use std::path::Path;
+
+pub(crate) fn compare(path: &Path, duration: Option<f64>, json: bool) -> anyhow::Result<i32> {
+    let p = load(path)?;
+    let duration = duration.unwrap_or(p.scene.simulation.duration);
+    let (te, ee) = p.run_engine(duration)?;
+    let (ta, ea) = p.run_analytic(duration)?;
+    let a = compare_traces(&te, &ta);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&a)?);
+    } else {
+        println!(
+            "{}: engine vs analytic over {duration} s ({} samples)",
+            path.display(),
+            a.samples
+        );
+        println!(
+            "max |dX| {:.3e} m, rms |dX| {:.3e} m, max |dq| {:.3e} rad, max |dtau| {:.3e} N m, max loop gap {:.3e} m",
+            a.max_dx_m, a.rms_dx_m, a.max_dq_rad, a.max_dtau_nm, a.max_loop_gap_m
+        );
+    }
+    if let Some(e) = ee.or(ea) {
+        eprintln!("run stopped: {e}");
+        return Ok(e.exit_code());
+    }
+    Ok(0)
+}
+
+pub(crate) fn check(path: &Path, duration: Option<f64>) -> anyhow::Result<i32> {
+    let p = load(path)?;
+    println!("{}: ok ({})", path.display(), p.scene.description);
+    let Some(r) = p.theorem4()? else {
+        return Ok(0);
+    };
+    print_theorem4("Theorem 4 at X_d:", &r);
+    let duration = duration.unwrap_or(p.scene.simulation.duration);
+    if duration > 0.0 {
+        let (trace, err) = p.run_analytic(duration)?;
+        let end = trace.samples.last().map_or(0.0, |s| s.t);
+        if let Some(w) = p.theorem4_along(&trace)? {
+            print_theorem4(
+                &format!(
+                    "Theorem 4, worst along the analytic run ({} samples over {end:.2} s):",
+                    trace.samples.len()
+                ),
+                &w,
+            );
+        }
+        if let Some(e) = err {
+            println!("  (the run stopped: {e})");
+        }
+    }
+    Ok(0)
+}
+
+fn print_theorem4(title: &str, r: &parallel_npd::control::Theorem4Report) {
+    println!("{title}");
+    println!(
+        "  lambda_m{{Kp}} = {:.4}, lambda_M{{M}} = {:.4}, lambda_m{{S^T Kd S}} = {:.4}, lambda_M{{S^T Kd S}}(estimated) = {:.4}",
+        r.lambda_min_kp, r.lambda_max_m, r.lambda_min_st_kd_s, r.lambda_max_shat_kd_shat
+    );
+    println!(
+        "  bound (21) with c = {}: min({:.4}, {:.4}, {:.4}) = {:.4}; mu = {} {}",
+        r.c,
+        r.mu_bounds[0],
+        r.mu_bounds[1],
+        r.mu_bounds[2],
+        r.mu_bound,
+        r.mu,
+        if r.mu_satisfies_21 {
+            "satisfies (21)"
+        } else {
+            "VIOLATES (21)"
+        }
+    );
+    println!(
+        "  gamma_p = {:.4}, gamma_d = {:.4}, k_Delta = {:.4}, cond(S) = {:.3}",
+        r.gamma_p, r.gamma_d, r.k_delta, r.cond_s
+    );
+}
+
+pub(crate) fn describe(path: &Path) -> anyhow::Result<i32> {
+    let p = load(path)?;
+    let sim = &p.scene.simulation;
+    let json = serde_json::json!({
+        "scene": path.display().to_string(),
+        "description": p.scene.description,
+        "robot": p.robot,
+        "estimated": p.estimated,
+        "base_pose": p.scene.robot.base_pose,
+        "x0": [p.x0[0], p.x0[1]],
+        "xdot0": [p.xdot0[0], p.xdot0[1]],
+        "q0": p.robot.ik(&p.x0)?.as_slice(),
+        // Joint angles of every set point in the controller's kinematics (joint PD's q_a,d).
+        "targets": p.target.points().iter().map(|(t, x)| {
+            let q = p.estimated.ik(x).map(|q| q.as_slice().to_vec()).ok();
+            serde_json::json!({"t": t, "x": [x[0], x[1]], "q_estimated": q})
+        }).collect::<Vec<_>>(),
+        "dt": sim.dt,
+        "solver_iterations": sim.solver_iterations,
+        "control_period": sim.control_period,
+        "duration": sim.duration,
+    });
+    println!("{}", serde_json::to_string_pretty(&json)?);
+    Ok(0)
+}
+
+pub(crate) fn list() -> anyhow::Result<i32> {
+    let mut entries: Vec<_> = std::fs::read_dir("scenes")
+        .context("no scenes/ directory here")?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    entries.sort();
+    for e in entries {
+        match scene::load(&e) {
+            Ok(p) => println!("{:<36} {}", e.display(), p.scene.description),
+            Err(err) => println!("{:<36} INVALID: {err}", e.display()),
+        }
+    }
+    Ok(0)
+}

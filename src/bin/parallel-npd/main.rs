@@ -1,0 +1,137 @@
+//! `parallel-npd`: run, compare and check scenes. With no arguments it runs the paper's scene and
+//! writes `out/paper.rrd` and the figures under `out/`.
+
+mod inspect;
+mod progress;
+mod run;
+
+use clap::{Parser, Subcommand};
+use parallel_npd::scene::{self, ModelChoice, Prepared};
+use std::path::{Path, PathBuf};
+
+const DEFAULT_SCENE: &str = "scenes/paper.toml";
+
+#[derive(Parser)]
+#[command(
+    name = "parallel-npd",
+    version,
+    about = "Neural PD control of redundantly actuated parallel robots on rapier, checked by an analytic model"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(clap::Args, Default)]
+pub(crate) struct Outputs {
+    /// Save a rerun recording to this file.
+    #[arg(long)]
+    rrd: Option<PathBuf>,
+    /// Start the rerun viewer (must be installed; see the README).
+    #[arg(long)]
+    spawn: bool,
+    /// Stream to a running viewer at this gRPC address.
+    #[arg(long)]
+    connect: Option<String>,
+    /// Write the trace as CSV.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Write the PNG figures (Figs. 3 and 4) into this directory.
+    #[arg(long)]
+    plots: Option<PathBuf>,
+    /// Print a machine-readable summary instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene.
+    Run {
+        /// Scene file.
+        scene: PathBuf,
+        /// Override the scene's model.
+        #[arg(long, value_enum)]
+        model: Option<ModelChoice>,
+        /// Override the scene's duration, s.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Record every N steps (default: the scene's, or every 10 ms).
+        #[arg(long)]
+        record_every: Option<usize>,
+        #[command(flatten)]
+        out: Outputs,
+    },
+    /// Run engine and analytic model and report their agreement.
+    Compare {
+        /// Scene file.
+        scene: PathBuf,
+        /// Override the duration, s.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// JSON output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Validate a scene and print the Theorem 4 report, at X_d and worst along a run of the
+    /// analytic model.
+    Check {
+        /// Scene file.
+        scene: PathBuf,
+        /// Length of the analytic run for the worst case, s (default: the scene's; 0 skips it).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// Print what a scene resolves to, as JSON: the true and estimated robots, X(t0), the
+    /// joint angles there, the time step (for external tools such as `peers/mujoco`).
+    Describe {
+        /// Scene file.
+        scene: PathBuf,
+    },
+    /// List the shipped scenes.
+    List,
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => {
+            let out = Outputs {
+                rrd: Some("out/paper.rrd".into()),
+                plots: Some("out".into()),
+                ..Default::default()
+            };
+            run::run(Path::new(DEFAULT_SCENE), None, None, None, out)
+        }
+        Some(Command::Run {
+            scene,
+            model,
+            duration,
+            record_every,
+            out,
+        }) => run::run(&scene, model, duration, record_every, out),
+        Some(Command::Compare {
+            scene,
+            duration,
+            json,
+        }) => inspect::compare(&scene, duration, json),
+        Some(Command::Check { scene, duration }) => inspect::check(&scene, duration),
+        Some(Command::Describe { scene }) => inspect::describe(&scene),
+        Some(Command::List) => inspect::list(),
+    };
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(2);
+        }
+    }
+}
+
+pub(crate) fn load(path: &Path) -> anyhow::Result<Prepared> {
+    let p = scene::load(path)?;
+    for w in &p.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(p)
+}

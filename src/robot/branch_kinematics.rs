@@ -1,0 +1,244 @@
+//! One branch as a serial RR arm: its inverse kinematics (algebraic, with the sines and cosines
+//! of its angles), the branch Jacobian `J_i` and its inverse `W_i` (eqs. 4-5), and `W_i'` in
+//! closed form.
+//!
+//! Each branch's tip is `P_i = A_i + a_i u(theta_i) + b_i u(theta_i + phi_i)`, and the loop
+//! constraint is `P_i = X` for every branch. With `J_i = dP_i / d(theta_i, phi_i)`, eq. (4) reads
+//! `[theta_i', phi_i'] = J_i^-1 X'`.
+
+use super::{Branch, ModelError};
+use nalgebra::{Matrix2, Vector2};
+
+/// Sines and cosines of one branch's angles: `theta_i`, `theta_i + phi_i` and `phi_i`. The
+/// inverse kinematics produces them algebraically (no trigonometric call), and every Jacobian
+/// and dynamics term is written in them, so a forward-dynamics evaluation needs two `atan2`
+/// per branch and nothing else transcendental.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BranchTrig {
+    /// `sin theta`.
+    pub s1: f64,
+    /// `cos theta`.
+    pub c1: f64,
+    /// `sin(theta + phi)`.
+    pub s12: f64,
+    /// `cos(theta + phi)`.
+    pub c12: f64,
+    /// `sin phi`.
+    pub sp: f64,
+    /// `cos phi`.
+    pub cp: f64,
+}
+
+impl BranchTrig {
+    /// `(theta, phi)`, principal values.
+    pub fn angles(&self) -> (f64, f64) {
+        (self.s1.atan2(self.c1), self.sp.atan2(self.cp))
+    }
+
+    /// From the angles (two `sin_cos` calls; `phi`'s by the difference formulas).
+    pub fn of(theta: f64, phi: f64) -> Self {
+        let (s1, c1) = theta.sin_cos();
+        let (s12, c12) = (theta + phi).sin_cos();
+        Self {
+            s1,
+            c1,
+            s12,
+            c12,
+            sp: s12 * c1 - c12 * s1,
+            cp: c12 * c1 + s12 * s1,
+        }
+    }
+}
+
+/// The state of one branch along the end-effector motion `(X, X')`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BranchMotion {
+    /// `theta_i'`.
+    pub theta_dot: f64,
+    /// `phi_i'`.
+    pub phi_dot: f64,
+    /// `W_i = J_i^-1`, this branch's two rows of `W` (eq. 5).
+    pub w: Matrix2<f64>,
+    /// `W_i'` in closed form, `-W_i J_i' W_i`.
+    pub w_dot: Matrix2<f64>,
+    /// Sines and cosines of the angles.
+    pub trig: BranchTrig,
+}
+
+impl BranchMotion {
+    /// `theta_i` (principal value).
+    pub fn theta(&self) -> f64 {
+        self.trig.angles().0
+    }
+    /// `phi_i`.
+    pub fn phi(&self) -> f64 {
+        self.trig.angles().1
+    }
+}
+
+/// Branches whose `|sin phi|` is below this are treated as singular.
+pub const BRANCH_SINGULAR_EPS: f64 = 1e-9;
+
+impl Branch {
+    /// Elbow point `A_i + a_i u(theta)`.
+    pub fn elbow_point(&self, theta: f64) -> Vector2<f64> {
+        self.base_point() + self.a * Vector2::new(theta.cos(), theta.sin())
+    }
+
+    /// Tip point `P_i(theta, phi)`.
+    pub fn tip(&self, theta: f64, phi: f64) -> Vector2<f64> {
+        let t = theta + phi;
+        self.elbow_point(theta) + self.b * Vector2::new(t.cos(), t.sin())
+    }
+
+    /// `J_i = dP_i / d(theta_i, phi_i)`.
+    pub fn jacobian(&self, theta: f64, phi: f64) -> Matrix2<f64> {
+        self.jacobian_trig(&BranchTrig::of(theta, phi))
+    }
+
+    /// `J_i` from the angles' sines and cosines.
+    pub fn jacobian_trig(&self, t: &BranchTrig) -> Matrix2<f64> {
+        let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
+        Matrix2::new(
+            -self.a * s1 - self.b * s12,
+            -self.b * s12,
+            self.a * c1 + self.b * c12,
+            self.b * c12,
+        )
+    }
+
+    /// `W_i = J_i^-1` in closed form (`det J_i = a b sin phi`), or the singularity.
+    pub fn inverse_jacobian(
+        &self,
+        theta: f64,
+        phi: f64,
+        index: usize,
+    ) -> Result<Matrix2<f64>, ModelError> {
+        self.inverse_jacobian_trig(&BranchTrig::of(theta, phi), index)
+    }
+
+    /// `W_i = J_i^-1` from the angles' sines and cosines.
+    pub fn inverse_jacobian_trig(
+        &self,
+        t: &BranchTrig,
+        index: usize,
+    ) -> Result<Matrix2<f64>, ModelError> {
+        let sp = t.sp;
+        if sp.is_nan() || sp.abs() <= BRANCH_SINGULAR_EPS {
+            return Err(ModelError::BranchSingular {
+                branch: index + 1,
+                sin_phi: sp.abs(),
+            });
+        }
+        let j = self.jacobian_trig(t);
+        let det = self.a * self.b * sp;
+        Ok(Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / det)
+    }
+
+    /// Inverse kinematics in the branch's working mode: `X -> (theta_i, phi_i)`, principal values.
+    pub fn ik(&self, x: &Vector2<f64>, index: usize) -> Result<(f64, f64), ModelError> {
+        self.ik_trig(x, index).map(|t| t.angles())
+    }
+
+    /// As [`Branch::ik`], with the angles' sines and cosines found algebraically: `cos phi` by
+    /// the law of cosines, `u(theta)` by solving `X - A = (a I + b R(phi)) u(theta)` (a scaled
+    /// rotation, inverted in closed form), `u(theta + phi) = R(phi) u(theta)`.
+    /// The angles themselves are [`BranchTrig::angles`] (two `atan2`), left to the callers that
+    /// need them.
+    pub fn ik_trig(&self, x: &Vector2<f64>, index: usize) -> Result<BranchTrig, ModelError> {
+        if !(x[0].is_finite() && x[1].is_finite()) {
+            return Err(ModelError::NonFinite {
+                what: "end-effector position",
+            });
+        }
+        let d = x - self.base_point();
+        let r2 = d.norm_squared();
+        let c = (r2 - self.a * self.a - self.b * self.b) / (2.0 * self.a * self.b);
+        let unreachable = |reason| ModelError::Unreachable {
+            branch: index + 1,
+            x: x[0],
+            y: x[1],
+            reason,
+        };
+        if !c.is_finite() {
+            // Only an invalid description gets here (`Robot::validate` rejects it first).
+            return Err(ModelError::NonFinite {
+                what: "inverse kinematics (link lengths or base point not finite and positive)",
+            });
+        }
+        if c > 1.0 {
+            return Err(unreachable("farther than a + b from the base"));
+        }
+        if c < -1.0 {
+            return Err(unreachable("nearer than |a - b| to the base"));
+        }
+        if r2 <= f64::EPSILON * (self.a * self.a + self.b * self.b) {
+            return Err(unreachable("on the base point, where theta is undefined"));
+        }
+        let (a, b) = (self.a, self.b);
+        let cp = c;
+        let sp = self.elbow.sign() * (1.0 - c * c).max(0.0).sqrt();
+        // (a I + b R(phi))^-1 = (a I + b R(phi))^T / r^2, since (a + b cp)^2 + (b sp)^2 = r^2.
+        let (p, q) = (a + b * cp, b * sp);
+        let (c1, s1) = ((p * d[0] + q * d[1]) / r2, (-q * d[0] + p * d[1]) / r2);
+        let (c12, s12) = (cp * c1 - sp * s1, sp * c1 + cp * s1);
+        Ok(BranchTrig {
+            s1,
+            c1,
+            s12,
+            c12,
+            sp,
+            cp,
+        })
+    }
+
+    /// Joint angles, rates, `W_i` and `W_i'` of this branch along `(X, X')`.
+    pub fn motion(
+        &self,
+        x: &Vector2<f64>,
+        xdot: &Vector2<f64>,
+        index: usize,
+    ) -> Result<BranchMotion, ModelError> {
+        self.motion_trig(&self.ik_trig(x, index)?, xdot, index)
+    }
+
+    /// As [`Branch::motion`], at known joint angles.
+    pub fn motion_at(
+        &self,
+        theta: f64,
+        phi: f64,
+        xdot: &Vector2<f64>,
+        index: usize,
+    ) -> Result<BranchMotion, ModelError> {
+        self.motion_trig(&BranchTrig::of(theta, phi), xdot, index)
+    }
+
+    fn motion_trig(
+        &self,
+        trig: &BranchTrig,
+        xdot: &Vector2<f64>,
+        index: usize,
+    ) -> Result<BranchMotion, ModelError> {
+        let w = self.inverse_jacobian_trig(trig, index)?;
+        let rates = w * xdot;
+        let (td, pd) = (rates[0], rates[1]);
+        let (s1, c1, s12, c12) = (trig.s1, trig.c1, trig.s12, trig.c12);
+        let (a, b) = (self.a, self.b);
+        // J' = dJ/dtheta theta' + dJ/dphi phi'.
+        let w12 = td + pd;
+        let j_dot = Matrix2::new(
+            -a * c1 * td - b * c12 * w12,
+            -b * c12 * w12,
+            -a * s1 * td - b * s12 * w12,
+            -b * s12 * w12,
+        );
+        let w_dot = -w * j_dot * w;
+        Ok(BranchMotion {
+            theta_dot: td,
+            phi_dot: pd,
+            w,
+            w_dot,
+            trig: *trig,
+        })
+    }
+}

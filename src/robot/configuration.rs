@@ -1,0 +1,87 @@
+//! Joint-space bookkeeping: the configuration `q = [theta_1..theta_N, phi_1..phi_N]` in a
+//! fixed-size buffer, angle wrapping, and the symmetric 2x2 eigenvalues every report uses.
+
+use super::MAX_BRANCHES;
+use nalgebra::Matrix2;
+use std::f64::consts::PI;
+
+/// Symmetric 2x2 eigenvalues `(min, max)`.
+pub fn sym2_eigenvalues(m: &Matrix2<f64>) -> (f64, f64) {
+    let tr = m[(0, 0)] + m[(1, 1)];
+    let d = m[(0, 0)] - m[(1, 1)];
+    let off = 0.5 * (m[(0, 1)] + m[(1, 0)]);
+    let r = (0.25 * d * d + off * off).sqrt();
+    (0.5 * tr - r, 0.5 * tr + r)
+}
+
+/// The angle equal to `a` modulo 2 pi in `[-pi, pi)`: principal values, and the shortest
+/// difference between two angles.
+pub fn wrap_to_pi(a: f64) -> f64 {
+    if (-PI..PI).contains(&a) {
+        return a;
+    }
+    (a + PI).rem_euclid(2.0 * PI) - PI
+}
+
+/// Joint angles of every branch, `q = [theta_1..theta_N, phi_1..phi_N]`, in a fixed-size buffer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Configuration {
+    n: usize,
+    q: [f64; 2 * MAX_BRANCHES],
+}
+
+impl Configuration {
+    /// All zeros for `n` branches.
+    pub fn zeros(n: usize) -> Self {
+        assert!(n <= MAX_BRANCHES, "at most {MAX_BRANCHES} branches");
+        Self {
+            n,
+            q: [0.0; 2 * MAX_BRANCHES],
+        }
+    }
+    /// From a slice `[theta..., phi...]` of length `2n`.
+    pub fn from_slice(q: &[f64]) -> Self {
+        let mut c = Self::zeros(q.len() / 2);
+        c.q[..q.len()].copy_from_slice(q);
+        c
+    }
+    /// Number of branches.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+    /// `theta_i` (0-based branch).
+    pub fn theta(&self, i: usize) -> f64 {
+        self.q[i]
+    }
+    /// `phi_i` (0-based branch).
+    pub fn phi(&self, i: usize) -> f64 {
+        self.q[self.n + i]
+    }
+    /// Set `theta_i` and `phi_i`.
+    pub fn set(&mut self, i: usize, theta: f64, phi: f64) {
+        self.q[i] = theta;
+        self.q[self.n + i] = phi;
+    }
+    /// The active joints `q_a = [theta_1..theta_N]`.
+    pub fn active(&self) -> &[f64] {
+        &self.q[..self.n]
+    }
+    /// The whole `q` as a slice of length `2N`.
+    pub fn as_slice(&self) -> &[f64] {
+        &self.q[..2 * self.n]
+    }
+    /// Mutable `q`.
+    pub fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.q[..2 * self.n]
+    }
+    /// Shift every angle by a multiple of 2 pi so that it is the nearest to `reference`:
+    /// keeps `q` continuous along a run (the network of eq. 16 is fed `q`).
+    pub fn unwrap_near(&mut self, reference: &Configuration) {
+        for (v, r) in self.q[..2 * self.n]
+            .iter_mut()
+            .zip(&reference.q[..2 * self.n])
+        {
+            *v = *r + wrap_to_pi(*v - *r);
+        }
+    }
+}

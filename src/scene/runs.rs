@@ -1,0 +1,127 @@
+//! Runs of a scene on either model, with the scene's decimation and the Lyapunov function
+//! (22) evaluated along neural PD runs.
+
+use super::build::{field, model_error};
+use super::{Prepared, SceneError};
+use crate::control::{fit_ideal_weights, lyapunov};
+use crate::engine::{EngineConfig, EngineSim};
+use crate::sim::{AnalyticSim, SimError, Simulation, Trace};
+use nalgebra::Vector2;
+
+impl Prepared {
+    /// Steps between records (default: every 10 ms).
+    pub fn record_every(&self) -> usize {
+        self.scene
+            .simulation
+            .record_every
+            .unwrap_or(((0.01 / self.scene.simulation.dt).round() as usize).max(1))
+    }
+
+    /// Builds the analytic closed loop.
+    pub fn analytic(&self) -> Result<AnalyticSim, SceneError> {
+        let mut sim = AnalyticSim::new(
+            self.robot.clone(),
+            self.controller()?,
+            self.x0,
+            self.xdot0,
+            self.scene.simulation.dt,
+            self.substeps,
+        )
+        .map_err(|e| field("initial", e.to_string()))?;
+        sim.limits = self.scene.limits;
+        Ok(sim)
+    }
+
+    /// Runs the analytic model.
+    pub fn run_analytic(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
+        self.run_analytic_with_progress(duration, &mut |_, _| {})
+    }
+
+    /// Runs the analytic model, reporting progress (see [`Simulation::run_with_progress`]).
+    pub fn run_analytic_with_progress(
+        &self,
+        duration: f64,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<(Trace, Option<SimError>), SceneError> {
+        Ok(self.record(&mut self.analytic()?, duration, progress))
+    }
+
+    /// The shared recording run of both models: the scene's decimation, then eq. (22).
+    fn record(
+        &self,
+        sim: &mut dyn Simulation,
+        duration: f64,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> (Trace, Option<SimError>) {
+        let (mut trace, err) = sim.run_with_progress(duration, self.record_every(), progress);
+        self.annotate_lyapunov(&mut trace);
+        (trace, err)
+    }
+
+    /// Builds the engine world.
+    pub fn engine(&self) -> Result<EngineSim, SceneError> {
+        let sim = &self.scene.simulation;
+        let config = EngineConfig {
+            dt: sim.dt,
+            solver_iterations: sim.solver_iterations,
+            control_substeps: self.substeps,
+        };
+        let mut e = EngineSim::new(
+            self.robot.clone(),
+            self.controller()?,
+            self.x0,
+            self.xdot0,
+            self.scene.robot.base_pose,
+            config,
+        )
+        .map_err(|e| model_error("robot", e))?;
+        e.limits = self.scene.limits;
+        Ok(e)
+    }
+
+    /// Runs the engine.
+    pub fn run_engine(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
+        self.run_engine_with_progress(duration, &mut |_, _| {})
+    }
+
+    /// Runs the engine, reporting progress (see [`Simulation::run_with_progress`]).
+    pub fn run_engine_with_progress(
+        &self,
+        duration: f64,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<(Trace, Option<SimError>), SceneError> {
+        Ok(self.record(&mut self.engine()?, duration, progress))
+    }
+
+    /// Evaluates the Lyapunov function (22) on every sample of a neural PD run. The ideal
+    /// weights `V` of eq. (15) are unknown; we take the least-squares fit of
+    /// `(S^T)^+ G` over the positions the run visited (and the targets).
+    pub fn annotate_lyapunov(&self, trace: &mut Trace) {
+        let Ok(Some((gains, net, _))) = self.neural_gains() else {
+            return;
+        };
+        let Some(kv_inverse) = gains.kv.clone().try_inverse() else {
+            return;
+        };
+        let mut positions: Vec<Vector2<f64>> =
+            trace.samples.iter().map(|s| Vector2::from(s.x)).collect();
+        positions.extend(self.target.points().iter().map(|(_, x)| *x));
+        let Ok(v_ideal) = fit_ideal_weights(&self.robot, &net, &positions) else {
+            return;
+        };
+        for s in &mut trace.samples {
+            s.lyapunov = lyapunov(
+                &self.robot,
+                &self.estimated,
+                &gains,
+                &Vector2::from(s.x),
+                &Vector2::from(s.xdot),
+                &Vector2::from(s.x_d),
+                &s.weights,
+                &v_ideal,
+                &kv_inverse,
+            )
+            .ok();
+        }
+    }
+}
