@@ -1,8 +1,9 @@
 //! The workloads behind the speed targets, shared by the criterion benches (`benches/steps.rs`)
 //! and the ratio report (`examples/bench_report.rs`), so both time exactly the same code.
 //!
-//! Every workload is the paper's scene (Table I robot, neural PD of eqs. 18 and 20, dt = 1 ms,
-//! 4 solver iterations). A [`Runner`] times `n` calls and rebuilds its simulation every
+//! Every workload comes from the paper's scene (Table I robot, neural PD of eqs. 18 and 20,
+//! dt = 1 ms, 4 solver iterations); the robot-alone workloads take its robot without the
+//! controller (see [`Workload`]). A [`Runner`] times `n` calls and rebuilds its simulation every
 //! [`RESET_EVERY`] calls outside the timed region, so the state stays near the scene's.
 
 use crate::control::{ControlLoop, Observation, ZeroTorque};
