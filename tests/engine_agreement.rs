@@ -175,3 +175,26 @@ fn joint_friction_from_the_description_matches_in_the_engine() {
         d.max_dx_m
     );
 }
+
+#[test]
+fn the_recording_hook_sees_every_step_and_the_whole_world() {
+    let mut engine = EngineSim::new(
+        Robot::paper(),
+        ControlLoop::new(pd_gravity(), None),
+        x0(),
+        Vector2::zeros(),
+        BasePose::default(),
+        EngineConfig::default(),
+    )
+    .unwrap();
+    let mut seen = Vec::new();
+    let (trace, err) = engine.run_with_hook(0.2, 50, &mut |sim: &EngineSim| {
+        seen.push((sim.time(), sim.world.bodies.len(), sim.sensors().loop_gap));
+    });
+    assert!(err.is_none());
+    assert_eq!(seen.len(), 200, "one call per step");
+    assert!((seen[199].0 - 0.2).abs() < 1e-12);
+    // Ground plus six links, all visible to the hook.
+    assert!(seen.iter().all(|(_, n, gap)| *n == 7 && *gap < 5e-6));
+    assert_eq!(trace.samples.len(), 5, "t = 0 and every 50 steps");
+}

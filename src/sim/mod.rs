@@ -50,34 +50,61 @@ pub trait Simulation {
         record_every: usize,
         progress: &mut dyn FnMut(u64, u64),
     ) -> (Trace, Option<SimError>) {
-        let mut trace = Trace {
-            model: self.model_name().into(),
-            ..Trace::default()
-        };
-        let steps = (duration / self.dt()).round() as u64;
-        for k in 0..steps {
-            let before = (self.steps_done() == 0).then(|| self.sample());
-            let result = self.step();
-            if let Some(mut s0) = before {
-                // The state at t = 0 with the torque commanded there.
-                s0.tau = self.commanded_tau().to_vec();
-                trace.samples.push(s0);
-            }
-            if let Err(e) = result {
-                trace.samples.push(self.sample());
-                trace.saturation = self.saturation().clone();
-                return (trace, Some(e));
-            }
-            if (k + 1) % record_every.max(1) as u64 == 0 || k + 1 == steps {
-                trace.samples.push(self.sample());
-            }
-            if (k + 1) % PROGRESS_EVERY == 0 || k + 1 == steps {
-                progress(k + 1, steps);
-            }
-        }
-        trace.saturation = self.saturation().clone();
-        (trace, None)
+        run_loop(self, duration, record_every, progress, &mut |_| {})
     }
+
+    /// As [`Simulation::run`], calling `hook` after every step with the simulation as it is
+    /// then: the recording hook for anything the trace does not hold (for the engine, the whole
+    /// rapier world, other bodies included).
+    fn run_with_hook(
+        &mut self,
+        duration: f64,
+        record_every: usize,
+        hook: &mut dyn FnMut(&Self),
+    ) -> (Trace, Option<SimError>)
+    where
+        Self: Sized,
+    {
+        run_loop(self, duration, record_every, &mut |_, _| {}, hook)
+    }
+}
+
+/// The one recording loop behind [`Simulation::run`] and its variants.
+fn run_loop<S: Simulation + ?Sized>(
+    sim: &mut S,
+    duration: f64,
+    record_every: usize,
+    progress: &mut dyn FnMut(u64, u64),
+    after_step: &mut dyn FnMut(&S),
+) -> (Trace, Option<SimError>) {
+    let mut trace = Trace {
+        model: sim.model_name().into(),
+        ..Trace::default()
+    };
+    let steps = (duration / sim.dt()).round() as u64;
+    for k in 0..steps {
+        let before = (sim.steps_done() == 0).then(|| sim.sample());
+        let result = sim.step();
+        if let Some(mut s0) = before {
+            // The state at t = 0 with the torque commanded there.
+            s0.tau = sim.commanded_tau().to_vec();
+            trace.samples.push(s0);
+        }
+        if let Err(e) = result {
+            trace.samples.push(sim.sample());
+            trace.saturation = sim.saturation().clone();
+            return (trace, Some(e));
+        }
+        after_step(sim);
+        if (k + 1) % record_every.max(1) as u64 == 0 || k + 1 == steps {
+            trace.samples.push(sim.sample());
+        }
+        if (k + 1) % PROGRESS_EVERY == 0 || k + 1 == steps {
+            progress(k + 1, steps);
+        }
+    }
+    trace.saturation = sim.saturation().clone();
+    (trace, None)
 }
 
 /// Run-time safety limits: a run that passes one stops with a diagnostic.
