@@ -4,7 +4,7 @@ use nalgebra::{DMatrix, Matrix2, Vector2};
 use parallel_npd::control::{ControlLoop, Controller, JointPd, PdGravity, Target};
 use parallel_npd::engine::{BasePose, EngineConfig, EngineSim};
 use parallel_npd::robot::Robot;
-use parallel_npd::sim::{AnalyticSim, Simulation, Trace, compare_traces};
+use parallel_npd::sim::{Simulation, Trace, compare_traces, run_both_models};
 
 fn x0() -> Vector2<f64> {
     Vector2::new(0.147, 0.218)
@@ -43,30 +43,17 @@ fn run_robot(
         solver_iterations: iters,
         control_substeps: 1,
     };
-    let mut engine = EngineSim::new(
-        robot.clone(),
-        ControlLoop::new(make(), None),
+    let make = || ControlLoop::new(make(), None);
+    run_both_models(
+        &robot,
+        &make,
         x0(),
         Vector2::zeros(),
         base,
         config,
+        duration,
     )
-    .unwrap();
-    let every = (1e-2 / dt).round() as usize;
-    let (te, err) = engine.run(duration, every);
-    assert!(err.is_none(), "engine run failed: {err:?}");
-    let mut analytic = AnalyticSim::new(
-        robot,
-        ControlLoop::new(make(), None),
-        x0(),
-        Vector2::zeros(),
-        dt,
-        1,
-    )
-    .unwrap();
-    let (ta, err) = analytic.run(duration, every);
-    assert!(err.is_none(), "analytic run failed: {err:?}");
-    (te, ta)
+    .unwrap_or_else(|e| panic!("run failed: {e}"))
 }
 
 #[test]

@@ -130,9 +130,9 @@ impl Controller for JointPd {
                 0.0
             }
         });
-        tau[..m].fill(0.0);
-        subtract_gain_times(&self.kq, &e[..m], &mut tau[..m]);
-        tau[..m].iter_mut().for_each(|t| *t = -*t);
+        for (i, t) in tau[..m].iter_mut().enumerate() {
+            *t = (0..m).map(|j| self.kq[(i, j)] * e[j]).sum();
+        }
         subtract_gain_times(&self.kd, &obs.qdot[..m], &mut tau[..m]);
         Ok(())
     }

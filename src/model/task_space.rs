@@ -4,8 +4,8 @@
 //! `M-bar` is block diagonal (one block per branch), so every product is a sum over branches of
 //! 2x2 products: `M = sum_i W_i^T M-bar_i W_i`, and nothing here allocates.
 
-use super::branch_dynamics::{branch_dynamics, branch_dynamics_trig, branch_potential};
-use crate::robot::{BranchMotion, MAX_BRANCHES, ModelError, Robot};
+use super::branch_dynamics::{branch_dynamics_trig, branch_potential};
+use crate::robot::{BranchMotion, BranchTrig, MAX_BRANCHES, ModelError, Robot};
 use nalgebra::{Matrix2, Vector2};
 
 /// `M`, `C`, `G` of eq. (8) at one state, plus the generalized force of the joint damping.
@@ -125,8 +125,10 @@ pub fn gravity_at(
     let g_vec = robot.gravity_vec();
     let mut g = -robot.payload_mass() * g_vec;
     for (i, br) in robot.branches.iter().enumerate() {
-        let w = br.inverse_jacobian(q.theta(i), q.phi(i), i)?;
-        let d = branch_dynamics(br, q.theta(i), q.phi(i), 0.0, 0.0, &g_vec);
+        // One set of sines and cosines for both W_i and G-bar_i.
+        let trig = BranchTrig::of(q.theta(i), q.phi(i));
+        let w = br.inverse_jacobian_trig(&trig, i)?;
+        let d = branch_dynamics_trig(br, &trig, 0.0, 0.0, &g_vec);
         g += w.transpose() * d.g;
     }
     Ok(g)

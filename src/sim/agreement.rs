@@ -1,7 +1,46 @@
 //! Engine against analytic model: the numbers that say whether the engine can be trusted.
 
-use super::Trace;
+use super::{AnalyticSim, SimError, Simulation, Trace};
+use crate::control::ControlLoop;
+use crate::engine::{BasePose, EngineConfig, EngineSim};
+use crate::robot::Robot;
+use nalgebra::Vector2;
 use serde::Serialize;
+
+/// Runs the engine (at `base`, with `config`) and the analytic model (RK4 at the same step and
+/// control period) for `duration` s from `(x0, xdot0)`, each under a fresh controller from
+/// `make`, both sampled every 10 ms: the two traces [`compare_traces`] takes. Either run's
+/// fault is the error.
+pub fn run_both_models(
+    robot: &Robot,
+    make: &dyn Fn() -> ControlLoop,
+    x0: Vector2<f64>,
+    xdot0: Vector2<f64>,
+    base: BasePose,
+    config: EngineConfig,
+    duration: f64,
+) -> Result<(Trace, Trace), SimError> {
+    let every = ((1e-2 / config.dt).round() as usize).max(1);
+    let mut engine = EngineSim::new(robot.clone(), make(), x0, xdot0, base, config)
+        .map_err(|source| SimError::Model { t: 0.0, source })?;
+    let (te, err) = engine.run(duration, every);
+    if let Some(e) = err {
+        return Err(e);
+    }
+    let mut analytic = AnalyticSim::new(
+        robot.clone(),
+        make(),
+        x0,
+        xdot0,
+        config.dt,
+        config.control_substeps,
+    )?;
+    let (ta, err) = analytic.run(duration, every);
+    match err {
+        Some(e) => Err(e),
+        None => Ok((te, ta)),
+    }
+}
 
 /// Differences between two runs sampled at the same times.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -3,9 +3,9 @@
 //! rapier integrates with symplectic Euler, so the expected order is one; in f32 (the default
 //! build) rounding hides it below about 1 ms, so run the study with the `f64` feature.
 
-use super::{AnalyticSim, SimError, Simulation, compare_traces};
+use super::{SimError, compare_traces, run_both_models};
 use crate::control::ControlLoop;
-use crate::engine::{BasePose, EngineConfig, EngineSim};
+use crate::engine::{BasePose, EngineConfig};
 use crate::robot::Robot;
 use nalgebra::Vector2;
 use serde::Serialize;
@@ -44,7 +44,6 @@ pub fn convergence_study(
     solver_iterations: usize,
     duration: f64,
 ) -> Result<ConvergenceStudy, SimError> {
-    let model = |source| SimError::Model { t: 0.0, source };
     let mut points = Vec::with_capacity(dts.len());
     for &dt in dts {
         let config = EngineConfig {
@@ -52,25 +51,15 @@ pub fn convergence_study(
             solver_iterations,
             control_substeps: 1,
         };
-        let every = ((1e-2 / dt).round() as usize).max(1);
-        let mut engine = EngineSim::new(
-            robot.clone(),
-            make(),
+        let (te, ta) = run_both_models(
+            robot,
+            make,
             x0,
             xdot0,
             BasePose::default(),
             config,
-        )
-        .map_err(model)?;
-        let (te, err) = engine.run(duration, every);
-        if let Some(e) = err {
-            return Err(e);
-        }
-        let mut analytic = AnalyticSim::new(robot.clone(), make(), x0, xdot0, dt, 1)?;
-        let (ta, err) = analytic.run(duration, every);
-        if let Some(e) = err {
-            return Err(e);
-        }
+            duration,
+        )?;
         let a = compare_traces(&te, &ta);
         points.push(ConvergencePoint {
             dt,

@@ -6,7 +6,7 @@ mod analytic;
 mod convergence;
 mod trace;
 
-pub use agreement::{Agreement, compare_traces};
+pub use agreement::{Agreement, compare_traces, run_both_models};
 pub use analytic::AnalyticSim;
 pub use convergence::{ConvergencePoint, ConvergenceStudy, convergence_study, log_log_slope};
 pub use trace::{Sample, Summary, Trace};
