@@ -22,10 +22,50 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+type Root<'b> = DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>;
+type Chart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A white canvas with the title, the ranges and the labelled axes both figures share.
+fn axes<'a, 'b>(
+    root: &'a Root<'b>,
+    title: &str,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    (x_desc, y_desc): (&str, &str),
+) -> anyhow::Result<Chart<'a, 'b>> {
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x, y)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .draw()?;
+    Ok(chart)
+}
+
+/// The legend, then the file.
+fn finish<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, root: &Root<'b>) -> anyhow::Result<()> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
 /// Fig. 3: `X~_x` and `X~_y` (m) against time (s).
 pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<()> {
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
-    root.fill(&WHITE)?;
     let t_max = traces
         .iter()
         .flat_map(|t| t.samples.last())
@@ -38,17 +78,13 @@ pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<
             .flat_map(|t| t.samples.iter())
             .flat_map(|s| [s.x_d[0] - s.x[0], s.x_d[1] - s.x[1]]),
     );
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(0.0..t_max, lo..hi)?;
-    chart
-        .configure_mesh()
-        .x_desc("time t [s]")
-        .y_desc("position error X~ [m]")
-        .draw()?;
+    let mut chart = axes(
+        &root,
+        title,
+        0.0..t_max,
+        lo..hi,
+        ("time t [s]", "position error X~ [m]"),
+    )?;
     for (i, tr) in traces.iter().enumerate() {
         for (k, (label, style)) in [("x", 0usize), ("y", 1usize)].iter().enumerate() {
             let c = colour(2 * i + k);
@@ -65,33 +101,16 @@ pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<
                 });
         }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&mut chart, &root)
 }
 
 /// Fig. 4: the end-effector path `y` against `x` (m), with start and target.
 pub fn plot_path(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<()> {
     let root = BitMapBackend::new(path, (800, 800)).into_drawing_area();
-    root.fill(&WHITE)?;
     let all = || traces.iter().flat_map(|t| t.samples.iter());
     let (xl, xh) = range(all().flat_map(|s| [s.x[0], s.x_d[0]]));
     let (yl, yh) = range(all().flat_map(|s| [s.x[1], s.x_d[1]]));
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(xl..xh, yl..yh)?;
-    chart
-        .configure_mesh()
-        .x_desc("x [m]")
-        .y_desc("y [m]")
-        .draw()?;
+    let mut chart = axes(&root, title, xl..xh, yl..yh, ("x [m]", "y [m]"))?;
     for (i, tr) in traces.iter().enumerate() {
         let c = colour(2 * i);
         chart
@@ -120,11 +139,5 @@ pub fn plot_path(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<(
         )?
         .label("X_d")
         .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(&mut chart, &root)
 }
