@@ -4,23 +4,34 @@
 //! controller of the paper in `shared/paper.txt` (its eqs. 18 and 20), and an independent
 //! analytic D'Alembert model (eqs. 1-8) that checks the engine run by run.
 //!
-//! Layers, each usable alone:
-//! - [`robot`]: description and kinematics (pure math);
-//! - [`model`]: the analytic dynamics and integrators (pure math, no rapier);
-//! - [`control`]: controllers that see only an [`control::Observation`] and return torques;
-//! - [`engine`]: the rapier adapter (builder, sensors, actuators, plugin);
-//! - [`sim`], [`scene`], [`record`]: runs, scene files, recordings and plots;
-//! - [`perf`]: the timed workloads of the benchmarks.
+//! Layers, each importing only from the ones before it (`tests/layers.rs` checks this):
+//! 1. [`robot`]: description and kinematics (pure math);
+//! 2. [`model`]: the analytic dynamics and integrators (pure math, no rapier);
+//! 3. [`control`]: laws that see only a [`control::Observation`] and return torques;
+//! 4. [`engine`]: the rapier adapter (builder, sensors, actuators, plugin);
+//! 5. [`runner`]: closed-loop runs on either model, one fault monitor, traces;
+//! 6. [`verify`] (engine against model) and [`analysis`] (Theorem 4, Lyapunov);
+//! 7. [`scene`] (TOML scene files), then [`record`] (CSV, figures, rerun) and [`perf`]
+//!    (benchmark workloads); the `parallel-npd` binary on top.
+//!
+//! Features: `cli` (default: the binary, with `record` and `rerun`), `record` (CSV and PNG
+//! figures), `rerun` (recordings), `f64` (the engine in double precision). With
+//! `default-features = false` the library depends on rapier2d, parry2d, nalgebra, serde,
+//! serde_json, toml and thiserror only.
 #![warn(missing_docs)]
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+#![cfg_attr(docsrs, feature(doc_cfg))]
 
+pub mod analysis;
 pub mod control;
 pub mod engine;
 pub mod model;
 pub mod perf;
 pub mod record;
 pub mod robot;
+pub mod runner;
 pub mod scene;
-pub mod sim;
+pub mod verify;
 
 /// The README's Rust snippets, compiled and run as doc tests.
 #[cfg(doctest)]

@@ -6,12 +6,12 @@
 //! controller (see [`Workload`]). A [`Runner`] times `n` calls and rebuilds its simulation every
 //! [`RESET_EVERY`] calls outside the timed region, so the state stays near the scene's.
 
-use crate::control::{ControlLoop, Observation, ZeroTorque};
-use crate::engine::EngineSim;
+use crate::control::{ControlLoop, Controller, Observation, ZeroTorque};
+use crate::runner::{EngineSim, SetupError};
 use crate::model::{OpenLoop, Rk4, forward_dynamics};
 use crate::robot::{Configuration, Robot};
 use crate::scene::{Prepared, SceneError, parse};
-use crate::sim::{AnalyticSim, SimError, Simulation};
+use crate::runner::{AnalyticSim, SimError, Simulation};
 use nalgebra::Vector2;
 use std::time::{Duration, Instant};
 
@@ -87,6 +87,15 @@ pub enum PerfError {
     /// The model failed.
     #[error(transparent)]
     Model(#[from] crate::robot::ModelError),
+    /// A run could not be set up.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// The engine failed.
+    #[error(transparent)]
+    Engine(#[from] crate::engine::EngineError),
+    /// A bad timing request.
+    #[error("{0}")]
+    Request(&'static str),
 }
 
 enum State {
@@ -144,11 +153,8 @@ impl Runner {
             Workload::AnalyticSimStep => {
                 let mut robot = p.robot.clone();
                 robot.gravity = [0.0, 0.0];
-                let hold = ZeroTorque {
-                    m: robot.n(),
-                    target: p.target.clone(),
-                };
-                let control = ControlLoop::new(Box::new(hold), None);
+                let hold = Controller::fixed(ZeroTorque::new(robot.n()));
+                let control = ControlLoop::new(hold, p.target.clone(), None)?;
                 let dt = p.scene.simulation.dt;
                 State::Analytic(Box::new(AnalyticSim::new(
                     robot,
@@ -223,14 +229,17 @@ impl Runner {
                 }
             }
             (State::Controller { control, x, q }, _) => {
-                let qdot = [0.01; 6];
+                let mut qdot = *q;
+                qdot.as_mut_slice().iter_mut().for_each(|v| *v = 0.01);
                 for k in 0..n {
+                    let t = k as f64 * dt;
                     let obs = Observation {
-                        t: k as f64 * dt,
+                        t,
                         x: *std::hint::black_box(&*x),
                         xdot: Vector2::new(0.01, -0.02),
-                        q: q.as_slice(),
-                        qdot: &qdot,
+                        q: *q,
+                        qdot,
+                        reference: control.target().reference(t),
                     };
                     control.sample(&obs)?;
                     control.advance(dt);
@@ -242,15 +251,22 @@ impl Runner {
                 }
             }
             (State::Engine(sim), _) => {
-                // The plugin alone, between two physics steps taken outside the clock.
+                // The plugin alone: its step with the physics step inside taken off the clock.
                 let mut plugin_time = Duration::ZERO;
-                for k in 0..n {
+                let (world, plugin) = sim.parts_mut();
+                for _ in 0..n {
+                    let mut physics = Duration::ZERO;
+                    let mut bodies = std::mem::take(&mut world.bodies);
                     let t0 = Instant::now();
-                    let s = sim.plugin.sense(&sim.world.bodies);
-                    sim.plugin
-                        .act(&mut sim.world.bodies, &s, k as f64 * dt, dt)?;
-                    plugin_time += t0.elapsed();
-                    sim.world.step();
+                    plugin.step_with(&mut bodies, dt, |b| {
+                        let p0 = Instant::now();
+                        std::mem::swap(&mut world.bodies, b);
+                        world.step();
+                        std::mem::swap(&mut world.bodies, b);
+                        physics += p0.elapsed();
+                    })?;
+                    plugin_time += t0.elapsed().saturating_sub(physics);
+                    world.bodies = bodies;
                 }
                 return Ok(plugin_time);
             }
@@ -261,8 +277,11 @@ impl Runner {
 
 /// Median time per call over `rounds` rounds of `calls` calls each.
 pub fn median_per_call(runner: &mut Runner, calls: u64, rounds: usize) -> Result<f64, PerfError> {
+    if rounds == 0 || calls == 0 {
+        return Err(PerfError::Request("at least one round of at least one call"));
+    }
     let mut per_call = Vec::with_capacity(rounds);
-    for _ in 0..rounds.max(1) {
+    for _ in 0..rounds {
         per_call.push(runner.run(calls)?.as_secs_f64() / calls as f64);
     }
     per_call.sort_by(f64::total_cmp);

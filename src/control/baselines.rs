@@ -1,139 +1,94 @@
-//! The laws the paper compares with: PD plus exact gravity (eq. 14), the joint-level PD of the
+//! The laws the paper compares with: PD plus gravity (eq. 14), the joint-level PD of the
 //! paper's ref. [2], and zero torque.
 
-use super::{ControlError, Controller, Observation, Target, subtract_gain_times};
+use super::gains::{spd_matrix, spd_matrix2};
+use super::{ControlError, Observation, StaticLaw, subtract_gain_times};
 use crate::model::gravity_at;
-use crate::robot::{Configuration, MAX_BRANCHES, Robot, wrap_to_pi};
-use nalgebra::{DMatrix, Matrix2, Vector2};
+use crate::robot::{MAX_BRANCHES, Robot, wrap_to_pi};
+use nalgebra::{DMatrix, Matrix2};
 
-/// Eq. (14): `tau_a = (S^T)^+ [Kp X~ + G] - Kd q_a'`, with `S` and `G` of `model` at the measured q.
+/// Eq. (14): `tau_a = (S^T)^+ [Kp X~ + G] - Kd q_a'`, with `S` and `G` of `model` at the
+/// measured q: "exact" gravity when `model` is the true robot, the gravity a user without the
+/// network would compute when it is the estimated one.
 #[derive(Debug, Clone)]
 pub struct PdGravity {
-    /// The model whose S and G are used ("exact" when it is the true robot).
-    pub model: Robot,
-    /// `Kp`, 2x2.
-    pub kp: Matrix2<f64>,
-    /// `Kd`, m x m.
-    pub kd: DMatrix<f64>,
-    /// Set points.
-    pub target: Target,
+    model: Robot,
+    kp: Matrix2<f64>,
+    kd: DMatrix<f64>,
 }
 
-impl Controller for PdGravity {
-    fn name(&self) -> &'static str {
-        "pd_gravity"
+impl PdGravity {
+    /// Checks `model`, `Kp` (2x2) and `Kd` (m x m), both symmetric positive definite.
+    pub fn new(model: Robot, kp: Matrix2<f64>, kd: DMatrix<f64>) -> Result<Self, ControlError> {
+        model.validate()?;
+        spd_matrix2("kp", &kp)?;
+        spd_matrix("kd", &kd, model.n())?;
+        Ok(Self { model, kp, kd })
     }
+}
+
+impl StaticLaw for PdGravity {
     fn actuators(&self) -> usize {
         self.model.n()
     }
-    fn target(&self, t: f64) -> Vector2<f64> {
-        self.target.at(t)
-    }
-    fn evaluate(
-        &self,
-        obs: &Observation,
-        _state: &[f64],
-        tau: &mut [f64],
-        _rate: &mut [f64],
-    ) -> Result<(), ControlError> {
-        let err = ControlError::model("pd_gravity");
-        let q = Configuration::from_slice(obs.q);
-        let s = self.model.s_matrix(&q).map_err(err)?;
-        let g = gravity_at(&self.model, &q).map_err(err)?;
-        let u = self.kp * (self.target.at(obs.t) - obs.x) + g;
+    fn torque(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
+        let s = self.model.s_matrix(&obs.q)?;
+        let g = gravity_at(&self.model, &obs.q)?;
+        let u = self.kp * obs.x_tilde() + g;
         let m = self.model.n();
-        s.pinv_t_mul(&u, &mut tau[..m]).map_err(err)?;
-        subtract_gain_times(&self.kd, &obs.qdot[..m], &mut tau[..m]);
+        s.pinv_t_mul(&u, &mut tau[..m])?;
+        subtract_gain_times(&self.kd, obs.qdot.active(), &mut tau[..m]);
         Ok(())
     }
 }
 
-/// Joint-level PD: `tau_a = Kq (q_a,d - q_a) - Kd q_a'`, with `q_a,d` from the inverse kinematics
-/// of `X_d` in the controller's (estimated) kinematics. With small gains it is also a weak
-/// joint-space spring with light damping.
+/// Joint-level PD: `tau_a = Kq (q_a,d - q_a) - Kd q_a'`, with `q_a,d` from the inverse
+/// kinematics of `X_d` in the controller's (estimated) kinematics. With small gains it is also
+/// a weak joint-space spring with light damping.
 #[derive(Debug, Clone)]
 pub struct JointPd {
-    /// `Kq`, m x m.
-    pub kq: DMatrix<f64>,
-    /// `Kd`, m x m.
-    pub kd: DMatrix<f64>,
-    target: Target,
-    desired: Vec<[f64; MAX_BRANCHES]>,
-    m: usize,
+    model: Robot,
+    kq: DMatrix<f64>,
+    kd: DMatrix<f64>,
 }
 
 impl JointPd {
-    /// Solves the inverse kinematics of every set point in `model`.
-    pub fn new(
-        model: &Robot,
-        kq: DMatrix<f64>,
-        kd: DMatrix<f64>,
-        target: Target,
-    ) -> Result<Self, crate::robot::ModelError> {
-        let mut desired = Vec::new();
-        for (_, x) in target.points() {
-            let q = model.ik(x)?;
-            let mut d = [0.0; MAX_BRANCHES];
-            d[..model.n()].copy_from_slice(q.active());
-            desired.push(d);
-        }
-        Ok(Self {
-            kq,
-            kd,
-            target,
-            desired,
-            m: model.n(),
-        })
+    /// Checks `model`, `Kq` and `Kd` (m x m, symmetric positive definite).
+    pub fn new(model: Robot, kq: DMatrix<f64>, kd: DMatrix<f64>) -> Result<Self, ControlError> {
+        model.validate()?;
+        spd_matrix("kq", &kq, model.n())?;
+        spd_matrix("kd", &kd, model.n())?;
+        Ok(Self { model, kq, kd })
     }
 
-    /// A spring holding the active joints at the angles of `x0` (a set point of itself).
-    pub fn spring(
-        model: &Robot,
-        x0: Vector2<f64>,
-        k: f64,
-        d: f64,
-    ) -> Result<Self, crate::robot::ModelError> {
+    /// A spring of stiffness `k` and damping `d` on every active joint (towards the angles of
+    /// whatever target it is given).
+    pub fn spring(model: Robot, k: f64, d: f64) -> Result<Self, ControlError> {
         let m = model.n();
         Self::new(
             model,
             DMatrix::identity(m, m) * k,
             DMatrix::identity(m, m) * d,
-            Target::fixed(x0),
         )
     }
 }
 
-impl Controller for JointPd {
-    fn name(&self) -> &'static str {
-        "joint_pd"
-    }
+impl StaticLaw for JointPd {
     fn actuators(&self) -> usize {
-        self.m
+        self.model.n()
     }
-    fn target(&self, t: f64) -> Vector2<f64> {
-        self.target.at(t)
-    }
-    fn evaluate(
-        &self,
-        obs: &Observation,
-        _state: &[f64],
-        tau: &mut [f64],
-        _rate: &mut [f64],
-    ) -> Result<(), ControlError> {
-        let qd = &self.desired[self.target.index_at(obs.t)];
-        let m = self.m;
+    fn torque(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
+        let qd = self.model.ik(&obs.reference.x)?;
+        let m = self.model.n();
         // Shortest angular difference: q is continuous, q_a,d a principal value.
-        let e: [f64; MAX_BRANCHES] = std::array::from_fn(|i| {
-            if i < m {
-                wrap_to_pi(qd[i] - obs.q[i])
-            } else {
-                0.0
-            }
-        });
+        let mut e = [0.0; MAX_BRANCHES];
+        for (i, e) in e[..m].iter_mut().enumerate() {
+            *e = wrap_to_pi(qd.theta(i) - obs.q.theta(i));
+        }
         for (i, t) in tau[..m].iter_mut().enumerate() {
             *t = (0..m).map(|j| self.kq[(i, j)] * e[j]).sum();
         }
-        subtract_gain_times(&self.kd, &obs.qdot[..m], &mut tau[..m]);
+        subtract_gain_times(&self.kd, obs.qdot.active(), &mut tau[..m]);
         Ok(())
     }
 }
@@ -141,29 +96,21 @@ impl Controller for JointPd {
 /// No torque at all: the robot falls.
 #[derive(Debug, Clone)]
 pub struct ZeroTorque {
-    /// Number of actuators.
-    pub m: usize,
-    /// Reported target (for the error).
-    pub target: Target,
+    m: usize,
 }
 
-impl Controller for ZeroTorque {
-    fn name(&self) -> &'static str {
-        "zero_torque"
+impl ZeroTorque {
+    /// For `m` actuators.
+    pub fn new(m: usize) -> Self {
+        Self { m }
     }
+}
+
+impl StaticLaw for ZeroTorque {
     fn actuators(&self) -> usize {
         self.m
     }
-    fn target(&self, t: f64) -> Vector2<f64> {
-        self.target.at(t)
-    }
-    fn evaluate(
-        &self,
-        _obs: &Observation,
-        _state: &[f64],
-        tau: &mut [f64],
-        _rate: &mut [f64],
-    ) -> Result<(), ControlError> {
+    fn torque(&self, _obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
         tau.iter_mut().for_each(|t| *t = 0.0);
         Ok(())
     }

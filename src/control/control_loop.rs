@@ -1,7 +1,8 @@
-//! One controller with its internal state, torque limits and saturation counts: the piece that
-//! the engine plugin and the analytic runner share, so both apply the law identically.
+//! One controller with its reference, internal state, torque limits and saturation counts:
+//! the piece that the engine plugin and the analytic runner share, so both apply the law
+//! identically.
 
-use super::{ControlError, Controller, Observation};
+use super::{ControlError, Controller, Observation, Target};
 
 /// How often the torque limits were hit.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
@@ -14,23 +15,59 @@ pub struct SaturationStats {
     pub per_actuator: Vec<u64>,
 }
 
-/// A controller, its internal state, and the torque it currently commands.
+/// Per-actuator torque limits `|tau_i| <= limit_i`, N m: finite and positive.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorqueLimits(Vec<f64>);
+
+impl TorqueLimits {
+    /// Checks every limit.
+    pub fn new(limits: Vec<f64>) -> Result<Self, ControlError> {
+        if let Some(l) = limits.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
+            return Err(ControlError::TorqueLimit(format!(
+                "limits must be finite and positive, got {l}"
+            )));
+        }
+        Ok(Self(limits))
+    }
+    /// The limits, one per actuator.
+    pub fn as_slice(&self) -> &[f64] {
+        &self.0
+    }
+}
+
+/// A controller, its reference, its internal state, and the torque it currently commands.
 pub struct ControlLoop {
-    controller: Box<dyn Controller>,
+    controller: Controller,
+    target: Target,
     state: Vec<f64>,
     rate: Vec<f64>,
     tau: Vec<f64>,
-    limits: Option<Vec<f64>>,
+    limits: Option<TorqueLimits>,
     stats: SaturationStats,
 }
 
 impl ControlLoop {
-    /// Wraps `controller`; `limits` (one per actuator, N m) clamp every torque it commands.
-    pub fn new(controller: Box<dyn Controller>, limits: Option<Vec<f64>>) -> Self {
-        let mut state = vec![0.0; controller.state_dim()];
-        controller.init_state(&mut state);
+    /// Wraps `controller` following `target`; `limits` (one per actuator) clamp every torque it
+    /// commands.
+    pub fn new(
+        controller: Controller,
+        target: Target,
+        limits: Option<TorqueLimits>,
+    ) -> Result<Self, ControlError> {
         let m = controller.actuators();
-        Self {
+        if let Some(l) = &limits
+            && l.as_slice().len() != m
+        {
+            return Err(ControlError::TorqueLimit(format!(
+                "needs {m} limits (one per actuator), got {}",
+                l.as_slice().len()
+            )));
+        }
+        let mut state = vec![0.0; controller.state_dim()];
+        if let Controller::Adaptive(law) = &controller {
+            law.initial_state(&mut state);
+        }
+        Ok(Self {
             rate: vec![0.0; state.len()],
             state,
             tau: vec![0.0; m],
@@ -40,7 +77,8 @@ impl ControlLoop {
                 ..Default::default()
             },
             controller,
-        }
+            target,
+        })
     }
 
     /// Evaluates the law at `obs` with the current internal state; the saturated torque is held
@@ -50,7 +88,7 @@ impl ControlLoop {
             .evaluate(obs, &self.state, &mut self.tau, &mut self.rate)?;
         self.stats.samples += 1;
         if saturate(
-            self.limits.as_deref(),
+            self.limits.as_ref(),
             &mut self.tau,
             Some(&mut self.stats.per_actuator),
         ) {
@@ -77,7 +115,7 @@ impl ControlLoop {
         rate: &mut [f64],
     ) -> Result<(), ControlError> {
         self.controller.evaluate(obs, state, tau, rate)?;
-        saturate(self.limits.as_deref(), tau, None);
+        saturate(self.limits.as_ref(), tau, None);
         Ok(())
     }
 
@@ -94,8 +132,16 @@ impl ControlLoop {
         &mut self.state
     }
     /// The law.
-    pub fn controller(&self) -> &dyn Controller {
-        self.controller.as_ref()
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+    /// The reference the law follows.
+    pub fn target(&self) -> &Target {
+        &self.target
+    }
+    /// Number of actuators.
+    pub fn actuators(&self) -> usize {
+        self.tau.len()
     }
     /// Saturation counts so far.
     pub fn stats(&self) -> &SaturationStats {
@@ -103,10 +149,14 @@ impl ControlLoop {
     }
 }
 
-fn saturate(limits: Option<&[f64]>, tau: &mut [f64], mut counts: Option<&mut Vec<u64>>) -> bool {
+fn saturate(
+    limits: Option<&TorqueLimits>,
+    tau: &mut [f64],
+    mut counts: Option<&mut Vec<u64>>,
+) -> bool {
     let Some(limits) = limits else { return false };
     let mut any = false;
-    for (i, (t, l)) in tau.iter_mut().zip(limits).enumerate() {
+    for (i, (t, l)) in tau.iter_mut().zip(limits.as_slice()).enumerate() {
         if t.abs() > *l {
             *t = t.clamp(-l, *l);
             any = true;

@@ -1,26 +1,34 @@
-//! Controllers. Each sees only an [`Observation`] (X, X', q, q', t) and returns active torques,
-//! so the same object drives the analytic model and the rapier engine.
+//! Controllers. Each sees only an [`Observation`] (X, X', q, q', t and the reference X_d(t))
+//! and returns active torques, so the same object drives the analytic model and the rapier
+//! engine.
+//!
+//! Two kinds of law: a [`StaticLaw`] is a function of the observation alone (PD + gravity of
+//! eq. 14, the joint PD); an [`AdaptiveLaw`] also carries an internal state with its own rate
+//! (the network weights of eq. 20). [`Controller`] holds either, and [`ControlLoop`] adds the
+//! reference, the torque limits and the saturation counts that both runners share.
 
 mod baselines;
 mod control_loop;
+mod gains;
 mod neural_pd;
 mod rbf;
 mod target;
-mod theorem4;
 
 pub use baselines::{JointPd, PdGravity, ZeroTorque};
-pub use control_loop::{ControlLoop, SaturationStats};
-pub use neural_pd::{NeuralPd, NeuralPdGains};
-pub use rbf::{MAX_NEURONS, RbfNetwork};
-pub use target::{Target, TargetPoint};
-pub use theorem4::{Theorem4Report, fit_ideal_weights, lyapunov};
+pub use control_loop::{ControlLoop, SaturationStats, TorqueLimits};
+pub use gains::{GainError, finite_positive, spd_matrix};
+pub use neural_pd::{NeuralPd, NeuralPdGains, NeuralPdTerms};
+pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};
+pub use target::{Reference, Target, TargetError, TargetPoint};
 
+use crate::robot::{Configuration, ModelError};
 use nalgebra::Vector2;
 use thiserror::Error;
 
-/// What a controller may measure at one instant. `q = [theta_1..theta_N, phi_1..phi_N]`.
-#[derive(Debug, Clone, Copy)]
-pub struct Observation<'a> {
+/// What a controller may measure at one instant, and where it should go.
+/// `q = [theta_1..theta_N, phi_1..phi_N]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observation {
     /// Time in s.
     pub t: f64,
     /// End-effector position, measured directly (Remark 7).
@@ -28,28 +36,107 @@ pub struct Observation<'a> {
     /// End-effector velocity.
     pub xdot: Vector2<f64>,
     /// Joint angles, continuous along the run.
-    pub q: &'a [f64],
+    pub q: Configuration,
     /// Joint rates.
-    pub qdot: &'a [f64],
+    pub qdot: Configuration,
+    /// The desired motion at `t` (`X_d` and its derivatives).
+    pub reference: Reference,
 }
 
-/// Why a controller could not produce torques.
+impl Observation {
+    /// `X~ = X_d - X`.
+    pub fn x_tilde(&self) -> Vector2<f64> {
+        self.reference.x - self.x
+    }
+}
+
+/// Why a controller could not be built or produce torques.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ControlError {
-    /// The (estimated) kinematics are singular at the measured q.
-    #[error("controller `{controller}`: {source}")]
-    Model {
-        /// The controller's name.
-        controller: &'static str,
-        /// The kinematic failure.
-        source: crate::robot::ModelError,
-    },
+    /// The (estimated) kinematics are singular or unreachable at the measured state.
+    #[error("{0}")]
+    Kinematics(#[from] ModelError),
+    /// A gain of the wrong size or not positive definite.
+    #[error("{0}")]
+    Gain(#[from] GainError),
+    /// The network does not fit the robot.
+    #[error("{0}")]
+    Network(#[from] RbfError),
+    /// Torque limits that do not fit the law.
+    #[error("torque_limit: {0}")]
+    TorqueLimit(String),
 }
 
-impl ControlError {
-    /// Wraps a kinematic failure of the named controller (for `map_err`).
-    pub fn model(controller: &'static str) -> impl Fn(crate::robot::ModelError) -> Self + Copy {
-        move |source| ControlError::Model { controller, source }
+/// A law `tau_a = u(observation)` without internal state (eqs. 14 and the joint PD).
+pub trait StaticLaw: Send {
+    /// Number of actuators m.
+    fn actuators(&self) -> usize;
+    /// Torques into `tau` (length m).
+    fn torque(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError>;
+}
+
+/// A law with an internal state `w` that evolves as `w' = rate(observation, w)`: the network
+/// weights of eq. (20).
+pub trait AdaptiveLaw: Send {
+    /// Number of actuators m.
+    fn actuators(&self) -> usize;
+    /// Dimension of the internal state.
+    fn state_dim(&self) -> usize;
+    /// The initial internal state, into `state` (length [`AdaptiveLaw::state_dim`]).
+    fn initial_state(&self, state: &mut [f64]);
+    /// Torques into `tau` (length m) and the state's rate into `rate`.
+    fn evaluate(
+        &self,
+        obs: &Observation,
+        state: &[f64],
+        tau: &mut [f64],
+        rate: &mut [f64],
+    ) -> Result<(), ControlError>;
+}
+
+/// One control law of either kind.
+pub enum Controller {
+    /// No internal state.
+    Static(Box<dyn StaticLaw>),
+    /// With internal state (weights).
+    Adaptive(Box<dyn AdaptiveLaw>),
+}
+
+impl Controller {
+    /// Wraps a static law.
+    pub fn fixed(law: impl StaticLaw + 'static) -> Self {
+        Controller::Static(Box::new(law))
+    }
+    /// Wraps an adaptive law.
+    pub fn adaptive(law: impl AdaptiveLaw + 'static) -> Self {
+        Controller::Adaptive(Box::new(law))
+    }
+    /// Number of actuators m.
+    pub fn actuators(&self) -> usize {
+        match self {
+            Controller::Static(l) => l.actuators(),
+            Controller::Adaptive(l) => l.actuators(),
+        }
+    }
+    /// Dimension of the internal state (0 for static laws).
+    pub fn state_dim(&self) -> usize {
+        match self {
+            Controller::Static(_) => 0,
+            Controller::Adaptive(l) => l.state_dim(),
+        }
+    }
+    /// Torque and state rate at `obs` with internal state `state`.
+    pub fn evaluate(
+        &self,
+        obs: &Observation,
+        state: &[f64],
+        tau: &mut [f64],
+        rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        match self {
+            Controller::Static(l) => l.torque(obs, tau),
+            Controller::Adaptive(l) => l.evaluate(obs, state, tau, rate),
+        }
     }
 }
 
@@ -58,29 +145,4 @@ pub(crate) fn subtract_gain_times(k: &nalgebra::DMatrix<f64>, v: &[f64], out: &m
     for (i, o) in out.iter_mut().enumerate() {
         *o -= (0..v.len()).map(|j| k[(i, j)] * v[j]).sum::<f64>();
     }
-}
-
-/// A control law `tau_a = u(observation, internal state)` with an optional internal state that
-/// evolves as `state' = rate(observation, state)` (the network weights of eq. 20).
-pub trait Controller: Send {
-    /// Short name for reports.
-    fn name(&self) -> &'static str;
-    /// Number of actuators m.
-    fn actuators(&self) -> usize;
-    /// The target position at time `t` (for error reporting).
-    fn target(&self, t: f64) -> Vector2<f64>;
-    /// Dimension of the internal state (0 for static laws).
-    fn state_dim(&self) -> usize {
-        0
-    }
-    /// Initial internal state.
-    fn init_state(&self, _state: &mut [f64]) {}
-    /// Torques into `tau` (length m) and the internal state's rate into `rate`.
-    fn evaluate(
-        &self,
-        obs: &Observation,
-        state: &[f64],
-        tau: &mut [f64],
-        rate: &mut [f64],
-    ) -> Result<(), ControlError>;
 }

@@ -9,15 +9,15 @@
 //! controller's internal state: the analytic runner integrates them with the robot in the same
 //! RK4 step, the engine plugin advances them by one explicit Euler step per control period.
 
-use super::{
-    ControlError, Controller, MAX_NEURONS, Observation, RbfNetwork, Target, subtract_gain_times,
-};
-use crate::robot::{ActuationJacobian, Configuration, MAX_BRANCHES, Robot};
+use super::gains::{scalar, spd_matrix, spd_matrix2};
+use super::{AdaptiveLaw, ControlError, MAX_NEURONS, Observation, RbfNetwork, subtract_gain_times};
+use crate::robot::{ActuationJacobian, MAX_BRANCHES, Robot};
 use nalgebra::{
     DMatrix, DMatrixView, DMatrixViewMut, DVectorView, DVectorViewMut, Matrix2, Vector2,
 };
 
-/// Gains of eqs. (18) and (20).
+/// Gains of eqs. (18) and (20), as given; [`NeuralPd::new`] checks them against the robot and
+/// the network.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NeuralPdGains {
     /// `Kp` (2x2, positive definite).
@@ -34,19 +34,14 @@ pub struct NeuralPdGains {
     pub mu: f64,
 }
 
-/// The neural PD controller.
+/// The neural PD controller: gains sized to the robot and positive definite, a network fed
+/// with all 2N joint angles and giving N torques, estimated kinematics that are valid.
 #[derive(Debug, Clone)]
 pub struct NeuralPd {
-    /// Gains.
-    pub gains: NeuralPdGains,
-    /// The network fed with q.
-    pub network: RbfNetwork,
-    /// The kinematics the controller believes in (for S-hat).
-    pub estimated: Robot,
-    /// Set points.
-    pub target: Target,
-    /// Initial weights (zero by default), column-major `(N2+1) x m`.
-    pub initial_weights: Vec<f64>,
+    gains: NeuralPdGains,
+    network: RbfNetwork,
+    estimated: Robot,
+    initial_weights: Vec<f64>,
 }
 
 /// Every term of eq. (18) at one state (for reports and tests).
@@ -64,22 +59,75 @@ pub struct NeuralPdTerms {
     pub tau: [f64; MAX_BRANCHES],
 }
 
+impl NeuralPdGains {
+    /// Checks every gain for a robot of `m` actuators and a network of `neurons` neurons:
+    /// `Kp` 2x2, `Kd` m x m, `Kv` (N2+1) x (N2+1), each symmetric positive definite;
+    /// `kappa_1, kappa_2 >= 0`; `mu > 0`.
+    pub fn check(&self, m: usize, neurons: usize) -> Result<(), ControlError> {
+        spd_matrix2("kp", &self.kp)?;
+        spd_matrix("kd", &self.kd, m)?;
+        spd_matrix("kv", &self.kv, neurons + 1)?;
+        scalar("kappa1", self.kappa1, true)?;
+        scalar("kappa2", self.kappa2, true)?;
+        scalar("mu", self.mu, false)?;
+        Ok(())
+    }
+}
+
 impl NeuralPd {
-    /// With zero initial weights.
+    /// The law with zero initial weights. Fails on an invalid estimated robot, a network that
+    /// does not take the 2N joint angles or give N torques, or gains that fail
+    /// [`NeuralPdGains::check`].
     pub fn new(
         gains: NeuralPdGains,
         network: RbfNetwork,
         estimated: Robot,
-        target: Target,
-    ) -> Self {
+    ) -> Result<Self, ControlError> {
+        estimated.validate()?;
+        let m = estimated.n();
+        if network.inputs() != 2 * m || network.outputs() != m {
+            return Err(ControlError::Network(super::RbfError(format!(
+                "takes {} inputs and gives {} outputs; this robot needs {} and {m}",
+                network.inputs(),
+                network.outputs(),
+                2 * m
+            ))));
+        }
+        gains.check(m, network.neurons())?;
         let initial_weights = vec![0.0; network.weight_count()];
-        Self {
+        Ok(Self {
             gains,
             network,
             estimated,
-            target,
             initial_weights,
+        })
+    }
+
+    /// Starts from these weights (column-major `(N2+1) x m`) instead of zero.
+    pub fn with_initial_weights(mut self, weights: Vec<f64>) -> Result<Self, ControlError> {
+        if weights.len() != self.network.weight_count() || !weights.iter().all(|w| w.is_finite())
+        {
+            return Err(ControlError::Network(super::RbfError(format!(
+                "initial weights: needs {} finite values, got {}",
+                self.network.weight_count(),
+                weights.len()
+            ))));
         }
+        self.initial_weights = weights;
+        Ok(self)
+    }
+
+    /// The gains.
+    pub fn gains(&self) -> &NeuralPdGains {
+        &self.gains
+    }
+    /// The network.
+    pub fn network(&self) -> &RbfNetwork {
+        &self.network
+    }
+    /// The kinematics the controller believes in (for S-hat).
+    pub fn estimated(&self) -> &Robot {
+        &self.estimated
     }
 
     fn m(&self) -> usize {
@@ -89,15 +137,11 @@ impl NeuralPd {
     /// What both equations need from one observation, computed once: `S-hat(q)`, `X~`, and
     /// `sigma(q)` into `sigma` (length N2 + 1).
     fn measure(&self, obs: &Observation, sigma: &mut [f64]) -> Result<Measured, ControlError> {
-        let q = Configuration::from_slice(obs.q);
-        let s_hat = self
-            .estimated
-            .s_matrix(&q)
-            .map_err(ControlError::model("neural_pd"))?;
-        self.network.activations(obs.q, sigma);
+        let s_hat = self.estimated.s_matrix(&obs.q)?;
+        self.network.activations(obs.q.as_slice(), sigma);
         Ok(Measured {
             s_hat,
-            x_tilde: self.target.at(obs.t) - obs.x,
+            x_tilde: obs.x_tilde(),
         })
     }
 
@@ -125,9 +169,8 @@ impl NeuralPd {
             tau: [0.0; MAX_BRANCHES],
         };
         ms.s_hat
-            .pinv_t_mul(&(self.gains.kp * ms.x_tilde), &mut t.proportional[..m])
-            .map_err(ControlError::model("neural_pd"))?;
-        subtract_gain_times(&self.gains.kd, &obs.qdot[..m], &mut t.damping[..m]);
+            .pinv_t_mul(&(self.gains.kp * ms.x_tilde), &mut t.proportional[..m])?;
+        subtract_gain_times(&self.gains.kd, obs.qdot.active(), &mut t.damping[..m]);
         self.network.output(v_hat, sigma, &mut t.network[..m]);
         for i in 0..m {
             t.tau[i] = t.proportional[i] + t.damping[i] + t.network[i];
@@ -201,20 +244,14 @@ fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
     }
 }
 
-impl Controller for NeuralPd {
-    fn name(&self) -> &'static str {
-        "neural_pd"
-    }
+impl AdaptiveLaw for NeuralPd {
     fn actuators(&self) -> usize {
         self.m()
-    }
-    fn target(&self, t: f64) -> Vector2<f64> {
-        self.target.at(t)
     }
     fn state_dim(&self) -> usize {
         self.network.weight_count()
     }
-    fn init_state(&self, state: &mut [f64]) {
+    fn initial_state(&self, state: &mut [f64]) {
         state.copy_from_slice(&self.initial_weights);
     }
     fn evaluate(

@@ -8,12 +8,18 @@
 #![cfg_attr(feature = "f64", allow(clippy::unnecessary_cast))]
 
 mod builder;
-mod driver;
+mod error;
+mod frame;
+mod handles;
+mod link;
 mod plugin;
 mod sensors;
 
-pub use builder::{BasePose, LinkSpec, ROBOT_GROUP, RobotBuilder, RobotHandles};
-pub use driver::{EngineConfig, EngineSim};
+pub use builder::{ROBOT_GROUP, RobotBuilder, Sets};
+pub use error::EngineError;
+pub use frame::BasePose;
+pub use handles::RobotHandles;
+pub use link::LinkSpec;
 pub use plugin::ControllerPlugin;
 pub use sensors::Sensors;
 

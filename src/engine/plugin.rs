@@ -1,81 +1,162 @@
 //! The control plugin: owns a controller, and once per physics step reads the sensors, samples
 //! the law once per control period (holding the torque in between), advances the controller's
-//! internal state by explicit Euler over the period, and applies the torques. It borrows the
-//! caller's `RigidBodySet` for each call and never owns the world.
+//! internal state by explicit Euler over the period, and applies the torques for exactly that
+//! step. It borrows the caller's world (or sets) for each call and never owns them.
 
-use super::rapier::prelude::RigidBodySet;
-use super::{RobotHandles, Sensors};
-use crate::control::{ControlError, ControlLoop, Observation};
-use crate::robot::Configuration;
+use super::error::setting;
+use super::rapier::prelude::{PhysicsWorld, RigidBodySet};
+use super::{EngineError, RobotHandles, Sensors};
+use crate::control::{ControlLoop, Observation};
 
 /// A controller attached to one built robot.
 pub struct ControllerPlugin {
     handles: RobotHandles,
     control: ControlLoop,
     period_steps: u64,
-    step: u64,
-    applied: Vec<f64>,
-    q_prev: Option<Configuration>,
+    steps: u64,
+    clock: Clock,
+    reading: Sensors,
+}
+
+/// The plugin's time: `t0 + (k - k0) dt` since the last change of `dt`, so that a constant step
+/// gives `k dt` exactly as the analytic runner counts it, not a growing sum of rounded steps.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Clock {
+    t0: f64,
+    k0: u64,
+    dt: f64,
+}
+
+impl Clock {
+    fn time(&self, k: u64) -> f64 {
+        self.t0 + (k - self.k0) as f64 * self.dt
+    }
+    /// Before step `k` of length `dt`.
+    fn set_step(&mut self, k: u64, dt: f64) {
+        if dt != self.dt {
+            *self = Clock {
+                t0: self.time(k),
+                k0: k,
+                dt,
+            };
+        }
+    }
 }
 
 impl ControllerPlugin {
-    /// `period_steps` physics steps per control period (1: control every step).
-    pub fn new(handles: RobotHandles, control: ControlLoop, period_steps: usize) -> Self {
-        let m = handles.robot.n();
-        Self {
+    /// `period_steps` physics steps per control period (1: control every step). `bodies` is
+    /// the set the robot was built in: the first reading is taken from it.
+    pub fn new(
+        handles: RobotHandles,
+        control: ControlLoop,
+        period_steps: usize,
+        bodies: &RigidBodySet,
+    ) -> Result<Self, EngineError> {
+        if period_steps == 0 {
+            return Err(setting("period_steps", "must be at least 1"));
+        }
+        let n = handles.robot().n();
+        if control.actuators() != n {
+            return Err(setting(
+                "control",
+                format!(
+                    "the law drives {} actuators, the robot has {n}",
+                    control.actuators()
+                ),
+            ));
+        }
+        let reading = handles.read_sensors(bodies, None)?;
+        Ok(Self {
             handles,
             control,
-            period_steps: period_steps.max(1) as u64,
-            step: 0,
-            applied: vec![0.0; m],
-            q_prev: None,
+            period_steps: period_steps as u64,
+            steps: 0,
+            clock: Clock::default(),
+            reading,
+        })
+    }
+
+    /// One step of `world` with the robot under control: the law at control-period boundaries
+    /// (on the reading after the last step), the torque applied for this step only, the
+    /// world's step (its own `dt`), then the new reading.
+    pub fn step(&mut self, world: &mut PhysicsWorld) -> Result<&Sensors, EngineError> {
+        let dt = world.integration_parameters.dt as f64;
+        self.step_at(world, dt)
+    }
+
+    /// As [`ControllerPlugin::step`] with the world's `dt` as the caller knows it in f64 (in
+    /// the f32 build the world stores a rounded value).
+    pub fn step_at(&mut self, world: &mut PhysicsWorld, dt: f64) -> Result<&Sensors, EngineError> {
+        self.before_physics(&mut world.bodies, dt)?;
+        world.step();
+        self.after_physics(&mut world.bodies)
+    }
+
+    /// As [`ControllerPlugin::step`] for callers who run their own pipeline on split sets:
+    /// `physics_step` must take one step of length `dt` on the bodies it is given.
+    pub fn step_with(
+        &mut self,
+        bodies: &mut RigidBodySet,
+        dt: f64,
+        physics_step: impl FnOnce(&mut RigidBodySet),
+    ) -> Result<&Sensors, EngineError> {
+        self.before_physics(bodies, dt)?;
+        physics_step(bodies);
+        self.after_physics(bodies)
+    }
+
+    fn before_physics(&mut self, bodies: &mut RigidBodySet, dt: f64) -> Result<(), EngineError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(setting("dt", format!("must be finite and > 0, got {dt}")));
         }
+        self.clock.set_step(self.steps, dt);
+        self.control_sample(dt)?;
+        let tau = self.control.tau();
+        if !tau.iter().all(|t| t.is_finite()) {
+            return Err(EngineError::NonFiniteTorque(tau.to_vec()));
+        }
+        self.handles.add_torques(bodies, tau, 1.0);
+        Ok(())
     }
 
-    /// Call before every physics step of length `dt` at time `t`: reads the sensors, then
-    /// [`ControllerPlugin::act`]s on them.
-    pub fn before_step(
-        &mut self,
-        bodies: &mut RigidBodySet,
-        t: f64,
-        dt: f64,
-    ) -> Result<Sensors, ControlError> {
-        let s = self.sense(bodies);
-        self.act(bodies, &s, t, dt)?;
-        Ok(s)
+    fn after_physics(&mut self, bodies: &mut RigidBodySet) -> Result<&Sensors, EngineError> {
+        self.handles.add_torques(bodies, self.control.tau(), -1.0);
+        self.steps += 1;
+        self.reading = self.handles.read_sensors(bodies, Some(&self.reading.q))?;
+        Ok(&self.reading)
     }
 
-    /// The control part of a step, on a reading the caller already has (taken since the last
-    /// physics step): samples the law at control-period boundaries, advances its internal state
-    /// by explicit Euler over the period, and applies the held torque.
-    pub fn act(
-        &mut self,
-        bodies: &mut RigidBodySet,
-        s: &Sensors,
-        t: f64,
-        dt: f64,
-    ) -> Result<(), ControlError> {
-        self.q_prev = Some(s.q);
-        if self.step.is_multiple_of(self.period_steps) {
+    /// At a control-period boundary: evaluates the law on the current reading and advances its
+    /// internal state by explicit Euler over the period.
+    fn control_sample(&mut self, dt: f64) -> Result<(), EngineError> {
+        if self.steps.is_multiple_of(self.period_steps) {
+            let s = &self.reading;
+            let t = self.time();
             let obs = Observation {
                 t,
                 x: s.x,
                 xdot: s.xdot,
-                q: s.q.as_slice(),
-                qdot: s.qdot.as_slice(),
+                q: s.q,
+                qdot: s.qdot,
+                reference: self.control.target().reference(t),
             };
             self.control.sample(&obs)?;
             self.control.advance(dt * self.period_steps as f64);
         }
-        self.handles
-            .apply_torques(bodies, self.control.tau(), &mut self.applied);
-        self.step += 1;
         Ok(())
     }
 
-    /// Reads the sensors without stepping the controller.
-    pub fn sense(&self, bodies: &RigidBodySet) -> Sensors {
-        self.handles.read_sensors(bodies, self.q_prev.as_ref())
+    /// The reading after the last step (or at construction).
+    pub fn sensors(&self) -> &Sensors {
+        &self.reading
+    }
+    /// The plugin's clock: the sum of the steps taken, s.
+    pub fn time(&self) -> f64 {
+        self.clock.time(self.steps)
+    }
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
     }
     /// The robot's handles.
     pub fn handles(&self) -> &RobotHandles {
@@ -85,10 +166,9 @@ impl ControllerPlugin {
     pub fn control(&self) -> &ControlLoop {
         &self.control
     }
-    /// Removes the plugin's torques from the bodies (before dropping it).
-    pub fn release(&mut self, bodies: &mut RigidBodySet) {
-        let zeros = vec![0.0; self.applied.len()];
-        self.handles
-            .apply_torques(bodies, &zeros, &mut self.applied);
+    /// Takes the robot out of `world` and gives the controller back.
+    pub fn remove(self, world: &mut PhysicsWorld) -> ControlLoop {
+        self.handles.remove(world);
+        self.control
     }
 }

@@ -4,8 +4,9 @@
 //! by forward kinematics): the tip point of branch 1's last link. Joint angles come from relative
 //! link orientations and are kept continuous against the previous reading.
 
+use super::frame::rotate;
 use super::rapier::prelude::*;
-use super::{RobotHandles, from_rapier};
+use super::{EngineError, RobotHandles, from_rapier};
 use crate::robot::{Configuration, wrap_to_pi};
 use nalgebra::Vector2;
 
@@ -24,30 +25,31 @@ pub struct Sensors {
     pub loop_gap: f64,
 }
 
+fn body(bodies: &RigidBodySet, h: RigidBodyHandle) -> Result<&RigidBody, EngineError> {
+    bodies
+        .get(h)
+        .ok_or_else(|| EngineError::Rapier("a body of the robot was removed from the set".into()))
+}
+
 impl RobotHandles {
-    fn tip_world(&self, bodies: &RigidBodySet, branch: usize) -> Vector {
-        let rb = &bodies[self.links[branch].1];
-        rb.position() * Vector::new(self.robot.branches[branch].b as Real, 0.0)
+    fn tip_world(&self, bodies: &RigidBodySet, branch: usize) -> Result<Vector, EngineError> {
+        let rb = body(bodies, self.links()[branch].1)?;
+        Ok(rb.position() * Vector::new(self.robot().branches[branch].b as Real, 0.0))
     }
 
     /// Reads every sensor; `previous` keeps the angles continuous.
-    pub fn read_sensors(&self, bodies: &RigidBodySet, previous: Option<&Configuration>) -> Sensors {
-        let g = &bodies[self.ground];
-        let (tg, ag, wg) = (
-            g.translation(),
-            g.rotation().angle() as f64,
-            g.angvel() as f64,
-        );
-        let to_robot = |v: Vector| {
-            let (s, c) = ag.sin_cos();
-            let v = from_rapier(v);
-            Vector2::new(c * v[0] + s * v[1], -s * v[0] + c * v[1])
-        };
-        let n = self.robot.n();
-        let mut q = Configuration::zeros(n);
-        let mut qd = Configuration::zeros(n);
-        for (i, (l1, l2)) in self.links.iter().enumerate() {
-            let (b1, b2) = (&bodies[*l1], &bodies[*l2]);
+    pub fn read_sensors(
+        &self,
+        bodies: &RigidBodySet,
+        previous: Option<&Configuration>,
+    ) -> Result<Sensors, EngineError> {
+        let g = body(bodies, self.ground())?;
+        let (ag, wg) = (g.rotation().angle() as f64, g.angvel() as f64);
+        let n = self.robot().n();
+        let mut q = Configuration::zeros(n)?;
+        let mut qd = Configuration::zeros(n)?;
+        for (i, (l1, l2)) in self.links().iter().enumerate() {
+            let (b1, b2) = (body(bodies, *l1)?, body(bodies, *l2)?);
             let a1 = b1.rotation().angle() as f64;
             let a2 = b2.rotation().angle() as f64;
             q.set(i, a1 - ag, a2 - a1);
@@ -65,36 +67,39 @@ impl RobotHandles {
                 .iter_mut()
                 .for_each(|v| *v = wrap_to_pi(*v)),
         }
-        let tip = self.tip_world(bodies, 0);
-        let x = to_robot(tip - tg);
-        let xdot =
-            to_robot(bodies[self.links[0].1].velocity_at_point(tip) - g.velocity_at_point(tip));
+        let tip = self.tip_world(bodies, 0)?;
+        let tip_body = body(bodies, self.links()[0].1)?;
+        let to_robot = |v: Vector| rotate(-ag, &from_rapier(v));
+        let x = to_robot(tip - g.translation());
+        let xdot = to_robot(tip_body.velocity_at_point(tip) - g.velocity_at_point(tip));
         let mut loop_gap = 0.0f64;
         for i in 1..n {
-            loop_gap = loop_gap.max((self.tip_world(bodies, i) - tip).length() as f64);
+            loop_gap = loop_gap.max((self.tip_world(bodies, i)? - tip).length() as f64);
         }
-        Sensors {
+        Ok(Sensors {
             x,
             xdot,
             q,
             qdot: qd,
             loop_gap,
-        }
+        })
     }
 
-    /// Applies the active torques `tau` (N m) at the base joints: `+tau_i` on link 1 of branch
-    /// i and the reaction `-tau_i` on the ground body when it is dynamic. `applied` holds what
-    /// was applied before and is updated, so torques from other sources are left alone.
-    pub fn apply_torques(&self, bodies: &mut RigidBodySet, tau: &[f64], applied: &mut [f64]) {
+    /// Adds `sign * tau` (N m) at the base joints: `+tau_i` on link 1 of branch i and the
+    /// reaction `-tau_i` on the ground body when it is dynamic. The plugin adds its torque
+    /// just before a step and takes the same amount off just after it, so torques of other
+    /// sources (and a user's `reset_torques` between steps) never meet it.
+    pub fn add_torques(&self, bodies: &mut RigidBodySet, tau: &[f64], sign: f64) {
         let mut reaction = 0.0;
-        for (i, (l1, _)) in self.links.iter().enumerate() {
-            let delta = tau[i] - applied[i];
-            bodies[*l1].add_torque(delta as Real, true);
-            reaction -= delta;
-            applied[i] = tau[i];
+        for ((l1, _), t) in self.links().iter().zip(tau) {
+            if let Some(rb) = bodies.get_mut(*l1) {
+                rb.add_torque((sign * t) as Real, true);
+            }
+            reaction -= sign * t;
         }
-        let g = &mut bodies[self.ground];
-        if g.is_dynamic() {
+        if let Some(g) = bodies.get_mut(self.ground())
+            && g.is_dynamic()
+        {
             g.add_torque(reaction as Real, true);
         }
     }

@@ -1,12 +1,16 @@
-//! CSV: `model,t,x,y,vx,vy,ex,ey,tau_1..tau_m,loop_gap,cond_s,weights_norm,lyapunov`, one row per sample,
-//! every model's trace in the same file.
+//! CSV: `model,t,x,y,vx,vy,ex,ey,tau_1..tau_m,loop_gap,cond_s,weights_norm,lyapunov`, one row per
+//! sample, every model's trace in the same file (`loop_gap` empty for the analytic model,
+//! `lyapunov`, the sum of the terms of eq. 22, empty for laws without weights).
 
-use crate::sim::Trace;
+use super::{RecordError, failed};
+use crate::runner::Trace;
 use std::path::Path;
 
 /// Writes the traces to `path`.
-pub fn write_csv(path: &Path, traces: &[Trace]) -> anyhow::Result<()> {
-    let mut w = csv::Writer::from_path(path)?;
+pub fn write_csv(path: &Path, traces: &[Trace]) -> Result<(), RecordError> {
+    let name = path.display().to_string();
+    let err = failed(&name);
+    let mut w = csv::Writer::from_path(path).map_err(&err)?;
     let m = traces
         .iter()
         .find_map(|t| t.samples.first())
@@ -28,10 +32,10 @@ pub fn write_csv(path: &Path, traces: &[Trace]) -> anyhow::Result<()> {
         "weights_norm".into(),
         "lyapunov".into(),
     ]);
-    w.write_record(&header)?;
+    w.write_record(&header).map_err(&err)?;
     for trace in traces {
         for s in &trace.samples {
-            let mut row = vec![trace.model.clone()];
+            let mut row = vec![trace.model.to_string()];
             let nums = [
                 s.t,
                 s.x[0],
@@ -43,15 +47,16 @@ pub fn write_csv(path: &Path, traces: &[Trace]) -> anyhow::Result<()> {
             ];
             row.extend(nums.iter().map(|v| format!("{v:.9e}")));
             row.extend(s.tau.iter().map(|v| format!("{v:.9e}")));
+            row.push(s.loop_gap.map_or(String::new(), |v| format!("{v:.9e}")));
             row.extend(
-                [s.loop_gap, s.cond_s, s.weights_norm()]
+                [s.cond_s, s.weights_norm()]
                     .iter()
                     .map(|v| format!("{v:.9e}")),
             );
-            row.push(s.lyapunov.map_or(String::new(), |v| format!("{v:.9e}")));
-            w.write_record(&row)?;
+            row.push(s.lyapunov.map_or(String::new(), |v| format!("{:.9e}", v.total())));
+            w.write_record(&row).map_err(&err)?;
         }
     }
-    w.flush()?;
+    w.flush().map_err(failed(&name))?;
     Ok(())
 }

@@ -1,9 +1,30 @@
 //! The paper's Fig. 3 (end-effector position errors against time) and Fig. 4 (end-effector path),
 //! every model overlaid.
 
-use crate::sim::Trace;
+use super::{RecordError, failed};
+use crate::runner::Trace;
 use plotters::prelude::*;
 use std::path::Path;
+
+/// DejaVu Sans, embedded so that figures need no system font library (its licence is
+/// `src/record/fonts/LICENSE-DejaVu.txt`).
+const FONT: &[u8] = include_bytes!("fonts/DejaVuSans.ttf");
+
+/// Registers the embedded font as plotters' `sans-serif`, once.
+fn register_font() -> Result<(), RecordError> {
+    static REGISTERED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(RecordError {
+            what: "the embedded font".into(),
+            reason: "plotters could not read it".into(),
+        })
+    }
+}
 
 fn colour(i: usize) -> RGBColor {
     [
@@ -36,35 +57,48 @@ fn axes<'a, 'b>(
     x: std::ops::Range<f64>,
     y: std::ops::Range<f64>,
     (x_desc, y_desc): (&str, &str),
-) -> anyhow::Result<Chart<'a, 'b>> {
-    root.fill(&WHITE)?;
+) -> Result<Chart<'a, 'b>, RecordError> {
+    root.fill(&WHITE).map_err(failed("figure"))?;
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(80)
-        .build_cartesian_2d(x, y)?;
+        .build_cartesian_2d(x, y).map_err(failed("figure"))?;
     chart
         .configure_mesh()
         .x_desc(x_desc)
         .y_desc(y_desc)
-        .draw()?;
+        .draw().map_err(failed("figure"))?;
     Ok(chart)
 }
 
 /// The legend, then the file.
-fn finish<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, root: &Root<'b>) -> anyhow::Result<()> {
+fn finish<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, root: &Root<'b>) -> Result<(), RecordError> {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
-        .draw()?;
-    root.present()?;
+        .draw().map_err(failed("figure"))?;
+    root.present().map_err(failed("figure"))?;
     Ok(())
 }
 
+/// Names the file in a figure's error.
+fn in_file(path: &Path, r: Result<(), RecordError>) -> Result<(), RecordError> {
+    r.map_err(|e| RecordError {
+        what: path.display().to_string(),
+        reason: e.reason,
+    })
+}
+
 /// Fig. 3: `X~_x` and `X~_y` (m) against time (s).
-pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<()> {
+pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
+    in_file(path, draw_error(path, title, traces))
+}
+
+fn draw_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
+    register_font()?;
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     let t_max = traces
         .iter()
@@ -94,7 +128,7 @@ pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<
                 .map(|s| (s.t, s.x_d[*style] - s.x[*style]))
                 .collect();
             chart
-                .draw_series(LineSeries::new(pts, c.stroke_width(2)))?
+                .draw_series(LineSeries::new(pts, c.stroke_width(2))).map_err(failed("figure"))?
                 .label(format!("{} X~_{label}", tr.model))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
@@ -105,7 +139,12 @@ pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<
 }
 
 /// Fig. 4: the end-effector path `y` against `x` (m), with start and target.
-pub fn plot_path(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<()> {
+pub fn plot_path(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
+    in_file(path, draw_path(path, title, traces))
+}
+
+fn draw_path(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
+    register_font()?;
     let root = BitMapBackend::new(path, (800, 800)).into_drawing_area();
     let all = || traces.iter().flat_map(|t| t.samples.iter());
     let (xl, xh) = range(all().flat_map(|s| [s.x[0], s.x_d[0]]));
@@ -117,13 +156,14 @@ pub fn plot_path(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<(
             .draw_series(LineSeries::new(
                 tr.samples.iter().map(|s| (s.x[0], s.x[1])),
                 c.stroke_width(2),
-            ))?
+            )).map_err(failed("figure"))?
             .label(format!("{} path", tr.model))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
     if let Some(s) = traces.first().and_then(|t| t.samples.first()) {
         chart
-            .draw_series([Circle::new((s.x[0], s.x[1]), 6, BLACK.filled())])?
+            .draw_series([Circle::new((s.x[0], s.x[1]), 6, BLACK.filled())])
+            .map_err(failed("figure"))?
             .label("X(t0)")
             .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
     }
@@ -136,7 +176,8 @@ pub fn plot_path(path: &Path, title: &str, traces: &[Trace]) -> anyhow::Result<(
             targets
                 .iter()
                 .map(|p| Cross::new(*p, 8, RED.stroke_width(3))),
-        )?
+        )
+        .map_err(failed("figure"))?
         .label("X_d")
         .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
     finish(&mut chart, &root)

@@ -9,8 +9,9 @@
 //!   `plots/torque/{model}/tau_{i}`, `plots/weights_norm/{model}`, `plots/lyapunov/{model}`,
 //!   `plots/loop_gap/{model}`, `plots/cond_s/{model}`.
 
+use super::{RecordError, failed};
 use crate::robot::{Configuration, Robot};
-use crate::sim::Trace;
+use crate::runner::{ModelKind, Trace};
 use nalgebra::Vector2;
 
 /// Entity path prefixes every recording has (for docs and tests).
@@ -35,11 +36,15 @@ pub enum RecordingTarget {
 /// Checks, before a run, that something listens at a viewer's gRPC address
 /// (`rerun+http://HOST:PORT/proxy`): a TCP connection within one second, or an error naming the
 /// address and the reason.
-pub fn probe_viewer_address(addr: &str) -> Result<(), String> {
+pub fn probe_viewer_address(addr: &str) -> Result<(), RecordError> {
+    let bad = |reason: String| RecordError {
+        what: addr.to_string(),
+        reason,
+    };
     let rest = addr.split_once("://").map_or(addr, |(_, rest)| rest);
     let host_port = rest.split('/').next().unwrap_or_default();
     let sockets: Vec<std::net::SocketAddr> = std::net::ToSocketAddrs::to_socket_addrs(host_port)
-        .map_err(|e| format!("`{addr}` is not a HOST:PORT viewer address ({e})"))?
+        .map_err(|e| bad(format!("not a HOST:PORT viewer address ({e})")))?
         .collect();
     let timeout = std::time::Duration::from_secs(1);
     let mut last = String::from("no address");
@@ -49,9 +54,9 @@ pub fn probe_viewer_address(addr: &str) -> Result<(), String> {
             Err(e) => last = e.to_string(),
         }
     }
-    Err(format!(
-        "nothing is listening at {addr} ({last}); start a viewer first (`rerun`) or drop --connect"
-    ))
+    Err(bad(format!(
+        "nothing is listening there ({last}); start a viewer first (`rerun`) or drop --connect"
+    )))
 }
 
 /// Records the traces (robot geometry from `robot`).
@@ -59,16 +64,29 @@ pub fn record_rerun(
     target: &RecordingTarget,
     robot: &Robot,
     traces: &[Trace],
-) -> anyhow::Result<()> {
+) -> Result<(), RecordError> {
     let builder = rerun::RecordingStreamBuilder::new("parallel_npd");
     let rec = match target {
-        RecordingTarget::File(p) => builder.save(p)?,
-        RecordingTarget::Spawn => builder.spawn()?,
-        RecordingTarget::Connect(addr) => builder.connect_grpc_opts(addr.clone())?,
-    };
+        RecordingTarget::File(p) => builder.save(p).map_err(failed(&p.display().to_string())),
+        RecordingTarget::Spawn => builder.spawn().map_err(failed("the viewer")),
+        RecordingTarget::Connect(addr) => builder
+            .connect_grpc_opts(addr.clone())
+            .map_err(failed(addr)),
+    }?;
+    let err = failed("the recording");
+    log_traces(&rec, robot, traces).map_err(&err)?;
+    rec.flush_blocking().map_err(failed("the recording"))?;
+    Ok(())
+}
+
+fn log_traces(
+    rec: &rerun::RecordingStream,
+    robot: &Robot,
+    traces: &[Trace],
+) -> Result<(), rerun::RecordingStreamError> {
     for (ti, tr) in traces.iter().enumerate() {
-        let model = &tr.model;
-        let ghost = traces.len() > 1 && model == "analytic";
+        let model = tr.model.as_str();
+        let ghost = traces.len() > 1 && tr.model == ModelKind::Analytic;
         let colour = if ghost {
             rerun::Color::from_unmultiplied_rgba(150, 150, 150, 120)
         } else {
@@ -80,7 +98,9 @@ pub fn record_rerun(
         let last = tr.samples.len().saturating_sub(1);
         for (k, s) in tr.samples.iter().enumerate() {
             rec.set_duration_secs("sim_time", s.t);
-            let q = Configuration::from_slice(&s.q);
+            let Ok(q) = Configuration::from_slice(&s.q) else {
+                continue;
+            };
             let mut strips = Vec::new();
             let mut joints = Vec::new();
             for (i, br) in robot.branches.iter().enumerate() {
@@ -129,7 +149,6 @@ pub fn record_rerun(
                 ("velocity/{m}/x", s.xdot[0]),
                 ("velocity/{m}/y", s.xdot[1]),
                 ("weights_norm/{m}", s.weights_norm()),
-                ("loop_gap/{m}", s.loop_gap),
                 ("cond_s/{m}", s.cond_s),
             ] {
                 rec.log(
@@ -143,14 +162,26 @@ pub fn record_rerun(
                     &rerun::Scalars::single(*t),
                 )?;
             }
-            if let Some(l) = s.lyapunov {
+            if let Some(gap) = s.loop_gap {
                 rec.log(
-                    format!("plots/lyapunov/{model}"),
-                    &rerun::Scalars::single(l),
+                    format!("plots/loop_gap/{model}"),
+                    &rerun::Scalars::single(gap),
                 )?;
+            }
+            if let Some(l) = s.lyapunov {
+                for (term, v) in [
+                    ("kinetic", l.kinetic),
+                    ("potential", l.potential),
+                    ("cross", l.cross),
+                    ("weights", l.weights),
+                ] {
+                    rec.log(
+                        format!("plots/lyapunov/{model}/{term}"),
+                        &rerun::Scalars::single(v),
+                    )?;
+                }
             }
         }
     }
-    rec.flush_blocking()?;
     Ok(())
 }

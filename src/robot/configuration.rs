@@ -1,7 +1,7 @@
 //! Joint-space bookkeeping: the configuration `q = [theta_1..theta_N, phi_1..phi_N]` in a
 //! fixed-size buffer, angle wrapping, and the symmetric 2x2 eigenvalues every report uses.
 
-use super::MAX_BRANCHES;
+use super::{MAX_BRANCHES, ModelError};
 use nalgebra::Matrix2;
 use std::f64::consts::PI;
 
@@ -31,19 +31,33 @@ pub struct Configuration {
 }
 
 impl Configuration {
-    /// All zeros for `n` branches.
-    pub fn zeros(n: usize) -> Self {
-        assert!(n <= MAX_BRANCHES, "at most {MAX_BRANCHES} branches");
-        Self {
+    /// All zeros for `n` branches (`n <= MAX_BRANCHES`).
+    pub fn zeros(n: usize) -> Result<Self, ModelError> {
+        if n > MAX_BRANCHES {
+            return Err(ModelError::BadRobotParameter {
+                field: "branches",
+                reason: format!("at most {MAX_BRANCHES} branches, got {n}"),
+            });
+        }
+        Ok(Self {
             n,
             q: [0.0; 2 * MAX_BRANCHES],
-        }
+        })
     }
-    /// From a slice `[theta..., phi...]` of length `2n`.
-    pub fn from_slice(q: &[f64]) -> Self {
-        let mut c = Self::zeros(q.len() / 2);
+    /// From a slice `[theta..., phi...]` of even length `2n`, `n <= MAX_BRANCHES`.
+    pub fn from_slice(q: &[f64]) -> Result<Self, ModelError> {
+        if !q.len().is_multiple_of(2) {
+            return Err(ModelError::BadRobotParameter {
+                field: "q",
+                reason: format!(
+                    "a configuration has 2 angles per branch, got {} values",
+                    q.len()
+                ),
+            });
+        }
+        let mut c = Self::zeros(q.len() / 2)?;
         c.q[..q.len()].copy_from_slice(q);
-        c
+        Ok(c)
     }
     /// Number of branches.
     pub fn n(&self) -> usize {

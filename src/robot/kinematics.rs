@@ -28,7 +28,7 @@ pub enum AssemblyMode {
 impl Robot {
     /// Inverse kinematics of every branch (principal values).
     pub fn ik(&self, x: &Vector2<f64>) -> Result<Configuration, ModelError> {
-        let mut q = Configuration::zeros(self.n());
+        let mut q = Configuration::zeros(self.n())?;
         for (i, br) in self.branches.iter().enumerate() {
             let (t, p) = br.ik(x, i)?;
             q.set(i, t, p);
@@ -99,7 +99,7 @@ impl Robot {
         q: &Configuration,
         xdot: &Vector2<f64>,
     ) -> Result<Configuration, ModelError> {
-        let mut qd = Configuration::zeros(self.n());
+        let mut qd = Configuration::zeros(self.n())?;
         for (i, br) in self.branches.iter().enumerate() {
             let r = br.inverse_jacobian(q.theta(i), q.phi(i), i)? * xdot;
             qd.set(i, r[0], r[1]);
@@ -172,15 +172,13 @@ impl Robot {
             let (u, v) = (e2 - e1, x - e1);
             u[0] * v[1] - u[1] * v[0]
         };
+        let [c0, c1] = candidates;
+        let c0_left = side(&c0).total_cmp(&side(&c1)).is_gt();
+        let (left, right) = if c0_left { (c0, c1) } else { (c1, c0) };
         let x = match mode {
-            AssemblyMode::Left => candidates
-                .into_iter()
-                .max_by(|p, q| side(p).total_cmp(&side(q))),
-            AssemblyMode::Right => candidates
-                .into_iter()
-                .min_by(|p, q| side(p).total_cmp(&side(q))),
-        }
-        .expect("two candidates");
+            AssemblyMode::Left => left,
+            AssemblyMode::Right => right,
+        };
         self.check_closure(theta, &x, tol)?;
         Ok(x)
     }

@@ -10,7 +10,7 @@ mod branch_kinematics;
 mod configuration;
 mod kinematics;
 mod presets;
-pub use presets::{PRESET_NAMES, table_i_branch};
+pub use presets::{PRESET_NAMES, STANDARD_GRAVITY, table_i_branch};
 
 pub use actuation::{ActuationJacobian, SingularityMeasure};
 pub use branch_kinematics::{BRANCH_SINGULAR_EPS, BranchMotion, BranchTrig};

@@ -21,7 +21,18 @@ pub fn table_i_branch(base: [f64; 2], elbow: ElbowMode) -> Branch {
 }
 
 /// The names accepted by [`Robot::preset`].
-pub const PRESET_NAMES: [&str; 3] = ["paper", "five_bar", "four_branch"];
+pub const PRESET_NAMES: [&str; 3] = [PRESETS[0].0, PRESETS[1].0, PRESETS[2].0];
+
+/// The gravity of every preset and of described robots without their own: 9.8 m/s^2 along -y
+/// (the paper's value).
+pub const STANDARD_GRAVITY: [f64; 2] = [0.0, -9.8];
+
+/// Each preset: its name, its robot, and a reachable, well-conditioned home position.
+const PRESETS: [(&str, fn() -> Robot, [f64; 2]); 3] = [
+    ("paper", Robot::paper, [0.147, 0.218]),
+    ("five_bar", Robot::five_bar, [0.1, 0.15]),
+    ("four_branch", Robot::four_branch, [0.125, 0.125]),
+];
 
 impl Robot {
     /// The paper's robot (Table I) in the vertical plane, g = 9.8 m/s^2 along -y.
@@ -36,7 +47,7 @@ impl Robot {
                 table_i_branch([0.25, 0.15], ElbowMode::Positive),
                 table_i_branch([0.125, top], ElbowMode::Positive),
             ],
-            gravity: [0.0, -9.8],
+            gravity: STANDARD_GRAVITY,
             payload: None,
             damping: JointDamping::default(),
         }
@@ -49,7 +60,7 @@ impl Robot {
                 table_i_branch([0.0, 0.0], ElbowMode::Negative),
                 table_i_branch([0.2, 0.0], ElbowMode::Positive),
             ],
-            gravity: [0.0, -9.8],
+            gravity: STANDARD_GRAVITY,
             payload: None,
             damping: JointDamping::default(),
         }
@@ -64,7 +75,7 @@ impl Robot {
                 table_i_branch([0.25, 0.25], ElbowMode::Positive),
                 table_i_branch([0.0, 0.25], ElbowMode::Positive),
             ],
-            gravity: [0.0, -9.8],
+            gravity: STANDARD_GRAVITY,
             payload: None,
             damping: JointDamping::default(),
         }
@@ -72,22 +83,15 @@ impl Robot {
 
     /// A preset by name (see [`PRESET_NAMES`]).
     pub fn preset(name: &str) -> Option<Robot> {
-        match name {
-            "paper" => Some(Self::paper()),
-            "five_bar" => Some(Self::five_bar()),
-            "four_branch" => Some(Self::four_branch()),
-            _ => None,
-        }
+        PRESETS.iter().find(|p| p.0 == name).map(|p| (p.1)())
     }
 
     /// A reachable, well-conditioned point of a preset's workspace (the paper's X(t0) for the
     /// paper robot), used as a default start.
     pub fn preset_home(name: &str) -> Option<Vector2<f64>> {
-        match name {
-            "paper" => Some(Vector2::new(0.147, 0.218)),
-            "five_bar" => Some(Vector2::new(0.1, 0.15)),
-            "four_branch" => Some(Vector2::new(0.125, 0.125)),
-            _ => None,
-        }
+        PRESETS
+            .iter()
+            .find(|p| p.0 == name)
+            .map(|p| Vector2::from(p.2))
     }
 }

@@ -1,20 +1,46 @@
 //! The controller a scene asks for, its network and gains, and the Theorem 4 report.
 
-use super::build::{diag, diag_kp, diag_matrix, field, positive};
+use super::build::{control_error, field, positive};
 use super::spec::*;
 use super::{Prepared, SceneError};
+use crate::analysis::Theorem4Report;
 use crate::control::{
     ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity, RbfNetwork,
-    Theorem4Report, ZeroTorque,
+    TorqueLimits, ZeroTorque,
 };
-use crate::sim::Trace;
-use nalgebra::{DMatrix, Vector2};
+use crate::runner::Trace;
+use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
+
+/// A diagonal gain of `n` entries (one number for all, or the list), or an error at `path`.
+pub(super) fn diag(d: &Diagonal, n: usize, path: &str) -> Result<Vec<f64>, SceneError> {
+    match d {
+        Diagonal::Scalar(s) => Ok(vec![*s; n]),
+        Diagonal::Entries(e) if e.len() == n => Ok(e.clone()),
+        Diagonal::Entries(e) => Err(field(path, format!("needs {n} entries, got {}", e.len()))),
+    }
+}
+
+/// A diagonal gain as an `n x n` matrix (checked by the law it is given to).
+fn diag_matrix(d: &Diagonal, n: usize, path: &str) -> Result<DMatrix<f64>, SceneError> {
+    Ok(DMatrix::from_diagonal(&DVector::from_vec(diag(d, n, path)?)))
+}
+
+fn diag_kp(d: &Diagonal) -> Result<Matrix2<f64>, SceneError> {
+    let kp = diag(d, 2, "controller.kp")?;
+    Ok(Matrix2::new(kp[0], 0.0, 0.0, kp[1]))
+}
+
+/// The law of a scene with its torque limits.
+struct Law {
+    controller: Controller,
+    limits: Option<TorqueLimits>,
+}
 
 impl Prepared {
-    fn limits_of(&self, d: &Option<Diagonal>) -> Result<Option<Vec<f64>>, SceneError> {
-        d.as_ref()
-            .map(|d| diag(d, self.robot.n(), "controller.torque_limit"))
-            .transpose()
+    fn limits_of(&self, d: &Option<Diagonal>) -> Result<Option<TorqueLimits>, SceneError> {
+        let Some(d) = d else { return Ok(None) };
+        let v = diag(d, self.robot.n(), "controller.torque_limit")?;
+        TorqueLimits::new(v).map(Some).map_err(control_error)
     }
 
     /// The network of a neural PD scene.
@@ -54,7 +80,8 @@ impl Prepared {
         r.map_err(|e| field("controller.network", e.0))
     }
 
-    /// The neural PD gains, if the scene uses that law.
+    /// The neural PD gains, network and the constant `c` of eq. (21), if the scene uses that
+    /// law.
     pub fn neural_gains(&self) -> Result<Option<(NeuralPdGains, RbfNetwork, f64)>, SceneError> {
         let ControllerSpec::NeuralPd {
             kp,
@@ -76,10 +103,11 @@ impl Prepared {
             kp: diag_kp(kp)?,
             kd: diag_matrix(kd, m, "controller.kd")?,
             kv: diag_matrix(kv, net.neurons() + 1, "controller.kv")?,
-            kappa1: positive(*kappa1, "controller.kappa1", false)?,
-            kappa2: positive(*kappa2, "controller.kappa2", false)?,
-            mu: positive(*mu, "controller.mu", false)?,
+            kappa1: *kappa1,
+            kappa2: *kappa2,
+            mu: *mu,
         };
+        gains.check(m, net.neurons()).map_err(control_error)?;
         Ok(Some((
             gains,
             net,
@@ -87,58 +115,57 @@ impl Prepared {
         )))
     }
 
-    /// A fresh controller (each model run gets its own).
-    pub fn controller(&self) -> Result<ControlLoop, SceneError> {
+    fn law(&self) -> Result<Law, SceneError> {
         let m = self.robot.n();
-        let (law, limits): (Box<dyn Controller>, _) = match &self.scene.controller {
+        let (controller, limits) = match &self.scene.controller {
             ControllerSpec::NeuralPd { torque_limit, .. } => {
-                let (gains, net, _) = self.neural_gains()?.expect("neural PD");
-                (
-                    Box::new(NeuralPd::new(
-                        gains,
-                        net,
-                        self.estimated.clone(),
-                        self.target.clone(),
-                    )),
-                    self.limits_of(torque_limit)?,
-                )
+                let Some((gains, net, _)) = self.neural_gains()? else {
+                    return Err(field("controller", "not a neural PD law"));
+                };
+                let law = NeuralPd::new(gains, net, self.estimated.clone());
+                (Controller::adaptive(law.map_err(control_error)?), torque_limit)
             }
             ControllerSpec::PdGravity {
                 kp,
                 kd,
                 torque_limit,
-            } => (
-                Box::new(PdGravity {
-                    model: self.robot.clone(),
-                    kp: diag_kp(kp)?,
-                    kd: diag_matrix(kd, m, "controller.kd")?,
-                    target: self.target.clone(),
-                }),
-                self.limits_of(torque_limit)?,
-            ),
+            } => {
+                let kd = diag_matrix(kd, m, "controller.kd")?;
+                let law = PdGravity::new(self.robot.clone(), diag_kp(kp)?, kd);
+                (Controller::fixed(law.map_err(control_error)?), torque_limit)
+            }
             ControllerSpec::JointPd {
                 kq,
                 kd,
                 torque_limit,
             } => {
-                let law = JointPd::new(
-                    &self.estimated,
-                    diag_matrix(kq, m, "controller.kq")?,
-                    diag_matrix(kd, m, "controller.kd")?,
-                    self.target.clone(),
-                )
-                .map_err(|e| field("target", e.to_string()))?;
-                (Box::new(law), self.limits_of(torque_limit)?)
+                let kq = diag_matrix(kq, m, "controller.kq")?;
+                let kd = diag_matrix(kd, m, "controller.kd")?;
+                let law = JointPd::new(self.estimated.clone(), kq, kd);
+                (Controller::fixed(law.map_err(control_error)?), torque_limit)
             }
-            ControllerSpec::ZeroTorque {} => (
-                Box::new(ZeroTorque {
-                    m,
-                    target: self.target.clone(),
-                }),
-                None,
-            ),
+            ControllerSpec::ZeroTorque {} => (Controller::fixed(ZeroTorque::new(m)), &None),
         };
-        Ok(ControlLoop::new(law, limits))
+        Ok(Law {
+            controller,
+            limits: self.limits_of(limits)?,
+        })
+    }
+
+    /// A fresh controller loop (each model run gets its own).
+    pub fn controller(&self) -> Result<ControlLoop, SceneError> {
+        let law = self.law()?;
+        ControlLoop::new(law.controller, self.target.clone(), law.limits).map_err(control_error)
+    }
+
+    /// The name of the scene's law, as in scene files (`neural_pd`, `pd_gravity`, ...).
+    pub fn law_name(&self) -> &'static str {
+        match self.scene.controller {
+            ControllerSpec::NeuralPd { .. } => "neural_pd",
+            ControllerSpec::PdGravity { .. } => "pd_gravity",
+            ControllerSpec::JointPd { .. } => "joint_pd",
+            ControllerSpec::ZeroTorque {} => "zero_torque",
+        }
     }
 
     /// Theorem 4 at the (first) target, for neural PD scenes.

@@ -8,7 +8,7 @@ mod controllers;
 mod runs;
 mod spec;
 
-pub use build::{Prepared, SceneError};
+pub use build::{MAX_STEPS, Prepared, SceneError};
 pub use spec::*;
 
 use std::path::Path;

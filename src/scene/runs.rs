@@ -1,25 +1,27 @@
-//! Runs of a scene on either model, with the scene's decimation and the Lyapunov function
-//! (22) evaluated along neural PD runs.
+//! Runs of a scene on either model, with the scene's decimation, control sampling and limits,
+//! and the Lyapunov function (22) evaluated along neural PD runs.
 
-use super::build::{field, model_error};
+use super::build::{field, setup_error};
 use super::{Prepared, SceneError};
-use crate::control::{fit_ideal_weights, lyapunov};
-use crate::engine::{EngineConfig, EngineSim};
-use crate::sim::{AnalyticSim, SimError, Simulation, Trace};
+use crate::analysis::{fit_ideal_weights, lyapunov};
+use crate::runner::{AnalyticSim, EngineConfig, EngineSim, SimError, Simulation, Trace};
 use nalgebra::Vector2;
 
 impl Prepared {
-    /// Steps between records (default: every 10 ms).
+    /// Steps between records: the scene's `record_every`, or one record per 10 ms (every step
+    /// when dt is longer than that).
     pub fn record_every(&self) -> usize {
-        self.scene
-            .simulation
-            .record_every
-            .unwrap_or(((0.01 / self.scene.simulation.dt).round() as usize).max(1))
+        let sim = &self.scene.simulation;
+        match sim.record_every {
+            Some(n) => n,
+            None if sim.dt >= 0.01 => 1,
+            None => (0.01 / sim.dt).round() as usize,
+        }
     }
 
     /// Builds the analytic closed loop.
     pub fn analytic(&self) -> Result<AnalyticSim, SceneError> {
-        let mut sim = AnalyticSim::new(
+        let sim = AnalyticSim::new(
             self.robot.clone(),
             self.controller()?,
             self.x0,
@@ -27,9 +29,29 @@ impl Prepared {
             self.scene.simulation.dt,
             self.substeps,
         )
-        .map_err(|e| field("initial", e.to_string()))?;
-        sim.limits = self.scene.limits;
-        Ok(sim)
+        .and_then(|s| s.with_limits(self.scene.limits))
+        .map_err(setup_error)?;
+        Ok(sim.with_sampling(self.scene.simulation.control))
+    }
+
+    /// Builds the engine world.
+    pub fn engine(&self) -> Result<EngineSim, SceneError> {
+        let sim = &self.scene.simulation;
+        let config = EngineConfig {
+            dt: sim.dt,
+            solver_iterations: sim.solver_iterations,
+            control_substeps: self.substeps,
+        };
+        EngineSim::new(
+            self.robot.clone(),
+            self.controller()?,
+            self.x0,
+            self.xdot0,
+            self.scene.robot.base_pose,
+            config,
+        )
+        .and_then(|s| s.with_limits(self.scene.limits))
+        .map_err(setup_error)
     }
 
     /// Runs the analytic model.
@@ -46,39 +68,6 @@ impl Prepared {
         Ok(self.record(&mut self.analytic()?, duration, progress))
     }
 
-    /// The shared recording run of both models: the scene's decimation, then eq. (22).
-    fn record(
-        &self,
-        sim: &mut dyn Simulation,
-        duration: f64,
-        progress: &mut dyn FnMut(u64, u64),
-    ) -> (Trace, Option<SimError>) {
-        let (mut trace, err) = sim.run_with_progress(duration, self.record_every(), progress);
-        self.annotate_lyapunov(&mut trace);
-        (trace, err)
-    }
-
-    /// Builds the engine world.
-    pub fn engine(&self) -> Result<EngineSim, SceneError> {
-        let sim = &self.scene.simulation;
-        let config = EngineConfig {
-            dt: sim.dt,
-            solver_iterations: sim.solver_iterations,
-            control_substeps: self.substeps,
-        };
-        let mut e = EngineSim::new(
-            self.robot.clone(),
-            self.controller()?,
-            self.x0,
-            self.xdot0,
-            self.scene.robot.base_pose,
-            config,
-        )
-        .map_err(|e| model_error("robot", e))?;
-        e.limits = self.scene.limits;
-        Ok(e)
-    }
-
     /// Runs the engine.
     pub fn run_engine(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
         self.run_engine_with_progress(duration, &mut |_, _| {})
@@ -91,6 +80,18 @@ impl Prepared {
         progress: &mut dyn FnMut(u64, u64),
     ) -> Result<(Trace, Option<SimError>), SceneError> {
         Ok(self.record(&mut self.engine()?, duration, progress))
+    }
+
+    /// The shared recording run of both models: the scene's decimation, then eq. (22).
+    fn record(
+        &self,
+        sim: &mut dyn Simulation,
+        duration: f64,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> (Trace, Option<SimError>) {
+        let (mut trace, err) = sim.run_with_progress(duration, self.record_every(), progress);
+        self.annotate_lyapunov(&mut trace);
+        (trace, err)
     }
 
     /// Evaluates the Lyapunov function (22) on every sample of a neural PD run. The ideal
@@ -123,5 +124,18 @@ impl Prepared {
             )
             .ok();
         }
+    }
+
+    /// Checks that `duration` (a command-line override) is a run this scene can take.
+    pub fn check_duration(&self, duration: f64) -> Result<(), SceneError> {
+        super::build::positive(duration, "--duration", false)?;
+        let steps = duration / self.scene.simulation.dt;
+        if steps > super::MAX_STEPS {
+            return Err(field(
+                "--duration",
+                format!("{duration:e} s is {steps:.3e} steps; at most {:.0e}", super::MAX_STEPS),
+            ));
+        }
+        Ok(())
     }
 }

@@ -2,7 +2,7 @@
 
 use crate::engine::BasePose;
 use crate::robot::{Branch, JointDamping, Payload};
-use crate::sim::Limits;
+use crate::runner::{ControlSampling, Limits};
 use serde::{Deserialize, Serialize};
 
 /// A whole scene.
@@ -189,7 +189,7 @@ pub enum ControllerSpec {
 }
 
 /// Which model(s) to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ModelChoice {
     /// rapier.
@@ -198,6 +198,20 @@ pub enum ModelChoice {
     Analytic,
     /// Both, side by side.
     Both,
+}
+
+impl std::str::FromStr for ModelChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "engine" => Ok(ModelChoice::Engine),
+            "analytic" => Ok(ModelChoice::Analytic),
+            "both" => Ok(ModelChoice::Both),
+            _ => Err(format!(
+                "`{s}` is not a model: expected `engine`, `analytic` or `both`"
+            )),
+        }
+    }
 }
 
 /// Simulation settings.
@@ -218,6 +232,10 @@ pub struct SimulationSpec {
     /// Record one sample every this many steps (default: every 10 ms).
     #[serde(default)]
     pub record_every: Option<usize>,
+    /// How the analytic model samples the law: `zoh` (default: held over each control
+    /// period, like the engine) or `continuous` (re-evaluated at every RK4 stage).
+    #[serde(default)]
+    pub control: ControlSampling,
 }
 
 fn default_iterations() -> usize {

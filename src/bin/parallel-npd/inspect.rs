@@ -3,12 +3,13 @@
 use super::load;
 use anyhow::Context;
 use parallel_npd::scene;
-use parallel_npd::sim::compare_traces;
+use parallel_npd::verify::compare_traces;
 use std::path::Path;
 
 pub(crate) fn compare(path: &Path, duration: Option<f64>, json: bool) -> anyhow::Result<i32> {
     let p = load(path)?;
     let duration = duration.unwrap_or(p.scene.simulation.duration);
+    p.check_duration(duration)?;
     let (te, ee) = p.run_engine(duration)?;
     let (ta, ea) = p.run_analytic(duration)?;
     let a = compare_traces(&te, &ta);
@@ -27,7 +28,7 @@ pub(crate) fn compare(path: &Path, duration: Option<f64>, json: bool) -> anyhow:
     }
     if let Some(e) = ee.or(ea) {
         eprintln!("run stopped: {e}");
-        return Ok(e.exit_code());
+        return Ok(super::exit_code(&e));
     }
     Ok(0)
 }
@@ -59,7 +60,7 @@ pub(crate) fn check(path: &Path, duration: Option<f64>) -> anyhow::Result<i32> {
     Ok(0)
 }
 
-fn print_theorem4(title: &str, r: &parallel_npd::control::Theorem4Report) {
+fn print_theorem4(title: &str, r: &parallel_npd::analysis::Theorem4Report) {
     println!("{title}");
     println!(
         "  lambda_m{{Kp}} = {:.4}, lambda_M{{M}} = {:.4}, lambda_m{{S^T Kd S}} = {:.4}, lambda_M{{S^T Kd S}}(estimated) = {:.4}",

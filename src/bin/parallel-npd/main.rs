@@ -6,6 +6,7 @@ mod progress;
 mod run;
 
 use clap::{Parser, Subcommand};
+use parallel_npd::runner::SimError;
 use parallel_npd::scene::{self, ModelChoice, Prepared};
 use std::path::{Path, PathBuf};
 
@@ -50,8 +51,8 @@ enum Command {
     Run {
         /// Scene file.
         scene: PathBuf,
-        /// Override the scene's model.
-        #[arg(long, value_enum)]
+        /// Override the scene's model: engine, analytic or both.
+        #[arg(long, value_parser = clap::builder::ValueParser::new(str::parse::<ModelChoice>))]
         model: Option<ModelChoice>,
         /// Override the scene's duration, s.
         #[arg(long)]
@@ -125,6 +126,18 @@ fn main() {
             eprintln!("error: {e:#}");
             std::process::exit(2);
         }
+    }
+}
+
+/// A distinct process exit code per cause of a stopped run (2 is for bad input).
+pub(crate) fn exit_code(e: &SimError) -> i32 {
+    match e {
+        SimError::Model { .. } | SimError::Engine { .. } => 10,
+        SimError::Control { .. } => 11,
+        SimError::NonFinite { .. } => 12,
+        SimError::NearSingular { .. } => 13,
+        SimError::LoopGap { .. } => 14,
+        SimError::Request { .. } => 2,
     }
 }
 

@@ -5,7 +5,7 @@ use super::{Outputs, load};
 use anyhow::Context;
 use parallel_npd::record::{RecordingTarget, plot_error, plot_path, record_rerun, write_csv};
 use parallel_npd::scene::{ModelChoice, Prepared};
-use parallel_npd::sim::Trace;
+use parallel_npd::runner::{SimError, Summary, Trace};
 use std::path::Path;
 use std::time::Instant;
 
@@ -36,11 +36,47 @@ pub(crate) fn run(
     }
     let model = model.unwrap_or(p.scene.simulation.model);
     let duration = duration.unwrap_or(p.scene.simulation.duration);
-    anyhow::ensure!(
-        duration.is_finite() && duration > 0.0,
-        "--duration must be positive, got {duration}"
-    );
-    // Find output problems before the run.
+    p.check_duration(duration)?;
+    check_outputs(&out)?;
+    let start = Instant::now();
+    let (traces, failure) = run_models(&p, model, duration)?;
+    let wall = start.elapsed().as_secs_f64();
+    write_outputs(&p, path, &traces, &out)?;
+    let summaries: Vec<_> = traces.iter().map(Trace::summary).collect();
+    let simulated = summaries.iter().map(|s| s.duration_s).fold(0.0, f64::max);
+    let realtime = simulated * traces.len() as f64 / wall;
+    if out.json {
+        let json = serde_json::json!({
+            "scene": path.display().to_string(),
+            "runs": summaries,
+            "final_error_m": summaries.first().map(|s| s.final_error_m),
+            "settle_time_1mm_s": summaries.first().and_then(|s| s.settle_time_1mm_s),
+            "peak_torque_nm": summaries.first().map(|s| s.peak_torque_nm.clone()),
+            "max_loop_gap_m": summaries.iter().find_map(|s| s.max_loop_gap_m),
+            "saturated_samples": summaries.iter().map(|s| s.saturated_samples).sum::<u64>(),
+            "wall_s": wall,
+            "realtime_factor": realtime,
+            "failure": failure.as_ref().map(|e| e.to_string()),
+        });
+        println!("{}", serde_json::to_string_pretty(&json)?);
+    } else {
+        println!("{}: {}", path.display(), p.scene.description);
+        print_table(&summaries);
+        println!("wall time {wall:.2} s, real-time factor {realtime:.1}");
+        if let Some(r) = &out.rrd {
+            println!("open the recording with: rerun {}", r.display());
+        }
+    }
+    if let Some(e) = failure {
+        eprintln!("run stopped: {e} (outputs written up to that point)");
+        return Ok(super::exit_code(&e));
+    }
+    Ok(0)
+}
+
+/// Finds output problems before the run: directories that cannot be made, files that cannot
+/// be written, no viewer at `--connect`.
+fn check_outputs(out: &Outputs) -> anyhow::Result<()> {
     for f in [&out.rrd, &out.csv].into_iter().flatten() {
         prepare_output(f)?;
     }
@@ -49,9 +85,17 @@ pub(crate) fn run(
             .with_context(|| format!("cannot create plot directory {}", d.display()))?;
     }
     if let Some(addr) = &out.connect {
-        parallel_npd::record::probe_viewer_address(addr).map_err(anyhow::Error::msg)?;
+        parallel_npd::record::probe_viewer_address(addr)?;
     }
-    let start = Instant::now();
+    Ok(())
+}
+
+/// Runs the chosen models in turn under one progress bar; the first fault is kept.
+fn run_models(
+    p: &Prepared,
+    model: ModelChoice,
+    duration: f64,
+) -> anyhow::Result<(Vec<Trace>, Option<SimError>)> {
     let mut traces = Vec::new();
     let mut failure = None;
     let runs = [ModelChoice::Engine, ModelChoice::Analytic]
@@ -74,62 +118,33 @@ pub(crate) fn run(
         failure = failure.or(e);
     }
     bar.finish();
-    let wall = start.elapsed().as_secs_f64();
-    write_outputs(&p, path, &traces, &out)?;
-    let summaries: Vec<_> = traces.iter().map(Trace::summary).collect();
-    let simulated = summaries.iter().map(|s| s.duration_s).fold(0.0, f64::max);
-    if out.json {
-        let json = serde_json::json!({
-            "scene": path.display().to_string(),
-            "runs": summaries,
-            "final_error_m": summaries.first().map(|s| s.final_error_m),
-            "settle_time_1mm_s": summaries.first().and_then(|s| s.settle_time_1mm_s),
-            "peak_torque_nm": summaries.first().map(|s| s.peak_torque_nm.clone()),
-            "max_loop_gap_m": summaries.iter().find_map(|s| s.max_loop_gap_m),
-            "saturated_samples": summaries.iter().map(|s| s.saturated_samples).sum::<u64>(),
-            "wall_s": wall,
-            "realtime_factor": simulated * traces.len() as f64 / wall,
-            "failure": failure.as_ref().map(|e| e.to_string()),
-        });
-        println!("{}", serde_json::to_string_pretty(&json)?);
-    } else {
-        println!("{}: {}", path.display(), p.scene.description);
+    Ok((traces, failure))
+}
+
+fn print_table(summaries: &[Summary]) {
+    println!(
+        "{:<9} {:>12} {:>14} {:>28} {:>12}",
+        "model", "final |X~|", "settle 1 mm", "peak torque per actuator", "loop gap"
+    );
+    for s in summaries {
+        let peaks: Vec<String> = s.peak_torque_nm.iter().map(|v| format!("{v:.3}")).collect();
         println!(
-            "{:<9} {:>12} {:>14} {:>28} {:>12}",
-            "model", "final |X~|", "settle 1 mm", "peak torque per actuator", "loop gap"
+            "{:<9} {:>10.3e} m {:>14} {:>26} Nm {:>12}",
+            s.model.as_str(),
+            s.final_error_m,
+            s.settle_time_1mm_s
+                .map_or("never".to_string(), |t| format!("{t:.2} s")),
+            peaks.join(" "),
+            s.max_loop_gap_m
+                .map_or("-".to_string(), |g| format!("{g:.2e} m"))
         );
-        for s in &summaries {
-            let peaks: Vec<String> = s.peak_torque_nm.iter().map(|v| format!("{v:.3}")).collect();
-            println!(
-                "{:<9} {:>10.3e} m {:>14} {:>26} Nm {:>12}",
-                s.model,
-                s.final_error_m,
-                s.settle_time_1mm_s
-                    .map_or("never".to_string(), |t| format!("{t:.2} s")),
-                peaks.join(" "),
-                s.max_loop_gap_m
-                    .map_or("-".to_string(), |g| format!("{g:.2e} m"))
-            );
-        }
-        for s in summaries.iter().filter(|s| s.saturated_samples > 0) {
-            println!(
-                "{}: torque limits hit in {} control samples (per actuator: {:?})",
-                s.model, s.saturated_samples, s.saturation_per_actuator
-            );
-        }
+    }
+    for s in summaries.iter().filter(|s| s.saturated_samples > 0) {
         println!(
-            "wall time {wall:.2} s, real-time factor {:.1}",
-            simulated * traces.len() as f64 / wall
+            "{}: torque limits hit in {} control samples (per actuator: {:?})",
+            s.model, s.saturated_samples, s.saturation_per_actuator
         );
-        if let Some(r) = &out.rrd {
-            println!("open the recording with: rerun {}", r.display());
-        }
     }
-    if let Some(e) = failure {
-        eprintln!("run stopped: {e} (outputs written up to that point)");
-        return Ok(e.exit_code());
-    }
-    Ok(0)
 }
 
 fn write_outputs(p: &Prepared, path: &Path, traces: &[Trace], out: &Outputs) -> anyhow::Result<()> {

@@ -3,9 +3,10 @@
 //! rapier integrates with symplectic Euler, so the expected order is one; in f32 (the default
 //! build) rounding hides it below about 1 ms, so run the study with the `f64` feature.
 
-use super::{SimError, compare_traces, run_both_models};
+use super::{AgreementError, compare_traces, run_both_models};
 use crate::control::ControlLoop;
-use crate::engine::{BasePose, EngineConfig};
+use crate::engine::BasePose;
+use crate::runner::{EngineConfig, SetupError};
 use crate::robot::Robot;
 use nalgebra::Vector2;
 use serde::Serialize;
@@ -37,13 +38,13 @@ pub struct ConvergenceStudy {
 /// (its RK4 error is orders of magnitude below the engine's).
 pub fn convergence_study(
     robot: &Robot,
-    make: &dyn Fn() -> ControlLoop,
+    make: &dyn Fn() -> Result<ControlLoop, SetupError>,
     x0: Vector2<f64>,
     xdot0: Vector2<f64>,
     dts: &[f64],
     solver_iterations: usize,
     duration: f64,
-) -> Result<ConvergenceStudy, SimError> {
+) -> Result<ConvergenceStudy, AgreementError> {
     let mut points = Vec::with_capacity(dts.len());
     for &dt in dts {
         let config = EngineConfig {

@@ -1,5 +1,7 @@
 //! A recorded run: one sample per recorded step, and the summary numbers users compare.
 
+use super::ModelKind;
+use crate::analysis::LyapunovTerms;
 use crate::control::SaturationStats;
 use serde::Serialize;
 
@@ -18,14 +20,14 @@ pub struct Sample {
     pub tau: Vec<f64>,
     /// Joint angles `[theta.., phi..]`, rad.
     pub q: Vec<f64>,
-    /// Loop-closure gap (engine runs; 0 for the analytic model), m.
-    pub loop_gap: f64,
+    /// Loop-closure gap (engine runs only), m.
+    pub loop_gap: Option<f64>,
     /// Condition number of S.
     pub cond_s: f64,
     /// The controller's internal state: the weights `V-hat` of the neural PD (empty otherwise).
     pub weights: Vec<f64>,
-    /// Lyapunov function (22) when computed.
-    pub lyapunov: Option<f64>,
+    /// The terms of the Lyapunov function (22) when computed.
+    pub lyapunov: Option<LyapunovTerms>,
 }
 
 impl Sample {
@@ -40,10 +42,10 @@ impl Sample {
 }
 
 /// A recorded run of one model.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct Trace {
-    /// "engine" or "analytic".
-    pub model: String,
+    /// Which model ran.
+    pub model: ModelKind,
     /// Samples in time order.
     pub samples: Vec<Sample>,
     /// Torque-limit hits over the whole run (every control sample, recorded or not).
@@ -53,8 +55,8 @@ pub struct Trace {
 /// The summary of a run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
-    /// Model name.
-    pub model: String,
+    /// Which model ran.
+    pub model: ModelKind,
     /// Simulated time, s.
     pub duration_s: f64,
     /// `|X~|` at the end, m.
@@ -74,6 +76,15 @@ pub struct Summary {
 }
 
 impl Trace {
+    /// An empty trace of `model`.
+    pub fn new(model: ModelKind) -> Self {
+        Self {
+            model,
+            samples: Vec::new(),
+            saturation: SaturationStats::default(),
+        }
+    }
+
     /// Summary numbers (the loop gap for engine runs only).
     pub fn summary(&self) -> Summary {
         let s = &self.samples;
@@ -93,7 +104,7 @@ impl Trace {
             Some(_) => None,
         };
         Summary {
-            model: self.model.clone(),
+            model: self.model,
             duration_s: s.last().map_or(0.0, |x| x.t),
             final_error_m: s.last().map_or(f64::NAN, |x| x.error_norm()),
             settle_time_1mm_s: settle,
@@ -102,8 +113,10 @@ impl Trace {
                 .iter()
                 .map(|v| if total > 0.0 { v / total } else { 0.0 })
                 .collect(),
-            max_loop_gap_m: (self.model == "engine")
-                .then(|| s.iter().map(|x| x.loop_gap).fold(0.0, f64::max)),
+            max_loop_gap_m: s
+                .iter()
+                .filter_map(|x| x.loop_gap)
+                .reduce(f64::max),
             saturated_samples: self.saturation.saturated_samples,
             saturation_per_actuator: self.saturation.per_actuator.clone(),
         }

@@ -1,7 +1,7 @@
 //! Theorem 4's conditions: the bound (21) on `mu`, `gamma_p` and `gamma_d` of (28), `k_Delta` of
 //! (17), and the Lyapunov function (22).
 
-use super::{NeuralPdGains, RbfNetwork};
+use crate::control::{NeuralPdGains, RbfNetwork};
 use crate::model::{gravity_at, task_space_at};
 use crate::robot::{MAX_BRANCHES, ModelError, Robot, sym2_eigenvalues};
 use nalgebra::{DMatrix, Matrix2, Vector2};
@@ -164,6 +164,27 @@ pub fn fit_ideal_weights(
     Ok(v.as_slice().to_vec())
 }
 
+/// The Lyapunov function (22) split into its terms, so that a large weight term does not hide
+/// the others.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LyapunovTerms {
+    /// `1/2 X~'^T M X~'`.
+    pub kinetic: f64,
+    /// `1/2 X~^T Kp X~`.
+    pub potential: f64,
+    /// `-mu f(X~)^T S-bar M X~'`.
+    pub cross: f64,
+    /// `1/2 tr(V~^T Kv^-1 V~)`.
+    pub weights: f64,
+}
+
+impl LyapunovTerms {
+    /// `V` of eq. (22): the sum of the terms.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.potential + self.cross + self.weights
+    }
+}
+
 /// The Lyapunov function (22) at one state:
 /// `1/2 X~'^T M X~' + 1/2 X~^T Kp X~ - mu f(X~)^T S-bar M X~' + 1/2 tr(V~^T Kv^-1 V~)`,
 /// with `X~' = -X'`, `S-bar = S-hat^T (S^T)^+` and `V~ = V - V-hat`.
@@ -178,7 +199,7 @@ pub fn lyapunov(
     v_hat: &[f64],
     v_ideal: &[f64],
     kv_inverse: &DMatrix<f64>,
-) -> Result<f64, ModelError> {
+) -> Result<LyapunovTerms, ModelError> {
     let q = truth.ik(x)?;
     let s = truth.s_matrix(&q)?;
     let s_hat = estimated.s_matrix(&q)?;
@@ -196,8 +217,9 @@ pub fn lyapunov(
             cond: s.cond(),
             limit: f64::INFINITY,
         })?;
-    let robot_part = 0.5 * xt_dot.dot(&(ts.m * xt_dot)) + 0.5 * xt.dot(&(gains.kp * xt))
-        - gains.mu * f.dot(&(s_bar * ts.m * xt_dot));
+    let kinetic = 0.5 * xt_dot.dot(&(ts.m * xt_dot));
+    let potential = 0.5 * xt.dot(&(gains.kp * xt));
+    let cross = -gains.mu * f.dot(&(s_bar * ts.m * xt_dot));
     let rows = kv_inverse.nrows();
     let mut weight_part = 0.0;
     for k in 0..v_hat.len() / rows {
@@ -209,5 +231,10 @@ pub fn lyapunov(
             }
         }
     }
-    Ok(robot_part + 0.5 * weight_part)
+    Ok(LyapunovTerms {
+        kinetic,
+        potential,
+        cross,
+        weights: 0.5 * weight_part,
+    })
 }

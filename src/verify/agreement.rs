@@ -1,35 +1,34 @@
 //! Engine against analytic model: the numbers that say whether the engine can be trusted.
 
-use super::{AnalyticSim, SimError, Simulation, Trace};
 use crate::control::ControlLoop;
-use crate::engine::{BasePose, EngineConfig, EngineSim};
+use crate::engine::BasePose;
+use crate::runner::{AnalyticSim, EngineConfig, EngineSim, SetupError, SimError, Simulation, Trace};
 use crate::robot::Robot;
 use nalgebra::Vector2;
 use serde::Serialize;
 
 /// Runs the engine (at `base`, with `config`) and the analytic model (RK4 at the same step and
 /// control period) for `duration` s from `(x0, xdot0)`, each under a fresh controller from
-/// `make`, both sampled every 10 ms: the two traces [`compare_traces`] takes. Either run's
-/// fault is the error.
+/// `make`, both sampled every 10 ms (every step when dt exceeds that): the two traces
+/// [`compare_traces`] takes. Either run's fault is the error.
 pub fn run_both_models(
     robot: &Robot,
-    make: &dyn Fn() -> ControlLoop,
+    make: &dyn Fn() -> Result<ControlLoop, SetupError>,
     x0: Vector2<f64>,
     xdot0: Vector2<f64>,
     base: BasePose,
     config: EngineConfig,
     duration: f64,
-) -> Result<(Trace, Trace), SimError> {
+) -> Result<(Trace, Trace), AgreementError> {
     let every = ((1e-2 / config.dt).round() as usize).max(1);
-    let mut engine = EngineSim::new(robot.clone(), make(), x0, xdot0, base, config)
-        .map_err(|source| SimError::Model { t: 0.0, source })?;
+    let mut engine = EngineSim::new(robot.clone(), make()?, x0, xdot0, base, config)?;
     let (te, err) = engine.run(duration, every);
     if let Some(e) = err {
-        return Err(e);
+        return Err(e.into());
     }
     let mut analytic = AnalyticSim::new(
         robot.clone(),
-        make(),
+        make()?,
         x0,
         xdot0,
         config.dt,
@@ -37,9 +36,20 @@ pub fn run_both_models(
     )?;
     let (ta, err) = analytic.run(duration, every);
     match err {
-        Some(e) => Err(e),
+        Some(e) => Err(e.into()),
         None => Ok((te, ta)),
     }
+}
+
+/// Why two models could not be compared.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AgreementError {
+    /// A run could not be set up.
+    #[error("{0}")]
+    Setup(#[from] SetupError),
+    /// A run stopped early.
+    #[error("{0}")]
+    Fault(#[from] SimError),
 }
 
 /// Differences between two runs sampled at the same times.
@@ -59,16 +69,18 @@ pub struct Agreement {
     pub samples: usize,
 }
 
-/// Compares two traces sample by sample (they must be recorded at the same times).
+/// Compares two traces sample by sample, over the samples recorded at the same times (within
+/// 1e-9 s) from the start; they stop being compared where the times part.
 pub fn compare_traces(engine: &Trace, analytic: &Trace) -> Agreement {
-    let n = engine.samples.len().min(analytic.samples.len());
+    let n = engine
+        .samples
+        .iter()
+        .zip(&analytic.samples)
+        .take_while(|(e, a)| (e.t - a.t).abs() < 1e-9)
+        .count();
     let (mut max_dx, mut sum2, mut max_dq, mut max_dtau, mut gap) =
         (0.0f64, 0.0, 0.0f64, 0.0f64, 0.0f64);
     for (e, a) in engine.samples.iter().zip(&analytic.samples).take(n) {
-        debug_assert!(
-            (e.t - a.t).abs() < 1e-9,
-            "traces sampled at different times"
-        );
         let dx = (e.x[0] - a.x[0]).hypot(e.x[1] - a.x[1]);
         max_dx = max_dx.max(dx);
         sum2 += dx * dx;
@@ -78,11 +90,11 @@ pub fn compare_traces(engine: &Trace, analytic: &Trace) -> Agreement {
         for (te, ta) in e.tau.iter().zip(&a.tau) {
             max_dtau = max_dtau.max((te - ta).abs());
         }
-        gap = gap.max(e.loop_gap);
+        gap = gap.max(e.loop_gap.unwrap_or(0.0));
     }
     Agreement {
         max_dx_m: max_dx,
-        rms_dx_m: (sum2 / n.max(1) as f64).sqrt(),
+        rms_dx_m: if n > 0 { (sum2 / n as f64).sqrt() } else { 0.0 },
         max_dq_rad: max_dq,
         max_dtau_nm: max_dtau,
         max_loop_gap_m: gap,

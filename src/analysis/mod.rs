@@ -1,0 +1,6 @@
+//! Analysis of the neural PD law against the paper's stability proof: Theorem 4's conditions
+//! (eqs. 17, 21, 28), the Lyapunov function (22) and the ideal weights of eq. (15) it needs.
+
+mod theorem4;
+
+pub use theorem4::{LyapunovTerms, Theorem4Report, fit_ideal_weights, lyapunov};

@@ -1,0 +1,201 @@
+//! What the builder inserted: handles into the caller's sets, the description as built, and
+//! the two operations on the whole robot (writing a configuration, taking it out again).
+
+use super::builder::Parts;
+use super::rapier::prelude::*;
+use super::{BasePose, EngineError, to_rapier};
+use crate::robot::{Configuration, Robot};
+use nalgebra::Vector2;
+
+/// Handles of everything the builder inserted.
+#[derive(Debug, Clone)]
+pub struct RobotHandles {
+    robot: Robot,
+    base: BasePose,
+    ground: RigidBodyHandle,
+    owns_ground: bool,
+    links: Vec<(RigidBodyHandle, RigidBodyHandle)>,
+    base_joints: Vec<MultibodyJointHandle>,
+    elbow_joints: Vec<MultibodyJointHandle>,
+    closures: Vec<ImpulseJointHandle>,
+    colliders: Vec<ColliderHandle>,
+}
+
+impl RobotHandles {
+    pub(super) fn new(
+        robot: Robot,
+        base: BasePose,
+        ground: RigidBodyHandle,
+        owns_ground: bool,
+        parts: Parts,
+    ) -> Self {
+        Self {
+            robot,
+            base,
+            ground,
+            owns_ground,
+            links: parts.links,
+            base_joints: parts.base_joints,
+            elbow_joints: parts.elbow_joints,
+            closures: parts.closures,
+            colliders: parts.colliders,
+        }
+    }
+
+    /// The description as built: its gravity is the world's, in the robot frame.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+    /// Where the robot frame was when the robot was built.
+    pub fn base(&self) -> BasePose {
+        self.base
+    }
+    /// The multibody root (the fixed ground the builder made, or the caller's body).
+    pub fn ground(&self) -> RigidBodyHandle {
+        self.ground
+    }
+    /// `(link 1, link 2)` bodies per branch.
+    pub fn links(&self) -> &[(RigidBodyHandle, RigidBodyHandle)] {
+        &self.links
+    }
+    /// Active (base) joints, one per branch.
+    pub fn base_joints(&self) -> &[MultibodyJointHandle] {
+        &self.base_joints
+    }
+    /// Passive elbow joints, one per branch.
+    pub fn elbow_joints(&self) -> &[MultibodyJointHandle] {
+        &self.elbow_joints
+    }
+    /// Loop closures: branch i + 2's tip to branch 1's tip.
+    pub fn closures(&self) -> &[ImpulseJointHandle] {
+        &self.closures
+    }
+    /// Link colliders.
+    pub fn colliders(&self) -> &[ColliderHandle] {
+        &self.colliders
+    }
+
+    /// Takes the robot out of `world`: its links with their colliders and joints, and the
+    /// ground body if the builder made it (a body of yours it was rooted at stays).
+    pub fn remove(self, world: &mut PhysicsWorld) {
+        for (l1, l2) in &self.links {
+            world.remove_body_with_colliders(*l2, true);
+            world.remove_body_with_colliders(*l1, true);
+        }
+        if self.owns_ground {
+            world.remove_body_with_colliders(self.ground, true);
+        }
+    }
+
+    /// Writes the generalized coordinates of every joint (and the rates for `xdot`), then runs
+    /// the multibody's forward kinematics and moves the rigid bodies there. Zeroes rapier's
+    /// default joint damping unless the description asks for damping.
+    pub fn set_configuration(
+        &self,
+        bodies: &mut RigidBodySet,
+        multibody_joints: &mut MultibodyJointSet,
+        q: &Configuration,
+        xdot: &Vector2<f64>,
+    ) -> Result<(), EngineError> {
+        let qdot = self.robot.joint_rates(q, xdot)?;
+        let ids = self.link_ids(multibody_joints)?;
+        let lost = || EngineError::Rapier("the robot's multibody is gone".into());
+        let mb_index = multibody_joints
+            .rigid_body_link(self.links[0].0)
+            .ok_or_else(lost)?
+            .multibody;
+        let mb = multibody_joints
+            .get_multibody_mut(mb_index)
+            .ok_or_else(lost)?;
+        // The fixed root reports free dofs until its type is refreshed: do that before writing.
+        mb.forward_kinematics(bodies, true);
+        self.check_dofs(mb.ndofs())?;
+        self.write_coordinates(mb, &ids, q, &qdot)?;
+        mb.forward_kinematics(bodies, true);
+        mb.update_rigid_bodies(bodies, true);
+        self.set_body_velocities(bodies, q, &qdot);
+        Ok(())
+    }
+
+    /// The multibody link ids of `(link 1, link 2)` per branch.
+    fn link_ids(&self, mbj: &MultibodyJointSet) -> Result<Vec<(usize, usize)>, EngineError> {
+        let id = |h: RigidBodyHandle| {
+            mbj.rigid_body_link(h)
+                .map(|l| l.id)
+                .ok_or_else(|| EngineError::Rapier("a link left the multibody".into()))
+        };
+        self.links
+            .iter()
+            .map(|(l1, l2)| Ok((id(*l1)?, id(*l2)?)))
+            .collect()
+    }
+
+    /// A fixed root adds no dofs; a dynamic one (a floating or mobile base) adds its three.
+    fn check_dofs(&self, ndofs: usize) -> Result<(), EngineError> {
+        let joints = 2 * self.robot.n();
+        if ndofs != joints && ndofs != joints + 3 {
+            return Err(super::error::setting(
+                "ground",
+                format!(
+                    "the multibody has {ndofs} dofs, expected {joints} (fixed base) or {} \
+                     (dynamic base)",
+                    joints + 3
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Joint coordinates, rates and damping; the root's own coordinates and velocity are left
+    /// as they are.
+    fn write_coordinates(
+        &self,
+        mb: &mut Multibody,
+        ids: &[(usize, usize)],
+        q: &Configuration,
+        qdot: &Configuration,
+    ) -> Result<(), EngineError> {
+        let ndofs = mb.ndofs();
+        let zeros = || vec![Real::default(); ndofs];
+        let (mut target, mut damping, mut current) = (zeros(), zeros(), zeros());
+        let mut rates = mb.generalized_velocity().as_slice().to_vec();
+        let d = self.robot.damping;
+        for (i, (id1, id2)) in ids.iter().enumerate() {
+            for (id, value, rate, d) in [
+                (*id1, q.theta(i), qdot.theta(i), d.active),
+                (*id2, q.phi(i), qdot.phi(i), d.passive),
+            ] {
+                let link = mb
+                    .link(id)
+                    .ok_or_else(|| EngineError::Rapier(format!("no multibody link {id}")))?;
+                let a = link.assembly_id();
+                target[a] = value as Real;
+                rates[a] = rate as Real;
+                damping[a] = d as Real;
+                current[a] = link.joint().coords()[2];
+            }
+        }
+        let disp: Vec<Real> = target.iter().zip(&current).map(|(t, c)| t - c).collect();
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().copy_from_slice(&rates);
+        mb.damping_mut().copy_from_slice(&damping);
+        Ok(())
+    }
+
+    /// Body velocities consistent with the generalized ones.
+    fn set_body_velocities(&self, bodies: &mut RigidBodySet, q: &Configuration, qdot: &Configuration) {
+        for (i, (l1, l2)) in self.links.iter().enumerate() {
+            let br = &self.robot.branches[i];
+            let w1 = qdot.theta(i);
+            let w2 = w1 + qdot.phi(i);
+            let e = br.elbow_point(q.theta(i)) - br.base_point();
+            let v_elbow = w1 * Vector2::new(-e[1], e[0]);
+            for (h, w, v) in [(*l1, w1, Vector2::zeros()), (*l2, w2, v_elbow)] {
+                if let Some(rb) = bodies.get_mut(h) {
+                    rb.set_linvel(to_rapier(&self.base.rotate(&v)), true);
+                    rb.set_angvel(w as Real, true);
+                }
+            }
+        }
+    }
+}

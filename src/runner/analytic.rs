@@ -1,0 +1,309 @@
+//! The analytic closed loop: eq. (8) integrated by RK4 with the controller in the loop.
+//!
+//! The state is `[X, X', controller state]`. With [`ControlSampling::ZeroOrderHold`] (the
+//! default) the torque is sampled at the start of every control period and held over it, like a
+//! digital controller and like the engine plugin; the controller's internal state (the weights
+//! of eq. 20) is integrated in the same RK4 step, its rate evaluated at every stage. With
+//! [`ControlSampling::Continuous`] the torque is re-evaluated at every stage instead (the
+//! paper's continuous-time law).
+
+use super::error::setting;
+use super::{
+    FaultMonitor, Limits, ModelKind, RobotState, Sample, SetupError, SimError, Simulation,
+    record_sample,
+};
+use crate::control::{ControlLoop, Observation};
+use crate::model::{OdeSystem, Rk4, forward_dynamics_from};
+use crate::robot::{BranchMotion, BranchTrig, Configuration, MAX_BRANCHES, ModelError, Robot};
+use nalgebra::Vector2;
+
+/// How the analytic runner samples the law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControlSampling {
+    /// Sampled once per control period and held (a digital controller; the engine's scheme).
+    #[default]
+    Zoh,
+    /// Re-evaluated at every RK4 stage: the paper's continuous-time law.
+    Continuous,
+}
+
+/// The analytic model in closed loop with one controller.
+pub struct AnalyticSim {
+    robot: Robot,
+    control: ControlLoop,
+    y: Vec<f64>,
+    q_ref: Configuration,
+    rk: Rk4,
+    dt: f64,
+    substeps: u64,
+    step_count: u64,
+    motions: [BranchMotion; MAX_BRANCHES],
+    sampling: ControlSampling,
+    monitor: FaultMonitor,
+}
+
+struct ClosedLoop<'a> {
+    robot: &'a Robot,
+    control: &'a ControlLoop,
+    held: &'a [f64],
+    q_ref: &'a Configuration,
+    continuous: bool,
+    motions: &'a mut [BranchMotion],
+}
+
+/// The continuous `q` (unwrapped near `q_ref`) and `q'` of solved branch motions.
+fn joint_state(
+    motions: &[BranchMotion],
+    q_ref: &Configuration,
+) -> Result<(Configuration, Configuration), ModelError> {
+    let n = motions.len();
+    let mut q = Configuration::zeros(n)?;
+    let mut qd = Configuration::zeros(n)?;
+    for (i, mo) in motions.iter().enumerate() {
+        let (theta, phi) = mo.trig.angles();
+        q.set(i, theta, phi);
+        qd.set(i, mo.theta_dot, mo.phi_dot);
+    }
+    q.unwrap_near(q_ref);
+    Ok((q, qd))
+}
+
+/// What the law sees at `(t, X, X')` given the solved branch motions.
+fn observe(
+    control: &ControlLoop,
+    motions: &[BranchMotion],
+    q_ref: &Configuration,
+    t: f64,
+    x: Vector2<f64>,
+    xdot: Vector2<f64>,
+) -> Result<Observation, ModelError> {
+    let (q, qdot) = joint_state(motions, q_ref)?;
+    Ok(Observation {
+        t,
+        x,
+        xdot,
+        q,
+        qdot,
+        reference: control.target().reference(t),
+    })
+}
+
+impl OdeSystem for ClosedLoop<'_> {
+    type Error = SimError;
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
+        let model = |source| SimError::Model { t, source };
+        let (x, v) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+        let m = self.robot.n();
+        let motions = &mut self.motions[..m];
+        self.robot.motions(&x, &v, motions).map_err(model)?;
+        let mut tau = [0.0; MAX_BRANCHES];
+        // A held static law has nothing to evaluate between samples (and needs no angles).
+        if self.continuous || !dy[4..].is_empty() {
+            let obs = observe(self.control, motions, self.q_ref, t, x, v).map_err(model)?;
+            self.control
+                .evaluate_at(&obs, &y[4..], &mut tau[..m], &mut dy[4..])
+                .map_err(|source| SimError::Control { t, source })?;
+        }
+        let tau = if self.continuous {
+            &tau[..m]
+        } else {
+            self.held
+        };
+        let a = forward_dynamics_from(self.robot, motions, &v, tau).map_err(model)?;
+        dy[..4].copy_from_slice(&[v[0], v[1], a[0], a[1]]);
+        Ok(())
+    }
+}
+
+impl AnalyticSim {
+    /// Starts at `(x0, xdot0)` with integration step `dt` (finite, > 0) and a control period of
+    /// `substeps * dt` (`substeps >= 1`). The law must drive the robot's N actuators.
+    pub fn new(
+        robot: Robot,
+        control: ControlLoop,
+        x0: Vector2<f64>,
+        xdot0: Vector2<f64>,
+        dt: f64,
+        substeps: usize,
+    ) -> Result<Self, SetupError> {
+        check_run_settings(&robot, &control, dt, substeps)?;
+        if !x0.iter().chain(xdot0.iter()).all(|v| v.is_finite()) {
+            return Err(setting("x0", "the initial state must be finite"));
+        }
+        let q_ref = robot.ik(&x0)?;
+        let mut y = vec![x0[0], x0[1], xdot0[0], xdot0[1]];
+        y.extend_from_slice(control.state());
+        let dim = y.len();
+        Ok(Self {
+            robot,
+            control,
+            y,
+            q_ref,
+            rk: Rk4::new(dim),
+            dt,
+            substeps: substeps as u64,
+            step_count: 0,
+            motions: [BranchMotion::default(); MAX_BRANCHES],
+            sampling: ControlSampling::Zoh,
+            monitor: FaultMonitor::new(Limits::default())?,
+        })
+    }
+
+    /// Samples the law as `sampling` says.
+    pub fn with_sampling(mut self, sampling: ControlSampling) -> Self {
+        self.sampling = sampling;
+        self
+    }
+    /// Stops at these limits instead of the defaults.
+    pub fn with_limits(mut self, limits: Limits) -> Result<Self, SetupError> {
+        self.monitor = FaultMonitor::new(limits)?;
+        Ok(self)
+    }
+
+    /// Time, s.
+    pub fn time(&self) -> f64 {
+        self.step_count as f64 * self.dt
+    }
+    /// `X`.
+    pub fn x(&self) -> Vector2<f64> {
+        Vector2::new(self.y[0], self.y[1])
+    }
+    /// `X'`.
+    pub fn xdot(&self) -> Vector2<f64> {
+        Vector2::new(self.y[2], self.y[3])
+    }
+    /// Continuous joint angles at the current state.
+    pub fn q(&self) -> Configuration {
+        self.q_ref
+    }
+    /// The controller loop (torque, weights, saturation counts).
+    pub fn control(&self) -> &ControlLoop {
+        &self.control
+    }
+    /// The robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// At a control-period boundary: the law sampled on the current state.
+    fn sample_control(&mut self, t: f64) -> Result<(), SimError> {
+        let (x, v) = (self.x(), self.xdot());
+        let motions = &mut self.motions[..self.robot.n()];
+        let model = |source| SimError::Model { t, source };
+        self.robot.motions(&x, &v, motions).map_err(model)?;
+        let obs = observe(&self.control, motions, &self.q_ref, t, x, v).map_err(model)?;
+        let tau = self
+            .control
+            .sample(&obs)
+            .map_err(|source| SimError::Control { t, source })?;
+        self.monitor.check_torque(tau, t)
+    }
+
+    /// After a step: one inverse kinematics gives the new angles and the distance to
+    /// singularity, then the shared checks.
+    fn after_step(&mut self, t: f64) -> Result<(), SimError> {
+        let n = self.robot.n();
+        let x = self.x();
+        let model = |source| SimError::Model { t, source };
+        super::check_finite(&self.y[..4], "state", t)?;
+        let mut trig = [BranchTrig::default(); MAX_BRANCHES];
+        let mut q = Configuration::zeros(n).map_err(model)?;
+        for (i, (br, tr)) in self.robot.branches.iter().zip(&mut trig).enumerate() {
+            *tr = br.ik_trig(&x, i).map_err(model)?;
+            let (theta, phi) = tr.angles();
+            q.set(i, theta, phi);
+        }
+        q.unwrap_near(&self.q_ref);
+        self.q_ref = q;
+        self.control.state_mut().copy_from_slice(&self.y[4..]);
+        let state = self.state();
+        let measure = self.robot.singularity_trig(&trig[..n]);
+        self.monitor
+            .check_step(&state, &measure, self.control.state(), t)?;
+        Ok(())
+    }
+
+    fn state(&self) -> RobotState {
+        RobotState {
+            x: self.x(),
+            xdot: self.xdot(),
+            q: self.q_ref,
+            loop_gap: None,
+        }
+    }
+}
+
+/// The settings both runners check: a finite positive `dt`, at least one step per control
+/// period, a valid robot, and a law for its N actuators.
+pub(super) fn check_run_settings(
+    robot: &Robot,
+    control: &ControlLoop,
+    dt: f64,
+    substeps: usize,
+) -> Result<(), SetupError> {
+    robot.validate()?;
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(setting("dt", format!("must be finite and > 0, got {dt}")));
+    }
+    if substeps == 0 {
+        return Err(setting("control_substeps", "must be at least 1"));
+    }
+    if control.actuators() != robot.n() {
+        return Err(setting(
+            "control",
+            format!(
+                "the law drives {} actuators, the robot has {}",
+                control.actuators(),
+                robot.n()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+impl Simulation for AnalyticSim {
+    fn model(&self) -> ModelKind {
+        ModelKind::Analytic
+    }
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+    fn steps_done(&self) -> u64 {
+        self.step_count
+    }
+    fn commanded_tau(&self) -> &[f64] {
+        self.control.tau()
+    }
+    fn saturation(&self) -> &crate::control::SaturationStats {
+        self.control.stats()
+    }
+
+    /// One integration step of `dt`, sampling the controller at control-period boundaries.
+    /// The controller loop's state mirrors `y[4..]` between steps.
+    fn step(&mut self) -> Result<(), SimError> {
+        let t = self.time();
+        let n = self.robot.n();
+        if self.step_count.is_multiple_of(self.substeps) {
+            self.sample_control(t)?;
+        }
+        let mut held = [0.0; MAX_BRANCHES];
+        held[..n].copy_from_slice(self.control.tau());
+        let mut cl = ClosedLoop {
+            robot: &self.robot,
+            control: &self.control,
+            held: &held[..n],
+            q_ref: &self.q_ref,
+            continuous: self.sampling == ControlSampling::Continuous,
+            motions: &mut self.motions,
+        };
+        self.rk.step(&mut cl, t, &mut self.y, self.dt)?;
+        self.step_count += 1;
+        self.after_step(self.time())
+    }
+
+    fn sample(&self) -> Sample {
+        let cond_s = self.robot.singularity(&self.q_ref).cond_s;
+        record_sample(self.time(), &self.state(), cond_s, &self.control)
+    }
+}

@@ -1,0 +1,164 @@
+//! A thin simulation driver for the common case: one rapier world holding the robot (and
+//! anything else), the plugin, a fixed physics step and solver iterations.
+
+use super::analytic::check_run_settings;
+use super::error::setting;
+use super::{
+    FaultMonitor, Limits, ModelKind, RobotState, Sample, SetupError, SimError, Simulation,
+    record_sample,
+};
+use crate::control::ControlLoop;
+use crate::engine::rapier::prelude::*;
+use crate::engine::{BasePose, ControllerPlugin, RobotBuilder, Sensors};
+use crate::robot::Robot;
+use nalgebra::Vector2;
+
+/// Largest number of solver iterations a run may ask for.
+pub const MAX_SOLVER_ITERATIONS: usize = 1000;
+
+/// Engine settings.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EngineConfig {
+    /// Physics step, s.
+    pub dt: f64,
+    /// rapier's solver iterations (1..=[`MAX_SOLVER_ITERATIONS`]).
+    pub solver_iterations: usize,
+    /// Physics steps per control period (>= 1).
+    pub control_substeps: usize,
+}
+
+impl Default for EngineConfig {
+    fn default() -> Self {
+        Self {
+            dt: 1e-3,
+            solver_iterations: 4,
+            control_substeps: 1,
+        }
+    }
+}
+
+/// A rapier world with the robot and its controller.
+pub struct EngineSim {
+    /// The world; add other bodies freely.
+    pub world: PhysicsWorld,
+    plugin: ControllerPlugin,
+    monitor: FaultMonitor,
+    config: EngineConfig,
+}
+
+impl EngineSim {
+    /// A new world (gravity from the robot description, turned by the base pose) holding the
+    /// robot at `x0` with velocity `xdot0`.
+    pub fn new(
+        robot: Robot,
+        control: ControlLoop,
+        x0: Vector2<f64>,
+        xdot0: Vector2<f64>,
+        base: BasePose,
+        config: EngineConfig,
+    ) -> Result<Self, SetupError> {
+        check_run_settings(&robot, &control, config.dt, config.control_substeps)?;
+        if !(1..=MAX_SOLVER_ITERATIONS).contains(&config.solver_iterations) {
+            return Err(setting(
+                "solver_iterations",
+                format!(
+                    "must be in 1..={MAX_SOLVER_ITERATIONS}, got {}",
+                    config.solver_iterations
+                ),
+            ));
+        }
+        let mut world = PhysicsWorld::new();
+        world.gravity = crate::engine::to_rapier(&base.rotate(&robot.gravity_vec()));
+        world.integration_parameters.dt = config.dt as Real;
+        world.integration_parameters.num_solver_iterations = config.solver_iterations;
+        let handles = RobotBuilder::new(robot, x0)
+            .velocity(xdot0)
+            .base_pose(base)
+            .build(&mut world)?;
+        let plugin =
+            ControllerPlugin::new(handles, control, config.control_substeps, &world.bodies)?;
+        Ok(Self {
+            world,
+            plugin,
+            monitor: FaultMonitor::new(Limits::default())?,
+            config,
+        })
+    }
+
+    /// Stops at these limits instead of the defaults.
+    pub fn with_limits(mut self, limits: Limits) -> Result<Self, SetupError> {
+        self.monitor = FaultMonitor::new(limits)?;
+        Ok(self)
+    }
+
+    /// Time, s.
+    pub fn time(&self) -> f64 {
+        self.plugin.time()
+    }
+    /// The sensor reading after the last step.
+    pub fn sensors(&self) -> &Sensors {
+        self.plugin.sensors()
+    }
+    /// The controller plugin.
+    pub fn plugin(&self) -> &ControllerPlugin {
+        &self.plugin
+    }
+    /// The world and the plugin apart, for driving the plugin by hand (benchmarks): steps
+    /// taken this way bypass the fault checks.
+    pub fn parts_mut(&mut self) -> (&mut PhysicsWorld, &mut ControllerPlugin) {
+        (&mut self.world, &mut self.plugin)
+    }
+    /// The settings.
+    pub fn config(&self) -> &EngineConfig {
+        &self.config
+    }
+
+    fn state(&self) -> RobotState {
+        let s = self.plugin.sensors();
+        RobotState {
+            x: s.x,
+            xdot: s.xdot,
+            q: s.q,
+            loop_gap: Some(s.loop_gap),
+        }
+    }
+}
+
+impl Simulation for EngineSim {
+    fn model(&self) -> ModelKind {
+        ModelKind::Engine
+    }
+    fn dt(&self) -> f64 {
+        self.config.dt
+    }
+    fn steps_done(&self) -> u64 {
+        self.plugin.steps()
+    }
+    fn commanded_tau(&self) -> &[f64] {
+        self.plugin.control().tau()
+    }
+    fn saturation(&self) -> &crate::control::SaturationStats {
+        self.plugin.control().stats()
+    }
+
+    /// One physics step with the plugin around it, then the shared fault checks.
+    fn step(&mut self) -> Result<(), SimError> {
+        let t = self.time();
+        self.plugin
+            .step_at(&mut self.world, self.config.dt)
+            .map_err(|e| SimError::from_engine(t, e))?;
+        let t = self.time();
+        let state = self.state();
+        let measure = self.plugin.handles().robot().singularity(&state.q);
+        self.monitor
+            .check_step(&state, &measure, self.plugin.control().state(), t)?;
+        Ok(())
+    }
+
+    fn sample(&self) -> Sample {
+        let state = self.state();
+        let cond_s = self.plugin.handles().robot().singularity(&state.q).cond_s;
+        record_sample(self.time(), &state, cond_s, self.plugin.control())
+    }
+}

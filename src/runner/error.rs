@@ -1,0 +1,180 @@
+//! Why a run could not start, why it stopped early, and the limits that stop it.
+
+use crate::control::ControlError;
+use crate::engine::EngineError;
+use crate::robot::ModelError;
+use thiserror::Error;
+
+/// Run-time safety limits: a run that passes one stops with a diagnostic.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Limits {
+    /// Largest admissible condition number of S.
+    pub max_cond_s: f64,
+    /// Smallest admissible `|sin phi_i|` of any branch.
+    pub min_sin_phi: f64,
+    /// Largest admissible loop-closure gap in the engine, m.
+    pub max_loop_gap: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_cond_s: 200.0,
+            min_sin_phi: 0.02,
+            max_loop_gap: 1e-3,
+        }
+    }
+}
+
+impl Limits {
+    /// Checks that every limit is finite and positive.
+    pub fn check(&self) -> Result<(), SetupError> {
+        for (field, v) in [
+            ("max_cond_s", self.max_cond_s),
+            ("min_sin_phi", self.min_sin_phi),
+            ("max_loop_gap", self.max_loop_gap),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(SetupError::Setting {
+                    field,
+                    reason: format!("must be finite and > 0, got {v}"),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A run that cannot be set up.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SetupError {
+    /// The robot or its initial state.
+    #[error("{0}")]
+    Model(#[from] ModelError),
+    /// Building the robot in rapier.
+    #[error("{0}")]
+    Engine(#[from] EngineError),
+    /// The controller.
+    #[error("{0}")]
+    Control(#[from] ControlError),
+    /// A runner setting (`dt`, `control_substeps`, `solver_iterations`, a limit, ...).
+    #[error("`{field}`: {reason}")]
+    Setting {
+        /// The setting.
+        field: &'static str,
+        /// Why.
+        reason: String,
+    },
+}
+
+pub(crate) fn setting(field: &'static str, reason: impl Into<String>) -> SetupError {
+    SetupError::Setting {
+        field,
+        reason: reason.into(),
+    }
+}
+
+/// Why a run stopped early. Each variant carries the time and the offending values.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SimError {
+    /// The model failed (unreachable position, branch singularity).
+    #[error("t = {t:.4} s: {source}")]
+    Model {
+        /// Time.
+        t: f64,
+        /// Cause.
+        source: ModelError,
+    },
+    /// The controller failed.
+    #[error("t = {t:.4} s: controller: {source}")]
+    Control {
+        /// Time.
+        t: f64,
+        /// Cause.
+        source: ControlError,
+    },
+    /// rapier lost part of the robot.
+    #[error("t = {t:.4} s: {source}")]
+    Engine {
+        /// Time.
+        t: f64,
+        /// Cause.
+        source: EngineError,
+    },
+    /// A non-finite state, torque or weight.
+    #[error("t = {t:.4} s: non-finite {what} ({values})")]
+    NonFinite {
+        /// Time.
+        t: f64,
+        /// Which quantity.
+        what: &'static str,
+        /// The offending values, formatted.
+        values: String,
+    },
+    /// Too near a singular configuration.
+    #[error(
+        "t = {t:.4} s: near a singularity: cond(S) = {cond_s:.3e} (limit {max_cond_s:.3e}), min |sin phi| = {min_sin_phi:.3e} (limit {limit_sin_phi:.3e})"
+    )]
+    NearSingular {
+        /// Time.
+        t: f64,
+        /// Condition number of S.
+        cond_s: f64,
+        /// Its limit.
+        max_cond_s: f64,
+        /// Smallest `|sin phi_i|`.
+        min_sin_phi: f64,
+        /// Its limit.
+        limit_sin_phi: f64,
+    },
+    /// A run request that cannot be carried out (a negative duration, `record_every = 0`).
+    #[error("t = {t:.4} s: `{field}`: {reason}")]
+    Request {
+        /// Time.
+        t: f64,
+        /// The argument.
+        field: &'static str,
+        /// Why.
+        reason: String,
+    },
+    /// The engine's loops came apart.
+    #[error("t = {t:.4} s: loop-closure gap {gap:.3e} m exceeds {limit:.3e} m")]
+    LoopGap {
+        /// Time.
+        t: f64,
+        /// Gap.
+        gap: f64,
+        /// Limit.
+        limit: f64,
+    },
+}
+
+impl SimError {
+    /// When the run stopped, s.
+    pub fn time(&self) -> f64 {
+        match self {
+            SimError::Model { t, .. }
+            | SimError::Control { t, .. }
+            | SimError::Engine { t, .. }
+            | SimError::NonFinite { t, .. }
+            | SimError::NearSingular { t, .. }
+            | SimError::Request { t, .. }
+            | SimError::LoopGap { t, .. } => *t,
+        }
+    }
+
+    /// The plugin's failure at time `t` as a run fault.
+    pub fn from_engine(t: f64, e: EngineError) -> Self {
+        match e {
+            EngineError::Control(source) => SimError::Control { t, source },
+            EngineError::Model(source) => SimError::Model { t, source },
+            EngineError::NonFiniteTorque(v) => SimError::NonFinite {
+                t,
+                what: "torque",
+                values: format!("{v:?}"),
+            },
+            source => SimError::Engine { t, source },
+        }
+    }
+}

@@ -1,0 +1,147 @@
+//! Closed-loop runs on either model: the [`Simulation`] trait and its one recording loop, the
+//! shared fault monitor and sample recorder, traces and summaries, and the two runners
+//! ([`AnalyticSim`] on eq. 8, [`EngineSim`] on rapier).
+
+mod analytic;
+mod engine_sim;
+mod error;
+mod monitor;
+mod trace;
+
+pub use analytic::{AnalyticSim, ControlSampling};
+pub use engine_sim::{EngineConfig, EngineSim, MAX_SOLVER_ITERATIONS};
+pub use error::{Limits, SetupError, SimError};
+pub use monitor::{FaultMonitor, RobotState, check_finite, record_sample};
+pub use trace::{Sample, Summary, Trace};
+
+use serde::{Deserialize, Serialize};
+
+/// Steps between two progress reports of [`Simulation::run_with_progress`].
+pub const PROGRESS_EVERY: u64 = 1000;
+
+/// Which model a run used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// rapier.
+    Engine,
+    /// The analytic D'Alembert model (eq. 8).
+    Analytic,
+}
+
+impl ModelKind {
+    /// `"engine"` or `"analytic"`, as in CSV files and recordings.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ModelKind::Engine => "engine",
+            ModelKind::Analytic => "analytic",
+        }
+    }
+}
+
+impl std::fmt::Display for ModelKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A closed loop that advances in fixed steps and can be sampled: the analytic model and the
+/// engine. [`Simulation::run`] is the one recording loop both share.
+pub trait Simulation {
+    /// Which model.
+    fn model(&self) -> ModelKind;
+    /// Step length, s.
+    fn dt(&self) -> f64;
+    /// Steps taken so far.
+    fn steps_done(&self) -> u64;
+    /// One step, then the fault checks.
+    fn step(&mut self) -> Result<(), SimError>;
+    /// The current instant.
+    fn sample(&self) -> Sample;
+    /// The torque commanded over the last step.
+    fn commanded_tau(&self) -> &[f64];
+    /// Torque-limit hits so far.
+    fn saturation(&self) -> &crate::control::SaturationStats;
+
+    /// Runs for `duration` s, recording the start, every `record_every` steps and the end. On
+    /// a fault the trace up to the fault comes back with the error.
+    fn run(&mut self, duration: f64, record_every: usize) -> (Trace, Option<SimError>) {
+        self.run_with_progress(duration, record_every, &mut |_, _| {})
+    }
+
+    /// As [`Simulation::run`], calling `progress(steps done, steps in all)` every
+    /// [`PROGRESS_EVERY`] steps and at the end.
+    fn run_with_progress(
+        &mut self,
+        duration: f64,
+        record_every: usize,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> (Trace, Option<SimError>) {
+        run_loop(self, duration, record_every, progress, &mut |_| {})
+    }
+
+    /// As [`Simulation::run`], calling `hook` after every step with the simulation as it is
+    /// then: the recording hook for anything the trace does not hold (for the engine, the whole
+    /// rapier world, other bodies included).
+    fn run_with_hook(
+        &mut self,
+        duration: f64,
+        record_every: usize,
+        hook: &mut dyn FnMut(&Self),
+    ) -> (Trace, Option<SimError>)
+    where
+        Self: Sized,
+    {
+        run_loop(self, duration, record_every, &mut |_, _| {}, hook)
+    }
+}
+
+/// The steps of a run of `duration` s at `dt`, or why there is no such run.
+fn steps_of(duration: f64, dt: f64, record_every: usize, t: f64) -> Result<u64, SimError> {
+    let bad = |field, reason: String| SimError::Request { t, field, reason };
+    if !(duration.is_finite() && duration >= 0.0) {
+        return Err(bad("duration", format!("must be finite and >= 0, got {duration}")));
+    }
+    if record_every == 0 {
+        return Err(bad("record_every", "must be at least 1".into()));
+    }
+    Ok((duration / dt).round() as u64)
+}
+
+/// The one recording loop behind [`Simulation::run`] and its variants.
+fn run_loop<S: Simulation + ?Sized>(
+    sim: &mut S,
+    duration: f64,
+    record_every: usize,
+    progress: &mut dyn FnMut(u64, u64),
+    after_step: &mut dyn FnMut(&S),
+) -> (Trace, Option<SimError>) {
+    let mut trace = Trace::new(sim.model());
+    let steps = match steps_of(duration, sim.dt(), record_every, sim.sample().t) {
+        Ok(n) => n,
+        Err(e) => return (trace, Some(e)),
+    };
+    for k in 0..steps {
+        let before = (sim.steps_done() == 0).then(|| sim.sample());
+        let result = sim.step();
+        if let Some(mut s0) = before {
+            // The state at t = 0 with the torque commanded there.
+            s0.tau = sim.commanded_tau().to_vec();
+            trace.samples.push(s0);
+        }
+        if let Err(e) = result {
+            trace.samples.push(sim.sample());
+            trace.saturation = sim.saturation().clone();
+            return (trace, Some(e));
+        }
+        after_step(sim);
+        if (k + 1) % record_every as u64 == 0 || k + 1 == steps {
+            trace.samples.push(sim.sample());
+        }
+        if (k + 1) % PROGRESS_EVERY == 0 || k + 1 == steps {
+            progress(k + 1, steps);
+        }
+    }
+    trace.saturation = sim.saturation().clone();
+    (trace, None)
+}

@@ -1,0 +1,112 @@
+//! The one fault monitor and sample recorder both runners share: every run-time check and the
+//! construction of a [`Sample`] are written once, here.
+
+use super::{Limits, Sample, SimError};
+use crate::control::ControlLoop;
+use crate::robot::{Configuration, SingularityMeasure};
+use nalgebra::Vector2;
+
+/// The measured state of the robot at one instant, as either runner knows it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotState {
+    /// `X`, m.
+    pub x: Vector2<f64>,
+    /// `X'`, m/s.
+    pub xdot: Vector2<f64>,
+    /// Continuous joint angles.
+    pub q: Configuration,
+    /// Loop-closure gap (engine only), m.
+    pub loop_gap: Option<f64>,
+}
+
+/// Checks a run against its [`Limits`] and for non-finite values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaultMonitor {
+    limits: Limits,
+}
+
+impl FaultMonitor {
+    /// With checked limits.
+    pub fn new(limits: Limits) -> Result<Self, super::SetupError> {
+        limits.check()?;
+        Ok(Self { limits })
+    }
+
+    /// The limits in force.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// The commanded torque before it is applied.
+    pub fn check_torque(&self, tau: &[f64], t: f64) -> Result<(), SimError> {
+        check_finite(tau, "torque", t)
+    }
+
+    /// After a step: a finite state and controller state, the loop closed, away from the
+    /// singularities. Returns `cond(S)`.
+    pub fn check_step(
+        &self,
+        state: &RobotState,
+        singularity: &SingularityMeasure,
+        control_state: &[f64],
+        t: f64,
+    ) -> Result<f64, SimError> {
+        let (x, v) = (state.x, state.xdot);
+        check_finite(&[x[0], x[1], v[0], v[1]], "state", t)?;
+        check_finite(control_state, "controller state (weights)", t)?;
+        if let Some(gap) = state.loop_gap
+            && !(gap <= self.limits.max_loop_gap)
+        {
+            return Err(SimError::LoopGap {
+                t,
+                gap,
+                limit: self.limits.max_loop_gap,
+            });
+        }
+        self.check_singularity(singularity, t)
+    }
+
+    /// The singularity limits against a measure; NaN counts as singular. Returns `cond(S)`.
+    pub fn check_singularity(&self, s: &SingularityMeasure, t: f64) -> Result<f64, SimError> {
+        let l = &self.limits;
+        if !(s.cond_s <= l.max_cond_s && s.min_abs_sin_phi >= l.min_sin_phi) {
+            return Err(SimError::NearSingular {
+                t,
+                cond_s: s.cond_s,
+                max_cond_s: l.max_cond_s,
+                min_sin_phi: s.min_abs_sin_phi,
+                limit_sin_phi: l.min_sin_phi,
+            });
+        }
+        Ok(s.cond_s)
+    }
+}
+
+/// Fails on any non-finite value.
+pub fn check_finite(values: &[f64], what: &'static str, t: f64) -> Result<(), SimError> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(SimError::NonFinite {
+            t,
+            what,
+            values: format!("{values:?}"),
+        })
+    }
+}
+
+/// The recorded instant at `t`: the state, the reference and torque of `control`, `cond(S)`.
+pub fn record_sample(t: f64, state: &RobotState, cond_s: f64, control: &ControlLoop) -> Sample {
+    Sample {
+        t,
+        x: state.x.into(),
+        xdot: state.xdot.into(),
+        x_d: control.target().at(t).into(),
+        tau: control.tau().to_vec(),
+        q: state.q.as_slice().to_vec(),
+        loop_gap: state.loop_gap,
+        cond_s,
+        weights: control.state().to_vec(),
+        lyapunov: None,
+    }
+}
