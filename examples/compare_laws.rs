@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release --example compare_laws [-- SCENE...]` (default: the shipped law scenes).
 
-use parallel_npd::sim::SimError;
+use parallel_npd::runner::SimError;
 use std::path::Path;
 
 const DEFAULT: [&str; 7] = [
@@ -37,7 +37,7 @@ fn main() -> anyhow::Result<()> {
     println!("|---|---|---|---|---|---|---|---|");
     for path in scenes {
         let p = parallel_npd::scene::load(Path::new(path))?;
-        let law = p.controller()?.controller().name();
+        let law = p.law_name();
         let duration = p.scene.simulation.duration;
         for (trace, err) in [p.run_engine(duration)?, p.run_analytic(duration)?] {
             let s = trace.summary();

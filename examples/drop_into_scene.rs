@@ -2,7 +2,8 @@
 //! the robot and its controller from `scenes/drop_in.toml` are inserted at the scene's base pose.
 //! The world is the user's: the crate only adds bodies to it and applies torques each step.
 //!
-//! `cargo run --release --example drop_into_scene` (the test suite runs it too).
+//! `cargo run --release --example drop_into_scene` (the test suite runs it too; it needs no
+//! optional feature: `cargo run --release --no-default-features --example drop_into_scene`).
 
 use nalgebra::Vector2;
 use parallel_npd::engine::rapier::prelude::*;
@@ -25,7 +26,7 @@ pub struct Outcome {
 }
 
 /// Builds the scene, runs it for the scene's duration and reports.
-pub fn run(verbose: bool) -> anyhow::Result<Outcome> {
+pub fn run(verbose: bool) -> Result<Outcome, Box<dyn std::error::Error>> {
     let prepared = parallel_npd::scene::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/drop_in.toml"),
     )?;
@@ -56,6 +57,7 @@ pub fn run(verbose: bool) -> anyhow::Result<Outcome> {
     // A 100 g ball, dropped 25 cm above branch 2's distal link (7 cm beside the end effector)
     // once the robot has settled at the target.
     let target = prepared.target.at(0.0);
+    let x_d = |t: f64| prepared.target.at(t);
     let above = base.to_world(&Vector2::new(target[0] + 0.07, target[1] + 0.25));
     let drop_time = 2.5;
     let mut ball = None;
@@ -63,14 +65,14 @@ pub fn run(verbose: bool) -> anyhow::Result<Outcome> {
     // The robot and its controller, dropped in.
     let handles = RobotBuilder::new(prepared.robot.clone(), prepared.x0)
         .base_pose(base)
-        .build(
-            &mut world.bodies,
-            &mut world.colliders,
-            &mut world.impulse_joints,
-            &mut world.multibody_joints,
-        )?;
-    let links = handles.colliders.clone();
-    let mut plugin = ControllerPlugin::new(handles, prepared.controller()?, prepared.substeps);
+        .build(&mut world)?;
+    let links = handles.colliders().to_vec();
+    let mut plugin = ControllerPlugin::new(
+        handles,
+        prepared.controller()?,
+        prepared.substeps,
+        &world.bodies,
+    )?;
 
     let mut out = Outcome {
         final_error_m: f64::NAN,
@@ -80,8 +82,8 @@ pub fn run(verbose: bool) -> anyhow::Result<Outcome> {
         impact_time_s: None,
     };
     let steps = (sim.duration / dt).round() as usize;
-    for step in 0..steps {
-        let t = step as f64 * dt;
+    for _ in 0..steps {
+        let t = plugin.time();
         if ball.is_none() && t >= drop_time {
             let b = world.bodies.insert(
                 RigidBodyBuilder::dynamic()
@@ -95,10 +97,8 @@ pub fn run(verbose: bool) -> anyhow::Result<Outcome> {
             );
             ball = Some((b, c));
         }
-        plugin.before_step(&mut world.bodies, t, dt)?;
-        world.step();
-        let s = plugin.sense(&world.bodies);
-        let error = (prepared.target.at(t) - s.x).norm();
+        let s = *plugin.step_at(&mut world, dt)?;
+        let error = (x_d(t) - s.x).norm();
         out.worst_loop_gap_m = out.worst_loop_gap_m.max(s.loop_gap);
         if let Some((_, c)) = ball
             && out.impact_time_s.is_none()
@@ -118,7 +118,7 @@ pub fn run(verbose: bool) -> anyhow::Result<Outcome> {
             out.worst_error_after_drop_m = out.worst_error_after_drop_m.max(error);
         }
         out.final_error_m = error;
-        if verbose && step % 500 == 0 {
+        if verbose && plugin.steps() % 500 == 1 {
             println!(
                 "t = {t:4.1} s  X = ({:.4}, {:.4}) m  |X~| = {error:.2e} m  ball: {}",
                 s.x[0],
@@ -141,7 +141,7 @@ pub fn run(verbose: bool) -> anyhow::Result<Outcome> {
 }
 
 #[allow(dead_code)]
-fn main() -> anyhow::Result<()> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     run(true)?;
     Ok(())
 }

@@ -5,7 +5,7 @@
 //!
 //! `cargo run --release --features f64 --example dt_convergence -- [SCENE] [DURATION]`
 
-use parallel_npd::sim::convergence_study;
+use parallel_npd::verify::convergence_study;
 use std::path::Path;
 
 fn main() -> anyhow::Result<()> {

@@ -8,7 +8,7 @@
 //!
 //! Recording is decimated (one sample per simulated second) so a long run stays small.
 
-use parallel_npd::sim::Simulation;
+use parallel_npd::runner::Simulation;
 use std::path::Path;
 
 /// Resident set size in bytes (Linux; `None` elsewhere).

@@ -19,7 +19,10 @@
 //! `default-features = false` the library depends on rapier2d, parry2d, nalgebra, serde,
 //! serde_json, toml and thiserror only.
 #![warn(missing_docs)]
-#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
 #![cfg_attr(docsrs, feature(doc_cfg))]
 
 pub mod analysis;

@@ -7,11 +7,11 @@
 //! [`RESET_EVERY`] calls outside the timed region, so the state stays near the scene's.
 
 use crate::control::{ControlLoop, Controller, Observation, ZeroTorque};
-use crate::runner::{EngineSim, SetupError};
 use crate::model::{OpenLoop, Rk4, forward_dynamics};
 use crate::robot::{Configuration, Robot};
-use crate::scene::{Prepared, SceneError, parse};
 use crate::runner::{AnalyticSim, SimError, Simulation};
+use crate::runner::{EngineSim, SetupError};
+use crate::scene::{Prepared, SceneError, parse};
 use nalgebra::Vector2;
 use std::time::{Duration, Instant};
 
@@ -278,7 +278,9 @@ impl Runner {
 /// Median time per call over `rounds` rounds of `calls` calls each.
 pub fn median_per_call(runner: &mut Runner, calls: u64, rounds: usize) -> Result<f64, PerfError> {
     if rounds == 0 || calls == 0 {
-        return Err(PerfError::Request("at least one round of at least one call"));
+        return Err(PerfError::Request(
+            "at least one round of at least one call",
+        ));
     }
     let mut per_call = Vec::with_capacity(rounds);
     for _ in 0..rounds {

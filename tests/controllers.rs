@@ -1,7 +1,9 @@
 //! The neural PD law term by term, its weight rate, and the closed-loop claims.
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
-use parallel_npd::control::{Controller, NeuralPd, NeuralPdGains, Observation, RbfNetwork, Target};
+use parallel_npd::control::{
+    AdaptiveLaw, NeuralPd, NeuralPdGains, Observation, RbfNetwork, Target,
+};
 use parallel_npd::robot::Robot;
 use parallel_npd::scene;
 use std::path::Path;
@@ -19,8 +21,12 @@ fn law() -> NeuralPd {
         gains,
         RbfNetwork::diagonal(6, 8, 10.0, 5.0, 3).unwrap(),
         Robot::paper(),
-        Target::fixed(Vector2::new(0.1, 0.24)),
     )
+    .unwrap()
+}
+
+fn x_d() -> Target {
+    Target::fixed(Vector2::new(0.1, 0.24)).unwrap()
 }
 
 #[test]
@@ -35,8 +41,9 @@ fn eq18_terms_match_a_hand_computation() {
         t: 0.0,
         x,
         xdot,
-        q: q.as_slice(),
-        qdot: qd.as_slice(),
+        q,
+        qdot: qd,
+        reference: x_d().reference(0.0),
     };
     let weights: Vec<f64> = (0..27).map(|i| 0.01 * i as f64 - 0.1).collect();
     let t = c.terms(&obs, &weights).unwrap();
@@ -148,7 +155,7 @@ fn the_lyapunov_function_is_recorded_and_falls_along_a_tuned_run() {
     let v: Vec<f64> = trace
         .samples
         .iter()
-        .map(|s| s.lyapunov.expect("recorded on every sample"))
+        .map(|s| s.lyapunov.expect("recorded on every sample").total())
         .collect();
     assert!(v.iter().all(|x| x.is_finite()));
     let (first, last) = (v[0], *v.last().unwrap());
@@ -170,7 +177,7 @@ fn the_lyapunov_function_is_recorded_and_falls_along_a_tuned_run() {
 /// the reports at every point, and (21) re-evaluated on them.
 #[test]
 fn theorem4_worst_case_takes_the_extremes_of_the_path() {
-    use parallel_npd::control::Theorem4Report;
+    use parallel_npd::analysis::Theorem4Report;
     let p = scene::load(Path::new("scenes/tuned_uncertain.toml")).unwrap();
     let (gains, _, c) = p.neural_gains().unwrap().unwrap();
     let points = [
@@ -206,9 +213,11 @@ fn theorem4_worst_case_takes_the_extremes_of_the_path() {
 /// `V' = -Kv sigma r^T - kappa_1 |X~| |X'| Kv V - kappa_2 |X'| Kv V`, `r = S-hat (X' - mu f)`.
 #[test]
 fn weight_rate_with_a_full_kv_matches_eq_20_written_out() {
-    let mut c = law();
+    let base = law();
     let l = DMatrix::from_fn(9, 9, |i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1 - 0.2);
-    c.gains.kv = &l * l.transpose() + DMatrix::identity(9, 9) * 0.3;
+    let mut gains = base.gains().clone();
+    gains.kv = &l * l.transpose() + DMatrix::identity(9, 9) * 0.3;
+    let c = NeuralPd::new(gains, base.network().clone(), Robot::paper()).unwrap();
     let robot = Robot::paper();
     let (x, xdot) = (Vector2::new(0.13, 0.225), Vector2::new(-0.03, 0.04));
     let q = robot.ik(&x).unwrap();
@@ -217,8 +226,9 @@ fn weight_rate_with_a_full_kv_matches_eq_20_written_out() {
         t: 0.0,
         x,
         xdot,
-        q: q.as_slice(),
-        qdot: qd.as_slice(),
+        q,
+        qdot: qd,
+        reference: x_d().reference(0.0),
     };
     let v: Vec<f64> = (0..27)
         .map(|i| ((i * 5) % 11) as f64 * 0.02 - 0.1)
@@ -231,11 +241,11 @@ fn weight_rate_with_a_full_kv_matches_eq_20_written_out() {
     let mut r = [0.0; 3];
     s.mul(&(xdot - 0.001 * f), &mut r);
     let mut sigma = [0.0; 9];
-    c.network.activations(obs.q, &mut sigma);
+    c.network().activations(obs.q.as_slice(), &mut sigma);
     let sigma = nalgebra::DVector::from_column_slice(&sigma);
     let r = nalgebra::DVector::from_column_slice(&r);
     let vm = DMatrix::from_column_slice(9, 3, &v);
-    let kv = &c.gains.kv;
+    let kv = &c.gains().kv;
     let expect = -(kv * &sigma) * r.transpose()
         - 0.1 * xt.norm() * xdot.norm() * (kv * &vm)
         - 0.3 * xdot.norm() * (kv * &vm);
@@ -250,7 +260,7 @@ fn weight_rate_with_a_full_kv_matches_eq_20_written_out() {
 /// a run matches the rate at the middle sample to second order in dt.
 #[test]
 fn the_integrated_weights_follow_their_rate() {
-    use parallel_npd::sim::Simulation;
+    use parallel_npd::runner::Simulation;
     let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
     let mut sim = p.analytic().unwrap();
     for _ in 0..300 {
@@ -268,14 +278,12 @@ fn the_integrated_weights_follow_their_rate() {
         t,
         x,
         xdot,
-        q: q.as_slice(),
-        qdot: qd.as_slice(),
+        q,
+        qdot: qd,
+        reference: p.target.reference(t),
     };
-    let law = match p.controller().unwrap().controller().name() {
-        "neural_pd" => p.neural_gains().unwrap().unwrap(),
-        other => panic!("{other}"),
-    };
-    let c = NeuralPd::new(law.0, law.1, p.estimated.clone(), p.target.clone());
+    let law = p.neural_gains().unwrap().unwrap();
+    let c = NeuralPd::new(law.0, law.1, p.estimated.clone()).unwrap();
     let mut rate = vec![0.0; middle.len()];
     c.weight_rate(&obs, &middle, &mut rate).unwrap();
     let fd: Vec<f64> = after
@@ -302,7 +310,7 @@ fn the_neural_pd_on_engine_and_analytic_model_agree() {
         let (te, e1) = p.run_engine(2.0).unwrap();
         let (ta, e2) = p.run_analytic(2.0).unwrap();
         assert!(e1.is_none() && e2.is_none());
-        let a = parallel_npd::sim::compare_traces(&te, &ta);
+        let a = parallel_npd::verify::compare_traces(&te, &ta);
         assert!(a.max_dx_m <= 0.5e-3, "{name}: max |dX| = {} m", a.max_dx_m);
         assert!(
             a.max_loop_gap_m <= 5e-6,

@@ -3,10 +3,11 @@
 //! few micrometres, so the order is asserted with the `f64` feature:
 //! `cargo test --features f64 --test engine_convergence` (`.ci/run` does).
 
-use nalgebra::{DMatrix, Matrix2, Vector2};
-use parallel_npd::control::{ControlLoop, JointPd, PdGravity, Target};
+mod common;
+
+use nalgebra::Vector2;
 use parallel_npd::robot::Robot;
-use parallel_npd::sim::{ConvergenceStudy, convergence_study};
+use parallel_npd::verify::{ConvergenceStudy, convergence_study};
 
 const DTS: [f64; 4] = [1e-3, 5e-4, 2.5e-4, 1e-4];
 
@@ -14,11 +15,20 @@ fn x0() -> Vector2<f64> {
     Vector2::new(0.147, 0.218)
 }
 
-fn check(study: &ConvergenceStudy) {
+/// The error at 1 ms within 3x of `at_1ms` (m), and the order one in f64.
+fn check(study: &ConvergenceStudy, at_1ms: f64) {
     eprintln!("{}", serde_json::to_string_pretty(study).unwrap());
+    common::assert_band(
+        "max |dX| at dt = 1 ms (m)",
+        study.points[0].max_dx_m,
+        at_1ms,
+        3.0,
+    );
     for p in &study.points {
+        // In f32 rounding grows as dt shrinks (about 18 um at 0.1 ms).
+        let ceiling = if study.engine_f64 { 1.5 } else { 6.0 } * at_1ms;
         assert!(
-            p.max_dx_m <= 0.5e-3,
+            p.max_dx_m <= ceiling,
             "dt = {}: |dX| = {} m",
             p.dt,
             p.max_dx_m
@@ -36,30 +46,15 @@ fn check(study: &ConvergenceStudy) {
 #[test]
 fn pd_gravity_converges_at_first_order() {
     let robot = Robot::paper();
-    let make = || {
-        ControlLoop::new(
-            Box::new(PdGravity {
-                model: Robot::paper(),
-                kp: Matrix2::identity() * 15.0,
-                kd: DMatrix::identity(3, 3) * 0.5,
-                target: Target::fixed(Vector2::new(0.1, 0.24)),
-            }),
-            None,
-        )
-    };
+    let make = || common::pd_gravity_loop(&Robot::paper());
     let study = convergence_study(&robot, &make, x0(), Vector2::zeros(), &DTS, 4, 1.0).unwrap();
-    check(&study);
+    check(&study, 4.3e-6);
 }
 
 #[test]
 fn a_swinging_robot_converges_at_first_order() {
     let robot = Robot::paper();
-    let make = || {
-        ControlLoop::new(
-            Box::new(JointPd::spring(&robot, x0(), 3.0, 0.01).unwrap()),
-            None,
-        )
-    };
+    let make = || common::weak_spring_loop(&robot, x0());
     let study = convergence_study(&robot, &make, x0(), Vector2::zeros(), &DTS, 4, 1.0).unwrap();
-    check(&study);
+    check(&study, 0.34e-3);
 }

@@ -5,7 +5,7 @@
 #![cfg_attr(feature = "f64", allow(clippy::unnecessary_cast))]
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
-use parallel_npd::control::{ControlLoop, PdGravity, Target};
+use parallel_npd::control::{ControlLoop, Controller, PdGravity, Target};
 use parallel_npd::engine::rapier::prelude::*;
 use parallel_npd::engine::{ControllerPlugin, RobotBuilder};
 use parallel_npd::robot::Robot;
@@ -26,8 +26,7 @@ fn angular_momentum(bodies: &RigidBodySet) -> f64 {
 
 #[test]
 fn a_floating_base_takes_the_reaction_torques() {
-    let mut robot = Robot::paper();
-    robot.gravity = [0.0, 0.0];
+    let robot = Robot::paper();
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::ZERO;
     world.integration_parameters.dt = 1e-3;
@@ -40,27 +39,21 @@ fn a_floating_base_takes_the_reaction_torques() {
     );
     let handles = RobotBuilder::new(robot.clone(), Vector2::new(0.147, 0.218))
         .ground(base)
-        .build(
-            &mut world.bodies,
-            &mut world.colliders,
-            &mut world.impulse_joints,
-            &mut world.multibody_joints,
-        )
+        .build(&mut world)
         .unwrap();
     let target = Vector2::new(0.1, 0.24);
-    let law = PdGravity {
-        model: robot,
-        kp: Matrix2::identity() * 100.0,
-        kd: DMatrix::identity(3, 3) * 0.2,
-        target: Target::fixed(target),
-    };
-    let mut plugin = ControllerPlugin::new(handles, ControlLoop::new(Box::new(law), None), 1);
+    let law = PdGravity::new(
+        handles.robot().clone(),
+        Matrix2::identity() * 100.0,
+        DMatrix::identity(3, 3) * 0.2,
+    )
+    .unwrap();
+    let control =
+        ControlLoop::new(Controller::fixed(law), Target::fixed(target).unwrap(), None).unwrap();
+    let mut plugin = ControllerPlugin::new(handles, control, 1, &world.bodies).unwrap();
     let (mut worst_l, mut peak_tau, mut worst_gap) = (0.0f64, 0.0f64, 0.0f64);
-    for k in 0..1500 {
-        plugin
-            .before_step(&mut world.bodies, k as f64 * 1e-3, 1e-3)
-            .unwrap();
-        world.step();
+    for _ in 0..1500 {
+        plugin.step(&mut world).unwrap();
         worst_l = worst_l.max(angular_momentum(&world.bodies).abs());
         peak_tau = peak_tau.max(
             plugin
@@ -69,9 +62,9 @@ fn a_floating_base_takes_the_reaction_torques() {
                 .iter()
                 .fold(0.0, |a, t| a.max(t.abs())),
         );
-        worst_gap = worst_gap.max(plugin.sense(&world.bodies).loop_gap);
+        worst_gap = worst_gap.max(plugin.sensors().loop_gap);
     }
-    let s = plugin.sense(&world.bodies);
+    let s = *plugin.sensors();
     let turned = world.bodies[base].rotation().angle() as f64;
     eprintln!(
         "|L| <= {worst_l:.2e} N m s, peak torque {peak_tau:.3} N m, base turned {turned:.2e} rad, X = {:?}",

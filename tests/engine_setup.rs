@@ -10,9 +10,10 @@ use parallel_npd::model::{OdeSystem, Rk4, branch_dynamics};
 use parallel_npd::robot::{Branch, Robot};
 use std::f64::consts::PI;
 
-const G: f64 = 9.8;
+const G: f64 = -parallel_npd::robot::STANDARD_GRAVITY[1];
 
-/// The paper's link 1 (Table I): a = 0.2 m, a_c = 0.1 m, m = 0.1 kg, I = 4e-4 kg m^2.
+/// A test link (not Table I's, whose links are a = 0.1 m, m = 0.5 kg): a = 0.2 m, a_c = 0.1 m,
+/// m = 0.1 kg, I = 4e-4 kg m^2, so inertia about the centre dominates less than on the robot.
 fn link() -> LinkSpec {
     LinkSpec {
         length: 0.2,
@@ -163,14 +164,9 @@ fn double_pendulums(dt: f64, duration: f64) -> (f64, f64) {
     world.integration_parameters.dt = dt as Real;
     let handles = RobotBuilder::new(robot.clone(), x0)
         .open_chain(true)
-        .build(
-            &mut world.bodies,
-            &mut world.colliders,
-            &mut world.impulse_joints,
-            &mut world.multibody_joints,
-        )
+        .build(&mut world)
         .unwrap();
-    assert!(handles.closures.is_empty());
+    assert!(handles.closures().is_empty());
     let mut y: Vec<[f64; 4]> = (0..robot.n())
         .map(|i| [q0.theta(i), q0.phi(i), 0.0, 0.0])
         .collect();
@@ -181,7 +177,7 @@ fn double_pendulums(dt: f64, duration: f64) -> (f64, f64) {
     let per_step = (dt / h).round() as usize;
     for k in 0..(duration / dt).round() as usize {
         world.step();
-        q = handles.read_sensors(&world.bodies, Some(&q)).q;
+        q = handles.read_sensors(&world.bodies, Some(&q)).unwrap().q;
         for (i, yi) in y.iter_mut().enumerate() {
             let mut sys = DoublePendulum {
                 branch: &robot.branches[i],

@@ -3,37 +3,25 @@
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use parallel_npd::control::{
-    ControlError, ControlLoop, Controller, Observation, PdGravity, Target, ZeroTorque,
+    ControlError, ControlLoop, Controller, Observation, PdGravity, StaticLaw, Target, ZeroTorque,
 };
-use parallel_npd::engine::{BasePose, EngineConfig, EngineSim};
+use parallel_npd::engine::BasePose;
 use parallel_npd::robot::Robot;
-use parallel_npd::sim::{AnalyticSim, SimError, Simulation};
+use parallel_npd::runner::{AnalyticSim, EngineConfig, EngineSim, Limits, SimError, Simulation};
 use std::path::Path;
 
 /// Holds the robot with the exact gravity torque, then returns NaN from `t_bad` on.
 struct GoesBad {
-    inner: Box<dyn Controller>,
+    inner: PdGravity,
     t_bad: f64,
 }
 
-impl Controller for GoesBad {
-    fn name(&self) -> &'static str {
-        "goes_bad"
-    }
+impl StaticLaw for GoesBad {
     fn actuators(&self) -> usize {
         self.inner.actuators()
     }
-    fn target(&self, t: f64) -> Vector2<f64> {
-        self.inner.target(t)
-    }
-    fn evaluate(
-        &self,
-        obs: &Observation,
-        state: &[f64],
-        tau: &mut [f64],
-        rate: &mut [f64],
-    ) -> Result<(), ControlError> {
-        self.inner.evaluate(obs, state, tau, rate)?;
+    fn torque(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
+        self.inner.torque(obs, tau)?;
         if obs.t >= self.t_bad {
             tau[1] = f64::NAN;
         }
@@ -42,59 +30,76 @@ impl Controller for GoesBad {
 }
 
 /// PD plus exact gravity (eq. 14) with the tuned gains: a run that would go well.
-fn pd_gravity() -> Box<dyn Controller> {
-    Box::new(PdGravity {
-        model: Robot::paper(),
-        kp: Matrix2::identity() * 400.0,
-        kd: DMatrix::identity(3, 3) * 0.5,
-        target: Target::fixed(Vector2::new(0.1, 0.24)),
-    })
+fn pd_gravity_law() -> PdGravity {
+    PdGravity::new(
+        Robot::paper(),
+        Matrix2::identity() * 400.0,
+        DMatrix::identity(3, 3) * 0.5,
+    )
+    .unwrap()
+}
+
+fn pd_gravity() -> Controller {
+    Controller::fixed(pd_gravity_law())
 }
 
 fn x0() -> Vector2<f64> {
     Vector2::new(0.147, 0.218)
 }
 
-fn sims(make: &dyn Fn() -> Box<dyn Controller>) -> Vec<Box<dyn Simulation>> {
-    let robot = Robot::paper();
+fn control(c: Controller) -> ControlLoop {
+    ControlLoop::new(c, Target::fixed(Vector2::new(0.1, 0.24)).unwrap(), None).unwrap()
+}
+
+fn engine(make: &dyn Fn() -> Controller, limits: Limits) -> EngineSim {
+    let config = EngineConfig::default();
+    EngineSim::new(
+        Robot::paper(),
+        control(make()),
+        x0(),
+        Vector2::zeros(),
+        BasePose::default(),
+        config,
+    )
+    .and_then(|s| s.with_limits(limits))
+    .unwrap()
+}
+
+fn analytic(make: &dyn Fn() -> Controller, limits: Limits) -> AnalyticSim {
+    AnalyticSim::new(
+        Robot::paper(),
+        control(make()),
+        x0(),
+        Vector2::zeros(),
+        1e-3,
+        1,
+    )
+    .and_then(|s| s.with_limits(limits))
+    .unwrap()
+}
+
+fn sims(make: &dyn Fn() -> Controller) -> Vec<Box<dyn Simulation>> {
     vec![
-        Box::new(
-            EngineSim::new(
-                robot.clone(),
-                ControlLoop::new(make(), None),
-                x0(),
-                Vector2::zeros(),
-                BasePose::default(),
-                EngineConfig::default(),
-            )
-            .unwrap(),
-        ),
-        Box::new(
-            AnalyticSim::new(
-                robot,
-                ControlLoop::new(make(), None),
-                x0(),
-                Vector2::zeros(),
-                1e-3,
-                1,
-            )
-            .unwrap(),
-        ),
+        Box::new(engine(make, Limits::default())),
+        Box::new(analytic(make, Limits::default())),
     ]
 }
 
 #[test]
 fn a_nan_torque_stops_the_run_at_once_and_keeps_the_trace() {
-    let make = || -> Box<dyn Controller> {
-        Box::new(GoesBad {
-            inner: pd_gravity(),
+    let make = || {
+        Controller::fixed(GoesBad {
+            inner: pd_gravity_law(),
             t_bad: 0.25,
         })
     };
     for mut sim in sims(&make) {
         let (trace, err) = sim.run(1.0, 10);
         let err = err.expect("the run must stop");
-        assert_eq!(err.exit_code(), 12);
+        assert!(
+            matches!(err, SimError::NonFinite { what: "torque", .. }),
+            "{err}"
+        );
         let msg = err.to_string();
         assert!(
             msg.contains("t = 0.25") && msg.contains("torque") && msg.contains("NaN"),
@@ -119,27 +124,18 @@ fn a_nan_torque_stops_the_run_at_once_and_keeps_the_trace() {
 
 #[test]
 fn a_loop_gap_past_its_limit_stops_the_engine() {
-    let make = pd_gravity;
-    let mut sim = sims(&make).remove(0);
     // The engine's gap is a few micrometres: a 0.1 um limit must trip.
-    let mut engine = EngineSim::new(
-        Robot::paper(),
-        ControlLoop::new(make(), None),
-        x0(),
-        Vector2::zeros(),
-        BasePose::default(),
-        EngineConfig::default(),
-    )
-    .unwrap();
-    engine.limits.max_loop_gap = 1e-7;
-    let (trace, err) = engine.run(1.0, 10);
+    let limits = Limits {
+        max_loop_gap: 1e-7,
+        ..Limits::default()
+    };
+    let (trace, err) = engine(&pd_gravity, limits).run(1.0, 10);
     let err = err.expect("the run must stop");
-    assert_eq!(err.exit_code(), 14);
     assert!(matches!(err, SimError::LoopGap { gap, limit, .. } if gap > limit && limit == 1e-7));
     assert!(err.to_string().contains("loop"), "{err}");
     assert!(!trace.samples.is_empty());
     // The default limit (1 mm) is far from tripping.
-    let (_, err) = sim.run(0.5, 10);
+    let (_, err) = engine(&pd_gravity, Limits::default()).run(0.5, 10);
     assert!(err.is_none(), "{err:?}");
 }
 
@@ -147,43 +143,84 @@ fn a_loop_gap_past_its_limit_stops_the_engine() {
 fn leaving_the_workspace_stops_the_analytic_model_with_a_model_error() {
     // Zero torque with the singularity limits off: the robot falls until a branch can no longer
     // reach the end effector, and the inverse kinematics says so.
-    let robot = Robot::paper();
-    let zero = ZeroTorque {
-        m: 3,
-        target: Target::fixed(x0()),
+    let limits = Limits {
+        max_cond_s: f64::INFINITY,
+        min_sin_phi: 0.0,
+        ..Limits::default()
     };
-    let mut sim = AnalyticSim::new(
-        robot,
-        ControlLoop::new(Box::new(zero), None),
-        x0(),
-        Vector2::zeros(),
-        1e-3,
-        1,
-    )
-    .unwrap();
-    sim.limits.max_cond_s = f64::INFINITY;
-    sim.limits.min_sin_phi = 0.0;
-    let (trace, err) = sim.run(1.0, 10);
+    let zero = || Controller::fixed(ZeroTorque::new(3));
+    let (trace, err) = analytic(&zero, limits).run(1.0, 10);
     let err = err.expect("the run must stop");
-    assert_eq!(err.exit_code(), 10);
+    assert!(matches!(err, SimError::Model { .. }), "{err}");
     assert!(err.to_string().contains("unreachable"), "{err}");
     assert!(trace.samples.len() > 5);
 }
 
 #[test]
 fn near_singular_stops_with_the_measure_and_its_limit() {
-    let mut sim = sims(&pd_gravity).remove(1);
     // The run starts at cond(S) ~ 1.4: a limit below that trips at the first step.
     let p = parallel_npd::scene::load(Path::new("scenes/baseline_pd_gravity_tuned.toml")).unwrap();
-    let mut a = p.analytic().unwrap();
-    a.limits.max_cond_s = 1.0;
+    let limits = Limits {
+        max_cond_s: 1.0,
+        ..Limits::default()
+    };
+    let mut a = p.analytic().unwrap().with_limits(limits).unwrap();
     let (_, err) = a.run(0.1, 10);
     let err = err.expect("the run must stop");
-    assert_eq!(err.exit_code(), 13);
+    assert!(matches!(err, SimError::NearSingular { .. }), "{err}");
     let msg = err.to_string();
     assert!(
         msg.contains("cond(S)") && msg.contains("limit 1.000e0"),
         "{msg}"
     );
-    assert!(sim.run(0.1, 10).1.is_none());
+    assert!(
+        analytic(&pd_gravity, Limits::default())
+            .run(0.1, 10)
+            .1
+            .is_none()
+    );
+}
+
+#[test]
+fn bad_limits_and_run_requests_are_errors_not_panics() {
+    let nan = Limits {
+        max_cond_s: f64::NAN,
+        ..Limits::default()
+    };
+    let e = AnalyticSim::new(
+        Robot::paper(),
+        control(pd_gravity()),
+        x0(),
+        Vector2::zeros(),
+        1e-3,
+        1,
+    )
+    .and_then(|s| s.with_limits(nan))
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("max_cond_s"), "{e}");
+    let mut sim = analytic(&pd_gravity, Limits::default());
+    let (trace, err) = sim.run(1.0, 0);
+    assert!(trace.samples.is_empty());
+    assert!(
+        matches!(
+            err,
+            Some(SimError::Request {
+                field: "record_every",
+                ..
+            })
+        ),
+        "{err:?}"
+    );
+    let (_, err) = sim.run(-1.0, 10);
+    assert!(
+        matches!(
+            err,
+            Some(SimError::Request {
+                field: "duration",
+                ..
+            })
+        ),
+        "{err:?}"
+    );
 }

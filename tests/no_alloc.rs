@@ -6,7 +6,7 @@ use nalgebra::Vector2;
 use parallel_npd::control::Observation;
 use parallel_npd::model::{OpenLoop, Rk4, forward_dynamics};
 use parallel_npd::robot::Robot;
-use parallel_npd::sim::Simulation;
+use parallel_npd::runner::Simulation;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::path::Path;
@@ -90,15 +90,14 @@ fn the_analytic_rk4_step_with_the_neural_pd_does_not_allocate() {
 fn the_neural_pd_evaluation_does_not_allocate() {
     let prepared = paper();
     let mut control = prepared.controller().unwrap();
-    let q = prepared.robot.ik(&prepared.x0).unwrap();
-    let qdot = [0.01; 6];
-    let obs = Observation {
-        t: 0.0,
-        x: prepared.x0,
-        xdot: Vector2::new(0.01, -0.02),
-        q: q.as_slice(),
-        qdot: &qdot,
-    };
+    let obs = Observation::of(
+        &prepared.robot,
+        0.0,
+        prepared.x0,
+        Vector2::new(0.01, -0.02),
+        &prepared.target,
+    )
+    .unwrap();
     control.sample(&obs).unwrap();
     let n = allocations_in(|| {
         for _ in 0..1000 {
@@ -112,25 +111,18 @@ fn the_neural_pd_evaluation_does_not_allocate() {
     );
 }
 
-/// Between two physics steps (the modification list already allocated), sensing, the control
-/// law and applying torques allocate nothing.
+/// Around a physics step that does nothing (the modification list already allocated), sensing,
+/// the control law and applying torques allocate nothing.
 #[test]
 fn the_engine_plugin_does_not_allocate() {
     let mut engine = paper().engine().unwrap();
     engine.step().unwrap();
-    let s = engine.plugin.sense(&engine.world.bodies);
-    engine
-        .plugin
-        .act(&mut engine.world.bodies, &s, 0.0, 1e-3)
-        .unwrap();
-    // The plugin's share of a step: sensors, controller, torques.
+    let (world, plugin) = engine.parts_mut();
+    plugin.step_with(&mut world.bodies, 1e-3, |_| {}).unwrap();
+    // The plugin's share of a step: sensors, controller, torques on and off.
     let n = allocations_in(|| {
-        for k in 0..1000 {
-            let s = engine.plugin.sense(&engine.world.bodies);
-            engine
-                .plugin
-                .act(&mut engine.world.bodies, &s, k as f64 * 1e-3, 1e-3)
-                .unwrap();
+        for _ in 0..1000 {
+            plugin.step_with(&mut world.bodies, 1e-3, |_| {}).unwrap();
         }
     });
     assert_eq!(n, 0, "1000 plugin calls allocated {n} times");
@@ -142,26 +134,27 @@ fn rapier_allocates_in_its_step_and_the_plugin_only_through_rapier_change_tracki
     for _ in 0..10 {
         engine.step().unwrap();
     }
-    let (mut ours, mut rapier) = (0, 0);
-    for k in 0..1000 {
-        let t = k as f64 * 1e-3;
-        // The closed-loop step of `EngineSim::step`, split at rapier's own step.
-        ours += allocations_in(|| {
-            let s = *engine.sensors();
-            engine
-                .plugin
-                .act(&mut engine.world.bodies, &s, t, 1e-3)
+    let (world, plugin) = engine.parts_mut();
+    let (mut all, mut rapier) = (0, 0);
+    for _ in 0..1000 {
+        // The closed-loop step of `EngineSim::step`, with rapier's own step counted apart.
+        let mut bodies = std::mem::take(&mut world.bodies);
+        all += allocations_in(|| {
+            plugin
+                .step_with(&mut bodies, 1e-3, |b| {
+                    std::mem::swap(&mut world.bodies, b);
+                    rapier += allocations_in(|| world.step());
+                    std::mem::swap(&mut world.bodies, b);
+                })
                 .unwrap();
         });
-        rapier += allocations_in(|| engine.world.step());
-        ours += allocations_in(|| {
-            std::hint::black_box(engine.plugin.sense(&engine.world.bodies));
-        });
+        world.bodies = bodies;
     }
+    let ours = all - rapier;
     eprintln!("1000 engine steps: {ours} allocations in the plugin, {rapier} inside rapier's step");
     // The plugin's one allocation per step is rapier's: `RigidBodySet` hands its list of
     // modified bodies to the pipeline with `mem::take` at every step, so the first mutable
-    // access to any body afterwards (here, adding the torque) regrows it. Nothing of ours.
+    // access to any body afterwards (here, taking the torque off) regrows it. Nothing of ours.
     assert!(
         ours <= 1000,
         "the plugin allocated {ours} times in 1000 steps"

@@ -110,9 +110,13 @@ fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points()
         assert_eq!(get(&format!("world/{model}/joints")), n);
         assert_eq!(get(&format!("plots/error/{model}/norm")), n);
         assert_eq!(get(&format!("plots/torque/{model}/tau_3")), n);
-        assert_eq!(get(&format!("plots/lyapunov/{model}")), n);
-        assert_eq!(get(&format!("plots/loop_gap/{model}")), n);
+        for term in ["kinetic", "potential", "cross", "weights"] {
+            assert_eq!(get(&format!("plots/lyapunov/{model}/{term}")), n);
+        }
         assert_eq!(get(&format!("plots/weights_norm/{model}")), n);
     }
+    // The loop gap is the engine's alone: the analytic model has no loops to open.
+    assert_eq!(get("plots/loop_gap/engine"), n);
+    assert!(times.iter().all(|(k, _)| !k.contains("loop_gap/analytic")));
     assert_eq!(get("world/target"), n);
 }

@@ -37,7 +37,7 @@ fn every_shipped_scene_checks_and_runs_briefly() {
             path.display()
         );
         assert!(te.samples.len() > 10 && ta.samples.len() > 10);
-        let a = parallel_npd::sim::compare_traces(&te, &ta);
+        let a = parallel_npd::verify::compare_traces(&te, &ta);
         assert!(
             a.max_dx_m < 0.5e-3,
             "{}: engine and analytic differ by {} m",

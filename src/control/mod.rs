@@ -44,6 +44,28 @@ pub struct Observation {
 }
 
 impl Observation {
+    /// What a law would measure on `robot` at `(X, X')` and time `t`, following `target`:
+    /// q from the inverse kinematics (principal values), q' from eq. (4). For tests and for
+    /// evaluating a law outside a run.
+    pub fn of(
+        robot: &crate::robot::Robot,
+        t: f64,
+        x: Vector2<f64>,
+        xdot: Vector2<f64>,
+        target: &Target,
+    ) -> Result<Self, ModelError> {
+        let q = robot.ik(&x)?;
+        let qdot = robot.joint_rates(&q, &xdot)?;
+        Ok(Self {
+            t,
+            x,
+            xdot,
+            q,
+            qdot,
+            reference: target.reference(t),
+        })
+    }
+
     /// `X~ = X_d - X`.
     pub fn x_tilde(&self) -> Vector2<f64> {
         self.reference.x - self.x

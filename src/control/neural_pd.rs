@@ -105,8 +105,7 @@ impl NeuralPd {
 
     /// Starts from these weights (column-major `(N2+1) x m`) instead of zero.
     pub fn with_initial_weights(mut self, weights: Vec<f64>) -> Result<Self, ControlError> {
-        if weights.len() != self.network.weight_count() || !weights.iter().all(|w| w.is_finite())
-        {
+        if weights.len() != self.network.weight_count() || !weights.iter().all(|w| w.is_finite()) {
             return Err(ControlError::Network(super::RbfError(format!(
                 "initial weights: needs {} finite values, got {}",
                 self.network.weight_count(),

@@ -179,7 +179,12 @@ impl RobotBuilder {
                 format!("must be finite and > 0, got {}", self.link_radius),
             ));
         }
-        if !self.x0.iter().chain(self.xdot0.iter()).all(|v| v.is_finite()) {
+        if !self
+            .x0
+            .iter()
+            .chain(self.xdot0.iter())
+            .all(|v| v.is_finite())
+        {
             return Err(setting("x0", "the initial state must be finite"));
         }
         Ok(())

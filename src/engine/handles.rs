@@ -183,7 +183,12 @@ impl RobotHandles {
     }
 
     /// Body velocities consistent with the generalized ones.
-    fn set_body_velocities(&self, bodies: &mut RigidBodySet, q: &Configuration, qdot: &Configuration) {
+    fn set_body_velocities(
+        &self,
+        bodies: &mut RigidBodySet,
+        q: &Configuration,
+        qdot: &Configuration,
+    ) {
         for (i, (l1, l2)) in self.links.iter().enumerate() {
             let br = &self.robot.branches[i];
             let w1 = qdot.theta(i);

@@ -53,7 +53,10 @@ pub fn write_csv(path: &Path, traces: &[Trace]) -> Result<(), RecordError> {
                     .iter()
                     .map(|v| format!("{v:.9e}")),
             );
-            row.push(s.lyapunov.map_or(String::new(), |v| format!("{:.9e}", v.total())));
+            row.push(
+                s.lyapunov
+                    .map_or(String::new(), |v| format!("{:.9e}", v.total())),
+            );
             w.write_record(&row).map_err(&err)?;
         }
     }

@@ -64,12 +64,14 @@ fn axes<'a, 'b>(
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(80)
-        .build_cartesian_2d(x, y).map_err(failed("figure"))?;
+        .build_cartesian_2d(x, y)
+        .map_err(failed("figure"))?;
     chart
         .configure_mesh()
         .x_desc(x_desc)
         .y_desc(y_desc)
-        .draw().map_err(failed("figure"))?;
+        .draw()
+        .map_err(failed("figure"))?;
     Ok(chart)
 }
 
@@ -79,7 +81,8 @@ fn finish<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, root: &Root<'b>) -> Result<(), 
         .configure_series_labels()
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
-        .draw().map_err(failed("figure"))?;
+        .draw()
+        .map_err(failed("figure"))?;
     root.present().map_err(failed("figure"))?;
     Ok(())
 }
@@ -128,7 +131,8 @@ fn draw_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordEr
                 .map(|s| (s.t, s.x_d[*style] - s.x[*style]))
                 .collect();
             chart
-                .draw_series(LineSeries::new(pts, c.stroke_width(2))).map_err(failed("figure"))?
+                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                .map_err(failed("figure"))?
                 .label(format!("{} X~_{label}", tr.model))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
@@ -156,7 +160,8 @@ fn draw_path(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordErr
             .draw_series(LineSeries::new(
                 tr.samples.iter().map(|s| (s.x[0], s.x[1])),
                 c.stroke_width(2),
-            )).map_err(failed("figure"))?
+            ))
+            .map_err(failed("figure"))?
             .label(format!("{} path", tr.model))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }

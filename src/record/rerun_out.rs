@@ -38,13 +38,13 @@ pub enum RecordingTarget {
 /// address and the reason.
 pub fn probe_viewer_address(addr: &str) -> Result<(), RecordError> {
     let bad = |reason: String| RecordError {
-        what: addr.to_string(),
+        what: "viewer".to_string(),
         reason,
     };
     let rest = addr.split_once("://").map_or(addr, |(_, rest)| rest);
     let host_port = rest.split('/').next().unwrap_or_default();
     let sockets: Vec<std::net::SocketAddr> = std::net::ToSocketAddrs::to_socket_addrs(host_port)
-        .map_err(|e| bad(format!("not a HOST:PORT viewer address ({e})")))?
+        .map_err(|e| bad(format!("`{addr}` is not a HOST:PORT viewer address ({e})")))?
         .collect();
     let timeout = std::time::Duration::from_secs(1);
     let mut last = String::from("no address");
@@ -55,7 +55,7 @@ pub fn probe_viewer_address(addr: &str) -> Result<(), RecordError> {
         }
     }
     Err(bad(format!(
-        "nothing is listening there ({last}); start a viewer first (`rerun`) or drop --connect"
+        "nothing is listening at {addr} ({last}); start a viewer first (`rerun`) or drop --connect"
     )))
 }
 

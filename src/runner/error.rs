@@ -28,19 +28,28 @@ impl Default for Limits {
 }
 
 impl Limits {
-    /// Checks that every limit is finite and positive.
+    /// Checks the limits: `max_cond_s` and `max_loop_gap` positive (infinity turns a limit
+    /// off), `min_sin_phi` finite and `>= 0` (0 turns it off); NaN nowhere.
     pub fn check(&self) -> Result<(), SetupError> {
         for (field, v) in [
             ("max_cond_s", self.max_cond_s),
-            ("min_sin_phi", self.min_sin_phi),
             ("max_loop_gap", self.max_loop_gap),
         ] {
-            if !(v.is_finite() && v > 0.0) {
+            if !(v > 0.0) {
                 return Err(SetupError::Setting {
                     field,
-                    reason: format!("must be finite and > 0, got {v}"),
+                    reason: format!("must be > 0 (infinity for no limit), got {v}"),
                 });
             }
+        }
+        if !(self.min_sin_phi.is_finite() && self.min_sin_phi >= 0.0) {
+            return Err(SetupError::Setting {
+                field: "min_sin_phi",
+                reason: format!(
+                    "must be finite and >= 0 (0 for no limit), got {}",
+                    self.min_sin_phi
+                ),
+            });
         }
         Ok(())
     }

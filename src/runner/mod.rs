@@ -100,7 +100,10 @@ pub trait Simulation {
 fn steps_of(duration: f64, dt: f64, record_every: usize, t: f64) -> Result<u64, SimError> {
     let bad = |field, reason: String| SimError::Request { t, field, reason };
     if !(duration.is_finite() && duration >= 0.0) {
-        return Err(bad("duration", format!("must be finite and >= 0, got {duration}")));
+        return Err(bad(
+            "duration",
+            format!("must be finite and >= 0, got {duration}"),
+        ));
     }
     if record_every == 0 {
         return Err(bad("record_every", "must be at least 1".into()));

@@ -113,10 +113,7 @@ impl Trace {
                 .iter()
                 .map(|v| if total > 0.0 { v / total } else { 0.0 })
                 .collect(),
-            max_loop_gap_m: s
-                .iter()
-                .filter_map(|x| x.loop_gap)
-                .reduce(f64::max),
+            max_loop_gap_m: s.iter().filter_map(|x| x.loop_gap).reduce(f64::max),
             saturated_samples: self.saturation.saturated_samples,
             saturation_per_actuator: self.saturation.per_actuator.clone(),
         }

@@ -5,8 +5,8 @@ use super::spec::*;
 use super::{Prepared, SceneError};
 use crate::analysis::Theorem4Report;
 use crate::control::{
-    ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity, RbfNetwork,
-    TorqueLimits, ZeroTorque,
+    ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity, RbfNetwork, TorqueLimits,
+    ZeroTorque,
 };
 use crate::runner::Trace;
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
@@ -22,7 +22,9 @@ pub(super) fn diag(d: &Diagonal, n: usize, path: &str) -> Result<Vec<f64>, Scene
 
 /// A diagonal gain as an `n x n` matrix (checked by the law it is given to).
 fn diag_matrix(d: &Diagonal, n: usize, path: &str) -> Result<DMatrix<f64>, SceneError> {
-    Ok(DMatrix::from_diagonal(&DVector::from_vec(diag(d, n, path)?)))
+    Ok(DMatrix::from_diagonal(&DVector::from_vec(diag(
+        d, n, path,
+    )?)))
 }
 
 fn diag_kp(d: &Diagonal) -> Result<Matrix2<f64>, SceneError> {
@@ -123,7 +125,10 @@ impl Prepared {
                     return Err(field("controller", "not a neural PD law"));
                 };
                 let law = NeuralPd::new(gains, net, self.estimated.clone());
-                (Controller::adaptive(law.map_err(control_error)?), torque_limit)
+                (
+                    Controller::adaptive(law.map_err(control_error)?),
+                    torque_limit,
+                )
             }
             ControllerSpec::PdGravity {
                 kp,

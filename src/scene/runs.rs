@@ -133,7 +133,10 @@ impl Prepared {
         if steps > super::MAX_STEPS {
             return Err(field(
                 "--duration",
-                format!("{duration:e} s is {steps:.3e} steps; at most {:.0e}", super::MAX_STEPS),
+                format!(
+                    "{duration:e} s is {steps:.3e} steps; at most {:.0e}",
+                    super::MAX_STEPS
+                ),
             ));
         }
         Ok(())

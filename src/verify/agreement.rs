@@ -2,8 +2,10 @@
 
 use crate::control::ControlLoop;
 use crate::engine::BasePose;
-use crate::runner::{AnalyticSim, EngineConfig, EngineSim, SetupError, SimError, Simulation, Trace};
 use crate::robot::Robot;
+use crate::runner::{
+    AnalyticSim, EngineConfig, EngineSim, SetupError, SimError, Simulation, Trace,
+};
 use nalgebra::Vector2;
 use serde::Serialize;
 
@@ -13,22 +15,26 @@ use serde::Serialize;
 /// [`compare_traces`] takes. Either run's fault is the error.
 pub fn run_both_models(
     robot: &Robot,
-    make: &dyn Fn() -> Result<ControlLoop, SetupError>,
+    make: &dyn Fn() -> ControlLoop,
     x0: Vector2<f64>,
     xdot0: Vector2<f64>,
     base: BasePose,
     config: EngineConfig,
     duration: f64,
 ) -> Result<(Trace, Trace), AgreementError> {
-    let every = ((1e-2 / config.dt).round() as usize).max(1);
-    let mut engine = EngineSim::new(robot.clone(), make()?, x0, xdot0, base, config)?;
+    let every = if config.dt >= 1e-2 {
+        1
+    } else {
+        (1e-2 / config.dt).round() as usize
+    };
+    let mut engine = EngineSim::new(robot.clone(), make(), x0, xdot0, base, config)?;
     let (te, err) = engine.run(duration, every);
     if let Some(e) = err {
         return Err(e.into());
     }
     let mut analytic = AnalyticSim::new(
         robot.clone(),
-        make()?,
+        make(),
         x0,
         xdot0,
         config.dt,

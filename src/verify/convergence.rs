@@ -6,8 +6,8 @@
 use super::{AgreementError, compare_traces, run_both_models};
 use crate::control::ControlLoop;
 use crate::engine::BasePose;
-use crate::runner::{EngineConfig, SetupError};
 use crate::robot::Robot;
+use crate::runner::EngineConfig;
 use nalgebra::Vector2;
 use serde::Serialize;
 
@@ -38,7 +38,7 @@ pub struct ConvergenceStudy {
 /// (its RK4 error is orders of magnitude below the engine's).
 pub fn convergence_study(
     robot: &Robot,
-    make: &dyn Fn() -> Result<ControlLoop, SetupError>,
+    make: &dyn Fn() -> ControlLoop,
     x0: Vector2<f64>,
     xdot0: Vector2<f64>,
     dts: &[f64],

@@ -46,3 +46,37 @@ pub fn random_states(name: &str, count: usize, seed: u64) -> Vec<(Vector2<f64>, 
     }
     out
 }
+
+/// Asserts that `value` lies within a factor `factor` of the `measured` reference value
+/// (two-sided: a too-good value means the test no longer exercises what it claims).
+pub fn assert_band(what: &str, value: f64, measured: f64, factor: f64) {
+    eprintln!("{what}: {value:.4e} (reference {measured:.4e}, band x{factor})");
+    assert!(
+        value >= measured / factor && value <= measured * factor,
+        "{what} = {value:.4e}, outside [{:.4e}, {:.4e}]",
+        measured / factor,
+        measured * factor
+    );
+}
+
+/// PD + gravity (eq. 14) on the paper robot towards X_d = (0.1, 0.24), Kp = 15, Kd = 0.5.
+pub fn pd_gravity_loop(robot: &Robot) -> parallel_npd::control::ControlLoop {
+    use parallel_npd::control::{ControlLoop, Controller, PdGravity, Target};
+    let m = robot.n();
+    let law = PdGravity::new(
+        robot.clone(),
+        nalgebra::Matrix2::identity() * 15.0,
+        nalgebra::DMatrix::identity(m, m) * 0.5,
+    )
+    .unwrap();
+    let target = Target::fixed(Vector2::new(0.1, 0.24)).unwrap();
+    ControlLoop::new(Controller::fixed(law), target, None).unwrap()
+}
+
+/// A weak joint-space spring (k = 3, d = 0.01) holding the active joints at the angles of `x0`:
+/// the robot sags and swings.
+pub fn weak_spring_loop(robot: &Robot, x0: Vector2<f64>) -> parallel_npd::control::ControlLoop {
+    use parallel_npd::control::{ControlLoop, Controller, JointPd, Target};
+    let law = JointPd::spring(robot.clone(), 3.0, 0.01).unwrap();
+    ControlLoop::new(Controller::fixed(law), Target::fixed(x0).unwrap(), None).unwrap()
+}

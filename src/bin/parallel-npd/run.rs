@@ -4,8 +4,8 @@ use super::progress::Progress;
 use super::{Outputs, load};
 use anyhow::Context;
 use parallel_npd::record::{RecordingTarget, plot_error, plot_path, record_rerun, write_csv};
-use parallel_npd::scene::{ModelChoice, Prepared};
 use parallel_npd::runner::{SimError, Summary, Trace};
+use parallel_npd::scene::{ModelChoice, Prepared};
 use std::path::Path;
 use std::time::Instant;
 
