@@ -1,6 +1,8 @@
 //! Every shipped scene validates and runs briefly on both models; bad scene input gets an error
 //! that names the place.
 
+mod common;
+
 use parallel_npd::scene::{self, SceneError};
 use std::path::Path;
 
@@ -153,4 +155,65 @@ fn a_mu_that_violates_eq_21_is_a_warning() {
         "{:?}",
         p.warnings
     );
+}
+
+/// The schedule scene run past both of its switches: the engine follows the analytic model
+/// through each set point change, and each set point is reached in turn.
+#[test]
+fn a_schedule_is_followed_past_its_switch_times_on_both_models() {
+    let p = scene::load(Path::new("scenes/schedule.toml")).unwrap();
+    let (te, ee) = p.run_engine(10.0).unwrap();
+    let (ta, ea) = p.run_analytic(10.0).unwrap();
+    assert!(ee.is_none() && ea.is_none());
+    let a = parallel_npd::verify::compare_traces(&te, &ta);
+    assert_eq!(a.samples, 1001);
+    eprintln!("schedule: {}", serde_json::to_string(&a).unwrap());
+    // The 5 cm jumps of X_d with Kp = 400 are violent: the engine lags the model by ~0.17 mm
+    // right after each switch and catches up.
+    common::assert_band("schedule: max |dX| (m)", a.max_dx_m, SCHEDULE_DX, 3.0);
+    for (t, x_d) in [
+        (3.99, [0.1, 0.24]),
+        (7.99, [0.15, 0.25]),
+        (10.0, [0.12, 0.2]),
+    ] {
+        for trace in [&te, &ta] {
+            let s = trace
+                .samples
+                .iter()
+                .find(|s| (s.t - t).abs() < 5e-3)
+                .unwrap();
+            assert_eq!(s.x_d, x_d, "{} at {t} s", trace.model);
+            assert!(
+                s.error_norm() < 2e-3,
+                "{} at {t} s: {} m",
+                trace.model,
+                s.error_norm()
+            );
+        }
+    }
+}
+const SCHEDULE_DX: f64 = 1.7e-4;
+
+#[test]
+fn the_scene_selects_continuous_or_held_control_on_the_analytic_model() {
+    let text = std::fs::read_to_string("scenes/tuned.toml").unwrap();
+    let continuous = text.replace("[simulation]", "[simulation]\ncontrol = \"continuous\"");
+    let held = text.replace("[simulation]", "[simulation]\ncontrol = \"zoh\"");
+    let run = |t: &str| {
+        scene::parse(t, "tuned.toml")
+            .unwrap()
+            .run_analytic(1.0)
+            .unwrap()
+            .0
+    };
+    let (c, z, default) = (run(&continuous), run(&held), run(&text));
+    assert_eq!(z.samples, default.samples, "zoh is the default");
+    let d = parallel_npd::verify::compare_traces(&c, &z);
+    assert!(
+        d.max_dx_m > 1e-8,
+        "the modes must differ ({} m)",
+        d.max_dx_m
+    );
+    let bad = text.replace("[simulation]", "[simulation]\ncontrol = \"sometimes\"");
+    assert!(scene::parse(&bad, "tuned.toml").is_err());
 }

@@ -3,4 +3,5 @@
 
 mod theorem4;
 
-pub use theorem4::{LyapunovTerms, Theorem4Report, fit_ideal_weights, lyapunov};
+pub use crate::runner::LyapunovTerms;
+pub use theorem4::{Theorem4Report, fit_ideal_weights, lyapunov};

@@ -4,6 +4,7 @@
 use crate::control::{NeuralPdGains, RbfNetwork};
 use crate::model::{gravity_at, task_space_at};
 use crate::robot::{MAX_BRANCHES, ModelError, Robot, sym2_eigenvalues};
+use crate::runner::LyapunovTerms;
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use serde::Serialize;
 
@@ -162,27 +163,6 @@ pub fn fit_ideal_weights(
         what: "ideal-weight fit",
     })?;
     Ok(v.as_slice().to_vec())
-}
-
-/// The Lyapunov function (22) split into its terms, so that a large weight term does not hide
-/// the others.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct LyapunovTerms {
-    /// `1/2 X~'^T M X~'`.
-    pub kinetic: f64,
-    /// `1/2 X~^T Kp X~`.
-    pub potential: f64,
-    /// `-mu f(X~)^T S-bar M X~'`.
-    pub cross: f64,
-    /// `1/2 tr(V~^T Kv^-1 V~)`.
-    pub weights: f64,
-}
-
-impl LyapunovTerms {
-    /// `V` of eq. (22): the sum of the terms.
-    pub fn total(&self) -> f64 {
-        self.kinetic + self.potential + self.cross + self.weights
-    }
 }
 
 /// The Lyapunov function (22) at one state:

@@ -12,7 +12,7 @@ pub use analytic::{AnalyticSim, ControlSampling};
 pub use engine_sim::{EngineConfig, EngineSim, MAX_SOLVER_ITERATIONS};
 pub use error::{Limits, SetupError, SimError};
 pub use monitor::{FaultMonitor, RobotState, check_finite, record_sample};
-pub use trace::{Sample, Summary, Trace};
+pub use trace::{LyapunovTerms, Sample, Summary, Trace};
 
 use serde::{Deserialize, Serialize};
 

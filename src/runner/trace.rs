@@ -1,9 +1,29 @@
 //! A recorded run: one sample per recorded step, and the summary numbers users compare.
 
 use super::ModelKind;
-use crate::analysis::LyapunovTerms;
 use crate::control::SaturationStats;
 use serde::Serialize;
+
+/// The Lyapunov function (22) split into its terms, so that a large weight term does not hide
+/// the others.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LyapunovTerms {
+    /// `1/2 X~'^T M X~'`.
+    pub kinetic: f64,
+    /// `1/2 X~^T Kp X~`.
+    pub potential: f64,
+    /// `-mu f(X~)^T S-bar M X~'`.
+    pub cross: f64,
+    /// `1/2 tr(V~^T Kv^-1 V~)`.
+    pub weights: f64,
+}
+
+impl LyapunovTerms {
+    /// `V` of eq. (22): the sum of the terms.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.potential + self.cross + self.weights
+    }
+}
 
 /// One recorded instant.
 #[derive(Debug, Clone, PartialEq, Serialize)]
