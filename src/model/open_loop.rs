@@ -23,10 +23,6 @@ impl<'a> OpenLoop<'a> {
             motions: [BranchMotion::default(); MAX_BRANCHES],
         }
     }
-    /// Changes the held torque.
-    pub fn set_torque(&mut self, tau: &[f64]) {
-        self.tau[..self.robot.n()].copy_from_slice(&tau[..self.robot.n()]);
-    }
 }
 
 impl OdeSystem for OpenLoop<'_> {

@@ -6,12 +6,13 @@
 //!   about 200 times per run);
 //! - `world/target`: the set point;
 //! - `plots/error/{model}/{x,y,norm}`, `plots/velocity/{model}/{x,y}`,
-//!   `plots/torque/{model}/tau_{i}`, `plots/weights_norm/{model}`, `plots/lyapunov/{model}`,
-//!   `plots/loop_gap/{model}`, `plots/cond_s/{model}`.
+//!   `plots/torque/{model}/tau_{i}`, `plots/weights_norm/{model}`,
+//!   `plots/lyapunov/{model}/{kinetic,potential,cross,weights}` (the terms of eq. 22),
+//!   `plots/cond_s/{model}`, and `plots/loop_gap/engine` (the analytic model has no loops).
 
 use super::{RecordError, failed};
 use crate::robot::{Configuration, Robot};
-use crate::runner::{ModelKind, Trace};
+use crate::runner::{ModelKind, Sample, Trace};
 use nalgebra::Vector2;
 
 /// Entity path prefixes every recording has (for docs and tests).
@@ -79,11 +80,9 @@ pub fn record_rerun(
     Ok(())
 }
 
-fn log_traces(
-    rec: &rerun::RecordingStream,
-    robot: &Robot,
-    traces: &[Trace],
-) -> Result<(), rerun::RecordingStreamError> {
+type Logged = Result<(), rerun::RecordingStreamError>;
+
+fn log_traces(rec: &rerun::RecordingStream, robot: &Robot, traces: &[Trace]) -> Logged {
     for (ti, tr) in traces.iter().enumerate() {
         let model = tr.model.as_str();
         let ghost = traces.len() > 1 && tr.model == ModelKind::Analytic;
@@ -98,33 +97,8 @@ fn log_traces(
         let last = tr.samples.len().saturating_sub(1);
         for (k, s) in tr.samples.iter().enumerate() {
             rec.set_duration_secs("sim_time", s.t);
-            let Ok(q) = Configuration::from_slice(&s.q) else {
-                continue;
-            };
-            let mut strips = Vec::new();
-            let mut joints = Vec::new();
-            for (i, br) in robot.branches.iter().enumerate() {
-                let a = br.base_point();
-                let e = br.elbow_point(q.theta(i));
-                let p = br.tip(q.theta(i), q.phi(i));
-                let f = |v: Vector2<f64>| [v[0] as f32, v[1] as f32];
-                strips.push(vec![f(a), f(e), f(p)]);
-                joints.extend([f(a), f(e)]);
-            }
-            joints.push([s.x[0] as f32, s.x[1] as f32]);
+            log_robot(rec, model, robot, s, colour)?;
             path.push([s.x[0] as f32, s.x[1] as f32]);
-            rec.log(
-                format!("world/{model}/links"),
-                &rerun::LineStrips2D::new(strips)
-                    .with_colors([colour])
-                    .with_radii([0.003]),
-            )?;
-            rec.log(
-                format!("world/{model}/joints"),
-                &rerun::Points2D::new(joints)
-                    .with_colors([colour])
-                    .with_radii([0.005]),
-            )?;
             if k % stride == 0 || k == last {
                 rec.log(
                     format!("world/{model}/path"),
@@ -141,47 +115,78 @@ fn log_traces(
                         .with_radii([0.006]),
                 )?;
             }
-            let (ex, ey) = (s.x_d[0] - s.x[0], s.x_d[1] - s.x[1]);
-            for (name, v) in [
-                ("error/{m}/x", ex),
-                ("error/{m}/y", ey),
-                ("error/{m}/norm", ex.hypot(ey)),
-                ("velocity/{m}/x", s.xdot[0]),
-                ("velocity/{m}/y", s.xdot[1]),
-                ("weights_norm/{m}", s.weights_norm()),
-                ("cond_s/{m}", s.cond_s),
-            ] {
-                rec.log(
-                    format!("plots/{}", name.replace("{m}", model)),
-                    &rerun::Scalars::single(v),
-                )?;
-            }
-            for (i, t) in s.tau.iter().enumerate() {
-                rec.log(
-                    format!("plots/torque/{model}/tau_{}", i + 1),
-                    &rerun::Scalars::single(*t),
-                )?;
-            }
-            if let Some(gap) = s.loop_gap {
-                rec.log(
-                    format!("plots/loop_gap/{model}"),
-                    &rerun::Scalars::single(gap),
-                )?;
-            }
-            if let Some(l) = s.lyapunov {
-                for (term, v) in [
-                    ("kinetic", l.kinetic),
-                    ("potential", l.potential),
-                    ("cross", l.cross),
-                    ("weights", l.weights),
-                ] {
-                    rec.log(
-                        format!("plots/lyapunov/{model}/{term}"),
-                        &rerun::Scalars::single(v),
-                    )?;
-                }
-            }
+            log_scalars(rec, model, s)?;
         }
+    }
+    Ok(())
+}
+
+/// The links (line strips) and joints (points) of one sample, from its joint angles.
+fn log_robot(
+    rec: &rerun::RecordingStream,
+    model: &str,
+    robot: &Robot,
+    s: &Sample,
+    colour: rerun::Color,
+) -> Logged {
+    let Ok(q) = Configuration::from_slice(&s.q) else {
+        return Ok(());
+    };
+    let f = |v: Vector2<f64>| [v[0] as f32, v[1] as f32];
+    let mut strips = Vec::new();
+    let mut joints = Vec::new();
+    for (i, br) in robot.branches.iter().enumerate() {
+        let a = br.base_point();
+        let e = br.elbow_point(q.theta(i));
+        let p = br.tip(q.theta(i), q.phi(i));
+        strips.push(vec![f(a), f(e), f(p)]);
+        joints.extend([f(a), f(e)]);
+    }
+    joints.push([s.x[0] as f32, s.x[1] as f32]);
+    rec.log(
+        format!("world/{model}/links"),
+        &rerun::LineStrips2D::new(strips)
+            .with_colors([colour])
+            .with_radii([0.003]),
+    )?;
+    rec.log(
+        format!("world/{model}/joints"),
+        &rerun::Points2D::new(joints)
+            .with_colors([colour])
+            .with_radii([0.005]),
+    )
+}
+
+/// The time series of one sample under `plots/`.
+fn log_scalars(rec: &rerun::RecordingStream, model: &str, s: &Sample) -> Logged {
+    let (ex, ey) = (s.x_d[0] - s.x[0], s.x_d[1] - s.x[1]);
+    let mut series = vec![
+        (format!("error/{model}/x"), ex),
+        (format!("error/{model}/y"), ey),
+        (format!("error/{model}/norm"), ex.hypot(ey)),
+        (format!("velocity/{model}/x"), s.xdot[0]),
+        (format!("velocity/{model}/y"), s.xdot[1]),
+        (format!("weights_norm/{model}"), s.weights_norm()),
+        (format!("cond_s/{model}"), s.cond_s),
+    ];
+    for (i, t) in s.tau.iter().enumerate() {
+        series.push((format!("torque/{model}/tau_{}", i + 1), *t));
+    }
+    if let Some(gap) = s.loop_gap {
+        series.push((format!("loop_gap/{model}"), gap));
+    }
+    if let Some(l) = s.lyapunov {
+        for (term, v) in [
+            ("kinetic", l.kinetic),
+            ("potential", l.potential),
+            ("cross", l.cross),
+            ("weights", l.weights),
+        ] {
+            series.push((format!("lyapunov/{model}/{term}"), v));
+        }
+    }
+    for (name, v) in series {
+        rec.log(format!("plots/{name}"), &rerun::Scalars::single(v))?;
     }
     Ok(())
 }

@@ -28,14 +28,24 @@ pub struct ActuationJacobian {
 }
 
 impl ActuationJacobian {
-    /// From rows (tests, estimates).
-    pub fn from_rows(rows: &[RowVector2<f64>]) -> Self {
-        let mut s = Self {
-            n: rows.len(),
+    /// All rows zero, for `n` branches (`n <= MAX_BRANCHES`, as every validated robot has).
+    pub(crate) fn zeros(n: usize) -> Self {
+        Self {
+            n: n.min(MAX_BRANCHES),
             rows: [RowVector2::zeros(); MAX_BRANCHES],
-        };
+        }
+    }
+    /// From rows (tests, estimates).
+    pub fn from_rows(rows: &[RowVector2<f64>]) -> Result<Self, ModelError> {
+        if rows.len() > MAX_BRANCHES {
+            return Err(ModelError::BadRobotParameter {
+                field: "branches",
+                reason: format!("at most {MAX_BRANCHES} rows, got {}", rows.len()),
+            });
+        }
+        let mut s = Self::zeros(rows.len());
         s.rows[..rows.len()].copy_from_slice(rows);
-        s
+        Ok(s)
     }
     /// Number of rows m.
     pub fn m(&self) -> usize {
@@ -90,13 +100,6 @@ impl ActuationJacobian {
         } else {
             (hi / lo).sqrt()
         }
-    }
-    /// Frobenius norm.
-    pub fn norm_f(&self) -> f64 {
-        (0..self.n)
-            .map(|i| self.rows[i].norm_squared())
-            .sum::<f64>()
-            .sqrt()
     }
     /// Spectral norm of `self - other` (`k_Delta` of eq. 17).
     pub fn diff_norm2(&self, other: &Self) -> f64 {

@@ -202,17 +202,6 @@ impl Branch {
         self.motion_trig(&self.ik_trig(x, index)?, xdot, index)
     }
 
-    /// As [`Branch::motion`], at known joint angles.
-    pub fn motion_at(
-        &self,
-        theta: f64,
-        phi: f64,
-        xdot: &Vector2<f64>,
-        index: usize,
-    ) -> Result<BranchMotion, ModelError> {
-        self.motion_trig(&BranchTrig::of(theta, phi), xdot, index)
-    }
-
     fn motion_trig(
         &self,
         trig: &BranchTrig,

@@ -12,7 +12,7 @@ use super::{
     ActuationJacobian, BranchMotion, BranchTrig, Configuration, MAX_BRANCHES, ModelError, Robot,
     SingularityMeasure,
 };
-use nalgebra::{RowVector2, Vector2};
+use nalgebra::Vector2;
 
 /// Assembly mode of the forward kinematics through branches 1 and 2: the side of the line from
 /// elbow 1 to elbow 2 on which the end effector lies.
@@ -51,10 +51,7 @@ impl Robot {
 
     /// `S` at joint angles `q` (only `theta_i`, `phi_i` and the link lengths enter).
     pub fn s_matrix(&self, q: &Configuration) -> Result<ActuationJacobian, ModelError> {
-        let mut s = ActuationJacobian {
-            n: self.n(),
-            rows: [RowVector2::zeros(); MAX_BRANCHES],
-        };
+        let mut s = ActuationJacobian::zeros(self.n());
         for (i, br) in self.branches.iter().enumerate() {
             s.rows[i] = br
                 .inverse_jacobian(q.theta(i), q.phi(i), i)?
@@ -138,10 +135,7 @@ impl Robot {
             .iter()
             .map(|t| t.sp.abs())
             .fold(f64::INFINITY, f64::min);
-        let mut s = ActuationJacobian {
-            n: self.n(),
-            rows: [RowVector2::zeros(); MAX_BRANCHES],
-        };
+        let mut s = ActuationJacobian::zeros(self.n());
         let mut singular = false;
         for (i, (br, t)) in self.branches.iter().zip(trig).enumerate() {
             match br.inverse_jacobian_trig(t, i) {

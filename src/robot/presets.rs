@@ -27,8 +27,11 @@ pub const PRESET_NAMES: [&str; 3] = [PRESETS[0].0, PRESETS[1].0, PRESETS[2].0];
 /// (the paper's value).
 pub const STANDARD_GRAVITY: [f64; 2] = [0.0, -9.8];
 
-/// Each preset: its name, its robot, and a reachable, well-conditioned home position.
-const PRESETS: [(&str, fn() -> Robot, [f64; 2]); 3] = [
+/// A preset: its name, its robot, and a reachable, well-conditioned home position.
+type Preset = (&'static str, fn() -> Robot, [f64; 2]);
+
+/// Every preset.
+const PRESETS: [Preset; 3] = [
     ("paper", Robot::paper, [0.147, 0.218]),
     ("five_bar", Robot::five_bar, [0.1, 0.15]),
     ("four_branch", Robot::four_branch, [0.125, 0.125]),

@@ -35,7 +35,7 @@ impl Limits {
             ("max_cond_s", self.max_cond_s),
             ("max_loop_gap", self.max_loop_gap),
         ] {
-            if !(v > 0.0) {
+            if v.is_nan() || v <= 0.0 {
                 return Err(SetupError::Setting {
                     field,
                     reason: format!("must be > 0 (infinity for no limit), got {v}"),

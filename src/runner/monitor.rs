@@ -55,7 +55,7 @@ impl FaultMonitor {
         check_finite(&[x[0], x[1], v[0], v[1]], "state", t)?;
         check_finite(control_state, "controller state (weights)", t)?;
         if let Some(gap) = state.loop_gap
-            && !(gap <= self.limits.max_loop_gap)
+            && (gap.is_nan() || gap > self.limits.max_loop_gap)
         {
             return Err(SimError::LoopGap {
                 t,
@@ -69,7 +69,8 @@ impl FaultMonitor {
     /// The singularity limits against a measure; NaN counts as singular. Returns `cond(S)`.
     pub fn check_singularity(&self, s: &SingularityMeasure, t: f64) -> Result<f64, SimError> {
         let l = &self.limits;
-        if !(s.cond_s <= l.max_cond_s && s.min_abs_sin_phi >= l.min_sin_phi) {
+        let singular = s.cond_s.is_nan() || s.min_abs_sin_phi.is_nan();
+        if singular || s.cond_s > l.max_cond_s || s.min_abs_sin_phi < l.min_sin_phi {
             return Err(SimError::NearSingular {
                 t,
                 cond_s: s.cond_s,

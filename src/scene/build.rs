@@ -127,11 +127,10 @@ impl Prepared {
         if !(x0.iter().chain(xdot0.iter()).all(|v| v.is_finite())) {
             return Err(field("initial", "values must be finite"));
         }
-        scene.limits.check().map_err(setup_error)?;
         let check = PointCheck {
             robot: &robot,
             estimated: &estimated,
-            limits: &scene.limits,
+            monitor: crate::runner::FaultMonitor::new(scene.limits).map_err(setup_error)?,
         };
         check.reachable(&x0, "initial.x")?;
         let target = target(&scene.target)?;
@@ -178,7 +177,7 @@ impl Prepared {
 struct PointCheck<'a> {
     robot: &'a Robot,
     estimated: &'a Robot,
-    limits: &'a crate::runner::Limits,
+    monitor: crate::runner::FaultMonitor,
 }
 
 impl PointCheck<'_> {
@@ -187,17 +186,19 @@ impl PointCheck<'_> {
             .robot
             .ik(x)
             .map_err(|e| field(path, format!("unreachable: {e}")))?;
-        let s = self.robot.singularity(&q);
-        if !(s.cond_s <= self.limits.max_cond_s && s.min_abs_sin_phi >= self.limits.min_sin_phi) {
-            return Err(field(
-                path,
-                format!(
-                    "too near a singularity: cond(S) = {:.3e}, min |sin phi| = {:.3e}",
-                    s.cond_s, s.min_abs_sin_phi
-                ),
-            ));
-        }
-        Ok(())
+        let measure = self.robot.singularity(&q);
+        self.monitor
+            .check_singularity(&measure, 0.0)
+            .map(|_| ())
+            .map_err(|_| {
+                field(
+                    path,
+                    format!(
+                        "too near a singularity: cond(S) = {:.3e}, min |sin phi| = {:.3e}",
+                        measure.cond_s, measure.min_abs_sin_phi
+                    ),
+                )
+            })
     }
 
     fn reachable_estimated(&self, x: &Vector2<f64>, path: &str) -> Result<(), SceneError> {
