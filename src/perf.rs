@@ -250,29 +250,31 @@ impl Runner {
                     sim.step()?;
                 }
             }
-            (State::Engine(sim), _) => {
-                // The plugin alone: its step with the physics step inside taken off the clock.
-                let mut plugin_time = Duration::ZERO;
-                let (world, plugin) = sim.parts_mut();
-                for _ in 0..n {
-                    let mut physics = Duration::ZERO;
-                    let mut bodies = std::mem::take(&mut world.bodies);
-                    let t0 = Instant::now();
-                    plugin.step_with(&mut bodies, dt, |b| {
-                        let p0 = Instant::now();
-                        std::mem::swap(&mut world.bodies, b);
-                        world.step();
-                        std::mem::swap(&mut world.bodies, b);
-                        physics += p0.elapsed();
-                    })?;
-                    plugin_time += t0.elapsed().saturating_sub(physics);
-                    world.bodies = bodies;
-                }
-                return Ok(plugin_time);
-            }
+            (State::Engine(sim), _) => return time_plugin(sim, n, dt),
         }
         Ok(start.elapsed())
     }
+}
+
+/// The plugin alone: `n` of its steps, the physics step inside each taken off the clock.
+fn time_plugin(sim: &mut EngineSim, n: u64, dt: f64) -> Result<Duration, PerfError> {
+    let mut plugin_time = Duration::ZERO;
+    let (world, plugin) = sim.parts_mut();
+    for _ in 0..n {
+        let mut physics = Duration::ZERO;
+        let mut bodies = std::mem::take(&mut world.bodies);
+        let t0 = Instant::now();
+        plugin.step_with(&mut bodies, dt, |b| {
+            let p0 = Instant::now();
+            std::mem::swap(&mut world.bodies, b);
+            world.step();
+            std::mem::swap(&mut world.bodies, b);
+            physics += p0.elapsed();
+        })?;
+        plugin_time += t0.elapsed().saturating_sub(physics);
+        world.bodies = bodies;
+    }
+    Ok(plugin_time)
 }
 
 /// Median time per call over `rounds` rounds of `calls` calls each.

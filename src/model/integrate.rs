@@ -154,7 +154,6 @@ impl Dopri5 {
         t1: f64,
         y: &mut [f64],
     ) -> Result<usize, Dopri5Error<S::Error>> {
-        let n = y.len();
         let span = t1 - t0;
         if span <= 0.0 {
             return Ok(0);
@@ -174,29 +173,7 @@ impl Dopri5 {
             if !have_k1 {
                 sys.rhs(t, y, &mut self.k[0]).map_err(Dopri5Error::Rhs)?;
             }
-            for s in 1..7 {
-                for (i, (tmp, yi)) in self.tmp.iter_mut().zip(y.iter()).enumerate() {
-                    *tmp = yi
-                        + h * A[s][..s]
-                            .iter()
-                            .zip(&self.k)
-                            .map(|(a, k)| a * k[i])
-                            .sum::<f64>();
-                }
-                if s == 6 {
-                    self.y_new.copy_from_slice(&self.tmp);
-                }
-                let (_, after) = self.k.split_at_mut(s);
-                sys.rhs(t + C[s] * h, &self.tmp, &mut after[0])
-                    .map_err(Dopri5Error::Rhs)?;
-            }
-            let mut err2 = 0.0;
-            for (i, (yi, yn)) in y.iter().zip(&self.y_new).enumerate() {
-                let e: f64 = h * E.iter().zip(&self.k).map(|(e, k)| e * k[i]).sum::<f64>();
-                let sc = self.atol + self.rtol * yi.abs().max(yn.abs());
-                err2 += (e / sc) * (e / sc);
-            }
-            let err = (err2 / n as f64).sqrt();
+            let err = self.stages(sys, t, h, y)?;
             if !err.is_finite() {
                 self.h *= 0.2;
                 have_k1 = false;
@@ -227,5 +204,40 @@ impl Dopri5 {
             }
         }
         Err(Dopri5Error::TooManySteps { t })
+    }
+
+    /// Stages 2..7 of one step of `h` from `(t, y)` (stage 1 in `k[0]`): the fifth-order
+    /// solution into `y_new`, and the RMS of the embedded error estimate scaled by the
+    /// tolerances.
+    fn stages<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        h: f64,
+        y: &[f64],
+    ) -> Result<f64, Dopri5Error<S::Error>> {
+        for s in 1..7 {
+            for (i, (tmp, yi)) in self.tmp.iter_mut().zip(y.iter()).enumerate() {
+                *tmp = yi
+                    + h * A[s][..s]
+                        .iter()
+                        .zip(&self.k)
+                        .map(|(a, k)| a * k[i])
+                        .sum::<f64>();
+            }
+            if s == 6 {
+                self.y_new.copy_from_slice(&self.tmp);
+            }
+            let (_, after) = self.k.split_at_mut(s);
+            sys.rhs(t + C[s] * h, &self.tmp, &mut after[0])
+                .map_err(Dopri5Error::Rhs)?;
+        }
+        let mut err2 = 0.0;
+        for (i, (yi, yn)) in y.iter().zip(&self.y_new).enumerate() {
+            let e: f64 = h * E.iter().zip(&self.k).map(|(e, k)| e * k[i]).sum::<f64>();
+            let sc = self.atol + self.rtol * yi.abs().max(yn.abs());
+            err2 += (e / sc) * (e / sc);
+        }
+        Ok((err2 / y.len() as f64).sqrt())
     }
 }

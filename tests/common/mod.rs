@@ -25,7 +25,7 @@ impl Rng {
     }
 }
 
-pub const PRESETS: [&str; 3] = ["paper", "five_bar", "four_branch"];
+pub const PRESETS: [&str; 3] = parallel_npd::robot::PRESET_NAMES;
 
 /// Random `(X, X')` near the preset's home, each with every branch reachable, away from branch
 /// singularities and with a well-conditioned S.
