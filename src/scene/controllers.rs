@@ -33,9 +33,58 @@ fn diag_kp(d: &Diagonal) -> Result<Matrix2<f64>, SceneError> {
 }
 
 /// The law of a scene with its torque limits.
-struct Law {
+struct LawParts {
     controller: Controller,
     limits: Option<TorqueLimits>,
+}
+
+/// The value of a field the scene's law needs, or an error naming it.
+fn needed<'a, T>(v: &'a Option<T>, name: &str, law: Law) -> Result<&'a T, SceneError> {
+    v.as_ref().ok_or_else(|| {
+        field(
+            format!("controller.{name}"),
+            format!("missing: the `{}` law needs it", law.name()),
+        )
+    })
+}
+
+/// The fields a law does not use must be absent: a stray gain is a mistake, not a default.
+fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
+    let used: &[&str] = match c.law {
+        Law::NeuralPd => &[
+            "kp",
+            "kd",
+            "kv",
+            "kappa1",
+            "kappa2",
+            "mu",
+            "c",
+            "network",
+            "torque_limit",
+        ],
+        Law::PdGravity => &["kp", "kd", "torque_limit"],
+        Law::JointPd => &["kq", "kd", "torque_limit"],
+        Law::ZeroTorque => &[],
+    };
+    let present = [
+        ("kp", c.kp.is_some()),
+        ("kd", c.kd.is_some()),
+        ("kv", c.kv.is_some()),
+        ("kq", c.kq.is_some()),
+        ("kappa1", c.kappa1.is_some()),
+        ("kappa2", c.kappa2.is_some()),
+        ("mu", c.mu.is_some()),
+        ("c", c.c.is_some()),
+        ("network", c.network.is_some()),
+        ("torque_limit", c.torque_limit.is_some()),
+    ];
+    match present.iter().find(|(n, p)| *p && !used.contains(n)) {
+        Some((n, _)) => Err(field(
+            format!("controller.{n}"),
+            format!("the `{}` law does not use it", c.law.name()),
+        )),
+        None => Ok(()),
+    }
 }
 
 impl Prepared {
@@ -49,111 +98,127 @@ impl Prepared {
     pub fn network(&self, spec: &NetworkSpec) -> Result<RbfNetwork, SceneError> {
         let n1 = 2 * self.robot.n();
         let m = self.robot.n();
-        let r = match spec {
-            NetworkSpec::Diagonal {
-                neurons,
-                span,
-                width,
-            } => RbfNetwork::diagonal(n1, *neurons, *span, *width, m),
-            NetworkSpec::Grid {
-                per_axis,
-                lo,
-                hi,
-                width,
-            } => RbfNetwork::grid(n1, *per_axis, *lo, *hi, *width, m),
-            NetworkSpec::Explicit { centres, widths } => {
-                if centres.iter().any(|c| c.len() != n1) {
-                    return Err(field(
-                        "controller.network.centres",
-                        format!("every centre needs {n1} coordinates (all joint angles)"),
-                    ));
-                }
-                if widths.len() != centres.len() {
-                    return Err(field(
-                        "controller.network.widths",
-                        format!("needs {} widths, got {}", centres.len(), widths.len()),
-                    ));
-                }
-                let c = DMatrix::from_fn(centres.len(), n1, |j, i| centres[j][i]);
-                let w = DMatrix::from_fn(centres.len(), n1, |j, _| widths[j]);
-                RbfNetwork::explicit(c, w, m)
-            }
+        let need = |v: Option<f64>, name: &str| {
+            v.ok_or_else(|| {
+                field(
+                    format!("controller.network.{name}"),
+                    "missing: the layout needs it",
+                )
+            })
+        };
+        let count =
+            |v: Option<usize>, name: &str| need(v.map(|n| n as f64), name).map(|n| n as usize);
+        let r = match spec.layout {
+            Layout::Diagonal => RbfNetwork::diagonal(
+                n1,
+                count(spec.neurons, "neurons")?,
+                need(spec.span, "span")?,
+                need(spec.width, "width")?,
+                m,
+            ),
+            Layout::Grid => RbfNetwork::grid(
+                n1,
+                count(spec.per_axis, "per_axis")?,
+                need(spec.lo, "lo")?,
+                need(spec.hi, "hi")?,
+                need(spec.width, "width")?,
+                m,
+            ),
+            Layout::Explicit => self.explicit_network(spec, n1, m)?,
         };
         r.map_err(|e| field("controller.network", e.0))
+    }
+
+    fn explicit_network(
+        &self,
+        spec: &NetworkSpec,
+        n1: usize,
+        m: usize,
+    ) -> Result<Result<RbfNetwork, crate::control::RbfError>, SceneError> {
+        let missing = |name: &str| {
+            field(
+                format!("controller.network.{name}"),
+                "missing: the explicit layout needs it",
+            )
+        };
+        let centres = spec.centres.as_ref().ok_or_else(|| missing("centres"))?;
+        let widths = spec.widths.as_ref().ok_or_else(|| missing("widths"))?;
+        if centres.iter().any(|c| c.len() != n1) {
+            return Err(field(
+                "controller.network.centres",
+                format!("every centre needs {n1} coordinates (all joint angles)"),
+            ));
+        }
+        if widths.len() != centres.len() {
+            return Err(field(
+                "controller.network.widths",
+                format!("needs {} widths, got {}", centres.len(), widths.len()),
+            ));
+        }
+        let c = DMatrix::from_fn(centres.len(), n1, |j, i| centres[j][i]);
+        let w = DMatrix::from_fn(centres.len(), n1, |j, _| widths[j]);
+        Ok(RbfNetwork::explicit(c, w, m))
     }
 
     /// The neural PD gains, network and the constant `c` of eq. (21), if the scene uses that
     /// law.
     pub fn neural_gains(&self) -> Result<Option<(NeuralPdGains, RbfNetwork, f64)>, SceneError> {
-        let ControllerSpec::NeuralPd {
-            kp,
-            kd,
-            kv,
-            kappa1,
-            kappa2,
-            mu,
-            c,
-            network,
-            ..
-        } = &self.scene.controller
-        else {
+        let c = &self.scene.controller;
+        if c.law != Law::NeuralPd {
             return Ok(None);
-        };
+        }
+        let law = c.law;
         let m = self.robot.n();
-        let net = self.network(network)?;
+        let net = self.network(needed(&c.network, "network", law)?)?;
         let gains = NeuralPdGains {
-            kp: diag_kp(kp)?,
-            kd: diag_matrix(kd, m, "controller.kd")?,
-            kv: diag_matrix(kv, net.neurons() + 1, "controller.kv")?,
-            kappa1: *kappa1,
-            kappa2: *kappa2,
-            mu: *mu,
+            kp: diag_kp(needed(&c.kp, "kp", law)?)?,
+            kd: diag_matrix(needed(&c.kd, "kd", law)?, m, "controller.kd")?,
+            kv: diag_matrix(
+                needed(&c.kv, "kv", law)?,
+                net.neurons() + 1,
+                "controller.kv",
+            )?,
+            kappa1: *needed(&c.kappa1, "kappa1", law)?,
+            kappa2: *needed(&c.kappa2, "kappa2", law)?,
+            mu: *needed(&c.mu, "mu", law)?,
         };
         gains.check(m, net.neurons()).map_err(control_error)?;
         Ok(Some((
             gains,
             net,
-            positive(c.unwrap_or(1.0), "controller.c", false)?,
+            positive(c.c.unwrap_or(1.0), "controller.c", false)?,
         )))
     }
 
-    fn law(&self) -> Result<Law, SceneError> {
+    fn law(&self) -> Result<LawParts, SceneError> {
+        let c = &self.scene.controller;
+        check_unused(c)?;
         let m = self.robot.n();
-        let (controller, limits) = match &self.scene.controller {
-            ControllerSpec::NeuralPd { torque_limit, .. } => {
+        let controller = match c.law {
+            Law::NeuralPd => {
                 let Some((gains, net, _)) = self.neural_gains()? else {
-                    return Err(field("controller", "not a neural PD law"));
+                    return Err(field("controller.law", "not a neural PD law"));
                 };
                 let law = NeuralPd::new(gains, net, self.estimated.clone());
-                (
-                    Controller::adaptive(law.map_err(control_error)?),
-                    torque_limit,
-                )
+                Controller::adaptive(law.map_err(control_error)?)
             }
-            ControllerSpec::PdGravity {
-                kp,
-                kd,
-                torque_limit,
-            } => {
-                let kd = diag_matrix(kd, m, "controller.kd")?;
-                let law = PdGravity::new(self.robot.clone(), diag_kp(kp)?, kd);
-                (Controller::fixed(law.map_err(control_error)?), torque_limit)
+            Law::PdGravity => {
+                let kp = diag_kp(needed(&c.kp, "kp", c.law)?)?;
+                let kd = diag_matrix(needed(&c.kd, "kd", c.law)?, m, "controller.kd")?;
+                let law = PdGravity::new(self.robot.clone(), kp, kd);
+                Controller::fixed(law.map_err(control_error)?)
             }
-            ControllerSpec::JointPd {
-                kq,
-                kd,
-                torque_limit,
-            } => {
-                let kq = diag_matrix(kq, m, "controller.kq")?;
-                let kd = diag_matrix(kd, m, "controller.kd")?;
+            Law::JointPd => {
+                let kq = diag_matrix(needed(&c.kq, "kq", c.law)?, m, "controller.kq")?;
+                let kd = diag_matrix(needed(&c.kd, "kd", c.law)?, m, "controller.kd")?;
                 let law = JointPd::new(self.estimated.clone(), kq, kd);
-                (Controller::fixed(law.map_err(control_error)?), torque_limit)
+                Controller::fixed(law.map_err(control_error)?)
             }
-            ControllerSpec::ZeroTorque {} => (Controller::fixed(ZeroTorque::new(m)), &None),
+            Law::ZeroTorque => Controller::fixed(ZeroTorque::new(m)),
         };
-        Ok(Law {
+        Ok(LawParts {
             controller,
-            limits: self.limits_of(limits)?,
+            limits: self.limits_of(&c.torque_limit)?,
         })
     }
 
@@ -165,12 +230,7 @@ impl Prepared {
 
     /// The name of the scene's law, as in scene files (`neural_pd`, `pd_gravity`, ...).
     pub fn law_name(&self) -> &'static str {
-        match self.scene.controller {
-            ControllerSpec::NeuralPd { .. } => "neural_pd",
-            ControllerSpec::PdGravity { .. } => "pd_gravity",
-            ControllerSpec::JointPd { .. } => "joint_pd",
-            ControllerSpec::ZeroTorque {} => "zero_torque",
-        }
+        self.scene.controller.law.name()
     }
 
     /// Theorem 4 at the (first) target, for neural PD scenes.

@@ -22,18 +22,54 @@ pub fn load(path: &Path) -> Result<Prepared, SceneError> {
     parse(&text, &path.display().to_string())
 }
 
-/// Parses and validates scene text; `file` names it in errors.
+/// Parses and validates scene text; `file` names it in errors. A type error names the field
+/// path and what was expected, at the value's position:
+/// `scene.toml:12:6: controller.kp: expected a number or a list of numbers, found the string "x"`.
 pub fn parse(text: &str, file: &str) -> Result<Prepared, SceneError> {
-    let scene: Scene = toml::from_str(text).map_err(|e| {
+    let syntax = |e: toml::de::Error, path: Option<String>| {
         let (line, col) = e.span().map(|s| line_col(text, s.start)).unwrap_or((0, 0));
+        let reason = match path.filter(|p| !p.is_empty() && p != ".") {
+            Some(p) => format!("{p}: {}", plain(e.message())),
+            None => plain(e.message()),
+        };
         SceneError::Syntax {
             file: file.to_string(),
             line,
             col,
-            reason: e.message().to_string(),
+            reason,
         }
+    };
+    let de = toml::Deserializer::parse(text).map_err(|e| syntax(e, None))?;
+    let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        syntax(e.into_inner(), Some(path))
     })?;
     Prepared::new(scene)
+}
+
+/// serde's messages in plain words: `invalid type: string "x", expected f64` becomes
+/// `expected a number, found the string "x"`; `invalid length 1, expected an array of length 2`
+/// becomes `expected a list of 2 values, found 1`.
+fn plain(message: &str) -> String {
+    let words = |e: &str| match e {
+        "f64" | "f32" => "a number".to_string(),
+        "usize" | "u64" | "u32" => "a whole number >= 0".to_string(),
+        "a boolean" | "bool" => "true or false".to_string(),
+        e => e.strip_prefix("an array of length ").map_or(e.to_string(), |n| {
+            format!("a list of {n} values")
+        }),
+    };
+    if let Some(rest) = message.strip_prefix("invalid type: ")
+        && let Some((found, expected)) = rest.split_once(", expected ")
+    {
+        return format!("expected {}, found the {found}", words(expected));
+    }
+    if let Some(rest) = message.strip_prefix("invalid length ")
+        && let Some((found, expected)) = rest.split_once(", expected ")
+    {
+        return format!("expected {}, found {found}", words(expected));
+    }
+    message.to_string()
 }
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {

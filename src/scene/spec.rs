@@ -94,8 +94,9 @@ pub struct TargetSpec {
     pub schedule: Option<Vec<crate::control::TargetPoint>>,
 }
 
-/// A gain: one number for every diagonal entry, or the diagonal itself.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// A gain: one number for every diagonal entry, or the diagonal itself. Written by hand rather
+/// than as an untagged enum so that a wrong value says what was expected.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum Diagonal {
     /// The same value on the whole diagonal.
@@ -104,88 +105,147 @@ pub enum Diagonal {
     Entries(Vec<f64>),
 }
 
-/// The network's centres.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, tag = "layout", rename_all = "snake_case")]
-pub enum NetworkSpec {
-    /// The paper's: `neurons` centres on the diagonal from `[span..]` to `[-span..]`.
-    Diagonal {
-        /// N2.
-        neurons: usize,
-        /// Half extent of the diagonal.
-        span: f64,
-        /// Width `p`.
-        width: f64,
-    },
-    /// `per_axis^N1` centres on a grid over `[lo, hi]` per input.
-    Grid {
-        /// Centres per input axis.
-        per_axis: usize,
-        /// Lower corner.
-        lo: f64,
-        /// Upper corner.
-        hi: f64,
-        /// Width.
-        width: f64,
-    },
-    /// Explicit centres (N2 rows of N1) and one width per neuron.
-    Explicit {
-        /// Centres.
-        centres: Vec<Vec<f64>>,
-        /// Widths, one per neuron.
-        widths: Vec<f64>,
-    },
+impl<'de> Deserialize<'de> for Diagonal {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = Diagonal;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or a list of numbers")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Diagonal, E> {
+                Ok(Diagonal::Scalar(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Diagonal, E> {
+                Ok(Diagonal::Scalar(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Diagonal, E> {
+                Ok(Diagonal::Scalar(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> Result<Diagonal, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = a.next_element::<f64>()? {
+                    v.push(x);
+                }
+                Ok(Diagonal::Entries(v))
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
 }
 
-/// The control law.
+/// How the network's centres are laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Layout {
+    /// The paper's: `neurons` centres on the diagonal from `[span..]` to `[-span..]`, all of
+    /// width `width`.
+    Diagonal,
+    /// `per_axis^N1` centres on a grid over `[lo, hi]` per input, all of width `width`.
+    Grid,
+    /// Explicit `centres` (N2 rows of N1) and one of `widths` per neuron.
+    Explicit,
+}
+
+/// The network's centres: a `layout` and the fields it uses. Flat rather than a tagged enum so
+/// that an error names the field (`controller.network.neurons`) at its value.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, tag = "law", rename_all = "snake_case")]
-pub enum ControllerSpec {
-    /// Eqs. (18) and (20).
-    NeuralPd {
-        /// `Kp` diagonal (2).
-        kp: Diagonal,
-        /// `Kd` diagonal (m).
-        kd: Diagonal,
-        /// `Kv` diagonal (N2 + 1).
-        kv: Diagonal,
-        /// `kappa_1`.
-        kappa1: f64,
-        /// `kappa_2`.
-        kappa2: f64,
-        /// `mu`.
-        mu: f64,
-        /// The constant `c` of eq. (21) (default 1).
-        #[serde(default)]
-        c: Option<f64>,
-        /// Network layout.
-        network: NetworkSpec,
-        /// Per-actuator torque limits, N m.
-        #[serde(default)]
-        torque_limit: Option<Diagonal>,
-    },
-    /// Eq. (14) with the true S and G.
-    PdGravity {
-        /// `Kp` diagonal.
-        kp: Diagonal,
-        /// `Kd` diagonal.
-        kd: Diagonal,
-        /// Torque limits.
-        #[serde(default)]
-        torque_limit: Option<Diagonal>,
-    },
-    /// Joint-level PD.
-    JointPd {
-        /// `Kq` diagonal.
-        kq: Diagonal,
-        /// `Kd` diagonal.
-        kd: Diagonal,
-        /// Torque limits.
-        #[serde(default)]
-        torque_limit: Option<Diagonal>,
-    },
+#[serde(deny_unknown_fields)]
+pub struct NetworkSpec {
+    /// The layout.
+    pub layout: Layout,
+    /// N2 (`diagonal`).
+    #[serde(default)]
+    pub neurons: Option<usize>,
+    /// Half extent of the diagonal (`diagonal`).
+    #[serde(default)]
+    pub span: Option<f64>,
+    /// Width `p` of every neuron (`diagonal`, `grid`).
+    #[serde(default)]
+    pub width: Option<f64>,
+    /// Centres per input axis (`grid`).
+    #[serde(default)]
+    pub per_axis: Option<usize>,
+    /// Lower corner (`grid`).
+    #[serde(default)]
+    pub lo: Option<f64>,
+    /// Upper corner (`grid`).
+    #[serde(default)]
+    pub hi: Option<f64>,
+    /// Centres (`explicit`).
+    #[serde(default)]
+    pub centres: Option<Vec<Vec<f64>>>,
+    /// Widths, one per neuron (`explicit`).
+    #[serde(default)]
+    pub widths: Option<Vec<f64>>,
+}
+
+/// Which control law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Law {
+    /// Eqs. (18) and (20): needs `kp`, `kd`, `kv`, `kappa1`, `kappa2`, `mu`, `network`.
+    NeuralPd,
+    /// Eq. (14) with the true S and G: needs `kp`, `kd`.
+    PdGravity,
+    /// Joint-level PD: needs `kq`, `kd`.
+    JointPd,
     /// No torque.
-    ZeroTorque {},
+    ZeroTorque,
+}
+
+impl Law {
+    /// The name in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Law::NeuralPd => "neural_pd",
+            Law::PdGravity => "pd_gravity",
+            Law::JointPd => "joint_pd",
+            Law::ZeroTorque => "zero_torque",
+        }
+    }
+}
+
+/// The control law and its gains. Flat rather than a tagged enum so that an error names the
+/// field (`controller.kp`) at its value; which fields a law needs is checked after parsing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// The law.
+    pub law: Law,
+    /// `Kp` diagonal (2).
+    #[serde(default)]
+    pub kp: Option<Diagonal>,
+    /// `Kd` diagonal (m).
+    #[serde(default)]
+    pub kd: Option<Diagonal>,
+    /// `Kv` diagonal (N2 + 1).
+    #[serde(default)]
+    pub kv: Option<Diagonal>,
+    /// `Kq` diagonal (m), the joint PD's stiffness.
+    #[serde(default)]
+    pub kq: Option<Diagonal>,
+    /// `kappa_1`.
+    #[serde(default)]
+    pub kappa1: Option<f64>,
+    /// `kappa_2`.
+    #[serde(default)]
+    pub kappa2: Option<f64>,
+    /// `mu`.
+    #[serde(default)]
+    pub mu: Option<f64>,
+    /// The constant `c` of eq. (21) (default 1).
+    #[serde(default)]
+    pub c: Option<f64>,
+    /// Network layout.
+    #[serde(default)]
+    pub network: Option<NetworkSpec>,
+    /// Per-actuator torque limits, N m.
+    #[serde(default)]
+    pub torque_limit: Option<Diagonal>,
 }
 
 /// Which model(s) to run.
