@@ -63,10 +63,9 @@ fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points()
     use std::collections::{BTreeMap, BTreeSet};
 
     let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
-    let (mut te, _) = p.run_engine(0.2).unwrap();
-    let (mut ta, _) = p.run_analytic(0.2).unwrap();
-    p.annotate_lyapunov(&mut te);
-    p.annotate_lyapunov(&mut ta);
+    let (te, _) = p.run_engine(0.2).unwrap();
+    let (ta, _) = p.run_analytic(0.2).unwrap();
+    assert!(te.samples.iter().all(|s| s.lyapunov.is_some()));
     let dir = std::env::temp_dir().join(format!("parallel_npd_rrd_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.rrd");

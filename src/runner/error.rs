@@ -147,6 +147,12 @@ pub enum SimError {
         /// Why.
         reason: String,
     },
+    /// Stopped on request (a signal, a failed output) with everything up to `t` recorded.
+    #[error("t = {t:.4} s: interrupted")]
+    Interrupted {
+        /// Time reached.
+        t: f64,
+    },
     /// The engine's loops came apart.
     #[error("t = {t:.4} s: loop-closure gap {gap:.3e} m exceeds {limit:.3e} m")]
     LoopGap {
@@ -169,6 +175,7 @@ impl SimError {
             | SimError::NonFinite { t, .. }
             | SimError::NearSingular { t, .. }
             | SimError::Request { t, .. }
+            | SimError::Interrupted { t }
             | SimError::LoopGap { t, .. } => *t,
         }
     }

@@ -12,7 +12,7 @@ pub use analytic::{AnalyticSim, ControlSampling};
 pub use engine_sim::{EngineConfig, EngineSim, MAX_SOLVER_ITERATIONS};
 pub use error::{Limits, SetupError, SimError};
 pub use monitor::{FaultMonitor, RobotState, check_finite, record_sample};
-pub use trace::{LyapunovTerms, Sample, Summary, Trace};
+pub use trace::{DecimatedTrace, LyapunovTerms, Sample, Summary, SummaryBuilder, Trace};
 
 use serde::{Deserialize, Serialize};
 
@@ -42,6 +42,34 @@ impl ModelKind {
 impl std::fmt::Display for ModelKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.as_str())
+    }
+}
+
+/// Where the samples of a run go as it runs: a trace in memory, a file streamed to, a
+/// recording. The run asks it after every step whether to stop (an interrupt, a failed output).
+pub trait SampleSink {
+    /// A recorded sample, in time order.
+    fn record(&mut self, sample: &Sample);
+    /// `done` of `total` steps taken (every [`PROGRESS_EVERY`] steps and at the end).
+    fn progress(&mut self, _done: u64, _total: u64) {}
+    /// Whether the run should stop now (it then ends with [`SimError::Interrupted`]).
+    fn stop_requested(&self) -> bool {
+        false
+    }
+}
+
+/// Records into a [`Trace`], reporting progress to a callback.
+struct TraceSink<'a> {
+    trace: &'a mut Trace,
+    progress: &'a mut dyn FnMut(u64, u64),
+}
+
+impl SampleSink for TraceSink<'_> {
+    fn record(&mut self, sample: &Sample) {
+        self.trace.samples.push(sample.clone());
+    }
+    fn progress(&mut self, done: u64, total: u64) {
+        (self.progress)(done, total);
     }
 }
 
@@ -77,7 +105,25 @@ pub trait Simulation {
         record_every: usize,
         progress: &mut dyn FnMut(u64, u64),
     ) -> (Trace, Option<SimError>) {
-        run_loop(self, duration, record_every, progress, &mut |_| {})
+        let mut trace = Trace::new(self.model());
+        let mut sink = TraceSink {
+            trace: &mut trace,
+            progress,
+        };
+        let err = run_loop(self, duration, record_every, &mut sink, &mut |_| {});
+        trace.saturation = self.saturation().clone();
+        (trace, err)
+    }
+
+    /// As [`Simulation::run`], handing every recorded sample to `sink` instead of keeping it
+    /// (streamed outputs, bounded memory); the sink may stop the run.
+    fn run_into(
+        &mut self,
+        duration: f64,
+        record_every: usize,
+        sink: &mut dyn SampleSink,
+    ) -> Option<SimError> {
+        run_loop(self, duration, record_every, sink, &mut |_| {})
     }
 
     /// As [`Simulation::run`], calling `hook` after every step with the simulation as it is
@@ -92,7 +138,14 @@ pub trait Simulation {
     where
         Self: Sized,
     {
-        run_loop(self, duration, record_every, &mut |_, _| {}, hook)
+        let mut trace = Trace::new(self.model());
+        let mut sink = TraceSink {
+            trace: &mut trace,
+            progress: &mut |_, _| {},
+        };
+        let err = run_loop(self, duration, record_every, &mut sink, hook);
+        trace.saturation = self.saturation().clone();
+        (trace, err)
     }
 }
 
@@ -116,13 +169,12 @@ fn run_loop<S: Simulation + ?Sized>(
     sim: &mut S,
     duration: f64,
     record_every: usize,
-    progress: &mut dyn FnMut(u64, u64),
+    sink: &mut dyn SampleSink,
     after_step: &mut dyn FnMut(&S),
-) -> (Trace, Option<SimError>) {
-    let mut trace = Trace::new(sim.model());
+) -> Option<SimError> {
     let steps = match steps_of(duration, sim.dt(), record_every, sim.sample().t) {
         Ok(n) => n,
-        Err(e) => return (trace, Some(e)),
+        Err(e) => return Some(e),
     };
     for k in 0..steps {
         let before = (sim.steps_done() == 0).then(|| sim.sample());
@@ -130,21 +182,27 @@ fn run_loop<S: Simulation + ?Sized>(
         if let Some(mut s0) = before {
             // The state at t = 0 with the torque commanded there.
             s0.tau = sim.commanded_tau().to_vec();
-            trace.samples.push(s0);
+            sink.record(&s0);
         }
         if let Err(e) = result {
-            trace.samples.push(sim.sample());
-            trace.saturation = sim.saturation().clone();
-            return (trace, Some(e));
+            sink.record(&sim.sample());
+            return Some(e);
         }
         after_step(sim);
-        if (k + 1) % record_every as u64 == 0 || k + 1 == steps {
-            trace.samples.push(sim.sample());
+        let last = k + 1 == steps;
+        if (k + 1) % record_every as u64 == 0 || last {
+            sink.record(&sim.sample());
         }
-        if (k + 1) % PROGRESS_EVERY == 0 || k + 1 == steps {
-            progress(k + 1, steps);
+        if (k + 1) % PROGRESS_EVERY == 0 || last {
+            sink.progress(k + 1, steps);
+        }
+        if !last && sink.stop_requested() {
+            let s = sim.sample();
+            if (k + 1) % record_every as u64 != 0 {
+                sink.record(&s);
+            }
+            return Some(SimError::Interrupted { t: s.t });
         }
     }
-    trace.saturation = sim.saturation().clone();
-    (trace, None)
+    None
 }

@@ -107,35 +107,148 @@ impl Trace {
 
     /// Summary numbers (the loop gap for engine runs only).
     pub fn summary(&self) -> Summary {
-        let s = &self.samples;
-        let m = s.first().map_or(0, |x| x.tau.len());
-        let mut peak = vec![0.0f64; m];
-        let mut integral = vec![0.0f64; m];
-        for x in s {
-            for (i, t) in x.tau.iter().enumerate() {
-                peak[i] = peak[i].max(t.abs());
-                integral[i] += t.abs();
+        let mut b = SummaryBuilder::new(self.model);
+        self.samples.iter().for_each(|s| b.add(s));
+        b.finish(&self.saturation)
+    }
+}
+
+/// A trace that keeps at most `cap` samples however long the run: when full, every other kept
+/// sample is dropped and the stride between kept samples doubles. The most recent sample is
+/// always there, so memory stays flat in the run's length while figures still show the whole
+/// run.
+#[derive(Debug, Clone)]
+pub struct DecimatedTrace {
+    trace: Trace,
+    cap: usize,
+    stride: u64,
+    seen: u64,
+    provisional: bool,
+}
+
+impl DecimatedTrace {
+    /// An empty trace of `model` keeping at most `cap` (>= 2) samples.
+    pub fn new(model: ModelKind, cap: usize) -> Self {
+        Self {
+            trace: Trace::new(model),
+            cap: cap.max(2),
+            stride: 1,
+            seen: 0,
+            provisional: false,
+        }
+    }
+
+    /// One more recorded sample.
+    pub fn push(&mut self, s: &Sample) {
+        let k = self.seen;
+        self.seen += 1;
+        let samples = &mut self.trace.samples;
+        if self.provisional {
+            samples.pop();
+            self.provisional = false;
+        }
+        samples.push(s.clone());
+        if !k.is_multiple_of(self.stride) {
+            self.provisional = true;
+            return;
+        }
+        if samples.len() > self.cap {
+            let mut i = 0usize;
+            samples.retain(|_| {
+                i += 1;
+                (i - 1).is_multiple_of(2)
+            });
+            self.stride *= 2;
+            if !k.is_multiple_of(self.stride) {
+                samples.push(s.clone());
+                self.provisional = true;
             }
         }
-        let total: f64 = integral.iter().sum();
-        let settle = match s.iter().rposition(|x| x.error_norm() > 1e-3) {
-            None => s.first().map(|x| x.t),
-            Some(i) if i + 1 < s.len() => Some(s[i + 1].t),
-            Some(_) => None,
-        };
+    }
+
+    /// Samples seen (kept or not).
+    pub fn seen(&self) -> u64 {
+        self.seen
+    }
+
+    /// The kept samples as a trace, with the run's saturation counts.
+    pub fn into_trace(mut self, saturation: SaturationStats) -> Trace {
+        self.trace.saturation = saturation;
+        self.trace
+    }
+}
+
+/// The [`Summary`] of a run built one sample at a time, so that a streamed run needs no trace.
+#[derive(Debug, Clone)]
+pub struct SummaryBuilder {
+    model: ModelKind,
+    peak: Vec<f64>,
+    integral: Vec<f64>,
+    settle: Option<f64>,
+    above_before: bool,
+    first: bool,
+    last: Option<(f64, f64)>,
+    max_gap: Option<f64>,
+}
+
+impl SummaryBuilder {
+    /// Nothing seen yet.
+    pub fn new(model: ModelKind) -> Self {
+        Self {
+            model,
+            peak: Vec::new(),
+            integral: Vec::new(),
+            settle: None,
+            above_before: false,
+            first: true,
+            last: None,
+            max_gap: None,
+        }
+    }
+
+    /// One more recorded sample.
+    pub fn add(&mut self, s: &Sample) {
+        if self.peak.len() < s.tau.len() {
+            self.peak.resize(s.tau.len(), 0.0);
+            self.integral.resize(s.tau.len(), 0.0);
+        }
+        for (i, t) in s.tau.iter().enumerate() {
+            self.peak[i] = self.peak[i].max(t.abs());
+            self.integral[i] += t.abs();
+        }
+        let e = s.error_norm();
+        // Settled: the time of the first sample after the last one beyond 1 mm.
+        if e > 1e-3 {
+            self.settle = None;
+            self.above_before = true;
+        } else if self.above_before || self.first {
+            self.settle = Some(s.t);
+            self.above_before = false;
+        }
+        self.first = false;
+        self.last = Some((s.t, e));
+        if let Some(g) = s.loop_gap {
+            self.max_gap = Some(self.max_gap.map_or(g, |m: f64| m.max(g)));
+        }
+    }
+
+    /// The summary, with the run's saturation counts.
+    pub fn finish(&self, saturation: &SaturationStats) -> Summary {
+        let total: f64 = self.integral.iter().sum();
         Summary {
             model: self.model,
-            duration_s: s.last().map_or(0.0, |x| x.t),
-            final_error_m: s.last().map_or(f64::NAN, |x| x.error_norm()),
-            settle_time_1mm_s: settle,
-            peak_torque_nm: peak,
-            torque_share: integral
+            duration_s: self.last.map_or(0.0, |l| l.0),
+            final_error_m: self.last.map_or(f64::NAN, |l| l.1),
+            settle_time_1mm_s: self.settle,
+            peak_torque_nm: self.peak.clone(),
+            torque_share: self
+                .integral
                 .iter()
                 .map(|v| if total > 0.0 { v / total } else { 0.0 })
                 .collect(),
-            max_loop_gap_m: s.iter().filter_map(|x| x.loop_gap).reduce(f64::max),
-            saturated_samples: self.saturation.saturated_samples,
-            saturation_per_actuator: self.saturation.per_actuator.clone(),
+            max_loop_gap_m: self.max_gap,
+            saturated_samples: saturation.saturated_samples,
+            saturation_per_actuator: saturation.per_actuator.clone(),
         }
     }
 }

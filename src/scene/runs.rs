@@ -4,8 +4,80 @@
 use super::build::{field, setup_error};
 use super::{Prepared, SceneError};
 use crate::analysis::{fit_ideal_weights, lyapunov};
-use crate::runner::{AnalyticSim, EngineConfig, EngineSim, SimError, Simulation, Trace};
-use nalgebra::Vector2;
+use crate::control::{NeuralPdGains, SaturationStats};
+use crate::robot::Robot;
+use crate::runner::{
+    AnalyticSim, EngineConfig, EngineSim, LyapunovTerms, ModelKind, Sample, SampleSink, SimError,
+    Simulation, Trace,
+};
+use nalgebra::{DMatrix, Vector2};
+
+/// Evaluates the Lyapunov function (22) of a neural PD scene on recorded samples.
+pub struct LyapunovEval {
+    truth: Robot,
+    estimated: Robot,
+    gains: NeuralPdGains,
+    v_ideal: Vec<f64>,
+    kv_inverse: DMatrix<f64>,
+}
+
+impl LyapunovEval {
+    /// The terms of eq. (22) at a sample (None where they cannot be evaluated).
+    pub fn at(&self, s: &Sample) -> Option<LyapunovTerms> {
+        lyapunov(
+            &self.truth,
+            &self.estimated,
+            &self.gains,
+            &Vector2::from(s.x),
+            &Vector2::from(s.xdot),
+            &Vector2::from(s.x_d),
+            &s.weights,
+            &self.v_ideal,
+            &self.kv_inverse,
+        )
+        .ok()
+    }
+}
+
+/// Annotates each sample with eq. (22) before handing it on.
+struct WithLyapunov<'a> {
+    inner: &'a mut dyn SampleSink,
+    eval: Option<&'a LyapunovEval>,
+}
+
+impl SampleSink for WithLyapunov<'_> {
+    fn record(&mut self, sample: &Sample) {
+        match self.eval {
+            Some(e) => {
+                let mut s = sample.clone();
+                s.lyapunov = e.at(&s);
+                self.inner.record(&s);
+            }
+            None => self.inner.record(sample),
+        }
+    }
+    fn progress(&mut self, done: u64, total: u64) {
+        self.inner.progress(done, total);
+    }
+    fn stop_requested(&self) -> bool {
+        self.inner.stop_requested()
+    }
+}
+
+/// Collects a trace, reporting progress.
+struct Collect<'a> {
+    trace: Trace,
+    progress: &'a mut dyn FnMut(u64, u64),
+}
+
+impl SampleSink for Collect<'_> {
+    fn record(&mut self, sample: &Sample) {
+        self.trace.samples.push(sample.clone());
+    }
+    fn progress(&mut self, done: u64, total: u64) {
+        (self.progress)(done, total);
+    }
+}
 
 impl Prepared {
     /// Steps between records: the scene's `record_every`, or one record per 10 ms (every step
@@ -82,48 +154,71 @@ impl Prepared {
         Ok(self.record(&mut self.engine()?, duration, progress))
     }
 
-    /// The shared recording run of both models: the scene's decimation, then eq. (22).
+    /// The shared recording run of both models: the scene's decimation, eq. (22) on every
+    /// sample of a neural PD run.
     fn record(
         &self,
         sim: &mut dyn Simulation,
         duration: f64,
         progress: &mut dyn FnMut(u64, u64),
     ) -> (Trace, Option<SimError>) {
-        let (mut trace, err) = sim.run_with_progress(duration, self.record_every(), progress);
-        self.annotate_lyapunov(&mut trace);
+        let mut collect = Collect {
+            trace: Trace::new(sim.model()),
+            progress,
+        };
+        let eval = self.lyapunov_eval();
+        let mut sink = WithLyapunov {
+            inner: &mut collect,
+            eval: eval.as_ref(),
+        };
+        let err = sim.run_into(duration, self.record_every(), &mut sink);
+        let mut trace = collect.trace;
+        trace.saturation = sim.saturation().clone();
         (trace, err)
     }
 
-    /// Evaluates the Lyapunov function (22) on every sample of a neural PD run. The ideal
-    /// weights `V` of eq. (15) are unknown; we take the least-squares fit of
-    /// `(S^T)^+ G` over the positions the run visited (and the targets).
-    pub fn annotate_lyapunov(&self, trace: &mut Trace) {
+    /// Runs `model` for `duration` s, streaming every recorded sample (with eq. 22 for neural
+    /// PD runs) into `sink`, which may stop the run. Returns the saturation counts and the
+    /// fault, if any.
+    pub fn run_into(
+        &self,
+        model: ModelKind,
+        duration: f64,
+        sink: &mut dyn SampleSink,
+    ) -> Result<(SaturationStats, Option<SimError>), SceneError> {
+        let mut sim: Box<dyn Simulation> = match model {
+            ModelKind::Engine => Box::new(self.engine()?),
+            ModelKind::Analytic => Box::new(self.analytic()?),
+        };
+        let eval = self.lyapunov_eval();
+        let mut sink = WithLyapunov {
+            inner: sink,
+            eval: eval.as_ref(),
+        };
+        let err = sim.run_into(duration, self.record_every(), &mut sink);
+        Ok((sim.saturation().clone(), err))
+    }
+
+    /// The Lyapunov function (22) of a neural PD scene. The ideal weights `V` of eq. (15) are
+    /// unknown; we take the least-squares fit of `(S^T)^+ G` over the straight segments from
+    /// X(t0) to each target (known before the run, so the value can be streamed).
+    pub fn lyapunov_eval(&self) -> Option<LyapunovEval> {
         let Ok(Some((gains, net, _))) = self.neural_gains() else {
-            return;
+            return None;
         };
-        let Some(kv_inverse) = gains.kv.clone().try_inverse() else {
-            return;
-        };
-        let mut positions: Vec<Vector2<f64>> =
-            trace.samples.iter().map(|s| Vector2::from(s.x)).collect();
-        positions.extend(self.target.points().iter().map(|(_, x)| *x));
-        let Ok(v_ideal) = fit_ideal_weights(&self.robot, &net, &positions) else {
-            return;
-        };
-        for s in &mut trace.samples {
-            s.lyapunov = lyapunov(
-                &self.robot,
-                &self.estimated,
-                &gains,
-                &Vector2::from(s.x),
-                &Vector2::from(s.xdot),
-                &Vector2::from(s.x_d),
-                &s.weights,
-                &v_ideal,
-                &kv_inverse,
-            )
-            .ok();
+        let kv_inverse = gains.kv.clone().try_inverse()?;
+        let mut positions = Vec::new();
+        for (_, x_d) in self.target.points() {
+            positions.extend((0..=20).map(|k| self.x0 + (x_d - self.x0) * (k as f64 / 20.0)));
         }
+        let v_ideal = fit_ideal_weights(&self.robot, &net, &positions).ok()?;
+        Some(LyapunovEval {
+            truth: self.robot.clone(),
+            estimated: self.estimated.clone(),
+            gains,
+            v_ideal,
+            kv_inverse,
+        })
     }
 
     /// Checks that `duration` (a command-line override) is a run this scene can take.

@@ -138,6 +138,7 @@ pub(crate) fn exit_code(e: &SimError) -> i32 {
         SimError::NearSingular { .. } => 13,
         SimError::LoopGap { .. } => 14,
         SimError::Request { .. } => 2,
+        SimError::Interrupted { .. } => 130,
     }
 }
 
