@@ -9,11 +9,13 @@ mod plots;
 mod rerun_out;
 
 #[cfg(feature = "record")]
-pub use csv_out::write_csv;
+pub use csv_out::{CsvStream, write_csv};
 #[cfg(feature = "record")]
 pub use plots::{plot_error, plot_path};
 #[cfg(feature = "rerun")]
-pub use rerun_out::{ENTITY_PATHS, RecordingTarget, probe_viewer_address, record_rerun};
+pub use rerun_out::{
+    ENTITY_PATHS, RecordingTarget, RerunStream, probe_viewer_address, record_rerun,
+};
 
 /// An output that could not be written, naming it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

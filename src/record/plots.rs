@@ -87,17 +87,29 @@ fn finish<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, root: &Root<'b>) -> Result<(), 
     Ok(())
 }
 
-/// Names the file in a figure's error.
-fn in_file(path: &Path, r: Result<(), RecordError>) -> Result<(), RecordError> {
-    r.map_err(|e| RecordError {
+/// Draws into a temporary file beside `path` and renames it into place, so that a figure is
+/// never seen half written; an error names the file.
+fn atomically(
+    path: &Path,
+    draw: impl FnOnce(&Path) -> Result<(), RecordError>,
+) -> Result<(), RecordError> {
+    let tmp = path.with_extension("partial.png");
+    let named = |reason: String| RecordError {
         what: path.display().to_string(),
-        reason: e.reason,
-    })
+        reason,
+    };
+    match draw(&tmp) {
+        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| named(e.to_string())),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(named(e.reason))
+        }
+    }
 }
 
 /// Fig. 3: `X~_x` and `X~_y` (m) against time (s).
 pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
-    in_file(path, draw_error(path, title, traces))
+    atomically(path, |tmp| draw_error(tmp, title, traces))
 }
 
 fn draw_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
@@ -144,7 +156,7 @@ fn draw_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordEr
 
 /// Fig. 4: the end-effector path `y` against `x` (m), with start and target.
 pub fn plot_path(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
-    in_file(path, draw_path(path, title, traces))
+    atomically(path, |tmp| draw_path(tmp, title, traces))
 }
 
 fn draw_path(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {

@@ -60,65 +60,147 @@ pub fn probe_viewer_address(addr: &str) -> Result<(), RecordError> {
     )))
 }
 
-/// Records the traces (robot geometry from `robot`).
+/// A recording written as the run goes: every sample is logged when it is recorded, so a
+/// killed or interrupted run keeps its recording up to there.
+pub struct RerunStream {
+    rec: rerun::RecordingStream,
+    robot: Robot,
+    both: bool,
+    run: Option<RunLog>,
+}
+
+/// What one model's run has logged so far.
+struct RunLog {
+    model: ModelKind,
+    path: Vec<[f32; 2]>,
+    stride: usize,
+    count: usize,
+    first_run: bool,
+}
+
+impl RerunStream {
+    /// Opens the recording at `target` for runs of `robot`; `both` draws the analytic model as a
+    /// ghost of the engine.
+    pub fn open(target: &RecordingTarget, robot: &Robot, both: bool) -> Result<Self, RecordError> {
+        let builder = rerun::RecordingStreamBuilder::new("parallel_npd");
+        let rec = match target {
+            RecordingTarget::File(p) => builder.save(p).map_err(failed(&p.display().to_string())),
+            RecordingTarget::Spawn => builder.spawn().map_err(failed("the viewer")),
+            RecordingTarget::Connect(addr) => builder
+                .connect_grpc_opts(addr.clone())
+                .map_err(failed(addr)),
+        }?;
+        Ok(Self {
+            rec,
+            robot: robot.clone(),
+            both,
+            run: None,
+        })
+    }
+
+    /// Starts the run of `model`, of about `expected` samples (for the path's decimation).
+    pub fn begin(&mut self, model: ModelKind, expected: usize) {
+        let first_run = self.run.is_none();
+        self.run = Some(RunLog {
+            model,
+            path: Vec::new(),
+            // The path so far is re-logged whole; about 200 updates keep long runs linear.
+            stride: (expected / 200).max(1),
+            count: 0,
+            first_run,
+        });
+    }
+
+    /// Logs one sample of the current run.
+    pub fn log(&mut self, s: &Sample) -> Result<(), RecordError> {
+        let Some(run) = self.run.as_mut() else {
+            return Ok(());
+        };
+        let ghost = self.both && run.model == ModelKind::Analytic;
+        log_sample(&self.rec, &self.robot, run, ghost, s).map_err(failed("the recording"))
+    }
+
+    /// Everything logged so far, on its way to the file or viewer (blocks until sent).
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        // The whole path at the last sample, if that was not a path update already.
+        if let Some(run) = self.run.as_mut()
+            && run.count > 0
+            && !(run.count - 1).is_multiple_of(run.stride)
+        {
+            let model = run.model.as_str();
+            let colour = colour(self.both && run.model == ModelKind::Analytic);
+            log_path(&self.rec, model, &run.path, colour).map_err(failed("the recording"))?;
+        }
+        self.rec.flush_blocking().map_err(failed("the recording"))
+    }
+}
+
+/// Records the traces (robot geometry from `robot`) in one go.
 pub fn record_rerun(
     target: &RecordingTarget,
     robot: &Robot,
     traces: &[Trace],
 ) -> Result<(), RecordError> {
-    let builder = rerun::RecordingStreamBuilder::new("parallel_npd");
-    let rec = match target {
-        RecordingTarget::File(p) => builder.save(p).map_err(failed(&p.display().to_string())),
-        RecordingTarget::Spawn => builder.spawn().map_err(failed("the viewer")),
-        RecordingTarget::Connect(addr) => builder
-            .connect_grpc_opts(addr.clone())
-            .map_err(failed(addr)),
-    }?;
-    let err = failed("the recording");
-    log_traces(&rec, robot, traces).map_err(&err)?;
-    rec.flush_blocking().map_err(failed("the recording"))?;
+    let mut stream = RerunStream::open(target, robot, traces.len() > 1)?;
+    for tr in traces {
+        stream.begin(tr.model, tr.samples.len());
+        for s in &tr.samples {
+            stream.log(s)?;
+        }
+        stream.flush()?;
+    }
     Ok(())
 }
 
 type Logged = Result<(), rerun::RecordingStreamError>;
 
-fn log_traces(rec: &rerun::RecordingStream, robot: &Robot, traces: &[Trace]) -> Logged {
-    for (ti, tr) in traces.iter().enumerate() {
-        let model = tr.model.as_str();
-        let ghost = traces.len() > 1 && tr.model == ModelKind::Analytic;
-        let colour = if ghost {
-            rerun::Color::from_unmultiplied_rgba(150, 150, 150, 120)
-        } else {
-            rerun::Color::from_rgb(40, 110, 220)
-        };
-        let mut path: Vec<[f32; 2]> = Vec::new();
-        // The path so far is re-logged whole; about 200 updates keep long runs linear in size.
-        let stride = (tr.samples.len() / 200).max(1);
-        let last = tr.samples.len().saturating_sub(1);
-        for (k, s) in tr.samples.iter().enumerate() {
-            rec.set_duration_secs("sim_time", s.t);
-            log_robot(rec, model, robot, s, colour)?;
-            path.push([s.x[0] as f32, s.x[1] as f32]);
-            if k % stride == 0 || k == last {
-                rec.log(
-                    format!("world/{model}/path"),
-                    &rerun::LineStrips2D::new([path.clone()])
-                        .with_colors([colour])
-                        .with_radii([0.001]),
-                )?;
-            }
-            if ti == 0 {
-                rec.log(
-                    "world/target",
-                    &rerun::Points2D::new([[s.x_d[0] as f32, s.x_d[1] as f32]])
-                        .with_colors([rerun::Color::from_rgb(220, 40, 40)])
-                        .with_radii([0.006]),
-                )?;
-            }
-            log_scalars(rec, model, s)?;
-        }
+fn colour(ghost: bool) -> rerun::Color {
+    if ghost {
+        rerun::Color::from_unmultiplied_rgba(150, 150, 150, 120)
+    } else {
+        rerun::Color::from_rgb(40, 110, 220)
     }
-    Ok(())
+}
+
+fn log_path(
+    rec: &rerun::RecordingStream,
+    model: &str,
+    path: &[[f32; 2]],
+    c: rerun::Color,
+) -> Logged {
+    rec.log(
+        format!("world/{model}/path"),
+        &rerun::LineStrips2D::new([path.to_vec()])
+            .with_colors([c])
+            .with_radii([0.001]),
+    )
+}
+
+fn log_sample(
+    rec: &rerun::RecordingStream,
+    robot: &Robot,
+    run: &mut RunLog,
+    ghost: bool,
+    s: &Sample,
+) -> Logged {
+    let model = run.model.as_str();
+    let c = colour(ghost);
+    rec.set_duration_secs("sim_time", s.t);
+    log_robot(rec, model, robot, s, c)?;
+    run.path.push([s.x[0] as f32, s.x[1] as f32]);
+    if run.count.is_multiple_of(run.stride) {
+        log_path(rec, model, &run.path, c)?;
+    }
+    run.count += 1;
+    if run.first_run {
+        rec.log(
+            "world/target",
+            &rerun::Points2D::new([[s.x_d[0] as f32, s.x_d[1] as f32]])
+                .with_colors([rerun::Color::from_rgb(220, 40, 40)])
+                .with_radii([0.006]),
+        )?;
+    }
+    log_scalars(rec, model, s)
 }
 
 /// The links (line strips) and joints (points) of one sample, from its joint angles.

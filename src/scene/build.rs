@@ -143,6 +143,7 @@ impl Prepared {
             check.reachable_estimated(x, &path)?;
         }
         let substeps = check_simulation(&scene.simulation)?;
+        check_outputs(&scene.outputs)?;
         let mut p = Self {
             scene,
             robot,
@@ -227,6 +228,31 @@ fn target(spec: &TargetSpec) -> Result<Target, SceneError> {
         TargetError::BadPoint { reason, .. } => field(path, reason),
         TargetError::Empty => field(path, "is empty"),
     })
+}
+
+/// A scene's output paths stay under the working directory: a scene file from someone else must
+/// not write elsewhere (paths given on the command line are the user's own choice).
+fn check_outputs(out: &OutputSpec) -> Result<(), SceneError> {
+    use std::path::{Component, Path};
+    for (name, p) in [
+        ("outputs.rrd", &out.rrd),
+        ("outputs.csv", &out.csv),
+        ("outputs.plots", &out.plots),
+    ] {
+        let Some(p) = p else { continue };
+        let escapes = Path::new(p)
+            .components()
+            .any(|c| !matches!(c, Component::Normal(_) | Component::CurDir));
+        if p.is_empty() || escapes {
+            return Err(field(
+                name,
+                format!(
+                    "must stay under the working directory (a relative path without `..`), got `{p}`"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Checks the `[simulation]` settings; returns the physics steps per control period.

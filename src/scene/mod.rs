@@ -55,9 +55,9 @@ fn plain(message: &str) -> String {
         "f64" | "f32" => "a number".to_string(),
         "usize" | "u64" | "u32" => "a whole number >= 0".to_string(),
         "a boolean" | "bool" => "true or false".to_string(),
-        e => e.strip_prefix("an array of length ").map_or(e.to_string(), |n| {
-            format!("a list of {n} values")
-        }),
+        e => e
+            .strip_prefix("an array of length ")
+            .map_or(e.to_string(), |n| format!("a list of {n} values")),
     };
     if let Some(rest) = message.strip_prefix("invalid type: ")
         && let Some((found, expected)) = rest.split_once(", expected ")

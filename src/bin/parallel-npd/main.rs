@@ -4,6 +4,7 @@
 mod inspect;
 mod progress;
 mod run;
+mod signals;
 
 use clap::{Parser, Subcommand};
 use parallel_npd::runner::SimError;
@@ -60,6 +61,9 @@ enum Command {
         /// Record every N steps (default: the scene's, or every 10 ms).
         #[arg(long)]
         record_every: Option<usize>,
+        /// Largest estimated size of all outputs together, bytes; a run past it does not start.
+        #[arg(long, default_value_t = 2e9)]
+        max_output: f64,
         #[command(flatten)]
         out: Outputs,
     },
@@ -95,22 +99,40 @@ enum Command {
 
 fn main() {
     let cli = Cli::parse();
+    let stop = match signals::Interrupts::install() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: cannot install the signal handlers: {e}");
+            std::process::exit(2);
+        }
+    };
     let result = match cli.command {
+        // The paper's scene with the outputs its own `[outputs]` section names.
         None => {
-            let out = Outputs {
-                rrd: Some("out/paper.rrd".into()),
-                plots: Some("out".into()),
-                ..Default::default()
+            let req = run::Request {
+                model: None,
+                duration: None,
+                record_every: None,
+                max_output: 2e9,
             };
-            run::run(Path::new(DEFAULT_SCENE), None, None, None, out)
+            run::run(Path::new(DEFAULT_SCENE), req, Outputs::default(), &stop)
         }
         Some(Command::Run {
             scene,
             model,
             duration,
             record_every,
+            max_output,
             out,
-        }) => run::run(&scene, model, duration, record_every, out),
+        }) => {
+            let req = run::Request {
+                model,
+                duration,
+                record_every,
+                max_output,
+            };
+            run::run(&scene, req, out, &stop)
+        }
         Some(Command::Compare {
             scene,
             duration,

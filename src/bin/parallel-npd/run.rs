@@ -1,13 +1,131 @@
-//! `run`: a scene on one or both models, its outputs checked before and written after.
+//! `run`: a scene on one or both models. Outputs are checked before the run (writable, within
+//! the size limit), streamed while it runs (CSV rows and the recording), and completed when it
+//! ends, is interrupted (SIGINT, SIGTERM) or stops on a fault.
 
 use super::progress::Progress;
+use super::signals::Interrupts;
 use super::{Outputs, load};
 use anyhow::Context;
-use parallel_npd::record::{RecordingTarget, plot_error, plot_path, record_rerun, write_csv};
-use parallel_npd::runner::{SimError, Summary, Trace};
+use parallel_npd::record::{
+    CsvStream, RecordError, RecordingTarget, RerunStream, plot_error, plot_path,
+};
+use parallel_npd::runner::{
+    DecimatedTrace, ModelKind, Sample, SampleSink, SimError, Summary, SummaryBuilder, Trace,
+};
 use parallel_npd::scene::{ModelChoice, Prepared};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Samples kept in memory per run for the figures: memory stays flat in the run's length.
+const KEPT_SAMPLES: usize = 20_000;
+
+/// What a run is asked for on the command line.
+pub(crate) struct Request {
+    pub model: Option<ModelChoice>,
+    pub duration: Option<f64>,
+    pub record_every: Option<usize>,
+    pub max_output: f64,
+}
+
+pub(crate) fn run(
+    path: &Path,
+    req: Request,
+    out: Outputs,
+    stop: &Interrupts,
+) -> anyhow::Result<i32> {
+    let mut p = load(path)?;
+    if let Some(n) = req.record_every {
+        anyhow::ensure!(n >= 1, "--record-every must be at least 1, got {n}");
+        p.scene.simulation.record_every = Some(n);
+    }
+    let out = out.or_scene(&p.scene.outputs);
+    let duration = req.duration.unwrap_or(p.scene.simulation.duration);
+    p.check_duration(duration)?;
+    let runs = models(req.model.unwrap_or(p.scene.simulation.model));
+    check_size(&p, runs.len(), duration, &out, req.max_output)?;
+    check_outputs(&out)?;
+    let mut sinks = Streams::open(&p, &out, runs.len() > 1)?;
+    let start = Instant::now();
+    let bar = Progress::new(runs.len() as u64);
+    let mut results = Vec::new();
+    let mut failure = None;
+    for (i, &model) in runs.iter().enumerate() {
+        let expected = expected_samples(&p, duration);
+        sinks.begin(model, expected);
+        let mut sink = RunSink {
+            model,
+            streams: &mut sinks,
+            kept: DecimatedTrace::new(model, KEPT_SAMPLES),
+            summary: SummaryBuilder::new(model),
+            progress: &mut |done, total| bar.update(i as u64, model.as_str(), done, total),
+            stop,
+            failed: None,
+        };
+        let (saturation, err) = p.run_into(model, duration, &mut sink)?;
+        if let Some(e) = sink.failed.take() {
+            return Err(e.into());
+        }
+        let summary = sink.summary.finish(&saturation);
+        results.push((summary, sink.kept.into_trace(saturation)));
+        sinks.flush()?;
+        let stopped = matches!(err, Some(SimError::Interrupted { .. }));
+        failure = failure.or(err);
+        if stopped {
+            break;
+        }
+    }
+    bar.finish();
+    let wall = start.elapsed().as_secs_f64();
+    let (summaries, traces): (Vec<Summary>, Vec<Trace>) = results.into_iter().unzip();
+    write_plots(path, &traces, &out)?;
+    report(path, &p, &summaries, &out, wall, failure.as_ref())?;
+    Ok(match &failure {
+        Some(SimError::Interrupted { .. }) => stop.exit_code(),
+        Some(e) => {
+            eprintln!("run stopped: {e} (outputs written up to that point)");
+            super::exit_code(e)
+        }
+        None => 0,
+    })
+}
+
+fn models(choice: ModelChoice) -> Vec<ModelKind> {
+    match choice {
+        ModelChoice::Engine => vec![ModelKind::Engine],
+        ModelChoice::Analytic => vec![ModelKind::Analytic],
+        ModelChoice::Both => vec![ModelKind::Engine, ModelKind::Analytic],
+    }
+}
+
+fn expected_samples(p: &Prepared, duration: f64) -> usize {
+    let steps = (duration / p.scene.simulation.dt).round();
+    (steps / p.record_every() as f64) as usize + 2
+}
+
+/// Refuses, before the run, outputs whose estimated size passes `max_bytes`.
+fn check_size(
+    p: &Prepared,
+    runs: usize,
+    duration: f64,
+    out: &Outputs,
+    max_bytes: f64,
+) -> anyhow::Result<()> {
+    let n = expected_samples(p, duration) as f64 * runs as f64;
+    let m = p.robot.n() as f64;
+    // Measured on the shipped scenes: ~17 bytes per CSV value; in a recording ~60 bytes per
+    // scalar and ~100 per drawn point, plus the path re-logged about 200 times.
+    let csv = n * 17.0 * (12.0 + m);
+    let rrd = n * (60.0 * (11.0 + m) + 100.0 * (2.0 * m + 1.0) + 200.0 * 8.0 * 0.5);
+    let total = out.csv.as_ref().map_or(0.0, |_| csv) + out.rrd.as_ref().map_or(0.0, |_| rrd);
+    anyhow::ensure!(
+        total <= max_bytes,
+        "the outputs of this run would take about {:.2e} bytes ({n:.3e} samples), more than \
+         --max-output = {max_bytes:.2e}; raise --max-output, record fewer samples \
+         (--record-every) or shorten the run (--duration)",
+        total
+    );
+    Ok(())
+}
 
 fn prepare_output(path: &Path) -> anyhow::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -20,58 +138,6 @@ fn prepare_output(path: &Path) -> anyhow::Result<()> {
         .open(path)
         .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
-}
-
-pub(crate) fn run(
-    path: &Path,
-    model: Option<ModelChoice>,
-    duration: Option<f64>,
-    record_every: Option<usize>,
-    out: Outputs,
-) -> anyhow::Result<i32> {
-    let mut p = load(path)?;
-    if let Some(n) = record_every {
-        anyhow::ensure!(n >= 1, "--record-every must be at least 1, got {n}");
-        p.scene.simulation.record_every = Some(n);
-    }
-    let model = model.unwrap_or(p.scene.simulation.model);
-    let duration = duration.unwrap_or(p.scene.simulation.duration);
-    p.check_duration(duration)?;
-    check_outputs(&out)?;
-    let start = Instant::now();
-    let (traces, failure) = run_models(&p, model, duration)?;
-    let wall = start.elapsed().as_secs_f64();
-    write_outputs(&p, path, &traces, &out)?;
-    let summaries: Vec<_> = traces.iter().map(Trace::summary).collect();
-    let simulated = summaries.iter().map(|s| s.duration_s).fold(0.0, f64::max);
-    let realtime = simulated * traces.len() as f64 / wall;
-    if out.json {
-        let json = serde_json::json!({
-            "scene": path.display().to_string(),
-            "runs": summaries,
-            "final_error_m": summaries.first().map(|s| s.final_error_m),
-            "settle_time_1mm_s": summaries.first().and_then(|s| s.settle_time_1mm_s),
-            "peak_torque_nm": summaries.first().map(|s| s.peak_torque_nm.clone()),
-            "max_loop_gap_m": summaries.iter().find_map(|s| s.max_loop_gap_m),
-            "saturated_samples": summaries.iter().map(|s| s.saturated_samples).sum::<u64>(),
-            "wall_s": wall,
-            "realtime_factor": realtime,
-            "failure": failure.as_ref().map(|e| e.to_string()),
-        });
-        println!("{}", serde_json::to_string_pretty(&json)?);
-    } else {
-        println!("{}: {}", path.display(), p.scene.description);
-        print_table(&summaries);
-        println!("wall time {wall:.2} s, real-time factor {realtime:.1}");
-        if let Some(r) = &out.rrd {
-            println!("open the recording with: rerun {}", r.display());
-        }
-    }
-    if let Some(e) = failure {
-        eprintln!("run stopped: {e} (outputs written up to that point)");
-        return Ok(super::exit_code(&e));
-    }
-    Ok(0)
 }
 
 /// Finds output problems before the run: directories that cannot be made, files that cannot
@@ -90,35 +156,149 @@ fn check_outputs(out: &Outputs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Runs the chosen models in turn under one progress bar; the first fault is kept.
-fn run_models(
-    p: &Prepared,
-    model: ModelChoice,
-    duration: f64,
-) -> anyhow::Result<(Vec<Trace>, Option<SimError>)> {
-    let mut traces = Vec::new();
-    let mut failure = None;
-    let runs = [ModelChoice::Engine, ModelChoice::Analytic]
-        .into_iter()
-        .filter(|m| model == ModelChoice::Both || model == *m)
-        .collect::<Vec<_>>();
-    let bar = Progress::new(runs.len() as u64);
-    for (i, m) in runs.iter().enumerate() {
-        let name = if *m == ModelChoice::Engine {
-            "engine"
-        } else {
-            "analytic"
-        };
-        let mut report = |done: u64, total: u64| bar.update(i as u64, name, done, total);
-        let (t, e) = match m {
-            ModelChoice::Engine => p.run_engine_with_progress(duration, &mut report)?,
-            _ => p.run_analytic_with_progress(duration, &mut report)?,
-        };
-        traces.push(t);
-        failure = failure.or(e);
+/// The streamed outputs of a run: CSV rows and recordings, written as samples arrive.
+struct Streams {
+    csv: Option<CsvStream>,
+    recordings: Vec<RerunStream>,
+}
+
+impl Streams {
+    fn open(p: &Prepared, out: &Outputs, both: bool) -> anyhow::Result<Self> {
+        let csv = out
+            .csv
+            .as_ref()
+            .map(|f| CsvStream::create(f, p.robot.n()))
+            .transpose()?;
+        let mut targets: Vec<RecordingTarget> = Vec::new();
+        targets.extend(out.rrd.iter().map(|f| RecordingTarget::File(f.clone())));
+        if out.spawn {
+            if which_rerun() {
+                targets.push(RecordingTarget::Spawn);
+            } else {
+                eprintln!(
+                    "--spawn: the rerun viewer is not installed (pip install rerun-sdk==0.36.3); recording not shown"
+                );
+            }
+        }
+        targets.extend(
+            out.connect
+                .iter()
+                .map(|a| RecordingTarget::Connect(a.clone())),
+        );
+        let recordings = targets
+            .iter()
+            .map(|t| RerunStream::open(t, &p.robot, both))
+            .collect::<Result<_, _>>()?;
+        Ok(Self { csv, recordings })
     }
-    bar.finish();
-    Ok((traces, failure))
+
+    fn begin(&mut self, model: ModelKind, expected: usize) {
+        self.recordings
+            .iter_mut()
+            .for_each(|r| r.begin(model, expected));
+    }
+
+    fn write(&mut self, model: ModelKind, s: &Sample) -> Result<(), RecordError> {
+        if let Some(c) = &mut self.csv {
+            c.write(model, s)?;
+        }
+        self.recordings.iter_mut().try_for_each(|r| r.log(s))
+    }
+
+    fn flush(&mut self) -> Result<(), RecordError> {
+        if let Some(c) = &mut self.csv {
+            c.flush()?;
+        }
+        self.recordings.iter_mut().try_for_each(|r| r.flush())
+    }
+}
+
+/// One model's run: samples streamed out, summarised, and kept (decimated) for the figures.
+struct RunSink<'a> {
+    model: ModelKind,
+    streams: &'a mut Streams,
+    kept: DecimatedTrace,
+    summary: SummaryBuilder,
+    progress: &'a mut dyn FnMut(u64, u64),
+    stop: &'a Interrupts,
+    failed: Option<RecordError>,
+}
+
+impl SampleSink for RunSink<'_> {
+    fn record(&mut self, s: &Sample) {
+        self.summary.add(s);
+        self.kept.push(s);
+        if self.failed.is_none()
+            && let Err(e) = self.streams.write(self.model, s)
+        {
+            self.failed = Some(e);
+        }
+    }
+    fn progress(&mut self, done: u64, total: u64) {
+        (self.progress)(done, total);
+    }
+    fn stop_requested(&self) -> bool {
+        self.failed.is_some() || self.stop.requested()
+    }
+}
+
+fn write_plots(path: &Path, traces: &[Trace], out: &Outputs) -> anyhow::Result<()> {
+    let Some(d) = &out.plots else { return Ok(()) };
+    let stem = path
+        .file_stem()
+        .map_or("scene".into(), |s| s.to_string_lossy().to_string());
+    plot_error(
+        &d.join(format!("{stem}_fig3_error.png")),
+        &format!("{stem}: end-effector position error (Fig. 3)"),
+        traces,
+    )?;
+    plot_path(
+        &d.join(format!("{stem}_fig4_path.png")),
+        &format!("{stem}: end-effector path (Fig. 4)"),
+        traces,
+    )?;
+    Ok(())
+}
+
+fn report(
+    path: &Path,
+    p: &Prepared,
+    summaries: &[Summary],
+    out: &Outputs,
+    wall: f64,
+    failure: Option<&SimError>,
+) -> anyhow::Result<()> {
+    let simulated = summaries.iter().map(|s| s.duration_s).fold(0.0, f64::max);
+    let realtime = simulated * summaries.len() as f64 / wall;
+    let interrupted = matches!(failure, Some(SimError::Interrupted { .. }));
+    if out.json {
+        let json = serde_json::json!({
+            "scene": path.display().to_string(),
+            "runs": summaries,
+            "final_error_m": summaries.first().map(|s| s.final_error_m),
+            "settle_time_1mm_s": summaries.first().and_then(|s| s.settle_time_1mm_s),
+            "peak_torque_nm": summaries.first().map(|s| s.peak_torque_nm.clone()),
+            "max_loop_gap_m": summaries.iter().find_map(|s| s.max_loop_gap_m),
+            "saturated_samples": summaries.iter().map(|s| s.saturated_samples).sum::<u64>(),
+            "wall_s": wall,
+            "realtime_factor": realtime,
+            "interrupted": interrupted,
+            "time_reached_s": failure.map_or(simulated, SimError::time),
+            "failure": failure.map(|e| e.to_string()),
+        });
+        println!("{}", serde_json::to_string_pretty(&json)?);
+        return Ok(());
+    }
+    println!("{}: {}", path.display(), p.scene.description);
+    print_table(summaries);
+    println!("wall time {wall:.2} s, real-time factor {realtime:.1}");
+    if interrupted {
+        println!("interrupted at t = {simulated:.3} s: every output is complete up to there");
+    }
+    if let Some(r) = &out.rrd {
+        println!("open the recording with: rerun {}", r.display());
+    }
+    Ok(())
 }
 
 fn print_table(summaries: &[Summary]) {
@@ -147,45 +327,19 @@ fn print_table(summaries: &[Summary]) {
     }
 }
 
-fn write_outputs(p: &Prepared, path: &Path, traces: &[Trace], out: &Outputs) -> anyhow::Result<()> {
-    if let Some(f) = &out.csv {
-        write_csv(f, traces)?;
-    }
-    if let Some(d) = &out.plots {
-        let stem = path
-            .file_stem()
-            .map_or("scene".into(), |s| s.to_string_lossy().to_string());
-        plot_error(
-            &d.join(format!("{stem}_fig3_error.png")),
-            &format!("{stem}: end-effector position error (Fig. 3)"),
-            traces,
-        )?;
-        plot_path(
-            &d.join(format!("{stem}_fig4_path.png")),
-            &format!("{stem}: end-effector path (Fig. 4)"),
-            traces,
-        )?;
-    }
-    if let Some(f) = &out.rrd {
-        record_rerun(&RecordingTarget::File(f.clone()), &p.robot, traces)?;
-    }
-    if out.spawn {
-        if which_rerun() {
-            record_rerun(&RecordingTarget::Spawn, &p.robot, traces)?;
-        } else {
-            eprintln!(
-                "--spawn: the rerun viewer is not installed (pip install rerun-sdk==0.36.3); recording not shown"
-            );
-        }
-    }
-    if let Some(addr) = &out.connect {
-        record_rerun(&RecordingTarget::Connect(addr.clone()), &p.robot, traces)
-            .with_context(|| format!("cannot stream to a viewer at {addr}"))?;
-    }
-    Ok(())
-}
-
 fn which_rerun() -> bool {
     std::env::var_os("PATH")
         .is_some_and(|paths| std::env::split_paths(&paths).any(|d| d.join("rerun").is_file()))
+}
+
+impl Outputs {
+    /// Each output the command line does not name comes from the scene's `[outputs]` (already
+    /// confined to the working directory by the scene parser).
+    fn or_scene(mut self, scene: &parallel_npd::scene::OutputSpec) -> Self {
+        let path = |s: &Option<String>| s.as_ref().map(PathBuf::from);
+        self.rrd = self.rrd.or_else(|| path(&scene.rrd));
+        self.csv = self.csv.or_else(|| path(&scene.csv));
+        self.plots = self.plots.or_else(|| path(&scene.plots));
+        self
+    }
 }

@@ -1,0 +1,205 @@
+//! Nothing lost: a run stopped by SIGTERM or SIGINT ends at the next step with every output
+//! complete up to there, the summary saying so, and exit code 143 or 130; scene outputs are
+//! written where the scene says and may not escape the working directory; a run whose
+//! outputs would be too large does not start.
+
+use rerun::external::re_log_encoding::DecoderApp;
+use rerun::log::{Chunk, LogMsg};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_parallel-npd"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("parallel_npd_int_{}_{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The largest `sim_time` (s) in a recording, read to its end with rerun's decoder.
+fn last_time_in_rrd(path: &Path) -> f64 {
+    let reader = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut last = 0i64;
+    for msg in DecoderApp::decode_lazy(reader) {
+        if let LogMsg::ArrowMsg(_, arrow) = msg.expect("a valid rrd message") {
+            let chunk = Chunk::from_arrow_msg(&arrow).expect("a valid chunk");
+            if let Some(col) = chunk.timelines().get(&"sim_time".into()) {
+                last = last.max(col.times_raw().iter().copied().max().unwrap_or(0));
+            }
+        }
+    }
+    last as f64 * 1e-9
+}
+
+fn interrupted_run(signal: &str, expected_code: i32) {
+    let dir = tmp(signal);
+    let (csv, rrd) = (dir.join("r.csv"), dir.join("r.rrd"));
+    let child = bin()
+        .args([
+            "run",
+            "scenes/paper.toml",
+            "--model",
+            "engine",
+            "--duration",
+            "2000",
+            "--json",
+        ])
+        .arg("--csv")
+        .arg(&csv)
+        .arg("--rrd")
+        .arg(&rrd)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(2500));
+    // Rows are on disk while the run goes (flushed at least once a second).
+    let rows_before = std::fs::read_to_string(&csv).unwrap().lines().count();
+    assert!(rows_before > 10, "only {rows_before} CSV lines after 2.5 s");
+    let kill = Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status();
+    assert!(kill.unwrap().success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(expected_code),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["interrupted"], true);
+    let reached = json["time_reached_s"].as_f64().unwrap();
+    assert!(reached > 1.0 && reached < 1900.0, "time reached {reached}");
+    // The CSV's last row is the time reached; the recording reads back to its end.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let last_t: f64 = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (last_t - reached).abs() < 1e-6,
+        "last row at {last_t} s, run reached {reached} s"
+    );
+    let rrd_t = last_time_in_rrd(&rrd);
+    assert!(
+        (rrd_t - reached).abs() < 1e-3,
+        "recording ends at {rrd_t} s, run at {reached} s"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn sigterm_stops_the_run_with_every_output_complete() {
+    interrupted_run("TERM", 143);
+}
+
+#[test]
+fn sigint_stops_the_run_with_every_output_complete() {
+    interrupted_run("INT", 130);
+}
+
+#[test]
+fn a_run_whose_outputs_would_be_too_large_does_not_start() {
+    let dir = tmp("size");
+    let o = bin()
+        .args(["run", "scenes/paper.toml", "--duration", "100000", "--rrd"])
+        .arg(dir.join("big.rrd"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--max-output") && err.contains("bytes"),
+        "{err}"
+    );
+    assert!(!dir.join("big.rrd").exists(), "nothing written");
+    // A generous limit lets the same request through the check (a short run here).
+    let o = bin()
+        .args([
+            "run",
+            "scenes/paper.toml",
+            "--duration",
+            "0.1",
+            "--max-output",
+            "1e6",
+            "--rrd",
+        ])
+        .arg(dir.join("small.rrd"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_scenes_outputs_are_written_where_it_says_and_may_not_escape() {
+    let dir = tmp("scene_out");
+    let text = std::fs::read_to_string("scenes/tuned.toml").unwrap();
+    let start = text.find("[outputs]").unwrap();
+    let mine = format!(
+        "{}[outputs]\nrrd = \"res/t.rrd\"\ncsv = \"res/t.csv\"\nplots = \"res\"\n",
+        &text[..start]
+    );
+    std::fs::write(dir.join("scene.toml"), &mine).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
+        .current_dir(&dir)
+        .args(["run", "scene.toml", "--duration", "0.2"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for f in [
+        "res/t.rrd",
+        "res/t.csv",
+        "res/scene_fig3_error.png",
+        "res/scene_fig4_path.png",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} not written");
+    }
+    assert!(!dir.join("res/scene_fig3_error.partial.png").exists());
+    for bad in ["../escape.rrd", "/tmp/abs.rrd", "a/../../b.rrd"] {
+        let escaping = format!("{}[outputs]\nrrd = \"{bad}\"\n", &text[..start]);
+        std::fs::write(dir.join("bad.toml"), escaping).unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
+            .current_dir(&dir)
+            .args(["run", "bad.toml", "--duration", "0.1"])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("outputs.rrd") && err.contains("working directory"),
+            "{err}"
+        );
+    }
+    // A path on the command line is the user's own choice.
+    let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
+        .current_dir(&dir)
+        .args(["run", "scene.toml", "--duration", "0.1", "--csv"])
+        .arg(dir.join("abs.csv"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    assert!(dir.join("abs.csv").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}
