@@ -4,11 +4,13 @@
 //! resident set at the end against after 100 s). Prints a JSON summary and exits with 1 when a
 //! check fails. `.ci/run` runs it in release mode:
 //!
-//! `cargo run --release --no-default-features --example long_run [-- STEPS]`
+//! `cargo run --release --no-default-features --features record --example long_run [-- STEPS]`
 //!
-//! Recording is decimated (one sample per simulated second) so a long run stays small.
+//! With the `record` feature every sample of the scene's decimation (one per 10 ms: 100,000
+//! rows) is streamed to `target/long_run.csv` as the CLI streams its outputs, and a
+//! [`DecimatedTrace`] keeps the figures' samples, so memory is measured with outputs on.
 
-use parallel_npd::runner::Simulation;
+use parallel_npd::runner::{DecimatedTrace, ModelKind, Simulation};
 use std::path::Path;
 
 /// Resident set size in bytes (Linux; `None` elsewhere).
@@ -35,7 +37,13 @@ fn main() -> anyhow::Result<()> {
     let start = std::time::Instant::now();
     let (mut max_gap, mut max_error_settled) = (0.0f64, 0.0f64);
     let (mut early_sum, mut late_sum) = (0.0f64, 0.0f64);
-    let mut samples = Vec::new();
+    let mut kept = DecimatedTrace::new(ModelKind::Engine, 20_000);
+    let every = p.record_every() as u64;
+    #[cfg(feature = "record")]
+    let mut csv = parallel_npd::record::CsvStream::create(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("target/long_run.csv"),
+        p.robot.n(),
+    )?;
     let mut rss_early = None;
     for k in 1..=steps {
         sim.step().map_err(|e| anyhow::anyhow!("step {k}: {e}"))?;
@@ -51,8 +59,11 @@ fn main() -> anyhow::Result<()> {
                 late_sum += error;
             }
         }
-        if k % per_second == 0 {
-            samples.push(sim.sample());
+        if k % every == 0 {
+            let sample = sim.sample();
+            #[cfg(feature = "record")]
+            csv.write(ModelKind::Engine, &sample)?;
+            kept.push(&sample);
         }
         if k == settle + window {
             rss_early = rss_bytes();
@@ -89,7 +100,8 @@ fn main() -> anyhow::Result<()> {
         "window_s": window as f64 * dt,
         "rss_after_first_window_bytes": rss_early,
         "rss_end_bytes": rss_end,
-        "recorded_samples": samples.len(),
+        "recorded_samples": kept.seen(),
+        "streamed_to_csv": cfg!(feature = "record"),
         "checks": checks.iter().map(|(n, ok)| serde_json::json!({"check": n, "passed": ok})).collect::<Vec<_>>(),
     });
     println!("{}", serde_json::to_string_pretty(&summary)?);

@@ -74,10 +74,40 @@ fn paper_with(from: &str, to: &str) -> String {
 
 #[test]
 fn syntax_and_type_errors_give_file_line_and_column() {
-    match err(&paper_with("kp = 15.0", "kp = \"fifteen\"")) {
-        SceneError::Syntax { file, line, .. } => {
+    let text = paper_with("kp = 15.0", "kp = \"fifteen\"");
+    match err(&text) {
+        SceneError::Syntax {
+            file,
+            line,
+            col,
+            reason,
+        } => {
             assert_eq!(file, "test.toml");
-            assert!(line > 10);
+            // At the value, with the field's path and what was expected.
+            let at = text.lines().nth(line - 1).unwrap();
+            assert!(
+                at[col - 1..].starts_with("\"fifteen\""),
+                "{at} at column {col}"
+            );
+            assert_eq!(
+                reason,
+                "controller.kp: expected a number or a list of numbers, found the string \"fifteen\""
+            );
+        }
+        e => panic!("{e}"),
+    }
+    match err(&paper_with("x = [0.147, 0.218]", "x = [0.147]")) {
+        SceneError::Syntax { reason, .. } => {
+            assert_eq!(reason, "initial.x: expected a list of 2 values, found 1");
+        }
+        e => panic!("{e}"),
+    }
+    match err(&paper_with("neurons = 8", "neurons = \"eight\"")) {
+        SceneError::Syntax { reason, .. } => {
+            assert!(
+                reason.starts_with("controller.network.neurons: expected a whole number"),
+                "{reason}"
+            );
         }
         e => panic!("{e}"),
     }

@@ -1,20 +1,66 @@
 //! `compare`, `check`, `describe` and `list`: what a scene is and how its models agree.
 
 use super::load;
+use super::signals::Interrupts;
 use anyhow::Context;
-use parallel_npd::scene;
+use parallel_npd::runner::{ModelKind, Sample, SampleSink, SimError, Trace};
+use parallel_npd::scene::{self, Prepared};
 use parallel_npd::verify::compare_traces;
 use std::path::Path;
 
-pub(crate) fn compare(path: &Path, duration: Option<f64>, json: bool) -> anyhow::Result<i32> {
+/// Collects a run's samples; stops on a signal.
+struct Collect<'a> {
+    trace: Trace,
+    stop: &'a Interrupts,
+}
+
+impl SampleSink for Collect<'_> {
+    fn record(&mut self, s: &Sample) {
+        self.trace.samples.push(s.clone());
+    }
+    fn stop_requested(&self) -> bool {
+        self.stop.requested()
+    }
+}
+
+fn collect(
+    p: &Prepared,
+    model: ModelKind,
+    duration: f64,
+    stop: &Interrupts,
+) -> anyhow::Result<(Trace, Option<SimError>)> {
+    let mut sink = Collect {
+        trace: Trace::new(model),
+        stop,
+    };
+    let (saturation, err) = p.run_into(model, duration, &mut sink)?;
+    sink.trace.saturation = saturation;
+    Ok((sink.trace, err))
+}
+
+pub(crate) fn compare(
+    path: &Path,
+    duration: Option<f64>,
+    json: bool,
+    stop: &Interrupts,
+) -> anyhow::Result<i32> {
     let p = load(path)?;
     let duration = duration.unwrap_or(p.scene.simulation.duration);
     p.check_duration(duration)?;
-    let (te, ee) = p.run_engine(duration)?;
-    let (ta, ea) = p.run_analytic(duration)?;
+    let (te, ee) = collect(&p, ModelKind::Engine, duration, stop)?;
+    // An interrupted engine run is compared over what it reached.
+    let reached = te.samples.last().map_or(0.0, |s| s.t);
+    let (ta, ea) = match ee {
+        Some(SimError::Interrupted { .. }) => (Trace::new(ModelKind::Analytic), None),
+        _ => collect(&p, ModelKind::Analytic, reached.min(duration), stop)?,
+    };
+    let interrupted = matches!(ee, Some(SimError::Interrupted { .. }))
+        || matches!(ea, Some(SimError::Interrupted { .. }));
     let a = compare_traces(&te, &ta);
     if json {
-        println!("{}", serde_json::to_string_pretty(&a)?);
+        let mut v = serde_json::to_value(&a)?;
+        v["interrupted"] = serde_json::Value::Bool(interrupted);
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
             "{}: engine vs analytic over {duration} s ({} samples)",
@@ -25,6 +71,13 @@ pub(crate) fn compare(path: &Path, duration: Option<f64>, json: bool) -> anyhow:
             "max |dX| {:.3e} m, rms |dX| {:.3e} m, max |dq| {:.3e} rad, max |dtau| {:.3e} N m, max loop gap {:.3e} m",
             a.max_dx_m, a.rms_dx_m, a.max_dq_rad, a.max_dtau_nm, a.max_loop_gap_m
         );
+    }
+    if interrupted {
+        eprintln!(
+            "interrupted: compared over the {} samples both runs reached",
+            a.samples
+        );
+        return Ok(stop.exit_code());
     }
     if let Some(e) = ee.or(ea) {
         eprintln!("run stopped: {e}");

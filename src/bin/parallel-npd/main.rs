@@ -137,7 +137,7 @@ fn main() {
             scene,
             duration,
             json,
-        }) => inspect::compare(&scene, duration, json),
+        }) => inspect::compare(&scene, duration, json, &stop),
         Some(Command::Check { scene, duration }) => inspect::check(&scene, duration),
         Some(Command::Describe { scene }) => inspect::describe(&scene),
         Some(Command::List) => inspect::list(),
