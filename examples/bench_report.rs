@@ -32,6 +32,11 @@ struct Report {
     controller_step_us: f64,
     engine_step_us: f64,
     plugin_step_us: f64,
+    /// The engine step at 1 and 8 solver iterations (the accuracy-cost curve's ends).
+    engine_step_1iter_us: f64,
+    engine_step_8iter_us: f64,
+    /// Eqs. (18) + (20) with the Euler step of the weights (= `controller_step_us`).
+    neural_pd_eval_us: f64,
     plugin_overhead_pct: f64,
     engine_realtime_factor: f64,
     analytic_realtime_factor: f64,
@@ -69,6 +74,9 @@ fn main() -> anyhow::Result<()> {
         controller_step_us: us["controller_step"],
         engine_step_us: us["engine_step"],
         plugin_step_us: us["plugin_step"],
+        engine_step_1iter_us: us["engine_step_1iter"],
+        engine_step_8iter_us: us["engine_step_8iter"],
+        neural_pd_eval_us: us["controller_step"],
         plugin_overhead_pct: 100.0 * us["plugin_step"] / us["engine_step"],
         engine_realtime_factor: dt_us / us["engine_step"],
         analytic_realtime_factor: dt_us / us["analytic_closed_loop_step"],
@@ -97,15 +105,25 @@ fn main() -> anyhow::Result<()> {
         (
             "analytic RK4 step, closed loop (us)",
             r.analytic_closed_loop_step_us,
-            None,
+            Some(2.0),
         ),
         ("forward dynamics (us)", r.forward_dynamics_us, None),
         (
             "controller step, eqs. 18+20 (us)",
             r.controller_step_us,
-            Some(0.5),
+            Some(0.25),
         ),
-        ("engine closed-loop step (us)", r.engine_step_us, Some(20.0)),
+        ("engine closed-loop step (us)", r.engine_step_us, Some(8.0)),
+        (
+            "  with 1 solver iteration (us)",
+            r.engine_step_1iter_us,
+            None,
+        ),
+        (
+            "  with 8 solver iterations (us)",
+            r.engine_step_8iter_us,
+            None,
+        ),
         (
             "plugin share of the step (%)",
             r.plugin_overhead_pct,

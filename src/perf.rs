@@ -44,11 +44,15 @@ pub enum Workload {
     EngineStep,
     /// The plugin's share of an engine step: sensors, law and torques.
     PluginStep,
+    /// [`Workload::EngineStep`] with 1 solver iteration instead of the scene's 4.
+    EngineStep1Iter,
+    /// [`Workload::EngineStep`] with 8 solver iterations.
+    EngineStep8Iter,
 }
 
 impl Workload {
     /// Every workload, in report order.
-    pub const ALL: [Workload; 7] = [
+    pub const ALL: [Workload; 9] = [
         Workload::AnalyticRk4Step,
         Workload::AnalyticSimStep,
         Workload::AnalyticClosedLoopStep,
@@ -56,6 +60,8 @@ impl Workload {
         Workload::ControllerStep,
         Workload::EngineStep,
         Workload::PluginStep,
+        Workload::EngineStep1Iter,
+        Workload::EngineStep8Iter,
     ];
 
     /// Short name (criterion id, report row).
@@ -68,6 +74,8 @@ impl Workload {
             Workload::ControllerStep => "controller_step",
             Workload::EngineStep => "engine_step",
             Workload::PluginStep => "plugin_step",
+            Workload::EngineStep1Iter => "engine_step_1iter",
+            Workload::EngineStep8Iter => "engine_step_8iter",
         }
     }
 }
@@ -177,6 +185,15 @@ impl Runner {
                 q: p.robot.ik(&p.x0)?,
             },
             Workload::EngineStep | Workload::PluginStep => State::Engine(Box::new(p.engine()?)),
+            Workload::EngineStep1Iter | Workload::EngineStep8Iter => {
+                let mut q = p.clone();
+                q.scene.simulation.solver_iterations = if workload == Workload::EngineStep1Iter {
+                    1
+                } else {
+                    8
+                };
+                State::Engine(Box::new(q.engine()?))
+            }
         })
     }
 
@@ -245,7 +262,9 @@ impl Runner {
                     control.advance(dt);
                 }
             }
-            (State::Engine(sim), Workload::EngineStep) => {
+            (State::Engine(sim), Workload::EngineStep)
+            | (State::Engine(sim), Workload::EngineStep1Iter)
+            | (State::Engine(sim), Workload::EngineStep8Iter) => {
                 for _ in 0..n {
                     sim.step()?;
                 }

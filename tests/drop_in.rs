@@ -133,7 +133,8 @@ fn remove_takes_the_robot_out_and_keeps_the_users_bodies() {
     let mine = world.bodies.insert(RigidBodyBuilder::dynamic());
     let mut p = plugin(&mut world, BasePose::default());
     p.step(&mut world).unwrap();
-    assert_eq!(world.bodies.len(), 8);
+    // Yours, the ground, a fixed root for branches 2 and 3 (one multibody each), six links.
+    assert_eq!(world.bodies.len(), 10);
     assert_eq!(world.impulse_joints.len(), 2);
     let control = p.remove(&mut world);
     assert_eq!(control.stats().samples, 1);

@@ -248,7 +248,7 @@ fn the_recording_hook_sees_every_step_and_the_whole_world() {
     assert!(err.is_none());
     assert_eq!(seen.len(), 200, "one call per step");
     assert!((seen[199].0 - 0.2).abs() < 1e-12);
-    // Ground plus six links, all visible to the hook.
-    assert!(seen.iter().all(|(_, n, gap)| *n == 7 && *gap < 5e-6));
+    // Ground, the fixed roots of branches 2 and 3, six links: all visible to the hook.
+    assert!(seen.iter().all(|(_, n, gap)| *n == 9 && *gap < 5e-6));
     assert_eq!(trace.samples.len(), 5, "t = 0 and every 50 steps");
 }

@@ -207,16 +207,29 @@ fn a_scenes_outputs_are_written_where_it_says_and_may_not_escape() {
 #[test]
 fn compare_stops_on_sigterm_and_reports_what_both_runs_reached() {
     let child = bin()
-        .args(["compare", "scenes/paper.toml", "--duration", "2000", "--json"])
+        .args([
+            "compare",
+            "scenes/paper.toml",
+            "--duration",
+            "2000",
+            "--json",
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(1500));
-    let kill = Command::new("kill").args(["-TERM", &child.id().to_string()]).status();
+    let kill = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
     assert!(kill.unwrap().success());
     let out = child.wait_with_output().unwrap();
-    assert_eq!(out.status.code(), Some(143), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(143),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["interrupted"], true);
 }

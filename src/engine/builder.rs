@@ -35,6 +35,8 @@ pub struct RobotBuilder {
     link_radius: f64,
     groups: InteractionGroups,
     open_chain: bool,
+    split_branches: bool,
+    colliders: bool,
 }
 
 /// The rapier sets a robot lives in, borrowed together.
@@ -65,6 +67,8 @@ impl RobotBuilder {
                 InteractionTestMode::And,
             ),
             open_chain: false,
+            split_branches: true,
+            colliders: true,
         }
     }
     /// Initial end-effector velocity (robot frame), m/s; zero by default.
@@ -94,6 +98,19 @@ impl RobotBuilder {
     /// For checking the engine set-up against serial-arm dynamics.
     pub fn open_chain(mut self, open: bool) -> Self {
         self.open_chain = open;
+        self
+    }
+    /// One multibody per branch (the default on a fixed ground the builder makes), or all
+    /// branches in one tree (always so on a body of yours, whose reactions must reach every
+    /// branch).
+    pub fn split_branches(mut self, split: bool) -> Self {
+        self.split_branches = split;
+        self
+    }
+    /// Whether the links get colliders (default true). Without them the robot touches nothing
+    /// and rapier's collision detection has nothing of the robot's to do.
+    pub fn colliders(mut self, on: bool) -> Self {
+        self.colliders = on;
         self
     }
     /// Capsule radius of the link colliders, m (finite, > 0).
@@ -144,12 +161,14 @@ impl RobotBuilder {
         robot.gravity = [g[0], g[1]];
         let mut ins = Inserter {
             bodies: &mut *bodies,
-            colliders,
+            colliders_set: colliders,
             multibody_joints: &mut *multibody_joints,
             ground,
+            split: owns_ground && self.split_branches,
             base,
             radius: self.link_radius,
             groups: self.groups,
+            colliders: self.colliders,
             parts: Parts::default(),
         };
         for i in 0..robot.n() {
@@ -222,23 +241,29 @@ impl RobotBuilder {
 /// Inserts branches into borrowed sets, collecting the handles.
 struct Inserter<'a> {
     bodies: &'a mut RigidBodySet,
-    colliders: &'a mut ColliderSet,
+    colliders_set: &'a mut ColliderSet,
     multibody_joints: &'a mut MultibodyJointSet,
     ground: RigidBodyHandle,
+    split: bool,
     base: BasePose,
     radius: f64,
     groups: InteractionGroups,
+    colliders: bool,
     parts: Parts,
 }
 
 impl Inserter<'_> {
     /// One link body at `origin` (robot frame) along `angle` (robot frame).
     fn link(&mut self, origin: Vector2<f64>, angle: f64, spec: LinkSpec) -> RigidBodyHandle {
+        let (origin, angle) = (self.base.to_world(&origin), self.base.angle + angle);
+        if !self.colliders {
+            return spec.insert_body(self.bodies, origin, angle);
+        }
         let (h, c) = spec.insert(
             self.bodies,
-            self.colliders,
-            self.base.to_world(&origin),
-            self.base.angle + angle,
+            self.colliders_set,
+            origin,
+            angle,
             self.radius,
             self.groups,
         );
@@ -263,9 +288,23 @@ impl Inserter<'_> {
         };
         let j1 = revolute(br.base_point(), Vector2::zeros());
         let j2 = revolute(Vector2::new(br.a, 0.0), Vector2::zeros());
+        // Each branch its own multibody on its own fixed root at the ground's pose: rapier then
+        // factors three small mass matrices instead of one for all joints (the branches are
+        // coupled only through the loop closures, impulse joints either way).
+        let root = if self.split && i > 0 {
+            let r = self.bodies.insert(
+                RigidBodyBuilder::fixed()
+                    .translation(to_rapier(&Vector2::from(self.base.translation)))
+                    .rotation(self.base.angle as Real),
+            );
+            self.parts.branch_roots.push(r);
+            r
+        } else {
+            self.ground
+        };
         let h1 = self
             .multibody_joints
-            .insert(self.ground, l1, j1, true)
+            .insert(root, l1, j1, true)
             .ok_or_else(|| refused("base"))?;
         let h2 = self
             .multibody_joints
@@ -286,6 +325,7 @@ pub(super) struct Parts {
     pub elbow_joints: Vec<MultibodyJointHandle>,
     pub closures: Vec<ImpulseJointHandle>,
     pub colliders: Vec<ColliderHandle>,
+    pub branch_roots: Vec<RigidBodyHandle>,
 }
 
 /// A revolute joint between two anchors (local frames of the two bodies), contacts off.

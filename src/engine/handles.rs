@@ -19,6 +19,7 @@ pub struct RobotHandles {
     elbow_joints: Vec<MultibodyJointHandle>,
     closures: Vec<ImpulseJointHandle>,
     colliders: Vec<ColliderHandle>,
+    branch_roots: Vec<RigidBodyHandle>,
 }
 
 impl RobotHandles {
@@ -39,6 +40,7 @@ impl RobotHandles {
             elbow_joints: parts.elbow_joints,
             closures: parts.closures,
             colliders: parts.colliders,
+            branch_roots: parts.branch_roots,
         }
     }
 
@@ -82,6 +84,9 @@ impl RobotHandles {
             world.remove_body_with_colliders(*l2, true);
             world.remove_body_with_colliders(*l1, true);
         }
+        for r in &self.branch_roots {
+            world.remove_body_with_colliders(*r, true);
+        }
         if self.owns_ground {
             world.remove_body_with_colliders(self.ground, true);
         }
@@ -99,40 +104,51 @@ impl RobotHandles {
     ) -> Result<(), EngineError> {
         let qdot = self.robot.joint_rates(q, xdot)?;
         let ids = self.link_ids(multibody_joints)?;
-        let lost = || EngineError::Rapier("the robot's multibody is gone".into());
-        let mb_index = multibody_joints
-            .rigid_body_link(self.links[0].0)
-            .ok_or_else(lost)?
-            .multibody;
-        let mb = multibody_joints
-            .get_multibody_mut(mb_index)
-            .ok_or_else(lost)?;
-        // The fixed root reports free dofs until its type is refreshed: do that before writing.
-        mb.forward_kinematics(bodies, true);
-        self.check_dofs(mb.ndofs())?;
-        self.write_coordinates(mb, &ids, q, &qdot)?;
-        mb.forward_kinematics(bodies, true);
-        mb.update_rigid_bodies(bodies, true);
+        let mut trees: Vec<MultibodyIndex> = ids.iter().map(|l| l.0).collect();
+        trees.dedup();
+        for tree in trees {
+            let branches: Vec<(usize, usize, usize)> = ids
+                .iter()
+                .enumerate()
+                .filter(|(_, l)| l.0 == tree)
+                .map(|(i, l)| (i, l.1, l.2))
+                .collect();
+            let mb = multibody_joints
+                .get_multibody_mut(tree)
+                .ok_or_else(|| EngineError::Rapier("the robot's multibody is gone".into()))?;
+            // The fixed root reports free dofs until its type is refreshed: do that first.
+            mb.forward_kinematics(bodies, true);
+            self.check_dofs(mb.ndofs(), branches.len())?;
+            self.write_coordinates(mb, &branches, q, &qdot)?;
+            mb.forward_kinematics(bodies, true);
+            mb.update_rigid_bodies(bodies, true);
+        }
         self.set_body_velocities(bodies, q, &qdot);
         Ok(())
     }
 
-    /// The multibody link ids of `(link 1, link 2)` per branch.
-    fn link_ids(&self, mbj: &MultibodyJointSet) -> Result<Vec<(usize, usize)>, EngineError> {
-        let id = |h: RigidBodyHandle| {
+    /// The multibody and the link ids of `(link 1, link 2)` per branch.
+    fn link_ids(
+        &self,
+        mbj: &MultibodyJointSet,
+    ) -> Result<Vec<(MultibodyIndex, usize, usize)>, EngineError> {
+        let link = |h: RigidBodyHandle| {
             mbj.rigid_body_link(h)
-                .map(|l| l.id)
+                .copied()
                 .ok_or_else(|| EngineError::Rapier("a link left the multibody".into()))
         };
         self.links
             .iter()
-            .map(|(l1, l2)| Ok((id(*l1)?, id(*l2)?)))
+            .map(|(l1, l2)| {
+                let (a, b) = (link(*l1)?, link(*l2)?);
+                Ok((a.multibody, a.id, b.id))
+            })
             .collect()
     }
 
     /// A fixed root adds no dofs; a dynamic one (a floating or mobile base) adds its three.
-    fn check_dofs(&self, ndofs: usize) -> Result<(), EngineError> {
-        let joints = 2 * self.robot.n();
+    fn check_dofs(&self, ndofs: usize, branches: usize) -> Result<(), EngineError> {
+        let joints = 2 * branches;
         if ndofs != joints && ndofs != joints + 3 {
             return Err(super::error::setting(
                 "ground",
@@ -151,7 +167,7 @@ impl RobotHandles {
     fn write_coordinates(
         &self,
         mb: &mut Multibody,
-        ids: &[(usize, usize)],
+        branches: &[(usize, usize, usize)],
         q: &Configuration,
         qdot: &Configuration,
     ) -> Result<(), EngineError> {
@@ -160,10 +176,10 @@ impl RobotHandles {
         let (mut target, mut damping, mut current) = (zeros(), zeros(), zeros());
         let mut rates = mb.generalized_velocity().as_slice().to_vec();
         let d = self.robot.damping;
-        for (i, (id1, id2)) in ids.iter().enumerate() {
+        for &(i, id1, id2) in branches {
             for (id, value, rate, d) in [
-                (*id1, q.theta(i), qdot.theta(i), d.active),
-                (*id2, q.phi(i), qdot.phi(i), d.passive),
+                (id1, q.theta(i), qdot.theta(i), d.active),
+                (id2, q.phi(i), qdot.phi(i), d.passive),
             ] {
                 let link = mb
                     .link(id)

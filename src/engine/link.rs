@@ -18,6 +18,27 @@ pub struct LinkSpec {
 }
 
 impl LinkSpec {
+    /// The link's body alone (no collider): at `origin` (world), pointing along `angle`.
+    pub fn insert_body(
+        &self,
+        bodies: &mut RigidBodySet,
+        origin: Vector2<f64>,
+        angle: f64,
+    ) -> RigidBodyHandle {
+        let mp = MassProperties::new(
+            Vector::new(self.com as Real, 0.0),
+            self.mass as Real,
+            self.inertia as Real,
+        );
+        bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(to_rapier(&origin))
+                .rotation(angle as Real)
+                .additional_mass_properties(mp)
+                .can_sleep(false),
+        )
+    }
+
     /// Inserts the link as a dynamic body at `origin` (world), pointing along `angle` (world),
     /// with exactly these mass properties and a massless capsule collider of `radius` in
     /// `groups`. The robot builder makes every link this way; the single-link and
@@ -31,18 +52,7 @@ impl LinkSpec {
         radius: f64,
         groups: InteractionGroups,
     ) -> (RigidBodyHandle, ColliderHandle) {
-        let mp = MassProperties::new(
-            Vector::new(self.com as Real, 0.0),
-            self.mass as Real,
-            self.inertia as Real,
-        );
-        let h = bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(to_rapier(&origin))
-                .rotation(angle as Real)
-                .additional_mass_properties(mp)
-                .can_sleep(false),
-        );
+        let h = self.insert_body(bodies, origin, angle);
         let c = ColliderBuilder::capsule_from_endpoints(
             Vector::ZERO,
             Vector::new(self.length as Real, 0.0),
