@@ -117,5 +117,6 @@ fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points()
     // The loop gap is the engine's alone: the analytic model has no loops to open.
     assert_eq!(get("plots/loop_gap/engine"), n);
     assert!(times.iter().all(|(k, _)| !k.contains("loop_gap/analytic")));
-    assert_eq!(get("world/target"), n);
+    // The target is logged when it changes: once for a fixed set point.
+    assert_eq!(get("world/target"), 1);
 }

@@ -14,7 +14,7 @@ pub use csv_out::{CsvStream, write_csv};
 pub use plots::{plot_error, plot_path};
 #[cfg(feature = "rerun")]
 pub use rerun_out::{
-    ENTITY_PATHS, RecordingTarget, RerunStream, probe_viewer_address, record_rerun,
+    ENTITY_PATHS, RecordingTarget, RerunStream, RunInfo, layout, probe_viewer_address, record_rerun,
 };
 
 /// An output that could not be written, naming it.

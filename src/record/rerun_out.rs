@@ -76,6 +76,42 @@ struct RunLog {
     stride: usize,
     count: usize,
     first_run: bool,
+    last_target: Option<[f64; 2]>,
+}
+
+/// What a recording says about its run, shown in the viewer's recording panel.
+#[derive(Debug, Clone, Default)]
+pub struct RunInfo {
+    /// The scene file's name.
+    pub scene_file: String,
+    /// Its text.
+    pub scene_text: String,
+    /// The resolved settings (gains, robot, dt, solver iterations, control sampling, versions),
+    /// as JSON.
+    pub settings_json: String,
+}
+
+/// The layout the recording opens with: the robot large on the left; on the right the error
+/// of every model in one plot, the torques, and a row of the weights' norm, the engine's loop
+/// gap, cond(S) and the terms of the Lyapunov function (22); all on one time axis.
+pub fn layout() -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::{Blueprint, Horizontal, Spatial2DView, TimeSeriesView, Vertical};
+    let series = |name: &str, origin: &str| TimeSeriesView::new(name).with_origin(origin);
+    let small = Horizontal::new([
+        series("weights |V-hat|", "plots/weights_norm").into(),
+        series("engine loop gap (m)", "plots/loop_gap").into(),
+        series("cond(S)", "plots/cond_s").into(),
+        series("Lyapunov (22) terms", "plots/lyapunov").into(),
+    ]);
+    let right = Vertical::new([
+        series("position error X~ (m), every model", "plots/error").into(),
+        series("torques tau (N m)", "plots/torque").into(),
+        small.into(),
+    ])
+    .with_row_shares([0.4, 0.35, 0.25]);
+    let robot = Spatial2DView::new("robot (engine solid, analytic ghost), path, target")
+        .with_origin("world");
+    Blueprint::new(Horizontal::new([robot.into(), right.into()]).with_column_shares([0.45, 0.55]))
 }
 
 impl RerunStream {
@@ -90,12 +126,57 @@ impl RerunStream {
                 .connect_grpc_opts(addr.clone())
                 .map_err(failed(addr)),
         }?;
+        let blueprint = rerun::blueprint::BlueprintOpts {
+            blueprint: layout(),
+            activation: rerun::blueprint::BlueprintActivation::default(),
+        };
+        rec.send_blueprint_opts(&blueprint)
+            .map_err(failed("the recording's layout"))?;
         Ok(Self {
             rec,
             robot: robot.clone(),
             both,
             run: None,
         })
+    }
+
+    /// Records what the run is: the scene and its resolved settings, as recording properties.
+    pub fn describe(&self, info: &RunInfo) -> Result<(), RecordError> {
+        let err = failed("the recording's properties");
+        self.rec
+            .send_recording_name(&info.scene_file)
+            .map_err(&err)?;
+        let doc = |text: &str, media: &str| {
+            rerun::TextDocument::new(text)
+                .with_media_type(rerun::MediaType::from(media.to_string()))
+        };
+        self.rec
+            .send_property("scene", &doc(&info.scene_text, "text/plain"))
+            .map_err(&err)?;
+        self.rec
+            .send_property("settings", &doc(&info.settings_json, "text/plain"))
+            .map_err(failed("the recording's properties"))
+    }
+
+    /// A discrete event on the timeline at `t` (a fault, an interruption), under `events`.
+    pub fn note(&mut self, t: f64, text: &str, warning: bool) -> Result<(), RecordError> {
+        self.rec.set_duration_secs("sim_time", t);
+        let level = if warning {
+            rerun::TextLogLevel::WARN
+        } else {
+            rerun::TextLogLevel::INFO
+        };
+        self.rec
+            .log("events", &rerun::TextLog::new(text).with_level(level))
+            .map_err(failed("the recording"))
+    }
+
+    /// The run's summary (JSON) as a recording property, at the end.
+    pub fn summary(&self, json: &str) -> Result<(), RecordError> {
+        let doc = rerun::TextDocument::new(json);
+        self.rec
+            .send_property("summary", &doc)
+            .map_err(failed("the recording's properties"))
     }
 
     /// Starts the run of `model`, of about `expected` samples (for the path's decimation).
@@ -108,6 +189,7 @@ impl RerunStream {
             stride: (expected / 200).max(1),
             count: 0,
             first_run,
+            last_target: None,
         });
     }
 
@@ -192,7 +274,13 @@ fn log_sample(
         log_path(rec, model, &run.path, c)?;
     }
     run.count += 1;
-    if run.first_run {
+    if run.first_run && run.last_target.is_some_and(|x| x != s.x_d) {
+        let text = format!("target switched to ({:.4}, {:.4}) m", s.x_d[0], s.x_d[1]);
+        rec.log("events", &rerun::TextLog::new(text))?;
+    }
+    let new_target = run.last_target != Some(s.x_d);
+    run.last_target = Some(s.x_d);
+    if run.first_run && new_target {
         rec.log(
             "world/target",
             &rerun::Points2D::new([[s.x_d[0] as f32, s.x_d[1] as f32]])

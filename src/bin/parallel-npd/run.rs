@@ -7,7 +7,7 @@ use super::signals::Interrupts;
 use super::{Outputs, load};
 use anyhow::Context;
 use parallel_npd::record::{
-    CsvStream, RecordError, RecordingTarget, RerunStream, plot_error, plot_path,
+    CsvStream, RecordError, RecordingTarget, RerunStream, RunInfo, plot_error, plot_path,
 };
 use parallel_npd::runner::{
     DecimatedTrace, ModelKind, Sample, SampleSink, SimError, Summary, SummaryBuilder, Trace,
@@ -45,6 +45,7 @@ pub(crate) fn run(
     check_size(&p, runs.len(), duration, &out, req.max_output)?;
     check_outputs(&out)?;
     let mut sinks = Streams::open(&p, &out, runs.len() > 1)?;
+    sinks.describe(&run_info(path, &p)?)?;
     let start = Instant::now();
     let bar = Progress::new(runs.len() as u64);
     let mut results = Vec::new();
@@ -77,6 +78,12 @@ pub(crate) fn run(
     bar.finish();
     let wall = start.elapsed().as_secs_f64();
     let (summaries, traces): (Vec<Summary>, Vec<Trace>) = results.into_iter().unzip();
+    if let Some(e) = &failure {
+        let interrupted = matches!(e, SimError::Interrupted { .. });
+        let text = format!("run stopped: {e}");
+        sinks.note(e.time(), &text, !interrupted)?;
+    }
+    sinks.summary(&serde_json::to_string_pretty(&summaries)?)?;
     write_plots(path, &traces, &out)?;
     report(path, &p, &summaries, &out, wall, failure.as_ref())?;
     Ok(match &failure {
@@ -190,6 +197,22 @@ impl Streams {
             .map(|t| RerunStream::open(t, &p.robot, both))
             .collect::<Result<_, _>>()?;
         Ok(Self { csv, recordings })
+    }
+
+    fn describe(&self, info: &RunInfo) -> Result<(), RecordError> {
+        self.recordings.iter().try_for_each(|r| r.describe(info))
+    }
+
+    fn note(&mut self, t: f64, text: &str, warning: bool) -> Result<(), RecordError> {
+        self.recordings
+            .iter_mut()
+            .try_for_each(|r| r.note(t, text, warning))?;
+        self.flush()
+    }
+
+    fn summary(&mut self, json: &str) -> Result<(), RecordError> {
+        self.recordings.iter().try_for_each(|r| r.summary(json))?;
+        self.flush()
     }
 
     fn begin(&mut self, model: ModelKind, expected: usize) {
@@ -325,6 +348,34 @@ fn print_table(summaries: &[Summary]) {
             s.model, s.saturated_samples, s.saturation_per_actuator
         );
     }
+}
+
+/// The scene, its resolved settings and the versions, for the recording's properties.
+fn run_info(path: &Path, p: &Prepared) -> anyhow::Result<RunInfo> {
+    let git = std::process::Command::new("git")
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    let settings = serde_json::json!({
+        "description": p.scene.description,
+        "robot": p.robot,
+        "estimated": p.estimated,
+        "base_pose": p.scene.robot.base_pose,
+        "controller": p.scene.controller,
+        "simulation": p.scene.simulation,
+        "limits": p.scene.limits,
+        "parallel_npd": env!("CARGO_PKG_VERSION"),
+        "git": git,
+        "rapier2d": "0.36",
+        "engine_precision": if cfg!(feature = "f64") { "f64" } else { "f32" },
+    });
+    Ok(RunInfo {
+        scene_file: path.display().to_string(),
+        scene_text: std::fs::read_to_string(path).unwrap_or_default(),
+        settings_json: serde_json::to_string_pretty(&settings)?,
+    })
 }
 
 fn which_rerun() -> bool {
