@@ -120,3 +120,64 @@ fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points()
     // The target is logged when it changes: once for a fixed set point.
     assert_eq!(get("world/target"), 1);
 }
+
+/// The recording opens laid out: a blueprint travels in the same `.rrd`, with the robot view
+/// and the named time-series views, and the run's metadata are recording properties.
+#[test]
+fn the_recording_carries_its_layout_and_metadata() {
+    use parallel_npd::record::{RecordingTarget, RerunStream, RunInfo};
+    use rerun::external::re_log_encoding::DecoderApp;
+    use rerun::log::{Chunk, LogMsg};
+
+    let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let (te, _) = p.run_engine(0.1).unwrap();
+    let dir = std::env::temp_dir().join(format!("parallel_npd_bp_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.rrd");
+    let mut stream = RerunStream::open(&RecordingTarget::File(path.clone()), &p.robot, false).unwrap();
+    let info = RunInfo {
+        scene_file: "scenes/tuned.toml".into(),
+        scene_text: "the scene text".into(),
+        settings_json: "{\"dt\": 0.001}".into(),
+    };
+    stream.describe(&info).unwrap();
+    stream.begin(te.model, te.samples.len());
+    for s in &te.samples {
+        stream.log(s).unwrap();
+    }
+    stream.note(0.1, "run stopped: test", true).unwrap();
+    stream.summary("{\"final_error_m\": 0.0}").unwrap();
+    stream.flush().unwrap();
+    drop(stream);
+
+    let reader = std::io::BufReader::new(std::fs::File::open(&path).unwrap());
+    let (mut blueprint_paths, mut recording_paths) = (Vec::new(), Vec::new());
+    let mut view_names = String::new();
+    for msg in DecoderApp::decode_lazy(reader) {
+        let msg = msg.expect("a valid rrd message");
+        let kind = msg.store_id().kind();
+        if let LogMsg::ArrowMsg(_, arrow) = msg {
+            let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+            let entity = chunk.entity_path().to_string();
+            if kind == rerun::StoreKind::Blueprint {
+                view_names.push_str(&format!("{chunk}"));
+                blueprint_paths.push(entity);
+            } else {
+                recording_paths.push(entity);
+            }
+        }
+    }
+    let views = blueprint_paths.iter().filter(|p| p.contains("view/")).count();
+    assert!(views >= 7, "the robot and six time-series views, found {views}: {blueprint_paths:?}");
+    for name in ["robot (engine solid", "position error", "torques", "engine loop gap", "Lyapunov"] {
+        assert!(view_names.contains(name), "no view named {name}");
+    }
+    for prop in ["scene", "settings", "summary"] {
+        assert!(
+            recording_paths.iter().any(|p| p.contains("__properties") && p.ends_with(prop)),
+            "no property {prop} in {recording_paths:?}"
+        );
+    }
+    assert!(recording_paths.iter().any(|p| p.ends_with("events")));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -111,7 +111,13 @@ pub fn layout() -> rerun::blueprint::Blueprint {
     .with_row_shares([0.4, 0.35, 0.25]);
     let robot = Spatial2DView::new("robot (engine solid, analytic ghost), path, target")
         .with_origin("world");
+    use rerun::blueprint::components::PanelState;
+    use rerun::blueprint::{BlueprintPanel, SelectionPanel, TimePanel};
+    // The views get the window: the panels start collapsed (one click opens them).
     Blueprint::new(Horizontal::new([robot.into(), right.into()]).with_column_shares([0.45, 0.55]))
+        .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
+        .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
 }
 
 impl RerunStream {
@@ -238,7 +244,7 @@ type Logged = Result<(), rerun::RecordingStreamError>;
 
 fn colour(ghost: bool) -> rerun::Color {
     if ghost {
-        rerun::Color::from_unmultiplied_rgba(150, 150, 150, 120)
+        rerun::Color::from_unmultiplied_rgba(170, 170, 170, 90)
     } else {
         rerun::Color::from_rgb(40, 110, 220)
     }
@@ -268,7 +274,7 @@ fn log_sample(
     let model = run.model.as_str();
     let c = colour(ghost);
     rec.set_duration_secs("sim_time", s.t);
-    log_robot(rec, model, robot, s, c)?;
+    log_robot(rec, model, robot, s, ghost)?;
     run.path.push([s.x[0] as f32, s.x[1] as f32]);
     if run.count.is_multiple_of(run.stride) {
         log_path(rec, model, &run.path, c)?;
@@ -297,8 +303,11 @@ fn log_robot(
     model: &str,
     robot: &Robot,
     s: &Sample,
-    colour: rerun::Color,
+    ghost: bool,
 ) -> Logged {
+    let colour = colour(ghost);
+    // The ghost is wide and drawn underneath, so that the engine's robot shows inside it.
+    let (width, order) = if ghost { (0.008, 10.0) } else { (0.003, 20.0) };
     let Ok(q) = Configuration::from_slice(&s.q) else {
         return Ok(());
     };
@@ -317,13 +326,15 @@ fn log_robot(
         format!("world/{model}/links"),
         &rerun::LineStrips2D::new(strips)
             .with_colors([colour])
-            .with_radii([0.003]),
+            .with_radii([width])
+            .with_draw_order(order),
     )?;
     rec.log(
         format!("world/{model}/joints"),
         &rerun::Points2D::new(joints)
             .with_colors([colour])
-            .with_radii([0.005]),
+            .with_radii([width + 0.002])
+            .with_draw_order(order + 1.0),
     )
 }
 
