@@ -4,6 +4,8 @@
 //!
 //! `cargo run --release --example drop_into_scene` (the test suite runs it too; it needs no
 //! optional feature: `cargo run --release --no-default-features --example drop_into_scene`).
+//! With the `rerun` feature (default) it records the whole world, every collider, into
+//! `out/drop_in.rrd` every 20 steps: `rerun out/drop_in.rrd`.
 
 use nalgebra::Vector2;
 use parallel_npd::engine::rapier::prelude::*;
@@ -82,6 +84,12 @@ pub fn run(verbose: bool) -> Result<Outcome, Box<dyn std::error::Error>> {
         impact_time_s: None,
     };
     let steps = (sim.duration / dt).round() as usize;
+    #[cfg(feature = "rerun")]
+    let recorder = {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("out");
+        std::fs::create_dir_all(&dir)?;
+        parallel_npd::record::WorldRecorder::save(&dir.join("drop_in.rrd"))?
+    };
     for _ in 0..steps {
         let t = plugin.time();
         if ball.is_none() && t >= drop_time {
@@ -98,6 +106,10 @@ pub fn run(verbose: bool) -> Result<Outcome, Box<dyn std::error::Error>> {
             ball = Some((b, c));
         }
         let s = *plugin.step_at(&mut world, dt)?;
+        #[cfg(feature = "rerun")]
+        if plugin.steps() % 20 == 0 {
+            recorder.log(&world, plugin.time())?;
+        }
         let error = (x_d(t) - s.x).norm();
         out.worst_loop_gap_m = out.worst_loop_gap_m.max(s.loop_gap);
         if let Some((_, c)) = ball
@@ -130,6 +142,8 @@ pub fn run(verbose: bool) -> Result<Outcome, Box<dyn std::error::Error>> {
             );
         }
     }
+    #[cfg(feature = "rerun")]
+    recorder.flush()?;
     if verbose {
         println!("{out:#?}");
         println!(

@@ -134,7 +134,8 @@ fn the_recording_carries_its_layout_and_metadata() {
     let dir = std::env::temp_dir().join(format!("parallel_npd_bp_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.rrd");
-    let mut stream = RerunStream::open(&RecordingTarget::File(path.clone()), &p.robot, false).unwrap();
+    let mut stream =
+        RerunStream::open(&RecordingTarget::File(path.clone()), &p.robot, false).unwrap();
     let info = RunInfo {
         scene_file: "scenes/tuned.toml".into(),
         scene_text: "the scene text".into(),
@@ -167,14 +168,28 @@ fn the_recording_carries_its_layout_and_metadata() {
             }
         }
     }
-    let views = blueprint_paths.iter().filter(|p| p.contains("view/")).count();
-    assert!(views >= 7, "the robot and six time-series views, found {views}: {blueprint_paths:?}");
-    for name in ["robot (engine solid", "position error", "torques", "engine loop gap", "Lyapunov"] {
+    let views = blueprint_paths
+        .iter()
+        .filter(|p| p.contains("view/"))
+        .count();
+    assert!(
+        views >= 7,
+        "the robot and six time-series views, found {views}: {blueprint_paths:?}"
+    );
+    for name in [
+        "robot (engine solid",
+        "position error",
+        "torques",
+        "engine loop gap",
+        "Lyapunov",
+    ] {
         assert!(view_names.contains(name), "no view named {name}");
     }
     for prop in ["scene", "settings", "summary"] {
         assert!(
-            recording_paths.iter().any(|p| p.contains("__properties") && p.ends_with(prop)),
+            recording_paths
+                .iter()
+                .any(|p| p.contains("__properties") && p.ends_with(prop)),
             "no property {prop} in {recording_paths:?}"
         );
     }

@@ -7,6 +7,8 @@ mod csv_out;
 mod plots;
 #[cfg(feature = "rerun")]
 mod rerun_out;
+#[cfg(feature = "rerun")]
+mod world_out;
 
 #[cfg(feature = "record")]
 pub use csv_out::{CsvStream, write_csv};
@@ -16,6 +18,8 @@ pub use plots::{plot_error, plot_path};
 pub use rerun_out::{
     ENTITY_PATHS, RecordingTarget, RerunStream, RunInfo, layout, probe_viewer_address, record_rerun,
 };
+#[cfg(feature = "rerun")]
+pub use world_out::WorldRecorder;
 
 /// An output that could not be written, naming it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -242,6 +242,12 @@ pub fn record_rerun(
 
 type Logged = Result<(), rerun::RecordingStreamError>;
 
+/// A point of the plane as rerun's 2D views draw it: their y axis points down, ours up, so y is
+/// negated (the view then shows the robot as it stands, gravity pointing down the screen).
+pub(crate) fn screen(x: f64, y: f64) -> [f32; 2] {
+    [x as f32, -(y as f32)]
+}
+
 fn colour(ghost: bool) -> rerun::Color {
     if ghost {
         rerun::Color::from_unmultiplied_rgba(170, 170, 170, 90)
@@ -275,7 +281,7 @@ fn log_sample(
     let c = colour(ghost);
     rec.set_duration_secs("sim_time", s.t);
     log_robot(rec, model, robot, s, ghost)?;
-    run.path.push([s.x[0] as f32, s.x[1] as f32]);
+    run.path.push(screen(s.x[0], s.x[1]));
     if run.count.is_multiple_of(run.stride) {
         log_path(rec, model, &run.path, c)?;
     }
@@ -289,7 +295,7 @@ fn log_sample(
     if run.first_run && new_target {
         rec.log(
             "world/target",
-            &rerun::Points2D::new([[s.x_d[0] as f32, s.x_d[1] as f32]])
+            &rerun::Points2D::new([screen(s.x_d[0], s.x_d[1])])
                 .with_colors([rerun::Color::from_rgb(220, 40, 40)])
                 .with_radii([0.006]),
         )?;
@@ -311,7 +317,7 @@ fn log_robot(
     let Ok(q) = Configuration::from_slice(&s.q) else {
         return Ok(());
     };
-    let f = |v: Vector2<f64>| [v[0] as f32, v[1] as f32];
+    let f = |v: Vector2<f64>| screen(v[0], v[1]);
     let mut strips = Vec::new();
     let mut joints = Vec::new();
     for (i, br) in robot.branches.iter().enumerate() {
@@ -321,7 +327,7 @@ fn log_robot(
         strips.push(vec![f(a), f(e), f(p)]);
         joints.extend([f(a), f(e)]);
     }
-    joints.push([s.x[0] as f32, s.x[1] as f32]);
+    joints.push(screen(s.x[0], s.x[1]));
     rec.log(
         format!("world/{model}/links"),
         &rerun::LineStrips2D::new(strips)
