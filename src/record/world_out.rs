@@ -2,6 +2,9 @@
 //! cuboids, capsules, polylines; any other shape as its bounding box) at its pose, per logged
 //! step, so the robot appears with the boxes, ground and ball around it.
 
+// `as Real` is a real conversion in f32 builds and a no-op with the `f64` feature.
+#![cfg_attr(feature = "f64", allow(clippy::unnecessary_cast))]
+
 use super::{RecordError, failed};
 use crate::engine::rapier::math::{Pose, Real, Vector};
 use crate::engine::rapier::prelude::*;
@@ -23,7 +26,7 @@ fn outline(shape: &dyn Shape) -> Vec<Vec<Vector>> {
             Vector::ZERO,
             b.radius,
             0.0,
-            std::f32::consts::TAU as Real,
+            std::f64::consts::TAU as Real,
             32,
         )];
     }
@@ -42,7 +45,7 @@ fn outline(shape: &dyn Shape) -> Vec<Vec<Vector>> {
         let (a, b, r) = (c.segment.a, c.segment.b, c.radius);
         let d = b - a;
         let angle = d.y.atan2(d.x);
-        let half = std::f32::consts::FRAC_PI_2 as Real;
+        let half = std::f64::consts::FRAC_PI_2 as Real;
         let mut pts = circle(b, r, angle - half, angle + half, 12);
         pts.extend(circle(a, r, angle + half, angle + 3.0 * half, 12));
         pts.push(pts[0]);
