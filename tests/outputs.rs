@@ -196,3 +196,31 @@ fn the_recording_carries_its_layout_and_metadata() {
     assert!(recording_paths.iter().any(|p| p.ends_with("events")));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Figures for papers: the same Figs. 3 and 4 as SVG when the file name says so, written
+/// atomically (no temporary file left behind).
+#[test]
+fn figures_are_written_as_svg_on_request() {
+    let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let (te, _) = p.run_engine(0.3).unwrap();
+    let dir = std::env::temp_dir().join(format!("parallel_npd_svg_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, f) in [
+        (
+            "fig3.svg",
+            plot_error as fn(&Path, &str, &[parallel_npd::runner::Trace]) -> _,
+        ),
+        ("fig4.svg", plot_path),
+    ] {
+        let path = dir.join(name);
+        f(&path, "tuned", std::slice::from_ref(&te)).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            text.contains("<svg") && text.contains("</svg>"),
+            "{name} is not an SVG"
+        );
+        assert!(text.contains("engine"), "{name} has no legend");
+        assert!(!dir.join(name.replace(".svg", ".partial.svg")).exists());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,5 +1,5 @@
 //! The paper's Fig. 3 (end-effector position errors against time) and Fig. 4 (end-effector path),
-//! every model overlaid.
+//! every model overlaid: PNG, or SVG for papers when the file name ends in `.svg`.
 
 use super::{RecordError, failed};
 use crate::runner::Trace;
@@ -43,21 +43,21 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-type Root<'b> = DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>;
-type Chart<'a, 'b> = ChartContext<
+type Root<DB> = DrawingArea<DB, plotters::coord::Shift>;
+type Chart<'a, DB> = ChartContext<
     'a,
-    BitMapBackend<'b>,
+    DB,
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
 /// A white canvas with the title, the ranges and the labelled axes both figures share.
-fn axes<'a, 'b>(
-    root: &'a Root<'b>,
+fn axes<'a, DB: DrawingBackend + 'a>(
+    root: &'a Root<DB>,
     title: &str,
     x: std::ops::Range<f64>,
     y: std::ops::Range<f64>,
     (x_desc, y_desc): (&str, &str),
-) -> Result<Chart<'a, 'b>, RecordError> {
+) -> Result<Chart<'a, DB>, RecordError> {
     root.fill(&WHITE).map_err(failed("figure"))?;
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 22))
@@ -76,7 +76,10 @@ fn axes<'a, 'b>(
 }
 
 /// The legend, then the file.
-fn finish<'a, 'b: 'a>(chart: &mut Chart<'a, 'b>, root: &Root<'b>) -> Result<(), RecordError> {
+fn finish<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    root: &Root<DB>,
+) -> Result<(), RecordError> {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.8))
@@ -93,7 +96,8 @@ fn atomically(
     path: &Path,
     draw: impl FnOnce(&Path) -> Result<(), RecordError>,
 ) -> Result<(), RecordError> {
-    let tmp = path.with_extension("partial.png");
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("png");
+    let tmp = path.with_extension(format!("partial.{ext}"));
     let named = |reason: String| RecordError {
         what: path.display().to_string(),
         reason,
@@ -107,14 +111,38 @@ fn atomically(
     }
 }
 
-/// Fig. 3: `X~_x` and `X~_y` (m) against time (s).
-pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
-    atomically(path, |tmp| draw_error(tmp, title, traces))
+/// Whether `path` asks for SVG.
+fn is_svg(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("svg"))
 }
 
-fn draw_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
+/// Fig. 3: `X~_x` and `X~_y` (m) against time (s).
+pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
     register_font()?;
-    let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
+    let size = (1000, 600);
+    atomically(path, |tmp| {
+        if is_svg(path) {
+            draw_error(
+                SVGBackend::new(tmp, size).into_drawing_area(),
+                title,
+                traces,
+            )
+        } else {
+            draw_error(
+                BitMapBackend::new(tmp, size).into_drawing_area(),
+                title,
+                traces,
+            )
+        }
+    })
+}
+
+fn draw_error<DB: DrawingBackend>(
+    root: Root<DB>,
+    title: &str,
+    traces: &[Trace],
+) -> Result<(), RecordError> {
     let t_max = traces
         .iter()
         .flat_map(|t| t.samples.last())
@@ -156,12 +184,30 @@ fn draw_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordEr
 
 /// Fig. 4: the end-effector path `y` against `x` (m), with start and target.
 pub fn plot_path(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
-    atomically(path, |tmp| draw_path(tmp, title, traces))
+    register_font()?;
+    let size = (800, 800);
+    atomically(path, |tmp| {
+        if is_svg(path) {
+            draw_path(
+                SVGBackend::new(tmp, size).into_drawing_area(),
+                title,
+                traces,
+            )
+        } else {
+            draw_path(
+                BitMapBackend::new(tmp, size).into_drawing_area(),
+                title,
+                traces,
+            )
+        }
+    })
 }
 
-fn draw_path(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
-    register_font()?;
-    let root = BitMapBackend::new(path, (800, 800)).into_drawing_area();
+fn draw_path<DB: DrawingBackend>(
+    root: Root<DB>,
+    title: &str,
+    traces: &[Trace],
+) -> Result<(), RecordError> {
     let all = || traces.iter().flat_map(|t| t.samples.iter());
     let (xl, xh) = range(all().flat_map(|s| [s.x[0], s.x_d[0]]));
     let (yl, yh) = range(all().flat_map(|s| [s.x[1], s.x_d[1]]));

@@ -38,9 +38,12 @@ pub(crate) struct Outputs {
     /// Write the trace as CSV.
     #[arg(long)]
     csv: Option<PathBuf>,
-    /// Write the PNG figures (Figs. 3 and 4) into this directory.
+    /// Write the figures (Figs. 3 and 4) into this directory.
     #[arg(long)]
     plots: Option<PathBuf>,
+    /// Format of the figures: png, or svg for papers.
+    #[arg(long, value_parser = ["png", "svg"])]
+    plots_format: Option<String>,
     /// Print a machine-readable summary instead of the table.
     #[arg(long)]
     json: bool,

@@ -270,13 +270,14 @@ fn write_plots(path: &Path, traces: &[Trace], out: &Outputs) -> anyhow::Result<(
     let stem = path
         .file_stem()
         .map_or("scene".into(), |s| s.to_string_lossy().to_string());
+    let ext = out.plots_format.as_deref().unwrap_or("png");
     plot_error(
-        &d.join(format!("{stem}_fig3_error.png")),
+        &d.join(format!("{stem}_fig3_error.{ext}")),
         &format!("{stem}: end-effector position error (Fig. 3)"),
         traces,
     )?;
     plot_path(
-        &d.join(format!("{stem}_fig4_path.png")),
+        &d.join(format!("{stem}_fig4_path.{ext}")),
         &format!("{stem}: end-effector path (Fig. 4)"),
         traces,
     )?;
