@@ -233,3 +233,86 @@ fn compare_stops_on_sigterm_and_reports_what_both_runs_reached() {
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(json["interrupted"], true);
 }
+
+/// Entity paths of a recording's own (not blueprint) data and how many time points each has.
+fn entity_times(path: &Path) -> std::collections::BTreeMap<String, usize> {
+    let reader = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut out = std::collections::BTreeMap::new();
+    for msg in DecoderApp::decode_lazy(reader) {
+        let msg = msg.expect("a valid rrd message");
+        if msg.store_id().kind() != rerun::StoreKind::Recording {
+            continue;
+        }
+        if let LogMsg::ArrowMsg(_, arrow) = msg {
+            let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+            let n = chunk
+                .timelines()
+                .get(&"sim_time".into())
+                .map_or(0, |c| c.times_raw().len());
+            *out.entry(chunk.entity_path().to_string()).or_insert(0) += n;
+        }
+    }
+    out
+}
+
+#[test]
+fn compare_records_both_runs_and_their_difference() {
+    let dir = tmp("compare_rrd");
+    let rrd = dir.join("cmp.rrd");
+    let o = bin()
+        .args(["compare", "scenes/swing.toml", "--duration", "0.5", "--rrd"])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let times = entity_times(&rrd);
+    let get = |k: &str| {
+        times
+            .iter()
+            .find(|(p, _)| p.trim_start_matches('/') == k)
+            .map(|(_, n)| *n)
+    };
+    assert_eq!(get("plots/difference/norm"), Some(51), "{times:?}");
+    assert_eq!(get("plots/error/engine/norm"), Some(51));
+    assert_eq!(get("plots/error/analytic/norm"), Some(51));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn saturation_and_stops_are_events_on_the_timeline() {
+    let dir = tmp("events");
+    let rrd = dir.join("sat.rrd");
+    let o = bin()
+        .args([
+            "run",
+            "scenes/saturated.toml",
+            "--model",
+            "engine",
+            "--duration",
+            "0.5",
+            "--rrd",
+        ])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let times = entity_times(&rrd);
+    let events = times
+        .iter()
+        .find(|(p, _)| p.trim_start_matches('/') == "events");
+    assert!(
+        events.is_some_and(|(_, n)| *n >= 1),
+        "no saturation event in {times:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

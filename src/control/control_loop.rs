@@ -44,6 +44,7 @@ pub struct ControlLoop {
     tau: Vec<f64>,
     limits: Option<TorqueLimits>,
     stats: SaturationStats,
+    clamped: Vec<bool>,
 }
 
 impl ControlLoop {
@@ -78,6 +79,7 @@ impl ControlLoop {
             },
             controller,
             target,
+            clamped: vec![false; m],
         })
     }
 
@@ -87,12 +89,11 @@ impl ControlLoop {
         self.controller
             .evaluate(obs, &self.state, &mut self.tau, &mut self.rate)?;
         self.stats.samples += 1;
-        if saturate(
-            self.limits.as_ref(),
-            &mut self.tau,
-            Some(&mut self.stats.per_actuator),
-        ) {
+        if saturate(self.limits.as_ref(), &mut self.tau, Some(&mut self.clamped)) {
             self.stats.saturated_samples += 1;
+        }
+        for (count, c) in self.stats.per_actuator.iter_mut().zip(&self.clamped) {
+            *count += u64::from(*c);
         }
         Ok(&self.tau)
     }
@@ -143,26 +144,32 @@ impl ControlLoop {
     pub fn actuators(&self) -> usize {
         self.tau.len()
     }
+    /// Which actuators the last control sample clamped.
+    pub fn clamped(&self) -> &[bool] {
+        &self.clamped
+    }
     /// Saturation counts so far.
     pub fn stats(&self) -> &SaturationStats {
         &self.stats
     }
 }
 
+/// Clamps `tau` to the limits; `clamped`, when given, says which were. Whether any was.
 fn saturate(
     limits: Option<&TorqueLimits>,
     tau: &mut [f64],
-    mut counts: Option<&mut Vec<u64>>,
+    mut clamped: Option<&mut Vec<bool>>,
 ) -> bool {
     let Some(limits) = limits else { return false };
     let mut any = false;
     for (i, (t, l)) in tau.iter_mut().zip(limits.as_slice()).enumerate() {
-        if t.abs() > *l {
+        let over = t.abs() > *l;
+        if over {
             *t = t.clamp(-l, *l);
             any = true;
-            if let Some(c) = counts.as_deref_mut() {
-                c[i] += 1;
-            }
+        }
+        if let Some(c) = clamped.as_deref_mut() {
+            c[i] = over;
         }
     }
     any

@@ -16,7 +16,8 @@ pub use csv_out::{CsvStream, write_csv};
 pub use plots::{plot_error, plot_path};
 #[cfg(feature = "rerun")]
 pub use rerun_out::{
-    ENTITY_PATHS, RecordingTarget, RerunStream, RunInfo, layout, probe_viewer_address, record_rerun,
+    ENTITY_PATHS, RecordingTarget, RerunStream, RunInfo, layout, layout_with, probe_viewer_address,
+    record_rerun,
 };
 #[cfg(feature = "rerun")]
 pub use world_out::WorldRecorder;

@@ -77,6 +77,7 @@ struct RunLog {
     count: usize,
     first_run: bool,
     last_target: Option<[f64; 2]>,
+    saturated: Vec<bool>,
 }
 
 /// What a recording says about its run, shown in the viewer's recording panel.
@@ -95,6 +96,12 @@ pub struct RunInfo {
 /// of every model in one plot, the torques, and a row of the weights' norm, the engine's loop
 /// gap, cond(S) and the terms of the Lyapunov function (22); all on one time axis.
 pub fn layout() -> rerun::blueprint::Blueprint {
+    layout_with(false)
+}
+
+/// [`layout`], with a view of the engine-minus-analytic difference under the error plot when
+/// `difference` (the `compare` recording).
+pub fn layout_with(difference: bool) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::{Blueprint, Horizontal, Spatial2DView, TimeSeriesView, Vertical};
     let series = |name: &str, origin: &str| TimeSeriesView::new(name).with_origin(origin);
     let small = Horizontal::new([
@@ -103,12 +110,18 @@ pub fn layout() -> rerun::blueprint::Blueprint {
         series("cond(S)", "plots/cond_s").into(),
         series("Lyapunov (22) terms", "plots/lyapunov").into(),
     ]);
-    let right = Vertical::new([
-        series("position error X~ (m), every model", "plots/error").into(),
-        series("torques tau (N m)", "plots/torque").into(),
-        small.into(),
-    ])
-    .with_row_shares([0.4, 0.35, 0.25]);
+    let mut rows = vec![series("position error X~ (m), every model", "plots/error").into()];
+    if difference {
+        rows.push(series("engine - analytic: dX (m)", "plots/difference").into());
+    }
+    rows.push(series("torques tau (N m)", "plots/torque").into());
+    rows.push(small.into());
+    let shares = if difference {
+        vec![0.3, 0.25, 0.25, 0.2]
+    } else {
+        vec![0.4, 0.35, 0.25]
+    };
+    let right = Vertical::new(rows).with_row_shares(shares);
     let robot = Spatial2DView::new("robot (engine solid, analytic ghost), path, target")
         .with_origin("world");
     use rerun::blueprint::components::PanelState;
@@ -124,6 +137,21 @@ impl RerunStream {
     /// Opens the recording at `target` for runs of `robot`; `both` draws the analytic model as a
     /// ghost of the engine.
     pub fn open(target: &RecordingTarget, robot: &Robot, both: bool) -> Result<Self, RecordError> {
+        Self::open_with(target, robot, both, false)
+    }
+
+    /// As [`RerunStream::open`], laid out for a comparison of both models: with a view of
+    /// their difference ([`RerunStream::difference`]).
+    pub fn open_comparison(target: &RecordingTarget, robot: &Robot) -> Result<Self, RecordError> {
+        Self::open_with(target, robot, true, true)
+    }
+
+    fn open_with(
+        target: &RecordingTarget,
+        robot: &Robot,
+        both: bool,
+        difference: bool,
+    ) -> Result<Self, RecordError> {
         let builder = rerun::RecordingStreamBuilder::new("parallel_npd");
         let rec = match target {
             RecordingTarget::File(p) => builder.save(p).map_err(failed(&p.display().to_string())),
@@ -133,7 +161,7 @@ impl RerunStream {
                 .map_err(failed(addr)),
         }?;
         let blueprint = rerun::blueprint::BlueprintOpts {
-            blueprint: layout(),
+            blueprint: layout_with(difference),
             activation: rerun::blueprint::BlueprintActivation::default(),
         };
         rec.send_blueprint_opts(&blueprint)
@@ -177,6 +205,21 @@ impl RerunStream {
             .map_err(failed("the recording"))
     }
 
+    /// `X_engine - X_analytic` at `t` under `plots/difference/{x,y,norm}`.
+    pub fn difference(&mut self, t: f64, dx: [f64; 2]) -> Result<(), RecordError> {
+        self.rec.set_duration_secs("sim_time", t);
+        let err = failed("the recording");
+        for (name, v) in [("x", dx[0]), ("y", dx[1]), ("norm", dx[0].hypot(dx[1]))] {
+            self.rec
+                .log(
+                    format!("plots/difference/{name}"),
+                    &rerun::Scalars::single(v),
+                )
+                .map_err(&err)?;
+        }
+        Ok(())
+    }
+
     /// The run's summary (JSON) as a recording property, at the end.
     pub fn summary(&self, json: &str) -> Result<(), RecordError> {
         let doc = rerun::TextDocument::new(json);
@@ -196,6 +239,7 @@ impl RerunStream {
             count: 0,
             first_run,
             last_target: None,
+            saturated: Vec::new(),
         });
     }
 
@@ -290,6 +334,7 @@ fn log_sample(
         let text = format!("target switched to ({:.4}, {:.4}) m", s.x_d[0], s.x_d[1]);
         rec.log("events", &rerun::TextLog::new(text))?;
     }
+    log_saturation(rec, run, s)?;
     let new_target = run.last_target != Some(s.x_d);
     run.last_target = Some(s.x_d);
     if run.first_run && new_target {
@@ -301,6 +346,29 @@ fn log_sample(
         )?;
     }
     log_scalars(rec, model, s)
+}
+
+/// An event where an actuator starts or stops being clamped at its torque limit.
+fn log_saturation(rec: &rerun::RecordingStream, run: &mut RunLog, s: &Sample) -> Logged {
+    run.saturated.resize(s.saturated.len(), false);
+    for (i, (now, before)) in s.saturated.iter().zip(&mut run.saturated).enumerate() {
+        if now != before {
+            let what = if *now {
+                "saturated at its limit"
+            } else {
+                "back within its limit"
+            };
+            let text = format!("{}: tau_{} {what}", run.model, i + 1);
+            let level = if *now {
+                rerun::TextLogLevel::WARN
+            } else {
+                rerun::TextLogLevel::INFO
+            };
+            rec.log("events", &rerun::TextLog::new(text).with_level(level))?;
+            *before = *now;
+        }
+    }
+    Ok(())
 }
 
 /// The links (line strips) and joints (points) of one sample, from its joint angles.

@@ -109,5 +109,6 @@ pub fn record_sample(t: f64, state: &RobotState, cond_s: f64, control: &ControlL
         cond_s,
         weights: control.state().to_vec(),
         lyapunov: None,
+        saturated: control.clamped().to_vec(),
     }
 }

@@ -48,6 +48,8 @@ pub struct Sample {
     pub weights: Vec<f64>,
     /// The terms of the Lyapunov function (22) when computed.
     pub lyapunov: Option<LyapunovTerms>,
+    /// Which actuators the torque limits clamped at the last control sample.
+    pub saturated: Vec<bool>,
 }
 
 impl Sample {

@@ -38,10 +38,32 @@ fn collect(
     Ok((sink.trace, err))
 }
 
+/// Both runs and `X_engine - X_analytic` at their common times, laid out for comparison.
+fn record_comparison(rrd: &Path, p: &Prepared, te: &Trace, ta: &Trace) -> anyhow::Result<()> {
+    use parallel_npd::record::{RecordingTarget, RerunStream};
+    if let Some(dir) = rrd.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
+    }
+    let mut r = RerunStream::open_comparison(&RecordingTarget::File(rrd.to_path_buf()), &p.robot)?;
+    for trace in [te, ta] {
+        r.begin(trace.model, trace.samples.len());
+        trace.samples.iter().try_for_each(|s| r.log(s))?;
+        r.flush()?;
+    }
+    for (e, a) in te.samples.iter().zip(&ta.samples) {
+        if (e.t - a.t).abs() < 1e-9 {
+            r.difference(e.t, [e.x[0] - a.x[0], e.x[1] - a.x[1]])?;
+        }
+    }
+    r.flush()?;
+    Ok(())
+}
+
 pub(crate) fn compare(
     path: &Path,
     duration: Option<f64>,
     json: bool,
+    rrd: Option<&Path>,
     stop: &Interrupts,
 ) -> anyhow::Result<i32> {
     let p = load(path)?;
@@ -57,6 +79,9 @@ pub(crate) fn compare(
     let interrupted = matches!(ee, Some(SimError::Interrupted { .. }))
         || matches!(ea, Some(SimError::Interrupted { .. }));
     let a = compare_traces(&te, &ta);
+    if let Some(f) = rrd {
+        record_comparison(f, &p, &te, &ta)?;
+    }
     if json {
         let mut v = serde_json::to_value(&a)?;
         v["interrupted"] = serde_json::Value::Bool(interrupted);

@@ -80,6 +80,9 @@ enum Command {
         /// JSON output.
         #[arg(long)]
         json: bool,
+        /// Save both runs and their difference as a rerun recording.
+        #[arg(long)]
+        rrd: Option<PathBuf>,
     },
     /// Validate a scene and print the Theorem 4 report, at X_d and worst along a run of the
     /// analytic model.
@@ -140,7 +143,8 @@ fn main() {
             scene,
             duration,
             json,
-        }) => inspect::compare(&scene, duration, json, &stop),
+            rrd,
+        }) => inspect::compare(&scene, duration, json, rrd.as_deref(), &stop),
         Some(Command::Check { scene, duration }) => inspect::check(&scene, duration),
         Some(Command::Describe { scene }) => inspect::describe(&scene),
         Some(Command::List) => inspect::list(),
