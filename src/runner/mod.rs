@@ -58,18 +58,51 @@ pub trait SampleSink {
     }
 }
 
-/// Records into a [`Trace`], reporting progress to a callback.
-struct TraceSink<'a> {
-    trace: &'a mut Trace,
-    progress: &'a mut dyn FnMut(u64, u64),
+/// A [`SampleSink`] that keeps every sample in a [`Trace`], optionally reporting progress and
+/// asking whether to stop.
+pub struct Collector<'a> {
+    trace: Trace,
+    progress: Option<&'a mut dyn FnMut(u64, u64)>,
+    stop: Option<&'a dyn Fn() -> bool>,
 }
 
-impl SampleSink for TraceSink<'_> {
+impl<'a> Collector<'a> {
+    /// An empty trace of `model`.
+    pub fn new(model: ModelKind) -> Self {
+        Self {
+            trace: Trace::new(model),
+            progress: None,
+            stop: None,
+        }
+    }
+    /// Calls `progress(done, total)` as the run goes.
+    pub fn with_progress(mut self, progress: &'a mut dyn FnMut(u64, u64)) -> Self {
+        self.progress = Some(progress);
+        self
+    }
+    /// Stops the run when `stop()` says so.
+    pub fn with_stop(mut self, stop: &'a dyn Fn() -> bool) -> Self {
+        self.stop = Some(stop);
+        self
+    }
+    /// The trace, with the run's saturation counts.
+    pub fn into_trace(mut self, saturation: crate::control::SaturationStats) -> Trace {
+        self.trace.saturation = saturation;
+        self.trace
+    }
+}
+
+impl SampleSink for Collector<'_> {
     fn record(&mut self, sample: &Sample) {
         self.trace.samples.push(sample.clone());
     }
     fn progress(&mut self, done: u64, total: u64) {
-        (self.progress)(done, total);
+        if let Some(p) = self.progress.as_mut() {
+            p(done, total);
+        }
+    }
+    fn stop_requested(&self) -> bool {
+        self.stop.is_some_and(|s| s())
     }
 }
 
@@ -105,14 +138,9 @@ pub trait Simulation {
         record_every: usize,
         progress: &mut dyn FnMut(u64, u64),
     ) -> (Trace, Option<SimError>) {
-        let mut trace = Trace::new(self.model());
-        let mut sink = TraceSink {
-            trace: &mut trace,
-            progress,
-        };
+        let mut sink = Collector::new(self.model()).with_progress(progress);
         let err = run_loop(self, duration, record_every, &mut sink, &mut |_| {});
-        trace.saturation = self.saturation().clone();
-        (trace, err)
+        (sink.into_trace(self.saturation().clone()), err)
     }
 
     /// As [`Simulation::run`], handing every recorded sample to `sink` instead of keeping it
@@ -138,14 +166,9 @@ pub trait Simulation {
     where
         Self: Sized,
     {
-        let mut trace = Trace::new(self.model());
-        let mut sink = TraceSink {
-            trace: &mut trace,
-            progress: &mut |_, _| {},
-        };
+        let mut sink = Collector::new(self.model());
         let err = run_loop(self, duration, record_every, &mut sink, hook);
-        trace.saturation = self.saturation().clone();
-        (trace, err)
+        (sink.into_trace(self.saturation().clone()), err)
     }
 }
 

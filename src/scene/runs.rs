@@ -7,8 +7,8 @@ use crate::analysis::{fit_ideal_weights, lyapunov};
 use crate::control::{NeuralPdGains, SaturationStats};
 use crate::robot::Robot;
 use crate::runner::{
-    AnalyticSim, EngineConfig, EngineSim, LyapunovTerms, ModelKind, Sample, SampleSink, SimError,
-    Simulation, Trace,
+    AnalyticSim, Collector, EngineConfig, EngineSim, LyapunovTerms, ModelKind, Sample, SampleSink,
+    SimError, Simulation, Trace,
 };
 use nalgebra::{DMatrix, Vector2};
 
@@ -61,21 +61,6 @@ impl SampleSink for WithLyapunov<'_> {
     }
     fn stop_requested(&self) -> bool {
         self.inner.stop_requested()
-    }
-}
-
-/// Collects a trace, reporting progress.
-struct Collect<'a> {
-    trace: Trace,
-    progress: &'a mut dyn FnMut(u64, u64),
-}
-
-impl SampleSink for Collect<'_> {
-    fn record(&mut self, sample: &Sample) {
-        self.trace.samples.push(sample.clone());
-    }
-    fn progress(&mut self, done: u64, total: u64) {
-        (self.progress)(done, total);
     }
 }
 
@@ -162,19 +147,14 @@ impl Prepared {
         duration: f64,
         progress: &mut dyn FnMut(u64, u64),
     ) -> (Trace, Option<SimError>) {
-        let mut collect = Collect {
-            trace: Trace::new(sim.model()),
-            progress,
-        };
+        let mut collect = Collector::new(sim.model()).with_progress(progress);
         let eval = self.lyapunov_eval();
         let mut sink = WithLyapunov {
             inner: &mut collect,
             eval: eval.as_ref(),
         };
         let err = sim.run_into(duration, self.record_every(), &mut sink);
-        let mut trace = collect.trace;
-        trace.saturation = sim.saturation().clone();
-        (trace, err)
+        (collect.into_trace(sim.saturation().clone()), err)
     }
 
     /// Runs `model` for `duration` s, streaming every recorded sample (with eq. 22 for neural

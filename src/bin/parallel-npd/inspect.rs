@@ -3,25 +3,10 @@
 use super::load;
 use super::signals::Interrupts;
 use anyhow::Context;
-use parallel_npd::runner::{ModelKind, Sample, SampleSink, SimError, Trace};
+use parallel_npd::runner::{Collector, ModelKind, SimError, Trace};
 use parallel_npd::scene::{self, Prepared};
 use parallel_npd::verify::compare_traces;
 use std::path::Path;
-
-/// Collects a run's samples; stops on a signal.
-struct Collect<'a> {
-    trace: Trace,
-    stop: &'a Interrupts,
-}
-
-impl SampleSink for Collect<'_> {
-    fn record(&mut self, s: &Sample) {
-        self.trace.samples.push(s.clone());
-    }
-    fn stop_requested(&self) -> bool {
-        self.stop.requested()
-    }
-}
 
 fn collect(
     p: &Prepared,
@@ -29,13 +14,10 @@ fn collect(
     duration: f64,
     stop: &Interrupts,
 ) -> anyhow::Result<(Trace, Option<SimError>)> {
-    let mut sink = Collect {
-        trace: Trace::new(model),
-        stop,
-    };
+    let stopped = || stop.requested();
+    let mut sink = Collector::new(model).with_stop(&stopped);
     let (saturation, err) = p.run_into(model, duration, &mut sink)?;
-    sink.trace.saturation = saturation;
-    Ok((sink.trace, err))
+    Ok((sink.into_trace(saturation), err))
 }
 
 /// Both runs and `X_engine - X_analytic` at their common times, laid out for comparison.
