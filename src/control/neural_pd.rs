@@ -42,6 +42,8 @@ pub struct NeuralPd {
     network: RbfNetwork,
     estimated: Robot,
     initial_weights: Vec<f64>,
+    /// `Kv`'s diagonal when it is diagonal: eq. (20) then needs no matrix products.
+    kv_diagonal: Option<Vec<f64>>,
 }
 
 /// Every term of eq. (18) at one state (for reports and tests).
@@ -95,11 +97,16 @@ impl NeuralPd {
         }
         gains.check(m, network.neurons())?;
         let initial_weights = vec![0.0; network.weight_count()];
+        let kv = &gains.kv;
+        let diagonal =
+            (0..kv.nrows()).all(|i| (0..kv.ncols()).all(|j| i == j || kv[(i, j)] == 0.0));
+        let kv_diagonal = diagonal.then(|| kv.diagonal().iter().copied().collect());
         Ok(Self {
             gains,
             network,
             estimated,
             initial_weights,
+            kv_diagonal,
         })
     }
 
@@ -193,7 +200,7 @@ impl NeuralPd {
 
     /// Eq. (20) as `V-hat' = -Kv [sigma r^T + leak V-hat]` with `r = S-hat (X' - mu f(X~))`
     /// and `leak = kappa_1 |X~| |X'| + kappa_2 |X'|`: one matrix-vector and one matrix-matrix
-    /// product with `Kv`.
+    /// product with a full `Kv`, none with a diagonal one.
     fn weight_rate_at(
         &self,
         obs: &Observation,
@@ -210,6 +217,16 @@ impl NeuralPd {
         ms.s_hat.mul(&(obs.xdot - g.mu * f), &mut r[..m]);
         let rows = sigma.len();
         let leak = g.kappa1 * x_tilde.norm() * obs.xdot.norm() + g.kappa2 * obs.xdot.norm();
+        if let Some(kv) = &self.kv_diagonal {
+            // A diagonal Kv (every shipped scene): -kv_j (sigma_j r_k + leak v_jk), no products.
+            for k in 0..m {
+                for j in 0..rows {
+                    let i = j + rows * k;
+                    rate[i] = -kv[j] * (sigma[j] * r[k] + leak * v_hat[i]);
+                }
+            }
+            return;
+        }
         let v = DMatrixView::from_slice(v_hat, rows, m);
         let mut out = DMatrixViewMut::from_slice(rate, rows, m);
         out.gemm(-leak, &g.kv, &v, 0.0);
