@@ -219,10 +219,10 @@ impl NeuralPd {
         let leak = g.kappa1 * x_tilde.norm() * obs.xdot.norm() + g.kappa2 * obs.xdot.norm();
         if let Some(kv) = &self.kv_diagonal {
             // A diagonal Kv (every shipped scene): -kv_j (sigma_j r_k + leak v_jk), no products.
-            for k in 0..m {
+            for (k, rk) in r[..m].iter().enumerate() {
                 for j in 0..rows {
                     let i = j + rows * k;
-                    rate[i] = -kv[j] * (sigma[j] * r[k] + leak * v_hat[i]);
+                    rate[i] = -kv[j] * (sigma[j] * rk + leak * v_hat[i]);
                 }
             }
             return;
