@@ -41,6 +41,8 @@ pub struct AnalyticSim {
     motions: [BranchMotion; MAX_BRANCHES],
     sampling: ControlSampling,
     monitor: FaultMonitor,
+    /// cond(S) at the current state, from the step's own singularity check.
+    cond_s: f64,
 }
 
 struct ClosedLoop<'a> {
@@ -132,6 +134,7 @@ impl AnalyticSim {
             return Err(setting("x0", "the initial state must be finite"));
         }
         let q_ref = robot.ik(&x0)?;
+        let robot_cond_s = robot.singularity(&q_ref).cond_s;
         let mut y = vec![x0[0], x0[1], xdot0[0], xdot0[1]];
         y.extend_from_slice(control.state());
         let dim = y.len();
@@ -147,6 +150,7 @@ impl AnalyticSim {
             motions: [BranchMotion::default(); MAX_BRANCHES],
             sampling: ControlSampling::Zoh,
             monitor: FaultMonitor::new(Limits::default())?,
+            cond_s: robot_cond_s,
         })
     }
 
@@ -219,6 +223,7 @@ impl AnalyticSim {
         self.control.state_mut().copy_from_slice(&self.y[4..]);
         let state = self.state();
         let measure = self.robot.singularity_trig(&trig[..n]);
+        self.cond_s = measure.cond_s;
         self.monitor
             .check_step(&state, &measure, self.control.state(), t)?;
         Ok(())
@@ -303,7 +308,6 @@ impl Simulation for AnalyticSim {
     }
 
     fn sample(&self) -> Sample {
-        let cond_s = self.robot.singularity(&self.q_ref).cond_s;
-        record_sample(self.time(), &self.state(), cond_s, &self.control)
+        record_sample(self.time(), &self.state(), self.cond_s, &self.control)
     }
 }

@@ -45,6 +45,8 @@ pub struct EngineSim {
     plugin: ControllerPlugin,
     monitor: FaultMonitor,
     config: EngineConfig,
+    /// cond(S) at the current reading, from the step's own singularity check.
+    cond_s: f64,
 }
 
 impl EngineSim {
@@ -78,11 +80,17 @@ impl EngineSim {
             .build(&mut world)?;
         let plugin =
             ControllerPlugin::new(handles, control, config.control_substeps, &world.bodies)?;
+        let cond_s = plugin
+            .handles()
+            .robot()
+            .singularity(&plugin.sensors().q)
+            .cond_s;
         Ok(Self {
             world,
             plugin,
             monitor: FaultMonitor::new(Limits::default())?,
             config,
+            cond_s,
         })
     }
 
@@ -151,6 +159,7 @@ impl Simulation for EngineSim {
         let t = self.time();
         let state = self.state();
         let measure = self.plugin.handles().robot().singularity(&state.q);
+        self.cond_s = measure.cond_s;
         self.monitor
             .check_step(&state, &measure, self.plugin.control().state(), t)?;
         Ok(())
@@ -158,7 +167,6 @@ impl Simulation for EngineSim {
 
     fn sample(&self) -> Sample {
         let state = self.state();
-        let cond_s = self.plugin.handles().robot().singularity(&state.q).cond_s;
-        record_sample(self.time(), &state, cond_s, self.plugin.control())
+        record_sample(self.time(), &state, self.cond_s, self.plugin.control())
     }
 }
