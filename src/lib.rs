@@ -34,6 +34,9 @@ pub mod record;
 pub mod robot;
 pub mod runner;
 pub mod scene;
+#[cfg(feature = "sweep")]
+#[cfg_attr(docsrs, doc(cfg(feature = "sweep")))]
+pub mod sweep;
 pub mod verify;
 
 /// The README's Rust snippets, compiled and run as doc tests.

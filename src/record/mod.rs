@@ -13,6 +13,8 @@ mod world_out;
 #[cfg(feature = "record")]
 pub use csv_out::{CsvStream, write_csv};
 #[cfg(feature = "record")]
+pub(crate) use plots::{Figure, Root, axes, colour, finish, range, save_figure};
+#[cfg(feature = "record")]
 pub use plots::{plot_error, plot_path};
 #[cfg(feature = "rerun")]
 pub use rerun_out::{

@@ -26,7 +26,7 @@ fn register_font() -> Result<(), RecordError> {
     }
 }
 
-fn colour(i: usize) -> RGBColor {
+pub(crate) fn colour(i: usize) -> RGBColor {
     [
         RGBColor(31, 119, 180),
         RGBColor(214, 39, 40),
@@ -35,7 +35,7 @@ fn colour(i: usize) -> RGBColor {
     ][i % 4]
 }
 
-fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+pub(crate) fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
         (a.min(v), b.max(v))
     });
@@ -43,15 +43,15 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-type Root<DB> = DrawingArea<DB, plotters::coord::Shift>;
-type Chart<'a, DB> = ChartContext<
+pub(crate) type Root<DB> = DrawingArea<DB, plotters::coord::Shift>;
+pub(crate) type Chart<'a, DB> = ChartContext<
     'a,
     DB,
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
 /// A white canvas with the title, the ranges and the labelled axes both figures share.
-fn axes<'a, DB: DrawingBackend + 'a>(
+pub(crate) fn axes<'a, DB: DrawingBackend + 'a>(
     root: &'a Root<DB>,
     title: &str,
     x: std::ops::Range<f64>,
@@ -76,7 +76,7 @@ fn axes<'a, DB: DrawingBackend + 'a>(
 }
 
 /// The legend, then the file.
-fn finish<'a, DB: DrawingBackend + 'a>(
+pub(crate) fn finish<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     root: &Root<DB>,
 ) -> Result<(), RecordError> {
@@ -117,25 +117,45 @@ fn is_svg(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("svg"))
 }
 
-/// Fig. 3: `X~_x` and `X~_y` (m) against time (s).
-pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
+/// A figure that can be drawn on any plotters backend (PNG or SVG).
+pub(crate) trait Figure {
+    /// Draws the whole figure on `root`.
+    fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError>;
+}
+
+/// Saves a figure as SVG when `path` ends in `.svg`, as PNG otherwise, atomically.
+pub(crate) fn save_figure(
+    path: &Path,
+    size: (u32, u32),
+    figure: &impl Figure,
+) -> Result<(), RecordError> {
     register_font()?;
-    let size = (1000, 600);
     atomically(path, |tmp| {
         if is_svg(path) {
-            draw_error(
-                SVGBackend::new(tmp, size).into_drawing_area(),
-                title,
-                traces,
-            )
+            figure.draw(SVGBackend::new(tmp, size).into_drawing_area())
         } else {
-            draw_error(
-                BitMapBackend::new(tmp, size).into_drawing_area(),
-                title,
-                traces,
-            )
+            figure.draw(BitMapBackend::new(tmp, size).into_drawing_area())
         }
     })
+}
+
+struct ErrorFigure<'a>(&'a str, &'a [Trace]);
+impl Figure for ErrorFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError> {
+        draw_error(root, self.0, self.1)
+    }
+}
+
+struct PathFigure<'a>(&'a str, &'a [Trace]);
+impl Figure for PathFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError> {
+        draw_path(root, self.0, self.1)
+    }
+}
+
+/// Fig. 3: `X~_x` and `X~_y` (m) against time (s).
+pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
+    save_figure(path, (1000, 600), &ErrorFigure(title, traces))
 }
 
 fn draw_error<DB: DrawingBackend>(
@@ -184,23 +204,7 @@ fn draw_error<DB: DrawingBackend>(
 
 /// Fig. 4: the end-effector path `y` against `x` (m), with start and target.
 pub fn plot_path(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
-    register_font()?;
-    let size = (800, 800);
-    atomically(path, |tmp| {
-        if is_svg(path) {
-            draw_path(
-                SVGBackend::new(tmp, size).into_drawing_area(),
-                title,
-                traces,
-            )
-        } else {
-            draw_path(
-                BitMapBackend::new(tmp, size).into_drawing_area(),
-                title,
-                traces,
-            )
-        }
-    })
+    save_figure(path, (800, 800), &PathFigure(title, traces))
 }
 
 fn draw_path<DB: DrawingBackend>(

@@ -180,6 +180,21 @@ impl SimError {
         }
     }
 
+    /// A short name of the cause, for tables and CSV columns: `model`, `control`, `engine`,
+    /// `non_finite`, `near_singular`, `request`, `interrupted` or `loop_gap`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            SimError::Model { .. } => "model",
+            SimError::Control { .. } => "control",
+            SimError::Engine { .. } => "engine",
+            SimError::NonFinite { .. } => "non_finite",
+            SimError::NearSingular { .. } => "near_singular",
+            SimError::Request { .. } => "request",
+            SimError::Interrupted { .. } => "interrupted",
+            SimError::LoopGap { .. } => "loop_gap",
+        }
+    }
+
     /// The plugin's failure at time `t` as a run fault.
     pub fn from_engine(t: f64, e: EngineError) -> Self {
         match e {

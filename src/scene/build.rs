@@ -337,6 +337,26 @@ fn true_robot(spec: &RobotSpec) -> Result<Robot, SceneError> {
 fn estimate(truth: &Robot, spec: Option<&EstimateSpec>) -> Result<Robot, SceneError> {
     let mut est = truth.clone();
     let Some(spec) = spec else { return Ok(est) };
+    match &spec.branches {
+        Some(branches) => {
+            est.branches = branches.clone();
+            est.payload = spec.payload.clone();
+            if est.n() != truth.n() {
+                return Err(field(
+                    "estimate.branches",
+                    format!(
+                        "needs {} branches like the robot, got {}",
+                        truth.n(),
+                        est.n()
+                    ),
+                ));
+            }
+        }
+        None if spec.payload.is_some() => {
+            return Err(field("estimate.payload", "only with `estimate.branches`"));
+        }
+        None => {}
+    }
     if let Some(e) = spec.relative_error {
         if !(e.is_finite() && e > -1.0) {
             return Err(field(

@@ -62,7 +62,7 @@ fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
             "network",
             "torque_limit",
         ],
-        Law::PdGravity => &["kp", "kd", "torque_limit"],
+        Law::PdGravity => &["kp", "kd", "torque_limit", "gravity_model"],
         Law::JointPd => &["kq", "kd", "torque_limit"],
         Law::ZeroTorque => &[],
     };
@@ -77,6 +77,7 @@ fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
         ("c", c.c.is_some()),
         ("network", c.network.is_some()),
         ("torque_limit", c.torque_limit.is_some()),
+        ("gravity_model", c.gravity_model.is_some()),
     ];
     match present.iter().find(|(n, p)| *p && !used.contains(n)) {
         Some((n, _)) => Err(field(
@@ -205,7 +206,11 @@ impl Prepared {
             Law::PdGravity => {
                 let kp = diag_kp(needed(&c.kp, "kp", c.law)?)?;
                 let kd = diag_matrix(needed(&c.kd, "kd", c.law)?, m, "controller.kd")?;
-                let law = PdGravity::new(self.robot.clone(), kp, kd);
+                let model = match c.gravity_model.unwrap_or_default() {
+                    GravityModel::True => self.robot.clone(),
+                    GravityModel::Estimated => self.estimated.clone(),
+                };
+                let law = PdGravity::new(model, kp, kd);
                 Controller::fixed(law.map_err(control_error)?)
             }
             Law::JointPd => {

@@ -26,6 +26,12 @@ pub fn load(path: &Path) -> Result<Prepared, SceneError> {
 /// path and what was expected, at the value's position:
 /// `scene.toml:12:6: controller.kp: expected a number or a list of numbers, found the string "x"`.
 pub fn parse(text: &str, file: &str) -> Result<Prepared, SceneError> {
+    Prepared::new(parse_toml(text, file)?)
+}
+
+/// Deserializes any TOML file of the crate (scenes, sweeps) with the scene's error style: the
+/// file, line and column, the field path and what was expected, in plain words.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Result<T, SceneError> {
     let syntax = |e: toml::de::Error, path: Option<String>| {
         let (line, col) = e.span().map(|s| line_col(text, s.start)).unwrap_or((0, 0));
         let reason = match path.filter(|p| !p.is_empty() && p != ".") {
@@ -40,11 +46,10 @@ pub fn parse(text: &str, file: &str) -> Result<Prepared, SceneError> {
         }
     };
     let de = toml::Deserializer::parse(text).map_err(|e| syntax(e, None))?;
-    let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+    serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         syntax(e.into_inner(), Some(path))
-    })?;
-    Prepared::new(scene)
+    })
 }
 
 /// serde's messages in plain words: `invalid type: string "x", expected f64` becomes

@@ -69,6 +69,25 @@ pub struct EstimateSpec {
     /// Per-branch base points.
     #[serde(default)]
     pub bases: Option<Vec<[f64; 2]>>,
+    /// The whole estimated description (kinematics and the nominal dynamics that a
+    /// model-based baseline uses), instead of the true robot's; `lengths`, `bases` and
+    /// `relative_error` then apply to it.
+    #[serde(default)]
+    pub branches: Option<Vec<Branch>>,
+    /// The payload the estimate assumes (only with `branches`; none when absent).
+    #[serde(default)]
+    pub payload: Option<Payload>,
+}
+
+/// Which robot description the PD + gravity law computes `S` and `G` from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GravityModel {
+    /// The true robot: the textbook baseline of eq. (14).
+    #[default]
+    True,
+    /// The controller's estimate (`[estimate]`): what a user without the network would run.
+    Estimated,
 }
 
 /// Initial state.
@@ -246,6 +265,9 @@ pub struct ControllerSpec {
     /// Per-actuator torque limits, N m.
     #[serde(default)]
     pub torque_limit: Option<Diagonal>,
+    /// `pd_gravity` only: `true` (default) or `estimated` kinematics and dynamics.
+    #[serde(default)]
+    pub gravity_model: Option<GravityModel>,
 }
 
 /// Which model(s) to run.

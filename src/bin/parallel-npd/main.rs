@@ -5,9 +5,10 @@ mod inspect;
 mod progress;
 mod run;
 mod signals;
+mod sweep;
 
 use clap::{Parser, Subcommand};
-use parallel_npd::runner::SimError;
+use parallel_npd::runner::{ModelKind, SimError};
 use parallel_npd::scene::{self, ModelChoice, Prepared};
 use std::path::{Path, PathBuf};
 
@@ -101,6 +102,70 @@ enum Command {
     },
     /// List the shipped scenes.
     List,
+    /// Run a robustness sweep (Monte-Carlo draws and grids over a scene, several laws on
+    /// identical draws): samples.csv, summary.json and figures in --out.
+    Sweep {
+        /// Sweep file (`sweeps/*.toml`).
+        sweep: PathBuf,
+        /// Random draws per grid cell (overrides the file's `samples`).
+        #[arg(long)]
+        samples: Option<u64>,
+        /// Seed of every draw (overrides the file's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (0: one per core). Results do not depend on it.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Which model runs the samples: analytic or engine.
+        #[arg(long, value_parser = parse_model_kind)]
+        model: Option<ModelKind>,
+        /// Length of each run, s (overrides the file's).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Output directory (default: out/sweeps/NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Finish the sweep already in --out.
+        #[arg(long)]
+        resume: bool,
+        /// Run part K of N (samples with id % N == K - 1), e.g. as a SLURM array job.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Save the K worst samples of the first law as rerun recordings (both models).
+        #[arg(long, default_value_t = 0)]
+        record_worst: usize,
+        /// Format of the figures.
+        #[arg(long, value_parser = ["png", "svg"], default_value = "png")]
+        plots_format: String,
+        /// Print summary.json instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Join finished shards of one sweep into one directory (the same outputs as one run).
+    Merge {
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// The shard directories.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Format of the figures.
+        #[arg(long, value_parser = ["png", "svg"], default_value = "png")]
+        plots_format: String,
+        /// Print summary.json instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn parse_model_kind(s: &str) -> Result<ModelKind, String> {
+    match s {
+        "analytic" => Ok(ModelKind::Analytic),
+        "engine" => Ok(ModelKind::Engine),
+        _ => Err(format!(
+            "`{s}` is not a model: expected `analytic` or `engine`"
+        )),
+    }
 }
 
 fn main() {
@@ -148,6 +213,41 @@ fn main() {
         Some(Command::Check { scene, duration }) => inspect::check(&scene, duration),
         Some(Command::Describe { scene }) => inspect::describe(&scene),
         Some(Command::List) => inspect::list(),
+        Some(Command::Sweep {
+            sweep: file,
+            samples,
+            seed,
+            threads,
+            model,
+            duration,
+            out,
+            resume,
+            shard,
+            record_worst,
+            plots_format,
+            json,
+        }) => {
+            let req = sweep::Request {
+                samples,
+                seed,
+                threads,
+                model,
+                duration,
+                out,
+                resume,
+                shard,
+                record_worst,
+                plots_format,
+                json,
+            };
+            sweep::sweep(&file, req, &stop)
+        }
+        Some(Command::Merge {
+            out,
+            shards,
+            plots_format,
+            json,
+        }) => sweep::merge(&out, &shards, &plots_format, json, &stop),
     };
     match result {
         Ok(code) => std::process::exit(code),

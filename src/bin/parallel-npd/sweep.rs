@@ -1,0 +1,228 @@
+//! `sweep` and `merge`: the robustness campaigns of `parallel_npd::sweep` with a progress bar,
+//! signals, a table of the results and the worst samples as rerun recordings.
+
+use crate::signals::Interrupts;
+use parallel_npd::record::{RecordingTarget, RerunStream, RunInfo};
+use parallel_npd::runner::ModelKind;
+use parallel_npd::sweep::{self, RunOptions, Shard, SweepError, SweepPlan};
+use std::path::{Path, PathBuf};
+
+/// What `parallel-npd sweep` was asked.
+pub(crate) struct Request {
+    pub samples: Option<u64>,
+    pub seed: Option<u64>,
+    pub threads: usize,
+    pub model: Option<ModelKind>,
+    pub duration: Option<f64>,
+    pub out: Option<PathBuf>,
+    pub resume: bool,
+    pub shard: Option<String>,
+    pub record_worst: usize,
+    pub plots_format: String,
+    pub json: bool,
+}
+
+struct Bar<'a> {
+    bar: indicatif::ProgressBar,
+    stop: &'a Interrupts,
+}
+
+impl sweep::Observer for Bar<'_> {
+    fn progress(&self, done: u64, total: u64) {
+        self.bar.set_length(total);
+        self.bar.set_position(done);
+    }
+    fn stop_requested(&self) -> bool {
+        self.stop.requested()
+    }
+}
+
+fn bar() -> indicatif::ProgressBar {
+    let target = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressDrawTarget::stderr()
+    } else {
+        indicatif::ProgressDrawTarget::hidden()
+    };
+    let bar = indicatif::ProgressBar::with_draw_target(None, target);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{spinner} samples {pos}/{len} [{bar:40}] {percent:>3}% {per_sec} eta {eta}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar
+}
+
+/// The exit code of a sweep error: 2 for input, the signal's for an interruption, 1 otherwise.
+fn fail(e: SweepError, stop: &Interrupts) -> anyhow::Result<i32> {
+    let code = match &e {
+        SweepError::Interrupted { .. } => stop.exit_code(),
+        e if e.is_input() => 2,
+        _ => 1,
+    };
+    eprintln!("error: {e}");
+    Ok(code)
+}
+
+fn plan_for(path: &Path, req: &Request) -> Result<SweepPlan, SweepError> {
+    let mut plan = SweepPlan::load(path)?;
+    if let Some(n) = req.samples {
+        plan = plan.with_samples(n, "--samples")?;
+    }
+    if let Some(s) = req.seed {
+        plan = plan.with_seed(s);
+    }
+    if let Some(m) = req.model {
+        plan = plan.with_model(m);
+    }
+    if let Some(d) = req.duration {
+        plan = plan.with_duration(d, "--duration")?;
+    }
+    Ok(plan)
+}
+
+/// `parallel-npd sweep SWEEP.toml ...`
+pub(crate) fn sweep(path: &Path, req: Request, stop: &Interrupts) -> anyhow::Result<i32> {
+    let setup = || -> Result<(SweepPlan, RunOptions), SweepError> {
+        let plan = plan_for(path, &req)?;
+        let shard = req
+            .shard
+            .as_deref()
+            .map(Shard::parse)
+            .transpose()?
+            .unwrap_or(Shard::ALL);
+        let out = req
+            .out
+            .clone()
+            .unwrap_or_else(|| Path::new("out/sweeps").join(&plan.name));
+        let opts = RunOptions {
+            threads: req.threads,
+            out,
+            resume: req.resume,
+            shard,
+            plots: req.plots_format.clone(),
+        };
+        Ok((plan, opts))
+    };
+    let (plan, opts) = match setup() {
+        Ok(p) => p,
+        Err(e) => return fail(e, stop),
+    };
+    let observer = Bar { bar: bar(), stop };
+    let result = sweep::execute(&plan, &opts, &observer);
+    observer.bar.finish_and_clear();
+    if let Err(e) = result {
+        return fail(e, stop);
+    }
+    let summary_text = std::fs::read_to_string(opts.out.join("summary.json"))?;
+    let summary: serde_json::Value = serde_json::from_str(&summary_text)?;
+    report(&summary, &opts.out, req.json);
+    if req.record_worst > 0 {
+        record_worst(&plan, &opts.out, req.record_worst)?;
+    }
+    Ok(0)
+}
+
+/// `parallel-npd merge --out DIR SHARD_DIR...`
+pub(crate) fn merge(
+    out: &Path,
+    shards: &[PathBuf],
+    plots_format: &str,
+    json: bool,
+    stop: &Interrupts,
+) -> anyhow::Result<i32> {
+    let Some(first) = shards.first() else {
+        let e = SweepError::Field {
+            path: "merge".into(),
+            reason: "no shard directories given".into(),
+        };
+        return fail(e, stop);
+    };
+    let merged =
+        sweep::plan_of(first).and_then(|plan| sweep::merge(&plan, out, shards, plots_format));
+    match merged {
+        Ok(summary) => {
+            report(&serde_json::to_value(&summary)?, out, json);
+            Ok(0)
+        }
+        Err(e) => fail(e, stop),
+    }
+}
+
+fn report(summary: &serde_json::Value, out: &Path, json: bool) {
+    if json {
+        println!("{summary:#}");
+        return;
+    }
+    println!(
+        "{} samples, {} model, {} s each; outputs in {}",
+        summary["samples"],
+        summary["model"].as_str().unwrap_or(""),
+        summary["duration_s"],
+        out.display()
+    );
+    println!(
+        "{:<24} {:>6} {:>8} {:>17} {:>9} {:>9} {:>11}  faults",
+        "law", "runs", "settled", "rate [95% CI]", "p50 s", "p90 s", "p90 err m"
+    );
+    let empty = vec![];
+    for l in summary["laws"].as_array().unwrap_or(&empty) {
+        let f = |v: &serde_json::Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.3}"));
+        let e = |v: &serde_json::Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.2e}"));
+        println!(
+            "{:<24} {:>6} {:>8} {:>5.1}% [{:>4.1},{:>5.1}] {:>9} {:>9} {:>11}  {}",
+            l["law"].as_str().unwrap_or(""),
+            l["runs"].as_u64().unwrap_or(0),
+            l["settled"].as_u64().unwrap_or(0),
+            100.0 * l["success_rate"].as_f64().unwrap_or(f64::NAN),
+            100.0 * l["wilson95"][0].as_f64().unwrap_or(f64::NAN),
+            100.0 * l["wilson95"][1].as_f64().unwrap_or(f64::NAN),
+            f(&l["settle_time_s"]["p50"]),
+            f(&l["settle_time_s"]["p90"]),
+            e(&l["final_error_m"]["p90"]),
+            l["faults"]
+        );
+    }
+}
+
+/// The worst samples of the first law, each run again on both models and saved as
+/// `worst_{rank}_sample{id}.rrd` (the engine solid, the analytic model as its ghost).
+fn record_worst(plan: &SweepPlan, dir: &Path, k: usize) -> anyhow::Result<()> {
+    let rows = sweep::read_rows(&dir.join("samples.csv"), plan)?;
+    let first = plan
+        .laws
+        .first()
+        .map(|(n, _)| n.clone())
+        .unwrap_or_default();
+    let mut worst: Vec<&sweep::Outcome> = rows
+        .iter()
+        .filter(|o| o.law == first && o.fault.as_deref() != Some("rejected"))
+        .collect();
+    worst.sort_by(|a, b| sweep::worst_order(a, b));
+    for (rank, o) in worst.iter().take(k).enumerate() {
+        let draw = plan.draw(o.id)?;
+        let scene = &draw.scenes[0];
+        let duration = plan.duration;
+        let (engine, _) = scene.run_engine(duration)?;
+        let (analytic, _) = scene.run_analytic(duration)?;
+        let file = dir.join(format!("worst_{}_sample{}.rrd", rank + 1, o.id));
+        let target = RecordingTarget::File(file.clone());
+        let mut stream = RerunStream::open(&target, &scene.robot, true)?;
+        stream.describe(&RunInfo {
+            scene_file: format!("{} sample {} ({first})", plan.name, o.id),
+            scene_text: toml::to_string(&scene.scene).unwrap_or_default(),
+            settings_json: serde_json::to_string_pretty(&serde_json::json!({
+                "sample": o.id, "values": plan.vary.iter().map(|v| v.name.clone()).zip(draw.values.iter().copied()).collect::<Vec<_>>(),
+                "settled": o.settled, "final_error_m": o.final_error, "fault": o.fault,
+            }))?,
+        })?;
+        for tr in [&engine, &analytic] {
+            stream.begin(tr.model, tr.samples.len());
+            for s in &tr.samples {
+                stream.log(s)?;
+            }
+            stream.flush()?;
+        }
+        eprintln!("wrote {}", file.display());
+    }
+    Ok(())
+}

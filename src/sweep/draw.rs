@@ -1,0 +1,344 @@
+//! One sample: its values drawn from its own random stream and applied to the base scene, the
+//! draw redrawn from the same stream until every law's scene is valid.
+
+use super::SweepError;
+use super::params::{Gain, Param, Vary};
+use super::plan::SweepPlan;
+use crate::robot::Robot;
+use crate::scene::{ControllerSpec, Diagonal, EstimateSpec, Prepared, Scene, SceneError};
+use nalgebra::{Rotation2, Vector2};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Draws tried for one sample before the sweep gives up on it.
+pub const MAX_TRIES: u32 = 1000;
+
+/// A valid draw: the values, and one prepared scene per law.
+#[derive(Debug, Clone)]
+pub struct Draw {
+    /// The sample id.
+    pub id: u64,
+    /// One value per swept parameter.
+    pub values: Vec<f64>,
+    /// Draws rejected before this one.
+    pub rejected: u32,
+    /// The reason of each rejected draw, blamed on a parameter.
+    pub rejections: Vec<Rejection>,
+    /// One scene per law, in the plan's order.
+    pub scenes: Vec<Prepared>,
+}
+
+/// Why a draw was rejected, and the swept parameter responsible.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rejection {
+    /// The parameter's name (or `the base scene`).
+    pub param: String,
+    /// The reason, with the field.
+    pub reason: String,
+}
+
+/// The random stream of sample `id`: independent of threads and shards.
+fn stream(seed: u64, id: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(id);
+    rng
+}
+
+fn sign(rng: &mut ChaCha8Rng) -> f64 {
+    if rng.random::<bool>() { 1.0 } else { -1.0 }
+}
+
+fn direction(rng: &mut ChaCha8Rng) -> Vector2<f64> {
+    let a = rng.random::<f64>() * std::f64::consts::TAU;
+    Vector2::new(a.cos(), a.sin())
+}
+
+impl SweepPlan {
+    /// Draws sample `id`: its values and scenes, redrawn until valid (at most [`MAX_TRIES`]).
+    pub fn draw(&self, id: u64) -> Result<Draw, SweepError> {
+        let mut rng = stream(self.seed, id);
+        let grid = self.grid_values(id);
+        let mut rejections = Vec::new();
+        for _ in 0..MAX_TRIES {
+            let values: Vec<f64> = self
+                .vary
+                .iter()
+                .zip(&grid)
+                .map(|(v, g)| g.or_else(|| v.dist.draw(&mut rng)).unwrap_or(f64::NAN))
+                .collect();
+            match self.scenes_for(&values, &mut rng) {
+                Ok(scenes) => {
+                    return Ok(Draw {
+                        id,
+                        values,
+                        rejected: rejections.len() as u32,
+                        rejections,
+                        scenes,
+                    });
+                }
+                Err(r) => rejections.push(r),
+            }
+        }
+        let last = rejections.last().cloned().unwrap_or(Rejection {
+            param: "the base scene".into(),
+            reason: "no draw".into(),
+        });
+        Err(SweepError::Rejected {
+            rejected: rejections.len() as u64,
+            draws: rejections.len() as u64,
+            param: last.param,
+            reason: format!("sample {id}: {}", last.reason),
+        })
+    }
+
+    /// The scenes of one draw, or why it is rejected.
+    fn scenes_for(&self, values: &[f64], rng: &mut ChaCha8Rng) -> Result<Vec<Prepared>, Rejection> {
+        let mut scene = self.base.scene.clone();
+        scene.outputs = Default::default();
+        let mut laws: Vec<ControllerSpec> = self.laws.iter().map(|(_, c)| c.clone()).collect();
+        let (truth, estimated) = self.robots_for(values, rng);
+        if self
+            .vary
+            .iter()
+            .any(|v| matches!(v.param.section(), "robot" | "estimate"))
+        {
+            write_robots(&mut scene, &truth, &estimated);
+        }
+        for (v, value) in self.vary.iter().zip(values) {
+            apply_point_or_setting(&mut scene, &mut laws, v.param, *value);
+        }
+        self.check_margin(&scene, &truth)?;
+        laws.into_iter()
+            .map(|controller| {
+                let mut s = scene.clone();
+                s.controller = controller;
+                Prepared::new(s).map_err(|e| self.blame(e))
+            })
+            .collect()
+    }
+
+    /// The drawn true robot and estimate. The estimate follows the truth with the base scene's
+    /// kinematic errors, keeps the base scene's (nominal) dynamics, and then takes its own
+    /// swept errors.
+    fn robots_for(&self, values: &[f64], rng: &mut ChaCha8Rng) -> (Robot, Robot) {
+        let nominal = &self.base.robot;
+        let mut truth = nominal.clone();
+        for (v, value) in self.vary.iter().zip(values) {
+            perturb_truth(&mut truth, v, *value, rng);
+        }
+        let mut est = self.base.estimated.clone();
+        for ((e, t), n) in est
+            .branches
+            .iter_mut()
+            .zip(&truth.branches)
+            .zip(&nominal.branches)
+        {
+            let (ratio_a, ratio_b) = (e.a / n.a, e.b / n.b);
+            let (com_a, com_b) = (e.a_c / e.a, e.b_c / e.b);
+            e.a = t.a * ratio_a;
+            e.b = t.b * ratio_b;
+            e.a_c = e.a * com_a;
+            e.b_c = e.b * com_b;
+            e.base = [
+                t.base[0] + e.base[0] - n.base[0],
+                t.base[1] + e.base[1] - n.base[1],
+            ];
+        }
+        for (v, value) in self.vary.iter().zip(values) {
+            match v.param {
+                Param::EstimateLengths => scale_lengths(&mut est, *value, v.per_link, rng),
+                Param::EstimateBases => move_bases(&mut est, *value, v.per_link, rng),
+                _ => {}
+            }
+        }
+        (truth, est)
+    }
+
+    /// X(t0) and the static target inside the singularity margin of the true robot.
+    fn check_margin(&self, scene: &Scene, truth: &Robot) -> Result<(), Rejection> {
+        let margin = self.file.margin;
+        let points = [
+            ("initial.x", Some(scene.initial.x)),
+            ("target.x", scene.target.x),
+        ];
+        for (path, x) in points {
+            let Some(x) = x else { continue };
+            let Ok(q) = truth.ik(&Vector2::from(x)) else {
+                continue; // Prepared::new names the unreachable point.
+            };
+            let m = truth.singularity(&q);
+            if m.cond_s > margin.max_cond_s || m.min_abs_sin_phi < margin.min_sin_phi {
+                return Err(self.blame(SceneError::Field {
+                    path: path.into(),
+                    reason: format!(
+                        "inside the singularity margin: cond(S) = {:.3e}, min |sin phi| = {:.3e}",
+                        m.cond_s, m.min_abs_sin_phi
+                    ),
+                }));
+            }
+        }
+        Ok(())
+    }
+
+    /// The swept parameter a scene error is blamed on: the first one of the failing section,
+    /// else the first one that changes the robot (which moves what is reachable).
+    fn blame(&self, e: SceneError) -> Rejection {
+        let section = match &e {
+            SceneError::Field { path, .. } => path.split('.').next().unwrap_or("").to_string(),
+            _ => String::new(),
+        };
+        let param = self
+            .vary
+            .iter()
+            .find(|v| v.param.section() == section)
+            .or_else(|| {
+                self.vary
+                    .iter()
+                    .find(|v| matches!(v.param.section(), "robot" | "estimate"))
+            })
+            .map_or("the base scene".to_string(), |v| v.name.clone());
+        Rejection {
+            param,
+            reason: e.to_string(),
+        }
+    }
+}
+
+fn perturb_truth(truth: &mut Robot, v: &Vary, value: f64, rng: &mut ChaCha8Rng) {
+    let factor = |rng: &mut ChaCha8Rng| {
+        if v.per_link {
+            value.powf(sign(rng))
+        } else {
+            value
+        }
+    };
+    match v.param {
+        Param::RobotLengths => scale_lengths(truth, value, v.per_link, rng),
+        Param::RobotBases => move_bases(truth, value, v.per_link, rng),
+        Param::RobotBaseSide => reshape_bases(truth, |d, side1| d * (value / side1)),
+        Param::RobotBaseRotation => {
+            let r = Rotation2::new(value);
+            reshape_bases(truth, |d, _| r * d);
+        }
+        Param::RobotBaseShiftX | Param::RobotBaseShiftY => {
+            let k = usize::from(v.param == Param::RobotBaseShiftY);
+            truth.branches.iter_mut().for_each(|b| b.base[k] += value);
+        }
+        Param::RobotMasses => truth.branches.iter_mut().for_each(|b| {
+            b.m1 *= factor(rng);
+            b.m2 *= factor(rng);
+        }),
+        Param::RobotInertias => truth.branches.iter_mut().for_each(|b| {
+            b.i1 *= factor(rng);
+            b.i2 *= factor(rng);
+        }),
+        Param::RobotCom => truth.branches.iter_mut().for_each(|b| {
+            b.a_c *= factor(rng);
+            b.b_c *= factor(rng);
+        }),
+        Param::RobotPayload => {
+            truth.payload = (value > 0.0).then_some(crate::robot::Payload { mass: value });
+        }
+        Param::RobotFrictionActive => truth.damping.active = value,
+        Param::RobotFrictionPassive => truth.damping.passive = value,
+        _ => {}
+    }
+}
+
+/// Every link `x (1 + s v)`, with `s = +-1` per link or `s = 1` for all; centres of mass follow.
+fn scale_lengths(robot: &mut Robot, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
+    for b in &mut robot.branches {
+        let (sa, sb) = if per_link {
+            (sign(rng), sign(rng))
+        } else {
+            (1.0, 1.0)
+        };
+        let (fa, fb) = (1.0 + sa * v, 1.0 + sb * v);
+        b.a *= fa;
+        b.a_c *= fa;
+        b.b *= fb;
+        b.b_c *= fb;
+    }
+}
+
+/// Every base moved by `v` m, each in its own random direction or all in one.
+fn move_bases(robot: &mut Robot, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
+    let common = direction(rng);
+    for b in &mut robot.branches {
+        let d = if per_link { direction(rng) } else { common } * v;
+        b.base = [b.base[0] + d.x, b.base[1] + d.y];
+    }
+}
+
+/// The bases' offsets from their centroid mapped by `f(offset, |base 2 - base 1|)`.
+fn reshape_bases(robot: &mut Robot, f: impl Fn(Vector2<f64>, f64) -> Vector2<f64>) {
+    let n = robot.branches.len() as f64;
+    let bases: Vec<Vector2<f64>> = robot
+        .branches
+        .iter()
+        .map(|b| Vector2::from(b.base))
+        .collect();
+    let centroid = bases.iter().sum::<Vector2<f64>>() / n;
+    let side1 = bases.get(1).map_or(1.0, |b1| (b1 - bases[0]).norm());
+    for (b, p) in robot.branches.iter_mut().zip(&bases) {
+        let q = centroid + f(p - centroid, side1);
+        b.base = [q.x, q.y];
+    }
+}
+
+/// The drawn robots into the scene, explicitly (no preset).
+fn write_robots(scene: &mut Scene, truth: &Robot, estimated: &Robot) {
+    scene.robot.preset = None;
+    scene.robot.branches = Some(truth.branches.clone());
+    scene.robot.gravity = Some(truth.gravity);
+    scene.robot.payload = truth.payload.clone();
+    scene.robot.damping = Some(truth.damping);
+    scene.estimate = Some(EstimateSpec {
+        relative_error: None,
+        lengths: None,
+        bases: None,
+        branches: Some(estimated.branches.clone()),
+        payload: estimated.payload.clone(),
+    });
+}
+
+fn apply_point_or_setting(scene: &mut Scene, laws: &mut [ControllerSpec], p: Param, v: f64) {
+    match p {
+        Param::InitialX0 => scene.initial.x[0] = v,
+        Param::InitialX1 => scene.initial.x[1] = v,
+        Param::TargetX0 | Param::TargetX1 => {
+            if let Some(x) = scene.target.x.as_mut() {
+                x[usize::from(p == Param::TargetX1)] = v;
+            }
+        }
+        Param::ControlPeriod => {
+            let dt = scene.simulation.dt;
+            scene.simulation.control_period = (v / dt).round().max(1.0) * dt;
+        }
+        Param::Gain(g) => laws.iter_mut().for_each(|c| set_gain(c, g, v)),
+        _ => {}
+    }
+}
+
+/// The gain on a law that has it (laws without it are left alone).
+fn set_gain(c: &mut ControllerSpec, g: Gain, v: f64) {
+    let diagonal = |d: &mut Option<Diagonal>| {
+        if d.is_some() {
+            *d = Some(Diagonal::Scalar(v));
+        }
+    };
+    let scalar = |s: &mut Option<f64>| {
+        if s.is_some() {
+            *s = Some(v);
+        }
+    };
+    match g {
+        Gain::Kp => diagonal(&mut c.kp),
+        Gain::Kd => diagonal(&mut c.kd),
+        Gain::Kv => diagonal(&mut c.kv),
+        Gain::Kq => diagonal(&mut c.kq),
+        Gain::Mu => scalar(&mut c.mu),
+        Gain::Kappa1 => scalar(&mut c.kappa1),
+        Gain::Kappa2 => scalar(&mut c.kappa2),
+    }
+}

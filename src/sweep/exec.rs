@@ -1,0 +1,414 @@
+//! Running a sweep: rayon over the samples of a shard, each finished sample appended and
+//! flushed, `--resume` skipping what is done; then the final CSV, summary and figures; and
+//! `merge` of shards.
+
+use super::SweepError;
+use super::outcome::Outcome;
+use super::plan::SweepPlan;
+use super::store::{Appender, Manifest, read_rows, write_rows};
+use super::summary::Summary;
+use rayon::prelude::*;
+use std::collections::{BTreeMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// Part `index` (1-based) of `count` equal parts of a sweep: the samples with
+/// `id % count == index - 1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    index: u64,
+    count: u64,
+}
+
+impl Shard {
+    /// The whole sweep.
+    pub const ALL: Shard = Shard { index: 1, count: 1 };
+
+    /// Shard `index` of `count`: `1 <= index <= count`.
+    pub fn new(index: u64, count: u64) -> Result<Self, SweepError> {
+        if count == 0 || index == 0 || index > count {
+            return Err(SweepError::field(
+                "--shard",
+                format!("`{index}/{count}`: expected K/N with 1 <= K <= N"),
+            ));
+        }
+        Ok(Self { index, count })
+    }
+
+    /// Parses `K/N`.
+    pub fn parse(text: &str) -> Result<Self, SweepError> {
+        let bad = || SweepError::field("--shard", format!("`{text}`: expected K/N, e.g. 2/8"));
+        let (k, n) = text.split_once('/').ok_or_else(bad)?;
+        Self::new(
+            k.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        )
+    }
+
+    /// Whether sample `id` belongs to this shard.
+    pub fn contains(self, id: u64) -> bool {
+        id % self.count == self.index - 1
+    }
+
+    fn pair(self) -> [u64; 2] {
+        [self.index, self.count]
+    }
+}
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Worker threads (0: one per core).
+    pub threads: usize,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Finish the sweep already in `out`.
+    pub resume: bool,
+    /// Which part.
+    pub shard: Shard,
+    /// Format of the figures: `png` or `svg`.
+    pub plots: String,
+}
+
+/// What a front end sees of a running sweep.
+pub trait Observer: Sync {
+    /// `done` of `total` samples of this shard are finished.
+    fn progress(&self, _done: u64, _total: u64) {}
+    /// Whether to stop (samples in flight are dropped; finished ones are kept).
+    fn stop_requested(&self) -> bool {
+        false
+    }
+}
+
+impl Observer for () {}
+
+const PARTIAL: &str = "samples.partial.csv";
+const FINAL: &str = "samples.csv";
+const MANIFEST: &str = "sweep.json";
+
+/// Samples drawn before a run to find a parameter that rejects most draws.
+const PREFLIGHT: u64 = 100;
+
+/// Runs (or resumes) `plan` into `opts.out`, then writes the final outputs. Returns the number
+/// of samples of this shard.
+pub fn execute(
+    plan: &SweepPlan,
+    opts: &RunOptions,
+    observer: &dyn Observer,
+) -> Result<u64, SweepError> {
+    let dir = &opts.out;
+    prepare_dir(plan, opts)?;
+    preflight(plan)?;
+    let partial = dir.join(PARTIAL);
+    let done_rows = finished_rows(plan, dir)?;
+    let done: HashSet<u64> = done_rows.iter().map(|o| o.id).collect();
+    if !dir.join(FINAL).exists() || partial.exists() {
+        write_rows(&partial, plan, &done_rows)?;
+    }
+    let ids: Vec<u64> = (0..plan.total())
+        .filter(|id| opts.shard.contains(*id))
+        .collect();
+    let total = ids.len() as u64;
+    let pending: Vec<u64> = ids.into_iter().filter(|id| !done.contains(id)).collect();
+    if !pending.is_empty() {
+        run_pending(
+            plan,
+            opts,
+            &partial,
+            &pending,
+            total - pending.len() as u64,
+            total,
+            observer,
+        )?;
+    }
+    finalize(plan, dir, &opts.plots)?;
+    Ok(total)
+}
+
+/// The rows already finished in `dir` (complete samples only).
+fn finished_rows(plan: &SweepPlan, dir: &Path) -> Result<Vec<Outcome>, SweepError> {
+    let file = [dir.join(PARTIAL), dir.join(FINAL)]
+        .into_iter()
+        .find(|p| p.exists());
+    let Some(file) = file else { return Ok(vec![]) };
+    let rows = read_rows(&file, plan)?;
+    let mut count: BTreeMap<u64, usize> = BTreeMap::new();
+    rows.iter()
+        .for_each(|o| *count.entry(o.id).or_insert(0) += 1);
+    Ok(rows
+        .into_iter()
+        .filter(|o| count.get(&o.id) == Some(&plan.laws.len()))
+        .collect())
+}
+
+fn prepare_dir(plan: &SweepPlan, opts: &RunOptions) -> Result<(), SweepError> {
+    let manifest_path = opts.out.join(MANIFEST);
+    let ours = Manifest::of(plan, opts.shard.pair());
+    if manifest_path.exists() {
+        if !opts.resume {
+            return Err(SweepError::field(
+                "--out",
+                format!(
+                    "{} holds a sweep already: pass --resume to finish it, or choose another directory",
+                    opts.out.display()
+                ),
+            ));
+        }
+        let theirs = Manifest::read(&manifest_path)?;
+        if let Some((name, here, there)) = ours.difference(&theirs, true) {
+            return Err(SweepError::field(
+                "--resume",
+                format!(
+                    "{} holds another sweep: its {name} is `{there}`, this one's `{here}`",
+                    opts.out.display()
+                ),
+            ));
+        }
+        return Ok(());
+    }
+    std::fs::create_dir_all(&opts.out).map_err(SweepError::output(opts.out.display()))?;
+    ours.write(&manifest_path)
+}
+
+/// Draws the first samples of the whole sweep (the same for every shard) and stops when more
+/// than half of the draws are rejected, naming the parameter blamed most.
+fn preflight(plan: &SweepPlan) -> Result<(), SweepError> {
+    let (mut draws, mut rejected) = (0u64, 0u64);
+    let mut blamed: BTreeMap<String, (u64, String)> = BTreeMap::new();
+    let note = |blamed: &mut BTreeMap<String, (u64, String)>, param: &str, reason: &str, n| {
+        blamed
+            .entry(param.to_string())
+            .or_insert((0, reason.to_string()))
+            .0 += n;
+    };
+    for id in 0..plan.total().min(PREFLIGHT) {
+        match plan.draw(id) {
+            Ok(d) => {
+                draws += 1 + u64::from(d.rejected);
+                rejected += u64::from(d.rejected);
+                for r in &d.rejections {
+                    note(&mut blamed, &r.param, &r.reason, 1);
+                }
+            }
+            Err(SweepError::Rejected {
+                rejected: r,
+                param,
+                reason,
+                ..
+            }) => {
+                draws += r;
+                rejected += r;
+                note(&mut blamed, &param, &reason, r);
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    if 2 * rejected > draws {
+        let (param, (_, reason)) = blamed
+            .into_iter()
+            .max_by_key(|(_, (n, _))| *n)
+            .unwrap_or_else(|| ("the base scene".into(), (0, String::new())));
+        return Err(SweepError::Rejected {
+            rejected,
+            draws,
+            param,
+            reason,
+        });
+    }
+    Ok(())
+}
+
+/// The rows of sample `id` (`None` when stopped mid-way).
+fn sample_rows(
+    plan: &SweepPlan,
+    id: u64,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Option<Vec<Outcome>> {
+    let draw = match plan.draw(id) {
+        Ok(d) => d,
+        Err(_) => return Some(plan.rejected_rows(id)),
+    };
+    (0..plan.laws.len())
+        .map(|k| plan.run_law(&draw, k, stop))
+        .collect()
+}
+
+fn run_pending(
+    plan: &SweepPlan,
+    opts: &RunOptions,
+    partial: &Path,
+    pending: &[u64],
+    already: u64,
+    total: u64,
+    observer: &dyn Observer,
+) -> Result<(), SweepError> {
+    let appender = Mutex::new(Appender::open(partial, plan)?);
+    let failure: Mutex<Option<SweepError>> = Mutex::new(None);
+    let halt = AtomicBool::new(false);
+    let done = AtomicU64::new(already);
+    let stop = || halt.load(Ordering::Relaxed) || observer.stop_requested();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .map_err(|e| SweepError::field("--threads", e.to_string()))?;
+    observer.progress(already, total);
+    pool.install(|| {
+        pending.par_iter().for_each(|id| {
+            if stop() {
+                return;
+            }
+            let Some(rows) = sample_rows(plan, *id, &stop) else {
+                return;
+            };
+            let written = appender
+                .lock()
+                .map_err(|_| poisoned())
+                .and_then(|mut a| a.append(&rows));
+            match written {
+                Ok(()) => observer.progress(done.fetch_add(1, Ordering::Relaxed) + 1, total),
+                Err(e) => {
+                    halt.store(true, Ordering::Relaxed);
+                    if let Ok(mut f) = failure.lock() {
+                        f.get_or_insert(e);
+                    }
+                }
+            }
+        })
+    });
+    if let Some(e) = failure.into_inner().ok().flatten() {
+        return Err(e);
+    }
+    let finished = done.load(Ordering::Relaxed);
+    if finished < total {
+        return Err(SweepError::Interrupted {
+            done: finished,
+            total,
+        });
+    }
+    Ok(())
+}
+
+fn poisoned() -> SweepError {
+    SweepError::Output {
+        what: PARTIAL.into(),
+        reason: "a worker panicked while writing".into(),
+    }
+}
+
+/// Sorts the finished rows into `samples.csv` (by id, then law) and writes `summary.json` and
+/// the figures; the partial file is removed afterwards.
+pub fn finalize(plan: &SweepPlan, dir: &Path, plots: &str) -> Result<Summary, SweepError> {
+    let mut rows = finished_rows(plan, dir)?;
+    let order: BTreeMap<&str, usize> = plan
+        .laws
+        .iter()
+        .enumerate()
+        .map(|(i, (n, _))| (n.as_str(), i))
+        .collect();
+    rows.sort_by_key(|o| {
+        (
+            o.id,
+            order.get(o.law.as_str()).copied().unwrap_or(usize::MAX),
+        )
+    });
+    write_rows(&dir.join(FINAL), plan, &rows)?;
+    let summary = Summary::of(plan, &rows);
+    let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
+    std::fs::write(dir.join("summary.json"), text + "\n")
+        .map_err(SweepError::output(dir.join("summary.json").display()))?;
+    super::plots::write_all(plan, &rows, dir, plots)?;
+    let partial = dir.join(PARTIAL);
+    if partial.exists() {
+        std::fs::remove_file(&partial).map_err(SweepError::output(partial.display()))?;
+    }
+    Ok(summary)
+}
+
+/// Joins finished shard directories of one sweep into `out`: the same `samples.csv` and
+/// `summary.json` as one run of the whole sweep.
+pub fn merge(
+    plan: &SweepPlan,
+    out: &Path,
+    shards: &[PathBuf],
+    plots: &str,
+) -> Result<Summary, SweepError> {
+    let ours = Manifest::of(plan, Shard::ALL.pair());
+    let mut rows = Vec::new();
+    let mut seen = HashSet::new();
+    let mut count = None;
+    for dir in shards {
+        let m = Manifest::read(&dir.join(MANIFEST))?;
+        if let Some((name, here, there)) = ours.difference(&m, false) {
+            return Err(SweepError::field(
+                "merge",
+                format!(
+                    "{} is another sweep: its {name} is `{there}`, expected `{here}`",
+                    dir.display()
+                ),
+            ));
+        }
+        if *count.get_or_insert(m.shard[1]) != m.shard[1] || !seen.insert(m.shard[0]) {
+            return Err(SweepError::field(
+                "merge",
+                format!(
+                    "{}: shard {}/{} does not fit the others",
+                    dir.display(),
+                    m.shard[0],
+                    m.shard[1]
+                ),
+            ));
+        }
+        if dir.join(PARTIAL).exists() || !dir.join(FINAL).exists() {
+            return Err(SweepError::field(
+                "merge",
+                format!(
+                    "{}: shard {}/{} is not finished (run it with --resume)",
+                    dir.display(),
+                    m.shard[0],
+                    m.shard[1]
+                ),
+            ));
+        }
+        rows.extend(read_rows(&dir.join(FINAL), plan)?);
+    }
+    let n = count.unwrap_or(0);
+    if seen.len() as u64 != n {
+        return Err(SweepError::field(
+            "merge",
+            format!("{} of {n} shards given", seen.len()),
+        ));
+    }
+    std::fs::create_dir_all(out).map_err(SweepError::output(out.display()))?;
+    ours.write(&out.join(MANIFEST))?;
+    write_rows(&out.join(PARTIAL), plan, &rows)?;
+    finalize(plan, out, plots)
+}
+
+/// The plan a shard directory was written by: its sweep file (from the manifest) with the
+/// manifest's seed, sample count, model and duration. `merge` uses it.
+pub fn plan_of(dir: &Path) -> Result<SweepPlan, SweepError> {
+    let m = Manifest::read(&dir.join(MANIFEST))?;
+    let plan = SweepPlan::load(Path::new(&m.sweep_path))?;
+    let cells = plan.cells().max(1);
+    let plan = plan
+        .with_seed(m.seed)
+        .with_model(if m.model == "engine" {
+            crate::runner::ModelKind::Engine
+        } else {
+            crate::runner::ModelKind::Analytic
+        })
+        .with_samples(m.samples / cells, "samples")?
+        .with_duration(m.duration_s, "duration")?;
+    if format!("{:016x}", plan.fingerprint) != m.fingerprint {
+        return Err(SweepError::field(
+            "merge",
+            format!(
+                "{} changed since {} was written",
+                m.sweep_path,
+                dir.display()
+            ),
+        ));
+    }
+    Ok(plan)
+}

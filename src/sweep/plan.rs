@@ -1,0 +1,272 @@
+//! A parsed sweep: the base scene, the laws, the swept parameters and the sample count.
+
+use super::SweepError;
+use super::params::{Dist, Param, Vary};
+use super::spec::SweepFile;
+use crate::runner::ModelKind;
+use crate::scene::{self, ControllerSpec, Prepared, SceneError};
+use std::path::Path;
+
+/// The largest sweep, in samples.
+pub const MAX_SAMPLES: u64 = 10_000_000;
+
+/// A sweep ready to draw and run. Immutable: every sample is a function of the plan and its id.
+#[derive(Debug, Clone)]
+pub struct SweepPlan {
+    /// The sweep file's name (without directory and extension).
+    pub name: String,
+    /// The file's absolute path (empty when parsed from text).
+    pub path: String,
+    /// The file as parsed.
+    pub file: SweepFile,
+    /// The base scene.
+    pub base: Prepared,
+    /// The laws: output name and controller.
+    pub laws: Vec<(String, ControllerSpec)>,
+    /// The swept parameters, in file order (the CSV's parameter columns).
+    pub vary: Vec<Vary>,
+    /// Random draws per grid cell.
+    pub per_cell: u64,
+    /// The seed.
+    pub seed: u64,
+    /// Which model runs.
+    pub model: ModelKind,
+    /// Run length, s.
+    pub duration: f64,
+    /// Settling distance, m.
+    pub tolerance: f64,
+    /// A hash of the sweep file and every scene it reads (resume and merge check it).
+    pub fingerprint: u64,
+}
+
+fn read(path: &Path) -> Result<String, SweepError> {
+    std::fs::read_to_string(path).map_err(|e| {
+        SweepError::Scene(SceneError::Io {
+            file: path.display().to_string(),
+            reason: e.to_string(),
+        })
+    })
+}
+
+/// FNV-1a: a hash that stays the same across Rust versions and machines.
+fn fnv1a(hash: u64, bytes: &[u8]) -> u64 {
+    bytes.iter().fold(hash, |h, b| {
+        (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+impl SweepPlan {
+    /// Reads a sweep file and the scenes it names.
+    pub fn load(path: &Path) -> Result<Self, SweepError> {
+        let text = read(path)?;
+        let name = path
+            .file_stem()
+            .map_or("sweep".into(), |s| s.to_string_lossy().to_string());
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let mut plan = Self::parse(&text, &path.display().to_string(), &name, dir)?;
+        plan.path = std::fs::canonicalize(path)
+            .map_or(path.display().to_string(), |p| p.display().to_string());
+        Ok(plan)
+    }
+
+    /// Parses sweep text; scene paths are relative to `dir`.
+    pub fn parse(text: &str, file: &str, name: &str, dir: &Path) -> Result<Self, SweepError> {
+        let sweep: SweepFile = scene::parse_toml(text, file)?;
+        let mut fingerprint = fnv1a(FNV_OFFSET, text.as_bytes());
+        let base_path = dir.join(&sweep.scene);
+        let base_text = read(&base_path)?;
+        fingerprint = fnv1a(fingerprint, base_text.as_bytes());
+        let base = scene::parse(&base_text, &base_path.display().to_string())?;
+        let mut laws = Vec::new();
+        for (i, law) in sweep.laws.iter().enumerate() {
+            let controller = match (&law.scene, &law.controller) {
+                (Some(p), None) => {
+                    let path = dir.join(p);
+                    let t = read(&path)?;
+                    fingerprint = fnv1a(fingerprint, t.as_bytes());
+                    scene::parse(&t, &path.display().to_string())?
+                        .scene
+                        .controller
+                }
+                (None, Some(c)) => c.clone(),
+                (None, None) => base.scene.controller.clone(),
+                (Some(_), Some(_)) => {
+                    return Err(SweepError::field(
+                        format!("laws[{i}]"),
+                        "give either `scene` or `controller`, not both",
+                    ));
+                }
+            };
+            if laws.iter().any(|(n, _)| n == &law.name) {
+                return Err(SweepError::field(
+                    format!("laws[{i}].name"),
+                    format!("`{}` is used twice", law.name),
+                ));
+            }
+            laws.push((law.name.clone(), controller));
+        }
+        if laws.is_empty() {
+            laws.push((base.law_name().to_string(), base.scene.controller.clone()));
+        }
+        let vary = sweep
+            .vary
+            .iter()
+            .enumerate()
+            .map(|(i, v)| Vary::parse(v, i))
+            .collect::<Result<Vec<_>, _>>()?;
+        check_vary(&vary, &base)?;
+        Self::assemble(sweep, name, base, laws, vary, fingerprint)
+    }
+
+    fn assemble(
+        sweep: SweepFile,
+        name: &str,
+        base: Prepared,
+        laws: Vec<(String, ControllerSpec)>,
+        vary: Vec<Vary>,
+        fingerprint: u64,
+    ) -> Result<Self, SweepError> {
+        let model = match sweep.model.as_deref() {
+            None | Some("analytic") => ModelKind::Analytic,
+            Some("engine") => ModelKind::Engine,
+            Some(m) => {
+                return Err(SweepError::field(
+                    "model",
+                    format!("`{m}`: expected `analytic` or `engine`"),
+                ));
+            }
+        };
+        let any_random = vary.iter().any(|v| !matches!(v.dist, Dist::Grid(_)));
+        let per_cell = match sweep.samples {
+            Some(n) => n,
+            None if !any_random => 1,
+            None => {
+                return Err(SweepError::field(
+                    "samples",
+                    "missing: the sweep draws at random",
+                ));
+            }
+        };
+        let plan = Self {
+            name: name.to_string(),
+            path: String::new(),
+            seed: sweep.seed,
+            model,
+            duration: sweep.duration.unwrap_or(base.scene.simulation.duration),
+            tolerance: sweep.tolerance.unwrap_or(1e-3),
+            file: sweep,
+            base,
+            laws,
+            vary,
+            per_cell,
+            fingerprint,
+        };
+        let duration = plan.duration;
+        plan.with_samples(per_cell, "samples")?
+            .with_duration(duration, "duration")?
+            .checked_tolerance()
+    }
+
+    fn checked_tolerance(self) -> Result<Self, SweepError> {
+        if self.tolerance.is_finite() && self.tolerance > 0.0 {
+            Ok(self)
+        } else {
+            Err(SweepError::field(
+                "tolerance",
+                format!("must be finite and > 0, got {}", self.tolerance),
+            ))
+        }
+    }
+
+    /// Grid cells (1 without grids).
+    pub fn cells(&self) -> u64 {
+        self.vary
+            .iter()
+            .map(|v| match &v.dist {
+                Dist::Grid(values) => values.len() as u64,
+                _ => 1,
+            })
+            .fold(1u64, |a, b| a.saturating_mul(b))
+    }
+
+    /// Samples in the whole sweep.
+    pub fn total(&self) -> u64 {
+        self.cells().saturating_mul(self.per_cell)
+    }
+
+    /// The grid values of sample `id` (None for the random parameters).
+    pub fn grid_values(&self, id: u64) -> Vec<Option<f64>> {
+        let mut cell = id / self.per_cell.max(1);
+        self.vary
+            .iter()
+            .map(|v| match &v.dist {
+                Dist::Grid(values) => {
+                    let n = values.len() as u64;
+                    let k = (cell % n) as usize;
+                    cell /= n;
+                    Some(values[k])
+                }
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// With `n` draws per grid cell (`--samples`); `field` names the setting in errors.
+    pub fn with_samples(mut self, n: u64, field: &str) -> Result<Self, SweepError> {
+        self.per_cell = n;
+        let total = self.total();
+        if n == 0 || total > MAX_SAMPLES {
+            return Err(SweepError::field(
+                field,
+                format!(
+                    "{n} draws x {} grid cells = {total} samples; must be 1..={MAX_SAMPLES}",
+                    self.cells()
+                ),
+            ));
+        }
+        Ok(self)
+    }
+
+    /// With another seed (`--seed`).
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// With another model (`--model`).
+    pub fn with_model(mut self, model: ModelKind) -> Self {
+        self.model = model;
+        self
+    }
+
+    /// With another run length (`--duration`); `field` names the setting in errors.
+    pub fn with_duration(mut self, duration: f64, field: &str) -> Result<Self, SweepError> {
+        self.base.check_duration(duration).map_err(|e| match e {
+            SceneError::Field { reason, .. } => SweepError::field(field, reason),
+            e => SweepError::Scene(e),
+        })?;
+        self.duration = duration;
+        Ok(self)
+    }
+}
+
+/// Each parameter at most once, and the points the base scene can take.
+fn check_vary(vary: &[Vary], base: &Prepared) -> Result<(), SweepError> {
+    for (i, v) in vary.iter().enumerate() {
+        if vary[..i].iter().any(|w| w.param == v.param) {
+            return Err(SweepError::field(
+                format!("vary[{i}].param"),
+                format!("`{}` is swept twice", v.name),
+            ));
+        }
+        if matches!(v.param, Param::TargetX0 | Param::TargetX1) && base.scene.target.x.is_none() {
+            return Err(SweepError::field(
+                format!("vary[{i}].param"),
+                "the base scene's target is a schedule; only a fixed `target.x` can be swept",
+            ));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,239 @@
+//! The sweep's figures: success rate against each swept value per law (with Wilson 95 %
+//! intervals), the settle-time ECDF per law, and a workspace map of the final error by target.
+
+use super::SweepError;
+use super::outcome::Outcome;
+use super::params::Param;
+use super::plan::SweepPlan;
+use super::summary::{Summary, edges};
+use crate::record::{Figure, RecordError, Root, axes, colour, finish, range, save_figure};
+use plotters::prelude::*;
+use std::path::Path;
+
+fn failed(e: impl std::fmt::Display) -> RecordError {
+    RecordError {
+        what: "figure".into(),
+        reason: e.to_string(),
+    }
+}
+
+fn legend(c: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+}
+
+/// One law's points: (bin centre, success rate, Wilson interval).
+type RatePoints = Vec<(f64, f64, [f64; 2])>;
+
+/// One law's targets: (x, y, final error, faulted).
+type TargetPoints = Vec<(f64, f64, f64, bool)>;
+
+/// Success rate against one swept value.
+struct SuccessFigure<'a> {
+    name: &'a str,
+    /// Per law: (bin centre, rate, interval).
+    series: Vec<(String, RatePoints)>,
+}
+
+impl Figure for SuccessFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError> {
+        let xs = self.series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0));
+        let (lo, hi) = range(xs);
+        let title = format!("Settled within tolerance against {}", self.name);
+        let mut chart = axes(
+            &root,
+            &title,
+            lo..hi,
+            -0.02..1.02,
+            (self.name, "success rate"),
+        )?;
+        for (i, (law, points)) in self.series.iter().enumerate() {
+            let c = colour(i);
+            let bars = points.iter().map(|(x, _, [l, h])| {
+                PathElement::new(vec![(*x, *l), (*x, *h)], c.stroke_width(1))
+            });
+            chart.draw_series(bars).map_err(failed)?;
+            chart
+                .draw_series(LineSeries::new(
+                    points.iter().map(|p| (p.0, p.1)),
+                    c.stroke_width(2),
+                ))
+                .map_err(failed)?
+                .label(law.as_str())
+                .legend(legend(c));
+            chart
+                .draw_series(
+                    points
+                        .iter()
+                        .map(|p| Circle::new((p.0, p.1), 4, c.filled())),
+                )
+                .map_err(failed)?;
+        }
+        finish(&mut chart, &root)
+    }
+}
+
+/// The empirical distribution of settle times per law (unsettled runs never arrive).
+struct EcdfFigure {
+    duration: f64,
+    series: Vec<(String, Vec<f64>, usize)>,
+}
+
+impl Figure for EcdfFigure {
+    fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError> {
+        let title = "Settle times (ECDF over all runs)";
+        let mut chart = axes(
+            &root,
+            title,
+            0.0..self.duration,
+            0.0..1.02,
+            ("settle time [s]", "share of runs settled"),
+        )?;
+        for (i, (law, times, runs)) in self.series.iter().enumerate() {
+            let c = colour(i);
+            let n = (*runs).max(1) as f64;
+            let mut pts = vec![(0.0, 0.0)];
+            for (k, t) in times.iter().enumerate() {
+                pts.push((*t, k as f64 / n));
+                pts.push((*t, (k + 1) as f64 / n));
+            }
+            pts.push((self.duration, times.len() as f64 / n));
+            chart
+                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                .map_err(failed)?
+                .label(law.as_str())
+                .legend(legend(c));
+        }
+        finish(&mut chart, &root)
+    }
+}
+
+/// Targets coloured by the final error (log scale), one panel per law.
+struct WorkspaceFigure {
+    laws: Vec<(String, TargetPoints)>,
+    tolerance: f64,
+}
+
+/// Blue (far below the tolerance) to red (100x above it, or a fault).
+fn heat(error: f64, tolerance: f64) -> RGBColor {
+    let u = ((error / tolerance).log10() + 2.0) / 4.0;
+    let u = if u.is_nan() { 1.0 } else { u.clamp(0.0, 1.0) };
+    RGBColor(
+        (255.0 * u) as u8,
+        (80.0 * (1.0 - (2.0 * u - 1.0).abs())) as u8,
+        (255.0 * (1.0 - u)) as u8,
+    )
+}
+
+impl Figure for WorkspaceFigure {
+    fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError> {
+        let panels = root.split_evenly((1, self.laws.len().max(1)));
+        let all = || self.laws.iter().flat_map(|(_, p)| p.iter());
+        let (xl, xh) = range(all().map(|p| p.0));
+        let (yl, yh) = range(all().map(|p| p.1));
+        for ((law, points), panel) in self.laws.iter().zip(panels) {
+            let title = format!("{law}: final |X~| (blue 1e-2 tol, red 1e2 tol or fault)");
+            let mut chart = axes(&panel, &title, xl..xh, yl..yh, ("X_d x [m]", "X_d y [m]"))?;
+            let dots = points.iter().map(|(x, y, e, fault)| {
+                let c = if *fault {
+                    BLACK
+                } else {
+                    heat(*e, self.tolerance)
+                };
+                Circle::new((*x, *y), 4, c.filled())
+            });
+            chart.draw_series(dots).map_err(failed)?;
+        }
+        root.present().map_err(failed)
+    }
+}
+
+/// Writes every figure of a sweep into `dir` as `ext` (`png` or `svg`).
+pub(super) fn write_all(
+    plan: &SweepPlan,
+    rows: &[Outcome],
+    dir: &Path,
+    ext: &str,
+) -> Result<(), SweepError> {
+    let out = |e: RecordError| SweepError::Output {
+        what: e.what,
+        reason: e.reason,
+    };
+    let summary = Summary::of(plan, rows);
+    for v in &plan.vary {
+        let Some(bins) = summary.bins.get(&v.name) else {
+            continue;
+        };
+        let edges = edges(&v.dist);
+        let centres: Vec<f64> = edges.iter().map(|(l, h)| 0.5 * (l + h)).collect();
+        // Laws side by side within a bin, so that equal rates do not hide each other.
+        let (lo, hi) = v.dist.span();
+        let step = (hi - lo) / edges.len().max(1) as f64;
+        let laws = plan.laws.len() as f64;
+        let shift = |i: usize| (i as f64 - 0.5 * (laws - 1.0)) * 0.6 * step / laws.max(1.0);
+        let series = plan
+            .laws
+            .iter()
+            .enumerate()
+            .map(|(i, (law, _))| {
+                let pts = bins
+                    .iter()
+                    .zip(&centres)
+                    .filter(|(b, _)| b.laws[i].rate.runs > 0)
+                    .map(|(b, x)| {
+                        let r = &b.laws[i].rate;
+                        (*x + shift(i), r.success_rate, r.wilson95)
+                    })
+                    .collect();
+                (law.clone(), pts)
+            })
+            .collect();
+        let file = dir.join(format!("success_{}.{ext}", v.name.replace('.', "_")));
+        save_figure(
+            &file,
+            (900, 560),
+            &SuccessFigure {
+                name: &v.name,
+                series,
+            },
+        )
+        .map_err(out)?;
+    }
+    let ecdf = EcdfFigure {
+        duration: plan.duration,
+        series: plan
+            .laws
+            .iter()
+            .map(|(law, _)| {
+                let mine = rows
+                    .iter()
+                    .filter(|o| &o.law == law && o.fault.as_deref() != Some("rejected"));
+                let mut t: Vec<f64> = mine.clone().filter_map(|o| o.settle_time).collect();
+                t.sort_by(f64::total_cmp);
+                (law.clone(), t, mine.count())
+            })
+            .collect(),
+    };
+    save_figure(&dir.join(format!("settle_ecdf.{ext}")), (900, 560), &ecdf).map_err(out)?;
+    let varies = |p| plan.vary.iter().any(|v| v.param == p);
+    if varies(Param::TargetX0) || varies(Param::TargetX1) {
+        let laws = plan
+            .laws
+            .iter()
+            .map(|(law, _)| {
+                let pts = rows
+                    .iter()
+                    .filter(|o| &o.law == law && o.fault.as_deref() != Some("rejected"))
+                    .map(|o| (o.x_d[0], o.x_d[1], o.final_error, o.fault.is_some()))
+                    .collect();
+                (law.clone(), pts)
+            })
+            .collect();
+        let fig = WorkspaceFigure {
+            laws,
+            tolerance: plan.tolerance,
+        };
+        let width = 520 * plan.laws.len().max(1) as u32;
+        save_figure(&dir.join(format!("workspace.{ext}")), (width, 560), &fig).map_err(out)?;
+    }
+    Ok(())
+}
