@@ -66,7 +66,8 @@ impl SweepPlan {
                 .zip(&grid)
                 .map(|(v, g)| g.or_else(|| v.dist.draw(&mut rng)).unwrap_or(f64::NAN))
                 .collect();
-            match self.scenes_for(&values, &mut rng) {
+            let before = rng.clone();
+            match self.scenes_for(&values, &mut rng, None) {
                 Ok(scenes) => {
                     return Ok(Draw {
                         id,
@@ -76,7 +77,12 @@ impl SweepPlan {
                         scenes,
                     });
                 }
-                Err(r) => rejections.push(r),
+                Err(mut r) => {
+                    if let Some(k) = self.culprit(&values, &before, &r) {
+                        r.param = self.vary[k].name.clone();
+                    }
+                    rejections.push(r);
+                }
             }
         }
         let last = rejections.last().cloned().unwrap_or(Rejection {
@@ -91,12 +97,35 @@ impl SweepPlan {
         })
     }
 
-    /// The scenes of one draw, or why it is rejected.
-    fn scenes_for(&self, values: &[f64], rng: &mut ChaCha8Rng) -> Result<Vec<Prepared>, Rejection> {
+    /// When several swept parameters share the failing section, the one whose value alone
+    /// (left at the base scene's) makes the draw valid.
+    fn culprit(&self, values: &[f64], rng: &ChaCha8Rng, r: &Rejection) -> Option<usize> {
+        let section = |k: usize| self.vary[k].param.section();
+        let blamed = self.vary.iter().position(|v| v.name == r.param)?;
+        let candidates: Vec<usize> = (0..self.vary.len())
+            .filter(|k| section(*k) == section(blamed))
+            .collect();
+        if candidates.len() < 2 {
+            return None;
+        }
+        candidates
+            .into_iter()
+            .find(|k| self.scenes_for(values, &mut rng.clone(), Some(*k)).is_ok())
+    }
+
+    /// The scenes of one draw (with parameter `skip` left at the base scene's value), or why
+    /// it is rejected.
+    fn scenes_for(
+        &self,
+        values: &[f64],
+        rng: &mut ChaCha8Rng,
+        skip: Option<usize>,
+    ) -> Result<Vec<Prepared>, Rejection> {
+        let kept = |k: usize| Some(k) != skip;
         let mut scene = self.base.scene.clone();
         scene.outputs = Default::default();
         let mut laws: Vec<ControllerSpec> = self.laws.iter().map(|(_, c)| c.clone()).collect();
-        let (truth, estimated) = self.robots_for(values, rng);
+        let (truth, estimated) = self.robots_for(values, rng, &kept);
         if self
             .vary
             .iter()
@@ -104,8 +133,10 @@ impl SweepPlan {
         {
             write_robots(&mut scene, &truth, &estimated);
         }
-        for (v, value) in self.vary.iter().zip(values) {
-            apply_point_or_setting(&mut scene, &mut laws, v.param, *value);
+        for (k, (v, value)) in self.vary.iter().zip(values).enumerate() {
+            if kept(k) {
+                apply_point_or_setting(&mut scene, &mut laws, v.param, *value);
+            }
         }
         self.check_margin(&scene, &truth)?;
         laws.into_iter()
@@ -120,11 +151,21 @@ impl SweepPlan {
     /// The drawn true robot and estimate. The estimate follows the truth with the base scene's
     /// kinematic errors, keeps the base scene's (nominal) dynamics, and then takes its own
     /// swept errors.
-    fn robots_for(&self, values: &[f64], rng: &mut ChaCha8Rng) -> (Robot, Robot) {
+    fn robots_for(
+        &self,
+        values: &[f64],
+        rng: &mut ChaCha8Rng,
+        kept: &dyn Fn(usize) -> bool,
+    ) -> (Robot, Robot) {
         let nominal = &self.base.robot;
         let mut truth = nominal.clone();
-        for (v, value) in self.vary.iter().zip(values) {
-            perturb_truth(&mut truth, v, *value, rng);
+        for (k, (v, value)) in self.vary.iter().zip(values).enumerate() {
+            // A skipped parameter still draws its signs, so that the others keep theirs.
+            match (kept(k), v.param.neutral()) {
+                (true, _) => perturb_truth(&mut truth, v, *value, rng),
+                (false, Some(n)) => perturb_truth(&mut truth, v, n, rng),
+                (false, None) => {}
+            }
         }
         let mut est = self.base.estimated.clone();
         for ((e, t), n) in est
@@ -144,10 +185,11 @@ impl SweepPlan {
                 t.base[1] + e.base[1] - n.base[1],
             ];
         }
-        for (v, value) in self.vary.iter().zip(values) {
+        for (k, (v, value)) in self.vary.iter().zip(values).enumerate() {
+            let value = if kept(k) { *value } else { 0.0 };
             match v.param {
-                Param::EstimateLengths => scale_lengths(&mut est, *value, v.per_link, rng),
-                Param::EstimateBases => move_bases(&mut est, *value, v.per_link, rng),
+                Param::EstimateLengths => scale_lengths(&mut est, value, v.per_link, rng),
+                Param::EstimateBases => move_bases(&mut est, value, v.per_link, rng),
                 _ => {}
             }
         }

@@ -115,6 +115,19 @@ impl Param {
         }
     }
 
+    /// For the robot parameters that draw random signs or directions: the value that leaves
+    /// the robot as the base scene has it (applying it keeps the random stream aligned).
+    pub(super) fn neutral(self) -> Option<f64> {
+        match self {
+            Param::EstimateLengths
+            | Param::EstimateBases
+            | Param::RobotLengths
+            | Param::RobotBases => Some(0.0),
+            Param::RobotMasses | Param::RobotInertias | Param::RobotCom => Some(1.0),
+            _ => None,
+        }
+    }
+
     /// Whether the value must be positive (a factor, a gain, a length, a period).
     fn positive(self) -> bool {
         matches!(

@@ -1,0 +1,294 @@
+//! Sweeps: identical results for any thread count and any shard split, a killed sweep resumed
+//! equals an uninterrupted one, the Wilson interval, and every bad input a clear error (exit 2).
+
+use parallel_npd::sweep::{self, Observer, RunOptions, Shard, SweepError, SweepPlan};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("parallel_npd_sweep_{}_{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn scenes() -> String {
+    format!("{}/scenes", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A small sweep: two laws, a random estimate error, a random target coordinate and a
+/// two-value gain grid (so grids, draws and redraws all take part), 1 s runs.
+fn small_sweep(dir: &Path, extra: &str) -> PathBuf {
+    let text = format!(
+        r#"
+description = "test"
+scene = "{s}/tuned.toml"
+samples = 4
+seed = 7
+duration = 1.0
+
+[[laws]]
+name = "neural_pd"
+
+[[laws]]
+name = "pd_estimated_gravity"
+controller = {{ law = "pd_gravity", kp = 400.0, kd = 0.5, gravity_model = "estimated" }}
+
+[[vary]]
+param = "estimate.lengths"
+dist = "uniform"
+lo = 0.0
+hi = 0.3
+
+[[vary]]
+param = "target.x0"
+dist = "normal"
+mean = 0.1
+sd = 0.02
+lo = 0.05
+hi = 0.15
+
+[[vary]]
+param = "controller.kp"
+dist = "grid"
+values = [300.0, 400.0]
+{extra}
+"#,
+        s = scenes()
+    );
+    let path = dir.join("small.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn options(out: &Path, threads: usize, shard: Shard) -> RunOptions {
+    RunOptions {
+        threads,
+        out: out.to_path_buf(),
+        resume: false,
+        shard,
+        plots: "png".into(),
+    }
+}
+
+/// `samples.csv` without its last column (`wall_s`, the only one that differs between runs).
+fn results(dir: &Path) -> String {
+    let text = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    text.lines()
+        .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
+        .collect()
+}
+
+#[test]
+fn results_do_not_depend_on_threads_or_shards() {
+    let dir = tmp("threads");
+    let plan = SweepPlan::load(&small_sweep(&dir, "")).unwrap();
+    assert_eq!(plan.total(), 8);
+    let one = dir.join("one");
+    let two = dir.join("two");
+    sweep::execute(&plan, &options(&one, 1, Shard::ALL), &()).unwrap();
+    sweep::execute(&plan, &options(&two, 2, Shard::ALL), &()).unwrap();
+    let reference = results(&one);
+    assert_eq!(reference.lines().count(), 1 + 8 * 2);
+    assert_eq!(reference, results(&two));
+    let shards: Vec<PathBuf> = (1..=3)
+        .map(|k| {
+            let d = dir.join(format!("shard{k}"));
+            sweep::execute(&plan, &options(&d, 2, Shard::new(k, 3).unwrap()), &()).unwrap();
+            d
+        })
+        .collect();
+    let merged = dir.join("merged");
+    let plan_again = sweep::plan_of(&shards[0]).unwrap();
+    sweep::merge(&plan_again, &merged, &shards, "png").unwrap();
+    assert_eq!(reference, results(&merged));
+    let summary = |d: &Path| std::fs::read_to_string(d.join("summary.json")).unwrap();
+    assert_eq!(summary(&one), summary(&merged));
+    for f in [
+        "settle_ecdf.png",
+        "success_estimate_lengths.png",
+        "success_controller_kp.png",
+    ] {
+        assert!(one.join(f).exists(), "{f}");
+    }
+}
+
+/// Stops after `after` samples, like a SIGINT.
+struct StopAfter {
+    after: u64,
+    seen: AtomicU64,
+}
+
+impl Observer for StopAfter {
+    fn progress(&self, done: u64, _total: u64) {
+        self.seen.store(done, Ordering::Relaxed);
+    }
+    fn stop_requested(&self) -> bool {
+        self.seen.load(Ordering::Relaxed) >= self.after
+    }
+}
+
+#[test]
+fn a_killed_sweep_resumed_equals_an_uninterrupted_one() {
+    let dir = tmp("resume");
+    let plan = SweepPlan::load(&small_sweep(&dir, "")).unwrap();
+    let whole = dir.join("whole");
+    sweep::execute(&plan, &options(&whole, 2, Shard::ALL), &()).unwrap();
+    let cut = dir.join("cut");
+    let stop = StopAfter {
+        after: 3,
+        seen: AtomicU64::new(0),
+    };
+    let err = sweep::execute(&plan, &options(&cut, 1, Shard::ALL), &stop).unwrap_err();
+    let SweepError::Interrupted { done, total } = err else {
+        panic!("{err}")
+    };
+    assert_eq!((done, total), (3, 8));
+    // A kill in the middle of a write leaves half a line behind.
+    let partial = cut.join("samples.partial.csv");
+    let kept = std::fs::read_to_string(&partial).unwrap();
+    assert_eq!(kept.lines().count(), 1 + 3 * 2, "{kept}");
+    std::fs::write(&partial, kept + "5,neural_pd,0,0.1").unwrap();
+    let mut again = options(&cut, 2, Shard::ALL);
+    // Without --resume the directory is refused, not overwritten.
+    let refused = sweep::execute(&plan, &again, &()).unwrap_err();
+    assert!(refused.to_string().contains("--resume"), "{refused}");
+    again.resume = true;
+    sweep::execute(&plan, &again, &()).unwrap();
+    assert_eq!(results(&whole), results(&cut));
+    assert!(!partial.exists());
+}
+
+#[test]
+fn wilson_interval_matches_published_values() {
+    // Newcombe (1998), Table I: 0/10, 1/10 and 81/263 ... and 5/10 by the closed form.
+    let cases = [
+        (0, 10, 0.0, 0.2775),
+        (1, 10, 0.0179, 0.4042),
+        (5, 10, 0.2366, 0.7634),
+        (81, 263, 0.2553, 0.3662),
+        (10, 10, 0.7225, 1.0),
+    ];
+    for (k, n, lo, hi) in cases {
+        let (l, h) = sweep::wilson_interval(k, n);
+        assert!(
+            (l - lo).abs() < 1e-4 && (h - hi).abs() < 1e-4,
+            "{k}/{n}: {l} {h}"
+        );
+    }
+    assert_eq!(sweep::wilson_interval(0, 0), (0.0, 1.0));
+}
+
+fn bin(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Runs the small sweep with `extra` appended and `args`, expecting exit 2 and `needle`.
+fn refused(name: &str, extra: &str, args: &[&str], needle: &str) {
+    let dir = tmp(name);
+    let file = small_sweep(&dir, extra);
+    let out = dir.join("out");
+    let mut all = vec![
+        "sweep",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    all.extend(args);
+    let o = bin(&all);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+    assert!(
+        err.contains(needle),
+        "{name}: expected `{needle}` in: {err}"
+    );
+}
+
+#[test]
+fn bad_sweeps_are_clear_errors() {
+    refused("unknown", "colour = 3", &[], "unknown field `colour`");
+    let range = "[[vary]]\nparam = \"robot.payload\"\ndist = \"uniform\"\n";
+    refused(
+        "empty",
+        &format!("{range}lo = 0.2\nhi = 0.2"),
+        &[],
+        "`vary[3].hi`: the range is empty or reversed",
+    );
+    refused(
+        "reversed",
+        &format!("{range}lo = 0.5\nhi = 0.2"),
+        &[],
+        "`vary[3].hi`: the range is empty or reversed",
+    );
+    let normal = "[[vary]]\nparam = \"robot.payload\"\ndist = \"normal\"\nmean = 0.1\nsd = -0.1";
+    refused("sd", normal, &[], "`vary[3].sd`: must be > 0, got -0.1");
+    refused("zero", "", &["--samples", "0"], "`--samples`: 0 draws");
+    refused(
+        "many",
+        "",
+        &["--samples", "20000000"],
+        "must be 1..=10000000",
+    );
+    refused(
+        "shard",
+        "",
+        &["--shard", "3/2"],
+        "`--shard`: `3/2`: expected K/N with 1 <= K <= N",
+    );
+    let param = "[[vary]]\nparam = \"robot.colour\"\ndist = \"uniform\"\nlo = 0\nhi = 1";
+    refused(
+        "param",
+        param,
+        &[],
+        "`vary[3].param`: unknown parameter `robot.colour`",
+    );
+}
+
+#[test]
+fn resume_refuses_another_sweeps_directory() {
+    let dir = tmp("other");
+    let file = small_sweep(&dir, "");
+    let out = dir.join("out");
+    let (f, o) = (file.to_str().unwrap(), out.to_str().unwrap());
+    let first = bin(&["sweep", f, "--out", o, "--samples", "1"]);
+    assert_eq!(
+        first.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let second = bin(&[
+        "sweep",
+        f,
+        "--out",
+        o,
+        "--samples",
+        "1",
+        "--seed",
+        "8",
+        "--resume",
+    ]);
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("`--resume`") && err.contains("its seed is `7`, this one's `8`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_parameter_that_rejects_most_draws_is_named() {
+    // Targets far outside the workspace: almost every draw is unreachable.
+    let extra = "[[vary]]\nparam = \"target.x1\"\ndist = \"uniform\"\nlo = 0.5\nhi = 0.9";
+    refused(
+        "rejected",
+        extra,
+        &["--samples", "2"],
+        "mostly because of `target.x1`",
+    );
+}
