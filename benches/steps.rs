@@ -17,5 +17,22 @@ fn steps(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, steps);
+/// One sample of `sweeps/throughput.toml` (a draw of the estimated kinematics, then a 1 s
+/// neural PD run on the analytic model, measured as the sweep measures it).
+fn sweep_sample(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/throughput.toml");
+    let plan = parallel_npd::sweep::SweepPlan::load(&path)
+        .and_then(|p| p.with_duration(1.0, "duration"))
+        .expect("throughput sweep");
+    let mut id = 0;
+    c.bench_function("sweep/sample_1s", |b| {
+        b.iter(|| {
+            id += 1;
+            let draw = plan.draw(id % plan.total()).expect("draw");
+            plan.run_law(&draw, 0, &|| false).expect("run")
+        })
+    });
+}
+
+criterion_group!(benches, steps, sweep_sample);
 criterion_main!(benches);

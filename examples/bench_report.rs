@@ -42,7 +42,35 @@ struct Report {
     analytic_realtime_factor: f64,
     /// Engine closed-loop step over the analytic closed-loop step.
     engine_over_analytic: f64,
+    /// Simulated seconds per wall second of `sweeps/throughput.toml` (neural PD, analytic
+    /// model, dt = 1 ms, outputs included) on 1 thread and on 2.
+    sweep_sim_s_per_wall_s_1t: f64,
+    sweep_sim_s_per_wall_s_2t: f64,
+    /// Wall time of the whole 1,000-draw sweep on 2 threads, s.
+    sweep_1000_draws_2t_s: f64,
     optimized_build: bool,
+}
+
+/// Runs `samples` draws of `sweeps/throughput.toml` on `threads` threads: (simulated seconds
+/// per wall second, wall seconds).
+fn sweep_rate(samples: u64, threads: usize) -> anyhow::Result<(f64, f64)> {
+    use parallel_npd::sweep::{RunOptions, Shard, SweepPlan, execute};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/throughput.toml");
+    let plan = SweepPlan::load(&path)?.with_samples(samples, "samples")?;
+    let out = std::env::temp_dir().join(format!("bench_sweep_{}_{threads}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let opts = RunOptions {
+        threads,
+        out: out.clone(),
+        resume: false,
+        shard: Shard::ALL,
+        plots: "png".into(),
+    };
+    let start = std::time::Instant::now();
+    execute(&plan, &opts, &())?;
+    let wall = start.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&out);
+    Ok((samples as f64 * plan.duration / wall, wall))
 }
 
 fn time(w: Workload, seconds: f64) -> anyhow::Result<f64> {
@@ -66,6 +94,8 @@ fn main() -> anyhow::Result<()> {
         us.insert(w.name(), 1e6 * time(w, args.seconds)?);
     }
     let dt_us = 1e3;
+    let one = sweep_rate((100.0 * args.seconds) as u64, 1)?.0;
+    let (two, full) = sweep_rate(1000, 2)?;
     let r = Report {
         analytic_rk4_step_us: us["analytic_rk4_step"],
         analytic_sim_step_us: us["analytic_sim_step"],
@@ -81,6 +111,9 @@ fn main() -> anyhow::Result<()> {
         engine_realtime_factor: dt_us / us["engine_step"],
         analytic_realtime_factor: dt_us / us["analytic_closed_loop_step"],
         engine_over_analytic: us["engine_step"] / us["analytic_closed_loop_step"],
+        sweep_sim_s_per_wall_s_1t: one,
+        sweep_sim_s_per_wall_s_2t: two,
+        sweep_1000_draws_2t_s: full,
         optimized_build: !cfg!(debug_assertions),
     };
     if args.json {
@@ -136,6 +169,24 @@ fn main() -> anyhow::Result<()> {
             None => println!("{name:<36} {v:>10.3} {:>10} {:>8}", "-", ""),
         }
     }
+    let at_least = |v: f64, target: f64| if v >= target { "met" } else { "MISSED" };
+    let sweep_rows = [
+        ("sweep sim s / wall s, 1 thread", one, 250.0),
+        ("sweep sim s / wall s, 2 threads", two, 1.8 * one),
+    ];
+    for (name, v, t) in sweep_rows {
+        println!(
+            "{name:<36} {v:>10.1} {:>10} {:>8}",
+            format!(">= {t:.0}"),
+            at_least(v, t)
+        );
+    }
+    println!(
+        "{:<36} {full:>10.2} {:>10} {:>8}",
+        "1,000-draw sweep, 2 threads (s)",
+        "<= 15",
+        verdict(full, 15.0)
+    );
     println!(
         "{:<36} {:>10.1}",
         "engine real-time factor", r.engine_realtime_factor

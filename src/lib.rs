@@ -12,10 +12,11 @@
 //! 5. [`runner`]: closed-loop runs on either model, one fault monitor, traces;
 //! 6. [`verify`] (engine against model) and [`analysis`] (Theorem 4, Lyapunov);
 //! 7. [`scene`] (TOML scene files), then [`record`] (CSV, figures, rerun) and [`perf`]
-//!    (benchmark workloads); the `parallel-npd` binary on top.
+//!    (benchmark workloads), then [`sweep`] (robustness campaigns over scenes); the
+//!    `parallel-npd` binary on top.
 //!
-//! Features: `cli` (default: the binary, with `record` and `rerun`), `record` (CSV and PNG
-//! figures), `rerun` (recordings), `f64` (the engine in double precision). With
+//! Features: `cli` (default: the binary, with `record`, `rerun` and `sweep`), `record` (CSV and
+//! PNG figures), `sweep` (Monte-Carlo and grid sweeps: rayon, rand), `rerun` (recordings), `f64` (the engine in double precision). With
 //! `default-features = false` the library depends on rapier2d, parry2d, nalgebra, serde,
 //! serde_json, toml and thiserror only.
 #![warn(missing_docs)]

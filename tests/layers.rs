@@ -1,12 +1,13 @@
 //! The library's layers import only from the layers below them (rapier's acyclic pipeline):
-//! robot -> model -> control -> engine -> runner -> verify, analysis -> scene -> record, perf.
+//! robot -> model -> control -> engine -> runner -> verify, analysis -> scene -> record, perf
+//! -> sweep.
 //! An import of `crate::X` from a module of a layer at or below X's (other than its own
 //! module) fails here, naming the file, the line and both layers.
 
 use std::path::Path;
 
 /// Each top-level module and its layer; a module may use only modules of lower layers.
-const LAYERS: [(&str, u32); 10] = [
+const LAYERS: [(&str, u32); 11] = [
     ("robot", 0),
     ("model", 1),
     ("control", 2),
@@ -17,6 +18,7 @@ const LAYERS: [(&str, u32); 10] = [
     ("scene", 6),
     ("record", 7),
     ("perf", 7),
+    ("sweep", 8),
 ];
 
 fn layer(module: &str) -> Option<u32> {

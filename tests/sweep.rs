@@ -292,3 +292,96 @@ fn a_parameter_that_rejects_most_draws_is_named() {
         "mostly because of `target.x1`",
     );
 }
+
+#[test]
+fn sigint_keeps_finished_samples_and_resume_finishes_the_sweep() {
+    let dir = tmp("sigint");
+    let file = small_sweep(&dir, "");
+    let (cut, whole) = (dir.join("cut"), dir.join("whole"));
+    let f = file.to_str().unwrap();
+    // 400 samples (200 per grid cell) of 1 s with two laws: seconds of work on one thread.
+    let args = |out: &Path| {
+        vec![
+            "sweep".to_string(),
+            f.into(),
+            "--samples".into(),
+            "30".into(),
+            "--threads".into(),
+            "1".into(),
+            "--out".into(),
+            out.to_str().unwrap().into(),
+        ]
+    };
+    let child = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
+        .args(args(&cut))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let partial = cut.join("samples.partial.csv");
+    let lines = || std::fs::read_to_string(&partial).map_or(0, |t| t.lines().count());
+    let start = std::time::Instant::now();
+    while lines() < 1 + 2 * 3 && start.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    assert!(kill.unwrap().success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("samples done; `--resume` finishes the sweep"),
+        "{err}"
+    );
+    let kept = lines();
+    assert!(kept >= 7 && kept < 1 + 2 * 400, "{kept} lines kept");
+    let mut resume = args(&cut);
+    resume.push("--resume".into());
+    let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
+        .args(&resume)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
+        .args(args(&whole))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    assert_eq!(results(&whole), results(&cut));
+}
+
+#[test]
+fn the_worst_samples_are_recorded_for_the_viewer() {
+    let dir = tmp("worst");
+    let file = small_sweep(&dir, "");
+    let out = dir.join("out");
+    let o = bin(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--samples",
+        "2",
+        "--record-worst",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let rrds: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.path().extension().is_some_and(|x| x == "rrd"))
+        .collect();
+    assert_eq!(rrds.len(), 2);
+    assert!(rrds.iter().all(|e| e.metadata().unwrap().len() > 10_000));
+}

@@ -140,7 +140,11 @@ impl Prepared {
                 None => format!("target.schedule[{i}]"),
             };
             check.reachable(x, &path)?;
-            check.reachable_estimated(x, &path)?;
+            // Only the joint PD turns X_d into joint angles of the estimate; the task-space
+            // laws evaluate S-hat at the measured angles and need no estimated IK.
+            if scene.controller.law == Law::JointPd {
+                check.reachable_estimated(x, &path)?;
+            }
         }
         let substeps = check_simulation(&scene.simulation)?;
         check_outputs(&scene.outputs)?;

@@ -27,6 +27,17 @@ type RatePoints = Vec<(f64, f64, [f64; 2])>;
 /// One law's targets: (x, y, final error, faulted).
 type TargetPoints = Vec<(f64, f64, f64, bool)>;
 
+/// Whether a swept value is shown on a log axis: log-uniform draws, and positive grids over
+/// two decades or more.
+fn log_axis(dist: &super::params::Dist) -> bool {
+    let (lo, hi) = dist.span();
+    match dist {
+        super::params::Dist::LogUniform { .. } => true,
+        super::params::Dist::Grid(_) => lo > 0.0 && hi / lo >= 100.0,
+        _ => false,
+    }
+}
+
 /// Success rate against one swept value.
 struct SuccessFigure<'a> {
     name: &'a str,
@@ -126,13 +137,19 @@ fn heat(error: f64, tolerance: f64) -> RGBColor {
 
 impl Figure for WorkspaceFigure {
     fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError> {
+        root.fill(&WHITE).map_err(failed)?;
+        let caption = format!(
+            "Final |X~| by target X_d: blue <= {:.0e} m, red >= {:.0e} m (log scale), black: fault",
+            self.tolerance / 100.0,
+            self.tolerance * 100.0
+        );
+        let root = root.titled(&caption, ("sans-serif", 20)).map_err(failed)?;
         let panels = root.split_evenly((1, self.laws.len().max(1)));
         let all = || self.laws.iter().flat_map(|(_, p)| p.iter());
         let (xl, xh) = range(all().map(|p| p.0));
         let (yl, yh) = range(all().map(|p| p.1));
         for ((law, points), panel) in self.laws.iter().zip(panels) {
-            let title = format!("{law}: final |X~| (blue 1e-2 tol, red 1e2 tol or fault)");
-            let mut chart = axes(&panel, &title, xl..xh, yl..yh, ("X_d x [m]", "X_d y [m]"))?;
+            let mut chart = axes(&panel, law, xl..xh, yl..yh, ("X_d x [m]", "X_d y [m]"))?;
             let dots = points.iter().map(|(x, y, e, fault)| {
                 let c = if *fault {
                     BLACK
@@ -164,9 +181,12 @@ pub(super) fn write_all(
             continue;
         };
         let edges = edges(&v.dist);
-        let centres: Vec<f64> = edges.iter().map(|(l, h)| 0.5 * (l + h)).collect();
+        let log = log_axis(&v.dist);
+        let axis = |x: f64| if log { x.log10() } else { x };
+        let centres: Vec<f64> = edges.iter().map(|(l, h)| axis(0.5 * (l + h))).collect();
         // Laws side by side within a bin, so that equal rates do not hide each other.
         let (lo, hi) = v.dist.span();
+        let (lo, hi) = (axis(lo), axis(hi));
         let step = (hi - lo) / edges.len().max(1) as f64;
         let laws = plan.laws.len() as f64;
         let shift = |i: usize| (i as f64 - 0.5 * (laws - 1.0)) * 0.6 * step / laws.max(1.0);
@@ -188,11 +208,16 @@ pub(super) fn write_all(
             })
             .collect();
         let file = dir.join(format!("success_{}.{ext}", v.name.replace('.', "_")));
+        let name = if log {
+            format!("log10 {}", v.name)
+        } else {
+            v.name.clone()
+        };
         save_figure(
             &file,
             (900, 560),
             &SuccessFigure {
-                name: &v.name,
+                name: &name,
                 series,
             },
         )
