@@ -335,7 +335,7 @@ fn sigint_keeps_finished_samples_and_resume_finishes_the_sweep() {
         "{err}"
     );
     let kept = lines();
-    assert!(kept >= 7 && kept < 1 + 2 * 400, "{kept} lines kept");
+    assert!((7..1 + 2 * 400).contains(&kept), "{kept} lines kept");
     let mut resume = args(&cut);
     resume.push("--resume".into());
     let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
@@ -384,4 +384,82 @@ fn the_worst_samples_are_recorded_for_the_viewer() {
         .collect();
     assert_eq!(rrds.len(), 2);
     assert!(rrds.iter().all(|e| e.metadata().unwrap().len() > 10_000));
+}
+
+/// A one-cell grid sweep over `vary` (TOML of `[[vary]]` tables) of the tuned scene.
+fn one_draw(vary: &str) -> sweep::Draw {
+    let text = format!(
+        "description = \"t\"\nscene = \"{}/tuned.toml\"\nduration = 1.0\n{vary}",
+        scenes()
+    );
+    let plan = SweepPlan::parse(&text, "t.toml", "t", Path::new(".")).unwrap();
+    plan.draw(0).unwrap()
+}
+
+fn grid(param: &str, value: f64, per: &str) -> String {
+    format!("[[vary]]\nparam = \"{param}\"\ndist = \"grid\"\nvalues = [{value}]\nper = \"{per}\"\n")
+}
+
+#[test]
+fn each_parameter_changes_what_it_names() {
+    let d = one_draw(&grid("estimate.lengths", 0.1, "common"));
+    let (truth, est) = (&d.scenes[0].robot, &d.scenes[0].estimated);
+    assert!(
+        est.branches
+            .iter()
+            .all(|b| (b.a - 0.11).abs() < 1e-12 && (b.b_c - 0.055).abs() < 1e-12)
+    );
+    assert!(truth.branches.iter().all(|b| b.a == 0.1));
+    let d = one_draw(&grid("estimate.lengths_abs", 0.02, "link"));
+    let est = &d.scenes[0].estimated;
+    assert!(
+        est.branches
+            .iter()
+            .all(|b| [0.08, 0.12].iter().any(|l| (b.a - l).abs() < 1e-12))
+    );
+    let d = one_draw(&grid("estimate.bases", 0.01, "link"));
+    for (e, t) in d.scenes[0]
+        .estimated
+        .branches
+        .iter()
+        .zip(&d.scenes[0].robot.branches)
+    {
+        let moved = (e.base[0] - t.base[0]).hypot(e.base[1] - t.base[1]);
+        assert!((moved - 0.01).abs() < 1e-12, "{moved}");
+    }
+    let d = one_draw(&grid("robot.base_side", 0.27, "common"));
+    let b = &d.scenes[0].robot.branches;
+    let side =
+        |i: usize, j: usize| (b[i].base[0] - b[j].base[0]).hypot(b[i].base[1] - b[j].base[1]);
+    assert!(
+        [side(0, 1), side(1, 2), side(2, 0)]
+            .iter()
+            .all(|s| (s - 0.27).abs() < 1e-12)
+    );
+    // The estimate follows the true geometry (exact kinematics in the base scene).
+    assert_eq!(d.scenes[0].estimated.branches[2].base, b[2].base);
+    let d = one_draw(&grid("robot.payload", 0.4, "common"));
+    assert_eq!(
+        d.scenes[0].robot.payload.as_ref().map(|p| p.mass),
+        Some(0.4)
+    );
+    assert!(
+        d.scenes[0].estimated.payload.is_none(),
+        "the estimate is not told"
+    );
+    let d = one_draw(&grid("robot.masses", 1.5, "common"));
+    assert!(
+        d.scenes[0]
+            .robot
+            .branches
+            .iter()
+            .all(|b| (b.m1 - 0.75).abs() < 1e-12)
+    );
+    assert!(d.scenes[0].estimated.branches.iter().all(|b| b.m1 == 0.5));
+    let d = one_draw(&grid("simulation.control_period", 0.0023, "common"));
+    assert_eq!(d.scenes[0].substeps, 2);
+    let d = one_draw(&grid("controller.mu", 3.5, "common"));
+    assert_eq!(d.scenes[0].scene.controller.mu, Some(3.5));
+    let d = one_draw(&grid("target.x1", 0.25, "common"));
+    assert_eq!(d.scenes[0].target.points()[0].1.y, 0.25);
 }

@@ -189,6 +189,7 @@ impl SweepPlan {
             let value = if kept(k) { *value } else { 0.0 };
             match v.param {
                 Param::EstimateLengths => scale_lengths(&mut est, value, v.per_link, rng),
+                Param::EstimateLengthsAbsolute => offset_lengths(&mut est, value, v.per_link, rng),
                 Param::EstimateBases => move_bases(&mut est, value, v.per_link, rng),
                 _ => {}
             }
@@ -296,6 +297,22 @@ fn scale_lengths(robot: &mut Robot, v: f64, per_link: bool, rng: &mut ChaCha8Rng
             (1.0, 1.0)
         };
         let (fa, fb) = (1.0 + sa * v, 1.0 + sb * v);
+        b.a *= fa;
+        b.a_c *= fa;
+        b.b *= fb;
+        b.b_c *= fb;
+    }
+}
+
+/// Every link `x + s v` m, with `s = +-1` per link or `s = 1` for all; centres of mass follow.
+fn offset_lengths(robot: &mut Robot, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
+    for b in &mut robot.branches {
+        let (sa, sb) = if per_link {
+            (sign(rng), sign(rng))
+        } else {
+            (1.0, 1.0)
+        };
+        let (fa, fb) = (1.0 + sa * v / b.a, 1.0 + sb * v / b.b);
         b.a *= fa;
         b.a_c *= fa;
         b.b *= fb;

@@ -13,6 +13,8 @@ pub enum Param {
     /// The controller's link lengths: each `x (1 +- v)` (`per = "link"`, random signs) or all
     /// `x (1 + v)` (`common`).
     EstimateLengths,
+    /// The controller's link lengths, each `x +- v` m (random signs) or all `x + v` (`common`).
+    EstimateLengthsAbsolute,
     /// The controller's base points, each moved by `v` m in a random direction (or all in one).
     EstimateBases,
     /// The true link lengths, like `EstimateLengths` (the estimate keeps its own error).
@@ -73,8 +75,9 @@ pub enum Gain {
 }
 
 /// Every parameter name a sweep file may use, with its meaning.
-pub const PARAM_NAMES: [(&str, Param); 26] = [
+pub const PARAM_NAMES: [(&str, Param); 27] = [
     ("estimate.lengths", Param::EstimateLengths),
+    ("estimate.lengths_abs", Param::EstimateLengthsAbsolute),
     ("estimate.bases", Param::EstimateBases),
     ("robot.lengths", Param::RobotLengths),
     ("robot.bases", Param::RobotBases),
@@ -106,7 +109,9 @@ impl Param {
     /// The scene section whose errors a rejected draw blames on this parameter.
     pub fn section(self) -> &'static str {
         match self {
-            Param::EstimateLengths | Param::EstimateBases => "estimate",
+            Param::EstimateLengths | Param::EstimateLengthsAbsolute | Param::EstimateBases => {
+                "estimate"
+            }
             Param::InitialX0 | Param::InitialX1 => "initial",
             Param::TargetX0 | Param::TargetX1 => "target",
             Param::Gain(_) => "controller",
@@ -120,6 +125,7 @@ impl Param {
     pub(super) fn neutral(self) -> Option<f64> {
         match self {
             Param::EstimateLengths
+            | Param::EstimateLengthsAbsolute
             | Param::EstimateBases
             | Param::RobotLengths
             | Param::RobotBases => Some(0.0),
