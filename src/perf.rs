@@ -119,7 +119,7 @@ enum State {
         xdot: Vector2<f64>,
     },
     Controller {
-        control: ControlLoop,
+        control: Box<ControlLoop>,
         x: Vector2<f64>,
         q: Configuration,
     },
@@ -180,7 +180,7 @@ impl Runner {
                 xdot: Vector2::new(0.05, -0.02),
             },
             Workload::ControllerStep => State::Controller {
-                control: p.controller()?,
+                control: Box::new(p.controller()?),
                 x: p.x0,
                 q: p.robot.ik(&p.x0)?,
             },

@@ -32,7 +32,8 @@ fn csv_holds_both_models_with_the_documented_columns() {
             "loop_gap",
             "cond_s",
             "weights_norm",
-            "lyapunov"
+            "lyapunov",
+            "internal_force"
         ]
     );
     let rows: Vec<csv::StringRecord> = r.records().map(Result::unwrap).collect();

@@ -45,6 +45,59 @@ pub struct ControlLoop {
     limits: Option<TorqueLimits>,
     stats: SaturationStats,
     clamped: Vec<bool>,
+    preload: Option<Preload>,
+    sampled_q: Option<crate::robot::Configuration>,
+}
+
+/// A constant internal force added to any law: `p` N m along the null space of `S-hat^T`
+/// (the all-ones torque projected there, normalised), as redundantly actuated rigs preload
+/// their loops against backlash. It does not move the end effector when `S-hat = S`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Preload {
+    magnitude: f64,
+    kinematics: crate::robot::Robot,
+}
+
+impl Preload {
+    /// `magnitude` N m (finite) in the null space of the S of `kinematics` (the controller's
+    /// estimate), which must be redundantly actuated (N > 2).
+    pub fn new(magnitude: f64, kinematics: crate::robot::Robot) -> Result<Self, ControlError> {
+        if !magnitude.is_finite() {
+            return Err(ControlError::Preload(format!(
+                "must be finite, got {magnitude}"
+            )));
+        }
+        if kinematics.n() <= 2 {
+            return Err(ControlError::Preload(format!(
+                "a robot with {} branches has no internal forces (needs N > 2)",
+                kinematics.n()
+            )));
+        }
+        Ok(Self {
+            magnitude,
+            kinematics,
+        })
+    }
+
+    /// Adds the preload at the measured angles to `tau`.
+    fn add(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
+        let s = self
+            .kinematics
+            .s_matrix(&obs.q)
+            .map_err(ControlError::Kinematics)?;
+        let ones = [1.0; crate::robot::MAX_BRANCHES];
+        let mut n = [0.0; crate::robot::MAX_BRANCHES];
+        let m = tau.len().min(n.len());
+        s.internal_part(&ones[..m], &mut n[..m])
+            .map_err(ControlError::Kinematics)?;
+        let norm = n[..m].iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm > 0.0 {
+            for (t, v) in tau.iter_mut().zip(&n[..m]) {
+                *t += self.magnitude * v / norm;
+            }
+        }
+        Ok(())
+    }
 }
 
 impl ControlLoop {
@@ -80,7 +133,22 @@ impl ControlLoop {
             controller,
             target,
             clamped: vec![false; m],
+            preload: None,
+            sampled_q: None,
         })
+    }
+
+    /// With a constant null-space preload added to every torque the law commands.
+    pub fn with_preload(mut self, preload: Preload) -> Result<Self, ControlError> {
+        if preload.kinematics.n() != self.actuators() {
+            return Err(ControlError::Preload(format!(
+                "the preload's robot has {} actuators, the law {}",
+                preload.kinematics.n(),
+                self.actuators()
+            )));
+        }
+        self.preload = Some(preload);
+        Ok(self)
     }
 
     /// Evaluates the law at `obs` with the current internal state; the saturated torque is held
@@ -88,6 +156,10 @@ impl ControlLoop {
     pub fn sample(&mut self, obs: &Observation) -> Result<&[f64], ControlError> {
         self.controller
             .evaluate(obs, &self.state, &mut self.tau, &mut self.rate)?;
+        if let Some(p) = &self.preload {
+            p.add(obs, &mut self.tau)?;
+        }
+        self.sampled_q = Some(obs.q);
         self.stats.samples += 1;
         if saturate(self.limits.as_ref(), &mut self.tau, Some(&mut self.clamped)) {
             self.stats.saturated_samples += 1;
@@ -116,6 +188,9 @@ impl ControlLoop {
         rate: &mut [f64],
     ) -> Result<(), ControlError> {
         self.controller.evaluate(obs, state, tau, rate)?;
+        if let Some(p) = &self.preload {
+            p.add(obs, tau)?;
+        }
         saturate(self.limits.as_ref(), tau, None);
         Ok(())
     }
@@ -143,6 +218,11 @@ impl ControlLoop {
     /// Number of actuators.
     pub fn actuators(&self) -> usize {
         self.tau.len()
+    }
+    /// The measured joint angles of the last control sample (None before the first): where
+    /// the held torque was computed.
+    pub fn sampled_q(&self) -> Option<&crate::robot::Configuration> {
+        self.sampled_q.as_ref()
     }
     /// Which actuators the last control sample clamped.
     pub fn clamped(&self) -> &[bool] {

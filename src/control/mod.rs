@@ -15,11 +15,11 @@ mod rbf;
 mod target;
 
 pub use baselines::{JointPd, PdGravity, ZeroTorque};
-pub use control_loop::{ControlLoop, SaturationStats, TorqueLimits};
+pub use control_loop::{ControlLoop, Preload, SaturationStats, TorqueLimits};
 pub use gains::{GainError, finite_positive, spd_matrix};
 pub use neural_pd::{NeuralPd, NeuralPdGains, NeuralPdTerms};
 pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};
-pub use target::{Reference, Target, TargetError, TargetPoint};
+pub use target::{Path, Reference, Target, TargetError, TargetPoint};
 
 use crate::robot::{Configuration, ModelError};
 use nalgebra::Vector2;
@@ -87,6 +87,9 @@ pub enum ControlError {
     /// Torque limits that do not fit the law.
     #[error("torque_limit: {0}")]
     TorqueLimit(String),
+    /// A null-space preload that cannot be applied.
+    #[error("preload: {0}")]
+    Preload(String),
 }
 
 /// A law `tau_a = u(observation)` without internal state (eqs. 14 and the joint PD).

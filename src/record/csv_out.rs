@@ -1,4 +1,4 @@
-//! CSV: `model,t,x,y,vx,vy,ex,ey,tau_1..tau_m,loop_gap,cond_s,weights_norm,lyapunov`, one row per
+//! CSV: `model,t,x,y,vx,vy,ex,ey,tau_1..tau_m,loop_gap,cond_s,weights_norm,lyapunov,internal_force`, one row per
 //! sample, every model's trace in the same file (`loop_gap` empty for the analytic model,
 //! `lyapunov`, the sum of the terms of eq. 22, empty for laws without weights). Written as the
 //! run goes ([`CsvStream`]) and flushed at least once a second, so a killed run keeps its rows.
@@ -28,7 +28,16 @@ impl CsvStream {
             .map(|s| s.to_string())
             .collect();
         header.extend((1..=m).map(|i| format!("tau_{i}")));
-        header.extend(["loop_gap", "cond_s", "weights_norm", "lyapunov"].map(String::from));
+        header.extend(
+            [
+                "loop_gap",
+                "cond_s",
+                "weights_norm",
+                "lyapunov",
+                "internal_force",
+            ]
+            .map(String::from),
+        );
         writer.write_record(&header).map_err(failed(&name))?;
         Ok(Self {
             writer,
@@ -55,6 +64,7 @@ impl CsvStream {
         row.push(s.loop_gap.as_ref().map_or(String::new(), num));
         row.extend([s.cond_s, s.weights_norm()].iter().map(num));
         row.push(s.lyapunov.map_or(String::new(), |v| num(&v.total())));
+        row.push(num(&s.internal_force));
         self.writer.write_record(&row).map_err(failed(&self.name))?;
         if self.last_flush.elapsed() >= Duration::from_secs(1) {
             self.flush()?;

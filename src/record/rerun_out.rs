@@ -8,7 +8,7 @@
 //! - `plots/error/{model}/{x,y,norm}`, `plots/velocity/{model}/{x,y}`,
 //!   `plots/torque/{model}/tau_{i}`, `plots/weights_norm/{model}`,
 //!   `plots/lyapunov/{model}/{kinetic,potential,cross,weights}` (the terms of eq. 22),
-//!   `plots/cond_s/{model}`, and `plots/loop_gap/engine` (the analytic model has no loops).
+//!   `plots/cond_s/{model}`, `plots/internal_force/{model}` (the torque's null-space part), and `plots/loop_gap/engine` (the analytic model has no loops).
 
 use super::{RecordError, failed};
 use crate::robot::{Configuration, Robot};
@@ -108,6 +108,7 @@ pub fn layout_with(difference: bool) -> rerun::blueprint::Blueprint {
         series("weights |V-hat|", "plots/weights_norm").into(),
         series("engine loop gap (m)", "plots/loop_gap").into(),
         series("cond(S)", "plots/cond_s").into(),
+        series("internal force |tau_int| (N m)", "plots/internal_force").into(),
         series("Lyapunov (22) terms", "plots/lyapunov").into(),
     ]);
     let mut rows = vec![series("position error X~ (m), every model", "plots/error").into()];
@@ -423,6 +424,7 @@ fn log_scalars(rec: &rerun::RecordingStream, model: &str, s: &Sample) -> Logged 
         (format!("velocity/{model}/y"), s.xdot[1]),
         (format!("weights_norm/{model}"), s.weights_norm()),
         (format!("cond_s/{model}"), s.cond_s),
+        (format!("internal_force/{model}"), s.internal_force),
     ];
     for (i, t) in s.tau.iter().enumerate() {
         series.push((format!("torque/{model}/tau_{}", i + 1), *t));

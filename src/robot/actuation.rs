@@ -92,6 +92,16 @@ impl ActuationJacobian {
         self.mul(&(inv * u), out);
         Ok(())
     }
+    /// The internal-force part of `tau` into `out`: its component in the null space of `S^T`,
+    /// `tau - (S^T)^+ S^T tau`, which strains the closed loops without moving the end effector
+    /// (only redundantly actuated robots, N > 2, have one). Fails when S has rank < 2.
+    pub fn internal_part(&self, tau: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
+        self.pinv_t_mul(&self.st_mul(tau), out)?;
+        for (o, t) in out.iter_mut().zip(tau) {
+            *o = t - *o;
+        }
+        Ok(())
+    }
     /// Condition number (ratio of largest to smallest singular value); infinite if rank < 2.
     pub fn cond(&self) -> f64 {
         let (lo, hi) = sym2_eigenvalues(&self.sts());

@@ -308,6 +308,12 @@ impl Simulation for AnalyticSim {
     }
 
     fn sample(&self) -> Sample {
-        record_sample(self.time(), &self.state(), self.cond_s, &self.control)
+        record_sample(
+            self.time(),
+            &self.robot,
+            &self.state(),
+            self.cond_s,
+            &self.control,
+        )
     }
 }

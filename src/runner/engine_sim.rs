@@ -167,6 +167,12 @@ impl Simulation for EngineSim {
 
     fn sample(&self) -> Sample {
         let state = self.state();
-        record_sample(self.time(), &state, self.cond_s, self.plugin.control())
+        record_sample(
+            self.time(),
+            self.plugin.handles().robot(),
+            &state,
+            self.cond_s,
+            self.plugin.control(),
+        )
     }
 }

@@ -96,9 +96,40 @@ pub fn check_finite(values: &[f64], what: &'static str, t: f64) -> Result<(), Si
     }
 }
 
-/// The recorded instant at `t`: the state, the reference and torque of `control`, `cond(S)`.
-pub fn record_sample(t: f64, state: &RobotState, cond_s: f64, control: &ControlLoop) -> Sample {
+/// `|tau_int|`: the norm of the internal-force part of `tau` on `robot` at `q` (0 when S is
+/// singular there: the run stops on that anyway).
+pub fn internal_force(
+    robot: &crate::robot::Robot,
+    q: &crate::robot::Configuration,
+    tau: &[f64],
+) -> f64 {
+    let mut part = [0.0; crate::robot::MAX_BRANCHES];
+    let n = tau.len().min(part.len());
+    let ok = robot
+        .s_matrix(q)
+        .and_then(|s| s.internal_part(tau, &mut part[..n]));
+    match ok {
+        Ok(()) => part[..n].iter().map(|v| v * v).sum::<f64>().sqrt(),
+        Err(_) => 0.0,
+    }
+}
+
+/// The recorded instant at `t` of `robot`: the state, the reference and torque of `control`,
+/// `cond(S)`, and the internal-force part of the torque.
+pub fn record_sample(
+    t: f64,
+    robot: &crate::robot::Robot,
+    state: &RobotState,
+    cond_s: f64,
+    control: &ControlLoop,
+) -> Sample {
     Sample {
+        // The held torque's internal part at the angles it was computed at.
+        internal_force: internal_force(
+            robot,
+            control.sampled_q().unwrap_or(&state.q),
+            control.tau(),
+        ),
         t,
         x: state.x.into(),
         xdot: state.xdot.into(),

@@ -50,6 +50,9 @@ pub struct Sample {
     pub lyapunov: Option<LyapunovTerms>,
     /// Which actuators the torque limits clamped at the last control sample.
     pub saturated: Vec<bool>,
+    /// `|tau_int|`, the norm of the torque's internal-force part (its component in the null
+    /// space of S^T, which does not move the end effector), N m.
+    pub internal_force: f64,
 }
 
 impl Sample {
@@ -95,7 +98,19 @@ pub struct Summary {
     pub saturated_samples: u64,
     /// Clamps per actuator.
     pub saturation_per_actuator: Vec<u64>,
+    /// The start of the tracking window: the metrics below skip the first seconds (the
+    /// approach), s.
+    pub tracking_window_s: f64,
+    /// RMS of `|X~|` after the window (None for runs shorter than it), m.
+    pub rms_error_m: Option<f64>,
+    /// Largest `|X~|` after the window, m.
+    pub max_error_after_window_m: Option<f64>,
+    /// RMS of the internal-force part of the torque over the run, N m.
+    pub internal_force_rms_nm: f64,
 }
+
+/// Where the tracking metrics start by default, s: after the approach of the shipped scenes.
+pub const TRACKING_WINDOW_S: f64 = 2.0;
 
 impl Trace {
     /// An empty trace of `model`.
@@ -191,6 +206,9 @@ pub struct SummaryBuilder {
     first: bool,
     last: Option<(f64, f64)>,
     max_gap: Option<f64>,
+    window: f64,
+    after: (u64, f64, f64),
+    internal: (u64, f64),
 }
 
 impl SummaryBuilder {
@@ -205,7 +223,16 @@ impl SummaryBuilder {
             first: true,
             last: None,
             max_gap: None,
+            window: TRACKING_WINDOW_S,
+            after: (0, 0.0, 0.0),
+            internal: (0, 0.0),
         }
+    }
+
+    /// With the tracking metrics starting at `window` s.
+    pub fn with_window(mut self, window: f64) -> Self {
+        self.window = window;
+        self
     }
 
     /// One more recorded sample.
@@ -229,6 +256,14 @@ impl SummaryBuilder {
         }
         self.first = false;
         self.last = Some((s.t, e));
+        if s.t >= self.window {
+            let (n, sq, max) = self.after;
+            self.after = (n + 1, sq + e * e, max.max(e));
+        }
+        self.internal = (
+            self.internal.0 + 1,
+            self.internal.1 + s.internal_force.powi(2),
+        );
         if let Some(g) = s.loop_gap {
             self.max_gap = Some(self.max_gap.map_or(g, |m: f64| m.max(g)));
         }
@@ -251,6 +286,10 @@ impl SummaryBuilder {
             max_loop_gap_m: self.max_gap,
             saturated_samples: saturation.saturated_samples,
             saturation_per_actuator: saturation.per_actuator.clone(),
+            tracking_window_s: self.window,
+            rms_error_m: (self.after.0 > 0).then(|| (self.after.1 / self.after.0 as f64).sqrt()),
+            max_error_after_window_m: (self.after.0 > 0).then_some(self.after.2),
+            internal_force_rms_nm: (self.internal.1 / self.internal.0.max(1) as f64).sqrt(),
         }
     }
 }

@@ -73,6 +73,7 @@ pub(super) fn control_error(e: ControlError) -> SceneError {
     match &e {
         ControlError::Gain(g) => field(format!("controller.{}", g.name), g.reason.clone()),
         ControlError::TorqueLimit(r) => field("controller.torque_limit", r.clone()),
+        ControlError::Preload(r) => field("controller.preload", r.clone()),
         ControlError::Network(_) => field("controller.network", e.to_string()),
         ControlError::Kinematics(m) => model_error("estimate", m.clone()),
     }
@@ -134,10 +135,14 @@ impl Prepared {
         };
         check.reachable(&x0, "initial.x")?;
         let target = target(&scene.target)?;
-        for (i, (_, x)) in target.points().iter().enumerate() {
-            let path = match scene.target.x {
-                Some(_) => "target.x".to_string(),
-                None => format!("target.schedule[{i}]"),
+        for (i, (t, x)) in target.points().iter().enumerate() {
+            let path = match (&scene.target.x, &scene.target.path) {
+                (Some(_), _) => "target.x".to_string(),
+                (None, Some(_)) => format!(
+                    "target.path (at t = {t:.3} s, X_d = ({:.4}, {:.4}))",
+                    x[0], x[1]
+                ),
+                (None, None) => format!("target.schedule[{i}]"),
             };
             check.reachable(x, &path)?;
             // Only the joint PD turns X_d into joint angles of the estimate; the task-space
@@ -217,13 +222,23 @@ impl PointCheck<'_> {
 }
 
 fn target(spec: &TargetSpec) -> Result<Target, SceneError> {
+    let given = [
+        spec.x.is_some(),
+        spec.schedule.is_some(),
+        spec.path.is_some(),
+    ];
+    if given.iter().filter(|g| **g).count() != 1 {
+        return Err(field(
+            "target",
+            "give exactly one of `x`, `schedule` or `path`",
+        ));
+    }
+    if let Some(p) = &spec.path {
+        return path_target(p);
+    }
     let (points, path) = match (&spec.x, &spec.schedule) {
-        (Some(x), None) => (vec![TargetPoint { t: 0.0, x: *x }], "target.x"),
-        (None, Some(s)) => (s.clone(), "target.schedule"),
-        (Some(_), Some(_)) => {
-            return Err(field("target", "give either `x` or `schedule`, not both"));
-        }
-        (None, None) => return Err(field("target", "needs `x` or `schedule`")),
+        (Some(x), _) => (vec![TargetPoint { t: 0.0, x: *x }], "target.x"),
+        (None, s) => (s.clone().unwrap_or_default(), "target.schedule"),
     };
     Target::schedule(&points).map_err(|e| match e {
         TargetError::BadPoint { index, reason } if path == "target.schedule" => {
@@ -231,7 +246,43 @@ fn target(spec: &TargetSpec) -> Result<Target, SceneError> {
         }
         TargetError::BadPoint { reason, .. } => field(path, reason),
         TargetError::Empty => field(path, "is empty"),
+        TargetError::BadPath(reason) => field("target.path", reason),
     })
+}
+
+fn path_target(p: &PathSpec) -> Result<Target, SceneError> {
+    use crate::control::Path;
+    let need = |v: Option<f64>, name: &str| {
+        v.ok_or_else(|| {
+            field(
+                format!("target.path.{name}"),
+                format!("missing: a `{:?}` path needs it", p.kind).to_lowercase(),
+            )
+        })
+    };
+    let point = |v: Option<[f64; 2]>, name: &str| {
+        need(v.map(|_| 0.0), name).map(|_| Vector2::from(v.unwrap_or_default()))
+    };
+    let path = match p.kind {
+        PathKind::Circle => Path::Circle {
+            centre: point(p.centre, "centre")?,
+            radius: need(p.radius, "radius")?,
+            period: need(p.period, "period")?,
+            phase: p.phase.unwrap_or(0.0),
+        },
+        PathKind::Lemniscate => Path::Lemniscate {
+            centre: point(p.centre, "centre")?,
+            half_width: need(p.half_width, "half_width")?,
+            period: need(p.period, "period")?,
+        },
+        PathKind::MinJerk => Path::MinJerk {
+            from: point(p.from, "from")?,
+            to: point(p.to, "to")?,
+            start: p.start.unwrap_or(0.0),
+            duration: need(p.duration, "duration")?,
+        },
+    };
+    Target::path(path).map_err(|e| field("target.path", e.to_string()))
 }
 
 /// A scene's output paths stay under the working directory: a scene file from someone else must

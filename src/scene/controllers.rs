@@ -5,8 +5,8 @@ use super::spec::*;
 use super::{Prepared, SceneError};
 use crate::analysis::Theorem4Report;
 use crate::control::{
-    ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity, RbfNetwork, TorqueLimits,
-    ZeroTorque,
+    ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity, Preload, RbfNetwork,
+    TorqueLimits, ZeroTorque,
 };
 use crate::runner::Trace;
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
@@ -61,10 +61,11 @@ fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
             "c",
             "network",
             "torque_limit",
+            "preload",
         ],
-        Law::PdGravity => &["kp", "kd", "torque_limit", "gravity_model"],
-        Law::JointPd => &["kq", "kd", "torque_limit"],
-        Law::ZeroTorque => &[],
+        Law::PdGravity => &["kp", "kd", "torque_limit", "gravity_model", "preload"],
+        Law::JointPd => &["kq", "kd", "torque_limit", "preload"],
+        Law::ZeroTorque => &["preload"],
     };
     let present = [
         ("kp", c.kp.is_some()),
@@ -78,6 +79,7 @@ fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
         ("network", c.network.is_some()),
         ("torque_limit", c.torque_limit.is_some()),
         ("gravity_model", c.gravity_model.is_some()),
+        ("preload", c.preload.is_some()),
     ];
     match present.iter().find(|(n, p)| *p && !used.contains(n)) {
         Some((n, _)) => Err(field(
@@ -230,7 +232,14 @@ impl Prepared {
     /// A fresh controller loop (each model run gets its own).
     pub fn controller(&self) -> Result<ControlLoop, SceneError> {
         let law = self.law()?;
-        ControlLoop::new(law.controller, self.target.clone(), law.limits).map_err(control_error)
+        let control = ControlLoop::new(law.controller, self.target.clone(), law.limits)
+            .map_err(control_error)?;
+        match self.scene.controller.preload {
+            Some(p) => Preload::new(p, self.estimated.clone())
+                .and_then(|p| control.with_preload(p))
+                .map_err(control_error),
+            None => Ok(control),
+        }
     }
 
     /// The name of the scene's law, as in scene files (`neural_pd`, `pd_gravity`, ...).

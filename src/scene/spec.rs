@@ -111,6 +111,56 @@ pub struct TargetSpec {
     /// Set points over time.
     #[serde(default)]
     pub schedule: Option<Vec<crate::control::TargetPoint>>,
+    /// A path to follow.
+    #[serde(default)]
+    pub path: Option<PathSpec>,
+}
+
+/// A path target: `kind` and the fields it uses. Flat so that an error names the field.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathSpec {
+    /// `circle`, `lemniscate` (figure-eight) or `min_jerk` (point to point).
+    pub kind: PathKind,
+    /// Centre, m (`circle`, `lemniscate`).
+    #[serde(default)]
+    pub centre: Option<[f64; 2]>,
+    /// Radius, m (`circle`).
+    #[serde(default)]
+    pub radius: Option<f64>,
+    /// Half width, m (`lemniscate`).
+    #[serde(default)]
+    pub half_width: Option<f64>,
+    /// Time per turn, s (`circle`, `lemniscate`).
+    #[serde(default)]
+    pub period: Option<f64>,
+    /// Angle at t = 0, rad (`circle`, default 0).
+    #[serde(default)]
+    pub phase: Option<f64>,
+    /// Start point, m (`min_jerk`).
+    #[serde(default)]
+    pub from: Option<[f64; 2]>,
+    /// End point, m (`min_jerk`).
+    #[serde(default)]
+    pub to: Option<[f64; 2]>,
+    /// Start time, s (`min_jerk`, default 0).
+    #[serde(default)]
+    pub start: Option<f64>,
+    /// Duration, s (`min_jerk`).
+    #[serde(default)]
+    pub duration: Option<f64>,
+}
+
+/// The shape of a path target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PathKind {
+    /// A circle at constant speed.
+    Circle,
+    /// Gerono's figure-eight.
+    Lemniscate,
+    /// Minimum-jerk point-to-point motion.
+    MinJerk,
 }
 
 /// A gain: one number for every diagonal entry, or the diagonal itself. Written by hand rather
@@ -268,6 +318,10 @@ pub struct ControllerSpec {
     /// `pd_gravity` only: `true` (default) or `estimated` kinematics and dynamics.
     #[serde(default)]
     pub gravity_model: Option<GravityModel>,
+    /// Any law: a constant internal force of this many N m added along the null space of
+    /// `S-hat^T` (redundant robots only).
+    #[serde(default)]
+    pub preload: Option<f64>,
 }
 
 /// Which model(s) to run.
