@@ -1,0 +1,131 @@
+//! Path targets: closed-form velocity and acceleration against finite differences, the
+//! minimum-jerk boundary conditions, the check along the whole path before a run, and the
+//! engine against the analytic model on a circle.
+
+use nalgebra::Vector2;
+use parallel_npd::control::Path;
+use parallel_npd::scene;
+
+fn paths() -> [Path; 3] {
+    [
+        Path::Circle {
+            centre: Vector2::new(0.125, 0.23),
+            radius: 0.02,
+            period: 4.0,
+            phase: 0.3,
+        },
+        Path::Lemniscate {
+            centre: Vector2::new(0.125, 0.23),
+            half_width: 0.03,
+            period: 6.0,
+        },
+        Path::MinJerk {
+            from: Vector2::new(0.147, 0.218),
+            to: Vector2::new(0.1, 0.24),
+            start: 0.5,
+            duration: 1.5,
+        },
+    ]
+}
+
+#[test]
+fn velocity_and_acceleration_are_the_derivatives_of_the_path() {
+    let h = 1e-6;
+    for p in paths() {
+        for k in 1..40 {
+            let t = 0.05 * k as f64 + 0.013;
+            let r = p.reference(t);
+            let v = (p.reference(t + h).x - p.reference(t - h).x) / (2.0 * h);
+            let a = (p.reference(t + h).xdot - p.reference(t - h).xdot) / (2.0 * h);
+            assert!(
+                (v - r.xdot).norm() < 1e-7,
+                "{p:?} at {t}: {v} vs {}",
+                r.xdot
+            );
+            assert!(
+                (a - r.xddot).norm() < 1e-5,
+                "{p:?} at {t}: {a} vs {}",
+                r.xddot
+            );
+        }
+    }
+}
+
+#[test]
+fn minimum_jerk_starts_and_ends_at_rest_on_its_points() {
+    let [_, _, p] = paths();
+    let (a, b) = (p.reference(0.5), p.reference(2.0));
+    assert!((a.x - Vector2::new(0.147, 0.218)).norm() < 1e-15 && a.xdot.norm() < 1e-15);
+    assert!((b.x - Vector2::new(0.1, 0.24)).norm() < 1e-15 && b.xdot.norm() < 1e-15);
+    assert_eq!(p.reference(0.0).x, a.x);
+    assert_eq!(p.reference(9.0).x, b.x);
+    // Half way, the fastest point: 1.875 |to - from| / duration.
+    let mid = p.reference(1.25).xdot.norm();
+    let d: Vector2<f64> = Vector2::new(0.1, 0.24) - Vector2::new(0.147, 0.218);
+    let expected = 1.875 * d.norm() / 1.5;
+    assert!((mid - expected).abs() < 1e-12, "{mid} {expected}");
+}
+
+fn circle_scene(path: &str) -> String {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/circle.toml"))
+        .unwrap();
+    let start = text.find("path = {").unwrap();
+    let end = start + text[start..].find('\n').unwrap();
+    format!("{}{path}{}", &text[..start], &text[end..])
+}
+
+#[test]
+fn a_path_leaving_the_workspace_is_refused_with_the_time() {
+    let text = circle_scene(
+        r#"path = { kind = "circle", centre = [0.125, 0.23], radius = 0.09, period = 4.0 }"#,
+    );
+    let err = scene::parse(&text, "c.toml").unwrap_err().to_string();
+    assert!(
+        err.contains("`target.path (at t = ") && err.contains("unreachable"),
+        "{err}"
+    );
+    let text = circle_scene(
+        r#"path = { kind = "circle", centre = [0.125, 0.23], radius = -0.01, period = 4.0 }"#,
+    );
+    let err = scene::parse(&text, "c.toml").unwrap_err().to_string();
+    assert!(
+        err.contains("`target.path`: radius must be finite and > 0, got -0.01"),
+        "{err}"
+    );
+    let text =
+        circle_scene(r#"path = { kind = "lemniscate", centre = [0.125, 0.23], period = 4.0 }"#);
+    let err = scene::parse(&text, "c.toml").unwrap_err().to_string();
+    assert!(err.contains("`target.path.half_width`: missing"), "{err}");
+}
+
+#[test]
+fn engine_and_analytic_model_agree_on_a_circle() {
+    let p = scene::parse(
+        &circle_scene(
+            r#"path = { kind = "circle", centre = [0.125, 0.23], radius = 0.02, period = 4.0 }"#,
+        ),
+        "c.toml",
+    )
+    .unwrap();
+    let (e, fe) = p.run_engine(4.0).unwrap();
+    let (a, fa) = p.run_analytic(4.0).unwrap();
+    assert!(fe.is_none() && fa.is_none());
+    let d = e
+        .samples
+        .iter()
+        .zip(&a.samples)
+        .map(|(p, q)| (p.x[0] - q.x[0]).hypot(p.x[1] - q.x[1]))
+        .fold(0.0, f64::max);
+    eprintln!("circle: engine - analytic max |dX| = {d:e} m");
+    assert!((MEASURED / 3.0..3.0 * MEASURED).contains(&d), "{d}");
+    // The reference moves: X_d is recorded along the circle.
+    let r = e
+        .samples
+        .iter()
+        .map(|s| ((s.x_d[0] - 0.125).hypot(s.x_d[1] - 0.23) - 0.02).abs())
+        .fold(0.0, f64::max);
+    assert!(r < 1e-12);
+}
+
+/// Measured here (`cargo test --release --test trajectories -- --nocapture`).
+const MEASURED: f64 = 7.7e-5;
