@@ -164,7 +164,7 @@ fn zero_loop(m: usize) -> ControlLoop {
     .unwrap()
 }
 
-fn setting(e: SetupError) -> &'static str {
+fn setting(e: SetupError) -> String {
     match e {
         SetupError::Setting { field, .. } => field,
         other => panic!("not a setting error: {other}"),

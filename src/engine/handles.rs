@@ -48,6 +48,21 @@ impl RobotHandles {
     pub fn robot(&self) -> &Robot {
         &self.robot
     }
+    /// Sets the point payload at the end effector to `mass` kg (0: none) mid-run: branch 1's
+    /// second link takes the combined mass properties, its velocity unchanged (the payload
+    /// moves with the end effector when picked up).
+    pub fn set_payload(&mut self, bodies: &mut RigidBodySet, mass: f64) {
+        self.robot.payload = (mass > 0.0).then_some(crate::robot::Payload { mass });
+        let (_, link2) = super::builder::link_specs(&self.robot, 0);
+        if let Some(rb) = bodies.get_mut(self.links[0].1) {
+            let mp = MassProperties::new(
+                Vector::new(link2.com as Real, 0.0),
+                link2.mass as Real,
+                link2.inertia as Real,
+            );
+            rb.set_additional_mass_properties(mp, true);
+        }
+    }
     /// Where the robot frame was when the robot was built.
     pub fn base(&self) -> BasePose {
         self.base

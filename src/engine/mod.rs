@@ -21,7 +21,7 @@ pub use frame::BasePose;
 pub use handles::RobotHandles;
 pub use link::LinkSpec;
 pub use plugin::ControllerPlugin;
-pub use sensors::Sensors;
+pub use sensors::{Sensors, TipWrench};
 
 #[cfg(feature = "f64")]
 pub use parry2d_f64 as parry;

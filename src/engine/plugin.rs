@@ -162,6 +162,10 @@ impl ControllerPlugin {
     pub fn handles(&self) -> &RobotHandles {
         &self.handles
     }
+    /// The robot's handles, to change the robot mid-run ([`RobotHandles::set_payload`]).
+    pub fn handles_mut(&mut self) -> &mut RobotHandles {
+        &mut self.handles
+    }
     /// The controller loop (torque, weights, saturation counts).
     pub fn control(&self) -> &ControlLoop {
         &self.control

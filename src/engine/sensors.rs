@@ -103,4 +103,47 @@ impl RobotHandles {
             g.add_torque(reaction as Real, true);
         }
     }
+
+    /// Adds `f` (N, robot frame) at the end effector (branch 1's tip) to that link as a force
+    /// and a torque about its centre of mass, and returns them so that exactly the same can be
+    /// taken off after the step with [`RobotHandles::remove_wrench`] (the body moves meanwhile).
+    pub fn add_tip_force(
+        &self,
+        bodies: &mut RigidBodySet,
+        f: &Vector2<f64>,
+    ) -> Result<TipWrench, EngineError> {
+        let ag = body(bodies, self.ground())?.rotation().angle() as f64;
+        let tip = self.tip_world(bodies, 0)?;
+        let link = self.links()[0].1;
+        let rb = body(bodies, link)?;
+        let r = from_rapier(tip) - from_rapier(rb.center_of_mass());
+        let fw = rotate(ag, f);
+        let wrench = TipWrench {
+            link,
+            force: fw,
+            torque: r.x * fw.y - r.y * fw.x,
+        };
+        self.apply_wrench(bodies, &wrench, 1.0);
+        Ok(wrench)
+    }
+
+    /// Takes a wrench added by [`RobotHandles::add_tip_force`] off again.
+    pub fn remove_wrench(&self, bodies: &mut RigidBodySet, wrench: &TipWrench) {
+        self.apply_wrench(bodies, wrench, -1.0);
+    }
+
+    fn apply_wrench(&self, bodies: &mut RigidBodySet, w: &TipWrench, sign: f64) {
+        if let Some(rb) = bodies.get_mut(w.link) {
+            rb.add_force(super::to_rapier(&(sign * w.force)), true);
+            rb.add_torque((sign * w.torque) as Real, true);
+        }
+    }
+}
+
+/// A force and torque added to one link for one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TipWrench {
+    link: RigidBodyHandle,
+    force: Vector2<f64>,
+    torque: f64,
 }

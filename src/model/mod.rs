@@ -12,6 +12,6 @@ pub use branch_dynamics::{
 pub use integrate::{Dopri5, OdeSystem, Rk4};
 pub use open_loop::OpenLoop;
 pub use task_space::{
-    TaskSpace, forward_dynamics, forward_dynamics_from, gravity_at, mechanical_energy, task_space,
-    task_space_at,
+    TaskSpace, forward_dynamics, forward_dynamics_from, forward_dynamics_with, gravity_at,
+    mechanical_energy, task_space, task_space_at,
 };

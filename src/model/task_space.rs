@@ -79,13 +79,26 @@ pub fn forward_dynamics_from(
     xdot: &Vector2<f64>,
     tau_a: &[f64],
 ) -> Result<Vector2<f64>, ModelError> {
+    forward_dynamics_with(robot, motions, xdot, tau_a, &Vector2::zeros())
+}
+
+/// As [`forward_dynamics_from`] with an external force `f_ext` (N) on the end effector:
+/// `M X'' + C X' + G = S^T tau_a + f_ext` (a task-space force does virtual work `f_ext . dX`,
+/// so it enters eq. 8 as is).
+pub fn forward_dynamics_with(
+    robot: &Robot,
+    motions: &[BranchMotion],
+    xdot: &Vector2<f64>,
+    tau_a: &[f64],
+    f_ext: &Vector2<f64>,
+) -> Result<Vector2<f64>, ModelError> {
     let ts = task_space(robot, motions);
     let st_tau: Vector2<f64> = motions
         .iter()
         .zip(tau_a)
         .map(|(mo, t)| *t * mo.w.row(0).transpose())
         .sum();
-    let rhs = st_tau + ts.damping_force - ts.c * xdot - ts.g;
+    let rhs = st_tau + f_ext + ts.damping_force - ts.c * xdot - ts.g;
     let chol = ts.m.cholesky().ok_or(ModelError::NonFinite {
         what: "task-space inertia M (not positive definite)",
     })?;

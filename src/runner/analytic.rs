@@ -9,11 +9,11 @@
 
 use super::error::setting;
 use super::{
-    FaultMonitor, Limits, ModelKind, RobotState, Sample, SetupError, SimError, Simulation,
-    record_sample,
+    Disturbances, FaultMonitor, Limits, ModelKind, RobotState, Sample, SetupError, SimError,
+    Simulation, record_sample,
 };
 use crate::control::{ControlLoop, Observation};
-use crate::model::{OdeSystem, Rk4, forward_dynamics_from};
+use crate::model::{OdeSystem, Rk4, forward_dynamics_with};
 use crate::robot::{BranchMotion, BranchTrig, Configuration, MAX_BRANCHES, ModelError, Robot};
 use nalgebra::Vector2;
 
@@ -43,6 +43,9 @@ pub struct AnalyticSim {
     monitor: FaultMonitor,
     /// cond(S) at the current state, from the step's own singularity check.
     cond_s: f64,
+    disturbances: Disturbances,
+    /// The payload of the description (before any picked up), kg.
+    base_payload: f64,
 }
 
 struct ClosedLoop<'a> {
@@ -52,6 +55,8 @@ struct ClosedLoop<'a> {
     q_ref: &'a Configuration,
     continuous: bool,
     motions: &'a mut [BranchMotion],
+    /// The external force on the end effector over this step.
+    force: Vector2<f64>,
 }
 
 /// The continuous `q` (unwrapped near `q_ref`) and `q'` of solved branch motions.
@@ -112,7 +117,7 @@ impl OdeSystem for ClosedLoop<'_> {
         } else {
             self.held
         };
-        let a = forward_dynamics_from(self.robot, motions, &v, tau).map_err(model)?;
+        let a = forward_dynamics_with(self.robot, motions, &v, tau, &self.force).map_err(model)?;
         dy[..4].copy_from_slice(&[v[0], v[1], a[0], a[1]]);
         Ok(())
     }
@@ -151,7 +156,30 @@ impl AnalyticSim {
             sampling: ControlSampling::Zoh,
             monitor: FaultMonitor::new(Limits::default())?,
             cond_s: robot_cond_s,
-        })
+            disturbances: Disturbances::default(),
+            base_payload: 0.0,
+        }
+        .with_base_payload())
+    }
+
+    fn with_base_payload(mut self) -> Self {
+        self.base_payload = self.robot.payload_mass();
+        self
+    }
+
+    /// With forces on the end effector and payloads picked up during the run.
+    pub fn with_disturbances(mut self, disturbances: Disturbances) -> Self {
+        self.disturbances = disturbances;
+        self
+    }
+
+    /// The payload picked up by `t` onto the description's (a point mass moving with the end
+    /// effector: no impulse).
+    fn pick_up(&mut self, t: f64) {
+        let mass = self.base_payload + self.disturbances.payload_at(t);
+        if (mass - self.robot.payload_mass()).abs() > 0.0 {
+            self.robot.payload = (mass > 0.0).then_some(crate::robot::Payload { mass });
+        }
     }
 
     /// Samples the law as `sampling` says.
@@ -289,6 +317,7 @@ impl Simulation for AnalyticSim {
     fn step(&mut self) -> Result<(), SimError> {
         let t = self.time();
         let n = self.robot.n();
+        self.pick_up(t);
         if self.step_count.is_multiple_of(self.substeps) {
             self.sample_control(t)?;
         }
@@ -301,6 +330,7 @@ impl Simulation for AnalyticSim {
             q_ref: &self.q_ref,
             continuous: self.sampling == ControlSampling::Continuous,
             motions: &mut self.motions,
+            force: self.disturbances.force_at(t),
         };
         self.rk.step(&mut cl, t, &mut self.y, self.dt)?;
         self.step_count += 1;

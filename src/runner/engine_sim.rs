@@ -1,6 +1,7 @@
 //! A thin simulation driver for the common case: one rapier world holding the robot (and
 //! anything else), the plugin, a fixed physics step and solver iterations.
 
+use super::Disturbances;
 use super::analytic::check_run_settings;
 use super::error::setting;
 use super::{
@@ -47,6 +48,8 @@ pub struct EngineSim {
     config: EngineConfig,
     /// cond(S) at the current reading, from the step's own singularity check.
     cond_s: f64,
+    disturbances: Disturbances,
+    base_payload: f64,
 }
 
 impl EngineSim {
@@ -91,7 +94,40 @@ impl EngineSim {
             monitor: FaultMonitor::new(Limits::default())?,
             config,
             cond_s,
+            disturbances: Disturbances::default(),
+            base_payload: 0.0,
         })
+    }
+
+    /// With forces on the end effector and payloads picked up during the run.
+    pub fn with_disturbances(mut self, disturbances: Disturbances) -> Self {
+        self.base_payload = self.plugin.handles().robot().payload_mass();
+        self.disturbances = disturbances;
+        self
+    }
+
+    /// Applies what the disturbances ask at `t`: the payload picked up so far, and the force
+    /// on the end effector over the coming step (returned, to be taken off after it).
+    fn disturb(&mut self, t: f64) -> Result<Option<crate::engine::TipWrench>, SimError> {
+        if self.disturbances.is_empty() {
+            return Ok(None);
+        }
+        let mass = self.base_payload + self.disturbances.payload_at(t);
+        let world = &mut self.world;
+        if mass != self.plugin.handles().robot().payload_mass() {
+            self.plugin
+                .handles_mut()
+                .set_payload(&mut world.bodies, mass);
+        }
+        let f = self.disturbances.force_at(t);
+        if f == Vector2::zeros() {
+            return Ok(None);
+        }
+        self.plugin
+            .handles()
+            .add_tip_force(&mut world.bodies, &f)
+            .map(Some)
+            .map_err(|e| SimError::from_engine(t, e))
     }
 
     /// Stops at these limits instead of the defaults.
@@ -153,9 +189,17 @@ impl Simulation for EngineSim {
     /// One physics step with the plugin around it, then the shared fault checks.
     fn step(&mut self) -> Result<(), SimError> {
         let t = self.time();
-        self.plugin
+        let wrench = self.disturb(t)?;
+        let stepped = self
+            .plugin
             .step_at(&mut self.world, self.config.dt)
-            .map_err(|e| SimError::from_engine(t, e))?;
+            .map(|_| ());
+        if let Some(w) = &wrench {
+            self.plugin
+                .handles()
+                .remove_wrench(&mut self.world.bodies, w);
+        }
+        stepped.map_err(|e| SimError::from_engine(t, e))?;
         let t = self.time();
         let state = self.state();
         let measure = self.plugin.handles().robot().singularity(&state.q);

@@ -37,14 +37,14 @@ impl Limits {
         ] {
             if v.is_nan() || v <= 0.0 {
                 return Err(SetupError::Setting {
-                    field,
+                    field: field.into(),
                     reason: format!("must be > 0 (infinity for no limit), got {v}"),
                 });
             }
         }
         if !(self.min_sin_phi.is_finite() && self.min_sin_phi >= 0.0) {
             return Err(SetupError::Setting {
-                field: "min_sin_phi",
+                field: "min_sin_phi".into(),
                 reason: format!(
                     "must be finite and >= 0 (0 for no limit), got {}",
                     self.min_sin_phi
@@ -70,16 +70,16 @@ pub enum SetupError {
     /// A runner setting (`dt`, `control_substeps`, `solver_iterations`, a limit, ...).
     #[error("`{field}`: {reason}")]
     Setting {
-        /// The setting.
-        field: &'static str,
+        /// The setting (`disturbance[2].mass` for an entry of a list).
+        field: String,
         /// Why.
         reason: String,
     },
 }
 
-pub(crate) fn setting(field: &'static str, reason: impl Into<String>) -> SetupError {
+pub(crate) fn setting(field: impl Into<String>, reason: impl Into<String>) -> SetupError {
     SetupError::Setting {
-        field,
+        field: field.into(),
         reason: reason.into(),
     }
 }

@@ -3,12 +3,14 @@
 //! ([`AnalyticSim`] on eq. 8, [`EngineSim`] on rapier).
 
 mod analytic;
+mod disturbance;
 mod engine_sim;
 mod error;
 mod monitor;
 mod trace;
 
 pub use analytic::{AnalyticSim, ControlSampling};
+pub use disturbance::{Disturbance, DisturbanceKind, Disturbances};
 pub use engine_sim::{EngineConfig, EngineSim, MAX_SOLVER_ITERATIONS};
 pub use error::{Limits, SetupError, SimError};
 pub use monitor::{FaultMonitor, RobotState, check_finite, record_sample};

@@ -87,6 +87,9 @@ pub(super) fn setup_error(e: SetupError) -> SceneError {
         SetupError::Setting { field: f, reason } if f.starts_with("max_") || f == "min_sin_phi" => {
             field(format!("limits.{f}"), reason)
         }
+        SetupError::Setting { field: f, reason } if f.starts_with("disturbance") => {
+            field(f, reason)
+        }
         SetupError::Setting { field: f, reason } => field(format!("simulation.{f}"), reason),
         SetupError::Engine(e) => field("robot", e.to_string()),
     }
@@ -152,6 +155,7 @@ impl Prepared {
             }
         }
         let substeps = check_simulation(&scene.simulation)?;
+        crate::runner::Disturbances::new(&scene.disturbance).map_err(setup_error)?;
         check_outputs(&scene.outputs)?;
         let mut p = Self {
             scene,

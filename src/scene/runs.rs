@@ -7,8 +7,8 @@ use crate::analysis::{fit_ideal_weights, lyapunov};
 use crate::control::{NeuralPdGains, SaturationStats};
 use crate::robot::Robot;
 use crate::runner::{
-    AnalyticSim, Collector, EngineConfig, EngineSim, LyapunovTerms, ModelKind, Sample, SampleSink,
-    SimError, Simulation, Trace,
+    AnalyticSim, Collector, Disturbances, EngineConfig, EngineSim, LyapunovTerms, ModelKind,
+    Sample, SampleSink, SimError, Simulation, Trace,
 };
 use nalgebra::{DMatrix, Vector2};
 
@@ -88,12 +88,15 @@ impl Prepared {
         )
         .and_then(|s| s.with_limits(self.scene.limits))
         .map_err(setup_error)?;
-        Ok(sim.with_sampling(self.scene.simulation.control))
+        Ok(sim
+            .with_sampling(self.scene.simulation.control)
+            .with_disturbances(self.disturbances()?))
     }
 
     /// Builds the engine world.
     pub fn engine(&self) -> Result<EngineSim, SceneError> {
         let sim = &self.scene.simulation;
+        let disturbances = self.disturbances()?;
         let config = EngineConfig {
             dt: sim.dt,
             solver_iterations: sim.solver_iterations,
@@ -108,7 +111,13 @@ impl Prepared {
             config,
         )
         .and_then(|s| s.with_limits(self.scene.limits))
+        .map(|s| s.with_disturbances(disturbances))
         .map_err(setup_error)
+    }
+
+    /// The scene's disturbances, checked.
+    pub fn disturbances(&self) -> Result<Disturbances, SceneError> {
+        Disturbances::new(&self.scene.disturbance).map_err(setup_error)
     }
 
     /// Runs the analytic model.

@@ -30,6 +30,9 @@ pub struct Scene {
     /// Outputs written by `run`.
     #[serde(default)]
     pub outputs: OutputSpec,
+    /// Forces on the end effector and payloads picked up during the run (`[[disturbance]]`).
+    #[serde(default)]
+    pub disturbance: Vec<crate::runner::Disturbance>,
 }
 
 /// The robot: a preset, optionally with its fields overridden, or full branches.
