@@ -276,7 +276,8 @@ fn the_continuous_law_differs_from_the_held_one_at_first_order_in_dt() {
         let law = common::pd_gravity_loop(&Robot::paper());
         let mut sim = AnalyticSim::new(Robot::paper(), law, x0(), Vector2::zeros(), dt, 1)
             .unwrap()
-            .with_sampling(sampling);
+            .with_sampling(sampling)
+            .unwrap();
         let every = (0.01 / dt).round() as usize;
         let (trace, err) = sim.run(0.5, every);
         assert!(err.is_none());

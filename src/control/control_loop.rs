@@ -47,6 +47,7 @@ pub struct ControlLoop {
     clamped: Vec<bool>,
     preload: Option<Preload>,
     sampled_q: Option<crate::robot::Configuration>,
+    sensing: Option<Box<dyn super::sensing::Sensing>>,
 }
 
 /// A constant internal force added to any law: `p` N m along the null space of `S-hat^T`
@@ -135,7 +136,26 @@ impl ControlLoop {
             clamped: vec![false; m],
             preload: None,
             sampled_q: None,
+            sensing: None,
         })
+    }
+
+    /// With a sensor model between the plant and the law: [`ControlLoop::sample`] then gives
+    /// the law what `sensing` measures instead of the true state.
+    pub fn with_sensing(mut self, sensing: Box<dyn super::sensing::Sensing>) -> Self {
+        self.sensing = Some(sensing);
+        self
+    }
+
+    /// Whether a sensor model is in the loop (the analytic runner then holds the weights' rate
+    /// over each control period, as the engine does).
+    pub fn has_sensing(&self) -> bool {
+        self.sensing.is_some()
+    }
+
+    /// The internal state's rate at the last control sample.
+    pub fn rate(&self) -> &[f64] {
+        &self.rate
     }
 
     /// With a constant null-space preload added to every torque the law commands.
@@ -153,13 +173,16 @@ impl ControlLoop {
 
     /// Evaluates the law at `obs` with the current internal state; the saturated torque is held
     /// in [`ControlLoop::tau`] and the state's rate is kept for [`ControlLoop::advance`].
-    pub fn sample(&mut self, obs: &Observation) -> Result<&[f64], ControlError> {
+    pub fn sample(&mut self, truth: &Observation) -> Result<&[f64], ControlError> {
+        let measured = self.sensing.as_mut().map(|s| s.measure(truth));
+        let obs = measured.as_ref().unwrap_or(truth);
         self.controller
             .evaluate(obs, &self.state, &mut self.tau, &mut self.rate)?;
         if let Some(p) = &self.preload {
             p.add(obs, &mut self.tau)?;
         }
-        self.sampled_q = Some(obs.q);
+        // The torque acts on the true robot: its internal part is taken at the true angles.
+        self.sampled_q = Some(truth.q);
         self.stats.samples += 1;
         if saturate(self.limits.as_ref(), &mut self.tau, Some(&mut self.clamped)) {
             self.stats.saturated_samples += 1;

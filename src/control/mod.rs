@@ -12,6 +12,7 @@ mod control_loop;
 mod gains;
 mod neural_pd;
 mod rbf;
+pub mod sensing;
 mod target;
 
 pub use baselines::{JointPd, PdGravity, ZeroTorque};

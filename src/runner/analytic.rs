@@ -57,6 +57,9 @@ struct ClosedLoop<'a> {
     motions: &'a mut [BranchMotion],
     /// The external force on the end effector over this step.
     force: Vector2<f64>,
+    /// With sensing in the loop the law saw a measurement, not the RK4 stage's state: its
+    /// weights' rate is held from the sample, like its torque (the engine's scheme).
+    held_rate: bool,
 }
 
 /// The continuous `q` (unwrapped near `q_ref`) and `q'` of solved branch motions.
@@ -106,7 +109,9 @@ impl OdeSystem for ClosedLoop<'_> {
         self.robot.motions(&x, &v, motions).map_err(model)?;
         let mut tau = [0.0; MAX_BRANCHES];
         // A held static law has nothing to evaluate between samples (and needs no angles).
-        if self.continuous || !dy[4..].is_empty() {
+        if self.held_rate {
+            dy[4..].copy_from_slice(self.control.rate());
+        } else if self.continuous || !dy[4..].is_empty() {
             let obs = observe(self.control, motions, self.q_ref, t, x, v).map_err(model)?;
             self.control
                 .evaluate_at(&obs, &y[4..], &mut tau[..m], &mut dy[4..])
@@ -182,10 +187,17 @@ impl AnalyticSim {
         }
     }
 
-    /// Samples the law as `sampling` says.
-    pub fn with_sampling(mut self, sampling: ControlSampling) -> Self {
+    /// Samples the law as `sampling` says. A law behind a sensor model is sampled: the
+    /// continuous law has no measurement between samples.
+    pub fn with_sampling(mut self, sampling: ControlSampling) -> Result<Self, SetupError> {
+        if sampling == ControlSampling::Continuous && self.control.has_sensing() {
+            return Err(setting(
+                "control",
+                "`continuous` evaluates the law on the true state; a sensor model needs `zoh`",
+            ));
+        }
         self.sampling = sampling;
-        self
+        Ok(self)
     }
     /// Stops at these limits instead of the defaults.
     pub fn with_limits(mut self, limits: Limits) -> Result<Self, SetupError> {
@@ -331,6 +343,7 @@ impl Simulation for AnalyticSim {
             continuous: self.sampling == ControlSampling::Continuous,
             motions: &mut self.motions,
             force: self.disturbances.force_at(t),
+            held_rate: self.control.has_sensing(),
         };
         self.rk.step(&mut cl, t, &mut self.y, self.dt)?;
         self.step_count += 1;

@@ -66,7 +66,10 @@ impl Disturbances {
                     let end = match e.duration {
                         Some(t) if t.is_finite() && t > 0.0 => e.start + t,
                         Some(t) => {
-                            return Err(bad("duration", format!("must be finite and > 0, got {t}")));
+                            return Err(bad(
+                                "duration",
+                                format!("must be finite and > 0, got {t}"),
+                            ));
                         }
                         None => f64::INFINITY,
                     };

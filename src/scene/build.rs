@@ -5,7 +5,7 @@
 use super::spec::*;
 use crate::control::{ControlError, Target, TargetError, TargetPoint};
 use crate::robot::{ModelError, Robot, STANDARD_GRAVITY};
-use crate::runner::SetupError;
+use crate::runner::{ControlSampling, SetupError};
 use nalgebra::Vector2;
 use thiserror::Error;
 
@@ -156,6 +156,12 @@ impl Prepared {
         }
         let substeps = check_simulation(&scene.simulation)?;
         crate::runner::Disturbances::new(&scene.disturbance).map_err(setup_error)?;
+        if scene.sensing.is_some() && scene.simulation.control == ControlSampling::Continuous {
+            return Err(field(
+                "simulation.control",
+                "`continuous` evaluates the law on the true state; `[sensing]` needs `zoh`",
+            ));
+        }
         check_outputs(&scene.outputs)?;
         let mut p = Self {
             scene,

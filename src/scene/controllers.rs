@@ -234,6 +234,7 @@ impl Prepared {
         let law = self.law()?;
         let control = ControlLoop::new(law.controller, self.target.clone(), law.limits)
             .map_err(control_error)?;
+        let control = self.with_sensing(control)?;
         match self.scene.controller.preload {
             Some(p) => Preload::new(p, self.estimated.clone())
                 .and_then(|p| control.with_preload(p))

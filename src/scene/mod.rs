@@ -6,6 +6,7 @@
 mod build;
 mod controllers;
 mod runs;
+mod sensing;
 mod spec;
 
 pub use build::{MAX_STEPS, Prepared, SceneError};

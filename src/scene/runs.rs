@@ -78,6 +78,7 @@ impl Prepared {
 
     /// Builds the analytic closed loop.
     pub fn analytic(&self) -> Result<AnalyticSim, SceneError> {
+        let disturbances = self.disturbances()?;
         let sim = AnalyticSim::new(
             self.robot.clone(),
             self.controller()?,
@@ -88,9 +89,9 @@ impl Prepared {
         )
         .and_then(|s| s.with_limits(self.scene.limits))
         .map_err(setup_error)?;
-        Ok(sim
-            .with_sampling(self.scene.simulation.control)
-            .with_disturbances(self.disturbances()?))
+        sim.with_sampling(self.scene.simulation.control)
+            .map(|s| s.with_disturbances(disturbances))
+            .map_err(setup_error)
     }
 
     /// Builds the engine world.

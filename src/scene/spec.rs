@@ -33,6 +33,77 @@ pub struct Scene {
     /// Forces on the end effector and payloads picked up during the run (`[[disturbance]]`).
     #[serde(default)]
     pub disturbance: Vec<crate::runner::Disturbance>,
+    /// What the law measures (absent: exact, continuous X, X', q, q').
+    #[serde(default)]
+    pub sensing: Option<SensingSpec>,
+}
+
+/// The sensor models between the plant and the law.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensingSpec {
+    /// Seed of the noise.
+    #[serde(default)]
+    pub seed: u64,
+    /// The camera measuring X (absent: ideal).
+    #[serde(default)]
+    pub camera: Option<ChannelSpec>,
+    /// The encoders measuring q (absent: ideal).
+    #[serde(default)]
+    pub encoders: Option<ChannelSpec>,
+}
+
+/// One sensor: sampling, latency, noise, resolution, velocity estimate.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChannelSpec {
+    /// Time between frames, s: a multiple of the control period (default: every sample).
+    #[serde(default)]
+    pub period: Option<f64>,
+    /// Frames of latency (default 0).
+    #[serde(default)]
+    pub latency: u32,
+    /// Standard deviation of the noise: m (camera) or rad (encoders).
+    #[serde(default)]
+    pub noise: f64,
+    /// The camera's resolution, m (default: none).
+    #[serde(default)]
+    pub resolution: Option<f64>,
+    /// The encoders' counts per revolution (default: none).
+    #[serde(default)]
+    pub counts_per_rev: Option<u32>,
+    /// How the velocity is obtained (default: the true velocity, sampled like the positions).
+    #[serde(default)]
+    pub velocity: Option<VelocitySpec>,
+}
+
+/// A velocity estimator: `kind` and its fields.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VelocitySpec {
+    /// `ideal`, `difference` (backward difference and a first-order low-pass) or `alpha_beta`.
+    pub kind: VelocityKind,
+    /// Cut-off of the low-pass, Hz (`difference`).
+    #[serde(default)]
+    pub cutoff_hz: Option<f64>,
+    /// Position gain (`alpha_beta`).
+    #[serde(default)]
+    pub alpha: Option<f64>,
+    /// Velocity gain (`alpha_beta`).
+    #[serde(default)]
+    pub beta: Option<f64>,
+}
+
+/// The kind of velocity estimator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityKind {
+    /// The true velocity.
+    Ideal,
+    /// Backward difference through a low-pass.
+    Difference,
+    /// Alpha-beta filter.
+    AlphaBeta,
 }
 
 /// The robot: a preset, optionally with its fields overridden, or full branches.

@@ -1,0 +1,113 @@
+//! What the law measures, between the plant and the law: the paper assumes exact, continuous
+//! `X`, `X'` (Remark 7: a camera) and `q`, `q'`; a rig samples them, late, with noise and a
+//! finite resolution, and estimates the velocities from positions.
+//!
+//! [`Sensing`] is the seam both runners call at every control sample. No sensing model means
+//! ideal sensing: the observation passes unchanged (bit for bit). [`SensorModel`] (feature
+//! `sensing`) models a camera for `X` and encoders for `q`, each with its own sampling period
+//! (whole control periods), latency (whole frames), seeded Gaussian noise and quantization, and
+//! a velocity estimator: the true velocity sampled like the positions, a backward difference
+//! through a first-order low-pass, or an alpha-beta filter.
+
+use super::Observation;
+
+/// Turns the true state at a control sample into what the law measures.
+pub trait Sensing: Send {
+    /// The measured observation at this control sample (called once per sample, in order).
+    fn measure(&mut self, truth: &Observation) -> Observation;
+}
+
+/// How a channel estimates the velocity of its measured positions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VelocityEstimator {
+    /// The true velocity, sampled and delayed like the positions.
+    Ideal,
+    /// `(p_k - p_k-1) / T` through a first-order low-pass of cut-off `cutoff_hz`.
+    Difference {
+        /// Cut-off frequency, Hz (> 0).
+        cutoff_hz: f64,
+    },
+    /// An alpha-beta filter: `p^ = p~ + alpha r`, `v^ = v~ + beta r / T` with the residual
+    /// `r = p_k - p~`, `p~ = p^ + T v^`.
+    AlphaBeta {
+        /// Position gain, in (0, 1].
+        alpha: f64,
+        /// Velocity gain, in (0, 2).
+        beta: f64,
+    },
+}
+
+/// One measured signal (the camera, or the encoders).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Channel {
+    /// Control samples between two frames (>= 1).
+    pub period: u32,
+    /// Frames between the instant a frame sees and the instant the law gets it (>= 0).
+    pub latency: u32,
+    /// Standard deviation of the additive Gaussian noise (m or rad, >= 0).
+    pub noise: f64,
+    /// Quantization step (m or rad; 0 for none).
+    pub step: f64,
+    /// The velocity estimator.
+    pub velocity: VelocityEstimator,
+}
+
+impl Channel {
+    /// An ideal channel: every sample, no latency, noise or quantization, the true velocity.
+    pub const IDEAL: Channel = Channel {
+        period: 1,
+        latency: 0,
+        noise: 0.0,
+        step: 0.0,
+        velocity: VelocityEstimator::Ideal,
+    };
+
+    /// Checks the numbers; `name` prefixes the field in errors (`camera`, `encoders`).
+    pub fn checked(self, name: &str) -> Result<Self, String> {
+        if self.period == 0 {
+            return Err(format!(
+                "{name}.period: must be at least one control period"
+            ));
+        }
+        if !(self.noise.is_finite() && self.noise >= 0.0) {
+            return Err(format!(
+                "{name}.noise: must be finite and >= 0, got {}",
+                self.noise
+            ));
+        }
+        if !(self.step.is_finite() && self.step >= 0.0) {
+            return Err(format!(
+                "{name}.resolution: must be finite and >= 0, got {}",
+                self.step
+            ));
+        }
+        match self.velocity {
+            VelocityEstimator::Difference { cutoff_hz }
+                if !(cutoff_hz.is_finite() && cutoff_hz > 0.0) =>
+            {
+                Err(format!(
+                    "{name}.velocity.cutoff_hz: must be finite and > 0, got {cutoff_hz}"
+                ))
+            }
+            VelocityEstimator::AlphaBeta { alpha, beta }
+                if !(alpha > 0.0 && alpha <= 1.0 && beta > 0.0 && beta < 2.0) =>
+            {
+                Err(format!(
+                    "{name}.velocity: alpha must be in (0, 1] and beta in (0, 2), got {alpha} and {beta}"
+                ))
+            }
+            _ => Ok(self),
+        }
+    }
+
+    /// The delay of the positions this channel adds on average, in control samples: the
+    /// latency plus half a frame of hold.
+    pub fn mean_delay(&self) -> f64 {
+        f64::from(self.latency * self.period) + 0.5 * f64::from(self.period - 1)
+    }
+}
+
+#[cfg(feature = "sensing")]
+mod model;
+#[cfg(feature = "sensing")]
+pub use model::{ChannelState, SensorModel};

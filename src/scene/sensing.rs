@@ -1,0 +1,143 @@
+//! A scene's `[sensing]`: each channel checked against the control period and the run, then
+//! (feature `sensing`) the sensor model put into the control loop.
+
+use super::build::field;
+use super::spec::{ChannelSpec, SensingSpec, VelocityKind, VelocitySpec};
+use super::{Prepared, SceneError};
+use crate::control::sensing::{Channel, VelocityEstimator};
+
+/// The estimator of `[sensing.NAME.velocity]`.
+fn estimator(v: &Option<VelocitySpec>, at: &str) -> Result<VelocityEstimator, SceneError> {
+    let Some(v) = v else {
+        return Ok(VelocityEstimator::Ideal);
+    };
+    let need = |x: Option<f64>, name: &str| {
+        x.ok_or_else(|| {
+            field(
+                format!("{at}.velocity.{name}"),
+                "missing: the estimator needs it",
+            )
+        })
+    };
+    Ok(match v.kind {
+        VelocityKind::Ideal => VelocityEstimator::Ideal,
+        VelocityKind::Difference => VelocityEstimator::Difference {
+            cutoff_hz: need(v.cutoff_hz, "cutoff_hz")?,
+        },
+        VelocityKind::AlphaBeta => VelocityEstimator::AlphaBeta {
+            alpha: need(v.alpha, "alpha")?,
+            beta: need(v.beta, "beta")?,
+        },
+    })
+}
+
+impl Prepared {
+    /// One channel of `[sensing]`, checked: its period a whole number of control periods,
+    /// its latency shorter than the run. `camera` says which quantization field applies.
+    fn channel(&self, spec: &Option<ChannelSpec>, name: &str) -> Result<Channel, SceneError> {
+        let Some(c) = spec else {
+            return Ok(Channel::IDEAL);
+        };
+        let at = format!("sensing.{name}");
+        let sim = &self.scene.simulation;
+        let control_s = sim.control_period;
+        let period = c.period.unwrap_or(control_s);
+        let ratio = period / control_s;
+        if !(period.is_finite() && period > 0.0)
+            || ratio.round() < 1.0
+            || (ratio - ratio.round()).abs() > 1e-9 * ratio
+        {
+            return Err(field(
+                format!("{at}.period"),
+                format!("{period} s is not a whole number of control periods ({control_s} s)"),
+            ));
+        }
+        let frames = ratio.round() as u32;
+        let delay = f64::from(c.latency) * period;
+        if delay >= sim.duration {
+            return Err(field(
+                format!("{at}.latency"),
+                format!(
+                    "{} frames of {period} s ({delay} s) are not shorter than the run ({} s)",
+                    c.latency, sim.duration
+                ),
+            ));
+        }
+        let step = match (name, c.resolution, c.counts_per_rev) {
+            (_, Some(_), Some(_)) => {
+                return Err(field(
+                    &at,
+                    "give `resolution` or `counts_per_rev`, not both",
+                ));
+            }
+            ("encoders", Some(_), None) => {
+                return Err(field(
+                    format!("{at}.resolution"),
+                    "encoders take `counts_per_rev`",
+                ));
+            }
+            ("camera", None, Some(_)) => {
+                return Err(field(
+                    format!("{at}.counts_per_rev"),
+                    "the camera takes `resolution` (m)",
+                ));
+            }
+            (_, Some(r), None) => r,
+            (_, None, Some(0)) => {
+                return Err(field(format!("{at}.counts_per_rev"), "must be at least 1"));
+            }
+            (_, None, Some(n)) => std::f64::consts::TAU / f64::from(n),
+            (_, None, None) => 0.0,
+        };
+        let channel = Channel {
+            period: frames,
+            latency: c.latency,
+            noise: c.noise,
+            step,
+            velocity: estimator(&c.velocity, &at)?,
+        };
+        channel.checked(name).map_err(|e| match e.split_once(": ") {
+            Some((f, reason)) => field(format!("sensing.{f}"), reason),
+            None => field(&at, e),
+        })
+    }
+
+    /// The scene's sensor channels (camera, encoders), checked; `None` for ideal sensing.
+    pub fn sensing(&self) -> Result<Option<(Channel, Channel, u64)>, SceneError> {
+        let Some(s): Option<&SensingSpec> = self.scene.sensing.as_ref() else {
+            return Ok(None);
+        };
+        Ok(Some((
+            self.channel(&s.camera, "camera")?,
+            self.channel(&s.encoders, "encoders")?,
+            s.seed,
+        )))
+    }
+
+    /// The control loop with the scene's sensor model in it.
+    pub(super) fn with_sensing(
+        &self,
+        control: crate::control::ControlLoop,
+    ) -> Result<crate::control::ControlLoop, SceneError> {
+        let Some((camera, encoders, seed)) = self.sensing()? else {
+            return Ok(control);
+        };
+        #[cfg(feature = "sensing")]
+        {
+            let n = self.robot.n();
+            let control_s = self.scene.simulation.control_period;
+            let model =
+                crate::control::sensing::SensorModel::new(camera, encoders, n, control_s, seed)
+                    .map_err(|e| field("sensing", e))?;
+            Ok(control.with_sensing(Box::new(model)))
+        }
+        #[cfg(not(feature = "sensing"))]
+        {
+            let _ = (camera, encoders, seed, control);
+            Err(field(
+                "sensing",
+                "this build has no sensor models: enable the `sensing` feature",
+            ))
+        }
+    }
+}
