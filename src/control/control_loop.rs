@@ -48,6 +48,8 @@ pub struct ControlLoop {
     preload: Option<Preload>,
     sampled_q: Option<crate::robot::Configuration>,
     sensing: Option<Box<dyn super::sensing::Sensing>>,
+    drives: Option<super::actuation::Drives>,
+    applied: Vec<f64>,
 }
 
 /// A constant internal force added to any law: `p` N m along the null space of `S-hat^T`
@@ -137,6 +139,8 @@ impl ControlLoop {
             preload: None,
             sampled_q: None,
             sensing: None,
+            drives: None,
+            applied: vec![0.0; m],
         })
     }
 
@@ -145,6 +149,49 @@ impl ControlLoop {
     pub fn with_sensing(mut self, sensing: Box<dyn super::sensing::Sensing>) -> Self {
         self.sensing = Some(sensing);
         self
+    }
+
+    /// With drive dynamics between the command and the joints (see [`super::Actuation`]).
+    pub fn with_actuation(mut self, actuation: super::Actuation) -> Result<Self, ControlError> {
+        let m = self.actuators();
+        if let Some(n) = actuation.actuators()
+            && n != m
+        {
+            return Err(ControlError::Actuation(format!(
+                "inner damping: needs {m} Kd entries, got {n}"
+            )));
+        }
+        self.drives = Some(super::actuation::Drives::new(actuation, m));
+        Ok(self)
+    }
+
+    /// Whether the drives need the active-joint rates at every physics step.
+    pub fn drives_need_rates(&self) -> bool {
+        self.drives.as_ref().is_some_and(|d| d.needs_rates())
+    }
+
+    /// The torque applied over the next physics step of `dt`: the held command through the
+    /// drives (lag, rate limit, inner damping with the active-joint rates `rates_now`), clamped
+    /// to the torque limits; without drives the command itself.
+    pub fn actuate(&mut self, rates_now: Option<&[f64]>, dt: f64) -> &[f64] {
+        match self.drives.as_mut() {
+            Some(d) => {
+                let applied = d.step(&self.tau, rates_now, dt);
+                self.applied.copy_from_slice(applied);
+                saturate(self.limits.as_ref(), &mut self.applied, None);
+                &self.applied
+            }
+            None => &self.tau,
+        }
+    }
+
+    /// The torque the last [`ControlLoop::actuate`] applied (the command without drives).
+    pub fn applied(&self) -> &[f64] {
+        if self.drives.is_some() {
+            &self.applied
+        } else {
+            &self.tau
+        }
     }
 
     /// Whether a sensor model is in the loop (the analytic runner then holds the weights' rate
@@ -183,6 +230,9 @@ impl ControlLoop {
         }
         // The torque acts on the true robot: its internal part is taken at the true angles.
         self.sampled_q = Some(truth.q);
+        if let Some(d) = self.drives.as_mut() {
+            d.sampled(obs.qdot.active());
+        }
         self.stats.samples += 1;
         if saturate(self.limits.as_ref(), &mut self.tau, Some(&mut self.clamped)) {
             self.stats.saturated_samples += 1;

@@ -7,6 +7,7 @@
 //! (the network weights of eq. 20). [`Controller`] holds either, and [`ControlLoop`] adds the
 //! reference, the torque limits and the saturation counts that both runners share.
 
+mod actuation;
 mod baselines;
 mod control_loop;
 mod gains;
@@ -15,6 +16,7 @@ mod rbf;
 pub mod sensing;
 mod target;
 
+pub use actuation::Actuation;
 pub use baselines::{JointPd, PdGravity, ZeroTorque};
 pub use control_loop::{ControlLoop, Preload, SaturationStats, TorqueLimits};
 pub use gains::{GainError, finite_positive, spd_matrix};
@@ -88,6 +90,9 @@ pub enum ControlError {
     /// Torque limits that do not fit the law.
     #[error("torque_limit: {0}")]
     TorqueLimit(String),
+    /// Drive settings that cannot be used.
+    #[error("actuation: {0}")]
+    Actuation(String),
     /// A null-space preload that cannot be applied.
     #[error("preload: {0}")]
     Preload(String),

@@ -111,7 +111,11 @@ impl ControllerPlugin {
         }
         self.clock.set_step(self.steps, dt);
         self.control_sample(dt)?;
-        let tau = self.control.tau();
+        let rates = self
+            .control
+            .drives_need_rates()
+            .then_some(self.reading.qdot);
+        let tau = self.control.actuate(rates.as_ref().map(|q| q.active()), dt);
         if !tau.iter().all(|t| t.is_finite()) {
             return Err(EngineError::NonFiniteTorque(tau.to_vec()));
         }
@@ -120,7 +124,8 @@ impl ControllerPlugin {
     }
 
     fn after_physics(&mut self, bodies: &mut RigidBodySet) -> Result<&Sensors, EngineError> {
-        self.handles.add_torques(bodies, self.control.tau(), -1.0);
+        self.handles
+            .add_torques(bodies, self.control.applied(), -1.0);
         self.steps += 1;
         self.reading = self.handles.read_sensors(bodies, Some(&self.reading.q))?;
         Ok(&self.reading)

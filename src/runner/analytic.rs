@@ -231,6 +231,16 @@ impl AnalyticSim {
     }
 
     /// At a control-period boundary: the law sampled on the current state.
+    /// The joint rates now (for drives that close the damping at every step).
+    fn active_rates(&mut self, t: f64) -> Result<Configuration, SimError> {
+        let (x, v) = (self.x(), self.xdot());
+        let motions = &mut self.motions[..self.robot.n()];
+        let model = |source| SimError::Model { t, source };
+        self.robot.motions(&x, &v, motions).map_err(model)?;
+        let obs = observe(&self.control, motions, &self.q_ref, t, x, v).map_err(model)?;
+        Ok(obs.qdot)
+    }
+
     fn sample_control(&mut self, t: f64) -> Result<(), SimError> {
         let (x, v) = (self.x(), self.xdot());
         let motions = &mut self.motions[..self.robot.n()];
@@ -333,8 +343,15 @@ impl Simulation for AnalyticSim {
         if self.step_count.is_multiple_of(self.substeps) {
             self.sample_control(t)?;
         }
+        let rates = match self.control.drives_need_rates() {
+            true => Some(self.active_rates(t)?),
+            false => None,
+        };
+        let applied = self
+            .control
+            .actuate(rates.as_ref().map(|q| q.active()), self.dt);
         let mut held = [0.0; MAX_BRANCHES];
-        held[..n].copy_from_slice(self.control.tau());
+        held[..n].copy_from_slice(applied);
         let mut cl = ClosedLoop {
             robot: &self.robot,
             control: &self.control,

@@ -74,6 +74,7 @@ pub(super) fn control_error(e: ControlError) -> SceneError {
         ControlError::Gain(g) => field(format!("controller.{}", g.name), g.reason.clone()),
         ControlError::TorqueLimit(r) => field("controller.torque_limit", r.clone()),
         ControlError::Preload(r) => field("controller.preload", r.clone()),
+        ControlError::Actuation(r) => field("actuation", r.clone()),
         ControlError::Network(_) => field("controller.network", e.to_string()),
         ControlError::Kinematics(m) => model_error("estimate", m.clone()),
     }

@@ -5,8 +5,8 @@ use super::spec::*;
 use super::{Prepared, SceneError};
 use crate::analysis::Theorem4Report;
 use crate::control::{
-    ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity, Preload, RbfNetwork,
-    TorqueLimits, ZeroTorque,
+    Actuation, ControlError, ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity,
+    Preload, RbfNetwork, TorqueLimits, ZeroTorque,
 };
 use crate::runner::Trace;
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
@@ -235,12 +235,42 @@ impl Prepared {
         let control = ControlLoop::new(law.controller, self.target.clone(), law.limits)
             .map_err(control_error)?;
         let control = self.with_sensing(control)?;
+        let control = self.with_actuation(control)?;
         match self.scene.controller.preload {
             Some(p) => Preload::new(p, self.estimated.clone())
                 .and_then(|p| control.with_preload(p))
                 .map_err(control_error),
             None => Ok(control),
         }
+    }
+
+    /// The control loop with the scene's `[actuation]`.
+    fn with_actuation(&self, control: ControlLoop) -> Result<ControlLoop, SceneError> {
+        let Some(a) = &self.scene.actuation else {
+            return Ok(control);
+        };
+        let kd = match (&self.scene.controller.kd, a.inner_damping) {
+            (_, false) => None,
+            (Some(kd), true) => Some(diag(kd, self.robot.n(), "controller.kd")?),
+            (None, true) => {
+                return Err(field(
+                    "actuation.inner_damping",
+                    format!(
+                        "the `{}` law has no Kd to close in the drive",
+                        self.law_name()
+                    ),
+                ));
+            }
+        };
+        Actuation::new(a.lag, a.rate_limit, kd)
+            .and_then(|act| control.with_actuation(act))
+            .map_err(|e| match e {
+                ControlError::Actuation(r) => match r.split_once(": ") {
+                    Some((f, why)) if !f.contains(' ') => field(format!("actuation.{f}"), why),
+                    _ => field("actuation", r),
+                },
+                e => control_error(e),
+            })
     }
 
     /// The name of the scene's law, as in scene files (`neural_pd`, `pd_gravity`, ...).

@@ -36,6 +36,25 @@ pub struct Scene {
     /// What the law measures (absent: exact, continuous X, X', q, q').
     #[serde(default)]
     pub sensing: Option<SensingSpec>,
+    /// The drives between the command and the joints (absent: ideal torque sources).
+    #[serde(default)]
+    pub actuation: Option<ActuationSpec>,
+}
+
+/// Drive dynamics.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuationSpec {
+    /// Time constant of a first-order lag, s.
+    #[serde(default)]
+    pub lag: Option<f64>,
+    /// Largest torque rate, N m/s.
+    #[serde(default)]
+    pub rate_limit: Option<f64>,
+    /// Remark 6: close the law's `-Kd q_a'` in the drive at every physics step (the rest of
+    /// the law at the control period).
+    #[serde(default)]
+    pub inner_damping: bool,
 }
 
 /// The sensor models between the plant and the law.
