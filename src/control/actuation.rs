@@ -103,12 +103,12 @@ impl Drives {
             return &self.applied;
         }
         let follow = self.spec.lag_s.map_or(1.0, |t| 1.0 - (-dt / t).exp());
-        for i in 0..m {
-            let mut change = follow * (target[i] - self.applied[i]);
+        for (a, t) in self.applied.iter_mut().zip(&target[..m]) {
+            let mut change = follow * (t - *a);
             if let Some(r) = self.spec.rate_limit {
                 change = change.clamp(-r * dt, r * dt);
             }
-            self.applied[i] += change;
+            *a += change;
         }
         &self.applied
     }
