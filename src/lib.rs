@@ -37,6 +37,9 @@ pub mod runner;
 pub mod scene;
 #[cfg(feature = "sweep")]
 #[cfg_attr(docsrs, doc(cfg(feature = "sweep")))]
+pub mod suite;
+#[cfg(feature = "sweep")]
+#[cfg_attr(docsrs, doc(cfg(feature = "sweep")))]
 pub mod sweep;
 pub mod verify;
 

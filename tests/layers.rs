@@ -1,13 +1,13 @@
 //! The library's layers import only from the layers below them (rapier's acyclic pipeline):
 //! robot -> model -> control -> engine -> runner -> verify, analysis -> scene -> record, perf
-//! -> sweep.
+//! -> sweep -> suite.
 //! An import of `crate::X` from a module of a layer at or below X's (other than its own
 //! module) fails here, naming the file, the line and both layers.
 
 use std::path::Path;
 
 /// Each top-level module and its layer; a module may use only modules of lower layers.
-const LAYERS: [(&str, u32); 11] = [
+const LAYERS: [(&str, u32); 12] = [
     ("robot", 0),
     ("model", 1),
     ("control", 2),
@@ -19,6 +19,7 @@ const LAYERS: [(&str, u32); 11] = [
     ("record", 7),
     ("perf", 7),
     ("sweep", 8),
+    ("suite", 9),
 ];
 
 fn layer(module: &str) -> Option<u32> {

@@ -14,7 +14,9 @@ pub use disturbance::{Disturbance, DisturbanceKind, Disturbances};
 pub use engine_sim::{EngineConfig, EngineSim, MAX_SOLVER_ITERATIONS};
 pub use error::{Limits, SetupError, SimError};
 pub use monitor::{FaultMonitor, RobotState, check_finite, record_sample};
-pub use trace::{DecimatedTrace, LyapunovTerms, Sample, Summary, SummaryBuilder, Trace};
+pub use trace::{
+    DecimatedTrace, LyapunovTerms, Sample, Summary, SummaryBuilder, TRACKING_WINDOW_S, Trace,
+};
 
 use serde::{Deserialize, Serialize};
 

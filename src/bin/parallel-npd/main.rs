@@ -5,6 +5,7 @@ mod inspect;
 mod progress;
 mod run;
 mod signals;
+mod suite;
 mod sweep;
 
 use clap::{Parser, Subcommand};
@@ -141,6 +142,21 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run the task suite (every robot x task x law, in parallel) and print one table.
+    Suite {
+        /// Suite file.
+        #[arg(default_value = "scenes/suite/suite.toml")]
+        suite: PathBuf,
+        /// Which model(s): engine, analytic or both.
+        #[arg(long, default_value = "both", value_parser = clap::builder::ValueParser::new(str::parse::<ModelChoice>))]
+        model: ModelChoice,
+        /// Worker threads (0: one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Print the rows as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Join finished shards of one sweep into one directory (the same outputs as one run).
     Merge {
         /// Output directory.
@@ -242,6 +258,12 @@ fn main() {
             };
             sweep::sweep(&file, req, &stop)
         }
+        Some(Command::Suite {
+            suite: file,
+            model,
+            threads,
+            json,
+        }) => suite::suite(&file, model, threads, json, &stop),
         Some(Command::Merge {
             out,
             shards,

@@ -1,0 +1,220 @@
+//! The task suite (feature `sweep`): every robot of a suite file on every task (set point,
+//! paths, payload pick-up, a push, a real camera), under every law, on either or both models,
+//! in parallel; one row of tracking metrics per run.
+
+use crate::runner::{
+    Disturbance, ModelKind, Sample, SampleSink, SimError, Summary, SummaryBuilder,
+};
+use crate::scene::{self, ControllerSpec, PathSpec, Prepared, SceneError, SensingSpec};
+use crate::sweep::SweepError;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// A suite file (`scenes/suite/suite.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuiteFile {
+    /// What the suite asks.
+    pub description: String,
+    /// The robots' base scenes (relative to the suite file): robot, X(t0), X_d, the tuned
+    /// neural PD, simulation settings.
+    pub robots: Vec<String>,
+    /// Length of every run, s.
+    pub duration: f64,
+    /// The tracking metrics start after this, s.
+    #[serde(default = "default_window")]
+    pub window: f64,
+    /// The laws (default: each base scene's controller, named `neural_pd`).
+    #[serde(default)]
+    pub laws: Vec<crate::sweep::LawEntry>,
+    /// The tasks.
+    pub tasks: Vec<Task>,
+}
+
+fn default_window() -> f64 {
+    crate::runner::TRACKING_WINDOW_S
+}
+
+/// A task: what it changes in a robot's base scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Task {
+    /// Its name in the table.
+    pub name: String,
+    /// A path to follow instead of the set point; without a `centre` it is centred on the
+    /// base scene's X(t0) (the middle of the shipped robots' workspaces).
+    #[serde(default)]
+    pub path: Option<PathSpec>,
+    /// Disturbances.
+    #[serde(default)]
+    pub disturbance: Vec<Disturbance>,
+    /// Sensing.
+    #[serde(default)]
+    pub sensing: Option<SensingSpec>,
+}
+
+/// One run's row.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    /// The robot (base scene's file stem).
+    pub robot: String,
+    /// The task.
+    pub task: String,
+    /// The law.
+    pub law: String,
+    /// The model.
+    pub model: String,
+    /// RMS `|X~|` after the window, m.
+    pub rms_error_m: Option<f64>,
+    /// Largest `|X~|` after the window, m.
+    pub max_error_m: Option<f64>,
+    /// When it entered and stayed within 1 mm, s.
+    pub settle_time_1mm_s: Option<f64>,
+    /// Largest `|tau_i|`, N m.
+    pub peak_torque_nm: f64,
+    /// RMS of the torque's internal-force part, N m.
+    pub internal_force_nm: f64,
+    /// The fault that stopped the run (its kind and time), if any.
+    pub fault: Option<String>,
+}
+
+/// A suite ready to run: one prepared scene per (robot, task, law).
+pub struct Suite {
+    /// The file.
+    pub file: SuiteFile,
+    /// (robot, task, law, scene).
+    pub cases: Vec<(String, String, String, Prepared)>,
+}
+
+fn read(path: &Path) -> Result<String, SweepError> {
+    std::fs::read_to_string(path).map_err(|e| {
+        SweepError::Scene(SceneError::Io {
+            file: path.display().to_string(),
+            reason: e.to_string(),
+        })
+    })
+}
+
+impl Suite {
+    /// Reads a suite file and prepares every case (an invalid combination is an error naming
+    /// the robot, the task and the law).
+    pub fn load(path: &Path) -> Result<Self, SweepError> {
+        let file: SuiteFile = scene::parse_toml(&read(path)?, &path.display().to_string())?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let mut cases = Vec::new();
+        for robot in &file.robots {
+            let base_path = dir.join(robot);
+            let base = scene::parse(&read(&base_path)?, &base_path.display().to_string())?;
+            let name = base_path
+                .file_stem()
+                .map_or(robot.clone(), |s| s.to_string_lossy().into());
+            let laws = laws(&file, dir, &base)?;
+            for task in &file.tasks {
+                for (law, controller) in &laws {
+                    let scene = case(&base, task, controller, file.duration).map_err(|e| {
+                        SweepError::field(format!("{name} / {} / {law}", task.name), e.to_string())
+                    })?;
+                    cases.push((name.clone(), task.name.clone(), law.clone(), scene));
+                }
+            }
+        }
+        Ok(Self { file, cases })
+    }
+
+    /// Runs every case on `models`, in parallel on `threads` threads (0: all cores).
+    pub fn run(&self, models: &[ModelKind], threads: usize) -> Result<Vec<Row>, SweepError> {
+        let jobs: Vec<(usize, ModelKind)> = (0..self.cases.len())
+            .flat_map(|c| models.iter().map(move |m| (c, *m)))
+            .collect();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| SweepError::field("--threads", e.to_string()))?;
+        pool.install(|| {
+            jobs.par_iter()
+                .map(|(c, m)| self.run_case(*c, *m))
+                .collect()
+        })
+    }
+
+    fn run_case(&self, case: usize, model: ModelKind) -> Result<Row, SweepError> {
+        let (robot, task, law, scene) = &self.cases[case];
+        let mut sink = Metrics(SummaryBuilder::new(model).with_window(self.file.window));
+        let (saturation, fault) = scene.run_into(model, self.file.duration, &mut sink)?;
+        let s: Summary = sink.0.finish(&saturation);
+        Ok(Row {
+            robot: robot.clone(),
+            task: task.clone(),
+            law: law.clone(),
+            model: model.as_str().into(),
+            rms_error_m: s.rms_error_m,
+            max_error_m: s.max_error_after_window_m,
+            settle_time_1mm_s: s.settle_time_1mm_s,
+            peak_torque_nm: s.peak_torque_nm.iter().copied().fold(0.0, f64::max),
+            internal_force_nm: s.internal_force_rms_nm,
+            fault: fault.map(|f: SimError| format!("{} at {:.3} s", f.kind(), f.time())),
+        })
+    }
+}
+
+struct Metrics(SummaryBuilder);
+
+impl SampleSink for Metrics {
+    fn record(&mut self, s: &Sample) {
+        self.0.add(s);
+    }
+}
+
+/// The laws of the suite for one robot: each entry's controller (from its scene or inline),
+/// or the robot's own.
+fn laws(
+    file: &SuiteFile,
+    dir: &Path,
+    base: &Prepared,
+) -> Result<Vec<(String, ControllerSpec)>, SweepError> {
+    if file.laws.is_empty() {
+        return Ok(vec![("neural_pd".into(), base.scene.controller.clone())]);
+    }
+    file.laws
+        .iter()
+        .map(|l| {
+            let c = match (&l.scene, &l.controller) {
+                (Some(p), _) => {
+                    let path = dir.join(p);
+                    scene::parse(&read(&path)?, &path.display().to_string())?
+                        .scene
+                        .controller
+                }
+                (None, Some(c)) => c.clone(),
+                (None, None) => base.scene.controller.clone(),
+            };
+            Ok((l.name.clone(), c))
+        })
+        .collect()
+}
+
+/// The base scene with the task and the law in it.
+fn case(
+    base: &Prepared,
+    task: &Task,
+    controller: &ControllerSpec,
+    duration: f64,
+) -> Result<Prepared, SceneError> {
+    let mut s = base.scene.clone();
+    s.outputs = Default::default();
+    s.controller = controller.clone();
+    s.simulation.duration = duration;
+    if let Some(p) = &task.path {
+        let mut p = p.clone();
+        p.centre = p.centre.or(Some([base.x0.x, base.x0.y]));
+        s.target.x = None;
+        s.target.schedule = None;
+        s.target.path = Some(p);
+    }
+    s.disturbance.extend(task.disturbance.iter().cloned());
+    if task.sensing.is_some() {
+        s.sensing = task.sensing.clone();
+    }
+    Prepared::new(s)
+}
