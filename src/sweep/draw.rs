@@ -375,6 +375,33 @@ fn apply_point_or_setting(scene: &mut Scene, laws: &mut [ControllerSpec], p: Par
             scene.simulation.control_period = (v / dt).round().max(1.0) * dt;
         }
         Param::Gain(g) => laws.iter_mut().for_each(|c| set_gain(c, g, v)),
+        Param::CameraNoise | Param::CameraLatency | Param::CameraPeriod | Param::EncoderNoise => {
+            set_sensing(scene, p, v)
+        }
+        Param::ActuatorLag => scene.actuation.get_or_insert_with(Default::default).lag = Some(v),
+        Param::DisturbanceStart => scene.disturbance.iter_mut().for_each(|d| d.start = v),
+        Param::DisturbanceScale => scene.disturbance.iter_mut().for_each(|d| {
+            d.force = d.force.map(|f| [f[0] * v, f[1] * v]);
+            d.mass = d.mass.map(|m| m * v);
+        }),
+        _ => {}
+    }
+}
+
+/// A sensing setting, creating the channel (ideal otherwise) when the base scene has none.
+fn set_sensing(scene: &mut Scene, p: Param, v: f64) {
+    let sensing = scene.sensing.get_or_insert_with(Default::default);
+    let channel = match p {
+        Param::EncoderNoise => sensing.encoders.get_or_insert_with(Default::default),
+        _ => sensing.camera.get_or_insert_with(Default::default),
+    };
+    match p {
+        Param::CameraNoise | Param::EncoderNoise => channel.noise = v,
+        Param::CameraLatency => channel.latency = v.round().max(0.0) as u32,
+        Param::CameraPeriod => {
+            let control = scene.simulation.control_period;
+            channel.period = Some((v / control).round().max(1.0) * control);
+        }
         _ => {}
     }
 }

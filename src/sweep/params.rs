@@ -53,6 +53,20 @@ pub enum Param {
     Gain(Gain),
     /// The control period, rounded to a multiple of dt.
     ControlPeriod,
+    /// The camera's noise (standard deviation), m.
+    CameraNoise,
+    /// The camera's latency, frames (rounded).
+    CameraLatency,
+    /// The camera's frame time, s (rounded to a whole number of control periods).
+    CameraPeriod,
+    /// The encoders' noise, rad.
+    EncoderNoise,
+    /// The drives' lag time constant, s.
+    ActuatorLag,
+    /// Every disturbance of the base scene starts at this time, s.
+    DisturbanceStart,
+    /// Every disturbance's force and mass times this factor.
+    DisturbanceScale,
 }
 
 /// The gains a sweep can vary.
@@ -75,7 +89,7 @@ pub enum Gain {
 }
 
 /// Every parameter name a sweep file may use, with its meaning.
-pub const PARAM_NAMES: [(&str, Param); 27] = [
+pub const PARAM_NAMES: [(&str, Param); 34] = [
     ("estimate.lengths", Param::EstimateLengths),
     ("estimate.lengths_abs", Param::EstimateLengthsAbsolute),
     ("estimate.bases", Param::EstimateBases),
@@ -103,6 +117,13 @@ pub const PARAM_NAMES: [(&str, Param); 27] = [
     ("controller.kappa1", Param::Gain(Gain::Kappa1)),
     ("controller.kappa2", Param::Gain(Gain::Kappa2)),
     ("simulation.control_period", Param::ControlPeriod),
+    ("sensing.camera.noise", Param::CameraNoise),
+    ("sensing.camera.latency", Param::CameraLatency),
+    ("sensing.camera.period", Param::CameraPeriod),
+    ("sensing.encoders.noise", Param::EncoderNoise),
+    ("actuation.lag", Param::ActuatorLag),
+    ("disturbance.start", Param::DisturbanceStart),
+    ("disturbance.scale", Param::DisturbanceScale),
 ];
 
 impl Param {
@@ -116,6 +137,12 @@ impl Param {
             Param::TargetX0 | Param::TargetX1 => "target",
             Param::Gain(_) => "controller",
             Param::ControlPeriod => "simulation",
+            Param::CameraNoise
+            | Param::CameraLatency
+            | Param::CameraPeriod
+            | Param::EncoderNoise => "sensing",
+            Param::ActuatorLag => "actuation",
+            Param::DisturbanceStart | Param::DisturbanceScale => "disturbance",
             _ => "robot",
         }
     }
@@ -144,6 +171,8 @@ impl Param {
                 | Param::RobotCom
                 | Param::Gain(_)
                 | Param::ControlPeriod
+                | Param::CameraPeriod
+                | Param::ActuatorLag
         )
     }
 }
