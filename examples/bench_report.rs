@@ -37,6 +37,9 @@ struct Report {
     engine_step_8iter_us: f64,
     /// Eqs. (18) + (20) with the Euler step of the weights (= `controller_step_us`).
     neural_pd_eval_us: f64,
+    /// The same with every sensing and drive model on (camera, encoders, estimators, lag,
+    /// rate limit, inner damping).
+    controller_step_realistic_us: f64,
     plugin_overhead_pct: f64,
     engine_realtime_factor: f64,
     analytic_realtime_factor: f64,
@@ -107,6 +110,7 @@ fn main() -> anyhow::Result<()> {
         engine_step_1iter_us: us["engine_step_1iter"],
         engine_step_8iter_us: us["engine_step_8iter"],
         neural_pd_eval_us: us["controller_step"],
+        controller_step_realistic_us: us["controller_step_realistic"],
         plugin_overhead_pct: 100.0 * us["plugin_step"] / us["engine_step"],
         engine_realtime_factor: dt_us / us["engine_step"],
         analytic_realtime_factor: dt_us / us["analytic_closed_loop_step"],
@@ -145,6 +149,11 @@ fn main() -> anyhow::Result<()> {
             "controller step, eqs. 18+20 (us)",
             r.controller_step_us,
             Some(0.25),
+        ),
+        (
+            "  with sensing and drives on (us)",
+            r.controller_step_realistic_us,
+            Some(1.0),
         ),
         ("engine closed-loop step (us)", r.engine_step_us, Some(8.0)),
         (

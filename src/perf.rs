@@ -48,11 +48,16 @@ pub enum Workload {
     EngineStep1Iter,
     /// [`Workload::EngineStep`] with 8 solver iterations.
     EngineStep8Iter,
+    /// [`Workload::ControllerStep`] with every model of the realistic loop on: a 200 Hz camera
+    /// with latency, noise and a low-passed difference for X', 4096-count encoders with noise
+    /// and an alpha-beta filter for q', and drives with a lag, a rate limit and the inner
+    /// damping loop (feature `sensing`).
+    ControllerStepRealistic,
 }
 
 impl Workload {
     /// Every workload, in report order.
-    pub const ALL: [Workload; 9] = [
+    pub const ALL: [Workload; 10] = [
         Workload::AnalyticRk4Step,
         Workload::AnalyticSimStep,
         Workload::AnalyticClosedLoopStep,
@@ -62,6 +67,7 @@ impl Workload {
         Workload::PluginStep,
         Workload::EngineStep1Iter,
         Workload::EngineStep8Iter,
+        Workload::ControllerStepRealistic,
     ];
 
     /// Short name (criterion id, report row).
@@ -76,6 +82,7 @@ impl Workload {
             Workload::PluginStep => "plugin_step",
             Workload::EngineStep1Iter => "engine_step_1iter",
             Workload::EngineStep8Iter => "engine_step_8iter",
+            Workload::ControllerStepRealistic => "controller_step_realistic",
         }
     }
 }
@@ -104,6 +111,30 @@ pub enum PerfError {
     /// A bad timing request.
     #[error("{0}")]
     Request(&'static str),
+}
+
+/// The scene with every sensing and actuation model on.
+fn realistic(p: &Prepared) -> Result<Prepared, PerfError> {
+    let text = r#"
+        [sensing]
+        seed = 1
+        camera = { period = 0.005, latency = 2, noise = 1e-4, velocity = { kind = "difference", cutoff_hz = 20.0 } }
+        encoders = { latency = 1, noise = 1e-4, counts_per_rev = 4096, velocity = { kind = "alpha_beta", alpha = 0.5, beta = 0.1 } }
+        [actuation]
+        lag = 0.002
+        rate_limit = 500.0
+        inner_damping = true
+    "#;
+    #[derive(serde::Deserialize)]
+    struct Extra {
+        sensing: crate::scene::SensingSpec,
+        actuation: crate::scene::ActuationSpec,
+    }
+    let extra: Extra = crate::scene::parse_toml(text, "realistic")?;
+    let mut scene = p.scene.clone();
+    scene.sensing = Some(extra.sensing);
+    scene.actuation = Some(extra.actuation);
+    Ok(Prepared::new(scene)?)
 }
 
 enum State {
@@ -184,6 +215,11 @@ impl Runner {
                 x: p.x0,
                 q: p.robot.ik(&p.x0)?,
             },
+            Workload::ControllerStepRealistic => State::Controller {
+                control: Box::new(realistic(&p)?.controller()?),
+                x: p.x0,
+                q: p.robot.ik(&p.x0)?,
+            },
             Workload::EngineStep | Workload::PluginStep => State::Engine(Box::new(p.engine()?)),
             Workload::EngineStep1Iter | Workload::EngineStep8Iter => {
                 let mut q = p.clone();
@@ -259,6 +295,7 @@ impl Runner {
                         reference: control.target().reference(t),
                     };
                     control.sample(&obs)?;
+                    std::hint::black_box(control.actuate(Some(qdot.active()), dt));
                     control.advance(dt);
                 }
             }
