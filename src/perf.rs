@@ -216,7 +216,7 @@ impl Runner {
                 q: p.robot.ik(&p.x0)?,
             },
             Workload::ControllerStepRealistic => State::Controller {
-                control: Box::new(realistic(&p)?.controller()?),
+                control: Box::new(realistic(p)?.controller()?),
                 x: p.x0,
                 q: p.robot.ik(&p.x0)?,
             },
