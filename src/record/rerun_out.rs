@@ -331,10 +331,6 @@ fn log_sample(
         log_path(rec, model, &run.path, c)?;
     }
     run.count += 1;
-    if run.first_run && run.last_target.is_some_and(|x| x != s.x_d) {
-        let text = format!("target switched to ({:.4}, {:.4}) m", s.x_d[0], s.x_d[1]);
-        rec.log("events", &rerun::TextLog::new(text))?;
-    }
     log_saturation(rec, run, s)?;
     let new_target = run.last_target != Some(s.x_d);
     run.last_target = Some(s.x_d);

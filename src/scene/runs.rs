@@ -116,6 +116,19 @@ impl Prepared {
         .map_err(setup_error)
     }
 
+    /// What happens at known times, for the timeline: schedule switches, forces applied and
+    /// released, payloads picked up.
+    pub fn events(&self) -> Result<Vec<(f64, String)>, SceneError> {
+        let mut events = self.disturbances()?.events();
+        if self.target.as_path().is_none() {
+            for (t, x) in self.target.points().iter().skip(1) {
+                events.push((*t, format!("target switched to ({:.4}, {:.4}) m", x.x, x.y)));
+            }
+        }
+        events.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Ok(events)
+    }
+
     /// The scene's disturbances, checked.
     pub fn disturbances(&self) -> Result<Disturbances, SceneError> {
         Disturbances::new(&self.scene.disturbance).map_err(setup_error)

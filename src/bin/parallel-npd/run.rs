@@ -46,6 +46,9 @@ pub(crate) fn run(
     check_outputs(&out)?;
     let mut sinks = Streams::open(&p, &out, runs.len() > 1)?;
     sinks.describe(&run_info(path, &p)?)?;
+    for (t, text) in p.events()? {
+        sinks.note(t, &text, false)?;
+    }
     let start = Instant::now();
     let bar = Progress::new(runs.len() as u64);
     let mut results = Vec::new();
