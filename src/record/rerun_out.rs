@@ -32,6 +32,10 @@ pub enum RecordingTarget {
     Spawn,
     /// A running viewer at this gRPC address (e.g. `rerun+http://127.0.0.1:9876/proxy`).
     Connect(String),
+    /// Serve the run over gRPC and host rerun's web viewer for it (feature `web_viewer`); the
+    /// viewer's address is printed.
+    #[cfg(feature = "web_viewer")]
+    ServeWeb,
 }
 
 /// Checks, before a run, that something listens at a viewer's gRPC address
@@ -160,6 +164,8 @@ impl RerunStream {
             RecordingTarget::Connect(addr) => builder
                 .connect_grpc_opts(addr.clone())
                 .map_err(failed(addr)),
+            #[cfg(feature = "web_viewer")]
+            RecordingTarget::ServeWeb => serve_web(builder),
         }?;
         let blueprint = rerun::blueprint::BlueprintOpts {
             blueprint: layout_with(difference),
@@ -266,6 +272,26 @@ impl RerunStream {
         }
         self.rec.flush_blocking().map_err(failed("the recording"))
     }
+}
+
+/// A gRPC server for the recording and rerun's web viewer connected to it (kept running in the
+/// background until the process ends).
+#[cfg(feature = "web_viewer")]
+fn serve_web(builder: rerun::RecordingStreamBuilder) -> Result<rerun::RecordingStream, RecordError> {
+    let rec = builder.serve_grpc().map_err(failed("the gRPC server"))?;
+    let server = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
+        open_browser: false,
+        connect_to: vec![format!("rerun+http://localhost:{}/proxy", rerun::DEFAULT_SERVER_PORT)],
+        ..Default::default()
+    })
+    .map_err(failed("the web viewer"))?;
+    eprintln!(
+        "web viewer: {}?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A{}%2Fproxy",
+        server.server_url(),
+        rerun::DEFAULT_SERVER_PORT
+    );
+    server.detach();
+    Ok(rec)
 }
 
 /// Records the traces (robot geometry from `robot`) in one go.

@@ -37,6 +37,11 @@ pub(crate) struct Outputs {
     /// Stream to a running viewer at this gRPC address.
     #[arg(long)]
     connect: Option<String>,
+    /// Serve the run to rerun's web viewer (open the printed address in a browser); the
+    /// process keeps serving after the run until Ctrl-C. Needs the `web_viewer` feature.
+    #[cfg(feature = "web_viewer")]
+    #[arg(long)]
+    serve_web: bool,
     /// Write the trace as CSV.
     #[arg(long)]
     csv: Option<PathBuf>,

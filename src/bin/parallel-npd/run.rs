@@ -89,6 +89,15 @@ pub(crate) fn run(
     sinks.summary(&serde_json::to_string_pretty(&summaries)?)?;
     write_plots(path, &traces, &out)?;
     report(path, &p, &summaries, &out, wall, failure.as_ref())?;
+    #[cfg(feature = "web_viewer")]
+    if out.serve_web && failure.is_none() {
+        // The web viewer reads from this process: keep serving until a stop signal.
+        eprintln!("serving the run to the web viewer; Ctrl-C to stop");
+        while !stop.requested() {
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        return Ok(0);
+    }
     Ok(match &failure {
         Some(SimError::Interrupted { .. }) => stop.exit_code(),
         Some(e) => {
@@ -195,6 +204,10 @@ impl Streams {
                 .iter()
                 .map(|a| RecordingTarget::Connect(a.clone())),
         );
+        #[cfg(feature = "web_viewer")]
+        if out.serve_web {
+            targets.push(RecordingTarget::ServeWeb);
+        }
         let recordings = targets
             .iter()
             .map(|t| RerunStream::open(t, &p.robot, both))
