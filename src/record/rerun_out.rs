@@ -212,6 +212,19 @@ impl RerunStream {
             .map_err(failed("the recording"))
     }
 
+    /// The reference path X_d(t) (one period of it), drawn once under `world/reference`.
+    pub fn reference_path(&self, points: &[[f64; 2]]) -> Result<(), RecordError> {
+        let strip: Vec<[f32; 2]> = points.iter().map(|p| screen(p[0], p[1])).collect();
+        self.rec
+            .log_static(
+                "world/reference",
+                &rerun::LineStrips2D::new([strip])
+                    .with_colors([rerun::Color::from_unmultiplied_rgba(220, 40, 40, 160)])
+                    .with_radii([rerun::Radius::new_ui_points(1.0)]),
+            )
+            .map_err(failed("the recording"))
+    }
+
     /// `X_engine - X_analytic` at `t` under `plots/difference/{x,y,norm}`.
     pub fn difference(&mut self, t: f64, dx: [f64; 2]) -> Result<(), RecordError> {
         self.rec.set_duration_secs("sim_time", t);
@@ -277,11 +290,16 @@ impl RerunStream {
 /// A gRPC server for the recording and rerun's web viewer connected to it (kept running in the
 /// background until the process ends).
 #[cfg(feature = "web_viewer")]
-fn serve_web(builder: rerun::RecordingStreamBuilder) -> Result<rerun::RecordingStream, RecordError> {
+fn serve_web(
+    builder: rerun::RecordingStreamBuilder,
+) -> Result<rerun::RecordingStream, RecordError> {
     let rec = builder.serve_grpc().map_err(failed("the gRPC server"))?;
     let server = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
         open_browser: false,
-        connect_to: vec![format!("rerun+http://localhost:{}/proxy", rerun::DEFAULT_SERVER_PORT)],
+        connect_to: vec![format!(
+            "rerun+http://localhost:{}/proxy",
+            rerun::DEFAULT_SERVER_PORT
+        )],
         ..Default::default()
     })
     .map_err(failed("the web viewer"))?;

@@ -49,6 +49,12 @@ pub(crate) fn run(
     for (t, text) in p.events()? {
         sinks.note(t, &text, false)?;
     }
+    if p.target.as_path().is_some() {
+        let points: Vec<[f64; 2]> = p.target.points().iter().map(|(_, x)| [x.x, x.y]).collect();
+        for r in &sinks.recordings {
+            r.reference_path(&points)?;
+        }
+    }
     let start = Instant::now();
     let bar = Progress::new(runs.len() as u64);
     let mut results = Vec::new();
