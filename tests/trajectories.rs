@@ -129,3 +129,25 @@ fn engine_and_analytic_model_agree_on_a_circle() {
 
 /// Measured here (`cargo test --release --test trajectories -- --nocapture`).
 const MEASURED: f64 = 7.7e-5;
+
+#[test]
+fn the_tube_entry_time_depends_on_the_radius() {
+    let summary = |tube: f64| {
+        let text = circle_scene(
+            r#"path = { kind = "circle", centre = [0.125, 0.23], radius = 0.02, period = 4.0 }"#,
+        ) + &format!("\n[metrics]\nwindow = 2.0\ntube = {tube}\n");
+        let p = scene::parse(&text, "c.toml").unwrap();
+        let (trace, _) = p.run_analytic(8.0).unwrap();
+        let mut b = p.summary_builder(parallel_npd::runner::ModelKind::Analytic);
+        trace.samples.iter().for_each(|s| b.add(s));
+        b.finish(&trace.saturation)
+    };
+    // The neural PD lags the circle by about 12 mm: inside a 2 cm tube early, never in 1 mm.
+    let wide = summary(0.02);
+    let entry = wide.tube_entry_s.unwrap();
+    assert!(entry < 0.5, "{entry}");
+    assert_eq!(wide.tube_radius_m, 0.02);
+    assert!(summary(0.001).tube_entry_s.is_none());
+    let rms = wide.rms_error_m.unwrap();
+    assert!((0.004..0.036).contains(&rms), "{rms}");
+}

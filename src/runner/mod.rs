@@ -15,7 +15,8 @@ pub use engine_sim::{EngineConfig, EngineSim, MAX_SOLVER_ITERATIONS};
 pub use error::{Limits, SetupError, SimError};
 pub use monitor::{FaultMonitor, RobotState, check_finite, record_sample};
 pub use trace::{
-    DecimatedTrace, LyapunovTerms, Sample, Summary, SummaryBuilder, TRACKING_WINDOW_S, Trace,
+    DecimatedTrace, LyapunovTerms, Sample, Summary, SummaryBuilder, TRACKING_WINDOW_S,
+    TUBE_RADIUS_M, Trace,
 };
 
 use serde::{Deserialize, Serialize};

@@ -107,7 +107,14 @@ pub struct Summary {
     pub max_error_after_window_m: Option<f64>,
     /// RMS of the internal-force part of the torque over the run, N m.
     pub internal_force_rms_nm: f64,
+    /// The tube about the reference the next field is about, m.
+    pub tube_radius_m: f64,
+    /// When `|X~|` entered the tube for good (None if it never did, or left it again), s.
+    pub tube_entry_s: Option<f64>,
 }
+
+/// The default tube radius of the tracking metrics, m.
+pub const TUBE_RADIUS_M: f64 = 1e-3;
 
 /// Where the tracking metrics start by default, s: after the approach of the shipped scenes.
 pub const TRACKING_WINDOW_S: f64 = 2.0;
@@ -209,6 +216,9 @@ pub struct SummaryBuilder {
     window: f64,
     after: (u64, f64, f64),
     internal: (u64, f64),
+    tube: f64,
+    tube_entry: Option<f64>,
+    outside_tube: bool,
 }
 
 impl SummaryBuilder {
@@ -226,7 +236,16 @@ impl SummaryBuilder {
             window: TRACKING_WINDOW_S,
             after: (0, 0.0, 0.0),
             internal: (0, 0.0),
+            tube: TUBE_RADIUS_M,
+            tube_entry: None,
+            outside_tube: true,
         }
+    }
+
+    /// With the tube-entry time about a tube of `radius` m.
+    pub fn with_tube(mut self, radius: f64) -> Self {
+        self.tube = radius;
+        self
     }
 
     /// With the tracking metrics starting at `window` s.
@@ -253,6 +272,13 @@ impl SummaryBuilder {
         } else if self.above_before || self.first {
             self.settle = Some(s.t);
             self.above_before = false;
+        }
+        if e > self.tube {
+            self.tube_entry = None;
+            self.outside_tube = true;
+        } else if self.outside_tube {
+            self.tube_entry = Some(s.t);
+            self.outside_tube = false;
         }
         self.first = false;
         self.last = Some((s.t, e));
@@ -290,6 +316,8 @@ impl SummaryBuilder {
             rms_error_m: (self.after.0 > 0).then(|| (self.after.1 / self.after.0 as f64).sqrt()),
             max_error_after_window_m: (self.after.0 > 0).then_some(self.after.2),
             internal_force_rms_nm: (self.internal.1 / self.internal.0.max(1) as f64).sqrt(),
+            tube_radius_m: self.tube,
+            tube_entry_s: self.tube_entry,
         }
     }
 }

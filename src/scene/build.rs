@@ -157,6 +157,8 @@ impl Prepared {
         }
         let substeps = check_simulation(&scene.simulation)?;
         crate::runner::Disturbances::new(&scene.disturbance).map_err(setup_error)?;
+        positive(scene.metrics.window, "metrics.window", true)?;
+        positive(scene.metrics.tube, "metrics.tube", false)?;
         if scene.sensing.is_some() && scene.simulation.control == ControlSampling::Continuous {
             return Err(field(
                 "simulation.control",

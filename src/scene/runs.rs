@@ -129,6 +129,13 @@ impl Prepared {
         Ok(events)
     }
 
+    /// A summary builder with the scene's `[metrics]`.
+    pub fn summary_builder(&self, model: ModelKind) -> crate::runner::SummaryBuilder {
+        crate::runner::SummaryBuilder::new(model)
+            .with_window(self.scene.metrics.window)
+            .with_tube(self.scene.metrics.tube)
+    }
+
     /// The scene's disturbances, checked.
     pub fn disturbances(&self) -> Result<Disturbances, SceneError> {
         Disturbances::new(&self.scene.disturbance).map_err(setup_error)

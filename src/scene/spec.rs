@@ -39,6 +39,29 @@ pub struct Scene {
     /// The drives between the command and the joints (absent: ideal torque sources).
     #[serde(default)]
     pub actuation: Option<ActuationSpec>,
+    /// Where the tracking metrics start and the tube they measure entry into.
+    #[serde(default)]
+    pub metrics: MetricsSpec,
+}
+
+/// Tracking metrics: RMS and max `|X~|` after `window`, the time `|X~|` enters a tube of
+/// radius `tube` about the reference for good.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsSpec {
+    /// Start of the window, s.
+    pub window: f64,
+    /// Tube radius, m.
+    pub tube: f64,
+}
+
+impl Default for MetricsSpec {
+    fn default() -> Self {
+        Self {
+            window: crate::runner::TRACKING_WINDOW_S,
+            tube: crate::runner::TUBE_RADIUS_M,
+        }
+    }
 }
 
 /// Drive dynamics.

@@ -140,7 +140,7 @@ impl Suite {
 
     fn run_case(&self, case: usize, model: ModelKind) -> Result<Row, SweepError> {
         let (robot, task, law, scene) = &self.cases[case];
-        let mut sink = Metrics(SummaryBuilder::new(model).with_window(self.file.window));
+        let mut sink = Metrics(scene.summary_builder(model).with_window(self.file.window));
         let (saturation, fault) = scene.run_into(model, self.file.duration, &mut sink)?;
         let s: Summary = sink.0.finish(&saturation);
         Ok(Row {

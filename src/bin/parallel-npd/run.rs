@@ -66,7 +66,7 @@ pub(crate) fn run(
             model,
             streams: &mut sinks,
             kept: DecimatedTrace::new(model, KEPT_SAMPLES),
-            summary: SummaryBuilder::new(model),
+            summary: p.summary_builder(model),
             progress: &mut |done, total| bar.update(i as u64, model.as_str(), done, total),
             stop,
             failed: None,
