@@ -171,8 +171,9 @@ fn prepare_dir(plan: &SweepPlan, opts: &RunOptions) -> Result<(), SweepError> {
     ours.write(&manifest_path)
 }
 
-/// Draws the first samples of the whole sweep (the same for every shard) and stops when more
-/// than half of the draws are rejected, naming the parameter blamed most.
+/// Draws the first [`PREFLIGHT`] samples of the sweep (the same for every shard and every
+/// `--samples`) and stops when more than half of the draws are rejected, naming the parameter
+/// blamed most.
 fn preflight(plan: &SweepPlan) -> Result<(), SweepError> {
     let (mut draws, mut rejected) = (0u64, 0u64);
     let mut blamed: BTreeMap<String, (u64, String)> = BTreeMap::new();
@@ -182,7 +183,9 @@ fn preflight(plan: &SweepPlan) -> Result<(), SweepError> {
             .or_insert((0, reason.to_string()))
             .0 += n;
     };
-    for id in 0..plan.total().min(PREFLIGHT) {
+    // Always the first PREFLIGHT ids of the sweep's streams, however many samples are asked:
+    // a short sweep judges its parameters on as many draws as a long one.
+    for id in 0..PREFLIGHT {
         match plan.draw(id) {
             Ok(d) => {
                 draws += 1 + u64::from(d.rejected);
