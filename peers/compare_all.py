@@ -12,7 +12,8 @@ against which every system's end-effector path is measured at the 1 ms samples:
   Pinocchio constraintDynamics with two CONTACT_3D closures, RK4 (`peers/pinocchio/swing.py`)
   Drake     a discrete SAP plant with two ball constraints (`peers/drake/swing.py`)
 
-Per-step times: ours from `parallel-npd run --json` (wall time over steps, no outputs), MuJoCo
+Per-step times: ours from `parallel-npd run --json` (wall time over the steps of a 10 s run
+writing no outputs: recording every 10 ms and the run-time checks included), MuJoCo
 from its C rollout replaying its own torques, Pinocchio and Drake from their Python loops (the
 law and the bookkeeping in Python: an upper bound on their step).
 
@@ -95,14 +96,18 @@ def main():
         # The same law sampled every 1 ms and held, integrated at 1e-4: only the integration
         # differs from the 1 ms runs (a finer control period would change the law's sampling).
         fine = open(os.path.join(ROOT, SCENE)).read().replace("dt = 0.001 ", "dt = 0.0001 ")
+        strip = lambda text: text.replace('rrd = "out/swing.rrd"', "").replace('plots = "out/swing"', "")
         fine_path = os.path.join(tmp, "swing_fine.toml")
-        open(fine_path, "w").write(fine.replace('rrd = "out/swing.rrd"', "").replace('plots = "out/swing"', ""))
+        open(fine_path, "w").write(strip(fine))
+        # Timing runs write nothing (the scene's own outputs would dominate a 2 s run).
+        quiet_path = os.path.join(tmp, "swing_quiet.toml")
+        open(quiet_path, "w").write(strip(open(os.path.join(ROOT, SCENE)).read()))
         reference, _ = our_path(fine_path, "analytic", args.duration, 10, tmp)
         rows = []
         for model, name in [("analytic", "ours, analytic RK4"), ("engine", "ours, rapier engine")]:
             x, gap = our_path(SCENE, model, args.duration, 1, tmp)
             d = np.linalg.norm(x - reference[: len(x)], axis=1).max()
-            rows.append((name, our_step_us(SCENE, model, args.duration), d, gap))
+            rows.append((name, our_step_us(quiet_path, model, 10.0), d, gap))
         rows += mujoco_rows(desc, reference, args.duration)
         import pinocchio
         x, gap, us = peer("pinocchio/swing.py", desc_path, args.duration)
