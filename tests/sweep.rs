@@ -377,13 +377,9 @@ fn the_worst_samples_are_recorded_for_the_viewer() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let rrds: Vec<_> = std::fs::read_dir(&out)
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .filter(|e| e.path().extension().is_some_and(|x| x == "rrd"))
-        .collect();
-    assert_eq!(rrds.len(), 2);
-    assert!(rrds.iter().all(|e| e.metadata().unwrap().len() > 10_000));
+    // One recording, both samples side by side.
+    let size = std::fs::metadata(out.join("worst.rrd")).unwrap().len();
+    assert!(size > 20_000, "{size}");
 }
 
 /// A one-cell grid sweep over `vary` (TOML of `[[vary]]` tables) of the tuned scene.

@@ -18,8 +18,8 @@ pub(crate) use plots::{Figure, Root, axes, colour, finish, range, save_figure};
 pub use plots::{plot_error, plot_path};
 #[cfg(feature = "rerun")]
 pub use rerun_out::{
-    ENTITY_PATHS, RecordingTarget, RerunStream, RunInfo, layout, layout_with, probe_viewer_address,
-    record_rerun,
+    ENTITY_PATHS, RecordingTarget, RerunStream, RunInfo, layout, layout_samples, layout_with,
+    probe_viewer_address, record_rerun,
 };
 #[cfg(feature = "rerun")]
 pub use world_out::WorldRecorder;

@@ -76,6 +76,10 @@ pub struct RerunStream {
 /// What one model's run has logged so far.
 struct RunLog {
     model: ModelKind,
+    /// The run's name in entity paths: the model, or `{label}_{model}` for labelled runs.
+    name: String,
+    /// Where its target is drawn.
+    target_path: String,
     path: Vec<[f32; 2]>,
     stride: usize,
     count: usize,
@@ -138,6 +142,41 @@ pub fn layout_with(difference: bool) -> rerun::blueprint::Blueprint {
         .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
 }
 
+/// The layout of several samples side by side: a grid of robot views (each sample's engine run
+/// solid, its analytic run as the ghost, its target), and on the right the position errors and
+/// the torques of every sample in two shared plots.
+pub fn layout_samples(labels: &[String]) -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::components::PanelState;
+    use rerun::blueprint::{
+        Blueprint, BlueprintPanel, Grid, Horizontal, SelectionPanel, Spatial2DView, TimePanel,
+        TimeSeriesView, Vertical,
+    };
+    let views = labels.iter().map(|l| {
+        Spatial2DView::new(l.as_str())
+            .with_origin("world")
+            .with_contents([
+                format!("+ world/{l}_engine/**"),
+                format!("+ world/{l}_analytic/**"),
+                format!("+ world/{l}_target"),
+            ])
+            .into()
+    });
+    let plots = Vertical::new([
+        TimeSeriesView::new("position error X~ (m), every sample")
+            .with_origin("plots/error")
+            .into(),
+        TimeSeriesView::new("torques tau (N m)")
+            .with_origin("plots/torque")
+            .into(),
+    ]);
+    Blueprint::new(
+        Horizontal::new([Grid::new(views).into(), plots.into()]).with_column_shares([0.6, 0.4]),
+    )
+    .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+    .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
+    .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
+}
+
 impl RerunStream {
     /// Opens the recording at `target` for runs of `robot`; `both` draws the analytic model as a
     /// ghost of the engine.
@@ -151,11 +190,28 @@ impl RerunStream {
         Self::open_with(target, robot, true, true)
     }
 
+    /// Opens a recording of several runs side by side (the worst samples of a sweep): one
+    /// robot view per label, the errors and torques of all in shared plots; start each run
+    /// with [`RerunStream::begin_labeled`].
+    pub fn open_samples(target: &RecordingTarget, labels: &[String]) -> Result<Self, RecordError> {
+        let robot = crate::robot::Robot::paper();
+        Self::open_layout(target, &robot, true, layout_samples(labels))
+    }
+
     fn open_with(
         target: &RecordingTarget,
         robot: &Robot,
         both: bool,
         difference: bool,
+    ) -> Result<Self, RecordError> {
+        Self::open_layout(target, robot, both, layout_with(difference))
+    }
+
+    fn open_layout(
+        target: &RecordingTarget,
+        robot: &Robot,
+        both: bool,
+        layout: rerun::blueprint::Blueprint,
     ) -> Result<Self, RecordError> {
         let builder = rerun::RecordingStreamBuilder::new("parallel_npd");
         let rec = match target {
@@ -168,7 +224,7 @@ impl RerunStream {
             RecordingTarget::ServeWeb => serve_web(builder),
         }?;
         let blueprint = rerun::blueprint::BlueprintOpts {
-            blueprint: layout_with(difference),
+            blueprint: layout,
             activation: rerun::blueprint::BlueprintActivation::default(),
         };
         rec.send_blueprint_opts(&blueprint)
@@ -253,6 +309,8 @@ impl RerunStream {
         let first_run = self.run.is_none();
         self.run = Some(RunLog {
             model,
+            name: model.as_str().to_string(),
+            target_path: "world/target".into(),
             path: Vec::new(),
             // The path so far is re-logged whole; about 200 updates keep long runs linear.
             stride: (expected / 200).max(1),
@@ -261,6 +319,19 @@ impl RerunStream {
             last_target: None,
             saturated: Vec::new(),
         });
+    }
+
+    /// Starts the run of `model` of sample `label` (a robot of its own) in a recording of
+    /// several samples ([`RerunStream::open_samples`]): its entities go under
+    /// `world/{label}_{model}`, `world/{label}_target` and `plots/*/{label}_{model}`.
+    pub fn begin_labeled(&mut self, model: ModelKind, expected: usize, label: &str, robot: &Robot) {
+        self.robot = robot.clone();
+        self.begin(model, expected);
+        if let Some(run) = self.run.as_mut() {
+            run.name = format!("{label}_{}", model.as_str());
+            run.target_path = format!("world/{label}_target");
+            run.first_run = model == ModelKind::Engine;
+        }
     }
 
     /// Logs one sample of the current run.
@@ -279,9 +350,8 @@ impl RerunStream {
             && run.count > 0
             && !(run.count - 1).is_multiple_of(run.stride)
         {
-            let model = run.model.as_str();
             let colour = colour(self.both && run.model == ModelKind::Analytic);
-            log_path(&self.rec, model, &run.path, colour).map_err(failed("the recording"))?;
+            log_path(&self.rec, &run.name, &run.path, colour).map_err(failed("the recording"))?;
         }
         self.rec.flush_blocking().map_err(failed("the recording"))
     }
@@ -366,7 +436,8 @@ fn log_sample(
     ghost: bool,
     s: &Sample,
 ) -> Logged {
-    let model = run.model.as_str();
+    let model = run.name.clone();
+    let model = model.as_str();
     let c = colour(ghost);
     rec.set_duration_secs("sim_time", s.t);
     log_robot(rec, model, robot, s, ghost)?;
@@ -380,7 +451,7 @@ fn log_sample(
     run.last_target = Some(s.x_d);
     if run.first_run && new_target {
         rec.log(
-            "world/target",
+            run.target_path.as_str(),
             &rerun::Points2D::new([screen(s.x_d[0], s.x_d[1])])
                 .with_colors([rerun::Color::from_rgb(220, 40, 40)])
                 .with_radii([0.006]),

@@ -184,8 +184,9 @@ fn report(summary: &serde_json::Value, out: &Path, json: bool) {
     }
 }
 
-/// The worst samples of the first law, each run again on both models and saved as
-/// `worst_{rank}_sample{id}.rrd` (the engine solid, the analytic model as its ghost).
+/// The worst samples of the first law, run again on both models and saved side by side in
+/// `worst.rrd` (one robot view per sample, the engine solid and the analytic model as its
+/// ghost; the errors and torques of all in shared plots).
 fn record_worst(plan: &SweepPlan, dir: &Path, k: usize) -> anyhow::Result<()> {
     let rows = sweep::read_rows(&dir.join("samples.csv"), plan)?;
     let first = plan
@@ -198,31 +199,39 @@ fn record_worst(plan: &SweepPlan, dir: &Path, k: usize) -> anyhow::Result<()> {
         .filter(|o| o.law == first && o.fault.as_deref() != Some("rejected"))
         .collect();
     worst.sort_by(|a, b| sweep::worst_order(a, b));
-    for (rank, o) in worst.iter().take(k).enumerate() {
+    worst.truncate(k);
+    let labels: Vec<String> = worst.iter().map(|o| format!("sample{}", o.id)).collect();
+    let file = dir.join("worst.rrd");
+    let mut stream = RerunStream::open_samples(&RecordingTarget::File(file.clone()), &labels)?;
+    let mut described = Vec::new();
+    for (o, label) in worst.iter().zip(&labels) {
         let draw = plan.draw(o.id)?;
         let scene = &draw.scenes[0];
-        let duration = plan.duration;
-        let (engine, _) = scene.run_engine(duration)?;
-        let (analytic, _) = scene.run_analytic(duration)?;
-        let file = dir.join(format!("worst_{}_sample{}.rrd", rank + 1, o.id));
-        let target = RecordingTarget::File(file.clone());
-        let mut stream = RerunStream::open(&target, &scene.robot, true)?;
-        stream.describe(&RunInfo {
-            scene_file: format!("{} sample {} ({first})", plan.name, o.id),
-            scene_text: toml::to_string(&scene.scene).unwrap_or_default(),
-            settings_json: serde_json::to_string_pretty(&serde_json::json!({
-                "sample": o.id, "values": plan.vary.iter().map(|v| v.name.clone()).zip(draw.values.iter().copied()).collect::<Vec<_>>(),
-                "settled": o.settled, "final_error_m": o.final_error, "fault": o.fault,
-            }))?,
-        })?;
+        let (engine, _) = scene.run_engine(plan.duration)?;
+        let (analytic, _) = scene.run_analytic(plan.duration)?;
         for tr in [&engine, &analytic] {
-            stream.begin(tr.model, tr.samples.len());
+            stream.begin_labeled(tr.model, tr.samples.len(), label, &scene.robot);
             for s in &tr.samples {
                 stream.log(s)?;
             }
             stream.flush()?;
         }
-        eprintln!("wrote {}", file.display());
+        described.push(serde_json::json!({
+            "sample": o.id,
+            "values": plan.vary.iter().map(|v| v.name.clone()).zip(draw.values.iter().copied()).collect::<Vec<_>>(),
+            "settled": o.settled, "final_error_m": o.final_error, "fault": o.fault,
+        }));
     }
+    stream.describe(&RunInfo {
+        scene_file: format!(
+            "{}: the {} worst samples of {first}",
+            plan.name,
+            labels.len()
+        ),
+        scene_text: toml::to_string(&plan.file).unwrap_or_default(),
+        settings_json: serde_json::to_string_pretty(&described)?,
+    })?;
+    stream.flush()?;
+    eprintln!("wrote {}", file.display());
     Ok(())
 }
