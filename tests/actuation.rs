@@ -2,6 +2,8 @@
 //! closed forms, Remark 6's inner damping loop (a no-op when the law runs every step; engine
 //! and analytic model agreeing when it runs slower), bad settings named.
 
+mod common;
+
 use nalgebra::Vector2;
 use parallel_npd::control::{
     Actuation, ControlError, ControlLoop, Controller, Observation, StaticLaw, Target,
@@ -115,12 +117,7 @@ fn remark_6_inner_damping_at_a_slow_control_period_on_both_models() {
     let (e, fe) = p.run_engine(3.0).unwrap();
     let (a, fa) = p.run_analytic(3.0).unwrap();
     assert!(fe.is_none() && fa.is_none(), "{fe:?} {fa:?}");
-    let d = e
-        .samples
-        .iter()
-        .zip(&a.samples)
-        .map(|(p, q)| (p.x[0] - q.x[0]).hypot(p.x[1] - q.x[1]))
-        .fold(0.0, f64::max);
+    let d = common::max_dx(&e, &a);
     let last = a.samples.last().unwrap().error_norm();
     eprintln!("inner damping at 100 Hz: engine - analytic {d:e} m, final error {last:e} m");
     assert!((AGREE / 3.0..3.0 * AGREE).contains(&d), "{d}");

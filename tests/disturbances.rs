@@ -2,6 +2,8 @@
 //! picked up mid-run. Each moves the robot, and the engine and the analytic model agree on it
 //! within the bands of the existing agreement cases.
 
+mod common;
+
 use parallel_npd::runner::Trace;
 use parallel_npd::scene::{self, Prepared};
 
@@ -11,13 +13,7 @@ fn scene_with(file: &str, extra: &str) -> Result<Prepared, scene::SceneError> {
     scene::parse(&text, file)
 }
 
-fn max_dx(a: &Trace, b: &Trace) -> f64 {
-    a.samples
-        .iter()
-        .zip(&b.samples)
-        .map(|(p, q)| (p.x[0] - q.x[0]).hypot(p.x[1] - q.x[1]))
-        .fold(0.0, f64::max)
-}
+use common::max_dx;
 
 /// The response to the disturbance on each model (disturbed minus undisturbed run), over
 /// `duration` s: (largest difference between the engine's and the analytic model's response,

@@ -2,6 +2,8 @@
 //! reported, and a constant null-space preload strains the loops without moving the end
 //! effector, on both models.
 
+mod common;
+
 use parallel_npd::runner::Trace;
 use parallel_npd::scene::{self, Prepared};
 
@@ -17,13 +19,7 @@ fn scene_with(extra: &str, duration: f64) -> Prepared {
     scene::parse(&text, "test.toml").unwrap()
 }
 
-fn max_dx(a: &Trace, b: &Trace) -> f64 {
-    a.samples
-        .iter()
-        .zip(&b.samples)
-        .map(|(p, q)| (p.x[0] - q.x[0]).hypot(p.x[1] - q.x[1]))
-        .fold(0.0, f64::max)
-}
+use common::max_dx;
 
 /// The smallest and largest internal force after the first control sample.
 fn internal_range(t: &Trace) -> (f64, f64) {

@@ -2,6 +2,8 @@
 //! minimum-jerk boundary conditions, the check along the whole path before a run, and the
 //! engine against the analytic model on a circle.
 
+mod common;
+
 use nalgebra::Vector2;
 use parallel_npd::control::Path;
 use parallel_npd::scene;
@@ -110,12 +112,7 @@ fn engine_and_analytic_model_agree_on_a_circle() {
     let (e, fe) = p.run_engine(4.0).unwrap();
     let (a, fa) = p.run_analytic(4.0).unwrap();
     assert!(fe.is_none() && fa.is_none());
-    let d = e
-        .samples
-        .iter()
-        .zip(&a.samples)
-        .map(|(p, q)| (p.x[0] - q.x[0]).hypot(p.x[1] - q.x[1]))
-        .fold(0.0, f64::max);
+    let d = common::max_dx(&e, &a);
     eprintln!("circle: engine - analytic max |dX| = {d:e} m");
     assert!((MEASURED / 3.0..3.0 * MEASURED).contains(&d), "{d}");
     // The reference moves: X_d is recorded along the circle.

@@ -402,9 +402,10 @@ fn true_robot(spec: &RobotSpec) -> Result<Robot, SceneError> {
     Ok(robot)
 }
 
-fn estimate(truth: &Robot, spec: Option<&EstimateSpec>) -> Result<Robot, SceneError> {
+/// The description the estimate starts from: the truth, or `estimate.branches` with the
+/// payload it assumes.
+fn estimate_base(truth: &Robot, spec: &EstimateSpec) -> Result<Robot, SceneError> {
     let mut est = truth.clone();
-    let Some(spec) = spec else { return Ok(est) };
     match &spec.branches {
         Some(branches) => {
             est.branches = branches.clone();
@@ -419,12 +420,20 @@ fn estimate(truth: &Robot, spec: Option<&EstimateSpec>) -> Result<Robot, SceneEr
                     ),
                 ));
             }
+            Ok(est)
         }
         None if spec.payload.is_some() => {
-            return Err(field("estimate.payload", "only with `estimate.branches`"));
+            Err(field("estimate.payload", "only with `estimate.branches`"))
         }
-        None => {}
+        None => Ok(est),
     }
+}
+
+fn estimate(truth: &Robot, spec: Option<&EstimateSpec>) -> Result<Robot, SceneError> {
+    let Some(spec) = spec else {
+        return Ok(truth.clone());
+    };
+    let mut est = estimate_base(truth, spec)?;
     if let Some(e) = spec.relative_error {
         if !(e.is_finite() && e > -1.0) {
             return Err(field(

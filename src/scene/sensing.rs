@@ -31,28 +31,40 @@ fn estimator(v: &Option<VelocitySpec>, at: &str) -> Result<VelocityEstimator, Sc
     })
 }
 
+/// The quantization step of a channel: the camera's resolution (m), or one encoder count.
+fn quantization(name: &str, c: &ChannelSpec, at: &str) -> Result<f64, SceneError> {
+    match (name, c.resolution, c.counts_per_rev) {
+        (_, Some(_), Some(_)) => Err(field(at, "give `resolution` or `counts_per_rev`, not both")),
+        ("encoders", Some(_), None) => Err(field(
+            format!("{at}.resolution"),
+            "encoders take `counts_per_rev`",
+        )),
+        ("camera", None, Some(_)) => Err(field(
+            format!("{at}.counts_per_rev"),
+            "the camera takes `resolution` (m)",
+        )),
+        (_, Some(r), None) => Ok(r),
+        (_, None, Some(0)) => Err(field(format!("{at}.counts_per_rev"), "must be at least 1")),
+        (_, None, Some(n)) => Ok(std::f64::consts::TAU / f64::from(n)),
+        (_, None, None) => Ok(0.0),
+    }
+}
+
 impl Prepared {
-    /// One channel of `[sensing]`, checked: its period a whole number of control periods,
-    /// its latency shorter than the run. `camera` says which quantization field applies.
-    fn channel(&self, spec: &Option<ChannelSpec>, name: &str) -> Result<Channel, SceneError> {
-        let Some(c) = spec else {
-            return Ok(Channel::IDEAL);
-        };
-        let at = format!("sensing.{name}");
+    /// A channel's frame time in control periods: a whole number of them, its latency shorter
+    /// than the run.
+    fn frames(&self, c: &ChannelSpec, at: &str) -> Result<u32, SceneError> {
         let sim = &self.scene.simulation;
         let control_s = sim.control_period;
         let period = c.period.unwrap_or(control_s);
         let ratio = period / control_s;
-        if !(period.is_finite() && period > 0.0)
-            || ratio.round() < 1.0
-            || (ratio - ratio.round()).abs() > 1e-9 * ratio
-        {
+        let whole = (ratio - ratio.round()).abs() <= 1e-9 * ratio;
+        if !(period.is_finite() && period > 0.0) || ratio.round() < 1.0 || !whole {
             return Err(field(
                 format!("{at}.period"),
                 format!("{period} s is not a whole number of control periods ({control_s} s)"),
             ));
         }
-        let frames = ratio.round() as u32;
         let delay = f64::from(c.latency) * period;
         if delay >= sim.duration {
             return Err(field(
@@ -63,32 +75,18 @@ impl Prepared {
                 ),
             ));
         }
-        let step = match (name, c.resolution, c.counts_per_rev) {
-            (_, Some(_), Some(_)) => {
-                return Err(field(
-                    &at,
-                    "give `resolution` or `counts_per_rev`, not both",
-                ));
-            }
-            ("encoders", Some(_), None) => {
-                return Err(field(
-                    format!("{at}.resolution"),
-                    "encoders take `counts_per_rev`",
-                ));
-            }
-            ("camera", None, Some(_)) => {
-                return Err(field(
-                    format!("{at}.counts_per_rev"),
-                    "the camera takes `resolution` (m)",
-                ));
-            }
-            (_, Some(r), None) => r,
-            (_, None, Some(0)) => {
-                return Err(field(format!("{at}.counts_per_rev"), "must be at least 1"));
-            }
-            (_, None, Some(n)) => std::f64::consts::TAU / f64::from(n),
-            (_, None, None) => 0.0,
+        Ok(ratio.round() as u32)
+    }
+
+    /// One channel of `[sensing]`, checked: its period a whole number of control periods,
+    /// its latency shorter than the run. `camera` says which quantization field applies.
+    fn channel(&self, spec: &Option<ChannelSpec>, name: &str) -> Result<Channel, SceneError> {
+        let Some(c) = spec else {
+            return Ok(Channel::IDEAL);
         };
+        let at = format!("sensing.{name}");
+        let frames = self.frames(c, &at)?;
+        let step = quantization(name, c, &at)?;
         let channel = Channel {
             period: frames,
             latency: c.latency,

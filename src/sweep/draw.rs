@@ -290,29 +290,29 @@ fn perturb_truth(truth: &mut Robot, v: &Vary, value: f64, rng: &mut ChaCha8Rng) 
 
 /// Every link `x (1 + s v)`, with `s = +-1` per link or `s = 1` for all; centres of mass follow.
 fn scale_lengths(robot: &mut Robot, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
-    for b in &mut robot.branches {
-        let (sa, sb) = if per_link {
-            (sign(rng), sign(rng))
-        } else {
-            (1.0, 1.0)
-        };
-        let (fa, fb) = (1.0 + sa * v, 1.0 + sb * v);
-        b.a *= fa;
-        b.a_c *= fa;
-        b.b *= fb;
-        b.b_c *= fb;
-    }
+    change_lengths(robot, per_link, rng, |_, s| 1.0 + s * v);
 }
 
 /// Every link `x + s v` m, with `s = +-1` per link or `s = 1` for all; centres of mass follow.
 fn offset_lengths(robot: &mut Robot, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
+    change_lengths(robot, per_link, rng, |length, s| 1.0 + s * v / length);
+}
+
+/// Every link length (and its centre of mass) times `factor(length, sign)`, the sign random
+/// per link (`per_link`) or +1.
+fn change_lengths(
+    robot: &mut Robot,
+    per_link: bool,
+    rng: &mut ChaCha8Rng,
+    factor: impl Fn(f64, f64) -> f64,
+) {
     for b in &mut robot.branches {
         let (sa, sb) = if per_link {
             (sign(rng), sign(rng))
         } else {
             (1.0, 1.0)
         };
-        let (fa, fb) = (1.0 + sa * v / b.a, 1.0 + sb * v / b.b);
+        let (fa, fb) = (factor(b.a, sa), factor(b.b, sb));
         b.a *= fa;
         b.a_c *= fa;
         b.b *= fb;

@@ -164,6 +164,13 @@ impl Figure for WorkspaceFigure {
     }
 }
 
+fn output(e: RecordError) -> SweepError {
+    SweepError::Output {
+        what: e.what,
+        reason: e.reason,
+    }
+}
+
 /// Writes every figure of a sweep into `dir` as `ext` (`png` or `svg`).
 pub(super) fn write_all(
     plan: &SweepPlan,
@@ -171,94 +178,117 @@ pub(super) fn write_all(
     dir: &Path,
     ext: &str,
 ) -> Result<(), SweepError> {
-    let out = |e: RecordError| SweepError::Output {
-        what: e.what,
-        reason: e.reason,
-    };
     let summary = Summary::of(plan, rows);
     for v in &plan.vary {
-        let Some(bins) = summary.bins.get(&v.name) else {
-            continue;
-        };
-        let edges = edges(&v.dist);
-        let log = log_axis(&v.dist);
-        let axis = |x: f64| if log { x.log10() } else { x };
-        let centres: Vec<f64> = edges.iter().map(|(l, h)| axis(0.5 * (l + h))).collect();
-        // Laws side by side within a bin, so that equal rates do not hide each other.
-        let (lo, hi) = v.dist.span();
-        let (lo, hi) = (axis(lo), axis(hi));
-        let step = (hi - lo) / edges.len().max(1) as f64;
-        let laws = plan.laws.len() as f64;
-        let shift = |i: usize| (i as f64 - 0.5 * (laws - 1.0)) * 0.6 * step / laws.max(1.0);
-        let series = plan
-            .laws
-            .iter()
-            .enumerate()
-            .map(|(i, (law, _))| {
-                let pts = bins
-                    .iter()
-                    .zip(&centres)
-                    .filter(|(b, _)| b.laws[i].rate.runs > 0)
-                    .map(|(b, x)| {
-                        let r = &b.laws[i].rate;
-                        (*x + shift(i), r.success_rate, r.wilson95)
-                    })
-                    .collect();
-                (law.clone(), pts)
-            })
-            .collect();
-        let file = dir.join(format!("success_{}.{ext}", v.name.replace('.', "_")));
-        let name = if log {
-            format!("log10 {}", v.name)
-        } else {
-            v.name.clone()
-        };
-        save_figure(
-            &file,
-            (900, 560),
-            &SuccessFigure {
-                name: &name,
-                series,
-            },
-        )
-        .map_err(out)?;
+        success_figure(plan, &summary, v, dir, ext)?;
     }
+    ecdf_figure(plan, rows, dir, ext)?;
+    let varies = |p| plan.vary.iter().any(|v| v.param == p);
+    if varies(Param::TargetX0) || varies(Param::TargetX1) {
+        workspace_figure(plan, rows, dir, ext)?;
+    }
+    Ok(())
+}
+
+/// `success_PARAM.EXT`: the success rate of every law per bin of one swept value.
+fn success_figure(
+    plan: &SweepPlan,
+    summary: &Summary,
+    v: &super::params::Vary,
+    dir: &Path,
+    ext: &str,
+) -> Result<(), SweepError> {
+    let Some(bins) = summary.bins.get(&v.name) else {
+        return Ok(());
+    };
+    let edges = edges(&v.dist);
+    let log = log_axis(&v.dist);
+    let axis = |x: f64| if log { x.log10() } else { x };
+    let centres: Vec<f64> = edges.iter().map(|(l, h)| axis(0.5 * (l + h))).collect();
+    // Laws side by side within a bin, so that equal rates do not hide each other.
+    let (lo, hi) = v.dist.span();
+    let step = (axis(hi) - axis(lo)) / edges.len().max(1) as f64;
+    let laws = plan.laws.len() as f64;
+    let shift = |i: usize| (i as f64 - 0.5 * (laws - 1.0)) * 0.6 * step / laws.max(1.0);
+    let series = plan
+        .laws
+        .iter()
+        .enumerate()
+        .map(|(i, (law, _))| {
+            let pts = bins
+                .iter()
+                .zip(&centres)
+                .filter(|(b, _)| b.laws[i].rate.runs > 0)
+                .map(|(b, x)| {
+                    let r = &b.laws[i].rate;
+                    (*x + shift(i), r.success_rate, r.wilson95)
+                })
+                .collect();
+            (law.clone(), pts)
+        })
+        .collect();
+    let file = dir.join(format!("success_{}.{ext}", v.name.replace('.', "_")));
+    let name = if log {
+        format!("log10 {}", v.name)
+    } else {
+        v.name.clone()
+    };
+    let figure = SuccessFigure {
+        name: &name,
+        series,
+    };
+    save_figure(&file, (900, 560), &figure).map_err(output)
+}
+
+/// The runs of `law` that had a valid draw.
+fn runs_of<'a>(rows: &'a [Outcome], law: &'a str) -> impl Iterator<Item = &'a Outcome> + Clone {
+    rows.iter()
+        .filter(move |o| o.law == law && o.fault.as_deref() != Some("rejected"))
+}
+
+/// `settle_ecdf.EXT`.
+fn ecdf_figure(
+    plan: &SweepPlan,
+    rows: &[Outcome],
+    dir: &Path,
+    ext: &str,
+) -> Result<(), SweepError> {
     let ecdf = EcdfFigure {
         duration: plan.duration,
         series: plan
             .laws
             .iter()
             .map(|(law, _)| {
-                let mine = rows
-                    .iter()
-                    .filter(|o| &o.law == law && o.fault.as_deref() != Some("rejected"));
-                let mut t: Vec<f64> = mine.clone().filter_map(|o| o.settle_time).collect();
+                let mut t: Vec<f64> = runs_of(rows, law).filter_map(|o| o.settle_time).collect();
                 t.sort_by(f64::total_cmp);
-                (law.clone(), t, mine.count())
+                (law.clone(), t, runs_of(rows, law).count())
             })
             .collect(),
     };
-    save_figure(&dir.join(format!("settle_ecdf.{ext}")), (900, 560), &ecdf).map_err(out)?;
-    let varies = |p| plan.vary.iter().any(|v| v.param == p);
-    if varies(Param::TargetX0) || varies(Param::TargetX1) {
-        let laws = plan
-            .laws
-            .iter()
-            .map(|(law, _)| {
-                let pts = rows
-                    .iter()
-                    .filter(|o| &o.law == law && o.fault.as_deref() != Some("rejected"))
-                    .map(|o| (o.x_d[0], o.x_d[1], o.final_error, o.fault.is_some()))
-                    .collect();
-                (law.clone(), pts)
-            })
-            .collect();
-        let fig = WorkspaceFigure {
-            laws,
-            tolerance: plan.tolerance,
-        };
-        let width = 520 * plan.laws.len().max(1) as u32;
-        save_figure(&dir.join(format!("workspace.{ext}")), (width, 560), &fig).map_err(out)?;
-    }
-    Ok(())
+    save_figure(&dir.join(format!("settle_ecdf.{ext}")), (900, 560), &ecdf).map_err(output)
+}
+
+/// `workspace.EXT`: the final error by target, a panel per law.
+fn workspace_figure(
+    plan: &SweepPlan,
+    rows: &[Outcome],
+    dir: &Path,
+    ext: &str,
+) -> Result<(), SweepError> {
+    let laws = plan
+        .laws
+        .iter()
+        .map(|(law, _)| {
+            let pts = runs_of(rows, law)
+                .map(|o| (o.x_d[0], o.x_d[1], o.final_error, o.fault.is_some()))
+                .collect();
+            (law.clone(), pts)
+        })
+        .collect();
+    let fig = WorkspaceFigure {
+        laws,
+        tolerance: plan.tolerance,
+    };
+    let width = 520 * plan.laws.len().max(1) as u32;
+    save_figure(&dir.join(format!("workspace.{ext}")), (width, 560), &fig).map_err(output)
 }

@@ -80,3 +80,12 @@ pub fn weak_spring_loop(robot: &Robot, x0: Vector2<f64>) -> parallel_npd::contro
     let law = JointPd::spring(robot.clone(), 3.0, 0.01).unwrap();
     ControlLoop::new(Controller::fixed(law), Target::fixed(x0).unwrap(), None).unwrap()
 }
+
+/// The largest distance between the end effectors of two runs at equal samples, m.
+pub fn max_dx(a: &parallel_npd::runner::Trace, b: &parallel_npd::runner::Trace) -> f64 {
+    a.samples
+        .iter()
+        .zip(&b.samples)
+        .map(|(p, q)| (p.x[0] - q.x[0]).hypot(p.x[1] - q.x[1]))
+        .fold(0.0, f64::max)
+}

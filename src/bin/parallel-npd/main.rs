@@ -113,39 +113,8 @@ enum Command {
     Sweep {
         /// Sweep file (`sweeps/*.toml`).
         sweep: PathBuf,
-        /// Random draws per grid cell (overrides the file's `samples`).
-        #[arg(long)]
-        samples: Option<u64>,
-        /// Seed of every draw (overrides the file's).
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Worker threads (0: one per core). Results do not depend on it.
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-        /// Which model runs the samples: analytic or engine.
-        #[arg(long, value_parser = parse_model_kind)]
-        model: Option<ModelKind>,
-        /// Length of each run, s (overrides the file's).
-        #[arg(long)]
-        duration: Option<f64>,
-        /// Output directory (default: out/sweeps/NAME).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Finish the sweep already in --out.
-        #[arg(long)]
-        resume: bool,
-        /// Run part K of N (samples with id % N == K - 1), e.g. as a SLURM array job.
-        #[arg(long)]
-        shard: Option<String>,
-        /// Save the K worst samples of the first law as rerun recordings (both models).
-        #[arg(long, default_value_t = 0)]
-        record_worst: usize,
-        /// Format of the figures.
-        #[arg(long, value_parser = ["png", "svg"], default_value = "png")]
-        plots_format: String,
-        /// Print summary.json instead of the table.
-        #[arg(long)]
-        json: bool,
+        #[command(flatten)]
+        request: sweep::Request,
     },
     /// Run the task suite (every robot x task x law, in parallel) and print one table.
     Suite {
@@ -179,7 +148,7 @@ enum Command {
     },
 }
 
-fn parse_model_kind(s: &str) -> Result<ModelKind, String> {
+pub(crate) fn parse_model_kind(s: &str) -> Result<ModelKind, String> {
     match s {
         "analytic" => Ok(ModelKind::Analytic),
         "engine" => Ok(ModelKind::Engine),
@@ -198,7 +167,19 @@ fn main() {
             std::process::exit(2);
         }
     };
-    let result = match cli.command {
+    let result = dispatch(cli.command, &stop);
+    match result {
+        Ok(code) => std::process::exit(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(2);
+        }
+    }
+}
+
+/// Runs one command; the exit code, or an error for exit code 2.
+fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Result<i32> {
+    match command {
         // The paper's scene with the outputs its own `[outputs]` section names.
         None => {
             let req = run::Request {
@@ -207,7 +188,7 @@ fn main() {
                 record_every: None,
                 max_output: 2e9,
             };
-            run::run(Path::new(DEFAULT_SCENE), req, Outputs::default(), &stop)
+            run::run(Path::new(DEFAULT_SCENE), req, Outputs::default(), stop)
         }
         Some(Command::Run {
             scene,
@@ -223,65 +204,33 @@ fn main() {
                 record_every,
                 max_output,
             };
-            run::run(&scene, req, out, &stop)
+            run::run(&scene, req, out, stop)
         }
         Some(Command::Compare {
             scene,
             duration,
             json,
             rrd,
-        }) => inspect::compare(&scene, duration, json, rrd.as_deref(), &stop),
+        }) => inspect::compare(&scene, duration, json, rrd.as_deref(), stop),
         Some(Command::Check { scene, duration }) => inspect::check(&scene, duration),
         Some(Command::Describe { scene }) => inspect::describe(&scene),
         Some(Command::List) => inspect::list(),
         Some(Command::Sweep {
             sweep: file,
-            samples,
-            seed,
-            threads,
-            model,
-            duration,
-            out,
-            resume,
-            shard,
-            record_worst,
-            plots_format,
-            json,
-        }) => {
-            let req = sweep::Request {
-                samples,
-                seed,
-                threads,
-                model,
-                duration,
-                out,
-                resume,
-                shard,
-                record_worst,
-                plots_format,
-                json,
-            };
-            sweep::sweep(&file, req, &stop)
-        }
+            request,
+        }) => sweep::sweep(&file, request, stop),
         Some(Command::Suite {
             suite: file,
             model,
             threads,
             json,
-        }) => suite::suite(&file, model, threads, json, &stop),
+        }) => suite::suite(&file, model, threads, json, stop),
         Some(Command::Merge {
             out,
             shards,
             plots_format,
             json,
-        }) => sweep::merge(&out, &shards, &plots_format, json, &stop),
-    };
-    match result {
-        Ok(code) => std::process::exit(code),
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            std::process::exit(2);
-        }
+        }) => sweep::merge(&out, &shards, &plots_format, json, stop),
     }
 }
 

@@ -45,16 +45,7 @@ pub(crate) fn run(
     check_size(&p, runs.len(), duration, &out, req.max_output)?;
     check_outputs(&out)?;
     let mut sinks = Streams::open(&p, &out, runs.len() > 1)?;
-    sinks.describe(&run_info(path, &p)?)?;
-    for (t, text) in p.events()? {
-        sinks.note(t, &text, false)?;
-    }
-    if p.target.as_path().is_some() {
-        let points: Vec<[f64; 2]> = p.target.points().iter().map(|(_, x)| [x.x, x.y]).collect();
-        for r in &sinks.recordings {
-            r.reference_path(&points)?;
-        }
-    }
+    sinks.introduce(path, &p)?;
     let start = Instant::now();
     let bar = Progress::new(runs.len() as u64);
     let mut results = Vec::new();
@@ -97,21 +88,31 @@ pub(crate) fn run(
     report(path, &p, &summaries, &out, wall, failure.as_ref())?;
     #[cfg(feature = "web_viewer")]
     if out.serve_web && failure.is_none() {
-        // The web viewer reads from this process: keep serving until a stop signal.
-        eprintln!("serving the run to the web viewer; Ctrl-C to stop");
-        while !stop.requested() {
-            std::thread::sleep(std::time::Duration::from_millis(100));
-        }
-        return Ok(0);
+        return Ok(serve_until_stopped(stop));
     }
-    Ok(match &failure {
+    Ok(finish_code(failure.as_ref(), stop))
+}
+
+/// The exit code of a run that ended with `failure` (None: 0).
+fn finish_code(failure: Option<&SimError>, stop: &Interrupts) -> i32 {
+    match failure {
         Some(SimError::Interrupted { .. }) => stop.exit_code(),
         Some(e) => {
             eprintln!("run stopped: {e} (outputs written up to that point)");
             super::exit_code(e)
         }
         None => 0,
-    })
+    }
+}
+
+/// The web viewer reads from this process: it keeps serving until a stop signal.
+#[cfg(feature = "web_viewer")]
+fn serve_until_stopped(stop: &Interrupts) -> i32 {
+    eprintln!("serving the run to the web viewer; Ctrl-C to stop");
+    while !stop.requested() {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    0
 }
 
 fn models(choice: ModelChoice) -> Vec<ModelKind> {
@@ -219,6 +220,22 @@ impl Streams {
             .map(|t| RerunStream::open(t, &p.robot, both))
             .collect::<Result<_, _>>()?;
         Ok(Self { csv, recordings })
+    }
+
+    /// What the recordings know before the run: the scene and its settings, the events at
+    /// known times, a path target's reference.
+    fn introduce(&mut self, path: &Path, p: &Prepared) -> anyhow::Result<()> {
+        self.describe(&run_info(path, p)?)?;
+        for (t, text) in p.events()? {
+            self.note(t, &text, false)?;
+        }
+        if p.target.as_path().is_some() {
+            let points: Vec<[f64; 2]> = p.target.points().iter().map(|(_, x)| [x.x, x.y]).collect();
+            for r in &self.recordings {
+                r.reference_path(&points)?;
+            }
+        }
+        Ok(())
     }
 
     fn describe(&self, info: &RunInfo) -> Result<(), RecordError> {

@@ -8,17 +8,40 @@ use parallel_npd::sweep::{self, RunOptions, Shard, SweepError, SweepPlan};
 use std::path::{Path, PathBuf};
 
 /// What `parallel-npd sweep` was asked.
+#[derive(clap::Args)]
 pub(crate) struct Request {
+    /// Random draws per grid cell (overrides the file's `samples`).
+    #[arg(long)]
     pub samples: Option<u64>,
+    /// Seed of every draw (overrides the file's).
+    #[arg(long)]
     pub seed: Option<u64>,
+    /// Worker threads (0: one per core). Results do not depend on it.
+    #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Which model runs the samples: analytic or engine.
+    #[arg(long, value_parser = crate::parse_model_kind)]
     pub model: Option<ModelKind>,
+    /// Length of each run, s (overrides the file's).
+    #[arg(long)]
     pub duration: Option<f64>,
+    /// Output directory (default: out/sweeps/NAME).
+    #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Finish the sweep already in --out.
+    #[arg(long)]
     pub resume: bool,
+    /// Run part K of N (samples with id % N == K - 1), e.g. as a SLURM array job.
+    #[arg(long)]
     pub shard: Option<String>,
+    /// Save the K worst samples of the first law side by side as a rerun recording.
+    #[arg(long, default_value_t = 0)]
     pub record_worst: usize,
+    /// Format of the figures.
+    #[arg(long, value_parser = ["png", "svg"], default_value = "png")]
     pub plots_format: String,
+    /// Print summary.json instead of the table.
+    #[arg(long)]
     pub json: bool,
 }
 
