@@ -17,7 +17,7 @@ mod spec;
 mod store;
 mod summary;
 
-pub use draw::{Draw, Rejection};
+pub use draw::{Draw, MAX_TRIES, Rejection};
 pub use exec::{Observer, RunOptions, Shard, execute, finalize, merge, plan_of};
 pub use outcome::{Outcome, OutcomeSink};
 pub use params::{Dist, Gain, PARAM_NAMES, Param, Vary};
