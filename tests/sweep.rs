@@ -459,3 +459,34 @@ fn each_parameter_changes_what_it_names() {
     let d = one_draw(&grid("target.x1", 0.25, "common"));
     assert_eq!(d.scenes[0].target.points()[0].1.y, 0.25);
 }
+
+#[test]
+fn a_sweep_runs_on_the_engine_too() {
+    let dir = tmp("engine");
+    let file = small_sweep(&dir, "");
+    let out = dir.join("out");
+    let o = bin(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--samples",
+        "1",
+        "--duration",
+        "0.3",
+        "--model",
+        "engine",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["model"], "engine");
+    assert_eq!(summary["samples"], 2);
+    let manifest = std::fs::read_to_string(out.join("sweep.json")).unwrap();
+    assert!(manifest.contains("\"model\": \"engine\""), "{manifest}");
+}
