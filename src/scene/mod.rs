@@ -16,11 +16,15 @@ use std::path::Path;
 
 /// Reads and validates a scene file.
 pub fn load(path: &Path) -> Result<Prepared, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+    parse(&read_text(path)?, &path.display().to_string())
+}
+
+/// The text of a scene, sweep or suite file, or an error naming it.
+pub fn read_text(path: &Path) -> Result<String, SceneError> {
+    std::fs::read_to_string(path).map_err(|e| SceneError::Io {
         file: path.display().to_string(),
         reason: e.to_string(),
-    })?;
-    parse(&text, &path.display().to_string())
+    })
 }
 
 /// Parses and validates scene text; `file` names it in errors. A type error names the field

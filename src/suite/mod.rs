@@ -88,12 +88,7 @@ pub struct Suite {
 }
 
 fn read(path: &Path) -> Result<String, SweepError> {
-    std::fs::read_to_string(path).map_err(|e| {
-        SweepError::Scene(SceneError::Io {
-            file: path.display().to_string(),
-            reason: e.to_string(),
-        })
-    })
+    Ok(scene::read_text(path)?)
 }
 
 impl Suite {

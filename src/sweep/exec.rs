@@ -320,7 +320,7 @@ pub fn finalize(plan: &SweepPlan, dir: &Path, plots: &str) -> Result<Summary, Sw
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
     std::fs::write(dir.join("summary.json"), text + "\n")
         .map_err(SweepError::output(dir.join("summary.json").display()))?;
-    super::plots::write_all(plan, &rows, dir, plots)?;
+    super::plots::write_all(plan, &summary, &rows, dir, plots)?;
     let partial = dir.join(PARTIAL);
     if partial.exists() {
         std::fs::remove_file(&partial).map_err(SweepError::output(partial.display()))?;

@@ -40,12 +40,7 @@ pub struct SweepPlan {
 }
 
 fn read(path: &Path) -> Result<String, SweepError> {
-    std::fs::read_to_string(path).map_err(|e| {
-        SweepError::Scene(SceneError::Io {
-            file: path.display().to_string(),
-            reason: e.to_string(),
-        })
-    })
+    Ok(scene::read_text(path)?)
 }
 
 /// FNV-1a: a hash that stays the same across Rust versions and machines.

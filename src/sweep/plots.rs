@@ -10,11 +10,9 @@ use crate::record::{Figure, RecordError, Root, axes, colour, finish, range, save
 use plotters::prelude::*;
 use std::path::Path;
 
-fn failed(e: impl std::fmt::Display) -> RecordError {
-    RecordError {
-        what: "figure".into(),
-        reason: e.to_string(),
-    }
+/// plotters' errors as the record layer names them.
+fn failed<E: std::fmt::Display>(e: E) -> RecordError {
+    crate::record::failed("figure")(e)
 }
 
 fn legend(c: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
@@ -174,13 +172,13 @@ fn output(e: RecordError) -> SweepError {
 /// Writes every figure of a sweep into `dir` as `ext` (`png` or `svg`).
 pub(super) fn write_all(
     plan: &SweepPlan,
+    summary: &Summary,
     rows: &[Outcome],
     dir: &Path,
     ext: &str,
 ) -> Result<(), SweepError> {
-    let summary = Summary::of(plan, rows);
     for v in &plan.vary {
-        success_figure(plan, &summary, v, dir, ext)?;
+        success_figure(plan, summary, v, dir, ext)?;
     }
     ecdf_figure(plan, rows, dir, ext)?;
     let varies = |p| plan.vary.iter().any(|v| v.param == p);
