@@ -180,12 +180,15 @@ fn wilson_interval_matches_published_values() {
     assert_eq!(sweep::wilson_interval(0, 0), (0.0, 1.0));
 }
 
-fn bin(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .output()
-        .unwrap()
+/// The binary, run from the repository root.
+fn command() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_parallel-npd"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+fn bin<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
+    command().args(args).output().unwrap()
 }
 
 /// Runs the small sweep with `extra` appended and `args`, expecting exit 2 and `needle`.
@@ -305,14 +308,14 @@ fn sigint_keeps_finished_samples_and_resume_finishes_the_sweep() {
             "sweep".to_string(),
             f.into(),
             "--samples".into(),
-            "30".into(),
+            "200".into(),
             "--threads".into(),
             "1".into(),
             "--out".into(),
             out.to_str().unwrap().into(),
         ]
     };
-    let child = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
+    let child = command()
         .args(args(&cut))
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -338,20 +341,14 @@ fn sigint_keeps_finished_samples_and_resume_finishes_the_sweep() {
     assert!((7..1 + 2 * 400).contains(&kept), "{kept} lines kept");
     let mut resume = args(&cut);
     resume.push("--resume".into());
-    let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
-        .args(&resume)
-        .output()
-        .unwrap();
+    let o = bin(&resume);
     assert_eq!(
         o.status.code(),
         Some(0),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
-        .args(args(&whole))
-        .output()
-        .unwrap();
+    let o = bin(&args(&whole));
     assert_eq!(o.status.code(), Some(0));
     assert_eq!(results(&whole), results(&cut));
 }
