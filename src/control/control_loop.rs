@@ -268,6 +268,18 @@ impl ControlLoop {
         Ok(())
     }
 
+    /// The state's rate alone at an arbitrary internal state, without side effects: what
+    /// [`ControlLoop::evaluate_at`] gives in `rate`, without computing the torque (the analytic
+    /// runner's RK4 stages under a held torque).
+    pub fn rate_at(
+        &self,
+        obs: &Observation,
+        state: &[f64],
+        rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        self.controller.rate(obs, state, rate)
+    }
+
     /// The commanded (saturated) torque.
     pub fn tau(&self) -> &[f64] {
         &self.tau

@@ -123,6 +123,13 @@ pub trait AdaptiveLaw: Send {
         tau: &mut [f64],
         rate: &mut [f64],
     ) -> Result<(), ControlError>;
+    /// The state's rate alone (what a runner that holds the torque needs between samples);
+    /// the same value [`AdaptiveLaw::evaluate`] gives. Laws override it to skip the torque.
+    fn rate(&self, obs: &Observation, state: &[f64], rate: &mut [f64]) -> Result<(), ControlError> {
+        let mut tau = [0.0; crate::robot::MAX_BRANCHES];
+        let m = self.actuators().min(tau.len());
+        self.evaluate(obs, state, &mut tau[..m], rate)
+    }
 }
 
 /// One control law of either kind.
@@ -167,6 +174,18 @@ impl Controller {
         match self {
             Controller::Static(l) => l.torque(obs, tau),
             Controller::Adaptive(l) => l.evaluate(obs, state, tau, rate),
+        }
+    }
+    /// The state's rate alone at `obs` (nothing for a static law).
+    pub fn rate(
+        &self,
+        obs: &Observation,
+        state: &[f64],
+        rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        match self {
+            Controller::Static(_) => Ok(()),
+            Controller::Adaptive(l) => l.rate(obs, state, rate),
         }
     }
 }

@@ -285,4 +285,7 @@ impl AdaptiveLaw for NeuralPd {
             Ok(())
         })
     }
+    fn rate(&self, obs: &Observation, state: &[f64], rate: &mut [f64]) -> Result<(), ControlError> {
+        self.weight_rate(obs, state, rate)
+    }
 }

@@ -35,9 +35,22 @@ impl Rk4 {
         y: &mut [f64],
         h: f64,
     ) -> Result<(), S::Error> {
+        self.step_with_first(sys, t, y, h, |sys, y, k1| sys.rhs(t, y, k1))
+    }
+
+    /// As [`Rk4::step`], with the first stage `f(t, y)` written into its buffer by `first`:
+    /// a caller that has already evaluated the right-hand side at `(t, y)` saves one evaluation.
+    pub fn step_with_first<S: OdeSystem>(
+        &mut self,
+        sys: &mut S,
+        t: f64,
+        y: &mut [f64],
+        h: f64,
+        first: impl FnOnce(&mut S, &[f64], &mut [f64]) -> Result<(), S::Error>,
+    ) -> Result<(), S::Error> {
         let [k1, k2, k3, k4] = &mut self.k;
         let tmp = &mut self.tmp;
-        sys.rhs(t, y, k1)?;
+        first(sys, y, k1)?;
         axpy_into(tmp, y, 0.5 * h, k1);
         sys.rhs(t + 0.5 * h, tmp, k2)?;
         axpy_into(tmp, y, 0.5 * h, k2);

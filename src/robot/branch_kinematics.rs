@@ -202,7 +202,8 @@ impl Branch {
         self.motion_trig(&self.ik_trig(x, index)?, xdot, index)
     }
 
-    fn motion_trig(
+    /// As [`Branch::motion`] with the sines and cosines at `X` given.
+    pub fn motion_trig(
         &self,
         trig: &BranchTrig,
         xdot: &Vector2<f64>,

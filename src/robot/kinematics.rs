@@ -49,6 +49,21 @@ impl Robot {
         Ok(())
     }
 
+    /// As [`Robot::motions`] with the branches' sines and cosines at `X` already known (from
+    /// [`Branch::ik_trig`](super::Branch::ik_trig) at the same `X`): the same values, without
+    /// solving the inverse kinematics again.
+    pub fn motions_from_trig(
+        &self,
+        trig: &[BranchTrig],
+        xdot: &Vector2<f64>,
+        out: &mut [BranchMotion],
+    ) -> Result<(), ModelError> {
+        for (i, (br, tr)) in self.branches.iter().zip(trig).enumerate() {
+            out[i] = br.motion_trig(tr, xdot, i)?;
+        }
+        Ok(())
+    }
+
     /// `S` at joint angles `q` (only `theta_i`, `phi_i` and the link lengths enter).
     pub fn s_matrix(&self, q: &Configuration) -> Result<ActuationJacobian, ModelError> {
         let mut s = ActuationJacobian::zeros(self.n());

@@ -34,6 +34,10 @@ pub struct AnalyticSim {
     control: ControlLoop,
     y: Vec<f64>,
     q_ref: Configuration,
+    /// The branches' sines and cosines at the current `X` and the principal angles they give,
+    /// from the step's own inverse kinematics: the next sample starts from them.
+    trig: [BranchTrig; MAX_BRANCHES],
+    raw_q: Configuration,
     rk: Rk4,
     dt: f64,
     substeps: u64,
@@ -99,32 +103,65 @@ fn observe(
     })
 }
 
-impl OdeSystem for ClosedLoop<'_> {
-    type Error = SimError;
-    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
+impl ClosedLoop<'_> {
+    /// Writes the law's state rate into `dy[4..]` at the stage `(t, y)` whose branch motions
+    /// are in `self.motions`, and the torque into `tau` when the law is continuous.
+    fn law(&self, t: f64, y: &[f64], tau: &mut [f64], dy: &mut [f64]) -> Result<(), SimError> {
         let model = |source| SimError::Model { t, source };
-        let (x, v) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
-        let m = self.robot.n();
-        let motions = &mut self.motions[..m];
-        self.robot.motions(&x, &v, motions).map_err(model)?;
-        let mut tau = [0.0; MAX_BRANCHES];
+        let control = |source| SimError::Control { t, source };
         // A held static law has nothing to evaluate between samples (and needs no angles).
         if self.held_rate {
             dy[4..].copy_from_slice(self.control.rate());
         } else if self.continuous || !dy[4..].is_empty() {
+            let (x, v) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+            let motions = &self.motions[..self.robot.n()];
             let obs = observe(self.control, motions, self.q_ref, t, x, v).map_err(model)?;
-            self.control
-                .evaluate_at(&obs, &y[4..], &mut tau[..m], &mut dy[4..])
-                .map_err(|source| SimError::Control { t, source })?;
+            if self.continuous {
+                self.control
+                    .evaluate_at(&obs, &y[4..], tau, &mut dy[4..])
+                    .map_err(control)?;
+            } else {
+                // Under a held torque only the weights' rate is needed.
+                self.control
+                    .rate_at(&obs, &y[4..], &mut dy[4..])
+                    .map_err(control)?;
+            }
         }
-        let tau = if self.continuous {
-            &tau[..m]
-        } else {
-            self.held
-        };
-        let a = forward_dynamics_with(self.robot, motions, &v, tau, &self.force).map_err(model)?;
+        Ok(())
+    }
+
+    /// Writes `X'` and `X''` of eq. (8) into `dy[..4]` under `tau` (continuous law) or the
+    /// held torque, with the branch motions in `self.motions`.
+    fn dynamics(&self, t: f64, y: &[f64], tau: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
+        let v = Vector2::new(y[2], y[3]);
+        let motions = &self.motions[..self.robot.n()];
+        let tau = if self.continuous { tau } else { self.held };
+        let a = forward_dynamics_with(self.robot, motions, &v, tau, &self.force)
+            .map_err(|source| SimError::Model { t, source })?;
         dy[..4].copy_from_slice(&[v[0], v[1], a[0], a[1]]);
         Ok(())
+    }
+
+    /// The first RK4 stage of a step that began with a control sample: the branch motions
+    /// and the weights' rate are the sample's (the same state, the same observation), so
+    /// neither the kinematics nor the law is evaluated again.
+    fn first_from_sample(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
+        dy[4..].copy_from_slice(self.control.rate());
+        self.dynamics(t, y, &[], dy)
+    }
+}
+
+impl OdeSystem for ClosedLoop<'_> {
+    type Error = SimError;
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
+        let (x, v) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+        let m = self.robot.n();
+        self.robot
+            .motions(&x, &v, &mut self.motions[..m])
+            .map_err(|source| SimError::Model { t, source })?;
+        let mut tau = [0.0; MAX_BRANCHES];
+        self.law(t, y, &mut tau[..m], dy)?;
+        self.dynamics(t, y, &tau[..m], dy)
     }
 }
 
@@ -144,6 +181,10 @@ impl AnalyticSim {
             return Err(setting("x0", "the initial state must be finite"));
         }
         let q_ref = robot.ik(&x0)?;
+        let mut trig = [BranchTrig::default(); MAX_BRANCHES];
+        for (i, (br, tr)) in robot.branches.iter().zip(&mut trig).enumerate() {
+            *tr = br.ik_trig(&x0, i)?;
+        }
         let robot_cond_s = robot.singularity(&q_ref).cond_s;
         let mut y = vec![x0[0], x0[1], xdot0[0], xdot0[1]];
         y.extend_from_slice(control.state());
@@ -153,6 +194,8 @@ impl AnalyticSim {
             control,
             y,
             q_ref,
+            trig,
+            raw_q: q_ref,
             rk: Rk4::new(dim),
             dt,
             substeps: substeps as u64,
@@ -230,23 +273,34 @@ impl AnalyticSim {
         &self.robot
     }
 
-    /// At a control-period boundary: the law sampled on the current state.
-    /// The joint rates now (for drives that close the damping at every step).
-    fn active_rates(&mut self, t: f64) -> Result<Configuration, SimError> {
-        let (x, v) = (self.x(), self.xdot());
-        let motions = &mut self.motions[..self.robot.n()];
+    /// The branch motions at the current state into `self.motions`, from the step's own
+    /// inverse kinematics, and what the law sees there.
+    fn observe_now(&mut self, t: f64) -> Result<Observation, SimError> {
+        let n = self.robot.n();
         let model = |source| SimError::Model { t, source };
-        self.robot.motions(&x, &v, motions).map_err(model)?;
-        let obs = observe(&self.control, motions, &self.q_ref, t, x, v).map_err(model)?;
-        Ok(obs.qdot)
+        let (x, v) = (self.x(), self.xdot());
+        self.robot
+            .motions_from_trig(&self.trig[..n], &v, &mut self.motions[..n])
+            .map_err(model)?;
+        let mut q = self.raw_q;
+        q.unwrap_near(&self.q_ref);
+        let mut qdot = Configuration::zeros(n).map_err(model)?;
+        for (i, mo) in self.motions[..n].iter().enumerate() {
+            qdot.set(i, mo.theta_dot, mo.phi_dot);
+        }
+        Ok(Observation {
+            t,
+            x,
+            xdot: v,
+            q,
+            qdot,
+            reference: self.control.target().reference(t),
+        })
     }
 
+    /// At a control-period boundary: the law sampled on the current state.
     fn sample_control(&mut self, t: f64) -> Result<(), SimError> {
-        let (x, v) = (self.x(), self.xdot());
-        let motions = &mut self.motions[..self.robot.n()];
-        let model = |source| SimError::Model { t, source };
-        self.robot.motions(&x, &v, motions).map_err(model)?;
-        let obs = observe(&self.control, motions, &self.q_ref, t, x, v).map_err(model)?;
+        let obs = self.observe_now(t)?;
         let tau = self
             .control
             .sample(&obs)
@@ -261,18 +315,19 @@ impl AnalyticSim {
         let x = self.x();
         let model = |source| SimError::Model { t, source };
         super::check_finite(&self.y[..4], "state", t)?;
-        let mut trig = [BranchTrig::default(); MAX_BRANCHES];
+        let trig = &mut self.trig;
         let mut q = Configuration::zeros(n).map_err(model)?;
-        for (i, (br, tr)) in self.robot.branches.iter().zip(&mut trig).enumerate() {
+        for (i, (br, tr)) in self.robot.branches.iter().zip(trig.iter_mut()).enumerate() {
             *tr = br.ik_trig(&x, i).map_err(model)?;
             let (theta, phi) = tr.angles();
             q.set(i, theta, phi);
         }
+        self.raw_q = q;
         q.unwrap_near(&self.q_ref);
         self.q_ref = q;
         self.control.state_mut().copy_from_slice(&self.y[4..]);
         let state = self.state();
-        let measure = self.robot.singularity_trig(&trig[..n]);
+        let measure = self.robot.singularity_trig(&self.trig[..n]);
         self.cond_s = measure.cond_s;
         self.monitor
             .check_step(&state, &measure, self.control.state(), t)?;
@@ -340,11 +395,12 @@ impl Simulation for AnalyticSim {
         let t = self.time();
         let n = self.robot.n();
         self.pick_up(t);
-        if self.step_count.is_multiple_of(self.substeps) {
+        let sampled = self.step_count.is_multiple_of(self.substeps);
+        if sampled {
             self.sample_control(t)?;
         }
         let rates = match self.control.drives_need_rates() {
-            true => Some(self.active_rates(t)?),
+            true => Some(self.observe_now(t)?.qdot),
             false => None,
         };
         let applied = self
@@ -362,7 +418,15 @@ impl Simulation for AnalyticSim {
             force: self.disturbances.force_at(t),
             held_rate: self.control.has_sensing(),
         };
-        self.rk.step(&mut cl, t, &mut self.y, self.dt)?;
+        // Right after a sample `self.motions` and the law's rate are those of `(t, y)`.
+        if sampled && !cl.continuous {
+            self.rk
+                .step_with_first(&mut cl, t, &mut self.y, self.dt, |cl, y, k1| {
+                    cl.first_from_sample(t, y, k1)
+                })?;
+        } else {
+            self.rk.step(&mut cl, t, &mut self.y, self.dt)?;
+        }
         self.step_count += 1;
         self.after_step(self.time())
     }
