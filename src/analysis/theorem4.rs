@@ -193,7 +193,7 @@ pub fn lyapunov(
         shat_t_s += s_hat.row(i).transpose() * s.row(i);
     }
     let s_bar = shat_t_s
-        * s.sts().try_inverse().ok_or(ModelError::SingularS {
+        * s.sts().try_inverse().ok_or_else(|| ModelError::SingularS {
             cond: s.cond(),
             limit: f64::INFINITY,
         })?;

@@ -219,10 +219,10 @@ impl NeuralPd {
         let leak = g.kappa1 * x_tilde.norm() * obs.xdot.norm() + g.kappa2 * obs.xdot.norm();
         if let Some(kv) = &self.kv_diagonal {
             // A diagonal Kv (every shipped scene): -kv_j (sigma_j r_k + leak v_jk), no products.
-            for (k, rk) in r[..m].iter().enumerate() {
-                for j in 0..rows {
-                    let i = j + rows * k;
-                    rate[i] = -kv[j] * (sigma[j] * rk + leak * v_hat[i]);
+            let columns = rate.chunks_exact_mut(rows).zip(v_hat.chunks_exact(rows));
+            for ((out, v), rk) in columns.zip(&r[..m]) {
+                for (((o, vj), kj), sj) in out.iter_mut().zip(v).zip(kv).zip(sigma) {
+                    *o = -kj * (sj * rk + leak * vj);
                 }
             }
             return;
@@ -247,11 +247,15 @@ struct Measured {
     x_tilde: Vector2<f64>,
 }
 
-/// Runs `f` on a zeroed buffer of `len` values on the stack: a small one for networks of up
-/// to 63 neurons (the common case, and cheap to zero), the largest otherwise.
+/// Runs `f` on a zeroed buffer of `len` values on the stack, the smallest of three sizes that
+/// holds it (zeroing the largest would cost more than the paper's 8-neuron network itself).
 fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
+    const TINY: usize = 16;
     const SMALL: usize = 64;
-    if len <= SMALL {
+    if len <= TINY {
+        let mut buf = [0.0; TINY];
+        f(&mut buf[..len])
+    } else if len <= SMALL {
         let mut buf = [0.0; SMALL];
         f(&mut buf[..len])
     } else {

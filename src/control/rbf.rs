@@ -13,6 +13,9 @@ pub struct RbfNetwork {
     centres: DMatrix<f64>,
     widths: DMatrix<f64>,
     outputs: usize,
+    /// Per neuron, its N1 centre coordinates followed by its N1 values of `2 p^2`: one
+    /// contiguous run per neuron, so eq. (9) reads memory in order.
+    rows: Vec<f64>,
 }
 
 /// A network that cannot be built.
@@ -49,10 +52,17 @@ impl RbfNetwork {
         if outputs == 0 {
             return Err(RbfError("needs at least one output".into()));
         }
+        let n1 = centres.ncols();
+        let mut rows = Vec::with_capacity(2 * n1 * centres.nrows());
+        for j in 0..centres.nrows() {
+            rows.extend(centres.row(j).iter());
+            rows.extend(widths.row(j).iter().map(|p| 2.0 * p * p));
+        }
         Ok(Self {
             centres,
             widths,
             outputs,
+            rows,
         })
     }
 
@@ -128,26 +138,24 @@ impl RbfNetwork {
     /// `sigma(x) = [1, sigma_1, .., sigma_N2]` into `out[..N2+1]`.
     pub fn activations(&self, x: &[f64], out: &mut [f64]) {
         out[0] = 1.0;
-        for j in 0..self.neurons() {
+        let n1 = self.inputs();
+        let x = &x[..n1];
+        for (o, row) in out[1..].iter_mut().zip(self.rows.chunks_exact(2 * n1)) {
+            let (centre, two_p2) = row.split_at(n1);
             let mut e = 0.0;
-            for (i, xi) in x.iter().enumerate().take(self.inputs()) {
-                let d = xi - self.centres[(j, i)];
-                let p = self.widths[(j, i)];
-                e += d * d / (2.0 * p * p);
+            for ((xi, c), w) in x.iter().zip(centre).zip(two_p2) {
+                let d = xi - c;
+                e += d * d / w;
             }
-            out[j + 1] = (-e).exp();
+            *o = (-e).exp();
         }
     }
 
     /// `y = V^T sigma` (eq. 10) into `out[..N3]`.
     pub fn output(&self, weights: &[f64], sigma: &[f64], out: &mut [f64]) {
         let rows = self.neurons() + 1;
-        for (k, o) in out.iter_mut().enumerate().take(self.outputs) {
-            *o = weights[k * rows..(k + 1) * rows]
-                .iter()
-                .zip(sigma)
-                .map(|(v, s)| v * s)
-                .sum();
+        for (o, column) in out.iter_mut().zip(weights.chunks_exact(rows)) {
+            *o = column.iter().zip(sigma).map(|(v, s)| v * s).sum();
         }
     }
 }

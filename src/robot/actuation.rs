@@ -85,10 +85,13 @@ impl ActuationJacobian {
     }
     /// `(S^T)^+ u = S (S^T S)^-1 u` (eq. 13) into `out`; fails when S has rank < 2.
     pub fn pinv_t_mul(&self, u: &Vector2<f64>, out: &mut [f64]) -> Result<(), ModelError> {
-        let inv = self.sts().try_inverse().ok_or(ModelError::SingularS {
-            cond: self.cond(),
-            limit: f64::INFINITY,
-        })?;
+        let inv = self
+            .sts()
+            .try_inverse()
+            .ok_or_else(|| ModelError::SingularS {
+                cond: self.cond(),
+                limit: f64::INFINITY,
+            })?;
         self.mul(&(inv * u), out);
         Ok(())
     }
