@@ -35,7 +35,9 @@ struct Report {
     /// The engine step at 1 and 8 solver iterations (the accuracy-cost curve's ends).
     engine_step_1iter_us: f64,
     engine_step_8iter_us: f64,
-    /// Eqs. (18) + (20) with the Euler step of the weights (= `controller_step_us`).
+    /// Eqs. (18) + (20) with the Euler step of the weights, on the analytic runner's
+    /// observation (the angles' sines and cosines carried); `controller_step_us` is the same
+    /// on angles alone.
     neural_pd_eval_us: f64,
     /// The same with every sensing and drive model on (camera, encoders, estimators, lag,
     /// rate limit, inner damping).
@@ -109,7 +111,7 @@ fn main() -> anyhow::Result<()> {
         plugin_step_us: us["plugin_step"],
         engine_step_1iter_us: us["engine_step_1iter"],
         engine_step_8iter_us: us["engine_step_8iter"],
-        neural_pd_eval_us: us["controller_step"],
+        neural_pd_eval_us: us["neural_pd_eval"],
         controller_step_realistic_us: us["controller_step_realistic"],
         plugin_overhead_pct: 100.0 * us["plugin_step"] / us["engine_step"],
         engine_realtime_factor: dt_us / us["engine_step"],
@@ -146,10 +148,11 @@ fn main() -> anyhow::Result<()> {
         ),
         ("forward dynamics (us)", r.forward_dynamics_us, None),
         (
-            "controller step, eqs. 18+20 (us)",
-            r.controller_step_us,
+            "neural PD, eqs. 18+20 (us)",
+            r.neural_pd_eval_us,
             Some(0.25),
         ),
+        ("  on angles alone (us)", r.controller_step_us, None),
         (
             "  with sensing and drives on (us)",
             r.controller_step_realistic_us,

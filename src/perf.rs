@@ -6,7 +6,7 @@
 //! controller (see [`Workload`]). A [`Runner`] times `n` calls and rebuilds its simulation every
 //! [`RESET_EVERY`] calls outside the timed region, so the state stays near the scene's.
 
-use crate::control::{ControlLoop, Controller, Observation, ZeroTorque};
+use crate::control::{ControlLoop, Controller, JointTrig, Observation, ZeroTorque};
 use crate::model::{OpenLoop, Rk4, forward_dynamics};
 use crate::robot::{Configuration, Robot};
 use crate::runner::{AnalyticSim, SimError, Simulation};
@@ -37,8 +37,13 @@ pub enum Workload {
     AnalyticClosedLoopStep,
     /// One evaluation of the forward dynamics of eq. (8) (inverse kinematics included).
     ForwardDynamics,
-    /// One evaluation of eq. (18) with the update (20) and its Euler step.
+    /// One evaluation of eq. (18) with the update (20) and its Euler step, on an observation
+    /// of angles alone (as the engine plugin and a user's loop give it).
     ControllerStep,
+    /// [`Workload::ControllerStep`] on an observation that carries the sines and cosines of its
+    /// angles, as the analytic runner's inverse kinematics gives them (the law then calls no
+    /// `sin_cos`).
+    NeuralPdEval,
     /// One closed-loop engine step: rapier's step plus the plugin (sensors, law, torques)
     /// and the run-time checks.
     EngineStep,
@@ -57,12 +62,13 @@ pub enum Workload {
 
 impl Workload {
     /// Every workload, in report order.
-    pub const ALL: [Workload; 10] = [
+    pub const ALL: [Workload; 11] = [
         Workload::AnalyticRk4Step,
         Workload::AnalyticSimStep,
         Workload::AnalyticClosedLoopStep,
         Workload::ForwardDynamics,
         Workload::ControllerStep,
+        Workload::NeuralPdEval,
         Workload::EngineStep,
         Workload::PluginStep,
         Workload::EngineStep1Iter,
@@ -78,6 +84,7 @@ impl Workload {
             Workload::AnalyticClosedLoopStep => "analytic_closed_loop_step",
             Workload::ForwardDynamics => "forward_dynamics",
             Workload::ControllerStep => "controller_step",
+            Workload::NeuralPdEval => "neural_pd_eval",
             Workload::EngineStep => "engine_step",
             Workload::PluginStep => "plugin_step",
             Workload::EngineStep1Iter => "engine_step_1iter",
@@ -153,6 +160,7 @@ enum State {
         control: Box<ControlLoop>,
         x: Vector2<f64>,
         q: Configuration,
+        trig: Option<Box<JointTrig>>,
     },
     Engine(Box<EngineSim>),
 }
@@ -210,15 +218,20 @@ impl Runner {
                 x: p.x0,
                 xdot: Vector2::new(0.05, -0.02),
             },
-            Workload::ControllerStep => State::Controller {
-                control: Box::new(p.controller()?),
-                x: p.x0,
-                q: p.robot.ik(&p.x0)?,
-            },
+            Workload::ControllerStep | Workload::NeuralPdEval => {
+                let q = p.robot.ik(&p.x0)?;
+                State::Controller {
+                    control: Box::new(p.controller()?),
+                    x: p.x0,
+                    q,
+                    trig: (workload == Workload::NeuralPdEval).then(|| Box::new(JointTrig::of(&q))),
+                }
+            }
             Workload::ControllerStepRealistic => State::Controller {
                 control: Box::new(realistic(p)?.controller()?),
                 x: p.x0,
                 q: p.robot.ik(&p.x0)?,
+                trig: None,
             },
             Workload::EngineStep | Workload::PluginStep => State::Engine(Box::new(p.engine()?)),
             Workload::EngineStep1Iter | Workload::EngineStep8Iter => {
@@ -281,7 +294,15 @@ impl Runner {
                     )?);
                 }
             }
-            (State::Controller { control, x, q }, _) => {
+            (
+                State::Controller {
+                    control,
+                    x,
+                    q,
+                    trig,
+                },
+                _,
+            ) => {
                 let mut qdot = *q;
                 qdot.as_mut_slice().iter_mut().for_each(|v| *v = 0.01);
                 for k in 0..n {
@@ -293,6 +314,7 @@ impl Runner {
                         q: *q,
                         qdot,
                         reference: control.target().reference(t),
+                        joint_trig: trig.as_deref().copied(),
                     };
                     control.sample(&obs)?;
                     std::hint::black_box(control.actuate(Some(qdot.active()), dt));

@@ -44,6 +44,7 @@ fn eq18_terms_match_a_hand_computation() {
         q,
         qdot: qd,
         reference: x_d().reference(0.0),
+        joint_trig: None,
     };
     let weights: Vec<f64> = (0..27).map(|i| 0.01 * i as f64 - 0.1).collect();
     let t = c.terms(&obs, &weights).unwrap();
@@ -229,6 +230,7 @@ fn weight_rate_with_a_full_kv_matches_eq_20_written_out() {
         q,
         qdot: qd,
         reference: x_d().reference(0.0),
+        joint_trig: None,
     };
     let v: Vec<f64> = (0..27)
         .map(|i| ((i * 5) % 11) as f64 * 0.02 - 0.1)
@@ -281,6 +283,7 @@ fn the_integrated_weights_follow_their_rate() {
         q,
         qdot: qd,
         reference: p.target.reference(t),
+        joint_trig: None,
     };
     let law = p.neural_gains().unwrap().unwrap();
     let c = NeuralPd::new(law.0, law.1, p.estimated.clone()).unwrap();

@@ -84,9 +84,8 @@ impl Preload {
 
     /// Adds the preload at the measured angles to `tau`.
     fn add(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
-        let s = self
-            .kinematics
-            .s_matrix(&obs.q)
+        let s = obs
+            .s_matrix_of(&self.kinematics)
             .map_err(ControlError::Kinematics)?;
         let ones = [1.0; crate::robot::MAX_BRANCHES];
         let mut n = [0.0; crate::robot::MAX_BRANCHES];

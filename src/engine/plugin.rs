@@ -144,6 +144,7 @@ impl ControllerPlugin {
                 q: s.q,
                 qdot: s.qdot,
                 reference: self.control.target().reference(t),
+                joint_trig: None,
             };
             self.control.sample(&obs)?;
             self.control.advance(dt * self.period_steps as f64);

@@ -76,6 +76,16 @@ impl Robot {
         Ok(s)
     }
 
+    /// `S` from the sines and cosines of the angles, one [`BranchTrig`] per branch (no
+    /// transcendental function).
+    pub fn s_matrix_trig(&self, trig: &[BranchTrig]) -> Result<ActuationJacobian, ModelError> {
+        let mut s = ActuationJacobian::zeros(self.n());
+        for (i, (br, t)) in self.branches.iter().zip(trig).enumerate() {
+            s.rows[i] = br.inverse_jacobian_trig(t, i)?.row(0).into_owned();
+        }
+        Ok(s)
+    }
+
     /// `S`, failing when its condition number exceeds `max_cond`.
     pub fn s_matrix_checked(
         &self,

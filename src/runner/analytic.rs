@@ -12,7 +12,7 @@ use super::{
     Disturbances, FaultMonitor, Limits, ModelKind, RobotState, Sample, SetupError, SimError,
     Simulation, record_sample,
 };
-use crate::control::{ControlLoop, Observation};
+use crate::control::{ControlLoop, JointTrig, Observation};
 use crate::model::{OdeSystem, Rk4, forward_dynamics_with};
 use crate::robot::{BranchMotion, BranchTrig, Configuration, MAX_BRANCHES, ModelError, Robot};
 use nalgebra::Vector2;
@@ -100,6 +100,7 @@ fn observe(
         q,
         qdot,
         reference: control.target().reference(t),
+        joint_trig: Some(JointTrig::known(q, motions.iter().map(|m| m.trig))),
     })
 }
 
@@ -295,6 +296,7 @@ impl AnalyticSim {
             q,
             qdot,
             reference: self.control.target().reference(t),
+            joint_trig: Some(JointTrig::known(q, self.trig[..n].iter().copied())),
         })
     }
 
