@@ -1,9 +1,43 @@
-//! Ideal sensing, ideal drives and no disturbance reproduce the paper scene's trace bit for bit
-//! as it was before the realistic loop existed: the values below are what the release of
-//! commit 52af198 (the last one without sensing, drives, disturbances and paths) printed for
-//! `parallel-npd run scenes/paper.toml --duration 2 --json`.
+//! Ideal sensing, ideal drives and no disturbance reproduce the paper scene's trace as it was
+//! before the realistic loop existed, and any change of the default numerics is deliberate.
+//!
+//! `BEFORE` is what the release of commit 52af198 (the last one without sensing, drives,
+//! disturbances and paths) printed for `parallel-npd run scenes/paper.toml --duration 2 --json`;
+//! the realistic loop's seams left it unchanged bit for bit. The speed work of issue #15 then
+//! evaluates eq. (9) in a factored form (two `exp` instead of eight, equal to the direct form
+//! to ~1e-14 relative): that moved two figures in their last digit. `NOW` pins today's values
+//! bit for bit; `BEFORE` still agrees to round-off.
 
 use parallel_npd::scene;
+
+/// The figures compared: final error, peak torque per actuator, actuator 1's torque share.
+struct Golden {
+    final_error_m: f64,
+    peak_torque_nm: [f64; 3],
+    torque_share_0: f64,
+}
+
+const ANALYTIC_BEFORE: Golden = Golden {
+    final_error_m: 0.07138041207287589,
+    peak_torque_nm: [0.7869786045368476, 0.4189851135634344, 0.776220941719905],
+    torque_share_0: 0.3728891157688945,
+};
+const ANALYTIC_NOW: Golden = Golden {
+    torque_share_0: 0.37288911576889455,
+    ..ANALYTIC_BEFORE
+};
+#[cfg(not(feature = "f64"))]
+const ENGINE_BEFORE: Golden = Golden {
+    final_error_m: 0.07137893398567627,
+    peak_torque_nm: [0.7882811478745287, 0.4189677127854131, 0.7765744686525775],
+    torque_share_0: 0.3727865417274149,
+};
+#[cfg(not(feature = "f64"))]
+const ENGINE_NOW: Golden = Golden {
+    peak_torque_nm: [0.7882811478745287, 0.4189677127854132, 0.7765744686525775],
+    torque_share_0: 0.372786541727415,
+    ..ENGINE_BEFORE
+};
 
 fn paper() -> scene::Prepared {
     scene::load(std::path::Path::new(concat!(
@@ -13,30 +47,40 @@ fn paper() -> scene::Prepared {
     .unwrap()
 }
 
+fn figures(s: &parallel_npd::runner::Summary) -> Vec<f64> {
+    let mut v = vec![s.final_error_m, s.torque_share[0]];
+    v.extend_from_slice(&s.peak_torque_nm);
+    v
+}
+
+fn golden(g: &Golden) -> Vec<f64> {
+    let mut v = vec![g.final_error_m, g.torque_share_0];
+    v.extend_from_slice(&g.peak_torque_nm);
+    v
+}
+
+/// Bit for bit against `now`; within 1e-15 relative of `before` (measured: at most 2.6e-16,
+/// one ulp).
+fn check(s: &parallel_npd::runner::Summary, now: &Golden, before: &Golden) {
+    let got = figures(s);
+    assert_eq!(got, golden(now));
+    for (g, b) in got.iter().zip(golden(before)) {
+        assert!(((g - b) / b).abs() < 1e-15, "{g} vs {b}");
+    }
+}
+
 #[test]
-fn the_analytic_paper_trace_is_unchanged_bit_for_bit() {
+fn the_analytic_paper_trace_is_unchanged() {
     let (trace, fault) = paper().run_analytic(2.0).unwrap();
     assert!(fault.is_none());
-    let s = trace.summary();
-    assert_eq!(s.final_error_m, 0.07138041207287589);
-    assert_eq!(
-        s.peak_torque_nm,
-        [0.7869786045368476, 0.4189851135634344, 0.776220941719905]
-    );
-    assert_eq!(s.torque_share[0], 0.3728891157688945);
+    check(&trace.summary(), &ANALYTIC_NOW, &ANALYTIC_BEFORE);
 }
 
 /// The single-precision engine only (the `f64` feature changes the engine's numbers).
 #[cfg(not(feature = "f64"))]
 #[test]
-fn the_engine_paper_trace_is_unchanged_bit_for_bit() {
+fn the_engine_paper_trace_is_unchanged() {
     let (trace, fault) = paper().run_engine(2.0).unwrap();
     assert!(fault.is_none());
-    let s = trace.summary();
-    assert_eq!(s.final_error_m, 0.07137893398567627);
-    assert_eq!(
-        s.peak_torque_nm,
-        [0.7882811478745287, 0.4189677127854131, 0.7765744686525775]
-    );
-    assert_eq!(s.torque_share[0], 0.3727865417274149);
+    check(&trace.summary(), &ENGINE_NOW, &ENGINE_BEFORE);
 }

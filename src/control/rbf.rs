@@ -16,6 +16,81 @@ pub struct RbfNetwork {
     /// Per neuron, its N1 centre coordinates followed by its N1 values of `2 p^2`: one
     /// contiguous run per neuron, so eq. (9) reads memory in order.
     rows: Vec<f64>,
+    /// Set when the centres are evenly spaced on a line and share one width (the paper's
+    /// diagonal layout): eq. (9) then needs two `exp` instead of one per neuron.
+    line: Option<Line>,
+}
+
+/// Centres `c_j = c_0 + j d` (to round-off) of one width `p`. With `u = x - c_0` and
+/// `w = 1 / (2 p^2)`, `sigma_j = exp(-w |u - j d|^2) = A B^j C_j` where `A = exp(-w |u|^2)`,
+/// `B = exp(2 w d.u)` and `C_j = exp(-j^2 w |d|^2)` depends on the network alone.
+#[derive(Debug, Clone, PartialEq)]
+struct Line {
+    /// `c_0`.
+    origin: Vec<f64>,
+    /// `d`.
+    step: Vec<f64>,
+    /// `w`.
+    w: f64,
+    /// `C_j`, one per neuron.
+    c: Vec<f64>,
+}
+
+/// Largest exponent magnitude the factored form may meet: the factors stay far from overflow
+/// and underflow (|ln| of the extreme doubles is ~709), so their product is as accurate as
+/// the direct `exp`, to a few ulps of the exponents' size.
+const LINE_MAX_EXPONENT: f64 = 600.0;
+
+impl Line {
+    /// The line through the centres when they are evenly spaced (each within `64 eps` of the
+    /// largest coordinate) and every width is the same; at least three neurons.
+    fn of(centres: &DMatrix<f64>, widths: &DMatrix<f64>) -> Option<Self> {
+        let (n2, n1) = centres.shape();
+        let p = widths[(0, 0)];
+        if n2 < 3 || widths.iter().any(|q| *q != p) {
+            return None;
+        }
+        let origin: Vec<f64> = centres.row(0).iter().copied().collect();
+        let step: Vec<f64> = (0..n1)
+            .map(|i| (centres[(n2 - 1, i)] - origin[i]) / (n2 - 1) as f64)
+            .collect();
+        let scale = centres.iter().fold(1.0_f64, |m, c| m.max(c.abs()));
+        let tolerance = 64.0 * f64::EPSILON * scale;
+        let on_line = (0..n2).all(|j| {
+            (0..n1).all(|i| (centres[(j, i)] - (origin[i] + j as f64 * step[i])).abs() <= tolerance)
+        });
+        let w = 1.0 / (2.0 * p * p);
+        let d2: f64 = step.iter().map(|d| d * d).sum();
+        let last = (n2 - 1) as f64;
+        if !on_line || last * last * w * d2 > LINE_MAX_EXPONENT {
+            return None;
+        }
+        let c = (0..n2)
+            .map(|j| (-((j * j) as f64) * w * d2).exp())
+            .collect();
+        Some(Self { origin, step, w, c })
+    }
+
+    /// `sigma_1..sigma_N2` into `out` by the factored form; `false` (nothing written) when `x`
+    /// is so far from the centres that a factor would leave the safe range.
+    fn activations(&self, x: &[f64], out: &mut [f64]) -> bool {
+        let (mut u2, mut du) = (0.0, 0.0);
+        for ((xi, o), d) in x.iter().zip(&self.origin).zip(&self.step) {
+            let u = xi - o;
+            u2 += u * u;
+            du += d * u;
+        }
+        let (a, b) = (self.w * u2, 2.0 * self.w * du);
+        if a > LINE_MAX_EXPONENT || b.abs() * (self.c.len() - 1) as f64 > LINE_MAX_EXPONENT {
+            return false;
+        }
+        let (mut head, ratio) = ((-a).exp(), b.exp());
+        for (o, c) in out.iter_mut().zip(&self.c) {
+            *o = head * c;
+            head *= ratio;
+        }
+        true
+    }
 }
 
 /// A network that cannot be built.
@@ -58,11 +133,13 @@ impl RbfNetwork {
             rows.extend(centres.row(j).iter());
             rows.extend(widths.row(j).iter().map(|p| 2.0 * p * p));
         }
+        let line = Line::of(&centres, &widths);
         Ok(Self {
             centres,
             widths,
             outputs,
             rows,
+            line,
         })
     }
 
@@ -135,8 +212,23 @@ impl RbfNetwork {
         &self.centres
     }
 
-    /// `sigma(x) = [1, sigma_1, .., sigma_N2]` into `out[..N2+1]`.
+    /// `sigma(x) = [1, sigma_1, .., sigma_N2]` into `out[..N2+1]`. Evenly spaced centres on
+    /// a line with one width (the paper's layout) take the factored form of eq. (9), two
+    /// `exp` in all; equal to the direct form to ~1e-14 relative (`tests/controllers.rs`).
     pub fn activations(&self, x: &[f64], out: &mut [f64]) {
+        out[0] = 1.0;
+        let n1 = self.inputs();
+        let x = &x[..n1];
+        if let Some(line) = &self.line
+            && line.activations(x, &mut out[1..=self.neurons()])
+        {
+            return;
+        }
+        self.activations_direct(x, out);
+    }
+
+    /// Eq. (9) neuron by neuron, one `exp` each, into `out[1..=N2]`.
+    pub fn activations_direct(&self, x: &[f64], out: &mut [f64]) {
         out[0] = 1.0;
         let n1 = self.inputs();
         let x = &x[..n1];
