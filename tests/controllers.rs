@@ -1,5 +1,7 @@
 //! The neural PD law term by term, its weight rate, and the closed-loop claims.
 
+mod common;
+
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use parallel_npd::control::{
     AdaptiveLaw, NeuralPd, NeuralPdGains, Observation, RbfNetwork, Target,
@@ -327,16 +329,10 @@ fn the_neural_pd_on_engine_and_analytic_model_agree() {
 /// `samples` points drawn uniformly from `[-r, r]^6`, for the paper's network.
 fn factored_rbf_error(r: f64, samples: usize) -> f64 {
     let net = RbfNetwork::diagonal(6, 8, 10.0, 5.0, 3).unwrap();
-    let mut state = 0x9e3779b97f4a7c15_u64;
-    let mut uniform = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = common::Rng::new(7);
     let mut worst: f64 = 0.0;
     for _ in 0..samples {
-        let x: Vec<f64> = (0..6).map(|_| r * (2.0 * uniform() - 1.0)).collect();
+        let x: Vec<f64> = (0..6).map(|_| rng.uniform(-r, r)).collect();
         let (mut fast, mut direct) = ([0.0; 9], [0.0; 9]);
         net.activations(&x, &mut fast);
         net.activations_direct(&x, &mut direct);
@@ -353,7 +349,7 @@ fn the_factored_rbf_matches_the_direct_form() {
     let near = factored_rbf_error(4.0, 20_000);
     let far = factored_rbf_error(40.0, 20_000);
     println!("factored eq. (9): max relative difference {near:.2e} (|q| <= 4), {far:.2e} (<= 40)");
-    // Measured 2.3e-14 and 9.5e-14: the factors' rounding, a few ulps of exponents near 10
+    // Measured 2.1e-14 and 8.8e-14: the factors' rounding, a few ulps of exponents near 10
     // and 100. Zero would mean the factored form was not taken.
     assert!(near > 7e-15 && near < 7e-14, "{near}");
     assert!(far > 3e-14 && far < 3e-13, "{far}");

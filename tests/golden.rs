@@ -4,9 +4,10 @@
 //! `BEFORE` is what the release of commit 52af198 (the last one without sensing, drives,
 //! disturbances and paths) printed for `parallel-npd run scenes/paper.toml --duration 2 --json`;
 //! the realistic loop's seams left it unchanged bit for bit. The speed work of issue #15 then
-//! evaluates eq. (9) in a factored form (two `exp` instead of eight, equal to the direct form
-//! to ~1e-14 relative): that moved two figures in their last digit. `NOW` pins today's values
-//! bit for bit; `BEFORE` still agrees to round-off.
+//! changed round-off only: eq. (9) in a factored form (two `exp` instead of eight, equal to the
+//! direct form to ~1e-14 relative) and the RK4 stages' angles continued from the step's start
+//! without `atan2` (equal to one ulp); that moved figures in their last digit. `NOW` pins
+//! today's values bit for bit; `BEFORE` still agrees to round-off.
 
 use parallel_npd::scene;
 
@@ -23,7 +24,7 @@ const ANALYTIC_BEFORE: Golden = Golden {
     torque_share_0: 0.3728891157688945,
 };
 const ANALYTIC_NOW: Golden = Golden {
-    torque_share_0: 0.37288911576889455,
+    peak_torque_nm: [0.7869786045368476, 0.4189851135634344, 0.7762209417199051],
     ..ANALYTIC_BEFORE
 };
 #[cfg(not(feature = "f64"))]

@@ -35,6 +35,22 @@ impl BranchTrig {
         (self.s1.atan2(self.c1), self.sp.atan2(self.cp))
     }
 
+    /// `(theta, phi)` continued from a nearby configuration whose angles are `reference`
+    /// and whose sines and cosines are `at`: those angles plus the rotations from there. A
+    /// rotation under ~7 degrees (an RK4 stage from the start of its step) needs no `atan2`;
+    /// the result equals `angles()` continued by whole turns to ~1 ulp.
+    pub fn angles_near(&self, at: &BranchTrig, reference: (f64, f64)) -> (f64, f64) {
+        let d_theta = small_atan2(
+            self.s1 * at.c1 - self.c1 * at.s1,
+            self.c1 * at.c1 + self.s1 * at.s1,
+        );
+        let d_phi = small_atan2(
+            self.sp * at.cp - self.cp * at.sp,
+            self.cp * at.cp + self.sp * at.sp,
+        );
+        (reference.0 + d_theta, reference.1 + d_phi)
+    }
+
     /// From the angles (two `sin_cos` calls; `phi`'s by the difference formulas).
     pub fn of(theta: f64, phi: f64) -> Self {
         let (s1, c1) = theta.sin_cos();
@@ -48,6 +64,28 @@ impl BranchTrig {
             cp: c12 * c1 + s12 * s1,
         }
     }
+}
+
+/// `atan2(y, x)` for an angle of at most `atan(1/8)` by the odd Taylor series of `atan(y/x)`
+/// to `z^17` (truncation below 3e-18 relative), `atan2` itself otherwise.
+fn small_atan2(y: f64, x: f64) -> f64 {
+    const SERIES: [f64; 9] = [
+        1.0,
+        -1.0 / 3.0,
+        1.0 / 5.0,
+        -1.0 / 7.0,
+        1.0 / 9.0,
+        -1.0 / 11.0,
+        1.0 / 13.0,
+        -1.0 / 15.0,
+        1.0 / 17.0,
+    ];
+    if !(x > 0.0 && y.abs() <= 0.125 * x) {
+        return y.atan2(x);
+    }
+    let z = y / x;
+    let z2 = z * z;
+    z * SERIES.iter().rev().fold(0.0, |acc, c| acc * z2 + c)
 }
 
 /// The state of one branch along the end-effector motion `(X, X')`.

@@ -56,7 +56,10 @@ struct ClosedLoop<'a> {
     robot: &'a Robot,
     control: &'a ControlLoop,
     held: &'a [f64],
+    /// The angles at the start of the step and their sines and cosines: each stage's angles
+    /// continue from them.
     q_ref: &'a Configuration,
+    ref_trig: &'a [BranchTrig],
     continuous: bool,
     motions: &'a mut [BranchMotion],
     /// The external force on the end effector over this step.
@@ -66,20 +69,21 @@ struct ClosedLoop<'a> {
     held_rate: bool,
 }
 
-/// The continuous `q` (unwrapped near `q_ref`) and `q'` of solved branch motions.
+/// The continuous `q` and `q'` of solved branch motions: the angles `q_ref` (with sines and
+/// cosines `ref_trig`) continued by the small rotations since.
 fn joint_state(
     motions: &[BranchMotion],
     q_ref: &Configuration,
+    ref_trig: &[BranchTrig],
 ) -> Result<(Configuration, Configuration), ModelError> {
     let n = motions.len();
     let mut q = Configuration::zeros(n)?;
     let mut qd = Configuration::zeros(n)?;
-    for (i, mo) in motions.iter().enumerate() {
-        let (theta, phi) = mo.trig.angles();
+    for (i, (mo, at)) in motions.iter().zip(ref_trig).enumerate() {
+        let (theta, phi) = mo.trig.angles_near(at, (q_ref.theta(i), q_ref.phi(i)));
         q.set(i, theta, phi);
         qd.set(i, mo.theta_dot, mo.phi_dot);
     }
-    q.unwrap_near(q_ref);
     Ok((q, qd))
 }
 
@@ -87,12 +91,12 @@ fn joint_state(
 fn observe(
     control: &ControlLoop,
     motions: &[BranchMotion],
-    q_ref: &Configuration,
+    (q_ref, ref_trig): (&Configuration, &[BranchTrig]),
     t: f64,
     x: Vector2<f64>,
     xdot: Vector2<f64>,
 ) -> Result<Observation, ModelError> {
-    let (q, qdot) = joint_state(motions, q_ref)?;
+    let (q, qdot) = joint_state(motions, q_ref, ref_trig)?;
     Ok(Observation {
         t,
         x,
@@ -116,7 +120,8 @@ impl ClosedLoop<'_> {
         } else if self.continuous || !dy[4..].is_empty() {
             let (x, v) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
             let motions = &self.motions[..self.robot.n()];
-            let obs = observe(self.control, motions, self.q_ref, t, x, v).map_err(model)?;
+            let start = (self.q_ref, self.ref_trig);
+            let obs = observe(self.control, motions, start, t, x, v).map_err(model)?;
             if self.continuous {
                 self.control
                     .evaluate_at(&obs, &y[4..], tau, &mut dy[4..])
@@ -415,6 +420,7 @@ impl Simulation for AnalyticSim {
             control: &self.control,
             held: &held[..n],
             q_ref: &self.q_ref,
+            ref_trig: &self.trig[..n],
             continuous: self.sampling == ControlSampling::Continuous,
             motions: &mut self.motions,
             force: self.disturbances.force_at(t),
