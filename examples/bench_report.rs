@@ -35,6 +35,8 @@ struct Report {
     /// The engine step at 1 and 8 solver iterations (the accuracy-cost curve's ends).
     engine_step_1iter_us: f64,
     engine_step_8iter_us: f64,
+    /// The engine step with impulse joints for the open chain (`simulation.joints = "impulse"`).
+    engine_step_impulse_us: f64,
     /// Eqs. (18) + (20) with the Euler step of the weights, on the analytic runner's
     /// observation (the angles' sines and cosines carried); `controller_step_us` is the same
     /// on angles alone.
@@ -111,6 +113,7 @@ fn main() -> anyhow::Result<()> {
         plugin_step_us: us["plugin_step"],
         engine_step_1iter_us: us["engine_step_1iter"],
         engine_step_8iter_us: us["engine_step_8iter"],
+        engine_step_impulse_us: us["engine_step_impulse"],
         neural_pd_eval_us: us["neural_pd_eval"],
         controller_step_realistic_us: us["controller_step_realistic"],
         plugin_overhead_pct: 100.0 * us["plugin_step"] / us["engine_step"],
@@ -168,6 +171,11 @@ fn main() -> anyhow::Result<()> {
             "  with 8 solver iterations (us)",
             r.engine_step_8iter_us,
             None,
+        ),
+        (
+            "  with impulse joints (us)",
+            r.engine_step_impulse_us,
+            Some(8.0),
         ),
         (
             "plugin share of the step (%)",

@@ -43,6 +43,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             dt: 1e-3,
             solver_iterations: iters,
             control_substeps: 1,
+            ..Default::default()
         };
         let base = BasePose::default();
         let (te, ta) = run_both_models(

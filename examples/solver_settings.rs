@@ -1,12 +1,14 @@
-//! The engine's accuracy-cost over rapier's solver settings beyond the iteration count:
-//! internal PGS iterations, stabilization iterations and warm-started joints, on the two
-//! verification cases (PD + exact gravity 2 s, the weak-spring swing 1 s; dt = 1 ms).
+//! The engine's accuracy-cost over the joint model (multibody or impulse joints for the open
+//! chain) and rapier's solver settings: iterations (substeps), internal PGS iterations,
+//! stabilization iterations and warm-started joints, on the two verification cases (PD + exact
+//! gravity 2 s, the weak-spring swing 1 s; dt = 1 ms), and the PD + gravity case at dt = 0.1 ms
+//! (where f32 rounding shows).
 //!
 //! `cargo run --release --example solver_settings`
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use parallel_npd::control::{ControlLoop, Controller, JointPd, PdGravity, Target};
-use parallel_npd::engine::BasePose;
+use parallel_npd::engine::{BasePose, JointModel};
 use parallel_npd::robot::Robot;
 use parallel_npd::runner::{AnalyticSim, EngineConfig, EngineSim, Simulation, Trace};
 use parallel_npd::verify::compare_traces;
@@ -36,17 +38,19 @@ fn swing() -> ControlLoop {
 /// rapier's settings tried.
 #[derive(Debug, Clone, Copy)]
 struct Settings {
+    joints: JointModel,
     iterations: usize,
     pgs: usize,
     stabilization: usize,
     warmstart_joints: bool,
 }
 
-fn engine(make: &dyn Fn() -> ControlLoop, s: Settings) -> EngineSim {
+fn engine(make: &dyn Fn() -> ControlLoop, s: Settings, dt: f64) -> EngineSim {
     let config = EngineConfig {
-        dt: 1e-3,
+        dt,
         solver_iterations: s.iterations,
         control_substeps: 1,
+        joints: s.joints,
     };
     let mut sim = EngineSim::new(
         Robot::paper(),
@@ -64,48 +68,85 @@ fn engine(make: &dyn Fn() -> ControlLoop, s: Settings) -> EngineSim {
     sim
 }
 
-fn analytic(make: &dyn Fn() -> ControlLoop, duration: f64) -> Trace {
-    let mut sim = AnalyticSim::new(Robot::paper(), make(), x0(), Vector2::zeros(), 1e-3, 1)
+fn analytic(make: &dyn Fn() -> ControlLoop, duration: f64, dt: f64) -> Trace {
+    let mut sim = AnalyticSim::new(Robot::paper(), make(), x0(), Vector2::zeros(), dt, 1)
         .expect("valid setup");
-    sim.run(duration, 10).0
+    sim.run(duration, (1e-2 / dt).round() as usize).0
+}
+
+/// The settings tried: both joint models over the iterations and PGS iterations at rapier's
+/// defaults otherwise, then, at 4 iterations, without the stabilization pass and with
+/// warm-started joints.
+fn settings() -> Vec<Settings> {
+    let mut out = Vec::new();
+    let base = |joints, iterations, pgs| Settings {
+        joints,
+        iterations,
+        pgs,
+        stabilization: 1,
+        warmstart_joints: false,
+    };
+    for joints in [JointModel::Multibody, JointModel::Impulse] {
+        for iterations in [1usize, 2, 4, 8] {
+            for pgs in [1usize, 2] {
+                out.push(base(joints, iterations, pgs));
+            }
+        }
+        out.push(Settings {
+            stabilization: 0,
+            ..base(joints, 4, 1)
+        });
+        out.push(Settings {
+            warmstart_joints: true,
+            ..base(joints, 4, 1)
+        });
+    }
+    out
+}
+
+/// Best of three 2000-step runs of the PD + gravity case, s per step.
+fn time_per_step(s: Settings) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let mut sim = engine(&pd_gravity, s, 1e-3);
+        let t0 = Instant::now();
+        for _ in 0..2000 {
+            let _ = sim.step();
+        }
+        best = best.min(t0.elapsed().as_secs_f64() / 2000.0);
+    }
+    best
 }
 
 fn main() {
-    let reference = [analytic(&pd_gravity, 2.0), analytic(&swing, 1.0)];
+    let reference = [
+        analytic(&pd_gravity, 2.0, 1e-3),
+        analytic(&swing, 1.0, 1e-3),
+        analytic(&pd_gravity, 2.0, 1e-4),
+    ];
     println!(
-        "| iterations | PGS | stabilization | warm-started joints | us per step | PD + gravity max \\|dX\\| | swing max \\|dX\\| | swing loop gap |"
+        "| joints | iterations | PGS | stabilization | warm-started joints | us per step | PD + gravity max \\|dX\\| | swing max \\|dX\\| | swing loop gap | PD + gravity at 0.1 ms |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
-    for iterations in [1usize, 2, 4] {
-        for pgs in [1usize, 2] {
-            for stabilization in [0usize, 1] {
-                for warmstart_joints in [false, true] {
-                    let s = Settings {
-                        iterations,
-                        pgs,
-                        stabilization,
-                        warmstart_joints,
-                    };
-                    let a = compare_traces(&engine(&pd_gravity, s).run(2.0, 10).0, &reference[0]);
-                    let b = compare_traces(&engine(&swing, s).run(1.0, 10).0, &reference[1]);
-                    let mut best = f64::INFINITY;
-                    for _ in 0..3 {
-                        let mut sim = engine(&pd_gravity, s);
-                        let t0 = Instant::now();
-                        for _ in 0..2000 {
-                            let _ = sim.step();
-                        }
-                        best = best.min(t0.elapsed().as_secs_f64() / 2000.0);
-                    }
-                    println!(
-                        "| {iterations} | {pgs} | {stabilization} | {warmstart_joints} | {:.1} | {:.2} um | {:.3} mm | {:.1} um |",
-                        best * 1e6,
-                        a.max_dx_m * 1e6,
-                        b.max_dx_m * 1e3,
-                        b.max_loop_gap_m * 1e6
-                    );
-                }
-            }
-        }
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for s in settings() {
+        let a = compare_traces(&engine(&pd_gravity, s, 1e-3).run(2.0, 10).0, &reference[0]);
+        let b = compare_traces(&engine(&swing, s, 1e-3).run(1.0, 10).0, &reference[1]);
+        let c = compare_traces(&engine(&pd_gravity, s, 1e-4).run(2.0, 100).0, &reference[2]);
+        let joints = match s.joints {
+            JointModel::Multibody => "multibody",
+            JointModel::Impulse => "impulse",
+        };
+        println!(
+            "| {joints} | {} | {} | {} | {} | {:.1} | {:.2} um | {:.3} mm | {:.1} um | {:.1} um |",
+            s.iterations,
+            s.pgs,
+            s.stabilization,
+            s.warmstart_joints,
+            time_per_step(s) * 1e6,
+            a.max_dx_m * 1e6,
+            b.max_dx_m * 1e3,
+            b.max_loop_gap_m * 1e6,
+            c.max_dx_m * 1e6
+        );
     }
 }

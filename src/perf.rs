@@ -53,6 +53,9 @@ pub enum Workload {
     EngineStep1Iter,
     /// [`Workload::EngineStep`] with 8 solver iterations.
     EngineStep8Iter,
+    /// [`Workload::EngineStep`] with the base and elbow joints as impulse joints
+    /// ([`crate::engine::JointModel::Impulse`]) instead of multibody joints.
+    EngineStepImpulse,
     /// [`Workload::ControllerStep`] with every model of the realistic loop on: a 200 Hz camera
     /// with latency, noise and a low-passed difference for X', 4096-count encoders with noise
     /// and an alpha-beta filter for q', and drives with a lag, a rate limit and the inner
@@ -62,7 +65,7 @@ pub enum Workload {
 
 impl Workload {
     /// Every workload, in report order.
-    pub const ALL: [Workload; 11] = [
+    pub const ALL: [Workload; 12] = [
         Workload::AnalyticRk4Step,
         Workload::AnalyticSimStep,
         Workload::AnalyticClosedLoopStep,
@@ -73,6 +76,7 @@ impl Workload {
         Workload::PluginStep,
         Workload::EngineStep1Iter,
         Workload::EngineStep8Iter,
+        Workload::EngineStepImpulse,
         Workload::ControllerStepRealistic,
     ];
 
@@ -89,6 +93,7 @@ impl Workload {
             Workload::PluginStep => "plugin_step",
             Workload::EngineStep1Iter => "engine_step_1iter",
             Workload::EngineStep8Iter => "engine_step_8iter",
+            Workload::EngineStepImpulse => "engine_step_impulse",
             Workload::ControllerStepRealistic => "controller_step_realistic",
         }
     }
@@ -243,6 +248,11 @@ impl Runner {
                 };
                 State::Engine(Box::new(q.engine()?))
             }
+            Workload::EngineStepImpulse => {
+                let mut q = p.clone();
+                q.scene.simulation.joints = crate::engine::JointModel::Impulse;
+                State::Engine(Box::new(q.engine()?))
+            }
         })
     }
 
@@ -323,7 +333,8 @@ impl Runner {
             }
             (State::Engine(sim), Workload::EngineStep)
             | (State::Engine(sim), Workload::EngineStep1Iter)
-            | (State::Engine(sim), Workload::EngineStep8Iter) => {
+            | (State::Engine(sim), Workload::EngineStep8Iter)
+            | (State::Engine(sim), Workload::EngineStepImpulse) => {
                 for _ in 0..n {
                     sim.step()?;
                 }

@@ -21,6 +21,7 @@ fn config(dt: f64, iters: usize, substeps: usize) -> EngineConfig {
         dt,
         solver_iterations: iters,
         control_substeps: substeps,
+        ..Default::default()
     }
 }
 

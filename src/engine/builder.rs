@@ -2,9 +2,10 @@
 //!
 //! Every link is a dynamic body whose origin is its proximal joint and whose x axis points along
 //! the link; its mass properties are exactly the description's (centre of mass at `a_c` or `b_c`
-//! along the link, inertia about the centre of mass), its collider a massless capsule. The open
-//! chain is one multibody tree rooted at the ground body; branches 2..N close on branch 1's tip by
-//! revolute impulse joints.
+//! along the link, inertia about the centre of mass), its collider a massless capsule. The base
+//! and elbow joints are multibody joints by default ([`JointModel::Multibody`]) or revolute
+//! impulse joints ([`JointModel::Impulse`]); branches 2..N close on branch 1's tip by revolute
+//! impulse joints either way.
 
 use super::error::setting;
 use super::rapier::prelude::*;
@@ -14,6 +15,24 @@ use nalgebra::Vector2;
 
 /// The collision group of robot links: they never touch each other, only other objects.
 pub const ROBOT_GROUP: Group = Group::GROUP_32;
+
+/// How the base and elbow joints of every branch enter rapier.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointModel {
+    /// Multibody joints (reduced coordinates; one multibody per branch on the builder's own
+    /// ground, one tree on a body of yours): the open chain holds exactly, and the engine
+    /// converges to the analytic model as dt shrinks (to f32 rounding, ~18 um at 0.1 ms), at the
+    /// price of rapier factoring each multibody's mass matrix at every solver iteration.
+    #[default]
+    Multibody,
+    /// Revolute impulse joints, like the loop closures: every link a free body held by the
+    /// joint solver. No multibody algebra: the engine step takes about half the time at the
+    /// same agreement with the analytic model at dt = 1 ms (`examples/solver_settings`), but
+    /// in f32 the links' world coordinates carry the rounding: at dt = 0.1 ms it is 4x the
+    /// multibody's (71 um) and the error no longer falls with dt.
+    Impulse,
+}
 
 /// Where the multibody is rooted.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,6 +56,7 @@ pub struct RobotBuilder {
     open_chain: bool,
     split_branches: bool,
     colliders: bool,
+    joints: JointModel,
 }
 
 /// The rapier sets a robot lives in, borrowed together.
@@ -69,6 +89,7 @@ impl RobotBuilder {
             open_chain: false,
             split_branches: true,
             colliders: true,
+            joints: JointModel::default(),
         }
     }
     /// Initial end-effector velocity (robot frame), m/s; zero by default.
@@ -100,9 +121,14 @@ impl RobotBuilder {
         self.open_chain = open;
         self
     }
-    /// One multibody per branch (the default on a fixed ground the builder makes), or all
-    /// branches in one tree (always so on a body of yours, whose reactions must reach every
-    /// branch).
+    /// How the base and elbow joints enter rapier (default [`JointModel::Multibody`]).
+    pub fn joints(mut self, joints: JointModel) -> Self {
+        self.joints = joints;
+        self
+    }
+    /// With [`JointModel::Multibody`]: one multibody per branch (the default on a fixed ground
+    /// the builder makes), or all branches in one tree (always so on a body of yours, whose
+    /// reactions must reach every branch).
     pub fn split_branches(mut self, split: bool) -> Self {
         self.split_branches = split;
         self
@@ -162,7 +188,9 @@ impl RobotBuilder {
         let mut ins = Inserter {
             bodies: &mut *bodies,
             colliders_set: colliders,
+            impulse_joints: &mut *impulse_joints,
             multibody_joints: &mut *multibody_joints,
+            joints: self.joints,
             ground,
             split: owns_ground && self.split_branches,
             base,
@@ -178,7 +206,7 @@ impl RobotBuilder {
         if !self.open_chain {
             close_loops(&robot, &parts.links, impulse_joints, &mut parts.closures);
         }
-        let handles = RobotHandles::new(robot, base, ground, owns_ground, parts);
+        let handles = RobotHandles::new(robot, base, ground, owns_ground, self.joints, parts);
         handles.set_configuration(bodies, multibody_joints, &q0, &self.xdot0)?;
         Ok(handles)
     }
@@ -242,7 +270,9 @@ impl RobotBuilder {
 struct Inserter<'a> {
     bodies: &'a mut RigidBodySet,
     colliders_set: &'a mut ColliderSet,
+    impulse_joints: &'a mut ImpulseJointSet,
     multibody_joints: &'a mut MultibodyJointSet,
+    joints: JointModel,
     ground: RigidBodyHandle,
     split: bool,
     base: BasePose,
@@ -283,14 +313,57 @@ impl Inserter<'_> {
         let (spec1, spec2) = link_specs(robot, i);
         let l1 = self.link(br.base_point(), theta, spec1);
         let l2 = self.link(br.elbow_point(theta), theta + phi, spec2);
+        let j1 = revolute(br.base_point(), Vector2::zeros());
+        let j2 = revolute(Vector2::new(br.a, 0.0), Vector2::zeros());
+        let (h1, h2) = match self.joints {
+            JointModel::Impulse => self.impulse_pair(robot, (l1, l2), j1, j2),
+            JointModel::Multibody => self.multibody_pair(i, (l1, l2), j1, j2)?,
+        };
+        self.parts.links.push((l1, l2));
+        self.parts.base_joints.push(h1);
+        self.parts.elbow_joints.push(h2);
+        Ok(())
+    }
+
+    /// Base joint to the ground, elbow joint between the links, as impulse joints; the
+    /// description's joint friction as each joint's velocity motor towards rest (force-based:
+    /// a torque `-d q'`, solved implicitly like the multibody's damping).
+    fn impulse_pair(
+        &mut self,
+        robot: &Robot,
+        (l1, l2): (RigidBodyHandle, RigidBodyHandle),
+        j1: RevoluteJointBuilder,
+        j2: RevoluteJointBuilder,
+    ) -> (RobotJoint, RobotJoint) {
+        let d = robot.damping;
+        let damped = |j: RevoluteJointBuilder, d: f64| match d > 0.0 {
+            true => j
+                .motor_model(MotorModel::ForceBased)
+                .motor_velocity(0.0, d as Real),
+            false => j,
+        };
+        let h1 = self
+            .impulse_joints
+            .insert(self.ground, l1, damped(j1, d.active), true);
+        let h2 = self
+            .impulse_joints
+            .insert(l1, l2, damped(j2, d.passive), true);
+        (RobotJoint::Impulse(h1), RobotJoint::Impulse(h2))
+    }
+
+    /// Base and elbow joints as multibody joints: each branch its own multibody on its own
+    /// fixed root at the ground's pose when split (rapier then factors small mass matrices
+    /// instead of one for all joints; the branches are coupled only through the loop closures).
+    fn multibody_pair(
+        &mut self,
+        i: usize,
+        (l1, l2): (RigidBodyHandle, RigidBodyHandle),
+        j1: RevoluteJointBuilder,
+        j2: RevoluteJointBuilder,
+    ) -> Result<(RobotJoint, RobotJoint), EngineError> {
         let refused = |joint: &str| {
             EngineError::Rapier(format!("branch {}: the {joint} joint was refused", i + 1))
         };
-        let j1 = revolute(br.base_point(), Vector2::zeros());
-        let j2 = revolute(Vector2::new(br.a, 0.0), Vector2::zeros());
-        // Each branch its own multibody on its own fixed root at the ground's pose: rapier then
-        // factors three small mass matrices instead of one for all joints (the branches are
-        // coupled only through the loop closures, impulse joints either way).
         let root = if self.split && i > 0 {
             let r = self.bodies.insert(
                 RigidBodyBuilder::fixed()
@@ -310,19 +383,25 @@ impl Inserter<'_> {
             .multibody_joints
             .insert(l1, l2, j2, true)
             .ok_or_else(|| refused("elbow"))?;
-        self.parts.links.push((l1, l2));
-        self.parts.base_joints.push(h1);
-        self.parts.elbow_joints.push(h2);
-        Ok(())
+        Ok((RobotJoint::Multibody(h1), RobotJoint::Multibody(h2)))
     }
+}
+
+/// A base or elbow joint of the robot, as [`JointModel`] made it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RobotJoint {
+    /// In the impulse joint set.
+    Impulse(ImpulseJointHandle),
+    /// In the multibody joint set.
+    Multibody(MultibodyJointHandle),
 }
 
 /// What the builder inserted, gathered branch by branch.
 #[derive(Debug, Default)]
 pub(super) struct Parts {
     pub links: Vec<(RigidBodyHandle, RigidBodyHandle)>,
-    pub base_joints: Vec<MultibodyJointHandle>,
-    pub elbow_joints: Vec<MultibodyJointHandle>,
+    pub base_joints: Vec<RobotJoint>,
+    pub elbow_joints: Vec<RobotJoint>,
     pub closures: Vec<ImpulseJointHandle>,
     pub colliders: Vec<ColliderHandle>,
     pub branch_roots: Vec<RigidBodyHandle>,

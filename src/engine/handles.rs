@@ -1,7 +1,7 @@
 //! What the builder inserted: handles into the caller's sets, the description as built, and
 //! the two operations on the whole robot (writing a configuration, taking it out again).
 
-use super::builder::Parts;
+use super::builder::{JointModel, Parts, RobotJoint};
 use super::rapier::prelude::*;
 use super::{BasePose, EngineError, to_rapier};
 use crate::robot::{Configuration, Robot};
@@ -14,9 +14,10 @@ pub struct RobotHandles {
     base: BasePose,
     ground: RigidBodyHandle,
     owns_ground: bool,
+    joints: JointModel,
     links: Vec<(RigidBodyHandle, RigidBodyHandle)>,
-    base_joints: Vec<MultibodyJointHandle>,
-    elbow_joints: Vec<MultibodyJointHandle>,
+    base_joints: Vec<RobotJoint>,
+    elbow_joints: Vec<RobotJoint>,
     closures: Vec<ImpulseJointHandle>,
     colliders: Vec<ColliderHandle>,
     branch_roots: Vec<RigidBodyHandle>,
@@ -28,6 +29,7 @@ impl RobotHandles {
         base: BasePose,
         ground: RigidBodyHandle,
         owns_ground: bool,
+        joints: JointModel,
         parts: Parts,
     ) -> Self {
         Self {
@@ -35,6 +37,7 @@ impl RobotHandles {
             base,
             ground,
             owns_ground,
+            joints,
             links: parts.links,
             base_joints: parts.base_joints,
             elbow_joints: parts.elbow_joints,
@@ -75,12 +78,16 @@ impl RobotHandles {
     pub fn links(&self) -> &[(RigidBodyHandle, RigidBodyHandle)] {
         &self.links
     }
+    /// How the base and elbow joints were built.
+    pub fn joint_model(&self) -> JointModel {
+        self.joints
+    }
     /// Active (base) joints, one per branch.
-    pub fn base_joints(&self) -> &[MultibodyJointHandle] {
+    pub fn base_joints(&self) -> &[RobotJoint] {
         &self.base_joints
     }
     /// Passive elbow joints, one per branch.
-    pub fn elbow_joints(&self) -> &[MultibodyJointHandle] {
+    pub fn elbow_joints(&self) -> &[RobotJoint] {
         &self.elbow_joints
     }
     /// Loop closures: branch i + 2's tip to branch 1's tip.
@@ -107,9 +114,10 @@ impl RobotHandles {
         }
     }
 
-    /// Writes the generalized coordinates of every joint (and the rates for `xdot`), then runs
-    /// the multibody's forward kinematics and moves the rigid bodies there. Zeroes rapier's
-    /// default joint damping unless the description asks for damping.
+    /// Puts the robot at joint angles `q` moving with end-effector velocity `xdot`, its ground
+    /// at rest: the links' poses and velocities directly (impulse joints), or the generalized
+    /// coordinates of every joint followed by the multibody's forward kinematics (multibody,
+    /// whose rapier default joint damping is zeroed unless the description asks for damping).
     pub fn set_configuration(
         &self,
         bodies: &mut RigidBodySet,
@@ -118,6 +126,52 @@ impl RobotHandles {
         xdot: &Vector2<f64>,
     ) -> Result<(), EngineError> {
         let qdot = self.robot.joint_rates(q, xdot)?;
+        match self.joints {
+            JointModel::Impulse => self.place_links(bodies, q)?,
+            JointModel::Multibody => self.set_coordinates(bodies, multibody_joints, q, &qdot)?,
+        }
+        self.set_body_velocities(bodies, q, &qdot)
+    }
+
+    /// The robot frame now: the ground body's pose.
+    fn frame_now(&self, bodies: &RigidBodySet) -> Result<BasePose, EngineError> {
+        let p = bodies
+            .get(self.ground)
+            .ok_or_else(|| EngineError::Rapier("the robot's ground body is gone".into()))?
+            .position();
+        BasePose::new(
+            [p.translation.x as f64, p.translation.y as f64],
+            p.rotation.angle() as f64,
+        )
+    }
+
+    /// Every link body at its pose for the angles `q`, in the ground body's frame.
+    fn place_links(&self, bodies: &mut RigidBodySet, q: &Configuration) -> Result<(), EngineError> {
+        let frame = self.frame_now(bodies)?;
+        for (i, (l1, l2)) in self.links.iter().enumerate() {
+            let br = &self.robot.branches[i];
+            let (theta, phi) = (q.theta(i), q.phi(i));
+            for (h, origin, angle) in [
+                (*l1, br.base_point(), theta),
+                (*l2, br.elbow_point(theta), theta + phi),
+            ] {
+                if let Some(rb) = bodies.get_mut(h) {
+                    let p = to_rapier(&frame.to_world(&origin));
+                    rb.set_position(Pose::new(p, (frame.angle + angle) as Real), true);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The multibody joints' coordinates and rates, then the multibody's forward kinematics.
+    fn set_coordinates(
+        &self,
+        bodies: &mut RigidBodySet,
+        multibody_joints: &mut MultibodyJointSet,
+        q: &Configuration,
+        qdot: &Configuration,
+    ) -> Result<(), EngineError> {
         let ids = self.link_ids(multibody_joints)?;
         let mut trees: Vec<MultibodyIndex> = ids.iter().map(|l| l.0).collect();
         trees.dedup();
@@ -134,11 +188,10 @@ impl RobotHandles {
             // The fixed root reports free dofs until its type is refreshed: do that first.
             mb.forward_kinematics(bodies, true);
             self.check_dofs(mb.ndofs(), branches.len())?;
-            self.write_coordinates(mb, &branches, q, &qdot)?;
+            self.write_coordinates(mb, &branches, q, qdot)?;
             mb.forward_kinematics(bodies, true);
             mb.update_rigid_bodies(bodies, true);
         }
-        self.set_body_velocities(bodies, q, &qdot);
         Ok(())
     }
 
@@ -213,25 +266,33 @@ impl RobotHandles {
         Ok(())
     }
 
-    /// Body velocities consistent with the generalized ones.
+    /// Body velocities consistent with the joint rates: each link's centre of mass moves with
+    /// `v_origin + w x r_com` (rapier's linear velocity is the centre of mass's).
     fn set_body_velocities(
         &self,
         bodies: &mut RigidBodySet,
         q: &Configuration,
         qdot: &Configuration,
-    ) {
+    ) -> Result<(), EngineError> {
+        let frame = self.frame_now(bodies)?;
+        let cross = |w: f64, r: Vector2<f64>| w * Vector2::new(-r[1], r[0]);
         for (i, (l1, l2)) in self.links.iter().enumerate() {
             let br = &self.robot.branches[i];
+            let (theta, phi) = (q.theta(i), q.phi(i));
             let w1 = qdot.theta(i);
             let w2 = w1 + qdot.phi(i);
-            let e = br.elbow_point(q.theta(i)) - br.base_point();
-            let v_elbow = w1 * Vector2::new(-e[1], e[0]);
-            for (h, w, v) in [(*l1, w1, Vector2::zeros()), (*l2, w2, v_elbow)] {
+            let along = |angle: f64, d: f64| d * Vector2::new(angle.cos(), angle.sin());
+            let v_elbow = cross(w1, along(theta, br.a));
+            let (spec1, spec2) = super::builder::link_specs(&self.robot, i);
+            let v1 = cross(w1, along(theta, spec1.com));
+            let v2 = v_elbow + cross(w2, along(theta + phi, spec2.com));
+            for (h, w, v) in [(*l1, w1, v1), (*l2, w2, v2)] {
                 if let Some(rb) = bodies.get_mut(h) {
-                    rb.set_linvel(to_rapier(&self.base.rotate(&v)), true);
+                    rb.set_linvel(to_rapier(&frame.rotate(&v)), true);
                     rb.set_angvel(w as Real, true);
                 }
             }
         }
+        Ok(())
     }
 }

@@ -1,5 +1,5 @@
-//! The rapier adapter: builds the robot into a caller's world (a multibody for the open chain,
-//! revolute impulse joints closing the loops), reads its sensors, applies the active torques,
+//! The rapier adapter: builds the robot into a caller's world (revolute impulse joints, or a
+//! multibody for the open chain, with revolute impulse joints closing the loops), reads its sensors, applies the active torques,
 //! and runs a controller as a plugin once per step or per control period.
 //!
 //! rapier's API speaks glam-style types in `Real` (f32, or f64 with the `f64` feature); this
@@ -15,7 +15,7 @@ mod link;
 mod plugin;
 mod sensors;
 
-pub use builder::{ROBOT_GROUP, RobotBuilder, Sets};
+pub use builder::{JointModel, ROBOT_GROUP, RobotBuilder, RobotJoint, Sets};
 pub use error::EngineError;
 pub use frame::BasePose;
 pub use handles::RobotHandles;

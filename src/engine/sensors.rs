@@ -71,7 +71,12 @@ impl RobotHandles {
         let tip_body = body(bodies, self.links()[0].1)?;
         let to_robot = |v: Vector| rotate(-ag, &from_rapier(v));
         let x = to_robot(tip - g.translation());
-        let xdot = to_robot(tip_body.velocity_at_point(tip) - g.velocity_at_point(tip));
+        // rapier's linear velocity is the centre of mass's; the centre is taken from the
+        // description rather than from rapier, which knows it only after a first step.
+        let com = super::builder::link_specs(self.robot(), 0).1.com;
+        let tip_com = tip_body.position() * Vector::new(com as Real, 0.0);
+        let v_tip = tip_body.linvel() + tip_body.angvel() * (tip - tip_com).perp();
+        let xdot = to_robot(v_tip - g.velocity_at_point(tip));
         let mut loop_gap = 0.0f64;
         for i in 1..n {
             loop_gap = loop_gap.max((self.tip_world(bodies, i)? - tip).length() as f64);

@@ -10,7 +10,7 @@ use super::{
 };
 use crate::control::ControlLoop;
 use crate::engine::rapier::prelude::*;
-use crate::engine::{BasePose, ControllerPlugin, RobotBuilder, Sensors};
+use crate::engine::{BasePose, ControllerPlugin, JointModel, RobotBuilder, Sensors};
 use crate::robot::Robot;
 use nalgebra::Vector2;
 
@@ -27,6 +27,8 @@ pub struct EngineConfig {
     pub solver_iterations: usize,
     /// Physics steps per control period (>= 1).
     pub control_substeps: usize,
+    /// How the robot's base and elbow joints enter rapier.
+    pub joints: JointModel,
 }
 
 impl Default for EngineConfig {
@@ -35,6 +37,7 @@ impl Default for EngineConfig {
             dt: 1e-3,
             solver_iterations: 4,
             control_substeps: 1,
+            joints: JointModel::default(),
         }
     }
 }
@@ -80,6 +83,7 @@ impl EngineSim {
         let handles = RobotBuilder::new(robot, x0)
             .velocity(xdot0)
             .base_pose(base)
+            .joints(config.joints)
             .build(&mut world)?;
         let plugin =
             ControllerPlugin::new(handles, control, config.control_substeps, &world.bodies)?;

@@ -102,6 +102,7 @@ impl Prepared {
             dt: sim.dt,
             solver_iterations: sim.solver_iterations,
             control_substeps: self.substeps,
+            joints: sim.joints,
         };
         EngineSim::new(
             self.robot.clone(),

@@ -477,6 +477,10 @@ pub struct SimulationSpec {
     /// rapier solver iterations.
     #[serde(default = "default_iterations")]
     pub solver_iterations: usize,
+    /// How the robot's base and elbow joints enter rapier: `multibody` (default) or `impulse`
+    /// (about half the engine step; see [`crate::engine::JointModel`]).
+    #[serde(default)]
+    pub joints: crate::engine::JointModel,
     /// Control period, s (a multiple of dt).
     pub control_period: f64,
     /// Duration, s.

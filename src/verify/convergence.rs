@@ -51,6 +51,7 @@ pub fn convergence_study(
             dt,
             solver_iterations,
             control_substeps: 1,
+            ..Default::default()
         };
         let (te, ta) = run_both_models(
             robot,
