@@ -51,6 +51,7 @@ fn engine(make: &dyn Fn() -> ControlLoop, s: Settings, dt: f64) -> EngineSim {
         solver_iterations: s.iterations,
         control_substeps: 1,
         joints: s.joints,
+        stabilization_iterations: s.stabilization,
     };
     let mut sim = EngineSim::new(
         Robot::paper(),
@@ -63,7 +64,6 @@ fn engine(make: &dyn Fn() -> ControlLoop, s: Settings, dt: f64) -> EngineSim {
     .expect("valid setup");
     let p = &mut sim.world.integration_parameters;
     p.num_internal_pgs_iterations = s.pgs;
-    p.num_internal_stabilization_iterations = s.stabilization;
     p.warmstart_joints = s.warmstart_joints;
     sim
 }
@@ -75,8 +75,8 @@ fn analytic(make: &dyn Fn() -> ControlLoop, duration: f64, dt: f64) -> Trace {
 }
 
 /// The settings tried: both joint models over the iterations and PGS iterations at rapier's
-/// defaults otherwise, then, at 4 iterations, without the stabilization pass and with
-/// warm-started joints.
+/// defaults otherwise (one stabilization pass, joints not warm-started), then, at 4
+/// iterations, without the stabilization pass and with warm-started joints.
 fn settings() -> Vec<Settings> {
     let mut out = Vec::new();
     let base = |joints, iterations, pgs| Settings {

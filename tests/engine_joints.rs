@@ -140,3 +140,89 @@ fn scenes_choose_the_joint_model() {
     let err = parallel_npd::scene::parse(&bad, "bad.toml").unwrap_err();
     assert!(err.to_string().contains("simulation.joints"), "{err}");
 }
+
+/// What rapier's stabilization pass does with impulse joints, as the docs say: without it the
+/// f32 rounding at dt = 0.1 ms falls (71 -> 13 um) but the joint motors' friction is far off.
+#[test]
+fn without_the_stabilization_pass_rounding_falls_and_friction_breaks() {
+    let robot = Robot::paper();
+    let no_pass = EngineConfig {
+        stabilization_iterations: 0,
+        ..impulse()
+    };
+    let fine = |config: EngineConfig| {
+        let config = EngineConfig { dt: 1e-4, ..config };
+        let (te, ta) = run_both_models(
+            &robot,
+            &|| pd_gravity_loop(&robot),
+            x0(),
+            Vector2::zeros(),
+            BasePose::default(),
+            config,
+            2.0,
+        )
+        .unwrap();
+        compare_traces(&te, &ta).max_dx_m
+    };
+    assert_band(
+        "impulse, dt = 0.1 ms: max |dX| (m)",
+        fine(impulse()),
+        7.1e-5,
+        3.0,
+    );
+    assert_band(
+        "impulse without the pass, dt = 0.1 ms (m)",
+        fine(no_pass),
+        1.3e-5,
+        3.0,
+    );
+    let mut rough = robot.clone();
+    rough.damping.active = 0.02;
+    rough.damping.passive = 0.01;
+    let (te, ta) = run_both_models(
+        &rough,
+        &|| weak_spring_loop(&rough, x0()),
+        x0(),
+        Vector2::zeros(),
+        BasePose::default(),
+        no_pass,
+        1.0,
+    )
+    .unwrap();
+    let dx = compare_traces(&te, &ta).max_dx_m;
+    assert_band("swing with friction without the pass (m)", dx, 5.7e-4, 3.0);
+}
+
+#[test]
+fn bad_stabilization_iterations_are_named() {
+    let robot = Robot::paper();
+    let config = EngineConfig {
+        stabilization_iterations: 100_000_000,
+        ..Default::default()
+    };
+    let err = EngineSim::new(
+        robot.clone(),
+        pd_gravity_loop(&robot),
+        x0(),
+        Vector2::zeros(),
+        BasePose::default(),
+        config,
+    )
+    .err()
+    .unwrap();
+    assert!(
+        err.to_string().contains("stabilization_iterations"),
+        "{err}"
+    );
+    let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/paper.toml"));
+    let text = std::fs::read_to_string(path).unwrap().replace(
+        "[simulation]",
+        "[simulation]\nstabilization_iterations = 100000000",
+    );
+    let err = parallel_npd::scene::parse(&text, "bad.toml").unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("simulation.stabilization_iterations"),
+        "{err}"
+    );
+}

@@ -21,16 +21,15 @@ pub const ROBOT_GROUP: Group = Group::GROUP_32;
 #[serde(rename_all = "lowercase")]
 pub enum JointModel {
     /// Multibody joints (reduced coordinates; one multibody per branch on the builder's own
-    /// ground, one tree on a body of yours): the open chain holds exactly, and the engine
-    /// converges to the analytic model as dt shrinks (to f32 rounding, ~18 um at 0.1 ms), at the
-    /// price of rapier factoring each multibody's mass matrix at every solver iteration.
+    /// ground, one tree on a body of yours): the open chain holds exactly, at the price of
+    /// rapier factoring each multibody's mass matrix at every solver iteration.
     #[default]
     Multibody,
     /// Revolute impulse joints, like the loop closures: every link a free body held by the
-    /// joint solver. No multibody algebra: the engine step takes about half the time at the
-    /// same agreement with the analytic model at dt = 1 ms (`examples/solver_settings`), but
-    /// in f32 the links' world coordinates carry the rounding: at dt = 0.1 ms it is 4x the
-    /// multibody's (71 um) and the error no longer falls with dt.
+    /// joint solver. No multibody algebra: the engine step takes about half the multibody's
+    /// time at the same agreement with the analytic model at dt = 1 ms; in f32 the links' world
+    /// coordinates carry the rounding, 4x the multibody's at dt = 0.1 ms
+    /// (`examples/solver_settings`).
     Impulse,
 }
 

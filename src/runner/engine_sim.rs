@@ -29,6 +29,11 @@ pub struct EngineConfig {
     pub control_substeps: usize,
     /// How the robot's base and elbow joints enter rapier.
     pub joints: JointModel,
+    /// rapier's stabilization (position-correction) iterations per solver iteration
+    /// (0..=[`MAX_SOLVER_ITERATIONS`]; rapier's default, 1). With impulse joints and no such
+    /// pass the f32 rounding at dt = 0.1 ms falls from 71 um to 13 um, but joint friction
+    /// (velocity motors) is then 10x off (`examples/solver_settings`, tests/engine_joints.rs).
+    pub stabilization_iterations: usize,
 }
 
 impl Default for EngineConfig {
@@ -38,6 +43,7 @@ impl Default for EngineConfig {
             solver_iterations: 4,
             control_substeps: 1,
             joints: JointModel::default(),
+            stabilization_iterations: 1,
         }
     }
 }
@@ -76,10 +82,22 @@ impl EngineSim {
                 ),
             ));
         }
+        if config.stabilization_iterations > MAX_SOLVER_ITERATIONS {
+            return Err(setting(
+                "stabilization_iterations",
+                format!(
+                    "must be in 0..={MAX_SOLVER_ITERATIONS}, got {}",
+                    config.stabilization_iterations
+                ),
+            ));
+        }
         let mut world = PhysicsWorld::new();
         world.gravity = crate::engine::to_rapier(&base.rotate(&robot.gravity_vec()));
         world.integration_parameters.dt = config.dt as Real;
         world.integration_parameters.num_solver_iterations = config.solver_iterations;
+        world
+            .integration_parameters
+            .num_internal_stabilization_iterations = config.stabilization_iterations;
         let handles = RobotBuilder::new(robot, x0)
             .velocity(xdot0)
             .base_pose(base)

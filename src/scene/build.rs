@@ -345,6 +345,15 @@ fn check_simulation(sim: &SimulationSpec) -> Result<usize, SceneError> {
             format!("must be in 1..={max_iter}, got {}", sim.solver_iterations),
         ));
     }
+    if sim.stabilization_iterations > max_iter {
+        return Err(field(
+            "simulation.stabilization_iterations",
+            format!(
+                "must be in 0..={max_iter}, got {}",
+                sim.stabilization_iterations
+            ),
+        ));
+    }
     if sim.record_every == Some(0) {
         return Err(field("simulation.record_every", "must be at least 1"));
     }

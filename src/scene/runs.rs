@@ -103,6 +103,7 @@ impl Prepared {
             solver_iterations: sim.solver_iterations,
             control_substeps: self.substeps,
             joints: sim.joints,
+            stabilization_iterations: sim.stabilization_iterations,
         };
         EngineSim::new(
             self.robot.clone(),

@@ -481,6 +481,9 @@ pub struct SimulationSpec {
     /// (about half the engine step; see [`crate::engine::JointModel`]).
     #[serde(default)]
     pub joints: crate::engine::JointModel,
+    /// rapier's stabilization iterations per solver iteration (default 1, rapier's).
+    #[serde(default = "default_stabilization")]
+    pub stabilization_iterations: usize,
     /// Control period, s (a multiple of dt).
     pub control_period: f64,
     /// Duration, s.
@@ -496,6 +499,10 @@ pub struct SimulationSpec {
 
 fn default_iterations() -> usize {
     4
+}
+
+fn default_stabilization() -> usize {
+    1
 }
 
 /// Outputs of `run` (paths relative to the working directory; the CLI flags override them).
