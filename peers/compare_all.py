@@ -7,7 +7,8 @@ dt = 1 ms, the law sampled every step and held over it. The reference is our ana
 dt = 1e-4 with the same law sampled every 1 ms and held (so only the integration differs),
 against which every system's end-effector path is measured at the 1 ms samples:
 
-  ours      the analytic RK4 at 1 ms and the rapier engine at 1 ms (`parallel-npd run`)
+  ours      the analytic RK4 at 1 ms and the rapier engine at 1 ms, the open chain as
+            multibodies (the default) and as impulse joints (`parallel-npd run`)
   MuJoCo    Euler, RK4, implicitfast (`peers/mujoco/compare.py`'s model and loop)
   Pinocchio constraintDynamics with two CONTACT_3D closures, RK4 (`peers/pinocchio/swing.py`)
   Drake     a discrete SAP plant with two ball constraints (`peers/drake/swing.py`)
@@ -102,12 +103,19 @@ def main():
         # Timing runs write nothing (the scene's own outputs would dominate a 2 s run).
         quiet_path = os.path.join(tmp, "swing_quiet.toml")
         open(quiet_path, "w").write(strip(open(os.path.join(ROOT, SCENE)).read()))
+        # The engine with the open chain as impulse joints (`simulation.joints`).
+        impulse_path = os.path.join(tmp, "swing_impulse.toml")
+        open(impulse_path, "w").write(strip(open(os.path.join(ROOT, SCENE)).read()).replace(
+            "[simulation]", '[simulation]\njoints = "impulse"'))
         reference, _ = our_path(fine_path, "analytic", args.duration, 10, tmp)
         rows = []
-        for model, name in [("analytic", "ours, analytic RK4"), ("engine", "ours, rapier engine")]:
-            x, gap = our_path(SCENE, model, args.duration, 1, tmp)
+        for scene, timing, model, name in [
+                (SCENE, quiet_path, "analytic", "ours, analytic RK4"),
+                (SCENE, quiet_path, "engine", "ours, rapier engine (multibody)"),
+                (impulse_path, impulse_path, "engine", "ours, rapier engine (impulse joints)")]:
+            x, gap = our_path(scene, model, args.duration, 1, tmp)
             d = np.linalg.norm(x - reference[: len(x)], axis=1).max()
-            rows.append((name, our_step_us(quiet_path, model, 10.0), d, gap))
+            rows.append((name, our_step_us(timing, model, 10.0), d, gap))
         rows += mujoco_rows(desc, reference, args.duration)
         import pinocchio
         x, gap, us = peer("pinocchio/swing.py", desc_path, args.duration)
