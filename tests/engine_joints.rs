@@ -141,10 +141,16 @@ fn scenes_choose_the_joint_model() {
     assert!(err.to_string().contains("simulation.joints"), "{err}");
 }
 
-/// What rapier's stabilization pass does with impulse joints, as the docs say: without it the
-/// f32 rounding at dt = 0.1 ms falls (71 -> 13 um) but the joint motors' friction is far off.
+/// What rapier's stabilization pass does with impulse joints, as the docs say: in f32, without
+/// it the rounding at dt = 0.1 ms falls (71 -> 13 um; in f64 there is no such rounding: 0.24 um)
+/// but the joint motors' friction is far off.
 #[test]
 fn without_the_stabilization_pass_rounding_falls_and_friction_breaks() {
+    // (with the pass at 0.1 ms, without it at 0.1 ms, friction swing without it), m.
+    #[cfg(not(feature = "f64"))]
+    const MEASURED: [f64; 3] = [7.1e-5, 1.3e-5, 5.7e-4];
+    #[cfg(feature = "f64")]
+    const MEASURED: [f64; 3] = [2.4e-7, 1.4e-7, 5.7e-4];
     let robot = Robot::paper();
     let no_pass = EngineConfig {
         stabilization_iterations: 0,
@@ -164,18 +170,7 @@ fn without_the_stabilization_pass_rounding_falls_and_friction_breaks() {
         .unwrap();
         compare_traces(&te, &ta).max_dx_m
     };
-    assert_band(
-        "impulse, dt = 0.1 ms: max |dX| (m)",
-        fine(impulse()),
-        7.1e-5,
-        3.0,
-    );
-    assert_band(
-        "impulse without the pass, dt = 0.1 ms (m)",
-        fine(no_pass),
-        1.3e-5,
-        3.0,
-    );
+    let (with_pass, without) = (fine(impulse()), fine(no_pass));
     let mut rough = robot.clone();
     rough.damping.active = 0.02;
     rough.damping.passive = 0.01;
@@ -189,8 +184,26 @@ fn without_the_stabilization_pass_rounding_falls_and_friction_breaks() {
         1.0,
     )
     .unwrap();
-    let dx = compare_traces(&te, &ta).max_dx_m;
-    assert_band("swing with friction without the pass (m)", dx, 5.7e-4, 3.0);
+    let friction = compare_traces(&te, &ta).max_dx_m;
+    eprintln!("0.1 ms with the pass {with_pass:e}, without {without:e}; friction {friction:e}");
+    assert_band(
+        "impulse, dt = 0.1 ms: max |dX| (m)",
+        with_pass,
+        MEASURED[0],
+        3.0,
+    );
+    assert_band(
+        "impulse without the pass, dt = 0.1 ms (m)",
+        without,
+        MEASURED[1],
+        3.0,
+    );
+    assert_band(
+        "swing with friction without the pass (m)",
+        friction,
+        MEASURED[2],
+        3.0,
+    );
 }
 
 #[test]
