@@ -129,6 +129,17 @@ fn main() -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&r)?);
         return Ok(());
     }
+    print_table(&r);
+    Ok(())
+}
+
+/// The human-readable report: each value, its target and whether it is met.
+fn print_table(r: &Report) {
+    let (one, two, full) = (
+        r.sweep_sim_s_per_wall_s_1t,
+        r.sweep_sim_s_per_wall_s_2t,
+        r.sweep_1000_draws_2t_s,
+    );
     if !r.optimized_build {
         println!("warning: not an optimized build; run with --release for meaningful numbers");
     }
@@ -137,7 +148,48 @@ fn main() -> anyhow::Result<()> {
         "{:<36} {:>10} {:>10} {:>8}",
         "paper scene, dt = 1 ms", "value", "target", ""
     );
-    let rows = [
+    let rows = step_rows(r);
+    for (name, v, target) in rows {
+        match target {
+            Some(t) => println!("{name:<36} {v:>10.3} {t:>10.3} {:>8}", verdict(v, t)),
+            None => println!("{name:<36} {v:>10.3} {:>10} {:>8}", "-", ""),
+        }
+    }
+    let at_least = |v: f64, target: f64| if v >= target { "met" } else { "MISSED" };
+    let sweep_rows = [
+        ("sweep sim s / wall s, 1 thread", one, 250.0),
+        ("sweep sim s / wall s, 2 threads", two, 1.8 * one),
+    ];
+    for (name, v, t) in sweep_rows {
+        println!(
+            "{name:<36} {v:>10.1} {:>10} {:>8}",
+            format!(">= {t:.0}"),
+            at_least(v, t)
+        );
+    }
+    println!(
+        "{:<36} {full:>10.2} {:>10} {:>8}",
+        "1,000-draw sweep, 2 threads (s)",
+        "<= 15",
+        verdict(full, 15.0)
+    );
+    println!(
+        "{:<36} {:>10.1}",
+        "engine real-time factor", r.engine_realtime_factor
+    );
+    println!(
+        "{:<36} {:>10.1}",
+        "analytic real-time factor (loop)", r.analytic_realtime_factor
+    );
+    println!(
+        "{:<36} {:>10.2}",
+        "engine / analytic closed loop", r.engine_over_analytic
+    );
+}
+
+/// The per-step workloads: name, value and target (none: reported only).
+fn step_rows(r: &Report) -> [(&'static str, f64, Option<f64>); 12] {
+    [
         (
             "RK4 step of eq. 8, robot (us)",
             r.analytic_rk4_step_us,
@@ -182,42 +234,5 @@ fn main() -> anyhow::Result<()> {
             r.plugin_overhead_pct,
             Some(5.0),
         ),
-    ];
-    for (name, v, target) in rows {
-        match target {
-            Some(t) => println!("{name:<36} {v:>10.3} {t:>10.3} {:>8}", verdict(v, t)),
-            None => println!("{name:<36} {v:>10.3} {:>10} {:>8}", "-", ""),
-        }
-    }
-    let at_least = |v: f64, target: f64| if v >= target { "met" } else { "MISSED" };
-    let sweep_rows = [
-        ("sweep sim s / wall s, 1 thread", one, 250.0),
-        ("sweep sim s / wall s, 2 threads", two, 1.8 * one),
-    ];
-    for (name, v, t) in sweep_rows {
-        println!(
-            "{name:<36} {v:>10.1} {:>10} {:>8}",
-            format!(">= {t:.0}"),
-            at_least(v, t)
-        );
-    }
-    println!(
-        "{:<36} {full:>10.2} {:>10} {:>8}",
-        "1,000-draw sweep, 2 threads (s)",
-        "<= 15",
-        verdict(full, 15.0)
-    );
-    println!(
-        "{:<36} {:>10.1}",
-        "engine real-time factor", r.engine_realtime_factor
-    );
-    println!(
-        "{:<36} {:>10.1}",
-        "analytic real-time factor (loop)", r.analytic_realtime_factor
-    );
-    println!(
-        "{:<36} {:>10.2}",
-        "engine / analytic closed loop", r.engine_over_analytic
-    );
-    Ok(())
+    ]
 }

@@ -238,21 +238,11 @@ impl Runner {
                 q: p.robot.ik(&p.x0)?,
                 trig: None,
             },
-            Workload::EngineStep | Workload::PluginStep => State::Engine(Box::new(p.engine()?)),
-            Workload::EngineStep1Iter | Workload::EngineStep8Iter => {
-                let mut q = p.clone();
-                q.scene.simulation.solver_iterations = if workload == Workload::EngineStep1Iter {
-                    1
-                } else {
-                    8
-                };
-                State::Engine(Box::new(q.engine()?))
-            }
-            Workload::EngineStepImpulse => {
-                let mut q = p.clone();
-                q.scene.simulation.joints = crate::engine::JointModel::Impulse;
-                State::Engine(Box::new(q.engine()?))
-            }
+            Workload::EngineStep
+            | Workload::PluginStep
+            | Workload::EngineStep1Iter
+            | Workload::EngineStep8Iter
+            | Workload::EngineStepImpulse => State::Engine(Box::new(engine_variant(workload, p)?)),
         })
     }
 
@@ -312,25 +302,7 @@ impl Runner {
                     trig,
                 },
                 _,
-            ) => {
-                let mut qdot = *q;
-                qdot.as_mut_slice().iter_mut().for_each(|v| *v = 0.01);
-                for k in 0..n {
-                    let t = k as f64 * dt;
-                    let obs = Observation {
-                        t,
-                        x: *std::hint::black_box(&*x),
-                        xdot: Vector2::new(0.01, -0.02),
-                        q: *q,
-                        qdot,
-                        reference: control.target().reference(t),
-                        joint_trig: trig.as_deref().copied(),
-                    };
-                    control.sample(&obs)?;
-                    std::hint::black_box(control.actuate(Some(qdot.active()), dt));
-                    control.advance(dt);
-                }
-            }
+            ) => controller_steps(control, *x, q, trig.as_deref(), n, dt)?,
             (State::Engine(sim), Workload::EngineStep)
             | (State::Engine(sim), Workload::EngineStep1Iter)
             | (State::Engine(sim), Workload::EngineStep8Iter)
@@ -343,6 +315,48 @@ impl Runner {
         }
         Ok(start.elapsed())
     }
+}
+
+/// `n` control samples of `control` at a fixed state, each with its drives and Euler step.
+fn controller_steps(
+    control: &mut ControlLoop,
+    x: Vector2<f64>,
+    q: &Configuration,
+    trig: Option<&JointTrig>,
+    n: u64,
+    dt: f64,
+) -> Result<(), PerfError> {
+    let mut qdot = *q;
+    qdot.as_mut_slice().iter_mut().for_each(|v| *v = 0.01);
+    for k in 0..n {
+        let t = k as f64 * dt;
+        let obs = Observation {
+            t,
+            x: *std::hint::black_box(&x),
+            xdot: Vector2::new(0.01, -0.02),
+            q: *q,
+            qdot,
+            reference: control.target().reference(t),
+            joint_trig: trig.copied(),
+        };
+        control.sample(&obs)?;
+        std::hint::black_box(control.actuate(Some(qdot.active()), dt));
+        control.advance(dt);
+    }
+    Ok(())
+}
+
+/// The paper scene's engine with the settings an engine workload names.
+fn engine_variant(workload: Workload, p: &Prepared) -> Result<EngineSim, PerfError> {
+    let mut q = p.clone();
+    let sim = &mut q.scene.simulation;
+    match workload {
+        Workload::EngineStep1Iter => sim.solver_iterations = 1,
+        Workload::EngineStep8Iter => sim.solver_iterations = 8,
+        Workload::EngineStepImpulse => sim.joints = crate::engine::JointModel::Impulse,
+        _ => {}
+    }
+    Ok(q.engine()?)
 }
 
 /// The plugin alone: `n` of its steps, the physics step inside each taken off the clock.
