@@ -354,3 +354,32 @@ fn the_factored_rbf_matches_the_direct_form() {
     assert!(near > 7e-15 && near < 7e-14, "{near}");
     assert!(far > 3e-14 && far < 3e-13, "{far}");
 }
+
+#[test]
+fn carried_sines_and_cosines_are_used_only_while_they_belong_to_q() {
+    use parallel_npd::control::JointTrig;
+    let robot = Robot::paper();
+    let x = Vector2::new(0.12, 0.23);
+    let mut obs = Observation::of(&robot, 0.0, x, Vector2::zeros(), &x_d()).unwrap();
+    assert!(
+        obs.carried_trig().is_none(),
+        "none unless a runner gives them"
+    );
+    obs.joint_trig = Some(JointTrig::of(&obs.q));
+    assert_eq!(obs.carried_trig().map(|t| t.len()), Some(3));
+    let (with, without) = (
+        obs.s_matrix_of(&robot).unwrap(),
+        robot.s_matrix(&obs.q).unwrap(),
+    );
+    assert!(
+        with.diff_norm2(&without) < 1e-12,
+        "{}",
+        with.diff_norm2(&without)
+    );
+    // A sensor model that moves q (noise, quantization) drops them: S follows the new angles.
+    obs.q.as_mut_slice()[0] += 1e-3;
+    assert!(obs.carried_trig().is_none());
+    let moved = obs.s_matrix_of(&robot).unwrap();
+    assert_eq!(moved, robot.s_matrix(&obs.q).unwrap());
+    assert!(moved.diff_norm2(&without) > 1e-4);
+}
