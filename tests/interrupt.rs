@@ -9,16 +9,15 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
+#[path = "common/cli.rs"]
+mod cli;
+
 fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_parallel-npd"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
+    cli::command_in(None)
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("parallel_npd_int_{}_{name}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    cli::scratch("int", name)
 }
 
 /// The largest `sim_time` (s) in a recording, read to its end with rerun's decoder.
@@ -61,10 +60,7 @@ fn interrupted_run(signal: &str, expected_code: i32) {
     // Rows are on disk while the run goes (flushed at least once a second).
     let rows_before = std::fs::read_to_string(&csv).unwrap().lines().count();
     assert!(rows_before > 10, "only {rows_before} CSV lines after 2.5 s");
-    let kill = Command::new("kill")
-        .args([&format!("-{signal}"), &child.id().to_string()])
-        .status();
-    assert!(kill.unwrap().success());
+    cli::send_signal(&child, signal);
     let out = child.wait_with_output().unwrap();
     assert_eq!(
         out.status.code(),
@@ -157,8 +153,7 @@ fn a_scenes_outputs_are_written_where_it_says_and_may_not_escape() {
         &text[..start]
     );
     std::fs::write(dir.join("scene.toml"), &mine).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
-        .current_dir(&dir)
+    let o = cli::command_in(Some(&dir))
         .args(["run", "scene.toml", "--duration", "0.2"])
         .output()
         .unwrap();
@@ -180,8 +175,7 @@ fn a_scenes_outputs_are_written_where_it_says_and_may_not_escape() {
     for bad in ["../escape.rrd", "/tmp/abs.rrd", "a/../../b.rrd"] {
         let escaping = format!("{}[outputs]\nrrd = \"{bad}\"\n", &text[..start]);
         std::fs::write(dir.join("bad.toml"), escaping).unwrap();
-        let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
-            .current_dir(&dir)
+        let o = cli::command_in(Some(&dir))
             .args(["run", "bad.toml", "--duration", "0.1"])
             .output()
             .unwrap();
@@ -193,8 +187,7 @@ fn a_scenes_outputs_are_written_where_it_says_and_may_not_escape() {
         );
     }
     // A path on the command line is the user's own choice.
-    let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
-        .current_dir(&dir)
+    let o = cli::command_in(Some(&dir))
         .args(["run", "scene.toml", "--duration", "0.1", "--csv"])
         .arg(dir.join("abs.csv"))
         .output()
@@ -219,10 +212,7 @@ fn compare_stops_on_sigterm_and_reports_what_both_runs_reached() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(1500));
-    let kill = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status();
-    assert!(kill.unwrap().success());
+    cli::send_signal(&child, "TERM");
     let out = child.wait_with_output().unwrap();
     assert_eq!(
         out.status.code(),

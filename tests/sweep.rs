@@ -6,11 +6,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+#[path = "common/cli.rs"]
+mod cli;
+
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("parallel_npd_sweep_{}_{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    cli::scratch("sweep", name)
 }
 
 fn scenes() -> String {
@@ -182,9 +182,7 @@ fn wilson_interval_matches_published_values() {
 
 /// The binary, run from the repository root.
 fn command() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_parallel-npd"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
+    cli::command_in(None)
 }
 
 fn bin<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
@@ -326,10 +324,7 @@ fn sigint_keeps_finished_samples_and_resume_finishes_the_sweep() {
     while lines() < 1 + 2 * 3 && start.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status();
-    assert!(kill.unwrap().success());
+    cli::send_signal(&child, "INT");
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{err}");
