@@ -348,27 +348,28 @@ fn sigint_keeps_finished_samples_and_resume_finishes_the_sweep() {
     assert_eq!(results(&whole), results(&cut));
 }
 
-#[test]
-fn the_worst_samples_are_recorded_for_the_viewer() {
-    let dir = tmp("worst");
+/// Runs the small sweep into `tmp(name)/out` with `args`, expecting success: the output
+/// directory and what the binary printed.
+fn run_small(name: &str, args: &[&str]) -> (PathBuf, Output) {
+    let dir = tmp(name);
     let file = small_sweep(&dir, "");
     let out = dir.join("out");
-    let o = bin(&[
-        "sweep",
-        file.to_str().unwrap(),
-        "--samples",
-        "2",
-        "--record-worst",
-        "2",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let mut all = vec!["sweep", file.to_str().unwrap()];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--out", out.to_str().unwrap()]);
+    let o = bin(&all);
     assert_eq!(
         o.status.code(),
         Some(0),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    (out, o)
+}
+
+#[test]
+fn the_worst_samples_are_recorded_for_the_viewer() {
+    let out = run_small("worst", &["--samples", "2", "--record-worst", "2"]).0;
     // One recording, both samples side by side.
     let size = std::fs::metadata(out.join("worst.rrd")).unwrap().len();
     assert!(size > 20_000, "{size}");
@@ -454,27 +455,17 @@ fn each_parameter_changes_what_it_names() {
 
 #[test]
 fn a_sweep_runs_on_the_engine_too() {
-    let dir = tmp("engine");
-    let file = small_sweep(&dir, "");
-    let out = dir.join("out");
-    let o = bin(&[
-        "sweep",
-        file.to_str().unwrap(),
-        "--samples",
-        "1",
-        "--duration",
-        "0.3",
-        "--model",
+    let (out, o) = run_small(
         "engine",
-        "--json",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
+        &[
+            "--samples",
+            "1",
+            "--duration",
+            "0.3",
+            "--model",
+            "engine",
+            "--json",
+        ],
     );
     let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(summary["model"], "engine");
