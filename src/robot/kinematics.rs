@@ -66,14 +66,11 @@ impl Robot {
 
     /// `S` at joint angles `q` (only `theta_i`, `phi_i` and the link lengths enter).
     pub fn s_matrix(&self, q: &Configuration) -> Result<ActuationJacobian, ModelError> {
-        let mut s = ActuationJacobian::zeros(self.n());
-        for (i, br) in self.branches.iter().enumerate() {
-            s.rows[i] = br
-                .inverse_jacobian(q.theta(i), q.phi(i), i)?
-                .row(0)
-                .into_owned();
+        let mut trig = [BranchTrig::default(); MAX_BRANCHES];
+        for (i, t) in trig.iter_mut().enumerate().take(self.n()) {
+            *t = BranchTrig::of(q.theta(i), q.phi(i));
         }
-        Ok(s)
+        self.s_matrix_trig(&trig[..self.n()])
     }
 
     /// `S` from the sines and cosines of the angles, one [`BranchTrig`] per branch (no
