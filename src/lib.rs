@@ -13,12 +13,13 @@
 //! 6. [`verify`] (engine against model) and [`analysis`] (Theorem 4, Lyapunov);
 //! 7. [`scene`] (TOML scene files), then [`record`] (CSV, figures, rerun) and [`perf`]
 //!    (benchmark workloads), then [`sweep`] (robustness campaigns over scenes); the
-//!    `parallel-npd` binary on top.
+//!    `parallel-npd` tool (the `parallel_npd_cli` package) on top.
 //!
-//! Features: `cli` (default: the binary, with `record`, `rerun` and `sweep`), `record` (CSV and
-//! PNG figures), `sweep` (Monte-Carlo and grid sweeps: rayon, rand), `rerun` (recordings), `f64` (the engine in double precision). With
-//! `default-features = false` the library depends on rapier2d, parry2d, nalgebra, serde,
-//! serde_json, toml and thiserror only.
+//! Features, none on by default: `record` (CSV and PNG/SVG figures), `rerun` (recordings),
+//! `sensing` (seeded sensor noise: rand), `sweep` (Monte-Carlo and grid sweeps and the task
+//! suite: rayon, rand), `web_viewer` (rerun's web viewer), `f64` (the engine in double
+//! precision). With the defaults the library depends on rapier2d, parry2d, nalgebra, serde,
+//! serde_json, serde_path_to_error, toml and thiserror only.
 #![warn(missing_docs)]
 #![cfg_attr(
     not(test),

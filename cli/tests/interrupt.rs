@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-#[path = "common/cli.rs"]
-mod cli;
+mod common;
+use common as cli;
 
 fn bin() -> Command {
     cli::command_in(None)
@@ -146,7 +146,7 @@ fn a_run_whose_outputs_would_be_too_large_does_not_start() {
 #[test]
 fn a_scenes_outputs_are_written_where_it_says_and_may_not_escape() {
     let dir = tmp("scene_out");
-    let text = std::fs::read_to_string("scenes/tuned.toml").unwrap();
+    let text = std::fs::read_to_string(cli::repo().join("scenes/tuned.toml")).unwrap();
     let start = text.find("[outputs]").unwrap();
     let mine = format!(
         "{}[outputs]\nrrd = \"res/t.rrd\"\ncsv = \"res/t.csv\"\nplots = \"res\"\n",

@@ -6,15 +6,15 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-#[path = "common/cli.rs"]
-mod cli;
+mod common;
+use common as cli;
 
 fn tmp(name: &str) -> PathBuf {
     cli::scratch("sweep", name)
 }
 
 fn scenes() -> String {
-    format!("{}/scenes", env!("CARGO_MANIFEST_DIR"))
+    cli::repo().join("scenes").display().to_string()
 }
 
 /// A small sweep: two laws, a random estimate error, a random target coordinate and a

@@ -1,5 +1,12 @@
-//! `parallel-npd`: run, compare and check scenes. With no arguments it runs the paper's scene and
-//! writes `out/paper.rrd` and the figures under `out/`.
+//! The `parallel-npd` command-line tool over the `parallel_npd` library: argument parsing,
+//! progress bars, signals and exit codes. With no arguments it runs the paper's scene and writes
+//! `out/paper.rrd` and the figures under `out/`.
+//!
+//! [`main`] is the whole tool; the binary is one call to it.
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
 
 mod inspect;
 mod progress;
@@ -158,7 +165,9 @@ pub(crate) fn parse_model_kind(s: &str) -> Result<ModelKind, String> {
     }
 }
 
-fn main() {
+/// The tool: parses the process's arguments, runs the command and exits with its code (0 on
+/// success, 2 for bad input; see the README for the others).
+pub fn main() -> ! {
     let cli = Cli::parse();
     let stop = match signals::Interrupts::install() {
         Ok(s) => s,

@@ -1,11 +1,13 @@
 //! The task suite from the command line: one row per robot, task, law and model with the keys
 //! the README lists, and a bad suite is a clear error (exit 2).
 
+mod common;
+
 use std::process::Command;
 
 fn bin(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(common::repo())
         .args(args)
         .output()
         .unwrap()
@@ -14,7 +16,7 @@ fn bin(args: &[&str]) -> std::process::Output {
 fn small_suite(extra: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("parallel_npd_suite_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let scenes = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes");
+    let scenes = common::repo().join("scenes").display().to_string();
     let text = format!(
         r#"description = "t"
 robots = ["{scenes}/tuned.toml", "{scenes}/five_bar.toml"]

@@ -15,13 +15,11 @@ impl Progress {
             Some(1000 * runs),
             indicatif::ProgressDrawTarget::hidden(),
         );
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} {msg} [{bar:40}] {percent:>3}% eta {eta}",
-            )
-            .expect("static template")
-            .progress_chars("=> "),
-        );
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{spinner} {msg} [{bar:40}] {percent:>3}% eta {eta}",
+        ) {
+            bar.set_style(style.progress_chars("=> "));
+        }
         Self {
             bar,
             start: Instant::now(),

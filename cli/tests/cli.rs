@@ -1,12 +1,14 @@
 //! The binary as a user meets it: output problems found before the run, faults that stop a run
 //! with a distinct exit code and keep what was recorded, bad scene files, determinism.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_parallel-npd"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c.current_dir(common::repo());
     c
 }
 

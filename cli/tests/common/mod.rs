@@ -1,5 +1,8 @@
-//! Helpers for the tests that run the `parallel-npd` binary (feature `cli`): a command, a
+//! Helpers for the tests that run the `parallel-npd` binary: a command, a
 //! scratch directory, and a signal sent to a running child.
+
+// Each test binary uses a part of these helpers.
+#![allow(dead_code)]
 
 use std::path::PathBuf;
 use std::process::{Child, Command};
@@ -9,9 +12,15 @@ pub fn command_in(dir: Option<&std::path::Path>) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_parallel-npd"));
     match dir {
         Some(d) => c.current_dir(d),
-        None => c.current_dir(env!("CARGO_MANIFEST_DIR")),
+        None => c.current_dir(repo()),
     };
     c
+}
+
+/// The repository root (the workspace, where `scenes/` and `sweeps/` are).
+pub fn repo() -> PathBuf {
+    let cli = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    cli.parent().map_or(cli.clone(), PathBuf::from)
 }
 
 /// An empty scratch directory `parallel_npd_{prefix}_{pid}_{name}` in the system's temp dir.
