@@ -364,18 +364,13 @@ fn time_plugin(sim: &mut EngineSim, n: u64, dt: f64) -> Result<Duration, PerfErr
     let mut plugin_time = Duration::ZERO;
     let (world, plugin) = sim.parts_mut();
     for _ in 0..n {
-        let mut physics = Duration::ZERO;
-        let mut bodies = std::mem::take(&mut world.bodies);
         let t0 = Instant::now();
-        plugin.step_with(&mut bodies, dt, |b| {
-            let p0 = Instant::now();
-            std::mem::swap(&mut world.bodies, b);
-            world.step();
-            std::mem::swap(&mut world.bodies, b);
-            physics += p0.elapsed();
-        })?;
-        plugin_time += t0.elapsed().saturating_sub(physics);
-        world.bodies = bodies;
+        plugin.before_step(&mut world.bodies, dt)?;
+        let before = t0.elapsed();
+        world.step();
+        let t1 = Instant::now();
+        plugin.after_step(&mut world.bodies)?;
+        plugin_time += before + t1.elapsed();
     }
     Ok(plugin_time)
 }

@@ -102,10 +102,10 @@ fn a_users_own_torque_on_a_link_is_kept_and_acts() {
     for _ in 0..500 {
         p.step(&mut world).unwrap();
     }
-    // The user's torque is left on the body between steps (up to the f32 rounding of adding
-    // and taking off the plugin's ~1 N m).
-    let left = world.bodies[link].user_torque() as f64;
-    assert!((left - 0.05).abs() < 1e-6, "user torque now {left}");
+    // The user's torque is left on the body between steps exactly as it was: the plugin puts
+    // back what it found rather than subtracting its own ~1 N m in f32.
+    let left = world.bodies[link].user_torque();
+    assert_eq!(left, 0.05, "user torque now {left}");
     // And it acted: the end effector is pushed off where the law alone would hold it.
     let pushed = (p.sensors().x - Vector2::from(TARGET)).norm();
     let alone = final_error(BasePose::default(), &mut |_| {});
@@ -241,4 +241,39 @@ fn bad_builder_and_plugin_settings_are_typed_errors() {
         ),
         "{e}"
     );
+}
+
+#[test]
+fn the_plugins_halves_out_of_order_are_errors() {
+    let mut world = world();
+    let mut p = plugin(&mut world, BasePose::default());
+    let e = p.after_step(&mut world.bodies).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            EngineError::Setting {
+                field: "after_step",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    p.before_step(&mut world.bodies, 1e-3).unwrap();
+    let e = p.before_step(&mut world.bodies, 1e-3).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            EngineError::Setting {
+                field: "before_step",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    // The first call still stands: its step completes and the torque comes off again.
+    world.step();
+    p.after_step(&mut world.bodies).unwrap();
+    let link = p.handles().links()[0].0;
+    assert_eq!(world.bodies[link].user_torque(), 0.0);
+    assert_eq!(p.steps(), 1);
 }

@@ -118,11 +118,15 @@ fn the_engine_plugin_does_not_allocate() {
     let mut engine = paper().engine().unwrap();
     engine.step().unwrap();
     let (world, plugin) = engine.parts_mut();
-    plugin.step_with(&mut world.bodies, 1e-3, |_| {}).unwrap();
+    let mut no_physics = |plugin: &mut parallel_npd::engine::ControllerPlugin| {
+        plugin.before_step(&mut world.bodies, 1e-3).unwrap();
+        plugin.after_step(&mut world.bodies).unwrap();
+    };
+    no_physics(plugin);
     // The plugin's share of a step: sensors, controller, torques on and off.
     let n = allocations_in(|| {
         for _ in 0..1000 {
-            plugin.step_with(&mut world.bodies, 1e-3, |_| {}).unwrap();
+            no_physics(plugin);
         }
     });
     assert_eq!(n, 0, "1000 plugin calls allocated {n} times");
@@ -138,17 +142,11 @@ fn rapier_allocates_in_its_step_and_the_plugin_only_through_rapier_change_tracki
     let (mut all, mut rapier) = (0, 0);
     for _ in 0..1000 {
         // The closed-loop step of `EngineSim::step`, with rapier's own step counted apart.
-        let mut bodies = std::mem::take(&mut world.bodies);
         all += allocations_in(|| {
-            plugin
-                .step_with(&mut bodies, 1e-3, |b| {
-                    std::mem::swap(&mut world.bodies, b);
-                    rapier += allocations_in(|| world.step());
-                    std::mem::swap(&mut world.bodies, b);
-                })
-                .unwrap();
+            plugin.before_step(&mut world.bodies, 1e-3).unwrap();
+            rapier += allocations_in(|| world.step());
+            plugin.after_step(&mut world.bodies).unwrap();
         });
-        world.bodies = bodies;
     }
     let ours = all - rapier;
     eprintln!("1000 engine steps: {ours} allocations in the plugin, {rapier} inside rapier's step");

@@ -21,6 +21,7 @@ pub use frame::BasePose;
 pub use handles::RobotHandles;
 pub use link::LinkSpec;
 pub use plugin::ControllerPlugin;
+pub(crate) use sensors::KeptTorques;
 pub use sensors::{Sensors, TipWrench};
 
 #[cfg(feature = "f64")]

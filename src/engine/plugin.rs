@@ -1,11 +1,13 @@
 //! The control plugin: owns a controller, and once per physics step reads the sensors, samples
 //! the law once per control period (holding the torque in between), advances the controller's
 //! internal state by explicit Euler over the period, and applies the torques for exactly that
-//! step. It borrows the caller's world (or sets) for each call and never owns them.
+//! step. It borrows the caller's world (or sets) for each call and never owns them: its two
+//! halves, [`ControllerPlugin::before_step`] and [`ControllerPlugin::after_step`], go around
+//! the caller's own `PhysicsPipeline::step`, so any number of robots share one world.
 
 use super::error::setting;
 use super::rapier::prelude::{PhysicsWorld, RigidBodySet};
-use super::{EngineError, RobotHandles, Sensors};
+use super::{EngineError, KeptTorques, RobotHandles, Sensors};
 use crate::control::{ControlLoop, Observation};
 
 /// A controller attached to one built robot.
@@ -16,6 +18,9 @@ pub struct ControllerPlugin {
     steps: u64,
     clock: Clock,
     reading: Sensors,
+    /// The torques the pushed bodies carried before the current step, between
+    /// `before_step` and `after_step`.
+    kept: Option<KeptTorques>,
 }
 
 /// The plugin's time: `t0 + (k - k0) dt` since the last change of `dt`, so that a constant step
@@ -73,12 +78,12 @@ impl ControllerPlugin {
             steps: 0,
             clock: Clock::default(),
             reading,
+            kept: None,
         })
     }
 
-    /// One step of `world` with the robot under control: the law at control-period boundaries
-    /// (on the reading after the last step), the torque applied for this step only, the
-    /// world's step (its own `dt`), then the new reading.
+    /// One step of `world` with the robot under control: [`ControllerPlugin::before_step`],
+    /// the world's own step (its `dt`), [`ControllerPlugin::after_step`].
     pub fn step(&mut self, world: &mut PhysicsWorld) -> Result<&Sensors, EngineError> {
         let dt = world.integration_parameters.dt as f64;
         self.step_at(world, dt)
@@ -87,27 +92,26 @@ impl ControllerPlugin {
     /// As [`ControllerPlugin::step`] with the world's `dt` as the caller knows it in f64 (in
     /// the f32 build the world stores a rounded value).
     pub fn step_at(&mut self, world: &mut PhysicsWorld, dt: f64) -> Result<&Sensors, EngineError> {
-        self.before_physics(&mut world.bodies, dt)?;
+        self.before_step(&mut world.bodies, dt)?;
         world.step();
-        self.after_physics(&mut world.bodies)
+        self.after_step(&mut world.bodies)
     }
 
-    /// As [`ControllerPlugin::step`] for callers who run their own pipeline on split sets:
-    /// `physics_step` must take one step of length `dt` on the bodies it is given.
-    pub fn step_with(
-        &mut self,
-        bodies: &mut RigidBodySet,
-        dt: f64,
-        physics_step: impl FnOnce(&mut RigidBodySet),
-    ) -> Result<&Sensors, EngineError> {
-        self.before_physics(bodies, dt)?;
-        physics_step(bodies);
-        self.after_physics(bodies)
-    }
-
-    fn before_physics(&mut self, bodies: &mut RigidBodySet, dt: f64) -> Result<(), EngineError> {
+    /// The first half of a step in the caller's own loop, just before their
+    /// `PhysicsPipeline::step` of length `dt` s: at a control-period boundary the law is
+    /// evaluated on the last reading and its internal state advanced over the period; then the
+    /// torque for this step is added at the base joints (`+tau_i` on link 1 of branch i, the
+    /// reaction on a dynamic ground), the torques the bodies already carried kept aside.
+    /// Every `before_step` needs its [`ControllerPlugin::after_step`] after the physics step.
+    pub fn before_step(&mut self, bodies: &mut RigidBodySet, dt: f64) -> Result<(), EngineError> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(setting("dt", format!("must be finite and > 0, got {dt}")));
+        }
+        if self.kept.is_some() {
+            return Err(setting(
+                "before_step",
+                "called twice: the last step's after_step is missing",
+            ));
         }
         self.clock.set_step(self.steps, dt);
         self.control_sample(dt)?;
@@ -119,13 +123,21 @@ impl ControllerPlugin {
         if !tau.iter().all(|t| t.is_finite()) {
             return Err(EngineError::NonFiniteTorque(tau.to_vec()));
         }
-        self.handles.add_torques(bodies, tau, 1.0);
+        self.kept = Some(self.handles.apply_torques(bodies, tau));
         Ok(())
     }
 
-    fn after_physics(&mut self, bodies: &mut RigidBodySet) -> Result<&Sensors, EngineError> {
-        self.handles
-            .add_torques(bodies, self.control.applied(), -1.0);
+    /// The second half, just after the caller's physics step: every body the plugin pushed
+    /// gets back exactly the torque it had before [`ControllerPlugin::before_step`] (the
+    /// caller's own torques are never touched by round-off), and the sensors are read.
+    pub fn after_step(&mut self, bodies: &mut RigidBodySet) -> Result<&Sensors, EngineError> {
+        let kept = self.kept.take().ok_or_else(|| {
+            setting(
+                "after_step",
+                "called without before_step: the plugin applied no torque to this step",
+            )
+        })?;
+        self.handles.restore_torques(bodies, &kept);
         self.steps += 1;
         self.reading = self.handles.read_sensors(bodies, Some(&self.reading.q))?;
         Ok(&self.reading)

@@ -90,22 +90,42 @@ impl RobotHandles {
         })
     }
 
-    /// Adds `sign * tau` (N m) at the base joints: `+tau_i` on link 1 of branch i and the
-    /// reaction `-tau_i` on the ground body when it is dynamic. The plugin adds its torque
-    /// just before a step and takes the same amount off just after it, so torques of other
-    /// sources (and a user's `reset_torques` between steps) never meet it.
-    pub fn add_torques(&self, bodies: &mut RigidBodySet, tau: &[f64], sign: f64) {
+    /// Adds `tau` (N m) at the base joints, `+tau_i` on link 1 of branch i and the reaction
+    /// `-sum tau_i` on the ground body when it is dynamic, and returns the torques those bodies
+    /// carried before, for [`RobotHandles::restore_torques`] after the step.
+    pub(crate) fn apply_torques(&self, bodies: &mut RigidBodySet, tau: &[f64]) -> KeptTorques {
+        let mut kept = KeptTorques::default();
         let mut reaction = 0.0;
-        for ((l1, _), t) in self.links().iter().zip(tau) {
+        for (i, ((l1, _), t)) in self.links().iter().zip(tau).enumerate() {
             if let Some(rb) = bodies.get_mut(*l1) {
-                rb.add_torque((sign * t) as Real, true);
+                kept.links[i] = rb.user_torque();
+                rb.add_torque(*t as Real, true);
             }
-            reaction -= sign * t;
+            reaction -= t;
         }
+        kept.n = tau.len().min(kept.links.len());
         if let Some(g) = bodies.get_mut(self.ground())
             && g.is_dynamic()
         {
+            kept.ground = Some(g.user_torque());
             g.add_torque(reaction as Real, true);
+        }
+        kept
+    }
+
+    /// Puts back exactly the torques [`RobotHandles::apply_torques`] found on the bodies.
+    pub(crate) fn restore_torques(&self, bodies: &mut RigidBodySet, kept: &KeptTorques) {
+        let mut set = |h: RigidBodyHandle, torque: Real| {
+            if let Some(rb) = bodies.get_mut(h) {
+                rb.reset_torques(false);
+                rb.add_torque(torque, false);
+            }
+        };
+        for ((l1, _), t) in self.links().iter().zip(&kept.links[..kept.n]) {
+            set(*l1, *t);
+        }
+        if let Some(t) = kept.ground {
+            set(self.ground(), t);
         }
     }
 
@@ -151,4 +171,12 @@ pub struct TipWrench {
     link: RigidBodyHandle,
     force: Vector2<f64>,
     torque: f64,
+}
+
+/// The torques the bodies a plugin pushes carried before its step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct KeptTorques {
+    links: [Real; crate::robot::MAX_BRANCHES],
+    n: usize,
+    ground: Option<Real>,
 }
