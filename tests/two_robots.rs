@@ -39,9 +39,11 @@ struct UserWorld {
 
 impl UserWorld {
     fn new() -> Self {
-        let mut params = IntegrationParameters::default();
-        params.dt = DT as Real;
-        params.num_solver_iterations = 4;
+        let params = IntegrationParameters {
+            dt: DT as Real,
+            num_solver_iterations: 4,
+            ..Default::default()
+        };
         Self {
             gravity: Vector::new(0.0, -9.8),
             params,
