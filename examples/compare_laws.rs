@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release --example compare_laws [-- SCENE...]` (default: the shipped law scenes).
 
-use parallel_npd::runner::SimError;
+use parallel_npd::runner::ModelKind;
 use std::path::Path;
 
 const DEFAULT: [&str; 7] = [
@@ -39,13 +39,14 @@ fn main() -> anyhow::Result<()> {
         let p = parallel_npd::scene::load(Path::new(path))?;
         let law = p.law_name();
         let duration = p.scene.simulation.duration;
-        for (trace, err) in [p.run_engine(duration)?, p.run_analytic(duration)?] {
-            let s = trace.summary();
+        for model in [ModelKind::Engine, ModelKind::Analytic] {
+            let run = p.run(model, duration)?;
+            let s = run.summary();
             let stem = Path::new(path).file_stem().unwrap().to_string_lossy();
             // A `|` inside a message would end the Markdown cell.
-            let stopped = err
-                .as_ref()
-                .map(|e: &SimError| format!(" (stopped: {})", e.to_string().replace('|', "\\|")));
+            let stopped = run
+                .fault()
+                .map(|e| format!(" (stopped: {})", e.to_string().replace('|', "\\|")));
             println!(
                 "| `{stem}` | {law} | {} | {:.1e} m{} | {} | {} | {} | {} |",
                 s.model,

@@ -10,7 +10,8 @@ fn main() -> anyhow::Result<()> {
     let duration: f64 = args
         .get(2)
         .map_or(Ok(p.scene.simulation.duration), |d| d.parse())?;
-    let (trace, err) = p.run_analytic(duration)?;
+    let run = p.run(parallel_npd::runner::ModelKind::Analytic, duration)?;
+    let trace = &run.trace;
     for s in trace
         .samples
         .iter()
@@ -27,8 +28,8 @@ fn main() -> anyhow::Result<()> {
             s.weights_norm()
         );
     }
-    println!("{}", serde_json::to_string_pretty(&trace.summary())?);
-    if let Some(e) = err {
+    println!("{}", serde_json::to_string_pretty(&run.summary())?);
+    if let Some(e) = run.fault() {
         println!("stopped: {e}");
     }
     println!("{}", serde_json::to_string(&p.theorem4()?)?);

@@ -71,7 +71,9 @@ fn engine(make: &dyn Fn() -> ControlLoop, s: Settings, dt: f64) -> EngineSim {
 fn analytic(make: &dyn Fn() -> ControlLoop, duration: f64, dt: f64) -> Trace {
     let mut sim = AnalyticSim::new(Robot::paper(), make(), x0(), Vector2::zeros(), dt, 1)
         .expect("valid setup");
-    sim.run(duration, (1e-2 / dt).round() as usize).0
+    sim.run(duration, (1e-2 / dt).round() as usize)
+        .unwrap()
+        .trace
 }
 
 /// The settings tried: both joint models over the iterations and PGS iterations at rapier's
@@ -129,9 +131,18 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     for s in settings() {
-        let a = compare_traces(&engine(&pd_gravity, s, 1e-3).run(2.0, 10).0, &reference[0]);
-        let b = compare_traces(&engine(&swing, s, 1e-3).run(1.0, 10).0, &reference[1]);
-        let c = compare_traces(&engine(&pd_gravity, s, 1e-4).run(2.0, 100).0, &reference[2]);
+        let a = compare_traces(
+            &engine(&pd_gravity, s, 1e-3).run(2.0, 10).unwrap().trace,
+            &reference[0],
+        );
+        let b = compare_traces(
+            &engine(&swing, s, 1e-3).run(1.0, 10).unwrap().trace,
+            &reference[1],
+        );
+        let c = compare_traces(
+            &engine(&pd_gravity, s, 1e-4).run(2.0, 100).unwrap().trace,
+            &reference[2],
+        );
         let joints = match s.joints {
             JointModel::Multibody => "multibody",
             JointModel::Impulse => "impulse",

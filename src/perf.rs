@@ -9,7 +9,7 @@
 use crate::control::{ControlLoop, Controller, JointTrig, Observation, ZeroTorque};
 use crate::model::{OpenLoop, Rk4, forward_dynamics};
 use crate::robot::{Configuration, Robot};
-use crate::runner::{AnalyticSim, SimError, Simulation};
+use crate::runner::{AnalyticSim, Fault, Simulation};
 use crate::runner::{EngineSim, SetupError};
 use crate::scene::{Prepared, SceneError, parse};
 use nalgebra::Vector2;
@@ -107,7 +107,7 @@ pub enum PerfError {
     Scene(#[from] SceneError),
     /// The simulation stopped.
     #[error(transparent)]
-    Sim(#[from] SimError),
+    Sim(#[from] Fault),
     /// The controller failed.
     #[error(transparent)]
     Control(#[from] crate::control::ControlError),

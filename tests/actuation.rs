@@ -9,6 +9,7 @@ use parallel_npd::control::{
     Actuation, ControlError, ControlLoop, Controller, Observation, StaticLaw, Target,
 };
 use parallel_npd::robot::Robot;
+use parallel_npd::runner::{ModelKind, RunOutcome};
 use parallel_npd::scene;
 
 /// 0 N m before `t = 0.1` s, then 1 N m on every actuator.
@@ -96,12 +97,12 @@ fn inner_damping_changes_nothing_when_the_law_runs_every_step() {
     let inner = tuned_with(INNER, 0.001).unwrap();
     for (a, b) in [
         (
-            plain.run_analytic(0.5).unwrap().0,
-            inner.run_analytic(0.5).unwrap().0,
+            plain.run(ModelKind::Analytic, 0.5).unwrap().trace,
+            inner.run(ModelKind::Analytic, 0.5).unwrap().trace,
         ),
         (
-            plain.run_engine(0.5).unwrap().0,
-            inner.run_engine(0.5).unwrap().0,
+            plain.run(ModelKind::Engine, 0.5).unwrap().trace,
+            inner.run(ModelKind::Engine, 0.5).unwrap().trace,
         ),
     ] {
         for (p, q) in a.samples.iter().zip(&b.samples) {
@@ -114,9 +115,13 @@ fn inner_damping_changes_nothing_when_the_law_runs_every_step() {
 fn remark_6_inner_damping_at_a_slow_control_period_on_both_models() {
     // The law at 100 Hz, the damping in the drive at 1 kHz.
     let p = tuned_with(INNER, 0.01).unwrap();
-    let (e, fe) = p.run_engine(3.0).unwrap();
-    let (a, fa) = p.run_analytic(3.0).unwrap();
-    assert!(fe.is_none() && fa.is_none(), "{fe:?} {fa:?}");
+    let RunOutcome {
+        trace: e, stop: fe, ..
+    } = p.run(ModelKind::Engine, 3.0).unwrap();
+    let RunOutcome {
+        trace: a, stop: fa, ..
+    } = p.run(ModelKind::Analytic, 3.0).unwrap();
+    assert!(fe.is_finished() && fa.is_finished(), "{fe:?} {fa:?}");
     let d = common::max_dx(&e, &a);
     let last = a.samples.last().unwrap().error_norm();
     eprintln!("inner damping at 100 Hz: engine - analytic {d:e} m, final error {last:e} m");

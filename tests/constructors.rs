@@ -279,9 +279,9 @@ fn the_continuous_law_differs_from_the_held_one_at_first_order_in_dt() {
             .with_sampling(sampling)
             .unwrap();
         let every = (0.01 / dt).round() as usize;
-        let (trace, err) = sim.run(0.5, every);
-        assert!(err.is_none());
-        trace
+        let run = sim.run(0.5, every).unwrap();
+        assert!(run.stop.is_finished());
+        run.trace
     };
     let gap = |dt| {
         let (c, z) = (

@@ -7,6 +7,7 @@ use parallel_npd::control::{
     AdaptiveLaw, NeuralPd, NeuralPdGains, Observation, RbfNetwork, Target,
 };
 use parallel_npd::robot::Robot;
+use parallel_npd::runner::{ModelKind, RunOutcome};
 use parallel_npd::scene;
 use std::path::Path;
 
@@ -118,9 +119,10 @@ fn tuned_scene_meets_1mm_on_both_models() {
     for name in ["scenes/tuned.toml", "scenes/tuned_uncertain.toml"] {
         let p = scene::load(Path::new(name)).unwrap();
         assert!(p.theorem4().unwrap().unwrap().mu_satisfies_21);
-        for (trace, err) in [p.run_analytic(4.0).unwrap(), p.run_engine(4.0).unwrap()] {
-            assert!(err.is_none());
-            let s = trace.summary();
+        for model in [ModelKind::Analytic, ModelKind::Engine] {
+            let run = p.run(model, 4.0).unwrap();
+            assert!(run.stop.is_finished());
+            let (s, trace) = (run.summary(), &run.trace);
             let settle = s.settle_time_1mm_s.expect("settles");
             assert!(
                 settle <= 2.5,
@@ -135,9 +137,9 @@ fn tuned_scene_meets_1mm_on_both_models() {
 #[test]
 fn pd_plus_exact_gravity_converges_to_the_target() {
     let p = scene::load(Path::new("scenes/baseline_pd_gravity.toml")).unwrap();
-    let (trace, err) = p.run_analytic(60.0).unwrap();
-    assert!(err.is_none());
-    let e = trace.summary().final_error_m;
+    let run = p.run(ModelKind::Analytic, 60.0).unwrap();
+    assert!(run.stop.is_finished());
+    let e = run.summary().final_error_m;
     assert!(e < 1e-4, "final error {e} m");
 }
 
@@ -145,8 +147,11 @@ fn pd_plus_exact_gravity_converges_to_the_target() {
 fn paper_scene_leaves_a_large_residual_as_reported() {
     // The README's finding, kept honest: with the paper's gains the error stays near 7 cm.
     let p = scene::load(Path::new("scenes/paper.toml")).unwrap();
-    let (trace, _) = p.run_analytic(10.0).unwrap();
-    let e = trace.summary().final_error_m;
+    let e = p
+        .run(ModelKind::Analytic, 10.0)
+        .unwrap()
+        .summary()
+        .final_error_m;
     assert!((0.05..0.09).contains(&e), "final error {e} m");
     let _ = law().state_dim();
 }
@@ -154,7 +159,7 @@ fn paper_scene_leaves_a_large_residual_as_reported() {
 #[test]
 fn the_lyapunov_function_is_recorded_and_falls_along_a_tuned_run() {
     let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
-    let (trace, _) = p.run_analytic(4.0).unwrap();
+    let trace = p.run(ModelKind::Analytic, 4.0).unwrap().trace;
     let v: Vec<f64> = trace
         .samples
         .iter()
@@ -167,9 +172,9 @@ fn the_lyapunov_function_is_recorded_and_falls_along_a_tuned_run() {
     // Laws without weights get no Lyapunov value.
     let p = scene::load(Path::new("scenes/baseline_pd_gravity.toml")).unwrap();
     assert!(
-        p.run_analytic(0.1)
+        p.run(ModelKind::Analytic, 0.1)
             .unwrap()
-            .0
+            .trace
             .samples
             .iter()
             .all(|s| s.lyapunov.is_none())
@@ -207,7 +212,7 @@ fn theorem4_worst_case_takes_the_extremes_of_the_path() {
     // The points differ, so the worst case is not just one of them.
     assert!(min(|r| r.lambda_max_m) < w.lambda_max_m);
     // And along a real run it agrees with the scene helper.
-    let (trace, _) = p.run_analytic(0.5).unwrap();
+    let trace = p.run(ModelKind::Analytic, 0.5).unwrap().trace;
     let along = p.theorem4_along(&trace).unwrap().unwrap();
     assert!(along.lambda_max_m >= reports[2].lambda_max_m);
 }
@@ -312,9 +317,17 @@ fn the_integrated_weights_follow_their_rate() {
 fn the_neural_pd_on_engine_and_analytic_model_agree() {
     for name in ["scenes/paper.toml", "scenes/tuned_uncertain.toml"] {
         let p = scene::load(Path::new(name)).unwrap();
-        let (te, e1) = p.run_engine(2.0).unwrap();
-        let (ta, e2) = p.run_analytic(2.0).unwrap();
-        assert!(e1.is_none() && e2.is_none());
+        let RunOutcome {
+            trace: te,
+            stop: e1,
+            ..
+        } = p.run(ModelKind::Engine, 2.0).unwrap();
+        let RunOutcome {
+            trace: ta,
+            stop: e2,
+            ..
+        } = p.run(ModelKind::Analytic, 2.0).unwrap();
+        assert!(e1.is_finished() && e2.is_finished());
         let a = parallel_npd::verify::compare_traces(&te, &ta);
         assert!(a.max_dx_m <= 0.5e-3, "{name}: max |dX| = {} m", a.max_dx_m);
         assert!(

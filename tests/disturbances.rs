@@ -14,6 +14,7 @@ fn scene_with(file: &str, extra: &str) -> Result<Prepared, scene::SceneError> {
 }
 
 use common::max_dx;
+use parallel_npd::runner::{ModelKind, RunOutcome};
 
 /// The response to the disturbance on each model (disturbed minus undisturbed run), over
 /// `duration` s: (largest difference between the engine's and the analytic model's response,
@@ -22,9 +23,13 @@ use common::max_dx;
 fn measure(file: &str, extra: &str, duration: f64) -> (f64, f64) {
     let run = |extra: &str| {
         let p = scene_with(file, extra).unwrap();
-        let (e, fe) = p.run_engine(duration).unwrap();
-        let (a, fa) = p.run_analytic(duration).unwrap();
-        assert!(fe.is_none() && fa.is_none(), "{fe:?} {fa:?}");
+        let RunOutcome {
+            trace: e, stop: fe, ..
+        } = p.run(ModelKind::Engine, duration).unwrap();
+        let RunOutcome {
+            trace: a, stop: fa, ..
+        } = p.run(ModelKind::Analytic, duration).unwrap();
+        assert!(fe.is_finished() && fa.is_finished(), "{fe:?} {fa:?}");
         (e, a)
     };
     let ((e, a), (e0, a0)) = (run(extra), run(""));

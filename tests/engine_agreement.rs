@@ -177,7 +177,7 @@ fn a_translated_base_gives_the_same_relative_trajectory() {
             EngineConfig::default(),
         )
         .unwrap();
-        e.run(0.5, 10).0
+        e.run(0.5, 10).unwrap().trace
     };
     let a = run(BasePose::default());
     let b = run(BasePose::new([0.5, -0.25], 0.0).unwrap());
@@ -243,10 +243,13 @@ fn the_recording_hook_sees_every_step_and_the_whole_world() {
     )
     .unwrap();
     let mut seen = Vec::new();
-    let (trace, err) = engine.run_with_hook(0.2, 50, &mut |sim: &EngineSim| {
-        seen.push((sim.time(), sim.world.bodies.len(), sim.sensors().loop_gap));
-    });
-    assert!(err.is_none());
+    let run = engine
+        .run_with_hook(0.2, 50, &mut |sim: &EngineSim| {
+            seen.push((sim.time(), sim.world.bodies.len(), sim.sensors().loop_gap));
+        })
+        .unwrap();
+    assert!(run.stop.is_finished());
+    let trace = run.trace;
     assert_eq!(seen.len(), 200, "one call per step");
     assert!((seen[199].0 - 0.2).abs() < 1e-12);
     // Ground, the fixed roots of branches 2 and 3, six links: all visible to the hook.

@@ -71,7 +71,7 @@ fn joint_friction_acts_through_the_joint_motors() {
             1,
         )
         .unwrap();
-        sim.run(1.0, 10).0
+        sim.run(1.0, 10).unwrap().trace
     };
     let effect = compare_traces(&analytic(&robot), &analytic(&Robot::paper())).max_dx_m;
     assert!(

@@ -7,7 +7,9 @@ use parallel_npd::control::{
 };
 use parallel_npd::engine::BasePose;
 use parallel_npd::robot::Robot;
-use parallel_npd::runner::{AnalyticSim, EngineConfig, EngineSim, Limits, SimError, Simulation};
+use parallel_npd::runner::{
+    AnalyticSim, EngineConfig, EngineSim, Fault, Limits, RunOutcome, SetupError, Simulation,
+};
 use std::path::Path;
 
 /// Holds the robot with the exact gravity torque, then returns NaN from `t_bad` on.
@@ -85,6 +87,13 @@ fn sims(make: &dyn Fn() -> Controller) -> Vec<Box<dyn Simulation>> {
     ]
 }
 
+/// The trace and the fault of a run that must have stopped on one.
+fn stopped(run: Result<RunOutcome, SetupError>) -> (parallel_npd::runner::Trace, Fault) {
+    let run = run.expect("the run starts");
+    let fault = run.fault().cloned().expect("the run must stop on a fault");
+    (run.trace, fault)
+}
+
 #[test]
 fn a_nan_torque_stops_the_run_at_once_and_keeps_the_trace() {
     let make = || {
@@ -94,10 +103,9 @@ fn a_nan_torque_stops_the_run_at_once_and_keeps_the_trace() {
         })
     };
     for mut sim in sims(&make) {
-        let (trace, err) = sim.run(1.0, 10);
-        let err = err.expect("the run must stop");
+        let (trace, err) = stopped(sim.run(1.0, 10));
         assert!(
-            matches!(err, SimError::NonFinite { what: "torque", .. }),
+            matches!(err, Fault::NonFinite { what: "torque", .. }),
             "{err}"
         );
         let msg = err.to_string();
@@ -129,14 +137,13 @@ fn a_loop_gap_past_its_limit_stops_the_engine() {
         max_loop_gap: 1e-7,
         ..Limits::default()
     };
-    let (trace, err) = engine(&pd_gravity, limits).run(1.0, 10);
-    let err = err.expect("the run must stop");
-    assert!(matches!(err, SimError::LoopGap { gap, limit, .. } if gap > limit && limit == 1e-7));
+    let (trace, err) = stopped(engine(&pd_gravity, limits).run(1.0, 10));
+    assert!(matches!(err, Fault::LoopGap { gap, limit, .. } if gap > limit && limit == 1e-7));
     assert!(err.to_string().contains("loop"), "{err}");
     assert!(!trace.samples.is_empty());
     // The default limit (1 mm) is far from tripping.
-    let (_, err) = engine(&pd_gravity, Limits::default()).run(0.5, 10);
-    assert!(err.is_none(), "{err:?}");
+    let run = engine(&pd_gravity, Limits::default()).run(0.5, 10).unwrap();
+    assert!(run.stop.is_finished(), "{:?}", run.stop);
 }
 
 #[test]
@@ -149,9 +156,8 @@ fn leaving_the_workspace_stops_the_analytic_model_with_a_model_error() {
         ..Limits::default()
     };
     let zero = || Controller::fixed(ZeroTorque::new(3));
-    let (trace, err) = analytic(&zero, limits).run(1.0, 10);
-    let err = err.expect("the run must stop");
-    assert!(matches!(err, SimError::Model { .. }), "{err}");
+    let (trace, err) = stopped(analytic(&zero, limits).run(1.0, 10));
+    assert!(matches!(err, Fault::Model { .. }), "{err}");
     assert!(err.to_string().contains("unreachable"), "{err}");
     assert!(trace.samples.len() > 5);
 }
@@ -165,9 +171,8 @@ fn near_singular_stops_with_the_measure_and_its_limit() {
         ..Limits::default()
     };
     let mut a = p.analytic().unwrap().with_limits(limits).unwrap();
-    let (_, err) = a.run(0.1, 10);
-    let err = err.expect("the run must stop");
-    assert!(matches!(err, SimError::NearSingular { .. }), "{err}");
+    let (_, err) = stopped(a.run(0.1, 10));
+    assert!(matches!(err, Fault::NearSingular { .. }), "{err}");
     let msg = err.to_string();
     assert!(
         msg.contains("cond(S)") && msg.contains("limit 1.000e0"),
@@ -176,8 +181,9 @@ fn near_singular_stops_with_the_measure_and_its_limit() {
     assert!(
         analytic(&pd_gravity, Limits::default())
             .run(0.1, 10)
-            .1
-            .is_none()
+            .unwrap()
+            .stop
+            .is_finished()
     );
 }
 
@@ -200,27 +206,16 @@ fn bad_limits_and_run_requests_are_errors_not_panics() {
     .unwrap();
     assert!(e.to_string().contains("max_cond_s"), "{e}");
     let mut sim = analytic(&pd_gravity, Limits::default());
-    let (trace, err) = sim.run(1.0, 0);
-    assert!(trace.samples.is_empty());
+    // A request that cannot be run is the error of the call: nothing ran.
+    let err = sim.run(1.0, 0).unwrap_err();
     assert!(
-        matches!(
-            err,
-            Some(SimError::Request {
-                field: "record_every",
-                ..
-            })
-        ),
+        matches!(&err, SetupError::Setting { field, .. } if field == "record_every"),
         "{err:?}"
     );
-    let (_, err) = sim.run(-1.0, 10);
+    let err = sim.run(-1.0, 10).unwrap_err();
     assert!(
-        matches!(
-            err,
-            Some(SimError::Request {
-                field: "duration",
-                ..
-            })
-        ),
+        matches!(&err, SetupError::Setting { field, .. } if field == "duration"),
         "{err:?}"
     );
+    assert_eq!(sim.steps_done(), 0);
 }

@@ -9,6 +9,7 @@
 //! without `atan2` (equal to one ulp); that moved figures in their last digit. `NOW` pins
 //! today's values bit for bit; `BEFORE` still agrees to round-off.
 
+use parallel_npd::runner::ModelKind;
 use parallel_npd::scene;
 
 /// The figures compared: final error, peak torque per actuator, actuator 1's torque share.
@@ -48,7 +49,7 @@ fn paper() -> scene::Prepared {
     .unwrap()
 }
 
-fn figures(s: &parallel_npd::runner::Summary) -> Vec<f64> {
+fn figures(s: &parallel_npd::runner::RunSummary) -> Vec<f64> {
     let mut v = vec![s.final_error_m, s.torque_share[0]];
     v.extend_from_slice(&s.peak_torque_nm);
     v
@@ -62,7 +63,7 @@ fn golden(g: &Golden) -> Vec<f64> {
 
 /// Bit for bit against `now`; within 1e-15 relative of `before` (measured: at most 2.6e-16,
 /// one ulp).
-fn check(s: &parallel_npd::runner::Summary, now: &Golden, before: &Golden) {
+fn check(s: &parallel_npd::runner::RunSummary, now: &Golden, before: &Golden) {
     let got = figures(s);
     assert_eq!(got, golden(now));
     for (g, b) in got.iter().zip(golden(before)) {
@@ -72,16 +73,16 @@ fn check(s: &parallel_npd::runner::Summary, now: &Golden, before: &Golden) {
 
 #[test]
 fn the_analytic_paper_trace_is_unchanged() {
-    let (trace, fault) = paper().run_analytic(2.0).unwrap();
-    assert!(fault.is_none());
-    check(&trace.summary(), &ANALYTIC_NOW, &ANALYTIC_BEFORE);
+    let run = paper().run(ModelKind::Analytic, 2.0).unwrap();
+    assert!(run.stop.is_finished());
+    check(&run.summary(), &ANALYTIC_NOW, &ANALYTIC_BEFORE);
 }
 
 /// The single-precision engine only (the `f64` feature changes the engine's numbers).
 #[cfg(not(feature = "f64"))]
 #[test]
 fn the_engine_paper_trace_is_unchanged() {
-    let (trace, fault) = paper().run_engine(2.0).unwrap();
-    assert!(fault.is_none());
-    check(&trace.summary(), &ENGINE_NOW, &ENGINE_BEFORE);
+    let run = paper().run(ModelKind::Engine, 2.0).unwrap();
+    assert!(run.stop.is_finished());
+    check(&run.summary(), &ENGINE_NOW, &ENGINE_BEFORE);
 }

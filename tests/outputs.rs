@@ -1,14 +1,15 @@
 //! The files a run writes: CSV with both models, and the figures.
 
 use parallel_npd::record::{plot_error, plot_path, write_csv};
+use parallel_npd::runner::ModelKind;
 use parallel_npd::scene;
 use std::path::Path;
 
 #[test]
 fn csv_holds_both_models_with_the_documented_columns() {
     let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
-    let (te, _) = p.run_engine(0.1).unwrap();
-    let (ta, _) = p.run_analytic(0.1).unwrap();
+    let te = p.run(ModelKind::Engine, 0.1).unwrap().trace;
+    let ta = p.run(ModelKind::Analytic, 0.1).unwrap().trace;
     let dir = std::env::temp_dir().join(format!("parallel_npd_outputs_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.csv");
@@ -64,8 +65,8 @@ fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points()
     use std::collections::{BTreeMap, BTreeSet};
 
     let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
-    let (te, _) = p.run_engine(0.2).unwrap();
-    let (ta, _) = p.run_analytic(0.2).unwrap();
+    let te = p.run(ModelKind::Engine, 0.2).unwrap().trace;
+    let ta = p.run(ModelKind::Analytic, 0.2).unwrap().trace;
     assert!(te.samples.iter().all(|s| s.lyapunov.is_some()));
     let dir = std::env::temp_dir().join(format!("parallel_npd_rrd_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -131,7 +132,7 @@ fn the_recording_carries_its_layout_and_metadata() {
     use rerun::log::{Chunk, LogMsg};
 
     let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
-    let (te, _) = p.run_engine(0.1).unwrap();
+    let te = p.run(ModelKind::Engine, 0.1).unwrap().trace;
     let dir = std::env::temp_dir().join(format!("parallel_npd_bp_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.rrd");
@@ -203,7 +204,7 @@ fn the_recording_carries_its_layout_and_metadata() {
 #[test]
 fn figures_are_written_as_svg_on_request() {
     let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
-    let (te, _) = p.run_engine(0.3).unwrap();
+    let te = p.run(ModelKind::Engine, 0.3).unwrap().trace;
     let dir = std::env::temp_dir().join(format!("parallel_npd_svg_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for (name, f) in [

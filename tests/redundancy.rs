@@ -20,6 +20,7 @@ fn scene_with(extra: &str, duration: f64) -> Prepared {
 }
 
 use common::max_dx;
+use parallel_npd::runner::ModelKind;
 
 /// The smallest and largest internal force after the first control sample.
 fn internal_range(t: &Trace) -> (f64, f64) {
@@ -38,7 +39,7 @@ fn a_preload_moves_nothing_and_is_the_internal_force_on_the_analytic_model() {
         if sampling == "continuous" {
             p.scene.simulation.control = parallel_npd::runner::ControlSampling::Continuous;
         }
-        p.run_analytic(2.0).unwrap().0
+        p.run(ModelKind::Analytic, 2.0).unwrap().trace
     };
     let plain = with("", "continuous");
     let loaded = with("preload = 0.5", "continuous");
@@ -62,8 +63,14 @@ fn a_preload_moves_nothing_and_is_the_internal_force_on_the_analytic_model() {
 
 #[test]
 fn a_preload_moves_nothing_and_is_the_internal_force_on_the_engine() {
-    let (plain, _) = scene_with("", 2.0).run_engine(2.0).unwrap();
-    let (loaded, _) = scene_with("preload = 0.5", 2.0).run_engine(2.0).unwrap();
+    let plain = scene_with("", 2.0)
+        .run(ModelKind::Engine, 2.0)
+        .unwrap()
+        .trace;
+    let loaded = scene_with("preload = 0.5", 2.0)
+        .run(ModelKind::Engine, 2.0)
+        .unwrap()
+        .trace;
     // The engine's measured joint rates are not exactly S X' (its loops close to solver
     // tolerance), so the damping term has an internal part of its own, about 1e-3 N m.
     let (_, own) = internal_range(&plain);

@@ -3,6 +3,7 @@
 
 mod common;
 
+use parallel_npd::runner::{ModelKind, RunOutcome};
 use parallel_npd::scene::{self, SceneError};
 use std::path::Path;
 
@@ -22,19 +23,27 @@ fn shipped() -> Vec<std::path::PathBuf> {
 fn every_shipped_scene_checks_and_runs_briefly() {
     for path in shipped() {
         let p = scene::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let (te, ee) = p.run_engine(0.2).unwrap();
-        let (ta, ea) = p.run_analytic(0.2).unwrap();
+        let RunOutcome {
+            trace: te,
+            stop: ee,
+            ..
+        } = p.run(ModelKind::Engine, 0.2).unwrap();
+        let RunOutcome {
+            trace: ta,
+            stop: ea,
+            ..
+        } = p.run(ModelKind::Analytic, 0.2).unwrap();
         if path.ends_with("baseline_zero_torque.toml") {
             // Falls: both runs stop with a diagnostic near 0.1 s and keep what they recorded.
             assert!(
-                ee.is_some() && ea.is_some(),
+                !ee.is_finished() && !ea.is_finished(),
                 "zero torque must end at a singularity"
             );
             assert!(te.samples.len() > 5 && ta.samples.len() > 5);
             continue;
         }
         assert!(
-            ee.is_none() && ea.is_none(),
+            ee.is_finished() && ea.is_finished(),
             "{}: {ee:?} {ea:?}",
             path.display()
         );
@@ -192,9 +201,17 @@ fn a_mu_that_violates_eq_21_is_a_warning() {
 #[test]
 fn a_schedule_is_followed_past_its_switch_times_on_both_models() {
     let p = scene::load(Path::new("scenes/schedule.toml")).unwrap();
-    let (te, ee) = p.run_engine(10.0).unwrap();
-    let (ta, ea) = p.run_analytic(10.0).unwrap();
-    assert!(ee.is_none() && ea.is_none());
+    let RunOutcome {
+        trace: te,
+        stop: ee,
+        ..
+    } = p.run(ModelKind::Engine, 10.0).unwrap();
+    let RunOutcome {
+        trace: ta,
+        stop: ea,
+        ..
+    } = p.run(ModelKind::Analytic, 10.0).unwrap();
+    assert!(ee.is_finished() && ea.is_finished());
     let a = parallel_npd::verify::compare_traces(&te, &ta);
     assert_eq!(a.samples, 1001);
     eprintln!("schedule: {}", serde_json::to_string(&a).unwrap());
@@ -232,9 +249,9 @@ fn the_scene_selects_continuous_or_held_control_on_the_analytic_model() {
     let run = |t: &str| {
         scene::parse(t, "tuned.toml")
             .unwrap()
-            .run_analytic(1.0)
+            .run(ModelKind::Analytic, 1.0)
             .unwrap()
-            .0
+            .trace
     };
     let (c, z, default) = (run(&continuous), run(&held), run(&text));
     assert_eq!(z.samples, default.samples, "zoh is the default");

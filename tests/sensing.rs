@@ -3,6 +3,7 @@
 //! nothing, and bad settings named.
 
 use parallel_npd::control::sensing::{Channel, ChannelState, VelocityEstimator};
+use parallel_npd::runner::ModelKind;
 use parallel_npd::scene;
 
 fn channel(period: u32, latency: u32) -> Channel {
@@ -176,12 +177,16 @@ fn tuned_with(extra: &str) -> Result<scene::Prepared, scene::SceneError> {
 
 #[test]
 fn ideal_channels_change_nothing_on_the_engine() {
-    let plain = tuned_with("").unwrap().run_engine(0.5).unwrap().0;
+    let plain = tuned_with("")
+        .unwrap()
+        .run(ModelKind::Engine, 0.5)
+        .unwrap()
+        .trace;
     let ideal = tuned_with("[sensing]\ncamera = {}\nencoders = {}\n")
         .unwrap()
-        .run_engine(0.5)
+        .run(ModelKind::Engine, 0.5)
         .unwrap()
-        .0;
+        .trace;
     assert_eq!(plain.samples.len(), ideal.samples.len());
     for (a, b) in plain.samples.iter().zip(&ideal.samples) {
         assert_eq!(

@@ -6,6 +6,7 @@ mod common;
 
 use nalgebra::Vector2;
 use parallel_npd::control::Path;
+use parallel_npd::runner::{ModelKind, RunOutcome};
 use parallel_npd::scene;
 
 fn paths() -> [Path; 3] {
@@ -109,9 +110,13 @@ fn engine_and_analytic_model_agree_on_a_circle() {
         "c.toml",
     )
     .unwrap();
-    let (e, fe) = p.run_engine(4.0).unwrap();
-    let (a, fa) = p.run_analytic(4.0).unwrap();
-    assert!(fe.is_none() && fa.is_none());
+    let RunOutcome {
+        trace: e, stop: fe, ..
+    } = p.run(ModelKind::Engine, 4.0).unwrap();
+    let RunOutcome {
+        trace: a, stop: fa, ..
+    } = p.run(ModelKind::Analytic, 4.0).unwrap();
+    assert!(fe.is_finished() && fa.is_finished());
     let d = common::max_dx(&e, &a);
     eprintln!("circle: engine - analytic max |dX| = {d:e} m");
     assert!((MEASURED / 3.0..3.0 * MEASURED).contains(&d), "{d}");
@@ -134,10 +139,10 @@ fn the_tube_entry_time_depends_on_the_radius() {
             r#"path = { kind = "circle", centre = [0.125, 0.23], radius = 0.02, period = 4.0 }"#,
         ) + &format!("\n[metrics]\nwindow = 2.0\ntube = {tube}\n");
         let p = scene::parse(&text, "c.toml").unwrap();
-        let (trace, _) = p.run_analytic(8.0).unwrap();
-        let mut b = p.summary_builder(parallel_npd::runner::ModelKind::Analytic);
-        trace.samples.iter().for_each(|s| b.add(s));
-        b.finish(&trace.saturation)
+        let run = p.run(ModelKind::Analytic, 8.0).unwrap();
+        let mut b = p.summary_builder(ModelKind::Analytic);
+        run.trace.samples.iter().for_each(|s| b.add(s));
+        b.finish(&run.saturation)
     };
     // The neural PD lags the circle by about 12 mm: inside a 2 cm tube early, never in 1 mm.
     let wide = summary(0.02);

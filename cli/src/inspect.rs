@@ -3,7 +3,7 @@
 use super::load;
 use super::signals::Interrupts;
 use anyhow::Context;
-use parallel_npd::runner::{Collector, ModelKind, SimError, Trace};
+use parallel_npd::runner::{Collector, ModelKind, RunOutcome, Stop, Trace};
 use parallel_npd::scene::{self, Prepared};
 use parallel_npd::verify::compare_traces;
 use std::path::Path;
@@ -13,11 +13,11 @@ fn collect(
     model: ModelKind,
     duration: f64,
     stop: &Interrupts,
-) -> anyhow::Result<(Trace, Option<SimError>)> {
+) -> anyhow::Result<RunOutcome> {
     let stopped = || stop.requested();
     let mut sink = Collector::new(model).with_stop(&stopped);
-    let (saturation, err) = p.run_into(model, duration, &mut sink)?;
-    Ok((sink.into_trace(saturation), err))
+    let end = p.run_into(model, duration, &mut sink)?;
+    Ok(end.with_trace(sink.into_trace()))
 }
 
 /// Both runs and `X_engine - X_analytic` at their common times, laid out for comparison.
@@ -51,18 +51,26 @@ pub(crate) fn compare(
     let p = load(path)?;
     let duration = duration.unwrap_or(p.scene.simulation.duration);
     p.check_duration(duration)?;
-    let (te, ee) = collect(&p, ModelKind::Engine, duration, stop)?;
+    let engine = collect(&p, ModelKind::Engine, duration, stop)?;
     // An interrupted engine run is compared over what it reached.
-    let reached = te.samples.last().map_or(0.0, |s| s.t);
-    let (ta, ea) = match ee {
-        Some(SimError::Interrupted { .. }) => (Trace::new(ModelKind::Analytic), None),
-        _ => collect(&p, ModelKind::Analytic, reached.min(duration), stop)?,
+    let reached = engine.trace.samples.last().map_or(0.0, |s| s.t);
+    let analytic = match engine.stop {
+        Stop::Interrupted { .. } => None,
+        _ => Some(collect(
+            &p,
+            ModelKind::Analytic,
+            reached.min(duration),
+            stop,
+        )?),
     };
-    let interrupted = matches!(ee, Some(SimError::Interrupted { .. }))
-        || matches!(ea, Some(SimError::Interrupted { .. }));
-    let a = compare_traces(&te, &ta);
+    let interrupted =
+        engine.stop.is_interrupted() || analytic.as_ref().is_some_and(|a| a.stop.is_interrupted());
+    let te = &engine.trace;
+    let empty = Trace::new(ModelKind::Analytic);
+    let ta = analytic.as_ref().map_or(&empty, |a| &a.trace);
+    let a = compare_traces(te, ta);
     if let Some(f) = rrd {
-        record_comparison(f, &p, &te, &ta)?;
+        record_comparison(f, &p, te, ta)?;
     }
     if json {
         let mut v = serde_json::to_value(&a)?;
@@ -86,9 +94,12 @@ pub(crate) fn compare(
         );
         return Ok(stop.exit_code());
     }
-    if let Some(e) = ee.or(ea) {
+    let fault = engine
+        .fault()
+        .or_else(|| analytic.as_ref().and_then(|a| a.fault()));
+    if let Some(e) = fault {
         eprintln!("run stopped: {e}");
-        return Ok(super::exit_code(&e));
+        return Ok(super::exit_code(e));
     }
     Ok(0)
 }
@@ -102,9 +113,10 @@ pub(crate) fn check(path: &Path, duration: Option<f64>) -> anyhow::Result<i32> {
     print_theorem4("Theorem 4 at X_d:", &r);
     let duration = duration.unwrap_or(p.scene.simulation.duration);
     if duration > 0.0 {
-        let (trace, err) = p.run_analytic(duration)?;
+        let run = p.run(ModelKind::Analytic, duration)?;
+        let trace = &run.trace;
         let end = trace.samples.last().map_or(0.0, |s| s.t);
-        if let Some(w) = p.theorem4_along(&trace)? {
+        if let Some(w) = p.theorem4_along(trace)? {
             print_theorem4(
                 &format!(
                     "Theorem 4, worst along the analytic run ({} samples over {end:.2} s):",
@@ -113,7 +125,7 @@ pub(crate) fn check(path: &Path, duration: Option<f64>) -> anyhow::Result<i32> {
                 &w,
             );
         }
-        if let Some(e) = err {
+        if let Some(e) = run.fault() {
             println!("  (the run stopped: {e})");
         }
     }

@@ -16,7 +16,7 @@ mod suite;
 mod sweep;
 
 use clap::{Parser, Subcommand};
-use parallel_npd::runner::{ModelKind, SimError};
+use parallel_npd::runner::{Fault, ModelKind, Stop};
 use parallel_npd::scene::{self, ModelChoice, Prepared};
 use std::path::{Path, PathBuf};
 
@@ -244,15 +244,24 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
 }
 
 /// A distinct process exit code per cause of a stopped run (2 is for bad input).
-pub(crate) fn exit_code(e: &SimError) -> i32 {
+pub(crate) fn exit_code(e: &Fault) -> i32 {
     match e {
-        SimError::Model { .. } | SimError::Engine { .. } => 10,
-        SimError::Control { .. } => 11,
-        SimError::NonFinite { .. } => 12,
-        SimError::NearSingular { .. } => 13,
-        SimError::LoopGap { .. } => 14,
-        SimError::Request { .. } => 2,
-        SimError::Interrupted { .. } => 130,
+        Fault::Model { .. } | Fault::Engine { .. } => 10,
+        Fault::Control { .. } => 11,
+        Fault::NonFinite { .. } => 12,
+        Fault::NearSingular { .. } => 13,
+        Fault::LoopGap { .. } => 14,
+        _ => 1,
+    }
+}
+
+/// The exit code of a run that ended with `stop`: 0, the signal's, or the fault's.
+pub(crate) fn stop_code(stop: &Stop, signals: &signals::Interrupts) -> i32 {
+    match stop {
+        Stop::Finished => 0,
+        Stop::Interrupted { .. } => signals.exit_code(),
+        Stop::Fault(f) => exit_code(f),
+        _ => 1,
     }
 }
 

@@ -10,7 +10,7 @@ use parallel_npd::record::{
     CsvStream, RecordError, RecordingTarget, RerunStream, RunInfo, plot_error, plot_path,
 };
 use parallel_npd::runner::{
-    DecimatedTrace, ModelKind, Sample, SampleSink, SimError, Summary, SummaryBuilder, Trace,
+    DecimatedTrace, ModelKind, RunSummary, Sample, SampleSink, Stop, SummaryBuilder, Trace,
 };
 use parallel_npd::scene::{ModelChoice, Prepared};
 use std::path::{Path, PathBuf};
@@ -49,7 +49,7 @@ pub(crate) fn run(
     let start = Instant::now();
     let bar = Progress::new(runs.len() as u64);
     let mut results = Vec::new();
-    let mut failure = None;
+    let mut ended = Stop::Finished;
     for (i, &model) in runs.iter().enumerate() {
         let expected = expected_samples(&p, duration);
         sinks.begin(model, expected);
@@ -62,47 +62,44 @@ pub(crate) fn run(
             stop,
             failed: None,
         };
-        let (saturation, err) = p.run_into(model, duration, &mut sink)?;
+        let end = p.run_into(model, duration, &mut sink)?;
         if let Some(e) = sink.failed.take() {
             return Err(e.into());
         }
-        let summary = sink.summary.finish(&saturation);
-        results.push((summary, sink.kept.into_trace(saturation)));
+        let summary = sink.summary.finish(&end.saturation);
+        results.push((summary, sink.kept.into_trace()));
         sinks.flush()?;
-        let stopped = matches!(err, Some(SimError::Interrupted { .. }));
-        failure = failure.or(err);
+        let stopped = end.stop.is_interrupted();
+        if ended.is_finished() {
+            ended = end.stop;
+        }
         if stopped {
             break;
         }
     }
     bar.finish();
     let wall = start.elapsed().as_secs_f64();
-    let (summaries, traces): (Vec<Summary>, Vec<Trace>) = results.into_iter().unzip();
-    if let Some(e) = &failure {
-        let interrupted = matches!(e, SimError::Interrupted { .. });
-        let text = format!("run stopped: {e}");
-        sinks.note(e.time(), &text, !interrupted)?;
+    let (summaries, traces): (Vec<RunSummary>, Vec<Trace>) = results.into_iter().unzip();
+    if let Some(t) = ended.time() {
+        let text = format!("run stopped: {ended}");
+        sinks.note(t, &text, !ended.is_interrupted())?;
     }
     sinks.summary(&serde_json::to_string_pretty(&summaries)?)?;
     write_plots(path, &traces, &out)?;
-    report(path, &p, &summaries, &out, wall, failure.as_ref())?;
+    report(path, &p, &summaries, &out, wall, &ended)?;
     #[cfg(feature = "web_viewer")]
-    if out.serve_web && failure.is_none() {
+    if out.serve_web && ended.is_finished() {
         return Ok(serve_until_stopped(stop));
     }
-    Ok(finish_code(failure.as_ref(), stop))
+    Ok(finish_code(&ended, stop))
 }
 
-/// The exit code of a run that ended with `failure` (None: 0).
-fn finish_code(failure: Option<&SimError>, stop: &Interrupts) -> i32 {
-    match failure {
-        Some(SimError::Interrupted { .. }) => stop.exit_code(),
-        Some(e) => {
-            eprintln!("run stopped: {e} (outputs written up to that point)");
-            super::exit_code(e)
-        }
-        None => 0,
+/// The exit code of a run that ended with `ended`, saying why it stopped early.
+fn finish_code(ended: &Stop, stop: &Interrupts) -> i32 {
+    if let Stop::Fault(e) = ended {
+        eprintln!("run stopped: {e} (outputs written up to that point)");
     }
+    super::stop_code(ended, stop)
 }
 
 /// The web viewer reads from this process: it keeps serving until a stop signal.
@@ -326,14 +323,14 @@ fn write_plots(path: &Path, traces: &[Trace], out: &Outputs) -> anyhow::Result<(
 fn report(
     path: &Path,
     p: &Prepared,
-    summaries: &[Summary],
+    summaries: &[RunSummary],
     out: &Outputs,
     wall: f64,
-    failure: Option<&SimError>,
+    ended: &Stop,
 ) -> anyhow::Result<()> {
     let simulated = summaries.iter().map(|s| s.duration_s).fold(0.0, f64::max);
     let realtime = simulated * summaries.len() as f64 / wall;
-    let interrupted = matches!(failure, Some(SimError::Interrupted { .. }));
+    let interrupted = ended.is_interrupted();
     if out.json {
         let json = serde_json::json!({
             "scene": path.display().to_string(),
@@ -346,8 +343,8 @@ fn report(
             "wall_s": wall,
             "realtime_factor": realtime,
             "interrupted": interrupted,
-            "time_reached_s": failure.map_or(simulated, SimError::time),
-            "failure": failure.map(|e| e.to_string()),
+            "time_reached_s": ended.time().unwrap_or(simulated),
+            "failure": (!ended.is_finished()).then(|| ended.to_string()),
         });
         println!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(());
@@ -364,7 +361,7 @@ fn report(
     Ok(())
 }
 
-fn print_table(summaries: &[Summary]) {
+fn print_table(summaries: &[RunSummary]) {
     println!(
         "{:<9} {:>12} {:>14} {:>28} {:>12}",
         "model", "final |X~|", "settle 1 mm", "peak torque per actuator", "loop gap"

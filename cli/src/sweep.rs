@@ -230,8 +230,8 @@ fn record_worst(plan: &SweepPlan, dir: &Path, k: usize) -> anyhow::Result<()> {
     for (o, label) in worst.iter().zip(&labels) {
         let draw = plan.draw(o.id)?;
         let scene = &draw.scenes[0];
-        let (engine, _) = scene.run_engine(plan.duration)?;
-        let (analytic, _) = scene.run_analytic(plan.duration)?;
+        let engine = scene.run(ModelKind::Engine, plan.duration)?.trace;
+        let analytic = scene.run(ModelKind::Analytic, plan.duration)?.trace;
         for tr in [&engine, &analytic] {
             stream.begin_labeled(tr.model, tr.samples.len(), label, &scene.robot);
             for s in &tr.samples {

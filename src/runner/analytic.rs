@@ -9,7 +9,7 @@
 
 use super::error::setting;
 use super::{
-    Disturbances, FaultMonitor, Limits, ModelKind, RobotState, Sample, SetupError, SimError,
+    Disturbances, Fault, FaultMonitor, Limits, ModelKind, RobotState, Sample, SetupError,
     Simulation, record_sample,
 };
 use crate::control::{ControlLoop, JointTrig, Observation};
@@ -111,9 +111,9 @@ fn observe(
 impl ClosedLoop<'_> {
     /// Writes the law's state rate into `dy[4..]` at the stage `(t, y)` whose branch motions
     /// are in `self.motions`, and the torque into `tau` when the law is continuous.
-    fn law(&self, t: f64, y: &[f64], tau: &mut [f64], dy: &mut [f64]) -> Result<(), SimError> {
-        let model = |source| SimError::Model { t, source };
-        let control = |source| SimError::Control { t, source };
+    fn law(&self, t: f64, y: &[f64], tau: &mut [f64], dy: &mut [f64]) -> Result<(), Fault> {
+        let model = |source| Fault::Model { t, source };
+        let control = |source| Fault::Control { t, source };
         // A held static law has nothing to evaluate between samples (and needs no angles).
         if self.held_rate {
             dy[4..].copy_from_slice(self.control.rate());
@@ -138,12 +138,12 @@ impl ClosedLoop<'_> {
 
     /// Writes `X'` and `X''` of eq. (8) into `dy[..4]` under `tau` (continuous law) or the
     /// held torque, with the branch motions in `self.motions`.
-    fn dynamics(&self, t: f64, y: &[f64], tau: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
+    fn dynamics(&self, t: f64, y: &[f64], tau: &[f64], dy: &mut [f64]) -> Result<(), Fault> {
         let v = Vector2::new(y[2], y[3]);
         let motions = &self.motions[..self.robot.n()];
         let tau = if self.continuous { tau } else { self.held };
         let a = forward_dynamics_with(self.robot, motions, &v, tau, &self.force)
-            .map_err(|source| SimError::Model { t, source })?;
+            .map_err(|source| Fault::Model { t, source })?;
         dy[..4].copy_from_slice(&[v[0], v[1], a[0], a[1]]);
         Ok(())
     }
@@ -151,20 +151,20 @@ impl ClosedLoop<'_> {
     /// The first RK4 stage of a step that began with a control sample: the branch motions
     /// and the weights' rate are the sample's (the same state, the same observation), so
     /// neither the kinematics nor the law is evaluated again.
-    fn first_from_sample(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
+    fn first_from_sample(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Fault> {
         dy[4..].copy_from_slice(self.control.rate());
         self.dynamics(t, y, &[], dy)
     }
 }
 
 impl OdeSystem for ClosedLoop<'_> {
-    type Error = SimError;
-    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), SimError> {
+    type Error = Fault;
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Fault> {
         let (x, v) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
         let m = self.robot.n();
         self.robot
             .motions(&x, &v, &mut self.motions[..m])
-            .map_err(|source| SimError::Model { t, source })?;
+            .map_err(|source| Fault::Model { t, source })?;
         let mut tau = [0.0; MAX_BRANCHES];
         self.law(t, y, &mut tau[..m], dy)?;
         self.dynamics(t, y, &tau[..m], dy)
@@ -281,9 +281,9 @@ impl AnalyticSim {
 
     /// The branch motions at the current state into `self.motions`, from the step's own
     /// inverse kinematics, and what the law sees there.
-    fn observe_now(&mut self, t: f64) -> Result<Observation, SimError> {
+    fn observe_now(&mut self, t: f64) -> Result<Observation, Fault> {
         let n = self.robot.n();
-        let model = |source| SimError::Model { t, source };
+        let model = |source| Fault::Model { t, source };
         let (x, v) = (self.x(), self.xdot());
         self.robot
             .motions_from_trig(&self.trig[..n], &v, &mut self.motions[..n])
@@ -306,21 +306,21 @@ impl AnalyticSim {
     }
 
     /// At a control-period boundary: the law sampled on the current state.
-    fn sample_control(&mut self, t: f64) -> Result<(), SimError> {
+    fn sample_control(&mut self, t: f64) -> Result<(), Fault> {
         let obs = self.observe_now(t)?;
         let tau = self
             .control
             .sample(&obs)
-            .map_err(|source| SimError::Control { t, source })?;
+            .map_err(|source| Fault::Control { t, source })?;
         self.monitor.check_torque(tau, t)
     }
 
     /// After a step: one inverse kinematics gives the new angles and the distance to
     /// singularity, then the shared checks.
-    fn after_step(&mut self, t: f64) -> Result<(), SimError> {
+    fn after_step(&mut self, t: f64) -> Result<(), Fault> {
         let n = self.robot.n();
         let x = self.x();
-        let model = |source| SimError::Model { t, source };
+        let model = |source| Fault::Model { t, source };
         super::check_finite(&self.y[..4], "state", t)?;
         let trig = &mut self.trig;
         let mut q = Configuration::zeros(n).map_err(model)?;
@@ -398,7 +398,7 @@ impl Simulation for AnalyticSim {
 
     /// One integration step of `dt`, sampling the controller at control-period boundaries.
     /// The controller loop's state mirrors `y[4..]` between steps.
-    fn step(&mut self) -> Result<(), SimError> {
+    fn step(&mut self) -> Result<(), Fault> {
         let t = self.time();
         let n = self.robot.n();
         self.pick_up(t);

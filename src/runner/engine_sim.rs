@@ -5,7 +5,7 @@ use super::Disturbances;
 use super::analytic::check_run_settings;
 use super::error::setting;
 use super::{
-    FaultMonitor, Limits, ModelKind, RobotState, Sample, SetupError, SimError, Simulation,
+    Fault, FaultMonitor, Limits, ModelKind, RobotState, Sample, SetupError, Simulation,
     record_sample,
 };
 use crate::control::ControlLoop;
@@ -130,7 +130,7 @@ impl EngineSim {
 
     /// Applies what the disturbances ask at `t`: the payload picked up so far, and the force
     /// on the end effector over the coming step (returned, to be taken off after it).
-    fn disturb(&mut self, t: f64) -> Result<Option<crate::engine::TipWrench>, SimError> {
+    fn disturb(&mut self, t: f64) -> Result<Option<crate::engine::TipWrench>, Fault> {
         if self.disturbances.is_empty() {
             return Ok(None);
         }
@@ -149,7 +149,7 @@ impl EngineSim {
             .handles()
             .add_tip_force(&mut world.bodies, &f)
             .map(Some)
-            .map_err(|e| SimError::from_engine(t, e))
+            .map_err(|e| Fault::from_engine(t, e))
     }
 
     /// Stops at these limits instead of the defaults.
@@ -209,7 +209,7 @@ impl Simulation for EngineSim {
     }
 
     /// One physics step with the plugin around it, then the shared fault checks.
-    fn step(&mut self) -> Result<(), SimError> {
+    fn step(&mut self) -> Result<(), Fault> {
         let t = self.time();
         let wrench = self.disturb(t)?;
         let stepped = self
@@ -221,7 +221,7 @@ impl Simulation for EngineSim {
                 .handles()
                 .remove_wrench(&mut self.world.bodies, w);
         }
-        stepped.map_err(|e| SimError::from_engine(t, e))?;
+        stepped.map_err(|e| Fault::from_engine(t, e))?;
         let t = self.time();
         let state = self.state();
         let measure = self.plugin.handles().robot().singularity(&state.q);

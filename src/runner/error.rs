@@ -55,8 +55,10 @@ impl Limits {
     }
 }
 
-/// A run that cannot be set up.
+/// A run that cannot be set up, or a run request that cannot be carried out (a negative
+/// duration, `record_every = 0`).
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum SetupError {
     /// The robot or its initial state.
     #[error("{0}")]
@@ -67,7 +69,8 @@ pub enum SetupError {
     /// The controller.
     #[error("{0}")]
     Control(#[from] ControlError),
-    /// A runner setting (`dt`, `control_substeps`, `solver_iterations`, a limit, ...).
+    /// A runner setting or run request (`dt`, `control_substeps`, `solver_iterations`, a
+    /// limit, `duration`, `record_every`, ...).
     #[error("`{field}`: {reason}")]
     Setting {
         /// The setting (`disturbance[2].mass` for an entry of a list).
@@ -84,9 +87,11 @@ pub(crate) fn setting(field: impl Into<String>, reason: impl Into<String>) -> Se
     }
 }
 
-/// Why a run stopped early. Each variant carries the time and the offending values.
+/// Why a run stopped before its end on its own: a fault of the model, the law or the engine, or
+/// a limit passed. Each variant carries the time and the offending values.
 #[derive(Debug, Clone, PartialEq, Error)]
-pub enum SimError {
+#[non_exhaustive]
+pub enum Fault {
     /// The model failed (unreachable position, branch singularity).
     #[error("t = {t:.4} s: {source}")]
     Model {
@@ -137,22 +142,6 @@ pub enum SimError {
         /// Its limit.
         limit_sin_phi: f64,
     },
-    /// A run request that cannot be carried out (a negative duration, `record_every = 0`).
-    #[error("t = {t:.4} s: `{field}`: {reason}")]
-    Request {
-        /// Time.
-        t: f64,
-        /// The argument.
-        field: &'static str,
-        /// Why.
-        reason: String,
-    },
-    /// Stopped on request (a signal, a failed output) with everything up to `t` recorded.
-    #[error("t = {t:.4} s: interrupted")]
-    Interrupted {
-        /// Time reached.
-        t: f64,
-    },
     /// The engine's loops came apart.
     #[error("t = {t:.4} s: loop-closure gap {gap:.3e} m exceeds {limit:.3e} m")]
     LoopGap {
@@ -165,47 +154,43 @@ pub enum SimError {
     },
 }
 
-impl SimError {
+impl Fault {
     /// When the run stopped, s.
     pub fn time(&self) -> f64 {
         match self {
-            SimError::Model { t, .. }
-            | SimError::Control { t, .. }
-            | SimError::Engine { t, .. }
-            | SimError::NonFinite { t, .. }
-            | SimError::NearSingular { t, .. }
-            | SimError::Request { t, .. }
-            | SimError::Interrupted { t }
-            | SimError::LoopGap { t, .. } => *t,
+            Fault::Model { t, .. }
+            | Fault::Control { t, .. }
+            | Fault::Engine { t, .. }
+            | Fault::NonFinite { t, .. }
+            | Fault::NearSingular { t, .. }
+            | Fault::LoopGap { t, .. } => *t,
         }
     }
 
     /// A short name of the cause, for tables and CSV columns: `model`, `control`, `engine`,
-    /// `non_finite`, `near_singular`, `request`, `interrupted` or `loop_gap`.
+    /// `non_finite`, `near_singular` or `loop_gap`.
     pub fn kind(&self) -> &'static str {
         match self {
-            SimError::Model { .. } => "model",
-            SimError::Control { .. } => "control",
-            SimError::Engine { .. } => "engine",
-            SimError::NonFinite { .. } => "non_finite",
-            SimError::NearSingular { .. } => "near_singular",
-            SimError::Request { .. } => "request",
-            SimError::Interrupted { .. } => "interrupted",
-            SimError::LoopGap { .. } => "loop_gap",
+            Fault::Model { .. } => "model",
+            Fault::Control { .. } => "control",
+            Fault::Engine { .. } => "engine",
+            Fault::NonFinite { .. } => "non_finite",
+            Fault::NearSingular { .. } => "near_singular",
+            Fault::LoopGap { .. } => "loop_gap",
         }
     }
 
     /// The plugin's failure at time `t` as a run fault.
     pub fn from_engine(t: f64, e: EngineError) -> Self {
         match e {
-            EngineError::Control(source) => SimError::Control { t, source },
-            EngineError::Model(source) => SimError::Model { t, source },
-            EngineError::NonFiniteTorque(v) => SimError::NonFinite {
+            EngineError::Control(source) => Fault::Control { t, source },
+            EngineError::Model(source) => Fault::Model { t, source },
+            EngineError::NonFiniteTorque(v) => Fault::NonFinite {
                 t,
                 what: "torque",
                 values: format!("{v:?}"),
             },
-            source => SimError::Engine { t, source },
+            source => Fault::Engine { t, source },
         }
     }
 }

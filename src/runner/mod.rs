@@ -7,22 +7,24 @@ mod disturbance;
 mod engine_sim;
 mod error;
 mod monitor;
+mod outcome;
 mod trace;
 
 pub use analytic::{AnalyticSim, ControlSampling};
 pub use disturbance::{Disturbance, DisturbanceKind, Disturbances};
 pub use engine_sim::{EngineConfig, EngineSim, MAX_SOLVER_ITERATIONS};
-pub use error::{Limits, SetupError, SimError};
-pub use monitor::{FaultMonitor, RobotState, check_finite, record_sample};
+pub use error::{Fault, Limits, SetupError};
+pub(crate) use monitor::{FaultMonitor, RobotState, check_finite, record_sample};
+pub use outcome::{RunOutcome, Stop};
 pub use trace::{
-    DecimatedTrace, LyapunovTerms, Sample, Summary, SummaryBuilder, TRACKING_WINDOW_S,
+    DecimatedTrace, LyapunovTerms, RunSummary, Sample, SummaryBuilder, TRACKING_WINDOW_S,
     TUBE_RADIUS_M, Trace,
 };
 
 use serde::{Deserialize, Serialize};
 
 /// Steps between two progress reports of [`Simulation::run_with_progress`].
-pub const PROGRESS_EVERY: u64 = 1000;
+pub(crate) const PROGRESS_EVERY: u64 = 1000;
 
 /// Which model a run used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -55,9 +57,9 @@ impl std::fmt::Display for ModelKind {
 pub trait SampleSink {
     /// A recorded sample, in time order.
     fn record(&mut self, sample: &Sample);
-    /// `done` of `total` steps taken (every [`PROGRESS_EVERY`] steps and at the end).
+    /// `done` of `total` steps taken (every thousand steps and at the end).
     fn progress(&mut self, _done: u64, _total: u64) {}
-    /// Whether the run should stop now (it then ends with [`SimError::Interrupted`]).
+    /// Whether the run should stop now (it then ends with [`Stop::Interrupted`]).
     fn stop_requested(&self) -> bool {
         false
     }
@@ -90,9 +92,8 @@ impl<'a> Collector<'a> {
         self.stop = Some(stop);
         self
     }
-    /// The trace, with the run's saturation counts.
-    pub fn into_trace(mut self, saturation: crate::control::SaturationStats) -> Trace {
-        self.trace.saturation = saturation;
+    /// The trace.
+    pub fn into_trace(self) -> Trace {
         self.trace
     }
 }
@@ -121,7 +122,7 @@ pub trait Simulation {
     /// Steps taken so far.
     fn steps_done(&self) -> u64;
     /// One step, then the fault checks.
-    fn step(&mut self) -> Result<(), SimError>;
+    fn step(&mut self) -> Result<(), Fault>;
     /// The current instant.
     fn sample(&self) -> Sample;
     /// The torque commanded over the last step.
@@ -129,23 +130,25 @@ pub trait Simulation {
     /// Torque-limit hits so far.
     fn saturation(&self) -> &crate::control::SaturationStats;
 
-    /// Runs for `duration` s, recording the start, every `record_every` steps and the end. On
-    /// a fault the trace up to the fault comes back with the error.
-    fn run(&mut self, duration: f64, record_every: usize) -> (Trace, Option<SimError>) {
+    /// Runs for `duration` s, recording the start, every `record_every` steps and the end. A
+    /// fault ends the run early: the outcome then holds the trace up to the fault and the
+    /// fault in [`RunOutcome::stop`]. A request that cannot be run (a negative duration,
+    /// `record_every = 0`) is the error.
+    fn run(&mut self, duration: f64, record_every: usize) -> Result<RunOutcome, SetupError> {
         self.run_with_progress(duration, record_every, &mut |_, _| {})
     }
 
-    /// As [`Simulation::run`], calling `progress(steps done, steps in all)` every
-    /// [`PROGRESS_EVERY`] steps and at the end.
+    /// As [`Simulation::run`], calling `progress(steps done, steps in all)` every thousand
+    /// steps and at the end.
     fn run_with_progress(
         &mut self,
         duration: f64,
         record_every: usize,
         progress: &mut dyn FnMut(u64, u64),
-    ) -> (Trace, Option<SimError>) {
+    ) -> Result<RunOutcome, SetupError> {
         let mut sink = Collector::new(self.model()).with_progress(progress);
-        let err = run_loop(self, duration, record_every, &mut sink, &mut |_| {});
-        (sink.into_trace(self.saturation().clone()), err)
+        let end = run_loop(self, duration, record_every, &mut sink, &mut |_| {})?;
+        Ok(end.with_trace(sink.into_trace()))
     }
 
     /// As [`Simulation::run`], handing every recorded sample to `sink` instead of keeping it
@@ -155,7 +158,7 @@ pub trait Simulation {
         duration: f64,
         record_every: usize,
         sink: &mut dyn SampleSink,
-    ) -> Option<SimError> {
+    ) -> Result<RunOutcome<()>, SetupError> {
         run_loop(self, duration, record_every, sink, &mut |_| {})
     }
 
@@ -167,27 +170,26 @@ pub trait Simulation {
         duration: f64,
         record_every: usize,
         hook: &mut dyn FnMut(&Self),
-    ) -> (Trace, Option<SimError>)
+    ) -> Result<RunOutcome, SetupError>
     where
         Self: Sized,
     {
         let mut sink = Collector::new(self.model());
-        let err = run_loop(self, duration, record_every, &mut sink, hook);
-        (sink.into_trace(self.saturation().clone()), err)
+        let end = run_loop(self, duration, record_every, &mut sink, hook)?;
+        Ok(end.with_trace(sink.into_trace()))
     }
 }
 
 /// The steps of a run of `duration` s at `dt`, or why there is no such run.
-fn steps_of(duration: f64, dt: f64, record_every: usize, t: f64) -> Result<u64, SimError> {
-    let bad = |field, reason: String| SimError::Request { t, field, reason };
+fn steps_of(duration: f64, dt: f64, record_every: usize) -> Result<u64, SetupError> {
     if !(duration.is_finite() && duration >= 0.0) {
-        return Err(bad(
+        return Err(error::setting(
             "duration",
-            format!("must be finite and >= 0, got {duration}"),
+            format!("must be finite and >= 0 s, got {duration}"),
         ));
     }
     if record_every == 0 {
-        return Err(bad("record_every", "must be at least 1".into()));
+        return Err(error::setting("record_every", "must be at least 1"));
     }
     Ok((duration / dt).round() as u64)
 }
@@ -199,11 +201,24 @@ fn run_loop<S: Simulation + ?Sized>(
     record_every: usize,
     sink: &mut dyn SampleSink,
     after_step: &mut dyn FnMut(&S),
-) -> Option<SimError> {
-    let steps = match steps_of(duration, sim.dt(), record_every, sim.sample().t) {
-        Ok(n) => n,
-        Err(e) => return Some(e),
-    };
+) -> Result<RunOutcome<()>, SetupError> {
+    let steps = steps_of(duration, sim.dt(), record_every)?;
+    let stop = record_steps(sim, steps, record_every as u64, sink, after_step);
+    Ok(RunOutcome {
+        trace: (),
+        stop,
+        saturation: sim.saturation().clone(),
+    })
+}
+
+/// Takes `steps` steps, recording the start, every `every` steps and the last; why it ended.
+fn record_steps<S: Simulation + ?Sized>(
+    sim: &mut S,
+    steps: u64,
+    every: u64,
+    sink: &mut dyn SampleSink,
+    after_step: &mut dyn FnMut(&S),
+) -> Stop {
     for k in 0..steps {
         let before = (sim.steps_done() == 0).then(|| sim.sample());
         let result = sim.step();
@@ -214,11 +229,11 @@ fn run_loop<S: Simulation + ?Sized>(
         }
         if let Err(e) = result {
             sink.record(&sim.sample());
-            return Some(e);
+            return Stop::Fault(e);
         }
         after_step(sim);
         let last = k + 1 == steps;
-        if (k + 1) % record_every as u64 == 0 || last {
+        if (k + 1) % every == 0 || last {
             sink.record(&sim.sample());
         }
         if (k + 1) % PROGRESS_EVERY == 0 || last {
@@ -226,11 +241,11 @@ fn run_loop<S: Simulation + ?Sized>(
         }
         if !last && sink.stop_requested() {
             let s = sim.sample();
-            if (k + 1) % record_every as u64 != 0 {
+            if (k + 1) % every != 0 {
                 sink.record(&s);
             }
-            return Some(SimError::Interrupted { t: s.t });
+            return Stop::Interrupted { t: s.t };
         }
     }
-    None
+    Stop::Finished
 }

@@ -1,7 +1,7 @@
 //! The one fault monitor and sample recorder both runners share: every run-time check and the
 //! construction of a [`Sample`] are written once, here.
 
-use super::{Limits, Sample, SimError};
+use super::{Fault, Limits, Sample};
 use crate::control::ControlLoop;
 use crate::robot::{Configuration, SingularityMeasure};
 use nalgebra::Vector2;
@@ -32,13 +32,8 @@ impl FaultMonitor {
         Ok(Self { limits })
     }
 
-    /// The limits in force.
-    pub fn limits(&self) -> &Limits {
-        &self.limits
-    }
-
     /// The commanded torque before it is applied.
-    pub fn check_torque(&self, tau: &[f64], t: f64) -> Result<(), SimError> {
+    pub fn check_torque(&self, tau: &[f64], t: f64) -> Result<(), Fault> {
         check_finite(tau, "torque", t)
     }
 
@@ -50,14 +45,14 @@ impl FaultMonitor {
         singularity: &SingularityMeasure,
         control_state: &[f64],
         t: f64,
-    ) -> Result<f64, SimError> {
+    ) -> Result<f64, Fault> {
         let (x, v) = (state.x, state.xdot);
         check_finite(&[x[0], x[1], v[0], v[1]], "state", t)?;
         check_finite(control_state, "controller state (weights)", t)?;
         if let Some(gap) = state.loop_gap
             && (gap.is_nan() || gap > self.limits.max_loop_gap)
         {
-            return Err(SimError::LoopGap {
+            return Err(Fault::LoopGap {
                 t,
                 gap,
                 limit: self.limits.max_loop_gap,
@@ -67,11 +62,11 @@ impl FaultMonitor {
     }
 
     /// The singularity limits against a measure; NaN counts as singular. Returns `cond(S)`.
-    pub fn check_singularity(&self, s: &SingularityMeasure, t: f64) -> Result<f64, SimError> {
+    pub fn check_singularity(&self, s: &SingularityMeasure, t: f64) -> Result<f64, Fault> {
         let l = &self.limits;
         let singular = s.cond_s.is_nan() || s.min_abs_sin_phi.is_nan();
         if singular || s.cond_s > l.max_cond_s || s.min_abs_sin_phi < l.min_sin_phi {
-            return Err(SimError::NearSingular {
+            return Err(Fault::NearSingular {
                 t,
                 cond_s: s.cond_s,
                 max_cond_s: l.max_cond_s,
@@ -84,11 +79,11 @@ impl FaultMonitor {
 }
 
 /// Fails on any non-finite value.
-pub fn check_finite(values: &[f64], what: &'static str, t: f64) -> Result<(), SimError> {
+pub fn check_finite(values: &[f64], what: &'static str, t: f64) -> Result<(), Fault> {
     if values.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(SimError::NonFinite {
+        Err(Fault::NonFinite {
             t,
             what,
             values: format!("{values:?}"),

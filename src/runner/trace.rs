@@ -66,20 +66,18 @@ impl Sample {
     }
 }
 
-/// A recorded run of one model.
+/// The recorded samples of a run of one model.
 #[derive(Debug, Clone, Serialize)]
 pub struct Trace {
     /// Which model ran.
     pub model: ModelKind,
     /// Samples in time order.
     pub samples: Vec<Sample>,
-    /// Torque-limit hits over the whole run (every control sample, recorded or not).
-    pub saturation: SaturationStats,
 }
 
-/// The summary of a run.
+/// The summary numbers of a run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Summary {
+pub struct RunSummary {
     /// Which model ran.
     pub model: ModelKind,
     /// Simulated time, s.
@@ -125,15 +123,7 @@ impl Trace {
         Self {
             model,
             samples: Vec::new(),
-            saturation: SaturationStats::default(),
         }
-    }
-
-    /// Summary numbers (the loop gap for engine runs only).
-    pub fn summary(&self) -> Summary {
-        let mut b = SummaryBuilder::new(self.model);
-        self.samples.iter().for_each(|s| b.add(s));
-        b.finish(&self.saturation)
     }
 }
 
@@ -195,14 +185,13 @@ impl DecimatedTrace {
         self.seen
     }
 
-    /// The kept samples as a trace, with the run's saturation counts.
-    pub fn into_trace(mut self, saturation: SaturationStats) -> Trace {
-        self.trace.saturation = saturation;
+    /// The kept samples as a trace.
+    pub fn into_trace(self) -> Trace {
         self.trace
     }
 }
 
-/// The [`Summary`] of a run built one sample at a time, so that a streamed run needs no trace.
+/// The [`RunSummary`] of a run built one sample at a time, so that a streamed run needs no trace.
 #[derive(Debug, Clone)]
 pub struct SummaryBuilder {
     model: ModelKind,
@@ -296,9 +285,9 @@ impl SummaryBuilder {
     }
 
     /// The summary, with the run's saturation counts.
-    pub fn finish(&self, saturation: &SaturationStats) -> Summary {
+    pub fn finish(&self, saturation: &SaturationStats) -> RunSummary {
         let total: f64 = self.integral.iter().sum();
-        Summary {
+        RunSummary {
             model: self.model,
             duration_s: self.last.map_or(0.0, |l| l.0),
             final_error_m: self.last.map_or(f64::NAN, |l| l.1),

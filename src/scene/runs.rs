@@ -4,11 +4,11 @@
 use super::build::{field, setup_error};
 use super::{Prepared, SceneError};
 use crate::analysis::{fit_ideal_weights, lyapunov};
-use crate::control::{NeuralPdGains, SaturationStats};
+use crate::control::NeuralPdGains;
 use crate::robot::Robot;
 use crate::runner::{
     AnalyticSim, Collector, Disturbances, EngineConfig, EngineSim, LyapunovTerms, ModelKind,
-    Sample, SampleSink, SimError, Simulation, Trace,
+    RunOutcome, Sample, SampleSink, Simulation,
 };
 use nalgebra::{DMatrix, Vector2};
 
@@ -143,61 +143,33 @@ impl Prepared {
         Disturbances::new(&self.scene.disturbance).map_err(setup_error)
     }
 
-    /// Runs the analytic model.
-    pub fn run_analytic(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
-        self.run_analytic_with_progress(duration, &mut |_, _| {})
+    /// Runs `model` for `duration` s with the scene's decimation, eq. (22) on every sample of
+    /// a neural PD run. A fault ends the run early and is in the outcome's `stop`.
+    pub fn run(&self, model: ModelKind, duration: f64) -> Result<RunOutcome, SceneError> {
+        self.run_with_progress(model, duration, &mut |_, _| {})
     }
 
-    /// Runs the analytic model, reporting progress (see [`Simulation::run_with_progress`]).
-    pub fn run_analytic_with_progress(
+    /// As [`Prepared::run`], calling `progress(steps done, steps in all)` as it goes.
+    pub fn run_with_progress(
         &self,
+        model: ModelKind,
         duration: f64,
         progress: &mut dyn FnMut(u64, u64),
-    ) -> Result<(Trace, Option<SimError>), SceneError> {
-        Ok(self.record(&mut self.analytic()?, duration, progress))
-    }
-
-    /// Runs the engine.
-    pub fn run_engine(&self, duration: f64) -> Result<(Trace, Option<SimError>), SceneError> {
-        self.run_engine_with_progress(duration, &mut |_, _| {})
-    }
-
-    /// Runs the engine, reporting progress (see [`Simulation::run_with_progress`]).
-    pub fn run_engine_with_progress(
-        &self,
-        duration: f64,
-        progress: &mut dyn FnMut(u64, u64),
-    ) -> Result<(Trace, Option<SimError>), SceneError> {
-        Ok(self.record(&mut self.engine()?, duration, progress))
-    }
-
-    /// The shared recording run of both models: the scene's decimation, eq. (22) on every
-    /// sample of a neural PD run.
-    fn record(
-        &self,
-        sim: &mut dyn Simulation,
-        duration: f64,
-        progress: &mut dyn FnMut(u64, u64),
-    ) -> (Trace, Option<SimError>) {
-        let mut collect = Collector::new(sim.model()).with_progress(progress);
-        let eval = self.lyapunov_eval();
-        let mut sink = WithLyapunov {
-            inner: &mut collect,
-            eval: eval.as_ref(),
-        };
-        let err = sim.run_into(duration, self.record_every(), &mut sink);
-        (collect.into_trace(sim.saturation().clone()), err)
+    ) -> Result<RunOutcome, SceneError> {
+        let mut collect = Collector::new(model).with_progress(progress);
+        let end = self.run_into(model, duration, &mut collect)?;
+        Ok(end.with_trace(collect.into_trace()))
     }
 
     /// Runs `model` for `duration` s, streaming every recorded sample (with eq. 22 for neural
-    /// PD runs) into `sink`, which may stop the run. Returns the saturation counts and the
-    /// fault, if any.
+    /// PD runs) into `sink`, which may stop the run.
     pub fn run_into(
         &self,
         model: ModelKind,
         duration: f64,
         sink: &mut dyn SampleSink,
-    ) -> Result<(SaturationStats, Option<SimError>), SceneError> {
+    ) -> Result<RunOutcome<()>, SceneError> {
+        self.check_duration(duration)?;
         let mut sim: Box<dyn Simulation> = match model {
             ModelKind::Engine => Box::new(self.engine()?),
             ModelKind::Analytic => Box::new(self.analytic()?),
@@ -207,8 +179,8 @@ impl Prepared {
             inner: sink,
             eval: eval.as_ref(),
         };
-        let err = sim.run_into(duration, self.record_every(), &mut sink);
-        Ok((sim.saturation().clone(), err))
+        sim.run_into(duration, self.record_every(), &mut sink)
+            .map_err(setup_error)
     }
 
     /// The Lyapunov function (22) of a neural PD scene. The ideal weights `V` of eq. (15) are

@@ -2,9 +2,7 @@
 //! paths, payload pick-up, a push, a real camera), under every law, on either or both models,
 //! in parallel; one row of tracking metrics per run.
 
-use crate::runner::{
-    Disturbance, ModelKind, Sample, SampleSink, SimError, Summary, SummaryBuilder,
-};
+use crate::runner::{Disturbance, ModelKind, RunSummary, Sample, SampleSink, SummaryBuilder};
 use crate::scene::{self, ControllerSpec, PathSpec, Prepared, SceneError, SensingSpec};
 use crate::sweep::SweepError;
 use rayon::prelude::*;
@@ -136,8 +134,8 @@ impl Suite {
     fn run_case(&self, case: usize, model: ModelKind) -> Result<Row, SweepError> {
         let (robot, task, law, scene) = &self.cases[case];
         let mut sink = Metrics(scene.summary_builder(model).with_window(self.file.window));
-        let (saturation, fault) = scene.run_into(model, self.file.duration, &mut sink)?;
-        let s: Summary = sink.0.finish(&saturation);
+        let end = scene.run_into(model, self.file.duration, &mut sink)?;
+        let s: RunSummary = sink.0.finish(&end.saturation);
         Ok(Row {
             robot: robot.clone(),
             task: task.clone(),
@@ -148,7 +146,9 @@ impl Suite {
             settle_time_1mm_s: s.settle_time_1mm_s,
             peak_torque_nm: s.peak_torque_nm.iter().copied().fold(0.0, f64::max),
             internal_force_nm: s.internal_force_rms_nm,
-            fault: fault.map(|f: SimError| format!("{} at {:.3} s", f.kind(), f.time())),
+            fault: end
+                .fault()
+                .map(|f| format!("{} at {:.3} s", f.kind(), f.time())),
         })
     }
 }

@@ -4,7 +4,7 @@
 use super::draw::Draw;
 use super::plan::SweepPlan;
 use crate::analysis::Theorem4Report;
-use crate::runner::{ModelKind, Sample, SampleSink, SimError, Simulation};
+use crate::runner::{ModelKind, RunOutcome, Sample, SampleSink, Simulation, Stop};
 use crate::scene::Prepared;
 use nalgebra::Vector2;
 use std::time::Instant;
@@ -125,10 +125,15 @@ impl SweepPlan {
         let start = Instant::now();
         let scene = &draw.scenes[law];
         let mut sink = OutcomeSink::new(self.tolerance, stop);
-        let (saturation, fault) = self.run_scene(scene, &mut sink);
-        if matches!(fault, Some(SimError::Interrupted { .. })) {
-            return None;
-        }
+        let (saturation, fault) = match self.run_scene(scene, &mut sink) {
+            Ok(end) => match end.stop {
+                Stop::Interrupted { .. } => return None,
+                Stop::Fault(f) => (end.saturation, Some((f.kind(), f.time()))),
+                _ => (end.saturation, None),
+            },
+            // Prepared::new built both models already: a failure here is this run's own.
+            Err(_) => (Default::default(), Some(("setup", 0.0))),
+        };
         let (at_xd, worst) = theorem4(scene, &sink.positions);
         let settled = fault.is_none() && sink.final_error <= self.tolerance;
         Some(Outcome {
@@ -145,8 +150,8 @@ impl SweepPlan {
             max_error: sink.max_error,
             peak_torque: sink.peak_torque,
             saturated_share: saturation.saturated_samples as f64 / saturation.samples.max(1) as f64,
-            fault_time: fault.as_ref().map(SimError::time),
-            fault: fault.map(|f| f.kind().to_string()),
+            fault_time: fault.map(|f| f.1),
+            fault: fault.map(|f| f.0.to_string()),
             mu_bound_xd: at_xd.as_ref().map(|r| r.mu_bound),
             mu_bound_worst: worst.as_ref().map(|r| r.mu_bound),
             eq21_xd: at_xd.map(|r| r.mu_satisfies_21),
@@ -164,28 +169,16 @@ impl SweepPlan {
         &self,
         scene: &Prepared,
         sink: &mut OutcomeSink,
-    ) -> (crate::control::SaturationStats, Option<SimError>) {
+    ) -> Result<RunOutcome<()>, String> {
         let every = scene.record_every();
         let run = |sim: &mut dyn Simulation, sink: &mut OutcomeSink| {
-            let err = sim.run_into(self.duration, every, sink);
-            (sim.saturation().clone(), err)
+            sim.run_into(self.duration, every, sink)
+                .map_err(|e| e.to_string())
         };
-        let built = match self.model {
-            ModelKind::Analytic => scene.analytic().map(|mut s| run(&mut s, sink)),
-            ModelKind::Engine => scene.engine().map(|mut s| run(&mut s, sink)),
-        };
-        built.unwrap_or_else(|e| {
-            // Prepared::new built both already; a failure here is a fault of this run.
-            let t = 0.0;
-            (
-                Default::default(),
-                Some(SimError::Request {
-                    t,
-                    field: "scene",
-                    reason: e.to_string(),
-                }),
-            )
-        })
+        match self.model {
+            ModelKind::Analytic => run(&mut scene.analytic().map_err(|e| e.to_string())?, sink),
+            ModelKind::Engine => run(&mut scene.engine().map_err(|e| e.to_string())?, sink),
+        }
     }
 
     /// The rows of a sample whose draws were all rejected.

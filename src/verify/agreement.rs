@@ -4,7 +4,7 @@ use crate::control::ControlLoop;
 use crate::engine::BasePose;
 use crate::robot::Robot;
 use crate::runner::{
-    AnalyticSim, EngineConfig, EngineSim, SetupError, SimError, Simulation, Trace,
+    AnalyticSim, EngineConfig, EngineSim, Fault, SetupError, Simulation, Stop, Trace,
 };
 use nalgebra::Vector2;
 use serde::Serialize;
@@ -28,10 +28,7 @@ pub fn run_both_models(
         (1e-2 / config.dt).round() as usize
     };
     let mut engine = EngineSim::new(robot.clone(), make(), x0, xdot0, base, config)?;
-    let (te, err) = engine.run(duration, every);
-    if let Some(e) = err {
-        return Err(e.into());
-    }
+    let te = finished(engine.run(duration, every)?)?;
     let mut analytic = AnalyticSim::new(
         robot.clone(),
         make(),
@@ -40,22 +37,35 @@ pub fn run_both_models(
         config.dt,
         config.control_substeps,
     )?;
-    let (ta, err) = analytic.run(duration, every);
-    match err {
-        Some(e) => Err(e.into()),
-        None => Ok((te, ta)),
+    let ta = finished(analytic.run(duration, every)?)?;
+    Ok((te, ta))
+}
+
+/// The trace of a run that reached its end.
+fn finished(outcome: crate::runner::RunOutcome) -> Result<Trace, AgreementError> {
+    match outcome.stop {
+        Stop::Finished => Ok(outcome.trace),
+        Stop::Fault(f) => Err(AgreementError::Fault(f)),
+        Stop::Interrupted { t } => Err(AgreementError::Interrupted { t }),
     }
 }
 
 /// Why two models could not be compared.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum AgreementError {
     /// A run could not be set up.
     #[error("{0}")]
     Setup(#[from] SetupError),
-    /// A run stopped early.
+    /// A run stopped on a fault.
     #[error("{0}")]
-    Fault(#[from] SimError),
+    Fault(#[from] Fault),
+    /// A run was asked to stop.
+    #[error("t = {t:.4} s: interrupted")]
+    Interrupted {
+        /// Time reached, s.
+        t: f64,
+    },
 }
 
 /// Differences between two runs sampled at the same times.
