@@ -38,7 +38,7 @@ fn main() -> anyhow::Result<()> {
     for path in scenes {
         let p = parallel_npd::scene::load(Path::new(path))?;
         let law = p.law_name();
-        let duration = p.scene.simulation.duration;
+        let duration = p.scene().simulation.duration;
         for model in [ModelKind::Engine, ModelKind::Analytic] {
             let run = p.run(model, duration)?;
             let s = run.summary();

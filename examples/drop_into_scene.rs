@@ -32,7 +32,7 @@ pub fn run(verbose: bool) -> Result<Outcome, Box<dyn std::error::Error>> {
     let prepared = parallel_npd::scene::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/drop_in.toml"),
     )?;
-    let sim = &prepared.scene.simulation;
+    let sim = &prepared.scene().simulation;
     let dt = sim.dt;
     // The user's world: gravity, ground, boxes and a ball.
     let mut world = PhysicsWorld::new();
@@ -55,24 +55,24 @@ pub fn run(verbose: bool) -> Result<Outcome, Box<dyn std::error::Error>> {
             &mut world.bodies,
         );
     }
-    let base = prepared.scene.robot.base_pose;
+    let base = prepared.scene().robot.base_pose;
     // A 100 g ball, dropped 25 cm above branch 2's distal link (7 cm beside the end effector)
     // once the robot has settled at the target.
-    let target = prepared.target.at(0.0);
-    let x_d = |t: f64| prepared.target.at(t);
+    let target = prepared.target().at(0.0);
+    let x_d = |t: f64| prepared.target().at(t);
     let above = base.to_world(&Vector2::new(target[0] + 0.07, target[1] + 0.25));
     let drop_time = 2.5;
     let mut ball = None;
 
     // The robot and its controller, dropped in.
-    let handles = RobotBuilder::new(prepared.robot.clone(), prepared.x0)
+    let handles = RobotBuilder::new(prepared.robot().clone(), prepared.x0())
         .base_pose(base)
         .build(&mut world)?;
     let links = handles.colliders().to_vec();
     let mut plugin = ControllerPlugin::new(
         handles,
         prepared.controller()?,
-        prepared.substeps,
+        prepared.substeps(),
         &world.bodies,
     )?;
 

@@ -17,8 +17,16 @@ fn main() -> anyhow::Result<()> {
     let p = parallel_npd::scene::load(Path::new(path))?;
     let make = || p.controller().expect("the scene's controller builds");
     let dts = [1e-3, 5e-4, 2.5e-4, 1e-4];
-    let iterations = p.scene.simulation.solver_iterations;
-    let study = convergence_study(&p.robot, &make, p.x0, p.xdot0, &dts, iterations, duration)?;
+    let iterations = p.scene().simulation.solver_iterations;
+    let study = convergence_study(
+        p.robot(),
+        &make,
+        p.x0(),
+        p.xdot0(),
+        &dts,
+        iterations,
+        duration,
+    )?;
     println!(
         "{path}, {duration} s, {} engine, {iterations} solver iterations",
         if study.engine_f64 { "f64" } else { "f32" }

@@ -42,13 +42,13 @@ fn main() -> anyhow::Result<()> {
     #[cfg(feature = "record")]
     let mut csv = parallel_npd::record::CsvStream::create(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("target/long_run.csv"),
-        p.robot.n(),
+        p.robot().n(),
     )?;
     let mut rss_early = None;
     for k in 1..=steps {
         sim.step().map_err(|e| anyhow::anyhow!("step {k}: {e}"))?;
         let s = sim.sensors();
-        let error = (p.target.at(k as f64 * dt) - s.x).norm();
+        let error = (p.target().at(k as f64 * dt) - s.x).norm();
         max_gap = max_gap.max(s.loop_gap);
         if k > settle {
             max_error_settled = max_error_settled.max(error);

@@ -9,7 +9,7 @@ fn main() -> anyhow::Result<()> {
     let p = parallel_npd::scene::load(std::path::Path::new(path))?;
     let duration: f64 = args
         .get(2)
-        .map_or(Ok(p.scene.simulation.duration), |d| d.parse())?;
+        .map_or(Ok(p.scene().simulation.duration), |d| d.parse())?;
     let run = p.run(parallel_npd::runner::ModelKind::Analytic, duration)?;
     let trace = &run.trace;
     for s in trace
@@ -33,7 +33,7 @@ fn main() -> anyhow::Result<()> {
         println!("stopped: {e}");
     }
     println!("{}", serde_json::to_string(&p.theorem4()?)?);
-    for w in &p.warnings {
+    for w in p.warnings() {
         println!("warning: {w}");
     }
     Ok(())

@@ -143,7 +143,7 @@ fn realistic(p: &Prepared) -> Result<Prepared, PerfError> {
         actuation: crate::scene::ActuationSpec,
     }
     let extra: Extra = crate::scene::parse_toml(text, "realistic")?;
-    let mut scene = p.scene.clone();
+    let mut scene = p.scene().clone();
     scene.sensing = Some(extra.sensing);
     scene.actuation = Some(extra.actuation);
     Ok(Prepared::new(scene)?)
@@ -194,24 +194,24 @@ impl Runner {
     fn fresh(workload: Workload, p: &Prepared) -> Result<State, PerfError> {
         Ok(match workload {
             Workload::AnalyticRk4Step => {
-                let mut robot = p.robot.clone();
+                let mut robot = p.robot().clone();
                 robot.gravity = [0.0, 0.0];
                 State::OpenLoop {
                     robot,
-                    y: [p.x0[0], p.x0[1], 0.0, 0.0],
+                    y: [p.x0()[0], p.x0()[1], 0.0, 0.0],
                     rk: Rk4::new(4),
                 }
             }
             Workload::AnalyticSimStep => {
-                let mut robot = p.robot.clone();
+                let mut robot = p.robot().clone();
                 robot.gravity = [0.0, 0.0];
                 let hold = Controller::fixed(ZeroTorque::new(robot.n()));
-                let control = ControlLoop::new(hold, p.target.clone(), None)?;
-                let dt = p.scene.simulation.dt;
+                let control = ControlLoop::new(hold, p.target().clone(), None)?;
+                let dt = p.scene().simulation.dt;
                 State::Analytic(Box::new(AnalyticSim::new(
                     robot,
                     control,
-                    p.x0,
+                    p.x0(),
                     Vector2::zeros(),
                     dt,
                     1,
@@ -219,23 +219,23 @@ impl Runner {
             }
             Workload::AnalyticClosedLoopStep => State::Analytic(Box::new(p.analytic()?)),
             Workload::ForwardDynamics => State::Forward {
-                robot: p.robot.clone(),
-                x: p.x0,
+                robot: p.robot().clone(),
+                x: p.x0(),
                 xdot: Vector2::new(0.05, -0.02),
             },
             Workload::ControllerStep | Workload::NeuralPdEval => {
-                let q = p.robot.ik(&p.x0)?;
+                let q = p.robot().ik(&p.x0())?;
                 State::Controller {
                     control: Box::new(p.controller()?),
-                    x: p.x0,
+                    x: p.x0(),
                     q,
                     trig: (workload == Workload::NeuralPdEval).then(|| Box::new(JointTrig::of(&q))),
                 }
             }
             Workload::ControllerStepRealistic => State::Controller {
                 control: Box::new(realistic(p)?.controller()?),
-                x: p.x0,
-                q: p.robot.ik(&p.x0)?,
+                x: p.x0(),
+                q: p.robot().ik(&p.x0())?,
                 trig: None,
             },
             Workload::EngineStep
@@ -269,7 +269,7 @@ impl Runner {
     }
 
     fn batch(&mut self, n: u64) -> Result<Duration, PerfError> {
-        let dt = self.prepared.scene.simulation.dt;
+        let dt = self.prepared.scene().simulation.dt;
         let start = Instant::now();
         match (&mut self.state, self.workload) {
             (State::OpenLoop { robot, y, rk }, _) => {
@@ -348,15 +348,15 @@ fn controller_steps(
 
 /// The paper scene's engine with the settings an engine workload names.
 fn engine_variant(workload: Workload, p: &Prepared) -> Result<EngineSim, PerfError> {
-    let mut q = p.clone();
-    let sim = &mut q.scene.simulation;
+    let mut scene = p.scene().clone();
+    let sim = &mut scene.simulation;
     match workload {
         Workload::EngineStep1Iter => sim.solver_iterations = 1,
         Workload::EngineStep8Iter => sim.solver_iterations = 8,
         Workload::EngineStepImpulse => sim.joints = crate::engine::JointModel::Impulse,
         _ => {}
     }
-    Ok(q.engine()?)
+    Ok(Prepared::new(scene)?.engine()?)
 }
 
 /// The plugin alone: `n` of its steps, the physics step inside each taken off the clock.

@@ -195,7 +195,7 @@ fn theorem4_worst_case_takes_the_extremes_of_the_path() {
     ];
     let reports: Vec<Theorem4Report> = points
         .iter()
-        .map(|x| Theorem4Report::at(&p.robot, &p.estimated, &gains, x, c).unwrap())
+        .map(|x| Theorem4Report::at(p.robot(), p.estimated(), &gains, x, c).unwrap())
         .collect();
     let w = Theorem4Report::worst(&reports).unwrap();
     let max = |f: fn(&Theorem4Report) -> f64| reports.iter().map(f).fold(f64::MIN, f64::max);
@@ -282,18 +282,18 @@ fn the_integrated_weights_follow_their_rate() {
     let middle = sim.control().state().to_vec();
     sim.step().unwrap();
     let after = sim.control().state().to_vec();
-    let qd = p.robot.joint_rates(&q, &xdot).unwrap();
+    let qd = p.robot().joint_rates(&q, &xdot).unwrap();
     let obs = Observation {
         t,
         x,
         xdot,
         q,
         qdot: qd,
-        reference: p.target.reference(t),
+        reference: p.target().reference(t),
         joint_trig: None,
     };
     let law = p.neural_gains().unwrap().unwrap();
-    let c = NeuralPd::new(law.0, law.1, p.estimated.clone()).unwrap();
+    let c = NeuralPd::new(law.0, law.1, p.estimated().clone()).unwrap();
     let mut rate = vec![0.0; middle.len()];
     c.weight_rate(&obs, &middle, &mut rate).unwrap();
     let fd: Vec<f64> = after

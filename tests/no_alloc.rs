@@ -91,11 +91,11 @@ fn the_neural_pd_evaluation_does_not_allocate() {
     let prepared = paper();
     let mut control = prepared.controller().unwrap();
     let obs = Observation::of(
-        &prepared.robot,
+        prepared.robot(),
         0.0,
-        prepared.x0,
+        prepared.x0(),
         Vector2::new(0.01, -0.02),
-        &prepared.target,
+        prepared.target(),
     )
     .unwrap();
     control.sample(&obs).unwrap();

@@ -73,7 +73,7 @@ fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points()
     let path = dir.join("run.rrd");
     record_rerun(
         &RecordingTarget::File(path.clone()),
-        &p.robot,
+        p.robot(),
         &[te.clone(), ta],
     )
     .unwrap();
@@ -137,7 +137,7 @@ fn the_recording_carries_its_layout_and_metadata() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.rrd");
     let mut stream =
-        RerunStream::open(&RecordingTarget::File(path.clone()), &p.robot, false).unwrap();
+        RerunStream::open(&RecordingTarget::File(path.clone()), p.robot(), false).unwrap();
     let info = RunInfo {
         scene_file: "scenes/tuned.toml".into(),
         scene_text: "the scene text".into(),

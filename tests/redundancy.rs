@@ -37,7 +37,9 @@ fn a_preload_moves_nothing_and_is_the_internal_force_on_the_analytic_model() {
     let with = |extra: &str, sampling: &str| {
         let mut p = scene_with(extra, 2.0);
         if sampling == "continuous" {
-            p.scene.simulation.control = parallel_npd::runner::ControlSampling::Continuous;
+            let mut s = p.scene().clone();
+            s.simulation.control = parallel_npd::runner::ControlSampling::Continuous;
+            p = parallel_npd::scene::Prepared::new(s).unwrap();
         }
         p.run(ModelKind::Analytic, 2.0).unwrap().trace
     };

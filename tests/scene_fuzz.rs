@@ -107,7 +107,7 @@ proptest! {
         match parse(&text, "fuzz.toml") {
             Ok(p) => {
                 // Accepted scenes are usable: finite start, a controller that builds.
-                prop_assert!(p.x0.iter().all(|v| v.is_finite()));
+                prop_assert!(p.x0().iter().all(|v| v.is_finite()));
                 prop_assert!(p.controller().is_ok());
             }
             Err(e) => prop_assert!(!e.to_string().is_empty()),

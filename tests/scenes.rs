@@ -67,8 +67,8 @@ fn the_paper_scene_uses_the_papers_numbers() {
     assert_eq!(g.kv[(0, 0)], 0.2);
     assert_eq!((g.kappa1, g.kappa2, g.mu), (0.1, 0.3, 0.001));
     assert_eq!(net.neurons(), 8);
-    assert_eq!(p.x0, nalgebra::Vector2::new(0.147, 0.218));
-    assert!(p.warnings.is_empty());
+    assert_eq!(p.x0(), nalgebra::Vector2::new(0.147, 0.218));
+    assert!(p.warnings().is_empty());
 }
 
 fn err(text: &str) -> SceneError {
@@ -190,9 +190,9 @@ fn semantic_errors_name_the_field_and_the_reason() {
 fn a_mu_that_violates_eq_21_is_a_warning() {
     let p = scene::parse(&paper_with("mu = 0.001", "mu = 5.0"), "t.toml").unwrap();
     assert!(
-        p.warnings.iter().any(|w| w.contains("eq. (21)")),
+        p.warnings().iter().any(|w| w.contains("eq. (21)")),
         "{:?}",
-        p.warnings
+        p.warnings()
     );
 }
 

@@ -179,11 +179,13 @@ fn max_distance(a: &[Vector2<f64>], b: &[Vector2<f64>]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The tuned neural PD of `scenes/tuned.toml` (its gains, network and target) on `robot`.
+/// The tuned neural PD of `scenes/tuned.toml` (its gains, network and target) for `robot`: the
+/// scene with the gravity of the robot as built (the f32 world's, in its frame).
 fn neural_pd(robot: &Robot) -> ControlLoop {
-    let mut p = tuned();
-    p.robot = robot.clone();
-    p.estimated = robot.clone();
+    let mut s = tuned().scene().clone();
+    s.robot.gravity = Some(robot.gravity);
+    let p = scene::Prepared::new(s).unwrap();
+    assert_eq!(robot, p.robot());
     p.controller().unwrap()
 }
 
@@ -196,7 +198,7 @@ fn two_robots_in_one_user_world_each_follow_their_own_analytic_run() {
     let mut world = UserWorld::new();
     let ghost = world.add_other_bodies();
     let mut robots = [
-        place(&mut world, tuned().x0, BasePose::default(), neural_pd),
+        place(&mut world, tuned().x0(), BasePose::default(), neural_pd),
         // The second stands turned by 0.3 rad: its law compensates gravity in its own frame.
         place(
             &mut world,

@@ -26,7 +26,7 @@ fn record_comparison(rrd: &Path, p: &Prepared, te: &Trace, ta: &Trace) -> anyhow
     if let Some(dir) = rrd.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)?;
     }
-    let mut r = RerunStream::open_comparison(&RecordingTarget::File(rrd.to_path_buf()), &p.robot)?;
+    let mut r = RerunStream::open_comparison(&RecordingTarget::File(rrd.to_path_buf()), p.robot())?;
     for trace in [te, ta] {
         r.begin(trace.model, trace.samples.len());
         trace.samples.iter().try_for_each(|s| r.log(s))?;
@@ -49,7 +49,7 @@ pub(crate) fn compare(
     stop: &Interrupts,
 ) -> anyhow::Result<i32> {
     let p = load(path)?;
-    let duration = duration.unwrap_or(p.scene.simulation.duration);
+    let duration = duration.unwrap_or(p.scene().simulation.duration);
     p.check_duration(duration)?;
     let engine = collect(&p, ModelKind::Engine, duration, stop)?;
     // An interrupted engine run is compared over what it reached.
@@ -106,12 +106,12 @@ pub(crate) fn compare(
 
 pub(crate) fn check(path: &Path, duration: Option<f64>) -> anyhow::Result<i32> {
     let p = load(path)?;
-    println!("{}: ok ({})", path.display(), p.scene.description);
+    println!("{}: ok ({})", path.display(), p.scene().description);
     let Some(r) = p.theorem4()? else {
         return Ok(0);
     };
     print_theorem4("Theorem 4 at X_d:", &r);
-    let duration = duration.unwrap_or(p.scene.simulation.duration);
+    let duration = duration.unwrap_or(p.scene().simulation.duration);
     if duration > 0.0 {
         let run = p.run(ModelKind::Analytic, duration)?;
         let trace = &run.trace;
@@ -160,19 +160,19 @@ fn print_theorem4(title: &str, r: &parallel_npd::analysis::Theorem4Report) {
 
 pub(crate) fn describe(path: &Path) -> anyhow::Result<i32> {
     let p = load(path)?;
-    let sim = &p.scene.simulation;
+    let sim = &p.scene().simulation;
     let json = serde_json::json!({
         "scene": path.display().to_string(),
-        "description": p.scene.description,
-        "robot": p.robot,
-        "estimated": p.estimated,
-        "base_pose": p.scene.robot.base_pose,
-        "x0": [p.x0[0], p.x0[1]],
-        "xdot0": [p.xdot0[0], p.xdot0[1]],
-        "q0": p.robot.ik(&p.x0)?.as_slice(),
+        "description": p.scene().description,
+        "robot": p.robot(),
+        "estimated": p.estimated(),
+        "base_pose": p.scene().robot.base_pose,
+        "x0": [p.x0()[0], p.x0()[1]],
+        "xdot0": [p.xdot0()[0], p.xdot0()[1]],
+        "q0": p.robot().ik(&p.x0())?.as_slice(),
         // Joint angles of every set point in the controller's kinematics (joint PD's q_a,d).
-        "targets": p.target.points().iter().map(|(t, x)| {
-            let q = p.estimated.ik(x).map(|q| q.as_slice().to_vec()).ok();
+        "targets": p.target().points().iter().map(|(t, x)| {
+            let q = p.estimated().ik(x).map(|q| q.as_slice().to_vec()).ok();
             serde_json::json!({"t": t, "x": [x[0], x[1]], "q_estimated": q})
         }).collect::<Vec<_>>(),
         "dt": sim.dt,
@@ -194,7 +194,7 @@ pub(crate) fn list() -> anyhow::Result<i32> {
     entries.sort();
     for e in entries {
         match scene::load(&e) {
-            Ok(p) => println!("{:<36} {}", e.display(), p.scene.description),
+            Ok(p) => println!("{:<36} {}", e.display(), p.scene().description),
             Err(err) => println!("{:<36} INVALID: {err}", e.display()),
         }
     }

@@ -267,7 +267,7 @@ pub(crate) fn stop_code(stop: &Stop, signals: &signals::Interrupts) -> i32 {
 
 pub(crate) fn load(path: &Path) -> anyhow::Result<Prepared> {
     let p = scene::load(path)?;
-    for w in &p.warnings {
+    for w in p.warnings() {
         eprintln!("warning: {w}");
     }
     Ok(p)

@@ -36,12 +36,12 @@ pub(crate) fn run(
     let mut p = load(path)?;
     if let Some(n) = req.record_every {
         anyhow::ensure!(n >= 1, "--record-every must be at least 1, got {n}");
-        p.scene.simulation.record_every = Some(n);
+        p = p.with_record_every(n)?;
     }
-    let out = out.or_scene(&p.scene.outputs);
-    let duration = req.duration.unwrap_or(p.scene.simulation.duration);
+    let out = out.or_scene(&p.scene().outputs);
+    let duration = req.duration.unwrap_or(p.scene().simulation.duration);
     p.check_duration(duration)?;
-    let runs = models(req.model.unwrap_or(p.scene.simulation.model));
+    let runs = models(req.model.unwrap_or(p.scene().simulation.model));
     check_size(&p, runs.len(), duration, &out, req.max_output)?;
     check_outputs(&out)?;
     let mut sinks = Streams::open(&p, &out, runs.len() > 1)?;
@@ -121,7 +121,7 @@ fn models(choice: ModelChoice) -> Vec<ModelKind> {
 }
 
 fn expected_samples(p: &Prepared, duration: f64) -> usize {
-    let steps = (duration / p.scene.simulation.dt).round();
+    let steps = (duration / p.scene().simulation.dt).round();
     (steps / p.record_every() as f64) as usize + 2
 }
 
@@ -134,7 +134,7 @@ fn check_size(
     max_bytes: f64,
 ) -> anyhow::Result<()> {
     let n = expected_samples(p, duration) as f64 * runs as f64;
-    let m = p.robot.n() as f64;
+    let m = p.robot().n() as f64;
     // Measured on the shipped scenes: ~17 bytes per CSV value; in a recording ~60 bytes per
     // scalar and ~100 per drawn point, plus the path re-logged about 200 times.
     let csv = n * 17.0 * (12.0 + m);
@@ -190,7 +190,7 @@ impl Streams {
         let csv = out
             .csv
             .as_ref()
-            .map(|f| CsvStream::create(f, p.robot.n()))
+            .map(|f| CsvStream::create(f, p.robot().n()))
             .transpose()?;
         let mut targets: Vec<RecordingTarget> = Vec::new();
         targets.extend(out.rrd.iter().map(|f| RecordingTarget::File(f.clone())));
@@ -214,7 +214,7 @@ impl Streams {
         }
         let recordings = targets
             .iter()
-            .map(|t| RerunStream::open(t, &p.robot, both))
+            .map(|t| RerunStream::open(t, p.robot(), both))
             .collect::<Result<_, _>>()?;
         Ok(Self { csv, recordings })
     }
@@ -226,8 +226,13 @@ impl Streams {
         for (t, text) in p.events()? {
             self.note(t, &text, false)?;
         }
-        if p.target.as_path().is_some() {
-            let points: Vec<[f64; 2]> = p.target.points().iter().map(|(_, x)| [x.x, x.y]).collect();
+        if p.target().as_path().is_some() {
+            let points: Vec<[f64; 2]> = p
+                .target()
+                .points()
+                .iter()
+                .map(|(_, x)| [x.x, x.y])
+                .collect();
             for r in &self.recordings {
                 r.reference_path(&points)?;
             }
@@ -349,7 +354,7 @@ fn report(
         println!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(());
     }
-    println!("{}: {}", path.display(), p.scene.description);
+    println!("{}: {}", path.display(), p.scene().description);
     print_table(summaries);
     println!("wall time {wall:.2} s, real-time factor {realtime:.1}");
     if interrupted {
@@ -396,13 +401,13 @@ fn run_info(path: &Path, p: &Prepared) -> anyhow::Result<RunInfo> {
         .filter(|o| o.status.success())
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
     let settings = serde_json::json!({
-        "description": p.scene.description,
-        "robot": p.robot,
-        "estimated": p.estimated,
-        "base_pose": p.scene.robot.base_pose,
-        "controller": p.scene.controller,
-        "simulation": p.scene.simulation,
-        "limits": p.scene.limits,
+        "description": p.scene().description,
+        "robot": p.robot(),
+        "estimated": p.estimated(),
+        "base_pose": p.scene().robot.base_pose,
+        "controller": p.scene().controller,
+        "simulation": p.scene().simulation,
+        "limits": p.scene().limits,
         "parallel_npd": env!("CARGO_PKG_VERSION"),
         "git": git,
         "rapier2d": "0.36",

@@ -233,7 +233,7 @@ fn record_worst(plan: &SweepPlan, dir: &Path, k: usize) -> anyhow::Result<()> {
         let engine = scene.run(ModelKind::Engine, plan.duration)?.trace;
         let analytic = scene.run(ModelKind::Analytic, plan.duration)?.trace;
         for tr in [&engine, &analytic] {
-            stream.begin_labeled(tr.model, tr.samples.len(), label, &scene.robot);
+            stream.begin_labeled(tr.model, tr.samples.len(), label, scene.robot());
             for s in &tr.samples {
                 stream.log(s)?;
             }

@@ -14,6 +14,7 @@ pub const MAX_STEPS: f64 = 1e10;
 
 /// A scene that cannot be used, with where and why.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum SceneError {
     /// The file cannot be read.
     #[error("{file}: {reason}")]
@@ -96,25 +97,27 @@ pub(super) fn setup_error(e: SetupError) -> SceneError {
     }
 }
 
-/// A validated scene, ready to run.
+/// A validated scene, ready to run: only [`Prepared::new`] (and the loaders built on it) make
+/// one, so every value in it has been checked. Change a scene by editing its [`Scene`] and
+/// preparing it again.
 #[derive(Debug, Clone)]
 pub struct Prepared {
-    /// The file's contents.
-    pub scene: Scene,
-    /// The true robot.
-    pub robot: Robot,
-    /// The controller's kinematics.
-    pub estimated: Robot,
-    /// Set points.
-    pub target: Target,
-    /// `X(t0)`.
-    pub x0: Vector2<f64>,
-    /// `X'(t0)`.
-    pub xdot0: Vector2<f64>,
-    /// Physics steps per control period.
-    pub substeps: usize,
-    /// Non-fatal findings (eq. 21 violated, ...).
-    pub warnings: Vec<String>,
+    pub(super) scene: Scene,
+    pub(super) robot: Robot,
+    pub(super) estimated: Robot,
+    pub(super) target: Target,
+    pub(super) x0: Vector2<f64>,
+    pub(super) xdot0: Vector2<f64>,
+    pub(super) substeps: usize,
+    pub(super) warnings: Vec<String>,
+    origin: Origin,
+}
+
+/// Where a prepared scene came from: its name in messages and the text it was parsed from.
+#[derive(Debug, Clone)]
+struct Origin {
+    name: String,
+    text: Option<String>,
 }
 
 /// Finite and positive (or `>= 0` with `allow_zero`), or an error at `path`.
@@ -175,11 +178,77 @@ impl Prepared {
             xdot0,
             substeps,
             warnings: vec![],
+            origin: Origin {
+                name: "scene".into(),
+                text: None,
+            },
         };
         // Build the controller once to surface gain errors now.
         p.controller()?;
         p.warn_about_eq21()?;
         Ok(p)
+    }
+
+    /// Named `name` in messages and outputs, parsed from `text`.
+    pub(super) fn with_origin(mut self, name: &str, text: &str) -> Self {
+        self.origin = Origin {
+            name: name.to_string(),
+            text: Some(text.to_string()),
+        };
+        self
+    }
+
+    /// With `record_every` steps between records instead of the scene's (at least 1).
+    pub fn with_record_every(mut self, n: usize) -> Result<Self, SceneError> {
+        if n == 0 {
+            return Err(field("record_every", "must be at least 1"));
+        }
+        self.scene.simulation.record_every = Some(n);
+        Ok(self)
+    }
+
+    /// The scene as parsed (every field as written, defaults filled in).
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+    /// The true robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+    /// The controller's kinematics (the truth when the scene has no `[estimate]`).
+    pub fn estimated(&self) -> &Robot {
+        &self.estimated
+    }
+    /// The desired motion.
+    pub fn target(&self) -> &Target {
+        &self.target
+    }
+    /// `X(t0)`, m.
+    pub fn x0(&self) -> Vector2<f64> {
+        self.x0
+    }
+    /// `X'(t0)`, m/s.
+    pub fn xdot0(&self) -> Vector2<f64> {
+        self.xdot0
+    }
+    /// Physics steps per control period.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+    /// Non-fatal findings (eq. 21 violated, ...).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+    /// Its name in messages: the file it was read from (`scene` when built in code).
+    pub fn name(&self) -> &str {
+        &self.origin.name
+    }
+    /// The text it was parsed from, or the scene written back as TOML when built in code.
+    pub fn text(&self) -> String {
+        self.origin
+            .text
+            .clone()
+            .unwrap_or_else(|| toml::to_string(&self.scene).unwrap_or_default())
     }
 
     fn warn_about_eq21(&mut self) -> Result<(), SceneError> {

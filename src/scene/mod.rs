@@ -4,19 +4,26 @@
 //! types) or the field path and the reason (semantics).
 
 mod build;
+mod catalog;
 mod controllers;
 mod runs;
 mod sensing;
 mod spec;
 
 pub use build::{MAX_STEPS, Prepared, SceneError};
+pub use catalog::{Kind, Shipped, Source};
 pub use spec::*;
 
 use std::path::Path;
 
 /// Reads and validates a scene file.
 pub fn load(path: &Path) -> Result<Prepared, SceneError> {
-    parse(&read_text(path)?, &path.display().to_string())
+    open(&Source::File(path.to_path_buf()))
+}
+
+/// Reads and validates a scene from a file, a shipped scene or text.
+pub fn open(source: &Source) -> Result<Prepared, SceneError> {
+    parse(&source.read()?, &source.display_name())
 }
 
 /// The text of a scene, sweep or suite file, or an error naming it.
@@ -31,7 +38,7 @@ pub fn read_text(path: &Path) -> Result<String, SceneError> {
 /// path and what was expected, at the value's position:
 /// `scene.toml:12:6: controller.kp: expected a number or a list of numbers, found the string "x"`.
 pub fn parse(text: &str, file: &str) -> Result<Prepared, SceneError> {
-    Prepared::new(parse_toml(text, file)?)
+    Prepared::new(parse_toml(text, file)?).map(|p| p.with_origin(file, text))
 }
 
 /// Deserializes any TOML file of the crate (scenes, sweeps) with the scene's error style: the

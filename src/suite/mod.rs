@@ -169,7 +169,7 @@ fn laws(
     base: &Prepared,
 ) -> Result<Vec<(String, ControllerSpec)>, SweepError> {
     if file.laws.is_empty() {
-        return Ok(vec![("neural_pd".into(), base.scene.controller.clone())]);
+        return Ok(vec![("neural_pd".into(), base.scene().controller.clone())]);
     }
     file.laws
         .iter()
@@ -178,11 +178,12 @@ fn laws(
                 (Some(p), _) => {
                     let path = dir.join(p);
                     scene::parse(&read(&path)?, &path.display().to_string())?
-                        .scene
+                        .scene()
                         .controller
+                        .clone()
                 }
                 (None, Some(c)) => c.clone(),
-                (None, None) => base.scene.controller.clone(),
+                (None, None) => base.scene().controller.clone(),
             };
             Ok((l.name.clone(), c))
         })
@@ -196,13 +197,13 @@ fn case(
     controller: &ControllerSpec,
     duration: f64,
 ) -> Result<Prepared, SceneError> {
-    let mut s = base.scene.clone();
+    let mut s = base.scene().clone();
     s.outputs = Default::default();
     s.controller = controller.clone();
     s.simulation.duration = duration;
     if let Some(p) = &task.path {
         let mut p = p.clone();
-        p.centre = p.centre.or(Some([base.x0.x, base.x0.y]));
+        p.centre = p.centre.or(Some([base.x0().x, base.x0().y]));
         s.target.x = None;
         s.target.schedule = None;
         s.target.path = Some(p);

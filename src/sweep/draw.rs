@@ -122,7 +122,7 @@ impl SweepPlan {
         skip: Option<usize>,
     ) -> Result<Vec<Prepared>, Rejection> {
         let kept = |k: usize| Some(k) != skip;
-        let mut scene = self.base.scene.clone();
+        let mut scene = self.base.scene().clone();
         scene.outputs = Default::default();
         let mut laws: Vec<ControllerSpec> = self.laws.iter().map(|(_, c)| c.clone()).collect();
         let (truth, estimated) = self.robots_for(values, rng, &kept);
@@ -157,8 +157,8 @@ impl SweepPlan {
         rng: &mut ChaCha8Rng,
         kept: &dyn Fn(usize) -> bool,
     ) -> (Robot, Robot) {
-        let nominal = &self.base.robot;
-        let mut truth = nominal.clone();
+        let nominal = self.base.robot();
+        let mut truth: Robot = nominal.clone();
         for (k, (v, value)) in self.vary.iter().zip(values).enumerate() {
             // A skipped parameter still draws its signs, so that the others keep theirs.
             match (kept(k), v.param.neutral()) {
@@ -167,7 +167,7 @@ impl SweepPlan {
                 (false, None) => {}
             }
         }
-        let mut est = self.base.estimated.clone();
+        let mut est = self.base.estimated().clone();
         for ((e, t), n) in est
             .branches
             .iter_mut()

@@ -108,8 +108,8 @@ fn theorem4(
         return (None, None);
     };
     let at =
-        |x: &Vector2<f64>| Theorem4Report::at(&scene.robot, &scene.estimated, &gains, x, c).ok();
-    let x_d = scene.target.points()[0].1;
+        |x: &Vector2<f64>| Theorem4Report::at(scene.robot(), scene.estimated(), &gains, x, c).ok();
+    let x_d = scene.target().points()[0].1;
     let reports: Vec<Theorem4Report> = positions.iter().chain([&x_d]).filter_map(at).collect();
     (at(&x_d), Theorem4Report::worst(&reports))
 }
@@ -141,8 +141,8 @@ impl SweepPlan {
             law: self.laws[law].0.clone(),
             rejected_draws: draw.rejected,
             values: draw.values.clone(),
-            x0: scene.x0.into(),
-            x_d: scene.target.points()[0].1.into(),
+            x0: scene.x0().into(),
+            x_d: scene.target().points()[0].1.into(),
             settled,
             settle_time: settled
                 .then(|| sink.last_outside.map_or(0.0, |t| t + self.record_dt(scene))),
@@ -162,7 +162,7 @@ impl SweepPlan {
 
     /// The time between two records of a scene.
     fn record_dt(&self, scene: &Prepared) -> f64 {
-        scene.record_every() as f64 * scene.scene.simulation.dt
+        scene.record_every() as f64 * scene.scene().simulation.dt
     }
 
     fn run_scene(

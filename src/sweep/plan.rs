@@ -82,11 +82,12 @@ impl SweepPlan {
                     let t = read(&path)?;
                     fingerprint = fnv1a(fingerprint, t.as_bytes());
                     scene::parse(&t, &path.display().to_string())?
-                        .scene
+                        .scene()
                         .controller
+                        .clone()
                 }
                 (None, Some(c)) => c.clone(),
-                (None, None) => base.scene.controller.clone(),
+                (None, None) => base.scene().controller.clone(),
                 (Some(_), Some(_)) => {
                     return Err(SweepError::field(
                         format!("laws[{i}]"),
@@ -103,7 +104,7 @@ impl SweepPlan {
             laws.push((law.name.clone(), controller));
         }
         if laws.is_empty() {
-            laws.push((base.law_name().to_string(), base.scene.controller.clone()));
+            laws.push((base.law_name().to_string(), base.scene().controller.clone()));
         }
         let vary = sweep
             .vary
@@ -149,7 +150,7 @@ impl SweepPlan {
             path: String::new(),
             seed: sweep.seed,
             model,
-            duration: sweep.duration.unwrap_or(base.scene.simulation.duration),
+            duration: sweep.duration.unwrap_or(base.scene().simulation.duration),
             tolerance: sweep.tolerance.unwrap_or(1e-3),
             file: sweep,
             base,
@@ -256,7 +257,7 @@ fn check_vary(vary: &[Vary], base: &Prepared) -> Result<(), SweepError> {
                 format!("`{}` is swept twice", v.name),
             ));
         }
-        if matches!(v.param, Param::TargetX0 | Param::TargetX1) && base.scene.target.x.is_none() {
+        if matches!(v.param, Param::TargetX0 | Param::TargetX1) && base.scene().target.x.is_none() {
             return Err(SweepError::field(
                 format!("vary[{i}].param"),
                 "the base scene's target is a schedule; only a fixed `target.x` can be swept",
