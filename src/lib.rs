@@ -11,9 +11,10 @@
 //! 4. [`engine`]: the rapier adapter (builder, sensors, actuators, plugin);
 //! 5. [`runner`]: closed-loop runs on either model, one fault monitor, traces;
 //! 6. [`verify`] (engine against model) and [`analysis`] (Theorem 4, Lyapunov);
-//! 7. [`scene`] (TOML scene files), then [`record`] (CSV, figures, rerun) and [`perf`]
-//!    (benchmark workloads), then [`sweep`] (robustness campaigns over scenes); the
-//!    `parallel-npd` tool (the `parallel_npd_cli` package) on top.
+//! 7. [`record`] (CSV, figures, rerun), then [`scene`] (TOML scene files, the shipped ones, and
+//!    [`scene::Run`], one run of a scene with its outputs), then [`sweep`] (robustness
+//!    campaigns over scenes) and [`suite`] (the task suite); the `parallel-npd` tool (the
+//!    `parallel_npd_cli` package) on top.
 //!
 //! Features, none on by default: `record` (CSV and PNG/SVG figures), `rerun` (recordings),
 //! `sensing` (seeded sensor noise: rand), `sweep` (Monte-Carlo and grid sweeps and the task
@@ -43,6 +44,42 @@ pub mod suite;
 #[cfg_attr(docsrs, doc(cfg(feature = "sweep")))]
 pub mod sweep;
 pub mod verify;
+
+/// What this library was built from and with, for the metadata of recordings and sweeps: every
+/// value comes from the build itself (Cargo's package version, the dependencies' own version
+/// constants, the commit the build script found), none is typed in.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct BuildInfo {
+    /// This crate's version.
+    pub parallel_npd: &'static str,
+    /// The commit it was built from (a git checkout or a published crate), when known.
+    pub git_commit: Option<&'static str>,
+    /// The engine crate: `rapier2d`, or `rapier2d-f64` with the `f64` feature.
+    pub engine: &'static str,
+    /// Its version.
+    pub engine_version: &'static str,
+    /// `f32` or `f64`.
+    pub engine_precision: &'static str,
+    /// The rerun SDK's version (feature `rerun`).
+    pub rerun: Option<String>,
+}
+
+/// The [`BuildInfo`] of this build.
+pub fn build_info() -> BuildInfo {
+    let f64 = cfg!(feature = "f64");
+    #[cfg(feature = "rerun")]
+    let rerun = Some(rerun::external::re_build_info::CrateVersion::LOCAL.to_string());
+    #[cfg(not(feature = "rerun"))]
+    let rerun = None;
+    BuildInfo {
+        parallel_npd: env!("CARGO_PKG_VERSION"),
+        git_commit: option_env!("PARALLEL_NPD_GIT_COMMIT"),
+        engine: if f64 { "rapier2d-f64" } else { "rapier2d" },
+        engine_version: engine::rapier::VERSION,
+        engine_precision: if f64 { "f64" } else { "f32" },
+        rerun,
+    }
+}
 
 /// The README's Rust snippets, compiled and run as doc tests.
 #[cfg(doctest)]

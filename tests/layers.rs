@@ -1,6 +1,7 @@
 //! The library's layers import only from the layers below them (rapier's acyclic pipeline):
-//! robot -> model -> control -> engine -> runner -> verify, analysis -> scene -> record, perf
-//! -> sweep -> suite.
+//! robot -> model -> control -> engine -> runner -> verify, analysis -> record -> scene ->
+//! perf, sweep -> suite; and the workspace's packages only from the packages below them: the
+//! library, then the tool (`cli/`).
 //! An import of `crate::X` from a module of a layer at or below X's (other than its own
 //! module) fails here, naming the file, the line and both layers.
 
@@ -15,9 +16,9 @@ const LAYERS: [(&str, u32); 12] = [
     ("runner", 4),
     ("verify", 5),
     ("analysis", 5),
-    ("scene", 6),
-    ("record", 7),
-    ("perf", 7),
+    ("record", 6),
+    ("scene", 7),
+    ("perf", 8),
     ("sweep", 8),
     ("suite", 9),
 ];
@@ -155,5 +156,54 @@ fn the_checker_finds_an_upward_import() {
     assert!(
         v[0].contains("`model` (layer 1) uses `crate::engine` (layer 3)"),
         "{v:?}"
+    );
+}
+
+/// The workspace's packages, lowest first: a package may depend only on packages before it.
+const PACKAGES: [(&str, &str); 2] = [(".", "parallel_npd"), ("cli", "parallel_npd_cli")];
+
+/// The workspace packages a manifest depends on (any dependency table).
+fn package_dependencies(manifest: &str) -> Vec<String> {
+    let mut table = String::new();
+    let mut found = Vec::new();
+    for line in manifest.lines() {
+        let line = line.trim();
+        if line.starts_with('[') {
+            table = line.to_string();
+            continue;
+        }
+        if !table.contains("dependencies") {
+            continue;
+        }
+        for (_, name) in PACKAGES {
+            if line.starts_with(&format!("{name} ")) || line.starts_with(&format!("{name}=")) {
+                found.push(name.to_string());
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn no_package_depends_on_a_package_above_it() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (i, (dir, name)) in PACKAGES.iter().enumerate() {
+        let manifest = std::fs::read_to_string(root.join(dir).join("Cargo.toml")).unwrap();
+        assert!(
+            manifest.contains(&format!("name = \"{name}\"")),
+            "{dir}: not {name}"
+        );
+        for dep in package_dependencies(&manifest) {
+            let layer = PACKAGES.iter().position(|(_, n)| *n == dep).unwrap();
+            assert!(
+                layer < i,
+                "{name} (package {i}) depends on {dep} (package {layer})"
+            );
+        }
+    }
+    // And the check sees a dependency where there is one.
+    assert_eq!(
+        package_dependencies("[dependencies]\nparallel_npd = { path = \"..\" }\n"),
+        ["parallel_npd"]
     );
 }

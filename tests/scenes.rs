@@ -264,3 +264,93 @@ fn the_scene_selects_continuous_or_held_control_on_the_analytic_model() {
     let bad = text.replace("[simulation]", "[simulation]\ncontrol = \"sometimes\"");
     assert!(scene::parse(&bad, "tuned.toml").is_err());
 }
+
+/// Every `.toml` under `dir` (recursively), as repository paths.
+fn toml_files(dir: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![std::path::PathBuf::from(dir)];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "toml") {
+                out.push(p.display().to_string().replace('\\', "/"));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn every_scene_sweep_and_suite_file_is_shipped_as_it_is_on_disk() {
+    use parallel_npd::scene::Shipped;
+    let mut files = toml_files("scenes");
+    files.extend(toml_files("sweeps"));
+    files.sort();
+    let mut shipped: Vec<String> = Shipped::all()
+        .iter()
+        .map(|s| s.path().to_string())
+        .collect();
+    shipped.sort();
+    assert_eq!(
+        files, shipped,
+        "the shipped list in src/scene/catalog.rs is out of date"
+    );
+    for s in Shipped::all() {
+        assert_eq!(
+            s.text(),
+            std::fs::read_to_string(s.path()).unwrap(),
+            "{}",
+            s.path()
+        );
+        assert!(!s.description().is_empty(), "{}: no description", s.path());
+    }
+}
+
+#[test]
+fn a_name_resolves_to_the_shipped_file_and_a_path_wins_over_a_name() {
+    use parallel_npd::scene::{Kind, Source};
+    let by_name = Source::resolve("tuned", Kind::Scene).unwrap();
+    assert!(matches!(by_name, Source::Shipped(s) if s.path() == "scenes/tuned.toml"));
+    // A name both a scene and a sweep have means the one of the kind asked for.
+    let sweep = Source::resolve("camera", Kind::Sweep).unwrap();
+    assert!(matches!(sweep, Source::Shipped(s) if s.path() == "sweeps/camera.toml"));
+    // The repository path names a shipped file from anywhere; here it exists on disk: the
+    // file wins.
+    let file = Source::resolve("scenes/tuned.toml", Kind::Scene).unwrap();
+    assert!(matches!(file, Source::File(_)), "{file:?}");
+    let e = Source::resolve("no_such_scene", Kind::Scene).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("no shipped scene of that name (shipped: baseline_joint_pd"),
+        "{e}"
+    );
+    assert!(
+        Source::resolve("gains", Kind::Scene).is_err(),
+        "a sweep is not a scene"
+    );
+    // A shipped scene prepares exactly like its file.
+    let a = scene::open(&by_name).unwrap();
+    let b = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    assert_eq!(a.scene(), b.scene());
+    assert_eq!(a.text(), b.text());
+}
+
+#[test]
+fn a_shipped_sweep_and_suite_read_their_scenes_from_the_shipped_set() {
+    use parallel_npd::scene::{Kind, Source};
+    let sweep = Source::resolve("kinematic_uncertainty", Kind::Sweep).unwrap();
+    // `scene = "../scenes/tuned.toml"` from `sweeps/`.
+    let base = sweep.beside("../scenes/tuned.toml").unwrap();
+    assert!(matches!(base, Source::Shipped(s) if s.path() == "scenes/tuned.toml"));
+    assert!(sweep.beside("../../etc/passwd").is_err());
+    assert!(sweep.beside("missing.toml").is_err());
+    let key = sweep.key();
+    assert_eq!(key, "shipped:sweeps/kinematic_uncertainty.toml");
+    assert_eq!(Source::from_key(&key), sweep);
+    let suite = Source::resolve("suite", Kind::Suite).unwrap();
+    let robot = suite.beside("../tuned.toml").unwrap();
+    assert!(matches!(robot, Source::Shipped(s) if s.path() == "scenes/tuned.toml"));
+}

@@ -2,9 +2,8 @@
 
 use super::load;
 use super::signals::Interrupts;
-use anyhow::Context;
 use parallel_npd::runner::{Collector, ModelKind, RunOutcome, Stop, Trace};
-use parallel_npd::scene::{self, Prepared};
+use parallel_npd::scene::{Kind, Prepared, Shipped};
 use parallel_npd::verify::compare_traces;
 use std::path::Path;
 
@@ -42,13 +41,13 @@ fn record_comparison(rrd: &Path, p: &Prepared, te: &Trace, ta: &Trace) -> anyhow
 }
 
 pub(crate) fn compare(
-    path: &Path,
+    scene: &str,
     duration: Option<f64>,
     json: bool,
     rrd: Option<&Path>,
     stop: &Interrupts,
 ) -> anyhow::Result<i32> {
-    let p = load(path)?;
+    let p = load(scene)?;
     let duration = duration.unwrap_or(p.scene().simulation.duration);
     p.check_duration(duration)?;
     let engine = collect(&p, ModelKind::Engine, duration, stop)?;
@@ -79,7 +78,7 @@ pub(crate) fn compare(
     } else {
         println!(
             "{}: engine vs analytic over {duration} s ({} samples)",
-            path.display(),
+            p.name(),
             a.samples
         );
         println!(
@@ -104,9 +103,9 @@ pub(crate) fn compare(
     Ok(0)
 }
 
-pub(crate) fn check(path: &Path, duration: Option<f64>) -> anyhow::Result<i32> {
-    let p = load(path)?;
-    println!("{}: ok ({})", path.display(), p.scene().description);
+pub(crate) fn check(scene: &str, duration: Option<f64>) -> anyhow::Result<i32> {
+    let p = load(scene)?;
+    println!("{}: ok ({})", p.name(), p.scene().description);
     let Some(r) = p.theorem4()? else {
         return Ok(0);
     };
@@ -158,11 +157,11 @@ fn print_theorem4(title: &str, r: &parallel_npd::analysis::Theorem4Report) {
     );
 }
 
-pub(crate) fn describe(path: &Path) -> anyhow::Result<i32> {
-    let p = load(path)?;
+pub(crate) fn describe(scene: &str) -> anyhow::Result<i32> {
+    let p = load(scene)?;
     let sim = &p.scene().simulation;
     let json = serde_json::json!({
-        "scene": path.display().to_string(),
+        "scene": p.name(),
         "description": p.scene().description,
         "robot": p.robot(),
         "estimated": p.estimated(),
@@ -184,19 +183,42 @@ pub(crate) fn describe(path: &Path) -> anyhow::Result<i32> {
     Ok(0)
 }
 
+/// Every shipped scene, sweep and suite with its description, by kind.
 pub(crate) fn list() -> anyhow::Result<i32> {
-    let mut entries: Vec<_> = std::fs::read_dir("scenes")
-        .context("no scenes/ directory here")?
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    entries.sort();
-    for e in entries {
-        match scene::load(&e) {
-            Ok(p) => println!("{:<36} {}", e.display(), p.scene().description),
-            Err(err) => println!("{:<36} INVALID: {err}", e.display()),
+    for (kind, title, how) in [
+        (Kind::Scene, "scenes", "parallel-npd run NAME"),
+        (Kind::Sweep, "sweeps", "parallel-npd sweep NAME"),
+        (Kind::Suite, "task suite", "parallel-npd suite NAME"),
+    ] {
+        println!("{title} ({how}; parallel-npd show NAME prints one):");
+        for s in Shipped::all().iter().filter(|s| s.kind() == kind) {
+            println!("  {:<28} {}", s.name(), s.description());
         }
     }
+    Ok(0)
+}
+
+/// A shipped file's text, to start one's own from: by name (`paper`, `gains`, `suite`; a
+/// name both a scene and a sweep have needs its directory, `sweeps/camera`) or by path.
+pub(crate) fn show(name: &str) -> anyhow::Result<i32> {
+    let path = name.strip_suffix(".toml").unwrap_or(name);
+    let by_path = Shipped::at(&format!("{path}.toml"));
+    let by_name: Vec<&Shipped> = Shipped::all().iter().filter(|s| s.name() == path).collect();
+    let found = match (by_path, by_name.as_slice()) {
+        (Some(s), _) => s,
+        (None, [s]) => *s,
+        (None, []) => anyhow::bail!(
+            "`{name}`: no shipped scene, sweep or suite of that name (`parallel-npd list`)"
+        ),
+        (None, several) => anyhow::bail!(
+            "`{name}` is shipped as {}: name one of them",
+            several
+                .iter()
+                .map(|s| format!("`{}`", s.path().trim_end_matches(".toml")))
+                .collect::<Vec<_>>()
+                .join(" and ")
+        ),
+    };
+    print!("{}", found.text());
     Ok(0)
 }

@@ -17,10 +17,12 @@ mod sweep;
 
 use clap::{Parser, Subcommand};
 use parallel_npd::runner::{Fault, ModelKind, Stop};
-use parallel_npd::scene::{self, ModelChoice, Prepared};
-use std::path::{Path, PathBuf};
+use parallel_npd::scene::{self, Kind, ModelChoice, Prepared, Source};
+use std::path::PathBuf;
 
-const DEFAULT_SCENE: &str = "scenes/paper.toml";
+/// What `parallel-npd` with no arguments runs: the paper's scene (a file of that name in the
+/// working directory, else the shipped one).
+const DEFAULT_SCENE: &str = "paper";
 
 #[derive(Parser)]
 #[command(
@@ -67,8 +69,8 @@ pub(crate) struct Outputs {
 enum Command {
     /// Run a scene.
     Run {
-        /// Scene file.
-        scene: PathBuf,
+        /// Scene file, or the name of a shipped scene (`parallel-npd list`).
+        scene: String,
         /// Override the scene's model: engine, analytic or both.
         #[arg(long, value_parser = clap::builder::ValueParser::new(str::parse::<ModelChoice>))]
         model: Option<ModelChoice>,
@@ -86,8 +88,8 @@ enum Command {
     },
     /// Run engine and analytic model and report their agreement.
     Compare {
-        /// Scene file.
-        scene: PathBuf,
+        /// Scene file, or the name of a shipped scene.
+        scene: String,
         /// Override the duration, s.
         #[arg(long)]
         duration: Option<f64>,
@@ -101,8 +103,8 @@ enum Command {
     /// Validate a scene and print the Theorem 4 report, at X_d and worst along a run of the
     /// analytic model.
     Check {
-        /// Scene file.
-        scene: PathBuf,
+        /// Scene file, or the name of a shipped scene.
+        scene: String,
         /// Length of the analytic run for the worst case, s (default: the scene's; 0 skips it).
         #[arg(long)]
         duration: Option<f64>,
@@ -110,24 +112,30 @@ enum Command {
     /// Print what a scene resolves to, as JSON: the true and estimated robots, X(t0), the
     /// joint angles there, the time step (for external tools such as `peers/mujoco`).
     Describe {
-        /// Scene file.
-        scene: PathBuf,
+        /// Scene file, or the name of a shipped scene.
+        scene: String,
     },
-    /// List the shipped scenes.
+    /// List the shipped scenes, sweeps and the task suite, with their descriptions.
     List,
+    /// Print a shipped scene, sweep or suite, to start your own from
+    /// (`parallel-npd show paper > my.toml`).
+    Show {
+        /// Its name (`paper`, `sweeps/gains`, `suite`) or its path (`scenes/paper.toml`).
+        name: String,
+    },
     /// Run a robustness sweep (Monte-Carlo draws and grids over a scene, several laws on
     /// identical draws): samples.csv, summary.json and figures in --out.
     Sweep {
-        /// Sweep file (`sweeps/*.toml`).
-        sweep: PathBuf,
+        /// Sweep file, or the name of a shipped sweep (`parallel-npd list`).
+        sweep: String,
         #[command(flatten)]
         request: sweep::Request,
     },
     /// Run the task suite (every robot x task x law, in parallel) and print one table.
     Suite {
-        /// Suite file.
-        #[arg(default_value = "scenes/suite/suite.toml")]
-        suite: PathBuf,
+        /// Suite file, or the name of a shipped suite.
+        #[arg(default_value = "suite")]
+        suite: String,
         /// Which model(s): engine, analytic or both.
         #[arg(long, default_value = "both", value_parser = clap::builder::ValueParser::new(str::parse::<ModelChoice>))]
         model: ModelChoice,
@@ -197,7 +205,7 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
                 record_every: None,
                 max_output: 2e9,
             };
-            run::run(Path::new(DEFAULT_SCENE), req, Outputs::default(), stop)
+            run::run(DEFAULT_SCENE, req, Outputs::default(), stop)
         }
         Some(Command::Run {
             scene,
@@ -224,6 +232,7 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
         Some(Command::Check { scene, duration }) => inspect::check(&scene, duration),
         Some(Command::Describe { scene }) => inspect::describe(&scene),
         Some(Command::List) => inspect::list(),
+        Some(Command::Show { name }) => inspect::show(&name),
         Some(Command::Sweep {
             sweep: file,
             request,
@@ -265,8 +274,9 @@ pub(crate) fn stop_code(stop: &Stop, signals: &signals::Interrupts) -> i32 {
     }
 }
 
-pub(crate) fn load(path: &Path) -> anyhow::Result<Prepared> {
-    let p = scene::load(path)?;
+/// The scene `arg` names (a file, or a shipped scene), its warnings printed.
+pub(crate) fn load(arg: &str) -> anyhow::Result<Prepared> {
+    let p = scene::open(&Source::resolve(arg, Kind::Scene)?)?;
     for w in p.warnings() {
         eprintln!("warning: {w}");
     }

@@ -1,32 +1,28 @@
 //! `suite`: the task suite as one table (or JSON rows).
 
 use crate::signals::Interrupts;
-use parallel_npd::runner::ModelKind;
-use parallel_npd::scene::ModelChoice;
+use parallel_npd::scene::{Kind, ModelChoice, Source};
 use parallel_npd::suite::{Row, Suite};
-use std::path::Path;
+use parallel_npd::sweep::SweepError;
 
 /// `parallel-npd suite [SUITE] [--model ...] [--threads T] [--json]`.
 pub(crate) fn suite(
-    path: &Path,
+    path: &str,
     model: ModelChoice,
     threads: usize,
     json: bool,
     stop: &Interrupts,
 ) -> anyhow::Result<i32> {
     let _ = stop;
-    let suite = match Suite::load(path) {
+    let source = Source::resolve(path, Kind::Suite).map_err(SweepError::from);
+    let suite = match source.and_then(|s| Suite::open(&s)) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
             return Ok(2);
         }
     };
-    let models = match model {
-        ModelChoice::Engine => vec![ModelKind::Engine],
-        ModelChoice::Analytic => vec![ModelKind::Analytic],
-        ModelChoice::Both => vec![ModelKind::Engine, ModelKind::Analytic],
-    };
+    let models = model.models();
     let rows = match suite.run(&models, threads) {
         Ok(r) => r,
         Err(e) => {

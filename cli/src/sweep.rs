@@ -4,6 +4,7 @@
 use crate::signals::Interrupts;
 use parallel_npd::record::{RecordingTarget, RerunStream, RunInfo};
 use parallel_npd::runner::ModelKind;
+use parallel_npd::scene::{Kind, Source};
 use parallel_npd::sweep::{self, RunOptions, Shard, SweepError, SweepPlan};
 use std::path::{Path, PathBuf};
 
@@ -50,7 +51,7 @@ struct Bar<'a> {
     stop: &'a Interrupts,
 }
 
-impl sweep::Observer for Bar<'_> {
+impl parallel_npd::runner::Observer for Bar<'_> {
     fn progress(&self, done: u64, total: u64) {
         self.bar.set_length(total);
         self.bar.set_position(done);
@@ -86,8 +87,8 @@ fn fail(e: SweepError, stop: &Interrupts) -> anyhow::Result<i32> {
     Ok(code)
 }
 
-fn plan_for(path: &Path, req: &Request) -> Result<SweepPlan, SweepError> {
-    let mut plan = SweepPlan::load(path)?;
+fn plan_for(arg: &str, req: &Request) -> Result<SweepPlan, SweepError> {
+    let mut plan = SweepPlan::open(&Source::resolve(arg, Kind::Sweep)?)?;
     if let Some(n) = req.samples {
         plan = plan.with_samples(n, "--samples")?;
     }
@@ -104,7 +105,7 @@ fn plan_for(path: &Path, req: &Request) -> Result<SweepPlan, SweepError> {
 }
 
 /// `parallel-npd sweep SWEEP.toml ...`
-pub(crate) fn sweep(path: &Path, req: Request, stop: &Interrupts) -> anyhow::Result<i32> {
+pub(crate) fn sweep(path: &str, req: Request, stop: &Interrupts) -> anyhow::Result<i32> {
     let setup = || -> Result<(SweepPlan, RunOptions), SweepError> {
         let plan = plan_for(path, &req)?;
         let shard = req

@@ -199,3 +199,107 @@ fn torque_saturation_is_counted_and_reported() {
         .unwrap();
     assert!(String::from_utf8_lossy(&table.stdout).contains("torque limits hit in"));
 }
+
+/// The tool run from an empty directory outside the repository.
+fn bin_in_empty_dir(name: &str) -> (Command, PathBuf) {
+    let dir = common::scratch("anywhere", name);
+    let mut c = Command::new(env!("CARGO_BIN_EXE_parallel-npd"));
+    c.current_dir(&dir);
+    (c, dir)
+}
+
+#[test]
+fn the_tool_works_from_an_empty_directory_with_the_shipped_scenes() {
+    let (mut c, dir) = bin_in_empty_dir("run");
+    let o = c
+        .args(["run", "paper", "--duration", "0.2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // The scene's own outputs, written here.
+    for f in [
+        "out/paper.rrd",
+        "out/paper_fig3_error.png",
+        "out/paper_fig4_path.png",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.starts_with("scenes/paper.toml: The paper's Section IV"),
+        "{stdout}"
+    );
+    // The repository path of a shipped scene works too.
+    let (mut c, _) = bin_in_empty_dir("by_path");
+    let o = c
+        .args(["check", "scenes/tuned.toml", "--duration", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn list_names_every_shipped_scene_sweep_and_the_suite() {
+    let (mut c, _) = bin_in_empty_dir("list");
+    let o = c.arg("list").output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for s in parallel_npd::scene::Shipped::all() {
+        let line = format!("  {:<28} {}", s.name(), s.description());
+        assert!(text.contains(&line), "{line:?} missing from\n{text}");
+    }
+    assert!(text.contains("sweeps (parallel-npd sweep NAME"), "{text}");
+}
+
+#[test]
+fn show_prints_a_shipped_file_to_start_from_and_refuses_an_ambiguous_name() {
+    let (mut c, dir) = bin_in_empty_dir("show");
+    let o = c.args(["show", "paper"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let paper = std::fs::read_to_string(common::repo().join("scenes/paper.toml")).unwrap();
+    assert_eq!(String::from_utf8_lossy(&o.stdout), paper);
+    // What `show` printed is a scene the tool runs.
+    std::fs::write(dir.join("my.toml"), &o.stdout).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
+        .current_dir(&dir)
+        .args(["check", "my.toml", "--duration", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (mut c, _) = bin_in_empty_dir("show_ambiguous");
+    let o = c.args(["show", "camera"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("`camera` is shipped as `scenes/camera` and `sweeps/camera`"),
+        "{}",
+        stderr(&o)
+    );
+    let (mut c, _) = bin_in_empty_dir("show_sweep");
+    let o = c.args(["show", "sweeps/camera"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("scene = \"../scenes/camera.toml\""));
+}
+
+#[test]
+fn a_shipped_sweep_runs_from_an_empty_directory_and_merge_finds_it_again() {
+    let (mut c, dir) = bin_in_empty_dir("sweep");
+    let args = ["sweep", "payload", "--samples", "2", "--duration", "0.2"];
+    for k in ["1/2", "2/2"] {
+        let out = format!("shard{}", &k[..1]);
+        let o = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
+            .current_dir(&dir)
+            .args(args)
+            .args(["--shard", k, "--out", &out])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    let o = c
+        .args(["merge", "--out", "merged", "shard1", "shard2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(dir.join("merged/samples.csv").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,7 +1,8 @@
 //! Sweeps: identical results for any thread count and any shard split, a killed sweep resumed
 //! equals an uninterrupted one, the Wilson interval, and every bad input a clear error (exit 2).
 
-use parallel_npd::sweep::{self, Observer, RunOptions, Shard, SweepError, SweepPlan};
+use parallel_npd::runner::Observer;
+use parallel_npd::sweep::{self, RunOptions, Shard, SweepError, SweepPlan};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -381,7 +382,11 @@ fn one_draw(vary: &str) -> sweep::Draw {
         "description = \"t\"\nscene = \"{}/tuned.toml\"\nduration = 1.0\n{vary}",
         scenes()
     );
-    let plan = SweepPlan::parse(&text, "t.toml", "t", Path::new(".")).unwrap();
+    let source = parallel_npd::scene::Source::Text {
+        name: "t.toml".into(),
+        text,
+    };
+    let plan = SweepPlan::open(&source).unwrap();
     plan.draw(0).unwrap()
 }
 

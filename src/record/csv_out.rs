@@ -10,6 +10,12 @@ use std::io::BufWriter;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+/// Bytes of CSV for `samples` rows of a run with `m` actuators: about 17 bytes per value
+/// (measured on the shipped scenes), `12 + m` values per row.
+pub(crate) fn estimated_csv_bytes(samples: f64, m: usize) -> f64 {
+    samples * 17.0 * (12.0 + m as f64)
+}
+
 /// A CSV file written one sample at a time.
 pub struct CsvStream {
     writer: csv::Writer<BufWriter<File>>,

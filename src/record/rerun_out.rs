@@ -64,6 +64,20 @@ pub fn probe_viewer_address(addr: &str) -> Result<(), RecordError> {
     )))
 }
 
+/// Bytes of recording for `samples` samples of a run with `m` actuators (measured on the
+/// shipped scenes): about 60 bytes per scalar (`11 + m` a sample) and 100 per drawn point
+/// (`2m + 1` a sample), plus the path re-logged about 200 times (half its points on average).
+pub(crate) fn estimated_recording_bytes(samples: f64, m: usize) -> f64 {
+    let m = m as f64;
+    samples * (60.0 * (11.0 + m) + 100.0 * (2.0 * m + 1.0) + 200.0 * 8.0 * 0.5)
+}
+
+/// Whether a `rerun` viewer is on the `PATH` (what [`RecordingTarget::Spawn`] starts).
+pub fn viewer_installed() -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|paths| std::env::split_paths(&paths).any(|d| d.join("rerun").is_file()))
+}
+
 /// A recording written as the run goes: every sample is logged when it is recorded, so a
 /// killed or interrupted run keeps its recording up to there.
 pub struct RerunStream {

@@ -112,6 +112,21 @@ impl SampleSink for Collector<'_> {
     }
 }
 
+/// What a front end sees of long work (a run of a scene, a sweep, the task suite) as it goes:
+/// progress, and a way to ask it to stop. Finished work is kept when it stops.
+pub trait Observer: Sync {
+    /// `done` of `total` units (steps of a run, samples of a sweep, runs of the suite) are
+    /// finished.
+    fn progress(&self, _done: u64, _total: u64) {}
+    /// Whether to stop now.
+    fn stop_requested(&self) -> bool {
+        false
+    }
+}
+
+/// No progress shown, never stopped.
+impl Observer for () {}
+
 /// A closed loop that advances in fixed steps and can be sampled: the analytic model and the
 /// engine. [`Simulation::run`] is the one recording loop both share.
 pub trait Simulation {

@@ -6,12 +6,15 @@
 mod build;
 mod catalog;
 mod controllers;
+mod outputs;
+mod run;
 mod runs;
 mod sensing;
 mod spec;
 
 pub use build::{MAX_STEPS, Prepared, SceneError};
 pub use catalog::{Kind, Shipped, Source};
+pub use run::{KEPT_SAMPLES, ModelRun, Run, RunError, RunReport};
 pub use spec::*;
 
 use std::path::Path;

@@ -452,6 +452,18 @@ pub enum ModelChoice {
     Both,
 }
 
+impl ModelChoice {
+    /// The models it names, the engine first.
+    pub fn models(self) -> Vec<crate::runner::ModelKind> {
+        use crate::runner::ModelKind;
+        match self {
+            ModelChoice::Engine => vec![ModelKind::Engine],
+            ModelChoice::Analytic => vec![ModelKind::Analytic],
+            ModelChoice::Both => vec![ModelKind::Engine, ModelKind::Analytic],
+        }
+    }
+}
+
 impl std::str::FromStr for ModelChoice {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {

@@ -3,7 +3,7 @@
 //! in parallel; one row of tracking metrics per run.
 
 use crate::runner::{Disturbance, ModelKind, RunSummary, Sample, SampleSink, SummaryBuilder};
-use crate::scene::{self, ControllerSpec, PathSpec, Prepared, SceneError, SensingSpec};
+use crate::scene::{self, ControllerSpec, PathSpec, Prepared, SceneError, SensingSpec, Source};
 use crate::sweep::SweepError;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -85,24 +85,23 @@ pub struct Suite {
     pub cases: Vec<(String, String, String, Prepared)>,
 }
 
-fn read(path: &Path) -> Result<String, SweepError> {
-    Ok(scene::read_text(path)?)
-}
-
 impl Suite {
     /// Reads a suite file and prepares every case (an invalid combination is an error naming
     /// the robot, the task and the law).
     pub fn load(path: &Path) -> Result<Self, SweepError> {
-        let file: SuiteFile = scene::parse_toml(&read(path)?, &path.display().to_string())?;
-        let dir = path.parent().unwrap_or(Path::new("."));
+        Self::open(&Source::File(path.to_path_buf()))
+    }
+
+    /// Reads a suite from a file, the shipped suite or text, and the scenes it names (beside a
+    /// file, among the shipped files for the shipped suite).
+    pub fn open(source: &Source) -> Result<Self, SweepError> {
+        let file: SuiteFile = scene::parse_toml(&source.read()?, &source.display_name())?;
         let mut cases = Vec::new();
         for robot in &file.robots {
-            let base_path = dir.join(robot);
-            let base = scene::parse(&read(&base_path)?, &base_path.display().to_string())?;
-            let name = base_path
-                .file_stem()
-                .map_or(robot.clone(), |s| s.to_string_lossy().into());
-            let laws = laws(&file, dir, &base)?;
+            let base_source = source.beside(robot)?;
+            let base = scene::parse(&base_source.read()?, &base_source.display_name())?;
+            let name = base_source.stem();
+            let laws = laws(&file, source, &base)?;
             for task in &file.tasks {
                 for (law, controller) in &laws {
                     let scene = case(&base, task, controller, file.duration).map_err(|e| {
@@ -165,7 +164,7 @@ impl SampleSink for Metrics {
 /// or the robot's own.
 fn laws(
     file: &SuiteFile,
-    dir: &Path,
+    suite: &Source,
     base: &Prepared,
 ) -> Result<Vec<(String, ControllerSpec)>, SweepError> {
     if file.laws.is_empty() {
@@ -176,8 +175,8 @@ fn laws(
         .map(|l| {
             let c = match (&l.scene, &l.controller) {
                 (Some(p), _) => {
-                    let path = dir.join(p);
-                    scene::parse(&read(&path)?, &path.display().to_string())?
+                    let law = suite.beside(p)?;
+                    scene::parse(&law.read()?, &law.display_name())?
                         .scene()
                         .controller
                         .clone()

@@ -7,6 +7,7 @@ use super::outcome::Outcome;
 use super::plan::SweepPlan;
 use super::store::{Appender, Manifest, read_rows, write_rows};
 use super::summary::Summary;
+use crate::runner::Observer;
 use rayon::prelude::*;
 use std::collections::{BTreeMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -70,18 +71,6 @@ pub struct RunOptions {
     /// Format of the figures: `png` or `svg`.
     pub plots: String,
 }
-
-/// What a front end sees of a running sweep.
-pub trait Observer: Sync {
-    /// `done` of `total` samples of this shard are finished.
-    fn progress(&self, _done: u64, _total: u64) {}
-    /// Whether to stop (samples in flight are dropped; finished ones are kept).
-    fn stop_requested(&self) -> bool {
-        false
-    }
-}
-
-impl Observer for () {}
 
 const PARTIAL: &str = "samples.partial.csv";
 const FINAL: &str = "samples.csv";
@@ -392,7 +381,7 @@ pub fn merge(
 /// manifest's seed, sample count, model and duration. `merge` uses it.
 pub fn plan_of(dir: &Path) -> Result<SweepPlan, SweepError> {
     let m = Manifest::read(&dir.join(MANIFEST))?;
-    let plan = SweepPlan::load(Path::new(&m.sweep_path))?;
+    let plan = SweepPlan::open(&crate::scene::Source::from_key(&m.sweep_path))?;
     let cells = plan.cells().max(1);
     let plan = plan
         .with_seed(m.seed)

@@ -18,7 +18,7 @@ mod store;
 mod summary;
 
 pub use draw::{Draw, MAX_TRIES, Rejection};
-pub use exec::{Observer, RunOptions, Shard, execute, finalize, merge, plan_of};
+pub use exec::{RunOptions, Shard, execute, finalize, merge, plan_of};
 pub use outcome::{Outcome, OutcomeSink};
 pub use params::{Dist, Gain, PARAM_NAMES, Param, Vary};
 pub use plan::{MAX_SAMPLES, SweepPlan};

@@ -4,7 +4,7 @@ use super::SweepError;
 use super::params::{Dist, Param, Vary};
 use super::spec::SweepFile;
 use crate::runner::ModelKind;
-use crate::scene::{self, ControllerSpec, Prepared, SceneError};
+use crate::scene::{self, ControllerSpec, Prepared, SceneError, Source};
 use std::path::Path;
 
 /// The largest sweep, in samples.
@@ -15,7 +15,8 @@ pub const MAX_SAMPLES: u64 = 10_000_000;
 pub struct SweepPlan {
     /// The sweep file's name (without directory and extension).
     pub name: String,
-    /// The file's absolute path (empty when parsed from text).
+    /// Where it was read from, as [`Source::key`] gives it (a file's absolute path, or
+    /// `shipped:sweeps/NAME.toml`): `merge` reads it again from there.
     pub path: String,
     /// The file as parsed.
     pub file: SweepFile,
@@ -39,10 +40,6 @@ pub struct SweepPlan {
     pub fingerprint: u64,
 }
 
-fn read(path: &Path) -> Result<String, SweepError> {
-    Ok(scene::read_text(path)?)
-}
-
 /// FNV-1a: a hash that stays the same across Rust versions and machines.
 fn fnv1a(hash: u64, bytes: &[u8]) -> u64 {
     bytes.iter().fold(hash, |h, b| {
@@ -53,35 +50,29 @@ fn fnv1a(hash: u64, bytes: &[u8]) -> u64 {
 const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
 
 impl SweepPlan {
-    /// Reads a sweep file and the scenes it names.
+    /// Reads a sweep file and the scenes it names (relative to the file).
     pub fn load(path: &Path) -> Result<Self, SweepError> {
-        let text = read(path)?;
-        let name = path
-            .file_stem()
-            .map_or("sweep".into(), |s| s.to_string_lossy().to_string());
-        let dir = path.parent().unwrap_or(Path::new("."));
-        let mut plan = Self::parse(&text, &path.display().to_string(), &name, dir)?;
-        plan.path = std::fs::canonicalize(path)
-            .map_or(path.display().to_string(), |p| p.display().to_string());
-        Ok(plan)
+        Self::open(&Source::File(path.to_path_buf()))
     }
 
-    /// Parses sweep text; scene paths are relative to `dir`.
-    pub fn parse(text: &str, file: &str, name: &str, dir: &Path) -> Result<Self, SweepError> {
-        let sweep: SweepFile = scene::parse_toml(text, file)?;
+    /// Reads a sweep from a file, a shipped sweep or text, and the scenes it names (beside a
+    /// file, among the shipped files for a shipped sweep).
+    pub fn open(source: &Source) -> Result<Self, SweepError> {
+        let text = source.read()?;
+        let sweep: SweepFile = scene::parse_toml(&text, &source.display_name())?;
         let mut fingerprint = fnv1a(FNV_OFFSET, text.as_bytes());
-        let base_path = dir.join(&sweep.scene);
-        let base_text = read(&base_path)?;
+        let base_source = source.beside(&sweep.scene)?;
+        let base_text = base_source.read()?;
         fingerprint = fnv1a(fingerprint, base_text.as_bytes());
-        let base = scene::parse(&base_text, &base_path.display().to_string())?;
+        let base = scene::parse(&base_text, &base_source.display_name())?;
         let mut laws = Vec::new();
         for (i, law) in sweep.laws.iter().enumerate() {
             let controller = match (&law.scene, &law.controller) {
                 (Some(p), None) => {
-                    let path = dir.join(p);
-                    let t = read(&path)?;
+                    let law_source = source.beside(p)?;
+                    let t = law_source.read()?;
                     fingerprint = fnv1a(fingerprint, t.as_bytes());
-                    scene::parse(&t, &path.display().to_string())?
+                    scene::parse(&t, &law_source.display_name())?
                         .scene()
                         .controller
                         .clone()
@@ -113,7 +104,9 @@ impl SweepPlan {
             .map(|(i, v)| Vary::parse(v, i))
             .collect::<Result<Vec<_>, _>>()?;
         check_vary(&vary, &base)?;
-        Self::assemble(sweep, name, base, laws, vary, fingerprint)
+        let mut plan = Self::assemble(sweep, &source.stem(), base, laws, vary, fingerprint)?;
+        plan.path = source.key();
+        Ok(plan)
     }
 
     fn assemble(
