@@ -194,8 +194,7 @@ impl Runner {
     fn fresh(workload: Workload, p: &Prepared) -> Result<State, PerfError> {
         Ok(match workload {
             Workload::AnalyticRk4Step => {
-                let mut robot = p.robot().clone();
-                robot.gravity = [0.0, 0.0];
+                let robot = p.robot().clone().with_gravity([0.0, 0.0])?;
                 State::OpenLoop {
                     robot,
                     y: [p.x0()[0], p.x0()[1], 0.0, 0.0],
@@ -203,8 +202,7 @@ impl Runner {
                 }
             }
             Workload::AnalyticSimStep => {
-                let mut robot = p.robot().clone();
-                robot.gravity = [0.0, 0.0];
+                let robot = p.robot().clone().with_gravity([0.0, 0.0])?;
                 let hold = Controller::fixed(ZeroTorque::new(robot.n()));
                 let control = ControlLoop::new(hold, p.target().clone(), None)?;
                 let dt = p.scene().simulation.dt;

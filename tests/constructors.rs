@@ -117,13 +117,9 @@ fn neural_pd_gains_of_the_wrong_size_or_not_positive_definite_are_named() {
     let five = RbfNetwork::diagonal(4, 8, 10.0, 5.0, 2).unwrap();
     let e = NeuralPd::new(gains(), five, Robot::paper()).err().unwrap();
     assert!(matches!(e, ControlError::Network(_)), "{e}");
-    // An invalid estimated robot.
-    let mut r = Robot::paper();
-    r.branches[1].a = -0.1;
-    assert!(matches!(
-        NeuralPd::new(gains(), net(), r),
-        Err(ControlError::Kinematics(_))
-    ));
+    // An invalid estimated robot cannot even be made: Robot::new names the field.
+    let e = common::edited(Robot::paper(), |d| d.branches[1].a = -0.1).unwrap_err();
+    assert!(e.to_string().contains("branch 2: field `a`"), "{e}");
     // Initial weights of the wrong size.
     let law = NeuralPd::new(gains(), net(), Robot::paper()).unwrap();
     assert!(law.with_initial_weights(vec![0.0; 5]).is_err());

@@ -71,7 +71,7 @@ fn a_turned_base_gets_gravity_in_its_own_frame() {
     );
     let mut world = world();
     let p = plugin(&mut world, base);
-    let g = p.handles().robot().gravity;
+    let g = p.handles().robot().gravity();
     let (s, c) = 0.5f64.sin_cos();
     // World gravity (0, -9.8) seen from a frame turned by +0.5 rad.
     let expect = [-9.8 * s, -9.8 * c];

@@ -152,10 +152,11 @@ fn a_rotated_and_translated_base_matches_the_analytic_model() {
     // Gravity is turned into the robot frame, so the robot hangs differently, and the engine
     // must still agree with the model of the same robot under the turned gravity.
     let base = BasePose::new([0.4, 0.1], 0.5).unwrap();
-    let mut turned = Robot::paper();
     let g = Vector2::new(0.0, -9.8);
     let (s, c) = (-0.5f64).sin_cos();
-    turned.gravity = [c * g[0] - s * g[1], s * g[0] + c * g[1]];
+    let turned = Robot::paper()
+        .with_gravity([c * g[0] - s * g[1], s * g[0] + c * g[1]])
+        .unwrap();
     let make = || pd_gravity_loop(&turned);
     // The engine's world gravity is the robot's turned back by the base angle: straight down.
     let (te, ta) = run_robot(&turned, &make, config(1e-3, 4, 1), 2.0, base);
@@ -195,11 +196,13 @@ fn a_translated_base_gives_the_same_relative_trajectory() {
 fn joint_friction_from_the_description_matches_in_the_engine() {
     // The description's damping replaces rapier's default on every multibody dof; the analytic
     // model applies the same viscous torques. A swing, so the friction really works.
-    let mut robot = Robot::paper();
-    robot.damping = parallel_npd::robot::JointDamping {
-        active: 0.005,
-        passive: 0.01,
-    };
+    let robot = common::edited(Robot::paper(), |d| {
+        d.damping = parallel_npd::robot::JointDamping {
+            active: 0.005,
+            passive: 0.01,
+        }
+    })
+    .unwrap();
     let spring = || weak_spring_loop(&robot, x0());
     let (te, ta) = run_robot(
         &robot,

@@ -54,9 +54,11 @@ fn impulse_joints_agree_with_the_analytic_model_like_the_multibody() {
 
 #[test]
 fn joint_friction_acts_through_the_joint_motors() {
-    let mut robot = Robot::paper();
-    robot.damping.active = 0.02;
-    robot.damping.passive = 0.01;
+    let robot = common::edited(Robot::paper(), |d| {
+        d.damping.active = 0.02;
+        d.damping.passive = 0.01;
+    })
+    .unwrap();
     let (dx, _) = agreement(&robot, &|| weak_spring_loop(&robot, x0()), 1.0);
     assert_band("swing with friction 1 s: max |dX| (m)", dx, 6.1e-5, 3.0);
     // The friction itself moves the swing by far more than that.
@@ -171,9 +173,11 @@ fn without_the_stabilization_pass_rounding_falls_and_friction_breaks() {
         compare_traces(&te, &ta).max_dx_m
     };
     let (with_pass, without) = (fine(impulse()), fine(no_pass));
-    let mut rough = robot.clone();
-    rough.damping.active = 0.02;
-    rough.damping.passive = 0.01;
+    let rough = common::edited(robot.clone(), |d| {
+        d.damping.active = 0.02;
+        d.damping.passive = 0.01;
+    })
+    .unwrap();
     let (te, ta) = run_both_models(
         &rough,
         &|| weak_spring_loop(&rough, x0()),

@@ -180,7 +180,7 @@ fn double_pendulums(dt: f64, duration: f64) -> (f64, f64) {
         q = handles.read_sensors(&world.bodies, Some(&q)).unwrap().q;
         for (i, yi) in y.iter_mut().enumerate() {
             let mut sys = DoublePendulum {
-                branch: &robot.branches[i],
+                branch: &robot.branches()[i],
                 gravity: robot.gravity_vec(),
             };
             for j in 0..per_step {

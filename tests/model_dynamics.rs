@@ -7,7 +7,7 @@ use nalgebra::{Matrix2, Vector2};
 use parallel_npd::model::{
     Dopri5, OdeSystem, Rk4, forward_dynamics, mechanical_energy, task_space_at,
 };
-use parallel_npd::robot::{Configuration, ModelError, Payload, Robot};
+use parallel_npd::robot::{Configuration, ModelError, Robot};
 
 #[test]
 fn property_1_inertia_is_symmetric_positive_definite() {
@@ -56,7 +56,7 @@ fn kinetic_energy_from_links(robot: &Robot, x: &Vector2<f64>, v: &Vector2<f64>) 
     qp.unwrap_near(&q0);
     qm.unwrap_near(&q0);
     let com = |q: &Configuration, i: usize| {
-        let br = &robot.branches[i];
+        let br = &robot.branches()[i];
         let (t, p) = (q.theta(i), q.phi(i));
         let u1 = Vector2::new(t.cos(), t.sin());
         let u12 = Vector2::new((t + p).cos(), (t + p).sin());
@@ -66,7 +66,7 @@ fn kinetic_energy_from_links(robot: &Robot, x: &Vector2<f64>, v: &Vector2<f64>) 
         )
     };
     let mut t = 0.5 * robot.payload_mass() * v.norm_squared();
-    for (i, br) in robot.branches.iter().enumerate() {
+    for (i, br) in robot.branches().iter().enumerate() {
         let (c1p, c2p) = com(&qp, i);
         let (c1m, c2m) = com(&qm, i);
         let w1 = (qp.theta(i) - qm.theta(i)) / (2.0 * h);
@@ -82,7 +82,7 @@ fn kinetic_energy_from_links(robot: &Robot, x: &Vector2<f64>, v: &Vector2<f64>) 
 fn task_space_kinetic_energy_matches_link_by_link_sum() {
     for name in PRESETS {
         let mut robot = Robot::preset(name).unwrap();
-        robot.payload = Some(Payload { mass: 0.3 });
+        robot = robot.with_payload_mass(0.3).unwrap();
         for (x, v) in random_states(name, 50, 13) {
             let m = task_space_at(&robot, &x, &v).unwrap().0.m;
             let t_task = 0.5 * v.dot(&(m * v));
@@ -99,7 +99,7 @@ fn task_space_kinetic_energy_matches_link_by_link_sum() {
 fn gravity_is_the_gradient_of_the_potential() {
     for name in PRESETS {
         let mut robot = Robot::preset(name).unwrap();
-        robot.payload = Some(Payload { mass: 0.2 });
+        robot = robot.with_payload_mass(0.2).unwrap();
         for (x, _) in random_states(name, 50, 14) {
             let zero = Vector2::zeros();
             let g = task_space_at(&robot, &x, &zero).unwrap().0.g;
@@ -163,7 +163,7 @@ impl OdeSystem for Swing {
 fn swing(name: &str, gravity: bool, k: f64, v0: Vector2<f64>) -> (Swing, Vec<f64>) {
     let mut robot = Robot::preset(name).unwrap();
     if !gravity {
-        robot.gravity = [0.0, 0.0];
+        robot = robot.with_gravity([0.0, 0.0]).unwrap();
     }
     let x0 = Robot::preset_home(name).unwrap();
     let qa0 = robot.ik(&x0).unwrap();
@@ -293,20 +293,22 @@ fn joint_friction_dissipates_exactly_its_power() {
     use parallel_npd::model::OpenLoop;
     use parallel_npd::robot::JointDamping;
     for name in PRESETS {
-        let mut robot = Robot::preset(name).unwrap();
-        robot.gravity = [0.0, 0.0];
-        robot.damping = JointDamping {
-            active: 0.02,
-            passive: 0.05,
-        };
+        let robot = common::edited(Robot::preset(name).unwrap(), |d| {
+            d.gravity = [0.0, 0.0];
+            d.damping = JointDamping {
+                active: 0.02,
+                passive: 0.05,
+            };
+        })
+        .unwrap();
         for (x, v) in random_states(name, 10, 11) {
             let q = robot.ik(&x).unwrap();
             let qd = robot.joint_rates(&q, &v).unwrap();
             let n = robot.n();
             let power = -(0..n)
                 .map(|i| {
-                    robot.damping.active * qd.theta(i).powi(2)
-                        + robot.damping.passive * qd.phi(i).powi(2)
+                    robot.damping().active * qd.theta(i).powi(2)
+                        + robot.damping().passive * qd.phi(i).powi(2)
                 })
                 .sum::<f64>();
             // dE/dt by a central difference of two short RK4 runs, forwards and backwards.

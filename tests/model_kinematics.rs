@@ -52,7 +52,7 @@ fn w_dot_matches_finite_differences_along_the_motion() {
                 .unwrap()
                 .1;
             let h = 1e-6;
-            for (i, br) in robot.branches.iter().enumerate() {
+            for (i, br) in robot.branches().iter().enumerate() {
                 let wp = br.motion(&(x + h * v), &v, i).unwrap().w;
                 let wm = br.motion(&(x - h * v), &v, i).unwrap().w;
                 let fd = (wp - wm) / (2.0 * h);
@@ -72,7 +72,7 @@ fn inverse_and_forward_kinematics_round_trip_over_the_workspace() {
         let robot = Robot::preset(name).unwrap();
         for (x, _) in random_states(name, 200, 3) {
             let q = robot.ik(&x).unwrap();
-            for (i, br) in robot.branches.iter().enumerate() {
+            for (i, br) in robot.branches().iter().enumerate() {
                 assert!((br.tip(q.theta(i), q.phi(i)) - x).norm() < 1e-12);
                 assert_eq!(q.phi(i).signum(), br.elbow.sign(), "working mode kept");
             }
@@ -173,9 +173,11 @@ fn unreachable_points_are_typed_errors_naming_the_branch() {
         }
         other => panic!("expected Unreachable, got {other:?}"),
     }
-    let mut short = Robot::paper();
-    short.branches[0].b = 0.05;
-    short.branches[0].b_c = 0.025;
+    let short = common::edited(Robot::paper(), |d| {
+        d.branches[0].b = 0.05;
+        d.branches[0].b_c = 0.025;
+    })
+    .unwrap();
     match short.ik(&Vector2::new(0.01, 0.15)) {
         Err(ModelError::Unreachable {
             branch: 1, reason, ..
@@ -207,9 +209,10 @@ fn a_singular_s_is_reported_with_its_condition_number() {
 
 #[test]
 fn non_physical_parameters_are_rejected_naming_branch_and_field() {
-    let mut robot = Robot::paper();
-    robot.branches[1].m2 = -0.5;
-    let e = robot.validate().unwrap_err();
+    let bad = |change: &dyn Fn(&mut parallel_npd::robot::RobotDescription)| {
+        common::edited(Robot::paper(), change)
+    };
+    let e = bad(&|d| d.branches[1].m2 = -0.5).unwrap_err();
     assert!(
         matches!(
             e,
@@ -222,41 +225,41 @@ fn non_physical_parameters_are_rejected_naming_branch_and_field() {
         "{e}"
     );
     assert!(e.to_string().contains("branch 2") && e.to_string().contains("m2"));
-    let mut robot = Robot::paper();
-    robot.branches[2].b_c = 0.2;
     assert!(matches!(
-        robot.validate(),
+        bad(&|d| d.branches[2].b_c = 0.2),
         Err(ModelError::BadBranchParameter {
             branch: 3,
             field: "b_c",
             ..
         })
     ));
-    let mut robot = Robot::paper();
-    robot.branches[0].a = 0.0;
     assert!(matches!(
-        robot.validate(),
+        bad(&|d| d.branches[0].a = 0.0),
         Err(ModelError::BadBranchParameter {
             branch: 1,
             field: "a",
             ..
         })
     ));
-    let mut robot = Robot::paper();
-    robot.branches.truncate(1);
     assert!(matches!(
-        robot.validate(),
+        bad(&|d| d.branches.truncate(1)),
         Err(ModelError::BadRobotParameter {
             field: "branches",
             ..
         })
     ));
-    let mut robot = Robot::paper();
-    robot.branches[0].i1 = f64::NAN;
-    assert!(robot.validate().is_err());
+    assert!(bad(&|d| d.branches[0].i1 = f64::NAN).is_err());
+    // The presets pass the checks they skip.
     for name in PRESETS {
-        Robot::preset(name).unwrap().validate().unwrap();
+        let p = Robot::preset(name).unwrap();
+        assert_eq!(Robot::new(p.description().clone()).unwrap(), p);
     }
+    // And a description read from a file goes through them too.
+    let text = serde_json::to_string(&Robot::paper())
+        .unwrap()
+        .replace("0.0004", "-1.0");
+    let e = serde_json::from_str::<Robot>(&text).unwrap_err();
+    assert!(e.to_string().contains("must be finite and positive"), "{e}");
 }
 
 #[test]
@@ -264,7 +267,7 @@ fn the_inverse_kinematics_sines_and_cosines_are_those_of_its_angles_and_close_th
     for name in PRESETS {
         let robot = Robot::preset(name).unwrap();
         for (x, _) in random_states(name, 50, 7) {
-            for (i, br) in robot.branches.iter().enumerate() {
+            for (i, br) in robot.branches().iter().enumerate() {
                 let t = br.ik_trig(&x, i).unwrap();
                 let (theta, phi) = t.angles();
                 let exact = BranchTrig::of(theta, phi);

@@ -4,7 +4,9 @@
 
 use nalgebra::{Matrix2, Vector2};
 use parallel_npd::model::{forward_dynamics, task_space_at};
-use parallel_npd::robot::{Branch, ElbowMode, JointDamping, Payload, Robot, sym2_eigenvalues};
+use parallel_npd::robot::{
+    Branch, ElbowMode, JointDamping, Payload, Robot, RobotDescription, sym2_eigenvalues,
+};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 use proptest::test_runner::TestCaseError;
@@ -53,7 +55,8 @@ fn branch() -> impl Strategy<Value = Branch> {
         })
 }
 
-fn robot() -> impl Strategy<Value = Robot> {
+/// Descriptions with anything in them, hostile values included.
+fn description() -> impl Strategy<Value = RobotDescription> {
     (
         prop::collection::vec(branch(), 1..=5),
         prop_oneof![Just([0.0, -9.8]), Just([0.0, 0.0]), Just([f64::NAN, 0.0])],
@@ -63,7 +66,7 @@ fn robot() -> impl Strategy<Value = Robot> {
         ],
         prop_oneof![Just(0.0), 0.0f64..0.05],
     )
-        .prop_map(|(branches, gravity, payload, d)| Robot {
+        .prop_map(|(branches, gravity, payload, d)| RobotDescription {
             branches,
             gravity,
             payload,
@@ -101,8 +104,8 @@ fn near_preset() -> impl Strategy<Value = (Robot, Vector2<f64>)> {
     )
         .prop_map(|(k, p, dx)| {
             let name = ["paper", "five_bar", "four_branch"][k];
-            let mut robot = Robot::preset(name).unwrap();
-            for (br, (sa, sb, fa, fb, m1, m2, i1, i2, db)) in robot.branches.iter_mut().zip(p) {
+            let mut d = Robot::preset(name).unwrap().into_description();
+            for (br, (sa, sb, fa, fb, m1, m2, i1, i2, db)) in d.branches.iter_mut().zip(p) {
                 br.a *= sa;
                 br.b *= sb;
                 br.a_c = fa * br.a;
@@ -111,7 +114,7 @@ fn near_preset() -> impl Strategy<Value = (Robot, Vector2<f64>)> {
                 br.base = [br.base[0] + db.0, br.base[1] + db.1];
             }
             let x = Robot::preset_home(name).unwrap() + Vector2::new(dx.0, dx.1);
-            (robot, x)
+            (Robot::new(d).expect("a valid description was rejected"), x)
         })
 }
 
@@ -122,7 +125,6 @@ fn check_identities(
     x: Vector2<f64>,
     v: Vector2<f64>,
 ) -> Result<bool, TestCaseError> {
-    prop_assert!(robot.validate().is_ok(), "a valid description was rejected");
     let Ok(q) = robot.ik(&x) else {
         return Ok(false);
     };
@@ -196,15 +198,17 @@ proptest! {
         // Deterministic in CI; change the seed (or drop it) to explore further.
         rng_seed: RngSeed::Fixed(20261214), ..ProptestConfig::default() })]
 
-    /// Anything goes, hostile values included: a typed error or finite numbers, never a panic.
+    /// Anything goes, hostile values included: a typed error from `Robot::new`, or a robot
+    /// that gives finite numbers, never a panic.
     #[test]
     fn hostile_descriptions_give_an_error_or_finite_numbers(
-        robot in robot(),
+        desc in description(),
         x in (-0.4f64..0.4, -0.4f64..0.4),
         v in (-0.5f64..0.5, -0.5f64..0.5),
         tau in prop::collection::vec(-2.0f64..2.0, 5),
     ) {
         let (x, v) = (Vector2::new(x.0, x.1), Vector2::new(v.0, v.1));
+        let Ok(robot) = Robot::new(desc) else { return Ok(()) };
         if let Ok(q) = robot.ik(&x) {
             prop_assert!(q.as_slice().iter().all(|c| c.is_finite()));
             let s = robot.singularity(&q);
@@ -217,9 +221,10 @@ proptest! {
 
     #[test]
     fn inverse_kinematics_never_returns_nan(
-        robot in robot(),
+        desc in description(),
         x in (-1.0f64..1.0, -1.0f64..1.0),
     ) {
+        let Ok(robot) = Robot::new(desc) else { return Ok(()) };
         if let Ok(q) = robot.ik(&Vector2::new(x.0, x.1)) {
             prop_assert!(q.as_slice().iter().all(|v| v.is_finite()), "{:?}", q.as_slice());
         }

@@ -183,7 +183,7 @@ fn max_distance(a: &[Vector2<f64>], b: &[Vector2<f64>]) -> f64 {
 /// scene with the gravity of the robot as built (the f32 world's, in its frame).
 fn neural_pd(robot: &Robot) -> ControlLoop {
     let mut s = tuned().scene().clone();
-    s.robot.gravity = Some(robot.gravity);
+    s.robot.gravity = Some(robot.gravity());
     let p = scene::Prepared::new(s).unwrap();
     assert_eq!(robot, p.robot());
     p.controller().unwrap()

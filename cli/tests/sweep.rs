@@ -399,30 +399,30 @@ fn each_parameter_changes_what_it_names() {
     let d = one_draw(&grid("estimate.lengths", 0.1, "common"));
     let (truth, est) = (&d.scenes[0].robot(), &d.scenes[0].estimated());
     assert!(
-        est.branches
+        est.branches()
             .iter()
             .all(|b| (b.a - 0.11).abs() < 1e-12 && (b.b_c - 0.055).abs() < 1e-12)
     );
-    assert!(truth.branches.iter().all(|b| b.a == 0.1));
+    assert!(truth.branches().iter().all(|b| b.a == 0.1));
     let d = one_draw(&grid("estimate.lengths_abs", 0.02, "link"));
     let est = &d.scenes[0].estimated();
     assert!(
-        est.branches
+        est.branches()
             .iter()
             .all(|b| [0.08, 0.12].iter().any(|l| (b.a - l).abs() < 1e-12))
     );
     let d = one_draw(&grid("estimate.bases", 0.01, "link"));
     for (e, t) in d.scenes[0]
         .estimated()
-        .branches
+        .branches()
         .iter()
-        .zip(&d.scenes[0].robot().branches)
+        .zip(d.scenes[0].robot().branches())
     {
         let moved = (e.base[0] - t.base[0]).hypot(e.base[1] - t.base[1]);
         assert!((moved - 0.01).abs() < 1e-12, "{moved}");
     }
     let d = one_draw(&grid("robot.base_side", 0.27, "common"));
-    let b = &d.scenes[0].robot().branches;
+    let b = &d.scenes[0].robot().branches();
     let side =
         |i: usize, j: usize| (b[i].base[0] - b[j].base[0]).hypot(b[i].base[1] - b[j].base[1]);
     assert!(
@@ -431,25 +431,31 @@ fn each_parameter_changes_what_it_names() {
             .all(|s| (s - 0.27).abs() < 1e-12)
     );
     // The estimate follows the true geometry (exact kinematics in the base scene).
-    assert_eq!(d.scenes[0].estimated().branches[2].base, b[2].base);
+    assert_eq!(d.scenes[0].estimated().branches()[2].base, b[2].base);
     let d = one_draw(&grid("robot.payload", 0.4, "common"));
     assert_eq!(
-        d.scenes[0].robot().payload.as_ref().map(|p| p.mass),
+        d.scenes[0].robot().payload().as_ref().map(|p| p.mass),
         Some(0.4)
     );
     assert!(
-        d.scenes[0].estimated().payload.is_none(),
+        d.scenes[0].estimated().payload().is_none(),
         "the estimate is not told"
     );
     let d = one_draw(&grid("robot.masses", 1.5, "common"));
     assert!(
         d.scenes[0]
             .robot()
-            .branches
+            .branches()
             .iter()
             .all(|b| (b.m1 - 0.75).abs() < 1e-12)
     );
-    assert!(d.scenes[0].estimated().branches.iter().all(|b| b.m1 == 0.5));
+    assert!(
+        d.scenes[0]
+            .estimated()
+            .branches()
+            .iter()
+            .all(|b| b.m1 == 0.5)
+    );
     let d = one_draw(&grid("simulation.control_period", 0.0023, "common"));
     assert_eq!(d.scenes[0].substeps(), 2);
     let d = one_draw(&grid("controller.mu", 3.5, "common"));

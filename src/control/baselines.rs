@@ -20,7 +20,6 @@ pub struct PdGravity {
 impl PdGravity {
     /// Checks `model`, `Kp` (2x2) and `Kd` (m x m), both symmetric positive definite.
     pub fn new(model: Robot, kp: Matrix2<f64>, kd: DMatrix<f64>) -> Result<Self, ControlError> {
-        model.validate()?;
         spd_matrix2("kp", &kp)?;
         spd_matrix("kd", &kd, model.n())?;
         Ok(Self { model, kp, kd })
@@ -55,7 +54,6 @@ pub struct JointPd {
 impl JointPd {
     /// Checks `model`, `Kq` and `Kd` (m x m, symmetric positive definite).
     pub fn new(model: Robot, kq: DMatrix<f64>, kd: DMatrix<f64>) -> Result<Self, ControlError> {
-        model.validate()?;
         spd_matrix("kq", &kq, model.n())?;
         spd_matrix("kd", &kd, model.n())?;
         Ok(Self { model, kq, kd })

@@ -85,7 +85,6 @@ impl NeuralPd {
         network: RbfNetwork,
         estimated: Robot,
     ) -> Result<Self, ControlError> {
-        estimated.validate()?;
         let m = estimated.n();
         if network.inputs() != 2 * m || network.outputs() != m {
             return Err(ControlError::Network(super::RbfError(format!(

@@ -181,9 +181,8 @@ impl RobotBuilder {
             multibody_joints,
         } = sets;
         let (ground, base, owns_ground) = self.insert_root(bodies)?;
-        let mut robot = self.robot.clone();
         let g = base.unrotate(&gravity);
-        robot.gravity = [g[0], g[1]];
+        let robot = self.robot.clone().with_gravity([g[0], g[1]])?;
         let mut ins = Inserter {
             bodies: &mut *bodies,
             colliders_set: colliders,
@@ -211,7 +210,6 @@ impl RobotBuilder {
     }
 
     fn check(&self) -> Result<(), EngineError> {
-        self.robot.validate()?;
         if self.conflict {
             return Err(setting(
                 "base_pose",
@@ -307,7 +305,7 @@ impl Inserter<'_> {
         i: usize,
         q0: &crate::robot::Configuration,
     ) -> Result<(), EngineError> {
-        let br = &robot.branches[i];
+        let br = &robot.branches()[i];
         let (theta, phi) = (q0.theta(i), q0.phi(i));
         let (spec1, spec2) = link_specs(robot, i);
         let l1 = self.link(br.base_point(), theta, spec1);
@@ -334,7 +332,7 @@ impl Inserter<'_> {
         j1: RevoluteJointBuilder,
         j2: RevoluteJointBuilder,
     ) -> (RobotJoint, RobotJoint) {
-        let d = robot.damping;
+        let d = robot.damping();
         let damped = |j: RevoluteJointBuilder, d: f64| match d > 0.0 {
             true => j
                 .motor_model(MotorModel::ForceBased)
@@ -421,8 +419,8 @@ fn close_loops(
     impulse_joints: &mut ImpulseJointSet,
     closures: &mut Vec<ImpulseJointHandle>,
 ) {
-    let tip1 = Vector2::new(robot.branches[0].b, 0.0);
-    for (i, br) in robot.branches.iter().enumerate().skip(1) {
+    let tip1 = Vector2::new(robot.branches()[0].b, 0.0);
+    for (i, br) in robot.branches().iter().enumerate().skip(1) {
         let j = revolute(tip1, Vector2::new(br.b, 0.0));
         closures.push(impulse_joints.insert(links[0].1, links[i].1, j, true));
     }
@@ -431,7 +429,7 @@ fn close_loops(
 /// The two links of branch `i`; the payload, a point mass at the end effector, rides on branch
 /// 1's tip (its centre of mass and inertia shifted by the parallel-axis theorem).
 pub(super) fn link_specs(robot: &Robot, i: usize) -> (LinkSpec, LinkSpec) {
-    let br: &Branch = &robot.branches[i];
+    let br: &Branch = &robot.branches()[i];
     let link1 = LinkSpec {
         length: br.a,
         com: br.a_c,

@@ -51,11 +51,11 @@ impl RobotHandles {
     pub fn robot(&self) -> &Robot {
         &self.robot
     }
-    /// Sets the point payload at the end effector to `mass` kg (0: none) mid-run: branch 1's
-    /// second link takes the combined mass properties, its velocity unchanged (the payload
-    /// moves with the end effector when picked up).
-    pub fn set_payload(&mut self, bodies: &mut RigidBodySet, mass: f64) {
-        self.robot.payload = (mass > 0.0).then_some(crate::robot::Payload { mass });
+    /// Sets the point payload at the end effector to `mass` kg (finite, >= 0; 0: none) mid-run:
+    /// branch 1's second link takes the combined mass properties, its velocity unchanged (the
+    /// payload moves with the end effector when picked up).
+    pub fn set_payload(&mut self, bodies: &mut RigidBodySet, mass: f64) -> Result<(), EngineError> {
+        self.robot = self.robot.clone().with_payload_mass(mass)?;
         let (_, link2) = super::builder::link_specs(&self.robot, 0);
         if let Some(rb) = bodies.get_mut(self.links[0].1) {
             let mp = MassProperties::new(
@@ -65,6 +65,7 @@ impl RobotHandles {
             );
             rb.set_additional_mass_properties(mp, true);
         }
+        Ok(())
     }
     /// Where the robot frame was when the robot was built.
     pub fn base(&self) -> BasePose {
@@ -149,7 +150,7 @@ impl RobotHandles {
     fn place_links(&self, bodies: &mut RigidBodySet, q: &Configuration) -> Result<(), EngineError> {
         let frame = self.frame_now(bodies)?;
         for (i, (l1, l2)) in self.links.iter().enumerate() {
-            let br = &self.robot.branches[i];
+            let br = &self.robot.branches()[i];
             let (theta, phi) = (q.theta(i), q.phi(i));
             for (h, origin, angle) in [
                 (*l1, br.base_point(), theta),
@@ -243,7 +244,7 @@ impl RobotHandles {
         let zeros = || vec![Real::default(); ndofs];
         let (mut target, mut damping, mut current) = (zeros(), zeros(), zeros());
         let mut rates = mb.generalized_velocity().as_slice().to_vec();
-        let d = self.robot.damping;
+        let d = self.robot.damping();
         for &(i, id1, id2) in branches {
             for (id, value, rate, d) in [
                 (id1, q.theta(i), qdot.theta(i), d.active),
@@ -277,7 +278,7 @@ impl RobotHandles {
         let frame = self.frame_now(bodies)?;
         let cross = |w: f64, r: Vector2<f64>| w * Vector2::new(-r[1], r[0]);
         for (i, (l1, l2)) in self.links.iter().enumerate() {
-            let br = &self.robot.branches[i];
+            let br = &self.robot.branches()[i];
             let (theta, phi) = (q.theta(i), q.phi(i));
             let w1 = qdot.theta(i);
             let w2 = w1 + qdot.phi(i);

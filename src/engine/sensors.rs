@@ -34,7 +34,7 @@ fn body(bodies: &RigidBodySet, h: RigidBodyHandle) -> Result<&RigidBody, EngineE
 impl RobotHandles {
     fn tip_world(&self, bodies: &RigidBodySet, branch: usize) -> Result<Vector, EngineError> {
         let rb = body(bodies, self.links()[branch].1)?;
-        Ok(rb.position() * Vector::new(self.robot().branches[branch].b as Real, 0.0))
+        Ok(rb.position() * Vector::new(self.robot().branches()[branch].b as Real, 0.0))
     }
 
     /// Reads every sensor; `previous` keeps the angles continuous.

@@ -29,15 +29,15 @@ pub fn task_space(robot: &Robot, motions: &[BranchMotion]) -> TaskSpace {
     let mut c = Matrix2::zeros();
     let mut g = -mp * g_vec;
     let mut damping_force = Vector2::zeros();
-    for (br, mo) in robot.branches.iter().zip(motions) {
+    for (br, mo) in robot.branches().iter().zip(motions) {
         let d = branch_dynamics_trig(br, &mo.trig, mo.theta_dot, mo.phi_dot, &g_vec);
         let wt = mo.w.transpose();
         m += wt * d.m * mo.w;
         c += wt * (d.m * mo.w_dot + d.c * mo.w);
         g += wt * d.g;
         let tau_damp = Vector2::new(
-            -robot.damping.active * mo.theta_dot,
-            -robot.damping.passive * mo.phi_dot,
+            -robot.damping().active * mo.theta_dot,
+            -robot.damping().passive * mo.phi_dot,
         );
         damping_force += wt * tau_damp;
     }
@@ -121,7 +121,7 @@ pub fn mechanical_energy(
     let (ts, motions) = task_space_at(robot, x, xdot)?;
     let g = robot.gravity_vec();
     let potential: f64 = robot
-        .branches
+        .branches()
         .iter()
         .zip(&motions[..robot.n()])
         .map(|(br, mo)| branch_potential(br, mo.theta(), mo.phi(), &g))
@@ -137,7 +137,7 @@ pub fn gravity_at(
 ) -> Result<Vector2<f64>, ModelError> {
     let g_vec = robot.gravity_vec();
     let mut g = -robot.payload_mass() * g_vec;
-    for (i, br) in robot.branches.iter().enumerate() {
+    for (i, br) in robot.branches().iter().enumerate() {
         // One set of sines and cosines for both W_i and G-bar_i.
         let trig = BranchTrig::of(q.theta(i), q.phi(i));
         let w = br.inverse_jacobian_trig(&trig, i)?;

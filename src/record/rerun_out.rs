@@ -514,7 +514,7 @@ fn log_robot(
     let f = |v: Vector2<f64>| screen(v[0], v[1]);
     let mut strips = Vec::new();
     let mut joints = Vec::new();
-    for (i, br) in robot.branches.iter().enumerate() {
+    for (i, br) in robot.branches().iter().enumerate() {
         let a = br.base_point();
         let e = br.elbow_point(q.theta(i));
         let p = br.tip(q.theta(i), q.phi(i));

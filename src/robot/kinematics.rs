@@ -29,7 +29,7 @@ impl Robot {
     /// Inverse kinematics of every branch (principal values).
     pub fn ik(&self, x: &Vector2<f64>) -> Result<Configuration, ModelError> {
         let mut q = Configuration::zeros(self.n())?;
-        for (i, br) in self.branches.iter().enumerate() {
+        for (i, br) in self.branches().iter().enumerate() {
             let (t, p) = br.ik(x, i)?;
             q.set(i, t, p);
         }
@@ -43,7 +43,7 @@ impl Robot {
         xdot: &Vector2<f64>,
         out: &mut [BranchMotion],
     ) -> Result<(), ModelError> {
-        for (i, br) in self.branches.iter().enumerate() {
+        for (i, br) in self.branches().iter().enumerate() {
             out[i] = br.motion(x, xdot, i)?;
         }
         Ok(())
@@ -58,7 +58,7 @@ impl Robot {
         xdot: &Vector2<f64>,
         out: &mut [BranchMotion],
     ) -> Result<(), ModelError> {
-        for (i, (br, tr)) in self.branches.iter().zip(trig).enumerate() {
+        for (i, (br, tr)) in self.branches().iter().zip(trig).enumerate() {
             out[i] = br.motion_trig(tr, xdot, i)?;
         }
         Ok(())
@@ -77,7 +77,7 @@ impl Robot {
     /// transcendental function).
     pub fn s_matrix_trig(&self, trig: &[BranchTrig]) -> Result<ActuationJacobian, ModelError> {
         let mut s = ActuationJacobian::zeros(self.n());
-        for (i, (br, t)) in self.branches.iter().zip(trig).enumerate() {
+        for (i, (br, t)) in self.branches().iter().zip(trig).enumerate() {
             s.rows[i] = br.inverse_jacobian_trig(t, i)?.row(0).into_owned();
         }
         Ok(s)
@@ -104,7 +104,7 @@ impl Robot {
     pub fn w_matrix(&self, q: &Configuration) -> Result<nalgebra::DMatrix<f64>, ModelError> {
         let n = self.n();
         let mut w = nalgebra::DMatrix::zeros(2 * n, 2);
-        for (i, br) in self.branches.iter().enumerate() {
+        for (i, br) in self.branches().iter().enumerate() {
             let wi = br.inverse_jacobian(q.theta(i), q.phi(i), i)?;
             w.row_mut(i).copy_from(&wi.row(0));
             w.row_mut(n + i).copy_from(&wi.row(1));
@@ -119,7 +119,7 @@ impl Robot {
         xdot: &Vector2<f64>,
     ) -> Result<Configuration, ModelError> {
         let mut qd = Configuration::zeros(self.n())?;
-        for (i, br) in self.branches.iter().enumerate() {
+        for (i, br) in self.branches().iter().enumerate() {
             let r = br.inverse_jacobian(q.theta(i), q.phi(i), i)? * xdot;
             qd.set(i, r[0], r[1]);
         }
@@ -135,7 +135,7 @@ impl Robot {
     ) -> Result<Vector2<f64>, ModelError> {
         let n = self.n();
         let mut f = Vector2::zeros();
-        for (i, br) in self.branches.iter().enumerate() {
+        for (i, br) in self.branches().iter().enumerate() {
             let wi = br.inverse_jacobian(q.theta(i), q.phi(i), i)?;
             f += wi.transpose() * Vector2::new(tau[i], tau[n + i]);
         }
@@ -159,7 +159,7 @@ impl Robot {
             .fold(f64::INFINITY, f64::min);
         let mut s = ActuationJacobian::zeros(self.n());
         let mut singular = false;
-        for (i, (br, t)) in self.branches.iter().zip(trig).enumerate() {
+        for (i, (br, t)) in self.branches().iter().zip(trig).enumerate() {
             match br.inverse_jacobian_trig(t, i) {
                 Ok(w) => s.rows[i] = w.row(0).into_owned(),
                 Err(_) => singular = true,
@@ -182,8 +182,8 @@ impl Robot {
         tol: f64,
     ) -> Result<Vector2<f64>, ModelError> {
         let candidates = self.fk_candidates(theta)?;
-        let e1 = self.branches[0].elbow_point(theta[0]);
-        let e2 = self.branches[1].elbow_point(theta[1]);
+        let e1 = self.branches()[0].elbow_point(theta[0]);
+        let e2 = self.branches()[1].elbow_point(theta[1]);
         let side = |x: &Vector2<f64>| {
             let (u, v) = (e2 - e1, x - e1);
             u[0] * v[1] - u[1] * v[0]
@@ -218,8 +218,8 @@ impl Robot {
 
     /// The assembly mode a point is in.
     pub fn assembly_mode(&self, theta: &[f64], x: &Vector2<f64>) -> AssemblyMode {
-        let e1 = self.branches[0].elbow_point(theta[0]);
-        let e2 = self.branches[1].elbow_point(theta[1]);
+        let e1 = self.branches()[0].elbow_point(theta[0]);
+        let e2 = self.branches()[1].elbow_point(theta[1]);
         let (u, v) = (e2 - e1, x - e1);
         if u[0] * v[1] - u[1] * v[0] >= 0.0 {
             AssemblyMode::Left
@@ -234,9 +234,9 @@ impl Robot {
                 reason: format!("need {} finite active angles", self.n()),
             });
         }
-        let (b1, b2) = (self.branches[0].b, self.branches[1].b);
-        let e1 = self.branches[0].elbow_point(theta[0]);
-        let e2 = self.branches[1].elbow_point(theta[1]);
+        let (b1, b2) = (self.branches()[0].b, self.branches()[1].b);
+        let e1 = self.branches()[0].elbow_point(theta[0]);
+        let e2 = self.branches()[1].elbow_point(theta[1]);
         let d = e2 - e1;
         let l = d.norm();
         if l < 1e-12 || l > b1 + b2 || l < (b1 - b2).abs() {
@@ -257,7 +257,7 @@ impl Robot {
     }
 
     fn check_closure(&self, theta: &[f64], x: &Vector2<f64>, tol: f64) -> Result<(), ModelError> {
-        for (i, br) in self.branches.iter().enumerate().skip(2) {
+        for (i, br) in self.branches().iter().enumerate().skip(2) {
             let gap = ((x - br.elbow_point(theta[i])).norm() - br.b).abs();
             if gap > tol {
                 return Err(ModelError::NoAssembly {

@@ -89,10 +89,11 @@ pub struct JointDamping {
     pub passive: f64,
 }
 
-/// A redundantly (or exactly, N = 2) actuated planar parallel robot.
+/// What describes a robot, as written in a scene file: any values. [`Robot::new`] checks them
+/// and makes the [`Robot`] every model, law and builder takes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Robot {
+pub struct RobotDescription {
     /// The branches; branch 1 carries the end effector in the open-chain form.
     pub branches: Vec<Branch>,
     /// Gravity vector in m/s^2.
@@ -105,8 +106,32 @@ pub struct Robot {
     pub damping: JointDamping,
 }
 
+/// A redundantly (or exactly, N = 2) actuated planar parallel robot, checked: 2 to
+/// [`MAX_BRANCHES`] physical branches, finite gravity, a payload and damping `>= 0`. Only
+/// [`Robot::new`] (and the presets) make one, so every function of the crate may assume it is
+/// valid; change one through its [`RobotDescription`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RobotDescription", into = "RobotDescription")]
+pub struct Robot {
+    desc: RobotDescription,
+}
+
+impl TryFrom<RobotDescription> for Robot {
+    type Error = ModelError;
+    fn try_from(desc: RobotDescription) -> Result<Self, ModelError> {
+        Robot::new(desc)
+    }
+}
+
+impl From<Robot> for RobotDescription {
+    fn from(robot: Robot) -> Self {
+        robot.desc
+    }
+}
+
 /// A description or state the model cannot work with. Every variant names where it happened.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ModelError {
     /// A parameter outside its physical range.
     #[error("branch {branch}: field `{field}` = {value}: {reason}")]
@@ -176,8 +201,8 @@ impl Branch {
         Vector2::new(self.base[0], self.base[1])
     }
 
-    /// Check that the branch is physical; `index` is 0-based.
-    pub fn validate(&self, index: usize) -> Result<(), ModelError> {
+    /// Checks that the branch is physical; `index` is 0-based.
+    pub(crate) fn validate(&self, index: usize) -> Result<(), ModelError> {
         let bad = |field, value, reason| ModelError::BadBranchParameter {
             branch: index + 1,
             field,
@@ -220,66 +245,119 @@ impl Branch {
 }
 
 impl Robot {
+    /// Checks every parameter of `desc`: 2 to [`MAX_BRANCHES`] branches, each physical
+    /// ([`Branch`]'s units), finite gravity, payload mass and damping finite and `>= 0`.
+    pub fn new(desc: RobotDescription) -> Result<Robot, ModelError> {
+        validate(&desc)?;
+        Ok(Robot { desc })
+    }
+
+    /// A robot the crate builds itself from values it knows to be valid (the presets).
+    pub(crate) fn trusted(desc: RobotDescription) -> Robot {
+        Robot { desc }
+    }
+
+    /// The description it was made from.
+    pub fn description(&self) -> &RobotDescription {
+        &self.desc
+    }
+
+    /// The description, to change and check again with [`Robot::new`].
+    pub fn into_description(self) -> RobotDescription {
+        self.desc
+    }
+
+    /// The branches.
+    pub fn branches(&self) -> &[Branch] {
+        &self.desc.branches
+    }
+
+    /// Gravity, m/s^2.
+    pub fn gravity(&self) -> [f64; 2] {
+        self.desc.gravity
+    }
+
+    /// The point payload at the end effector, if any.
+    pub fn payload(&self) -> Option<&Payload> {
+        self.desc.payload.as_ref()
+    }
+
+    /// Viscous joint damping.
+    pub fn damping(&self) -> JointDamping {
+        self.desc.damping
+    }
+
     /// Number of branches N (= number of actuators m).
     pub fn n(&self) -> usize {
-        self.branches.len()
+        self.desc.branches.len()
     }
 
     /// Gravity as a vector.
     pub fn gravity_vec(&self) -> Vector2<f64> {
-        Vector2::new(self.gravity[0], self.gravity[1])
+        Vector2::new(self.desc.gravity[0], self.desc.gravity[1])
     }
 
     /// Payload mass (0 without payload).
     pub fn payload_mass(&self) -> f64 {
-        self.payload.as_ref().map_or(0.0, |p| p.mass)
+        self.desc.payload.as_ref().map_or(0.0, |p| p.mass)
     }
 
-    /// Check every parameter; the model's functions assume a validated robot.
-    pub fn validate(&self) -> Result<(), ModelError> {
-        if self.branches.len() < 2 {
-            return Err(ModelError::BadRobotParameter {
-                field: "branches",
-                reason: format!("needs at least 2 branches, got {}", self.branches.len()),
-            });
-        }
-        if self.branches.len() > MAX_BRANCHES {
-            return Err(ModelError::BadRobotParameter {
-                field: "branches",
-                reason: format!(
-                    "at most {MAX_BRANCHES} branches, got {}",
-                    self.branches.len()
-                ),
-            });
-        }
-        for (i, br) in self.branches.iter().enumerate() {
-            br.validate(i)?;
-        }
-        if !self.gravity.iter().all(|g| g.is_finite()) {
-            return Err(ModelError::BadRobotParameter {
-                field: "gravity",
-                reason: "must be finite".into(),
-            });
-        }
-        if let Some(p) = &self.payload
-            && (!p.mass.is_finite() || p.mass < 0.0)
-        {
+    /// The same robot carrying a point payload of `mass` kg at the end effector (0: none).
+    pub fn with_payload_mass(mut self, mass: f64) -> Result<Robot, ModelError> {
+        if !(mass.is_finite() && mass >= 0.0) {
             return Err(ModelError::BadRobotParameter {
                 field: "payload.mass",
-                reason: format!("must be finite and >= 0, got {}", p.mass),
+                reason: format!("must be finite and >= 0 kg, got {mass}"),
             });
         }
-        for (field, v) in [
-            ("damping.active", self.damping.active),
-            ("damping.passive", self.damping.passive),
-        ] {
-            if !v.is_finite() || v < 0.0 {
-                return Err(ModelError::BadRobotParameter {
-                    field,
-                    reason: format!("must be finite and >= 0, got {v}"),
-                });
-            }
-        }
-        Ok(())
+        self.desc.payload = (mass > 0.0).then_some(Payload { mass });
+        Ok(self)
     }
+
+    /// The same robot under gravity `g` m/s^2 (finite).
+    pub fn with_gravity(mut self, g: [f64; 2]) -> Result<Robot, ModelError> {
+        self.desc.gravity = g;
+        validate(&self.desc)?;
+        Ok(self)
+    }
+}
+
+/// Every check of [`Robot::new`].
+fn validate(desc: &RobotDescription) -> Result<(), ModelError> {
+    let n = desc.branches.len();
+    if !(2..=MAX_BRANCHES).contains(&n) {
+        return Err(ModelError::BadRobotParameter {
+            field: "branches",
+            reason: format!("needs 2 to {MAX_BRANCHES} branches, got {n}"),
+        });
+    }
+    for (i, br) in desc.branches.iter().enumerate() {
+        br.validate(i)?;
+    }
+    if !desc.gravity.iter().all(|g| g.is_finite()) {
+        return Err(ModelError::BadRobotParameter {
+            field: "gravity",
+            reason: "must be finite".into(),
+        });
+    }
+    if let Some(p) = &desc.payload
+        && (!p.mass.is_finite() || p.mass < 0.0)
+    {
+        return Err(ModelError::BadRobotParameter {
+            field: "payload.mass",
+            reason: format!("must be finite and >= 0, got {}", p.mass),
+        });
+    }
+    for (field, v) in [
+        ("damping.active", desc.damping.active),
+        ("damping.passive", desc.damping.passive),
+    ] {
+        if !v.is_finite() || v < 0.0 {
+            return Err(ModelError::BadRobotParameter {
+                field,
+                reason: format!("must be finite and >= 0, got {v}"),
+            });
+        }
+    }
+    Ok(())
 }

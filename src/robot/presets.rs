@@ -1,6 +1,6 @@
 //! Named robots: the paper's (Table I), a five-bar and a four-branch robot.
 
-use super::{Branch, ElbowMode, JointDamping, Robot};
+use super::{Branch, ElbowMode, JointDamping, Robot, RobotDescription};
 use nalgebra::Vector2;
 
 /// Table I of the paper: every branch has a = b = 0.1 m, a_c = b_c = 0.05 m, m = 0.5 kg,
@@ -44,7 +44,7 @@ impl Robot {
     /// A1 = (0, 0.15), A2 = (0.25, 0.15), A3 = (0.125, 0.15 + 0.125 sqrt 3), every `phi_i > 0`.
     pub fn paper() -> Robot {
         let top = 0.15 + 0.125 * 3f64.sqrt();
-        Robot {
+        Robot::trusted(RobotDescription {
             branches: vec![
                 table_i_branch([0.0, 0.15], ElbowMode::Positive),
                 table_i_branch([0.25, 0.15], ElbowMode::Positive),
@@ -53,12 +53,12 @@ impl Robot {
             gravity: STANDARD_GRAVITY,
             payload: None,
             damping: JointDamping::default(),
-        }
+        })
     }
 
     /// A five-bar linkage: two Table I branches, bases 0.2 m apart (not redundant, m = 2).
     pub fn five_bar() -> Robot {
-        Robot {
+        Robot::trusted(RobotDescription {
             branches: vec![
                 table_i_branch([0.0, 0.0], ElbowMode::Negative),
                 table_i_branch([0.2, 0.0], ElbowMode::Positive),
@@ -66,12 +66,12 @@ impl Robot {
             gravity: STANDARD_GRAVITY,
             payload: None,
             damping: JointDamping::default(),
-        }
+        })
     }
 
     /// Four Table I branches with bases on the corners of a 0.25 m square.
     pub fn four_branch() -> Robot {
-        Robot {
+        Robot::trusted(RobotDescription {
             branches: vec![
                 table_i_branch([0.0, 0.0], ElbowMode::Positive),
                 table_i_branch([0.25, 0.0], ElbowMode::Positive),
@@ -81,7 +81,7 @@ impl Robot {
             gravity: STANDARD_GRAVITY,
             payload: None,
             damping: JointDamping::default(),
-        }
+        })
     }
 
     /// A preset by name (see [`PRESET_NAMES`]).

@@ -188,7 +188,7 @@ impl AnalyticSim {
         }
         let q_ref = robot.ik(&x0)?;
         let mut trig = [BranchTrig::default(); MAX_BRANCHES];
-        for (i, (br, tr)) in robot.branches.iter().zip(&mut trig).enumerate() {
+        for (i, (br, tr)) in robot.branches().iter().zip(&mut trig).enumerate() {
             *tr = br.ik_trig(&x0, i)?;
         }
         let robot_cond_s = robot.singularity(&q_ref).cond_s;
@@ -229,11 +229,16 @@ impl AnalyticSim {
 
     /// The payload picked up by `t` onto the description's (a point mass moving with the end
     /// effector: no impulse).
-    fn pick_up(&mut self, t: f64) {
+    fn pick_up(&mut self, t: f64) -> Result<(), Fault> {
         let mass = self.base_payload + self.disturbances.payload_at(t);
         if (mass - self.robot.payload_mass()).abs() > 0.0 {
-            self.robot.payload = (mass > 0.0).then_some(crate::robot::Payload { mass });
+            self.robot = self
+                .robot
+                .clone()
+                .with_payload_mass(mass)
+                .map_err(|source| Fault::Model { t, source })?;
         }
+        Ok(())
     }
 
     /// Samples the law as `sampling` says. A law behind a sensor model is sampled: the
@@ -324,7 +329,13 @@ impl AnalyticSim {
         super::check_finite(&self.y[..4], "state", t)?;
         let trig = &mut self.trig;
         let mut q = Configuration::zeros(n).map_err(model)?;
-        for (i, (br, tr)) in self.robot.branches.iter().zip(trig.iter_mut()).enumerate() {
+        for (i, (br, tr)) in self
+            .robot
+            .branches()
+            .iter()
+            .zip(trig.iter_mut())
+            .enumerate()
+        {
             *tr = br.ik_trig(&x, i).map_err(model)?;
             let (theta, phi) = tr.angles();
             q.set(i, theta, phi);
@@ -359,7 +370,6 @@ pub(super) fn check_run_settings(
     dt: f64,
     substeps: usize,
 ) -> Result<(), SetupError> {
-    robot.validate()?;
     if !(dt.is_finite() && dt > 0.0) {
         return Err(setting("dt", format!("must be finite and > 0, got {dt}")));
     }
@@ -401,7 +411,7 @@ impl Simulation for AnalyticSim {
     fn step(&mut self) -> Result<(), Fault> {
         let t = self.time();
         let n = self.robot.n();
-        self.pick_up(t);
+        self.pick_up(t)?;
         let sampled = self.step_count.is_multiple_of(self.substeps);
         if sampled {
             self.sample_control(t)?;

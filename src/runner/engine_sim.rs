@@ -139,7 +139,8 @@ impl EngineSim {
         if mass != self.plugin.handles().robot().payload_mass() {
             self.plugin
                 .handles_mut()
-                .set_payload(&mut world.bodies, mass);
+                .set_payload(&mut world.bodies, mass)
+                .map_err(|e| Fault::from_engine(t, e))?;
         }
         let f = self.disturbances.force_at(t);
         if f == Vector2::zeros() {

@@ -4,7 +4,7 @@
 
 use super::spec::*;
 use crate::control::{ControlError, Target, TargetError, TargetPoint};
-use crate::robot::{ModelError, Robot, STANDARD_GRAVITY};
+use crate::robot::{ModelError, Robot, RobotDescription, STANDARD_GRAVITY};
 use crate::runner::{ControlSampling, SetupError};
 use nalgebra::Vector2;
 use thiserror::Error;
@@ -442,16 +442,18 @@ fn check_simulation(sim: &SimulationSpec) -> Result<usize, SceneError> {
 
 fn true_robot(spec: &RobotSpec) -> Result<Robot, SceneError> {
     let mut robot = match (&spec.preset, &spec.branches) {
-        (Some(name), None) => Robot::preset(name).ok_or_else(|| {
-            field(
-                "robot.preset",
-                format!(
-                    "unknown preset `{name}` (known: {})",
-                    crate::robot::PRESET_NAMES.join(", ")
-                ),
-            )
-        })?,
-        (None, Some(branches)) => Robot {
+        (Some(name), None) => Robot::preset(name)
+            .ok_or_else(|| {
+                field(
+                    "robot.preset",
+                    format!(
+                        "unknown preset `{name}` (known: {})",
+                        crate::robot::PRESET_NAMES.join(", ")
+                    ),
+                )
+            })?
+            .into_description(),
+        (None, Some(branches)) => RobotDescription {
             branches: branches.clone(),
             gravity: STANDARD_GRAVITY,
             payload: None,
@@ -476,25 +478,24 @@ fn true_robot(spec: &RobotSpec) -> Result<Robot, SceneError> {
     }
     crate::engine::BasePose::new(spec.base_pose.translation, spec.base_pose.angle)
         .map_err(|_| field("robot.base_pose", "must be finite"))?;
-    robot.validate().map_err(|e| model_error("robot", e))?;
-    Ok(robot)
+    Robot::new(robot).map_err(|e| model_error("robot", e))
 }
 
 /// The description the estimate starts from: the truth, or `estimate.branches` with the
 /// payload it assumes.
-fn estimate_base(truth: &Robot, spec: &EstimateSpec) -> Result<Robot, SceneError> {
-    let mut est = truth.clone();
+fn estimate_base(truth: &Robot, spec: &EstimateSpec) -> Result<RobotDescription, SceneError> {
+    let mut est = truth.description().clone();
     match &spec.branches {
         Some(branches) => {
             est.branches = branches.clone();
             est.payload = spec.payload.clone();
-            if est.n() != truth.n() {
+            if est.branches.len() != truth.n() {
                 return Err(field(
                     "estimate.branches",
                     format!(
                         "needs {} branches like the robot, got {}",
                         truth.n(),
-                        est.n()
+                        est.branches.len()
                     ),
                 ));
             }
@@ -526,11 +527,12 @@ fn estimate(truth: &Robot, spec: Option<&EstimateSpec>) -> Result<Robot, SceneEr
             br.b_c *= 1.0 + e;
         }
     }
+    let n = est.branches.len();
     if let Some(l) = &spec.lengths {
-        if l.len() != est.n() {
+        if l.len() != n {
             return Err(field(
                 "estimate.lengths",
-                format!("needs {} entries, got {}", est.n(), l.len()),
+                format!("needs {n} entries, got {}", l.len()),
             ));
         }
         for (br, [a, b]) in est.branches.iter_mut().zip(l) {
@@ -541,16 +543,15 @@ fn estimate(truth: &Robot, spec: Option<&EstimateSpec>) -> Result<Robot, SceneEr
         }
     }
     if let Some(bases) = &spec.bases {
-        if bases.len() != est.n() {
+        if bases.len() != n {
             return Err(field(
                 "estimate.bases",
-                format!("needs {} entries, got {}", est.n(), bases.len()),
+                format!("needs {n} entries, got {}", bases.len()),
             ));
         }
         for (br, p) in est.branches.iter_mut().zip(bases) {
             br.base = *p;
         }
     }
-    est.validate().map_err(|e| model_error("estimate", e))?;
-    Ok(est)
+    Robot::new(est).map_err(|e| model_error("estimate", e))
 }

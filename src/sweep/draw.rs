@@ -4,7 +4,7 @@
 use super::SweepError;
 use super::params::{Gain, Param, Vary};
 use super::plan::SweepPlan;
-use crate::robot::Robot;
+use crate::robot::{Robot, RobotDescription};
 use crate::scene::{ControllerSpec, Diagonal, EstimateSpec, Prepared, Scene, SceneError};
 use nalgebra::{Rotation2, Vector2};
 use rand::{RngExt, SeedableRng};
@@ -156,9 +156,9 @@ impl SweepPlan {
         values: &[f64],
         rng: &mut ChaCha8Rng,
         kept: &dyn Fn(usize) -> bool,
-    ) -> (Robot, Robot) {
-        let nominal = self.base.robot();
-        let mut truth: Robot = nominal.clone();
+    ) -> (RobotDescription, RobotDescription) {
+        let nominal = self.base.robot().description();
+        let mut truth = nominal.clone();
         for (k, (v, value)) in self.vary.iter().zip(values).enumerate() {
             // A skipped parameter still draws its signs, so that the others keep theirs.
             match (kept(k), v.param.neutral()) {
@@ -167,7 +167,7 @@ impl SweepPlan {
                 (false, None) => {}
             }
         }
-        let mut est = self.base.estimated().clone();
+        let mut est = self.base.estimated().description().clone();
         for ((e, t), n) in est
             .branches
             .iter_mut()
@@ -198,7 +198,11 @@ impl SweepPlan {
     }
 
     /// X(t0) and the static target inside the singularity margin of the true robot.
-    fn check_margin(&self, scene: &Scene, truth: &Robot) -> Result<(), Rejection> {
+    fn check_margin(&self, scene: &Scene, truth: &RobotDescription) -> Result<(), Rejection> {
+        // An invalid robot is rejected by Prepared::new, with its field named.
+        let Ok(truth) = Robot::new(truth.clone()) else {
+            return Ok(());
+        };
         let margin = self.file.margin;
         let points = [
             ("initial.x", Some(scene.initial.x)),
@@ -247,7 +251,7 @@ impl SweepPlan {
     }
 }
 
-fn perturb_truth(truth: &mut Robot, v: &Vary, value: f64, rng: &mut ChaCha8Rng) {
+fn perturb_truth(truth: &mut RobotDescription, v: &Vary, value: f64, rng: &mut ChaCha8Rng) {
     let factor = |rng: &mut ChaCha8Rng| {
         if v.per_link {
             value.powf(sign(rng))
@@ -289,19 +293,19 @@ fn perturb_truth(truth: &mut Robot, v: &Vary, value: f64, rng: &mut ChaCha8Rng) 
 }
 
 /// Every link `x (1 + s v)`, with `s = +-1` per link or `s = 1` for all; centres of mass follow.
-fn scale_lengths(robot: &mut Robot, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
+fn scale_lengths(robot: &mut RobotDescription, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
     change_lengths(robot, per_link, rng, |_, s| 1.0 + s * v);
 }
 
 /// Every link `x + s v` m, with `s = +-1` per link or `s = 1` for all; centres of mass follow.
-fn offset_lengths(robot: &mut Robot, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
+fn offset_lengths(robot: &mut RobotDescription, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
     change_lengths(robot, per_link, rng, |length, s| 1.0 + s * v / length);
 }
 
 /// Every link length (and its centre of mass) times `factor(length, sign)`, the sign random
 /// per link (`per_link`) or +1.
 fn change_lengths(
-    robot: &mut Robot,
+    robot: &mut RobotDescription,
     per_link: bool,
     rng: &mut ChaCha8Rng,
     factor: impl Fn(f64, f64) -> f64,
@@ -321,7 +325,7 @@ fn change_lengths(
 }
 
 /// Every base moved by `v` m, each in its own random direction or all in one.
-fn move_bases(robot: &mut Robot, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
+fn move_bases(robot: &mut RobotDescription, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
     let common = direction(rng);
     for b in &mut robot.branches {
         let d = if per_link { direction(rng) } else { common } * v;
@@ -330,7 +334,7 @@ fn move_bases(robot: &mut Robot, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
 }
 
 /// The bases' offsets from their centroid mapped by `f(offset, |base 2 - base 1|)`.
-fn reshape_bases(robot: &mut Robot, f: impl Fn(Vector2<f64>, f64) -> Vector2<f64>) {
+fn reshape_bases(robot: &mut RobotDescription, f: impl Fn(Vector2<f64>, f64) -> Vector2<f64>) {
     let n = robot.branches.len() as f64;
     let bases: Vec<Vector2<f64>> = robot
         .branches
@@ -346,7 +350,7 @@ fn reshape_bases(robot: &mut Robot, f: impl Fn(Vector2<f64>, f64) -> Vector2<f64
 }
 
 /// The drawn robots into the scene, explicitly (no preset).
-fn write_robots(scene: &mut Scene, truth: &Robot, estimated: &Robot) {
+fn write_robots(scene: &mut Scene, truth: &RobotDescription, estimated: &RobotDescription) {
     scene.robot.preset = None;
     scene.robot.branches = Some(truth.branches.clone());
     scene.robot.gravity = Some(truth.gravity);

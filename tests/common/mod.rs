@@ -89,3 +89,13 @@ pub fn max_dx(a: &parallel_npd::runner::Trace, b: &parallel_npd::runner::Trace) 
         .map(|(p, q)| (p.x[0] - q.x[0]).hypot(p.x[1] - q.x[1]))
         .fold(0.0, f64::max)
 }
+
+/// `robot` with `change` made to its description, checked again by `Robot::new`.
+pub fn edited(
+    robot: Robot,
+    change: impl FnOnce(&mut parallel_npd::robot::RobotDescription),
+) -> Result<Robot, parallel_npd::robot::ModelError> {
+    let mut d = robot.into_description();
+    change(&mut d);
+    Robot::new(d)
+}
