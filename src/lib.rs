@@ -32,6 +32,10 @@ pub mod analysis;
 pub mod control;
 pub mod engine;
 pub mod model;
+/// The benchmark workloads (feature `bench`, for `benches/` and `examples/bench_report.rs`
+/// only: not part of the library's API).
+#[cfg(feature = "bench")]
+#[doc(hidden)]
 pub mod perf;
 pub mod record;
 pub mod robot;

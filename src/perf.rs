@@ -328,14 +328,11 @@ fn controller_steps(
     qdot.as_mut_slice().iter_mut().for_each(|v| *v = 0.01);
     for k in 0..n {
         let t = k as f64 * dt;
-        let obs = Observation {
-            t,
-            x: *std::hint::black_box(&x),
-            xdot: Vector2::new(0.01, -0.02),
-            q: *q,
-            qdot,
-            reference: control.target().reference(t),
-            joint_trig: trig.copied(),
+        let state = (*std::hint::black_box(&x), Vector2::new(0.01, -0.02));
+        let obs = Observation::new(t, state, (*q, qdot), control.target().reference(t));
+        let obs = match trig {
+            Some(trig) => obs.with_trig(*trig),
+            None => obs,
         };
         control.sample(&obs)?;
         std::hint::black_box(control.actuate(Some(qdot.active()), dt));

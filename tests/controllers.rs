@@ -40,15 +40,7 @@ fn eq18_terms_match_a_hand_computation() {
     let xdot = Vector2::new(0.01, -0.02);
     let q = robot.ik(&x).unwrap();
     let qd = robot.joint_rates(&q, &xdot).unwrap();
-    let obs = Observation {
-        t: 0.0,
-        x,
-        xdot,
-        q,
-        qdot: qd,
-        reference: x_d().reference(0.0),
-        joint_trig: None,
-    };
+    let obs = Observation::new(0.0, (x, xdot), (q, qd), x_d().reference(0.0));
     let weights: Vec<f64> = (0..27).map(|i| 0.01 * i as f64 - 0.1).collect();
     let t = c.terms(&obs, &weights).unwrap();
     // By hand: S-hat rows are (b cos(t+p), b sin(t+p)) / (a b sin p); (S^T)^+ = S (S^T S)^-1.
@@ -230,15 +222,7 @@ fn weight_rate_with_a_full_kv_matches_eq_20_written_out() {
     let (x, xdot) = (Vector2::new(0.13, 0.225), Vector2::new(-0.03, 0.04));
     let q = robot.ik(&x).unwrap();
     let qd = robot.joint_rates(&q, &xdot).unwrap();
-    let obs = Observation {
-        t: 0.0,
-        x,
-        xdot,
-        q,
-        qdot: qd,
-        reference: x_d().reference(0.0),
-        joint_trig: None,
-    };
+    let obs = Observation::new(0.0, (x, xdot), (q, qd), x_d().reference(0.0));
     let v: Vec<f64> = (0..27)
         .map(|i| ((i * 5) % 11) as f64 * 0.02 - 0.1)
         .collect();
@@ -283,15 +267,7 @@ fn the_integrated_weights_follow_their_rate() {
     sim.step().unwrap();
     let after = sim.control().state().to_vec();
     let qd = p.robot().joint_rates(&q, &xdot).unwrap();
-    let obs = Observation {
-        t,
-        x,
-        xdot,
-        q,
-        qdot: qd,
-        reference: p.target().reference(t),
-        joint_trig: None,
-    };
+    let obs = Observation::new(t, (x, xdot), (q, qd), p.target().reference(t));
     let law = p.neural_gains().unwrap().unwrap();
     let c = NeuralPd::new(law.0, law.1, p.estimated().clone()).unwrap();
     let mut rate = vec![0.0; middle.len()];
@@ -366,33 +342,4 @@ fn the_factored_rbf_matches_the_direct_form() {
     // and 100. Zero would mean the factored form was not taken.
     assert!(near > 7e-15 && near < 7e-14, "{near}");
     assert!(far > 3e-14 && far < 3e-13, "{far}");
-}
-
-#[test]
-fn carried_sines_and_cosines_are_used_only_while_they_belong_to_q() {
-    use parallel_npd::control::JointTrig;
-    let robot = Robot::paper();
-    let x = Vector2::new(0.12, 0.23);
-    let mut obs = Observation::of(&robot, 0.0, x, Vector2::zeros(), &x_d()).unwrap();
-    assert!(
-        obs.carried_trig().is_none(),
-        "none unless a runner gives them"
-    );
-    obs.joint_trig = Some(JointTrig::of(&obs.q));
-    assert_eq!(obs.carried_trig().map(|t| t.len()), Some(3));
-    let (with, without) = (
-        obs.s_matrix_of(&robot).unwrap(),
-        robot.s_matrix(&obs.q).unwrap(),
-    );
-    assert!(
-        with.diff_norm2(&without) < 1e-12,
-        "{}",
-        with.diff_norm2(&without)
-    );
-    // A sensor model that moves q (noise, quantization) drops them: S follows the new angles.
-    obs.q.as_mut_slice()[0] += 1e-3;
-    assert!(obs.carried_trig().is_none());
-    let moved = obs.s_matrix_of(&robot).unwrap();
-    assert_eq!(moved, robot.s_matrix(&obs.q).unwrap());
-    assert!(moved.diff_norm2(&without) > 1e-4);
 }

@@ -19,7 +19,7 @@ fn property_1_inertia_is_symmetric_positive_definite() {
                 (m - m.transpose()).norm() < 1e-12 * m.norm(),
                 "{name}: M not symmetric"
             );
-            let (lo, _) = parallel_npd::robot::sym2_eigenvalues(&m);
+            let lo = m.symmetric_eigenvalues().min();
             assert!(lo > 0.0, "{name}: M not positive definite at {x}");
         }
     }

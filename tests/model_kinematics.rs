@@ -4,7 +4,7 @@
 mod common;
 use common::{PRESETS, Rng, random_states};
 use nalgebra::{DMatrix, Vector2};
-use parallel_npd::robot::{AssemblyMode, BranchTrig, Configuration, ModelError, Robot};
+use parallel_npd::robot::{AssemblyMode, Configuration, ModelError, Robot};
 
 fn q_at(robot: &Robot, x: &Vector2<f64>, reference: &Configuration) -> Configuration {
     let mut q = robot.ik(x).unwrap();
@@ -260,75 +260,4 @@ fn non_physical_parameters_are_rejected_naming_branch_and_field() {
         .replace("0.0004", "-1.0");
     let e = serde_json::from_str::<Robot>(&text).unwrap_err();
     assert!(e.to_string().contains("must be finite and positive"), "{e}");
-}
-
-#[test]
-fn the_inverse_kinematics_sines_and_cosines_are_those_of_its_angles_and_close_the_loop() {
-    for name in PRESETS {
-        let robot = Robot::preset(name).unwrap();
-        for (x, _) in random_states(name, 50, 7) {
-            for (i, br) in robot.branches().iter().enumerate() {
-                let t = br.ik_trig(&x, i).unwrap();
-                let (theta, phi) = t.angles();
-                let exact = BranchTrig::of(theta, phi);
-                for (got, want) in [
-                    (t.s1, theta.sin()),
-                    (t.c1, theta.cos()),
-                    (t.s12, (theta + phi).sin()),
-                    (t.c12, (theta + phi).cos()),
-                    (t.sp, phi.sin()),
-                    (t.cp, phi.cos()),
-                    (exact.sp, phi.sin()),
-                    (exact.cp, phi.cos()),
-                ] {
-                    assert!(
-                        (got - want).abs() < 1e-12,
-                        "{name} branch {i}: {got} vs {want}"
-                    );
-                }
-                assert!((br.tip(theta, phi) - x).norm() < 1e-12);
-                assert!(phi * br.elbow.sign() > 0.0, "{name}: working mode kept");
-            }
-        }
-    }
-}
-
-/// Largest `|angles_near - (atan2 continued by whole turns)|` over `samples` rotations of up to
-/// `max_step` rad from references up to two turns away from the principal values.
-fn angles_near_error(max_step: f64, samples: usize) -> f64 {
-    let pi = std::f64::consts::PI;
-    let mut rng = Rng::new(11);
-    let mut worst: f64 = 0.0;
-    for _ in 0..samples {
-        let (t0, p0) = (rng.uniform(-pi, pi), rng.uniform(-pi, pi));
-        let turns = 2.0 * pi * (rng.uniform(-2.0, 3.0).floor());
-        let reference = (t0 + turns, p0 - turns);
-        let (dt, dp) = (
-            rng.uniform(-max_step, max_step),
-            rng.uniform(-max_step, max_step),
-        );
-        let now = BranchTrig::of(t0 + dt, p0 + dp);
-        let (theta, phi) = now.angles_near(&BranchTrig::of(t0, p0), reference);
-        let (mut q, mut r) = (
-            Configuration::zeros(1).unwrap(),
-            Configuration::zeros(1).unwrap(),
-        );
-        let (a, b) = now.angles();
-        q.set(0, a, b);
-        r.set(0, reference.0, reference.1);
-        q.unwrap_near(&r);
-        worst = worst.max((theta - q.theta(0)).abs().max((phi - q.phi(0)).abs()));
-    }
-    worst
-}
-
-#[test]
-fn angles_near_equal_the_continued_atan2_to_round_off() {
-    // Up to 0.1 rad the series is taken; up to 1 rad mostly atan2 itself.
-    let small = angles_near_error(0.1, 50_000);
-    let large = angles_near_error(1.0, 50_000);
-    println!("angles_near: max difference {small:.2e} rad (steps <= 0.1), {large:.2e} (<= 1)");
-    // Measured 3.6e-15 for both: one ulp of angles two turns out (16..32 rad).
-    assert!(small > 1.2e-15 && small < 1e-14, "{small}");
-    assert!(large > 1.2e-15 && large < 1e-14, "{large}");
 }

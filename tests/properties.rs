@@ -4,9 +4,7 @@
 
 use nalgebra::{Matrix2, Vector2};
 use parallel_npd::model::{forward_dynamics, task_space_at};
-use parallel_npd::robot::{
-    Branch, ElbowMode, JointDamping, Payload, Robot, RobotDescription, sym2_eigenvalues,
-};
+use parallel_npd::robot::{Branch, ElbowMode, JointDamping, Payload, Robot, RobotDescription};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 use proptest::test_runner::TestCaseError;
@@ -143,7 +141,7 @@ fn check_identities(
     // Property 1: M symmetric positive definite.
     prop_assert!((ts.m - ts.m.transpose()).norm() <= 1e-12 * ts.m.norm());
     prop_assert!(
-        sym2_eigenvalues(&ts.m).0 > 0.0,
+        ts.m.symmetric_eigenvalues().min() > 0.0,
         "M not positive definite: {}",
         ts.m
     );

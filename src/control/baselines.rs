@@ -31,7 +31,7 @@ impl StaticLaw for PdGravity {
         self.model.n()
     }
     fn torque(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
-        let s = obs.s_matrix_of(&self.model)?;
+        let s = obs.s_matrix(&self.model)?;
         let g = gravity_at(&self.model, &obs.q)?;
         let u = self.kp * obs.x_tilde() + g;
         let m = self.model.n();

@@ -85,7 +85,7 @@ impl Preload {
     /// Adds the preload at the measured angles to `tau`.
     fn add(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
         let s = obs
-            .s_matrix_of(&self.kinematics)
+            .s_matrix(&self.kinematics)
             .map_err(ControlError::Kinematics)?;
         let ones = [1.0; crate::robot::MAX_BRANCHES];
         let mut n = [0.0; crate::robot::MAX_BRANCHES];

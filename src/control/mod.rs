@@ -12,6 +12,7 @@ mod baselines;
 mod control_loop;
 mod gains;
 mod neural_pd;
+mod observation;
 mod rbf;
 pub mod sensing;
 mod target;
@@ -21,115 +22,14 @@ pub use baselines::{JointPd, PdGravity, ZeroTorque};
 pub use control_loop::{ControlLoop, Preload, SaturationStats, TorqueLimits};
 pub use gains::{GainError, finite_positive, spd_matrix};
 pub use neural_pd::{NeuralPd, NeuralPdGains, NeuralPdTerms};
+pub(crate) use observation::JointTrig;
+pub use observation::Observation;
 pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};
 
 pub use target::{Path, Reference, Target, TargetError, TargetPoint};
 
-use crate::robot::{BranchTrig, Configuration, MAX_BRANCHES, ModelError, Robot};
-use nalgebra::Vector2;
+use crate::robot::ModelError;
 use thiserror::Error;
-
-/// What a controller may measure at one instant, and where it should go.
-/// `q = [theta_1..theta_N, phi_1..phi_N]`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Observation {
-    /// Time in s.
-    pub t: f64,
-    /// End-effector position, measured directly (Remark 7).
-    pub x: Vector2<f64>,
-    /// End-effector velocity.
-    pub xdot: Vector2<f64>,
-    /// Joint angles, continuous along the run.
-    pub q: Configuration,
-    /// Joint rates.
-    pub qdot: Configuration,
-    /// The desired motion at `t` (`X_d` and its derivatives).
-    pub reference: Reference,
-    /// The sines and cosines of `q`, when the runner already has them (the analytic model's
-    /// inverse kinematics finds them before the angles): used only while they belong to the
-    /// current `q` (see [`Observation::carried_trig`]), so a sensor model that changes `q`
-    /// cannot make a law read stale ones. `None` is always correct.
-    pub joint_trig: Option<JointTrig>,
-}
-
-/// The sines and cosines of joint angles, kept with the angles they belong to.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JointTrig {
-    q: Configuration,
-    trig: [BranchTrig; MAX_BRANCHES],
-}
-
-impl JointTrig {
-    /// From the angles (two `sin_cos` per branch).
-    pub fn of(q: &Configuration) -> Self {
-        let mut trig = [BranchTrig::default(); MAX_BRANCHES];
-        for (i, t) in trig.iter_mut().enumerate().take(q.n()) {
-            *t = BranchTrig::of(q.theta(i), q.phi(i));
-        }
-        Self { q: *q, trig }
-    }
-
-    /// The sines and cosines the angles `q` were computed from (the inverse kinematics' of
-    /// the same `X`: `q_i` are their `atan2`, continued by whole turns).
-    pub(crate) fn known(q: Configuration, branches: impl IntoIterator<Item = BranchTrig>) -> Self {
-        let mut trig = [BranchTrig::default(); MAX_BRANCHES];
-        for (t, b) in trig.iter_mut().zip(branches) {
-            *t = b;
-        }
-        Self { q, trig }
-    }
-}
-
-impl Observation {
-    /// What a law would measure on `robot` at `(X, X')` and time `t`, following `target`:
-    /// q from the inverse kinematics (principal values), q' from eq. (4). For tests and for
-    /// evaluating a law outside a run.
-    pub fn of(
-        robot: &crate::robot::Robot,
-        t: f64,
-        x: Vector2<f64>,
-        xdot: Vector2<f64>,
-        target: &Target,
-    ) -> Result<Self, ModelError> {
-        let q = robot.ik(&x)?;
-        let qdot = robot.joint_rates(&q, &xdot)?;
-        Ok(Self {
-            t,
-            x,
-            xdot,
-            q,
-            qdot,
-            reference: target.reference(t),
-            joint_trig: None,
-        })
-    }
-
-    /// `X~ = X_d - X`.
-    pub fn x_tilde(&self) -> Vector2<f64> {
-        self.reference.x - self.x
-    }
-
-    /// The carried sines and cosines of `q`, one per branch, when they belong to the current
-    /// angles (compared value for value: a changed `q` drops them).
-    pub fn carried_trig(&self) -> Option<&[BranchTrig]> {
-        self.joint_trig
-            .as_ref()
-            .filter(|jt| jt.q == self.q)
-            .map(|jt| &jt.trig[..self.q.n()])
-    }
-
-    /// `S` of `robot` (eq. 6) at the observed angles, from the carried sines and cosines when
-    /// there are any.
-    pub fn s_matrix_of(
-        &self,
-        robot: &Robot,
-    ) -> Result<crate::robot::ActuationJacobian, ModelError> {
-        match self.carried_trig() {
-            Some(trig) => robot.s_matrix_trig(trig),
-            None => robot.s_matrix(&self.q),
-        }
-    }
-}
 
 /// Why a controller could not be built or produce torques.
 #[derive(Debug, Clone, PartialEq, Error)]

@@ -142,7 +142,7 @@ impl NeuralPd {
     /// What both equations need from one observation, computed once: `S-hat(q)`, `X~`, and
     /// `sigma(q)` into `sigma` (length N2 + 1).
     fn measure(&self, obs: &Observation, sigma: &mut [f64]) -> Result<Measured, ControlError> {
-        let s_hat = obs.s_matrix_of(&self.estimated)?;
+        let s_hat = obs.s_matrix(&self.estimated)?;
         self.network.activations(obs.q.as_slice(), sigma);
         Ok(Measured {
             s_hat,

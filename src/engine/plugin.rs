@@ -149,15 +149,8 @@ impl ControllerPlugin {
         if self.steps.is_multiple_of(self.period_steps) {
             let s = &self.reading;
             let t = self.time();
-            let obs = Observation {
-                t,
-                x: s.x,
-                xdot: s.xdot,
-                q: s.q,
-                qdot: s.qdot,
-                reference: self.control.target().reference(t),
-                joint_trig: None,
-            };
+            let reference = self.control.target().reference(t);
+            let obs = Observation::new(t, (s.x, s.xdot), (s.q, s.qdot), reference);
             self.control.sample(&obs)?;
             self.control.advance(dt * self.period_steps as f64);
         }

@@ -28,7 +28,7 @@ pub fn branch_dynamics(
 }
 
 /// As [`branch_dynamics`], from the angles' sines and cosines (no trigonometric call).
-pub fn branch_dynamics_trig(
+pub(crate) fn branch_dynamics_trig(
     br: &Branch,
     t: &BranchTrig,
     theta_dot: f64,

@@ -6,9 +6,7 @@ mod integrate;
 mod open_loop;
 mod task_space;
 
-pub use branch_dynamics::{
-    BranchDynamics, branch_dynamics, branch_dynamics_trig, branch_potential,
-};
+pub use branch_dynamics::{BranchDynamics, branch_dynamics, branch_potential};
 pub use integrate::{Dopri5, OdeSystem, Rk4};
 pub use open_loop::OpenLoop;
 pub use task_space::{

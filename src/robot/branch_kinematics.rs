@@ -14,7 +14,7 @@ use nalgebra::{Matrix2, Vector2};
 /// and dynamics term is written in them, so a forward-dynamics evaluation needs two `atan2`
 /// per branch and nothing else transcendental.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct BranchTrig {
+pub(crate) struct BranchTrig {
     /// `sin theta`.
     pub s1: f64,
     /// `cos theta`.
@@ -31,7 +31,7 @@ pub struct BranchTrig {
 
 impl BranchTrig {
     /// `(theta, phi)`, principal values.
-    pub fn angles(&self) -> (f64, f64) {
+    pub(crate) fn angles(&self) -> (f64, f64) {
         (self.s1.atan2(self.c1), self.sp.atan2(self.cp))
     }
 
@@ -39,7 +39,7 @@ impl BranchTrig {
     /// and whose sines and cosines are `at`: those angles plus the rotations from there. A
     /// rotation under ~7 degrees (an RK4 stage from the start of its step) needs no `atan2`;
     /// the result equals `angles()` continued by whole turns to ~1 ulp.
-    pub fn angles_near(&self, at: &BranchTrig, reference: (f64, f64)) -> (f64, f64) {
+    pub(crate) fn angles_near(&self, at: &BranchTrig, reference: (f64, f64)) -> (f64, f64) {
         let d_theta = small_atan2(
             self.s1 * at.c1 - self.c1 * at.s1,
             self.c1 * at.c1 + self.s1 * at.s1,
@@ -52,7 +52,7 @@ impl BranchTrig {
     }
 
     /// From the angles (two `sin_cos` calls; `phi`'s by the difference formulas).
-    pub fn of(theta: f64, phi: f64) -> Self {
+    pub(crate) fn of(theta: f64, phi: f64) -> Self {
         let (s1, c1) = theta.sin_cos();
         let (s12, c12) = (theta + phi).sin_cos();
         Self {
@@ -99,8 +99,8 @@ pub struct BranchMotion {
     pub w: Matrix2<f64>,
     /// `W_i'` in closed form, `-W_i J_i' W_i`.
     pub w_dot: Matrix2<f64>,
-    /// Sines and cosines of the angles.
-    pub trig: BranchTrig,
+    /// Sines and cosines of the angles (the cache the model's terms are written in).
+    pub(crate) trig: BranchTrig,
 }
 
 impl BranchMotion {
@@ -135,7 +135,7 @@ impl Branch {
     }
 
     /// `J_i` from the angles' sines and cosines.
-    pub fn jacobian_trig(&self, t: &BranchTrig) -> Matrix2<f64> {
+    pub(crate) fn jacobian_trig(&self, t: &BranchTrig) -> Matrix2<f64> {
         let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
         Matrix2::new(
             -self.a * s1 - self.b * s12,
@@ -156,7 +156,7 @@ impl Branch {
     }
 
     /// `W_i = J_i^-1` from the angles' sines and cosines.
-    pub fn inverse_jacobian_trig(
+    pub(crate) fn inverse_jacobian_trig(
         &self,
         t: &BranchTrig,
         index: usize,
@@ -183,7 +183,7 @@ impl Branch {
     /// rotation, inverted in closed form), `u(theta + phi) = R(phi) u(theta)`.
     /// The angles themselves are [`BranchTrig::angles`] (two `atan2`), left to the callers that
     /// need them.
-    pub fn ik_trig(&self, x: &Vector2<f64>, index: usize) -> Result<BranchTrig, ModelError> {
+    pub(crate) fn ik_trig(&self, x: &Vector2<f64>, index: usize) -> Result<BranchTrig, ModelError> {
         if !(x[0].is_finite() && x[1].is_finite()) {
             return Err(ModelError::NonFinite {
                 what: "end-effector position",
@@ -241,7 +241,7 @@ impl Branch {
     }
 
     /// As [`Branch::motion`] with the sines and cosines at `X` given.
-    pub fn motion_trig(
+    pub(crate) fn motion_trig(
         &self,
         trig: &BranchTrig,
         xdot: &Vector2<f64>,
@@ -268,5 +268,114 @@ impl Branch {
             w_dot,
             trig: *trig,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::{Configuration, Robot};
+
+    /// A deterministic uniform generator (xorshift64*), enough for test points.
+    struct Uniform(u64);
+    impl Uniform {
+        fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+            let mut x = self.0.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+            x ^= x >> 12;
+            x ^= x << 25;
+            x ^= x >> 27;
+            self.0 = x;
+            let bits = x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11;
+            lo + (hi - lo) * bits as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// `count` points within 4 cm of a preset's home where every branch reaches and S is well
+    /// conditioned.
+    fn states_near_home(name: &str, count: usize) -> Vec<Vector2<f64>> {
+        let robot = Robot::preset(name).unwrap();
+        let home = Robot::preset_home(name).unwrap();
+        let mut rng = Uniform(7);
+        let mut out = Vec::new();
+        while out.len() < count {
+            let x = home + Vector2::new(rng.uniform(-0.04, 0.04), rng.uniform(-0.04, 0.04));
+            let Ok(q) = robot.ik(&x) else { continue };
+            let s = robot.singularity(&q);
+            if s.cond_s <= 20.0 && s.min_abs_sin_phi >= 0.2 {
+                out.push(x);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_inverse_kinematics_sines_and_cosines_are_those_of_its_angles_and_close_the_loop() {
+        for name in crate::robot::PRESET_NAMES {
+            let robot = Robot::preset(name).unwrap();
+            for x in states_near_home(name, 50) {
+                for (i, br) in robot.branches().iter().enumerate() {
+                    let t = br.ik_trig(&x, i).unwrap();
+                    let (theta, phi) = t.angles();
+                    let exact = BranchTrig::of(theta, phi);
+                    for (got, want) in [
+                        (t.s1, theta.sin()),
+                        (t.c1, theta.cos()),
+                        (t.s12, (theta + phi).sin()),
+                        (t.c12, (theta + phi).cos()),
+                        (t.sp, phi.sin()),
+                        (t.cp, phi.cos()),
+                        (exact.sp, phi.sin()),
+                        (exact.cp, phi.cos()),
+                    ] {
+                        assert!(
+                            (got - want).abs() < 1e-12,
+                            "{name} branch {i}: {got} vs {want}"
+                        );
+                    }
+                    assert!((br.tip(theta, phi) - x).norm() < 1e-12);
+                    assert!(phi * br.elbow.sign() > 0.0, "{name}: working mode kept");
+                }
+            }
+        }
+    }
+
+    /// Largest `|angles_near - (atan2 continued by whole turns)|` over `samples` rotations of up to
+    /// `max_step` rad from references up to two turns away from the principal values.
+    fn angles_near_error(max_step: f64, samples: usize) -> f64 {
+        let pi = std::f64::consts::PI;
+        let mut rng = Uniform(11);
+        let mut worst: f64 = 0.0;
+        for _ in 0..samples {
+            let (t0, p0) = (rng.uniform(-pi, pi), rng.uniform(-pi, pi));
+            let turns = 2.0 * pi * (rng.uniform(-2.0, 3.0).floor());
+            let reference = (t0 + turns, p0 - turns);
+            let (dt, dp) = (
+                rng.uniform(-max_step, max_step),
+                rng.uniform(-max_step, max_step),
+            );
+            let now = BranchTrig::of(t0 + dt, p0 + dp);
+            let (theta, phi) = now.angles_near(&BranchTrig::of(t0, p0), reference);
+            let (mut q, mut r) = (
+                Configuration::zeros(1).unwrap(),
+                Configuration::zeros(1).unwrap(),
+            );
+            let (a, b) = now.angles();
+            q.set(0, a, b);
+            r.set(0, reference.0, reference.1);
+            q.unwrap_near(&r);
+            worst = worst.max((theta - q.theta(0)).abs().max((phi - q.phi(0)).abs()));
+        }
+        worst
+    }
+
+    #[test]
+    fn angles_near_equal_the_continued_atan2_to_round_off() {
+        // Up to 0.1 rad the series is taken; up to 1 rad mostly atan2 itself.
+        let small = angles_near_error(0.1, 50_000);
+        let large = angles_near_error(1.0, 50_000);
+        println!("angles_near: max difference {small:.2e} rad (steps <= 0.1), {large:.2e} (<= 1)");
+        // Measured 3.6e-15 for both: one ulp of angles two turns out (16..32 rad).
+        assert!(small > 1.2e-15 && small < 1e-14, "{small}");
+        assert!(large > 1.2e-15 && large < 1e-14, "{large}");
     }
 }

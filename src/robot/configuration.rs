@@ -6,7 +6,7 @@ use nalgebra::Matrix2;
 use std::f64::consts::PI;
 
 /// Symmetric 2x2 eigenvalues `(min, max)`.
-pub fn sym2_eigenvalues(m: &Matrix2<f64>) -> (f64, f64) {
+pub(crate) fn sym2_eigenvalues(m: &Matrix2<f64>) -> (f64, f64) {
     let tr = m[(0, 0)] + m[(1, 1)];
     let d = m[(0, 0)] - m[(1, 1)];
     let off = 0.5 * (m[(0, 1)] + m[(1, 0)]);
@@ -16,7 +16,7 @@ pub fn sym2_eigenvalues(m: &Matrix2<f64>) -> (f64, f64) {
 
 /// The angle equal to `a` modulo 2 pi in `[-pi, pi)`: principal values, and the shortest
 /// difference between two angles.
-pub fn wrap_to_pi(a: f64) -> f64 {
+pub(crate) fn wrap_to_pi(a: f64) -> f64 {
     if (-PI..PI).contains(&a) {
         return a;
     }

@@ -52,7 +52,7 @@ impl Robot {
     /// As [`Robot::motions`] with the branches' sines and cosines at `X` already known (from
     /// [`Branch::ik_trig`](super::Branch::ik_trig) at the same `X`): the same values, without
     /// solving the inverse kinematics again.
-    pub fn motions_from_trig(
+    pub(crate) fn motions_from_trig(
         &self,
         trig: &[BranchTrig],
         xdot: &Vector2<f64>,
@@ -75,7 +75,10 @@ impl Robot {
 
     /// `S` from the sines and cosines of the angles, one [`BranchTrig`] per branch (no
     /// transcendental function).
-    pub fn s_matrix_trig(&self, trig: &[BranchTrig]) -> Result<ActuationJacobian, ModelError> {
+    pub(crate) fn s_matrix_trig(
+        &self,
+        trig: &[BranchTrig],
+    ) -> Result<ActuationJacobian, ModelError> {
         let mut s = ActuationJacobian::zeros(self.n());
         for (i, (br, t)) in self.branches().iter().zip(trig).enumerate() {
             s.rows[i] = br.inverse_jacobian_trig(t, i)?.row(0).into_owned();
@@ -152,7 +155,7 @@ impl Robot {
     }
 
     /// As [`Robot::singularity`], from every branch's sines and cosines.
-    pub fn singularity_trig(&self, trig: &[BranchTrig]) -> SingularityMeasure {
+    pub(crate) fn singularity_trig(&self, trig: &[BranchTrig]) -> SingularityMeasure {
         let min_abs_sin_phi = trig
             .iter()
             .map(|t| t.sp.abs())

@@ -13,8 +13,10 @@ mod presets;
 pub use presets::{PRESET_NAMES, STANDARD_GRAVITY, table_i_branch};
 
 pub use actuation::{ActuationJacobian, SingularityMeasure};
-pub use branch_kinematics::{BRANCH_SINGULAR_EPS, BranchMotion, BranchTrig};
-pub use configuration::{Configuration, sym2_eigenvalues, wrap_to_pi};
+pub(crate) use branch_kinematics::BranchTrig;
+pub use branch_kinematics::{BRANCH_SINGULAR_EPS, BranchMotion};
+pub use configuration::Configuration;
+pub(crate) use configuration::{sym2_eigenvalues, wrap_to_pi};
 pub use kinematics::AssemblyMode;
 
 use nalgebra::Vector2;

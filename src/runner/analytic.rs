@@ -97,15 +97,9 @@ fn observe(
     xdot: Vector2<f64>,
 ) -> Result<Observation, ModelError> {
     let (q, qdot) = joint_state(motions, q_ref, ref_trig)?;
-    Ok(Observation {
-        t,
-        x,
-        xdot,
-        q,
-        qdot,
-        reference: control.target().reference(t),
-        joint_trig: Some(JointTrig::known(q, motions.iter().map(|m| m.trig))),
-    })
+    let reference = control.target().reference(t);
+    Ok(Observation::new(t, (x, xdot), (q, qdot), reference)
+        .with_trig(JointTrig::known(q, motions.iter().map(|m| m.trig))))
 }
 
 impl ClosedLoop<'_> {
@@ -299,15 +293,9 @@ impl AnalyticSim {
         for (i, mo) in self.motions[..n].iter().enumerate() {
             qdot.set(i, mo.theta_dot, mo.phi_dot);
         }
-        Ok(Observation {
-            t,
-            x,
-            xdot: v,
-            q,
-            qdot,
-            reference: self.control.target().reference(t),
-            joint_trig: Some(JointTrig::known(q, self.trig[..n].iter().copied())),
-        })
+        let reference = self.control.target().reference(t);
+        Ok(Observation::new(t, (x, v), (q, qdot), reference)
+            .with_trig(JointTrig::known(q, self.trig[..n].iter().copied())))
     }
 
     /// At a control-period boundary: the law sampled on the current state.
