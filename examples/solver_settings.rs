@@ -143,10 +143,7 @@ fn main() {
             &engine(&pd_gravity, s, 1e-4).run(2.0, 100).unwrap().trace,
             &reference[2],
         );
-        let joints = match s.joints {
-            JointModel::Multibody => "multibody",
-            JointModel::Impulse => "impulse",
-        };
+        let joints = format!("{:?}", s.joints).to_lowercase();
         println!(
             "| {joints} | {} | {} | {} | {} | {:.1} | {:.2} um | {:.3} mm | {:.1} um | {:.1} um |",
             s.iterations,

@@ -6,7 +6,7 @@ mod common;
 
 use nalgebra::Vector2;
 use parallel_npd::control::{
-    Actuation, ControlError, ControlLoop, Controller, Observation, StaticLaw, Target,
+    ControlError, ControlLoop, Controller, DriveModel, Observation, StaticLaw, Target,
 };
 use parallel_npd::robot::Robot;
 use parallel_npd::runner::{ModelKind, RunOutcome};
@@ -26,7 +26,7 @@ impl StaticLaw for StepCommand {
 }
 
 /// The applied torque of actuator 1 at every 1 ms step over 0.3 s.
-fn applied(actuation: Actuation) -> Vec<(f64, f64)> {
+fn applied(actuation: DriveModel) -> Vec<(f64, f64)> {
     let robot = Robot::paper();
     let x = Vector2::new(0.147, 0.218);
     let target = Target::fixed(x).unwrap();
@@ -47,7 +47,7 @@ fn applied(actuation: Actuation) -> Vec<(f64, f64)> {
 #[test]
 fn the_lag_follows_a_step_as_1_minus_exp() {
     let lag = 0.02;
-    for (t, tau) in applied(Actuation::new(Some(lag), None, None).unwrap()) {
+    for (t, tau) in applied(DriveModel::new(Some(lag), None, None).unwrap()) {
         // The applied torque over the step from t: k steps after the command changed.
         let expected = if t < 0.1 - 1e-12 {
             0.0
@@ -65,7 +65,7 @@ fn the_lag_follows_a_step_as_1_minus_exp() {
 #[test]
 fn the_rate_limit_turns_a_step_into_a_ramp() {
     let rate = 20.0; // N m/s: 1 N m takes 50 ms
-    for (t, tau) in applied(Actuation::new(None, Some(rate), None).unwrap()) {
+    for (t, tau) in applied(DriveModel::new(None, Some(rate), None).unwrap()) {
         let k = ((t - 0.1) / 1e-3).round() + 1.0;
         let expected = if t < 0.1 - 1e-12 {
             0.0

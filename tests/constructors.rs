@@ -148,7 +148,16 @@ fn torque_limits_must_fit_the_law() {
     let e = ControlLoop::new(Controller::fixed(ZeroTorque::new(3)), target, Some(limits))
         .err()
         .unwrap();
-    assert!(matches!(e, ControlError::TorqueLimit(_)), "{e}");
+    assert!(
+        matches!(
+            e,
+            ControlError::Setting {
+                field: "torque_limit",
+                ..
+            }
+        ),
+        "{e}"
+    );
 }
 
 fn zero_loop(m: usize) -> ControlLoop {

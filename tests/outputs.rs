@@ -59,7 +59,14 @@ fn csv_holds_both_models_with_the_documented_columns() {
 /// the `sim_time` timeline, with one time point per recorded sample.
 #[test]
 fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points() {
-    use parallel_npd::record::{ENTITY_PATHS, RecordingTarget, record_rerun};
+    use parallel_npd::record::{RecordingTarget, record_rerun};
+    // Entity path prefixes the README documents for every recording.
+    const ENTITY_PATHS: [&str; 4] = [
+        "world/target",
+        "plots/error",
+        "plots/torque",
+        "plots/cond_s",
+    ];
     use rerun::external::re_log_encoding::DecoderApp;
     use rerun::log::{Chunk, LogMsg};
     use std::collections::{BTreeMap, BTreeSet};

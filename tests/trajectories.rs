@@ -5,30 +5,65 @@
 mod common;
 
 use nalgebra::Vector2;
-use parallel_npd::control::Path;
+use parallel_npd::control::{TargetError, Trajectory};
 use parallel_npd::runner::{ModelKind, RunOutcome};
 use parallel_npd::scene;
 
-fn paths() -> [Path; 3] {
+fn paths() -> [Trajectory; 3] {
+    let c = Vector2::new(0.125, 0.23);
     [
-        Path::Circle {
-            centre: Vector2::new(0.125, 0.23),
-            radius: 0.02,
-            period: 4.0,
-            phase: 0.3,
-        },
-        Path::Lemniscate {
-            centre: Vector2::new(0.125, 0.23),
-            half_width: 0.03,
-            period: 6.0,
-        },
-        Path::MinJerk {
-            from: Vector2::new(0.147, 0.218),
-            to: Vector2::new(0.1, 0.24),
-            start: 0.5,
-            duration: 1.5,
-        },
+        Trajectory::circle(c, 0.02, 4.0, 0.3).unwrap(),
+        Trajectory::lemniscate(c, 0.03, 6.0).unwrap(),
+        Trajectory::min_jerk(
+            Vector2::new(0.147, 0.218),
+            Vector2::new(0.1, 0.24),
+            0.5,
+            1.5,
+        )
+        .unwrap(),
     ]
+}
+
+#[test]
+fn a_trajectory_out_of_range_cannot_be_made() {
+    let c = Vector2::new(0.125, 0.23);
+    let field = |e: TargetError| match e {
+        TargetError::Trajectory { field, .. } => field,
+        e => panic!("{e}"),
+    };
+    assert_eq!(
+        field(Trajectory::circle(c, -0.01, 4.0, 0.0).unwrap_err()),
+        "radius"
+    );
+    assert_eq!(
+        field(Trajectory::circle(c, 0.01, 0.0, 0.0).unwrap_err()),
+        "period"
+    );
+    assert_eq!(
+        field(Trajectory::circle(c, 0.01, 4.0, f64::NAN).unwrap_err()),
+        "phase"
+    );
+    let nan = Vector2::new(f64::NAN, 0.2);
+    assert_eq!(
+        field(Trajectory::lemniscate(nan, 0.01, 4.0).unwrap_err()),
+        "centre"
+    );
+    assert_eq!(
+        field(Trajectory::lemniscate(c, f64::INFINITY, 4.0).unwrap_err()),
+        "half_width"
+    );
+    assert_eq!(
+        field(Trajectory::min_jerk(c, c, -1.0, 1.0).unwrap_err()),
+        "start"
+    );
+    assert_eq!(
+        field(Trajectory::min_jerk(c, c, 0.0, 0.0).unwrap_err()),
+        "duration"
+    );
+    let e = Trajectory::circle(c, -0.01, 4.0, 0.0)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(e, "radius: must be finite and > 0 m, got -0.01");
 }
 
 #[test]
@@ -92,7 +127,7 @@ fn a_path_leaving_the_workspace_is_refused_with_the_time() {
     );
     let err = scene::parse(&text, "c.toml").unwrap_err().to_string();
     assert!(
-        err.contains("`target.path`: radius must be finite and > 0, got -0.01"),
+        err.contains("`target.path.radius`: must be finite and > 0 m, got -0.01"),
         "{err}"
     );
     let text =

@@ -23,9 +23,10 @@ impl TorqueLimits {
     /// Checks every limit.
     pub fn new(limits: Vec<f64>) -> Result<Self, ControlError> {
         if let Some(l) = limits.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
-            return Err(ControlError::TorqueLimit(format!(
-                "limits must be finite and positive, got {l}"
-            )));
+            return Err(ControlError::Setting {
+                field: "torque_limit",
+                reason: format!("limits must be finite and positive N m, got {l}"),
+            });
         }
         Ok(Self(limits))
     }
@@ -48,7 +49,7 @@ pub struct ControlLoop {
     preload: Option<Preload>,
     sampled_q: Option<crate::robot::Configuration>,
     sensing: Option<Box<dyn super::sensing::Sensing>>,
-    drives: Option<super::actuation::Drives>,
+    drives: Option<super::drives::Drives>,
     applied: Vec<f64>,
 }
 
@@ -66,15 +67,19 @@ impl Preload {
     /// estimate), which must be redundantly actuated (N > 2).
     pub fn new(magnitude: f64, kinematics: crate::robot::Robot) -> Result<Self, ControlError> {
         if !magnitude.is_finite() {
-            return Err(ControlError::Preload(format!(
-                "must be finite, got {magnitude}"
-            )));
+            return Err(ControlError::Setting {
+                field: "preload",
+                reason: format!("must be finite, got {magnitude} N m"),
+            });
         }
         if kinematics.n() <= 2 {
-            return Err(ControlError::Preload(format!(
-                "a robot with {} branches has no internal forces (needs N > 2)",
-                kinematics.n()
-            )));
+            return Err(ControlError::Setting {
+                field: "preload",
+                reason: format!(
+                    "a robot with {} branches has no internal forces (needs N > 2)",
+                    kinematics.n()
+                ),
+            });
         }
         Ok(Self {
             magnitude,
@@ -114,10 +119,13 @@ impl ControlLoop {
         if let Some(l) = &limits
             && l.as_slice().len() != m
         {
-            return Err(ControlError::TorqueLimit(format!(
-                "needs {m} limits (one per actuator), got {}",
-                l.as_slice().len()
-            )));
+            return Err(ControlError::Setting {
+                field: "torque_limit",
+                reason: format!(
+                    "needs {m} limits (one per actuator), got {}",
+                    l.as_slice().len()
+                ),
+            });
         }
         let mut state = vec![0.0; controller.state_dim()];
         if let Controller::Adaptive(law) = &controller {
@@ -150,17 +158,18 @@ impl ControlLoop {
         self
     }
 
-    /// With drive dynamics between the command and the joints (see [`super::Actuation`]).
-    pub fn with_actuation(mut self, actuation: super::Actuation) -> Result<Self, ControlError> {
+    /// With drive dynamics between the command and the joints (see [`super::DriveModel`]).
+    pub fn with_actuation(mut self, actuation: super::DriveModel) -> Result<Self, ControlError> {
         let m = self.actuators();
         if let Some(n) = actuation.actuators()
             && n != m
         {
-            return Err(ControlError::Actuation(format!(
-                "inner damping: needs {m} Kd entries, got {n}"
-            )));
+            return Err(ControlError::Setting {
+                field: "actuation.inner_damping",
+                reason: format!("needs {m} Kd entries, got {n}"),
+            });
         }
-        self.drives = Some(super::actuation::Drives::new(actuation, m));
+        self.drives = Some(super::drives::Drives::new(actuation, m));
         Ok(self)
     }
 
@@ -207,11 +216,14 @@ impl ControlLoop {
     /// With a constant null-space preload added to every torque the law commands.
     pub fn with_preload(mut self, preload: Preload) -> Result<Self, ControlError> {
         if preload.kinematics.n() != self.actuators() {
-            return Err(ControlError::Preload(format!(
-                "the preload's robot has {} actuators, the law {}",
-                preload.kinematics.n(),
-                self.actuators()
-            )));
+            return Err(ControlError::Setting {
+                field: "preload",
+                reason: format!(
+                    "the preload's robot has {} actuators, the law {}",
+                    preload.kinematics.n(),
+                    self.actuators()
+                ),
+            });
         }
         self.preload = Some(preload);
         Ok(self)

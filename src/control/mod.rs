@@ -7,9 +7,9 @@
 //! (the network weights of eq. 20). [`Controller`] holds either, and [`ControlLoop`] adds the
 //! reference, the torque limits and the saturation counts that both runners share.
 
-mod actuation;
 mod baselines;
 mod control_loop;
+mod drives;
 mod gains;
 mod neural_pd;
 mod observation;
@@ -17,22 +17,24 @@ mod rbf;
 pub mod sensing;
 mod target;
 
-pub use actuation::Actuation;
 pub use baselines::{JointPd, PdGravity, ZeroTorque};
 pub use control_loop::{ControlLoop, Preload, SaturationStats, TorqueLimits};
-pub use gains::{GainError, finite_positive, spd_matrix};
+pub use drives::DriveModel;
+pub(crate) use gains::finite_positive;
+pub use gains::{GainError, GainProblem};
 pub use neural_pd::{NeuralPd, NeuralPdGains, NeuralPdTerms};
 pub(crate) use observation::JointTrig;
 pub use observation::Observation;
 pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};
 
-pub use target::{Path, Reference, Target, TargetError, TargetPoint};
+pub use target::{Reference, Target, TargetError, TargetPoint, Trajectory};
 
 use crate::robot::ModelError;
 use thiserror::Error;
 
 /// Why a controller could not be built or produce torques.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ControlError {
     /// The (estimated) kinematics are singular or unreachable at the measured state.
     #[error("{0}")]
@@ -43,15 +45,15 @@ pub enum ControlError {
     /// The network does not fit the robot.
     #[error("{0}")]
     Network(#[from] RbfError),
-    /// Torque limits that do not fit the law.
-    #[error("torque_limit: {0}")]
-    TorqueLimit(String),
-    /// Drive settings that cannot be used.
-    #[error("actuation: {0}")]
-    Actuation(String),
-    /// A null-space preload that cannot be applied.
-    #[error("preload: {0}")]
-    Preload(String),
+    /// A setting of the control loop that cannot be used: `torque_limit`, `preload`, or a
+    /// drive's `actuation.lag`, `actuation.rate_limit`, `actuation.inner_damping`.
+    #[error("{field}: {reason}")]
+    Setting {
+        /// The setting, as in a scene file.
+        field: &'static str,
+        /// Why it is rejected.
+        reason: String,
+    },
 }
 
 /// A law `tau_a = u(observation)` without internal state (eqs. 14 and the joint PD).
@@ -89,6 +91,7 @@ pub trait AdaptiveLaw: Send {
 }
 
 /// One control law of either kind.
+#[non_exhaustive]
 pub enum Controller {
     /// No internal state.
     Static(Box<dyn StaticLaw>),

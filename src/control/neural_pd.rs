@@ -87,12 +87,12 @@ impl NeuralPd {
     ) -> Result<Self, ControlError> {
         let m = estimated.n();
         if network.inputs() != 2 * m || network.outputs() != m {
-            return Err(ControlError::Network(super::RbfError(format!(
-                "takes {} inputs and gives {} outputs; this robot needs {} and {m}",
-                network.inputs(),
-                network.outputs(),
-                2 * m
-            ))));
+            return Err(ControlError::Network(super::RbfError::Size {
+                inputs: network.inputs(),
+                outputs: network.outputs(),
+                need_inputs: 2 * m,
+                need_outputs: m,
+            }));
         }
         gains.check(m, network.neurons())?;
         let initial_weights = vec![0.0; network.weight_count()];
@@ -112,11 +112,10 @@ impl NeuralPd {
     /// Starts from these weights (column-major `(N2+1) x m`) instead of zero.
     pub fn with_initial_weights(mut self, weights: Vec<f64>) -> Result<Self, ControlError> {
         if weights.len() != self.network.weight_count() || !weights.iter().all(|w| w.is_finite()) {
-            return Err(ControlError::Network(super::RbfError(format!(
-                "initial weights: needs {} finite values, got {}",
-                self.network.weight_count(),
-                weights.len()
-            ))));
+            return Err(ControlError::Network(super::RbfError::InitialWeights {
+                needs: self.network.weight_count(),
+                got: weights.len(),
+            }));
         }
         self.initial_weights = weights;
         Ok(self)

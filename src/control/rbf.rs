@@ -93,10 +93,63 @@ impl Line {
     }
 }
 
-/// A network that cannot be built.
+/// A network that cannot be built, or that does not fit its law.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("network: {0}")]
-pub struct RbfError(pub String);
+#[non_exhaustive]
+pub enum RbfError {
+    /// Centres and widths of different shapes.
+    #[error("network: centres are {centres:?} but widths are {widths:?}")]
+    Shapes {
+        /// `(N2, N1)` of the centres.
+        centres: (usize, usize),
+        /// `(N2, N1)` of the widths.
+        widths: (usize, usize),
+    },
+    /// No neuron, or more than [`MAX_NEURONS`].
+    #[error("network: needs 1..={MAX_NEURONS} neurons, got {0}")]
+    Neurons(usize),
+    /// A grid of more than [`MAX_NEURONS`] neurons.
+    #[error("network: a grid of {per_axis}^{inputs} neurons exceeds {MAX_NEURONS}")]
+    GridTooLarge {
+        /// Centres per input axis.
+        per_axis: usize,
+        /// Inputs N1.
+        inputs: usize,
+    },
+    /// A centre that is not finite.
+    #[error("network: centres must be finite")]
+    NonFiniteCentre,
+    /// A width that is not finite and positive.
+    #[error("network: widths must be finite and positive")]
+    BadWidth,
+    /// No output.
+    #[error("network: needs at least one output")]
+    NoOutput,
+    /// A network whose inputs and outputs do not fit the robot (the neural PD takes the 2N
+    /// joint angles and gives N torques).
+    #[error(
+        "network: takes {inputs} inputs and gives {outputs} outputs; this robot needs \
+         {need_inputs} and {need_outputs}"
+    )]
+    Size {
+        /// Its inputs.
+        inputs: usize,
+        /// Its outputs.
+        outputs: usize,
+        /// The inputs the law needs.
+        need_inputs: usize,
+        /// The outputs the law needs.
+        need_outputs: usize,
+    },
+    /// Initial weights of the wrong number or not finite.
+    #[error("network: initial weights: needs {needs} finite values, got {got}")]
+    InitialWeights {
+        /// `(N2 + 1) N3`.
+        needs: usize,
+        /// How many were given.
+        got: usize,
+    },
+}
 
 impl RbfNetwork {
     /// From explicit centres and widths (`N2 x N1` each).
@@ -106,26 +159,22 @@ impl RbfNetwork {
         outputs: usize,
     ) -> Result<Self, RbfError> {
         if centres.shape() != widths.shape() {
-            return Err(RbfError(format!(
-                "centres are {:?} but widths are {:?}",
-                centres.shape(),
-                widths.shape()
-            )));
+            return Err(RbfError::Shapes {
+                centres: centres.shape(),
+                widths: widths.shape(),
+            });
         }
         if centres.nrows() == 0 || centres.nrows() > MAX_NEURONS {
-            return Err(RbfError(format!(
-                "needs 1..={MAX_NEURONS} neurons, got {}",
-                centres.nrows()
-            )));
+            return Err(RbfError::Neurons(centres.nrows()));
         }
         if !centres.iter().all(|c| c.is_finite()) {
-            return Err(RbfError("centres must be finite".into()));
+            return Err(RbfError::NonFiniteCentre);
         }
         if !widths.iter().all(|p| p.is_finite() && *p > 0.0) {
-            return Err(RbfError("widths must be finite and positive".into()));
+            return Err(RbfError::BadWidth);
         }
         if outputs == 0 {
-            return Err(RbfError("needs at least one output".into()));
+            return Err(RbfError::NoOutput);
         }
         let n1 = centres.ncols();
         let mut rows = Vec::with_capacity(2 * n1 * centres.nrows());
@@ -152,6 +201,10 @@ impl RbfNetwork {
         width: f64,
         outputs: usize,
     ) -> Result<Self, RbfError> {
+        // Checked before anything is allocated: a scene may ask for a billion neurons.
+        if n2 == 0 || n2 > MAX_NEURONS {
+            return Err(RbfError::Neurons(n2));
+        }
         let centres = DMatrix::from_fn(n2, inputs, |j, _| {
             if n2 == 1 {
                 0.0
@@ -174,11 +227,7 @@ impl RbfNetwork {
         let n2 = per_axis
             .checked_pow(inputs as u32)
             .filter(|n| *n <= MAX_NEURONS)
-            .ok_or_else(|| {
-                RbfError(format!(
-                    "a grid of {per_axis}^{inputs} neurons exceeds {MAX_NEURONS}"
-                ))
-            })?;
+            .ok_or(RbfError::GridTooLarge { per_axis, inputs })?;
         let step = if per_axis > 1 {
             (hi - lo) / (per_axis - 1) as f64
         } else {

@@ -17,8 +17,20 @@ pub trait Sensing: Send {
     fn measure(&mut self, truth: &Observation) -> Observation;
 }
 
+/// A sensor setting that cannot be used: the field (`camera.noise`, ...) and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {reason}")]
+#[non_exhaustive]
+pub struct SensingError {
+    /// The setting, as in a scene's `[sensing]`.
+    pub field: String,
+    /// Why it is rejected.
+    pub reason: String,
+}
+
 /// How a channel estimates the velocity of its measured positions.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub enum VelocityEstimator {
     /// The true velocity, sampled and delayed like the positions.
     Ideal,
@@ -63,38 +75,35 @@ impl Channel {
     };
 
     /// Checks the numbers; `name` prefixes the field in errors (`camera`, `encoders`).
-    pub fn checked(self, name: &str) -> Result<Self, String> {
+    pub fn checked(self, name: &str) -> Result<Self, SensingError> {
+        let bad = |f: &str, reason: String| SensingError {
+            field: format!("{name}.{f}"),
+            reason,
+        };
         if self.period == 0 {
-            return Err(format!(
-                "{name}.period: must be at least one control period"
-            ));
+            return Err(bad("period", "must be at least one control period".into()));
         }
         if !(self.noise.is_finite() && self.noise >= 0.0) {
-            return Err(format!(
-                "{name}.noise: must be finite and >= 0, got {}",
-                self.noise
-            ));
+            let reason = format!("must be finite and >= 0, got {}", self.noise);
+            return Err(bad("noise", reason));
         }
         if !(self.step.is_finite() && self.step >= 0.0) {
-            return Err(format!(
-                "{name}.resolution: must be finite and >= 0, got {}",
-                self.step
-            ));
+            let reason = format!("must be finite and >= 0, got {}", self.step);
+            return Err(bad("resolution", reason));
         }
         match self.velocity {
             VelocityEstimator::Difference { cutoff_hz }
                 if !(cutoff_hz.is_finite() && cutoff_hz > 0.0) =>
             {
-                Err(format!(
-                    "{name}.velocity.cutoff_hz: must be finite and > 0, got {cutoff_hz}"
-                ))
+                let reason = format!("must be finite and > 0 Hz, got {cutoff_hz}");
+                Err(bad("velocity.cutoff_hz", reason))
             }
             VelocityEstimator::AlphaBeta { alpha, beta }
                 if !(alpha > 0.0 && alpha <= 1.0 && beta > 0.0 && beta < 2.0) =>
             {
-                Err(format!(
-                    "{name}.velocity: alpha must be in (0, 1] and beta in (0, 2), got {alpha} and {beta}"
-                ))
+                let reason =
+                    format!("alpha must be in (0, 1] and beta in (0, 2), got {alpha} and {beta}");
+                Err(bad("velocity", reason))
             }
             _ => Ok(self),
         }

@@ -18,13 +18,19 @@ pub struct TargetPoint {
 
 /// A target that cannot be built.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum TargetError {
     /// A schedule with no point.
     #[error("the schedule is empty")]
     Empty,
-    /// A path with a non-finite or non-positive parameter.
-    #[error("{0}")]
-    BadPath(String),
+    /// A trajectory parameter out of its range.
+    #[error("{field}: {reason}")]
+    Trajectory {
+        /// The parameter (`radius`, `period`, ...).
+        field: &'static str,
+        /// Why.
+        reason: String,
+    },
     /// A non-finite position or a negative or non-finite time.
     #[error("point {index}: {reason}")]
     BadPoint {
@@ -47,103 +53,125 @@ pub struct Reference {
 }
 
 /// A path the end effector should follow, with its velocity and acceleration in closed form.
+/// Made only by its checked constructors ([`Trajectory::circle`], [`Trajectory::lemniscate`],
+/// [`Trajectory::min_jerk`]), so every one in a program has finite, positive sizes and times.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Path {
-    /// `c + r (cos w, sin w)`, `w = 2 pi t / period + phase`, counter-clockwise.
+pub struct Trajectory {
+    shape: Shape,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Shape {
     Circle {
-        /// Centre, m.
         centre: Vector2<f64>,
-        /// Radius, m.
         radius: f64,
-        /// Time per turn, s.
         period: f64,
-        /// Angle at t = 0, rad.
         phase: f64,
     },
-    /// Gerono's figure-eight `c + (a sin w, a sin w cos w)`, `w = 2 pi t / period`.
     Lemniscate {
-        /// Centre (the crossing point), m.
         centre: Vector2<f64>,
-        /// Half width `a`, m (half height a / 2).
         half_width: f64,
-        /// Time per figure, s.
         period: f64,
     },
-    /// Minimum-jerk point-to-point motion from `from` to `to` over `[start, start + duration]`.
     MinJerk {
-        /// Start point, m.
         from: Vector2<f64>,
-        /// End point, m.
         to: Vector2<f64>,
-        /// When the motion starts, s.
         start: f64,
-        /// How long it lasts, s.
         duration: f64,
     },
 }
 
-impl Path {
-    /// Checks every number: finite, periods, radii and durations positive, start >= 0.
-    pub fn checked(self) -> Result<Self, TargetError> {
-        let bad = |what: &str, v: f64| {
-            TargetError::BadPath(format!("{what} must be finite and > 0, got {v}"))
-        };
-        let finite = |v: &Vector2<f64>| v.iter().all(|x| x.is_finite());
-        let positive = |what: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(what, v))
-            }
-        };
-        match self {
-            Path::Circle {
-                centre,
-                radius,
-                period,
-                phase,
-            } => {
-                positive("radius", radius)?;
-                positive("period", period)?;
-                if !(finite(&centre) && phase.is_finite()) {
-                    return Err(TargetError::BadPath(
-                        "centre and phase must be finite".into(),
-                    ));
-                }
-            }
-            Path::Lemniscate {
-                centre,
-                half_width,
-                period,
-            } => {
-                positive("half_width", half_width)?;
-                positive("period", period)?;
-                if !finite(&centre) {
-                    return Err(TargetError::BadPath("centre must be finite".into()));
-                }
-            }
-            Path::MinJerk {
-                from,
-                to,
-                start,
-                duration,
-            } => {
-                positive("duration", duration)?;
-                if !(finite(&from) && finite(&to) && start.is_finite() && start >= 0.0) {
-                    return Err(TargetError::BadPath(
-                        "from, to and start must be finite, start >= 0".into(),
-                    ));
-                }
-            }
+/// `v` if finite and positive, else the error naming `field` (with its unit).
+fn positive(field: &'static str, v: f64, unit: &str) -> Result<f64, TargetError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(TargetError::Trajectory {
+            field,
+            reason: format!("must be finite and > 0 {unit}, got {v}"),
+        })
+    }
+}
+
+/// `v` if every coordinate is finite, else the error naming `field`.
+fn finite_point(field: &'static str, v: Vector2<f64>) -> Result<Vector2<f64>, TargetError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(v)
+    } else {
+        Err(TargetError::Trajectory {
+            field,
+            reason: format!("must be finite m, got ({}, {})", v[0], v[1]),
+        })
+    }
+}
+
+impl Trajectory {
+    /// `c + r (cos w, sin w)`, `w = 2 pi t / period + phase`, counter-clockwise: centre (m),
+    /// radius (m, > 0), time per turn (s, > 0), angle at t = 0 (rad, finite).
+    pub fn circle(
+        centre: Vector2<f64>,
+        radius: f64,
+        period: f64,
+        phase: f64,
+    ) -> Result<Self, TargetError> {
+        if !phase.is_finite() {
+            return Err(TargetError::Trajectory {
+                field: "phase",
+                reason: format!("must be finite rad, got {phase}"),
+            });
         }
-        Ok(self)
+        let shape = Shape::Circle {
+            centre: finite_point("centre", centre)?,
+            radius: positive("radius", radius, "m")?,
+            period: positive("period", period, "s")?,
+            phase,
+        };
+        Ok(Self { shape })
+    }
+
+    /// Gerono's figure-eight `c + (a sin w, a sin w cos w)`, `w = 2 pi t / period`: the
+    /// crossing point (m), half width `a` (m, > 0; half height `a / 2`), time per figure (s).
+    pub fn lemniscate(
+        centre: Vector2<f64>,
+        half_width: f64,
+        period: f64,
+    ) -> Result<Self, TargetError> {
+        let shape = Shape::Lemniscate {
+            centre: finite_point("centre", centre)?,
+            half_width: positive("half_width", half_width, "m")?,
+            period: positive("period", period, "s")?,
+        };
+        Ok(Self { shape })
+    }
+
+    /// Minimum-jerk point-to-point motion from `from` to `to` (m) over
+    /// `[start, start + duration]` (s; `start >= 0`, `duration > 0`).
+    pub fn min_jerk(
+        from: Vector2<f64>,
+        to: Vector2<f64>,
+        start: f64,
+        duration: f64,
+    ) -> Result<Self, TargetError> {
+        if !(start.is_finite() && start >= 0.0) {
+            return Err(TargetError::Trajectory {
+                field: "start",
+                reason: format!("must be finite and >= 0 s, got {start}"),
+            });
+        }
+        let shape = Shape::MinJerk {
+            from: finite_point("from", from)?,
+            to: finite_point("to", to)?,
+            start,
+            duration: positive("duration", duration, "s")?,
+        };
+        Ok(Self { shape })
     }
 
     /// Position, velocity and acceleration at `t`.
     pub fn reference(&self, t: f64) -> Reference {
         use std::f64::consts::TAU;
-        match *self {
-            Path::Circle {
+        match self.shape {
+            Shape::Circle {
                 centre,
                 radius,
                 period,
@@ -157,7 +185,7 @@ impl Path {
                     xddot: -radius * w * w * Vector2::new(c, s),
                 }
             }
-            Path::Lemniscate {
+            Shape::Lemniscate {
                 centre,
                 half_width: a,
                 period,
@@ -171,7 +199,7 @@ impl Path {
                     xddot: -a * w * w * Vector2::new(s, 2.0 * s2),
                 }
             }
-            Path::MinJerk {
+            Shape::MinJerk {
                 from,
                 to,
                 start,
@@ -194,9 +222,9 @@ impl Path {
 
     /// How long the path takes to repeat (or to end, for a point-to-point motion), s.
     pub fn span(&self) -> f64 {
-        match *self {
-            Path::Circle { period, .. } | Path::Lemniscate { period, .. } => period,
-            Path::MinJerk {
+        match self.shape {
+            Shape::Circle { period, .. } | Shape::Lemniscate { period, .. } => period,
+            Shape::MinJerk {
                 start, duration, ..
             } => start + duration,
         }
@@ -211,7 +239,7 @@ const PATH_SAMPLES: usize = 200;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
     points: Vec<(f64, Vector2<f64>)>,
-    path: Option<Path>,
+    path: Option<Trajectory>,
 }
 
 impl Target {
@@ -248,9 +276,8 @@ impl Target {
         })
     }
 
-    /// A path (its parameters checked); [`Target::points`] then samples one period of it.
-    pub fn path(path: Path) -> Result<Self, TargetError> {
-        let path = path.checked()?;
+    /// A trajectory; [`Target::points`] then samples one period of it.
+    pub fn path(path: Trajectory) -> Self {
         let span = path.span();
         let points = (0..=PATH_SAMPLES)
             .map(|k| {
@@ -258,14 +285,14 @@ impl Target {
                 (t, path.reference(t).x)
             })
             .collect();
-        Ok(Self {
+        Self {
             points,
             path: Some(path),
-        })
+        }
     }
 
-    /// The path, if the target is one.
-    pub fn as_path(&self) -> Option<&Path> {
+    /// The trajectory, if the target is one.
+    pub fn as_path(&self) -> Option<&Trajectory> {
         self.path.as_ref()
     }
 

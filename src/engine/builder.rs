@@ -19,6 +19,7 @@ pub const ROBOT_GROUP: Group = Group::GROUP_32;
 /// How the base and elbow joints of every branch enter rapier.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[non_exhaustive]
 pub enum JointModel {
     /// Multibody joints (reduced coordinates; one multibody per branch on the builder's own
     /// ground, one tree on a body of yours): the open chain holds exactly, at the price of
@@ -386,6 +387,7 @@ impl Inserter<'_> {
 
 /// A base or elbow joint of the robot, as [`JointModel`] made it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum RobotJoint {
     /// In the impulse joint set.
     Impulse(ImpulseJointHandle),

@@ -6,6 +6,7 @@ use thiserror::Error;
 
 /// A robot that cannot be built or driven, naming the setting or the rapier object.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum EngineError {
     /// The robot description or its initial state is invalid.
     #[error("{0}")]

@@ -87,6 +87,7 @@ pub struct Dopri5 {
 
 /// Why an adaptive integration stopped early.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum Dopri5Error<E> {
     /// The right-hand side failed.
     Rhs(E),

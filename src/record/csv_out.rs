@@ -3,7 +3,7 @@
 //! `lyapunov`, the sum of the terms of eq. 22, empty for laws without weights). Written as the
 //! run goes ([`CsvStream`]) and flushed at least once a second, so a killed run keeps its rows.
 
-use super::{RecordError, failed};
+use super::{OutputKind, RecordError, io_failed};
 use crate::runner::{ModelKind, Sample, Trace};
 use std::fs::File;
 use std::io::BufWriter;
@@ -14,6 +14,17 @@ use std::time::{Duration, Instant};
 /// (measured on the shipped scenes), `12 + m` values per row.
 pub(crate) fn estimated_csv_bytes(samples: f64, m: usize) -> f64 {
     samples * 17.0 * (12.0 + m as f64)
+}
+
+/// A CSV writer's error: a file error (with its kind) when the file failed underneath.
+fn csv_failed(what: &str) -> impl Fn(csv::Error) -> RecordError + '_ {
+    move |e| {
+        let kind = match e.kind() {
+            csv::ErrorKind::Io(io) => OutputKind::File(io.kind()),
+            _ => OutputKind::Csv,
+        };
+        RecordError::new(kind, what, e.to_string())
+    }
 }
 
 /// A CSV file written one sample at a time.
@@ -27,7 +38,7 @@ impl CsvStream {
     /// Creates `path` and writes the header for `m` actuators.
     pub fn create(path: &Path, m: usize) -> Result<Self, RecordError> {
         let name = path.display().to_string();
-        let file = File::create(path).map_err(failed(&name))?;
+        let file = File::create(path).map_err(io_failed(&name))?;
         let mut writer = csv::Writer::from_writer(BufWriter::new(file));
         let mut header: Vec<String> = ["model", "t", "x", "y", "vx", "vy", "ex", "ey"]
             .iter()
@@ -44,7 +55,7 @@ impl CsvStream {
             ]
             .map(String::from),
         );
-        writer.write_record(&header).map_err(failed(&name))?;
+        writer.write_record(&header).map_err(csv_failed(&name))?;
         Ok(Self {
             writer,
             name,
@@ -71,7 +82,9 @@ impl CsvStream {
         row.extend([s.cond_s, s.weights_norm()].iter().map(num));
         row.push(s.lyapunov.map_or(String::new(), |v| num(&v.total())));
         row.push(num(&s.internal_force));
-        self.writer.write_record(&row).map_err(failed(&self.name))?;
+        self.writer
+            .write_record(&row)
+            .map_err(csv_failed(&self.name))?;
         if self.last_flush.elapsed() >= Duration::from_secs(1) {
             self.flush()?;
         }
@@ -81,7 +94,7 @@ impl CsvStream {
     /// Everything written so far, on disk.
     pub fn flush(&mut self) -> Result<(), RecordError> {
         self.last_flush = Instant::now();
-        self.writer.flush().map_err(failed(&self.name))
+        self.writer.flush().map_err(io_failed(&self.name))
     }
 }
 

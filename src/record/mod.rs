@@ -22,7 +22,7 @@ pub use plots::{plot_error, plot_path};
 pub(crate) use rerun_out::estimated_recording_bytes;
 #[cfg(feature = "rerun")]
 pub use rerun_out::{
-    ENTITY_PATHS, RecordingTarget, RerunStream, RunInfo, layout, layout_samples, layout_with,
+    RecordingTarget, RerunStream, RunInfo, layout, layout_samples, layout_with,
     probe_viewer_address, record_rerun, viewer_installed,
 };
 #[cfg(feature = "rerun")]
@@ -65,18 +65,62 @@ impl std::str::FromStr for PlotFormat {
 /// An output that could not be written, naming it.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{what}: {reason}")]
+#[non_exhaustive]
 pub struct RecordError {
     /// The file, address or figure.
     pub what: String,
-    /// Why.
+    /// Which output failed, and for a file the operating system's error kind.
+    pub kind: OutputKind,
+    /// What the writer said.
     pub reason: String,
 }
 
-/// `map_err` for any displayable error of the output `what`.
-#[cfg(any(feature = "record", feature = "rerun"))]
-pub(crate) fn failed<E: std::fmt::Display>(what: &str) -> impl Fn(E) -> RecordError + '_ {
-    move |e| RecordError {
-        what: what.to_string(),
-        reason: e.to_string(),
+/// The kind of output that failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum OutputKind {
+    /// A file or directory, with the operating system's reason (`NotFound`,
+    /// `PermissionDenied`, `StorageFull`, ...).
+    File(std::io::ErrorKind),
+    /// The CSV writer.
+    Csv,
+    /// A rerun recording or viewer connection.
+    Recording,
+    /// A figure.
+    Figure,
+    /// Nothing listens at a viewer's address.
+    Viewer,
+    /// What a run tells its recordings before it starts (its events).
+    Events,
+}
+
+impl RecordError {
+    /// An error of `kind` about `what`.
+    #[cfg_attr(not(any(feature = "record", feature = "rerun")), allow(dead_code))]
+    pub(crate) fn new(
+        kind: OutputKind,
+        what: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> Self {
+        Self {
+            what: what.into(),
+            kind,
+            reason: reason.into(),
+        }
     }
+}
+
+/// `map_err` for any displayable error of the output `what`, of `kind`.
+#[cfg(any(feature = "record", feature = "rerun"))]
+pub(crate) fn failed<E: std::fmt::Display>(
+    kind: OutputKind,
+    what: &str,
+) -> impl Fn(E) -> RecordError + '_ {
+    move |e| RecordError::new(kind, what, e.to_string())
+}
+
+/// `map_err` for a file operation on `what`: the operating system's error kind kept.
+#[cfg(any(feature = "record", feature = "rerun"))]
+pub(crate) fn io_failed(what: &str) -> impl Fn(std::io::Error) -> RecordError + '_ {
+    move |e| RecordError::new(OutputKind::File(e.kind()), what, e.to_string())
 }

@@ -1,7 +1,7 @@
 //! The paper's Fig. 3 (end-effector position errors against time) and Fig. 4 (end-effector path),
 //! every model overlaid: PNG, or SVG for papers when the file name ends in `.svg`.
 
-use super::{RecordError, failed};
+use super::{OutputKind, RecordError, failed};
 use crate::runner::Trace;
 use plotters::prelude::*;
 use std::path::Path;
@@ -19,10 +19,11 @@ fn register_font() -> Result<(), RecordError> {
     if ok {
         Ok(())
     } else {
-        Err(RecordError {
-            what: "the embedded font".into(),
-            reason: "plotters could not read it".into(),
-        })
+        Err(RecordError::new(
+            OutputKind::Figure,
+            "the embedded font",
+            "plotters could not read it",
+        ))
     }
 }
 
@@ -58,20 +59,21 @@ pub(crate) fn axes<'a, DB: DrawingBackend + 'a>(
     y: std::ops::Range<f64>,
     (x_desc, y_desc): (&str, &str),
 ) -> Result<Chart<'a, DB>, RecordError> {
-    root.fill(&WHITE).map_err(failed("figure"))?;
+    root.fill(&WHITE)
+        .map_err(failed(OutputKind::Figure, "figure"))?;
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(80)
         .build_cartesian_2d(x, y)
-        .map_err(failed("figure"))?;
+        .map_err(failed(OutputKind::Figure, "figure"))?;
     chart
         .configure_mesh()
         .x_desc(x_desc)
         .y_desc(y_desc)
         .draw()
-        .map_err(failed("figure"))?;
+        .map_err(failed(OutputKind::Figure, "figure"))?;
     Ok(chart)
 }
 
@@ -85,8 +87,9 @@ pub(crate) fn finish<'a, DB: DrawingBackend + 'a>(
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()
-        .map_err(failed("figure"))?;
-    root.present().map_err(failed("figure"))?;
+        .map_err(failed(OutputKind::Figure, "figure"))?;
+    root.present()
+        .map_err(failed(OutputKind::Figure, "figure"))?;
     Ok(())
 }
 
@@ -98,15 +101,17 @@ fn atomically(
 ) -> Result<(), RecordError> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("png");
     let tmp = path.with_extension(format!("partial.{ext}"));
-    let named = |reason: String| RecordError {
-        what: path.display().to_string(),
-        reason,
-    };
     match draw(&tmp) {
-        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| named(e.to_string())),
+        Ok(()) => {
+            std::fs::rename(&tmp, path).map_err(super::io_failed(&path.display().to_string()))
+        }
         Err(e) => {
             let _ = std::fs::remove_file(&tmp);
-            Err(named(e.reason))
+            Err(RecordError::new(
+                e.kind,
+                path.display().to_string(),
+                e.reason,
+            ))
         }
     }
 }
@@ -192,7 +197,7 @@ fn draw_error<DB: DrawingBackend>(
                 .collect();
             chart
                 .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-                .map_err(failed("figure"))?
+                .map_err(failed(OutputKind::Figure, "figure"))?
                 .label(format!("{} X~_{label}", tr.model))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
@@ -223,14 +228,14 @@ fn draw_path<DB: DrawingBackend>(
                 tr.samples.iter().map(|s| (s.x[0], s.x[1])),
                 c.stroke_width(2),
             ))
-            .map_err(failed("figure"))?
+            .map_err(failed(OutputKind::Figure, "figure"))?
             .label(format!("{} path", tr.model))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
     if let Some(s) = traces.first().and_then(|t| t.samples.first()) {
         chart
             .draw_series([Circle::new((s.x[0], s.x[1]), 6, BLACK.filled())])
-            .map_err(failed("figure"))?
+            .map_err(failed(OutputKind::Figure, "figure"))?
             .label("X(t0)")
             .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
     }
@@ -244,7 +249,7 @@ fn draw_path<DB: DrawingBackend>(
                 .iter()
                 .map(|p| Cross::new(*p, 8, RED.stroke_width(3))),
         )
-        .map_err(failed("figure"))?
+        .map_err(failed(OutputKind::Figure, "figure"))?
         .label("X_d")
         .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
     finish(&mut chart, &root)

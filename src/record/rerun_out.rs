@@ -15,16 +15,9 @@ use crate::robot::{Configuration, Robot};
 use crate::runner::{ModelKind, Sample, Trace};
 use nalgebra::Vector2;
 
-/// Entity path prefixes every recording has (for docs and tests).
-pub const ENTITY_PATHS: [&str; 4] = [
-    "world/target",
-    "plots/error",
-    "plots/torque",
-    "plots/cond_s",
-];
-
 /// Where a recording goes.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub enum RecordingTarget {
     /// An `.rrd` file.
     File(std::path::PathBuf),
@@ -42,10 +35,7 @@ pub enum RecordingTarget {
 /// (`rerun+http://HOST:PORT/proxy`): a TCP connection within one second, or an error naming the
 /// address and the reason.
 pub fn probe_viewer_address(addr: &str) -> Result<(), RecordError> {
-    let bad = |reason: String| RecordError {
-        what: "viewer".to_string(),
-        reason,
-    };
+    let bad = |reason: String| RecordError::new(super::OutputKind::Viewer, "viewer", reason);
     let rest = addr.split_once("://").map_or(addr, |(_, rest)| rest);
     let host_port = rest.split('/').next().unwrap_or_default();
     let sockets: Vec<std::net::SocketAddr> = std::net::ToSocketAddrs::to_socket_addrs(host_port)
@@ -229,11 +219,16 @@ impl RerunStream {
     ) -> Result<Self, RecordError> {
         let builder = rerun::RecordingStreamBuilder::new("parallel_npd");
         let rec = match target {
-            RecordingTarget::File(p) => builder.save(p).map_err(failed(&p.display().to_string())),
-            RecordingTarget::Spawn => builder.spawn().map_err(failed("the viewer")),
+            RecordingTarget::File(p) => builder.save(p).map_err(failed(
+                super::OutputKind::Recording,
+                &p.display().to_string(),
+            )),
+            RecordingTarget::Spawn => builder
+                .spawn()
+                .map_err(failed(super::OutputKind::Recording, "the viewer")),
             RecordingTarget::Connect(addr) => builder
                 .connect_grpc_opts(addr.clone())
-                .map_err(failed(addr)),
+                .map_err(failed(super::OutputKind::Recording, addr)),
             #[cfg(feature = "web_viewer")]
             RecordingTarget::ServeWeb => serve_web(builder),
         }?;
@@ -241,8 +236,10 @@ impl RerunStream {
             blueprint: layout,
             activation: rerun::blueprint::BlueprintActivation::default(),
         };
-        rec.send_blueprint_opts(&blueprint)
-            .map_err(failed("the recording's layout"))?;
+        rec.send_blueprint_opts(&blueprint).map_err(failed(
+            super::OutputKind::Recording,
+            "the recording's layout",
+        ))?;
         Ok(Self {
             rec,
             robot: robot.clone(),
@@ -253,7 +250,7 @@ impl RerunStream {
 
     /// Records what the run is: the scene and its resolved settings, as recording properties.
     pub fn describe(&self, info: &RunInfo) -> Result<(), RecordError> {
-        let err = failed("the recording's properties");
+        let err = failed(super::OutputKind::Recording, "the recording's properties");
         self.rec
             .send_recording_name(&info.scene_file)
             .map_err(&err)?;
@@ -266,7 +263,10 @@ impl RerunStream {
             .map_err(&err)?;
         self.rec
             .send_property("settings", &doc(&info.settings_json, "text/plain"))
-            .map_err(failed("the recording's properties"))
+            .map_err(failed(
+                super::OutputKind::Recording,
+                "the recording's properties",
+            ))
     }
 
     /// A discrete event on the timeline at `t` (a fault, an interruption), under `events`.
@@ -279,7 +279,7 @@ impl RerunStream {
         };
         self.rec
             .log("events", &rerun::TextLog::new(text).with_level(level))
-            .map_err(failed("the recording"))
+            .map_err(failed(super::OutputKind::Recording, "the recording"))
     }
 
     /// The reference path X_d(t) (one period of it), drawn once under `world/reference`.
@@ -292,13 +292,13 @@ impl RerunStream {
                     .with_colors([rerun::Color::from_unmultiplied_rgba(220, 40, 40, 160)])
                     .with_radii([rerun::Radius::new_ui_points(1.0)]),
             )
-            .map_err(failed("the recording"))
+            .map_err(failed(super::OutputKind::Recording, "the recording"))
     }
 
     /// `X_engine - X_analytic` at `t` under `plots/difference/{x,y,norm}`.
     pub fn difference(&mut self, t: f64, dx: [f64; 2]) -> Result<(), RecordError> {
         self.rec.set_duration_secs("sim_time", t);
-        let err = failed("the recording");
+        let err = failed(super::OutputKind::Recording, "the recording");
         for (name, v) in [("x", dx[0]), ("y", dx[1]), ("norm", dx[0].hypot(dx[1]))] {
             self.rec
                 .log(
@@ -313,9 +313,10 @@ impl RerunStream {
     /// The run's summary (JSON) as a recording property, at the end.
     pub fn summary(&self, json: &str) -> Result<(), RecordError> {
         let doc = rerun::TextDocument::new(json);
-        self.rec
-            .send_property("summary", &doc)
-            .map_err(failed("the recording's properties"))
+        self.rec.send_property("summary", &doc).map_err(failed(
+            super::OutputKind::Recording,
+            "the recording's properties",
+        ))
     }
 
     /// Starts the run of `model`, of about `expected` samples (for the path's decimation).
@@ -354,7 +355,8 @@ impl RerunStream {
             return Ok(());
         };
         let ghost = self.both && run.model == ModelKind::Analytic;
-        log_sample(&self.rec, &self.robot, run, ghost, s).map_err(failed("the recording"))
+        log_sample(&self.rec, &self.robot, run, ghost, s)
+            .map_err(failed(super::OutputKind::Recording, "the recording"))
     }
 
     /// Everything logged so far, on its way to the file or viewer (blocks until sent).
@@ -365,9 +367,12 @@ impl RerunStream {
             && !(run.count - 1).is_multiple_of(run.stride)
         {
             let colour = colour(self.both && run.model == ModelKind::Analytic);
-            log_path(&self.rec, &run.name, &run.path, colour).map_err(failed("the recording"))?;
+            log_path(&self.rec, &run.name, &run.path, colour)
+                .map_err(failed(super::OutputKind::Recording, "the recording"))?;
         }
-        self.rec.flush_blocking().map_err(failed("the recording"))
+        self.rec
+            .flush_blocking()
+            .map_err(failed(super::OutputKind::Recording, "the recording"))
     }
 }
 
@@ -377,7 +382,9 @@ impl RerunStream {
 fn serve_web(
     builder: rerun::RecordingStreamBuilder,
 ) -> Result<rerun::RecordingStream, RecordError> {
-    let rec = builder.serve_grpc().map_err(failed("the gRPC server"))?;
+    let rec = builder
+        .serve_grpc()
+        .map_err(failed(super::OutputKind::Recording, "the gRPC server"))?;
     let server = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
         open_browser: false,
         connect_to: vec![format!(
@@ -386,7 +393,7 @@ fn serve_web(
         )],
         ..Default::default()
     })
-    .map_err(failed("the web viewer"))?;
+    .map_err(failed(super::OutputKind::Recording, "the web viewer"))?;
     eprintln!(
         "web viewer: {}?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A{}%2Fproxy",
         server.server_url(),

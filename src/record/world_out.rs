@@ -85,7 +85,10 @@ impl WorldRecorder {
     pub fn save(path: &std::path::Path) -> Result<Self, RecordError> {
         let rec = rerun::RecordingStreamBuilder::new("parallel_npd")
             .save(path)
-            .map_err(failed(&path.display().to_string()))?;
+            .map_err(failed(
+                super::OutputKind::Recording,
+                &path.display().to_string(),
+            ))?;
         Ok(Self { rec })
     }
 
@@ -106,7 +109,7 @@ impl WorldRecorder {
                 other.extend(strips);
             }
         }
-        let err = failed("the world recording");
+        let err = failed(super::OutputKind::Recording, "the world recording");
         let draw = |name: &str, strips: Vec<Vec<[f32; 2]>>, c: rerun::Color| {
             self.rec.log(
                 format!("world/colliders/{name}"),
@@ -123,6 +126,6 @@ impl WorldRecorder {
     pub fn flush(&self) -> Result<(), RecordError> {
         self.rec
             .flush_blocking()
-            .map_err(failed("the world recording"))
+            .map_err(failed(super::OutputKind::Recording, "the world recording"))
     }
 }

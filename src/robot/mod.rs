@@ -5,18 +5,18 @@
 //! Conventions follow Section IV of the paper: `q = [theta_1..theta_N, phi_1..phi_N]`, where
 //! `theta_i` is link 1's angle from +x and `phi_i` is link 2's angle relative to link 1.
 
-mod actuation;
 mod branch_kinematics;
 mod configuration;
+mod jacobian;
 mod kinematics;
 mod presets;
 pub use presets::{PRESET_NAMES, STANDARD_GRAVITY, table_i_branch};
 
-pub use actuation::{ActuationJacobian, SingularityMeasure};
 pub(crate) use branch_kinematics::BranchTrig;
 pub use branch_kinematics::{BRANCH_SINGULAR_EPS, BranchMotion};
 pub use configuration::Configuration;
 pub(crate) use configuration::{sym2_eigenvalues, wrap_to_pi};
+pub use jacobian::{ActuationJacobian, SingularityMeasure};
 pub use kinematics::AssemblyMode;
 
 use nalgebra::Vector2;

@@ -20,6 +20,7 @@ use nalgebra::Vector2;
 /// How the analytic runner samples the law.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[non_exhaustive]
 pub enum ControlSampling {
     /// Sampled once per control period and held (a digital controller; the engine's scheme).
     #[default]

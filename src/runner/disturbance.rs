@@ -29,6 +29,7 @@ pub struct Disturbance {
 /// What a disturbance does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum DisturbanceKind {
     /// A force on the end effector.
     Force,

@@ -29,6 +29,7 @@ pub(crate) const PROGRESS_EVERY: u64 = 1000;
 /// Which model a run used.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[non_exhaustive]
 pub enum ModelKind {
     /// rapier.
     Engine,

@@ -72,10 +72,13 @@ pub(super) fn model_error(prefix: &str, e: ModelError) -> SceneError {
 /// A controller error at its field in `[controller]`.
 pub(super) fn control_error(e: ControlError) -> SceneError {
     match &e {
-        ControlError::Gain(g) => field(format!("controller.{}", g.name), g.reason.clone()),
-        ControlError::TorqueLimit(r) => field("controller.torque_limit", r.clone()),
-        ControlError::Preload(r) => field("controller.preload", r.clone()),
-        ControlError::Actuation(r) => field("actuation", r.clone()),
+        ControlError::Gain(g) => field(format!("controller.{}", g.name), g.problem.to_string()),
+        ControlError::Setting { field: f, reason } if f.starts_with("actuation") => {
+            field(*f, reason.clone())
+        }
+        ControlError::Setting { field: f, reason } => {
+            field(format!("controller.{f}"), reason.clone())
+        }
         ControlError::Network(_) => field("controller.network", e.to_string()),
         ControlError::Kinematics(m) => model_error("estimate", m.clone()),
     }
@@ -122,7 +125,7 @@ struct Origin {
 
 /// Finite and positive (or `>= 0` with `allow_zero`), or an error at `path`.
 pub(super) fn positive(v: f64, path: &str, allow_zero: bool) -> Result<f64, SceneError> {
-    crate::control::finite_positive(v, allow_zero).map_err(|reason| field(path, reason))
+    crate::control::finite_positive(v, allow_zero).map_err(|p| field(path, p.to_string()))
 }
 
 impl Prepared {
@@ -328,12 +331,12 @@ fn target(spec: &TargetSpec) -> Result<Target, SceneError> {
         }
         TargetError::BadPoint { reason, .. } => field(path, reason),
         TargetError::Empty => field(path, "is empty"),
-        TargetError::BadPath(reason) => field("target.path", reason),
+        e => field(path, e.to_string()),
     })
 }
 
 fn path_target(p: &PathSpec) -> Result<Target, SceneError> {
-    use crate::control::Path;
+    use crate::control::Trajectory;
     let need = |v: Option<f64>, name: &str| {
         v.ok_or_else(|| {
             field(
@@ -346,25 +349,29 @@ fn path_target(p: &PathSpec) -> Result<Target, SceneError> {
         need(v.map(|_| 0.0), name).map(|_| Vector2::from(v.unwrap_or_default()))
     };
     let path = match p.kind {
-        PathKind::Circle => Path::Circle {
-            centre: point(p.centre, "centre")?,
-            radius: need(p.radius, "radius")?,
-            period: need(p.period, "period")?,
-            phase: p.phase.unwrap_or(0.0),
-        },
-        PathKind::Lemniscate => Path::Lemniscate {
-            centre: point(p.centre, "centre")?,
-            half_width: need(p.half_width, "half_width")?,
-            period: need(p.period, "period")?,
-        },
-        PathKind::MinJerk => Path::MinJerk {
-            from: point(p.from, "from")?,
-            to: point(p.to, "to")?,
-            start: p.start.unwrap_or(0.0),
-            duration: need(p.duration, "duration")?,
-        },
+        PathKind::Circle => Trajectory::circle(
+            point(p.centre, "centre")?,
+            need(p.radius, "radius")?,
+            need(p.period, "period")?,
+            p.phase.unwrap_or(0.0),
+        ),
+        PathKind::Lemniscate => Trajectory::lemniscate(
+            point(p.centre, "centre")?,
+            need(p.half_width, "half_width")?,
+            need(p.period, "period")?,
+        ),
+        PathKind::MinJerk => Trajectory::min_jerk(
+            point(p.from, "from")?,
+            point(p.to, "to")?,
+            p.start.unwrap_or(0.0),
+            need(p.duration, "duration")?,
+        ),
     };
-    Target::path(path).map_err(|e| field("target.path", e.to_string()))
+    let path = path.map_err(|e| match e {
+        TargetError::Trajectory { field: f, reason } => field(format!("target.path.{f}"), reason),
+        e => field("target.path", e.to_string()),
+    })?;
+    Ok(Target::path(path))
 }
 
 /// A scene's output paths stay under the working directory: a scene file from someone else must

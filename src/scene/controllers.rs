@@ -5,8 +5,8 @@ use super::spec::*;
 use super::{Prepared, SceneError};
 use crate::analysis::Theorem4Report;
 use crate::control::{
-    Actuation, ControlError, ControlLoop, Controller, JointPd, NeuralPd, NeuralPdGains, PdGravity,
-    Preload, RbfNetwork, TorqueLimits, ZeroTorque,
+    ControlLoop, Controller, DriveModel, JointPd, NeuralPd, NeuralPdGains, PdGravity, Preload,
+    RbfNetwork, TorqueLimits, ZeroTorque,
 };
 use crate::runner::Trace;
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
@@ -129,7 +129,7 @@ impl Prepared {
             ),
             Layout::Explicit => self.explicit_network(spec, n1, m)?,
         };
-        r.map_err(|e| field("controller.network", e.0))
+        r.map_err(|e| network_error(&e, spec.layout))
     }
 
     fn explicit_network(
@@ -262,15 +262,9 @@ impl Prepared {
                 ));
             }
         };
-        Actuation::new(a.lag, a.rate_limit, kd)
+        DriveModel::new(a.lag, a.rate_limit, kd)
             .and_then(|act| control.with_actuation(act))
-            .map_err(|e| match e {
-                ControlError::Actuation(r) => match r.split_once(": ") {
-                    Some((f, why)) if !f.contains(' ') => field(format!("actuation.{f}"), why),
-                    _ => field("actuation", r),
-                },
-                e => control_error(e),
-            })
+            .map_err(control_error)
     }
 
     /// The name of the scene's law, as in scene files (`neural_pd`, `pd_gravity`, ...).
@@ -306,4 +300,19 @@ impl Prepared {
             .map_err(|e| field("initial", format!("along the run: {e}")))?;
         Ok(Theorem4Report::worst(&reports))
     }
+}
+
+/// A network error at the field of `[controller.network]` it is about.
+fn network_error(e: &crate::control::RbfError, layout: Layout) -> SceneError {
+    use crate::control::RbfError;
+    let at = match (e, layout) {
+        (RbfError::Neurons(_), Layout::Diagonal) => "controller.network.neurons",
+        (RbfError::GridTooLarge { .. }, _) => "controller.network.per_axis",
+        (RbfError::NonFiniteCentre, Layout::Explicit) => "controller.network.centres",
+        (RbfError::BadWidth, Layout::Explicit) => "controller.network.widths",
+        (RbfError::BadWidth, _) => "controller.network.width",
+        _ => "controller.network",
+    };
+    let text = e.to_string();
+    field(at, text.trim_start_matches("network: "))
 }

@@ -5,6 +5,8 @@
 use super::{Prepared, Run};
 #[cfg(feature = "record")]
 use crate::record::CsvStream;
+#[cfg(feature = "rerun")]
+use crate::record::OutputKind;
 use crate::record::RecordError;
 #[cfg(feature = "rerun")]
 use crate::record::{RecordingTarget, RerunStream, RunInfo};
@@ -48,9 +50,8 @@ impl Streams {
         {
             let info = run_info(scene);
             self.recordings.iter().try_for_each(|r| r.describe(&info))?;
-            let events = scene.events().map_err(|e| RecordError {
-                what: "the recording's events".into(),
-                reason: e.to_string(),
+            let events = scene.events().map_err(|e| {
+                RecordError::new(OutputKind::Events, "the recording's events", e.to_string())
             })?;
             for (t, text) in events {
                 self.note(t, &text, false)?;
@@ -141,10 +142,10 @@ fn check(run: &Run<'_>) -> Result<(), RecordError> {
             prepare_file(f)?;
         }
         if let Some((d, _)) = &run.outputs.plots {
-            std::fs::create_dir_all(d).map_err(|e| RecordError {
-                what: format!("plot directory {}", d.display()),
-                reason: e.to_string(),
-            })?;
+            std::fs::create_dir_all(d).map_err(crate::record::io_failed(&format!(
+                "plot directory {}",
+                d.display()
+            )))?;
         }
     }
     #[cfg(feature = "rerun")]
@@ -162,23 +163,17 @@ fn check(run: &Run<'_>) -> Result<(), RecordError> {
 /// The file's directory made and the file opened for writing (without truncating it yet).
 #[cfg(any(feature = "record", feature = "rerun"))]
 fn prepare_file(path: &std::path::Path) -> Result<(), RecordError> {
-    let fail = |what: String| {
-        move |e: std::io::Error| RecordError {
-            what,
-            reason: e.to_string(),
-        }
-    };
+    use crate::record::io_failed;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(fail(format!(
-            "cannot create output directory {}",
-            dir.display()
-        )))?;
+        let what = format!("cannot create output directory {}", dir.display());
+        std::fs::create_dir_all(dir).map_err(io_failed(&what))?;
     }
+    let what = format!("cannot write {}", path.display());
     std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(path)
-        .map_err(fail(format!("cannot write {}", path.display())))?;
+        .map_err(io_failed(&what))?;
     Ok(())
 }
 

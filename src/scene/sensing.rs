@@ -94,10 +94,9 @@ impl Prepared {
             step,
             velocity: estimator(&c.velocity, &at)?,
         };
-        channel.checked(name).map_err(|e| match e.split_once(": ") {
-            Some((f, reason)) => field(format!("sensing.{f}"), reason),
-            None => field(&at, e),
-        })
+        channel
+            .checked(name)
+            .map_err(|e| field(format!("sensing.{}", e.field), e.reason))
     }
 
     /// The scene's sensor channels (camera, encoders), checked; `None` for ideal sensing.
@@ -126,7 +125,7 @@ impl Prepared {
             let control_s = self.scene.simulation.control_period;
             let model =
                 crate::control::sensing::SensorModel::new(camera, encoders, n, control_s, seed)
-                    .map_err(|e| field("sensing", e))?;
+                    .map_err(|e| field(format!("sensing.{}", e.field), e.reason))?;
             Ok(control.with_sensing(Box::new(model)))
         }
         #[cfg(not(feature = "sensing"))]

@@ -139,6 +139,7 @@ pub struct VelocitySpec {
 /// The kind of velocity estimator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum VelocityKind {
     /// The true velocity.
     Ideal,
@@ -198,6 +199,7 @@ pub struct EstimateSpec {
 /// Which robot description the PD + gravity law computes `S` and `G` from.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum GravityModel {
     /// The true robot: the textbook baseline of eq. (14).
     #[default]
@@ -270,6 +272,7 @@ pub struct PathSpec {
 /// The shape of a path target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum PathKind {
     /// A circle at constant speed.
     Circle,
@@ -325,6 +328,7 @@ impl<'de> Deserialize<'de> for Diagonal {
 /// How the network's centres are laid out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Layout {
     /// The paper's: `neurons` centres on the diagonal from `[span..]` to `[-span..]`, all of
     /// width `width`.
@@ -371,6 +375,7 @@ pub struct NetworkSpec {
 /// Which control law.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[non_exhaustive]
 pub enum Law {
     /// Eqs. (18) and (20): needs `kp`, `kd`, `kv`, `kappa1`, `kappa2`, `mu`, `network`.
     NeuralPd,
@@ -443,6 +448,7 @@ pub struct ControllerSpec {
 /// Which model(s) to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[non_exhaustive]
 pub enum ModelChoice {
     /// rapier.
     Engine,

@@ -6,7 +6,7 @@ use super::SweepError;
 use super::outcome::Outcome;
 use super::plan::SweepPlan;
 use super::store::{Appender, Manifest, read_rows, write_rows};
-use super::summary::Summary;
+use super::summary::SweepSummary;
 use crate::runner::Observer;
 use rayon::prelude::*;
 use std::collections::{BTreeMap, HashSet};
@@ -290,7 +290,7 @@ fn poisoned() -> SweepError {
 
 /// Sorts the finished rows into `samples.csv` (by id, then law) and writes `summary.json` and
 /// the figures; the partial file is removed afterwards.
-pub fn finalize(plan: &SweepPlan, dir: &Path, plots: &str) -> Result<Summary, SweepError> {
+pub fn finalize(plan: &SweepPlan, dir: &Path, plots: &str) -> Result<SweepSummary, SweepError> {
     let mut rows = finished_rows(plan, dir)?;
     let order: BTreeMap<&str, usize> = plan
         .laws
@@ -305,7 +305,7 @@ pub fn finalize(plan: &SweepPlan, dir: &Path, plots: &str) -> Result<Summary, Sw
         )
     });
     write_rows(&dir.join(FINAL), plan, &rows)?;
-    let summary = Summary::of(plan, &rows);
+    let summary = SweepSummary::of(plan, &rows);
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
     std::fs::write(dir.join("summary.json"), text + "\n")
         .map_err(SweepError::output(dir.join("summary.json").display()))?;
@@ -324,7 +324,7 @@ pub fn merge(
     out: &Path,
     shards: &[PathBuf],
     plots: &str,
-) -> Result<Summary, SweepError> {
+) -> Result<SweepSummary, SweepError> {
     let ours = Manifest::of(plan, Shard::ALL.pair());
     let mut rows = Vec::new();
     let mut seen = HashSet::new();

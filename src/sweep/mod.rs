@@ -24,13 +24,14 @@ pub use params::{Dist, Gain, PARAM_NAMES, Param, Vary};
 pub use plan::{MAX_SAMPLES, SweepPlan};
 pub use spec::{LawEntry, Margin, SweepFile, VarySpec};
 pub use store::{columns, read_rows};
-pub use summary::{LawSummary, Summary, wilson_interval, worst_order};
+pub use summary::{LawSummary, SweepSummary, wilson_interval, worst_order};
 
 use crate::scene::SceneError;
 use thiserror::Error;
 
 /// A sweep that cannot start, cannot go on, or was stopped.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum SweepError {
     /// The sweep file or a scene it names is wrong (file, line and field in the message).
     #[error("{0}")]

@@ -9,6 +9,7 @@ use rand_distr::{Distribution, Normal};
 /// What a swept value changes. Relative errors and factors are dimensionless, distances in m,
 /// angles in rad, masses in kg, damping in N m s/rad.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Param {
     /// The controller's link lengths: each `x (1 +- v)` (`per = "link"`, random signs) or all
     /// `x (1 + v)` (`common`).
@@ -71,6 +72,7 @@ pub enum Param {
 
 /// The gains a sweep can vary.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum Gain {
     /// `Kp`.
     Kp,
@@ -179,6 +181,7 @@ impl Param {
 
 /// How a value is drawn.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum Dist {
     /// Uniform on `[lo, hi]`.
     Uniform {

@@ -5,14 +5,14 @@ use super::SweepError;
 use super::outcome::Outcome;
 use super::params::Param;
 use super::plan::SweepPlan;
-use super::summary::{Summary, edges};
+use super::summary::{SweepSummary, edges};
 use crate::record::{Figure, RecordError, Root, axes, colour, finish, range, save_figure};
 use plotters::prelude::*;
 use std::path::Path;
 
 /// plotters' errors as the record layer names them.
 fn failed<E: std::fmt::Display>(e: E) -> RecordError {
-    crate::record::failed("figure")(e)
+    crate::record::failed(crate::record::OutputKind::Figure, "figure")(e)
 }
 
 fn legend(c: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
@@ -172,7 +172,7 @@ fn output(e: RecordError) -> SweepError {
 /// Writes every figure of a sweep into `dir` as `ext` (`png` or `svg`).
 pub(super) fn write_all(
     plan: &SweepPlan,
-    summary: &Summary,
+    summary: &SweepSummary,
     rows: &[Outcome],
     dir: &Path,
     ext: &str,
@@ -191,7 +191,7 @@ pub(super) fn write_all(
 /// `success_PARAM.EXT`: the success rate of every law per bin of one swept value.
 fn success_figure(
     plan: &SweepPlan,
-    summary: &Summary,
+    summary: &SweepSummary,
     v: &super::params::Vary,
     dir: &Path,
     ext: &str,

@@ -144,7 +144,7 @@ pub struct BinRate {
 
 /// The whole summary.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Summary {
+pub struct SweepSummary {
     /// The sweep's name.
     pub sweep: String,
     /// Its description.
@@ -249,7 +249,7 @@ pub(super) fn bin_of(edges: &[(f64, f64)], v: f64) -> Option<usize> {
     )
 }
 
-impl Summary {
+impl SweepSummary {
     /// The summary of `rows` (all from `plan`).
     pub fn of(plan: &SweepPlan, rows: &[Outcome]) -> Self {
         let by_law = |law: &str| rows.iter().filter(|o| o.law == law).collect::<Vec<_>>();

@@ -147,13 +147,14 @@ impl SensorModel {
         n: usize,
         control_s: f64,
         seed: u64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, super::SensingError> {
         let camera = camera.checked("camera")?;
         let encoders = encoders.checked("encoders")?;
         if !(control_s.is_finite() && control_s > 0.0) {
-            return Err(format!(
-                "the control period must be finite and > 0, got {control_s}"
-            ));
+            return Err(super::SensingError {
+                field: "control_period".into(),
+                reason: format!("must be finite and > 0 s, got {control_s}"),
+            });
         }
         Ok(Self {
             camera: ChannelState::new(camera, 2, control_s, seed, 0),

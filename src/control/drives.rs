@@ -1,19 +1,19 @@
 //! The drives between the law's command and the joint: a first-order lag, a torque-rate limit,
 //! and Remark 6's structure, where the joint damping `-Kd q_a'` is closed in the drive at the
 //! physics rate while the rest of the law runs at the control period. Applied once per physics
-//! step by both runners; without an [`Actuation`] the command is applied as is (bit for bit).
+//! step by both runners; without an [`DriveModel`] the command is applied as is (bit for bit).
 
 use super::ControlError;
 
 /// The drive model of every actuator.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Actuation {
+pub struct DriveModel {
     lag_s: Option<f64>,
     rate_limit: Option<f64>,
     inner_damping: Option<Vec<f64>>,
 }
 
-impl Actuation {
+impl DriveModel {
     /// A lag of time constant `lag_s` s (> 0), a rate limit of `rate_limit` N m/s (> 0), and
     /// `inner_damping`, the law's diagonal `Kd` to close in the drive (one per actuator).
     pub fn new(
@@ -21,20 +21,22 @@ impl Actuation {
         rate_limit: Option<f64>,
         inner_damping: Option<Vec<f64>>,
     ) -> Result<Self, ControlError> {
-        let positive = |v: Option<f64>, name: &str| match v {
-            Some(x) if !(x.is_finite() && x > 0.0) => Err(ControlError::Actuation(format!(
-                "{name}: must be finite and > 0, got {x}"
-            ))),
+        let positive = |v: Option<f64>, name: &'static str| match v {
+            Some(x) if !(x.is_finite() && x > 0.0) => Err(ControlError::Setting {
+                field: name,
+                reason: format!("must be finite and > 0, got {x}"),
+            }),
             _ => Ok(()),
         };
-        positive(lag_s, "lag")?;
-        positive(rate_limit, "rate_limit")?;
+        positive(lag_s, "actuation.lag")?;
+        positive(rate_limit, "actuation.rate_limit")?;
         if let Some(kd) = &inner_damping
             && kd.iter().any(|k| !(k.is_finite() && *k >= 0.0))
         {
-            return Err(ControlError::Actuation(format!(
-                "inner damping: every Kd entry must be finite and >= 0, got {kd:?}"
-            )));
+            return Err(ControlError::Setting {
+                field: "actuation.inner_damping",
+                reason: format!("every Kd entry must be finite and >= 0, got {kd:?}"),
+            });
         }
         Ok(Self {
             lag_s,
@@ -57,7 +59,7 @@ impl Actuation {
 /// A drive's running state.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Drives {
-    spec: Actuation,
+    spec: DriveModel,
     applied: Vec<f64>,
     started: bool,
     /// `q_a'` the law saw at its last sample (its damping term used it).
@@ -65,7 +67,7 @@ pub(super) struct Drives {
 }
 
 impl Drives {
-    pub(super) fn new(spec: Actuation, m: usize) -> Self {
+    pub(super) fn new(spec: DriveModel, m: usize) -> Self {
         Self {
             spec,
             applied: vec![0.0; m],
