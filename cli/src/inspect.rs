@@ -2,42 +2,18 @@
 
 use super::load;
 use super::signals::Interrupts;
-use parallel_npd::runner::{Collector, ModelKind, RunOutcome, Stop, Trace};
-use parallel_npd::scene::{Kind, Prepared, Shipped};
-use parallel_npd::verify::compare_traces;
+use parallel_npd::record::RecordingTarget;
+use parallel_npd::runner::ModelKind;
+use parallel_npd::scene::{Kind, Shipped};
 use std::path::Path;
 
-fn collect(
-    p: &Prepared,
-    model: ModelKind,
-    duration: f64,
-    stop: &Interrupts,
-) -> anyhow::Result<RunOutcome> {
-    let stopped = || stop.requested();
-    let mut sink = Collector::new(model).with_stop(&stopped);
-    let end = p.run_into(model, duration, &mut sink)?;
-    Ok(end.with_trace(sink.into_trace()))
-}
+/// The signals, as the library's long work sees them.
+struct Signals<'a>(&'a Interrupts);
 
-/// Both runs and `X_engine - X_analytic` at their common times, laid out for comparison.
-fn record_comparison(rrd: &Path, p: &Prepared, te: &Trace, ta: &Trace) -> anyhow::Result<()> {
-    use parallel_npd::record::{RecordingTarget, RerunStream};
-    if let Some(dir) = rrd.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)?;
+impl parallel_npd::runner::Observer for Signals<'_> {
+    fn stop_requested(&self) -> bool {
+        self.0.requested()
     }
-    let mut r = RerunStream::open_comparison(&RecordingTarget::File(rrd.to_path_buf()), p.robot())?;
-    for trace in [te, ta] {
-        r.begin(trace.model, trace.samples.len());
-        trace.samples.iter().try_for_each(|s| r.log(s))?;
-        r.flush()?;
-    }
-    for (e, a) in te.samples.iter().zip(&ta.samples) {
-        if (e.t - a.t).abs() < 1e-9 {
-            r.difference(e.t, [e.x[0] - a.x[0], e.x[1] - a.x[1]])?;
-        }
-    }
-    r.flush()?;
-    Ok(())
 }
 
 pub(crate) fn compare(
@@ -49,35 +25,17 @@ pub(crate) fn compare(
 ) -> anyhow::Result<i32> {
     let p = load(scene)?;
     let duration = duration.unwrap_or(p.scene().simulation.duration);
-    p.check_duration(duration)?;
-    let engine = collect(&p, ModelKind::Engine, duration, stop)?;
-    // An interrupted engine run is compared over what it reached.
-    let reached = engine.trace.samples.last().map_or(0.0, |s| s.t);
-    let analytic = match engine.stop {
-        Stop::Interrupted { .. } => None,
-        _ => Some(collect(
-            &p,
-            ModelKind::Analytic,
-            reached.min(duration),
-            stop,
-        )?),
-    };
-    let interrupted =
-        engine.stop.is_interrupted() || analytic.as_ref().is_some_and(|a| a.stop.is_interrupted());
-    let te = &engine.trace;
-    let empty = Trace::new(ModelKind::Analytic);
-    let ta = analytic.as_ref().map_or(&empty, |a| &a.trace);
-    let a = compare_traces(te, ta);
+    let c = p.compare(duration, &Signals(stop))?;
     if let Some(f) = rrd {
-        record_comparison(f, &p, te, ta)?;
+        c.record(&RecordingTarget::File(f.to_path_buf()), p.robot())?;
     }
+    let a = &c.agreement;
     if json {
-        let mut v = serde_json::to_value(&a)?;
-        v["interrupted"] = serde_json::Value::Bool(interrupted);
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        println!("{}", serde_json::to_string_pretty(&c.to_json())?);
     } else {
+        let reached = c.engine.trace.samples.last().map_or(0.0, |s| s.t);
         println!(
-            "{}: engine vs analytic over {duration} s ({} samples)",
+            "{}: engine vs analytic over {reached} s of {duration} s ({} samples)",
             p.name(),
             a.samples
         );
@@ -86,17 +44,14 @@ pub(crate) fn compare(
             a.max_dx_m, a.rms_dx_m, a.max_dq_rad, a.max_dtau_nm, a.max_loop_gap_m
         );
     }
-    if interrupted {
+    if c.interrupted() {
         eprintln!(
             "interrupted: compared over the {} samples both runs reached",
             a.samples
         );
         return Ok(stop.exit_code());
     }
-    let fault = engine
-        .fault()
-        .or_else(|| analytic.as_ref().and_then(|a| a.fault()));
-    if let Some(e) = fault {
+    if let Some(e) = c.fault() {
         eprintln!("run stopped: {e}");
         return Ok(super::exit_code(e));
     }

@@ -194,7 +194,8 @@ def main():
         cargo(run + ["run", args.scene, "--model", "both", "--duration", str(args.duration),
                      "--record-every", "1", "--csv", trace_csv, "--json"])
         ours = read_trace(trace_csv)
-    bench = json.loads(cargo(["run", "--release", "--quiet", "--example", "bench_report", "--",
+    bench = json.loads(cargo(["run", "--release", "--quiet", "-p", "parallel_npd", "--features",
+                              "bench", "--example", "bench_report", "--",
                               "--json", "--seconds", "1"]))
 
     an = ours["analytic"]

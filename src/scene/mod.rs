@@ -5,6 +5,7 @@
 
 mod build;
 mod catalog;
+mod compare;
 mod controllers;
 mod outputs;
 mod run;
@@ -14,6 +15,7 @@ mod spec;
 
 pub use build::{MAX_STEPS, Prepared, SceneError};
 pub use catalog::{Kind, Shipped, Source};
+pub use compare::Comparison;
 pub use run::{KEPT_SAMPLES, ModelRun, Run, RunError, RunReport};
 pub use spec::*;
 
@@ -30,7 +32,7 @@ pub fn open(source: &Source) -> Result<Prepared, SceneError> {
 }
 
 /// The text of a scene, sweep or suite file, or an error naming it.
-pub fn read_text(path: &Path) -> Result<String, SceneError> {
+pub(crate) fn read_text(path: &Path) -> Result<String, SceneError> {
     std::fs::read_to_string(path).map_err(|e| SceneError::Io {
         file: path.display().to_string(),
         reason: e.to_string(),
@@ -46,7 +48,10 @@ pub fn parse(text: &str, file: &str) -> Result<Prepared, SceneError> {
 
 /// Deserializes any TOML file of the crate (scenes, sweeps) with the scene's error style: the
 /// file, line and column, the field path and what was expected, in plain words.
-pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Result<T, SceneError> {
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    file: &str,
+) -> Result<T, SceneError> {
     let syntax = |e: toml::de::Error, path: Option<String>| {
         let (line, col) = e.span().map(|s| line_col(text, s.start)).unwrap_or((0, 0));
         let reason = match path.filter(|p| !p.is_empty() && p != ".") {

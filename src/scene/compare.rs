@@ -1,0 +1,124 @@
+//! The engine against the analytic model on one scene, from the same state under the same law:
+//! what `parallel-npd compare` reports, for any front end.
+
+use super::{Prepared, SceneError};
+use crate::runner::{Collector, Fault, ModelKind, Observer, RunOutcome, Stop, Trace};
+use crate::verify::{Agreement, compare_traces};
+
+/// Both runs of a scene and how they agree.
+#[derive(Debug, Clone)]
+pub struct Comparison {
+    /// The engine's run.
+    pub engine: RunOutcome,
+    /// The analytic model's run over the time the engine reached (none when the engine run
+    /// was interrupted).
+    pub analytic: Option<RunOutcome>,
+    /// Their differences at the samples both recorded.
+    pub agreement: Agreement,
+}
+
+impl Prepared {
+    /// Runs the engine, then the analytic model over the time the engine reached, and compares
+    /// them sample by sample. A fault ends a run early and shows in its outcome; an `observer`
+    /// stop ends the comparison where it is.
+    pub fn compare(
+        &self,
+        duration: f64,
+        observer: &dyn Observer,
+    ) -> Result<Comparison, SceneError> {
+        self.check_duration(duration)?;
+        let engine = self.collect(ModelKind::Engine, duration, observer)?;
+        let reached = engine.trace.samples.last().map_or(0.0, |s| s.t);
+        let analytic = match engine.stop {
+            Stop::Interrupted { .. } => None,
+            _ => Some(self.collect(ModelKind::Analytic, reached.min(duration), observer)?),
+        };
+        let empty = Trace::new(ModelKind::Analytic);
+        let ta = analytic.as_ref().map_or(&empty, |a| &a.trace);
+        let agreement = compare_traces(&engine.trace, ta);
+        Ok(Comparison {
+            engine,
+            analytic,
+            agreement,
+        })
+    }
+
+    fn collect(
+        &self,
+        model: ModelKind,
+        duration: f64,
+        observer: &dyn Observer,
+    ) -> Result<RunOutcome, SceneError> {
+        let stop = || observer.stop_requested();
+        let mut progress = |done, total| observer.progress(done, total);
+        let mut sink = Collector::new(model)
+            .with_progress(&mut progress)
+            .with_stop(&stop);
+        let end = self.run_into(model, duration, &mut sink)?;
+        Ok(end.with_trace(sink.into_trace()))
+    }
+}
+
+impl Comparison {
+    /// Whether either run was asked to stop.
+    pub fn interrupted(&self) -> bool {
+        self.engine.stop.is_interrupted()
+            || self
+                .analytic
+                .as_ref()
+                .is_some_and(|a| a.stop.is_interrupted())
+    }
+
+    /// The first fault of either run.
+    pub fn fault(&self) -> Option<&Fault> {
+        self.engine
+            .fault()
+            .or_else(|| self.analytic.as_ref().and_then(|a| a.fault()))
+    }
+
+    /// The agreement as JSON (`max_dx_m`, `rms_dx_m`, `max_dq_rad`, `max_dtau_nm`,
+    /// `max_loop_gap_m`, `samples`) with `interrupted` and `failure`.
+    pub fn to_json(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(&self.agreement).unwrap_or_default();
+        v["interrupted"] = serde_json::Value::Bool(self.interrupted());
+        v["failure"] = match self.fault() {
+            Some(f) => serde_json::Value::String(f.to_string()),
+            None => serde_json::Value::Null,
+        };
+        v
+    }
+
+    /// Both runs and `X_engine - X_analytic` at their common times in one recording, laid out
+    /// for comparison (`plots/difference/{x,y,norm}`).
+    #[cfg(feature = "rerun")]
+    pub fn record(
+        &self,
+        target: &crate::record::RecordingTarget,
+        robot: &crate::robot::Robot,
+    ) -> Result<(), crate::record::RecordError> {
+        use crate::record::{RecordingTarget, RerunStream};
+        if let RecordingTarget::File(f) = target
+            && let Some(dir) = f.parent().filter(|d| !d.as_os_str().is_empty())
+        {
+            std::fs::create_dir_all(dir).map_err(crate::record::io_failed(&format!(
+                "cannot create output directory {}",
+                dir.display()
+            )))?;
+        }
+        let mut r = RerunStream::open_comparison(target, robot)?;
+        let te = &self.engine.trace;
+        let empty = Trace::new(ModelKind::Analytic);
+        let ta = self.analytic.as_ref().map_or(&empty, |a| &a.trace);
+        for trace in [te, ta] {
+            r.begin(trace.model, trace.samples.len());
+            trace.samples.iter().try_for_each(|s| r.log(s))?;
+            r.flush()?;
+        }
+        for (e, a) in te.samples.iter().zip(&ta.samples) {
+            if (e.t - a.t).abs() < 1e-9 {
+                r.difference(e.t, [e.x[0] - a.x[0], e.x[1] - a.x[1]])?;
+            }
+        }
+        r.flush()
+    }
+}
