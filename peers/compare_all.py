@@ -97,7 +97,7 @@ def main():
         # The same law sampled every 1 ms and held, integrated at 1e-4: only the integration
         # differs from the 1 ms runs (a finer control period would change the law's sampling).
         fine = open(os.path.join(ROOT, SCENE)).read().replace("dt = 0.001 ", "dt = 0.0001 ")
-        strip = lambda text: text.replace('rrd = "out/swing.rrd"', "").replace('plots = "out/swing"', "")
+        strip = lambda text: text.replace('rrd = "out/{scene}.rrd"', "").replace('plots = "out/{scene}"', "")
         fine_path = os.path.join(tmp, "swing_fine.toml")
         open(fine_path, "w").write(strip(fine))
         # Timing runs write nothing (the scene's own outputs would dominate a 2 s run).

@@ -19,29 +19,46 @@ impl parallel_npd::runner::Observer for Signals<'_> {
 pub(crate) fn compare(
     scene: &str,
     duration: Option<f64>,
-    json: bool,
+    (json, max_dx): (bool, f64),
     rrd: Option<&Path>,
     stop: &Interrupts,
 ) -> anyhow::Result<i32> {
+    anyhow::ensure!(
+        max_dx.is_finite() && max_dx > 0.0,
+        "--max-dx: must be finite and > 0 m, got {max_dx}"
+    );
     let p = load(scene)?;
     let duration = duration.unwrap_or(p.scene().simulation.duration);
     let c = p.compare(duration, &Signals(stop))?;
+    let agree = c.agreement.max_dx_m <= max_dx;
     if let Some(f) = rrd {
         c.record(&RecordingTarget::File(f.to_path_buf()), p.robot())?;
     }
     let a = &c.agreement;
     if json {
-        println!("{}", serde_json::to_string_pretty(&c.to_json())?);
+        let mut v = c.to_json();
+        v["max_dx_allowed_m"] = serde_json::json!(max_dx);
+        v["verdict"] = serde_json::json!(if agree { "agree" } else { "disagree" });
+        out!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         let reached = c.engine.trace.samples.last().map_or(0.0, |s| s.t);
-        println!(
+        out!(
             "{}: engine vs analytic over {reached} s of {duration} s ({} samples)",
             p.name(),
             a.samples
         );
-        println!(
+        out!(
             "max |dX| {:.3e} m, rms |dX| {:.3e} m, max |dq| {:.3e} rad, max |dtau| {:.3e} N m, max loop gap {:.3e} m",
-            a.max_dx_m, a.rms_dx_m, a.max_dq_rad, a.max_dtau_nm, a.max_loop_gap_m
+            a.max_dx_m,
+            a.rms_dx_m,
+            a.max_dq_rad,
+            a.max_dtau_nm,
+            a.max_loop_gap_m
+        );
+        let verdict = if agree { "agree" } else { "DISAGREE" };
+        out!(
+            "verdict: {verdict} (max |dX| {:.3e} m, allowed {max_dx:.1e} m)",
+            a.max_dx_m
         );
     }
     if c.interrupted() {
@@ -53,21 +70,24 @@ pub(crate) fn compare(
     }
     if let Some(e) = c.fault() {
         eprintln!("run stopped: {e}");
-        return Ok(super::exit_code(e));
+        return Ok(crate::exit::of_fault(e));
     }
-    Ok(0)
+    Ok(if agree {
+        crate::exit::OK
+    } else {
+        crate::exit::DISAGREE
+    })
 }
 
-pub(crate) fn check(scene: &str, duration: Option<f64>) -> anyhow::Result<i32> {
+pub(crate) fn check(scene: &str, duration: Option<f64>, stop: &Interrupts) -> anyhow::Result<i32> {
     let p = load(scene)?;
-    println!("{}: ok ({})", p.name(), p.scene().description);
-    let Some(r) = p.theorem4()? else {
-        return Ok(0);
-    };
-    print_theorem4("Theorem 4 at X_d:", &r);
+    out!("{}: ok ({})", p.name(), p.scene().description);
+    if let Some(r) = p.theorem4()? {
+        print_theorem4("Theorem 4 at X_d:", &r)?;
+    }
     let duration = duration.unwrap_or(p.scene().simulation.duration);
     if duration > 0.0 {
-        let run = p.run(ModelKind::Analytic, duration)?;
+        let run = p.run_observed(ModelKind::Analytic, duration, &Signals(stop))?;
         let trace = &run.trace;
         let end = trace.samples.last().map_or(0.0, |s| s.t);
         if let Some(w) = p.theorem4_along(trace)? {
@@ -77,22 +97,31 @@ pub(crate) fn check(scene: &str, duration: Option<f64>) -> anyhow::Result<i32> {
                     trace.samples.len()
                 ),
                 &w,
-            );
+            )?;
+        }
+        if run.stop.is_interrupted() {
+            eprintln!("interrupted: the worst case is over the run up to {end:.3} s");
+            return Ok(stop.exit_code());
         }
         if let Some(e) = run.fault() {
-            println!("  (the run stopped: {e})");
+            out!("  (the run stopped: {e})");
+            eprintln!("the scene's analytic run stopped: {e}");
+            return Ok(crate::exit::of_fault(e));
         }
     }
-    Ok(0)
+    Ok(crate::exit::OK)
 }
 
-fn print_theorem4(title: &str, r: &parallel_npd::analysis::Theorem4Report) {
-    println!("{title}");
-    println!(
+fn print_theorem4(title: &str, r: &parallel_npd::analysis::Theorem4Report) -> anyhow::Result<()> {
+    out!("{title}");
+    out!(
         "  lambda_m{{Kp}} = {:.4}, lambda_M{{M}} = {:.4}, lambda_m{{S^T Kd S}} = {:.4}, lambda_M{{S^T Kd S}}(estimated) = {:.4}",
-        r.lambda_min_kp, r.lambda_max_m, r.lambda_min_st_kd_s, r.lambda_max_shat_kd_shat
+        r.lambda_min_kp,
+        r.lambda_max_m,
+        r.lambda_min_st_kd_s,
+        r.lambda_max_shat_kd_shat
     );
-    println!(
+    out!(
         "  bound (21) with c = {}: min({:.4}, {:.4}, {:.4}) = {:.4}; mu = {} {}",
         r.c,
         r.mu_bounds[0],
@@ -106,10 +135,14 @@ fn print_theorem4(title: &str, r: &parallel_npd::analysis::Theorem4Report) {
             "VIOLATES (21)"
         }
     );
-    println!(
+    out!(
         "  gamma_p = {:.4}, gamma_d = {:.4}, k_Delta = {:.4}, cond(S) = {:.3}",
-        r.gamma_p, r.gamma_d, r.k_delta, r.cond_s
+        r.gamma_p,
+        r.gamma_d,
+        r.k_delta,
+        r.cond_s
     );
+    Ok(())
 }
 
 pub(crate) fn describe(scene: &str) -> anyhow::Result<i32> {
@@ -134,7 +167,7 @@ pub(crate) fn describe(scene: &str) -> anyhow::Result<i32> {
         "control_period": sim.control_period,
         "duration": sim.duration,
     });
-    println!("{}", serde_json::to_string_pretty(&json)?);
+    out!("{}", serde_json::to_string_pretty(&json)?);
     Ok(0)
 }
 
@@ -145,9 +178,9 @@ pub(crate) fn list() -> anyhow::Result<i32> {
         (Kind::Sweep, "sweeps", "parallel-npd sweep NAME"),
         (Kind::Suite, "task suite", "parallel-npd suite NAME"),
     ] {
-        println!("{title} ({how}; parallel-npd show NAME prints one):");
+        out!("{title} ({how}; parallel-npd show NAME prints one):");
         for s in Shipped::all().iter().filter(|s| s.kind() == kind) {
-            println!("  {:<28} {}", s.name(), s.description());
+            out!("  {:<28} {}", s.name(), s.description());
         }
     }
     Ok(0)
@@ -174,6 +207,9 @@ pub(crate) fn show(name: &str) -> anyhow::Result<i32> {
                 .join(" and ")
         ),
     };
-    print!("{}", found.text());
+    {
+        use std::io::Write as _;
+        write!(std::io::stdout().lock(), "{}", found.text())?;
+    }
     Ok(0)
 }

@@ -8,6 +8,16 @@
     deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
 )]
 
+/// `println!` that hands a failed write (a closed pipe) back with `?` instead of panicking:
+/// `main` ends quietly on a broken pipe, as ripgrep does.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)?
+    }};
+}
+
+mod exit;
 mod inspect;
 mod progress;
 mod run;
@@ -16,7 +26,7 @@ mod suite;
 mod sweep;
 
 use clap::{Parser, Subcommand};
-use parallel_npd::runner::{Fault, ModelKind, Stop};
+use parallel_npd::runner::{ModelKind, Stop};
 use parallel_npd::scene::{self, Kind, ModelChoice, Prepared, Source};
 use std::path::PathBuf;
 
@@ -28,7 +38,8 @@ const DEFAULT_SCENE: &str = "paper";
 #[command(
     name = "parallel-npd",
     version,
-    about = "Neural PD control of redundantly actuated parallel robots on rapier, checked by an analytic model"
+    about = "Neural PD control of redundantly actuated parallel robots on rapier, checked by an analytic model",
+    after_help = exit::TABLE
 )]
 struct Cli {
     #[command(subcommand)]
@@ -63,11 +74,17 @@ pub(crate) struct Outputs {
     /// Print a machine-readable summary instead of the table.
     #[arg(long)]
     json: bool,
+    /// Skip the outputs the scene's `[outputs]` names (the ones given here are still written).
+    #[arg(long)]
+    no_outputs: bool,
 }
 
 #[derive(Subcommand)]
 enum Command {
     /// Run a scene.
+    #[command(
+        after_help = "Examples:\n  parallel-npd run paper                      # the shipped scene, its [outputs] under out/\n  parallel-npd run my.toml --model analytic --duration 2 --csv run.csv --no-outputs\n  parallel-npd run tuned --rrd tuned.rrd --json"
+    )]
     Run {
         /// Scene file, or the name of a shipped scene (`parallel-npd list`).
         scene: String,
@@ -75,23 +92,26 @@ enum Command {
         #[arg(long, value_parser = clap::builder::ValueParser::new(str::parse::<ModelChoice>))]
         model: Option<ModelChoice>,
         /// Override the scene's duration, s.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
         /// Record every N steps (default: the scene's, or every 10 ms).
         #[arg(long)]
         record_every: Option<usize>,
         /// Largest estimated size of all outputs together, bytes; a run past it does not start.
-        #[arg(long, default_value_t = 2e9)]
+        #[arg(long, default_value_t = 2e9, allow_negative_numbers = true)]
         max_output: f64,
         #[command(flatten)]
         out: Outputs,
     },
-    /// Run engine and analytic model and report their agreement.
+    /// Run engine and analytic model and report their agreement, with a verdict.
+    #[command(
+        after_help = "Examples:\n  parallel-npd compare swing --duration 2\n  parallel-npd compare tuned --max-dx 1e-4 --json --rrd both.rrd"
+    )]
     Compare {
         /// Scene file, or the name of a shipped scene.
         scene: String,
         /// Override the duration, s.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
         /// JSON output.
         #[arg(long)]
@@ -99,32 +119,45 @@ enum Command {
         /// Save both runs and their difference as a rerun recording.
         #[arg(long)]
         rrd: Option<PathBuf>,
+        /// The largest engine-minus-analytic distance of the end effector that still agrees, m
+        /// (the published bands are 4 um to 0.4 mm; default 1 mm).
+        #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
+        max_dx: f64,
     },
     /// Validate a scene and print the Theorem 4 report, at X_d and worst along a run of the
-    /// analytic model.
+    /// analytic model (the run's fault, if any, is the exit code).
+    #[command(after_help = "Example:\n  parallel-npd check scenes/tuned.toml --duration 2")]
     Check {
         /// Scene file, or the name of a shipped scene.
         scene: String,
         /// Length of the analytic run for the worst case, s (default: the scene's; 0 skips it).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         duration: Option<f64>,
     },
     /// Print what a scene resolves to, as JSON: the true and estimated robots, X(t0), the
     /// joint angles there, the time step (for external tools such as `peers/mujoco`).
+    #[command(after_help = "Example:\n  parallel-npd describe paper > paper.json")]
     Describe {
         /// Scene file, or the name of a shipped scene.
         scene: String,
     },
     /// List the shipped scenes, sweeps and the task suite, with their descriptions.
+    #[command(after_help = "Example:\n  parallel-npd list")]
     List,
     /// Print a shipped scene, sweep or suite, to start your own from
     /// (`parallel-npd show paper > my.toml`).
+    #[command(
+        after_help = "Examples:\n  parallel-npd show paper > my.toml\n  parallel-npd show sweeps/camera"
+    )]
     Show {
         /// Its name (`paper`, `sweeps/gains`, `suite`) or its path (`scenes/paper.toml`).
         name: String,
     },
     /// Run a robustness sweep (Monte-Carlo draws and grids over a scene, several laws on
     /// identical draws): samples.csv, summary.json and figures in --out.
+    #[command(
+        after_help = "Examples:\n  parallel-npd sweep kinematic_uncertainty --samples 100\n  parallel-npd sweep payload --shard 1/4 --out shards/s1   # then: parallel-npd merge ...\n  parallel-npd sweep my_sweep.toml --resume --out out/sweeps/my_sweep"
+    )]
     Sweep {
         /// Sweep file, or the name of a shipped sweep (`parallel-npd list`).
         sweep: String,
@@ -132,6 +165,9 @@ enum Command {
         request: sweep::Request,
     },
     /// Run the task suite (every robot x task x law, in parallel) and print one table.
+    #[command(
+        after_help = "Examples:\n  parallel-npd suite\n  parallel-npd suite --model engine --json > rows.json"
+    )]
     Suite {
         /// Suite file, or the name of a shipped suite.
         #[arg(default_value = "suite")]
@@ -147,6 +183,9 @@ enum Command {
         json: bool,
     },
     /// Join finished shards of one sweep into one directory (the same outputs as one run).
+    #[command(
+        after_help = "Example:\n  parallel-npd merge --out out/sweeps/payload shards/s1 shards/s2"
+    )]
     Merge {
         /// Output directory.
         #[arg(long)]
@@ -187,9 +226,11 @@ pub fn main() -> ! {
     let result = dispatch(cli.command, &stop);
     match result {
         Ok(code) => std::process::exit(code),
+        // Whoever read our output has gone (`... | head`): nothing more to say.
+        Err(e) if is_broken_pipe(&e) => std::process::exit(0),
         Err(e) => {
             eprintln!("error: {e:#}");
-            std::process::exit(2);
+            std::process::exit(exit::of_error(&e));
         }
     }
 }
@@ -228,8 +269,9 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
             duration,
             json,
             rrd,
-        }) => inspect::compare(&scene, duration, json, rrd.as_deref(), stop),
-        Some(Command::Check { scene, duration }) => inspect::check(&scene, duration),
+            max_dx,
+        }) => inspect::compare(&scene, duration, (json, max_dx), rrd.as_deref(), stop),
+        Some(Command::Check { scene, duration }) => inspect::check(&scene, duration, stop),
         Some(Command::Describe { scene }) => inspect::describe(&scene),
         Some(Command::List) => inspect::list(),
         Some(Command::Show { name }) => inspect::show(&name),
@@ -252,26 +294,17 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
     }
 }
 
-/// A distinct process exit code per cause of a stopped run (2 is for bad input).
-pub(crate) fn exit_code(e: &Fault) -> i32 {
-    match e {
-        Fault::Model { .. } | Fault::Engine { .. } => 10,
-        Fault::Control { .. } => 11,
-        Fault::NonFinite { .. } => 12,
-        Fault::NearSingular { .. } => 13,
-        Fault::LoopGap { .. } => 14,
-        _ => 1,
-    }
+/// Whether `e` is a write to a closed pipe.
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 /// The exit code of a run that ended with `stop`: 0, the signal's, or the fault's.
 pub(crate) fn stop_code(stop: &Stop, signals: &signals::Interrupts) -> i32 {
-    match stop {
-        Stop::Finished => 0,
-        Stop::Interrupted { .. } => signals.exit_code(),
-        Stop::Fault(f) => exit_code(f),
-        _ => 1,
-    }
+    exit::of_stop(stop, signals.exit_code())
 }
 
 /// The scene `arg` names (a file, or a shipped scene), its warnings printed.

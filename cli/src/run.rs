@@ -49,14 +49,19 @@ pub(crate) fn run(
     if let Some(d) = req.duration {
         run = run.duration(d)?;
     }
-    let run = with_outputs(run, &out)?.scene_outputs();
+    let run = with_outputs(run, &out)?;
+    let run = if out.no_outputs {
+        run
+    } else {
+        run.scene_outputs()
+    };
     let bar = Progress::new();
     let report = run.execute(&Watch { bar: &bar, stop })?;
     bar.finish();
     for w in &report.warnings {
         eprintln!("warning: {w}");
     }
-    print_report(&report, &p, &out);
+    print_report(&report, &p, &out)?;
     #[cfg(feature = "web_viewer")]
     if out.serve_web && report.stop.is_finished() {
         return Ok(serve_until_stopped(stop));
@@ -107,44 +112,60 @@ fn serve_until_stopped(stop: &Interrupts) -> i32 {
     0
 }
 
-fn print_report(report: &RunReport, p: &parallel_npd::scene::Prepared, out: &Outputs) {
+fn print_report(
+    report: &RunReport,
+    p: &parallel_npd::scene::Prepared,
+    out: &Outputs,
+) -> anyhow::Result<()> {
     if out.json {
-        println!(
+        out!(
             "{}",
             serde_json::to_string_pretty(&report.to_json()).unwrap_or_default()
         );
-        return;
+        return Ok(());
     }
-    println!("{}: {}", report.scene, p.scene().description);
-    print_table(report);
-    println!(
+    out!("{}: {}", report.scene, p.scene().description);
+    print_table(report)?;
+    out!(
         "wall time {:.2} s, real-time factor {:.1}",
         report.wall_s,
         report.realtime_factor()
     );
     if report.stop.is_interrupted() {
-        println!(
+        out!(
             "interrupted at t = {:.3} s: every output is complete up to there",
             report.simulated_s()
         );
     }
-    if let Some(r) = out
-        .rrd
-        .as_ref()
-        .or(p.scene().outputs.rrd.as_ref().map(Into::into).as_ref())
-    {
-        println!("open the recording with: rerun {}", r.display());
+    let rrd = out.rrd.clone().or_else(|| {
+        let paths = (!out.no_outputs).then(|| Run::new(p).scene_output_paths());
+        paths.and_then(|p| {
+            p.into_iter()
+                .find(|f| f.extension().is_some_and(|e| e == "rrd"))
+        })
+    });
+    if let Some(r) = rrd {
+        out!(
+            "open the recording with a rerun {} viewer: rerun {}",
+            viewer_version(),
+            r.display()
+        );
     }
+    Ok(())
 }
 
-fn print_table(report: &RunReport) {
-    println!(
+fn print_table(report: &RunReport) -> anyhow::Result<()> {
+    out!(
         "{:<9} {:>12} {:>14} {:>28} {:>12}",
-        "model", "final |X~|", "settle 1 mm", "peak torque per actuator", "loop gap"
+        "model",
+        "final |X~|",
+        "settle 1 mm",
+        "peak torque per actuator",
+        "loop gap"
     );
     for s in report.runs.iter().map(|r| &r.summary) {
         let peaks: Vec<String> = s.peak_torque_nm.iter().map(|v| format!("{v:.3}")).collect();
-        println!(
+        out!(
             "{:<9} {:>10.3e} m {:>14} {:>26} Nm {:>12}",
             s.model.as_str(),
             s.final_error_m,
@@ -157,10 +178,20 @@ fn print_table(report: &RunReport) {
     }
     for s in report.runs.iter().map(|r| &r.summary) {
         if s.saturated_samples > 0 {
-            println!(
+            out!(
                 "{}: torque limits hit in {} control samples (per actuator: {:?})",
-                s.model, s.saturated_samples, s.saturation_per_actuator
+                s.model,
+                s.saturated_samples,
+                s.saturation_per_actuator
             );
         }
     }
+    Ok(())
+}
+
+/// The viewer release that opens this build's recordings (`pip install rerun-sdk==VERSION`).
+fn viewer_version() -> String {
+    parallel_npd::build_info()
+        .rerun
+        .unwrap_or_else(|| "matching".into())
 }

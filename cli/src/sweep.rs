@@ -24,7 +24,7 @@ pub(crate) struct Request {
     #[arg(long, value_parser = crate::parse_model_kind)]
     pub model: Option<ModelKind>,
     /// Length of each run, s (overrides the file's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Output directory (default: out/sweeps/NAME).
     #[arg(long)]
@@ -55,25 +55,53 @@ impl parallel_npd::runner::Observer for Bar<'_> {
     fn progress(&self, done: u64, total: u64) {
         self.bar.set_length(total);
         self.bar.set_position(done);
+        self.bar.set_message(rate_message(&self.bar, done, total));
     }
     fn stop_requested(&self) -> bool {
         self.stop.requested()
     }
 }
 
-fn bar() -> indicatif::ProgressBar {
+/// A bar over `what` (samples, runs) on a terminal, hidden otherwise; its rate shows once the
+/// first one is done, with three significant digits.
+pub(crate) fn bar(what: &str) -> indicatif::ProgressBar {
     let target = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         indicatif::ProgressDrawTarget::stderr()
     } else {
         indicatif::ProgressDrawTarget::hidden()
     };
     let bar = indicatif::ProgressBar::with_draw_target(None, target);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{spinner} samples {pos}/{len} [{bar:40}] {percent:>3}% {per_sec} eta {eta}",
-    ) {
+    let template =
+        format!("{{spinner}} {what} {{pos}}/{{len}} [{{bar:40}}] {{percent:>3}}% {{msg}}");
+    if let Ok(style) = indicatif::ProgressStyle::with_template(&template) {
         bar.set_style(style.progress_chars("=> "));
     }
     bar
+}
+
+/// The bar's message: the rate and the time left, once there is something to measure.
+fn rate_message(bar: &indicatif::ProgressBar, done: u64, total: u64) -> String {
+    let elapsed = bar.elapsed().as_secs_f64();
+    if done == 0 || elapsed <= 0.0 {
+        return String::new();
+    }
+    let rate = done as f64 / elapsed;
+    let left = total.saturating_sub(done) as f64 / rate;
+    format!("{} /s, {:.0} s left", significant(rate), left)
+}
+
+/// `x` with three significant digits (`54.7`, `0.123`, `1230`).
+fn significant(x: f64) -> String {
+    let digits = if x >= 100.0 {
+        0
+    } else if x >= 10.0 {
+        1
+    } else if x >= 1.0 {
+        2
+    } else {
+        3
+    };
+    format!("{x:.digits$}")
 }
 
 /// The exit code of a sweep error: 2 for input, the signal's for an interruption, 1 otherwise.
@@ -131,7 +159,10 @@ pub(crate) fn sweep(path: &str, req: Request, stop: &Interrupts) -> anyhow::Resu
         Ok(p) => p,
         Err(e) => return fail(e, stop),
     };
-    let observer = Bar { bar: bar(), stop };
+    let observer = Bar {
+        bar: bar("samples"),
+        stop,
+    };
     let result = sweep::execute(&plan, &opts, &observer);
     observer.bar.finish_and_clear();
     if let Err(e) = result {
@@ -139,7 +170,7 @@ pub(crate) fn sweep(path: &str, req: Request, stop: &Interrupts) -> anyhow::Resu
     }
     let summary_text = std::fs::read_to_string(opts.out.join("summary.json"))?;
     let summary: serde_json::Value = serde_json::from_str(&summary_text)?;
-    report(&summary, &opts.out, req.json);
+    report(&summary, &opts.out, req.json)?;
     if req.record_worst > 0 {
         record_worst(&plan, &opts.out, req.record_worst)?;
     }
@@ -165,34 +196,40 @@ pub(crate) fn merge(
         sweep::plan_of(first).and_then(|plan| sweep::merge(&plan, out, shards, plots_format));
     match merged {
         Ok(summary) => {
-            report(&serde_json::to_value(&summary)?, out, json);
+            report(&serde_json::to_value(&summary)?, out, json)?;
             Ok(0)
         }
         Err(e) => fail(e, stop),
     }
 }
 
-fn report(summary: &serde_json::Value, out: &Path, json: bool) {
+fn report(summary: &serde_json::Value, dir: &Path, json: bool) -> anyhow::Result<()> {
     if json {
-        println!("{summary:#}");
-        return;
+        out!("{summary:#}");
+        return Ok(());
     }
-    println!(
+    out!(
         "{} samples, {} model, {} s each; outputs in {}",
         summary["samples"],
         summary["model"].as_str().unwrap_or(""),
         summary["duration_s"],
-        out.display()
+        dir.display()
     );
-    println!(
+    out!(
         "{:<24} {:>6} {:>8} {:>17} {:>9} {:>9} {:>11}  faults",
-        "law", "runs", "settled", "rate [95% CI]", "p50 s", "p90 s", "p90 err m"
+        "law",
+        "runs",
+        "settled",
+        "rate [95% CI]",
+        "p50 s",
+        "p90 s",
+        "p90 err m"
     );
     let empty = vec![];
     for l in summary["laws"].as_array().unwrap_or(&empty) {
         let f = |v: &serde_json::Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.3}"));
         let e = |v: &serde_json::Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.2e}"));
-        println!(
+        out!(
             "{:<24} {:>6} {:>8} {:>5.1}% [{:>4.1},{:>5.1}] {:>9} {:>9} {:>11}  {}",
             l["law"].as_str().unwrap_or(""),
             l["runs"].as_u64().unwrap_or(0),
@@ -206,6 +243,7 @@ fn report(summary: &serde_json::Value, out: &Path, json: bool) {
             l["faults"]
         );
     }
+    Ok(())
 }
 
 /// The worst samples of the first law, run again on both models and saved side by side in

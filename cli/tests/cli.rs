@@ -33,7 +33,7 @@ fn an_output_that_cannot_be_written_is_reported_before_the_run() {
         ])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("cannot create output directory /proc/no/such/dir"),
         "{}",
@@ -55,7 +55,7 @@ fn connect_to_an_address_where_nothing_listens_fails_before_the_run() {
         ])
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(o.status.code(), Some(1));
     assert!(
         stderr(&o).contains("nothing is listening at rerun+http://127.0.0.1:9/proxy"),
         "{}",

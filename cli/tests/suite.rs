@@ -49,8 +49,9 @@ fn the_suite_gives_one_row_per_run_with_the_documented_keys() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let rows = rows.as_array().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["interrupted"], false);
+    let rows = v["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2 * 2 * 2 * 2);
     let keys = [
         "robot",

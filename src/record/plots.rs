@@ -36,11 +36,18 @@ pub(crate) fn colour(i: usize) -> RGBColor {
     ][i % 4]
 }
 
+/// The finite values' range, padded by 5 % (at least 1e-6); `(0, 1)` when there is none, so
+/// an axis is never empty or infinite (plotters' tick search would not end).
 pub(crate) fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    let pad = ((hi - lo) * 0.05).max(1e-6);
+    let (lo, hi) = vals
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if lo > hi {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-6 * lo.abs().max(hi.abs()).max(1.0));
     (lo - pad, hi + pad)
 }
 

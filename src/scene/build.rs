@@ -348,6 +348,9 @@ fn path_target(p: &PathSpec) -> Result<Target, SceneError> {
     let point = |v: Option<[f64; 2]>, name: &str| {
         need(v.map(|_| 0.0), name).map(|_| Vector2::from(v.unwrap_or_default()))
     };
+    if let Some(phase) = p.phase {
+        radians("target.path.phase", phase)?;
+    }
     let path = match p.kind {
         PathKind::Circle => Trajectory::circle(
             point(p.centre, "centre")?,
@@ -372,6 +375,17 @@ fn path_target(p: &PathSpec) -> Result<Target, SceneError> {
         e => field("target.path", e.to_string()),
     })?;
     Ok(Target::path(path))
+}
+
+/// An angle within one turn either way, rad: a larger one is almost surely in degrees.
+fn radians(path: &str, angle: f64) -> Result<(), SceneError> {
+    if angle.abs() > std::f64::consts::TAU {
+        return Err(field(
+            path,
+            format!("{angle} rad is beyond +-2 pi: angles are in radians"),
+        ));
+    }
+    Ok(())
 }
 
 /// A scene's output paths stay under the working directory: a scene file from someone else must
@@ -405,6 +419,15 @@ fn check_simulation(sim: &SimulationSpec) -> Result<usize, SceneError> {
     positive(sim.duration, "simulation.duration", false)?;
     positive(sim.control_period, "simulation.control_period", false)?;
     let steps = sim.duration / sim.dt;
+    if steps < 1.0 {
+        return Err(field(
+            "simulation.duration",
+            format!(
+                "{:e} s is shorter than one step (dt = {:e} s)",
+                sim.duration, sim.dt
+            ),
+        ));
+    }
     if steps > MAX_STEPS {
         return Err(field(
             "simulation.duration",
@@ -485,6 +508,7 @@ fn true_robot(spec: &RobotSpec) -> Result<Robot, SceneError> {
     }
     crate::engine::BasePose::new(spec.base_pose.translation, spec.base_pose.angle)
         .map_err(|_| field("robot.base_pose", "must be finite"))?;
+    radians("robot.base_pose.angle", spec.base_pose.angle)?;
     Robot::new(robot).map_err(|e| model_error("robot", e))
 }
 
@@ -521,10 +545,10 @@ fn estimate(truth: &Robot, spec: Option<&EstimateSpec>) -> Result<Robot, SceneEr
     };
     let mut est = estimate_base(truth, spec)?;
     if let Some(e) = spec.relative_error {
-        if !(e.is_finite() && e > -1.0) {
+        if !(e.is_finite() && e > -1.0 && e <= 1.0) {
             return Err(field(
                 "estimate.relative_error",
-                format!("must be finite and > -1, got {e}"),
+                format!("must be a fraction in (-1, 1] (0.1 is 10 %), got {e}"),
             ));
         }
         for br in &mut est.branches {

@@ -2,7 +2,7 @@
 //! what `parallel-npd compare` reports, for any front end.
 
 use super::{Prepared, SceneError};
-use crate::runner::{Collector, Fault, ModelKind, Observer, RunOutcome, Stop, Trace};
+use crate::runner::{Fault, ModelKind, Observer, RunOutcome, Stop, Trace};
 use crate::verify::{Agreement, compare_traces};
 
 /// Both runs of a scene and how they agree.
@@ -11,7 +11,7 @@ pub struct Comparison {
     /// The engine's run.
     pub engine: RunOutcome,
     /// The analytic model's run over the time the engine reached (none when the engine run
-    /// was interrupted).
+    /// was interrupted or stopped within its first step).
     pub analytic: Option<RunOutcome>,
     /// Their differences at the samples both recorded.
     pub agreement: Agreement,
@@ -27,11 +27,13 @@ impl Prepared {
         observer: &dyn Observer,
     ) -> Result<Comparison, SceneError> {
         self.check_duration(duration)?;
-        let engine = self.collect(ModelKind::Engine, duration, observer)?;
+        let engine = self.run_observed(ModelKind::Engine, duration, observer)?;
         let reached = engine.trace.samples.last().map_or(0.0, |s| s.t);
         let analytic = match engine.stop {
             Stop::Interrupted { .. } => None,
-            _ => Some(self.collect(ModelKind::Analytic, reached.min(duration), observer)?),
+            // Stopped within its first step: nothing to compare over.
+            _ if reached < self.scene().simulation.dt => None,
+            _ => Some(self.run_observed(ModelKind::Analytic, reached.min(duration), observer)?),
         };
         let empty = Trace::new(ModelKind::Analytic);
         let ta = analytic.as_ref().map_or(&empty, |a| &a.trace);
@@ -41,21 +43,6 @@ impl Prepared {
             analytic,
             agreement,
         })
-    }
-
-    fn collect(
-        &self,
-        model: ModelKind,
-        duration: f64,
-        observer: &dyn Observer,
-    ) -> Result<RunOutcome, SceneError> {
-        let stop = || observer.stop_requested();
-        let mut progress = |done, total| observer.progress(done, total);
-        let mut sink = Collector::new(model)
-            .with_progress(&mut progress)
-            .with_stop(&stop);
-        let end = self.run_into(model, duration, &mut sink)?;
-        Ok(end.with_trace(sink.into_trace()))
     }
 }
 

@@ -262,6 +262,16 @@ impl Prepared {
                 ));
             }
         };
+        let duration = self.scene.simulation.duration;
+        if let Some(lag) = a.lag.filter(|l| *l >= duration) {
+            return Err(field(
+                "actuation.lag",
+                format!(
+                    "a time constant of {lag} s is not shorter than the run ({duration} s): \
+                     it is in seconds"
+                ),
+            ));
+        }
         DriveModel::new(a.lag, a.rate_limit, kd)
             .and_then(|act| control.with_actuation(act))
             .map_err(control_error)

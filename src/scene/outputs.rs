@@ -142,10 +142,7 @@ fn check(run: &Run<'_>) -> Result<(), RecordError> {
             prepare_file(f)?;
         }
         if let Some((d, _)) = &run.outputs.plots {
-            std::fs::create_dir_all(d).map_err(crate::record::io_failed(&format!(
-                "plot directory {}",
-                d.display()
-            )))?;
+            prepare_dir(d)?;
         }
     }
     #[cfg(feature = "rerun")]
@@ -158,6 +155,19 @@ fn check(run: &Run<'_>) -> Result<(), RecordError> {
     }
     let _ = run;
     Ok(())
+}
+
+/// The figure directory made, and shown to take files (a probe written and removed): a
+/// read-only directory fails here, before the run, not when the figures are drawn.
+#[cfg(feature = "record")]
+fn prepare_dir(dir: &std::path::Path) -> Result<(), RecordError> {
+    use crate::record::io_failed;
+    let what = format!("cannot create plot directory {}", dir.display());
+    std::fs::create_dir_all(dir).map_err(io_failed(&what))?;
+    let probe = dir.join(format!(".parallel_npd_probe_{}", std::process::id()));
+    let what = format!("cannot write figures into {}", dir.display());
+    std::fs::write(&probe, b"").map_err(io_failed(&what))?;
+    std::fs::remove_file(&probe).map_err(io_failed(&what))
 }
 
 /// The file's directory made and the file opened for writing (without truncating it yet).

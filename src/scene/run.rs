@@ -169,17 +169,20 @@ impl<'a> Run<'a> {
         self
     }
 
-    /// Adds the outputs the scene's `[outputs]` names, each one only if not given already.
+    /// Adds the outputs the scene's `[outputs]` names, each one only if not given already;
+    /// `{scene}` in a path is the scene file's name (so a copied scene writes its own files).
     #[cfg_attr(not(any(feature = "record", feature = "rerun")), allow(unused_mut))]
     pub fn scene_outputs(mut self) -> Self {
         let spec = &self.scene.scene().outputs;
+        let stem = self.stem();
+        let _path = |p: &String| std::path::PathBuf::from(p.replace("{scene}", &stem));
         #[cfg(feature = "record")]
         {
             if self.outputs.csv.is_none() {
-                self.outputs.csv = spec.csv.as_ref().map(PathBuf::from);
+                self.outputs.csv = spec.csv.as_ref().map(_path);
             }
             if self.outputs.plots.is_none() {
-                self.outputs.plots = spec.plots.as_ref().map(|d| (d.into(), PlotFormat::Png));
+                self.outputs.plots = spec.plots.as_ref().map(|d| (_path(d), PlotFormat::Png));
             }
         }
         #[cfg(feature = "rerun")]
@@ -192,11 +195,23 @@ impl<'a> Run<'a> {
             if !has_file {
                 self.outputs
                     .recordings
-                    .push(RecordingTarget::File(rrd.into()));
+                    .push(RecordingTarget::File(_path(rrd)));
             }
         }
         let _ = spec;
         self
+    }
+
+    /// Where the scene's `[outputs]` write, `{scene}` filled in: what [`Run::scene_outputs`]
+    /// adds.
+    pub fn scene_output_paths(&self) -> Vec<std::path::PathBuf> {
+        let spec = &self.scene.scene().outputs;
+        let stem = self.stem();
+        [&spec.rrd, &spec.csv, &spec.plots]
+            .into_iter()
+            .flatten()
+            .map(|p| std::path::PathBuf::from(p.replace("{scene}", &stem)))
+            .collect()
     }
 
     /// The scene being run.
@@ -345,12 +360,14 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// The scene's name for output files: its file stem.
-    #[cfg(feature = "record")]
+    /// The scene's name for output files: its file stem (`scene` when it has none that can be
+    /// a file name).
     fn stem(&self) -> String {
-        std::path::Path::new(self.scene.name())
+        let stem = std::path::Path::new(self.scene.name())
             .file_stem()
-            .map_or("scene".into(), |s| s.to_string_lossy().to_string())
+            .map(|s| s.to_string_lossy().to_string())
+            .filter(|s| !s.is_empty() && s != "." && s != "..");
+        stem.unwrap_or_else(|| "scene".into())
     }
 }
 

@@ -161,6 +161,22 @@ impl Prepared {
         Ok(end.with_trace(collect.into_trace()))
     }
 
+    /// As [`Prepared::run`], reporting progress to `observer` and stopping when it asks.
+    pub fn run_observed(
+        &self,
+        model: ModelKind,
+        duration: f64,
+        observer: &dyn crate::runner::Observer,
+    ) -> Result<RunOutcome, SceneError> {
+        let stop = || observer.stop_requested();
+        let mut progress = |done, total| observer.progress(done, total);
+        let mut collect = Collector::new(model)
+            .with_progress(&mut progress)
+            .with_stop(&stop);
+        let end = self.run_into(model, duration, &mut collect)?;
+        Ok(end.with_trace(collect.into_trace()))
+    }
+
     /// Runs `model` for `duration` s, streaming every recorded sample (with eq. 22 for neural
     /// PD runs) into `sink`, which may stop the run.
     pub fn run_into(
@@ -208,7 +224,14 @@ impl Prepared {
     /// Checks that `duration` (a command-line override) is a run this scene can take.
     pub fn check_duration(&self, duration: f64) -> Result<(), SceneError> {
         super::build::positive(duration, "--duration", false)?;
-        let steps = duration / self.scene.simulation.dt;
+        let dt = self.scene.simulation.dt;
+        let steps = duration / dt;
+        if steps < 1.0 {
+            return Err(field(
+                "--duration",
+                format!("{duration:e} s is shorter than one step (dt = {dt:e} s)"),
+            ));
+        }
         if steps > super::MAX_STEPS {
             return Err(field(
                 "--duration",

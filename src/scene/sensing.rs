@@ -65,6 +65,16 @@ impl Prepared {
                 format!("{period} s is not a whole number of control periods ({control_s} s)"),
             ));
         }
+        if period >= sim.duration {
+            return Err(field(
+                format!("{at}.period"),
+                format!(
+                    "a frame every {period} s is not shorter than the run ({} s): periods are in \
+                     seconds",
+                    sim.duration
+                ),
+            ));
+        }
         let delay = f64::from(c.latency) * period;
         if delay >= sim.duration {
             return Err(field(

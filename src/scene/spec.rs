@@ -527,7 +527,7 @@ fn default_stabilization() -> usize {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSpec {
-    /// Rerun recording.
+    /// Rerun recording. In every path, `{scene}` is the scene file's name (its stem).
     #[serde(default)]
     pub rrd: Option<String>,
     /// CSV trace.

@@ -2,12 +2,15 @@
 //! paths, payload pick-up, a push, a real camera), under every law, on either or both models,
 //! in parallel; one row of tracking metrics per run.
 
-use crate::runner::{Disturbance, ModelKind, RunSummary, Sample, SampleSink, SummaryBuilder};
+use crate::runner::{
+    Disturbance, ModelKind, Observer, RunSummary, Sample, SampleSink, SummaryBuilder,
+};
 use crate::scene::{self, ControllerSpec, PathSpec, Prepared, SceneError, SensingSpec, Source};
 use crate::sweep::SweepError;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A suite file (`scenes/suite/suite.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -114,28 +117,60 @@ impl Suite {
         Ok(Self { file, cases })
     }
 
-    /// Runs every case on `models`, in parallel on `threads` threads (0: all cores).
-    pub fn run(&self, models: &[ModelKind], threads: usize) -> Result<Vec<Row>, SweepError> {
+    /// Runs every case on `models`, in parallel on `threads` threads (0: all cores),
+    /// reporting finished runs to `observer`; when it asks to stop, the runs in flight stop at
+    /// their next step and the rows of the finished ones come back.
+    pub fn run(
+        &self,
+        models: &[ModelKind],
+        threads: usize,
+        observer: &dyn Observer,
+    ) -> Result<SuiteRows, SweepError> {
         let jobs: Vec<(usize, ModelKind)> = (0..self.cases.len())
             .flat_map(|c| models.iter().map(move |m| (c, *m)))
             .collect();
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|e| SweepError::field("--threads", e.to_string()))?;
-        pool.install(|| {
+        let pool = crate::sweep::thread_pool(threads)?;
+        let done = AtomicU64::new(0);
+        let total = jobs.len() as u64;
+        observer.progress(0, total);
+        let rows: Vec<Option<Row>> = pool.install(|| {
             jobs.par_iter()
-                .map(|(c, m)| self.run_case(*c, *m))
-                .collect()
+                .map(|(c, m)| {
+                    if observer.stop_requested() {
+                        return Ok(None);
+                    }
+                    let row = self.run_case(*c, *m, observer)?;
+                    let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    observer.progress(n, total);
+                    Ok(row)
+                })
+                .collect::<Result<_, SweepError>>()
+        })?;
+        let interrupted = rows.iter().any(Option::is_none);
+        Ok(SuiteRows {
+            rows: rows.into_iter().flatten().collect(),
+            interrupted,
         })
     }
 
-    fn run_case(&self, case: usize, model: ModelKind) -> Result<Row, SweepError> {
+    /// One case's row, or `None` when it was asked to stop before its end.
+    fn run_case(
+        &self,
+        case: usize,
+        model: ModelKind,
+        observer: &dyn Observer,
+    ) -> Result<Option<Row>, SweepError> {
         let (robot, task, law, scene) = &self.cases[case];
-        let mut sink = Metrics(scene.summary_builder(model).with_window(self.file.window));
+        let mut sink = Metrics {
+            summary: scene.summary_builder(model).with_window(self.file.window),
+            observer,
+        };
         let end = scene.run_into(model, self.file.duration, &mut sink)?;
-        let s: RunSummary = sink.0.finish(&end.saturation);
-        Ok(Row {
+        if end.stop.is_interrupted() {
+            return Ok(None);
+        }
+        let s: RunSummary = sink.summary.finish(&end.saturation);
+        Ok(Some(Row {
             robot: robot.clone(),
             task: task.clone(),
             law: law.clone(),
@@ -148,15 +183,30 @@ impl Suite {
             fault: end
                 .fault()
                 .map(|f| format!("{} at {:.3} s", f.kind(), f.time())),
-        })
+        }))
     }
 }
 
-struct Metrics(SummaryBuilder);
+/// The rows of a suite run, and whether it was stopped before every case finished.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SuiteRows {
+    /// One row per finished run, in case order.
+    pub rows: Vec<Row>,
+    /// Whether some runs did not finish (a stop was asked).
+    pub interrupted: bool,
+}
 
-impl SampleSink for Metrics {
+struct Metrics<'a> {
+    summary: SummaryBuilder,
+    observer: &'a dyn Observer,
+}
+
+impl SampleSink for Metrics<'_> {
     fn record(&mut self, s: &Sample) {
-        self.0.add(s);
+        self.summary.add(s);
+    }
+    fn stop_requested(&self) -> bool {
+        self.observer.stop_requested()
     }
 }
 

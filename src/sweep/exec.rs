@@ -240,10 +240,7 @@ fn run_pending(
     let halt = AtomicBool::new(false);
     let done = AtomicU64::new(already);
     let stop = || halt.load(Ordering::Relaxed) || observer.stop_requested();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads)
-        .build()
-        .map_err(|e| SweepError::field("--threads", e.to_string()))?;
+    let pool = thread_pool(opts.threads)?;
     observer.progress(already, total);
     pool.install(|| {
         pending.par_iter().for_each(|id| {
@@ -317,6 +314,60 @@ pub fn finalize(plan: &SweepPlan, dir: &Path, plots: &str) -> Result<SweepSummar
     Ok(summary)
 }
 
+/// The most worker threads a sweep or the suite starts: more than the work can use on any
+/// machine this is meant for, and far below what exhausts one.
+pub const MAX_THREADS: usize = 256;
+
+/// A pool of `threads` workers (0: one per core), at most [`MAX_THREADS`].
+pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, SweepError> {
+    if threads > MAX_THREADS {
+        return Err(SweepError::field(
+            "--threads",
+            format!("at most {MAX_THREADS}, got {threads} (0 for one per core)"),
+        ));
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| SweepError::field("--threads", e.to_string()))
+}
+
+/// A directory as the file system knows it (symbolic links and `..` resolved), or as given
+/// when it does not exist yet.
+fn resolved(dir: &Path) -> PathBuf {
+    std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf())
+}
+
+/// `merge` writes into none of its inputs and reads no shard twice.
+fn check_merge_dirs(out: &Path, shards: &[PathBuf]) -> Result<(), SweepError> {
+    let target = resolved(out);
+    let mut seen: Vec<(PathBuf, &PathBuf)> = Vec::new();
+    for dir in shards {
+        let here = resolved(dir);
+        if here == target {
+            return Err(SweepError::field(
+                "--out",
+                format!(
+                    "{} is one of the shards it would merge; give another directory",
+                    out.display()
+                ),
+            ));
+        }
+        if let Some((_, first)) = seen.iter().find(|(p, _)| *p == here) {
+            return Err(SweepError::field(
+                "merge",
+                format!(
+                    "{} is given twice (also as {})",
+                    dir.display(),
+                    first.display()
+                ),
+            ));
+        }
+        seen.push((here, dir));
+    }
+    Ok(())
+}
+
 /// Joins finished shard directories of one sweep into `out`: the same `samples.csv` and
 /// `summary.json` as one run of the whole sweep.
 pub fn merge(
@@ -325,6 +376,7 @@ pub fn merge(
     shards: &[PathBuf],
     plots: &str,
 ) -> Result<SweepSummary, SweepError> {
+    check_merge_dirs(out, shards)?;
     let ours = Manifest::of(plan, Shard::ALL.pair());
     let mut rows = Vec::new();
     let mut seen = HashSet::new();

@@ -18,7 +18,8 @@ mod store;
 mod summary;
 
 pub use draw::{Draw, MAX_TRIES, Rejection};
-pub use exec::{RunOptions, Shard, execute, finalize, merge, plan_of};
+pub(crate) use exec::thread_pool;
+pub use exec::{MAX_THREADS, RunOptions, Shard, execute, finalize, merge, plan_of};
 pub use outcome::{Outcome, OutcomeSink};
 pub use params::{Dist, Gain, PARAM_NAMES, Param, Vary};
 pub use plan::{MAX_SAMPLES, SweepPlan};
