@@ -36,7 +36,7 @@ pub struct Outcome {
     pub peak_torque: f64,
     /// Share of control samples with an actuator at its limit.
     pub saturated_share: f64,
-    /// The fault's kind ([`SimError::kind`]), or `rejected` for a sample without a valid draw.
+    /// The fault's kind ([`crate::runner::Fault::kind`]), or `rejected` for a sample without a valid draw.
     pub fault: Option<String>,
     /// When it stopped, s.
     pub fault_time: Option<f64>,
