@@ -3,12 +3,16 @@
 
 mod branch_dynamics;
 mod integrate;
+mod inverse_dynamics;
 mod open_loop;
+mod redundancy;
 mod task_space;
 
 pub use branch_dynamics::{BranchDynamics, branch_dynamics, branch_potential};
 pub use integrate::{Dopri5, OdeSystem, Rk4};
+pub use inverse_dynamics::{InverseDynamicsError, inverse_dynamics, required_force};
 pub use open_loop::OpenLoop;
+pub use redundancy::{Resolution, ResolutionError};
 pub use task_space::{
     TaskSpace, forward_dynamics, forward_dynamics_from, forward_dynamics_with, gravity_at,
     mechanical_energy, task_space, task_space_at,
