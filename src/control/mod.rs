@@ -7,25 +7,33 @@
 //! (the network weights of eq. 20). [`Controller`] holds either, and [`ControlLoop`] adds the
 //! reference, the torque limits and the saturation counts that both runners share.
 
+mod augmented_pd;
 mod baselines;
+mod computed_torque;
 mod control_loop;
 mod drives;
 mod gains;
+mod model_based;
 mod neural_pd;
 mod observation;
 mod rbf;
 pub mod sensing;
+mod slotine_li;
 mod target;
 
+pub use augmented_pd::AugmentedPd;
 pub use baselines::{JointPd, PdGravity, ZeroTorque};
+pub use computed_torque::ComputedTorque;
 pub use control_loop::{ControlLoop, Preload, SaturationStats, TorqueLimits};
 pub use drives::DriveModel;
 pub(crate) use gains::finite_positive;
 pub use gains::{GainError, GainProblem};
+pub use model_based::GainRule;
 pub use neural_pd::{NeuralPd, NeuralPdGains, NeuralPdTerms};
 pub(crate) use observation::JointTrig;
 pub use observation::Observation;
 pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};
+pub use slotine_li::SlotineLi;
 
 pub use target::{Reference, Target, TargetError, TargetPoint, Trajectory};
 
@@ -45,6 +53,9 @@ pub enum ControlError {
     /// The network does not fit the robot.
     #[error("{0}")]
     Network(#[from] RbfError),
+    /// A task-space force the torques cannot produce (a singular `S-hat`, torque bounds).
+    #[error("{0}")]
+    Resolution(#[from] crate::model::ResolutionError),
     /// A setting of the control loop that cannot be used: `torque_limit`, `preload`, or a
     /// drive's `actuation.lag`, `actuation.rate_limit`, `actuation.inner_damping`.
     #[error("{field}: {reason}")]

@@ -6,6 +6,7 @@ mod integrate;
 mod inverse_dynamics;
 mod open_loop;
 mod redundancy;
+mod regressor;
 mod task_space;
 
 pub use branch_dynamics::{BranchDynamics, branch_dynamics, branch_potential};
@@ -13,6 +14,9 @@ pub use integrate::{Dopri5, OdeSystem, Rk4};
 pub use inverse_dynamics::{InverseDynamicsError, inverse_dynamics, required_force};
 pub use open_loop::OpenLoop;
 pub use redundancy::{Resolution, ResolutionError};
+pub use regressor::{
+    DynamicParameters, MAX_PARAMETERS, PARAMETERS_PER_BRANCH, Regressor, parameter_count,
+};
 pub use task_space::{
     TaskSpace, forward_dynamics, forward_dynamics_from, forward_dynamics_with, gravity_at,
     mechanical_energy, task_space, task_space_at,

@@ -81,6 +81,7 @@ pub(super) fn control_error(e: ControlError) -> SceneError {
         }
         ControlError::Network(_) => field("controller.network", e.to_string()),
         ControlError::Kinematics(m) => model_error("estimate", m.clone()),
+        ControlError::Resolution(_) => field("controller", e.to_string()),
     }
 }
 

@@ -1,0 +1,47 @@
+//! Computed-torque control in task space with the estimated model (the classic inverse-dynamics
+//! law; e.g. Craig, *Introduction to Robotics*, ch. 10, written in the coordinates of eq. 8):
+//!
+//! `F = M-hat(X) (X_d'' + Kd (X_d' - X') + Kp (X_d - X)) + C-hat(X, X') X' + G-hat(X) -
+//! W-hat^T tau_damping`, resolved into torques through `S-hat^T tau = F` (least norm).
+//!
+//! With a perfect model the error obeys `e'' + Kd e' + Kp e = 0`; the gains come from a
+//! [`GainRule`] (`Kp = omega^2 I`, `Kd = 2 zeta omega I`).
+
+use super::model_based::Estimated;
+use super::{ControlError, GainRule, Observation, StaticLaw};
+use crate::robot::Robot;
+use nalgebra::Matrix2;
+
+/// Computed torque with the estimated model.
+#[derive(Debug, Clone)]
+pub struct ComputedTorque {
+    model: Estimated,
+    kp: Matrix2<f64>,
+    kd: Matrix2<f64>,
+}
+
+impl ComputedTorque {
+    /// The law for the `estimated` robot (kinematics and dynamics), gains from `rule`.
+    pub fn new(estimated: Robot, rule: GainRule) -> Result<Self, ControlError> {
+        let (kp, kd) = rule.acceleration_gains();
+        Ok(Self {
+            model: Estimated::new(estimated)?,
+            kp,
+            kd,
+        })
+    }
+}
+
+impl StaticLaw for ComputedTorque {
+    fn actuators(&self) -> usize {
+        self.model.m()
+    }
+    fn torque(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
+        let at = self.model.at(&obs.x, &obs.xdot)?;
+        let r = &obs.reference;
+        let a = r.xddot + self.kd * (r.xdot - obs.xdot) + self.kp * (r.x - obs.x);
+        let ts = &at.ts;
+        let f = ts.m * a + ts.c * obs.xdot + ts.g - ts.damping_force;
+        self.model.resolve(&at.s, &f, tau)
+    }
+}

@@ -1,0 +1,121 @@
+//! What the model-based laws share: the estimated model evaluated at the measured state (the
+//! task-space `M-hat`, `C-hat`, `G-hat` of eq. 8 and `S-hat`), the resolution of a task-space
+//! force into torques, and the one written rule their gains come from.
+
+use super::ControlError;
+use crate::model::{Resolution, TaskSpace, task_space};
+use crate::robot::{ActuationJacobian, BranchMotion, MAX_BRANCHES, Robot};
+use nalgebra::{Matrix2, RowVector2, Vector2};
+
+/// The gains of every model-based law from two numbers, so a comparison between them is fair:
+/// the closed loop's natural frequency `omega` (rad/s) and damping ratio `zeta`. With a perfect
+/// model each law's error then obeys `e'' + 2 zeta omega e' + omega^2 e = 0`:
+/// - computed torque (acceleration units): `Kp = omega^2 I`, `Kd = 2 zeta omega I`;
+/// - augmented PD (force units): `Kp = omega^2 M-hat(X_d)`, `Kd = 2 zeta omega M-hat(X_d)`;
+/// - Slotine-Li: `K_D = 2 zeta omega M-hat(X_d)` and `Lambda = omega / (2 zeta) I`, the same
+///   equivalent PD (`K_D Lambda = omega^2 M-hat`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GainRule {
+    omega: f64,
+    zeta: f64,
+}
+
+impl GainRule {
+    /// `omega` rad/s and `zeta`, both finite and positive.
+    pub fn new(omega: f64, zeta: f64) -> Result<Self, ControlError> {
+        for (field, v, unit) in [("omega", omega, " rad/s"), ("zeta", zeta, "")] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ControlError::Setting {
+                    field,
+                    reason: format!("must be finite and > 0{unit}, got {v}"),
+                });
+            }
+        }
+        Ok(Self { omega, zeta })
+    }
+    /// The natural frequency, rad/s.
+    pub fn omega(&self) -> f64 {
+        self.omega
+    }
+    /// The damping ratio.
+    pub fn zeta(&self) -> f64 {
+        self.zeta
+    }
+    /// `(Kp, Kd)` in acceleration units: `omega^2 I`, `2 zeta omega I`.
+    pub fn acceleration_gains(&self) -> (Matrix2<f64>, Matrix2<f64>) {
+        let i = Matrix2::identity();
+        (i * self.omega.powi(2), i * (2.0 * self.zeta * self.omega))
+    }
+    /// `(Kp, Kd)` in force units, scaled by `robot`'s task-space inertia at rest at `x`.
+    pub fn force_gains(
+        &self,
+        robot: &Robot,
+        x: &Vector2<f64>,
+    ) -> Result<(Matrix2<f64>, Matrix2<f64>), ControlError> {
+        let m = inertia(robot, x)?;
+        Ok((m * self.omega.powi(2), m * (2.0 * self.zeta * self.omega)))
+    }
+}
+
+/// `M-hat` of `robot` at rest at `x`.
+fn inertia(robot: &Robot, x: &Vector2<f64>) -> Result<Matrix2<f64>, ControlError> {
+    let mut motions = [BranchMotion::default(); MAX_BRANCHES];
+    robot.motions(x, &Vector2::zeros(), &mut motions[..robot.n()])?;
+    Ok(task_space(robot, &motions[..robot.n()]).m)
+}
+
+/// The estimated model a model-based law computes with, and how it resolves forces.
+#[derive(Debug, Clone)]
+pub(crate) struct Estimated {
+    pub(crate) robot: Robot,
+    resolution: Resolution,
+}
+
+/// The estimated model at one measured state.
+pub(crate) struct AtState {
+    pub(crate) ts: TaskSpace,
+    pub(crate) s: ActuationJacobian,
+    pub(crate) motions: [BranchMotion; MAX_BRANCHES],
+}
+
+impl Estimated {
+    /// `robot` with least-norm resolution.
+    pub(crate) fn new(robot: Robot) -> Result<Self, ControlError> {
+        let resolution = Resolution::new(robot.n())?;
+        Ok(Self { robot, resolution })
+    }
+
+    /// `M-hat`, `C-hat`, `G-hat` and `S-hat` at the measured `(X, X')`, from the estimated
+    /// inverse kinematics.
+    pub(crate) fn at(
+        &self,
+        x: &Vector2<f64>,
+        xdot: &Vector2<f64>,
+    ) -> Result<AtState, ControlError> {
+        let n = self.robot.n();
+        let mut motions = [BranchMotion::default(); MAX_BRANCHES];
+        self.robot.motions(x, xdot, &mut motions[..n])?;
+        let ts = task_space(&self.robot, &motions[..n]);
+        let mut rows = [RowVector2::zeros(); MAX_BRANCHES];
+        for (r, mo) in rows.iter_mut().zip(&motions[..n]) {
+            *r = mo.w.row(0).into_owned();
+        }
+        let s = ActuationJacobian::from_rows(&rows[..n])?;
+        Ok(AtState { ts, s, motions })
+    }
+
+    /// Torques into `tau` that produce `f` through `S-hat` (least norm).
+    pub(crate) fn resolve(
+        &self,
+        s: &ActuationJacobian,
+        f: &Vector2<f64>,
+        tau: &mut [f64],
+    ) -> Result<(), ControlError> {
+        Ok(self.resolution.solve(s, f, tau)?)
+    }
+
+    /// Number of actuators.
+    pub(crate) fn m(&self) -> usize {
+        self.robot.n()
+    }
+}

@@ -1,0 +1,95 @@
+//! Slotine and Li's passivity-based adaptive law (Slotine & Li, "On the adaptive control of
+//! robot manipulators", IJRR 1987), in the task space of eq. (8):
+//!
+//! `X_r' = X_d' + Lambda e`, `X_r'' = X_d'' + Lambda e'`, `s = X_r' - X' = e' + Lambda e`,
+//! `F = Y(X, X', X_r', X_r'') theta-hat + K_D s`, `theta-hat' = Gamma Y^T s`,
+//!
+//! with `e = X_d - X`, the regressor `Y` of [`crate::model::Regressor`] in the
+//! estimated kinematics, and `F` resolved through `S-hat^T tau = F` (least norm). The
+//! parameter estimate `theta-hat` (the branches' `alpha, beta, delta, gamma_1, gamma_2` and the
+//! payload mass) is the law's state; it starts at the estimated model's own. Gains from a
+//! [`GainRule`]: `K_D = 2 zeta omega M-hat(X_d)`, `Lambda = omega / (2 zeta) I`.
+
+use super::model_based::Estimated;
+use super::{AdaptiveLaw, ControlError, GainRule, Observation};
+use crate::model::{DynamicParameters, Regressor};
+use crate::robot::Robot;
+use nalgebra::{Matrix2, Vector2};
+
+/// Slotine-Li adaptive control with the estimated kinematics.
+#[derive(Debug, Clone)]
+pub struct SlotineLi {
+    model: Estimated,
+    k_d: Matrix2<f64>,
+    lambda: f64,
+    /// `Gamma`'s diagonal, one per parameter.
+    gamma: Vec<f64>,
+    initial: Vec<f64>,
+}
+
+impl SlotineLi {
+    /// The law for the `estimated` robot, gains from `rule` (its inertia at `x_d`), adaptation
+    /// gain `Gamma = gamma * diag(theta_0^2)` (each parameter adapting at the scale of its
+    /// estimate; `gamma` finite and > 0, 1/(s m^2) in the units of `s Y`).
+    pub fn new(
+        estimated: Robot,
+        rule: GainRule,
+        x_d: &Vector2<f64>,
+        gamma: f64,
+    ) -> Result<Self, ControlError> {
+        if !(gamma.is_finite() && gamma > 0.0) {
+            return Err(ControlError::Setting {
+                field: "gamma",
+                reason: format!("must be finite and > 0, got {gamma}"),
+            });
+        }
+        let (_, k_d) = rule.force_gains(&estimated, x_d)?;
+        let initial = DynamicParameters::of(&estimated).as_slice().to_vec();
+        // A parameter estimated at zero (no payload) still adapts, at the scale of the others.
+        let floor = initial.iter().fold(0.0f64, |m, v| m.max(v.abs())) * 0.1;
+        let gamma = initial
+            .iter()
+            .map(|t| gamma * t.abs().max(floor).powi(2))
+            .collect();
+        Ok(Self {
+            model: Estimated::new(estimated)?,
+            k_d,
+            lambda: rule.omega() / (2.0 * rule.zeta()),
+            gamma,
+            initial,
+        })
+    }
+}
+
+impl AdaptiveLaw for SlotineLi {
+    fn actuators(&self) -> usize {
+        self.model.m()
+    }
+    fn state_dim(&self) -> usize {
+        self.initial.len()
+    }
+    fn initial_state(&self, state: &mut [f64]) {
+        state.copy_from_slice(&self.initial);
+    }
+    fn evaluate(
+        &self,
+        obs: &Observation,
+        theta: &[f64],
+        tau: &mut [f64],
+        rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let at = self.model.at(&obs.x, &obs.xdot)?;
+        let r = &obs.reference;
+        let (e, e_dot) = (r.x - obs.x, r.xdot - obs.xdot);
+        let xr_dot = r.xdot + self.lambda * e;
+        let xr_ddot = r.xddot + self.lambda * e_dot;
+        let s = xr_dot - obs.xdot;
+        let n = self.model.m();
+        let y = Regressor::at(&self.model.robot, &at.motions[..n], &xr_dot, &xr_ddot);
+        let f = y.times(theta) + self.k_d * s;
+        for ((out, col), g) in rate.iter_mut().zip(y.columns()).zip(&self.gamma) {
+            *out = g * col.dot(&s);
+        }
+        self.model.resolve(&at.s, &f, tau)
+    }
+}

@@ -1,0 +1,131 @@
+//! Eq. (8) linear in the robot's dynamic parameters: `M X_r'' + C X_r' + G = Y(X, X', X_r',
+//! X_r'') theta`, the task-space regressor that Slotine and Li's adaptive law needs (Slotine &
+//! Li 1987, with the task-space form of eq. 8).
+//!
+//! Per branch, eq. (1) of a two-link arm is linear in five parameters: `alpha = m1 a_c^2 + I1 +
+//! m2 (a^2 + b_c^2) + I2`, `beta = m2 a b_c`, `delta = m2 b_c^2 + I2`, `gamma_1 = m1 a_c + m2 a`,
+//! `gamma_2 = m2 b_c`; with `q_r' = W_i X_r'` and `q_r'' = W_i X_r'' + W_i' X_r'`,
+//! `M-bar_i q_r'' + C-bar_i q_r' + G-bar_i = Y_i theta_i` (the Christoffel `C-bar` of
+//! [`super::branch_dynamics`]), and `Y = sum_i W_i^T Y_i` side by side, plus the payload's
+//! column `X_r'' - g`. `theta` has `5 N + 1` entries: the branches' five in branch order, then
+//! the payload mass.
+
+use crate::robot::{BranchMotion, MAX_BRANCHES, Robot};
+use nalgebra::{Matrix2, Vector2};
+
+/// Parameters per branch.
+pub const PARAMETERS_PER_BRANCH: usize = 5;
+
+/// The most parameters a robot has: `5 N + 1` for [`MAX_BRANCHES`] branches.
+pub const MAX_PARAMETERS: usize = PARAMETERS_PER_BRANCH * MAX_BRANCHES + 1;
+
+/// Number of dynamic parameters of a robot with `n` branches.
+pub fn parameter_count(n: usize) -> usize {
+    PARAMETERS_PER_BRANCH * n + 1
+}
+
+/// `theta`: a robot's dynamic parameters, its branches' `(alpha, beta, delta, gamma_1,
+/// gamma_2)` in branch order, then the payload mass.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DynamicParameters {
+    values: [f64; MAX_PARAMETERS],
+    count: usize,
+}
+
+impl DynamicParameters {
+    /// The parameters of `robot`'s description.
+    pub fn of(robot: &Robot) -> Self {
+        let mut values = [0.0; MAX_PARAMETERS];
+        for (br, p) in robot
+            .branches()
+            .iter()
+            .zip(values.chunks_exact_mut(PARAMETERS_PER_BRANCH))
+        {
+            let (a, ac, bc) = (br.a, br.a_c, br.b_c);
+            p[0] = br.m1 * ac * ac + br.i1 + br.m2 * (a * a + bc * bc) + br.i2;
+            p[1] = br.m2 * a * bc;
+            p[2] = br.m2 * bc * bc + br.i2;
+            p[3] = br.m1 * ac + br.m2 * a;
+            p[4] = br.m2 * bc;
+        }
+        let count = parameter_count(robot.n()).min(MAX_PARAMETERS);
+        values[count - 1] = robot.payload_mass();
+        Self { values, count }
+    }
+
+    /// The values, [`parameter_count`] of them.
+    pub fn as_slice(&self) -> &[f64] {
+        &self.values[..self.count]
+    }
+}
+
+/// `Y(X, X', X_r', X_r'')`: 2 x `5 N + 1`, one column per dynamic parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Regressor {
+    columns: [Vector2<f64>; MAX_PARAMETERS],
+    count: usize,
+}
+
+impl Regressor {
+    /// The regressor of `robot`'s kinematics at the branch motions of `(X, X')` (as
+    /// [`super::task_space_at`] gives them), under `robot`'s gravity.
+    pub fn at(
+        robot: &Robot,
+        motions: &[BranchMotion],
+        xr_dot: &Vector2<f64>,
+        xr_ddot: &Vector2<f64>,
+    ) -> Self {
+        let g = robot.gravity_vec();
+        let mut columns = [Vector2::zeros(); MAX_PARAMETERS];
+        for (mo, cols) in motions
+            .iter()
+            .take(robot.n())
+            .zip(columns.chunks_exact_mut(PARAMETERS_PER_BRANCH))
+        {
+            let qr1 = mo.w * xr_dot;
+            let qr2 = mo.w * xr_ddot + mo.w_dot * xr_dot;
+            let [row_1, row_2] = branch_regressor(mo, &qr1, &qr2, &g);
+            let wt: Matrix2<f64> = mo.w.transpose();
+            for ((col, r1), r2) in cols.iter_mut().zip(row_1).zip(row_2) {
+                *col = wt * Vector2::new(r1, r2);
+            }
+        }
+        let count = parameter_count(robot.n()).min(MAX_PARAMETERS);
+        columns[count - 1] = xr_ddot - g;
+        Self { columns, count }
+    }
+
+    /// The columns, one per parameter.
+    pub fn columns(&self) -> &[Vector2<f64>] {
+        &self.columns[..self.count]
+    }
+
+    /// `Y theta` (the first [`parameter_count`] entries of `theta`).
+    pub fn times(&self, theta: &[f64]) -> Vector2<f64> {
+        self.columns()
+            .iter()
+            .zip(theta)
+            .fold(Vector2::zeros(), |f, (col, t)| f + col * *t)
+    }
+}
+
+/// One branch's joint-space regressor `Y_i` (2 x 5) at its motion, for the reference joint
+/// rates `qr1` and accelerations `qr2`, under gravity `g`.
+fn branch_regressor(
+    mo: &BranchMotion,
+    qr1: &Vector2<f64>,
+    qr2: &Vector2<f64>,
+    g: &Vector2<f64>,
+) -> [[f64; PARAMETERS_PER_BRANCH]; 2] {
+    let t = &mo.trig;
+    let (sp, cp) = (t.sp, t.cp);
+    let (td, pd) = (mo.theta_dot, mo.phi_dot);
+    let g1 = -g.dot(&Vector2::new(-t.s1, t.c1));
+    let g12 = -g.dot(&Vector2::new(-t.s12, t.c12));
+    let beta_1 = 2.0 * cp * qr2[0] + cp * qr2[1] - sp * pd * qr1[0] - sp * (td + pd) * qr1[1];
+    let beta_2 = cp * qr2[0] + sp * td * qr1[0];
+    [
+        [qr2[0], beta_1, qr2[1], g1, g12],
+        [0.0, beta_2, qr2[0] + qr2[1], 0.0, g12],
+    ]
+}
