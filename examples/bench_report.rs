@@ -44,6 +44,14 @@ struct Report {
     /// The same with every sensing and drive model on (camera, encoders, estimators, lag,
     /// rate limit, inner damping).
     controller_step_realistic_us: f64,
+    /// Computed torque in task space, one evaluation.
+    ctc_eval_us: f64,
+    /// Slotine-Li, one evaluation (regressor, torque, parameter rate).
+    slotine_li_eval_us: f64,
+    /// Weighted minimum-norm redundancy resolution, closed form.
+    redundancy_min_norm_us: f64,
+    /// Redundancy resolution with torque limits and a one-sided preload.
+    redundancy_limited_us: f64,
     plugin_overhead_pct: f64,
     engine_realtime_factor: f64,
     analytic_realtime_factor: f64,
@@ -116,6 +124,10 @@ fn main() -> anyhow::Result<()> {
         engine_step_impulse_us: us["engine_step_impulse"],
         neural_pd_eval_us: us["neural_pd_eval"],
         controller_step_realistic_us: us["controller_step_realistic"],
+        ctc_eval_us: us["ctc_eval"],
+        slotine_li_eval_us: us["slotine_li_eval"],
+        redundancy_min_norm_us: us["redundancy_min_norm"],
+        redundancy_limited_us: us["redundancy_limited"],
         plugin_overhead_pct: 100.0 * us["plugin_step"] / us["engine_step"],
         engine_realtime_factor: dt_us / us["engine_step"],
         analytic_realtime_factor: dt_us / us["analytic_closed_loop_step"],
@@ -188,7 +200,7 @@ fn print_table(r: &Report) {
 }
 
 /// The per-step workloads: name, value and target (none: reported only).
-fn step_rows(r: &Report) -> [(&'static str, f64, Option<f64>); 12] {
+fn step_rows(r: &Report) -> [(&'static str, f64, Option<f64>); 16] {
     [
         (
             "RK4 step of eq. 8, robot (us)",
@@ -233,6 +245,18 @@ fn step_rows(r: &Report) -> [(&'static str, f64, Option<f64>); 12] {
             "plugin share of the step (%)",
             r.plugin_overhead_pct,
             Some(5.0),
+        ),
+        ("computed torque, one eval (us)", r.ctc_eval_us, Some(0.5)),
+        ("Slotine-Li, one eval (us)", r.slotine_li_eval_us, Some(1.0)),
+        (
+            "resolution, minimum norm (us)",
+            r.redundancy_min_norm_us,
+            Some(0.3),
+        ),
+        (
+            "resolution, limits + preload (us)",
+            r.redundancy_limited_us,
+            Some(3.0),
         ),
     ]
 }

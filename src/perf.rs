@@ -6,8 +6,12 @@
 //! controller (see [`Workload`]). A [`Runner`] times `n` calls and rebuilds its simulation every
 //! [`RESET_EVERY`] calls outside the timed region, so the state stays near the scene's.
 
-use crate::control::{ControlLoop, Controller, JointTrig, Observation, ZeroTorque};
-use crate::model::{OpenLoop, Rk4, forward_dynamics};
+use crate::control::{
+    ComputedTorque, ControlLoop, Controller, GainRule, JointTrig, Observation, SlotineLi,
+    ZeroTorque,
+};
+use crate::model::{OpenLoop, Resolution, Rk4, forward_dynamics};
+use crate::robot::ActuationJacobian;
 use crate::robot::{Configuration, Robot};
 use crate::runner::{AnalyticSim, Fault, Simulation};
 use crate::runner::{EngineSim, SetupError};
@@ -61,11 +65,23 @@ pub enum Workload {
     /// and an alpha-beta filter for q', and drives with a lag, a rate limit and the inner
     /// damping loop (feature `sensing`).
     ControllerStepRealistic,
+    /// One evaluation of computed torque in task space ([`crate::control::ComputedTorque`],
+    /// the estimated model exact) on an observation of angles alone, moving.
+    CtcEval,
+    /// One evaluation of Slotine-Li ([`crate::control::SlotineLi`]): the regressor, the
+    /// torque and the parameters' rate, on the same observation.
+    SlotineLiEval,
+    /// One closed-form weighted minimum-norm resolution ([`crate::model::Resolution::min_norm`])
+    /// of a task-space force on the paper robot's `S` (m = 3).
+    RedundancyMinNorm,
+    /// One resolution with torque limits and a one-sided preload
+    /// ([`crate::model::Resolution::solve`]), the limits active.
+    RedundancyLimited,
 }
 
 impl Workload {
     /// Every workload, in report order.
-    pub const ALL: [Workload; 12] = [
+    pub const ALL: [Workload; 16] = [
         Workload::AnalyticRk4Step,
         Workload::AnalyticSimStep,
         Workload::AnalyticClosedLoopStep,
@@ -78,6 +94,10 @@ impl Workload {
         Workload::EngineStep8Iter,
         Workload::EngineStepImpulse,
         Workload::ControllerStepRealistic,
+        Workload::CtcEval,
+        Workload::SlotineLiEval,
+        Workload::RedundancyMinNorm,
+        Workload::RedundancyLimited,
     ];
 
     /// Short name (criterion id, report row).
@@ -95,6 +115,10 @@ impl Workload {
             Workload::EngineStep8Iter => "engine_step_8iter",
             Workload::EngineStepImpulse => "engine_step_impulse",
             Workload::ControllerStepRealistic => "controller_step_realistic",
+            Workload::CtcEval => "ctc_eval",
+            Workload::SlotineLiEval => "slotine_li_eval",
+            Workload::RedundancyMinNorm => "redundancy_min_norm",
+            Workload::RedundancyLimited => "redundancy_limited",
         }
     }
 }
@@ -120,6 +144,9 @@ pub enum PerfError {
     /// The engine failed.
     #[error(transparent)]
     Engine(#[from] crate::engine::EngineError),
+    /// A resolution failed.
+    #[error(transparent)]
+    Resolution(#[from] crate::model::ResolutionError),
     /// A bad timing request.
     #[error("{0}")]
     Request(&'static str),
@@ -168,6 +195,17 @@ enum State {
         trig: Option<Box<JointTrig>>,
     },
     Engine(Box<EngineSim>),
+    Law {
+        law: Controller,
+        obs: Box<Observation>,
+        state: Vec<f64>,
+    },
+    Resolve {
+        resolution: Resolution,
+        s: ActuationJacobian,
+        force: Vector2<f64>,
+        limited: bool,
+    },
 }
 
 /// A workload ready to be timed.
@@ -241,6 +279,10 @@ impl Runner {
             | Workload::EngineStep1Iter
             | Workload::EngineStep8Iter
             | Workload::EngineStepImpulse => State::Engine(Box::new(engine_variant(workload, p)?)),
+            Workload::CtcEval | Workload::SlotineLiEval => law_state(workload, p)?,
+            Workload::RedundancyMinNorm | Workload::RedundancyLimited => {
+                resolve_state(workload, p)?
+            }
         })
     }
 
@@ -310,6 +352,26 @@ impl Runner {
                 }
             }
             (State::Engine(sim), _) => return time_plugin(sim, n, dt),
+            (State::Law { law, obs, state }, _) => law_evaluations(law, obs, state, n)?,
+            (
+                State::Resolve {
+                    resolution,
+                    s,
+                    force,
+                    limited,
+                },
+                _,
+            ) => {
+                let mut tau = [0.0; 3];
+                for _ in 0..n {
+                    let f = std::hint::black_box(&*force);
+                    match limited {
+                        true => resolution.solve(s, f, &mut tau)?,
+                        false => resolution.min_norm(s, f, &mut tau)?,
+                    }
+                    std::hint::black_box(&tau);
+                }
+            }
         }
         Ok(start.elapsed())
     }
@@ -339,6 +401,80 @@ fn controller_steps(
         control.advance(dt);
     }
     Ok(())
+}
+
+/// A model-based law on the paper robot (its estimate exact), observed moving along the
+/// scene's target.
+fn law_state(workload: Workload, p: &Prepared) -> Result<State, PerfError> {
+    let rule = GainRule::new(28.0, 1.0)?;
+    let robot = p.robot().clone();
+    let x_d = p.target().reference(0.0).x;
+    let law = match workload {
+        Workload::CtcEval => Controller::fixed(ComputedTorque::new(robot, rule)?),
+        _ => Controller::adaptive(SlotineLi::new(robot, rule, &x_d, 5.0)?),
+    };
+    let obs = Observation::of(
+        p.robot(),
+        0.0,
+        p.x0(),
+        Vector2::new(0.05, -0.02),
+        p.target(),
+    )?;
+    let state = match &law {
+        Controller::Adaptive(a) => {
+            let mut v = vec![0.0; a.state_dim()];
+            a.initial_state(&mut v);
+            v
+        }
+        _ => Vec::new(),
+    };
+    Ok(State::Law {
+        law,
+        obs: Box::new(obs),
+        state,
+    })
+}
+
+/// `n` evaluations of a law at one observation.
+fn law_evaluations(
+    law: &Controller,
+    obs: &Observation,
+    state: &[f64],
+    n: u64,
+) -> Result<(), PerfError> {
+    let mut tau = [0.0; 3];
+    let mut rate = vec![0.0; state.len()];
+    for _ in 0..n {
+        let obs = std::hint::black_box(obs);
+        match law {
+            Controller::Static(l) => l.torque(obs, &mut tau)?,
+            Controller::Adaptive(l) => l.evaluate(obs, state, &mut tau, &mut rate)?,
+        }
+        std::hint::black_box((&tau, &rate));
+    }
+    Ok(())
+}
+
+/// The paper robot's `S` at its start and a force its drives reach; with limits of 1 N m and
+/// a 0.2 N m preload that bind (`limited`), or none.
+fn resolve_state(workload: Workload, p: &Prepared) -> Result<State, PerfError> {
+    let robot = p.robot();
+    let obs = Observation::of(robot, 0.0, p.x0(), Vector2::zeros(), p.target())?;
+    let s = obs.s_matrix(robot)?;
+    let limited = workload == Workload::RedundancyLimited;
+    let mut resolution = Resolution::new(robot.n())?;
+    if limited {
+        let sides = Resolution::null_space_sides(&s)?;
+        resolution = resolution
+            .with_limits(&[1.0; 3])?
+            .with_preload(&sides, 0.2)?;
+    }
+    Ok(State::Resolve {
+        resolution,
+        s,
+        force: Vector2::new(3.0, 4.0),
+        limited,
+    })
 }
 
 /// The paper scene's engine with the settings an engine workload names.

@@ -324,7 +324,7 @@ fn a_name_resolves_to_the_shipped_file_and_a_path_wins_over_a_name() {
     let e = Source::resolve("no_such_scene", Kind::Scene).unwrap_err();
     assert!(
         e.to_string()
-            .contains("no shipped scene of that name (shipped: baseline_joint_pd"),
+            .contains("no shipped scene of that name (shipped: baseline_augmented_pd"),
         "{e}"
     );
     assert!(

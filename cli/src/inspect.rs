@@ -183,6 +183,13 @@ pub(crate) fn list() -> anyhow::Result<i32> {
             out!("  {:<28} {}", s.name(), s.description());
         }
     }
+    out!("laws (law = \"NAME\" in a scene's [controller]):");
+    for law in parallel_npd::scene::Law::BUILT_IN {
+        out!("  {:<28} {}", law.name(), law.summary());
+    }
+    for name in parallel_npd::scene::registered_laws() {
+        out!("  {name:<28} registered by this program; parameters in [controller.params]");
+    }
     Ok(0)
 }
 

@@ -215,6 +215,36 @@ pub(crate) fn parse_model_kind(s: &str) -> Result<ModelKind, String> {
 /// The tool: parses the process's arguments, runs the command and exits with its code (0 on
 /// success, 2 for bad input; see the README for the others).
 pub fn main() -> ! {
+    main_with(parallel_npd::scene::Registry::new())
+}
+
+/// The tool with the laws of `laws` added to the built-in ones: a user's own `main` gets every
+/// subcommand (`run`, `compare`, `check`, `sweep`, `suite`, ...) with `law = "their_name"` in
+/// scenes, sweeps and suites.
+///
+/// ```no_run
+/// use parallel_npd::control::{Controller, ZeroTorque};
+/// use parallel_npd::scene::Registry;
+///
+/// #[derive(serde::Deserialize)]
+/// #[serde(deny_unknown_fields)]
+/// struct Idle {}
+///
+/// fn main() {
+///     let laws = Registry::new().with_law("idle", |_: &Idle, at| {
+///         Ok(Controller::fixed(ZeroTorque::new(at.actuators())))
+///     });
+///     match laws {
+///         Ok(laws) => parallel_npd_cli::main_with(laws),
+///         Err(e) => eprintln!("error: {e}"),
+///     }
+/// }
+/// ```
+pub fn main_with(laws: parallel_npd::scene::Registry) -> ! {
+    if let Err(e) = laws.install() {
+        eprintln!("error: {e}");
+        std::process::exit(exit::INPUT);
+    }
     let cli = Cli::parse();
     let stop = match signals::Interrupts::install() {
         Ok(s) => s,

@@ -213,6 +213,10 @@ impl Resolution {
         if !f.iter().all(|v| v.is_finite()) {
             return Err(setting("force", "must be finite"));
         }
+        // Without limits or a preload the optimum is the closed form.
+        if self.preload.is_none() && self.limits[..self.m].iter().all(|l| l.is_infinite()) {
+            return self.min_norm(s, f, tau);
+        }
         for i in 0..self.m {
             let (lo, hi) = self.bounds(i);
             if lo > hi {

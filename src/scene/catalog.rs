@@ -55,9 +55,12 @@ macro_rules! shipped {
 
 /// Every shipped scene, sweep and suite (`tests/scenes.rs` checks that the list is complete).
 static SHIPPED: &[Shipped] = shipped![
+    "scenes/baseline_augmented_pd.toml",
+    "scenes/baseline_computed_torque.toml",
     "scenes/baseline_joint_pd.toml",
     "scenes/baseline_pd_gravity.toml",
     "scenes/baseline_pd_gravity_tuned.toml",
+    "scenes/baseline_slotine_li.toml",
     "scenes/baseline_zero_torque.toml",
     "scenes/camera.toml",
     "scenes/circle.toml",

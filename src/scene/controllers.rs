@@ -1,12 +1,13 @@
 //! The controller a scene asks for, its network and gains, and the Theorem 4 report.
 
 use super::build::{control_error, field, positive};
+use super::registry::build_registered;
 use super::spec::*;
-use super::{Prepared, SceneError};
+use super::{LawContext, Prepared, SceneError, registered_laws};
 use crate::analysis::Theorem4Report;
 use crate::control::{
-    ControlLoop, Controller, DriveModel, JointPd, NeuralPd, NeuralPdGains, PdGravity, Preload,
-    RbfNetwork, TorqueLimits, ZeroTorque,
+    AugmentedPd, ComputedTorque, ControlLoop, Controller, DriveModel, GainRule, JointPd, NeuralPd,
+    NeuralPdGains, PdGravity, Preload, RbfNetwork, SlotineLi, TorqueLimits, ZeroTorque,
 };
 use crate::runner::Trace;
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
@@ -39,7 +40,7 @@ struct LawParts {
 }
 
 /// The value of a field the scene's law needs, or an error naming it.
-fn needed<'a, T>(v: &'a Option<T>, name: &str, law: Law) -> Result<&'a T, SceneError> {
+fn needed<'a, T>(v: &'a Option<T>, name: &str, law: &Law) -> Result<&'a T, SceneError> {
     v.as_ref().ok_or_else(|| {
         field(
             format!("controller.{name}"),
@@ -50,7 +51,8 @@ fn needed<'a, T>(v: &'a Option<T>, name: &str, law: Law) -> Result<&'a T, SceneE
 
 /// The fields a law does not use must be absent: a stray gain is a mistake, not a default.
 fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
-    let used: &[&str] = match c.law {
+    let model_based: &[&str] = &["omega", "zeta", "torque_limit", "preload"];
+    let used: &[&str] = match &c.law {
         Law::NeuralPd => &[
             "kp",
             "kd",
@@ -66,6 +68,9 @@ fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
         Law::PdGravity => &["kp", "kd", "torque_limit", "gravity_model", "preload"],
         Law::JointPd => &["kq", "kd", "torque_limit", "preload"],
         Law::ZeroTorque => &["preload"],
+        Law::ComputedTorque | Law::AugmentedPd => model_based,
+        Law::SlotineLi => &["omega", "zeta", "gamma", "torque_limit", "preload"],
+        Law::Registered(_) => &["params", "torque_limit", "preload"],
     };
     let present = [
         ("kp", c.kp.is_some()),
@@ -80,6 +85,10 @@ fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
         ("torque_limit", c.torque_limit.is_some()),
         ("gravity_model", c.gravity_model.is_some()),
         ("preload", c.preload.is_some()),
+        ("omega", c.omega.is_some()),
+        ("zeta", c.zeta.is_some()),
+        ("gamma", c.gamma.is_some()),
+        ("params", c.params.is_some()),
     ];
     match present.iter().find(|(n, p)| *p && !used.contains(n)) {
         Some((n, _)) => Err(field(
@@ -170,7 +179,7 @@ impl Prepared {
         if c.law != Law::NeuralPd {
             return Ok(None);
         }
-        let law = c.law;
+        let law = &c.law;
         let m = self.robot.n();
         let net = self.network(needed(&c.network, "network", law)?)?;
         let gains = NeuralPdGains {
@@ -197,7 +206,7 @@ impl Prepared {
         let c = &self.scene.controller;
         check_unused(c)?;
         let m = self.robot.n();
-        let controller = match c.law {
+        let controller = match &c.law {
             Law::NeuralPd => {
                 let Some((gains, net, _)) = self.neural_gains()? else {
                     return Err(field("controller.law", "not a neural PD law"));
@@ -206,8 +215,8 @@ impl Prepared {
                 Controller::adaptive(law.map_err(control_error)?)
             }
             Law::PdGravity => {
-                let kp = diag_kp(needed(&c.kp, "kp", c.law)?)?;
-                let kd = diag_matrix(needed(&c.kd, "kd", c.law)?, m, "controller.kd")?;
+                let kp = diag_kp(needed(&c.kp, "kp", &c.law)?)?;
+                let kd = diag_matrix(needed(&c.kd, "kd", &c.law)?, m, "controller.kd")?;
                 let model = match c.gravity_model.unwrap_or_default() {
                     GravityModel::True => self.robot.clone(),
                     GravityModel::Estimated => self.estimated.clone(),
@@ -216,17 +225,61 @@ impl Prepared {
                 Controller::fixed(law.map_err(control_error)?)
             }
             Law::JointPd => {
-                let kq = diag_matrix(needed(&c.kq, "kq", c.law)?, m, "controller.kq")?;
-                let kd = diag_matrix(needed(&c.kd, "kd", c.law)?, m, "controller.kd")?;
+                let kq = diag_matrix(needed(&c.kq, "kq", &c.law)?, m, "controller.kq")?;
+                let kd = diag_matrix(needed(&c.kd, "kd", &c.law)?, m, "controller.kd")?;
                 let law = JointPd::new(self.estimated.clone(), kq, kd);
                 Controller::fixed(law.map_err(control_error)?)
             }
             Law::ZeroTorque => Controller::fixed(ZeroTorque::new(m)),
+            Law::Registered(name) => self.registered_law(name)?,
+            l @ (Law::ComputedTorque | Law::AugmentedPd | Law::SlotineLi) => {
+                self.model_based_law(l)?
+            }
         };
         Ok(LawParts {
             controller,
             limits: self.limits_of(&c.torque_limit)?,
         })
+    }
+
+    /// Computed torque, the augmented PD or Slotine-Li on the estimated model, gains by the
+    /// one rule (`omega`, `zeta`) at the first reference.
+    fn model_based_law(&self, law: &Law) -> Result<Controller, SceneError> {
+        let c = &self.scene.controller;
+        let rule = GainRule::new(
+            *needed(&c.omega, "omega", law)?,
+            *needed(&c.zeta, "zeta", law)?,
+        )
+        .map_err(control_error)?;
+        let est = self.estimated.clone();
+        let x_d = self.target.reference(0.0).x;
+        let controller = match law {
+            Law::ComputedTorque => ComputedTorque::new(est, rule).map(Controller::fixed),
+            Law::AugmentedPd => AugmentedPd::new(est, rule, &x_d).map(Controller::fixed),
+            _ => {
+                let gamma = *needed(&c.gamma, "gamma", law)?;
+                SlotineLi::new(est, rule, &x_d, gamma).map(Controller::adaptive)
+            }
+        };
+        controller.map_err(control_error)
+    }
+
+    /// A law of the process's registry, its parameters read by its own type.
+    fn registered_law(&self, name: &str) -> Result<Controller, SceneError> {
+        let c = &self.scene.controller;
+        let at = LawContext::new(
+            &self.estimated,
+            &self.target,
+            self.scene.simulation.control_period,
+        );
+        let empty = LawParams::default();
+        let params = c.params.as_ref().unwrap_or(&empty);
+        match build_registered(name, params, &at) {
+            Some(Ok(controller)) => Ok(controller),
+            Some(Err((path, reason))) if path.is_empty() => Err(field("controller.params", reason)),
+            Some(Err((path, reason))) => Err(field(format!("controller.params.{path}"), reason)),
+            None => Err(field("controller.law", unknown_law(name))),
+        }
     }
 
     /// A fresh controller loop (each model run gets its own).
@@ -278,7 +331,7 @@ impl Prepared {
     }
 
     /// The name of the scene's law, as in scene files (`neural_pd`, `pd_gravity`, ...).
-    pub fn law_name(&self) -> &'static str {
+    pub fn law_name(&self) -> &str {
         self.scene.controller.law.name()
     }
 
@@ -310,6 +363,21 @@ impl Prepared {
             .map_err(|e| field("initial", format!("along the run: {e}")))?;
         Ok(Theorem4Report::worst(&reports))
     }
+}
+
+/// Why `name` is not a law: the laws there are.
+fn unknown_law(name: &str) -> String {
+    let built_in: Vec<&str> = Law::BUILT_IN.iter().map(|l| l.name()).collect();
+    let registered = registered_laws();
+    let registered = if registered.is_empty() {
+        "none registered".to_string()
+    } else {
+        format!("registered: {}", registered.join(", "))
+    };
+    format!(
+        "`{name}` is not a law: expected one of {} or a registered law ({registered})",
+        built_in.join(", ")
+    )
 }
 
 /// A network error at the field of `[controller.network]` it is about.

@@ -8,6 +8,7 @@ mod catalog;
 mod compare;
 mod controllers;
 mod outputs;
+mod registry;
 mod run;
 mod runs;
 mod sensing;
@@ -16,6 +17,7 @@ mod spec;
 pub use build::{MAX_STEPS, Prepared, SceneError};
 pub use catalog::{Kind, Shipped, Source};
 pub use compare::Comparison;
+pub use registry::{LawContext, Registry, RegistryError, registered_laws};
 pub use run::{KEPT_SAMPLES, ModelRun, Run, RunError, RunReport};
 pub use spec::*;
 

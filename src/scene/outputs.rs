@@ -217,6 +217,7 @@ fn run_info(p: &Prepared) -> RunInfo {
     let s = p.scene();
     let settings = serde_json::json!({
         "description": s.description,
+        "law": p.law_name(),
         "robot": p.robot(),
         "estimated": p.estimated(),
         "base_pose": s.robot.base_pose,

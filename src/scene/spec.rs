@@ -372,9 +372,9 @@ pub struct NetworkSpec {
     pub widths: Option<Vec<f64>>,
 }
 
-/// Which control law.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// Which control law: a built-in one, or one registered under its name (see
+/// [`super::Registry`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Law {
     /// Eqs. (18) and (20): needs `kp`, `kd`, `kv`, `kappa1`, `kappa2`, `mu`, `network`.
@@ -385,19 +385,86 @@ pub enum Law {
     JointPd,
     /// No torque.
     ZeroTorque,
+    /// Computed torque in task space on the estimated model: needs `omega`, `zeta`.
+    ComputedTorque,
+    /// The augmented PD on the estimated model: needs `omega`, `zeta`.
+    AugmentedPd,
+    /// Slotine-Li adaptive control on the estimated model: needs `omega`, `zeta`, `gamma`.
+    SlotineLi,
+    /// A law registered under this name; its parameters in `[controller.params]`.
+    Registered(String),
 }
 
 impl Law {
+    /// The built-in laws, in the order the tools list them.
+    pub const BUILT_IN: [Law; 7] = [
+        Law::NeuralPd,
+        Law::PdGravity,
+        Law::JointPd,
+        Law::ZeroTorque,
+        Law::ComputedTorque,
+        Law::AugmentedPd,
+        Law::SlotineLi,
+    ];
+
     /// The name in scene files.
-    pub fn name(self) -> &'static str {
+    pub fn name(&self) -> &str {
         match self {
             Law::NeuralPd => "neural_pd",
             Law::PdGravity => "pd_gravity",
             Law::JointPd => "joint_pd",
             Law::ZeroTorque => "zero_torque",
+            Law::ComputedTorque => "computed_torque",
+            Law::AugmentedPd => "augmented_pd",
+            Law::SlotineLi => "slotine_li",
+            Law::Registered(name) => name,
         }
     }
+
+    /// What the law is, and the `[controller]` fields it needs, in one line.
+    pub fn summary(&self) -> &str {
+        match self {
+            Law::NeuralPd => {
+                "the paper's neural PD, eqs. (18, 20): kp, kd, kv, kappa1, kappa2, mu, network"
+            }
+            Law::PdGravity => "PD + gravity, eq. (14): kp, kd (gravity_model)",
+            Law::JointPd => "PD on the actuated joints: kq, kd",
+            Law::ZeroTorque => "no torque",
+            Law::ComputedTorque => "computed torque in task space, estimated model: omega, zeta",
+            Law::AugmentedPd => "the augmented PD, estimated model's feed-forward: omega, zeta",
+            Law::SlotineLi => "Slotine-Li adaptive control, estimated model: omega, zeta, gamma",
+            Law::Registered(_) => "a registered law: its parameters in [controller.params]",
+        }
+    }
+
+    /// The law of a name: a built-in one, or else a registered one (checked when the scene is
+    /// built).
+    pub fn from_name(name: &str) -> Law {
+        Law::BUILT_IN
+            .into_iter()
+            .find(|l| l.name() == name)
+            .unwrap_or_else(|| Law::Registered(name.to_string()))
+    }
 }
+
+impl Serialize for Law {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for Law {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Law, D::Error> {
+        let name = String::deserialize(d)?;
+        Ok(Law::from_name(&name))
+    }
+}
+
+/// A registered law's parameters, the `[controller.params]` table as written; the law's own
+/// parameter type reads them when the scene is built.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct LawParams(pub toml::Table);
 
 /// The control law and its gains. Flat rather than a tagged enum so that an error names the
 /// field (`controller.kp`) at its value; which fields a law needs is checked after parsing.
@@ -443,6 +510,44 @@ pub struct ControllerSpec {
     /// `S-hat^T` (redundant robots only).
     #[serde(default)]
     pub preload: Option<f64>,
+    /// The model-based laws: the closed loop's natural frequency, rad/s.
+    #[serde(default)]
+    pub omega: Option<f64>,
+    /// The model-based laws: the closed loop's damping ratio (1 is critical).
+    #[serde(default)]
+    pub zeta: Option<f64>,
+    /// `slotine_li`: the adaptation gain, `Gamma = gamma diag(theta_0^2)`, 1/(s m^2).
+    #[serde(default)]
+    pub gamma: Option<f64>,
+    /// A registered law's parameters.
+    #[serde(default)]
+    pub params: Option<LawParams>,
+}
+
+impl ControllerSpec {
+    /// `law` with no gains or settings (a law that needs some fails when the scene is built,
+    /// naming them).
+    pub fn of(law: Law) -> Self {
+        Self {
+            law,
+            kp: None,
+            kd: None,
+            kv: None,
+            kq: None,
+            kappa1: None,
+            kappa2: None,
+            mu: None,
+            c: None,
+            network: None,
+            torque_limit: None,
+            gravity_model: None,
+            preload: None,
+            omega: None,
+            zeta: None,
+            gamma: None,
+            params: None,
+        }
+    }
 }
 
 /// Which model(s) to run.

@@ -430,5 +430,8 @@ fn set_gain(c: &mut ControllerSpec, g: Gain, v: f64) {
         Gain::Mu => scalar(&mut c.mu),
         Gain::Kappa1 => scalar(&mut c.kappa1),
         Gain::Kappa2 => scalar(&mut c.kappa2),
+        Gain::Omega => scalar(&mut c.omega),
+        Gain::Zeta => scalar(&mut c.zeta),
+        Gain::Gamma => scalar(&mut c.gamma),
     }
 }

@@ -88,10 +88,16 @@ pub enum Gain {
     Kappa1,
     /// `kappa_2`.
     Kappa2,
+    /// The model-based laws' natural frequency `omega`, rad/s.
+    Omega,
+    /// The model-based laws' damping ratio `zeta`.
+    Zeta,
+    /// Slotine-Li's adaptation gain `gamma`.
+    Gamma,
 }
 
 /// Every parameter name a sweep file may use, with its meaning.
-pub const PARAM_NAMES: [(&str, Param); 34] = [
+pub const PARAM_NAMES: [(&str, Param); 37] = [
     ("estimate.lengths", Param::EstimateLengths),
     ("estimate.lengths_abs", Param::EstimateLengthsAbsolute),
     ("estimate.bases", Param::EstimateBases),
@@ -118,6 +124,9 @@ pub const PARAM_NAMES: [(&str, Param); 34] = [
     ("controller.mu", Param::Gain(Gain::Mu)),
     ("controller.kappa1", Param::Gain(Gain::Kappa1)),
     ("controller.kappa2", Param::Gain(Gain::Kappa2)),
+    ("controller.omega", Param::Gain(Gain::Omega)),
+    ("controller.zeta", Param::Gain(Gain::Zeta)),
+    ("controller.gamma", Param::Gain(Gain::Gamma)),
     ("simulation.control_period", Param::ControlPeriod),
     ("sensing.camera.noise", Param::CameraNoise),
     ("sensing.camera.latency", Param::CameraLatency),

@@ -1,0 +1,224 @@
+//! Laws of the user's own, by name: a law registered here is `law = "its_name"` in scenes, in a
+//! sweep's `[[laws]]`, in the task suite and in `compare`, with its parameters in
+//! `[controller.params]` read by its own serde type.
+//!
+//! Names are one namespace per process, as scene files are: [`Registry::install`] adds a
+//! registry's laws to it, and every scene built afterwards (on any thread) sees them. The
+//! command-line tool's `main_with` installs the registry it is given before it reads anything.
+//!
+//! ```
+//! use parallel_npd::control::{Controller, ZeroTorque};
+//! use parallel_npd::scene::{self, ControllerSpec, Kind, Law, Prepared, Registry, Source};
+//!
+//! /// The law's parameters: none (a stray key in `[controller.params]` is an error).
+//! #[derive(serde::Deserialize)]
+//! #[serde(deny_unknown_fields)]
+//! struct Idle {}
+//!
+//! Registry::new()
+//!     .with_law("idle_doc_example", |_: &Idle, at| {
+//!         Ok(Controller::fixed(ZeroTorque::new(at.actuators())))
+//!     })?
+//!     .install()?;
+//! let paper = scene::open(&Source::resolve("paper", Kind::Scene)?)?;
+//! let mut idle = paper.scene().clone();
+//! idle.controller = ControllerSpec::of(Law::from_name("idle_doc_example"));
+//! assert_eq!(Prepared::new(idle)?.law_name(), "idle_doc_example");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use super::spec::{Law, LawParams};
+use crate::control::{ControlError, Controller, Target};
+use crate::robot::Robot;
+use nalgebra::Vector2;
+use serde::de::DeserializeOwned;
+use std::sync::{Arc, RwLock};
+
+/// What a registered law is built from: the controller's estimated robot and the target, never
+/// the true robot (a law sees only its observations and its own model).
+#[derive(Debug, Clone, Copy)]
+pub struct LawContext<'a> {
+    estimated: &'a Robot,
+    target: &'a Target,
+    control_period: f64,
+}
+
+impl<'a> LawContext<'a> {
+    pub(super) fn new(estimated: &'a Robot, target: &'a Target, control_period: f64) -> Self {
+        Self {
+            estimated,
+            target,
+            control_period,
+        }
+    }
+
+    /// The controller's estimate of the robot (the scene's `[estimate]` applied).
+    pub fn estimated(&self) -> &'a Robot {
+        self.estimated
+    }
+
+    /// The target the law will be given references of.
+    pub fn target(&self) -> &'a Target {
+        self.target
+    }
+
+    /// The reference position at `t = 0`, m (where gains computed at one point are taken).
+    pub fn x_d(&self) -> Vector2<f64> {
+        self.target.reference(0.0).x
+    }
+
+    /// Number of actuators `m`, the length of the torque vector.
+    pub fn actuators(&self) -> usize {
+        self.estimated.n()
+    }
+
+    /// The control period, s.
+    pub fn control_period(&self) -> f64 {
+        self.control_period
+    }
+}
+
+/// Why a law cannot be registered or built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RegistryError {
+    /// Not lowercase letters, digits and `_`, starting with a letter.
+    #[error(
+        "law name `{0}`: use lowercase letters, digits and `_`, starting with a letter (it is written in scene files)"
+    )]
+    BadName(String),
+    /// One of the crate's own laws.
+    #[error("law name `{0}` is a built-in law's")]
+    BuiltIn(String),
+    /// Registered already.
+    #[error("law name `{0}` is registered already")]
+    Taken(String),
+}
+
+/// Parameters read, the law built, or the field and reason it failed at (a path inside
+/// `[controller.params]`, empty for the table itself).
+type BuildResult = Result<Controller, (String, String)>;
+
+/// How a law's parameters become a controller.
+type Build = Box<dyn Fn(&LawParams, &LawContext<'_>) -> BuildResult + Send + Sync>;
+
+/// A law's entry: its name and how it is built.
+struct Entry {
+    name: String,
+    build: Build,
+}
+
+/// Laws to add to the process's namespace of law names.
+#[derive(Default)]
+pub struct Registry {
+    entries: Vec<Entry>,
+}
+
+impl std::fmt::Debug for Registry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list()
+            .entries(self.entries.iter().map(|e| &e.name))
+            .finish()
+    }
+}
+
+impl Registry {
+    /// No laws.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds the law `name`: its parameters are a `P` read from `[controller.params]` (an
+    /// absent table reads as an empty one; `#[serde(deny_unknown_fields)]` makes a stray key
+    /// an error), and `build` makes the controller for one run from them.
+    pub fn with_law<P, F>(mut self, name: &str, build: F) -> Result<Self, RegistryError>
+    where
+        P: DeserializeOwned + 'static,
+        F: Fn(&P, &LawContext<'_>) -> Result<Controller, ControlError> + Send + Sync + 'static,
+    {
+        check_name(name)?;
+        if self.entries.iter().any(|e| e.name == name) {
+            return Err(RegistryError::Taken(name.to_string()));
+        }
+        let build = move |params: &LawParams, at: &LawContext<'_>| -> BuildResult {
+            let params: P = read_params(params)?;
+            build(&params, at).map_err(|e| match e {
+                ControlError::Setting { field, reason } => (field.to_string(), reason),
+                ControlError::Gain(g) => (g.name.to_string(), g.problem.to_string()),
+                e => (String::new(), e.to_string()),
+            })
+        };
+        self.entries.push(Entry {
+            name: name.to_string(),
+            build: Box::new(build),
+        });
+        Ok(self)
+    }
+
+    /// The names of its laws, in the order they were added.
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.entries.iter().map(|e| e.name.as_str())
+    }
+
+    /// Adds its laws to the process's law names, all or none.
+    pub fn install(self) -> Result<(), RegistryError> {
+        let mut installed = INSTALLED.write().unwrap_or_else(|e| e.into_inner());
+        if let Some(e) = self
+            .entries
+            .iter()
+            .find(|e| installed.iter().any(|i| i.name == e.name))
+        {
+            return Err(RegistryError::Taken(e.name.clone()));
+        }
+        installed.extend(self.entries.into_iter().map(Arc::new));
+        Ok(())
+    }
+}
+
+static INSTALLED: RwLock<Vec<Arc<Entry>>> = RwLock::new(Vec::new());
+
+/// The names of the laws installed in this process, in the order they were installed.
+pub fn registered_laws() -> Vec<String> {
+    let installed = INSTALLED.read().unwrap_or_else(|e| e.into_inner());
+    installed.iter().map(|e| e.name.clone()).collect()
+}
+
+fn check_name(name: &str) -> Result<(), RegistryError> {
+    let mut chars = name.chars();
+    let first_ok = chars.next().is_some_and(|c| c.is_ascii_lowercase());
+    let rest_ok = chars.all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
+    if !(first_ok && rest_ok) {
+        return Err(RegistryError::BadName(name.to_string()));
+    }
+    if Law::BUILT_IN.iter().any(|l| l.name() == name) {
+        return Err(RegistryError::BuiltIn(name.to_string()));
+    }
+    Ok(())
+}
+
+/// `P` from the table, or the path inside it and the reason, in the scenes' plain words.
+fn read_params<P: DeserializeOwned>(params: &LawParams) -> Result<P, (String, String)> {
+    let value = toml::Value::Table(params.0.clone());
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let path = if path == "." { String::new() } else { path };
+        // toml's own message ends with "\nin `key`": the path says it already.
+        let message = e.into_inner().to_string();
+        let first_line = message.lines().next().unwrap_or_default();
+        (path, super::plain(first_line))
+    })
+}
+
+/// Builds the registered law `name`, or says why (the field path is under
+/// `controller.params`); `None` when no law of that name is installed.
+pub(super) fn build_registered(
+    name: &str,
+    params: &LawParams,
+    at: &LawContext<'_>,
+) -> Option<BuildResult> {
+    let entry = {
+        let installed = INSTALLED.read().unwrap_or_else(|e| e.into_inner());
+        installed.iter().find(|e| e.name == name).cloned()
+    }?;
+    Some((entry.build)(params, at))
+}
