@@ -163,3 +163,93 @@ fn with_a_wrong_model_slotine_li_adapts_where_computed_torque_keeps_its_error() 
         "Slotine-Li {sl} m did not improve on computed torque {ctc} m"
     );
 }
+
+/// A shipped scene with its `[controller]` replaced by the inline table `controller`.
+fn scene_with(name: &str, controller: &str) -> Result<parallel_npd::scene::Prepared, String> {
+    use parallel_npd::scene::{self, Kind, Source};
+    let base = scene::open(&Source::resolve(name, Kind::Scene).unwrap()).unwrap();
+    let mut s = base.scene().clone();
+    s.controller = toml::from_str(controller).map_err(|e| e.to_string())?;
+    parallel_npd::scene::Prepared::new(s).map_err(|e| e.to_string())
+}
+
+#[test]
+fn the_preload_holds_every_drive_to_its_side_within_the_limits() {
+    let p = scene_with(
+        "baseline_computed_torque_preload",
+        "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0\ntorque_limit = 3.0\ndrive_preload = 0.3",
+    )
+    .unwrap();
+    let run = p
+        .run(parallel_npd::runner::ModelKind::Analytic, 3.0)
+        .unwrap();
+    assert!(run.stop.is_finished(), "{:?}", run.stop);
+    let samples = &run.trace.samples;
+    // The approach asks more than 3 N m for a few samples (the loop clips and counts them);
+    // after it, every drive stays on its side by at least the preload, under the limit.
+    let late: Vec<_> = samples.iter().filter(|s| s.t >= 0.5).collect();
+    let last = late.last().unwrap();
+    let sides: Vec<f64> = last.tau.iter().map(|t| t.signum()).collect();
+    for s in &late {
+        for (t, side) in s.tau.iter().zip(&sides) {
+            assert!(
+                t * side >= 0.3 - 1e-9 && t.abs() <= 3.0 + 1e-9,
+                "t = {}: {:?}",
+                s.t,
+                s.tau
+            );
+        }
+    }
+    // The preload is an internal force: the end effector settles as without it.
+    assert!(last.error_norm() < 1e-12, "{}", last.error_norm());
+    assert!(last.internal_force > 0.3, "{}", last.internal_force);
+}
+
+#[test]
+fn model_based_fields_are_checked_with_their_paths() {
+    let cases = [
+        (
+            "law = \"computed_torque\"\nzeta = 1.0",
+            "`controller.omega`: missing: the `computed_torque` law needs it",
+        ),
+        (
+            "law = \"computed_torque\"\nomega = -2.0\nzeta = 1.0",
+            "`controller.omega`: must be finite and > 0 rad/s, got -2",
+        ),
+        (
+            "law = \"augmented_pd\"\nomega = 20.0\nzeta = 1.0\ngamma = 1.0",
+            "`controller.gamma`: the `augmented_pd` law does not use it",
+        ),
+        (
+            "law = \"slotine_li\"\nomega = 20.0\nzeta = 1.0",
+            "`controller.gamma`: missing: the `slotine_li` law needs it",
+        ),
+        (
+            "law = \"slotine_li\"\nomega = 20.0\nzeta = 1.0\ngamma = 0.0",
+            "`controller.gamma`: must be finite and > 0, got 0",
+        ),
+        (
+            "law = \"neural_pd\"\nomega = 20.0",
+            "`controller.omega`: the `neural_pd` law does not use it",
+        ),
+        (
+            "law = \"computed_torque\"\nomega = 20.0\nzeta = 1.0\ntorque_limit = 0.2\ndrive_preload = 0.3",
+            "`controller.drive_preload`: a preload of 0.3 N m leaves no room under a torque limit of 0.2 N m",
+        ),
+    ];
+    for (controller, expected) in cases {
+        let e = scene_with("baseline_computed_torque", controller).unwrap_err();
+        assert!(e.starts_with(expected), "{controller}:\n{e}");
+    }
+    let e = scene_with(
+        "five_bar",
+        "law = \"computed_torque\"\nomega = 20.0\nzeta = 1.0\ndrive_preload = 0.3",
+    )
+    .unwrap_err();
+    assert!(
+        e.starts_with(
+            "`controller.drive_preload`: needs a redundant robot (m > 2 actuators); this one has 2"
+        ),
+        "{e}"
+    );
+}

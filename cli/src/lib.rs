@@ -166,7 +166,7 @@ enum Command {
     },
     /// Run the task suite (every robot x task x law, in parallel) and print one table.
     #[command(
-        after_help = "Examples:\n  parallel-npd suite\n  parallel-npd suite --model engine --json > rows.json"
+        after_help = "Examples:\n  parallel-npd suite\n  parallel-npd suite --model engine --json > rows.json\n  parallel-npd suite --model engine --markdown   # the README's tables"
     )]
     Suite {
         /// Suite file, or the name of a shipped suite.
@@ -179,8 +179,12 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
         /// Print the rows as JSON.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "markdown")]
         json: bool,
+        /// Print Markdown tables: one row per robot and task, one column per law (the first
+        /// model's runs), then each law's torque and internal force.
+        #[arg(long)]
+        markdown: bool,
     },
     /// Join finished shards of one sweep into one directory (the same outputs as one run).
     #[command(
@@ -314,7 +318,15 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
             model,
             threads,
             json,
-        }) => suite::suite(&file, model, threads, json, stop),
+            markdown,
+        }) => {
+            let format = match (json, markdown) {
+                (true, _) => suite::Format::Json,
+                (_, true) => suite::Format::Markdown,
+                _ => suite::Format::Table,
+            };
+            suite::suite(&file, model, threads, format, stop)
+        }
         Some(Command::Merge {
             out,
             shards,

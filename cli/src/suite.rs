@@ -22,12 +22,23 @@ impl parallel_npd::runner::Observer for Watch<'_> {
     }
 }
 
-/// `parallel-npd suite [SUITE] [--model ...] [--threads T] [--json]`.
+/// How the rows are printed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Format {
+    /// One aligned line per run.
+    Table,
+    /// `{"rows": [...], "interrupted": ...}`.
+    Json,
+    /// Robots and tasks against laws, and the laws' costs.
+    Markdown,
+}
+
+/// `parallel-npd suite [SUITE] [--model ...] [--threads T] [--json | --markdown]`.
 pub(crate) fn suite(
     path: &str,
     model: ModelChoice,
     threads: usize,
-    json: bool,
+    format: Format,
     stop: &Interrupts,
 ) -> anyhow::Result<i32> {
     let source = Source::resolve(path, Kind::Suite).map_err(SweepError::from);
@@ -55,11 +66,13 @@ pub(crate) fn suite(
             });
         }
     };
-    if json {
-        let v = serde_json::json!({ "rows": done.rows, "interrupted": done.interrupted });
-        out!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        print_table(&done.rows, suite.file.window)?;
+    match format {
+        Format::Json => {
+            let v = serde_json::json!({ "rows": done.rows, "interrupted": done.interrupted });
+            out!("{}", serde_json::to_string_pretty(&v)?);
+        }
+        Format::Markdown => print_markdown(&done.rows, &suite)?,
+        Format::Table => print_table(&done.rows, suite.file.window)?,
     }
     if done.interrupted {
         eprintln!(
@@ -103,6 +116,96 @@ fn print_table(rows: &[Row], window: f64) -> anyhow::Result<()> {
     }
     out!(
         "rms and max |X~| after {window} s; settle: entered and stayed within 1 mm; int.: RMS internal-force torque"
+    );
+    Ok(())
+}
+
+/// The names in `rows` in the order they first appear, by `key`.
+fn first_seen<'a>(rows: &'a [Row], key: impl Fn(&'a Row) -> &'a str) -> Vec<&'a str> {
+    let mut seen: Vec<&str> = Vec::new();
+    for r in rows {
+        let k = key(r);
+        if !seen.contains(&k) {
+            seen.push(k);
+        }
+    }
+    seen
+}
+
+/// One cell: a set point's settle time and largest error after the window, a path's RMS
+/// error, or the fault that stopped the run.
+fn cell(r: &Row, path: bool) -> String {
+    if let Some(f) = &r.fault {
+        return format!("stopped: {f}");
+    }
+    if path {
+        return format!("{} rms", length(r.rms_error_m));
+    }
+    let settle = r
+        .settle_time_1mm_s
+        .map_or("never".to_string(), |t| format!("{t:.2} s"));
+    format!("{settle} / {}", length(r.max_error_m))
+}
+
+/// A length in m as mm, or um below 10 um, or in powers of ten below 10 nm.
+fn length(v: Option<f64>) -> String {
+    match v {
+        None => "-".to_string(),
+        Some(x) if x >= 1e-5 => format!("{:.2} mm", 1e3 * x),
+        Some(x) if x >= 1e-8 => format!("{:.2} um", 1e6 * x),
+        Some(x) => format!("{x:.0e} m"),
+    }
+}
+
+fn print_markdown(rows: &[Row], suite: &Suite) -> anyhow::Result<()> {
+    let Some(model) = rows.first().map(|r| r.model.as_str()) else {
+        return Ok(());
+    };
+    let rows: Vec<Row> = rows.iter().filter(|r| r.model == model).cloned().collect();
+    let laws = first_seen(&rows, |r| r.law.as_str());
+    let is_path = |task: &str| {
+        suite
+            .file
+            .tasks
+            .iter()
+            .any(|t| t.name == task && t.path.is_some())
+    };
+    out!("| robot | task | {} |", laws.join(" | "));
+    out!("|---|---|{}", "---|".repeat(laws.len()));
+    for robot in first_seen(&rows, |r| r.robot.as_str()) {
+        for task in first_seen(&rows, |r| r.task.as_str()) {
+            let cells: Vec<String> = laws
+                .iter()
+                .map(|law| {
+                    rows.iter()
+                        .find(|r| r.robot == robot && r.task == task && r.law == *law)
+                        .map_or("-".to_string(), |r| cell(r, is_path(task)))
+                })
+                .collect();
+            out!("| {robot} | {task} | {} |", cells.join(" | "));
+        }
+    }
+    out!("");
+    out!("| law | runs stopped | largest peak torque, N m | median RMS internal force, N m |");
+    out!("|---|---|---|---|");
+    for law in &laws {
+        let of: Vec<&Row> = rows.iter().filter(|r| r.law == *law).collect();
+        let stopped = of.iter().filter(|r| r.fault.is_some()).count();
+        let ran: Vec<&&Row> = of.iter().filter(|r| r.fault.is_none()).collect();
+        let peak = ran.iter().map(|r| r.peak_torque_nm).fold(0.0, f64::max);
+        let mut internal: Vec<f64> = ran.iter().map(|r| r.internal_force_nm).collect();
+        internal.sort_by(f64::total_cmp);
+        let median = internal.get(internal.len() / 2).copied().unwrap_or(0.0);
+        out!(
+            "| {law} | {stopped} of {} | {peak:.2} | {median:.3} |",
+            of.len()
+        );
+    }
+    out!("");
+    out!(
+        "Model: {model}. Set points: settle time (entered and stayed within 1 mm) / largest |X~| after {} s; paths: RMS |X~| after {} s. Torque and internal force over the runs that finished.",
+        suite.file.window,
+        suite.file.window
     );
     Ok(())
 }

@@ -2,7 +2,8 @@
 //! law; e.g. Craig, *Introduction to Robotics*, ch. 10, written in the coordinates of eq. 8):
 //!
 //! `F = M-hat(X) (X_d'' + Kd (X_d' - X') + Kp (X_d - X)) + C-hat(X, X') X' + G-hat(X) -
-//! W-hat^T tau_damping`, resolved into torques through `S-hat^T tau = F` (least norm).
+//! W-hat^T tau_damping`, resolved into torques through `S-hat^T tau = F` (least norm, or a
+//! [`crate::model::Resolution`] with limits and a preload).
 //!
 //! With a perfect model the error obeys `e'' + Kd e' + Kp e = 0`; the gains come from a
 //! [`GainRule`] (`Kp = omega^2 I`, `Kd = 2 zeta omega I`).
@@ -29,6 +30,17 @@ impl ComputedTorque {
             kp,
             kd,
         })
+    }
+
+    /// Resolving forces with `resolution` (torque limits, a one-sided preload, weights; see
+    /// [`crate::model::Resolution`]) instead of least norm; a force out of its reach falls back
+    /// to least norm, which the loop's torque limits clip and count as saturation.
+    pub fn with_resolution(
+        mut self,
+        resolution: crate::model::Resolution,
+    ) -> Result<Self, ControlError> {
+        self.model = self.model.with_resolution(resolution)?;
+        Ok(self)
     }
 }
 

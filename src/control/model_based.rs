@@ -3,7 +3,7 @@
 //! force into torques, and the one written rule their gains come from.
 
 use super::ControlError;
-use crate::model::{Resolution, TaskSpace, task_space};
+use crate::model::{Resolution, ResolutionError, TaskSpace, task_space};
 use crate::robot::{ActuationJacobian, BranchMotion, MAX_BRANCHES, Robot};
 use nalgebra::{Matrix2, RowVector2, Vector2};
 
@@ -69,6 +69,8 @@ fn inertia(robot: &Robot, x: &Vector2<f64>) -> Result<Matrix2<f64>, ControlError
 pub(crate) struct Estimated {
     pub(crate) robot: Robot,
     resolution: Resolution,
+    /// Unbounded least norm, for a force the bounds cannot produce.
+    fallback: Resolution,
 }
 
 /// The estimated model at one measured state.
@@ -82,7 +84,27 @@ impl Estimated {
     /// `robot` with least-norm resolution.
     pub(crate) fn new(robot: Robot) -> Result<Self, ControlError> {
         let resolution = Resolution::new(robot.n())?;
-        Ok(Self { robot, resolution })
+        Ok(Self {
+            robot,
+            fallback: resolution.clone(),
+            resolution,
+        })
+    }
+
+    /// Resolving with `resolution` (its weights, limits and preload) instead of least norm.
+    pub(crate) fn with_resolution(mut self, resolution: Resolution) -> Result<Self, ControlError> {
+        if resolution.actuators() != self.robot.n() {
+            return Err(ControlError::Setting {
+                field: "resolution",
+                reason: format!(
+                    "is for {} actuators, the robot has {}",
+                    resolution.actuators(),
+                    self.robot.n()
+                ),
+            });
+        }
+        self.resolution = resolution;
+        Ok(self)
     }
 
     /// `M-hat`, `C-hat`, `G-hat` and `S-hat` at the measured `(X, X')`, from the estimated
@@ -104,14 +126,19 @@ impl Estimated {
         Ok(AtState { ts, s, motions })
     }
 
-    /// Torques into `tau` that produce `f` through `S-hat` (least norm).
+    /// Torques into `tau` that produce `f` through `S-hat`: the resolution's; for a force its
+    /// bounds cannot produce, the least-norm torque, which the loop's torque limits then clip
+    /// and count as saturation (a run reports it, never hides it).
     pub(crate) fn resolve(
         &self,
         s: &ActuationJacobian,
         f: &Vector2<f64>,
         tau: &mut [f64],
     ) -> Result<(), ControlError> {
-        Ok(self.resolution.solve(s, f, tau)?)
+        match self.resolution.solve(s, f, tau) {
+            Err(ResolutionError::Infeasible { .. }) => Ok(self.fallback.min_norm(s, f, tau)?),
+            other => Ok(other?),
+        }
     }
 
     /// Number of actuators.

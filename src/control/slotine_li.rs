@@ -59,6 +59,17 @@ impl SlotineLi {
             initial,
         })
     }
+
+    /// Resolving forces with `resolution` (torque limits, a one-sided preload, weights; see
+    /// [`crate::model::Resolution`]) instead of least norm; a force out of its reach falls back
+    /// to least norm, which the loop's torque limits clip and count as saturation.
+    pub fn with_resolution(
+        mut self,
+        resolution: crate::model::Resolution,
+    ) -> Result<Self, ControlError> {
+        self.model = self.model.with_resolution(resolution)?;
+        Ok(self)
+    }
 }
 
 impl AdaptiveLaw for SlotineLi {

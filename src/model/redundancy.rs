@@ -99,6 +99,11 @@ impl Resolution {
         Ok(self)
     }
 
+    /// Number of actuators `m`.
+    pub fn actuators(&self) -> usize {
+        self.m
+    }
+
     /// With torque limits `|tau_i| <= limits_i`, N m (positive; infinity for none).
     pub fn with_limits(mut self, limits: &[f64]) -> Result<Self, ResolutionError> {
         self.check_len("limits", limits.len())?;

@@ -57,6 +57,7 @@ macro_rules! shipped {
 static SHIPPED: &[Shipped] = shipped![
     "scenes/baseline_augmented_pd.toml",
     "scenes/baseline_computed_torque.toml",
+    "scenes/baseline_computed_torque_preload.toml",
     "scenes/baseline_joint_pd.toml",
     "scenes/baseline_pd_gravity.toml",
     "scenes/baseline_pd_gravity_tuned.toml",

@@ -7,8 +7,10 @@ use super::{LawContext, Prepared, SceneError, registered_laws};
 use crate::analysis::Theorem4Report;
 use crate::control::{
     AugmentedPd, ComputedTorque, ControlLoop, Controller, DriveModel, GainRule, JointPd, NeuralPd,
-    NeuralPdGains, PdGravity, Preload, RbfNetwork, SlotineLi, TorqueLimits, ZeroTorque,
+    NeuralPdGains, Observation, PdGravity, Preload, RbfNetwork, SlotineLi, TorqueLimits,
+    ZeroTorque,
 };
+use crate::model::Resolution;
 use crate::runner::Trace;
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
 
@@ -51,7 +53,7 @@ fn needed<'a, T>(v: &'a Option<T>, name: &str, law: &Law) -> Result<&'a T, Scene
 
 /// The fields a law does not use must be absent: a stray gain is a mistake, not a default.
 fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
-    let model_based: &[&str] = &["omega", "zeta", "torque_limit", "preload"];
+    let model_based: &[&str] = &["omega", "zeta", "torque_limit", "preload", "drive_preload"];
     let used: &[&str] = match &c.law {
         Law::NeuralPd => &[
             "kp",
@@ -69,7 +71,14 @@ fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
         Law::JointPd => &["kq", "kd", "torque_limit", "preload"],
         Law::ZeroTorque => &["preload"],
         Law::ComputedTorque | Law::AugmentedPd => model_based,
-        Law::SlotineLi => &["omega", "zeta", "gamma", "torque_limit", "preload"],
+        Law::SlotineLi => &[
+            "omega",
+            "zeta",
+            "gamma",
+            "torque_limit",
+            "preload",
+            "drive_preload",
+        ],
         Law::Registered(_) => &["params", "torque_limit", "preload"],
     };
     let present = [
@@ -88,6 +97,7 @@ fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
         ("omega", c.omega.is_some()),
         ("zeta", c.zeta.is_some()),
         ("gamma", c.gamma.is_some()),
+        ("drive_preload", c.drive_preload.is_some()),
         ("params", c.params.is_some()),
     ];
     match present.iter().find(|(n, p)| *p && !used.contains(n)) {
@@ -253,15 +263,61 @@ impl Prepared {
         .map_err(control_error)?;
         let est = self.estimated.clone();
         let x_d = self.target.reference(0.0).x;
+        let resolution = self.resolution(&x_d)?;
         let controller = match law {
-            Law::ComputedTorque => ComputedTorque::new(est, rule).map(Controller::fixed),
-            Law::AugmentedPd => AugmentedPd::new(est, rule, &x_d).map(Controller::fixed),
+            Law::ComputedTorque => ComputedTorque::new(est, rule)
+                .and_then(|l| l.with_resolution(resolution))
+                .map(Controller::fixed),
+            Law::AugmentedPd => AugmentedPd::new(est, rule, &x_d)
+                .and_then(|l| l.with_resolution(resolution))
+                .map(Controller::fixed),
             _ => {
                 let gamma = *needed(&c.gamma, "gamma", law)?;
-                SlotineLi::new(est, rule, &x_d, gamma).map(Controller::adaptive)
+                SlotineLi::new(est, rule, &x_d, gamma)
+                    .and_then(|l| l.with_resolution(resolution))
+                    .map(Controller::adaptive)
             }
         };
         controller.map_err(control_error)
+    }
+
+    /// How a model-based law distributes its force: within `torque_limit`, with every drive
+    /// held to its side of the internal force at `x_d` by `drive_preload`.
+    fn resolution(&self, x_d: &Vector2<f64>) -> Result<Resolution, SceneError> {
+        let c = &self.scene.controller;
+        let m = self.robot.n();
+        let mut r = Resolution::new(m).map_err(|e| field("controller", e.to_string()))?;
+        if let Some(d) = &c.torque_limit {
+            let limits = diag(d, m, "controller.torque_limit")?;
+            r = r
+                .with_limits(&limits)
+                .map_err(|e| field("controller.torque_limit", e.to_string()))?;
+        }
+        let Some(p) = c.drive_preload else {
+            return Ok(r);
+        };
+        let at = |e: String| field("controller.drive_preload", e);
+        if m < 3 {
+            return Err(at(format!(
+                "needs a redundant robot (m > 2 actuators); this one has {m}"
+            )));
+        }
+        let obs = Observation::of(&self.estimated, 0.0, *x_d, Vector2::zeros(), &self.target)
+            .map_err(|e| at(format!("at X_d: {e}")))?;
+        let s = obs
+            .s_matrix(&self.estimated)
+            .map_err(|e| at(format!("at X_d: {e}")))?;
+        if let Some(d) = &c.torque_limit
+            && let Some(l) = diag(d, m, "controller.torque_limit")?
+                .iter()
+                .find(|l| **l <= p)
+        {
+            return Err(at(format!(
+                "a preload of {p} N m leaves no room under a torque limit of {l} N m"
+            )));
+        }
+        let sides = Resolution::null_space_sides(&s).map_err(|e| at(e.to_string()))?;
+        r.with_preload(&sides, p).map_err(|e| at(e.to_string()))
     }
 
     /// A law of the process's registry, its parameters read by its own type.

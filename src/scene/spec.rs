@@ -519,6 +519,11 @@ pub struct ControllerSpec {
     /// `slotine_li`: the adaptation gain, `Gamma = gamma diag(theta_0^2)`, 1/(s m^2).
     #[serde(default)]
     pub gamma: Option<f64>,
+    /// The model-based laws on a redundant robot: every drive kept loaded to one side (the
+    /// sides of the internal force at `X_d`) by at least this many N m, the torques
+    /// distributed exactly within `torque_limit` (an antagonistic preload against backlash).
+    #[serde(default)]
+    pub drive_preload: Option<f64>,
     /// A registered law's parameters.
     #[serde(default)]
     pub params: Option<LawParams>,
@@ -545,6 +550,7 @@ impl ControllerSpec {
             omega: None,
             zeta: None,
             gamma: None,
+            drive_preload: None,
             params: None,
         }
     }

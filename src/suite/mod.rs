@@ -53,6 +53,10 @@ pub struct Task {
     /// Sensing.
     #[serde(default)]
     pub sensing: Option<SensingSpec>,
+    /// The controller's estimate of the robot, instead of the base scene's (wrong kinematics,
+    /// a wrong nominal model).
+    #[serde(default)]
+    pub estimate: Option<crate::scene::EstimateSpec>,
 }
 
 /// One run's row.
@@ -260,6 +264,9 @@ fn case(
     s.disturbance.extend(task.disturbance.iter().cloned());
     if task.sensing.is_some() {
         s.sensing = task.sensing.clone();
+    }
+    if task.estimate.is_some() {
+        s.estimate = task.estimate.clone();
     }
     Prepared::new(s)
 }
