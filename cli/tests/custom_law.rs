@@ -192,6 +192,17 @@ fn the_user_law_s_parameters_are_checked_with_their_field_paths() {
     );
     let (code, err) = check(&scene, example());
     assert_eq!(code, 0, "{err}");
+    let compare = example()
+        .arg("compare")
+        .arg(&scene)
+        .args(["--duration", "0.2", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        compare.status.success(),
+        "{}",
+        String::from_utf8_lossy(&compare.stderr)
+    );
     // The shipped tool has no such law, and says which laws there are.
     let (code, err) = check(&scene, common::command_in(None));
     assert_eq!(code, 2, "{err}");
