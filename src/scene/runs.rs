@@ -4,7 +4,7 @@
 use super::build::{field, setup_error};
 use super::{Prepared, SceneError};
 use crate::analysis::{fit_ideal_weights, lyapunov};
-use crate::control::NeuralPdGains;
+use crate::control::{ControlLoop, NeuralPdGains};
 use crate::robot::Robot;
 use crate::runner::{
     AnalyticSim, Collector, Disturbances, EngineConfig, EngineSim, LyapunovTerms, ModelKind,
@@ -78,10 +78,17 @@ impl Prepared {
 
     /// Builds the analytic closed loop.
     pub fn analytic(&self) -> Result<AnalyticSim, SceneError> {
+        self.analytic_with(self.controller()?)
+    }
+
+    /// Builds the analytic model of the scene (robot, start, dt, limits, disturbances, control
+    /// sampling) closed by `control` instead of the scene's own law: a caller's torques, a
+    /// policy.
+    pub fn analytic_with(&self, control: ControlLoop) -> Result<AnalyticSim, SceneError> {
         let disturbances = self.disturbances()?;
         let sim = AnalyticSim::new(
             self.robot.clone(),
-            self.controller()?,
+            control,
             self.x0,
             self.xdot0,
             self.scene.simulation.dt,
@@ -96,6 +103,11 @@ impl Prepared {
 
     /// Builds the engine world.
     pub fn engine(&self) -> Result<EngineSim, SceneError> {
+        self.engine_with(self.controller()?)
+    }
+
+    /// Builds the scene's engine world closed by `control` instead of the scene's own law.
+    pub fn engine_with(&self, control: ControlLoop) -> Result<EngineSim, SceneError> {
         let sim = &self.scene.simulation;
         let disturbances = self.disturbances()?;
         let config = EngineConfig {
@@ -107,7 +119,7 @@ impl Prepared {
         };
         EngineSim::new(
             self.robot.clone(),
-            self.controller()?,
+            control,
             self.x0,
             self.xdot0,
             self.scene.robot.base_pose,

@@ -319,7 +319,7 @@ pub fn finalize(plan: &SweepPlan, dir: &Path, plots: &str) -> Result<SweepSummar
 pub const MAX_THREADS: usize = 256;
 
 /// A pool of `threads` workers (0: one per core), at most [`MAX_THREADS`].
-pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, SweepError> {
+pub fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, SweepError> {
     if threads > MAX_THREADS {
         return Err(SweepError::field(
             "--threads",

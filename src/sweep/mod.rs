@@ -18,8 +18,7 @@ mod store;
 mod summary;
 
 pub use draw::{Draw, MAX_TRIES, Rejection};
-pub(crate) use exec::thread_pool;
-pub use exec::{MAX_THREADS, RunOptions, Shard, execute, finalize, merge, plan_of};
+pub use exec::{MAX_THREADS, RunOptions, Shard, execute, finalize, merge, plan_of, thread_pool};
 pub use outcome::{Outcome, OutcomeSink};
 pub use params::{Dist, Gain, PARAM_NAMES, Param, Vary};
 pub use plan::{MAX_SAMPLES, SweepPlan};

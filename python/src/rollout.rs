@@ -1,0 +1,263 @@
+//! `rollout`: many simulations of one scene at once on rayon, the GIL released, each with its
+//! own parameters drawn like a sweep's `[[vary]]` (the same seeded streams: the same draws for
+//! any thread count), returning `[n, steps, ...]` arrays.
+
+use crate::convert::py_to_json;
+use crate::errors;
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayMethods};
+use parallel_npd::control::{ControlError, ControlLoop, Controller, Observation, StaticLaw};
+use parallel_npd::runner::{ModelKind, Simulation};
+use parallel_npd::scene::Prepared;
+use parallel_npd::sweep::{SweepFile, SweepPlan, Vary, thread_pool};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// One simulation's record: per control step the state after it, and the fault if any.
+struct Record {
+    x: Vec<f64>,
+    xdot: Vec<f64>,
+    q: Vec<f64>,
+    tau: Vec<f64>,
+    fault: Option<String>,
+}
+
+/// The torques of one simulation, one row of `m` per control step.
+struct Schedule {
+    tau: Vec<f64>,
+    m: usize,
+    step: AtomicUsize,
+}
+
+impl StaticLaw for Schedule {
+    fn actuators(&self) -> usize {
+        self.m
+    }
+    fn torque(&self, _: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
+        let k = self.step.fetch_add(1, Ordering::Relaxed);
+        let row =
+            self.tau
+                .get(k * self.m..(k + 1) * self.m)
+                .ok_or_else(|| ControlError::Setting {
+                    field: "torques",
+                    reason: format!("no torques for control step {k}"),
+                })?;
+        tau.copy_from_slice(row);
+        Ok(())
+    }
+}
+
+/// The plan that draws the simulations' scenes: the sweep machinery over `base`.
+fn plan(base: &Prepared, vary: &[serde_json::Value], seed: u64, n: u64) -> PyResult<SweepPlan> {
+    let file: SweepFile = serde_json::from_value(serde_json::json!({
+        "description": "rollout", "scene": base.name(), "seed": seed, "vary": vary,
+    }))
+    .map_err(|e| errors::argument("vary", e))?;
+    let vary = file
+        .vary
+        .iter()
+        .enumerate()
+        .map(|(i, v)| Vary::parse(v, i))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(errors::sweep)?;
+    let grid = vary
+        .iter()
+        .any(|v| matches!(v.dist, parallel_npd::sweep::Dist::Grid(_)));
+    let duration = base.scene().simulation.duration;
+    Ok(SweepPlan {
+        name: "rollout".into(),
+        path: String::new(),
+        file,
+        base: base.clone(),
+        laws: vec![(base.law_name().to_string(), base.scene().controller.clone())],
+        vary,
+        per_cell: if grid { 1 } else { n },
+        seed,
+        model: ModelKind::Analytic,
+        duration,
+        tolerance: 1e-3,
+        fingerprint: 0,
+    })
+}
+
+fn run_one(
+    p: &Prepared,
+    model: ModelKind,
+    steps: usize,
+    torques: Option<Vec<f64>>,
+) -> Result<Record, String> {
+    let m = p.robot().n();
+    let control = match torques {
+        Some(tau) => {
+            let law = Controller::fixed(Schedule {
+                tau,
+                m,
+                step: AtomicUsize::new(0),
+            });
+            ControlLoop::new(law, p.target().clone(), None).map_err(|e| e.to_string())?
+        }
+        None => p.controller().map_err(|e| e.to_string())?,
+    };
+    let mut sim: Box<dyn Simulation> = match model {
+        ModelKind::Engine => Box::new(p.engine_with(control).map_err(|e| e.to_string())?),
+        _ => Box::new(p.analytic_with(control).map_err(|e| e.to_string())?),
+    };
+    let substeps = p.substeps();
+    let nq = 2 * m;
+    let mut r = Record {
+        x: vec![f64::NAN; 2 * steps],
+        xdot: vec![f64::NAN; 2 * steps],
+        q: vec![f64::NAN; nq * steps],
+        tau: vec![f64::NAN; m * steps],
+        fault: None,
+    };
+    for k in 0..steps {
+        for _ in 0..substeps {
+            if let Err(e) = sim.step() {
+                r.fault = Some(e.to_string());
+                return Ok(r);
+            }
+        }
+        let s = sim.sample();
+        r.x[2 * k..2 * k + 2].copy_from_slice(&s.x);
+        r.xdot[2 * k..2 * k + 2].copy_from_slice(&s.xdot);
+        r.q[nq * k..nq * (k + 1)].copy_from_slice(&s.q[..nq]);
+        r.tau[m * k..m * (k + 1)].copy_from_slice(&sim.commanded_tau()[..m]);
+    }
+    Ok(r)
+}
+
+/// `n` simulations of `scene` (a `Scene`, path, shipped name or dict) for `steps` control
+/// periods each (default: the scene's duration), on `model` ("analytic" or "engine"), in
+/// parallel on `threads` threads (0: one per core) with the GIL released.
+///
+/// `torques` (array `[n, steps, m]`, N m) drives each simulation open loop, one row held over
+/// each control period; without it the scene's law runs. `vary` is a list of dicts like a
+/// sweep file's `[[vary]]` entries (`{"param": "robot.payload", "dist": "uniform", "lo": 0,
+/// "hi": 1}`), drawn from `seed` as a sweep draws them (invalid draws redrawn).
+///
+/// Returns a dict: `t` (`[steps]`, s), `x`, `xdot` (`[n, steps, 2]`), `q` (`[n, steps, 2N]`),
+/// `tau` (`[n, steps, m]`), each the state after the control step (NaN after a fault);
+/// `values` (`[n, len(vary)]`, the drawn parameters), `params` (their names), `fault` (a list of
+/// None or why each stopped).
+#[pyfunction]
+#[pyo3(signature = (scene, n, steps = None, torques = None, vary = None, seed = 0, model = "analytic", threads = 0))]
+#[allow(clippy::too_many_arguments)]
+pub fn rollout<'py>(
+    py: Python<'py>,
+    scene: &Bound<'py, PyAny>,
+    n: usize,
+    steps: Option<usize>,
+    torques: Option<PyReadonlyArray3<'py, f64>>,
+    vary: Option<&Bound<'py, PyAny>>,
+    seed: u64,
+    model: &str,
+    threads: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let base = crate::scene::Scene::argument(scene)?;
+    let model = crate::scene::model_kind(model)?;
+    if n == 0 {
+        return Err(errors::argument("n", "needs at least 1 simulation"));
+    }
+    let sim = &base.scene().simulation;
+    let steps = steps.unwrap_or((sim.duration / sim.control_period).round() as usize);
+    let m = base.robot().n();
+    let schedules = torque_rows(torques, n, steps, m)?;
+    let vary: Vec<serde_json::Value> = match vary {
+        Some(v) => match py_to_json(v)? {
+            serde_json::Value::Array(a) => a,
+            _ => return Err(errors::argument("vary", "expected a list of dicts")),
+        },
+        None => vec![],
+    };
+    let plan = plan(&base, &vary, seed, n as u64)?;
+    if plan.total() < n as u64 {
+        return Err(errors::argument(
+            "n",
+            format!(
+                "the grid in vary has {} cells: n must not exceed it",
+                plan.total()
+            ),
+        ));
+    }
+    let pool = thread_pool(threads).map_err(errors::sweep)?;
+    let results: Vec<Result<(Vec<f64>, Record), String>> = py.detach(|| {
+        pool.install(|| {
+            (0..n)
+                .into_par_iter()
+                .map(|i| {
+                    let draw = plan.draw(i as u64).map_err(|e| e.to_string())?;
+                    let scene = draw.scenes.first().ok_or("no scene drawn")?;
+                    let tau = schedules.as_ref().map(|s| s[i].clone());
+                    run_one(scene, model, steps, tau).map(|r| (draw.values, r))
+                })
+                .collect()
+        })
+    });
+    let mut records = Vec::with_capacity(n);
+    for r in results {
+        records.push(r.map_err(|e| errors::argument("rollout", e))?);
+    }
+    output(py, &records, steps, sim.control_period, &plan)
+}
+
+/// Each simulation's torques as one flat row-major vector of `steps x m`.
+fn torque_rows(
+    torques: Option<PyReadonlyArray3<'_, f64>>,
+    n: usize,
+    steps: usize,
+    m: usize,
+) -> PyResult<Option<Vec<Vec<f64>>>> {
+    let Some(t) = torques else { return Ok(None) };
+    let shape = t.shape();
+    if shape != [n, steps, m] {
+        return Err(errors::argument(
+            "torques",
+            format!("needs shape [n, steps, m] = [{n}, {steps}, {m}], got {shape:?}"),
+        ));
+    }
+    let flat = t.to_vec()?;
+    if !flat.iter().all(|v| v.is_finite()) {
+        return Err(errors::argument("torques", "must be finite (N m)"));
+    }
+    Ok(Some(flat.chunks(steps * m).map(<[f64]>::to_vec).collect()))
+}
+
+fn output<'py>(
+    py: Python<'py>,
+    records: &[(Vec<f64>, Record)],
+    steps: usize,
+    period: f64,
+    plan: &SweepPlan,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = records.len();
+    let d = PyDict::new(py);
+    let t: Vec<f64> = (1..=steps).map(|k| k as f64 * period).collect();
+    d.set_item("t", PyArray1::from_vec(py, t))?;
+    let stack = |f: &dyn Fn(&Record) -> &Vec<f64>, k: usize| -> PyResult<Bound<'py, PyAny>> {
+        let flat: Vec<f64> = records
+            .iter()
+            .flat_map(|(_, r)| f(r).iter().copied())
+            .collect();
+        Ok(PyArray1::from_vec(py, flat)
+            .reshape([n, steps, k])?
+            .into_any())
+    };
+    let m = plan.base.robot().n();
+    d.set_item("x", stack(&|r| &r.x, 2)?)?;
+    d.set_item("xdot", stack(&|r| &r.xdot, 2)?)?;
+    d.set_item("q", stack(&|r| &r.q, 2 * m)?)?;
+    d.set_item("tau", stack(&|r| &r.tau, m)?)?;
+    let k = plan.vary.len();
+    let values: Vec<f64> = records
+        .iter()
+        .flat_map(|(v, _)| v.iter().copied())
+        .collect();
+    d.set_item("values", PyArray1::from_vec(py, values).reshape([n, k])?)?;
+    let names: Vec<String> = plan.file.vary.iter().map(|v| v.param.clone()).collect();
+    d.set_item("params", names)?;
+    let faults: Vec<Option<String>> = records.iter().map(|(_, r)| r.fault.clone()).collect();
+    d.set_item("fault", faults)?;
+    Ok(d)
+}

@@ -1,0 +1,364 @@
+//! `Scene`: a checked scene from a file, a shipped name, TOML text or a dict; its runs (the
+//! command-line tool's `run`, `compare` and `check`) with numpy traces and dict summaries.
+
+use crate::convert::{json_to_py, py_to_json, trace_to_py};
+use crate::errors;
+use parallel_npd::record::{PlotFormat, RecordingTarget};
+use parallel_npd::runner::{ModelKind, Observer};
+use parallel_npd::scene::{self, Kind, ModelChoice, Prepared, Run, Shipped, Source};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// A scene ready to run: the true robot, the controller's estimate, the start, the target, the
+/// law and the simulation settings, all checked.
+#[pyclass(module = "parallel_npd", frozen)]
+pub struct Scene {
+    pub(crate) prepared: Prepared,
+}
+
+/// The Python interpreter's signals, checked while the GIL is released: Ctrl-C stops a long
+/// run where it is (its outputs complete up to there) and raises `KeyboardInterrupt`.
+pub(crate) struct PySignals {
+    last: std::sync::Mutex<Instant>,
+    interrupted: AtomicBool,
+}
+
+impl PySignals {
+    pub(crate) fn new() -> Self {
+        Self {
+            last: std::sync::Mutex::new(Instant::now()),
+            interrupted: AtomicBool::new(false),
+        }
+    }
+
+    /// `KeyboardInterrupt` if a signal stopped the work.
+    pub(crate) fn raise_if_interrupted(&self) -> PyResult<()> {
+        if self.interrupted.load(Ordering::Relaxed) {
+            return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
+                "interrupted: the outputs are complete up to where the run stopped",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Observer for PySignals {
+    fn stop_requested(&self) -> bool {
+        if self.interrupted.load(Ordering::Relaxed) {
+            return true;
+        }
+        // Taking the GIL costs microseconds: look at most every 50 ms.
+        let due = self
+            .last
+            .lock()
+            .map(|mut last| {
+                let due = last.elapsed().as_millis() >= 50;
+                if due {
+                    *last = Instant::now();
+                }
+                due
+            })
+            .unwrap_or(false);
+        if due && Python::attach(|py| py.check_signals().is_err()) {
+            self.interrupted.store(true, Ordering::Relaxed);
+        }
+        self.interrupted.load(Ordering::Relaxed)
+    }
+}
+
+pub(crate) fn model_kind(name: &str) -> PyResult<ModelKind> {
+    match name {
+        "analytic" => Ok(ModelKind::Analytic),
+        "engine" => Ok(ModelKind::Engine),
+        _ => Err(errors::argument(
+            "model",
+            format!("`{name}`: expected \"analytic\" or \"engine\""),
+        )),
+    }
+}
+
+fn model_choice(name: &str) -> PyResult<ModelChoice> {
+    name.parse::<ModelChoice>()
+        .map_err(|e| errors::argument("model", e))
+}
+
+/// The names of the shipped scenes, sweeps and suites, by kind.
+#[pyfunction]
+pub fn shipped(py: Python<'_>) -> PyResult<Py<PyAny>> {
+    let d = PyDict::new(py);
+    for (kind, key) in [
+        (Kind::Scene, "scenes"),
+        (Kind::Sweep, "sweeps"),
+        (Kind::Suite, "suites"),
+    ] {
+        let names: Vec<&str> = Shipped::all()
+            .iter()
+            .filter(|s| s.kind() == kind)
+            .map(|s| s.name())
+            .collect();
+        d.set_item(key, names)?;
+    }
+    Ok(d.into_any().unbind())
+}
+
+impl Scene {
+    pub(crate) fn from_prepared(prepared: Prepared) -> Self {
+        Self { prepared }
+    }
+
+    /// A `Scene` argument: a `Scene`, a path or shipped name, or a dict.
+    pub(crate) fn argument(obj: &Bound<'_, PyAny>) -> PyResult<Prepared> {
+        if let Ok(s) = obj.cast::<Scene>() {
+            return Ok(s.get().prepared.clone());
+        }
+        if let Ok(name) = obj.extract::<PathBuf>() {
+            return Self::open_source(&name.to_string_lossy());
+        }
+        if obj.cast::<PyDict>().is_ok() {
+            return Self::parse_dict(obj);
+        }
+        Err(errors::argument(
+            "scene",
+            "expected a Scene, a file path or shipped name, or a dict",
+        ))
+    }
+
+    fn open_source(name: &str) -> PyResult<Prepared> {
+        let source = Source::resolve(name, Kind::Scene).map_err(errors::scene)?;
+        scene::open(&source).map_err(errors::scene)
+    }
+
+    fn parse_dict(obj: &Bound<'_, PyAny>) -> PyResult<Prepared> {
+        let json = py_to_json(obj)?;
+        let parsed: scene::Scene = serde_path_to_error::deserialize(json).map_err(|e| {
+            let path = e.path().to_string();
+            errors::argument(&path, e.into_inner())
+        })?;
+        Prepared::new(parsed).map_err(errors::scene)
+    }
+
+    fn report<'py>(py: Python<'py>, report: &scene::RunReport) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("summary", json_to_py(py, &report.to_json())?)?;
+        let traces = PyDict::new(py);
+        for run in &report.runs {
+            traces.set_item(run.trace.model.to_string(), trace_to_py(py, &run.trace)?)?;
+        }
+        d.set_item("traces", traces)?;
+        d.set_item(
+            "stop",
+            (!report.stop.is_finished()).then(|| report.stop.to_string()),
+        )?;
+        Ok(d)
+    }
+}
+
+#[pymethods]
+impl Scene {
+    /// A scene from a file path or the name of a shipped scene (`"paper"`, `"tuned"`, ...).
+    #[staticmethod]
+    fn open(source: PathBuf) -> PyResult<Self> {
+        Self::open_source(&source.to_string_lossy()).map(Self::from_prepared)
+    }
+
+    /// A scene from TOML text; `name` names it in messages.
+    #[staticmethod]
+    #[pyo3(signature = (text, name = "scene"))]
+    fn from_toml(text: &str, name: &str) -> PyResult<Self> {
+        scene::parse(text, name)
+            .map(Self::from_prepared)
+            .map_err(errors::scene)
+    }
+
+    /// A scene from a dict of the scene file's shape (`{"robot": {"preset": "paper"}, ...}`).
+    #[staticmethod]
+    fn from_dict(d: &Bound<'_, PyDict>) -> PyResult<Self> {
+        Self::parse_dict(d.as_any()).map(Self::from_prepared)
+    }
+
+    /// The scene as a dict of the scene file's shape (to change and pass to `from_dict`).
+    fn to_dict(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        let v = serde_json::to_value(self.prepared.scene()).map_err(errors::internal)?;
+        json_to_py(py, &v)
+    }
+
+    /// The scene's TOML text.
+    #[getter]
+    fn text(&self) -> String {
+        self.prepared.text()
+    }
+
+    /// Its name in messages (the file it was read from).
+    #[getter]
+    fn name(&self) -> String {
+        self.prepared.name().to_string()
+    }
+
+    /// The law's name.
+    #[getter]
+    fn law(&self) -> String {
+        self.prepared.law_name().to_string()
+    }
+
+    /// The true robot.
+    #[getter]
+    fn robot(&self) -> crate::robot::Robot {
+        crate::robot::Robot::of(self.prepared.robot().clone())
+    }
+
+    /// The controller's estimate of the robot.
+    #[getter]
+    fn estimated(&self) -> crate::robot::Robot {
+        crate::robot::Robot::of(self.prepared.estimated().clone())
+    }
+
+    /// `X(t0)`, m.
+    #[getter]
+    fn x0(&self) -> [f64; 2] {
+        let x = self.prepared.x0();
+        [x.x, x.y]
+    }
+
+    /// The simulation step, the control period and the duration, s.
+    #[getter]
+    fn timing(&self) -> (f64, f64, f64) {
+        let s = &self.prepared.scene().simulation;
+        (s.dt, s.control_period, s.duration)
+    }
+
+    /// What the scene is: its description, law, robots, settings, the warnings it was built
+    /// with, and Theorem 4 at `X_d` for a neural PD (a dict).
+    fn describe(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        let p = &self.prepared;
+        let v = serde_json::json!({
+            "name": p.name(),
+            "description": p.scene().description,
+            "law": p.law_name(),
+            "robot": p.robot(),
+            "estimated": p.estimated(),
+            "x0": [p.x0().x, p.x0().y],
+            "scene": p.scene(),
+            "warnings": p.warnings(),
+            "theorem4": p.theorem4().map_err(errors::scene)?,
+        });
+        json_to_py(py, &v)
+    }
+
+    /// Runs the scene as `parallel-npd run` does: on `model` ("analytic", "engine", "both";
+    /// default the scene's) for `duration` s (default the scene's), with the outputs asked
+    /// for (a CSV, a `.rrd` recording, figures in a directory). Returns `{"summary": dict,
+    /// "traces": {model: {column: array}}, "stop": None or why it stopped}`. The GIL is
+    /// released while it runs; Ctrl-C stops it and raises `KeyboardInterrupt`, the outputs
+    /// complete up to there.
+    #[pyo3(signature = (model = None, duration = None, csv = None, rrd = None, plots = None, every_sample = false))]
+    #[allow(clippy::too_many_arguments)]
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        model: Option<&str>,
+        duration: Option<f64>,
+        csv: Option<PathBuf>,
+        rrd: Option<PathBuf>,
+        plots: Option<PathBuf>,
+        every_sample: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mut run = Run::new(&self.prepared);
+        if let Some(m) = model {
+            run = run.models(model_choice(m)?);
+        }
+        if let Some(d) = duration {
+            run = run.duration(d).map_err(errors::scene)?;
+        }
+        if every_sample {
+            run = run.keep_all_samples();
+        }
+        if let Some(c) = csv {
+            run = run.csv(c);
+        }
+        if let Some(r) = rrd {
+            run = run.recording(RecordingTarget::File(r));
+        }
+        if let Some(p) = plots {
+            run = run.plots(p, PlotFormat::Png);
+        }
+        let signals = PySignals::new();
+        let report = py.detach(|| run.execute(&signals)).map_err(run_error)?;
+        signals.raise_if_interrupted()?;
+        Self::report(py, &report)
+    }
+
+    /// The engine against the analytic model from the same state under the same law, as
+    /// `parallel-npd compare`: `{"agreement": {max_dx_m, ...}, "engine": trace, "analytic":
+    /// trace or None, "stop": ...}`; with `rrd`, the comparison's recording.
+    #[pyo3(signature = (duration = None, rrd = None))]
+    fn compare<'py>(
+        &self,
+        py: Python<'py>,
+        duration: Option<f64>,
+        rrd: Option<PathBuf>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let p = &self.prepared;
+        let duration = duration.unwrap_or(p.scene().simulation.duration);
+        let signals = PySignals::new();
+        let c = py
+            .detach(|| p.compare(duration, &signals))
+            .map_err(errors::scene)?;
+        signals.raise_if_interrupted()?;
+        if let Some(path) = rrd {
+            c.record(&RecordingTarget::File(path), p.robot())
+                .map_err(errors::output)?;
+        }
+        let d = PyDict::new(py);
+        d.set_item("summary", json_to_py(py, &c.to_json())?)?;
+        d.set_item("engine", trace_to_py(py, &c.engine.trace)?)?;
+        match &c.analytic {
+            Some(a) => d.set_item("analytic", trace_to_py(py, &a.trace)?)?,
+            None => d.set_item("analytic", py.None())?,
+        }
+        d.set_item("stop", c.fault().map(|f| f.to_string()))?;
+        Ok(d)
+    }
+
+    /// Theorem 4 (eqs. 21, 28) at `X_d` and, with `duration` > 0, its worst values along the
+    /// analytic run, as `parallel-npd check`: `{"at_target": dict or None, "along_run": dict
+    /// or None, "stop": None or the fault}` (None for laws other than the neural PD).
+    #[pyo3(signature = (duration = None))]
+    fn check(&self, py: Python<'_>, duration: Option<f64>) -> PyResult<Py<PyAny>> {
+        let p = &self.prepared;
+        let at = p.theorem4().map_err(errors::scene)?;
+        let duration = duration.unwrap_or(p.scene().simulation.duration);
+        let (along, stop) = if duration > 0.0 {
+            let signals = PySignals::new();
+            let run = py
+                .detach(|| p.run_observed(ModelKind::Analytic, duration, &signals))
+                .map_err(errors::scene)?;
+            signals.raise_if_interrupted()?;
+            let along = p.theorem4_along(&run.trace).map_err(errors::scene)?;
+            (along, run.fault().map(|f| f.to_string()))
+        } else {
+            (None, None)
+        };
+        let v = serde_json::json!({ "at_target": at, "along_run": along, "stop": stop });
+        json_to_py(py, &v)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scene({:?}, law={:?}, robot with {} branches)",
+            self.prepared.name(),
+            self.prepared.law_name(),
+            self.prepared.robot().n()
+        )
+    }
+}
+
+fn run_error(e: scene::RunError) -> PyErr {
+    match e {
+        scene::RunError::Scene(s) => errors::scene(s),
+        e @ scene::RunError::TooLarge { .. } => errors::argument("max_output", e),
+        e => errors::output(e),
+    }
+}
