@@ -15,7 +15,6 @@ are in radians.
 """
 
 from ._native import (
-    LawError,
     OutputError,
     Robot,
     Scene,
@@ -34,7 +33,6 @@ from ._native import (
 )
 
 __all__ = [
-    "LawError",
     "OutputError",
     "Robot",
     "Scene",

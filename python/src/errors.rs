@@ -1,8 +1,8 @@
 //! The library's errors as Python exceptions, with the messages the command-line tool prints:
 //! `SceneError` (a `ValueError`: a scene, sweep or suite that cannot be used, or a bad
 //! argument), with `.field` the dotted field path when there is one; `OutputError` (an
-//! `OSError`: a file or recording that could not be written); `LawError` (a `RuntimeError`: a
-//! law written in Python raised or returned something unusable).
+//! `OSError`: a file or recording that could not be written). A law written in Python that
+//! raises stops its run like any controller fault: the run's `stop` says why.
 
 use parallel_npd::scene::SceneError as RustSceneError;
 use parallel_npd::sweep::SweepError;
@@ -21,19 +21,12 @@ pyo3::create_exception!(
     PyOSError,
     "An output (file, directory, recording) that could not be written."
 );
-pyo3::create_exception!(
-    parallel_npd,
-    LawError,
-    PyRuntimeError,
-    "A law written in Python raised, or returned torques of the wrong shape or not finite."
-);
 
 /// Adds the exception classes to the module.
 pub(crate) fn add(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("SceneError", py.get_type::<SceneError>())?;
     m.add("OutputError", py.get_type::<OutputError>())?;
-    m.add("LawError", py.get_type::<LawError>())?;
     Ok(())
 }
 

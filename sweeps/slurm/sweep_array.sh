@@ -5,6 +5,8 @@
 #   # when every task has finished (or: sbatch --dependency=afterok:JOBID ...):
 #   parallel-npd merge --out out/sweeps/kinematic_uncertainty out/shards/kinematic_uncertainty/*
 #
+# From Python, parallel_npd.dask.sweep_on_dask runs the same shards as Dask tasks (docs/python.md).
+#
 # Every sample's random stream depends on (seed, sample id) only, so the merged samples.csv and
 # summary.json equal those of one run on one machine. A task that is killed (time limit,
 # preemption) keeps its finished samples; `--requeue` reruns it and `--resume` finishes it.

@@ -1,0 +1,41 @@
+"""The batched rollout: shapes, the same draws for every thread count, open-loop torques as in
+a stepped simulation, and the draws a sweep would make."""
+
+import numpy as np
+import pytest
+
+import parallel_npd as npd
+
+VARY = [{"param": "robot.payload", "dist": "uniform", "lo": 0.0, "hi": 0.5}]
+
+
+def test_rollout_gives_n_by_steps_arrays_the_same_on_any_thread_count():
+    one = npd.rollout("tuned", 6, steps=100, vary=VARY, seed=4, threads=1)
+    two = npd.rollout("tuned", 6, steps=100, vary=VARY, seed=4, threads=2)
+    assert one["x"].shape == (6, 100, 2) and one["tau"].shape == (6, 100, 3)
+    assert one["q"].shape == (6, 100, 6) and one["values"].shape == (6, 1)
+    assert one["params"] == ["robot.payload"]
+    for k in ("x", "xdot", "q", "tau", "values"):
+        np.testing.assert_array_equal(one[k], two[k])
+    assert len(set(one["values"][:, 0])) == 6 and (one["values"] <= 0.5).all()
+    np.testing.assert_allclose(one["t"][-1], 0.1)
+
+
+def test_given_torques_roll_out_as_the_stepped_simulation():
+    rng = np.random.default_rng(0)
+    tau = rng.uniform(-0.5, 0.5, size=(2, 50, 3))
+    out = npd.rollout("tuned", 2, steps=50, torques=tau)
+    sim = npd.Sim("tuned", law="external")
+    for k in range(50):
+        sim.step(tau[1, k], steps=1)
+    np.testing.assert_allclose(out["x"][1, -1], sim.state()[:2], atol=1e-14)
+    np.testing.assert_array_equal(out["tau"][1], tau[1])
+    with pytest.raises(npd.SceneError) as e:
+        npd.rollout("tuned", 2, steps=50, torques=tau[:, :10])
+    assert e.value.field == "torques"
+
+
+def test_a_fault_leaves_nan_and_says_why():
+    out = npd.rollout("tuned", 1, steps=2000, torques=np.zeros((1, 2000, 3)))
+    assert out["fault"][0] is not None
+    assert np.isnan(out["x"][0, -1]).all() and not np.isnan(out["x"][0, 0]).any()
