@@ -25,6 +25,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweeps::merge, m)?)?;
     m.add_function(wrap_pyfunction!(sweeps::suite, m)?)?;
     m.add_function(wrap_pyfunction!(sweeps::read_samples, m)?)?;
+    m.add_function(wrap_pyfunction!(sweeps::read_summary, m)?)?;
     m.add_function(wrap_pyfunction!(laws::register_law, m)?)?;
     m.add_function(wrap_pyfunction!(laws::laws, m)?)?;
     m.add_function(wrap_pyfunction!(scene::shipped, m)?)?;

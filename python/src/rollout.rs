@@ -133,7 +133,9 @@ fn run_one(
 /// parallel on `threads` threads (0: one per core) with the GIL released.
 ///
 /// `torques` (array `[n, steps, m]`, N m) drives each simulation open loop, one row held over
-/// each control period; without it the scene's law runs. `vary` is a list of dicts like a
+/// each control period; without it the scene's law runs, or `law`: a `[controller]` table as a
+/// dict (`{"law": "slotine_li", "omega": 28.0, "zeta": 1.0, "gamma": 5.0}`, a registered law's
+/// name with its `params`). `vary` is a list of dicts like a
 /// sweep file's `[[vary]]` entries (`{"param": "robot.payload", "dist": "uniform", "lo": 0,
 /// "hi": 1}`), drawn from `seed` as a sweep draws them (invalid draws redrawn).
 ///
@@ -142,7 +144,7 @@ fn run_one(
 /// `values` (`[n, len(vary)]`, the drawn parameters), `params` (their names), `fault` (a list of
 /// None or why each stopped).
 #[pyfunction]
-#[pyo3(signature = (scene, n, steps = None, torques = None, vary = None, seed = 0, model = "analytic", threads = 0))]
+#[pyo3(signature = (scene, n, steps = None, torques = None, law = None, vary = None, seed = 0, model = "analytic", threads = 0))]
 #[allow(clippy::too_many_arguments)]
 pub fn rollout<'py>(
     py: Python<'py>,
@@ -150,12 +152,16 @@ pub fn rollout<'py>(
     n: usize,
     steps: Option<usize>,
     torques: Option<PyReadonlyArray3<'py, f64>>,
+    law: Option<&Bound<'py, PyAny>>,
     vary: Option<&Bound<'py, PyAny>>,
     seed: u64,
     model: &str,
     threads: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let base = crate::scene::Scene::argument(scene)?;
+    let mut base = crate::scene::Scene::argument(scene)?;
+    if let Some(law) = law {
+        base = with_law(&base, law)?;
+    }
     let model = crate::scene::model_kind(model)?;
     if n == 0 {
         return Err(errors::argument("n", "needs at least 1 simulation"));
@@ -200,6 +206,19 @@ pub fn rollout<'py>(
         records.push(r.map_err(|e| errors::argument("rollout", e))?);
     }
     output(py, &records, steps, sim.control_period, &plan)
+}
+
+/// `base` with the `[controller]` table `law` (a dict).
+fn with_law(base: &Prepared, law: &Bound<'_, PyAny>) -> PyResult<Prepared> {
+    let json = py_to_json(law)?;
+    let controller: parallel_npd::scene::ControllerSpec = serde_path_to_error::deserialize(json)
+        .map_err(|e| {
+            let path = format!("law.{}", e.path());
+            errors::argument(&path, e.into_inner())
+        })?;
+    let mut s = base.scene().clone();
+    s.controller = controller;
+    Prepared::new(s).map_err(errors::scene)
 }
 
 /// Each simulation's torques as one flat row-major vector of `steps x m`.

@@ -12,6 +12,17 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
 
+/// A finished sweep's `summary.json` (its directory or the file) as a dict.
+#[pyfunction]
+pub fn read_summary(py: Python<'_>, path: PathBuf) -> PyResult<Py<PyAny>> {
+    let dir = if path.is_dir() {
+        path
+    } else {
+        path.parent().map(Path::to_path_buf).unwrap_or_default()
+    };
+    summary_of(py, &dir)
+}
+
 /// Reads a directory's `summary.json`.
 fn summary_of(py: Python<'_>, dir: &Path) -> PyResult<Py<PyAny>> {
     let path = dir.join("summary.json");

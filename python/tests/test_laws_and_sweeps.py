@@ -133,6 +133,7 @@ def test_a_sweep_runs_a_python_law_and_reads_back_as_arrays(tmp_path):
     """)
     summary = npd.sweep(sweep_file(tmp_path, laws), tmp_path / "out", threads=2)
     assert {l["law"] for l in summary["laws"]} == {"pd_gravity", "pd_python"}
+    assert npd.read_summary(tmp_path / "out") == summary
     s = npd.read_samples(tmp_path / "out")
     assert s["id"].dtype == np.float64 and s["settled"].dtype == bool
     ours = s["final_error_m"][np.array(s["law"]) == "pd_python"]

@@ -39,3 +39,16 @@ def test_a_fault_leaves_nan_and_says_why():
     out = npd.rollout("tuned", 1, steps=2000, torques=np.zeros((1, 2000, 3)))
     assert out["fault"][0] is not None
     assert np.isnan(out["x"][0, -1]).all() and not np.isnan(out["x"][0, 0]).any()
+
+
+def test_a_law_given_as_a_controller_table_runs_in_every_simulation():
+    law = {"law": "computed_torque", "omega": 28.0, "zeta": 1.0}
+    out = npd.rollout("tuned", 3, steps=500, law=law, vary=VARY, seed=2)
+    errors = np.linalg.norm(out["x"][:, -1] - np.array([0.1, 0.24]), axis=1)
+    # Computed torque without the payload in its model: a few mm off, more for more payload.
+    assert (errors > 1e-4).all() and (errors < 2e-2).all()
+    order = np.argsort(out["values"][:, 0])
+    assert (np.diff(errors[order]) > 0).all()
+    with pytest.raises(npd.SceneError) as e:
+        npd.rollout("tuned", 1, steps=5, law={"law": "computed_torque", "omega": "fast"})
+    assert e.value.field == "law.omega"
