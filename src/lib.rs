@@ -89,3 +89,8 @@ pub fn build_info() -> BuildInfo {
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
+
+/// The Rust snippets of the rapier page of the docs, compiled and run as doc tests.
+#[cfg(doctest)]
+#[doc = include_str!("../docs/rapier.md")]
+pub struct RapierDocDoctests;

@@ -1,8 +1,8 @@
 //! Ideal sensing, ideal drives and no disturbance reproduce the paper scene's trace as it was
 //! before the realistic loop existed, and any change of the default numerics is deliberate.
 //!
-//! `BEFORE` is what the release of commit 52af198 (the last one without sensing, drives,
-//! disturbances and paths) printed for `parallel-npd run scenes/paper.toml --duration 2 --json`;
+//! `BEFORE` is what the last build without sensing, drives, disturbances and paths
+//! printed for `parallel-npd run scenes/paper.toml --duration 2 --json`;
 //! the realistic loop's seams left it unchanged bit for bit. The speed work of release 0.1.0 then
 //! changed round-off only: eq. (9) in a factored form (two `exp` instead of eight, equal to the
 //! direct form to ~1e-14 relative) and the RK4 stages' angles continued from the step's start

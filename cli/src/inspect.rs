@@ -146,7 +146,12 @@ fn print_theorem4(title: &str, r: &parallel_npd::analysis::Theorem4Report) -> an
 }
 
 pub(crate) fn describe(scene: &str) -> anyhow::Result<i32> {
-    let p = load(scene)?;
+    let source = parallel_npd::scene::Source::resolve(scene, Kind::Scene)?;
+    let p = match parallel_npd::scene::open(&source) {
+        Ok(p) => p,
+        Err(parallel_npd::scene::SceneError::Field { .. }) => return describe_unchecked(&source),
+        Err(e) => return Err(e.into()),
+    };
     let sim = &p.scene().simulation;
     let json = serde_json::json!({
         "scene": p.name(),
@@ -169,6 +174,33 @@ pub(crate) fn describe(scene: &str) -> anyhow::Result<i32> {
     });
     out!("{}", serde_json::to_string_pretty(&json)?);
     Ok(0)
+}
+
+/// A scene that parses but does not validate: what resolves of it (its values, the robots,
+/// the joint angles at the start where reachable), then the errors; exit code 2.
+fn describe_unchecked(source: &parallel_npd::scene::Source) -> anyhow::Result<i32> {
+    let u = parallel_npd::scene::read_unchecked(source)?;
+    let ok_or_error = |r: &Result<parallel_npd::robot::Robot, _>| match r {
+        Ok(robot) => serde_json::json!(robot),
+        Err(e) => serde_json::json!({ "error": format!("{e}") }),
+    };
+    let x0 = nalgebra::Vector2::from(u.scene.initial.x);
+    let q0 = u.robot.as_ref().ok().and_then(|r| r.ik(&x0).ok());
+    let errors: Vec<String> = u.error.iter().map(|e| e.to_string()).collect();
+    let json = serde_json::json!({
+        "scene": source.display_name(),
+        "valid": false,
+        "values": u.scene,
+        "robot": ok_or_error(&u.robot),
+        "estimated": u.estimated.as_ref().map(ok_or_error),
+        "q0": q0.map(|q| q.as_slice().to_vec()),
+        "errors": errors,
+    });
+    out!("{}", serde_json::to_string_pretty(&json)?);
+    for e in &errors {
+        eprintln!("error: {e}");
+    }
+    Ok(crate::exit::INPUT)
 }
 
 /// Every shipped scene, sweep and suite with its description, by kind.

@@ -376,3 +376,35 @@ fn help_lists_the_exit_codes_and_every_subcommand_has_an_example() {
         );
     }
 }
+
+#[test]
+fn describe_shows_what_resolves_of_a_scene_that_does_not_validate() {
+    let dir = common::scratch("behaves", "describe_broken");
+    let scene = dir.join("broken.toml");
+    std::fs::write(
+        &scene,
+        "description = \"broken\"\n[robot]\npreset = \"paper\"\n[initial]\nx = [0.5, 0.5]\n\
+         [target]\nx = [0.1, 0.24]\n[controller]\nlaw = \"zero_torque\"\n[simulation]\n\
+         model = \"both\"\ndt = 0.001\ncontrol_period = 0.001\nduration = 1.0\n",
+    )
+    .unwrap();
+    let out = common::command_in(None)
+        .arg("describe")
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["valid"], false);
+    assert_eq!(v["robot"]["branches"].as_array().unwrap().len(), 3);
+    assert_eq!(v["values"]["initial"]["x"][0], 0.5);
+    let errors = v["errors"].as_array().unwrap();
+    assert!(
+        errors[0]
+            .as_str()
+            .unwrap()
+            .starts_with("`initial.x`: unreachable"),
+        "{v}"
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("`initial.x`"));
+}

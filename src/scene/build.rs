@@ -471,7 +471,7 @@ fn check_simulation(sim: &SimulationSpec) -> Result<usize, SceneError> {
     Ok(substeps as usize)
 }
 
-fn true_robot(spec: &RobotSpec) -> Result<Robot, SceneError> {
+pub(super) fn true_robot(spec: &RobotSpec) -> Result<Robot, SceneError> {
     let mut robot = match (&spec.preset, &spec.branches) {
         (Some(name), None) => Robot::preset(name)
             .ok_or_else(|| {
@@ -540,7 +540,7 @@ fn estimate_base(truth: &Robot, spec: &EstimateSpec) -> Result<RobotDescription,
     }
 }
 
-fn estimate(truth: &Robot, spec: Option<&EstimateSpec>) -> Result<Robot, SceneError> {
+pub(super) fn estimate(truth: &Robot, spec: Option<&EstimateSpec>) -> Result<Robot, SceneError> {
     let Some(spec) = spec else {
         return Ok(truth.clone());
     };

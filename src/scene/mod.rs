@@ -23,6 +23,39 @@ pub use spec::*;
 
 use std::path::Path;
 
+/// A scene file read but not validated: its values as written, the robots they resolve to
+/// where they do, and why the scene does not build (what `describe` shows of a broken scene).
+#[derive(Debug, Clone)]
+pub struct Unchecked {
+    /// The file's values.
+    pub scene: Scene,
+    /// The true robot, or why `[robot]` does not describe one.
+    pub robot: Result<crate::robot::Robot, SceneError>,
+    /// The controller's estimate, or why `[estimate]` fails (none when the robot fails).
+    pub estimated: Option<Result<crate::robot::Robot, SceneError>>,
+    /// Why the whole scene does not build, or none when it does.
+    pub error: Option<SceneError>,
+}
+
+/// Reads a scene without refusing what does not validate: an error only for a file that cannot
+/// be read or parsed.
+pub fn read_unchecked(source: &Source) -> Result<Unchecked, SceneError> {
+    let name = source.display_name();
+    let scene: Scene = parse_toml(&source.read()?, &name)?;
+    let robot = build::true_robot(&scene.robot);
+    let estimated = robot
+        .as_ref()
+        .ok()
+        .map(|r| build::estimate(r, scene.estimate.as_ref()));
+    let error = Prepared::new(scene.clone()).err();
+    Ok(Unchecked {
+        scene,
+        robot,
+        estimated,
+        error,
+    })
+}
+
 /// Reads and validates a scene file.
 pub fn load(path: &Path) -> Result<Prepared, SceneError> {
     open(&Source::File(path.to_path_buf()))
