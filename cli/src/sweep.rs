@@ -107,7 +107,7 @@ fn significant(x: f64) -> String {
 /// The exit code of a sweep error: 2 for input, the signal's for an interruption, 1 otherwise.
 fn fail(e: SweepError, stop: &Interrupts) -> anyhow::Result<i32> {
     let code = match &e {
-        SweepError::Interrupted { .. } => stop.exit_code(),
+        SweepError::Interrupted { .. } | SweepError::Stopped { .. } => stop.exit_code(),
         e if e.is_input() => 2,
         _ => 1,
     };
@@ -171,10 +171,23 @@ pub(crate) fn sweep(path: &str, req: Request, stop: &Interrupts) -> anyhow::Resu
     let summary_text = std::fs::read_to_string(opts.out.join("summary.json"))?;
     let summary: serde_json::Value = serde_json::from_str(&summary_text)?;
     report(&summary, &opts.out, req.json)?;
+    if stop.requested() {
+        eprintln!("interrupted: samples.csv and summary.json are complete, the figures left out");
+        return Ok(stop.exit_code());
+    }
     if req.record_worst > 0 {
         record_worst(&plan, &opts.out, req.record_worst)?;
     }
     Ok(0)
+}
+
+/// The signals, as the library's merge sees them.
+struct Signals<'a>(&'a Interrupts);
+
+impl parallel_npd::runner::Observer for Signals<'_> {
+    fn stop_requested(&self) -> bool {
+        self.0.requested()
+    }
 }
 
 /// `parallel-npd merge --out DIR SHARD_DIR...`
@@ -192,11 +205,18 @@ pub(crate) fn merge(
         };
         return fail(e, stop);
     };
-    let merged =
-        sweep::plan_of(first).and_then(|plan| sweep::merge(&plan, out, shards, plots_format));
+    let watch = Signals(stop);
+    let merged = sweep::plan_of(first)
+        .and_then(|plan| sweep::merge_observed(&plan, out, shards, plots_format, &watch));
     match merged {
         Ok(summary) => {
             report(&serde_json::to_value(&summary)?, out, json)?;
+            if stop.requested() {
+                eprintln!(
+                    "interrupted: samples.csv and summary.json are complete, the figures left out"
+                );
+                return Ok(stop.exit_code());
+            }
             Ok(0)
         }
         Err(e) => fail(e, stop),

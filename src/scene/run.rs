@@ -284,13 +284,22 @@ impl<'a> Run<'a> {
             &serde_json::to_string_pretty(&summaries).unwrap_or_default(),
         )?;
         let traces: Vec<Trace> = runs.iter().map(|r| r.trace.clone()).collect();
-        self.draw_figures(&traces)?;
+        let mut warnings = streams.warnings();
+        if !self.draw_figures(&traces, observer)? {
+            warnings.push("figures not drawn: a stop was asked before they were done".into());
+            if stop.is_finished() {
+                let t = traces.iter().filter_map(|t| t.samples.last()).map(|s| s.t);
+                stop = Stop::Interrupted {
+                    t: t.fold(0.0, f64::max),
+                };
+            }
+        }
         Ok(RunReport {
             scene: self.scene.name().to_string(),
             runs,
             stop,
             wall_s: start.elapsed().as_secs_f64(),
-            warnings: streams.warnings(),
+            warnings,
         })
     }
 
@@ -340,24 +349,31 @@ impl<'a> Run<'a> {
         Ok((ModelRun { summary, trace }, end.stop))
     }
 
-    fn draw_figures(&self, traces: &[Trace]) -> Result<(), RunError> {
+    /// Figs. 3 and 4, unless a stop is asked first (then false: not every figure drawn).
+    fn draw_figures(&self, traces: &[Trace], observer: &dyn Observer) -> Result<bool, RunError> {
         #[cfg(feature = "record")]
         if let Some((dir, format)) = &self.outputs.plots {
             let stem = self.stem();
             let ext = format.extension();
+            if observer.stop_requested() {
+                return Ok(false);
+            }
             crate::record::plot_error(
                 &dir.join(format!("{stem}_fig3_error.{ext}")),
                 &format!("{stem}: end-effector position error (Fig. 3)"),
                 traces,
             )?;
+            if observer.stop_requested() {
+                return Ok(false);
+            }
             crate::record::plot_path(
                 &dir.join(format!("{stem}_fig4_path.{ext}")),
                 &format!("{stem}: end-effector path (Fig. 4)"),
                 traces,
             )?;
         }
-        let _ = traces;
-        Ok(())
+        let _ = (traces, observer);
+        Ok(true)
     }
 
     /// The scene's name for output files: its file stem (`scene` when it has none that can be

@@ -111,7 +111,7 @@ pub fn execute(
             observer,
         )?;
     }
-    finalize(plan, dir, &opts.plots)?;
+    finalize_observed(plan, dir, &opts.plots, observer)?;
     Ok(total)
 }
 
@@ -288,6 +288,17 @@ fn poisoned() -> SweepError {
 /// Sorts the finished rows into `samples.csv` (by id, then law) and writes `summary.json` and
 /// the figures; the partial file is removed afterwards.
 pub fn finalize(plan: &SweepPlan, dir: &Path, plots: &str) -> Result<SweepSummary, SweepError> {
+    finalize_observed(plan, dir, plots, &())
+}
+
+/// [`finalize`], the figures left out when `observer` asks to stop before they are drawn
+/// (`samples.csv` and `summary.json` are written whatever happens).
+pub fn finalize_observed(
+    plan: &SweepPlan,
+    dir: &Path,
+    plots: &str,
+    observer: &dyn Observer,
+) -> Result<SweepSummary, SweepError> {
     let mut rows = finished_rows(plan, dir)?;
     let order: BTreeMap<&str, usize> = plan
         .laws
@@ -306,7 +317,9 @@ pub fn finalize(plan: &SweepPlan, dir: &Path, plots: &str) -> Result<SweepSummar
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
     std::fs::write(dir.join("summary.json"), text + "\n")
         .map_err(SweepError::output(dir.join("summary.json").display()))?;
-    super::plots::write_all(plan, &summary, &rows, dir, plots)?;
+    if !observer.stop_requested() {
+        super::plots::write_all(plan, &summary, &rows, dir, plots, observer)?;
+    }
     let partial = dir.join(PARTIAL);
     if partial.exists() {
         std::fs::remove_file(&partial).map_err(SweepError::output(partial.display()))?;
@@ -376,6 +389,18 @@ pub fn merge(
     shards: &[PathBuf],
     plots: &str,
 ) -> Result<SweepSummary, SweepError> {
+    merge_observed(plan, out, shards, plots, &())
+}
+
+/// [`merge`] that stops when `observer` asks: before `out` is written, nothing is (the error
+/// [`SweepError::Stopped`]); once `samples.csv` and `summary.json` are, the figures are left out.
+pub fn merge_observed(
+    plan: &SweepPlan,
+    out: &Path,
+    shards: &[PathBuf],
+    plots: &str,
+    observer: &dyn Observer,
+) -> Result<SweepSummary, SweepError> {
     check_merge_dirs(out, shards)?;
     let ours = Manifest::of(plan, Shard::ALL.pair());
     let mut rows = Vec::new();
@@ -414,6 +439,11 @@ pub fn merge(
                 ),
             ));
         }
+        if observer.stop_requested() {
+            return Err(SweepError::Stopped {
+                what: format!("merge: nothing written to {}", out.display()),
+            });
+        }
         rows.extend(read_rows(&dir.join(FINAL), plan)?);
     }
     let n = count.unwrap_or(0);
@@ -426,7 +456,7 @@ pub fn merge(
     std::fs::create_dir_all(out).map_err(SweepError::output(out.display()))?;
     ours.write(&out.join(MANIFEST))?;
     write_rows(&out.join(PARTIAL), plan, &rows)?;
-    finalize(plan, out, plots)
+    finalize_observed(plan, out, plots, observer)
 }
 
 /// The plan a shard directory was written by: its sweep file (from the manifest) with the

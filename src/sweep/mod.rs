@@ -18,7 +18,10 @@ mod store;
 mod summary;
 
 pub use draw::{Draw, MAX_TRIES, Rejection};
-pub use exec::{MAX_THREADS, RunOptions, Shard, execute, finalize, merge, plan_of, thread_pool};
+pub use exec::{
+    MAX_THREADS, RunOptions, Shard, execute, finalize, finalize_observed, merge, merge_observed,
+    plan_of, thread_pool,
+};
 pub use outcome::{Outcome, OutcomeSink};
 pub use params::{Dist, Gain, PARAM_NAMES, Param, Vary};
 pub use plan::{MAX_SAMPLES, SweepPlan};
@@ -63,6 +66,12 @@ pub enum SweepError {
         what: String,
         /// Why.
         reason: String,
+    },
+    /// Stopped on request before anything was written.
+    #[error("interrupted: {what}")]
+    Stopped {
+        /// What was not done.
+        what: String,
     },
     /// Stopped on request; the finished samples are kept.
     #[error("interrupted with {done} of {total} samples done; `--resume` finishes the sweep")]

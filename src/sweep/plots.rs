@@ -176,9 +176,16 @@ pub(super) fn write_all(
     rows: &[Outcome],
     dir: &Path,
     ext: &str,
+    observer: &dyn crate::runner::Observer,
 ) -> Result<(), SweepError> {
     for v in &plan.vary {
+        if observer.stop_requested() {
+            return Ok(());
+        }
         success_figure(plan, summary, v, dir, ext)?;
+    }
+    if observer.stop_requested() {
+        return Ok(());
     }
     ecdf_figure(plan, rows, dir, ext)?;
     let varies = |p| plan.vary.iter().any(|v| v.param == p);
