@@ -6,7 +6,6 @@
 use super::{OutputKind, RecordError, io_failed};
 use crate::runner::{ModelKind, Sample, Trace};
 use std::fs::File;
-use std::io::BufWriter;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -16,20 +15,18 @@ pub(crate) fn estimated_csv_bytes(samples: f64, m: usize) -> f64 {
     samples * 17.0 * (12.0 + m as f64)
 }
 
-/// A CSV writer's error: a file error (with its kind) when the file failed underneath.
-fn csv_failed(what: &str) -> impl Fn(csv::Error) -> RecordError + '_ {
-    move |e| {
-        let kind = match e.kind() {
-            csv::ErrorKind::Io(io) => OutputKind::File(io.kind()),
-            _ => OutputKind::Csv,
-        };
-        RecordError::new(kind, what, e.to_string())
-    }
-}
+/// Rows waiting to be written: they go to the file whole, at least once a second and whenever
+/// this many bytes are waiting.
+const PENDING_BYTES: usize = 64 * 1024;
 
-/// A CSV file written one sample at a time.
+/// A CSV file written one sample at a time. Rows reach the file whole (each write holds only
+/// complete lines), so a reader of a killed run's file sees complete rows only. Numbers are the
+/// shortest text that reads back as the same `f64`; a value that is not finite (the last sample
+/// of a run stopped on a non-finite state) is an empty cell. The file is locked while it is
+/// written: a second writer of the same path is refused.
 pub struct CsvStream {
-    writer: csv::Writer<BufWriter<File>>,
+    file: File,
+    pending: String,
     name: String,
     last_flush: Instant,
 }
@@ -38,8 +35,7 @@ impl CsvStream {
     /// Creates `path` and writes the header for `m` actuators.
     pub fn create(path: &Path, m: usize) -> Result<Self, RecordError> {
         let name = path.display().to_string();
-        let file = File::create(path).map_err(io_failed(&name))?;
-        let mut writer = csv::Writer::from_writer(BufWriter::new(file));
+        let file = open_locked(path, &name)?;
         let mut header: Vec<String> = ["model", "t", "x", "y", "vx", "vy", "ex", "ey"]
             .iter()
             .map(|s| s.to_string())
@@ -55,17 +51,27 @@ impl CsvStream {
             ]
             .map(String::from),
         );
-        writer.write_record(&header).map_err(csv_failed(&name))?;
-        Ok(Self {
-            writer,
+        let mut stream = Self {
+            file,
+            pending: header.join(",") + "\n",
             name,
             last_flush: Instant::now(),
-        })
+        };
+        stream.flush()?;
+        Ok(stream)
     }
 
-    /// One row; flushed to the file when a second has passed since the last flush.
+    /// One row; written to the file when a second has passed since the last write.
     pub fn write(&mut self, model: ModelKind, s: &Sample) -> Result<(), RecordError> {
-        let mut row = vec![model.to_string()];
+        use std::fmt::Write as _;
+        let p = &mut self.pending;
+        let _ = write!(p, "{model}");
+        let mut num = |v: Option<f64>| match v {
+            Some(v) if v.is_finite() => {
+                let _ = write!(p, ",{v:e}");
+            }
+            _ => p.push(','),
+        };
         let nums = [
             s.t,
             s.x[0],
@@ -75,27 +81,66 @@ impl CsvStream {
             s.x_d[0] - s.x[0],
             s.x_d[1] - s.x[1],
         ];
-        let num = |v: &f64| format!("{v:.9e}");
-        row.extend(nums.iter().map(num));
-        row.extend(s.tau.iter().map(num));
-        row.push(s.loop_gap.as_ref().map_or(String::new(), num));
-        row.extend([s.cond_s, s.weights_norm()].iter().map(num));
-        row.push(s.lyapunov.map_or(String::new(), |v| num(&v.total())));
-        row.push(num(&s.internal_force));
-        self.writer
-            .write_record(&row)
-            .map_err(csv_failed(&self.name))?;
-        if self.last_flush.elapsed() >= Duration::from_secs(1) {
+        nums.iter().for_each(|v| num(Some(*v)));
+        s.tau.iter().for_each(|v| num(Some(*v)));
+        num(s.loop_gap);
+        num(Some(s.cond_s));
+        num(Some(s.weights_norm()));
+        num(s.lyapunov.map(|l| l.total()));
+        num(Some(s.internal_force));
+        p.push('\n');
+        if self.pending.len() >= PENDING_BYTES
+            || self.last_flush.elapsed() >= Duration::from_secs(1)
+        {
             self.flush()?;
         }
         Ok(())
     }
 
-    /// Everything written so far, on disk.
+    /// Every row written so far, on disk.
     pub fn flush(&mut self) -> Result<(), RecordError> {
+        use std::io::Write as _;
         self.last_flush = Instant::now();
-        self.writer.flush().map_err(io_failed(&self.name))
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        self.file
+            .write_all(self.pending.as_bytes())
+            .map_err(io_failed(&self.name))?;
+        self.pending.clear();
+        Ok(())
     }
+}
+
+impl Drop for CsvStream {
+    fn drop(&mut self) {
+        let _ = self.flush();
+    }
+}
+
+/// `path` created (emptied) for writing, locked against a second writer: an error naming the
+/// file when another process (or stream) writes it.
+fn open_locked(path: &Path, name: &str) -> Result<File, RecordError> {
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(path)
+        .map_err(io_failed(name))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            return Err(RecordError::new(
+                OutputKind::File(std::io::ErrorKind::ResourceBusy),
+                name,
+                "another run is writing this file (it is locked); give this run another path"
+                    .to_string(),
+            ));
+        }
+        Err(std::fs::TryLockError::Error(e)) => return Err(io_failed(name)(e)),
+    }
+    file.set_len(0).map_err(io_failed(name))?;
+    Ok(file)
 }
 
 /// Writes the traces to `path`.

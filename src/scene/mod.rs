@@ -15,6 +15,7 @@ mod sensing;
 mod spec;
 
 pub use build::{MAX_STEPS, Prepared, SceneError};
+
 pub use catalog::{Kind, Shipped, Source};
 pub use compare::Comparison;
 pub use registry::{LawContext, Registry, RegistryError, registered_laws};
@@ -66,12 +67,35 @@ pub fn open(source: &Source) -> Result<Prepared, SceneError> {
     parse(&source.read()?, &source.display_name())
 }
 
-/// The text of a scene, sweep or suite file, or an error naming it.
+/// The largest scene, sweep or suite file read, bytes: the shipped ones are under 5 KB; a file
+/// above this is not a scene (a log, a device, a mistaken path).
+pub const MAX_FILE_BYTES: u64 = 4 * 1024 * 1024;
+
+/// The text of a scene, sweep or suite file, or an error naming it: a regular file of at most
+/// [`MAX_FILE_BYTES`], read with that cap whatever its reported size.
 pub(crate) fn read_text(path: &Path) -> Result<String, SceneError> {
-    std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+    use std::io::Read as _;
+    let io = |reason: String| SceneError::Io {
         file: path.display().to_string(),
-        reason: e.to_string(),
-    })
+        reason,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(io(
+            "not a regular file (a directory, a device or a pipe)".into()
+        ));
+    }
+    let file = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
+    let mut bytes = Vec::new();
+    file.take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| io(e.to_string()))?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(io(format!(
+            "larger than {MAX_FILE_BYTES} bytes: not a scene, sweep or suite file"
+        )));
+    }
+    String::from_utf8(bytes).map_err(|e| io(format!("not UTF-8 text: {e}")))
 }
 
 /// Parses and validates scene text; `file` names it in errors. A type error names the field

@@ -87,6 +87,7 @@ pub fn execute(
     observer: &dyn Observer,
 ) -> Result<u64, SweepError> {
     let dir = &opts.out;
+    let _held = DirLock::acquire(dir)?;
     prepare_dir(plan, opts)?;
     preflight(plan)?;
     let partial = dir.join(PARTIAL);
@@ -129,6 +130,57 @@ fn finished_rows(plan: &SweepPlan, dir: &Path) -> Result<Vec<Outcome>, SweepErro
         .into_iter()
         .filter(|o| count.get(&o.id) == Some(&plan.laws.len()))
         .collect())
+}
+
+/// The lock file of a sweep directory.
+const LOCK: &str = ".lock";
+
+/// A sweep directory held for one process: an advisory lock on `DIR/.lock` (the OS releases it
+/// when the process ends, however it ends), with the holder's process id written in it.
+pub struct DirLock {
+    _file: std::fs::File,
+}
+
+impl DirLock {
+    /// Takes `dir` (created if it does not exist), or names the process that holds it.
+    pub fn acquire(dir: &Path) -> Result<Self, SweepError> {
+        use std::io::{Read as _, Seek as _, Write as _};
+        std::fs::create_dir_all(dir).map_err(SweepError::output(dir.display()))?;
+        let path = dir.join(LOCK);
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(SweepError::output(path.display()))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let mut holder = String::new();
+                let _ = file.read_to_string(&mut holder);
+                let holder = holder.trim();
+                let holder = if holder.is_empty() { "unknown" } else { holder };
+                return Err(SweepError::field(
+                    "--out",
+                    format!(
+                        "{} is in use by another sweep, resume or merge (process {holder}):                          wait for it to end, or choose another directory",
+                        dir.display()
+                    ),
+                ));
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(SweepError::output(path.display())(e));
+            }
+        }
+        let pid = std::process::id().to_string();
+        let written = file
+            .set_len(0)
+            .and_then(|_| file.rewind())
+            .and_then(|_| file.write_all(pid.as_bytes()));
+        written.map_err(SweepError::output(path.display()))?;
+        Ok(Self { _file: file })
+    }
 }
 
 fn prepare_dir(plan: &SweepPlan, opts: &RunOptions) -> Result<(), SweepError> {
@@ -453,7 +505,7 @@ pub fn merge_observed(
             format!("{} of {n} shards given", seen.len()),
         ));
     }
-    std::fs::create_dir_all(out).map_err(SweepError::output(out.display()))?;
+    let _held = DirLock::acquire(out)?;
     ours.write(&out.join(MANIFEST))?;
     write_rows(&out.join(PARTIAL), plan, &rows)?;
     finalize_observed(plan, out, plots, observer)

@@ -19,8 +19,8 @@ mod summary;
 
 pub use draw::{Draw, MAX_TRIES, Rejection};
 pub use exec::{
-    MAX_THREADS, RunOptions, Shard, execute, finalize, finalize_observed, merge, merge_observed,
-    plan_of, thread_pool,
+    DirLock, MAX_THREADS, RunOptions, Shard, execute, finalize, finalize_observed, merge,
+    merge_observed, plan_of, thread_pool,
 };
 pub use outcome::{Outcome, OutcomeSink};
 pub use params::{Dist, Gain, PARAM_NAMES, Param, Vary};

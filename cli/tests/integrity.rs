@@ -1,0 +1,230 @@
+//! Killed at any moment, a run's CSV holds only complete rows; two runs writing one CSV: the
+//! second is refused.
+
+mod common;
+
+use common::{command_in, scratch};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+/// Every line of `text` after the header has the header's cells, each a number or empty.
+fn complete_rows(text: &str) -> usize {
+    let mut lines = text.lines();
+    let width = lines.next().map_or(0, |h| h.split(',').count());
+    assert!(width > 10, "no header in {text:?}");
+    let mut n = 0;
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells.len(), width, "a cut row: {line:?}");
+        for c in &cells[1..] {
+            assert!(
+                c.is_empty() || c.parse::<f64>().is_ok(),
+                "a cut number: {c:?} in {line:?}"
+            );
+        }
+        n += 1;
+    }
+    assert!(
+        text.is_empty() || text.ends_with('\n'),
+        "the file ends inside a row"
+    );
+    n
+}
+
+#[test]
+fn sigkill_at_any_moment_leaves_only_complete_rows() {
+    let dir = scratch("integrity", "kill");
+    let mut rows_seen = 0;
+    // Kill after different times: before the first write, during, and late.
+    for (k, wait_ms) in [150u64, 400, 700, 1100, 1600].iter().enumerate() {
+        let csv = dir.join(format!("run{k}.csv"));
+        let mut child = command_in(None)
+            .args([
+                "run",
+                "tuned",
+                "--model",
+                "engine",
+                "--duration",
+                "300",
+                "--no-outputs",
+            ])
+            .args(["--record-every", "1", "--csv"])
+            .arg(&csv)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_millis(*wait_ms) {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        common::send_signal(&child, "KILL");
+        let _ = child.wait();
+        let text = std::fs::read_to_string(&csv).unwrap_or_default();
+        if !text.is_empty() {
+            rows_seen += complete_rows(&text);
+        }
+    }
+    assert!(
+        rows_seen > 100,
+        "the runs wrote {rows_seen} rows before they were killed"
+    );
+}
+
+#[test]
+fn a_second_run_writing_the_same_csv_is_refused() {
+    let dir = scratch("integrity", "two_writers");
+    let csv = dir.join("shared.csv");
+    let mut first = command_in(None)
+        .args([
+            "run",
+            "tuned",
+            "--model",
+            "engine",
+            "--duration",
+            "300",
+            "--no-outputs",
+            "--csv",
+        ])
+        .arg(&csv)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !(csv.exists() && std::fs::metadata(&csv).map_or(0, |m| m.len()) > 0)
+        && start.elapsed() < Duration::from_secs(20)
+    {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let second = command_in(None)
+        .args([
+            "run",
+            "tuned",
+            "--model",
+            "analytic",
+            "--duration",
+            "1",
+            "--no-outputs",
+            "--csv",
+        ])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    common::send_signal(&first, "TERM");
+    let _ = first.wait();
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("shared.csv") && err.contains("another run is writing this file"),
+        "{err}"
+    );
+    // The first run's rows are intact, none of the second's among them.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(complete_rows(&text) > 0);
+    assert!(!text.contains("\nanalytic,"));
+}
+
+#[test]
+fn a_device_or_a_huge_file_is_refused_at_once() {
+    let dir = scratch("integrity", "inputs");
+    let zero = dir.join("zero.toml");
+    std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+    let big = dir.join("big.toml");
+    std::fs::write(&big, vec![b'#'; 5 * 1024 * 1024]).unwrap();
+    let sweep = dir.join("sweep.toml");
+    std::fs::write(&sweep, "description = \"x\"\nscene = \"zero.toml\"\n").unwrap();
+    for (args, expected) in [
+        (
+            vec!["check".to_string(), zero.display().to_string()],
+            "not a regular file",
+        ),
+        (
+            vec!["check".to_string(), big.display().to_string()],
+            "larger than 4194304 bytes",
+        ),
+        (
+            vec![
+                "sweep".into(),
+                sweep.display().to_string(),
+                "--out".into(),
+                dir.join("out").display().to_string(),
+            ],
+            "not a regular file",
+        ),
+    ] {
+        let start = Instant::now();
+        let out = command_in(None).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "{args:?} took {:?}",
+            start.elapsed()
+        );
+    }
+}
+
+#[test]
+fn a_second_sweep_on_a_directory_in_use_is_refused_with_the_holder_named() {
+    let dir = scratch("integrity", "locked");
+    let out = dir.join("out");
+    let mut first = command_in(None)
+        .args([
+            "sweep",
+            "payload",
+            "--samples",
+            "5000",
+            "--threads",
+            "1",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !out.join("sweep.json").exists() && start.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let second = command_in(None)
+        .args(["sweep", "payload", "--samples", "5000", "--resume", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let merge = command_in(None)
+        .args(["merge", "--out"])
+        .arg(&out)
+        .arg(dir.join("no_such_shard"))
+        .output()
+        .unwrap();
+    common::send_signal(&first, "TERM");
+    let _ = first.wait();
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(2), "{err}");
+    let holder = format!("(process {})", first.id());
+    assert!(
+        err.contains("is in use by another sweep") && err.contains(&holder),
+        "{err}"
+    );
+    assert_ne!(merge.status.code(), Some(0));
+    // Once the first has ended, the directory is free: the resume runs (briefly: a signal).
+    let resumed = command_in(None)
+        .args([
+            "sweep",
+            "payload",
+            "--samples",
+            "5000",
+            "--resume",
+            "--duration",
+            "0.01",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&resumed.stderr);
+    assert!(!err.contains("is in use"), "{err}");
+}
