@@ -228,3 +228,122 @@ fn a_second_sweep_on_a_directory_in_use_is_refused_with_the_holder_named() {
     let err = String::from_utf8_lossy(&resumed.stderr);
     assert!(!err.contains("is in use"), "{err}");
 }
+
+/// `samples.csv` of `dir` without its `wall_s` column (the only one that differs between runs).
+fn samples_without_wall_time(dir: &std::path::Path) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let wall = header.iter().position(|c| *c == "wall_s").unwrap();
+    std::iter::once(header.join(","))
+        .chain(lines.map(|l| {
+            let mut cells: Vec<&str> = l.split(',').collect();
+            cells.remove(wall);
+            cells.join(",")
+        }))
+        .collect()
+}
+
+fn sweep(out: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    command_in(None)
+        .args([
+            "sweep",
+            "payload",
+            "--samples",
+            "6",
+            "--duration",
+            "0.3",
+            "--threads",
+            "1",
+        ])
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_resume_that_finds_a_sample_missing_keeps_every_other_one() {
+    let dir = scratch("integrity", "resume_missing");
+    let clean = dir.join("clean");
+    assert!(sweep(&clean, &[]).status.success());
+    let damaged = dir.join("damaged");
+    assert!(sweep(&damaged, &[]).status.success());
+    // Cut sample 3's rows out of the finished file.
+    let text = std::fs::read_to_string(damaged.join("samples.csv")).unwrap();
+    let kept: Vec<&str> = text.lines().filter(|l| !l.starts_with("3,")).collect();
+    std::fs::write(damaged.join("samples.csv"), kept.join("\n") + "\n").unwrap();
+    let out = sweep(&damaged, &["--resume"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        samples_without_wall_time(&damaged),
+        samples_without_wall_time(&clean)
+    );
+}
+
+#[test]
+fn a_damaged_or_foreign_shard_is_refused_naming_what_is_wrong() {
+    let dir = scratch("integrity", "merge_damaged");
+    let shards: Vec<_> = (1..=2).map(|k| dir.join(format!("s{k}"))).collect();
+    for (k, s) in shards.iter().enumerate() {
+        assert!(
+            sweep(s, &["--shard", &format!("{}/2", k + 1)])
+                .status
+                .success()
+        );
+    }
+    let merge = |out: &str| {
+        command_in(None)
+            .args(["merge", "--out"])
+            .arg(dir.join(out))
+            .args(&shards)
+            .output()
+            .unwrap()
+    };
+    let csv = shards[1].join("samples.csv");
+    let good = std::fs::read_to_string(&csv).unwrap();
+    let cases: [(&str, String, &str); 3] = [
+        (
+            "cut",
+            good.lines()
+                .take(good.lines().count() - 1)
+                .collect::<Vec<_>>()
+                .join("\n")
+                + "\n",
+            "are missing or incomplete",
+        ),
+        (
+            "law",
+            good.replacen(",pd_exact_gravity,", ",pd_renamed,", 1),
+            "is not one of this sweep's",
+        ),
+        ("values", edit_first_value(&good), "are not this sweep's"),
+    ];
+    for (name, text, expected) in cases {
+        std::fs::write(&csv, &text).unwrap();
+        let out = merge(name);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(
+            err.contains(expected) && err.contains("s2"),
+            "{name}: {err}"
+        );
+    }
+    std::fs::write(&csv, good).unwrap();
+    assert!(merge("ok").status.success());
+}
+
+/// The first data row with its first swept value changed in its last digits.
+fn edit_first_value(text: &str) -> String {
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut cells: Vec<String> = lines[1].split(',').map(str::to_string).collect();
+    let v: f64 = cells[3].parse().unwrap();
+    cells[3] = (v * (1.0 + 1e-12)).to_string();
+    lines[1] = cells.join(",");
+    lines.join("\n") + "\n"
+}

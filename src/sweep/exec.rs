@@ -93,14 +93,17 @@ pub fn execute(
     let partial = dir.join(PARTIAL);
     let done_rows = finished_rows(plan, dir)?;
     let done: HashSet<u64> = done_rows.iter().map(|o| o.id).collect();
-    if !dir.join(FINAL).exists() || partial.exists() {
-        write_rows(&partial, plan, &done_rows)?;
-    }
     let ids: Vec<u64> = (0..plan.total())
         .filter(|id| opts.shard.contains(*id))
         .collect();
     let total = ids.len() as u64;
     let pending: Vec<u64> = ids.into_iter().filter(|id| !done.contains(id)).collect();
+    // New rows are appended to the partial file: it starts as every finished sample, whether
+    // they were in a partial file or in a finished samples.csv (a resume that found a sample
+    // missing there must not lose the others).
+    if !dir.join(FINAL).exists() || partial.exists() || !pending.is_empty() {
+        write_rows(&partial, plan, &done_rows)?;
+    }
     if !pending.is_empty() {
         run_pending(
             plan,
@@ -433,6 +436,60 @@ fn check_merge_dirs(out: &Path, shards: &[PathBuf]) -> Result<(), SweepError> {
     Ok(())
 }
 
+/// A finished shard's rows are exactly its samples: every id its own, every sample with a row
+/// per law, none missing.
+fn check_shard_rows(
+    plan: &SweepPlan,
+    dir: &Path,
+    shard: Shard,
+    rows: &[super::Outcome],
+) -> Result<(), SweepError> {
+    let file = dir.join(FINAL).display().to_string();
+    let bad = |reason: String| SweepError::field("merge", format!("{file}: {reason}"));
+    if let Some(o) = rows.iter().find(|o| !shard.contains(o.id)) {
+        return Err(bad(format!(
+            "sample {} is not in shard {}/{}: a file of another shard",
+            o.id,
+            shard.pair()[0],
+            shard.pair()[1]
+        )));
+    }
+    let mut count: BTreeMap<u64, usize> = BTreeMap::new();
+    rows.iter()
+        .for_each(|o| *count.entry(o.id).or_insert(0) += 1);
+    let expected = (0..plan.total()).filter(|id| shard.contains(*id));
+    let missing: Vec<u64> = expected
+        .filter(|id| count.get(id) != Some(&plan.laws.len()))
+        .take(5)
+        .collect();
+    if !missing.is_empty() {
+        return Err(bad(format!(
+            "samples {missing:?} are missing or incomplete: the file was cut or damaged; \
+             run the shard again with --resume"
+        )));
+    }
+    // Each sample's values are drawn again from the seed and its id: a row of another seed or
+    // sweep, or an edited one, does not match.
+    let same = |a: &[f64], b: &[f64]| {
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+    };
+    let mut checked = std::collections::HashSet::new();
+    for o in rows.iter().filter(|o| checked.insert(o.id)) {
+        let draw = plan.draw(o.id)?;
+        if !same(&draw.values, &o.values) || draw.rejected != o.rejected_draws {
+            return Err(bad(format!(
+                "sample {}: its drawn values {:?} are not this sweep's {:?} (another seed or \
+                 sweep, or an edited file)",
+                o.id, o.values, draw.values
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Joins finished shard directories of one sweep into `out`: the same `samples.csv` and
 /// `summary.json` as one run of the whole sweep.
 pub fn merge(
@@ -496,7 +553,10 @@ pub fn merge_observed(
                 what: format!("merge: nothing written to {}", out.display()),
             });
         }
-        rows.extend(read_rows(&dir.join(FINAL), plan)?);
+        let shard = Shard::new(m.shard[0], m.shard[1])?;
+        let theirs = read_rows(&dir.join(FINAL), plan)?;
+        check_shard_rows(plan, dir, shard, &theirs)?;
+        rows.extend(theirs);
     }
     let n = count.unwrap_or(0);
     if seen.len() as u64 != n {

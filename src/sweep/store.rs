@@ -140,13 +140,41 @@ pub fn read_rows(path: &Path, plan: &SweepPlan) -> Result<Vec<Outcome>, SweepErr
         )));
     }
     let mut rows = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for (line, r) in reader.records().enumerate() {
         let r = r.map_err(|e| bad(e.to_string()))?;
         let o = parse_row(&r, plan.vary.len())
-            .ok_or_else(|| bad(format!("row {} cannot be read", line + 2)))?;
+            .ok_or_else(|| bad(format!("line {} cannot be read", line + 2)))?;
+        if let Some(why) = foreign(&o, plan, &mut seen) {
+            let at = path.display().to_string();
+            return Err(SweepError::field(at, format!("line {}: {why}", line + 2)));
+        }
         rows.push(o);
     }
     Ok(rows)
+}
+
+/// Why a row cannot be this sweep's: an id out of range, a law it does not run, a
+/// (sample, law) seen twice.
+fn foreign(
+    o: &Outcome,
+    plan: &SweepPlan,
+    seen: &mut std::collections::HashSet<(u64, String)>,
+) -> Option<String> {
+    if o.id >= plan.total() {
+        return Some(format!(
+            "sample {} is out of this sweep's range 0..{}",
+            o.id,
+            plan.total()
+        ));
+    }
+    if !plan.laws.iter().any(|(name, _)| *name == o.law) {
+        return Some(format!("the law `{}` is not one of this sweep's", o.law));
+    }
+    if !seen.insert((o.id, o.law.clone())) {
+        return Some(format!("sample {} of `{}` appears twice", o.id, o.law));
+    }
+    None
 }
 
 /// Writes `rows` as a whole CSV file (atomically: a temporary file, then a rename).
