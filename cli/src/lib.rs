@@ -92,13 +92,13 @@ enum Command {
         #[arg(long, value_parser = clap::builder::ValueParser::new(str::parse::<ModelChoice>))]
         model: Option<ModelChoice>,
         /// Override the scene's duration, s.
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = crate::finite)]
         duration: Option<f64>,
         /// Record every N steps (default: the scene's, or every 10 ms).
         #[arg(long)]
         record_every: Option<usize>,
         /// Largest estimated size of all outputs together, bytes; a run past it does not start.
-        #[arg(long, default_value_t = 2e9, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 2e9, allow_negative_numbers = true, value_parser = crate::finite)]
         max_output: f64,
         #[command(flatten)]
         out: Outputs,
@@ -111,7 +111,7 @@ enum Command {
         /// Scene file, or the name of a shipped scene.
         scene: String,
         /// Override the duration, s.
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = crate::finite)]
         duration: Option<f64>,
         /// JSON output.
         #[arg(long)]
@@ -121,7 +121,7 @@ enum Command {
         rrd: Option<PathBuf>,
         /// The largest engine-minus-analytic distance of the end effector that still agrees, m
         /// (the published bands are 4 um to 0.4 mm; default 1 mm).
-        #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true, value_parser = crate::finite)]
         max_dx: f64,
     },
     /// Validate a scene and print the Theorem 4 report, at X_d and worst along a run of the
@@ -131,7 +131,7 @@ enum Command {
         /// Scene file, or the name of a shipped scene.
         scene: String,
         /// Length of the analytic run for the worst case, s (default: the scene's; 0 skips it).
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_negative_numbers = true, value_parser = crate::finite)]
         duration: Option<f64>,
     },
     /// Print what a scene resolves to, as JSON: the true and estimated robots, X(t0), the
@@ -204,6 +204,15 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// A number argument: finite (a NaN or an infinity is refused, not carried into a run).
+pub(crate) fn finite(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) => Err(format!("`{v}` is not a finite number")),
+        Err(e) => Err(format!("`{s}`: {e}")),
+    }
 }
 
 pub(crate) fn parse_model_kind(s: &str) -> Result<ModelKind, String> {

@@ -24,7 +24,7 @@ pub(crate) struct Request {
     #[arg(long, value_parser = crate::parse_model_kind)]
     pub model: Option<ModelKind>,
     /// Length of each run, s (overrides the file's).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_negative_numbers = true, value_parser = crate::finite)]
     pub duration: Option<f64>,
     /// Output directory (default: out/sweeps/NAME).
     #[arg(long)]
@@ -44,6 +44,9 @@ pub(crate) struct Request {
     /// Print summary.json instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Largest estimated size of the sweep's files, bytes; a sweep past it does not start.
+    #[arg(long, default_value_t = 2e9, allow_negative_numbers = true, value_parser = crate::finite)]
+    pub max_output: f64,
 }
 
 struct Bar<'a> {
@@ -146,6 +149,19 @@ pub(crate) fn sweep(path: &str, req: Request, stop: &Interrupts) -> anyhow::Resu
             .out
             .clone()
             .unwrap_or_else(|| Path::new("out/sweeps").join(&plan.name));
+        let estimate = plan.estimated_output_bytes(shard);
+        if estimate > req.max_output {
+            return Err(SweepError::Field {
+                path: "--max-output".into(),
+                reason: format!(
+                    "the sweep's files would take about {estimate:.2e} bytes ({} samples x {} laws), \
+                     more than --max-output = {:.2e}; raise --max-output or draw fewer samples",
+                    plan.total(),
+                    plan.laws.len(),
+                    req.max_output
+                ),
+            });
+        }
         let opts = RunOptions {
             threads: req.threads,
             out,

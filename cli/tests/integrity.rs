@@ -347,3 +347,40 @@ fn edit_first_value(text: &str) -> String {
     lines[1] = cells.join(",");
     lines.join("\n") + "\n"
 }
+
+#[test]
+fn numbers_must_be_finite_and_a_sweep_past_max_output_does_not_start() {
+    for args in [
+        vec!["run", "tuned", "--max-output", "nan"],
+        vec!["compare", "tuned", "--duration", "inf"],
+        vec!["check", "tuned", "--duration", "NaN"],
+        vec!["sweep", "payload", "--duration", "-inf"],
+    ] {
+        let out = command_in(None).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("is not a finite number"), "{args:?}: {err}");
+    }
+    let dir = scratch("integrity", "max_output");
+    let start = Instant::now();
+    let out = command_in(None)
+        .args([
+            "sweep",
+            "payload",
+            "--samples",
+            "10000000",
+            "--max-output",
+            "1e8",
+            "--out",
+        ])
+        .arg(dir.join("never"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("would take about 1.68e10 bytes (10000000 samples x 4 laws)"),
+        "{err}"
+    );
+    assert!(!dir.join("never").exists() && start.elapsed() < Duration::from_secs(5));
+}

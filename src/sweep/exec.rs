@@ -52,7 +52,8 @@ impl Shard {
         id % self.count == self.index - 1
     }
 
-    fn pair(self) -> [u64; 2] {
+    /// `[index, count]`: shard `index` of `count`.
+    pub fn pair(self) -> [u64; 2] {
         [self.index, self.count]
     }
 }

@@ -185,6 +185,16 @@ impl SweepPlan {
         self.cells().saturating_mul(self.per_cell)
     }
 
+    /// Bytes the sweep's files take on disk at most for `shard`'s samples: a row per sample and
+    /// law of about 10 bytes per column (8 measured on the shipped sweeps), held twice while the
+    /// final `samples.csv` replaces the partial one, and a megabyte for the summary and figures.
+    pub fn estimated_output_bytes(&self, shard: super::Shard) -> f64 {
+        let [_, parts] = shard.pair();
+        let samples = (self.total() as f64 / parts as f64).ceil();
+        let row = 10.0 * super::columns(self).len() as f64;
+        2.0 * samples * self.laws.len() as f64 * row + 1e6
+    }
+
     /// The grid values of sample `id` (None for the random parameters).
     pub fn grid_values(&self, id: u64) -> Vec<Option<f64>> {
         let mut cell = id / self.per_cell.max(1);
