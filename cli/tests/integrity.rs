@@ -354,7 +354,7 @@ fn numbers_must_be_finite_and_a_sweep_past_max_output_does_not_start() {
         vec!["run", "tuned", "--max-output", "nan"],
         vec!["compare", "tuned", "--duration", "inf"],
         vec!["check", "tuned", "--duration", "NaN"],
-        vec!["sweep", "payload", "--duration", "-inf"],
+        vec!["sweep", "payload", "--duration=-inf"],
     ] {
         let out = command_in(None).args(&args).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
