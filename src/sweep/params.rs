@@ -96,6 +96,20 @@ pub enum Gain {
     Gamma,
 }
 
+impl Gain {
+    /// Its unit in scene files.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Gain::Kp => "N/m",
+            Gain::Kd => "N m s/rad",
+            Gain::Kq => "N m/rad",
+            Gain::Omega => "rad/s",
+            Gain::Gamma => "1/(s m^2)",
+            _ => "1",
+        }
+    }
+}
+
 /// Every parameter name a sweep file may use, with its meaning.
 pub const PARAM_NAMES: [(&str, Param); 37] = [
     ("estimate.lengths", Param::EstimateLengths),
@@ -138,6 +152,25 @@ pub const PARAM_NAMES: [(&str, Param); 37] = [
 ];
 
 impl Param {
+    /// The unit of a swept value, as an axis label shows it (`1` for relative errors, factors
+    /// and counts).
+    pub fn unit(self) -> &'static str {
+        match self {
+            Param::EstimateLengths | Param::RobotLengths => "1 (relative)",
+            Param::RobotMasses | Param::RobotInertias | Param::RobotCom => "1 (factor)",
+            Param::DisturbanceScale => "1 (factor)",
+            Param::RobotBaseRotation => "rad",
+            Param::RobotPayload => "kg",
+            Param::RobotFrictionActive | Param::RobotFrictionPassive => "N m s/rad",
+            Param::ControlPeriod | Param::CameraPeriod | Param::ActuatorLag => "s",
+            Param::DisturbanceStart => "s",
+            Param::CameraLatency => "frames",
+            Param::EncoderNoise => "rad",
+            Param::Gain(g) => g.unit(),
+            _ => "m",
+        }
+    }
+
     /// The scene section whose errors a rejected draw blames on this parameter.
     pub fn section(self) -> &'static str {
         match self {

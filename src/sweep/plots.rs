@@ -39,6 +39,8 @@ fn log_axis(dist: &super::params::Dist) -> bool {
 /// Success rate against one swept value.
 struct SuccessFigure<'a> {
     name: &'a str,
+    /// The tolerance settling is judged by, m.
+    tolerance: f64,
     /// Per law: (bin centre, rate, interval).
     series: Vec<(String, RatePoints)>,
 }
@@ -47,7 +49,11 @@ impl Figure for SuccessFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError> {
         let xs = self.series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0));
         let (lo, hi) = range(xs);
-        let title = format!("Settled within tolerance against {}", self.name);
+        let title = format!(
+            "Settled within {} mm against {} (bars: Wilson 95 % interval)",
+            1e3 * self.tolerance,
+            self.name
+        );
         let mut chart = axes(
             &root,
             &title,
@@ -89,7 +95,7 @@ struct EcdfFigure {
 
 impl Figure for EcdfFigure {
     fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError> {
-        let title = "Settle times (ECDF over all runs)";
+        let title = "Settle times: share of runs settled by t (ECDF; never-settled runs stay out)";
         let mut chart = axes(
             &root,
             title,
@@ -233,13 +239,15 @@ fn success_figure(
         })
         .collect();
     let file = dir.join(format!("success_{}.{ext}", v.name.replace('.', "_")));
+    let unit = v.param.unit();
     let name = if log {
-        format!("log10 {}", v.name)
+        format!("log10 {} [{unit}]", v.name)
     } else {
-        v.name.clone()
+        format!("{} [{unit}]", v.name)
     };
     let figure = SuccessFigure {
         name: &name,
+        tolerance: plan.tolerance,
         series,
     };
     save_figure(&file, (900, 560), &figure).map_err(output)
