@@ -243,10 +243,13 @@ fn error_panel<DB: DrawingBackend>(
     legend(&mut chart, SeriesLabelPosition::UpperRight)
 }
 
+/// One line of a log panel: its model (the line style), points, colour and label.
+type LogSeries = (crate::runner::ModelKind, Vec<(f64, f64)>, RGBColor, String);
+
 /// A log-scale panel of `values(trace)` against time, with an optional horizontal line.
 fn log_panel<DB: DrawingBackend>(
     area: &Root<DB>,
-    traces: &[(crate::runner::ModelKind, Vec<(f64, f64)>, RGBColor, String)],
+    traces: &[LogSeries],
     t_max: f64,
     y_desc: &str,
     line: Option<(f64, &str)>,
