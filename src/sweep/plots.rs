@@ -143,7 +143,7 @@ impl Figure for WorkspaceFigure {
     fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError> {
         root.fill(&WHITE).map_err(failed)?;
         let caption = format!(
-            "Final |X~| by target X_d: blue <= {:.0e} m, red >= {:.0e} m (log scale), black: fault",
+            "Final |X_d - X| by target X_d: blue <= {:.0e} m, red >= {:.0e} m (log scale), black: fault",
             self.tolerance / 100.0,
             self.tolerance * 100.0
         );
