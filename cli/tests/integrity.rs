@@ -384,3 +384,26 @@ fn numbers_must_be_finite_and_a_sweep_past_max_output_does_not_start() {
     );
     assert!(!dir.join("never").exists() && start.elapsed() < Duration::from_secs(5));
 }
+
+#[test]
+fn a_scene_output_that_leaves_through_a_link_is_refused() {
+    let dir = scratch("integrity", "link");
+    let elsewhere = scratch("integrity", "elsewhere");
+    std::os::unix::fs::symlink(&elsewhere, dir.join("out")).unwrap();
+    let text = std::fs::read_to_string(common::repo().join("scenes/tuned.toml"))
+        .unwrap()
+        .replace("rrd = \"out/{scene}.rrd\"", "csv = \"out/run.csv\"");
+    assert!(text.contains("csv = \"out/run.csv\""));
+    std::fs::write(dir.join("scene.toml"), text).unwrap();
+    let out = command_in(Some(&dir))
+        .args(["run", "scene.toml", "--duration", "0.05"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("`outputs.csv`") && err.contains("through a symbolic link"),
+        "{err}"
+    );
+    assert!(!elsewhere.join("run.csv").exists());
+}

@@ -410,8 +410,34 @@ fn check_outputs(out: &OutputSpec) -> Result<(), SceneError> {
                 ),
             ));
         }
+        if !resolves_under_working_directory(Path::new(p)) {
+            return Err(field(
+                name,
+                format!(
+                    "`{p}` leads out of the working directory through a symbolic link; \
+                     give the path on the command line to write there"
+                ),
+            ));
+        }
     }
     Ok(())
+}
+
+/// Whether `p` (relative) stays under the working directory once the links of the part of it
+/// that exists are followed.
+fn resolves_under_working_directory(p: &std::path::Path) -> bool {
+    let Ok(cwd) = std::env::current_dir().and_then(|d| d.canonicalize()) else {
+        return true;
+    };
+    let mut existing = cwd.join(p);
+    while std::fs::symlink_metadata(&existing).is_err() {
+        if !existing.pop() {
+            return true;
+        }
+    }
+    existing
+        .canonicalize()
+        .map_or(true, |r| r.starts_with(&cwd))
 }
 
 /// Checks the `[simulation]` settings; returns the physics steps per control period.
