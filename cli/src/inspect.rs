@@ -198,7 +198,7 @@ fn describe_unchecked(source: &parallel_npd::scene::Source) -> anyhow::Result<i3
     });
     out!("{}", serde_json::to_string_pretty(&json)?);
     for e in &errors {
-        eprintln!("error: {e}");
+        eprintln!("error: {}", parallel_npd::scene::printable(&e.to_string()));
     }
     Ok(crate::exit::INPUT)
 }

@@ -272,7 +272,10 @@ pub fn main_with(laws: parallel_npd::scene::Registry) -> ! {
         // Whoever read our output has gone (`... | head`): nothing more to say.
         Err(e) if is_broken_pipe(&e) => std::process::exit(0),
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!(
+                "error: {}",
+                parallel_npd::scene::printable(&format!("{e:#}"))
+            );
             std::process::exit(exit::of_error(&e));
         }
     }

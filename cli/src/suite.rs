@@ -45,7 +45,7 @@ pub(crate) fn suite(
     let suite = match source.and_then(|s| Suite::open(&s)) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", parallel_npd::scene::printable(&e.to_string()));
             return Ok(exit::INPUT);
         }
     };
@@ -58,7 +58,7 @@ pub(crate) fn suite(
     let done = match result {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", parallel_npd::scene::printable(&e.to_string()));
             return Ok(if e.is_input() {
                 exit::INPUT
             } else {

@@ -114,7 +114,7 @@ fn fail(e: SweepError, stop: &Interrupts) -> anyhow::Result<i32> {
         e if e.is_input() => 2,
         _ => 1,
     };
-    eprintln!("error: {e}");
+    eprintln!("error: {}", parallel_npd::scene::printable(&e.to_string()));
     Ok(code)
 }
 

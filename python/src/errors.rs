@@ -33,7 +33,7 @@ pub(crate) fn add(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// A `SceneError` with its message and field path.
 fn scene_error(message: String, field: Option<String>) -> PyErr {
     Python::attach(|py| {
-        let err = SceneError::new_err(message);
+        let err = SceneError::new_err(parallel_npd::scene::printable(&message));
         let _ = err.value(py).setattr("field", field);
         err
     })

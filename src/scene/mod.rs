@@ -131,6 +131,46 @@ pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
     })
 }
 
+/// A message fit for a terminal: control characters escaped, a number written with more than
+/// 24 digits (a huge `f64` printed in full) in exponent form, a value quoted in `"` or `` ` ``
+/// longer than 160 characters cut to 100, with its length said.
+pub fn printable(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let chars: Vec<char> = message.chars().collect();
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars[i];
+        if c.is_ascii_digit() {
+            let start = i;
+            while i < chars.len() && (chars[i].is_ascii_digit() || chars[i] == '.') {
+                i += 1;
+            }
+            let run: String = chars[start..i].iter().collect();
+            match run.parse::<f64>() {
+                Ok(v) if run.len() > 24 => out.push_str(&format!("{v:e}")),
+                _ => out.push_str(&run),
+            }
+            continue;
+        }
+        if (c == '"' || c == '`')
+            && let Some(len) = chars[i + 1..].iter().position(|q| *q == c)
+            && len > 160
+        {
+            let kept: String = chars[i + 1..i + 101].iter().collect();
+            out.push_str(&format!("{c}{}...{c} ({len} characters)", printable(&kept)));
+            i += len + 2;
+            continue;
+        }
+        if c.is_control() && c != '\n' {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+        i += 1;
+    }
+    out
+}
+
 /// serde's messages in plain words: `invalid type: string "x", expected f64` becomes
 /// `expected a number, found the string "x"`; `invalid length 1, expected an array of length 2`
 /// becomes `expected a list of 2 values, found 1`.
