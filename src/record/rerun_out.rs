@@ -31,6 +31,17 @@ pub enum RecordingTarget {
     ServeWeb,
 }
 
+/// How errors name a recording's target: the `.rrd` file's path, or the viewer.
+fn target_name(target: &RecordingTarget) -> String {
+    match target {
+        RecordingTarget::File(p) => format!("the recording {}", p.display()),
+        RecordingTarget::Spawn => "the viewer".into(),
+        RecordingTarget::Connect(addr) => format!("the viewer at {addr}"),
+        #[cfg(feature = "web_viewer")]
+        RecordingTarget::ServeWeb => "the web viewer".into(),
+    }
+}
+
 /// Checks, before a run, that something listens at a viewer's gRPC address
 /// (`rerun+http://HOST:PORT/proxy`): a TCP connection within one second, or an error naming the
 /// address and the reason.
@@ -72,6 +83,8 @@ pub fn viewer_installed() -> bool {
 /// killed or interrupted run keeps its recording up to there.
 pub struct RerunStream {
     rec: rerun::RecordingStream,
+    /// What errors name: the file, or the viewer.
+    target: String,
     robot: Robot,
     both: bool,
     run: Option<RunLog>,
@@ -242,6 +255,7 @@ impl RerunStream {
         ))?;
         Ok(Self {
             rec,
+            target: target_name(target),
             robot: robot.clone(),
             both,
             run: None,
@@ -279,7 +293,7 @@ impl RerunStream {
         };
         self.rec
             .log("events", &rerun::TextLog::new(text).with_level(level))
-            .map_err(failed(super::OutputKind::Recording, "the recording"))
+            .map_err(failed(super::OutputKind::Recording, &self.target))
     }
 
     /// The reference path X_d(t) (one period of it), drawn once under `world/reference`.
@@ -292,13 +306,13 @@ impl RerunStream {
                     .with_colors([rerun::Color::from_unmultiplied_rgba(220, 40, 40, 160)])
                     .with_radii([rerun::Radius::new_ui_points(1.0)]),
             )
-            .map_err(failed(super::OutputKind::Recording, "the recording"))
+            .map_err(failed(super::OutputKind::Recording, &self.target))
     }
 
     /// `X_engine - X_analytic` at `t` under `plots/difference/{x,y,norm}`.
     pub fn difference(&mut self, t: f64, dx: [f64; 2]) -> Result<(), RecordError> {
         self.rec.set_duration_secs("sim_time", t);
-        let err = failed(super::OutputKind::Recording, "the recording");
+        let err = failed(super::OutputKind::Recording, &self.target);
         for (name, v) in [("x", dx[0]), ("y", dx[1]), ("norm", dx[0].hypot(dx[1]))] {
             self.rec
                 .log(
@@ -356,7 +370,7 @@ impl RerunStream {
         };
         let ghost = self.both && run.model == ModelKind::Analytic;
         log_sample(&self.rec, &self.robot, run, ghost, s)
-            .map_err(failed(super::OutputKind::Recording, "the recording"))
+            .map_err(failed(super::OutputKind::Recording, &self.target))
     }
 
     /// Everything logged so far, on its way to the file or viewer (blocks until sent).
@@ -368,11 +382,11 @@ impl RerunStream {
         {
             let colour = colour(self.both && run.model == ModelKind::Analytic);
             log_path(&self.rec, &run.name, &run.path, colour)
-                .map_err(failed(super::OutputKind::Recording, "the recording"))?;
+                .map_err(failed(super::OutputKind::Recording, &self.target))?;
         }
         self.rec
             .flush_blocking()
-            .map_err(failed(super::OutputKind::Recording, "the recording"))
+            .map_err(failed(super::OutputKind::Recording, &self.target))
     }
 }
 
