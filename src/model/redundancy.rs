@@ -147,6 +147,18 @@ impl Resolution {
             .collect())
     }
 
+    /// `S` with a row per drive and room in `tau` for every drive's torque.
+    fn check_sizes(&self, s: &ActuationJacobian, tau: &[f64]) -> Result<(), ResolutionError> {
+        self.check_len("S rows", s.m())?;
+        if tau.len() < self.m {
+            return Err(setting(
+                "tau",
+                format!("needs {} entries, got {}", self.m, tau.len()),
+            ));
+        }
+        Ok(())
+    }
+
     fn check_len(&self, field: &'static str, n: usize) -> Result<(), ResolutionError> {
         if n != self.m {
             return Err(setting(field, format!("needs {} entries, got {n}", self.m)));
@@ -172,13 +184,7 @@ impl Resolution {
         f: &Vector2<f64>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError> {
-        self.check_len("S rows", s.m())?;
-        if tau.len() < self.m {
-            return Err(setting(
-                "tau",
-                format!("needs {} entries, got {}", self.m, tau.len()),
-            ));
-        }
+        self.check_sizes(s, tau)?;
         let lambda = self
             .gram(s, &[true; MAX_BRANCHES])?
             .try_inverse()
@@ -208,13 +214,7 @@ impl Resolution {
         f: &Vector2<f64>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError> {
-        self.check_len("S rows", s.m())?;
-        if tau.len() < self.m {
-            return Err(setting(
-                "tau",
-                format!("needs {} entries, got {}", self.m, tau.len()),
-            ));
-        }
+        self.check_sizes(s, tau)?;
         if !f.iter().all(|v| v.is_finite()) {
             return Err(setting("force", "must be finite"));
         }
