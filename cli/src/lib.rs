@@ -185,6 +185,10 @@ enum Command {
         /// model's runs), then each law's torque and internal force.
         #[arg(long)]
         markdown: bool,
+        /// Another directory the suite's scenes may come from (they must otherwise lie under
+        /// the suite file's own directory, links followed); may be given more than once.
+        #[arg(long, value_name = "DIR")]
+        allow_root: Vec<std::path::PathBuf>,
     },
     /// Join finished shards of one sweep into one directory (the same outputs as one run).
     #[command(
@@ -331,13 +335,14 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
             threads,
             json,
             markdown,
+            allow_root,
         }) => {
             let format = match (json, markdown) {
                 (true, _) => suite::Format::Json,
                 (_, true) => suite::Format::Markdown,
                 _ => suite::Format::Table,
             };
-            suite::suite(&file, model, threads, format, stop)
+            suite::suite(&file, model, threads, format, &allow_root, stop)
         }
         Some(Command::Merge {
             out,

@@ -2,7 +2,7 @@
 
 use crate::exit;
 use crate::signals::Interrupts;
-use parallel_npd::scene::{Kind, ModelChoice, Source};
+use parallel_npd::scene::{Kind, ModelChoice, Roots, Source};
 use parallel_npd::suite::{Row, Suite};
 use parallel_npd::sweep::SweepError;
 
@@ -39,10 +39,14 @@ pub(crate) fn suite(
     model: ModelChoice,
     threads: usize,
     format: Format,
+    allow_root: &[std::path::PathBuf],
     stop: &Interrupts,
 ) -> anyhow::Result<i32> {
-    let source = Source::resolve(path, Kind::Suite).map_err(SweepError::from);
-    let suite = match source.and_then(|s| Suite::open(&s)) {
+    let opened = Roots::new(allow_root, "--allow-root")
+        .and_then(|roots| Ok((Source::resolve(path, Kind::Suite)?, roots)))
+        .map_err(SweepError::from)
+        .and_then(|(s, roots)| Suite::open_in(&s, &roots));
+    let suite = match opened {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {}", parallel_npd::scene::printable(&e.to_string()));

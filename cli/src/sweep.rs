@@ -4,7 +4,7 @@
 use crate::signals::Interrupts;
 use parallel_npd::record::{RecordingTarget, RerunStream, RunInfo};
 use parallel_npd::runner::ModelKind;
-use parallel_npd::scene::{Kind, Source};
+use parallel_npd::scene::{Kind, Roots, Source};
 use parallel_npd::sweep::{self, RunOptions, Shard, SweepError, SweepPlan};
 use std::path::{Path, PathBuf};
 
@@ -47,6 +47,10 @@ pub(crate) struct Request {
     /// Largest estimated size of the sweep's files, bytes; a sweep past it does not start.
     #[arg(long, default_value_t = 2e9, allow_negative_numbers = true, value_parser = crate::finite)]
     pub max_output: f64,
+    /// Another directory the sweep's scenes may come from (they must otherwise lie under the
+    /// sweep file's own directory, links followed); may be given more than once.
+    #[arg(long, value_name = "DIR")]
+    pub allow_root: Vec<PathBuf>,
 }
 
 struct Bar<'a> {
@@ -119,7 +123,8 @@ fn fail(e: SweepError, stop: &Interrupts) -> anyhow::Result<i32> {
 }
 
 fn plan_for(arg: &str, req: &Request) -> Result<SweepPlan, SweepError> {
-    let mut plan = SweepPlan::open(&Source::resolve(arg, Kind::Sweep)?)?;
+    let roots = Roots::new(&req.allow_root, "--allow-root")?;
+    let mut plan = SweepPlan::open_in(&Source::resolve(arg, Kind::Sweep)?, &roots)?;
     if let Some(n) = req.samples {
         plan = plan.with_samples(n, "--samples")?;
     }
@@ -286,18 +291,8 @@ fn report(summary: &serde_json::Value, dir: &Path, json: bool) -> anyhow::Result
 /// `worst.rrd` (one robot view per sample, the engine solid and the analytic model as its
 /// ghost; the errors and torques of all in shared plots).
 fn record_worst(plan: &SweepPlan, dir: &Path, k: usize) -> anyhow::Result<()> {
-    let rows = sweep::read_rows(&dir.join("samples.csv"), plan)?;
-    let first = plan
-        .laws
-        .first()
-        .map(|(n, _)| n.clone())
-        .unwrap_or_default();
-    let mut worst: Vec<&sweep::Outcome> = rows
-        .iter()
-        .filter(|o| o.law == first && o.fault.as_deref() != Some("rejected"))
-        .collect();
-    worst.sort_by(|a, b| sweep::worst_order(a, b));
-    worst.truncate(k);
+    let worst = sweep::worst_rows(&dir.join("samples.csv"), plan, k)?;
+    let first = plan.laws.first().map_or("", |(n, _)| n.as_str());
     let labels: Vec<String> = worst.iter().map(|o| format!("sample{}", o.id)).collect();
     let file = dir.join("worst.rrd");
     let mut stream = RerunStream::open_samples(&RecordingTarget::File(file.clone()), &labels)?;

@@ -7,30 +7,6 @@ use common::{command_in, scratch};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-/// Every line of `text` after the header has the header's cells, each a number or empty.
-fn complete_rows(text: &str) -> usize {
-    let mut lines = text.lines();
-    let width = lines.next().map_or(0, |h| h.split(',').count());
-    assert!(width > 10, "no header in {text:?}");
-    let mut n = 0;
-    for line in lines {
-        let cells: Vec<&str> = line.split(',').collect();
-        assert_eq!(cells.len(), width, "a cut row: {line:?}");
-        for c in &cells[1..] {
-            assert!(
-                c.is_empty() || c.parse::<f64>().is_ok(),
-                "a cut number: {c:?} in {line:?}"
-            );
-        }
-        n += 1;
-    }
-    assert!(
-        text.is_empty() || text.ends_with('\n'),
-        "the file ends inside a row"
-    );
-    n
-}
-
 #[test]
 fn sigkill_at_any_moment_leaves_only_complete_rows() {
     let dir = scratch("integrity", "kill");
@@ -62,7 +38,7 @@ fn sigkill_at_any_moment_leaves_only_complete_rows() {
         let _ = child.wait();
         let text = std::fs::read_to_string(&csv).unwrap_or_default();
         if !text.is_empty() {
-            rows_seen += complete_rows(&text);
+            rows_seen += common::complete_rows(&text);
         }
     }
     assert!(
@@ -121,7 +97,7 @@ fn a_second_run_writing_the_same_csv_is_refused() {
     );
     // The first run's rows are intact, none of the second's among them.
     let text = std::fs::read_to_string(&csv).unwrap();
-    assert!(complete_rows(&text) > 0);
+    assert!(common::complete_rows(&text) > 0);
     assert!(!text.contains("\nanalytic,"));
 }
 
@@ -149,6 +125,8 @@ fn a_device_or_a_huge_file_is_refused_at_once() {
                 sweep.display().to_string(),
                 "--out".into(),
                 dir.join("out").display().to_string(),
+                "--allow-root".into(),
+                "/dev".into(),
             ],
             "not a regular file",
         ),
@@ -229,21 +207,6 @@ fn a_second_sweep_on_a_directory_in_use_is_refused_with_the_holder_named() {
     assert!(!err.contains("is in use"), "{err}");
 }
 
-/// `samples.csv` of `dir` without its `wall_s` column (the only one that differs between runs).
-fn samples_without_wall_time(dir: &std::path::Path) -> Vec<String> {
-    let text = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let wall = header.iter().position(|c| *c == "wall_s").unwrap();
-    std::iter::once(header.join(","))
-        .chain(lines.map(|l| {
-            let mut cells: Vec<&str> = l.split(',').collect();
-            cells.remove(wall);
-            cells.join(",")
-        }))
-        .collect()
-}
-
 fn sweep(out: &std::path::Path, extra: &[&str]) -> std::process::Output {
     command_in(None)
         .args([
@@ -281,8 +244,8 @@ fn a_resume_that_finds_a_sample_missing_keeps_every_other_one() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert_eq!(
-        samples_without_wall_time(&damaged),
-        samples_without_wall_time(&clean)
+        common::samples_without_wall_time(&damaged),
+        common::samples_without_wall_time(&clean)
     );
 }
 

@@ -24,7 +24,7 @@ fn small_sweep(dir: &Path, extra: &str) -> PathBuf {
     let text = format!(
         r#"
 description = "test"
-scene = "{s}/tuned.toml"
+scene = "tuned.toml"
 samples = 4
 seed = 7
 duration = 1.0
@@ -55,9 +55,10 @@ param = "controller.kp"
 dist = "grid"
 values = [300.0, 400.0]
 {extra}
-"#,
-        s = scenes()
+"#
     );
+    // The base scene beside the sweep: a sweep reads its scenes from its own directory.
+    std::fs::copy(format!("{}/tuned.toml", scenes()), dir.join("tuned.toml")).unwrap();
     let path = dir.join("small.toml");
     std::fs::write(&path, text).unwrap();
     path
@@ -386,7 +387,8 @@ fn one_draw(vary: &str) -> sweep::Draw {
         name: "t.toml".into(),
         text,
     };
-    let plan = SweepPlan::open(&source).unwrap();
+    let roots = parallel_npd::scene::Roots::new(&[scenes()], "roots").unwrap();
+    let plan = SweepPlan::open_in(&source, &roots).unwrap();
     plan.draw(0).unwrap()
 }
 

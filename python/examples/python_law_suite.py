@@ -65,7 +65,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "suite.toml"
         path.write_text(suite)
-        rows = npd.suite(path, model="analytic")
+        rows = npd.suite(path, model="analytic", allow_roots=[ROOT / "scenes"])
     laws = list(dict.fromkeys(r["law"] for r in rows))
     print("| robot | task | " + " | ".join(laws) + " |")
     print("|---|---|" + "---|" * len(laws))

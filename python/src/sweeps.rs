@@ -5,7 +5,7 @@ use crate::convert::json_to_py;
 use crate::errors;
 use crate::scene::PySignals;
 use numpy::PyArray1;
-use parallel_npd::scene::{Kind, ModelChoice, Source};
+use parallel_npd::scene::{Kind, ModelChoice, Roots, Source};
 use parallel_npd::suite::Suite;
 use parallel_npd::sweep::{self as sw, RunOptions, Shard, SweepPlan};
 use pyo3::prelude::*;
@@ -35,11 +35,12 @@ fn summary_of(py: Python<'_>, dir: &Path) -> PyResult<Py<PyAny>> {
 
 /// Runs the sweep `source` (a file or shipped name) into `out`, as `parallel-npd sweep`:
 /// `samples`, `duration` (s), `seed` and `model` override the file's; `shard = (k, n)` runs the
-/// k-th of n parts (1-based) for a later `merge`; `resume` finishes a sweep already in `out`.
+/// k-th of n parts (1-based) for a later `merge`; `resume` finishes a sweep already in `out`;
+/// `allow_roots` are directories besides the sweep file's own its scenes may come from.
 /// Returns the `summary.json` dict. The GIL is released; Ctrl-C stops it with every finished
 /// sample kept (resume later) and raises `KeyboardInterrupt`.
 #[pyfunction]
-#[pyo3(signature = (source, out, samples = None, duration = None, seed = None, model = None, threads = 0, shard = None, resume = false))]
+#[pyo3(signature = (source, out, samples = None, duration = None, seed = None, model = None, threads = 0, shard = None, resume = false, allow_roots = Vec::new()))]
 #[allow(clippy::too_many_arguments)]
 pub fn sweep(
     py: Python<'_>,
@@ -52,9 +53,11 @@ pub fn sweep(
     threads: usize,
     shard: Option<(u64, u64)>,
     resume: bool,
+    allow_roots: Vec<PathBuf>,
 ) -> PyResult<Py<PyAny>> {
     let src = Source::resolve(&source.to_string_lossy(), Kind::Sweep).map_err(errors::scene)?;
-    let mut plan = SweepPlan::open(&src).map_err(errors::sweep)?;
+    let roots = Roots::new(&allow_roots, "allow_roots").map_err(errors::scene)?;
+    let mut plan = SweepPlan::open_in(&src, &roots).map_err(errors::sweep)?;
     if let Some(n) = samples {
         plan = plan.with_samples(n, "samples").map_err(errors::sweep)?;
     }
@@ -101,12 +104,20 @@ pub fn merge(py: Python<'_>, out: PathBuf, shards: Vec<PathBuf>) -> PyResult<Py<
 /// Runs the task suite `source` (a file or the shipped `"suite"`) on `model` ("engine",
 /// "analytic" or "both") and returns its rows as a list of dicts (`robot`, `task`, `law`,
 /// `model`, `rms_error_m`, `max_error_m`, `settle_time_1mm_s`, `peak_torque_nm`,
-/// `internal_force_nm`, `fault`).
+/// `internal_force_nm`, `fault`); `allow_roots` are directories besides the suite file's own
+/// its scenes may come from.
 #[pyfunction]
-#[pyo3(signature = (source = PathBuf::from("suite"), model = "both", threads = 0))]
-pub fn suite(py: Python<'_>, source: PathBuf, model: &str, threads: usize) -> PyResult<Py<PyAny>> {
+#[pyo3(signature = (source = PathBuf::from("suite"), model = "both", threads = 0, allow_roots = Vec::new()))]
+pub fn suite(
+    py: Python<'_>,
+    source: PathBuf,
+    model: &str,
+    threads: usize,
+    allow_roots: Vec<PathBuf>,
+) -> PyResult<Py<PyAny>> {
     let src = Source::resolve(&source.to_string_lossy(), Kind::Suite).map_err(errors::scene)?;
-    let suite = Suite::open(&src).map_err(errors::sweep)?;
+    let roots = Roots::new(&allow_roots, "allow_roots").map_err(errors::scene)?;
+    let suite = Suite::open_in(&src, &roots).map_err(errors::sweep)?;
     let models = model
         .parse::<ModelChoice>()
         .map_err(|e| errors::argument("model", e))?

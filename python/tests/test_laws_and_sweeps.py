@@ -95,7 +95,9 @@ def test_a_python_law_appears_in_the_suite_beside_the_built_in_laws(tmp_path):
         name = "payload"
         disturbance = [{{ kind = "payload", start = 1.0, mass = 0.2 }}]
     """))
-    rows = npd.suite(tmp_path / "suite.toml", model="analytic", threads=2)
+    rows = npd.suite(
+        tmp_path / "suite.toml", model="analytic", threads=2, allow_roots=[REPO / "scenes"]
+    )
     by = {(r["task"], r["law"]): r for r in rows}
     assert len(rows) == 6
     for task in ("set_point", "payload"):
@@ -131,7 +133,9 @@ def test_a_sweep_runs_a_python_law_and_reads_back_as_arrays(tmp_path):
         name = "pd_python"
         controller = { law = "pd_python", params = { kp = 400.0, kd = 0.5 } }
     """)
-    summary = npd.sweep(sweep_file(tmp_path, laws), tmp_path / "out", threads=2)
+    summary = npd.sweep(
+        sweep_file(tmp_path, laws), tmp_path / "out", threads=2, allow_roots=[REPO / "scenes"]
+    )
     assert {l["law"] for l in summary["laws"]} == {"pd_gravity", "pd_python"}
     assert npd.read_summary(tmp_path / "out") == summary
     s = npd.read_samples(tmp_path / "out")
@@ -177,3 +181,21 @@ def test_a_sweep_on_a_local_dask_cluster_merges_into_one_run(tmp_path):
     cluster.close()
     assert summary["samples"] == 6 and summary["laws"][0]["runs"] == 6
     assert_same_samples(columns_without_wall_time(one), columns_without_wall_time(tmp_path / "dask"))
+
+
+def test_a_sweep_reads_scenes_only_under_its_directory_or_an_allowed_root(tmp_path):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "tuned.toml").write_text((REPO / "scenes" / "tuned.toml").read_text())
+    (tmp_path / "mine").mkdir()
+    path = tmp_path / "mine" / "sweep.toml"
+    path.write_text(
+        f'description = "payload"\nscene = "{elsewhere / "tuned.toml"}"\nsamples = 2\n'
+        'duration = 0.1\n[[vary]]\nparam = "robot.payload"\ndist = "uniform"\nlo = 0.0\nhi = 1.0\n'
+    )
+    with pytest.raises(npd.SceneError, match="allow-root"):
+        npd.sweep(path, tmp_path / "out", threads=1)
+    with pytest.raises(npd.SceneError, match="allow_roots"):
+        npd.sweep(path, tmp_path / "out", threads=1, allow_roots=[tmp_path / "missing"])
+    summary = npd.sweep(path, tmp_path / "out", threads=1, allow_roots=[elsewhere])
+    assert summary["samples"] == 2

@@ -29,6 +29,9 @@ pub struct CsvStream {
     pending: String,
     name: String,
     last_flush: Instant,
+    /// Bytes on disk, all whole rows: a write that fails part-way (a full disk) is cut back
+    /// to here.
+    written: u64,
 }
 
 impl CsvStream {
@@ -56,6 +59,7 @@ impl CsvStream {
             pending: header.join(",") + "\n",
             name,
             last_flush: Instant::now(),
+            written: 0,
         };
         stream.flush()?;
         Ok(stream)
@@ -104,9 +108,14 @@ impl CsvStream {
         if self.pending.is_empty() {
             return Ok(());
         }
-        self.file
-            .write_all(self.pending.as_bytes())
-            .map_err(io_failed(&self.name))?;
+        if let Err(e) = self.file.write_all(self.pending.as_bytes()) {
+            // Keep the file whole: drop what part of the rows reached it.
+            let _ = self.file.set_len(self.written);
+            let _ = std::io::Seek::seek(&mut self.file, std::io::SeekFrom::Start(self.written));
+            self.pending.clear();
+            return Err(io_failed(&self.name)(e));
+        }
+        self.written += self.pending.len() as u64;
         self.pending.clear();
         Ok(())
     }

@@ -85,6 +85,11 @@ pub struct RerunStream {
     rec: rerun::RecordingStream,
     /// What errors name: the file, or the viewer.
     target: String,
+    /// The `.rrd` file, when the recording goes to one (its errors are explained from it).
+    file: Option<std::path::PathBuf>,
+    /// Samples logged since the last flush: a failing writer (a full disk) is found within
+    /// [`CHECK_EVERY`] samples, not at the end of the run.
+    since_flush: usize,
     robot: Robot,
     both: bool,
     run: Option<RunLog>,
@@ -256,6 +261,11 @@ impl RerunStream {
         Ok(Self {
             rec,
             target: target_name(target),
+            file: match target {
+                RecordingTarget::File(p) => Some(p.clone()),
+                _ => None,
+            },
+            since_flush: 0,
             robot: robot.clone(),
             both,
             run: None,
@@ -370,7 +380,23 @@ impl RerunStream {
         };
         let ghost = self.both && run.model == ModelKind::Analytic;
         log_sample(&self.rec, &self.robot, run, ghost, s)
-            .map_err(failed(super::OutputKind::Recording, &self.target))
+            .map_err(failed(super::OutputKind::Recording, &self.target))?;
+        self.since_flush += 1;
+        if self.since_flush >= CHECK_EVERY && self.file.is_some() {
+            self.since_flush = 0;
+            self.rec.flush_blocking().map_err(|e| self.explained(e))?;
+        }
+        Ok(())
+    }
+
+    /// A writer's error, with what the file system says when the writer does not (rerun's
+    /// file writer reports only that it stopped): a probe written beside the file.
+    fn explained(&self, e: impl std::fmt::Display) -> RecordError {
+        let mut reason = e.to_string();
+        if let Some(why) = self.file.as_deref().and_then(probe_beside) {
+            reason = format!("{reason} ({why})");
+        }
+        RecordError::new(super::OutputKind::Recording, &self.target, reason)
     }
 
     /// Everything logged so far, on its way to the file or viewer (blocks until sent).
@@ -384,10 +410,27 @@ impl RerunStream {
             log_path(&self.rec, &run.name, &run.path, colour)
                 .map_err(failed(super::OutputKind::Recording, &self.target))?;
         }
-        self.rec
-            .flush_blocking()
-            .map_err(failed(super::OutputKind::Recording, &self.target))
+        self.since_flush = 0;
+        self.rec.flush_blocking().map_err(|e| self.explained(e))
     }
+}
+
+/// Samples logged between two checks of a file recording's writer.
+const CHECK_EVERY: usize = 2000;
+
+/// Why nothing more can be written beside `file` (a full disk, a directory gone, no
+/// permission), found by writing and removing a small file there; None when that works.
+fn probe_beside(file: &std::path::Path) -> Option<String> {
+    use std::io::Write as _;
+    let dir = match file.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => std::path::Path::new("."),
+    };
+    let probe = dir.join(format!(".parallel_npd_probe_{}", std::process::id()));
+    let written = std::fs::File::create(&probe)
+        .and_then(|mut f| f.write_all(&[0u8; 16 * 1024]).and_then(|_| f.sync_all()));
+    let _ = std::fs::remove_file(&probe);
+    written.err().map(|e| format!("{}: {e}", dir.display()))
 }
 
 /// A gRPC server for the recording and rerun's web viewer connected to it (kept running in the

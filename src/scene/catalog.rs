@@ -3,7 +3,7 @@
 //! works from any directory (`parallel-npd run paper`), and a path on disk always wins over a
 //! shipped name.
 
-use super::SceneError;
+use super::{Roots, SceneError};
 use std::borrow::Cow;
 use std::path::{Component, Path, PathBuf};
 
@@ -240,13 +240,28 @@ impl Source {
     /// The file that `relative` (as written inside this one, e.g. a sweep's
     /// `scene = "../scenes/tuned.toml"`) names: beside a file on disk, or among the shipped
     /// files for a shipped one.
+    ///
+    /// A file on disk must resolve (links followed) to a place under this file's directory (the
+    /// working directory for text): see [`Roots`] and [`Source::beside_in`] to allow others.
     pub fn beside(&self, relative: &str) -> Result<Source, SceneError> {
+        self.beside_in(relative, &Roots::none())
+    }
+
+    /// As [`Source::beside`], allowing the files under `roots` as well.
+    pub fn beside_in(&self, relative: &str, roots: &Roots) -> Result<Source, SceneError> {
         match self {
             Source::File(p) => {
-                let dir = p.parent().unwrap_or(Path::new("."));
-                Ok(Source::File(dir.join(relative)))
+                let dir = match p.parent() {
+                    Some(d) if !d.as_os_str().is_empty() => d,
+                    _ => Path::new("."),
+                };
+                roots
+                    .admit(dir, &dir.join(relative), relative)
+                    .map(Source::File)
             }
-            Source::Text { .. } => Ok(Source::File(PathBuf::from(relative))),
+            Source::Text { .. } => roots
+                .admit(Path::new("."), Path::new(relative), relative)
+                .map(Source::File),
             Source::Shipped(s) => {
                 let dir = s.path.rsplit_once('/').map_or("", |(d, _)| d);
                 let joined = normalize(&Path::new(dir).join(relative));

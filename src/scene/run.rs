@@ -79,7 +79,7 @@ pub enum RunError {
         limit: f64,
     },
     /// An output could not be opened or written.
-    #[error("{0}")]
+    #[error(transparent)]
     Output(#[from] RecordError),
 }
 

@@ -18,8 +18,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 pub struct SuiteFile {
     /// What the suite asks.
     pub description: String,
-    /// The robots' base scenes (relative to the suite file): robot, X(t0), X_d, the tuned
-    /// neural PD, simulation settings.
+    /// The robots' base scenes (relative to the suite file, and under its directory or the
+    /// working directory unless a root is allowed: [`crate::scene::Roots`]): robot, X(t0),
+    /// X_d, the tuned neural PD, simulation settings.
     pub robots: Vec<String>,
     /// Length of every run, s.
     pub duration: f64,
@@ -102,13 +103,19 @@ impl Suite {
     /// Reads a suite from a file, the shipped suite or text, and the scenes it names (beside a
     /// file, among the shipped files for the shipped suite).
     pub fn open(source: &Source) -> Result<Self, SweepError> {
+        Self::open_in(source, &scene::Roots::none())
+    }
+
+    /// As [`Suite::open`], also reading scenes from under `roots` (by default a suite's
+    /// scenes must lie under its own directory).
+    pub fn open_in(source: &Source, roots: &scene::Roots) -> Result<Self, SweepError> {
         let file: SuiteFile = scene::parse_toml(&source.read()?, &source.display_name())?;
         let mut cases = Vec::new();
         for robot in &file.robots {
-            let base_source = source.beside(robot)?;
+            let base_source = source.beside_in(robot, roots)?;
             let base = scene::parse(&base_source.read()?, &base_source.display_name())?;
             let name = base_source.stem();
-            let laws = laws(&file, source, &base)?;
+            let laws = laws(&file, source, roots, &base)?;
             for task in &file.tasks {
                 for (law, controller) in &laws {
                     let scene = case(&base, task, controller, file.duration).map_err(|e| {
@@ -219,6 +226,7 @@ impl SampleSink for Metrics<'_> {
 fn laws(
     file: &SuiteFile,
     suite: &Source,
+    roots: &scene::Roots,
     base: &Prepared,
 ) -> Result<Vec<(String, ControllerSpec)>, SweepError> {
     if file.laws.is_empty() {
@@ -229,7 +237,7 @@ fn laws(
         .map(|l| {
             let c = match (&l.scene, &l.controller) {
                 (Some(p), _) => {
-                    let law = suite.beside(p)?;
+                    let law = suite.beside_in(p, roots)?;
                     scene::parse(&law.read()?, &law.display_name())?
                         .scene()
                         .controller

@@ -1,15 +1,16 @@
 //! Running a sweep: rayon over the samples of a shard, each finished sample appended and
-//! flushed, `--resume` skipping what is done; then the final CSV, summary and figures; and
-//! `merge` of shards.
+//! flushed, `--resume` skipping what is done; then the final CSV, summary and figures.
 
 use super::SweepError;
+use super::digest::Digest;
+use super::index::RowIndex;
 use super::outcome::Outcome;
 use super::plan::SweepPlan;
-use super::store::{Appender, Manifest, read_rows, write_rows};
+use super::store::{Appender, Manifest, write_rows};
 use super::summary::SweepSummary;
 use crate::runner::Observer;
 use rayon::prelude::*;
-use std::collections::{BTreeMap, HashSet};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -73,9 +74,9 @@ pub struct RunOptions {
     pub plots: String,
 }
 
-const PARTIAL: &str = "samples.partial.csv";
-const FINAL: &str = "samples.csv";
-const MANIFEST: &str = "sweep.json";
+pub(super) const PARTIAL: &str = "samples.partial.csv";
+pub(super) const FINAL: &str = "samples.csv";
+pub(super) const MANIFEST: &str = "sweep.json";
 
 /// Samples drawn before a run to find a parameter that rejects most draws.
 const PREFLIGHT: u64 = 100;
@@ -89,22 +90,25 @@ pub fn execute(
 ) -> Result<u64, SweepError> {
     let dir = &opts.out;
     let _held = DirLock::acquire(dir)?;
+    remove_stale_temporaries(dir)?;
     prepare_dir(plan, opts)?;
     preflight(plan)?;
     let partial = dir.join(PARTIAL);
-    let done_rows = finished_rows(plan, dir)?;
-    let done: HashSet<u64> = done_rows.iter().map(|o| o.id).collect();
-    let ids: Vec<u64> = (0..plan.total())
-        .filter(|id| opts.shard.contains(*id))
-        .collect();
-    let total = ids.len() as u64;
-    let pending: Vec<u64> = ids.into_iter().filter(|id| !done.contains(id)).collect();
+    let index = finished_index(plan, dir)?;
+    let done = |id: u64| index.as_ref().is_some_and(|i| i.complete(id));
+    let ids = (0..plan.total()).filter(|id| opts.shard.contains(*id));
+    let total = ids.clone().count() as u64;
+    let pending: Vec<u64> = ids.filter(|id| !done(*id)).collect();
     // New rows are appended to the partial file: it starts as every finished sample, whether
     // they were in a partial file or in a finished samples.csv (a resume that found a sample
     // missing there must not lose the others).
     if !dir.join(FINAL).exists() || partial.exists() || !pending.is_empty() {
-        write_rows(&partial, plan, &done_rows)?;
+        match &index {
+            Some(i) => i.write_sorted(&partial, plan, |_| Ok(()))?,
+            None => write_rows(&partial, plan, &[])?,
+        }
     }
+    drop(index);
     if !pending.is_empty() {
         run_pending(
             plan,
@@ -120,20 +124,28 @@ pub fn execute(
     Ok(total)
 }
 
-/// The rows already finished in `dir` (complete samples only).
-fn finished_rows(plan: &SweepPlan, dir: &Path) -> Result<Vec<Outcome>, SweepError> {
-    let file = [dir.join(PARTIAL), dir.join(FINAL)]
+/// Removes the temporary files (`*.tmp`) a killed process left (a file being written beside
+/// the one it replaces): nothing in them is finished work.
+fn remove_stale_temporaries(dir: &Path) -> Result<(), SweepError> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for tmp in entries.flatten().map(|e| e.path()) {
+        if tmp.extension().is_some_and(|e| e == "tmp") && tmp.is_file() {
+            std::fs::remove_file(&tmp).map_err(SweepError::output(tmp.display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// Where the rows already written in `dir` lie (the partial file if there is one, else the
+/// final one), checked against `plan`; None when there are none.
+fn finished_index(plan: &SweepPlan, dir: &Path) -> Result<Option<RowIndex>, SweepError> {
+    [dir.join(PARTIAL), dir.join(FINAL)]
         .into_iter()
-        .find(|p| p.exists());
-    let Some(file) = file else { return Ok(vec![]) };
-    let rows = read_rows(&file, plan)?;
-    let mut count: BTreeMap<u64, usize> = BTreeMap::new();
-    rows.iter()
-        .for_each(|o| *count.entry(o.id).or_insert(0) += 1);
-    Ok(rows
-        .into_iter()
-        .filter(|o| count.get(&o.id) == Some(&plan.laws.len()))
-        .collect())
+        .find(|p| p.exists())
+        .map(|file| RowIndex::build(&file, plan))
+        .transpose()
 }
 
 /// The lock file of a sweep directory.
@@ -355,26 +367,19 @@ pub fn finalize_observed(
     plots: &str,
     observer: &dyn Observer,
 ) -> Result<SweepSummary, SweepError> {
-    let mut rows = finished_rows(plan, dir)?;
-    let order: BTreeMap<&str, usize> = plan
-        .laws
-        .iter()
-        .enumerate()
-        .map(|(i, (n, _))| (n.as_str(), i))
-        .collect();
-    rows.sort_by_key(|o| {
-        (
-            o.id,
-            order.get(o.law.as_str()).copied().unwrap_or(usize::MAX),
-        )
-    });
-    write_rows(&dir.join(FINAL), plan, &rows)?;
-    let summary = SweepSummary::of(plan, &rows);
+    let mut digest = Digest::new(plan, super::plots::wants_targets(plan));
+    match finished_index(plan, dir)? {
+        Some(index) => index.write_sorted(&dir.join(FINAL), plan, |o| {
+            digest.add(o);
+            Ok(())
+        })?,
+        None => write_rows(&dir.join(FINAL), plan, &[])?,
+    }
+    let (summary, points) = digest.finish();
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
-    std::fs::write(dir.join("summary.json"), text + "\n")
-        .map_err(SweepError::output(dir.join("summary.json").display()))?;
+    super::store::write_whole(&dir.join("summary.json"), (text + "\n").as_bytes())?;
     if !observer.stop_requested() {
-        super::plots::write_all(plan, &summary, &rows, dir, plots, observer)?;
+        super::plots::write_all(plan, &summary, points, dir, plots, observer)?;
     }
     let partial = dir.join(PARTIAL);
     if partial.exists() {
@@ -399,203 +404,4 @@ pub fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, SweepError> {
         .num_threads(threads)
         .build()
         .map_err(|e| SweepError::field("--threads", e.to_string()))
-}
-
-/// A directory as the file system knows it (symbolic links and `..` resolved), or as given
-/// when it does not exist yet.
-fn resolved(dir: &Path) -> PathBuf {
-    std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf())
-}
-
-/// `merge` writes into none of its inputs and reads no shard twice.
-fn check_merge_dirs(out: &Path, shards: &[PathBuf]) -> Result<(), SweepError> {
-    let target = resolved(out);
-    let mut seen: Vec<(PathBuf, &PathBuf)> = Vec::new();
-    for dir in shards {
-        let here = resolved(dir);
-        if here == target {
-            return Err(SweepError::field(
-                "--out",
-                format!(
-                    "{} is one of the shards it would merge; give another directory",
-                    out.display()
-                ),
-            ));
-        }
-        if let Some((_, first)) = seen.iter().find(|(p, _)| *p == here) {
-            return Err(SweepError::field(
-                "merge",
-                format!(
-                    "{} is given twice (also as {})",
-                    dir.display(),
-                    first.display()
-                ),
-            ));
-        }
-        seen.push((here, dir));
-    }
-    Ok(())
-}
-
-/// A finished shard's rows are exactly its samples: every id its own, every sample with a row
-/// per law, none missing.
-fn check_shard_rows(
-    plan: &SweepPlan,
-    dir: &Path,
-    shard: Shard,
-    rows: &[super::Outcome],
-) -> Result<(), SweepError> {
-    let file = dir.join(FINAL).display().to_string();
-    let bad = |reason: String| SweepError::field("merge", format!("{file}: {reason}"));
-    if let Some(o) = rows.iter().find(|o| !shard.contains(o.id)) {
-        return Err(bad(format!(
-            "sample {} is not in shard {}/{}: a file of another shard",
-            o.id,
-            shard.pair()[0],
-            shard.pair()[1]
-        )));
-    }
-    let mut count: BTreeMap<u64, usize> = BTreeMap::new();
-    rows.iter()
-        .for_each(|o| *count.entry(o.id).or_insert(0) += 1);
-    let expected = (0..plan.total()).filter(|id| shard.contains(*id));
-    let missing: Vec<u64> = expected
-        .filter(|id| count.get(id) != Some(&plan.laws.len()))
-        .take(5)
-        .collect();
-    if !missing.is_empty() {
-        return Err(bad(format!(
-            "samples {missing:?} are missing or incomplete: the file was cut or damaged; \
-             run the shard again with --resume"
-        )));
-    }
-    // Each sample's values are drawn again from the seed and its id: a row of another seed or
-    // sweep, or an edited one, does not match.
-    let same = |a: &[f64], b: &[f64]| {
-        a.len() == b.len()
-            && a.iter()
-                .zip(b)
-                .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
-    };
-    let mut checked = std::collections::HashSet::new();
-    for o in rows.iter().filter(|o| checked.insert(o.id)) {
-        let draw = plan.draw(o.id)?;
-        if !same(&draw.values, &o.values) || draw.rejected != o.rejected_draws {
-            return Err(bad(format!(
-                "sample {}: its drawn values {:?} are not this sweep's {:?} (another seed or \
-                 sweep, or an edited file)",
-                o.id, o.values, draw.values
-            )));
-        }
-    }
-    Ok(())
-}
-
-/// Joins finished shard directories of one sweep into `out`: the same `samples.csv` and
-/// `summary.json` as one run of the whole sweep.
-pub fn merge(
-    plan: &SweepPlan,
-    out: &Path,
-    shards: &[PathBuf],
-    plots: &str,
-) -> Result<SweepSummary, SweepError> {
-    merge_observed(plan, out, shards, plots, &())
-}
-
-/// [`merge`] that stops when `observer` asks: before `out` is written, nothing is (the error
-/// [`SweepError::Stopped`]); once `samples.csv` and `summary.json` are, the figures are left out.
-pub fn merge_observed(
-    plan: &SweepPlan,
-    out: &Path,
-    shards: &[PathBuf],
-    plots: &str,
-    observer: &dyn Observer,
-) -> Result<SweepSummary, SweepError> {
-    check_merge_dirs(out, shards)?;
-    let ours = Manifest::of(plan, Shard::ALL.pair());
-    let mut rows = Vec::new();
-    let mut seen = HashSet::new();
-    let mut count = None;
-    for dir in shards {
-        let m = Manifest::read(&dir.join(MANIFEST))?;
-        if let Some((name, here, there)) = ours.difference(&m, false) {
-            return Err(SweepError::field(
-                "merge",
-                format!(
-                    "{} is another sweep: its {name} is `{there}`, expected `{here}`",
-                    dir.display()
-                ),
-            ));
-        }
-        if *count.get_or_insert(m.shard[1]) != m.shard[1] || !seen.insert(m.shard[0]) {
-            return Err(SweepError::field(
-                "merge",
-                format!(
-                    "{}: shard {}/{} does not fit the others",
-                    dir.display(),
-                    m.shard[0],
-                    m.shard[1]
-                ),
-            ));
-        }
-        if dir.join(PARTIAL).exists() || !dir.join(FINAL).exists() {
-            return Err(SweepError::field(
-                "merge",
-                format!(
-                    "{}: shard {}/{} is not finished (run it with --resume)",
-                    dir.display(),
-                    m.shard[0],
-                    m.shard[1]
-                ),
-            ));
-        }
-        if observer.stop_requested() {
-            return Err(SweepError::Stopped {
-                what: format!("merge: nothing written to {}", out.display()),
-            });
-        }
-        let shard = Shard::new(m.shard[0], m.shard[1])?;
-        let theirs = read_rows(&dir.join(FINAL), plan)?;
-        check_shard_rows(plan, dir, shard, &theirs)?;
-        rows.extend(theirs);
-    }
-    let n = count.unwrap_or(0);
-    if seen.len() as u64 != n {
-        return Err(SweepError::field(
-            "merge",
-            format!("{} of {n} shards given", seen.len()),
-        ));
-    }
-    let _held = DirLock::acquire(out)?;
-    ours.write(&out.join(MANIFEST))?;
-    write_rows(&out.join(PARTIAL), plan, &rows)?;
-    finalize_observed(plan, out, plots, observer)
-}
-
-/// The plan a shard directory was written by: its sweep file (from the manifest) with the
-/// manifest's seed, sample count, model and duration. `merge` uses it.
-pub fn plan_of(dir: &Path) -> Result<SweepPlan, SweepError> {
-    let m = Manifest::read(&dir.join(MANIFEST))?;
-    let plan = SweepPlan::open(&crate::scene::Source::from_key(&m.sweep_path))?;
-    let cells = plan.cells().max(1);
-    let plan = plan
-        .with_seed(m.seed)
-        .with_model(if m.model == "engine" {
-            crate::runner::ModelKind::Engine
-        } else {
-            crate::runner::ModelKind::Analytic
-        })
-        .with_samples(m.samples / cells, "samples")?
-        .with_duration(m.duration_s, "duration")?;
-    if format!("{:016x}", plan.fingerprint) != m.fingerprint {
-        return Err(SweepError::field(
-            "merge",
-            format!(
-                "{} changed since {} was written",
-                m.sweep_path,
-                dir.display()
-            ),
-        ));
-    }
-    Ok(plan)
 }

@@ -7,8 +7,11 @@
 //! into shards. Finished samples are appended and flushed one at a time: an interrupted sweep
 //! loses at most the samples in flight, and [`execute`] with `resume` finishes it.
 
+mod digest;
 mod draw;
 mod exec;
+mod index;
+mod merge;
 mod outcome;
 mod params;
 mod plan;
@@ -19,14 +22,14 @@ mod summary;
 
 pub use draw::{Draw, MAX_TRIES, Rejection};
 pub use exec::{
-    DirLock, MAX_THREADS, RunOptions, Shard, execute, finalize, finalize_observed, merge,
-    merge_observed, plan_of, thread_pool,
+    DirLock, MAX_THREADS, RunOptions, Shard, execute, finalize, finalize_observed, thread_pool,
 };
+pub use merge::{merge, merge_observed, plan_of};
 pub use outcome::{Outcome, OutcomeSink};
 pub use params::{Dist, Gain, PARAM_NAMES, Param, Vary};
 pub use plan::{MAX_SAMPLES, SweepPlan};
 pub use spec::{LawEntry, Margin, SweepFile, VarySpec};
-pub use store::{columns, read_rows};
+pub use store::{columns, read_rows, worst_rows};
 pub use summary::{LawSummary, SweepSummary, wilson_interval, worst_order};
 
 use crate::scene::SceneError;

@@ -38,6 +38,9 @@ pub struct SweepPlan {
     pub tolerance: f64,
     /// A hash of the sweep file and every scene it reads (resume and merge check it).
     pub fingerprint: u64,
+    /// The directories besides the sweep file's own that its scenes may come from (the roots
+    /// it was opened with and the working directory then).
+    pub roots: scene::Roots,
 }
 
 /// FNV-1a: a hash that stays the same across Rust versions and machines.
@@ -58,10 +61,16 @@ impl SweepPlan {
     /// Reads a sweep from a file, a shipped sweep or text, and the scenes it names (beside a
     /// file, among the shipped files for a shipped sweep).
     pub fn open(source: &Source) -> Result<Self, SweepError> {
+        Self::open_in(source, &scene::Roots::none())
+    }
+
+    /// As [`SweepPlan::open`], also reading scenes from under `roots` (by default a sweep's
+    /// scenes must lie under its own directory).
+    pub fn open_in(source: &Source, roots: &scene::Roots) -> Result<Self, SweepError> {
         let text = source.read()?;
         let sweep: SweepFile = scene::parse_toml(&text, &source.display_name())?;
         let mut fingerprint = fnv1a(FNV_OFFSET, text.as_bytes());
-        let base_source = source.beside(&sweep.scene)?;
+        let base_source = source.beside_in(&sweep.scene, roots)?;
         let base_text = base_source.read()?;
         fingerprint = fnv1a(fingerprint, base_text.as_bytes());
         let base = scene::parse(&base_text, &base_source.display_name())?;
@@ -69,7 +78,7 @@ impl SweepPlan {
         for (i, law) in sweep.laws.iter().enumerate() {
             let controller = match (&law.scene, &law.controller) {
                 (Some(p), None) => {
-                    let law_source = source.beside(p)?;
+                    let law_source = source.beside_in(p, roots)?;
                     let t = law_source.read()?;
                     fingerprint = fnv1a(fingerprint, t.as_bytes());
                     scene::parse(&t, &law_source.display_name())?
@@ -106,6 +115,7 @@ impl SweepPlan {
         check_vary(&vary, &base)?;
         let mut plan = Self::assemble(sweep, &source.stem(), base, laws, vary, fingerprint)?;
         plan.path = source.key();
+        plan.roots = roots.with_working_dir();
         Ok(plan)
     }
 
@@ -141,6 +151,7 @@ impl SweepPlan {
         let plan = Self {
             name: name.to_string(),
             path: String::new(),
+            roots: scene::Roots::none(),
             seed: sweep.seed,
             model,
             duration: sweep.duration.unwrap_or(base.scene().simulation.duration),

@@ -2,7 +2,7 @@
 //! intervals), the settle-time ECDF per law, and a workspace map of the final error by target.
 
 use super::SweepError;
-use super::outcome::Outcome;
+use super::digest::LawPoints;
 use super::params::Param;
 use super::plan::SweepPlan;
 use super::summary::{SweepSummary, edges};
@@ -179,7 +179,7 @@ fn output(e: RecordError) -> SweepError {
 pub(super) fn write_all(
     plan: &SweepPlan,
     summary: &SweepSummary,
-    rows: &[Outcome],
+    mut points: Vec<LawPoints>,
     dir: &Path,
     ext: &str,
     observer: &dyn crate::runner::Observer,
@@ -193,10 +193,9 @@ pub(super) fn write_all(
     if observer.stop_requested() {
         return Ok(());
     }
-    ecdf_figure(plan, rows, dir, ext)?;
-    let varies = |p| plan.vary.iter().any(|v| v.param == p);
-    if varies(Param::TargetX0) || varies(Param::TargetX1) {
-        workspace_figure(plan, rows, dir, ext)?;
+    ecdf_figure(plan, &mut points, dir, ext)?;
+    if wants_targets(plan) {
+        workspace_figure(plan, &mut points, dir, ext)?;
     }
     Ok(())
 }
@@ -253,16 +252,16 @@ fn success_figure(
     save_figure(&file, (900, 560), &figure).map_err(output)
 }
 
-/// The runs of `law` that had a valid draw.
-fn runs_of<'a>(rows: &'a [Outcome], law: &'a str) -> impl Iterator<Item = &'a Outcome> + Clone {
-    rows.iter()
-        .filter(move |o| o.law == law && o.fault.as_deref() != Some("rejected"))
+/// Whether the workspace figure is drawn (the target varies): the digest then keeps targets.
+pub(super) fn wants_targets(plan: &SweepPlan) -> bool {
+    let varies = |p| plan.vary.iter().any(|v| v.param == p);
+    varies(Param::TargetX0) || varies(Param::TargetX1)
 }
 
 /// `settle_ecdf.EXT`.
 fn ecdf_figure(
     plan: &SweepPlan,
-    rows: &[Outcome],
+    points: &mut [LawPoints],
     dir: &Path,
     ext: &str,
 ) -> Result<(), SweepError> {
@@ -271,11 +270,8 @@ fn ecdf_figure(
         series: plan
             .laws
             .iter()
-            .map(|(law, _)| {
-                let mut t: Vec<f64> = runs_of(rows, law).filter_map(|o| o.settle_time).collect();
-                t.sort_by(f64::total_cmp);
-                (law.clone(), t, runs_of(rows, law).count())
-            })
+            .zip(points.iter_mut())
+            .map(|((law, _), p)| (law.clone(), std::mem::take(&mut p.settle_times), p.runs))
             .collect(),
     };
     save_figure(&dir.join(format!("settle_ecdf.{ext}")), (900, 560), &ecdf).map_err(output)
@@ -284,19 +280,15 @@ fn ecdf_figure(
 /// `workspace.EXT`: the final error by target, a panel per law.
 fn workspace_figure(
     plan: &SweepPlan,
-    rows: &[Outcome],
+    points: &mut [LawPoints],
     dir: &Path,
     ext: &str,
 ) -> Result<(), SweepError> {
     let laws = plan
         .laws
         .iter()
-        .map(|(law, _)| {
-            let pts = runs_of(rows, law)
-                .map(|o| (o.x_d[0], o.x_d[1], o.final_error, o.fault.is_some()))
-                .collect();
-            (law.clone(), pts)
-        })
+        .zip(points.iter_mut())
+        .map(|((law, _), p)| (law.clone(), std::mem::take(&mut p.targets)))
         .collect();
     let fig = WorkspaceFigure {
         laws,

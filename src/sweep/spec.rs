@@ -9,7 +9,8 @@ use serde::{Deserialize, Serialize};
 pub struct SweepFile {
     /// One line saying what the sweep asks.
     pub description: String,
-    /// The base scene, relative to the sweep file's directory.
+    /// The base scene, relative to the sweep file's directory; it must lie under that directory
+    /// or the working directory unless a root is allowed ([`crate::scene::Roots`]).
     pub scene: String,
     /// Random draws per grid cell (the whole sweep when nothing is a grid; default 1 when
     /// everything is).

@@ -78,7 +78,8 @@ pub(super) fn row(o: &Outcome) -> Vec<String> {
     r
 }
 
-fn parse_row(r: &csv::StringRecord, params: usize) -> Option<Outcome> {
+/// A row as [`row`] wrote it; None when a field does not parse.
+pub(super) fn parse_row(r: &csv::StringRecord, params: usize) -> Option<Outcome> {
     let f = |i: usize| -> Option<f64> {
         let s = r.get(i)?;
         if s.is_empty() {
@@ -114,97 +115,66 @@ fn parse_row(r: &csv::StringRecord, params: usize) -> Option<Outcome> {
     })
 }
 
-/// Reads the rows of a `samples.csv` written for `plan` (checking its header). A last line
-/// cut short by a kill is dropped.
+/// Reads the rows of a `samples.csv` written for `plan`, sorted by id then law (checking its
+/// header and every row: ids in range, laws known, none twice). A last line cut short by a
+/// kill is dropped, and so are samples without a row for every law.
 pub fn read_rows(path: &Path, plan: &SweepPlan) -> Result<Vec<Outcome>, SweepError> {
-    let text = std::fs::read_to_string(path).map_err(SweepError::output(path.display()))?;
-    let complete = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .flexible(true)
-        .from_reader(complete.as_bytes());
-    let bad = |reason: String| SweepError::Output {
-        what: path.display().to_string(),
-        reason,
-    };
-    let header: Vec<String> = reader
-        .headers()
-        .map_err(|e| bad(e.to_string()))?
-        .iter()
-        .map(str::to_string)
-        .collect();
-    if header != columns(plan) {
-        return Err(bad(format!(
-            "its columns are not this sweep's: {}",
-            header.join(",")
-        )));
-    }
+    let index = super::index::RowIndex::build(path, plan)?;
     let mut rows = Vec::new();
-    let mut seen = std::collections::HashSet::new();
-    for (line, r) in reader.records().enumerate() {
-        let r = r.map_err(|e| bad(e.to_string()))?;
-        let o = parse_row(&r, plan.vary.len())
-            .ok_or_else(|| bad(format!("line {} cannot be read", line + 2)))?;
-        if let Some(why) = foreign(&o, plan, &mut seen) {
-            let at = path.display().to_string();
-            return Err(SweepError::field(at, format!("line {}: {why}", line + 2)));
-        }
-        rows.push(o);
-    }
+    index.visit_sorted(plan, |o, _| {
+        rows.push(o.clone());
+        Ok(())
+    })?;
     Ok(rows)
 }
 
-/// Why a row cannot be this sweep's: an id out of range, a law it does not run, a
-/// (sample, law) seen twice.
-fn foreign(
-    o: &Outcome,
-    plan: &SweepPlan,
-    seen: &mut std::collections::HashSet<(u64, String)>,
-) -> Option<String> {
-    if o.id >= plan.total() {
-        return Some(format!(
-            "sample {} is out of this sweep's range 0..{}",
-            o.id,
-            plan.total()
-        ));
-    }
-    if !plan.laws.iter().any(|(name, _)| *name == o.law) {
-        return Some(format!("the law `{}` is not one of this sweep's", o.law));
-    }
-    if !seen.insert((o.id, o.law.clone())) {
-        return Some(format!("sample {} of `{}` appears twice", o.id, o.law));
-    }
-    None
+/// The `k` worst runs (with a valid draw) of the sweep's first law in `path`, worst first as
+/// [`super::worst_order`] ranks them; read row by row, holding only those `k`.
+pub fn worst_rows(path: &Path, plan: &SweepPlan, k: usize) -> Result<Vec<Outcome>, SweepError> {
+    let index = super::index::RowIndex::build(path, plan)?;
+    let first = plan.laws.first().map(|(n, _)| n.as_str()).unwrap_or("");
+    let mut worst: Vec<Outcome> = Vec::with_capacity(k + 1);
+    index.visit_sorted(plan, |o, _| {
+        if o.law == first && o.fault.as_deref() != Some("rejected") {
+            let at = worst.partition_point(|w| super::worst_order(w, o).is_lt());
+            if at < k {
+                worst.insert(at, o.clone());
+                worst.truncate(k);
+            }
+        }
+        Ok(())
+    })?;
+    Ok(worst)
 }
 
-/// Writes `rows` as a whole CSV file (atomically: a temporary file, then a rename).
+/// Writes `rows` as a whole CSV file (atomically: [`write_whole`]).
 pub(super) fn write_rows(
     path: &Path,
     plan: &SweepPlan,
     rows: &[Outcome],
 ) -> Result<(), SweepError> {
-    let tmp = path.with_extension("csv.tmp");
-    let mut w = csv::Writer::from_path(&tmp).map_err(|e| SweepError::Output {
-        what: tmp.display().to_string(),
-        reason: e.to_string(),
-    })?;
-    let fail = |e: csv::Error| SweepError::Output {
-        what: tmp.display().to_string(),
-        reason: e.to_string(),
-    };
-    w.write_record(columns(plan)).map_err(fail)?;
-    for o in rows {
-        w.write_record(row(o)).map_err(fail)?;
-    }
-    w.flush().map_err(SweepError::output(tmp.display()))?;
-    drop(w);
-    std::fs::rename(&tmp, path).map_err(SweepError::output(path.display()))
+    let mut text = line_of(&columns(plan));
+    text.extend(rows.iter().map(|o| line_of(&row(o))));
+    write_whole(path, text.as_bytes())
+}
+
+/// Writes `bytes` as the whole of `path`: beside it first, then renamed into place, so a
+/// failure (a full disk) leaves the old file or none, never half of one, and no temporary file.
+pub(super) fn write_whole(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
+    let tmp = path.with_extension("tmp");
+    let written = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
+    written.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        SweepError::output(path.display())(e)
+    })
 }
 
 /// Appends finished samples to the partial file, each flushed before the next.
 pub(super) struct Appender {
     file: std::fs::File,
     path: String,
+    /// The file's length, all whole rows: a write that fails part-way is cut back to it.
+    written: u64,
 }
 
 impl Appender {
@@ -217,27 +187,47 @@ impl Appender {
             .open(path)
             .map_err(SweepError::output(path.display()))?;
         if !exists {
-            file.write_all(line(&columns(plan)).as_bytes())
+            file.write_all(line_of(&columns(plan)).as_bytes())
                 .map_err(SweepError::output(path.display()))?;
         }
+        let written = file
+            .metadata()
+            .map_err(SweepError::output(path.display()))?
+            .len();
         Ok(Self {
             file,
             path: path.display().to_string(),
+            written,
         })
     }
 
     /// Writes one sample's rows in one write, then flushes.
     pub(super) fn append(&mut self, rows: &[Outcome]) -> Result<(), SweepError> {
-        let text: String = rows.iter().map(|o| line(&row(o))).collect();
-        self.file
+        if !Path::new(&self.path).exists() {
+            return Err(SweepError::Output {
+                what: self.path.clone(),
+                reason: "it is gone (the file or its directory was removed or moved while the \
+                         sweep ran)"
+                    .into(),
+            });
+        }
+        let text: String = rows.iter().map(|o| line_of(&row(o))).collect();
+        let written = self
+            .file
             .write_all(text.as_bytes())
-            .and_then(|_| self.file.flush())
-            .map_err(SweepError::output(&self.path))
+            .and_then(|_| self.file.flush());
+        if let Err(e) = written {
+            // Keep the file whole (a full disk): what part of the sample reached it goes.
+            let _ = self.file.set_len(self.written);
+            return Err(SweepError::output(&self.path)(e));
+        }
+        self.written += text.len() as u64;
+        Ok(())
     }
 }
 
 /// A CSV line (fields quoted only when they need it).
-fn line(fields: &[String]) -> String {
+pub(super) fn line_of(fields: &[String]) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
     let _ = w.write_record(fields);
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
@@ -255,6 +245,9 @@ pub(super) struct Manifest {
     pub duration_s: f64,
     pub shard: [u64; 2],
     pub crate_version: String,
+    /// The directories besides the sweep file's own its scenes were allowed from.
+    #[serde(default)]
+    pub allowed_roots: Vec<String>,
 }
 
 impl Manifest {
@@ -269,6 +262,7 @@ impl Manifest {
             duration_s: plan.duration,
             shard,
             crate_version: env!("CARGO_PKG_VERSION").into(),
+            allowed_roots: plan.roots.to_strings(),
         }
     }
 
@@ -282,7 +276,7 @@ impl Manifest {
 
     pub(super) fn write(&self, path: &Path) -> Result<(), SweepError> {
         let text = serde_json::to_string_pretty(self).unwrap_or_default();
-        std::fs::write(path, text + "\n").map_err(SweepError::output(path.display()))
+        write_whole(path, (text + "\n").as_bytes())
     }
 
     /// The first field in which `other` differs from `self` (shards compared only when

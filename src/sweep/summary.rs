@@ -39,7 +39,7 @@ pub struct Quantiles {
 }
 
 impl Quantiles {
-    fn of(mut v: Vec<f64>) -> Option<Self> {
+    pub(super) fn of(mut v: Vec<f64>) -> Option<Self> {
         v.retain(|x| !x.is_nan());
         if v.is_empty() {
             return None;
@@ -81,12 +81,8 @@ pub struct Rate {
 }
 
 impl Rate {
-    fn of<'a>(rows: impl Iterator<Item = &'a Outcome>) -> Self {
-        let (mut runs, mut settled) = (0, 0);
-        for o in rows.filter(|o| o.fault.as_deref() != Some("rejected")) {
-            runs += 1;
-            settled += u64::from(o.settled);
-        }
+    /// The rate of `settled` in `runs`, with its Wilson interval.
+    pub(super) fn from_counts(settled: u64, runs: u64) -> Self {
         let (lo, hi) = wilson_interval(settled, runs);
         Self {
             runs,
@@ -185,35 +181,6 @@ pub fn worst_order(a: &Outcome, b: &Outcome) -> std::cmp::Ordering {
         .then(a.id.cmp(&b.id))
 }
 
-fn law_summary(law: &str, rows: &[&Outcome]) -> LawSummary {
-    let mut faults = BTreeMap::new();
-    for f in rows.iter().filter_map(|o| o.fault.clone()) {
-        *faults.entry(f).or_insert(0) += 1;
-    }
-    let mut eq21: Option<Eq21Table> = None;
-    for o in rows {
-        let Some(holds) = o.eq21_worst else { continue };
-        let t = eq21.get_or_insert_with(Default::default);
-        match (holds, o.settled) {
-            (true, true) => t.holds_settled += 1,
-            (true, false) => t.holds_failed += 1,
-            (false, true) => t.violated_settled += 1,
-            (false, false) => t.violated_failed += 1,
-        }
-    }
-    let mut sorted: Vec<&Outcome> = rows.to_vec();
-    sorted.sort_by(|a, b| worst_order(a, b));
-    LawSummary {
-        law: law.to_string(),
-        rate: Rate::of(rows.iter().copied()),
-        settle_time_s: Quantiles::of(rows.iter().filter_map(|o| o.settle_time).collect()),
-        final_error_m: Quantiles::of(rows.iter().map(|o| o.final_error).collect()),
-        faults,
-        eq21,
-        worst_ids: sorted.iter().take(5).map(|o| o.id).collect(),
-    }
-}
-
 /// The bin edges of a swept parameter.
 pub(super) fn edges(dist: &Dist) -> Vec<(f64, f64)> {
     match dist {
@@ -252,54 +219,8 @@ pub(super) fn bin_of(edges: &[(f64, f64)], v: f64) -> Option<usize> {
 impl SweepSummary {
     /// The summary of `rows` (all from `plan`).
     pub fn of(plan: &SweepPlan, rows: &[Outcome]) -> Self {
-        let by_law = |law: &str| rows.iter().filter(|o| o.law == law).collect::<Vec<_>>();
-        let laws = plan
-            .laws
-            .iter()
-            .map(|(n, _)| law_summary(n, &by_law(n)))
-            .collect();
-        let mut bins = BTreeMap::new();
-        for (k, v) in plan.vary.iter().enumerate() {
-            let edges = edges(&v.dist);
-            let list = edges
-                .iter()
-                .enumerate()
-                .map(|(b, (lo, hi))| Bin {
-                    lo: *lo,
-                    hi: *hi,
-                    laws: plan
-                        .laws
-                        .iter()
-                        .map(|(n, _)| {
-                            let inside = rows
-                                .iter()
-                                .filter(|o| &o.law == n && bin_of(&edges, o.values[k]) == Some(b));
-                            BinRate {
-                                law: n.clone(),
-                                rate: Rate::of(inside),
-                            }
-                        })
-                        .collect(),
-                })
-                .collect();
-            bins.insert(v.name.clone(), list);
-        }
-        let first_law = plan.laws.first().map(|(n, _)| n.as_str()).unwrap_or("");
-        Self {
-            sweep: plan.name.clone(),
-            description: plan.file.description.clone(),
-            model: plan.model.as_str().into(),
-            seed: plan.seed,
-            samples: rows.iter().filter(|o| o.law == first_law).count() as u64,
-            duration_s: plan.duration,
-            tolerance_m: plan.tolerance,
-            rejected_draws: rows
-                .iter()
-                .filter(|o| o.law == first_law)
-                .map(|o| u64::from(o.rejected_draws))
-                .sum(),
-            laws,
-            bins,
-        }
+        let mut digest = super::digest::Digest::new(plan, false);
+        rows.iter().for_each(|o| digest.add(o));
+        digest.finish().0
     }
 }

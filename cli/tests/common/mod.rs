@@ -41,3 +41,42 @@ pub fn send_signal(child: &Child, signal: &str) {
         .status();
     assert!(kill.unwrap().success(), "kill -{signal} failed");
 }
+
+/// `samples.csv` of `dir` without its `wall_s` column (the only one that differs between runs).
+pub fn samples_without_wall_time(dir: &std::path::Path) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let wall = header.iter().position(|c| *c == "wall_s").unwrap();
+    std::iter::once(header.join(","))
+        .chain(lines.map(|l| {
+            let mut cells: Vec<&str> = l.split(',').collect();
+            cells.remove(wall);
+            cells.join(",")
+        }))
+        .collect()
+}
+
+/// Every line of `text` after the header has the header's cells, each a number or empty.
+pub fn complete_rows(text: &str) -> usize {
+    let mut lines = text.lines();
+    let width = lines.next().map_or(0, |h| h.split(',').count());
+    assert!(width > 10, "no header in {text:?}");
+    let mut n = 0;
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells.len(), width, "a cut row: {line:?}");
+        for c in &cells[1..] {
+            assert!(
+                c.is_empty() || c.parse::<f64>().is_ok(),
+                "a cut number: {c:?} in {line:?}"
+            );
+        }
+        n += 1;
+    }
+    assert!(
+        text.is_empty() || text.ends_with('\n'),
+        "the file ends inside a row"
+    );
+    n
+}
