@@ -162,7 +162,7 @@ fn the_recording_carries_its_layout_and_metadata() {
 
     let reader = std::io::BufReader::new(std::fs::File::open(&path).unwrap());
     let (mut blueprint_paths, mut recording_paths) = (Vec::new(), Vec::new());
-    let mut view_names = String::new();
+    let (mut view_names, mut time_panel) = (String::new(), String::new());
     for msg in DecoderApp::decode_lazy(reader) {
         let msg = msg.expect("a valid rrd message");
         let kind = msg.store_id().kind();
@@ -170,6 +170,9 @@ fn the_recording_carries_its_layout_and_metadata() {
             let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
             let entity = chunk.entity_path().to_string();
             if kind == rerun::StoreKind::Blueprint {
+                if entity.contains("time_panel") {
+                    time_panel.push_str(&format!("{chunk}"));
+                }
                 view_names.push_str(&format!("{chunk}"));
                 blueprint_paths.push(entity);
             } else {
@@ -177,6 +180,16 @@ fn the_recording_carries_its_layout_and_metadata() {
             }
         }
     }
+    // It opens at its end, on sim_time, in every viewer version (PlayState::Following).
+    assert!(time_panel.contains("sim_time"), "{time_panel}");
+    assert!(
+        time_panel.contains("component_type: PlayState"),
+        "{time_panel}"
+    );
+    assert!(
+        time_panel.contains("[3]"),
+        "not Following (3): {time_panel}"
+    );
     let views = blueprint_paths
         .iter()
         .filter(|p| p.contains("view/"))

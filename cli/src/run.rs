@@ -145,10 +145,12 @@ fn print_report(
         })
     });
     if let Some(r) = rrd {
+        // The version the recording is written with; newer viewers read it too (checked up
+        // to 0.46.1), older ones do not.
         out!(
-            "open the recording with a rerun {} viewer: rerun {}",
-            viewer_version(),
-            r.display()
+            "open the recording with rerun {v} or newer (pip install rerun-sdk=={v}): rerun {}",
+            r.display(),
+            v = viewer_version(),
         );
     }
     Ok(())

@@ -270,7 +270,7 @@ fn a_damaged_or_foreign_shard_is_refused_naming_what_is_wrong() {
     };
     let csv = shards[1].join("samples.csv");
     let good = std::fs::read_to_string(&csv).unwrap();
-    let cases: [(&str, String, &str); 3] = [
+    let cases: [(&str, String, &str); 4] = [
         (
             "cut",
             good.lines()
@@ -286,6 +286,11 @@ fn a_damaged_or_foreign_shard_is_refused_naming_what_is_wrong() {
             "is not one of this sweep's",
         ),
         ("values", edit_first_value(&good), "are not this sweep's"),
+        (
+            "fingerprint",
+            other_fingerprint(&good),
+            "written by another sweep",
+        ),
     ];
     for (name, text, expected) in cases {
         std::fs::write(&csv, &text).unwrap();
@@ -301,12 +306,22 @@ fn a_damaged_or_foreign_shard_is_refused_naming_what_is_wrong() {
     assert!(merge("ok").status.success());
 }
 
+/// The first data row as another sweep (its fingerprint changed) would have written it.
+fn other_fingerprint(text: &str) -> String {
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut cells: Vec<String> = lines[1].split(',').map(str::to_string).collect();
+    assert_eq!(cells[2].len(), 16, "the sweep column: {cells:?}");
+    cells[2] = "0123456789abcdef".into();
+    lines[1] = cells.join(",");
+    lines.join("\n") + "\n"
+}
+
 /// The first data row with its first swept value changed in its last digits.
 fn edit_first_value(text: &str) -> String {
     let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
     let mut cells: Vec<String> = lines[1].split(',').map(str::to_string).collect();
-    let v: f64 = cells[3].parse().unwrap();
-    cells[3] = (v * (1.0 + 1e-12)).to_string();
+    let v: f64 = cells[4].parse().unwrap();
+    cells[4] = (v * (1.0 + 1e-12)).to_string();
     lines[1] = cells.join(",");
     lines.join("\n") + "\n"
 }
@@ -342,7 +357,7 @@ fn numbers_must_be_finite_and_a_sweep_past_max_output_does_not_start() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("would take about 1.68e10 bytes (10000000 samples x 4 laws)"),
+        err.contains("would take about 1.76e10 bytes (10000000 samples x 4 laws)"),
         "{err}"
     );
     assert!(!dir.join("never").exists() && start.elapsed() < Duration::from_secs(5));

@@ -132,14 +132,18 @@ pub fn suite(
 }
 
 /// One CSV column as numbers (empty cells NaN), booleans, or text.
-fn column<'py>(py: Python<'py>, cells: &[&str]) -> PyResult<Bound<'py, PyAny>> {
-    let numbers: Option<Vec<f64>> = cells
-        .iter()
-        .map(|c| match *c {
-            "" => Some(f64::NAN),
-            c => c.parse::<f64>().ok(),
+fn column<'py>(py: Python<'py>, cells: &[&str], text: bool) -> PyResult<Bound<'py, PyAny>> {
+    let numbers: Option<Vec<f64>> = (!text)
+        .then(|| {
+            cells
+                .iter()
+                .map(|c| match *c {
+                    "" => Some(f64::NAN),
+                    c => c.parse::<f64>().ok(),
+                })
+                .collect()
         })
-        .collect();
+        .flatten();
     if let Some(v) = numbers {
         return Ok(PyArray1::from_vec(py, v).into_any());
     }
@@ -155,8 +159,8 @@ fn column<'py>(py: Python<'py>, cells: &[&str]) -> PyResult<Bound<'py, PyAny>> {
 }
 
 /// A sweep's `samples.csv` (a directory or the file) as a dict of columns: numbers as float
-/// arrays (empty cells NaN), `settled` and the like as bool arrays, text (`law`, `fault`) as
-/// lists (None for empty). pandas: `pandas.DataFrame(read_samples(dir))`.
+/// arrays (empty cells NaN), `settled` and the like as bool arrays, text (`law`, `sweep` the
+/// fingerprint, `fault`) as lists (None for empty). pandas: `pandas.DataFrame(read_samples(dir))`.
 #[pyfunction]
 pub fn read_samples<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     let file = if path.is_dir() {
@@ -180,7 +184,10 @@ pub fn read_samples<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, 
     let d = PyDict::new(py);
     for (j, name) in header.iter().enumerate() {
         let cells: Vec<&str> = rows.iter().map(|r| r[j]).collect();
-        d.set_item(name, column(py, &cells)?)?;
+        // The identifying columns are text even when a value looks like a number (a
+        // fingerprint of decimal digits only).
+        let text = matches!(name.as_str(), "law" | "sweep" | "fault");
+        d.set_item(name, column(py, &cells, text)?)?;
     }
     Ok(d)
 }

@@ -22,7 +22,7 @@ pub use plots::{plot_error, plot_path};
 pub(crate) use rerun_out::estimated_recording_bytes;
 #[cfg(feature = "rerun")]
 pub use rerun_out::{
-    RecordingTarget, RerunStream, RunInfo, layout, layout_samples, layout_with,
+    RecordingTarget, RerunStream, RunInfo, layout, layout_samples, layout_with, layout_world,
     probe_viewer_address, record_rerun, viewer_installed,
 };
 #[cfg(feature = "rerun")]

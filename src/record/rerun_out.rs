@@ -156,12 +156,36 @@ pub fn layout_with(difference: bool) -> rerun::blueprint::Blueprint {
     let robot = Spatial2DView::new("robot (engine solid, analytic ghost), path, target")
         .with_origin("world");
     use rerun::blueprint::components::PanelState;
-    use rerun::blueprint::{BlueprintPanel, SelectionPanel, TimePanel};
+    use rerun::blueprint::{BlueprintPanel, SelectionPanel};
     // The views get the window: the panels start collapsed (one click opens them).
     Blueprint::new(Horizontal::new([robot.into(), right.into()]).with_column_shares([0.45, 0.55]))
         .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
         .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
-        .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
+        .with_time_panel(time_panel())
+}
+
+/// The layout of a whole rapier world ([`super::WorldRecorder`]): one view of every collider,
+/// the panels collapsed, the time panel following the data.
+pub fn layout_world() -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::components::PanelState;
+    use rerun::blueprint::{Blueprint, BlueprintPanel, SelectionPanel, Spatial2DView};
+    let world =
+        Spatial2DView::new("the world: the robot blue, everything else grey").with_origin("world");
+    Blueprint::new(world)
+        .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
+        .with_time_panel(time_panel())
+}
+
+/// The time panel: collapsed, on `sim_time`, and following the data, so that a finished
+/// recording opens at its end (the robot where the run left it) in every viewer version,
+/// rather than playing from wherever the viewer's default puts the cursor.
+fn time_panel() -> rerun::blueprint::TimePanel {
+    use rerun::blueprint::components::{PanelState, PlayState};
+    rerun::blueprint::TimePanel::new()
+        .with_state(PanelState::Collapsed)
+        .with_timeline("sim_time")
+        .with_play_state(PlayState::Following)
 }
 
 /// The layout of several samples side by side: a grid of robot views (each sample's engine run
@@ -170,8 +194,8 @@ pub fn layout_with(difference: bool) -> rerun::blueprint::Blueprint {
 pub fn layout_samples(labels: &[String]) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::components::PanelState;
     use rerun::blueprint::{
-        Blueprint, BlueprintPanel, Grid, Horizontal, SelectionPanel, Spatial2DView, TimePanel,
-        TimeSeriesView, Vertical,
+        Blueprint, BlueprintPanel, Grid, Horizontal, SelectionPanel, Spatial2DView, TimeSeriesView,
+        Vertical,
     };
     let views = labels.iter().map(|l| {
         Spatial2DView::new(l.as_str())
@@ -196,7 +220,7 @@ pub fn layout_samples(labels: &[String]) -> rerun::blueprint::Blueprint {
     )
     .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
     .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
-    .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
+    .with_time_panel(time_panel())
 }
 
 impl RerunStream {

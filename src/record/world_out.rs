@@ -89,6 +89,14 @@ impl WorldRecorder {
                 super::OutputKind::Recording,
                 &path.display().to_string(),
             ))?;
+        let blueprint = rerun::blueprint::BlueprintOpts {
+            blueprint: super::rerun_out::layout_world(),
+            activation: rerun::blueprint::BlueprintActivation::default(),
+        };
+        rec.send_blueprint_opts(&blueprint).map_err(failed(
+            super::OutputKind::Recording,
+            "the recording's layout",
+        ))?;
         Ok(Self { rec })
     }
 

@@ -7,7 +7,7 @@
 use super::SweepError;
 use super::outcome::Outcome;
 use super::plan::SweepPlan;
-use super::store::{columns, line_of, parse_row};
+use super::store::{columns, fingerprint_text, line_of, parse_row};
 use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
@@ -19,6 +19,8 @@ pub(super) struct RowIndex {
     path: PathBuf,
     laws: usize,
     offsets: Vec<u64>,
+    /// The sweep's fingerprint: every row must carry it.
+    sweep: String,
 }
 
 impl RowIndex {
@@ -34,6 +36,7 @@ impl RowIndex {
             path: path.to_path_buf(),
             laws,
             offsets: vec![MISSING; cells],
+            sweep: fingerprint_text(plan),
         };
         let file = std::fs::File::open(path).map_err(SweepError::output(path.display()))?;
         let whole = complete_length(&file).map_err(SweepError::output(path.display()))?;
@@ -95,6 +98,14 @@ impl RowIndex {
                 format!("line {line}: {reason}"),
             )
         };
+        let sweep = record.get(2).unwrap_or("");
+        if sweep != self.sweep {
+            return Err(why(format!(
+                "written by another sweep (fingerprint {sweep}, this sweep's {}): its sweep \
+                 file or a scene it reads differs",
+                self.sweep
+            )));
+        }
         if o.id >= plan.total() {
             return Err(why(format!(
                 "sample {} is out of this sweep's range 0..{}",

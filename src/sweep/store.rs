@@ -8,8 +8,10 @@ use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::Path;
 
-/// The columns before the swept parameters.
-const HEAD: [&str; 3] = ["id", "law", "rejected_draws"];
+/// The columns before the swept parameters: what identifies a row (the sample, the law, the
+/// sweep's fingerprint: a hash of the sweep file and every scene it reads) and the draws
+/// rejected before it.
+const HEAD: [&str; 4] = ["id", "law", "sweep", "rejected_draws"];
 /// The columns after them.
 const TAIL: [&str; 18] = [
     "x0_x",
@@ -54,11 +56,17 @@ fn opt<T: ToString>(v: &Option<T>) -> String {
     v.as_ref().map_or(String::new(), T::to_string)
 }
 
-/// One row in the column order of [`columns`].
-pub(super) fn row(o: &Outcome) -> Vec<String> {
+/// The fingerprint as the `sweep` column holds it: 16 hexadecimal digits.
+pub(super) fn fingerprint_text(plan: &SweepPlan) -> String {
+    format!("{:016x}", plan.fingerprint)
+}
+
+/// One row of the sweep with fingerprint text `sweep`, in the column order of [`columns`].
+pub(super) fn row(o: &Outcome, sweep: &str) -> Vec<String> {
     let mut r = vec![
         o.id.to_string(),
         o.law.clone(),
+        sweep.to_string(),
         o.rejected_draws.to_string(),
     ];
     r.extend(o.values.iter().map(|v| num(*v)));
@@ -91,12 +99,12 @@ pub(super) fn parse_row(r: &csv::StringRecord, params: usize) -> Option<Outcome>
     let o = |i: usize| f(i).filter(|v| !v.is_nan());
     let b = |i: usize| r.get(i).and_then(|s| s.parse::<bool>().ok());
     let s = |i: usize| r.get(i).filter(|s| !s.is_empty()).map(str::to_string);
-    let k = 3 + params;
+    let k = HEAD.len() + params;
     Some(Outcome {
         id: r.get(0)?.parse().ok()?,
         law: r.get(1)?.to_string(),
-        rejected_draws: r.get(2)?.parse().ok()?,
-        values: (3..k).map(f).collect::<Option<_>>()?,
+        rejected_draws: r.get(3)?.parse().ok()?,
+        values: (HEAD.len()..k).map(f).collect::<Option<_>>()?,
         x0: [f(k)?, f(k + 1)?],
         x_d: [f(k + 2)?, f(k + 3)?],
         settled: b(k + 4)?,
@@ -154,7 +162,8 @@ pub(super) fn write_rows(
     rows: &[Outcome],
 ) -> Result<(), SweepError> {
     let mut text = line_of(&columns(plan));
-    text.extend(rows.iter().map(|o| line_of(&row(o))));
+    let sweep = fingerprint_text(plan);
+    text.extend(rows.iter().map(|o| line_of(&row(o, &sweep))));
     write_whole(path, text.as_bytes())
 }
 
@@ -175,6 +184,8 @@ pub(super) struct Appender {
     path: String,
     /// The file's length, all whole rows: a write that fails part-way is cut back to it.
     written: u64,
+    /// The sweep's fingerprint, in every row.
+    sweep: String,
 }
 
 impl Appender {
@@ -198,6 +209,7 @@ impl Appender {
             file,
             path: path.display().to_string(),
             written,
+            sweep: fingerprint_text(plan),
         })
     }
 
@@ -211,7 +223,7 @@ impl Appender {
                     .into(),
             });
         }
-        let text: String = rows.iter().map(|o| line_of(&row(o))).collect();
+        let text: String = rows.iter().map(|o| line_of(&row(o, &self.sweep))).collect();
         let written = self
             .file
             .write_all(text.as_bytes())
