@@ -78,6 +78,7 @@ fn plan(base: &Prepared, vary: &[serde_json::Value], seed: u64, n: u64) -> PyRes
         duration,
         tolerance: 1e-3,
         fingerprint: 0,
+        roots: parallel_npd::scene::Roots::none(),
     })
 }
 
