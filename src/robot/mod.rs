@@ -9,6 +9,7 @@ mod branch_kinematics;
 mod configuration;
 mod jacobian;
 mod kinematics;
+mod platform;
 mod presets;
 pub use presets::{PRESET_NAMES, STANDARD_GRAVITY, table_i_branch};
 
@@ -18,6 +19,10 @@ pub use configuration::Configuration;
 pub(crate) use configuration::{sym2_eigenvalues, wrap_to_pi};
 pub use jacobian::{ActuationJacobian, SingularityMeasure};
 pub use kinematics::AssemblyMode;
+pub use platform::{
+    FK_MAX_ITERATIONS, FK_TOLERANCE, Platform, PlatformBranch, PlatformDescription, PlatformMotion,
+    PlatformPose, PlatformRobot, TaskMatrix,
+};
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,364 @@
+//! Robots with a moving platform: k >= 3 RRR branches from base points `A_i`, each ending in a
+//! revolute joint at an attachment point `c_i` given in the platform frame, so that the task
+//! coordinates are the platform's pose `X = (x, y, psi)` (m, m, rad). The 3-RRR (k = 3,
+//! exactly actuated) and the redundantly actuated 4-RRR (k = 4) are the presets.
+//!
+//! Kinematics (the platform analogue of eqs. 1-3): with `R(psi)` the platform's rotation and
+//! `E` the quarter turn, branch i's tip must be at `P_i(X) = (x, y) + R(psi) c_i`; its angles
+//! follow in closed form from the two-link inverse kinematics, and its rates from
+//! `J_i q_i' = G_i X'` with `G_i = [I_2 | E R(psi) c_i]`, so `W_i = J_i^-1 G_i` (2 x 3).
+//! `W` stacks every branch's rows in the crate's order `q = [theta_1..theta_k, phi_1..phi_k]`,
+//! `S` is its actuated (theta) rows (k x 3), and `W' = J_i^-1 (G_i' - J_i' W_i)` per branch.
+//! The dimension of `X` is carried by the types ([`PlatformPose`], `k x 3` matrices).
+
+use super::{Branch, ModelError};
+use nalgebra::{Dyn, Matrix2, OMatrix, SVector, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// A platform pose `(x, y, psi)`: m, m, rad.
+pub type PlatformPose = Vector3<f64>;
+
+/// A `k x 3` matrix: one row per branch (or per joint), one column per task coordinate.
+pub type TaskMatrix = OMatrix<f64, Dyn, nalgebra::U3>;
+
+/// The rigid platform: its mass, centre of mass (platform frame) and inertia about it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Platform {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Centre of mass in the platform frame, m.
+    #[serde(default)]
+    pub com: [f64; 2],
+    /// Inertia about the centre of mass, kg m^2.
+    pub inertia: f64,
+}
+
+/// One RRR branch of a platform robot: its two links (as a point robot's branch) and where its
+/// last joint sits on the platform. (The links' own table refuses unknown fields; serde does not
+/// allow `deny_unknown_fields` beside `flatten` here.)
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlatformBranch {
+    /// The two links, base point and elbow mode.
+    #[serde(flatten)]
+    pub links: Branch,
+    /// The attachment point `c_i` in the platform frame, m.
+    pub attach: [f64; 2],
+}
+
+/// What describes a platform robot, as written: any values; [`PlatformRobot::new`] checks them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformDescription {
+    /// The branches (at least 3).
+    pub branches: Vec<PlatformBranch>,
+    /// The platform.
+    pub platform: Platform,
+    /// Gravity in m/s^2.
+    pub gravity: [f64; 2],
+}
+
+/// A checked platform robot: 3 to [`super::MAX_BRANCHES`] valid branches, a platform of
+/// positive mass and inertia, finite gravity, no two attachment points equal.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlatformRobot {
+    desc: PlatformDescription,
+}
+
+/// Every branch's angles and the Jacobians at one pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlatformMotion {
+    /// `theta_i`, rad.
+    pub theta: Vec<f64>,
+    /// `phi_i`, rad.
+    pub phi: Vec<f64>,
+    /// `W` (2k x 3): all joint rates from `X'`, rows `[theta_1..theta_k, phi_1..phi_k]`.
+    pub w: TaskMatrix,
+    /// `S` (k x 3): the actuated rows of `W`.
+    pub s: TaskMatrix,
+}
+
+/// The most Newton steps of [`PlatformRobot::fk_near`].
+pub const FK_MAX_ITERATIONS: usize = 50;
+
+/// [`PlatformRobot::fk_near`] stops when the actuated angles agree to this, rad.
+pub const FK_TOLERANCE: f64 = 1e-12;
+
+fn rotation(psi: f64) -> Matrix2<f64> {
+    let (s, c) = psi.sin_cos();
+    Matrix2::new(c, -s, s, c)
+}
+
+/// The quarter turn `E` applied to `v`.
+fn quarter_turn(v: Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(-v[1], v[0])
+}
+
+impl PlatformRobot {
+    /// Checks `desc`: an error names the branch and field, or the platform's field.
+    pub fn new(desc: PlatformDescription) -> Result<Self, ModelError> {
+        let k = desc.branches.len();
+        if !(3..=super::MAX_BRANCHES).contains(&k) {
+            return Err(ModelError::BadRobotParameter {
+                field: "branches",
+                reason: format!(
+                    "a platform robot has 3 to {} branches, got {k}",
+                    super::MAX_BRANCHES
+                ),
+            });
+        }
+        for (i, b) in desc.branches.iter().enumerate() {
+            b.links.validate(i)?;
+            if !b.attach.iter().all(|v| v.is_finite()) {
+                return Err(ModelError::NonFinite {
+                    what: "branches.attach",
+                });
+            }
+        }
+        check_platform(&desc)?;
+        Ok(Self { desc })
+    }
+
+    /// The description it was made from.
+    pub fn description(&self) -> &PlatformDescription {
+        &self.desc
+    }
+
+    /// The number of branches `k`.
+    pub fn k(&self) -> usize {
+        self.desc.branches.len()
+    }
+
+    /// Branch i's attachment point in the world at pose `x`: `(x, y) + R(psi) c_i`.
+    pub fn attachment_point(&self, i: usize, x: &PlatformPose) -> Vector2<f64> {
+        let c = Vector2::from(self.desc.branches[i].attach);
+        Vector2::new(x[0], x[1]) + rotation(x[2]) * c
+    }
+
+    /// Inverse kinematics in every branch's working mode, with `W` and `S` (closed form).
+    pub fn ik(&self, x: &PlatformPose) -> Result<PlatformMotion, ModelError> {
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(ModelError::NonFinite {
+                what: "platform pose",
+            });
+        }
+        let k = self.k();
+        let mut m = PlatformMotion {
+            theta: Vec::with_capacity(k),
+            phi: Vec::with_capacity(k),
+            w: TaskMatrix::zeros(2 * k),
+            s: TaskMatrix::zeros(k),
+        };
+        for i in 0..k {
+            let links = &self.desc.branches[i].links;
+            let (theta, phi) = links.ik(&self.attachment_point(i, x), i)?;
+            let wi = links.inverse_jacobian(theta, phi, i)? * self.g_matrix(i, x[2]);
+            m.w.set_row(i, &wi.row(0));
+            m.w.set_row(k + i, &wi.row(1));
+            m.s.set_row(i, &wi.row(0));
+            m.theta.push(theta);
+            m.phi.push(phi);
+        }
+        Ok(m)
+    }
+
+    /// `G_i = [I_2 | E R(psi) c_i]`: branch i's tip velocity from the platform's twist.
+    fn g_matrix(&self, i: usize, psi: f64) -> nalgebra::Matrix2x3<f64> {
+        let arm = quarter_turn(rotation(psi) * Vector2::from(self.desc.branches[i].attach));
+        nalgebra::Matrix2x3::new(1.0, 0.0, arm[0], 0.0, 1.0, arm[1])
+    }
+
+    /// `W'` (2k x 3) at pose `x` moving at `xdot`: per branch `J_i^-1 (G_i' - J_i' W_i)`,
+    /// with `G_i' = [0 | -R(psi) c_i psi']`.
+    pub fn w_dot(&self, x: &PlatformPose, xdot: &Vector3<f64>) -> Result<TaskMatrix, ModelError> {
+        let m = self.ik(x)?;
+        let k = self.k();
+        let mut w_dot = TaskMatrix::zeros(2 * k);
+        for i in 0..k {
+            let links = &self.desc.branches[i].links;
+            let (theta, phi) = (m.theta[i], m.phi[i]);
+            let wi = nalgebra::Matrix2x3::from_rows(&[
+                nalgebra::RowVector3::from_iterator(m.w.row(i).iter().copied()),
+                nalgebra::RowVector3::from_iterator(m.w.row(k + i).iter().copied()),
+            ]);
+            let rates = wi * xdot;
+            let j_dot = branch_jacobian_rate(links, theta, phi, rates[0], rates[1]);
+            let arm = rotation(x[2]) * Vector2::from(self.desc.branches[i].attach);
+            let g_dot = nalgebra::Matrix2x3::new(0.0, 0.0, -arm[0], 0.0, 0.0, -arm[1]) * xdot[2];
+            let wdi = links.inverse_jacobian(theta, phi, i)? * (g_dot - j_dot * wi);
+            w_dot.set_row(i, &wdi.row(0));
+            w_dot.set_row(k + i, &wdi.row(1));
+        }
+        Ok(w_dot)
+    }
+
+    /// The pose whose actuated angles are `theta`, by Gauss-Newton from `start` (the last
+    /// solution): `dX = (S^T S)^-1 S^T (theta - theta(X))`. An error when a branch cannot
+    /// reach, `S` loses rank on the way, or it does not converge in [`FK_MAX_ITERATIONS`].
+    pub fn fk_near(&self, theta: &[f64], start: &PlatformPose) -> Result<PlatformPose, ModelError> {
+        if theta.len() != self.k() || !theta.iter().all(|t| t.is_finite()) {
+            return Err(ModelError::NonFinite {
+                what: "actuated angles",
+            });
+        }
+        let mut x = *start;
+        for _ in 0..FK_MAX_ITERATIONS {
+            let m = self.ik(&x)?;
+            let residual = nalgebra::DVector::from_iterator(
+                self.k(),
+                theta
+                    .iter()
+                    .zip(&m.theta)
+                    .map(|(want, have)| super::wrap_to_pi(want - have)),
+            );
+            if residual.amax() < FK_TOLERANCE {
+                return Ok(x);
+            }
+            let normal = m.s.transpose() * &m.s;
+            let step = normal.try_inverse().ok_or_else(|| ModelError::NoAssembly {
+                reason: "S lost rank on the way (a platform singularity)".into(),
+            })? * (m.s.transpose() * residual);
+            x += step;
+        }
+        Err(ModelError::NoAssembly {
+            reason: format!("Newton did not converge in {FK_MAX_ITERATIONS} steps"),
+        })
+    }
+
+    /// The length that makes the task coordinates commensurable: the mean distance of the
+    /// attachment points from the platform's origin, m. A rotation `psi` moves the attachment
+    /// points by about `L psi`, so norms, gains and tolerances of the platform treat
+    /// `(x, y, L psi)`, all in metres.
+    pub fn characteristic_length(&self) -> f64 {
+        let b = &self.desc.branches;
+        b.iter()
+            .map(|b| Vector2::from(b.attach).norm())
+            .sum::<f64>()
+            / b.len() as f64
+    }
+
+    /// The platform singularity measure: the smallest singular value of `S diag(1, 1, 1/L)`
+    /// over its largest ([`Self::characteristic_length`] `L`; 1 is isotropic, 0 where `S`
+    /// loses rank: the platform moves with the actuators locked).
+    pub fn platform_conditioning(&self, m: &PlatformMotion) -> f64 {
+        let mut scaled = m.s.clone();
+        let l = self.characteristic_length();
+        scaled.column_mut(2).scale_mut(1.0 / l);
+        let sv = scaled.singular_values();
+        let max = sv.max();
+        if max > 0.0 { sv.min() / max } else { 0.0 }
+    }
+}
+
+/// `J_i'` of a two-link branch moving at `(theta', phi')`.
+fn branch_jacobian_rate(
+    links: &Branch,
+    theta: f64,
+    phi: f64,
+    theta_dot: f64,
+    phi_dot: f64,
+) -> Matrix2<f64> {
+    let (s1, c1) = theta.sin_cos();
+    let (s12, c12) = (theta + phi).sin_cos();
+    let w12 = theta_dot + phi_dot;
+    Matrix2::new(
+        -links.a * c1 * theta_dot - links.b * c12 * w12,
+        -links.b * c12 * w12,
+        -links.a * s1 * theta_dot - links.b * s12 * w12,
+        -links.b * s12 * w12,
+    )
+}
+
+fn check_platform(desc: &PlatformDescription) -> Result<(), ModelError> {
+    let p = &desc.platform;
+    let bad = |field, reason: &str| ModelError::BadRobotParameter {
+        field,
+        reason: reason.to_string(),
+    };
+    if !(p.mass.is_finite() && p.mass > 0.0) {
+        return Err(bad("platform.mass", "must be a positive number of kg"));
+    }
+    if !(p.inertia.is_finite() && p.inertia > 0.0) {
+        return Err(bad(
+            "platform.inertia",
+            "must be a positive number of kg m^2",
+        ));
+    }
+    if !p.com.iter().chain(&desc.gravity).all(|v| v.is_finite()) {
+        return Err(bad("platform.com / gravity", "must be finite (m, m/s^2)"));
+    }
+    let attach: Vec<SVector<f64, 2>> = desc
+        .branches
+        .iter()
+        .map(|b| Vector2::from(b.attach))
+        .collect();
+    for (i, a) in attach.iter().enumerate() {
+        if attach[..i].iter().any(|b| (a - b).norm() < 1e-9) {
+            return Err(bad(
+                "branches.attach",
+                "two branches share an attachment point (the platform would turn freely)",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Link geometry and inertia of Table I for a platform branch at `base`, attached at `attach`.
+fn table_i_platform_branch(base: [f64; 2], attach: [f64; 2]) -> PlatformBranch {
+    PlatformBranch {
+        links: super::table_i_branch(base, super::ElbowMode::Positive),
+        attach,
+    }
+}
+
+/// `n` points on a circle of `radius` (m), the first at `start` (rad).
+fn on_circle(n: usize, radius: f64, start: f64) -> Vec<[f64; 2]> {
+    (0..n)
+        .map(|i| {
+            let a = start + std::f64::consts::TAU * i as f64 / n as f64;
+            [radius * a.cos(), radius * a.sin()]
+        })
+        .collect()
+}
+
+/// The platform of both presets: 0.3 kg, centre of mass at its origin, 1.5e-4 kg m^2 (a disc
+/// of radius 0.03 m).
+const PRESET_PLATFORM: Platform = Platform {
+    mass: 0.3,
+    com: [0.0, 0.0],
+    inertia: 1.5e-4,
+};
+
+fn preset(bases: Vec<[f64; 2]>, attach: Vec<[f64; 2]>) -> PlatformRobot {
+    let branches = bases
+        .into_iter()
+        .zip(attach)
+        .map(|(b, c)| table_i_platform_branch(b, c))
+        .collect();
+    PlatformRobot {
+        desc: PlatformDescription {
+            branches,
+            platform: PRESET_PLATFORM,
+            gravity: super::STANDARD_GRAVITY,
+        },
+    }
+}
+
+impl PlatformRobot {
+    /// The symmetric 3-RRR (exactly actuated): Table I links from base points on a circle of
+    /// 0.15 m at 90, 210 and 330 degrees, attached at 0.04 m from the platform's origin at the
+    /// same angles; home pose `(0, 0, 0)`.
+    pub fn three_rrr() -> Self {
+        let start = std::f64::consts::FRAC_PI_2;
+        preset(on_circle(3, 0.15, start), on_circle(3, 0.04, start))
+    }
+
+    /// The redundantly actuated 4-RRR (four actuators, three degrees of freedom) of the square
+    /// layout: Table I links from the corners of a square of half side 0.12 m, attached at the
+    /// corners of a square of half side 0.03 m on the platform; home pose `(0, 0, 0)`.
+    pub fn four_rrr() -> Self {
+        let start = std::f64::consts::FRAC_PI_4;
+        let corner = |half: f64| on_circle(4, half * std::f64::consts::SQRT_2, start);
+        preset(corner(0.12), corner(0.03))
+    }
+}
