@@ -126,21 +126,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn carried_sines_and_cosines_are_used_only_while_they_belong_to_q() {
+    fn carried_sines_and_cosines_are_used_only_while_they_belong_to_q()
+    -> Result<(), Box<dyn std::error::Error>> {
         let robot = Robot::paper();
         let x = Vector2::new(0.12, 0.23);
-        let target = Target::fixed(Vector2::new(0.1, 0.24)).unwrap();
-        let plain = Observation::of(&robot, 0.0, x, Vector2::zeros(), &target).unwrap();
+        let target = Target::fixed(Vector2::new(0.1, 0.24))?;
+        let plain = Observation::of(&robot, 0.0, x, Vector2::zeros(), &target)?;
         assert!(
             plain.carried_trig().is_none(),
             "none unless a runner gives them"
         );
         let mut obs = plain.with_trig(JointTrig::of(&plain.q));
         assert_eq!(obs.carried_trig().map(|t| t.len()), Some(3));
-        let (with, without) = (
-            obs.s_matrix(&robot).unwrap(),
-            robot.s_matrix(&obs.q).unwrap(),
-        );
+        let (with, without) = (obs.s_matrix(&robot)?, robot.s_matrix(&obs.q)?);
         assert!(
             with.diff_norm2(&without) < 1e-12,
             "{}",
@@ -149,8 +147,9 @@ mod tests {
         // A sensor model that moves q (noise, quantization) drops them: S follows the new angles.
         obs.q.as_mut_slice()[0] += 1e-3;
         assert!(obs.carried_trig().is_none());
-        let moved = obs.s_matrix(&robot).unwrap();
-        assert_eq!(moved, robot.s_matrix(&obs.q).unwrap());
+        let moved = obs.s_matrix(&robot)?;
+        assert_eq!(moved, robot.s_matrix(&obs.q)?);
         assert!(moved.diff_norm2(&without) > 1e-4);
+        Ok(())
     }
 }

@@ -292,9 +292,7 @@ mod tests {
 
     /// `count` points within 4 cm of a preset's home where every branch reaches and S is well
     /// conditioned.
-    fn states_near_home(name: &str, count: usize) -> Vec<Vector2<f64>> {
-        let robot = Robot::preset(name).unwrap();
-        let home = Robot::preset_home(name).unwrap();
+    fn states_near_home(robot: &Robot, home: Vector2<f64>, count: usize) -> Vec<Vector2<f64>> {
         let mut rng = Uniform(7);
         let mut out = Vec::new();
         while out.len() < count {
@@ -309,12 +307,18 @@ mod tests {
     }
 
     #[test]
-    fn the_inverse_kinematics_sines_and_cosines_are_those_of_its_angles_and_close_the_loop() {
+    fn the_inverse_kinematics_sines_and_cosines_are_those_of_its_angles_and_close_the_loop()
+    -> Result<(), ModelError> {
         for name in crate::robot::PRESET_NAMES {
-            let robot = Robot::preset(name).unwrap();
-            for x in states_near_home(name, 50) {
+            let (Some(robot), Some(home)) = (Robot::preset(name), Robot::preset_home(name)) else {
+                return Err(ModelError::BadRobotParameter {
+                    field: "preset",
+                    reason: format!("`{name}` is listed but has no robot or home"),
+                });
+            };
+            for x in states_near_home(&robot, home, 50) {
                 for (i, br) in robot.branches().iter().enumerate() {
-                    let t = br.ik_trig(&x, i).unwrap();
+                    let t = br.ik_trig(&x, i)?;
                     let (theta, phi) = t.angles();
                     let exact = BranchTrig::of(theta, phi);
                     for (got, want) in [
@@ -337,11 +341,12 @@ mod tests {
                 }
             }
         }
+        Ok(())
     }
 
     /// Largest `|angles_near - (atan2 continued by whole turns)|` over `samples` rotations of up to
     /// `max_step` rad from references up to two turns away from the principal values.
-    fn angles_near_error(max_step: f64, samples: usize) -> f64 {
+    fn angles_near_error(max_step: f64, samples: usize) -> Result<f64, ModelError> {
         let pi = std::f64::consts::PI;
         let mut rng = Uniform(11);
         let mut worst: f64 = 0.0;
@@ -355,27 +360,25 @@ mod tests {
             );
             let now = BranchTrig::of(t0 + dt, p0 + dp);
             let (theta, phi) = now.angles_near(&BranchTrig::of(t0, p0), reference);
-            let (mut q, mut r) = (
-                Configuration::zeros(1).unwrap(),
-                Configuration::zeros(1).unwrap(),
-            );
+            let (mut q, mut r) = (Configuration::zeros(1)?, Configuration::zeros(1)?);
             let (a, b) = now.angles();
             q.set(0, a, b);
             r.set(0, reference.0, reference.1);
             q.unwrap_near(&r);
             worst = worst.max((theta - q.theta(0)).abs().max((phi - q.phi(0)).abs()));
         }
-        worst
+        Ok(worst)
     }
 
     #[test]
-    fn angles_near_equal_the_continued_atan2_to_round_off() {
+    fn angles_near_equal_the_continued_atan2_to_round_off() -> Result<(), ModelError> {
         // Up to 0.1 rad the series is taken; up to 1 rad mostly atan2 itself.
-        let small = angles_near_error(0.1, 50_000);
-        let large = angles_near_error(1.0, 50_000);
+        let small = angles_near_error(0.1, 50_000)?;
+        let large = angles_near_error(1.0, 50_000)?;
         println!("angles_near: max difference {small:.2e} rad (steps <= 0.1), {large:.2e} (<= 1)");
         // Measured 3.6e-15 for both: one ulp of angles two turns out (16..32 rad).
         assert!(small > 1.2e-15 && small < 1e-14, "{small}");
         assert!(large > 1.2e-15 && large < 1e-14, "{large}");
+        Ok(())
     }
 }
