@@ -163,10 +163,7 @@ fn a_second_sweep_on_a_directory_in_use_is_refused_with_the_holder_named() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let start = Instant::now();
-    while !out.join("sweep.json").exists() && start.elapsed() < Duration::from_secs(20) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    common::wait_for(&out.join("sweep.json"));
     let second = command_in(None)
         .args(["sweep", "payload", "--samples", "5000", "--resume", "--out"])
         .arg(&out)

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{command_in, complete_rows, scratch};
+use common::{command_in, complete_rows, scratch, temporaries, wait_for};
 use std::path::{Path, PathBuf};
 use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
@@ -43,12 +43,14 @@ fn timed(args: &[&str], path: &Path) -> (Output, Duration) {
 }
 
 fn no_temporaries(dir: &Path) {
-    let left: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().to_string())
-        .filter(|n| n.ends_with(".tmp") || n.starts_with(".parallel_npd_probe"))
-        .collect();
+    let mut left = temporaries(dir);
+    left.extend(
+        std::fs::read_dir(dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| n.starts_with(".parallel_npd_probe")),
+    );
     assert!(left.is_empty(), "left behind: {left:?}");
 }
 
@@ -126,10 +128,7 @@ fn a_sweep_whose_directory_is_removed_stops_at_once_naming_it() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let start = Instant::now();
-    while !out.join("samples.partial.csv").exists() && start.elapsed() < Duration::from_secs(20) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for(&out.join("samples.partial.csv"));
     std::thread::sleep(Duration::from_millis(200));
     std::fs::remove_dir_all(&out).unwrap();
     let removed = Instant::now();

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{command_in, samples_without_wall_time, scratch};
+use common::{command_in, samples_without_wall_time, scratch, temporaries};
 use std::path::Path;
 use std::process::{Child, Stdio};
 use std::time::Duration;
@@ -44,19 +44,6 @@ fn moments(n: usize) -> Vec<Duration> {
         .collect()
 }
 
-/// Whatever is on disk after a kill reads as whole rows of this sweep: a resume refuses
-/// nothing and loses nothing.
-fn leftovers(out: &Path) -> Vec<String> {
-    std::fs::read_dir(out)
-        .map(|d| {
-            d.flatten()
-                .map(|e| e.file_name().to_string_lossy().to_string())
-                .filter(|n| n.ends_with(".tmp"))
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
 #[test]
 fn a_sweep_killed_and_resumed_at_many_moments_equals_one_uninterrupted_run() {
     let dir = scratch("kill_resume", "many");
@@ -92,12 +79,7 @@ fn a_sweep_killed_and_resumed_at_many_moments_equals_one_uninterrupted_run() {
             );
         }
     }
-    let last = command_in(None)
-        .args(SWEEP)
-        .args(["--resume", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let last = start(&out).wait_with_output().unwrap();
     assert!(
         last.status.success(),
         "{}",
@@ -108,5 +90,5 @@ fn a_sweep_killed_and_resumed_at_many_moments_equals_one_uninterrupted_run() {
         samples_without_wall_time(&clean)
     );
     assert!(!out.join("samples.partial.csv").exists());
-    assert_eq!(leftovers(&out), Vec::<String>::new());
+    assert_eq!(temporaries(&out), Vec::<String>::new());
 }

@@ -170,16 +170,13 @@ impl LawDigest {
                 (false, false) => t.violated_failed += 1,
             }
         }
+        // A rejected sample never settles: the settle times are those of runs only.
         self.settle_times.extend(o.settle_time);
         self.final_errors.push(o.final_error);
         self.keep_if_worst(o);
-        if o.fault.as_deref() != Some("rejected") {
-            self.points.runs += 1;
-            self.points.settle_times.extend(o.settle_time);
-            if keep_targets {
-                let target = (o.x_d[0], o.x_d[1], o.final_error, o.fault.is_some());
-                self.points.targets.push(target);
-            }
+        if keep_targets && o.fault.as_deref() != Some("rejected") {
+            let target = (o.x_d[0], o.x_d[1], o.final_error, o.fault.is_some());
+            self.points.targets.push(target);
         }
     }
 
@@ -194,16 +191,19 @@ impl LawDigest {
     }
 
     fn finish(mut self, law: &str) -> (LawSummary, LawPoints) {
-        self.points.settle_times.sort_by(f64::total_cmp);
+        self.settle_times.retain(|t| !t.is_nan());
+        self.settle_times.sort_by(f64::total_cmp);
         let summary = LawSummary {
             law: law.to_string(),
             rate: self.counts.rate(),
-            settle_time_s: Quantiles::of(self.settle_times),
+            settle_time_s: Quantiles::of_sorted(&self.settle_times),
             final_error_m: Quantiles::of(self.final_errors),
             faults: self.faults,
             eq21: self.eq21,
             worst_ids: self.worst.iter().map(|o| o.id).collect(),
         };
+        self.points.settle_times = self.settle_times;
+        self.points.runs = self.counts.runs as usize;
         (summary, self.points)
     }
 }

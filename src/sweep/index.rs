@@ -7,8 +7,8 @@
 use super::SweepError;
 use super::outcome::Outcome;
 use super::plan::SweepPlan;
-use super::store::{columns, fingerprint_text, line_of, parse_row};
-use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
+use super::store::{columns, fingerprint_text, line_of, parse_row, write_beside};
+use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 /// No row for this (sample, law).
@@ -158,44 +158,24 @@ impl RowIndex {
     }
 
     /// Writes the complete samples' rows, sorted by id then law (the sweep's order), as a
-    /// whole CSV file at `dest` (a temporary file renamed into place: a crash leaves the old
-    /// file or the new), handing each row to `each` on the way. `dest` may be the indexed file.
+    /// whole CSV file at `dest` ([`write_beside`]: a crash leaves the old file or the new),
+    /// handing each row to `each` on the way. `dest` may be the indexed file.
     pub(super) fn write_sorted(
         &self,
         dest: &Path,
         plan: &SweepPlan,
         mut each: impl FnMut(&Outcome) -> Result<(), SweepError>,
     ) -> Result<(), SweepError> {
-        let tmp = dest.with_extension("csv.tmp");
-        let written = self.write_rows_to(&tmp, plan, &mut each);
-        if written.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-            return written;
-        }
-        std::fs::rename(&tmp, dest).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            SweepError::output(dest.display())(e)
+        let fail = SweepError::output(dest.display());
+        write_beside(dest, |out| {
+            out.write_all(line_of(&columns(plan)).as_bytes())
+                .map_err(&fail)?;
+            self.visit_sorted(plan, |o, record| {
+                each(o)?;
+                out.write_all(line_of_record(record).as_bytes())
+                    .map_err(&fail)
+            })
         })
-    }
-
-    fn write_rows_to(
-        &self,
-        tmp: &Path,
-        plan: &SweepPlan,
-        each: &mut impl FnMut(&Outcome) -> Result<(), SweepError>,
-    ) -> Result<(), SweepError> {
-        let out = std::fs::File::create(tmp).map_err(SweepError::output(tmp.display()))?;
-        let mut out = BufWriter::new(out);
-        let fail = SweepError::output(tmp.display());
-        out.write_all(line_of(&columns(plan)).as_bytes())
-            .map_err(&fail)?;
-        self.visit_sorted(plan, |o, record| {
-            each(o)?;
-            out.write_all(line_of_record(record).as_bytes())
-                .map_err(&fail)
-        })?;
-        out.flush().map_err(&fail)?;
-        out.get_ref().sync_all().map_err(&fail)
     }
 
     /// Hands every row of the complete samples to `each`, sorted by id then law, as parsed and

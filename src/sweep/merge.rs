@@ -6,7 +6,7 @@ use super::exec::{DirLock, FINAL, MANIFEST, PARTIAL, Shard, finalize_observed};
 use super::index::{RowIndex, line_of_record};
 use super::outcome::Outcome;
 use super::plan::SweepPlan;
-use super::store::{Manifest, columns, line_of};
+use super::store::{Manifest, columns, line_of, write_beside};
 use super::summary::SweepSummary;
 use crate::runner::Observer;
 use std::collections::HashSet;
@@ -51,7 +51,7 @@ fn check_merge_dirs(out: &Path, shards: &[PathBuf]) -> Result<(), SweepError> {
 
 /// A finished shard's rows are exactly its samples: every id its own, every sample with a row
 /// per law, none missing, and every sample's values those its seed draws.
-fn check_shard_rows(plan: &SweepPlan, dir: &Path, shard: Shard) -> Result<RowIndex, SweepError> {
+fn check_shard_rows(plan: &SweepPlan, dir: &Path, shard: Shard) -> Result<(), SweepError> {
     let path = dir.join(FINAL);
     let index = RowIndex::build(&path, plan)?;
     let file = path.display().to_string();
@@ -79,8 +79,7 @@ fn check_shard_rows(plan: &SweepPlan, dir: &Path, shard: Shard) -> Result<RowInd
             same_draw(plan, o).map_err(bad)?;
         }
         Ok(())
-    })?;
-    Ok(index)
+    })
 }
 
 /// A row's drawn values are those sample's seed draws again: a row of another seed or sweep,
@@ -187,14 +186,13 @@ fn check_manifest(
 }
 
 /// Every checked shard's rows, one shard after another, as `out`'s partial file (written
-/// beside and renamed into place); [`finalize_observed`] sorts them.
+/// beside and renamed into place); [`finalize_observed`] sorts them. Each shard is indexed
+/// again rather than kept from its check: an index holds a slot for every sample of the
+/// whole sweep, and holding one per shard would grow with the number of shards.
 fn join_rows(plan: &SweepPlan, out: &Path, shards: &[PathBuf]) -> Result<(), SweepError> {
     let dest = out.join(PARTIAL);
-    let tmp = dest.with_extension("csv.tmp");
-    let joined = (|| {
-        let file = std::fs::File::create(&tmp).map_err(SweepError::output(tmp.display()))?;
-        let mut w = std::io::BufWriter::new(file);
-        let fail = SweepError::output(tmp.display());
+    let fail = SweepError::output(dest.display());
+    write_beside(&dest, |w| {
         w.write_all(line_of(&columns(plan)).as_bytes())
             .map_err(&fail)?;
         for dir in shards {
@@ -204,14 +202,8 @@ fn join_rows(plan: &SweepPlan, out: &Path, shards: &[PathBuf]) -> Result<(), Swe
                     .map_err(&fail)
             })?;
         }
-        w.flush().map_err(&fail)?;
-        w.get_ref().sync_all().map_err(&fail)
-    })();
-    if let Err(e) = joined {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, &dest).map_err(SweepError::output(dest.display()))
+        Ok(())
+    })
 }
 
 /// The plan a shard directory was written by: its sweep file (from the manifest) with the

@@ -5,7 +5,8 @@ use super::SweepError;
 use super::outcome::Outcome;
 use super::plan::SweepPlan;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::Path;
 
 /// The columns before the swept parameters: what identifies a row (the sample, the law, the
@@ -167,15 +168,36 @@ pub(super) fn write_rows(
     write_whole(path, text.as_bytes())
 }
 
-/// Writes `bytes` as the whole of `path`: beside it first, then renamed into place, so a
-/// failure (a full disk) leaves the old file or none, never half of one, and no temporary file.
+/// Writes `bytes` as the whole of `path` ([`write_beside`]).
 pub(super) fn write_whole(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    let tmp = path.with_extension("tmp");
-    let written = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
-    written.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        SweepError::output(path.display())(e)
+    write_beside(path, |w| {
+        w.write_all(bytes)
+            .map_err(SweepError::output(path.display()))
     })
+}
+
+/// Writes the whole of `path` through `fill`: into a buffered temporary file beside it
+/// (`PATH.tmp`), flushed, synced and renamed into place, so a failure (a full disk, a kill)
+/// leaves the old file or none, never half of one; on an error the temporary is removed.
+pub(super) fn write_beside(
+    path: &Path,
+    fill: impl FnOnce(&mut BufWriter<File>) -> Result<(), SweepError>,
+) -> Result<(), SweepError> {
+    let mut name = path.as_os_str().to_owned();
+    name.push(".tmp");
+    let tmp = std::path::PathBuf::from(name);
+    let fail = SweepError::output(path.display());
+    let written = (|| {
+        let mut w = BufWriter::new(File::create(&tmp).map_err(&fail)?);
+        fill(&mut w)?;
+        w.flush().map_err(&fail)?;
+        w.get_ref().sync_all().map_err(&fail)?;
+        std::fs::rename(&tmp, path).map_err(&fail)
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// Appends finished samples to the partial file, each flushed before the next.

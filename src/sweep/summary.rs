@@ -39,17 +39,21 @@ pub struct Quantiles {
 }
 
 impl Quantiles {
+    /// The quantiles of `v` (NaN left out).
     pub(super) fn of(mut v: Vec<f64>) -> Option<Self> {
         v.retain(|x| !x.is_nan());
-        if v.is_empty() {
-            return None;
-        }
         v.sort_by(f64::total_cmp);
+        Self::of_sorted(&v)
+    }
+
+    /// The quantiles of `v`, sorted and free of NaN.
+    pub(super) fn of_sorted(v: &[f64]) -> Option<Self> {
+        let last = *v.last()?;
         let rank = |p: f64| v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
         Some(Self {
             p50: rank(0.5),
             p90: rank(0.9),
-            max: v[v.len() - 1],
+            max: last,
         })
     }
 }

@@ -80,3 +80,23 @@ pub fn complete_rows(text: &str) -> usize {
     );
     n
 }
+
+/// The temporary files (`*.tmp`) in `dir`: none may stay after a command ends.
+pub fn temporaries(dir: &std::path::Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().to_string())
+                .filter(|n| n.ends_with(".tmp"))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Waits (at most 20 s) until `path` exists: a command started in the background got that far.
+pub fn wait_for(path: &std::path::Path) {
+    let start = std::time::Instant::now();
+    while !path.exists() && start.elapsed() < std::time::Duration::from_secs(20) {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
