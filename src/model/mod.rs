@@ -5,6 +5,7 @@ mod branch_dynamics;
 mod integrate;
 mod inverse_dynamics;
 mod open_loop;
+mod platform;
 mod redundancy;
 mod regressor;
 mod task_space;
@@ -13,6 +14,10 @@ pub use branch_dynamics::{BranchDynamics, branch_dynamics, branch_potential};
 pub use integrate::{Dopri5, OdeSystem, Rk4};
 pub use inverse_dynamics::{InverseDynamicsError, inverse_dynamics, required_force};
 pub use open_loop::OpenLoop;
+pub use platform::{
+    PlatformDynamics, PlatformTaskSpace, platform_energy, platform_forward_dynamics,
+    platform_potential, platform_task_space, platform_task_space_from,
+};
 pub use redundancy::{Resolution, ResolutionError};
 pub use regressor::{
     DynamicParameters, MAX_PARAMETERS, PARAMETERS_PER_BRANCH, Regressor, parameter_count,

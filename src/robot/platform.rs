@@ -11,7 +11,7 @@
 //! `S` is its actuated (theta) rows (k x 3), and `W' = J_i^-1 (G_i' - J_i' W_i)` per branch.
 //! The dimension of `X` is carried by the types ([`PlatformPose`], `k x 3` matrices).
 
-use super::{Branch, ModelError};
+use super::{Branch, JointDamping, ModelError};
 use nalgebra::{Dyn, Matrix2, OMatrix, SVector, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -56,6 +56,10 @@ pub struct PlatformDescription {
     pub platform: Platform,
     /// Gravity in m/s^2.
     pub gravity: [f64; 2],
+    /// Optional viscous joint damping (every base and every elbow joint; the platform's own
+    /// revolute joints are frictionless).
+    #[serde(default)]
+    pub damping: JointDamping,
 }
 
 /// A checked platform robot: 3 to [`super::MAX_BRANCHES`] valid branches, a platform of
@@ -76,6 +80,31 @@ pub struct PlatformMotion {
     pub w: TaskMatrix,
     /// `S` (k x 3): the actuated rows of `W`.
     pub s: TaskMatrix,
+}
+
+impl PlatformMotion {
+    /// Branch i's `W_i` (2 x 3): its `(theta_i', phi_i')` from `X'`.
+    pub fn branch_w(&self, i: usize) -> nalgebra::Matrix2x3<f64> {
+        branch_rows(&self.w, i)
+    }
+
+    /// All joint rates `q' = W X'`, ordered `[theta_1'..theta_k', phi_1'..phi_k']`, rad/s.
+    pub fn joint_rates(&self, xdot: &Vector3<f64>) -> nalgebra::DVector<f64> {
+        &self.w * xdot
+    }
+}
+
+/// Rows `i` and `k + i` of a `2k x 3` matrix (`W` or `W'`): branch i's block.
+pub fn branch_rows(m: &TaskMatrix, i: usize) -> nalgebra::Matrix2x3<f64> {
+    let k = m.nrows() / 2;
+    nalgebra::Matrix2x3::new(
+        m[(i, 0)],
+        m[(i, 1)],
+        m[(i, 2)],
+        m[(k + i, 0)],
+        m[(k + i, 1)],
+        m[(k + i, 2)],
+    )
 }
 
 /// The most Newton steps of [`PlatformRobot::fk_near`].
@@ -124,9 +153,53 @@ impl PlatformRobot {
         &self.desc
     }
 
-    /// The number of branches `k`.
+    /// The number of branches `k` (= the number of actuators).
     pub fn k(&self) -> usize {
         self.desc.branches.len()
+    }
+
+    /// The branches.
+    pub fn branches(&self) -> &[PlatformBranch] {
+        &self.desc.branches
+    }
+
+    /// The platform's mass properties.
+    pub fn platform(&self) -> &Platform {
+        &self.desc.platform
+    }
+
+    /// Gravity as a vector, m/s^2.
+    pub fn gravity_vec(&self) -> Vector2<f64> {
+        Vector2::from(self.desc.gravity)
+    }
+
+    /// Viscous joint damping.
+    pub fn damping(&self) -> JointDamping {
+        self.desc.damping
+    }
+
+    /// The same robot under `gravity` (m/s^2, finite): the engine builder gives the robot the
+    /// world's gravity turned into its frame.
+    pub fn with_gravity(&self, gravity: [f64; 2]) -> Result<Self, ModelError> {
+        let mut desc = self.desc.clone();
+        desc.gravity = gravity;
+        Self::new(desc)
+    }
+
+    /// The platform's centre of mass in the world at pose `x`, m.
+    pub fn platform_com(&self, x: &PlatformPose) -> Vector2<f64> {
+        Vector2::new(x[0], x[1]) + rotation(x[2]) * Vector2::from(self.desc.platform.com)
+    }
+
+    /// The world velocity of a point fixed on the platform at `r` (platform frame, m) under the
+    /// twist `xdot`: `v + psi' E R(psi) r`.
+    pub fn platform_point_velocity(
+        &self,
+        r: &Vector2<f64>,
+        x: &PlatformPose,
+        xdot: &Vector3<f64>,
+    ) -> Vector2<f64> {
+        Vector2::new(xdot[0], xdot[1]) + xdot[2] * quarter_turn(rotation(x[2]) * r)
     }
 
     /// Branch i's attachment point in the world at pose `x`: `(x, y) + R(psi) c_i`.
@@ -171,16 +244,22 @@ impl PlatformRobot {
     /// `W'` (2k x 3) at pose `x` moving at `xdot`: per branch `J_i^-1 (G_i' - J_i' W_i)`,
     /// with `G_i' = [0 | -R(psi) c_i psi']`.
     pub fn w_dot(&self, x: &PlatformPose, xdot: &Vector3<f64>) -> Result<TaskMatrix, ModelError> {
-        let m = self.ik(x)?;
+        self.w_dot_at(&self.ik(x)?, x, xdot)
+    }
+
+    /// As [`Self::w_dot`], from the motion [`Self::ik`] already found at `x`.
+    pub fn w_dot_at(
+        &self,
+        m: &PlatformMotion,
+        x: &PlatformPose,
+        xdot: &Vector3<f64>,
+    ) -> Result<TaskMatrix, ModelError> {
         let k = self.k();
         let mut w_dot = TaskMatrix::zeros(2 * k);
         for i in 0..k {
             let links = &self.desc.branches[i].links;
             let (theta, phi) = (m.theta[i], m.phi[i]);
-            let wi = nalgebra::Matrix2x3::from_rows(&[
-                nalgebra::RowVector3::from_iterator(m.w.row(i).iter().copied()),
-                nalgebra::RowVector3::from_iterator(m.w.row(k + i).iter().copied()),
-            ]);
+            let wi = m.branch_w(i);
             let rates = wi * xdot;
             let j_dot = branch_jacobian_rate(links, theta, phi, rates[0], rates[1]);
             let arm = rotation(x[2]) * Vector2::from(self.desc.branches[i].attach);
@@ -284,8 +363,19 @@ fn check_platform(desc: &PlatformDescription) -> Result<(), ModelError> {
             "must be a positive number of kg m^2",
         ));
     }
-    if !p.com.iter().chain(&desc.gravity).all(|v| v.is_finite()) {
-        return Err(bad("platform.com / gravity", "must be finite (m, m/s^2)"));
+    if !p.com.iter().all(|v| v.is_finite()) {
+        return Err(bad("platform.com", "must be finite (m, platform frame)"));
+    }
+    if !desc.gravity.iter().all(|v| v.is_finite()) {
+        return Err(bad("gravity", "must be finite (m/s^2)"));
+    }
+    for (field, v) in [
+        ("damping.active", desc.damping.active),
+        ("damping.passive", desc.damping.passive),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(bad(field, "must be finite and >= 0 (N m s/rad)"));
+        }
     }
     let attach: Vec<SVector<f64, 2>> = desc
         .branches
@@ -340,6 +430,7 @@ fn preset(bases: Vec<[f64; 2]>, attach: Vec<[f64; 2]>) -> PlatformRobot {
             branches,
             platform: PRESET_PLATFORM,
             gravity: super::STANDARD_GRAVITY,
+            damping: JointDamping::default(),
         },
     }
 }
