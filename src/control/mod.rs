@@ -16,6 +16,7 @@ mod gains;
 mod model_based;
 mod neural_pd;
 mod observation;
+mod platform;
 mod rbf;
 pub mod sensing;
 mod slotine_li;
@@ -32,6 +33,10 @@ pub use model_based::GainRule;
 pub use neural_pd::{NeuralPd, NeuralPdGains, NeuralPdTerms};
 pub(crate) use observation::JointTrig;
 pub use observation::Observation;
+pub use platform::{
+    PlatformLaw, PlatformNeuralPd, PlatformNeuralPdGains, PlatformObservation, PlatformPdGravity,
+    PlatformReference, PlatformTarget, platform_norm,
+};
 pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};
 pub use slotine_li::SlotineLi;
 

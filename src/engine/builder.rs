@@ -175,6 +175,20 @@ impl RobotBuilder {
     ) -> Result<RobotHandles, EngineError> {
         self.check()?;
         let q0 = self.robot.ik(&self.x0)?;
+        let qdot0 = self.robot.joint_rates(&q0, &self.xdot0)?;
+        self.insert_at(sets, gravity, &q0, &qdot0)
+    }
+
+    /// Inserts the branches at joint angles `q0` moving at `qdot0`, the loops closed on branch
+    /// 1's tip unless [`RobotBuilder::open_chain`] (the platform builder closes them on its
+    /// platform instead).
+    pub(super) fn insert_at(
+        self,
+        sets: Sets<'_>,
+        gravity: Vector2<f64>,
+        q0: &crate::robot::Configuration,
+        qdot0: &crate::robot::Configuration,
+    ) -> Result<RobotHandles, EngineError> {
         let Sets {
             bodies,
             colliders,
@@ -199,14 +213,14 @@ impl RobotBuilder {
             parts: Parts::default(),
         };
         for i in 0..robot.n() {
-            ins.branch(&robot, i, &q0)?;
+            ins.branch(&robot, i, q0)?;
         }
         let mut parts = ins.parts;
         if !self.open_chain {
             close_loops(&robot, &parts.links, impulse_joints, &mut parts.closures);
         }
         let handles = RobotHandles::new(robot, base, ground, owns_ground, self.joints, parts);
-        handles.set_configuration(bodies, multibody_joints, &q0, &self.xdot0)?;
+        handles.set_joint_state(bodies, multibody_joints, q0, qdot0)?;
         Ok(handles)
     }
 

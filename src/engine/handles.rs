@@ -127,6 +127,19 @@ impl RobotHandles {
         xdot: &Vector2<f64>,
     ) -> Result<(), EngineError> {
         let qdot = self.robot.joint_rates(q, xdot)?;
+        self.set_joint_state(bodies, multibody_joints, q, &qdot)
+    }
+
+    /// Puts the robot at joint angles `q` moving at joint rates `qdot`, its ground at rest
+    /// (as [`RobotHandles::set_configuration`], with the rates given).
+    pub(crate) fn set_joint_state(
+        &self,
+        bodies: &mut RigidBodySet,
+        multibody_joints: &mut MultibodyJointSet,
+        q: &Configuration,
+        qdot: &Configuration,
+    ) -> Result<(), EngineError> {
+        let qdot = *qdot;
         match self.joints {
             JointModel::Impulse => self.place_links(bodies, q)?,
             JointModel::Multibody => self.set_coordinates(bodies, multibody_joints, q, &qdot)?,

@@ -12,6 +12,7 @@ mod error;
 mod frame;
 mod handles;
 mod link;
+mod platform;
 mod plugin;
 mod sensors;
 
@@ -20,6 +21,7 @@ pub use error::EngineError;
 pub use frame::BasePose;
 pub use handles::RobotHandles;
 pub use link::LinkSpec;
+pub use platform::{PlatformBuilder, PlatformHandles, PlatformSensors};
 pub use plugin::ControllerPlugin;
 pub(crate) use sensors::KeptTorques;
 pub use sensors::{Sensors, TipWrench};

@@ -25,7 +25,7 @@ pub struct Sensors {
     pub loop_gap: f64,
 }
 
-fn body(bodies: &RigidBodySet, h: RigidBodyHandle) -> Result<&RigidBody, EngineError> {
+pub(super) fn body(bodies: &RigidBodySet, h: RigidBodyHandle) -> Result<&RigidBody, EngineError> {
     bodies
         .get(h)
         .ok_or_else(|| EngineError::Rapier("a body of the robot was removed from the set".into()))
@@ -43,6 +43,40 @@ impl RobotHandles {
         bodies: &RigidBodySet,
         previous: Option<&Configuration>,
     ) -> Result<Sensors, EngineError> {
+        let (q, qd) = self.read_joints(bodies, previous)?;
+        let g = body(bodies, self.ground())?;
+        let ag = g.rotation().angle() as f64;
+        let n = self.robot().n();
+        let tip = self.tip_world(bodies, 0)?;
+        let tip_body = body(bodies, self.links()[0].1)?;
+        let to_robot = |v: Vector| rotate(-ag, &from_rapier(v));
+        let x = to_robot(tip - g.translation());
+        // rapier's linear velocity is the centre of mass's; the centre is taken from the
+        // description rather than from rapier, which knows it only after a first step.
+        let com = super::builder::link_specs(self.robot(), 0).1.com;
+        let tip_com = tip_body.position() * Vector::new(com as Real, 0.0);
+        let v_tip = tip_body.linvel() + tip_body.angvel() * (tip - tip_com).perp();
+        let xdot = to_robot(v_tip - g.velocity_at_point(tip));
+        let mut loop_gap = 0.0f64;
+        for i in 1..n {
+            loop_gap = loop_gap.max((self.tip_world(bodies, i)? - tip).length() as f64);
+        }
+        Ok(Sensors {
+            x,
+            xdot,
+            q,
+            qdot: qd,
+            loop_gap,
+        })
+    }
+
+    /// Reads the joint angles and rates from the links' orientations and spins relative to the
+    /// ground body; `previous` keeps the angles continuous.
+    pub(crate) fn read_joints(
+        &self,
+        bodies: &RigidBodySet,
+        previous: Option<&Configuration>,
+    ) -> Result<(Configuration, Configuration), EngineError> {
         let g = body(bodies, self.ground())?;
         let (ag, wg) = (g.rotation().angle() as f64, g.angvel() as f64);
         let n = self.robot().n();
@@ -67,27 +101,7 @@ impl RobotHandles {
                 .iter_mut()
                 .for_each(|v| *v = wrap_to_pi(*v)),
         }
-        let tip = self.tip_world(bodies, 0)?;
-        let tip_body = body(bodies, self.links()[0].1)?;
-        let to_robot = |v: Vector| rotate(-ag, &from_rapier(v));
-        let x = to_robot(tip - g.translation());
-        // rapier's linear velocity is the centre of mass's; the centre is taken from the
-        // description rather than from rapier, which knows it only after a first step.
-        let com = super::builder::link_specs(self.robot(), 0).1.com;
-        let tip_com = tip_body.position() * Vector::new(com as Real, 0.0);
-        let v_tip = tip_body.linvel() + tip_body.angvel() * (tip - tip_com).perp();
-        let xdot = to_robot(v_tip - g.velocity_at_point(tip));
-        let mut loop_gap = 0.0f64;
-        for i in 1..n {
-            loop_gap = loop_gap.max((self.tip_world(bodies, i)? - tip).length() as f64);
-        }
-        Ok(Sensors {
-            x,
-            xdot,
-            q,
-            qdot: qd,
-            loop_gap,
-        })
+        Ok((q, qd))
     }
 
     /// Adds `tau` (N m) at the base joints, `+tau_i` on link 1 of branch i and the reaction

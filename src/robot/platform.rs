@@ -94,6 +94,21 @@ impl PlatformMotion {
     }
 }
 
+/// `(S^T)^+ u = S (S^T S)^-1 u` (eq. 13 in three task coordinates): the least-norm torques
+/// whose task-space force is `u` (N, N, N m). Fails where `S` loses rank.
+pub fn pinv_transpose_mul(
+    s: &TaskMatrix,
+    u: &Vector3<f64>,
+) -> Result<nalgebra::DVector<f64>, ModelError> {
+    let inv = (s.transpose() * s)
+        .try_inverse()
+        .ok_or(ModelError::SingularS {
+            cond: f64::INFINITY,
+            limit: f64::INFINITY,
+        })?;
+    Ok(s * (inv * u))
+}
+
 /// Rows `i` and `k + i` of a `2k x 3` matrix (`W` or `W'`): branch i's block.
 pub fn branch_rows(m: &TaskMatrix, i: usize) -> nalgebra::Matrix2x3<f64> {
     let k = m.nrows() / 2;
@@ -186,6 +201,18 @@ impl PlatformRobot {
         Self::new(desc)
     }
 
+    /// The branches as open chains: a point-robot description of the same links, gravity and
+    /// damping without the loop closure (what the engine builder inserts before it closes every
+    /// branch on the platform).
+    pub fn chains(&self) -> Result<super::Robot, ModelError> {
+        super::Robot::new(super::RobotDescription {
+            branches: self.desc.branches.iter().map(|b| b.links.clone()).collect(),
+            gravity: self.desc.gravity,
+            payload: None,
+            damping: self.desc.damping,
+        })
+    }
+
     /// The platform's centre of mass in the world at pose `x`, m.
     pub fn platform_com(&self, x: &PlatformPose) -> Vector2<f64> {
         Vector2::new(x[0], x[1]) + rotation(x[2]) * Vector2::from(self.desc.platform.com)
@@ -233,6 +260,24 @@ impl PlatformRobot {
             m.phi.push(phi);
         }
         Ok(m)
+    }
+
+    /// `S` (k x 3) at measured joint angles `q` and platform orientation `psi` (rad): row i is
+    /// the first row of `J_i(q_i)^-1 G_i(psi)`. With estimated kinematics this is the neural
+    /// PD's `S-hat`, eq. (18), evaluated where the sensors say the robot is.
+    pub fn s_at(&self, q: &super::Configuration, psi: f64) -> Result<TaskMatrix, ModelError> {
+        if q.n() != self.k() {
+            return Err(ModelError::BadRobotParameter {
+                field: "q",
+                reason: format!("{} branches measured, the robot has {}", q.n(), self.k()),
+            });
+        }
+        let mut s = TaskMatrix::zeros(self.k());
+        for (i, br) in self.desc.branches.iter().enumerate() {
+            let wi = br.links.inverse_jacobian(q.theta(i), q.phi(i), i)? * self.g_matrix(i, psi);
+            s.set_row(i, &wi.row(0));
+        }
+        Ok(s)
     }
 
     /// `G_i = [I_2 | E R(psi) c_i]`: branch i's tip velocity from the platform's twist.

@@ -8,6 +8,7 @@ mod engine_sim;
 mod error;
 mod monitor;
 mod outcome;
+mod platform;
 mod trace;
 
 pub use analytic::{AnalyticSim, ControlSampling};
@@ -16,6 +17,9 @@ pub use engine_sim::{EngineConfig, EngineSim, MAX_SOLVER_ITERATIONS};
 pub use error::{Fault, Limits, SetupError};
 pub(crate) use monitor::{FaultMonitor, RobotState, check_finite, record_sample};
 pub use outcome::{RunOutcome, Stop};
+pub use platform::{
+    PlatformRun, PlatformRunSettings, PlatformSample, run_platform_engine, run_platform_model,
+};
 pub use trace::{
     DecimatedTrace, LyapunovTerms, RunSummary, Sample, SummaryBuilder, TRACKING_WINDOW_S,
     TUBE_RADIUS_M, Trace,

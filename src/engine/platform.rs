@@ -1,0 +1,425 @@
+//! Inserts a [`PlatformRobot`] into a caller's rapier world and reads it back.
+//!
+//! The branches are built as a point robot's ([`RobotBuilder`]: every link a dynamic body with
+//! the description's mass properties, the base and elbow joints multibody joints by default or
+//! revolute impulse joints), left open, and each closed onto the platform by a revolute impulse
+//! joint between its last link's tip and its attachment point. The platform is one dynamic body
+//! whose origin is the platform frame's (mass, centre of mass and inertia exactly the
+//! description's), with a massless convex collider through the attachment points.
+
+use super::builder::{JointModel, ROBOT_GROUP, RobotBuilder, Sets};
+use super::error::setting;
+use super::rapier::prelude::*;
+use super::sensors::body;
+use super::{BasePose, EngineError, KeptTorques, RobotHandles, from_rapier, to_rapier};
+use crate::robot::{Configuration, PlatformPose, PlatformRobot, wrap_to_pi};
+use nalgebra::{Vector2, Vector3};
+
+/// Configures the insertion of a platform robot.
+#[derive(Debug, Clone)]
+pub struct PlatformBuilder {
+    robot: PlatformRobot,
+    x0: PlatformPose,
+    xdot0: Vector3<f64>,
+    base: BasePose,
+    joints: JointModel,
+    colliders: bool,
+    link_radius: f64,
+    groups: InteractionGroups,
+}
+
+impl PlatformBuilder {
+    /// The robot at pose `x0 = (x, y, psi)` (robot frame; m, m, rad), at rest, its frame at the
+    /// world origin.
+    pub fn new(robot: PlatformRobot, x0: PlatformPose) -> Self {
+        Self {
+            robot,
+            x0,
+            xdot0: Vector3::zeros(),
+            base: BasePose::default(),
+            joints: JointModel::default(),
+            colliders: true,
+            link_radius: 0.004,
+            groups: InteractionGroups::new(
+                ROBOT_GROUP,
+                Group::ALL ^ ROBOT_GROUP,
+                InteractionTestMode::And,
+            ),
+        }
+    }
+    /// The platform's initial twist `(x', y', psi')` (robot frame; m/s, m/s, rad/s).
+    pub fn velocity(mut self, xdot0: Vector3<f64>) -> Self {
+        self.xdot0 = xdot0;
+        self
+    }
+    /// Places the robot frame in the world (on a new fixed ground body).
+    pub fn base_pose(mut self, base: BasePose) -> Self {
+        self.base = base;
+        self
+    }
+    /// How the branches' base and elbow joints enter rapier (default multibody).
+    pub fn joints(mut self, joints: JointModel) -> Self {
+        self.joints = joints;
+        self
+    }
+    /// Whether the links and the platform get colliders (default true).
+    pub fn colliders(mut self, on: bool) -> Self {
+        self.colliders = on;
+        self
+    }
+    /// Capsule radius of the link colliders, m (finite, > 0).
+    pub fn link_radius(mut self, r: f64) -> Self {
+        self.link_radius = r;
+        self
+    }
+    /// Collision groups of the robot's colliders (default: [`ROBOT_GROUP`], touching
+    /// everything but itself).
+    pub fn collision_groups(mut self, groups: InteractionGroups) -> Self {
+        self.groups = groups;
+        self
+    }
+
+    /// Inserts the robot into `world`; the world's gravity, turned into the robot frame,
+    /// becomes the gravity of [`PlatformHandles::robot`].
+    pub fn build(self, world: &mut PhysicsWorld) -> Result<PlatformHandles, EngineError> {
+        let gravity = from_rapier(world.gravity);
+        self.build_in(
+            Sets {
+                bodies: &mut world.bodies,
+                colliders: &mut world.colliders,
+                impulse_joints: &mut world.impulse_joints,
+                multibody_joints: &mut world.multibody_joints,
+            },
+            gravity,
+        )
+    }
+
+    /// Inserts the robot into split rapier sets under world gravity `gravity` (world frame,
+    /// m/s^2), for callers who run their own `PhysicsPipeline`.
+    pub fn build_in(
+        self,
+        sets: Sets<'_>,
+        gravity: Vector2<f64>,
+    ) -> Result<PlatformHandles, EngineError> {
+        self.check()?;
+        let base = BasePose::new(self.base.translation, self.base.angle)?;
+        let g = base.unrotate(&gravity);
+        let robot = self.robot.with_gravity([g[0], g[1]])?;
+        let motion = robot.ik(&self.x0)?;
+        let q0 = Configuration::from_slice(&[motion.theta.clone(), motion.phi.clone()].concat())?;
+        let qdot0 = Configuration::from_slice(motion.joint_rates(&self.xdot0).as_slice())?;
+        let Sets {
+            bodies,
+            colliders,
+            impulse_joints,
+            multibody_joints,
+        } = sets;
+        let chains = RobotBuilder::new(robot.chains()?, Vector2::zeros())
+            .base_pose(base)
+            .open_chain(true)
+            .joints(self.joints)
+            .colliders(self.colliders)
+            .link_radius(self.link_radius)
+            .collision_groups(self.groups)
+            .insert_at(
+                Sets {
+                    bodies: &mut *bodies,
+                    colliders: &mut *colliders,
+                    impulse_joints: &mut *impulse_joints,
+                    multibody_joints: &mut *multibody_joints,
+                },
+                gravity,
+                &q0,
+                &qdot0,
+            )?;
+        let platform = self.insert_platform(&robot, bodies, colliders);
+        // With multibody joints the platform joins branch 1's tree (see `PlatformHandles`).
+        let in_tree = self.joints == JointModel::Multibody;
+        let first_closure = if in_tree {
+            let (_, tip_link) = chains.links()[0];
+            let joint = closure_joint(&robot.branches()[0]);
+            multibody_joints
+                .insert(tip_link, platform, joint, true)
+                .ok_or_else(|| EngineError::Rapier("the platform's joint was refused".into()))?;
+            1
+        } else {
+            0
+        };
+        let closures = close_on_platform(&robot, &chains, platform, impulse_joints, first_closure);
+        let handles = PlatformHandles {
+            robot,
+            chains,
+            platform,
+            closures,
+        };
+        if in_tree {
+            handles.set_platform_coordinate(bodies, multibody_joints, &self.x0, &self.xdot0)?;
+        }
+        handles.set_platform_state(bodies, &self.x0, &self.xdot0)?;
+        Ok(handles)
+    }
+
+    fn check(&self) -> Result<(), EngineError> {
+        if !(self.link_radius.is_finite() && self.link_radius > 0.0) {
+            return Err(setting(
+                "link_radius",
+                format!("must be finite and > 0, got {} m", self.link_radius),
+            ));
+        }
+        if !self
+            .x0
+            .iter()
+            .chain(self.xdot0.iter())
+            .all(|v| v.is_finite())
+        {
+            return Err(setting(
+                "x0",
+                "the initial pose and twist must be finite (m, rad; m/s, rad/s)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The platform body with the description's mass properties and, with colliders, a
+    /// massless convex polygon through the attachment points.
+    fn insert_platform(
+        &self,
+        robot: &PlatformRobot,
+        bodies: &mut RigidBodySet,
+        colliders: &mut ColliderSet,
+    ) -> RigidBodyHandle {
+        let p = robot.platform();
+        let mp = MassProperties::new(
+            to_rapier(&Vector2::from(p.com)),
+            p.mass as Real,
+            p.inertia as Real,
+        );
+        let h = bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .additional_mass_properties(mp)
+                .can_sleep(false),
+        );
+        if self.colliders {
+            let points: Vec<Vector> = robot
+                .branches()
+                .iter()
+                .map(|b| to_rapier(&Vector2::from(b.attach)))
+                .collect();
+            if let Some(c) = ColliderBuilder::convex_hull(&points) {
+                colliders.insert_with_parent(
+                    c.density(0.0).collision_groups(self.groups),
+                    h,
+                    bodies,
+                );
+            }
+        }
+        h
+    }
+}
+
+/// The revolute joint between a branch's last link (at its tip) and the platform (at the
+/// branch's attachment point), contacts off.
+fn closure_joint(br: &crate::robot::PlatformBranch) -> RevoluteJointBuilder {
+    RevoluteJointBuilder::new()
+        .local_anchor1(to_rapier(&Vector2::new(br.links.b, 0.0)))
+        .local_anchor2(to_rapier(&Vector2::from(br.attach)))
+        .contacts_enabled(false)
+}
+
+/// Branches `first..k` closed on the platform by revolute impulse joints.
+fn close_on_platform(
+    robot: &PlatformRobot,
+    chains: &RobotHandles,
+    platform: RigidBodyHandle,
+    impulse_joints: &mut ImpulseJointSet,
+    first: usize,
+) -> Vec<ImpulseJointHandle> {
+    robot
+        .branches()
+        .iter()
+        .zip(chains.links())
+        .skip(first)
+        .map(|(br, (_, l2))| impulse_joints.insert(*l2, platform, closure_joint(br), true))
+        .collect()
+}
+
+/// Handles of everything [`PlatformBuilder`] inserted.
+///
+/// With [`JointModel::Multibody`] the platform is a link of branch 1's multibody, hung from its
+/// tip by a multibody revolute joint, and branches 2..k close on it by impulse joints (as a
+/// point robot's branches close on branch 1's tip): rapier 0.36 transmits no torque to a free
+/// body through an impulse joint whose other body is a multibody link, so a free platform
+/// closed that way would never turn. With [`JointModel::Impulse`] every branch closes on the
+/// free platform body by an impulse joint.
+#[derive(Debug, Clone)]
+pub struct PlatformHandles {
+    robot: PlatformRobot,
+    chains: RobotHandles,
+    platform: RigidBodyHandle,
+    closures: Vec<ImpulseJointHandle>,
+}
+
+/// One reading of a platform robot's sensors (robot frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlatformSensors {
+    /// The platform's pose `(x, y, psi)`, measured on the platform body (m, m, rad; `psi`
+    /// continuous along the run).
+    pub x: PlatformPose,
+    /// Its twist `(x', y', psi')`: the platform origin's velocity and the spin, m/s, rad/s.
+    pub xdot: Vector3<f64>,
+    /// Joint angles `[theta.., phi..]`, rad.
+    pub q: Configuration,
+    /// Joint rates, rad/s.
+    pub qdot: Configuration,
+    /// Largest distance between a branch's tip and its attachment point on the platform, m.
+    pub loop_gap: f64,
+}
+
+impl PlatformHandles {
+    /// The description as built: its gravity is the world's, in the robot frame.
+    pub fn robot(&self) -> &PlatformRobot {
+        &self.robot
+    }
+    /// The branches as built (links, base and elbow joints, ground), without closures.
+    pub fn chains(&self) -> &RobotHandles {
+        &self.chains
+    }
+    /// The platform body.
+    pub fn platform(&self) -> RigidBodyHandle {
+        self.platform
+    }
+    /// The revolute impulse joints closing each branch on the platform, in branch order.
+    pub fn closures(&self) -> &[ImpulseJointHandle] {
+        &self.closures
+    }
+
+    /// The platform's joint coordinate in branch 1's multibody: its angle from branch 1's last
+    /// link, `psi - (theta_1 + phi_1)`, and that angle's rate, rapier's default damping off.
+    fn set_platform_coordinate(
+        &self,
+        bodies: &mut RigidBodySet,
+        multibody_joints: &mut MultibodyJointSet,
+        x: &PlatformPose,
+        xdot: &Vector3<f64>,
+    ) -> Result<(), EngineError> {
+        let motion = self.robot.ik(x)?;
+        let rates = motion.joint_rates(xdot);
+        let k = self.robot.k();
+        let angle = x[2] - motion.theta[0] - motion.phi[0];
+        let rate = xdot[2] - rates[0] - rates[k];
+        let gone = || EngineError::Rapier("the platform left its multibody".into());
+        let link = *multibody_joints
+            .rigid_body_link(self.platform)
+            .ok_or_else(gone)?;
+        let mb = multibody_joints
+            .get_multibody_mut(link.multibody)
+            .ok_or_else(gone)?;
+        mb.forward_kinematics(bodies, true);
+        let (a, current) = {
+            let l = mb.link(link.id).ok_or_else(gone)?;
+            (l.assembly_id(), l.joint().coords()[2])
+        };
+        let mut displacement = vec![Real::default(); mb.ndofs()];
+        displacement[a] = wrap_to_pi(angle - current as f64) as Real;
+        mb.apply_displacements(&displacement);
+        mb.generalized_velocity_mut()[a] = rate as Real;
+        mb.damping_mut()[a] = 0.0;
+        mb.forward_kinematics(bodies, true);
+        mb.update_rigid_bodies(bodies, true);
+        Ok(())
+    }
+
+    /// The platform body at pose `x` moving at twist `xdot` (robot frame).
+    fn set_platform_state(
+        &self,
+        bodies: &mut RigidBodySet,
+        x: &PlatformPose,
+        xdot: &Vector3<f64>,
+    ) -> Result<(), EngineError> {
+        let frame = self.chains.base();
+        let com = Vector2::from(self.robot.platform().com);
+        let v_com = self.robot.platform_point_velocity(&com, x, xdot);
+        let rb = bodies
+            .get_mut(self.platform)
+            .ok_or_else(|| EngineError::Rapier("the platform body is gone".into()))?;
+        let origin = to_rapier(&frame.to_world(&Vector2::new(x[0], x[1])));
+        rb.set_position(Pose::new(origin, (frame.angle + x[2]) as Real), true);
+        rb.set_linvel(to_rapier(&frame.rotate(&v_com)), true);
+        rb.set_angvel(xdot[2] as Real, true);
+        Ok(())
+    }
+
+    /// Reads every sensor; `previous` (the last reading) keeps the angles continuous.
+    pub fn read_sensors(
+        &self,
+        bodies: &RigidBodySet,
+        previous: Option<&PlatformSensors>,
+    ) -> Result<PlatformSensors, EngineError> {
+        let (q, qdot) = self.chains.read_joints(bodies, previous.map(|p| &p.q))?;
+        let g = body(bodies, self.chains.ground())?;
+        let ag = g.rotation().angle() as f64;
+        let p = body(bodies, self.platform)?;
+        let origin = p.translation();
+        let to_robot = |v: Vector| super::frame::rotate(-ag, &from_rapier(v));
+        let position = to_robot(origin - g.translation());
+        let mut psi = wrap_to_pi(p.rotation().angle() as f64 - ag);
+        if let Some(prev) = previous {
+            psi = prev.x[2] + wrap_to_pi(psi - prev.x[2]);
+        }
+        // rapier's linear velocity is the centre of mass's; the centre is the description's.
+        let com = p.position() * to_rapier(&Vector2::from(self.robot.platform().com));
+        let v_origin = p.linvel() + p.angvel() * (origin - com).perp();
+        let v = to_robot(v_origin - g.velocity_at_point(origin));
+        let spin = (p.angvel() - g.angvel()) as f64;
+        let mut loop_gap = 0.0f64;
+        for (br, (_, l2)) in self.robot.branches().iter().zip(self.chains.links()) {
+            let tip = body(bodies, *l2)?.position() * Vector::new(br.links.b as Real, 0.0);
+            let attach = p.position() * to_rapier(&Vector2::from(br.attach));
+            loop_gap = loop_gap.max((tip - attach).length() as f64);
+        }
+        Ok(PlatformSensors {
+            x: Vector3::new(position[0], position[1], psi),
+            xdot: Vector3::new(v[0], v[1], spin),
+            q,
+            qdot,
+            loop_gap,
+        })
+    }
+
+    /// Adds `tau` (N m, one per branch) at the base joints, and returns the torques the bodies
+    /// carried before, for [`PlatformHandles::restore_torques`] after the step.
+    pub(crate) fn apply_torques(&self, bodies: &mut RigidBodySet, tau: &[f64]) -> KeptTorques {
+        self.chains.apply_torques(bodies, tau)
+    }
+
+    /// Puts back exactly the torques [`PlatformHandles::apply_torques`] found.
+    pub(crate) fn restore_torques(&self, bodies: &mut RigidBodySet, kept: &KeptTorques) {
+        self.chains.restore_torques(bodies, kept)
+    }
+
+    /// Adds the torques `tau` (N m) for one step of `world` and takes them off again after it:
+    /// the actuators of a run that drives the robot itself.
+    pub fn step_with_torques(
+        &self,
+        world: &mut PhysicsWorld,
+        tau: &[f64],
+    ) -> Result<(), EngineError> {
+        if tau.len() != self.robot.k() || !tau.iter().all(|t| t.is_finite()) {
+            return Err(setting(
+                "tau",
+                format!("needs {} finite torques (N m)", self.robot.k()),
+            ));
+        }
+        let kept = self.apply_torques(&mut world.bodies, tau);
+        world.step();
+        self.restore_torques(&mut world.bodies, &kept);
+        Ok(())
+    }
+
+    /// Takes the robot out of `world`: the platform, the links with their joints and the
+    /// ground bodies the builder made.
+    pub fn remove(self, world: &mut PhysicsWorld) {
+        world.remove_body_with_colliders(self.platform, true);
+        self.chains.remove(world);
+    }
+}

@@ -1,0 +1,364 @@
+//! Closed-loop runs of platform robots on either model: the analytic task-space model
+//! (`model::PlatformDynamics`, RK4) or the rapier engine (`engine::PlatformBuilder`), one loop
+//! for both so that they differ only in the plant.
+//!
+//! Every step the law sees the plant's observation, its torques are held over the step
+//! (zero-order hold), and its internal state (the weights of eq. 20) advances by one explicit
+//! Euler step, as the engine plugin does for point robots. The run stops with a [`Fault`] and
+//! keeps its samples when the model fails, the law fails, a value turns non-finite, the robot
+//! nears a singularity (`cond` of `S diag(1, 1, 1/L)` above [`Limits::max_cond_s`], a branch's
+//! `|sin phi|` below [`Limits::min_sin_phi`]) or the engine's loops open past
+//! [`Limits::max_loop_gap`].
+
+use super::{EngineConfig, Fault, Limits, SetupError, error::setting};
+use crate::control::{PlatformLaw, PlatformObservation, PlatformTarget};
+use crate::engine::rapier::prelude::{PhysicsWorld, Real};
+use crate::engine::{BasePose, PlatformBuilder, PlatformHandles, PlatformSensors};
+use crate::model::{PlatformDynamics, Rk4};
+use crate::robot::{Configuration, ModelError, PlatformPose, PlatformRobot};
+use nalgebra::Vector3;
+
+/// One recorded instant of a platform run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlatformSample {
+    /// Time, s.
+    pub t: f64,
+    /// The platform's pose (m, m, rad).
+    pub x: PlatformPose,
+    /// Its twist.
+    pub xdot: Vector3<f64>,
+    /// The reference pose at `t`.
+    pub x_desired: PlatformPose,
+    /// The law's torques here, held over the next step, N m.
+    pub tau: Vec<f64>,
+    /// The engine's largest loop gap, m (0 on the analytic model).
+    pub loop_gap: f64,
+}
+
+/// A finished or stopped platform run: every sample, and the fault that stopped it early.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlatformRun {
+    /// From the start (t = 0) to the last step taken.
+    pub samples: Vec<PlatformSample>,
+    /// Why it stopped before its end, if it did.
+    pub fault: Option<Fault>,
+}
+
+/// What a run's loop needs from a plant.
+trait PlatformPlant {
+    /// Time, pose, twist, joint angles and rates now.
+    fn observe(
+        &mut self,
+    ) -> Result<(PlatformPose, Vector3<f64>, Configuration, Configuration), ModelError>;
+    /// One step of `dt` under the held torques; the loop gap after it.
+    fn step(&mut self, tau: &[f64], dt: f64, t: f64) -> Result<f64, Fault>;
+    /// The robot the plant simulates.
+    fn robot(&self) -> &PlatformRobot;
+}
+
+/// The analytic model as a plant.
+struct ModelPlant {
+    sys: PlatformDynamics,
+    rk4: Rk4,
+    y: [f64; 6],
+    q: Option<Configuration>,
+}
+
+impl PlatformPlant for ModelPlant {
+    fn observe(
+        &mut self,
+    ) -> Result<(PlatformPose, Vector3<f64>, Configuration, Configuration), ModelError> {
+        let x = Vector3::new(self.y[0], self.y[1], self.y[2]);
+        let xdot = Vector3::new(self.y[3], self.y[4], self.y[5]);
+        let m = self.sys.robot().ik(&x)?;
+        let mut q = Configuration::from_slice(&[m.theta.clone(), m.phi.clone()].concat())?;
+        if let Some(prev) = &self.q {
+            q.unwrap_near(prev);
+        }
+        self.q = Some(q);
+        let qdot = Configuration::from_slice(m.joint_rates(&xdot).as_slice())?;
+        Ok((x, xdot, q, qdot))
+    }
+    fn step(&mut self, tau: &[f64], dt: f64, t: f64) -> Result<f64, Fault> {
+        self.sys.tau.copy_from_slice(tau);
+        self.rk4
+            .step(&mut self.sys, t, &mut self.y, dt)
+            .map_err(|source| Fault::Model { t: t + dt, source })?;
+        Ok(0.0)
+    }
+    fn robot(&self) -> &PlatformRobot {
+        self.sys.robot()
+    }
+}
+
+/// The rapier engine as a plant.
+struct EnginePlant {
+    world: PhysicsWorld,
+    handles: PlatformHandles,
+    reading: Option<PlatformSensors>,
+}
+
+impl PlatformPlant for EnginePlant {
+    fn observe(
+        &mut self,
+    ) -> Result<(PlatformPose, Vector3<f64>, Configuration, Configuration), ModelError> {
+        let r = self.reading.ok_or(ModelError::NonFinite {
+            what: "sensor reading",
+        })?;
+        Ok((r.x, r.xdot, r.q, r.qdot))
+    }
+    fn step(&mut self, tau: &[f64], _dt: f64, t: f64) -> Result<f64, Fault> {
+        self.handles
+            .step_with_torques(&mut self.world, tau)
+            .map_err(|e| Fault::from_engine(t, e))?;
+        let r = self
+            .handles
+            .read_sensors(&self.world.bodies, self.reading.as_ref())
+            .map_err(|e| Fault::from_engine(t, e))?;
+        self.reading = Some(r);
+        Ok(r.loop_gap)
+    }
+    fn robot(&self) -> &PlatformRobot {
+        self.handles.robot()
+    }
+}
+
+/// A platform run's settings beside the robot, law and target.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlatformRunSettings {
+    /// The initial pose (at rest), robot frame.
+    pub x0: PlatformPose,
+    /// The run's length, s.
+    pub duration: f64,
+    /// The step (the control period too), s; on the engine `engine.dt` is used.
+    pub dt: f64,
+    /// The engine's settings (the engine runner only).
+    pub engine: EngineConfig,
+    /// The run-time limits.
+    pub limits: Limits,
+}
+
+impl PlatformRunSettings {
+    /// From `x0` for `duration` s at the default engine settings (dt = 1 ms).
+    pub fn new(x0: PlatformPose, duration: f64) -> Self {
+        let engine = EngineConfig::default();
+        Self {
+            x0,
+            duration,
+            dt: engine.dt,
+            engine,
+            limits: Limits::default(),
+        }
+    }
+
+    fn check(&self, robot: &PlatformRobot, law: &dyn PlatformLaw) -> Result<(), SetupError> {
+        self.limits.check()?;
+        for (field, v) in [("duration", self.duration), ("dt", self.dt)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(setting(field, format!("must be finite and > 0 s, got {v}")));
+            }
+        }
+        if !self.x0.iter().all(|v| v.is_finite()) {
+            return Err(setting("x0", "the initial pose must be finite (m, m, rad)"));
+        }
+        if law.actuators() != robot.k() {
+            return Err(setting(
+                "controller",
+                format!(
+                    "drives {} actuators, the robot has {}",
+                    law.actuators(),
+                    robot.k()
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Runs `law` towards `target` on the analytic model of `robot`.
+pub fn run_platform_model(
+    robot: &PlatformRobot,
+    law: &dyn PlatformLaw,
+    target: &PlatformTarget,
+    settings: &PlatformRunSettings,
+) -> Result<PlatformRun, SetupError> {
+    settings.check(robot, law)?;
+    let x0 = settings.x0;
+    robot.ik(&x0)?;
+    let mut plant = ModelPlant {
+        sys: PlatformDynamics::new(robot.clone()),
+        rk4: Rk4::new(6),
+        y: [x0[0], x0[1], x0[2], 0.0, 0.0, 0.0],
+        q: None,
+    };
+    Ok(run_loop(&mut plant, law, target, settings.dt, settings))
+}
+
+/// Runs `law` towards `target` on `robot` built in a new rapier world (gravity the
+/// description's, the robot frame at the world origin).
+pub fn run_platform_engine(
+    robot: &PlatformRobot,
+    law: &dyn PlatformLaw,
+    target: &PlatformTarget,
+    settings: &PlatformRunSettings,
+) -> Result<PlatformRun, SetupError> {
+    settings.check(robot, law)?;
+    let config = &settings.engine;
+    let mut world = PhysicsWorld::new();
+    world.gravity = crate::engine::to_rapier(&robot.gravity_vec());
+    world.integration_parameters.dt = config.dt as Real;
+    world.integration_parameters.num_solver_iterations = config.solver_iterations;
+    world
+        .integration_parameters
+        .num_internal_stabilization_iterations = config.stabilization_iterations;
+    let handles = PlatformBuilder::new(robot.clone(), settings.x0)
+        .base_pose(BasePose::default())
+        .joints(config.joints)
+        .build(&mut world)?;
+    let reading = Some(handles.read_sensors(&world.bodies, None)?);
+    let mut plant = EnginePlant {
+        world,
+        handles,
+        reading,
+    };
+    Ok(run_loop(&mut plant, law, target, config.dt, settings))
+}
+
+/// The loop both runners share.
+fn run_loop(
+    plant: &mut dyn PlatformPlant,
+    law: &dyn PlatformLaw,
+    target: &PlatformTarget,
+    dt: f64,
+    settings: &PlatformRunSettings,
+) -> PlatformRun {
+    let steps = (settings.duration / dt).round() as u64;
+    let mut state = vec![0.0; law.state_dim()];
+    law.initial_state(&mut state);
+    let mut rate = vec![0.0; state.len()];
+    let mut tau = vec![0.0; law.actuators()];
+    let mut samples = Vec::with_capacity(steps as usize + 1);
+    let mut loop_gap = 0.0;
+    for step in 0..=steps {
+        let t = step as f64 * dt;
+        let result = control_step(plant, law, target, t, &mut state, &mut rate, &mut tau);
+        let obs = match result {
+            Ok(obs) => obs,
+            Err(fault) => {
+                return PlatformRun {
+                    samples,
+                    fault: Some(fault),
+                };
+            }
+        };
+        samples.push(PlatformSample {
+            t,
+            x: obs.x,
+            xdot: obs.xdot,
+            x_desired: obs.reference.x,
+            tau: tau.clone(),
+            loop_gap,
+        });
+        if let Err(fault) = check_limits(plant.robot(), &obs, loop_gap, &settings.limits) {
+            return PlatformRun {
+                samples,
+                fault: Some(fault),
+            };
+        }
+        if step == steps {
+            break;
+        }
+        match plant.step(&tau, dt, t) {
+            Ok(gap) => loop_gap = gap,
+            Err(fault) => {
+                return PlatformRun {
+                    samples,
+                    fault: Some(fault),
+                };
+            }
+        }
+        for (w, r) in state.iter_mut().zip(&rate) {
+            *w += dt * r;
+        }
+    }
+    PlatformRun {
+        samples,
+        fault: None,
+    }
+}
+
+/// Observes the plant, evaluates the law's torques into `tau` and its state's rate into
+/// `rate`.
+fn control_step(
+    plant: &mut dyn PlatformPlant,
+    law: &dyn PlatformLaw,
+    target: &PlatformTarget,
+    t: f64,
+    state: &mut [f64],
+    rate: &mut [f64],
+    tau: &mut [f64],
+) -> Result<PlatformObservation, Fault> {
+    let (x, xdot, q, qdot) = plant
+        .observe()
+        .map_err(|source| Fault::Model { t, source })?;
+    let obs = PlatformObservation {
+        t,
+        x,
+        xdot,
+        q,
+        qdot,
+        reference: target.reference(t),
+    };
+    let control = |source| Fault::Control { t, source };
+    law.torque(&obs, state, tau).map_err(control)?;
+    law.rate(&obs, state, rate).map_err(control)?;
+    if !tau.iter().chain(rate.iter()).all(|v| v.is_finite()) {
+        return Err(Fault::NonFinite {
+            t,
+            what: "torque or controller state",
+            values: format!("{tau:?}"),
+        });
+    }
+    Ok(obs)
+}
+
+/// The run-time limits at one observation.
+fn check_limits(
+    robot: &PlatformRobot,
+    obs: &PlatformObservation,
+    loop_gap: f64,
+    limits: &Limits,
+) -> Result<(), Fault> {
+    let t = obs.t;
+    if loop_gap > limits.max_loop_gap {
+        return Err(Fault::LoopGap {
+            t,
+            gap: loop_gap,
+            limit: limits.max_loop_gap,
+        });
+    }
+    let motion = robot
+        .ik(&obs.x)
+        .map_err(|source| Fault::Model { t, source })?;
+    let conditioning = robot.platform_conditioning(&motion);
+    let cond_s = if conditioning > 0.0 {
+        1.0 / conditioning
+    } else {
+        f64::INFINITY
+    };
+    let min_sin_phi = motion
+        .phi
+        .iter()
+        .map(|p| p.sin().abs())
+        .fold(f64::INFINITY, f64::min);
+    if cond_s > limits.max_cond_s || min_sin_phi < limits.min_sin_phi {
+        return Err(Fault::NearSingular {
+            t,
+            cond_s,
+            max_cond_s: limits.max_cond_s,
+            min_sin_phi,
+            limit_sin_phi: limits.min_sin_phi,
+        });
+    }
+    Ok(())
+}
