@@ -207,6 +207,11 @@ fn describe_unchecked(source: &parallel_npd::scene::Source) -> anyhow::Result<i3
 pub(crate) fn list() -> anyhow::Result<i32> {
     for (kind, title, how) in [
         (Kind::Scene, "scenes", "parallel-npd run NAME"),
+        (
+            Kind::Platform,
+            "platform-robot scenes",
+            "parallel-npd run NAME",
+        ),
         (Kind::Sweep, "sweeps", "parallel-npd sweep NAME"),
         (Kind::Suite, "task suite", "parallel-npd suite NAME"),
     ] {

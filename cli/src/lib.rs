@@ -19,6 +19,7 @@ macro_rules! out {
 
 mod exit;
 mod inspect;
+mod platform;
 mod progress;
 mod run;
 mod signals;

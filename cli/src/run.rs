@@ -18,9 +18,9 @@ pub(crate) struct Request {
 }
 
 /// The bar and the signals, as the library's run sees them.
-struct Watch<'a> {
-    bar: &'a Progress,
-    stop: &'a Interrupts,
+pub(crate) struct Watch<'a> {
+    pub bar: &'a Progress,
+    pub stop: &'a Interrupts,
 }
 
 impl Observer for Watch<'_> {
@@ -38,6 +38,9 @@ pub(crate) fn run(
     out: Outputs,
     stop: &Interrupts,
 ) -> anyhow::Result<i32> {
+    if let Some(p) = super::platform::load(scene)? {
+        return super::platform::run(p, req, out, stop);
+    }
     let mut p = load(scene)?;
     if let Some(n) = req.record_every {
         p = p.with_record_every(n)?;
@@ -192,7 +195,7 @@ fn print_table(report: &RunReport) -> anyhow::Result<()> {
 }
 
 /// The viewer release that opens this build's recordings (`pip install rerun-sdk==VERSION`).
-fn viewer_version() -> String {
+pub(crate) fn viewer_version() -> String {
     parallel_npd::build_info()
         .rerun
         .unwrap_or_else(|| "matching".into())

@@ -180,7 +180,7 @@ pub fn layout_world() -> rerun::blueprint::Blueprint {
 /// The time panel: collapsed, on `sim_time`, and following the data, so that a finished
 /// recording opens at its end (the robot where the run left it) in every viewer version,
 /// rather than playing from wherever the viewer's default puts the cursor.
-fn time_panel() -> rerun::blueprint::TimePanel {
+pub(crate) fn time_panel() -> rerun::blueprint::TimePanel {
     use rerun::blueprint::components::{PanelState, PlayState};
     rerun::blueprint::TimePanel::new()
         .with_state(PanelState::Collapsed)

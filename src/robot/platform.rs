@@ -35,15 +35,72 @@ pub struct Platform {
 }
 
 /// One RRR branch of a platform robot: its two links (as a point robot's branch) and where its
-/// last joint sits on the platform. (The links' own table refuses unknown fields; serde does not
-/// allow `deny_unknown_fields` beside `flatten` here.)
+/// last joint sits on the platform. Written as one table: a point robot's branch fields and
+/// `attach`, any other field refused.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(from = "BranchTable", into = "BranchTable")]
 pub struct PlatformBranch {
     /// The two links, base point and elbow mode.
-    #[serde(flatten)]
     pub links: Branch,
     /// The attachment point `c_i` in the platform frame, m.
     pub attach: [f64; 2],
+}
+
+/// A platform branch as written (serde's `flatten` would let unknown fields through).
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BranchTable {
+    base: [f64; 2],
+    attach: [f64; 2],
+    a: f64,
+    b: f64,
+    a_c: f64,
+    b_c: f64,
+    m1: f64,
+    m2: f64,
+    i1: f64,
+    i2: f64,
+    elbow: super::ElbowMode,
+}
+
+impl From<BranchTable> for PlatformBranch {
+    fn from(t: BranchTable) -> Self {
+        let links = Branch {
+            base: t.base,
+            a: t.a,
+            b: t.b,
+            a_c: t.a_c,
+            b_c: t.b_c,
+            m1: t.m1,
+            m2: t.m2,
+            i1: t.i1,
+            i2: t.i2,
+            elbow: t.elbow,
+        };
+        Self {
+            links,
+            attach: t.attach,
+        }
+    }
+}
+
+impl From<PlatformBranch> for BranchTable {
+    fn from(p: PlatformBranch) -> Self {
+        let l = p.links;
+        Self {
+            base: l.base,
+            attach: p.attach,
+            a: l.a,
+            b: l.b,
+            a_c: l.a_c,
+            b_c: l.b_c,
+            m1: l.m1,
+            m2: l.m2,
+            i1: l.i1,
+            i2: l.i2,
+            elbow: l.elbow,
+        }
+    }
 }
 
 /// What describes a platform robot, as written: any values; [`PlatformRobot::new`] checks them.

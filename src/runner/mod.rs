@@ -18,7 +18,8 @@ pub use error::{Fault, Limits, SetupError};
 pub(crate) use monitor::{FaultMonitor, RobotState, check_finite, record_sample};
 pub use outcome::{RunOutcome, Stop};
 pub use platform::{
-    PlatformRun, PlatformRunSettings, PlatformSample, run_platform_engine, run_platform_model,
+    PlatformRun, PlatformRunSettings, PlatformSample, run_platform_engine,
+    run_platform_engine_observed, run_platform_model, run_platform_model_observed,
 };
 pub use trace::{
     DecimatedTrace, LyapunovTerms, RunSummary, Sample, SummaryBuilder, TRACKING_WINDOW_S,

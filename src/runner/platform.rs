@@ -10,7 +10,7 @@
 //! `|sin phi|` below [`Limits::min_sin_phi`]) or the engine's loops open past
 //! [`Limits::max_loop_gap`].
 
-use super::{EngineConfig, Fault, Limits, SetupError, error::setting};
+use super::{EngineConfig, Fault, Limits, Observer, PROGRESS_EVERY, SetupError, error::setting};
 use crate::control::{PlatformLaw, PlatformObservation, PlatformTarget};
 use crate::engine::rapier::prelude::{PhysicsWorld, Real};
 use crate::engine::{BasePose, PlatformBuilder, PlatformHandles, PlatformSensors};
@@ -33,6 +33,10 @@ pub struct PlatformSample {
     pub tau: Vec<f64>,
     /// The engine's largest loop gap, m (0 on the analytic model).
     pub loop_gap: f64,
+    /// Joint angles `[theta.., phi..]`, rad.
+    pub q: Configuration,
+    /// The Frobenius norm of the law's internal state (the weights of eq. 20; 0 without).
+    pub state_norm: f64,
 }
 
 /// A finished or stopped platform run: every sample, and the fault that stopped it early.
@@ -42,6 +46,8 @@ pub struct PlatformRun {
     pub samples: Vec<PlatformSample>,
     /// Why it stopped before its end, if it did.
     pub fault: Option<Fault>,
+    /// Whether the observer asked it to stop before its end (the samples up to there kept).
+    pub interrupted: bool,
 }
 
 /// What a run's loop needs from a plant.
@@ -182,6 +188,17 @@ pub fn run_platform_model(
     target: &PlatformTarget,
     settings: &PlatformRunSettings,
 ) -> Result<PlatformRun, SetupError> {
+    run_platform_model_observed(robot, law, target, settings, &())
+}
+
+/// As [`run_platform_model`], reporting progress to `observer` and stopping when it asks.
+pub fn run_platform_model_observed(
+    robot: &PlatformRobot,
+    law: &dyn PlatformLaw,
+    target: &PlatformTarget,
+    settings: &PlatformRunSettings,
+    observer: &dyn Observer,
+) -> Result<PlatformRun, SetupError> {
     settings.check(robot, law)?;
     let x0 = settings.x0;
     robot.ik(&x0)?;
@@ -191,7 +208,14 @@ pub fn run_platform_model(
         y: [x0[0], x0[1], x0[2], 0.0, 0.0, 0.0],
         q: None,
     };
-    Ok(run_loop(&mut plant, law, target, settings.dt, settings))
+    Ok(run_loop(
+        &mut plant,
+        law,
+        target,
+        settings.dt,
+        settings,
+        observer,
+    ))
 }
 
 /// Runs `law` towards `target` on `robot` built in a new rapier world (gravity the
@@ -201,6 +225,17 @@ pub fn run_platform_engine(
     law: &dyn PlatformLaw,
     target: &PlatformTarget,
     settings: &PlatformRunSettings,
+) -> Result<PlatformRun, SetupError> {
+    run_platform_engine_observed(robot, law, target, settings, &())
+}
+
+/// As [`run_platform_engine`], reporting progress to `observer` and stopping when it asks.
+pub fn run_platform_engine_observed(
+    robot: &PlatformRobot,
+    law: &dyn PlatformLaw,
+    target: &PlatformTarget,
+    settings: &PlatformRunSettings,
+    observer: &dyn Observer,
 ) -> Result<PlatformRun, SetupError> {
     settings.check(robot, law)?;
     let config = &settings.engine;
@@ -221,7 +256,9 @@ pub fn run_platform_engine(
         handles,
         reading,
     };
-    Ok(run_loop(&mut plant, law, target, config.dt, settings))
+    Ok(run_loop(
+        &mut plant, law, target, config.dt, settings, observer,
+    ))
 }
 
 /// The loop both runners share.
@@ -231,6 +268,7 @@ fn run_loop(
     target: &PlatformTarget,
     dt: f64,
     settings: &PlatformRunSettings,
+    observer: &dyn Observer,
 ) -> PlatformRun {
     let steps = (settings.duration / dt).round() as u64;
     let mut state = vec![0.0; law.state_dim()];
@@ -244,12 +282,7 @@ fn run_loop(
         let result = control_step(plant, law, target, t, &mut state, &mut rate, &mut tau);
         let obs = match result {
             Ok(obs) => obs,
-            Err(fault) => {
-                return PlatformRun {
-                    samples,
-                    fault: Some(fault),
-                };
-            }
+            Err(fault) => return stopped(samples, fault),
         };
         samples.push(PlatformSample {
             t,
@@ -258,32 +291,46 @@ fn run_loop(
             x_desired: obs.reference.x,
             tau: tau.clone(),
             loop_gap,
+            q: obs.q,
+            state_norm: state.iter().map(|w| w * w).sum::<f64>().sqrt(),
         });
         if let Err(fault) = check_limits(plant.robot(), &obs, loop_gap, &settings.limits) {
-            return PlatformRun {
-                samples,
-                fault: Some(fault),
-            };
+            return stopped(samples, fault);
         }
         if step == steps {
             break;
         }
-        match plant.step(&tau, dt, t) {
-            Ok(gap) => loop_gap = gap,
-            Err(fault) => {
+        if step % PROGRESS_EVERY == 0 {
+            observer.progress(step, steps);
+            if observer.stop_requested() {
                 return PlatformRun {
                     samples,
-                    fault: Some(fault),
+                    fault: None,
+                    interrupted: true,
                 };
             }
+        }
+        match plant.step(&tau, dt, t) {
+            Ok(gap) => loop_gap = gap,
+            Err(fault) => return stopped(samples, fault),
         }
         for (w, r) in state.iter_mut().zip(&rate) {
             *w += dt * r;
         }
     }
+    observer.progress(steps, steps);
     PlatformRun {
         samples,
         fault: None,
+        interrupted: false,
+    }
+}
+
+fn stopped(samples: Vec<PlatformSample>, fault: Fault) -> PlatformRun {
+    PlatformRun {
+        samples,
+        fault: Some(fault),
+        interrupted: false,
     }
 }
 

@@ -17,6 +17,8 @@ pub enum Kind {
     Sweep,
     /// A task suite (`scenes/suite/*.toml`).
     Suite,
+    /// A scene of a platform robot (`scenes/platform/*.toml`; see [`super::platform`]).
+    Platform,
 }
 
 impl Kind {
@@ -26,6 +28,7 @@ impl Kind {
             Kind::Scene => "scene",
             Kind::Sweep => "sweep",
             Kind::Suite => "suite",
+            Kind::Platform => "platform scene",
         }
     }
 
@@ -34,6 +37,8 @@ impl Kind {
             Kind::Sweep
         } else if path.starts_with("scenes/suite/") {
             Kind::Suite
+        } else if path.starts_with("scenes/platform/") {
+            Kind::Platform
         } else {
             Kind::Scene
         }
@@ -70,6 +75,8 @@ static SHIPPED: &[Shipped] = shipped![
     "scenes/four_branch.toml",
     "scenes/paper.toml",
     "scenes/payload.toml",
+    "scenes/platform/four_rrr.toml",
+    "scenes/platform/three_rrr.toml",
     "scenes/saturated.toml",
     "scenes/schedule.toml",
     "scenes/swing.toml",

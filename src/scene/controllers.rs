@@ -118,68 +118,7 @@ impl Prepared {
 
     /// The network of a neural PD scene.
     pub fn network(&self, spec: &NetworkSpec) -> Result<RbfNetwork, SceneError> {
-        let n1 = 2 * self.robot.n();
-        let m = self.robot.n();
-        let need = |v: Option<f64>, name: &str| {
-            v.ok_or_else(|| {
-                field(
-                    format!("controller.network.{name}"),
-                    "missing: the layout needs it",
-                )
-            })
-        };
-        let count =
-            |v: Option<usize>, name: &str| need(v.map(|n| n as f64), name).map(|n| n as usize);
-        let r = match spec.layout {
-            Layout::Diagonal => RbfNetwork::diagonal(
-                n1,
-                count(spec.neurons, "neurons")?,
-                need(spec.span, "span")?,
-                need(spec.width, "width")?,
-                m,
-            ),
-            Layout::Grid => RbfNetwork::grid(
-                n1,
-                count(spec.per_axis, "per_axis")?,
-                need(spec.lo, "lo")?,
-                need(spec.hi, "hi")?,
-                need(spec.width, "width")?,
-                m,
-            ),
-            Layout::Explicit => self.explicit_network(spec, n1, m)?,
-        };
-        r.map_err(|e| network_error(&e, spec.layout))
-    }
-
-    fn explicit_network(
-        &self,
-        spec: &NetworkSpec,
-        n1: usize,
-        m: usize,
-    ) -> Result<Result<RbfNetwork, crate::control::RbfError>, SceneError> {
-        let missing = |name: &str| {
-            field(
-                format!("controller.network.{name}"),
-                "missing: the explicit layout needs it",
-            )
-        };
-        let centres = spec.centres.as_ref().ok_or_else(|| missing("centres"))?;
-        let widths = spec.widths.as_ref().ok_or_else(|| missing("widths"))?;
-        if centres.iter().any(|c| c.len() != n1) {
-            return Err(field(
-                "controller.network.centres",
-                format!("every centre needs {n1} coordinates (all joint angles)"),
-            ));
-        }
-        if widths.len() != centres.len() {
-            return Err(field(
-                "controller.network.widths",
-                format!("needs {} widths, got {}", centres.len(), widths.len()),
-            ));
-        }
-        let c = DMatrix::from_fn(centres.len(), n1, |j, i| centres[j][i]);
-        let w = DMatrix::from_fn(centres.len(), n1, |j, _| widths[j]);
-        Ok(RbfNetwork::explicit(c, w, m))
+        network_for(spec, self.robot.n())
     }
 
     /// The neural PD gains, network and the constant `c` of eq. (21), if the scene uses that
@@ -449,4 +388,69 @@ fn network_error(e: &crate::control::RbfError, layout: Layout) -> SceneError {
     };
     let text = e.to_string();
     field(at, text.trim_start_matches("network: "))
+}
+
+/// The network a scene's `controller.network` describes for a robot of `branches` branches:
+/// fed with the 2 x `branches` joint angles, giving one torque per branch.
+pub(super) fn network_for(spec: &NetworkSpec, branches: usize) -> Result<RbfNetwork, SceneError> {
+    let n1 = 2 * branches;
+    let m = branches;
+    let need = |v: Option<f64>, name: &str| {
+        v.ok_or_else(|| {
+            field(
+                format!("controller.network.{name}"),
+                "missing: the layout needs it",
+            )
+        })
+    };
+    let count = |v: Option<usize>, name: &str| need(v.map(|n| n as f64), name).map(|n| n as usize);
+    let r = match spec.layout {
+        Layout::Diagonal => RbfNetwork::diagonal(
+            n1,
+            count(spec.neurons, "neurons")?,
+            need(spec.span, "span")?,
+            need(spec.width, "width")?,
+            m,
+        ),
+        Layout::Grid => RbfNetwork::grid(
+            n1,
+            count(spec.per_axis, "per_axis")?,
+            need(spec.lo, "lo")?,
+            need(spec.hi, "hi")?,
+            need(spec.width, "width")?,
+            m,
+        ),
+        Layout::Explicit => explicit_network(spec, n1, m)?,
+    };
+    r.map_err(|e| network_error(&e, spec.layout))
+}
+
+fn explicit_network(
+    spec: &NetworkSpec,
+    n1: usize,
+    m: usize,
+) -> Result<Result<RbfNetwork, crate::control::RbfError>, SceneError> {
+    let missing = |name: &str| {
+        field(
+            format!("controller.network.{name}"),
+            "missing: the explicit layout needs it",
+        )
+    };
+    let centres = spec.centres.as_ref().ok_or_else(|| missing("centres"))?;
+    let widths = spec.widths.as_ref().ok_or_else(|| missing("widths"))?;
+    if centres.iter().any(|c| c.len() != n1) {
+        return Err(field(
+            "controller.network.centres",
+            format!("every centre needs {n1} coordinates (all joint angles)"),
+        ));
+    }
+    if widths.len() != centres.len() {
+        return Err(field(
+            "controller.network.widths",
+            format!("needs {} widths, got {}", centres.len(), widths.len()),
+        ));
+    }
+    let c = DMatrix::from_fn(centres.len(), n1, |j, i| centres[j][i]);
+    let w = DMatrix::from_fn(centres.len(), n1, |j, _| widths[j]);
+    Ok(RbfNetwork::explicit(c, w, m))
 }

@@ -8,6 +8,7 @@ mod catalog;
 mod compare;
 mod controllers;
 mod outputs;
+pub mod platform;
 mod registry;
 mod roots;
 mod run;

@@ -1,0 +1,451 @@
+//! Scenes of platform robots (`X = (x, y, psi)`): the same file layout as a point robot's,
+//! `[robot]` naming a platform preset or writing its branches (each with its `attach` point)
+//! and `[robot.platform]`. [`PlatformPrepared`] is the checked scene; [`PlatformPrepared::run`]
+//! runs it on one or both models and summarizes each run against the scene's tolerances.
+
+mod report;
+mod spec;
+
+pub use report::{PlatformModelReport, PlatformReport, PlatformSummary};
+pub use spec::*;
+
+use super::build::{MAX_STEPS, SceneError, field, model_error};
+use super::controllers::{diag, network_for};
+use crate::control::{
+    PlatformLaw, PlatformNeuralPd, PlatformNeuralPdGains, PlatformPdGravity, PlatformTarget,
+};
+use crate::robot::{PlatformDescription, PlatformPose, PlatformRobot};
+use crate::runner::{Observer, PlatformRunSettings};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+/// The names `[robot] preset` takes for a platform robot.
+pub const PLATFORM_PRESETS: [&str; 2] = ["three_rrr", "four_rrr"];
+
+/// Whether scene text describes a platform robot: its `[robot]` names a platform preset or has
+/// a `platform` table. Text that is not TOML is no platform scene (the point-robot parser then
+/// reports the syntax error).
+pub fn is_platform_scene(text: &str) -> bool {
+    let Ok(value) = text.parse::<toml::Table>() else {
+        return false;
+    };
+    let Some(robot) = value.get("robot").and_then(|r| r.as_table()) else {
+        return false;
+    };
+    robot.contains_key("platform")
+        || robot
+            .get("preset")
+            .and_then(|p| p.as_str())
+            .is_some_and(|p| PLATFORM_PRESETS.contains(&p))
+}
+
+/// Parses and checks platform-scene text; `file` names it in errors, its stem is `{scene}` in
+/// output paths.
+pub fn parse_platform(text: &str, file: &str) -> Result<PlatformPrepared, SceneError> {
+    let scene: PlatformScene = super::parse_toml(text, file)?;
+    let name = std::path::Path::new(file)
+        .file_stem()
+        .map_or("scene".into(), |s| s.to_string_lossy().into_owned());
+    PlatformPrepared::new(scene, &name)
+}
+
+/// A checked platform scene: the robot, the estimate, the target and the law all build, the
+/// initial pose is reachable, every setting is in range.
+#[derive(Debug, Clone)]
+pub struct PlatformPrepared {
+    scene: PlatformScene,
+    name: String,
+    robot: PlatformRobot,
+    estimated: PlatformRobot,
+    target: PlatformTarget,
+}
+
+impl PlatformPrepared {
+    /// Checks `scene`; `name` is its `{scene}` in output paths.
+    pub fn new(scene: PlatformScene, name: &str) -> Result<Self, SceneError> {
+        let robot = true_robot(&scene.robot)?;
+        let estimated = estimate(&robot, scene.estimate.as_ref())?;
+        let target = target(&scene.target)?;
+        let x0 = Vector3::from(scene.initial.x);
+        robot.ik(&x0).map_err(|e| model_error("initial.x", e))?;
+        check_simulation(&scene.simulation)?;
+        scene
+            .limits
+            .check()
+            .map_err(|e| field("limits", e.to_string()))?;
+        for (path, v) in [
+            (
+                "metrics.position_tolerance",
+                scene.metrics.position_tolerance,
+            ),
+            ("metrics.angle_tolerance", scene.metrics.angle_tolerance),
+        ] {
+            super::build::positive(v, path, false)?;
+        }
+        let p = Self {
+            scene,
+            name: name.to_string(),
+            robot,
+            estimated,
+            target,
+        };
+        p.law()?;
+        Ok(p)
+    }
+
+    /// The scene as written.
+    pub fn scene(&self) -> &PlatformScene {
+        &self.scene
+    }
+    /// Its name (`{scene}` in output paths).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// The true robot.
+    pub fn robot(&self) -> &PlatformRobot {
+        &self.robot
+    }
+    /// The kinematics the controller believes in.
+    pub fn estimated(&self) -> &PlatformRobot {
+        &self.estimated
+    }
+    /// The target.
+    pub fn target(&self) -> &PlatformTarget {
+        &self.target
+    }
+    /// The initial pose.
+    pub fn x0(&self) -> PlatformPose {
+        Vector3::from(self.scene.initial.x)
+    }
+
+    /// The run settings of the scene, `duration` (s) if given instead of the scene's.
+    pub fn settings(&self, duration: Option<f64>) -> PlatformRunSettings {
+        let sim = &self.scene.simulation;
+        let mut s = PlatformRunSettings::new(self.x0(), duration.unwrap_or(sim.duration));
+        s.dt = sim.dt;
+        s.engine.dt = sim.dt;
+        s.engine.solver_iterations = sim.solver_iterations;
+        s.engine.joints = sim.joints;
+        s.limits = self.scene.limits;
+        s
+    }
+
+    /// Records every `n`-th step instead of the scene's `record_every` (`n >= 1`).
+    pub fn with_record_every(mut self, n: usize) -> Result<Self, SceneError> {
+        if n == 0 {
+            return Err(field("record_every", "must be >= 1"));
+        }
+        self.scene.simulation.record_every = Some(n);
+        Ok(self)
+    }
+
+    /// Samples between two recorded ones (`simulation.record_every`, default every 10 ms).
+    pub fn record_every(&self) -> usize {
+        let sim = &self.scene.simulation;
+        sim.record_every
+            .unwrap_or_else(|| ((0.01 / sim.dt).round() as usize).max(1))
+    }
+
+    /// A fresh instance of the scene's law.
+    pub fn law(&self) -> Result<Box<dyn PlatformLaw>, SceneError> {
+        let c = &self.scene.controller;
+        let k = self.robot.k();
+        let kp = diag(&c.kp, 3, "controller.kp")?;
+        let kp = Matrix3::from_diagonal(&Vector3::new(kp[0], kp[1], kp[2]));
+        let law_error = |e: crate::control::ControlError| super::build::control_error(e);
+        match c.law {
+            PlatformLawName::PdGravity => {
+                let kd = diag(&c.kd, 3, "controller.kd")?;
+                let kd = Matrix3::from_diagonal(&Vector3::new(kd[0], kd[1], kd[2]));
+                check_absent(c)?;
+                let law = PlatformPdGravity::new(kp, kd, self.estimated.clone());
+                Ok(Box::new(law.map_err(law_error)?))
+            }
+            PlatformLawName::NeuralPd => {
+                let need = |v: Option<f64>, name: &str| {
+                    v.ok_or_else(|| {
+                        field(format!("controller.{name}"), "missing: neural_pd needs it")
+                    })
+                };
+                let spec = c
+                    .network
+                    .as_ref()
+                    .ok_or_else(|| field("controller.network", "missing: neural_pd needs it"))?;
+                let network = network_for(spec, k)?;
+                let kv =
+                    c.kv.as_ref()
+                        .ok_or_else(|| field("controller.kv", "missing: neural_pd needs it"))?;
+                let diagonal = |d, n, path| -> Result<DMatrix<f64>, SceneError> {
+                    Ok(DMatrix::from_diagonal(&DVector::from_vec(diag(
+                        d, n, path,
+                    )?)))
+                };
+                let gains = PlatformNeuralPdGains {
+                    kp,
+                    kd: diagonal(&c.kd, k, "controller.kd")?,
+                    kv: diagonal(kv, network.neurons() + 1, "controller.kv")?,
+                    kappa1: need(c.kappa1, "kappa1")?,
+                    kappa2: need(c.kappa2, "kappa2")?,
+                    mu: need(c.mu, "mu")?,
+                };
+                let law = PlatformNeuralPd::new(gains, network, self.estimated.clone());
+                Ok(Box::new(law.map_err(law_error)?))
+            }
+        }
+    }
+
+    /// Runs the scene on `models` (the scene's own when none), for `duration` s (the scene's
+    /// when none), reporting progress to `observer` and stopping when it asks.
+    pub fn run(
+        &self,
+        models: Option<super::ModelChoice>,
+        duration: Option<f64>,
+        observer: &dyn Observer,
+    ) -> Result<PlatformReport, SceneError> {
+        report::run(
+            self,
+            models.unwrap_or(self.scene.simulation.model),
+            duration,
+            observer,
+        )
+    }
+}
+
+/// The fields of the neural PD must be absent from a `pd_gravity` scene.
+fn check_absent(c: &PlatformControllerSpec) -> Result<(), SceneError> {
+    for (name, present) in [
+        ("kv", c.kv.is_some()),
+        ("kappa1", c.kappa1.is_some()),
+        ("kappa2", c.kappa2.is_some()),
+        ("mu", c.mu.is_some()),
+        ("network", c.network.is_some()),
+    ] {
+        if present {
+            return Err(field(
+                format!("controller.{name}"),
+                "not used by pd_gravity: remove it",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The robot `[robot]` describes.
+fn true_robot(spec: &PlatformRobotSpec) -> Result<PlatformRobot, SceneError> {
+    let mut desc: PlatformDescription = match (&spec.preset, &spec.branches, &spec.platform) {
+        (Some(p), None, None) => match p.as_str() {
+            "three_rrr" => PlatformRobot::three_rrr(),
+            "four_rrr" => PlatformRobot::four_rrr(),
+            other => {
+                return Err(field(
+                    "robot.preset",
+                    format!(
+                        "`{other}` is not a platform preset (expected {})",
+                        PLATFORM_PRESETS.join(" or ")
+                    ),
+                ));
+            }
+        }
+        .description()
+        .clone(),
+        (None, Some(branches), Some(platform)) => PlatformDescription {
+            branches: branches.clone(),
+            platform: platform.clone(),
+            gravity: crate::robot::STANDARD_GRAVITY,
+            damping: Default::default(),
+        },
+        (Some(_), _, _) => {
+            return Err(field(
+                "robot.preset",
+                "give a preset or the branches and the platform, not both",
+            ));
+        }
+        (None, _, _) => {
+            return Err(field(
+                "robot",
+                "needs a platform `preset`, or `branches` (each with `attach`) and `platform`",
+            ));
+        }
+    };
+    if let Some(g) = spec.gravity {
+        desc.gravity = g;
+    }
+    if let Some(d) = spec.damping {
+        desc.damping = d;
+    }
+    PlatformRobot::new(desc).map_err(|e| model_error("robot", e))
+}
+
+/// The controller's kinematics: the true robot changed as `[estimate]` says.
+fn estimate(
+    robot: &PlatformRobot,
+    spec: Option<&PlatformEstimateSpec>,
+) -> Result<PlatformRobot, SceneError> {
+    let Some(spec) = spec else {
+        return Ok(robot.clone());
+    };
+    let mut desc = robot.description().clone();
+    let k = desc.branches.len();
+    for (path, list) in [
+        ("estimate.attach", &spec.attach),
+        ("estimate.bases", &spec.bases),
+    ] {
+        if let Some(l) = list
+            && l.len() != k
+        {
+            return Err(field(
+                path,
+                format!("needs {k} points (m), got {}", l.len()),
+            ));
+        }
+    }
+    let scale = 1.0 + spec.relative_error.unwrap_or(0.0);
+    for (i, br) in desc.branches.iter_mut().enumerate() {
+        if let Some(a) = &spec.attach {
+            br.attach = a[i];
+        }
+        if let Some(b) = &spec.bases {
+            br.links.base = b[i];
+        }
+        br.links.a *= scale;
+        br.links.b *= scale;
+        br.links.a_c *= scale;
+        br.links.b_c *= scale;
+        br.attach = [br.attach[0] * scale, br.attach[1] * scale];
+    }
+    PlatformRobot::new(desc).map_err(|e| model_error("estimate", e))
+}
+
+fn target(spec: &PlatformTargetSpec) -> Result<PlatformTarget, SceneError> {
+    let made = match (&spec.x, &spec.schedule) {
+        (Some(x), None) => PlatformTarget::fixed(Vector3::from(*x)),
+        (None, Some(steps)) => {
+            PlatformTarget::schedule(steps.iter().map(|s| (s.t, Vector3::from(s.x))).collect())
+        }
+        _ => return Err(field("target", "give one pose `x` or a `schedule`")),
+    };
+    made.map_err(|e| field("target", e.to_string()))
+}
+
+fn check_simulation(sim: &PlatformSimulationSpec) -> Result<(), SceneError> {
+    super::build::positive(sim.dt, "simulation.dt", false)?;
+    super::build::positive(sim.duration, "simulation.duration", false)?;
+    let steps = sim.duration / sim.dt;
+    if steps > MAX_STEPS {
+        return Err(field(
+            "simulation.duration",
+            format!("{steps:.0} steps of dt: more than {MAX_STEPS}"),
+        ));
+    }
+    if !(1..=crate::runner::MAX_SOLVER_ITERATIONS).contains(&sim.solver_iterations) {
+        return Err(field(
+            "simulation.solver_iterations",
+            format!("must be in 1..={}", crate::runner::MAX_SOLVER_ITERATIONS),
+        ));
+    }
+    if sim.record_every == Some(0) {
+        return Err(field("simulation.record_every", "must be >= 1"));
+    }
+    Ok(())
+}
+
+/// Where a platform run's outputs go.
+#[derive(Debug, Clone, Default)]
+pub struct PlatformOutputs {
+    /// A CSV of the recorded samples (feature `record`).
+    pub csv: Option<std::path::PathBuf>,
+    /// A rerun recording (feature `rerun`).
+    #[cfg(feature = "rerun")]
+    pub recording: Option<crate::record::RecordingTarget>,
+}
+
+impl PlatformPrepared {
+    /// The outputs `[outputs]` names, `{scene}` replaced by the scene's name.
+    pub fn scene_outputs(&self) -> PlatformOutputs {
+        let path = |p: &Option<String>| {
+            p.as_ref()
+                .map(|p| std::path::PathBuf::from(p.replace("{scene}", &self.name)))
+        };
+        let o = &self.scene.outputs;
+        PlatformOutputs {
+            csv: path(&o.csv),
+            #[cfg(feature = "rerun")]
+            recording: path(&o.rrd).map(crate::record::RecordingTarget::File),
+        }
+    }
+
+    /// Makes the directories of `outputs` and opens each file once, so that an output that
+    /// cannot be written is refused before the run rather than after it.
+    pub fn prepare_outputs(
+        &self,
+        outputs: &PlatformOutputs,
+    ) -> Result<(), crate::record::RecordError> {
+        let mut files: Vec<&std::path::Path> = outputs.csv.iter().map(|p| p.as_path()).collect();
+        #[cfg(feature = "rerun")]
+        if let Some(crate::record::RecordingTarget::File(p)) = &outputs.recording {
+            files.push(p);
+        }
+        for f in files {
+            let what = f.display().to_string();
+            let failed = |e: std::io::Error| {
+                crate::record::RecordError::new(
+                    crate::record::OutputKind::File(e.kind()),
+                    what.clone(),
+                    e.to_string(),
+                )
+            };
+            if let Some(d) = f.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(d).map_err(|e| {
+                    crate::record::RecordError::new(
+                        crate::record::OutputKind::File(e.kind()),
+                        d.display().to_string(),
+                        format!("cannot create output directory: {e}"),
+                    )
+                })?;
+            }
+            std::fs::File::create(f).map_err(failed)?;
+        }
+        Ok(())
+    }
+
+    /// Writes `report`'s runs to `outputs` (their directories made), every
+    /// [`Self::record_every`]-th sample; the paths written.
+    pub fn write_outputs(
+        &self,
+        report: &PlatformReport,
+        outputs: &PlatformOutputs,
+    ) -> Result<Vec<String>, crate::record::RecordError> {
+        #[cfg_attr(not(any(feature = "record", feature = "rerun")), allow(unused_mut))]
+        let mut written = Vec::new();
+        #[cfg(any(feature = "record", feature = "rerun"))]
+        {
+            let runs: Vec<_> = report
+                .models
+                .iter()
+                .map(|m| (m.summary.model, &m.run))
+                .collect();
+            let every = self.record_every();
+            let make_dir = |p: &std::path::Path| match p.parent() {
+                Some(d) if !d.as_os_str().is_empty() => std::fs::create_dir_all(d)
+                    .map_err(crate::record::io_failed(&d.display().to_string())),
+                _ => Ok(()),
+            };
+            #[cfg(feature = "record")]
+            if let Some(p) = &outputs.csv {
+                make_dir(p)?;
+                crate::record::write_platform_csv(p, &runs, every)?;
+                written.push(p.display().to_string());
+            }
+            #[cfg(feature = "rerun")]
+            if let Some(t) = &outputs.recording {
+                if let crate::record::RecordingTarget::File(p) = t {
+                    make_dir(p)?;
+                    written.push(p.display().to_string());
+                }
+                crate::record::record_platform(t, &self.robot, &runs, every)?;
+            }
+        }
+        #[cfg(not(any(feature = "record", feature = "rerun")))]
+        let _ = (report, outputs);
+        Ok(written)
+    }
+}

@@ -1,0 +1,200 @@
+//! The serde shape of a platform-robot scene: the sections of a point-robot scene, with the
+//! task coordinates `X = (x, y, psi)` (m, m, rad) wherever a pose is written.
+
+use super::super::spec::{Diagonal, ModelChoice, NetworkSpec};
+use crate::robot::{JointDamping, Platform, PlatformBranch};
+use crate::runner::Limits;
+use serde::{Deserialize, Serialize};
+
+/// A whole platform-robot scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformScene {
+    /// One line saying what the scene shows.
+    pub description: String,
+    /// The true robot.
+    pub robot: PlatformRobotSpec,
+    /// The controller's estimated kinematics (exact when absent).
+    #[serde(default)]
+    pub estimate: Option<PlatformEstimateSpec>,
+    /// The initial pose (at rest).
+    pub initial: PlatformInitialSpec,
+    /// The pose(s) to reach.
+    pub target: PlatformTargetSpec,
+    /// The law and its gains.
+    pub controller: PlatformControllerSpec,
+    /// Simulation settings.
+    pub simulation: PlatformSimulationSpec,
+    /// Fault limits (`max_cond_s` bounds the condition number of `S diag(1, 1, 1/L)`).
+    #[serde(default)]
+    pub limits: Limits,
+    /// Outputs written by `run`.
+    #[serde(default)]
+    pub outputs: PlatformOutputSpec,
+    /// The tolerances the run's summary measures settling against.
+    #[serde(default)]
+    pub metrics: PlatformMetricsSpec,
+}
+
+/// `[robot]`: a platform preset (`three_rrr`, `four_rrr`) or the branches and the platform
+/// written out (then `branches` with each branch's `attach` point and `[robot.platform]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformRobotSpec {
+    /// `three_rrr` or `four_rrr`.
+    #[serde(default)]
+    pub preset: Option<String>,
+    /// Every branch: links, base point, elbow mode and attachment point `attach` (platform
+    /// frame, m).
+    #[serde(default)]
+    pub branches: Option<Vec<PlatformBranch>>,
+    /// The platform's mass (kg), centre of mass (platform frame, m) and inertia about it
+    /// (kg m^2).
+    #[serde(default)]
+    pub platform: Option<Platform>,
+    /// Gravity, m/s^2 (default 9.8 along -y).
+    #[serde(default)]
+    pub gravity: Option<[f64; 2]>,
+    /// Viscous joint damping, N m s/rad.
+    #[serde(default)]
+    pub damping: Option<JointDamping>,
+}
+
+/// `[estimate]`: the kinematics the controller believes in.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformEstimateSpec {
+    /// Every link length and attachment radius scaled by `1 + relative_error`.
+    #[serde(default)]
+    pub relative_error: Option<f64>,
+    /// Per-branch attachment points, platform frame, m.
+    #[serde(default)]
+    pub attach: Option<Vec<[f64; 2]>>,
+    /// Per-branch base points, m.
+    #[serde(default)]
+    pub bases: Option<Vec<[f64; 2]>>,
+}
+
+/// `[initial]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformInitialSpec {
+    /// `X(t0) = (x, y, psi)`: m, m, rad.
+    pub x: [f64; 3],
+}
+
+/// `[target]`: one pose (`x`) or a schedule of poses (`schedule`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformTargetSpec {
+    /// `X_d = (x, y, psi)`: m, m, rad.
+    #[serde(default)]
+    pub x: Option<[f64; 3]>,
+    /// Poses each held from its time `t` (s), the first at 0.
+    #[serde(default)]
+    pub schedule: Option<Vec<PlatformStepSpec>>,
+}
+
+/// One pose of a schedule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformStepSpec {
+    /// From this time, s.
+    pub t: f64,
+    /// The pose, (m, m, rad).
+    pub x: [f64; 3],
+}
+
+/// The platform laws a scene can name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlatformLawName {
+    /// The neural PD of eqs. (18) and (20) in three task coordinates.
+    NeuralPd,
+    /// PD with exact gravity compensation (eq. 14 in three task coordinates).
+    PdGravity,
+}
+
+/// `[controller]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformControllerSpec {
+    /// The law.
+    pub law: PlatformLawName,
+    /// `Kp`'s diagonal `(x, y, psi)`: N/m, N/m, N m/rad (one number: all three).
+    pub kp: Diagonal,
+    /// `neural_pd`: `Kd` per actuator, N m s/rad; `pd_gravity`: the task-space `Kd` diagonal
+    /// `(x, y, psi)`, N s/m, N s/m, N m s/rad.
+    pub kd: Diagonal,
+    /// `Kv` (`neural_pd`).
+    #[serde(default)]
+    pub kv: Option<Diagonal>,
+    /// `kappa_1` (`neural_pd`).
+    #[serde(default)]
+    pub kappa1: Option<f64>,
+    /// `kappa_2` (`neural_pd`).
+    #[serde(default)]
+    pub kappa2: Option<f64>,
+    /// `mu` (`neural_pd`).
+    #[serde(default)]
+    pub mu: Option<f64>,
+    /// The network (`neural_pd`), fed with all 2k joint angles.
+    #[serde(default)]
+    pub network: Option<NetworkSpec>,
+}
+
+/// `[simulation]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformSimulationSpec {
+    /// Which model(s).
+    pub model: ModelChoice,
+    /// The physics (and RK4) step, which is also the control period, s.
+    pub dt: f64,
+    /// The run's length, s.
+    pub duration: f64,
+    /// rapier's solver iterations.
+    #[serde(default = "default_iterations")]
+    pub solver_iterations: usize,
+    /// How the branches' joints enter rapier: `multibody` (default) or `impulse`.
+    #[serde(default)]
+    pub joints: crate::engine::JointModel,
+    /// Record one sample every this many steps (default: every 10 ms).
+    #[serde(default)]
+    pub record_every: Option<usize>,
+}
+
+fn default_iterations() -> usize {
+    4
+}
+
+/// `[outputs]`: paths, `{scene}` replaced by the scene's file stem.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformOutputSpec {
+    /// A rerun recording.
+    #[serde(default)]
+    pub rrd: Option<String>,
+    /// A CSV of every recorded sample.
+    #[serde(default)]
+    pub csv: Option<String>,
+}
+
+/// `[metrics]`: settled means within both tolerances for good.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlatformMetricsSpec {
+    /// Position tolerance, m.
+    pub position_tolerance: f64,
+    /// Orientation tolerance, rad.
+    pub angle_tolerance: f64,
+}
+
+impl Default for PlatformMetricsSpec {
+    fn default() -> Self {
+        Self {
+            position_tolerance: 1e-3,
+            angle_tolerance: 1e-3,
+        }
+    }
+}

@@ -1,0 +1,169 @@
+//! Platform-robot scenes: the shipped 3-RRR and 4-RRR scenes settle within their tolerances
+//! (1 mm and 1 mrad) on both models after every jump of their schedule; their geometry is the
+//! presets'; bad input is refused naming the field.
+
+use parallel_npd::robot::PlatformRobot;
+use parallel_npd::runner::ModelKind;
+use parallel_npd::scene::platform::{PlatformPrepared, is_platform_scene, parse_platform};
+use parallel_npd::scene::{ModelChoice, SceneError};
+
+type TestResult = Result<(), Box<dyn std::error::Error>>;
+
+const SCENES: [(&str, &str); 2] = [
+    (
+        "three_rrr",
+        include_str!("../scenes/platform/three_rrr.toml"),
+    ),
+    ("four_rrr", include_str!("../scenes/platform/four_rrr.toml")),
+];
+
+fn load(name: &str, text: &str) -> Result<PlatformPrepared, SceneError> {
+    parse_platform(text, &format!("scenes/platform/{name}.toml"))
+}
+
+#[test]
+fn the_shipped_scenes_describe_the_presets() -> TestResult {
+    for ((name, text), preset) in SCENES
+        .iter()
+        .zip([PlatformRobot::three_rrr(), PlatformRobot::four_rrr()])
+    {
+        assert!(is_platform_scene(text), "{name}");
+        let p = load(name, text)?;
+        let (a, b) = (p.robot().description(), preset.description());
+        assert_eq!(a.platform, b.platform, "{name}");
+        for (x, y) in a.branches.iter().zip(&b.branches) {
+            let d = (0..2)
+                .map(|j| {
+                    (x.links.base[j] - y.links.base[j]).abs() + (x.attach[j] - y.attach[j]).abs()
+                })
+                .sum::<f64>();
+            assert!(d < 1e-9, "{name}: written geometry {d} m off the preset");
+            assert_eq!(
+                (x.links.a, x.links.m1, x.links.i2),
+                (y.links.a, y.links.m1, y.links.i2)
+            );
+        }
+    }
+    assert!(!is_platform_scene(include_str!("../scenes/paper.toml")));
+    assert!(!is_platform_scene("not toml ["));
+    Ok(())
+}
+
+#[test]
+fn the_shipped_scenes_settle_within_1_mm_and_1_mrad_on_both_models() -> TestResult {
+    for (name, text) in SCENES {
+        let p = load(name, text)?;
+        let report = p.run(Some(ModelChoice::Both), None, &())?;
+        assert!(report.finished(), "{name}");
+        for m in &report.models {
+            let s = &m.summary;
+            eprintln!("{name} {}: {s:?}", s.model.as_str());
+            // The last jump is at 5 s; measured: settled 1.07-1.08 s after it, to ~1e-6 m and
+            // ~1e-5 rad (engine) and ~1e-7 m, ~1e-6 rad (model) at 7.5 s.
+            let settled = s.settled_at_s.ok_or("never settled")?;
+            assert!(
+                (5.5..6.7).contains(&settled),
+                "{name}: settled at {settled} s"
+            );
+            assert!(s.final_position_error_m < 1e-5, "{name}: {s:?}");
+            assert!(s.final_angle_error_rad < 5e-5, "{name}: {s:?}");
+            if s.model == ModelKind::Engine {
+                assert!(s.max_loop_gap_m > 0.0 && s.max_loop_gap_m < 1.5e-5, "{s:?}");
+            }
+        }
+        let a = report.agreement.ok_or("both models ran")?;
+        // Measured 9.2e-5 m and 8.0e-4 rad (the jumps' transients, first order in dt).
+        assert!((3e-5..3e-4).contains(&a.max_position_m), "{name}: {a:?}");
+        assert!((2.7e-4..2.4e-3).contains(&a.max_angle_rad), "{name}: {a:?}");
+    }
+    Ok(())
+}
+
+/// The 3-RRR scene with `from` replaced by `to`, and the error it gets.
+fn error_of(from: &str, to: &str) -> String {
+    let text = SCENES[0].1;
+    assert!(text.contains(from), "the scene has {from}");
+    match load("three_rrr", &text.replacen(from, to, 1)) {
+        Ok(_) => "accepted".into(),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_input_is_refused_naming_the_field() {
+    for (from, to, says) in [
+        (
+            "elbow = \"positive\"",
+            "elbow = \"positive\"\nmass = 1.0",
+            "robot.branches[0].mass: unknown field",
+        ),
+        ("attach = [0.0, 0.04]\n", "", "missing field `attach`"),
+        ("mass = 0.3 ", "mass = -0.3 ", "platform.mass"),
+        ("inertia = 1.5e-4", "inertia = 0.0", "platform.inertia"),
+        (
+            "kp = [2000.0, 2000.0, 4.0]",
+            "kp = [2000.0, 2000.0]",
+            "controller.kp",
+        ),
+        ("mu = 5.0\n", "", "controller.mu"),
+        ("kv = 200.0", "kv = -1.0", "controller.kv"),
+        ("x = [0.0, 0.0, 0.0]", "x = [0.3, 0.0, 0.0]", "initial.x"),
+        ("{ t = 2.5,", "{ t = 0.0,", "target"),
+        ("dt = 0.001", "dt = 0.0", "simulation.dt"),
+        (
+            "angle_tolerance = 1e-3",
+            "angle_tolerance = -1.0",
+            "metrics.angle_tolerance",
+        ),
+        (
+            "[robot]\n",
+            "[robot]\npreset = \"five_bar\"\n",
+            "robot.preset",
+        ),
+    ] {
+        let e = error_of(from, to);
+        assert!(e.contains(says), "{from} -> {to}: {e}");
+    }
+    let pd = SCENES[0]
+        .1
+        .replace("law = \"neural_pd\"", "law = \"pd_gravity\"");
+    let e = load("three_rrr", &pd)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(
+        e.contains("controller.kd") || e.contains("controller.kv"),
+        "{e}"
+    );
+}
+
+#[test]
+fn pd_with_exact_gravity_runs_from_a_preset_scene() -> TestResult {
+    let text = r#"
+description = "PD with exact gravity on the 4-RRR preset"
+[robot]
+preset = "four_rrr"
+[initial]
+x = [0.0, 0.0, 0.0]
+[target]
+x = [0.005, -0.003, 0.05]
+[controller]
+law = "pd_gravity"
+kp = [400.0, 400.0, 0.8]
+kd = [20.0, 20.0, 0.04]
+[simulation]
+model = "analytic"
+dt = 0.001
+duration = 2.0
+"#;
+    assert!(is_platform_scene(text));
+    let p = parse_platform(text, "pd.toml")?;
+    let report = p.run(None, None, &())?;
+    let s = &report.models[0].summary;
+    assert_eq!(report.models.len(), 1);
+    assert!(
+        s.final_position_error_m < 1e-6 && s.final_angle_error_rad < 1e-5,
+        "{s:?}"
+    );
+    Ok(())
+}
