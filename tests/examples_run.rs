@@ -27,3 +27,24 @@ fn drop_into_scene_runs_the_ball_hits_and_the_robot_recovers() {
         out.worst_loop_gap_m
     );
 }
+
+#[path = "../examples/platform_swing.rs"]
+#[allow(dead_code)]
+mod platform_swing;
+
+#[test]
+fn platform_swing_sags_turns_and_stays_assembled() -> anyhow::Result<()> {
+    use parallel_npd::robot::PlatformRobot;
+    let robot = PlatformRobot::three_rrr();
+    let path = platform_swing::swing(&robot, &nalgebra::Vector3::zeros(), 1.0, 1e-3)?;
+    assert_eq!(path.len(), 1001);
+    let lowest = path.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
+    let turned = path.iter().map(|p| p[2].abs()).fold(0.0, f64::max);
+    // Measured over 2 s: y down to -8.9 mm, |psi| up to 5.5 mrad (docs/verification.md).
+    assert!((-0.012..-0.006).contains(&lowest), "lowest y {lowest} m");
+    assert!(
+        (0.002..0.012).contains(&turned),
+        "largest |psi| {turned} rad"
+    );
+    Ok(())
+}

@@ -73,3 +73,36 @@ fn every_scene_sweep_and_suite_key_is_on_the_scene_format_page() {
         missing.join("\n")
     );
 }
+
+#[test]
+fn every_platform_scene_and_sweep_key_is_on_the_platform_page() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let page = std::fs::read_to_string(root.join("docs/platform.md")).unwrap();
+    let sources = [
+        "src/scene/platform/spec.rs",
+        "src/sweep/platform.rs",
+        "src/robot/platform.rs",
+    ];
+    // `PlatformBranch` is written as one table of a branch's fields and `attach`.
+    let not_keys = ["PlatformBranch", "PlatformSweepSummary"];
+    let mut missing = Vec::new();
+    let mut seen = 0;
+    for src in sources {
+        let text = std::fs::read_to_string(root.join(src)).unwrap();
+        for (s, field) in deserialized_fields(&text) {
+            if not_keys.contains(&s.as_str()) {
+                continue;
+            }
+            seen += 1;
+            if !page.contains(&format!("`{field}`")) {
+                missing.push(format!("{src}: {s}.{field}"));
+            }
+        }
+    }
+    assert!(seen > 40, "the reader found only {seen} fields");
+    assert!(
+        missing.is_empty(),
+        "not on docs/platform.md:\n{}",
+        missing.join("\n")
+    );
+}

@@ -20,6 +20,7 @@ macro_rules! out {
 mod exit;
 mod inspect;
 mod platform;
+mod platform_sweep;
 mod progress;
 mod run;
 mod signals;

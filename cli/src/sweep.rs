@@ -53,12 +53,15 @@ pub(crate) struct Request {
     pub allow_root: Vec<PathBuf>,
 }
 
-struct Bar<'a> {
-    bar: indicatif::ProgressBar,
-    stop: &'a Interrupts,
+/// A bar and the signals, as a sweep sees them.
+pub(crate) struct SweepBar<'a> {
+    pub bar: indicatif::ProgressBar,
+    pub stop: &'a Interrupts,
 }
 
-impl parallel_npd::runner::Observer for Bar<'_> {
+type Bar<'a> = SweepBar<'a>;
+
+impl parallel_npd::runner::Observer for SweepBar<'_> {
     fn progress(&self, done: u64, total: u64) {
         self.bar.set_length(total);
         self.bar.set_position(done);
@@ -142,6 +145,14 @@ fn plan_for(arg: &str, req: &Request) -> Result<SweepPlan, SweepError> {
 
 /// `parallel-npd sweep SWEEP.toml ...`
 pub(crate) fn sweep(path: &str, req: Request, stop: &Interrupts) -> anyhow::Result<i32> {
+    if let Ok(source) = Source::resolve(path, Kind::Sweep)
+        && sweep::platform::is_platform_sweep(&source)
+    {
+        return match crate::platform_sweep::sweep(&source, &req, stop) {
+            Ok(code) => Ok(code),
+            Err(e) => fail(e, stop),
+        };
+    }
     let setup = || -> Result<(SweepPlan, RunOptions), SweepError> {
         let plan = plan_for(path, &req)?;
         let shard = req

@@ -16,6 +16,7 @@ are in radians.
 
 from ._native import (
     OutputError,
+    PlatformScene,
     Robot,
     Scene,
     SceneError,
@@ -35,6 +36,7 @@ from ._native import (
 
 __all__ = [
     "OutputError",
+    "PlatformScene",
     "Robot",
     "Scene",
     "SceneError",

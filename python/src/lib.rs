@@ -5,6 +5,7 @@
 mod convert;
 mod errors;
 mod laws;
+mod platform;
 mod robot;
 mod rollout;
 mod scene;
@@ -20,6 +21,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scene::Scene>()?;
     m.add_class::<robot::Robot>()?;
     m.add_class::<sim::Sim>()?;
+    m.add_class::<platform::PlatformScene>()?;
     m.add_function(wrap_pyfunction!(rollout::rollout, m)?)?;
     m.add_function(wrap_pyfunction!(sweeps::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(sweeps::merge, m)?)?;

@@ -93,6 +93,7 @@ pub fn shipped(py: Python<'_>) -> PyResult<Py<PyAny>> {
         (Kind::Scene, "scenes"),
         (Kind::Sweep, "sweeps"),
         (Kind::Suite, "suites"),
+        (Kind::Platform, "platform_scenes"),
     ] {
         let names: Vec<&str> = Shipped::all()
             .iter()

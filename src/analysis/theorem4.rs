@@ -70,7 +70,7 @@ impl Theorem4Report {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn from_parts(
+    pub(super) fn from_parts(
         lambda_min_kp: f64,
         lambda_max_m: f64,
         lambda_min_st_kd_s: f64,

@@ -38,13 +38,14 @@ impl RobotHandles {
     }
 
     /// Reads every sensor; `previous` keeps the angles continuous.
+    #[inline]
     pub fn read_sensors(
         &self,
         bodies: &RigidBodySet,
         previous: Option<&Configuration>,
     ) -> Result<Sensors, EngineError> {
-        let (q, qd) = self.read_joints(bodies, previous)?;
         let g = body(bodies, self.ground())?;
+        let (q, qd) = self.joints_against(bodies, g, previous)?;
         let ag = g.rotation().angle() as f64;
         let n = self.robot().n();
         let tip = self.tip_world(bodies, 0)?;
@@ -77,7 +78,17 @@ impl RobotHandles {
         bodies: &RigidBodySet,
         previous: Option<&Configuration>,
     ) -> Result<(Configuration, Configuration), EngineError> {
-        let g = body(bodies, self.ground())?;
+        self.joints_against(bodies, body(bodies, self.ground())?, previous)
+    }
+
+    /// The joint angles and rates relative to the ground body `g`.
+    #[inline(always)]
+    fn joints_against(
+        &self,
+        bodies: &RigidBodySet,
+        g: &RigidBody,
+        previous: Option<&Configuration>,
+    ) -> Result<(Configuration, Configuration), EngineError> {
         let (ag, wg) = (g.rotation().angle() as f64, g.angvel() as f64);
         let n = self.robot().n();
         let mut q = Configuration::zeros(n)?;
@@ -107,6 +118,7 @@ impl RobotHandles {
     /// Adds `tau` (N m) at the base joints, `+tau_i` on link 1 of branch i and the reaction
     /// `-sum tau_i` on the ground body when it is dynamic, and returns the torques those bodies
     /// carried before, for [`RobotHandles::restore_torques`] after the step.
+    #[inline]
     pub(crate) fn apply_torques(&self, bodies: &mut RigidBodySet, tau: &[f64]) -> KeptTorques {
         let mut kept = KeptTorques::default();
         let mut reaction = 0.0;
@@ -128,6 +140,7 @@ impl RobotHandles {
     }
 
     /// Puts back exactly the torques [`RobotHandles::apply_torques`] found on the bodies.
+    #[inline]
     pub(crate) fn restore_torques(&self, bodies: &mut RigidBodySet, kept: &KeptTorques) {
         let mut set = |h: RigidBodyHandle, torque: Real| {
             if let Some(rb) = bodies.get_mut(h) {

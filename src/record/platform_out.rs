@@ -241,7 +241,7 @@ mod recording {
             &rerun::Arrows2D::from_vectors([[l * cs, -l * sn]])
                 .with_origins([screen(s.x[0], s.x[1])])
                 .with_colors([c])
-                .with_radii([width * 0.6])
+                .with_radii([0.0012])
                 .with_draw_order(order + 2.0),
         )?;
         rec.log(

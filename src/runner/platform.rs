@@ -37,6 +37,8 @@ pub struct PlatformSample {
     pub q: Configuration,
     /// The Frobenius norm of the law's internal state (the weights of eq. 20; 0 without).
     pub state_norm: f64,
+    /// The law's internal state (the weights of eq. 20, column-major; empty without).
+    pub state: Vec<f64>,
 }
 
 /// A finished or stopped platform run: every sample, and the fault that stopped it early.
@@ -293,6 +295,7 @@ fn run_loop(
             loop_gap,
             q: obs.q,
             state_norm: state.iter().map(|w| w * w).sum::<f64>().sqrt(),
+            state: state.clone(),
         });
         if let Err(fault) = check_limits(plant.robot(), &obs, loop_gap, &settings.limits) {
             return stopped(samples, fault);

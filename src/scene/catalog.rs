@@ -89,6 +89,7 @@ static SHIPPED: &[Shipped] = shipped![
     "sweeps/kinematic_uncertainty_wide.toml",
     "sweeps/paper_geometry.toml",
     "sweeps/payload.toml",
+    "sweeps/platform_four_rrr.toml",
     "sweeps/throughput.toml",
     "sweeps/workspace.toml",
 ];

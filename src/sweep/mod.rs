@@ -15,6 +15,7 @@ mod merge;
 mod outcome;
 mod params;
 mod plan;
+pub mod platform;
 mod plots;
 mod spec;
 mod store;

@@ -379,6 +379,7 @@ impl PlatformPrepared {
         &self,
         outputs: &PlatformOutputs,
     ) -> Result<(), crate::record::RecordError> {
+        #[cfg_attr(not(feature = "rerun"), allow(unused_mut))]
         let mut files: Vec<&std::path::Path> = outputs.csv.iter().map(|p| p.as_path()).collect();
         #[cfg(feature = "rerun")]
         if let Some(crate::record::RecordingTarget::File(p)) = &outputs.recording {

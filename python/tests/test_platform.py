@@ -1,0 +1,64 @@
+"""Platform robots from Python: the shipped 3-RRR and 4-RRR scenes run on both models with pose
+arrays of the task dimension 3, the kinematics and dynamics come back as arrays of that
+dimension, and bad input raises SceneError naming the field."""
+
+import numpy as np
+import pytest
+
+import parallel_npd as npd
+
+
+@pytest.mark.parametrize("name,k", [("three_rrr", 3), ("four_rrr", 4)])
+def test_a_shipped_platform_scene_runs_with_arrays_of_the_task_dimension(name, k):
+    scene = npd.PlatformScene.open(name)
+    assert scene.actuators == k
+    result = scene.run(model="both", duration=1.0)
+    assert result["stop"] is None
+    for model in ("engine", "analytic"):
+        trace = result["traces"][model]
+        n = trace["t"].shape[0]
+        assert n == 1001
+        assert trace["x"].shape == (n, 3)
+        assert trace["xdot"].shape == (n, 3)
+        assert trace["x_d"].shape == (n, 3)
+        assert trace["tau"].shape == (n, k)
+        assert trace["q"].shape == (n, 2 * k)
+    engine, analytic = result["traces"]["engine"], result["traces"]["analytic"]
+    # The two models agree to about 0.1 mm and 1 mrad (docs/platform.md).
+    assert np.max(np.abs(engine["x"][:, :2] - analytic["x"][:, :2])) < 3e-4
+    assert np.max(np.abs(engine["x"][:, 2] - analytic["x"][:, 2])) < 3e-3
+    summary = result["summary"]["models"]
+    assert [m["model"] for m in summary] == ["engine", "analytic"]
+
+
+def test_the_scene_settles_within_its_tolerances():
+    result = npd.PlatformScene.open("four_rrr").run(model="analytic")
+    s = result["summary"]["models"][0]
+    assert 5.5 < s["settled_at_s"] < 6.7
+    assert s["final_position_error_m"] < 1e-5 and s["final_angle_error_rad"] < 5e-5
+
+
+def test_kinematics_and_dynamics_are_arrays_of_the_task_dimension():
+    scene = npd.PlatformScene.open("four_rrr")
+    kin = scene.kinematics(np.array([0.0, 0.0, 0.0]))
+    assert kin["W"].shape == (8, 3) and kin["S"].shape == (4, 3)
+    assert np.allclose(kin["W"][:4], kin["S"])
+    assert 0.9 < kin["conditioning"] < 0.93
+    dyn = scene.dynamics(np.array([0.005, 0.0, 0.05]), np.array([0.1, 0.0, 1.0]))
+    m, c = dyn["M"], dyn["C"]
+    assert m.shape == (3, 3) and c.shape == (3, 3) and dyn["G"].shape == (3,)
+    assert np.allclose(m, m.T) and np.all(np.linalg.eigvalsh(m) > 0)
+    with pytest.raises(npd.SceneError) as e:
+        scene.kinematics(np.array([0.0, 0.0]))
+    assert e.value.field == "x"
+
+
+def test_bad_scenes_raise_naming_the_field():
+    d = npd.PlatformScene.open("three_rrr").to_dict()
+    d["robot"]["platform"]["mass"] = -1.0
+    with pytest.raises(npd.SceneError) as e:
+        npd.PlatformScene.from_dict(d)
+    assert "platform.mass" in str(e.value)
+    with pytest.raises(npd.SceneError):
+        npd.PlatformScene.open("paper")
+    assert "three_rrr" in npd.shipped()["platform_scenes"]
