@@ -265,3 +265,27 @@ fn the_neural_pd_through_a_schedule_in_the_engine_matches_the_model() -> TestRes
     }
     Ok(())
 }
+
+#[test]
+fn the_engine_converges_to_the_model_at_first_order_in_dt() -> TestResult {
+    let target = PlatformTarget::fixed(Vector3::zeros())?;
+    for (name, robot) in presets() {
+        let mut apart = Vec::new();
+        for dt in [1e-3, 5e-4, 2.5e-4] {
+            let mut settings = PlatformRunSettings::new(Vector3::zeros(), 0.5);
+            settings.dt = dt;
+            settings.engine.dt = dt;
+            let (engine, model) =
+                run_platform_both(&robot, &JointSpring::new(&robot), &target, &settings)?;
+            apart.push(compare_platform_runs(&engine, &model).max_position_m);
+        }
+        let order = (apart[0] / apart[2]).log2() / 2.0;
+        eprintln!("{name}: engine - model {apart:?} m at dt = 1, 0.5, 0.25 ms: order {order:.2}");
+        assert!(
+            apart[0] > apart[1] && apart[1] > apart[2],
+            "{name}: {apart:?}"
+        );
+        assert!((0.7..1.4).contains(&order), "{name}: order {order}");
+    }
+    Ok(())
+}

@@ -107,3 +107,46 @@ fn list_names_the_platform_scenes() {
         "{out}"
     );
 }
+
+#[test]
+fn a_platform_sweep_runs_and_refuses_the_options_it_does_not_take() {
+    let dir = common::scratch("platform", "sweep");
+    let out = dir.join("out");
+    let o = run(&[
+        "sweep",
+        "sweeps/platform_four_rrr.toml",
+        "--out",
+        out.to_str().unwrap_or_default(),
+        "--json",
+    ]);
+    let (stdout, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let json: serde_json::Value = serde_json::from_str(&stdout).expect("JSON on stdout");
+    assert_eq!(json["done"], 64, "{stdout}");
+    assert!(
+        json["settled"].as_u64().is_some_and(|n| n >= 60),
+        "{stdout}"
+    );
+    let rows = std::fs::read_to_string(out.join("rows.csv")).unwrap_or_default();
+    assert_eq!(rows.lines().count(), 65);
+    // Run again on the same directory: refused without --resume, nothing left to do with it.
+    let again = run(&[
+        "sweep",
+        "sweeps/platform_four_rrr.toml",
+        "--out",
+        out.to_str().unwrap_or_default(),
+    ]);
+    assert_eq!(again.status.code(), Some(2), "{}", text(&again).1);
+    let resumed = run(&[
+        "sweep",
+        "sweeps/platform_four_rrr.toml",
+        "--out",
+        out.to_str().unwrap_or_default(),
+        "--resume",
+    ]);
+    assert_eq!(resumed.status.code(), Some(0), "{}", text(&resumed).1);
+    let o = run(&["sweep", "sweeps/platform_four_rrr.toml", "--samples", "3"]);
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--samples"), "{err}");
+}

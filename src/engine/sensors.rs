@@ -38,57 +38,12 @@ impl RobotHandles {
     }
 
     /// Reads every sensor; `previous` keeps the angles continuous.
-    #[inline]
     pub fn read_sensors(
         &self,
         bodies: &RigidBodySet,
         previous: Option<&Configuration>,
     ) -> Result<Sensors, EngineError> {
         let g = body(bodies, self.ground())?;
-        let (q, qd) = self.joints_against(bodies, g, previous)?;
-        let ag = g.rotation().angle() as f64;
-        let n = self.robot().n();
-        let tip = self.tip_world(bodies, 0)?;
-        let tip_body = body(bodies, self.links()[0].1)?;
-        let to_robot = |v: Vector| rotate(-ag, &from_rapier(v));
-        let x = to_robot(tip - g.translation());
-        // rapier's linear velocity is the centre of mass's; the centre is taken from the
-        // description rather than from rapier, which knows it only after a first step.
-        let com = super::builder::link_specs(self.robot(), 0).1.com;
-        let tip_com = tip_body.position() * Vector::new(com as Real, 0.0);
-        let v_tip = tip_body.linvel() + tip_body.angvel() * (tip - tip_com).perp();
-        let xdot = to_robot(v_tip - g.velocity_at_point(tip));
-        let mut loop_gap = 0.0f64;
-        for i in 1..n {
-            loop_gap = loop_gap.max((self.tip_world(bodies, i)? - tip).length() as f64);
-        }
-        Ok(Sensors {
-            x,
-            xdot,
-            q,
-            qdot: qd,
-            loop_gap,
-        })
-    }
-
-    /// Reads the joint angles and rates from the links' orientations and spins relative to the
-    /// ground body; `previous` keeps the angles continuous.
-    pub(crate) fn read_joints(
-        &self,
-        bodies: &RigidBodySet,
-        previous: Option<&Configuration>,
-    ) -> Result<(Configuration, Configuration), EngineError> {
-        self.joints_against(bodies, body(bodies, self.ground())?, previous)
-    }
-
-    /// The joint angles and rates relative to the ground body `g`.
-    #[inline(always)]
-    fn joints_against(
-        &self,
-        bodies: &RigidBodySet,
-        g: &RigidBody,
-        previous: Option<&Configuration>,
-    ) -> Result<(Configuration, Configuration), EngineError> {
         let (ag, wg) = (g.rotation().angle() as f64, g.angvel() as f64);
         let n = self.robot().n();
         let mut q = Configuration::zeros(n)?;
@@ -112,13 +67,43 @@ impl RobotHandles {
                 .iter_mut()
                 .for_each(|v| *v = wrap_to_pi(*v)),
         }
-        Ok((q, qd))
+        let tip = self.tip_world(bodies, 0)?;
+        let tip_body = body(bodies, self.links()[0].1)?;
+        let to_robot = |v: Vector| rotate(-ag, &from_rapier(v));
+        let x = to_robot(tip - g.translation());
+        // rapier's linear velocity is the centre of mass's; the centre is taken from the
+        // description rather than from rapier, which knows it only after a first step.
+        let com = super::builder::link_specs(self.robot(), 0).1.com;
+        let tip_com = tip_body.position() * Vector::new(com as Real, 0.0);
+        let v_tip = tip_body.linvel() + tip_body.angvel() * (tip - tip_com).perp();
+        let xdot = to_robot(v_tip - g.velocity_at_point(tip));
+        let mut loop_gap = 0.0f64;
+        for i in 1..n {
+            loop_gap = loop_gap.max((self.tip_world(bodies, i)? - tip).length() as f64);
+        }
+        Ok(Sensors {
+            x,
+            xdot,
+            q,
+            qdot: qd,
+            loop_gap,
+        })
+    }
+
+    /// The joint angles and rates alone (what a platform robot's branches report; their tips
+    /// are read against the platform instead), from [`RobotHandles::read_sensors`] so that the
+    /// point robot's reading stays one piece of code.
+    pub(crate) fn read_joints(
+        &self,
+        bodies: &RigidBodySet,
+        previous: Option<&Configuration>,
+    ) -> Result<(Configuration, Configuration), EngineError> {
+        self.read_sensors(bodies, previous).map(|s| (s.q, s.qdot))
     }
 
     /// Adds `tau` (N m) at the base joints, `+tau_i` on link 1 of branch i and the reaction
     /// `-sum tau_i` on the ground body when it is dynamic, and returns the torques those bodies
     /// carried before, for [`RobotHandles::restore_torques`] after the step.
-    #[inline]
     pub(crate) fn apply_torques(&self, bodies: &mut RigidBodySet, tau: &[f64]) -> KeptTorques {
         let mut kept = KeptTorques::default();
         let mut reaction = 0.0;
@@ -140,7 +125,6 @@ impl RobotHandles {
     }
 
     /// Puts back exactly the torques [`RobotHandles::apply_torques`] found on the bodies.
-    #[inline]
     pub(crate) fn restore_torques(&self, bodies: &mut RigidBodySet, kept: &KeptTorques) {
         let mut set = |h: RigidBodyHandle, torque: Real| {
             if let Some(rb) = bodies.get_mut(h) {
