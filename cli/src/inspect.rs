@@ -27,6 +27,9 @@ pub(crate) fn compare(
         max_dx.is_finite() && max_dx > 0.0,
         "--max-dx: must be finite and > 0 m, got {max_dx}"
     );
+    if let Some(p) = crate::platform::load(scene)? {
+        return crate::platform::compare(&p, duration, (json, max_dx), rrd, stop);
+    }
     let p = load(scene)?;
     let duration = duration.unwrap_or(p.scene().simulation.duration);
     let c = p.compare(duration, &Signals(stop))?;
@@ -80,6 +83,9 @@ pub(crate) fn compare(
 }
 
 pub(crate) fn check(scene: &str, duration: Option<f64>, stop: &Interrupts) -> anyhow::Result<i32> {
+    if let Some(p) = crate::platform::load(scene)? {
+        return crate::platform::check(&p, duration, stop);
+    }
     let p = load(scene)?;
     out!("{}: ok ({})", p.name(), p.scene().description);
     if let Some(r) = p.theorem4()? {
@@ -112,7 +118,10 @@ pub(crate) fn check(scene: &str, duration: Option<f64>, stop: &Interrupts) -> an
     Ok(crate::exit::OK)
 }
 
-fn print_theorem4(title: &str, r: &parallel_npd::analysis::Theorem4Report) -> anyhow::Result<()> {
+pub(crate) fn print_theorem4(
+    title: &str,
+    r: &parallel_npd::analysis::Theorem4Report,
+) -> anyhow::Result<()> {
     out!("{title}");
     out!(
         "  lambda_m{{Kp}} = {:.4}, lambda_M{{M}} = {:.4}, lambda_m{{S^T Kd S}} = {:.4}, lambda_M{{S^T Kd S}}(estimated) = {:.4}",
@@ -146,6 +155,9 @@ fn print_theorem4(title: &str, r: &parallel_npd::analysis::Theorem4Report) -> an
 }
 
 pub(crate) fn describe(scene: &str) -> anyhow::Result<i32> {
+    if let Some(p) = crate::platform::load(scene)? {
+        return crate::platform::describe(&p);
+    }
     let source = parallel_npd::scene::Source::resolve(scene, Kind::Scene)?;
     let p = match parallel_npd::scene::open(&source) {
         Ok(p) => p,

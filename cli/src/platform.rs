@@ -9,7 +9,7 @@ use parallel_npd::record::RecordingTarget;
 use parallel_npd::scene::platform::{
     PlatformOutputs, PlatformPrepared, PlatformReport, is_platform_scene, parse_platform,
 };
-use parallel_npd::scene::{Kind, SceneError, Source};
+use parallel_npd::scene::{Kind, ModelChoice, SceneError, Source};
 
 /// The platform scene `arg` names (a file or a shipped platform scene), or none when it names a
 /// point-robot scene (or nothing: the point-robot loader then says so).
@@ -154,4 +154,136 @@ fn print(
         );
     }
     Ok(())
+}
+
+/// `compare` of a platform scene: both models, their agreement and a verdict against
+/// `max_dx` (m, on the platform's position).
+pub(crate) fn compare(
+    p: &PlatformPrepared,
+    duration: Option<f64>,
+    (json, max_dx): (bool, f64),
+    rrd: Option<&std::path::Path>,
+    stop: &Interrupts,
+) -> anyhow::Result<i32> {
+    let bar = Progress::new();
+    let report = p.run(
+        Some(ModelChoice::Both),
+        duration,
+        &Watch { bar: &bar, stop },
+    )?;
+    bar.finish();
+    if let Some(f) = rrd {
+        let outputs = PlatformOutputs {
+            csv: None,
+            recording: Some(RecordingTarget::File(f.to_path_buf())),
+        };
+        p.write_outputs(&report, &outputs)?;
+    }
+    let Some(a) = report.agreement else {
+        anyhow::bail!("compare: the engine or the model did not run");
+    };
+    let agree = a.max_position_m <= max_dx;
+    if json {
+        let mut v = report.to_json();
+        v["max_dx_allowed_m"] = max_dx.into();
+        v["verdict"] = if agree { "agree" } else { "disagree" }.into();
+        out!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+    } else {
+        out!(
+            "{}: engine vs analytic over {} samples",
+            p.name(),
+            a.samples
+        );
+        out!(
+            "max |dx, dy| {:.3e} m, max |dpsi| {:.3e} rad, max loop gap {:.3e} m",
+            a.max_position_m,
+            a.max_angle_rad,
+            a.max_loop_gap_m
+        );
+        out!(
+            "verdict: {} (max |dx, dy| {:.3e} m, allowed {max_dx:.1e} m)",
+            if agree { "agree" } else { "DISAGREE" },
+            a.max_position_m
+        );
+    }
+    if let Some(f) = report.models.iter().find_map(|m| m.run.fault.as_ref()) {
+        eprintln!("run stopped: {f}");
+        return Ok(super::exit::of_fault(f));
+    }
+    if report.interrupted {
+        return Ok(stop.exit_code());
+    }
+    Ok(if agree {
+        super::exit::OK
+    } else {
+        super::exit::DISAGREE
+    })
+}
+
+/// `check` of a platform scene: valid, Theorem 4 at the targets and along an analytic run.
+pub(crate) fn check(
+    p: &PlatformPrepared,
+    duration: Option<f64>,
+    stop: &Interrupts,
+) -> anyhow::Result<i32> {
+    out!("{}: ok ({})", p.name(), p.scene().description);
+    if let Some(r) = p.theorem4()? {
+        super::inspect::print_theorem4("Theorem 4 at the targets, in (x, y, L psi):", &r)?;
+    }
+    if duration == Some(0.0) {
+        return Ok(super::exit::OK);
+    }
+    let bar = Progress::new();
+    let report = p.run(
+        Some(ModelChoice::Analytic),
+        duration,
+        &Watch { bar: &bar, stop },
+    )?;
+    bar.finish();
+    let Some(m) = report.models.first() else {
+        return Ok(super::exit::OK);
+    };
+    if let Some(w) = p.theorem4_along(&m.run)? {
+        super::inspect::print_theorem4(
+            &format!(
+                "Theorem 4, worst along the analytic run ({} samples over {:.2} s):",
+                m.run.samples.len(),
+                m.summary.t_end_s
+            ),
+            &w,
+        )?;
+    }
+    if let Some(f) = &m.run.fault {
+        eprintln!("the scene's analytic run stopped: {f}");
+        return Ok(super::exit::of_fault(f));
+    }
+    if report.interrupted {
+        return Ok(stop.exit_code());
+    }
+    Ok(super::exit::OK)
+}
+
+/// `describe` of a platform scene: the resolved robot, estimate, start and settings as JSON.
+pub(crate) fn describe(p: &PlatformPrepared) -> anyhow::Result<i32> {
+    let x0 = p.x0();
+    let m = p.robot().ik(&x0)?;
+    let sim = &p.scene().simulation;
+    let json = serde_json::json!({
+        "scene": p.name(),
+        "description": p.scene().description,
+        "robot": p.robot().description(),
+        "estimated": p.estimated().description(),
+        "x0": x0.as_slice(),
+        "q0": m.theta.iter().chain(&m.phi).collect::<Vec<_>>(),
+        "characteristic_length_m": p.robot().characteristic_length(),
+        "platform_conditioning": p.robot().platform_conditioning(&m),
+        "dt": sim.dt,
+        "duration": sim.duration,
+        "model": sim.model,
+    });
+    out!(
+        "{}",
+        serde_json::to_string_pretty(&json).unwrap_or_default()
+    );
+    Ok(super::exit::OK)
 }

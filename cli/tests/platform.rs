@@ -150,3 +150,22 @@ fn a_platform_sweep_runs_and_refuses_the_options_it_does_not_take() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("--samples"), "{err}");
 }
+
+#[test]
+fn compare_check_and_describe_take_platform_scenes() {
+    let o = run(&["compare", "four_rrr", "--duration", "1", "--json"]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let json: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert_eq!(json["verdict"], "agree", "{out}");
+    let o = run(&["compare", "four_rrr", "--duration", "1", "--max-dx", "1e-6"]);
+    assert_eq!(o.status.code(), Some(15), "{}", text(&o).1);
+    let o = run(&["check", "three_rrr", "--duration", "0"]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(out.contains("satisfies (21)"), "{out}");
+    let o = run(&["describe", "three_rrr"]);
+    let (out, _) = text(&o);
+    let json: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert_eq!(json["q0"].as_array().map(Vec::len), Some(6), "{out}");
+}

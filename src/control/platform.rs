@@ -60,6 +60,11 @@ impl PlatformTarget {
         Ok(Self { steps })
     }
 
+    /// Every pose of the target, in time order.
+    pub fn poses(&self) -> Vec<PlatformPose> {
+        self.steps.iter().map(|(_, p)| *p).collect()
+    }
+
     /// The reference at time `t` (s).
     pub fn reference(&self, t: f64) -> PlatformReference {
         let pose = self

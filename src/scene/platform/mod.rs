@@ -13,6 +13,7 @@ use super::build::{MAX_STEPS, SceneError, field, model_error};
 use super::controllers::{diag, network_for};
 use crate::control::{
     PlatformLaw, PlatformNeuralPd, PlatformNeuralPdGains, PlatformPdGravity, PlatformTarget,
+    RbfNetwork,
 };
 use crate::robot::{PlatformDescription, PlatformPose, PlatformRobot};
 use crate::runner::{Observer, PlatformRunSettings};
@@ -148,9 +149,7 @@ impl PlatformPrepared {
     /// A fresh instance of the scene's law.
     pub fn law(&self) -> Result<Box<dyn PlatformLaw>, SceneError> {
         let c = &self.scene.controller;
-        let k = self.robot.k();
-        let kp = diag(&c.kp, 3, "controller.kp")?;
-        let kp = Matrix3::from_diagonal(&Vector3::new(kp[0], kp[1], kp[2]));
+        let kp = kp_matrix(c)?;
         let law_error = |e: crate::control::ControlError| super::build::control_error(e);
         match c.law {
             PlatformLawName::PdGravity => {
@@ -161,32 +160,9 @@ impl PlatformPrepared {
                 Ok(Box::new(law.map_err(law_error)?))
             }
             PlatformLawName::NeuralPd => {
-                let need = |v: Option<f64>, name: &str| {
-                    v.ok_or_else(|| {
-                        field(format!("controller.{name}"), "missing: neural_pd needs it")
-                    })
-                };
-                let spec = c
-                    .network
-                    .as_ref()
-                    .ok_or_else(|| field("controller.network", "missing: neural_pd needs it"))?;
-                let network = network_for(spec, k)?;
-                let kv =
-                    c.kv.as_ref()
-                        .ok_or_else(|| field("controller.kv", "missing: neural_pd needs it"))?;
-                let diagonal = |d, n, path| -> Result<DMatrix<f64>, SceneError> {
-                    Ok(DMatrix::from_diagonal(&DVector::from_vec(diag(
-                        d, n, path,
-                    )?)))
-                };
-                let gains = PlatformNeuralPdGains {
-                    kp,
-                    kd: diagonal(&c.kd, k, "controller.kd")?,
-                    kv: diagonal(kv, network.neurons() + 1, "controller.kv")?,
-                    kappa1: need(c.kappa1, "kappa1")?,
-                    kappa2: need(c.kappa2, "kappa2")?,
-                    mu: need(c.mu, "mu")?,
-                };
+                let (gains, network, _) = self
+                    .neural_gains()?
+                    .ok_or_else(|| field("controller.law", "neural_pd: its gains did not build"))?;
                 let law = PlatformNeuralPd::new(gains, network, self.estimated.clone());
                 Ok(Box::new(law.map_err(law_error)?))
             }
@@ -210,6 +186,84 @@ impl PlatformPrepared {
     }
 }
 
+impl PlatformPrepared {
+    /// The neural PD's gains, network and the proof's constant `c` (`controller.c`, default 1),
+    /// when the scene's law is `neural_pd`.
+    pub fn neural_gains(
+        &self,
+    ) -> Result<Option<(PlatformNeuralPdGains, RbfNetwork, f64)>, SceneError> {
+        let c = &self.scene.controller;
+        if c.law != PlatformLawName::NeuralPd {
+            return Ok(None);
+        }
+        let k = self.robot.k();
+        let kp = kp_matrix(c)?;
+        let need = |v: Option<f64>, name: &str| {
+            v.ok_or_else(|| field(format!("controller.{name}"), "missing: neural_pd needs it"))
+        };
+        let spec = c
+            .network
+            .as_ref()
+            .ok_or_else(|| field("controller.network", "missing: neural_pd needs it"))?;
+        let network = network_for(spec, k)?;
+        let kv =
+            c.kv.as_ref()
+                .ok_or_else(|| field("controller.kv", "missing: neural_pd needs it"))?;
+        let diagonal = |d, n, path| -> Result<DMatrix<f64>, SceneError> {
+            Ok(DMatrix::from_diagonal(&DVector::from_vec(diag(
+                d, n, path,
+            )?)))
+        };
+        let gains = PlatformNeuralPdGains {
+            kp,
+            kd: diagonal(&c.kd, k, "controller.kd")?,
+            kv: diagonal(kv, network.neurons() + 1, "controller.kv")?,
+            kappa1: need(c.kappa1, "kappa1")?,
+            kappa2: need(c.kappa2, "kappa2")?,
+            mu: need(c.mu, "mu")?,
+        };
+        let proof_c = super::build::positive(c.c.unwrap_or(1.0), "controller.c", false)?;
+        Ok(Some((gains, network, proof_c)))
+    }
+
+    /// Theorem 4 (21, 28, 17) in the scaled coordinates, worst over `poses`; none unless the
+    /// law is `neural_pd`.
+    fn theorem4_over(
+        &self,
+        poses: &[PlatformPose],
+    ) -> Result<Option<crate::analysis::Theorem4Report>, SceneError> {
+        let Some((gains, _, c)) = self.neural_gains()? else {
+            return Ok(None);
+        };
+        let reports = poses
+            .iter()
+            .map(|x| crate::analysis::platform_theorem4(&self.robot, &self.estimated, &gains, x, c))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| model_error("target", e))?;
+        Ok(crate::analysis::Theorem4Report::worst(&reports))
+    }
+
+    /// Theorem 4 at the target poses (the worst of them), for `neural_pd` scenes.
+    pub fn theorem4(&self) -> Result<Option<crate::analysis::Theorem4Report>, SceneError> {
+        self.theorem4_over(&self.target.poses())
+    }
+
+    /// Theorem 4, worst over the poses `run` passed through.
+    pub fn theorem4_along(
+        &self,
+        run: &crate::runner::PlatformRun,
+    ) -> Result<Option<crate::analysis::Theorem4Report>, SceneError> {
+        let poses: Vec<PlatformPose> = run.samples.iter().map(|s| s.x).collect();
+        self.theorem4_over(&poses)
+    }
+}
+
+/// `Kp` of `controller.kp` (three entries, or one for all).
+fn kp_matrix(c: &PlatformControllerSpec) -> Result<Matrix3<f64>, SceneError> {
+    let kp = diag(&c.kp, 3, "controller.kp")?;
+    Ok(Matrix3::from_diagonal(&Vector3::new(kp[0], kp[1], kp[2])))
+}
+
 /// The fields of the neural PD must be absent from a `pd_gravity` scene.
 fn check_absent(c: &PlatformControllerSpec) -> Result<(), SceneError> {
     for (name, present) in [
@@ -218,6 +272,7 @@ fn check_absent(c: &PlatformControllerSpec) -> Result<(), SceneError> {
         ("kappa2", c.kappa2.is_some()),
         ("mu", c.mu.is_some()),
         ("network", c.network.is_some()),
+        ("c", c.c.is_some()),
     ] {
         if present {
             return Err(field(

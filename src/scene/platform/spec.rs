@@ -141,6 +141,9 @@ pub struct PlatformControllerSpec {
     /// The network (`neural_pd`), fed with all 2k joint angles.
     #[serde(default)]
     pub network: Option<NetworkSpec>,
+    /// The constant `c` of Theorem 4's proof, for `check` (`neural_pd`; default 1).
+    #[serde(default)]
+    pub c: Option<f64>,
 }
 
 /// `[simulation]`.
