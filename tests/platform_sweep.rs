@@ -65,6 +65,14 @@ fn rows_do_not_depend_on_the_thread_count_and_a_killed_sweep_resumes() -> TestRe
     assert_eq!(rows(&one), rows(&two));
     let summary = std::fs::read_to_string(one.join("summary.json"))?;
     assert!(summary.contains("\"settled\": 8"), "{summary}");
+    // Resuming with other settings is refused rather than mixing rows.
+    let other = sweep.clone().with_seed(6);
+    let e = other
+        .execute(&one, 1, &())
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(e.contains("other settings"), "{e}");
     Ok(())
 }
 

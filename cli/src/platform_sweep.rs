@@ -7,25 +7,34 @@ use parallel_npd::scene::{Roots, Source};
 use parallel_npd::sweep::SweepError;
 use parallel_npd::sweep::platform::{PlatformSweep, default_out};
 
-/// Runs the platform sweep `source`; options a platform sweep does not take are refused.
+/// Runs the platform sweep `source` with the command line's overrides (`--samples`, `--seed`,
+/// `--duration`, `--model`); `--shard` and `--record-worst` are refused.
 pub(crate) fn sweep(source: &Source, req: &Request, stop: &Interrupts) -> Result<i32, SweepError> {
     for (flag, given) in [
-        ("--samples", req.samples.is_some()),
-        ("--seed", req.seed.is_some()),
-        ("--model", req.model.is_some()),
-        ("--duration", req.duration.is_some()),
         ("--shard", req.shard.is_some()),
         ("--record-worst", req.record_worst > 0),
     ] {
         if given {
             return Err(SweepError::Field {
                 path: flag.into(),
-                reason: "not taken by a platform sweep: set it in the sweep file".into(),
+                reason: "not taken by a platform sweep".into(),
             });
         }
     }
     let roots = Roots::new(&req.allow_root, "--allow-root")?;
-    let plan = PlatformSweep::open(source, &roots)?;
+    let mut plan = PlatformSweep::open(source, &roots)?;
+    if let Some(n) = req.samples {
+        plan = plan.with_samples(n, "--samples")?;
+    }
+    if let Some(s) = req.seed {
+        plan = plan.with_seed(s);
+    }
+    if let Some(d) = req.duration {
+        plan = plan.with_duration(d, "--duration")?;
+    }
+    if let Some(m) = req.model {
+        plan = plan.with_model(m);
+    }
     let out = req
         .out
         .clone()

@@ -145,10 +145,25 @@ fn a_platform_sweep_runs_and_refuses_the_options_it_does_not_take() {
         "--resume",
     ]);
     assert_eq!(resumed.status.code(), Some(0), "{}", text(&resumed).1);
-    let o = run(&["sweep", "sweeps/platform_four_rrr.toml", "--samples", "3"]);
+    let o = run(&["sweep", "sweeps/platform_four_rrr.toml", "--shard", "1/2"]);
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("--samples"), "{err}");
+    assert!(err.contains("--shard"), "{err}");
+    let small = dir.join("small");
+    let o = run(&[
+        "sweep",
+        "sweeps/platform_four_rrr.toml",
+        "--samples",
+        "3",
+        "--duration",
+        "0.3",
+        "--out",
+        small.to_str().unwrap_or_default(),
+        "--json",
+    ]);
+    let (stdout, err) = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(stdout.contains("\"done\": 3"), "{stdout}");
 }
 
 #[test]

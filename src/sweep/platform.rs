@@ -3,7 +3,8 @@
 //! estimate's kinematic error. Each sample's draws come from `(seed, sample id)` alone (ChaCha8
 //! with the id as its stream), so the rows do not depend on the thread count; rows are appended
 //! and flushed one at a time (`rows.csv`), an interrupted sweep keeps them and `resume` skips
-//! them; `summary.json` says how many runs settled within the scene's tolerances.
+//! them (`manifest.json` keeps the settings, so a resume of other settings is refused);
+//! `summary.json` says how many runs settled within the scene's tolerances.
 
 use super::{SweepError, wilson_interval};
 use crate::runner::{ModelKind, Observer};
@@ -151,7 +152,41 @@ impl PlatformSweep {
         Ok(Self { file, base, model })
     }
 
-    /// The file as parsed.
+    /// `samples` samples instead of the file's (1 to [`super::MAX_SAMPLES`]); `field` names
+    /// the option in the error.
+    pub fn with_samples(mut self, samples: u64, field: &str) -> Result<Self, SweepError> {
+        if !(1..=super::MAX_SAMPLES).contains(&samples) {
+            return Err(SweepError::field(
+                field,
+                format!("must be 1 to {}", super::MAX_SAMPLES),
+            ));
+        }
+        self.file.samples = samples;
+        Ok(self)
+    }
+
+    /// Draws from `seed` instead of the file's.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.file.seed = seed;
+        self
+    }
+
+    /// Runs of `duration` s instead of the file's (finite, > 0); `field` names the option.
+    pub fn with_duration(mut self, duration: f64, field: &str) -> Result<Self, SweepError> {
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(SweepError::field(field, "must be finite and > 0 s"));
+        }
+        self.file.duration = Some(duration);
+        Ok(self)
+    }
+
+    /// Runs on `model` instead of the file's.
+    pub fn with_model(mut self, model: ModelKind) -> Self {
+        self.model = model;
+        self
+    }
+
+    /// The file as parsed (with the overrides applied).
     pub fn file(&self) -> &PlatformSweepFile {
         &self.file
     }
@@ -184,6 +219,7 @@ impl PlatformSweep {
     ) -> Result<PlatformSweepSummary, SweepError> {
         std::fs::create_dir_all(out).map_err(SweepError::output(out.display()))?;
         let rows = out.join("rows.csv");
+        self.check_manifest(out, rows.exists())?;
         let done = self.done_samples(&rows)?;
         let file = self.open_rows(&rows, done.is_empty())?;
         let writer = Mutex::new(file);
@@ -223,6 +259,28 @@ impl PlatformSweep {
         std::fs::write(out.join("summary.json"), json + "\n")
             .map_err(SweepError::output(out.join("summary.json").display()))?;
         Ok(summary)
+    }
+
+    /// The settings the rows in `out` were drawn with (`manifest.json`): written when the
+    /// sweep starts, compared when it resumes, so rows of other settings are never mixed in.
+    fn check_manifest(&self, out: &Path, resuming: bool) -> Result<(), SweepError> {
+        let path = out.join("manifest.json");
+        let mine = serde_json::json!({"file": self.file, "model": self.model});
+        let text = serde_json::to_string_pretty(&mine).unwrap_or_default() + "\n";
+        if resuming {
+            let theirs = std::fs::read_to_string(&path).unwrap_or_default();
+            if theirs != text {
+                return Err(SweepError::field(
+                    "out",
+                    format!(
+                        "{} holds a sweep of other settings (its manifest.json differs)",
+                        out.display()
+                    ),
+                ));
+            }
+            return Ok(());
+        }
+        std::fs::write(&path, text).map_err(SweepError::output(path.display()))
     }
 
     fn header(&self) -> String {
