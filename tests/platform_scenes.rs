@@ -167,3 +167,31 @@ duration = 2.0
     );
     Ok(())
 }
+
+#[test]
+fn on_a_circle_the_neural_pd_lags_by_the_speed_over_mu() -> TestResult {
+    // Eq. (20) drives the weights until X' = mu f(X~): along a path the platform trails its
+    // reference by about |X_d'| / mu, here 1 cm x (2 pi / 4 s) / 5 = 3.1 mm and
+    // 0.1 rad x (2 pi / 4 s) / 5 = 31 mrad at the end (the heading's rate is largest there).
+    let text = include_str!("../scenes/platform/four_rrr_circle.toml");
+    let p = parse_platform(text, "scenes/platform/four_rrr_circle.toml")?;
+    let report = p.run(Some(ModelChoice::Both), None, &())?;
+    let w = std::f64::consts::TAU / 4.0;
+    let (position, angle) = (0.01 * w / 5.0, 0.1 * w / 5.0);
+    for m in &report.models {
+        let s = &m.summary;
+        eprintln!("{}: {s:?}", s.model.as_str());
+        assert!(m.run.fault.is_none(), "{s:?}");
+        let (rp, ra) = (
+            s.final_position_error_m / position,
+            s.final_angle_error_rad / angle,
+        );
+        // Measured: 0.955 and 0.907 of the prediction on both models.
+        assert!(
+            (0.85..1.02).contains(&rp),
+            "position lag {rp} of |X_d'| / mu"
+        );
+        assert!((0.8..1.0).contains(&ra), "angle lag {ra} of |psi_d'| / mu");
+    }
+    Ok(())
+}

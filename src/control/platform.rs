@@ -8,7 +8,7 @@
 //! the angle row).
 
 use super::gains::{scalar, spd_matrix};
-use super::{ControlError, RbfNetwork};
+use super::{ControlError, RbfNetwork, Trajectory};
 use crate::model::platform_task_space;
 use crate::robot::{
     Configuration, ModelError, PlatformPose, PlatformRobot, TaskMatrix, pinv_transpose_mul,
@@ -26,11 +26,35 @@ pub struct PlatformReference {
     pub xddot: Vector3<f64>,
 }
 
-/// Where the platform should go: a pose held, or a schedule of poses each held from its time.
+/// The platform's orientation along a path: `psi(t) = psi0 + amplitude sin(2 pi t / period)`
+/// (rad, rad, s): held when `amplitude` is 0, turning back and forth otherwise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Heading {
+    /// The mean orientation, rad.
+    pub psi0: f64,
+    /// The swing about it, rad.
+    pub amplitude: f64,
+    /// The time of one swing, s (> 0).
+    pub period: f64,
+}
+
+/// Where the platform should go.
+#[derive(Debug, Clone, PartialEq)]
+enum Motion {
+    /// `(from, pose)`, times increasing, the first at 0 s.
+    Steps(Vec<(f64, PlatformPose)>),
+    /// A path of the platform's origin with a heading.
+    Path {
+        position: Trajectory,
+        heading: Heading,
+    },
+}
+
+/// Where the platform should go: a pose held, a schedule of poses each held from its time, or
+/// a path of its origin (a circle, a figure-eight) with its orientation held or turning.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlatformTarget {
-    /// `(from, pose)`, times increasing, the first at 0 s.
-    steps: Vec<(f64, PlatformPose)>,
+    motion: Motion,
 }
 
 impl PlatformTarget {
@@ -57,27 +81,68 @@ impl PlatformTarget {
         if !steps.iter().all(|(_, p)| p.iter().all(|v| v.is_finite())) {
             return Err(bad("every pose must be finite (m, m, rad)"));
         }
-        Ok(Self { steps })
+        Ok(Self {
+            motion: Motion::Steps(steps),
+        })
     }
 
-    /// Every pose of the target, in time order.
+    /// The origin along `position` (a [`Trajectory`]: circle, figure-eight, ...) with the
+    /// orientation of `heading` (finite, period > 0).
+    pub fn path(position: Trajectory, heading: Heading) -> Result<Self, ControlError> {
+        let ok = heading.psi0.is_finite()
+            && heading.amplitude.is_finite()
+            && heading.period.is_finite()
+            && heading.period > 0.0;
+        if !ok {
+            return Err(ControlError::Setting {
+                field: "target.path",
+                reason: "the heading needs finite psi and psi_amplitude (rad) and a period > 0 s"
+                    .into(),
+            });
+        }
+        Ok(Self {
+            motion: Motion::Path { position, heading },
+        })
+    }
+
+    /// The poses of the target: a schedule's, or a path's at 64 instants over two heading
+    /// periods (where Theorem 4 is checked).
     pub fn poses(&self) -> Vec<PlatformPose> {
-        self.steps.iter().map(|(_, p)| *p).collect()
+        match &self.motion {
+            Motion::Steps(steps) => steps.iter().map(|(_, p)| *p).collect(),
+            Motion::Path { heading, .. } => (0..64)
+                .map(|i| self.reference(2.0 * heading.period * i as f64 / 64.0).x)
+                .collect(),
+        }
     }
 
     /// The reference at time `t` (s).
     pub fn reference(&self, t: f64) -> PlatformReference {
-        let pose = self
-            .steps
-            .iter()
-            .rev()
-            .find(|(from, _)| t >= *from)
-            .or(self.steps.first())
-            .map_or_else(Vector3::zeros, |(_, p)| *p);
-        PlatformReference {
-            x: pose,
-            xdot: Vector3::zeros(),
-            xddot: Vector3::zeros(),
+        match &self.motion {
+            Motion::Steps(steps) => {
+                let pose = steps
+                    .iter()
+                    .rev()
+                    .find(|(from, _)| t >= *from)
+                    .or(steps.first())
+                    .map_or_else(Vector3::zeros, |(_, p)| *p);
+                PlatformReference {
+                    x: pose,
+                    xdot: Vector3::zeros(),
+                    xddot: Vector3::zeros(),
+                }
+            }
+            Motion::Path { position, heading } => {
+                let r = position.reference(t);
+                let w = std::f64::consts::TAU / heading.period;
+                let (s, c) = (w * t).sin_cos();
+                let a = heading.amplitude;
+                PlatformReference {
+                    x: Vector3::new(r.x[0], r.x[1], heading.psi0 + a * s),
+                    xdot: Vector3::new(r.xdot[0], r.xdot[1], a * w * c),
+                    xddot: Vector3::new(r.xddot[0], r.xddot[1], -a * w * w * s),
+                }
+            }
         }
     }
 }

@@ -76,6 +76,7 @@ static SHIPPED: &[Shipped] = shipped![
     "scenes/paper.toml",
     "scenes/payload.toml",
     "scenes/platform/four_rrr.toml",
+    "scenes/platform/four_rrr_circle.toml",
     "scenes/platform/three_rrr.toml",
     "scenes/saturated.toml",
     "scenes/schedule.toml",

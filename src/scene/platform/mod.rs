@@ -371,14 +371,49 @@ fn estimate(
 }
 
 fn target(spec: &PlatformTargetSpec) -> Result<PlatformTarget, SceneError> {
-    let made = match (&spec.x, &spec.schedule) {
-        (Some(x), None) => PlatformTarget::fixed(Vector3::from(*x)),
-        (None, Some(steps)) => {
+    let made = match (&spec.x, &spec.schedule, &spec.path) {
+        (Some(x), None, None) => PlatformTarget::fixed(Vector3::from(*x)),
+        (None, Some(steps), None) => {
             PlatformTarget::schedule(steps.iter().map(|s| (s.t, Vector3::from(s.x))).collect())
         }
-        _ => return Err(field("target", "give one pose `x` or a `schedule`")),
+        (None, None, Some(path)) => return path_target(path),
+        _ => {
+            return Err(field(
+                "target",
+                "give one pose `x`, a `schedule` or a `path`",
+            ));
+        }
     };
     made.map_err(|e| field("target", e.to_string()))
+}
+
+fn path_target(p: &PlatformPathSpec) -> Result<PlatformTarget, SceneError> {
+    let center = nalgebra::Vector2::from(p.center);
+    let need = |v: Option<f64>, name: &str| {
+        v.ok_or_else(|| {
+            field(
+                format!("target.path.{name}"),
+                "missing: the path's kind needs it",
+            )
+        })
+    };
+    let position = match p.kind {
+        PlatformPathKind::Circle => {
+            crate::control::Trajectory::circle(center, need(p.radius, "radius")?, p.period, 0.0)
+        }
+        PlatformPathKind::Lemniscate => crate::control::Trajectory::lemniscate(
+            center,
+            need(p.half_width, "half_width")?,
+            p.period,
+        ),
+    }
+    .map_err(|e| field("target.path", e.to_string()))?;
+    let heading = crate::control::Heading {
+        psi0: p.psi,
+        amplitude: p.psi_amplitude,
+        period: p.psi_period.unwrap_or(p.period),
+    };
+    PlatformTarget::path(position, heading).map_err(|e| field("target.path", e.to_string()))
 }
 
 fn check_simulation(sim: &PlatformSimulationSpec) -> Result<(), SceneError> {

@@ -93,6 +93,47 @@ pub struct PlatformTargetSpec {
     /// Poses each held from its time `t` (s), the first at 0.
     #[serde(default)]
     pub schedule: Option<Vec<PlatformStepSpec>>,
+    /// A path of the platform's origin with its orientation held or turning.
+    #[serde(default)]
+    pub path: Option<PlatformPathSpec>,
+}
+
+/// The shapes a platform path takes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlatformPathKind {
+    /// `center + radius (cos w t, sin w t)`.
+    Circle,
+    /// Gerono's figure-eight `center + half_width (sin w t, sin w t cos w t)`.
+    Lemniscate,
+}
+
+/// `[target] path`: the origin's path and the orientation along it,
+/// `psi(t) = psi + psi_amplitude sin(2 pi t / psi_period)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformPathSpec {
+    /// `circle` or `lemniscate`.
+    pub kind: PlatformPathKind,
+    /// The circle's centre or the figure-eight's crossing point, m.
+    pub center: [f64; 2],
+    /// The circle's radius, m.
+    #[serde(default)]
+    pub radius: Option<f64>,
+    /// The figure-eight's half width, m.
+    #[serde(default)]
+    pub half_width: Option<f64>,
+    /// Time per turn or figure, s.
+    pub period: f64,
+    /// The mean orientation, rad.
+    #[serde(default)]
+    pub psi: f64,
+    /// The orientation's swing about it, rad (0: held).
+    #[serde(default)]
+    pub psi_amplitude: f64,
+    /// The time of one swing, s (default: the path's period).
+    #[serde(default)]
+    pub psi_period: Option<f64>,
 }
 
 /// One pose of a schedule.
