@@ -289,3 +289,62 @@ fn the_engine_converges_to_the_model_at_first_order_in_dt() -> TestResult {
     }
     Ok(())
 }
+
+#[test]
+fn a_push_and_a_payload_move_both_models_alike() -> TestResult {
+    use parallel_npd::runner::{Disturbance, DisturbanceKind, Disturbances};
+    let target = PlatformTarget::fixed(Vector3::new(0.005, 0.0, 0.0))?;
+    let push = Disturbance {
+        kind: DisturbanceKind::Force,
+        start: 2.5,
+        duration: Some(0.05),
+        force: Some([3.0, 0.0]),
+        mass: None,
+    };
+    let payload = Disturbance {
+        kind: DisturbanceKind::Payload,
+        start: 3.5,
+        duration: None,
+        force: None,
+        mass: Some(0.2),
+    };
+    for (name, robot) in presets() {
+        let law = tuned_neural_pd(&robot)?;
+        let mut settings = PlatformRunSettings::new(Vector3::zeros(), 4.5);
+        let quiet = run_platform_both(&robot, &law, &target, &settings)?.1;
+        settings.disturbances = Disturbances::new(&[push.clone(), payload.clone()])?;
+        let (engine, model) = run_platform_both(&robot, &law, &target, &settings)?;
+        assert!(engine.fault.is_none() && model.fault.is_none());
+        // The largest error after the push, on each model and without it.
+        let worst = |run: &PlatformRun, from: f64, to: f64| {
+            run.samples
+                .iter()
+                .filter(|s| s.t >= from && s.t < to)
+                .map(|s| (s.x_desired - s.x).fixed_rows::<2>(0).norm())
+                .fold(0.0, f64::max)
+        };
+        let (e, m, q) = (
+            worst(&engine, 2.5, 3.5),
+            worst(&model, 2.5, 3.5),
+            worst(&quiet, 2.5, 4.5),
+        );
+        let (pe, pm) = (worst(&engine, 3.5, 4.5), worst(&model, 3.5, 4.5));
+        eprintln!(
+            "{name}: push {e:e} m (engine) {m:e} m (model), {q:e} without; payload {pe:e} {pm:e}"
+        );
+        // Measured: the push 65-73 um, the payload 43-55 um on both models, 22 nm without.
+        assert!(
+            (2.4e-5..2.2e-4).contains(&m) && m > 1000.0 * q,
+            "{name}: push {m} vs {q}"
+        );
+        assert!((e / m - 1.0).abs() < 0.15, "{name}: push {e} vs {m}");
+        assert!((1.5e-5..1.6e-4).contains(&pm), "{name}: payload {pm}");
+        assert!((pe / pm - 1.0).abs() < 0.15, "{name}: payload {pe} vs {pm}");
+        let (last_e, last_m) = (final_error(&engine), final_error(&model));
+        assert!(
+            last_e.0 < 1e-4 && last_m.0 < 1e-4,
+            "{name}: recovered to {last_e:?}, {last_m:?}"
+        );
+    }
+    Ok(())
+}

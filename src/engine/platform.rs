@@ -147,6 +147,7 @@ impl PlatformBuilder {
         };
         let closures = close_on_platform(&robot, &chains, platform, impulse_joints, first_closure);
         let handles = PlatformHandles {
+            unloaded: robot.clone(),
             robot,
             chains,
             platform,
@@ -254,6 +255,8 @@ fn close_on_platform(
 #[derive(Debug, Clone)]
 pub struct PlatformHandles {
     robot: PlatformRobot,
+    /// The robot without payload.
+    unloaded: PlatformRobot,
     chains: RobotHandles,
     platform: RigidBodyHandle,
     closures: Vec<ImpulseJointHandle>,
@@ -404,6 +407,71 @@ impl PlatformHandles {
         world: &mut PhysicsWorld,
         tau: &[f64],
     ) -> Result<(), EngineError> {
+        self.step_with(world, tau, &Vector2::zeros())
+    }
+
+    /// As [`Self::step_with_torques`], with the force `f` (N, robot frame) at the platform's
+    /// origin over the step (a push), taken off again after it.
+    pub fn step_with(
+        &self,
+        world: &mut PhysicsWorld,
+        tau: &[f64],
+        f: &Vector2<f64>,
+    ) -> Result<(), EngineError> {
+        if !f.iter().all(|v| v.is_finite()) {
+            return Err(setting("force", "must be finite (N)"));
+        }
+        let pushed = f.norm() > 0.0;
+        if pushed {
+            self.push(&mut world.bodies, f, 1.0)?;
+        }
+        let result = self.step_torques(world, tau);
+        if pushed {
+            self.push(&mut world.bodies, f, -1.0)?;
+        }
+        result
+    }
+
+    /// Adds `sign f` at the platform's origin: the force and its moment about the centre of
+    /// mass.
+    fn push(
+        &self,
+        bodies: &mut RigidBodySet,
+        f: &Vector2<f64>,
+        sign: f64,
+    ) -> Result<(), EngineError> {
+        let frame = self.chains.base();
+        let fw = frame.rotate(&(sign * f));
+        let rb = bodies
+            .get_mut(self.platform)
+            .ok_or_else(|| EngineError::Rapier("the platform body is gone".into()))?;
+        let origin = from_rapier(rb.translation());
+        let com = from_rapier(rb.center_of_mass());
+        let r = origin - com;
+        rb.add_force(to_rapier(&fw), true);
+        rb.add_torque((r.x * fw.y - r.y * fw.x) as Real, true);
+        Ok(())
+    }
+
+    /// The platform carries a point payload of `mass` kg at its origin from now on (its mass
+    /// properties combined; its velocity unchanged).
+    pub fn set_payload(&mut self, bodies: &mut RigidBodySet, mass: f64) -> Result<(), EngineError> {
+        let robot = self.unloaded.with_payload(mass)?;
+        let p = robot.platform();
+        let mp = MassProperties::new(
+            to_rapier(&Vector2::from(p.com)),
+            p.mass as Real,
+            p.inertia as Real,
+        );
+        let rb = bodies
+            .get_mut(self.platform)
+            .ok_or_else(|| EngineError::Rapier("the platform body is gone".into()))?;
+        rb.set_additional_mass_properties(mp, true);
+        self.robot = robot;
+        Ok(())
+    }
+
+    fn step_torques(&self, world: &mut PhysicsWorld, tau: &[f64]) -> Result<(), EngineError> {
         if tau.len() != self.robot.k() || !tau.iter().all(|t| t.is_finite()) {
             return Err(setting(
                 "tau",

@@ -270,6 +270,27 @@ impl PlatformRobot {
         })
     }
 
+    /// The same robot carrying a point payload of `mass` kg (finite, >= 0) at the platform's
+    /// origin: the platform's mass, centre of mass and inertia about it combined (parallel
+    /// axes).
+    pub fn with_payload(&self, mass: f64) -> Result<Self, ModelError> {
+        if !(mass.is_finite() && mass >= 0.0) {
+            return Err(ModelError::BadRobotParameter {
+                field: "payload.mass",
+                reason: format!("must be finite and >= 0 kg, got {mass}"),
+            });
+        }
+        let mut desc = self.desc.clone();
+        let p = &mut desc.platform;
+        let m = p.mass + mass;
+        let com = Vector2::from(p.com) * (p.mass / m);
+        p.inertia +=
+            p.mass * (Vector2::from(p.com) - com).norm_squared() + mass * com.norm_squared();
+        p.com = [com[0], com[1]];
+        p.mass = m;
+        Self::new(desc)
+    }
+
     /// The platform's centre of mass in the world at pose `x`, m.
     pub fn platform_com(&self, x: &PlatformPose) -> Vector2<f64> {
         Vector2::new(x[0], x[1]) + rotation(x[2]) * Vector2::from(self.desc.platform.com)

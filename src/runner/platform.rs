@@ -16,7 +16,7 @@ use crate::engine::rapier::prelude::{PhysicsWorld, Real};
 use crate::engine::{BasePose, PlatformBuilder, PlatformHandles, PlatformSensors};
 use crate::model::{PlatformDynamics, Rk4};
 use crate::robot::{Configuration, ModelError, PlatformPose, PlatformRobot};
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 
 /// One recorded instant of a platform run.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,14 +58,19 @@ trait PlatformPlant {
     fn observe(
         &mut self,
     ) -> Result<(PlatformPose, Vector3<f64>, Configuration, Configuration), ModelError>;
-    /// One step of `dt` under the held torques; the loop gap after it.
-    fn step(&mut self, tau: &[f64], dt: f64, t: f64) -> Result<f64, Fault>;
+    /// One step of `dt` under the held torques and the force `f` (N, robot frame) at the
+    /// platform's origin; the loop gap after it.
+    fn step(&mut self, tau: &[f64], f: Vector2<f64>, dt: f64, t: f64) -> Result<f64, Fault>;
+    /// The platform now carries a payload of `mass` kg at its origin.
+    fn set_payload(&mut self, mass: f64, t: f64) -> Result<(), Fault>;
     /// The robot the plant simulates.
     fn robot(&self) -> &PlatformRobot;
 }
 
 /// The analytic model as a plant.
 struct ModelPlant {
+    /// The robot without payload.
+    base: PlatformRobot,
     sys: PlatformDynamics,
     rk4: Rk4,
     y: [f64; 6],
@@ -87,12 +92,25 @@ impl PlatformPlant for ModelPlant {
         let qdot = Configuration::from_slice(m.joint_rates(&xdot).as_slice())?;
         Ok((x, xdot, q, qdot))
     }
-    fn step(&mut self, tau: &[f64], dt: f64, t: f64) -> Result<f64, Fault> {
+    fn step(&mut self, tau: &[f64], f: Vector2<f64>, dt: f64, t: f64) -> Result<f64, Fault> {
         self.sys.tau.copy_from_slice(tau);
+        // A force at the origin does virtual work f . d(x, y): no moment about the origin.
+        self.sys.f_ext = Vector3::new(f[0], f[1], 0.0);
         self.rk4
             .step(&mut self.sys, t, &mut self.y, dt)
             .map_err(|source| Fault::Model { t: t + dt, source })?;
         Ok(0.0)
+    }
+    fn set_payload(&mut self, mass: f64, t: f64) -> Result<(), Fault> {
+        let robot = self
+            .base
+            .with_payload(mass)
+            .map_err(|source| Fault::Model { t, source })?;
+        let (tau, f_ext) = (self.sys.tau.clone(), self.sys.f_ext);
+        self.sys = PlatformDynamics::new(robot);
+        self.sys.tau = tau;
+        self.sys.f_ext = f_ext;
+        Ok(())
     }
     fn robot(&self) -> &PlatformRobot {
         self.sys.robot()
@@ -115,9 +133,9 @@ impl PlatformPlant for EnginePlant {
         })?;
         Ok((r.x, r.xdot, r.q, r.qdot))
     }
-    fn step(&mut self, tau: &[f64], _dt: f64, t: f64) -> Result<f64, Fault> {
+    fn step(&mut self, tau: &[f64], f: Vector2<f64>, _dt: f64, t: f64) -> Result<f64, Fault> {
         self.handles
-            .step_with_torques(&mut self.world, tau)
+            .step_with(&mut self.world, tau, &f)
             .map_err(|e| Fault::from_engine(t, e))?;
         let r = self
             .handles
@@ -126,13 +144,18 @@ impl PlatformPlant for EnginePlant {
         self.reading = Some(r);
         Ok(r.loop_gap)
     }
+    fn set_payload(&mut self, mass: f64, t: f64) -> Result<(), Fault> {
+        self.handles
+            .set_payload(&mut self.world.bodies, mass)
+            .map_err(|e| Fault::from_engine(t, e))
+    }
     fn robot(&self) -> &PlatformRobot {
         self.handles.robot()
     }
 }
 
 /// A platform run's settings beside the robot, law and target.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PlatformRunSettings {
     /// The initial pose (at rest), robot frame.
     pub x0: PlatformPose,
@@ -144,6 +167,8 @@ pub struct PlatformRunSettings {
     pub engine: EngineConfig,
     /// The run-time limits.
     pub limits: Limits,
+    /// Forces at the platform's origin and payloads put on it during the run.
+    pub disturbances: super::Disturbances,
 }
 
 impl PlatformRunSettings {
@@ -156,6 +181,7 @@ impl PlatformRunSettings {
             dt: engine.dt,
             engine,
             limits: Limits::default(),
+            disturbances: super::Disturbances::default(),
         }
     }
 
@@ -205,6 +231,7 @@ pub fn run_platform_model_observed(
     let x0 = settings.x0;
     robot.ik(&x0)?;
     let mut plant = ModelPlant {
+        base: robot.clone(),
         sys: PlatformDynamics::new(robot.clone()),
         rk4: Rk4::new(6),
         y: [x0[0], x0[1], x0[2], 0.0, 0.0, 0.0],
@@ -279,6 +306,7 @@ fn run_loop(
     let mut tau = vec![0.0; law.actuators()];
     let mut samples = Vec::with_capacity(steps as usize + 1);
     let mut loop_gap = 0.0;
+    let mut payload = 0.0;
     for step in 0..=steps {
         let t = step as f64 * dt;
         let result = control_step(plant, law, target, t, &mut state, &mut rate, &mut tau);
@@ -313,7 +341,15 @@ fn run_loop(
                 };
             }
         }
-        match plant.step(&tau, dt, t) {
+        let d = &settings.disturbances;
+        let mass = d.payload_at(t);
+        if mass != payload {
+            payload = mass;
+            if let Err(fault) = plant.set_payload(mass, t) {
+                return stopped(samples, fault);
+            }
+        }
+        match plant.step(&tau, d.force_at(t), dt, t) {
             Ok(gap) => loop_gap = gap,
             Err(fault) => return stopped(samples, fault),
         }

@@ -44,7 +44,7 @@ pub fn run_platform_both(
     target: &PlatformTarget,
     settings: &PlatformRunSettings,
 ) -> Result<(PlatformRun, PlatformRun), SetupError> {
-    let mut model_settings = *settings;
+    let mut model_settings = settings.clone();
     model_settings.dt = settings.engine.dt;
     Ok((
         run_platform_engine(robot, law, target, settings)?,

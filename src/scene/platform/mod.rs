@@ -58,6 +58,7 @@ pub struct PlatformPrepared {
     robot: PlatformRobot,
     estimated: PlatformRobot,
     target: PlatformTarget,
+    disturbances: crate::runner::Disturbances,
 }
 
 impl PlatformPrepared {
@@ -82,12 +83,15 @@ impl PlatformPrepared {
         ] {
             super::build::positive(v, path, false)?;
         }
+        let disturbances = crate::runner::Disturbances::new(&scene.disturbance)
+            .map_err(|e| field("disturbance", e.to_string()))?;
         let p = Self {
             scene,
             name: name.to_string(),
             robot,
             estimated,
             target,
+            disturbances,
         };
         p.law()?;
         Ok(p)
@@ -127,6 +131,7 @@ impl PlatformPrepared {
         s.engine.solver_iterations = sim.solver_iterations;
         s.engine.joints = sim.joints;
         s.limits = self.scene.limits;
+        s.disturbances = self.disturbances.clone();
         s
     }
 

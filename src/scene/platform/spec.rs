@@ -34,6 +34,10 @@ pub struct PlatformScene {
     /// The tolerances the run's summary measures settling against.
     #[serde(default)]
     pub metrics: PlatformMetricsSpec,
+    /// Forces at the platform's origin and payloads put on it during the run
+    /// (`[[disturbance]]`, as a point robot's: `kind`, `start`, `duration`, `force`, `mass`).
+    #[serde(default)]
+    pub disturbance: Vec<crate::runner::Disturbance>,
 }
 
 /// `[robot]`: a platform preset (`three_rrr`, `four_rrr`) or the branches and the platform
