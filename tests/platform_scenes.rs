@@ -195,3 +195,55 @@ fn on_a_circle_the_neural_pd_lags_by_the_speed_over_mu() -> TestResult {
     }
     Ok(())
 }
+
+#[test]
+fn the_joint_pd_baseline_holds_the_platform_off_its_target_by_its_weight() -> TestResult {
+    let text = |kq: f64| {
+        format!(
+            r#"
+description = "joint PD on the 3-RRR preset"
+[robot]
+preset = "three_rrr"
+[initial]
+x = [0.0, 0.0, 0.0]
+[target]
+x = [0.0, 0.0, 0.0]
+[controller]
+law = "joint_pd"
+kq = {kq}
+kd = 0.5
+[simulation]
+model = "both"
+dt = 0.001
+duration = 3.0
+"#
+        )
+    };
+    let mut sag = Vec::new();
+    for kq in [50.0, 200.0] {
+        let p = parse_platform(&text(kq), "joint_pd.toml")?;
+        let report = p.run(None, None, &())?;
+        assert!(report.finished());
+        let errors: Vec<f64> = report
+            .models
+            .iter()
+            .map(|m| m.summary.final_position_error_m)
+            .collect();
+        eprintln!("kq = {kq}: final position errors {errors:?}");
+        assert!(
+            (errors[0] / errors[1] - 1.0).abs() < 0.05,
+            "engine and model: {errors:?}"
+        );
+        sag.push(errors[1]);
+    }
+    // No gravity compensation: the platform sags by its weight over the joint stiffness,
+    // four times less at four times the stiffness.
+    assert!((3.6..4.4).contains(&(sag[0] / sag[1])), "{sag:?}");
+    let bad = text(50.0).replace("kd = 0.5", "kd = 0.5\nkp = 1.0");
+    let e = parse_platform(&bad, "bad.toml")
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(e.contains("controller.kp"), "{e}");
+    Ok(())
+}

@@ -34,8 +34,8 @@ pub use neural_pd::{NeuralPd, NeuralPdGains, NeuralPdTerms};
 pub(crate) use observation::JointTrig;
 pub use observation::Observation;
 pub use platform::{
-    Heading, PlatformLaw, PlatformNeuralPd, PlatformNeuralPdGains, PlatformObservation,
-    PlatformPdGravity, PlatformReference, PlatformTarget, platform_norm,
+    Heading, PlatformJointPd, PlatformLaw, PlatformNeuralPd, PlatformNeuralPdGains,
+    PlatformObservation, PlatformPdGravity, PlatformReference, PlatformTarget, platform_norm,
 };
 pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};
 pub use slotine_li::SlotineLi;

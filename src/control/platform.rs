@@ -256,6 +256,55 @@ impl PlatformLaw for PlatformPdGravity {
     }
 }
 
+/// The joint-space PD baseline on a platform robot: `tau_i = kq_i (theta_d,i - theta_i) -
+/// kd_i theta_i'`, `theta_d` the actuated angles of the reference pose by the *estimated*
+/// kinematics (a user who knows only a model's inverse kinematics).
+#[derive(Debug, Clone)]
+pub struct PlatformJointPd {
+    kq: Vec<f64>,
+    kd: Vec<f64>,
+    estimated: PlatformRobot,
+}
+
+impl PlatformJointPd {
+    /// The law; `kq` (N m/rad) and `kd` (N m s/rad) one positive value per actuator.
+    pub fn new(kq: Vec<f64>, kd: Vec<f64>, estimated: PlatformRobot) -> Result<Self, ControlError> {
+        let k = estimated.k();
+        for (name, g) in [("kq", &kq), ("kd", &kd)] {
+            if g.len() != k {
+                return Err(ControlError::Setting {
+                    field: name,
+                    reason: format!("needs {k} values, one per actuator, got {}", g.len()),
+                });
+            }
+            for v in g {
+                scalar(name, *v, false)?;
+            }
+        }
+        Ok(Self { kq, kd, estimated })
+    }
+}
+
+impl PlatformLaw for PlatformJointPd {
+    fn actuators(&self) -> usize {
+        self.estimated.k()
+    }
+    fn torque(
+        &self,
+        obs: &PlatformObservation,
+        _state: &[f64],
+        tau: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let wanted = self.estimated.ik(&obs.reference.x)?.theta;
+        let (q, qd) = (obs.q.active(), obs.qdot.active());
+        for (i, t) in tau.iter_mut().enumerate().take(wanted.len()) {
+            let change = crate::robot::wrap_to_pi(wanted[i] - q[i]);
+            *t = self.kq[i] * change - self.kd[i] * qd[i];
+        }
+        Ok(())
+    }
+}
+
 /// Gains of the platform neural PD (eqs. 18 and 20 with `X` of dimension 3).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlatformNeuralPdGains {

@@ -154,10 +154,29 @@ impl PlatformPrepared {
     /// A fresh instance of the scene's law.
     pub fn law(&self) -> Result<Box<dyn PlatformLaw>, SceneError> {
         let c = &self.scene.controller;
-        let kp = kp_matrix(c)?;
         let law_error = |e: crate::control::ControlError| super::build::control_error(e);
         match c.law {
+            PlatformLawName::JointPd => {
+                check_absent(c)?;
+                if c.kp.is_some() {
+                    return Err(field("controller.kp", "not used by joint_pd: remove it"));
+                }
+                let k = self.robot.k();
+                let kq =
+                    c.kq.as_ref()
+                        .ok_or_else(|| field("controller.kq", "missing: joint_pd needs it"))?;
+                let law = crate::control::PlatformJointPd::new(
+                    diag(kq, k, "controller.kq")?,
+                    diag(&c.kd, k, "controller.kd")?,
+                    self.estimated.clone(),
+                );
+                Ok(Box::new(law.map_err(law_error)?))
+            }
             PlatformLawName::PdGravity => {
+                let kp = kp_matrix(c)?;
+                if c.kq.is_some() {
+                    return Err(field("controller.kq", "not used by pd_gravity: remove it"));
+                }
                 let kd = diag(&c.kd, 3, "controller.kd")?;
                 let kd = Matrix3::from_diagonal(&Vector3::new(kd[0], kd[1], kd[2]));
                 check_absent(c)?;
@@ -200,6 +219,9 @@ impl PlatformPrepared {
         let c = &self.scene.controller;
         if c.law != PlatformLawName::NeuralPd {
             return Ok(None);
+        }
+        if c.kq.is_some() {
+            return Err(field("controller.kq", "not used by neural_pd: remove it"));
         }
         let k = self.robot.k();
         let kp = kp_matrix(c)?;
@@ -265,7 +287,10 @@ impl PlatformPrepared {
 
 /// `Kp` of `controller.kp` (three entries, or one for all).
 fn kp_matrix(c: &PlatformControllerSpec) -> Result<Matrix3<f64>, SceneError> {
-    let kp = diag(&c.kp, 3, "controller.kp")?;
+    let kp =
+        c.kp.as_ref()
+            .ok_or_else(|| field("controller.kp", "missing: the law needs it"))?;
+    let kp = diag(kp, 3, "controller.kp")?;
     Ok(Matrix3::from_diagonal(&Vector3::new(kp[0], kp[1], kp[2])))
 }
 
@@ -282,7 +307,7 @@ fn check_absent(c: &PlatformControllerSpec) -> Result<(), SceneError> {
         if present {
             return Err(field(
                 format!("controller.{name}"),
-                "not used by pd_gravity: remove it",
+                "not used by this law (only by neural_pd): remove it",
             ));
         }
     }

@@ -158,6 +158,8 @@ pub enum PlatformLawName {
     NeuralPd,
     /// PD with exact gravity compensation (eq. 14 in three task coordinates).
     PdGravity,
+    /// The joint-space PD baseline towards the reference's actuated angles.
+    JointPd,
 }
 
 /// `[controller]`.
@@ -166,11 +168,16 @@ pub enum PlatformLawName {
 pub struct PlatformControllerSpec {
     /// The law.
     pub law: PlatformLawName,
-    /// `Kp`'s diagonal `(x, y, psi)`: N/m, N/m, N m/rad (one number: all three).
-    pub kp: Diagonal,
-    /// `neural_pd`: `Kd` per actuator, N m s/rad; `pd_gravity`: the task-space `Kd` diagonal
-    /// `(x, y, psi)`, N s/m, N s/m, N m s/rad.
+    /// `Kp`'s diagonal `(x, y, psi)`: N/m, N/m, N m/rad (one number: all three; not for
+    /// `joint_pd`).
+    #[serde(default)]
+    pub kp: Option<Diagonal>,
+    /// `neural_pd`, `joint_pd`: `Kd` per actuator, N m s/rad; `pd_gravity`: the task-space `Kd`
+    /// diagonal `(x, y, psi)`, N s/m, N s/m, N m s/rad.
     pub kd: Diagonal,
+    /// `joint_pd`: the joint stiffness per actuator, N m/rad.
+    #[serde(default)]
+    pub kq: Option<Diagonal>,
     /// `Kv` (`neural_pd`).
     #[serde(default)]
     pub kv: Option<Diagonal>,
