@@ -23,7 +23,11 @@ pub(crate) fn py_to_json(obj: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> 
 }
 
 /// An `n x k` array from rows of `k` values.
-fn matrix<'py>(py: Python<'py>, rows: Vec<Vec<f64>>, k: usize) -> Bound<'py, PyArray2<f64>> {
+pub(crate) fn matrix<'py>(
+    py: Python<'py>,
+    rows: Vec<Vec<f64>>,
+    k: usize,
+) -> Bound<'py, PyArray2<f64>> {
     let n = rows.len();
     let flat: Vec<f64> = rows.into_iter().flatten().collect();
     // `flat` has exactly n * k entries: every row was built with k of them.

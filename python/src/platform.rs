@@ -2,11 +2,11 @@
 //! shipped name, TOML text or a dict; its runs with numpy traces whose pose columns are of the
 //! task dimension 3, and the robot's kinematics and task-space dynamics as arrays.
 
-use crate::convert::{json_to_py, py_to_json};
+use crate::convert::{json_to_py, matrix, py_to_json};
 use crate::errors;
 use crate::scene::PySignals;
 use nalgebra::Vector3;
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
+use numpy::{PyArray1, PyReadonlyArray1};
 use parallel_npd::model::platform_task_space;
 use parallel_npd::runner::PlatformRun;
 use parallel_npd::scene::platform::{
@@ -22,15 +22,6 @@ use std::path::PathBuf;
 #[pyclass(module = "parallel_npd", frozen)]
 pub struct PlatformScene {
     prepared: PlatformPrepared,
-}
-
-/// An `n x k` array from rows of `k` values.
-fn matrix<'py>(py: Python<'py>, rows: Vec<Vec<f64>>, k: usize) -> Bound<'py, PyArray2<f64>> {
-    let n = rows.len();
-    let flat: Vec<f64> = rows.into_iter().flatten().collect();
-    PyArray1::from_vec(py, flat)
-        .reshape([n, k])
-        .unwrap_or_else(|_| PyArray2::zeros(py, [n, k], false))
 }
 
 /// A pose or twist argument: three finite numbers.

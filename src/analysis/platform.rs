@@ -105,12 +105,7 @@ pub fn fit_platform_ideal_weights(
             b[(r, i)] = psi[i];
         }
     }
-    let svd = a.svd(true, true);
-    let tol = 1e-6 * svd.singular_values.max();
-    let v = svd.solve(&b, tol).map_err(|_| ModelError::NonFinite {
-        what: "ideal-weight fit",
-    })?;
-    Ok(v.as_slice().to_vec())
+    super::theorem4::truncated_fit(a, b)
 }
 
 /// One state of a platform run for [`platform_lyapunov`].

@@ -155,8 +155,13 @@ pub fn fit_ideal_weights(
             b[(r, k)] = psi[k];
         }
     }
-    // Gaussians this wide are nearly collinear over a small workspace: truncate the singular
-    // values relative to the largest, or the "ideal" weights blow up to fit noise.
+    truncated_fit(a, b)
+}
+
+/// The least-squares `V` of `a V = b` (activations by rows, targets by rows), column-major.
+/// Gaussians this wide are nearly collinear over a small workspace: the singular values are
+/// truncated relative to the largest, or the "ideal" weights blow up to fit noise.
+pub(super) fn truncated_fit(a: DMatrix<f64>, b: DMatrix<f64>) -> Result<Vec<f64>, ModelError> {
     let svd = a.svd(true, true);
     let tol = 1e-6 * svd.singular_values.max();
     let v = svd.solve(&b, tol).map_err(|_| ModelError::NonFinite {
