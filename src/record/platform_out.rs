@@ -71,7 +71,7 @@ pub use recording::{platform_layout, record_platform};
 #[cfg(feature = "rerun")]
 mod recording {
     use super::{RecordError, thinned};
-    use crate::record::rerun_out::{screen, time_panel};
+    use crate::record::rerun_out::{colour, screen, time_panel};
     use crate::record::{OutputKind, RecordingTarget, failed};
     use crate::robot::{PlatformPose, PlatformRobot};
     use crate::runner::{ModelKind, PlatformRun, PlatformSample};
@@ -172,14 +172,6 @@ mod recording {
         rec.send_blueprint_opts(&blueprint)
             .map_err(failed(OutputKind::Recording, "the recording's layout"))?;
         Ok(rec)
-    }
-
-    fn colour(ghost: bool) -> rerun::Color {
-        if ghost {
-            rerun::Color::from_unmultiplied_rgba(170, 170, 170, 90)
-        } else {
-            rerun::Color::from_rgb(40, 110, 220)
-        }
     }
 
     /// The platform's outline at pose `x`: its attachment points in order, closed.

@@ -509,7 +509,8 @@ pub(crate) fn screen(x: f64, y: f64) -> [f32; 2] {
     [x as f32, -(y as f32)]
 }
 
-fn colour(ghost: bool) -> rerun::Color {
+/// The engine's robot solid blue, the analytic model's a grey ghost.
+pub(crate) fn colour(ghost: bool) -> rerun::Color {
     if ghost {
         rerun::Color::from_unmultiplied_rgba(170, 170, 170, 90)
     } else {
