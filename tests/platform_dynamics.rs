@@ -4,11 +4,12 @@
 //! motion), the kinetic energy against a body-by-body sum with joint rates from finite
 //! differences of the inverse kinematics, `G` as the gradient of the potential, energy
 //! conserved by RK4 without torques (fourth order in dt) and the work of constant torques equal
-//! to the energy they add.
+//! to the energy they add; the regressor `Y theta` equal to `M X_r'' + C X_r' + G`.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use parallel_npd::model::{
-    PlatformDynamics, Rk4, platform_energy, platform_potential, platform_task_space,
+    PlatformDynamics, PlatformRegressor, Rk4, platform_energy, platform_parameter_count,
+    platform_parameters, platform_potential, platform_task_space,
 };
 use parallel_npd::robot::{
     Branch, ElbowMode, Platform, PlatformBranch, PlatformDescription, PlatformPose, PlatformRobot,
@@ -297,5 +298,42 @@ fn constant_torques_add_their_work() -> TestResult {
     }
     // E - tau . theta is a constant of this motion: RK4 keeps it to 1e-14 relative (measured).
     assert!(worst < 1e-12, "relative error {worst:e}");
+    Ok(())
+}
+
+#[test]
+fn the_regressor_times_the_parameters_is_the_model() -> TestResult {
+    let mut d = Draws(11);
+    let mut worst: f64 = 0.0;
+    for (robot, x, xdot) in states() {
+        let xr_dot = Vector3::new(0.2 * d.next(), 0.2 * d.next(), 2.0 * d.next());
+        let xr_ddot = Vector3::new(3.0 * d.next(), 3.0 * d.next(), 30.0 * d.next());
+        let (ts, _) = platform_task_space(&robot, &x, &xdot)?;
+        let want = ts.m * xr_ddot + ts.c * xr_dot + ts.g;
+        let y = PlatformRegressor::solve(&robot, &x, &xdot, (&xr_dot, &xr_ddot))?;
+        let theta = platform_parameters(&robot);
+        assert_eq!(theta.len(), platform_parameter_count(robot.k()));
+        assert_eq!(y.columns().len(), theta.len());
+        let got = y.times(&theta);
+        worst = worst.max((got - want).norm() / want.norm());
+    }
+    // Round-off only (measured 4e-16 relative).
+    assert!(worst < 2e-15, "relative error {worst:e}");
+    Ok(())
+}
+
+#[test]
+fn a_payload_at_the_origin_changes_only_the_platform_mass() -> TestResult {
+    for robot in [PlatformRobot::three_rrr(), PlatformRobot::four_rrr()] {
+        let (before, after) = (
+            platform_parameters(&robot),
+            platform_parameters(&robot.with_payload(0.2)?),
+        );
+        let mass = 5 * robot.k();
+        for (i, (a, b)) in before.iter().zip(&after).enumerate() {
+            let change = if i == mass { 0.2 } else { 0.0 };
+            assert!((b - a - change).abs() < 1e-12, "parameter {i}: {a} -> {b}");
+        }
+    }
     Ok(())
 }

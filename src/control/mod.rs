@@ -17,6 +17,7 @@ mod model_based;
 mod neural_pd;
 mod observation;
 mod platform;
+mod platform_model_based;
 mod rbf;
 pub mod sensing;
 mod slotine_li;
@@ -37,6 +38,7 @@ pub use platform::{
     Heading, PlatformJointPd, PlatformLaw, PlatformNeuralPd, PlatformNeuralPdGains,
     PlatformObservation, PlatformPdGravity, PlatformReference, PlatformTarget, platform_norm,
 };
+pub use platform_model_based::{PlatformAugmentedPd, PlatformComputedTorque, PlatformSlotineLi};
 pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};
 pub use slotine_li::SlotineLi;
 

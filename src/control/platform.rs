@@ -205,7 +205,7 @@ pub trait PlatformLaw: Send {
     }
 }
 
-fn write_torques(tau: &mut [f64], values: &nalgebra::DVector<f64>) {
+pub(super) fn write_torques(tau: &mut [f64], values: &nalgebra::DVector<f64>) {
     for (t, v) in tau.iter_mut().zip(values.iter()) {
         *t = *v;
     }

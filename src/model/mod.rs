@@ -6,6 +6,7 @@ mod integrate;
 mod inverse_dynamics;
 mod open_loop;
 mod platform;
+mod platform_regressor;
 mod redundancy;
 mod regressor;
 mod task_space;
@@ -17,6 +18,9 @@ pub use open_loop::OpenLoop;
 pub use platform::{
     PlatformDynamics, PlatformTaskSpace, platform_energy, platform_forward_dynamics,
     platform_potential, platform_task_space, platform_task_space_from,
+};
+pub use platform_regressor::{
+    PLATFORM_PARAMETERS, PlatformRegressor, platform_parameter_count, platform_parameters,
 };
 pub use redundancy::{Resolution, ResolutionError};
 pub use regressor::{

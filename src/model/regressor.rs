@@ -41,12 +41,7 @@ impl DynamicParameters {
             .iter()
             .zip(values.chunks_exact_mut(PARAMETERS_PER_BRANCH))
         {
-            let (a, ac, bc) = (br.a, br.a_c, br.b_c);
-            p[0] = br.m1 * ac * ac + br.i1 + br.m2 * (a * a + bc * bc) + br.i2;
-            p[1] = br.m2 * a * bc;
-            p[2] = br.m2 * bc * bc + br.i2;
-            p[3] = br.m1 * ac + br.m2 * a;
-            p[4] = br.m2 * bc;
+            p.copy_from_slice(&branch_parameters(br));
         }
         let count = parameter_count(robot.n()).min(MAX_PARAMETERS);
         values[count - 1] = robot.payload_mass();
@@ -57,6 +52,18 @@ impl DynamicParameters {
     pub fn as_slice(&self) -> &[f64] {
         &self.values[..self.count]
     }
+}
+
+/// One branch's `(alpha, beta, delta, gamma_1, gamma_2)`.
+pub(crate) fn branch_parameters(br: &crate::robot::Branch) -> [f64; PARAMETERS_PER_BRANCH] {
+    let (a, ac, bc) = (br.a, br.a_c, br.b_c);
+    [
+        br.m1 * ac * ac + br.i1 + br.m2 * (a * a + bc * bc) + br.i2,
+        br.m2 * a * bc,
+        br.m2 * bc * bc + br.i2,
+        br.m1 * ac + br.m2 * a,
+        br.m2 * bc,
+    ]
 }
 
 /// `Y(X, X', X_r', X_r'')`: 2 x `5 N + 1`, one column per dynamic parameter.
@@ -84,7 +91,8 @@ impl Regressor {
         {
             let qr1 = mo.w * xr_dot;
             let qr2 = mo.w * xr_ddot + mo.w_dot * xr_dot;
-            let [row_1, row_2] = branch_regressor(mo, &qr1, &qr2, &g);
+            let rates = (mo.theta_dot, mo.phi_dot);
+            let [row_1, row_2] = branch_regressor(&mo.trig, rates, &qr1, &qr2, &g);
             let wt: Matrix2<f64> = mo.w.transpose();
             for ((col, r1), r2) in cols.iter_mut().zip(row_1).zip(row_2) {
                 *col = wt * Vector2::new(r1, r2);
@@ -109,17 +117,17 @@ impl Regressor {
     }
 }
 
-/// One branch's joint-space regressor `Y_i` (2 x 5) at its motion, for the reference joint
-/// rates `qr1` and accelerations `qr2`, under gravity `g`.
-fn branch_regressor(
-    mo: &BranchMotion,
+/// One branch's joint-space regressor `Y_i` (2 x 5) at its angles' sines and cosines `t` and
+/// rates `(theta', phi')`, for the reference joint rates `qr1` and accelerations `qr2`, under
+/// gravity `g`.
+pub(crate) fn branch_regressor(
+    t: &crate::robot::BranchTrig,
+    (td, pd): (f64, f64),
     qr1: &Vector2<f64>,
     qr2: &Vector2<f64>,
     g: &Vector2<f64>,
 ) -> [[f64; PARAMETERS_PER_BRANCH]; 2] {
-    let t = &mo.trig;
     let (sp, cp) = (t.sp, t.cp);
-    let (td, pd) = (mo.theta_dot, mo.phi_dot);
     let g1 = -g.dot(&Vector2::new(-t.s1, t.c1));
     let g12 = -g.dot(&Vector2::new(-t.s12, t.c12));
     let beta_1 = 2.0 * cp * qr2[0] + cp * qr2[1] - sp * pd * qr1[0] - sp * (td + pd) * qr1[1];
