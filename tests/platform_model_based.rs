@@ -19,6 +19,9 @@ use parallel_npd::runner::{
 };
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
+type Laws = Vec<(&'static str, Box<dyn PlatformLaw>)>;
+/// `(preset, law, position offset m, angle offset rad)`.
+type Offsets = Vec<(&'static str, &'static str, f64, f64)>;
 
 fn presets() -> [(&'static str, PlatformRobot); 2] {
     [
@@ -37,9 +40,7 @@ fn rule() -> Result<GainRule, Box<dyn std::error::Error>> {
 }
 
 /// The three laws for `estimated`.
-fn laws(
-    estimated: &PlatformRobot,
-) -> Result<Vec<(&'static str, Box<dyn PlatformLaw>)>, Box<dyn std::error::Error>> {
+fn laws(estimated: &PlatformRobot) -> Result<Laws, Box<dyn std::error::Error>> {
     Ok(vec![
         (
             "computed_torque",
@@ -167,7 +168,7 @@ fn final_offsets(
     estimate_error: f64,
     payload: f64,
     duration: f64,
-) -> Result<Vec<(&'static str, &'static str, f64, f64)>, Box<dyn std::error::Error>> {
+) -> Result<Offsets, Box<dyn std::error::Error>> {
     let target = PlatformTarget::fixed(goal())?;
     let mut out = Vec::new();
     for (name, robot) in presets() {
