@@ -247,3 +247,65 @@ duration = 3.0
     assert!(e.contains("controller.kp"), "{e}");
     Ok(())
 }
+
+#[test]
+fn the_model_based_laws_run_from_a_scene_and_refuse_misplaced_gains() -> TestResult {
+    let text = |controller: &str| {
+        format!(
+            r#"
+description = "a model-based law on the 4-RRR preset"
+[robot]
+preset = "four_rrr"
+[initial]
+x = [0.0, 0.0, 0.0]
+[target]
+x = [0.01, -0.005, 0.05]
+[controller]
+{controller}
+[simulation]
+model = "both"
+dt = 0.001
+duration = 1.0
+"#
+        )
+    };
+    for controller in [
+        "law = \"computed_torque\"\nomega = 28.0",
+        "law = \"augmented_pd\"\nomega = 28.0\nzeta = 1.0",
+        "law = \"slotine_li\"\nomega = 28.0\ngamma = 5.0",
+    ] {
+        let p = parse_platform(&text(controller), "model_based.toml")?;
+        let report = p.run(None, None, &())?;
+        assert!(report.finished(), "{controller}");
+        for m in &report.models {
+            let s = &m.summary;
+            assert!(
+                s.final_position_error_m < 1e-4 && s.final_angle_error_rad < 1e-3,
+                "{controller}: {s:?}"
+            );
+        }
+    }
+    for (controller, says) in [
+        ("law = \"computed_torque\"", "controller.omega`: missing"),
+        (
+            "law = \"computed_torque\"\nomega = 28.0\nkp = 1.0",
+            "controller.kp`: not used by computed_torque",
+        ),
+        ("law = \"slotine_li\"\nomega = 28.0", "controller.gamma"),
+        (
+            "law = \"augmented_pd\"\nomega = -1.0",
+            "omega: must be finite and > 0 rad/s",
+        ),
+        (
+            "law = \"pd_gravity\"\nkp = 400.0",
+            "controller.kd`: missing",
+        ),
+    ] {
+        let e = parse_platform(&text(controller), "bad.toml")
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains(says), "{controller}: {e}");
+    }
+    Ok(())
+}

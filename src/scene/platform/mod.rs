@@ -3,6 +3,7 @@
 //! and `[robot.platform]`. [`PlatformPrepared`] is the checked scene; [`PlatformPrepared::run`]
 //! runs it on one or both models and summarizes each run against the scene's tolerances.
 
+mod laws;
 mod report;
 mod spec;
 
@@ -11,13 +12,10 @@ pub use spec::*;
 
 use super::build::{MAX_STEPS, SceneError, field, model_error};
 use super::controllers::{diag, network_for};
-use crate::control::{
-    PlatformLaw, PlatformNeuralPd, PlatformNeuralPdGains, PlatformPdGravity, PlatformTarget,
-    RbfNetwork,
-};
+use crate::control::{PlatformLaw, PlatformNeuralPdGains, PlatformTarget, RbfNetwork};
 use crate::robot::{PlatformDescription, PlatformPose, PlatformRobot};
 use crate::runner::{Observer, PlatformRunSettings};
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 /// The names `[robot] preset` takes for a platform robot.
 pub const PLATFORM_PRESETS: [&str; 2] = ["three_rrr", "four_rrr"];
@@ -153,44 +151,7 @@ impl PlatformPrepared {
 
     /// A fresh instance of the scene's law.
     pub fn law(&self) -> Result<Box<dyn PlatformLaw>, SceneError> {
-        let c = &self.scene.controller;
-        let law_error = |e: crate::control::ControlError| super::build::control_error(e);
-        match c.law {
-            PlatformLawName::JointPd => {
-                check_absent(c)?;
-                if c.kp.is_some() {
-                    return Err(field("controller.kp", "not used by joint_pd: remove it"));
-                }
-                let k = self.robot.k();
-                let kq =
-                    c.kq.as_ref()
-                        .ok_or_else(|| field("controller.kq", "missing: joint_pd needs it"))?;
-                let law = crate::control::PlatformJointPd::new(
-                    diag(kq, k, "controller.kq")?,
-                    diag(&c.kd, k, "controller.kd")?,
-                    self.estimated.clone(),
-                );
-                Ok(Box::new(law.map_err(law_error)?))
-            }
-            PlatformLawName::PdGravity => {
-                let kp = kp_matrix(c)?;
-                if c.kq.is_some() {
-                    return Err(field("controller.kq", "not used by pd_gravity: remove it"));
-                }
-                let kd = diag(&c.kd, 3, "controller.kd")?;
-                let kd = Matrix3::from_diagonal(&Vector3::new(kd[0], kd[1], kd[2]));
-                check_absent(c)?;
-                let law = PlatformPdGravity::new(kp, kd, self.estimated.clone());
-                Ok(Box::new(law.map_err(law_error)?))
-            }
-            PlatformLawName::NeuralPd => {
-                let (gains, network, _) = self
-                    .neural_gains()?
-                    .ok_or_else(|| field("controller.law", "neural_pd: its gains did not build"))?;
-                let law = PlatformNeuralPd::new(gains, network, self.estimated.clone());
-                Ok(Box::new(law.map_err(law_error)?))
-            }
-        }
+        laws::build(self)
     }
 
     /// Runs the scene on `models` (the scene's own when none), for `duration` s (the scene's
@@ -220,11 +181,9 @@ impl PlatformPrepared {
         if c.law != PlatformLawName::NeuralPd {
             return Ok(None);
         }
-        if c.kq.is_some() {
-            return Err(field("controller.kq", "not used by neural_pd: remove it"));
-        }
+        laws::check_fields(c)?;
         let k = self.robot.k();
-        let kp = kp_matrix(c)?;
+        let kp = laws::kp_matrix(c)?;
         let need = |v: Option<f64>, name: &str| {
             v.ok_or_else(|| field(format!("controller.{name}"), "missing: neural_pd needs it"))
         };
@@ -243,7 +202,7 @@ impl PlatformPrepared {
         };
         let gains = PlatformNeuralPdGains {
             kp,
-            kd: diagonal(&c.kd, k, "controller.kd")?,
+            kd: diagonal(laws::kd(c)?, k, "controller.kd")?,
             kv: diagonal(kv, network.neurons() + 1, "controller.kv")?,
             kappa1: need(c.kappa1, "kappa1")?,
             kappa2: need(c.kappa2, "kappa2")?,
@@ -283,35 +242,6 @@ impl PlatformPrepared {
         let poses: Vec<PlatformPose> = run.samples.iter().map(|s| s.x).collect();
         self.theorem4_over(&poses)
     }
-}
-
-/// `Kp` of `controller.kp` (three entries, or one for all).
-fn kp_matrix(c: &PlatformControllerSpec) -> Result<Matrix3<f64>, SceneError> {
-    let kp =
-        c.kp.as_ref()
-            .ok_or_else(|| field("controller.kp", "missing: the law needs it"))?;
-    let kp = diag(kp, 3, "controller.kp")?;
-    Ok(Matrix3::from_diagonal(&Vector3::new(kp[0], kp[1], kp[2])))
-}
-
-/// The fields of the neural PD must be absent from a `pd_gravity` scene.
-fn check_absent(c: &PlatformControllerSpec) -> Result<(), SceneError> {
-    for (name, present) in [
-        ("kv", c.kv.is_some()),
-        ("kappa1", c.kappa1.is_some()),
-        ("kappa2", c.kappa2.is_some()),
-        ("mu", c.mu.is_some()),
-        ("network", c.network.is_some()),
-        ("c", c.c.is_some()),
-    ] {
-        if present {
-            return Err(field(
-                format!("controller.{name}"),
-                "not used by this law (only by neural_pd): remove it",
-            ));
-        }
-    }
-    Ok(())
 }
 
 /// The robot `[robot]` describes.

@@ -160,6 +160,26 @@ pub enum PlatformLawName {
     PdGravity,
     /// The joint-space PD baseline towards the reference's actuated angles.
     JointPd,
+    /// Computed torque with the estimated model (`omega`, `zeta`).
+    ComputedTorque,
+    /// The augmented PD with the estimated model (`omega`, `zeta`).
+    AugmentedPd,
+    /// Slotine and Li's adaptive law (`omega`, `zeta`, `gamma`).
+    SlotineLi,
+}
+
+impl PlatformLawName {
+    /// The name as a scene writes it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::NeuralPd => "neural_pd",
+            Self::PdGravity => "pd_gravity",
+            Self::JointPd => "joint_pd",
+            Self::ComputedTorque => "computed_torque",
+            Self::AugmentedPd => "augmented_pd",
+            Self::SlotineLi => "slotine_li",
+        }
+    }
 }
 
 /// `[controller]`.
@@ -173,8 +193,9 @@ pub struct PlatformControllerSpec {
     #[serde(default)]
     pub kp: Option<Diagonal>,
     /// `neural_pd`, `joint_pd`: `Kd` per actuator, N m s/rad; `pd_gravity`: the task-space `Kd`
-    /// diagonal `(x, y, psi)`, N s/m, N s/m, N m s/rad.
-    pub kd: Diagonal,
+    /// diagonal `(x, y, psi)`, N s/m, N s/m, N m s/rad (not for the model-based laws).
+    #[serde(default)]
+    pub kd: Option<Diagonal>,
     /// `joint_pd`: the joint stiffness per actuator, N m/rad.
     #[serde(default)]
     pub kq: Option<Diagonal>,
@@ -196,6 +217,16 @@ pub struct PlatformControllerSpec {
     /// The constant `c` of Theorem 4's proof, for `check` (`neural_pd`; default 1).
     #[serde(default)]
     pub c: Option<f64>,
+    /// The model-based laws' closed-loop natural frequency, rad/s
+    /// ([`crate::control::GainRule`]).
+    #[serde(default)]
+    pub omega: Option<f64>,
+    /// Their damping ratio (default 1).
+    #[serde(default)]
+    pub zeta: Option<f64>,
+    /// `slotine_li`: the adaptation gain `Gamma = gamma diag(theta_0^2)`.
+    #[serde(default)]
+    pub gamma: Option<f64>,
 }
 
 /// `[simulation]`.

@@ -1,0 +1,126 @@
+//! `[controller]` of a platform scene into a law: each law's fields checked (the ones it needs
+//! present, every other one absent, so that a misplaced gain is an error naming it).
+
+use super::super::build::{SceneError, control_error, field};
+use super::super::controllers::diag;
+use super::super::spec::Diagonal;
+use super::{PlatformControllerSpec, PlatformLawName, PlatformPrepared};
+use crate::control::{
+    GainRule, PlatformAugmentedPd, PlatformComputedTorque, PlatformJointPd, PlatformLaw,
+    PlatformNeuralPd, PlatformPdGravity, PlatformSlotineLi,
+};
+use nalgebra::{Matrix3, Vector3};
+
+/// The fields each law reads.
+fn fields_of(law: PlatformLawName) -> &'static [&'static str] {
+    match law {
+        PlatformLawName::NeuralPd => &["kp", "kd", "kv", "kappa1", "kappa2", "mu", "network", "c"],
+        PlatformLawName::PdGravity => &["kp", "kd"],
+        PlatformLawName::JointPd => &["kq", "kd"],
+        PlatformLawName::ComputedTorque | PlatformLawName::AugmentedPd => &["omega", "zeta"],
+        PlatformLawName::SlotineLi => &["omega", "zeta", "gamma"],
+    }
+}
+
+/// Every field present in `c` that its law does not read is an error naming it.
+pub(super) fn check_fields(c: &PlatformControllerSpec) -> Result<(), SceneError> {
+    let present = [
+        ("kp", c.kp.is_some()),
+        ("kd", c.kd.is_some()),
+        ("kq", c.kq.is_some()),
+        ("kv", c.kv.is_some()),
+        ("kappa1", c.kappa1.is_some()),
+        ("kappa2", c.kappa2.is_some()),
+        ("mu", c.mu.is_some()),
+        ("network", c.network.is_some()),
+        ("c", c.c.is_some()),
+        ("omega", c.omega.is_some()),
+        ("zeta", c.zeta.is_some()),
+        ("gamma", c.gamma.is_some()),
+    ];
+    let reads = fields_of(c.law);
+    match present.iter().find(|(n, p)| *p && !reads.contains(n)) {
+        Some((name, _)) => Err(field(
+            format!("controller.{name}"),
+            format!("not used by {}: remove it", c.law.as_str()),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// `Kp` of `controller.kp` (three entries, or one for all).
+pub(super) fn kp_matrix(c: &PlatformControllerSpec) -> Result<Matrix3<f64>, SceneError> {
+    let kp =
+        c.kp.as_ref()
+            .ok_or_else(|| field("controller.kp", "missing: the law needs it"))?;
+    let kp = diag(kp, 3, "controller.kp")?;
+    Ok(Matrix3::from_diagonal(&Vector3::new(kp[0], kp[1], kp[2])))
+}
+
+/// `controller.kd`, which the PD laws need.
+pub(super) fn kd(c: &PlatformControllerSpec) -> Result<&Diagonal, SceneError> {
+    c.kd.as_ref().ok_or_else(|| {
+        field(
+            "controller.kd",
+            format!("missing: {} needs it", c.law.as_str()),
+        )
+    })
+}
+
+/// The gain rule of `omega` (rad/s) and `zeta` (default 1).
+fn rule(c: &PlatformControllerSpec) -> Result<GainRule, SceneError> {
+    let omega = c.omega.ok_or_else(|| {
+        field(
+            "controller.omega",
+            format!("missing: {} needs it (rad/s)", c.law.as_str()),
+        )
+    })?;
+    GainRule::new(omega, c.zeta.unwrap_or(1.0)).map_err(|e| field("controller", e.to_string()))
+}
+
+/// A fresh instance of the scene's law.
+pub(super) fn build(p: &PlatformPrepared) -> Result<Box<dyn PlatformLaw>, SceneError> {
+    let c = &p.scene.controller;
+    check_fields(c)?;
+    let estimated = p.estimated.clone();
+    // The force-unit gains are scaled by the inertia at the first target pose.
+    let x_d = p.target.reference(0.0).x;
+    Ok(match c.law {
+        PlatformLawName::JointPd => {
+            let k = p.robot.k();
+            let kq =
+                c.kq.as_ref()
+                    .ok_or_else(|| field("controller.kq", "missing: joint_pd needs it"))?;
+            let kd = diag(kd(c)?, k, "controller.kd")?;
+            let law = PlatformJointPd::new(diag(kq, k, "controller.kq")?, kd, estimated);
+            Box::new(law.map_err(control_error)?)
+        }
+        PlatformLawName::PdGravity => {
+            let kd = diag(kd(c)?, 3, "controller.kd")?;
+            let kd = Matrix3::from_diagonal(&Vector3::new(kd[0], kd[1], kd[2]));
+            let law = PlatformPdGravity::new(kp_matrix(c)?, kd, estimated);
+            Box::new(law.map_err(control_error)?)
+        }
+        PlatformLawName::NeuralPd => {
+            let (gains, network, _) = p
+                .neural_gains()?
+                .ok_or_else(|| field("controller.law", "neural_pd: its gains did not build"))?;
+            let law = PlatformNeuralPd::new(gains, network, estimated);
+            Box::new(law.map_err(control_error)?)
+        }
+        PlatformLawName::ComputedTorque => {
+            Box::new(PlatformComputedTorque::new(estimated, rule(c)?))
+        }
+        PlatformLawName::AugmentedPd => {
+            let law = PlatformAugmentedPd::new(estimated, rule(c)?, &x_d);
+            Box::new(law.map_err(control_error)?)
+        }
+        PlatformLawName::SlotineLi => {
+            let gamma = c
+                .gamma
+                .ok_or_else(|| field("controller.gamma", "missing: slotine_li needs it"))?;
+            let law = PlatformSlotineLi::new(estimated, rule(c)?, &x_d, gamma);
+            Box::new(law.map_err(control_error)?)
+        }
+    })
+}
