@@ -11,6 +11,7 @@
 //! [`Limits::max_loop_gap`].
 
 use super::{EngineConfig, Fault, Limits, Observer, PROGRESS_EVERY, SetupError, error::setting};
+use crate::control::sensing::{PlatformSensing, PlatformSensingSpec, platform_sensor};
 use crate::control::{PlatformLaw, PlatformObservation, PlatformTarget};
 use crate::engine::rapier::prelude::{PhysicsWorld, Real};
 use crate::engine::{BasePose, PlatformBuilder, PlatformHandles, PlatformSensors};
@@ -169,6 +170,9 @@ pub struct PlatformRunSettings {
     pub limits: Limits,
     /// Forces at the platform's origin and payloads put on it during the run.
     pub disturbances: super::Disturbances,
+    /// What the law measures instead of the true state (none: ideal sensing); the samples
+    /// record the truth.
+    pub sensing: Option<PlatformSensingSpec>,
 }
 
 impl PlatformRunSettings {
@@ -182,7 +186,22 @@ impl PlatformRunSettings {
             engine,
             limits: Limits::default(),
             disturbances: super::Disturbances::default(),
+            sensing: None,
         }
+    }
+
+    /// The sensor model of the settings for `robot` at a control period of `dt` s.
+    fn sensor(
+        &self,
+        robot: &PlatformRobot,
+        dt: f64,
+    ) -> Result<Option<Box<dyn PlatformSensing>>, SetupError> {
+        self.sensing
+            .map(|spec| {
+                platform_sensor(&spec, (robot.k(), robot.characteristic_length()), dt)
+                    .map_err(|e| setting(format!("sensing.{}", e.field), e.reason))
+            })
+            .transpose()
     }
 
     fn check(&self, robot: &PlatformRobot, law: &dyn PlatformLaw) -> Result<(), SetupError> {
@@ -230,6 +249,7 @@ pub fn run_platform_model_observed(
     settings.check(robot, law)?;
     let x0 = settings.x0;
     robot.ik(&x0)?;
+    let sensor = settings.sensor(robot, settings.dt)?;
     let mut plant = ModelPlant {
         base: robot.clone(),
         sys: PlatformDynamics::new(robot.clone()),
@@ -237,14 +257,15 @@ pub fn run_platform_model_observed(
         y: [x0[0], x0[1], x0[2], 0.0, 0.0, 0.0],
         q: None,
     };
-    Ok(run_loop(
-        &mut plant,
+    let run = Loop {
         law,
         target,
-        settings.dt,
+        sensor,
+        dt: settings.dt,
         settings,
         observer,
-    ))
+    };
+    Ok(run.run(&mut plant))
 }
 
 /// Runs `law` towards `target` on `robot` built in a new rapier world (gravity the
@@ -268,6 +289,7 @@ pub fn run_platform_engine_observed(
 ) -> Result<PlatformRun, SetupError> {
     settings.check(robot, law)?;
     let config = &settings.engine;
+    let sensor = settings.sensor(robot, config.dt)?;
     let mut world = PhysicsWorld::new();
     world.gravity = crate::engine::to_rapier(&robot.gravity_vec());
     world.integration_parameters.dt = config.dt as Real;
@@ -285,83 +307,141 @@ pub fn run_platform_engine_observed(
         handles,
         reading,
     };
-    Ok(run_loop(
-        &mut plant, law, target, config.dt, settings, observer,
-    ))
+    let run = Loop {
+        law,
+        target,
+        sensor,
+        dt: config.dt,
+        settings,
+        observer,
+    };
+    Ok(run.run(&mut plant))
 }
 
-/// The loop both runners share.
-fn run_loop(
-    plant: &mut dyn PlatformPlant,
-    law: &dyn PlatformLaw,
-    target: &PlatformTarget,
+/// The loop both runners share: the law, where it goes, what it measures.
+struct Loop<'a> {
+    law: &'a dyn PlatformLaw,
+    target: &'a PlatformTarget,
+    sensor: Option<Box<dyn PlatformSensing>>,
     dt: f64,
-    settings: &PlatformRunSettings,
-    observer: &dyn Observer,
-) -> PlatformRun {
-    let steps = (settings.duration / dt).round() as u64;
-    let mut state = vec![0.0; law.state_dim()];
-    law.initial_state(&mut state);
-    let mut rate = vec![0.0; state.len()];
-    let mut tau = vec![0.0; law.actuators()];
-    let mut samples = Vec::with_capacity(steps as usize + 1);
-    let mut loop_gap = 0.0;
-    let mut payload = 0.0;
-    for step in 0..=steps {
-        let t = step as f64 * dt;
-        let result = control_step(plant, law, target, t, &mut state, &mut rate, &mut tau);
-        let obs = match result {
-            Ok(obs) => obs,
-            Err(fault) => return stopped(samples, fault),
-        };
-        samples.push(PlatformSample {
-            t,
-            x: obs.x,
-            xdot: obs.xdot,
-            x_desired: obs.reference.x,
-            tau: tau.clone(),
-            loop_gap,
-            q: obs.q,
-            state_norm: state.iter().map(|w| w * w).sum::<f64>().sqrt(),
-            state: state.clone(),
-        });
-        if let Err(fault) = check_limits(plant.robot(), &obs, loop_gap, &settings.limits) {
-            return stopped(samples, fault);
-        }
-        if step == steps {
-            break;
-        }
-        if step % PROGRESS_EVERY == 0 {
-            observer.progress(step, steps);
-            if observer.stop_requested() {
-                return PlatformRun {
-                    samples,
-                    fault: None,
-                    interrupted: true,
-                };
-            }
-        }
-        let d = &settings.disturbances;
-        let mass = d.payload_at(t);
-        if mass != payload {
-            payload = mass;
-            if let Err(fault) = plant.set_payload(mass, t) {
+    settings: &'a PlatformRunSettings,
+    observer: &'a dyn Observer,
+}
+
+impl Loop<'_> {
+    fn run(mut self, plant: &mut dyn PlatformPlant) -> PlatformRun {
+        let (law, dt, settings) = (self.law, self.dt, self.settings);
+        let steps = (settings.duration / dt).round() as u64;
+        let mut state = vec![0.0; law.state_dim()];
+        law.initial_state(&mut state);
+        let mut rate = vec![0.0; state.len()];
+        let mut tau = vec![0.0; law.actuators()];
+        let mut samples = Vec::with_capacity(steps as usize + 1);
+        let mut loop_gap = 0.0;
+        let mut payload = 0.0;
+        for step in 0..=steps {
+            let t = step as f64 * dt;
+            let obs = match self.control_step(plant, t, &mut state, &mut rate, &mut tau) {
+                Ok(obs) => obs,
+                Err(fault) => return stopped(samples, fault),
+            };
+            samples.push(PlatformSample {
+                t,
+                x: obs.x,
+                xdot: obs.xdot,
+                x_desired: obs.reference.x,
+                tau: tau.clone(),
+                loop_gap,
+                q: obs.q,
+                state_norm: state.iter().map(|w| w * w).sum::<f64>().sqrt(),
+                state: state.clone(),
+            });
+            if let Err(fault) = check_limits(plant.robot(), &obs, loop_gap, &settings.limits) {
                 return stopped(samples, fault);
             }
+            if step == steps {
+                break;
+            }
+            if step % PROGRESS_EVERY == 0 {
+                self.observer.progress(step, steps);
+                if self.observer.stop_requested() {
+                    return PlatformRun {
+                        samples,
+                        fault: None,
+                        interrupted: true,
+                    };
+                }
+            }
+            match self.advance(plant, t, &tau, &mut payload) {
+                Ok(gap) => loop_gap = gap,
+                Err(fault) => return stopped(samples, fault),
+            }
+            for (w, r) in state.iter_mut().zip(&rate) {
+                *w += dt * r;
+            }
         }
-        match plant.step(&tau, d.force_at(t), dt, t) {
-            Ok(gap) => loop_gap = gap,
-            Err(fault) => return stopped(samples, fault),
-        }
-        for (w, r) in state.iter_mut().zip(&rate) {
-            *w += dt * r;
+        self.observer.progress(steps, steps);
+        PlatformRun {
+            samples,
+            fault: None,
+            interrupted: false,
         }
     }
-    observer.progress(steps, steps);
-    PlatformRun {
-        samples,
-        fault: None,
-        interrupted: false,
+
+    /// One step of the plant from `t` under `tau` and the disturbances (a payload changed when
+    /// it lands or leaves); the loop gap after it.
+    fn advance(
+        &self,
+        plant: &mut dyn PlatformPlant,
+        t: f64,
+        tau: &[f64],
+        payload: &mut f64,
+    ) -> Result<f64, Fault> {
+        let d = &self.settings.disturbances;
+        let mass = d.payload_at(t);
+        if mass != *payload {
+            *payload = mass;
+            plant.set_payload(mass, t)?;
+        }
+        plant.step(tau, d.force_at(t), self.dt, t)
+    }
+
+    /// Observes the plant, evaluates the law's torques into `tau` and its state's rate into
+    /// `rate` on what the sensors measure; the true observation comes back.
+    fn control_step(
+        &mut self,
+        plant: &mut dyn PlatformPlant,
+        t: f64,
+        state: &mut [f64],
+        rate: &mut [f64],
+        tau: &mut [f64],
+    ) -> Result<PlatformObservation, Fault> {
+        let (x, xdot, q, qdot) = plant
+            .observe()
+            .map_err(|source| Fault::Model { t, source })?;
+        let truth = PlatformObservation {
+            t,
+            x,
+            xdot,
+            q,
+            qdot,
+            reference: self.target.reference(t),
+        };
+        let measured = match self.sensor.as_mut() {
+            Some(s) => s.measure(&truth),
+            None => truth,
+        };
+        let control = |source| Fault::Control { t, source };
+        self.law.torque(&measured, state, tau).map_err(control)?;
+        self.law.rate(&measured, state, rate).map_err(control)?;
+        if !tau.iter().chain(rate.iter()).all(|v| v.is_finite()) {
+            return Err(Fault::NonFinite {
+                t,
+                what: "torque or controller state",
+                values: format!("{tau:?}"),
+            });
+        }
+        Ok(truth)
     }
 }
 
@@ -371,41 +451,6 @@ fn stopped(samples: Vec<PlatformSample>, fault: Fault) -> PlatformRun {
         fault: Some(fault),
         interrupted: false,
     }
-}
-
-/// Observes the plant, evaluates the law's torques into `tau` and its state's rate into
-/// `rate`.
-fn control_step(
-    plant: &mut dyn PlatformPlant,
-    law: &dyn PlatformLaw,
-    target: &PlatformTarget,
-    t: f64,
-    state: &mut [f64],
-    rate: &mut [f64],
-    tau: &mut [f64],
-) -> Result<PlatformObservation, Fault> {
-    let (x, xdot, q, qdot) = plant
-        .observe()
-        .map_err(|source| Fault::Model { t, source })?;
-    let obs = PlatformObservation {
-        t,
-        x,
-        xdot,
-        q,
-        qdot,
-        reference: target.reference(t),
-    };
-    let control = |source| Fault::Control { t, source };
-    law.torque(&obs, state, tau).map_err(control)?;
-    law.rate(&obs, state, rate).map_err(control)?;
-    if !tau.iter().chain(rate.iter()).all(|v| v.is_finite()) {
-        return Err(Fault::NonFinite {
-            t,
-            what: "torque or controller state",
-            values: format!("{tau:?}"),
-        });
-    }
-    Ok(obs)
 }
 
 /// The run-time limits at one observation.

@@ -50,75 +50,87 @@ fn quantization(name: &str, c: &ChannelSpec, at: &str) -> Result<f64, SceneError
     }
 }
 
+/// A channel's frame time in control periods of `control_s` s: a whole number of them, its
+/// latency shorter than the run of `duration` s.
+fn frames(c: &ChannelSpec, at: &str, control_s: f64, duration: f64) -> Result<u32, SceneError> {
+    let period = c.period.unwrap_or(control_s);
+    let ratio = period / control_s;
+    let whole = (ratio - ratio.round()).abs() <= 1e-9 * ratio;
+    if !(period.is_finite() && period > 0.0) || ratio.round() < 1.0 || !whole {
+        return Err(field(
+            format!("{at}.period"),
+            format!("{period} s is not a whole number of control periods ({control_s} s)"),
+        ));
+    }
+    if period >= duration {
+        return Err(field(
+            format!("{at}.period"),
+            format!(
+                "a frame every {period} s is not shorter than the run ({duration} s): periods \
+                 are in seconds"
+            ),
+        ));
+    }
+    let delay = f64::from(c.latency) * period;
+    if delay >= duration {
+        return Err(field(
+            format!("{at}.latency"),
+            format!(
+                "{} frames of {period} s ({delay} s) are not shorter than the run ({duration} s)",
+                c.latency
+            ),
+        ));
+    }
+    Ok(ratio.round() as u32)
+}
+
+/// One channel of `[sensing]`, checked against the control period and the run (s). `name`
+/// (`camera`, `encoders`) says which quantization field applies.
+fn channel(
+    spec: &Option<ChannelSpec>,
+    name: &str,
+    control_s: f64,
+    duration: f64,
+) -> Result<Channel, SceneError> {
+    let Some(c) = spec else {
+        return Ok(Channel::IDEAL);
+    };
+    let at = format!("sensing.{name}");
+    let channel = Channel {
+        period: frames(c, &at, control_s, duration)?,
+        latency: c.latency,
+        noise: c.noise,
+        step: quantization(name, c, &at)?,
+        velocity: estimator(&c.velocity, &at)?,
+    };
+    channel
+        .checked(name)
+        .map_err(|e| field(format!("sensing.{}", e.field), e.reason))
+}
+
+/// The channels (camera, encoders) and seed of `[sensing]`, checked against the control
+/// period and the run (s).
+pub(crate) fn channels(
+    s: &SensingSpec,
+    control_s: f64,
+    duration: f64,
+) -> Result<(Channel, Channel, u64), SceneError> {
+    Ok((
+        channel(&s.camera, "camera", control_s, duration)?,
+        channel(&s.encoders, "encoders", control_s, duration)?,
+        s.seed,
+    ))
+}
+
 impl Prepared {
-    /// A channel's frame time in control periods: a whole number of them, its latency shorter
-    /// than the run.
-    fn frames(&self, c: &ChannelSpec, at: &str) -> Result<u32, SceneError> {
-        let sim = &self.scene.simulation;
-        let control_s = sim.control_period;
-        let period = c.period.unwrap_or(control_s);
-        let ratio = period / control_s;
-        let whole = (ratio - ratio.round()).abs() <= 1e-9 * ratio;
-        if !(period.is_finite() && period > 0.0) || ratio.round() < 1.0 || !whole {
-            return Err(field(
-                format!("{at}.period"),
-                format!("{period} s is not a whole number of control periods ({control_s} s)"),
-            ));
-        }
-        if period >= sim.duration {
-            return Err(field(
-                format!("{at}.period"),
-                format!(
-                    "a frame every {period} s is not shorter than the run ({} s): periods are in \
-                     seconds",
-                    sim.duration
-                ),
-            ));
-        }
-        let delay = f64::from(c.latency) * period;
-        if delay >= sim.duration {
-            return Err(field(
-                format!("{at}.latency"),
-                format!(
-                    "{} frames of {period} s ({delay} s) are not shorter than the run ({} s)",
-                    c.latency, sim.duration
-                ),
-            ));
-        }
-        Ok(ratio.round() as u32)
-    }
-
-    /// One channel of `[sensing]`, checked: its period a whole number of control periods,
-    /// its latency shorter than the run. `camera` says which quantization field applies.
-    fn channel(&self, spec: &Option<ChannelSpec>, name: &str) -> Result<Channel, SceneError> {
-        let Some(c) = spec else {
-            return Ok(Channel::IDEAL);
-        };
-        let at = format!("sensing.{name}");
-        let frames = self.frames(c, &at)?;
-        let step = quantization(name, c, &at)?;
-        let channel = Channel {
-            period: frames,
-            latency: c.latency,
-            noise: c.noise,
-            step,
-            velocity: estimator(&c.velocity, &at)?,
-        };
-        channel
-            .checked(name)
-            .map_err(|e| field(format!("sensing.{}", e.field), e.reason))
-    }
-
     /// The scene's sensor channels (camera, encoders), checked; `None` for ideal sensing.
     pub fn sensing(&self) -> Result<Option<(Channel, Channel, u64)>, SceneError> {
-        let Some(s): Option<&SensingSpec> = self.scene.sensing.as_ref() else {
-            return Ok(None);
-        };
-        Ok(Some((
-            self.channel(&s.camera, "camera")?,
-            self.channel(&s.encoders, "encoders")?,
-            s.seed,
-        )))
+        let sim = &self.scene.simulation;
+        self.scene
+            .sensing
+            .as_ref()
+            .map(|s| channels(s, sim.control_period, sim.duration))
+            .transpose()
     }
 
     /// The control loop with the scene's sensor model in it.

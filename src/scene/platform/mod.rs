@@ -57,6 +57,7 @@ pub struct PlatformPrepared {
     estimated: PlatformRobot,
     target: PlatformTarget,
     disturbances: crate::runner::Disturbances,
+    sensing: Option<crate::control::sensing::PlatformSensingSpec>,
 }
 
 impl PlatformPrepared {
@@ -83,6 +84,19 @@ impl PlatformPrepared {
         }
         let disturbances = crate::runner::Disturbances::new(&scene.disturbance)
             .map_err(|e| field("disturbance", e.to_string()))?;
+        let sim = &scene.simulation;
+        let sensing = scene
+            .sensing
+            .as_ref()
+            .map(|s| super::sensing::channels(s, sim.dt, sim.duration))
+            .transpose()?
+            .map(
+                |(camera, encoders, seed)| crate::control::sensing::PlatformSensingSpec {
+                    camera,
+                    encoders,
+                    seed,
+                },
+            );
         let p = Self {
             scene,
             name: name.to_string(),
@@ -90,6 +104,7 @@ impl PlatformPrepared {
             estimated,
             target,
             disturbances,
+            sensing,
         };
         p.law()?;
         Ok(p)
@@ -130,6 +145,7 @@ impl PlatformPrepared {
         s.engine.joints = sim.joints;
         s.limits = self.scene.limits;
         s.disturbances = self.disturbances.clone();
+        s.sensing = self.sensing;
         s
     }
 

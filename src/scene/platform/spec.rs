@@ -38,6 +38,11 @@ pub struct PlatformScene {
     /// (`[[disturbance]]`, as a point robot's: `kind`, `start`, `duration`, `force`, `mass`).
     #[serde(default)]
     pub disturbance: Vec<crate::runner::Disturbance>,
+    /// What the law measures (`[sensing]`, as a point robot's: `seed`, `camera`, `encoders`);
+    /// the camera sees the pose, its `noise` and `resolution` in metres, `/ L` radians for the
+    /// orientation. Absent: ideal.
+    #[serde(default)]
+    pub sensing: Option<super::super::spec::SensingSpec>,
 }
 
 /// `[robot]`: a platform preset (`three_rrr`, `four_rrr`) or the branches and the platform
