@@ -270,9 +270,9 @@ duration = 1.0
         )
     };
     for controller in [
-        "law = \"computed_torque\"\nomega = 28.0",
+        "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0",
         "law = \"augmented_pd\"\nomega = 28.0\nzeta = 1.0",
-        "law = \"slotine_li\"\nomega = 28.0\ngamma = 5.0",
+        "law = \"slotine_li\"\nomega = 28.0\nzeta = 1.0\ngamma = 5.0",
     ] {
         let p = parse_platform(&text(controller), "model_based.toml")?;
         let report = p.run(None, None, &())?;
@@ -288,12 +288,15 @@ duration = 1.0
     for (controller, says) in [
         ("law = \"computed_torque\"", "controller.omega`: missing"),
         (
-            "law = \"computed_torque\"\nomega = 28.0\nkp = 1.0",
+            "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0\nkp = 1.0",
             "controller.kp`: not used by computed_torque",
         ),
-        ("law = \"slotine_li\"\nomega = 28.0", "controller.gamma"),
         (
-            "law = \"augmented_pd\"\nomega = -1.0",
+            "law = \"slotine_li\"\nomega = 28.0\nzeta = 1.0",
+            "controller.gamma",
+        ),
+        (
+            "law = \"augmented_pd\"\nomega = -1.0\nzeta = 1.0",
             "omega: must be finite and > 0 rad/s",
         ),
         (

@@ -158,6 +158,7 @@ x = [0.01, -0.005, 0.05]
 [controller]
 law = "computed_torque"
 omega = 28.0
+zeta = 1.0
 [simulation]
 model = "both"
 dt = 0.001

@@ -89,28 +89,32 @@ pub(crate) fn suite(
 }
 
 fn print_table(rows: &[Row], window: f64) -> anyhow::Result<()> {
-    let mm = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:.3}", 1e3 * x));
+    let scaled = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:.3}", 1e3 * x));
     out!(
-        "{:<13} {:<13} {:<21} {:<8} {:>9} {:>9} {:>8} {:>8} {:>9}  fault",
+        "{:<15} {:<21} {:<21} {:<8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>9}  fault",
         "robot",
         "task",
         "law",
         "model",
         "rms mm",
         "max mm",
+        "rms mrad",
+        "max mrad",
         "settle s",
         "peak Nm",
         "int. Nm"
     );
     for r in rows {
         out!(
-            "{:<13} {:<13} {:<21} {:<8} {:>9} {:>9} {:>8} {:>8.3} {:>9.4}  {}",
+            "{:<15} {:<21} {:<21} {:<8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8.3} {:>9.4}  {}",
             r.robot,
             r.task,
             r.law,
             r.model,
-            mm(r.rms_error_m),
-            mm(r.max_error_m),
+            scaled(r.rms_error_m),
+            scaled(r.max_error_m),
+            scaled(r.rms_angle_error_rad),
+            scaled(r.max_angle_error_rad),
             r.settle_time_1mm_s
                 .map_or("-".into(), |t| format!("{t:.2}")),
             r.peak_torque_nm,
@@ -119,7 +123,7 @@ fn print_table(rows: &[Row], window: f64) -> anyhow::Result<()> {
         );
     }
     out!(
-        "rms and max |X~| after {window} s; settle: entered and stayed within 1 mm; int.: RMS internal-force torque"
+        "rms and max |X~| after {window} s (a platform's position |(x~, y~)| and orientation |psi~|); settle: entered and stayed within 1 mm (and 1 mrad); int.: RMS internal-force torque"
     );
     Ok(())
 }
@@ -142,13 +146,29 @@ fn cell(r: &Row, path: bool) -> String {
     if let Some(f) = &r.fault {
         return format!("stopped: {f}");
     }
+    // A platform's orientation error beside its position error.
+    let with_angle = |position: String, a: Option<f64>| match a {
+        Some(a) => format!("{position}, {}", angle(a)),
+        None => position,
+    };
     if path {
-        return format!("{} rms", length(r.rms_error_m));
+        let rms = with_angle(length(r.rms_error_m), r.rms_angle_error_rad);
+        return format!("{rms} rms");
     }
     let settle = r
         .settle_time_1mm_s
         .map_or("never".to_string(), |t| format!("{t:.2} s"));
-    format!("{settle} / {}", length(r.max_error_m))
+    let max = with_angle(length(r.max_error_m), r.max_angle_error_rad);
+    format!("{settle} / {max}")
+}
+
+/// An angle in rad as mrad, or urad below 10 urad.
+fn angle(a: f64) -> String {
+    if a >= 1e-5 {
+        format!("{:.2} mrad", 1e3 * a)
+    } else {
+        format!("{:.2} urad", 1e6 * a)
+    }
 }
 
 /// A length in m as mm, or um below 10 um, or in powers of ten below 10 nm.
@@ -178,6 +198,10 @@ fn print_markdown(rows: &[Row], suite: &Suite) -> anyhow::Result<()> {
     out!("|---|---|{}", "---|".repeat(laws.len()));
     for robot in first_seen(&rows, |r| r.robot.as_str()) {
         for task in first_seen(&rows, |r| r.task.as_str()) {
+            // A task limited to other robots has no line here.
+            if !rows.iter().any(|r| r.robot == robot && r.task == task) {
+                continue;
+            }
             let cells: Vec<String> = laws
                 .iter()
                 .map(|law| {
@@ -207,7 +231,7 @@ fn print_markdown(rows: &[Row], suite: &Suite) -> anyhow::Result<()> {
     }
     out!("");
     out!(
-        "Model: {model}. Set points: settle time (entered and stayed within 1 mm) / largest |X~| after {} s; paths: RMS |X~| after {} s. Torque and internal force over the runs that finished.",
+        "Model: {model}. Set points: settle time (entered and stayed within 1 mm, and 1 mrad on a platform) / largest |X~| after {} s; paths: RMS |X~| after {} s; a platform's position and orientation errors apart. Torque and internal force over the runs that finished.",
         suite.file.window,
         suite.file.window
     );

@@ -82,7 +82,8 @@ fn the_suite_stops_at_a_signal_with_the_rows_it_finished() {
         let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
         assert_eq!(v["interrupted"], true);
         let rows = v["rows"].as_array().unwrap().len();
-        assert!(rows < 144, "{rows} rows: the suite ran to its end");
+        // 273 runs per model, on both models.
+        assert!(rows < 546, "{rows} rows: the suite ran to its end");
     }
 }
 

@@ -103,9 +103,10 @@ pub fn merge(py: Python<'_>, out: PathBuf, shards: Vec<PathBuf>) -> PyResult<Py<
 
 /// Runs the task suite `source` (a file or the shipped `"suite"`) on `model` ("engine",
 /// "analytic" or "both") and returns its rows as a list of dicts (`robot`, `task`, `law`,
-/// `model`, `rms_error_m`, `max_error_m`, `settle_time_1mm_s`, `peak_torque_nm`,
-/// `internal_force_nm`, `fault`); `allow_roots` are directories besides the suite file's own
-/// its scenes may come from.
+/// `model`, `rms_error_m`, `max_error_m`, `rms_angle_error_rad`, `max_angle_error_rad` (platform
+/// robots; `None` for point robots), `settle_time_1mm_s`, `peak_torque_nm`, `internal_force_nm`,
+/// `fault`); `allow_roots` are directories besides the suite file's own its scenes may come
+/// from.
 #[pyfunction]
 #[pyo3(signature = (source = PathBuf::from("suite"), model = "both", threads = 0, allow_roots = Vec::new()))]
 pub fn suite(

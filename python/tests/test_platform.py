@@ -1,6 +1,10 @@
 """Platform robots from Python: the shipped 3-RRR and 4-RRR scenes run on both models with pose
 arrays of the task dimension 3, the kinematics and dynamics come back as arrays of that
-dimension, and bad input raises SceneError naming the field."""
+dimension, bad input raises SceneError naming the field, and the task suite gives their rows with
+the orientation's errors."""
+
+import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -62,3 +66,37 @@ def test_bad_scenes_raise_naming_the_field():
     with pytest.raises(npd.SceneError):
         npd.PlatformScene.open("paper")
     assert "three_rrr" in npd.shipped()["platform_scenes"]
+
+
+def test_the_suite_gives_platform_rows_with_the_orientation_errors(tmp_path):
+    repo = Path(__file__).resolve().parents[2]
+    (tmp_path / "suite.toml").write_text(textwrap.dedent(f"""
+        description = "a point robot and a platform robot"
+        robots = ["{repo / 'scenes' / 'tuned.toml'}", "{repo / 'scenes' / 'platform' / 'four_rrr_step.toml'}"]
+        duration = 2.0
+        window = 1.0
+        [[laws]]
+        name = "neural_pd"
+        [[laws]]
+        name = "computed_torque"
+        controller = {{ law = "computed_torque", omega = 28.0, zeta = 1.0 }}
+        platform = {{ law = "computed_torque", omega = 28.0, zeta = 1.0 }}
+        [[tasks]]
+        name = "set_point"
+        [[tasks]]
+        name = "circle_turning"
+        path = {{ kind = "circle", radius = 0.01, period = 2.0 }}
+        heading = {{ amplitude = 0.1 }}
+        robots = ["four_rrr_step"]
+    """))
+    rows = npd.suite(
+        tmp_path / "suite.toml", model="engine", threads=2, allow_roots=[repo / "scenes"]
+    )
+    by = {(r["robot"], r["task"], r["law"]): r for r in rows}
+    assert len(rows) == 6
+    assert by[("tuned", "set_point", "neural_pd")]["rms_angle_error_rad"] is None
+    turning = by[("four_rrr_step", "circle_turning", "computed_torque")]
+    assert turning["fault"] is None
+    # Computed torque with the exact model: micrometres and tens of microradians.
+    assert 1e-6 < turning["rms_error_m"] < 1e-5
+    assert 1e-5 < turning["rms_angle_error_rad"] < 2e-4

@@ -1,10 +1,15 @@
 //! The task suite (feature `sweep`): every robot of a suite file on every task (set point,
 //! paths, payload pick-up, a push, a real camera), under every law, on either or both models,
-//! in parallel; one row of tracking metrics per run.
+//! in parallel; one row of tracking metrics per run. A robot is a point robot's scene or a
+//! platform robot's ([`crate::scene::platform`]); a platform robot's rows add the orientation's
+//! errors, and its paths may turn the platform ([`Task::heading`]).
+
+mod platform;
 
 use crate::runner::{
     Disturbance, ModelKind, Observer, RunSummary, Sample, SampleSink, SummaryBuilder,
 };
+use crate::scene::platform::{PlatformControllerSpec, PlatformPrepared};
 use crate::scene::{self, ControllerSpec, PathSpec, Prepared, SceneError, SensingSpec, Source};
 use crate::sweep::SweepError;
 use rayon::prelude::*;
@@ -29,13 +34,44 @@ pub struct SuiteFile {
     pub window: f64,
     /// The laws (default: each base scene's controller, named `neural_pd`).
     #[serde(default)]
-    pub laws: Vec<crate::sweep::LawEntry>,
+    pub laws: Vec<SuiteLaw>,
     /// The tasks.
     pub tasks: Vec<Task>,
 }
 
 fn default_window() -> f64 {
     crate::runner::TRACKING_WINDOW_S
+}
+
+/// A law of the suite: its name in the rows, and its controller for point robots (`scene` or
+/// `controller`) and for platform robots (`platform`). An entry with none of the three is each
+/// robot's own law; an entry for one kind of robot only runs on that kind.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuiteLaw {
+    /// The name in the rows (`neural_pd`, `computed_torque`, ...).
+    pub name: String,
+    /// A scene file whose `[controller]` point robots use (relative to the suite file).
+    #[serde(default)]
+    pub scene: Option<String>,
+    /// The point robots' controller, inline.
+    #[serde(default)]
+    pub controller: Option<ControllerSpec>,
+    /// The platform robots' controller (a platform scene's `[controller]`), inline.
+    #[serde(default)]
+    pub platform: Option<PlatformControllerSpec>,
+}
+
+/// A platform's orientation along a task's path: `psi(t) = psi(t0) + amplitude sin(2 pi t /
+/// period)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeadingSpec {
+    /// The swing, rad.
+    pub amplitude: f64,
+    /// The time of one swing, s (default: the path's period).
+    #[serde(default)]
+    pub period: Option<f64>,
 }
 
 /// A task: what it changes in a robot's base scene.
@@ -55,9 +91,16 @@ pub struct Task {
     #[serde(default)]
     pub sensing: Option<SensingSpec>,
     /// The controller's estimate of the robot, instead of the base scene's (wrong kinematics,
-    /// a wrong nominal model).
+    /// a wrong nominal model; a platform robot takes `relative_error` only).
     #[serde(default)]
     pub estimate: Option<crate::scene::EstimateSpec>,
+    /// The platform turning along the path (platform robots only; absent: its orientation
+    /// held at the base scene's `X(t0)`).
+    #[serde(default)]
+    pub heading: Option<HeadingSpec>,
+    /// The robots (base scenes' file stems) the task runs on (absent: every robot).
+    #[serde(default)]
+    pub robots: Option<Vec<String>>,
 }
 
 /// One run's row.
@@ -71,11 +114,15 @@ pub struct Row {
     pub law: String,
     /// The model.
     pub model: String,
-    /// RMS `|X~|` after the window, m.
+    /// RMS `|X~|` after the window, m (a platform's `|(x~, y~)|`).
     pub rms_error_m: Option<f64>,
-    /// Largest `|X~|` after the window, m.
+    /// Largest `|X~|` after the window, m (a platform's `|(x~, y~)|`).
     pub max_error_m: Option<f64>,
-    /// When it entered and stayed within 1 mm, s.
+    /// RMS `|psi~|` after the window, rad (platform robots; none for point robots).
+    pub rms_angle_error_rad: Option<f64>,
+    /// Largest `|psi~|` after the window, rad (platform robots).
+    pub max_angle_error_rad: Option<f64>,
+    /// When it entered and stayed within 1 mm (and 1 mrad, on a platform robot), s.
     pub settle_time_1mm_s: Option<f64>,
     /// Largest `|tau_i|`, N m.
     pub peak_torque_nm: f64,
@@ -85,12 +132,40 @@ pub struct Row {
     pub fault: Option<String>,
 }
 
+/// A robot's scene with a task and a law in it.
+#[derive(Debug, Clone)]
+pub enum CaseScene {
+    /// A point robot's.
+    Point(Box<Prepared>),
+    /// A platform robot's.
+    Platform(Box<PlatformPrepared>),
+}
+
+/// One run of the suite: which robot, task and law, and the scene that runs it.
+#[derive(Debug, Clone)]
+pub struct Case {
+    /// The robot (its base scene's file stem).
+    pub robot: String,
+    /// The task's name.
+    pub task: String,
+    /// The law's name.
+    pub law: String,
+    /// The scene.
+    pub scene: CaseScene,
+}
+
+/// A robot's base scene, read.
+enum Base {
+    Point(Box<Prepared>),
+    Platform(Box<PlatformPrepared>),
+}
+
 /// A suite ready to run: one prepared scene per (robot, task, law).
 pub struct Suite {
     /// The file.
     pub file: SuiteFile,
-    /// (robot, task, law, scene).
-    pub cases: Vec<(String, String, String, Prepared)>,
+    /// Every run, robot by robot, then task by task, then law by law.
+    pub cases: Vec<Case>,
 }
 
 impl Suite {
@@ -110,20 +185,22 @@ impl Suite {
     /// scenes must lie under its own directory).
     pub fn open_in(source: &Source, roots: &scene::Roots) -> Result<Self, SweepError> {
         let file: SuiteFile = scene::parse_toml(&source.read()?, &source.display_name())?;
-        let mut cases = Vec::new();
+        let mut bases = Vec::new();
         for robot in &file.robots {
             let base_source = source.beside_in(robot, roots)?;
-            let base = scene::parse(&base_source.read()?, &base_source.display_name())?;
-            let name = base_source.stem();
-            let laws = laws(&file, source, roots, &base)?;
-            for task in &file.tasks {
-                for (law, controller) in &laws {
-                    let scene = case(&base, task, controller, file.duration).map_err(|e| {
-                        SweepError::field(format!("{name} / {} / {law}", task.name), e.to_string())
-                    })?;
-                    cases.push((name.clone(), task.name.clone(), law.clone(), scene));
-                }
-            }
+            let text = base_source.read()?;
+            let base = if scene::platform::is_platform_scene(&text) {
+                let p = scene::platform::parse_platform(&text, &base_source.display_name())?;
+                Base::Platform(Box::new(p))
+            } else {
+                Base::Point(Box::new(scene::parse(&text, &base_source.display_name())?))
+            };
+            bases.push((base_source.stem(), base));
+        }
+        check_task_robots(&file, &bases)?;
+        let mut cases = Vec::new();
+        for (name, base) in &bases {
+            cases.extend(cases_of(&file, source, roots, name, base)?);
         }
         Ok(Self { file, cases })
     }
@@ -171,7 +248,13 @@ impl Suite {
         model: ModelKind,
         observer: &dyn Observer,
     ) -> Result<Option<Row>, SweepError> {
-        let (robot, task, law, scene) = &self.cases[case];
+        let c = &self.cases[case];
+        let scene = match &c.scene {
+            CaseScene::Point(p) => p,
+            CaseScene::Platform(p) => {
+                return platform::run_case(c, p, model, &self.file, observer);
+            }
+        };
         let mut sink = Metrics {
             summary: scene.summary_builder(model).with_window(self.file.window),
             observer,
@@ -182,12 +265,14 @@ impl Suite {
         }
         let s: RunSummary = sink.summary.finish(&end.saturation);
         Ok(Some(Row {
-            robot: robot.clone(),
-            task: task.clone(),
-            law: law.clone(),
+            robot: c.robot.clone(),
+            task: c.task.clone(),
+            law: c.law.clone(),
             model: model.as_str().into(),
             rms_error_m: s.rms_error_m,
             max_error_m: s.max_error_after_window_m,
+            rms_angle_error_rad: None,
+            max_angle_error_rad: None,
             settle_time_1mm_s: s.settle_time_1mm_s,
             peak_torque_nm: s.peak_torque_nm.iter().copied().fold(0.0, f64::max),
             internal_force_nm: s.internal_force_rms_nm,
@@ -221,9 +306,87 @@ impl SampleSink for Metrics<'_> {
     }
 }
 
-/// The laws of the suite for one robot: each entry's controller (from its scene or inline),
-/// or the robot's own.
-fn laws(
+/// Every task names robots of the suite, and a heading only platform robots.
+fn check_task_robots(file: &SuiteFile, bases: &[(String, Base)]) -> Result<(), SweepError> {
+    for task in &file.tasks {
+        let on: Vec<&(String, Base)> = bases.iter().filter(|(n, _)| runs_on(task, n)).collect();
+        if let Some(names) = &task.robots
+            && let Some(unknown) = names.iter().find(|n| !bases.iter().any(|(b, _)| b == *n))
+        {
+            return Err(SweepError::field(
+                format!("tasks.{}.robots", task.name),
+                format!("`{unknown}` is not one of the suite's robots (their file stems)"),
+            ));
+        }
+        if task.heading.is_some()
+            && let Some((name, _)) = on.iter().find(|(_, b)| matches!(b, Base::Point(_)))
+        {
+            return Err(SweepError::field(
+                format!("tasks.{}.heading", task.name),
+                format!("`{name}` has no platform to turn: limit the task with `robots`"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn runs_on(task: &Task, robot: &str) -> bool {
+    task.robots
+        .as_ref()
+        .is_none_or(|names| names.iter().any(|n| n == robot))
+}
+
+/// The cases of one robot: every task it runs, under every law for its kind.
+fn cases_of(
+    file: &SuiteFile,
+    source: &Source,
+    roots: &scene::Roots,
+    name: &str,
+    base: &Base,
+) -> Result<Vec<Case>, SweepError> {
+    let mut cases = Vec::new();
+    let tasks = file.tasks.iter().filter(|t| runs_on(t, name));
+    match base {
+        Base::Point(base) => {
+            let laws = point_laws(file, source, roots, base)?;
+            for task in tasks {
+                for (law, controller) in &laws {
+                    let scene = case(base, task, controller, file.duration).map_err(|e| {
+                        SweepError::field(format!("{name} / {} / {law}", task.name), e.to_string())
+                    })?;
+                    cases.push(Case {
+                        robot: name.into(),
+                        task: task.name.clone(),
+                        law: law.clone(),
+                        scene: CaseScene::Point(Box::new(scene)),
+                    });
+                }
+            }
+        }
+        Base::Platform(base) => {
+            for task in tasks {
+                for (law, controller) in platform::laws(file, base) {
+                    let scene =
+                        platform::case(base, task, &controller, file.duration).map_err(|e| {
+                            let at = format!("{name} / {} / {law}", task.name);
+                            SweepError::field(at, e.to_string())
+                        })?;
+                    cases.push(Case {
+                        robot: name.into(),
+                        task: task.name.clone(),
+                        law,
+                        scene: CaseScene::Platform(Box::new(scene)),
+                    });
+                }
+            }
+        }
+    }
+    Ok(cases)
+}
+
+/// The laws of the suite for one point robot: each entry's controller (from its scene or
+/// inline), or the robot's own; an entry for platform robots only is left out.
+fn point_laws(
     file: &SuiteFile,
     suite: &Source,
     roots: &scene::Roots,
@@ -232,23 +395,23 @@ fn laws(
     if file.laws.is_empty() {
         return Ok(vec![("neural_pd".into(), base.scene().controller.clone())]);
     }
-    file.laws
-        .iter()
-        .map(|l| {
-            let c = match (&l.scene, &l.controller) {
-                (Some(p), _) => {
-                    let law = suite.beside_in(p, roots)?;
-                    scene::parse(&law.read()?, &law.display_name())?
-                        .scene()
-                        .controller
-                        .clone()
-                }
-                (None, Some(c)) => c.clone(),
-                (None, None) => base.scene().controller.clone(),
-            };
-            Ok((l.name.clone(), c))
-        })
-        .collect()
+    let mut out = Vec::new();
+    for l in &file.laws {
+        let c = match (&l.scene, &l.controller, &l.platform) {
+            (Some(p), _, _) => {
+                let law = suite.beside_in(p, roots)?;
+                scene::parse(&law.read()?, &law.display_name())?
+                    .scene()
+                    .controller
+                    .clone()
+            }
+            (None, Some(c), _) => c.clone(),
+            (None, None, Some(_)) => continue,
+            (None, None, None) => base.scene().controller.clone(),
+        };
+        out.push((l.name.clone(), c));
+    }
+    Ok(out)
 }
 
 /// The base scene with the task and the law in it.

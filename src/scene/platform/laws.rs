@@ -3,7 +3,7 @@
 
 use super::super::build::{SceneError, control_error, field};
 use super::super::controllers::diag;
-use super::super::spec::Diagonal;
+use super::super::spec::{Diagonal, GravityModel};
 use super::{PlatformControllerSpec, PlatformLawName, PlatformPrepared};
 use crate::control::{
     GainRule, PlatformAugmentedPd, PlatformComputedTorque, PlatformJointPd, PlatformLaw,
@@ -15,7 +15,7 @@ use nalgebra::{Matrix3, Vector3};
 fn fields_of(law: PlatformLawName) -> &'static [&'static str] {
     match law {
         PlatformLawName::NeuralPd => &["kp", "kd", "kv", "kappa1", "kappa2", "mu", "network", "c"],
-        PlatformLawName::PdGravity => &["kp", "kd"],
+        PlatformLawName::PdGravity => &["kp", "kd", "gravity_model"],
         PlatformLawName::JointPd => &["kq", "kd"],
         PlatformLawName::ComputedTorque | PlatformLawName::AugmentedPd => &["omega", "zeta"],
         PlatformLawName::SlotineLi => &["omega", "zeta", "gamma"],
@@ -37,6 +37,7 @@ pub(super) fn check_fields(c: &PlatformControllerSpec) -> Result<(), SceneError>
         ("omega", c.omega.is_some()),
         ("zeta", c.zeta.is_some()),
         ("gamma", c.gamma.is_some()),
+        ("gravity_model", c.gravity_model.is_some()),
     ];
     let reads = fields_of(c.law);
     match present.iter().find(|(n, p)| *p && !reads.contains(n)) {
@@ -67,15 +68,19 @@ pub(super) fn kd(c: &PlatformControllerSpec) -> Result<&Diagonal, SceneError> {
     })
 }
 
-/// The gain rule of `omega` (rad/s) and `zeta` (default 1).
+/// The gain rule of `omega` (rad/s) and `zeta`.
 fn rule(c: &PlatformControllerSpec) -> Result<GainRule, SceneError> {
-    let omega = c.omega.ok_or_else(|| {
-        field(
-            "controller.omega",
-            format!("missing: {} needs it (rad/s)", c.law.as_str()),
-        )
-    })?;
-    GainRule::new(omega, c.zeta.unwrap_or(1.0)).map_err(|e| field("controller", e.to_string()))
+    let need = |v: Option<f64>, name: &str, unit: &str| {
+        v.ok_or_else(|| {
+            field(
+                format!("controller.{name}"),
+                format!("missing: {} needs it{unit}", c.law.as_str()),
+            )
+        })
+    };
+    let omega = need(c.omega, "omega", " (rad/s)")?;
+    let zeta = need(c.zeta, "zeta", "")?;
+    GainRule::new(omega, zeta).map_err(|e| field("controller", e.to_string()))
 }
 
 /// A fresh instance of the scene's law.
@@ -98,7 +103,11 @@ pub(super) fn build(p: &PlatformPrepared) -> Result<Box<dyn PlatformLaw>, SceneE
         PlatformLawName::PdGravity => {
             let kd = diag(kd(c)?, 3, "controller.kd")?;
             let kd = Matrix3::from_diagonal(&Vector3::new(kd[0], kd[1], kd[2]));
-            let law = PlatformPdGravity::new(kp_matrix(c)?, kd, estimated);
+            let model = match c.gravity_model.unwrap_or_default() {
+                GravityModel::True => p.robot.clone(),
+                GravityModel::Estimated => estimated,
+            };
+            let law = PlatformPdGravity::new(kp_matrix(c)?, kd, model);
             Box::new(law.map_err(control_error)?)
         }
         PlatformLawName::NeuralPd => {

@@ -226,12 +226,15 @@ pub struct PlatformControllerSpec {
     /// ([`crate::control::GainRule`]).
     #[serde(default)]
     pub omega: Option<f64>,
-    /// Their damping ratio (default 1).
+    /// Their damping ratio.
     #[serde(default)]
     pub zeta: Option<f64>,
     /// `slotine_li`: the adaptation gain `Gamma = gamma diag(theta_0^2)`.
     #[serde(default)]
     pub gamma: Option<f64>,
+    /// `pd_gravity`: `S` and `G` of the true robot (`true`, default) or of the estimate.
+    #[serde(default)]
+    pub gravity_model: Option<super::super::spec::GravityModel>,
 }
 
 /// `[simulation]`.
