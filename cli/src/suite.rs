@@ -197,7 +197,7 @@ fn print_markdown(rows: &[Row], suite: &Suite) -> anyhow::Result<()> {
     out!("| robot | task | {} |", laws.join(" | "));
     out!("|---|---|{}", "---|".repeat(laws.len()));
     for robot in first_seen(&rows, |r| r.robot.as_str()) {
-        for task in first_seen(&rows, |r| r.task.as_str()) {
+        for task in suite.file.tasks.iter().map(|t| t.name.as_str()) {
             // A task limited to other robots has no line here.
             if !rows.iter().any(|r| r.robot == robot && r.task == task) {
                 continue;
