@@ -1,5 +1,6 @@
 //! Platform sweeps: draws reproducible for any thread count, a killed sweep resumed to the same
-//! rows, the summary counting what settled, bad files refused naming the field.
+//! rows, the summary counting what settled, the start, target and gains drawn, bad files refused
+//! naming the field.
 
 use parallel_npd::scene::{Roots, Source};
 use parallel_npd::sweep::platform::PlatformSweep;
@@ -96,6 +97,48 @@ fn the_draws_change_the_robot_and_the_estimate() -> TestResult {
     Ok(())
 }
 
+const POSES_AND_GAINS: &str = "[[vary]]\nparam = \"initial.offset\"\nlo = 0.005\nhi = 0.01\n\n\
+    [[vary]]\nparam = \"initial.psi\"\nlo = -0.1\nhi = 0.1\n\n\
+    [[vary]]\nparam = \"target.offset\"\nlo = 0.002\nhi = 0.004\n\n\
+    [[vary]]\nparam = \"target.psi\"\nlo = 0.05\nhi = 0.1\n\n\
+    [[vary]]\nparam = \"controller.kp_scale\"\nlo = 0.5\nhi = 2.0\n\n\
+    [[vary]]\nparam = \"controller.mu\"\nlo = 2.0\nhi = 10.0\n";
+
+#[test]
+fn the_draws_move_the_start_and_the_target_and_change_the_gains() -> TestResult {
+    let dir = scratch("poses");
+    let sweep = open(&sweep_file(&dir, POSES_AND_GAINS))?;
+    let base = open(&sweep_file(&dir, VARY))?.sample_scene(0)?.0;
+    for id in 0..4 {
+        let (p, v) = sweep.sample_scene(id)?;
+        let (x0, b0) = (p.x0(), base.x0());
+        let moved = ((x0[0] - b0[0]).powi(2) + (x0[1] - b0[1]).powi(2)).sqrt();
+        assert!(
+            (moved - v[0]).abs() < 1e-12,
+            "X(t0) moved {moved} m, drawn {}",
+            v[0]
+        );
+        assert!((x0[2] - b0[2] - v[1]).abs() < 1e-12);
+        // Every pose of the schedule moved alike.
+        for (a, b) in p.target().poses().iter().zip(base.target().poses()) {
+            let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+            assert!((d - v[2]).abs() < 1e-12 && (a[2] - b[2] - v[3]).abs() < 1e-12);
+        }
+        let c = &p.scene().controller;
+        let kp = match &c.kp {
+            Some(parallel_npd::scene::Diagonal::Entries(e)) => e.clone(),
+            other => return Err(format!("kp {other:?}").into()),
+        };
+        assert!((kp[0] / 2000.0 - v[4]).abs() < 1e-12 && (kp[2] / 4.0 - v[4]).abs() < 1e-12);
+        assert_eq!(c.mu, Some(v[5]));
+    }
+    let summary = sweep.execute(&dir.join("out"), 2, &())?;
+    eprintln!("{summary:?}");
+    assert_eq!(summary.done, 8);
+    assert_eq!(summary.faults, 0, "{summary:?}");
+    Ok(())
+}
+
 #[test]
 fn bad_sweep_files_are_refused_naming_the_field() {
     let dir = scratch("bad");
@@ -113,6 +156,14 @@ fn bad_sweep_files_are_refused_naming_the_field() {
             "vary[0].hi",
         ),
         ("", "vary"),
+        (
+            "[[vary]]\nparam = \"controller.omega\"\nlo = 10.0\nhi = 30.0\n",
+            "vary[0].param`: controller.omega: the scene's law (neural_pd) has no such gain",
+        ),
+        (
+            "[[vary]]\nparam = \"target.offset\"\nlo = -0.01\nhi = 0.01\n",
+            "vary[0].lo",
+        ),
     ] {
         let e = open(&sweep_file(&dir, vary))
             .err()

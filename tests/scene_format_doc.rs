@@ -80,7 +80,8 @@ fn every_platform_scene_and_sweep_key_is_on_the_platform_page() {
     let page = std::fs::read_to_string(root.join("docs/platform.md")).unwrap();
     let sources = [
         "src/scene/platform/spec.rs",
-        "src/sweep/platform.rs",
+        "src/sweep/platform/mod.rs",
+        "src/sweep/platform/draw.rs",
         "src/robot/platform.rs",
     ];
     // `PlatformBranch` is written as one table of a branch's fields and `attach`.

@@ -1,6 +1,7 @@
-//! Monte-Carlo sweeps of a platform-robot scene over the platform's geometry and inertia and
-//! the controller's estimate: its mass, inertia and centre of mass, the attachment points, the
-//! estimate's kinematic error. Each sample's draws come from `(seed, sample id)` alone (ChaCha8
+//! Monte-Carlo sweeps of a platform-robot scene over the platform's geometry and inertia, the
+//! controller's estimate, the start and the target, and the gains: its mass, inertia and centre
+//! of mass, the attachment points, the estimate's kinematic error, `X(t0)` and `X_d` moved and
+//! turned, `Kp` scaled, `mu`, `omega`. Each sample's draws come from `(seed, sample id)` alone (ChaCha8
 //! with the id as its stream), so the rows do not depend on the thread count; rows are appended
 //! and flushed one at a time (`rows.csv`), an interrupted sweep keeps them and `resume` skips
 //! them (`manifest.json` keeps the settings, so a resume of other settings is refused);
@@ -10,7 +11,6 @@ use super::{SweepError, wilson_interval};
 use crate::runner::{ModelKind, Observer};
 use crate::scene::platform::{PlatformPrepared, PlatformScene, PlatformSummary};
 use crate::scene::{SceneError, Source};
-use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -19,6 +19,11 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use std::sync::Mutex;
+
+mod draw;
+
+pub use draw::{PlatformParam, PlatformVary};
+use draw::{apply, check_vary, write_out_robot};
 
 /// A platform sweep file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -40,57 +45,6 @@ pub struct PlatformSweepFile {
     pub model: Option<String>,
     /// The swept parameters, each drawn uniformly in `[lo, hi]`.
     pub vary: Vec<PlatformVary>,
-}
-
-/// One swept parameter.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PlatformVary {
-    /// What it changes.
-    pub param: PlatformParam,
-    /// Lower end.
-    pub lo: f64,
-    /// Upper end.
-    pub hi: f64,
-}
-
-/// What a platform sweep can vary.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[non_exhaustive]
-pub enum PlatformParam {
-    /// The true platform's mass, kg.
-    #[serde(rename = "platform.mass")]
-    PlatformMass,
-    /// The true platform's inertia about its centre of mass, kg m^2.
-    #[serde(rename = "platform.inertia")]
-    PlatformInertia,
-    /// The true platform's centre of mass moved off its origin by this many m, in a random
-    /// direction.
-    #[serde(rename = "platform.com_offset")]
-    PlatformComOffset,
-    /// The true attachment points' distances from the platform's origin times this factor.
-    #[serde(rename = "robot.attach_scale")]
-    AttachScale,
-    /// The estimate's attachment points each moved by this many m, in random directions.
-    #[serde(rename = "estimate.attach")]
-    EstimateAttach,
-    /// The estimate's link lengths and attachment radii times `1 + v`.
-    #[serde(rename = "estimate.relative_error")]
-    EstimateRelativeError,
-}
-
-impl PlatformParam {
-    /// The name in files and CSV columns.
-    pub fn name(self) -> &'static str {
-        match self {
-            PlatformParam::PlatformMass => "platform.mass",
-            PlatformParam::PlatformInertia => "platform.inertia",
-            PlatformParam::PlatformComOffset => "platform.com_offset",
-            PlatformParam::AttachScale => "robot.attach_scale",
-            PlatformParam::EstimateAttach => "estimate.attach",
-            PlatformParam::EstimateRelativeError => "estimate.relative_error",
-        }
-    }
 }
 
 /// Whether the sweep file `source` is a platform sweep: its `scene` is a platform scene.
@@ -143,7 +97,7 @@ impl PlatformSweep {
                 ));
             }
         };
-        check_vary(&file.vary)?;
+        check_vary(&file.vary, &base)?;
         if let Some(d) = file.duration
             && !(d.is_finite() && d > 0.0)
         {
@@ -368,109 +322,6 @@ impl PlatformSweep {
         let fault = report.models[0].run.fault.as_ref().map_or("", |f| f.kind());
         cells.push(fault.to_string());
         Ok(cells.join(",") + "\n")
-    }
-}
-
-fn check_vary(vary: &[PlatformVary]) -> Result<(), SweepError> {
-    if vary.is_empty() {
-        return Err(SweepError::field("vary", "needs at least one parameter"));
-    }
-    for (i, v) in vary.iter().enumerate() {
-        let at = |f: &str| format!("vary[{i}].{f}");
-        if !(v.lo.is_finite() && v.hi.is_finite() && v.lo <= v.hi) {
-            return Err(SweepError::field(at("hi"), "needs finite lo <= hi"));
-        }
-        let positive = matches!(
-            v.param,
-            PlatformParam::PlatformMass
-                | PlatformParam::PlatformInertia
-                | PlatformParam::AttachScale
-        );
-        if positive && v.lo <= 0.0 {
-            return Err(SweepError::field(
-                at("lo"),
-                "must be > 0 for this parameter",
-            ));
-        }
-        if v.lo < 0.0
-            && matches!(
-                v.param,
-                PlatformParam::PlatformComOffset | PlatformParam::EstimateAttach
-            )
-        {
-            return Err(SweepError::field(at("lo"), "a distance (m): must be >= 0"));
-        }
-    }
-    Ok(())
-}
-
-/// Writes the base robot out in `scene` (a preset becomes its branches and platform), so that
-/// the draws can change it.
-fn write_out_robot(scene: &mut PlatformScene, base: &PlatformPrepared) {
-    let d = base.robot().description();
-    scene.robot.preset = None;
-    scene.robot.branches = Some(d.branches.clone());
-    scene.robot.platform = Some(d.platform.clone());
-    scene.robot.gravity = Some(d.gravity);
-    scene.robot.damping = Some(d.damping);
-}
-
-fn random_direction(rng: &mut ChaCha8Rng) -> Vector2<f64> {
-    let a = rng.random::<f64>() * std::f64::consts::TAU;
-    Vector2::new(a.cos(), a.sin())
-}
-
-/// One draw applied to `scene`.
-fn apply(scene: &mut PlatformScene, param: PlatformParam, value: f64, rng: &mut ChaCha8Rng) {
-    let robot = &mut scene.robot;
-    match param {
-        PlatformParam::PlatformMass => {
-            if let Some(p) = &mut robot.platform {
-                p.mass = value;
-            }
-        }
-        PlatformParam::PlatformInertia => {
-            if let Some(p) = &mut robot.platform {
-                p.inertia = value;
-            }
-        }
-        PlatformParam::PlatformComOffset => {
-            let d = value * random_direction(rng);
-            if let Some(p) = &mut robot.platform {
-                p.com = [d[0], d[1]];
-            }
-        }
-        PlatformParam::AttachScale => {
-            for b in robot.branches.iter_mut().flatten() {
-                b.attach = [b.attach[0] * value, b.attach[1] * value];
-            }
-        }
-        PlatformParam::EstimateAttach => {
-            let truth: Vec<[f64; 2]> = robot.branches.iter().flatten().map(|b| b.attach).collect();
-            let est = scene.estimate.get_or_insert_with(empty_estimate);
-            let moved = truth
-                .iter()
-                .map(|a| {
-                    let d = value * random_direction(rng);
-                    [a[0] + d[0], a[1] + d[1]]
-                })
-                .collect();
-            est.attach = Some(moved);
-        }
-        PlatformParam::EstimateRelativeError => {
-            scene
-                .estimate
-                .get_or_insert_with(empty_estimate)
-                .relative_error = Some(value);
-        }
-    }
-}
-
-fn empty_estimate() -> crate::scene::platform::PlatformEstimateSpec {
-    crate::scene::platform::PlatformEstimateSpec {
-        relative_error: None,
-        attach: None,
-        bases: None,
     }
 }
 
