@@ -7,13 +7,20 @@
 //! - [`Resolution::solve`] with torque limits and a one-sided preload (every drive kept loaded to
 //!   its side by at least `p` N m, as in antagonistic preloading against backlash): the exact
 //!   minimizer of `1/2 tau^T W tau` over `S^T tau = F` and the bounds, by Newton's method on the
-//!   two task-space multipliers of its dual (the dual is concave and piecewise quadratic in 2
+//!   task-space multipliers of its dual (the dual is concave and piecewise quadratic in 2
 //!   unknowns; Newton ends on the right piece, where its step is exact). A force the bounds
 //!   cannot produce is reported with the direction and the margin by which it is out of reach,
-//!   never clipped silently.
+//!   never clipped silently;
+//! - [`Resolution::min_norm_platform`] and [`Resolution::solve_platform`]: the same for a
+//!   platform robot, `S` of k x 3 and a wrench `F` (3 multipliers).
+//!
+//! The settings (weights, limits, preload) do not depend on the task dimension; the solver
+//! (`dual`) is written once for any.
 
-use crate::robot::{ActuationJacobian, MAX_BRANCHES};
-use nalgebra::{Matrix2, Vector2};
+mod dual;
+
+use crate::robot::{ActuationJacobian, MAX_BRANCHES, TaskMatrix};
+use nalgebra::{Vector2, Vector3};
 
 /// Why no torque produces the force.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -25,15 +32,16 @@ pub enum ResolutionError {
     /// The force is outside what the bounds allow: along the unit direction `direction` it
     /// asks `asked` N (or N m) where at most `reachable` can be produced.
     #[error(
-        "the force ({:.4}, {:.4}) is out of reach of the torque bounds: along ({:.3}, {:.3}) it \
-         asks {asked:.4} where at most {reachable:.4} can be produced",
-        force[0], force[1], direction[0], direction[1]
+        "the force {} is out of reach of the torque bounds: along {} it asks {asked:.4} where at \
+         most {reachable:.4} can be produced",
+        listed(force, 4),
+        listed(direction, 3)
     )]
     Infeasible {
-        /// The force asked.
-        force: [f64; 2],
+        /// The force asked (2 values for a point robot, 3 for a platform's wrench).
+        force: Vec<f64>,
         /// The unit direction along which it is out of reach.
-        direction: [f64; 2],
+        direction: Vec<f64>,
         /// `direction . F`.
         asked: f64,
         /// The largest `direction . S^T tau` the bounds allow.
@@ -47,6 +55,12 @@ pub enum ResolutionError {
         /// Why.
         reason: String,
     },
+}
+
+/// `(a, b, ...)` with `digits` decimals.
+fn listed(v: &[f64], digits: usize) -> String {
+    let parts: Vec<String> = v.iter().map(|x| format!("{x:.digits$}")).collect();
+    format!("({})", parts.join(", "))
 }
 
 fn setting(field: &'static str, reason: impl Into<String>) -> ResolutionError {
@@ -147,18 +161,6 @@ impl Resolution {
             .collect())
     }
 
-    /// `S` with a row per drive and room in `tau` for every drive's torque.
-    fn check_sizes(&self, s: &ActuationJacobian, tau: &[f64]) -> Result<(), ResolutionError> {
-        self.check_len("S rows", s.m())?;
-        if tau.len() < self.m {
-            return Err(setting(
-                "tau",
-                format!("needs {} entries, got {}", self.m, tau.len()),
-            ));
-        }
-        Ok(())
-    }
-
     fn check_len(&self, field: &'static str, n: usize) -> Result<(), ResolutionError> {
         if n != self.m {
             return Err(setting(field, format!("needs {} entries, got {n}", self.m)));
@@ -184,26 +186,8 @@ impl Resolution {
         f: &Vector2<f64>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError> {
-        self.check_sizes(s, tau)?;
-        let lambda = self
-            .gram(s, &[true; MAX_BRANCHES])?
-            .try_inverse()
-            .ok_or(ResolutionError::Singular)?
-            * f;
-        for (i, t) in tau.iter_mut().enumerate().take(self.m) {
-            *t = s.row(i).dot(&lambda.transpose()) / self.weights[i];
-        }
-        Ok(())
-    }
-
-    /// `sum over the free drives of s_i s_i^T / w_i`: the dual's curvature.
-    fn gram(&self, s: &ActuationJacobian, free: &[bool]) -> Result<Matrix2<f64>, ResolutionError> {
-        let mut g = Matrix2::zeros();
-        for i in (0..self.m).filter(|i| free[*i]) {
-            let r = s.row(i).transpose();
-            g += r * r.transpose() / self.weights[i];
-        }
-        Ok(g)
+        let (rows, n) = point_rows(s);
+        self.min_norm_rows(&rows[..n], f, tau)
     }
 
     /// The torque of least weighted norm that produces `F` within the bounds, into `tau`;
@@ -214,157 +198,69 @@ impl Resolution {
         f: &Vector2<f64>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError> {
-        self.check_sizes(s, tau)?;
-        if !f.iter().all(|v| v.is_finite()) {
-            return Err(setting("force", "must be finite"));
-        }
-        // Without limits or a preload the optimum is the closed form.
-        if self.preload.is_none() && self.limits[..self.m].iter().all(|l| l.is_infinite()) {
-            return self.min_norm(s, f, tau);
-        }
-        for i in 0..self.m {
-            let (lo, hi) = self.bounds(i);
-            if lo > hi {
-                let p = self.preload.map_or(0.0, |(_, p)| p);
-                return Err(setting(
-                    "preload",
-                    format!(
-                        "drive {}: a preload of {p} N m is above its limit of {} N m",
-                        i + 1,
-                        self.limits[i]
-                    ),
-                ));
-            }
-        }
-        self.check_reachable(s, f)?;
-        let mut lambda = self
-            .gram(s, &[true; MAX_BRANCHES])?
-            .try_inverse()
-            .ok_or(ResolutionError::Singular)?
-            * f;
-        for _ in 0..(8 * MAX_BRANCHES + 16) {
-            let free = self.torques_at(s, &lambda, tau);
-            let r = f - s.st_mul(&tau[..self.m]);
-            let tol = 1e-12 * (1.0 + f.norm()) * (1.0 + s.sts().norm());
-            if r.norm() <= tol {
-                return Ok(());
-            }
-            lambda = self.newton_step(s, f, &lambda, &r, &free, tau)?;
-        }
-        // The bounds contain a torque for F (checked above), so Newton has reached its piece;
-        // what is left is round-off of the last step.
-        self.torques_at(s, &lambda, tau);
-        Ok(())
+        let (rows, n) = point_rows(s);
+        self.solve_rows(&rows[..n], f, tau)
     }
 
-    /// `tau(lambda)`: each drive at `s_i . lambda / w_i`, clamped to its bounds; which are free.
-    fn torques_at(
+    /// As [`Resolution::min_norm`] for a platform robot: `S` its k x 3 actuated rows (see
+    /// [`crate::robot::PlatformMotion::s`]), `F` a wrench on the platform (N, N, N m).
+    pub fn min_norm_platform(
         &self,
-        s: &ActuationJacobian,
-        lambda: &Vector2<f64>,
+        s: &TaskMatrix,
+        f: &Vector3<f64>,
         tau: &mut [f64],
-    ) -> [bool; MAX_BRANCHES] {
-        let mut free = [false; MAX_BRANCHES];
-        for i in 0..self.m {
-            let (lo, hi) = self.bounds(i);
-            let t = s.row(i).dot(&lambda.transpose()) / self.weights[i];
-            tau[i] = t.clamp(lo, hi);
-            free[i] = t > lo && t < hi;
-        }
-        free
-    }
-
-    /// The dual `g(lambda) = lambda . F + sum_i (w_i/2 tau_i^2 - tau_i s_i . lambda)` at the
-    /// box-clamped minimizer `tau(lambda)`: concave, piecewise quadratic, its gradient
-    /// `F - S^T tau(lambda)`.
-    fn dual(
-        &self,
-        s: &ActuationJacobian,
-        f: &Vector2<f64>,
-        lambda: &Vector2<f64>,
-        tau: &mut [f64],
-    ) -> f64 {
-        self.torques_at(s, lambda, tau);
-        let mut g = lambda.dot(f);
-        for (i, t) in tau.iter().enumerate().take(self.m) {
-            g += 0.5 * self.weights[i] * t * t - t * s.row(i).dot(&lambda.transpose());
-        }
-        g
-    }
-
-    /// One damped Newton step on the dual from `lambda` with residual `r`: the free drives'
-    /// curvature (regularized when fewer than two of them span the plane), halved until the
-    /// dual rises.
-    fn newton_step(
-        &self,
-        s: &ActuationJacobian,
-        f: &Vector2<f64>,
-        lambda: &Vector2<f64>,
-        r: &Vector2<f64>,
-        free: &[bool],
-        tau: &mut [f64],
-    ) -> Result<Vector2<f64>, ResolutionError> {
-        let g = self.gram(s, free)?;
-        let scale = self
-            .gram(s, &[true; MAX_BRANCHES])?
-            .norm()
-            .max(f64::MIN_POSITIVE);
-        let step = match g
-            .try_inverse()
-            .filter(|_| g.determinant().abs() > 1e-12 * scale * scale)
-        {
-            Some(inv) => inv * r,
-            None => (g + Matrix2::identity() * 1e-6 * scale)
-                .try_inverse()
-                .map_or(*r / scale, |i| i * r),
-        };
-        let g0 = self.dual(s, f, lambda, tau);
-        let mut alpha = 1.0;
-        for _ in 0..60 {
-            let next = lambda + alpha * step;
-            if self.dual(s, f, &next, tau) >= g0 - 1e-15 * g0.abs() {
-                return Ok(next);
-            }
-            alpha *= 0.5;
-        }
-        Ok(lambda + alpha * step)
-    }
-
-    /// `F` within the zonotope `{S^T tau : tau within the bounds}`, checked along the normals
-    /// of its edges (each perpendicular to one drive's row of `S`): the support function along
-    /// a direction `d` is `sum_i max(d . s_i lo_i, d . s_i hi_i)`.
-    fn check_reachable(
-        &self,
-        s: &ActuationJacobian,
-        f: &Vector2<f64>,
     ) -> Result<(), ResolutionError> {
-        for i in 0..self.m {
-            let r = s.row(i);
-            let n = Vector2::new(-r[1], r[0]);
-            let len = n.norm();
-            if len == 0.0 {
-                continue;
-            }
-            for d in [n / len, -n / len] {
-                let reachable: f64 = (0..self.m)
-                    .map(|j| {
-                        let (lo, hi) = self.bounds(j);
-                        let k = s.row(j).dot(&d.transpose());
-                        (k * lo).max(k * hi)
-                    })
-                    .sum();
-                let asked = d.dot(f);
-                let tol = 1e-12 * (1.0 + asked.abs() + reachable.abs());
-                if asked > reachable + tol {
-                    return Err(ResolutionError::Infeasible {
-                        force: [f[0], f[1]],
-                        direction: [d[0], d[1]],
-                        asked,
-                        reachable,
-                    });
-                }
-            }
-        }
-        Ok(())
+        let (rows, n) = platform_rows(s)?;
+        self.min_norm_rows(&rows[..n], f, tau)
     }
+
+    /// As [`Resolution::solve`] for a platform robot's `S` (k x 3) and wrench `F`.
+    pub fn solve_platform(
+        &self,
+        s: &TaskMatrix,
+        f: &Vector3<f64>,
+        tau: &mut [f64],
+    ) -> Result<(), ResolutionError> {
+        let (rows, n) = platform_rows(s)?;
+        self.solve_rows(&rows[..n], f, tau)
+    }
+
+    /// The sides a preload loads on a platform robot: the signs of the all-ones torque
+    /// projected onto the null space of `S^T` (for the 4-RRR its one internal force, up to its
+    /// sign).
+    pub fn platform_null_space_sides(s: &TaskMatrix) -> Result<Vec<f64>, ResolutionError> {
+        let k = s.nrows();
+        let ones = nalgebra::DVector::from_element(k, 1.0);
+        let forced = crate::robot::pinv_transpose_mul(s, &s.tr_mul(&ones))
+            .map_err(|_| ResolutionError::Singular)?;
+        Ok((ones - forced)
+            .iter()
+            .map(|v| if *v < 0.0 { -1.0 } else { 1.0 })
+            .collect())
+    }
+}
+
+/// The rows of a point robot's `S`, and how many.
+fn point_rows(s: &ActuationJacobian) -> ([Vector2<f64>; MAX_BRANCHES], usize) {
+    let mut rows = [Vector2::zeros(); MAX_BRANCHES];
+    let n = s.m().min(MAX_BRANCHES);
+    for (i, r) in rows.iter_mut().enumerate().take(n) {
+        *r = s.row(i).transpose();
+    }
+    (rows, n)
+}
+
+/// The rows of a platform robot's `S` (k x 3), and how many.
+fn platform_rows(s: &TaskMatrix) -> Result<([Vector3<f64>; MAX_BRANCHES], usize), ResolutionError> {
+    if s.nrows() > MAX_BRANCHES {
+        return Err(setting(
+            "S rows",
+            format!("at most {MAX_BRANCHES} drives, got {}", s.nrows()),
+        ));
+    }
+    let mut rows = [Vector3::zeros(); MAX_BRANCHES];
+    for (i, r) in rows.iter_mut().enumerate().take(s.nrows()) {
+        *r = s.row(i).transpose();
+    }
+    Ok((rows, s.nrows()))
 }

@@ -1,0 +1,266 @@
+//! The solver behind [`Resolution`] for any task dimension `D` (2 for a point robot's `F`, 3
+//! for a platform's wrench): `S` given by its rows `s_i` (one per drive, `D` values), the
+//! closed-form weighted least norm, and the exact bounded minimizer by Newton's method on the
+//! `D` multipliers of the dual (concave, piecewise quadratic; Newton ends on the right piece,
+//! where its step is exact).
+
+use super::{Resolution, ResolutionError, setting};
+use crate::robot::MAX_BRANCHES;
+use nalgebra::{Const, DimMin, SMatrix, SVector};
+
+impl Resolution {
+    /// Rows for every drive and room in `tau` for every drive's torque.
+    fn check_rows(&self, rows: usize, tau: &[f64]) -> Result<(), ResolutionError> {
+        self.check_len("S rows", rows)?;
+        if tau.len() < self.m {
+            return Err(setting(
+                "tau",
+                format!("needs {} entries, got {}", self.m, tau.len()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// `tau = W^-1 S (S^T W^-1 S)^-1 F` from the rows of `S`.
+    pub(super) fn min_norm_rows<const D: usize>(
+        &self,
+        rows: &[SVector<f64, D>],
+        f: &SVector<f64, D>,
+        tau: &mut [f64],
+    ) -> Result<(), ResolutionError>
+    where
+        Const<D>: DimMin<Const<D>, Output = Const<D>>,
+    {
+        self.check_rows(rows.len(), tau)?;
+        let lambda = self
+            .gram(rows, &[true; MAX_BRANCHES])
+            .try_inverse()
+            .ok_or(ResolutionError::Singular)?
+            * f;
+        for (i, t) in tau.iter_mut().enumerate().take(self.m) {
+            *t = rows[i].dot(&lambda) / self.weights[i];
+        }
+        Ok(())
+    }
+
+    /// `sum over the free drives of s_i s_i^T / w_i`: the dual's curvature.
+    fn gram<const D: usize>(&self, rows: &[SVector<f64, D>], free: &[bool]) -> SMatrix<f64, D, D> {
+        let mut g = SMatrix::<f64, D, D>::zeros();
+        for i in (0..self.m).filter(|i| free[*i]) {
+            g += rows[i] * rows[i].transpose() / self.weights[i];
+        }
+        g
+    }
+
+    /// `S^T tau`.
+    fn force_of<const D: usize>(&self, rows: &[SVector<f64, D>], tau: &[f64]) -> SVector<f64, D> {
+        rows.iter()
+            .zip(tau)
+            .take(self.m)
+            .fold(SVector::zeros(), |f, (r, t)| f + r * *t)
+    }
+
+    /// The bounded minimizer from the rows of `S` (see [`Resolution::solve`]).
+    pub(super) fn solve_rows<const D: usize>(
+        &self,
+        rows: &[SVector<f64, D>],
+        f: &SVector<f64, D>,
+        tau: &mut [f64],
+    ) -> Result<(), ResolutionError>
+    where
+        Const<D>: DimMin<Const<D>, Output = Const<D>>,
+    {
+        self.check_rows(rows.len(), tau)?;
+        if !f.iter().all(|v| v.is_finite()) {
+            return Err(setting("force", "must be finite"));
+        }
+        // Without limits or a preload the optimum is the closed form.
+        if self.preload.is_none() && self.limits[..self.m].iter().all(|l| l.is_infinite()) {
+            return self.min_norm_rows(rows, f, tau);
+        }
+        self.check_bounds()?;
+        self.check_reachable(rows, f)?;
+        let mut lambda = self
+            .gram(rows, &[true; MAX_BRANCHES])
+            .try_inverse()
+            .ok_or(ResolutionError::Singular)?
+            * f;
+        // `|S^T S|`, the scale of the residual's round-off.
+        let sts = rows
+            .iter()
+            .take(self.m)
+            .fold(SMatrix::<f64, D, D>::zeros(), |g, r| g + r * r.transpose())
+            .norm();
+        for _ in 0..(8 * MAX_BRANCHES + 16) {
+            let free = self.torques_at(rows, &lambda, tau);
+            let r = f - self.force_of(rows, tau);
+            let tol = 1e-12 * (1.0 + f.norm()) * (1.0 + sts);
+            if r.norm() <= tol {
+                return Ok(());
+            }
+            lambda = self.newton_step(rows, f, &lambda, &r, &free, tau);
+        }
+        // The bounds contain a torque for F (checked above), so Newton has reached its piece;
+        // what is left is round-off of the last step.
+        self.torques_at(rows, &lambda, tau);
+        Ok(())
+    }
+
+    /// Every drive's bounds are an interval (a preload below its limit).
+    fn check_bounds(&self) -> Result<(), ResolutionError> {
+        for i in 0..self.m {
+            let (lo, hi) = self.bounds(i);
+            if lo > hi {
+                let p = self.preload.map_or(0.0, |(_, p)| p);
+                return Err(setting(
+                    "preload",
+                    format!(
+                        "drive {}: a preload of {p} N m is above its limit of {} N m",
+                        i + 1,
+                        self.limits[i]
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// `tau(lambda)`: each drive at `s_i . lambda / w_i`, clamped to its bounds; which are free.
+    fn torques_at<const D: usize>(
+        &self,
+        rows: &[SVector<f64, D>],
+        lambda: &SVector<f64, D>,
+        tau: &mut [f64],
+    ) -> [bool; MAX_BRANCHES] {
+        let mut free = [false; MAX_BRANCHES];
+        for i in 0..self.m {
+            let (lo, hi) = self.bounds(i);
+            let t = rows[i].dot(lambda) / self.weights[i];
+            tau[i] = t.clamp(lo, hi);
+            free[i] = t > lo && t < hi;
+        }
+        free
+    }
+
+    /// The dual `g(lambda) = lambda . F + sum_i (w_i/2 tau_i^2 - tau_i s_i . lambda)` at the
+    /// box-clamped minimizer `tau(lambda)`: concave, piecewise quadratic, its gradient
+    /// `F - S^T tau(lambda)`.
+    fn dual<const D: usize>(
+        &self,
+        rows: &[SVector<f64, D>],
+        f: &SVector<f64, D>,
+        lambda: &SVector<f64, D>,
+        tau: &mut [f64],
+    ) -> f64 {
+        self.torques_at(rows, lambda, tau);
+        let mut g = lambda.dot(f);
+        for (i, t) in tau.iter().enumerate().take(self.m) {
+            g += 0.5 * self.weights[i] * t * t - t * rows[i].dot(lambda);
+        }
+        g
+    }
+
+    /// One damped Newton step on the dual from `lambda` with residual `r`: the free drives'
+    /// curvature (regularized when fewer than `D` of them span the task space), halved until
+    /// the dual rises.
+    fn newton_step<const D: usize>(
+        &self,
+        rows: &[SVector<f64, D>],
+        f: &SVector<f64, D>,
+        lambda: &SVector<f64, D>,
+        r: &SVector<f64, D>,
+        free: &[bool],
+        tau: &mut [f64],
+    ) -> SVector<f64, D>
+    where
+        Const<D>: DimMin<Const<D>, Output = Const<D>>,
+    {
+        let g = self.gram(rows, free);
+        let scale = self
+            .gram(rows, &[true; MAX_BRANCHES])
+            .norm()
+            .max(f64::MIN_POSITIVE);
+        let well_posed = g.determinant().abs() > 1e-12 * scale.powi(D as i32);
+        let step = match g.try_inverse().filter(|_| well_posed) {
+            Some(inv) => inv * r,
+            None => (g + SMatrix::<f64, D, D>::identity() * 1e-6 * scale)
+                .try_inverse()
+                .map_or(*r / scale, |i| i * r),
+        };
+        let g0 = self.dual(rows, f, lambda, tau);
+        let mut alpha = 1.0;
+        for _ in 0..60 {
+            let next = lambda + step * alpha;
+            if self.dual(rows, f, &next, tau) >= g0 - 1e-15 * g0.abs() {
+                return next;
+            }
+            alpha *= 0.5;
+        }
+        lambda + step * alpha
+    }
+
+    /// `F` within the zonotope `{S^T tau : tau within the bounds}`, checked along the normals
+    /// of its facets (perpendicular to one drive's row for `D = 2`, to two drives' rows for
+    /// `D = 3`): the support function along a direction `d` is
+    /// `sum_i max(d . s_i lo_i, d . s_i hi_i)`.
+    fn check_reachable<const D: usize>(
+        &self,
+        rows: &[SVector<f64, D>],
+        f: &SVector<f64, D>,
+    ) -> Result<(), ResolutionError> {
+        let mut result = Ok(());
+        for_each_facet_normal(&rows[..self.m], |n| {
+            let len = n.norm();
+            if len == 0.0 || result.is_err() {
+                return;
+            }
+            for d in [n / len, -n / len] {
+                let reachable: f64 = (0..self.m)
+                    .map(|j| {
+                        let (lo, hi) = self.bounds(j);
+                        let k = rows[j].dot(&d);
+                        (k * lo).max(k * hi)
+                    })
+                    .sum();
+                let asked = d.dot(f);
+                let tol = 1e-12 * (1.0 + asked.abs() + reachable.abs());
+                if asked > reachable + tol {
+                    result = Err(ResolutionError::Infeasible {
+                        force: f.iter().copied().collect(),
+                        direction: d.iter().copied().collect(),
+                        asked,
+                        reachable,
+                    });
+                    return;
+                }
+            }
+        });
+        result
+    }
+}
+
+/// Calls `visit` with the normal of every facet the rows span: the perpendicular of each row
+/// in the plane, the cross product of each pair in space.
+fn for_each_facet_normal<const D: usize>(
+    rows: &[SVector<f64, D>],
+    mut visit: impl FnMut(SVector<f64, D>),
+) {
+    match D {
+        2 => {
+            for r in rows {
+                visit(SVector::from_fn(|k, _| if k == 0 { -r[1] } else { r[0] }));
+            }
+        }
+        3 => {
+            for (i, a) in rows.iter().enumerate() {
+                for b in &rows[i + 1..] {
+                    visit(SVector::from_fn(|k, _| {
+                        let (p, q) = ((k + 1) % 3, (k + 2) % 3);
+                        a[p] * b[q] - a[q] * b[p]
+                    }));
+                }
+            }
+        }
+        _ => {}
+    }
+}
