@@ -14,12 +14,15 @@
 //!   `m, m r_x, m r_y, J`).
 //!
 //! With a perfect model each error obeys `e'' + 2 zeta omega e' + omega^2 e = 0` per coordinate
-//! (rad on the angle row, m on the others).
+//! (rad on the angle row, m on the others). `with_resolution` distributes the wrench within
+//! torque limits and a one-sided preload instead ([`Resolution::solve_platform`]); a wrench out
+//! of their reach falls back to least norm, which the runner's torque limits clip.
 
 use super::platform::{PlatformLaw, PlatformObservation, write_torques};
 use super::{ControlError, GainRule};
 use crate::model::{
-    PlatformRegressor, PlatformTaskSpace, platform_parameters, platform_task_space_from,
+    PlatformRegressor, PlatformTaskSpace, Resolution, ResolutionError, platform_parameters,
+    platform_task_space_from,
 };
 use crate::robot::{PlatformMotion, PlatformPose, PlatformRobot, pinv_transpose_mul};
 use nalgebra::{Matrix3, Vector3};
@@ -31,11 +34,70 @@ struct AtState {
     w_dot: crate::robot::TaskMatrix,
 }
 
-fn at_state(robot: &PlatformRobot, obs: &PlatformObservation) -> Result<AtState, ControlError> {
-    let motion = robot.ik(&obs.x)?;
-    let w_dot = robot.w_dot_at(&motion, &obs.x, &obs.xdot)?;
-    let ts = platform_task_space_from(robot, &motion, &w_dot, &obs.x, &obs.xdot);
-    Ok(AtState { ts, motion, w_dot })
+/// The estimated robot a platform law computes with, and how it resolves wrenches.
+#[derive(Debug, Clone)]
+struct Estimated {
+    robot: PlatformRobot,
+    /// `None`: least norm.
+    resolution: Option<Resolution>,
+}
+
+impl Estimated {
+    fn new(robot: PlatformRobot) -> Self {
+        Self {
+            robot,
+            resolution: None,
+        }
+    }
+
+    fn with_resolution(mut self, resolution: Resolution) -> Result<Self, ControlError> {
+        if resolution.actuators() != self.robot.k() {
+            return Err(ControlError::Setting {
+                field: "resolution",
+                reason: format!(
+                    "is for {} actuators, the robot has {}",
+                    resolution.actuators(),
+                    self.robot.k()
+                ),
+            });
+        }
+        self.resolution = Some(resolution);
+        Ok(self)
+    }
+
+    fn at(&self, obs: &PlatformObservation) -> Result<AtState, ControlError> {
+        let robot = &self.robot;
+        let motion = robot.ik(&obs.x)?;
+        let w_dot = robot.w_dot_at(&motion, &obs.x, &obs.xdot)?;
+        let ts = platform_task_space_from(robot, &motion, &w_dot, &obs.x, &obs.xdot);
+        Ok(AtState { ts, motion, w_dot })
+    }
+
+    /// Torques into `tau` that produce the wrench `f` through `S-hat`: the resolution's, or
+    /// least norm (also for a wrench its bounds cannot produce).
+    fn resolve(&self, at: &AtState, f: &Vector3<f64>, tau: &mut [f64]) -> Result<(), ControlError> {
+        if let Some(r) = &self.resolution {
+            match r.solve_platform(&at.motion.s, f, tau) {
+                Err(ResolutionError::Infeasible { .. }) => {}
+                other => return Ok(other?),
+            }
+        }
+        write_torques(tau, &pinv_transpose_mul(&at.motion.s, f)?);
+        Ok(())
+    }
+}
+
+/// `with_resolution` of a law holding an [`Estimated`].
+macro_rules! with_resolution {
+    () => {
+        /// Resolving wrenches with `resolution` (torque limits, a one-sided preload, weights;
+        /// see [`Resolution::solve_platform`]) instead of least norm; a wrench out of its reach
+        /// falls back to least norm, which the runner's torque limits clip and count.
+        pub fn with_resolution(mut self, resolution: Resolution) -> Result<Self, ControlError> {
+            self.model = self.model.with_resolution(resolution)?;
+            Ok(self)
+        }
+    };
 }
 
 /// `(omega^2 M-hat(x_d), 2 zeta omega M-hat(x_d))`: the force-unit gains of the rule at rest
@@ -50,15 +112,10 @@ fn force_gains(
     Ok((ts.m * w * w, ts.m * (2.0 * z * w)))
 }
 
-fn resolve(at: &AtState, f: &Vector3<f64>, tau: &mut [f64]) -> Result<(), ControlError> {
-    write_torques(tau, &pinv_transpose_mul(&at.motion.s, f)?);
-    Ok(())
-}
-
 /// Computed torque on a platform robot with the estimated model.
 #[derive(Debug, Clone)]
 pub struct PlatformComputedTorque {
-    estimated: PlatformRobot,
+    model: Estimated,
     kp: f64,
     kd: f64,
 }
@@ -69,16 +126,18 @@ impl PlatformComputedTorque {
     pub fn new(estimated: PlatformRobot, rule: GainRule) -> Self {
         let (w, z) = (rule.omega(), rule.zeta());
         Self {
-            estimated,
+            model: Estimated::new(estimated),
             kp: w * w,
             kd: 2.0 * z * w,
         }
     }
+
+    with_resolution!();
 }
 
 impl PlatformLaw for PlatformComputedTorque {
     fn actuators(&self) -> usize {
-        self.estimated.k()
+        self.model.robot.k()
     }
     fn torque(
         &self,
@@ -86,19 +145,19 @@ impl PlatformLaw for PlatformComputedTorque {
         _state: &[f64],
         tau: &mut [f64],
     ) -> Result<(), ControlError> {
-        let at = at_state(&self.estimated, obs)?;
+        let at = self.model.at(obs)?;
         let r = &obs.reference;
         let a = r.xddot + self.kd * (r.xdot - obs.xdot) + self.kp * obs.x_tilde();
         let ts = &at.ts;
         let f = ts.m * a + ts.c * obs.xdot + ts.g - ts.damping_force;
-        resolve(&at, &f, tau)
+        self.model.resolve(&at, &f, tau)
     }
 }
 
 /// Augmented PD on a platform robot with the estimated model.
 #[derive(Debug, Clone)]
 pub struct PlatformAugmentedPd {
-    estimated: PlatformRobot,
+    model: Estimated,
     kp: Matrix3<f64>,
     kd: Matrix3<f64>,
 }
@@ -111,13 +170,19 @@ impl PlatformAugmentedPd {
         x_d: &PlatformPose,
     ) -> Result<Self, ControlError> {
         let (kp, kd) = force_gains(&estimated, &rule, x_d)?;
-        Ok(Self { estimated, kp, kd })
+        Ok(Self {
+            model: Estimated::new(estimated),
+            kp,
+            kd,
+        })
     }
+
+    with_resolution!();
 }
 
 impl PlatformLaw for PlatformAugmentedPd {
     fn actuators(&self) -> usize {
-        self.estimated.k()
+        self.model.robot.k()
     }
     fn torque(
         &self,
@@ -125,13 +190,13 @@ impl PlatformLaw for PlatformAugmentedPd {
         _state: &[f64],
         tau: &mut [f64],
     ) -> Result<(), ControlError> {
-        let at = at_state(&self.estimated, obs)?;
+        let at = self.model.at(obs)?;
         let r = &obs.reference;
         let ts = &at.ts;
         let f = ts.m * r.xddot + ts.c * r.xdot + ts.g - ts.damping_force
             + self.kp * obs.x_tilde()
             + self.kd * (r.xdot - obs.xdot);
-        resolve(&at, &f, tau)
+        self.model.resolve(&at, &f, tau)
     }
 }
 
@@ -139,7 +204,7 @@ impl PlatformLaw for PlatformAugmentedPd {
 /// the parameter estimate `theta-hat`, starting at the estimated robot's own.
 #[derive(Debug, Clone)]
 pub struct PlatformSlotineLi {
-    estimated: PlatformRobot,
+    model: Estimated,
     k_d: Matrix3<f64>,
     lambda: f64,
     /// `Gamma`'s diagonal, one per parameter.
@@ -171,7 +236,7 @@ impl PlatformSlotineLi {
             .map(|t| gamma * t.abs().max(floor).powi(2))
             .collect();
         Ok(Self {
-            estimated,
+            model: Estimated::new(estimated),
             k_d,
             lambda: rule.omega() / (2.0 * rule.zeta()),
             gamma,
@@ -179,18 +244,20 @@ impl PlatformSlotineLi {
         })
     }
 
+    with_resolution!();
+
     /// `(Y, s)` at the observation.
     fn regressor(
         &self,
         obs: &PlatformObservation,
     ) -> Result<(AtState, PlatformRegressor, Vector3<f64>), ControlError> {
-        let at = at_state(&self.estimated, obs)?;
+        let at = self.model.at(obs)?;
         let r = &obs.reference;
         let (e, e_dot) = (obs.x_tilde(), r.xdot - obs.xdot);
         let xr_dot = r.xdot + self.lambda * e;
         let xr_ddot = r.xddot + self.lambda * e_dot;
         let y = PlatformRegressor::at(
-            &self.estimated,
+            &self.model.robot,
             &at.motion,
             &at.w_dot,
             &obs.x,
@@ -203,7 +270,7 @@ impl PlatformSlotineLi {
 
 impl PlatformLaw for PlatformSlotineLi {
     fn actuators(&self) -> usize {
-        self.estimated.k()
+        self.model.robot.k()
     }
     fn state_dim(&self) -> usize {
         self.initial.len()
@@ -220,7 +287,7 @@ impl PlatformLaw for PlatformSlotineLi {
         let (at, y, s) = self.regressor(obs)?;
         // The joint damping is known: compensated as the other laws do.
         let f = y.times(theta) + self.k_d * s - at.ts.damping_force;
-        resolve(&at, &f, tau)
+        self.model.resolve(&at, &f, tau)
     }
     fn rate(
         &self,

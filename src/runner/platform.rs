@@ -51,6 +51,8 @@ pub struct PlatformRun {
     pub fault: Option<Fault>,
     /// Whether the observer asked it to stop before its end (the samples up to there kept).
     pub interrupted: bool,
+    /// Steps whose torques the torque limits clipped.
+    pub saturated_samples: u64,
 }
 
 /// What a run's loop needs from a plant.
@@ -173,6 +175,9 @@ pub struct PlatformRunSettings {
     /// What the law measures instead of the true state (none: ideal sensing); the samples
     /// record the truth.
     pub sensing: Option<PlatformSensingSpec>,
+    /// `|tau_i| <= limit_i` (N m, one per actuator, > 0): the law's torques clipped to them
+    /// before they act (none: unlimited); the samples record the clipped torques.
+    pub torque_limits: Option<Vec<f64>>,
 }
 
 impl PlatformRunSettings {
@@ -187,6 +192,7 @@ impl PlatformRunSettings {
             limits: Limits::default(),
             disturbances: super::Disturbances::default(),
             sensing: None,
+            torque_limits: None,
         }
     }
 
@@ -213,6 +219,17 @@ impl PlatformRunSettings {
         }
         if !self.x0.iter().all(|v| v.is_finite()) {
             return Err(setting("x0", "the initial pose must be finite (m, m, rad)"));
+        }
+        if let Some(l) = &self.torque_limits
+            && (l.len() != robot.k() || l.iter().any(|v| v.is_nan() || *v <= 0.0))
+        {
+            return Err(setting(
+                "torque_limits",
+                format!(
+                    "needs {} values > 0 N m, one per actuator, got {l:?}",
+                    robot.k()
+                ),
+            ));
         }
         if law.actuators() != robot.k() {
             return Err(setting(
@@ -339,12 +356,14 @@ impl Loop<'_> {
         let mut samples = Vec::with_capacity(steps as usize + 1);
         let mut loop_gap = 0.0;
         let mut payload = 0.0;
+        let mut saturated = 0;
         for step in 0..=steps {
             let t = step as f64 * dt;
             let obs = match self.control_step(plant, t, &mut state, &mut rate, &mut tau) {
                 Ok(obs) => obs,
-                Err(fault) => return stopped(samples, fault),
+                Err(fault) => return stopped(samples, fault, saturated),
             };
+            saturated += u64::from(self.clip(&mut tau));
             samples.push(PlatformSample {
                 t,
                 x: obs.x,
@@ -357,7 +376,7 @@ impl Loop<'_> {
                 state: state.clone(),
             });
             if let Err(fault) = check_limits(plant.robot(), &obs, loop_gap, &settings.limits) {
-                return stopped(samples, fault);
+                return stopped(samples, fault, saturated);
             }
             if step == steps {
                 break;
@@ -369,12 +388,13 @@ impl Loop<'_> {
                         samples,
                         fault: None,
                         interrupted: true,
+                        saturated_samples: saturated,
                     };
                 }
             }
             match self.advance(plant, t, &tau, &mut payload) {
                 Ok(gap) => loop_gap = gap,
-                Err(fault) => return stopped(samples, fault),
+                Err(fault) => return stopped(samples, fault, saturated),
             }
             for (w, r) in state.iter_mut().zip(&rate) {
                 *w += dt * r;
@@ -385,7 +405,23 @@ impl Loop<'_> {
             samples,
             fault: None,
             interrupted: false,
+            saturated_samples: saturated,
         }
+    }
+
+    /// The torques clipped to the settings' limits; whether any was.
+    fn clip(&self, tau: &mut [f64]) -> bool {
+        let Some(limits) = &self.settings.torque_limits else {
+            return false;
+        };
+        let mut clipped = false;
+        for (t, l) in tau.iter_mut().zip(limits) {
+            if t.abs() > *l {
+                *t = t.clamp(-l, *l);
+                clipped = true;
+            }
+        }
+        clipped
     }
 
     /// One step of the plant from `t` under `tau` and the disturbances (a payload changed when
@@ -445,11 +481,12 @@ impl Loop<'_> {
     }
 }
 
-fn stopped(samples: Vec<PlatformSample>, fault: Fault) -> PlatformRun {
+fn stopped(samples: Vec<PlatformSample>, fault: Fault, saturated: u64) -> PlatformRun {
     PlatformRun {
         samples,
         fault: Some(fault),
         interrupted: false,
+        saturated_samples: saturated,
     }
 }
 

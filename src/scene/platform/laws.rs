@@ -9,16 +9,29 @@ use crate::control::{
     GainRule, PlatformAugmentedPd, PlatformComputedTorque, PlatformJointPd, PlatformLaw,
     PlatformNeuralPd, PlatformPdGravity, PlatformSlotineLi,
 };
+use crate::model::Resolution;
 use nalgebra::{Matrix3, Vector3};
 
 /// The fields each law reads.
 fn fields_of(law: PlatformLawName) -> &'static [&'static str] {
     match law {
-        PlatformLawName::NeuralPd => &["kp", "kd", "kv", "kappa1", "kappa2", "mu", "network", "c"],
-        PlatformLawName::PdGravity => &["kp", "kd", "gravity_model"],
-        PlatformLawName::JointPd => &["kq", "kd"],
-        PlatformLawName::ComputedTorque | PlatformLawName::AugmentedPd => &["omega", "zeta"],
-        PlatformLawName::SlotineLi => &["omega", "zeta", "gamma"],
+        PlatformLawName::NeuralPd => &[
+            "kp",
+            "kd",
+            "kv",
+            "kappa1",
+            "kappa2",
+            "mu",
+            "network",
+            "c",
+            "torque_limit",
+        ],
+        PlatformLawName::PdGravity => &["kp", "kd", "gravity_model", "torque_limit"],
+        PlatformLawName::JointPd => &["kq", "kd", "torque_limit"],
+        PlatformLawName::ComputedTorque | PlatformLawName::AugmentedPd => {
+            &["omega", "zeta", "torque_limit", "drive_preload"]
+        }
+        PlatformLawName::SlotineLi => &["omega", "zeta", "gamma", "torque_limit", "drive_preload"],
     }
 }
 
@@ -38,6 +51,8 @@ pub(super) fn check_fields(c: &PlatformControllerSpec) -> Result<(), SceneError>
         ("zeta", c.zeta.is_some()),
         ("gamma", c.gamma.is_some()),
         ("gravity_model", c.gravity_model.is_some()),
+        ("torque_limit", c.torque_limit.is_some()),
+        ("drive_preload", c.drive_preload.is_some()),
     ];
     let reads = fields_of(c.law);
     match present.iter().find(|(n, p)| *p && !reads.contains(n)) {
@@ -83,6 +98,63 @@ fn rule(c: &PlatformControllerSpec) -> Result<GainRule, SceneError> {
     GainRule::new(omega, zeta).map_err(|e| field("controller", e.to_string()))
 }
 
+/// `controller.torque_limit`, one value per actuator (N m, > 0).
+pub(super) fn torque_limits(
+    c: &PlatformControllerSpec,
+    k: usize,
+) -> Result<Option<Vec<f64>>, SceneError> {
+    let Some(d) = &c.torque_limit else {
+        return Ok(None);
+    };
+    let limits = diag(d, k, "controller.torque_limit")?;
+    if let Some(l) = limits.iter().find(|l| l.is_nan() || **l <= 0.0) {
+        return Err(field(
+            "controller.torque_limit",
+            format!("must be > 0 N m, got {l}"),
+        ));
+    }
+    Ok(Some(limits))
+}
+
+/// How a model-based law distributes its wrench: within `torque_limit`, every drive held to
+/// its side of the internal force at `x_d` by `drive_preload`.
+fn resolution(
+    p: &PlatformPrepared,
+    x_d: &crate::robot::PlatformPose,
+) -> Result<Resolution, SceneError> {
+    let c = &p.scene.controller;
+    let k = p.robot.k();
+    let mut r = Resolution::new(k).map_err(|e| field("controller", e.to_string()))?;
+    let limits = torque_limits(c, k)?;
+    if let Some(l) = &limits {
+        r = r
+            .with_limits(l)
+            .map_err(|e| field("controller.torque_limit", e.to_string()))?;
+    }
+    let Some(preload) = c.drive_preload else {
+        return Ok(r);
+    };
+    let at = |e: String| field("controller.drive_preload", e);
+    if k < 4 {
+        return Err(at(format!(
+            "needs a redundant robot (more than 3 actuators); this one has {k}"
+        )));
+    }
+    if let Some(l) = limits.iter().flatten().find(|l| **l <= preload) {
+        return Err(at(format!(
+            "a preload of {preload} N m leaves no room under a torque limit of {l} N m"
+        )));
+    }
+    let s = p
+        .estimated
+        .ik(x_d)
+        .map_err(|e| at(format!("at X_d: {e}")))?
+        .s;
+    let sides = Resolution::platform_null_space_sides(&s).map_err(|e| at(e.to_string()))?;
+    r.with_preload(&sides, preload)
+        .map_err(|e| at(e.to_string()))
+}
+
 /// A fresh instance of the scene's law.
 pub(super) fn build(p: &PlatformPrepared) -> Result<Box<dyn PlatformLaw>, SceneError> {
     let c = &p.scene.controller;
@@ -118,17 +190,23 @@ pub(super) fn build(p: &PlatformPrepared) -> Result<Box<dyn PlatformLaw>, SceneE
             Box::new(law.map_err(control_error)?)
         }
         PlatformLawName::ComputedTorque => {
-            Box::new(PlatformComputedTorque::new(estimated, rule(c)?))
+            let law = PlatformComputedTorque::new(estimated, rule(c)?)
+                .with_resolution(resolution(p, &x_d)?);
+            Box::new(law.map_err(control_error)?)
         }
         PlatformLawName::AugmentedPd => {
-            let law = PlatformAugmentedPd::new(estimated, rule(c)?, &x_d);
+            let r = resolution(p, &x_d)?;
+            let law = PlatformAugmentedPd::new(estimated, rule(c)?, &x_d)
+                .and_then(|l| l.with_resolution(r));
             Box::new(law.map_err(control_error)?)
         }
         PlatformLawName::SlotineLi => {
             let gamma = c
                 .gamma
                 .ok_or_else(|| field("controller.gamma", "missing: slotine_li needs it"))?;
-            let law = PlatformSlotineLi::new(estimated, rule(c)?, &x_d, gamma);
+            let r = resolution(p, &x_d)?;
+            let law = PlatformSlotineLi::new(estimated, rule(c)?, &x_d, gamma)
+                .and_then(|l| l.with_resolution(r));
             Box::new(law.map_err(control_error)?)
         }
     })

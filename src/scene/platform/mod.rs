@@ -58,6 +58,7 @@ pub struct PlatformPrepared {
     target: PlatformTarget,
     disturbances: crate::runner::Disturbances,
     sensing: Option<crate::control::sensing::PlatformSensingSpec>,
+    torque_limits: Option<Vec<f64>>,
 }
 
 impl PlatformPrepared {
@@ -97,7 +98,9 @@ impl PlatformPrepared {
                     seed,
                 },
             );
+        let torque_limits = laws::torque_limits(&scene.controller, robot.k())?;
         let p = Self {
+            torque_limits,
             scene,
             name: name.to_string(),
             robot,
@@ -146,6 +149,7 @@ impl PlatformPrepared {
         s.limits = self.scene.limits;
         s.disturbances = self.disturbances.clone();
         s.sensing = self.sensing;
+        s.torque_limits = self.torque_limits.clone();
         s
     }
 

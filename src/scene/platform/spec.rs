@@ -235,6 +235,14 @@ pub struct PlatformControllerSpec {
     /// `pd_gravity`: `S` and `G` of the true robot (`true`, default) or of the estimate.
     #[serde(default)]
     pub gravity_model: Option<super::super::spec::GravityModel>,
+    /// Per-actuator torque limits, N m (one number: all): every law's torques clipped to them,
+    /// and the model-based laws' wrench distributed within them.
+    #[serde(default)]
+    pub torque_limit: Option<Diagonal>,
+    /// The model-based laws on a redundant robot (k > 3): every drive kept loaded to its side
+    /// of the internal force at the first target pose by at least this many N m.
+    #[serde(default)]
+    pub drive_preload: Option<f64>,
 }
 
 /// `[simulation]`.

@@ -1,0 +1,128 @@
+//! Torque limits and an antagonistic preload on platform robots: a model-based law on the
+//! redundant 4-RRR keeps every drive loaded to its side and within its limit while it settles,
+//! on both models; a limit below what the jump needs clips the torques and counts the steps;
+//! a preload on the non-redundant 3-RRR, or for a law that does not distribute a wrench, is
+//! refused naming the field.
+
+use parallel_npd::scene::platform::parse_platform;
+
+type TestResult = Result<(), Box<dyn std::error::Error>>;
+
+fn scene(preset: &str, controller: &str) -> String {
+    format!(
+        r#"
+description = "a model-based law within torque limits"
+[robot]
+preset = "{preset}"
+[initial]
+x = [0.0, 0.0, 0.0]
+[target]
+x = [0.01, -0.005, 0.05]
+[controller]
+{controller}
+[simulation]
+model = "both"
+dt = 0.001
+duration = 1.5
+"#
+    )
+}
+
+#[test]
+fn a_preloaded_model_based_law_keeps_every_drive_on_its_side_within_its_limit() -> TestResult {
+    for law in ["computed_torque", "augmented_pd"] {
+        let c = format!(
+            "law = \"{law}\"\nomega = 28.0\nzeta = 1.0\ntorque_limit = 3.0\ndrive_preload = 0.3"
+        );
+        let p = parse_platform(&scene("four_rrr", &c), "preload.toml")?;
+        let s = p.estimated().ik(&p.target().reference(0.0).x)?.s;
+        let sides = parallel_npd::model::Resolution::platform_null_space_sides(&s)?;
+        let report = p.run(None, None, &())?;
+        assert!(report.finished());
+        for m in &report.models {
+            let s = &m.summary;
+            assert!(
+                s.final_position_error_m < 1e-5 && s.final_angle_error_rad < 1e-4,
+                "{law}: {s:?}"
+            );
+            assert_eq!(m.run.saturated_samples, 0, "{law}");
+            // Every drive loaded to its side by the preload, and within its limit, throughout.
+            let worst = m
+                .run
+                .samples
+                .iter()
+                .skip(1)
+                .fold(f64::INFINITY, |w, sample| {
+                    sample
+                        .tau
+                        .iter()
+                        .zip(&sides)
+                        .fold(w, |w, (t, side)| w.min(t * side))
+                });
+            let peak = m
+                .run
+                .samples
+                .iter()
+                .flat_map(|s| s.tau.iter())
+                .fold(0.0f64, |a, t| a.max(t.abs()));
+            eprintln!("{law}: least loaded drive {worst:.4} N m, peak {peak:.3} N m");
+            assert!(worst >= 0.3 - 1e-9, "{law}: a drive at {worst} N m");
+            assert!(peak <= 3.0 + 1e-12, "{law}: {peak} N m");
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn a_tight_limit_clips_the_torques_and_counts_the_steps() -> TestResult {
+    let c = "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0\ntorque_limit = 0.8";
+    let p = parse_platform(&scene("three_rrr", c), "tight.toml")?;
+    let report = p.run(None, None, &())?;
+    for m in &report.models {
+        let peak = m
+            .run
+            .samples
+            .iter()
+            .flat_map(|s| s.tau.iter())
+            .fold(0.0f64, |a, t| a.max(t.abs()));
+        eprintln!(
+            "{:?}: {} steps clipped, peak {peak}",
+            m.summary.model, m.run.saturated_samples
+        );
+        assert!(m.run.saturated_samples > 0);
+        assert!(peak <= 0.8 + 1e-12, "{peak}");
+    }
+    Ok(())
+}
+
+#[test]
+fn a_preload_without_redundancy_or_for_another_law_is_refused() {
+    for (preset, c, says) in [
+        (
+            "three_rrr",
+            "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0\ndrive_preload = 0.3",
+            "controller.drive_preload`: needs a redundant robot (more than 3 actuators); this one has 3",
+        ),
+        (
+            "four_rrr",
+            "law = \"pd_gravity\"\nkp = 400.0\nkd = 20.0\ndrive_preload = 0.3",
+            "controller.drive_preload`: not used by pd_gravity",
+        ),
+        (
+            "four_rrr",
+            "law = \"slotine_li\"\nomega = 28.0\nzeta = 1.0\ngamma = 5.0\ntorque_limit = 0.2\ndrive_preload = 0.3",
+            "leaves no room under a torque limit of 0.2 N m",
+        ),
+        (
+            "four_rrr",
+            "law = \"joint_pd\"\nkq = 50.0\nkd = 0.5\ntorque_limit = [1.0, 1.0, 1.0]",
+            "controller.torque_limit",
+        ),
+    ] {
+        let e = parse_platform(&scene(preset, c), "bad.toml")
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains(says), "{c}: {e}");
+    }
+}
