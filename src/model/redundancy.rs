@@ -186,8 +186,7 @@ impl Resolution {
         f: &Vector2<f64>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError> {
-        let (rows, n) = point_rows(s);
-        self.min_norm_rows(&rows[..n], f, tau)
+        self.min_norm_rows(s, f, tau)
     }
 
     /// The torque of least weighted norm that produces `F` within the bounds, into `tau`;
@@ -198,8 +197,7 @@ impl Resolution {
         f: &Vector2<f64>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError> {
-        let (rows, n) = point_rows(s);
-        self.solve_rows(&rows[..n], f, tau)
+        self.solve_rows(s, f, tau)
     }
 
     /// As [`Resolution::min_norm`] for a platform robot: `S` its k x 3 actuated rows (see
@@ -210,8 +208,8 @@ impl Resolution {
         f: &Vector3<f64>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError> {
-        let (rows, n) = platform_rows(s)?;
-        self.min_norm_rows(&rows[..n], f, tau)
+        check_platform_rows(s)?;
+        self.min_norm_rows(s, f, tau)
     }
 
     /// As [`Resolution::solve`] for a platform robot's `S` (k x 3) and wrench `F`.
@@ -221,8 +219,8 @@ impl Resolution {
         f: &Vector3<f64>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError> {
-        let (rows, n) = platform_rows(s)?;
-        self.solve_rows(&rows[..n], f, tau)
+        check_platform_rows(s)?;
+        self.solve_rows(s, f, tau)
     }
 
     /// The sides a preload loads on a platform robot: the signs of the all-ones torque
@@ -240,27 +238,13 @@ impl Resolution {
     }
 }
 
-/// The rows of a point robot's `S`, and how many.
-fn point_rows(s: &ActuationJacobian) -> ([Vector2<f64>; MAX_BRANCHES], usize) {
-    let mut rows = [Vector2::zeros(); MAX_BRANCHES];
-    let n = s.m().min(MAX_BRANCHES);
-    for (i, r) in rows.iter_mut().enumerate().take(n) {
-        *r = s.row(i).transpose();
-    }
-    (rows, n)
-}
-
-/// The rows of a platform robot's `S` (k x 3), and how many.
-fn platform_rows(s: &TaskMatrix) -> Result<([Vector3<f64>; MAX_BRANCHES], usize), ResolutionError> {
+/// A platform robot's `S` with at most [`MAX_BRANCHES`] rows.
+fn check_platform_rows(s: &TaskMatrix) -> Result<(), ResolutionError> {
     if s.nrows() > MAX_BRANCHES {
         return Err(setting(
             "S rows",
             format!("at most {MAX_BRANCHES} drives, got {}", s.nrows()),
         ));
     }
-    let mut rows = [Vector3::zeros(); MAX_BRANCHES];
-    for (i, r) in rows.iter_mut().enumerate().take(s.nrows()) {
-        *r = s.row(i).transpose();
-    }
-    Ok((rows, s.nrows()))
+    Ok(())
 }

@@ -1,5 +1,5 @@
 //! The solver behind [`Resolution`] for any task dimension `D` (2 for a point robot's `F`, 3
-//! for a platform's wrench): `S` given by its rows `s_i` (one per drive, `D` values), the
+//! for a platform's wrench): `S` read row by row ([`ForceRows`]: one per drive, `D` values), the
 //! closed-form weighted least norm, and the exact bounded minimizer by Newton's method on the
 //! `D` multipliers of the dual (concave, piecewise quadratic; Newton ends on the right piece,
 //! where its step is exact).
@@ -24,85 +24,84 @@ impl Resolution {
     /// `tau = W^-1 S (S^T W^-1 S)^-1 F` from the rows of `S`.
     pub(super) fn min_norm_rows<const D: usize>(
         &self,
-        rows: &[SVector<f64, D>],
+        s: &impl ForceRows<D>,
         f: &SVector<f64, D>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError>
     where
         Const<D>: DimMin<Const<D>, Output = Const<D>>,
     {
-        self.check_rows(rows.len(), tau)?;
+        self.check_rows(s.count(), tau)?;
         let lambda = self
-            .gram(rows, &[true; MAX_BRANCHES])
+            .gram(s, &[true; MAX_BRANCHES])
             .try_inverse()
             .ok_or(ResolutionError::Singular)?
             * f;
         for (i, t) in tau.iter_mut().enumerate().take(self.m) {
-            *t = rows[i].dot(&lambda) / self.weights[i];
+            *t = s.row(i).dot(&lambda) / self.weights[i];
         }
         Ok(())
     }
 
     /// `sum over the free drives of s_i s_i^T / w_i`: the dual's curvature.
-    fn gram<const D: usize>(&self, rows: &[SVector<f64, D>], free: &[bool]) -> SMatrix<f64, D, D> {
+    fn gram<const D: usize>(&self, s: &impl ForceRows<D>, free: &[bool]) -> SMatrix<f64, D, D> {
         let mut g = SMatrix::<f64, D, D>::zeros();
         for i in (0..self.m).filter(|i| free[*i]) {
-            g += rows[i] * rows[i].transpose() / self.weights[i];
+            let r = s.row(i);
+            g += r * r.transpose() / self.weights[i];
         }
         g
     }
 
     /// `S^T tau`.
-    fn force_of<const D: usize>(&self, rows: &[SVector<f64, D>], tau: &[f64]) -> SVector<f64, D> {
-        rows.iter()
-            .zip(tau)
-            .take(self.m)
-            .fold(SVector::zeros(), |f, (r, t)| f + r * *t)
+    fn force_of<const D: usize>(&self, s: &impl ForceRows<D>, tau: &[f64]) -> SVector<f64, D> {
+        (0..self.m).fold(SVector::zeros(), |f, i| f + s.row(i) * tau[i])
     }
 
     /// The bounded minimizer from the rows of `S` (see [`Resolution::solve`]).
     pub(super) fn solve_rows<const D: usize>(
         &self,
-        rows: &[SVector<f64, D>],
+        s: &impl ForceRows<D>,
         f: &SVector<f64, D>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError>
     where
         Const<D>: DimMin<Const<D>, Output = Const<D>>,
     {
-        self.check_rows(rows.len(), tau)?;
+        self.check_rows(s.count(), tau)?;
         if !f.iter().all(|v| v.is_finite()) {
             return Err(setting("force", "must be finite"));
         }
         // Without limits or a preload the optimum is the closed form.
         if self.preload.is_none() && self.limits[..self.m].iter().all(|l| l.is_infinite()) {
-            return self.min_norm_rows(rows, f, tau);
+            return self.min_norm_rows(s, f, tau);
         }
         self.check_bounds()?;
-        self.check_reachable(rows, f)?;
+        self.check_reachable(s, f)?;
         let mut lambda = self
-            .gram(rows, &[true; MAX_BRANCHES])
+            .gram(s, &[true; MAX_BRANCHES])
             .try_inverse()
             .ok_or(ResolutionError::Singular)?
             * f;
         // `|S^T S|`, the scale of the residual's round-off.
-        let sts = rows
-            .iter()
-            .take(self.m)
-            .fold(SMatrix::<f64, D, D>::zeros(), |g, r| g + r * r.transpose())
+        let sts = (0..self.m)
+            .fold(SMatrix::<f64, D, D>::zeros(), |g, i| {
+                let r = s.row(i);
+                g + r * r.transpose()
+            })
             .norm();
         for _ in 0..(8 * MAX_BRANCHES + 16) {
-            let free = self.torques_at(rows, &lambda, tau);
-            let r = f - self.force_of(rows, tau);
+            let free = self.torques_at(s, &lambda, tau);
+            let r = f - self.force_of(s, tau);
             let tol = 1e-12 * (1.0 + f.norm()) * (1.0 + sts);
             if r.norm() <= tol {
                 return Ok(());
             }
-            lambda = self.newton_step(rows, f, &lambda, &r, &free, tau);
+            lambda = self.newton_step(s, f, &lambda, &r, &free, tau);
         }
         // The bounds contain a torque for F (checked above), so Newton has reached its piece;
         // what is left is round-off of the last step.
-        self.torques_at(rows, &lambda, tau);
+        self.torques_at(s, &lambda, tau);
         Ok(())
     }
 
@@ -128,14 +127,14 @@ impl Resolution {
     /// `tau(lambda)`: each drive at `s_i . lambda / w_i`, clamped to its bounds; which are free.
     fn torques_at<const D: usize>(
         &self,
-        rows: &[SVector<f64, D>],
+        s: &impl ForceRows<D>,
         lambda: &SVector<f64, D>,
         tau: &mut [f64],
     ) -> [bool; MAX_BRANCHES] {
         let mut free = [false; MAX_BRANCHES];
         for i in 0..self.m {
             let (lo, hi) = self.bounds(i);
-            let t = rows[i].dot(lambda) / self.weights[i];
+            let t = s.row(i).dot(lambda) / self.weights[i];
             tau[i] = t.clamp(lo, hi);
             free[i] = t > lo && t < hi;
         }
@@ -147,15 +146,15 @@ impl Resolution {
     /// `F - S^T tau(lambda)`.
     fn dual<const D: usize>(
         &self,
-        rows: &[SVector<f64, D>],
+        s: &impl ForceRows<D>,
         f: &SVector<f64, D>,
         lambda: &SVector<f64, D>,
         tau: &mut [f64],
     ) -> f64 {
-        self.torques_at(rows, lambda, tau);
+        self.torques_at(s, lambda, tau);
         let mut g = lambda.dot(f);
         for (i, t) in tau.iter().enumerate().take(self.m) {
-            g += 0.5 * self.weights[i] * t * t - t * rows[i].dot(lambda);
+            g += 0.5 * self.weights[i] * t * t - t * s.row(i).dot(lambda);
         }
         g
     }
@@ -165,7 +164,7 @@ impl Resolution {
     /// the dual rises.
     fn newton_step<const D: usize>(
         &self,
-        rows: &[SVector<f64, D>],
+        s: &impl ForceRows<D>,
         f: &SVector<f64, D>,
         lambda: &SVector<f64, D>,
         r: &SVector<f64, D>,
@@ -175,9 +174,9 @@ impl Resolution {
     where
         Const<D>: DimMin<Const<D>, Output = Const<D>>,
     {
-        let g = self.gram(rows, free);
+        let g = self.gram(s, free);
         let scale = self
-            .gram(rows, &[true; MAX_BRANCHES])
+            .gram(s, &[true; MAX_BRANCHES])
             .norm()
             .max(f64::MIN_POSITIVE);
         let well_posed = g.determinant().abs() > 1e-12 * scale.powi(D as i32);
@@ -187,11 +186,11 @@ impl Resolution {
                 .try_inverse()
                 .map_or(*r / scale, |i| i * r),
         };
-        let g0 = self.dual(rows, f, lambda, tau);
+        let g0 = self.dual(s, f, lambda, tau);
         let mut alpha = 1.0;
         for _ in 0..60 {
             let next = lambda + step * alpha;
-            if self.dual(rows, f, &next, tau) >= g0 - 1e-15 * g0.abs() {
+            if self.dual(s, f, &next, tau) >= g0 - 1e-15 * g0.abs() {
                 return next;
             }
             alpha *= 0.5;
@@ -205,11 +204,11 @@ impl Resolution {
     /// `sum_i max(d . s_i lo_i, d . s_i hi_i)`.
     fn check_reachable<const D: usize>(
         &self,
-        rows: &[SVector<f64, D>],
+        s: &impl ForceRows<D>,
         f: &SVector<f64, D>,
     ) -> Result<(), ResolutionError> {
         let mut result = Ok(());
-        for_each_facet_normal(&rows[..self.m], |n| {
+        for_each_facet_normal(s, self.m, |n| {
             let len = n.norm();
             if len == 0.0 || result.is_err() {
                 return;
@@ -218,7 +217,7 @@ impl Resolution {
                 let reachable: f64 = (0..self.m)
                     .map(|j| {
                         let (lo, hi) = self.bounds(j);
-                        let k = rows[j].dot(&d);
+                        let k = s.row(j).dot(&d);
                         (k * lo).max(k * hi)
                     })
                     .sum();
@@ -239,21 +238,51 @@ impl Resolution {
     }
 }
 
-/// Calls `visit` with the normal of every facet the rows span: the perpendicular of each row
-/// in the plane, the cross product of each pair in space.
+/// The rows of `S`, one per drive, each `D` values (`s_i`, the drive's share of the force).
+pub(super) trait ForceRows<const D: usize> {
+    /// Number of rows.
+    fn count(&self) -> usize;
+    /// Row `i`.
+    fn row(&self, i: usize) -> SVector<f64, D>;
+}
+
+impl ForceRows<2> for crate::robot::ActuationJacobian {
+    fn count(&self) -> usize {
+        self.m()
+    }
+    fn row(&self, i: usize) -> SVector<f64, 2> {
+        crate::robot::ActuationJacobian::row(self, i).transpose()
+    }
+}
+
+impl ForceRows<3> for crate::robot::TaskMatrix {
+    fn count(&self) -> usize {
+        self.nrows()
+    }
+    fn row(&self, i: usize) -> SVector<f64, 3> {
+        SVector::<f64, 3>::new(self[(i, 0)], self[(i, 1)], self[(i, 2)])
+    }
+}
+
+/// Calls `visit` with the normal of every facet the first `m` rows span: the perpendicular of
+/// each row in the plane, the cross product of each pair in space.
 fn for_each_facet_normal<const D: usize>(
-    rows: &[SVector<f64, D>],
+    s: &impl ForceRows<D>,
+    m: usize,
     mut visit: impl FnMut(SVector<f64, D>),
 ) {
     match D {
         2 => {
-            for r in rows {
+            for i in 0..m {
+                let r = s.row(i);
                 visit(SVector::from_fn(|k, _| if k == 0 { -r[1] } else { r[0] }));
             }
         }
         3 => {
-            for (i, a) in rows.iter().enumerate() {
-                for b in &rows[i + 1..] {
+            for i in 0..m {
+                let a = s.row(i);
+                for j in i + 1..m {
+                    let b = s.row(j);
                     visit(SVector::from_fn(|k, _| {
                         let (p, q) = ((k + 1) % 3, (k + 2) % 3);
                         a[p] * b[q] - a[q] * b[p]
