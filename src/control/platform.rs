@@ -216,6 +216,34 @@ fn gain3(name: &'static str, k: &Matrix3<f64>) -> Result<(), ControlError> {
     Ok(spd_matrix(name, &dm, 3)?)
 }
 
+/// No torque at all: the platform falls (a baseline, and a check of the plant alone).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlatformZeroTorque {
+    k: usize,
+}
+
+impl PlatformZeroTorque {
+    /// For `k` actuators.
+    pub fn new(k: usize) -> Self {
+        Self { k }
+    }
+}
+
+impl PlatformLaw for PlatformZeroTorque {
+    fn actuators(&self) -> usize {
+        self.k
+    }
+    fn torque(
+        &self,
+        _obs: &PlatformObservation,
+        _state: &[f64],
+        tau: &mut [f64],
+    ) -> Result<(), ControlError> {
+        tau.fill(0.0);
+        Ok(())
+    }
+}
+
 /// PD with exact gravity compensation in the platform's task space (eq. 14 with `X` of
 /// dimension 3): `tau = (S^T)^+ (Kp X~ - Kd X' + G(X))`, `S` and `G` of the robot the law is
 /// given at the measured pose; the least-norm torques on a redundant robot.

@@ -20,7 +20,7 @@ pub use build::{MAX_STEPS, Prepared, SceneError};
 
 pub use catalog::{Kind, Shipped, Source};
 pub use compare::Comparison;
-pub use registry::{LawContext, Registry, RegistryError, registered_laws};
+pub use registry::{LawContext, PlatformLawContext, Registry, RegistryError, registered_laws};
 pub use roots::Roots;
 pub use run::{KEPT_SAMPLES, ModelRun, Run, RunError, RunReport};
 pub use spec::*;

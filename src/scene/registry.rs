@@ -1,6 +1,7 @@
 //! Laws of the user's own, by name: a law registered here is `law = "its_name"` in scenes, in a
 //! sweep's `[[laws]]`, in the task suite and in `compare`, with its parameters in
-//! `[controller.params]` read by its own serde type.
+//! `[controller.params]` read by its own serde type; a law registered for platform robots
+//! ([`Registry::with_platform_law`]) the same in platform scenes and a suite law's `platform`.
 //!
 //! Names are one namespace per process, as scene files are: [`Registry::install`] adds a
 //! registry's laws to it, and every scene built afterwards (on any thread) sees them. The
@@ -28,8 +29,8 @@
 //! ```
 
 use super::spec::{Law, LawParams};
-use crate::control::{ControlError, Controller, Target};
-use crate::robot::Robot;
+use crate::control::{ControlError, Controller, PlatformLaw, PlatformTarget, Target};
+use crate::robot::{PlatformPose, PlatformRobot, Robot};
 use nalgebra::Vector2;
 use serde::de::DeserializeOwned;
 use std::sync::{Arc, RwLock};
@@ -78,6 +79,54 @@ impl<'a> LawContext<'a> {
     }
 }
 
+/// What a law registered for platform robots is built from: the controller's estimated
+/// platform robot and the target (never the true robot).
+#[derive(Debug, Clone, Copy)]
+pub struct PlatformLawContext<'a> {
+    estimated: &'a PlatformRobot,
+    target: &'a PlatformTarget,
+    control_period: f64,
+}
+
+impl<'a> PlatformLawContext<'a> {
+    pub(super) fn new(
+        estimated: &'a PlatformRobot,
+        target: &'a PlatformTarget,
+        control_period: f64,
+    ) -> Self {
+        Self {
+            estimated,
+            target,
+            control_period,
+        }
+    }
+
+    /// The controller's estimate of the robot (the scene's `[estimate]` applied).
+    pub fn estimated(&self) -> &'a PlatformRobot {
+        self.estimated
+    }
+
+    /// The target the law will be given references of.
+    pub fn target(&self) -> &'a PlatformTarget {
+        self.target
+    }
+
+    /// The reference pose at `t = 0`, (m, m, rad).
+    pub fn x_d(&self) -> PlatformPose {
+        self.target.reference(0.0).x
+    }
+
+    /// Number of actuators `k`, the length of the torque vector.
+    pub fn actuators(&self) -> usize {
+        self.estimated.k()
+    }
+
+    /// The control period (the step), s.
+    pub fn control_period(&self) -> f64 {
+        self.control_period
+    }
+}
+
 /// Why a law cannot be registered or built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -102,10 +151,27 @@ type BuildResult = Result<Controller, (String, String)>;
 /// How a law's parameters become a controller.
 type Build = Box<dyn Fn(&LawParams, &LawContext<'_>) -> BuildResult + Send + Sync>;
 
-/// A law's entry: its name and how it is built.
+/// A platform law built, or the field and reason it failed at.
+type PlatformBuildResult = Result<Box<dyn PlatformLaw>, (String, String)>;
+
+/// How a law's parameters become a platform law.
+type PlatformBuild =
+    Box<dyn Fn(&LawParams, &PlatformLawContext<'_>) -> PlatformBuildResult + Send + Sync>;
+
+/// A law's entry: its name and how it is built for point robots, for platform robots, or both.
 struct Entry {
     name: String,
-    build: Build,
+    build: Option<Build>,
+    platform: Option<PlatformBuild>,
+}
+
+/// A law's error as the field and reason in `[controller.params]`.
+fn params_error(e: ControlError) -> (String, String) {
+    match e {
+        ControlError::Setting { field, reason } => (field.to_string(), reason),
+        ControlError::Gain(g) => (g.name.to_string(), g.problem.to_string()),
+        e => (String::new(), e.to_string()),
+    }
 }
 
 /// Laws to add to the process's namespace of law names.
@@ -136,23 +202,58 @@ impl Registry {
         P: DeserializeOwned + 'static,
         F: Fn(&P, &LawContext<'_>) -> Result<Controller, ControlError> + Send + Sync + 'static,
     {
-        check_name(name)?;
-        if self.entries.iter().any(|e| e.name == name) {
-            return Err(RegistryError::Taken(name.to_string()));
-        }
         let build = move |params: &LawParams, at: &LawContext<'_>| -> BuildResult {
             let params: P = read_params(params)?;
-            build(&params, at).map_err(|e| match e {
-                ControlError::Setting { field, reason } => (field.to_string(), reason),
-                ControlError::Gain(g) => (g.name.to_string(), g.problem.to_string()),
-                e => (String::new(), e.to_string()),
-            })
+            build(&params, at).map_err(params_error)
         };
-        self.entries.push(Entry {
-            name: name.to_string(),
-            build: Box::new(build),
-        });
+        let entry = self.entry(name, |e| e.build.is_some())?;
+        entry.build = Some(Box::new(build));
         Ok(self)
+    }
+
+    /// Adds the law `name` for platform robots (`law = "name"` in a platform scene, a suite
+    /// law's `platform` table): its parameters a `P` read from `[controller.params]`, `build`
+    /// makes the law for one run. One name may have a point-robot law ([`Registry::with_law`])
+    /// and a platform law.
+    pub fn with_platform_law<P, F>(mut self, name: &str, build: F) -> Result<Self, RegistryError>
+    where
+        P: DeserializeOwned + 'static,
+        F: Fn(&P, &PlatformLawContext<'_>) -> Result<Box<dyn PlatformLaw>, ControlError>
+            + Send
+            + Sync
+            + 'static,
+    {
+        let build = move |params: &LawParams, at: &PlatformLawContext<'_>| {
+            let params: P = read_params(params)?;
+            build(&params, at).map_err(params_error)
+        };
+        let entry = self.entry(name, |e| e.platform.is_some())?;
+        entry.platform = Some(Box::new(build));
+        Ok(self)
+    }
+
+    /// The entry of `name` (new if absent); `Taken` when `taken` says that kind is there.
+    fn entry(
+        &mut self,
+        name: &str,
+        taken: impl Fn(&Entry) -> bool,
+    ) -> Result<&mut Entry, RegistryError> {
+        check_name(name)?;
+        let i = match self.entries.iter().position(|e| e.name == name) {
+            Some(i) if taken(&self.entries[i]) => {
+                return Err(RegistryError::Taken(name.to_string()));
+            }
+            Some(i) => i,
+            None => {
+                self.entries.push(Entry {
+                    name: name.to_string(),
+                    build: None,
+                    platform: None,
+                });
+                self.entries.len() - 1
+            }
+        };
+        Ok(&mut self.entries[i])
     }
 
     /// The names of its laws, in the order they were added.
@@ -216,9 +317,35 @@ pub(super) fn build_registered(
     params: &LawParams,
     at: &LawContext<'_>,
 ) -> Option<BuildResult> {
-    let entry = {
-        let installed = INSTALLED.read().unwrap_or_else(|e| e.into_inner());
-        installed.iter().find(|e| e.name == name).cloned()
-    }?;
-    Some((entry.build)(params, at))
+    let entry = installed(name)?;
+    let Some(build) = &entry.build else {
+        return Some(Err((
+            String::new(),
+            format!("`{name}` is registered for platform robots only"),
+        )));
+    };
+    Some(build(params, at))
+}
+
+/// The installed entry of `name`.
+fn installed(name: &str) -> Option<Arc<Entry>> {
+    let installed = INSTALLED.read().unwrap_or_else(|e| e.into_inner());
+    installed.iter().find(|e| e.name == name).cloned()
+}
+
+/// Builds the platform law registered as `name`, or says why (the field path is under
+/// `controller.params`); `None` when no law of that name is installed.
+pub(super) fn build_registered_platform(
+    name: &str,
+    params: &LawParams,
+    at: &PlatformLawContext<'_>,
+) -> Option<PlatformBuildResult> {
+    let entry = installed(name)?;
+    let Some(build) = &entry.platform else {
+        return Some(Err((
+            String::new(),
+            format!("`{name}` is registered for point robots only"),
+        )));
+    };
+    Some(build(params, at))
 }

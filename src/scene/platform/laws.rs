@@ -3,19 +3,22 @@
 
 use super::super::build::{SceneError, control_error, field};
 use super::super::controllers::diag;
+use super::super::registry::{PlatformLawContext, build_registered_platform};
+use super::super::spec::Law;
+use super::super::spec::LawParams;
 use super::super::spec::{Diagonal, GravityModel};
-use super::{PlatformControllerSpec, PlatformLawName, PlatformPrepared};
+use super::{PlatformControllerSpec, PlatformPrepared};
 use crate::control::{
     GainRule, PlatformAugmentedPd, PlatformComputedTorque, PlatformJointPd, PlatformLaw,
-    PlatformNeuralPd, PlatformPdGravity, PlatformSlotineLi,
+    PlatformNeuralPd, PlatformPdGravity, PlatformSlotineLi, PlatformZeroTorque,
 };
 use crate::model::Resolution;
 use nalgebra::{Matrix3, Vector3};
 
 /// The fields each law reads.
-fn fields_of(law: PlatformLawName) -> &'static [&'static str] {
+fn fields_of(law: &Law) -> &'static [&'static str] {
     match law {
-        PlatformLawName::NeuralPd => &[
+        Law::NeuralPd => &[
             "kp",
             "kd",
             "kv",
@@ -26,12 +29,14 @@ fn fields_of(law: PlatformLawName) -> &'static [&'static str] {
             "c",
             "torque_limit",
         ],
-        PlatformLawName::PdGravity => &["kp", "kd", "gravity_model", "torque_limit"],
-        PlatformLawName::JointPd => &["kq", "kd", "torque_limit"],
-        PlatformLawName::ComputedTorque | PlatformLawName::AugmentedPd => {
+        Law::PdGravity => &["kp", "kd", "gravity_model", "torque_limit"],
+        Law::JointPd => &["kq", "kd", "torque_limit"],
+        Law::ComputedTorque | Law::AugmentedPd => {
             &["omega", "zeta", "torque_limit", "drive_preload"]
         }
-        PlatformLawName::SlotineLi => &["omega", "zeta", "gamma", "torque_limit", "drive_preload"],
+        Law::SlotineLi => &["omega", "zeta", "gamma", "torque_limit", "drive_preload"],
+        Law::ZeroTorque => &["torque_limit"],
+        _ => &["params", "torque_limit"],
     }
 }
 
@@ -53,12 +58,13 @@ pub(super) fn check_fields(c: &PlatformControllerSpec) -> Result<(), SceneError>
         ("gravity_model", c.gravity_model.is_some()),
         ("torque_limit", c.torque_limit.is_some()),
         ("drive_preload", c.drive_preload.is_some()),
+        ("params", c.params.is_some()),
     ];
-    let reads = fields_of(c.law);
+    let reads = fields_of(&c.law);
     match present.iter().find(|(n, p)| *p && !reads.contains(n)) {
         Some((name, _)) => Err(field(
             format!("controller.{name}"),
-            format!("not used by {}: remove it", c.law.as_str()),
+            format!("not used by {}: remove it", c.law.name()),
         )),
         None => Ok(()),
     }
@@ -78,7 +84,7 @@ pub(super) fn kd(c: &PlatformControllerSpec) -> Result<&Diagonal, SceneError> {
     c.kd.as_ref().ok_or_else(|| {
         field(
             "controller.kd",
-            format!("missing: {} needs it", c.law.as_str()),
+            format!("missing: {} needs it", c.law.name()),
         )
     })
 }
@@ -89,7 +95,7 @@ fn rule(c: &PlatformControllerSpec) -> Result<GainRule, SceneError> {
         v.ok_or_else(|| {
             field(
                 format!("controller.{name}"),
-                format!("missing: {} needs it{unit}", c.law.as_str()),
+                format!("missing: {} needs it{unit}", c.law.name()),
             )
         })
     };
@@ -162,8 +168,8 @@ pub(super) fn build(p: &PlatformPrepared) -> Result<Box<dyn PlatformLaw>, SceneE
     let estimated = p.estimated.clone();
     // The force-unit gains are scaled by the inertia at the first target pose.
     let x_d = p.target.reference(0.0).x;
-    Ok(match c.law {
-        PlatformLawName::JointPd => {
+    Ok(match &c.law {
+        Law::JointPd => {
             let k = p.robot.k();
             let kq =
                 c.kq.as_ref()
@@ -172,7 +178,7 @@ pub(super) fn build(p: &PlatformPrepared) -> Result<Box<dyn PlatformLaw>, SceneE
             let law = PlatformJointPd::new(diag(kq, k, "controller.kq")?, kd, estimated);
             Box::new(law.map_err(control_error)?)
         }
-        PlatformLawName::PdGravity => {
+        Law::PdGravity => {
             let kd = diag(kd(c)?, 3, "controller.kd")?;
             let kd = Matrix3::from_diagonal(&Vector3::new(kd[0], kd[1], kd[2]));
             let model = match c.gravity_model.unwrap_or_default() {
@@ -182,25 +188,25 @@ pub(super) fn build(p: &PlatformPrepared) -> Result<Box<dyn PlatformLaw>, SceneE
             let law = PlatformPdGravity::new(kp_matrix(c)?, kd, model);
             Box::new(law.map_err(control_error)?)
         }
-        PlatformLawName::NeuralPd => {
+        Law::NeuralPd => {
             let (gains, network, _) = p
                 .neural_gains()?
                 .ok_or_else(|| field("controller.law", "neural_pd: its gains did not build"))?;
             let law = PlatformNeuralPd::new(gains, network, estimated);
             Box::new(law.map_err(control_error)?)
         }
-        PlatformLawName::ComputedTorque => {
+        Law::ComputedTorque => {
             let law = PlatformComputedTorque::new(estimated, rule(c)?)
                 .with_resolution(resolution(p, &x_d)?);
             Box::new(law.map_err(control_error)?)
         }
-        PlatformLawName::AugmentedPd => {
+        Law::AugmentedPd => {
             let r = resolution(p, &x_d)?;
             let law = PlatformAugmentedPd::new(estimated, rule(c)?, &x_d)
                 .and_then(|l| l.with_resolution(r));
             Box::new(law.map_err(control_error)?)
         }
-        PlatformLawName::SlotineLi => {
+        Law::SlotineLi => {
             let gamma = c
                 .gamma
                 .ok_or_else(|| field("controller.gamma", "missing: slotine_li needs it"))?;
@@ -209,5 +215,28 @@ pub(super) fn build(p: &PlatformPrepared) -> Result<Box<dyn PlatformLaw>, SceneE
                 .and_then(|l| l.with_resolution(r));
             Box::new(law.map_err(control_error)?)
         }
+        Law::ZeroTorque => Box::new(PlatformZeroTorque::new(p.robot.k())),
+        other => registered(p, other.name())?,
     })
+}
+
+/// A law registered for platform robots under `name`, its parameters read by its own type.
+fn registered(p: &PlatformPrepared, name: &str) -> Result<Box<dyn PlatformLaw>, SceneError> {
+    let c = &p.scene.controller;
+    let at = PlatformLawContext::new(&p.estimated, &p.target, p.scene.simulation.dt);
+    let empty = LawParams::default();
+    let params = c.params.as_ref().unwrap_or(&empty);
+    match build_registered_platform(name, params, &at) {
+        Some(Ok(law)) => Ok(law),
+        Some(Err((path, reason))) if path.is_empty() => Err(field("controller.params", reason)),
+        Some(Err((path, reason))) => Err(field(format!("controller.params.{path}"), reason)),
+        None => Err(field(
+            "controller.law",
+            format!(
+                "`{name}` is no built-in law and no law registered for platform robots \
+                 (built in: {})",
+                Law::BUILT_IN.map(|l| l.name().to_string()).join(", ")
+            ),
+        )),
+    }
 }

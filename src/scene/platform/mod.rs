@@ -198,7 +198,7 @@ impl PlatformPrepared {
         &self,
     ) -> Result<Option<(PlatformNeuralPdGains, RbfNetwork, f64)>, SceneError> {
         let c = &self.scene.controller;
-        if c.law != PlatformLawName::NeuralPd {
+        if c.law != super::Law::NeuralPd {
             return Ok(None);
         }
         laws::check_fields(c)?;

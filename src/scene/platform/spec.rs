@@ -1,7 +1,7 @@
 //! The serde shape of a platform-robot scene: the sections of a point-robot scene, with the
 //! task coordinates `X = (x, y, psi)` (m, m, rad) wherever a pose is written.
 
-use super::super::spec::{Diagonal, ModelChoice, NetworkSpec};
+use super::super::spec::{Diagonal, Law, LawParams, ModelChoice, NetworkSpec};
 use crate::robot::{JointDamping, Platform, PlatformBranch};
 use crate::runner::Limits;
 use serde::{Deserialize, Serialize};
@@ -155,44 +155,14 @@ pub struct PlatformStepSpec {
     pub x: [f64; 3],
 }
 
-/// The platform laws a scene can name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlatformLawName {
-    /// The neural PD of eqs. (18) and (20) in three task coordinates.
-    NeuralPd,
-    /// PD with exact gravity compensation (eq. 14 in three task coordinates).
-    PdGravity,
-    /// The joint-space PD baseline towards the reference's actuated angles.
-    JointPd,
-    /// Computed torque with the estimated model (`omega`, `zeta`).
-    ComputedTorque,
-    /// The augmented PD with the estimated model (`omega`, `zeta`).
-    AugmentedPd,
-    /// Slotine and Li's adaptive law (`omega`, `zeta`, `gamma`).
-    SlotineLi,
-}
-
-impl PlatformLawName {
-    /// The name as a scene writes it.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::NeuralPd => "neural_pd",
-            Self::PdGravity => "pd_gravity",
-            Self::JointPd => "joint_pd",
-            Self::ComputedTorque => "computed_torque",
-            Self::AugmentedPd => "augmented_pd",
-            Self::SlotineLi => "slotine_li",
-        }
-    }
-}
-
 /// `[controller]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlatformControllerSpec {
-    /// The law.
-    pub law: PlatformLawName,
+    /// The law: a built-in one (`neural_pd`, `pd_gravity`, `joint_pd`, `zero_torque`,
+    /// `computed_torque`, `augmented_pd`, `slotine_li`) or one registered for platform robots
+    /// ([`crate::scene::Registry::with_platform_law`]).
+    pub law: Law,
     /// `Kp`'s diagonal `(x, y, psi)`: N/m, N/m, N m/rad (one number: all three; not for
     /// `joint_pd`).
     #[serde(default)]
@@ -243,6 +213,9 @@ pub struct PlatformControllerSpec {
     /// of the internal force at the first target pose by at least this many N m.
     #[serde(default)]
     pub drive_preload: Option<f64>,
+    /// A registered law's parameters (`[controller.params]`), read by its own type.
+    #[serde(default)]
+    pub params: Option<LawParams>,
 }
 
 /// `[simulation]`.

@@ -146,7 +146,7 @@ pub(super) fn check_vary(vary: &[PlatformVary], base: &PlatformPrepared) -> Resu
                 format!(
                     "{}: the scene's law ({}) has no such gain",
                     v.param.name(),
-                    c.law.as_str()
+                    c.law.name()
                 ),
             ));
         }
