@@ -2,7 +2,7 @@
 //! redundant 4-RRR keeps every drive loaded to its side and within its limit while it settles,
 //! on both models; a limit below what the jump needs clips the torques and counts the steps;
 //! a preload on the non-redundant 3-RRR, or for a law that does not distribute a wrench, is
-//! refused naming the field.
+//! refused naming the field; drives (a lag, a torque-rate limit) shape the applied torques.
 
 use parallel_npd::scene::platform::parse_platform;
 
@@ -125,4 +125,63 @@ fn a_preload_without_redundancy_or_for_another_law_is_refused() {
             .unwrap_or_default();
         assert!(e.contains(says), "{c}: {e}");
     }
+}
+
+#[test]
+fn drives_lag_and_rate_limit_the_torques_on_both_models() -> TestResult {
+    let ctc = "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0";
+    let with = |actuation: &str| format!("{}\n[actuation]\n{actuation}\n", scene("four_rrr", ctc));
+    let ideal = parse_platform(&scene("four_rrr", ctc), "ideal.toml")?.run(None, None, &())?;
+    let limited = parse_platform(&with("rate_limit = 20.0"), "rate.toml")?.run(None, None, &())?;
+    let lagged = parse_platform(&with("lag = 0.01"), "lag.toml")?.run(None, None, &())?;
+    for ((i, r), l) in ideal.models.iter().zip(&limited.models).zip(&lagged.models) {
+        let steepest = |run: &parallel_npd::runner::PlatformRun| {
+            run.samples.windows(2).skip(1).fold(0.0f64, |m, w| {
+                w[0].tau
+                    .iter()
+                    .zip(&w[1].tau)
+                    .fold(m, |m, (a, b)| m.max((b - a).abs() / 1e-3))
+            })
+        };
+        let peak = |run: &parallel_npd::runner::PlatformRun| {
+            run.samples
+                .iter()
+                .flat_map(|s| s.tau.iter())
+                .fold(0.0f64, |a, t| a.max(t.abs()))
+        };
+        eprintln!(
+            "{:?}: steepest {:.1} / {:.1} / {:.1} N m/s, peak {:.3} / {:.3} / {:.3} N m",
+            i.summary.model,
+            steepest(&i.run),
+            steepest(&r.run),
+            steepest(&l.run),
+            peak(&i.run),
+            peak(&r.run),
+            peak(&l.run)
+        );
+        assert!(
+            steepest(&r.run) <= 20.0 * (1.0 + 1e-9),
+            "the rate limit holds"
+        );
+        assert!(steepest(&i.run) > 40.0, "the ideal drive is steeper");
+        assert!(
+            steepest(&l.run) < 0.85 * steepest(&i.run),
+            "the lag smooths the torque"
+        );
+        for run in [&r.summary, &l.summary] {
+            assert!(run.final_position_error_m < 1e-4, "{run:?}");
+        }
+    }
+    for (actuation, says) in [
+        ("inner_damping = true", "actuation.inner_damping"),
+        ("lag = 5.0", "actuation.lag"),
+        ("rate_limit = -1.0", "actuation.rate_limit"),
+    ] {
+        let e = parse_platform(&with(actuation), "bad.toml")
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains(says), "{actuation}: {e}");
+    }
+    Ok(())
 }

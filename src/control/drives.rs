@@ -58,7 +58,7 @@ impl DriveModel {
 
 /// A drive's running state.
 #[derive(Debug, Clone, PartialEq)]
-pub(super) struct Drives {
+pub(crate) struct Drives {
     spec: DriveModel,
     applied: Vec<f64>,
     started: bool,
@@ -67,7 +67,7 @@ pub(super) struct Drives {
 }
 
 impl Drives {
-    pub(super) fn new(spec: DriveModel, m: usize) -> Self {
+    pub(crate) fn new(spec: DriveModel, m: usize) -> Self {
         Self {
             spec,
             applied: vec![0.0; m],
@@ -88,7 +88,7 @@ impl Drives {
 
     /// The torque applied over the next physics step of `dt`, from the held `command` and the
     /// active-joint rates now (for the inner damping loop).
-    pub(super) fn step(&mut self, command: &[f64], rates_now: Option<&[f64]>, dt: f64) -> &[f64] {
+    pub(crate) fn step(&mut self, command: &[f64], rates_now: Option<&[f64]>, dt: f64) -> &[f64] {
         let m = self.applied.len();
         let mut target = [0.0; crate::robot::MAX_BRANCHES];
         target[..m].copy_from_slice(&command[..m]);

@@ -30,7 +30,8 @@ pub struct PlatformSample {
     pub xdot: Vector3<f64>,
     /// The reference pose at `t`.
     pub x_desired: PlatformPose,
-    /// The law's torques here, held over the next step, N m.
+    /// The torques applied over the next step (the law's, through the drives and the torque
+    /// limits when there are any), N m.
     pub tau: Vec<f64>,
     /// The engine's largest loop gap, m (0 on the analytic model).
     pub loop_gap: f64,
@@ -178,6 +179,10 @@ pub struct PlatformRunSettings {
     /// `|tau_i| <= limit_i` (N m, one per actuator, > 0): the law's torques clipped to them
     /// before they act (none: unlimited); the samples record the clipped torques.
     pub torque_limits: Option<Vec<f64>>,
+    /// The drives between the law's command and the joints: a lag and a torque-rate limit
+    /// (none: ideal torque sources). The law runs at every step, so there is no inner damping
+    /// loop to close. The samples record the torques the drives apply.
+    pub drives: Option<crate::control::DriveModel>,
 }
 
 impl PlatformRunSettings {
@@ -193,6 +198,7 @@ impl PlatformRunSettings {
             disturbances: super::Disturbances::default(),
             sensing: None,
             torque_limits: None,
+            drives: None,
         }
     }
 
@@ -229,6 +235,13 @@ impl PlatformRunSettings {
                     "needs {} values > 0 N m, one per actuator, got {l:?}",
                     robot.k()
                 ),
+            ));
+        }
+        if self.drives.as_ref().is_some_and(|d| d.needs_rates()) {
+            return Err(setting(
+                "drives",
+                "inner damping needs a control period longer than the step; a platform run's law \
+                 runs at every step",
             ));
         }
         if law.actuators() != robot.k() {
@@ -348,6 +361,10 @@ struct Loop<'a> {
 impl Loop<'_> {
     fn run(mut self, plant: &mut dyn PlatformPlant) -> PlatformRun {
         let (law, dt, settings) = (self.law, self.dt, self.settings);
+        let mut drives = settings
+            .drives
+            .clone()
+            .map(|d| crate::control::Drives::new(d, law.actuators()));
         let steps = (settings.duration / dt).round() as u64;
         let mut state = vec![0.0; law.state_dim()];
         law.initial_state(&mut state);
@@ -363,6 +380,10 @@ impl Loop<'_> {
                 Ok(obs) => obs,
                 Err(fault) => return stopped(samples, fault, saturated),
             };
+            if let Some(d) = drives.as_mut() {
+                let applied = d.step(&tau, None, dt);
+                tau.copy_from_slice(applied);
+            }
             saturated += u64::from(self.clip(&mut tau));
             samples.push(PlatformSample {
                 t,

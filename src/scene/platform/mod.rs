@@ -59,6 +59,7 @@ pub struct PlatformPrepared {
     disturbances: crate::runner::Disturbances,
     sensing: Option<crate::control::sensing::PlatformSensingSpec>,
     torque_limits: Option<Vec<f64>>,
+    drives: Option<crate::control::DriveModel>,
 }
 
 impl PlatformPrepared {
@@ -99,8 +100,10 @@ impl PlatformPrepared {
                 },
             );
         let torque_limits = laws::torque_limits(&scene.controller, robot.k())?;
+        let drives = drives(&scene)?;
         let p = Self {
             torque_limits,
+            drives,
             scene,
             name: name.to_string(),
             robot,
@@ -150,6 +153,7 @@ impl PlatformPrepared {
         s.disturbances = self.disturbances.clone();
         s.sensing = self.sensing;
         s.torque_limits = self.torque_limits.clone();
+        s.drives = self.drives.clone();
         s
     }
 
@@ -262,6 +266,32 @@ impl PlatformPrepared {
         let poses: Vec<PlatformPose> = run.samples.iter().map(|s| s.x).collect();
         self.theorem4_over(&poses)
     }
+}
+
+/// The drives of `[actuation]`: a lag shorter than the run, a rate limit; no inner damping.
+fn drives(scene: &PlatformScene) -> Result<Option<crate::control::DriveModel>, SceneError> {
+    let Some(a) = &scene.actuation else {
+        return Ok(None);
+    };
+    if a.inner_damping {
+        return Err(field(
+            "actuation.inner_damping",
+            "a platform scene's law runs at every step: there is no inner loop to close",
+        ));
+    }
+    let duration = scene.simulation.duration;
+    if let Some(lag) = a.lag.filter(|l| *l >= duration) {
+        return Err(field(
+            "actuation.lag",
+            format!(
+                "a time constant of {lag} s is not shorter than the run ({duration} s): it is \
+                 in seconds"
+            ),
+        ));
+    }
+    crate::control::DriveModel::new(a.lag, a.rate_limit, None)
+        .map(Some)
+        .map_err(super::build::control_error)
 }
 
 /// The robot `[robot]` describes.

@@ -43,6 +43,11 @@ pub struct PlatformScene {
     /// orientation. Absent: ideal.
     #[serde(default)]
     pub sensing: Option<super::super::spec::SensingSpec>,
+    /// The drives between the law and the joints (`[actuation]`, as a point robot's: `lag`,
+    /// `rate_limit`; `inner_damping` has no inner loop to close here, the law running at every
+    /// step). Absent: ideal torque sources.
+    #[serde(default)]
+    pub actuation: Option<super::super::spec::ActuationSpec>,
 }
 
 /// `[robot]`: a platform preset (`three_rrr`, `four_rrr`) or the branches and the platform
