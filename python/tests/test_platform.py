@@ -1,7 +1,7 @@
 """Platform robots from Python: the shipped 3-RRR and 4-RRR scenes run on both models with pose
 arrays of the task dimension 3, the kinematics and dynamics come back as arrays of that
-dimension, bad input raises SceneError naming the field, and the task suite gives their rows with
-the orientation's errors."""
+dimension, bad input raises SceneError naming the field, the task suite gives their rows with
+the orientation's errors, and platform sweeps run from Python."""
 
 import textwrap
 from pathlib import Path
@@ -100,3 +100,21 @@ def test_the_suite_gives_platform_rows_with_the_orientation_errors(tmp_path):
     # Computed torque with the exact model: micrometres and tens of microradians.
     assert 1e-6 < turning["rms_error_m"] < 1e-5
     assert 1e-5 < turning["rms_angle_error_rad"] < 2e-4
+
+
+def test_a_platform_sweep_runs_from_python_and_keeps_its_rows(tmp_path):
+    repo = Path(__file__).resolve().parents[2]
+    sweep = repo / "sweeps" / "platform_three_rrr_poses.toml"
+    out = tmp_path / "poses"
+    summary = npd.sweep(sweep, out, samples=4, duration=1.0, threads=2)
+    assert summary["samples"] == 4 and summary["done"] == 4
+    assert summary["faults"] == 0
+    rows = (out / "rows.csv").read_text().splitlines()
+    assert rows[0].startswith("sample,initial.offset,initial.psi,target.offset")
+    assert len(rows) == 5
+    with pytest.raises(npd.SceneError, match="out: .* already holds a sweep"):
+        npd.sweep(sweep, out, samples=4, duration=1.0)
+    again = npd.sweep(sweep, out, samples=4, duration=1.0, resume=True)
+    assert again["done"] == 4
+    with pytest.raises(npd.SceneError, match="shard: not taken by a platform sweep"):
+        npd.sweep(sweep, tmp_path / "sharded", shard=(1, 2))
