@@ -4,6 +4,8 @@
 //! a preload on the non-redundant 3-RRR, or for a law that does not distribute a wrench, is
 //! refused naming the field; drives (a lag, a torque-rate limit) shape the applied torques.
 
+mod common;
+
 use parallel_npd::scene::platform::parse_platform;
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
@@ -183,5 +185,59 @@ fn drives_lag_and_rate_limit_the_torques_on_both_models() -> TestResult {
             .unwrap_or_default();
         assert!(e.contains(says), "{actuation}: {e}");
     }
+    Ok(())
+}
+
+#[test]
+fn a_preload_adds_an_internal_force_that_moves_nothing() -> TestResult {
+    let ctc = "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0";
+    let plain = parse_platform(&scene("four_rrr", ctc), "plain.toml")?;
+    let loaded = parse_platform(
+        &scene("four_rrr", &format!("{ctc}\npreload = 0.3")),
+        "p.toml",
+    )?;
+    let (a, b) = (plain.run(None, None, &())?, loaded.run(None, None, &())?);
+    for (m0, m1) in a.models.iter().zip(&b.models) {
+        let mut worst_pose: f64 = 0.0;
+        let mut internal = (f64::INFINITY, 0.0f64);
+        for (s0, s1) in m0.run.samples.iter().zip(&m1.run.samples) {
+            worst_pose = worst_pose.max((s0.x - s1.x).norm());
+            // The torque's part in the null space of the true S (= S-hat here).
+            let s = loaded.robot().ik(&s1.x)?.s;
+            let tau = nalgebra::DVector::from_column_slice(&s1.tau);
+            let forced = parallel_npd::robot::pinv_transpose_mul(&s, &s.tr_mul(&tau))?;
+            let n = (tau - forced).norm();
+            internal = (internal.0.min(n), internal.1.max(n));
+        }
+        eprintln!(
+            "{:?}: pose moved {worst_pose:.2e} m, internal force {internal:?} N m",
+            m1.summary.model
+        );
+        // The preload is 0.3 N m of internal force at every sample. Held over a step while `S`
+        // turns with the motion it leaves the null space a little: the analytic model moves
+        // by 1 um at most (the hold, first order in dt); rapier's loop closures also give under
+        // the squeeze (13 um).
+        assert!(
+            (internal.0 - 0.3).abs() < 1e-9 && (internal.1 - 0.3).abs() < 1e-9,
+            "{internal:?}"
+        );
+        match m1.summary.model {
+            parallel_npd::runner::ModelKind::Engine => {
+                common::assert_band("engine: the pose moved, m", worst_pose, 1.34e-5, 3.0);
+            }
+            _ => common::assert_band("analytic: the pose moved, m", worst_pose, 9.7e-7, 3.0),
+        }
+    }
+    let e = parse_platform(
+        &scene("three_rrr", &format!("{ctc}\npreload = 0.3")),
+        "bad.toml",
+    )
+    .err()
+    .map(|e| e.to_string())
+    .unwrap_or_default();
+    assert!(
+        e.contains("controller.preload") && e.contains("no internal forces"),
+        "{e}"
+    );
     Ok(())
 }

@@ -228,3 +228,32 @@ fn an_s_of_another_robot_is_a_typed_error() {
         .unwrap_err();
     assert!(e.to_string().contains("at most 8 drives"), "{e}");
 }
+
+#[test]
+fn the_internal_force_is_in_the_null_space_even_at_the_symmetric_home_pose() {
+    let robot = PlatformRobot::four_rrr();
+    let mut d = Draws(21);
+    // Home, where the all-ones torque produces a pure wrench (no internal part), and around it.
+    let mut poses = vec![Vector3::zeros()];
+    poses.extend((0..10).map(|_| {
+        Vector3::new(
+            d.uniform(-0.01, 0.01),
+            d.uniform(-0.01, 0.01),
+            d.uniform(-0.1, 0.1),
+        )
+    }));
+    for x in poses {
+        let s = robot.ik(&x).unwrap().s;
+        let n = parallel_npd::robot::internal_force_direction(&s, None).unwrap();
+        let wrench: Vector3<f64> = s.tr_mul(&n);
+        assert!(
+            (n.norm() - 1.0).abs() < 1e-12 && wrench.norm() < 1e-12,
+            "{x:?}: {wrench:?}"
+        );
+        let sides = Resolution::platform_null_space_sides(&s).unwrap();
+        assert!(sides.iter().zip(n.iter()).all(|(side, v)| side * v >= 0.0));
+    }
+    // The 3-RRR has no internal force.
+    let s = PlatformRobot::three_rrr().ik(&Vector3::zeros()).unwrap().s;
+    assert!(parallel_npd::robot::internal_force_direction(&s, None).is_none());
+}

@@ -37,8 +37,8 @@ pub(crate) use observation::JointTrig;
 pub use observation::Observation;
 pub use platform::{
     Heading, PlatformJointPd, PlatformLaw, PlatformNeuralPd, PlatformNeuralPdGains,
-    PlatformObservation, PlatformPdGravity, PlatformReference, PlatformTarget, PlatformZeroTorque,
-    platform_norm,
+    PlatformObservation, PlatformPdGravity, PlatformPreload, PlatformReference, PlatformTarget,
+    PlatformZeroTorque, platform_norm,
 };
 pub use platform_model_based::{PlatformAugmentedPd, PlatformComputedTorque, PlatformSlotineLi};
 pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};

@@ -216,6 +216,89 @@ fn gain3(name: &'static str, k: &Matrix3<f64>) -> Result<(), ControlError> {
     Ok(spd_matrix(name, &dm, 3)?)
 }
 
+/// Any platform law with a constant internal force added: `p` N m along the null space of
+/// `S-hat^T` at the measured joint angles and orientation, as redundantly actuated rigs preload
+/// their loops against backlash. The direction is the internal force at a reference pose (see
+/// [`crate::robot::internal_force_direction`]) projected into the current null space, so that
+/// it turns smoothly with the motion and keeps its sign. It moves nothing when `S-hat = S`.
+pub struct PlatformPreload {
+    law: Box<dyn PlatformLaw>,
+    magnitude: f64,
+    estimated: PlatformRobot,
+    reference: nalgebra::DVector<f64>,
+}
+
+impl PlatformPreload {
+    /// `law` with `magnitude` N m (finite) in the null space of `S-hat` of `estimated`, which
+    /// must be redundantly actuated (more than 3 branches) and drive `law`'s actuators; the
+    /// internal force at the pose `at` (m, m, rad; the first target) fixes its direction.
+    pub fn new(
+        law: Box<dyn PlatformLaw>,
+        magnitude: f64,
+        estimated: PlatformRobot,
+        at: &PlatformPose,
+    ) -> Result<Self, ControlError> {
+        let bad = |reason: String| ControlError::Setting {
+            field: "preload",
+            reason,
+        };
+        if !magnitude.is_finite() {
+            return Err(bad(format!("must be finite, got {magnitude} N m")));
+        }
+        if estimated.k() <= 3 || law.actuators() != estimated.k() {
+            return Err(bad(format!(
+                "a robot with {} branches has no internal forces (needs more than 3)",
+                estimated.k()
+            )));
+        }
+        let s = estimated.ik(at)?.s;
+        let reference = crate::robot::internal_force_direction(&s, None)
+            .ok_or_else(|| bad(format!("S is singular at {at:?}: no internal force there")))?;
+        Ok(Self {
+            law,
+            magnitude,
+            estimated,
+            reference,
+        })
+    }
+}
+
+impl PlatformLaw for PlatformPreload {
+    fn actuators(&self) -> usize {
+        self.law.actuators()
+    }
+    fn state_dim(&self) -> usize {
+        self.law.state_dim()
+    }
+    fn initial_state(&self, state: &mut [f64]) {
+        self.law.initial_state(state);
+    }
+    fn torque(
+        &self,
+        obs: &PlatformObservation,
+        state: &[f64],
+        tau: &mut [f64],
+    ) -> Result<(), ControlError> {
+        self.law.torque(obs, state, tau)?;
+        let s = self.estimated.s_at(&obs.q, obs.x[2])?;
+        // Where S-hat loses rank the law's own torque is already in trouble: no preload added.
+        if let Some(n) = crate::robot::internal_force_direction(&s, Some(&self.reference)) {
+            for (t, v) in tau.iter_mut().zip(n.iter()) {
+                *t += self.magnitude * v;
+            }
+        }
+        Ok(())
+    }
+    fn rate(
+        &self,
+        obs: &PlatformObservation,
+        state: &[f64],
+        rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        self.law.rate(obs, state, rate)
+    }
+}
+
 /// No torque at all: the platform falls (a baseline, and a check of the plant alone).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PlatformZeroTorque {

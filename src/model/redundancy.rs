@@ -223,16 +223,12 @@ impl Resolution {
         self.solve_rows(s, f, tau)
     }
 
-    /// The sides a preload loads on a platform robot: the signs of the all-ones torque
-    /// projected onto the null space of `S^T` (for the 4-RRR its one internal force, up to its
-    /// sign).
+    /// The sides a preload loads on a platform robot: the signs of its internal force
+    /// ([`crate::robot::internal_force_direction`]: the null space of `S^T`, its largest entry
+    /// positive; for the 4-RRR its one internal force).
     pub fn platform_null_space_sides(s: &TaskMatrix) -> Result<Vec<f64>, ResolutionError> {
-        let k = s.nrows();
-        let ones = nalgebra::DVector::from_element(k, 1.0);
-        let forced = crate::robot::pinv_transpose_mul(s, &s.tr_mul(&ones))
-            .map_err(|_| ResolutionError::Singular)?;
-        Ok((ones - forced)
-            .iter()
+        let n = crate::robot::internal_force_direction(s, None).ok_or(ResolutionError::Singular)?;
+        Ok(n.iter()
             .map(|v| if *v < 0.0 { -1.0 } else { 1.0 })
             .collect())
     }

@@ -21,7 +21,8 @@ pub use jacobian::{ActuationJacobian, SingularityMeasure};
 pub use kinematics::AssemblyMode;
 pub use platform::{
     FK_MAX_ITERATIONS, FK_TOLERANCE, Platform, PlatformBranch, PlatformDescription, PlatformMotion,
-    PlatformPose, PlatformRobot, TaskMatrix, branch_rows, pinv_transpose_mul,
+    PlatformPose, PlatformRobot, TaskMatrix, branch_rows, internal_force_direction,
+    pinv_transpose_mul,
 };
 
 use nalgebra::Vector2;

@@ -166,6 +166,39 @@ pub fn pinv_transpose_mul(
     Ok(s * (inv * u))
 }
 
+/// A unit internal force of a redundantly actuated platform robot (k > 3): a torque in the null
+/// space of `S^T` (it produces no wrench on the platform). With `reference` (k values), the
+/// reference's part in the null space, normalised: continuous along a motion and of the
+/// reference's sign. Without, the largest column of the null-space projector
+/// `I - S (S^T S)^-1 S^T`, its largest entry positive (for one redundant actuator, the null
+/// space itself with that sign). `None` when `S` loses rank or has no null space.
+pub fn internal_force_direction(
+    s: &TaskMatrix,
+    reference: Option<&nalgebra::DVector<f64>>,
+) -> Option<nalgebra::DVector<f64>> {
+    let k = s.nrows();
+    if k <= 3 || reference.is_some_and(|r| r.len() != k) {
+        return None;
+    }
+    let inv = (s.transpose() * s).try_inverse()?;
+    let unit = |v: nalgebra::DVector<f64>| {
+        let n = v.norm();
+        (n > 1e-9).then(|| v / n)
+    };
+    if let Some(r) = reference {
+        return unit(r - s * (inv * s.tr_mul(r)));
+    }
+    let projector = nalgebra::DMatrix::identity(k, k) - s * inv * s.transpose();
+    let column = (0..k)
+        .map(|j| projector.column(j).into_owned())
+        .max_by(|a, b| a.norm().total_cmp(&b.norm()))?;
+    let largest = column
+        .iter()
+        .copied()
+        .max_by(|a, b| a.abs().total_cmp(&b.abs()))?;
+    unit(column * largest.signum())
+}
+
 /// Rows `i` and `k + i` of a `2k x 3` matrix (`W` or `W'`): branch i's block.
 pub fn branch_rows(m: &TaskMatrix, i: usize) -> nalgebra::Matrix2x3<f64> {
     let k = m.nrows() / 2;

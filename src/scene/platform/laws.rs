@@ -10,7 +10,7 @@ use super::super::spec::{Diagonal, GravityModel};
 use super::{PlatformControllerSpec, PlatformPrepared};
 use crate::control::{
     GainRule, PlatformAugmentedPd, PlatformComputedTorque, PlatformJointPd, PlatformLaw,
-    PlatformNeuralPd, PlatformPdGravity, PlatformSlotineLi, PlatformZeroTorque,
+    PlatformNeuralPd, PlatformPdGravity, PlatformPreload, PlatformSlotineLi, PlatformZeroTorque,
 };
 use crate::model::Resolution;
 use nalgebra::{Matrix3, Vector3};
@@ -28,15 +28,23 @@ fn fields_of(law: &Law) -> &'static [&'static str] {
             "network",
             "c",
             "torque_limit",
+            "preload",
         ],
-        Law::PdGravity => &["kp", "kd", "gravity_model", "torque_limit"],
-        Law::JointPd => &["kq", "kd", "torque_limit"],
+        Law::PdGravity => &["kp", "kd", "gravity_model", "torque_limit", "preload"],
+        Law::JointPd => &["kq", "kd", "torque_limit", "preload"],
         Law::ComputedTorque | Law::AugmentedPd => {
-            &["omega", "zeta", "torque_limit", "drive_preload"]
+            &["omega", "zeta", "torque_limit", "drive_preload", "preload"]
         }
-        Law::SlotineLi => &["omega", "zeta", "gamma", "torque_limit", "drive_preload"],
-        Law::ZeroTorque => &["torque_limit"],
-        _ => &["params", "torque_limit"],
+        Law::SlotineLi => &[
+            "omega",
+            "zeta",
+            "gamma",
+            "torque_limit",
+            "drive_preload",
+            "preload",
+        ],
+        Law::ZeroTorque => &["torque_limit", "preload"],
+        _ => &["params", "torque_limit", "preload"],
     }
 }
 
@@ -59,6 +67,7 @@ pub(super) fn check_fields(c: &PlatformControllerSpec) -> Result<(), SceneError>
         ("torque_limit", c.torque_limit.is_some()),
         ("drive_preload", c.drive_preload.is_some()),
         ("params", c.params.is_some()),
+        ("preload", c.preload.is_some()),
     ];
     let reads = fields_of(&c.law);
     match present.iter().find(|(n, p)| *p && !reads.contains(n)) {
@@ -161,8 +170,22 @@ fn resolution(
         .map_err(|e| at(e.to_string()))
 }
 
-/// A fresh instance of the scene's law.
+/// A fresh instance of the scene's law, with the scene's `preload` added.
 pub(super) fn build(p: &PlatformPrepared) -> Result<Box<dyn PlatformLaw>, SceneError> {
+    let law = bare(p)?;
+    match p.scene.controller.preload {
+        None => Ok(law),
+        Some(magnitude) => {
+            let at = p.target.reference(0.0).x;
+            let law = PlatformPreload::new(law, magnitude, p.estimated.clone(), &at)
+                .map_err(|e| field("controller.preload", e.to_string()))?;
+            Ok(Box::new(law))
+        }
+    }
+}
+
+/// A fresh instance of the scene's law alone.
+fn bare(p: &PlatformPrepared) -> Result<Box<dyn PlatformLaw>, SceneError> {
     let c = &p.scene.controller;
     check_fields(c)?;
     let estimated = p.estimated.clone();

@@ -221,6 +221,10 @@ pub struct PlatformControllerSpec {
     /// A registered law's parameters (`[controller.params]`), read by its own type.
     #[serde(default)]
     pub params: Option<LawParams>,
+    /// Any law on a redundant robot (k > 3): a constant internal force of this many N m added
+    /// along the null space of `S-hat^T` ([`crate::control::PlatformPreload`]).
+    #[serde(default)]
+    pub preload: Option<f64>,
 }
 
 /// `[simulation]`.
