@@ -216,14 +216,19 @@ fn a_preload_adds_an_internal_force_that_moves_nothing() -> TestResult {
         // The preload is 0.3 N m of internal force at every sample. Held over a step while `S`
         // turns with the motion it leaves the null space a little: the analytic model moves
         // by 1 um at most (the hold, first order in dt); rapier's loop closures also give under
-        // the squeeze (13 um).
+        // the squeeze (13 um in single precision, 1.8 um with the `f64` engine).
         assert!(
             (internal.0 - 0.3).abs() < 1e-9 && (internal.1 - 0.3).abs() < 1e-9,
             "{internal:?}"
         );
         match m1.summary.model {
             parallel_npd::runner::ModelKind::Engine => {
-                common::assert_band("engine: the pose moved, m", worst_pose, 1.34e-5, 3.0);
+                let measured = if cfg!(feature = "f64") {
+                    1.83e-6
+                } else {
+                    1.34e-5
+                };
+                common::assert_band("engine: the pose moved, m", worst_pose, measured, 3.0);
             }
             _ => common::assert_band("analytic: the pose moved, m", worst_pose, 9.7e-7, 3.0),
         }

@@ -140,6 +140,35 @@ fn the_draws_move_the_start_and_the_target_and_change_the_gains() -> TestResult 
 }
 
 #[test]
+fn the_draws_set_the_camera_and_the_drives() -> TestResult {
+    let dir = scratch("camera");
+    let vary = "[[vary]]\nparam = \"sensing.camera.noise\"\nlo = 0.0\nhi = 1e-4\n\n\
+        [[vary]]\nparam = \"sensing.camera.latency\"\nlo = 0.0\nhi = 3.0\n\n\
+        [[vary]]\nparam = \"actuation.lag\"\nlo = 0.001\nhi = 0.01\n";
+    let sweep = open(&sweep_file(&dir, vary))?;
+    for id in 0..4 {
+        let (p, v) = sweep.sample_scene(id)?;
+        let camera = p
+            .scene()
+            .sensing
+            .as_ref()
+            .and_then(|s| s.camera.clone())
+            .ok_or("no camera")?;
+        assert_eq!(camera.noise, v[0]);
+        assert_eq!(f64::from(camera.latency), v[1].round());
+        let lag = p.scene().actuation.as_ref().and_then(|a| a.lag);
+        assert_eq!(lag, Some(v[2]));
+        assert!(p.settings(None).sensing.is_some() && p.settings(None).drives.is_some());
+    }
+    let summary = sweep
+        .clone()
+        .with_samples(4, "samples")?
+        .execute(&dir.join("out"), 2, &())?;
+    assert_eq!(summary.done, 4);
+    Ok(())
+}
+
+#[test]
 fn bad_sweep_files_are_refused_naming_the_field() {
     let dir = scratch("bad");
     for (vary, says) in [
@@ -162,6 +191,10 @@ fn bad_sweep_files_are_refused_naming_the_field() {
         ),
         (
             "[[vary]]\nparam = \"target.offset\"\nlo = -0.01\nhi = 0.01\n",
+            "vary[0].lo",
+        ),
+        (
+            "[[vary]]\nparam = \"sensing.camera.noise\"\nlo = -1e-4\nhi = 1e-4\n",
             "vary[0].lo",
         ),
     ] {

@@ -93,6 +93,7 @@ static SHIPPED: &[Shipped] = shipped![
     "sweeps/paper_geometry.toml",
     "sweeps/payload.toml",
     "sweeps/platform_four_rrr.toml",
+    "sweeps/platform_four_rrr_camera.toml",
     "sweeps/platform_three_rrr_poses.toml",
     "sweeps/throughput.toml",
     "sweeps/workspace.toml",

@@ -1,5 +1,6 @@
 //! What a platform sweep varies, and one draw applied to a scene: the platform's inertia and
-//! geometry, the controller's estimate, the start and the target, and the gains.
+//! geometry, the controller's estimate, the start and the target, the gains, the camera and
+//! the drives.
 
 use super::super::SweepError;
 use crate::scene::Diagonal;
@@ -66,6 +67,16 @@ pub enum PlatformParam {
     /// The model-based laws' `omega`, rad/s.
     #[serde(rename = "controller.omega")]
     Omega,
+    /// The camera's noise, m (the orientation's: over `L`); a camera seeing every step when
+    /// the scene has none.
+    #[serde(rename = "sensing.camera.noise")]
+    CameraNoise,
+    /// The camera's latency, frames (rounded).
+    #[serde(rename = "sensing.camera.latency")]
+    CameraLatency,
+    /// The drives' lag, s.
+    #[serde(rename = "actuation.lag")]
+    ActuatorLag,
 }
 
 impl PlatformParam {
@@ -85,6 +96,9 @@ impl PlatformParam {
             PlatformParam::KpScale => "controller.kp_scale",
             PlatformParam::Mu => "controller.mu",
             PlatformParam::Omega => "controller.omega",
+            PlatformParam::CameraNoise => "sensing.camera.noise",
+            PlatformParam::CameraLatency => "sensing.camera.latency",
+            PlatformParam::ActuatorLag => "actuation.lag",
         }
     }
 
@@ -98,6 +112,15 @@ impl PlatformParam {
                 | PlatformParam::KpScale
                 | PlatformParam::Mu
                 | PlatformParam::Omega
+                | PlatformParam::ActuatorLag
+        )
+    }
+
+    /// Whether it cannot be negative (a noise, a latency).
+    fn non_negative(self) -> bool {
+        matches!(
+            self,
+            PlatformParam::CameraNoise | PlatformParam::CameraLatency
         )
     }
 
@@ -133,6 +156,12 @@ pub(super) fn check_vary(vary: &[PlatformVary], base: &PlatformPrepared) -> Resu
         }
         if v.param.distance() && v.lo < 0.0 {
             return Err(SweepError::field(at("lo"), "a distance (m): must be >= 0"));
+        }
+        if v.param.non_negative() && v.lo < 0.0 {
+            return Err(SweepError::field(
+                at("lo"),
+                "must be >= 0 for this parameter",
+            ));
         }
         let has = match v.param {
             PlatformParam::KpScale => c.kp.is_some(),
@@ -191,6 +220,18 @@ pub(super) fn apply(
         | PlatformParam::TargetPsi => apply_poses(scene, param, value, rng),
         PlatformParam::KpScale | PlatformParam::Mu | PlatformParam::Omega => {
             apply_gain(scene, param, value);
+        }
+        PlatformParam::CameraNoise | PlatformParam::CameraLatency => {
+            let sensing = scene.sensing.get_or_insert_with(Default::default);
+            let camera = sensing.camera.get_or_insert_with(Default::default);
+            if param == PlatformParam::CameraNoise {
+                camera.noise = value;
+            } else {
+                camera.latency = value.round().max(0.0) as u32;
+            }
+        }
+        PlatformParam::ActuatorLag => {
+            scene.actuation.get_or_insert_with(Default::default).lag = Some(value);
         }
     }
 }
