@@ -222,19 +222,9 @@ impl PlatformSlotineLi {
         x_d: &PlatformPose,
         gamma: f64,
     ) -> Result<Self, ControlError> {
-        if !(gamma.is_finite() && gamma > 0.0) {
-            return Err(ControlError::Setting {
-                field: "gamma",
-                reason: format!("must be finite and > 0, got {gamma}"),
-            });
-        }
         let (_, k_d) = force_gains(&estimated, &rule, x_d)?;
         let initial = platform_parameters(&estimated);
-        let floor = initial.iter().fold(0.0f64, |m, v| m.max(v.abs())) * 0.1;
-        let gamma = initial
-            .iter()
-            .map(|t| gamma * t.abs().max(floor).powi(2))
-            .collect();
+        let gamma = super::slotine_li::adaptation_gains(&initial, gamma)?;
         Ok(Self {
             model: Estimated::new(estimated),
             k_d,

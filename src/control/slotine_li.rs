@@ -37,20 +37,9 @@ impl SlotineLi {
         x_d: &Vector2<f64>,
         gamma: f64,
     ) -> Result<Self, ControlError> {
-        if !(gamma.is_finite() && gamma > 0.0) {
-            return Err(ControlError::Setting {
-                field: "gamma",
-                reason: format!("must be finite and > 0, got {gamma}"),
-            });
-        }
         let (_, k_d) = rule.force_gains(&estimated, x_d)?;
         let initial = DynamicParameters::of(&estimated).as_slice().to_vec();
-        // A parameter estimated at zero (no payload) still adapts, at the scale of the others.
-        let floor = initial.iter().fold(0.0f64, |m, v| m.max(v.abs())) * 0.1;
-        let gamma = initial
-            .iter()
-            .map(|t| gamma * t.abs().max(floor).powi(2))
-            .collect();
+        let gamma = adaptation_gains(&initial, gamma)?;
         Ok(Self {
             model: Estimated::new(estimated)?,
             k_d,
@@ -70,6 +59,22 @@ impl SlotineLi {
         self.model = self.model.with_resolution(resolution)?;
         Ok(self)
     }
+}
+
+/// `Gamma`'s diagonal `gamma * theta_0,i^2` (`gamma` finite and > 0): each parameter adapting
+/// at the scale of its estimate, one estimated at zero (no payload) at a tenth of the largest.
+pub(super) fn adaptation_gains(initial: &[f64], gamma: f64) -> Result<Vec<f64>, ControlError> {
+    if !(gamma.is_finite() && gamma > 0.0) {
+        return Err(ControlError::Setting {
+            field: "gamma",
+            reason: format!("must be finite and > 0, got {gamma}"),
+        });
+    }
+    let floor = initial.iter().fold(0.0f64, |m, v| m.max(v.abs())) * 0.1;
+    Ok(initial
+        .iter()
+        .map(|t| gamma * t.abs().max(floor).powi(2))
+        .collect())
 }
 
 impl AdaptiveLaw for SlotineLi {

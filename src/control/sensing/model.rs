@@ -130,6 +130,23 @@ impl ChannelState {
     }
 }
 
+/// The camera and encoder channels checked, and the control period (s, > 0).
+pub(super) fn checked(
+    camera: Channel,
+    encoders: Channel,
+    control_s: f64,
+) -> Result<(Channel, Channel), super::SensingError> {
+    let camera = camera.checked("camera")?;
+    let encoders = encoders.checked("encoders")?;
+    if !(control_s.is_finite() && control_s > 0.0) {
+        return Err(super::SensingError {
+            field: "control_period".into(),
+            reason: format!("must be finite and > 0 s, got {control_s}"),
+        });
+    }
+    Ok((camera, encoders))
+}
+
 /// A camera for `X` and encoders for `q`, each a [`Channel`].
 #[derive(Debug, Clone)]
 pub struct SensorModel {
@@ -148,14 +165,7 @@ impl SensorModel {
         control_s: f64,
         seed: u64,
     ) -> Result<Self, super::SensingError> {
-        let camera = camera.checked("camera")?;
-        let encoders = encoders.checked("encoders")?;
-        if !(control_s.is_finite() && control_s > 0.0) {
-            return Err(super::SensingError {
-                field: "control_period".into(),
-                reason: format!("must be finite and > 0 s, got {control_s}"),
-            });
-        }
+        let (camera, encoders) = checked(camera, encoders, control_s)?;
         Ok(Self {
             camera: ChannelState::new(camera, 2, control_s, seed, 0),
             encoders: ChannelState::new(encoders, 2 * n, control_s, seed, 1),

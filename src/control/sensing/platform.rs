@@ -26,19 +26,12 @@ impl PlatformSensorModel {
         control_s: f64,
         seed: u64,
     ) -> Result<Self, SensingError> {
-        let camera = camera.checked("camera")?;
-        let encoders = encoders.checked("encoders")?;
-        let bad = |field: &str, reason: String| SensingError {
-            field: field.into(),
-            reason,
-        };
-        if !(control_s.is_finite() && control_s > 0.0) {
-            let reason = format!("must be finite and > 0 s, got {control_s}");
-            return Err(bad("control_period", reason));
-        }
+        let (camera, encoders) = super::model::checked(camera, encoders, control_s)?;
         if !(length.is_finite() && length > 0.0) {
-            let reason = format!("must be finite and > 0 m, got {length}");
-            return Err(bad("characteristic_length", reason));
+            return Err(SensingError {
+                field: "characteristic_length".into(),
+                reason: format!("must be finite and > 0 m, got {length}"),
+            });
         }
         let angular = Channel {
             noise: camera.noise / length,
