@@ -32,15 +32,25 @@ impl Resolution {
         Const<D>: DimMin<Const<D>, Output = Const<D>>,
     {
         self.check_rows(s.count(), tau)?;
-        let lambda = self
-            .gram(s, &[true; MAX_BRANCHES])
-            .try_inverse()
-            .ok_or(ResolutionError::Singular)?
-            * f;
+        let lambda = self.least_norm_multipliers(s, f)?;
         for (i, t) in tau.iter_mut().enumerate().take(self.m) {
             *t = s.row(i).dot(&lambda) / self.weights[i];
         }
         Ok(())
+    }
+
+    /// `(S^T W^-1 S)^-1 F`: the multipliers of the unbounded least-norm torque (and the start
+    /// of the bounded search).
+    fn least_norm_multipliers<const D: usize>(
+        &self,
+        s: &impl ForceRows<D>,
+        f: &SVector<f64, D>,
+    ) -> Result<SVector<f64, D>, ResolutionError>
+    where
+        Const<D>: DimMin<Const<D>, Output = Const<D>>,
+    {
+        let inverse = self.gram(s, &[true; MAX_BRANCHES]).try_inverse();
+        Ok(inverse.ok_or(ResolutionError::Singular)? * f)
     }
 
     /// `sum over the free drives of s_i s_i^T / w_i`: the dual's curvature.
@@ -78,11 +88,7 @@ impl Resolution {
         }
         self.check_bounds()?;
         self.check_reachable(s, f)?;
-        let mut lambda = self
-            .gram(s, &[true; MAX_BRANCHES])
-            .try_inverse()
-            .ok_or(ResolutionError::Singular)?
-            * f;
+        let mut lambda = self.least_norm_multipliers(s, f)?;
         // `|S^T S|`, the scale of the residual's round-off.
         let sts = (0..self.m)
             .fold(SMatrix::<f64, D, D>::zeros(), |g, i| {
