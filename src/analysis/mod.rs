@@ -1,11 +1,8 @@
 //! Analysis of the neural PD law against the paper's stability proof: Theorem 4's conditions
-//! (eqs. 17, 21, 28), the Lyapunov function (22) and the ideal weights of eq. (15) it needs.
+//! (eqs. 17, 21, 28), the Lyapunov function (22) and the ideal weights of eq. (15) it needs,
+//! for every kind of robot.
 
-mod platform;
 mod theorem4;
 
 pub use crate::runner::LyapunovTerms;
-pub use platform::{
-    PlatformState, fit_platform_ideal_weights, platform_lyapunov, platform_theorem4,
-};
-pub use theorem4::{Theorem4Report, fit_ideal_weights, lyapunov};
+pub use theorem4::{LyapunovState, Theorem4Report, fit_ideal_weights, lyapunov};

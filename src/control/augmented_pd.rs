@@ -10,20 +10,20 @@
 
 use super::model_based::Estimated;
 use super::{ControlError, GainRule, Observation, StaticLaw};
-use crate::robot::Robot;
-use nalgebra::{Matrix2, Vector2};
+use crate::robot::{Mechanism, Robot};
+use nalgebra::{SMatrix, SVector};
 
 /// Augmented PD with the estimated model.
 #[derive(Debug, Clone)]
-pub struct AugmentedPd {
-    model: Estimated,
-    kp: Matrix2<f64>,
-    kd: Matrix2<f64>,
+pub struct AugmentedPd<R = Robot, const D: usize = 2> {
+    model: Estimated<R, D>,
+    kp: SMatrix<f64, D, D>,
+    kd: SMatrix<f64, D, D>,
 }
 
-impl AugmentedPd {
+impl<R: Mechanism<D>, const D: usize> AugmentedPd<R, D> {
     /// The law for the `estimated` robot, gains from `rule` scaled by its inertia at `x_d`.
-    pub fn new(estimated: Robot, rule: GainRule, x_d: &Vector2<f64>) -> Result<Self, ControlError> {
+    pub fn new(estimated: R, rule: GainRule, x_d: &SVector<f64, D>) -> Result<Self, ControlError> {
         let (kp, kd) = rule.force_gains(&estimated, x_d)?;
         Ok(Self {
             model: Estimated::new(estimated)?,
@@ -44,11 +44,11 @@ impl AugmentedPd {
     }
 }
 
-impl StaticLaw for AugmentedPd {
+impl<R: Mechanism<D>, const D: usize> StaticLaw<D> for AugmentedPd<R, D> {
     fn actuators(&self) -> usize {
         self.model.m()
     }
-    fn torque(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
+    fn torque(&self, obs: &Observation<D>, tau: &mut [f64]) -> Result<(), ControlError> {
         let at = self.model.at(&obs.x, &obs.xdot)?;
         let r = &obs.reference;
         let ts = &at.ts;

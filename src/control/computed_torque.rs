@@ -10,20 +10,20 @@
 
 use super::model_based::Estimated;
 use super::{ControlError, GainRule, Observation, StaticLaw};
-use crate::robot::Robot;
-use nalgebra::Matrix2;
+use crate::robot::{Mechanism, Robot};
+use nalgebra::SMatrix;
 
 /// Computed torque with the estimated model.
 #[derive(Debug, Clone)]
-pub struct ComputedTorque {
-    model: Estimated,
-    kp: Matrix2<f64>,
-    kd: Matrix2<f64>,
+pub struct ComputedTorque<R = Robot, const D: usize = 2> {
+    model: Estimated<R, D>,
+    kp: SMatrix<f64, D, D>,
+    kd: SMatrix<f64, D, D>,
 }
 
-impl ComputedTorque {
+impl<R: Mechanism<D>, const D: usize> ComputedTorque<R, D> {
     /// The law for the `estimated` robot (kinematics and dynamics), gains from `rule`.
-    pub fn new(estimated: Robot, rule: GainRule) -> Result<Self, ControlError> {
+    pub fn new(estimated: R, rule: GainRule) -> Result<Self, ControlError> {
         let (kp, kd) = rule.acceleration_gains();
         Ok(Self {
             model: Estimated::new(estimated)?,
@@ -44,11 +44,11 @@ impl ComputedTorque {
     }
 }
 
-impl StaticLaw for ComputedTorque {
+impl<R: Mechanism<D>, const D: usize> StaticLaw<D> for ComputedTorque<R, D> {
     fn actuators(&self) -> usize {
         self.model.m()
     }
-    fn torque(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
+    fn torque(&self, obs: &Observation<D>, tau: &mut [f64]) -> Result<(), ControlError> {
         let at = self.model.at(&obs.x, &obs.xdot)?;
         let r = &obs.reference;
         let a = r.xddot + self.kd * (r.xdot - obs.xdot) + self.kp * (r.x - obs.x);

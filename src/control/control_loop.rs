@@ -3,6 +3,8 @@
 //! identically.
 
 use super::{ControlError, Controller, Observation, Target};
+use crate::robot::{MAX_BRANCHES, Mechanism, Robot};
+use nalgebra::SVector;
 
 /// How often the torque limits were hit.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
@@ -36,83 +38,89 @@ impl TorqueLimits {
     }
 }
 
-/// A controller, its reference, its internal state, and the torque it currently commands.
-pub struct ControlLoop {
-    controller: Controller,
-    target: Target,
+/// A controller, its reference, its internal state, and the torque it currently commands, for
+/// a robot of kind `R` (its task coordinates of dimension `D`).
+pub struct ControlLoop<R = Robot, const D: usize = 2> {
+    controller: Controller<D>,
+    target: Target<D>,
     state: Vec<f64>,
     rate: Vec<f64>,
     tau: Vec<f64>,
     limits: Option<TorqueLimits>,
     stats: SaturationStats,
     clamped: Vec<bool>,
-    preload: Option<Preload>,
+    preload: Option<Preload<R, D>>,
     sampled_q: Option<crate::robot::Configuration>,
-    sensing: Option<Box<dyn super::sensing::Sensing>>,
+    sampled_x: Option<SVector<f64, D>>,
+    sensing: Option<Box<dyn super::sensing::Sensing<D>>>,
     drives: Option<super::drives::Drives>,
     applied: Vec<f64>,
 }
 
-/// A constant internal force added to any law: `p` N m along the null space of `S-hat^T`
-/// (the all-ones torque projected there, normalised), as redundantly actuated rigs preload
-/// their loops against backlash. It does not move the end effector when `S-hat = S`.
+/// A constant internal force added to any law: `p` N m along the null space of `S-hat^T`, as
+/// redundantly actuated rigs preload their loops against backlash. Its direction is the
+/// internal force at a reference pose (see [`crate::robot::ActuationJacobian::internal_direction`])
+/// projected into the current null space at every sample, so that it turns smoothly with the
+/// motion and keeps its sign. It does not move the end effector when `S-hat = S`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Preload {
+pub struct Preload<R = Robot, const D: usize = 2> {
     magnitude: f64,
-    kinematics: crate::robot::Robot,
+    kinematics: R,
+    reference: [f64; MAX_BRANCHES],
 }
 
-impl Preload {
+impl<R: Mechanism<D>, const D: usize> Preload<R, D> {
     /// `magnitude` N m (finite) in the null space of the S of `kinematics` (the controller's
-    /// estimate), which must be redundantly actuated (N > 2).
-    pub fn new(magnitude: f64, kinematics: crate::robot::Robot) -> Result<Self, ControlError> {
+    /// estimate), which must be redundantly actuated (more branches than task coordinates);
+    /// the internal force at the task coordinates `at` (the first target) fixes its direction.
+    pub fn new(magnitude: f64, kinematics: R, at: &SVector<f64, D>) -> Result<Self, ControlError> {
+        let bad = |reason: String| ControlError::Setting {
+            field: "preload",
+            reason,
+        };
         if !magnitude.is_finite() {
-            return Err(ControlError::Setting {
-                field: "preload",
-                reason: format!("must be finite, got {magnitude} N m"),
-            });
+            return Err(bad(format!("must be finite, got {magnitude} N m")));
         }
-        if kinematics.n() <= 2 {
-            return Err(ControlError::Setting {
-                field: "preload",
-                reason: format!(
-                    "a robot with {} branches has no internal forces (needs N > 2)",
-                    kinematics.n()
-                ),
-            });
+        let n = kinematics.n();
+        if n <= D {
+            return Err(bad(format!(
+                "a robot with {n} branches and {D} task coordinates has no internal forces \
+                 (needs more than {D} branches)"
+            )));
+        }
+        let s = kinematics.s_at(&kinematics.ik(at)?, at)?;
+        let mut reference = [0.0; MAX_BRANCHES];
+        if !s.internal_direction(None, &mut reference[..n]) {
+            return Err(bad(format!("S is singular at {:?}: no internal force there", at.as_slice())));
         }
         Ok(Self {
             magnitude,
             kinematics,
+            reference,
         })
     }
 
-    /// Adds the preload at the measured angles to `tau`.
-    fn add(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
-        let s = obs
-            .s_matrix(&self.kinematics)
-            .map_err(ControlError::Kinematics)?;
-        let ones = [1.0; crate::robot::MAX_BRANCHES];
-        let mut n = [0.0; crate::robot::MAX_BRANCHES];
-        let m = tau.len().min(n.len());
-        s.internal_part(&ones[..m], &mut n[..m])
-            .map_err(ControlError::Kinematics)?;
-        let norm = n[..m].iter().map(|v| v * v).sum::<f64>().sqrt();
-        if norm > 0.0 {
+    /// Adds the preload at the measured angles to `tau`. Where `S-hat` loses rank the law's own
+    /// torque is already in trouble: nothing is added.
+    fn add(&self, obs: &Observation<D>, tau: &mut [f64]) -> Result<(), ControlError> {
+        let s = obs.s_matrix(&self.kinematics)?;
+        let m = tau.len().min(MAX_BRANCHES);
+        let mut n = [0.0; MAX_BRANCHES];
+        if s.internal_direction(Some(&self.reference[..m]), &mut n[..m]) {
             for (t, v) in tau.iter_mut().zip(&n[..m]) {
-                *t += self.magnitude * v / norm;
+                *t += self.magnitude * v;
             }
         }
         Ok(())
     }
 }
 
-impl ControlLoop {
+impl<R: Mechanism<D>, const D: usize> ControlLoop<R, D> {
     /// Wraps `controller` following `target`; `limits` (one per actuator) clamp every torque it
     /// commands.
     pub fn new(
-        controller: Controller,
-        target: Target,
+        controller: Controller<D>,
+        target: Target<D>,
         limits: Option<TorqueLimits>,
     ) -> Result<Self, ControlError> {
         let m = controller.actuators();
@@ -145,6 +153,7 @@ impl ControlLoop {
             clamped: vec![false; m],
             preload: None,
             sampled_q: None,
+            sampled_x: None,
             sensing: None,
             drives: None,
             applied: vec![0.0; m],
@@ -153,7 +162,7 @@ impl ControlLoop {
 
     /// With a sensor model between the plant and the law: [`ControlLoop::sample`] then gives
     /// the law what `sensing` measures instead of the true state.
-    pub fn with_sensing(mut self, sensing: Box<dyn super::sensing::Sensing>) -> Self {
+    pub fn with_sensing(mut self, sensing: Box<dyn super::sensing::Sensing<D>>) -> Self {
         self.sensing = Some(sensing);
         self
     }
@@ -214,7 +223,7 @@ impl ControlLoop {
     }
 
     /// With a constant null-space preload added to every torque the law commands.
-    pub fn with_preload(mut self, preload: Preload) -> Result<Self, ControlError> {
+    pub fn with_preload(mut self, preload: Preload<R, D>) -> Result<Self, ControlError> {
         if preload.kinematics.n() != self.actuators() {
             return Err(ControlError::Setting {
                 field: "preload",
@@ -231,7 +240,7 @@ impl ControlLoop {
 
     /// Evaluates the law at `obs` with the current internal state; the saturated torque is held
     /// in [`ControlLoop::tau`] and the state's rate is kept for [`ControlLoop::advance`].
-    pub fn sample(&mut self, truth: &Observation) -> Result<&[f64], ControlError> {
+    pub fn sample(&mut self, truth: &Observation<D>) -> Result<&[f64], ControlError> {
         let measured = self.sensing.as_mut().map(|s| s.measure(truth));
         let obs = measured.as_ref().unwrap_or(truth);
         self.controller
@@ -241,6 +250,7 @@ impl ControlLoop {
         }
         // The torque acts on the true robot: its internal part is taken at the true angles.
         self.sampled_q = Some(truth.q);
+        self.sampled_x = Some(truth.x);
         if let Some(d) = self.drives.as_mut() {
             d.sampled(obs.qdot.active());
         }
@@ -266,7 +276,7 @@ impl ControlLoop {
     /// only sampled torques are applied.
     pub fn evaluate_at(
         &self,
-        obs: &Observation,
+        obs: &Observation<D>,
         state: &[f64],
         tau: &mut [f64],
         rate: &mut [f64],
@@ -284,7 +294,7 @@ impl ControlLoop {
     /// runner's RK4 stages under a held torque).
     pub fn rate_at(
         &self,
-        obs: &Observation,
+        obs: &Observation<D>,
         state: &[f64],
         rate: &mut [f64],
     ) -> Result<(), ControlError> {
@@ -304,11 +314,11 @@ impl ControlLoop {
         &mut self.state
     }
     /// The law.
-    pub fn controller(&self) -> &Controller {
+    pub fn controller(&self) -> &Controller<D> {
         &self.controller
     }
     /// The reference the law follows.
-    pub fn target(&self) -> &Target {
+    pub fn target(&self) -> &Target<D> {
         &self.target
     }
     /// Number of actuators.
@@ -319,6 +329,10 @@ impl ControlLoop {
     /// the held torque was computed.
     pub fn sampled_q(&self) -> Option<&crate::robot::Configuration> {
         self.sampled_q.as_ref()
+    }
+    /// The task coordinates of the last control sample (None before the first).
+    pub fn sampled_x(&self) -> Option<&SVector<f64, D>> {
+        self.sampled_x.as_ref()
     }
     /// Which actuators the last control sample clamped.
     pub fn clamped(&self) -> &[bool] {

@@ -1,7 +1,7 @@
 //! Gain matrices checked once, where they are built: sized to the robot, finite, symmetric and
 //! positive definite (what Theorem 4 assumes of `Kp`, `Kd` and `Kv`).
 
-use nalgebra::{DMatrix, Matrix2};
+use nalgebra::{DMatrix, SMatrix};
 use thiserror::Error;
 
 /// A gain that cannot be used, naming it.
@@ -82,9 +82,12 @@ pub(crate) fn spd_matrix(
     Ok(())
 }
 
-/// As [`spd_matrix`] for the 2x2 task-space gain.
-pub(crate) fn spd_matrix2(name: &'static str, k: &Matrix2<f64>) -> Result<(), GainError> {
-    spd_matrix(name, &DMatrix::from_column_slice(2, 2, k.as_slice()), 2)
+/// As [`spd_matrix`] for a `D x D` task-space gain.
+pub(crate) fn spd_task_matrix<const D: usize>(
+    name: &'static str,
+    k: &SMatrix<f64, D, D>,
+) -> Result<(), GainError> {
+    spd_matrix(name, &DMatrix::from_column_slice(D, D, k.as_slice()), D)
 }
 
 /// `v` if it is finite and positive (or `>= 0` with `allow_zero`), else what is wrong.

@@ -1,6 +1,7 @@
 //! Controllers. Each sees only an [`Observation`] (X, X', q, q', t and the reference X_d(t))
 //! and returns active torques, so the same object drives the analytic model and the rapier
-//! engine.
+//! engine. Every law is written once for any kind of robot ([`crate::robot::Mechanism`]): its
+//! task coordinates `X` have dimension `D` (2 for a point robot, 3 for a platform's pose).
 //!
 //! Two kinds of law: a [`StaticLaw`] is a function of the observation alone (PD + gravity of
 //! eq. 14, the joint PD); an [`AdaptiveLaw`] also carries an internal state with its own rate
@@ -16,8 +17,6 @@ mod gains;
 mod model_based;
 mod neural_pd;
 mod observation;
-mod platform;
-mod platform_model_based;
 mod rbf;
 pub mod sensing;
 mod slotine_li;
@@ -35,16 +34,10 @@ pub use model_based::GainRule;
 pub use neural_pd::{NeuralPd, NeuralPdGains, NeuralPdTerms};
 pub(crate) use observation::JointTrig;
 pub use observation::Observation;
-pub use platform::{
-    Heading, PlatformJointPd, PlatformLaw, PlatformNeuralPd, PlatformNeuralPdGains,
-    PlatformObservation, PlatformPdGravity, PlatformPreload, PlatformReference, PlatformTarget,
-    PlatformZeroTorque, platform_norm,
-};
-pub use platform_model_based::{PlatformAugmentedPd, PlatformComputedTorque, PlatformSlotineLi};
 pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};
 pub use slotine_li::SlotineLi;
 
-pub use target::{Reference, Target, TargetError, TargetPoint, Trajectory};
+pub use target::{Heading, Reference, Target, TargetError, TargetPoint, Trajectory};
 
 use crate::robot::ModelError;
 use thiserror::Error;
@@ -76,17 +69,18 @@ pub enum ControlError {
     },
 }
 
-/// A law `tau_a = u(observation)` without internal state (eqs. 14 and the joint PD).
-pub trait StaticLaw: Send {
+/// A law `tau_a = u(observation)` without internal state (eqs. 14 and the joint PD), for a
+/// robot whose task coordinates have dimension `D`.
+pub trait StaticLaw<const D: usize = 2>: Send {
     /// Number of actuators m.
     fn actuators(&self) -> usize;
     /// Torques into `tau` (length m).
-    fn torque(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError>;
+    fn torque(&self, obs: &Observation<D>, tau: &mut [f64]) -> Result<(), ControlError>;
 }
 
 /// A law with an internal state `w` that evolves as `w' = rate(observation, w)`: the network
 /// weights of eq. (20).
-pub trait AdaptiveLaw: Send {
+pub trait AdaptiveLaw<const D: usize = 2>: Send {
     /// Number of actuators m.
     fn actuators(&self) -> usize;
     /// Dimension of the internal state.
@@ -96,14 +90,19 @@ pub trait AdaptiveLaw: Send {
     /// Torques into `tau` (length m) and the state's rate into `rate`.
     fn evaluate(
         &self,
-        obs: &Observation,
+        obs: &Observation<D>,
         state: &[f64],
         tau: &mut [f64],
         rate: &mut [f64],
     ) -> Result<(), ControlError>;
     /// The state's rate alone (what a runner that holds the torque needs between samples);
     /// the same value [`AdaptiveLaw::evaluate`] gives. Laws override it to skip the torque.
-    fn rate(&self, obs: &Observation, state: &[f64], rate: &mut [f64]) -> Result<(), ControlError> {
+    fn rate(
+        &self,
+        obs: &Observation<D>,
+        state: &[f64],
+        rate: &mut [f64],
+    ) -> Result<(), ControlError> {
         let mut tau = [0.0; crate::robot::MAX_BRANCHES];
         let m = self.actuators().min(tau.len());
         self.evaluate(obs, state, &mut tau[..m], rate)
@@ -112,20 +111,20 @@ pub trait AdaptiveLaw: Send {
 
 /// One control law of either kind.
 #[non_exhaustive]
-pub enum Controller {
+pub enum Controller<const D: usize = 2> {
     /// No internal state.
-    Static(Box<dyn StaticLaw>),
+    Static(Box<dyn StaticLaw<D>>),
     /// With internal state (weights).
-    Adaptive(Box<dyn AdaptiveLaw>),
+    Adaptive(Box<dyn AdaptiveLaw<D>>),
 }
 
-impl Controller {
+impl<const D: usize> Controller<D> {
     /// Wraps a static law.
-    pub fn fixed(law: impl StaticLaw + 'static) -> Self {
+    pub fn fixed(law: impl StaticLaw<D> + 'static) -> Self {
         Controller::Static(Box::new(law))
     }
     /// Wraps an adaptive law.
-    pub fn adaptive(law: impl AdaptiveLaw + 'static) -> Self {
+    pub fn adaptive(law: impl AdaptiveLaw<D> + 'static) -> Self {
         Controller::Adaptive(Box::new(law))
     }
     /// Number of actuators m.
@@ -145,7 +144,7 @@ impl Controller {
     /// Torque and state rate at `obs` with internal state `state`.
     pub fn evaluate(
         &self,
-        obs: &Observation,
+        obs: &Observation<D>,
         state: &[f64],
         tau: &mut [f64],
         rate: &mut [f64],
@@ -158,7 +157,7 @@ impl Controller {
     /// The state's rate alone at `obs` (nothing for a static law).
     pub fn rate(
         &self,
-        obs: &Observation,
+        obs: &Observation<D>,
         state: &[f64],
         rate: &mut [f64],
     ) -> Result<(), ControlError> {

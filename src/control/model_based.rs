@@ -3,9 +3,9 @@
 //! force into torques, and the one written rule their gains come from.
 
 use super::ControlError;
-use crate::model::{Resolution, ResolutionError, TaskSpace, task_space};
-use crate::robot::{ActuationJacobian, BranchMotion, MAX_BRANCHES, Robot};
-use nalgebra::{Matrix2, RowVector2, Vector2};
+use crate::model::{Resolution, ResolutionError, TaskSpace, s_of_motions, task_space, task_space_at};
+use crate::robot::{ActuationJacobian, BranchMotion, MAX_BRANCHES, Mechanism};
+use nalgebra::{SMatrix, SVector};
 
 /// The gains of every model-based law from two numbers, so a comparison between them is fair:
 /// the closed loop's natural frequency `omega` (rad/s) and damping ratio `zeta`. With a perfect
@@ -42,47 +42,40 @@ impl GainRule {
         self.zeta
     }
     /// `(Kp, Kd)` in acceleration units: `omega^2 I`, `2 zeta omega I`.
-    pub fn acceleration_gains(&self) -> (Matrix2<f64>, Matrix2<f64>) {
-        let i = Matrix2::identity();
+    pub fn acceleration_gains<const D: usize>(&self) -> (SMatrix<f64, D, D>, SMatrix<f64, D, D>) {
+        let i = SMatrix::<f64, D, D>::identity();
         (i * self.omega.powi(2), i * (2.0 * self.zeta * self.omega))
     }
     /// `(Kp, Kd)` in force units, scaled by `robot`'s task-space inertia at rest at `x`.
-    pub fn force_gains(
+    pub fn force_gains<R: Mechanism<D>, const D: usize>(
         &self,
-        robot: &Robot,
-        x: &Vector2<f64>,
-    ) -> Result<(Matrix2<f64>, Matrix2<f64>), ControlError> {
-        let m = inertia(robot, x)?;
+        robot: &R,
+        x: &SVector<f64, D>,
+    ) -> Result<(SMatrix<f64, D, D>, SMatrix<f64, D, D>), ControlError> {
+        let m = task_space_at(robot, x, &SVector::zeros())?.0.m;
         Ok((m * self.omega.powi(2), m * (2.0 * self.zeta * self.omega)))
     }
 }
 
-/// `M-hat` of `robot` at rest at `x`.
-fn inertia(robot: &Robot, x: &Vector2<f64>) -> Result<Matrix2<f64>, ControlError> {
-    let mut motions = [BranchMotion::default(); MAX_BRANCHES];
-    robot.motions(x, &Vector2::zeros(), &mut motions[..robot.n()])?;
-    Ok(task_space(robot, &motions[..robot.n()]).m)
-}
-
 /// The estimated model a model-based law computes with, and how it resolves forces.
 #[derive(Debug, Clone)]
-pub(crate) struct Estimated {
-    pub(crate) robot: Robot,
+pub(crate) struct Estimated<R, const D: usize> {
+    pub(crate) robot: R,
     resolution: Resolution,
     /// Unbounded least norm, for a force the bounds cannot produce.
     fallback: Resolution,
 }
 
 /// The estimated model at one measured state.
-pub(crate) struct AtState {
-    pub(crate) ts: TaskSpace,
-    pub(crate) s: ActuationJacobian,
-    pub(crate) motions: [BranchMotion; MAX_BRANCHES],
+pub(crate) struct AtState<const D: usize> {
+    pub(crate) ts: TaskSpace<D>,
+    pub(crate) s: ActuationJacobian<D>,
+    pub(crate) motions: [BranchMotion<D>; MAX_BRANCHES],
 }
 
-impl Estimated {
+impl<R: Mechanism<D>, const D: usize> Estimated<R, D> {
     /// `robot` with least-norm resolution.
-    pub(crate) fn new(robot: Robot) -> Result<Self, ControlError> {
+    pub(crate) fn new(robot: R) -> Result<Self, ControlError> {
         let resolution = Resolution::new(robot.n())?;
         Ok(Self {
             robot,
@@ -111,18 +104,14 @@ impl Estimated {
     /// inverse kinematics.
     pub(crate) fn at(
         &self,
-        x: &Vector2<f64>,
-        xdot: &Vector2<f64>,
-    ) -> Result<AtState, ControlError> {
+        x: &SVector<f64, D>,
+        xdot: &SVector<f64, D>,
+    ) -> Result<AtState<D>, ControlError> {
         let n = self.robot.n();
         let mut motions = [BranchMotion::default(); MAX_BRANCHES];
         self.robot.motions(x, xdot, &mut motions[..n])?;
-        let ts = task_space(&self.robot, &motions[..n]);
-        let mut rows = [RowVector2::zeros(); MAX_BRANCHES];
-        for (r, mo) in rows.iter_mut().zip(&motions[..n]) {
-            *r = mo.w.row(0).into_owned();
-        }
-        let s = ActuationJacobian::from_rows(&rows[..n])?;
+        let ts = task_space(&self.robot, x, xdot, &motions[..n]);
+        let s = s_of_motions(&motions[..n]);
         Ok(AtState { ts, s, motions })
     }
 
@@ -131,8 +120,8 @@ impl Estimated {
     /// and count as saturation (a run reports it, never hides it).
     pub(crate) fn resolve(
         &self,
-        s: &ActuationJacobian,
-        f: &Vector2<f64>,
+        s: &ActuationJacobian<D>,
+        f: &SVector<f64, D>,
         tau: &mut [f64],
     ) -> Result<(), ControlError> {
         match self.resolution.solve(s, f, tau) {

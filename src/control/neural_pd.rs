@@ -8,20 +8,23 @@
 //! *estimated* kinematics evaluated at the measured joint angles. The weights are the
 //! controller's internal state: the analytic runner integrates them with the robot in the same
 //! RK4 step, the engine plugin advances them by one explicit Euler step per control period.
+//!
+//! Written once for every kind of robot. Where the law needs the size of `X~` or `X'` (`f(X~)`
+//! and the leakage of eq. 20) it measures them in the estimated robot's task metric
+//! ([`Mechanism::task_norm`]): `|X~|` for a point robot, `|(x, y, L psi)|` in metres for a
+//! platform. Gains stay per coordinate (`Kp` in N/m, and N m/rad on a platform's angle row).
 
-use super::gains::{scalar, spd_matrix, spd_matrix2};
+use super::gains::{scalar, spd_matrix, spd_task_matrix};
 use super::{AdaptiveLaw, ControlError, MAX_NEURONS, Observation, RbfNetwork, subtract_gain_times};
-use crate::robot::{ActuationJacobian, MAX_BRANCHES, Robot};
-use nalgebra::{
-    DMatrix, DMatrixView, DMatrixViewMut, DVectorView, DVectorViewMut, Matrix2, Vector2,
-};
+use crate::robot::{ActuationJacobian, MAX_BRANCHES, Mechanism, Robot};
+use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVectorView, DVectorViewMut, SMatrix, SVector};
 
 /// Gains of eqs. (18) and (20), as given; [`NeuralPd::new`] checks them against the robot and
 /// the network.
 #[derive(Debug, Clone, PartialEq)]
-pub struct NeuralPdGains {
-    /// `Kp` (2x2, positive definite).
-    pub kp: Matrix2<f64>,
+pub struct NeuralPdGains<const D: usize = 2> {
+    /// `Kp` (D x D, positive definite).
+    pub kp: SMatrix<f64, D, D>,
     /// `Kd` (m x m, positive definite), damping at the joint level.
     pub kd: DMatrix<f64>,
     /// `Kv` ((N2+1) x (N2+1), positive definite), the learning rate.
@@ -37,10 +40,12 @@ pub struct NeuralPdGains {
 /// The neural PD controller: gains sized to the robot and positive definite, a network fed
 /// with all 2N joint angles and giving N torques, estimated kinematics that are valid.
 #[derive(Debug, Clone)]
-pub struct NeuralPd {
-    gains: NeuralPdGains,
+pub struct NeuralPd<R = Robot, const D: usize = 2> {
+    gains: NeuralPdGains<D>,
     network: RbfNetwork,
-    estimated: Robot,
+    estimated: R,
+    /// The estimated robot's task metric ([`Mechanism::task_scale`]).
+    scale: SVector<f64, D>,
     initial_weights: Vec<f64>,
     /// `Kv`'s diagonal when it is diagonal: eq. (20) then needs no matrix products.
     kv_diagonal: Option<Vec<f64>>,
@@ -48,9 +53,9 @@ pub struct NeuralPd {
 
 /// Every term of eq. (18) at one state (for reports and tests).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NeuralPdTerms {
+pub struct NeuralPdTerms<const D: usize = 2> {
     /// `X~ = X_d - X`.
-    pub x_tilde: Vector2<f64>,
+    pub x_tilde: SVector<f64, D>,
     /// `(S-hat^T)^+ Kp X~`.
     pub proportional: [f64; MAX_BRANCHES],
     /// `-Kd q_a'`.
@@ -61,12 +66,12 @@ pub struct NeuralPdTerms {
     pub tau: [f64; MAX_BRANCHES],
 }
 
-impl NeuralPdGains {
+impl<const D: usize> NeuralPdGains<D> {
     /// Checks every gain for a robot of `m` actuators and a network of `neurons` neurons:
-    /// `Kp` 2x2, `Kd` m x m, `Kv` (N2+1) x (N2+1), each symmetric positive definite;
+    /// `Kp` D x D, `Kd` m x m, `Kv` (N2+1) x (N2+1), each symmetric positive definite;
     /// `kappa_1, kappa_2 >= 0`; `mu > 0`.
     pub fn check(&self, m: usize, neurons: usize) -> Result<(), ControlError> {
-        spd_matrix2("kp", &self.kp)?;
+        spd_task_matrix("kp", &self.kp)?;
         spd_matrix("kd", &self.kd, m)?;
         spd_matrix("kv", &self.kv, neurons + 1)?;
         scalar("kappa1", self.kappa1, true)?;
@@ -76,14 +81,14 @@ impl NeuralPdGains {
     }
 }
 
-impl NeuralPd {
+impl<R: Mechanism<D>, const D: usize> NeuralPd<R, D> {
     /// The law with zero initial weights. Fails on an invalid estimated robot, a network that
     /// does not take the 2N joint angles or give N torques, or gains that fail
     /// [`NeuralPdGains::check`].
     pub fn new(
-        gains: NeuralPdGains,
+        gains: NeuralPdGains<D>,
         network: RbfNetwork,
-        estimated: Robot,
+        estimated: R,
     ) -> Result<Self, ControlError> {
         let m = estimated.n();
         if network.inputs() != 2 * m || network.outputs() != m {
@@ -103,6 +108,7 @@ impl NeuralPd {
         Ok(Self {
             gains,
             network,
+            scale: estimated.task_scale(),
             estimated,
             initial_weights,
             kv_diagonal,
@@ -122,7 +128,7 @@ impl NeuralPd {
     }
 
     /// The gains.
-    pub fn gains(&self) -> &NeuralPdGains {
+    pub fn gains(&self) -> &NeuralPdGains<D> {
         &self.gains
     }
     /// The network.
@@ -130,7 +136,7 @@ impl NeuralPd {
         &self.network
     }
     /// The kinematics the controller believes in (for S-hat).
-    pub fn estimated(&self) -> &Robot {
+    pub fn estimated(&self) -> &R {
         &self.estimated
     }
 
@@ -140,7 +146,7 @@ impl NeuralPd {
 
     /// What both equations need from one observation, computed once: `S-hat(q)`, `X~`, and
     /// `sigma(q)` into `sigma` (length N2 + 1).
-    fn measure(&self, obs: &Observation, sigma: &mut [f64]) -> Result<Measured, ControlError> {
+    fn measure(&self, obs: &Observation<D>, sigma: &mut [f64]) -> Result<Measured<D>, ControlError> {
         let s_hat = obs.s_matrix(&self.estimated)?;
         self.network.activations(obs.q.as_slice(), sigma);
         Ok(Measured {
@@ -150,7 +156,11 @@ impl NeuralPd {
     }
 
     /// The terms of eq. (18) at an observation with weights `v_hat`.
-    pub fn terms(&self, obs: &Observation, v_hat: &[f64]) -> Result<NeuralPdTerms, ControlError> {
+    pub fn terms(
+        &self,
+        obs: &Observation<D>,
+        v_hat: &[f64],
+    ) -> Result<NeuralPdTerms<D>, ControlError> {
         with_scratch(self.network.neurons() + 1, |sigma| {
             let ms = self.measure(obs, sigma)?;
             self.terms_at(obs, v_hat, &ms, sigma)
@@ -159,11 +169,11 @@ impl NeuralPd {
 
     fn terms_at(
         &self,
-        obs: &Observation,
+        obs: &Observation<D>,
         v_hat: &[f64],
-        ms: &Measured,
+        ms: &Measured<D>,
         sigma: &[f64],
-    ) -> Result<NeuralPdTerms, ControlError> {
+    ) -> Result<NeuralPdTerms<D>, ControlError> {
         let m = self.m();
         let mut t = NeuralPdTerms {
             x_tilde: ms.x_tilde,
@@ -185,7 +195,7 @@ impl NeuralPd {
     /// `V-hat'` of eq. (20) into `rate`.
     pub fn weight_rate(
         &self,
-        obs: &Observation,
+        obs: &Observation<D>,
         v_hat: &[f64],
         rate: &mut [f64],
     ) -> Result<(), ControlError> {
@@ -197,24 +207,26 @@ impl NeuralPd {
     }
 
     /// Eq. (20) as `V-hat' = -Kv [sigma r^T + leak V-hat]` with `r = S-hat (X' - mu f(X~))`
-    /// and `leak = kappa_1 |X~| |X'| + kappa_2 |X'|`: one matrix-vector and one matrix-matrix
-    /// product with a full `Kv`, none with a diagonal one.
+    /// and `leak = kappa_1 |X~| |X'| + kappa_2 |X'|` (norms in the task metric): one
+    /// matrix-vector and one matrix-matrix product with a full `Kv`, none with a diagonal one.
     fn weight_rate_at(
         &self,
-        obs: &Observation,
+        obs: &Observation<D>,
         v_hat: &[f64],
-        ms: &Measured,
+        ms: &Measured<D>,
         sigma: &[f64],
         rate: &mut [f64],
     ) {
         let m = self.m();
         let g = &self.gains;
         let x_tilde = &ms.x_tilde;
-        let f = x_tilde / (1.0 + x_tilde.norm());
+        let size = x_tilde.component_mul(&self.scale).norm();
+        let speed = obs.xdot.component_mul(&self.scale).norm();
+        let f = x_tilde / (1.0 + size);
         let mut r = [0.0; MAX_BRANCHES];
         ms.s_hat.mul(&(obs.xdot - g.mu * f), &mut r[..m]);
         let rows = sigma.len();
-        let leak = g.kappa1 * x_tilde.norm() * obs.xdot.norm() + g.kappa2 * obs.xdot.norm();
+        let leak = g.kappa1 * size * speed + g.kappa2 * speed;
         if let Some(kv) = &self.kv_diagonal {
             // A diagonal Kv (every shipped scene): -kv_j (sigma_j r_k + leak v_jk), no products.
             let columns = rate.chunks_exact_mut(rows).zip(v_hat.chunks_exact(rows));
@@ -240,9 +252,9 @@ impl NeuralPd {
     }
 }
 
-struct Measured {
-    s_hat: ActuationJacobian,
-    x_tilde: Vector2<f64>,
+struct Measured<const D: usize> {
+    s_hat: ActuationJacobian<D>,
+    x_tilde: SVector<f64, D>,
 }
 
 /// Runs `f` on a zeroed buffer of `len` values on the stack, the smallest of three sizes that
@@ -262,7 +274,7 @@ fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
     }
 }
 
-impl AdaptiveLaw for NeuralPd {
+impl<R: Mechanism<D>, const D: usize> AdaptiveLaw<D> for NeuralPd<R, D> {
     fn actuators(&self) -> usize {
         self.m()
     }
@@ -274,7 +286,7 @@ impl AdaptiveLaw for NeuralPd {
     }
     fn evaluate(
         &self,
-        obs: &Observation,
+        obs: &Observation<D>,
         state: &[f64],
         tau: &mut [f64],
         rate: &mut [f64],
@@ -287,7 +299,12 @@ impl AdaptiveLaw for NeuralPd {
             Ok(())
         })
     }
-    fn rate(&self, obs: &Observation, state: &[f64], rate: &mut [f64]) -> Result<(), ControlError> {
+    fn rate(
+        &self,
+        obs: &Observation<D>,
+        state: &[f64],
+        rate: &mut [f64],
+    ) -> Result<(), ControlError> {
         self.weight_rate(obs, state, rate)
     }
 }

@@ -3,25 +3,26 @@
 //! split), used only while it belongs to the observed angles.
 
 use super::{Reference, Target};
-use crate::robot::{ActuationJacobian, BranchTrig, Configuration, MAX_BRANCHES, ModelError, Robot};
-use nalgebra::Vector2;
+use crate::robot::{ActuationJacobian, BranchTrig, Configuration, MAX_BRANCHES, Mechanism, ModelError};
+use nalgebra::SVector;
 
 /// What a controller may measure at one instant, and where it should go.
 /// `q = [theta_1..theta_N, phi_1..phi_N]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Observation {
+pub struct Observation<const D: usize = 2> {
     /// Time in s.
     pub t: f64,
-    /// End-effector position, measured directly (Remark 7), m.
-    pub x: Vector2<f64>,
-    /// End-effector velocity, m/s.
-    pub xdot: Vector2<f64>,
+    /// The task coordinates, measured directly (Remark 7: a camera on the end effector or
+    /// the platform), m (and rad for a platform's orientation).
+    pub x: SVector<f64, D>,
+    /// Their rates, m/s (rad/s).
+    pub xdot: SVector<f64, D>,
     /// Joint angles, continuous along the run, rad.
     pub q: Configuration,
     /// Joint rates, rad/s.
     pub qdot: Configuration,
     /// The desired motion at `t` (`X_d` and its derivatives).
-    pub reference: Reference,
+    pub reference: Reference<D>,
     /// The sines and cosines of `q` when the runner has them (the analytic model's inverse
     /// kinematics finds them before the angles); see [`Observation::s_matrix`].
     trig: Option<JointTrig>,
@@ -56,13 +57,13 @@ impl JointTrig {
     }
 }
 
-impl Observation {
+impl<const D: usize> Observation<D> {
     /// An observation of the state `(X, X', q, q')` at `t` with the reference there.
     pub fn new(
         t: f64,
-        (x, xdot): (Vector2<f64>, Vector2<f64>),
+        (x, xdot): (SVector<f64, D>, SVector<f64, D>),
         (q, qdot): (Configuration, Configuration),
-        reference: Reference,
+        reference: Reference<D>,
     ) -> Self {
         Self {
             t,
@@ -78,15 +79,15 @@ impl Observation {
     /// What a law would measure on `robot` at `(X, X')` and time `t`, following `target`:
     /// q from the inverse kinematics (principal values), q' from eq. (4). For tests and for
     /// evaluating a law outside a run.
-    pub fn of(
-        robot: &Robot,
+    pub fn of<R: Mechanism<D>>(
+        robot: &R,
         t: f64,
-        x: Vector2<f64>,
-        xdot: Vector2<f64>,
-        target: &Target,
+        x: SVector<f64, D>,
+        xdot: SVector<f64, D>,
+        target: &Target<D>,
     ) -> Result<Self, ModelError> {
         let q = robot.ik(&x)?;
-        let qdot = robot.joint_rates(&q, &xdot)?;
+        let qdot = robot.joint_rates_at(&q, &x, &xdot)?;
         Ok(Self::new(t, (x, xdot), (q, qdot), target.reference(t)))
     }
 
@@ -97,7 +98,7 @@ impl Observation {
     }
 
     /// `X~ = X_d - X`.
-    pub fn x_tilde(&self) -> Vector2<f64> {
+    pub fn x_tilde(&self) -> SVector<f64, D> {
         self.reference.x - self.x
     }
 
@@ -111,12 +112,13 @@ impl Observation {
             .map(|jt| &jt.trig[..self.q.n()])
     }
 
-    /// `S` of `robot` (eq. 6) at the observed angles; from the runner's sines and cosines of
-    /// them when it gave any (no `sin_cos` then), else from the angles.
-    pub fn s_matrix(&self, robot: &Robot) -> Result<ActuationJacobian, ModelError> {
+    /// `S` of `robot` (eq. 6) at the observed angles (and task coordinates, where `G_i`
+    /// depends on them); from the runner's sines and cosines of the angles when it gave any
+    /// (no `sin_cos` then), else from the angles.
+    pub fn s_matrix<R: Mechanism<D>>(&self, robot: &R) -> Result<ActuationJacobian<D>, ModelError> {
         match self.carried_trig() {
-            Some(trig) => robot.s_matrix_trig(trig),
-            None => robot.s_matrix(&self.q),
+            Some(trig) => robot.s_from_trig(trig, &self.x),
+            None => robot.s_at(&self.q, &self.x),
         }
     }
 }
@@ -124,6 +126,8 @@ impl Observation {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::robot::Robot;
+    use nalgebra::Vector2;
 
     #[test]
     fn carried_sines_and_cosines_are_used_only_while_they_belong_to_q()

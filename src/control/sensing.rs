@@ -3,65 +3,18 @@
 //! finite resolution, and estimates the velocities from positions.
 //!
 //! [`Sensing`] is the seam both runners call at every control sample. No sensing model means
-//! ideal sensing: the observation passes unchanged (bit for bit). [`SensorModel`] (feature
+//! ideal sensing: the observation passes unchanged (bit for bit). `SensorModel` (feature
 //! `sensing`) models a camera for `X` and encoders for `q`, each with its own sampling period
 //! (whole control periods), latency (whole frames), seeded Gaussian noise and quantization, and
 //! a velocity estimator: the true velocity sampled like the positions, a backward difference
 //! through a first-order low-pass, or an alpha-beta filter.
 
-use super::{Observation, PlatformObservation};
+use super::Observation;
 
 /// Turns the true state at a control sample into what the law measures.
-pub trait Sensing: Send {
+pub trait Sensing<const D: usize = 2>: Send {
     /// The measured observation at this control sample (called once per sample, in order).
-    fn measure(&mut self, truth: &Observation) -> Observation;
-}
-
-/// Turns a platform robot's true state at a control sample into what its law measures.
-pub trait PlatformSensing: Send {
-    /// The measured observation at this control sample (called once per sample, in order).
-    fn measure(&mut self, truth: &PlatformObservation) -> PlatformObservation;
-}
-
-/// A platform robot's sensors as settings: the camera (its `noise` and `step` in metres, the
-/// orientation's `/ L` in radians), the encoders and the noise's seed. Built into a
-/// [`PlatformSensing`] by [`platform_sensor`] when a run starts.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlatformSensingSpec {
-    /// The camera seeing the pose.
-    pub camera: Channel,
-    /// The encoders at every joint.
-    pub encoders: Channel,
-    /// The noise's seed.
-    pub seed: u64,
-}
-
-/// The sensor model of `spec` for a robot of `k` branches and characteristic length `length`
-/// (m) at a control period of `control_s` s; an error without the `sensing` feature.
-pub fn platform_sensor(
-    spec: &PlatformSensingSpec,
-    (k, length): (usize, f64),
-    control_s: f64,
-) -> Result<Box<dyn PlatformSensing>, SensingError> {
-    #[cfg(feature = "sensing")]
-    {
-        let model = PlatformSensorModel::new(
-            spec.camera,
-            spec.encoders,
-            (k, length),
-            control_s,
-            spec.seed,
-        )?;
-        Ok(Box::new(model))
-    }
-    #[cfg(not(feature = "sensing"))]
-    {
-        let _ = (spec, k, length, control_s);
-        Err(SensingError {
-            field: "sensing".into(),
-            reason: "this build has no sensor models: enable the `sensing` feature".into(),
-        })
-    }
+    fn measure(&mut self, truth: &Observation<D>) -> Observation<D>;
 }
 
 /// A sensor setting that cannot be used: the field (`camera.noise`, ...) and why.
@@ -167,7 +120,3 @@ impl Channel {
 mod model;
 #[cfg(feature = "sensing")]
 pub use model::{ChannelState, SensorModel};
-#[cfg(feature = "sensing")]
-mod platform;
-#[cfg(feature = "sensing")]
-pub use platform::PlatformSensorModel;

@@ -2,39 +2,42 @@
 //! robot manipulators", IJRR 1987), in the task space of eq. (8):
 //!
 //! `X_r' = X_d' + Lambda e`, `X_r'' = X_d'' + Lambda e'`, `s = X_r' - X' = e' + Lambda e`,
-//! `F = Y(X, X', X_r', X_r'') theta-hat + K_D s`, `theta-hat' = Gamma Y^T s`,
+//! `F = Y(X, X', X_r', X_r'') theta-hat + K_D s - W-hat^T tau_damping`,
+//! `theta-hat' = Gamma Y^T s`,
 //!
 //! with `e = X_d - X`, the regressor `Y` of [`crate::model::Regressor`] in the
-//! estimated kinematics, and `F` resolved through `S-hat^T tau = F` (least norm). The
-//! parameter estimate `theta-hat` (the branches' `alpha, beta, delta, gamma_1, gamma_2` and the
-//! payload mass) is the law's state; it starts at the estimated model's own. Gains from a
-//! [`GainRule`]: `K_D = 2 zeta omega M-hat(X_d)`, `Lambda = omega / (2 zeta) I`.
+//! estimated kinematics, the known joint damping compensated (as computed torque and the
+//! augmented PD do), and `F` resolved through `S-hat^T tau = F` (least norm). The parameter
+//! estimate `theta-hat` (the branches' `alpha, beta, delta, gamma_1, gamma_2` and the end
+//! effector's: a payload mass, or a platform's `m, m r_x, m r_y, J`) is the law's state; it
+//! starts at the estimated model's own. Gains from a [`GainRule`]:
+//! `K_D = 2 zeta omega M-hat(X_d)`, `Lambda = omega / (2 zeta) I`. For every kind of robot.
 
 use super::model_based::Estimated;
 use super::{AdaptiveLaw, ControlError, GainRule, Observation};
 use crate::model::{DynamicParameters, Regressor};
-use crate::robot::Robot;
-use nalgebra::{Matrix2, Vector2};
+use crate::robot::{Mechanism, Robot};
+use nalgebra::{SMatrix, SVector};
 
 /// Slotine-Li adaptive control with the estimated kinematics.
 #[derive(Debug, Clone)]
-pub struct SlotineLi {
-    model: Estimated,
-    k_d: Matrix2<f64>,
+pub struct SlotineLi<R = Robot, const D: usize = 2> {
+    model: Estimated<R, D>,
+    k_d: SMatrix<f64, D, D>,
     lambda: f64,
     /// `Gamma`'s diagonal, one per parameter.
     gamma: Vec<f64>,
     initial: Vec<f64>,
 }
 
-impl SlotineLi {
+impl<R: Mechanism<D>, const D: usize> SlotineLi<R, D> {
     /// The law for the `estimated` robot, gains from `rule` (its inertia at `x_d`), adaptation
     /// gain `Gamma = gamma * diag(theta_0^2)` (each parameter adapting at the scale of its
     /// estimate; `gamma` finite and > 0, 1/(s m^2) in the units of `s Y`).
     pub fn new(
-        estimated: Robot,
+        estimated: R,
         rule: GainRule,
-        x_d: &Vector2<f64>,
+        x_d: &SVector<f64, D>,
         gamma: f64,
     ) -> Result<Self, ControlError> {
         let (_, k_d) = rule.force_gains(&estimated, x_d)?;
@@ -63,7 +66,7 @@ impl SlotineLi {
 
 /// `Gamma`'s diagonal `gamma * theta_0,i^2` (`gamma` finite and > 0): each parameter adapting
 /// at the scale of its estimate, one estimated at zero (no payload) at a tenth of the largest.
-pub(super) fn adaptation_gains(initial: &[f64], gamma: f64) -> Result<Vec<f64>, ControlError> {
+fn adaptation_gains(initial: &[f64], gamma: f64) -> Result<Vec<f64>, ControlError> {
     if !(gamma.is_finite() && gamma > 0.0) {
         return Err(ControlError::Setting {
             field: "gamma",
@@ -77,7 +80,7 @@ pub(super) fn adaptation_gains(initial: &[f64], gamma: f64) -> Result<Vec<f64>, 
         .collect())
 }
 
-impl AdaptiveLaw for SlotineLi {
+impl<R: Mechanism<D>, const D: usize> AdaptiveLaw<D> for SlotineLi<R, D> {
     fn actuators(&self) -> usize {
         self.model.m()
     }
@@ -89,7 +92,7 @@ impl AdaptiveLaw for SlotineLi {
     }
     fn evaluate(
         &self,
-        obs: &Observation,
+        obs: &Observation<D>,
         theta: &[f64],
         tau: &mut [f64],
         rate: &mut [f64],
@@ -101,8 +104,14 @@ impl AdaptiveLaw for SlotineLi {
         let xr_ddot = r.xddot + self.lambda * e_dot;
         let s = xr_dot - obs.xdot;
         let n = self.model.m();
-        let y = Regressor::at(&self.model.robot, &at.motions[..n], &xr_dot, &xr_ddot);
-        let f = y.times(theta) + self.k_d * s;
+        let y = Regressor::at(
+            &self.model.robot,
+            (&obs.x, &obs.xdot),
+            &at.motions[..n],
+            (&xr_dot, &xr_ddot),
+        );
+        // The joint damping is known: compensated as computed torque and the augmented PD do.
+        let f = y.times(theta) + self.k_d * s - at.ts.damping_force;
         for ((out, col), g) in rate.iter_mut().zip(y.columns()).zip(&self.gamma) {
             *out = g * col.dot(&s);
         }

@@ -1,19 +1,21 @@
-//! Set points: a fixed `X_d`, or a schedule of set points over time. The reference is an input
-//! of the law (in its [`super::Observation`]), not part of it, so the same law follows any
-//! target and a runner can record `X_d` without asking the law.
+//! Set points: a fixed `X_d`, a schedule of set points over time, or a path. The reference is
+//! an input of the law (in its [`super::Observation`]), not part of it, so the same law follows
+//! any target and a runner can record `X_d` without asking the law. Written once for any task
+//! dimension `D`: a platform's pose adds its orientation `psi`, held or turning along a path
+//! ([`Heading`]).
 
-use nalgebra::Vector2;
+use nalgebra::{SVector, Vector2};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// One set point of a schedule, active from `t` on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TargetPoint {
+pub struct TargetPoint<const D: usize = 2> {
     /// Start time in s.
     pub t: f64,
-    /// Position in m.
-    pub x: [f64; 2],
+    /// The task coordinates: m (and rad for a platform's orientation).
+    pub x: SVector<f64, D>,
 }
 
 /// A target that cannot be built.
@@ -42,26 +44,52 @@ pub enum TargetError {
 }
 
 /// The desired motion at one instant: `X_d`, `X_d'` and `X_d''` (zero for set points).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Reference {
-    /// `X_d`, m.
-    pub x: Vector2<f64>,
-    /// `X_d'`, m/s.
-    pub xdot: Vector2<f64>,
-    /// `X_d''`, m/s^2.
-    pub xddot: Vector2<f64>,
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reference<const D: usize = 2> {
+    /// `X_d`, m (rad).
+    pub x: SVector<f64, D>,
+    /// `X_d'`, m/s (rad/s).
+    pub xdot: SVector<f64, D>,
+    /// `X_d''`, m/s^2 (rad/s^2).
+    pub xddot: SVector<f64, D>,
 }
 
-/// A path the end effector should follow, with its velocity and acceleration in closed form.
-/// Made only by its checked constructors ([`Trajectory::circle`], [`Trajectory::lemniscate`],
+impl<const D: usize> Default for Reference<D> {
+    fn default() -> Self {
+        Self {
+            x: SVector::zeros(),
+            xdot: SVector::zeros(),
+            xddot: SVector::zeros(),
+        }
+    }
+}
+
+/// A platform's orientation along a path: `psi(t) = psi0 + amplitude sin(2 pi t / period)`
+/// (rad, rad, s): held when `amplitude` is 0, turning back and forth otherwise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Heading {
+    /// The mean orientation, rad.
+    pub psi0: f64,
+    /// The swing about it, rad.
+    pub amplitude: f64,
+    /// The time of one swing, s (> 0).
+    pub period: f64,
+}
+
+/// A path the task coordinates should follow, with their velocity and acceleration in closed
+/// form: a circle or a figure-eight of the end effector (a platform's origin, its orientation
+/// following a [`Heading`]), or a minimum-jerk move between two points (poses). Made only by
+/// its checked constructors ([`Trajectory::circle`], [`Trajectory::lemniscate`],
 /// [`Trajectory::min_jerk`]), so every one in a program has finite, positive sizes and times.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Trajectory {
-    shape: Shape,
+pub struct Trajectory<const D: usize = 2> {
+    shape: Shape<D>,
+    /// The orientation along a planar shape (a platform's third coordinate).
+    heading: Option<Heading>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Shape {
+enum Shape<const D: usize> {
     Circle {
         centre: Vector2<f64>,
         radius: f64,
@@ -74,8 +102,8 @@ enum Shape {
         period: f64,
     },
     MinJerk {
-        from: Vector2<f64>,
-        to: Vector2<f64>,
+        from: SVector<f64, D>,
+        to: SVector<f64, D>,
         start: f64,
         duration: f64,
     },
@@ -94,18 +122,25 @@ fn positive(field: &'static str, v: f64, unit: &str) -> Result<f64, TargetError>
 }
 
 /// `v` if every coordinate is finite, else the error naming `field`.
-fn finite_point(field: &'static str, v: Vector2<f64>) -> Result<Vector2<f64>, TargetError> {
+fn finite_point<const N: usize>(
+    field: &'static str,
+    v: SVector<f64, N>,
+) -> Result<SVector<f64, N>, TargetError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(v)
     } else {
+        let values: Vec<String> = v.iter().map(|x| x.to_string()).collect();
         Err(TargetError::Trajectory {
             field,
-            reason: format!("must be finite m, got ({}, {})", v[0], v[1]),
+            reason: format!("must be finite, got ({})", values.join(", ")),
         })
     }
 }
 
-impl Trajectory {
+/// A planar motion `(p, p', p'')` at one instant.
+type Planar = (Vector2<f64>, Vector2<f64>, Vector2<f64>);
+
+impl<const D: usize> Trajectory<D> {
     /// `c + r (cos w, sin w)`, `w = 2 pi t / period + phase`, counter-clockwise: centre (m),
     /// radius (m, > 0), time per turn (s, > 0), angle at t = 0 (rad, finite).
     pub fn circle(
@@ -126,7 +161,10 @@ impl Trajectory {
             period: positive("period", period, "s")?,
             phase,
         };
-        Ok(Self { shape })
+        Ok(Self {
+            shape,
+            heading: None,
+        })
     }
 
     /// Gerono's figure-eight `c + (a sin w, a sin w cos w)`, `w = 2 pi t / period`: the
@@ -141,14 +179,17 @@ impl Trajectory {
             half_width: positive("half_width", half_width, "m")?,
             period: positive("period", period, "s")?,
         };
-        Ok(Self { shape })
+        Ok(Self {
+            shape,
+            heading: None,
+        })
     }
 
-    /// Minimum-jerk point-to-point motion from `from` to `to` (m) over
-    /// `[start, start + duration]` (s; `start >= 0`, `duration > 0`).
+    /// Minimum-jerk point-to-point motion from `from` to `to` (m, and rad for a platform's
+    /// orientation) over `[start, start + duration]` (s; `start >= 0`, `duration > 0`).
     pub fn min_jerk(
-        from: Vector2<f64>,
-        to: Vector2<f64>,
+        from: SVector<f64, D>,
+        to: SVector<f64, D>,
         start: f64,
         duration: f64,
     ) -> Result<Self, TargetError> {
@@ -164,11 +205,66 @@ impl Trajectory {
             start,
             duration: positive("duration", duration, "s")?,
         };
-        Ok(Self { shape })
+        Ok(Self {
+            shape,
+            heading: None,
+        })
+    }
+
+    /// A circle or figure-eight of a platform's origin with its orientation following
+    /// `heading` (finite angles, rad; period > 0 s). Only for three task coordinates: a point
+    /// robot has no orientation, and a minimum-jerk move carries its own.
+    pub fn with_heading(mut self, heading: Heading) -> Result<Self, TargetError> {
+        let bad = |field, reason: String| Err(TargetError::Trajectory { field, reason });
+        if D != 3 {
+            return bad("psi", format!("a heading needs 3 task coordinates, this path has {D}"));
+        }
+        if matches!(self.shape, Shape::MinJerk { .. }) {
+            return bad(
+                "psi",
+                "a minimum-jerk move goes from one pose to another: its `from` and `to` hold \
+                 the orientation"
+                    .into(),
+            );
+        }
+        if !(heading.psi0.is_finite() && heading.amplitude.is_finite()) {
+            return bad("psi", "psi and psi_amplitude must be finite rad".into());
+        }
+        positive("psi_period", heading.period, "s")?;
+        self.heading = Some(heading);
+        Ok(self)
+    }
+
+    /// The orientation the path holds or turns through, if it has one.
+    pub fn heading(&self) -> Option<Heading> {
+        self.heading
     }
 
     /// Position, velocity and acceleration at `t`.
-    pub fn reference(&self, t: f64) -> Reference {
+    pub fn reference(&self, t: f64) -> Reference<D> {
+        if let Shape::MinJerk {
+            from,
+            to,
+            start,
+            duration,
+        } = self.shape
+        {
+            return min_jerk_at(t, (from, to), start, duration);
+        }
+        let (p, v, a) = self.planar(t);
+        let (hp, hv, ha) = self.heading.map_or((0.0, 0.0, 0.0), |h| heading_at(&h, t));
+        let embed = |planar: Vector2<f64>, angular: f64| {
+            SVector::from_fn(|i, _| if i < 2 { planar[i] } else { angular })
+        };
+        Reference {
+            x: embed(p, hp),
+            xdot: embed(v, hv),
+            xddot: embed(a, ha),
+        }
+    }
+
+    /// A planar shape's position, velocity and acceleration at `t`.
+    fn planar(&self, t: f64) -> Planar {
         use std::f64::consts::TAU;
         match self.shape {
             Shape::Circle {
@@ -179,11 +275,11 @@ impl Trajectory {
             } => {
                 let w = TAU / period;
                 let (s, c) = (w * t + phase).sin_cos();
-                Reference {
-                    x: centre + radius * Vector2::new(c, s),
-                    xdot: radius * w * Vector2::new(-s, c),
-                    xddot: -radius * w * w * Vector2::new(c, s),
-                }
+                (
+                    centre + radius * Vector2::new(c, s),
+                    radius * w * Vector2::new(-s, c),
+                    -radius * w * w * Vector2::new(c, s),
+                )
             }
             Shape::Lemniscate {
                 centre,
@@ -193,37 +289,27 @@ impl Trajectory {
                 let w = TAU / period;
                 let (s, c) = (w * t).sin_cos();
                 let (s2, c2) = (2.0 * w * t).sin_cos();
-                Reference {
-                    x: centre + a * Vector2::new(s, 0.5 * s2),
-                    xdot: a * w * Vector2::new(c, c2),
-                    xddot: -a * w * w * Vector2::new(s, 2.0 * s2),
-                }
+                (
+                    centre + a * Vector2::new(s, 0.5 * s2),
+                    a * w * Vector2::new(c, c2),
+                    -a * w * w * Vector2::new(s, 2.0 * s2),
+                )
             }
-            Shape::MinJerk {
-                from,
-                to,
-                start,
-                duration,
-            } => {
-                let u = ((t - start) / duration).clamp(0.0, 1.0);
-                let moving = t > start && t < start + duration;
-                let p = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
-                let v = 30.0 * u * u * (1.0 - u) * (1.0 - u) / duration;
-                let a = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (duration * duration);
-                let d = to - from;
-                Reference {
-                    x: from + p * d,
-                    xdot: if moving { v * d } else { Vector2::zeros() },
-                    xddot: if moving { a * d } else { Vector2::zeros() },
-                }
-            }
+            Shape::MinJerk { .. } => (Vector2::zeros(), Vector2::zeros(), Vector2::zeros()),
         }
     }
 
-    /// How long the path takes to repeat (or to end, for a point-to-point motion), s.
+    /// How long the path takes to repeat (or to end, for a point-to-point motion), s: a
+    /// turning heading's period too when it is longer than the shape's.
     pub fn span(&self) -> f64 {
+        let turning = self
+            .heading
+            .filter(|h| h.amplitude != 0.0)
+            .map_or(0.0, |h| h.period);
         match self.shape {
-            Shape::Circle { period, .. } | Shape::Lemniscate { period, .. } => period,
+            Shape::Circle { period, .. } | Shape::Lemniscate { period, .. } => {
+                period.max(turning)
+            }
             Shape::MinJerk {
                 start, duration, ..
             } => start + duration,
@@ -231,28 +317,53 @@ impl Trajectory {
     }
 }
 
+/// The minimum-jerk move from `from` to `to` over `[start, start + duration]` at `t`.
+fn min_jerk_at<const D: usize>(
+    t: f64,
+    (from, to): (SVector<f64, D>, SVector<f64, D>),
+    start: f64,
+    duration: f64,
+) -> Reference<D> {
+    let u = ((t - start) / duration).clamp(0.0, 1.0);
+    let moving = t > start && t < start + duration;
+    let p = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+    let v = 30.0 * u * u * (1.0 - u) * (1.0 - u) / duration;
+    let a = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (duration * duration);
+    let d = to - from;
+    Reference {
+        x: from + p * d,
+        xdot: if moving { v * d } else { SVector::zeros() },
+        xddot: if moving { a * d } else { SVector::zeros() },
+    }
+}
+
+/// A heading's angle, rate and acceleration at `t`.
+fn heading_at(h: &Heading, t: f64) -> (f64, f64, f64) {
+    let w = std::f64::consts::TAU / h.period;
+    let (s, c) = (w * t).sin_cos();
+    let a = h.amplitude;
+    (h.psi0 + a * s, a * w * c, -a * w * w * s)
+}
+
 /// Points at which a path is sampled for its checks and for the targets' list.
 const PATH_SAMPLES: usize = 200;
 
-/// The desired end-effector position over time: a set point, a schedule of set points, or a
-/// path. Never empty.
+/// The desired task coordinates over time: a set point, a schedule of set points, or a path.
+/// Never empty.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Target {
-    points: Vec<(f64, Vector2<f64>)>,
-    path: Option<Trajectory>,
+pub struct Target<const D: usize = 2> {
+    points: Vec<(f64, SVector<f64, D>)>,
+    path: Option<Trajectory<D>>,
 }
 
-impl Target {
+impl<const D: usize> Target<D> {
     /// A single static set point.
-    pub fn fixed(x: Vector2<f64>) -> Result<Self, TargetError> {
-        Self::schedule(&[TargetPoint {
-            t: 0.0,
-            x: [x[0], x[1]],
-        }])
+    pub fn fixed(x: SVector<f64, D>) -> Result<Self, TargetError> {
+        Self::schedule(&[TargetPoint { t: 0.0, x }])
     }
 
     /// A schedule; points are sorted by time and the first applies from `t = 0`.
-    pub fn schedule(points: &[TargetPoint]) -> Result<Self, TargetError> {
+    pub fn schedule(points: &[TargetPoint<D>]) -> Result<Self, TargetError> {
         if points.is_empty() {
             return Err(TargetError::Empty);
         }
@@ -262,13 +373,11 @@ impl Target {
                 return Err(bad(format!("time must be finite and >= 0, got {}", p.t)));
             }
             if !p.x.iter().all(|v| v.is_finite()) {
-                return Err(bad(format!("position must be finite, got {:?}", p.x)));
+                let values: Vec<f64> = p.x.iter().copied().collect();
+                return Err(bad(format!("position must be finite, got {values:?}")));
             }
         }
-        let mut p: Vec<(f64, Vector2<f64>)> = points
-            .iter()
-            .map(|p| (p.t, Vector2::new(p.x[0], p.x[1])))
-            .collect();
+        let mut p: Vec<(f64, SVector<f64, D>)> = points.iter().map(|p| (p.t, p.x)).collect();
         p.sort_by(|a, b| a.0.total_cmp(&b.0));
         Ok(Self {
             points: p,
@@ -277,7 +386,7 @@ impl Target {
     }
 
     /// A trajectory; [`Target::points`] then samples one period of it.
-    pub fn path(path: Trajectory) -> Self {
+    pub fn path(path: Trajectory<D>) -> Self {
         let span = path.span();
         let points = (0..=PATH_SAMPLES)
             .map(|k| {
@@ -292,13 +401,13 @@ impl Target {
     }
 
     /// The trajectory, if the target is one.
-    pub fn as_path(&self) -> Option<&Trajectory> {
+    pub fn as_path(&self) -> Option<&Trajectory<D>> {
         self.path.as_ref()
     }
 
     /// `X_d(t)`: on a path its point at `t`; else the last set point whose time has come (the
     /// first one before that).
-    pub fn at(&self, t: f64) -> Vector2<f64> {
+    pub fn at(&self, t: f64) -> SVector<f64, D> {
         match &self.path {
             Some(p) => p.reference(t).x,
             None => self.points[self.index_at(t)].1,
@@ -306,7 +415,7 @@ impl Target {
     }
 
     /// The reference at `t` (set points: zero derivatives).
-    pub fn reference(&self, t: f64) -> Reference {
+    pub fn reference(&self, t: f64) -> Reference<D> {
         match &self.path {
             Some(p) => p.reference(t),
             None => Reference {
@@ -318,7 +427,7 @@ impl Target {
 
     /// The set points in time order (at least one); for a path, one period of it sampled
     /// (the points every check before a run goes through).
-    pub fn points(&self) -> &[(f64, Vector2<f64>)] {
+    pub fn points(&self) -> &[(f64, SVector<f64, D>)] {
         &self.points
     }
 

@@ -10,7 +10,7 @@
 use super::error::setting;
 use super::rapier::prelude::*;
 use super::{BasePose, EngineError, LinkSpec, RobotHandles, from_rapier, to_rapier};
-use crate::robot::{Branch, Robot};
+use crate::robot::{Branch, Mechanism, Robot};
 use nalgebra::Vector2;
 
 /// The collision group of robot links: they never touch each other, only other objects.

@@ -3,14 +3,19 @@
 
 use super::builder::{JointModel, Parts, RobotJoint};
 use super::rapier::prelude::*;
-use super::{BasePose, EngineError, to_rapier};
-use crate::robot::{Configuration, Robot};
+use super::{
+    BasePose, BuiltRobot, EngineError, EngineRobot, KeptTorques, RobotBuilder, Sensors,
+    TipWrench, to_rapier,
+};
+use crate::robot::{Configuration, Mechanism, Robot};
 use nalgebra::Vector2;
 
 /// Handles of everything the builder inserted.
 #[derive(Debug, Clone)]
 pub struct RobotHandles {
     robot: Robot,
+    /// The payload the robot was built with, kg.
+    built_payload: f64,
     base: BasePose,
     ground: RigidBodyHandle,
     owns_ground: bool,
@@ -33,6 +38,7 @@ impl RobotHandles {
         parts: Parts,
     ) -> Self {
         Self {
+            built_payload: robot.payload_mass(),
             robot,
             base,
             ground,
@@ -308,5 +314,70 @@ impl RobotHandles {
             }
         }
         Ok(())
+    }
+}
+
+impl BuiltRobot<2> for RobotHandles {
+    type Robot = Robot;
+    fn robot(&self) -> &Robot {
+        RobotHandles::robot(self)
+    }
+    fn base(&self) -> BasePose {
+        RobotHandles::base(self)
+    }
+    fn ground(&self) -> RigidBodyHandle {
+        RobotHandles::ground(self)
+    }
+    fn read_sensors(
+        &self,
+        bodies: &RigidBodySet,
+        previous: Option<&Sensors>,
+    ) -> Result<Sensors, EngineError> {
+        RobotHandles::read_sensors(self, bodies, previous)
+    }
+    fn apply_torques(&self, bodies: &mut RigidBodySet, tau: &[f64]) -> KeptTorques {
+        RobotHandles::apply_torques(self, bodies, tau)
+    }
+    fn restore_torques(&self, bodies: &mut RigidBodySet, kept: &KeptTorques) {
+        RobotHandles::restore_torques(self, bodies, kept)
+    }
+    fn add_force(
+        &self,
+        bodies: &mut RigidBodySet,
+        f: &Vector2<f64>,
+    ) -> Result<TipWrench, EngineError> {
+        self.add_tip_force(bodies, f)
+    }
+    fn remove_wrench(&self, bodies: &mut RigidBodySet, wrench: &TipWrench) {
+        RobotHandles::remove_wrench(self, bodies, wrench)
+    }
+    fn carry(&mut self, bodies: &mut RigidBodySet, mass: f64) -> Result<(), EngineError> {
+        let total = self.built_payload + mass;
+        if total != self.robot.payload_mass() {
+            self.set_payload(bodies, total)?;
+        }
+        Ok(())
+    }
+    fn remove(self, world: &mut PhysicsWorld) {
+        RobotHandles::remove(self, world)
+    }
+}
+
+/// A point robot enters rapier through [`RobotBuilder`]: links as dynamic bodies, base and
+/// elbow joints multibody or impulse joints, branches 2..N closed on branch 1's tip.
+impl EngineRobot<2> for Robot {
+    type Handles = RobotHandles;
+    fn build_in_world(
+        &self,
+        (x0, xdot0): (&Vector2<f64>, &Vector2<f64>),
+        base: BasePose,
+        joints: JointModel,
+        world: &mut PhysicsWorld,
+    ) -> Result<RobotHandles, EngineError> {
+        RobotBuilder::new(self.clone(), *x0)
+            .velocity(*xdot0)
+            .base_pose(base)
+            .joints(joints)
+            .build(world)
     }
 }

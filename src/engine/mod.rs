@@ -1,6 +1,8 @@
 //! The rapier adapter: builds the robot into a caller's world (revolute impulse joints, or a
-//! multibody for the open chain, with revolute impulse joints closing the loops), reads its sensors, applies the active torques,
-//! and runs a controller as a plugin once per step or per control period.
+//! multibody for the open chain, with revolute impulse joints closing the loops), reads its
+//! sensors, applies the active torques, and runs a controller as a plugin once per step or per
+//! control period. The plugin is written once for every kind of robot ([`EngineRobot`],
+//! [`BuiltRobot`]); what differs per kind is how it is built and read.
 //!
 //! rapier's API speaks glam-style types in `Real` (f32, or f64 with the `f64` feature); this
 //! module converts to nalgebra `f64` at its boundary, so nothing above it sees rapier types.
@@ -11,6 +13,7 @@ mod builder;
 mod error;
 mod frame;
 mod handles;
+mod kind;
 mod link;
 mod platform;
 mod plugin;
@@ -20,11 +23,11 @@ pub use builder::{JointModel, ROBOT_GROUP, RobotBuilder, RobotJoint, Sets};
 pub use error::EngineError;
 pub use frame::BasePose;
 pub use handles::RobotHandles;
+pub use kind::{BuiltRobot, EngineRobot};
 pub use link::LinkSpec;
-pub use platform::{PlatformBuilder, PlatformHandles, PlatformSensors};
+pub use platform::{PlatformBuilder, PlatformHandles};
 pub use plugin::ControllerPlugin;
-pub(crate) use sensors::KeptTorques;
-pub use sensors::{Sensors, TipWrench};
+pub use sensors::{KeptTorques, Sensors, TipWrench};
 
 #[cfg(feature = "f64")]
 pub use parry2d_f64 as parry;

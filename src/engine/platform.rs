@@ -11,8 +11,11 @@ use super::builder::{JointModel, ROBOT_GROUP, RobotBuilder, Sets};
 use super::error::setting;
 use super::rapier::prelude::*;
 use super::sensors::body;
-use super::{BasePose, EngineError, KeptTorques, RobotHandles, from_rapier, to_rapier};
-use crate::robot::{Configuration, PlatformPose, PlatformRobot, wrap_to_pi};
+use super::{
+    BasePose, BuiltRobot, EngineError, EngineRobot, KeptTorques, RobotHandles, Sensors, TipWrench,
+    from_rapier, to_rapier,
+};
+use crate::robot::{Mechanism, PlatformPose, PlatformRobot, wrap_to_pi};
 use nalgebra::{Vector2, Vector3};
 
 /// Configures the insertion of a platform robot.
@@ -105,9 +108,8 @@ impl PlatformBuilder {
         let base = BasePose::new(self.base.translation, self.base.angle)?;
         let g = base.unrotate(&gravity);
         let robot = self.robot.with_gravity([g[0], g[1]])?;
-        let motion = robot.ik(&self.x0)?;
-        let q0 = Configuration::from_slice(&[motion.theta.clone(), motion.phi.clone()].concat())?;
-        let qdot0 = Configuration::from_slice(motion.joint_rates(&self.xdot0).as_slice())?;
+        let q0 = robot.ik(&self.x0)?;
+        let qdot0 = robot.joint_rates_at(&q0, &self.x0, &self.xdot0)?;
         let Sets {
             bodies,
             colliders,
@@ -137,7 +139,7 @@ impl PlatformBuilder {
         let in_tree = self.joints == JointModel::Multibody;
         let first_closure = if in_tree {
             let (_, tip_link) = chains.links()[0];
-            let joint = closure_joint(&robot.branches()[0]);
+            let joint = closure_joint(&robot.platform_branches()[0]);
             multibody_joints
                 .insert(tip_link, platform, joint, true)
                 .ok_or_else(|| EngineError::Rapier("the platform's joint was refused".into()))?;
@@ -152,6 +154,7 @@ impl PlatformBuilder {
             chains,
             platform,
             closures,
+            carried: 0.0,
         };
         if in_tree {
             handles.set_platform_coordinate(bodies, multibody_joints, &self.x0, &self.xdot0)?;
@@ -202,7 +205,7 @@ impl PlatformBuilder {
         );
         if self.colliders {
             let points: Vec<Vector> = robot
-                .branches()
+                .platform_branches()
                 .iter()
                 .map(|b| to_rapier(&Vector2::from(b.attach)))
                 .collect();
@@ -236,7 +239,7 @@ fn close_on_platform(
     first: usize,
 ) -> Vec<ImpulseJointHandle> {
     robot
-        .branches()
+        .platform_branches()
         .iter()
         .zip(chains.links())
         .skip(first)
@@ -260,22 +263,8 @@ pub struct PlatformHandles {
     chains: RobotHandles,
     platform: RigidBodyHandle,
     closures: Vec<ImpulseJointHandle>,
-}
-
-/// One reading of a platform robot's sensors (robot frame).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlatformSensors {
-    /// The platform's pose `(x, y, psi)`, measured on the platform body (m, m, rad; `psi`
-    /// continuous along the run).
-    pub x: PlatformPose,
-    /// Its twist `(x', y', psi')`: the platform origin's velocity and the spin, m/s, rad/s.
-    pub xdot: Vector3<f64>,
-    /// Joint angles `[theta.., phi..]`, rad.
-    pub q: Configuration,
-    /// Joint rates, rad/s.
-    pub qdot: Configuration,
-    /// Largest distance between a branch's tip and its attachment point on the platform, m.
-    pub loop_gap: f64,
+    /// The payload on the platform, kg.
+    carried: f64,
 }
 
 impl PlatformHandles {
@@ -305,11 +294,10 @@ impl PlatformHandles {
         x: &PlatformPose,
         xdot: &Vector3<f64>,
     ) -> Result<(), EngineError> {
-        let motion = self.robot.ik(x)?;
-        let rates = motion.joint_rates(xdot);
-        let k = self.robot.k();
-        let angle = x[2] - motion.theta[0] - motion.phi[0];
-        let rate = xdot[2] - rates[0] - rates[k];
+        let q = self.robot.ik(x)?;
+        let rates = self.robot.joint_rates_at(&q, x, xdot)?;
+        let angle = x[2] - q.theta(0) - q.phi(0);
+        let rate = xdot[2] - rates.theta(0) - rates.phi(0);
         let gone = || EngineError::Rapier("the platform left its multibody".into());
         let link = *multibody_joints
             .rigid_body_link(self.platform)
@@ -356,8 +344,8 @@ impl PlatformHandles {
     pub fn read_sensors(
         &self,
         bodies: &RigidBodySet,
-        previous: Option<&PlatformSensors>,
-    ) -> Result<PlatformSensors, EngineError> {
+        previous: Option<&Sensors<3>>,
+    ) -> Result<Sensors<3>, EngineError> {
         let (q, qdot) = self.chains.read_joints(bodies, previous.map(|p| &p.q))?;
         let g = body(bodies, self.chains.ground())?;
         let ag = g.rotation().angle() as f64;
@@ -375,12 +363,12 @@ impl PlatformHandles {
         let v = to_robot(v_origin - g.velocity_at_point(origin));
         let spin = (p.angvel() - g.angvel()) as f64;
         let mut loop_gap = 0.0f64;
-        for (br, (_, l2)) in self.robot.branches().iter().zip(self.chains.links()) {
+        for (br, (_, l2)) in self.robot.platform_branches().iter().zip(self.chains.links()) {
             let tip = body(bodies, *l2)?.position() * Vector::new(br.links.b as Real, 0.0);
             let attach = p.position() * to_rapier(&Vector2::from(br.attach));
             loop_gap = loop_gap.max((tip - attach).length() as f64);
         }
-        Ok(PlatformSensors {
+        Ok(Sensors {
             x: Vector3::new(position[0], position[1], psi),
             xdot: Vector3::new(v[0], v[1], spin),
             q,
@@ -389,72 +377,30 @@ impl PlatformHandles {
         })
     }
 
-    /// Adds `tau` (N m, one per branch) at the base joints, and returns the torques the bodies
-    /// carried before, for [`PlatformHandles::restore_torques`] after the step.
-    pub(crate) fn apply_torques(&self, bodies: &mut RigidBodySet, tau: &[f64]) -> KeptTorques {
-        self.chains.apply_torques(bodies, tau)
-    }
-
-    /// Puts back exactly the torques [`PlatformHandles::apply_torques`] found.
-    pub(crate) fn restore_torques(&self, bodies: &mut RigidBodySet, kept: &KeptTorques) {
-        self.chains.restore_torques(bodies, kept)
-    }
-
-    /// Adds the torques `tau` (N m) for one step of `world` and takes them off again after it:
-    /// the actuators of a run that drives the robot itself.
-    pub fn step_with_torques(
-        &self,
-        world: &mut PhysicsWorld,
-        tau: &[f64],
-    ) -> Result<(), EngineError> {
-        self.step_with(world, tau, &Vector2::zeros())
-    }
-
-    /// As [`Self::step_with_torques`], with the force `f` (N, robot frame) at the platform's
-    /// origin over the step (a push), taken off again after it.
-    pub fn step_with(
-        &self,
-        world: &mut PhysicsWorld,
-        tau: &[f64],
-        f: &Vector2<f64>,
-    ) -> Result<(), EngineError> {
-        if !f.iter().all(|v| v.is_finite()) {
-            return Err(setting("force", "must be finite (N)"));
-        }
-        let pushed = f.norm() > 0.0;
-        if pushed {
-            self.push(&mut world.bodies, f, 1.0)?;
-        }
-        let result = self.step_torques(world, tau);
-        if pushed {
-            self.push(&mut world.bodies, f, -1.0)?;
-        }
-        result
-    }
-
-    /// Adds `sign f` at the platform's origin: the force and its moment about the centre of
-    /// mass.
-    fn push(
+    /// Adds `f` (N, robot frame) at the platform's origin for one step: the force and its
+    /// moment about the centre of mass, returned to be taken off again after the step.
+    pub fn add_origin_force(
         &self,
         bodies: &mut RigidBodySet,
         f: &Vector2<f64>,
-        sign: f64,
-    ) -> Result<(), EngineError> {
-        let frame = self.chains.base();
-        let fw = frame.rotate(&(sign * f));
-        let rb = bodies
-            .get_mut(self.platform)
-            .ok_or_else(|| EngineError::Rapier("the platform body is gone".into()))?;
-        let origin = from_rapier(rb.translation());
-        let com = from_rapier(rb.center_of_mass());
-        let r = origin - com;
-        rb.add_force(to_rapier(&fw), true);
-        rb.add_torque((r.x * fw.y - r.y * fw.x) as Real, true);
-        Ok(())
+    ) -> Result<TipWrench, EngineError> {
+        if !f.iter().all(|v| v.is_finite()) {
+            return Err(setting("force", "must be finite (N)"));
+        }
+        let fw = self.chains.base().rotate(f);
+        let rb = body(bodies, self.platform)?;
+        let r = from_rapier(rb.translation()) - from_rapier(rb.center_of_mass());
+        let wrench = TipWrench {
+            link: self.platform,
+            force: fw,
+            torque: r.x * fw.y - r.y * fw.x,
+        };
+        wrench.apply(bodies, 1.0);
+        Ok(wrench)
     }
 
-    /// The platform carries a point payload of `mass` kg at its origin from now on (its mass
-    /// properties combined; its velocity unchanged).
+    /// The platform carries a point payload of `mass` kg at its origin from now on, on top of
+    /// what it was built with (its mass properties combined; its velocity unchanged).
     pub fn set_payload(&mut self, bodies: &mut RigidBodySet, mass: f64) -> Result<(), EngineError> {
         let robot = self.unloaded.with_payload(mass)?;
         let p = robot.platform();
@@ -468,19 +414,7 @@ impl PlatformHandles {
             .ok_or_else(|| EngineError::Rapier("the platform body is gone".into()))?;
         rb.set_additional_mass_properties(mp, true);
         self.robot = robot;
-        Ok(())
-    }
-
-    fn step_torques(&self, world: &mut PhysicsWorld, tau: &[f64]) -> Result<(), EngineError> {
-        if tau.len() != self.robot.k() || !tau.iter().all(|t| t.is_finite()) {
-            return Err(setting(
-                "tau",
-                format!("needs {} finite torques (N m)", self.robot.k()),
-            ));
-        }
-        let kept = self.apply_torques(&mut world.bodies, tau);
-        world.step();
-        self.restore_torques(&mut world.bodies, &kept);
+        self.carried = mass;
         Ok(())
     }
 
@@ -489,5 +423,69 @@ impl PlatformHandles {
     pub fn remove(self, world: &mut PhysicsWorld) {
         world.remove_body_with_colliders(self.platform, true);
         self.chains.remove(world);
+    }
+}
+
+impl BuiltRobot<3> for PlatformHandles {
+    type Robot = PlatformRobot;
+    fn robot(&self) -> &PlatformRobot {
+        PlatformHandles::robot(self)
+    }
+    fn base(&self) -> BasePose {
+        self.chains.base()
+    }
+    fn ground(&self) -> RigidBodyHandle {
+        self.chains.ground()
+    }
+    fn read_sensors(
+        &self,
+        bodies: &RigidBodySet,
+        previous: Option<&Sensors<3>>,
+    ) -> Result<Sensors<3>, EngineError> {
+        PlatformHandles::read_sensors(self, bodies, previous)
+    }
+    fn apply_torques(&self, bodies: &mut RigidBodySet, tau: &[f64]) -> KeptTorques {
+        self.chains.apply_torques(bodies, tau)
+    }
+    fn restore_torques(&self, bodies: &mut RigidBodySet, kept: &KeptTorques) {
+        self.chains.restore_torques(bodies, kept)
+    }
+    fn add_force(
+        &self,
+        bodies: &mut RigidBodySet,
+        f: &Vector2<f64>,
+    ) -> Result<TipWrench, EngineError> {
+        self.add_origin_force(bodies, f)
+    }
+    fn remove_wrench(&self, bodies: &mut RigidBodySet, wrench: &TipWrench) {
+        wrench.apply(bodies, -1.0);
+    }
+    fn carry(&mut self, bodies: &mut RigidBodySet, mass: f64) -> Result<(), EngineError> {
+        if mass != self.carried {
+            self.set_payload(bodies, mass)?;
+        }
+        Ok(())
+    }
+    fn remove(self, world: &mut PhysicsWorld) {
+        PlatformHandles::remove(self, world)
+    }
+}
+
+/// A platform robot enters rapier through [`PlatformBuilder`]: its branches as a point robot's
+/// open chains, the platform a dynamic body, each branch closed on it by a revolute joint.
+impl EngineRobot<3> for PlatformRobot {
+    type Handles = PlatformHandles;
+    fn build_in_world(
+        &self,
+        (x0, xdot0): (&PlatformPose, &Vector3<f64>),
+        base: BasePose,
+        joints: JointModel,
+        world: &mut PhysicsWorld,
+    ) -> Result<PlatformHandles, EngineError> {
+        PlatformBuilder::new(self.clone(), *x0)
+            .velocity(*xdot0)
+            .base_pose(base)
+            .joints(joints)
+            .build(world)
     }
 }

@@ -3,21 +3,28 @@
 //! internal state by explicit Euler over the period, and applies the torques for exactly that
 //! step. It borrows the caller's world (or sets) for each call and never owns them: its two
 //! halves, [`ControllerPlugin::before_step`] and [`ControllerPlugin::after_step`], go around
-//! the caller's own `PhysicsPipeline::step`, so any number of robots share one world.
+//! the caller's own `PhysicsPipeline::step`, so any number of robots share one world. Written
+//! once for every kind of robot ([`EngineRobot`]): a point robot and a platform robot drop
+//! into a world the same way.
 
 use super::error::setting;
 use super::rapier::prelude::{PhysicsWorld, RigidBodySet};
-use super::{EngineError, KeptTorques, RobotHandles, Sensors};
+use super::{BuiltRobot, EngineError, EngineRobot, KeptTorques, Sensors};
 use crate::control::{ControlLoop, Observation};
+use crate::robot::Robot;
 
-/// A controller attached to one built robot.
-pub struct ControllerPlugin {
-    handles: RobotHandles,
-    control: ControlLoop,
+/// A controller attached to one built robot of kind `R` (its task coordinates of dimension
+/// `D`).
+pub struct ControllerPlugin<R = Robot, const D: usize = 2>
+where
+    R: EngineRobot<D>,
+{
+    handles: R::Handles,
+    control: ControlLoop<R, D>,
     period_steps: u64,
     steps: u64,
     clock: Clock,
-    reading: Sensors,
+    reading: Sensors<D>,
     /// The torques the pushed bodies carried before the current step, between
     /// `before_step` and `after_step`.
     kept: Option<KeptTorques>,
@@ -48,12 +55,12 @@ impl Clock {
     }
 }
 
-impl ControllerPlugin {
+impl<R: EngineRobot<D>, const D: usize> ControllerPlugin<R, D> {
     /// `period_steps` physics steps per control period (1: control every step). `bodies` is
     /// the set the robot was built in: the first reading is taken from it.
     pub fn new(
-        handles: RobotHandles,
-        control: ControlLoop,
+        handles: R::Handles,
+        control: ControlLoop<R, D>,
         period_steps: usize,
         bodies: &RigidBodySet,
     ) -> Result<Self, EngineError> {
@@ -84,14 +91,18 @@ impl ControllerPlugin {
 
     /// One step of `world` with the robot under control: [`ControllerPlugin::before_step`],
     /// the world's own step (its `dt`), [`ControllerPlugin::after_step`].
-    pub fn step(&mut self, world: &mut PhysicsWorld) -> Result<&Sensors, EngineError> {
+    pub fn step(&mut self, world: &mut PhysicsWorld) -> Result<&Sensors<D>, EngineError> {
         let dt = world.integration_parameters.dt as f64;
         self.step_at(world, dt)
     }
 
     /// As [`ControllerPlugin::step`] with the world's `dt` as the caller knows it in f64 (in
     /// the f32 build the world stores a rounded value).
-    pub fn step_at(&mut self, world: &mut PhysicsWorld, dt: f64) -> Result<&Sensors, EngineError> {
+    pub fn step_at(
+        &mut self,
+        world: &mut PhysicsWorld,
+        dt: f64,
+    ) -> Result<&Sensors<D>, EngineError> {
         self.before_step(&mut world.bodies, dt)?;
         world.step();
         self.after_step(&mut world.bodies)
@@ -130,7 +141,7 @@ impl ControllerPlugin {
     /// The second half, just after the caller's physics step: every body the plugin pushed
     /// gets back exactly the torque it had before [`ControllerPlugin::before_step`] (the
     /// caller's own torques are never touched by round-off), and the sensors are read.
-    pub fn after_step(&mut self, bodies: &mut RigidBodySet) -> Result<&Sensors, EngineError> {
+    pub fn after_step(&mut self, bodies: &mut RigidBodySet) -> Result<&Sensors<D>, EngineError> {
         let kept = self.kept.take().ok_or_else(|| {
             setting(
                 "after_step",
@@ -139,7 +150,7 @@ impl ControllerPlugin {
         })?;
         self.handles.restore_torques(bodies, &kept);
         self.steps += 1;
-        self.reading = self.handles.read_sensors(bodies, Some(&self.reading.q))?;
+        self.reading = self.handles.read_sensors(bodies, Some(&self.reading))?;
         Ok(&self.reading)
     }
 
@@ -158,7 +169,7 @@ impl ControllerPlugin {
     }
 
     /// The reading after the last step (or at construction).
-    pub fn sensors(&self) -> &Sensors {
+    pub fn sensors(&self) -> &Sensors<D> {
         &self.reading
     }
     /// The plugin's clock: the sum of the steps taken, s.
@@ -170,19 +181,19 @@ impl ControllerPlugin {
         self.steps
     }
     /// The robot's handles.
-    pub fn handles(&self) -> &RobotHandles {
+    pub fn handles(&self) -> &R::Handles {
         &self.handles
     }
-    /// The robot's handles, to change the robot mid-run ([`RobotHandles::set_payload`]).
-    pub fn handles_mut(&mut self) -> &mut RobotHandles {
+    /// The robot's handles, to change the robot mid-run ([`BuiltRobot::carry`]).
+    pub fn handles_mut(&mut self) -> &mut R::Handles {
         &mut self.handles
     }
     /// The controller loop (torque, weights, saturation counts).
-    pub fn control(&self) -> &ControlLoop {
+    pub fn control(&self) -> &ControlLoop<R, D> {
         &self.control
     }
     /// Takes the robot out of `world` and gives the controller back.
-    pub fn remove(self, world: &mut PhysicsWorld) -> ControlLoop {
+    pub fn remove(self, world: &mut PhysicsWorld) -> ControlLoop<R, D> {
         self.handles.remove(world);
         self.control
     }

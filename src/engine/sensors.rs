@@ -7,21 +7,23 @@
 use super::frame::rotate;
 use super::rapier::prelude::*;
 use super::{EngineError, RobotHandles, from_rapier};
-use crate::robot::{Configuration, wrap_to_pi};
-use nalgebra::Vector2;
+use crate::robot::{Configuration, Mechanism, wrap_to_pi};
+use nalgebra::{SVector, Vector2};
 
-/// One reading of the robot's sensors.
+/// One reading of a robot's sensors (robot frame), its task coordinates of dimension `D`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sensors {
-    /// End-effector position (robot frame), m.
-    pub x: Vector2<f64>,
-    /// End-effector velocity (robot frame), m/s.
-    pub xdot: Vector2<f64>,
+pub struct Sensors<const D: usize = 2> {
+    /// The task coordinates, measured on the end effector (a platform's pose on the platform
+    /// body, `psi` continuous along the run), m (rad).
+    pub x: SVector<f64, D>,
+    /// Their rates (a platform's twist: its origin's velocity and spin), m/s (rad/s).
+    pub xdot: SVector<f64, D>,
     /// Joint angles `[theta.., phi..]`.
     pub q: Configuration,
     /// Joint rates.
     pub qdot: Configuration,
-    /// Largest distance between branch 1's tip and another branch's tip, m.
+    /// Largest distance between two points the loop closures hold together (branch 1's tip
+    /// and another branch's; a branch's tip and its attachment point on the platform), m.
     pub loop_gap: f64,
 }
 
@@ -37,11 +39,21 @@ impl RobotHandles {
         Ok(rb.position() * Vector::new(self.robot().branches()[branch].b as Real, 0.0))
     }
 
-    /// Reads every sensor; `previous` keeps the angles continuous.
+    /// Reads every sensor; `previous` (the last reading) keeps the angles continuous.
     pub fn read_sensors(
         &self,
         bodies: &RigidBodySet,
-        previous: Option<&Configuration>,
+        previous: Option<&Sensors>,
+    ) -> Result<Sensors, EngineError> {
+        self.read_point(bodies, previous.map(|p| &p.q))
+    }
+
+    /// The point robot's reading, in one piece (the plugin's hot path: split in two it cost
+    /// the plugin's step 7-9 %), `previous_q` keeping the angles continuous.
+    fn read_point(
+        &self,
+        bodies: &RigidBodySet,
+        previous_q: Option<&Configuration>,
     ) -> Result<Sensors, EngineError> {
         let g = body(bodies, self.ground())?;
         let (ag, wg) = (g.rotation().angle() as f64, g.angvel() as f64);
@@ -59,7 +71,7 @@ impl RobotHandles {
                 (b2.angvel() - b1.angvel()) as f64,
             );
         }
-        match previous {
+        match previous_q {
             Some(p) => q.unwrap_near(p),
             // Principal values, as the inverse kinematics gives them.
             None => q
@@ -91,14 +103,14 @@ impl RobotHandles {
     }
 
     /// The joint angles and rates alone (what a platform robot's branches report; their tips
-    /// are read against the platform instead), from [`RobotHandles::read_sensors`] so that the
-    /// point robot's reading stays one piece of code.
+    /// are read against the platform instead), from the point robot's reading so that it stays
+    /// one piece of code.
     pub(crate) fn read_joints(
         &self,
         bodies: &RigidBodySet,
         previous: Option<&Configuration>,
     ) -> Result<(Configuration, Configuration), EngineError> {
-        self.read_sensors(bodies, previous).map(|s| (s.q, s.qdot))
+        self.read_point(bodies, previous).map(|s| (s.q, s.qdot))
     }
 
     /// Adds `tau` (N m) at the base joints, `+tau_i` on link 1 of branch i and the reaction
@@ -169,25 +181,33 @@ impl RobotHandles {
     }
 
     fn apply_wrench(&self, bodies: &mut RigidBodySet, w: &TipWrench, sign: f64) {
-        if let Some(rb) = bodies.get_mut(w.link) {
-            rb.add_force(super::to_rapier(&(sign * w.force)), true);
-            rb.add_torque((sign * w.torque) as Real, true);
-        }
+        w.apply(bodies, sign);
     }
 }
 
-/// A force and torque added to one link for one step.
+/// A force and torque added to one body for one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TipWrench {
-    link: RigidBodyHandle,
-    force: Vector2<f64>,
-    torque: f64,
+    pub(super) link: RigidBodyHandle,
+    pub(super) force: Vector2<f64>,
+    pub(super) torque: f64,
 }
 
-/// The torques the bodies a plugin pushes carried before its step.
+/// The torques the bodies a plugin pushes carried before its step (what
+/// [`super::BuiltRobot::restore_torques`] puts back).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct KeptTorques {
+pub struct KeptTorques {
     links: [Real; crate::robot::MAX_BRANCHES],
     n: usize,
     ground: Option<Real>,
+}
+
+impl TipWrench {
+    /// Adds `sign` times the wrench to its body.
+    pub(super) fn apply(&self, bodies: &mut RigidBodySet, sign: f64) {
+        if let Some(rb) = bodies.get_mut(self.link) {
+            rb.add_force(super::to_rapier(&(sign * self.force)), true);
+            rb.add_torque((sign * self.torque) as Real, true);
+        }
+    }
 }

@@ -5,8 +5,8 @@
 
 use super::redundancy::{Resolution, ResolutionError};
 use super::task_space::task_space;
-use crate::robot::{ActuationJacobian, BranchMotion, MAX_BRANCHES, ModelError, Robot};
-use nalgebra::{RowVector2, Vector2};
+use crate::robot::{ActuationJacobian, BranchMotion, MAX_BRANCHES, Mechanism, ModelError};
+use nalgebra::SVector;
 
 /// Why no torque gives the motion.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -22,42 +22,44 @@ pub enum InverseDynamicsError {
 
 /// The task-space force the actuators must produce for `X''` at `(X, X')` (eq. 8), and the
 /// `S` it must be produced through.
-pub fn required_force(
-    robot: &Robot,
-    x: &Vector2<f64>,
-    xdot: &Vector2<f64>,
-    xddot: &Vector2<f64>,
-) -> Result<(Vector2<f64>, ActuationJacobian), ModelError> {
+pub fn required_force<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    x: &SVector<f64, D>,
+    xdot: &SVector<f64, D>,
+    xddot: &SVector<f64, D>,
+) -> Result<(SVector<f64, D>, ActuationJacobian<D>), ModelError> {
     let mut motions = [BranchMotion::default(); MAX_BRANCHES];
     let n = robot.n();
     robot.motions(x, xdot, &mut motions[..n])?;
-    Ok(force_from(robot, &motions[..n], xdot, xddot))
+    Ok(force_from(robot, &motions[..n], (x, xdot), xddot))
 }
 
 /// [`required_force`] from branch motions already solved at `(X, X')`.
-pub(crate) fn force_from(
-    robot: &Robot,
-    motions: &[BranchMotion],
-    xdot: &Vector2<f64>,
-    xddot: &Vector2<f64>,
-) -> (Vector2<f64>, ActuationJacobian) {
-    let ts = task_space(robot, motions);
+pub(crate) fn force_from<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    motions: &[BranchMotion<D>],
+    (x, xdot): (&SVector<f64, D>, &SVector<f64, D>),
+    xddot: &SVector<f64, D>,
+) -> (SVector<f64, D>, ActuationJacobian<D>) {
+    let ts = task_space(robot, x, xdot, motions);
     let f = ts.m * xddot + ts.c * xdot + ts.g - ts.damping_force;
-    let mut rows = [RowVector2::zeros(); MAX_BRANCHES];
-    for (r, mo) in rows.iter_mut().zip(motions) {
-        *r = mo.w.row(0).into_owned();
+    (f, s_of_motions(motions))
+}
+
+/// `S` from solved branch motions: their first rows of `W_i`.
+pub(crate) fn s_of_motions<const D: usize>(motions: &[BranchMotion<D>]) -> ActuationJacobian<D> {
+    let mut s = ActuationJacobian::zeros(motions.len());
+    for (i, mo) in motions.iter().enumerate().take(MAX_BRANCHES) {
+        s.set_row(i, mo.w.row(0).into_owned());
     }
-    // `motions` has one entry per branch (at most MAX_BRANCHES): from_rows cannot fail.
-    let s = ActuationJacobian::from_rows(&rows[..motions.len()])
-        .unwrap_or_else(|_| ActuationJacobian::zeros(motions.len()));
-    (f, s)
+    s
 }
 
 /// The actuator torques that give `X''` at `(X, X')`, into `tau` (length N): eq. (8) and
 /// `resolution`.
-pub fn inverse_dynamics(
-    robot: &Robot,
-    (x, xdot, xddot): (&Vector2<f64>, &Vector2<f64>, &Vector2<f64>),
+pub fn inverse_dynamics<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    (x, xdot, xddot): (&SVector<f64, D>, &SVector<f64, D>, &SVector<f64, D>),
     resolution: &Resolution,
     tau: &mut [f64],
 ) -> Result<(), InverseDynamicsError> {

@@ -10,17 +10,15 @@
 //!   task-space multipliers of its dual (the dual is concave and piecewise quadratic in 2
 //!   unknowns; Newton ends on the right piece, where its step is exact). A force the bounds
 //!   cannot produce is reported with the direction and the margin by which it is out of reach,
-//!   never clipped silently;
-//! - [`Resolution::min_norm_platform`] and [`Resolution::solve_platform`]: the same for a
-//!   platform robot, `S` of k x 3 and a wrench `F` (3 multipliers).
+//!   never clipped silently.
 //!
-//! The settings (weights, limits, preload) do not depend on the task dimension; the solver
-//! (`dual`) is written once for any.
+//! Written once for any task dimension `D` (a point robot's force, a platform's wrench with
+//! `D` = 3 multipliers); the settings (weights, limits, preload) do not depend on it.
 
 mod dual;
 
-use crate::robot::{ActuationJacobian, MAX_BRANCHES, TaskMatrix};
-use nalgebra::{Vector2, Vector3};
+use crate::robot::{ActuationJacobian, MAX_BRANCHES};
+use nalgebra::SVector;
 
 /// Why no torque produces the force.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -147,14 +145,17 @@ impl Resolution {
         Ok(self)
     }
 
-    /// The sides of the null space of `S^T` a preload loads: the signs of `N 1`, the all-ones
-    /// torque projected onto it (for three branches the one internal force, up to its sign).
-    pub fn null_space_sides(s: &ActuationJacobian) -> Result<Vec<f64>, ResolutionError> {
+    /// The sides of the internal force a preload loads: the signs of the unit internal force
+    /// ([`ActuationJacobian::internal_direction`]: the all-ones torque projected onto the null
+    /// space of `S^T`, or at a symmetric pose the projector's largest column).
+    pub fn null_space_sides<const D: usize>(
+        s: &ActuationJacobian<D>,
+    ) -> Result<Vec<f64>, ResolutionError> {
         let m = s.m();
-        let ones = [1.0; MAX_BRANCHES];
         let mut n = [0.0; MAX_BRANCHES];
-        s.internal_part(&ones[..m], &mut n[..m])
-            .map_err(|_| ResolutionError::Singular)?;
+        if !s.internal_direction(None, &mut n[..m]) {
+            return Err(ResolutionError::Singular);
+        }
         Ok(n[..m]
             .iter()
             .map(|v| if *v < 0.0 { -1.0 } else { 1.0 })
@@ -180,10 +181,10 @@ impl Resolution {
 
     /// `tau = W^-1 S (S^T W^-1 S)^-1 F` into `tau`: every torque that produces `F`, the one of
     /// least weighted norm (limits and preload ignored).
-    pub fn min_norm(
+    pub fn min_norm<const D: usize>(
         &self,
-        s: &ActuationJacobian,
-        f: &Vector2<f64>,
+        s: &ActuationJacobian<D>,
+        f: &SVector<f64, D>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError> {
         self.min_norm_rows(s, f, tau)
@@ -191,56 +192,12 @@ impl Resolution {
 
     /// The torque of least weighted norm that produces `F` within the bounds, into `tau`;
     /// the error when no torque within them does.
-    pub fn solve(
+    pub fn solve<const D: usize>(
         &self,
-        s: &ActuationJacobian,
-        f: &Vector2<f64>,
+        s: &ActuationJacobian<D>,
+        f: &SVector<f64, D>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError> {
         self.solve_rows(s, f, tau)
     }
-
-    /// As [`Resolution::min_norm`] for a platform robot: `S` its k x 3 actuated rows (see
-    /// [`crate::robot::PlatformMotion::s`]), `F` a wrench on the platform (N, N, N m).
-    pub fn min_norm_platform(
-        &self,
-        s: &TaskMatrix,
-        f: &Vector3<f64>,
-        tau: &mut [f64],
-    ) -> Result<(), ResolutionError> {
-        check_platform_rows(s)?;
-        self.min_norm_rows(s, f, tau)
-    }
-
-    /// As [`Resolution::solve`] for a platform robot's `S` (k x 3) and wrench `F`.
-    pub fn solve_platform(
-        &self,
-        s: &TaskMatrix,
-        f: &Vector3<f64>,
-        tau: &mut [f64],
-    ) -> Result<(), ResolutionError> {
-        check_platform_rows(s)?;
-        self.solve_rows(s, f, tau)
-    }
-
-    /// The sides a preload loads on a platform robot: the signs of its internal force
-    /// ([`crate::robot::internal_force_direction`]: the null space of `S^T`, its largest entry
-    /// positive; for the 4-RRR its one internal force).
-    pub fn platform_null_space_sides(s: &TaskMatrix) -> Result<Vec<f64>, ResolutionError> {
-        let n = crate::robot::internal_force_direction(s, None).ok_or(ResolutionError::Singular)?;
-        Ok(n.iter()
-            .map(|v| if *v < 0.0 { -1.0 } else { 1.0 })
-            .collect())
-    }
-}
-
-/// A platform robot's `S` with at most [`MAX_BRANCHES`] rows.
-fn check_platform_rows(s: &TaskMatrix) -> Result<(), ResolutionError> {
-    if s.nrows() > MAX_BRANCHES {
-        return Err(setting(
-            "S rows",
-            format!("at most {MAX_BRANCHES} drives, got {}", s.nrows()),
-        ));
-    }
-    Ok(())
 }

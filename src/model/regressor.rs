@@ -6,26 +6,31 @@
 //! m2 (a^2 + b_c^2) + I2`, `beta = m2 a b_c`, `delta = m2 b_c^2 + I2`, `gamma_1 = m1 a_c + m2 a`,
 //! `gamma_2 = m2 b_c`; with `q_r' = W_i X_r'` and `q_r'' = W_i X_r'' + W_i' X_r'`,
 //! `M-bar_i q_r'' + C-bar_i q_r' + G-bar_i = Y_i theta_i` (the Christoffel `C-bar` of
-//! [`super::branch_dynamics`]), and `Y = sum_i W_i^T Y_i` side by side, plus the payload's
-//! column `X_r'' - g`. `theta` has `5 N + 1` entries: the branches' five in branch order, then
-//! the payload mass.
+//! [`super::branch_dynamics`]), and `Y = sum_i W_i^T Y_i` side by side, plus the end
+//! effector's columns ([`Mechanism::end_effector_columns`]): a point payload's `X_r'' - g`;
+//! a platform's four, for its mass `m`, first moment `m r = (m r_x, m r_y)` in its own frame
+//! and inertia about its origin `J = I + m |r|^2`. `theta` has `5 N` entries for the branches'
+//! five in branch order, then the end effector's (`5 N + 1` for a point robot, `5 N + 4` for
+//! a platform). Written once for every kind.
 
-use crate::robot::{BranchMotion, MAX_BRANCHES, Robot};
-use nalgebra::{Matrix2, Vector2};
+use crate::robot::{BranchMotion, MAX_BRANCHES, MAX_END_EFFECTOR_PARAMETERS, Mechanism};
+use nalgebra::{SVector, Vector2};
 
 /// Parameters per branch.
 pub const PARAMETERS_PER_BRANCH: usize = 5;
 
-/// The most parameters a robot has: `5 N + 1` for [`MAX_BRANCHES`] branches.
-pub const MAX_PARAMETERS: usize = PARAMETERS_PER_BRANCH * MAX_BRANCHES + 1;
+/// The most parameters a robot has: `5 N` for [`MAX_BRANCHES`] branches and the end
+/// effector's.
+pub const MAX_PARAMETERS: usize =
+    PARAMETERS_PER_BRANCH * MAX_BRANCHES + MAX_END_EFFECTOR_PARAMETERS;
 
-/// Number of dynamic parameters of a robot with `n` branches.
-pub fn parameter_count(n: usize) -> usize {
-    PARAMETERS_PER_BRANCH * n + 1
+/// Number of dynamic parameters of `robot`: `5 N` and its end effector's.
+pub fn parameter_count<R: Mechanism<D>, const D: usize>(robot: &R) -> usize {
+    PARAMETERS_PER_BRANCH * robot.n() + robot.end_effector_parameters().count
 }
 
 /// `theta`: a robot's dynamic parameters, its branches' `(alpha, beta, delta, gamma_1,
-/// gamma_2)` in branch order, then the payload mass.
+/// gamma_2)` in branch order, then the end effector's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DynamicParameters {
     values: [f64; MAX_PARAMETERS],
@@ -34,7 +39,7 @@ pub struct DynamicParameters {
 
 impl DynamicParameters {
     /// The parameters of `robot`'s description.
-    pub fn of(robot: &Robot) -> Self {
+    pub fn of<R: Mechanism<D>, const D: usize>(robot: &R) -> Self {
         let mut values = [0.0; MAX_PARAMETERS];
         for (br, p) in robot
             .branches()
@@ -43,9 +48,13 @@ impl DynamicParameters {
         {
             p.copy_from_slice(&branch_parameters(br));
         }
-        let count = parameter_count(robot.n()).min(MAX_PARAMETERS);
-        values[count - 1] = robot.payload_mass();
-        Self { values, count }
+        let start = PARAMETERS_PER_BRANCH * robot.n();
+        let end = robot.end_effector_parameters();
+        values[start..start + end.count].copy_from_slice(end.as_slice());
+        Self {
+            values,
+            count: start + end.count,
+        }
     }
 
     /// The values, [`parameter_count`] of them.
@@ -66,24 +75,24 @@ pub(crate) fn branch_parameters(br: &crate::robot::Branch) -> [f64; PARAMETERS_P
     ]
 }
 
-/// `Y(X, X', X_r', X_r'')`: 2 x `5 N + 1`, one column per dynamic parameter.
+/// `Y(X, X', X_r', X_r'')`: `D` x [`parameter_count`], one column per dynamic parameter.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Regressor {
-    columns: [Vector2<f64>; MAX_PARAMETERS],
+pub struct Regressor<const D: usize = 2> {
+    columns: [SVector<f64, D>; MAX_PARAMETERS],
     count: usize,
 }
 
-impl Regressor {
+impl<const D: usize> Regressor<D> {
     /// The regressor of `robot`'s kinematics at the branch motions of `(X, X')` (as
     /// [`super::task_space_at`] gives them), under `robot`'s gravity.
-    pub fn at(
-        robot: &Robot,
-        motions: &[BranchMotion],
-        xr_dot: &Vector2<f64>,
-        xr_ddot: &Vector2<f64>,
+    pub fn at<R: Mechanism<D>>(
+        robot: &R,
+        (x, xdot): (&SVector<f64, D>, &SVector<f64, D>),
+        motions: &[BranchMotion<D>],
+        (xr_dot, xr_ddot): (&SVector<f64, D>, &SVector<f64, D>),
     ) -> Self {
         let g = robot.gravity_vec();
-        let mut columns = [Vector2::zeros(); MAX_PARAMETERS];
+        let mut columns = [SVector::zeros(); MAX_PARAMETERS];
         for (mo, cols) in motions
             .iter()
             .take(robot.n())
@@ -93,27 +102,31 @@ impl Regressor {
             let qr2 = mo.w * xr_ddot + mo.w_dot * xr_dot;
             let rates = (mo.theta_dot, mo.phi_dot);
             let [row_1, row_2] = branch_regressor(&mo.trig, rates, &qr1, &qr2, &g);
-            let wt: Matrix2<f64> = mo.w.transpose();
+            let wt = mo.w.transpose();
             for ((col, r1), r2) in cols.iter_mut().zip(row_1).zip(row_2) {
                 *col = wt * Vector2::new(r1, r2);
             }
         }
-        let count = parameter_count(robot.n()).min(MAX_PARAMETERS);
-        columns[count - 1] = xr_ddot - g;
-        Self { columns, count }
+        let start = PARAMETERS_PER_BRANCH * robot.n();
+        let end = robot.end_effector_columns(x, xdot, (xr_dot, xr_ddot));
+        columns[start..start + end.count].copy_from_slice(end.as_slice());
+        Self {
+            columns,
+            count: start + end.count,
+        }
     }
 
     /// The columns, one per parameter.
-    pub fn columns(&self) -> &[Vector2<f64>] {
+    pub fn columns(&self) -> &[SVector<f64, D>] {
         &self.columns[..self.count]
     }
 
     /// `Y theta` (the first [`parameter_count`] entries of `theta`).
-    pub fn times(&self, theta: &[f64]) -> Vector2<f64> {
+    pub fn times(&self, theta: &[f64]) -> SVector<f64, D> {
         self.columns()
             .iter()
             .zip(theta)
-            .fold(Vector2::zeros(), |f, (col, t)| f + col * *t)
+            .fold(SVector::zeros(), |f, (col, t)| f + col * *t)
     }
 }
 

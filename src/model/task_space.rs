@@ -1,34 +1,40 @@
 //! The task-space model, eq. (8): `M X'' + C X' + G = S^T tau_a`, with
-//! `M = W^T M-bar W`, `C = W^T M-bar W' + W^T C-bar W`, `G = W^T G-bar`.
+//! `M = M_e + W^T M-bar W`, `C = C_e + W^T M-bar W' + W^T C-bar W`, `G = G_e + W^T G-bar`,
+//! `M_e`, `C_e`, `G_e` the end effector's own terms (a point payload, or a platform; see
+//! [`Mechanism::end_effector`]). Written once for any kind of robot.
 //!
 //! `M-bar` is block diagonal (one block per branch), so every product is a sum over branches of
-//! 2x2 products: `M = sum_i W_i^T M-bar_i W_i`, and nothing here allocates.
+//! products with the branch's `2 x D` block `W_i`, and nothing here allocates.
 
 use super::branch_dynamics::{branch_dynamics_trig, branch_potential};
-use crate::robot::{BranchMotion, BranchTrig, MAX_BRANCHES, ModelError, Robot};
-use nalgebra::{Matrix2, Vector2};
+use crate::robot::{BranchMotion, Configuration, MAX_BRANCHES, Mechanism, ModelError, trig_of};
+use nalgebra::{SMatrix, SVector, Vector2};
 
 /// `M`, `C`, `G` of eq. (8) at one state, plus the generalized force of the joint damping.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TaskSpace {
+pub struct TaskSpace<const D: usize = 2> {
     /// Task-space inertia (Property 1: symmetric positive definite).
-    pub m: Matrix2<f64>,
+    pub m: SMatrix<f64, D, D>,
     /// Task-space Coriolis matrix (Property 2: `M' = C + C^T`).
-    pub c: Matrix2<f64>,
-    /// Task-space gravity `W^T G-bar` (plus the payload's weight).
-    pub g: Vector2<f64>,
+    pub c: SMatrix<f64, D, D>,
+    /// Task-space gravity `G_e + W^T G-bar` (the end effector's and the branches' weight).
+    pub g: SVector<f64, D>,
     /// `W^T tau_damping` of the robot's viscous joint damping (zero without damping).
-    pub damping_force: Vector2<f64>,
+    pub damping_force: SVector<f64, D>,
 }
 
-/// Eq. (8) from the branch motions (see [`Robot::motions`]).
-pub fn task_space(robot: &Robot, motions: &[BranchMotion]) -> TaskSpace {
+/// Eq. (8) at `(X, X')` from the branch motions there (see [`Mechanism::motions`]).
+pub fn task_space<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    x: &SVector<f64, D>,
+    xdot: &SVector<f64, D>,
+    motions: &[BranchMotion<D>],
+) -> TaskSpace<D> {
     let g_vec = robot.gravity_vec();
-    let mp = robot.payload_mass();
-    let mut m = Matrix2::identity() * mp;
-    let mut c = Matrix2::zeros();
-    let mut g = -mp * g_vec;
-    let mut damping_force = Vector2::zeros();
+    let end = robot.end_effector(x, xdot);
+    let (mut m, mut c, mut g) = (end.m, end.c, end.g);
+    let mut damping_force = SVector::zeros();
+    let damping = robot.damping();
     for (br, mo) in robot.branches().iter().zip(motions) {
         let d = branch_dynamics_trig(br, &mo.trig, mo.theta_dot, mo.phi_dot, &g_vec);
         let wt = mo.w.transpose();
@@ -36,8 +42,8 @@ pub fn task_space(robot: &Robot, motions: &[BranchMotion]) -> TaskSpace {
         c += wt * (d.m * mo.w_dot + d.c * mo.w);
         g += wt * d.g;
         let tau_damp = Vector2::new(
-            -robot.damping().active * mo.theta_dot,
-            -robot.damping().passive * mo.phi_dot,
+            -damping.active * mo.theta_dot,
+            -damping.passive * mo.phi_dot,
         );
         damping_force += wt * tau_damp;
     }
@@ -49,51 +55,51 @@ pub fn task_space(robot: &Robot, motions: &[BranchMotion]) -> TaskSpace {
     }
 }
 
-/// Eq. (8) at `(X, X')`, solving the inverse kinematics of every branch.
-pub fn task_space_at(
-    robot: &Robot,
-    x: &Vector2<f64>,
-    xdot: &Vector2<f64>,
-) -> Result<(TaskSpace, [BranchMotion; MAX_BRANCHES]), ModelError> {
+/// Eq. (8) at `(X, X')`, solving the inverse kinematics of every branch; the motions come along.
+pub fn task_space_at<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    x: &SVector<f64, D>,
+    xdot: &SVector<f64, D>,
+) -> Result<(TaskSpace<D>, [BranchMotion<D>; MAX_BRANCHES]), ModelError> {
     let mut motions = [BranchMotion::default(); MAX_BRANCHES];
     robot.motions(x, xdot, &mut motions[..robot.n()])?;
-    Ok((task_space(robot, &motions[..robot.n()]), motions))
+    Ok((task_space(robot, x, xdot, &motions[..robot.n()]), motions))
 }
 
 /// Forward dynamics `X'' = M^-1 (S^T tau_a + W^T tau_damping - C X' - G)`.
-pub fn forward_dynamics(
-    robot: &Robot,
-    x: &Vector2<f64>,
-    xdot: &Vector2<f64>,
+pub fn forward_dynamics<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    x: &SVector<f64, D>,
+    xdot: &SVector<f64, D>,
     tau_a: &[f64],
-) -> Result<Vector2<f64>, ModelError> {
+) -> Result<SVector<f64, D>, ModelError> {
     let (_, motions) = task_space_at(robot, x, xdot)?;
-    forward_dynamics_from(robot, &motions[..robot.n()], xdot, tau_a)
+    forward_dynamics_from(robot, &motions[..robot.n()], (x, xdot), tau_a)
 }
 
-/// As [`forward_dynamics`], from branch motions already solved (see [`Robot::motions`]), so a
-/// caller that also needs `q` solves the inverse kinematics once.
-pub fn forward_dynamics_from(
-    robot: &Robot,
-    motions: &[BranchMotion],
-    xdot: &Vector2<f64>,
+/// As [`forward_dynamics`], from branch motions already solved at `(X, X')` (see
+/// [`Mechanism::motions`]), so a caller that also needs `q` solves the inverse kinematics once.
+pub fn forward_dynamics_from<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    motions: &[BranchMotion<D>],
+    state: (&SVector<f64, D>, &SVector<f64, D>),
     tau_a: &[f64],
-) -> Result<Vector2<f64>, ModelError> {
-    forward_dynamics_with(robot, motions, xdot, tau_a, &Vector2::zeros())
+) -> Result<SVector<f64, D>, ModelError> {
+    forward_dynamics_with(robot, motions, state, tau_a, &SVector::zeros())
 }
 
-/// As [`forward_dynamics_from`] with an external force `f_ext` (N) on the end effector:
-/// `M X'' + C X' + G = S^T tau_a + f_ext` (a task-space force does virtual work `f_ext . dX`,
-/// so it enters eq. 8 as is).
-pub fn forward_dynamics_with(
-    robot: &Robot,
-    motions: &[BranchMotion],
-    xdot: &Vector2<f64>,
+/// As [`forward_dynamics_from`] with an external force `f_ext` on the end effector (for a
+/// platform a wrench: force at its origin, N, and moment, N m): `M X'' + C X' + G = S^T tau_a
+/// + f_ext` (a task-space force does virtual work `f_ext . dX`, so it enters eq. 8 as is).
+pub fn forward_dynamics_with<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    motions: &[BranchMotion<D>],
+    (x, xdot): (&SVector<f64, D>, &SVector<f64, D>),
     tau_a: &[f64],
-    f_ext: &Vector2<f64>,
-) -> Result<Vector2<f64>, ModelError> {
-    let ts = task_space(robot, motions);
-    let st_tau: Vector2<f64> = motions
+    f_ext: &SVector<f64, D>,
+) -> Result<SVector<f64, D>, ModelError> {
+    let ts = task_space(robot, x, xdot, motions);
+    let st_tau: SVector<f64, D> = motions
         .iter()
         .zip(tau_a)
         .map(|(mo, t)| *t * mo.w.row(0).transpose())
@@ -103,8 +109,8 @@ pub fn forward_dynamics_with(
         what: "task-space inertia M (not positive definite)",
     })?;
     let a = chol.solve(&rhs);
-    if !(a[0].is_finite() && a[1].is_finite()) {
-        // Only reachable from a description that `Robot::validate` rejects (e.g. NaN gravity).
+    if !a.iter().all(|v| v.is_finite()) {
+        // Only reachable from a description that the constructors reject (e.g. NaN gravity).
         return Err(ModelError::NonFinite {
             what: "acceleration X'' (is the description valid?)",
         });
@@ -112,37 +118,51 @@ pub fn forward_dynamics_with(
     Ok(a)
 }
 
-/// Kinetic plus potential energy `1/2 X'^T M X' + sum_i U_i - m_p g.X`.
-pub fn mechanical_energy(
-    robot: &Robot,
-    x: &Vector2<f64>,
-    xdot: &Vector2<f64>,
+/// The potential energy of the branches and the end effector at `X`, J.
+pub fn potential_energy<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    x: &SVector<f64, D>,
 ) -> Result<f64, ModelError> {
-    let (ts, motions) = task_space_at(robot, x, xdot)?;
+    let q = robot.ik(x)?;
     let g = robot.gravity_vec();
-    let potential: f64 = robot
+    let branches: f64 = robot
         .branches()
         .iter()
-        .zip(&motions[..robot.n()])
-        .map(|(br, mo)| branch_potential(br, mo.theta(), mo.phi(), &g))
-        .sum::<f64>()
-        - robot.payload_mass() * g.dot(x);
-    Ok(0.5 * xdot.dot(&(ts.m * xdot)) + potential)
+        .enumerate()
+        .map(|(i, br)| branch_potential(br, q.theta(i), q.phi(i), &g))
+        .sum();
+    Ok(branches + robot.end_effector_potential(x))
 }
 
-/// The task-space gravity `G = W^T G-bar` (eq. 8) at joint angles `q`, payload included.
-pub fn gravity_at(
-    robot: &Robot,
-    q: &crate::robot::Configuration,
-) -> Result<Vector2<f64>, ModelError> {
+/// Kinetic plus potential energy `1/2 X'^T M X' + sum_i U_i + U_e`, J.
+pub fn mechanical_energy<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    x: &SVector<f64, D>,
+    xdot: &SVector<f64, D>,
+) -> Result<f64, ModelError> {
+    let (ts, _) = task_space_at(robot, x, xdot)?;
+    Ok(0.5 * xdot.dot(&(ts.m * xdot)) + potential_energy(robot, x)?)
+}
+
+/// The task-space gravity `G = G_e + W^T G-bar` (eq. 8) at joint angles `q` and task
+/// coordinates `x` (a platform's `G_i` and weight depend on its orientation; a point robot's
+/// only on `q`), the payload included.
+pub fn gravity_at<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    q: &Configuration,
+    x: &SVector<f64, D>,
+) -> Result<SVector<f64, D>, ModelError> {
+    let n = robot.n();
+    let trig = trig_of(n, q)?;
+    let zero = SVector::zeros();
+    let mut motions = [BranchMotion::<D>::default(); MAX_BRANCHES];
+    robot.motions_from_trig(&trig[..n], x, &zero, &mut motions[..n])?;
     let g_vec = robot.gravity_vec();
-    let mut g = -robot.payload_mass() * g_vec;
-    for (i, br) in robot.branches().iter().enumerate() {
+    let mut g = robot.end_effector(x, &zero).g;
+    for (br, mo) in robot.branches().iter().zip(&motions[..n]) {
         // One set of sines and cosines for both W_i and G-bar_i.
-        let trig = BranchTrig::of(q.theta(i), q.phi(i));
-        let w = br.inverse_jacobian_trig(&trig, i)?;
-        let d = branch_dynamics_trig(br, &trig, 0.0, 0.0, &g_vec);
-        g += w.transpose() * d.g;
+        let d = branch_dynamics_trig(br, &mo.trig, 0.0, 0.0, &g_vec);
+        g += mo.w.transpose() * d.g;
     }
     Ok(g)
 }

@@ -3,8 +3,6 @@
 
 #[cfg(feature = "record")]
 mod csv_out;
-#[cfg(any(feature = "record", feature = "rerun"))]
-mod platform_out;
 #[cfg(feature = "record")]
 mod plots;
 #[cfg(feature = "rerun")]
@@ -16,10 +14,6 @@ mod world_out;
 pub(crate) use csv_out::estimated_csv_bytes;
 #[cfg(feature = "record")]
 pub use csv_out::{CsvStream, write_csv};
-#[cfg(feature = "record")]
-pub use platform_out::write_platform_csv;
-#[cfg(feature = "rerun")]
-pub use platform_out::{platform_layout, record_platform};
 #[cfg(feature = "sweep")]
 pub(crate) use plots::{Figure, Root, axes, colour, finish, range, save_figure};
 #[cfg(feature = "record")]

@@ -7,14 +7,14 @@
 //! `[theta_i', phi_i'] = J_i^-1 X'`.
 
 use super::{Branch, ModelError};
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::{Matrix2, SMatrix, Vector2};
 
 /// Sines and cosines of one branch's angles: `theta_i`, `theta_i + phi_i` and `phi_i`. The
 /// inverse kinematics produces them algebraically (no trigonometric call), and every Jacobian
 /// and dynamics term is written in them, so a forward-dynamics evaluation needs two `atan2`
 /// per branch and nothing else transcendental.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct BranchTrig {
+pub struct BranchTrig {
     /// `sin theta`.
     pub s1: f64,
     /// `cos theta`.
@@ -31,7 +31,7 @@ pub(crate) struct BranchTrig {
 
 impl BranchTrig {
     /// `(theta, phi)`, principal values.
-    pub(crate) fn angles(&self) -> (f64, f64) {
+    pub fn angles(&self) -> (f64, f64) {
         (self.s1.atan2(self.c1), self.sp.atan2(self.cp))
     }
 
@@ -39,7 +39,7 @@ impl BranchTrig {
     /// and whose sines and cosines are `at`: those angles plus the rotations from there. A
     /// rotation under ~7 degrees (an RK4 stage from the start of its step) needs no `atan2`;
     /// the result equals `angles()` continued by whole turns to ~1 ulp.
-    pub(crate) fn angles_near(&self, at: &BranchTrig, reference: (f64, f64)) -> (f64, f64) {
+    pub fn angles_near(&self, at: &BranchTrig, reference: (f64, f64)) -> (f64, f64) {
         let d_theta = small_atan2(
             self.s1 * at.c1 - self.c1 * at.s1,
             self.c1 * at.c1 + self.s1 * at.s1,
@@ -52,7 +52,7 @@ impl BranchTrig {
     }
 
     /// From the angles (two `sin_cos` calls; `phi`'s by the difference formulas).
-    pub(crate) fn of(theta: f64, phi: f64) -> Self {
+    pub fn of(theta: f64, phi: f64) -> Self {
         let (s1, c1) = theta.sin_cos();
         let (s12, c12) = (theta + phi).sin_cos();
         Self {
@@ -88,22 +88,36 @@ fn small_atan2(y: f64, x: f64) -> f64 {
     z * SERIES.iter().rev().fold(0.0, |acc, c| acc * z2 + c)
 }
 
-/// The state of one branch along the end-effector motion `(X, X')`.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct BranchMotion {
+/// The state of one branch along the task motion `(X, X')`, for a task of dimension `D`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BranchMotion<const D: usize = 2> {
     /// `theta_i'`.
     pub theta_dot: f64,
     /// `phi_i'`.
     pub phi_dot: f64,
-    /// `W_i = J_i^-1`, this branch's two rows of `W` (eq. 5).
-    pub w: Matrix2<f64>,
-    /// `W_i'` in closed form, `-W_i J_i' W_i`.
-    pub w_dot: Matrix2<f64>,
+    /// `W_i`, this branch's two rows of `W` (eq. 5): `J_i^-1` for a point robot,
+    /// `J_i^-1 G_i` with the tip's Jacobian `G_i` for a platform.
+    pub w: SMatrix<f64, 2, D>,
+    /// `W_i'` in closed form: `-W_i J_i' W_i` for a point robot, `J_i^-1 (G_i' - J_i' W_i)`
+    /// in general.
+    pub w_dot: SMatrix<f64, 2, D>,
     /// Sines and cosines of the angles (the cache the model's terms are written in).
-    pub(crate) trig: BranchTrig,
+    pub trig: BranchTrig,
 }
 
-impl BranchMotion {
+impl<const D: usize> Default for BranchMotion<D> {
+    fn default() -> Self {
+        Self {
+            theta_dot: 0.0,
+            phi_dot: 0.0,
+            w: SMatrix::zeros(),
+            w_dot: SMatrix::zeros(),
+            trig: BranchTrig::default(),
+        }
+    }
+}
+
+impl<const D: usize> BranchMotion<D> {
     /// `theta_i` (principal value).
     pub fn theta(&self) -> f64 {
         self.trig.angles().0
@@ -135,7 +149,7 @@ impl Branch {
     }
 
     /// `J_i` from the angles' sines and cosines.
-    pub(crate) fn jacobian_trig(&self, t: &BranchTrig) -> Matrix2<f64> {
+    pub fn jacobian_trig(&self, t: &BranchTrig) -> Matrix2<f64> {
         let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
         Matrix2::new(
             -self.a * s1 - self.b * s12,
@@ -156,7 +170,7 @@ impl Branch {
     }
 
     /// `W_i = J_i^-1` from the angles' sines and cosines.
-    pub(crate) fn inverse_jacobian_trig(
+    pub fn inverse_jacobian_trig(
         &self,
         t: &BranchTrig,
         index: usize,
@@ -173,6 +187,19 @@ impl Branch {
         Ok(Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / det)
     }
 
+    /// `J_i'` moving at `(theta', phi')`: `dJ/dtheta theta' + dJ/dphi phi'`.
+    pub fn jacobian_rate_trig(&self, t: &BranchTrig, td: f64, pd: f64) -> Matrix2<f64> {
+        let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
+        let (a, b) = (self.a, self.b);
+        let w12 = td + pd;
+        Matrix2::new(
+            -a * c1 * td - b * c12 * w12,
+            -b * c12 * w12,
+            -a * s1 * td - b * s12 * w12,
+            -b * s12 * w12,
+        )
+    }
+
     /// Inverse kinematics in the branch's working mode: `X -> (theta_i, phi_i)`, principal values.
     pub fn ik(&self, x: &Vector2<f64>, index: usize) -> Result<(f64, f64), ModelError> {
         self.ik_trig(x, index).map(|t| t.angles())
@@ -183,7 +210,7 @@ impl Branch {
     /// rotation, inverted in closed form), `u(theta + phi) = R(phi) u(theta)`.
     /// The angles themselves are [`BranchTrig::angles`] (two `atan2`), left to the callers that
     /// need them.
-    pub(crate) fn ik_trig(&self, x: &Vector2<f64>, index: usize) -> Result<BranchTrig, ModelError> {
+    pub fn ik_trig(&self, x: &Vector2<f64>, index: usize) -> Result<BranchTrig, ModelError> {
         if !(x[0].is_finite() && x[1].is_finite()) {
             return Err(ModelError::NonFinite {
                 what: "end-effector position",
@@ -241,7 +268,7 @@ impl Branch {
     }
 
     /// As [`Branch::motion`] with the sines and cosines at `X` given.
-    pub(crate) fn motion_trig(
+    pub fn motion_trig(
         &self,
         trig: &BranchTrig,
         xdot: &Vector2<f64>,
@@ -250,16 +277,7 @@ impl Branch {
         let w = self.inverse_jacobian_trig(trig, index)?;
         let rates = w * xdot;
         let (td, pd) = (rates[0], rates[1]);
-        let (s1, c1, s12, c12) = (trig.s1, trig.c1, trig.s12, trig.c12);
-        let (a, b) = (self.a, self.b);
-        // J' = dJ/dtheta theta' + dJ/dphi phi'.
-        let w12 = td + pd;
-        let j_dot = Matrix2::new(
-            -a * c1 * td - b * c12 * w12,
-            -b * c12 * w12,
-            -a * s1 * td - b * s12 * w12,
-            -b * s12 * w12,
-        );
+        let j_dot = self.jacobian_rate_trig(trig, td, pd);
         let w_dot = -w * j_dot * w;
         Ok(BranchMotion {
             theta_dot: td,

@@ -1,18 +1,8 @@
 //! Joint-space bookkeeping: the configuration `q = [theta_1..theta_N, phi_1..phi_N]` in a
-//! fixed-size buffer, angle wrapping, and the symmetric 2x2 eigenvalues every report uses.
+//! fixed-size buffer, and the angle wrapping every reading uses.
 
 use super::{MAX_BRANCHES, ModelError};
-use nalgebra::Matrix2;
 use std::f64::consts::PI;
-
-/// Symmetric 2x2 eigenvalues `(min, max)`.
-pub(crate) fn sym2_eigenvalues(m: &Matrix2<f64>) -> (f64, f64) {
-    let tr = m[(0, 0)] + m[(1, 1)];
-    let d = m[(0, 0)] - m[(1, 1)];
-    let off = 0.5 * (m[(0, 1)] + m[(1, 0)]);
-    let r = (0.25 * d * d + off * off).sqrt();
-    (0.5 * tr - r, 0.5 * tr + r)
-}
 
 /// The angle equal to `a` modulo 2 pi in `[-pi, pi)`: principal values, and the shortest
 /// difference between two angles.

@@ -1,13 +1,16 @@
 //! The actuation Jacobian `S` of eq. (6) (the first rows of the branches' `W_i`), the products
-//! the controllers need (eqs. 7, 13, 14), and the distance to a singularity.
+//! the controllers need (eqs. 7, 13, 14), and the distance to a singularity: written once for
+//! any task dimension `D` (2 for a point robot, 3 for a platform).
 
-use super::{MAX_BRANCHES, ModelError, sym2_eigenvalues};
-use nalgebra::{Matrix2, RowVector2, Vector2};
+use super::dim::{small_inverse, sym_eigen_range};
+use super::{MAX_BRANCHES, ModelError};
+use nalgebra::{DMatrix, SMatrix, SVector};
 
 /// How far a configuration is from a singularity.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SingularityMeasure {
-    /// Condition number of S (ratio of its singular values).
+    /// Condition number of S in the task metric (ratio of its singular values; for a platform
+    /// `S diag(1, 1, 1/L)`, so that a turn of the platform counts like a move of `L`).
     pub cond_s: f64,
     /// Smallest `|sin phi_i|` over the branches (0 at a branch singularity).
     pub min_abs_sin_phi: f64,
@@ -20,23 +23,24 @@ impl SingularityMeasure {
     }
 }
 
-/// The actuation Jacobian `S` (eq. 6), `m x 2`, stored as rows in a fixed-size buffer.
+/// The actuation Jacobian `S` (eq. 6), `m x D`, stored as rows in a fixed-size buffer.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ActuationJacobian {
+pub struct ActuationJacobian<const D: usize = 2> {
     pub(super) n: usize,
-    pub(super) rows: [RowVector2<f64>; MAX_BRANCHES],
+    pub(super) rows: [SMatrix<f64, 1, D>; MAX_BRANCHES],
 }
 
-impl ActuationJacobian {
-    /// All rows zero, for `n` branches (`n <= MAX_BRANCHES`, as every validated robot has).
-    pub(crate) fn zeros(n: usize) -> Self {
+impl<const D: usize> ActuationJacobian<D> {
+    /// All rows zero, for `n` branches (at most [`MAX_BRANCHES`], as every validated robot
+    /// has; more are cut).
+    pub fn zeros(n: usize) -> Self {
         Self {
             n: n.min(MAX_BRANCHES),
-            rows: [RowVector2::zeros(); MAX_BRANCHES],
+            rows: [SMatrix::zeros(); MAX_BRANCHES],
         }
     }
     /// From rows (tests, estimates).
-    pub fn from_rows(rows: &[RowVector2<f64>]) -> Result<Self, ModelError> {
+    pub fn from_rows(rows: &[SMatrix<f64, 1, D>]) -> Result<Self, ModelError> {
         if rows.len() > MAX_BRANCHES {
             return Err(ModelError::BadRobotParameter {
                 field: "branches",
@@ -52,16 +56,30 @@ impl ActuationJacobian {
         self.n
     }
     /// Row i.
-    pub fn row(&self, i: usize) -> RowVector2<f64> {
+    pub fn row(&self, i: usize) -> SMatrix<f64, 1, D> {
         self.rows[i]
     }
+    /// Sets row i (ignored when `i` is not below [`ActuationJacobian::m`]).
+    pub fn set_row(&mut self, i: usize, row: SMatrix<f64, 1, D>) {
+        if i < self.n {
+            self.rows[i] = row;
+        }
+    }
+    /// The rows in use.
+    pub fn rows(&self) -> &[SMatrix<f64, 1, D>] {
+        &self.rows[..self.n]
+    }
+    /// `S` as an `m x D` matrix (allocates; for reports and tests).
+    pub fn to_matrix(&self) -> DMatrix<f64> {
+        DMatrix::from_fn(self.n, D, |i, j| self.rows[i][j])
+    }
     /// `S^T S`.
-    pub fn sts(&self) -> Matrix2<f64> {
+    pub fn sts(&self) -> SMatrix<f64, D, D> {
         self.rows[..self.n].iter().map(|r| r.transpose() * r).sum()
     }
     /// `S^T K S` for an `m x m` gain `K` (the damping terms of eq. 21).
-    pub fn st_k_s(&self, k: &nalgebra::DMatrix<f64>) -> Matrix2<f64> {
-        let mut out = Matrix2::zeros();
+    pub fn st_k_s(&self, k: &DMatrix<f64>) -> SMatrix<f64, D, D> {
+        let mut out = SMatrix::zeros();
         for i in 0..self.n {
             for j in 0..self.n {
                 out += k[(i, j)] * self.rows[i].transpose() * self.rows[j];
@@ -70,7 +88,7 @@ impl ActuationJacobian {
         out
     }
     /// `S^T tau_a`.
-    pub fn st_mul(&self, tau: &[f64]) -> Vector2<f64> {
+    pub fn st_mul(&self, tau: &[f64]) -> SVector<f64, D> {
         self.rows[..self.n]
             .iter()
             .zip(tau)
@@ -78,26 +96,23 @@ impl ActuationJacobian {
             .sum()
     }
     /// `S v` into `out` (the active joint rates for `v = X'`, eq. 4).
-    pub fn mul(&self, v: &Vector2<f64>, out: &mut [f64]) {
+    pub fn mul(&self, v: &SVector<f64, D>, out: &mut [f64]) {
         for (o, r) in out.iter_mut().zip(&self.rows[..self.n]) {
             *o = r.dot(&v.transpose());
         }
     }
-    /// `(S^T)^+ u = S (S^T S)^-1 u` (eq. 13) into `out`; fails when S has rank < 2.
-    pub fn pinv_t_mul(&self, u: &Vector2<f64>, out: &mut [f64]) -> Result<(), ModelError> {
-        let inv = self
-            .sts()
-            .try_inverse()
-            .ok_or_else(|| ModelError::SingularS {
-                cond: self.cond(),
-                limit: f64::INFINITY,
-            })?;
+    /// `(S^T)^+ u = S (S^T S)^-1 u` (eq. 13) into `out`; fails when S has rank < D.
+    pub fn pinv_t_mul(&self, u: &SVector<f64, D>, out: &mut [f64]) -> Result<(), ModelError> {
+        let inv = small_inverse(&self.sts()).ok_or_else(|| ModelError::SingularS {
+            cond: self.cond(),
+            limit: f64::INFINITY,
+        })?;
         self.mul(&(inv * u), out);
         Ok(())
     }
     /// The internal-force part of `tau` into `out`: its component in the null space of `S^T`,
     /// `tau - (S^T)^+ S^T tau`, which strains the closed loops without moving the end effector
-    /// (only redundantly actuated robots, N > 2, have one). Fails when S has rank < 2.
+    /// (only redundantly actuated robots, m > D, have one). Fails when S has rank < D.
     pub fn internal_part(&self, tau: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
         self.pinv_t_mul(&self.st_mul(tau), out)?;
         for (o, t) in out.iter_mut().zip(tau) {
@@ -105,22 +120,93 @@ impl ActuationJacobian {
         }
         Ok(())
     }
-    /// Condition number (ratio of largest to smallest singular value); infinite if rank < 2.
+    /// A unit internal force (a torque in the null space of `S^T`, which moves nothing) into
+    /// `out`, when the robot is redundantly actuated (m > D) and S has full rank. With
+    /// `reference` (m values) its part in the null space, normalised: continuous along a motion
+    /// and of the reference's sign. Without, the all-ones torque projected there, or where
+    /// that vanishes (a symmetric pose) the largest column of the projector
+    /// `I - S (S^T S)^-1 S^T`, its largest entry positive. Whether there is one.
+    pub fn internal_direction(&self, reference: Option<&[f64]>, out: &mut [f64]) -> bool {
+        let m = self.n;
+        if m <= D || out.len() < m || reference.is_some_and(|r| r.len() < m) {
+            return false;
+        }
+        let ones = [1.0; MAX_BRANCHES];
+        let start = reference.unwrap_or(&ones[..m]);
+        if self.internal_part(&start[..m], &mut out[..m]).is_err() {
+            return false;
+        }
+        if normalise(&mut out[..m]) {
+            return true;
+        }
+        reference.is_none()
+            && self.largest_projector_column(&mut out[..m])
+            && normalise(&mut out[..m])
+    }
+    /// The largest column of the null-space projector, its largest entry positive.
+    fn largest_projector_column(&self, out: &mut [f64]) -> bool {
+        let m = out.len();
+        let mut best = (0.0, [0.0; MAX_BRANCHES]);
+        for j in 0..m {
+            let mut e = [0.0; MAX_BRANCHES];
+            e[j] = 1.0;
+            let mut col = [0.0; MAX_BRANCHES];
+            if self.internal_part(&e[..m], &mut col[..m]).is_err() {
+                return false;
+            }
+            let norm = col[..m].iter().map(|v| v * v).sum::<f64>().sqrt();
+            if norm > best.0 {
+                best = (norm, col);
+            }
+        }
+        let largest = best.1[..m]
+            .iter()
+            .copied()
+            .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+            .unwrap_or(0.0);
+        for (o, v) in out.iter_mut().zip(&best.1[..m]) {
+            *o = v * largest.signum();
+        }
+        best.0 > 0.0
+    }
+    /// Condition number (ratio of largest to smallest singular value); infinite if rank < D.
     pub fn cond(&self) -> f64 {
-        let (lo, hi) = sym2_eigenvalues(&self.sts());
+        let (lo, hi) = sym_eigen_range(&self.sts());
         if lo <= 0.0 {
             f64::INFINITY
         } else {
             (hi / lo).sqrt()
         }
     }
+    /// The condition number of `S diag(1 / scale)`: `S` in the task metric, whose
+    /// coordinates are commensurable (`scale` = [1, 1] for a point robot, [1, 1, L] for a
+    /// platform; see [`super::Mechanism::task_scale`]).
+    pub fn cond_scaled(&self, scale: &SVector<f64, D>) -> f64 {
+        let mut scaled = *self;
+        for r in scaled.rows[..self.n].iter_mut() {
+            for j in 0..D {
+                r[j] /= scale[j];
+            }
+        }
+        scaled.cond()
+    }
     /// Spectral norm of `self - other` (`k_Delta` of eq. 17).
     pub fn diff_norm2(&self, other: &Self) -> f64 {
-        let mut m = Matrix2::zeros();
+        let mut m = SMatrix::<f64, D, D>::zeros();
         for i in 0..self.n {
             let d = self.rows[i] - other.rows[i];
             m += d.transpose() * d;
         }
-        sym2_eigenvalues(&m).1.max(0.0).sqrt()
+        sym_eigen_range(&m).1.max(0.0).sqrt()
     }
+}
+
+/// `v / |v|` in place; false (and `v` unchanged) when `|v|` is below 1e-9.
+fn normalise(v: &mut [f64]) -> bool {
+    let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let ok = norm > 1e-9;
+    if ok {
+        v.iter_mut().for_each(|x| *x /= norm);
+    }
+    ok
 }

@@ -9,10 +9,10 @@
 //! The per-branch pieces are in `branch_kinematics`, `S` in `actuation`.
 
 use super::{
-    ActuationJacobian, BranchMotion, BranchTrig, Configuration, MAX_BRANCHES, ModelError, Robot,
-    SingularityMeasure,
+    ActuationJacobian, Branch, BranchMotion, BranchTrig, Configuration, EndEffectorList,
+    EndEffectorTerms, JointDamping, Mechanism, ModelError, Robot, RobotKind, SingularityMeasure,
 };
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 
 /// Assembly mode of the forward kinematics through branches 1 and 2: the side of the line from
 /// elbow 1 to elbow 2 on which the end effector lies.
@@ -26,64 +26,14 @@ pub enum AssemblyMode {
 }
 
 impl Robot {
-    /// Inverse kinematics of every branch (principal values).
-    pub fn ik(&self, x: &Vector2<f64>) -> Result<Configuration, ModelError> {
-        let mut q = Configuration::zeros(self.n())?;
-        for (i, br) in self.branches().iter().enumerate() {
-            let (t, p) = br.ik(x, i)?;
-            q.set(i, t, p);
-        }
-        Ok(q)
-    }
-
-    /// Motion of every branch along `(X, X')`, into `out[..N]`.
-    pub fn motions(
-        &self,
-        x: &Vector2<f64>,
-        xdot: &Vector2<f64>,
-        out: &mut [BranchMotion],
-    ) -> Result<(), ModelError> {
-        for (i, br) in self.branches().iter().enumerate() {
-            out[i] = br.motion(x, xdot, i)?;
-        }
-        Ok(())
-    }
-
-    /// As [`Robot::motions`] with the branches' sines and cosines at `X` already known (from
-    /// [`Branch::ik_trig`](super::Branch::ik_trig) at the same `X`): the same values, without
-    /// solving the inverse kinematics again.
-    pub(crate) fn motions_from_trig(
-        &self,
-        trig: &[BranchTrig],
-        xdot: &Vector2<f64>,
-        out: &mut [BranchMotion],
-    ) -> Result<(), ModelError> {
-        for (i, (br, tr)) in self.branches().iter().zip(trig).enumerate() {
-            out[i] = br.motion_trig(tr, xdot, i)?;
-        }
-        Ok(())
-    }
-
     /// `S` at joint angles `q` (only `theta_i`, `phi_i` and the link lengths enter).
     pub fn s_matrix(&self, q: &Configuration) -> Result<ActuationJacobian, ModelError> {
-        let mut trig = [BranchTrig::default(); MAX_BRANCHES];
-        for (i, t) in trig.iter_mut().enumerate().take(self.n()) {
-            *t = BranchTrig::of(q.theta(i), q.phi(i));
-        }
-        self.s_matrix_trig(&trig[..self.n()])
+        self.s_at(q, &Vector2::zeros())
     }
 
-    /// `S` from the sines and cosines of the angles, one [`BranchTrig`] per branch (no
-    /// transcendental function).
-    pub(crate) fn s_matrix_trig(
-        &self,
-        trig: &[BranchTrig],
-    ) -> Result<ActuationJacobian, ModelError> {
-        let mut s = ActuationJacobian::zeros(self.n());
-        for (i, (br, t)) in self.branches().iter().zip(trig).enumerate() {
-            s.rows[i] = br.inverse_jacobian_trig(t, i)?.row(0).into_owned();
-        }
-        Ok(s)
+    /// Condition of S and branch singularity distance at `q`.
+    pub fn singularity(&self, q: &Configuration) -> SingularityMeasure {
+        self.singularity_at(q, &Vector2::zeros())
     }
 
     /// `S`, failing when its condition number exceeds `max_cond`.
@@ -145,36 +95,6 @@ impl Robot {
         Ok(f)
     }
 
-    /// Condition of S and branch singularity distance at `q`.
-    pub fn singularity(&self, q: &Configuration) -> SingularityMeasure {
-        let mut trig = [BranchTrig::default(); MAX_BRANCHES];
-        for (i, t) in trig.iter_mut().enumerate().take(self.n()) {
-            *t = BranchTrig::of(q.theta(i), q.phi(i));
-        }
-        self.singularity_trig(&trig[..self.n()])
-    }
-
-    /// As [`Robot::singularity`], from every branch's sines and cosines.
-    pub(crate) fn singularity_trig(&self, trig: &[BranchTrig]) -> SingularityMeasure {
-        let min_abs_sin_phi = trig
-            .iter()
-            .map(|t| t.sp.abs())
-            .fold(f64::INFINITY, f64::min);
-        let mut s = ActuationJacobian::zeros(self.n());
-        let mut singular = false;
-        for (i, (br, t)) in self.branches().iter().zip(trig).enumerate() {
-            match br.inverse_jacobian_trig(t, i) {
-                Ok(w) => s.rows[i] = w.row(0).into_owned(),
-                Err(_) => singular = true,
-            }
-        }
-        let cond_s = if singular { f64::INFINITY } else { s.cond() };
-        SingularityMeasure {
-            cond_s,
-            min_abs_sin_phi,
-        }
-    }
-
     /// The end effector from the active joints `theta`, closed form through branches 1 and 2
     /// (intersection of the circles of radius `b_1`, `b_2` about the elbows), in the given
     /// assembly mode; the other branches are checked to close within `tol` m.
@@ -202,8 +122,9 @@ impl Robot {
         Ok(x)
     }
 
-    /// Forward kinematics choosing the assembly nearest to `guess`.
-    pub fn fk_near(
+    /// Forward kinematics choosing the assembly nearest to `guess`, the other branches checked
+    /// to close within `tol` m.
+    pub fn fk_near_within(
         &self,
         theta: &[f64],
         guess: &Vector2<f64>,
@@ -269,5 +190,89 @@ impl Robot {
             }
         }
         Ok(())
+    }
+}
+
+/// The tolerance (m) within which [`Mechanism::fk_near`] of a point robot checks that the
+/// branches beyond the first two close on the end effector.
+pub const POINT_FK_TOLERANCE: f64 = 1e-9;
+
+/// The point robot: every branch's tip is the end effector `X` itself (`G_i = I`, so
+/// `W_i = J_i^-1`), and the end effector carries the payload as a point mass.
+impl Mechanism<2> for Robot {
+    const KIND: RobotKind = RobotKind::Point;
+
+    fn branches(&self) -> &[Branch] {
+        &self.description().branches
+    }
+    fn gravity_vec(&self) -> Vector2<f64> {
+        Vector2::from(self.description().gravity)
+    }
+    fn damping(&self) -> JointDamping {
+        self.description().damping
+    }
+    fn tip(&self, _i: usize, x: &Vector2<f64>) -> Vector2<f64> {
+        *x
+    }
+    fn motions_from_trig(
+        &self,
+        trig: &[BranchTrig],
+        _x: &Vector2<f64>,
+        xdot: &Vector2<f64>,
+        out: &mut [BranchMotion],
+    ) -> Result<(), ModelError> {
+        for (i, (br, tr)) in self.branches().iter().zip(trig).enumerate() {
+            out[i] = br.motion_trig(tr, xdot, i)?;
+        }
+        Ok(())
+    }
+    fn s_from_trig(
+        &self,
+        trig: &[BranchTrig],
+        _x: &Vector2<f64>,
+    ) -> Result<ActuationJacobian, ModelError> {
+        let mut s = ActuationJacobian::zeros(self.n());
+        for (i, (br, t)) in self.branches().iter().zip(trig).enumerate() {
+            s.rows[i] = br.inverse_jacobian_trig(t, i)?.row(0).into_owned();
+        }
+        Ok(s)
+    }
+    fn end_effector(&self, _x: &Vector2<f64>, _xdot: &Vector2<f64>) -> EndEffectorTerms<2> {
+        let mp = self.payload_mass();
+        EndEffectorTerms {
+            m: Matrix2::identity() * mp,
+            c: Matrix2::zeros(),
+            g: -mp * self.gravity_vec(),
+        }
+    }
+    fn end_effector_potential(&self, x: &Vector2<f64>) -> f64 {
+        -self.payload_mass() * self.gravity_vec().dot(x)
+    }
+    fn task_scale(&self) -> Vector2<f64> {
+        Vector2::new(1.0, 1.0)
+    }
+    fn fk_near(&self, theta: &[f64], guess: &Vector2<f64>) -> Result<Vector2<f64>, ModelError> {
+        self.fk_near_within(theta, guess, POINT_FK_TOLERANCE)
+    }
+    fn with_added_payload(&self, mass: f64) -> Result<Self, ModelError> {
+        self.clone().with_payload_mass(self.payload_mass() + mass)
+    }
+    fn with_gravity(&self, g: [f64; 2]) -> Result<Self, ModelError> {
+        self.gravity_replaced(g)
+    }
+    fn end_effector_parameters(&self) -> EndEffectorList<f64> {
+        let mut values = [0.0; super::MAX_END_EFFECTOR_PARAMETERS];
+        values[0] = self.payload_mass();
+        EndEffectorList { values, count: 1 }
+    }
+    fn end_effector_columns(
+        &self,
+        _x: &Vector2<f64>,
+        _xdot: &Vector2<f64>,
+        (_, xr_ddot): (&Vector2<f64>, &Vector2<f64>),
+    ) -> EndEffectorList<Vector2<f64>> {
+        let mut values = [Vector2::zeros(); super::MAX_END_EFFECTOR_PARAMETERS];
+        values[0] = xr_ddot - self.gravity_vec();
+        EndEffectorList { values, count: 1 }
     }
 }

@@ -7,22 +7,27 @@
 
 mod branch_kinematics;
 mod configuration;
+mod dim;
 mod jacobian;
 mod kinematics;
+mod mechanism;
 mod platform;
 mod presets;
 pub use presets::{PRESET_NAMES, STANDARD_GRAVITY, table_i_branch};
 
-pub(crate) use branch_kinematics::BranchTrig;
-pub use branch_kinematics::{BRANCH_SINGULAR_EPS, BranchMotion};
+pub use branch_kinematics::{BRANCH_SINGULAR_EPS, BranchMotion, BranchTrig};
 pub use configuration::Configuration;
-pub(crate) use configuration::{sym2_eigenvalues, wrap_to_pi};
+pub(crate) use configuration::wrap_to_pi;
+pub use dim::{small_determinant, small_inverse, sym_eigen_range};
 pub use jacobian::{ActuationJacobian, SingularityMeasure};
-pub use kinematics::AssemblyMode;
+pub use kinematics::{AssemblyMode, POINT_FK_TOLERANCE};
+pub(crate) use mechanism::trig_of;
+pub use mechanism::{
+    EndEffectorList, EndEffectorTerms, MAX_END_EFFECTOR_PARAMETERS, Mechanism, RobotKind,
+};
 pub use platform::{
-    FK_MAX_ITERATIONS, FK_TOLERANCE, Platform, PlatformBranch, PlatformDescription, PlatformMotion,
-    PlatformPose, PlatformRobot, TaskMatrix, branch_rows, internal_force_direction,
-    pinv_transpose_mul,
+    FK_MAX_ITERATIONS, FK_TOLERANCE, Platform, PlatformBranch, PlatformDescription, PlatformPose,
+    PlatformRobot,
 };
 
 use nalgebra::Vector2;
@@ -275,11 +280,6 @@ impl Robot {
         self.desc
     }
 
-    /// The branches.
-    pub fn branches(&self) -> &[Branch] {
-        &self.desc.branches
-    }
-
     /// Gravity, m/s^2.
     pub fn gravity(&self) -> [f64; 2] {
         self.desc.gravity
@@ -288,21 +288,6 @@ impl Robot {
     /// The point payload at the end effector, if any.
     pub fn payload(&self) -> Option<&Payload> {
         self.desc.payload.as_ref()
-    }
-
-    /// Viscous joint damping.
-    pub fn damping(&self) -> JointDamping {
-        self.desc.damping
-    }
-
-    /// Number of branches N (= number of actuators m).
-    pub fn n(&self) -> usize {
-        self.desc.branches.len()
-    }
-
-    /// Gravity as a vector.
-    pub fn gravity_vec(&self) -> Vector2<f64> {
-        Vector2::new(self.desc.gravity[0], self.desc.gravity[1])
     }
 
     /// Payload mass (0 without payload).
@@ -323,10 +308,11 @@ impl Robot {
     }
 
     /// The same robot under gravity `g` m/s^2 (finite).
-    pub fn with_gravity(mut self, g: [f64; 2]) -> Result<Robot, ModelError> {
-        self.desc.gravity = g;
-        validate(&self.desc)?;
-        Ok(self)
+    pub(crate) fn gravity_replaced(&self, g: [f64; 2]) -> Result<Robot, ModelError> {
+        let mut desc = self.desc.clone();
+        desc.gravity = g;
+        validate(&desc)?;
+        Ok(Robot { desc })
     }
 }
 

@@ -6,20 +6,19 @@
 //! Kinematics (the platform analogue of eqs. 1-3): with `R(psi)` the platform's rotation and
 //! `E` the quarter turn, branch i's tip must be at `P_i(X) = (x, y) + R(psi) c_i`; its angles
 //! follow in closed form from the two-link inverse kinematics, and its rates from
-//! `J_i q_i' = G_i X'` with `G_i = [I_2 | E R(psi) c_i]`, so `W_i = J_i^-1 G_i` (2 x 3).
-//! `W` stacks every branch's rows in the crate's order `q = [theta_1..theta_k, phi_1..phi_k]`,
-//! `S` is its actuated (theta) rows (k x 3), and `W' = J_i^-1 (G_i' - J_i' W_i)` per branch.
-//! The dimension of `X` is carried by the types ([`PlatformPose`], `k x 3` matrices).
+//! `J_i q_i' = G_i X'` with `G_i = [I_2 | E R(psi) c_i]`, so `W_i = J_i^-1 G_i` (2 x 3) and
+//! `W_i' = J_i^-1 (G_i' - J_i' W_i)`. This is the platform's [`Mechanism`]: `S`, the joint
+//! rates, the task-space model and every law are the crate's generic ones at `D = 3`.
 
-use super::{Branch, JointDamping, ModelError};
-use nalgebra::{Dyn, Matrix2, OMatrix, SVector, Vector2, Vector3};
+use super::{
+    ActuationJacobian, Branch, BranchMotion, BranchTrig, EndEffectorList, EndEffectorTerms,
+    JointDamping, MAX_BRANCHES, Mechanism, ModelError, RobotKind,
+};
+use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// A platform pose `(x, y, psi)`: m, m, rad.
 pub type PlatformPose = Vector3<f64>;
-
-/// A `k x 3` matrix: one row per branch (or per joint), one column per task coordinate.
-pub type TaskMatrix = OMatrix<f64, Dyn, nalgebra::U3>;
 
 /// The rigid platform: its mass, centre of mass (platform frame) and inertia about it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -124,98 +123,16 @@ pub struct PlatformDescription {
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlatformRobot {
     desc: PlatformDescription,
+    /// Every branch's links, as [`Mechanism::branches`] gives them.
+    links: Vec<Branch>,
+    /// [`PlatformRobot::characteristic_length`].
+    length: f64,
 }
 
-/// Every branch's angles and the Jacobians at one pose.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlatformMotion {
-    /// `theta_i`, rad.
-    pub theta: Vec<f64>,
-    /// `phi_i`, rad.
-    pub phi: Vec<f64>,
-    /// `W` (2k x 3): all joint rates from `X'`, rows `[theta_1..theta_k, phi_1..phi_k]`.
-    pub w: TaskMatrix,
-    /// `S` (k x 3): the actuated rows of `W`.
-    pub s: TaskMatrix,
-}
-
-impl PlatformMotion {
-    /// Branch i's `W_i` (2 x 3): its `(theta_i', phi_i')` from `X'`.
-    pub fn branch_w(&self, i: usize) -> nalgebra::Matrix2x3<f64> {
-        branch_rows(&self.w, i)
-    }
-
-    /// All joint rates `q' = W X'`, ordered `[theta_1'..theta_k', phi_1'..phi_k']`, rad/s.
-    pub fn joint_rates(&self, xdot: &Vector3<f64>) -> nalgebra::DVector<f64> {
-        &self.w * xdot
-    }
-}
-
-/// `(S^T)^+ u = S (S^T S)^-1 u` (eq. 13 in three task coordinates): the least-norm torques
-/// whose task-space force is `u` (N, N, N m). Fails where `S` loses rank.
-pub fn pinv_transpose_mul(
-    s: &TaskMatrix,
-    u: &Vector3<f64>,
-) -> Result<nalgebra::DVector<f64>, ModelError> {
-    let inv = (s.transpose() * s)
-        .try_inverse()
-        .ok_or(ModelError::SingularS {
-            cond: f64::INFINITY,
-            limit: f64::INFINITY,
-        })?;
-    Ok(s * (inv * u))
-}
-
-/// A unit internal force of a redundantly actuated platform robot (k > 3): a torque in the null
-/// space of `S^T` (it produces no wrench on the platform). With `reference` (k values), the
-/// reference's part in the null space, normalised: continuous along a motion and of the
-/// reference's sign. Without, the largest column of the null-space projector
-/// `I - S (S^T S)^-1 S^T`, its largest entry positive (for one redundant actuator, the null
-/// space itself with that sign). `None` when `S` loses rank or has no null space.
-pub fn internal_force_direction(
-    s: &TaskMatrix,
-    reference: Option<&nalgebra::DVector<f64>>,
-) -> Option<nalgebra::DVector<f64>> {
-    let k = s.nrows();
-    if k <= 3 || reference.is_some_and(|r| r.len() != k) {
-        return None;
-    }
-    let inv = (s.transpose() * s).try_inverse()?;
-    let unit = |v: nalgebra::DVector<f64>| {
-        let n = v.norm();
-        (n > 1e-9).then(|| v / n)
-    };
-    if let Some(r) = reference {
-        return unit(r - s * (inv * s.tr_mul(r)));
-    }
-    let projector = nalgebra::DMatrix::identity(k, k) - s * inv * s.transpose();
-    let column = (0..k)
-        .map(|j| projector.column(j).into_owned())
-        .max_by(|a, b| a.norm().total_cmp(&b.norm()))?;
-    let largest = column
-        .iter()
-        .copied()
-        .max_by(|a, b| a.abs().total_cmp(&b.abs()))?;
-    unit(column * largest.signum())
-}
-
-/// Rows `i` and `k + i` of a `2k x 3` matrix (`W` or `W'`): branch i's block.
-pub fn branch_rows(m: &TaskMatrix, i: usize) -> nalgebra::Matrix2x3<f64> {
-    let k = m.nrows() / 2;
-    nalgebra::Matrix2x3::new(
-        m[(i, 0)],
-        m[(i, 1)],
-        m[(i, 2)],
-        m[(k + i, 0)],
-        m[(k + i, 1)],
-        m[(k + i, 2)],
-    )
-}
-
-/// The most Newton steps of [`PlatformRobot::fk_near`].
+/// The most Newton steps of [`PlatformRobot::fk_gauss_newton`].
 pub const FK_MAX_ITERATIONS: usize = 50;
 
-/// [`PlatformRobot::fk_near`] stops when the actuated angles agree to this, rad.
+/// [`PlatformRobot::fk_gauss_newton`] stops when the actuated angles agree to this, rad.
 pub const FK_TOLERANCE: f64 = 1e-12;
 
 fn rotation(psi: f64) -> Matrix2<f64> {
@@ -232,13 +149,10 @@ impl PlatformRobot {
     /// Checks `desc`: an error names the branch and field, or the platform's field.
     pub fn new(desc: PlatformDescription) -> Result<Self, ModelError> {
         let k = desc.branches.len();
-        if !(3..=super::MAX_BRANCHES).contains(&k) {
+        if !(3..=MAX_BRANCHES).contains(&k) {
             return Err(ModelError::BadRobotParameter {
                 field: "branches",
-                reason: format!(
-                    "a platform robot has 3 to {} branches, got {k}",
-                    super::MAX_BRANCHES
-                ),
+                reason: format!("a platform robot has 3 to {MAX_BRANCHES} branches, got {k}"),
             });
         }
         for (i, b) in desc.branches.iter().enumerate() {
@@ -250,7 +164,23 @@ impl PlatformRobot {
             }
         }
         check_platform(&desc)?;
-        Ok(Self { desc })
+        Ok(Self::trusted(desc))
+    }
+
+    /// A robot from a description known to be valid.
+    fn trusted(desc: PlatformDescription) -> Self {
+        let links = desc.branches.iter().map(|b| b.links.clone()).collect();
+        let length = desc
+            .branches
+            .iter()
+            .map(|b| Vector2::from(b.attach).norm())
+            .sum::<f64>()
+            / desc.branches.len() as f64;
+        Self {
+            desc,
+            links,
+            length,
+        }
     }
 
     /// The description it was made from.
@@ -258,13 +188,8 @@ impl PlatformRobot {
         &self.desc
     }
 
-    /// The number of branches `k` (= the number of actuators).
-    pub fn k(&self) -> usize {
-        self.desc.branches.len()
-    }
-
-    /// The branches.
-    pub fn branches(&self) -> &[PlatformBranch] {
+    /// The branches as written: links and attachment points.
+    pub fn platform_branches(&self) -> &[PlatformBranch] {
         &self.desc.branches
     }
 
@@ -273,55 +198,16 @@ impl PlatformRobot {
         &self.desc.platform
     }
 
-    /// Gravity as a vector, m/s^2.
-    pub fn gravity_vec(&self) -> Vector2<f64> {
-        Vector2::from(self.desc.gravity)
-    }
-
-    /// Viscous joint damping.
-    pub fn damping(&self) -> JointDamping {
-        self.desc.damping
-    }
-
-    /// The same robot under `gravity` (m/s^2, finite): the engine builder gives the robot the
-    /// world's gravity turned into its frame.
-    pub fn with_gravity(&self, gravity: [f64; 2]) -> Result<Self, ModelError> {
-        let mut desc = self.desc.clone();
-        desc.gravity = gravity;
-        Self::new(desc)
-    }
-
     /// The branches as open chains: a point-robot description of the same links, gravity and
     /// damping without the loop closure (what the engine builder inserts before it closes every
     /// branch on the platform).
     pub fn chains(&self) -> Result<super::Robot, ModelError> {
         super::Robot::new(super::RobotDescription {
-            branches: self.desc.branches.iter().map(|b| b.links.clone()).collect(),
+            branches: self.links.clone(),
             gravity: self.desc.gravity,
             payload: None,
             damping: self.desc.damping,
         })
-    }
-
-    /// The same robot carrying a point payload of `mass` kg (finite, >= 0) at the platform's
-    /// origin: the platform's mass, centre of mass and inertia about it combined (parallel
-    /// axes).
-    pub fn with_payload(&self, mass: f64) -> Result<Self, ModelError> {
-        if !(mass.is_finite() && mass >= 0.0) {
-            return Err(ModelError::BadRobotParameter {
-                field: "payload.mass",
-                reason: format!("must be finite and >= 0 kg, got {mass}"),
-            });
-        }
-        let mut desc = self.desc.clone();
-        let p = &mut desc.platform;
-        let m = p.mass + mass;
-        let com = Vector2::from(p.com) * (p.mass / m);
-        p.inertia +=
-            p.mass * (Vector2::from(p.com) - com).norm_squared() + mass * com.norm_squared();
-        p.com = [com[0], com[1]];
-        p.mass = m;
-        Self::new(desc)
     }
 
     /// The platform's centre of mass in the world at pose `x`, m.
@@ -346,118 +232,11 @@ impl PlatformRobot {
         Vector2::new(x[0], x[1]) + rotation(x[2]) * c
     }
 
-    /// Inverse kinematics in every branch's working mode, with `W` and `S` (closed form).
-    pub fn ik(&self, x: &PlatformPose) -> Result<PlatformMotion, ModelError> {
-        if !x.iter().all(|v| v.is_finite()) {
-            return Err(ModelError::NonFinite {
-                what: "platform pose",
-            });
-        }
-        let k = self.k();
-        let mut m = PlatformMotion {
-            theta: Vec::with_capacity(k),
-            phi: Vec::with_capacity(k),
-            w: TaskMatrix::zeros(2 * k),
-            s: TaskMatrix::zeros(k),
-        };
-        for i in 0..k {
-            let links = &self.desc.branches[i].links;
-            let (theta, phi) = links.ik(&self.attachment_point(i, x), i)?;
-            let wi = links.inverse_jacobian(theta, phi, i)? * self.g_matrix(i, x[2]);
-            m.w.set_row(i, &wi.row(0));
-            m.w.set_row(k + i, &wi.row(1));
-            m.s.set_row(i, &wi.row(0));
-            m.theta.push(theta);
-            m.phi.push(phi);
-        }
-        Ok(m)
-    }
-
-    /// `S` (k x 3) at measured joint angles `q` and platform orientation `psi` (rad): row i is
-    /// the first row of `J_i(q_i)^-1 G_i(psi)`. With estimated kinematics this is the neural
-    /// PD's `S-hat`, eq. (18), evaluated where the sensors say the robot is.
-    pub fn s_at(&self, q: &super::Configuration, psi: f64) -> Result<TaskMatrix, ModelError> {
-        if q.n() != self.k() {
-            return Err(ModelError::BadRobotParameter {
-                field: "q",
-                reason: format!("{} branches measured, the robot has {}", q.n(), self.k()),
-            });
-        }
-        let mut s = TaskMatrix::zeros(self.k());
-        for (i, br) in self.desc.branches.iter().enumerate() {
-            let wi = br.links.inverse_jacobian(q.theta(i), q.phi(i), i)? * self.g_matrix(i, psi);
-            s.set_row(i, &wi.row(0));
-        }
-        Ok(s)
-    }
-
-    /// `G_i = [I_2 | E R(psi) c_i]`: branch i's tip velocity from the platform's twist.
-    fn g_matrix(&self, i: usize, psi: f64) -> nalgebra::Matrix2x3<f64> {
-        let arm = quarter_turn(rotation(psi) * Vector2::from(self.desc.branches[i].attach));
-        nalgebra::Matrix2x3::new(1.0, 0.0, arm[0], 0.0, 1.0, arm[1])
-    }
-
-    /// `W'` (2k x 3) at pose `x` moving at `xdot`: per branch `J_i^-1 (G_i' - J_i' W_i)`,
-    /// with `G_i' = [0 | -R(psi) c_i psi']`.
-    pub fn w_dot(&self, x: &PlatformPose, xdot: &Vector3<f64>) -> Result<TaskMatrix, ModelError> {
-        self.w_dot_at(&self.ik(x)?, x, xdot)
-    }
-
-    /// As [`Self::w_dot`], from the motion [`Self::ik`] already found at `x`.
-    pub fn w_dot_at(
-        &self,
-        m: &PlatformMotion,
-        x: &PlatformPose,
-        xdot: &Vector3<f64>,
-    ) -> Result<TaskMatrix, ModelError> {
-        let k = self.k();
-        let mut w_dot = TaskMatrix::zeros(2 * k);
-        for i in 0..k {
-            let links = &self.desc.branches[i].links;
-            let (theta, phi) = (m.theta[i], m.phi[i]);
-            let wi = m.branch_w(i);
-            let rates = wi * xdot;
-            let j_dot = branch_jacobian_rate(links, theta, phi, rates[0], rates[1]);
-            let arm = rotation(x[2]) * Vector2::from(self.desc.branches[i].attach);
-            let g_dot = nalgebra::Matrix2x3::new(0.0, 0.0, -arm[0], 0.0, 0.0, -arm[1]) * xdot[2];
-            let wdi = links.inverse_jacobian(theta, phi, i)? * (g_dot - j_dot * wi);
-            w_dot.set_row(i, &wdi.row(0));
-            w_dot.set_row(k + i, &wdi.row(1));
-        }
-        Ok(w_dot)
-    }
-
-    /// The pose whose actuated angles are `theta`, by Gauss-Newton from `start` (the last
-    /// solution): `dX = (S^T S)^-1 S^T (theta - theta(X))`. An error when a branch cannot
-    /// reach, `S` loses rank on the way, or it does not converge in [`FK_MAX_ITERATIONS`].
-    pub fn fk_near(&self, theta: &[f64], start: &PlatformPose) -> Result<PlatformPose, ModelError> {
-        if theta.len() != self.k() || !theta.iter().all(|t| t.is_finite()) {
-            return Err(ModelError::NonFinite {
-                what: "actuated angles",
-            });
-        }
-        let mut x = *start;
-        for _ in 0..FK_MAX_ITERATIONS {
-            let m = self.ik(&x)?;
-            let residual = nalgebra::DVector::from_iterator(
-                self.k(),
-                theta
-                    .iter()
-                    .zip(&m.theta)
-                    .map(|(want, have)| super::wrap_to_pi(want - have)),
-            );
-            if residual.amax() < FK_TOLERANCE {
-                return Ok(x);
-            }
-            let normal = m.s.transpose() * &m.s;
-            let step = normal.try_inverse().ok_or_else(|| ModelError::NoAssembly {
-                reason: "S lost rank on the way (a platform singularity)".into(),
-            })? * (m.s.transpose() * residual);
-            x += step;
-        }
-        Err(ModelError::NoAssembly {
-            reason: format!("Newton did not converge in {FK_MAX_ITERATIONS} steps"),
-        })
+    /// `G_i = [I_2 | E R(psi) c_i]`: branch i's tip velocity from the platform's twist, with
+    /// the rotation `rot = R(psi)` computed once for every branch.
+    fn g_matrix(&self, i: usize, rot: &Matrix2<f64>) -> Matrix2x3<f64> {
+        let arm = quarter_turn(rot * Vector2::from(self.desc.branches[i].attach));
+        Matrix2x3::new(1.0, 0.0, arm[0], 0.0, 1.0, arm[1])
     }
 
     /// The length that makes the task coordinates commensurable: the mean distance of the
@@ -465,43 +244,224 @@ impl PlatformRobot {
     /// points by about `L psi`, so norms, gains and tolerances of the platform treat
     /// `(x, y, L psi)`, all in metres.
     pub fn characteristic_length(&self) -> f64 {
-        let b = &self.desc.branches;
-        b.iter()
-            .map(|b| Vector2::from(b.attach).norm())
-            .sum::<f64>()
-            / b.len() as f64
+        self.length
     }
 
-    /// The platform singularity measure: the smallest singular value of `S diag(1, 1, 1/L)`
-    /// over its largest ([`Self::characteristic_length`] `L`; 1 is isotropic, 0 where `S`
-    /// loses rank: the platform moves with the actuators locked).
-    pub fn platform_conditioning(&self, m: &PlatformMotion) -> f64 {
-        let mut scaled = m.s.clone();
-        let l = self.characteristic_length();
-        scaled.column_mut(2).scale_mut(1.0 / l);
-        let sv = scaled.singular_values();
-        let max = sv.max();
-        if max > 0.0 { sv.min() / max } else { 0.0 }
+    /// The same robot carrying a point payload of `mass` kg (finite, >= 0) at the platform's
+    /// origin: the platform's mass, centre of mass and inertia about it combined (parallel
+    /// axes).
+    pub fn with_payload(&self, mass: f64) -> Result<Self, ModelError> {
+        if !(mass.is_finite() && mass >= 0.0) {
+            return Err(ModelError::BadRobotParameter {
+                field: "payload.mass",
+                reason: format!("must be finite and >= 0 kg, got {mass}"),
+            });
+        }
+        let mut desc = self.desc.clone();
+        let p = &mut desc.platform;
+        let m = p.mass + mass;
+        let com = Vector2::from(p.com) * (p.mass / m);
+        p.inertia +=
+            p.mass * (Vector2::from(p.com) - com).norm_squared() + mass * com.norm_squared();
+        p.com = [com[0], com[1]];
+        p.mass = m;
+        Self::new(desc)
+    }
+
+    /// The pose whose actuated angles are `theta`, by Gauss-Newton from `start` (the last
+    /// solution): `dX = (S^T S)^-1 S^T (theta - theta(X))`. An error when a branch cannot
+    /// reach, `S` loses rank on the way, or it does not converge in [`FK_MAX_ITERATIONS`].
+    pub fn fk_gauss_newton(
+        &self,
+        theta: &[f64],
+        start: &PlatformPose,
+    ) -> Result<PlatformPose, ModelError> {
+        let k = self.n();
+        if theta.len() != k || !theta.iter().all(|t| t.is_finite()) {
+            return Err(ModelError::NonFinite {
+                what: "actuated angles",
+            });
+        }
+        let mut x = *start;
+        let mut trig = [BranchTrig::default(); MAX_BRANCHES];
+        for _ in 0..FK_MAX_ITERATIONS {
+            self.ik_trig(&x, &mut trig[..k])?;
+            let mut residual = [0.0; MAX_BRANCHES];
+            for (r, (want, t)) in residual.iter_mut().zip(theta.iter().zip(&trig[..k])) {
+                *r = super::wrap_to_pi(want - t.angles().0);
+            }
+            if residual[..k].iter().all(|r| r.abs() < FK_TOLERANCE) {
+                return Ok(x);
+            }
+            let s = self.s_from_trig(&trig[..k], &x)?;
+            let step = super::small_inverse(&s.sts()).ok_or_else(|| ModelError::NoAssembly {
+                reason: "S lost rank on the way (a platform singularity)".into(),
+            })? * s.st_mul(&residual[..k]);
+            x += step;
+        }
+        Err(ModelError::NoAssembly {
+            reason: format!("Newton did not converge in {FK_MAX_ITERATIONS} steps"),
+        })
     }
 }
 
-/// `J_i'` of a two-link branch moving at `(theta', phi')`.
-fn branch_jacobian_rate(
-    links: &Branch,
-    theta: f64,
-    phi: f64,
-    theta_dot: f64,
-    phi_dot: f64,
-) -> Matrix2<f64> {
-    let (s1, c1) = theta.sin_cos();
-    let (s12, c12) = (theta + phi).sin_cos();
-    let w12 = theta_dot + phi_dot;
-    Matrix2::new(
-        -links.a * c1 * theta_dot - links.b * c12 * w12,
-        -links.b * c12 * w12,
-        -links.a * s1 * theta_dot - links.b * s12 * w12,
-        -links.b * s12 * w12,
-    )
+/// The platform's own `M_p`, `C_p`, `G_p` (mass `m`, centre of mass `r` in its frame, inertia
+/// `I` about it; `a = E R(psi) r` the centre of mass's velocity per unit `psi'`):
+/// `M_p = m [[I_2, a], [a^T, |r|^2]] + I e_3 e_3^T`, `C_p = m [[0, a'], [0, 0]]` with
+/// `a' = -R(psi) r psi'` (so `M_p' = C_p + C_p^T`, Property 2), `G_p = -m [g; g . a]`.
+fn platform_terms(
+    robot: &PlatformRobot,
+    x: &PlatformPose,
+    xdot: &Vector3<f64>,
+) -> EndEffectorTerms<3> {
+    let p = robot.platform();
+    let r = Vector2::from(p.com);
+    let rr = rotation(x[2]) * r;
+    let a = quarter_turn(rr);
+    let a_dot = -rr * xdot[2];
+    let m = p.mass;
+    #[rustfmt::skip]
+    let mp = Matrix3::new(
+        m, 0.0, m * a[0],
+        0.0, m, m * a[1],
+        m * a[0], m * a[1], m * r.norm_squared() + p.inertia,
+    );
+    #[rustfmt::skip]
+    let cp = Matrix3::new(
+        0.0, 0.0, m * a_dot[0],
+        0.0, 0.0, m * a_dot[1],
+        0.0, 0.0, 0.0,
+    );
+    let g = robot.gravity_vec();
+    EndEffectorTerms {
+        m: mp,
+        c: cp,
+        g: -m * Vector3::new(g[0], g[1], g.dot(&a)),
+    }
+}
+
+/// The platform's four regressor columns at orientation `psi` turning at `psi_dot`: with
+/// `u = E R e_x`, `v = E R e_y` (the centre of mass's velocity per unit `psi'` is
+/// `u r_x + v r_y`), `M_p X_r'' + C_p X_r' + G_p` split by `m`, `m r_x`, `m r_y`, `J`.
+fn platform_columns(
+    psi: f64,
+    psi_dot: f64,
+    (xr_dot, xr_ddot): (&Vector3<f64>, &Vector3<f64>),
+    g: &Vector2<f64>,
+) -> [Vector3<f64>; 4] {
+    let (s, c) = psi.sin_cos();
+    let a = Vector2::new(xr_ddot[0], xr_ddot[1]);
+    let moment = |u: Vector2<f64>, u_dot: Vector2<f64>| {
+        let f = u * xr_ddot[2] + u_dot * xr_dot[2];
+        Vector3::new(f[0], f[1], u.dot(&a) - g.dot(&u))
+    };
+    [
+        Vector3::new(a[0] - g[0], a[1] - g[1], 0.0),
+        moment(Vector2::new(-s, c), -Vector2::new(c, s) * psi_dot),
+        moment(Vector2::new(-c, -s), Vector2::new(s, -c) * psi_dot),
+        Vector3::new(0.0, 0.0, xr_ddot[2]),
+    ]
+}
+
+/// The platform robot: branch i's tip at its attachment point `(x, y) + R(psi) c_i`, the
+/// platform's mass, centre of mass and inertia in the end effector's terms.
+impl Mechanism<3> for PlatformRobot {
+    const KIND: RobotKind = RobotKind::Platform;
+
+    fn branches(&self) -> &[Branch] {
+        &self.links
+    }
+    fn gravity_vec(&self) -> Vector2<f64> {
+        Vector2::from(self.desc.gravity)
+    }
+    fn damping(&self) -> JointDamping {
+        self.desc.damping
+    }
+    fn tip(&self, i: usize, x: &PlatformPose) -> Vector2<f64> {
+        self.attachment_point(i, x)
+    }
+    fn motions_from_trig(
+        &self,
+        trig: &[BranchTrig],
+        x: &PlatformPose,
+        xdot: &Vector3<f64>,
+        out: &mut [BranchMotion<3>],
+    ) -> Result<(), ModelError> {
+        let rot = rotation(x[2]);
+        for (i, (br, t)) in self.links.iter().zip(trig).enumerate() {
+            let j_inv = br.inverse_jacobian_trig(t, i)?;
+            let w = j_inv * self.g_matrix(i, &rot);
+            let rates = w * xdot;
+            let j_dot = br.jacobian_rate_trig(t, rates[0], rates[1]);
+            let arm = rot * Vector2::from(self.desc.branches[i].attach);
+            let g_dot = Matrix2x3::new(0.0, 0.0, -arm[0], 0.0, 0.0, -arm[1]) * xdot[2];
+            out[i] = BranchMotion {
+                theta_dot: rates[0],
+                phi_dot: rates[1],
+                w,
+                w_dot: j_inv * (g_dot - j_dot * w),
+                trig: *t,
+            };
+        }
+        Ok(())
+    }
+    fn s_from_trig(
+        &self,
+        trig: &[BranchTrig],
+        x: &PlatformPose,
+    ) -> Result<ActuationJacobian<3>, ModelError> {
+        let rot = rotation(x[2]);
+        let mut s = ActuationJacobian::zeros(self.n());
+        for (i, (br, t)) in self.links.iter().zip(trig).enumerate() {
+            let w = br.inverse_jacobian_trig(t, i)? * self.g_matrix(i, &rot);
+            s.rows[i] = w.row(0).into_owned();
+        }
+        Ok(s)
+    }
+    fn end_effector(&self, x: &PlatformPose, xdot: &Vector3<f64>) -> EndEffectorTerms<3> {
+        platform_terms(self, x, xdot)
+    }
+    fn end_effector_potential(&self, x: &PlatformPose) -> f64 {
+        -self.desc.platform.mass * self.gravity_vec().dot(&self.platform_com(x))
+    }
+    fn task_scale(&self) -> Vector3<f64> {
+        Vector3::new(1.0, 1.0, self.length)
+    }
+    fn fk_near(&self, theta: &[f64], guess: &PlatformPose) -> Result<PlatformPose, ModelError> {
+        self.fk_gauss_newton(theta, guess)
+    }
+    fn with_added_payload(&self, mass: f64) -> Result<Self, ModelError> {
+        self.with_payload(mass)
+    }
+    fn with_gravity(&self, g: [f64; 2]) -> Result<Self, ModelError> {
+        let mut desc = self.desc.clone();
+        desc.gravity = g;
+        Self::new(desc)
+    }
+    fn end_effector_parameters(&self) -> EndEffectorList<f64> {
+        let p = &self.desc.platform;
+        let r = Vector2::from(p.com);
+        EndEffectorList {
+            values: [
+                p.mass,
+                p.mass * r[0],
+                p.mass * r[1],
+                p.inertia + p.mass * r.norm_squared(),
+            ],
+            count: 4,
+        }
+    }
+    fn end_effector_columns(
+        &self,
+        x: &PlatformPose,
+        xdot: &Vector3<f64>,
+        xr: (&Vector3<f64>, &Vector3<f64>),
+    ) -> EndEffectorList<Vector3<f64>> {
+        EndEffectorList {
+            values: platform_columns(x[2], xdot[2], xr, &self.gravity_vec()),
+            count: 4,
+        }
+    }
 }
 
 fn check_platform(desc: &PlatformDescription) -> Result<(), ModelError> {
@@ -533,7 +493,7 @@ fn check_platform(desc: &PlatformDescription) -> Result<(), ModelError> {
             return Err(bad(field, "must be finite and >= 0 (N m s/rad)"));
         }
     }
-    let attach: Vec<SVector<f64, 2>> = desc
+    let attach: Vec<Vector2<f64>> = desc
         .branches
         .iter()
         .map(|b| Vector2::from(b.attach))
@@ -581,14 +541,12 @@ fn preset(bases: Vec<[f64; 2]>, attach: Vec<[f64; 2]>) -> PlatformRobot {
         .zip(attach)
         .map(|(b, c)| table_i_platform_branch(b, c))
         .collect();
-    PlatformRobot {
-        desc: PlatformDescription {
-            branches,
-            platform: PRESET_PLATFORM,
-            gravity: super::STANDARD_GRAVITY,
-            damping: JointDamping::default(),
-        },
-    }
+    PlatformRobot::trusted(PlatformDescription {
+        branches,
+        platform: PRESET_PLATFORM,
+        gravity: super::STANDARD_GRAVITY,
+        damping: JointDamping::default(),
+    })
 }
 
 impl PlatformRobot {

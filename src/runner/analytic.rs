@@ -1,6 +1,7 @@
-//! The analytic closed loop: eq. (8) integrated by RK4 with the controller in the loop.
+//! The analytic closed loop: eq. (8) integrated by RK4 with the controller in the loop, for
+//! every kind of robot.
 //!
-//! The state is `[X, X', controller state]`. With [`ControlSampling::ZeroOrderHold`] (the
+//! The state is `[X, X', controller state]` (`X` of dimension `D`). With [`ControlSampling::ZeroOrderHold`] (the
 //! default) the torque is sampled at the start of every control period and held over it, like a
 //! digital controller and like the engine plugin; the controller's internal state (the weights
 //! of eq. 20) is integrated in the same RK4 step, its rate evaluated at every stage. With
@@ -14,8 +15,10 @@ use super::{
 };
 use crate::control::{ControlLoop, JointTrig, Observation};
 use crate::model::{OdeSystem, Rk4, forward_dynamics_with};
-use crate::robot::{BranchMotion, BranchTrig, Configuration, MAX_BRANCHES, ModelError, Robot};
-use nalgebra::Vector2;
+use crate::robot::{
+    BranchMotion, BranchTrig, Configuration, MAX_BRANCHES, Mechanism, ModelError, Robot,
+};
+use nalgebra::{SVector, Vector2};
 
 /// How the analytic runner samples the law.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -30,9 +33,9 @@ pub enum ControlSampling {
 }
 
 /// The analytic model in closed loop with one controller.
-pub struct AnalyticSim {
-    robot: Robot,
-    control: ControlLoop,
+pub struct AnalyticSim<R = Robot, const D: usize = 2> {
+    robot: R,
+    control: ControlLoop<R, D>,
     y: Vec<f64>,
     q_ref: Configuration,
     /// The branches' sines and cosines at the current `X` and the principal angles they give,
@@ -43,28 +46,31 @@ pub struct AnalyticSim {
     dt: f64,
     substeps: u64,
     step_count: u64,
-    motions: [BranchMotion; MAX_BRANCHES],
+    motions: [BranchMotion<D>; MAX_BRANCHES],
     sampling: ControlSampling,
     monitor: FaultMonitor,
     /// cond(S) at the current state, from the step's own singularity check.
     cond_s: f64,
     disturbances: Disturbances,
-    /// The payload of the description (before any picked up), kg.
-    base_payload: f64,
+    /// The robot as described (before any payload picked up).
+    unloaded: R,
+    /// The payload picked up so far, kg.
+    carried: f64,
 }
 
-struct ClosedLoop<'a> {
-    robot: &'a Robot,
-    control: &'a ControlLoop,
+struct ClosedLoop<'a, R, const D: usize> {
+    robot: &'a R,
+    control: &'a ControlLoop<R, D>,
     held: &'a [f64],
     /// The angles at the start of the step and their sines and cosines: each stage's angles
     /// continue from them.
     q_ref: &'a Configuration,
     ref_trig: &'a [BranchTrig],
     continuous: bool,
-    motions: &'a mut [BranchMotion],
-    /// The external force on the end effector over this step.
-    force: Vector2<f64>,
+    motions: &'a mut [BranchMotion<D>],
+    /// The external force on the end effector over this step (for a platform a wrench: the
+    /// force at its origin, no moment about it).
+    force: SVector<f64, D>,
     /// With sensing in the loop the law saw a measurement, not the RK4 stage's state: its
     /// weights' rate is held from the sample, like its torque (the engine's scheme).
     held_rate: bool,
@@ -72,8 +78,8 @@ struct ClosedLoop<'a> {
 
 /// The continuous `q` and `q'` of solved branch motions: the angles `q_ref` (with sines and
 /// cosines `ref_trig`) continued by the small rotations since.
-fn joint_state(
-    motions: &[BranchMotion],
+fn joint_state<const D: usize>(
+    motions: &[BranchMotion<D>],
     q_ref: &Configuration,
     ref_trig: &[BranchTrig],
 ) -> Result<(Configuration, Configuration), ModelError> {
@@ -89,57 +95,67 @@ fn joint_state(
 }
 
 /// What the law sees at `(t, X, X')` given the solved branch motions.
-fn observe(
-    control: &ControlLoop,
-    motions: &[BranchMotion],
+fn observe<R: Mechanism<D>, const D: usize>(
+    control: &ControlLoop<R, D>,
+    motions: &[BranchMotion<D>],
     (q_ref, ref_trig): (&Configuration, &[BranchTrig]),
     t: f64,
-    x: Vector2<f64>,
-    xdot: Vector2<f64>,
-) -> Result<Observation, ModelError> {
+    x: SVector<f64, D>,
+    xdot: SVector<f64, D>,
+) -> Result<Observation<D>, ModelError> {
     let (q, qdot) = joint_state(motions, q_ref, ref_trig)?;
     let reference = control.target().reference(t);
     Ok(Observation::new(t, (x, xdot), (q, qdot), reference)
         .with_trig(JointTrig::known(q, motions.iter().map(|m| m.trig))))
 }
 
-impl ClosedLoop<'_> {
-    /// Writes the law's state rate into `dy[4..]` at the stage `(t, y)` whose branch motions
+/// `(X, X')` of a state `y = [X, X', ...]`.
+fn task_state<const D: usize>(y: &[f64]) -> (SVector<f64, D>, SVector<f64, D>) {
+    (
+        SVector::from_column_slice(&y[..D]),
+        SVector::from_column_slice(&y[D..2 * D]),
+    )
+}
+
+impl<R: Mechanism<D>, const D: usize> ClosedLoop<'_, R, D> {
+    /// Writes the law's state rate into `dy[2D..]` at the stage `(t, y)` whose branch motions
     /// are in `self.motions`, and the torque into `tau` when the law is continuous.
     fn law(&self, t: f64, y: &[f64], tau: &mut [f64], dy: &mut [f64]) -> Result<(), Fault> {
         let model = |source| Fault::Model { t, source };
         let control = |source| Fault::Control { t, source };
+        let w = 2 * D;
         // A held static law has nothing to evaluate between samples (and needs no angles).
         if self.held_rate {
-            dy[4..].copy_from_slice(self.control.rate());
-        } else if self.continuous || !dy[4..].is_empty() {
-            let (x, v) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+            dy[w..].copy_from_slice(self.control.rate());
+        } else if self.continuous || !dy[w..].is_empty() {
+            let (x, v) = task_state::<D>(y);
             let motions = &self.motions[..self.robot.n()];
             let start = (self.q_ref, self.ref_trig);
             let obs = observe(self.control, motions, start, t, x, v).map_err(model)?;
             if self.continuous {
                 self.control
-                    .evaluate_at(&obs, &y[4..], tau, &mut dy[4..])
+                    .evaluate_at(&obs, &y[w..], tau, &mut dy[w..])
                     .map_err(control)?;
             } else {
                 // Under a held torque only the weights' rate is needed.
                 self.control
-                    .rate_at(&obs, &y[4..], &mut dy[4..])
+                    .rate_at(&obs, &y[w..], &mut dy[w..])
                     .map_err(control)?;
             }
         }
         Ok(())
     }
 
-    /// Writes `X'` and `X''` of eq. (8) into `dy[..4]` under `tau` (continuous law) or the
+    /// Writes `X'` and `X''` of eq. (8) into `dy[..2D]` under `tau` (continuous law) or the
     /// held torque, with the branch motions in `self.motions`.
     fn dynamics(&self, t: f64, y: &[f64], tau: &[f64], dy: &mut [f64]) -> Result<(), Fault> {
-        let v = Vector2::new(y[2], y[3]);
+        let (x, v) = task_state::<D>(y);
         let motions = &self.motions[..self.robot.n()];
         let tau = if self.continuous { tau } else { self.held };
-        let a = forward_dynamics_with(self.robot, motions, &v, tau, &self.force)
+        let a = forward_dynamics_with(self.robot, motions, (&x, &v), tau, &self.force)
             .map_err(|source| Fault::Model { t, source })?;
-        dy[..4].copy_from_slice(&[v[0], v[1], a[0], a[1]]);
+        dy[..D].copy_from_slice(v.as_slice());
+        dy[D..2 * D].copy_from_slice(a.as_slice());
         Ok(())
     }
 
@@ -147,15 +163,15 @@ impl ClosedLoop<'_> {
     /// and the weights' rate are the sample's (the same state, the same observation), so
     /// neither the kinematics nor the law is evaluated again.
     fn first_from_sample(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Fault> {
-        dy[4..].copy_from_slice(self.control.rate());
+        dy[2 * D..].copy_from_slice(self.control.rate());
         self.dynamics(t, y, &[], dy)
     }
 }
 
-impl OdeSystem for ClosedLoop<'_> {
+impl<R: Mechanism<D>, const D: usize> OdeSystem for ClosedLoop<'_, R, D> {
     type Error = Fault;
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Fault> {
-        let (x, v) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+        let (x, v) = task_state::<D>(y);
         let m = self.robot.n();
         self.robot
             .motions(&x, &v, &mut self.motions[..m])
@@ -166,14 +182,14 @@ impl OdeSystem for ClosedLoop<'_> {
     }
 }
 
-impl AnalyticSim {
+impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
     /// Starts at `(x0, xdot0)` with integration step `dt` (finite, > 0) and a control period of
     /// `substeps * dt` (`substeps >= 1`). The law must drive the robot's N actuators.
     pub fn new(
-        robot: Robot,
-        control: ControlLoop,
-        x0: Vector2<f64>,
-        xdot0: Vector2<f64>,
+        robot: R,
+        control: ControlLoop<R, D>,
+        x0: SVector<f64, D>,
+        xdot0: SVector<f64, D>,
         dt: f64,
         substeps: usize,
     ) -> Result<Self, SetupError> {
@@ -183,14 +199,14 @@ impl AnalyticSim {
         }
         let q_ref = robot.ik(&x0)?;
         let mut trig = [BranchTrig::default(); MAX_BRANCHES];
-        for (i, (br, tr)) in robot.branches().iter().zip(&mut trig).enumerate() {
-            *tr = br.ik_trig(&x0, i)?;
-        }
-        let robot_cond_s = robot.singularity(&q_ref).cond_s;
-        let mut y = vec![x0[0], x0[1], xdot0[0], xdot0[1]];
+        robot.ik_trig(&x0, &mut trig[..robot.n()])?;
+        let robot_cond_s = robot.singularity_at(&q_ref, &x0).cond_s;
+        let mut y: Vec<f64> = x0.iter().chain(xdot0.iter()).copied().collect();
         y.extend_from_slice(control.state());
         let dim = y.len();
         Ok(Self {
+            unloaded: robot.clone(),
+            carried: 0.0,
             robot,
             control,
             y,
@@ -206,14 +222,7 @@ impl AnalyticSim {
             monitor: FaultMonitor::new(Limits::default())?,
             cond_s: robot_cond_s,
             disturbances: Disturbances::default(),
-            base_payload: 0.0,
-        }
-        .with_base_payload())
-    }
-
-    fn with_base_payload(mut self) -> Self {
-        self.base_payload = self.robot.payload_mass();
-        self
+        })
     }
 
     /// With forces on the end effector and payloads picked up during the run.
@@ -225,13 +234,13 @@ impl AnalyticSim {
     /// The payload picked up by `t` onto the description's (a point mass moving with the end
     /// effector: no impulse).
     fn pick_up(&mut self, t: f64) -> Result<(), Fault> {
-        let mass = self.base_payload + self.disturbances.payload_at(t);
-        if (mass - self.robot.payload_mass()).abs() > 0.0 {
+        let mass = self.disturbances.payload_at(t);
+        if mass != self.carried {
             self.robot = self
-                .robot
-                .clone()
-                .with_payload_mass(mass)
+                .unloaded
+                .with_added_payload(mass)
                 .map_err(|source| Fault::Model { t, source })?;
+            self.carried = mass;
         }
         Ok(())
     }
@@ -259,34 +268,34 @@ impl AnalyticSim {
         self.step_count as f64 * self.dt
     }
     /// `X`.
-    pub fn x(&self) -> Vector2<f64> {
-        Vector2::new(self.y[0], self.y[1])
+    pub fn x(&self) -> SVector<f64, D> {
+        task_state::<D>(&self.y).0
     }
     /// `X'`.
-    pub fn xdot(&self) -> Vector2<f64> {
-        Vector2::new(self.y[2], self.y[3])
+    pub fn xdot(&self) -> SVector<f64, D> {
+        task_state::<D>(&self.y).1
     }
     /// Continuous joint angles at the current state.
     pub fn q(&self) -> Configuration {
         self.q_ref
     }
     /// The controller loop (torque, weights, saturation counts).
-    pub fn control(&self) -> &ControlLoop {
+    pub fn control(&self) -> &ControlLoop<R, D> {
         &self.control
     }
     /// The robot.
-    pub fn robot(&self) -> &Robot {
+    pub fn robot(&self) -> &R {
         &self.robot
     }
 
     /// The branch motions at the current state into `self.motions`, from the step's own
     /// inverse kinematics, and what the law sees there.
-    fn observe_now(&mut self, t: f64) -> Result<Observation, Fault> {
+    fn observe_now(&mut self, t: f64) -> Result<Observation<D>, Fault> {
         let n = self.robot.n();
         let model = |source| Fault::Model { t, source };
         let (x, v) = (self.x(), self.xdot());
         self.robot
-            .motions_from_trig(&self.trig[..n], &v, &mut self.motions[..n])
+            .motions_from_trig(&self.trig[..n], &x, &v, &mut self.motions[..n])
             .map_err(model)?;
         let mut q = self.raw_q;
         q.unwrap_near(&self.q_ref);
@@ -315,33 +324,28 @@ impl AnalyticSim {
         let n = self.robot.n();
         let x = self.x();
         let model = |source| Fault::Model { t, source };
-        super::check_finite(&self.y[..4], "state", t)?;
-        let trig = &mut self.trig;
+        super::check_finite(&self.y[..2 * D], "state", t)?;
         let mut q = Configuration::zeros(n).map_err(model)?;
-        for (i, (br, tr)) in self
-            .robot
-            .branches()
-            .iter()
-            .zip(trig.iter_mut())
-            .enumerate()
-        {
-            *tr = br.ik_trig(&x, i).map_err(model)?;
+        self.robot
+            .ik_trig(&x, &mut self.trig[..n])
+            .map_err(model)?;
+        for (i, tr) in self.trig[..n].iter().enumerate() {
             let (theta, phi) = tr.angles();
             q.set(i, theta, phi);
         }
         self.raw_q = q;
         q.unwrap_near(&self.q_ref);
         self.q_ref = q;
-        self.control.state_mut().copy_from_slice(&self.y[4..]);
+        self.control.state_mut().copy_from_slice(&self.y[2 * D..]);
         let state = self.state();
-        let measure = self.robot.singularity_trig(&self.trig[..n]);
+        let measure = self.robot.singularity_from_trig(&self.trig[..n], &x);
         self.cond_s = measure.cond_s;
         self.monitor
             .check_step(&state, &measure, self.control.state(), t)?;
         Ok(())
     }
 
-    fn state(&self) -> RobotState {
+    fn state(&self) -> RobotState<D> {
         RobotState {
             x: self.x(),
             xdot: self.xdot(),
@@ -353,9 +357,9 @@ impl AnalyticSim {
 
 /// The settings both runners check: a finite positive `dt`, at least one step per control
 /// period, a valid robot, and a law for its N actuators.
-pub(super) fn check_run_settings(
-    robot: &Robot,
-    control: &ControlLoop,
+pub(super) fn check_run_settings<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    control: &ControlLoop<R, D>,
     dt: f64,
     substeps: usize,
 ) -> Result<(), SetupError> {
@@ -378,7 +382,7 @@ pub(super) fn check_run_settings(
     Ok(())
 }
 
-impl Simulation for AnalyticSim {
+impl<R: Mechanism<D>, const D: usize> Simulation<D> for AnalyticSim<R, D> {
     fn model(&self) -> ModelKind {
         ModelKind::Analytic
     }
@@ -422,7 +426,7 @@ impl Simulation for AnalyticSim {
             ref_trig: &self.trig[..n],
             continuous: self.sampling == ControlSampling::Continuous,
             motions: &mut self.motions,
-            force: self.disturbances.force_at(t),
+            force: planar_force(self.disturbances.force_at(t)),
             held_rate: self.control.has_sensing(),
         };
         // Right after a sample `self.motions` and the law's rate are those of `(t, y)`.
@@ -438,7 +442,7 @@ impl Simulation for AnalyticSim {
         self.after_step(self.time())
     }
 
-    fn sample(&self) -> Sample {
+    fn sample(&self) -> Sample<D> {
         record_sample(
             self.time(),
             &self.robot,
@@ -447,4 +451,10 @@ impl Simulation for AnalyticSim {
             &self.control,
         )
     }
+}
+
+/// A planar force at the end effector (a platform's origin) as a task-space force: the same
+/// components on `(x, y)`, no moment about the origin (it does virtual work `f . d(x, y)`).
+fn planar_force<const D: usize>(f: Vector2<f64>) -> SVector<f64, D> {
+    SVector::from_fn(|i, _| if i < 2 { f[i] } else { 0.0 })
 }

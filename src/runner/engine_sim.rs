@@ -10,9 +10,9 @@ use super::{
 };
 use crate::control::ControlLoop;
 use crate::engine::rapier::prelude::*;
-use crate::engine::{BasePose, ControllerPlugin, JointModel, RobotBuilder, Sensors};
+use crate::engine::{BasePose, BuiltRobot, ControllerPlugin, EngineRobot, JointModel, Sensors};
 use crate::robot::Robot;
-use nalgebra::Vector2;
+use nalgebra::{SVector, Vector2};
 
 /// Largest number of solver iterations a run may ask for.
 pub const MAX_SOLVER_ITERATIONS: usize = 1000;
@@ -49,26 +49,28 @@ impl Default for EngineConfig {
 }
 
 /// A rapier world with the robot and its controller.
-pub struct EngineSim {
+pub struct EngineSim<R = Robot, const D: usize = 2>
+where
+    R: EngineRobot<D>,
+{
     /// The world; add other bodies freely.
     pub world: PhysicsWorld,
-    plugin: ControllerPlugin,
+    plugin: ControllerPlugin<R, D>,
     monitor: FaultMonitor,
     config: EngineConfig,
     /// cond(S) at the current reading, from the step's own singularity check.
     cond_s: f64,
     disturbances: Disturbances,
-    base_payload: f64,
 }
 
-impl EngineSim {
+impl<R: EngineRobot<D>, const D: usize> EngineSim<R, D> {
     /// A new world (gravity from the robot description, turned by the base pose) holding the
     /// robot at `x0` with velocity `xdot0`.
     pub fn new(
-        robot: Robot,
-        control: ControlLoop,
-        x0: Vector2<f64>,
-        xdot0: Vector2<f64>,
+        robot: R,
+        control: ControlLoop<R, D>,
+        x0: SVector<f64, D>,
+        xdot0: SVector<f64, D>,
         base: BasePose,
         config: EngineConfig,
     ) -> Result<Self, SetupError> {
@@ -98,17 +100,14 @@ impl EngineSim {
         world
             .integration_parameters
             .num_internal_stabilization_iterations = config.stabilization_iterations;
-        let handles = RobotBuilder::new(robot, x0)
-            .velocity(xdot0)
-            .base_pose(base)
-            .joints(config.joints)
-            .build(&mut world)?;
+        let handles = robot.build_in_world((&x0, &xdot0), base, config.joints, &mut world)?;
         let plugin =
             ControllerPlugin::new(handles, control, config.control_substeps, &world.bodies)?;
+        let reading = plugin.sensors();
         let cond_s = plugin
             .handles()
             .robot()
-            .singularity(&plugin.sensors().q)
+            .singularity_at(&reading.q, &reading.x)
             .cond_s;
         Ok(Self {
             world,
@@ -117,13 +116,11 @@ impl EngineSim {
             config,
             cond_s,
             disturbances: Disturbances::default(),
-            base_payload: 0.0,
         })
     }
 
     /// With forces on the end effector and payloads picked up during the run.
     pub fn with_disturbances(mut self, disturbances: Disturbances) -> Self {
-        self.base_payload = self.plugin.handles().robot().payload_mass();
         self.disturbances = disturbances;
         self
     }
@@ -134,21 +131,19 @@ impl EngineSim {
         if self.disturbances.is_empty() {
             return Ok(None);
         }
-        let mass = self.base_payload + self.disturbances.payload_at(t);
+        let mass = self.disturbances.payload_at(t);
         let world = &mut self.world;
-        if mass != self.plugin.handles().robot().payload_mass() {
-            self.plugin
-                .handles_mut()
-                .set_payload(&mut world.bodies, mass)
-                .map_err(|e| Fault::from_engine(t, e))?;
-        }
+        self.plugin
+            .handles_mut()
+            .carry(&mut world.bodies, mass)
+            .map_err(|e| Fault::from_engine(t, e))?;
         let f = self.disturbances.force_at(t);
         if f == Vector2::zeros() {
             return Ok(None);
         }
         self.plugin
             .handles()
-            .add_tip_force(&mut world.bodies, &f)
+            .add_force(&mut world.bodies, &f)
             .map(Some)
             .map_err(|e| Fault::from_engine(t, e))
     }
@@ -164,16 +159,16 @@ impl EngineSim {
         self.plugin.time()
     }
     /// The sensor reading after the last step.
-    pub fn sensors(&self) -> &Sensors {
+    pub fn sensors(&self) -> &Sensors<D> {
         self.plugin.sensors()
     }
     /// The controller plugin.
-    pub fn plugin(&self) -> &ControllerPlugin {
+    pub fn plugin(&self) -> &ControllerPlugin<R, D> {
         &self.plugin
     }
     /// The world and the plugin apart, for driving the plugin by hand (benchmarks): steps
     /// taken this way bypass the fault checks.
-    pub fn parts_mut(&mut self) -> (&mut PhysicsWorld, &mut ControllerPlugin) {
+    pub fn parts_mut(&mut self) -> (&mut PhysicsWorld, &mut ControllerPlugin<R, D>) {
         (&mut self.world, &mut self.plugin)
     }
     /// The settings.
@@ -181,7 +176,7 @@ impl EngineSim {
         &self.config
     }
 
-    fn state(&self) -> RobotState {
+    fn state(&self) -> RobotState<D> {
         let s = self.plugin.sensors();
         RobotState {
             x: s.x,
@@ -192,7 +187,7 @@ impl EngineSim {
     }
 }
 
-impl Simulation for EngineSim {
+impl<R: EngineRobot<D>, const D: usize> Simulation<D> for EngineSim<R, D> {
     fn model(&self) -> ModelKind {
         ModelKind::Engine
     }
@@ -225,14 +220,18 @@ impl Simulation for EngineSim {
         stepped.map_err(|e| Fault::from_engine(t, e))?;
         let t = self.time();
         let state = self.state();
-        let measure = self.plugin.handles().robot().singularity(&state.q);
+        let measure = self
+            .plugin
+            .handles()
+            .robot()
+            .singularity_at(&state.q, &state.x);
         self.cond_s = measure.cond_s;
         self.monitor
             .check_step(&state, &measure, self.plugin.control().state(), t)?;
         Ok(())
     }
 
-    fn sample(&self) -> Sample {
+    fn sample(&self) -> Sample<D> {
         let state = self.state();
         record_sample(
             self.time(),

@@ -1,6 +1,7 @@
 //! Closed-loop runs on either model: the [`Simulation`] trait and its one recording loop, the
 //! shared fault monitor and sample recorder, traces and summaries, and the two runners
-//! ([`AnalyticSim`] on eq. 8, [`EngineSim`] on rapier).
+//! ([`AnalyticSim`] on eq. 8, [`EngineSim`] on rapier), each written once for every kind of
+//! robot ([`crate::robot::Mechanism`]; `D` the dimension of its task coordinates).
 
 mod analytic;
 mod disturbance;
@@ -8,7 +9,6 @@ mod engine_sim;
 mod error;
 mod monitor;
 mod outcome;
-mod platform;
 mod trace;
 
 pub use analytic::{AnalyticSim, ControlSampling};
@@ -17,13 +17,9 @@ pub use engine_sim::{EngineConfig, EngineSim, MAX_SOLVER_ITERATIONS};
 pub use error::{Fault, Limits, SetupError};
 pub(crate) use monitor::{FaultMonitor, RobotState, check_finite, record_sample};
 pub use outcome::{RunOutcome, Stop};
-pub use platform::{
-    PlatformRun, PlatformRunSettings, PlatformSample, run_platform_engine,
-    run_platform_engine_observed, run_platform_model, run_platform_model_observed,
-};
 pub use trace::{
-    DecimatedTrace, LyapunovTerms, RunSummary, Sample, SummaryBuilder, TRACKING_WINDOW_S,
-    TUBE_RADIUS_M, Trace,
+    ANGLE_TUBE_RAD, DecimatedTrace, LyapunovTerms, RunSummary, Sample, SummaryBuilder,
+    TRACKING_WINDOW_S, TUBE_RADIUS_M, Trace,
 };
 
 use serde::{Deserialize, Serialize};
@@ -60,9 +56,9 @@ impl std::fmt::Display for ModelKind {
 
 /// Where the samples of a run go as it runs: a trace in memory, a file streamed to, a
 /// recording. The run asks it after every step whether to stop (an interrupt, a failed output).
-pub trait SampleSink {
+pub trait SampleSink<const D: usize = 2> {
     /// A recorded sample, in time order.
-    fn record(&mut self, sample: &Sample);
+    fn record(&mut self, sample: &Sample<D>);
     /// `done` of `total` steps taken (every thousand steps and at the end).
     fn progress(&mut self, _done: u64, _total: u64) {}
     /// Whether the run should stop now (it then ends with [`Stop::Interrupted`]).
@@ -73,13 +69,13 @@ pub trait SampleSink {
 
 /// A [`SampleSink`] that keeps every sample in a [`Trace`], optionally reporting progress and
 /// asking whether to stop.
-pub struct Collector<'a> {
-    trace: Trace,
+pub struct Collector<'a, const D: usize = 2> {
+    trace: Trace<D>,
     progress: Option<&'a mut dyn FnMut(u64, u64)>,
     stop: Option<&'a dyn Fn() -> bool>,
 }
 
-impl<'a> Collector<'a> {
+impl<'a, const D: usize> Collector<'a, D> {
     /// An empty trace of `model`.
     pub fn new(model: ModelKind) -> Self {
         Self {
@@ -99,13 +95,13 @@ impl<'a> Collector<'a> {
         self
     }
     /// The trace.
-    pub fn into_trace(self) -> Trace {
+    pub fn into_trace(self) -> Trace<D> {
         self.trace
     }
 }
 
-impl SampleSink for Collector<'_> {
-    fn record(&mut self, sample: &Sample) {
+impl<const D: usize> SampleSink<D> for Collector<'_, D> {
+    fn record(&mut self, sample: &Sample<D>) {
         self.trace.samples.push(sample.clone());
     }
     fn progress(&mut self, done: u64, total: u64) {
@@ -135,7 +131,7 @@ impl Observer for () {}
 
 /// A closed loop that advances in fixed steps and can be sampled: the analytic model and the
 /// engine. [`Simulation::run`] is the one recording loop both share.
-pub trait Simulation {
+pub trait Simulation<const D: usize = 2> {
     /// Which model.
     fn model(&self) -> ModelKind;
     /// Step length, s.
@@ -145,7 +141,7 @@ pub trait Simulation {
     /// One step, then the fault checks.
     fn step(&mut self) -> Result<(), Fault>;
     /// The current instant.
-    fn sample(&self) -> Sample;
+    fn sample(&self) -> Sample<D>;
     /// The torque commanded over the last step.
     fn commanded_tau(&self) -> &[f64];
     /// Torque-limit hits so far.
@@ -155,7 +151,11 @@ pub trait Simulation {
     /// fault ends the run early: the outcome then holds the trace up to the fault and the
     /// fault in [`RunOutcome::stop`]. A request that cannot be run (a negative duration,
     /// `record_every = 0`) is the error.
-    fn run(&mut self, duration: f64, record_every: usize) -> Result<RunOutcome, SetupError> {
+    fn run(
+        &mut self,
+        duration: f64,
+        record_every: usize,
+    ) -> Result<RunOutcome<Trace<D>>, SetupError> {
         self.run_with_progress(duration, record_every, &mut |_, _| {})
     }
 
@@ -166,7 +166,7 @@ pub trait Simulation {
         duration: f64,
         record_every: usize,
         progress: &mut dyn FnMut(u64, u64),
-    ) -> Result<RunOutcome, SetupError> {
+    ) -> Result<RunOutcome<Trace<D>>, SetupError> {
         let mut sink = Collector::new(self.model()).with_progress(progress);
         let end = run_loop(self, duration, record_every, &mut sink, &mut |_| {})?;
         Ok(end.with_trace(sink.into_trace()))
@@ -178,7 +178,7 @@ pub trait Simulation {
         &mut self,
         duration: f64,
         record_every: usize,
-        sink: &mut dyn SampleSink,
+        sink: &mut dyn SampleSink<D>,
     ) -> Result<RunOutcome<()>, SetupError> {
         run_loop(self, duration, record_every, sink, &mut |_| {})
     }
@@ -191,7 +191,7 @@ pub trait Simulation {
         duration: f64,
         record_every: usize,
         hook: &mut dyn FnMut(&Self),
-    ) -> Result<RunOutcome, SetupError>
+    ) -> Result<RunOutcome<Trace<D>>, SetupError>
     where
         Self: Sized,
     {
@@ -216,11 +216,11 @@ fn steps_of(duration: f64, dt: f64, record_every: usize) -> Result<u64, SetupErr
 }
 
 /// The one recording loop behind [`Simulation::run`] and its variants.
-fn run_loop<S: Simulation + ?Sized>(
+fn run_loop<S: Simulation<D> + ?Sized, const D: usize>(
     sim: &mut S,
     duration: f64,
     record_every: usize,
-    sink: &mut dyn SampleSink,
+    sink: &mut dyn SampleSink<D>,
     after_step: &mut dyn FnMut(&S),
 ) -> Result<RunOutcome<()>, SetupError> {
     let steps = steps_of(duration, sim.dt(), record_every)?;
@@ -233,11 +233,11 @@ fn run_loop<S: Simulation + ?Sized>(
 }
 
 /// Takes `steps` steps, recording the start, every `every` steps and the last; why it ended.
-fn record_steps<S: Simulation + ?Sized>(
+fn record_steps<S: Simulation<D> + ?Sized, const D: usize>(
     sim: &mut S,
     steps: u64,
     every: u64,
-    sink: &mut dyn SampleSink,
+    sink: &mut dyn SampleSink<D>,
     after_step: &mut dyn FnMut(&S),
 ) -> Stop {
     for k in 0..steps {

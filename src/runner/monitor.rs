@@ -3,16 +3,16 @@
 
 use super::{Fault, Limits, Sample};
 use crate::control::ControlLoop;
-use crate::robot::{Configuration, SingularityMeasure};
-use nalgebra::Vector2;
+use crate::robot::{Configuration, MAX_BRANCHES, Mechanism, SingularityMeasure};
+use nalgebra::SVector;
 
 /// The measured state of the robot at one instant, as either runner knows it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RobotState {
-    /// `X`, m.
-    pub x: Vector2<f64>,
-    /// `X'`, m/s.
-    pub xdot: Vector2<f64>,
+pub struct RobotState<const D: usize = 2> {
+    /// `X`, m (rad).
+    pub x: SVector<f64, D>,
+    /// `X'`, m/s (rad/s).
+    pub xdot: SVector<f64, D>,
     /// Continuous joint angles.
     pub q: Configuration,
     /// Loop-closure gap (engine only), m.
@@ -39,15 +39,17 @@ impl FaultMonitor {
 
     /// After a step: a finite state and controller state, the loop closed, away from the
     /// singularities. Returns `cond(S)`.
-    pub fn check_step(
+    pub fn check_step<const D: usize>(
         &self,
-        state: &RobotState,
+        state: &RobotState<D>,
         singularity: &SingularityMeasure,
         control_state: &[f64],
         t: f64,
     ) -> Result<f64, Fault> {
-        let (x, v) = (state.x, state.xdot);
-        check_finite(&[x[0], x[1], v[0], v[1]], "state", t)?;
+        let mut values = [0.0; 16];
+        let both = state.x.iter().chain(state.xdot.iter());
+        let count = values.iter_mut().zip(both).map(|(v, s)| *v = *s).count();
+        check_finite(&values[..count], "state", t)?;
         check_finite(control_state, "controller state (weights)", t)?;
         if let Some(gap) = state.loop_gap
             && (gap.is_nan() || gap > self.limits.max_loop_gap)
@@ -91,17 +93,17 @@ pub fn check_finite(values: &[f64], what: &'static str, t: f64) -> Result<(), Fa
     }
 }
 
-/// `|tau_int|`: the norm of the internal-force part of `tau` on `robot` at `q` (0 when S is
-/// singular there: the run stops on that anyway).
-pub fn internal_force(
-    robot: &crate::robot::Robot,
-    q: &crate::robot::Configuration,
+/// `|tau_int|`: the norm of the internal-force part of `tau` on `robot` at `(q, x)` (0 when S
+/// is singular there: the run stops on that anyway).
+pub fn internal_force<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    (q, x): (&Configuration, &SVector<f64, D>),
     tau: &[f64],
 ) -> f64 {
-    let mut part = [0.0; crate::robot::MAX_BRANCHES];
+    let mut part = [0.0; MAX_BRANCHES];
     let n = tau.len().min(part.len());
     let ok = robot
-        .s_matrix(q)
+        .s_at(q, x)
         .and_then(|s| s.internal_part(tau, &mut part[..n]));
     match ok {
         Ok(()) => part[..n].iter().map(|v| v * v).sum::<f64>().sqrt(),
@@ -111,24 +113,24 @@ pub fn internal_force(
 
 /// The recorded instant at `t` of `robot`: the state, the reference and torque of `control`,
 /// `cond(S)`, and the internal-force part of the torque.
-pub fn record_sample(
+pub fn record_sample<R: Mechanism<D>, const D: usize>(
     t: f64,
-    robot: &crate::robot::Robot,
-    state: &RobotState,
+    robot: &R,
+    state: &RobotState<D>,
     cond_s: f64,
-    control: &ControlLoop,
-) -> Sample {
+    control: &ControlLoop<R, D>,
+) -> Sample<D> {
+    // The held torque's internal part at the angles it was computed at.
+    let at = (
+        control.sampled_q().unwrap_or(&state.q),
+        control.sampled_x().unwrap_or(&state.x),
+    );
     Sample {
-        // The held torque's internal part at the angles it was computed at.
-        internal_force: internal_force(
-            robot,
-            control.sampled_q().unwrap_or(&state.q),
-            control.tau(),
-        ),
+        internal_force: internal_force(robot, at, control.tau()),
         t,
-        x: state.x.into(),
-        xdot: state.xdot.into(),
-        x_d: control.target().at(t).into(),
+        x: state.x,
+        xdot: state.xdot,
+        x_d: control.target().at(t),
         tau: control.tau().to_vec(),
         q: state.q.as_slice().to_vec(),
         loop_gap: state.loop_gap,

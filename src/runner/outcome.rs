@@ -94,7 +94,7 @@ impl<T> RunOutcome<T> {
     }
 }
 
-impl RunOutcome {
+impl<const D: usize> RunOutcome<Trace<D>> {
     /// The summary numbers of the recorded run (default tracking window and tube).
     pub fn summary(&self) -> RunSummary {
         let mut b = SummaryBuilder::new(self.trace.model);

@@ -2,6 +2,7 @@
 
 use super::ModelKind;
 use crate::control::SaturationStats;
+use nalgebra::SVector;
 use serde::Serialize;
 
 /// The Lyapunov function (22) split into its terms, so that a large weight term does not hide
@@ -25,17 +26,17 @@ impl LyapunovTerms {
     }
 }
 
-/// One recorded instant.
+/// One recorded instant of a robot whose task coordinates have dimension `D`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Sample {
+pub struct Sample<const D: usize = 2> {
     /// Time, s.
     pub t: f64,
-    /// End-effector position, m.
-    pub x: [f64; 2],
-    /// End-effector velocity, m/s.
-    pub xdot: [f64; 2],
-    /// Target position, m.
-    pub x_d: [f64; 2],
+    /// The task coordinates: end-effector position, m (a platform's pose: m, m, rad).
+    pub x: SVector<f64, D>,
+    /// Their rates, m/s (rad/s).
+    pub xdot: SVector<f64, D>,
+    /// The target at `t`.
+    pub x_d: SVector<f64, D>,
     /// Commanded active torques, N m.
     pub tau: Vec<f64>,
     /// Joint angles `[theta.., phi..]`, rad.
@@ -55,10 +56,14 @@ pub struct Sample {
     pub internal_force: f64,
 }
 
-impl Sample {
-    /// `|X~| = |X_d - X|`.
+impl<const D: usize> Sample<D> {
+    /// The position error `|X~|` (a platform's `|(x~, y~)|`), m.
     pub fn error_norm(&self) -> f64 {
         (self.x_d[0] - self.x[0]).hypot(self.x_d[1] - self.x[1])
+    }
+    /// The orientation error `|psi~|` of a platform, rad (none for a point robot).
+    pub fn angle_error(&self) -> Option<f64> {
+        (D > 2).then(|| (self.x_d[D - 1] - self.x[D - 1]).abs())
     }
     /// `|V-hat|_F` (0 for laws without weights).
     pub fn weights_norm(&self) -> f64 {
@@ -68,11 +73,11 @@ impl Sample {
 
 /// The recorded samples of a run of one model.
 #[derive(Debug, Clone, Serialize)]
-pub struct Trace {
+pub struct Trace<const D: usize = 2> {
     /// Which model ran.
     pub model: ModelKind,
     /// Samples in time order.
-    pub samples: Vec<Sample>,
+    pub samples: Vec<Sample<D>>,
 }
 
 /// The summary numbers of a run.
@@ -82,9 +87,12 @@ pub struct RunSummary {
     pub model: ModelKind,
     /// Simulated time, s.
     pub duration_s: f64,
-    /// `|X~|` at the end, m.
+    /// `|X~|` at the end (a platform's position error), m.
     pub final_error_m: f64,
-    /// Time after which `|X~|` stays within 1 mm (None if it never settles).
+    /// A platform's `|psi~|` at the end, rad (none for a point robot).
+    pub final_angle_error_rad: Option<f64>,
+    /// Time after which `|X~|` stays within 1 mm (and a platform's `|psi~|` within 1 mrad);
+    /// None if it never settles.
     pub settle_time_1mm_s: Option<f64>,
     /// Largest `|tau_i|` per actuator, N m.
     pub peak_torque_nm: Vec<f64>,
@@ -103,13 +111,23 @@ pub struct RunSummary {
     pub rms_error_m: Option<f64>,
     /// Largest `|X~|` after the window, m.
     pub max_error_after_window_m: Option<f64>,
+    /// RMS of a platform's `|psi~|` after the window, rad.
+    pub rms_angle_error_rad: Option<f64>,
+    /// Largest `|psi~|` after the window, rad.
+    pub max_angle_error_after_window_rad: Option<f64>,
     /// RMS of the internal-force part of the torque over the run, N m.
     pub internal_force_rms_nm: f64,
     /// The tube about the reference the next field is about, m.
     pub tube_radius_m: f64,
-    /// When `|X~|` entered the tube for good (None if it never did, or left it again), s.
+    /// A platform's tube about the reference orientation, rad (none for a point robot).
+    pub angle_tube_rad: Option<f64>,
+    /// When `|X~|` entered the tube (and a platform's `|psi~|` its angle tube) for good (None
+    /// if it never did, or left it again), s.
     pub tube_entry_s: Option<f64>,
 }
+
+/// The default angle tube of a platform's tracking metrics, rad.
+pub const ANGLE_TUBE_RAD: f64 = 1e-3;
 
 /// The default tube radius of the tracking metrics, m.
 pub const TUBE_RADIUS_M: f64 = 1e-3;
@@ -117,7 +135,7 @@ pub const TUBE_RADIUS_M: f64 = 1e-3;
 /// Where the tracking metrics start by default, s: after the approach of the shipped scenes.
 pub const TRACKING_WINDOW_S: f64 = 2.0;
 
-impl Trace {
+impl<const D: usize> Trace<D> {
     /// An empty trace of `model`.
     pub fn new(model: ModelKind) -> Self {
         Self {
@@ -132,15 +150,15 @@ impl Trace {
 /// always there, so memory stays flat in the run's length while figures still show the whole
 /// run.
 #[derive(Debug, Clone)]
-pub struct DecimatedTrace {
-    trace: Trace,
+pub struct DecimatedTrace<const D: usize = 2> {
+    trace: Trace<D>,
     cap: usize,
     stride: u64,
     seen: u64,
     provisional: bool,
 }
 
-impl DecimatedTrace {
+impl<const D: usize> DecimatedTrace<D> {
     /// An empty trace of `model` keeping at most `cap` (>= 2) samples.
     pub fn new(model: ModelKind, cap: usize) -> Self {
         Self {
@@ -153,7 +171,7 @@ impl DecimatedTrace {
     }
 
     /// One more recorded sample.
-    pub fn push(&mut self, s: &Sample) {
+    pub fn push(&mut self, s: &Sample<D>) {
         let k = self.seen;
         self.seen += 1;
         let samples = &mut self.trace.samples;
@@ -186,7 +204,7 @@ impl DecimatedTrace {
     }
 
     /// The kept samples as a trace.
-    pub fn into_trace(self) -> Trace {
+    pub fn into_trace(self) -> Trace<D> {
         self.trace
     }
 }
@@ -204,8 +222,13 @@ pub struct SummaryBuilder {
     max_gap: Option<f64>,
     window: f64,
     after: (u64, f64, f64),
+    /// Samples after the window with an angle, sum of squares, max.
+    after_angle: (u64, f64, f64),
+    last_angle: Option<f64>,
     internal: (u64, f64),
     tube: f64,
+    angle_tube: f64,
+    has_angle: bool,
     tube_entry: Option<f64>,
     outside_tube: bool,
 }
@@ -224,11 +247,21 @@ impl SummaryBuilder {
             max_gap: None,
             window: TRACKING_WINDOW_S,
             after: (0, 0.0, 0.0),
+            after_angle: (0, 0.0, 0.0),
+            last_angle: None,
             internal: (0, 0.0),
             tube: TUBE_RADIUS_M,
+            angle_tube: ANGLE_TUBE_RAD,
+            has_angle: false,
             tube_entry: None,
             outside_tube: true,
         }
+    }
+
+    /// With a platform's angle tube of `radius` rad (its tube entry needs both).
+    pub fn with_angle_tube(mut self, radius: f64) -> Self {
+        self.angle_tube = radius;
+        self
     }
 
     /// With the tube-entry time about a tube of `radius` m.
@@ -244,7 +277,7 @@ impl SummaryBuilder {
     }
 
     /// One more recorded sample.
-    pub fn add(&mut self, s: &Sample) {
+    pub fn add<const D: usize>(&mut self, s: &Sample<D>) {
         if self.peak.len() < s.tau.len() {
             self.peak.resize(s.tau.len(), 0.0);
             self.integral.resize(s.tau.len(), 0.0);
@@ -254,15 +287,18 @@ impl SummaryBuilder {
             self.integral[i] += t.abs();
         }
         let e = s.error_norm();
-        // Settled: the time of the first sample after the last one beyond 1 mm.
-        if e > 1e-3 {
+        let angle = s.angle_error();
+        self.has_angle |= angle.is_some();
+        let turned = |limit: f64| angle.is_some_and(|a| !(a <= limit));
+        // Settled: the time of the first sample after the last one beyond 1 mm (or 1 mrad).
+        if e > 1e-3 || turned(1e-3) {
             self.settle = None;
             self.above_before = true;
         } else if self.above_before || self.first {
             self.settle = Some(s.t);
             self.above_before = false;
         }
-        if e > self.tube {
+        if e > self.tube || turned(self.angle_tube) {
             self.tube_entry = None;
             self.outside_tube = true;
         } else if self.outside_tube {
@@ -274,7 +310,12 @@ impl SummaryBuilder {
         if s.t >= self.window {
             let (n, sq, max) = self.after;
             self.after = (n + 1, sq + e * e, max.max(e));
+            if let Some(a) = angle {
+                let (n, sq, max) = self.after_angle;
+                self.after_angle = (n + 1, sq + a * a, max.max(a));
+            }
         }
+        self.last_angle = angle;
         self.internal = (
             self.internal.0 + 1,
             self.internal.1 + s.internal_force.powi(2),
@@ -291,6 +332,7 @@ impl SummaryBuilder {
             model: self.model,
             duration_s: self.last.map_or(0.0, |l| l.0),
             final_error_m: self.last.map_or(f64::NAN, |l| l.1),
+            final_angle_error_rad: self.last_angle,
             settle_time_1mm_s: self.settle,
             peak_torque_nm: self.peak.clone(),
             torque_share: self
@@ -304,8 +346,13 @@ impl SummaryBuilder {
             tracking_window_s: self.window,
             rms_error_m: (self.after.0 > 0).then(|| (self.after.1 / self.after.0 as f64).sqrt()),
             max_error_after_window_m: (self.after.0 > 0).then_some(self.after.2),
+            rms_angle_error_rad: (self.after_angle.0 > 0)
+                .then(|| (self.after_angle.1 / self.after_angle.0 as f64).sqrt()),
+            max_angle_error_after_window_rad: (self.after_angle.0 > 0)
+                .then_some(self.after_angle.2),
             internal_force_rms_nm: (self.internal.1 / self.internal.0.max(1) as f64).sqrt(),
             tube_radius_m: self.tube,
+            angle_tube_rad: self.has_angle.then_some(self.angle_tube),
             tube_entry_s: self.tube_entry,
         }
     }

@@ -3,8 +3,6 @@
 
 mod agreement;
 mod convergence;
-mod platform;
 
 pub use agreement::{Agreement, AgreementError, compare_traces, run_both_models};
 pub use convergence::{ConvergencePoint, ConvergenceStudy, convergence_study, log_log_slope};
-pub use platform::{PlatformAgreement, compare_platform_runs, run_platform_both};

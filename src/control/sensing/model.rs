@@ -1,5 +1,6 @@
 //! The camera and encoder models (feature `sensing`): sampled, delayed, noisy, quantized
-//! positions and estimated velocities, with seeded noise.
+//! positions and estimated velocities, with seeded noise; for every kind of robot (the camera
+//! of a platform also sees its orientation).
 
 use super::{Channel, Observation, Sensing, VelocityEstimator};
 use crate::robot::MAX_BRANCHES;
@@ -8,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use std::collections::VecDeque;
 
-/// Values per channel: 2 for the camera, 2N joint angles for the encoders.
+/// Values per channel: 2 for the camera's position, 2N joint angles for the encoders.
 const WIDTH: usize = 2 * MAX_BRANCHES;
 type Values = [f64; WIDTH];
 
@@ -131,7 +132,7 @@ impl ChannelState {
 }
 
 /// The camera and encoder channels checked, and the control period (s, > 0).
-pub(super) fn checked(
+fn checked(
     camera: Channel,
     encoders: Channel,
     control_s: f64,
@@ -147,40 +148,70 @@ pub(super) fn checked(
     Ok((camera, encoders))
 }
 
-/// A camera for `X` and encoders for `q`, each a [`Channel`].
+/// A camera for `X` and encoders for `q`, each a [`Channel`]. The camera's `noise` and
+/// `step` are in metres on the position; a coordinate beyond it (a platform's orientation,
+/// estimated from markers about the characteristic length `L` apart) gets them divided by its
+/// task scale ([`crate::robot::Mechanism::task_scale`]: `noise / L` radians).
 #[derive(Debug, Clone)]
-pub struct SensorModel {
+pub struct SensorModel<const D: usize = 2> {
     camera: ChannelState,
+    /// The camera's channel for the coordinates beyond the position (none for a point robot).
+    angle: Option<ChannelState>,
     encoders: ChannelState,
 }
 
-impl SensorModel {
-    /// The camera and encoders of a robot with `n` branches, sampled at a control period of
-    /// `control_s` seconds, the noise seeded by `seed` (camera and encoders on their own
-    /// streams, so switching one off leaves the other's draws as they were).
+impl<const D: usize> SensorModel<D> {
+    /// The camera and encoders of a robot with `n` branches and task scale `scale` (each
+    /// finite and > 0), sampled at a control period of `control_s` seconds, the noise seeded by
+    /// `seed` (camera position, encoders and orientation on their own streams, so switching one
+    /// off leaves the others' draws as they were).
     pub fn new(
         camera: Channel,
         encoders: Channel,
-        n: usize,
+        (n, scale): (usize, &nalgebra::SVector<f64, D>),
         control_s: f64,
         seed: u64,
     ) -> Result<Self, super::SensingError> {
         let (camera, encoders) = checked(camera, encoders, control_s)?;
+        if let Some(l) = scale.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
+            return Err(super::SensingError {
+                field: "characteristic_length".into(),
+                reason: format!("must be finite and > 0 m, got {l}"),
+            });
+        }
+        // One orientation channel: the coordinates beyond the position share the third's scale.
+        let angle = (D > 2).then(|| {
+            let length = scale[D - 1];
+            let angular = Channel {
+                noise: camera.noise / length,
+                step: camera.step / length,
+                ..camera
+            };
+            ChannelState::new(angular, D - 2, control_s, seed, 2)
+        });
         Ok(Self {
-            camera: ChannelState::new(camera, 2, control_s, seed, 0),
+            camera: ChannelState::new(camera, 2.min(D), control_s, seed, 0),
+            angle,
             encoders: ChannelState::new(encoders, 2 * n, control_s, seed, 1),
         })
     }
 }
 
-impl Sensing for SensorModel {
-    fn measure(&mut self, truth: &Observation) -> Observation {
+impl<const D: usize> Sensing<D> for SensorModel<D> {
+    fn measure(&mut self, truth: &Observation<D>) -> Observation<D> {
         let mut obs = *truth;
-        let (x, xdot) = self
-            .camera
-            .sample(truth.x.as_slice(), truth.xdot.as_slice());
-        obs.x = nalgebra::Vector2::new(x[0], x[1]);
-        obs.xdot = nalgebra::Vector2::new(xdot[0], xdot[1]);
+        let planar = 2.min(D);
+        let (x, xdot) = self.camera.sample(
+            &truth.x.as_slice()[..planar],
+            &truth.xdot.as_slice()[..planar],
+        );
+        obs.x.as_mut_slice()[..planar].copy_from_slice(x);
+        obs.xdot.as_mut_slice()[..planar].copy_from_slice(xdot);
+        if let Some(angle) = self.angle.as_mut() {
+            let (a, w) = angle.sample(&truth.x.as_slice()[planar..], &truth.xdot.as_slice()[planar..]);
+            obs.x.as_mut_slice()[planar..].copy_from_slice(a);
+            obs.xdot.as_mut_slice()[planar..].copy_from_slice(w);
+        }
         let (q, qdot) = self
             .encoders
             .sample(truth.q.as_slice(), truth.qdot.as_slice());

@@ -5,8 +5,8 @@
 //! where its step is exact).
 
 use super::{Resolution, ResolutionError, setting};
-use crate::robot::MAX_BRANCHES;
-use nalgebra::{Const, DimMin, SMatrix, SVector};
+use crate::robot::{ActuationJacobian, MAX_BRANCHES, small_determinant, small_inverse};
+use nalgebra::{SMatrix, SVector};
 
 impl Resolution {
     /// Rows for every drive and room in `tau` for every drive's torque.
@@ -28,8 +28,6 @@ impl Resolution {
         f: &SVector<f64, D>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError>
-    where
-        Const<D>: DimMin<Const<D>, Output = Const<D>>,
     {
         self.check_rows(s.count(), tau)?;
         let lambda = self.least_norm_multipliers(s, f)?;
@@ -46,10 +44,8 @@ impl Resolution {
         s: &impl ForceRows<D>,
         f: &SVector<f64, D>,
     ) -> Result<SVector<f64, D>, ResolutionError>
-    where
-        Const<D>: DimMin<Const<D>, Output = Const<D>>,
     {
-        let inverse = self.gram(s, &[true; MAX_BRANCHES]).try_inverse();
+        let inverse = small_inverse(&self.gram(s, &[true; MAX_BRANCHES]));
         Ok(inverse.ok_or(ResolutionError::Singular)? * f)
     }
 
@@ -75,8 +71,6 @@ impl Resolution {
         f: &SVector<f64, D>,
         tau: &mut [f64],
     ) -> Result<(), ResolutionError>
-    where
-        Const<D>: DimMin<Const<D>, Output = Const<D>>,
     {
         self.check_rows(s.count(), tau)?;
         if !f.iter().all(|v| v.is_finite()) {
@@ -177,19 +171,16 @@ impl Resolution {
         free: &[bool],
         tau: &mut [f64],
     ) -> SVector<f64, D>
-    where
-        Const<D>: DimMin<Const<D>, Output = Const<D>>,
     {
         let g = self.gram(s, free);
         let scale = self
             .gram(s, &[true; MAX_BRANCHES])
             .norm()
             .max(f64::MIN_POSITIVE);
-        let well_posed = g.determinant().abs() > 1e-12 * scale.powi(D as i32);
-        let step = match g.try_inverse().filter(|_| well_posed) {
+        let well_posed = small_determinant(&g).abs() > 1e-12 * scale.powi(D as i32);
+        let step = match small_inverse(&g).filter(|_| well_posed) {
             Some(inv) => inv * r,
-            None => (g + SMatrix::<f64, D, D>::identity() * 1e-6 * scale)
-                .try_inverse()
+            None => small_inverse(&(g + SMatrix::<f64, D, D>::identity() * 1e-6 * scale))
                 .map_or(*r / scale, |i| i * r),
         };
         let g0 = self.dual(s, f, lambda, tau);
@@ -252,21 +243,12 @@ pub(super) trait ForceRows<const D: usize> {
     fn row(&self, i: usize) -> SVector<f64, D>;
 }
 
-impl ForceRows<2> for crate::robot::ActuationJacobian {
+impl<const D: usize> ForceRows<D> for ActuationJacobian<D> {
     fn count(&self) -> usize {
         self.m()
     }
-    fn row(&self, i: usize) -> SVector<f64, 2> {
-        crate::robot::ActuationJacobian::row(self, i).transpose()
-    }
-}
-
-impl ForceRows<3> for crate::robot::TaskMatrix {
-    fn count(&self) -> usize {
-        self.nrows()
-    }
-    fn row(&self, i: usize) -> SVector<f64, 3> {
-        SVector::<f64, 3>::new(self[(i, 0)], self[(i, 1)], self[(i, 2)])
+    fn row(&self, i: usize) -> SVector<f64, D> {
+        ActuationJacobian::row(self, i).transpose()
     }
 }
 

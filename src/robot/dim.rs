@@ -1,0 +1,118 @@
+//! Small fixed-size linear algebra written once for any task dimension `D` (2 for a point
+//! robot's `X`, 3 for a platform's pose): the extreme eigenvalues of a symmetric `D x D`
+//! matrix and the inverse of a `D x D` one. Each dispatches on `D` at compile time to the
+//! closed forms of the small sizes, so a point robot computes exactly what its 2 x 2 formulas
+//! always did.
+
+use nalgebra::{Matrix2, Matrix3, SMatrix};
+
+/// Symmetric 2x2 eigenvalues `(min, max)`.
+pub(crate) fn sym2_eigenvalues(m: &Matrix2<f64>) -> (f64, f64) {
+    let tr = m[(0, 0)] + m[(1, 1)];
+    let d = m[(0, 0)] - m[(1, 1)];
+    let off = 0.5 * (m[(0, 1)] + m[(1, 0)]);
+    let r = (0.25 * d * d + off * off).sqrt();
+    (0.5 * tr - r, 0.5 * tr + r)
+}
+
+/// The smallest and largest eigenvalue `(min, max)` of the symmetric part of `m`: the closed
+/// form for `D = 2`, cyclic Jacobi rotations (to round-off) otherwise.
+pub fn sym_eigen_range<const D: usize>(m: &SMatrix<f64, D, D>) -> (f64, f64) {
+    if D == 2 {
+        return sym2_eigenvalues(&Matrix2::from_fn(|i, j| m[(i, j)]));
+    }
+    let mut a = 0.5 * (m + m.transpose());
+    for _ in 0..64 {
+        let off: f64 = (0..D)
+            .flat_map(|i| (0..D).filter(move |j| *j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[(i, j)] * a[(i, j)])
+            .sum();
+        let scale: f64 = a.iter().map(|v| v * v).sum();
+        if !(off > 1e-30 * scale) {
+            break;
+        }
+        for p in 0..D {
+            for q in p + 1..D {
+                jacobi_rotate(&mut a, p, q);
+            }
+        }
+    }
+    (0..D).map(|i| a[(i, i)]).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    })
+}
+
+/// One Jacobi rotation zeroing `a[(p, q)]` of a symmetric matrix.
+fn jacobi_rotate<const D: usize>(a: &mut SMatrix<f64, D, D>, p: usize, q: usize) {
+    let apq = a[(p, q)];
+    if apq == 0.0 {
+        return;
+    }
+    let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
+    let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+    let t = if theta == 0.0 { 1.0 } else { t };
+    let c = 1.0 / (t * t + 1.0).sqrt();
+    let s = t * c;
+    for k in 0..D {
+        let (akp, akq) = (a[(k, p)], a[(k, q)]);
+        a[(k, p)] = c * akp - s * akq;
+        a[(k, q)] = s * akp + c * akq;
+    }
+    for k in 0..D {
+        let (apk, aqk) = (a[(p, k)], a[(q, k)]);
+        a[(p, k)] = c * apk - s * aqk;
+        a[(q, k)] = s * apk + c * aqk;
+    }
+}
+
+/// `m^-1`, or none when `m` is singular: nalgebra's closed forms for `D` of 2 and 3, its LU
+/// decomposition otherwise.
+pub fn small_inverse<const D: usize>(m: &SMatrix<f64, D, D>) -> Option<SMatrix<f64, D, D>> {
+    match D {
+        2 => Matrix2::from_fn(|i, j| m[(i, j)])
+            .try_inverse()
+            .map(|inv| SMatrix::from_fn(|i, j| inv[(i, j)])),
+        3 => Matrix3::from_fn(|i, j| m[(i, j)])
+            .try_inverse()
+            .map(|inv| SMatrix::from_fn(|i, j| inv[(i, j)])),
+        _ => nalgebra::DMatrix::from_fn(D, D, |i, j| m[(i, j)])
+            .try_inverse()
+            .map(|inv| SMatrix::from_fn(|i, j| inv[(i, j)])),
+    }
+}
+
+/// `det m`: nalgebra's closed forms for `D` of 2 and 3, its LU decomposition otherwise.
+pub fn small_determinant<const D: usize>(m: &SMatrix<f64, D, D>) -> f64 {
+    match D {
+        2 => Matrix2::from_fn(|i, j| m[(i, j)]).determinant(),
+        3 => Matrix3::from_fn(|i, j| m[(i, j)]).determinant(),
+        _ => nalgebra::DMatrix::from_fn(D, D, |i, j| m[(i, j)]).determinant(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Matrix3;
+
+    #[test]
+    fn jacobi_finds_the_extreme_eigenvalues_of_symmetric_three_by_three_matrices() {
+        let m = Matrix3::new(4.0, 1.0, 0.5, 1.0, 3.0, -0.2, 0.5, -0.2, 1.0);
+        let (lo, hi) = sym_eigen_range(&m);
+        let e = m.symmetric_eigenvalues();
+        let (want_lo, want_hi) = (e.min(), e.max());
+        assert!((lo - want_lo).abs() < 1e-13, "{lo} vs {want_lo}");
+        assert!((hi - want_hi).abs() < 1e-13, "{hi} vs {want_hi}");
+        let diagonal = Matrix3::from_diagonal(&nalgebra::Vector3::new(2.0, -1.0, 5.0));
+        assert_eq!(sym_eigen_range(&diagonal), (-1.0, 5.0));
+    }
+
+    #[test]
+    fn the_two_by_two_form_is_the_closed_one() {
+        let m = Matrix2::new(2.0, 0.3, 0.3, 1.0);
+        assert_eq!(sym_eigen_range(&m), sym2_eigenvalues(&m));
+        let inv = small_inverse(&m);
+        assert_eq!(inv, m.try_inverse());
+        assert_eq!(small_inverse(&Matrix2::new(1.0, 2.0, 2.0, 4.0)), None);
+    }
+}
