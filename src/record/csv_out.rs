@@ -1,18 +1,29 @@
-//! CSV: `model,t,x,y,vx,vy,ex,ey,tau_1..tau_m,loop_gap,cond_s,weights_norm,lyapunov,internal_force`, one row per
-//! sample, every model's trace in the same file (`loop_gap` empty for the analytic model,
-//! `lyapunov`, the sum of the terms of eq. 22, empty for laws without weights). Written as the
-//! run goes ([`CsvStream`]) and flushed at least once a second, so a killed run keeps its rows.
+//! CSV: `model,t,x,y,vx,vy,ex,ey,tau_1..tau_m,loop_gap,cond_s,weights_norm,lyapunov,internal_force`,
+//! one row per sample, every model's trace in the same file (`loop_gap` empty for the analytic
+//! model, `lyapunov`, the sum of the terms of eq. 22, empty for laws without weights). A
+//! platform's orientation adds its columns beside the position's: `x,y,psi,vx,vy,omega,ex,ey,
+//! epsi` (rad, rad/s); every other column is the same. Written as the run goes
+//! ([`CsvStream`]) and flushed at least once a second, so a killed run keeps its rows.
 
 use super::{OutputKind, RecordError, io_failed};
 use crate::runner::{ModelKind, Sample, Trace};
+
+/// The names of the pose, rate and error columns of `d` task coordinates.
+fn task_columns(d: usize) -> Vec<&'static str> {
+    match d {
+        2 => vec!["x", "y", "vx", "vy", "ex", "ey"],
+        _ => vec!["x", "y", "psi", "vx", "vy", "omega", "ex", "ey", "epsi"],
+    }
+}
 use std::fs::File;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-/// Bytes of CSV for `samples` rows of a run with `m` actuators: about 17 bytes per value
-/// (measured on the shipped scenes), `12 + m` values per row.
-pub(crate) fn estimated_csv_bytes(samples: f64, m: usize) -> f64 {
-    samples * 17.0 * (12.0 + m as f64)
+/// Bytes of CSV for `samples` rows of a run with `m` actuators and `d` task coordinates: about
+/// 17 bytes per value (measured on the shipped scenes), `12 + m` values per row for a point
+/// robot, 3 more per further coordinate.
+pub(crate) fn estimated_csv_bytes(samples: f64, m: usize, d: usize) -> f64 {
+    samples * 17.0 * (12.0 + m as f64 + 3.0 * d.saturating_sub(2) as f64)
 }
 
 /// Rows waiting to be written: they go to the file whole, at least once a second and whenever
@@ -35,12 +46,14 @@ pub struct CsvStream {
 }
 
 impl CsvStream {
-    /// Creates `path` and writes the header for `m` actuators.
-    pub fn create(path: &Path, m: usize) -> Result<Self, RecordError> {
+    /// Creates `path` and writes the header for `m` actuators and `d` task coordinates (2 for
+    /// a point robot, 3 for a platform).
+    pub fn create(path: &Path, m: usize, d: usize) -> Result<Self, RecordError> {
         let name = path.display().to_string();
         let file = open_locked(path, &name)?;
-        let mut header: Vec<String> = ["model", "t", "x", "y", "vx", "vy", "ex", "ey"]
-            .iter()
+        let mut header: Vec<String> = ["model", "t"]
+            .into_iter()
+            .chain(task_columns(d))
             .map(|s| s.to_string())
             .collect();
         header.extend((1..=m).map(|i| format!("tau_{i}")));
@@ -66,7 +79,11 @@ impl CsvStream {
     }
 
     /// One row; written to the file when a second has passed since the last write.
-    pub fn write(&mut self, model: ModelKind, s: &Sample) -> Result<(), RecordError> {
+    pub fn write<const D: usize>(
+        &mut self,
+        model: ModelKind,
+        s: &Sample<D>,
+    ) -> Result<(), RecordError> {
         use std::fmt::Write as _;
         let p = &mut self.pending;
         let _ = write!(p, "{model}");
@@ -76,16 +93,9 @@ impl CsvStream {
             }
             _ => p.push(','),
         };
-        let nums = [
-            s.t,
-            s.x[0],
-            s.x[1],
-            s.xdot[0],
-            s.xdot[1],
-            s.x_d[0] - s.x[0],
-            s.x_d[1] - s.x[1],
-        ];
-        nums.iter().for_each(|v| num(Some(*v)));
+        num(Some(s.t));
+        s.x.iter().chain(s.xdot.iter()).for_each(|v| num(Some(*v)));
+        (s.x_d - s.x).iter().for_each(|v| num(Some(*v)));
         s.tau.iter().for_each(|v| num(Some(*v)));
         num(s.loop_gap);
         num(Some(s.cond_s));
@@ -153,12 +163,12 @@ fn open_locked(path: &Path, name: &str) -> Result<File, RecordError> {
 }
 
 /// Writes the traces to `path`.
-pub fn write_csv(path: &Path, traces: &[Trace]) -> Result<(), RecordError> {
+pub fn write_csv<const D: usize>(path: &Path, traces: &[Trace<D>]) -> Result<(), RecordError> {
     let m = traces
         .iter()
         .find_map(|t| t.samples.first())
         .map_or(0, |s| s.tau.len());
-    let mut w = CsvStream::create(path, m)?;
+    let mut w = CsvStream::create(path, m, D)?;
     for trace in traces {
         for s in &trace.samples {
             w.write(trace.model, s)?;

@@ -22,8 +22,8 @@ pub use plots::{plot_error, plot_path};
 pub(crate) use rerun_out::estimated_recording_bytes;
 #[cfg(feature = "rerun")]
 pub use rerun_out::{
-    RecordingTarget, RerunStream, RunInfo, layout, layout_samples, layout_with, layout_world,
-    probe_viewer_address, record_rerun, viewer_installed,
+    RecordingTarget, RerunStream, RunInfo, layout, layout_for, layout_samples, layout_with,
+    layout_world, probe_viewer_address, record_rerun, viewer_installed,
 };
 #[cfg(feature = "rerun")]
 pub use world_out::WorldRecorder;

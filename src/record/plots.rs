@@ -152,15 +152,15 @@ pub(crate) fn save_figure(
     })
 }
 
-struct ErrorFigure<'a>(&'a str, &'a [Trace]);
-impl Figure for ErrorFigure<'_> {
+struct ErrorFigure<'a, const D: usize>(&'a str, &'a [Trace<D>]);
+impl<const D: usize> Figure for ErrorFigure<'_, D> {
     fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError> {
         draw_error(root, self.0, self.1)
     }
 }
 
-struct PathFigure<'a>(&'a str, &'a [Trace]);
-impl Figure for PathFigure<'_> {
+struct PathFigure<'a, const D: usize>(&'a str, &'a [Trace<D>]);
+impl<const D: usize> Figure for PathFigure<'_, D> {
     fn draw<DB: DrawingBackend>(&self, root: Root<DB>) -> Result<(), RecordError> {
         draw_path(root, self.0, self.1)
     }
@@ -170,7 +170,11 @@ impl Figure for PathFigure<'_> {
 /// the analytic model dashed, so both show where they coincide), its norm on a log scale with
 /// the 1 mm tolerance (settling in the last millimetre visible), and the engine-minus-analytic
 /// distance (m, log scale) when both models ran.
-pub fn plot_error(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
+pub fn plot_error<const D: usize>(
+    path: &Path,
+    title: &str,
+    traces: &[Trace<D>],
+) -> Result<(), RecordError> {
     save_figure(path, (1000, 1000), &ErrorFigure(title, traces))
 }
 
@@ -215,13 +219,13 @@ fn model_line<'a, DB: DrawingBackend + 'a>(
 }
 
 /// The upper panel: `X_d - X` per axis, mm, with room above the data for the legend.
-fn error_panel<DB: DrawingBackend>(
+fn error_panel<DB: DrawingBackend, const D: usize>(
     area: &Root<DB>,
     title: &str,
-    traces: &[Trace],
+    traces: &[Trace<D>],
     t_max: f64,
 ) -> Result<(), RecordError> {
-    let mm = |s: &crate::runner::Sample, k: usize| 1e3 * (s.x_d[k] - s.x[k]);
+    let mm = |s: &crate::runner::Sample<D>, k: usize| 1e3 * (s.x_d[k] - s.x[k]);
     let all = || traces.iter().flat_map(|t| t.samples.iter());
     let (lo, hi) = range(all().flat_map(|s| [mm(s, 0), mm(s, 1)]));
     let hi = hi + 0.45 * (hi - lo);
@@ -311,7 +315,7 @@ fn log_panel<DB: DrawingBackend>(
 }
 
 /// The engine-minus-analytic distance at the times both recorded, m.
-fn difference(traces: &[Trace]) -> Option<Vec<(f64, f64)>> {
+fn difference<const D: usize>(traces: &[Trace<D>]) -> Option<Vec<(f64, f64)>> {
     use crate::runner::ModelKind;
     let e = traces.iter().find(|t| t.model == ModelKind::Engine)?;
     let a = traces.iter().find(|t| t.model == ModelKind::Analytic)?;
@@ -331,10 +335,10 @@ fn difference(traces: &[Trace]) -> Option<Vec<(f64, f64)>> {
     Some(out)
 }
 
-fn draw_error<DB: DrawingBackend>(
+fn draw_error<DB: DrawingBackend, const D: usize>(
     root: Root<DB>,
     title: &str,
-    traces: &[Trace],
+    traces: &[Trace<D>],
 ) -> Result<(), RecordError> {
     let t_max = traces
         .iter()
@@ -393,13 +397,17 @@ fn legend<'a, DB: DrawingBackend + 'a>(
 
 /// Fig. 4: the end-effector path `y` against `x` (m), equal scales on both axes, with the start,
 /// the reference (a path as a line, set points as crosses) and the legend above the data.
-pub fn plot_path(path: &Path, title: &str, traces: &[Trace]) -> Result<(), RecordError> {
+pub fn plot_path<const D: usize>(
+    path: &Path,
+    title: &str,
+    traces: &[Trace<D>],
+) -> Result<(), RecordError> {
     save_figure(path, (800, 800), &PathFigure(title, traces))
 }
 
 /// Square ranges about the data (equal metres per pixel on both axes of a square plot), with
 /// the top quarter kept for the legend.
-fn square_ranges(traces: &[Trace]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+fn square_ranges<const D: usize>(traces: &[Trace<D>]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
     let all = || traces.iter().flat_map(|t| t.samples.iter());
     let (xl, xh) = range(all().flat_map(|s| [s.x[0], s.x_d[0]]));
     let (yl, yh) = range(all().flat_map(|s| [s.x[1], s.x_d[1]]));
@@ -409,10 +417,10 @@ fn square_ranges(traces: &[Trace]) -> (std::ops::Range<f64>, std::ops::Range<f64
     (xc - span / 2.0..xc + span / 2.0, y0..y0 + span)
 }
 
-fn draw_path<DB: DrawingBackend>(
+fn draw_path<DB: DrawingBackend, const D: usize>(
     root: Root<DB>,
     title: &str,
-    traces: &[Trace],
+    traces: &[Trace<D>],
 ) -> Result<(), RecordError> {
     let fail = failed(OutputKind::Figure, "figure");
     let (xr, yr) = square_ranges(traces);
@@ -454,9 +462,9 @@ fn draw_path<DB: DrawingBackend>(
 }
 
 /// The reference: a moving one as a thin red line, each set point held as one cross.
-fn reference<'a, DB: DrawingBackend + 'a>(
+fn reference<'a, DB: DrawingBackend + 'a, const D: usize>(
     chart: &mut Chart<'a, DB>,
-    traces: &[Trace],
+    traces: &[Trace<D>],
 ) -> Result<(), RecordError> {
     let fail = failed(OutputKind::Figure, "figure");
     let Some(first) = traces.first() else {

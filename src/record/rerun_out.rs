@@ -1,19 +1,25 @@
 //! Rerun recording of a run on the `sim_time` timeline.
 //!
 //! Entity paths (`{model}` is `engine` or `analytic`; with both, the analytic robot is the ghost):
-//! - `world/{model}/links`: the links as line strips, `world/{model}/joints`: bases, elbows and
-//!   the end effector as points, `world/{model}/path`: the end-effector path so far (updated
-//!   about 200 times per run);
-//! - `world/target`: the set point;
+//! - `world/{model}/links`: the links (and a platform's outline) as line strips,
+//!   `world/{model}/joints`: bases, elbows and the end effector as points,
+//!   `world/{model}/heading`: a platform's x axis as an arrow, `world/{model}/path`: the
+//!   end-effector path so far (updated about 200 times per run);
+//! - `world/target`: the set point (a platform's target outline);
 //! - `plots/error/{model}/{x,y,norm}`, `plots/velocity/{model}/{x,y}`,
+//!   `plots/orientation/{model}/{psi,psi_error}` and `plots/orientation/psi_d` (platforms),
 //!   `plots/torque/{model}/tau_{i}`, `plots/weights_norm/{model}`,
 //!   `plots/lyapunov/{model}/{kinetic,potential,cross,weights}` (the terms of eq. 22),
-//!   `plots/cond_s/{model}`, `plots/internal_force/{model}` (the torque's null-space part), and `plots/loop_gap/engine` (the analytic model has no loops).
+//!   `plots/cond_s/{model}`, `plots/internal_force/{model}` (the torque's null-space part), and
+//!   `plots/loop_gap/engine` (the analytic model has no loops).
+//!
+//! One recorder for every kind of robot; what a kind draws of its own is its outline
+//! ([`Mechanism::outline`]) and, for a platform, its heading.
 
 use super::{RecordError, failed};
-use crate::robot::{Configuration, Robot};
+use crate::robot::{Configuration, Mechanism, Robot, RobotKind};
 use crate::runner::{ModelKind, Sample, Trace};
-use nalgebra::Vector2;
+use nalgebra::{SVector, Vector2};
 
 /// Where a recording goes.
 #[derive(Debug, Clone)]
@@ -66,11 +72,16 @@ pub fn probe_viewer_address(addr: &str) -> Result<(), RecordError> {
 }
 
 /// Bytes of recording for `samples` samples of a run with `m` actuators (measured on the
-/// shipped scenes): about 60 bytes per scalar (`11 + m` a sample) and 100 per drawn point
-/// (`2m + 1` a sample), plus the path re-logged about 200 times (half its points on average).
-pub(crate) fn estimated_recording_bytes(samples: f64, m: usize) -> f64 {
+/// shipped scenes): about 60 bytes per scalar (`11 + m` a sample, 3 more for a platform's
+/// orientation) and 100 per drawn point (`2m + 1` a sample, `m + 1` more for a platform's
+/// outline), plus the path re-logged about 200 times (half its points on average).
+pub(crate) fn estimated_recording_bytes(samples: f64, m: usize, kind: RobotKind) -> f64 {
     let m = m as f64;
-    samples * (60.0 * (11.0 + m) + 100.0 * (2.0 * m + 1.0) + 200.0 * 8.0 * 0.5)
+    let (scalars, points) = match kind {
+        RobotKind::Point => (11.0 + m, 2.0 * m + 1.0),
+        _ => (14.0 + m, 3.0 * m + 2.0),
+    };
+    samples * (60.0 * scalars + 100.0 * points + 200.0 * 8.0 * 0.5)
 }
 
 /// Whether a `rerun` viewer is on the `PATH` (what [`RecordingTarget::Spawn`] starts).
@@ -80,8 +91,9 @@ pub fn viewer_installed() -> bool {
 }
 
 /// A recording written as the run goes: every sample is logged when it is recorded, so a
-/// killed or interrupted run keeps its recording up to there.
-pub struct RerunStream {
+/// killed or interrupted run keeps its recording up to there. For robots of kind `R` (task
+/// coordinates of dimension `D`).
+pub struct RerunStream<R = Robot, const D: usize = 2> {
     rec: rerun::RecordingStream,
     /// What errors name: the file, or the viewer.
     target: String,
@@ -90,13 +102,13 @@ pub struct RerunStream {
     /// Samples logged since the last flush: a failing writer (a full disk) is found within
     /// [`CHECK_EVERY`] samples, not at the end of the run.
     since_flush: usize,
-    robot: Robot,
+    robot: R,
     both: bool,
-    run: Option<RunLog>,
+    run: Option<RunLog<D>>,
 }
 
 /// What one model's run has logged so far.
-struct RunLog {
+struct RunLog<const D: usize> {
     model: ModelKind,
     /// The run's name in entity paths: the model, or `{label}_{model}` for labelled runs.
     name: String,
@@ -106,7 +118,7 @@ struct RunLog {
     stride: usize,
     count: usize,
     first_run: bool,
-    last_target: Option<[f64; 2]>,
+    last_target: Option<SVector<f64, D>>,
     saturated: Vec<bool>,
 }
 
@@ -122,9 +134,9 @@ pub struct RunInfo {
     pub settings_json: String,
 }
 
-/// The layout the recording opens with: the robot large on the left; on the right the error
-/// of every model in one plot, the torques, and a row of the weights' norm, the engine's loop
-/// gap, cond(S) and the terms of the Lyapunov function (22); all on one time axis.
+/// The layout the recording of a point robot opens with: the robot large on the left; on the
+/// right the error of every model in one plot, the torques, and a row of the weights' norm, the
+/// engine's loop gap, cond(S) and the terms of the Lyapunov function (22); all on one time axis.
 pub fn layout() -> rerun::blueprint::Blueprint {
     layout_with(false)
 }
@@ -132,6 +144,12 @@ pub fn layout() -> rerun::blueprint::Blueprint {
 /// [`layout`], with a view of the engine-minus-analytic difference under the error plot when
 /// `difference` (the `compare` recording).
 pub fn layout_with(difference: bool) -> rerun::blueprint::Blueprint {
+    layout_for(RobotKind::Point, difference)
+}
+
+/// The layout for a robot of `kind`: a platform's adds its orientation and reference under the
+/// position error.
+pub fn layout_for(kind: RobotKind, difference: bool) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::{Blueprint, Horizontal, Spatial2DView, TimeSeriesView, Vertical};
     let series = |name: &str, origin: &str| TimeSeriesView::new(name).with_origin(origin);
     let small = Horizontal::new([
@@ -142,15 +160,20 @@ pub fn layout_with(difference: bool) -> rerun::blueprint::Blueprint {
         series("Lyapunov (22) terms", "plots/lyapunov").into(),
     ]);
     let mut rows = vec![series("position error X~ (m), every model", "plots/error").into()];
+    let platform = kind != RobotKind::Point;
+    if platform {
+        rows.push(series("orientation psi and psi_d (rad)", "plots/orientation").into());
+    }
     if difference {
         rows.push(series("engine - analytic: dX (m)", "plots/difference").into());
     }
     rows.push(series("torques tau (N m)", "plots/torque").into());
     rows.push(small.into());
-    let shares = if difference {
-        vec![0.3, 0.25, 0.25, 0.2]
-    } else {
-        vec![0.4, 0.35, 0.25]
+    let shares: Vec<f32> = match (platform, difference) {
+        (false, false) => vec![0.4, 0.35, 0.25],
+        (false, true) => vec![0.3, 0.25, 0.25, 0.2],
+        (true, false) => vec![0.28, 0.26, 0.26, 0.2],
+        (true, true) => vec![0.22, 0.2, 0.2, 0.22, 0.16],
     };
     let right = Vertical::new(rows).with_row_shares(shares);
     let robot = Spatial2DView::new("robot (engine solid, analytic ghost), path, target")
@@ -223,39 +246,42 @@ pub fn layout_samples(labels: &[String]) -> rerun::blueprint::Blueprint {
     .with_time_panel(time_panel())
 }
 
-impl RerunStream {
+impl<R: Mechanism<D>, const D: usize> RerunStream<R, D> {
     /// Opens the recording at `target` for runs of `robot`; `both` draws the analytic model as a
     /// ghost of the engine.
-    pub fn open(target: &RecordingTarget, robot: &Robot, both: bool) -> Result<Self, RecordError> {
+    pub fn open(target: &RecordingTarget, robot: &R, both: bool) -> Result<Self, RecordError> {
         Self::open_with(target, robot, both, false)
     }
 
     /// As [`RerunStream::open`], laid out for a comparison of both models: with a view of
     /// their difference ([`RerunStream::difference`]).
-    pub fn open_comparison(target: &RecordingTarget, robot: &Robot) -> Result<Self, RecordError> {
+    pub fn open_comparison(target: &RecordingTarget, robot: &R) -> Result<Self, RecordError> {
         Self::open_with(target, robot, true, true)
     }
 
-    /// Opens a recording of several runs side by side (the worst samples of a sweep): one
-    /// robot view per label, the errors and torques of all in shared plots; start each run
-    /// with [`RerunStream::begin_labeled`].
-    pub fn open_samples(target: &RecordingTarget, labels: &[String]) -> Result<Self, RecordError> {
-        let robot = crate::robot::Robot::paper();
-        Self::open_layout(target, &robot, true, layout_samples(labels))
+    /// Opens a recording of several runs side by side (the worst samples of a sweep) of robots
+    /// like `robot`: one robot view per label, the errors and torques of all in shared plots;
+    /// start each run with [`RerunStream::begin_labeled`].
+    pub fn open_samples(
+        target: &RecordingTarget,
+        labels: &[String],
+        robot: &R,
+    ) -> Result<Self, RecordError> {
+        Self::open_layout(target, robot, true, layout_samples(labels))
     }
 
     fn open_with(
         target: &RecordingTarget,
-        robot: &Robot,
+        robot: &R,
         both: bool,
         difference: bool,
     ) -> Result<Self, RecordError> {
-        Self::open_layout(target, robot, both, layout_with(difference))
+        Self::open_layout(target, robot, both, layout_for(R::KIND, difference))
     }
 
     fn open_layout(
         target: &RecordingTarget,
-        robot: &Robot,
+        robot: &R,
         both: bool,
         layout: rerun::blueprint::Blueprint,
     ) -> Result<Self, RecordError> {
@@ -331,7 +357,7 @@ impl RerunStream {
     }
 
     /// The reference path X_d(t) (one period of it), drawn once under `world/reference`.
-    pub fn reference_path(&self, points: &[[f64; 2]]) -> Result<(), RecordError> {
+    pub fn reference_path(&self, points: &[SVector<f64, D>]) -> Result<(), RecordError> {
         let strip: Vec<[f32; 2]> = points.iter().map(|p| screen(p[0], p[1])).collect();
         self.rec
             .log_static(
@@ -387,7 +413,7 @@ impl RerunStream {
     /// Starts the run of `model` of sample `label` (a robot of its own) in a recording of
     /// several samples ([`RerunStream::open_samples`]): its entities go under
     /// `world/{label}_{model}`, `world/{label}_target` and `plots/*/{label}_{model}`.
-    pub fn begin_labeled(&mut self, model: ModelKind, expected: usize, label: &str, robot: &Robot) {
+    pub fn begin_labeled(&mut self, model: ModelKind, expected: usize, label: &str, robot: &R) {
         self.robot = robot.clone();
         self.begin(model, expected);
         if let Some(run) = self.run.as_mut() {
@@ -398,7 +424,7 @@ impl RerunStream {
     }
 
     /// Logs one sample of the current run.
-    pub fn log(&mut self, s: &Sample) -> Result<(), RecordError> {
+    pub fn log(&mut self, s: &Sample<D>) -> Result<(), RecordError> {
         let Some(run) = self.run.as_mut() else {
             return Ok(());
         };
@@ -485,10 +511,10 @@ fn serve_web(
 }
 
 /// Records the traces (robot geometry from `robot`) in one go.
-pub fn record_rerun(
+pub fn record_rerun<R: Mechanism<D>, const D: usize>(
     target: &RecordingTarget,
-    robot: &Robot,
-    traces: &[Trace],
+    robot: &R,
+    traces: &[Trace<D>],
 ) -> Result<(), RecordError> {
     let mut stream = RerunStream::open(target, robot, traces.len() > 1)?;
     for tr in traces {
@@ -532,12 +558,12 @@ fn log_path(
     )
 }
 
-fn log_sample(
+fn log_sample<R: Mechanism<D>, const D: usize>(
     rec: &rerun::RecordingStream,
-    robot: &Robot,
-    run: &mut RunLog,
+    robot: &R,
+    run: &mut RunLog<D>,
     ghost: bool,
-    s: &Sample,
+    s: &Sample<D>,
 ) -> Logged {
     let model = run.name.clone();
     let model = model.as_str();
@@ -553,18 +579,44 @@ fn log_sample(
     let new_target = run.last_target != Some(s.x_d);
     run.last_target = Some(s.x_d);
     if run.first_run && new_target {
-        rec.log(
-            run.target_path.as_str(),
-            &rerun::Points2D::new([screen(s.x_d[0], s.x_d[1])])
-                .with_colors([rerun::Color::from_rgb(220, 40, 40)])
-                .with_radii([0.006]),
-        )?;
+        log_target(rec, run.target_path.as_str(), robot, &s.x_d)?;
     }
     log_scalars(rec, model, s)
 }
 
+/// The target: a point, or a platform's outline at the target pose.
+fn log_target<R: Mechanism<D>, const D: usize>(
+    rec: &rerun::RecordingStream,
+    path: &str,
+    robot: &R,
+    x_d: &SVector<f64, D>,
+) -> Logged {
+    let red = rerun::Color::from_rgb(220, 40, 40);
+    let outline = robot.outline(x_d);
+    if outline.is_empty() {
+        return rec.log(
+            path,
+            &rerun::Points2D::new([screen(x_d[0], x_d[1])])
+                .with_colors([red])
+                .with_radii([0.006]),
+        );
+    }
+    let strip: Vec<[f32; 2]> = outline.iter().map(|p| screen(p[0], p[1])).collect();
+    rec.log(
+        path,
+        &rerun::LineStrips2D::new([strip])
+            .with_colors([red])
+            .with_radii([0.0008])
+            .with_draw_order(30.0),
+    )
+}
+
 /// An event where an actuator starts or stops being clamped at its torque limit.
-fn log_saturation(rec: &rerun::RecordingStream, run: &mut RunLog, s: &Sample) -> Logged {
+fn log_saturation<const D: usize>(
+    rec: &rerun::RecordingStream,
+    run: &mut RunLog<D>,
+    s: &Sample<D>,
+) -> Logged {
     run.saturated.resize(s.saturated.len(), false);
     for (i, (now, before)) in s.saturated.iter().zip(&mut run.saturated).enumerate() {
         if now != before {
@@ -586,12 +638,13 @@ fn log_saturation(rec: &rerun::RecordingStream, run: &mut RunLog, s: &Sample) ->
     Ok(())
 }
 
-/// The links (line strips) and joints (points) of one sample, from its joint angles.
-fn log_robot(
+/// The links (line strips) and joints (points) of one sample, from its joint angles, and a
+/// platform's outline and heading.
+fn log_robot<R: Mechanism<D>, const D: usize>(
     rec: &rerun::RecordingStream,
     model: &str,
-    robot: &Robot,
-    s: &Sample,
+    robot: &R,
+    s: &Sample<D>,
     ghost: bool,
 ) -> Logged {
     let colour = colour(ghost);
@@ -611,6 +664,10 @@ fn log_robot(
         joints.extend([f(a), f(e)]);
     }
     joints.push(screen(s.x[0], s.x[1]));
+    let outline = robot.outline(&s.x);
+    if !outline.is_empty() {
+        strips.push(outline.iter().map(|p| f(*p)).collect());
+    }
     rec.log(
         format!("world/{model}/links"),
         &rerun::LineStrips2D::new(strips)
@@ -624,11 +681,25 @@ fn log_robot(
             .with_colors([colour])
             .with_radii([width + 0.002])
             .with_draw_order(order + 1.0),
-    )
+    )?;
+    if D > 2 {
+        // The platform's x axis, as long as its characteristic length.
+        let l = robot.task_scale()[D - 1] as f32;
+        let (sn, cs) = (s.x[D - 1] as f32).sin_cos();
+        rec.log(
+            format!("world/{model}/heading"),
+            &rerun::Arrows2D::from_vectors([[l * cs, -l * sn]])
+                .with_origins([screen(s.x[0], s.x[1])])
+                .with_colors([colour])
+                .with_radii([0.0012])
+                .with_draw_order(order + 2.0),
+        )?;
+    }
+    Ok(())
 }
 
 /// The time series of one sample under `plots/`.
-fn log_scalars(rec: &rerun::RecordingStream, model: &str, s: &Sample) -> Logged {
+fn log_scalars<const D: usize>(rec: &rerun::RecordingStream, model: &str, s: &Sample<D>) -> Logged {
     let (ex, ey) = (s.x_d[0] - s.x[0], s.x_d[1] - s.x[1]);
     let mut series = vec![
         (format!("error/{model}/x"), ex),
@@ -640,6 +711,12 @@ fn log_scalars(rec: &rerun::RecordingStream, model: &str, s: &Sample) -> Logged 
         (format!("cond_s/{model}"), s.cond_s),
         (format!("internal_force/{model}"), s.internal_force),
     ];
+    if D > 2 {
+        let k = D - 1;
+        series.push((format!("orientation/{model}/psi"), s.x[k]));
+        series.push((format!("orientation/{model}/psi_error"), s.x_d[k] - s.x[k]));
+        series.push(("orientation/psi_d".to_string(), s.x_d[k]));
+    }
     for (i, t) in s.tau.iter().enumerate() {
         series.push((format!("torque/{model}/tau_{}", i + 1), *t));
     }

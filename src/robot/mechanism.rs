@@ -156,6 +156,12 @@ pub trait Mechanism<const D: usize>:
         xr: (&SVector<f64, D>, &SVector<f64, D>),
     ) -> EndEffectorList<SVector<f64, D>>;
 
+    /// The end effector's outline at `x`, a closed polygon to draw (a platform through its
+    /// attachment points); empty for a point.
+    fn outline(&self, _x: &SVector<f64, D>) -> Vec<Vector2<f64>> {
+        Vec::new()
+    }
+
     /// Number of branches N (= number of actuators m).
     fn n(&self) -> usize {
         self.branches().len()

@@ -1,27 +1,26 @@
-//! Engine against analytic model: the numbers that say whether the engine can be trusted.
+//! Engine against analytic model: the numbers that say whether the engine can be trusted, for
+//! every kind of robot.
 
 use crate::control::ControlLoop;
-use crate::engine::BasePose;
-use crate::robot::Robot;
+use crate::engine::{BasePose, EngineRobot};
 use crate::runner::{
     AnalyticSim, EngineConfig, EngineSim, Fault, SetupError, Simulation, Stop, Trace,
 };
-use nalgebra::Vector2;
+use nalgebra::SVector;
 use serde::Serialize;
 
 /// Runs the engine (at `base`, with `config`) and the analytic model (RK4 at the same step and
 /// control period) for `duration` s from `(x0, xdot0)`, each under a fresh controller from
 /// `make`, both sampled every 10 ms (every step when dt exceeds that): the two traces
 /// [`compare_traces`] takes. Either run's fault is the error.
-pub fn run_both_models(
-    robot: &Robot,
-    make: &dyn Fn() -> ControlLoop,
-    x0: Vector2<f64>,
-    xdot0: Vector2<f64>,
+pub fn run_both_models<R: EngineRobot<D>, const D: usize>(
+    robot: &R,
+    make: &dyn Fn() -> ControlLoop<R, D>,
+    (x0, xdot0): (SVector<f64, D>, SVector<f64, D>),
     base: BasePose,
     config: EngineConfig,
     duration: f64,
-) -> Result<(Trace, Trace), AgreementError> {
+) -> Result<(Trace<D>, Trace<D>), AgreementError> {
     let every = if config.dt >= 1e-2 {
         1
     } else {
@@ -42,7 +41,9 @@ pub fn run_both_models(
 }
 
 /// The trace of a run that reached its end.
-fn finished(outcome: crate::runner::RunOutcome) -> Result<Trace, AgreementError> {
+fn finished<const D: usize>(
+    outcome: crate::runner::RunOutcome<Trace<D>>,
+) -> Result<Trace<D>, AgreementError> {
     match outcome.stop {
         Stop::Finished => Ok(outcome.trace),
         Stop::Fault(f) => Err(AgreementError::Fault(f)),
@@ -71,10 +72,12 @@ pub enum AgreementError {
 /// Differences between two runs sampled at the same times.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Agreement {
-    /// Largest `|X_engine - X_analytic|`, m.
+    /// Largest `|X_engine - X_analytic|` of the position (a platform's origin), m.
     pub max_dx_m: f64,
     /// RMS of `|dX|`, m.
     pub rms_dx_m: f64,
+    /// Largest difference of a platform's orientation, rad (none for a point robot).
+    pub max_dpsi_rad: Option<f64>,
     /// Largest joint-angle difference, rad.
     pub max_dq_rad: f64,
     /// Largest active-torque difference, N m.
@@ -87,7 +90,7 @@ pub struct Agreement {
 
 /// Compares two traces sample by sample, over the samples recorded at the same times (within
 /// 1e-9 s) from the start; they stop being compared where the times part.
-pub fn compare_traces(engine: &Trace, analytic: &Trace) -> Agreement {
+pub fn compare_traces<const D: usize>(engine: &Trace<D>, analytic: &Trace<D>) -> Agreement {
     let n = engine
         .samples
         .iter()
@@ -96,10 +99,14 @@ pub fn compare_traces(engine: &Trace, analytic: &Trace) -> Agreement {
         .count();
     let (mut max_dx, mut sum2, mut max_dq, mut max_dtau, mut gap) =
         (0.0f64, 0.0, 0.0f64, 0.0f64, 0.0f64);
+    let mut max_dpsi = (D > 2).then_some(0.0f64);
     for (e, a) in engine.samples.iter().zip(&analytic.samples).take(n) {
         let dx = (e.x[0] - a.x[0]).hypot(e.x[1] - a.x[1]);
         max_dx = max_dx.max(dx);
         sum2 += dx * dx;
+        if let Some(m) = max_dpsi.as_mut() {
+            *m = m.max((e.x[D - 1] - a.x[D - 1]).abs());
+        }
         for (qe, qa) in e.q.iter().zip(&a.q) {
             max_dq = max_dq.max((qe - qa).abs());
         }
@@ -111,6 +118,7 @@ pub fn compare_traces(engine: &Trace, analytic: &Trace) -> Agreement {
     Agreement {
         max_dx_m: max_dx,
         rms_dx_m: if n > 0 { (sum2 / n as f64).sqrt() } else { 0.0 },
+        max_dpsi_rad: max_dpsi,
         max_dq_rad: max_dq,
         max_dtau_nm: max_dtau,
         max_loop_gap_m: gap,

@@ -5,10 +5,9 @@
 
 use super::{AgreementError, compare_traces, run_both_models};
 use crate::control::ControlLoop;
-use crate::engine::BasePose;
-use crate::robot::Robot;
+use crate::engine::{BasePose, EngineRobot};
 use crate::runner::EngineConfig;
-use nalgebra::Vector2;
+use nalgebra::SVector;
 use serde::Serialize;
 
 /// The agreement at one physics step.
@@ -36,11 +35,10 @@ pub struct ConvergenceStudy {
 /// Runs the study: for every `dt`, `duration` s of both models from `(x0, xdot0)`, each with a
 /// fresh controller from `make`, sampled every 10 ms. The analytic model uses the same `dt`
 /// (its RK4 error is orders of magnitude below the engine's).
-pub fn convergence_study(
-    robot: &Robot,
-    make: &dyn Fn() -> ControlLoop,
-    x0: Vector2<f64>,
-    xdot0: Vector2<f64>,
+pub fn convergence_study<R: EngineRobot<D>, const D: usize>(
+    robot: &R,
+    make: &dyn Fn() -> ControlLoop<R, D>,
+    state: (SVector<f64, D>, SVector<f64, D>),
     dts: &[f64],
     solver_iterations: usize,
     duration: f64,
@@ -56,8 +54,7 @@ pub fn convergence_study(
         let (te, ta) = run_both_models(
             robot,
             make,
-            x0,
-            xdot0,
+            state,
             BasePose::default(),
             config,
             duration,
