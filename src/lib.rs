@@ -34,16 +34,19 @@ pub mod engine;
 pub mod model;
 /// The benchmark workloads (feature `bench`, for `benches/` and `examples/bench_report.rs`
 /// only: not part of the library's API).
-// TRANSITION #[cfg(feature = "bench")]
-// TRANSITION pub mod perf;
+#[cfg(feature = "bench")]
+#[doc(hidden)]
+pub mod perf;
 pub mod record;
 pub mod robot;
 pub mod runner;
-// TRANSITION pub mod scene;
-// TRANSITION #[cfg(feature = "sweep")]
-// TRANSITION pub mod suite;
-// TRANSITION #[cfg(feature = "sweep")]
-// TRANSITION pub mod sweep;
+pub mod scene;
+#[cfg(feature = "sweep")]
+#[cfg_attr(docsrs, doc(cfg(feature = "sweep")))]
+pub mod suite;
+#[cfg(feature = "sweep")]
+#[cfg_attr(docsrs, doc(cfg(feature = "sweep")))]
+pub mod sweep;
 pub mod verify;
 
 /// What this library was built from and with, for the metadata of recordings and sweeps: every

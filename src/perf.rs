@@ -1,10 +1,12 @@
 //! The workloads behind the speed targets, shared by the criterion benches (`benches/steps.rs`)
 //! and the ratio report (`examples/bench_report.rs`), so both time exactly the same code.
 //!
-//! Every workload comes from the paper's scene (Table I robot, neural PD of eqs. 18 and 20,
-//! dt = 1 ms, 4 solver iterations); the robot-alone workloads take its robot without the
-//! controller (see [`Workload`]). A [`Runner`] times `n` calls and rebuilds its simulation every
-//! [`RESET_EVERY`] calls outside the timed region, so the state stays near the scene's.
+//! Every point-robot workload comes from the paper's scene (Table I robot, neural PD of eqs. 18
+//! and 20, dt = 1 ms, 4 solver iterations), every platform workload from the 4-RRR's
+//! (`scenes/platform/four_rrr.toml`: the same law in `X = (x, y, psi)`); the robot-alone
+//! workloads take the robot without the controller (see [`Workload`]). A [`Runner`] times `n`
+//! calls and rebuilds its simulation every [`RESET_EVERY`] calls outside the timed region, so
+//! the state stays near the scene's.
 
 use crate::control::{
     ComputedTorque, ControlLoop, Controller, GainRule, JointTrig, Observation, SlotineLi,
@@ -12,15 +14,18 @@ use crate::control::{
 };
 use crate::model::{OpenLoop, Resolution, Rk4, forward_dynamics};
 use crate::robot::ActuationJacobian;
-use crate::robot::{Configuration, Robot};
+use crate::robot::{Configuration, Mechanism, PlatformRobot, Robot};
 use crate::runner::{AnalyticSim, Fault, Simulation};
 use crate::runner::{EngineSim, SetupError};
-use crate::scene::{Prepared, SceneError, parse};
-use nalgebra::Vector2;
+use crate::scene::{Prepared, SceneError, SceneRobot, parse_as};
+use nalgebra::{SVector, Vector2};
 use std::time::{Duration, Instant};
 
 /// The shipped paper scene, compiled in.
 pub const PAPER_SCENE: &str = include_str!("../scenes/paper.toml");
+
+/// The shipped 4-RRR scene, compiled in.
+pub const FOUR_RRR_SCENE: &str = include_str!("../scenes/platform/four_rrr.toml");
 
 /// Calls between two rebuilds of a workload's simulation (2 s of simulated time).
 pub const RESET_EVERY: u64 = 2000;
@@ -77,11 +82,18 @@ pub enum Workload {
     /// One resolution with torque limits and a one-sided preload
     /// ([`crate::model::Resolution::solve`]), the limits active.
     RedundancyLimited,
+    /// [`Workload::AnalyticRk4Step`] of the 4-RRR platform robot alone.
+    PlatformRk4Step,
+    /// [`Workload::NeuralPdEval`] of the 4-RRR's neural PD (diagonal network of 8 neurons
+    /// over its 8 joint angles).
+    PlatformNpdEval,
+    /// [`Workload::EngineStep`] of the 4-RRR under its neural PD.
+    PlatformEngineStep,
 }
 
 impl Workload {
     /// Every workload, in report order.
-    pub const ALL: [Workload; 16] = [
+    pub const ALL: [Workload; 19] = [
         Workload::AnalyticRk4Step,
         Workload::AnalyticSimStep,
         Workload::AnalyticClosedLoopStep,
@@ -98,6 +110,9 @@ impl Workload {
         Workload::SlotineLiEval,
         Workload::RedundancyMinNorm,
         Workload::RedundancyLimited,
+        Workload::PlatformRk4Step,
+        Workload::PlatformNpdEval,
+        Workload::PlatformEngineStep,
     ];
 
     /// Short name (criterion id, report row).
@@ -119,7 +134,18 @@ impl Workload {
             Workload::SlotineLiEval => "slotine_li_eval",
             Workload::RedundancyMinNorm => "redundancy_min_norm",
             Workload::RedundancyLimited => "redundancy_limited",
+            Workload::PlatformRk4Step => "platform_rk4_step",
+            Workload::PlatformNpdEval => "platform_npd_eval",
+            Workload::PlatformEngineStep => "platform_engine_step",
         }
+    }
+
+    /// Whether it runs the 4-RRR platform robot.
+    pub fn platform(self) -> bool {
+        matches!(
+            self,
+            Workload::PlatformRk4Step | Workload::PlatformNpdEval | Workload::PlatformEngineStep
+        )
     }
 }
 
@@ -173,15 +199,27 @@ fn realistic(p: &Prepared) -> Result<Prepared, PerfError> {
     let mut scene = p.scene().clone();
     scene.sensing = Some(extra.sensing);
     scene.actuation = Some(extra.actuation);
-    Ok(Prepared::new(scene)?)
+    Ok(Prepared::<Robot, 2>::new(scene)?)
 }
 
 enum State {
     OpenLoop {
-        robot: Robot,
+        system: Box<OpenLoop<Robot, 2>>,
         y: [f64; 4],
         rk: Rk4,
     },
+    PlatformOpenLoop {
+        system: Box<OpenLoop<PlatformRobot, 3>>,
+        y: [f64; 6],
+        rk: Rk4,
+    },
+    PlatformController {
+        control: Box<ControlLoop<PlatformRobot, 3>>,
+        x: SVector<f64, 3>,
+        q: Configuration,
+        trig: Box<JointTrig>,
+    },
+    PlatformEngine(Box<EngineSim<PlatformRobot, 3>>),
     Analytic(Box<AnalyticSim>),
     Forward {
         robot: Robot,
@@ -212,35 +250,45 @@ enum State {
 pub struct Runner {
     workload: Workload,
     prepared: Prepared,
+    platform: Prepared<PlatformRobot, 3>,
     state: State,
     calls: u64,
 }
 
 impl Runner {
-    /// Builds the workload from the paper scene.
+    /// Builds the workload from the paper scene (a platform workload from the 4-RRR's).
     pub fn new(workload: Workload) -> Result<Self, PerfError> {
-        let prepared = parse(PAPER_SCENE, "scenes/paper.toml")?;
-        let state = Self::fresh(workload, &prepared)?;
+        let prepared = parse_as(PAPER_SCENE, "scenes/paper.toml")?;
+        let platform = parse_as(FOUR_RRR_SCENE, "scenes/platform/four_rrr.toml")?;
+        let state = Self::fresh(workload, &prepared, &platform)?;
         Ok(Self {
             workload,
             prepared,
+            platform,
             state,
             calls: 0,
         })
     }
 
-    fn fresh(workload: Workload, p: &Prepared) -> Result<State, PerfError> {
+    fn fresh(
+        workload: Workload,
+        p: &Prepared,
+        platform: &Prepared<PlatformRobot, 3>,
+    ) -> Result<State, PerfError> {
+        if workload.platform() {
+            return platform_state(workload, platform);
+        }
         Ok(match workload {
             Workload::AnalyticRk4Step => {
-                let robot = p.robot().clone().with_gravity([0.0, 0.0])?;
+                let robot = p.robot().with_gravity([0.0, 0.0])?;
                 State::OpenLoop {
-                    robot,
+                    system: Box::new(OpenLoop::new(robot, &[0.0; 3])),
                     y: [p.x0()[0], p.x0()[1], 0.0, 0.0],
                     rk: Rk4::new(4),
                 }
             }
             Workload::AnalyticSimStep => {
-                let robot = p.robot().clone().with_gravity([0.0, 0.0])?;
+                let robot = p.robot().with_gravity([0.0, 0.0])?;
                 let hold = Controller::fixed(ZeroTorque::new(robot.n()));
                 let control = ControlLoop::new(hold, p.target().clone(), None)?;
                 let dt = p.scene().simulation.dt;
@@ -283,6 +331,7 @@ impl Runner {
             Workload::RedundancyMinNorm | Workload::RedundancyLimited => {
                 resolve_state(workload, p)?
             }
+            _ => return platform_state(workload, platform),
         })
     }
 
@@ -297,7 +346,7 @@ impl Runner {
         let mut left = n;
         while left > 0 {
             if self.calls >= RESET_EVERY {
-                self.state = Self::fresh(self.workload, &self.prepared)?;
+                self.state = Self::fresh(self.workload, &self.prepared, &self.platform)?;
                 self.calls = 0;
             }
             let batch = left.min(RESET_EVERY - self.calls);
@@ -312,10 +361,28 @@ impl Runner {
         let dt = self.prepared.scene().simulation.dt;
         let start = Instant::now();
         match (&mut self.state, self.workload) {
-            (State::OpenLoop { robot, y, rk }, _) => {
-                let mut system = OpenLoop::new(robot, &[0.0; 3]);
+            (State::OpenLoop { system, y, rk }, _) => {
                 for k in 0..n {
-                    rk.step(&mut system, k as f64 * dt, y, dt)?;
+                    rk.step(&mut **system, k as f64 * dt, y, dt)?;
+                }
+            }
+            (State::PlatformOpenLoop { system, y, rk }, _) => {
+                for k in 0..n {
+                    rk.step(&mut **system, k as f64 * dt, y, dt)?;
+                }
+            }
+            (
+                State::PlatformController {
+                    control,
+                    x,
+                    q,
+                    trig,
+                },
+                _,
+            ) => controller_steps(control, *x, q, Some(trig), n, dt)?,
+            (State::PlatformEngine(sim), _) => {
+                for _ in 0..n {
+                    sim.step()?;
                 }
             }
             (State::Analytic(sim), _) => {
@@ -377,10 +444,38 @@ impl Runner {
     }
 }
 
+/// A platform workload of the 4-RRR's scene.
+fn platform_state(
+    workload: Workload,
+    p: &Prepared<PlatformRobot, 3>,
+) -> Result<State, PerfError> {
+    Ok(match workload {
+        Workload::PlatformRk4Step => {
+            let robot = p.robot().with_gravity([0.0, 0.0])?;
+            let x0 = p.x0();
+            State::PlatformOpenLoop {
+                system: Box::new(OpenLoop::new(robot, &[0.0; 4])),
+                y: [x0[0], x0[1], x0[2], 0.0, 0.0, 0.0],
+                rk: Rk4::new(6),
+            }
+        }
+        Workload::PlatformNpdEval => {
+            let q = p.robot().ik(&p.x0())?;
+            State::PlatformController {
+                control: Box::new(p.controller()?),
+                x: p.x0(),
+                q,
+                trig: Box::new(JointTrig::of(&q)),
+            }
+        }
+        _ => State::PlatformEngine(Box::new(p.engine()?)),
+    })
+}
+
 /// `n` control samples of `control` at a fixed state, each with its drives and Euler step.
-fn controller_steps(
-    control: &mut ControlLoop,
-    x: Vector2<f64>,
+fn controller_steps<R: SceneRobot<D>, const D: usize>(
+    control: &mut ControlLoop<R, D>,
+    x: SVector<f64, D>,
     q: &Configuration,
     trig: Option<&JointTrig>,
     n: u64,
@@ -388,9 +483,10 @@ fn controller_steps(
 ) -> Result<(), PerfError> {
     let mut qdot = *q;
     qdot.as_mut_slice().iter_mut().for_each(|v| *v = 0.01);
+    let xdot = SVector::<f64, D>::from_fn(|i, _| [0.01, -0.02, 0.03][i % 3]);
     for k in 0..n {
         let t = k as f64 * dt;
-        let state = (*std::hint::black_box(&x), Vector2::new(0.01, -0.02));
+        let state = (*std::hint::black_box(&x), xdot);
         let obs = Observation::new(t, state, (*q, qdot), control.target().reference(t));
         let obs = match trig {
             Some(trig) => obs.with_trig(*trig),
@@ -487,7 +583,7 @@ fn engine_variant(workload: Workload, p: &Prepared) -> Result<EngineSim, PerfErr
         Workload::EngineStepImpulse => sim.joints = crate::engine::JointModel::Impulse,
         _ => {}
     }
-    Ok(Prepared::new(scene)?.engine()?)
+    Ok(Prepared::<Robot, 2>::new(scene)?.engine()?)
 }
 
 /// The plugin alone: `n` of its steps, the physics step inside each taken off the clock.

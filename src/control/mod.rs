@@ -27,7 +27,6 @@ pub use baselines::{JointPd, PdGravity, ZeroTorque};
 pub use computed_torque::ComputedTorque;
 pub use control_loop::{ControlLoop, Preload, SaturationStats, TorqueLimits};
 pub use drives::DriveModel;
-pub(crate) use drives::Drives;
 pub(crate) use gains::finite_positive;
 pub use gains::{GainError, GainProblem};
 pub use model_based::GainRule;

@@ -1,12 +1,13 @@
-//! From a parsed [`Scene`] to runnable pieces. The checks themselves live in the library's
-//! constructors (robot, target, gains, runners); here they are called once and their errors
-//! given the scene's field paths.
+//! From a parsed [`Scene`] to runnable pieces, for every kind of robot ([`SceneRobot`]). The
+//! checks themselves live in the library's constructors (robot, target, gains, runners); here
+//! they are called once and their errors given the scene's field paths.
 
+use super::robots::SceneRobot;
 use super::spec::*;
-use crate::control::{ControlError, Target, TargetError, TargetPoint};
-use crate::robot::{ModelError, Robot, RobotDescription, STANDARD_GRAVITY};
+use crate::control::{ControlError, Heading, Target, TargetError, TargetPoint, Trajectory};
+use crate::robot::{Mechanism, ModelError, Robot, RobotKind};
 use crate::runner::{ControlSampling, SetupError};
-use nalgebra::Vector2;
+use nalgebra::{SVector, Vector2};
 use thiserror::Error;
 
 /// The longest run a scene may ask for, in steps (about four months at dt = 1 ms).
@@ -101,17 +102,17 @@ pub(super) fn setup_error(e: SetupError) -> SceneError {
     }
 }
 
-/// A validated scene, ready to run: only [`Prepared::new`] (and the loaders built on it) make
-/// one, so every value in it has been checked. Change a scene by editing its [`Scene`] and
-/// preparing it again.
+/// A validated scene of a robot of kind `R` (task coordinates of dimension `D`), ready to run:
+/// only [`Prepared::new`] (and the loaders built on it) make one, so every value in it has been
+/// checked. Change a scene by editing its [`Scene`] and preparing it again.
 #[derive(Debug, Clone)]
-pub struct Prepared {
+pub struct Prepared<R = Robot, const D: usize = 2> {
     pub(super) scene: Scene,
-    pub(super) robot: Robot,
-    pub(super) estimated: Robot,
-    pub(super) target: Target,
-    pub(super) x0: Vector2<f64>,
-    pub(super) xdot0: Vector2<f64>,
+    pub(super) robot: R,
+    pub(super) estimated: R,
+    pub(super) target: Target<D>,
+    pub(super) x0: SVector<f64, D>,
+    pub(super) xdot0: SVector<f64, D>,
     pub(super) substeps: usize,
     pub(super) warnings: Vec<String>,
     origin: Origin,
@@ -129,43 +130,76 @@ pub(super) fn positive(v: f64, path: &str, allow_zero: bool) -> Result<f64, Scen
     crate::control::finite_positive(v, allow_zero).map_err(|p| field(path, p.to_string()))
 }
 
-impl Prepared {
-    /// Checks everything that can be checked before a run.
+/// What the task coordinates of `kind` are, for messages: `[x, y] (m)` or `[x, y, psi] (m, m,
+/// rad)`.
+pub(super) fn coordinates_of(kind: RobotKind) -> String {
+    let c = kind.coordinates();
+    let names: Vec<&str> = c.iter().map(|(n, _)| *n).collect();
+    let units: Vec<&str> = c.iter().map(|(_, u)| *u).collect();
+    format!("[{}] ({})", names.join(", "), units.join(", "))
+}
+
+/// `v` as the task coordinates of a robot of `kind` (`D` of them, finite), or the error at
+/// `path` saying how many it needs.
+pub(super) fn task_vector<const D: usize>(
+    v: &[f64],
+    path: &str,
+    kind: RobotKind,
+) -> Result<SVector<f64, D>, SceneError> {
+    if v.len() != D {
+        return Err(field(
+            path,
+            format!(
+                "a {kind} robot's task coordinates are {} values {}, got {}",
+                D,
+                coordinates_of(kind),
+                v.len()
+            ),
+        ));
+    }
+    if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+        return Err(field(path, format!("values must be finite, got {bad}")));
+    }
+    Ok(SVector::from_column_slice(v))
+}
+
+impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
+    /// Checks everything that can be checked before a run; `scene` must describe a robot of
+    /// kind `R`.
     pub fn new(scene: Scene) -> Result<Self, SceneError> {
-        let robot = true_robot(&scene.robot)?;
-        let estimated = estimate(&robot, scene.estimate.as_ref())?;
-        let x0 = Vector2::from(scene.initial.x);
-        let xdot0 = Vector2::from(scene.initial.xdot);
-        if !(x0.iter().chain(xdot0.iter()).all(|v| v.is_finite())) {
-            return Err(field("initial", "values must be finite"));
+        let kind = super::robots::kind_of(&scene.robot)?;
+        if kind != R::KIND {
+            return Err(field(
+                "robot",
+                format!("describes a {kind} robot, not a {} robot", R::KIND),
+            ));
         }
-        let check = PointCheck {
+        let robot = R::from_spec(&scene.robot)?;
+        let estimated = match &scene.estimate {
+            Some(e) => robot.estimate(e)?,
+            None => robot.clone(),
+        };
+        let x0 = task_vector::<D>(&scene.initial.x, "initial.x", kind)?;
+        let xdot0 = match &scene.initial.xdot {
+            Some(v) => task_vector::<D>(v, "initial.xdot", kind)?,
+            None => SVector::zeros(),
+        };
+        if D > 2 {
+            radians("initial.x", x0[D - 1])?;
+        }
+        let check = PointCheck::<R, D> {
             robot: &robot,
             estimated: &estimated,
             monitor: crate::runner::FaultMonitor::new(scene.limits).map_err(setup_error)?,
         };
         check.reachable(&x0, "initial.x")?;
-        let target = target(&scene.target)?;
-        for (i, (t, x)) in target.points().iter().enumerate() {
-            let path = match (&scene.target.x, &scene.target.path) {
-                (Some(_), _) => "target.x".to_string(),
-                (None, Some(_)) => format!(
-                    "target.path (at t = {t:.3} s, X_d = ({:.4}, {:.4}))",
-                    x[0], x[1]
-                ),
-                (None, None) => format!("target.schedule[{i}]"),
-            };
-            check.reachable(x, &path)?;
-            // Only the joint PD turns X_d into joint angles of the estimate; the task-space
-            // laws evaluate S-hat at the measured angles and need no estimated IK.
-            if scene.controller.law == Law::JointPd {
-                check.reachable_estimated(x, &path)?;
-            }
-        }
+        let target = target::<D>(&scene.target, kind)?;
+        check.targets(&target, &scene)?;
         let substeps = check_simulation(&scene.simulation)?;
         crate::runner::Disturbances::new(&scene.disturbance).map_err(setup_error)?;
         positive(scene.metrics.window, "metrics.window", true)?;
         positive(scene.metrics.tube, "metrics.tube", false)?;
+        positive(scene.metrics.angle_tube, "metrics.angle_tube", false)?;
         if scene.sensing.is_some() && scene.simulation.control == ControlSampling::Continuous {
             return Err(field(
                 "simulation.control",
@@ -216,28 +250,32 @@ impl Prepared {
         &self.scene
     }
     /// The true robot.
-    pub fn robot(&self) -> &Robot {
+    pub fn robot(&self) -> &R {
         &self.robot
     }
     /// The controller's kinematics (the truth when the scene has no `[estimate]`).
-    pub fn estimated(&self) -> &Robot {
+    pub fn estimated(&self) -> &R {
         &self.estimated
     }
     /// The desired motion.
-    pub fn target(&self) -> &Target {
+    pub fn target(&self) -> &Target<D> {
         &self.target
     }
-    /// `X(t0)`, m.
-    pub fn x0(&self) -> Vector2<f64> {
+    /// `X(t0)`, m (rad).
+    pub fn x0(&self) -> SVector<f64, D> {
         self.x0
     }
-    /// `X'(t0)`, m/s.
-    pub fn xdot0(&self) -> Vector2<f64> {
+    /// `X'(t0)`, m/s (rad/s).
+    pub fn xdot0(&self) -> SVector<f64, D> {
         self.xdot0
     }
     /// Physics steps per control period.
     pub fn substeps(&self) -> usize {
         self.substeps
+    }
+    /// The control period, s (`simulation.control_period`, default the step).
+    pub fn control_period(&self) -> f64 {
+        self.scene.simulation.dt * self.substeps as f64
     }
     /// Non-fatal findings (eq. 21 violated, ...).
     pub fn warnings(&self) -> &[String] {
@@ -270,19 +308,19 @@ impl Prepared {
 }
 
 /// Reachability and distance to singularity of scene points.
-struct PointCheck<'a> {
-    robot: &'a Robot,
-    estimated: &'a Robot,
+struct PointCheck<'a, R, const D: usize> {
+    robot: &'a R,
+    estimated: &'a R,
     monitor: crate::runner::FaultMonitor,
 }
 
-impl PointCheck<'_> {
-    fn reachable(&self, x: &Vector2<f64>, path: &str) -> Result<(), SceneError> {
+impl<R: Mechanism<D>, const D: usize> PointCheck<'_, R, D> {
+    fn reachable(&self, x: &SVector<f64, D>, path: &str) -> Result<(), SceneError> {
         let q = self
             .robot
             .ik(x)
             .map_err(|e| field(path, format!("unreachable: {e}")))?;
-        let measure = self.robot.singularity(&q);
+        let measure = self.robot.singularity_at(&q, x);
         self.monitor
             .check_singularity(&measure, 0.0)
             .map(|_| ())
@@ -297,7 +335,7 @@ impl PointCheck<'_> {
             })
     }
 
-    fn reachable_estimated(&self, x: &Vector2<f64>, path: &str) -> Result<(), SceneError> {
+    fn reachable_estimated(&self, x: &SVector<f64, D>, path: &str) -> Result<(), SceneError> {
         self.estimated.ik(x).map(|_| ()).map_err(|e| {
             field(
                 path,
@@ -305,9 +343,32 @@ impl PointCheck<'_> {
             )
         })
     }
+
+    /// Every point of the target reachable and away from singularities (in the estimated
+    /// kinematics too for the joint PD, the one law that turns `X_d` into joint angles).
+    fn targets(&self, target: &Target<D>, scene: &Scene) -> Result<(), SceneError> {
+        for (i, (t, x)) in target.points().iter().enumerate() {
+            let path = match (&scene.target.x, &scene.target.path) {
+                (Some(_), _) => "target.x".to_string(),
+                (None, Some(_)) => {
+                    let values: Vec<String> = x.iter().map(|v| format!("{v:.4}")).collect();
+                    format!(
+                        "target.path (at t = {t:.3} s, X_d = ({}))",
+                        values.join(", ")
+                    )
+                }
+                (None, None) => format!("target.schedule[{i}]"),
+            };
+            self.reachable(x, &path)?;
+            if scene.controller.law == Law::JointPd {
+                self.reachable_estimated(x, &path)?;
+            }
+        }
+        Ok(())
+    }
 }
 
-fn target(spec: &TargetSpec) -> Result<Target, SceneError> {
+fn target<const D: usize>(spec: &TargetSpec, kind: RobotKind) -> Result<Target<D>, SceneError> {
     let given = [
         spec.x.is_some(),
         spec.schedule.is_some(),
@@ -320,12 +381,34 @@ fn target(spec: &TargetSpec) -> Result<Target, SceneError> {
         ));
     }
     if let Some(p) = &spec.path {
-        return path_target(p);
+        return path_target(p, kind);
     }
     let (points, path) = match (&spec.x, &spec.schedule) {
-        (Some(x), _) => (vec![TargetPoint { t: 0.0, x: *x }], "target.x"),
-        (None, s) => (s.clone().unwrap_or_default(), "target.schedule"),
+        (Some(x), _) => (
+            vec![TargetPoint {
+                t: 0.0,
+                x: task_vector::<D>(x, "target.x", kind)?,
+            }],
+            "target.x",
+        ),
+        (None, s) => {
+            let points = s
+                .iter()
+                .flatten()
+                .enumerate()
+                .map(|(i, p)| {
+                    let x = task_vector::<D>(&p.x, &format!("target.schedule[{i}].x"), kind)?;
+                    Ok(TargetPoint { t: p.t, x })
+                })
+                .collect::<Result<Vec<_>, SceneError>>()?;
+            (points, "target.schedule")
+        }
     };
+    if D > 2 {
+        for p in &points {
+            radians(path, p.x[D - 1])?;
+        }
+    }
     Target::schedule(&points).map_err(|e| match e {
         TargetError::BadPoint { index, reason } if path == "target.schedule" => {
             field(format!("target.schedule[{index}]"), reason)
@@ -336,8 +419,7 @@ fn target(spec: &TargetSpec) -> Result<Target, SceneError> {
     })
 }
 
-fn path_target(p: &PathSpec) -> Result<Target, SceneError> {
-    use crate::control::Trajectory;
+fn path_target<const D: usize>(p: &PathSpec, kind: RobotKind) -> Result<Target<D>, SceneError> {
     let need = |v: Option<f64>, name: &str| {
         v.ok_or_else(|| {
             field(
@@ -349,8 +431,23 @@ fn path_target(p: &PathSpec) -> Result<Target, SceneError> {
     let point = |v: Option<[f64; 2]>, name: &str| {
         need(v.map(|_| 0.0), name).map(|_| Vector2::from(v.unwrap_or_default()))
     };
-    if let Some(phase) = p.phase {
-        radians("target.path.phase", phase)?;
+    let pose = |v: &Option<Vec<f64>>, name: &str| {
+        need(v.as_ref().map(|_| 0.0), name)
+            .and_then(|_| task_vector::<D>(v.as_deref().unwrap_or_default(), &format!("target.path.{name}"), kind))
+    };
+    for (name, angle) in [("phase", p.phase), ("psi", p.psi), ("psi_amplitude", p.psi_amplitude)] {
+        if let Some(a) = angle {
+            radians(&format!("target.path.{name}"), a)?;
+        }
+    }
+    let turning = p.psi.is_some() || p.psi_amplitude.is_some() || p.psi_period.is_some();
+    if turning && (D < 3 || p.kind == PathKind::MinJerk) {
+        let why = if D < 3 {
+            format!("a {kind} robot has no orientation to turn")
+        } else {
+            "a minimum-jerk move's `from` and `to` hold the orientation".into()
+        };
+        return Err(field("target.path.psi", why));
     }
     let path = match p.kind {
         PathKind::Circle => Trajectory::circle(
@@ -365,21 +462,30 @@ fn path_target(p: &PathSpec) -> Result<Target, SceneError> {
             need(p.period, "period")?,
         ),
         PathKind::MinJerk => Trajectory::min_jerk(
-            point(p.from, "from")?,
-            point(p.to, "to")?,
+            pose(&p.from, "from")?,
+            pose(&p.to, "to")?,
             p.start.unwrap_or(0.0),
             need(p.duration, "duration")?,
         ),
     };
-    let path = path.map_err(|e| match e {
+    let path_error = |e: TargetError| match e {
         TargetError::Trajectory { field: f, reason } => field(format!("target.path.{f}"), reason),
         e => field("target.path", e.to_string()),
-    })?;
+    };
+    let mut path = path.map_err(path_error)?;
+    if D > 2 && p.kind != PathKind::MinJerk {
+        let heading = Heading {
+            psi0: p.psi.unwrap_or(0.0),
+            amplitude: p.psi_amplitude.unwrap_or(0.0),
+            period: p.psi_period.or(p.period).unwrap_or(1.0),
+        };
+        path = path.with_heading(heading).map_err(path_error)?;
+    }
     Ok(Target::path(path))
 }
 
 /// An angle within one turn either way, rad: a larger one is almost surely in degrees.
-fn radians(path: &str, angle: f64) -> Result<(), SceneError> {
+pub(super) fn radians(path: &str, angle: f64) -> Result<(), SceneError> {
     if angle.abs() > std::f64::consts::TAU {
         return Err(field(
             path,
@@ -444,7 +550,8 @@ fn resolves_under_working_directory(p: &std::path::Path) -> bool {
 fn check_simulation(sim: &SimulationSpec) -> Result<usize, SceneError> {
     positive(sim.dt, "simulation.dt", false)?;
     positive(sim.duration, "simulation.duration", false)?;
-    positive(sim.control_period, "simulation.control_period", false)?;
+    let control_period = sim.control_period.unwrap_or(sim.dt);
+    positive(control_period, "simulation.control_period", false)?;
     let steps = sim.duration / sim.dt;
     if steps < 1.0 {
         return Err(field(
@@ -483,133 +590,14 @@ fn check_simulation(sim: &SimulationSpec) -> Result<usize, SceneError> {
     if sim.record_every == Some(0) {
         return Err(field("simulation.record_every", "must be at least 1"));
     }
-    let ratio = sim.control_period / sim.dt;
+    let ratio = control_period / sim.dt;
     let substeps = ratio.round();
     if substeps < 1.0 || (ratio - substeps).abs() > 1e-9 * ratio.max(1.0) {
         return Err(field(
             "simulation.control_period",
-            format!(
-                "{} s is not a multiple of dt = {} s",
-                sim.control_period, sim.dt
-            ),
+            format!("{control_period} s is not a multiple of dt = {} s", sim.dt),
         ));
     }
     Ok(substeps as usize)
 }
 
-pub(super) fn true_robot(spec: &RobotSpec) -> Result<Robot, SceneError> {
-    let mut robot = match (&spec.preset, &spec.branches) {
-        (Some(name), None) => Robot::preset(name)
-            .ok_or_else(|| {
-                field(
-                    "robot.preset",
-                    format!(
-                        "unknown preset `{name}` (known: {})",
-                        crate::robot::PRESET_NAMES.join(", ")
-                    ),
-                )
-            })?
-            .into_description(),
-        (None, Some(branches)) => RobotDescription {
-            branches: branches.clone(),
-            gravity: STANDARD_GRAVITY,
-            payload: None,
-            damping: Default::default(),
-        },
-        (Some(_), Some(_)) => {
-            return Err(field(
-                "robot",
-                "give either `preset` or `branches`, not both",
-            ));
-        }
-        (None, None) => return Err(field("robot", "needs `preset` or `branches`")),
-    };
-    if let Some(g) = spec.gravity {
-        robot.gravity = g;
-    }
-    if spec.payload.is_some() {
-        robot.payload = spec.payload.clone();
-    }
-    if let Some(d) = spec.damping {
-        robot.damping = d;
-    }
-    crate::engine::BasePose::new(spec.base_pose.translation, spec.base_pose.angle)
-        .map_err(|_| field("robot.base_pose", "must be finite"))?;
-    radians("robot.base_pose.angle", spec.base_pose.angle)?;
-    Robot::new(robot).map_err(|e| model_error("robot", e))
-}
-
-/// The description the estimate starts from: the truth, or `estimate.branches` with the
-/// payload it assumes.
-fn estimate_base(truth: &Robot, spec: &EstimateSpec) -> Result<RobotDescription, SceneError> {
-    let mut est = truth.description().clone();
-    match &spec.branches {
-        Some(branches) => {
-            est.branches = branches.clone();
-            est.payload = spec.payload.clone();
-            if est.branches.len() != truth.n() {
-                return Err(field(
-                    "estimate.branches",
-                    format!(
-                        "needs {} branches like the robot, got {}",
-                        truth.n(),
-                        est.branches.len()
-                    ),
-                ));
-            }
-            Ok(est)
-        }
-        None if spec.payload.is_some() => {
-            Err(field("estimate.payload", "only with `estimate.branches`"))
-        }
-        None => Ok(est),
-    }
-}
-
-pub(super) fn estimate(truth: &Robot, spec: Option<&EstimateSpec>) -> Result<Robot, SceneError> {
-    let Some(spec) = spec else {
-        return Ok(truth.clone());
-    };
-    let mut est = estimate_base(truth, spec)?;
-    if let Some(e) = spec.relative_error {
-        if !(e.is_finite() && e > -1.0 && e <= 1.0) {
-            return Err(field(
-                "estimate.relative_error",
-                format!("must be a fraction in (-1, 1] (0.1 is 10 %), got {e}"),
-            ));
-        }
-        for br in &mut est.branches {
-            br.a *= 1.0 + e;
-            br.b *= 1.0 + e;
-            br.a_c *= 1.0 + e;
-            br.b_c *= 1.0 + e;
-        }
-    }
-    let n = est.branches.len();
-    if let Some(l) = &spec.lengths {
-        if l.len() != n {
-            return Err(field(
-                "estimate.lengths",
-                format!("needs {n} entries, got {}", l.len()),
-            ));
-        }
-        for (br, [a, b]) in est.branches.iter_mut().zip(l) {
-            br.a_c *= a / br.a;
-            br.b_c *= b / br.b;
-            br.a = *a;
-            br.b = *b;
-        }
-    }
-    if let Some(bases) = &spec.bases {
-        if bases.len() != n {
-            return Err(field(
-                "estimate.bases",
-                format!("needs {n} entries, got {}", bases.len()),
-            ));
-        }
-        for (br, p) in est.branches.iter_mut().zip(bases) {
-            br.base = *p;
-        }
-    }
-    Robot::new(est).map_err(|e| model_error("estimate", e))
-}

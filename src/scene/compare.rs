@@ -1,23 +1,25 @@
 //! The engine against the analytic model on one scene, from the same state under the same law:
 //! what `parallel-npd compare` reports, for any front end.
 
+use super::robots::SceneRobot;
 use super::{Prepared, SceneError};
+use crate::robot::Mechanism;
 use crate::runner::{Fault, ModelKind, Observer, RunOutcome, Stop, Trace};
 use crate::verify::{Agreement, compare_traces};
 
 /// Both runs of a scene and how they agree.
 #[derive(Debug, Clone)]
-pub struct Comparison {
+pub struct Comparison<const D: usize = 2> {
     /// The engine's run.
-    pub engine: RunOutcome,
+    pub engine: RunOutcome<Trace<D>>,
     /// The analytic model's run over the time the engine reached (none when the engine run
     /// was interrupted or stopped within its first step).
-    pub analytic: Option<RunOutcome>,
+    pub analytic: Option<RunOutcome<Trace<D>>>,
     /// Their differences at the samples both recorded.
     pub agreement: Agreement,
 }
 
-impl Prepared {
+impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     /// Runs the engine, then the analytic model over the time the engine reached, and compares
     /// them sample by sample. A fault ends a run early and shows in its outcome; an `observer`
     /// stop ends the comparison where it is.
@@ -25,7 +27,7 @@ impl Prepared {
         &self,
         duration: f64,
         observer: &dyn Observer,
-    ) -> Result<Comparison, SceneError> {
+    ) -> Result<Comparison<D>, SceneError> {
         self.check_duration(duration)?;
         let engine = self.run_observed(ModelKind::Engine, duration, observer)?;
         let reached = engine.trace.samples.last().map_or(0.0, |s| s.t);
@@ -46,7 +48,7 @@ impl Prepared {
     }
 }
 
-impl Comparison {
+impl<const D: usize> Comparison<D> {
     /// Whether either run was asked to stop.
     pub fn interrupted(&self) -> bool {
         self.engine.stop.is_interrupted()
@@ -78,10 +80,10 @@ impl Comparison {
     /// Both runs and `X_engine - X_analytic` at their common times in one recording, laid out
     /// for comparison (`plots/difference/{x,y,norm}`).
     #[cfg(feature = "rerun")]
-    pub fn record(
+    pub fn record<R: Mechanism<D>>(
         &self,
         target: &crate::record::RecordingTarget,
-        robot: &crate::robot::Robot,
+        robot: &R,
     ) -> Result<(), crate::record::RecordError> {
         use crate::record::{RecordingTarget, RerunStream};
         if let RecordingTarget::File(f) = target

@@ -2,6 +2,7 @@
 
 use super::build::{control_error, field, positive};
 use super::registry::build_registered;
+use super::robots::SceneRobot;
 use super::spec::*;
 use super::{LawContext, Prepared, SceneError, registered_laws};
 use crate::analysis::Theorem4Report;
@@ -12,7 +13,7 @@ use crate::control::{
 };
 use crate::model::Resolution;
 use crate::runner::Trace;
-use nalgebra::{DMatrix, DVector, Matrix2, Vector2};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 /// A diagonal gain of `n` entries (one number for all, or the list), or an error at `path`.
 pub(super) fn diag(d: &Diagonal, n: usize, path: &str) -> Result<Vec<f64>, SceneError> {
@@ -30,14 +31,16 @@ fn diag_matrix(d: &Diagonal, n: usize, path: &str) -> Result<DMatrix<f64>, Scene
     )?)))
 }
 
-fn diag_kp(d: &Diagonal) -> Result<Matrix2<f64>, SceneError> {
-    let kp = diag(d, 2, "controller.kp")?;
-    Ok(Matrix2::new(kp[0], 0.0, 0.0, kp[1]))
+/// `Kp` of `controller.kp`: one entry per task coordinate (N/m, and N m/rad on a platform's
+/// orientation), or one for all.
+fn diag_kp<const D: usize>(d: &Diagonal) -> Result<SMatrix<f64, D, D>, SceneError> {
+    let kp = diag(d, D, "controller.kp")?;
+    Ok(SMatrix::from_diagonal(&SVector::from_column_slice(&kp)))
 }
 
 /// The law of a scene with its torque limits.
-struct LawParts {
-    controller: Controller,
+struct LawParts<const D: usize> {
+    controller: Controller<D>,
     limits: Option<TorqueLimits>,
 }
 
@@ -109,7 +112,7 @@ fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
     }
 }
 
-impl Prepared {
+impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     fn limits_of(&self, d: &Option<Diagonal>) -> Result<Option<TorqueLimits>, SceneError> {
         let Some(d) = d else { return Ok(None) };
         let v = diag(d, self.robot.n(), "controller.torque_limit")?;
@@ -123,7 +126,9 @@ impl Prepared {
 
     /// The neural PD gains, network and the constant `c` of eq. (21), if the scene uses that
     /// law.
-    pub fn neural_gains(&self) -> Result<Option<(NeuralPdGains, RbfNetwork, f64)>, SceneError> {
+    pub fn neural_gains(
+        &self,
+    ) -> Result<Option<(NeuralPdGains<D>, RbfNetwork, f64)>, SceneError> {
         let c = &self.scene.controller;
         if c.law != Law::NeuralPd {
             return Ok(None);
@@ -151,7 +156,7 @@ impl Prepared {
         )))
     }
 
-    fn law(&self) -> Result<LawParts, SceneError> {
+    fn law(&self) -> Result<LawParts<D>, SceneError> {
         let c = &self.scene.controller;
         check_unused(c)?;
         let m = self.robot.n();
@@ -193,7 +198,7 @@ impl Prepared {
 
     /// Computed torque, the augmented PD or Slotine-Li on the estimated model, gains by the
     /// one rule (`omega`, `zeta`) at the first reference.
-    fn model_based_law(&self, law: &Law) -> Result<Controller, SceneError> {
+    fn model_based_law(&self, law: &Law) -> Result<Controller<D>, SceneError> {
         let c = &self.scene.controller;
         let rule = GainRule::new(
             *needed(&c.omega, "omega", law)?,
@@ -222,7 +227,7 @@ impl Prepared {
 
     /// How a model-based law distributes its force: within `torque_limit`, with every drive
     /// held to its side of the internal force at `x_d` by `drive_preload`.
-    fn resolution(&self, x_d: &Vector2<f64>) -> Result<Resolution, SceneError> {
+    fn resolution(&self, x_d: &SVector<f64, D>) -> Result<Resolution, SceneError> {
         let c = &self.scene.controller;
         let m = self.robot.n();
         let mut r = Resolution::new(m).map_err(|e| field("controller", e.to_string()))?;
@@ -236,12 +241,12 @@ impl Prepared {
             return Ok(r);
         };
         let at = |e: String| field("controller.drive_preload", e);
-        if m < 3 {
+        if m <= D {
             return Err(at(format!(
-                "needs a redundant robot (m > 2 actuators); this one has {m}"
+                "needs a redundant robot (more than {D} actuators); this one has {m}"
             )));
         }
-        let obs = Observation::of(&self.estimated, 0.0, *x_d, Vector2::zeros(), &self.target)
+        let obs = Observation::of(&self.estimated, 0.0, *x_d, SVector::zeros(), &self.target)
             .map_err(|e| at(format!("at X_d: {e}")))?;
         let s = obs
             .s_matrix(&self.estimated)
@@ -260,13 +265,9 @@ impl Prepared {
     }
 
     /// A law of the process's registry, its parameters read by its own type.
-    fn registered_law(&self, name: &str) -> Result<Controller, SceneError> {
+    fn registered_law(&self, name: &str) -> Result<Controller<D>, SceneError> {
         let c = &self.scene.controller;
-        let at = LawContext::new(
-            &self.estimated,
-            &self.target,
-            self.scene.simulation.control_period,
-        );
+        let at = LawContext::new(&self.estimated, &self.target, self.control_period());
         let empty = LawParams::default();
         let params = c.params.as_ref().unwrap_or(&empty);
         match build_registered(name, params, &at) {
@@ -278,22 +279,26 @@ impl Prepared {
     }
 
     /// A fresh controller loop (each model run gets its own).
-    pub fn controller(&self) -> Result<ControlLoop, SceneError> {
+    pub fn controller(&self) -> Result<ControlLoop<R, D>, SceneError> {
         let law = self.law()?;
         let control = ControlLoop::new(law.controller, self.target.clone(), law.limits)
             .map_err(control_error)?;
         let control = self.with_sensing(control)?;
         let control = self.with_actuation(control)?;
         match self.scene.controller.preload {
-            Some(p) => Preload::new(p, self.estimated.clone())
-                .and_then(|p| control.with_preload(p))
-                .map_err(control_error),
+            Some(p) => {
+                // The internal force at the first target fixes the preload's direction.
+                let at = self.target.reference(0.0).x;
+                Preload::new(p, self.estimated.clone(), &at)
+                    .and_then(|p| control.with_preload(p))
+                    .map_err(control_error)
+            }
             None => Ok(control),
         }
     }
 
     /// The control loop with the scene's `[actuation]`.
-    fn with_actuation(&self, control: ControlLoop) -> Result<ControlLoop, SceneError> {
+    fn with_actuation(&self, control: ControlLoop<R, D>) -> Result<ControlLoop<R, D>, SceneError> {
         let Some(a) = &self.scene.actuation else {
             return Ok(control);
         };
@@ -330,27 +335,32 @@ impl Prepared {
         self.scene.controller.law.name()
     }
 
-    /// Theorem 4 at the (first) target, for neural PD scenes.
+    /// Theorem 4 at the targets (the worst of them; a path's sampled points), for neural PD
+    /// scenes.
     pub fn theorem4(&self) -> Result<Option<Theorem4Report>, SceneError> {
         let Some((gains, _, c)) = self.neural_gains()? else {
             return Ok(None);
         };
-        let x_d = self.target.points()[0].1;
-        Theorem4Report::at(&self.robot, &self.estimated, &gains, &x_d, c)
-            .map(Some)
-            .map_err(|e| field("target", e.to_string()))
+        let reports: Vec<Theorem4Report> = self
+            .target
+            .points()
+            .iter()
+            .map(|(_, x_d)| Theorem4Report::at(&self.robot, &self.estimated, &gains, x_d, c))
+            .collect::<Result<_, _>>()
+            .map_err(|e| field("target", e.to_string()))?;
+        Ok(Theorem4Report::worst(&reports))
     }
 
     /// Theorem 4's worst values over the positions a run visited and the targets, for neural
     /// PD scenes: the smallest lower and the largest upper eigenvalues, the largest `k_Delta`.
-    pub fn theorem4_along(&self, trace: &Trace) -> Result<Option<Theorem4Report>, SceneError> {
+    pub fn theorem4_along(&self, trace: &Trace<D>) -> Result<Option<Theorem4Report>, SceneError> {
         let Some((gains, _, c)) = self.neural_gains()? else {
             return Ok(None);
         };
         let positions = trace
             .samples
             .iter()
-            .map(|s| Vector2::from(s.x))
+            .map(|s| s.x)
             .chain(self.target.points().iter().map(|(_, x)| *x));
         let reports: Vec<Theorem4Report> = positions
             .map(|x| Theorem4Report::at(&self.robot, &self.estimated, &gains, &x, c))

@@ -2,43 +2,73 @@
 //! kinematics, the initial state, the target, the controller and its gains, the simulation
 //! settings and the outputs. Unknown fields are rejected; errors name the file and line (syntax,
 //! types) or the field path and the reason (semantics).
+//!
+//! One format for every kind of robot: `[robot]` says which (`kind`, or a preset, or a
+//! `[robot.platform]` table), every other section means the same for all kinds, and task
+//! coordinates are `[x, y]` or a platform's `[x, y, psi]`. The kind is chosen once, where a
+//! scene is read ([`AnyScene`]); everything after is generic ([`Prepared`]).
 
+mod any;
 mod build;
 mod catalog;
 mod compare;
 mod controllers;
 mod outputs;
-pub mod platform;
 mod registry;
+mod robots;
 mod roots;
 mod run;
 mod runs;
 mod sensing;
 mod spec;
 
+pub use any::AnyScene;
 pub use build::{MAX_STEPS, Prepared, SceneError};
 
 pub use catalog::{Kind, Shipped, Source};
 pub use compare::Comparison;
-pub use registry::{LawContext, PlatformLawContext, Registry, RegistryError, registered_laws};
+pub use registry::{
+    GenericLaw, LawContext, Registry, RegistryError, RegistryKind, registered_laws,
+};
+pub use robots::{PLATFORM_PRESETS, SceneRobot, kind_of};
 pub use roots::Roots;
 pub use run::{KEPT_SAMPLES, ModelRun, Run, RunError, RunReport};
+pub use runs::LyapunovEval;
 pub use spec::*;
 
+use crate::robot::RobotKind;
 use std::path::Path;
 
-/// A scene file read but not validated: its values as written, the robots they resolve to
-/// where they do, and why the scene does not build (what `describe` shows of a broken scene).
+/// A scene file read but not validated: its values as written, the kind and robots they
+/// resolve to where they do, and why the scene does not build (what `describe` shows of a
+/// broken scene).
 #[derive(Debug, Clone)]
 pub struct Unchecked {
     /// The file's values.
     pub scene: Scene,
-    /// The true robot, or why `[robot]` does not describe one.
-    pub robot: Result<crate::robot::Robot, SceneError>,
-    /// The controller's estimate, or why `[estimate]` fails (none when the robot fails).
-    pub estimated: Option<Result<crate::robot::Robot, SceneError>>,
+    /// The kind of robot, or why `[robot]` names none.
+    pub kind: Result<RobotKind, SceneError>,
+    /// The true robot's description (JSON), or why `[robot]` does not describe one.
+    pub robot: Result<serde_json::Value, SceneError>,
+    /// The controller's estimate (JSON), or why `[estimate]` fails (none when the robot fails).
+    pub estimated: Option<Result<serde_json::Value, SceneError>>,
     /// Why the whole scene does not build, or none when it does.
     pub error: Option<SceneError>,
+}
+
+/// The true robot and the estimate of a scene of kind `R`, as JSON.
+type Described = (
+    Result<serde_json::Value, SceneError>,
+    Option<Result<serde_json::Value, SceneError>>,
+);
+
+fn described<R: SceneRobot<D>, const D: usize>(scene: &Scene) -> Described {
+    let robot = R::from_spec(&scene.robot);
+    let estimated = robot.as_ref().ok().map(|r| match &scene.estimate {
+        Some(e) => r.estimate(e).map(|e| e.described()),
+        None => Ok(r.described()),
+    });
+    (robot.map(|r| r.described()), estimated)
 }
 
 /// Reads a scene without refusing what does not validate: an error only for a file that cannot
@@ -46,28 +76,51 @@ pub struct Unchecked {
 pub fn read_unchecked(source: &Source) -> Result<Unchecked, SceneError> {
     let name = source.display_name();
     let scene: Scene = parse_toml(&source.read()?, &name)?;
-    let robot = build::true_robot(&scene.robot);
-    let estimated = robot
-        .as_ref()
-        .ok()
-        .map(|r| build::estimate(r, scene.estimate.as_ref()));
-    let error = Prepared::new(scene.clone()).err();
+    let kind = kind_of(&scene.robot);
+    let (robot, estimated) = match &kind {
+        Ok(RobotKind::Platform) => described::<crate::robot::PlatformRobot, 3>(&scene),
+        Ok(_) => described::<crate::robot::Robot, 2>(&scene),
+        Err(e) => (Err(e.clone()), None),
+    };
+    let error = AnyScene::new(scene.clone()).err();
     Ok(Unchecked {
         scene,
+        kind,
         robot,
         estimated,
         error,
     })
 }
 
-/// Reads and validates a scene file.
-pub fn load(path: &Path) -> Result<Prepared, SceneError> {
+/// Reads and validates a scene file of any kind of robot.
+pub fn load(path: &Path) -> Result<AnyScene, SceneError> {
     open(&Source::File(path.to_path_buf()))
 }
 
 /// Reads and validates a scene from a file, a shipped scene or text.
-pub fn open(source: &Source) -> Result<Prepared, SceneError> {
+pub fn open(source: &Source) -> Result<AnyScene, SceneError> {
     parse(&source.read()?, &source.display_name())
+}
+
+/// Reads and validates a scene file that must describe a robot of kind `R`.
+pub fn load_as<R: SceneRobot<D>, const D: usize>(path: &Path) -> Result<Prepared<R, D>, SceneError> {
+    open_as(&Source::File(path.to_path_buf()))
+}
+
+/// Reads and validates a scene that must describe a robot of kind `R`, from a file, a shipped
+/// scene or text.
+pub fn open_as<R: SceneRobot<D>, const D: usize>(
+    source: &Source,
+) -> Result<Prepared<R, D>, SceneError> {
+    parse_as(&source.read()?, &source.display_name())
+}
+
+/// Parses and validates scene text that must describe a robot of kind `R`.
+pub fn parse_as<R: SceneRobot<D>, const D: usize>(
+    text: &str,
+    file: &str,
+) -> Result<Prepared<R, D>, SceneError> {
+    Prepared::<R, D>::new(parse_toml(text, file)?).map(|p| p.with_origin(file, text))
 }
 
 /// The largest scene, sweep or suite file read, bytes: the shipped ones are under 5 KB; a file
@@ -104,8 +157,8 @@ pub(crate) fn read_text(path: &Path) -> Result<String, SceneError> {
 /// Parses and validates scene text; `file` names it in errors. A type error names the field
 /// path and what was expected, at the value's position:
 /// `scene.toml:12:6: controller.kp: expected a number or a list of numbers, found the string "x"`.
-pub fn parse(text: &str, file: &str) -> Result<Prepared, SceneError> {
-    Prepared::new(parse_toml(text, file)?).map(|p| p.with_origin(file, text))
+pub fn parse(text: &str, file: &str) -> Result<AnyScene, SceneError> {
+    AnyScene::new(parse_toml(text, file)?).map(|p| p.with_origin(file, text))
 }
 
 /// Deserializes any TOML file of the crate (scenes, sweeps) with the scene's error style: the
@@ -177,7 +230,7 @@ pub fn printable(message: &str) -> String {
 /// serde's messages in plain words: `invalid type: string "x", expected f64` becomes
 /// `expected a number, found the string "x"`; `invalid length 1, expected an array of length 2`
 /// becomes `expected a list of 2 values, found 1`.
-fn plain(message: &str) -> String {
+pub(crate) fn plain(message: &str) -> String {
     let words = |e: &str| match e {
         "f64" | "f32" => "a number".to_string(),
         "usize" | "u64" | "u32" => "a whole number >= 0".to_string(),

@@ -2,6 +2,7 @@
 //! before the run, written as samples arrive, completed at its end. Without the `record` and
 //! `rerun` features there is nothing to stream and every call does nothing.
 
+use super::robots::SceneRobot;
 use super::{Prepared, Run};
 #[cfg(feature = "record")]
 use crate::record::CsvStream;
@@ -13,23 +14,25 @@ use crate::record::{RecordingTarget, RerunStream, RunInfo};
 use crate::runner::{ModelKind, Sample, Stop};
 
 /// Every output a run streams to.
-pub(super) struct Streams {
+pub(super) struct Streams<R, const D: usize> {
     #[cfg(feature = "record")]
     csv: Option<CsvStream>,
     #[cfg(feature = "rerun")]
-    recordings: Vec<RerunStream>,
+    recordings: Vec<RerunStream<R, D>>,
     warnings: Vec<String>,
+    #[cfg(not(feature = "rerun"))]
+    kind: std::marker::PhantomData<R>,
 }
 
-impl Streams {
+impl<R: SceneRobot<D>, const D: usize> Streams<R, D> {
     /// Checks every output of `run` (directories made, files writable, a viewer listening at
     /// each address) and opens them.
-    pub(super) fn open(run: &Run<'_>) -> Result<Self, RecordError> {
+    pub(super) fn open(run: &Run<'_, R, D>) -> Result<Self, RecordError> {
         check(run)?;
         let mut warnings = Vec::new();
         #[cfg(feature = "record")]
         let csv = match &run.outputs.csv {
-            Some(f) => Some(CsvStream::create(f, run.scene.robot().n())?),
+            Some(f) => Some(CsvStream::create(f, run.scene.robot().n(), D)?),
             None => None,
         };
         #[cfg(feature = "rerun")]
@@ -40,12 +43,14 @@ impl Streams {
             #[cfg(feature = "rerun")]
             recordings,
             warnings: std::mem::take(&mut warnings),
+            #[cfg(not(feature = "rerun"))]
+            kind: std::marker::PhantomData,
         })
     }
 
     /// What the recordings know before the run: the scene and its settings, the events at
     /// known times, a path target's reference.
-    pub(super) fn introduce(&mut self, scene: &Prepared) -> Result<(), RecordError> {
+    pub(super) fn introduce(&mut self, scene: &Prepared<R, D>) -> Result<(), RecordError> {
         #[cfg(feature = "rerun")]
         {
             let info = run_info(scene);
@@ -57,12 +62,7 @@ impl Streams {
                 self.note(t, &text, false)?;
             }
             if scene.target().as_path().is_some() {
-                let points: Vec<[f64; 2]> = scene
-                    .target()
-                    .points()
-                    .iter()
-                    .map(|(_, x)| [x.x, x.y])
-                    .collect();
+                let points: Vec<_> = scene.target().points().iter().map(|(_, x)| *x).collect();
                 self.recordings
                     .iter()
                     .try_for_each(|r| r.reference_path(&points))?;
@@ -82,7 +82,7 @@ impl Streams {
     }
 
     /// One recorded sample of `model`.
-    pub(super) fn write(&mut self, model: ModelKind, s: &Sample) -> Result<(), RecordError> {
+    pub(super) fn write(&mut self, model: ModelKind, s: &Sample<D>) -> Result<(), RecordError> {
         #[cfg(feature = "record")]
         if let Some(c) = &mut self.csv {
             c.write(model, s)?;
@@ -135,7 +135,7 @@ impl Streams {
 
 /// Finds output problems before the run: directories that cannot be made, files that cannot
 /// be written, no viewer at a `Connect` address.
-fn check(run: &Run<'_>) -> Result<(), RecordError> {
+fn check<R: SceneRobot<D>, const D: usize>(run: &Run<'_, R, D>) -> Result<(), RecordError> {
     #[cfg(feature = "record")]
     {
         if let Some(f) = &run.outputs.csv {
@@ -190,10 +190,10 @@ fn prepare_file(path: &std::path::Path) -> Result<(), RecordError> {
 /// Every recording of `run`; a viewer to spawn that is not installed is a warning, not an
 /// error (the other outputs still get written).
 #[cfg(feature = "rerun")]
-fn open_recordings(
-    run: &Run<'_>,
+fn open_recordings<R: SceneRobot<D>, const D: usize>(
+    run: &Run<'_, R, D>,
     warnings: &mut Vec<String>,
-) -> Result<Vec<RerunStream>, RecordError> {
+) -> Result<Vec<RerunStream<R, D>>, RecordError> {
     let both = run.model_list().len() > 1;
     let mut out = Vec::new();
     for t in &run.outputs.recordings {
@@ -213,13 +213,14 @@ fn open_recordings(
 /// The scene, its resolved settings and the versions of the build, for the recording's
 /// properties.
 #[cfg(feature = "rerun")]
-fn run_info(p: &Prepared) -> RunInfo {
+fn run_info<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> RunInfo {
     let s = p.scene();
     let settings = serde_json::json!({
         "description": s.description,
         "law": p.law_name(),
-        "robot": p.robot(),
-        "estimated": p.estimated(),
+        "kind": R::KIND,
+        "robot": p.robot().described(),
+        "estimated": p.estimated().described(),
         "base_pose": s.robot.base_pose,
         "controller": s.controller,
         "simulation": s.simulation,

@@ -1,7 +1,8 @@
 //! Laws of the user's own, by name: a law registered here is `law = "its_name"` in scenes, in a
 //! sweep's `[[laws]]`, in the task suite and in `compare`, with its parameters in
-//! `[controller.params]` read by its own serde type; a law registered for platform robots
-//! ([`Registry::with_platform_law`]) the same in platform scenes and a suite law's `platform`.
+//! `[controller.params]` read by its own serde type. A law is registered for one kind of robot
+//! ([`Registry::with_law`]) or, written once against any kind ([`GenericLaw`]), for all
+//! ([`Registry::with_generic_law`]).
 //!
 //! Names are one namespace per process, as scene files are: [`Registry::install`] adds a
 //! registry's laws to it, and every scene built afterwards (on any thread) sees them. The
@@ -17,7 +18,7 @@
 //! struct Idle {}
 //!
 //! Registry::new()
-//!     .with_law("idle_doc_example", |_: &Idle, at| {
+//!     .with_law("idle_doc_example", |_: &Idle, at: &scene::LawContext| {
 //!         Ok(Controller::fixed(ZeroTorque::new(at.actuators())))
 //!     })?
 //!     .install()?;
@@ -29,23 +30,24 @@
 //! ```
 
 use super::spec::{Law, LawParams};
-use crate::control::{ControlError, Controller, PlatformLaw, PlatformTarget, Target};
-use crate::robot::{PlatformPose, PlatformRobot, Robot};
-use nalgebra::Vector2;
+use crate::control::{ControlError, Controller, Target};
+use crate::robot::{Mechanism, PlatformRobot, Robot, RobotKind};
+use nalgebra::SVector;
 use serde::de::DeserializeOwned;
 use std::sync::{Arc, RwLock};
 
-/// What a registered law is built from: the controller's estimated robot and the target, never
-/// the true robot (a law sees only its observations and its own model).
+/// What a registered law is built from: the controller's estimated robot (of kind `R`, task
+/// coordinates of dimension `D`) and the target, never the true robot (a law sees only its
+/// observations and its own model).
 #[derive(Debug, Clone, Copy)]
-pub struct LawContext<'a> {
-    estimated: &'a Robot,
-    target: &'a Target,
+pub struct LawContext<'a, R = Robot, const D: usize = 2> {
+    estimated: &'a R,
+    target: &'a Target<D>,
     control_period: f64,
 }
 
-impl<'a> LawContext<'a> {
-    pub(super) fn new(estimated: &'a Robot, target: &'a Target, control_period: f64) -> Self {
+impl<'a, R: Mechanism<D>, const D: usize> LawContext<'a, R, D> {
+    pub(super) fn new(estimated: &'a R, target: &'a Target<D>, control_period: f64) -> Self {
         Self {
             estimated,
             target,
@@ -54,17 +56,22 @@ impl<'a> LawContext<'a> {
     }
 
     /// The controller's estimate of the robot (the scene's `[estimate]` applied).
-    pub fn estimated(&self) -> &'a Robot {
+    pub fn estimated(&self) -> &'a R {
         self.estimated
     }
 
+    /// The kind of robot the law is built for.
+    pub fn kind(&self) -> RobotKind {
+        R::KIND
+    }
+
     /// The target the law will be given references of.
-    pub fn target(&self) -> &'a Target {
+    pub fn target(&self) -> &'a Target<D> {
         self.target
     }
 
-    /// The reference position at `t = 0`, m (where gains computed at one point are taken).
-    pub fn x_d(&self) -> Vector2<f64> {
+    /// The reference at `t = 0` (where gains computed at one point are taken): m (and rad).
+    pub fn x_d(&self) -> SVector<f64, D> {
         self.target.reference(0.0).x
     }
 
@@ -79,52 +86,19 @@ impl<'a> LawContext<'a> {
     }
 }
 
-/// What a law registered for platform robots is built from: the controller's estimated
-/// platform robot and the target (never the true robot).
-#[derive(Debug, Clone, Copy)]
-pub struct PlatformLawContext<'a> {
-    estimated: &'a PlatformRobot,
-    target: &'a PlatformTarget,
-    control_period: f64,
-}
-
-impl<'a> PlatformLawContext<'a> {
-    pub(super) fn new(
-        estimated: &'a PlatformRobot,
-        target: &'a PlatformTarget,
-        control_period: f64,
-    ) -> Self {
-        Self {
-            estimated,
-            target,
-            control_period,
-        }
-    }
-
-    /// The controller's estimate of the robot (the scene's `[estimate]` applied).
-    pub fn estimated(&self) -> &'a PlatformRobot {
-        self.estimated
-    }
-
-    /// The target the law will be given references of.
-    pub fn target(&self) -> &'a PlatformTarget {
-        self.target
-    }
-
-    /// The reference pose at `t = 0`, (m, m, rad).
-    pub fn x_d(&self) -> PlatformPose {
-        self.target.reference(0.0).x
-    }
-
-    /// Number of actuators `k`, the length of the torque vector.
-    pub fn actuators(&self) -> usize {
-        self.estimated.k()
-    }
-
-    /// The control period (the step), s.
-    pub fn control_period(&self) -> f64 {
-        self.control_period
-    }
+/// A law of one's own written once for every kind of robot: its parameters, and how it is
+/// built for a robot of any kind (`R`, with `D` task coordinates). Registered with
+/// [`Registry::with_generic_law`], it works in point and platform scenes alike; a law that
+/// accepts only some kinds says so from [`LawContext::kind`] with an error.
+pub trait GenericLaw: Send + Sync + 'static {
+    /// The parameters, read from `[controller.params]`.
+    type Params: DeserializeOwned + 'static;
+    /// The controller for one run.
+    fn build<R: Mechanism<D>, const D: usize>(
+        &self,
+        params: &Self::Params,
+        at: &LawContext<'_, R, D>,
+    ) -> Result<Controller<D>, ControlError>;
 }
 
 /// Why a law cannot be registered or built.
@@ -146,23 +120,46 @@ pub enum RegistryError {
 
 /// Parameters read, the law built, or the field and reason it failed at (a path inside
 /// `[controller.params]`, empty for the table itself).
-type BuildResult = Result<Controller, (String, String)>;
+type BuildResult<const D: usize> = Result<Controller<D>, (String, String)>;
 
-/// How a law's parameters become a controller.
-type Build = Box<dyn Fn(&LawParams, &LawContext<'_>) -> BuildResult + Send + Sync>;
+/// How a law's parameters become a controller for a robot of kind `R`.
+type Build<R, const D: usize> =
+    Box<dyn Fn(&LawParams, &LawContext<'_, R, D>) -> BuildResult<D> + Send + Sync>;
 
-/// A platform law built, or the field and reason it failed at.
-type PlatformBuildResult = Result<Box<dyn PlatformLaw>, (String, String)>;
-
-/// How a law's parameters become a platform law.
-type PlatformBuild =
-    Box<dyn Fn(&LawParams, &PlatformLawContext<'_>) -> PlatformBuildResult + Send + Sync>;
-
-/// A law's entry: its name and how it is built for point robots, for platform robots, or both.
-struct Entry {
+/// A law's entry: its name and how it is built for each kind of robot it is registered for.
+#[doc(hidden)]
+pub struct Entry {
     name: String,
-    build: Option<Build>,
-    platform: Option<PlatformBuild>,
+    point: Option<Build<Robot, 2>>,
+    platform: Option<Build<PlatformRobot, 3>>,
+}
+
+/// The kinds of robot the registry builds laws for: where each kind's builder is kept.
+pub trait RegistryKind<const D: usize>: Mechanism<D> + Sized {
+    /// This kind's builder of `entry`.
+    #[doc(hidden)]
+    fn builder(entry: &Entry) -> Option<&Build<Self, D>>;
+    /// This kind's builder slot of `entry`.
+    #[doc(hidden)]
+    fn slot(entry: &mut Entry) -> &mut Option<Build<Self, D>>;
+}
+
+impl RegistryKind<2> for Robot {
+    fn builder(entry: &Entry) -> Option<&Build<Self, 2>> {
+        entry.point.as_ref()
+    }
+    fn slot(entry: &mut Entry) -> &mut Option<Build<Self, 2>> {
+        &mut entry.point
+    }
+}
+
+impl RegistryKind<3> for PlatformRobot {
+    fn builder(entry: &Entry) -> Option<&Build<Self, 3>> {
+        entry.platform.as_ref()
+    }
+    fn slot(entry: &mut Entry) -> &mut Option<Build<Self, 3>> {
+        &mut entry.platform
+    }
 }
 
 /// A law's error as the field and reason in `[controller.params]`.
@@ -194,42 +191,38 @@ impl Registry {
         Self::default()
     }
 
-    /// Adds the law `name`: its parameters are a `P` read from `[controller.params]` (an
-    /// absent table reads as an empty one; `#[serde(deny_unknown_fields)]` makes a stray key
-    /// an error), and `build` makes the controller for one run from them.
-    pub fn with_law<P, F>(mut self, name: &str, build: F) -> Result<Self, RegistryError>
+    /// Adds the law `name` for robots of kind `R` (a point robot: `Robot, 2`; a platform
+    /// robot: `PlatformRobot, 3`): its parameters are a `P` read from `[controller.params]`
+    /// (an absent table reads as an empty one; `#[serde(deny_unknown_fields)]` makes a stray
+    /// key an error), and `build` makes the controller for one run from them. One name may
+    /// have a law for each kind; [`Registry::with_generic_law`] registers one law for all.
+    pub fn with_law<R, const D: usize, P, F>(mut self, name: &str, build: F) -> Result<Self, RegistryError>
     where
+        R: RegistryKind<D>,
         P: DeserializeOwned + 'static,
-        F: Fn(&P, &LawContext<'_>) -> Result<Controller, ControlError> + Send + Sync + 'static,
-    {
-        let build = move |params: &LawParams, at: &LawContext<'_>| -> BuildResult {
-            let params: P = read_params(params)?;
-            build(&params, at).map_err(params_error)
-        };
-        let entry = self.entry(name, |e| e.build.is_some())?;
-        entry.build = Some(Box::new(build));
-        Ok(self)
-    }
-
-    /// Adds the law `name` for platform robots (`law = "name"` in a platform scene, a suite
-    /// law's `platform` table): its parameters a `P` read from `[controller.params]`, `build`
-    /// makes the law for one run. One name may have a point-robot law ([`Registry::with_law`])
-    /// and a platform law.
-    pub fn with_platform_law<P, F>(mut self, name: &str, build: F) -> Result<Self, RegistryError>
-    where
-        P: DeserializeOwned + 'static,
-        F: Fn(&P, &PlatformLawContext<'_>) -> Result<Box<dyn PlatformLaw>, ControlError>
+        F: Fn(&P, &LawContext<'_, R, D>) -> Result<Controller<D>, ControlError>
             + Send
             + Sync
             + 'static,
     {
-        let build = move |params: &LawParams, at: &PlatformLawContext<'_>| {
+        let build = move |params: &LawParams, at: &LawContext<'_, R, D>| -> BuildResult<D> {
             let params: P = read_params(params)?;
             build(&params, at).map_err(params_error)
         };
-        let entry = self.entry(name, |e| e.platform.is_some())?;
-        entry.platform = Some(Box::new(build));
+        let entry = self.entry(name, |e| R::builder(e).is_some())?;
+        *R::slot(entry) = Some(Box::new(build));
         Ok(self)
+    }
+
+    /// Adds the law `name` for every kind of robot: `law` written once ([`GenericLaw`]),
+    /// built for a point robot in point scenes and for a platform robot in platform scenes.
+    pub fn with_generic_law<L: GenericLaw>(self, name: &str, law: L) -> Result<Self, RegistryError> {
+        let law = Arc::new(law);
+        let for_platform = law.clone();
+        self.with_law::<Robot, 2, L::Params, _>(name, move |p, at| law.build(p, at))?
+            .with_law::<PlatformRobot, 3, L::Params, _>(name, move |p, at| {
+                for_platform.build(p, at)
+            })
     }
 
     /// The entry of `name` (new if absent); `Taken` when `taken` says that kind is there.
@@ -247,7 +240,7 @@ impl Registry {
             None => {
                 self.entries.push(Entry {
                     name: name.to_string(),
-                    build: None,
+                    point: None,
                     platform: None,
                 });
                 self.entries.len() - 1
@@ -310,18 +303,18 @@ fn read_params<P: DeserializeOwned>(params: &LawParams) -> Result<P, (String, St
     })
 }
 
-/// Builds the registered law `name`, or says why (the field path is under
-/// `controller.params`); `None` when no law of that name is installed.
-pub(super) fn build_registered(
+/// Builds the registered law `name` for a robot of kind `R`, or says why (the field path is
+/// under `controller.params`); `None` when no law of that name is installed.
+pub(super) fn build_registered<R: RegistryKind<D>, const D: usize>(
     name: &str,
     params: &LawParams,
-    at: &LawContext<'_>,
-) -> Option<BuildResult> {
+    at: &LawContext<'_, R, D>,
+) -> Option<BuildResult<D>> {
     let entry = installed(name)?;
-    let Some(build) = &entry.build else {
+    let Some(build) = R::builder(&entry) else {
         return Some(Err((
             String::new(),
-            format!("`{name}` is registered for platform robots only"),
+            format!("`{name}` is registered for other kinds of robot, not {} robots", R::KIND),
         )));
     };
     Some(build(params, at))
@@ -331,21 +324,4 @@ pub(super) fn build_registered(
 fn installed(name: &str) -> Option<Arc<Entry>> {
     let installed = INSTALLED.read().unwrap_or_else(|e| e.into_inner());
     installed.iter().find(|e| e.name == name).cloned()
-}
-
-/// Builds the platform law registered as `name`, or says why (the field path is under
-/// `controller.params`); `None` when no law of that name is installed.
-pub(super) fn build_registered_platform(
-    name: &str,
-    params: &LawParams,
-    at: &PlatformLawContext<'_>,
-) -> Option<PlatformBuildResult> {
-    let entry = installed(name)?;
-    let Some(build) = &entry.platform else {
-        return Some(Err((
-            String::new(),
-            format!("`{name}` is registered for point robots only"),
-        )));
-    };
-    Some(build(params, at))
 }

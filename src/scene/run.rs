@@ -14,6 +14,7 @@
 //! ```
 
 use super::outputs::Streams;
+use super::robots::SceneRobot;
 use super::{ModelChoice, Prepared, SceneError};
 #[cfg(feature = "record")]
 use crate::record::PlotFormat;
@@ -35,8 +36,8 @@ pub const KEPT_SAMPLES: usize = 20_000;
 
 /// A run of a scene, set up step by step; [`Run::execute`] carries it out.
 #[derive(Debug, Clone)]
-pub struct Run<'a> {
-    pub(super) scene: &'a Prepared,
+pub struct Run<'a, R = crate::robot::Robot, const D: usize = 2> {
+    pub(super) scene: &'a Prepared<R, D>,
     pub(super) models: ModelChoice,
     pub(super) duration: f64,
     keep_all: bool,
@@ -85,11 +86,11 @@ pub enum RunError {
 
 /// What a run did, per model and as a whole.
 #[derive(Debug, Clone)]
-pub struct RunReport {
+pub struct RunReport<const D: usize = 2> {
     /// The scene's name (the file it was read from).
     pub scene: String,
     /// One entry per model that ran, in order (the engine first).
-    pub runs: Vec<ModelRun>,
+    pub runs: Vec<ModelRun<D>>,
     /// Why the run ended: the first model that did not finish says so.
     pub stop: Stop,
     /// Wall-clock time, s.
@@ -100,18 +101,18 @@ pub struct RunReport {
 
 /// One model's part of a run.
 #[derive(Debug, Clone)]
-pub struct ModelRun {
+pub struct ModelRun<const D: usize = 2> {
     /// Its summary numbers (with the scene's `[metrics]`).
     pub summary: RunSummary,
     /// Its samples: every one with [`Run::keep_all_samples`], else at most [`KEPT_SAMPLES`]
     /// spread over the whole run.
-    pub trace: Trace,
+    pub trace: Trace<D>,
 }
 
-impl<'a> Run<'a> {
+impl<'a, R: SceneRobot<D>, const D: usize> Run<'a, R, D> {
     /// The scene's own run: its models and duration, no outputs, [`KEPT_SAMPLES`] kept per
     /// model, outputs up to 2e9 bytes.
-    pub fn new(scene: &'a Prepared) -> Self {
+    pub fn new(scene: &'a Prepared<R, D>) -> Self {
         Self {
             scene,
             models: scene.scene().simulation.model,
@@ -215,7 +216,7 @@ impl<'a> Run<'a> {
     }
 
     /// The scene being run.
-    pub fn scene(&self) -> &Prepared {
+    pub fn scene(&self) -> &Prepared<R, D> {
         self.scene
     }
 
@@ -243,7 +244,7 @@ impl<'a> Run<'a> {
         let mut total = 0.0;
         #[cfg(feature = "record")]
         if self.outputs.csv.is_some() {
-            total += crate::record::estimated_csv_bytes(samples, m);
+            total += crate::record::estimated_csv_bytes(samples, m, D);
         }
         #[cfg(feature = "rerun")]
         {
@@ -251,7 +252,7 @@ impl<'a> Run<'a> {
             let files = files
                 .filter(|t| matches!(t, RecordingTarget::File(_)))
                 .count();
-            total += files as f64 * crate::record::estimated_recording_bytes(samples, m);
+            total += files as f64 * crate::record::estimated_recording_bytes(samples, m, R::KIND);
         }
         let _ = (samples, m);
         total
@@ -259,7 +260,7 @@ impl<'a> Run<'a> {
 
     /// Runs every model in turn. Outputs are checked and opened first; an `observer` stop ends
     /// the run at the next step with every output complete up to there.
-    pub fn execute(&self, observer: &dyn Observer) -> Result<RunReport, RunError> {
+    pub fn execute(&self, observer: &dyn Observer) -> Result<RunReport<D>, RunError> {
         self.check_size()?;
         let mut streams = Streams::open(self)?;
         streams.introduce(self.scene)?;
@@ -283,7 +284,7 @@ impl<'a> Run<'a> {
             &stop,
             &serde_json::to_string_pretty(&summaries).unwrap_or_default(),
         )?;
-        let traces: Vec<Trace> = runs.iter().map(|r| r.trace.clone()).collect();
+        let traces: Vec<Trace<D>> = runs.iter().map(|r| r.trace.clone()).collect();
         let mut warnings = streams.warnings();
         if !self.draw_figures(&traces, observer)? {
             warnings.push("figures not drawn: a stop was asked before they were done".into());
@@ -320,9 +321,9 @@ impl<'a> Run<'a> {
         &self,
         model: ModelKind,
         index: usize,
-        streams: &mut Streams,
+        streams: &mut Streams<R, D>,
         observer: &dyn Observer,
-    ) -> Result<(ModelRun, Stop), RunError> {
+    ) -> Result<(ModelRun<D>, Stop), RunError> {
         streams.begin(model, self.expected_samples());
         let cap = if self.keep_all {
             usize::MAX
@@ -350,7 +351,7 @@ impl<'a> Run<'a> {
     }
 
     /// Figs. 3 and 4, unless a stop is asked first (then false: not every figure drawn).
-    fn draw_figures(&self, traces: &[Trace], observer: &dyn Observer) -> Result<bool, RunError> {
+    fn draw_figures(&self, traces: &[Trace<D>], observer: &dyn Observer) -> Result<bool, RunError> {
         #[cfg(feature = "record")]
         if let Some((dir, format)) = &self.outputs.plots {
             let stem = self.stem();
@@ -388,10 +389,10 @@ impl<'a> Run<'a> {
 }
 
 /// One model's samples: into the summary, the kept trace and the streams.
-struct ModelSink<'a> {
+struct ModelSink<'a, R, const D: usize> {
     model: ModelKind,
-    streams: &'a mut Streams,
-    kept: DecimatedTrace,
+    streams: &'a mut Streams<R, D>,
+    kept: DecimatedTrace<D>,
     summary: SummaryBuilder,
     observer: &'a dyn Observer,
     offset: u64,
@@ -399,8 +400,8 @@ struct ModelSink<'a> {
     failed: Option<RecordError>,
 }
 
-impl SampleSink for ModelSink<'_> {
-    fn record(&mut self, s: &Sample) {
+impl<R: SceneRobot<D>, const D: usize> SampleSink<D> for ModelSink<'_, R, D> {
+    fn record(&mut self, s: &Sample<D>) {
         self.summary.add(s);
         self.kept.push(s);
         if self.failed.is_none()
@@ -437,7 +438,7 @@ struct ReportJson<'a> {
     failure: Option<String>,
 }
 
-impl RunReport {
+impl<const D: usize> RunReport<D> {
     /// Simulated time reached by the longest model run, s.
     pub fn simulated_s(&self) -> f64 {
         self.runs

@@ -2,36 +2,39 @@
 //! and the Lyapunov function (22) evaluated along neural PD runs.
 
 use super::build::{field, setup_error};
+use super::robots::SceneRobot;
 use super::{Prepared, SceneError};
-use crate::analysis::{fit_ideal_weights, lyapunov};
+use crate::analysis::{LyapunovState, fit_ideal_weights, lyapunov};
 use crate::control::{ControlLoop, NeuralPdGains};
-use crate::robot::Robot;
+use crate::robot::{Mechanism, Robot};
 use crate::runner::{
     AnalyticSim, Collector, Disturbances, EngineConfig, EngineSim, LyapunovTerms, ModelKind,
-    RunOutcome, Sample, SampleSink, Simulation,
+    RunOutcome, Sample, SampleSink, Simulation, Trace,
 };
-use nalgebra::{DMatrix, Vector2};
+use nalgebra::DMatrix;
 
 /// Evaluates the Lyapunov function (22) of a neural PD scene on recorded samples.
-pub struct LyapunovEval {
-    truth: Robot,
-    estimated: Robot,
-    gains: NeuralPdGains,
+pub struct LyapunovEval<R = Robot, const D: usize = 2> {
+    truth: R,
+    estimated: R,
+    gains: NeuralPdGains<D>,
     v_ideal: Vec<f64>,
     kv_inverse: DMatrix<f64>,
 }
 
-impl LyapunovEval {
+impl<R: Mechanism<D>, const D: usize> LyapunovEval<R, D> {
     /// The terms of eq. (22) at a sample (None where they cannot be evaluated).
-    pub fn at(&self, s: &Sample) -> Option<LyapunovTerms> {
+    pub fn at(&self, s: &Sample<D>) -> Option<LyapunovTerms> {
+        let state = LyapunovState {
+            x: s.x,
+            xdot: s.xdot,
+            x_d: s.x_d,
+            v_hat: &s.weights,
+        };
         lyapunov(
-            &self.truth,
-            &self.estimated,
+            (&self.truth, &self.estimated),
             &self.gains,
-            &Vector2::from(s.x),
-            &Vector2::from(s.xdot),
-            &Vector2::from(s.x_d),
-            &s.weights,
+            &state,
             &self.v_ideal,
             &self.kv_inverse,
         )
@@ -40,13 +43,13 @@ impl LyapunovEval {
 }
 
 /// Annotates each sample with eq. (22) before handing it on.
-struct WithLyapunov<'a> {
-    inner: &'a mut dyn SampleSink,
-    eval: Option<&'a LyapunovEval>,
+struct WithLyapunov<'a, R, const D: usize> {
+    inner: &'a mut dyn SampleSink<D>,
+    eval: Option<&'a LyapunovEval<R, D>>,
 }
 
-impl SampleSink for WithLyapunov<'_> {
-    fn record(&mut self, sample: &Sample) {
+impl<R: Mechanism<D>, const D: usize> SampleSink<D> for WithLyapunov<'_, R, D> {
+    fn record(&mut self, sample: &Sample<D>) {
         match self.eval {
             Some(e) => {
                 let mut s = sample.clone();
@@ -64,7 +67,7 @@ impl SampleSink for WithLyapunov<'_> {
     }
 }
 
-impl Prepared {
+impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     /// Steps between records: the scene's `record_every`, or one record per 10 ms (every step
     /// when dt is longer than that).
     pub fn record_every(&self) -> usize {
@@ -77,14 +80,17 @@ impl Prepared {
     }
 
     /// Builds the analytic closed loop.
-    pub fn analytic(&self) -> Result<AnalyticSim, SceneError> {
+    pub fn analytic(&self) -> Result<AnalyticSim<R, D>, SceneError> {
         self.analytic_with(self.controller()?)
     }
 
     /// Builds the analytic model of the scene (robot, start, dt, limits, disturbances, control
     /// sampling) closed by `control` instead of the scene's own law: a caller's torques, a
     /// policy.
-    pub fn analytic_with(&self, control: ControlLoop) -> Result<AnalyticSim, SceneError> {
+    pub fn analytic_with(
+        &self,
+        control: ControlLoop<R, D>,
+    ) -> Result<AnalyticSim<R, D>, SceneError> {
         let disturbances = self.disturbances()?;
         let sim = AnalyticSim::new(
             self.robot.clone(),
@@ -102,12 +108,12 @@ impl Prepared {
     }
 
     /// Builds the engine world.
-    pub fn engine(&self) -> Result<EngineSim, SceneError> {
+    pub fn engine(&self) -> Result<EngineSim<R, D>, SceneError> {
         self.engine_with(self.controller()?)
     }
 
     /// Builds the scene's engine world closed by `control` instead of the scene's own law.
-    pub fn engine_with(&self, control: ControlLoop) -> Result<EngineSim, SceneError> {
+    pub fn engine_with(&self, control: ControlLoop<R, D>) -> Result<EngineSim<R, D>, SceneError> {
         let sim = &self.scene.simulation;
         let disturbances = self.disturbances()?;
         let config = EngineConfig {
@@ -136,7 +142,8 @@ impl Prepared {
         let mut events = self.disturbances()?.events();
         if self.target.as_path().is_none() {
             for (t, x) in self.target.points().iter().skip(1) {
-                events.push((*t, format!("target switched to ({:.4}, {:.4}) m", x.x, x.y)));
+                let values: Vec<String> = x.iter().map(|v| format!("{v:.4}")).collect();
+                events.push((*t, format!("target switched to ({})", values.join(", "))));
             }
         }
         events.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -148,6 +155,7 @@ impl Prepared {
         crate::runner::SummaryBuilder::new(model)
             .with_window(self.scene.metrics.window)
             .with_tube(self.scene.metrics.tube)
+            .with_angle_tube(self.scene.metrics.angle_tube)
     }
 
     /// The scene's disturbances, checked.
@@ -157,7 +165,7 @@ impl Prepared {
 
     /// Runs `model` for `duration` s with the scene's decimation, eq. (22) on every sample of
     /// a neural PD run. A fault ends the run early and is in the outcome's `stop`.
-    pub fn run(&self, model: ModelKind, duration: f64) -> Result<RunOutcome, SceneError> {
+    pub fn run(&self, model: ModelKind, duration: f64) -> Result<RunOutcome<Trace<D>>, SceneError> {
         self.run_with_progress(model, duration, &mut |_, _| {})
     }
 
@@ -167,7 +175,7 @@ impl Prepared {
         model: ModelKind,
         duration: f64,
         progress: &mut dyn FnMut(u64, u64),
-    ) -> Result<RunOutcome, SceneError> {
+    ) -> Result<RunOutcome<Trace<D>>, SceneError> {
         let mut collect = Collector::new(model).with_progress(progress);
         let end = self.run_into(model, duration, &mut collect)?;
         Ok(end.with_trace(collect.into_trace()))
@@ -179,7 +187,7 @@ impl Prepared {
         model: ModelKind,
         duration: f64,
         observer: &dyn crate::runner::Observer,
-    ) -> Result<RunOutcome, SceneError> {
+    ) -> Result<RunOutcome<Trace<D>>, SceneError> {
         let stop = || observer.stop_requested();
         let mut progress = |done, total| observer.progress(done, total);
         let mut collect = Collector::new(model)
@@ -195,10 +203,10 @@ impl Prepared {
         &self,
         model: ModelKind,
         duration: f64,
-        sink: &mut dyn SampleSink,
+        sink: &mut dyn SampleSink<D>,
     ) -> Result<RunOutcome<()>, SceneError> {
         self.check_duration(duration)?;
-        let mut sim: Box<dyn Simulation> = match model {
+        let mut sim: Box<dyn Simulation<D>> = match model {
             ModelKind::Engine => Box::new(self.engine()?),
             ModelKind::Analytic => Box::new(self.analytic()?),
         };
@@ -214,7 +222,7 @@ impl Prepared {
     /// The Lyapunov function (22) of a neural PD scene. The ideal weights `V` of eq. (15) are
     /// unknown; we take the least-squares fit of `(S^T)^+ G` over the straight segments from
     /// X(t0) to each target (known before the run, so the value can be streamed).
-    pub fn lyapunov_eval(&self) -> Option<LyapunovEval> {
+    pub fn lyapunov_eval(&self) -> Option<LyapunovEval<R, D>> {
         let Ok(Some((gains, net, _))) = self.neural_gains() else {
             return None;
         };

@@ -2,6 +2,7 @@
 //! (feature `sensing`) the sensor model put into the control loop.
 
 use super::build::field;
+use super::robots::SceneRobot;
 use super::spec::{ChannelSpec, SensingSpec, VelocityKind, VelocitySpec};
 use super::{Prepared, SceneError};
 use crate::control::sensing::{Channel, VelocityEstimator};
@@ -110,7 +111,7 @@ fn channel(
 
 /// The channels (camera, encoders) and seed of `[sensing]`, checked against the control
 /// period and the run (s).
-pub(crate) fn channels(
+fn channels(
     s: &SensingSpec,
     control_s: f64,
     duration: f64,
@@ -122,32 +123,38 @@ pub(crate) fn channels(
     ))
 }
 
-impl Prepared {
+impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     /// The scene's sensor channels (camera, encoders), checked; `None` for ideal sensing.
     pub fn sensing(&self) -> Result<Option<(Channel, Channel, u64)>, SceneError> {
         let sim = &self.scene.simulation;
         self.scene
             .sensing
             .as_ref()
-            .map(|s| channels(s, sim.control_period, sim.duration))
+            .map(|s| channels(s, self.control_period(), sim.duration))
             .transpose()
     }
 
-    /// The control loop with the scene's sensor model in it.
+    /// The control loop with the scene's sensor model in it (a platform's camera sees its
+    /// orientation with `noise / L`, `resolution / L` radians).
     pub(super) fn with_sensing(
         &self,
-        control: crate::control::ControlLoop,
-    ) -> Result<crate::control::ControlLoop, SceneError> {
+        control: crate::control::ControlLoop<R, D>,
+    ) -> Result<crate::control::ControlLoop<R, D>, SceneError> {
         let Some((camera, encoders, seed)) = self.sensing()? else {
             return Ok(control);
         };
         #[cfg(feature = "sensing")]
         {
             let n = self.robot.n();
-            let control_s = self.scene.simulation.control_period;
-            let model =
-                crate::control::sensing::SensorModel::new(camera, encoders, n, control_s, seed)
-                    .map_err(|e| field(format!("sensing.{}", e.field), e.reason))?;
+            let scale = self.robot.task_scale();
+            let model = crate::control::sensing::SensorModel::<D>::new(
+                camera,
+                encoders,
+                (n, &scale),
+                self.control_period(),
+                seed,
+            )
+            .map_err(|e| field(format!("sensing.{}", e.field), e.reason))?;
             Ok(control.with_sensing(Box::new(model)))
         }
         #[cfg(not(feature = "sensing"))]

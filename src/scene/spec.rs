@@ -1,7 +1,10 @@
-//! The serde shape of a scene file.
+//! The serde shape of a scene file: one format for every kind of robot. Task coordinates
+//! (`initial.x`, `target.x`, a schedule's points, a minimum-jerk move's ends) are lists checked
+//! against the kind when the scene is built: `[x, y]` (m) for a point robot, `[x, y, psi]`
+//! (m, m, rad) for a platform robot.
 
 use crate::engine::BasePose;
-use crate::robot::{Branch, JointDamping, Payload};
+use crate::robot::{Branch, ElbowMode, JointDamping, Payload, Platform, PlatformBranch, RobotKind};
 use crate::runner::{ControlSampling, Limits};
 use serde::{Deserialize, Serialize};
 
@@ -45,7 +48,7 @@ pub struct Scene {
 }
 
 /// Tracking metrics: RMS and max `|X~|` after `window`, the time `|X~|` enters a tube of
-/// radius `tube` about the reference for good.
+/// radius `tube` about the reference (and a platform's `|psi~|` one of `angle_tube`) for good.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MetricsSpec {
@@ -53,6 +56,8 @@ pub struct MetricsSpec {
     pub window: f64,
     /// Tube radius, m.
     pub tube: f64,
+    /// A platform's tube about the reference orientation, rad.
+    pub angle_tube: f64,
 }
 
 impl Default for MetricsSpec {
@@ -60,6 +65,7 @@ impl Default for MetricsSpec {
         Self {
             window: crate::runner::TRACKING_WINDOW_S,
             tube: crate::runner::TUBE_RADIUS_M,
+            angle_tube: crate::runner::ANGLE_TUBE_RAD,
         }
     }
 }
@@ -149,20 +155,32 @@ pub enum VelocityKind {
     AlphaBeta,
 }
 
-/// The robot: a preset, optionally with its fields overridden, or full branches.
+/// The robot: a preset, optionally with its fields overridden, or full branches. Its kind is
+/// `kind`, or what the preset is, or `platform` when a `[robot.platform]` table is given, or
+/// `point`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
-    /// `paper`, `five_bar` or `four_branch`.
+    /// `point` (branches meeting at the end effector) or `platform` (branches holding a
+    /// rigid platform); implied by the preset or the `platform` table when absent.
+    #[serde(default)]
+    pub kind: Option<RobotKind>,
+    /// A point robot's `paper`, `five_bar`, `four_branch`, or a platform robot's `three_rrr`,
+    /// `four_rrr`.
     #[serde(default)]
     pub preset: Option<String>,
-    /// Full branch descriptions (instead of a preset).
+    /// Full branch descriptions (instead of a preset); a platform robot's each with its
+    /// attachment point `attach`.
     #[serde(default)]
-    pub branches: Option<Vec<Branch>>,
+    pub branches: Option<Vec<BranchSpec>>,
+    /// A platform robot's platform: mass (kg), centre of mass (platform frame, m), inertia
+    /// about it (kg m^2); with `branches` (a preset has its own).
+    #[serde(default)]
+    pub platform: Option<Platform>,
     /// Gravity override, m/s^2.
     #[serde(default)]
     pub gravity: Option<[f64; 2]>,
-    /// Point payload at the end effector.
+    /// A point mass carried at the end effector (a platform's origin).
     #[serde(default)]
     pub payload: Option<Payload>,
     /// Viscous joint damping.
@@ -173,27 +191,125 @@ pub struct RobotSpec {
     pub base_pose: BasePose,
 }
 
+/// One branch as written: its two links and base point (Table I's quantities), and for a
+/// platform robot where its last joint sits on the platform.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BranchSpec {
+    /// Base point `A_i`, m.
+    pub base: [f64; 2],
+    /// A platform robot's attachment point `c_i` in the platform frame, m (refused for a point
+    /// robot).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attach: Option<[f64; 2]>,
+    /// Length of link 1, m.
+    pub a: f64,
+    /// Length of link 2, m.
+    pub b: f64,
+    /// Distance from the base to link 1's centre of mass, m.
+    pub a_c: f64,
+    /// Distance from the elbow to link 2's centre of mass, m.
+    pub b_c: f64,
+    /// Mass of link 1, kg.
+    pub m1: f64,
+    /// Mass of link 2, kg.
+    pub m2: f64,
+    /// Inertia of link 1 about its centre of mass, kg m^2.
+    pub i1: f64,
+    /// Inertia of link 2 about its centre of mass, kg m^2.
+    pub i2: f64,
+    /// Working mode (sign of `phi_i`).
+    pub elbow: ElbowMode,
+}
+
+impl BranchSpec {
+    /// The links.
+    pub fn links(&self) -> Branch {
+        Branch {
+            base: self.base,
+            a: self.a,
+            b: self.b,
+            a_c: self.a_c,
+            b_c: self.b_c,
+            m1: self.m1,
+            m2: self.m2,
+            i1: self.i1,
+            i2: self.i2,
+            elbow: self.elbow,
+        }
+    }
+
+    /// A point robot's branch as written.
+    pub fn of(b: &Branch) -> Self {
+        Self {
+            base: b.base,
+            attach: None,
+            a: b.a,
+            b: b.b,
+            a_c: b.a_c,
+            b_c: b.b_c,
+            m1: b.m1,
+            m2: b.m2,
+            i1: b.i1,
+            i2: b.i2,
+            elbow: b.elbow,
+        }
+    }
+
+    /// A platform robot's branch as written.
+    pub fn of_platform(b: &PlatformBranch) -> Self {
+        Self {
+            attach: Some(b.attach),
+            ..Self::of(&b.links)
+        }
+    }
+}
+
 /// Estimated kinematics for the controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EstimateSpec {
-    /// Every link length scaled by `1 + relative_error`.
+    /// Every length of the geometry scaled by `1 + relative_error` (a fraction in (-1, 1]):
+    /// the links, their centres of mass, and a platform's attachment points (those not given
+    /// in `attach`).
     #[serde(default)]
     pub relative_error: Option<f64>,
-    /// Per-branch link lengths `[a, b]`.
+    /// Per-branch link lengths `[a, b]`, m.
     #[serde(default)]
     pub lengths: Option<Vec<[f64; 2]>>,
-    /// Per-branch base points.
+    /// Per-branch base points, m.
     #[serde(default)]
     pub bases: Option<Vec<[f64; 2]>>,
-    /// The whole estimated description (kinematics and the nominal dynamics that a
-    /// model-based baseline uses), instead of the true robot's; `lengths`, `bases` and
-    /// `relative_error` then apply to it.
+    /// Per-branch attachment points of a platform robot (platform frame), m.
     #[serde(default)]
-    pub branches: Option<Vec<Branch>>,
+    pub attach: Option<Vec<[f64; 2]>>,
+    /// The whole estimated description (kinematics and the nominal dynamics that a
+    /// model-based baseline uses), instead of the true robot's; `lengths`, `bases`, `attach`
+    /// and `relative_error` then apply to it.
+    #[serde(default)]
+    pub branches: Option<Vec<BranchSpec>>,
+    /// The platform a platform robot's estimate assumes (only with `branches`; the true
+    /// robot's when absent).
+    #[serde(default)]
+    pub platform: Option<Platform>,
     /// The payload the estimate assumes (only with `branches`; none when absent).
     #[serde(default)]
     pub payload: Option<Payload>,
+}
+
+impl EstimateSpec {
+    /// Nothing estimated differently from the truth.
+    pub fn exact() -> Self {
+        Self {
+            relative_error: None,
+            lengths: None,
+            bases: None,
+            attach: None,
+            branches: None,
+            platform: None,
+            payload: None,
+        }
+    }
 }
 
 /// Which robot description the PD + gravity law computes `S` and `G` from.
@@ -212,26 +328,36 @@ pub enum GravityModel {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialSpec {
-    /// `X(t0)`, m.
-    pub x: [f64; 2],
-    /// `X'(t0)`, m/s.
+    /// `X(t0)`: `[x, y]` m, or a platform's `[x, y, psi]` (m, m, rad).
+    pub x: Vec<f64>,
+    /// `X'(t0)` (default at rest): m/s (and rad/s).
     #[serde(default)]
-    pub xdot: [f64; 2],
+    pub xdot: Option<Vec<f64>>,
 }
 
-/// The set point, or a schedule.
+/// The set point, a schedule, or a path.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TargetSpec {
-    /// A static `X_d`, m.
+    /// A static `X_d` (as `initial.x`).
     #[serde(default)]
-    pub x: Option<[f64; 2]>,
+    pub x: Option<Vec<f64>>,
     /// Set points over time.
     #[serde(default)]
-    pub schedule: Option<Vec<crate::control::TargetPoint>>,
+    pub schedule: Option<Vec<TargetPointSpec>>,
     /// A path to follow.
     #[serde(default)]
     pub path: Option<PathSpec>,
+}
+
+/// One set point of a schedule, active from `t` on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetPointSpec {
+    /// Start time, s.
+    pub t: f64,
+    /// The set point (as `initial.x`).
+    pub x: Vec<f64>,
 }
 
 /// A path target: `kind` and the fields it uses. Flat so that an error names the field.
@@ -240,7 +366,7 @@ pub struct TargetSpec {
 pub struct PathSpec {
     /// `circle`, `lemniscate` (figure-eight) or `min_jerk` (point to point).
     pub kind: PathKind,
-    /// Centre, m (`circle`, `lemniscate`).
+    /// Centre (a platform's origin's), m (`circle`, `lemniscate`).
     #[serde(default)]
     pub centre: Option<[f64; 2]>,
     /// Radius, m (`circle`).
@@ -255,18 +381,27 @@ pub struct PathSpec {
     /// Angle at t = 0, rad (`circle`, default 0).
     #[serde(default)]
     pub phase: Option<f64>,
-    /// Start point, m (`min_jerk`).
+    /// Start point (a platform's pose), as `initial.x` (`min_jerk`).
     #[serde(default)]
-    pub from: Option<[f64; 2]>,
-    /// End point, m (`min_jerk`).
+    pub from: Option<Vec<f64>>,
+    /// End point, as `initial.x` (`min_jerk`).
     #[serde(default)]
-    pub to: Option<[f64; 2]>,
+    pub to: Option<Vec<f64>>,
     /// Start time, s (`min_jerk`, default 0).
     #[serde(default)]
     pub start: Option<f64>,
     /// Duration, s (`min_jerk`).
     #[serde(default)]
     pub duration: Option<f64>,
+    /// A platform's mean orientation along a circle or figure-eight, rad (default 0).
+    #[serde(default)]
+    pub psi: Option<f64>,
+    /// Its swing about it, rad (default 0: held).
+    #[serde(default)]
+    pub psi_amplitude: Option<f64>,
+    /// The time of one swing, s (default: the path's period).
+    #[serde(default)]
+    pub psi_period: Option<f64>,
 }
 
 /// The shape of a path target.
@@ -613,8 +748,9 @@ pub struct SimulationSpec {
     /// rapier's stabilization iterations per solver iteration (default 1, rapier's).
     #[serde(default = "default_stabilization")]
     pub stabilization_iterations: usize,
-    /// Control period, s (a multiple of dt).
-    pub control_period: f64,
+    /// Control period, s (a multiple of dt; default dt: the law at every step).
+    #[serde(default)]
+    pub control_period: Option<f64>,
     /// Duration, s.
     pub duration: f64,
     /// Record one sample every this many steps (default: every 10 ms).

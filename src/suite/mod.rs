@@ -1,16 +1,17 @@
 //! The task suite (feature `sweep`): every robot of a suite file on every task (set point,
 //! paths, payload pick-up, a push, a real camera), under every law, on either or both models,
-//! in parallel; one row of tracking metrics per run. A robot is a point robot's scene or a
-//! platform robot's ([`crate::scene::platform`]); a platform robot's rows add the orientation's
-//! errors, and its paths may turn the platform ([`Task::heading`]).
+//! in parallel; one row of tracking metrics per run. A robot is a scene of any kind; a platform
+//! robot's rows add the orientation's errors, and its paths may turn the platform
+//! ([`Task::heading`]).
 
-mod platform;
-
+use crate::robot::RobotKind;
 use crate::runner::{
     Disturbance, ModelKind, Observer, RunSummary, Sample, SampleSink, SummaryBuilder,
 };
-use crate::scene::platform::{PlatformControllerSpec, PlatformPrepared};
-use crate::scene::{self, ControllerSpec, PathSpec, Prepared, SceneError, SensingSpec, Source};
+use crate::scene::{
+    self, AnyScene, ControllerSpec, PathSpec, Prepared, SceneError, SceneRobot, SensingSpec,
+    Source,
+};
 use crate::sweep::SweepError;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -44,8 +45,9 @@ fn default_window() -> f64 {
 }
 
 /// A law of the suite: its name in the rows, and its controller for point robots (`scene` or
-/// `controller`) and for platform robots (`platform`). An entry with none of the three is each
-/// robot's own law; an entry for one kind of robot only runs on that kind.
+/// `controller`) and for platform robots (`platform`): the same `[controller]` tables, given
+/// per kind because gains are (a platform's `Kp` has an angle row). An entry with none of the
+/// three is each robot's own law; an entry for one kind of robot only runs on that kind.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SuiteLaw {
@@ -57,9 +59,9 @@ pub struct SuiteLaw {
     /// The point robots' controller, inline.
     #[serde(default)]
     pub controller: Option<ControllerSpec>,
-    /// The platform robots' controller (a platform scene's `[controller]`), inline.
+    /// The platform robots' controller, inline.
     #[serde(default)]
-    pub platform: Option<PlatformControllerSpec>,
+    pub platform: Option<ControllerSpec>,
 }
 
 /// A platform's orientation along a task's path: `psi(t) = psi(t0) + amplitude sin(2 pi t /
@@ -91,7 +93,7 @@ pub struct Task {
     #[serde(default)]
     pub sensing: Option<SensingSpec>,
     /// The controller's estimate of the robot, instead of the base scene's (wrong kinematics,
-    /// a wrong nominal model; a platform robot takes `relative_error` only).
+    /// a wrong nominal model).
     #[serde(default)]
     pub estimate: Option<crate::scene::EstimateSpec>,
     /// The platform turning along the path (platform robots only; absent: its orientation
@@ -132,15 +134,6 @@ pub struct Row {
     pub fault: Option<String>,
 }
 
-/// A robot's scene with a task and a law in it.
-#[derive(Debug, Clone)]
-pub enum CaseScene {
-    /// A point robot's.
-    Point(Box<Prepared>),
-    /// A platform robot's.
-    Platform(Box<PlatformPrepared>),
-}
-
 /// One run of the suite: which robot, task and law, and the scene that runs it.
 #[derive(Debug, Clone)]
 pub struct Case {
@@ -151,13 +144,7 @@ pub struct Case {
     /// The law's name.
     pub law: String,
     /// The scene.
-    pub scene: CaseScene,
-}
-
-/// A robot's base scene, read.
-enum Base {
-    Point(Box<Prepared>),
-    Platform(Box<PlatformPrepared>),
+    pub scene: Box<AnyScene>,
 }
 
 /// A suite ready to run: one prepared scene per (robot, task, law).
@@ -188,13 +175,7 @@ impl Suite {
         let mut bases = Vec::new();
         for robot in &file.robots {
             let base_source = source.beside_in(robot, roots)?;
-            let text = base_source.read()?;
-            let base = if scene::platform::is_platform_scene(&text) {
-                let p = scene::platform::parse_platform(&text, &base_source.display_name())?;
-                Base::Platform(Box::new(p))
-            } else {
-                Base::Point(Box::new(scene::parse(&text, &base_source.display_name())?))
-            };
+            let base = scene::parse(&base_source.read()?, &base_source.display_name())?;
             bases.push((base_source.stem(), base));
         }
         check_task_robots(&file, &bases)?;
@@ -249,12 +230,34 @@ impl Suite {
         observer: &dyn Observer,
     ) -> Result<Option<Row>, SweepError> {
         let c = &self.cases[case];
-        let scene = match &c.scene {
-            CaseScene::Point(p) => p,
-            CaseScene::Platform(p) => {
-                return platform::run_case(c, p, model, &self.file, observer);
-            }
+        let (s, fault) = match crate::for_any_scene!(&*c.scene, p => self.summary(p, model, observer))? {
+            Some(run) => run,
+            None => return Ok(None),
         };
+        Ok(Some(Row {
+            robot: c.robot.clone(),
+            task: c.task.clone(),
+            law: c.law.clone(),
+            model: model.as_str().into(),
+            rms_error_m: s.rms_error_m,
+            max_error_m: s.max_error_after_window_m,
+            rms_angle_error_rad: s.rms_angle_error_rad,
+            max_angle_error_rad: s.max_angle_error_after_window_rad,
+            settle_time_1mm_s: s.settle_time_1mm_s,
+            peak_torque_nm: s.peak_torque_nm.iter().copied().fold(0.0, f64::max),
+            internal_force_nm: s.internal_force_rms_nm,
+            fault,
+        }))
+    }
+
+    /// The summary of one run of `scene` on `model` and its fault, or `None` when it was
+    /// asked to stop before its end.
+    fn summary<R: SceneRobot<D>, const D: usize>(
+        &self,
+        scene: &Prepared<R, D>,
+        model: ModelKind,
+        observer: &dyn Observer,
+    ) -> Result<Option<(RunSummary, Option<String>)>, SweepError> {
         let mut sink = Metrics {
             summary: scene.summary_builder(model).with_window(self.file.window),
             observer,
@@ -263,23 +266,10 @@ impl Suite {
         if end.stop.is_interrupted() {
             return Ok(None);
         }
-        let s: RunSummary = sink.summary.finish(&end.saturation);
-        Ok(Some(Row {
-            robot: c.robot.clone(),
-            task: c.task.clone(),
-            law: c.law.clone(),
-            model: model.as_str().into(),
-            rms_error_m: s.rms_error_m,
-            max_error_m: s.max_error_after_window_m,
-            rms_angle_error_rad: None,
-            max_angle_error_rad: None,
-            settle_time_1mm_s: s.settle_time_1mm_s,
-            peak_torque_nm: s.peak_torque_nm.iter().copied().fold(0.0, f64::max),
-            internal_force_nm: s.internal_force_rms_nm,
-            fault: end
-                .fault()
-                .map(|f| format!("{} at {:.3} s", f.kind(), f.time())),
-        }))
+        let fault = end
+            .fault()
+            .map(|f| format!("{} at {:.3} s", f.kind(), f.time()));
+        Ok(Some((sink.summary.finish(&end.saturation), fault)))
     }
 }
 
@@ -297,8 +287,8 @@ struct Metrics<'a> {
     observer: &'a dyn Observer,
 }
 
-impl SampleSink for Metrics<'_> {
-    fn record(&mut self, s: &Sample) {
+impl<const D: usize> SampleSink<D> for Metrics<'_> {
+    fn record(&mut self, s: &Sample<D>) {
         self.summary.add(s);
     }
     fn stop_requested(&self) -> bool {
@@ -307,9 +297,10 @@ impl SampleSink for Metrics<'_> {
 }
 
 /// Every task names robots of the suite, and a heading only platform robots.
-fn check_task_robots(file: &SuiteFile, bases: &[(String, Base)]) -> Result<(), SweepError> {
+fn check_task_robots(file: &SuiteFile, bases: &[(String, AnyScene)]) -> Result<(), SweepError> {
     for task in &file.tasks {
-        let on: Vec<&(String, Base)> = bases.iter().filter(|(n, _)| runs_on(task, n)).collect();
+        let on: Vec<&(String, AnyScene)> =
+            bases.iter().filter(|(n, _)| runs_on(task, n)).collect();
         if let Some(names) = &task.robots
             && let Some(unknown) = names.iter().find(|n| !bases.iter().any(|(b, _)| b == *n))
         {
@@ -319,7 +310,7 @@ fn check_task_robots(file: &SuiteFile, bases: &[(String, Base)]) -> Result<(), S
             ));
         }
         if task.heading.is_some()
-            && let Some((name, _)) = on.iter().find(|(_, b)| matches!(b, Base::Point(_)))
+            && let Some((name, _)) = on.iter().find(|(_, b)| b.kind() != RobotKind::Platform)
         {
             return Err(SweepError::field(
                 format!("tasks.{}.heading", task.name),
@@ -342,62 +333,46 @@ fn cases_of(
     source: &Source,
     roots: &scene::Roots,
     name: &str,
-    base: &Base,
+    base: &AnyScene,
 ) -> Result<Vec<Case>, SweepError> {
     let mut cases = Vec::new();
-    let tasks = file.tasks.iter().filter(|t| runs_on(t, name));
-    match base {
-        Base::Point(base) => {
-            let laws = point_laws(file, source, roots, base)?;
-            for task in tasks {
-                for (law, controller) in &laws {
-                    let scene = case(base, task, controller, file.duration).map_err(|e| {
-                        SweepError::field(format!("{name} / {} / {law}", task.name), e.to_string())
-                    })?;
-                    cases.push(Case {
-                        robot: name.into(),
-                        task: task.name.clone(),
-                        law: law.clone(),
-                        scene: CaseScene::Point(Box::new(scene)),
-                    });
-                }
-            }
-        }
-        Base::Platform(base) => {
-            for task in tasks {
-                for (law, controller) in platform::laws(file, base) {
-                    let scene =
-                        platform::case(base, task, &controller, file.duration).map_err(|e| {
-                            let at = format!("{name} / {} / {law}", task.name);
-                            SweepError::field(at, e.to_string())
-                        })?;
-                    cases.push(Case {
-                        robot: name.into(),
-                        task: task.name.clone(),
-                        law,
-                        scene: CaseScene::Platform(Box::new(scene)),
-                    });
-                }
-            }
+    let laws = laws_for(file, source, roots, base)?;
+    for task in file.tasks.iter().filter(|t| runs_on(t, name)) {
+        for (law, controller) in &laws {
+            let scene = case(base, task, controller, file.duration).map_err(|e| {
+                SweepError::field(format!("{name} / {} / {law}", task.name), e.to_string())
+            })?;
+            cases.push(Case {
+                robot: name.into(),
+                task: task.name.clone(),
+                law: law.clone(),
+                scene: Box::new(scene),
+            });
         }
     }
     Ok(cases)
 }
 
-/// The laws of the suite for one point robot: each entry's controller (from its scene or
-/// inline), or the robot's own; an entry for platform robots only is left out.
-fn point_laws(
+/// The laws of the suite for one robot: each entry's controller for its kind (a point robot's
+/// from its scene or inline, a platform robot's `platform`), or the robot's own for an entry
+/// without any; an entry for the other kind only is left out.
+fn laws_for(
     file: &SuiteFile,
     suite: &Source,
     roots: &scene::Roots,
-    base: &Prepared,
+    base: &AnyScene,
 ) -> Result<Vec<(String, ControllerSpec)>, SweepError> {
+    let own = || base.scene().controller.clone();
     if file.laws.is_empty() {
-        return Ok(vec![("neural_pd".into(), base.scene().controller.clone())]);
+        return Ok(vec![("neural_pd".into(), own())]);
     }
+    let platform = base.kind() == RobotKind::Platform;
     let mut out = Vec::new();
     for l in &file.laws {
         let c = match (&l.scene, &l.controller, &l.platform) {
+            (None, None, None) => own(),
+            (_, _, Some(p)) if platform => p.clone(),
+            _ if platform => continue,
             (Some(p), _, _) => {
                 let law = suite.beside_in(p, roots)?;
                 scene::parse(&law.read()?, &law.display_name())?
@@ -407,27 +382,35 @@ fn point_laws(
             }
             (None, Some(c), _) => c.clone(),
             (None, None, Some(_)) => continue,
-            (None, None, None) => base.scene().controller.clone(),
         };
         out.push((l.name.clone(), c));
     }
     Ok(out)
 }
 
-/// The base scene with the task and the law in it.
+/// The base scene with the task and the law in it: a path centred on `X(t0)` unless it says
+/// where, a platform's orientation held at `X(t0)`'s or turning as the task's heading says.
 fn case(
-    base: &Prepared,
+    base: &AnyScene,
     task: &Task,
     controller: &ControllerSpec,
     duration: f64,
-) -> Result<Prepared, SceneError> {
+) -> Result<AnyScene, SceneError> {
     let mut s = base.scene().clone();
     s.outputs = Default::default();
     s.controller = controller.clone();
     s.simulation.duration = duration;
     if let Some(p) = &task.path {
         let mut p = p.clone();
-        p.centre = p.centre.or(Some([base.x0().x, base.x0().y]));
+        let x0 = &s.initial.x;
+        p.centre = p.centre.or(Some([x0[0], x0[1]]));
+        if let Some(psi) = x0.get(2).filter(|_| p.kind != scene::PathKind::MinJerk) {
+            p.psi = p.psi.or(Some(*psi));
+            if let Some(h) = &task.heading {
+                p.psi_amplitude = Some(h.amplitude);
+                p.psi_period = h.period.or(p.psi_period);
+            }
+        }
         s.target.x = None;
         s.target.schedule = None;
         s.target.path = Some(p);
@@ -439,5 +422,5 @@ fn case(
     if task.estimate.is_some() {
         s.estimate = task.estimate.clone();
     }
-    Prepared::new(s)
+    AnyScene::new(s)
 }

@@ -1,12 +1,17 @@
 //! One sample: its values drawn from its own random stream and applied to the base scene, the
-//! draw redrawn from the same stream until every law's scene is valid.
+//! draw redrawn from the same stream until every law's scene is valid. The draws change the
+//! scene as written (the robot written out as branches, a platform's platform and attachment
+//! points), so they are the same for every kind of robot.
 
 use super::SweepError;
 use super::params::{Gain, Param, Vary};
 use super::plan::SweepPlan;
-use crate::robot::{Robot, RobotDescription};
-use crate::scene::{ControllerSpec, Diagonal, EstimateSpec, Prepared, Scene, SceneError};
-use nalgebra::{Rotation2, Vector2};
+use crate::robot::{PlatformRobot, Robot, RobotKind};
+use crate::scene::{
+    AnyScene, BranchSpec, ControllerSpec, Diagonal, EstimateSpec, RobotSpec, Scene, SceneError,
+    SceneRobot, kind_of,
+};
+use nalgebra::{Rotation2, SVector, Vector2};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -25,7 +30,7 @@ pub struct Draw {
     /// The reason of each rejected draw, blamed on a parameter.
     pub rejections: Vec<Rejection>,
     /// One scene per law, in the plan's order.
-    pub scenes: Vec<Prepared>,
+    pub scenes: Vec<AnyScene>,
 }
 
 /// Why a draw was rejected, and the swept parameter responsible.
@@ -120,7 +125,7 @@ impl SweepPlan {
         values: &[f64],
         rng: &mut ChaCha8Rng,
         skip: Option<usize>,
-    ) -> Result<Vec<Prepared>, Rejection> {
+    ) -> Result<Vec<AnyScene>, Rejection> {
         let kept = |k: usize| Some(k) != skip;
         let mut scene = self.base.scene().clone();
         scene.outputs = Default::default();
@@ -135,15 +140,15 @@ impl SweepPlan {
         }
         for (k, (v, value)) in self.vary.iter().zip(values).enumerate() {
             if kept(k) {
-                apply_point_or_setting(&mut scene, &mut laws, v.param, *value);
+                apply_point_or_setting(&mut scene, &mut laws, (v, *value), rng);
             }
         }
-        self.check_margin(&scene, &truth)?;
+        self.check_margin(&scene)?;
         laws.into_iter()
             .map(|controller| {
                 let mut s = scene.clone();
                 s.controller = controller;
-                Prepared::new(s).map_err(|e| self.blame(e))
+                AnyScene::new(s).map_err(|e| self.blame(e))
             })
             .collect()
     }
@@ -156,8 +161,10 @@ impl SweepPlan {
         values: &[f64],
         rng: &mut ChaCha8Rng,
         kept: &dyn Fn(usize) -> bool,
-    ) -> (RobotDescription, RobotDescription) {
-        let nominal = self.base.robot().description();
+    ) -> (RobotSpec, RobotSpec) {
+        let (nominal, estimated) = crate::for_any_scene!(&self.base, p => {
+            (p.robot().write_out(), p.estimated().write_out())
+        });
         let mut truth = nominal.clone();
         for (k, (v, value)) in self.vary.iter().zip(values).enumerate() {
             // A skipped parameter still draws its signs, so that the others keep theirs.
@@ -167,12 +174,15 @@ impl SweepPlan {
                 (false, None) => {}
             }
         }
-        let mut est = self.base.estimated().description().clone();
+        let mut est = estimated;
+        let branches = |r: &RobotSpec| r.branches.clone().unwrap_or_default();
+        let (truth_branches, nominal_branches) = (branches(&truth), branches(&nominal));
         for ((e, t), n) in est
             .branches
             .iter_mut()
-            .zip(&truth.branches)
-            .zip(&nominal.branches)
+            .flatten()
+            .zip(&truth_branches)
+            .zip(&nominal_branches)
         {
             let (ratio_a, ratio_b) = (e.a / n.a, e.b / n.b);
             let (com_a, com_b) = (e.a_c / e.a, e.b_c / e.b);
@@ -184,13 +194,20 @@ impl SweepPlan {
                 t.base[0] + e.base[0] - n.base[0],
                 t.base[1] + e.base[1] - n.base[1],
             ];
+            if let (Some(ea), Some(ta), Some(na)) = (e.attach, t.attach, n.attach) {
+                e.attach = Some([ta[0] + ea[0] - na[0], ta[1] + ea[1] - na[1]]);
+            }
         }
+        let est_branches = est.branches.get_or_insert_with(Vec::new);
         for (k, (v, value)) in self.vary.iter().zip(values).enumerate() {
             let value = if kept(k) { *value } else { 0.0 };
             match v.param {
-                Param::EstimateLengths => scale_lengths(&mut est, value, v.per_link, rng),
-                Param::EstimateLengthsAbsolute => offset_lengths(&mut est, value, v.per_link, rng),
-                Param::EstimateBases => move_bases(&mut est, value, v.per_link, rng),
+                Param::EstimateLengths => scale_lengths(est_branches, value, v.per_link, rng),
+                Param::EstimateLengthsAbsolute => {
+                    offset_lengths(est_branches, value, v.per_link, rng)
+                }
+                Param::EstimateBases => move_bases(est_branches, value, v.per_link, rng),
+                Param::EstimateAttach => move_attach(est_branches, value, v.per_link, rng),
                 _ => {}
             }
         }
@@ -198,33 +215,14 @@ impl SweepPlan {
     }
 
     /// X(t0) and the static target inside the singularity margin of the true robot.
-    fn check_margin(&self, scene: &Scene, truth: &RobotDescription) -> Result<(), Rejection> {
-        // An invalid robot is rejected by Prepared::new, with its field named.
-        let Ok(truth) = Robot::new(truth.clone()) else {
-            return Ok(());
+    fn check_margin(&self, scene: &Scene) -> Result<(), Rejection> {
+        let result = match kind_of(&scene.robot) {
+            Ok(RobotKind::Platform) => margin_check::<PlatformRobot, 3>(scene, &self.file.margin),
+            Ok(_) => margin_check::<Robot, 2>(scene, &self.file.margin),
+            // An invalid robot is rejected by the scene's own checks, with its field named.
+            Err(_) => Ok(()),
         };
-        let margin = self.file.margin;
-        let points = [
-            ("initial.x", Some(scene.initial.x)),
-            ("target.x", scene.target.x),
-        ];
-        for (path, x) in points {
-            let Some(x) = x else { continue };
-            let Ok(q) = truth.ik(&Vector2::from(x)) else {
-                continue; // Prepared::new names the unreachable point.
-            };
-            let m = truth.singularity(&q);
-            if m.cond_s > margin.max_cond_s || m.min_abs_sin_phi < margin.min_sin_phi {
-                return Err(self.blame(SceneError::Field {
-                    path: path.into(),
-                    reason: format!(
-                        "inside the singularity margin: cond(S) = {:.3e}, min |sin phi| = {:.3e}",
-                        m.cond_s, m.min_abs_sin_phi
-                    ),
-                }));
-            }
-        }
-        Ok(())
+        result.map_err(|e| self.blame(e))
     }
 
     /// The swept parameter a scene error is blamed on: the first one of the failing section,
@@ -251,7 +249,38 @@ impl SweepPlan {
     }
 }
 
-fn perturb_truth(truth: &mut RobotDescription, v: &Vary, value: f64, rng: &mut ChaCha8Rng) {
+/// X(t0) and a static target of `scene` inside `margin` of its true robot (of kind `R`).
+fn margin_check<R: SceneRobot<D>, const D: usize>(
+    scene: &Scene,
+    margin: &super::Margin,
+) -> Result<(), SceneError> {
+    let Ok(truth) = R::from_spec(&scene.robot) else {
+        return Ok(());
+    };
+    let points = [("initial.x", Some(&scene.initial.x)), ("target.x", scene.target.x.as_ref())];
+    for (path, x) in points {
+        let Some(x) = x.filter(|x| x.len() == D) else {
+            continue; // The scene names a point of the wrong size.
+        };
+        let x = SVector::<f64, D>::from_column_slice(x);
+        let Ok(q) = truth.ik(&x) else {
+            continue; // The scene's checks name the unreachable point.
+        };
+        let m = truth.singularity_at(&q, &x);
+        if m.cond_s > margin.max_cond_s || m.min_abs_sin_phi < margin.min_sin_phi {
+            return Err(SceneError::Field {
+                path: path.into(),
+                reason: format!(
+                    "inside the singularity margin: cond(S) = {:.3e}, min |sin phi| = {:.3e}",
+                    m.cond_s, m.min_abs_sin_phi
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn perturb_truth(truth: &mut RobotSpec, v: &Vary, value: f64, rng: &mut ChaCha8Rng) {
     let factor = |rng: &mut ChaCha8Rng| {
         if v.per_link {
             value.powf(sign(rng))
@@ -259,58 +288,82 @@ fn perturb_truth(truth: &mut RobotDescription, v: &Vary, value: f64, rng: &mut C
             value
         }
     };
+    let branches = truth.branches.get_or_insert_with(Vec::new);
     match v.param {
-        Param::RobotLengths => scale_lengths(truth, value, v.per_link, rng),
-        Param::RobotBases => move_bases(truth, value, v.per_link, rng),
-        Param::RobotBaseSide => reshape_bases(truth, |d, side1| d * (value / side1)),
+        Param::RobotLengths => scale_lengths(branches, value, v.per_link, rng),
+        Param::RobotBases => move_bases(branches, value, v.per_link, rng),
+        Param::RobotBaseSide => reshape_bases(branches, |d, side1| d * (value / side1)),
         Param::RobotBaseRotation => {
             let r = Rotation2::new(value);
-            reshape_bases(truth, |d, _| r * d);
+            reshape_bases(branches, |d, _| r * d);
         }
         Param::RobotBaseShiftX | Param::RobotBaseShiftY => {
             let k = usize::from(v.param == Param::RobotBaseShiftY);
-            truth.branches.iter_mut().for_each(|b| b.base[k] += value);
+            branches.iter_mut().for_each(|b| b.base[k] += value);
         }
-        Param::RobotMasses => truth.branches.iter_mut().for_each(|b| {
+        Param::RobotMasses => branches.iter_mut().for_each(|b| {
             b.m1 *= factor(rng);
             b.m2 *= factor(rng);
         }),
-        Param::RobotInertias => truth.branches.iter_mut().for_each(|b| {
+        Param::RobotInertias => branches.iter_mut().for_each(|b| {
             b.i1 *= factor(rng);
             b.i2 *= factor(rng);
         }),
-        Param::RobotCom => truth.branches.iter_mut().for_each(|b| {
+        Param::RobotCom => branches.iter_mut().for_each(|b| {
             b.a_c *= factor(rng);
             b.b_c *= factor(rng);
+        }),
+        Param::AttachScale => branches.iter_mut().for_each(|b| {
+            b.attach = b.attach.map(|a| [a[0] * value, a[1] * value]);
         }),
         Param::RobotPayload => {
             truth.payload = (value > 0.0).then_some(crate::robot::Payload { mass: value });
         }
-        Param::RobotFrictionActive => truth.damping.active = value,
-        Param::RobotFrictionPassive => truth.damping.passive = value,
+        Param::RobotFrictionActive => truth.damping.get_or_insert_with(Default::default).active = value,
+        Param::RobotFrictionPassive => {
+            truth.damping.get_or_insert_with(Default::default).passive = value
+        }
+        Param::PlatformMass | Param::PlatformInertia | Param::PlatformComOffset => {
+            perturb_platform(truth, v.param, value, rng)
+        }
+        _ => {}
+    }
+}
+
+/// A platform's mass, inertia or centre of mass as drawn.
+fn perturb_platform(truth: &mut RobotSpec, p: Param, value: f64, rng: &mut ChaCha8Rng) {
+    // The direction is drawn whether or not the robot has a platform, keeping the stream.
+    let offset = (p == Param::PlatformComOffset).then(|| direction(rng) * value);
+    let Some(platform) = truth.platform.as_mut() else {
+        return;
+    };
+    match (p, offset) {
+        (Param::PlatformMass, _) => platform.mass = value,
+        (Param::PlatformInertia, _) => platform.inertia = value,
+        (_, Some(d)) => platform.com = [d.x, d.y],
         _ => {}
     }
 }
 
 /// Every link `x (1 + s v)`, with `s = +-1` per link or `s = 1` for all; centres of mass follow.
-fn scale_lengths(robot: &mut RobotDescription, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
-    change_lengths(robot, per_link, rng, |_, s| 1.0 + s * v);
+fn scale_lengths(branches: &mut [BranchSpec], v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
+    change_lengths(branches, per_link, rng, |_, s| 1.0 + s * v);
 }
 
 /// Every link `x + s v` m, with `s = +-1` per link or `s = 1` for all; centres of mass follow.
-fn offset_lengths(robot: &mut RobotDescription, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
-    change_lengths(robot, per_link, rng, |length, s| 1.0 + s * v / length);
+fn offset_lengths(branches: &mut [BranchSpec], v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
+    change_lengths(branches, per_link, rng, |length, s| 1.0 + s * v / length);
 }
 
 /// Every link length (and its centre of mass) times `factor(length, sign)`, the sign random
 /// per link (`per_link`) or +1.
 fn change_lengths(
-    robot: &mut RobotDescription,
+    branches: &mut [BranchSpec],
     per_link: bool,
     rng: &mut ChaCha8Rng,
     factor: impl Fn(f64, f64) -> f64,
 ) {
-    for b in &mut robot.branches {
+    for b in branches {
         let (sa, sb) = if per_link {
             (sign(rng), sign(rng))
         } else {
@@ -325,58 +378,122 @@ fn change_lengths(
 }
 
 /// Every base moved by `v` m, each in its own random direction or all in one.
-fn move_bases(robot: &mut RobotDescription, v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
+fn move_bases(branches: &mut [BranchSpec], v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
     let common = direction(rng);
-    for b in &mut robot.branches {
+    for b in branches {
         let d = if per_link { direction(rng) } else { common } * v;
         b.base = [b.base[0] + d.x, b.base[1] + d.y];
     }
 }
 
+/// Every attachment point moved by `v` m, each in its own random direction or all in one.
+fn move_attach(branches: &mut [BranchSpec], v: f64, per_link: bool, rng: &mut ChaCha8Rng) {
+    let common = direction(rng);
+    for b in branches {
+        let d = if per_link { direction(rng) } else { common } * v;
+        b.attach = b.attach.map(|a| [a[0] + d.x, a[1] + d.y]);
+    }
+}
+
 /// The bases' offsets from their centroid mapped by `f(offset, |base 2 - base 1|)`.
-fn reshape_bases(robot: &mut RobotDescription, f: impl Fn(Vector2<f64>, f64) -> Vector2<f64>) {
-    let n = robot.branches.len() as f64;
-    let bases: Vec<Vector2<f64>> = robot
-        .branches
-        .iter()
-        .map(|b| Vector2::from(b.base))
-        .collect();
+fn reshape_bases(branches: &mut [BranchSpec], f: impl Fn(Vector2<f64>, f64) -> Vector2<f64>) {
+    let n = branches.len() as f64;
+    let bases: Vec<Vector2<f64>> = branches.iter().map(|b| Vector2::from(b.base)).collect();
     let centroid = bases.iter().sum::<Vector2<f64>>() / n;
     let side1 = bases.get(1).map_or(1.0, |b1| (b1 - bases[0]).norm());
-    for (b, p) in robot.branches.iter_mut().zip(&bases) {
+    for (b, p) in branches.iter_mut().zip(&bases) {
         let q = centroid + f(p - centroid, side1);
         b.base = [q.x, q.y];
     }
 }
 
 /// The drawn robots into the scene, explicitly (no preset).
-fn write_robots(scene: &mut Scene, truth: &RobotDescription, estimated: &RobotDescription) {
-    scene.robot.preset = None;
-    scene.robot.branches = Some(truth.branches.clone());
-    scene.robot.gravity = Some(truth.gravity);
-    scene.robot.payload = truth.payload.clone();
-    scene.robot.damping = Some(truth.damping);
+fn write_robots(scene: &mut Scene, truth: &RobotSpec, estimated: &RobotSpec) {
+    let base_pose = scene.robot.base_pose;
+    scene.robot = RobotSpec {
+        base_pose,
+        ..truth.clone()
+    };
+    // The written estimate holds the base scene's estimated errors already.
     scene.estimate = Some(EstimateSpec {
-        relative_error: None,
-        lengths: None,
-        bases: None,
-        branches: Some(estimated.branches.clone()),
+        branches: estimated.branches.clone(),
+        platform: estimated.platform.clone(),
         payload: estimated.payload.clone(),
+        ..EstimateSpec::exact()
     });
 }
 
-fn apply_point_or_setting(scene: &mut Scene, laws: &mut [ControllerSpec], p: Param, v: f64) {
+/// A point moved by `d` (m) on its position and turned by `turn` (rad) on a platform's
+/// orientation.
+fn moved(x: &mut [f64], d: Vector2<f64>, turn: f64) {
+    for (v, s) in x.iter_mut().zip([d.x, d.y]) {
+        *v += s;
+    }
+    if let Some(psi) = x.get_mut(2) {
+        *psi += turn;
+    }
+}
+
+/// Every target moved by `d` and turned by `turn`: a set point, a schedule's points, a path's
+/// centre (a platform's mean heading) or a minimum-jerk move's ends.
+fn move_target(scene: &mut Scene, d: Vector2<f64>, turn: f64) {
+    let target = &mut scene.target;
+    if let Some(x) = &mut target.x {
+        moved(x, d, turn);
+    }
+    for step in target.schedule.iter_mut().flatten() {
+        moved(&mut step.x, d, turn);
+    }
+    if let Some(p) = &mut target.path {
+        p.centre = p.centre.map(|c| [c[0] + d.x, c[1] + d.y]);
+        for end in [&mut p.from, &mut p.to].into_iter().flatten() {
+            moved(end, d, turn);
+        }
+        if turn != 0.0 && p.from.is_none() {
+            p.psi = Some(p.psi.unwrap_or(0.0) + turn);
+        }
+    }
+}
+
+fn apply_point_or_setting(
+    scene: &mut Scene,
+    laws: &mut [ControllerSpec],
+    (vary, v): (&Vary, f64),
+    rng: &mut ChaCha8Rng,
+) {
+    let p = vary.param;
+    let set = |x: &mut Vec<f64>, k: usize| {
+        if let Some(c) = x.get_mut(k) {
+            *c = v;
+        }
+    };
     match p {
-        Param::InitialX0 => scene.initial.x[0] = v,
-        Param::InitialX1 => scene.initial.x[1] = v,
+        Param::InitialX0 => set(&mut scene.initial.x, 0),
+        Param::InitialX1 => set(&mut scene.initial.x, 1),
         Param::TargetX0 | Param::TargetX1 => {
             if let Some(x) = scene.target.x.as_mut() {
-                x[usize::from(p == Param::TargetX1)] = v;
+                set(x, usize::from(p == Param::TargetX1));
             }
         }
+        Param::InitialOffset => moved(&mut scene.initial.x, direction(rng) * v, 0.0),
+        Param::InitialPsi => moved(&mut scene.initial.x, Vector2::zeros(), v),
+        Param::TargetOffset => move_target(scene, direction(rng) * v, 0.0),
+        Param::TargetPsi => move_target(scene, Vector2::zeros(), v),
+        Param::EstimateRelativeError => {
+            scene
+                .estimate
+                .get_or_insert_with(EstimateSpec::exact)
+                .relative_error = Some(v);
+        }
+        Param::KpScale => laws.iter_mut().for_each(|c| {
+            c.kp = c.kp.take().map(|kp| match kp {
+                Diagonal::Scalar(s) => Diagonal::Scalar(s * v),
+                Diagonal::Entries(e) => Diagonal::Entries(e.iter().map(|k| k * v).collect()),
+            });
+        }),
         Param::ControlPeriod => {
             let dt = scene.simulation.dt;
-            scene.simulation.control_period = (v / dt).round().max(1.0) * dt;
+            scene.simulation.control_period = Some((v / dt).round().max(1.0) * dt);
         }
         Param::Gain(g) => laws.iter_mut().for_each(|c| set_gain(c, g, v)),
         Param::CameraNoise | Param::CameraLatency | Param::CameraPeriod | Param::EncoderNoise => {
@@ -403,7 +520,8 @@ fn set_sensing(scene: &mut Scene, p: Param, v: f64) {
         Param::CameraNoise | Param::EncoderNoise => channel.noise = v,
         Param::CameraLatency => channel.latency = v.round().max(0.0) as u32,
         Param::CameraPeriod => {
-            let control = scene.simulation.control_period;
+            let sim = &scene.simulation;
+            let control = sim.control_period.unwrap_or(sim.dt);
             channel.period = Some((v / control).round().max(1.0) * control);
         }
         _ => {}

@@ -90,7 +90,7 @@ impl RowIndex {
         plan: &SweepPlan,
         line: u64,
     ) -> Result<(), SweepError> {
-        let o = parse_row(record, plan.vary.len())
+        let o = parse_row(record, plan.vary.len(), plan.base.kind().task_dim())
             .ok_or_else(|| self.bad(format!("line {line} cannot be read")))?;
         let why = |reason: String| {
             SweepError::field(
@@ -215,7 +215,7 @@ impl RowIndex {
         let changed = || self.bad(format!("changed while it was read (sample {id})"));
         reader.seek(at).map_err(|_| changed())?;
         match reader.read_record(record) {
-            Ok(true) => parse_row(record, plan.vary.len()).ok_or_else(changed),
+            Ok(true) => parse_row(record, plan.vary.len(), plan.base.kind().task_dim()).ok_or_else(changed),
             _ => Err(changed()),
         }
     }

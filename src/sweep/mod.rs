@@ -15,7 +15,6 @@ mod merge;
 mod outcome;
 mod params;
 mod plan;
-pub mod platform;
 mod plots;
 mod spec;
 mod store;

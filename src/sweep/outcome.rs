@@ -5,8 +5,8 @@ use super::draw::Draw;
 use super::plan::SweepPlan;
 use crate::analysis::Theorem4Report;
 use crate::runner::{ModelKind, RunOutcome, Sample, SampleSink, Simulation, Stop};
-use crate::scene::Prepared;
-use nalgebra::Vector2;
+use crate::scene::{Prepared, SceneRobot};
+use nalgebra::SVector;
 use std::time::Instant;
 
 /// One row of `samples.csv`: a law on a draw.
@@ -20,11 +20,12 @@ pub struct Outcome {
     pub rejected_draws: u32,
     /// The swept values, in the plan's order.
     pub values: Vec<f64>,
-    /// X(t0).
-    pub x0: [f64; 2],
-    /// X_d (the first target).
-    pub x_d: [f64; 2],
-    /// Entered the tolerance and stayed in it to the end, without a fault.
+    /// X(t0): `[x, y]`, a platform's `[x, y, psi]`.
+    pub x0: Vec<f64>,
+    /// X_d (the first target), as `x0`.
+    pub x_d: Vec<f64>,
+    /// Entered the tolerance (and a platform's angle tolerance) and stayed in it to the end,
+    /// without a fault.
     pub settled: bool,
     /// When it entered for good, s.
     pub settle_time: Option<f64>,
@@ -32,6 +33,10 @@ pub struct Outcome {
     pub final_error: f64,
     /// Largest `|X~|`, m.
     pub max_error: f64,
+    /// A platform's `|psi~|` at the end, rad (none for a point robot).
+    pub final_angle_error: Option<f64>,
+    /// A platform's largest `|psi~|`, rad.
+    pub max_angle_error: Option<f64>,
     /// Largest `|tau_i|`, N m.
     pub peak_torque: f64,
     /// Share of control samples with an actuator at its limit.
@@ -53,44 +58,61 @@ pub struct Outcome {
 }
 
 /// Measures a run as it streams: settling, extremes, and every tenth position for Theorem 4.
-pub struct OutcomeSink<'a> {
-    tolerance: f64,
+pub struct OutcomeSink<'a, const D: usize = 2> {
+    /// Position and angle tolerances, m and rad.
+    tolerance: (f64, f64),
     last_outside: Option<f64>,
     final_error: f64,
     max_error: f64,
+    angle: Option<(f64, f64)>,
     peak_torque: f64,
     records: u64,
-    positions: Vec<Vector2<f64>>,
+    positions: Vec<SVector<f64, D>>,
     stop: &'a (dyn Fn() -> bool + Sync),
 }
 
-impl<'a> OutcomeSink<'a> {
-    /// A sink settling within `tolerance` m; `stop` interrupts the run.
-    pub fn new(tolerance: f64, stop: &'a (dyn Fn() -> bool + Sync)) -> Self {
+impl<'a, const D: usize> OutcomeSink<'a, D> {
+    /// A sink settling within `tolerance` m (and a platform's `angle_tolerance` rad); `stop`
+    /// interrupts the run.
+    pub fn new(
+        (tolerance, angle_tolerance): (f64, f64),
+        stop: &'a (dyn Fn() -> bool + Sync),
+    ) -> Self {
         Self {
-            tolerance,
+            tolerance: (tolerance, angle_tolerance),
             last_outside: None,
             final_error: f64::NAN,
             max_error: 0.0,
+            angle: None,
             peak_torque: 0.0,
             records: 0,
             positions: Vec::new(),
             stop,
         }
     }
+
+    /// Whether the last sample was within both tolerances.
+    fn inside(&self) -> bool {
+        self.final_error <= self.tolerance.0 && self.angle.is_none_or(|(a, _)| a <= self.tolerance.1)
+    }
 }
 
-impl SampleSink for OutcomeSink<'_> {
-    fn record(&mut self, s: &Sample) {
+impl<const D: usize> SampleSink<D> for OutcomeSink<'_, D> {
+    fn record(&mut self, s: &Sample<D>) {
         let e = s.error_norm();
-        if e.is_nan() || e > self.tolerance {
+        let turned = s.angle_error().is_some_and(|a| !(a <= self.tolerance.1));
+        if e.is_nan() || e > self.tolerance.0 || turned {
             self.last_outside = Some(s.t);
         }
         self.final_error = e;
         self.max_error = self.max_error.max(e);
+        if let Some(a) = s.angle_error() {
+            let max = self.angle.map_or(0.0, |(_, m)| m);
+            self.angle = Some((a, max.max(a)));
+        }
         self.peak_torque = s.tau.iter().fold(self.peak_torque, |m, t| m.max(t.abs()));
         if self.records.is_multiple_of(10) {
-            self.positions.push(Vector2::from(s.x));
+            self.positions.push(s.x);
         }
         self.records += 1;
     }
@@ -100,15 +122,16 @@ impl SampleSink for OutcomeSink<'_> {
 }
 
 /// Theorem 4 at X_d and its worst over `positions` (neural PD scenes only).
-fn theorem4(
-    scene: &Prepared,
-    positions: &[Vector2<f64>],
+fn theorem4<R: SceneRobot<D>, const D: usize>(
+    scene: &Prepared<R, D>,
+    positions: &[SVector<f64, D>],
 ) -> (Option<Theorem4Report>, Option<Theorem4Report>) {
     let Ok(Some((gains, _, c))) = scene.neural_gains() else {
         return (None, None);
     };
-    let at =
-        |x: &Vector2<f64>| Theorem4Report::at(scene.robot(), scene.estimated(), &gains, x, c).ok();
+    let at = |x: &SVector<f64, D>| {
+        Theorem4Report::at(scene.robot(), scene.estimated(), &gains, x, c).ok()
+    };
     let x_d = scene.target().points()[0].1;
     let reports: Vec<Theorem4Report> = positions.iter().chain([&x_d]).filter_map(at).collect();
     (at(&x_d), Theorem4Report::worst(&reports))
@@ -122,9 +145,19 @@ impl SweepPlan {
         law: usize,
         stop: &(dyn Fn() -> bool + Sync),
     ) -> Option<Outcome> {
+        crate::for_any_scene!(&draw.scenes[law], scene => self.run_scene_law(draw, law, scene, stop))
+    }
+
+    /// [`SweepPlan::run_law`] on the typed scene.
+    fn run_scene_law<R: SceneRobot<D>, const D: usize>(
+        &self,
+        draw: &Draw,
+        law: usize,
+        scene: &Prepared<R, D>,
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Option<Outcome> {
         let start = Instant::now();
-        let scene = &draw.scenes[law];
-        let mut sink = OutcomeSink::new(self.tolerance, stop);
+        let mut sink = OutcomeSink::<D>::new((self.tolerance, self.angle_tolerance), stop);
         let (saturation, fault) = match self.run_scene(scene, &mut sink) {
             Ok(end) => match end.stop {
                 Stop::Interrupted { .. } => return None,
@@ -135,19 +168,21 @@ impl SweepPlan {
             Err(_) => (Default::default(), Some(("setup", 0.0))),
         };
         let (at_xd, worst) = theorem4(scene, &sink.positions);
-        let settled = fault.is_none() && sink.final_error <= self.tolerance;
+        let settled = fault.is_none() && sink.inside();
         Some(Outcome {
             id: draw.id,
             law: self.laws[law].0.clone(),
             rejected_draws: draw.rejected,
             values: draw.values.clone(),
-            x0: scene.x0().into(),
-            x_d: scene.target().points()[0].1.into(),
+            x0: scene.x0().iter().copied().collect(),
+            x_d: scene.target().points()[0].1.iter().copied().collect(),
             settled,
             settle_time: settled
                 .then(|| sink.last_outside.map_or(0.0, |t| t + self.record_dt(scene))),
             final_error: sink.final_error,
             max_error: sink.max_error,
+            final_angle_error: sink.angle.map(|a| a.0),
+            max_angle_error: sink.angle.map(|a| a.1),
             peak_torque: sink.peak_torque,
             saturated_share: saturation.saturated_samples as f64 / saturation.samples.max(1) as f64,
             fault_time: fault.map(|f| f.1),
@@ -161,17 +196,17 @@ impl SweepPlan {
     }
 
     /// The time between two records of a scene.
-    fn record_dt(&self, scene: &Prepared) -> f64 {
+    fn record_dt<R: SceneRobot<D>, const D: usize>(&self, scene: &Prepared<R, D>) -> f64 {
         scene.record_every() as f64 * scene.scene().simulation.dt
     }
 
-    fn run_scene(
+    fn run_scene<R: SceneRobot<D>, const D: usize>(
         &self,
-        scene: &Prepared,
-        sink: &mut OutcomeSink,
+        scene: &Prepared<R, D>,
+        sink: &mut OutcomeSink<D>,
     ) -> Result<RunOutcome<()>, String> {
         let every = scene.record_every();
-        let run = |sim: &mut dyn Simulation, sink: &mut OutcomeSink| {
+        let run = |sim: &mut dyn Simulation<D>, sink: &mut OutcomeSink<D>| {
             sim.run_into(self.duration, every, sink)
                 .map_err(|e| e.to_string())
         };
@@ -183,6 +218,8 @@ impl SweepPlan {
 
     /// The rows of a sample whose draws were all rejected.
     pub fn rejected_rows(&self, id: u64) -> Vec<Outcome> {
+        let d = self.base.kind().task_dim();
+        let angle = (d > 2).then_some(f64::NAN);
         self.laws
             .iter()
             .map(|(name, _)| Outcome {
@@ -190,12 +227,14 @@ impl SweepPlan {
                 law: name.clone(),
                 rejected_draws: super::draw::MAX_TRIES,
                 values: vec![f64::NAN; self.vary.len()],
-                x0: [f64::NAN; 2],
-                x_d: [f64::NAN; 2],
+                x0: vec![f64::NAN; d],
+                x_d: vec![f64::NAN; d],
                 settled: false,
                 settle_time: None,
                 final_error: f64::NAN,
                 max_error: f64::NAN,
+                final_angle_error: angle,
+                max_angle_error: angle,
                 peak_torque: f64::NAN,
                 saturated_share: f64::NAN,
                 fault: Some("rejected".into()),

@@ -68,6 +68,31 @@ pub enum Param {
     DisturbanceStart,
     /// Every disturbance's force and mass times this factor.
     DisturbanceScale,
+    /// A platform's true mass, kg.
+    PlatformMass,
+    /// A platform's true inertia about its centre of mass, kg m^2.
+    PlatformInertia,
+    /// A platform's true centre of mass moved off its origin by `v` m, in a random direction.
+    PlatformComOffset,
+    /// A platform's true attachment points' distances from its origin times `v`.
+    AttachScale,
+    /// The controller's attachment points each moved by `v` m in a random direction (or all
+    /// in one).
+    EstimateAttach,
+    /// The controller's every length (links and attachment radii) times `1 + v`.
+    EstimateRelativeError,
+    /// `X(t0)`'s position moved by `v` m, in a random direction.
+    InitialOffset,
+    /// A platform's `X(t0)` turned by `v` rad.
+    InitialPsi,
+    /// Every target point (a schedule's, or a path's centre) moved by `v` m, all in one
+    /// random direction.
+    TargetOffset,
+    /// Every target orientation of a platform (a path's mean one) turned by `v` rad.
+    TargetPsi,
+    /// Every entry of every law's `kp` times `v` (the only way to scale a platform's `Kp`,
+    /// whose rows have different units).
+    KpScale,
 }
 
 /// The gains a sweep can vary.
@@ -111,7 +136,7 @@ impl Gain {
 }
 
 /// Every parameter name a sweep file may use, with its meaning.
-pub const PARAM_NAMES: [(&str, Param); 37] = [
+pub const PARAM_NAMES: [(&str, Param); 48] = [
     ("estimate.lengths", Param::EstimateLengths),
     ("estimate.lengths_abs", Param::EstimateLengthsAbsolute),
     ("estimate.bases", Param::EstimateBases),
@@ -149,6 +174,17 @@ pub const PARAM_NAMES: [(&str, Param); 37] = [
     ("actuation.lag", Param::ActuatorLag),
     ("disturbance.start", Param::DisturbanceStart),
     ("disturbance.scale", Param::DisturbanceScale),
+    ("platform.mass", Param::PlatformMass),
+    ("platform.inertia", Param::PlatformInertia),
+    ("platform.com_offset", Param::PlatformComOffset),
+    ("robot.attach_scale", Param::AttachScale),
+    ("estimate.attach", Param::EstimateAttach),
+    ("estimate.relative_error", Param::EstimateRelativeError),
+    ("initial.offset", Param::InitialOffset),
+    ("initial.psi", Param::InitialPsi),
+    ("target.offset", Param::TargetOffset),
+    ("target.psi", Param::TargetPsi),
+    ("controller.kp_scale", Param::KpScale),
 ];
 
 impl Param {
@@ -157,10 +193,12 @@ impl Param {
     pub fn unit(self) -> &'static str {
         match self {
             Param::EstimateLengths | Param::RobotLengths => "1 (relative)",
+            Param::EstimateRelativeError => "1 (relative)",
             Param::RobotMasses | Param::RobotInertias | Param::RobotCom => "1 (factor)",
-            Param::DisturbanceScale => "1 (factor)",
-            Param::RobotBaseRotation => "rad",
-            Param::RobotPayload => "kg",
+            Param::DisturbanceScale | Param::AttachScale | Param::KpScale => "1 (factor)",
+            Param::RobotBaseRotation | Param::InitialPsi | Param::TargetPsi => "rad",
+            Param::RobotPayload | Param::PlatformMass => "kg",
+            Param::PlatformInertia => "kg m^2",
             Param::RobotFrictionActive | Param::RobotFrictionPassive => "N m s/rad",
             Param::ControlPeriod | Param::CameraPeriod | Param::ActuatorLag => "s",
             Param::DisturbanceStart => "s",
@@ -174,12 +212,16 @@ impl Param {
     /// The scene section whose errors a rejected draw blames on this parameter.
     pub fn section(self) -> &'static str {
         match self {
-            Param::EstimateLengths | Param::EstimateLengthsAbsolute | Param::EstimateBases => {
-                "estimate"
+            Param::EstimateLengths
+            | Param::EstimateLengthsAbsolute
+            | Param::EstimateBases
+            | Param::EstimateAttach
+            | Param::EstimateRelativeError => "estimate",
+            Param::InitialX0 | Param::InitialX1 | Param::InitialOffset | Param::InitialPsi => {
+                "initial"
             }
-            Param::InitialX0 | Param::InitialX1 => "initial",
-            Param::TargetX0 | Param::TargetX1 => "target",
-            Param::Gain(_) => "controller",
+            Param::TargetX0 | Param::TargetX1 | Param::TargetOffset | Param::TargetPsi => "target",
+            Param::Gain(_) | Param::KpScale => "controller",
             Param::ControlPeriod => "simulation",
             Param::CameraNoise
             | Param::CameraLatency
@@ -198,11 +240,39 @@ impl Param {
             Param::EstimateLengths
             | Param::EstimateLengthsAbsolute
             | Param::EstimateBases
+            | Param::EstimateAttach
             | Param::RobotLengths
-            | Param::RobotBases => Some(0.0),
+            | Param::RobotBases
+            | Param::PlatformComOffset => Some(0.0),
             Param::RobotMasses | Param::RobotInertias | Param::RobotCom => Some(1.0),
             _ => None,
         }
+    }
+
+    /// Whether it changes what only a platform robot has (its platform, attachment points,
+    /// orientation).
+    pub fn platform_only(self) -> bool {
+        matches!(
+            self,
+            Param::PlatformMass
+                | Param::PlatformInertia
+                | Param::PlatformComOffset
+                | Param::AttachScale
+                | Param::EstimateAttach
+                | Param::InitialPsi
+                | Param::TargetPsi
+        )
+    }
+
+    /// Whether its values are distances, `>= 0` m (moved in a random direction).
+    fn distance(self) -> bool {
+        matches!(
+            self,
+            Param::PlatformComOffset
+                | Param::EstimateAttach
+                | Param::InitialOffset
+                | Param::TargetOffset
+        )
     }
 
     /// Whether the value must be positive (a factor, a gain, a length, a period).
@@ -217,6 +287,10 @@ impl Param {
                 | Param::ControlPeriod
                 | Param::CameraPeriod
                 | Param::ActuatorLag
+                | Param::PlatformMass
+                | Param::PlatformInertia
+                | Param::AttachScale
+                | Param::KpScale
         )
     }
 }
@@ -332,6 +406,12 @@ impl Vary {
         };
         let dist = parse_dist(spec, &at)?;
         let (lo, _) = dist.span();
+        if param.distance() && lo < 0.0 {
+            return Err(err(
+                "lo",
+                format!("`{}` is a distance (m) and cannot be negative, got {lo}", spec.param),
+            ));
+        }
         if param.positive() && lo <= 0.0 {
             return Err(err(
                 "lo",

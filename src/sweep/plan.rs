@@ -4,7 +4,7 @@ use super::SweepError;
 use super::params::{Dist, Param, Vary};
 use super::spec::SweepFile;
 use crate::runner::ModelKind;
-use crate::scene::{self, ControllerSpec, Prepared, SceneError, Source};
+use crate::scene::{self, AnyScene, ControllerSpec, SceneError, Source};
 use std::path::Path;
 
 /// The largest sweep, in samples.
@@ -20,8 +20,8 @@ pub struct SweepPlan {
     pub path: String,
     /// The file as parsed.
     pub file: SweepFile,
-    /// The base scene.
-    pub base: Prepared,
+    /// The base scene (its kind is every sample's).
+    pub base: AnyScene,
     /// The laws: output name and controller.
     pub laws: Vec<(String, ControllerSpec)>,
     /// The swept parameters, in file order (the CSV's parameter columns).
@@ -36,6 +36,8 @@ pub struct SweepPlan {
     pub duration: f64,
     /// Settling distance, m.
     pub tolerance: f64,
+    /// A platform's settling angle, rad.
+    pub angle_tolerance: f64,
     /// A hash of the sweep file and every scene it reads (resume and merge check it).
     pub fingerprint: u64,
     /// The directories besides the sweep file's own that its scenes may come from (the roots
@@ -122,7 +124,7 @@ impl SweepPlan {
     fn assemble(
         sweep: SweepFile,
         name: &str,
-        base: Prepared,
+        base: AnyScene,
         laws: Vec<(String, ControllerSpec)>,
         vary: Vec<Vary>,
         fingerprint: u64,
@@ -156,6 +158,7 @@ impl SweepPlan {
             model,
             duration: sweep.duration.unwrap_or(base.scene().simulation.duration),
             tolerance: sweep.tolerance.unwrap_or(1e-3),
+            angle_tolerance: sweep.angle_tolerance.unwrap_or(1e-3),
             file: sweep,
             base,
             laws,
@@ -170,14 +173,25 @@ impl SweepPlan {
     }
 
     fn checked_tolerance(self) -> Result<Self, SweepError> {
-        if self.tolerance.is_finite() && self.tolerance > 0.0 {
-            Ok(self)
-        } else {
-            Err(SweepError::field(
-                "tolerance",
-                format!("must be finite and > 0, got {}", self.tolerance),
-            ))
+        for (field, v, unit) in [
+            ("tolerance", self.tolerance, "m"),
+            ("angle_tolerance", self.angle_tolerance, "rad"),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(SweepError::field(
+                    field,
+                    format!("must be finite and > 0 {unit}, got {v}"),
+                ));
+            }
         }
+        if self.file.angle_tolerance.is_some() && self.base.kind() == crate::robot::RobotKind::Point
+        {
+            return Err(SweepError::field(
+                "angle_tolerance",
+                "a point robot has no orientation: the sweep's base scene is a point robot's",
+            ));
+        }
+        Ok(self)
     }
 
     /// Grid cells (1 without grids).
@@ -262,13 +276,23 @@ impl SweepPlan {
     }
 }
 
-/// Each parameter at most once, and the points the base scene can take.
-fn check_vary(vary: &[Vary], base: &Prepared) -> Result<(), SweepError> {
+/// Each parameter at most once, for the base scene's kind, and the points it can take.
+fn check_vary(vary: &[Vary], base: &AnyScene) -> Result<(), SweepError> {
     for (i, v) in vary.iter().enumerate() {
         if vary[..i].iter().any(|w| w.param == v.param) {
             return Err(SweepError::field(
                 format!("vary[{i}].param"),
                 format!("`{}` is swept twice", v.name),
+            ));
+        }
+        if v.param.platform_only() && base.kind() != crate::robot::RobotKind::Platform {
+            return Err(SweepError::field(
+                format!("vary[{i}].param"),
+                format!(
+                    "`{}` is for platform robots; the base scene is a {} robot's",
+                    v.name,
+                    base.kind()
+                ),
             ));
         }
         if matches!(v.param, Param::TargetX0 | Param::TargetX1) && base.scene().target.x.is_none() {

@@ -28,6 +28,9 @@ pub struct SweepFile {
     /// A run has settled when it enters and stays within this distance of X_d, m (default 1 mm).
     #[serde(default)]
     pub tolerance: Option<f64>,
+    /// ... and, on a platform robot, within this angle of its orientation, rad (default 1 mrad).
+    #[serde(default)]
+    pub angle_tolerance: Option<f64>,
     /// Start and target points must keep this distance from the singularities.
     #[serde(default)]
     pub margin: Margin,

@@ -13,35 +13,50 @@ use std::path::Path;
 /// sweep's fingerprint: a hash of the sweep file and every scene it reads) and the draws
 /// rejected before it.
 const HEAD: [&str; 4] = ["id", "law", "sweep", "rejected_draws"];
-/// The columns after them.
-const TAIL: [&str; 18] = [
-    "x0_x",
-    "x0_y",
-    "xd_x",
-    "xd_y",
-    "settled",
-    "settle_time_s",
-    "final_error_m",
-    "max_error_m",
-    "peak_torque_nm",
-    "saturated_share",
-    "fault",
-    "fault_time_s",
-    "mu_bound_xd",
-    "mu_bound_worst",
-    "eq21_xd",
-    "eq21_worst",
-    "wall_s",
-    "",
-];
+/// The start and target columns of `d` task coordinates (a platform's adds the orientation).
+fn point_columns(d: usize) -> &'static [&'static str] {
+    match d {
+        2 => &["x0_x", "x0_y", "xd_x", "xd_y"],
+        _ => &["x0_x", "x0_y", "x0_psi", "xd_x", "xd_y", "xd_psi"],
+    }
+}
+
+/// The outcome's columns after the points: a platform's orientation errors added beside the
+/// position's.
+fn outcome_columns(d: usize) -> Vec<&'static str> {
+    let mut c = vec![
+        "settled",
+        "settle_time_s",
+        "final_error_m",
+        "max_error_m",
+    ];
+    if d > 2 {
+        c.extend(["final_angle_error_rad", "max_angle_error_rad"]);
+    }
+    c.extend([
+        "peak_torque_nm",
+        "saturated_share",
+        "fault",
+        "fault_time_s",
+        "mu_bound_xd",
+        "mu_bound_worst",
+        "eq21_xd",
+        "eq21_worst",
+        "wall_s",
+    ]);
+    c
+}
 
 /// The header of a plan's `samples.csv`: id, law, rejected draws, one column per swept
-/// parameter, then the outcome.
+/// parameter, then the outcome (the same for every kind of robot, a platform's orientation
+/// columns added).
 pub fn columns(plan: &SweepPlan) -> Vec<String> {
+    let d = plan.base.kind().task_dim();
     HEAD.iter()
         .map(|s| s.to_string())
         .chain(plan.vary.iter().map(|v| v.name.clone()))
-        .chain(TAIL.iter().filter(|s| !s.is_empty()).map(|s| s.to_string()))
+        .chain(point_columns(d).iter().map(|s| s.to_string()))
+        .chain(outcome_columns(d).iter().map(|s| s.to_string()))
         .collect()
 }
 
@@ -71,15 +86,14 @@ pub(super) fn row(o: &Outcome, sweep: &str) -> Vec<String> {
         o.rejected_draws.to_string(),
     ];
     r.extend(o.values.iter().map(|v| num(*v)));
-    r.extend([num(o.x0[0]), num(o.x0[1]), num(o.x_d[0]), num(o.x_d[1])]);
+    r.extend(o.x0.iter().chain(&o.x_d).map(|v| num(*v)));
     r.push(o.settled.to_string());
     r.push(opt(&o.settle_time));
-    r.extend([
-        num(o.final_error),
-        num(o.max_error),
-        num(o.peak_torque),
-        num(o.saturated_share),
-    ]);
+    r.extend([num(o.final_error), num(o.max_error)]);
+    if let (Some(f), Some(m)) = (o.final_angle_error, o.max_angle_error) {
+        r.extend([num(f), num(m)]);
+    }
+    r.extend([num(o.peak_torque), num(o.saturated_share)]);
     r.extend([opt(&o.fault), opt(&o.fault_time)]);
     r.extend([opt(&o.mu_bound_xd), opt(&o.mu_bound_worst)]);
     r.extend([opt(&o.eq21_xd), opt(&o.eq21_worst)]);
@@ -87,8 +101,8 @@ pub(super) fn row(o: &Outcome, sweep: &str) -> Vec<String> {
     r
 }
 
-/// A row as [`row`] wrote it; None when a field does not parse.
-pub(super) fn parse_row(r: &csv::StringRecord, params: usize) -> Option<Outcome> {
+/// A row as [`row`] wrote it for `d` task coordinates; None when a field does not parse.
+pub(super) fn parse_row(r: &csv::StringRecord, params: usize, d: usize) -> Option<Outcome> {
     let f = |i: usize| -> Option<f64> {
         let s = r.get(i)?;
         if s.is_empty() {
@@ -100,27 +114,34 @@ pub(super) fn parse_row(r: &csv::StringRecord, params: usize) -> Option<Outcome>
     let o = |i: usize| f(i).filter(|v| !v.is_nan());
     let b = |i: usize| r.get(i).and_then(|s| s.parse::<bool>().ok());
     let s = |i: usize| r.get(i).filter(|s| !s.is_empty()).map(str::to_string);
-    let k = HEAD.len() + params;
+    let p = HEAD.len() + params;
+    let angles = usize::from(d > 2) * 2;
+    // After the points: settled, settle time, the errors, then the rest.
+    let k = p + 2 * d;
+    let angle = |i: usize| (d > 2).then(|| f(k + 4 + i)).flatten();
+    let m = k + 4 + angles;
     Some(Outcome {
         id: r.get(0)?.parse().ok()?,
         law: r.get(1)?.to_string(),
         rejected_draws: r.get(3)?.parse().ok()?,
-        values: (HEAD.len()..k).map(f).collect::<Option<_>>()?,
-        x0: [f(k)?, f(k + 1)?],
-        x_d: [f(k + 2)?, f(k + 3)?],
-        settled: b(k + 4)?,
-        settle_time: o(k + 5),
-        final_error: f(k + 6)?,
-        max_error: f(k + 7)?,
-        peak_torque: f(k + 8)?,
-        saturated_share: f(k + 9)?,
-        fault: s(k + 10),
-        fault_time: o(k + 11),
-        mu_bound_xd: o(k + 12),
-        mu_bound_worst: o(k + 13),
-        eq21_xd: b(k + 14),
-        eq21_worst: b(k + 15),
-        wall_s: f(k + 16)?,
+        values: (HEAD.len()..p).map(f).collect::<Option<_>>()?,
+        x0: (p..p + d).map(f).collect::<Option<_>>()?,
+        x_d: (p + d..k).map(f).collect::<Option<_>>()?,
+        settled: b(k)?,
+        settle_time: o(k + 1),
+        final_error: f(k + 2)?,
+        max_error: f(k + 3)?,
+        final_angle_error: angle(0),
+        max_angle_error: angle(1),
+        peak_torque: f(m)?,
+        saturated_share: f(m + 1)?,
+        fault: s(m + 2),
+        fault_time: o(m + 3),
+        mu_bound_xd: o(m + 4),
+        mu_bound_worst: o(m + 5),
+        eq21_xd: b(m + 6),
+        eq21_worst: b(m + 7),
+        wall_s: f(m + 8)?,
     })
 }
 
