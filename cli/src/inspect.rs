@@ -4,7 +4,7 @@ use super::load;
 use super::signals::Interrupts;
 use parallel_npd::record::RecordingTarget;
 use parallel_npd::runner::ModelKind;
-use parallel_npd::scene::{Kind, Shipped};
+use parallel_npd::scene::{Kind, Prepared, SceneRobot, Shipped};
 use std::path::Path;
 
 /// The signals, as the library's long work sees them.
@@ -27,10 +27,18 @@ pub(crate) fn compare(
         max_dx.is_finite() && max_dx > 0.0,
         "--max-dx: must be finite and > 0 m, got {max_dx}"
     );
-    if let Some(p) = crate::platform::load(scene)? {
-        return crate::platform::compare(&p, duration, (json, max_dx), rrd, stop);
-    }
     let p = load(scene)?;
+    parallel_npd::for_any_scene!(&p, p => compare_scene(p, duration, (json, max_dx), rrd, stop))
+}
+
+/// `compare` of a scene of kind `R`.
+fn compare_scene<R: SceneRobot<D>, const D: usize>(
+    p: &Prepared<R, D>,
+    duration: Option<f64>,
+    (json, max_dx): (bool, f64),
+    rrd: Option<&Path>,
+    stop: &Interrupts,
+) -> anyhow::Result<i32> {
     let duration = duration.unwrap_or(p.scene().simulation.duration);
     let c = p.compare(duration, &Signals(stop))?;
     let agree = c.agreement.max_dx_m <= max_dx;
@@ -50,8 +58,11 @@ pub(crate) fn compare(
             p.name(),
             a.samples
         );
+        let psi = a
+            .max_dpsi_rad
+            .map_or(String::new(), |d| format!(", max |dpsi| {d:.3e} rad"));
         out!(
-            "max |dX| {:.3e} m, rms |dX| {:.3e} m, max |dq| {:.3e} rad, max |dtau| {:.3e} N m, max loop gap {:.3e} m",
+            "max |dX| {:.3e} m, rms |dX| {:.3e} m{psi}, max |dq| {:.3e} rad, max |dtau| {:.3e} N m, max loop gap {:.3e} m",
             a.max_dx_m,
             a.rms_dx_m,
             a.max_dq_rad,
@@ -83,13 +94,24 @@ pub(crate) fn compare(
 }
 
 pub(crate) fn check(scene: &str, duration: Option<f64>, stop: &Interrupts) -> anyhow::Result<i32> {
-    if let Some(p) = crate::platform::load(scene)? {
-        return crate::platform::check(&p, duration, stop);
-    }
     let p = load(scene)?;
+    parallel_npd::for_any_scene!(&p, p => check_scene(p, duration, stop))
+}
+
+/// `check` of a scene of kind `R`.
+fn check_scene<R: SceneRobot<D>, const D: usize>(
+    p: &Prepared<R, D>,
+    duration: Option<f64>,
+    stop: &Interrupts,
+) -> anyhow::Result<i32> {
     out!("{}: ok ({})", p.name(), p.scene().description);
     if let Some(r) = p.theorem4()? {
-        print_theorem4("Theorem 4 at X_d:", &r)?;
+        let at = if D > 2 {
+            "Theorem 4 at the targets (worst), in (x, y, L psi):"
+        } else {
+            "Theorem 4 at X_d (worst over the targets):"
+        };
+        print_theorem4(at, &r)?;
     }
     let duration = duration.unwrap_or(p.scene().simulation.duration);
     if duration > 0.0 {
@@ -155,57 +177,64 @@ pub(crate) fn print_theorem4(
 }
 
 pub(crate) fn describe(scene: &str) -> anyhow::Result<i32> {
-    if let Some(p) = crate::platform::load(scene)? {
-        return crate::platform::describe(&p);
-    }
     let source = parallel_npd::scene::Source::resolve(scene, Kind::Scene)?;
     let p = match parallel_npd::scene::open(&source) {
         Ok(p) => p,
         Err(parallel_npd::scene::SceneError::Field { .. }) => return describe_unchecked(&source),
         Err(e) => return Err(e.into()),
     };
+    let json = parallel_npd::for_any_scene!(&p, p => described(p)?);
+    out!("{}", serde_json::to_string_pretty(&json)?);
+    Ok(0)
+}
+
+/// What a scene of kind `R` resolves to, as JSON.
+fn described<R: SceneRobot<D>, const D: usize>(
+    p: &Prepared<R, D>,
+) -> anyhow::Result<serde_json::Value> {
     let sim = &p.scene().simulation;
-    let json = serde_json::json!({
+    let q0 = p.robot().ik(&p.x0())?;
+    let s0 = p.robot().singularity_at(&q0, &p.x0());
+    Ok(serde_json::json!({
         "scene": p.name(),
         "description": p.scene().description,
-        "robot": p.robot(),
-        "estimated": p.estimated(),
+        "kind": R::KIND,
+        "robot": p.robot().described(),
+        "estimated": p.estimated().described(),
         "base_pose": p.scene().robot.base_pose,
-        "x0": [p.x0()[0], p.x0()[1]],
-        "xdot0": [p.xdot0()[0], p.xdot0()[1]],
-        "q0": p.robot().ik(&p.x0())?.as_slice(),
+        "x0": p.x0().as_slice(),
+        "xdot0": p.xdot0().as_slice(),
+        "q0": q0.as_slice(),
+        "task_scale": p.robot().task_scale().as_slice(),
+        "cond_s0": s0.cond_s,
         // Joint angles of every set point in the controller's kinematics (joint PD's q_a,d).
         "targets": p.target().points().iter().map(|(t, x)| {
             let q = p.estimated().ik(x).map(|q| q.as_slice().to_vec()).ok();
-            serde_json::json!({"t": t, "x": [x[0], x[1]], "q_estimated": q})
+            serde_json::json!({"t": t, "x": x.as_slice(), "q_estimated": q})
         }).collect::<Vec<_>>(),
         "dt": sim.dt,
         "solver_iterations": sim.solver_iterations,
-        "control_period": sim.control_period,
+        "control_period": p.control_period(),
         "duration": sim.duration,
-    });
-    out!("{}", serde_json::to_string_pretty(&json)?);
-    Ok(0)
+    }))
 }
 
 /// A scene that parses but does not validate: what resolves of it (its values, the robots,
 /// the joint angles at the start where reachable), then the errors; exit code 2.
 fn describe_unchecked(source: &parallel_npd::scene::Source) -> anyhow::Result<i32> {
     let u = parallel_npd::scene::read_unchecked(source)?;
-    let ok_or_error = |r: &Result<parallel_npd::robot::Robot, _>| match r {
-        Ok(robot) => serde_json::json!(robot),
+    let ok_or_error = |r: &Result<serde_json::Value, _>| match r {
+        Ok(robot) => robot.clone(),
         Err(e) => serde_json::json!({ "error": format!("{e}") }),
     };
-    let x0 = nalgebra::Vector2::from(u.scene.initial.x);
-    let q0 = u.robot.as_ref().ok().and_then(|r| r.ik(&x0).ok());
     let errors: Vec<String> = u.error.iter().map(|e| e.to_string()).collect();
     let json = serde_json::json!({
         "scene": source.display_name(),
         "valid": false,
+        "kind": u.kind.as_ref().ok(),
         "values": u.scene,
         "robot": ok_or_error(&u.robot),
         "estimated": u.estimated.as_ref().map(ok_or_error),
-        "q0": q0.map(|q| q.as_slice().to_vec()),
         "errors": errors,
     });
     out!("{}", serde_json::to_string_pretty(&json)?);
@@ -219,17 +248,17 @@ fn describe_unchecked(source: &parallel_npd::scene::Source) -> anyhow::Result<i3
 pub(crate) fn list() -> anyhow::Result<i32> {
     for (kind, title, how) in [
         (Kind::Scene, "scenes", "parallel-npd run NAME"),
-        (
-            Kind::Platform,
-            "platform-robot scenes",
-            "parallel-npd run NAME",
-        ),
         (Kind::Sweep, "sweeps", "parallel-npd sweep NAME"),
         (Kind::Suite, "task suite", "parallel-npd suite NAME"),
     ] {
         out!("{title} ({how}; parallel-npd show NAME prints one):");
         for s in Shipped::all().iter().filter(|s| s.kind() == kind) {
-            out!("  {:<28} {}", s.name(), s.description());
+            let robot = match kind {
+                Kind::Scene if s.path().starts_with("scenes/platform/") => "platform  ",
+                Kind::Scene => "point     ",
+                _ => "",
+            };
+            out!("  {:<28} {robot}{}", s.name(), s.description());
         }
     }
     out!("laws (law = \"NAME\" in a scene's [controller]):");

@@ -19,8 +19,6 @@ macro_rules! out {
 
 mod exit;
 mod inspect;
-mod platform;
-mod platform_sweep;
 mod progress;
 mod run;
 mod signals;
@@ -29,7 +27,7 @@ mod sweep;
 
 use clap::{Parser, Subcommand};
 use parallel_npd::runner::{ModelKind, Stop};
-use parallel_npd::scene::{self, Kind, ModelChoice, Prepared, Source};
+use parallel_npd::scene::{self, AnyScene, Kind, ModelChoice, Source};
 use std::path::PathBuf;
 
 /// What `parallel-npd` with no arguments runs: the paper's scene (a file of that name in the
@@ -250,7 +248,7 @@ pub fn main() -> ! {
 /// struct Idle {}
 ///
 /// fn main() {
-///     let laws = Registry::new().with_law("idle", |_: &Idle, at| {
+///     let laws = Registry::new().with_law("idle", |_: &Idle, at: &parallel_npd::scene::LawContext| {
 ///         Ok(Controller::fixed(ZeroTorque::new(at.actuators())))
 ///     });
 ///     match laws {
@@ -368,8 +366,8 @@ pub(crate) fn stop_code(stop: &Stop, signals: &signals::Interrupts) -> i32 {
     exit::of_stop(stop, signals.exit_code())
 }
 
-/// The scene `arg` names (a file, or a shipped scene), its warnings printed.
-pub(crate) fn load(arg: &str) -> anyhow::Result<Prepared> {
+/// The scene `arg` names (a file, or a shipped scene of any kind), its warnings printed.
+pub(crate) fn load(arg: &str) -> anyhow::Result<AnyScene> {
     let p = scene::open(&Source::resolve(arg, Kind::Scene)?)?;
     for w in p.warnings() {
         eprintln!("warning: {w}");

@@ -1,13 +1,14 @@
-//! `run`: a scene on one or both models, through the library's `scene::Run` (outputs checked
-//! before the run, streamed while it runs, completed when it ends, is interrupted or stops on a
-//! fault). Here: the arguments, the progress bar, the table or JSON, the exit code.
+//! `run`: a scene of any kind of robot on one or both models, through the library's
+//! `scene::Run` (outputs checked before the run, streamed while it runs, completed when it
+//! ends, is interrupted or stops on a fault). Here: the arguments, the progress bar, the table
+//! or JSON, the exit code.
 
 use super::progress::Progress;
 use super::signals::Interrupts;
 use super::{Outputs, load};
 use parallel_npd::record::{PlotFormat, RecordingTarget};
 use parallel_npd::runner::{Observer, Stop};
-use parallel_npd::scene::{ModelChoice, Run, RunReport};
+use parallel_npd::scene::{ModelChoice, Prepared, Run, RunReport, SceneRobot};
 
 /// What a run is asked for on the command line.
 pub(crate) struct Request {
@@ -38,21 +39,28 @@ pub(crate) fn run(
     out: Outputs,
     stop: &Interrupts,
 ) -> anyhow::Result<i32> {
-    if let Some(p) = super::platform::load(scene)? {
-        return super::platform::run(p, req, out, stop);
-    }
     let mut p = load(scene)?;
     if let Some(n) = req.record_every {
         p = p.with_record_every(n)?;
     }
-    let mut run = Run::new(&p).max_output(req.max_output);
+    parallel_npd::for_any_scene!(&p, p => run_scene(p, &req, &out, stop))
+}
+
+/// `run` of a scene of kind `R`.
+fn run_scene<R: SceneRobot<D>, const D: usize>(
+    p: &Prepared<R, D>,
+    req: &Request,
+    out: &Outputs,
+    stop: &Interrupts,
+) -> anyhow::Result<i32> {
+    let mut run = Run::new(p).max_output(req.max_output);
     if let Some(m) = req.model {
         run = run.models(m);
     }
     if let Some(d) = req.duration {
         run = run.duration(d)?;
     }
-    let run = with_outputs(run, &out)?;
+    let run = with_outputs(run, out)?;
     let run = if out.no_outputs {
         run
     } else {
@@ -64,7 +72,7 @@ pub(crate) fn run(
     for w in &report.warnings {
         eprintln!("warning: {w}");
     }
-    print_report(&report, &p, &out)?;
+    print_report(&report, p, out)?;
     #[cfg(feature = "web_viewer")]
     if out.serve_web && report.stop.is_finished() {
         return Ok(serve_until_stopped(stop));
@@ -76,7 +84,10 @@ pub(crate) fn run(
 }
 
 /// The outputs the command line names.
-fn with_outputs<'a>(mut run: Run<'a>, out: &Outputs) -> anyhow::Result<Run<'a>> {
+fn with_outputs<'a, R: SceneRobot<D>, const D: usize>(
+    mut run: Run<'a, R, D>,
+    out: &Outputs,
+) -> anyhow::Result<Run<'a, R, D>> {
     if let Some(f) = &out.csv {
         run = run.csv(f);
     }
@@ -115,9 +126,9 @@ fn serve_until_stopped(stop: &Interrupts) -> i32 {
     0
 }
 
-fn print_report(
-    report: &RunReport,
-    p: &parallel_npd::scene::Prepared,
+fn print_report<R: SceneRobot<D>, const D: usize>(
+    report: &RunReport<D>,
+    p: &Prepared<R, D>,
     out: &Outputs,
 ) -> anyhow::Result<()> {
     if out.json {
@@ -159,19 +170,24 @@ fn print_report(
     Ok(())
 }
 
-fn print_table(report: &RunReport) -> anyhow::Result<()> {
+fn print_table<const D: usize>(report: &RunReport<D>) -> anyhow::Result<()> {
+    let angle = D > 2;
     out!(
-        "{:<9} {:>12} {:>14} {:>28} {:>12}",
+        "{:<9} {:>12}{} {:>16} {:>28} {:>12}",
         "model",
         "final |X~|",
-        "settle 1 mm",
+        if angle { "   final |psi~|" } else { "" },
+        if angle { "settle 1 mm, mrad" } else { "settle 1 mm" },
         "peak torque per actuator",
         "loop gap"
     );
     for s in report.runs.iter().map(|r| &r.summary) {
         let peaks: Vec<String> = s.peak_torque_nm.iter().map(|v| format!("{v:.3}")).collect();
+        let psi = s
+            .final_angle_error_rad
+            .map_or(String::new(), |a| format!(" {a:>10.3e} rad"));
         out!(
-            "{:<9} {:>10.3e} m {:>14} {:>26} Nm {:>12}",
+            "{:<9} {:>10.3e} m{psi} {:>16} {:>26} Nm {:>12}",
             s.model.as_str(),
             s.final_error_m,
             s.settle_time_1mm_s

@@ -4,7 +4,7 @@
 use crate::signals::Interrupts;
 use parallel_npd::record::{RecordingTarget, RerunStream, RunInfo};
 use parallel_npd::runner::ModelKind;
-use parallel_npd::scene::{Kind, Roots, Source};
+use parallel_npd::scene::{Kind, Prepared, Roots, SceneRobot, Source};
 use parallel_npd::sweep::{self, RunOptions, Shard, SweepError, SweepPlan};
 use std::path::{Path, PathBuf};
 
@@ -145,14 +145,6 @@ fn plan_for(arg: &str, req: &Request) -> Result<SweepPlan, SweepError> {
 
 /// `parallel-npd sweep SWEEP.toml ...`
 pub(crate) fn sweep(path: &str, req: Request, stop: &Interrupts) -> anyhow::Result<i32> {
-    if let Ok(source) = Source::resolve(path, Kind::Sweep)
-        && sweep::platform::is_platform_sweep(&source)
-    {
-        return match crate::platform_sweep::sweep(&source, &req, stop) {
-            Ok(code) => Ok(code),
-            Err(e) => fail(e, stop),
-        };
-    }
     let setup = || -> Result<(SweepPlan, RunOptions), SweepError> {
         let plan = plan_for(path, &req)?;
         let shard = req
@@ -302,15 +294,26 @@ fn report(summary: &serde_json::Value, dir: &Path, json: bool) -> anyhow::Result
 /// `worst.rrd` (one robot view per sample, the engine solid and the analytic model as its
 /// ghost; the errors and torques of all in shared plots).
 fn record_worst(plan: &SweepPlan, dir: &Path, k: usize) -> anyhow::Result<()> {
+    parallel_npd::for_any_scene!(&plan.base, base => record_worst_of(plan, base, dir, k))
+}
+
+/// [`record_worst`] for a sweep over robots of kind `R` (the base scene's `base`).
+fn record_worst_of<R: SceneRobot<D>, const D: usize>(
+    plan: &SweepPlan,
+    base: &Prepared<R, D>,
+    dir: &Path,
+    k: usize,
+) -> anyhow::Result<()> {
     let worst = sweep::worst_rows(&dir.join("samples.csv"), plan, k)?;
     let first = plan.laws.first().map_or("", |(n, _)| n.as_str());
     let labels: Vec<String> = worst.iter().map(|o| format!("sample{}", o.id)).collect();
     let file = dir.join("worst.rrd");
-    let mut stream = RerunStream::open_samples(&RecordingTarget::File(file.clone()), &labels)?;
+    let target = RecordingTarget::File(file.clone());
+    let mut stream = RerunStream::<R, D>::open_samples(&target, &labels, base.robot())?;
     let mut described = Vec::new();
     for (o, label) in worst.iter().zip(&labels) {
         let draw = plan.draw(o.id)?;
-        let scene = &draw.scenes[0];
+        let scene: Prepared<R, D> = draw.scenes[0].clone().into_kind()?;
         let engine = scene.run(ModelKind::Engine, plan.duration)?.trace;
         let analytic = scene.run(ModelKind::Analytic, plan.duration)?.trace;
         for tr in [&engine, &analytic] {
@@ -339,3 +342,4 @@ fn record_worst(plan: &SweepPlan, dir: &Path, k: usize) -> anyhow::Result<()> {
     eprintln!("wrote {}", file.display());
     Ok(())
 }
+

@@ -5,9 +5,10 @@
 use super::{Prepared, Scene, SceneError, build::field, robots::kind_of};
 use crate::robot::{PlatformRobot, Robot, RobotKind};
 
-/// A validated scene of a point robot or of a platform robot.
+/// A validated scene of a point robot or of a platform robot. Matched exhaustively
+/// ([`crate::for_any_scene`]): a third kind of robot is a third variant, and the compiler then
+/// names every place that must learn it.
 #[derive(Debug, Clone)]
-#[non_exhaustive]
 pub enum AnyScene {
     /// Branches meeting at the end effector: `X = (x, y)`.
     Point(Prepared<Robot, 2>),
@@ -120,6 +121,13 @@ impl AnyScene {
             AnyScene::Platform(p) => Some(p),
             _ => None,
         }
+    }
+
+    /// The scene of kind `R`, or the error that it describes another kind.
+    pub fn into_kind<R: super::SceneRobot<D>, const D: usize>(
+        self,
+    ) -> Result<Prepared<R, D>, SceneError> {
+        R::from_any(self).map_err(|other| wrong_kind(other.kind(), R::KIND))
     }
 
     /// The point robot's scene, or the error that it describes another kind.

@@ -11,14 +11,12 @@ use std::path::{Component, Path, PathBuf};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Kind {
-    /// A scene (`scenes/*.toml`).
+    /// A scene of any kind of robot (`scenes/*.toml`, `scenes/platform/*.toml`).
     Scene,
     /// A sweep (`sweeps/*.toml`).
     Sweep,
     /// A task suite (`scenes/suite/*.toml`).
     Suite,
-    /// A scene of a platform robot (`scenes/platform/*.toml`; see [`super::platform`]).
-    Platform,
 }
 
 impl Kind {
@@ -28,7 +26,6 @@ impl Kind {
             Kind::Scene => "scene",
             Kind::Sweep => "sweep",
             Kind::Suite => "suite",
-            Kind::Platform => "platform scene",
         }
     }
 
@@ -37,8 +34,6 @@ impl Kind {
             Kind::Sweep
         } else if path.starts_with("scenes/suite/") {
             Kind::Suite
-        } else if path.starts_with("scenes/platform/") {
-            Kind::Platform
         } else {
             Kind::Scene
         }

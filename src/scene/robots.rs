@@ -26,6 +26,8 @@ pub trait SceneRobot<const D: usize>: EngineRobot<D> + super::registry::Registry
     /// The robot written out as `[robot]` (no preset: every branch, the platform, gravity,
     /// damping, the payload), as sweeps change it.
     fn write_out(&self) -> RobotSpec;
+    /// The scene of this kind inside `scene`, or `scene` back when it is of another kind.
+    fn from_any(scene: super::AnyScene) -> Result<super::Prepared<Self, D>, super::AnyScene>;
 }
 
 /// The kind of robot `[robot]` describes: `kind` when given (checked against the preset and
@@ -235,6 +237,13 @@ impl SceneRobot<2> for Robot {
         serde_json::to_value(self).unwrap_or_default()
     }
 
+    fn from_any(scene: super::AnyScene) -> Result<super::Prepared<Self, 2>, super::AnyScene> {
+        match scene {
+            super::AnyScene::Point(p) => Ok(p),
+            other => Err(other),
+        }
+    }
+
     fn write_out(&self) -> RobotSpec {
         let d = self.description();
         written(
@@ -327,6 +336,13 @@ impl SceneRobot<3> for PlatformRobot {
 
     fn described(&self) -> serde_json::Value {
         serde_json::to_value(self.description()).unwrap_or_default()
+    }
+
+    fn from_any(scene: super::AnyScene) -> Result<super::Prepared<Self, 3>, super::AnyScene> {
+        match scene {
+            super::AnyScene::Platform(p) => Ok(p),
+            other => Err(other),
+        }
     }
 
     fn write_out(&self) -> RobotSpec {
