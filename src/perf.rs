@@ -17,7 +17,7 @@ use crate::robot::ActuationJacobian;
 use crate::robot::{Configuration, Mechanism, PlatformRobot, Robot};
 use crate::runner::{AnalyticSim, Fault, Simulation};
 use crate::runner::{EngineSim, SetupError};
-use crate::scene::{Prepared, SceneError, SceneRobot, parse_as};
+use crate::scene::{Prepared, SceneError, parse_as};
 use nalgebra::{SVector, Vector2};
 use std::time::{Duration, Instant};
 
@@ -214,7 +214,7 @@ enum State {
         rk: Rk4,
     },
     PlatformController {
-        control: Box<ControlLoop<PlatformRobot, 3>>,
+        control: Box<ControlLoop<3>>,
         x: SVector<f64, 3>,
         q: Configuration,
         trig: Box<JointTrig>,
@@ -473,8 +473,8 @@ fn platform_state(
 }
 
 /// `n` control samples of `control` at a fixed state, each with its drives and Euler step.
-fn controller_steps<R: SceneRobot<D>, const D: usize>(
-    control: &mut ControlLoop<R, D>,
+fn controller_steps<const D: usize>(
+    control: &mut ControlLoop<D>,
     x: SVector<f64, D>,
     q: &Configuration,
     trig: Option<&JointTrig>,

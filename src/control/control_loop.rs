@@ -3,8 +3,9 @@
 //! identically.
 
 use super::{ControlError, Controller, Observation, Target};
-use crate::robot::{MAX_BRANCHES, Mechanism, Robot};
+use crate::robot::{ActuationJacobian, MAX_BRANCHES, Mechanism, ModelError};
 use nalgebra::SVector;
+use std::sync::Arc;
 
 /// How often the torque limits were hit.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
@@ -39,8 +40,8 @@ impl TorqueLimits {
 }
 
 /// A controller, its reference, its internal state, and the torque it currently commands, for
-/// a robot of kind `R` (its task coordinates of dimension `D`).
-pub struct ControlLoop<R = Robot, const D: usize = 2> {
+/// a robot whose task coordinates have dimension `D`.
+pub struct ControlLoop<const D: usize = 2> {
     controller: Controller<D>,
     target: Target<D>,
     state: Vec<f64>,
@@ -49,7 +50,7 @@ pub struct ControlLoop<R = Robot, const D: usize = 2> {
     limits: Option<TorqueLimits>,
     stats: SaturationStats,
     clamped: Vec<bool>,
-    preload: Option<Preload<R, D>>,
+    preload: Option<Preload<D>>,
     sampled_q: Option<crate::robot::Configuration>,
     sampled_x: Option<SVector<f64, D>>,
     sensing: Option<Box<dyn super::sensing::Sensing<D>>>,
@@ -62,18 +63,38 @@ pub struct ControlLoop<R = Robot, const D: usize = 2> {
 /// internal force at a reference pose (see [`crate::robot::ActuationJacobian::internal_direction`])
 /// projected into the current null space at every sample, so that it turns smoothly with the
 /// motion and keeps its sign. It does not move the end effector when `S-hat = S`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Preload<R = Robot, const D: usize = 2> {
+#[derive(Clone)]
+pub struct Preload<const D: usize = 2> {
     magnitude: f64,
-    kinematics: R,
+    actuators: usize,
+    /// `S-hat` of the controller's kinematics at an observation.
+    s_hat: SHat<D>,
     reference: [f64; MAX_BRANCHES],
 }
 
-impl<R: Mechanism<D>, const D: usize> Preload<R, D> {
+/// `S-hat` at an observation, of the kinematics a [`Preload`] was built with.
+type SHat<const D: usize> =
+    Arc<dyn Fn(&Observation<D>) -> Result<ActuationJacobian<D>, ModelError> + Send + Sync>;
+
+impl<const D: usize> std::fmt::Debug for Preload<D> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Preload")
+            .field("magnitude", &self.magnitude)
+            .field("actuators", &self.actuators)
+            .field("reference", &&self.reference[..self.actuators])
+            .finish()
+    }
+}
+
+impl<const D: usize> Preload<D> {
     /// `magnitude` N m (finite) in the null space of the S of `kinematics` (the controller's
     /// estimate), which must be redundantly actuated (more branches than task coordinates);
     /// the internal force at the task coordinates `at` (the first target) fixes its direction.
-    pub fn new(magnitude: f64, kinematics: R, at: &SVector<f64, D>) -> Result<Self, ControlError> {
+    pub fn new<R: Mechanism<D>>(
+        magnitude: f64,
+        kinematics: R,
+        at: &SVector<f64, D>,
+    ) -> Result<Self, ControlError> {
         let bad = |reason: String| ControlError::Setting {
             field: "preload",
             reason,
@@ -95,15 +116,21 @@ impl<R: Mechanism<D>, const D: usize> Preload<R, D> {
         }
         Ok(Self {
             magnitude,
-            kinematics,
+            actuators: n,
+            s_hat: Arc::new(move |obs: &Observation<D>| obs.s_matrix(&kinematics)),
             reference,
         })
+    }
+
+    /// The preload, N m.
+    pub fn magnitude(&self) -> f64 {
+        self.magnitude
     }
 
     /// Adds the preload at the measured angles to `tau`. Where `S-hat` loses rank the law's own
     /// torque is already in trouble: nothing is added.
     fn add(&self, obs: &Observation<D>, tau: &mut [f64]) -> Result<(), ControlError> {
-        let s = obs.s_matrix(&self.kinematics)?;
+        let s = (self.s_hat)(obs)?;
         let m = tau.len().min(MAX_BRANCHES);
         let mut n = [0.0; MAX_BRANCHES];
         if s.internal_direction(Some(&self.reference[..m]), &mut n[..m]) {
@@ -115,7 +142,7 @@ impl<R: Mechanism<D>, const D: usize> Preload<R, D> {
     }
 }
 
-impl<R: Mechanism<D>, const D: usize> ControlLoop<R, D> {
+impl<const D: usize> ControlLoop<D> {
     /// Wraps `controller` following `target`; `limits` (one per actuator) clamp every torque it
     /// commands.
     pub fn new(
@@ -223,13 +250,13 @@ impl<R: Mechanism<D>, const D: usize> ControlLoop<R, D> {
     }
 
     /// With a constant null-space preload added to every torque the law commands.
-    pub fn with_preload(mut self, preload: Preload<R, D>) -> Result<Self, ControlError> {
-        if preload.kinematics.n() != self.actuators() {
+    pub fn with_preload(mut self, preload: Preload<D>) -> Result<Self, ControlError> {
+        if preload.actuators != self.actuators() {
             return Err(ControlError::Setting {
                 field: "preload",
                 reason: format!(
                     "the preload's robot has {} actuators, the law {}",
-                    preload.kinematics.n(),
+                    preload.actuators,
                     self.actuators()
                 ),
             });

@@ -9,18 +9,19 @@
 
 use super::error::setting;
 use super::rapier::prelude::{PhysicsWorld, RigidBodySet};
-use super::{BuiltRobot, EngineError, EngineRobot, KeptTorques, Sensors};
+use super::{BuiltRobot, EngineError, KeptTorques, RobotHandles, Sensors};
 use crate::control::{ControlLoop, Observation};
-use crate::robot::Robot;
+use crate::robot::Mechanism;
 
-/// A controller attached to one built robot of kind `R` (its task coordinates of dimension
-/// `D`).
-pub struct ControllerPlugin<R = Robot, const D: usize = 2>
+/// A controller attached to one built robot, whose handles are `H` (a point robot's
+/// [`RobotHandles`], a platform robot's [`super::PlatformHandles`]) and whose task coordinates
+/// have dimension `D`.
+pub struct ControllerPlugin<H = RobotHandles, const D: usize = 2>
 where
-    R: EngineRobot<D>,
+    H: BuiltRobot<D>,
 {
-    handles: R::Handles,
-    control: ControlLoop<R, D>,
+    handles: H,
+    control: ControlLoop<D>,
     period_steps: u64,
     steps: u64,
     clock: Clock,
@@ -55,12 +56,12 @@ impl Clock {
     }
 }
 
-impl<R: EngineRobot<D>, const D: usize> ControllerPlugin<R, D> {
+impl<H: BuiltRobot<D>, const D: usize> ControllerPlugin<H, D> {
     /// `period_steps` physics steps per control period (1: control every step). `bodies` is
     /// the set the robot was built in: the first reading is taken from it.
     pub fn new(
-        handles: R::Handles,
-        control: ControlLoop<R, D>,
+        handles: H,
+        control: ControlLoop<D>,
         period_steps: usize,
         bodies: &RigidBodySet,
     ) -> Result<Self, EngineError> {
@@ -181,19 +182,19 @@ impl<R: EngineRobot<D>, const D: usize> ControllerPlugin<R, D> {
         self.steps
     }
     /// The robot's handles.
-    pub fn handles(&self) -> &R::Handles {
+    pub fn handles(&self) -> &H {
         &self.handles
     }
     /// The robot's handles, to change the robot mid-run ([`BuiltRobot::carry`]).
-    pub fn handles_mut(&mut self) -> &mut R::Handles {
+    pub fn handles_mut(&mut self) -> &mut H {
         &mut self.handles
     }
     /// The controller loop (torque, weights, saturation counts).
-    pub fn control(&self) -> &ControlLoop<R, D> {
+    pub fn control(&self) -> &ControlLoop<D> {
         &self.control
     }
     /// Takes the robot out of `world` and gives the controller back.
-    pub fn remove(self, world: &mut PhysicsWorld) -> ControlLoop<R, D> {
+    pub fn remove(self, world: &mut PhysicsWorld) -> ControlLoop<D> {
         self.handles.remove(world);
         self.control
     }

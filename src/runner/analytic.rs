@@ -35,7 +35,7 @@ pub enum ControlSampling {
 /// The analytic model in closed loop with one controller.
 pub struct AnalyticSim<R = Robot, const D: usize = 2> {
     robot: R,
-    control: ControlLoop<R, D>,
+    control: ControlLoop<D>,
     y: Vec<f64>,
     q_ref: Configuration,
     /// The branches' sines and cosines at the current `X` and the principal angles they give,
@@ -60,7 +60,7 @@ pub struct AnalyticSim<R = Robot, const D: usize = 2> {
 
 struct ClosedLoop<'a, R, const D: usize> {
     robot: &'a R,
-    control: &'a ControlLoop<R, D>,
+    control: &'a ControlLoop<D>,
     held: &'a [f64],
     /// The angles at the start of the step and their sines and cosines: each stage's angles
     /// continue from them.
@@ -95,8 +95,8 @@ fn joint_state<const D: usize>(
 }
 
 /// What the law sees at `(t, X, X')` given the solved branch motions.
-fn observe<R: Mechanism<D>, const D: usize>(
-    control: &ControlLoop<R, D>,
+fn observe<const D: usize>(
+    control: &ControlLoop<D>,
     motions: &[BranchMotion<D>],
     (q_ref, ref_trig): (&Configuration, &[BranchTrig]),
     t: f64,
@@ -187,7 +187,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
     /// `substeps * dt` (`substeps >= 1`). The law must drive the robot's N actuators.
     pub fn new(
         robot: R,
-        control: ControlLoop<R, D>,
+        control: ControlLoop<D>,
         x0: SVector<f64, D>,
         xdot0: SVector<f64, D>,
         dt: f64,
@@ -280,7 +280,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
         self.q_ref
     }
     /// The controller loop (torque, weights, saturation counts).
-    pub fn control(&self) -> &ControlLoop<R, D> {
+    pub fn control(&self) -> &ControlLoop<D> {
         &self.control
     }
     /// The robot.
@@ -359,7 +359,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
 /// period, a valid robot, and a law for its N actuators.
 pub(super) fn check_run_settings<R: Mechanism<D>, const D: usize>(
     robot: &R,
-    control: &ControlLoop<R, D>,
+    control: &ControlLoop<D>,
     dt: f64,
     substeps: usize,
 ) -> Result<(), SetupError> {

@@ -55,7 +55,7 @@ where
 {
     /// The world; add other bodies freely.
     pub world: PhysicsWorld,
-    plugin: ControllerPlugin<R, D>,
+    plugin: ControllerPlugin<R::Handles, D>,
     monitor: FaultMonitor,
     config: EngineConfig,
     /// cond(S) at the current reading, from the step's own singularity check.
@@ -68,7 +68,7 @@ impl<R: EngineRobot<D>, const D: usize> EngineSim<R, D> {
     /// robot at `x0` with velocity `xdot0`.
     pub fn new(
         robot: R,
-        control: ControlLoop<R, D>,
+        control: ControlLoop<D>,
         x0: SVector<f64, D>,
         xdot0: SVector<f64, D>,
         base: BasePose,
@@ -101,8 +101,12 @@ impl<R: EngineRobot<D>, const D: usize> EngineSim<R, D> {
             .integration_parameters
             .num_internal_stabilization_iterations = config.stabilization_iterations;
         let handles = robot.build_in_world((&x0, &xdot0), base, config.joints, &mut world)?;
-        let plugin =
-            ControllerPlugin::new(handles, control, config.control_substeps, &world.bodies)?;
+        let plugin = ControllerPlugin::new(
+            handles,
+            control,
+            config.control_substeps,
+            &world.bodies,
+        )?;
         let reading = plugin.sensors();
         let cond_s = plugin
             .handles()
@@ -163,12 +167,12 @@ impl<R: EngineRobot<D>, const D: usize> EngineSim<R, D> {
         self.plugin.sensors()
     }
     /// The controller plugin.
-    pub fn plugin(&self) -> &ControllerPlugin<R, D> {
+    pub fn plugin(&self) -> &ControllerPlugin<R::Handles, D> {
         &self.plugin
     }
     /// The world and the plugin apart, for driving the plugin by hand (benchmarks): steps
     /// taken this way bypass the fault checks.
-    pub fn parts_mut(&mut self) -> (&mut PhysicsWorld, &mut ControllerPlugin<R, D>) {
+    pub fn parts_mut(&mut self) -> (&mut PhysicsWorld, &mut ControllerPlugin<R::Handles, D>) {
         (&mut self.world, &mut self.plugin)
     }
     /// The settings.

@@ -118,7 +118,7 @@ pub fn record_sample<R: Mechanism<D>, const D: usize>(
     robot: &R,
     state: &RobotState<D>,
     cond_s: f64,
-    control: &ControlLoop<R, D>,
+    control: &ControlLoop<D>,
 ) -> Sample<D> {
     // The held torque's internal part at the angles it was computed at.
     let at = (

@@ -279,7 +279,7 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     }
 
     /// A fresh controller loop (each model run gets its own).
-    pub fn controller(&self) -> Result<ControlLoop<R, D>, SceneError> {
+    pub fn controller(&self) -> Result<ControlLoop<D>, SceneError> {
         let law = self.law()?;
         let control = ControlLoop::new(law.controller, self.target.clone(), law.limits)
             .map_err(control_error)?;
@@ -298,7 +298,7 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     }
 
     /// The control loop with the scene's `[actuation]`.
-    fn with_actuation(&self, control: ControlLoop<R, D>) -> Result<ControlLoop<R, D>, SceneError> {
+    fn with_actuation(&self, control: ControlLoop<D>) -> Result<ControlLoop<D>, SceneError> {
         let Some(a) = &self.scene.actuation else {
             return Ok(control);
         };

@@ -89,7 +89,7 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     /// policy.
     pub fn analytic_with(
         &self,
-        control: ControlLoop<R, D>,
+        control: ControlLoop<D>,
     ) -> Result<AnalyticSim<R, D>, SceneError> {
         let disturbances = self.disturbances()?;
         let sim = AnalyticSim::new(
@@ -113,7 +113,7 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     }
 
     /// Builds the scene's engine world closed by `control` instead of the scene's own law.
-    pub fn engine_with(&self, control: ControlLoop<R, D>) -> Result<EngineSim<R, D>, SceneError> {
+    pub fn engine_with(&self, control: ControlLoop<D>) -> Result<EngineSim<R, D>, SceneError> {
         let sim = &self.scene.simulation;
         let disturbances = self.disturbances()?;
         let config = EngineConfig {

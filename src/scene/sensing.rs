@@ -138,8 +138,8 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     /// orientation with `noise / L`, `resolution / L` radians).
     pub(super) fn with_sensing(
         &self,
-        control: crate::control::ControlLoop<R, D>,
-    ) -> Result<crate::control::ControlLoop<R, D>, SceneError> {
+        control: crate::control::ControlLoop<D>,
+    ) -> Result<crate::control::ControlLoop<D>, SceneError> {
         let Some((camera, encoders, seed)) = self.sensing()? else {
             return Ok(control);
         };

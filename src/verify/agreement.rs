@@ -15,7 +15,7 @@ use serde::Serialize;
 /// [`compare_traces`] takes. Either run's fault is the error.
 pub fn run_both_models<R: EngineRobot<D>, const D: usize>(
     robot: &R,
-    make: &dyn Fn() -> ControlLoop<R, D>,
+    make: &dyn Fn() -> ControlLoop<D>,
     (x0, xdot0): (SVector<f64, D>, SVector<f64, D>),
     base: BasePose,
     config: EngineConfig,

@@ -37,7 +37,7 @@ pub struct ConvergenceStudy {
 /// (its RK4 error is orders of magnitude below the engine's).
 pub fn convergence_study<R: EngineRobot<D>, const D: usize>(
     robot: &R,
-    make: &dyn Fn() -> ControlLoop<R, D>,
+    make: &dyn Fn() -> ControlLoop<D>,
     state: (SVector<f64, D>, SVector<f64, D>),
     dts: &[f64],
     solver_iterations: usize,

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use nalgebra::Vector2;
-use parallel_npd::robot::Robot;
+use parallel_npd::robot::{Mechanism, Robot};
 
 /// xorshift64*: deterministic, no dependency.
 pub struct Rng(u64);

@@ -1,7 +1,7 @@
 //! Parse, don't validate: every value that used to panic later (or be silently coerced) is now
 //! refused where it is built, with a typed error naming the field.
 
-mod common;
+use crate::common;
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use parallel_npd::control::{
@@ -55,10 +55,10 @@ fn a_configuration_from_a_slice_of_odd_or_excess_length_is_an_error() {
 
 #[test]
 fn an_empty_or_non_finite_target_is_an_error() {
-    assert_eq!(Target::schedule(&[]), Err(TargetError::Empty));
+    assert_eq!(Target::<2>::schedule(&[]), Err(TargetError::Empty));
     let bad = [TargetPoint {
         t: -1.0,
-        x: [0.1, 0.2],
+        x: Vector2::new(0.1, 0.2),
     }];
     assert!(matches!(
         Target::schedule(&bad),
@@ -72,15 +72,15 @@ fn a_schedule_holds_each_point_from_its_time_and_the_last_one_after() {
     let pts = [
         TargetPoint {
             t: 1.0,
-            x: [0.12, 0.23],
+            x: Vector2::new(0.12, 0.23),
         },
         TargetPoint {
             t: 0.0,
-            x: [0.1, 0.24],
+            x: Vector2::new(0.1, 0.24),
         },
         TargetPoint {
             t: 2.0,
-            x: [0.13, 0.22],
+            x: Vector2::new(0.13, 0.22),
         },
     ];
     let t = Target::schedule(&pts).unwrap();

@@ -4,7 +4,7 @@
 
 #![cfg_attr(feature = "f64", allow(clippy::unnecessary_cast))]
 
-mod common;
+use crate::common;
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use parallel_npd::control::{ControlLoop, Controller, PdGravity, Target};

@@ -4,7 +4,7 @@
 //! wrong kinematics leave an offset; an unknown payload leaves the augmented PD an offset that
 //! Slotine-Li's adaptation removes. Every value in a two-sided band about the measured one.
 
-mod common;
+use crate::common;
 
 use common::assert_band;
 use nalgebra::Vector3;

@@ -3,7 +3,7 @@
 //! bit for bit; the noise has the stated spread and is reproducible from its seed; a 200 Hz
 //! camera two frames late leaves the model-based laws and the neural PD settled near the target.
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector3;
 use parallel_npd::control::sensing::{

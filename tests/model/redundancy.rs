@@ -2,7 +2,7 @@
 //! reported, and a constant null-space preload strains the loops without moving the end
 //! effector, on both models.
 
-mod common;
+use crate::common;
 
 use parallel_npd::runner::Trace;
 use parallel_npd::scene::{self, Prepared};

@@ -5,7 +5,7 @@
 //! way of the measured one (`cargo test --release --test platform_engine -- --nocapture`
 //! prints them).
 
-mod common;
+use crate::common;
 
 use common::assert_band;
 use nalgebra::{DMatrix, Matrix3, Vector3};

@@ -1,7 +1,7 @@
 //! Dynamics identities of eq. (8): Properties 1 and 2, the kinetic energy against an independent
 //! computation from link velocities, energy conservation under RK4, RK4's order, and Dopri5.
 
-mod common;
+use crate::common;
 use common::{PRESETS, random_states};
 use nalgebra::{Matrix2, Vector2};
 use parallel_npd::model::{

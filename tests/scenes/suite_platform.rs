@@ -5,7 +5,7 @@
 //! estimate on a platform robot are refused naming the field.
 #![cfg(feature = "sweep")]
 
-mod common;
+use crate::common;
 
 use common::assert_band;
 use parallel_npd::runner::ModelKind;

@@ -2,7 +2,7 @@
 //! norm below every other solution's, limits and preload respected, the bounded solution equal
 //! to a brute-force search over active sets, and forces out of reach named, not clipped.
 
-mod common;
+use crate::common;
 
 use common::{PRESETS, Rng, random_states};
 use nalgebra::Vector2;

@@ -1,6 +1,6 @@
 //! The examples run inside the test suite: their code is compiled in here and executed.
 
-#[path = "../examples/drop_into_scene.rs"]
+#[path = "../../examples/drop_into_scene.rs"]
 mod drop_into_scene;
 
 #[test]
@@ -28,7 +28,7 @@ fn drop_into_scene_runs_the_ball_hits_and_the_robot_recovers() {
     );
 }
 
-#[path = "../examples/platform_swing.rs"]
+#[path = "../../examples/platform_swing.rs"]
 #[allow(dead_code)]
 mod platform_swing;
 

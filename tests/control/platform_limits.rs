@@ -4,7 +4,7 @@
 //! a preload on the non-redundant 3-RRR, or for a law that does not distribute a wrench, is
 //! refused naming the field; drives (a lag, a torque-rate limit) shape the applied torques.
 
-mod common;
+use crate::common;
 
 use parallel_npd::scene::platform::parse_platform;
 

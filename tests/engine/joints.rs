@@ -3,7 +3,7 @@
 //! tests/engine_agreement.rs), joint friction through the joints' velocity motors, a start in
 //! motion, a base body of the caller's, and the scene setting.
 
-mod common;
+use crate::common;
 
 use common::{assert_band, pd_gravity_loop, weak_spring_loop};
 use nalgebra::Vector2;

@@ -2,7 +2,7 @@
 //! picked up mid-run. Each moves the robot, and the engine and the analytic model agree on it
 //! within the bands of the existing agreement cases.
 
-mod common;
+use crate::common;
 
 use parallel_npd::runner::Trace;
 use parallel_npd::scene::{self, Prepared};

@@ -1,6 +1,6 @@
 //! The neural PD law term by term, its weight rate, and the closed-loop claims.
 
-mod common;
+use crate::common;
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use parallel_npd::control::{

@@ -5,7 +5,7 @@
 
 #![cfg_attr(feature = "f64", allow(clippy::unnecessary_cast))]
 
-mod common;
+use crate::common;
 
 use common::{assert_band, pd_gravity_loop};
 use nalgebra::Vector2;

@@ -1,7 +1,7 @@
 //! Every shipped scene validates and runs briefly on both models; bad scene input gets an error
 //! that names the place.
 
-mod common;
+use crate::common;
 
 use parallel_npd::runner::{ModelKind, RunOutcome};
 use parallel_npd::scene::{self, SceneError};

@@ -2,7 +2,7 @@
 //! minimum-jerk boundary conditions, the check along the whole path before a run, and the
 //! engine against the analytic model on a circle.
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector2;
 use parallel_npd::control::{TargetError, Trajectory};

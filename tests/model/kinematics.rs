@@ -1,7 +1,7 @@
 //! Kinematics identities: W, S and W-dot against central finite differences, IK/FK round trips,
 //! eq. (7) by virtual work, and typed errors for bad input. Every preset.
 
-mod common;
+use crate::common;
 use common::{PRESETS, Rng, random_states};
 use nalgebra::{DMatrix, Vector2};
 use parallel_npd::robot::{AssemblyMode, Configuration, ModelError, Robot};

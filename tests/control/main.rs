@@ -1,0 +1,18 @@
+//! The laws, the control loop, sensing, drives, targets, disturbances and laws of one's own, for every kind of robot.
+//!
+//! One test binary per area (each links the library and rapier once); one module per subject.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod actuation;
+mod controllers;
+mod disturbances;
+mod model_based_laws;
+mod platform_limits;
+mod platform_model_based;
+mod platform_registry;
+mod platform_sensing;
+mod registry;
+mod sensing;
+mod trajectories;

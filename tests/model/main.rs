@@ -1,0 +1,17 @@
+//! The analytic model: kinematics and dynamics identities, inverse dynamics, redundancy resolution and Theorem 4, for every kind of robot.
+//!
+//! One test binary per area (each links the library and rapier once); one module per subject.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod dynamics;
+mod inverse_dynamics;
+mod kinematics;
+mod platform_dynamics;
+mod platform_kinematics;
+mod platform_resolution;
+mod platform_theorem4;
+mod properties;
+mod redundancy;
+mod resolution;

@@ -1,0 +1,22 @@
+//! Scene files, shipped scenes, outputs, sweeps and the suite, for every kind of robot; the golden trace, the docs' maps, the examples.
+//!
+//! One test binary per area (each links the library and rapier once); one module per subject.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod api_map;
+mod csv_rows;
+mod examples_run;
+mod format_doc;
+mod fuzz;
+mod golden;
+#[cfg(all(feature = "record", feature = "rerun"))]
+mod outputs;
+mod platform_scenes;
+mod platform_sweep;
+mod printable;
+mod roots;
+mod shipped;
+mod stop_at_figures;
+mod suite_platform;
