@@ -38,6 +38,18 @@ pub mod model;
 #[doc(hidden)]
 pub mod perf;
 pub mod record;
+/// The traits most programs need in scope, for `use parallel_npd::prelude::*`: the robot's
+/// [`robot::Mechanism`] (kinematics of every kind), the laws' [`control::StaticLaw`] and
+/// [`control::AdaptiveLaw`], the engine's [`engine::BuiltRobot`] and [`engine::EngineRobot`],
+/// the runners' [`runner::Simulation`] and [`runner::SampleSink`].
+pub mod prelude {
+    pub use crate::control::sensing::Sensing;
+    pub use crate::control::{AdaptiveLaw, StaticLaw};
+    pub use crate::engine::{BuiltRobot, EngineRobot};
+    pub use crate::model::OdeSystem;
+    pub use crate::robot::Mechanism;
+    pub use crate::runner::{SampleSink, Simulation};
+}
 pub mod robot;
 pub mod runner;
 pub mod scene;

@@ -2,6 +2,7 @@
 //! engine issues), checked with a counting global allocator: after a warm-up, every step of
 //! the loop below must leave the allocation counter where it was.
 
+use parallel_npd::prelude::*;
 use nalgebra::Vector2;
 use parallel_npd::control::Observation;
 use parallel_npd::model::{OpenLoop, Rk4, forward_dynamics};

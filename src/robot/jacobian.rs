@@ -136,12 +136,19 @@ impl<const D: usize> ActuationJacobian<D> {
         if self.internal_part(&start[..m], &mut out[..m]).is_err() {
             return false;
         }
-        if normalise(&mut out[..m]) {
-            return true;
-        }
-        reference.is_none()
-            && self.largest_projector_column(&mut out[..m])
-            && normalise(&mut out[..m])
+        let found = normalise(&mut out[..m])
+            || (reference.is_none()
+                && self.largest_projector_column(&mut out[..m])
+                && normalise(&mut out[..m]));
+        found && self.project_again(&mut out[..m])
+    }
+    /// Projects a unit vector of the null space onto it once more and normalises it: a
+    /// projection that cancelled most of its input (near a symmetric pose) leaves rounding of
+    /// the input's size, which the second one removes (iterative refinement).
+    fn project_again(&self, n: &mut [f64]) -> bool {
+        let mut once = [0.0; MAX_BRANCHES];
+        once[..n.len()].copy_from_slice(n);
+        self.internal_part(&once[..n.len()], n).is_ok() && normalise(n)
     }
     /// The largest column of the null-space projector, its largest entry positive.
     fn largest_projector_column(&self, out: &mut [f64]) -> bool {

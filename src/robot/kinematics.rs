@@ -258,7 +258,14 @@ impl Mechanism<2> for Robot {
         self.clone().with_payload_mass(self.payload_mass() + mass)
     }
     fn with_gravity(&self, g: [f64; 2]) -> Result<Self, ModelError> {
-        self.gravity_replaced(g)
+        let mut desc = self.description().clone();
+        desc.gravity = g;
+        Robot::new(desc)
+    }
+    fn with_damping(&self, damping: JointDamping) -> Result<Self, ModelError> {
+        let mut desc = self.description().clone();
+        desc.damping = damping;
+        Robot::new(desc)
     }
     fn end_effector_parameters(&self) -> EndEffectorList<f64> {
         let mut values = [0.0; super::MAX_END_EFFECTOR_PARAMETERS];

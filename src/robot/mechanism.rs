@@ -144,6 +144,8 @@ pub trait Mechanism<const D: usize>:
     fn with_added_payload(&self, mass: f64) -> Result<Self, ModelError>;
     /// The same robot under gravity `g` (m/s^2, finite).
     fn with_gravity(&self, g: [f64; 2]) -> Result<Self, ModelError>;
+    /// The same robot with viscous joint damping `damping` (finite, >= 0 N m s/rad).
+    fn with_damping(&self, damping: JointDamping) -> Result<Self, ModelError>;
     /// The end effector's dynamic parameters (the regressor's last columns'): a point
     /// payload's mass; a platform's `m`, `m r_x`, `m r_y`, `J`.
     fn end_effector_parameters(&self) -> EndEffectorList<f64>;

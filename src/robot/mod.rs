@@ -306,14 +306,6 @@ impl Robot {
         self.desc.payload = (mass > 0.0).then_some(Payload { mass });
         Ok(self)
     }
-
-    /// The same robot under gravity `g` m/s^2 (finite).
-    pub(crate) fn gravity_replaced(&self, g: [f64; 2]) -> Result<Robot, ModelError> {
-        let mut desc = self.desc.clone();
-        desc.gravity = g;
-        validate(&desc)?;
-        Ok(Robot { desc })
-    }
 }
 
 /// Every check of [`Robot::new`].

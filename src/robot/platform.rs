@@ -445,6 +445,11 @@ impl Mechanism<3> for PlatformRobot {
         desc.gravity = g;
         Self::new(desc)
     }
+    fn with_damping(&self, damping: JointDamping) -> Result<Self, ModelError> {
+        let mut desc = self.desc.clone();
+        desc.damping = damping;
+        Self::new(desc)
+    }
     fn end_effector_parameters(&self) -> EndEffectorList<f64> {
         let p = &self.desc.platform;
         let r = Vector2::from(p.com);

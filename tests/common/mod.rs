@@ -1,8 +1,9 @@
 //! Shared test helpers: a deterministic RNG and random well-conditioned states of a preset.
 #![allow(dead_code)]
 
+use parallel_npd::prelude::*;
 use nalgebra::Vector2;
-use parallel_npd::robot::{Mechanism, Robot};
+use parallel_npd::robot::Robot;
 
 /// xorshift64*: deterministic, no dependency.
 pub struct Rng(u64);
@@ -48,9 +49,14 @@ pub fn random_states(name: &str, count: usize, seed: u64) -> Vec<(Vector2<f64>, 
 }
 
 /// Asserts that `value` lies within a factor `factor` of the `measured` reference value
-/// (two-sided: a too-good value means the test no longer exercises what it claims).
+/// (two-sided: a too-good value means the test no longer exercises what it claims). With
+/// `PARALLEL_NPD_REMEASURE` set it only prints the value, to measure the references again
+/// after a change of the model.
 pub fn assert_band(what: &str, value: f64, measured: f64, factor: f64) {
     eprintln!("{what}: {value:.4e} (reference {measured:.4e}, band x{factor})");
+    if std::env::var_os("PARALLEL_NPD_REMEASURE").is_some() {
+        return;
+    }
     assert!(
         value >= measured / factor && value <= measured * factor,
         "{what} = {value:.4e}, outside [{:.4e}, {:.4e}]",
@@ -82,7 +88,10 @@ pub fn weak_spring_loop(robot: &Robot, x0: Vector2<f64>) -> parallel_npd::contro
 }
 
 /// The largest distance between the end effectors of two runs at equal samples, m.
-pub fn max_dx(a: &parallel_npd::runner::Trace, b: &parallel_npd::runner::Trace) -> f64 {
+pub fn max_dx<const D: usize>(
+    a: &parallel_npd::runner::Trace<D>,
+    b: &parallel_npd::runner::Trace<D>,
+) -> f64 {
     a.samples
         .iter()
         .zip(&b.samples)
@@ -98,4 +107,82 @@ pub fn edited(
     let mut d = robot.into_description();
     change(&mut d);
     Robot::new(d)
+}
+
+/// A random platform robot with `k` branches assembled at `pose`: random attachment points,
+/// link lengths, masses, inertias and centres of mass (the platform's off its origin), each
+/// base placed where its branch reaches its attachment point with a bent elbow.
+pub fn random_platform_robot(
+    rng: &mut Rng,
+    k: usize,
+    pose: &nalgebra::Vector3<f64>,
+) -> parallel_npd::robot::PlatformRobot {
+    use parallel_npd::robot::{
+        Branch, ElbowMode, Platform, PlatformBranch, PlatformDescription, PlatformRobot,
+    };
+    let mut u = |lo: f64, hi: f64| rng.uniform(lo, hi);
+    let branches = (0..k)
+        .map(|i| {
+            let angle = std::f64::consts::TAU * (i as f64 + u(-0.3, 0.3)) / k as f64;
+            let radius = u(0.02, 0.06);
+            let attach = [radius * angle.cos(), radius * angle.sin()];
+            let (a, b) = (u(0.07, 0.14), u(0.07, 0.14));
+            let (s, c) = pose[2].sin_cos();
+            let tip = Vector2::new(
+                pose[0] + c * attach[0] - s * attach[1],
+                pose[1] + s * attach[0] + c * attach[1],
+            );
+            let reach = u((a - b).abs() + 0.03, a + b - 0.03);
+            let out = angle + u(-0.4, 0.4);
+            let base = tip + reach * Vector2::new(out.cos(), out.sin());
+            let elbow = if u(-1.0, 1.0) > 0.0 {
+                ElbowMode::Positive
+            } else {
+                ElbowMode::Negative
+            };
+            PlatformBranch {
+                links: Branch {
+                    base: [base[0], base[1]],
+                    a,
+                    b,
+                    a_c: a * u(0.2, 0.8),
+                    b_c: b * u(0.2, 0.8),
+                    m1: u(0.2, 0.8),
+                    m2: u(0.2, 0.8),
+                    i1: u(1e-4, 8e-4),
+                    i2: u(1e-4, 8e-4),
+                    elbow,
+                },
+                attach,
+            }
+        })
+        .collect();
+    let desc = PlatformDescription {
+        branches,
+        platform: Platform {
+            mass: u(0.1, 0.6),
+            com: [u(-0.01, 0.01), u(-0.01, 0.01)],
+            inertia: u(5e-5, 5e-4),
+        },
+        gravity: [u(-2.0, 2.0), -9.8],
+        damping: Default::default(),
+    };
+    PlatformRobot::new(desc).unwrap()
+}
+
+/// Random `(X, X')` of a platform robot: poses within `reach` m and `10 reach` rad of home,
+/// twists within 0.2 m/s and 2 rad/s.
+pub fn random_platform_states(
+    rng: &mut Rng,
+    count: usize,
+    reach: f64,
+) -> Vec<(nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)> {
+    (0..count)
+        .map(|_| {
+            let mut u = |s: f64| rng.uniform(-s, s);
+            let x = nalgebra::Vector3::new(u(reach), u(reach), u(10.0 * reach));
+            let xdot = nalgebra::Vector3::new(u(0.2), u(0.2), u(2.0));
+            (x, xdot)
+        })
+        .collect()
 }

@@ -2,6 +2,7 @@
 //! closed forms, Remark 6's inner damping loop (a no-op when the law runs every step; engine
 //! and analytic model agreeing when it runs slower), bad settings named.
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use nalgebra::Vector2;

@@ -1,5 +1,6 @@
 //! The neural PD law term by term, its weight rate, and the closed-loop claims.
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use nalgebra::{DMatrix, Matrix2, Vector2};

@@ -2,6 +2,7 @@
 //! picked up mid-run. Each moves the robot, and the engine and the analytic model agree on it
 //! within the bands of the existing agreement cases.
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use parallel_npd::runner::Trace;

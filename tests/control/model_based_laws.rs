@@ -2,6 +2,7 @@
 //! Slotine-Li rests on, and computed torque, augmented PD and Slotine-Li on the analytic model:
 //! exact with a perfect model, and what each does with a wrong one.
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use common::{PRESETS, Rng, assert_band, random_states};

@@ -4,6 +4,7 @@
 //! a preload on the non-redundant 3-RRR, or for a law that does not distribute a wrench, is
 //! refused naming the field; drives (a lag, a torque-rate limit) shape the applied torques.
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use parallel_npd::scene::platform::parse_platform;

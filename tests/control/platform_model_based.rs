@@ -4,6 +4,7 @@
 //! wrong kinematics leave an offset; an unknown payload leaves the augmented PD an offset that
 //! Slotine-Li's adaptation removes. Every value in a two-sided band about the measured one.
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use common::assert_band;

@@ -4,6 +4,7 @@
 //! is named under `controller.params`; a name registered for one kind of robot only is refused
 //! on the other, and `zero_torque` lets the platform fall.
 
+use parallel_npd::prelude::*;
 use parallel_npd::control::{Controller, PlatformJointPd, ZeroTorque};
 use parallel_npd::scene::platform::parse_platform;
 use parallel_npd::scene::{Kind, Registry, Source};

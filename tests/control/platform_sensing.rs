@@ -3,6 +3,7 @@
 //! bit for bit; the noise has the stated spread and is reproducible from its seed; a 200 Hz
 //! camera two frames late leaves the model-based laws and the neural PD settled near the target.
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use nalgebra::Vector3;

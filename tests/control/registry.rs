@@ -1,6 +1,7 @@
 //! Laws registered by name: what names are accepted, how a registered law's parameters are
 //! read (errors with their field paths), and that such a law runs like a built-in one.
 
+use parallel_npd::prelude::*;
 use parallel_npd::control::{ControlError, Controller, PdGravity};
 use parallel_npd::runner::ModelKind;
 use parallel_npd::scene::{

@@ -2,6 +2,7 @@
 //! spread, the velocity estimators against their transfer functions, ideal channels that change
 //! nothing, and bad settings named.
 
+use parallel_npd::prelude::*;
 use parallel_npd::control::sensing::{Channel, ChannelState, VelocityEstimator};
 use parallel_npd::runner::ModelKind;
 use parallel_npd::scene;

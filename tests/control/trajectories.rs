@@ -2,6 +2,7 @@
 //! minimum-jerk boundary conditions, the check along the whole path before a run, and the
 //! engine against the analytic model on a circle.
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use nalgebra::Vector2;

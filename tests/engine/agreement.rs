@@ -2,6 +2,7 @@
 //! Every agreement is asserted within a band of about 3x around the value the README reports,
 //! so a regression (or a run that stopped exercising the engine) fails.
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use common::{assert_band, pd_gravity_loop, weak_spring_loop};

@@ -3,6 +3,7 @@
 //! few micrometres, so the order is asserted with the `f64` feature:
 //! `cargo test --features f64 --test engine_convergence` (`.ci/run` does).
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use nalgebra::Vector2;

@@ -1,6 +1,7 @@
 //! Faults during a run: each stops the run at once with the time, the cause and the offending
 //! values, gives its own exit code, and hands back everything recorded up to that point.
 
+use parallel_npd::prelude::*;
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use parallel_npd::control::{
     ControlError, ControlLoop, Controller, Observation, PdGravity, StaticLaw, Target, ZeroTorque,

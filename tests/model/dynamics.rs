@@ -1,124 +1,15 @@
-//! Dynamics identities of eq. (8): Properties 1 and 2, the kinetic energy against an independent
-//! computation from link velocities, energy conservation under RK4, RK4's order, and Dopri5.
+//! The point robots' dynamics in motion: energy kept by RK4 along a sprung swing with and
+//! without gravity, RK4's order, Dopri5 against fine RK4, and the collapse under gravity alone
+//! (the identities of every kind are in `identities.rs`).
 
+use parallel_npd::prelude::*;
 use crate::common;
-use common::{PRESETS, random_states};
+use common::PRESETS;
 use nalgebra::{Matrix2, Vector2};
 use parallel_npd::model::{
     Dopri5, OdeSystem, Rk4, forward_dynamics, mechanical_energy, task_space_at,
 };
 use parallel_npd::robot::{Configuration, ModelError, Robot};
-
-#[test]
-fn property_1_inertia_is_symmetric_positive_definite() {
-    for name in PRESETS {
-        let robot = Robot::preset(name).unwrap();
-        for (x, v) in random_states(name, 200, 11) {
-            let m = task_space_at(&robot, &x, &v).unwrap().0.m;
-            assert!(
-                (m - m.transpose()).norm() < 1e-12 * m.norm(),
-                "{name}: M not symmetric"
-            );
-            let lo = m.symmetric_eigenvalues().min();
-            assert!(lo > 0.0, "{name}: M not positive definite at {x}");
-        }
-    }
-}
-
-#[test]
-fn property_2_m_dot_minus_2c_is_skew_symmetric() {
-    for name in PRESETS {
-        let robot = Robot::preset(name).unwrap();
-        for (x, v) in random_states(name, 200, 12) {
-            let h = 1e-6;
-            let mp = task_space_at(&robot, &(x + h * v), &v).unwrap().0.m;
-            let mm = task_space_at(&robot, &(x - h * v), &v).unwrap().0.m;
-            let m_dot = (mp - mm) / (2.0 * h);
-            let c = task_space_at(&robot, &x, &v).unwrap().0.c;
-            let n = m_dot - 2.0 * c;
-            let sym = n + n.transpose();
-            assert!(
-                sym.norm() < 1e-6 * (m_dot.norm() + c.norm()),
-                "{name}: N + N^T = {sym}"
-            );
-            assert!((m_dot - c - c.transpose()).norm() < 1e-6 * (m_dot.norm() + c.norm()));
-        }
-    }
-}
-
-/// Kinetic energy summed link by link from centre-of-mass velocities and angular rates, with
-/// joint rates from finite differences of the inverse kinematics: independent of M-bar and W.
-fn kinetic_energy_from_links(robot: &Robot, x: &Vector2<f64>, v: &Vector2<f64>) -> f64 {
-    let h = 1e-6;
-    let q0 = robot.ik(x).unwrap();
-    let mut qp = robot.ik(&(x + h * v)).unwrap();
-    let mut qm = robot.ik(&(x - h * v)).unwrap();
-    qp.unwrap_near(&q0);
-    qm.unwrap_near(&q0);
-    let com = |q: &Configuration, i: usize| {
-        let br = &robot.branches()[i];
-        let (t, p) = (q.theta(i), q.phi(i));
-        let u1 = Vector2::new(t.cos(), t.sin());
-        let u12 = Vector2::new((t + p).cos(), (t + p).sin());
-        (
-            br.base_point() + br.a_c * u1,
-            br.base_point() + br.a * u1 + br.b_c * u12,
-        )
-    };
-    let mut t = 0.5 * robot.payload_mass() * v.norm_squared();
-    for (i, br) in robot.branches().iter().enumerate() {
-        let (c1p, c2p) = com(&qp, i);
-        let (c1m, c2m) = com(&qm, i);
-        let w1 = (qp.theta(i) - qm.theta(i)) / (2.0 * h);
-        let w2 = w1 + (qp.phi(i) - qm.phi(i)) / (2.0 * h);
-        let (v1, v2) = ((c1p - c1m) / (2.0 * h), (c2p - c2m) / (2.0 * h));
-        t += 0.5 * br.m1 * v1.norm_squared() + 0.5 * br.i1 * w1 * w1;
-        t += 0.5 * br.m2 * v2.norm_squared() + 0.5 * br.i2 * w2 * w2;
-    }
-    t
-}
-
-#[test]
-fn task_space_kinetic_energy_matches_link_by_link_sum() {
-    for name in PRESETS {
-        let mut robot = Robot::preset(name).unwrap();
-        robot = robot.with_payload_mass(0.3).unwrap();
-        for (x, v) in random_states(name, 50, 13) {
-            let m = task_space_at(&robot, &x, &v).unwrap().0.m;
-            let t_task = 0.5 * v.dot(&(m * v));
-            let t_links = kinetic_energy_from_links(&robot, &x, &v);
-            assert!(
-                (t_task - t_links).abs() < 1e-7 * t_links,
-                "{name}: {t_task} vs {t_links}"
-            );
-        }
-    }
-}
-
-#[test]
-fn gravity_is_the_gradient_of_the_potential() {
-    for name in PRESETS {
-        let mut robot = Robot::preset(name).unwrap();
-        robot = robot.with_payload_mass(0.2).unwrap();
-        for (x, _) in random_states(name, 50, 14) {
-            let zero = Vector2::zeros();
-            let g = task_space_at(&robot, &x, &zero).unwrap().0.g;
-            let h = 1e-6;
-            let mut fd = Vector2::zeros();
-            for j in 0..2 {
-                let mut e = Vector2::zeros();
-                e[j] = h;
-                fd[j] = (mechanical_energy(&robot, &(x + e), &zero).unwrap()
-                    - mechanical_energy(&robot, &(x - e), &zero).unwrap())
-                    / (2.0 * h);
-            }
-            assert!(
-                (g - fd).norm() < 1e-6 * g.norm(),
-                "{name}: G = {g}, dU/dX = {fd}"
-            );
-        }
-    }
-}
 
 /// `(X, X')` under `tau_a = -K (q_a - q_a0)`, optionally with gravity switched off.
 struct Swing {
@@ -284,52 +175,4 @@ fn the_paper_robot_collapses_under_gravity_alone() {
     let t = failed_at.expect("should reach a singularity");
     assert!(t < 0.5, "reached a singularity at {t} s");
     let _ = Matrix2::<f64>::zeros();
-}
-
-/// Passive and active joint friction (the description's `damping`) dissipates exactly its
-/// power: `dE/dt = -(d_a sum theta_i'^2 + d_p sum phi_i'^2)` along free motion, on every preset.
-#[test]
-fn joint_friction_dissipates_exactly_its_power() {
-    use parallel_npd::model::OpenLoop;
-    use parallel_npd::robot::JointDamping;
-    for name in PRESETS {
-        let robot = common::edited(Robot::preset(name).unwrap(), |d| {
-            d.gravity = [0.0, 0.0];
-            d.damping = JointDamping {
-                active: 0.02,
-                passive: 0.05,
-            };
-        })
-        .unwrap();
-        for (x, v) in random_states(name, 10, 11) {
-            let q = robot.ik(&x).unwrap();
-            let qd = robot.joint_rates(&q, &v).unwrap();
-            let n = robot.n();
-            let power = -(0..n)
-                .map(|i| {
-                    robot.damping().active * qd.theta(i).powi(2)
-                        + robot.damping().passive * qd.phi(i).powi(2)
-                })
-                .sum::<f64>();
-            // dE/dt by a central difference of two short RK4 runs, forwards and backwards.
-            let h = 1e-5;
-            let zero = [0.0; 8];
-            let mut system = OpenLoop::new(&robot, &zero[..n]);
-            let mut rk = Rk4::new(4);
-            let mut fwd = [x[0], x[1], v[0], v[1]];
-            rk.step(&mut system, 0.0, &mut fwd, h).unwrap();
-            let mut back = [x[0], x[1], v[0], v[1]];
-            rk.step(&mut system, 0.0, &mut back, -h).unwrap();
-            let e = |y: &[f64; 4]| {
-                mechanical_energy(&robot, &Vector2::new(y[0], y[1]), &Vector2::new(y[2], y[3]))
-                    .unwrap()
-            };
-            let de_dt = (e(&fwd) - e(&back)) / (2.0 * h);
-            assert!(power < 0.0);
-            assert!(
-                (de_dt - power).abs() <= 1e-6 * power.abs(),
-                "{name}: dE/dt = {de_dt:e} against the friction power {power:e}"
-            );
-        }
-    }
 }

@@ -2,6 +2,7 @@
 //! computed for, and driven open loop by them along a minimum-jerk path the analytic model
 //! follows the path to round-off and the engine within its first-order error.
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use common::{PRESETS, Rng, assert_band, random_states};

@@ -1,69 +1,17 @@
-//! Kinematics identities: W, S and W-dot against central finite differences, IK/FK round trips,
-//! eq. (7) by virtual work, and typed errors for bad input. Every preset.
+//! Point robots' kinematics: IK/FK round trips,
+//! eq. (7) by virtual work, and typed errors for bad input, on every preset (`W`, `S` and `W'` of
+//! every kind are checked in `identities.rs`).
 
+use parallel_npd::prelude::*;
 use crate::common;
 use common::{PRESETS, Rng, random_states};
-use nalgebra::{DMatrix, Vector2};
+use nalgebra::Vector2;
 use parallel_npd::robot::{AssemblyMode, Configuration, ModelError, Robot};
 
 fn q_at(robot: &Robot, x: &Vector2<f64>, reference: &Configuration) -> Configuration {
     let mut q = robot.ik(x).unwrap();
     q.unwrap_near(reference);
     q
-}
-
-#[test]
-fn w_and_s_match_finite_differences_of_the_inverse_kinematics() {
-    for name in PRESETS {
-        let robot = Robot::preset(name).unwrap();
-        for (x, _) in random_states(name, 50, 1) {
-            let q0 = robot.ik(&x).unwrap();
-            let w = robot.w_matrix(&q0).unwrap();
-            let h = 1e-6;
-            let mut fd = DMatrix::zeros(2 * robot.n(), 2);
-            for j in 0..2 {
-                let mut e = Vector2::zeros();
-                e[j] = h;
-                let qp = q_at(&robot, &(x + e), &q0);
-                let qm = q_at(&robot, &(x - e), &q0);
-                for r in 0..2 * robot.n() {
-                    fd[(r, j)] = (qp.as_slice()[r] - qm.as_slice()[r]) / (2.0 * h);
-                }
-            }
-            let err = (&w - &fd).norm() / w.norm();
-            assert!(err < 1e-7, "{name}: W vs FD relative error {err:e}");
-            let s = robot.s_matrix(&q0).unwrap();
-            for i in 0..robot.n() {
-                assert!(
-                    (s.row(i) - w.row(i)).norm() < 1e-12,
-                    "S is the active rows of W"
-                );
-            }
-        }
-    }
-}
-
-#[test]
-fn w_dot_matches_finite_differences_along_the_motion() {
-    for name in PRESETS {
-        let robot = Robot::preset(name).unwrap();
-        for (x, v) in random_states(name, 50, 2) {
-            let m = parallel_npd::model::task_space_at(&robot, &x, &v)
-                .unwrap()
-                .1;
-            let h = 1e-6;
-            for (i, br) in robot.branches().iter().enumerate() {
-                let wp = br.motion(&(x + h * v), &v, i).unwrap().w;
-                let wm = br.motion(&(x - h * v), &v, i).unwrap().w;
-                let fd = (wp - wm) / (2.0 * h);
-                let err = (m[i].w_dot - fd).norm() / (fd.norm() + m[i].w.norm() * v.norm());
-                assert!(
-                    err < 1e-6,
-                    "{name} branch {i}: W' vs FD relative error {err:e}"
-                );
-            }
-        }
-    }
 }
 
 #[test]
@@ -91,7 +39,7 @@ fn inverse_and_forward_kinematics_round_trip_over_the_workspace() {
                 assert!((y - x).norm() > 1e-6);
             }
             let near = robot
-                .fk_near(q.active(), &(x + Vector2::new(1e-3, 0.0)), 1e-9)
+                .fk_near_within(q.active(), &(x + Vector2::new(1e-3, 0.0)), 1e-9)
                 .unwrap();
             assert!((near - x).norm() < 1e-10);
         }

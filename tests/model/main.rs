@@ -6,12 +6,11 @@
 mod common;
 
 mod dynamics;
+mod identities;
 mod inverse_dynamics;
 mod kinematics;
-mod platform_dynamics;
 mod platform_kinematics;
-mod platform_resolution;
-mod platform_theorem4;
+mod theorem4;
 mod properties;
 mod redundancy;
 mod resolution;

@@ -1,8 +1,8 @@
-//! Platform robots' kinematics: the presets are valid and well conditioned at home; `W`, `S`
-//! and `W'` agree with finite differences of the closed-form inverse kinematics on random
-//! poses of both presets; forward kinematics by Newton recovers the pose; bad descriptions and
-//! poses are refused naming the field.
+//! Platform robots' kinematics: the presets are valid and well conditioned at home; forward
+//! kinematics by Gauss-Newton recovers the pose; bad descriptions and poses are refused naming
+//! the field (`W`, `S` and `W'` of every kind are checked in `identities.rs`).
 
+use parallel_npd::prelude::*;
 use nalgebra::Vector3;
 use parallel_npd::robot::{ModelError, PlatformPose, PlatformRobot};
 
@@ -27,85 +27,31 @@ fn presets() -> [(&'static str, PlatformRobot); 2] {
     ]
 }
 
-/// All joint angles `[theta_1..theta_k, phi_1..phi_k]` at `x`.
-fn angles(robot: &PlatformRobot, x: &PlatformPose) -> Vec<f64> {
-    let m = robot.ik(x).unwrap();
-    m.theta.iter().chain(&m.phi).copied().collect()
-}
-
 #[test]
 fn the_presets_are_valid_and_well_conditioned_at_home() {
     for (name, robot) in presets() {
         let again = PlatformRobot::new(robot.description().clone()).unwrap();
         assert_eq!(again, robot, "{name}");
-        let m = robot.ik(&Vector3::zeros()).unwrap();
-        assert_eq!(m.s.nrows(), robot.k());
-        assert_eq!(m.w.nrows(), 2 * robot.k());
-        let c = robot.platform_conditioning(&m);
-        // Measured: 0.847 (3-RRR), 0.917 (4-RRR), with L the attachment radius.
-        let expected = if robot.k() == 3 { 0.847 } else { 0.917 };
-        assert!((c - expected).abs() < 0.01, "{name}: conditioning {c}");
+        let home = Vector3::zeros();
+        let q = robot.ik(&home).unwrap();
+        assert_eq!(robot.s_at(&q, &home).unwrap().m(), robot.n());
+        let cond = robot.singularity_at(&q, &home).cond_s;
+        // Measured: 1.18 (3-RRR), 1.09 (4-RRR), in the metric (x, y, L psi) with L the
+        // attachment radius.
+        let expected = if robot.n() == 3 { 1.18 } else { 1.09 };
+        assert!((cond - expected).abs() < 0.01, "{name}: condition number {cond}");
     }
-    assert_eq!(PlatformRobot::three_rrr().k(), 3);
-    assert_eq!(PlatformRobot::four_rrr().k(), 4);
-}
-
-#[test]
-fn w_and_s_are_the_derivatives_of_the_inverse_kinematics() {
-    let h = 1e-6;
-    let mut worst: f64 = 0.0;
-    for (_, robot) in presets() {
-        for x in poses(20) {
-            let m = robot.ik(&x).unwrap();
-            for j in 0..3 {
-                let mut e = Vector3::zeros();
-                e[j] = h;
-                let (plus, minus) = (angles(&robot, &(x + e)), angles(&robot, &(x - e)));
-                for (r, (p, q)) in plus.iter().zip(&minus).enumerate() {
-                    let fd = (p - q) / (2.0 * h);
-                    worst = worst.max((fd - m.w[(r, j)]).abs());
-                    if r < robot.k() {
-                        assert_eq!(m.s[(r, j)], m.w[(r, j)]);
-                    }
-                }
-            }
-        }
-    }
-    // Measured 4.4e-10: central differences with h = 1e-6 (rounding and h^2 terms).
-    assert!(
-        (1.5e-10..1.5e-9).contains(&worst),
-        "largest |W - finite difference| = {worst:e}"
-    );
-}
-
-#[test]
-fn w_dot_is_the_time_derivative_of_w() {
-    let h = 1e-6;
-    let mut worst: f64 = 0.0;
-    for (_, robot) in presets() {
-        for (x, v) in poses(20).into_iter().zip(poses(20).into_iter().rev()) {
-            let xdot = Vector3::new(10.0 * v[0], 10.0 * v[1], 10.0 * v[2]);
-            let w_dot = robot.w_dot(&x, &xdot).unwrap();
-            let plus = robot.ik(&(x + xdot * h)).unwrap().w;
-            let minus = robot.ik(&(x - xdot * h)).unwrap().w;
-            let fd = (plus - minus) / (2.0 * h);
-            worst = worst.max((fd - w_dot).amax());
-        }
-    }
-    // Measured 6.0e-9.
-    assert!(
-        (2e-9..2e-8).contains(&worst),
-        "largest |W' - finite difference| = {worst:e}"
-    );
+    assert_eq!(PlatformRobot::three_rrr().n(), 3);
+    assert_eq!(PlatformRobot::four_rrr().n(), 4);
 }
 
 #[test]
 fn forward_kinematics_recovers_the_pose_from_a_nearby_start() {
     for (name, robot) in presets() {
         for x in poses(10) {
-            let theta = robot.ik(&x).unwrap().theta;
+            let q = robot.ik(&x).unwrap();
             let start = x + Vector3::new(0.003, -0.002, 0.02);
-            let found = robot.fk_near(&theta, &start).unwrap();
+            let found = robot.fk_near(q.active(), &start).unwrap();
             assert!((found - x).amax() < 1e-11, "{name}: {found} vs {x}");
         }
     }

@@ -1,6 +1,7 @@
 //! docs/api.md maps the whole public API: every item a module re-exports is named there, so
 //! the map grows only when the API does, and a new export without its line fails here.
 
+use parallel_npd::prelude::*;
 use std::path::Path;
 
 /// The names in `pub use path::{a, b::c, d as e};` and `pub use path::a;` lines.

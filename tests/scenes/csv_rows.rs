@@ -2,6 +2,7 @@
 //! writer of the same file refused.
 #![cfg(feature = "record")]
 
+use parallel_npd::prelude::*;
 use parallel_npd::record::{CsvStream, write_csv};
 use parallel_npd::runner::{ModelKind, Sample, Trace};
 

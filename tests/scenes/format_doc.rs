@@ -1,6 +1,7 @@
 //! `docs/scene-format.md` documents every key of the scene, sweep and suite files: a field of
 //! their serde types that the page does not name fails this test.
 
+use parallel_npd::prelude::*;
 use std::path::Path;
 
 /// The fields of every `pub struct` in `text` that derives `Deserialize`: `(struct, field)`.

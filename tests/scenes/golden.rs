@@ -9,6 +9,7 @@
 //! without `atan2` (equal to one ulp); that moved figures in their last digit. `NOW` pins
 //! today's values bit for bit; `BEFORE` still agrees to round-off.
 
+use parallel_npd::prelude::*;
 use parallel_npd::runner::ModelKind;
 use parallel_npd::scene;
 

@@ -1,5 +1,6 @@
 //! The files a run writes: CSV with both models, and the figures.
 
+use parallel_npd::prelude::*;
 use parallel_npd::record::{plot_error, plot_path, write_csv};
 use parallel_npd::runner::ModelKind;
 use parallel_npd::scene;

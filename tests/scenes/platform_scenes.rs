@@ -2,6 +2,7 @@
 //! (1 mm and 1 mrad) on both models after every jump of their schedule; their geometry is the
 //! presets'; bad input is refused naming the field.
 
+use parallel_npd::prelude::*;
 use parallel_npd::robot::PlatformRobot;
 use parallel_npd::runner::ModelKind;
 use parallel_npd::scene::platform::{PlatformPrepared, is_platform_scene, parse_platform};

@@ -2,6 +2,7 @@
 //! rows, the summary counting what settled, the start, target and gains drawn, bad files refused
 //! naming the field.
 
+use parallel_npd::prelude::*;
 use parallel_npd::scene::{Roots, Source};
 use parallel_npd::sweep::platform::PlatformSweep;
 use std::path::{Path, PathBuf};

@@ -1,6 +1,7 @@
 //! Every shipped scene validates and runs briefly on both models; bad scene input gets an error
 //! that names the place.
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use parallel_npd::runner::{ModelKind, RunOutcome};

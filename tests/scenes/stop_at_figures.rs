@@ -2,6 +2,7 @@
 //! and reports the stop, the figures left out; a merge stopped before it writes writes nothing.
 #![cfg(all(feature = "record", feature = "sweep"))]
 
+use parallel_npd::prelude::*;
 use parallel_npd::runner::Observer;
 use parallel_npd::scene::{self, Kind, Run, Source};
 use std::sync::atomic::{AtomicBool, Ordering};

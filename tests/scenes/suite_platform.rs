@@ -5,6 +5,7 @@
 //! estimate on a platform robot are refused naming the field.
 #![cfg(feature = "sweep")]
 
+use parallel_npd::prelude::*;
 use crate::common;
 
 use common::assert_band;
