@@ -111,8 +111,9 @@ pub fn internal_force<R: Mechanism<D>, const D: usize>(
     }
 }
 
-/// The recorded instant at `t` of `robot`: the state, the reference and torque of `control`,
-/// `cond(S)`, and the internal-force part of the torque.
+/// The recorded instant at `t` of `robot`: the state, the reference and the torque `control`
+/// applies (its command through the drives, when it has any), `cond(S)`, and the torque's
+/// internal-force part.
 pub fn record_sample<R: Mechanism<D>, const D: usize>(
     t: f64,
     robot: &R,
@@ -126,12 +127,12 @@ pub fn record_sample<R: Mechanism<D>, const D: usize>(
         control.sampled_x().unwrap_or(&state.x),
     );
     Sample {
-        internal_force: internal_force(robot, at, control.tau()),
+        internal_force: internal_force(robot, at, control.applied()),
         t,
         x: state.x,
         xdot: state.xdot,
         x_d: control.target().at(t),
-        tau: control.tau().to_vec(),
+        tau: control.applied().to_vec(),
         q: state.q.as_slice().to_vec(),
         loop_gap: state.loop_gap,
         cond_s,

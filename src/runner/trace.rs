@@ -37,7 +37,8 @@ pub struct Sample<const D: usize = 2> {
     pub xdot: SVector<f64, D>,
     /// The target at `t`.
     pub x_d: SVector<f64, D>,
-    /// Commanded active torques, N m.
+    /// The active torques, N m: the law's held command (clamped to the torque limits), or with
+    /// drives the torque they applied over the last step.
     pub tau: Vec<f64>,
     /// Joint angles `[theta.., phi..]`, rad.
     pub q: Vec<f64>,

@@ -186,3 +186,171 @@ pub fn random_platform_states(
         })
         .collect()
 }
+
+/// What the tests written once for every kind of robot need of a kind: its presets, a start
+/// and a goal near it, and a kinematic estimate off by a relative error.
+pub trait TestKind<const D: usize>: parallel_npd::scene::SceneRobot<D> {
+    /// The presets to run on, by their names in scene files.
+    fn presets() -> Vec<(&'static str, Self)>;
+    /// A redundantly actuated preset (more actuators than task coordinates).
+    const REDUNDANT: &'static str;
+    /// A preset with as many actuators as task coordinates.
+    const EXACT: &'static str;
+    /// A start (at rest) and a goal near it: 1 cm (and for a platform 0.05 rad) away.
+    fn start_and_goal(&self) -> (nalgebra::SVector<f64, D>, nalgebra::SVector<f64, D>);
+    /// The same robot with every length (links, centres of mass, attachment radii) `1 + e`
+    /// times as long, the masses unchanged.
+    fn lengths_scaled(&self, e: f64) -> Self;
+}
+
+impl TestKind<2> for Robot {
+    fn presets() -> Vec<(&'static str, Self)> {
+        vec![("paper", Robot::paper())]
+    }
+    const REDUNDANT: &'static str = "paper";
+    const EXACT: &'static str = "five_bar";
+    fn start_and_goal(&self) -> (Vector2<f64>, Vector2<f64>) {
+        (Vector2::new(0.147, 0.218), Vector2::new(0.139, 0.224))
+    }
+    fn lengths_scaled(&self, e: f64) -> Self {
+        edited(self.clone(), |d| {
+            for b in &mut d.branches {
+                (b.a, b.b, b.a_c, b.b_c) =
+                    (b.a * (1.0 + e), b.b * (1.0 + e), b.a_c * (1.0 + e), b.b_c * (1.0 + e));
+            }
+        })
+        .unwrap()
+    }
+}
+
+impl TestKind<3> for parallel_npd::robot::PlatformRobot {
+    fn presets() -> Vec<(&'static str, Self)> {
+        vec![("three_rrr", Self::three_rrr()), ("four_rrr", Self::four_rrr())]
+    }
+    const REDUNDANT: &'static str = "four_rrr";
+    const EXACT: &'static str = "three_rrr";
+    fn start_and_goal(&self) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+        (
+            nalgebra::Vector3::zeros(),
+            nalgebra::Vector3::new(0.01, -0.005, 0.05),
+        )
+    }
+    fn lengths_scaled(&self, e: f64) -> Self {
+        let mut desc = self.description().clone();
+        for br in &mut desc.branches {
+            let l = &mut br.links;
+            (l.a, l.b, l.a_c, l.b_c) =
+                (l.a * (1.0 + e), l.b * (1.0 + e), l.a_c * (1.0 + e), l.b_c * (1.0 + e));
+            br.attach = [br.attach[0] * (1.0 + e), br.attach[1] * (1.0 + e)];
+        }
+        Self::new(desc).unwrap()
+    }
+}
+
+/// `law` on `robot` from `x0` at rest for `duration` s on `model` (dt = 1 ms, 4 solver
+/// iterations), every sample recorded; the run must finish.
+pub fn run_law<R: TestKind<D>, const D: usize>(
+    robot: &R,
+    control: parallel_npd::control::ControlLoop<D>,
+    x0: nalgebra::SVector<f64, D>,
+    model: parallel_npd::runner::ModelKind,
+    duration: f64,
+) -> parallel_npd::runner::Trace<D> {
+    run_law_with(robot, control, x0, (model, Default::default()), duration)
+}
+
+/// As [`run_law`], with `disturbances`.
+pub fn run_law_with<R: TestKind<D>, const D: usize>(
+    robot: &R,
+    control: parallel_npd::control::ControlLoop<D>,
+    x0: nalgebra::SVector<f64, D>,
+    (model, disturbances): (
+        parallel_npd::runner::ModelKind,
+        parallel_npd::runner::Disturbances,
+    ),
+    duration: f64,
+) -> parallel_npd::runner::Trace<D> {
+    use parallel_npd::runner::{AnalyticSim, EngineConfig, EngineSim, ModelKind};
+    let zero = nalgebra::SVector::zeros();
+    let run = match model {
+        ModelKind::Analytic => AnalyticSim::new(robot.clone(), control, x0, zero, 1e-3, 1)
+            .unwrap()
+            .with_disturbances(disturbances)
+            .run(duration, 1),
+        _ => EngineSim::new(
+            robot.clone(),
+            control,
+            x0,
+            zero,
+            Default::default(),
+            EngineConfig::default(),
+        )
+        .unwrap()
+        .with_disturbances(disturbances)
+        .run(duration, 1),
+    }
+    .unwrap();
+    assert!(run.stop.is_finished(), "{:?}", run.stop);
+    run.trace
+}
+
+/// The position error `|(x~, y~)|` (m) and orientation error `|psi~|` (rad, 0 for a point
+/// robot) at the end of a trace.
+pub fn final_errors<const D: usize>(trace: &parallel_npd::runner::Trace<D>) -> (f64, f64) {
+    let last = trace.samples.last().unwrap();
+    (last.error_norm(), last.angle_error().unwrap_or(0.0))
+}
+
+/// A scene of the preset `preset` of kind `R` from its start to its goal (see
+/// [`TestKind::start_and_goal`]; the five-bar's own home for it) under `controller` (TOML
+/// lines), both models, dt = 1 ms, `duration` s, and `extra` tables after it.
+pub fn scene_text<R: TestKind<D>, const D: usize>(
+    preset: &str,
+    controller: &str,
+    extra: &str,
+    duration: f64,
+) -> String {
+    let robot = R::presets()
+        .into_iter()
+        .next()
+        .map(|(_, r)| r)
+        .unwrap();
+    let (mut x0, mut goal) = robot.start_and_goal();
+    if preset == "five_bar" {
+        let home = Robot::preset_home(preset).unwrap();
+        x0 = nalgebra::SVector::from_fn(|i, _| home[i]);
+        goal = x0 + (goal - robot.start_and_goal().0);
+    }
+    let list = |v: &nalgebra::SVector<f64, D>| {
+        v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ")
+    };
+    format!(
+        "description = \"a test scene\"\n[robot]\npreset = \"{preset}\"\n[initial]\nx = [{}]\n\
+         [target]\nx = [{}]\n[controller]\n{controller}\n[simulation]\nmodel = \"both\"\n\
+         dt = 0.001\nduration = {duration}\n{extra}\n",
+        list(&x0),
+        list(&goal)
+    )
+}
+
+/// [`scene_text`] read as a scene of kind `R`.
+pub fn scene_of<R: TestKind<D>, const D: usize>(
+    preset: &str,
+    controller: &str,
+    extra: &str,
+    duration: f64,
+) -> Result<parallel_npd::scene::Prepared<R, D>, parallel_npd::scene::SceneError> {
+    let text = scene_text::<R, D>(preset, controller, extra, duration);
+    parallel_npd::scene::parse_as::<R, D>(&text, "test.toml")
+}
+
+/// Every model's run of `scene`, every step recorded and kept.
+pub fn run_scene<R: TestKind<D>, const D: usize>(
+    scene: &parallel_npd::scene::Prepared<R, D>,
+) -> parallel_npd::scene::RunReport<D> {
+    let scene = scene.clone().with_record_every(1).unwrap();
+    parallel_npd::scene::Run::new(&scene)
+        .keep_all_samples()
+        .execute(&())
+        .unwrap()
+}

@@ -2,7 +2,6 @@
 //! closed forms, Remark 6's inner damping loop (a no-op when the law runs every step; engine
 //! and analytic model agreeing when it runs slower), bad settings named.
 
-use parallel_npd::prelude::*;
 use crate::common;
 
 use nalgebra::Vector2;
@@ -87,7 +86,7 @@ fn tuned_with(extra: &str, period: f64) -> Result<scene::Prepared, scene::SceneE
         "control_period = 0.001",
         &format!("control_period = {period}"),
     );
-    scene::parse(&(text + "\n" + extra), "tuned.toml")
+    scene::parse_as::<Robot, 2>(&(text + "\n" + extra), "tuned.toml")
 }
 
 const INNER: &str = "[actuation]\ninner_damping = true\n";
@@ -156,7 +155,7 @@ fn bad_actuation_is_a_clear_error() {
         "/scenes/baseline_zero_torque.toml"
     ))
     .unwrap();
-    let err = scene::parse(&(zero + "\n" + INNER), "z.toml")
+    let err = scene::parse_as::<Robot, 2>(&(zero + "\n" + INNER), "z.toml")
         .unwrap_err()
         .to_string();
     assert!(

@@ -110,7 +110,7 @@ fn network_output_is_linear_in_weights_and_smooth_in_q() {
 #[test]
 fn tuned_scene_meets_1mm_on_both_models() {
     for name in ["scenes/tuned.toml", "scenes/tuned_uncertain.toml"] {
-        let p = scene::load(Path::new(name)).unwrap();
+        let p = scene::load_as::<Robot, 2>(Path::new(name)).unwrap();
         assert!(p.theorem4().unwrap().unwrap().mu_satisfies_21);
         for model in [ModelKind::Analytic, ModelKind::Engine] {
             let run = p.run(model, 4.0).unwrap();
@@ -129,7 +129,7 @@ fn tuned_scene_meets_1mm_on_both_models() {
 
 #[test]
 fn pd_plus_exact_gravity_converges_to_the_target() {
-    let p = scene::load(Path::new("scenes/baseline_pd_gravity.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/baseline_pd_gravity.toml")).unwrap();
     let run = p.run(ModelKind::Analytic, 60.0).unwrap();
     assert!(run.stop.is_finished());
     let e = run.summary().final_error_m;
@@ -139,7 +139,7 @@ fn pd_plus_exact_gravity_converges_to_the_target() {
 #[test]
 fn paper_scene_leaves_a_large_residual_as_reported() {
     // The README's finding, kept honest: with the paper's gains the error stays near 7 cm.
-    let p = scene::load(Path::new("scenes/paper.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/paper.toml")).unwrap();
     let e = p
         .run(ModelKind::Analytic, 10.0)
         .unwrap()
@@ -151,7 +151,7 @@ fn paper_scene_leaves_a_large_residual_as_reported() {
 
 #[test]
 fn the_lyapunov_function_is_recorded_and_falls_along_a_tuned_run() {
-    let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/tuned.toml")).unwrap();
     let trace = p.run(ModelKind::Analytic, 4.0).unwrap().trace;
     let v: Vec<f64> = trace
         .samples
@@ -163,7 +163,7 @@ fn the_lyapunov_function_is_recorded_and_falls_along_a_tuned_run() {
     eprintln!("V(0) = {first:e}, V(end) = {last:e}");
     assert!(last < first, "V(0) = {first}, V(end) = {last}");
     // Laws without weights get no Lyapunov value.
-    let p = scene::load(Path::new("scenes/baseline_pd_gravity.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/baseline_pd_gravity.toml")).unwrap();
     assert!(
         p.run(ModelKind::Analytic, 0.1)
             .unwrap()
@@ -179,7 +179,7 @@ fn the_lyapunov_function_is_recorded_and_falls_along_a_tuned_run() {
 #[test]
 fn theorem4_worst_case_takes_the_extremes_of_the_path() {
     use parallel_npd::analysis::Theorem4Report;
-    let p = scene::load(Path::new("scenes/tuned_uncertain.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/tuned_uncertain.toml")).unwrap();
     let (gains, _, c) = p.neural_gains().unwrap().unwrap();
     let points = [
         Vector2::new(0.147, 0.218),
@@ -255,7 +255,7 @@ fn weight_rate_with_a_full_kv_matches_eq_20_written_out() {
 #[test]
 fn the_integrated_weights_follow_their_rate() {
     use parallel_npd::runner::Simulation;
-    let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/tuned.toml")).unwrap();
     let mut sim = p.analytic().unwrap();
     for _ in 0..300 {
         sim.step().unwrap();
@@ -293,7 +293,7 @@ fn the_integrated_weights_follow_their_rate() {
 #[test]
 fn the_neural_pd_on_engine_and_analytic_model_agree() {
     for name in ["scenes/paper.toml", "scenes/tuned_uncertain.toml"] {
-        let p = scene::load(Path::new(name)).unwrap();
+        let p = scene::load_as::<Robot, 2>(Path::new(name)).unwrap();
         let RunOutcome {
             trace: te,
             stop: e1,

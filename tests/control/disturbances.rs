@@ -2,7 +2,7 @@
 //! picked up mid-run. Each moves the robot, and the engine and the analytic model agree on it
 //! within the bands of the existing agreement cases.
 
-use parallel_npd::prelude::*;
+use parallel_npd::robot::Robot;
 use crate::common;
 
 use parallel_npd::runner::Trace;
@@ -11,7 +11,7 @@ use parallel_npd::scene::{self, Prepared};
 fn scene_with(file: &str, extra: &str) -> Result<Prepared, scene::SceneError> {
     let path = format!("{}/scenes/{file}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(path).unwrap() + "\n" + extra;
-    scene::parse(&text, file)
+    scene::parse_as::<Robot, 2>(&text, file)
 }
 
 use common::max_dx;

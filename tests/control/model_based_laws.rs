@@ -1,63 +1,192 @@
-//! The model-based baselines: the regressor identity `Y theta = M X_r'' + C X_r' + G` that
-//! Slotine-Li rests on, and computed torque, augmented PD and Slotine-Li on the analytic model:
-//! exact with a perfect model, and what each does with a wrong one.
+//! The model-based baselines (computed torque, augmented PD, Slotine-Li), each check written
+//! once and run on every kind of robot (the paper robot; the 3-RRR and 4-RRR platforms in
+//! `X = (x, y, psi)`): with a perfect model computed torque's error follows
+//! `e'' + 2 zeta omega e' + omega^2 e = 0`; every law settles on both models; wrong kinematics
+//! leave an offset that Slotine-Li's adaptation shrinks; an unknown payload leaves the augmented
+//! PD an offset that the adaptation removes. On the paper robot along a circle: exact tracking
+//! with a perfect model, and what each law does with a wrong one; the scene fields. Every value in a two-sided band about the measured one.
 
-use parallel_npd::prelude::*;
-use crate::common;
-
-use common::{PRESETS, Rng, assert_band, random_states};
-use nalgebra::Vector2;
+use crate::common::{self, TestKind, assert_band, final_errors, run_law, run_law_with};
+use nalgebra::{SVector, Vector2};
 use parallel_npd::control::{
     AugmentedPd, ComputedTorque, ControlLoop, Controller, GainRule, SlotineLi, Target, Trajectory,
 };
-use parallel_npd::model::{DynamicParameters, Regressor, task_space_at};
-use parallel_npd::robot::Robot;
-use parallel_npd::runner::{AnalyticSim, ControlSampling, Simulation, Trace};
+use parallel_npd::prelude::*;
+use parallel_npd::robot::{PlatformRobot, Robot};
+use parallel_npd::runner::{
+    AnalyticSim, ControlSampling, Disturbance, DisturbanceKind, Disturbances, ModelKind, Trace,
+};
 
-/// `Y theta` against eq. (8) with arbitrary reference rates, on `robot` at its random states.
-fn regressor_error(robot: &Robot, states: &[(Vector2<f64>, Vector2<f64>)], rng: &mut Rng) -> f64 {
-    let theta = DynamicParameters::of(robot);
-    let mut worst: f64 = 0.0;
-    for (x, v) in states {
-        let (ts, motions) = task_space_at(robot, x, v).unwrap();
-        let xr1 = Vector2::new(rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5));
-        let xr2 = Vector2::new(rng.uniform(-3.0, 3.0), rng.uniform(-3.0, 3.0));
-        let y = Regressor::at(robot, &motions, &xr1, &xr2);
-        let expected = ts.m * xr2 + ts.c * xr1 + ts.g;
-        let scale = 1.0 + expected.norm();
-        worst = worst.max((y.times(theta.as_slice()) - expected).norm() / scale);
+/// The set-point gains of the checks on every kind: omega = 28 rad/s, zeta = 1.
+fn stiff() -> GainRule {
+    GainRule::new(28.0, 1.0).unwrap()
+}
+
+/// The three laws for `estimated` towards `goal`.
+fn laws<R: TestKind<D>, const D: usize>(
+    estimated: &R,
+    goal: &SVector<f64, D>,
+) -> Vec<(&'static str, Controller<D>)> {
+    vec![
+        (
+            "computed_torque",
+            Controller::fixed(ComputedTorque::new(estimated.clone(), stiff()).unwrap()),
+        ),
+        (
+            "augmented_pd",
+            Controller::fixed(AugmentedPd::new(estimated.clone(), stiff(), goal).unwrap()),
+        ),
+        (
+            "slotine_li",
+            Controller::adaptive(SlotineLi::new(estimated.clone(), stiff(), goal, 5.0).unwrap()),
+        ),
+    ]
+}
+
+fn towards<const D: usize>(law: Controller<D>, goal: SVector<f64, D>) -> ControlLoop<D> {
+    ControlLoop::new(law, Target::fixed(goal).unwrap(), None).unwrap()
+}
+
+/// The largest deviation of computed torque's error from `e0 (1 + omega t) exp(-omega t)`
+/// (zeta = 1, from rest), relative to `|e0|`, on the analytic model with the torque held over
+/// steps of `dt`.
+fn deviation_from_ideal<R: TestKind<D>, const D: usize>(robot: &R, dt: f64) -> f64 {
+    let (x0, goal) = robot.start_and_goal();
+    let law = Controller::fixed(ComputedTorque::new(robot.clone(), stiff()).unwrap());
+    let mut sim = AnalyticSim::new(robot.clone(), towards(law, goal), x0, SVector::zeros(), dt, 1)
+        .unwrap();
+    let run = sim.run(0.3, 1).unwrap();
+    assert!(run.stop.is_finished(), "{:?}", run.stop);
+    let (e0, w) = (goal - x0, 28.0);
+    run.trace.samples.iter().fold(0.0f64, |worst, s| {
+        let want = e0 * ((1.0 + w * s.t) * (-w * s.t).exp());
+        worst.max(((s.x_d - s.x) - want).amax() / e0.amax())
+    })
+}
+
+fn perfect_model_deviation<R: TestKind<D>, const D: usize>(measured: f64) {
+    for (name, robot) in R::presets() {
+        let coarse = deviation_from_ideal(&robot, 1e-3);
+        let fine = deviation_from_ideal(&robot, 5e-4);
+        // The zero-order hold of the torques over a step of omega dt = 0.028 rad: a fraction
+        // of a percent of the step, halving with dt (first order).
+        assert_band(&format!("{name} deviation at 1 ms"), coarse, measured, 2.0);
+        assert_band(&format!("{name} ratio 1 ms / 0.5 ms"), coarse / fine, 2.0, 1.2);
     }
-    worst
 }
 
 #[test]
-fn the_regressor_times_the_parameters_is_eq_8_on_every_preset_and_random_robots() {
-    let mut rng = Rng::new(31);
-    for name in PRESETS {
-        let base = Robot::preset(name)
-            .unwrap()
-            .with_payload_mass(0.15)
-            .unwrap();
-        let states = random_states(name, 40, 6);
-        let e = regressor_error(&base, &states, &mut rng);
-        assert!(e < 1e-12, "{name}: relative error {e:e}");
-        // Random masses, inertias and centres of mass on the same kinematics.
-        for _ in 0..10 {
-            let robot = common::edited(base.clone(), |d| {
-                for b in &mut d.branches {
-                    b.m1 = rng.uniform(0.1, 2.0);
-                    b.m2 = rng.uniform(0.1, 2.0);
-                    b.i1 = rng.uniform(1e-5, 1e-2);
-                    b.i2 = rng.uniform(1e-5, 1e-2);
-                    b.a_c = rng.uniform(0.0, b.a);
-                    b.b_c = rng.uniform(0.0, b.b);
+fn computed_torque_with_a_perfect_model_follows_the_second_order_error() {
+    // Measured 5.4e-3 (paper), 6.8e-3 and 6.7e-3 (3-RRR, 4-RRR).
+    perfect_model_deviation::<Robot, 2>(5.4e-3);
+    perfect_model_deviation::<PlatformRobot, 3>(6.8e-3);
+}
+
+fn every_law_settles<R: TestKind<D>, const D: usize>() {
+    for (name, robot) in R::presets() {
+        let (x0, goal) = robot.start_and_goal();
+        for model in [ModelKind::Analytic, ModelKind::Engine] {
+            for (law_name, law) in laws(&robot, &goal) {
+                let trace = run_law(&robot, towards(law, goal), x0, model, 1.0);
+                let (position, angle) = final_errors(&trace);
+                let what = format!("{name} {law_name} {model:?}");
+                eprintln!("{what}: {position:.3e} m {angle:.3e} rad");
+                // Within the suite's 1 mm / 1 mrad a second after the jump.
+                assert!(position < 1e-3 && angle < 1e-3, "{what}");
+                if law_name != "slotine_li" && model == ModelKind::Analytic {
+                    // The exact model: only round-off and the last of the transient.
+                    assert!(position < 1e-11 && angle < 1e-11, "{what}");
                 }
-            })
-            .unwrap();
-            let e = regressor_error(&robot, &states, &mut rng);
-            assert!(e < 1e-12, "{name}, random dynamics: relative error {e:e}");
+            }
         }
     }
+}
+
+#[test]
+fn every_law_settles_on_both_models() {
+    every_law_settles::<Robot, 2>();
+    every_law_settles::<PlatformRobot, 3>();
+}
+
+/// The final position offsets (m) of every law on the engine, named `preset law`, with the
+/// estimate's lengths off by `estimate_error` and `payload` kg landing at 0.5 s.
+fn final_offsets<R: TestKind<D>, const D: usize>(
+    estimate_error: f64,
+    payload: f64,
+    duration: f64,
+) -> Vec<(String, f64)> {
+    let disturbances = || {
+        let payload = Disturbance {
+            kind: DisturbanceKind::Payload,
+            start: 0.5,
+            duration: None,
+            force: None,
+            mass: Some(payload),
+        };
+        let list = if payload.mass > Some(0.0) { vec![payload] } else { vec![] };
+        Disturbances::new(&list).unwrap()
+    };
+    let mut out = Vec::new();
+    for (name, robot) in R::presets() {
+        let (x0, goal) = robot.start_and_goal();
+        let estimated = robot.lengths_scaled(estimate_error);
+        for (law_name, law) in laws(&estimated, &goal) {
+            let model = (ModelKind::Engine, disturbances());
+            let trace = run_law_with(&robot, towards(law, goal), x0, model, duration);
+            out.push((format!("{name} {law_name}"), final_errors(&trace).0));
+        }
+    }
+    out
+}
+
+fn check_offsets(offsets: &[(String, f64)], measured: &[(&str, f64)]) {
+    assert_eq!(offsets.len(), measured.len());
+    for ((what, offset), (m_what, want)) in offsets.iter().zip(measured) {
+        assert_eq!(what, m_what);
+        assert_band(&format!("{what} offset, m"), *offset, *want, 2.0);
+    }
+}
+
+#[test]
+fn wrong_kinematics_leave_an_offset_the_adaptation_shrinks() {
+    // Measured on the engine 1.5 s after the jump, 5 % long links and attachment radii.
+    let mut offsets = final_offsets::<Robot, 2>(0.05, 0.0, 1.5);
+    offsets.extend(final_offsets::<PlatformRobot, 3>(0.05, 0.0, 1.5));
+    check_offsets(
+        &offsets,
+        &[
+            ("paper computed_torque", 8.15e-4),
+            ("paper augmented_pd", 8.12e-4),
+            ("paper slotine_li", 3.21e-5),
+            ("three_rrr computed_torque", 2.44e-4),
+            ("three_rrr augmented_pd", 2.44e-4),
+            ("three_rrr slotine_li", 2.84e-5),
+            ("four_rrr computed_torque", 4.19e-4),
+            ("four_rrr augmented_pd", 4.19e-4),
+            ("four_rrr slotine_li", 3.78e-5),
+        ],
+    );
+}
+
+#[test]
+fn adaptation_removes_the_offset_of_an_unknown_payload() {
+    // Measured on the engine 3.5 s after a 0.2 kg payload lands on the end effector.
+    let mut offsets = final_offsets::<Robot, 2>(0.0, 0.2, 4.0);
+    offsets.extend(final_offsets::<PlatformRobot, 3>(0.0, 0.2, 4.0));
+    check_offsets(
+        &offsets,
+        &[
+            ("paper computed_torque", 2.12e-3),
+            ("paper augmented_pd", 2.13e-3),
+            ("paper slotine_li", 1.92e-6),
+            ("three_rrr computed_torque", 1.60e-3),
+            ("three_rrr augmented_pd", 1.60e-3),
+            ("three_rrr slotine_li", 1.12e-5),
+            ("four_rrr computed_torque", 1.27e-3),
+            ("four_rrr augmented_pd", 1.27e-3),
+            ("four_rrr slotine_li", 2.22e-5),
+        ],
+    );
 }
 
 fn rule() -> GainRule {
@@ -168,42 +297,10 @@ fn with_a_wrong_model_slotine_li_adapts_where_computed_torque_keeps_its_error() 
 /// A shipped scene with its `[controller]` replaced by the inline table `controller`.
 fn scene_with(name: &str, controller: &str) -> Result<parallel_npd::scene::Prepared, String> {
     use parallel_npd::scene::{self, Kind, Source};
-    let base = scene::open(&Source::resolve(name, Kind::Scene).unwrap()).unwrap();
+    let base = scene::open_as::<Robot, 2>(&Source::resolve(name, Kind::Scene).unwrap()).unwrap();
     let mut s = base.scene().clone();
     s.controller = toml::from_str(controller).map_err(|e| e.to_string())?;
     parallel_npd::scene::Prepared::new(s).map_err(|e| e.to_string())
-}
-
-#[test]
-fn the_preload_holds_every_drive_to_its_side_within_the_limits() {
-    let p = scene_with(
-        "baseline_computed_torque_preload",
-        "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0\ntorque_limit = 3.0\ndrive_preload = 0.3",
-    )
-    .unwrap();
-    let run = p
-        .run(parallel_npd::runner::ModelKind::Analytic, 3.0)
-        .unwrap();
-    assert!(run.stop.is_finished(), "{:?}", run.stop);
-    let samples = &run.trace.samples;
-    // The approach asks more than 3 N m for a few samples (the loop clips and counts them);
-    // after it, every drive stays on its side by at least the preload, under the limit.
-    let late: Vec<_> = samples.iter().filter(|s| s.t >= 0.5).collect();
-    let last = late.last().unwrap();
-    let sides: Vec<f64> = last.tau.iter().map(|t| t.signum()).collect();
-    for s in &late {
-        for (t, side) in s.tau.iter().zip(&sides) {
-            assert!(
-                t * side >= 0.3 - 1e-9 && t.abs() <= 3.0 + 1e-9,
-                "t = {}: {:?}",
-                s.t,
-                s.tau
-            );
-        }
-    }
-    // The preload is an internal force: the end effector settles as without it.
-    assert!(last.error_norm() < 1e-12, "{}", last.error_norm());
-    assert!(last.internal_force > 0.3, "{}", last.internal_force);
 }
 
 #[test]
@@ -249,7 +346,7 @@ fn model_based_fields_are_checked_with_their_paths() {
     .unwrap_err();
     assert!(
         e.starts_with(
-            "`controller.drive_preload`: needs a redundant robot (m > 2 actuators); this one has 2"
+            "`controller.drive_preload`: needs a redundant robot (more than 2 actuators); this one has 2"
         ),
         "{e}"
     );

@@ -1,11 +1,17 @@
 //! Sensing between plant and law: latency of exactly k frames, quantization steps, the noise's
-//! spread, the velocity estimators against their transfer functions, ideal channels that change
-//! nothing, and bad settings named.
+//! spread (a platform's orientation's in metres over `L`), the velocity estimators against
+//! their transfer functions; and on every kind of robot from one body: ideal channels change
+//! nothing bit for bit, a late noisy camera leaves computed torque near its target with the
+//! run fixed by its seed, bad settings are named.
 
+use crate::common::{self, TestKind, scene_of};
+use nalgebra::Vector3;
+use parallel_npd::control::sensing::{Channel, ChannelState, SensorModel, VelocityEstimator};
+use parallel_npd::control::{Observation, Target};
 use parallel_npd::prelude::*;
-use parallel_npd::control::sensing::{Channel, ChannelState, VelocityEstimator};
-use parallel_npd::runner::ModelKind;
-use parallel_npd::scene;
+use parallel_npd::robot::{PlatformRobot, Robot};
+use parallel_npd::runner::{ModelKind, Trace};
+use parallel_npd::scene::{self, SceneRobot};
 
 fn channel(period: u32, latency: u32) -> Channel {
     Channel {
@@ -170,30 +176,128 @@ fn cdiv(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
     cmul(a, cinv(b))
 }
 
-fn tuned_with(extra: &str) -> Result<scene::Prepared, scene::SceneError> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/tuned.toml");
+/// The scene file at `path` with `extra` tables added.
+fn scene_with<R: SceneRobot<D>, const D: usize>(
+    path: &str,
+    extra: &str,
+) -> Result<scene::Prepared<R, D>, scene::SceneError> {
     let text = std::fs::read_to_string(path).unwrap() + "\n" + extra;
-    scene::parse(&text, "tuned.toml")
+    scene::parse_as::<R, D>(&text, "test.toml")
 }
 
-#[test]
-fn ideal_channels_change_nothing_on_the_engine() {
-    let plain = tuned_with("")
-        .unwrap()
-        .run(ModelKind::Engine, 0.5)
-        .unwrap()
-        .trace;
-    let ideal = tuned_with("[sensing]\ncamera = {}\nencoders = {}\n")
-        .unwrap()
-        .run(ModelKind::Engine, 0.5)
-        .unwrap()
-        .trace;
+/// 0.5 s on the engine of the neural PD scene at `path` without sensing and through ideal
+/// channels: the same samples, bit for bit.
+fn ideal_channels_change_nothing<R: SceneRobot<D>, const D: usize>(path: &str) {
+    let run = |extra| {
+        scene_with::<R, D>(path, extra)
+            .unwrap()
+            .run(ModelKind::Engine, 0.5)
+            .unwrap()
+            .trace
+    };
+    let (plain, ideal) = (run(""), run("[sensing]\ncamera = {}\nencoders = {}\n"));
     assert_eq!(plain.samples.len(), ideal.samples.len());
     for (a, b) in plain.samples.iter().zip(&ideal.samples) {
         assert_eq!(
             (a.x, a.xdot, &a.tau, &a.weights),
-            (b.x, b.xdot, &b.tau, &b.weights)
+            (b.x, b.xdot, &b.tau, &b.weights),
+            "{path}"
         );
+    }
+}
+
+#[test]
+fn ideal_channels_change_nothing_on_the_engine() {
+    ideal_channels_change_nothing::<Robot, 2>("scenes/tuned.toml");
+    ideal_channels_change_nothing::<PlatformRobot, 3>("scenes/platform/four_rrr.toml");
+}
+
+#[test]
+fn the_camera_noise_has_its_spread_in_metres_and_over_l_in_radians() {
+    let robot = PlatformRobot::four_rrr();
+    let scale = robot.task_scale();
+    let noisy = Channel {
+        noise: 1e-4,
+        ..Channel::IDEAL
+    };
+    let mut model = SensorModel::new(noisy, Channel::IDEAL, (4, &scale), 1e-3, 9).unwrap();
+    let target = Target::fixed(Vector3::zeros()).unwrap();
+    let truth = Observation::of(&robot, 0.0, Vector3::zeros(), Vector3::zeros(), &target).unwrap();
+    let n = 20_000;
+    let mut sums = Vector3::<f64>::zeros();
+    for _ in 0..n {
+        let m = model.measure(&truth);
+        sums += m.x.component_mul(&m.x);
+    }
+    let spread = (sums / n as f64).map(f64::sqrt);
+    // 20 000 draws: the sample deviation within 2 % of the true one.
+    for (what, got, want) in [
+        ("x", spread[0], 1e-4),
+        ("y", spread[1], 1e-4),
+        ("psi", spread[2], 1e-4 / scale[2]),
+    ] {
+        assert!((got / want - 1.0).abs() < 0.02, "{what}: {got:e} against {want:e}");
+    }
+}
+
+/// A 200 Hz camera (5 control periods of 1 ms), two frames late, 0.1 mm noise, velocities by
+/// a difference through a 20 Hz low-pass, seeded by `seed`.
+fn late_camera(seed: u64) -> String {
+    format!(
+        "[sensing]\nseed = {seed}\ncamera = {{ period = 0.005, latency = 2, noise = 1e-4, \
+         velocity = {{ kind = \"difference\", cutoff_hz = 20.0 }} }}"
+    )
+}
+
+/// RMS of the position error (m) and of the orientation error (rad, 0 for a point robot)
+/// over the last half second of a 1.5 s run.
+fn rms_tail<const D: usize>(trace: &Trace<D>) -> (f64, f64) {
+    let tail: Vec<_> = trace.samples.iter().filter(|s| s.t >= 1.0).collect();
+    let n = tail.len() as f64;
+    let (p, a) = tail.iter().fold((0.0, 0.0), |(p, a), s| {
+        (p + s.error_norm().powi(2), a + s.angle_error().unwrap_or(0.0).powi(2))
+    });
+    ((p / n).sqrt(), (a / n).sqrt())
+}
+
+/// Computed torque on the engine of every preset of kind `R` through [`late_camera`]: the RMS
+/// errors of the tail per preset, the run fixed by its seed and changed by another.
+fn through_a_late_camera<R: TestKind<D>, const D: usize>() -> Vec<(&'static str, (f64, f64))> {
+    let ctc = "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0";
+    R::presets()
+        .into_iter()
+        .map(|(preset, _)| {
+            let run = |seed| {
+                let p = scene_of::<R, D>(preset, ctc, &late_camera(seed), 1.5).unwrap();
+                let run = p.run(ModelKind::Engine, 1.5).unwrap();
+                assert!(run.stop.is_finished(), "{preset}: {:?}", run.stop);
+                run.trace
+            };
+            let a = run(1);
+            assert_eq!(a.samples, run(1).samples, "{preset}: the seed fixes the run");
+            assert_ne!(a.samples, run(2).samples, "{preset}: another seed, other draws");
+            (preset, rms_tail(&a))
+        })
+        .collect()
+}
+
+#[test]
+fn a_late_noisy_camera_keeps_computed_torque_near_its_target() {
+    // Measured: the loop passes the camera's noise on (0.1 mm per axis, and on a platform
+    // 0.1 mm / L, about 2 mrad, on psi), so the error's RMS is that of the noise, not of a lag.
+    let measured = [
+        ("paper", (1.7e-4, 0.0)),
+        ("three_rrr", (1.71e-4, 1.91e-3)),
+        ("four_rrr", (1.73e-4, 1.80e-3)),
+    ];
+    let mut got = through_a_late_camera::<Robot, 2>();
+    got.extend(through_a_late_camera::<PlatformRobot, 3>());
+    for ((preset, (position, angle)), (m_preset, (want_p, want_a))) in got.into_iter().zip(measured) {
+        assert_eq!(preset, m_preset);
+        common::assert_band(&format!("{preset}: rms position, m"), position, want_p, 2.0);
+        if want_a > 0.0 {
+            common::assert_band(&format!("{preset}: rms angle, rad"), angle, want_a, 2.0);
+        }
     }
 }
 
@@ -234,7 +338,11 @@ fn bad_sensing_is_a_clear_error() {
         ),
     ];
     for (extra, needle) in cases {
-        let err = tuned_with(extra).unwrap_err().to_string();
-        assert!(err.contains(needle), "{extra}: {err}");
+        for path in ["scenes/tuned.toml", "scenes/platform/three_rrr.toml"] {
+            let err = scene::parse(&(std::fs::read_to_string(path).unwrap() + "\n" + extra), "t.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains(needle), "{path}: {extra}: {err}");
+        }
     }
 }

@@ -2,7 +2,7 @@
 //! minimum-jerk boundary conditions, the check along the whole path before a run, and the
 //! engine against the analytic model on a circle.
 
-use parallel_npd::prelude::*;
+use parallel_npd::robot::Robot;
 use crate::common;
 
 use nalgebra::Vector2;
@@ -13,9 +13,9 @@ use parallel_npd::scene;
 fn paths() -> [Trajectory; 3] {
     let c = Vector2::new(0.125, 0.23);
     [
-        Trajectory::circle(c, 0.02, 4.0, 0.3).unwrap(),
-        Trajectory::lemniscate(c, 0.03, 6.0).unwrap(),
-        Trajectory::min_jerk(
+        Trajectory::<2>::circle(c, 0.02, 4.0, 0.3).unwrap(),
+        Trajectory::<2>::lemniscate(c, 0.03, 6.0).unwrap(),
+        Trajectory::<2>::min_jerk(
             Vector2::new(0.147, 0.218),
             Vector2::new(0.1, 0.24),
             0.5,
@@ -33,35 +33,35 @@ fn a_trajectory_out_of_range_cannot_be_made() {
         e => panic!("{e}"),
     };
     assert_eq!(
-        field(Trajectory::circle(c, -0.01, 4.0, 0.0).unwrap_err()),
+        field(Trajectory::<2>::circle(c, -0.01, 4.0, 0.0).unwrap_err()),
         "radius"
     );
     assert_eq!(
-        field(Trajectory::circle(c, 0.01, 0.0, 0.0).unwrap_err()),
+        field(Trajectory::<2>::circle(c, 0.01, 0.0, 0.0).unwrap_err()),
         "period"
     );
     assert_eq!(
-        field(Trajectory::circle(c, 0.01, 4.0, f64::NAN).unwrap_err()),
+        field(Trajectory::<2>::circle(c, 0.01, 4.0, f64::NAN).unwrap_err()),
         "phase"
     );
     let nan = Vector2::new(f64::NAN, 0.2);
     assert_eq!(
-        field(Trajectory::lemniscate(nan, 0.01, 4.0).unwrap_err()),
+        field(Trajectory::<2>::lemniscate(nan, 0.01, 4.0).unwrap_err()),
         "centre"
     );
     assert_eq!(
-        field(Trajectory::lemniscate(c, f64::INFINITY, 4.0).unwrap_err()),
+        field(Trajectory::<2>::lemniscate(c, f64::INFINITY, 4.0).unwrap_err()),
         "half_width"
     );
     assert_eq!(
-        field(Trajectory::min_jerk(c, c, -1.0, 1.0).unwrap_err()),
+        field(Trajectory::<2>::min_jerk(c, c, -1.0, 1.0).unwrap_err()),
         "start"
     );
     assert_eq!(
-        field(Trajectory::min_jerk(c, c, 0.0, 0.0).unwrap_err()),
+        field(Trajectory::<2>::min_jerk(c, c, 0.0, 0.0).unwrap_err()),
         "duration"
     );
-    let e = Trajectory::circle(c, -0.01, 4.0, 0.0)
+    let e = Trajectory::<2>::circle(c, -0.01, 4.0, 0.0)
         .unwrap_err()
         .to_string();
     assert_eq!(e, "radius: must be finite and > 0 m, got -0.01");
@@ -118,7 +118,7 @@ fn a_path_leaving_the_workspace_is_refused_with_the_time() {
     let text = circle_scene(
         r#"path = { kind = "circle", centre = [0.125, 0.23], radius = 0.09, period = 4.0 }"#,
     );
-    let err = scene::parse(&text, "c.toml").unwrap_err().to_string();
+    let err = scene::parse_as::<Robot, 2>(&text, "c.toml").unwrap_err().to_string();
     assert!(
         err.contains("`target.path (at t = ") && err.contains("unreachable"),
         "{err}"
@@ -126,20 +126,20 @@ fn a_path_leaving_the_workspace_is_refused_with_the_time() {
     let text = circle_scene(
         r#"path = { kind = "circle", centre = [0.125, 0.23], radius = -0.01, period = 4.0 }"#,
     );
-    let err = scene::parse(&text, "c.toml").unwrap_err().to_string();
+    let err = scene::parse_as::<Robot, 2>(&text, "c.toml").unwrap_err().to_string();
     assert!(
         err.contains("`target.path.radius`: must be finite and > 0 m, got -0.01"),
         "{err}"
     );
     let text =
         circle_scene(r#"path = { kind = "lemniscate", centre = [0.125, 0.23], period = 4.0 }"#);
-    let err = scene::parse(&text, "c.toml").unwrap_err().to_string();
+    let err = scene::parse_as::<Robot, 2>(&text, "c.toml").unwrap_err().to_string();
     assert!(err.contains("`target.path.half_width`: missing"), "{err}");
 }
 
 #[test]
 fn engine_and_analytic_model_agree_on_a_circle() {
-    let p = scene::parse(
+    let p = scene::parse_as::<Robot, 2>(
         &circle_scene(
             r#"path = { kind = "circle", centre = [0.125, 0.23], radius = 0.02, period = 4.0 }"#,
         ),
@@ -174,7 +174,7 @@ fn the_tube_entry_time_depends_on_the_radius() {
         let text = circle_scene(
             r#"path = { kind = "circle", centre = [0.125, 0.23], radius = 0.02, period = 4.0 }"#,
         ) + &format!("\n[metrics]\nwindow = 2.0\ntube = {tube}\n");
-        let p = scene::parse(&text, "c.toml").unwrap();
+        let p = scene::parse_as::<Robot, 2>(&text, "c.toml").unwrap();
         let run = p.run(ModelKind::Analytic, 8.0).unwrap();
         let mut b = p.summary_builder(ModelKind::Analytic);
         run.trace.samples.iter().for_each(|s| b.add(s));
