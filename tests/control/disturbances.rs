@@ -1,17 +1,21 @@
-//! Disturbances on both models: a force pulse and a force step on the end effector, a payload
-//! picked up mid-run. Each moves the robot, and the engine and the analytic model agree on it
-//! within the bands of the existing agreement cases.
+//! Disturbances on both models, on every kind of robot from one body (the paper robot under
+//! PD + gravity and the neural PD; the 3-RRR platform under its neural PD): a force pulse and a
+//! force step on the end effector (the platform's origin), a payload picked up mid-run. Each
+//! moves the robot, and the engine and the analytic model agree on it within the bands of the
+//! agreement cases.
 
-use parallel_npd::robot::Robot;
 use crate::common;
-
+use parallel_npd::robot::{PlatformRobot, Robot};
 use parallel_npd::runner::Trace;
-use parallel_npd::scene::{self, Prepared};
+use parallel_npd::scene::{self, Prepared, SceneRobot};
 
-fn scene_with(file: &str, extra: &str) -> Result<Prepared, scene::SceneError> {
+fn scene_with<R: SceneRobot<D>, const D: usize>(
+    file: &str,
+    extra: &str,
+) -> Result<Prepared<R, D>, scene::SceneError> {
     let path = format!("{}/scenes/{file}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(path).unwrap() + "\n" + extra;
-    scene::parse_as::<Robot, 2>(&text, file)
+    scene::parse_as::<R, D>(&text, file)
 }
 
 use common::max_dx;
@@ -21,9 +25,9 @@ use parallel_npd::runner::{ModelKind, RunOutcome};
 /// `duration` s: (largest difference between the engine's and the analytic model's response,
 /// largest analytic response). Comparing responses keeps the approach, where the two models
 /// differ most (7.3e-5 m for PD + gravity, 1.4e-4 m for the neural PD here), out of it.
-fn measure(file: &str, extra: &str, duration: f64) -> (f64, f64) {
+fn measure<R: SceneRobot<D>, const D: usize>(file: &str, extra: &str, duration: f64) -> (f64, f64) {
     let run = |extra: &str| {
-        let p = scene_with(file, extra).unwrap();
+        let p = scene_with::<R, D>(file, extra).unwrap();
         let RunOutcome {
             trace: e, stop: fe, ..
         } = p.run(ModelKind::Engine, duration).unwrap();
@@ -34,7 +38,7 @@ fn measure(file: &str, extra: &str, duration: f64) -> (f64, f64) {
         (e, a)
     };
     let ((e, a), (e0, a0)) = (run(extra), run(""));
-    let response = |d: &Trace, c: &Trace| -> Vec<[f64; 2]> {
+    let response = |d: &Trace<D>, c: &Trace<D>| -> Vec<[f64; 2]> {
         d.samples
             .iter()
             .zip(&c.samples)
@@ -50,38 +54,38 @@ fn measure(file: &str, extra: &str, duration: f64) -> (f64, f64) {
     (agree, max_dx(&a, &a0))
 }
 
-fn within(measured: f64, value: f64) -> bool {
-    (measured / 3.0..3.0 * measured).contains(&value)
-}
-
 const PULSE: &str =
     "[[disturbance]]\nkind = \"force\"\nstart = 1.0\nduration = 0.05\nforce = [3.0, 0.0]\n";
 const STEP: &str = "[[disturbance]]\nkind = \"force\"\nstart = 1.0\nforce = [0.0, -2.0]\n";
 const PICK: &str = "[[disturbance]]\nkind = \"payload\"\nstart = 1.0\nmass = 0.3\n";
 
+/// The response to `extra` on the paper robot (the scene `point`) and on the 3-RRR under its
+/// neural PD, each against its measured `(agreement, response)`, m.
+fn check(what: &str, (point, extra, duration): (&str, &str, f64), measured: [(f64, f64); 2]) {
+    let got = [
+        measure::<Robot, 2>(point, extra, duration),
+        measure::<PlatformRobot, 3>("platform/three_rrr_step.toml", extra, duration),
+    ];
+    for ((agree, moved), (want_agree, want_moved)) in got.into_iter().zip(measured) {
+        common::assert_band(&format!("{what}: engine - analytic (m)"), agree, want_agree, 3.0);
+        common::assert_band(&format!("{what}: response (m)"), moved, want_moved, 3.0);
+    }
+}
+
 #[test]
 fn a_force_pulse_on_both_models() {
-    let (agree, moved) = measure("baseline_pd_gravity_tuned.toml", PULSE, 2.0);
-    eprintln!("pulse: engine - analytic {agree:e} m, pushed {moved:e} m");
-    assert!(within(AGREE_PULSE, agree), "{agree}");
-    assert!(within(MOVED_PULSE, moved), "{moved}");
+    check("pulse", ("baseline_pd_gravity_tuned.toml", PULSE, 2.0), [(9.8e-6, 1.59e-3), (1.08e-5, 5.3e-5)]);
 }
 
 #[test]
 fn a_force_step_on_both_models() {
-    let (agree, moved) = measure("baseline_pd_gravity_tuned.toml", STEP, 2.0);
-    eprintln!("step: engine - analytic {agree:e} m, pushed {moved:e} m");
-    assert!(within(AGREE_STEP, agree), "{agree}");
     // PD + gravity holds a 2 N step with Kp = 400 N/m: a 5 mm offset.
-    assert!(within(MOVED_STEP, moved), "{moved}");
+    check("step", ("baseline_pd_gravity_tuned.toml", STEP, 2.0), [(7.5e-6, 4.95e-3), (1.12e-5, 5.7e-5)]);
 }
 
 #[test]
 fn a_payload_picked_up_on_both_models() {
-    let (agree, moved) = measure("tuned.toml", PICK, 4.0);
-    eprintln!("payload: engine - analytic {agree:e} m, sagged {moved:e} m");
-    assert!(within(AGREE_PICK, agree), "{agree}");
-    assert!(within(MOVED_PICK, moved), "{moved}");
+    check("payload", ("tuned.toml", PICK, 4.0), [(1.42e-5, 6.76e-4), (1.09e-5, 9.0e-5)]);
 }
 
 #[test]
@@ -105,15 +109,11 @@ fn bad_disturbances_name_the_field() {
         ),
     ];
     for (extra, needle) in cases {
-        let err = scene_with("tuned.toml", extra).unwrap_err().to_string();
+        let err = scene_with::<Robot, 2>("tuned.toml", extra).unwrap_err().to_string();
+        assert!(err.contains(needle), "{err}");
+        let err = scene_with::<PlatformRobot, 3>("platform/four_rrr.toml", extra)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains(needle), "{err}");
     }
 }
-
-// Measured here (`cargo test --release --test disturbances -- --nocapture`).
-const AGREE_PULSE: f64 = 9.8e-6;
-const MOVED_PULSE: f64 = 1.59e-3;
-const AGREE_STEP: f64 = 7.5e-6;
-const MOVED_STEP: f64 = 4.95e-3;
-const AGREE_PICK: f64 = 1.42e-5;
-const MOVED_PICK: f64 = 6.76e-4;

@@ -1,7 +1,6 @@
 //! Faults during a run: each stops the run at once with the time, the cause and the offending
 //! values, gives its own exit code, and hands back everything recorded up to that point.
 
-use parallel_npd::prelude::*;
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use parallel_npd::control::{
     ControlError, ControlLoop, Controller, Observation, PdGravity, StaticLaw, Target, ZeroTorque,
@@ -171,7 +170,7 @@ fn near_singular_stops_with_the_measure_and_its_limit() {
         max_cond_s: 1.0,
         ..Limits::default()
     };
-    let mut a = p.analytic().unwrap().with_limits(limits).unwrap();
+    let mut a = p.into_point().unwrap().analytic().unwrap().with_limits(limits).unwrap();
     let (_, err) = stopped(a.run(0.1, 10));
     assert!(matches!(err, Fault::NearSingular { .. }), "{err}");
     let msg = err.to_string();

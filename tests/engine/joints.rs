@@ -29,8 +29,7 @@ fn agreement(robot: &Robot, make: &dyn Fn() -> ControlLoop, duration: f64) -> (f
     let (te, ta) = run_both_models(
         robot,
         &make,
-        x0(),
-        Vector2::zeros(),
+        (x0(), Vector2::zeros()),
         BasePose::default(),
         impulse(),
         duration,
@@ -135,7 +134,7 @@ fn scenes_choose_the_joint_model() {
     let text = std::fs::read_to_string(path).unwrap();
     let text = text.replace("[simulation]", "[simulation]\njoints = \"impulse\"");
     let p = parallel_npd::scene::parse(&text, "impulse.toml").unwrap();
-    let mut sim = p.engine().unwrap();
+    let mut sim = p.into_point().unwrap().engine().unwrap();
     assert_eq!(sim.config().joints, JointModel::Impulse);
     sim.step().unwrap();
     let bad = text.replace("joints = \"impulse\"", "joints = \"springs\"");
@@ -163,8 +162,7 @@ fn without_the_stabilization_pass_rounding_falls_and_friction_breaks() {
         let (te, ta) = run_both_models(
             &robot,
             &|| pd_gravity_loop(&robot),
-            x0(),
-            Vector2::zeros(),
+            (x0(), Vector2::zeros()),
             BasePose::default(),
             config,
             2.0,
@@ -181,8 +179,7 @@ fn without_the_stabilization_pass_rounding_falls_and_friction_breaks() {
     let (te, ta) = run_both_models(
         &rough,
         &|| weak_spring_loop(&rough, x0()),
-        x0(),
-        Vector2::zeros(),
+        (x0(), Vector2::zeros()),
         BasePose::default(),
         no_pass,
         1.0,

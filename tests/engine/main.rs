@@ -10,6 +10,5 @@ mod convergence;
 mod dynamic_base;
 mod faults;
 mod joints;
-mod platform_engine;
 mod setup;
 mod two_robots;

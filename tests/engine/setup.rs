@@ -7,6 +7,7 @@ use nalgebra::{Vector2, Vector4};
 use parallel_npd::engine::rapier::prelude::*;
 use parallel_npd::engine::{LinkSpec, RobotBuilder};
 use parallel_npd::model::{OdeSystem, Rk4, branch_dynamics};
+use parallel_npd::prelude::*;
 use parallel_npd::robot::{Branch, Robot};
 use std::f64::consts::PI;
 
@@ -171,13 +172,15 @@ fn double_pendulums(dt: f64, duration: f64) -> (f64, f64) {
         .map(|i| [q0.theta(i), q0.phi(i), 0.0, 0.0])
         .collect();
     let mut rk = Rk4::new(4);
-    let mut q = q0;
+    let mut last = None;
     let (mut worst, mut travel) = (0.0f64, 0.0f64);
     let h = 1e-4;
     let per_step = (dt / h).round() as usize;
     for k in 0..(duration / dt).round() as usize {
         world.step();
-        q = handles.read_sensors(&world.bodies, Some(&q)).unwrap().q;
+        let reading = handles.read_sensors(&world.bodies, last.as_ref()).unwrap();
+        let q = reading.q;
+        last = Some(reading);
         for (i, yi) in y.iter_mut().enumerate() {
             let mut sys = DoublePendulum {
                 branch: &robot.branches()[i],
@@ -215,4 +218,33 @@ fn open_branches_are_double_pendulums_matching_eq_1() {
         fine < coarse / 5.0,
         "{fine} rad at 0.1 ms against {coarse} rad at 1 ms"
     );
+}
+
+#[test]
+fn the_platform_builder_places_the_platform_and_closes_every_branch() {
+    use nalgebra::Vector3;
+    use parallel_npd::engine::{JointModel, PlatformBuilder};
+    use parallel_npd::robot::PlatformRobot;
+    for robot in [PlatformRobot::three_rrr(), PlatformRobot::four_rrr()] {
+        let n = robot.n();
+        let mut world = parallel_npd::engine::rapier::prelude::PhysicsWorld::new();
+        let x0 = Vector3::new(0.01, -0.005, 0.1);
+        let impulse = PlatformBuilder::new(robot.clone(), x0)
+            .joints(JointModel::Impulse)
+            .build(&mut world)
+            .unwrap();
+        assert_eq!(impulse.closures().len(), n);
+        impulse.remove(&mut world);
+        assert_eq!(world.bodies.len(), 0, "n = {n}: everything removed");
+        let h = PlatformBuilder::new(robot.clone(), x0).build(&mut world).unwrap();
+        let r = h.read_sensors(&world.bodies, None).unwrap();
+        assert!((r.x - x0).amax() < 1e-6, "n = {n}: {:?}", r.x);
+        assert!(r.loop_gap < 1e-6, "n = {n}: gap {}", r.loop_gap);
+        // Branch 1 carries the platform in its multibody; the others close on it.
+        assert_eq!(h.closures().len(), n - 1);
+        let q = robot.ik(&x0).unwrap();
+        for i in 0..n {
+            assert!((r.q.theta(i) - q.theta(i)).abs() < 1e-6, "n = {n}");
+        }
+    }
 }

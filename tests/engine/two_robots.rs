@@ -190,7 +190,7 @@ fn neural_pd(robot: &Robot) -> ControlLoop {
 }
 
 fn tuned() -> scene::Prepared {
-    scene::load(std::path::Path::new("scenes/tuned.toml")).unwrap()
+    scene::load_as::<Robot, 2>(std::path::Path::new("scenes/tuned.toml")).unwrap()
 }
 
 #[test]
