@@ -2,7 +2,8 @@
 //! and target, on both models, in one Markdown table: final error, time to enter and stay
 //! within 1 mm, peak torque and how the torque is shared among the actuators, loop gap.
 //!
-//! `cargo run --release --example compare_laws [-- SCENE...]` (default: the shipped law scenes).
+//! `cargo run --release --example compare_laws [-- SCENE...]` (default: the shipped law scenes;
+//! a platform scene's rows give the position error of its origin).
 
 use parallel_npd::runner::ModelKind;
 use std::path::Path;
@@ -40,13 +41,14 @@ fn main() -> anyhow::Result<()> {
         let law = p.law_name();
         let duration = p.scene().simulation.duration;
         for model in [ModelKind::Engine, ModelKind::Analytic] {
-            let run = p.run(model, duration)?;
-            let s = run.summary();
+            // Any kind of robot: the run's summary and why it stopped early, if it did.
+            let (s, fault) = parallel_npd::for_any_scene!(&p, q => {
+                let run = q.run(model, duration)?;
+                (run.summary(), run.fault().map(ToString::to_string))
+            });
             let stem = Path::new(path).file_stem().unwrap().to_string_lossy();
             // A `|` inside a message would end the Markdown cell.
-            let stopped = run
-                .fault()
-                .map(|e| format!(" (stopped: {})", e.to_string().replace('|', "\\|")));
+            let stopped = fault.map(|e| format!(" (stopped: {})", e.replace('|', "\\|")));
             println!(
                 "| `{stem}` | {law} | {} | {:.1e} m{} | {} | {} | {} | {} |",
                 s.model,

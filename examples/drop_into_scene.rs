@@ -1,21 +1,24 @@
 //! An ordinary rapier scene (ground, a few boxes, a ball that falls onto the robot) into which
-//! the robot and its controller from `scenes/drop_in.toml` are inserted at the scene's base pose.
-//! The world is the user's: the crate only adds bodies to it and applies torques each step.
+//! the robot and its controller of a scene file are inserted at the scene's base pose: the
+//! point robot of `scenes/drop_in.toml` by default, or any scene's, point or platform, written
+//! once for both. The world is the user's: the crate only adds bodies to it and applies
+//! torques each step.
 //!
-//! `cargo run --release --example drop_into_scene` (the test suite runs it too; it needs no
-//! optional feature: `cargo run --release --no-default-features --example drop_into_scene`).
-//! With the `rerun` feature (default) it records the whole world, every collider, into
-//! `out/drop_in.rrd` every 20 steps: `rerun out/drop_in.rrd`.
+//! `cargo run --release --example drop_into_scene [SCENE]` (the test suite runs it on a point
+//! and a platform scene; it needs no optional feature: `cargo run --release
+//! --no-default-features --example drop_into_scene`). With the `rerun` feature it records the
+//! whole world, every collider, into `out/drop_in.rrd` every 20 steps: `rerun out/drop_in.rrd`.
 
 use nalgebra::Vector2;
+use parallel_npd::engine::BuiltRobot;
 use parallel_npd::engine::rapier::prelude::*;
-use parallel_npd::engine::{ControllerPlugin, RobotBuilder};
+use parallel_npd::scene::{Prepared, SceneRobot};
 use std::path::Path;
 
 /// What happened in the scene.
 #[derive(Debug)]
 pub struct Outcome {
-    /// `|X_d - X|` at the end, m.
+    /// The position error `|(x_d - x, y_d - y)|` at the end, m.
     pub final_error_m: f64,
     /// Largest loop-closure gap, m.
     pub worst_loop_gap_m: f64,
@@ -27,11 +30,19 @@ pub struct Outcome {
     pub impact_time_s: Option<f64>,
 }
 
-/// Builds the scene, runs it for the scene's duration and reports.
-pub fn run(verbose: bool) -> Result<Outcome, Box<dyn std::error::Error>> {
-    let prepared = parallel_npd::scene::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/drop_in.toml"),
-    )?;
+/// Builds the world around the scene `file` (relative to the package), runs it for the
+/// scene's duration and reports.
+pub fn run(file: &str, verbose: bool) -> Result<Outcome, Box<dyn std::error::Error>> {
+    let scene = parallel_npd::scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(file))?;
+    parallel_npd::for_any_scene!(&scene, p => run_scene(p, verbose))
+}
+
+/// The user's world with the robot and controller of `prepared` dropped in: the same code for
+/// every kind of robot.
+fn run_scene<R: SceneRobot<D>, const D: usize>(
+    prepared: &Prepared<R, D>,
+    verbose: bool,
+) -> Result<Outcome, Box<dyn std::error::Error>> {
     let sim = &prepared.scene().simulation;
     let dt = sim.dt;
     // The user's world: gravity, ground, boxes and a ball.
@@ -65,16 +76,8 @@ pub fn run(verbose: bool) -> Result<Outcome, Box<dyn std::error::Error>> {
     let mut ball = None;
 
     // The robot and its controller, dropped in.
-    let handles = RobotBuilder::new(prepared.robot().clone(), prepared.x0())
-        .base_pose(base)
-        .build(&mut world)?;
-    let links = handles.colliders().to_vec();
-    let mut plugin = ControllerPlugin::new(
-        handles,
-        prepared.controller()?,
-        prepared.substeps(),
-        &world.bodies,
-    )?;
+    let mut plugin = prepared.insert_into(&mut world)?;
+    let links = plugin.handles().colliders().to_vec();
 
     let mut out = Outcome {
         final_error_m: f64::NAN,
@@ -110,7 +113,7 @@ pub fn run(verbose: bool) -> Result<Outcome, Box<dyn std::error::Error>> {
         if plugin.steps() % 20 == 0 {
             recorder.log(&world, plugin.time())?;
         }
-        let error = (x_d(t) - s.x).norm();
+        let error = (x_d(t)[0] - s.x[0]).hypot(x_d(t)[1] - s.x[1]);
         out.worst_loop_gap_m = out.worst_loop_gap_m.max(s.loop_gap);
         if let Some((_, c)) = ball
             && out.impact_time_s.is_none()
@@ -156,6 +159,7 @@ pub fn run(verbose: bool) -> Result<Outcome, Box<dyn std::error::Error>> {
 
 #[allow(dead_code)]
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    run(true)?;
+    let file = std::env::args().nth(1).unwrap_or_else(|| "scenes/drop_in.toml".into());
+    run(&file, true)?;
     Ok(())
 }

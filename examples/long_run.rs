@@ -1,16 +1,18 @@
-//! A long engine run: 1,000,000 steps (1,000 s at dt = 1 ms) of the tuned scene holding its
-//! target. Checks, every step, that the loop gap stays below 10 um; that the error does not
-//! drift (the last 100 s against the 100 s after settling); and that memory stays flat (the
-//! resident set at the end against after 100 s). Prints a JSON summary and exits with 1 when a
-//! check fails. `.ci/run` runs it in release mode:
+//! A long engine run: 1,000,000 steps (1,000 s at dt = 1 ms) of a scene holding its target
+//! (the tuned point scene by default; any scene, point or platform, by the same code). Checks,
+//! every step, that the loop gap stays below 10 um; that the position error does not drift
+//! (the last 100 s against the 100 s after settling); and that memory stays flat (the resident
+//! set at the end against after 100 s). Prints a JSON summary and exits with 1 when a check
+//! fails. `.ci/run` runs it in release mode:
 //!
-//! `cargo run --release --no-default-features --features record --example long_run [-- STEPS]`
+//! `cargo run --release --no-default-features --features record --example long_run [-- STEPS [SCENE]]`
 //!
 //! With the `record` feature every sample of the scene's decimation (one per 10 ms: 100,000
 //! rows) is streamed to `target/long_run.csv` as the CLI streams its outputs, and a
 //! [`DecimatedTrace`] keeps the figures' samples, so memory is measured with outputs on.
 
 use parallel_npd::runner::{DecimatedTrace, ModelKind, Simulation};
+use parallel_npd::scene::{Prepared, SceneRobot};
 use std::path::Path;
 
 /// Resident set size in bytes (Linux; `None` elsewhere).
@@ -24,9 +26,13 @@ fn main() -> anyhow::Result<()> {
     let steps: u64 = std::env::args()
         .nth(1)
         .map_or(Ok(1_000_000), |s| s.parse())?;
-    let p = parallel_npd::scene::load(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/tuned.toml"),
-    )?;
+    let file = std::env::args().nth(2).unwrap_or_else(|| "scenes/tuned.toml".into());
+    let scene = parallel_npd::scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(file))?;
+    parallel_npd::for_any_scene!(&scene, p => long_run(p, steps))
+}
+
+/// `steps` engine steps of `p`, checked and summarised.
+fn long_run<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>, steps: u64) -> anyhow::Result<()> {
     let mut sim = p.engine()?;
     let dt = sim.dt();
     let per_second = (1.0 / dt).round() as u64;
@@ -42,13 +48,15 @@ fn main() -> anyhow::Result<()> {
     #[cfg(feature = "record")]
     let mut csv = parallel_npd::record::CsvStream::create(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("target/long_run.csv"),
-        p.robot().n(),
+        parallel_npd::robot::Mechanism::n(p.robot()),
+        D,
     )?;
     let mut rss_early = None;
     for k in 1..=steps {
         sim.step().map_err(|e| anyhow::anyhow!("step {k}: {e}"))?;
         let s = sim.sensors();
-        let error = (p.target().at(k as f64 * dt) - s.x).norm();
+        let x_d = p.target().at(k as f64 * dt);
+        let error = (x_d[0] - s.x[0]).hypot(x_d[1] - s.x[1]);
         max_gap = max_gap.max(s.loop_gap);
         if k > settle {
             max_error_settled = max_error_settled.max(error);

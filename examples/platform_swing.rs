@@ -9,9 +9,9 @@
 //! With `--json` it prints the robot's description, the initial joint angles, the law and the
 //! platform's path `[x, y, psi]` at every step; without, the path's extent.
 
-use nalgebra::Vector3;
-use parallel_npd::model::{PlatformDynamics, Rk4};
-use parallel_npd::robot::{PlatformPose, PlatformRobot};
+use nalgebra::{SVector, Vector3};
+use parallel_npd::model::{OpenLoop, Rk4};
+use parallel_npd::robot::{MAX_BRANCHES, Mechanism, PlatformRobot};
 use std::f64::consts::{PI, TAU};
 
 /// The spring's stiffness and damping, N m/rad and N m s/rad.
@@ -20,30 +20,35 @@ const KD: f64 = 0.05;
 /// The step, s.
 const DT: f64 = 1e-3;
 
-/// The platform's path at every step of a `duration`-second swing of `robot` from `x0`.
-pub fn swing(
-    robot: &PlatformRobot,
-    x0: &PlatformPose,
+/// The task coordinates at every step of a `duration`-second swing of `robot` from `x0` (any
+/// kind of robot: the platform's pose here).
+pub fn swing<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    x0: &SVector<f64, D>,
     duration: f64,
     dt: f64,
-) -> anyhow::Result<Vec<[f64; 3]>> {
-    let theta0 = robot.ik(x0)?.theta;
-    let mut sys = PlatformDynamics::new(robot.clone());
-    let mut rk4 = Rk4::new(6);
-    let mut y = [x0[0], x0[1], x0[2], 0.0, 0.0, 0.0];
+) -> anyhow::Result<Vec<SVector<f64, D>>> {
+    let (n, q0) = (robot.n(), robot.ik(x0)?);
+    let mut sys = OpenLoop::new(robot.clone(), &[0.0; MAX_BRANCHES][..n]);
+    let mut rk4 = Rk4::new(2 * D);
+    let mut y: Vec<f64> = x0.iter().copied().chain(std::iter::repeat_n(0.0, D)).collect();
     let steps = (duration / dt).round() as usize;
-    let mut path = vec![[y[0], y[1], y[2]]];
+    let mut path = vec![*x0];
     for step in 0..steps {
-        let x = Vector3::new(y[0], y[1], y[2]);
-        let m = robot.ik(&x)?;
-        let theta_dot = &m.s * Vector3::new(y[3], y[4], y[5]);
-        for i in 0..robot.k() {
+        let x = SVector::<f64, D>::from_column_slice(&y[..D]);
+        let xdot = SVector::<f64, D>::from_column_slice(&y[D..]);
+        let q = robot.ik(&x)?;
+        let mut theta_dot = [0.0; MAX_BRANCHES];
+        robot.s_at(&q, &x)?.mul(&xdot, &mut theta_dot[..n]);
+        let mut tau = [0.0; MAX_BRANCHES];
+        for i in 0..n {
             // The inverse kinematics gives principal values: the spring sees the angle's change.
-            let change = (m.theta[i] - theta0[i] + PI).rem_euclid(TAU) - PI;
-            sys.tau[i] = -KQ * change - KD * theta_dot[i];
+            let change = (q.theta(i) - q0.theta(i) + PI).rem_euclid(TAU) - PI;
+            tau[i] = -KQ * change - KD * theta_dot[i];
         }
+        sys.set_torques(&tau[..n]);
         rk4.step(&mut sys, step as f64 * dt, &mut y, dt)?;
-        path.push([y[0], y[1], y[2]]);
+        path.push(SVector::from_column_slice(&y[..D]));
     }
     Ok(path)
 }
@@ -62,12 +67,13 @@ fn main() -> anyhow::Result<()> {
     let start = std::time::Instant::now();
     let path = swing(&robot, &x0, duration, DT)?;
     let us_per_step = 1e6 * start.elapsed().as_secs_f64() * DT / duration;
-    let m0 = robot.ik(&x0)?;
+    let q0 = robot.ik(&x0)?;
+    let path: Vec<[f64; 3]> = path.into_iter().map(Into::into).collect();
     if json {
         let out = serde_json::json!({
             "robot": robot.description(),
             "x0": x0.as_slice(),
-            "q0": m0.theta.iter().chain(&m0.phi).collect::<Vec<_>>(),
+            "q0": q0.as_slice(),
             "dt": DT,
             "law": {"kq": KQ, "kd": KD},
             "x": path,
@@ -82,7 +88,7 @@ fn main() -> anyhow::Result<()> {
         println!(
             "{} branches, {duration} s at dt = {DT} s ({us_per_step:.1} us/step): x in {:.4?} m, \
              y in {:.4?} m, psi in {:.4?} rad",
-            robot.k(),
+            robot.n(),
             extent(0),
             extent(1),
             extent(2)

@@ -1,13 +1,12 @@
-//! No heap allocation inside the hot steps (the speed targets of the model, controller and
-//! engine issues), checked with a counting global allocator: after a warm-up, every step of
-//! the loop below must leave the allocation counter where it was.
+//! No heap allocation inside the hot steps, on every kind of robot from one body (the paper
+//! scene and the 4-RRR platform scene), checked with a counting global allocator: after a
+//! warm-up, every step of the loops below must leave the allocation counter where it was.
 
-use parallel_npd::prelude::*;
-use nalgebra::Vector2;
+use nalgebra::SVector;
 use parallel_npd::control::Observation;
 use parallel_npd::model::{OpenLoop, Rk4, forward_dynamics};
-use parallel_npd::robot::Robot;
-use parallel_npd::runner::Simulation;
+use parallel_npd::prelude::*;
+use parallel_npd::scene::{AnyScene, Prepared, SceneRobot};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::path::Path;
@@ -42,100 +41,130 @@ fn allocations_in(mut f: impl FnMut()) -> u64 {
     ALLOCATIONS.with(Cell::get) - before
 }
 
-fn paper() -> parallel_npd::scene::Prepared {
-    parallel_npd::scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper.toml"))
-        .unwrap()
+/// The scenes every check runs on: a point robot and a platform robot.
+const SCENES: [&str; 2] = ["scenes/paper.toml", "scenes/platform/four_rrr.toml"];
+
+fn scenes() -> Vec<AnyScene> {
+    SCENES
+        .iter()
+        .map(|f| parallel_npd::scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(f)).unwrap())
+        .collect()
+}
+
+/// A state near the scene's start, moving.
+fn moving<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> (SVector<f64, D>, SVector<f64, D>) {
+    (p.x0(), SVector::from_fn(|i, _| 0.05 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 }))
+}
+
+fn forward_dynamics_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> u64 {
+    let (x, v) = moving(p);
+    let tau = [0.1, -0.2, 0.3, -0.1, 0.0, 0.0, 0.0, 0.0];
+    let tau = &tau[..p.robot().n()];
+    allocations_in(|| {
+        for _ in 0..100 {
+            std::hint::black_box(forward_dynamics(p.robot(), &x, &v, tau).unwrap());
+        }
+    })
 }
 
 #[test]
 fn forward_dynamics_does_not_allocate() {
-    let robot = Robot::paper();
-    let (x, v) = (Vector2::new(0.147, 0.218), Vector2::new(0.1, -0.05));
-    let tau = [0.1, -0.2, 0.3];
-    let n = allocations_in(|| {
-        for _ in 0..100 {
-            std::hint::black_box(forward_dynamics(&robot, &x, &v, &tau).unwrap());
+    for s in scenes() {
+        let n = parallel_npd::for_any_scene!(&s, p => forward_dynamics_allocations(p));
+        assert_eq!(n, 0, "{}: forward dynamics allocated {n} times in 100 calls", s.name());
+    }
+}
+
+fn rk4_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> u64 {
+    let mut system = OpenLoop::new(p.robot().clone(), &[0.0; 8][..p.robot().n()]);
+    let mut rk = Rk4::new(2 * D);
+    let mut y: Vec<f64> = p.x0().iter().copied().chain(std::iter::repeat_n(0.0, D)).collect();
+    rk.step(&mut system, 0.0, &mut y, 1e-3).unwrap();
+    allocations_in(|| {
+        for k in 0..100 {
+            rk.step(&mut system, k as f64 * 1e-3, &mut y, 1e-3).unwrap();
         }
-    });
-    assert_eq!(n, 0, "forward dynamics allocated {n} times in 100 calls");
+    })
 }
 
 #[test]
 fn an_rk4_step_of_eq_8_does_not_allocate() {
-    let robot = Robot::paper();
-    let mut system = OpenLoop::new(&robot, &[0.0; 3]);
-    let mut rk = Rk4::new(4);
-    let mut y = [0.147, 0.218, 0.0, 0.0];
-    rk.step(&mut system, 0.0, &mut y, 1e-3).unwrap();
-    let n = allocations_in(|| {
-        for k in 0..100 {
-            rk.step(&mut system, k as f64 * 1e-3, &mut y, 1e-3).unwrap();
+    for s in scenes() {
+        let n = parallel_npd::for_any_scene!(&s, p => rk4_allocations(p));
+        assert_eq!(n, 0, "{}: 100 RK4 steps allocated {n} times", s.name());
+    }
+}
+
+fn analytic_step_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> u64 {
+    let mut sim = p.analytic().unwrap();
+    sim.step().unwrap();
+    allocations_in(|| {
+        for _ in 0..1000 {
+            sim.step().unwrap();
         }
-    });
-    assert_eq!(n, 0, "100 RK4 steps allocated {n} times");
+    })
 }
 
 #[test]
 fn the_analytic_rk4_step_with_the_neural_pd_does_not_allocate() {
-    let mut sim = paper().analytic().unwrap();
-    sim.step().unwrap();
-    let n = allocations_in(|| {
-        for _ in 0..1000 {
-            sim.step().unwrap();
-        }
-    });
-    assert_eq!(n, 0, "1000 analytic steps allocated {n} times");
+    for s in scenes() {
+        let n = parallel_npd::for_any_scene!(&s, p => analytic_step_allocations(p));
+        assert_eq!(n, 0, "{}: 1000 analytic steps allocated {n} times", s.name());
+    }
 }
 
-#[test]
-fn the_neural_pd_evaluation_does_not_allocate() {
-    let prepared = paper();
-    let mut control = prepared.controller().unwrap();
-    let obs = Observation::of(
-        prepared.robot(),
-        0.0,
-        prepared.x0(),
-        Vector2::new(0.01, -0.02),
-        prepared.target(),
-    )
-    .unwrap();
+fn neural_pd_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> u64 {
+    let mut control = p.controller().unwrap();
+    let (x, v) = moving(p);
+    let obs = Observation::of(p.robot(), 0.0, x, v, p.target()).unwrap();
     control.sample(&obs).unwrap();
-    let n = allocations_in(|| {
+    allocations_in(|| {
         for _ in 0..1000 {
             control.sample(&obs).unwrap();
             control.advance(1e-3);
         }
-    });
-    assert_eq!(
-        n, 0,
-        "1000 evaluations of eqs. (18) and (20) allocated {n} times"
-    );
+    })
+}
+
+#[test]
+fn the_neural_pd_evaluation_does_not_allocate() {
+    for s in scenes() {
+        let n = parallel_npd::for_any_scene!(&s, p => neural_pd_allocations(p));
+        assert_eq!(n, 0, "{}: 1000 evaluations of eqs. (18) and (20) allocated {n} times", s.name());
+    }
+}
+
+fn plugin_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> u64 {
+    let mut engine = p.engine().unwrap();
+    engine.step().unwrap();
+    let (world, plugin) = engine.parts_mut();
+    let mut no_physics = |plugin: &mut parallel_npd::engine::ControllerPlugin<R::Handles, D>| {
+        plugin.before_step(&mut world.bodies, 1e-3).unwrap();
+        plugin.after_step(&mut world.bodies).unwrap();
+    };
+    no_physics(plugin);
+    // The plugin's share of a step: sensors, controller, torques on and off.
+    allocations_in(|| {
+        for _ in 0..1000 {
+            no_physics(plugin);
+        }
+    })
 }
 
 /// Around a physics step that does nothing (the modification list already allocated), sensing,
 /// the control law and applying torques allocate nothing.
 #[test]
 fn the_engine_plugin_does_not_allocate() {
-    let mut engine = paper().engine().unwrap();
-    engine.step().unwrap();
-    let (world, plugin) = engine.parts_mut();
-    let mut no_physics = |plugin: &mut parallel_npd::engine::ControllerPlugin| {
-        plugin.before_step(&mut world.bodies, 1e-3).unwrap();
-        plugin.after_step(&mut world.bodies).unwrap();
-    };
-    no_physics(plugin);
-    // The plugin's share of a step: sensors, controller, torques on and off.
-    let n = allocations_in(|| {
-        for _ in 0..1000 {
-            no_physics(plugin);
-        }
-    });
-    assert_eq!(n, 0, "1000 plugin calls allocated {n} times");
+    for s in scenes() {
+        let n = parallel_npd::for_any_scene!(&s, p => plugin_allocations(p));
+        assert_eq!(n, 0, "{}: 1000 plugin calls allocated {n} times", s.name());
+    }
 }
 
-#[test]
-fn rapier_allocates_in_its_step_and_the_plugin_only_through_rapier_change_tracking() {
-    let mut engine = paper().engine().unwrap();
+/// 1000 closed-loop engine steps: the allocations of the plugin and of rapier's own step, and
+/// the bodies the torques touch (every base link and the ground).
+fn engine_step_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> (u64, u64, usize) {
+    let mut engine = p.engine().unwrap();
     for _ in 0..10 {
         engine.step().unwrap();
     }
@@ -149,19 +178,27 @@ fn rapier_allocates_in_its_step_and_the_plugin_only_through_rapier_change_tracki
             plugin.after_step(&mut world.bodies).unwrap();
         });
     }
-    let ours = all - rapier;
-    eprintln!("1000 engine steps: {ours} allocations in the plugin, {rapier} inside rapier's step");
-    // The plugin's one allocation per step is rapier's: `RigidBodySet` hands its list of
-    // modified bodies to the pipeline with `mem::take` at every step, so the first mutable
-    // access to any body afterwards (here, taking the torque off) regrows it. Nothing of ours.
-    assert!(
-        ours <= 1000,
-        "the plugin allocated {ours} times in 1000 steps"
-    );
-    // Recorded for the README's performance section: rapier 0.36 allocates in its step (its
-    // solver and island buffers), which this crate does not control.
-    assert!(
-        rapier > 0,
-        "rapier's step stopped allocating: update the README"
-    );
+    (all - rapier, rapier, p.robot().n() + 1)
+}
+
+#[test]
+fn rapier_allocates_in_its_step_and_the_plugin_only_through_rapier_change_tracking() {
+    for s in scenes() {
+        let (ours, rapier, touched) =
+            parallel_npd::for_any_scene!(&s, p => engine_step_allocations(p));
+        eprintln!(
+            "{}: 1000 engine steps: {ours} allocations in the plugin, {rapier} inside rapier's step",
+            s.name()
+        );
+        // The plugin's allocations are rapier's: `RigidBodySet` hands its list of modified
+        // bodies to the pipeline with `mem::take` at every step, so the mutable accesses to the
+        // bodies afterwards (taking the torques off) regrow it from empty: once for up to four
+        // bodies (the paper robot's three links and ground), twice for up to eight (the
+        // 4-RRR's four and ground). Nothing of ours.
+        let regrowths = if touched <= 4 { 1 } else { 2 };
+        assert_eq!(ours, regrowths * 1000, "{}: the plugin allocated {ours} times in 1000 steps", s.name());
+        // Recorded for the README's performance section: rapier 0.36 allocates in its step
+        // (its solver and island buffers), which this crate does not control.
+        assert!(rapier > 0, "rapier's step stopped allocating: update the README");
+    }
 }

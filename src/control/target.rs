@@ -362,7 +362,8 @@ impl<const D: usize> Target<D> {
         Self::schedule(&[TargetPoint { t: 0.0, x }])
     }
 
-    /// A schedule; points are sorted by time and the first applies from `t = 0`.
+    /// A schedule; points are sorted by time and the first applies from `t = 0`. Times are
+    /// finite, >= 0 and distinct.
     pub fn schedule(points: &[TargetPoint<D>]) -> Result<Self, TargetError> {
         if points.is_empty() {
             return Err(TargetError::Empty);
@@ -371,6 +372,10 @@ impl<const D: usize> Target<D> {
             let bad = |reason: String| TargetError::BadPoint { index, reason };
             if !(p.t.is_finite() && p.t >= 0.0) {
                 return Err(bad(format!("time must be finite and >= 0, got {}", p.t)));
+            }
+            // Two set points from the same instant: only one of them could ever be the target.
+            if let Some(other) = points[..index].iter().position(|q| q.t == p.t) {
+                return Err(bad(format!("at t = {} s, as point {other}: one set point per instant", p.t)));
             }
             if !p.x.iter().all(|v| v.is_finite()) {
                 let values: Vec<f64> = p.x.iter().copied().collect();

@@ -328,6 +328,9 @@ impl BuiltRobot<2> for RobotHandles {
     fn ground(&self) -> RigidBodyHandle {
         RobotHandles::ground(self)
     }
+    fn colliders(&self) -> &[ColliderHandle] {
+        RobotHandles::colliders(self)
+    }
     fn read_sensors(
         &self,
         bodies: &RigidBodySet,

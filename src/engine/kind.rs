@@ -5,7 +5,7 @@
 //! a point robot ([`crate::robot::Robot`], [`super::RobotHandles`]) and a platform robot
 //! ([`crate::robot::PlatformRobot`], [`super::PlatformHandles`]) implement them.
 
-use super::rapier::prelude::{PhysicsWorld, RigidBodyHandle, RigidBodySet};
+use super::rapier::prelude::{ColliderHandle, PhysicsWorld, RigidBodyHandle, RigidBodySet};
 use super::{BasePose, EngineError, JointModel, KeptTorques, Sensors, TipWrench};
 use crate::robot::Mechanism;
 use nalgebra::{SVector, Vector2};
@@ -22,6 +22,9 @@ pub trait BuiltRobot<const D: usize>: Send + Sync + 'static {
     fn base(&self) -> BasePose;
     /// The body the robot is rooted at (the fixed ground the builder made, or the caller's).
     fn ground(&self) -> RigidBodyHandle;
+    /// The robot's colliders (its links', and a platform's), for contacts with the caller's
+    /// bodies; empty when it was built without colliders.
+    fn colliders(&self) -> &[ColliderHandle];
     /// Reads every sensor; `previous` (the last reading) keeps the angles continuous.
     fn read_sensors(
         &self,

@@ -134,7 +134,7 @@ impl PlatformBuilder {
                 &q0,
                 &qdot0,
             )?;
-        let platform = self.insert_platform(&robot, bodies, colliders);
+        let (platform, platform_collider) = self.insert_platform(&robot, bodies, colliders);
         // With multibody joints the platform joins branch 1's tree (see `PlatformHandles`).
         let in_tree = self.joints == JointModel::Multibody;
         let first_closure = if in_tree {
@@ -148,11 +148,13 @@ impl PlatformBuilder {
             0
         };
         let closures = close_on_platform(&robot, &chains, platform, impulse_joints, first_closure);
+        let colliders = chains.colliders().iter().copied().chain(platform_collider).collect();
         let handles = PlatformHandles {
             unloaded: robot.clone(),
             robot,
             chains,
             platform,
+            colliders,
             closures,
             carried: 0.0,
         };
@@ -185,13 +187,13 @@ impl PlatformBuilder {
     }
 
     /// The platform body with the description's mass properties and, with colliders, a
-    /// massless convex polygon through the attachment points.
+    /// massless convex polygon through the attachment points (its handle).
     fn insert_platform(
         &self,
         robot: &PlatformRobot,
         bodies: &mut RigidBodySet,
         colliders: &mut ColliderSet,
-    ) -> RigidBodyHandle {
+    ) -> (RigidBodyHandle, Option<ColliderHandle>) {
         let p = robot.platform();
         let mp = MassProperties::new(
             to_rapier(&Vector2::from(p.com)),
@@ -203,21 +205,18 @@ impl PlatformBuilder {
                 .additional_mass_properties(mp)
                 .can_sleep(false),
         );
-        if self.colliders {
-            let points: Vec<Vector> = robot
-                .platform_branches()
-                .iter()
-                .map(|b| to_rapier(&Vector2::from(b.attach)))
-                .collect();
-            if let Some(c) = ColliderBuilder::convex_hull(&points) {
-                colliders.insert_with_parent(
-                    c.density(0.0).collision_groups(self.groups),
-                    h,
-                    bodies,
-                );
-            }
+        if !self.colliders {
+            return (h, None);
         }
-        h
+        let points: Vec<Vector> = robot
+            .platform_branches()
+            .iter()
+            .map(|b| to_rapier(&Vector2::from(b.attach)))
+            .collect();
+        let collider = ColliderBuilder::convex_hull(&points).map(|c| {
+            colliders.insert_with_parent(c.density(0.0).collision_groups(self.groups), h, bodies)
+        });
+        (h, collider)
     }
 }
 
@@ -263,6 +262,8 @@ pub struct PlatformHandles {
     chains: RobotHandles,
     platform: RigidBodyHandle,
     closures: Vec<ImpulseJointHandle>,
+    /// The links' colliders and the platform's.
+    colliders: Vec<ColliderHandle>,
     /// The payload on the platform, kg.
     carried: f64,
 }
@@ -436,6 +437,9 @@ impl BuiltRobot<3> for PlatformHandles {
     }
     fn ground(&self) -> RigidBodyHandle {
         self.chains.ground()
+    }
+    fn colliders(&self) -> &[ColliderHandle] {
+        &self.colliders
     }
     fn read_sensors(
         &self,

@@ -11,7 +11,7 @@ mod regressor;
 mod task_space;
 
 pub use branch_dynamics::{BranchDynamics, branch_dynamics, branch_potential};
-pub use integrate::{Dopri5, OdeSystem, Rk4};
+pub use integrate::{Dopri5, Dopri5Error, OdeSystem, Rk4};
 pub(crate) use inverse_dynamics::s_of_motions;
 pub use inverse_dynamics::{InverseDynamicsError, inverse_dynamics, required_force};
 pub use open_loop::OpenLoop;

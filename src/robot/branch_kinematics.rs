@@ -292,7 +292,7 @@ impl Branch {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot::{Configuration, Robot};
+    use crate::robot::{Configuration, Mechanism, Robot};
 
     /// A deterministic uniform generator (xorshift64*), enough for test points.
     struct Uniform(u64);

@@ -18,7 +18,7 @@ pub use presets::{PRESET_NAMES, STANDARD_GRAVITY, table_i_branch};
 pub use branch_kinematics::{BRANCH_SINGULAR_EPS, BranchMotion, BranchTrig};
 pub use configuration::Configuration;
 pub(crate) use configuration::wrap_to_pi;
-pub use dim::{small_determinant, small_inverse, sym_eigen_range};
+pub(crate) use dim::{small_determinant, small_inverse, sym_eigen_range};
 pub use jacobian::{ActuationJacobian, SingularityMeasure};
 pub use kinematics::{AssemblyMode, POINT_FK_TOLERANCE};
 pub(crate) use mechanism::trig_of;
@@ -331,7 +331,7 @@ fn validate(desc: &RobotDescription) -> Result<(), ModelError> {
     {
         return Err(ModelError::BadRobotParameter {
             field: "payload.mass",
-            reason: format!("must be finite and >= 0, got {}", p.mass),
+            reason: format!("must be finite and >= 0 kg, got {}", p.mass),
         });
     }
     for (field, v) in [
@@ -341,7 +341,7 @@ fn validate(desc: &RobotDescription) -> Result<(), ModelError> {
         if !v.is_finite() || v < 0.0 {
             return Err(ModelError::BadRobotParameter {
                 field,
-                reason: format!("must be finite and >= 0, got {v}"),
+                reason: format!("must be finite and >= 0 N m s/rad, got {v}"),
             });
         }
     }

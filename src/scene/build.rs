@@ -57,14 +57,18 @@ pub(super) fn field(path: impl Into<String>, reason: impl Into<String>) -> Scene
 /// A model error under the scene section `prefix` (`robot` or `estimate`).
 pub(super) fn model_error(prefix: &str, e: ModelError) -> SceneError {
     match &e {
+        // The path names the field: the message says only the value and why.
         ModelError::BadBranchParameter {
-            branch, field: f, ..
+            branch,
+            field: f,
+            value,
+            reason,
         } => field(
             format!("{prefix}.branches[{}].{f}", branch - 1),
-            e.to_string(),
+            format!("{value}: {reason}"),
         ),
-        ModelError::BadRobotParameter { field: f, .. } => {
-            field(format!("{prefix}.{f}"), e.to_string())
+        ModelError::BadRobotParameter { field: f, reason } => {
+            field(format!("{prefix}.{f}"), reason.clone())
         }
         _ => field(prefix, e.to_string()),
     }

@@ -72,6 +72,7 @@ static SHIPPED: &[Shipped] = shipped![
     "scenes/payload.toml",
     "scenes/platform/four_rrr.toml",
     "scenes/platform/four_rrr_circle.toml",
+    "scenes/platform/four_rrr_drop_in.toml",
     "scenes/platform/four_rrr_step.toml",
     "scenes/platform/three_rrr.toml",
     "scenes/platform/three_rrr_step.toml",

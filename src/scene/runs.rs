@@ -6,6 +6,8 @@ use super::robots::SceneRobot;
 use super::{Prepared, SceneError};
 use crate::analysis::{LyapunovState, fit_ideal_weights, lyapunov};
 use crate::control::{ControlLoop, NeuralPdGains};
+use crate::engine::ControllerPlugin;
+use crate::engine::rapier::prelude::PhysicsWorld;
 use crate::robot::{Mechanism, Robot};
 use crate::runner::{
     AnalyticSim, Collector, Disturbances, EngineConfig, EngineSim, LyapunovTerms, ModelKind,
@@ -110,6 +112,24 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     /// Builds the engine world.
     pub fn engine(&self) -> Result<EngineSim<R, D>, SceneError> {
         self.engine_with(self.controller()?)
+    }
+
+    /// Drops the scene's robot and controller into the caller's `world`: the robot built at the
+    /// scene's start, base pose and joint model (under the world's gravity), and the plugin
+    /// that runs its controller every control period, for the caller's own loop
+    /// ([`ControllerPlugin::step_at`], or `before_step` and `after_step` around their own
+    /// `PhysicsPipeline::step`). The world's `dt` must be the scene's.
+    pub fn insert_into(
+        &self,
+        world: &mut PhysicsWorld,
+    ) -> Result<ControllerPlugin<R::Handles, D>, SceneError> {
+        let sim = &self.scene.simulation;
+        let engine = |e: crate::engine::EngineError| setup_error(e.into());
+        let handles = self
+            .robot
+            .build_in_world((&self.x0, &self.xdot0), self.scene.robot.base_pose, sim.joints, world)
+            .map_err(engine)?;
+        ControllerPlugin::new(handles, self.controller()?, self.substeps, &world.bodies).map_err(engine)
     }
 
     /// Builds the scene's engine world closed by `control` instead of the scene's own law.

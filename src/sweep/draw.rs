@@ -529,6 +529,22 @@ fn set_sensing(scene: &mut Scene, p: Param, v: f64) {
 }
 
 /// The gain on a law that has it (laws without it are left alone).
+/// Whether `c` sets the gain `g` (what [`set_gain`] then changes).
+pub(super) fn sets_gain(c: &ControllerSpec, g: Gain) -> bool {
+    match g {
+        Gain::Kp => c.kp.is_some(),
+        Gain::Kd => c.kd.is_some(),
+        Gain::Kv => c.kv.is_some(),
+        Gain::Kq => c.kq.is_some(),
+        Gain::Mu => c.mu.is_some(),
+        Gain::Kappa1 => c.kappa1.is_some(),
+        Gain::Kappa2 => c.kappa2.is_some(),
+        Gain::Omega => c.omega.is_some(),
+        Gain::Zeta => c.zeta.is_some(),
+        Gain::Gamma => c.gamma.is_some(),
+    }
+}
+
 fn set_gain(c: &mut ControllerSpec, g: Gain, v: f64) {
     let diagonal = |d: &mut Option<Diagonal>| {
         if d.is_some() {

@@ -275,6 +275,20 @@ impl Param {
         )
     }
 
+    /// Whether the value cannot be negative (a noise, a latency, a time, a mass, a friction).
+    fn non_negative(self) -> bool {
+        matches!(
+            self,
+            Param::CameraNoise
+                | Param::EncoderNoise
+                | Param::CameraLatency
+                | Param::DisturbanceStart
+                | Param::RobotPayload
+                | Param::RobotFrictionActive
+                | Param::RobotFrictionPassive
+        )
+    }
+
     /// Whether the value must be positive (a factor, a gain, a length, a period).
     fn positive(self) -> bool {
         matches!(
@@ -410,6 +424,12 @@ impl Vary {
             return Err(err(
                 "lo",
                 format!("`{}` is a distance (m) and cannot be negative, got {lo}", spec.param),
+            ));
+        }
+        if param.non_negative() && lo < 0.0 {
+            return Err(err(
+                "lo",
+                format!("`{}` cannot be negative ({}), got {lo}", spec.param, param.unit()),
             ));
         }
         if param.positive() && lo <= 0.0 {

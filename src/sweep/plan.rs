@@ -115,6 +115,7 @@ impl SweepPlan {
             .map(|(i, v)| Vary::parse(v, i))
             .collect::<Result<Vec<_>, _>>()?;
         check_vary(&vary, &base)?;
+        check_gains(&vary, &laws)?;
         let mut plan = Self::assemble(sweep, &source.stem(), base, laws, vary, fingerprint)?;
         plan.path = source.key();
         plan.roots = roots.with_working_dir();
@@ -274,6 +275,26 @@ impl SweepPlan {
         self.duration = duration;
         Ok(self)
     }
+}
+
+/// A swept gain must be one that some law of the sweep sets: sweeping a gain no law uses would
+/// vary nothing and report every sample alike.
+fn check_gains(vary: &[Vary], laws: &[(String, ControllerSpec)]) -> Result<(), SweepError> {
+    for (i, v) in vary.iter().enumerate() {
+        let Param::Gain(g) = v.param else { continue };
+        if !laws.iter().any(|(_, c)| super::draw::sets_gain(c, g)) {
+            let names: Vec<String> = laws.iter().map(|(_, c)| c.law.name().to_string()).collect();
+            return Err(SweepError::field(
+                format!("vary[{i}].param"),
+                format!(
+                    "`{}`: no law of this sweep sets it (the laws: {})",
+                    v.name,
+                    names.join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Each parameter at most once, for the base scene's kind, and the points it can take.

@@ -2,16 +2,15 @@
 //! writer of the same file refused.
 #![cfg(feature = "record")]
 
-use parallel_npd::prelude::*;
 use parallel_npd::record::{CsvStream, write_csv};
 use parallel_npd::runner::{ModelKind, Sample, Trace};
 
 fn sample(t: f64, v: f64) -> Sample {
     Sample {
         t,
-        x: [v, -v * 1e-7],
-        xdot: [v * 3.0, f64::MIN_POSITIVE],
-        x_d: [0.1, 0.24],
+        x: [v, -v * 1e-7].into(),
+        xdot: [v * 3.0, f64::MIN_POSITIVE].into(),
+        x_d: [0.1, 0.24].into(),
         tau: vec![v, 1.0 / 3.0, -v * 1e300],
         q: vec![0.0; 6],
         loop_gap: Some(v * 1e-9),
@@ -82,8 +81,8 @@ fn a_value_that_is_not_finite_is_an_empty_cell() {
 #[test]
 fn a_second_writer_of_the_same_file_is_refused_naming_it() {
     let path = scratch("two").join("t.csv");
-    let first = CsvStream::create(&path, 3).unwrap();
-    let e = match CsvStream::create(&path, 3) {
+    let first = CsvStream::create(&path, 3, 2).unwrap();
+    let e = match CsvStream::create(&path, 3, 2) {
         Err(e) => e.to_string(),
         Ok(_) => panic!("a second writer was let in"),
     };
@@ -92,5 +91,5 @@ fn a_second_writer_of_the_same_file_is_refused_naming_it() {
         "{e}"
     );
     drop(first);
-    CsvStream::create(&path, 3).unwrap();
+    CsvStream::create(&path, 3, 2).unwrap();
 }

@@ -3,10 +3,18 @@
 #[path = "../../examples/drop_into_scene.rs"]
 mod drop_into_scene;
 
+/// The example on a point and a platform scene: the same code drops either robot into the
+/// user's world.
 #[test]
 fn drop_into_scene_runs_the_ball_hits_and_the_robot_recovers() {
-    let out = drop_into_scene::run(false).unwrap();
-    eprintln!("{out:?}");
+    for file in ["scenes/drop_in.toml", "scenes/platform/four_rrr_drop_in.toml"] {
+        check_drop_in(file);
+    }
+}
+
+fn check_drop_in(file: &str) {
+    let out = drop_into_scene::run(file, false).unwrap();
+    eprintln!("{file}: {out:?}");
     let hit = out.impact_time_s.expect("the ball never touched the robot");
     assert!(hit > 2.5 && hit < 3.0, "impact at {hit} s");
     // Settled when the ball lands; the hit pushes the end effector visibly, then the

@@ -1,7 +1,7 @@
-//! `docs/scene-format.md` documents every key of the scene, sweep and suite files: a field of
-//! their serde types that the page does not name fails this test.
+//! `docs/scene-format.md` documents every key of the scene, sweep and suite files, of every kind
+//! of robot (one format): a field of their serde types that the page does not name fails this
+//! test.
 
-use parallel_npd::prelude::*;
 use std::path::Path;
 
 /// The fields of every `pub struct` in `text` that derives `Deserialize`: `(struct, field)`.
@@ -42,6 +42,7 @@ fn every_scene_sweep_and_suite_key_is_on_the_scene_format_page() {
         "src/sweep/spec.rs",
         "src/suite/mod.rs",
         "src/robot/mod.rs",
+        "src/robot/platform.rs",
         "src/runner/disturbance.rs",
         "src/runner/error.rs",
         "src/engine/frame.rs",
@@ -71,40 +72,6 @@ fn every_scene_sweep_and_suite_key_is_on_the_scene_format_page() {
     assert!(
         missing.is_empty(),
         "not on docs/scene-format.md:\n{}",
-        missing.join("\n")
-    );
-}
-
-#[test]
-fn every_platform_scene_and_sweep_key_is_on_the_platform_page() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let page = std::fs::read_to_string(root.join("docs/platform.md")).unwrap();
-    let sources = [
-        "src/scene/platform/spec.rs",
-        "src/sweep/platform/mod.rs",
-        "src/sweep/platform/draw.rs",
-        "src/robot/platform.rs",
-    ];
-    // `PlatformBranch` is written as one table of a branch's fields and `attach`.
-    let not_keys = ["PlatformBranch", "PlatformSweepSummary"];
-    let mut missing = Vec::new();
-    let mut seen = 0;
-    for src in sources {
-        let text = std::fs::read_to_string(root.join(src)).unwrap();
-        for (s, field) in deserialized_fields(&text) {
-            if not_keys.contains(&s.as_str()) {
-                continue;
-            }
-            seen += 1;
-            if !page.contains(&format!("`{field}`")) {
-                missing.push(format!("{src}: {s}.{field}"));
-            }
-        }
-    }
-    assert!(seen > 40, "the reader found only {seen} fields");
-    assert!(
-        missing.is_empty(),
-        "not on docs/platform.md:\n{}",
         missing.join("\n")
     );
 }

@@ -1,16 +1,21 @@
 //! The scene parser on hostile input: mutated shipped scenes (wrong types, missing and unknown
 //! fields, huge, negative and non-finite numbers, truncation), deep nesting, empty files and
-//! binary junk. Every case ends in `Ok` or an error message, none in a panic.
+//! binary junk, on point and platform scenes. Every case ends in `Ok` or an error message, none
+//! in a panic.
 
 use parallel_npd::scene::parse;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
-const SCENES: [&str; 4] = [
-    include_str!("../scenes/paper.toml"),
-    include_str!("../scenes/tuned_uncertain.toml"),
-    include_str!("../scenes/schedule.toml"),
-    include_str!("../scenes/payload.toml"),
+/// Point and platform scenes: every kind of robot is read by the same parser.
+const SCENES: [&str; 7] = [
+    include_str!("../../scenes/paper.toml"),
+    include_str!("../../scenes/tuned_uncertain.toml"),
+    include_str!("../../scenes/schedule.toml"),
+    include_str!("../../scenes/payload.toml"),
+    include_str!("../../scenes/platform/three_rrr.toml"),
+    include_str!("../../scenes/platform/four_rrr_circle.toml"),
+    include_str!("../../scenes/platform/four_rrr_drop_in.toml"),
 ];
 
 const TOKENS: [&str; 16] = [
@@ -107,8 +112,12 @@ proptest! {
         match parse(&text, "fuzz.toml") {
             Ok(p) => {
                 // Accepted scenes are usable: finite start, a controller that builds.
-                prop_assert!(p.x0().iter().all(|v| v.is_finite()));
-                prop_assert!(p.controller().is_ok());
+                let (finite, builds) = parallel_npd::for_any_scene!(&p, q => (
+                    q.x0().iter().all(|v| v.is_finite()),
+                    q.controller().is_ok(),
+                ));
+                prop_assert!(finite);
+                prop_assert!(builds);
             }
             Err(e) => prop_assert!(!e.to_string().is_empty()),
         }
@@ -149,7 +158,7 @@ fn deep_nesting_is_an_error_not_a_stack_overflow() {
 
 #[test]
 fn nan_and_infinite_numbers_name_the_field() {
-    let base = include_str!("../scenes/tuned.toml");
+    let base = include_str!("../../scenes/tuned.toml");
     for (from, to, field) in [
         ("kp = 400.0", "kp = nan", "kp"),
         ("kv = 20.0", "kv = inf", "kv"),

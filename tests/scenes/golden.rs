@@ -9,7 +9,7 @@
 //! without `atan2` (equal to one ulp); that moved figures in their last digit. `NOW` pins
 //! today's values bit for bit; `BEFORE` still agrees to round-off.
 
-use parallel_npd::prelude::*;
+use parallel_npd::robot::Robot;
 use parallel_npd::runner::ModelKind;
 use parallel_npd::scene;
 
@@ -43,7 +43,7 @@ const ENGINE_NOW: Golden = Golden {
 };
 
 fn paper() -> scene::Prepared {
-    scene::load(std::path::Path::new(concat!(
+    scene::load_as::<Robot, 2>(std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/scenes/paper.toml"
     )))

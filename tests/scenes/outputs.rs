@@ -1,6 +1,6 @@
 //! The files a run writes: CSV with both models, and the figures.
 
-use parallel_npd::prelude::*;
+use parallel_npd::robot::Robot;
 use parallel_npd::record::{plot_error, plot_path, write_csv};
 use parallel_npd::runner::ModelKind;
 use parallel_npd::scene;
@@ -8,7 +8,7 @@ use std::path::Path;
 
 #[test]
 fn csv_holds_both_models_with_the_documented_columns() {
-    let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/tuned.toml")).unwrap();
     let te = p.run(ModelKind::Engine, 0.1).unwrap().trace;
     let ta = p.run(ModelKind::Analytic, 0.1).unwrap().trace;
     let dir = std::env::temp_dir().join(format!("parallel_npd_outputs_{}", std::process::id()));
@@ -72,7 +72,7 @@ fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points()
     use rerun::log::{Chunk, LogMsg};
     use std::collections::{BTreeMap, BTreeSet};
 
-    let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/tuned.toml")).unwrap();
     let te = p.run(ModelKind::Engine, 0.2).unwrap().trace;
     let ta = p.run(ModelKind::Analytic, 0.2).unwrap().trace;
     assert!(te.samples.iter().all(|s| s.lyapunov.is_some()));
@@ -139,7 +139,7 @@ fn the_recording_carries_its_layout_and_metadata() {
     use rerun::external::re_log_encoding::DecoderApp;
     use rerun::log::{Chunk, LogMsg};
 
-    let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/tuned.toml")).unwrap();
     let te = p.run(ModelKind::Engine, 0.1).unwrap().trace;
     let dir = std::env::temp_dir().join(format!("parallel_npd_bp_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -224,7 +224,7 @@ fn the_recording_carries_its_layout_and_metadata() {
 /// atomically (no temporary file left behind).
 #[test]
 fn figures_are_written_as_svg_on_request() {
-    let p = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/tuned.toml")).unwrap();
     let te = p.run(ModelKind::Engine, 0.3).unwrap().trace;
     let dir = std::env::temp_dir().join(format!("parallel_npd_svg_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -2,24 +2,44 @@
 //! (1 mm and 1 mrad) on both models after every jump of their schedule; their geometry is the
 //! presets'; bad input is refused naming the field.
 
-use parallel_npd::prelude::*;
-use parallel_npd::robot::PlatformRobot;
+use parallel_npd::robot::{PlatformRobot, RobotKind};
 use parallel_npd::runner::ModelKind;
-use parallel_npd::scene::platform::{PlatformPrepared, is_platform_scene, parse_platform};
-use parallel_npd::scene::{ModelChoice, SceneError};
+use parallel_npd::scene::{self, ModelChoice, Prepared, Run, RunReport, SceneError};
+use parallel_npd::verify::compare_traces;
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
 const SCENES: [(&str, &str); 2] = [
     (
         "three_rrr",
-        include_str!("../scenes/platform/three_rrr.toml"),
+        include_str!("../../scenes/platform/three_rrr.toml"),
     ),
-    ("four_rrr", include_str!("../scenes/platform/four_rrr.toml")),
+    ("four_rrr", include_str!("../../scenes/platform/four_rrr.toml")),
 ];
 
-fn load(name: &str, text: &str) -> Result<PlatformPrepared, SceneError> {
+type PlatformScene = Prepared<PlatformRobot, 3>;
+
+fn load(name: &str, text: &str) -> Result<PlatformScene, SceneError> {
     parse_platform(text, &format!("scenes/platform/{name}.toml"))
+}
+
+fn parse_platform(text: &str, file: &str) -> Result<PlatformScene, SceneError> {
+    scene::parse_as::<PlatformRobot, 3>(text, file)
+}
+
+/// Whether `text` is a scene of a platform robot.
+fn is_platform_scene(text: &str) -> bool {
+    scene::parse(text, "t.toml").is_ok_and(|p| p.kind() == RobotKind::Platform)
+}
+
+/// The scene's run on `models` (its own choice if `None`), every sample kept.
+fn run(p: &PlatformScene, models: Option<ModelChoice>) -> RunReport<3> {
+    let run = Run::new(p).keep_all_samples();
+    let run = match models {
+        Some(m) => run.models(m),
+        None => run,
+    };
+    run.execute(&()).unwrap()
 }
 
 #[test]
@@ -45,7 +65,7 @@ fn the_shipped_scenes_describe_the_presets() -> TestResult {
             );
         }
     }
-    assert!(!is_platform_scene(include_str!("../scenes/paper.toml")));
+    assert!(!is_platform_scene(include_str!("../../scenes/paper.toml")));
     assert!(!is_platform_scene("not toml ["));
     Ok(())
 }
@@ -54,28 +74,31 @@ fn the_shipped_scenes_describe_the_presets() -> TestResult {
 fn the_shipped_scenes_settle_within_1_mm_and_1_mrad_on_both_models() -> TestResult {
     for (name, text) in SCENES {
         let p = load(name, text)?;
-        let report = p.run(Some(ModelChoice::Both), None, &())?;
-        assert!(report.finished(), "{name}");
-        for m in &report.models {
+        let report = run(&p, Some(ModelChoice::Both));
+        assert!(report.stop.is_finished(), "{name}");
+        for m in &report.runs {
             let s = &m.summary;
             eprintln!("{name} {}: {s:?}", s.model.as_str());
             // The last jump is at 5 s; measured: settled 1.07-1.08 s after it, to ~1e-6 m and
             // ~1e-5 rad (engine) and ~1e-7 m, ~1e-6 rad (model) at 7.5 s.
-            let settled = s.settled_at_s.ok_or("never settled")?;
+            let settled = s.tube_entry_s.ok_or("never settled")?;
             assert!(
                 (5.5..6.7).contains(&settled),
                 "{name}: settled at {settled} s"
             );
-            assert!(s.final_position_error_m < 1e-5, "{name}: {s:?}");
-            assert!(s.final_angle_error_rad < 5e-5, "{name}: {s:?}");
+            assert!(s.final_error_m < 1e-5, "{name}: {s:?}");
+            assert!(s.final_angle_error_rad.ok_or("an angle")? < 5e-5, "{name}: {s:?}");
             if s.model == ModelKind::Engine {
-                assert!(s.max_loop_gap_m > 0.0 && s.max_loop_gap_m < 1.5e-5, "{s:?}");
+                let gap = s.max_loop_gap_m.ok_or("a gap")?;
+                assert!(gap > 0.0 && gap < 1.5e-5, "{s:?}");
             }
         }
-        let a = report.agreement.ok_or("both models ran")?;
-        // Measured 9.2e-5 m and 8.0e-4 rad (the jumps' transients, first order in dt).
-        assert!((3e-5..3e-4).contains(&a.max_position_m), "{name}: {a:?}");
-        assert!((2.7e-4..2.4e-3).contains(&a.max_angle_rad), "{name}: {a:?}");
+        let a = compare_traces(&report.runs[0].trace, &report.runs[1].trace);
+        let dpsi = a.max_dpsi_rad.ok_or("an angle")?;
+        // Measured 1.8e-4 m and 1.2e-3 to 1.5e-3 rad (the jumps' transients, first order in
+        // dt; the weights integrated by RK4 on the model, once per step on the engine).
+        assert!((6e-5..5.4e-4).contains(&a.max_dx_m), "{name}: {a:?}");
+        assert!((4e-4..4.5e-3).contains(&dpsi), "{name}: {a:?}");
     }
     Ok(())
 }
@@ -98,7 +121,7 @@ fn bad_input_is_refused_naming_the_field() {
             "elbow = \"positive\"\nmass = 1.0",
             "robot.branches[0].mass: unknown field",
         ),
-        ("attach = [0.0, 0.04]\n", "", "missing field `attach`"),
+        ("attach = [0.0, 0.04]\n", "", "`robot.branches[0].attach`: missing"),
         ("mass = 0.3 ", "mass = -0.3 ", "platform.mass"),
         ("inertia = 1.5e-4", "inertia = 0.0", "platform.inertia"),
         (
@@ -111,11 +134,7 @@ fn bad_input_is_refused_naming_the_field() {
         ("x = [0.0, 0.0, 0.0]", "x = [0.3, 0.0, 0.0]", "initial.x"),
         ("{ t = 2.5,", "{ t = 0.0,", "target"),
         ("dt = 0.001", "dt = 0.0", "simulation.dt"),
-        (
-            "angle_tolerance = 1e-3",
-            "angle_tolerance = -1.0",
-            "metrics.angle_tolerance",
-        ),
+        ("angle_tube = 1e-3", "angle_tube = -1.0", "metrics.angle_tube"),
         (
             "[robot]\n",
             "[robot]\npreset = \"five_bar\"\n",
@@ -151,7 +170,7 @@ x = [0.005, -0.003, 0.05]
 [controller]
 law = "pd_gravity"
 kp = [400.0, 400.0, 0.8]
-kd = [20.0, 20.0, 0.04]
+kd = 0.2
 [simulation]
 model = "analytic"
 dt = 0.001
@@ -159,11 +178,11 @@ duration = 2.0
 "#;
     assert!(is_platform_scene(text));
     let p = parse_platform(text, "pd.toml")?;
-    let report = p.run(None, None, &())?;
-    let s = &report.models[0].summary;
-    assert_eq!(report.models.len(), 1);
+    let report = run(&p, None);
+    let s = &report.runs[0].summary;
+    assert_eq!(report.runs.len(), 1);
     assert!(
-        s.final_position_error_m < 1e-6 && s.final_angle_error_rad < 1e-5,
+        s.final_error_m < 1e-6 && s.final_angle_error_rad.ok_or("an angle")? < 1e-5,
         "{s:?}"
     );
     Ok(())
@@ -174,18 +193,18 @@ fn on_a_circle_the_neural_pd_lags_by_the_speed_over_mu() -> TestResult {
     // Eq. (20) drives the weights until X' = mu f(X~): along a path the platform trails its
     // reference by about |X_d'| / mu, here 1 cm x (2 pi / 4 s) / 5 = 3.1 mm and
     // 0.1 rad x (2 pi / 4 s) / 5 = 31 mrad at the end (the heading's rate is largest there).
-    let text = include_str!("../scenes/platform/four_rrr_circle.toml");
+    let text = include_str!("../../scenes/platform/four_rrr_circle.toml");
     let p = parse_platform(text, "scenes/platform/four_rrr_circle.toml")?;
-    let report = p.run(Some(ModelChoice::Both), None, &())?;
+    let report = run(&p, Some(ModelChoice::Both));
     let w = std::f64::consts::TAU / 4.0;
     let (position, angle) = (0.01 * w / 5.0, 0.1 * w / 5.0);
-    for m in &report.models {
+    assert!(report.stop.is_finished(), "{:?}", report.stop);
+    for m in &report.runs {
         let s = &m.summary;
         eprintln!("{}: {s:?}", s.model.as_str());
-        assert!(m.run.fault.is_none(), "{s:?}");
         let (rp, ra) = (
-            s.final_position_error_m / position,
-            s.final_angle_error_rad / angle,
+            s.final_error_m / position,
+            s.final_angle_error_rad.ok_or("an angle")? / angle,
         );
         // Measured: 0.955 and 0.907 of the prediction on both models.
         assert!(
@@ -223,13 +242,9 @@ duration = 3.0
     let mut sag = Vec::new();
     for kq in [50.0, 200.0] {
         let p = parse_platform(&text(kq), "joint_pd.toml")?;
-        let report = p.run(None, None, &())?;
-        assert!(report.finished());
-        let errors: Vec<f64> = report
-            .models
-            .iter()
-            .map(|m| m.summary.final_position_error_m)
-            .collect();
+        let report = run(&p, None);
+        assert!(report.stop.is_finished());
+        let errors: Vec<f64> = report.runs.iter().map(|m| m.summary.final_error_m).collect();
         eprintln!("kq = {kq}: final position errors {errors:?}");
         assert!(
             (errors[0] / errors[1] - 1.0).abs() < 0.05,
@@ -276,21 +291,19 @@ duration = 1.0
         "law = \"slotine_li\"\nomega = 28.0\nzeta = 1.0\ngamma = 5.0",
     ] {
         let p = parse_platform(&text(controller), "model_based.toml")?;
-        let report = p.run(None, None, &())?;
-        assert!(report.finished(), "{controller}");
-        for m in &report.models {
+        let report = run(&p, None);
+        assert!(report.stop.is_finished(), "{controller}");
+        for m in &report.runs {
             let s = &m.summary;
-            assert!(
-                s.final_position_error_m < 1e-4 && s.final_angle_error_rad < 1e-3,
-                "{controller}: {s:?}"
-            );
+            let angle = s.final_angle_error_rad.ok_or("an angle")?;
+            assert!(s.final_error_m < 1e-4 && angle < 1e-3, "{controller}: {s:?}");
         }
     }
     for (controller, says) in [
         ("law = \"computed_torque\"", "controller.omega`: missing"),
         (
             "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0\nkp = 1.0",
-            "controller.kp`: not used by computed_torque",
+            "`controller.kp`: the `computed_torque` law does not use it",
         ),
         (
             "law = \"slotine_li\"\nomega = 28.0\nzeta = 1.0",
@@ -298,7 +311,7 @@ duration = 1.0
         ),
         (
             "law = \"augmented_pd\"\nomega = -1.0\nzeta = 1.0",
-            "omega: must be finite and > 0 rad/s",
+            "`controller.omega`: must be finite and > 0 rad/s",
         ),
         (
             "law = \"pd_gravity\"\nkp = 400.0",

@@ -1,7 +1,6 @@
 //! Messages fit for a terminal: no raw control characters, no 300-digit numbers, no
 //! kilobyte-long quoted values.
 
-use parallel_npd::prelude::*;
 use parallel_npd::scene::printable;
 
 #[test]

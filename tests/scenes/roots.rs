@@ -2,7 +2,6 @@
 //! directory, links followed, unless a root is allowed.
 #![cfg(feature = "sweep")]
 
-use parallel_npd::prelude::*;
 use parallel_npd::scene::{Roots, SceneError, Source};
 use parallel_npd::suite::Suite;
 use parallel_npd::sweep::{SweepError, SweepPlan};

@@ -1,7 +1,7 @@
 //! Every shipped scene validates and runs briefly on both models; bad scene input gets an error
 //! that names the place.
 
-use parallel_npd::prelude::*;
+use parallel_npd::robot::Robot;
 use crate::common;
 
 use parallel_npd::runner::{ModelKind, RunOutcome};
@@ -23,7 +23,7 @@ fn shipped() -> Vec<std::path::PathBuf> {
 #[test]
 fn every_shipped_scene_checks_and_runs_briefly() {
     for path in shipped() {
-        let p = scene::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let p = scene::load_as::<Robot, 2>(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let RunOutcome {
             trace: te,
             stop: ee,
@@ -61,7 +61,7 @@ fn every_shipped_scene_checks_and_runs_briefly() {
 
 #[test]
 fn the_paper_scene_uses_the_papers_numbers() {
-    let p = scene::load(Path::new("scenes/paper.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/paper.toml")).unwrap();
     let (g, net, _) = p.neural_gains().unwrap().unwrap();
     assert_eq!(g.kp[(0, 0)], 15.0);
     assert_eq!(g.kd[(0, 0)], 0.5);
@@ -73,7 +73,7 @@ fn the_paper_scene_uses_the_papers_numbers() {
 }
 
 fn err(text: &str) -> SceneError {
-    scene::parse(text, "test.toml").unwrap_err()
+    scene::parse_as::<Robot, 2>(text, "test.toml").unwrap_err()
 }
 
 fn paper_with(from: &str, to: &str) -> String {
@@ -106,12 +106,11 @@ fn syntax_and_type_errors_give_file_line_and_column() {
         }
         e => panic!("{e}"),
     }
-    match err(&paper_with("x = [0.147, 0.218]", "x = [0.147]")) {
-        SceneError::Syntax { reason, .. } => {
-            assert_eq!(reason, "initial.x: expected a list of 2 values, found 1");
-        }
-        e => panic!("{e}"),
-    }
+    let e = err(&paper_with("x = [0.147, 0.218]", "x = [0.147]")).to_string();
+    assert_eq!(
+        e,
+        "`initial.x`: a point robot's task coordinates are 2 values [x, y] (m, m), got 1"
+    );
     match err(&paper_with("neurons = 8", "neurons = \"eight\"")) {
         SceneError::Syntax { reason, .. } => {
             assert!(
@@ -189,7 +188,7 @@ fn semantic_errors_name_the_field_and_the_reason() {
 
 #[test]
 fn a_mu_that_violates_eq_21_is_a_warning() {
-    let p = scene::parse(&paper_with("mu = 0.001", "mu = 5.0"), "t.toml").unwrap();
+    let p = scene::parse_as::<Robot, 2>(&paper_with("mu = 0.001", "mu = 5.0"), "t.toml").unwrap();
     assert!(
         p.warnings().iter().any(|w| w.contains("eq. (21)")),
         "{:?}",
@@ -201,7 +200,7 @@ fn a_mu_that_violates_eq_21_is_a_warning() {
 /// through each set point change, and each set point is reached in turn.
 #[test]
 fn a_schedule_is_followed_past_its_switch_times_on_both_models() {
-    let p = scene::load(Path::new("scenes/schedule.toml")).unwrap();
+    let p = scene::load_as::<Robot, 2>(Path::new("scenes/schedule.toml")).unwrap();
     let RunOutcome {
         trace: te,
         stop: ee,
@@ -230,7 +229,7 @@ fn a_schedule_is_followed_past_its_switch_times_on_both_models() {
                 .iter()
                 .find(|s| (s.t - t).abs() < 5e-3)
                 .unwrap();
-            assert_eq!(s.x_d, x_d, "{} at {t} s", trace.model);
+            assert_eq!(s.x_d, nalgebra::Vector2::from(x_d), "{} at {t} s", trace.model);
             assert!(
                 s.error_norm() < 2e-3,
                 "{} at {t} s: {} m",
@@ -248,7 +247,7 @@ fn the_scene_selects_continuous_or_held_control_on_the_analytic_model() {
     let continuous = text.replace("[simulation]", "[simulation]\ncontrol = \"continuous\"");
     let held = text.replace("[simulation]", "[simulation]\ncontrol = \"zoh\"");
     let run = |t: &str| {
-        scene::parse(t, "tuned.toml")
+        scene::parse_as::<Robot, 2>(t, "tuned.toml")
             .unwrap()
             .run(ModelKind::Analytic, 1.0)
             .unwrap()
@@ -263,7 +262,7 @@ fn the_scene_selects_continuous_or_held_control_on_the_analytic_model() {
         d.max_dx_m
     );
     let bad = text.replace("[simulation]", "[simulation]\ncontrol = \"sometimes\"");
-    assert!(scene::parse(&bad, "tuned.toml").is_err());
+    assert!(scene::parse_as::<Robot, 2>(&bad, "tuned.toml").is_err());
 }
 
 /// Every `.toml` under `dir` (recursively), as repository paths.
@@ -333,8 +332,8 @@ fn a_name_resolves_to_the_shipped_file_and_a_path_wins_over_a_name() {
         "a sweep is not a scene"
     );
     // A shipped scene prepares exactly like its file.
-    let a = scene::open(&by_name).unwrap();
-    let b = scene::load(Path::new("scenes/tuned.toml")).unwrap();
+    let a = scene::open_as::<Robot, 2>(&by_name).unwrap();
+    let b = scene::load_as::<Robot, 2>(Path::new("scenes/tuned.toml")).unwrap();
     assert_eq!(a.scene(), b.scene());
     assert_eq!(a.text(), b.text());
 }

@@ -2,7 +2,7 @@
 //! and reports the stop, the figures left out; a merge stopped before it writes writes nothing.
 #![cfg(all(feature = "record", feature = "sweep"))]
 
-use parallel_npd::prelude::*;
+use parallel_npd::robot::Robot;
 use parallel_npd::runner::Observer;
 use parallel_npd::scene::{self, Kind, Run, Source};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -34,7 +34,7 @@ fn scratch(name: &str) -> std::path::PathBuf {
 #[test]
 fn a_stop_before_the_figures_keeps_the_csv_and_leaves_the_figures_out() {
     let dir = scratch("run");
-    let p = scene::open(&Source::resolve("tuned", Kind::Scene).unwrap()).unwrap();
+    let p = scene::open_as::<Robot, 2>(&Source::resolve("tuned", Kind::Scene).unwrap()).unwrap();
     let run = Run::new(&p)
         .models(scene::ModelChoice::Analytic)
         .duration(0.3)

@@ -5,13 +5,13 @@
 //! estimate on a platform robot are refused naming the field.
 #![cfg(feature = "sweep")]
 
-use parallel_npd::prelude::*;
 use crate::common;
 
 use common::assert_band;
 use parallel_npd::runner::ModelKind;
 use parallel_npd::scene::{Kind, Source};
-use parallel_npd::suite::{CaseScene, Row, Suite};
+use parallel_npd::robot::RobotKind;
+use parallel_npd::suite::{Row, Suite};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -68,7 +68,7 @@ fn a_suite_mixes_point_and_platform_robots() -> TestResult {
             ("three_rrr_step", "circle_turning", "computed_torque"),
         ]
     );
-    assert!(matches!(suite.cases[1].scene, CaseScene::Platform(_)));
+    assert_eq!(suite.cases[1].scene.kind(), RobotKind::Platform);
     let done = suite.run(&[ModelKind::Engine], 2, &())?;
     assert!(!done.interrupted);
     assert_eq!(done.rows.len(), 5);
@@ -116,7 +116,7 @@ fn the_shipped_suite_has_rows_for_both_platform_robots_on_every_task() -> TestRe
                     .iter()
                     .find(|c| c.robot == robot && c.task == *task && c.law == *law);
                 assert!(
-                    matches!(case.map(|c| &c.scene), Some(CaseScene::Platform(_))),
+                    case.is_some_and(|c| c.scene.kind() == RobotKind::Platform),
                     "{robot} / {task} / {law}"
                 );
             }
@@ -150,12 +150,12 @@ fn bad_tasks_for_either_kind_are_refused_naming_the_field() {
         ),
         (
             "path = { kind = \"circle\", radius = 0.01, period = 2.0 }",
-            "path = { kind = \"min_jerk\", to = [0.0, 0.2], duration = 1.0 }",
-            "path.kind",
+            "path = { kind = \"min_jerk\", from = [0.0, 0.0], to = [0.0, 0.2], duration = 1.0 }",
+            "target.path.from",
         ),
         (
             "name = \"set_point\"",
-            "name = \"set_point\"\nestimate = { lengths = [[0.1, 0.1], [0.1, 0.1], [0.1, 0.1]] }",
+            "name = \"set_point\"\nestimate = { lengths = [[0.1, 0.1], [0.1, 0.1]] }",
             "estimate.lengths",
         ),
         (

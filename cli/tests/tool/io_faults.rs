@@ -3,7 +3,7 @@
 //! recording and a sweep; a sweep's directory removed while it runs. What was written stays
 //! whole, and no temporary file is left.
 
-mod common;
+use crate::common;
 
 use common::{command_in, complete_rows, scratch, temporaries, wait_for};
 use std::path::{Path, PathBuf};

@@ -1,7 +1,7 @@
 //! The binary as a user meets it: output problems found before the run, faults that stop a run
 //! with a distinct exit code and keep what was recorded, bad scene files, determinism.
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
@@ -246,8 +246,11 @@ fn list_names_every_shipped_scene_sweep_and_the_suite() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let text = String::from_utf8_lossy(&o.stdout);
     for s in parallel_npd::scene::Shipped::all() {
-        let line = format!("  {:<28} {}", s.name(), s.description());
-        assert!(text.contains(&line), "{line:?} missing from\n{text}");
+        let line = format!("  {:<28} ", s.name());
+        let listed = text
+            .lines()
+            .any(|l| l.starts_with(&line) && l.ends_with(s.description()));
+        assert!(listed, "{line:?} missing from\n{text}");
     }
     assert!(text.contains("sweeps (parallel-npd sweep NAME"), "{text}");
 }

@@ -2,7 +2,7 @@
 //! `main_with` runs the task suite and a sweep with it, and its parameters are checked with
 //! their field paths, as the built-in laws' are.
 
-mod common;
+use crate::common;
 
 use common::{repo, scratch};
 use std::path::PathBuf;

@@ -1,7 +1,7 @@
 //! Killed at any moment, a run's CSV holds only complete rows; two runs writing one CSV: the
 //! second is refused.
 
-mod common;
+use crate::common;
 
 use common::{command_in, scratch};
 use std::process::Stdio;

@@ -1,7 +1,7 @@
 //! The task suite from the command line: one row per robot, task, law and model with the keys
 //! the README lists, and a bad suite is a clear error (exit 2).
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

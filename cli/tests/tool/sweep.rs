@@ -1,13 +1,14 @@
 //! Sweeps: identical results for any thread count and any shard split, a killed sweep resumed
 //! equals an uninterrupted one, the Wilson interval, and every bad input a clear error (exit 2).
 
+use parallel_npd::prelude::*;
 use parallel_npd::runner::Observer;
 use parallel_npd::sweep::{self, RunOptions, Shard, SweepError, SweepPlan};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-mod common;
+use crate::common;
 use common as cli;
 
 fn tmp(name: &str) -> PathBuf {
@@ -392,6 +393,11 @@ fn one_draw(vary: &str) -> sweep::Draw {
     plan.draw(0).unwrap()
 }
 
+/// The draw's point-robot scene.
+fn point(d: &parallel_npd::sweep::Draw) -> &parallel_npd::scene::Prepared {
+    d.scenes[0].point().unwrap()
+}
+
 fn grid(param: &str, value: f64, per: &str) -> String {
     format!("[[vary]]\nparam = \"{param}\"\ndist = \"grid\"\nvalues = [{value}]\nper = \"{per}\"\n")
 }
@@ -399,7 +405,7 @@ fn grid(param: &str, value: f64, per: &str) -> String {
 #[test]
 fn each_parameter_changes_what_it_names() {
     let d = one_draw(&grid("estimate.lengths", 0.1, "common"));
-    let (truth, est) = (&d.scenes[0].robot(), &d.scenes[0].estimated());
+    let (truth, est) = (&point(&d).robot(), &point(&d).estimated());
     assert!(
         est.branches()
             .iter()
@@ -407,24 +413,23 @@ fn each_parameter_changes_what_it_names() {
     );
     assert!(truth.branches().iter().all(|b| b.a == 0.1));
     let d = one_draw(&grid("estimate.lengths_abs", 0.02, "link"));
-    let est = &d.scenes[0].estimated();
+    let est = &point(&d).estimated();
     assert!(
         est.branches()
             .iter()
             .all(|b| [0.08, 0.12].iter().any(|l| (b.a - l).abs() < 1e-12))
     );
     let d = one_draw(&grid("estimate.bases", 0.01, "link"));
-    for (e, t) in d.scenes[0]
-        .estimated()
+    for (e, t) in point(&d).estimated()
         .branches()
         .iter()
-        .zip(d.scenes[0].robot().branches())
+        .zip(point(&d).robot().branches())
     {
         let moved = (e.base[0] - t.base[0]).hypot(e.base[1] - t.base[1]);
         assert!((moved - 0.01).abs() < 1e-12, "{moved}");
     }
     let d = one_draw(&grid("robot.base_side", 0.27, "common"));
-    let b = &d.scenes[0].robot().branches();
+    let b = &point(&d).robot().branches();
     let side =
         |i: usize, j: usize| (b[i].base[0] - b[j].base[0]).hypot(b[i].base[1] - b[j].base[1]);
     assert!(
@@ -433,37 +438,35 @@ fn each_parameter_changes_what_it_names() {
             .all(|s| (s - 0.27).abs() < 1e-12)
     );
     // The estimate follows the true geometry (exact kinematics in the base scene).
-    assert_eq!(d.scenes[0].estimated().branches()[2].base, b[2].base);
+    assert_eq!(point(&d).estimated().branches()[2].base, b[2].base);
     let d = one_draw(&grid("robot.payload", 0.4, "common"));
     assert_eq!(
-        d.scenes[0].robot().payload().as_ref().map(|p| p.mass),
+        point(&d).robot().payload().as_ref().map(|p| p.mass),
         Some(0.4)
     );
     assert!(
-        d.scenes[0].estimated().payload().is_none(),
+        point(&d).estimated().payload().is_none(),
         "the estimate is not told"
     );
     let d = one_draw(&grid("robot.masses", 1.5, "common"));
     assert!(
-        d.scenes[0]
-            .robot()
+        point(&d).robot()
             .branches()
             .iter()
             .all(|b| (b.m1 - 0.75).abs() < 1e-12)
     );
     assert!(
-        d.scenes[0]
-            .estimated()
+        point(&d).estimated()
             .branches()
             .iter()
             .all(|b| b.m1 == 0.5)
     );
     let d = one_draw(&grid("simulation.control_period", 0.0023, "common"));
-    assert_eq!(d.scenes[0].substeps(), 2);
+    assert_eq!(point(&d).substeps(), 2);
     let d = one_draw(&grid("controller.mu", 3.5, "common"));
-    assert_eq!(d.scenes[0].scene().controller.mu, Some(3.5));
+    assert_eq!(point(&d).scene().controller.mu, Some(3.5));
     let d = one_draw(&grid("target.x1", 0.25, "common"));
-    assert_eq!(d.scenes[0].target().points()[0].1.y, 0.25);
+    assert_eq!(point(&d).target().points()[0].1.y, 0.25);
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! A sweep killed (SIGKILL) at many moments and resumed each time, once by two resumes at
 //! once, ends with exactly the samples of one uninterrupted run, and no temporary file.
 
-mod common;
+use crate::common;
 
 use common::{command_in, samples_without_wall_time, scratch, temporaries};
 use std::path::Path;
