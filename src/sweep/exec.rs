@@ -160,7 +160,7 @@ pub struct DirLock {
 impl DirLock {
     /// Takes `dir` (created if it does not exist), or names the process that holds it.
     pub fn acquire(dir: &Path) -> Result<Self, SweepError> {
-        use std::io::{Read as _, Seek as _, Write as _};
+        use std::io::{Seek as _, Write as _};
         std::fs::create_dir_all(dir).map_err(SweepError::output(dir.display()))?;
         let path = dir.join(LOCK);
         let mut file = std::fs::OpenOptions::new()
@@ -170,24 +170,16 @@ impl DirLock {
             .truncate(false)
             .open(&path)
             .map_err(SweepError::output(path.display()))?;
-        match file.try_lock() {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                let mut holder = String::new();
-                let _ = file.read_to_string(&mut holder);
-                let holder = holder.trim();
-                let holder = if holder.is_empty() { "unknown" } else { holder };
-                return Err(SweepError::field(
-                    "--out",
-                    format!(
-                        "{} is in use by another sweep, resume or merge (process {holder}):                          wait for it to end, or choose another directory",
-                        dir.display()
-                    ),
-                ));
-            }
-            Err(std::fs::TryLockError::Error(e)) => {
-                return Err(SweepError::output(path.display())(e));
-            }
+        let holder = lock_or_holder(&mut file).map_err(SweepError::output(path.display()))?;
+        if let Some(holder) = holder {
+            return Err(SweepError::field(
+                "--out",
+                format!(
+                    "{} is in use by another sweep, resume or merge (process {holder}): wait for \
+                     it to end, or choose another directory",
+                    dir.display()
+                ),
+            ));
         }
         let pid = std::process::id().to_string();
         let written = file
@@ -197,6 +189,30 @@ impl DirLock {
         written.map_err(SweepError::output(path.display()))?;
         Ok(Self { _file: file })
     }
+}
+
+/// Takes the lock on `file`, or says who holds it (`None`: taken). A child process forked by
+/// another thread of this process holds a copy of the descriptor until it executes its
+/// program: when the holder named is this process, the lock is tried again for a moment.
+fn lock_or_holder(file: &mut std::fs::File) -> std::io::Result<Option<String>> {
+    use std::io::{Read as _, Seek as _};
+    let ours = std::process::id().to_string();
+    for attempt in 0..100 {
+        match file.try_lock() {
+            Ok(()) => return Ok(None),
+            Err(std::fs::TryLockError::WouldBlock) => {}
+            Err(std::fs::TryLockError::Error(e)) => return Err(e),
+        }
+        let mut holder = String::new();
+        file.rewind()?;
+        let _ = file.read_to_string(&mut holder);
+        let holder = holder.trim();
+        if holder != ours || attempt == 99 {
+            return Ok(Some(if holder.is_empty() { "unknown".into() } else { holder.into() }));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    Ok(Some(ours))
 }
 
 fn prepare_dir(plan: &SweepPlan, opts: &RunOptions) -> Result<(), SweepError> {

@@ -21,6 +21,8 @@ pub(super) struct RowIndex {
     offsets: Vec<u64>,
     /// The sweep's fingerprint: every row must carry it.
     sweep: String,
+    /// The number of columns every row has.
+    width: usize,
 }
 
 impl RowIndex {
@@ -37,6 +39,7 @@ impl RowIndex {
             laws,
             offsets: vec![MISSING; cells],
             sweep: fingerprint_text(plan),
+            width: columns(plan).len(),
         };
         let file = std::fs::File::open(path).map_err(SweepError::output(path.display()))?;
         let whole = complete_length(&file).map_err(SweepError::output(path.display()))?;
@@ -53,7 +56,11 @@ impl RowIndex {
             match read {
                 Ok(true) => index.add(&record, plan, line)?,
                 Ok(false) => break,
-                Err(e) => return Err(index.bad(format!("line {line}: {e}"))),
+                Err(e) if e.is_io_error() => return Err(index.bad(format!("line {line}: {e}"))),
+                Err(e) => {
+                    let at = path.display().to_string();
+                    return Err(SweepError::field(at, format!("line {line}: {e}")));
+                }
             }
         }
         Ok(index)
@@ -90,14 +97,26 @@ impl RowIndex {
         plan: &SweepPlan,
         line: u64,
     ) -> Result<(), SweepError> {
-        let o = parse_row(record, plan.vary.len(), plan.base.kind().task_dim())
-            .ok_or_else(|| self.bad(format!("line {line} cannot be read")))?;
         let why = |reason: String| {
             SweepError::field(
                 self.path.display().to_string(),
                 format!("line {line}: {reason}"),
             )
         };
+        // A row no run of a sweep writes (a field too many or too few, a word for a number, a
+        // negative id): input this sweep cannot trust, not a failed read.
+        if record.len() != self.width {
+            return Err(why(format!(
+                "{} fields, a row of this sweep has {}",
+                record.len(),
+                self.width
+            )));
+        }
+        let o = parse_row(record, plan.vary.len(), plan.base.kind().task_dim()).ok_or_else(|| {
+            why(format!(
+                "not a row this sweep writes (a number or a flag out of place)"
+            ))
+        })?;
         let sweep = record.get(2).unwrap_or("");
         if sweep != self.sweep {
             return Err(why(format!(

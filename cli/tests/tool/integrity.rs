@@ -1,5 +1,7 @@
 //! Killed at any moment, a run's CSV holds only complete rows; two runs writing one CSV: the
-//! second is refused.
+//! second is refused; a sweep's directory is locked, its rows checked against its fingerprint
+//! and its plan, a resume of another sweep's directory refused; numbers are finite and outputs
+//! bounded and kept inside. Every check on a point and a platform scene or sweep alike.
 
 use crate::common;
 
@@ -7,17 +9,28 @@ use common::{command_in, scratch};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
+/// A shipped scene of each kind.
+const SCENES: [&str; 2] = ["tuned", "four_rrr"];
+/// A shipped sweep of each kind, with a law of its own.
+const SWEEPS: [(&str, &str); 2] = [("payload", "pd_exact_gravity"), ("platform_four_rrr", "neural_pd")];
+
 #[test]
 fn sigkill_at_any_moment_leaves_only_complete_rows() {
-    let dir = scratch("integrity", "kill");
+    for scene in SCENES {
+        sigkill_leaves_complete_rows(scene);
+    }
+}
+
+fn sigkill_leaves_complete_rows(scene: &str) {
+    let dir = scratch("integrity", &format!("kill_{scene}"));
     let mut rows_seen = 0;
     // Kill after different times: before the first write, during, and late.
-    for (k, wait_ms) in [150u64, 400, 700, 1100, 1600].iter().enumerate() {
+    for (k, wait_ms) in [150u64, 500, 900, 1600].iter().enumerate() {
         let csv = dir.join(format!("run{k}.csv"));
         let mut child = command_in(None)
             .args([
                 "run",
-                "tuned",
+                scene,
                 "--model",
                 "engine",
                 "--duration",
@@ -43,18 +56,24 @@ fn sigkill_at_any_moment_leaves_only_complete_rows() {
     }
     assert!(
         rows_seen > 100,
-        "the runs wrote {rows_seen} rows before they were killed"
+        "{scene}: the runs wrote {rows_seen} rows before they were killed"
     );
 }
 
 #[test]
 fn a_second_run_writing_the_same_csv_is_refused() {
-    let dir = scratch("integrity", "two_writers");
+    for scene in SCENES {
+        a_second_writer_is_refused(scene);
+    }
+}
+
+fn a_second_writer_is_refused(scene: &str) {
+    let dir = scratch("integrity", &format!("two_writers_{scene}"));
     let csv = dir.join("shared.csv");
     let mut first = command_in(None)
         .args([
             "run",
-            "tuned",
+            scene,
             "--model",
             "engine",
             "--duration",
@@ -76,7 +95,7 @@ fn a_second_run_writing_the_same_csv_is_refused() {
     let second = command_in(None)
         .args([
             "run",
-            "tuned",
+            scene,
             "--model",
             "analytic",
             "--duration",
@@ -146,12 +165,18 @@ fn a_device_or_a_huge_file_is_refused_at_once() {
 
 #[test]
 fn a_second_sweep_on_a_directory_in_use_is_refused_with_the_holder_named() {
-    let dir = scratch("integrity", "locked");
+    for (name, _) in SWEEPS {
+        a_locked_directory_is_refused(name);
+    }
+}
+
+fn a_locked_directory_is_refused(name: &str) {
+    let dir = scratch("integrity", &format!("locked_{name}"));
     let out = dir.join("out");
     let mut first = command_in(None)
         .args([
             "sweep",
-            "payload",
+            name,
             "--samples",
             "5000",
             "--threads",
@@ -165,7 +190,7 @@ fn a_second_sweep_on_a_directory_in_use_is_refused_with_the_holder_named() {
         .unwrap();
     common::wait_for(&out.join("sweep.json"));
     let second = command_in(None)
-        .args(["sweep", "payload", "--samples", "5000", "--resume", "--out"])
+        .args(["sweep", name, "--samples", "5000", "--resume", "--out"])
         .arg(&out)
         .output()
         .unwrap();
@@ -178,18 +203,18 @@ fn a_second_sweep_on_a_directory_in_use_is_refused_with_the_holder_named() {
     common::send_signal(&first, "TERM");
     let _ = first.wait();
     let err = String::from_utf8_lossy(&second.stderr);
-    assert_eq!(second.status.code(), Some(2), "{err}");
+    assert_eq!(second.status.code(), Some(2), "{name}: {err}");
     let holder = format!("(process {})", first.id());
     assert!(
         err.contains("is in use by another sweep") && err.contains(&holder),
-        "{err}"
+        "{name}: {err}"
     );
     assert_ne!(merge.status.code(), Some(0));
     // Once the first has ended, the directory is free: the resume runs (briefly: a signal).
     let resumed = command_in(None)
         .args([
             "sweep",
-            "payload",
+            name,
             "--samples",
             "5000",
             "--resume",
@@ -204,11 +229,11 @@ fn a_second_sweep_on_a_directory_in_use_is_refused_with_the_holder_named() {
     assert!(!err.contains("is in use"), "{err}");
 }
 
-fn sweep(out: &std::path::Path, extra: &[&str]) -> std::process::Output {
+fn sweep(name: &str, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
     command_in(None)
         .args([
             "sweep",
-            "payload",
+            name,
             "--samples",
             "6",
             "--duration",
@@ -225,16 +250,22 @@ fn sweep(out: &std::path::Path, extra: &[&str]) -> std::process::Output {
 
 #[test]
 fn a_resume_that_finds_a_sample_missing_keeps_every_other_one() {
-    let dir = scratch("integrity", "resume_missing");
+    for (name, _) in SWEEPS {
+        a_missing_sample_is_run_again(name);
+    }
+}
+
+fn a_missing_sample_is_run_again(name: &str) {
+    let dir = scratch("integrity", &format!("resume_missing_{name}"));
     let clean = dir.join("clean");
-    assert!(sweep(&clean, &[]).status.success());
+    assert!(sweep(name, &clean, &[]).status.success());
     let damaged = dir.join("damaged");
-    assert!(sweep(&damaged, &[]).status.success());
+    assert!(sweep(name, &damaged, &[]).status.success());
     // Cut sample 3's rows out of the finished file.
     let text = std::fs::read_to_string(damaged.join("samples.csv")).unwrap();
     let kept: Vec<&str> = text.lines().filter(|l| !l.starts_with("3,")).collect();
     std::fs::write(damaged.join("samples.csv"), kept.join("\n") + "\n").unwrap();
-    let out = sweep(&damaged, &["--resume"]);
+    let out = sweep(name, &damaged, &["--resume"]);
     assert!(
         out.status.success(),
         "{}",
@@ -248,11 +279,17 @@ fn a_resume_that_finds_a_sample_missing_keeps_every_other_one() {
 
 #[test]
 fn a_damaged_or_foreign_shard_is_refused_naming_what_is_wrong() {
-    let dir = scratch("integrity", "merge_damaged");
+    for (name, law) in SWEEPS {
+        a_damaged_shard_is_refused(name, law);
+    }
+}
+
+fn a_damaged_shard_is_refused(name: &str, law: &str) {
+    let dir = scratch("integrity", &format!("merge_damaged_{name}"));
     let shards: Vec<_> = (1..=2).map(|k| dir.join(format!("s{k}"))).collect();
     for (k, s) in shards.iter().enumerate() {
         assert!(
-            sweep(s, &["--shard", &format!("{}/2", k + 1)])
+            sweep(name, s, &["--shard", &format!("{}/2", k + 1)])
                 .status
                 .success()
         );
@@ -279,7 +316,7 @@ fn a_damaged_or_foreign_shard_is_refused_naming_what_is_wrong() {
         ),
         (
             "law",
-            good.replacen(",pd_exact_gravity,", ",pd_renamed,", 1),
+            good.replacen(&format!(",{law},"), ",renamed,", 1),
             "is not one of this sweep's",
         ),
         ("values", edit_first_value(&good), "are not this sweep's"),
@@ -289,14 +326,14 @@ fn a_damaged_or_foreign_shard_is_refused_naming_what_is_wrong() {
             "written by another sweep",
         ),
     ];
-    for (name, text, expected) in cases {
+    for (case, text, expected) in cases {
         std::fs::write(&csv, &text).unwrap();
-        let out = merge(name);
+        let out = merge(case);
         let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert_eq!(out.status.code(), Some(2), "{name}: {case}: {err}");
         assert!(
             err.contains(expected) && err.contains("s2"),
-            "{name}: {err}"
+            "{name}: {case}: {err}"
         );
     }
     std::fs::write(&csv, good).unwrap();
@@ -327,9 +364,13 @@ fn edit_first_value(text: &str) -> String {
 fn numbers_must_be_finite_and_a_sweep_past_max_output_does_not_start() {
     for args in [
         vec!["run", "tuned", "--max-output", "nan"],
+        vec!["run", "four_rrr", "--max-output", "nan"],
         vec!["compare", "tuned", "--duration", "inf"],
+        vec!["compare", "four_rrr", "--duration", "inf"],
         vec!["check", "tuned", "--duration", "NaN"],
+        vec!["check", "three_rrr", "--duration", "NaN"],
         vec!["sweep", "payload", "--duration=-inf"],
+        vec!["sweep", "platform_four_rrr", "--duration=-inf"],
     ] {
         let out = command_in(None).args(&args).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
@@ -358,27 +399,121 @@ fn numbers_must_be_finite_and_a_sweep_past_max_output_does_not_start() {
         "{err}"
     );
     assert!(!dir.join("never").exists() && start.elapsed() < Duration::from_secs(5));
+    let out = command_in(None)
+        .args(["sweep", "platform_four_rrr", "--samples", "10000000", "--max-output", "1e8", "--out"])
+        .arg(dir.join("never_platform"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("bytes (10000000 samples x 1 laws)"), "{err}");
+    assert!(!dir.join("never_platform").exists());
 }
 
 #[test]
 fn a_scene_output_that_leaves_through_a_link_is_refused() {
-    let dir = scratch("integrity", "link");
-    let elsewhere = scratch("integrity", "elsewhere");
+    for file in ["scenes/tuned.toml", "scenes/platform/four_rrr.toml"] {
+        an_output_through_a_link_is_refused(file);
+    }
+}
+
+fn an_output_through_a_link_is_refused(file: &str) {
+    let name = file.replace('/', "_");
+    let dir = scratch("integrity", &format!("link_{name}"));
+    let elsewhere = scratch("integrity", &format!("elsewhere_{name}"));
     std::os::unix::fs::symlink(&elsewhere, dir.join("out")).unwrap();
-    let text = std::fs::read_to_string(common::repo().join("scenes/tuned.toml"))
-        .unwrap()
-        .replace("rrd = \"out/{scene}.rrd\"", "csv = \"out/run.csv\"");
-    assert!(text.contains("csv = \"out/run.csv\""));
+    let text = common::with_outputs(file, "csv = \"out/run.csv\"");
     std::fs::write(dir.join("scene.toml"), text).unwrap();
     let out = command_in(Some(&dir))
         .args(["run", "scene.toml", "--duration", "0.05"])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(out.status.code(), Some(2), "{file}: {err}");
     assert!(
         err.contains("`outputs.csv`") && err.contains("through a symbolic link"),
-        "{err}"
+        "{file}: {err}"
     );
     assert!(!elsewhere.join("run.csv").exists());
+}
+
+/// The platform sweep resumed in the point sweep's finished directory, and the reverse: refused
+/// (exit 2), the directory as it was.
+#[test]
+fn a_resume_of_another_kinds_sweep_directory_is_refused() {
+    let dir = scratch("integrity", "foreign_resume");
+    let [(point, _), (platform, _)] = SWEEPS;
+    for (first, second) in [(point, platform), (platform, point)] {
+        let out = dir.join(format!("{first}_dir"));
+        assert!(sweep(first, &out, &[]).status.success(), "{first}");
+        let before = std::fs::read_to_string(out.join("summary.json")).unwrap();
+        let rows = common::samples_without_wall_time(&out);
+        let o = sweep(second, &out, &["--resume"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{second} in {first}'s: {err}");
+        assert!(err.contains("holds another sweep"), "{err}");
+        assert_eq!(std::fs::read_to_string(out.join("summary.json")).unwrap(), before);
+        assert_eq!(common::samples_without_wall_time(&out), rows);
+    }
+}
+
+/// A resume after the base scene changed: the sweep's fingerprint is another, refused.
+#[test]
+fn a_resume_after_the_scene_changed_is_refused() {
+    for (file, from, to) in [
+        ("tuned.toml", "kv = 20.0", "kv = 21.0"),
+        ("platform/four_rrr.toml", "kv = 200.0", "kv = 201.0"),
+    ] {
+        let dir = scratch("integrity", &format!("changed_{}", file.replace('/', "_")));
+        let scene = dir.join("scene.toml");
+        let text = std::fs::read_to_string(common::repo().join("scenes").join(file)).unwrap();
+        std::fs::write(&scene, &text).unwrap();
+        let plan = dir.join("sweep.toml");
+        std::fs::write(
+            &plan,
+            "description = \"x\"\nscene = \"scene.toml\"\nsamples = 4\nduration = 0.2\n\
+             [[vary]]\nparam = \"controller.mu\"\ndist = \"uniform\"\nlo = 1.0\nhi = 3.0\n",
+        )
+        .unwrap();
+        let out = dir.join("out");
+        let run = |extra: &[&str]| {
+            command_in(None).arg("sweep").arg(&plan).args(extra).arg("--out").arg(&out).output().unwrap()
+        };
+        assert!(run(&[]).status.success(), "{file}");
+        assert!(text.contains(from), "{file} has {from}");
+        std::fs::write(&scene, text.replacen(from, to, 1)).unwrap();
+        let o = run(&["--resume"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{file}: {err}");
+        assert!(err.contains("holds another sweep"), "{file}: {err}");
+    }
+}
+
+/// Rows a resume finds that no run of this sweep wrote (an id out of range, a negative or
+/// repeated id, a word for a number, an extra field) are refused naming the row.
+#[test]
+fn a_resume_refuses_rows_this_sweep_did_not_write() {
+    for (name, _) in SWEEPS {
+        let dir = scratch("integrity", &format!("rows_{name}"));
+        let out = dir.join("out");
+        assert!(sweep(name, &out, &[]).status.success(), "{name}");
+        let csv = out.join("samples.csv");
+        let good = std::fs::read_to_string(&csv).unwrap();
+        let first = good.lines().nth(1).unwrap().to_string();
+        let with_id = |id: &str| first.replacen(first.split(',').next().unwrap(), id, 1);
+        for (case, row) in [
+            ("id 999999", with_id("999999")),
+            ("id -3", with_id("-3")),
+            ("the same row twice", first.clone()),
+            ("a word", with_id("abc")),
+            ("an extra field", format!("{first},1")),
+        ] {
+            std::fs::write(&csv, format!("{good}{row}\n")).unwrap();
+            let o = sweep(name, &out, &["--resume"]);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{name}: {case}: {err}");
+            assert!(err.contains("samples.csv"), "{name}: {case}: {err}");
+        }
+        std::fs::write(&csv, good).unwrap();
+    }
 }

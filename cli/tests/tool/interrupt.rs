@@ -1,7 +1,7 @@
-//! Nothing lost: a run stopped by SIGTERM or SIGINT ends at the next step with every output
-//! complete up to there, the summary saying so, and exit code 143 or 130; scene outputs are
-//! written where the scene says and may not escape the working directory; a run whose
-//! outputs would be too large does not start.
+//! Nothing lost, on a point and a platform scene alike: a run stopped by SIGTERM or SIGINT
+//! ends at the next step with every output complete up to there, the summary saying so, and
+//! exit code 143 or 130; scene outputs are written where the scene says and may not escape the
+//! working directory; a run whose outputs would be too large does not start.
 
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
@@ -35,13 +35,16 @@ fn last_time_in_rrd(path: &Path) -> f64 {
     last as f64 * 1e-9
 }
 
-fn interrupted_run(signal: &str, expected_code: i32) {
-    let dir = tmp(signal);
+/// A scene of each kind.
+const SCENES: [&str; 2] = ["scenes/paper.toml", "scenes/platform/four_rrr.toml"];
+
+fn interrupted_run(scene: &str, signal: &str, expected_code: i32) {
+    let dir = tmp(&format!("{signal}_{}", scene.replace('/', "_")));
     let (csv, rrd) = (dir.join("r.csv"), dir.join("r.rrd"));
     let child = bin()
         .args([
             "run",
-            "scenes/paper.toml",
+            scene,
             "--model",
             "engine",
             "--duration",
@@ -97,19 +100,29 @@ fn interrupted_run(signal: &str, expected_code: i32) {
 
 #[test]
 fn sigterm_stops_the_run_with_every_output_complete() {
-    interrupted_run("TERM", 143);
+    for scene in SCENES {
+        interrupted_run(scene, "TERM", 143);
+    }
 }
 
 #[test]
 fn sigint_stops_the_run_with_every_output_complete() {
-    interrupted_run("INT", 130);
+    for scene in SCENES {
+        interrupted_run(scene, "INT", 130);
+    }
 }
 
 #[test]
 fn a_run_whose_outputs_would_be_too_large_does_not_start() {
-    let dir = tmp("size");
+    for scene in SCENES {
+        too_large_does_not_start(scene);
+    }
+}
+
+fn too_large_does_not_start(scene: &str) {
+    let dir = tmp(&format!("size_{}", scene.replace('/', "_")));
     let o = bin()
-        .args(["run", "scenes/paper.toml", "--duration", "100000", "--rrd"])
+        .args(["run", scene, "--duration", "100000", "--rrd"])
         .arg(dir.join("big.rrd"))
         .output()
         .unwrap();
@@ -124,7 +137,7 @@ fn a_run_whose_outputs_would_be_too_large_does_not_start() {
     let o = bin()
         .args([
             "run",
-            "scenes/paper.toml",
+            scene,
             "--duration",
             "0.1",
             "--max-output",
@@ -145,13 +158,14 @@ fn a_run_whose_outputs_would_be_too_large_does_not_start() {
 
 #[test]
 fn a_scenes_outputs_are_written_where_it_says_and_may_not_escape() {
-    let dir = tmp("scene_out");
-    let text = std::fs::read_to_string(cli::repo().join("scenes/tuned.toml")).unwrap();
-    let start = text.find("[outputs]").unwrap();
-    let mine = format!(
-        "{}[outputs]\nrrd = \"res/t.rrd\"\ncsv = \"res/t.csv\"\nplots = \"res\"\n",
-        &text[..start]
-    );
+    for scene in ["scenes/tuned.toml", "scenes/platform/four_rrr.toml"] {
+        outputs_stay_where_they_are_told(scene);
+    }
+}
+
+fn outputs_stay_where_they_are_told(scene: &str) {
+    let dir = tmp(&format!("scene_out_{}", scene.replace('/', "_")));
+    let mine = cli::with_outputs(scene, "rrd = \"res/t.rrd\"\ncsv = \"res/t.csv\"\nplots = \"res\"");
     std::fs::write(dir.join("scene.toml"), &mine).unwrap();
     let o = cli::command_in(Some(&dir))
         .args(["run", "scene.toml", "--duration", "0.2"])
@@ -173,17 +187,17 @@ fn a_scenes_outputs_are_written_where_it_says_and_may_not_escape() {
     }
     assert!(!dir.join("res/scene_fig3_error.partial.png").exists());
     for bad in ["../escape.rrd", "/tmp/abs.rrd", "a/../../b.rrd"] {
-        let escaping = format!("{}[outputs]\nrrd = \"{bad}\"\n", &text[..start]);
+        let escaping = cli::with_outputs(scene, &format!("rrd = \"{bad}\""));
         std::fs::write(dir.join("bad.toml"), escaping).unwrap();
         let o = cli::command_in(Some(&dir))
             .args(["run", "bad.toml", "--duration", "0.1"])
             .output()
             .unwrap();
-        assert_eq!(o.status.code(), Some(2));
         let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{scene}: {bad}: {err}");
         assert!(
             err.contains("outputs.rrd") && err.contains("working directory"),
-            "{err}"
+            "{scene}: {err}"
         );
     }
     // A path on the command line is the user's own choice.

@@ -1,7 +1,7 @@
 //! I/O faults end a command when they happen, with the path and the operating system's error:
 //! a full disk (a small tmpfs, where the machine lets the tests mount one) under a CSV, a
-//! recording and a sweep; a sweep's directory removed while it runs. What was written stays
-//! whole, and no temporary file is left.
+//! recording and a sweep; a sweep's directory removed while it runs, each on a point and a
+//! platform scene or sweep. What was written stays whole, and no temporary file is left.
 
 use crate::common;
 
@@ -60,17 +60,26 @@ fn a_full_disk_stops_a_run_when_it_happens_with_the_path_and_the_reason() {
         return;
     };
     // 600 s of simulation: about 20 s of work; the disk fills in well under a second.
-    let run = ["run", "tuned", "--no-outputs", "--duration", "600"];
+    for scene in ["tuned", "four_rrr"] {
+        fill_the_disk_with_a_run(&disk, scene);
+    }
+    for sweep in ["payload", "platform_four_rrr"] {
+        fill_the_disk_with_a_sweep(&disk, sweep);
+    }
+}
+
+fn fill_the_disk_with_a_run(disk: &SmallDisk, scene: &str) {
+    let run = ["run", scene, "--no-outputs", "--duration", "600"];
     for (flag, file) in [("--csv", "run.csv"), ("--rrd", "run.rrd")] {
         let path = disk.0.join(file);
         let mut args = run.to_vec();
         args.push(flag);
         let (out, took) = timed(&args, &path);
         let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(1), "{flag}: {err}");
+        assert_eq!(out.status.code(), Some(1), "{scene} {flag}: {err}");
         assert!(
             err.contains(&disk.0.display().to_string()) && err.contains("No space left"),
-            "{flag}: {err}"
+            "{scene} {flag}: {err}"
         );
         assert_eq!(err.matches("No space left").count(), 1, "said twice: {err}");
         assert!(
@@ -84,10 +93,13 @@ fn a_full_disk_stops_a_run_when_it_happens_with_the_path_and_the_reason() {
         no_temporaries(&disk.0);
         std::fs::remove_file(&path).unwrap();
     }
-    let out_dir = disk.0.join("sweep");
+}
+
+fn fill_the_disk_with_a_sweep(disk: &SmallDisk, name: &str) {
+    let out_dir = disk.0.join(format!("sweep_{name}"));
     let sweep = [
         "sweep",
-        "payload",
+        name,
         "--samples",
         "3000",
         "--duration",
@@ -107,16 +119,23 @@ fn a_full_disk_stops_a_run_when_it_happens_with_the_path_and_the_reason() {
         "the partial file ends inside a row"
     );
     no_temporaries(&out_dir);
+    let _ = std::fs::remove_dir_all(&out_dir);
 }
 
 #[test]
 fn a_sweep_whose_directory_is_removed_stops_at_once_naming_it() {
-    let dir = scratch("io_faults", "vanish");
+    for name in ["payload", "platform_four_rrr"] {
+        a_vanished_directory_stops_the_sweep(name);
+    }
+}
+
+fn a_vanished_directory_stops_the_sweep(name: &str) {
+    let dir = scratch("io_faults", &format!("vanish_{name}"));
     let out = dir.join("out");
     let mut child = command_in(None)
         .args([
             "sweep",
-            "payload",
+            name,
             "--samples",
             "60000",
             "--duration",

@@ -100,3 +100,11 @@ pub fn wait_for(path: &std::path::Path) {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
 }
+
+/// The scene file at `file` (relative to the repository) with its `[outputs]` (its last
+/// section, or none) set to `outputs`.
+pub fn with_outputs(file: &str, outputs: &str) -> String {
+    let text = std::fs::read_to_string(repo().join(file)).unwrap();
+    let start = text.find("[outputs]").unwrap_or(text.len());
+    format!("{}[outputs]\n{outputs}\n", &text[..start])
+}
