@@ -7,16 +7,20 @@ suite, a stepping simulation, a batched rollout and a Gymnasium environment
 (``parallel_npd.gym``). Every array is a numpy array; units are SI (m, kg, s, N m) and angles
 are in radians.
 
+One ``Scene`` for every kind of robot: a point robot's task vectors are ``(x, y)``, a platform
+robot's ``(x, y, psi)``, and every array follows the scene's dimension.
+
 >>> import parallel_npd as npd
 >>> scene = npd.Scene.open("tuned")
 >>> result = scene.run(model="analytic", duration=1.0)
 >>> result["traces"]["analytic"]["x"].shape[1]
 2
+>>> npd.Scene.open("four_rrr").kind
+'platform'
 """
 
 from ._native import (
     OutputError,
-    PlatformScene,
     Robot,
     Scene,
     SceneError,
@@ -36,7 +40,6 @@ from ._native import (
 
 __all__ = [
     "OutputError",
-    "PlatformScene",
     "Robot",
     "Scene",
     "SceneError",

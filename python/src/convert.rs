@@ -36,24 +36,53 @@ pub(crate) fn matrix<'py>(
         .unwrap_or_else(|_| PyArray2::zeros(py, [n, k], false))
 }
 
-/// A trace as a dict of arrays: `t` (n), `x`, `xdot`, `x_d` (n x 2), `tau` (n x m), `q`
-/// (n x 2N), `loop_gap` (n; NaN for the analytic model), `cond_s`, `internal_force` (n),
-/// `weights_norm` (n; 0 for laws without weights), `saturated` (n x m, bool as 0/1).
-pub(crate) fn trace_to_py<'py>(py: Python<'py>, trace: &Trace) -> PyResult<Bound<'py, PyDict>> {
+/// A vector as a numpy array.
+pub(crate) fn vector<'py, const D: usize>(
+    py: Python<'py>,
+    v: &nalgebra::SVector<f64, D>,
+) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, v.as_slice())
+}
+
+/// `D` finite values from a sequence or array argument named `name` (unit `unit`), checked.
+pub(crate) fn task_vector<const D: usize>(
+    v: &[f64],
+    name: &str,
+    unit: &str,
+) -> PyResult<nalgebra::SVector<f64, D>> {
+    if v.len() != D {
+        return Err(crate::errors::argument(
+            name,
+            format!("needs {D} values ({unit}), got {}", v.len()),
+        ));
+    }
+    if !v.iter().all(|x| x.is_finite()) {
+        return Err(crate::errors::argument(name, "must be finite"));
+    }
+    Ok(nalgebra::SVector::from_column_slice(v))
+}
+
+/// A trace as a dict of arrays: `t` (n), `x`, `xdot`, `x_d` (n x D: `(x, y)`, a platform's
+/// `(x, y, psi)`), `tau` (n x m), `q` (n x 2N), `loop_gap` (n; NaN for the analytic model),
+/// `cond_s`, `internal_force` (n), `weights_norm` (n; 0 for laws without weights),
+/// `saturated` (n x m, bool as 0/1).
+pub(crate) fn trace_to_py<'py, const D: usize>(
+    py: Python<'py>,
+    trace: &Trace<D>,
+) -> PyResult<Bound<'py, PyDict>> {
+    type Sample<const D: usize> = parallel_npd::runner::Sample<D>;
     let s = &trace.samples;
     let d = PyDict::new(py);
-    let col = |f: &dyn Fn(&parallel_npd::runner::Sample) -> f64| -> Vec<f64> {
-        s.iter().map(f).collect()
-    };
-    let width = |f: &dyn Fn(&parallel_npd::runner::Sample) -> usize| s.first().map_or(0, f);
+    let col = |f: &dyn Fn(&Sample<D>) -> f64| -> Vec<f64> { s.iter().map(f).collect() };
+    let width = |f: &dyn Fn(&Sample<D>) -> usize| s.first().map_or(0, f);
     d.set_item("model", trace.model.to_string())?;
     d.set_item("t", PyArray1::from_vec(py, col(&|x| x.t)))?;
-    let pairs = |f: &dyn Fn(&parallel_npd::runner::Sample) -> [f64; 2]| {
-        matrix(py, s.iter().map(|x| f(x).to_vec()).collect(), 2)
+    let rows = |f: &dyn Fn(&Sample<D>) -> nalgebra::SVector<f64, D>| {
+        matrix(py, s.iter().map(|x| f(x).as_slice().to_vec()).collect(), D)
     };
-    d.set_item("x", pairs(&|x| x.x))?;
-    d.set_item("xdot", pairs(&|x| x.xdot))?;
-    d.set_item("x_d", pairs(&|x| x.x_d))?;
+    d.set_item("x", rows(&|x| x.x))?;
+    d.set_item("xdot", rows(&|x| x.xdot))?;
+    d.set_item("x_d", rows(&|x| x.x_d))?;
     let m = width(&|x| x.tau.len());
     d.set_item(
         "tau",

@@ -6,11 +6,12 @@
 //! thread count of a sweep or rollout (they serialize on it). For parallel Python laws, run one
 //! process per shard (`sweep(..., shard=(k, n))`, the Dask example).
 
-use crate::convert::json_to_py;
+use crate::convert::{json_to_py, vector};
 use crate::errors;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use parallel_npd::control::{AdaptiveLaw, ControlError, Controller, Observation, StaticLaw};
-use parallel_npd::scene::{Law, LawContext, Registry, registered_laws};
+use parallel_npd::robot::{Mechanism, PlatformRobot, Robot};
+use parallel_npd::scene::{GenericLaw, Law, LawContext, Registry, registered_laws};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -30,18 +31,20 @@ fn law_failed(e: impl std::fmt::Display) -> ControlError {
 }
 
 /// `obs` as the dict a Python law gets: `t`, `x`, `xdot`, `q`, `qdot`, `x_d`, `xdot_d`,
-/// `xddot_d`.
-fn obs_dict<'py>(py: Python<'py>, obs: &Observation) -> PyResult<Bound<'py, PyDict>> {
+/// `xddot_d` (task vectors of the robot's dimension: 2, or a platform's 3).
+fn obs_dict<'py, const D: usize>(
+    py: Python<'py>,
+    obs: &Observation<D>,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let v = |v: &nalgebra::Vector2<f64>| PyArray1::from_vec(py, vec![v.x, v.y]);
     d.set_item("t", obs.t)?;
-    d.set_item("x", v(&obs.x))?;
-    d.set_item("xdot", v(&obs.xdot))?;
+    d.set_item("x", vector(py, &obs.x))?;
+    d.set_item("xdot", vector(py, &obs.xdot))?;
     d.set_item("q", PyArray1::from_slice(py, obs.q.as_slice()))?;
     d.set_item("qdot", PyArray1::from_slice(py, obs.qdot.as_slice()))?;
-    d.set_item("x_d", v(&obs.reference.x))?;
-    d.set_item("xdot_d", v(&obs.reference.xdot))?;
-    d.set_item("xddot_d", v(&obs.reference.xddot))?;
+    d.set_item("x_d", vector(py, &obs.reference.x))?;
+    d.set_item("xdot_d", vector(py, &obs.reference.xdot))?;
+    d.set_item("xddot_d", vector(py, &obs.reference.xddot))?;
     Ok(d)
 }
 
@@ -61,11 +64,11 @@ fn copy_out(value: &Bound<'_, PyAny>, out: &mut [f64], what: &str) -> Result<(),
     Ok(())
 }
 
-impl StaticLaw for PyLaw {
+impl<const D: usize> StaticLaw<D> for PyLaw {
     fn actuators(&self) -> usize {
         self.m
     }
-    fn torque(&self, obs: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
+    fn torque(&self, obs: &Observation<D>, tau: &mut [f64]) -> Result<(), ControlError> {
         Python::attach(|py| {
             let d = obs_dict(py, obs).map_err(law_failed)?;
             let r = self
@@ -78,7 +81,7 @@ impl StaticLaw for PyLaw {
     }
 }
 
-impl AdaptiveLaw for PyLaw {
+impl<const D: usize> AdaptiveLaw<D> for PyLaw {
     fn actuators(&self) -> usize {
         self.m
     }
@@ -90,7 +93,7 @@ impl AdaptiveLaw for PyLaw {
     }
     fn evaluate(
         &self,
-        obs: &Observation,
+        obs: &Observation<D>,
         state: &[f64],
         tau: &mut [f64],
         rate: &mut [f64],
@@ -112,24 +115,52 @@ impl AdaptiveLaw for PyLaw {
     }
 }
 
-/// The context a factory gets: `actuators`, `x_d` (m), `control_period` (s), `estimated`
-/// (the controller's `Robot`).
-fn context<'py>(py: Python<'py>, at: &LawContext<'_>) -> PyResult<Bound<'py, PyDict>> {
+/// The controller's estimated robot of any kind as a Python `Robot`.
+fn robot_of<R: Mechanism<D>, const D: usize>(r: &R) -> Option<crate::robot::Robot> {
+    let any: &dyn std::any::Any = r;
+    any.downcast_ref::<Robot>()
+        .map(|r| crate::robot::Robot::point(r.clone()))
+        .or_else(|| {
+            any.downcast_ref::<PlatformRobot>()
+                .map(|r| crate::robot::Robot::platform(r.clone()))
+        })
+}
+
+/// The context a factory gets: `kind` (`"point"` or `"platform"`), `actuators`, `x_d` (m, a
+/// platform's m, m, rad), `control_period` (s), `estimated` (the controller's `Robot`).
+fn context<'py, R: Mechanism<D>, const D: usize>(
+    py: Python<'py>,
+    at: &LawContext<'_, R, D>,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
+    d.set_item("kind", at.kind().as_str())?;
     d.set_item("actuators", at.actuators())?;
-    let x = at.x_d();
-    d.set_item("x_d", PyArray1::from_vec(py, vec![x.x, x.y]))?;
+    d.set_item("x_d", vector(py, &at.x_d()))?;
     d.set_item("control_period", at.control_period())?;
-    d.set_item("estimated", crate::robot::Robot::of(at.estimated().clone()))?;
+    d.set_item("estimated", robot_of(at.estimated()))?;
     Ok(d)
 }
 
+/// A law written in Python: its factory, for every kind of robot.
+struct PyFactory(Py<PyAny>);
+
+impl GenericLaw for PyFactory {
+    type Params = serde_json::Value;
+    fn build<R: Mechanism<D>, const D: usize>(
+        &self,
+        params: &serde_json::Value,
+        at: &LawContext<'_, R, D>,
+    ) -> Result<Controller<D>, ControlError> {
+        build(&self.0, params, at)
+    }
+}
+
 /// Calls the factory and wraps what it returns.
-fn build(
+fn build<R: Mechanism<D>, const D: usize>(
     factory: &Py<PyAny>,
     params: &serde_json::Value,
-    at: &LawContext<'_>,
-) -> Result<Controller, ControlError> {
+    at: &LawContext<'_, R, D>,
+) -> Result<Controller<D>, ControlError> {
     Python::attach(|py| {
         let p = json_to_py(py, params).map_err(law_failed)?;
         let ctx = context(py, at).map_err(law_failed)?;
@@ -164,19 +195,18 @@ fn build(
     })
 }
 
-/// Registers a law written in Python under `name`. `factory(params, context)` is called for
-/// every run with the scene's `[controller.params]` as a dict and a context dict
-/// (`actuators`, `x_d`, `control_period`, `estimated`), and returns the law: an object with
-/// `torque(obs) -> array` (a static law) or with `initial_state() -> array` and
-/// `evaluate(obs, state) -> (tau, rate)` (an adaptive law, its state integrated with the
-/// robot). `obs` is a dict of `t`, `x`, `xdot`, `q`, `qdot`, `x_d`, `xdot_d`, `xddot_d`.
-/// Python laws hold the GIL while they run: one at a time in the process.
+/// Registers a law written in Python under `name`, for every kind of robot.
+/// `factory(params, context)` is called for every run with the scene's `[controller.params]`
+/// as a dict and a context dict (`kind`, `actuators`, `x_d`, `control_period`, `estimated`),
+/// and returns the law: an object with `torque(obs) -> array` (a static law) or with
+/// `initial_state() -> array` and `evaluate(obs, state) -> (tau, rate)` (an adaptive law, its
+/// state integrated with the robot). `obs` is a dict of `t`, `x`, `xdot`, `q`, `qdot`, `x_d`,
+/// `xdot_d`, `xddot_d` (task vectors of the robot's dimension). Python laws hold the GIL while
+/// they run: one at a time in the process.
 #[pyfunction]
 pub fn register_law(name: &str, factory: Py<PyAny>) -> PyResult<()> {
     let registry = Registry::new()
-        .with_law(name, move |params: &serde_json::Value, at| {
-            build(&factory, params, at)
-        })
+        .with_generic_law(name, PyFactory(factory))
         .map_err(|e| errors::argument("name", e))?;
     registry.install().map_err(|e| errors::argument("name", e))
 }

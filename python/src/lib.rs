@@ -5,7 +5,6 @@
 mod convert;
 mod errors;
 mod laws;
-mod platform;
 mod robot;
 mod rollout;
 mod scene;
@@ -21,7 +20,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scene::Scene>()?;
     m.add_class::<robot::Robot>()?;
     m.add_class::<sim::Sim>()?;
-    m.add_class::<platform::PlatformScene>()?;
     m.add_function(wrap_pyfunction!(rollout::rollout, m)?)?;
     m.add_function(wrap_pyfunction!(sweeps::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(sweeps::merge, m)?)?;

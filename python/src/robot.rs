@@ -1,21 +1,46 @@
-//! `Robot`: a robot description with its kinematics (eqs. 3-7), its task-space dynamics
-//! (eq. 8), the inverse dynamics and redundancy resolution, every array a numpy array.
+//! `Robot`: a robot of either kind (a point robot, `X = (x, y)`; a platform robot, `X = (x, y,
+//! psi)`) with its kinematics (eqs. 3-7), its task-space dynamics (eq. 8), the inverse dynamics
+//! and redundancy resolution, every array a numpy array of the task dimension. Each method is
+//! written once, generic over the kind.
 
-use crate::convert::json_to_py;
+use crate::convert::{json_to_py, matrix, task_vector, vector};
 use crate::errors;
-use nalgebra::Vector2;
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
 use parallel_npd::model::{
     Resolution, ResolutionError, forward_dynamics, inverse_dynamics, required_force, task_space_at,
 };
-use parallel_npd::robot::{AssemblyMode, ModelError, Robot as RustRobot};
+use parallel_npd::robot::{
+    AssemblyMode, MAX_BRANCHES, Mechanism, ModelError, PlatformRobot, Robot as PointRobot,
+};
+use parallel_npd::scene::PLATFORM_PRESETS;
+use nalgebra::SVector;
 use pyo3::prelude::*;
 
-/// A robot: `N` two-link branches whose tips meet at the end effector `X` (m), `N` actuated
-/// base joints. Positions in m, angles in rad, torques in N m.
+/// A robot of either kind.
+#[derive(Debug, Clone)]
+pub(crate) enum AnyRobot {
+    /// Branches meeting at the end effector.
+    Point(PointRobot),
+    /// Branches holding a platform.
+    Platform(PlatformRobot),
+}
+
+/// Evaluates `$body` with `$r` bound to the typed robot inside an [`AnyRobot`].
+macro_rules! with_robot {
+    ($robot:expr, $r:ident => $body:expr) => {
+        match $robot {
+            AnyRobot::Point($r) => $body,
+            AnyRobot::Platform($r) => $body,
+        }
+    };
+}
+
+/// A robot: `N` two-link branches whose tips meet at the end effector (a point robot) or hold
+/// a platform at its attachment points (a platform robot), `N` actuated base joints. Positions
+/// in m, angles in rad, torques in N m; task vectors have the robot's `dim` (2 or 3) entries.
 #[pyclass(module = "parallel_npd", frozen)]
 pub struct Robot {
-    pub(crate) robot: RustRobot,
+    pub(crate) robot: AnyRobot,
 }
 
 fn model_error(e: ModelError) -> PyErr {
@@ -26,89 +51,188 @@ fn resolution_error(e: ResolutionError) -> PyErr {
     errors::argument("resolution", e)
 }
 
-/// A length-2 point from an array.
-fn point(v: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<Vector2<f64>> {
-    match v.as_slice()? {
-        [a, b] if a.is_finite() && b.is_finite() => Ok(Vector2::new(*a, *b)),
-        [_, _] => Err(errors::argument(name, "must be finite")),
-        s => Err(errors::argument(
-            name,
-            format!("needs 2 values (m), got {}", s.len()),
-        )),
+/// A task-space vector argument of the robot's dimension.
+fn arg<const D: usize>(v: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<SVector<f64, D>> {
+    let unit = if D == 2 { "m" } else { "m, m, rad" };
+    task_vector(v.as_slice()?, name, unit)
+}
+
+fn square<'py, const D: usize>(
+    py: Python<'py>,
+    m: &nalgebra::SMatrix<f64, D, D>,
+) -> Bound<'py, PyArray2<f64>> {
+    matrix(py, (0..D).map(|i| m.row(i).iter().copied().collect()).collect(), D)
+}
+
+/// The joint angles at `x`: the inverse kinematics (eq. 3).
+fn ik_at<R: Mechanism<D>, const D: usize>(
+    r: &R,
+    x: &SVector<f64, D>,
+) -> PyResult<parallel_npd::robot::Configuration> {
+    r.ik(x).map_err(model_error)
+}
+
+/// `S` (N x D) at `x`.
+fn s_of<'py, R: Mechanism<D>, const D: usize>(
+    py: Python<'py>,
+    r: &R,
+    x: &SVector<f64, D>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let s = r.s_at(&ik_at(r, x)?, x).map_err(model_error)?;
+    Ok(matrix(py, s.rows().iter().map(|row| row.iter().copied().collect()).collect(), D))
+}
+
+/// `W` (2N x D) at `x`: the actuated rows then the passive ones, as `q = [theta.., phi..]`.
+fn w_of<'py, R: Mechanism<D>, const D: usize>(
+    py: Python<'py>,
+    r: &R,
+    x: &SVector<f64, D>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (_, motions) = task_space_at(r, x, &SVector::zeros()).map_err(model_error)?;
+    let motions = &motions[..r.n()];
+    let rows = (0..2)
+        .flat_map(|k| motions.iter().map(move |m| m.w.row(k).iter().copied().collect()))
+        .collect();
+    Ok(matrix(py, rows, D))
+}
+
+/// A resolution of `r`'s drives within `limits`, with `preload` on the internal force's sides
+/// at `at`.
+fn resolution_at<R: Mechanism<D>, const D: usize>(
+    r: &R,
+    at: &SVector<f64, D>,
+    (limits, preload): (Option<Vec<f64>>, Option<f64>),
+) -> PyResult<Resolution> {
+    let mut res = Resolution::new(r.n()).map_err(resolution_error)?;
+    if let Some(l) = limits {
+        res = res.with_limits(&l).map_err(resolution_error)?;
     }
+    let Some(p) = preload else { return Ok(res) };
+    let s = r.s_at(&ik_at(r, at)?, at).map_err(model_error)?;
+    let sides = Resolution::null_space_sides(&s).map_err(resolution_error)?;
+    res.with_preload(&sides, p).map_err(resolution_error)
 }
 
-/// `M`, `C` and `G` as arrays.
-type Mcg<'py> = (
-    Bound<'py, PyArray2<f64>>,
-    Bound<'py, PyArray2<f64>>,
-    Bound<'py, PyArray1<f64>>,
-);
-
-fn vec2<'py>(py: Python<'py>, v: Vector2<f64>) -> Bound<'py, PyArray1<f64>> {
-    PyArray1::from_vec(py, vec![v.x, v.y])
-}
-
-fn mat2<'py>(py: Python<'py>, m: &nalgebra::Matrix2<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    PyArray1::from_vec(py, vec![m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]]).reshape([2, 2])
+fn check_tau<R: Mechanism<D>, const D: usize>(r: &R, tau: &[f64]) -> PyResult<()> {
+    if tau.len() != r.n() || !tau.iter().all(|t| t.is_finite()) {
+        return Err(errors::argument(
+            "tau",
+            format!("needs {} finite torques (N m), got {tau:?}", r.n()),
+        ));
+    }
+    Ok(())
 }
 
 impl Robot {
-    pub(crate) fn of(robot: RustRobot) -> Self {
-        Self { robot }
-    }
-
-    fn resolution(&self, limits: Option<Vec<f64>>, preload: Option<f64>) -> PyResult<Resolution> {
-        let mut r = Resolution::new(self.robot.n()).map_err(resolution_error)?;
-        if let Some(l) = limits {
-            r = r.with_limits(&l).map_err(resolution_error)?;
+    pub(crate) fn point(robot: PointRobot) -> Self {
+        Self {
+            robot: AnyRobot::Point(robot),
         }
-        Ok(match preload {
-            Some(p) => {
-                let sides = self.sides_at_home()?;
-                r.with_preload(&sides, p).map_err(resolution_error)?
-            }
-            None => r,
-        })
+    }
+    pub(crate) fn platform(robot: PlatformRobot) -> Self {
+        Self {
+            robot: AnyRobot::Platform(robot),
+        }
     }
 
-    /// The sides of the internal force at the preset's home (or the workspace centre).
-    fn sides_at_home(&self) -> PyResult<Vec<f64>> {
-        let c = self.centre();
-        let q = self.robot.ik(&c).map_err(model_error)?;
-        let s = self.robot.s_matrix(&q).map_err(model_error)?;
-        Resolution::null_space_sides(&s).map_err(resolution_error)
+    /// Forward kinematics of a point robot: both assemblies of branches 1 and 2, the one the
+    /// other branches close on within `tol` and nearest to `guess`.
+    fn point_fk(
+        r: &PointRobot,
+        theta: &[f64],
+        guess: SVector<f64, 2>,
+        tol: f64,
+    ) -> PyResult<SVector<f64, 2>> {
+        let mut found: Vec<SVector<f64, 2>> = [AssemblyMode::Left, AssemblyMode::Right]
+            .into_iter()
+            .filter_map(|mode| r.fk(theta, mode, tol).ok())
+            .collect();
+        found.sort_by(|a, b| (a - guess).norm().total_cmp(&(b - guess).norm()));
+        match found.first() {
+            Some(x) => Ok(*x),
+            None => Err(model_error(
+                r.fk_near_within(theta, &guess, tol).err().unwrap_or(
+                    ModelError::BadRobotParameter {
+                        field: "theta",
+                        reason: "no assembly closes every branch".into(),
+                    },
+                ),
+            )),
+        }
     }
 
-    /// The mean of the base points: inside the workspace of the shipped robots.
-    fn centre(&self) -> Vector2<f64> {
-        let b = self.robot.branches();
-        b.iter().map(|br| br.base_point()).sum::<Vector2<f64>>() / b.len() as f64
+    /// The mean of the base points (a point robot's default guess) or the platform's home.
+    fn centre<R: Mechanism<D>, const D: usize>(r: &R) -> SVector<f64, D> {
+        let b = r.branches();
+        let c = b.iter().map(|br| br.base_point()).sum::<nalgebra::Vector2<f64>>() / b.len() as f64;
+        if D == 2 {
+            SVector::from_fn(|i, _| c[i])
+        } else {
+            SVector::zeros()
+        }
     }
 }
 
 #[pymethods]
 impl Robot {
-    /// A preset: `"paper"` (Table I), `"five_bar"`, `"four_branch"`.
+    /// A preset: point robots `"paper"` (Table I), `"five_bar"`, `"four_branch"`; platform
+    /// robots `"three_rrr"`, `"four_rrr"`.
     #[staticmethod]
     fn preset(name: &str) -> PyResult<Self> {
-        RustRobot::preset(name).map(Self::of).ok_or_else(|| {
+        match name {
+            "three_rrr" => return Ok(Self::platform(PlatformRobot::three_rrr())),
+            "four_rrr" => return Ok(Self::platform(PlatformRobot::four_rrr())),
+            _ => {}
+        }
+        PointRobot::preset(name).map(Self::point).ok_or_else(|| {
             errors::argument(
                 "preset",
-                format!("`{name}`: expected \"paper\", \"five_bar\" or \"four_branch\""),
+                format!(
+                    "`{name}`: expected one of {}, {}",
+                    parallel_npd::robot::PRESET_NAMES.join(", "),
+                    PLATFORM_PRESETS.join(", ")
+                ),
             )
         })
+    }
+
+    /// `"point"` or `"platform"`.
+    #[getter]
+    fn kind(&self) -> &'static str {
+        match &self.robot {
+            AnyRobot::Point(_) => "point",
+            AnyRobot::Platform(_) => "platform",
+        }
+    }
+
+    /// The task dimension: 2 (`(x, y)`) or 3 (`(x, y, psi)`).
+    #[getter]
+    fn dim(&self) -> usize {
+        match &self.robot {
+            AnyRobot::Point(_) => 2,
+            AnyRobot::Platform(_) => 3,
+        }
     }
 
     /// Number of branches `N` (= actuators `m`).
     #[getter]
     fn n(&self) -> usize {
-        self.robot.n()
+        with_robot!(&self.robot, r => r.n())
     }
 
-    /// The description (branches, gravity, payload, damping) as a dict.
+    /// The length of each task coordinate's unit, m: `[1, 1]`, or a platform's `[1, 1, L]`
+    /// (sizes of task vectors are taken as `|(x, y, L psi)|`).
+    fn task_scale<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        with_robot!(&self.robot, r => vector(py, &r.task_scale()))
+    }
+
+    /// The description (branches, gravity, payload or platform, damping) as a dict.
     fn description(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        let v = serde_json::to_value(self.robot.description()).map_err(errors::internal)?;
+        let v = match &self.robot {
+            AnyRobot::Point(r) => serde_json::to_value(r.description()),
+            AnyRobot::Platform(r) => serde_json::to_value(r.description()),
+        }
+        .map_err(errors::internal)?;
         json_to_py(py, &v)
     }
 
@@ -119,13 +243,15 @@ impl Robot {
         py: Python<'py>,
         x: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = self.robot.ik(&point(&x, "x")?).map_err(model_error)?;
-        Ok(PyArray1::from_slice(py, q.as_slice()))
+        with_robot!(&self.robot, r => {
+            let q = ik_at(r, &arg(&x, "x")?)?;
+            Ok(PyArray1::from_slice(py, q.as_slice()))
+        })
     }
 
-    /// Forward kinematics from the active angles `theta` (N, rad): the assembly nearest to
-    /// `guess` (m; default the base points' centre); the other branches must close within
-    /// `tol` m.
+    /// Forward kinematics from the active angles `theta` (N, rad): the pose nearest to `guess`
+    /// (default the base points' centre, a platform's home); a point robot's other branches
+    /// must close within `tol` m.
     #[pyo3(signature = (theta, guess = None, tol = 1e-9))]
     fn fk<'py>(
         &self,
@@ -134,67 +260,53 @@ impl Robot {
         guess: Option<PyReadonlyArray1<'_, f64>>,
         tol: f64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        if theta.len() != self.robot.n() {
+        let n = self.n();
+        if theta.len() != n {
             return Err(errors::argument(
                 "theta",
-                format!("needs {} angles (rad), got {}", self.robot.n(), theta.len()),
+                format!("needs {n} angles (rad), got {}", theta.len()),
             ));
         }
-        let guess = match guess {
-            Some(g) => point(&g, "guess")?,
-            None => self.centre(),
-        };
-        // Both assemblies of branches 1 and 2; the ones the other branches close on, the
-        // nearest to `guess` first.
-        let mut found: Vec<Vector2<f64>> = [AssemblyMode::Left, AssemblyMode::Right]
-            .into_iter()
-            .filter_map(|mode| self.robot.fk(&theta, mode, tol).ok())
-            .collect();
-        found.sort_by(|a, b| (a - guess).norm().total_cmp(&(b - guess).norm()));
-        match found.first() {
-            Some(x) => Ok(vec2(py, *x)),
-            None => Err(model_error(
-                self.robot.fk_near(&theta, &guess, tol).err().unwrap_or(
-                    ModelError::BadRobotParameter {
-                        field: "theta",
-                        reason: "no assembly closes every branch".into(),
-                    },
-                ),
-            )),
+        match &self.robot {
+            AnyRobot::Point(r) => {
+                let guess = match &guess {
+                    Some(g) => arg(g, "guess")?,
+                    None => Self::centre(r),
+                };
+                Ok(vector(py, &Self::point_fk(r, &theta, guess, tol)?))
+            }
+            AnyRobot::Platform(r) => {
+                let guess = match &guess {
+                    Some(g) => arg(g, "guess")?,
+                    None => Self::centre(r),
+                };
+                let x = r.fk_near(&theta, &guess).map_err(model_error)?;
+                Ok(vector(py, &x))
+            }
         }
     }
 
-    /// The actuation Jacobian `S` (eq. 6, N x 2) at `X`: `theta' = S X'`.
+    /// The actuation Jacobian `S` (eq. 6, N x D) at `X`: `theta' = S X'`.
     #[allow(non_snake_case)]
     fn S<'py>(
         &self,
         py: Python<'py>,
         x: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let q = self.robot.ik(&point(&x, "x")?).map_err(model_error)?;
-        let s = self.robot.s_matrix(&q).map_err(model_error)?;
-        let flat: Vec<f64> = (0..s.m())
-            .flat_map(|i| [s.row(i)[0], s.row(i)[1]])
-            .collect();
-        PyArray1::from_vec(py, flat).reshape([s.m(), 2])
+        with_robot!(&self.robot, r => s_of(py, r, &arg(&x, "x")?))
     }
 
-    /// `W` (eq. 4, 2N x 2) at `X`: all joint rates `q' = W X'`.
+    /// `W` (eq. 4, 2N x D) at `X`: all joint rates `q' = W X'`.
     #[allow(non_snake_case)]
     fn W<'py>(
         &self,
         py: Python<'py>,
         x: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let q = self.robot.ik(&point(&x, "x")?).map_err(model_error)?;
-        let w = self.robot.w_matrix(&q).map_err(model_error)?;
-        let flat: Vec<f64> = (0..w.nrows())
-            .flat_map(|i| [w[(i, 0)], w[(i, 1)]])
-            .collect();
-        PyArray1::from_vec(py, flat).reshape([w.nrows(), 2])
+        with_robot!(&self.robot, r => w_of(py, r, &arg(&x, "x")?))
     }
 
-    /// Task-space `M` (2 x 2), `C` (2 x 2) and `G` (2) of eq. (8) at `(X, X')`.
+    /// Task-space `M` (D x D), `C` (D x D) and `G` (D) of eq. (8) at `(X, X')`.
     #[allow(non_snake_case)]
     #[pyo3(signature = (x, xdot = None))]
     fn MCG<'py>(
@@ -202,20 +314,25 @@ impl Robot {
         py: Python<'py>,
         x: PyReadonlyArray1<'_, f64>,
         xdot: Option<PyReadonlyArray1<'_, f64>>,
-    ) -> PyResult<Mcg<'py>> {
-        let v = match xdot {
-            Some(v) => point(&v, "xdot")?,
-            None => Vector2::zeros(),
-        };
-        let (ts, _) = task_space_at(&self.robot, &point(&x, "x")?, &v).map_err(model_error)?;
-        Ok((mat2(py, &ts.m)?, mat2(py, &ts.c)?, vec2(py, ts.g)))
+    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)>
+    {
+        with_robot!(&self.robot, r => {
+            let v = match &xdot {
+                Some(v) => arg(v, "xdot")?,
+                None => SVector::zeros(),
+            };
+            let (ts, _) = task_space_at(r, &arg(&x, "x")?, &v).map_err(model_error)?;
+            Ok((square(py, &ts.m), square(py, &ts.c), vector(py, &ts.g)))
+        })
     }
 
-    /// Singularity measures at `X`: `{"cond_s": cond(S), "min_abs_sin_phi": min |sin phi_i|,
-    /// "distance": the smaller of 1/cond(S) and min |sin phi_i|}`.
+    /// Singularity measures at `X`: `{"cond_s": cond(S) in the task metric, "min_abs_sin_phi":
+    /// min |sin phi_i|, "distance": the smaller of 1/cond(S) and min |sin phi_i|}`.
     fn singularity(&self, py: Python<'_>, x: PyReadonlyArray1<'_, f64>) -> PyResult<Py<PyAny>> {
-        let q = self.robot.ik(&point(&x, "x")?).map_err(model_error)?;
-        let m = self.robot.singularity(&q);
+        let m = with_robot!(&self.robot, r => {
+            let x = arg(&x, "x")?;
+            r.singularity_at(&ik_at(r, &x)?, &x)
+        });
         let v = serde_json::json!({
             "cond_s": m.cond_s, "min_abs_sin_phi": m.min_abs_sin_phi, "distance": m.distance()
         });
@@ -230,13 +347,15 @@ impl Robot {
         xdot: PyReadonlyArray1<'_, f64>,
         tau: Vec<f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        self.check_tau(&tau)?;
-        let a = forward_dynamics(&self.robot, &point(&x, "x")?, &point(&xdot, "xdot")?, &tau)
-            .map_err(model_error)?;
-        Ok(vec2(py, a))
+        with_robot!(&self.robot, r => {
+            check_tau(r, &tau)?;
+            let a = forward_dynamics(r, &arg(&x, "x")?, &arg(&xdot, "xdot")?, &tau)
+                .map_err(model_error)?;
+            Ok(vector(py, &a))
+        })
     }
 
-    /// The task-space force eq. (8) needs for `X''` at `(X, X')`, N.
+    /// The task-space force (a platform's wrench) eq. (8) needs for `X''` at `(X, X')`.
     fn required_force<'py>(
         &self,
         py: Python<'py>,
@@ -244,14 +363,11 @@ impl Robot {
         xdot: PyReadonlyArray1<'_, f64>,
         xddot: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let (f, _) = required_force(
-            &self.robot,
-            &point(&x, "x")?,
-            &point(&xdot, "xdot")?,
-            &point(&xddot, "xddot")?,
-        )
-        .map_err(model_error)?;
-        Ok(vec2(py, f))
+        with_robot!(&self.robot, r => {
+            let state = (&arg(&x, "x")?, &arg(&xdot, "xdot")?, &arg(&xddot, "xddot")?);
+            let (f, _) = required_force(r, state.0, state.1, state.2).map_err(model_error)?;
+            Ok(vector(py, &f))
+        })
     }
 
     /// The closed chain's inverse dynamics: torques (N m) that give `X''` at `(X, X')`, of
@@ -267,20 +383,18 @@ impl Robot {
         limits: Option<Vec<f64>>,
         preload: Option<f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let r = self.resolution(limits, preload)?;
-        let mut tau = vec![0.0; self.robot.n()];
-        let state = (
-            &point(&x, "x")?,
-            &point(&xdot, "xdot")?,
-            &point(&xddot, "xddot")?,
-        );
-        inverse_dynamics(&self.robot, state, &r, &mut tau)
-            .map_err(|e| errors::argument("inverse_dynamics", e))?;
-        Ok(PyArray1::from_vec(py, tau))
+        with_robot!(&self.robot, r => {
+            let state = (arg(&x, "x")?, arg(&xdot, "xdot")?, arg(&xddot, "xddot")?);
+            let res = resolution_at(r, &state.0, (limits, preload))?;
+            let mut tau = [0.0; MAX_BRANCHES];
+            inverse_dynamics(r, (&state.0, &state.1, &state.2), &res, &mut tau[..r.n()])
+                .map_err(|e| errors::argument("inverse_dynamics", e))?;
+            Ok(PyArray1::from_slice(py, &tau[..r.n()]))
+        })
     }
 
-    /// Redundancy resolution at `X`: torques with `S^T tau = force` (N), of least norm, or
-    /// within `limits` with the `preload` (as `inverse_dynamics`).
+    /// Redundancy resolution at `X`: torques with `S^T tau = force` (N; a platform's wrench, N
+    /// and N m), of least norm, or within `limits` with the `preload` (as `inverse_dynamics`).
     #[pyo3(signature = (x, force, limits = None, preload = None))]
     fn resolve<'py>(
         &self,
@@ -290,32 +404,18 @@ impl Robot {
         limits: Option<Vec<f64>>,
         preload: Option<f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let r = self.resolution(limits, preload)?;
-        let q = self.robot.ik(&point(&x, "x")?).map_err(model_error)?;
-        let s = self.robot.s_matrix(&q).map_err(model_error)?;
-        let mut tau = vec![0.0; self.robot.n()];
-        r.solve(&s, &point(&force, "force")?, &mut tau)
-            .map_err(resolution_error)?;
-        Ok(PyArray1::from_vec(py, tau))
+        with_robot!(&self.robot, r => {
+            let x = arg(&x, "x")?;
+            let res = resolution_at(r, &x, (limits, preload))?;
+            let s = r.s_at(&ik_at(r, &x)?, &x).map_err(model_error)?;
+            let mut tau = [0.0; MAX_BRANCHES];
+            res.solve(&s, &arg(&force, "force")?, &mut tau[..r.n()])
+                .map_err(resolution_error)?;
+            Ok(PyArray1::from_slice(py, &tau[..r.n()]))
+        })
     }
 
     fn __repr__(&self) -> String {
-        format!("Robot(n={})", self.robot.n())
-    }
-}
-
-impl Robot {
-    fn check_tau(&self, tau: &[f64]) -> PyResult<()> {
-        if tau.len() != self.robot.n() || !tau.iter().all(|t| t.is_finite()) {
-            return Err(errors::argument(
-                "tau",
-                format!(
-                    "needs {} finite torques (N m), got {:?}",
-                    self.robot.n(),
-                    tau
-                ),
-            ));
-        }
-        Ok(())
+        format!("Robot(kind={:?}, n={})", self.kind(), self.n())
     }
 }

@@ -1,13 +1,15 @@
-//! `rollout`: many simulations of one scene at once on rayon, the GIL released, each with its
-//! own parameters drawn like a sweep's `[[vary]]` (the same seeded streams: the same draws for
-//! any thread count), returning `[n, steps, ...]` arrays.
+//! `rollout`: many simulations of one scene (of either kind) at once on rayon, the GIL
+//! released, each with its own parameters drawn like a sweep's `[[vary]]` (the same seeded
+//! streams: the same draws for any thread count), returning `[n, steps, ...]` arrays.
 
 use crate::convert::py_to_json;
 use crate::errors;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayMethods};
 use parallel_npd::control::{ControlError, ControlLoop, Controller, Observation, StaticLaw};
+use parallel_npd::for_any_scene;
+use parallel_npd::robot::Mechanism;
 use parallel_npd::runner::{ModelKind, Simulation};
-use parallel_npd::scene::Prepared;
+use parallel_npd::scene::{AnyScene, Prepared, SceneRobot};
 use parallel_npd::sweep::{SweepFile, SweepPlan, Vary, thread_pool};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -30,11 +32,11 @@ struct Schedule {
     step: AtomicUsize,
 }
 
-impl StaticLaw for Schedule {
+impl<const D: usize> StaticLaw<D> for Schedule {
     fn actuators(&self) -> usize {
         self.m
     }
-    fn torque(&self, _: &Observation, tau: &mut [f64]) -> Result<(), ControlError> {
+    fn torque(&self, _: &Observation<D>, tau: &mut [f64]) -> Result<(), ControlError> {
         let k = self.step.fetch_add(1, Ordering::Relaxed);
         let row =
             self.tau
@@ -49,7 +51,7 @@ impl StaticLaw for Schedule {
 }
 
 /// The plan that draws the simulations' scenes: the sweep machinery over `base`.
-fn plan(base: &Prepared, vary: &[serde_json::Value], seed: u64, n: u64) -> PyResult<SweepPlan> {
+fn plan(base: &AnyScene, vary: &[serde_json::Value], seed: u64, n: u64) -> PyResult<SweepPlan> {
     let file: SweepFile = serde_json::from_value(serde_json::json!({
         "description": "rollout", "scene": base.name(), "seed": seed, "vary": vary,
     }))
@@ -77,13 +79,14 @@ fn plan(base: &Prepared, vary: &[serde_json::Value], seed: u64, n: u64) -> PyRes
         model: ModelKind::Analytic,
         duration,
         tolerance: 1e-3,
+        angle_tolerance: parallel_npd::runner::ANGLE_TUBE_RAD,
         fingerprint: 0,
         roots: parallel_npd::scene::Roots::none(),
     })
 }
 
-fn run_one(
-    p: &Prepared,
+fn run_one<R: SceneRobot<D>, const D: usize>(
+    p: &Prepared<R, D>,
     model: ModelKind,
     steps: usize,
     torques: Option<Vec<f64>>,
@@ -100,15 +103,15 @@ fn run_one(
         }
         None => p.controller().map_err(|e| e.to_string())?,
     };
-    let mut sim: Box<dyn Simulation> = match model {
+    let mut sim: Box<dyn Simulation<D>> = match model {
         ModelKind::Engine => Box::new(p.engine_with(control).map_err(|e| e.to_string())?),
         _ => Box::new(p.analytic_with(control).map_err(|e| e.to_string())?),
     };
     let substeps = p.substeps();
     let nq = 2 * m;
     let mut r = Record {
-        x: vec![f64::NAN; 2 * steps],
-        xdot: vec![f64::NAN; 2 * steps],
+        x: vec![f64::NAN; D * steps],
+        xdot: vec![f64::NAN; D * steps],
         q: vec![f64::NAN; nq * steps],
         tau: vec![f64::NAN; m * steps],
         fault: None,
@@ -121,8 +124,8 @@ fn run_one(
             }
         }
         let s = sim.sample();
-        r.x[2 * k..2 * k + 2].copy_from_slice(&s.x);
-        r.xdot[2 * k..2 * k + 2].copy_from_slice(&s.xdot);
+        r.x[D * k..D * (k + 1)].copy_from_slice(s.x.as_slice());
+        r.xdot[D * k..D * (k + 1)].copy_from_slice(s.xdot.as_slice());
         r.q[nq * k..nq * (k + 1)].copy_from_slice(&s.q[..nq]);
         r.tau[m * k..m * (k + 1)].copy_from_slice(&sim.commanded_tau()[..m]);
     }
@@ -140,7 +143,8 @@ fn run_one(
 /// sweep file's `[[vary]]` entries (`{"param": "robot.payload", "dist": "uniform", "lo": 0,
 /// "hi": 1}`), drawn from `seed` as a sweep draws them (invalid draws redrawn).
 ///
-/// Returns a dict: `t` (`[steps]`, s), `x`, `xdot` (`[n, steps, 2]`), `q` (`[n, steps, 2N]`),
+/// Returns a dict: `t` (`[steps]`, s), `x`, `xdot` (`[n, steps, D]`: 2, or a platform's 3),
+/// `q` (`[n, steps, 2N]`),
 /// `tau` (`[n, steps, m]`), each the state after the control step (NaN after a fault);
 /// `values` (`[n, len(vary)]`, the drawn parameters), `params` (their names), `fault` (a list of
 /// None or why each stopped).
@@ -168,8 +172,9 @@ pub fn rollout<'py>(
         return Err(errors::argument("n", "needs at least 1 simulation"));
     }
     let sim = &base.scene().simulation;
-    let steps = steps.unwrap_or((sim.duration / sim.control_period).round() as usize);
-    let m = base.robot().n();
+    let period = for_any_scene!(&base, p => p.control_period());
+    let steps = steps.unwrap_or((sim.duration / period).round() as usize);
+    let m = for_any_scene!(&base, p => p.robot().n());
     let schedules = torque_rows(torques, n, steps, m)?;
     let vary: Vec<serde_json::Value> = match vary {
         Some(v) => match py_to_json(v)? {
@@ -197,7 +202,8 @@ pub fn rollout<'py>(
                     let draw = plan.draw(i as u64).map_err(|e| e.to_string())?;
                     let scene = draw.scenes.first().ok_or("no scene drawn")?;
                     let tau = schedules.as_ref().map(|s| s[i].clone());
-                    run_one(scene, model, steps, tau).map(|r| (draw.values, r))
+                    let run = for_any_scene!(scene, p => run_one(p, model, steps, tau));
+                    run.map(|r| (draw.values, r))
                 })
                 .collect()
         })
@@ -206,11 +212,11 @@ pub fn rollout<'py>(
     for r in results {
         records.push(r.map_err(|e| errors::argument("rollout", e))?);
     }
-    output(py, &records, steps, sim.control_period, &plan)
+    output(py, &records, steps, period, &plan)
 }
 
 /// `base` with the `[controller]` table `law` (a dict).
-fn with_law(base: &Prepared, law: &Bound<'_, PyAny>) -> PyResult<Prepared> {
+fn with_law(base: &AnyScene, law: &Bound<'_, PyAny>) -> PyResult<AnyScene> {
     let json = py_to_json(law)?;
     let controller: parallel_npd::scene::ControllerSpec = serde_path_to_error::deserialize(json)
         .map_err(|e| {
@@ -219,7 +225,7 @@ fn with_law(base: &Prepared, law: &Bound<'_, PyAny>) -> PyResult<Prepared> {
         })?;
     let mut s = base.scene().clone();
     s.controller = controller;
-    Prepared::new(s).map_err(errors::scene)
+    AnyScene::new(s).map_err(errors::scene)
 }
 
 /// Each simulation's torques as one flat row-major vector of `steps x m`.
@@ -264,9 +270,10 @@ fn output<'py>(
             .reshape([n, steps, k])?
             .into_any())
     };
-    let m = plan.base.robot().n();
-    d.set_item("x", stack(&|r| &r.x, 2)?)?;
-    d.set_item("xdot", stack(&|r| &r.xdot, 2)?)?;
+    let m = for_any_scene!(&plan.base, p => p.robot().n());
+    let dim = plan.base.kind().task_dim();
+    d.set_item("x", stack(&|r| &r.x, dim)?)?;
+    d.set_item("xdot", stack(&|r| &r.xdot, dim)?)?;
     d.set_item("q", stack(&|r| &r.q, 2 * m)?)?;
     d.set_item("tau", stack(&|r| &r.tau, m)?)?;
     let k = plan.vary.len();

@@ -1,22 +1,27 @@
-//! `Scene`: a checked scene from a file, a shipped name, TOML text or a dict; its runs (the
-//! command-line tool's `run`, `compare` and `check`) with numpy traces and dict summaries.
+//! `Scene`: a checked scene of either kind of robot from a file, a shipped name, TOML text or a
+//! dict; its runs (the command-line tool's `run`, `compare` and `check`) with numpy traces of
+//! the task dimension and dict summaries. Every method is written once, generic over the kind.
 
-use crate::convert::{json_to_py, py_to_json, trace_to_py};
+use crate::convert::{json_to_py, py_to_json, trace_to_py, vector};
 use crate::errors;
+use parallel_npd::for_any_scene;
 use parallel_npd::record::{PlotFormat, RecordingTarget};
 use parallel_npd::runner::{ModelKind, Observer};
-use parallel_npd::scene::{self, Kind, ModelChoice, Prepared, Run, Shipped, Source};
+use parallel_npd::scene::{
+    self, AnyScene, Kind, ModelChoice, Prepared, Run, SceneRobot, Shipped, Source,
+};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-/// A scene ready to run: the true robot, the controller's estimate, the start, the target, the
-/// law and the simulation settings, all checked.
+/// A scene ready to run, of a point robot or a platform robot: the true robot, the
+/// controller's estimate, the start, the target, the law and the simulation settings, all
+/// checked.
 #[pyclass(module = "parallel_npd", frozen)]
 pub struct Scene {
-    pub(crate) prepared: Prepared,
+    pub(crate) scene: AnyScene,
 }
 
 /// The Python interpreter's signals, checked while the GIL is released: Ctrl-C stops a long
@@ -93,7 +98,6 @@ pub fn shipped(py: Python<'_>) -> PyResult<Py<PyAny>> {
         (Kind::Scene, "scenes"),
         (Kind::Sweep, "sweeps"),
         (Kind::Suite, "suites"),
-        (Kind::Platform, "platform_scenes"),
     ] {
         let names: Vec<&str> = Shipped::all()
             .iter()
@@ -106,14 +110,14 @@ pub fn shipped(py: Python<'_>) -> PyResult<Py<PyAny>> {
 }
 
 impl Scene {
-    pub(crate) fn from_prepared(prepared: Prepared) -> Self {
-        Self { prepared }
+    pub(crate) fn of(scene: AnyScene) -> Self {
+        Self { scene }
     }
 
     /// A `Scene` argument: a `Scene`, a path or shipped name, or a dict.
-    pub(crate) fn argument(obj: &Bound<'_, PyAny>) -> PyResult<Prepared> {
+    pub(crate) fn argument(obj: &Bound<'_, PyAny>) -> PyResult<AnyScene> {
         if let Ok(s) = obj.cast::<Scene>() {
-            return Ok(s.get().prepared.clone());
+            return Ok(s.get().scene.clone());
         }
         if let Ok(name) = obj.extract::<PathBuf>() {
             return Self::open_source(&name.to_string_lossy());
@@ -127,42 +131,147 @@ impl Scene {
         ))
     }
 
-    fn open_source(name: &str) -> PyResult<Prepared> {
+    fn open_source(name: &str) -> PyResult<AnyScene> {
         let source = Source::resolve(name, Kind::Scene).map_err(errors::scene)?;
         scene::open(&source).map_err(errors::scene)
     }
 
-    fn parse_dict(obj: &Bound<'_, PyAny>) -> PyResult<Prepared> {
+    fn parse_dict(obj: &Bound<'_, PyAny>) -> PyResult<AnyScene> {
         let json = py_to_json(obj)?;
         let parsed: scene::Scene = serde_path_to_error::deserialize(json).map_err(|e| {
             let path = e.path().to_string();
             errors::argument(&path, e.into_inner())
         })?;
-        Prepared::new(parsed).map_err(errors::scene)
+        AnyScene::new(parsed).map_err(errors::scene)
     }
+}
 
-    fn report<'py>(py: Python<'py>, report: &scene::RunReport) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        d.set_item("summary", json_to_py(py, &report.to_json())?)?;
-        let traces = PyDict::new(py);
-        for run in &report.runs {
-            traces.set_item(run.trace.model.to_string(), trace_to_py(py, &run.trace)?)?;
-        }
-        d.set_item("traces", traces)?;
-        d.set_item(
-            "stop",
-            (!report.stop.is_finished()).then(|| report.stop.to_string()),
-        )?;
-        Ok(d)
+/// The report of a run as a dict: `summary`, `traces` (per model), `stop`.
+fn report<'py, const D: usize>(
+    py: Python<'py>,
+    report: &scene::RunReport<D>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("summary", json_to_py(py, &report.to_json())?)?;
+    let traces = PyDict::new(py);
+    for run in &report.runs {
+        traces.set_item(run.trace.model.to_string(), trace_to_py(py, &run.trace)?)?;
+    }
+    d.set_item("traces", traces)?;
+    d.set_item(
+        "stop",
+        (!report.stop.is_finished()).then(|| report.stop.to_string()),
+    )?;
+    Ok(d)
+}
+
+/// What `run` takes besides the scene.
+struct RunRequest {
+    model: Option<ModelChoice>,
+    duration: Option<f64>,
+    csv: Option<PathBuf>,
+    rrd: Option<PathBuf>,
+    plots: Option<PathBuf>,
+    every_sample: bool,
+}
+
+fn run_scene<'py, R: SceneRobot<D>, const D: usize>(
+    py: Python<'py>,
+    p: &Prepared<R, D>,
+    r: RunRequest,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mut run = Run::new(p);
+    if let Some(m) = r.model {
+        run = run.models(m);
+    }
+    if let Some(d) = r.duration {
+        run = run.duration(d).map_err(errors::scene)?;
+    }
+    if r.every_sample {
+        run = run.keep_all_samples();
+    }
+    if let Some(c) = r.csv {
+        run = run.csv(c);
+    }
+    if let Some(path) = r.rrd {
+        run = run.recording(RecordingTarget::File(path));
+    }
+    if let Some(dir) = r.plots {
+        run = run.plots(dir, PlotFormat::Png);
+    }
+    let signals = PySignals::new();
+    let done = py.detach(|| run.execute(&signals)).map_err(run_error)?;
+    signals.raise_if_interrupted()?;
+    report(py, &done)
+}
+
+fn compare_scene<'py, R: SceneRobot<D>, const D: usize>(
+    py: Python<'py>,
+    p: &Prepared<R, D>,
+    duration: Option<f64>,
+    rrd: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let duration = duration.unwrap_or(p.scene().simulation.duration);
+    let signals = PySignals::new();
+    let c = py
+        .detach(|| p.compare(duration, &signals))
+        .map_err(errors::scene)?;
+    signals.raise_if_interrupted()?;
+    if let Some(path) = rrd {
+        c.record(&RecordingTarget::File(path), p.robot())
+            .map_err(errors::output)?;
+    }
+    let d = PyDict::new(py);
+    d.set_item("summary", json_to_py(py, &c.to_json())?)?;
+    d.set_item("engine", trace_to_py(py, &c.engine.trace)?)?;
+    match &c.analytic {
+        Some(a) => d.set_item("analytic", trace_to_py(py, &a.trace)?)?,
+        None => d.set_item("analytic", py.None())?,
+    }
+    d.set_item("stop", c.fault().map(|f| f.to_string()))?;
+    Ok(d)
+}
+
+fn check_scene<R: SceneRobot<D>, const D: usize>(
+    py: Python<'_>,
+    p: &Prepared<R, D>,
+    duration: Option<f64>,
+) -> PyResult<Py<PyAny>> {
+    let at = p.theorem4().map_err(errors::scene)?;
+    let duration = duration.unwrap_or(p.scene().simulation.duration);
+    let (along, stop) = if duration > 0.0 {
+        let signals = PySignals::new();
+        let run = py
+            .detach(|| p.run_observed(ModelKind::Analytic, duration, &signals))
+            .map_err(errors::scene)?;
+        signals.raise_if_interrupted()?;
+        let along = p.theorem4_along(&run.trace).map_err(errors::scene)?;
+        (along, run.fault().map(|f| f.to_string()))
+    } else {
+        (None, None)
+    };
+    let v = serde_json::json!({ "at_target": at, "along_run": along, "stop": stop });
+    json_to_py(py, &v)
+}
+
+/// The scene's robots as a `Robot`: the true one or the controller's estimate.
+fn robot_of(scene: &AnyScene, estimated: bool) -> crate::robot::Robot {
+    use crate::robot::Robot;
+    match (scene, estimated) {
+        (AnyScene::Point(p), false) => Robot::point(p.robot().clone()),
+        (AnyScene::Point(p), true) => Robot::point(p.estimated().clone()),
+        (AnyScene::Platform(p), false) => Robot::platform(p.robot().clone()),
+        (AnyScene::Platform(p), true) => Robot::platform(p.estimated().clone()),
     }
 }
 
 #[pymethods]
 impl Scene {
-    /// A scene from a file path or the name of a shipped scene (`"paper"`, `"tuned"`, ...).
+    /// A scene from a file path or the name of a shipped scene (`"paper"`, `"tuned"`,
+    /// `"four_rrr"`, ...).
     #[staticmethod]
     fn open(source: PathBuf) -> PyResult<Self> {
-        Self::open_source(&source.to_string_lossy()).map(Self::from_prepared)
+        Self::open_source(&source.to_string_lossy()).map(Self::of)
     }
 
     /// A scene from TOML text; `name` names it in messages.
@@ -170,81 +279,87 @@ impl Scene {
     #[pyo3(signature = (text, name = "scene"))]
     fn from_toml(text: &str, name: &str) -> PyResult<Self> {
         scene::parse(text, name)
-            .map(Self::from_prepared)
+            .map(Self::of)
             .map_err(errors::scene)
     }
 
     /// A scene from a dict of the scene file's shape (`{"robot": {"preset": "paper"}, ...}`).
     #[staticmethod]
     fn from_dict(d: &Bound<'_, PyDict>) -> PyResult<Self> {
-        Self::parse_dict(d.as_any()).map(Self::from_prepared)
+        Self::parse_dict(d.as_any()).map(Self::of)
     }
 
     /// The scene as a dict of the scene file's shape (to change and pass to `from_dict`).
     fn to_dict(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        let v = serde_json::to_value(self.prepared.scene()).map_err(errors::internal)?;
+        let v = serde_json::to_value(self.scene.scene()).map_err(errors::internal)?;
         json_to_py(py, &v)
+    }
+
+    /// `"point"` or `"platform"`.
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.scene.kind().as_str()
     }
 
     /// The scene's TOML text.
     #[getter]
     fn text(&self) -> String {
-        self.prepared.text()
+        self.scene.text()
     }
 
     /// Its name in messages (the file it was read from).
     #[getter]
     fn name(&self) -> String {
-        self.prepared.name().to_string()
+        self.scene.name().to_string()
     }
 
     /// The law's name.
     #[getter]
     fn law(&self) -> String {
-        self.prepared.law_name().to_string()
+        self.scene.law_name().to_string()
     }
 
     /// The true robot.
     #[getter]
     fn robot(&self) -> crate::robot::Robot {
-        crate::robot::Robot::of(self.prepared.robot().clone())
+        robot_of(&self.scene, false)
     }
 
     /// The controller's estimate of the robot.
     #[getter]
     fn estimated(&self) -> crate::robot::Robot {
-        crate::robot::Robot::of(self.prepared.estimated().clone())
+        robot_of(&self.scene, true)
     }
 
-    /// `X(t0)`, m.
+    /// `X(t0)`: m, or a platform's pose (m, m, rad).
     #[getter]
-    fn x0(&self) -> [f64; 2] {
-        let x = self.prepared.x0();
-        [x.x, x.y]
+    fn x0<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        for_any_scene!(&self.scene, p => vector(py, &p.x0()))
     }
 
     /// The simulation step, the control period and the duration, s.
     #[getter]
     fn timing(&self) -> (f64, f64, f64) {
-        let s = &self.prepared.scene().simulation;
-        (s.dt, s.control_period, s.duration)
+        let s = &self.scene.scene().simulation;
+        let control = for_any_scene!(&self.scene, p => p.control_period());
+        (s.dt, control, s.duration)
     }
 
-    /// What the scene is: its description, law, robots, settings, the warnings it was built
-    /// with, and Theorem 4 at `X_d` for a neural PD (a dict).
+    /// What the scene is: its description, kind, law, robots, settings, the warnings it was
+    /// built with, and Theorem 4 at `X_d` for a neural PD (a dict).
     fn describe(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        let p = &self.prepared;
-        let v = serde_json::json!({
+        let v = for_any_scene!(&self.scene, p => serde_json::json!({
             "name": p.name(),
+            "kind": self.scene.kind(),
             "description": p.scene().description,
             "law": p.law_name(),
-            "robot": p.robot(),
-            "estimated": p.estimated(),
-            "x0": [p.x0().x, p.x0().y],
+            "robot": p.robot().described(),
+            "estimated": p.estimated().described(),
+            "x0": p.x0().as_slice(),
             "scene": p.scene(),
             "warnings": p.warnings(),
             "theorem4": p.theorem4().map_err(errors::scene)?,
-        });
+        }));
         json_to_py(py, &v)
     }
 
@@ -266,33 +381,20 @@ impl Scene {
         plots: Option<PathBuf>,
         every_sample: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let mut run = Run::new(&self.prepared);
-        if let Some(m) = model {
-            run = run.models(model_choice(m)?);
-        }
-        if let Some(d) = duration {
-            run = run.duration(d).map_err(errors::scene)?;
-        }
-        if every_sample {
-            run = run.keep_all_samples();
-        }
-        if let Some(c) = csv {
-            run = run.csv(c);
-        }
-        if let Some(r) = rrd {
-            run = run.recording(RecordingTarget::File(r));
-        }
-        if let Some(p) = plots {
-            run = run.plots(p, PlotFormat::Png);
-        }
-        let signals = PySignals::new();
-        let report = py.detach(|| run.execute(&signals)).map_err(run_error)?;
-        signals.raise_if_interrupted()?;
-        Self::report(py, &report)
+        let model = model.map(model_choice).transpose()?;
+        let request = RunRequest {
+            model,
+            duration,
+            csv,
+            rrd,
+            plots,
+            every_sample,
+        };
+        for_any_scene!(&self.scene, p => run_scene(py, p, request))
     }
 
     /// The engine against the analytic model from the same state under the same law, as
-    /// `parallel-npd compare`: `{"agreement": {max_dx_m, ...}, "engine": trace, "analytic":
+    /// `parallel-npd compare`: `{"summary": {max_dx_m, ...}, "engine": trace, "analytic":
     /// trace or None, "stop": ...}`; with `rrd`, the comparison's recording.
     #[pyo3(signature = (duration = None, rrd = None))]
     fn compare<'py>(
@@ -301,26 +403,7 @@ impl Scene {
         duration: Option<f64>,
         rrd: Option<PathBuf>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let p = &self.prepared;
-        let duration = duration.unwrap_or(p.scene().simulation.duration);
-        let signals = PySignals::new();
-        let c = py
-            .detach(|| p.compare(duration, &signals))
-            .map_err(errors::scene)?;
-        signals.raise_if_interrupted()?;
-        if let Some(path) = rrd {
-            c.record(&RecordingTarget::File(path), p.robot())
-                .map_err(errors::output)?;
-        }
-        let d = PyDict::new(py);
-        d.set_item("summary", json_to_py(py, &c.to_json())?)?;
-        d.set_item("engine", trace_to_py(py, &c.engine.trace)?)?;
-        match &c.analytic {
-            Some(a) => d.set_item("analytic", trace_to_py(py, &a.trace)?)?,
-            None => d.set_item("analytic", py.None())?,
-        }
-        d.set_item("stop", c.fault().map(|f| f.to_string()))?;
-        Ok(d)
+        for_any_scene!(&self.scene, p => compare_scene(py, p, duration, rrd))
     }
 
     /// Theorem 4 (eqs. 21, 28) at `X_d` and, with `duration` > 0, its worst values along the
@@ -328,30 +411,16 @@ impl Scene {
     /// or None, "stop": None or the fault}` (None for laws other than the neural PD).
     #[pyo3(signature = (duration = None))]
     fn check(&self, py: Python<'_>, duration: Option<f64>) -> PyResult<Py<PyAny>> {
-        let p = &self.prepared;
-        let at = p.theorem4().map_err(errors::scene)?;
-        let duration = duration.unwrap_or(p.scene().simulation.duration);
-        let (along, stop) = if duration > 0.0 {
-            let signals = PySignals::new();
-            let run = py
-                .detach(|| p.run_observed(ModelKind::Analytic, duration, &signals))
-                .map_err(errors::scene)?;
-            signals.raise_if_interrupted()?;
-            let along = p.theorem4_along(&run.trace).map_err(errors::scene)?;
-            (along, run.fault().map(|f| f.to_string()))
-        } else {
-            (None, None)
-        };
-        let v = serde_json::json!({ "at_target": at, "along_run": along, "stop": stop });
-        json_to_py(py, &v)
+        for_any_scene!(&self.scene, p => check_scene(py, p, duration))
     }
 
     fn __repr__(&self) -> String {
+        let n = for_any_scene!(&self.scene, p => parallel_npd::robot::Mechanism::n(p.robot()));
         format!(
-            "Scene({:?}, law={:?}, robot with {} branches)",
-            self.prepared.name(),
-            self.prepared.law_name(),
-            self.prepared.robot().n()
+            "Scene({:?}, kind={:?}, law={:?}, robot with {n} branches)",
+            self.scene.name(),
+            self.scene.kind().as_str(),
+            self.scene.law_name(),
         )
     }
 }

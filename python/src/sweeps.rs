@@ -33,7 +33,7 @@ fn summary_of(py: Python<'_>, dir: &Path) -> PyResult<Py<PyAny>> {
     json_to_py(py, &v)
 }
 
-/// Runs the sweep `source` (a file or shipped name; a point-robot or a platform-robot sweep)
+/// Runs the sweep `source` (a file or shipped name; of a point-robot or a platform-robot scene)
 /// into `out`, as `parallel-npd sweep`:
 /// `samples`, `duration` (s), `seed` and `model` override the file's; `shard = (k, n)` runs the
 /// k-th of n parts (1-based) for a later `merge`; `resume` finishes a sweep already in `out`;
@@ -58,18 +58,6 @@ pub fn sweep(
 ) -> PyResult<Py<PyAny>> {
     let src = Source::resolve(&source.to_string_lossy(), Kind::Sweep).map_err(errors::scene)?;
     let roots = Roots::new(&allow_roots, "allow_roots").map_err(errors::scene)?;
-    if sw::platform::is_platform_sweep(&src) {
-        let request = PlatformRequest {
-            samples,
-            duration,
-            seed,
-            model,
-            threads,
-            shard,
-            resume,
-        };
-        return platform_sweep(py, &src, &roots, &out, &request);
-    }
     let mut plan = SweepPlan::open_in(&src, &roots).map_err(errors::sweep)?;
     if let Some(n) = samples {
         plan = plan.with_samples(n, "samples").map_err(errors::sweep)?;
@@ -99,59 +87,6 @@ pub fn sweep(
         .map_err(errors::sweep)?;
     signals.raise_if_interrupted()?;
     summary_of(py, &out)
-}
-
-/// A platform sweep's overrides, as `sweep` takes them.
-struct PlatformRequest<'a> {
-    samples: Option<u64>,
-    duration: Option<f64>,
-    seed: Option<u64>,
-    model: Option<&'a str>,
-    threads: usize,
-    shard: Option<(u64, u64)>,
-    resume: bool,
-}
-
-/// A platform sweep (its scene a platform robot's) into `out`: `rows.csv` and `summary.json`,
-/// as `parallel-npd sweep` writes them; shards are refused.
-fn platform_sweep(
-    py: Python<'_>,
-    src: &Source,
-    roots: &Roots,
-    out: &Path,
-    r: &PlatformRequest<'_>,
-) -> PyResult<Py<PyAny>> {
-    if r.shard.is_some() {
-        return Err(errors::argument("shard", "not taken by a platform sweep"));
-    }
-    let mut plan = sw::platform::PlatformSweep::open(src, roots).map_err(errors::sweep)?;
-    if let Some(n) = r.samples {
-        plan = plan.with_samples(n, "samples").map_err(errors::sweep)?;
-    }
-    if let Some(d) = r.duration {
-        plan = plan.with_duration(d, "duration").map_err(errors::sweep)?;
-    }
-    if let Some(s) = r.seed {
-        plan = plan.with_seed(s);
-    }
-    if let Some(m) = r.model {
-        plan = plan.with_model(crate::scene::model_kind(m)?);
-    }
-    if !r.resume && out.join("rows.csv").exists() {
-        return Err(errors::argument(
-            "out",
-            format!(
-                "{} already holds a sweep: resume=True finishes it, or choose another out",
-                out.display()
-            ),
-        ));
-    }
-    let signals = PySignals::new();
-    let threads = r.threads;
-    py.detach(|| plan.execute(out, threads, &signals))
-        .map_err(errors::sweep)?;
-    signals.raise_if_interrupted()?;
-    summary_of(py, out)
 }
 
 /// Joins finished shards of one sweep into `out`, as `parallel-npd merge`: the same
