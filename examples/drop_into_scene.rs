@@ -9,6 +9,8 @@
 //! --no-default-features --example drop_into_scene`). With the `rerun` feature it records the
 //! whole world, every collider, into `out/drop_in.rrd` every 20 steps: `rerun out/drop_in.rrd`.
 
+#![cfg_attr(feature = "f64", allow(clippy::unnecessary_cast))]
+
 use nalgebra::Vector2;
 use parallel_npd::engine::BuiltRobot;
 use parallel_npd::engine::rapier::prelude::*;
@@ -159,7 +161,9 @@ fn run_scene<R: SceneRobot<D>, const D: usize>(
 
 #[allow(dead_code)]
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let file = std::env::args().nth(1).unwrap_or_else(|| "scenes/drop_in.toml".into());
+    let file = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "scenes/drop_in.toml".into());
     run(&file, true)?;
     Ok(())
 }

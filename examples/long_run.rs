@@ -26,13 +26,18 @@ fn main() -> anyhow::Result<()> {
     let steps: u64 = std::env::args()
         .nth(1)
         .map_or(Ok(1_000_000), |s| s.parse())?;
-    let file = std::env::args().nth(2).unwrap_or_else(|| "scenes/tuned.toml".into());
+    let file = std::env::args()
+        .nth(2)
+        .unwrap_or_else(|| "scenes/tuned.toml".into());
     let scene = parallel_npd::scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(file))?;
     parallel_npd::for_any_scene!(&scene, p => long_run(p, steps))
 }
 
 /// `steps` engine steps of `p`, checked and summarised.
-fn long_run<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>, steps: u64) -> anyhow::Result<()> {
+fn long_run<R: SceneRobot<D>, const D: usize>(
+    p: &Prepared<R, D>,
+    steps: u64,
+) -> anyhow::Result<()> {
     let mut sim = p.engine()?;
     let dt = sim.dt();
     let per_second = (1.0 / dt).round() as u64;

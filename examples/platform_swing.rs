@@ -31,7 +31,11 @@ pub fn swing<R: Mechanism<D>, const D: usize>(
     let (n, q0) = (robot.n(), robot.ik(x0)?);
     let mut sys = OpenLoop::new(robot.clone(), &[0.0; MAX_BRANCHES][..n]);
     let mut rk4 = Rk4::new(2 * D);
-    let mut y: Vec<f64> = x0.iter().copied().chain(std::iter::repeat_n(0.0, D)).collect();
+    let mut y: Vec<f64> = x0
+        .iter()
+        .copied()
+        .chain(std::iter::repeat_n(0.0, D))
+        .collect();
     let steps = (duration / dt).round() as usize;
     let mut path = vec![*x0];
     for step in 0..steps {

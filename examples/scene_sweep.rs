@@ -16,7 +16,10 @@ fn main() -> anyhow::Result<()> {
 }
 
 /// `duration` s of `p` on the analytic model, printed.
-fn print_run<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>, duration: f64) -> anyhow::Result<()> {
+fn print_run<R: SceneRobot<D>, const D: usize>(
+    p: &Prepared<R, D>,
+    duration: f64,
+) -> anyhow::Result<()> {
     let run = p.run(parallel_npd::runner::ModelKind::Analytic, duration)?;
     let trace = &run.trace;
     for s in trace
@@ -24,7 +27,10 @@ fn print_run<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>, duration: f64
         .iter()
         .step_by((trace.samples.len() / 20).max(1))
     {
-        let angle = s.angle_error().map(|a| format!("  |psi~| = {a:.3e} rad")).unwrap_or_default();
+        let angle = s
+            .angle_error()
+            .map(|a| format!("  |psi~| = {a:.3e} rad"))
+            .unwrap_or_default();
         println!(
             "t = {:7.3} s  |X~| = {:.3e} m{angle}  tau = {:?}  |V| = {:.3}",
             s.t,

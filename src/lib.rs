@@ -4,7 +4,7 @@
 //! controller of the paper in `shared/paper.txt` (its eqs. 18 and 20), and an independent
 //! analytic D'Alembert model (eqs. 1-8) that checks the engine run by run.
 //!
-//! Layers, each importing only from the ones before it (`tests/layers.rs` checks this):
+//! Layers, each importing only from the ones before it (`tests/lean/layers.rs` checks this):
 //! 1. [`robot`]: description and kinematics (pure math);
 //! 2. [`model`]: the analytic dynamics and integrators (pure math, no rapier);
 //! 3. [`control`]: laws that see only a [`control::Observation`] and return torques;

@@ -445,10 +445,7 @@ impl Runner {
 }
 
 /// A platform workload of the 4-RRR's scene.
-fn platform_state(
-    workload: Workload,
-    p: &Prepared<PlatformRobot, 3>,
-) -> Result<State, PerfError> {
+fn platform_state(workload: Workload, p: &Prepared<PlatformRobot, 3>) -> Result<State, PerfError> {
     Ok(match workload {
         Workload::PlatformRk4Step => {
             let robot = p.robot().with_gravity([0.0, 0.0])?;

@@ -52,8 +52,13 @@ fn scenes() -> Vec<AnyScene> {
 }
 
 /// A state near the scene's start, moving.
-fn moving<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> (SVector<f64, D>, SVector<f64, D>) {
-    (p.x0(), SVector::from_fn(|i, _| 0.05 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 }))
+fn moving<R: SceneRobot<D>, const D: usize>(
+    p: &Prepared<R, D>,
+) -> (SVector<f64, D>, SVector<f64, D>) {
+    (
+        p.x0(),
+        SVector::from_fn(|i, _| 0.05 * (i as f64 + 1.0) * if i % 2 == 0 { 1.0 } else { -1.0 }),
+    )
 }
 
 fn forward_dynamics_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> u64 {
@@ -71,14 +76,24 @@ fn forward_dynamics_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R
 fn forward_dynamics_does_not_allocate() {
     for s in scenes() {
         let n = parallel_npd::for_any_scene!(&s, p => forward_dynamics_allocations(p));
-        assert_eq!(n, 0, "{}: forward dynamics allocated {n} times in 100 calls", s.name());
+        assert_eq!(
+            n,
+            0,
+            "{}: forward dynamics allocated {n} times in 100 calls",
+            s.name()
+        );
     }
 }
 
 fn rk4_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> u64 {
     let mut system = OpenLoop::new(p.robot().clone(), &[0.0; 8][..p.robot().n()]);
     let mut rk = Rk4::new(2 * D);
-    let mut y: Vec<f64> = p.x0().iter().copied().chain(std::iter::repeat_n(0.0, D)).collect();
+    let mut y: Vec<f64> = p
+        .x0()
+        .iter()
+        .copied()
+        .chain(std::iter::repeat_n(0.0, D))
+        .collect();
     rk.step(&mut system, 0.0, &mut y, 1e-3).unwrap();
     allocations_in(|| {
         for k in 0..100 {
@@ -109,7 +124,12 @@ fn analytic_step_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D
 fn the_analytic_rk4_step_with_the_neural_pd_does_not_allocate() {
     for s in scenes() {
         let n = parallel_npd::for_any_scene!(&s, p => analytic_step_allocations(p));
-        assert_eq!(n, 0, "{}: 1000 analytic steps allocated {n} times", s.name());
+        assert_eq!(
+            n,
+            0,
+            "{}: 1000 analytic steps allocated {n} times",
+            s.name()
+        );
     }
 }
 
@@ -130,7 +150,12 @@ fn neural_pd_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -
 fn the_neural_pd_evaluation_does_not_allocate() {
     for s in scenes() {
         let n = parallel_npd::for_any_scene!(&s, p => neural_pd_allocations(p));
-        assert_eq!(n, 0, "{}: 1000 evaluations of eqs. (18) and (20) allocated {n} times", s.name());
+        assert_eq!(
+            n,
+            0,
+            "{}: 1000 evaluations of eqs. (18) and (20) allocated {n} times",
+            s.name()
+        );
     }
 }
 
@@ -163,7 +188,9 @@ fn the_engine_plugin_does_not_allocate() {
 
 /// 1000 closed-loop engine steps: the allocations of the plugin and of rapier's own step, and
 /// the bodies the torques touch (every base link and the ground).
-fn engine_step_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> (u64, u64, usize) {
+fn engine_step_allocations<R: SceneRobot<D>, const D: usize>(
+    p: &Prepared<R, D>,
+) -> (u64, u64, usize) {
     let mut engine = p.engine().unwrap();
     for _ in 0..10 {
         engine.step().unwrap();
@@ -196,9 +223,17 @@ fn rapier_allocates_in_its_step_and_the_plugin_only_through_rapier_change_tracki
         // bodies (the paper robot's three links and ground), twice for up to eight (the
         // 4-RRR's four and ground). Nothing of ours.
         let regrowths = if touched <= 4 { 1 } else { 2 };
-        assert_eq!(ours, regrowths * 1000, "{}: the plugin allocated {ours} times in 1000 steps", s.name());
+        assert_eq!(
+            ours,
+            regrowths * 1000,
+            "{}: the plugin allocated {ours} times in 1000 steps",
+            s.name()
+        );
         // Recorded for the README's performance section: rapier 0.36 allocates in its step
         // (its solver and island buffers), which this crate does not control.
-        assert!(rapier > 0, "rapier's step stopped allocating: update the README");
+        assert!(
+            rapier > 0,
+            "rapier's step stopped allocating: update the README"
+        );
     }
 }

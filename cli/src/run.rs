@@ -177,7 +177,11 @@ fn print_table<const D: usize>(report: &RunReport<D>) -> anyhow::Result<()> {
         "model",
         "final |X~|",
         if angle { "   final |psi~|" } else { "" },
-        if angle { "settle 1 mm, mrad" } else { "settle 1 mm" },
+        if angle {
+            "settle 1 mm, mrad"
+        } else {
+            "settle 1 mm"
+        },
         "peak torque per actuator",
         "loop gap"
     );

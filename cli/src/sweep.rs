@@ -342,4 +342,3 @@ fn record_worst_of<R: SceneRobot<D>, const D: usize>(
     eprintln!("wrote {}", file.display());
     Ok(())
 }
-

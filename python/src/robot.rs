@@ -5,6 +5,7 @@
 
 use crate::convert::{json_to_py, matrix, task_vector, vector};
 use crate::errors;
+use nalgebra::SVector;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
 use parallel_npd::model::{
     Resolution, ResolutionError, forward_dynamics, inverse_dynamics, required_force, task_space_at,
@@ -13,7 +14,6 @@ use parallel_npd::robot::{
     AssemblyMode, MAX_BRANCHES, Mechanism, ModelError, PlatformRobot, Robot as PointRobot,
 };
 use parallel_npd::scene::PLATFORM_PRESETS;
-use nalgebra::SVector;
 use pyo3::prelude::*;
 
 /// A robot of either kind.
@@ -43,6 +43,13 @@ pub struct Robot {
     pub(crate) robot: AnyRobot,
 }
 
+/// `M`, `C` and `G` as arrays.
+type Mcg<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
 fn model_error(e: ModelError) -> PyErr {
     errors::argument("robot", e)
 }
@@ -61,7 +68,11 @@ fn square<'py, const D: usize>(
     py: Python<'py>,
     m: &nalgebra::SMatrix<f64, D, D>,
 ) -> Bound<'py, PyArray2<f64>> {
-    matrix(py, (0..D).map(|i| m.row(i).iter().copied().collect()).collect(), D)
+    matrix(
+        py,
+        (0..D).map(|i| m.row(i).iter().copied().collect()).collect(),
+        D,
+    )
 }
 
 /// The joint angles at `x`: the inverse kinematics (eq. 3).
@@ -79,7 +90,14 @@ fn s_of<'py, R: Mechanism<D>, const D: usize>(
     x: &SVector<f64, D>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let s = r.s_at(&ik_at(r, x)?, x).map_err(model_error)?;
-    Ok(matrix(py, s.rows().iter().map(|row| row.iter().copied().collect()).collect(), D))
+    Ok(matrix(
+        py,
+        s.rows()
+            .iter()
+            .map(|row| row.iter().copied().collect())
+            .collect(),
+        D,
+    ))
 }
 
 /// `W` (2N x D) at `x`: the actuated rows then the passive ones, as `q = [theta.., phi..]`.
@@ -91,7 +109,11 @@ fn w_of<'py, R: Mechanism<D>, const D: usize>(
     let (_, motions) = task_space_at(r, x, &SVector::zeros()).map_err(model_error)?;
     let motions = &motions[..r.n()];
     let rows = (0..2)
-        .flat_map(|k| motions.iter().map(move |m| m.w.row(k).iter().copied().collect()))
+        .flat_map(|k| {
+            motions
+                .iter()
+                .map(move |m| m.w.row(k).iter().copied().collect())
+        })
         .collect();
     Ok(matrix(py, rows, D))
 }
@@ -164,7 +186,11 @@ impl Robot {
     /// The mean of the base points (a point robot's default guess) or the platform's home.
     fn centre<R: Mechanism<D>, const D: usize>(r: &R) -> SVector<f64, D> {
         let b = r.branches();
-        let c = b.iter().map(|br| br.base_point()).sum::<nalgebra::Vector2<f64>>() / b.len() as f64;
+        let c = b
+            .iter()
+            .map(|br| br.base_point())
+            .sum::<nalgebra::Vector2<f64>>()
+            / b.len() as f64;
         if D == 2 {
             SVector::from_fn(|i, _| c[i])
         } else {
@@ -314,8 +340,7 @@ impl Robot {
         py: Python<'py>,
         x: PyReadonlyArray1<'_, f64>,
         xdot: Option<PyReadonlyArray1<'_, f64>>,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)>
-    {
+    ) -> PyResult<Mcg<'py>> {
         with_robot!(&self.robot, r => {
             let v = match &xdot {
                 Some(v) => arg(v, "xdot")?,

@@ -6,11 +6,11 @@ use crate::convert::{json_to_py, task_vector, vector};
 use crate::errors;
 use crate::scene::model_kind;
 use numpy::PyArray1;
+use parallel_npd::control::SaturationStats;
 use parallel_npd::control::{
     ControlError, ControlLoop, Controller, Observation, StaticLaw, TorqueLimits,
 };
 use parallel_npd::robot::{Configuration, PlatformRobot, Robot};
-use parallel_npd::control::SaturationStats;
 use parallel_npd::runner::{ModelKind, Sample, Simulation};
 use parallel_npd::scene::{AnyScene, Diagonal, Prepared, SceneError, SceneRobot};
 use pyo3::prelude::*;
@@ -102,7 +102,12 @@ impl<R: SceneRobot<D>, const D: usize> Stepper<R, D> {
     }
 
     /// Back to `t = 0` with the start and the set point changed (each the scene's when None).
-    fn reset(&mut self, x: Option<&[f64]>, xdot: Option<&[f64]>, target: Option<&[f64]>) -> PyResult<()> {
+    fn reset(
+        &mut self,
+        x: Option<&[f64]>,
+        xdot: Option<&[f64]>,
+        target: Option<&[f64]>,
+    ) -> PyResult<()> {
         let mut s = self.base.scene().clone();
         let unit = if D == 2 { "m" } else { "m, m, rad" };
         if let Some(x) = x {
@@ -166,7 +171,11 @@ impl<R: SceneRobot<D>, const D: usize> Stepper<R, D> {
         v
     }
 
-    fn observation<'py>(&self, py: Python<'py>, fault: Option<String>) -> PyResult<Bound<'py, PyDict>> {
+    fn observation<'py>(
+        &self,
+        py: Python<'py>,
+        fault: Option<String>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let s = self.inner.sample();
         let d = PyDict::new(py);
         d.set_item("t", s.t)?;
@@ -183,14 +192,17 @@ impl<R: SceneRobot<D>, const D: usize> Stepper<R, D> {
     }
 
     fn timing(&self) -> (f64, f64) {
-        (self.prepared.scene().simulation.dt, self.prepared.control_period())
+        (
+            self.prepared.scene().simulation.dt,
+            self.prepared.control_period(),
+        )
     }
 }
 
 /// A stepper of either kind.
 enum AnyStepper {
-    Point(Stepper<Robot, 2>),
-    Platform(Stepper<PlatformRobot, 3>),
+    Point(Box<Stepper<Robot, 2>>),
+    Platform(Box<Stepper<PlatformRobot, 3>>),
 }
 
 /// Evaluates `$body` with `$s` bound to the typed stepper.
@@ -243,8 +255,12 @@ impl Sim {
             }
         };
         let stepper = match scene {
-            AnyScene::Point(p) => Stepper::new(p, model, external).map(AnyStepper::Point),
-            AnyScene::Platform(p) => Stepper::new(p, model, external).map(AnyStepper::Platform),
+            AnyScene::Point(p) => {
+                Stepper::new(p, model, external).map(|s| AnyStepper::Point(s.into()))
+            }
+            AnyScene::Platform(p) => {
+                Stepper::new(p, model, external).map(|s| AnyStepper::Platform(s.into()))
+            }
         }
         .map_err(errors::scene)?;
         Ok(Self {
@@ -257,7 +273,12 @@ impl Sim {
     /// platform's m, m, rad); each defaults to the scene's. The new start and target are
     /// checked as a scene's are.
     #[pyo3(signature = (x = None, xdot = None, target = None))]
-    fn reset(&mut self, x: Option<Vec<f64>>, xdot: Option<Vec<f64>>, target: Option<Vec<f64>>) -> PyResult<()> {
+    fn reset(
+        &mut self,
+        x: Option<Vec<f64>>,
+        xdot: Option<Vec<f64>>,
+        target: Option<Vec<f64>>,
+    ) -> PyResult<()> {
         with_stepper!(&mut *self.stepper(), s => {
             s.reset(x.as_deref(), xdot.as_deref(), target.as_deref())
         })?;
@@ -335,7 +356,8 @@ impl Sim {
 
     /// Torque-limit hits so far, as a dict.
     fn saturation(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        let stats: SaturationStats = with_stepper!(&*self.stepper(), s => s.inner.saturation().clone());
+        let stats: SaturationStats =
+            with_stepper!(&*self.stepper(), s => s.inner.saturation().clone());
         let v = serde_json::to_value(stats).map_err(errors::internal)?;
         json_to_py(py, &v)
     }

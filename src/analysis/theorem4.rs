@@ -62,7 +62,11 @@ impl Theorem4Report {
         let (s, s_hat) = s_and_s_hat(truth, estimated, x)?;
         let (ts, _) = task_space_at(truth, x, &SVector::zeros())?;
         let inv = inverse_scale(estimated);
-        let lambda_min_kp = sym_eigen_range(&congruence(&(0.5 * (gains.kp + gains.kp.transpose())), &inv)).0;
+        let lambda_min_kp = sym_eigen_range(&congruence(
+            &(0.5 * (gains.kp + gains.kp.transpose())),
+            &inv,
+        ))
+        .0;
         let lambda_max_m = sym_eigen_range(&congruence(&ts.m, &inv)).1;
         let lambda_min_st_kd_s = sym_eigen_range(&congruence(&s.st_k_s(&gains.kd), &inv)).0;
         let lambda_max_shat_kd_shat =

@@ -112,7 +112,10 @@ impl<const D: usize> Preload<D> {
         let s = kinematics.s_at(&kinematics.ik(at)?, at)?;
         let mut reference = [0.0; MAX_BRANCHES];
         if !s.internal_direction(None, &mut reference[..n]) {
-            return Err(bad(format!("S is singular at {:?}: no internal force there", at.as_slice())));
+            return Err(bad(format!(
+                "S is singular at {:?}: no internal force there",
+                at.as_slice()
+            )));
         }
         Ok(Self {
             magnitude,

@@ -3,7 +3,9 @@
 //! force into torques, and the one written rule their gains come from.
 
 use super::ControlError;
-use crate::model::{Resolution, ResolutionError, TaskSpace, s_of_motions, task_space, task_space_at};
+use crate::model::{
+    Resolution, ResolutionError, TaskSpace, s_of_motions, task_space, task_space_at,
+};
 use crate::robot::{ActuationJacobian, BranchMotion, MAX_BRANCHES, Mechanism};
 use nalgebra::{SMatrix, SVector};
 

@@ -17,7 +17,9 @@
 use super::gains::{scalar, spd_matrix, spd_task_matrix};
 use super::{AdaptiveLaw, ControlError, MAX_NEURONS, Observation, RbfNetwork, subtract_gain_times};
 use crate::robot::{ActuationJacobian, MAX_BRANCHES, Mechanism, Robot};
-use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVectorView, DVectorViewMut, SMatrix, SVector};
+use nalgebra::{
+    DMatrix, DMatrixView, DMatrixViewMut, DVectorView, DVectorViewMut, SMatrix, SVector,
+};
 
 /// Gains of eqs. (18) and (20), as given; [`NeuralPd::new`] checks them against the robot and
 /// the network.
@@ -146,7 +148,11 @@ impl<R: Mechanism<D>, const D: usize> NeuralPd<R, D> {
 
     /// What both equations need from one observation, computed once: `S-hat(q)`, `X~`, and
     /// `sigma(q)` into `sigma` (length N2 + 1).
-    fn measure(&self, obs: &Observation<D>, sigma: &mut [f64]) -> Result<Measured<D>, ControlError> {
+    fn measure(
+        &self,
+        obs: &Observation<D>,
+        sigma: &mut [f64],
+    ) -> Result<Measured<D>, ControlError> {
         let s_hat = obs.s_matrix(&self.estimated)?;
         self.network.activations(obs.q.as_slice(), sigma);
         Ok(Measured {

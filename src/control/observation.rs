@@ -3,7 +3,9 @@
 //! split), used only while it belongs to the observed angles.
 
 use super::{Reference, Target};
-use crate::robot::{ActuationJacobian, BranchTrig, Configuration, MAX_BRANCHES, Mechanism, ModelError};
+use crate::robot::{
+    ActuationJacobian, BranchTrig, Configuration, MAX_BRANCHES, Mechanism, ModelError,
+};
 use nalgebra::SVector;
 
 /// What a controller may measure at one instant, and where it should go.

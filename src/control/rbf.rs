@@ -263,7 +263,7 @@ impl RbfNetwork {
 
     /// `sigma(x) = [1, sigma_1, .., sigma_N2]` into `out[..N2+1]`. Evenly spaced centres on
     /// a line with one width (the paper's layout) take the factored form of eq. (9), two
-    /// `exp` in all; equal to the direct form to ~1e-14 relative (`tests/controllers.rs`).
+    /// `exp` in all; equal to the direct form to ~1e-14 relative (`tests/control/controllers.rs`).
     pub fn activations(&self, x: &[f64], out: &mut [f64]) {
         out[0] = 1.0;
         let n1 = self.inputs();

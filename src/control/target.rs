@@ -217,7 +217,10 @@ impl<const D: usize> Trajectory<D> {
     pub fn with_heading(mut self, heading: Heading) -> Result<Self, TargetError> {
         let bad = |field, reason: String| Err(TargetError::Trajectory { field, reason });
         if D != 3 {
-            return bad("psi", format!("a heading needs 3 task coordinates, this path has {D}"));
+            return bad(
+                "psi",
+                format!("a heading needs 3 task coordinates, this path has {D}"),
+            );
         }
         if matches!(self.shape, Shape::MinJerk { .. }) {
             return bad(
@@ -307,9 +310,7 @@ impl<const D: usize> Trajectory<D> {
             .filter(|h| h.amplitude != 0.0)
             .map_or(0.0, |h| h.period);
         match self.shape {
-            Shape::Circle { period, .. } | Shape::Lemniscate { period, .. } => {
-                period.max(turning)
-            }
+            Shape::Circle { period, .. } | Shape::Lemniscate { period, .. } => period.max(turning),
             Shape::MinJerk {
                 start, duration, ..
             } => start + duration,
@@ -375,7 +376,10 @@ impl<const D: usize> Target<D> {
             }
             // Two set points from the same instant: only one of them could ever be the target.
             if let Some(other) = points[..index].iter().position(|q| q.t == p.t) {
-                return Err(bad(format!("at t = {} s, as point {other}: one set point per instant", p.t)));
+                return Err(bad(format!(
+                    "at t = {} s, as point {other}: one set point per instant",
+                    p.t
+                )));
             }
             if !p.x.iter().all(|v| v.is_finite()) {
                 let values: Vec<f64> = p.x.iter().copied().collect();

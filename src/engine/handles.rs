@@ -4,8 +4,8 @@
 use super::builder::{JointModel, Parts, RobotJoint};
 use super::rapier::prelude::*;
 use super::{
-    BasePose, BuiltRobot, EngineError, EngineRobot, KeptTorques, RobotBuilder, Sensors,
-    TipWrench, to_rapier,
+    BasePose, BuiltRobot, EngineError, EngineRobot, KeptTorques, RobotBuilder, Sensors, TipWrench,
+    to_rapier,
 };
 use crate::robot::{Configuration, Mechanism, Robot};
 use nalgebra::Vector2;

@@ -148,7 +148,12 @@ impl PlatformBuilder {
             0
         };
         let closures = close_on_platform(&robot, &chains, platform, impulse_joints, first_closure);
-        let colliders = chains.colliders().iter().copied().chain(platform_collider).collect();
+        let colliders = chains
+            .colliders()
+            .iter()
+            .copied()
+            .chain(platform_collider)
+            .collect();
         let handles = PlatformHandles {
             unloaded: robot.clone(),
             robot,
@@ -364,7 +369,12 @@ impl PlatformHandles {
         let v = to_robot(v_origin - g.velocity_at_point(origin));
         let spin = (p.angvel() - g.angvel()) as f64;
         let mut loop_gap = 0.0f64;
-        for (br, (_, l2)) in self.robot.platform_branches().iter().zip(self.chains.links()) {
+        for (br, (_, l2)) in self
+            .robot
+            .platform_branches()
+            .iter()
+            .zip(self.chains.links())
+        {
             let tip = body(bodies, *l2)?.position() * Vector::new(br.links.b as Real, 0.0);
             let attach = p.position() * to_rapier(&Vector2::from(br.attach));
             loop_gap = loop_gap.max((tip - attach).length() as f64);

@@ -407,7 +407,9 @@ pub fn plot_path<const D: usize>(
 
 /// Square ranges about the data (equal metres per pixel on both axes of a square plot), with
 /// the top quarter kept for the legend.
-fn square_ranges<const D: usize>(traces: &[Trace<D>]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+fn square_ranges<const D: usize>(
+    traces: &[Trace<D>],
+) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
     let all = || traces.iter().flat_map(|t| t.samples.iter());
     let (xl, xh) = range(all().flat_map(|s| [s.x[0], s.x_d[0]]));
     let (yl, yh) = range(all().flat_map(|s| [s.x[1], s.x_d[1]]));

@@ -28,7 +28,7 @@ pub fn sym_eigen_range<const D: usize>(m: &SMatrix<f64, D, D>) -> (f64, f64) {
             .map(|(i, j)| a[(i, j)] * a[(i, j)])
             .sum();
         let scale: f64 = a.iter().map(|v| v * v).sum();
-        if !(off > 1e-30 * scale) {
+        if off.is_nan() || off <= 1e-30 * scale {
             break;
         }
         for p in 0..D {
@@ -37,9 +37,11 @@ pub fn sym_eigen_range<const D: usize>(m: &SMatrix<f64, D, D>) -> (f64, f64) {
             }
         }
     }
-    (0..D).map(|i| a[(i, i)]).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v), hi.max(v))
-    })
+    (0..D)
+        .map(|i| a[(i, i)])
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        })
 }
 
 /// One Jacobi rotation zeroing `a[(p, q)]` of a symmetric matrix.

@@ -16,8 +16,8 @@
 //! is monomorphised, without allocation or a run-time shape check.
 
 use super::{
-    ActuationJacobian, Branch, BranchMotion, BranchTrig, Configuration, JointDamping,
-    MAX_BRANCHES, ModelError, SingularityMeasure,
+    ActuationJacobian, Branch, BranchMotion, BranchTrig, Configuration, JointDamping, MAX_BRANCHES,
+    ModelError, SingularityMeasure,
 };
 use nalgebra::{SMatrix, SVector, Vector2};
 
@@ -137,8 +137,11 @@ pub trait Mechanism<const D: usize>:
     fn task_scale(&self) -> SVector<f64, D>;
     /// The task coordinates whose actuated angles are `theta`, in the assembly nearest to
     /// `guess`.
-    fn fk_near(&self, theta: &[f64], guess: &SVector<f64, D>)
-    -> Result<SVector<f64, D>, ModelError>;
+    fn fk_near(
+        &self,
+        theta: &[f64],
+        guess: &SVector<f64, D>,
+    ) -> Result<SVector<f64, D>, ModelError>;
     /// The same robot carrying `mass` kg more at the end effector (the platform's origin),
     /// rigidly attached.
     fn with_added_payload(&self, mass: f64) -> Result<Self, ModelError>;
@@ -211,7 +214,11 @@ pub trait Mechanism<const D: usize>:
 
     /// `S` at joint angles `q` and task coordinates `x` (for a point robot only `q` enters):
     /// with an estimated robot, the `S-hat` of eq. (18) where the sensors say the robot is.
-    fn s_at(&self, q: &Configuration, x: &SVector<f64, D>) -> Result<ActuationJacobian<D>, ModelError> {
+    fn s_at(
+        &self,
+        q: &Configuration,
+        x: &SVector<f64, D>,
+    ) -> Result<ActuationJacobian<D>, ModelError> {
         let trig = trig_of(self.n(), q)?;
         self.s_from_trig(&trig[..self.n()], x)
     }
@@ -237,7 +244,11 @@ pub trait Mechanism<const D: usize>:
     /// The distance to a singularity from every branch's sines and cosines at `x`: the
     /// condition number of `S` in the task metric ([`Mechanism::task_scale`]) and the smallest
     /// `|sin phi_i|`.
-    fn singularity_from_trig(&self, trig: &[BranchTrig], x: &SVector<f64, D>) -> SingularityMeasure {
+    fn singularity_from_trig(
+        &self,
+        trig: &[BranchTrig],
+        x: &SVector<f64, D>,
+    ) -> SingularityMeasure {
         let min_abs_sin_phi = trig
             .iter()
             .map(|t| t.sp.abs())

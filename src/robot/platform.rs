@@ -419,7 +419,8 @@ impl Mechanism<3> for PlatformRobot {
         Ok(s)
     }
     fn outline(&self, x: &PlatformPose) -> Vec<Vector2<f64>> {
-        let mut pts: Vec<Vector2<f64>> = (0..self.n()).map(|i| self.attachment_point(i, x)).collect();
+        let mut pts: Vec<Vector2<f64>> =
+            (0..self.n()).map(|i| self.attachment_point(i, x)).collect();
         if let Some(first) = pts.first().copied() {
             pts.push(first);
         }

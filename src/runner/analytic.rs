@@ -326,9 +326,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
         let model = |source| Fault::Model { t, source };
         super::check_finite(&self.y[..2 * D], "state", t)?;
         let mut q = Configuration::zeros(n).map_err(model)?;
-        self.robot
-            .ik_trig(&x, &mut self.trig[..n])
-            .map_err(model)?;
+        self.robot.ik_trig(&x, &mut self.trig[..n]).map_err(model)?;
         for (i, tr) in self.trig[..n].iter().enumerate() {
             let (theta, phi) = tr.angles();
             q.set(i, theta, phi);

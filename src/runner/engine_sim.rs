@@ -1,5 +1,6 @@
 //! A thin simulation driver for the common case: one rapier world holding the robot (and
 //! anything else), the plugin, a fixed physics step and solver iterations.
+#![cfg_attr(feature = "f64", allow(clippy::unnecessary_cast))]
 
 use super::Disturbances;
 use super::analytic::check_run_settings;
@@ -32,7 +33,7 @@ pub struct EngineConfig {
     /// rapier's stabilization (position-correction) iterations per solver iteration
     /// (0..=[`MAX_SOLVER_ITERATIONS`]; rapier's default, 1). With impulse joints and no such
     /// pass the f32 rounding at dt = 0.1 ms falls from 71 um to 13 um, but joint friction
-    /// (velocity motors) is then 10x off (`examples/solver_settings`, tests/engine_joints.rs).
+    /// (velocity motors) is then 10x off (`examples/solver_settings`, tests/engine/joints.rs).
     pub stabilization_iterations: usize,
 }
 
@@ -101,12 +102,8 @@ impl<R: EngineRobot<D>, const D: usize> EngineSim<R, D> {
             .integration_parameters
             .num_internal_stabilization_iterations = config.stabilization_iterations;
         let handles = robot.build_in_world((&x0, &xdot0), base, config.joints, &mut world)?;
-        let plugin = ControllerPlugin::new(
-            handles,
-            control,
-            config.control_substeps,
-            &world.bodies,
-        )?;
+        let plugin =
+            ControllerPlugin::new(handles, control, config.control_substeps, &world.bodies)?;
         let reading = plugin.sensors();
         let cond_s = plugin
             .handles()

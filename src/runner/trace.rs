@@ -290,7 +290,7 @@ impl SummaryBuilder {
         let e = s.error_norm();
         let angle = s.angle_error();
         self.has_angle |= angle.is_some();
-        let turned = |limit: f64| angle.is_some_and(|a| !(a <= limit));
+        let turned = |limit: f64| angle.is_some_and(|a| a.is_nan() || a > limit);
         // Settled: the time of the first sample after the last one beyond 1 mm (or 1 mrad).
         if e > 1e-3 || turned(1e-3) {
             self.settle = None;

@@ -127,7 +127,7 @@ impl AnyScene {
     pub fn into_kind<R: super::SceneRobot<D>, const D: usize>(
         self,
     ) -> Result<Prepared<R, D>, SceneError> {
-        R::from_any(self).map_err(|other| wrong_kind(other.kind(), R::KIND))
+        R::from_any(self).map_err(|other| wrong_kind(other, R::KIND))
     }
 
     /// The point robot's scene, or the error that it describes another kind.

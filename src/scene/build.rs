@@ -436,10 +436,19 @@ fn path_target<const D: usize>(p: &PathSpec, kind: RobotKind) -> Result<Target<D
         need(v.map(|_| 0.0), name).map(|_| Vector2::from(v.unwrap_or_default()))
     };
     let pose = |v: &Option<Vec<f64>>, name: &str| {
-        need(v.as_ref().map(|_| 0.0), name)
-            .and_then(|_| task_vector::<D>(v.as_deref().unwrap_or_default(), &format!("target.path.{name}"), kind))
+        need(v.as_ref().map(|_| 0.0), name).and_then(|_| {
+            task_vector::<D>(
+                v.as_deref().unwrap_or_default(),
+                &format!("target.path.{name}"),
+                kind,
+            )
+        })
     };
-    for (name, angle) in [("phase", p.phase), ("psi", p.psi), ("psi_amplitude", p.psi_amplitude)] {
+    for (name, angle) in [
+        ("phase", p.phase),
+        ("psi", p.psi),
+        ("psi_amplitude", p.psi_amplitude),
+    ] {
         if let Some(a) = angle {
             radians(&format!("target.path.{name}"), a)?;
         }
@@ -604,4 +613,3 @@ fn check_simulation(sim: &SimulationSpec) -> Result<usize, SceneError> {
     }
     Ok(substeps as usize)
 }
-

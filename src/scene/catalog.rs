@@ -53,7 +53,7 @@ macro_rules! shipped {
     };
 }
 
-/// Every shipped scene, sweep and suite (`tests/scenes.rs` checks that the list is complete).
+/// Every shipped scene, sweep and suite (`tests/scenes/shipped.rs` checks that the list is complete).
 static SHIPPED: &[Shipped] = shipped![
     "scenes/baseline_augmented_pd.toml",
     "scenes/baseline_computed_torque.toml",

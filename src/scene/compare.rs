@@ -3,6 +3,7 @@
 
 use super::robots::SceneRobot;
 use super::{Prepared, SceneError};
+#[cfg(feature = "rerun")]
 use crate::robot::Mechanism;
 use crate::runner::{Fault, ModelKind, Observer, RunOutcome, Stop, Trace};
 use crate::verify::{Agreement, compare_traces};

@@ -126,9 +126,7 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
 
     /// The neural PD gains, network and the constant `c` of eq. (21), if the scene uses that
     /// law.
-    pub fn neural_gains(
-        &self,
-    ) -> Result<Option<(NeuralPdGains<D>, RbfNetwork, f64)>, SceneError> {
+    pub fn neural_gains(&self) -> Result<Option<(NeuralPdGains<D>, RbfNetwork, f64)>, SceneError> {
         let c = &self.scene.controller;
         if c.law != Law::NeuralPd {
             return Ok(None);

@@ -103,7 +103,9 @@ pub fn open(source: &Source) -> Result<AnyScene, SceneError> {
 }
 
 /// Reads and validates a scene file that must describe a robot of kind `R`.
-pub fn load_as<R: SceneRobot<D>, const D: usize>(path: &Path) -> Result<Prepared<R, D>, SceneError> {
+pub fn load_as<R: SceneRobot<D>, const D: usize>(
+    path: &Path,
+) -> Result<Prepared<R, D>, SceneError> {
     open_as(&Source::File(path.to_path_buf()))
 }
 

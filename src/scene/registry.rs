@@ -196,7 +196,11 @@ impl Registry {
     /// (an absent table reads as an empty one; `#[serde(deny_unknown_fields)]` makes a stray
     /// key an error), and `build` makes the controller for one run from them. One name may
     /// have a law for each kind; [`Registry::with_generic_law`] registers one law for all.
-    pub fn with_law<R, const D: usize, P, F>(mut self, name: &str, build: F) -> Result<Self, RegistryError>
+    pub fn with_law<R, const D: usize, P, F>(
+        mut self,
+        name: &str,
+        build: F,
+    ) -> Result<Self, RegistryError>
     where
         R: RegistryKind<D>,
         P: DeserializeOwned + 'static,
@@ -216,7 +220,11 @@ impl Registry {
 
     /// Adds the law `name` for every kind of robot: `law` written once ([`GenericLaw`]),
     /// built for a point robot in point scenes and for a platform robot in platform scenes.
-    pub fn with_generic_law<L: GenericLaw>(self, name: &str, law: L) -> Result<Self, RegistryError> {
+    pub fn with_generic_law<L: GenericLaw>(
+        self,
+        name: &str,
+        law: L,
+    ) -> Result<Self, RegistryError> {
         let law = Arc::new(law);
         let for_platform = law.clone();
         self.with_law::<Robot, 2, L::Params, _>(name, move |p, at| law.build(p, at))?
@@ -314,7 +322,10 @@ pub(super) fn build_registered<R: RegistryKind<D>, const D: usize>(
     let Some(build) = R::builder(&entry) else {
         return Some(Err((
             String::new(),
-            format!("`{name}` is registered for other kinds of robot, not {} robots", R::KIND),
+            format!(
+                "`{name}` is registered for other kinds of robot, not {} robots",
+                R::KIND
+            ),
         )));
     };
     Some(build(params, at))

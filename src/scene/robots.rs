@@ -3,9 +3,9 @@
 //! or a `[robot.platform]` table ([`kind_of`]); everything else in the scene format is the same
 //! for every kind.
 
+use super::SceneError;
 use super::build::{field, model_error};
 use super::spec::{BranchSpec, EstimateSpec, RobotSpec};
-use super::SceneError;
 use crate::engine::{BasePose, EngineRobot};
 use crate::robot::{
     Branch, Mechanism, PRESET_NAMES, PlatformBranch, PlatformDescription, PlatformRobot, Robot,
@@ -26,8 +26,8 @@ pub trait SceneRobot<const D: usize>: EngineRobot<D> + super::registry::Registry
     /// The robot written out as `[robot]` (no preset: every branch, the platform, gravity,
     /// damping, the payload), as sweeps change it.
     fn write_out(&self) -> RobotSpec;
-    /// The scene of this kind inside `scene`, or `scene` back when it is of another kind.
-    fn from_any(scene: super::AnyScene) -> Result<super::Prepared<Self, D>, super::AnyScene>;
+    /// The scene of this kind inside `scene`, or the kind it is of instead.
+    fn from_any(scene: super::AnyScene) -> Result<super::Prepared<Self, D>, RobotKind>;
 }
 
 /// The kind of robot `[robot]` describes: `kind` when given (checked against the preset and
@@ -51,7 +51,11 @@ pub fn kind_of(spec: &RobotSpec) -> Result<RobotKind, SceneError> {
     };
     let attached = spec.branches.iter().flatten().any(|b| b.attach.is_some());
     let by_tables = (spec.platform.is_some() || attached).then_some(RobotKind::Platform);
-    let kind = spec.kind.or(by_preset).or(by_tables).unwrap_or(RobotKind::Point);
+    let kind = spec
+        .kind
+        .or(by_preset)
+        .or(by_tables)
+        .unwrap_or(RobotKind::Point);
     if let Some(p) = by_preset.filter(|p| *p != kind) {
         return Err(field(
             "robot.preset",
@@ -120,7 +124,11 @@ fn relative_error(spec: &EstimateSpec) -> Result<f64, SceneError> {
 }
 
 /// A per-branch list of `n` entries, or the error at `path`.
-fn per_branch<'a, T>(list: &'a Option<Vec<T>>, n: usize, path: &str) -> Result<Option<&'a [T]>, SceneError> {
+fn per_branch<'a, T>(
+    list: &'a Option<Vec<T>>,
+    n: usize,
+    path: &str,
+) -> Result<Option<&'a [T]>, SceneError> {
     match list {
         Some(l) if l.len() != n => Err(field(path, format!("needs {n} entries, got {}", l.len()))),
         Some(l) => Ok(Some(l)),
@@ -200,7 +208,10 @@ impl SceneRobot<2> for Robot {
                 damping: Default::default(),
             },
             (Some(_), Some(_)) => {
-                return Err(field("robot", "give either `preset` or `branches`, not both"));
+                return Err(field(
+                    "robot",
+                    "give either `preset` or `branches`, not both",
+                ));
             }
             (None, None) => return Err(field("robot", "needs `preset` or `branches`")),
         };
@@ -219,7 +230,10 @@ impl SceneRobot<2> for Robot {
 
     fn estimate(&self, spec: &EstimateSpec) -> Result<Self, SceneError> {
         if spec.attach.is_some() {
-            return Err(field("estimate.attach", "a point robot has no attachment points"));
+            return Err(field(
+                "estimate.attach",
+                "a point robot has no attachment points",
+            ));
         }
         if spec.platform.is_some() {
             return Err(field("estimate.platform", "a point robot has no platform"));
@@ -237,10 +251,10 @@ impl SceneRobot<2> for Robot {
         serde_json::to_value(self).unwrap_or_default()
     }
 
-    fn from_any(scene: super::AnyScene) -> Result<super::Prepared<Self, 2>, super::AnyScene> {
+    fn from_any(scene: super::AnyScene) -> Result<super::Prepared<Self, 2>, RobotKind> {
         match scene {
             super::AnyScene::Point(p) => Ok(p),
-            other => Err(other),
+            other => Err(other.kind()),
         }
     }
 
@@ -338,10 +352,10 @@ impl SceneRobot<3> for PlatformRobot {
         serde_json::to_value(self.description()).unwrap_or_default()
     }
 
-    fn from_any(scene: super::AnyScene) -> Result<super::Prepared<Self, 3>, super::AnyScene> {
+    fn from_any(scene: super::AnyScene) -> Result<super::Prepared<Self, 3>, RobotKind> {
         match scene {
             super::AnyScene::Platform(p) => Ok(p),
-            other => Err(other),
+            other => Err(other.kind()),
         }
     }
 

@@ -89,10 +89,7 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     /// Builds the analytic model of the scene (robot, start, dt, limits, disturbances, control
     /// sampling) closed by `control` instead of the scene's own law: a caller's torques, a
     /// policy.
-    pub fn analytic_with(
-        &self,
-        control: ControlLoop<D>,
-    ) -> Result<AnalyticSim<R, D>, SceneError> {
+    pub fn analytic_with(&self, control: ControlLoop<D>) -> Result<AnalyticSim<R, D>, SceneError> {
         let disturbances = self.disturbances()?;
         let sim = AnalyticSim::new(
             self.robot.clone(),
@@ -127,9 +124,15 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
         let engine = |e: crate::engine::EngineError| setup_error(e.into());
         let handles = self
             .robot
-            .build_in_world((&self.x0, &self.xdot0), self.scene.robot.base_pose, sim.joints, world)
+            .build_in_world(
+                (&self.x0, &self.xdot0),
+                self.scene.robot.base_pose,
+                sim.joints,
+                world,
+            )
             .map_err(engine)?;
-        ControllerPlugin::new(handles, self.controller()?, self.substeps, &world.bodies).map_err(engine)
+        ControllerPlugin::new(handles, self.controller()?, self.substeps, &world.bodies)
+            .map_err(engine)
     }
 
     /// Builds the scene's engine world closed by `control` instead of the scene's own law.

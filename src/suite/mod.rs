@@ -9,8 +9,7 @@ use crate::runner::{
     Disturbance, ModelKind, Observer, RunSummary, Sample, SampleSink, SummaryBuilder,
 };
 use crate::scene::{
-    self, AnyScene, ControllerSpec, PathSpec, Prepared, SceneError, SceneRobot, SensingSpec,
-    Source,
+    self, AnyScene, ControllerSpec, PathSpec, Prepared, SceneError, SceneRobot, SensingSpec, Source,
 };
 use crate::sweep::SweepError;
 use rayon::prelude::*;
@@ -230,7 +229,8 @@ impl Suite {
         observer: &dyn Observer,
     ) -> Result<Option<Row>, SweepError> {
         let c = &self.cases[case];
-        let (s, fault) = match crate::for_any_scene!(&*c.scene, p => self.summary(p, model, observer))? {
+        let (s, fault) = match crate::for_any_scene!(&*c.scene, p => self.summary(p, model, observer))?
+        {
             Some(run) => run,
             None => return Ok(None),
         };
@@ -299,8 +299,7 @@ impl<const D: usize> SampleSink<D> for Metrics<'_> {
 /// Every task names robots of the suite, and a heading only platform robots.
 fn check_task_robots(file: &SuiteFile, bases: &[(String, AnyScene)]) -> Result<(), SweepError> {
     for task in &file.tasks {
-        let on: Vec<&(String, AnyScene)> =
-            bases.iter().filter(|(n, _)| runs_on(task, n)).collect();
+        let on: Vec<&(String, AnyScene)> = bases.iter().filter(|(n, _)| runs_on(task, n)).collect();
         if let Some(names) = &task.robots
             && let Some(unknown) = names.iter().find(|n| !bases.iter().any(|(b, _)| b == *n))
         {

@@ -257,7 +257,10 @@ fn margin_check<R: SceneRobot<D>, const D: usize>(
     let Ok(truth) = R::from_spec(&scene.robot) else {
         return Ok(());
     };
-    let points = [("initial.x", Some(&scene.initial.x)), ("target.x", scene.target.x.as_ref())];
+    let points = [
+        ("initial.x", Some(&scene.initial.x)),
+        ("target.x", scene.target.x.as_ref()),
+    ];
     for (path, x) in points {
         let Some(x) = x.filter(|x| x.len() == D) else {
             continue; // The scene names a point of the wrong size.
@@ -319,7 +322,9 @@ fn perturb_truth(truth: &mut RobotSpec, v: &Vary, value: f64, rng: &mut ChaCha8R
         Param::RobotPayload => {
             truth.payload = (value > 0.0).then_some(crate::robot::Payload { mass: value });
         }
-        Param::RobotFrictionActive => truth.damping.get_or_insert_with(Default::default).active = value,
+        Param::RobotFrictionActive => {
+            truth.damping.get_or_insert_with(Default::default).active = value
+        }
         Param::RobotFrictionPassive => {
             truth.damping.get_or_insert_with(Default::default).passive = value
         }

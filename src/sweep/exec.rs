@@ -208,7 +208,11 @@ fn lock_or_holder(file: &mut std::fs::File) -> std::io::Result<Option<String>> {
         let _ = file.read_to_string(&mut holder);
         let holder = holder.trim();
         if holder != ours || attempt == 99 {
-            return Ok(Some(if holder.is_empty() { "unknown".into() } else { holder.into() }));
+            return Ok(Some(if holder.is_empty() {
+                "unknown".into()
+            } else {
+                holder.into()
+            }));
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }

@@ -112,11 +112,10 @@ impl RowIndex {
                 self.width
             )));
         }
-        let o = parse_row(record, plan.vary.len(), plan.base.kind().task_dim()).ok_or_else(|| {
-            why(format!(
-                "not a row this sweep writes (a number or a flag out of place)"
-            ))
-        })?;
+        let o =
+            parse_row(record, plan.vary.len(), plan.base.kind().task_dim()).ok_or_else(|| {
+                why("not a row this sweep writes (a number or a flag out of place)".into())
+            })?;
         let sweep = record.get(2).unwrap_or("");
         if sweep != self.sweep {
             return Err(why(format!(
@@ -234,7 +233,9 @@ impl RowIndex {
         let changed = || self.bad(format!("changed while it was read (sample {id})"));
         reader.seek(at).map_err(|_| changed())?;
         match reader.read_record(record) {
-            Ok(true) => parse_row(record, plan.vary.len(), plan.base.kind().task_dim()).ok_or_else(changed),
+            Ok(true) => {
+                parse_row(record, plan.vary.len(), plan.base.kind().task_dim()).ok_or_else(changed)
+            }
             _ => Err(changed()),
         }
     }

@@ -93,14 +93,17 @@ impl<'a, const D: usize> OutcomeSink<'a, D> {
 
     /// Whether the last sample was within both tolerances.
     fn inside(&self) -> bool {
-        self.final_error <= self.tolerance.0 && self.angle.is_none_or(|(a, _)| a <= self.tolerance.1)
+        self.final_error <= self.tolerance.0
+            && self.angle.is_none_or(|(a, _)| a <= self.tolerance.1)
     }
 }
 
 impl<const D: usize> SampleSink<D> for OutcomeSink<'_, D> {
     fn record(&mut self, s: &Sample<D>) {
         let e = s.error_norm();
-        let turned = s.angle_error().is_some_and(|a| !(a <= self.tolerance.1));
+        let turned = s
+            .angle_error()
+            .is_some_and(|a| a.is_nan() || a > self.tolerance.1);
         if e.is_nan() || e > self.tolerance.0 || turned {
             self.last_outside = Some(s.t);
         }

@@ -423,13 +423,20 @@ impl Vary {
         if param.distance() && lo < 0.0 {
             return Err(err(
                 "lo",
-                format!("`{}` is a distance (m) and cannot be negative, got {lo}", spec.param),
+                format!(
+                    "`{}` is a distance (m) and cannot be negative, got {lo}",
+                    spec.param
+                ),
             ));
         }
         if param.non_negative() && lo < 0.0 {
             return Err(err(
                 "lo",
-                format!("`{}` cannot be negative ({}), got {lo}", spec.param, param.unit()),
+                format!(
+                    "`{}` cannot be negative ({}), got {lo}",
+                    spec.param,
+                    param.unit()
+                ),
             ));
         }
         if param.positive() && lo <= 0.0 {

@@ -24,12 +24,7 @@ fn point_columns(d: usize) -> &'static [&'static str] {
 /// The outcome's columns after the points: a platform's orientation errors added beside the
 /// position's.
 fn outcome_columns(d: usize) -> Vec<&'static str> {
-    let mut c = vec![
-        "settled",
-        "settle_time_s",
-        "final_error_m",
-        "max_error_m",
-    ];
+    let mut c = vec!["settled", "settle_time_s", "final_error_m", "max_error_m"];
     if d > 2 {
         c.extend(["final_angle_error_rad", "max_angle_error_rad"]);
     }

@@ -51,14 +51,7 @@ pub fn convergence_study<R: EngineRobot<D>, const D: usize>(
             control_substeps: 1,
             ..Default::default()
         };
-        let (te, ta) = run_both_models(
-            robot,
-            make,
-            state,
-            BasePose::default(),
-            config,
-            duration,
-        )?;
+        let (te, ta) = run_both_models(robot, make, state, BasePose::default(), config, duration)?;
         let a = compare_traces(&te, &ta);
         points.push(ConvergencePoint {
             dt,

@@ -1,8 +1,8 @@
 //! Shared test helpers: a deterministic RNG and random well-conditioned states of a preset.
 #![allow(dead_code)]
 
-use parallel_npd::prelude::*;
 use nalgebra::Vector2;
+use parallel_npd::prelude::*;
 use parallel_npd::robot::Robot;
 
 /// xorshift64*: deterministic, no dependency.
@@ -201,6 +201,25 @@ pub trait TestKind<const D: usize>: parallel_npd::scene::SceneRobot<D> {
     /// The same robot with every length (links, centres of mass, attachment radii) `1 + e`
     /// times as long, the masses unchanged.
     fn lengths_scaled(&self, e: f64) -> Self;
+    /// Branch `i`'s first link in the built robot.
+    fn base_link(
+        handles: &<Self as parallel_npd::engine::EngineRobot<D>>::Handles,
+        i: usize,
+    ) -> parallel_npd::engine::rapier::prelude::RigidBodyHandle;
+}
+
+/// PD + exact gravity (eq. 14) of `robot` towards `goal`: `Kp = 400 T^2` in the task metric
+/// `T = diag(task_scale)` (400 N/m on every coordinate in metres), joint `Kd = 0.5` N m s/rad.
+pub fn pd_gravity_towards<R: TestKind<D>, const D: usize>(
+    robot: &R,
+    goal: nalgebra::SVector<f64, D>,
+) -> parallel_npd::control::ControlLoop<D> {
+    use parallel_npd::control::{ControlLoop, Controller, PdGravity, Target};
+    let t = robot.task_scale();
+    let kp = nalgebra::SMatrix::<f64, D, D>::from_diagonal(&t.component_mul(&t)) * 400.0;
+    let kd = nalgebra::DMatrix::identity(robot.n(), robot.n()) * 0.5;
+    let law = PdGravity::new(robot.clone(), kp, kd).unwrap();
+    ControlLoop::new(Controller::fixed(law), Target::fixed(goal).unwrap(), None).unwrap()
 }
 
 impl TestKind<2> for Robot {
@@ -215,17 +234,30 @@ impl TestKind<2> for Robot {
     fn lengths_scaled(&self, e: f64) -> Self {
         edited(self.clone(), |d| {
             for b in &mut d.branches {
-                (b.a, b.b, b.a_c, b.b_c) =
-                    (b.a * (1.0 + e), b.b * (1.0 + e), b.a_c * (1.0 + e), b.b_c * (1.0 + e));
+                (b.a, b.b, b.a_c, b.b_c) = (
+                    b.a * (1.0 + e),
+                    b.b * (1.0 + e),
+                    b.a_c * (1.0 + e),
+                    b.b_c * (1.0 + e),
+                );
             }
         })
         .unwrap()
+    }
+    fn base_link(
+        handles: &parallel_npd::engine::RobotHandles,
+        i: usize,
+    ) -> parallel_npd::engine::rapier::prelude::RigidBodyHandle {
+        handles.links()[i].0
     }
 }
 
 impl TestKind<3> for parallel_npd::robot::PlatformRobot {
     fn presets() -> Vec<(&'static str, Self)> {
-        vec![("three_rrr", Self::three_rrr()), ("four_rrr", Self::four_rrr())]
+        vec![
+            ("three_rrr", Self::three_rrr()),
+            ("four_rrr", Self::four_rrr()),
+        ]
     }
     const REDUNDANT: &'static str = "four_rrr";
     const EXACT: &'static str = "three_rrr";
@@ -239,11 +271,21 @@ impl TestKind<3> for parallel_npd::robot::PlatformRobot {
         let mut desc = self.description().clone();
         for br in &mut desc.branches {
             let l = &mut br.links;
-            (l.a, l.b, l.a_c, l.b_c) =
-                (l.a * (1.0 + e), l.b * (1.0 + e), l.a_c * (1.0 + e), l.b_c * (1.0 + e));
+            (l.a, l.b, l.a_c, l.b_c) = (
+                l.a * (1.0 + e),
+                l.b * (1.0 + e),
+                l.a_c * (1.0 + e),
+                l.b_c * (1.0 + e),
+            );
             br.attach = [br.attach[0] * (1.0 + e), br.attach[1] * (1.0 + e)];
         }
         Self::new(desc).unwrap()
+    }
+    fn base_link(
+        handles: &parallel_npd::engine::PlatformHandles,
+        i: usize,
+    ) -> parallel_npd::engine::rapier::prelude::RigidBodyHandle {
+        handles.chains().links()[i].0
     }
 }
 
@@ -310,11 +352,7 @@ pub fn scene_text<R: TestKind<D>, const D: usize>(
     extra: &str,
     duration: f64,
 ) -> String {
-    let robot = R::presets()
-        .into_iter()
-        .next()
-        .map(|(_, r)| r)
-        .unwrap();
+    let robot = R::presets().into_iter().next().map(|(_, r)| r).unwrap();
     let (mut x0, mut goal) = robot.start_and_goal();
     if preset == "five_bar" {
         let home = Robot::preset_home(preset).unwrap();
@@ -322,7 +360,10 @@ pub fn scene_text<R: TestKind<D>, const D: usize>(
         goal = x0 + (goal - robot.start_and_goal().0);
     }
     let list = |v: &nalgebra::SVector<f64, D>| {
-        v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ")
+        v.iter()
+            .map(|x| format!("{x}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     };
     format!(
         "description = \"a test scene\"\n[robot]\npreset = \"{preset}\"\n[initial]\nx = [{}]\n\

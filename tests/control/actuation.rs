@@ -129,7 +129,7 @@ fn remark_6_inner_damping_at_a_slow_control_period_on_both_models() {
     assert!(last < 1e-3, "{last}");
 }
 
-/// Measured here (`cargo test --release --test actuation -- --nocapture`). At a 10 ms control
+/// Measured here (`cargo test --release --test control -- --nocapture`). At a 10 ms control
 /// period the models integrate the weights differently (RK4 stages on the analytic model, one
 /// Euler step per period in the engine plugin): 1.43e-3 m without the inner loop as well.
 const AGREE: f64 = 1.48e-3;

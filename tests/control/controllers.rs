@@ -1,7 +1,7 @@
 //! The neural PD law term by term, its weight rate, and the closed-loop claims.
 
-use parallel_npd::prelude::*;
 use crate::common;
+use parallel_npd::prelude::*;
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 use parallel_npd::control::{

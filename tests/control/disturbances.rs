@@ -67,25 +67,42 @@ fn check(what: &str, (point, extra, duration): (&str, &str, f64), measured: [(f6
         measure::<PlatformRobot, 3>("platform/three_rrr_step.toml", extra, duration),
     ];
     for ((agree, moved), (want_agree, want_moved)) in got.into_iter().zip(measured) {
-        common::assert_band(&format!("{what}: engine - analytic (m)"), agree, want_agree, 3.0);
+        common::assert_band(
+            &format!("{what}: engine - analytic (m)"),
+            agree,
+            want_agree,
+            3.0,
+        );
         common::assert_band(&format!("{what}: response (m)"), moved, want_moved, 3.0);
     }
 }
 
 #[test]
 fn a_force_pulse_on_both_models() {
-    check("pulse", ("baseline_pd_gravity_tuned.toml", PULSE, 2.0), [(9.8e-6, 1.59e-3), (1.08e-5, 5.3e-5)]);
+    check(
+        "pulse",
+        ("baseline_pd_gravity_tuned.toml", PULSE, 2.0),
+        [(9.8e-6, 1.59e-3), (1.08e-5, 5.3e-5)],
+    );
 }
 
 #[test]
 fn a_force_step_on_both_models() {
     // PD + gravity holds a 2 N step with Kp = 400 N/m: a 5 mm offset.
-    check("step", ("baseline_pd_gravity_tuned.toml", STEP, 2.0), [(7.5e-6, 4.95e-3), (1.12e-5, 5.7e-5)]);
+    check(
+        "step",
+        ("baseline_pd_gravity_tuned.toml", STEP, 2.0),
+        [(7.5e-6, 4.95e-3), (1.12e-5, 5.7e-5)],
+    );
 }
 
 #[test]
 fn a_payload_picked_up_on_both_models() {
-    check("payload", ("tuned.toml", PICK, 4.0), [(1.42e-5, 6.76e-4), (1.09e-5, 9.0e-5)]);
+    check(
+        "payload",
+        ("tuned.toml", PICK, 4.0),
+        [(1.42e-5, 6.76e-4), (1.09e-5, 9.0e-5)],
+    );
 }
 
 #[test]
@@ -109,7 +126,9 @@ fn bad_disturbances_name_the_field() {
         ),
     ];
     for (extra, needle) in cases {
-        let err = scene_with::<Robot, 2>("tuned.toml", extra).unwrap_err().to_string();
+        let err = scene_with::<Robot, 2>("tuned.toml", extra)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains(needle), "{err}");
         let err = scene_with::<PlatformRobot, 3>("platform/four_rrr.toml", extra)
             .unwrap_err()

@@ -36,7 +36,10 @@ fn steepest<const D: usize>(trace: &Trace<D>) -> f64 {
 /// The sides the preload loads at the goal, from the estimate's `S` there.
 fn sides<R: TestKind<D>, const D: usize>(p: &Prepared<R, D>) -> Vec<f64> {
     let x = p.target().at(0.0);
-    let s = p.estimated().s_at(&p.estimated().ik(&x).unwrap(), &x).unwrap();
+    let s = p
+        .estimated()
+        .s_at(&p.estimated().ik(&x).unwrap(), &x)
+        .unwrap();
     Resolution::null_space_sides(&s).unwrap()
 }
 
@@ -53,17 +56,28 @@ fn preloaded_laws_hold_their_sides<R: TestKind<D>, const D: usize>() {
             let s = &m.summary;
             let what = format!("{} {law} {:?}", R::REDUNDANT, s.model);
             assert!(s.final_error_m < 1e-5, "{what}: {s:?}");
-            assert!(s.final_angle_error_rad.unwrap_or(0.0) < 1e-4, "{what}: {s:?}");
+            assert!(
+                s.final_angle_error_rad.unwrap_or(0.0) < 1e-4,
+                "{what}: {s:?}"
+            );
             assert_eq!(s.saturated_samples, 0, "{what}");
             // Every drive within its limit throughout, and loaded to its side by the preload
             // once the approach is over (during it the paper robot asks for forces the
             // preloaded bounds cannot give: the law then commands the least-norm torque).
             let loaded = |sample: &parallel_npd::runner::Sample<D>| {
-                sample.tau.iter().zip(&sides).fold(f64::INFINITY, |w, (t, side)| w.min(t * side))
+                sample
+                    .tau
+                    .iter()
+                    .zip(&sides)
+                    .fold(f64::INFINITY, |w, (t, side)| w.min(t * side))
             };
             let samples = &m.trace.samples[1..];
             let unloaded = samples.iter().filter(|s| loaded(s) < 0.3 - 1e-9).count();
-            let late = samples.iter().filter(|s| s.t >= 0.5).map(loaded).fold(f64::INFINITY, f64::min);
+            let late = samples
+                .iter()
+                .filter(|s| s.t >= 0.5)
+                .map(loaded)
+                .fold(f64::INFINITY, f64::min);
             eprintln!(
                 "{what}: {unloaded} samples not loaded, then the least loaded drive {late:.4} N m, \
                  peak {:.3} N m",
@@ -88,7 +102,11 @@ fn tight_limit_clips<R: TestKind<D>, const D: usize>(limit: f64) {
     let report = run_scene(&scene_of::<R, D>(R::EXACT, &c, "", 1.0).unwrap());
     for m in &report.runs {
         let (clipped, top) = (m.summary.saturated_samples, peak(&m.trace));
-        eprintln!("{} {:?}: {clipped} samples clipped, peak {top}", R::EXACT, m.summary.model);
+        eprintln!(
+            "{} {:?}: {clipped} samples clipped, peak {top}",
+            R::EXACT,
+            m.summary.model
+        );
         assert!(clipped > 0);
         assert!(top <= limit + 1e-12, "{top}");
     }
@@ -123,7 +141,10 @@ fn refusals<R: TestKind<D>, const D: usize>() -> Vec<(String, String)> {
         ),
         (
             R::REDUNDANT,
-            format!("law = \"joint_pd\"\nkq = 50.0\nkd = 0.5\ntorque_limit = [{}]", vec!["1.0"; m + 1].join(", ")),
+            format!(
+                "law = \"joint_pd\"\nkq = 50.0\nkd = 0.5\ntorque_limit = [{}]",
+                vec!["1.0"; m + 1].join(", ")
+            ),
             "controller.torque_limit".into(),
         ),
         (
@@ -146,7 +167,10 @@ fn refusals<R: TestKind<D>, const D: usize>() -> Vec<(String, String)> {
 
 #[test]
 fn a_preload_without_redundancy_or_for_another_law_is_refused() {
-    for (e, says) in refusals::<Robot, 2>().iter().chain(&refusals::<PlatformRobot, 3>()) {
+    for (e, says) in refusals::<Robot, 2>()
+        .iter()
+        .chain(&refusals::<PlatformRobot, 3>())
+    {
         assert!(e.contains(says.as_str()), "{says}\n{e}");
     }
 }
@@ -207,9 +231,17 @@ fn preload_moves<R: TestKind<D>, const D: usize>() -> Vec<(ModelKind, f64)> {
             // of the true S, equal to S-hat here) at every sample: to round-off on the
             // analytic model; on the engine to the loops' closure (a platform's S mixes the
             // measured angles with the measured pose, which close only to solver tolerance).
-            let tolerance = if m1.summary.model == ModelKind::Engine { 2e-5 } else { 1e-9 };
+            let tolerance = if m1.summary.model == ModelKind::Engine {
+                2e-5
+            } else {
+                1e-9
+            };
             for s in m1.trace.samples.iter().skip(1) {
-                assert!((s.internal_force - 0.3).abs() < tolerance, "{}", s.internal_force);
+                assert!(
+                    (s.internal_force - 0.3).abs() < tolerance,
+                    "{}",
+                    s.internal_force
+                );
             }
             (m1.summary.model, moved)
         })
@@ -220,20 +252,34 @@ fn preload_moves<R: TestKind<D>, const D: usize>() -> Vec<(ModelKind, f64)> {
 fn a_preload_adds_an_internal_force_that_moves_nothing() {
     // Held over a step while `S` turns with the motion the preload leaves the null space a
     // little: the analytic model moves by a first-order amount (measured 8.9e-7 m on the paper
-    // robot, 8.3e-7 m on the 4-RRR), the engine by about as much (1.7e-6 m, 1.2e-6 m).
-    let f64_engine = cfg!(feature = "f64");
+    // robot, 8.3e-7 m on the 4-RRR), the engine by about as much (1.7e-6 m, 1.2e-6 m; 7.0e-7
+    // and 5.0e-7 m with the `f64` engine).
+    let engine = if cfg!(feature = "f64") {
+        [7.0e-7, 5.0e-7]
+    } else {
+        [1.7e-6, 1.2e-6]
+    };
     let measured = [
-        ("paper", preload_moves::<Robot, 2>(), [8.9e-7, if f64_engine { 1.7e-6 } else { 1.7e-6 }]),
+        ("paper", preload_moves::<Robot, 2>(), [8.9e-7, engine[0]]),
         (
             "four_rrr",
             preload_moves::<PlatformRobot, 3>(),
-            [8.3e-7, if f64_engine { 1.2e-6 } else { 1.2e-6 }],
+            [8.3e-7, engine[1]],
         ),
     ];
     for (preset, moves, [analytic, engine]) in measured {
         for (model, moved) in moves {
-            let want = if model == ModelKind::Engine { engine } else { analytic };
-            common::assert_band(&format!("{preset} {model:?}: the pose moved, m"), moved, want, 3.0);
+            let want = if model == ModelKind::Engine {
+                engine
+            } else {
+                analytic
+            };
+            common::assert_band(
+                &format!("{preset} {model:?}: the pose moved, m"),
+                moved,
+                want,
+                3.0,
+            );
         }
     }
 }

@@ -8,8 +8,9 @@ mod common;
 mod actuation;
 mod controllers;
 mod disturbances;
-mod model_based_laws;
 mod limits;
+mod model_based_laws;
 mod registry;
+#[cfg(feature = "sensing")]
 mod sensing;
 mod trajectories;

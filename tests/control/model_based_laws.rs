@@ -53,8 +53,15 @@ fn towards<const D: usize>(law: Controller<D>, goal: SVector<f64, D>) -> Control
 fn deviation_from_ideal<R: TestKind<D>, const D: usize>(robot: &R, dt: f64) -> f64 {
     let (x0, goal) = robot.start_and_goal();
     let law = Controller::fixed(ComputedTorque::new(robot.clone(), stiff()).unwrap());
-    let mut sim = AnalyticSim::new(robot.clone(), towards(law, goal), x0, SVector::zeros(), dt, 1)
-        .unwrap();
+    let mut sim = AnalyticSim::new(
+        robot.clone(),
+        towards(law, goal),
+        x0,
+        SVector::zeros(),
+        dt,
+        1,
+    )
+    .unwrap();
     let run = sim.run(0.3, 1).unwrap();
     assert!(run.stop.is_finished(), "{:?}", run.stop);
     let (e0, w) = (goal - x0, 28.0);
@@ -71,7 +78,12 @@ fn perfect_model_deviation<R: TestKind<D>, const D: usize>(measured: f64) {
         // The zero-order hold of the torques over a step of omega dt = 0.028 rad: a fraction
         // of a percent of the step, halving with dt (first order).
         assert_band(&format!("{name} deviation at 1 ms"), coarse, measured, 2.0);
-        assert_band(&format!("{name} ratio 1 ms / 0.5 ms"), coarse / fine, 2.0, 1.2);
+        assert_band(
+            &format!("{name} ratio 1 ms / 0.5 ms"),
+            coarse / fine,
+            2.0,
+            1.2,
+        );
     }
 }
 
@@ -123,7 +135,11 @@ fn final_offsets<R: TestKind<D>, const D: usize>(
             force: None,
             mass: Some(payload),
         };
-        let list = if payload.mass > Some(0.0) { vec![payload] } else { vec![] };
+        let list = if payload.mass > Some(0.0) {
+            vec![payload]
+        } else {
+            vec![]
+        };
         Disturbances::new(&list).unwrap()
     };
     let mut out = Vec::new();

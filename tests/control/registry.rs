@@ -131,7 +131,9 @@ fn an_unknown_law_is_named_with_the_laws_there_are() {
         .scene()
         .clone();
     s.controller.kd = Some(scene::Diagonal::Scalar(0.5));
-    let e = Prepared::<Robot, 2>::new(s.clone()).unwrap_err().to_string();
+    let e = Prepared::<Robot, 2>::new(s.clone())
+        .unwrap_err()
+        .to_string();
     assert_eq!(e, "`controller.kd`: the `pd_listed` law does not use it");
     s.controller.law = Law::ZeroTorque;
     s.controller.kd = None;
@@ -161,8 +163,15 @@ impl GenericLaw for Spring {
         at: &LawContext<'_, R, D>,
     ) -> Result<Controller<D>, ControlError> {
         let m = at.actuators();
-        let (kq, kd) = (DMatrix::identity(m, m) * p.kq, DMatrix::identity(m, m) * p.kd);
-        Ok(Controller::fixed(JointPd::new(at.estimated().clone(), kq, kd)?))
+        let (kq, kd) = (
+            DMatrix::identity(m, m) * p.kq,
+            DMatrix::identity(m, m) * p.kd,
+        );
+        Ok(Controller::fixed(JointPd::new(
+            at.estimated().clone(),
+            kq,
+            kd,
+        )?))
     }
 }
 
@@ -176,9 +185,12 @@ fn install_kind_laws() {
         Registry::new()
             .with_generic_law("my_spring", Spring)
             .and_then(|r| {
-                r.with_law("my_point_idle", |_: &NoParams, at: &LawContext<'_, Robot, 2>| {
-                    Ok(Controller::fixed(ZeroTorque::new(at.actuators())))
-                })
+                r.with_law(
+                    "my_point_idle",
+                    |_: &NoParams, at: &LawContext<'_, Robot, 2>| {
+                        Ok(Controller::fixed(ZeroTorque::new(at.actuators())))
+                    },
+                )
             })
             .and_then(|r| {
                 r.with_law(
@@ -201,22 +213,38 @@ fn with_controller<R: SceneRobot<D>, const D: usize>(
     let source = Source::resolve(name, Kind::Scene).unwrap();
     let text = source.read().unwrap();
     let start = text.find("[controller]").unwrap();
-    let end = text[start..].find("\n[s").map_or(text.len(), |i| start + i + 1);
-    let text = format!("{}[controller]\n{controller}\n{}", &text[..start], &text[end..]);
+    let end = text[start..]
+        .find("\n[s")
+        .map_or(text.len(), |i| start + i + 1);
+    let text = format!(
+        "{}[controller]\n{controller}\n{}",
+        &text[..start],
+        &text[end..]
+    );
     scene::parse_as::<R, D>(&text, "test.toml")
 }
 
 /// The generic law and the built-in joint PD with the same gains, 0.5 s on both models: the
 /// same runs, to the bit.
 fn generic_law_runs_as_built_in<R: SceneRobot<D>, const D: usize>(scene: &str) {
-    let mine = with_controller::<R, D>(scene, "law = \"my_spring\"\nparams = { kq = 50.0, kd = 0.5 }")
-        .unwrap();
-    let built_in = with_controller::<R, D>(scene, "law = \"joint_pd\"\nkq = 50.0\nkd = 0.5").unwrap();
+    let mine = with_controller::<R, D>(
+        scene,
+        "law = \"my_spring\"\nparams = { kq = 50.0, kd = 0.5 }",
+    )
+    .unwrap();
+    let built_in =
+        with_controller::<R, D>(scene, "law = \"joint_pd\"\nkq = 50.0\nkd = 0.5").unwrap();
     assert_eq!(mine.law_name(), "my_spring");
     for model in [ModelKind::Analytic, ModelKind::Engine] {
-        let (a, b) = (mine.run(model, 0.5).unwrap(), built_in.run(model, 0.5).unwrap());
+        let (a, b) = (
+            mine.run(model, 0.5).unwrap(),
+            built_in.run(model, 0.5).unwrap(),
+        );
         assert!(a.stop.is_finished(), "{scene}");
-        assert_eq!(a.trace.samples, b.trace.samples, "{scene} {model:?}: bit for bit");
+        assert_eq!(
+            a.trace.samples, b.trace.samples,
+            "{scene} {model:?}: bit for bit"
+        );
     }
 }
 
@@ -229,14 +257,23 @@ fn a_law_written_once_runs_on_every_kind_of_robot_as_the_built_in_law() {
 }
 
 /// Every error of a registered law's controller table on the scene `name`, with what it says.
-fn refusals<R: SceneRobot<D>, const D: usize>(name: &str, other_kind: &str) -> Vec<(String, String)> {
+fn refusals<R: SceneRobot<D>, const D: usize>(
+    name: &str,
+    other_kind: &str,
+) -> Vec<(String, String)> {
     [
-        ("law = \"my_spring\"\nparams = { kq = 50.0 }", "controller.params"),
+        (
+            "law = \"my_spring\"\nparams = { kq = 50.0 }",
+            "controller.params",
+        ),
         (
             "law = \"my_spring\"\nparams = { kq = 50.0, kd = 0.5, ki = 1.0 }",
             "unknown field `ki`",
         ),
-        ("law = \"my_spring\"\nparams = { kq = -50.0, kd = 0.5 }", "controller.params.kq"),
+        (
+            "law = \"my_spring\"\nparams = { kq = -50.0, kd = 0.5 }",
+            "controller.params.kq",
+        ),
         (other_kind, "is registered for other kinds of robot"),
         ("law = \"nobody_s_law\"", "`nobody_s_law` is not a law"),
         (
@@ -264,7 +301,11 @@ fn bad_parameters_and_the_wrong_kind_of_robot_are_refused_naming_the_field() {
         assert!(e.contains(says.as_str()), "{says}: {e}");
     }
     assert!(point[3].0.contains("not point robots"), "{}", point[3].0);
-    assert!(platform[3].0.contains("not platform robots"), "{}", platform[3].0);
+    assert!(
+        platform[3].0.contains("not platform robots"),
+        "{}",
+        platform[3].0
+    );
 }
 
 #[test]
@@ -275,14 +316,21 @@ fn zero_torque_lets_every_kind_fall() {
         x[1]
     };
     let point = with_controller::<Robot, 2>("paper", "law = \"my_point_idle\"").unwrap();
-    let platform = with_controller::<PlatformRobot, 3>("three_rrr", "law = \"my_platform_idle\"").unwrap();
+    let platform =
+        with_controller::<PlatformRobot, 3>("three_rrr", "law = \"my_platform_idle\"").unwrap();
     for model in [ModelKind::Analytic, ModelKind::Engine] {
         let p = point.run(model, 0.1).unwrap().trace;
         let q = platform.run(model, 0.1).unwrap().trace;
         let (p0, p1) = (p.samples[0].x[1], p.samples.last().unwrap());
         let (q0, q1) = (q.samples[0].x[1], q.samples.last().unwrap());
         // Falling under gravity: both have dropped within 0.1 s.
-        assert!(fall(p1.x.as_slice(), &p1.tau) < p0 - 1e-3, "{model:?} point");
-        assert!(fall(q1.x.as_slice(), &q1.tau) < q0 - 1e-3, "{model:?} platform");
+        assert!(
+            fall(p1.x.as_slice(), &p1.tau) < p0 - 1e-3,
+            "{model:?} point"
+        );
+        assert!(
+            fall(q1.x.as_slice(), &q1.tau) < q0 - 1e-3,
+            "{model:?} platform"
+        );
     }
 }

@@ -236,7 +236,10 @@ fn the_camera_noise_has_its_spread_in_metres_and_over_l_in_radians() {
         ("y", spread[1], 1e-4),
         ("psi", spread[2], 1e-4 / scale[2]),
     ] {
-        assert!((got / want - 1.0).abs() < 0.02, "{what}: {got:e} against {want:e}");
+        assert!(
+            (got / want - 1.0).abs() < 0.02,
+            "{what}: {got:e} against {want:e}"
+        );
     }
 }
 
@@ -255,7 +258,10 @@ fn rms_tail<const D: usize>(trace: &Trace<D>) -> (f64, f64) {
     let tail: Vec<_> = trace.samples.iter().filter(|s| s.t >= 1.0).collect();
     let n = tail.len() as f64;
     let (p, a) = tail.iter().fold((0.0, 0.0), |(p, a), s| {
-        (p + s.error_norm().powi(2), a + s.angle_error().unwrap_or(0.0).powi(2))
+        (
+            p + s.error_norm().powi(2),
+            a + s.angle_error().unwrap_or(0.0).powi(2),
+        )
     });
     ((p / n).sqrt(), (a / n).sqrt())
 }
@@ -274,8 +280,16 @@ fn through_a_late_camera<R: TestKind<D>, const D: usize>() -> Vec<(&'static str,
                 run.trace
             };
             let a = run(1);
-            assert_eq!(a.samples, run(1).samples, "{preset}: the seed fixes the run");
-            assert_ne!(a.samples, run(2).samples, "{preset}: another seed, other draws");
+            assert_eq!(
+                a.samples,
+                run(1).samples,
+                "{preset}: the seed fixes the run"
+            );
+            assert_ne!(
+                a.samples,
+                run(2).samples,
+                "{preset}: another seed, other draws"
+            );
             (preset, rms_tail(&a))
         })
         .collect()
@@ -292,7 +306,8 @@ fn a_late_noisy_camera_keeps_computed_torque_near_its_target() {
     ];
     let mut got = through_a_late_camera::<Robot, 2>();
     got.extend(through_a_late_camera::<PlatformRobot, 3>());
-    for ((preset, (position, angle)), (m_preset, (want_p, want_a))) in got.into_iter().zip(measured) {
+    for ((preset, (position, angle)), (m_preset, (want_p, want_a))) in got.into_iter().zip(measured)
+    {
         assert_eq!(preset, m_preset);
         common::assert_band(&format!("{preset}: rms position, m"), position, want_p, 2.0);
         if want_a > 0.0 {
@@ -339,9 +354,12 @@ fn bad_sensing_is_a_clear_error() {
     ];
     for (extra, needle) in cases {
         for path in ["scenes/tuned.toml", "scenes/platform/three_rrr.toml"] {
-            let err = scene::parse(&(std::fs::read_to_string(path).unwrap() + "\n" + extra), "t.toml")
-                .unwrap_err()
-                .to_string();
+            let err = scene::parse(
+                &(std::fs::read_to_string(path).unwrap() + "\n" + extra),
+                "t.toml",
+            )
+            .unwrap_err()
+            .to_string();
             assert!(err.contains(needle), "{path}: {extra}: {err}");
         }
     }

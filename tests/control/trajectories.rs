@@ -2,8 +2,8 @@
 //! minimum-jerk boundary conditions, the check along the whole path before a run, and the
 //! engine against the analytic model on a circle.
 
-use parallel_npd::robot::Robot;
 use crate::common;
+use parallel_npd::robot::Robot;
 
 use nalgebra::Vector2;
 use parallel_npd::control::{TargetError, Trajectory};
@@ -118,7 +118,9 @@ fn a_path_leaving_the_workspace_is_refused_with_the_time() {
     let text = circle_scene(
         r#"path = { kind = "circle", centre = [0.125, 0.23], radius = 0.09, period = 4.0 }"#,
     );
-    let err = scene::parse_as::<Robot, 2>(&text, "c.toml").unwrap_err().to_string();
+    let err = scene::parse_as::<Robot, 2>(&text, "c.toml")
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("`target.path (at t = ") && err.contains("unreachable"),
         "{err}"
@@ -126,14 +128,18 @@ fn a_path_leaving_the_workspace_is_refused_with_the_time() {
     let text = circle_scene(
         r#"path = { kind = "circle", centre = [0.125, 0.23], radius = -0.01, period = 4.0 }"#,
     );
-    let err = scene::parse_as::<Robot, 2>(&text, "c.toml").unwrap_err().to_string();
+    let err = scene::parse_as::<Robot, 2>(&text, "c.toml")
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("`target.path.radius`: must be finite and > 0 m, got -0.01"),
         "{err}"
     );
     let text =
         circle_scene(r#"path = { kind = "lemniscate", centre = [0.125, 0.23], period = 4.0 }"#);
-    let err = scene::parse_as::<Robot, 2>(&text, "c.toml").unwrap_err().to_string();
+    let err = scene::parse_as::<Robot, 2>(&text, "c.toml")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("`target.path.half_width`: missing"), "{err}");
 }
 
@@ -165,7 +171,7 @@ fn engine_and_analytic_model_agree_on_a_circle() {
     assert!(r < 1e-12);
 }
 
-/// Measured here (`cargo test --release --test trajectories -- --nocapture`).
+/// Measured here (`cargo test --release --test control -- --nocapture`).
 const MEASURED: f64 = 7.7e-5;
 
 #[test]

@@ -95,11 +95,20 @@ fn each<R: Agree<D>, const D: usize>(measured: &[Measured], check: impl Fn(&str,
 }
 
 fn pd_gravity_at_1ms<R: Agree<D>, const D: usize>(name: &str, robot: &R, m: Measured) {
-    let (_, ta, a) = both(robot, &|| robot.pd_gravity(), (config(1e-3, 1), BasePose::default()), 2.0);
+    let (_, ta, a) = both(
+        robot,
+        &|| robot.pd_gravity(),
+        (config(1e-3, 1), BasePose::default()),
+        2.0,
+    );
     assert_agreement(&format!("{name} PD + gravity, 1 ms"), &a, m);
     // The run converges towards its set point.
     let (first, last) = (&ta.samples[0], ta.samples.last().unwrap());
-    assert!(last.error_norm() < 0.8 * first.error_norm(), "{name}: {}", last.error_norm());
+    assert!(
+        last.error_norm() < 0.8 * first.error_norm(),
+        "{name}: {}",
+        last.error_norm()
+    );
 }
 
 #[test]
@@ -112,8 +121,18 @@ fn pd_gravity_engine_matches_analytic_at_1ms() {
 }
 
 fn pd_gravity_at_0_1ms<R: Agree<D>, const D: usize>(name: &str, robot: &R, m: Measured) {
-    let (_, _, a) = both(robot, &|| robot.pd_gravity(), (config(1e-4, 1), BasePose::default()), 2.0);
-    assert_band(&format!("{name} dt = 0.1 ms: max |dX| (m)"), a.max_dx_m, m.0, 3.0);
+    let (_, _, a) = both(
+        robot,
+        &|| robot.pd_gravity(),
+        (config(1e-4, 1), BasePose::default()),
+        2.0,
+    );
+    assert_band(
+        &format!("{name} dt = 0.1 ms: max |dX| (m)"),
+        a.max_dx_m,
+        m.0,
+        3.0,
+    );
 }
 
 #[test]
@@ -122,7 +141,11 @@ fn pd_gravity_engine_matches_analytic_at_0_1ms() {
     let f64_engine = cfg!(feature = "f64");
     let point = if f64_engine { 0.39e-6 } else { 18e-6 };
     each::<Robot, 2>(&[(point, 0.0, 0.0)], pd_gravity_at_0_1ms);
-    let platform = if f64_engine { [1.4e-6, 1.2e-6] } else { [1.48e-5, 1.25e-5] };
+    let platform = if f64_engine {
+        [9.7e-7, 8.9e-7]
+    } else {
+        [1.48e-5, 1.25e-5]
+    };
     each::<PlatformRobot, 3>(
         &[(platform[0], 0.0, 0.0), (platform[1], 0.0, 0.0)],
         pd_gravity_at_0_1ms,
@@ -133,7 +156,11 @@ fn pd_gravity_engine_matches_analytic_at_0_1ms() {
 fn swing_size<const D: usize>(trace: &Trace<D>) -> (f64, f64) {
     let start = trace.samples[0].x;
     let planar = |v: &SVector<f64, D>| v[0].hypot(v[1]);
-    let travel = trace.samples.iter().map(|s| planar(&(s.x - start))).fold(0.0, f64::max);
+    let travel = trace
+        .samples
+        .iter()
+        .map(|s| planar(&(s.x - start)))
+        .fold(0.0, f64::max);
     let late = trace
         .samples
         .iter()
@@ -144,7 +171,12 @@ fn swing_size<const D: usize>(trace: &Trace<D>) -> (f64, f64) {
 }
 
 fn a_swing<R: Agree<D>, const D: usize>(name: &str, robot: &R, m: Measured) {
-    let (_, ta, a) = both(robot, &|| robot.spring(), (config(1e-3, 1), BasePose::default()), 1.0);
+    let (_, ta, a) = both(
+        robot,
+        &|| robot.spring(),
+        (config(1e-3, 1), BasePose::default()),
+        1.0,
+    );
     let (travel, late) = swing_size(&ta);
     eprintln!("{name} swing: travel {travel} m, late speed {late} m/s");
     assert!(travel >= 8e-3, "{name}: swing amplitude {travel} m");
@@ -176,8 +208,15 @@ fn a_swing_with_friction<R: Agree<D>, const D: usize>(name: &str, robot: &R, m: 
     // The friction changes the motion by much more than the engine's error, and slows it.
     let (free, _, _) = both(robot, &|| robot.spring(), setup, 1.0);
     let d = compare_traces(&free, &te);
-    assert!(d.max_dx_m > 5.0 * a.max_dx_m, "{name}: friction changed X by {} m", d.max_dx_m);
-    assert!(swing_size(&te).1 < swing_size(&free).1, "{name}: friction slows the swing");
+    assert!(
+        d.max_dx_m > 5.0 * a.max_dx_m,
+        "{name}: friction changed X by {} m",
+        d.max_dx_m
+    );
+    assert!(
+        swing_size(&te).1 < swing_size(&free).1,
+        "{name}: friction slows the swing"
+    );
 }
 
 #[test]
@@ -194,7 +233,12 @@ fn a_swing_on_impulse_joints<R: Agree<D>, const D: usize>(name: &str, robot: &R,
         joints: JointModel::Impulse,
         ..config(1e-3, 1)
     };
-    let (_, _, a) = both(robot, &|| robot.spring(), (config, BasePose::default()), 1.0);
+    let (_, _, a) = both(
+        robot,
+        &|| robot.spring(),
+        (config, BasePose::default()),
+        1.0,
+    );
     assert_agreement(&format!("{name} swing, impulse joints"), &a, m);
 }
 
@@ -209,19 +253,40 @@ fn the_swing_with_impulse_joints_matches_the_model() {
 
 fn held_over_five_steps<R: Agree<D>, const D: usize>(name: &str, robot: &R, m: Measured) {
     // The law sampled every 5 ms and held over five physics steps on both models.
-    let (te, _, a) = both(robot, &|| robot.pd_gravity(), (config(1e-3, 5), BasePose::default()), 2.0);
-    assert_band(&format!("{name} control every 5 steps: max |dX| (m)"), a.max_dx_m, m.0, 3.0);
+    let (te, _, a) = both(
+        robot,
+        &|| robot.pd_gravity(),
+        (config(1e-3, 5), BasePose::default()),
+        2.0,
+    );
+    assert_band(
+        &format!("{name} control every 5 steps: max |dX| (m)"),
+        a.max_dx_m,
+        m.0,
+        3.0,
+    );
     // Holding the torque changes the motion by more than the engine's error.
-    let (every_step, _, _) =
-        both(robot, &|| robot.pd_gravity(), (config(1e-3, 1), BasePose::default()), 2.0);
+    let (every_step, _, _) = both(
+        robot,
+        &|| robot.pd_gravity(),
+        (config(1e-3, 1), BasePose::default()),
+        2.0,
+    );
     let d = compare_traces(&every_step, &te);
-    assert!(d.max_dx_m > 2.0 * a.max_dx_m, "{name}: a 5 ms period changed X by {} m", d.max_dx_m);
+    assert!(
+        d.max_dx_m > 2.0 * a.max_dx_m,
+        "{name}: a 5 ms period changed X by {} m",
+        d.max_dx_m
+    );
 }
 
 #[test]
 fn a_control_period_of_several_steps_matches_too() {
     each::<Robot, 2>(&[(4.3e-6, 0.0, 0.0)], held_over_five_steps);
-    each::<PlatformRobot, 3>(&[(1.0e-5, 0.0, 0.0), (9.1e-6, 0.0, 0.0)], held_over_five_steps);
+    each::<PlatformRobot, 3>(
+        &[(1.0e-5, 0.0, 0.0), (9.1e-6, 0.0, 0.0)],
+        held_over_five_steps,
+    );
 }
 
 fn a_turned_base<R: Agree<D>, const D: usize>(name: &str, robot: &R, m: Measured) {
@@ -231,8 +296,18 @@ fn a_turned_base<R: Agree<D>, const D: usize>(name: &str, robot: &R, m: Measured
     let base = BasePose::new([0.4, 0.1], 0.5).unwrap();
     let (s, c) = (-0.5f64).sin_cos();
     let turned = robot.with_gravity([-s * -9.8, c * -9.8]).unwrap();
-    let (_, _, a) = both(&turned, &|| turned.pd_gravity(), (config(1e-3, 1), base), 2.0);
-    assert_band(&format!("{name} turned base: max |dX| (m)"), a.max_dx_m, m.0, 3.0);
+    let (_, _, a) = both(
+        &turned,
+        &|| turned.pd_gravity(),
+        (config(1e-3, 1), base),
+        2.0,
+    );
+    assert_band(
+        &format!("{name} turned base: max |dX| (m)"),
+        a.max_dx_m,
+        m.0,
+        3.0,
+    );
 }
 
 #[test]
@@ -245,14 +320,28 @@ fn a_shifted_base<R: Agree<D>, const D: usize>(name: &str, robot: &R, _: Measure
     let run = |base: BasePose| {
         let x0 = robot.start_and_goal().0;
         let config = EngineConfig::default();
-        let mut e = EngineSim::new(robot.clone(), robot.pd_gravity(), x0, SVector::zeros(), base, config)
-            .unwrap();
+        let mut e = EngineSim::new(
+            robot.clone(),
+            robot.pd_gravity(),
+            x0,
+            SVector::zeros(),
+            base,
+            config,
+        )
+        .unwrap();
         e.run(0.5, 10).unwrap().trace
     };
-    let d = compare_traces(&run(BasePose::default()), &run(BasePose::new([0.5, -0.25], 0.0).unwrap()));
+    let d = compare_traces(
+        &run(BasePose::default()),
+        &run(BasePose::new([0.5, -0.25], 0.0).unwrap()),
+    );
     assert_eq!(d.samples, 51);
     // Only f32 rounding of the larger world coordinates separates them.
-    assert!(d.max_dx_m < 1e-6, "{name}: relative trajectories differ by {} m", d.max_dx_m);
+    assert!(
+        d.max_dx_m < 1e-6,
+        "{name}: relative trajectories differ by {} m",
+        d.max_dx_m
+    );
 }
 
 #[test]
@@ -275,7 +364,10 @@ fn a_shipped_neural_pd<R: scene::SceneRobot<D>, const D: usize>(file: &str, m: M
     assert_agreement(file, &compare_traces(&te, &ta), m);
     for t in [&te, &ta] {
         let (position, angle) = common::final_errors(t);
-        assert!(position < 1e-3 && angle < 1e-3, "{file}: {position} m, {angle} rad");
+        assert!(
+            position < 1e-3 && angle < 1e-3,
+            "{file}: {position} m, {angle} rad"
+        );
     }
 }
 
@@ -284,16 +376,28 @@ fn the_neural_pd_of_the_shipped_scenes_in_the_engine_matches_the_model() {
     // The paper robot through a schedule of targets; the platforms through jumps of 2 cm and
     // 0.2 rad, each pose held for 2.5 s.
     a_shipped_neural_pd::<Robot, 2>("scenes/schedule.toml", (1.67e-4, 0.0, 1.8e-6));
-    a_shipped_neural_pd::<PlatformRobot, 3>("scenes/platform/three_rrr.toml", (1.83e-4, 1.19e-3, 2.1e-6));
-    a_shipped_neural_pd::<PlatformRobot, 3>("scenes/platform/four_rrr.toml", (1.89e-4, 1.52e-3, 3.9e-6));
+    a_shipped_neural_pd::<PlatformRobot, 3>(
+        "scenes/platform/three_rrr.toml",
+        (1.83e-4, 1.19e-3, 2.1e-6),
+    );
+    a_shipped_neural_pd::<PlatformRobot, 3>(
+        "scenes/platform/four_rrr.toml",
+        (1.89e-4, 1.52e-3, 3.9e-6),
+    );
 }
 
 fn the_hook_sees_every_step<R: Agree<D>, const D: usize>(name: &str, robot: &R, bodies: usize) {
     let x0 = robot.start_and_goal().0;
     let config = EngineConfig::default();
-    let mut engine =
-        EngineSim::new(robot.clone(), robot.pd_gravity(), x0, SVector::zeros(), BasePose::default(), config)
-            .unwrap();
+    let mut engine = EngineSim::new(
+        robot.clone(),
+        robot.pd_gravity(),
+        x0,
+        SVector::zeros(),
+        BasePose::default(),
+        config,
+    )
+    .unwrap();
     let mut seen = Vec::new();
     let run = engine
         .run_with_hook(0.2, 50, &mut |sim: &EngineSim<R, D>| {
@@ -303,8 +407,16 @@ fn the_hook_sees_every_step<R: Agree<D>, const D: usize>(name: &str, robot: &R, 
     assert!(run.stop.is_finished());
     assert_eq!(seen.len(), 200, "{name}: one call per step");
     assert!((seen[199].0 - 0.2).abs() < 1e-12);
-    assert!(seen.iter().all(|(_, n, gap)| *n == bodies && *gap < 5e-6), "{name}: {:?}", seen[0]);
-    assert_eq!(run.trace.samples.len(), 5, "{name}: t = 0 and every 50 steps");
+    assert!(
+        seen.iter().all(|(_, n, gap)| *n == bodies && *gap < 5e-6),
+        "{name}: {:?}",
+        seen[0]
+    );
+    assert_eq!(
+        run.trace.samples.len(),
+        5,
+        "{name}: t = 0 and every 50 steps"
+    );
 }
 
 #[test]

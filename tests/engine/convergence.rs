@@ -8,7 +8,6 @@
 use crate::common::{self, TestKind};
 use nalgebra::{DMatrix, SVector};
 use parallel_npd::control::{ControlLoop, Controller, JointPd, PdGravity, Target};
-use parallel_npd::prelude::*;
 use parallel_npd::robot::{PlatformRobot, Robot};
 use parallel_npd::verify::{ConvergenceStudy, convergence_study};
 
@@ -17,11 +16,21 @@ const DTS: [f64; 4] = [1e-3, 5e-4, 2.5e-4, 1e-4];
 /// The error at 1 ms within 3x of `at_1ms` (m), and the order one in f64.
 fn check(what: &str, study: &ConvergenceStudy, at_1ms: f64) {
     eprintln!("{what}: {}", serde_json::to_string(study).unwrap());
-    common::assert_band(&format!("{what}: max |dX| at dt = 1 ms (m)"), study.points[0].max_dx_m, at_1ms, 3.0);
+    common::assert_band(
+        &format!("{what}: max |dX| at dt = 1 ms (m)"),
+        study.points[0].max_dx_m,
+        at_1ms,
+        3.0,
+    );
     for p in &study.points {
         // In f32 rounding grows as dt shrinks (about 18 um at 0.1 ms on the paper robot).
         let ceiling = if study.engine_f64 { 1.5 } else { 6.0 } * at_1ms;
-        assert!(p.max_dx_m <= ceiling, "{what}: dt = {}: |dX| = {} m", p.dt, p.max_dx_m);
+        assert!(
+            p.max_dx_m <= ceiling,
+            "{what}: dt = {}: |dX| = {} m",
+            p.dt,
+            p.max_dx_m
+        );
     }
     if study.engine_f64 {
         assert!(
@@ -38,7 +47,12 @@ fn pd_gravity<R: TestKind<D>, const D: usize>(robot: &R, kp: f64, kd: f64) -> Co
     let goal = robot.start_and_goal().1;
     let scale = robot.task_scale();
     let kp = nalgebra::SMatrix::<f64, D, D>::from_diagonal(&scale.component_mul(&scale)) * kp;
-    let law = PdGravity::new(robot.clone(), kp, DMatrix::identity(robot.n(), robot.n()) * kd).unwrap();
+    let law = PdGravity::new(
+        robot.clone(),
+        kp,
+        DMatrix::identity(robot.n(), robot.n()) * kd,
+    )
+    .unwrap();
     ControlLoop::new(Controller::fixed(law), Target::fixed(goal).unwrap(), None).unwrap()
 }
 
@@ -49,7 +63,10 @@ fn spring<R: TestKind<D>, const D: usize>(robot: &R, k: f64, d: f64) -> ControlL
     ControlLoop::new(Controller::fixed(law), target, None).unwrap()
 }
 
-fn study<R: TestKind<D>, const D: usize>(robot: &R, make: &dyn Fn() -> ControlLoop<D>) -> ConvergenceStudy {
+fn study<R: TestKind<D>, const D: usize>(
+    robot: &R,
+    make: &dyn Fn() -> ControlLoop<D>,
+) -> ConvergenceStudy {
     let x0 = robot.start_and_goal().0;
     convergence_study(robot, make, (x0, SVector::zeros()), &DTS, 4, 1.0).unwrap()
 }
@@ -57,19 +74,31 @@ fn study<R: TestKind<D>, const D: usize>(robot: &R, make: &dyn Fn() -> ControlLo
 #[test]
 fn pd_gravity_converges_at_first_order() {
     let paper = Robot::paper();
-    check("paper", &study(&paper, &|| common::pd_gravity_loop(&paper)), 4.3e-6);
+    check(
+        "paper",
+        &study(&paper, &|| common::pd_gravity_loop(&paper)),
+        4.3e-6,
+    );
     for (name, robot, at_1ms) in [
         ("three_rrr", PlatformRobot::three_rrr(), 1.86e-5),
         ("four_rrr", PlatformRobot::four_rrr(), 1.73e-5),
     ] {
-        check(name, &study(&robot, &|| pd_gravity(&robot, 400.0, 0.2)), at_1ms);
+        check(
+            name,
+            &study(&robot, &|| pd_gravity(&robot, 400.0, 0.2)),
+            at_1ms,
+        );
     }
 }
 
 #[test]
 fn a_swinging_robot_converges_at_first_order() {
     let paper = Robot::paper();
-    check("paper", &study(&paper, &|| spring(&paper, 3.0, 0.01)), 0.34e-3);
+    check(
+        "paper",
+        &study(&paper, &|| spring(&paper, 3.0, 0.01)),
+        0.34e-3,
+    );
     for (name, robot, at_1ms) in [
         ("three_rrr", PlatformRobot::three_rrr(), 1.0e-4),
         ("four_rrr", PlatformRobot::four_rrr(), 1.26e-4),

@@ -170,7 +170,13 @@ fn near_singular_stops_with_the_measure_and_its_limit() {
         max_cond_s: 1.0,
         ..Limits::default()
     };
-    let mut a = p.into_point().unwrap().analytic().unwrap().with_limits(limits).unwrap();
+    let mut a = p
+        .into_point()
+        .unwrap()
+        .analytic()
+        .unwrap()
+        .with_limits(limits)
+        .unwrap();
     let (_, err) = stopped(a.run(0.1, 10));
     assert!(matches!(err, Fault::NearSingular { .. }), "{err}");
     let msg = err.to_string();

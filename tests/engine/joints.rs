@@ -1,6 +1,6 @@
 //! The impulse joint model (`JointModel::Impulse`): the same agreement with the analytic model
 //! as the multibody at dt = 1 ms (bands of 3x around the measured values, as in
-//! tests/engine_agreement.rs), joint friction through the joints' velocity motors, a start in
+//! tests/engine/agreement.rs), joint friction through the joints' velocity motors, a start in
 //! motion, a base body of the caller's, and the scene setting.
 
 use crate::common;

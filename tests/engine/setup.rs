@@ -236,7 +236,9 @@ fn the_platform_builder_places_the_platform_and_closes_every_branch() {
         assert_eq!(impulse.closures().len(), n);
         impulse.remove(&mut world);
         assert_eq!(world.bodies.len(), 0, "n = {n}: everything removed");
-        let h = PlatformBuilder::new(robot.clone(), x0).build(&mut world).unwrap();
+        let h = PlatformBuilder::new(robot.clone(), x0)
+            .build(&mut world)
+            .unwrap();
         let r = h.read_sensors(&world.bodies, None).unwrap();
         assert!((r.x - x0).amax() < 1e-6, "n = {n}: {:?}", r.x);
         assert!(r.loop_gap < 1e-6, "n = {n}: gap {}", r.loop_gap);

@@ -238,7 +238,7 @@ fn two_robots_in_one_user_world_each_follow_their_own_analytic_run() {
     assert!(ghost_y < -1.5, "the filtered box stopped at y = {ghost_y}");
     let reference = analytic_path(&robots[0].robot, neural_pd(&robots[0].robot), robots[0].x0);
     let dx = max_distance(&robots[0].path, &reference);
-    // The tuned neural PD's 5 cm approach, 2 s (the 10 s schedule of tests/engine_agreement.rs
+    // The tuned neural PD's 5 cm approach, 2 s (the 10 s schedule of tests/engine/agreement.rs
     // is 0.17 mm).
     assert_band("neural PD robot: max |dX| (m)", dx, 1.4e-4, 3.0);
     let reference = analytic_path(

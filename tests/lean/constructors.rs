@@ -1,7 +1,6 @@
 //! Parse, don't validate: every value that used to panic later (or be silently coerced) is now
 //! refused where it is built, with a typed error naming the field.
 
-use parallel_npd::prelude::*;
 use crate::common;
 
 use nalgebra::{DMatrix, Matrix2, Vector2};

@@ -5,7 +5,6 @@
 //! An import of `crate::X` from a module of a layer at or below X's (other than its own
 //! module) fails here, naming the file, the line and both layers.
 
-use parallel_npd::prelude::*;
 use std::path::Path;
 
 /// Each top-level module and its layer; a module may use only modules of lower layers.

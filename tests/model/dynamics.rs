@@ -2,13 +2,13 @@
 //! without gravity, RK4's order, Dopri5 against fine RK4, and the collapse under gravity alone
 //! (the identities of every kind are in `identities.rs`).
 
-use parallel_npd::prelude::*;
 use crate::common;
 use common::PRESETS;
 use nalgebra::{Matrix2, Vector2};
 use parallel_npd::model::{
     Dopri5, OdeSystem, Rk4, forward_dynamics, mechanical_energy, task_space_at,
 };
+use parallel_npd::prelude::*;
 use parallel_npd::robot::{Configuration, ModelError, Robot};
 
 /// `(X, X')` under `tau_a = -K (q_a - q_a0)`, optionally with gravity switched off.

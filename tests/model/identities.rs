@@ -43,7 +43,10 @@ impl Kind<2> for Robot {
             .enumerate()
             .map(|(i, name)| Case {
                 name: name.to_string(),
-                robot: Robot::preset(name).unwrap().with_added_payload(0.3).unwrap(),
+                robot: Robot::preset(name)
+                    .unwrap()
+                    .with_added_payload(0.3)
+                    .unwrap(),
                 states: common::random_states(name, 30, 20 + i as u64),
             })
             .collect()
@@ -103,7 +106,12 @@ impl Kind<3> for PlatformRobot {
 fn worst<R: Kind<D>, const D: usize>(f: impl Fn(&R, &State<D>) -> f64) -> f64 {
     let (value, name) = R::cases()
         .iter()
-        .flat_map(|c| c.states.iter().map(|s| (f(&c.robot, s), c.name.clone())).collect::<Vec<_>>())
+        .flat_map(|c| {
+            c.states
+                .iter()
+                .map(|s| (f(&c.robot, s), c.name.clone()))
+                .collect::<Vec<_>>()
+        })
         .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a });
     eprintln!("worst {value:e} on {name}");
     value
@@ -140,7 +148,10 @@ fn w_against_differences<R: Mechanism<D>, const D: usize>(robot: &R, (x, _): &St
             let fd = Vector2::new(qp.theta(i) - qm.theta(i), qp.phi(i) - qm.phi(i)) / (2.0 * h);
             let w = mo.w.column(j);
             err = err.max((w - fd).norm() / mo.w.norm());
-            assert!((s.row(i) - mo.w.row(0)).amax() <= 1e-14 * mo.w.amax(), "S is W's active rows");
+            assert!(
+                (s.row(i) - mo.w.row(0)).amax() <= 1e-14 * mo.w.amax(),
+                "S is W's active rows"
+            );
         }
     }
     err
@@ -150,7 +161,12 @@ fn w_against_differences<R: Mechanism<D>, const D: usize>(robot: &R, (x, _): &St
 fn w_and_s_are_the_derivatives_of_the_inverse_kinematics() {
     // Central differences at h = 1e-6: measured 1.7e-8 (point, near its states' conditioning
     // limit), 1.6e-10 (platform).
-    common::assert_band("point W", worst::<Robot, 2>(w_against_differences), 1.7e-8, 3.0);
+    common::assert_band(
+        "point W",
+        worst::<Robot, 2>(w_against_differences),
+        1.7e-8,
+        3.0,
+    );
     common::assert_band(
         "platform W",
         worst::<PlatformRobot, 3>(w_against_differences),
@@ -253,7 +269,12 @@ fn kinetic_energy_error<R: Kind<D>, const D: usize>(robot: &R, (x, xdot): &State
 fn the_kinetic_energy_is_the_sum_over_bodies() {
     // Central differences of the angles at h = 1e-6: measured 4.2e-9 (point), 5.2e-10
     // (platform).
-    common::assert_band("point", worst::<Robot, 2>(kinetic_energy_error), 4.2e-9, 3.0);
+    common::assert_band(
+        "point",
+        worst::<Robot, 2>(kinetic_energy_error),
+        4.2e-9,
+        3.0,
+    );
     common::assert_band(
         "platform",
         worst::<PlatformRobot, 3>(kinetic_energy_error),
@@ -277,7 +298,12 @@ fn gravity_gradient_error<R: Mechanism<D>, const D: usize>(robot: &R, (x, _): &S
 #[test]
 fn gravity_is_the_gradient_of_the_potential() {
     // Central differences at h = 1e-6: measured 1.5e-8 (point), 1.2e-10 (platform).
-    common::assert_band("point", worst::<Robot, 2>(gravity_gradient_error), 1.5e-8, 3.0);
+    common::assert_band(
+        "point",
+        worst::<Robot, 2>(gravity_gradient_error),
+        1.5e-8,
+        3.0,
+    );
     common::assert_band(
         "platform",
         worst::<PlatformRobot, 3>(gravity_gradient_error),
@@ -321,11 +347,8 @@ fn drifts<R: Kind<D>, const D: usize>(robot: &R) -> [(f64, f64); 2] {
     let (home, twist) = robot.home_and_twist();
     let weightless = robot.with_gravity([0.0, 0.0]).unwrap();
     let rest = (home, SVector::zeros());
-    [
-        (&weightless, (home, twist), 0.2),
-        (robot, rest, 0.05),
-    ]
-    .map(|(r, s, t)| (energy_drift(r, &s, 1e-3, t), energy_drift(r, &s, 5e-4, t)))
+    [(&weightless, (home, twist), 0.2), (robot, rest, 0.05)]
+        .map(|(r, s, t)| (energy_drift(r, &s, 1e-3, t), energy_drift(r, &s, 5e-4, t)))
 }
 
 #[test]
@@ -352,7 +375,11 @@ fn torque_work_error<R: Kind<D>, const D: usize>(robot: &R) -> f64 {
     let tau: Vec<f64> = (0..robot.n()).map(|i| 0.02 * (i as f64 - 1.2)).collect();
     let mut system = OpenLoop::new(robot.clone(), &tau);
     let mut rk4 = Rk4::new(2 * D);
-    let mut y: Vec<f64> = x0.iter().copied().chain(std::iter::repeat_n(0.0, D)).collect();
+    let mut y: Vec<f64> = x0
+        .iter()
+        .copied()
+        .chain(std::iter::repeat_n(0.0, D))
+        .collect();
     let e0 = mechanical_energy(&robot, &x0, &SVector::zeros()).unwrap();
     let theta0 = robot.ik(&x0).unwrap();
     let dt = 5e-4;
@@ -489,7 +516,11 @@ fn a_payload_changes_only_the_end_effector_mass() {
         ("4-RRR", payload_changes(&PlatformRobot::four_rrr()), 4),
     ] {
         assert_eq!(changes.len(), 1, "{kind}: {changes:?}");
-        assert_eq!(changes[0].0, 5 * n, "{kind}: the end effector's mass is first");
+        assert_eq!(
+            changes[0].0,
+            5 * n,
+            "{kind}: the end effector's mass is first"
+        );
         assert!((changes[0].1 - 0.2).abs() < 1e-12, "{kind}: {changes:?}");
     }
 }

@@ -2,8 +2,8 @@
 //! computed for, and driven open loop by them along a minimum-jerk path the analytic model
 //! follows the path to round-off and the engine within its first-order error.
 
-use parallel_npd::prelude::*;
 use crate::common;
+use parallel_npd::prelude::*;
 
 use common::{PRESETS, Rng, assert_band, random_states};
 use nalgebra::Vector2;

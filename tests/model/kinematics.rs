@@ -2,10 +2,10 @@
 //! eq. (7) by virtual work, and typed errors for bad input, on every preset (`W`, `S` and `W'` of
 //! every kind are checked in `identities.rs`).
 
-use parallel_npd::prelude::*;
 use crate::common;
 use common::{PRESETS, Rng, random_states};
 use nalgebra::Vector2;
+use parallel_npd::prelude::*;
 use parallel_npd::robot::{AssemblyMode, Configuration, ModelError, Robot};
 
 fn q_at(robot: &Robot, x: &Vector2<f64>, reference: &Configuration) -> Configuration {

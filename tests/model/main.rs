@@ -10,7 +10,7 @@ mod identities;
 mod inverse_dynamics;
 mod kinematics;
 mod platform_kinematics;
-mod theorem4;
 mod properties;
 mod redundancy;
 mod resolution;
+mod theorem4;

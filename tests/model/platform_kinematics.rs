@@ -2,8 +2,8 @@
 //! kinematics by Gauss-Newton recovers the pose; bad descriptions and poses are refused naming
 //! the field (`W`, `S` and `W'` of every kind are checked in `identities.rs`).
 
-use parallel_npd::prelude::*;
 use nalgebra::Vector3;
+use parallel_npd::prelude::*;
 use parallel_npd::robot::{ModelError, PlatformPose, PlatformRobot};
 
 /// Poses within 1 cm and 0.1 rad of home, from a fixed linear congruential sequence.
@@ -39,7 +39,10 @@ fn the_presets_are_valid_and_well_conditioned_at_home() {
         // Measured: 1.18 (3-RRR), 1.09 (4-RRR), in the metric (x, y, L psi) with L the
         // attachment radius.
         let expected = if robot.n() == 3 { 1.18 } else { 1.09 };
-        assert!((cond - expected).abs() < 0.01, "{name}: condition number {cond}");
+        assert!(
+            (cond - expected).abs() < 0.01,
+            "{name}: condition number {cond}"
+        );
     }
     assert_eq!(PlatformRobot::three_rrr().n(), 3);
     assert_eq!(PlatformRobot::four_rrr().n(), 4);

@@ -3,8 +3,8 @@
 //! never a NaN in a result that claims success.
 
 use nalgebra::{Matrix2, Vector2};
-use parallel_npd::prelude::*;
 use parallel_npd::model::{forward_dynamics, task_space_at};
+use parallel_npd::prelude::*;
 use parallel_npd::robot::{Branch, ElbowMode, JointDamping, Payload, Robot, RobotDescription};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;

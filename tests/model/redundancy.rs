@@ -24,7 +24,11 @@ fn scene_with<R: SceneRobot<D>, const D: usize>(
         .replacen("[controller]\n", &format!("[controller]\n{extra}\n"), 1)
         .replace("law = \"neural_pd\"", "law = \"pd_gravity\"")
         .lines()
-        .filter(|l| !["kv", "kappa", "mu ", "network"].iter().any(|k| l.starts_with(k)))
+        .filter(|l| {
+            !["kv", "kappa", "mu ", "network"]
+                .iter()
+                .any(|k| l.starts_with(k))
+        })
         .map(|l| format!("{l}\n"))
         .collect();
     let p = scene::parse_as::<R, D>(&text, "test.toml").unwrap();
@@ -68,7 +72,10 @@ fn check_analytic<R: SceneRobot<D>, const D: usize>(path: &str) -> f64 {
     let (_, hi) = internal_range(&plain);
     assert!(hi < 1e-12, "{path}: {hi}");
     let (lo, hi) = internal_range(&loaded);
-    assert!((lo - 0.5).abs() < 1e-12 && (hi - 0.5).abs() < 1e-12, "{path}: {lo} {hi}");
+    assert!(
+        (lo - 0.5).abs() < 1e-12 && (hi - 0.5).abs() < 1e-12,
+        "{path}: {lo} {hi}"
+    );
     // eq. (8) sees only S^T tau: the paths agree to round-off.
     let d = max_dx(&plain, &loaded);
     assert!(d < 1e-12, "{path}: {d}");
@@ -98,7 +105,10 @@ fn check_engine<R: SceneRobot<D>, const D: usize>(path: &str, own: f64) -> f64 {
     let (_, seen) = internal_range(&plain);
     assert!(seen < own, "{path}: {seen}");
     let (lo, hi) = internal_range(&loaded);
-    assert!((lo - 0.5).abs() < own && (hi - 0.5).abs() < own, "{path}: {lo} {hi}");
+    assert!(
+        (lo - 0.5).abs() < own && (hi - 0.5).abs() < own,
+        "{path}: {lo} {hi}"
+    );
     max_dx(&plain, &loaded)
 }
 

@@ -76,7 +76,10 @@ fn check_min_norm<const D: usize>(jacobians: &[ActuationJacobian<D>], rng: &mut 
             s.internal_part(&z, &mut n).unwrap();
             let other: Vec<f64> = tau.iter().zip(&n).map(|(t, n)| t + n).collect();
             assert!(residual(s, &other, &f) < 1e-10);
-            assert!(weighted_norm2(&other, &w) >= best - 1e-12, "a smaller solution");
+            assert!(
+                weighted_norm2(&other, &w) >= best - 1e-12,
+                "a smaller solution"
+            );
             compared += 1;
         }
     }
@@ -176,7 +179,10 @@ fn check_bounded<const D: usize>(s: &ActuationJacobian<D>, rng: &mut Rng, seen: 
                 (Ok(()), Some(expected)) => {
                     assert!(residual(s, &tau, &f) < 1e-10, "{}", residual(s, &tau, &f));
                     for ((t, e), (lo, hi)) in tau.iter().zip(&expected).zip(&bounds) {
-                        assert!(*t >= lo - 1e-12 && *t <= hi + 1e-12, "{tau:?} outside {bounds:?}");
+                        assert!(
+                            *t >= lo - 1e-12 && *t <= hi + 1e-12,
+                            "{tau:?} outside {bounds:?}"
+                        );
                         assert!((t - e).abs() < 1e-8, "{tau:?} vs brute force {expected:?}");
                     }
                     let at_bound = tau
@@ -212,12 +218,16 @@ fn the_bounded_solution_equals_a_brute_force_search_with_limits_and_a_preload() 
     for (kind, seen) in [
         ("point", {
             let mut seen = Exercised::default();
-            point_jacobians(12).iter().for_each(|s| check_bounded(s, &mut rng, &mut seen));
+            point_jacobians(12)
+                .iter()
+                .for_each(|s| check_bounded(s, &mut rng, &mut seen));
             seen
         }),
         ("platform", {
             let mut seen = Exercised::default();
-            platform_jacobians(25).iter().for_each(|s| check_bounded(s, &mut rng, &mut seen));
+            platform_jacobians(25)
+                .iter()
+                .for_each(|s| check_bounded(s, &mut rng, &mut seen));
             seen
         }),
     ] {
@@ -297,7 +307,10 @@ fn the_internal_force_is_in_the_null_space_even_at_a_symmetric_pose() {
     let mut jacobians = platform_jacobians(10);
     jacobians.push(at_home);
     let platform: Vec<_> = jacobians.iter().map(internal_force_check).collect();
-    let point: Vec<_> = point_jacobians(10).iter().map(internal_force_check).collect();
+    let point: Vec<_> = point_jacobians(10)
+        .iter()
+        .map(internal_force_check)
+        .collect();
     // The 3-RRR and the two-branch point robot have none; every other has one that moves
     // nothing (round-off).
     assert_eq!(platform.iter().filter(|w| w.is_none()).count(), 10);
@@ -314,7 +327,11 @@ fn the_internal_force_is_in_the_null_space_even_at_a_symmetric_pose() {
 fn an_s_of_another_robot_and_bad_settings_are_typed_errors() {
     let res = Resolution::new(4).unwrap();
     let e = res
-        .solve(&ActuationJacobian::<3>::zeros(3), &Vector3::zeros(), &mut [0.0; 4])
+        .solve(
+            &ActuationJacobian::<3>::zeros(3),
+            &Vector3::zeros(),
+            &mut [0.0; 4],
+        )
         .unwrap_err();
     assert!(e.to_string().contains("needs 4 entries, got 3"), "{e}");
     assert!(matches!(

@@ -88,7 +88,10 @@ fn the_tuned_gains_satisfy_the_bound_on_mu() {
     ];
     for (name, r, kp) in reports {
         eprintln!("{name}: {r:?}");
-        assert!(r.mu_satisfies_21 && r.gamma_p > 0.0 && r.gamma_d > 0.0, "{name}: {r:?}");
+        assert!(
+            r.mu_satisfies_21 && r.gamma_p > 0.0 && r.gamma_d > 0.0,
+            "{name}: {r:?}"
+        );
         assert_eq!(r.k_delta, 0.0, "{name}");
         assert!((r.lambda_min_kp - kp).abs() < 1e-9, "{name}: {r:?}");
     }
@@ -113,7 +116,10 @@ fn k_delta_grows_in_proportion_to_the_kinematic_error() {
         ("4-RRR", k_delta_growth(&PlatformRobot::four_rrr())),
     ] {
         eprintln!("{name}: k_Delta {small} at 2 %, {large} at 4 %");
-        assert!(small > 0.0 && (1.8..2.2).contains(&(large / small)), "{name}");
+        assert!(
+            small > 0.0 && (1.8..2.2).contains(&(large / small)),
+            "{name}"
+        );
     }
 }
 
@@ -155,8 +161,16 @@ fn lyapunov_along_a_run<R: Tuned<D>, const D: usize>(
 fn the_lyapunov_function_falls_along_a_run_to_a_set_point() -> TestResult {
     for (name, values, floor) in [
         ("paper", lyapunov_along_a_run(&Robot::paper())?, 1e-3),
-        ("3-RRR", lyapunov_along_a_run(&PlatformRobot::three_rrr())?, 1e-6),
-        ("4-RRR", lyapunov_along_a_run(&PlatformRobot::four_rrr())?, 1e-6),
+        (
+            "3-RRR",
+            lyapunov_along_a_run(&PlatformRobot::three_rrr())?,
+            1e-6,
+        ),
+        (
+            "4-RRR",
+            lyapunov_along_a_run(&PlatformRobot::four_rrr())?,
+            1e-6,
+        ),
     ] {
         eprintln!("{name}: (V, tracking part) every 0.1 s {values:?}");
         // V never rises (to rounding); the tracking part falls to the weights' floor.
@@ -167,7 +181,10 @@ fn the_lyapunov_function_falls_along_a_run_to_a_set_point() -> TestResult {
         assert_eq!(rises, 0, "{name}: {values:?}");
         assert!(values.iter().all(|v| v.0 > 0.0 && v.1 >= 0.0), "{name}");
         let (first, last) = (values[0].1, values[values.len() - 1].1);
-        assert!(last < floor * first, "{name}: tracking part {first} -> {last}");
+        assert!(
+            last < floor * first,
+            "{name}: tracking part {first} -> {last}"
+        );
     }
     Ok(())
 }

@@ -123,5 +123,8 @@ fn every_item_the_api_map_names_exists() {
         .into_iter()
         .filter(|n| n.len() > 1 && !defined(n))
         .collect();
-    assert!(missing.is_empty(), "named in docs/api.md but not in the source: {missing:?}");
+    assert!(
+        missing.is_empty(),
+        "named in docs/api.md but not in the source: {missing:?}"
+    );
 }

@@ -7,7 +7,10 @@ mod drop_into_scene;
 /// user's world.
 #[test]
 fn drop_into_scene_runs_the_ball_hits_and_the_robot_recovers() {
-    for file in ["scenes/drop_in.toml", "scenes/platform/four_rrr_drop_in.toml"] {
+    for file in [
+        "scenes/drop_in.toml",
+        "scenes/platform/four_rrr_drop_in.toml",
+    ] {
         check_drop_in(file);
     }
 }

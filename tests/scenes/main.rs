@@ -14,6 +14,7 @@ mod golden;
 #[cfg(all(feature = "record", feature = "rerun"))]
 mod outputs;
 mod platform_scenes;
+#[cfg(feature = "sweep")]
 mod platform_sweep;
 mod printable;
 mod roots;

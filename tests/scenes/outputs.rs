@@ -1,7 +1,7 @@
 //! The files a run writes: CSV with both models, and the figures.
 
-use parallel_npd::robot::Robot;
 use parallel_npd::record::{plot_error, plot_path, write_csv};
+use parallel_npd::robot::Robot;
 use parallel_npd::runner::ModelKind;
 use parallel_npd::scene;
 use std::path::Path;

@@ -14,7 +14,10 @@ const SCENES: [(&str, &str); 2] = [
         "three_rrr",
         include_str!("../../scenes/platform/three_rrr.toml"),
     ),
-    ("four_rrr", include_str!("../../scenes/platform/four_rrr.toml")),
+    (
+        "four_rrr",
+        include_str!("../../scenes/platform/four_rrr.toml"),
+    ),
 ];
 
 type PlatformScene = Prepared<PlatformRobot, 3>;
@@ -87,7 +90,10 @@ fn the_shipped_scenes_settle_within_1_mm_and_1_mrad_on_both_models() -> TestResu
                 "{name}: settled at {settled} s"
             );
             assert!(s.final_error_m < 1e-5, "{name}: {s:?}");
-            assert!(s.final_angle_error_rad.ok_or("an angle")? < 5e-5, "{name}: {s:?}");
+            assert!(
+                s.final_angle_error_rad.ok_or("an angle")? < 5e-5,
+                "{name}: {s:?}"
+            );
             if s.model == ModelKind::Engine {
                 let gap = s.max_loop_gap_m.ok_or("a gap")?;
                 assert!(gap > 0.0 && gap < 1.5e-5, "{s:?}");
@@ -121,7 +127,11 @@ fn bad_input_is_refused_naming_the_field() {
             "elbow = \"positive\"\nmass = 1.0",
             "robot.branches[0].mass: unknown field",
         ),
-        ("attach = [0.0, 0.04]\n", "", "`robot.branches[0].attach`: missing"),
+        (
+            "attach = [0.0, 0.04]\n",
+            "",
+            "`robot.branches[0].attach`: missing",
+        ),
         ("mass = 0.3 ", "mass = -0.3 ", "platform.mass"),
         ("inertia = 1.5e-4", "inertia = 0.0", "platform.inertia"),
         (
@@ -134,7 +144,11 @@ fn bad_input_is_refused_naming_the_field() {
         ("x = [0.0, 0.0, 0.0]", "x = [0.3, 0.0, 0.0]", "initial.x"),
         ("{ t = 2.5,", "{ t = 0.0,", "target"),
         ("dt = 0.001", "dt = 0.0", "simulation.dt"),
-        ("angle_tube = 1e-3", "angle_tube = -1.0", "metrics.angle_tube"),
+        (
+            "angle_tube = 1e-3",
+            "angle_tube = -1.0",
+            "metrics.angle_tube",
+        ),
         (
             "[robot]\n",
             "[robot]\npreset = \"five_bar\"\n",
@@ -244,7 +258,11 @@ duration = 3.0
         let p = parse_platform(&text(kq), "joint_pd.toml")?;
         let report = run(&p, None);
         assert!(report.stop.is_finished());
-        let errors: Vec<f64> = report.runs.iter().map(|m| m.summary.final_error_m).collect();
+        let errors: Vec<f64> = report
+            .runs
+            .iter()
+            .map(|m| m.summary.final_error_m)
+            .collect();
         eprintln!("kq = {kq}: final position errors {errors:?}");
         assert!(
             (errors[0] / errors[1] - 1.0).abs() < 0.05,
@@ -296,7 +314,10 @@ duration = 1.0
         for m in &report.runs {
             let s = &m.summary;
             let angle = s.final_angle_error_rad.ok_or("an angle")?;
-            assert!(s.final_error_m < 1e-4 && angle < 1e-3, "{controller}: {s:?}");
+            assert!(
+                s.final_error_m < 1e-4 && angle < 1e-3,
+                "{controller}: {s:?}"
+            );
         }
     }
     for (controller, says) in [

@@ -42,10 +42,18 @@ fn rows(dir: &Path) -> Vec<String> {
 }
 
 fn open(path: &Path) -> Result<SweepPlan, Box<dyn std::error::Error>> {
-    Ok(SweepPlan::open_in(&Source::File(path.to_path_buf()), &Roots::none())?)
+    Ok(SweepPlan::open_in(
+        &Source::File(path.to_path_buf()),
+        &Roots::none(),
+    )?)
 }
 
-fn run(plan: &SweepPlan, out: &Path, threads: usize, resume: bool) -> Result<SweepSummary, Box<dyn std::error::Error>> {
+fn run(
+    plan: &SweepPlan,
+    out: &Path,
+    threads: usize,
+    resume: bool,
+) -> Result<SweepSummary, Box<dyn std::error::Error>> {
     run_observed(plan, out, threads, resume, &())
 }
 
@@ -68,9 +76,17 @@ fn run_observed(
 }
 
 /// Sample `id`'s platform scene and its drawn values.
-fn sample(plan: &SweepPlan, id: u64) -> Result<(Prepared<PlatformRobot, 3>, Vec<f64>), Box<dyn std::error::Error>> {
+fn sample(
+    plan: &SweepPlan,
+    id: u64,
+) -> Result<(Prepared<PlatformRobot, 3>, Vec<f64>), Box<dyn std::error::Error>> {
     let draw = plan.draw(id)?;
-    let scene = draw.scenes.into_iter().next().ok_or("a scene")?.into_platform()?;
+    let scene = draw
+        .scenes
+        .into_iter()
+        .next()
+        .ok_or("a scene")?
+        .into_platform()?;
     Ok((scene, draw.values))
 }
 
@@ -109,7 +125,10 @@ fn rows_do_not_depend_on_the_thread_count_and_a_killed_sweep_resumes() -> TestRe
         .err()
         .map(|e| e.to_string())
         .unwrap_or_default();
-    assert!(e.contains("holds another sweep: its seed is `5`, this one's `6`"), "{e}");
+    assert!(
+        e.contains("holds another sweep: its seed is `5`, this one's `6`"),
+        "{e}"
+    );
     Ok(())
 }
 
@@ -197,7 +216,12 @@ fn the_draws_set_the_camera_and_the_drives() -> TestResult {
         assert_eq!(lag, Some(v[2]));
         assert!(p.controller().is_ok());
     }
-    let summary = run(&plan.clone().with_samples(4, "samples")?, &dir.join("out"), 2, false)?;
+    let summary = run(
+        &plan.clone().with_samples(4, "samples")?,
+        &dir.join("out"),
+        2,
+        false,
+    )?;
     assert_eq!(summary.laws[0].rate.runs, 4);
     Ok(())
 }

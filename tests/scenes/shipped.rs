@@ -1,8 +1,8 @@
 //! Every shipped scene validates and runs briefly on both models; bad scene input gets an error
 //! that names the place.
 
-use parallel_npd::robot::Robot;
 use crate::common;
+use parallel_npd::robot::Robot;
 
 use parallel_npd::runner::{ModelKind, RunOutcome};
 use parallel_npd::scene::{self, SceneError};
@@ -23,7 +23,8 @@ fn shipped() -> Vec<std::path::PathBuf> {
 #[test]
 fn every_shipped_scene_checks_and_runs_briefly() {
     for path in shipped() {
-        let p = scene::load_as::<Robot, 2>(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let p =
+            scene::load_as::<Robot, 2>(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let RunOutcome {
             trace: te,
             stop: ee,
@@ -229,7 +230,12 @@ fn a_schedule_is_followed_past_its_switch_times_on_both_models() {
                 .iter()
                 .find(|s| (s.t - t).abs() < 5e-3)
                 .unwrap();
-            assert_eq!(s.x_d, nalgebra::Vector2::from(x_d), "{} at {t} s", trace.model);
+            assert_eq!(
+                s.x_d,
+                nalgebra::Vector2::from(x_d),
+                "{} at {t} s",
+                trace.model
+            );
             assert!(
                 s.error_norm() < 2e-3,
                 "{} at {t} s: {} m",

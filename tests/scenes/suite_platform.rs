@@ -8,9 +8,9 @@
 use crate::common;
 
 use common::assert_band;
+use parallel_npd::robot::RobotKind;
 use parallel_npd::runner::ModelKind;
 use parallel_npd::scene::{Kind, Source};
-use parallel_npd::robot::RobotKind;
 use parallel_npd::suite::{Row, Suite};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;

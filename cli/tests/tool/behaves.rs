@@ -417,7 +417,10 @@ fn durations_out_of_range_are_refused_for_every_kind() {
     for scene in ["tuned", "four_rrr"] {
         for (duration, says) in [
             ("1e9", "`--duration`: 1e9 s is 1.000e12 steps; at most 1e10"),
-            ("1e-9", "`--duration`: 1e-9 s is shorter than one step (dt = 1e-3 s)"),
+            (
+                "1e-9",
+                "`--duration`: 1e-9 s is shorter than one step (dt = 1e-3 s)",
+            ),
             ("nan", "is not a finite number"),
         ] {
             let start = std::time::Instant::now();
@@ -425,9 +428,21 @@ fn durations_out_of_range_are_refused_for_every_kind() {
                 .args(["run", scene, "--duration", duration, "--no-outputs"])
                 .output()
                 .unwrap();
-            assert_eq!(o.status.code(), Some(2), "{scene} {duration}: {}", stderr(&o));
-            assert!(stderr(&o).contains(says), "{scene} {duration}: {}", stderr(&o));
-            assert!(stdout(&o).is_empty(), "{scene} {duration}: the run went ahead");
+            assert_eq!(
+                o.status.code(),
+                Some(2),
+                "{scene} {duration}: {}",
+                stderr(&o)
+            );
+            assert!(
+                stderr(&o).contains(says),
+                "{scene} {duration}: {}",
+                stderr(&o)
+            );
+            assert!(
+                stdout(&o).is_empty(),
+                "{scene} {duration}: the run went ahead"
+            );
             assert!(start.elapsed() < std::time::Duration::from_secs(5));
         }
     }
@@ -439,14 +454,21 @@ fn durations_out_of_range_are_refused_for_every_kind() {
 fn a_misspelt_preset_is_named_with_every_kinds_presets() {
     let dir = std::env::temp_dir().join(format!("parallel_npd_preset_{}", std::process::id()));
     let _ = std::fs::create_dir_all(&dir);
-    let text = std::fs::read_to_string(crate::common::repo().join("scenes/platform/three_rrr_step.toml"))
-        .unwrap()
-        .replacen("preset = \"three_rrr\"", "preset = \"three_rr\"", 1);
+    let text =
+        std::fs::read_to_string(crate::common::repo().join("scenes/platform/three_rrr_step.toml"))
+            .unwrap()
+            .replacen("preset = \"three_rrr\"", "preset = \"three_rr\"", 1);
     std::fs::write(dir.join("typo.toml"), text).unwrap();
-    let o = in_dir(&dir).args(["run", "typo.toml", "--no-outputs"]).output().unwrap();
+    let o = in_dir(&dir)
+        .args(["run", "typo.toml", "--no-outputs"])
+        .output()
+        .unwrap();
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("`robot.preset`") && err.contains("three_rr"), "{err}");
+    assert!(
+        err.contains("`robot.preset`") && err.contains("three_rr"),
+        "{err}"
+    );
     for name in ["paper", "five_bar", "four_branch", "three_rrr", "four_rrr"] {
         assert!(err.contains(name), "{name}: {err}");
     }

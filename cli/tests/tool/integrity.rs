@@ -12,7 +12,10 @@ use std::time::{Duration, Instant};
 /// A shipped scene of each kind.
 const SCENES: [&str; 2] = ["tuned", "four_rrr"];
 /// A shipped sweep of each kind, with a law of its own.
-const SWEEPS: [(&str, &str); 2] = [("payload", "pd_exact_gravity"), ("platform_four_rrr", "neural_pd")];
+const SWEEPS: [(&str, &str); 2] = [
+    ("payload", "pd_exact_gravity"),
+    ("platform_four_rrr", "neural_pd"),
+];
 
 #[test]
 fn sigkill_at_any_moment_leaves_only_complete_rows() {
@@ -400,7 +403,15 @@ fn numbers_must_be_finite_and_a_sweep_past_max_output_does_not_start() {
     );
     assert!(!dir.join("never").exists() && start.elapsed() < Duration::from_secs(5));
     let out = command_in(None)
-        .args(["sweep", "platform_four_rrr", "--samples", "10000000", "--max-output", "1e8", "--out"])
+        .args([
+            "sweep",
+            "platform_four_rrr",
+            "--samples",
+            "10000000",
+            "--max-output",
+            "1e8",
+            "--out",
+        ])
         .arg(dir.join("never_platform"))
         .output()
         .unwrap();
@@ -452,7 +463,10 @@ fn a_resume_of_another_kinds_sweep_directory_is_refused() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{second} in {first}'s: {err}");
         assert!(err.contains("holds another sweep"), "{err}");
-        assert_eq!(std::fs::read_to_string(out.join("summary.json")).unwrap(), before);
+        assert_eq!(
+            std::fs::read_to_string(out.join("summary.json")).unwrap(),
+            before
+        );
         assert_eq!(common::samples_without_wall_time(&out), rows);
     }
 }
@@ -477,7 +491,14 @@ fn a_resume_after_the_scene_changed_is_refused() {
         .unwrap();
         let out = dir.join("out");
         let run = |extra: &[&str]| {
-            command_in(None).arg("sweep").arg(&plan).args(extra).arg("--out").arg(&out).output().unwrap()
+            command_in(None)
+                .arg("sweep")
+                .arg(&plan)
+                .args(extra)
+                .arg("--out")
+                .arg(&out)
+                .output()
+                .unwrap()
         };
         assert!(run(&[]).status.success(), "{file}");
         assert!(text.contains(from), "{file} has {from}");

@@ -165,7 +165,10 @@ fn a_scenes_outputs_are_written_where_it_says_and_may_not_escape() {
 
 fn outputs_stay_where_they_are_told(scene: &str) {
     let dir = tmp(&format!("scene_out_{}", scene.replace('/', "_")));
-    let mine = cli::with_outputs(scene, "rrd = \"res/t.rrd\"\ncsv = \"res/t.csv\"\nplots = \"res\"");
+    let mine = cli::with_outputs(
+        scene,
+        "rrd = \"res/t.rrd\"\ncsv = \"res/t.csv\"\nplots = \"res\"",
+    );
     std::fs::write(dir.join("scene.toml"), &mine).unwrap();
     let o = cli::command_in(Some(&dir))
         .args(["run", "scene.toml", "--duration", "0.2"])

@@ -133,14 +133,7 @@ fn a_vanished_directory_stops_the_sweep(name: &str) {
     let dir = scratch("io_faults", &format!("vanish_{name}"));
     let out = dir.join("out");
     let mut child = command_in(None)
-        .args([
-            "sweep",
-            name,
-            "--samples",
-            "60000",
-            "--duration",
-            "0.05",
-        ])
+        .args(["sweep", name, "--samples", "60000", "--duration", "0.05"])
         .arg("--out")
         .arg(&out)
         .stdout(Stdio::null())

@@ -50,14 +50,26 @@ fn a_shipped_scene_of_each_kind_runs_by_name_and_reports_json() {
 fn the_csv_and_the_recording_are_written_for_each_kind() {
     let dir = common::scratch("kinds", "outputs");
     let header = |position: &str| {
-        format!("model,t,{position},tau_1,tau_2,tau_3,loop_gap,cond_s,weights_norm,lyapunov,internal_force")
+        format!(
+            "model,t,{position},tau_1,tau_2,tau_3,loop_gap,cond_s,weights_norm,lyapunov,internal_force"
+        )
     };
     for (scene, columns) in [
         ("scenes/paper.toml", header("x,y,vx,vy,ex,ey")),
-        ("scenes/platform/three_rrr.toml", header("x,y,psi,vx,vy,omega,ex,ey,epsi")),
+        (
+            "scenes/platform/three_rrr.toml",
+            header("x,y,psi,vx,vy,omega,ex,ey,epsi"),
+        ),
     ] {
-        let stem = Path::new(scene).file_stem().unwrap_or_default().to_string_lossy().to_string();
-        let (csv, rrd) = (dir.join(format!("{stem}.csv")), dir.join(format!("{stem}.rrd")));
+        let stem = Path::new(scene)
+            .file_stem()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .to_string();
+        let (csv, rrd) = (
+            dir.join(format!("{stem}.csv")),
+            dir.join(format!("{stem}.rrd")),
+        );
         let o = run(&[
             "run",
             scene,
@@ -85,8 +97,18 @@ fn the_csv_and_the_recording_are_written_for_each_kind() {
 fn bad_files_and_unwritable_outputs_get_their_exit_codes() {
     let dir = common::scratch("kinds", "bad");
     for (scene, from, to, says) in [
-        ("scenes/tuned.toml", "preset = \"paper\"", "preset = \"paper\"\npayload = { mass = -1.0 }", "payload.mass"),
-        ("scenes/platform/three_rrr.toml", "mass = 0.3 ", "mass = -1.0 ", "platform.mass"),
+        (
+            "scenes/tuned.toml",
+            "preset = \"paper\"",
+            "preset = \"paper\"\npayload = { mass = -1.0 }",
+            "payload.mass",
+        ),
+        (
+            "scenes/platform/three_rrr.toml",
+            "mass = 0.3 ",
+            "mass = -1.0 ",
+            "platform.mass",
+        ),
     ] {
         let text_of = std::fs::read_to_string(common::repo().join(scene)).unwrap_or_default();
         assert!(text_of.contains(from), "{scene} has {from}");
@@ -96,7 +118,13 @@ fn bad_files_and_unwritable_outputs_get_their_exit_codes() {
         let (_, err) = text(&o);
         assert_eq!(o.status.code(), Some(2), "{scene}: {err}");
         assert!(err.contains(says) && err.contains("kg"), "{scene}: {err}");
-        let o = run(&["run", scene, "--no-outputs", "--csv", "/proc/no/such/run.csv"]);
+        let o = run(&[
+            "run",
+            scene,
+            "--no-outputs",
+            "--csv",
+            "/proc/no/such/run.csv",
+        ]);
         let (out, err) = text(&o);
         assert_eq!(o.status.code(), Some(1), "{scene}: {err}");
         assert!(out.is_empty(), "{scene}: refused before the run: {out}");
@@ -106,9 +134,14 @@ fn bad_files_and_unwritable_outputs_get_their_exit_codes() {
 #[test]
 fn list_names_the_scenes_of_both_kinds() {
     let (out, _) = text(&run(&["list"]));
-    for (name, kind) in [("paper", "point"), ("three_rrr", "platform"), ("four_rrr", "platform")] {
+    for (name, kind) in [
+        ("paper", "point"),
+        ("three_rrr", "platform"),
+        ("four_rrr", "platform"),
+    ] {
         assert!(
-            out.lines().any(|l| l.split_whitespace().take(2).eq([name, kind])),
+            out.lines()
+                .any(|l| l.split_whitespace().take(2).eq([name, kind])),
             "{name} ({kind}): {out}"
         );
     }
@@ -126,7 +159,11 @@ fn compare_check_and_describe_take_scenes_of_both_kinds() {
         assert_eq!(o.status.code(), Some(0), "{name}: {err}");
         assert!(out.contains("satisfies (21)"), "{name}: {out}");
         let described = json(&run(&["describe", name]));
-        assert_eq!(described["q0"].as_array().map(Vec::len), Some(q), "{name}: {described}");
+        assert_eq!(
+            described["q0"].as_array().map(Vec::len),
+            Some(q),
+            "{name}: {described}"
+        );
     }
 }
 

@@ -420,7 +420,8 @@ fn each_parameter_changes_what_it_names() {
             .all(|b| [0.08, 0.12].iter().any(|l| (b.a - l).abs() < 1e-12))
     );
     let d = one_draw(&grid("estimate.bases", 0.01, "link"));
-    for (e, t) in point(&d).estimated()
+    for (e, t) in point(&d)
+        .estimated()
         .branches()
         .iter()
         .zip(point(&d).robot().branches())
@@ -450,17 +451,13 @@ fn each_parameter_changes_what_it_names() {
     );
     let d = one_draw(&grid("robot.masses", 1.5, "common"));
     assert!(
-        point(&d).robot()
+        point(&d)
+            .robot()
             .branches()
             .iter()
             .all(|b| (b.m1 - 0.75).abs() < 1e-12)
     );
-    assert!(
-        point(&d).estimated()
-            .branches()
-            .iter()
-            .all(|b| b.m1 == 0.5)
-    );
+    assert!(point(&d).estimated().branches().iter().all(|b| b.m1 == 0.5));
     let d = one_draw(&grid("simulation.control_period", 0.0023, "common"));
     assert_eq!(point(&d).substeps(), 2);
     let d = one_draw(&grid("controller.mu", 3.5, "common"));

@@ -208,7 +208,10 @@ impl<const D: usize> Sensing<D> for SensorModel<D> {
         obs.x.as_mut_slice()[..planar].copy_from_slice(x);
         obs.xdot.as_mut_slice()[..planar].copy_from_slice(xdot);
         if let Some(angle) = self.angle.as_mut() {
-            let (a, w) = angle.sample(&truth.x.as_slice()[planar..], &truth.xdot.as_slice()[planar..]);
+            let (a, w) = angle.sample(
+                &truth.x.as_slice()[planar..],
+                &truth.xdot.as_slice()[planar..],
+            );
             obs.x.as_mut_slice()[planar..].copy_from_slice(a);
             obs.xdot.as_mut_slice()[planar..].copy_from_slice(w);
         }

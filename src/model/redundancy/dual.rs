@@ -27,8 +27,7 @@ impl Resolution {
         s: &impl ForceRows<D>,
         f: &SVector<f64, D>,
         tau: &mut [f64],
-    ) -> Result<(), ResolutionError>
-    {
+    ) -> Result<(), ResolutionError> {
         self.check_rows(s.count(), tau)?;
         let lambda = self.least_norm_multipliers(s, f)?;
         for (i, t) in tau.iter_mut().enumerate().take(self.m) {
@@ -43,8 +42,7 @@ impl Resolution {
         &self,
         s: &impl ForceRows<D>,
         f: &SVector<f64, D>,
-    ) -> Result<SVector<f64, D>, ResolutionError>
-    {
+    ) -> Result<SVector<f64, D>, ResolutionError> {
         let inverse = small_inverse(&self.gram(s, &[true; MAX_BRANCHES]));
         Ok(inverse.ok_or(ResolutionError::Singular)? * f)
     }
@@ -70,8 +68,7 @@ impl Resolution {
         s: &impl ForceRows<D>,
         f: &SVector<f64, D>,
         tau: &mut [f64],
-    ) -> Result<(), ResolutionError>
-    {
+    ) -> Result<(), ResolutionError> {
         self.check_rows(s.count(), tau)?;
         if !f.iter().all(|v| v.is_finite()) {
             return Err(setting("force", "must be finite"));
@@ -170,8 +167,7 @@ impl Resolution {
         r: &SVector<f64, D>,
         free: &[bool],
         tau: &mut [f64],
-    ) -> SVector<f64, D>
-    {
+    ) -> SVector<f64, D> {
         let g = self.gram(s, free);
         let scale = self
             .gram(s, &[true; MAX_BRANCHES])
