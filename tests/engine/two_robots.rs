@@ -1,7 +1,8 @@
 //! Two robots, each under its own law, in one world the user steps with their own
 //! `PhysicsPipeline::step` call, physics hooks and event handler, beside other bodies: each
 //! plugin goes around that call with `before_step` / `after_step`, and each robot follows its
-//! own analytic run within the published agreement bands.
+//! own analytic run within the published agreement bands; a point robot and a platform robot
+//! share a world the same way.
 
 #![cfg_attr(feature = "f64", allow(clippy::unnecessary_cast))]
 
@@ -249,4 +250,59 @@ fn two_robots_in_one_user_world_each_follow_their_own_analytic_run() {
     let dx = max_distance(&robots[1].path, &reference);
     // The README's PD + exact gravity row, 2 s at dt = 1 ms.
     assert_band("PD + gravity robot: max |dX| (m)", dx, 4.3e-6, 3.0);
+}
+
+/// A point robot and a platform robot in the same user world, each built into the user's sets
+/// by its own builder and run by its own plugin around the user's one pipeline step: each
+/// follows its own analytic run as closely as it does alone (tests/engine/agreement.rs).
+#[test]
+fn a_point_robot_and_a_platform_robot_share_one_user_world() {
+    use nalgebra::Vector3;
+    use parallel_npd::engine::{BuiltRobot, PlatformBuilder};
+    use parallel_npd::robot::PlatformRobot;
+    let mut world = UserWorld::new();
+    let gravity = Vector2::new(world.gravity.x as f64, world.gravity.y as f64);
+    let mut point = place(
+        &mut world,
+        Vector2::new(0.147, 0.218),
+        BasePose::default(),
+        pd_gravity_loop,
+    );
+    let x0 = Vector3::zeros();
+    let handles = PlatformBuilder::new(PlatformRobot::four_rrr(), x0)
+        .base_pose(BasePose::new([0.8, 0.2], 0.0).unwrap())
+        .build_in(world.sets(), gravity)
+        .unwrap();
+    let platform_robot = handles.robot().clone();
+    let goal = Vector3::new(0.005, -0.003, 0.05);
+    let law = || common::pd_gravity_towards(&platform_robot, goal);
+    let mut platform = ControllerPlugin::new(handles, law(), 1, &world.bodies).unwrap();
+    let mut platform_path = vec![platform.sensors().x];
+    let hooks = ();
+    let events = ();
+    for _ in 0..STEPS {
+        point.plugin.before_step(&mut world.bodies, DT).unwrap();
+        platform.before_step(&mut world.bodies, DT).unwrap();
+        world.step(&hooks, &events);
+        point
+            .path
+            .push(point.plugin.after_step(&mut world.bodies).unwrap().x);
+        platform_path.push(platform.after_step(&mut world.bodies).unwrap().x);
+    }
+    let reference = analytic_path(&point.robot, pd_gravity_loop(&point.robot), point.x0);
+    let dx = max_distance(&point.path, &reference);
+    assert_band("point robot: max |dX| (m)", dx, 4.3e-6, 3.0);
+    let mut sim =
+        AnalyticSim::new(platform_robot.clone(), law(), x0, Vector3::zeros(), DT, 1).unwrap();
+    let mut worst: f64 = 0.0;
+    for (k, engine) in platform_path.iter().enumerate() {
+        if k > 0 {
+            sim.step().unwrap();
+        }
+        let x = sim.x();
+        worst = worst.max((engine[0] - x[0]).hypot(engine[1] - x[1]));
+    }
+    // Measured 6.2e-6 m over 2 s at 1 ms: the 4-RRR alone under PD + gravity agrees as well
+    // (9.0e-6 m with its softer damping in tests/engine/agreement.rs).
+    assert_band("platform robot: max |dX| (m)", worst, 6.2e-6, 3.0);
 }

@@ -48,9 +48,10 @@ fn every_scene_sweep_and_suite_key_is_on_the_scene_format_page() {
         "src/engine/frame.rs",
         "src/control/target.rs",
     ];
-    // The library's own description types, read from scenes through `[robot]`; `Robot` and the
-    // like are not file keys.
-    let not_keys = ["RobotDescription"];
+    // The library's own description types, read from scenes through `[robot]` (a platform
+    // branch is a branch's keys and `attach`, flattened); `Robot` and the like are not file
+    // keys.
+    let not_keys = ["RobotDescription", "PlatformDescription", "PlatformBranch"];
     let mut missing = Vec::new();
     let mut seen = 0;
     for src in sources {
