@@ -8,9 +8,9 @@ use nalgebra::Vector2;
 use parallel_npd::control::{
     ControlError, ControlLoop, Controller, DriveModel, Observation, StaticLaw, Target,
 };
-use parallel_npd::robot::Robot;
+use parallel_npd::robot::{PlatformRobot, Robot};
 use parallel_npd::runner::{ModelKind, RunOutcome};
-use parallel_npd::scene;
+use parallel_npd::scene::{self, SceneRobot};
 
 /// 0 N m before `t = 0.1` s, then 1 N m on every actuator.
 struct StepCommand;
@@ -80,59 +80,102 @@ fn the_rate_limit_turns_a_step_into_a_ramp() {
 }
 
 fn tuned_with(extra: &str, period: f64) -> Result<scene::Prepared, scene::SceneError> {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/tuned.toml");
-    let text = std::fs::read_to_string(path).unwrap();
-    let text = text.replace(
-        "control_period = 0.001",
-        &format!("control_period = {period}"),
+    with_period::<Robot, 2>("scenes/tuned.toml", extra, period)
+}
+
+/// The scene at `file` with its control period set to `period` s and `extra` tables added.
+fn with_period<R: SceneRobot<D>, const D: usize>(
+    file: &str,
+    extra: &str,
+    period: f64,
+) -> Result<scene::Prepared<R, D>, scene::SceneError> {
+    let text = std::fs::read_to_string(file).unwrap();
+    let text: String = text
+        .lines()
+        .filter(|l| !l.starts_with("control_period"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let text = text.replacen(
+        "[simulation]\n",
+        &format!("[simulation]\ncontrol_period = {period}\n"),
+        1,
     );
-    scene::parse_as::<Robot, 2>(&(text + "\n" + extra), "tuned.toml")
+    scene::parse_as::<R, D>(&(text + "\n" + extra), file)
 }
 
 const INNER: &str = "[actuation]\ninner_damping = true\n";
 
-#[test]
-fn inner_damping_changes_nothing_when_the_law_runs_every_step() {
-    let plain = tuned_with("", 0.001).unwrap();
-    let inner = tuned_with(INNER, 0.001).unwrap();
-    for (a, b) in [
-        (
-            plain.run(ModelKind::Analytic, 0.5).unwrap().trace,
-            inner.run(ModelKind::Analytic, 0.5).unwrap().trace,
-        ),
-        (
-            plain.run(ModelKind::Engine, 0.5).unwrap().trace,
-            inner.run(ModelKind::Engine, 0.5).unwrap().trace,
-        ),
-    ] {
+/// A point and a platform neural PD scene.
+const POINT: &str = "scenes/tuned.toml";
+const PLATFORM: &str = "scenes/platform/four_rrr_step.toml";
+
+fn inner_damping_is_a_no_op_at_every_step<R: SceneRobot<D>, const D: usize>(file: &str) {
+    let plain = with_period::<R, D>(file, "", 0.001).unwrap();
+    let inner = with_period::<R, D>(file, INNER, 0.001).unwrap();
+    for model in [ModelKind::Analytic, ModelKind::Engine] {
+        let a = plain.run(model, 0.5).unwrap().trace;
+        let b = inner.run(model, 0.5).unwrap().trace;
         for (p, q) in a.samples.iter().zip(&b.samples) {
-            assert_eq!((p.x, &p.tau), (q.x, &q.tau));
+            assert_eq!((p.x, &p.tau), (q.x, &q.tau), "{file} {model:?}");
         }
     }
 }
 
 #[test]
-fn remark_6_inner_damping_at_a_slow_control_period_on_both_models() {
-    // The law at 100 Hz, the damping in the drive at 1 kHz.
-    let p = tuned_with(INNER, 0.01).unwrap();
+fn inner_damping_changes_nothing_when_the_law_runs_every_step() {
+    inner_damping_is_a_no_op_at_every_step::<Robot, 2>(POINT);
+    inner_damping_is_a_no_op_at_every_step::<PlatformRobot, 3>(PLATFORM);
+}
+
+/// The law at 100 Hz, the damping in the drive at 1 kHz, for 3 s on both models: how far
+/// apart they end up, m (and both settle). On the platform PD + gravity: its tuned neural PD
+/// (Kp = 2000 N/m) needs the 1 kHz loop.
+fn inner_damping_at_100_hz<R: SceneRobot<D>, const D: usize>(file: &str) -> f64 {
+    let p = with_period::<R, D>(file, INNER, 0.01).unwrap();
+    let p = if file == PLATFORM {
+        let mut s = p.scene().clone();
+        s.controller =
+            toml::from_str("law = \"pd_gravity\"\nkp = [400.0, 400.0, 0.64]\nkd = 0.5").unwrap();
+        scene::Prepared::new(s).unwrap()
+    } else {
+        p
+    };
     let RunOutcome {
         trace: e, stop: fe, ..
     } = p.run(ModelKind::Engine, 3.0).unwrap();
     let RunOutcome {
         trace: a, stop: fa, ..
     } = p.run(ModelKind::Analytic, 3.0).unwrap();
-    assert!(fe.is_finished() && fa.is_finished(), "{fe:?} {fa:?}");
+    assert!(
+        fe.is_finished() && fa.is_finished(),
+        "{file}: {fe:?} {fa:?}"
+    );
     let d = common::max_dx(&e, &a);
     let last = a.samples.last().unwrap().error_norm();
-    eprintln!("inner damping at 100 Hz: engine - analytic {d:e} m, final error {last:e} m");
-    assert!((AGREE / 3.0..3.0 * AGREE).contains(&d), "{d}");
-    assert!(last < 1e-3, "{last}");
+    eprintln!("{file}: inner damping at 100 Hz: engine - analytic {d:e} m, final error {last:e} m");
+    assert!(last < 1e-3, "{file}: {last}");
+    d
 }
 
-/// Measured here (`cargo test --release --test control -- --nocapture`). At a 10 ms control
-/// period the models integrate the weights differently (RK4 stages on the analytic model, one
-/// Euler step per period in the engine plugin): 1.43e-3 m without the inner loop as well.
-const AGREE: f64 = 1.48e-3;
+#[test]
+fn remark_6_inner_damping_at_a_slow_control_period_on_both_models() {
+    // At a 10 ms control period the models integrate the weights differently (RK4 stages on
+    // the analytic model, one Euler step per period in the engine plugin): measured 1.48e-3 m
+    // on the paper robot (1.43e-3 m without the inner loop as well); PD + gravity on the
+    // 4-RRR, whose law has no state of its own: 1.6e-5 m, the engine's own error.
+    common::assert_band(
+        "paper",
+        inner_damping_at_100_hz::<Robot, 2>(POINT),
+        1.48e-3,
+        3.0,
+    );
+    common::assert_band(
+        "4-RRR",
+        inner_damping_at_100_hz::<PlatformRobot, 3>(PLATFORM),
+        1.6e-5,
+        3.0,
+    );
+}
 
 #[test]
 fn bad_actuation_is_a_clear_error() {

@@ -85,7 +85,7 @@ fn the_user_law_runs_the_task_suite_beside_the_built_in_ones() {
         String::from_utf8_lossy(&out.stderr)
     );
     let rows = json_rows(&out.stdout);
-    assert_eq!(rows.len(), 3 * 3 * 3, "robots x tasks x laws");
+    assert_eq!(rows.len(), 4 * 3 * 3, "robots x tasks x laws");
     // An unknown 0.2 kg payload: the integral removes most of what PD + gravity (eq. 14)
     // leaves (measured 1.05 mm against 4.2 mm RMS after 3 s).
     let pid = rms(&rows, "tuned", "payload", "pid_gravity");
@@ -95,6 +95,15 @@ fn the_user_law_runs_the_task_suite_beside_the_built_in_ones() {
         "pid_gravity {pid} m"
     );
     assert!(pd > 2.5 * pid, "pd {pd} m against pid {pid} m");
+    // The same law, written once, on the 3-RRR platform: on the circle the integral takes
+    // most of PD + gravity's lag away (measured 1.00 mm against 5.06 mm RMS).
+    let pid = rms(&rows, "three_rrr_step", "circle", "pid_gravity");
+    let pd = rms(&rows, "three_rrr_step", "circle", "pd_estimated_gravity");
+    assert!(
+        pid > 1.0e-3 / 2.0 && pid < 1.0e-3 * 2.0,
+        "3-RRR pid_gravity {pid} m"
+    );
+    assert!(pd > 2.5 * pid, "3-RRR pd {pd} m against pid {pid} m");
 }
 
 #[test]
