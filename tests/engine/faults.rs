@@ -225,3 +225,98 @@ fn bad_limits_and_run_requests_are_errors_not_panics() {
     );
     assert_eq!(sim.steps_done(), 0);
 }
+
+/// `inner`'s torque, NaN on actuator 2 from `t_bad` on: a law of either kind going bad.
+struct NanFrom<L> {
+    inner: L,
+    t_bad: f64,
+}
+
+impl<L: StaticLaw<D>, const D: usize> StaticLaw<D> for NanFrom<L> {
+    fn actuators(&self) -> usize {
+        self.inner.actuators()
+    }
+    fn torque(&self, obs: &Observation<D>, tau: &mut [f64]) -> Result<(), ControlError> {
+        self.inner.torque(obs, tau)?;
+        if obs.t >= self.t_bad {
+            tau[1] = f64::NAN;
+        }
+        Ok(())
+    }
+}
+
+/// The same faults on a platform robot: a NaN torque stops either model at once with the
+/// time and the values, its trace kept up to there; without torque the platform falls until a
+/// fault stops it (a branch out of reach, a pose near a singular one, or the engine's loops
+/// opening), its samples kept.
+#[test]
+fn a_platform_robot_stops_on_its_faults_and_keeps_its_trace() {
+    use nalgebra::{SVector, Vector3};
+    use parallel_npd::control::JointPd;
+    use parallel_npd::robot::PlatformRobot;
+    let robot = PlatformRobot::three_rrr();
+    let target = || Target::fixed(Vector3::zeros()).unwrap();
+    let sims = |law: &dyn Fn() -> Controller<3>| -> Vec<Box<dyn Simulation<3>>> {
+        let start = (Vector3::zeros(), SVector::zeros());
+        let loop_ = || ControlLoop::new(law(), target(), None).unwrap();
+        vec![
+            Box::new(AnalyticSim::new(robot.clone(), loop_(), start.0, start.1, 1e-3, 1).unwrap()),
+            Box::new(
+                EngineSim::new(
+                    robot.clone(),
+                    loop_(),
+                    start.0,
+                    start.1,
+                    BasePose::default(),
+                    EngineConfig::default(),
+                )
+                .unwrap(),
+            ),
+        ]
+    };
+    let spring = || JointPd::spring(robot.clone(), 20.0, 0.05).unwrap();
+    let bad = || {
+        Controller::fixed(NanFrom {
+            inner: spring(),
+            t_bad: 0.25,
+        })
+    };
+    for mut sim in sims(&bad) {
+        let run = sim.run(1.0, 10).unwrap();
+        let fault = run.fault().cloned().expect("a fault");
+        assert!(
+            matches!(fault, Fault::NonFinite { what: "torque", .. }),
+            "{fault}"
+        );
+        let msg = fault.to_string();
+        assert!(msg.contains("t = 0.25") && msg.contains("NaN"), "{msg}");
+        // Everything up to the fault: 0, 0.01, .., 0.25 s.
+        let last = run.trace.samples.last().unwrap().t;
+        assert!(
+            (last - 0.25).abs() < 2e-3,
+            "{}: last sample at {last} s",
+            run.trace.model
+        );
+        assert!(run.trace.samples.len() >= 26);
+    }
+    let idle = || Controller::fixed(ZeroTorque::new(3));
+    for mut sim in sims(&idle) {
+        let run = sim.run(5.0, 10).unwrap();
+        let fault = run
+            .fault()
+            .cloned()
+            .expect("the platform falls into a fault");
+        let last = run.trace.samples.last().unwrap();
+        eprintln!(
+            "{}: {fault} (kind {}), last sample at {} s",
+            run.trace.model,
+            fault.kind(),
+            last.t
+        );
+        assert!(
+            ["model", "near_singular", "loop_gap"].contains(&fault.kind()),
+            "{fault}"
+        );
+        assert!(last.t > 0.05 && last.x.iter().all(|v| v.is_finite()));
+    }
+}

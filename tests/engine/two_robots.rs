@@ -258,7 +258,7 @@ fn two_robots_in_one_user_world_each_follow_their_own_analytic_run() {
 #[test]
 fn a_point_robot_and_a_platform_robot_share_one_user_world() {
     use nalgebra::Vector3;
-    use parallel_npd::engine::{BuiltRobot, PlatformBuilder};
+    use parallel_npd::engine::PlatformBuilder;
     use parallel_npd::robot::PlatformRobot;
     let mut world = UserWorld::new();
     let gravity = Vector2::new(world.gravity.x as f64, world.gravity.y as f64);

@@ -15,6 +15,46 @@ use parallel_npd::model::{Resolution, forward_dynamics, inverse_dynamics};
 use parallel_npd::robot::{JointDamping, Robot};
 use parallel_npd::runner::{AnalyticSim, ControlSampling, EngineConfig, EngineSim, Simulation};
 
+/// `|X''(tau) - a| / (1 + |a|)` at `(x, v)` for torques from the inverse dynamics of `a`.
+fn round_trip<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    (x, v): (&nalgebra::SVector<f64, D>, &nalgebra::SVector<f64, D>),
+    a: &nalgebra::SVector<f64, D>,
+    res: &Resolution,
+) -> f64 {
+    let mut tau = vec![0.0; robot.n()];
+    inverse_dynamics(robot, (x, v, a), res, &mut tau).unwrap();
+    let back = forward_dynamics(robot, x, v, &tau).unwrap();
+    (back - a).norm() / (1.0 + a.norm())
+}
+
+#[test]
+fn the_torques_of_the_inverse_dynamics_give_back_their_acceleration_on_a_platform() {
+    use parallel_npd::robot::PlatformRobot;
+    let mut rng = Rng::new(22);
+    for robot in [PlatformRobot::three_rrr(), PlatformRobot::four_rrr()] {
+        // Joint damping and a payload in the model: every term of eq. (8) takes part.
+        let robot = robot
+            .with_damping(JointDamping {
+                active: 0.01,
+                passive: 0.02,
+            })
+            .unwrap()
+            .with_added_payload(0.1)
+            .unwrap();
+        let res = Resolution::new(robot.n()).unwrap();
+        for (x, v) in common::random_platform_states(&mut rng, 20, 0.01) {
+            let a = nalgebra::Vector3::new(
+                rng.uniform(-3.0, 3.0),
+                rng.uniform(-3.0, 3.0),
+                rng.uniform(-30.0, 30.0),
+            );
+            let e = round_trip(&robot, (&x, &v), &a, &res);
+            assert!(e < 1e-10, "{} branches: {e:e}", robot.n());
+        }
+    }
+}
+
 #[test]
 fn the_torques_of_the_inverse_dynamics_give_back_their_acceleration() {
     let mut rng = Rng::new(21);

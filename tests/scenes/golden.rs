@@ -87,3 +87,58 @@ fn the_engine_paper_trace_is_unchanged() {
     assert!(run.stop.is_finished());
     check(&run.summary(), &ENGINE_NOW, &ENGINE_BEFORE);
 }
+
+/// The platform robot's trace pinned the same way: the 4-RRR scene's first 2 s (its first jump
+/// and the start of the second), final position and orientation errors, peak torques and
+/// actuator 1's share, bit for bit, as `parallel-npd run four_rrr --duration 2 --json` printed
+/// them when the two kinds of robot came to run on one code path.
+fn platform_figures(model: ModelKind) -> Vec<f64> {
+    let p = scene::load_as::<parallel_npd::robot::PlatformRobot, 3>(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/platform/four_rrr.toml"
+    )))
+    .unwrap();
+    let run = p.run(model, 2.0).unwrap();
+    assert!(run.stop.is_finished());
+    let s = run.summary();
+    let mut v = vec![
+        s.final_error_m,
+        s.final_angle_error_rad.unwrap(),
+        s.torque_share[0],
+    ];
+    v.extend_from_slice(&s.peak_torque_nm);
+    v
+}
+
+#[test]
+fn the_analytic_platform_trace_is_unchanged() {
+    assert_eq!(
+        platform_figures(ModelKind::Analytic),
+        [
+            5.188495532518886e-7,
+            1.070771270991355e-7,
+            0.4516351230788351,
+            1.5380540983701287,
+            0.9773028406427469,
+            1.5532140910214756,
+            0.9773028406427469,
+        ]
+    );
+}
+
+#[cfg(not(feature = "f64"))]
+#[test]
+fn the_engine_platform_trace_is_unchanged() {
+    assert_eq!(
+        platform_figures(ModelKind::Engine),
+        [
+            3.987836392780453e-6,
+            1.3783574104309082e-5,
+            0.45012966306531793,
+            1.6707430700380648,
+            0.977302813409006,
+            1.686486612403629,
+            0.9773028682313288,
+        ]
+    );
+}

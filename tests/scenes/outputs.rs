@@ -56,36 +56,25 @@ fn csv_holds_both_models_with_the_documented_columns() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// A recording read back with rerun's own decoder: every documented entity path is there, on
-/// the `sim_time` timeline, with one time point per recorded sample.
-#[test]
-fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points() {
+/// A recording of `file`'s first 0.2 s on both models, read back with rerun's own decoder:
+/// every entity path and how many time points it has on the `sim_time` timeline, and the
+/// number of recorded samples.
+fn recorded<R: scene::SceneRobot<D>, const D: usize>(
+    file: &str,
+) -> (std::collections::BTreeMap<String, usize>, usize) {
     use parallel_npd::record::{RecordingTarget, record_rerun};
-    // Entity path prefixes the README documents for every recording.
-    const ENTITY_PATHS: [&str; 4] = [
-        "world/target",
-        "plots/error",
-        "plots/torque",
-        "plots/cond_s",
-    ];
     use rerun::external::re_log_encoding::DecoderApp;
     use rerun::log::{Chunk, LogMsg};
     use std::collections::{BTreeMap, BTreeSet};
-
-    let p = scene::load_as::<Robot, 2>(Path::new("scenes/tuned.toml")).unwrap();
+    let p = scene::load_as::<R, D>(Path::new(file)).unwrap();
     let te = p.run(ModelKind::Engine, 0.2).unwrap().trace;
     let ta = p.run(ModelKind::Analytic, 0.2).unwrap().trace;
-    assert!(te.samples.iter().all(|s| s.lyapunov.is_some()));
-    let dir = std::env::temp_dir().join(format!("parallel_npd_rrd_{}", std::process::id()));
+    assert!(te.samples.iter().all(|s| s.lyapunov.is_some()), "{file}");
+    let dir = std::env::temp_dir().join(format!("parallel_npd_rrd_{}_{}", std::process::id(), D));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.rrd");
-    record_rerun(
-        &RecordingTarget::File(path.clone()),
-        p.robot(),
-        &[te.clone(), ta],
-    )
-    .unwrap();
-
+    let n = te.samples.len();
+    record_rerun(&RecordingTarget::File(path.clone()), p.robot(), &[te, ta]).unwrap();
     let reader = std::io::BufReader::new(std::fs::File::open(&path).unwrap());
     let mut times: BTreeMap<String, BTreeSet<i64>> = BTreeMap::new();
     for msg in DecoderApp::decode_lazy(reader) {
@@ -97,38 +86,71 @@ fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points()
             }
         }
     }
-    let paths: Vec<&String> = times.keys().collect();
-    for prefix in ENTITY_PATHS {
-        assert!(
-            paths
-                .iter()
-                .any(|p| p.trim_start_matches('/').starts_with(prefix)),
-            "no entity under {prefix} in {paths:?}"
-        );
-    }
-    let get = |name: &str| {
-        times
-            .iter()
-            .find(|(k, _)| k.trim_start_matches('/') == name)
-            .map(|(_, v)| v.len())
-            .unwrap_or_else(|| panic!("no entity {name} in {paths:?}"))
-    };
-    let n = te.samples.len();
-    for model in ["engine", "analytic"] {
-        assert_eq!(get(&format!("world/{model}/links")), n);
-        assert_eq!(get(&format!("world/{model}/joints")), n);
-        assert_eq!(get(&format!("plots/error/{model}/norm")), n);
-        assert_eq!(get(&format!("plots/torque/{model}/tau_3")), n);
-        for term in ["kinetic", "potential", "cross", "weights"] {
-            assert_eq!(get(&format!("plots/lyapunov/{model}/{term}")), n);
+    let counts = times
+        .into_iter()
+        .map(|(k, v)| (k.trim_start_matches('/').to_string(), v.len()))
+        .collect();
+    (counts, n)
+}
+
+/// A recording read back with rerun's own decoder, for a point robot and a platform robot from
+/// one body: every documented entity path is there, on the `sim_time` timeline, with one time
+/// point per recorded sample; a platform's outline, heading and orientation plots besides.
+#[test]
+fn the_rerun_recording_reads_back_with_the_documented_entities_and_time_points() {
+    // Entity path prefixes the README documents for every recording.
+    const ENTITY_PATHS: [&str; 4] = [
+        "world/target",
+        "plots/error",
+        "plots/torque",
+        "plots/cond_s",
+    ];
+    for (file, platform) in [
+        ("scenes/tuned.toml", false),
+        ("scenes/platform/four_rrr.toml", true),
+    ] {
+        let (times, n) = if platform {
+            recorded::<parallel_npd::robot::PlatformRobot, 3>(file)
+        } else {
+            recorded::<Robot, 2>(file)
+        };
+        let paths: Vec<&String> = times.keys().collect();
+        for prefix in ENTITY_PATHS {
+            assert!(
+                paths.iter().any(|p| p.starts_with(prefix)),
+                "{file}: no entity under {prefix} in {paths:?}"
+            );
         }
-        assert_eq!(get(&format!("plots/weights_norm/{model}")), n);
+        let get = |name: &str| {
+            *times
+                .get(name)
+                .unwrap_or_else(|| panic!("{file}: no entity {name} in {paths:?}"))
+        };
+        let m = if platform { 4 } else { 3 };
+        for model in ["engine", "analytic"] {
+            assert_eq!(get(&format!("world/{model}/links")), n);
+            assert_eq!(get(&format!("world/{model}/joints")), n);
+            assert_eq!(get(&format!("plots/error/{model}/norm")), n);
+            assert_eq!(get(&format!("plots/torque/{model}/tau_{m}")), n);
+            for term in ["kinetic", "potential", "cross", "weights"] {
+                assert_eq!(get(&format!("plots/lyapunov/{model}/{term}")), n);
+            }
+            assert_eq!(get(&format!("plots/weights_norm/{model}")), n);
+            if platform {
+                assert_eq!(get(&format!("world/{model}/heading")), n);
+                assert_eq!(get(&format!("plots/orientation/{model}/psi")), n);
+                assert_eq!(get(&format!("plots/orientation/{model}/psi_error")), n);
+            }
+        }
+        // The loop gap is the engine's alone: the analytic model has no loops to open.
+        assert_eq!(get("plots/loop_gap/engine"), n);
+        assert!(times.keys().all(|k| !k.contains("loop_gap/analytic")));
+        // The target is logged when it changes: once for the set point in 0.2 s.
+        assert_eq!(get("world/target"), 1);
+        if platform {
+            assert!(get("plots/orientation/psi_d") >= 1);
+        }
     }
-    // The loop gap is the engine's alone: the analytic model has no loops to open.
-    assert_eq!(get("plots/loop_gap/engine"), n);
-    assert!(times.iter().all(|(k, _)| !k.contains("loop_gap/analytic")));
-    // The target is logged when it changes: once for a fixed set point.
-    assert_eq!(get("world/target"), 1);
 }
 
 /// The recording opens laid out: a blueprint travels in the same `.rrd`, with the robot view

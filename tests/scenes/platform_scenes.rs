@@ -347,3 +347,82 @@ duration = 1.0
     }
     Ok(())
 }
+
+/// What a point robot's scene can say, a platform's can: a start in motion, a minimum-jerk
+/// move between two poses, an estimate with its own lengths and bases, a payload and a
+/// control period of several steps; computed torque follows the move on both models.
+#[test]
+fn a_start_in_motion_a_minimum_jerk_move_and_an_estimate_of_every_field() -> TestResult {
+    let text = r#"
+description = "a minimum-jerk move of the 3-RRR from a moving start"
+[robot]
+preset = "three_rrr"
+payload = { mass = 0.05 }
+[estimate]
+lengths = [[0.1, 0.1], [0.1, 0.1], [0.1, 0.1]]
+bases = [[0.0, 0.15], [-0.1299, -0.075], [0.1299, -0.075]]
+attach = [[0.0, 0.04], [-0.0346, -0.02], [0.0346, -0.02]]
+[initial]
+x = [0.0, 0.0, 0.0]
+xdot = [0.01, 0.0, 0.1]
+[target]
+path = { kind = "min_jerk", from = [0.0, 0.0, 0.0], to = [0.01, 0.005, 0.05], start = 0.2, duration = 1.0 }
+[controller]
+law = "computed_torque"
+omega = 28.0
+zeta = 1.0
+[simulation]
+model = "both"
+dt = 0.001
+control_period = 0.002
+duration = 2.0
+"#;
+    let p = parse_platform(text, "min_jerk.toml")?;
+    assert_eq!(p.control_period(), 0.002);
+    assert_eq!(p.xdot0(), nalgebra::Vector3::new(0.01, 0.0, 0.1));
+    let report = run(&p, None);
+    assert!(report.stop.is_finished(), "{:?}", report.stop);
+    for m in &report.runs {
+        let last = m.trace.samples.last().ok_or("samples")?;
+        // The move has ended on its last pose; the estimate (bases and attachment points
+        // rounded to 0.1 mm) and the unknown payload leave computed torque 2 um and 0.16 mrad
+        // off (measured on both models).
+        assert_eq!(last.x_d, nalgebra::Vector3::new(0.01, 0.005, 0.05));
+        let (position, angle) = (last.error_norm(), last.angle_error().ok_or("angle")?);
+        let what = format!("{:?}", m.summary.model);
+        crate::common::assert_band(&format!("{what}: position (m)"), position, 2.1e-6, 3.0);
+        crate::common::assert_band(&format!("{what}: angle (rad)"), angle, 1.6e-4, 3.0);
+        // Mid-move the reference moves: X_d' is the minimum-jerk profile's.
+        let mid = m
+            .trace
+            .samples
+            .iter()
+            .find(|s| (s.t - 0.7).abs() < 1e-9)
+            .ok_or("mid")?;
+        assert!(mid.x_d[0] > 0.004 && mid.x_d[0] < 0.006, "{}", mid.x_d);
+    }
+    for (from, to, says) in [
+        (
+            "to = [0.01, 0.005, 0.05]",
+            "to = [0.01, 0.005]",
+            "target.path.to",
+        ),
+        (
+            "xdot = [0.01, 0.0, 0.1]",
+            "xdot = [0.01, 0.0]",
+            "initial.xdot",
+        ),
+        (
+            "[0.1, 0.1], [0.1, 0.1], [0.1, 0.1]]",
+            "[0.1, 0.1], [0.1, 0.1]]",
+            "estimate.lengths",
+        ),
+    ] {
+        let e = parse_platform(&text.replacen(from, to, 1), "bad.toml")
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains(says), "{from} -> {to}: {e}");
+    }
+    Ok(())
+}

@@ -214,3 +214,101 @@ fn a_platform_sweep_runs_resumes_and_splits_into_shards() {
         common::samples_without_wall_time(&whole)
     );
 }
+
+/// A platform sweep with what a point sweep has: two laws on every draw, normal, log-uniform
+/// and grid draws, the figures, and the worst samples recorded for the viewer.
+#[test]
+fn a_platform_sweep_takes_every_sweep_feature() {
+    let dir = common::scratch("kinds", "features");
+    let scene = std::fs::read_to_string(common::repo().join("scenes/platform/four_rrr_step.toml"))
+        .unwrap_or_default();
+    let _ = std::fs::write(dir.join("scene.toml"), scene);
+    let plan = r#"
+description = "every sweep feature on a platform"
+scene = "scene.toml"
+samples = 3
+seed = 2
+duration = 1.0
+
+[[laws]]
+name = "neural_pd"
+
+[[laws]]
+name = "computed_torque"
+controller = { law = "computed_torque", omega = 28.0, zeta = 1.0 }
+
+[[vary]]
+param = "platform.mass"
+dist = "normal"
+mean = 0.3
+sd = 0.1
+lo = 0.1
+hi = 0.6
+
+[[vary]]
+param = "platform.inertia"
+dist = "log_uniform"
+lo = 1e-4
+hi = 1e-3
+
+[[vary]]
+param = "controller.mu"
+dist = "grid"
+values = [4.0, 6.0]
+"#;
+    let _ = std::fs::write(dir.join("sweep.toml"), plan);
+    let out = dir.join("out");
+    let o = common::command_in(Some(&dir))
+        .args([
+            "sweep",
+            "sweep.toml",
+            "--record-worst",
+            "2",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("the binary runs");
+    let summary = json(&o);
+    let laws: Vec<&str> = summary["laws"]
+        .as_array()
+        .map(|l| l.iter().filter_map(|x| x["law"].as_str()).collect())
+        .unwrap_or_default();
+    assert_eq!(laws, ["neural_pd", "computed_torque"], "{summary}");
+    for law in summary["laws"].as_array().into_iter().flatten() {
+        assert_eq!(law["runs"], 6, "two grid cells of three draws: {law}");
+    }
+    let rows = std::fs::read_to_string(out.join("samples.csv")).unwrap_or_default();
+    assert_eq!(rows.lines().count(), 1 + 12);
+    for file in ["worst.rrd", "settle_ecdf.png", "success_platform_mass.png"] {
+        let size = std::fs::metadata(out.join(file))
+            .map(|m| m.len())
+            .unwrap_or(0);
+        assert!(size > 5_000, "{file}: {size} bytes");
+    }
+}
+
+/// `run --plots` writes Figs. 3 and 4 for either kind (a platform's with its orientation).
+#[test]
+fn run_writes_the_figures_for_either_kind() {
+    let dir = common::scratch("kinds", "plots");
+    for scene in ["paper", "three_rrr"] {
+        let figs = dir.join(scene);
+        let o = run(&[
+            "run",
+            scene,
+            "--duration",
+            "0.5",
+            "--no-outputs",
+            "--plots",
+            figs.to_str().unwrap_or_default(),
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{scene}: {}", text(&o).1);
+        for fig in ["fig3_error.png", "fig4_path.png"] {
+            let path = figs.join(format!("{scene}_{fig}"));
+            let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+            assert!(size > 5_000, "{}: {size} bytes", path.display());
+        }
+    }
+}
