@@ -9,9 +9,9 @@
 
 use super::error::setting;
 use super::rapier::prelude::*;
-use super::{BasePose, EngineError, LinkSpec, RobotHandles, from_rapier, to_rapier};
+use super::{BasePose, EngineError, EngineRobot, LinkSpec, RobotHandles, from_rapier, to_rapier};
 use crate::robot::{Branch, Mechanism, Robot};
-use nalgebra::Vector2;
+use nalgebra::{SVector, Vector2};
 
 /// The collision group of robot links: they never touch each other, only other objects.
 pub const ROBOT_GROUP: Group = Group::GROUP_32;
@@ -43,12 +43,15 @@ enum Root {
     Body(RigidBodyHandle),
 }
 
-/// Configures the insertion of a robot.
+/// Configures the insertion of a robot of any kind into a rapier world: its task coordinates
+/// and their rates, where it is rooted, how its joints and colliders enter rapier. A point
+/// robot's is `RobotBuilder::new(robot, x0)`; a platform robot's is the same type at `D = 3`,
+/// [`super::PlatformBuilder`]. What a kind inserts is its [`EngineRobot::insert`].
 #[derive(Debug, Clone)]
-pub struct RobotBuilder {
-    robot: Robot,
-    x0: Vector2<f64>,
-    xdot0: Vector2<f64>,
+pub struct RobotBuilder<R = Robot, const D: usize = 2> {
+    pub(super) robot: R,
+    pub(super) x0: SVector<f64, D>,
+    pub(super) xdot0: SVector<f64, D>,
     root: Option<Root>,
     conflict: bool,
     link_radius: f64,
@@ -56,7 +59,7 @@ pub struct RobotBuilder {
     open_chain: bool,
     split_branches: bool,
     colliders: bool,
-    joints: JointModel,
+    pub(super) joints: JointModel,
 }
 
 /// The rapier sets a robot lives in, borrowed together.
@@ -71,13 +74,14 @@ pub struct Sets<'a> {
     pub multibody_joints: &'a mut MultibodyJointSet,
 }
 
-impl RobotBuilder {
-    /// The robot in its initial configuration at `x0` (robot frame), at the world origin.
-    pub fn new(robot: Robot, x0: Vector2<f64>) -> Self {
+impl<R: EngineRobot<D>, const D: usize> RobotBuilder<R, D> {
+    /// The robot at task coordinates `x0` (robot frame: a point robot's end effector, m; a
+    /// platform's pose `(x, y, psi)`, m and rad), at rest, its frame at the world origin.
+    pub fn new(robot: R, x0: SVector<f64, D>) -> Self {
         Self {
             robot,
             x0,
-            xdot0: Vector2::zeros(),
+            xdot0: SVector::zeros(),
             root: None,
             conflict: false,
             link_radius: 0.004,
@@ -92,8 +96,9 @@ impl RobotBuilder {
             joints: JointModel::default(),
         }
     }
-    /// Initial end-effector velocity (robot frame), m/s; zero by default.
-    pub fn velocity(mut self, xdot0: Vector2<f64>) -> Self {
+    /// The initial rates of the task coordinates (robot frame; m/s, and a platform's rad/s);
+    /// zero by default.
+    pub fn velocity(mut self, xdot0: SVector<f64, D>) -> Self {
         self.xdot0 = xdot0;
         self
     }
@@ -103,9 +108,9 @@ impl RobotBuilder {
         self.set_root(Root::Fixed(base));
         self
     }
-    /// Roots the multibody at an existing body of the caller's (dynamic or fixed) instead of a
-    /// new fixed ground body; the base points are then in that body's frame. A dynamic base
-    /// (a mobile or floating platform) takes the reaction of every active torque; it must be at
+    /// Roots the robot at an existing body of the caller's (dynamic or fixed) instead of a new
+    /// fixed ground body; the base points are then in that body's frame. A dynamic base (a
+    /// mobile or floating platform) takes the reaction of every active torque; it must be at
     /// rest when the robot is built.
     pub fn ground(mut self, body: RigidBodyHandle) -> Self {
         self.set_root(Root::Body(body));
@@ -114,12 +119,6 @@ impl RobotBuilder {
     fn set_root(&mut self, root: Root) {
         self.conflict |= self.root.is_some_and(|r| r != root);
         self.root = Some(root);
-    }
-    /// Leaves the loops open (no closure joints): every branch is then a free double pendulum.
-    /// For checking the engine set-up against serial-arm dynamics.
-    pub fn open_chain(mut self, open: bool) -> Self {
-        self.open_chain = open;
-        self
     }
     /// How the base and elbow joints enter rapier (default [`JointModel::Multibody`]).
     pub fn joints(mut self, joints: JointModel) -> Self {
@@ -133,8 +132,8 @@ impl RobotBuilder {
         self.split_branches = split;
         self
     }
-    /// Whether the links get colliders (default true). Without them the robot touches nothing
-    /// and rapier's collision detection has nothing of the robot's to do.
+    /// Whether the robot's bodies get colliders (default true). Without them the robot touches
+    /// nothing and rapier's collision detection has nothing of the robot's to do.
     pub fn colliders(mut self, on: bool) -> Self {
         self.colliders = on;
         self
@@ -144,16 +143,17 @@ impl RobotBuilder {
         self.link_radius = r;
         self
     }
-    /// Collision groups of the link colliders (default: [`ROBOT_GROUP`], touching everything
-    /// but itself).
+    /// Collision groups of the robot's colliders (default: [`ROBOT_GROUP`], touching
+    /// everything but itself).
     pub fn collision_groups(mut self, groups: InteractionGroups) -> Self {
         self.groups = groups;
         self
     }
 
     /// Inserts the robot into `world`. The world's gravity, turned into the robot frame, becomes
-    /// the gravity of [`RobotHandles::robot`]: build controllers from that description.
-    pub fn build(self, world: &mut PhysicsWorld) -> Result<RobotHandles, EngineError> {
+    /// the gravity of the handles' [`BuiltRobot::robot`]: build controllers from that
+    /// description.
+    pub fn build(self, world: &mut PhysicsWorld) -> Result<R::Handles, EngineError> {
         let gravity = from_rapier(world.gravity);
         self.build_in(
             Sets {
@@ -172,11 +172,87 @@ impl RobotBuilder {
         self,
         sets: Sets<'_>,
         gravity: Vector2<f64>,
-    ) -> Result<RobotHandles, EngineError> {
+    ) -> Result<R::Handles, EngineError> {
         self.check()?;
-        let q0 = self.robot.ik(&self.x0)?;
-        let qdot0 = self.robot.joint_rates(&q0, &self.xdot0)?;
-        self.insert_at(sets, gravity, &q0, &qdot0)
+        R::insert(self, sets, gravity)
+    }
+
+    /// The same placement and settings for the branches of `chains` as open chains at rest (a
+    /// platform robot's, before they are closed on its platform).
+    pub(super) fn open_chains(&self, chains: Robot) -> RobotBuilder {
+        RobotBuilder {
+            robot: chains,
+            x0: Vector2::zeros(),
+            xdot0: Vector2::zeros(),
+            root: self.root,
+            conflict: self.conflict,
+            link_radius: self.link_radius,
+            groups: self.groups,
+            open_chain: true,
+            split_branches: self.split_branches,
+            colliders: self.colliders,
+            joints: self.joints,
+        }
+    }
+
+    /// The collision groups of the robot's colliders, or `None` without colliders.
+    pub(super) fn collider_groups(&self) -> Option<InteractionGroups> {
+        self.colliders.then_some(self.groups)
+    }
+
+    /// The robot frame: the pose of the caller's body, or of the ground the builder will make.
+    pub(super) fn frame(&self, bodies: &RigidBodySet) -> Result<BasePose, EngineError> {
+        match self.root.unwrap_or(Root::Fixed(BasePose::default())) {
+            Root::Body(h) => {
+                let p = bodies
+                    .get(h)
+                    .ok_or_else(|| setting("ground", "no such body in the set"))?
+                    .position();
+                BasePose::new(
+                    [p.translation.x as f64, p.translation.y as f64],
+                    p.rotation.angle() as f64,
+                )
+            }
+            Root::Fixed(base) => BasePose::new(base.translation, base.angle),
+        }
+    }
+
+    fn check(&self) -> Result<(), EngineError> {
+        if self.conflict {
+            return Err(setting(
+                "base_pose",
+                "given together with `ground`: a robot rooted at a body of yours takes that \
+                 body's pose as its frame",
+            ));
+        }
+        if !(self.link_radius.is_finite() && self.link_radius > 0.0) {
+            return Err(setting(
+                "link_radius",
+                format!("must be finite and > 0, got {} m", self.link_radius),
+            ));
+        }
+        if !self
+            .x0
+            .iter()
+            .chain(self.xdot0.iter())
+            .all(|v| v.is_finite())
+        {
+            return Err(setting(
+                "x0",
+                "the initial task coordinates and their rates must be finite (m, m/s; a \
+                 platform's psi rad, rad/s)",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl RobotBuilder {
+    /// Leaves the loops open (no closure joints): every branch is then a free double pendulum.
+    /// For checking the engine set-up against serial-arm dynamics.
+    pub fn open_chain(mut self, open: bool) -> Self {
+        self.open_chain = open;
+        self
     }
 
     /// Inserts the branches at joint angles `q0` moving at `qdot0`, the loops closed on branch
@@ -224,57 +300,20 @@ impl RobotBuilder {
         Ok(handles)
     }
 
-    fn check(&self) -> Result<(), EngineError> {
-        if self.conflict {
-            return Err(setting(
-                "base_pose",
-                "given together with `ground`: a robot rooted at a body of yours takes that \
-                 body's pose as its frame",
-            ));
-        }
-        if !(self.link_radius.is_finite() && self.link_radius > 0.0) {
-            return Err(setting(
-                "link_radius",
-                format!("must be finite and > 0, got {}", self.link_radius),
-            ));
-        }
-        if !self
-            .x0
-            .iter()
-            .chain(self.xdot0.iter())
-            .all(|v| v.is_finite())
-        {
-            return Err(setting("x0", "the initial state must be finite"));
-        }
-        Ok(())
-    }
-
-    /// The root body, the robot frame it defines, and whether the builder made it.
+    /// The root body (the caller's, or a new fixed ground at the frame), the frame, and
+    /// whether the builder made the body.
     fn insert_root(
         &self,
         bodies: &mut RigidBodySet,
     ) -> Result<(RigidBodyHandle, BasePose, bool), EngineError> {
-        match self.root.unwrap_or(Root::Fixed(BasePose::default())) {
-            Root::Body(h) => {
-                let p = bodies
-                    .get(h)
-                    .ok_or_else(|| setting("ground", "no such body in the set"))?
-                    .position();
-                let base = BasePose::new(
-                    [p.translation.x as f64, p.translation.y as f64],
-                    p.rotation.angle() as f64,
-                )?;
-                Ok((h, base, false))
-            }
-            Root::Fixed(base) => {
-                let base = BasePose::new(base.translation, base.angle)?;
-                let t = to_rapier(&Vector2::from(base.translation));
-                let body = RigidBodyBuilder::fixed()
-                    .translation(t)
-                    .rotation(base.angle as Real);
-                Ok((bodies.insert(body), base, true))
-            }
+        let base = self.frame(bodies)?;
+        if let Some(Root::Body(h)) = self.root {
+            return Ok((h, base, false));
         }
+        let body = RigidBodyBuilder::fixed()
+            .translation(to_rapier(&Vector2::from(base.translation)))
+            .rotation(base.angle as Real);
+        Ok((bodies.insert(body), base, true))
     }
 }
 

@@ -366,21 +366,19 @@ impl BuiltRobot<2> for RobotHandles {
     }
 }
 
-/// A point robot enters rapier through [`RobotBuilder`]: links as dynamic bodies, base and
+/// A point robot enters rapier as [`RobotBuilder`] says: links as dynamic bodies, base and
 /// elbow joints multibody or impulse joints, branches 2..N closed on branch 1's tip.
 impl EngineRobot<2> for Robot {
     type Handles = RobotHandles;
-    fn build_in_world(
-        &self,
-        (x0, xdot0): (&Vector2<f64>, &Vector2<f64>),
-        base: BasePose,
-        joints: JointModel,
-        world: &mut PhysicsWorld,
+    fn insert(
+        builder: RobotBuilder,
+        sets: super::Sets<'_>,
+        gravity: Vector2<f64>,
     ) -> Result<RobotHandles, EngineError> {
-        RobotBuilder::new(self.clone(), *x0)
-            .velocity(*xdot0)
-            .base_pose(base)
-            .joints(joints)
-            .build(world)
+        let q0 = builder.robot.ik(&builder.x0)?;
+        let qdot0 = builder
+            .robot
+            .joint_rates_at(&q0, &builder.x0, &builder.xdot0)?;
+        builder.insert_at(sets, gravity, &q0, &qdot0)
     }
 }

@@ -6,7 +6,9 @@
 //! ([`crate::robot::PlatformRobot`], [`super::PlatformHandles`]) implement them.
 
 use super::rapier::prelude::{ColliderHandle, PhysicsWorld, RigidBodyHandle, RigidBodySet};
-use super::{BasePose, EngineError, JointModel, KeptTorques, Sensors, TipWrench};
+use super::{
+    BasePose, EngineError, JointModel, KeptTorques, RobotBuilder, Sensors, Sets, TipWrench,
+};
 use crate::robot::Mechanism;
 use nalgebra::{SVector, Vector2};
 
@@ -60,14 +62,29 @@ pub trait BuiltRobot<const D: usize>: Send + Sync + 'static {
 pub trait EngineRobot<const D: usize>: Mechanism<D> {
     /// Its handles once built.
     type Handles: BuiltRobot<D, Robot = Self>;
-    /// Inserts the robot at task coordinates `state.0` moving at `state.1` (robot frame), its frame
-    /// at `base` on a new fixed ground body, its base and elbow joints as `joints` says, under
-    /// the world's gravity.
+    /// Inserts the robot as `builder` configures it (checked: the settings are valid) into
+    /// `sets` under world gravity `gravity` (world frame, m/s^2). Called by
+    /// [`RobotBuilder::build_in`]; a kind's own code, not a user's.
+    fn insert(
+        builder: RobotBuilder<Self, D>,
+        sets: Sets<'_>,
+        gravity: Vector2<f64>,
+    ) -> Result<Self::Handles, EngineError>;
+
+    /// Inserts the robot at task coordinates `state.0` moving at `state.1` (robot frame), its
+    /// frame at `base` on a new fixed ground body, its base and elbow joints as `joints` says,
+    /// under the world's gravity.
     fn build_in_world(
         &self,
-        state: (&SVector<f64, D>, &SVector<f64, D>),
+        (x0, xdot0): (&SVector<f64, D>, &SVector<f64, D>),
         base: BasePose,
         joints: JointModel,
         world: &mut PhysicsWorld,
-    ) -> Result<Self::Handles, EngineError>;
+    ) -> Result<Self::Handles, EngineError> {
+        RobotBuilder::new(self.clone(), *x0)
+            .velocity(*xdot0)
+            .base_pose(base)
+            .joints(joints)
+            .build(world)
+    }
 }

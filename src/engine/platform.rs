@@ -7,7 +7,7 @@
 //! whose origin is the platform frame's (mass, centre of mass and inertia exactly the
 //! description's), with a massless convex collider through the attachment points.
 
-use super::builder::{JointModel, ROBOT_GROUP, RobotBuilder, Sets};
+use super::builder::{JointModel, RobotBuilder, Sets};
 use super::error::setting;
 use super::rapier::prelude::*;
 use super::sensors::body;
@@ -18,136 +18,52 @@ use super::{
 use crate::robot::{Mechanism, PlatformPose, PlatformRobot, wrap_to_pi};
 use nalgebra::{Vector2, Vector3};
 
-/// Configures the insertion of a platform robot.
-#[derive(Debug, Clone)]
-pub struct PlatformBuilder {
-    robot: PlatformRobot,
-    x0: PlatformPose,
-    xdot0: Vector3<f64>,
-    base: BasePose,
-    joints: JointModel,
-    colliders: bool,
-    link_radius: f64,
-    groups: InteractionGroups,
-}
+/// Configures the insertion of a platform robot: [`RobotBuilder`] at `D = 3`, its task
+/// coordinates the platform's pose `(x, y, psi)` (m, m, rad) and its twist.
+pub type PlatformBuilder = RobotBuilder<PlatformRobot, 3>;
 
-impl PlatformBuilder {
-    /// The robot at pose `x0 = (x, y, psi)` (robot frame; m, m, rad), at rest, its frame at the
-    /// world origin.
-    pub fn new(robot: PlatformRobot, x0: PlatformPose) -> Self {
-        Self {
-            robot,
-            x0,
-            xdot0: Vector3::zeros(),
-            base: BasePose::default(),
-            joints: JointModel::default(),
-            colliders: true,
-            link_radius: 0.004,
-            groups: InteractionGroups::new(
-                ROBOT_GROUP,
-                Group::ALL ^ ROBOT_GROUP,
-                InteractionTestMode::And,
-            ),
-        }
-    }
-    /// The platform's initial twist `(x', y', psi')` (robot frame; m/s, m/s, rad/s).
-    pub fn velocity(mut self, xdot0: Vector3<f64>) -> Self {
-        self.xdot0 = xdot0;
-        self
-    }
-    /// Places the robot frame in the world (on a new fixed ground body).
-    pub fn base_pose(mut self, base: BasePose) -> Self {
-        self.base = base;
-        self
-    }
-    /// How the branches' base and elbow joints enter rapier (default multibody).
-    pub fn joints(mut self, joints: JointModel) -> Self {
-        self.joints = joints;
-        self
-    }
-    /// Whether the links and the platform get colliders (default true).
-    pub fn colliders(mut self, on: bool) -> Self {
-        self.colliders = on;
-        self
-    }
-    /// Capsule radius of the link colliders, m (finite, > 0).
-    pub fn link_radius(mut self, r: f64) -> Self {
-        self.link_radius = r;
-        self
-    }
-    /// Collision groups of the robot's colliders (default: [`ROBOT_GROUP`], touching
-    /// everything but itself).
-    pub fn collision_groups(mut self, groups: InteractionGroups) -> Self {
-        self.groups = groups;
-        self
-    }
-
-    /// Inserts the robot into `world`; the world's gravity, turned into the robot frame,
-    /// becomes the gravity of [`PlatformHandles::robot`].
-    pub fn build(self, world: &mut PhysicsWorld) -> Result<PlatformHandles, EngineError> {
-        let gravity = from_rapier(world.gravity);
-        self.build_in(
-            Sets {
-                bodies: &mut world.bodies,
-                colliders: &mut world.colliders,
-                impulse_joints: &mut world.impulse_joints,
-                multibody_joints: &mut world.multibody_joints,
-            },
-            gravity,
-        )
-    }
-
-    /// Inserts the robot into split rapier sets under world gravity `gravity` (world frame,
-    /// m/s^2), for callers who run their own `PhysicsPipeline`.
-    pub fn build_in(
-        self,
+/// A platform robot enters rapier as [`RobotBuilder`] says: its branches as a point robot's
+/// open chains, the platform a dynamic body, each branch closed on it by a revolute joint.
+impl EngineRobot<3> for PlatformRobot {
+    type Handles = PlatformHandles;
+    fn insert(
+        builder: PlatformBuilder,
         sets: Sets<'_>,
         gravity: Vector2<f64>,
     ) -> Result<PlatformHandles, EngineError> {
-        self.check()?;
-        let base = BasePose::new(self.base.translation, self.base.angle)?;
-        let g = base.unrotate(&gravity);
-        let robot = self.robot.with_gravity([g[0], g[1]])?;
-        let q0 = robot.ik(&self.x0)?;
-        let qdot0 = robot.joint_rates_at(&q0, &self.x0, &self.xdot0)?;
         let Sets {
             bodies,
             colliders,
             impulse_joints,
             multibody_joints,
         } = sets;
-        let chains = RobotBuilder::new(robot.chains()?, Vector2::zeros())
-            .base_pose(base)
-            .open_chain(true)
-            .joints(self.joints)
-            .colliders(self.colliders)
-            .link_radius(self.link_radius)
-            .collision_groups(self.groups)
-            .insert_at(
-                Sets {
-                    bodies: &mut *bodies,
-                    colliders: &mut *colliders,
-                    impulse_joints: &mut *impulse_joints,
-                    multibody_joints: &mut *multibody_joints,
-                },
-                gravity,
-                &q0,
-                &qdot0,
-            )?;
-        let (platform, platform_collider) = self.insert_platform(&robot, bodies, colliders);
-        // With multibody joints the platform joins branch 1's tree (see `PlatformHandles`).
-        let in_tree = self.joints == JointModel::Multibody;
-        let first_closure = if in_tree {
-            let (_, tip_link) = chains.links()[0];
-            let joint = closure_joint(&robot.platform_branches()[0]);
-            multibody_joints
-                .insert(tip_link, platform, joint, true)
-                .ok_or_else(|| EngineError::Rapier("the platform's joint was refused".into()))?;
-            1
-        } else {
-            0
-        };
-        let closures = close_on_platform(&robot, &chains, platform, impulse_joints, first_closure);
+        let g = builder.frame(bodies)?.unrotate(&gravity);
+        let robot = builder.robot.with_gravity([g[0], g[1]])?;
+        let (x0, xdot0) = (builder.x0, builder.xdot0);
+        let q0 = robot.ik(&x0)?;
+        let qdot0 = robot.joint_rates_at(&q0, &x0, &xdot0)?;
+        let chains = builder.open_chains(robot.chains()?).insert_at(
+            Sets {
+                bodies: &mut *bodies,
+                colliders: &mut *colliders,
+                impulse_joints: &mut *impulse_joints,
+                multibody_joints: &mut *multibody_joints,
+            },
+            gravity,
+            &q0,
+            &qdot0,
+        )?;
+        let (platform, platform_collider) =
+            insert_platform(&robot, bodies, colliders, builder.collider_groups());
+        let in_tree = builder.joints == JointModel::Multibody;
+        let closures = join_platform(
+            &robot,
+            &chains,
+            platform,
+            in_tree,
+            impulse_joints,
+            multibody_joints,
+        )?;
         let colliders = chains
             .colliders()
             .iter()
@@ -164,65 +80,73 @@ impl PlatformBuilder {
             carried: 0.0,
         };
         if in_tree {
-            handles.set_platform_coordinate(bodies, multibody_joints, &self.x0, &self.xdot0)?;
+            handles.set_platform_coordinate(bodies, multibody_joints, &x0, &xdot0)?;
         }
-        handles.set_platform_state(bodies, &self.x0, &self.xdot0)?;
+        handles.set_platform_state(bodies, &x0, &xdot0)?;
         Ok(handles)
     }
+}
 
-    fn check(&self) -> Result<(), EngineError> {
-        if !(self.link_radius.is_finite() && self.link_radius > 0.0) {
-            return Err(setting(
-                "link_radius",
-                format!("must be finite and > 0, got {} m", self.link_radius),
-            ));
-        }
-        if !self
-            .x0
-            .iter()
-            .chain(self.xdot0.iter())
-            .all(|v| v.is_finite())
-        {
-            return Err(setting(
-                "x0",
-                "the initial pose and twist must be finite (m, rad; m/s, rad/s)",
-            ));
-        }
-        Ok(())
-    }
+/// The platform body with the description's mass properties and, with colliders, a
+/// massless convex polygon through the attachment points (its handle).
+fn insert_platform(
+    robot: &PlatformRobot,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+    groups: Option<InteractionGroups>,
+) -> (RigidBodyHandle, Option<ColliderHandle>) {
+    let p = robot.platform();
+    let mp = MassProperties::new(
+        to_rapier(&Vector2::from(p.com)),
+        p.mass as Real,
+        p.inertia as Real,
+    );
+    let h = bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .additional_mass_properties(mp)
+            .can_sleep(false),
+    );
+    let Some(groups) = groups else {
+        return (h, None);
+    };
+    let points: Vec<Vector> = robot
+        .platform_branches()
+        .iter()
+        .map(|b| to_rapier(&Vector2::from(b.attach)))
+        .collect();
+    let collider = ColliderBuilder::convex_hull(&points)
+        .map(|c| colliders.insert_with_parent(c.density(0.0).collision_groups(groups), h, bodies));
+    (h, collider)
+}
 
-    /// The platform body with the description's mass properties and, with colliders, a
-    /// massless convex polygon through the attachment points (its handle).
-    fn insert_platform(
-        &self,
-        robot: &PlatformRobot,
-        bodies: &mut RigidBodySet,
-        colliders: &mut ColliderSet,
-    ) -> (RigidBodyHandle, Option<ColliderHandle>) {
-        let p = robot.platform();
-        let mp = MassProperties::new(
-            to_rapier(&Vector2::from(p.com)),
-            p.mass as Real,
-            p.inertia as Real,
-        );
-        let h = bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .additional_mass_properties(mp)
-                .can_sleep(false),
-        );
-        if !self.colliders {
-            return (h, None);
-        }
-        let points: Vec<Vector> = robot
-            .platform_branches()
-            .iter()
-            .map(|b| to_rapier(&Vector2::from(b.attach)))
-            .collect();
-        let collider = ColliderBuilder::convex_hull(&points).map(|c| {
-            colliders.insert_with_parent(c.density(0.0).collision_groups(self.groups), h, bodies)
-        });
-        (h, collider)
-    }
+/// Joins the platform to the branches: with multibody joints it hangs from branch 1's tip in
+/// that branch's tree and branches 2..k close on it by impulse joints; with impulse joints
+/// every branch closes on it so (see [`PlatformHandles`]). The impulse joints, in branch order.
+fn join_platform(
+    robot: &PlatformRobot,
+    chains: &RobotHandles,
+    platform: RigidBodyHandle,
+    in_tree: bool,
+    impulse_joints: &mut ImpulseJointSet,
+    multibody_joints: &mut MultibodyJointSet,
+) -> Result<Vec<ImpulseJointHandle>, EngineError> {
+    let first = if in_tree {
+        let (_, tip_link) = chains.links()[0];
+        let joint = closure_joint(&robot.platform_branches()[0]);
+        multibody_joints
+            .insert(tip_link, platform, joint, true)
+            .ok_or_else(|| EngineError::Rapier("the platform's joint was refused".into()))?;
+        1
+    } else {
+        0
+    };
+    Ok(close_on_platform(
+        robot,
+        chains,
+        platform,
+        impulse_joints,
+        first,
+    ))
 }
 
 /// The revolute joint between a branch's last link (at its tip) and the platform (at the
@@ -482,24 +406,5 @@ impl BuiltRobot<3> for PlatformHandles {
     }
     fn remove(self, world: &mut PhysicsWorld) {
         PlatformHandles::remove(self, world)
-    }
-}
-
-/// A platform robot enters rapier through [`PlatformBuilder`]: its branches as a point robot's
-/// open chains, the platform a dynamic body, each branch closed on it by a revolute joint.
-impl EngineRobot<3> for PlatformRobot {
-    type Handles = PlatformHandles;
-    fn build_in_world(
-        &self,
-        (x0, xdot0): (&PlatformPose, &Vector3<f64>),
-        base: BasePose,
-        joints: JointModel,
-        world: &mut PhysicsWorld,
-    ) -> Result<PlatformHandles, EngineError> {
-        PlatformBuilder::new(self.clone(), *x0)
-            .velocity(*xdot0)
-            .base_pose(base)
-            .joints(joints)
-            .build(world)
     }
 }

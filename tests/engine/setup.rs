@@ -248,5 +248,21 @@ fn the_platform_builder_places_the_platform_and_closes_every_branch() {
         for i in 0..n {
             assert!((r.q.theta(i) - q.theta(i)).abs() < 1e-6, "n = {n}");
         }
+        // One multibody per branch, each on its own fixed root: a ground, n - 1 more roots,
+        // 2n links and the platform; in one tree the extra roots go.
+        assert_eq!(world.bodies.len(), 1 + (n - 1) + 2 * n + 1);
+        h.remove(&mut world);
+        let tree = PlatformBuilder::new(robot.clone(), x0)
+            .split_branches(false)
+            .build(&mut world)
+            .unwrap();
+        assert_eq!(world.bodies.len(), 1 + 2 * n + 1);
+        let r = tree.read_sensors(&world.bodies, None).unwrap();
+        assert!(
+            (r.x - x0).amax() < 1e-6 && r.loop_gap < 1e-6,
+            "n = {n}: {r:?}"
+        );
+        tree.remove(&mut world);
+        assert_eq!(world.bodies.len(), 0);
     }
 }

@@ -243,66 +243,74 @@ fn the_plugins_halves_out_of_order_are_errors() {
 
 #[test]
 fn ground_and_base_pose_together_are_refused() {
+    refused_together::<Robot, 2>();
+    refused_together::<PlatformRobot, 3>();
+}
+
+fn refused_together<R: TestKind<D>, const D: usize>() {
     let mut world = world();
     let body = world.bodies.insert(RigidBodyBuilder::fixed());
-    let e = RobotBuilder::new(Robot::paper(), Vector2::new(0.147, 0.218))
+    let (_, robot) = R::presets().remove(0);
+    let e = RobotBuilder::new(robot, robot_start::<R, D>())
         .base_pose(BasePose::new([0.4, 0.1], 0.0).unwrap())
         .ground(body)
         .build(&mut world)
-        .unwrap_err();
+        .err()
+        .unwrap();
+    assert_setting(&e, "base_pose");
+    assert_eq!(world.bodies.len(), 1, "nothing inserted");
+}
+
+/// The kind's first preset's start.
+fn robot_start<R: TestKind<D>, const D: usize>() -> SVector<f64, D> {
+    R::presets().remove(0).1.start_and_goal().0
+}
+
+fn assert_setting(e: &EngineError, name: &str) {
     assert!(
-        matches!(
-            e,
-            EngineError::Setting {
-                field: "base_pose",
-                ..
-            }
-        ),
+        matches!(e, EngineError::Setting { field, .. } if *field == name),
         "{e}"
     );
-    assert_eq!(world.bodies.len(), 1, "nothing inserted");
 }
 
 #[test]
 fn bad_builder_and_plugin_settings_are_typed_errors() {
+    bad_builder_settings::<Robot, 2>();
+    bad_builder_settings::<PlatformRobot, 3>();
+    bad_plugin_settings();
+}
+
+/// A bad link radius, a start out of reach or not finite, a ground not in the set: typed
+/// errors naming the setting, nothing built.
+fn bad_builder_settings<R: TestKind<D>, const D: usize>() {
     let mut world = world();
-    let build = |b: RobotBuilder, w: &mut PhysicsWorld| b.build(w).unwrap_err();
-    let x0 = Vector2::new(0.147, 0.218);
+    let (_, robot) = R::presets().remove(0);
+    let x0 = robot_start::<R, D>();
+    let build = |b: RobotBuilder<R, D>, w: &mut PhysicsWorld| b.build(w).err().unwrap();
     let e = build(
-        RobotBuilder::new(Robot::paper(), x0).link_radius(-1.0),
+        RobotBuilder::new(robot.clone(), x0).link_radius(-1.0),
         &mut world,
     );
-    assert!(
-        matches!(
-            e,
-            EngineError::Setting {
-                field: "link_radius",
-                ..
-            }
-        ),
-        "{e}"
-    );
-    let e = build(
-        RobotBuilder::new(Robot::paper(), Vector2::new(5.0, 5.0)),
-        &mut world,
-    );
+    assert_setting(&e, "link_radius");
+    let far = x0.map(|v| v + 5.0);
+    let e = build(RobotBuilder::new(robot.clone(), far), &mut world);
     assert!(matches!(e, EngineError::Model(_)), "{e}");
     let e = build(
-        RobotBuilder::new(Robot::paper(), x0).ground(RigidBodyHandle::from_raw_parts(99, 0)),
+        RobotBuilder::new(robot.clone(), x0.map(|_| f64::NAN)),
         &mut world,
     );
-    assert!(
-        matches!(
-            e,
-            EngineError::Setting {
-                field: "ground",
-                ..
-            }
-        ),
-        "{e}"
-    );
+    assert_setting(&e, "x0");
+    let nowhere = RigidBodyHandle::from_raw_parts(99, 0);
+    let e = build(RobotBuilder::new(robot, x0).ground(nowhere), &mut world);
+    assert_setting(&e, "ground");
+    assert_eq!(world.bodies.len(), 0, "nothing inserted");
+}
+
+/// A plugin with a law for another robot, or no control period.
+fn bad_plugin_settings() {
+    let mut world = world();
+    let x0 = Vector2::new(0.147, 0.218);
     assert!(BasePose::new([f64::NAN, 0.0], 0.0).is_err());
-    // A plugin with no control period, or a law for another robot.
     let handles = RobotBuilder::new(Robot::paper(), x0)
         .build(&mut world)
         .unwrap();

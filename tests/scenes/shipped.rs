@@ -2,62 +2,67 @@
 //! that names the place.
 
 use crate::common;
-use parallel_npd::robot::Robot;
+use parallel_npd::robot::{PlatformRobot, Robot};
 
 use parallel_npd::runner::{ModelKind, RunOutcome};
-use parallel_npd::scene::{self, SceneError};
+use parallel_npd::scene::{self, SceneError, SceneRobot};
 use std::path::Path;
 
+/// Every shipped scene file of either kind (`scenes/` and `scenes/platform/`).
 fn shipped() -> Vec<std::path::PathBuf> {
-    let mut v: Vec<_> = std::fs::read_dir("scenes")
-        .unwrap()
-        .flatten()
+    let mut v: Vec<_> = ["scenes", "scenes/platform"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(d).unwrap().flatten())
         .map(|e| e.path())
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     v.sort();
-    assert!(v.len() >= 10, "expected the shipped scenes, found {v:?}");
+    assert!(v.len() >= 25, "expected the shipped scenes, found {v:?}");
     v
 }
 
 #[test]
 fn every_shipped_scene_checks_and_runs_briefly() {
     for path in shipped() {
-        let p =
-            scene::load_as::<Robot, 2>(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        let RunOutcome {
-            trace: te,
-            stop: ee,
-            ..
-        } = p.run(ModelKind::Engine, 0.2).unwrap();
-        let RunOutcome {
-            trace: ta,
-            stop: ea,
-            ..
-        } = p.run(ModelKind::Analytic, 0.2).unwrap();
-        if path.ends_with("baseline_zero_torque.toml") {
-            // Falls: both runs stop with a diagnostic near 0.1 s and keep what they recorded.
-            assert!(
-                !ee.is_finished() && !ea.is_finished(),
-                "zero torque must end at a singularity"
-            );
-            assert!(te.samples.len() > 5 && ta.samples.len() > 5);
-            continue;
-        }
-        assert!(
-            ee.is_finished() && ea.is_finished(),
-            "{}: {ee:?} {ea:?}",
-            path.display()
-        );
-        assert!(te.samples.len() > 10 && ta.samples.len() > 10);
-        let a = parallel_npd::verify::compare_traces(&te, &ta);
-        assert!(
-            a.max_dx_m < 0.5e-3,
-            "{}: engine and analytic differ by {} m",
-            path.display(),
-            a.max_dx_m
-        );
+        let any = scene::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        parallel_npd::for_any_scene!(&any, p => runs_briefly(p, &path));
     }
+}
+
+/// Runs `p` for 0.2 s on both models: both finish (the zero-torque scene falls into a
+/// singularity on both, keeping what it recorded) and agree within 0.5 mm (0.5 mrad).
+fn runs_briefly<R: SceneRobot<D>, const D: usize>(p: &scene::Prepared<R, D>, path: &Path) {
+    let RunOutcome {
+        trace: te,
+        stop: ee,
+        ..
+    } = p.run(ModelKind::Engine, 0.2).unwrap();
+    let RunOutcome {
+        trace: ta,
+        stop: ea,
+        ..
+    } = p.run(ModelKind::Analytic, 0.2).unwrap();
+    if path.ends_with("baseline_zero_torque.toml") {
+        assert!(
+            !ee.is_finished() && !ea.is_finished(),
+            "zero torque must end at a singularity"
+        );
+        assert!(te.samples.len() > 5 && ta.samples.len() > 5);
+        return;
+    }
+    assert!(
+        ee.is_finished() && ea.is_finished(),
+        "{}: {ee:?} {ea:?}",
+        path.display()
+    );
+    assert!(te.samples.len() > 10 && ta.samples.len() > 10);
+    let a = parallel_npd::verify::compare_traces(&te, &ta);
+    assert!(
+        a.max_dx_m < 0.5e-3,
+        "{}: engine and analytic differ by {} m",
+        path.display(),
+        a.max_dx_m
+    );
 }
 
 #[test]
@@ -249,26 +254,33 @@ const SCHEDULE_DX: f64 = 1.7e-4;
 
 #[test]
 fn the_scene_selects_continuous_or_held_control_on_the_analytic_model() {
-    let text = std::fs::read_to_string("scenes/tuned.toml").unwrap();
+    continuous_or_held::<Robot, 2>("scenes/tuned.toml");
+    continuous_or_held::<PlatformRobot, 3>("scenes/platform/four_rrr_step.toml");
+}
+
+/// `control = "zoh"` is the default; `continuous` evaluates the law at every RK4 stage and so
+/// moves the robot differently; a word that is neither is refused.
+fn continuous_or_held<R: SceneRobot<D>, const D: usize>(file: &str) {
+    let text = std::fs::read_to_string(file).unwrap();
     let continuous = text.replace("[simulation]", "[simulation]\ncontrol = \"continuous\"");
     let held = text.replace("[simulation]", "[simulation]\ncontrol = \"zoh\"");
     let run = |t: &str| {
-        scene::parse_as::<Robot, 2>(t, "tuned.toml")
+        scene::parse_as::<R, D>(t, file)
             .unwrap()
             .run(ModelKind::Analytic, 1.0)
             .unwrap()
             .trace
     };
     let (c, z, default) = (run(&continuous), run(&held), run(&text));
-    assert_eq!(z.samples, default.samples, "zoh is the default");
+    assert_eq!(z.samples, default.samples, "{file}: zoh is the default");
     let d = parallel_npd::verify::compare_traces(&c, &z);
     assert!(
         d.max_dx_m > 1e-8,
-        "the modes must differ ({} m)",
+        "{file}: the modes must differ ({} m)",
         d.max_dx_m
     );
     let bad = text.replace("[simulation]", "[simulation]\ncontrol = \"sometimes\"");
-    assert!(scene::parse_as::<Robot, 2>(&bad, "tuned.toml").is_err());
+    assert!(scene::parse_as::<R, D>(&bad, file).is_err());
 }
 
 /// Every `.toml` under `dir` (recursively), as repository paths.
