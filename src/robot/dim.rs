@@ -1,6 +1,6 @@
 //! Small fixed-size linear algebra written once for any task dimension `D` (2 for a point
 //! robot's `X`, 3 for a platform's pose): the extreme eigenvalues of a symmetric `D x D`
-//! matrix and the inverse of a `D x D` one. Each dispatches on `D` at compile time to the
+//! matrix, the inverse and the determinant of a `D x D` one. Each dispatches on `D` at compile time to the
 //! closed forms of the small sizes, so a point robot computes exactly what its 2 x 2 formulas
 //! always did.
 
@@ -16,55 +16,28 @@ pub(crate) fn sym2_eigenvalues(m: &Matrix2<f64>) -> (f64, f64) {
 }
 
 /// The smallest and largest eigenvalue `(min, max)` of the symmetric part of `m`: the closed
-/// form for `D = 2`, cyclic Jacobi rotations (to round-off) otherwise.
+/// form for `D = 2`, nalgebra's symmetric eigen-decomposition otherwise (at most 200
+/// iterations: a matrix with a NaN gives NaNs, never a hang).
 pub fn sym_eigen_range<const D: usize>(m: &SMatrix<f64, D, D>) -> (f64, f64) {
     if D == 2 {
         return sym2_eigenvalues(&Matrix2::from_fn(|i, j| m[(i, j)]));
     }
-    let mut a = 0.5 * (m + m.transpose());
-    for _ in 0..64 {
-        let off: f64 = (0..D)
-            .flat_map(|i| (0..D).filter(move |j| *j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[(i, j)] * a[(i, j)])
-            .sum();
-        let scale: f64 = a.iter().map(|v| v * v).sum();
-        if off.is_nan() || off <= 1e-30 * scale {
-            break;
-        }
-        for p in 0..D {
-            for q in p + 1..D {
-                jacobi_rotate(&mut a, p, q);
-            }
-        }
+    let nan = (f64::NAN, f64::NAN);
+    let range = |e: &[f64]| match e.iter().any(|v| v.is_nan()) {
+        true => nan,
+        false => e
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(*v), hi.max(*v))
+            }),
+    };
+    let sym = |i: usize, j: usize| 0.5 * (m[(i, j)] + m[(j, i)]);
+    if D == 3 {
+        return nalgebra::SymmetricEigen::try_new(Matrix3::from_fn(sym), f64::EPSILON, 200)
+            .map_or(nan, |e| range(e.eigenvalues.as_slice()));
     }
-    (0..D)
-        .map(|i| a[(i, i)])
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        })
-}
-
-/// One Jacobi rotation zeroing `a[(p, q)]` of a symmetric matrix.
-fn jacobi_rotate<const D: usize>(a: &mut SMatrix<f64, D, D>, p: usize, q: usize) {
-    let apq = a[(p, q)];
-    if apq == 0.0 {
-        return;
-    }
-    let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
-    let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-    let t = if theta == 0.0 { 1.0 } else { t };
-    let c = 1.0 / (t * t + 1.0).sqrt();
-    let s = t * c;
-    for k in 0..D {
-        let (akp, akq) = (a[(k, p)], a[(k, q)]);
-        a[(k, p)] = c * akp - s * akq;
-        a[(k, q)] = s * akp + c * akq;
-    }
-    for k in 0..D {
-        let (apk, aqk) = (a[(p, k)], a[(q, k)]);
-        a[(p, k)] = c * apk - s * aqk;
-        a[(q, k)] = s * apk + c * aqk;
-    }
+    nalgebra::SymmetricEigen::try_new(nalgebra::DMatrix::from_fn(D, D, sym), f64::EPSILON, 200)
+        .map_or(nan, |e| range(e.eigenvalues.as_slice()))
 }
 
 /// `m^-1`, or none when `m` is singular: nalgebra's closed forms for `D` of 2 and 3, its LU
@@ -98,7 +71,7 @@ mod tests {
     use nalgebra::Matrix3;
 
     #[test]
-    fn jacobi_finds_the_extreme_eigenvalues_of_symmetric_three_by_three_matrices() {
+    fn the_extreme_eigenvalues_of_symmetric_three_by_three_matrices() {
         let m = Matrix3::new(4.0, 1.0, 0.5, 1.0, 3.0, -0.2, 0.5, -0.2, 1.0);
         let (lo, hi) = sym_eigen_range(&m);
         let e = m.symmetric_eigenvalues();
@@ -107,6 +80,8 @@ mod tests {
         assert!((hi - want_hi).abs() < 1e-13, "{hi} vs {want_hi}");
         let diagonal = Matrix3::from_diagonal(&nalgebra::Vector3::new(2.0, -1.0, 5.0));
         assert_eq!(sym_eigen_range(&diagonal), (-1.0, 5.0));
+        let (lo, hi) = sym_eigen_range(&Matrix3::from_element(f64::NAN));
+        assert!(lo.is_nan() && hi.is_nan());
     }
 
     #[test]
