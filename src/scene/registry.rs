@@ -25,7 +25,8 @@
 //! let paper = scene::open(&Source::resolve("paper", Kind::Scene)?)?;
 //! let mut idle = paper.scene().clone();
 //! idle.controller = ControllerSpec::of(Law::from_name("idle_doc_example"));
-//! assert_eq!(Prepared::new(idle)?.law_name(), "idle_doc_example");
+//! let idle: Prepared = Prepared::new(idle)?; // a point robot's scene
+//! assert_eq!(idle.law_name(), "idle_doc_example");
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

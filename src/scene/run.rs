@@ -6,7 +6,10 @@
 //! ```no_run
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! use parallel_npd::scene::{self, Run, Source};
-//! let paper = scene::open(&Source::resolve("paper", scene::Kind::Scene)?)?;
+//! let paper = scene::open_as::<parallel_npd::robot::Robot, 2>(&Source::resolve(
+//!     "paper",
+//!     scene::Kind::Scene,
+//! )?)?;
 //! let report = Run::new(&paper).duration(2.0)?.execute(&())?;
 //! println!("{}", report.to_json());
 //! # Ok(())
