@@ -106,15 +106,8 @@ fn w_of<'py, R: Mechanism<D>, const D: usize>(
     r: &R,
     x: &SVector<f64, D>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let (_, motions) = task_space_at(r, x, &SVector::zeros()).map_err(model_error)?;
-    let motions = &motions[..r.n()];
-    let rows = (0..2)
-        .flat_map(|k| {
-            motions
-                .iter()
-                .map(move |m| m.w.row(k).iter().copied().collect())
-        })
-        .collect();
+    let w = r.w_at(&ik_at(r, x)?, x).map_err(model_error)?;
+    let rows = w.row_iter().map(|row| row.iter().copied().collect()).collect();
     Ok(matrix(py, rows, D))
 }
 

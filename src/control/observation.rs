@@ -144,7 +144,7 @@ mod tests {
         );
         let mut obs = plain.with_trig(JointTrig::of(&plain.q));
         assert_eq!(obs.carried_trig().map(|t| t.len()), Some(3));
-        let (with, without) = (obs.s_matrix(&robot)?, robot.s_matrix(&obs.q)?);
+        let (with, without) = (obs.s_matrix(&robot)?, robot.s_at(&obs.q, &obs.x)?);
         assert!(
             with.diff_norm2(&without) < 1e-12,
             "{}",
@@ -154,7 +154,7 @@ mod tests {
         obs.q.as_mut_slice()[0] += 1e-3;
         assert!(obs.carried_trig().is_none());
         let moved = obs.s_matrix(&robot)?;
-        assert_eq!(moved, robot.s_matrix(&obs.q)?);
+        assert_eq!(moved, robot.s_at(&obs.q, &obs.x)?);
         assert!(moved.diff_norm2(&without) > 1e-4);
         Ok(())
     }

@@ -121,23 +121,10 @@ impl RobotHandles {
         }
     }
 
-    /// Puts the robot at joint angles `q` moving with end-effector velocity `xdot`, its ground
-    /// at rest: the links' poses and velocities directly (impulse joints), or the generalized
-    /// coordinates of every joint followed by the multibody's forward kinematics (multibody,
-    /// whose rapier default joint damping is zeroed unless the description asks for damping).
-    pub fn set_configuration(
-        &self,
-        bodies: &mut RigidBodySet,
-        multibody_joints: &mut MultibodyJointSet,
-        q: &Configuration,
-        xdot: &Vector2<f64>,
-    ) -> Result<(), EngineError> {
-        let qdot = self.robot.joint_rates(q, xdot)?;
-        self.set_joint_state(bodies, multibody_joints, q, &qdot)
-    }
-
-    /// Puts the robot at joint angles `q` moving at joint rates `qdot`, its ground at rest
-    /// (as [`RobotHandles::set_configuration`], with the rates given).
+    /// Puts the robot at joint angles `q` moving at joint rates `qdot`, its ground at rest: the
+    /// links' poses and velocities directly (impulse joints), or the generalized coordinates of
+    /// every joint followed by the multibody's forward kinematics (multibody, whose rapier
+    /// default joint damping is zeroed unless the description asks for damping).
     pub(crate) fn set_joint_state(
         &self,
         bodies: &mut RigidBodySet,

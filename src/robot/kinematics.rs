@@ -9,8 +9,8 @@
 //! The per-branch pieces are in `branch_kinematics`, `S` in `actuation`.
 
 use super::{
-    ActuationJacobian, Branch, BranchMotion, BranchTrig, Configuration, EndEffectorList,
-    EndEffectorTerms, JointDamping, Mechanism, ModelError, Robot, RobotKind, SingularityMeasure,
+    ActuationJacobian, Branch, BranchMotion, BranchTrig, EndEffectorList, EndEffectorTerms,
+    JointDamping, Mechanism, ModelError, Robot, RobotKind,
 };
 use nalgebra::{Matrix2, Vector2};
 
@@ -26,75 +26,6 @@ pub enum AssemblyMode {
 }
 
 impl Robot {
-    /// `S` at joint angles `q` (only `theta_i`, `phi_i` and the link lengths enter).
-    pub fn s_matrix(&self, q: &Configuration) -> Result<ActuationJacobian, ModelError> {
-        self.s_at(q, &Vector2::zeros())
-    }
-
-    /// Condition of S and branch singularity distance at `q`.
-    pub fn singularity(&self, q: &Configuration) -> SingularityMeasure {
-        self.singularity_at(q, &Vector2::zeros())
-    }
-
-    /// `S`, failing when its condition number exceeds `max_cond`.
-    pub fn s_matrix_checked(
-        &self,
-        q: &Configuration,
-        max_cond: f64,
-    ) -> Result<ActuationJacobian, ModelError> {
-        let s = self.s_matrix(q)?;
-        let cond = s.cond();
-        if cond.is_nan() || cond > max_cond {
-            return Err(ModelError::SingularS {
-                cond,
-                limit: max_cond,
-            });
-        }
-        Ok(s)
-    }
-
-    /// The full `W` (eq. 5), `2N x 2`, rows ordered as `q`. Allocates; for reports and tests.
-    pub fn w_matrix(&self, q: &Configuration) -> Result<nalgebra::DMatrix<f64>, ModelError> {
-        let n = self.n();
-        let mut w = nalgebra::DMatrix::zeros(2 * n, 2);
-        for (i, br) in self.branches().iter().enumerate() {
-            let wi = br.inverse_jacobian(q.theta(i), q.phi(i), i)?;
-            w.row_mut(i).copy_from(&wi.row(0));
-            w.row_mut(n + i).copy_from(&wi.row(1));
-        }
-        Ok(w)
-    }
-
-    /// Joint rates `q' = W X'` (eq. 4) at `q`.
-    pub fn joint_rates(
-        &self,
-        q: &Configuration,
-        xdot: &Vector2<f64>,
-    ) -> Result<Configuration, ModelError> {
-        let mut qd = Configuration::zeros(self.n())?;
-        for (i, br) in self.branches().iter().enumerate() {
-            let r = br.inverse_jacobian(q.theta(i), q.phi(i), i)? * xdot;
-            qd.set(i, r[0], r[1]);
-        }
-        Ok(qd)
-    }
-
-    /// `W^T tau` for joint torques `tau = [tau_a; tau_p]` (eq. 7's left side): the generalized
-    /// force on the end effector.
-    pub fn generalized_force(
-        &self,
-        q: &Configuration,
-        tau: &[f64],
-    ) -> Result<Vector2<f64>, ModelError> {
-        let n = self.n();
-        let mut f = Vector2::zeros();
-        for (i, br) in self.branches().iter().enumerate() {
-            let wi = br.inverse_jacobian(q.theta(i), q.phi(i), i)?;
-            f += wi.transpose() * Vector2::new(tau[i], tau[n + i]);
-        }
-        Ok(f)
-    }
-
     /// The end effector from the active joints `theta`, closed form through branches 1 and 2
     /// (intersection of the circles of radius `b_1`, `b_2` about the elbows), in the given
     /// assembly mode; the other branches are checked to close within `tol` m.

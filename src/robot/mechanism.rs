@@ -19,7 +19,7 @@ use super::{
     ActuationJacobian, Branch, BranchMotion, BranchTrig, Configuration, JointDamping, MAX_BRANCHES,
     ModelError, SingularityMeasure,
 };
-use nalgebra::{SMatrix, SVector, Vector2};
+use nalgebra::{DMatrix, SMatrix, SVector, Vector2};
 
 /// The kinds of robot the crate knows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -239,6 +239,54 @@ pub trait Mechanism<const D: usize>:
             qd.set(i, mo.theta_dot, mo.phi_dot);
         }
         Ok(qd)
+    }
+
+    /// The whole `W` (eq. 5) at `(q, x)`, `2N x D`, rows ordered as `q`: the actuated joints'
+    /// rates then the passive ones' per unit `X'`. Allocates; for reports and tests.
+    fn w_at(&self, q: &Configuration, x: &SVector<f64, D>) -> Result<DMatrix<f64>, ModelError> {
+        let n = self.n();
+        let motions = self.motions_at(q, x)?;
+        let mut w = DMatrix::zeros(2 * n, D);
+        for (i, mo) in motions[..n].iter().enumerate() {
+            w.row_mut(i).copy_from(&mo.w.row(0));
+            w.row_mut(n + i).copy_from(&mo.w.row(1));
+        }
+        Ok(w)
+    }
+
+    /// `W^T tau` (eq. 7's left side) at `(q, x)` for joint torques `tau = [tau_a; tau_p]`
+    /// (`2N` values, N m): the generalized force on the end effector, a platform's wrench.
+    fn generalized_force_at(
+        &self,
+        q: &Configuration,
+        x: &SVector<f64, D>,
+        tau: &[f64],
+    ) -> Result<SVector<f64, D>, ModelError> {
+        let n = self.n();
+        if tau.len() != 2 * n {
+            return Err(ModelError::BadRobotParameter {
+                field: "tau",
+                reason: format!("needs {} joint torques (N m), got {}", 2 * n, tau.len()),
+            });
+        }
+        let motions = self.motions_at(q, x)?;
+        Ok((0..n)
+            .map(|i| motions[i].w.transpose() * Vector2::new(tau[i], tau[n + i]))
+            .sum())
+    }
+
+    /// Every branch's motion (at rest) at joint angles `q` and task coordinates `x`.
+    #[doc(hidden)]
+    fn motions_at(
+        &self,
+        q: &Configuration,
+        x: &SVector<f64, D>,
+    ) -> Result<[BranchMotion<D>; MAX_BRANCHES], ModelError> {
+        let n = self.n();
+        let trig = trig_of(n, q)?;
+        let mut motions = [BranchMotion::<D>::default(); MAX_BRANCHES];
+        self.motions_from_trig(&trig[..n], x, &SVector::zeros(), &mut motions[..n])?;
+        Ok(motions)
     }
 
     /// The distance to a singularity from every branch's sines and cosines at `x`: the

@@ -38,7 +38,7 @@ pub fn random_states(name: &str, count: usize, seed: u64) -> Vec<(Vector2<f64>, 
     while out.len() < count {
         let x = home + Vector2::new(rng.uniform(-0.04, 0.04), rng.uniform(-0.04, 0.04));
         let Ok(q) = robot.ik(&x) else { continue };
-        let s = robot.singularity(&q);
+        let s = robot.singularity_at(&q, &x);
         if s.cond_s > 20.0 || s.min_abs_sin_phi < 0.2 {
             continue;
         }

@@ -40,7 +40,7 @@ fn eq18_terms_match_a_hand_computation() {
     let x = Vector2::new(0.147, 0.218);
     let xdot = Vector2::new(0.01, -0.02);
     let q = robot.ik(&x).unwrap();
-    let qd = robot.joint_rates(&q, &xdot).unwrap();
+    let qd = robot.joint_rates_at(&q, &x, &xdot).unwrap();
     let obs = Observation::new(0.0, (x, xdot), (q, qd), x_d().reference(0.0));
     let weights: Vec<f64> = (0..27).map(|i| 0.01 * i as f64 - 0.1).collect();
     let t = c.terms(&obs, &weights).unwrap();
@@ -222,14 +222,14 @@ fn weight_rate_with_a_full_kv_matches_eq_20_written_out() {
     let robot = Robot::paper();
     let (x, xdot) = (Vector2::new(0.13, 0.225), Vector2::new(-0.03, 0.04));
     let q = robot.ik(&x).unwrap();
-    let qd = robot.joint_rates(&q, &xdot).unwrap();
+    let qd = robot.joint_rates_at(&q, &x, &xdot).unwrap();
     let obs = Observation::new(0.0, (x, xdot), (q, qd), x_d().reference(0.0));
     let v: Vec<f64> = (0..27)
         .map(|i| ((i * 5) % 11) as f64 * 0.02 - 0.1)
         .collect();
     let mut rate = vec![0.0; 27];
     c.weight_rate(&obs, &v, &mut rate).unwrap();
-    let s = robot.s_matrix(&q).unwrap();
+    let s = robot.s_at(&q, &x).unwrap();
     let xt = Vector2::new(0.1, 0.24) - x;
     let f = xt / (1.0 + xt.norm());
     let mut r = [0.0; 3];
@@ -267,7 +267,7 @@ fn the_integrated_weights_follow_their_rate() {
     let middle = sim.control().state().to_vec();
     sim.step().unwrap();
     let after = sim.control().state().to_vec();
-    let qd = p.robot().joint_rates(&q, &xdot).unwrap();
+    let qd = p.robot().joint_rates_at(&q, &x, &xdot).unwrap();
     let obs = Observation::new(t, (x, xdot), (q, qd), p.target().reference(t));
     let law = p.neural_gains().unwrap().unwrap();
     let c = NeuralPd::new(law.0, law.1, p.estimated().clone()).unwrap();

@@ -164,8 +164,11 @@ fn the_paper_robot_collapses_under_gravity_alone() {
             failed_at = Some(k as f64 * 1e-4);
             break;
         }
-        let q = sys.robot.ik(&Vector2::new(y[0], y[1]));
-        if q.map(|q| sys.robot.singularity(&q).distance() < 1e-3)
+        let x = Vector2::new(y[0], y[1]);
+        if sys
+            .robot
+            .ik(&x)
+            .map(|q| sys.robot.singularity_at(&q, &x).distance() < 1e-3)
             .unwrap_or(true)
         {
             failed_at = Some(k as f64 * 1e-4);

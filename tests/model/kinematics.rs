@@ -1,18 +1,12 @@
-//! Point robots' kinematics: IK/FK round trips,
-//! eq. (7) by virtual work, and typed errors for bad input, on every preset (`W`, `S` and `W'` of
-//! every kind are checked in `identities.rs`).
+//! Kinematics: IK/FK round trips of the point robots, eq. (7) by virtual work on every point and
+//! platform preset, and typed errors for bad input (`W`, `S` and `W'` of every kind are checked
+//! against the derivatives of the kinematics in `identities.rs`).
 
 use crate::common;
 use common::{PRESETS, Rng, random_states};
-use nalgebra::Vector2;
+use nalgebra::{SVector, Vector2};
 use parallel_npd::prelude::*;
-use parallel_npd::robot::{AssemblyMode, Configuration, ModelError, Robot};
-
-fn q_at(robot: &Robot, x: &Vector2<f64>, reference: &Configuration) -> Configuration {
-    let mut q = robot.ik(x).unwrap();
-    q.unwrap_near(reference);
-    q
-}
+use parallel_npd::robot::{AssemblyMode, ModelError, PlatformRobot, Robot};
 
 #[test]
 fn inverse_and_forward_kinematics_round_trip_over_the_workspace() {
@@ -51,27 +45,56 @@ fn eq7_virtual_work_w_transpose_tau_equals_s_transpose_tau_a() {
     let mut rng = Rng::new(4);
     for name in PRESETS {
         let robot = Robot::preset(name).unwrap();
-        let n = robot.n();
-        for (x, v) in random_states(name, 50, 5) {
-            let q = robot.ik(&x).unwrap();
-            let tau: Vec<f64> = (0..2 * n).map(|_| rng.uniform(-1.0, 1.0)).collect();
-            // Virtual power of the joint torques along a motion, with q' from finite differences.
-            let h = 1e-6;
-            let qp = q_at(&robot, &(x + h * v), &q);
-            let qm = q_at(&robot, &(x - h * v), &q);
-            let power_joint: f64 = (0..2 * n)
-                .map(|r| tau[r] * (qp.as_slice()[r] - qm.as_slice()[r]) / (2.0 * h))
-                .sum();
-            let f = robot.generalized_force(&q, &tau).unwrap();
-            assert!((f.dot(&v) - power_joint).abs() < 1e-6 * (1.0 + power_joint.abs()));
-            // With tau_p = 0, eq. (7).
-            let mut tau_a_only = tau.clone();
-            tau_a_only[n..].iter_mut().for_each(|t| *t = 0.0);
-            let lhs = robot.generalized_force(&q, &tau_a_only).unwrap();
-            let rhs = robot.s_matrix(&q).unwrap().st_mul(&tau[..n]);
-            assert!((lhs - rhs).norm() < 1e-12 * (1.0 + rhs.norm()));
+        virtual_work(&robot, &random_states(name, 50, 5), &mut rng);
+    }
+    for robot in [PlatformRobot::three_rrr(), PlatformRobot::four_rrr()] {
+        let states = common::random_platform_states(&mut rng, 50, 0.01);
+        virtual_work(&robot, &states, &mut rng);
+    }
+}
+
+/// At each `(x, v)`: `W^T tau` is the force whose power along `v` is the joint torques' (with
+/// `q'` from finite differences of the inverse kinematics), and with `tau_p = 0` it is
+/// `S^T tau_a` (eq. 7); `W` is `S` over the passive rows.
+fn virtual_work<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    states: &[(SVector<f64, D>, SVector<f64, D>)],
+    rng: &mut Rng,
+) {
+    let n = robot.n();
+    for (x, v) in states {
+        let q = robot.ik(x).unwrap();
+        let tau: Vec<f64> = (0..2 * n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let h = 1e-6;
+        let q_near = |x: SVector<f64, D>| {
+            let mut p = robot.ik(&x).unwrap();
+            p.unwrap_near(&q);
+            p
+        };
+        let (qp, qm) = (q_near(x + h * v), q_near(x - h * v));
+        let power_joint: f64 = (0..2 * n)
+            .map(|r| tau[r] * (qp.as_slice()[r] - qm.as_slice()[r]) / (2.0 * h))
+            .sum();
+        let f = robot.generalized_force_at(&q, x, &tau).unwrap();
+        assert!((f.dot(v) - power_joint).abs() < 1e-6 * (1.0 + power_joint.abs()));
+        let mut tau_a_only = tau.clone();
+        tau_a_only[n..].iter_mut().for_each(|t| *t = 0.0);
+        let lhs = robot.generalized_force_at(&q, x, &tau_a_only).unwrap();
+        let s = robot.s_at(&q, x).unwrap();
+        let rhs = s.st_mul(&tau[..n]);
+        assert!((lhs - rhs).norm() < 1e-12 * (1.0 + rhs.norm()));
+        let w = robot.w_at(&q, x).unwrap();
+        assert_eq!((w.nrows(), w.ncols()), (2 * n, D));
+        for i in 0..n {
+            assert!((w.row(i) - s.to_matrix().row(i)).norm() < 1e-12);
         }
     }
+    let q = robot.ik(&states[0].0).unwrap();
+    let short = robot.generalized_force_at(&q, &states[0].0, &[0.0; 3]);
+    assert!(matches!(
+        short,
+        Err(ModelError::BadRobotParameter { field: "tau", .. })
+    ));
 }
 
 #[test]
@@ -79,7 +102,7 @@ fn paper_start_and_target_are_reachable_and_well_conditioned() {
     let robot = Robot::paper();
     for x in [Vector2::new(0.147, 0.218), Vector2::new(0.1, 0.24)] {
         let q = robot.ik(&x).unwrap();
-        let s = robot.singularity(&q);
+        let s = robot.singularity_at(&q, &x);
         assert!(s.cond_s < 5.0, "cond(S) = {}", s.cond_s);
         assert!(s.min_abs_sin_phi > 0.5);
         assert!((0..3).all(|i| q.phi(i) > 0.0));
@@ -89,8 +112,9 @@ fn paper_start_and_target_are_reachable_and_well_conditioned() {
 #[test]
 fn pseudo_inverse_solves_eq12_in_least_squares() {
     let robot = Robot::paper();
-    let q = robot.ik(&Vector2::new(0.147, 0.218)).unwrap();
-    let s = robot.s_matrix(&q).unwrap();
+    let x = Vector2::new(0.147, 0.218);
+    let q = robot.ik(&x).unwrap();
+    let s = robot.s_at(&q, &x).unwrap();
     let u = Vector2::new(0.3, -1.2);
     let mut tau = [0.0; 3];
     s.pinv_t_mul(&u, &mut tau).unwrap();
@@ -142,15 +166,18 @@ fn unreachable_points_are_typed_errors_naming_the_branch() {
 fn a_singular_s_is_reported_with_its_condition_number() {
     let robot = Robot::paper();
     // Fully stretched branch 1: phi_1 = 0 is a branch singularity.
-    let mut q = robot.ik(&Vector2::new(0.147, 0.218)).unwrap();
+    let x = Vector2::new(0.147, 0.218);
+    let mut q = robot.ik(&x).unwrap();
     q.set(0, 0.3, 0.0);
     assert!(matches!(
-        robot.s_matrix(&q),
+        robot.s_at(&q, &x),
         Err(ModelError::BranchSingular { branch: 1, .. })
     ));
-    let q = robot.ik(&Vector2::new(0.147, 0.218)).unwrap();
-    match robot.s_matrix_checked(&q, 1.0) {
-        Err(ModelError::SingularS { cond, limit }) => assert!(cond > limit),
+    // S of rank 1 (two equal rows, the third zero): (S^T)^+ fails with its condition number.
+    let row = nalgebra::RowVector2::new(1.0, 2.0);
+    let s = parallel_npd::robot::ActuationJacobian::from_rows(&[row, row, 0.0 * row]).unwrap();
+    match s.pinv_t_mul(&Vector2::new(1.0, 0.0), &mut [0.0; 3]) {
+        Err(ModelError::SingularS { cond, .. }) => assert!(cond > 1e12, "cond {cond}"),
         other => panic!("expected SingularS, got {other:?}"),
     }
 }

@@ -127,7 +127,7 @@ fn check_identities(
     let Ok(q) = robot.ik(&x) else {
         return Ok(false);
     };
-    let sing = robot.singularity(&q);
+    let sing = robot.singularity_at(&q, &x);
     if sing.cond_s > 50.0 || sing.min_abs_sin_phi < 0.1 {
         return Ok(false);
     }
@@ -210,7 +210,7 @@ proptest! {
         let Ok(robot) = Robot::new(desc) else { return Ok(()) };
         if let Ok(q) = robot.ik(&x) {
             prop_assert!(q.as_slice().iter().all(|c| c.is_finite()));
-            let s = robot.singularity(&q);
+            let s = robot.singularity_at(&q, &x);
             prop_assert!(!s.cond_s.is_nan() && !s.min_abs_sin_phi.is_nan());
         }
         if let Ok(a) = forward_dynamics(&robot, &x, &v, &tau[..robot.n()]) {
