@@ -107,7 +107,10 @@ fn w_of<'py, R: Mechanism<D>, const D: usize>(
     x: &SVector<f64, D>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let w = r.w_at(&ik_at(r, x)?, x).map_err(model_error)?;
-    let rows = w.row_iter().map(|row| row.iter().copied().collect()).collect();
+    let rows = w
+        .row_iter()
+        .map(|row| row.iter().copied().collect())
+        .collect();
     Ok(matrix(py, rows, D))
 }
 

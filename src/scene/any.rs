@@ -107,43 +107,11 @@ impl AnyScene {
         for_any_scene!(self, p => p.theorem4())
     }
 
-    /// The point robot's scene, if it is one.
-    pub fn point(&self) -> Option<&Prepared<Robot, 2>> {
-        match self {
-            AnyScene::Point(p) => Some(p),
-            _ => None,
-        }
-    }
-
-    /// The platform robot's scene, if it is one.
-    pub fn platform(&self) -> Option<&Prepared<PlatformRobot, 3>> {
-        match self {
-            AnyScene::Platform(p) => Some(p),
-            _ => None,
-        }
-    }
-
     /// The scene of kind `R`, or the error that it describes another kind.
     pub fn into_kind<R: super::SceneRobot<D>, const D: usize>(
         self,
     ) -> Result<Prepared<R, D>, SceneError> {
         R::from_any(self).map_err(|other| wrong_kind(other, R::KIND))
-    }
-
-    /// The point robot's scene, or the error that it describes another kind.
-    pub fn into_point(self) -> Result<Prepared<Robot, 2>, SceneError> {
-        match self {
-            AnyScene::Point(p) => Ok(p),
-            other => Err(wrong_kind(other.kind(), RobotKind::Point)),
-        }
-    }
-
-    /// The platform robot's scene, or the error that it describes another kind.
-    pub fn into_platform(self) -> Result<Prepared<PlatformRobot, 3>, SceneError> {
-        match self {
-            AnyScene::Platform(p) => Ok(p),
-            other => Err(wrong_kind(other.kind(), RobotKind::Platform)),
-        }
     }
 }
 

@@ -265,8 +265,9 @@ impl BranchSpec {
     }
 }
 
-/// Estimated kinematics for the controller.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// Estimated kinematics for the controller (the default: nothing estimated differently from
+/// the truth).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EstimateSpec {
     /// Every length of the geometry scaled by `1 + relative_error` (a fraction in (-1, 1]):
@@ -295,21 +296,6 @@ pub struct EstimateSpec {
     /// The payload the estimate assumes (only with `branches`; none when absent).
     #[serde(default)]
     pub payload: Option<Payload>,
-}
-
-impl EstimateSpec {
-    /// Nothing estimated differently from the truth.
-    pub fn exact() -> Self {
-        Self {
-            relative_error: None,
-            lengths: None,
-            bases: None,
-            attach: None,
-            branches: None,
-            platform: None,
-            payload: None,
-        }
-    }
 }
 
 /// Which robot description the PD + gravity law computes `S` and `G` from.

@@ -424,7 +424,7 @@ fn write_robots(scene: &mut Scene, truth: &RobotSpec, estimated: &RobotSpec) {
         branches: estimated.branches.clone(),
         platform: estimated.platform.clone(),
         payload: estimated.payload.clone(),
-        ..EstimateSpec::exact()
+        ..EstimateSpec::default()
     });
 }
 
@@ -487,7 +487,7 @@ fn apply_point_or_setting(
         Param::EstimateRelativeError => {
             scene
                 .estimate
-                .get_or_insert_with(EstimateSpec::exact)
+                .get_or_insert_with(EstimateSpec::default)
                 .relative_error = Some(v);
         }
         Param::KpScale => laws.iter_mut().for_each(|c| {

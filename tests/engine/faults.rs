@@ -171,7 +171,7 @@ fn near_singular_stops_with_the_measure_and_its_limit() {
         ..Limits::default()
     };
     let mut a = p
-        .into_point()
+        .into_kind::<parallel_npd::robot::Robot, 2>()
         .unwrap()
         .analytic()
         .unwrap()

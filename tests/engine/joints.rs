@@ -134,7 +134,11 @@ fn scenes_choose_the_joint_model() {
     let text = std::fs::read_to_string(path).unwrap();
     let text = text.replace("[simulation]", "[simulation]\njoints = \"impulse\"");
     let p = parallel_npd::scene::parse(&text, "impulse.toml").unwrap();
-    let mut sim = p.into_point().unwrap().engine().unwrap();
+    let mut sim = p
+        .into_kind::<parallel_npd::robot::Robot, 2>()
+        .unwrap()
+        .engine()
+        .unwrap();
     assert_eq!(sim.config().joints, JointModel::Impulse);
     sim.step().unwrap();
     let bad = text.replace("joints = \"impulse\"", "joints = \"springs\"");

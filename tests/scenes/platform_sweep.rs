@@ -86,7 +86,7 @@ fn sample(
         .into_iter()
         .next()
         .ok_or("a scene")?
-        .into_platform()?;
+        .into_kind::<parallel_npd::robot::PlatformRobot, 3>()?;
     Ok((scene, draw.values))
 }
 

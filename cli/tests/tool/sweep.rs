@@ -395,7 +395,10 @@ fn one_draw(vary: &str) -> sweep::Draw {
 
 /// The draw's point-robot scene.
 fn point(d: &parallel_npd::sweep::Draw) -> &parallel_npd::scene::Prepared {
-    d.scenes[0].point().unwrap()
+    match &d.scenes[0] {
+        parallel_npd::scene::AnyScene::Point(p) => p,
+        other => panic!("a point scene expected, got a {} one", other.kind()),
+    }
 }
 
 fn grid(param: &str, value: f64, per: &str) -> String {
