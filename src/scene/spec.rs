@@ -72,56 +72,44 @@ impl Default for MetricsSpec {
 
 /// Drive dynamics.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct ActuationSpec {
     /// Time constant of a first-order lag, s.
-    #[serde(default)]
     pub lag: Option<f64>,
     /// Largest torque rate, N m/s.
-    #[serde(default)]
     pub rate_limit: Option<f64>,
     /// Remark 6: close the law's `-Kd q_a'` in the drive at every physics step (the rest of
     /// the law at the control period).
-    #[serde(default)]
     pub inner_damping: bool,
 }
 
 /// The sensor models between the plant and the law.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct SensingSpec {
     /// Seed of the noise.
-    #[serde(default)]
     pub seed: u64,
     /// The camera measuring X (absent: ideal).
-    #[serde(default)]
     pub camera: Option<ChannelSpec>,
     /// The encoders measuring q (absent: ideal).
-    #[serde(default)]
     pub encoders: Option<ChannelSpec>,
 }
 
 /// One sensor: sampling, latency, noise, resolution, velocity estimate.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct ChannelSpec {
     /// Time between frames, s: a multiple of the control period (default: every sample).
-    #[serde(default)]
     pub period: Option<f64>,
     /// Frames of latency (default 0).
-    #[serde(default)]
     pub latency: u32,
     /// Standard deviation of the noise: m (camera) or rad (encoders).
-    #[serde(default)]
     pub noise: f64,
     /// The camera's resolution, m (default: none).
-    #[serde(default)]
     pub resolution: Option<f64>,
     /// The encoders' counts per revolution (default: none).
-    #[serde(default)]
     pub counts_per_rev: Option<u32>,
     /// How the velocity is obtained (default: the true velocity, sampled like the positions).
-    #[serde(default)]
     pub velocity: Option<VelocitySpec>,
 }
 
@@ -158,36 +146,28 @@ pub enum VelocityKind {
 /// The robot: a preset, optionally with its fields overridden, or full branches. Its kind is
 /// `kind`, or what the preset is, or `platform` when a `[robot.platform]` table is given, or
 /// `point`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RobotSpec {
     /// `point` (branches meeting at the end effector) or `platform` (branches holding a
     /// rigid platform); implied by the preset or the `platform` table when absent.
-    #[serde(default)]
     pub kind: Option<RobotKind>,
     /// A point robot's `paper`, `five_bar`, `four_branch`, or a platform robot's `three_rrr`,
     /// `four_rrr`.
-    #[serde(default)]
     pub preset: Option<String>,
     /// Full branch descriptions (instead of a preset); a platform robot's each with its
     /// attachment point `attach`.
-    #[serde(default)]
     pub branches: Option<Vec<BranchSpec>>,
     /// A platform robot's platform: mass (kg), centre of mass (platform frame, m), inertia
     /// about it (kg m^2); with `branches` (a preset has its own).
-    #[serde(default)]
     pub platform: Option<Platform>,
     /// Gravity override, m/s^2.
-    #[serde(default)]
     pub gravity: Option<[f64; 2]>,
     /// A point mass carried at the end effector (a platform's origin).
-    #[serde(default)]
     pub payload: Option<Payload>,
     /// Viscous joint damping.
-    #[serde(default)]
     pub damping: Option<JointDamping>,
     /// Where the robot sits in the engine's world.
-    #[serde(default)]
     pub base_pose: BasePose,
 }
 
@@ -268,33 +248,26 @@ impl BranchSpec {
 /// Estimated kinematics for the controller (the default: nothing estimated differently from
 /// the truth).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct EstimateSpec {
     /// Every length of the geometry scaled by `1 + relative_error` (a fraction in (-1, 1]):
     /// the links, their centres of mass, and a platform's attachment points (those not given
     /// in `attach`).
-    #[serde(default)]
     pub relative_error: Option<f64>,
     /// Per-branch link lengths `[a, b]`, m.
-    #[serde(default)]
     pub lengths: Option<Vec<[f64; 2]>>,
     /// Per-branch base points, m.
-    #[serde(default)]
     pub bases: Option<Vec<[f64; 2]>>,
     /// Per-branch attachment points of a platform robot (platform frame), m.
-    #[serde(default)]
     pub attach: Option<Vec<[f64; 2]>>,
     /// The whole estimated description (kinematics and the nominal dynamics that a
     /// model-based baseline uses), instead of the true robot's; `lengths`, `bases`, `attach`
     /// and `relative_error` then apply to it.
-    #[serde(default)]
     pub branches: Option<Vec<BranchSpec>>,
     /// The platform a platform robot's estimate assumes (only with `branches`; the true
     /// robot's when absent).
-    #[serde(default)]
     pub platform: Option<Platform>,
     /// The payload the estimate assumes (only with `branches`; none when absent).
-    #[serde(default)]
     pub payload: Option<Payload>,
 }
 
@@ -322,17 +295,14 @@ pub struct InitialSpec {
 }
 
 /// The set point, a schedule, or a path.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct TargetSpec {
     /// A static `X_d` (as `initial.x`).
-    #[serde(default)]
     pub x: Option<Vec<f64>>,
     /// Set points over time.
-    #[serde(default)]
     pub schedule: Option<Vec<TargetPointSpec>>,
     /// A path to follow.
-    #[serde(default)]
     pub path: Option<PathSpec>,
 }
 
@@ -758,15 +728,12 @@ fn default_stabilization() -> usize {
 
 /// Outputs of `run` (paths relative to the working directory; the CLI flags override them).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct OutputSpec {
     /// Rerun recording. In every path, `{scene}` is the scene file's name (its stem).
-    #[serde(default)]
     pub rrd: Option<String>,
     /// CSV trace.
-    #[serde(default)]
     pub csv: Option<String>,
     /// Directory for the PNG figures.
-    #[serde(default)]
     pub plots: Option<String>,
 }
