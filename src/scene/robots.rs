@@ -185,13 +185,12 @@ fn written(
 ) -> RobotSpec {
     RobotSpec {
         kind: Some(kind),
-        preset: None,
         branches: Some(branches),
         platform,
         gravity: Some(gravity),
         payload,
         damping: Some(damping),
-        base_pose: BasePose::default(),
+        ..RobotSpec::default()
     }
 }
 

@@ -465,10 +465,12 @@ pub struct NetworkSpec {
 
 /// Which control law: a built-in one, or one registered under its name (see
 /// [`super::Registry`]).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum Law {
-    /// Eqs. (18) and (20): needs `kp`, `kd`, `kv`, `kappa1`, `kappa2`, `mu`, `network`.
+    /// Eqs. (18) and (20): needs `kp`, `kd`, `kv`, `kappa1`, `kappa2`, `mu`, `network` (the
+    /// paper's law, and the default of [`ControllerSpec::default`]).
+    #[default]
     NeuralPd,
     /// Eq. (14) with the true S and G: needs `kp`, `kd`.
     PdGravity,
@@ -559,7 +561,7 @@ pub struct LawParams(pub toml::Table);
 
 /// The control law and its gains. Flat rather than a tagged enum so that an error names the
 /// field (`controller.kp`) at its value; which fields a law needs is checked after parsing.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
     /// The law.
@@ -626,23 +628,7 @@ impl ControllerSpec {
     pub fn of(law: Law) -> Self {
         Self {
             law,
-            kp: None,
-            kd: None,
-            kv: None,
-            kq: None,
-            kappa1: None,
-            kappa2: None,
-            mu: None,
-            c: None,
-            network: None,
-            torque_limit: None,
-            gravity_model: None,
-            preload: None,
-            omega: None,
-            zeta: None,
-            gamma: None,
-            drive_preload: None,
-            params: None,
+            ..Self::default()
         }
     }
 }
