@@ -121,15 +121,3 @@ fn wrong_kind(is: RobotKind, wanted: RobotKind) -> SceneError {
         format!("the scene describes a {is} robot where a {wanted} robot's is needed"),
     )
 }
-
-impl From<Prepared<Robot, 2>> for AnyScene {
-    fn from(p: Prepared<Robot, 2>) -> Self {
-        AnyScene::Point(p)
-    }
-}
-
-impl From<Prepared<PlatformRobot, 3>> for AnyScene {
-    fn from(p: Prepared<PlatformRobot, 3>) -> Self {
-        AnyScene::Platform(p)
-    }
-}
