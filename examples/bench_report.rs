@@ -63,6 +63,13 @@ struct Report {
     sweep_sim_s_per_wall_s_2t: f64,
     /// Wall time of the whole 1,000-draw sweep on 2 threads, s.
     sweep_1000_draws_2t_s: f64,
+    /// The 4-RRR platform robot (`scenes/platform/four_rrr.toml`): one RK4 step of the robot
+    /// alone, one neural PD evaluation (diagonal network) and one closed-loop engine step.
+    platform_rk4_step_us: f64,
+    platform_npd_eval_us: f64,
+    platform_engine_step_us: f64,
+    /// The platform's engine step over the point robot's.
+    platform_engine_over_point: f64,
     optimized_build: bool,
 }
 
@@ -135,6 +142,10 @@ fn main() -> anyhow::Result<()> {
         sweep_sim_s_per_wall_s_1t: one,
         sweep_sim_s_per_wall_s_2t: two,
         sweep_1000_draws_2t_s: full,
+        platform_rk4_step_us: us["platform_rk4_step"],
+        platform_npd_eval_us: us["platform_npd_eval"],
+        platform_engine_step_us: us["platform_engine_step"],
+        platform_engine_over_point: us["platform_engine_step"] / us["engine_step"],
         optimized_build: !cfg!(debug_assertions),
     };
     if args.json {
@@ -200,7 +211,7 @@ fn print_table(r: &Report) {
 }
 
 /// The per-step workloads: name, value and target (none: reported only).
-fn step_rows(r: &Report) -> [(&'static str, f64, Option<f64>); 16] {
+fn step_rows(r: &Report) -> [(&'static str, f64, Option<f64>); 19] {
     [
         (
             "RK4 step of eq. 8, robot (us)",
@@ -257,6 +268,21 @@ fn step_rows(r: &Report) -> [(&'static str, f64, Option<f64>); 16] {
             "resolution, limits + preload (us)",
             r.redundancy_limited_us,
             Some(3.0),
+        ),
+        (
+            "4-RRR: RK4 step, robot (us)",
+            r.platform_rk4_step_us,
+            Some(2.5),
+        ),
+        (
+            "4-RRR: neural PD eval (us)",
+            r.platform_npd_eval_us,
+            Some(0.4),
+        ),
+        (
+            "4-RRR: engine step / point's",
+            r.platform_engine_over_point,
+            Some(1.6),
         ),
     ]
 }

@@ -13,11 +13,10 @@ use crate::control::{
     ZeroTorque,
 };
 use crate::model::{OpenLoop, Resolution, Rk4, forward_dynamics};
-use crate::robot::ActuationJacobian;
-use crate::robot::{Configuration, Mechanism, PlatformRobot, Robot};
+use crate::robot::{Configuration, MAX_BRANCHES, Mechanism, PlatformRobot, Robot};
 use crate::runner::{AnalyticSim, Fault, Simulation};
 use crate::runner::{EngineSim, SetupError};
-use crate::scene::{Prepared, SceneError, parse_as};
+use crate::scene::{Prepared, SceneError, SceneRobot, parse_as};
 use nalgebra::{SVector, Vector2};
 use std::time::{Duration, Instant};
 
@@ -117,37 +116,33 @@ impl Workload {
 
     /// Short name (criterion id, report row).
     pub fn name(self) -> &'static str {
-        match self {
-            Workload::AnalyticRk4Step => "analytic_rk4_step",
-            Workload::AnalyticSimStep => "analytic_sim_step",
-            Workload::AnalyticClosedLoopStep => "analytic_closed_loop_step",
-            Workload::ForwardDynamics => "forward_dynamics",
-            Workload::ControllerStep => "controller_step",
-            Workload::NeuralPdEval => "neural_pd_eval",
-            Workload::EngineStep => "engine_step",
-            Workload::PluginStep => "plugin_step",
-            Workload::EngineStep1Iter => "engine_step_1iter",
-            Workload::EngineStep8Iter => "engine_step_8iter",
-            Workload::EngineStepImpulse => "engine_step_impulse",
-            Workload::ControllerStepRealistic => "controller_step_realistic",
-            Workload::CtcEval => "ctc_eval",
-            Workload::SlotineLiEval => "slotine_li_eval",
-            Workload::RedundancyMinNorm => "redundancy_min_norm",
-            Workload::RedundancyLimited => "redundancy_limited",
-            Workload::PlatformRk4Step => "platform_rk4_step",
-            Workload::PlatformNpdEval => "platform_npd_eval",
-            Workload::PlatformEngineStep => "platform_engine_step",
-        }
-    }
-
-    /// Whether it runs the 4-RRR platform robot.
-    pub fn platform(self) -> bool {
-        matches!(
-            self,
-            Workload::PlatformRk4Step | Workload::PlatformNpdEval | Workload::PlatformEngineStep
-        )
+        let i = Self::ALL.iter().position(|w| *w == self).unwrap_or(0);
+        NAMES[i]
     }
 }
+
+/// [`Workload::ALL`]'s names, in its order.
+const NAMES: [&str; 19] = [
+    "analytic_rk4_step",
+    "analytic_sim_step",
+    "analytic_closed_loop_step",
+    "forward_dynamics",
+    "controller_step",
+    "neural_pd_eval",
+    "engine_step",
+    "plugin_step",
+    "engine_step_1iter",
+    "engine_step_8iter",
+    "engine_step_impulse",
+    "controller_step_realistic",
+    "ctc_eval",
+    "slotine_li_eval",
+    "redundancy_min_norm",
+    "redundancy_limited",
+    "platform_rk4_step",
+    "platform_npd_eval",
+    "platform_engine_step",
+];
 
 /// Why a workload could not run.
 #[derive(Debug, thiserror::Error)]
@@ -202,48 +197,14 @@ fn realistic(p: &Prepared) -> Result<Prepared, PerfError> {
     Ok(Prepared::<Robot, 2>::new(scene)?)
 }
 
+/// `n` calls of a workload, `dt` apart.
+type Calls = Box<dyn FnMut(u64, f64) -> Result<(), PerfError>>;
+
 enum State {
-    OpenLoop {
-        system: Box<OpenLoop<Robot, 2>>,
-        y: [f64; 4],
-        rk: Rk4,
-    },
-    PlatformOpenLoop {
-        system: Box<OpenLoop<PlatformRobot, 3>>,
-        y: [f64; 6],
-        rk: Rk4,
-    },
-    PlatformController {
-        control: Box<ControlLoop<3>>,
-        x: SVector<f64, 3>,
-        q: Configuration,
-        trig: Box<JointTrig>,
-    },
-    PlatformEngine(Box<EngineSim<PlatformRobot, 3>>),
-    Analytic(Box<AnalyticSim>),
-    Forward {
-        robot: Robot,
-        x: Vector2<f64>,
-        xdot: Vector2<f64>,
-    },
-    Controller {
-        control: Box<ControlLoop>,
-        x: Vector2<f64>,
-        q: Configuration,
-        trig: Option<Box<JointTrig>>,
-    },
-    Engine(Box<EngineSim>),
-    Law {
-        law: Controller,
-        obs: Box<Observation>,
-        state: Vec<f64>,
-    },
-    Resolve {
-        resolution: Resolution,
-        s: ActuationJacobian,
-        force: Vector2<f64>,
-        limited: bool,
-    },
+    /// Calls timed as a whole.
+    Calls(Calls),
+    /// The paper scene's engine, the plugin's share of its steps timed.
+    Plugin(Box<EngineSim>),
 }
 
 /// A workload ready to be timed.
@@ -275,64 +236,26 @@ impl Runner {
         p: &Prepared,
         platform: &Prepared<PlatformRobot, 3>,
     ) -> Result<State, PerfError> {
-        if workload.platform() {
-            return platform_state(workload, platform);
-        }
-        Ok(match workload {
-            Workload::AnalyticRk4Step => {
-                let robot = p.robot().with_gravity([0.0, 0.0])?;
-                State::OpenLoop {
-                    system: Box::new(OpenLoop::new(robot, &[0.0; 3])),
-                    y: [p.x0()[0], p.x0()[1], 0.0, 0.0],
-                    rk: Rk4::new(4),
-                }
+        use Workload as W;
+        let calls = match workload {
+            W::AnalyticRk4Step => rk4_calls(p)?,
+            W::AnalyticSimStep => sim_calls(held(p)?),
+            W::AnalyticClosedLoopStep => sim_calls(p.analytic()?),
+            W::ForwardDynamics => forward_calls(p),
+            W::ControllerStep => controller_calls(p, p.controller()?, false)?,
+            W::NeuralPdEval => controller_calls(p, p.controller()?, true)?,
+            W::ControllerStepRealistic => controller_calls(p, realistic(p)?.controller()?, false)?,
+            W::PluginStep => return Ok(State::Plugin(Box::new(p.engine()?))),
+            W::EngineStep | W::EngineStep1Iter | W::EngineStep8Iter | W::EngineStepImpulse => {
+                sim_calls(engine_variant(workload, p)?)
             }
-            Workload::AnalyticSimStep => {
-                let robot = p.robot().with_gravity([0.0, 0.0])?;
-                let hold = Controller::fixed(ZeroTorque::new(robot.n()));
-                let control = ControlLoop::new(hold, p.target().clone(), None)?;
-                let dt = p.scene().simulation.dt;
-                State::Analytic(Box::new(AnalyticSim::new(
-                    robot,
-                    control,
-                    p.x0(),
-                    Vector2::zeros(),
-                    dt,
-                    1,
-                )?))
-            }
-            Workload::AnalyticClosedLoopStep => State::Analytic(Box::new(p.analytic()?)),
-            Workload::ForwardDynamics => State::Forward {
-                robot: p.robot().clone(),
-                x: p.x0(),
-                xdot: Vector2::new(0.05, -0.02),
-            },
-            Workload::ControllerStep | Workload::NeuralPdEval => {
-                let q = p.robot().ik(&p.x0())?;
-                State::Controller {
-                    control: Box::new(p.controller()?),
-                    x: p.x0(),
-                    q,
-                    trig: (workload == Workload::NeuralPdEval).then(|| Box::new(JointTrig::of(&q))),
-                }
-            }
-            Workload::ControllerStepRealistic => State::Controller {
-                control: Box::new(realistic(p)?.controller()?),
-                x: p.x0(),
-                q: p.robot().ik(&p.x0())?,
-                trig: None,
-            },
-            Workload::EngineStep
-            | Workload::PluginStep
-            | Workload::EngineStep1Iter
-            | Workload::EngineStep8Iter
-            | Workload::EngineStepImpulse => State::Engine(Box::new(engine_variant(workload, p)?)),
-            Workload::CtcEval | Workload::SlotineLiEval => law_state(workload, p)?,
-            Workload::RedundancyMinNorm | Workload::RedundancyLimited => {
-                resolve_state(workload, p)?
-            }
-            _ => return platform_state(workload, platform),
-        })
+            W::CtcEval | W::SlotineLiEval => law_calls(workload, p)?,
+            W::RedundancyMinNorm | W::RedundancyLimited => resolve_calls(workload, p)?,
+            W::PlatformRk4Step => rk4_calls(platform)?,
+            W::PlatformNpdEval => controller_calls(platform, platform.controller()?, true)?,
+            W::PlatformEngineStep => sim_calls(platform.engine()?),
+        };
+        Ok(State::Calls(calls))
     }
 
     /// The workload.
@@ -350,123 +273,89 @@ impl Runner {
                 self.calls = 0;
             }
             let batch = left.min(RESET_EVERY - self.calls);
-            total += self.batch(batch)?;
+            let dt = self.prepared.scene().simulation.dt;
+            total += match &mut self.state {
+                State::Calls(calls) => {
+                    let start = Instant::now();
+                    calls(batch, dt)?;
+                    start.elapsed()
+                }
+                State::Plugin(sim) => time_plugin(sim, batch, dt)?,
+            };
             self.calls += batch;
             left -= batch;
         }
         Ok(total)
     }
-
-    fn batch(&mut self, n: u64) -> Result<Duration, PerfError> {
-        let dt = self.prepared.scene().simulation.dt;
-        let start = Instant::now();
-        match (&mut self.state, self.workload) {
-            (State::OpenLoop { system, y, rk }, _) => {
-                for k in 0..n {
-                    rk.step(&mut **system, k as f64 * dt, y, dt)?;
-                }
-            }
-            (State::PlatformOpenLoop { system, y, rk }, _) => {
-                for k in 0..n {
-                    rk.step(&mut **system, k as f64 * dt, y, dt)?;
-                }
-            }
-            (
-                State::PlatformController {
-                    control,
-                    x,
-                    q,
-                    trig,
-                },
-                _,
-            ) => controller_steps(control, *x, q, Some(trig), n, dt)?,
-            (State::PlatformEngine(sim), _) => {
-                for _ in 0..n {
-                    sim.step()?;
-                }
-            }
-            (State::Analytic(sim), _) => {
-                for _ in 0..n {
-                    sim.step()?;
-                }
-            }
-            (State::Forward { robot, x, xdot }, _) => {
-                let tau = [0.1, -0.2, 0.3];
-                for _ in 0..n {
-                    std::hint::black_box(forward_dynamics(
-                        robot,
-                        std::hint::black_box(x),
-                        xdot,
-                        &tau,
-                    )?);
-                }
-            }
-            (
-                State::Controller {
-                    control,
-                    x,
-                    q,
-                    trig,
-                },
-                _,
-            ) => controller_steps(control, *x, q, trig.as_deref(), n, dt)?,
-            (State::Engine(sim), Workload::EngineStep)
-            | (State::Engine(sim), Workload::EngineStep1Iter)
-            | (State::Engine(sim), Workload::EngineStep8Iter)
-            | (State::Engine(sim), Workload::EngineStepImpulse) => {
-                for _ in 0..n {
-                    sim.step()?;
-                }
-            }
-            (State::Engine(sim), _) => return time_plugin(sim, n, dt),
-            (State::Law { law, obs, state }, _) => law_evaluations(law, obs, state, n)?,
-            (
-                State::Resolve {
-                    resolution,
-                    s,
-                    force,
-                    limited,
-                },
-                _,
-            ) => {
-                let mut tau = [0.0; 3];
-                for _ in 0..n {
-                    let f = std::hint::black_box(&*force);
-                    match limited {
-                        true => resolution.solve(s, f, &mut tau)?,
-                        false => resolution.min_norm(s, f, &mut tau)?,
-                    }
-                    std::hint::black_box(&tau);
-                }
-            }
-        }
-        Ok(start.elapsed())
-    }
 }
 
-/// A platform workload of the 4-RRR's scene.
-fn platform_state(workload: Workload, p: &Prepared<PlatformRobot, 3>) -> Result<State, PerfError> {
-    Ok(match workload {
-        Workload::PlatformRk4Step => {
-            let robot = p.robot().with_gravity([0.0, 0.0])?;
-            let x0 = p.x0();
-            State::PlatformOpenLoop {
-                system: Box::new(OpenLoop::new(robot, &[0.0; 4])),
-                y: [x0[0], x0[1], x0[2], 0.0, 0.0, 0.0],
-                rk: Rk4::new(6),
-            }
+/// RK4 steps of the robot alone (eq. 8 under a held zero torque, no gravity).
+fn rk4_calls<R: SceneRobot<D> + 'static, const D: usize>(
+    p: &Prepared<R, D>,
+) -> Result<Calls, PerfError> {
+    let mut system = OpenLoop::new(p.robot().with_gravity([0.0, 0.0])?, &[0.0; MAX_BRANCHES]);
+    let mut y: Vec<f64> = p.x0().iter().copied().chain([0.0; D]).collect();
+    let mut rk = Rk4::new(2 * D);
+    Ok(Box::new(move |n, dt| {
+        for k in 0..n {
+            rk.step(&mut system, k as f64 * dt, &mut y, dt)?;
         }
-        Workload::PlatformNpdEval => {
-            let q = p.robot().ik(&p.x0())?;
-            State::PlatformController {
-                control: Box::new(p.controller()?),
-                x: p.x0(),
-                q,
-                trig: Box::new(JointTrig::of(&q)),
-            }
+        Ok(())
+    }))
+}
+
+/// Steps of a simulation.
+fn sim_calls<S: Simulation<D> + 'static, const D: usize>(mut sim: S) -> Calls {
+    Box::new(move |n, _| {
+        for _ in 0..n {
+            sim.step()?;
         }
-        _ => State::PlatformEngine(Box::new(p.engine()?)),
+        Ok(())
     })
+}
+
+/// The paper robot alone in [`AnalyticSim`], its torque held at zero, no gravity.
+fn held(p: &Prepared) -> Result<AnalyticSim, PerfError> {
+    let robot = p.robot().with_gravity([0.0, 0.0])?;
+    let hold = Controller::fixed(ZeroTorque::new(robot.n()));
+    let control = ControlLoop::new(hold, p.target().clone(), None)?;
+    let dt = p.scene().simulation.dt;
+    Ok(AnalyticSim::new(
+        robot,
+        control,
+        p.x0(),
+        Vector2::zeros(),
+        dt,
+        1,
+    )?)
+}
+
+/// Evaluations of the forward dynamics at the start, moving.
+fn forward_calls(p: &Prepared) -> Calls {
+    let (robot, x, xdot) = (p.robot().clone(), p.x0(), Vector2::new(0.05, -0.02));
+    Box::new(move |n, _| {
+        let tau = [0.1, -0.2, 0.3];
+        for _ in 0..n {
+            let x = std::hint::black_box(&x);
+            std::hint::black_box(forward_dynamics(&robot, x, &xdot, &tau)?);
+        }
+        Ok(())
+    })
+}
+
+/// Control samples of `control` at the scene's start, the observation carrying its angles'
+/// sines and cosines (`trig`) or not.
+fn controller_calls<R: SceneRobot<D>, const D: usize>(
+    p: &Prepared<R, D>,
+    mut control: ControlLoop<D>,
+    trig: bool,
+) -> Result<Calls, PerfError> {
+    let x = p.x0();
+    let q = p.robot().ik(&x)?;
+    let trig = trig.then(|| JointTrig::of(&q));
+    Ok(Box::new(move |n, dt| {
+        controller_steps(&mut control, x, &q, trig.as_ref(), n, dt)
+    }))
 }
 
 /// `n` control samples of `control` at a fixed state, each with its drives and Euler step.
@@ -496,9 +385,9 @@ fn controller_steps<const D: usize>(
     Ok(())
 }
 
-/// A model-based law on the paper robot (its estimate exact), observed moving along the
-/// scene's target.
-fn law_state(workload: Workload, p: &Prepared) -> Result<State, PerfError> {
+/// Evaluations of a model-based law on the paper robot (its estimate exact), observed moving
+/// along the scene's target.
+fn law_calls(workload: Workload, p: &Prepared) -> Result<Calls, PerfError> {
     let rule = GainRule::new(28.0, 1.0)?;
     let robot = p.robot().clone();
     let x_d = p.target().reference(0.0).x;
@@ -506,51 +395,26 @@ fn law_state(workload: Workload, p: &Prepared) -> Result<State, PerfError> {
         Workload::CtcEval => Controller::fixed(ComputedTorque::new(robot, rule)?),
         _ => Controller::adaptive(SlotineLi::new(robot, rule, &x_d, 5.0)?),
     };
-    let obs = Observation::of(
-        p.robot(),
-        0.0,
-        p.x0(),
-        Vector2::new(0.05, -0.02),
-        p.target(),
-    )?;
-    let state = match &law {
-        Controller::Adaptive(a) => {
-            let mut v = vec![0.0; a.state_dim()];
-            a.initial_state(&mut v);
-            v
-        }
-        _ => Vec::new(),
-    };
-    Ok(State::Law {
-        law,
-        obs: Box::new(obs),
-        state,
-    })
-}
-
-/// `n` evaluations of a law at one observation.
-fn law_evaluations(
-    law: &Controller,
-    obs: &Observation,
-    state: &[f64],
-    n: u64,
-) -> Result<(), PerfError> {
-    let mut tau = [0.0; 3];
-    let mut rate = vec![0.0; state.len()];
-    for _ in 0..n {
-        let obs = std::hint::black_box(obs);
-        match law {
-            Controller::Static(l) => l.torque(obs, &mut tau)?,
-            Controller::Adaptive(l) => l.evaluate(obs, state, &mut tau, &mut rate)?,
-        }
-        std::hint::black_box((&tau, &rate));
+    let xdot = Vector2::new(0.05, -0.02);
+    let obs = Observation::of(p.robot(), 0.0, p.x0(), xdot, p.target())?;
+    let mut state = vec![0.0; law.state_dim()];
+    if let Controller::Adaptive(a) = &law {
+        a.initial_state(&mut state);
     }
-    Ok(())
+    let (mut tau, mut rate) = ([0.0; 3], vec![0.0; state.len()]);
+    Ok(Box::new(move |n, _| {
+        for _ in 0..n {
+            let obs = std::hint::black_box(&obs);
+            law.evaluate(obs, &state, &mut tau, &mut rate)?;
+            std::hint::black_box((&tau, &rate));
+        }
+        Ok(())
+    }))
 }
 
-/// The paper robot's `S` at its start and a force its drives reach; with limits of 1 N m and
-/// a 0.2 N m preload that bind (`limited`), or none.
-fn resolve_state(workload: Workload, p: &Prepared) -> Result<State, PerfError> {
+/// Resolutions on the paper robot's `S` at its start of a force its drives reach; with limits
+/// of 1 N m and a 0.2 N m preload that bind (`limited`), or of least norm.
+fn resolve_calls(workload: Workload, p: &Prepared) -> Result<Calls, PerfError> {
     let robot = p.robot();
     let obs = Observation::of(robot, 0.0, p.x0(), Vector2::zeros(), p.target())?;
     let s = obs.s_matrix(robot)?;
@@ -562,12 +426,18 @@ fn resolve_state(workload: Workload, p: &Prepared) -> Result<State, PerfError> {
             .with_limits(&[1.0; 3])?
             .with_preload(&sides, 0.2)?;
     }
-    Ok(State::Resolve {
-        resolution,
-        s,
-        force: Vector2::new(3.0, 4.0),
-        limited,
-    })
+    let (force, mut tau) = (Vector2::new(3.0, 4.0), [0.0; 3]);
+    Ok(Box::new(move |n, _| {
+        for _ in 0..n {
+            let f = std::hint::black_box(&force);
+            match limited {
+                true => resolution.solve(&s, f, &mut tau)?,
+                false => resolution.min_norm(&s, f, &mut tau)?,
+            }
+            std::hint::black_box(&tau);
+        }
+        Ok(())
+    }))
 }
 
 /// The paper scene's engine with the settings an engine workload names.

@@ -9,6 +9,26 @@ use crate::model::{
 use crate::robot::{ActuationJacobian, BranchMotion, MAX_BRANCHES, Mechanism};
 use nalgebra::{SMatrix, SVector};
 
+/// Gives a model-based law holding its [`Estimated`] model in `model` its `with_resolution`.
+macro_rules! resolved_by {
+    ($law:ident) => {
+        impl<R: Mechanism<D>, const D: usize> $law<R, D> {
+            /// Resolving forces with `resolution` (torque limits, a one-sided preload, weights;
+            /// see [`crate::model::Resolution`]) instead of least norm; a force out of its
+            /// reach falls back to least norm, which the loop's torque limits clip and count as
+            /// saturation.
+            pub fn with_resolution(
+                mut self,
+                resolution: crate::model::Resolution,
+            ) -> Result<Self, ControlError> {
+                self.model = self.model.with_resolution(resolution)?;
+                Ok(self)
+            }
+        }
+    };
+}
+pub(crate) use resolved_by;
+
 /// The gains of every model-based law from two numbers, so a comparison between them is fair:
 /// the closed loop's natural frequency `omega` (rad/s) and damping ratio `zeta`. With a perfect
 /// model each law's error then obeys `e'' + 2 zeta omega e' + omega^2 e = 0`:

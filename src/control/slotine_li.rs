@@ -51,18 +51,9 @@ impl<R: Mechanism<D>, const D: usize> SlotineLi<R, D> {
             initial,
         })
     }
-
-    /// Resolving forces with `resolution` (torque limits, a one-sided preload, weights; see
-    /// [`crate::model::Resolution`]) instead of least norm; a force out of its reach falls back
-    /// to least norm, which the loop's torque limits clip and count as saturation.
-    pub fn with_resolution(
-        mut self,
-        resolution: crate::model::Resolution,
-    ) -> Result<Self, ControlError> {
-        self.model = self.model.with_resolution(resolution)?;
-        Ok(self)
-    }
 }
+
+super::model_based::resolved_by!(SlotineLi);
 
 /// `Gamma`'s diagonal `gamma * theta_0,i^2` (`gamma` finite and > 0): each parameter adapting
 /// at the scale of its estimate, one estimated at zero (no payload) at a tenth of the largest.

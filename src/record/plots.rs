@@ -189,8 +189,8 @@ fn model_style(c: RGBColor, dashed: bool) -> ShapeStyle {
 }
 
 /// The model's line style: the engine solid, the analytic model dashed.
-fn model_line<'a, DB: DrawingBackend + 'a>(
-    chart: &mut Chart<'a, DB>,
+fn model_line<'a, DB: DrawingBackend + 'a, CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'a, DB, CT>,
     model: crate::runner::ModelKind,
     pts: Vec<(f64, f64)>,
     colour: RGBColor,
@@ -281,20 +281,8 @@ fn log_panel<DB: DrawingBackend>(
         .draw()
         .map_err(&fail)?;
     for (model, pts, c, label) in traces {
-        let pts: Vec<(f64, f64)> = pts.iter().filter(|p| p.1 > 0.0).copied().collect();
-        let dashed = *model == crate::runner::ModelKind::Analytic;
-        let style = model_style(*c, dashed);
-        let anno = if dashed {
-            chart
-                .draw_series(DashedLineSeries::new(pts, 8, 5, style))
-                .map_err(&fail)?
-        } else {
-            chart
-                .draw_series(LineSeries::new(pts, style))
-                .map_err(&fail)?
-        };
-        anno.label(label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
+        let pts = pts.iter().filter(|p| p.1 > 0.0).copied().collect();
+        model_line(&mut chart, *model, pts, *c, label.clone())?;
     }
     if let Some((v, label)) = line {
         let style = BLACK.mix(0.6).stroke_width(1);
@@ -304,14 +292,7 @@ fn log_panel<DB: DrawingBackend>(
             .label(label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .draw()
-        .map_err(&fail)?;
-    Ok(())
+    legend(&mut chart, SeriesLabelPosition::UpperRight)
 }
 
 /// The engine-minus-analytic distance at the times both recorded, m.
@@ -381,8 +362,8 @@ fn draw_error<DB: DrawingBackend, const D: usize>(
 }
 
 /// The legend at `position`, on a white box.
-fn legend<'a, DB: DrawingBackend + 'a>(
-    chart: &mut Chart<'a, DB>,
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'a, DB, CT>,
     position: SeriesLabelPosition,
 ) -> Result<(), RecordError> {
     chart

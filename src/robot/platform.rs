@@ -37,7 +37,7 @@ pub struct Platform {
 /// last joint sits on the platform. Written as one table: a point robot's branch fields and
 /// `attach`, any other field refused.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(from = "BranchTable", into = "BranchTable")]
+#[serde(try_from = "super::BranchSpec", into = "super::BranchSpec")]
 pub struct PlatformBranch {
     /// The two links, base point and elbow mode.
     pub links: Branch,
@@ -45,60 +45,22 @@ pub struct PlatformBranch {
     pub attach: [f64; 2],
 }
 
-/// A platform branch as written (serde's `flatten` would let unknown fields through).
-#[derive(Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct BranchTable {
-    base: [f64; 2],
-    attach: [f64; 2],
-    a: f64,
-    b: f64,
-    a_c: f64,
-    b_c: f64,
-    m1: f64,
-    m2: f64,
-    i1: f64,
-    i2: f64,
-    elbow: super::ElbowMode,
-}
-
-impl From<BranchTable> for PlatformBranch {
-    fn from(t: BranchTable) -> Self {
-        let links = Branch {
-            base: t.base,
-            a: t.a,
-            b: t.b,
-            a_c: t.a_c,
-            b_c: t.b_c,
-            m1: t.m1,
-            m2: t.m2,
-            i1: t.i1,
-            i2: t.i2,
-            elbow: t.elbow,
-        };
-        Self {
-            links,
-            attach: t.attach,
-        }
+impl TryFrom<super::BranchSpec> for PlatformBranch {
+    type Error = String;
+    fn try_from(b: super::BranchSpec) -> Result<Self, String> {
+        let attach = b
+            .attach
+            .ok_or("a platform robot's branch needs `attach` (m)")?;
+        Ok(Self {
+            links: b.links(),
+            attach,
+        })
     }
 }
 
-impl From<PlatformBranch> for BranchTable {
+impl From<PlatformBranch> for super::BranchSpec {
     fn from(p: PlatformBranch) -> Self {
-        let l = p.links;
-        Self {
-            base: l.base,
-            attach: p.attach,
-            a: l.a,
-            b: l.b,
-            a_c: l.a_c,
-            b_c: l.b_c,
-            m1: l.m1,
-            m2: l.m2,
-            i1: l.i1,
-            i2: l.i2,
-            elbow: l.elbow,
-        }
+        Self::of_platform(&p)
     }
 }
 

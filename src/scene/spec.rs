@@ -4,7 +4,8 @@
 //! (m, m, rad) for a platform robot.
 
 use crate::engine::BasePose;
-use crate::robot::{Branch, ElbowMode, JointDamping, Payload, Platform, PlatformBranch, RobotKind};
+pub use crate::robot::BranchSpec;
+use crate::robot::{JointDamping, Payload, Platform, RobotKind};
 use crate::runner::{ControlSampling, Limits};
 use serde::{Deserialize, Serialize};
 
@@ -169,80 +170,6 @@ pub struct RobotSpec {
     pub damping: Option<JointDamping>,
     /// Where the robot sits in the engine's world.
     pub base_pose: BasePose,
-}
-
-/// One branch as written: its two links and base point (Table I's quantities), and for a
-/// platform robot where its last joint sits on the platform.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BranchSpec {
-    /// Base point `A_i`, m.
-    pub base: [f64; 2],
-    /// A platform robot's attachment point `c_i` in the platform frame, m (refused for a point
-    /// robot).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub attach: Option<[f64; 2]>,
-    /// Length of link 1, m.
-    pub a: f64,
-    /// Length of link 2, m.
-    pub b: f64,
-    /// Distance from the base to link 1's centre of mass, m.
-    pub a_c: f64,
-    /// Distance from the elbow to link 2's centre of mass, m.
-    pub b_c: f64,
-    /// Mass of link 1, kg.
-    pub m1: f64,
-    /// Mass of link 2, kg.
-    pub m2: f64,
-    /// Inertia of link 1 about its centre of mass, kg m^2.
-    pub i1: f64,
-    /// Inertia of link 2 about its centre of mass, kg m^2.
-    pub i2: f64,
-    /// Working mode (sign of `phi_i`).
-    pub elbow: ElbowMode,
-}
-
-impl BranchSpec {
-    /// The links.
-    pub fn links(&self) -> Branch {
-        Branch {
-            base: self.base,
-            a: self.a,
-            b: self.b,
-            a_c: self.a_c,
-            b_c: self.b_c,
-            m1: self.m1,
-            m2: self.m2,
-            i1: self.i1,
-            i2: self.i2,
-            elbow: self.elbow,
-        }
-    }
-
-    /// A point robot's branch as written.
-    pub fn of(b: &Branch) -> Self {
-        Self {
-            base: b.base,
-            attach: None,
-            a: b.a,
-            b: b.b,
-            a_c: b.a_c,
-            b_c: b.b_c,
-            m1: b.m1,
-            m2: b.m2,
-            i1: b.i1,
-            i2: b.i2,
-            elbow: b.elbow,
-        }
-    }
-
-    /// A platform robot's branch as written.
-    pub fn of_platform(b: &PlatformBranch) -> Self {
-        Self {
-            attach: Some(b.attach),
-            ..Self::of(&b.links)
-        }
-    }
 }
 
 /// Estimated kinematics for the controller (the default: nothing estimated differently from

@@ -26,7 +26,7 @@ pub use exec::{
 };
 pub use merge::{merge, merge_observed, plan_of};
 pub use outcome::{Outcome, OutcomeSink};
-pub use params::{Dist, Gain, PARAM_NAMES, Param, Vary};
+pub use params::{Dist, Gain, PARAMS, Param, ParamInfo, Vary};
 pub use plan::{MAX_SAMPLES, SweepPlan};
 pub use spec::{LawEntry, Margin, SweepFile, VarySpec};
 pub use store::{columns, read_rows, worst_rows};

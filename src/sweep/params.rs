@@ -121,191 +121,151 @@ pub enum Gain {
     Gamma,
 }
 
-impl Gain {
-    /// Its unit in scene files.
-    pub fn unit(self) -> &'static str {
-        match self {
-            Gain::Kp => "N/m",
-            Gain::Kd => "N m s/rad",
-            Gain::Kq => "N m/rad",
-            Gain::Omega => "rad/s",
-            Gain::Gamma => "1/(s m^2)",
-            _ => "1",
-        }
+/// The values a parameter accepts (checked on its range when parsed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Accepts {
+    /// Any finite value.
+    Any,
+    /// `>= 0` (a noise, a latency, a time, a mass, a friction).
+    NonNegative,
+    /// `> 0` (a factor, a gain, a length, a period).
+    Positive,
+    /// A distance `>= 0` m, moved in a random direction.
+    Distance,
+}
+
+/// One parameter a sweep file may name: the name, what it changes, the unit an axis label
+/// shows (`1` for relative errors, factors and counts), the values it accepts, for the robot
+/// parameters that draw random signs or directions the value that leaves the robot as the
+/// base scene has it (applying it keeps the random stream aligned), and whether it changes
+/// what only a platform robot has (its platform, attachment points, orientation).
+#[derive(Debug, Clone, Copy)]
+pub struct ParamInfo {
+    /// Its name in a sweep file.
+    pub name: &'static str,
+    /// What it changes.
+    pub param: Param,
+    /// Its unit.
+    pub unit: &'static str,
+    accepts: Accepts,
+    neutral: Option<f64>,
+    /// Only platform robots have it.
+    pub platform_only: bool,
+}
+
+const fn row(
+    name: &'static str,
+    param: Param,
+    unit: &'static str,
+    accepts: Accepts,
+    neutral: Option<f64>,
+    platform_only: bool,
+) -> ParamInfo {
+    ParamInfo {
+        name,
+        param,
+        unit,
+        accepts,
+        neutral,
+        platform_only,
     }
 }
 
-/// Every parameter name a sweep file may use, with its meaning.
-pub const PARAM_NAMES: [(&str, Param); 48] = [
-    ("estimate.lengths", Param::EstimateLengths),
-    ("estimate.lengths_abs", Param::EstimateLengthsAbsolute),
-    ("estimate.bases", Param::EstimateBases),
-    ("robot.lengths", Param::RobotLengths),
-    ("robot.bases", Param::RobotBases),
-    ("robot.base_side", Param::RobotBaseSide),
-    ("robot.base_shift_x", Param::RobotBaseShiftX),
-    ("robot.base_shift_y", Param::RobotBaseShiftY),
-    ("robot.base_rotation", Param::RobotBaseRotation),
-    ("robot.masses", Param::RobotMasses),
-    ("robot.inertias", Param::RobotInertias),
-    ("robot.com", Param::RobotCom),
-    ("robot.payload", Param::RobotPayload),
-    ("robot.friction_active", Param::RobotFrictionActive),
-    ("robot.friction_passive", Param::RobotFrictionPassive),
-    ("initial.x0", Param::InitialX0),
-    ("initial.x1", Param::InitialX1),
-    ("target.x0", Param::TargetX0),
-    ("target.x1", Param::TargetX1),
-    ("controller.kp", Param::Gain(Gain::Kp)),
-    ("controller.kd", Param::Gain(Gain::Kd)),
-    ("controller.kv", Param::Gain(Gain::Kv)),
-    ("controller.kq", Param::Gain(Gain::Kq)),
-    ("controller.mu", Param::Gain(Gain::Mu)),
-    ("controller.kappa1", Param::Gain(Gain::Kappa1)),
-    ("controller.kappa2", Param::Gain(Gain::Kappa2)),
-    ("controller.omega", Param::Gain(Gain::Omega)),
-    ("controller.zeta", Param::Gain(Gain::Zeta)),
-    ("controller.gamma", Param::Gain(Gain::Gamma)),
-    ("simulation.control_period", Param::ControlPeriod),
-    ("sensing.camera.noise", Param::CameraNoise),
-    ("sensing.camera.latency", Param::CameraLatency),
-    ("sensing.camera.period", Param::CameraPeriod),
-    ("sensing.encoders.noise", Param::EncoderNoise),
-    ("actuation.lag", Param::ActuatorLag),
-    ("disturbance.start", Param::DisturbanceStart),
-    ("disturbance.scale", Param::DisturbanceScale),
-    ("platform.mass", Param::PlatformMass),
-    ("platform.inertia", Param::PlatformInertia),
-    ("platform.com_offset", Param::PlatformComOffset),
-    ("robot.attach_scale", Param::AttachScale),
-    ("estimate.attach", Param::EstimateAttach),
-    ("estimate.relative_error", Param::EstimateRelativeError),
-    ("initial.offset", Param::InitialOffset),
-    ("initial.psi", Param::InitialPsi),
-    ("target.offset", Param::TargetOffset),
-    ("target.psi", Param::TargetPsi),
-    ("controller.kp_scale", Param::KpScale),
+use Accepts::{Any, Distance, NonNegative, Positive};
+use Param as P;
+const REL: &str = "1 (relative)";
+const FACTOR: &str = "1 (factor)";
+const BOTH: bool = false;
+const PLATFORM: bool = true;
+const ZERO: Option<f64> = Some(0.0);
+const ONE: Option<f64> = Some(1.0);
+
+/// Every parameter a sweep file may name, with its unit and the values it accepts.
+#[rustfmt::skip] // a table: one parameter a line
+pub const PARAMS: [ParamInfo; 48] = [
+    row("estimate.lengths", P::EstimateLengths, REL, Any, ZERO, BOTH),
+    row("estimate.lengths_abs", P::EstimateLengthsAbsolute, "m", Any, ZERO, BOTH),
+    row("estimate.bases", P::EstimateBases, "m", Any, ZERO, BOTH),
+    row("robot.lengths", P::RobotLengths, REL, Any, ZERO, BOTH),
+    row("robot.bases", P::RobotBases, "m", Any, ZERO, BOTH),
+    row("robot.base_side", P::RobotBaseSide, "m", Positive, None, BOTH),
+    row("robot.base_shift_x", P::RobotBaseShiftX, "m", Any, None, BOTH),
+    row("robot.base_shift_y", P::RobotBaseShiftY, "m", Any, None, BOTH),
+    row("robot.base_rotation", P::RobotBaseRotation, "rad", Any, None, BOTH),
+    row("robot.masses", P::RobotMasses, FACTOR, Positive, ONE, BOTH),
+    row("robot.inertias", P::RobotInertias, FACTOR, Positive, ONE, BOTH),
+    row("robot.com", P::RobotCom, FACTOR, Positive, ONE, BOTH),
+    row("robot.payload", P::RobotPayload, "kg", NonNegative, None, BOTH),
+    row("robot.friction_active", P::RobotFrictionActive, "N m s/rad", NonNegative, None, BOTH),
+    row("robot.friction_passive", P::RobotFrictionPassive, "N m s/rad", NonNegative, None, BOTH),
+    row("initial.x0", P::InitialX0, "m", Any, None, BOTH),
+    row("initial.x1", P::InitialX1, "m", Any, None, BOTH),
+    row("target.x0", P::TargetX0, "m", Any, None, BOTH),
+    row("target.x1", P::TargetX1, "m", Any, None, BOTH),
+    row("controller.kp", P::Gain(Gain::Kp), "N/m", Positive, None, BOTH),
+    row("controller.kd", P::Gain(Gain::Kd), "N m s/rad", Positive, None, BOTH),
+    row("controller.kv", P::Gain(Gain::Kv), "1", Positive, None, BOTH),
+    row("controller.kq", P::Gain(Gain::Kq), "N m/rad", Positive, None, BOTH),
+    row("controller.mu", P::Gain(Gain::Mu), "1", Positive, None, BOTH),
+    row("controller.kappa1", P::Gain(Gain::Kappa1), "1", Positive, None, BOTH),
+    row("controller.kappa2", P::Gain(Gain::Kappa2), "1", Positive, None, BOTH),
+    row("controller.omega", P::Gain(Gain::Omega), "rad/s", Positive, None, BOTH),
+    row("controller.zeta", P::Gain(Gain::Zeta), "1", Positive, None, BOTH),
+    row("controller.gamma", P::Gain(Gain::Gamma), "1/(s m^2)", Positive, None, BOTH),
+    row("simulation.control_period", P::ControlPeriod, "s", Positive, None, BOTH),
+    row("sensing.camera.noise", P::CameraNoise, "m", NonNegative, None, BOTH),
+    row("sensing.camera.latency", P::CameraLatency, "frames", NonNegative, None, BOTH),
+    row("sensing.camera.period", P::CameraPeriod, "s", Positive, None, BOTH),
+    row("sensing.encoders.noise", P::EncoderNoise, "rad", NonNegative, None, BOTH),
+    row("actuation.lag", P::ActuatorLag, "s", Positive, None, BOTH),
+    row("disturbance.start", P::DisturbanceStart, "s", NonNegative, None, BOTH),
+    row("disturbance.scale", P::DisturbanceScale, FACTOR, Any, None, BOTH),
+    row("platform.mass", P::PlatformMass, "kg", Positive, None, PLATFORM),
+    row("platform.inertia", P::PlatformInertia, "kg m^2", Positive, None, PLATFORM),
+    row("platform.com_offset", P::PlatformComOffset, "m", Distance, ZERO, PLATFORM),
+    row("robot.attach_scale", P::AttachScale, FACTOR, Positive, None, PLATFORM),
+    row("estimate.attach", P::EstimateAttach, "m", Distance, ZERO, PLATFORM),
+    row("estimate.relative_error", P::EstimateRelativeError, REL, Any, None, BOTH),
+    row("initial.offset", P::InitialOffset, "m", Distance, None, BOTH),
+    row("initial.psi", P::InitialPsi, "rad", Any, None, PLATFORM),
+    row("target.offset", P::TargetOffset, "m", Distance, None, BOTH),
+    row("target.psi", P::TargetPsi, "rad", Any, None, PLATFORM),
+    row("controller.kp_scale", P::KpScale, FACTOR, Positive, None, BOTH),
 ];
 
 impl Param {
-    /// The unit of a swept value, as an axis label shows it (`1` for relative errors, factors
-    /// and counts).
-    pub fn unit(self) -> &'static str {
-        match self {
-            Param::EstimateLengths | Param::RobotLengths => "1 (relative)",
-            Param::EstimateRelativeError => "1 (relative)",
-            Param::RobotMasses | Param::RobotInertias | Param::RobotCom => "1 (factor)",
-            Param::DisturbanceScale | Param::AttachScale | Param::KpScale => "1 (factor)",
-            Param::RobotBaseRotation | Param::InitialPsi | Param::TargetPsi => "rad",
-            Param::RobotPayload | Param::PlatformMass => "kg",
-            Param::PlatformInertia => "kg m^2",
-            Param::RobotFrictionActive | Param::RobotFrictionPassive => "N m s/rad",
-            Param::ControlPeriod | Param::CameraPeriod | Param::ActuatorLag => "s",
-            Param::DisturbanceStart => "s",
-            Param::CameraLatency => "frames",
-            Param::EncoderNoise => "rad",
-            Param::Gain(g) => g.unit(),
-            _ => "m",
-        }
+    /// Its row of [`PARAMS`].
+    pub fn info(self) -> &'static ParamInfo {
+        // Every variant has its row (a test walks the table).
+        PARAMS
+            .iter()
+            .find(|r| r.param == self)
+            .unwrap_or(&PARAMS[0])
     }
 
-    /// The scene section whose errors a rejected draw blames on this parameter.
+    /// The unit of a swept value, as an axis label shows it.
+    pub fn unit(self) -> &'static str {
+        self.info().unit
+    }
+
+    /// The scene section whose errors a rejected draw blames on this parameter: its name's
+    /// first part, a platform's own parameters the robot's.
     pub fn section(self) -> &'static str {
-        match self {
-            Param::EstimateLengths
-            | Param::EstimateLengthsAbsolute
-            | Param::EstimateBases
-            | Param::EstimateAttach
-            | Param::EstimateRelativeError => "estimate",
-            Param::InitialX0 | Param::InitialX1 | Param::InitialOffset | Param::InitialPsi => {
-                "initial"
-            }
-            Param::TargetX0 | Param::TargetX1 | Param::TargetOffset | Param::TargetPsi => "target",
-            Param::Gain(_) | Param::KpScale => "controller",
-            Param::ControlPeriod => "simulation",
-            Param::CameraNoise
-            | Param::CameraLatency
-            | Param::CameraPeriod
-            | Param::EncoderNoise => "sensing",
-            Param::ActuatorLag => "actuation",
-            Param::DisturbanceStart | Param::DisturbanceScale => "disturbance",
-            _ => "robot",
+        match self.info().name.split('.').next() {
+            Some("platform") | None => "robot",
+            Some(section) => section,
         }
     }
 
     /// For the robot parameters that draw random signs or directions: the value that leaves
-    /// the robot as the base scene has it (applying it keeps the random stream aligned).
+    /// the robot as the base scene has it.
     pub(super) fn neutral(self) -> Option<f64> {
-        match self {
-            Param::EstimateLengths
-            | Param::EstimateLengthsAbsolute
-            | Param::EstimateBases
-            | Param::EstimateAttach
-            | Param::RobotLengths
-            | Param::RobotBases
-            | Param::PlatformComOffset => Some(0.0),
-            Param::RobotMasses | Param::RobotInertias | Param::RobotCom => Some(1.0),
-            _ => None,
-        }
+        self.info().neutral
     }
 
-    /// Whether it changes what only a platform robot has (its platform, attachment points,
-    /// orientation).
+    /// Whether it changes what only a platform robot has.
     pub fn platform_only(self) -> bool {
-        matches!(
-            self,
-            Param::PlatformMass
-                | Param::PlatformInertia
-                | Param::PlatformComOffset
-                | Param::AttachScale
-                | Param::EstimateAttach
-                | Param::InitialPsi
-                | Param::TargetPsi
-        )
-    }
-
-    /// Whether its values are distances, `>= 0` m (moved in a random direction).
-    fn distance(self) -> bool {
-        matches!(
-            self,
-            Param::PlatformComOffset
-                | Param::EstimateAttach
-                | Param::InitialOffset
-                | Param::TargetOffset
-        )
-    }
-
-    /// Whether the value cannot be negative (a noise, a latency, a time, a mass, a friction).
-    fn non_negative(self) -> bool {
-        matches!(
-            self,
-            Param::CameraNoise
-                | Param::EncoderNoise
-                | Param::CameraLatency
-                | Param::DisturbanceStart
-                | Param::RobotPayload
-                | Param::RobotFrictionActive
-                | Param::RobotFrictionPassive
-        )
-    }
-
-    /// Whether the value must be positive (a factor, a gain, a length, a period).
-    fn positive(self) -> bool {
-        matches!(
-            self,
-            Param::RobotBaseSide
-                | Param::RobotMasses
-                | Param::RobotInertias
-                | Param::RobotCom
-                | Param::Gain(_)
-                | Param::ControlPeriod
-                | Param::CameraPeriod
-                | Param::ActuatorLag
-                | Param::PlatformMass
-                | Param::PlatformInertia
-                | Param::AttachScale
-                | Param::KpScale
-        )
+        self.info().platform_only
     }
 }
 
@@ -393,21 +353,18 @@ impl Vary {
     pub fn parse(spec: &VarySpec, index: usize) -> Result<Self, SweepError> {
         let at = |f: &str| format!("vary[{index}].{f}");
         let err = |f: &str, reason: String| SweepError::field(at(f), reason);
-        let param = PARAM_NAMES
+        let info = PARAMS
             .iter()
-            .find(|(n, _)| *n == spec.param)
-            .map(|(_, p)| *p)
+            .find(|r| r.name == spec.param)
             .ok_or_else(|| {
-                let known: Vec<&str> = PARAM_NAMES.iter().map(|(n, _)| *n).collect();
+                let known: Vec<&str> = PARAMS.iter().map(|r| r.name).collect();
+                let known = known.join(", ");
                 err(
                     "param",
-                    format!(
-                        "unknown parameter `{}` (known: {})",
-                        spec.param,
-                        known.join(", ")
-                    ),
+                    format!("unknown parameter `{}` (known: {known})", spec.param),
                 )
             })?;
+        let param = info.param;
         let per_link = match spec.per.as_deref() {
             None | Some("link") => true,
             Some("common") => false,
@@ -420,33 +377,15 @@ impl Vary {
         };
         let dist = parse_dist(spec, &at)?;
         let (lo, _) = dist.span();
-        if param.distance() && lo < 0.0 {
-            return Err(err(
-                "lo",
-                format!(
-                    "`{}` is a distance (m) and cannot be negative, got {lo}",
-                    spec.param
-                ),
-            ));
-        }
-        if param.non_negative() && lo < 0.0 {
-            return Err(err(
-                "lo",
-                format!(
-                    "`{}` cannot be negative ({}), got {lo}",
-                    spec.param,
-                    param.unit()
-                ),
-            ));
-        }
-        if param.positive() && lo <= 0.0 {
-            return Err(err(
-                "lo",
-                format!(
-                    "`{}` must stay positive, the range starts at {lo}",
-                    spec.param
-                ),
-            ));
+        let refused = match info.accepts {
+            Accepts::Distance if lo < 0.0 => "is a distance and cannot be negative",
+            Accepts::NonNegative if lo < 0.0 => "cannot be negative",
+            Accepts::Positive if lo <= 0.0 => "must stay positive",
+            _ => "",
+        };
+        if !refused.is_empty() {
+            let (name, unit) = (&spec.param, info.unit);
+            return Err(err("lo", format!("`{name}` {refused} ({unit}), got {lo}")));
         }
         Ok(Self {
             name: spec.param.clone(),

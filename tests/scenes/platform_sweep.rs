@@ -252,7 +252,11 @@ fn bad_sweep_files_are_refused_naming_the_field() {
         ),
         (
             "[[vary]]\nparam = \"sensing.camera.noise\"\ndist = \"uniform\"\nlo = -1e-4\nhi = 1e-4\n",
-            "vary[0].lo",
+            "`vary[0].lo`: `sensing.camera.noise` cannot be negative (m), got -0.0001",
+        ),
+        (
+            "[[vary]]\nparam = \"controller.kp\"\ndist = \"uniform\"\nlo = 0.0\nhi = 1e4\n",
+            "`vary[0].lo`: `controller.kp` must stay positive (N/m), got 0",
         ),
     ] {
         let e = open(&sweep_file(&dir, vary))
@@ -261,4 +265,20 @@ fn bad_sweep_files_are_refused_naming_the_field() {
             .unwrap_or_default();
         assert!(e.contains(says), "{vary}: {e}");
     }
+}
+
+#[test]
+fn every_parameter_has_one_row_with_its_unit_and_its_section() {
+    let names: std::collections::BTreeSet<&str> = sweep::PARAMS.iter().map(|r| r.name).collect();
+    assert_eq!(names.len(), sweep::PARAMS.len(), "a name twice");
+    for row in &sweep::PARAMS {
+        assert_eq!(row.param.info().name, row.name, "a parameter twice");
+        assert!(!row.unit.is_empty(), "{}", row.name);
+        let first = row.name.split('.').next().unwrap_or_default();
+        let section = if first == "platform" { "robot" } else { first };
+        assert_eq!(row.param.section(), section, "{}", row.name);
+    }
+    let payload = sweep::Param::RobotPayload;
+    assert_eq!((payload.unit(), payload.platform_only()), ("kg", false));
+    assert!(sweep::Param::TargetPsi.platform_only());
 }
