@@ -85,6 +85,16 @@ pub enum RunError {
     /// An output could not be opened or written.
     #[error(transparent)]
     Output(#[from] RecordError),
+    /// Two outputs, or an output and the scene file, are one file.
+    #[error("{second} would be written to `{}`, which is {first} too: give each its own file", path.display())]
+    SameFile {
+        /// What else the file is (the scene file, the CSV, a figure, the recording).
+        first: String,
+        /// The output that would write over it.
+        second: String,
+        /// The file.
+        path: PathBuf,
+    },
 }
 
 /// What a run did, per model and as a whole.
@@ -265,6 +275,7 @@ impl<'a, R: SceneRobot<D>, const D: usize> Run<'a, R, D> {
     /// the run at the next step with every output complete up to there.
     pub fn execute(&self, observer: &dyn Observer) -> Result<RunReport<D>, RunError> {
         self.check_size()?;
+        self.check_distinct_files()?;
         let mut streams = Streams::open(self)?;
         streams.introduce(self.scene)?;
         let start = Instant::now();
@@ -315,6 +326,51 @@ impl<'a, R: SceneRobot<D>, const D: usize> Run<'a, R, D> {
                 samples: self.expected_samples() as f64 * self.model_list().len() as f64,
                 limit: self.max_output_bytes,
             });
+        }
+        Ok(())
+    }
+
+    /// Every file the run writes and the scene file it reads, named.
+    fn files(&self) -> Vec<(String, PathBuf)> {
+        let mut files = Vec::new();
+        let input = std::path::Path::new(self.scene.name());
+        if input.is_file() {
+            files.push(("the scene file".to_string(), input.to_path_buf()));
+        }
+        #[cfg(feature = "record")]
+        {
+            if let Some(csv) = &self.outputs.csv {
+                files.push(("the CSV".to_string(), csv.clone()));
+            }
+            if let Some((dir, format)) = &self.outputs.plots {
+                for fig in ["fig3_error", "fig4_path"] {
+                    let name = format!("{}_{fig}.{}", self.stem(), format.extension());
+                    files.push((format!("the figure {name}"), dir.join(name)));
+                }
+            }
+        }
+        #[cfg(feature = "rerun")]
+        for t in &self.outputs.recordings {
+            if let RecordingTarget::File(f) = t {
+                files.push(("the recording".to_string(), f.clone()));
+            }
+        }
+        files
+    }
+
+    /// Refuses a run whose outputs would overwrite the scene file it was read from, or each
+    /// other (the CSV and the recording in one file).
+    fn check_distinct_files(&self) -> Result<(), RunError> {
+        let files: Vec<(String, PathBuf)> = self.files();
+        let ids: Vec<PathBuf> = files.iter().map(|(_, p)| file_identity(p)).collect();
+        for (i, (second, path)) in files.iter().enumerate() {
+            if let Some(j) = ids[..i].iter().position(|id| *id == ids[i]) {
+                return Err(RunError::SameFile {
+                    first: files[j].0.clone(),
+                    second: second.clone(),
+                    path: path.clone(),
+                });
+            }
         }
         Ok(())
     }
@@ -476,5 +532,18 @@ impl<const D: usize> RunReport<D> {
             failure: (!self.stop.is_finished()).then(|| self.stop.to_string()),
         };
         serde_json::to_value(json).unwrap_or_default()
+    }
+}
+
+/// What a path names once made absolute and its links followed (those of its directory when
+/// the file does not exist yet), so that two spellings of one file compare equal.
+fn file_identity(p: &std::path::Path) -> PathBuf {
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    if let Ok(real) = abs.canonicalize() {
+        return real;
+    }
+    match (abs.parent().map(|d| d.canonicalize()), abs.file_name()) {
+        (Some(Ok(dir)), Some(name)) => dir.join(name),
+        _ => abs,
     }
 }

@@ -112,10 +112,8 @@ impl RowIndex {
                 self.width
             )));
         }
-        let o =
-            parse_row(record, plan.vary.len(), plan.base.kind().task_dim()).ok_or_else(|| {
-                why("not a row this sweep writes (a number or a flag out of place)".into())
-            })?;
+        let o = parse_row(record, plan.vary.len(), plan.base.kind().task_dim())
+            .ok_or_else(|| why(misread(record, plan)))?;
         let sweep = record.get(2).unwrap_or("");
         if sweep != self.sweep {
             return Err(why(format!(
@@ -239,6 +237,23 @@ impl RowIndex {
             _ => Err(changed()),
         }
     }
+}
+
+/// Why a row of the right width did not parse: the first cell that is not what its column
+/// holds, named.
+fn misread(record: &csv::StringRecord, plan: &SweepPlan) -> String {
+    for (column, cell) in columns(plan).iter().zip(record.iter()) {
+        let fits = match column.as_str() {
+            "law" | "sweep" | "fault" => true,
+            "id" | "rejected_draws" => cell.parse::<u64>().is_ok(),
+            "settled" | "eq21_xd" | "eq21_worst" => cell.is_empty() || cell.parse::<bool>().is_ok(),
+            _ => cell.is_empty() || cell.parse::<f64>().is_ok(),
+        };
+        if !fits {
+            return format!("column `{column}` holds `{cell}`, not what this sweep writes there");
+        }
+    }
+    "not a row this sweep writes (a number or a flag out of place)".into()
 }
 
 /// The CSV line of a record.

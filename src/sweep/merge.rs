@@ -19,11 +19,37 @@ fn resolved(dir: &Path) -> PathBuf {
     std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf())
 }
 
+/// A shard directory given to `merge` exists and holds a sweep's manifest.
+fn holds_a_sweep(dir: &Path) -> Result<(), SweepError> {
+    if dir.join(MANIFEST).is_file() {
+        return Ok(());
+    }
+    let what = if dir.is_dir() {
+        "holds no sweep (no manifest)"
+    } else {
+        "is not a directory"
+    };
+    Err(SweepError::field(
+        "merge",
+        format!("{} {what}: give the shards' directories", dir.display()),
+    ))
+}
+
 /// `merge` writes into none of its inputs and reads no shard twice.
 fn check_merge_dirs(out: &Path, shards: &[PathBuf]) -> Result<(), SweepError> {
+    if out.join(MANIFEST).exists() || out.join(FINAL).exists() {
+        return Err(SweepError::field(
+            "--out",
+            format!(
+                "{} holds a sweep already: merge into a new directory",
+                out.display()
+            ),
+        ));
+    }
     let target = resolved(out);
     let mut seen: Vec<(PathBuf, &PathBuf)> = Vec::new();
     for dir in shards {
+        holds_a_sweep(dir)?;
         let here = resolved(dir);
         if here == target {
             return Err(SweepError::field(
@@ -73,30 +99,33 @@ fn check_shard_rows(plan: &SweepPlan, dir: &Path, shard: Shard) -> Result<(), Sw
              run the shard again with --resume"
         )));
     }
-    let first = plan.laws.first().map(|(n, _)| n.as_str()).unwrap_or("");
+    // Every law's row is checked (an edit on any of them is found), each sample drawn once.
+    let mut drawn: Option<super::draw::Draw> = None;
     index.visit_sorted(plan, |o, _| {
-        if o.law == first {
-            same_draw(plan, o).map_err(bad)?;
+        if drawn.as_ref().is_none_or(|d| d.id != o.id) {
+            drawn = Some(plan.draw(o.id)?);
         }
-        Ok(())
+        match &drawn {
+            Some(d) => same_draw(d, o).map_err(bad),
+            None => Ok(()),
+        }
     })
 }
 
 /// A row's drawn values are those sample's seed draws again: a row of another seed or sweep,
 /// or an edited one, does not match.
-fn same_draw(plan: &SweepPlan, o: &Outcome) -> Result<(), String> {
+fn same_draw(draw: &super::draw::Draw, o: &Outcome) -> Result<(), String> {
     let same = |a: &[f64], b: &[f64]| {
         a.len() == b.len()
             && a.iter()
                 .zip(b)
                 .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
     };
-    let draw = plan.draw(o.id).map_err(|e| e.to_string())?;
     if !same(&draw.values, &o.values) || draw.rejected != o.rejected_draws {
         return Err(format!(
-            "sample {}: its drawn values {:?} are not this sweep's {:?} (another seed or \
+            "sample {} ({}): its drawn values {:?} are not this sweep's {:?} (another seed or \
              sweep, or an edited file)",
-            o.id, o.values, draw.values
+            o.id, o.law, o.values, draw.values
         ));
     }
     Ok(())
@@ -209,6 +238,7 @@ fn join_rows(plan: &SweepPlan, out: &Path, shards: &[PathBuf]) -> Result<(), Swe
 /// The plan a shard directory was written by: its sweep file (from the manifest) with the
 /// manifest's seed, sample count, model and duration. `merge` uses it.
 pub fn plan_of(dir: &Path) -> Result<SweepPlan, SweepError> {
+    holds_a_sweep(dir)?;
     let m = Manifest::read(&dir.join(MANIFEST))?;
     let roots = crate::scene::Roots::new(&m.allowed_roots, "manifest.json allowed_roots")?;
     let plan = SweepPlan::open_in(&crate::scene::Source::from_key(&m.sweep_path), &roots)?;

@@ -12,5 +12,6 @@ mod interrupt;
 mod io_faults;
 mod kill_resume;
 mod kinds;
+mod refusals;
 mod suite;
 mod sweep;
