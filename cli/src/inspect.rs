@@ -4,7 +4,7 @@ use super::load;
 use super::signals::Interrupts;
 use parallel_npd::record::RecordingTarget;
 use parallel_npd::runner::ModelKind;
-use parallel_npd::scene::{Kind, Prepared, SceneRobot, Shipped};
+use parallel_npd::scene::{Kind, Prepared, SceneRobot, Shipped, Verdict};
 use std::path::Path;
 
 /// The signals, as the library's long work sees them.
@@ -41,7 +41,7 @@ fn compare_scene<R: SceneRobot<D>, const D: usize>(
 ) -> anyhow::Result<i32> {
     let duration = duration.unwrap_or(p.scene().simulation.duration);
     let c = p.compare(duration, &Signals(stop))?;
-    let agree = c.agreement.max_dx_m <= max_dx;
+    let verdict = c.verdict(max_dx);
     if let Some(f) = rrd {
         c.record(&RecordingTarget::File(f.to_path_buf()), p.robot())?;
     }
@@ -49,13 +49,13 @@ fn compare_scene<R: SceneRobot<D>, const D: usize>(
     if json {
         let mut v = c.to_json();
         v["max_dx_allowed_m"] = serde_json::json!(max_dx);
-        v["verdict"] = serde_json::json!(if agree { "agree" } else { "disagree" });
+        v["verdict"] = serde_json::json!(verdict.as_str());
         out!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        let reached = c.engine.trace.samples.last().map_or(0.0, |s| s.t);
         out!(
-            "{}: engine vs analytic over {reached} s of {duration} s ({} samples)",
+            "{}: engine vs analytic over {} s of {duration} s ({} samples)",
             p.name(),
+            short(c.compared_s()),
             a.samples
         );
         let psi = a
@@ -69,9 +69,17 @@ fn compare_scene<R: SceneRobot<D>, const D: usize>(
             a.max_dtau_nm,
             a.max_loop_gap_m
         );
-        let verdict = if agree { "agree" } else { "DISAGREE" };
+        let why = match verdict {
+            Verdict::Incomplete if a.samples == 0 => ": no sample reached by both models",
+            Verdict::Incomplete => ": interrupted, within the distance where compared",
+            _ => "",
+        };
         out!(
-            "verdict: {verdict} (max |dX| {:.3e} m, allowed {max_dx:.1e} m)",
+            "verdict: {}{why} (max |dX| {:.3e} m, allowed {max_dx:.1e} m)",
+            match verdict {
+                Verdict::Disagree => "DISAGREE",
+                v => v.as_str(),
+            },
             a.max_dx_m
         );
     }
@@ -86,10 +94,9 @@ fn compare_scene<R: SceneRobot<D>, const D: usize>(
         eprintln!("run stopped: {e}");
         return Ok(crate::exit::of_fault(e));
     }
-    Ok(if agree {
-        crate::exit::OK
-    } else {
-        crate::exit::DISAGREE
+    Ok(match verdict {
+        Verdict::Disagree => crate::exit::DISAGREE,
+        _ => crate::exit::OK,
     })
 }
 
@@ -297,4 +304,10 @@ pub(crate) fn show(name: &str) -> anyhow::Result<i32> {
         write!(std::io::stdout().lock(), "{}", found.text())?;
     }
     Ok(0)
+}
+
+/// A time for people, s: its shortest decimal within a microsecond (no float noise).
+fn short(t: f64) -> String {
+    let rounded = (t * 1e6).round() / 1e6;
+    format!("{rounded}")
 }

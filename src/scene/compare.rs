@@ -49,7 +49,49 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
     }
 }
 
+/// What a comparison says of the models against an allowed distance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// Every sample compared, within the distance.
+    Agree,
+    /// Some sample compared is farther apart than the distance (however far the runs got).
+    Disagree,
+    /// Within the distance where compared, but not every sample was: the comparison was
+    /// interrupted, or no sample was reached by both runs.
+    Incomplete,
+}
+
+impl Verdict {
+    /// `agree`, `disagree` or `incomplete`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Agree => "agree",
+            Verdict::Disagree => "disagree",
+            Verdict::Incomplete => "incomplete",
+        }
+    }
+}
+
 impl<const D: usize> Comparison<D> {
+    /// The verdict against `max_dx` m of `|X_engine - X_analytic|`.
+    pub fn verdict(&self, max_dx: f64) -> Verdict {
+        if self.agreement.max_dx_m > max_dx {
+            Verdict::Disagree
+        } else if self.agreement.samples == 0 || self.interrupted() {
+            Verdict::Incomplete
+        } else {
+            Verdict::Agree
+        }
+    }
+
+    /// The time both runs reached, s: what was compared.
+    pub fn compared_s(&self) -> f64 {
+        let end = |t: &Trace<D>| t.samples.last().map_or(0.0, |s| s.t);
+        self.analytic
+            .as_ref()
+            .map_or(0.0, |a| end(&a.trace).min(end(&self.engine.trace)))
+    }
+
     /// Whether either run was asked to stop.
     pub fn interrupted(&self) -> bool {
         self.engine.stop.is_interrupted()
@@ -67,10 +109,11 @@ impl<const D: usize> Comparison<D> {
     }
 
     /// The agreement as JSON (`max_dx_m`, `rms_dx_m`, `max_dq_rad`, `max_dtau_nm`,
-    /// `max_loop_gap_m`, `samples`) with `interrupted` and `failure`.
+    /// `max_loop_gap_m`, `samples`) with `interrupted`, `compared_s` and `failure`.
     pub fn to_json(&self) -> serde_json::Value {
         let mut v = serde_json::to_value(&self.agreement).unwrap_or_default();
         v["interrupted"] = serde_json::Value::Bool(self.interrupted());
+        v["compared_s"] = serde_json::json!(self.compared_s());
         v["failure"] = match self.fault() {
             Some(f) => serde_json::Value::String(f.to_string()),
             None => serde_json::Value::Null,

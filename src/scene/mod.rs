@@ -26,7 +26,7 @@ pub use any::AnyScene;
 pub use build::{MAX_STEPS, Prepared, SceneError};
 
 pub use catalog::{Kind, Shipped, Source};
-pub use compare::Comparison;
+pub use compare::{Comparison, Verdict};
 pub use registry::{
     GenericLaw, LawContext, Registry, RegistryError, RegistryKind, registered_laws,
 };

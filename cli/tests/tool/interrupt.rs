@@ -216,29 +216,39 @@ fn outputs_stay_where_they_are_told(scene: &str) {
 
 #[test]
 fn compare_stops_on_sigterm_and_reports_what_both_runs_reached() {
-    let child = bin()
-        .args([
-            "compare",
-            "scenes/paper.toml",
-            "--duration",
-            "2000",
-            "--json",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
-    cli::send_signal(&child, "TERM");
-    let out = child.wait_with_output().unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(143),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(json["interrupted"], true);
+    // Stopped within the engine's run: no sample of both models, so no verdict of agreement.
+    for scene in ["scenes/paper.toml", "scenes/platform/four_rrr.toml"] {
+        for json in [true, false] {
+            let mut args = vec!["compare", scene, "--duration", "2000"];
+            if json {
+                args.push("--json");
+            }
+            let child = bin()
+                .args(&args)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap();
+            std::thread::sleep(Duration::from_millis(1500));
+            cli::send_signal(&child, "TERM");
+            let out = child.wait_with_output().unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(143), "{scene}: {err}");
+            if json {
+                let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+                assert_eq!(v["interrupted"], true, "{v}");
+                assert_eq!(v["verdict"], "incomplete", "{v}");
+                assert_eq!(v["compared_s"], 0.0, "{v}");
+            } else {
+                let text = String::from_utf8_lossy(&out.stdout);
+                assert!(text.contains("over 0 s of 2000 s (0 samples)"), "{text}");
+                assert!(
+                    text.contains("verdict: incomplete: no sample reached by both models"),
+                    "{text}"
+                );
+            }
+        }
+    }
 }
 
 /// Entity paths of a recording's own (not blueprint) data and how many time points each has.
