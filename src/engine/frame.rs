@@ -7,6 +7,7 @@ use nalgebra::Vector2;
 #[serde(deny_unknown_fields, default)]
 pub struct BasePose {
     /// Translation of the robot frame, m.
+    #[serde(deserialize_with = "crate::robot::exact::array")]
     pub translation: [f64; 2],
     /// Rotation of the robot frame, rad.
     pub angle: f64,

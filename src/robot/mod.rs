@@ -8,6 +8,7 @@
 mod branch_kinematics;
 mod configuration;
 mod dim;
+pub mod exact;
 mod jacobian;
 mod kinematics;
 mod mechanism;
@@ -63,6 +64,7 @@ impl ElbowMode {
 #[serde(deny_unknown_fields)]
 pub struct Branch {
     /// Base point `A_i` (the active joint), in the robot frame.
+    #[serde(deserialize_with = "exact::array")]
     pub base: [f64; 2],
     /// Length of link 1, `a_i`.
     pub a: f64,
@@ -90,10 +92,15 @@ pub struct Branch {
 #[serde(deny_unknown_fields)]
 pub struct BranchSpec {
     /// Base point `A_i`, m.
+    #[serde(deserialize_with = "exact::array")]
     pub base: [f64; 2],
     /// A platform robot's attachment point `c_i` in the platform frame, m (refused for a point
     /// robot).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "exact::option"
+    )]
     pub attach: Option<[f64; 2]>,
     /// Length of link 1, m.
     pub a: f64,
@@ -184,6 +191,7 @@ pub struct RobotDescription {
     /// The branches; branch 1 carries the end effector in the open-chain form.
     pub branches: Vec<Branch>,
     /// Gravity vector in m/s^2.
+    #[serde(deserialize_with = "exact::array")]
     pub gravity: [f64; 2],
     /// Optional point payload at the end effector.
     #[serde(default)]

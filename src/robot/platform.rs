@@ -27,7 +27,7 @@ pub struct Platform {
     /// Mass, kg.
     pub mass: f64,
     /// Centre of mass in the platform frame, m.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::exact::array")]
     pub com: [f64; 2],
     /// Inertia about the centre of mass, kg m^2.
     pub inertia: f64,
@@ -73,6 +73,7 @@ pub struct PlatformDescription {
     /// The platform.
     pub platform: Platform,
     /// Gravity in m/s^2.
+    #[serde(deserialize_with = "super::exact::array")]
     pub gravity: [f64; 2],
     /// Optional viscous joint damping (every base and every elbow joint; the platform's own
     /// revolute joints are frictionless).

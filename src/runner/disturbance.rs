@@ -19,7 +19,7 @@ pub struct Disturbance {
     #[serde(default)]
     pub duration: Option<f64>,
     /// The force, N (`force`).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::robot::exact::option")]
     pub force: Option<[f64; 2]>,
     /// The mass picked up, kg (`payload`).
     #[serde(default)]

@@ -240,6 +240,9 @@ fn record_steps<S: Simulation<D> + ?Sized, const D: usize>(
     sink: &mut dyn SampleSink<D>,
     after_step: &mut dyn FnMut(&S),
 ) -> Stop {
+    // The time of the last sample recorded: a fault that leaves the state of a recorded
+    // sample (a model that keeps its last good state) adds no second row of it.
+    let mut recorded = f64::NAN;
     for k in 0..steps {
         let before = (sim.steps_done() == 0).then(|| sim.sample());
         let result = sim.step();
@@ -247,15 +250,21 @@ fn record_steps<S: Simulation<D> + ?Sized, const D: usize>(
             // The state at t = 0 with the torque commanded there.
             s0.tau = sim.commanded_tau().to_vec();
             sink.record(&s0);
+            recorded = s0.t;
         }
         if let Err(e) = result {
-            sink.record(&sim.sample());
+            let s = sim.sample();
+            if s.t != recorded {
+                sink.record(&s);
+            }
             return Stop::Fault(e);
         }
         after_step(sim);
         let last = k + 1 == steps;
         if (k + 1) % every == 0 || last {
-            sink.record(&sim.sample());
+            let s = sim.sample();
+            recorded = s.t;
+            sink.record(&s);
         }
         if (k + 1) % PROGRESS_EVERY == 0 || last {
             sink.progress(k + 1, steps);

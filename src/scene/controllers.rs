@@ -56,6 +56,12 @@ fn needed<'a, T>(v: &'a Option<T>, name: &str, law: &Law) -> Result<&'a T, Scene
 
 /// The fields a law does not use must be absent: a stray gain is a mistake, not a default.
 fn check_unused(c: &ControllerSpec) -> Result<(), SceneError> {
+    // An unknown law first: its fields cannot be judged.
+    if let Law::Registered(name) = &c.law
+        && !registered_laws().iter().any(|l| l == name)
+    {
+        return Err(field("controller.law", unknown_law(name)));
+    }
     let model_based: &[&str] = &["omega", "zeta", "torque_limit", "preload", "drive_preload"];
     let used: &[&str] = match &c.law {
         Law::NeuralPd => &[

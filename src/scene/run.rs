@@ -93,7 +93,7 @@ pub enum RunError {
         /// The output that would write over it.
         second: String,
         /// The file.
-        path: PathBuf,
+        path: std::path::PathBuf,
     },
 }
 
@@ -331,7 +331,7 @@ impl<'a, R: SceneRobot<D>, const D: usize> Run<'a, R, D> {
     }
 
     /// Every file the run writes and the scene file it reads, named.
-    fn files(&self) -> Vec<(String, PathBuf)> {
+    fn files(&self) -> Vec<(String, std::path::PathBuf)> {
         let mut files = Vec::new();
         let input = std::path::Path::new(self.scene.name());
         if input.is_file() {
@@ -361,8 +361,8 @@ impl<'a, R: SceneRobot<D>, const D: usize> Run<'a, R, D> {
     /// Refuses a run whose outputs would overwrite the scene file it was read from, or each
     /// other (the CSV and the recording in one file).
     fn check_distinct_files(&self) -> Result<(), RunError> {
-        let files: Vec<(String, PathBuf)> = self.files();
-        let ids: Vec<PathBuf> = files.iter().map(|(_, p)| file_identity(p)).collect();
+        let files: Vec<(String, std::path::PathBuf)> = self.files();
+        let ids: Vec<std::path::PathBuf> = files.iter().map(|(_, p)| file_identity(p)).collect();
         for (i, (second, path)) in files.iter().enumerate() {
             if let Some(j) = ids[..i].iter().position(|id| *id == ids[i]) {
                 return Err(RunError::SameFile {
@@ -537,7 +537,7 @@ impl<const D: usize> RunReport<D> {
 
 /// What a path names once made absolute and its links followed (those of its directory when
 /// the file does not exist yet), so that two spellings of one file compare equal.
-fn file_identity(p: &std::path::Path) -> PathBuf {
+fn file_identity(p: &std::path::Path) -> std::path::PathBuf {
     let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     if let Ok(real) = abs.canonicalize() {
         return real;

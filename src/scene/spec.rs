@@ -5,7 +5,7 @@
 
 use crate::engine::BasePose;
 pub use crate::robot::BranchSpec;
-use crate::robot::{JointDamping, Payload, Platform, RobotKind};
+use crate::robot::{JointDamping, Payload, Platform, RobotKind, exact};
 use crate::runner::{ControlSampling, Limits};
 use serde::{Deserialize, Serialize};
 
@@ -163,6 +163,7 @@ pub struct RobotSpec {
     /// about it (kg m^2); with `branches` (a preset has its own).
     pub platform: Option<Platform>,
     /// Gravity override, m/s^2.
+    #[serde(deserialize_with = "exact::option")]
     pub gravity: Option<[f64; 2]>,
     /// A point mass carried at the end effector (a platform's origin).
     pub payload: Option<Payload>,
@@ -182,10 +183,13 @@ pub struct EstimateSpec {
     /// in `attach`).
     pub relative_error: Option<f64>,
     /// Per-branch link lengths `[a, b]`, m.
+    #[serde(deserialize_with = "exact::option_list")]
     pub lengths: Option<Vec<[f64; 2]>>,
     /// Per-branch base points, m.
+    #[serde(deserialize_with = "exact::option_list")]
     pub bases: Option<Vec<[f64; 2]>>,
     /// Per-branch attachment points of a platform robot (platform frame), m.
+    #[serde(deserialize_with = "exact::option_list")]
     pub attach: Option<Vec<[f64; 2]>>,
     /// The whole estimated description (kinematics and the nominal dynamics that a
     /// model-based baseline uses), instead of the true robot's; `lengths`, `bases`, `attach`
@@ -250,7 +254,7 @@ pub struct PathSpec {
     /// `circle`, `lemniscate` (figure-eight) or `min_jerk` (point to point).
     pub kind: PathKind,
     /// Centre (a platform's origin's), m (`circle`, `lemniscate`).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact::option")]
     pub centre: Option<[f64; 2]>,
     /// Radius, m (`circle`).
     #[serde(default)]

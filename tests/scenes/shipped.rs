@@ -176,6 +176,11 @@ fn semantic_errors_name_the_field_and_the_reason() {
             "unknown preset",
         ),
         (
+            paper_with("law = \"neural_pd\"", "law = \"bogus\""),
+            "controller.law",
+            "`bogus` is not a law: expected one of neural_pd, pd_gravity",
+        ),
+        (
             paper_with("mu = 0.001", "mu = nan"),
             "controller.mu",
             "finite",
@@ -371,4 +376,43 @@ fn a_shipped_sweep_and_suite_read_their_scenes_from_the_shipped_set() {
     let suite = Source::resolve("suite", Kind::Suite).unwrap();
     let robot = suite.beside("../tuned.toml").unwrap();
     assert!(matches!(robot, Source::Shipped(s) if s.path() == "scenes/tuned.toml"));
+}
+
+#[test]
+fn a_list_longer_or_shorter_than_its_field_is_refused_not_cut() {
+    for file in ["scenes/tuned.toml", "scenes/platform/four_rrr.toml"] {
+        let text = std::fs::read_to_string(file).unwrap();
+        let with = |extra: &str| format!("{text}\n{extra}\n");
+        // The line in `[robot]`, in place of the scene's own of that key if it has one.
+        let in_robot = |line: &str| {
+            let key = format!("{} =", line.split(' ').next().unwrap_or_default());
+            match text.lines().find(|l| l.starts_with(&key)) {
+                Some(own) => text.replacen(own, line, 1),
+                None => text.replacen("[robot]\n", &format!("[robot]\n{line}\n"), 1),
+            }
+        };
+        for (scene, says) in [
+            (in_robot("gravity = [0.0, -9.8, 1.0]"), "robot.gravity"),
+            (in_robot("gravity = [0.0]"), "robot.gravity"),
+            (
+                in_robot("base_pose = { translation = [0.1, 0.2, 0.3], angle = 0.0 }"),
+                "robot.base_pose.translation",
+            ),
+            (
+                with(
+                    "[[disturbance]]\nkind = \"force\"\nstart = 0.1\nforce = [1.0, 0.0, 0.0, 0.0]",
+                ),
+                "disturbance[0].force",
+            ),
+        ] {
+            let e = scene::parse(&scene, "test.toml")
+                .err()
+                .map(|e| e.to_string());
+            let e = e.unwrap_or_default();
+            assert!(
+                e.contains(says) && e.contains("exactly 2 numbers"),
+                "{file}: {e}"
+            );
+        }
+    }
 }

@@ -221,3 +221,34 @@ fn merge_refuses_a_finished_sweep_a_missing_shard_and_an_edit_on_any_law() {
         }
     }
 }
+
+#[test]
+fn a_non_finite_state_exits_12_and_its_csv_has_each_time_once() {
+    for (name, kp) in [
+        ("tuned", "kp = 1e300"),
+        ("four_rrr", "kp = [1e300, 1e300, 1e300]"),
+    ] {
+        let dir = common::scratch("refusals", &format!("nan_{name}"));
+        let text = scene_file(&dir, name, "s.toml", "");
+        let edited: Vec<String> = text
+            .lines()
+            .map(|l| match l.starts_with("kp = ") {
+                true => kp.to_string(),
+                false => l.to_string(),
+            })
+            .collect();
+        std::fs::write(dir.join("s.toml"), edited.join("\n")).unwrap();
+        let o = run_in(
+            &dir,
+            &["run", "s.toml", "--duration", "0.2", "--csv", "s.csv"],
+        );
+        assert_eq!(o.status.code(), Some(12), "{name}: {}", stderr(&o));
+        let csv = std::fs::read_to_string(dir.join("s.csv")).unwrap();
+        let mut seen = std::collections::HashSet::new();
+        for row in csv.lines().skip(1) {
+            let key: Vec<&str> = row.split(',').take(2).collect();
+            assert!(seen.insert(key.clone()), "{name}: {key:?} twice in\n{csv}");
+        }
+        assert!(seen.len() >= 2, "{name}: {csv}");
+    }
+}
