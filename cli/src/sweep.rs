@@ -284,10 +284,25 @@ fn report(summary: &serde_json::Value, dir: &Path, json: bool) -> anyhow::Result
             f(&l["settle_time_s"]["p50"]),
             f(&l["settle_time_s"]["p90"]),
             e(&l["final_error_m"]["p90"]),
-            l["faults"]
+            faults_text(&l["faults"])
         );
     }
     Ok(())
+}
+
+/// A law's faults by kind as people read them: `model 1, near_singular 6`, or `none`.
+fn faults_text(faults: &serde_json::Value) -> String {
+    let counts: Vec<String> = faults
+        .as_object()
+        .into_iter()
+        .flatten()
+        .map(|(kind, n)| format!("{kind} {n}"))
+        .collect();
+    if counts.is_empty() {
+        "none".into()
+    } else {
+        counts.join(", ")
+    }
 }
 
 /// The worst samples of the first law, run again on both models and saved side by side in

@@ -31,7 +31,9 @@ pub(crate) fn estimated_csv_bytes(samples: f64, m: usize, d: usize) -> f64 {
 const PENDING_BYTES: usize = 64 * 1024;
 
 /// A CSV file written one sample at a time. Rows reach the file whole (each write holds only
-/// complete lines), so a reader of a killed run's file sees complete rows only. Numbers are the
+/// complete lines), so a reader of a killed run's file sees complete rows, but for a kill that
+/// lands inside a write: Linux ends a killed process's write at a page boundary, which may cut
+/// the last line (a reader drops a line without its newline). Numbers are the
 /// shortest text that reads back as the same `f64`; a value that is not finite (the last sample
 /// of a run stopped on a non-finite state) is an empty cell. The file is locked while it is
 /// written: a second writer of the same path is refused.

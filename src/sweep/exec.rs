@@ -154,7 +154,15 @@ const LOCK: &str = ".lock";
 /// A sweep directory held for one process: an advisory lock on `DIR/.lock` (the OS releases it
 /// when the process ends, however it ends), with the holder's process id written in it.
 pub struct DirLock {
-    _file: std::fs::File,
+    file: std::fs::File,
+}
+
+/// The process id is cleared when the holder lets go (the file stays: removing it while
+/// another process has it open would let two processes hold two files of one name).
+impl Drop for DirLock {
+    fn drop(&mut self) {
+        let _ = self.file.set_len(0);
+    }
 }
 
 impl DirLock {
@@ -172,11 +180,13 @@ impl DirLock {
             .map_err(SweepError::output(path.display()))?;
         let holder = lock_or_holder(&mut file).map_err(SweepError::output(path.display()))?;
         if let Some(holder) = holder {
+            // A holder that has not written its id yet is named by none.
+            let by = holder.map_or(String::new(), |pid| format!(" (process {pid})"));
             return Err(SweepError::field(
                 "--out",
                 format!(
-                    "{} is in use by another sweep, resume or merge (process {holder}): wait for \
-                     it to end, or choose another directory",
+                    "{} is in use by another sweep, resume or merge{by}: wait for it to end, \
+                     or choose another directory",
                     dir.display()
                 ),
             ));
@@ -187,14 +197,15 @@ impl DirLock {
             .and_then(|_| file.rewind())
             .and_then(|_| file.write_all(pid.as_bytes()));
         written.map_err(SweepError::output(path.display()))?;
-        Ok(Self { _file: file })
+        Ok(Self { file })
     }
 }
 
-/// Takes the lock on `file`, or says who holds it (`None`: taken). A child process forked by
+/// Takes the lock on `file`, or says who holds it (`None`: taken; `Some(None)`: held by a
+/// process that has not written its id yet). A child process forked by
 /// another thread of this process holds a copy of the descriptor until it executes its
 /// program: when the holder named is this process, the lock is tried again for a moment.
-fn lock_or_holder(file: &mut std::fs::File) -> std::io::Result<Option<String>> {
+fn lock_or_holder(file: &mut std::fs::File) -> std::io::Result<Option<Option<String>>> {
     use std::io::{Read as _, Seek as _};
     let ours = std::process::id().to_string();
     for attempt in 0..100 {
@@ -208,15 +219,11 @@ fn lock_or_holder(file: &mut std::fs::File) -> std::io::Result<Option<String>> {
         let _ = file.read_to_string(&mut holder);
         let holder = holder.trim();
         if holder != ours || attempt == 99 {
-            return Ok(Some(if holder.is_empty() {
-                "unknown".into()
-            } else {
-                holder.into()
-            }));
+            return Ok(Some((!holder.is_empty()).then(|| holder.to_string())));
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    Ok(Some(ours))
+    Ok(Some(Some(ours)))
 }
 
 fn prepare_dir(plan: &SweepPlan, opts: &RunOptions) -> Result<(), SweepError> {

@@ -54,7 +54,7 @@ fn sigkill_leaves_complete_rows(scene: &str) {
         let _ = child.wait();
         let text = std::fs::read_to_string(&csv).unwrap_or_default();
         if !text.is_empty() {
-            rows_seen += common::complete_rows(&text);
+            rows_seen += common::complete_rows_before_a_cut(&text);
         }
     }
     assert!(

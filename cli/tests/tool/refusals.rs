@@ -121,6 +121,9 @@ fn two_law_shards(dir: &Path, scene: &str) -> Vec<std::path::PathBuf> {
                 .output()
                 .unwrap();
             assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+            // Finished: the lock names no process any more.
+            let lock = std::fs::read_to_string(out.join(".lock")).unwrap_or_default();
+            assert_eq!(lock, "", "{scene}");
             out
         })
         .collect()

@@ -81,6 +81,21 @@ pub fn complete_rows(text: &str) -> usize {
     n
 }
 
+/// [`complete_rows`] of a file a SIGKILL may have cut: the kernel ends a write of a killed
+/// process at a page boundary, so the last line may be cut there (readers drop it); every line
+/// before it is whole.
+pub fn complete_rows_before_a_cut(text: &str) -> usize {
+    let whole = match text.rfind('\n') {
+        Some(end) => &text[..=end],
+        None => "",
+    };
+    if whole.is_empty() {
+        0
+    } else {
+        complete_rows(whole)
+    }
+}
+
 /// The temporary files (`*.tmp`) in `dir`: none may stay after a command ends.
 pub fn temporaries(dir: &std::path::Path) -> Vec<String> {
     std::fs::read_dir(dir)
