@@ -306,8 +306,8 @@ pub(crate) fn show(name: &str) -> anyhow::Result<i32> {
     Ok(0)
 }
 
-/// A time for people, s: its shortest decimal within a microsecond (no float noise).
-fn short(t: f64) -> String {
+/// A number for people: its shortest decimal within a millionth (no float noise).
+pub(crate) fn short(t: f64) -> String {
     let rounded = (t * 1e6).round() / 1e6;
     format!("{rounded}")
 }

@@ -170,6 +170,20 @@ fn print_report<R: SceneRobot<D>, const D: usize>(
     Ok(())
 }
 
+/// The settle column's heading: the scene's tube (`[metrics] tube`, and a platform's angle
+/// tube), in mm and mrad.
+fn settle_heading<const D: usize>(report: &RunReport<D>) -> String {
+    use super::inspect::short;
+    let Some(s) = report.runs.first().map(|r| &r.summary) else {
+        return "settle".into();
+    };
+    let mm = short(1e3 * s.tube_radius_m);
+    match s.angle_tube_rad {
+        Some(a) => format!("settle {mm} mm, {} mrad", short(1e3 * a)),
+        None => format!("settle {mm} mm"),
+    }
+}
+
 fn print_table<const D: usize>(report: &RunReport<D>) -> anyhow::Result<()> {
     let angle = D > 2;
     out!(
@@ -177,11 +191,7 @@ fn print_table<const D: usize>(report: &RunReport<D>) -> anyhow::Result<()> {
         "model",
         "final |X~|",
         if angle { "   final |psi~|" } else { "" },
-        if angle {
-            "settle 1 mm, mrad"
-        } else {
-            "settle 1 mm"
-        },
+        settle_heading(report),
         "peak torque per actuator",
         "loop gap"
     );
@@ -194,7 +204,7 @@ fn print_table<const D: usize>(report: &RunReport<D>) -> anyhow::Result<()> {
             "{:<9} {:>10.3e} m{psi} {:>16} {:>26} Nm {:>12}",
             s.model.as_str(),
             s.final_error_m,
-            s.settle_time_1mm_s
+            s.tube_entry_s
                 .map_or("never".to_string(), |t| format!("{t:.2} s")),
             peaks.join(" "),
             s.max_loop_gap_m

@@ -255,3 +255,37 @@ fn a_non_finite_state_exits_12_and_its_csv_has_each_time_once() {
         assert!(seen.len() >= 2, "{name}: {csv}");
     }
 }
+
+#[test]
+fn the_settle_column_is_the_scenes_tube() {
+    for name in SCENES {
+        let dir = common::scratch("refusals", &format!("tube_{name}"));
+        let text = scene_file(&dir, name, "s.toml", "");
+        let wide = match text.contains("\ntube = ") {
+            true => text.replacen("\ntube = ", "\ntube = 0.05 #", 1).replacen(
+                "\nangle_tube = ",
+                "\nangle_tube = 0.05 #",
+                1,
+            ),
+            false => format!("{text}\n[metrics]\ntube = 0.05\n"),
+        };
+        std::fs::write(dir.join("wide.toml"), wide).unwrap();
+        let table = |file: &str| {
+            let o = run_in(&dir, &["run", file, "--duration", "3", "--no-outputs"]);
+            assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
+            String::from_utf8_lossy(&o.stdout).into_owned()
+        };
+        let (narrow, wide) = (table("s.toml"), table("wide.toml"));
+        assert!(narrow.contains("settle 1 mm"), "{name}: {narrow}");
+        assert!(wide.contains("settle 50 mm"), "{name}: {wide}");
+        let settle = |t: &str| {
+            t.lines().nth(2).map(|l| {
+                l.split_whitespace()
+                    .nth(if name == "tuned" { 3 } else { 5 })
+                    .unwrap_or_default()
+                    .to_string()
+            })
+        };
+        assert_ne!(settle(&narrow), settle(&wide), "{name}:\n{narrow}\n{wide}");
+    }
+}
