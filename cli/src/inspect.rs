@@ -112,6 +112,9 @@ fn check_scene<R: SceneRobot<D>, const D: usize>(
     stop: &Interrupts,
 ) -> anyhow::Result<i32> {
     out!("{}: ok ({})", p.name(), p.scene().description);
+    if let Some(n) = &p.scene().note {
+        out!("note: {n}");
+    }
     if let Some(r) = p.theorem4()? {
         let at = if D > 2 {
             "Theorem 4 at the targets (worst), in (x, y, L psi):"

@@ -131,15 +131,20 @@ fn print_report<R: SceneRobot<D>, const D: usize>(
     p: &Prepared<R, D>,
     out: &Outputs,
 ) -> anyhow::Result<()> {
+    let note = &p.scene().note;
     if out.json {
-        out!(
-            "{}",
-            serde_json::to_string_pretty(&report.to_json()).unwrap_or_default()
-        );
+        let mut v = report.to_json();
+        if let Some(n) = note {
+            v["note"] = serde_json::json!(n);
+        }
+        out!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
         return Ok(());
     }
     out!("{}: {}", report.scene, p.scene().description);
     print_table(report)?;
+    if let Some(n) = note {
+        out!("note: {n}");
+    }
     out!(
         "wall time {:.2} s, real-time factor {:.1}",
         report.wall_s,

@@ -15,6 +15,10 @@ use serde::{Deserialize, Serialize};
 pub struct Scene {
     /// One line saying what the scene shows.
     pub description: String,
+    /// What a reader of the scene's result should know (printed with it by `run` and
+    /// `check`): a published result it reproduces, a limit it shows.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
     /// The true robot.
     pub robot: RobotSpec,
     /// The controller's estimated kinematics (exact when absent).

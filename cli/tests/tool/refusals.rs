@@ -289,3 +289,32 @@ fn the_settle_column_is_the_scenes_tube() {
         assert_ne!(settle(&narrow), settle(&wide), "{name}:\n{narrow}\n{wide}");
     }
 }
+
+#[test]
+fn a_scene_that_shows_a_limit_says_so_with_its_result() {
+    let dir = common::scratch("refusals", "note");
+    let o = run_in(&dir, &["run", "paper", "--duration", "0.2", "--no-outputs"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("note: with the paper's gains the law cannot carry"),
+        "{text}"
+    );
+    let o = run_in(
+        &dir,
+        &[
+            "run",
+            "paper",
+            "--duration",
+            "0.2",
+            "--no-outputs",
+            "--json",
+        ],
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        v["note"].as_str().is_some_and(|n| n.contains("71 mm")),
+        "{v}"
+    );
+    let o = run_in(&dir, &["check", "paper", "--duration", "0"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("note: "));
+}
