@@ -262,7 +262,7 @@ pub fn main_with(laws: parallel_npd::scene::Registry) -> ! {
         eprintln!("error: {e}");
         std::process::exit(exit::INPUT);
     }
-    let cli = Cli::parse();
+    let cli = parse_arguments();
     let stop = match signals::Interrupts::install() {
         Ok(s) => s,
         Err(e) => {
@@ -283,6 +283,31 @@ pub fn main_with(laws: parallel_npd::scene::Registry) -> ! {
             std::process::exit(exit::of_error(&e));
         }
     }
+}
+
+/// The arguments, `sweep --help` listing every parameter a sweep may vary with its unit.
+fn parse_arguments() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let command = Cli::command().mut_subcommand("sweep", |c| c.after_long_help(vary_help()));
+    let matches = command.get_matches();
+    Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
+}
+
+/// The parameters of `[[vary]]`, as `sweep --help` lists them.
+fn vary_help() -> String {
+    let mut text =
+        String::from("Parameters a sweep may vary (`[[vary]] param`), with their units:\n");
+    for p in &parallel_npd::sweep::PARAMS {
+        let only = if p.platform_only {
+            "  (platform robots)"
+        } else {
+            ""
+        };
+        text += &format!("  {:<28} {}{only}\n", p.name, p.unit);
+    }
+    text + "\nExamples:\n  parallel-npd sweep kinematic_uncertainty --samples 100\n  \
+        parallel-npd sweep payload --shard 1/4 --out shards/s1   # then: parallel-npd merge ...\n  \
+        parallel-npd sweep my_sweep.toml --resume --out out/sweeps/my_sweep"
 }
 
 /// Runs one command; the exit code, or an error for exit code 2.

@@ -318,3 +318,21 @@ fn a_scene_that_shows_a_limit_says_so_with_its_result() {
     let o = run_in(&dir, &["check", "paper", "--duration", "0"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("note: "));
 }
+
+#[test]
+fn sweep_help_lists_every_parameter_with_its_unit() {
+    let o = run_in(&common::repo(), &["sweep", "--help"]);
+    let help = String::from_utf8_lossy(&o.stdout);
+    for p in &parallel_npd::sweep::PARAMS {
+        let line = help
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(p.name));
+        let line = line.unwrap_or_else(|| panic!("{} missing from\n{help}", p.name));
+        assert!(line.contains(p.unit), "{line}");
+        assert_eq!(
+            line.contains("(platform robots)"),
+            p.platform_only,
+            "{line}"
+        );
+    }
+}
