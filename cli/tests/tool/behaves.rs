@@ -223,7 +223,7 @@ fn no_outputs_skips_the_scenes_own_and_a_copied_scene_writes_its_own_files() {
         dir.join("out/mine.rrd").is_file(),
         "the copy's recording has its own name"
     );
-    assert!(dir.join("out/mine/mine_fig3_error.png").is_file());
+    assert!(dir.join("out/mine_fig3_error.png").is_file());
     assert!(
         !dir.join("out/tuned.rrd").exists(),
         "the copy wrote the original's file"
