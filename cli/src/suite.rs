@@ -76,7 +76,7 @@ pub(crate) fn suite(
             out!("{}", serde_json::to_string_pretty(&v)?);
         }
         Format::Markdown => print_markdown(&done.rows, &suite)?,
-        Format::Table => print_table(&done.rows, suite.file.window)?,
+        Format::Table => print_table(&done.rows, &suite)?,
     }
     if done.interrupted {
         eprintln!(
@@ -88,44 +88,115 @@ pub(crate) fn suite(
     Ok(exit::OK)
 }
 
-fn print_table(rows: &[Row], window: f64) -> anyhow::Result<()> {
-    let scaled = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{:.3}", 1e3 * x));
+/// The plain table: per model and robot, its tasks against the laws, the best law of each task
+/// marked `*`, then each law's torque; units in the headings.
+fn print_table(rows: &[Row], suite: &Suite) -> anyhow::Result<()> {
+    let window = suite.file.window;
+    let laws = first_seen(rows, |r| r.law.as_str());
     out!(
-        "{:<15} {:<21} {:<21} {:<8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>9}  fault",
-        "robot",
-        "task",
-        "law",
-        "model",
-        "rms mm",
-        "max mm",
-        "rms mrad",
-        "max mrad",
-        "settle s",
-        "peak Nm",
-        "int. Nm"
+        "set points: settle time (entered and stayed within 1 mm, and 1 mrad on a platform), or \
+         the error left after {window} s when it never settles; paths: RMS error after {window} s; \
+         * the best law of the task"
     );
-    for r in rows {
-        out!(
-            "{:<15} {:<21} {:<21} {:<8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8.3} {:>9.4}  {}",
-            r.robot,
-            r.task,
-            r.law,
-            r.model,
-            scaled(r.rms_error_m),
-            scaled(r.max_error_m),
-            scaled(r.rms_angle_error_rad),
-            scaled(r.max_angle_error_rad),
-            r.settle_time_1mm_s
-                .map_or("-".into(), |t| format!("{t:.2}")),
-            r.peak_torque_nm,
-            r.internal_force_nm,
-            r.fault.as_deref().unwrap_or("")
-        );
+    for model in first_seen(rows, |r| r.model.as_str()) {
+        for robot in first_seen(rows, |r| r.robot.as_str()) {
+            let of: Vec<&Row> = rows
+                .iter()
+                .filter(|r| r.model == model && r.robot == robot)
+                .collect();
+            if of.is_empty() {
+                continue;
+            }
+            out!("");
+            out!("{robot}, {model} model");
+            let heads: Vec<String> = laws.iter().map(|l| format!("{l:>22}")).collect();
+            out!("{:<22}{}", "task", heads.join(""));
+            for task in suite.file.tasks.iter() {
+                let path = task.path.is_some();
+                let cells: Vec<Option<&Row>> = laws
+                    .iter()
+                    .map(|l| {
+                        of.iter()
+                            .find(|r| r.task == task.name && r.law == *l)
+                            .copied()
+                    })
+                    .collect();
+                if cells.iter().all(Option::is_none) {
+                    continue;
+                }
+                let best = cells
+                    .iter()
+                    .flatten()
+                    .filter_map(|r| score(r, path))
+                    .fold(f64::INFINITY, f64::min);
+                let text: Vec<String> = cells
+                    .iter()
+                    .map(|c| {
+                        let (t, mark) = c.map_or(("-".into(), ""), |r| {
+                            let mark = if score(r, path) == Some(best) {
+                                "*"
+                            } else {
+                                " "
+                            };
+                            (plain_cell(r, path), mark)
+                        });
+                        format!("{t:>21}{mark}")
+                    })
+                    .collect();
+                out!("{:<22}{}", task.name, text.join(""));
+            }
+        }
     }
+    out!("");
     out!(
-        "rms and max |X~| after {window} s (a platform's position |(x~, y~)| and orientation |psi~|); settle: entered and stayed within 1 mm (and 1 mrad); int.: RMS internal-force torque"
+        "{:<22} {:>14} {:>22} {:>26}",
+        "law",
+        "runs stopped",
+        "largest peak torque Nm",
+        "median RMS internal force Nm"
     );
+    for law in &laws {
+        let of: Vec<&Row> = rows.iter().filter(|r| r.law == *law).collect();
+        let ran: Vec<&&Row> = of.iter().filter(|r| r.fault.is_none()).collect();
+        let peak = ran.iter().map(|r| r.peak_torque_nm).fold(0.0, f64::max);
+        let mut internal: Vec<f64> = ran.iter().map(|r| r.internal_force_nm).collect();
+        internal.sort_by(f64::total_cmp);
+        let median = internal.get(internal.len() / 2).copied().unwrap_or(0.0);
+        let stopped = format!("{} of {}", of.len() - ran.len(), of.len());
+        out!("{law:<22} {stopped:>14} {peak:>22.2} {median:>26.3}");
+    }
     Ok(())
+}
+
+/// What ranks the laws on a task, smaller better: a set point's settle time (those that never
+/// settle after every one that does, by the error left), a path's RMS error; none for a run
+/// that stopped.
+fn score(r: &Row, path: bool) -> Option<f64> {
+    if r.fault.is_some() {
+        return None;
+    }
+    let position = if path { r.rms_error_m } else { r.max_error_m };
+    match (path, r.settle_time_1mm_s) {
+        (false, Some(t)) => Some(t),
+        _ => position.map(|e| 1e6 + e),
+    }
+}
+
+/// A plain cell: a set point's settle time, or the error left; a path's RMS error (a
+/// platform's orientation beside); `stopped` for a fault.
+fn plain_cell(r: &Row, path: bool) -> String {
+    if r.fault.is_some() {
+        return "stopped".into();
+    }
+    let with_angle = |position: String, a: Option<f64>| match a {
+        Some(a) => format!("{position}, {}", angle(a)),
+        None => position,
+    };
+    match (path, r.settle_time_1mm_s) {
+        (false, Some(t)) => format!("{t:.2} s"),
+        (false, None) => with_angle(length(r.max_error_m), r.max_angle_error_rad),
+        (true, _) => with_angle(length(r.rms_error_m), r.rms_angle_error_rad),
+    }
 }
 
 /// The names in `rows` in the order they first appear, by `key`.

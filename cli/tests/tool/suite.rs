@@ -97,3 +97,71 @@ fn a_bad_suite_is_a_clear_error() {
         "{err}"
     );
 }
+
+#[test]
+fn the_plain_table_shows_each_robots_tasks_against_the_laws_the_best_marked() {
+    let scenes = common::repo().join("scenes").display().to_string();
+    let dir = common::scratch("suite", "plain");
+    let text = format!(
+        r#"description = "t"
+robots = ["{scenes}/tuned.toml", "{scenes}/platform/three_rrr_step.toml"]
+duration = 1.0
+window = 0.5
+[[laws]]
+name = "neural_pd"
+[[laws]]
+name = "computed_torque"
+controller = {{ law = "computed_torque", omega = 28.0, zeta = 1.0 }}
+platform = {{ law = "computed_torque", omega = 28.0, zeta = 1.0 }}
+[[tasks]]
+name = "set_point"
+[[tasks]]
+name = "circle"
+path = {{ kind = "circle", radius = 0.01, period = 2.0 }}
+"#
+    );
+    std::fs::write(dir.join("s.toml"), text).unwrap();
+    let o = bin(&[
+        "suite",
+        dir.join("s.toml").to_str().unwrap(),
+        "--model",
+        "analytic",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    for robot in ["tuned", "three_rrr_step"] {
+        let block: Vec<&str> = out
+            .lines()
+            .skip_while(|l| *l != format!("{robot}, analytic model"))
+            .take(4)
+            .collect();
+        assert_eq!(block.len(), 4, "{robot}:\n{out}");
+        assert!(
+            block[1].contains("neural_pd") && block[1].contains("computed_torque"),
+            "{out}"
+        );
+        // A set point in seconds, a path as an RMS length; one law marked best on each.
+        assert!(
+            block[2].starts_with("set_point") && block[2].contains(" s"),
+            "{out}"
+        );
+        assert!(
+            block[3].starts_with("circle") && block[3].contains("m"),
+            "{out}"
+        );
+        assert!(!block[3].contains(" s "), "a path's settle time: {out}");
+        for line in &block[2..] {
+            assert_eq!(line.matches('*').count(), 1, "{line}");
+        }
+    }
+    assert!(
+        out.contains("three_rrr_step") && out.contains("mrad"),
+        "{out}"
+    );
+    assert!(out.contains("largest peak torque Nm"), "{out}");
+}
