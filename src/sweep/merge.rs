@@ -37,15 +37,6 @@ fn holds_a_sweep(dir: &Path) -> Result<(), SweepError> {
 
 /// `merge` writes into none of its inputs and reads no shard twice.
 fn check_merge_dirs(out: &Path, shards: &[PathBuf]) -> Result<(), SweepError> {
-    if out.join(MANIFEST).exists() || out.join(FINAL).exists() {
-        return Err(SweepError::field(
-            "--out",
-            format!(
-                "{} holds a sweep already: merge into a new directory",
-                out.display()
-            ),
-        ));
-    }
     let target = resolved(out);
     let mut seen: Vec<(PathBuf, &PathBuf)> = Vec::new();
     for dir in shards {
@@ -71,6 +62,15 @@ fn check_merge_dirs(out: &Path, shards: &[PathBuf]) -> Result<(), SweepError> {
             ));
         }
         seen.push((here, dir));
+    }
+    if out.join(MANIFEST).exists() || out.join(FINAL).exists() {
+        return Err(SweepError::field(
+            "--out",
+            format!(
+                "{} holds a sweep already: merge into a new directory",
+                out.display()
+            ),
+        ));
     }
     Ok(())
 }

@@ -81,7 +81,7 @@ fn the_suite_gives_one_row_per_run_with_the_documented_keys() {
     assert!(internal("five_bar", "neural_pd") < 1e-12);
     assert!(internal("tuned", "neural_pd") > 1e-3);
     let text = bin(&["suite", path.to_str().unwrap(), "--model", "analytic"]);
-    assert!(String::from_utf8_lossy(&text.stdout).contains("rms mm"));
+    assert!(String::from_utf8_lossy(&text.stdout).contains("tuned, analytic model"));
 }
 
 #[test]
