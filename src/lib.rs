@@ -1,8 +1,10 @@
 //! # parallel_npd
 //!
 //! Redundantly actuated planar parallel robots on the rapier physics engine, the neural PD
-//! controller of the paper in `shared/paper.txt` (its eqs. 18 and 20), and an independent
-//! analytic D'Alembert model (eqs. 1-8) that checks the engine run by run.
+//! controller of "Stable neural PD controller for redundantly actuated parallel manipulators
+//! with uncertain kinematics" (the paper; its eqs. 18 and 20, equation numbers throughout are
+//! its), and an independent analytic D'Alembert model (eqs. 1-8) that checks the engine run by
+//! run.
 //!
 //! Layers, each importing only from the ones before it (`tests/lean/layers.rs` checks this):
 //! 1. [`robot`]: description and kinematics (pure math);
