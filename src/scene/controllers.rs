@@ -261,7 +261,7 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
                 .find(|l| **l <= p)
         {
             return Err(at(format!(
-                "a preload of {p} N m leaves no room under a torque limit of {l} N m"
+                "a preload of {p} N m leaves no room under controller.torque_limit = {l:e} N m"
             )));
         }
         let sides = Resolution::null_space_sides(&s).map_err(|e| at(e.to_string()))?;

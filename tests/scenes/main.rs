@@ -8,6 +8,7 @@ mod common;
 mod api_map;
 mod csv_rows;
 mod examples_run;
+mod field_fuzz;
 mod format_doc;
 mod fuzz;
 mod golden;
