@@ -40,6 +40,14 @@ fn compare_scene<R: SceneRobot<D>, const D: usize>(
     stop: &Interrupts,
 ) -> anyhow::Result<i32> {
     let duration = duration.unwrap_or(p.scene().simulation.duration);
+    if let Some(f) = rrd
+        && parallel_npd::scene::same_file(f, Path::new(p.name()))
+    {
+        anyhow::bail!(
+            "--rrd: `{}` is the scene file the comparison reads: give the recording its own file",
+            f.display()
+        );
+    }
     let c = p.compare(duration, &Signals(stop))?;
     let verdict = c.verdict(max_dx);
     if let Some(f) = rrd {

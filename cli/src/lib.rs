@@ -95,7 +95,7 @@ enum Command {
         #[arg(long, allow_negative_numbers = true, value_parser = crate::finite)]
         duration: Option<f64>,
         /// Record every N steps (default: the scene's, or every 10 ms).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         record_every: Option<usize>,
         /// Largest estimated size of all outputs together, bytes; a run past it does not start.
         #[arg(long, default_value_t = 2e9, allow_negative_numbers = true, value_parser = crate::finite)]
@@ -176,7 +176,7 @@ enum Command {
         #[arg(long, default_value = "both", value_parser = clap::builder::ValueParser::new(str::parse::<ModelChoice>))]
         model: ModelChoice,
         /// Worker threads (0: one per core).
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
         threads: usize,
         /// Print the rows as JSON.
         #[arg(long, conflicts_with = "markdown")]

@@ -12,13 +12,13 @@ use std::path::{Path, PathBuf};
 #[derive(clap::Args)]
 pub(crate) struct Request {
     /// Random draws per grid cell (overrides the file's `samples`).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub samples: Option<u64>,
     /// Seed of every draw (overrides the file's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub seed: Option<u64>,
     /// Worker threads (0: one per core). Results do not depend on it.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub threads: usize,
     /// Which model runs the samples: analytic or engine.
     #[arg(long, value_parser = crate::parse_model_kind)]
@@ -36,7 +36,7 @@ pub(crate) struct Request {
     #[arg(long)]
     pub shard: Option<String>,
     /// Save the K worst samples of the first law side by side as a rerun recording.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub record_worst: usize,
     /// Format of the figures.
     #[arg(long, value_parser = ["png", "svg"], default_value = "png")]

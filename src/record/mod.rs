@@ -124,3 +124,16 @@ pub(crate) fn failed<E: std::fmt::Display>(
 pub(crate) fn io_failed(what: &str) -> impl Fn(std::io::Error) -> RecordError + '_ {
     move |e| RecordError::new(OutputKind::File(e.kind()), what, e.to_string())
 }
+
+/// `dir` and its parents made for an output; when a part of the way is a file, the error says
+/// which (the system's own word is only "File exists").
+pub(crate) fn create_output_dir(dir: &std::path::Path, what: &str) -> Result<(), RecordError> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        let file = dir.ancestors().find(|a| a.is_file());
+        let reason = match file {
+            Some(f) => format!("{} is a file, not a directory", f.display()),
+            None => e.to_string(),
+        };
+        RecordError::new(OutputKind::File(e.kind()), what, reason)
+    })
+}

@@ -133,10 +133,8 @@ impl<const D: usize> Comparison<D> {
         if let RecordingTarget::File(f) = target
             && let Some(dir) = f.parent().filter(|d| !d.as_os_str().is_empty())
         {
-            std::fs::create_dir_all(dir).map_err(crate::record::io_failed(&format!(
-                "cannot create output directory {}",
-                dir.display()
-            )))?;
+            let what = format!("cannot create output directory {}", dir.display());
+            crate::record::create_output_dir(dir, &what)?;
         }
         let mut r = RerunStream::open_comparison(target, robot)?;
         let te = &self.engine.trace;

@@ -32,7 +32,7 @@ pub use registry::{
 };
 pub use robots::{PLATFORM_PRESETS, SceneRobot, kind_of};
 pub use roots::Roots;
-pub use run::{KEPT_SAMPLES, ModelRun, Run, RunError, RunReport};
+pub use run::{KEPT_SAMPLES, ModelRun, Run, RunError, RunReport, same_file};
 pub use runs::LyapunovEval;
 pub use spec::*;
 

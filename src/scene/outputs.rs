@@ -163,7 +163,7 @@ fn check<R: SceneRobot<D>, const D: usize>(run: &Run<'_, R, D>) -> Result<(), Re
 fn prepare_dir(dir: &std::path::Path) -> Result<(), RecordError> {
     use crate::record::io_failed;
     let what = format!("cannot create plot directory {}", dir.display());
-    std::fs::create_dir_all(dir).map_err(io_failed(&what))?;
+    crate::record::create_output_dir(dir, &what)?;
     let probe = dir.join(format!(".parallel_npd_probe_{}", std::process::id()));
     let what = format!("cannot write figures into {}", dir.display());
     std::fs::write(&probe, b"").map_err(io_failed(&what))?;
@@ -176,7 +176,7 @@ fn prepare_file(path: &std::path::Path) -> Result<(), RecordError> {
     use crate::record::io_failed;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         let what = format!("cannot create output directory {}", dir.display());
-        std::fs::create_dir_all(dir).map_err(io_failed(&what))?;
+        crate::record::create_output_dir(dir, &what)?;
     }
     let what = format!("cannot write {}", path.display());
     std::fs::OpenOptions::new()

@@ -535,6 +535,12 @@ impl<const D: usize> RunReport<D> {
     }
 }
 
+/// Whether two paths name one file (made absolute, links followed; a file not made yet by
+/// its directory's real path): an output over an input is refused with it.
+pub fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    file_identity(a) == file_identity(b)
+}
+
 /// What a path names once made absolute and its links followed (those of its directory when
 /// the file does not exist yet), so that two spellings of one file compare equal.
 fn file_identity(p: &std::path::Path) -> std::path::PathBuf {

@@ -7,6 +7,7 @@ mod common;
 mod behaves;
 mod cli;
 mod custom_law;
+mod flag_fuzz;
 mod integrity;
 mod interrupt;
 mod io_faults;
