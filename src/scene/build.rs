@@ -560,8 +560,18 @@ fn resolves_under_working_directory(p: &std::path::Path) -> bool {
 }
 
 /// Checks the `[simulation]` settings; returns the physics steps per control period.
+/// The smallest step a scene may take, s: below it a second of simulated time is more than a
+/// million steps (minutes of wall time on the engine), almost surely a unit slip.
+const MIN_DT: f64 = 1e-6;
+
 fn check_simulation(sim: &SimulationSpec) -> Result<usize, SceneError> {
     positive(sim.dt, "simulation.dt", false)?;
+    if sim.dt < MIN_DT {
+        return Err(field(
+            "simulation.dt",
+            format!("{:e} s is below the smallest step, {MIN_DT:e} s", sim.dt),
+        ));
+    }
     positive(sim.duration, "simulation.duration", false)?;
     let control_period = sim.control_period.unwrap_or(sim.dt);
     positive(control_period, "simulation.control_period", false)?;
