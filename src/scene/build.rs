@@ -613,6 +613,15 @@ fn check_simulation(sim: &SimulationSpec) -> Result<usize, SceneError> {
     if sim.record_every == Some(0) {
         return Err(field("simulation.record_every", "must be at least 1"));
     }
+    if control_period > sim.duration {
+        return Err(field(
+            "simulation.control_period",
+            format!(
+                "{control_period:e} s is longer than the run ({:e} s): the law would act once",
+                sim.duration
+            ),
+        ));
+    }
     let ratio = control_period / sim.dt;
     let substeps = ratio.round();
     if substeps < 1.0 || (ratio - substeps).abs() > 1e-9 * ratio.max(1.0) {

@@ -60,7 +60,10 @@ fn frames(c: &ChannelSpec, at: &str, control_s: f64, duration: f64) -> Result<u3
     if !(period.is_finite() && period > 0.0) || ratio.round() < 1.0 || !whole {
         return Err(field(
             format!("{at}.period"),
-            format!("{period} s is not a whole number of control periods ({control_s} s)"),
+            format!(
+                "{period} s is not a whole number of control periods \
+                 (simulation.control_period = {control_s} s)"
+            ),
         ));
     }
     if period >= duration {
