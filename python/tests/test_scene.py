@@ -80,9 +80,11 @@ def test_ctrl_c_stops_a_long_run_with_its_outputs_complete(tmp_path):
     import time
 
     csv = tmp_path / "long.csv"
+    # About a minute of wall time: a test process slowed by a loaded machine still signals the
+    # run while it runs.
     code = (
         "import parallel_npd as npd\n"
-        f"npd.Scene.open('tuned').run(model='engine', duration=500.0, csv={str(csv)!r})\n"
+        f"npd.Scene.open('tuned').run(model='engine', duration=5000.0, csv={str(csv)!r})\n"
     )
     child = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 30
