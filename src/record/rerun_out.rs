@@ -212,8 +212,8 @@ pub(crate) fn time_panel() -> rerun::blueprint::TimePanel {
 }
 
 /// The layout of several samples side by side: a grid of robot views (each sample's engine run
-/// solid, its analytic run as the ghost, its target), and on the right the position errors and
-/// the torques of every sample in two shared plots.
+/// solid, its analytic run as the ghost, its target), and on the right the error norms of both
+/// models and the engine's torques of every sample in two shared plots.
 pub fn layout_samples(labels: &[String]) -> rerun::blueprint::Blueprint {
     use rerun::blueprint::components::PanelState;
     use rerun::blueprint::{
@@ -230,12 +230,23 @@ pub fn layout_samples(labels: &[String]) -> rerun::blueprint::Blueprint {
             ])
             .into()
     });
+    // A legend entry per sample and model, not per coordinate: the norms of the errors, the
+    // engine's torques (the rest stays in the recording, one click away).
+    let norms = labels.iter().flat_map(|l| {
+        [
+            format!("+ plots/error/{l}_engine/norm"),
+            format!("+ plots/error/{l}_analytic/norm"),
+        ]
+    });
+    let torques = labels.iter().map(|l| format!("+ plots/torque/{l}_engine/**"));
     let plots = Vertical::new([
-        TimeSeriesView::new("position error X~ (m), every sample")
+        TimeSeriesView::new("|X~| (m) of every sample, engine and analytic")
             .with_origin("plots/error")
+            .with_contents(norms)
             .into(),
-        TimeSeriesView::new("torques tau (N m)")
+        TimeSeriesView::new("torques tau (N m) of every sample, engine")
             .with_origin("plots/torque")
+            .with_contents(torques)
             .into(),
     ]);
     Blueprint::new(
