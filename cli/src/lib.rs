@@ -303,7 +303,12 @@ fn vary_help() -> String {
         } else {
             ""
         };
-        text += &format!("  {:<28} {}{only}\n", p.name, p.unit);
+        text += &format!(
+            "  {:<28} {:<14} {}{only}\n",
+            p.name,
+            p.unit,
+            p.param.meaning()
+        );
     }
     text + "\nExamples:\n  parallel-npd sweep kinematic_uncertainty --samples 100\n  \
         parallel-npd sweep payload --shard 1/4 --out shards/s1   # then: parallel-npd merge ...\n  \

@@ -84,14 +84,16 @@ pub(crate) fn axes<'a, DB: DrawingBackend + 'a>(
     Ok(chart)
 }
 
-/// The legend, then the file (the sweep figures).
+/// The legend at `position`, then the file (the sweep figures).
 #[cfg_attr(not(feature = "sweep"), allow(dead_code))]
 pub(crate) fn finish<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     root: &Root<DB>,
+    position: SeriesLabelPosition,
 ) -> Result<(), RecordError> {
     chart
         .configure_series_labels()
+        .position(position)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()

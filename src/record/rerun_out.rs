@@ -238,7 +238,9 @@ pub fn layout_samples(labels: &[String]) -> rerun::blueprint::Blueprint {
             format!("+ plots/error/{l}_analytic/norm"),
         ]
     });
-    let torques = labels.iter().map(|l| format!("+ plots/torque/{l}_engine/**"));
+    let torques = labels
+        .iter()
+        .map(|l| format!("+ plots/torque/{l}_engine/**"));
     let plots = Vertical::new([
         TimeSeriesView::new("|X~| (m) of every sample, engine and analytic")
             .with_origin("plots/error")

@@ -267,6 +267,69 @@ impl Param {
     pub fn platform_only(self) -> bool {
         self.info().platform_only
     }
+
+    /// What it is, in words (figure axes and `sweep --help`).
+    pub fn meaning(self) -> &'static str {
+        use Param::*;
+        match self {
+            EstimateLengths | EstimateRelativeError => "estimated lengths, relative error",
+            EstimateLengthsAbsolute => "estimated link lengths, error",
+            EstimateBases => "estimated base points, offset",
+            EstimateAttach => "estimated attachment points, offset",
+            RobotLengths => "true link lengths, relative change",
+            RobotBases => "true base points, offset",
+            RobotBaseSide => "side of the base triangle",
+            RobotBaseShiftX => "bases shifted along x",
+            RobotBaseShiftY => "bases shifted along y",
+            RobotBaseRotation => "bases turned about their centroid",
+            RobotMasses => "link masses, factor",
+            RobotInertias => "link inertias, factor",
+            RobotCom => "links' centres of mass, factor",
+            RobotPayload => "payload carried",
+            RobotFrictionActive => "active joints' damping",
+            RobotFrictionPassive => "passive joints' damping",
+            InitialX0 => "start, x",
+            InitialX1 => "start, y",
+            InitialOffset => "start moved",
+            InitialPsi => "start turned",
+            TargetX0 => "target, x",
+            TargetX1 => "target, y",
+            TargetOffset => "target moved",
+            TargetPsi => "target turned",
+            Gain(g) => g.meaning(),
+            KpScale => "Kp, factor",
+            ControlPeriod => "control period",
+            CameraNoise => "camera noise (sd)",
+            CameraLatency => "camera latency",
+            CameraPeriod => "camera frame time",
+            EncoderNoise => "encoder noise (sd)",
+            ActuatorLag => "drives' lag time constant",
+            DisturbanceStart => "disturbances' start",
+            DisturbanceScale => "disturbances' size, factor",
+            PlatformMass => "platform mass",
+            PlatformInertia => "platform inertia",
+            PlatformComOffset => "platform's centre of mass moved",
+            AttachScale => "attachment radii, factor",
+        }
+    }
+}
+
+impl Gain {
+    /// What it is, in words.
+    pub fn meaning(self) -> &'static str {
+        match self {
+            Gain::Kp => "gain Kp",
+            Gain::Kd => "gain Kd",
+            Gain::Kv => "gain Kv",
+            Gain::Kq => "gain Kq",
+            Gain::Mu => "gain mu",
+            Gain::Kappa1 => "gain kappa_1",
+            Gain::Kappa2 => "gain kappa_2",
+            Gain::Omega => "natural frequency omega",
+            Gain::Zeta => "damping ratio zeta",
+            Gain::Gamma => "adaptation gain gamma",
+        }
+    }
 }
 
 /// How a value is drawn.

@@ -58,7 +58,8 @@ impl Figure for SuccessFigure<'_> {
             &root,
             &title,
             lo..hi,
-            -0.02..1.02,
+            // Room above the rates for the legend: it covers no point or bar.
+            -0.02..1.45,
             (self.name, "success rate"),
         )?;
         for (i, (law, points)) in self.series.iter().enumerate() {
@@ -83,7 +84,7 @@ impl Figure for SuccessFigure<'_> {
                 )
                 .map_err(failed)?;
         }
-        finish(&mut chart, &root)
+        finish(&mut chart, &root, SeriesLabelPosition::UpperMiddle)
     }
 }
 
@@ -118,7 +119,7 @@ impl Figure for EcdfFigure {
                 .label(law.as_str())
                 .legend(legend(c));
         }
-        finish(&mut chart, &root)
+        finish(&mut chart, &root, SeriesLabelPosition::MiddleRight)
     }
 }
 
@@ -239,11 +240,8 @@ fn success_figure(
         .collect();
     let file = dir.join(format!("success_{}.{ext}", v.name.replace('.', "_")));
     let unit = v.param.unit();
-    let name = if log {
-        format!("log10 {} [{unit}]", v.name)
-    } else {
-        format!("{} [{unit}]", v.name)
-    };
+    let what = format!("{} ({}) [{unit}]", v.param.meaning(), v.name);
+    let name = if log { format!("log10 {what}") } else { what };
     let figure = SuccessFigure {
         name: &name,
         tolerance: plan.tolerance,
