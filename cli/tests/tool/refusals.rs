@@ -226,7 +226,7 @@ fn merge_refuses_a_finished_sweep_a_missing_shard_and_an_edit_on_any_law() {
 }
 
 #[test]
-fn a_non_finite_state_exits_12_and_its_csv_has_each_time_once() {
+fn a_run_that_blows_up_exits_with_its_fault_and_its_csv_has_each_time_once() {
     for (name, kp) in [
         ("tuned", "kp = 1e300"),
         ("four_rrr", "kp = [1e300, 1e300, 1e300]"),
@@ -245,7 +245,14 @@ fn a_non_finite_state_exits_12_and_its_csv_has_each_time_once() {
             &dir,
             &["run", "s.toml", "--duration", "0.2", "--csv", "s.csv"],
         );
-        assert_eq!(o.status.code(), Some(12), "{name}: {}", stderr(&o));
+        // The f32 engine meets a non-finite state first (12); the f64 engine keeps the numbers
+        // finite long enough for the loop to open first (14): each says so.
+        let says = match o.status.code() {
+            Some(12) => "non-finite",
+            Some(14) => "loop-closure gap",
+            other => panic!("{name}: exit {other:?}: {}", stderr(&o)),
+        };
+        assert!(stderr(&o).contains(says), "{name}: {}", stderr(&o));
         let csv = std::fs::read_to_string(dir.join("s.csv")).unwrap();
         let mut seen = std::collections::HashSet::new();
         for row in csv.lines().skip(1) {
