@@ -175,10 +175,11 @@ fn score(r: &Row, path: bool) -> Option<f64> {
     if r.fault.is_some() {
         return None;
     }
-    let position = if path { r.rms_error_m } else { r.max_error_m };
     match (path, r.settle_time_1mm_s) {
+        (true, _) => r.rms_error_m,
         (false, Some(t)) => Some(t),
-        _ => position.map(|e| 1e6 + e),
+        // After every settle time: a set point never reached, by the error left.
+        (false, None) => r.max_error_m.map(|e| 1e6 + e),
     }
 }
 
