@@ -139,7 +139,7 @@ fn identification_ms() -> anyhow::Result<f64> {
         .map(|_| {
             let t = std::time::Instant::now();
             let fit = log
-                .samples(10)
+                .samples(10, parallel_npd::calibrate::LogTorque::Held)
                 .ok()
                 .map(|s| identify_dynamics(p.estimated(), &s, None).is_ok());
             std::hint::black_box(fit);

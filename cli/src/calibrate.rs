@@ -44,7 +44,11 @@ pub(crate) struct CollectRequest {
 }
 
 /// Refuses an output `out` (the flag `flag`) that is one of the files the command reads.
-fn not_over_inputs(flag: &str, out: Option<&Path>, inputs: &[(&str, &str)]) -> anyhow::Result<()> {
+pub(crate) fn not_over_inputs(
+    flag: &str,
+    out: Option<&Path>,
+    inputs: &[(&str, &str)],
+) -> anyhow::Result<()> {
     use parallel_npd::scene::{Kind, Source, same_file};
     let Some(out) = out else { return Ok(()) };
     for (what, arg) in inputs {
@@ -116,7 +120,7 @@ fn index_of(name: &str) -> Index {
 
 /// A measurement file or log: a regular file (not a device or a directory), read whole. A
 /// failure is bad input (exit 2), named by the path.
-fn read_data(path: &Path) -> anyhow::Result<String> {
+pub(crate) fn read_data(path: &Path) -> anyhow::Result<String> {
     let name = path.display();
     let meta = std::fs::metadata(path).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
     if !meta.is_file() {
@@ -126,7 +130,7 @@ fn read_data(path: &Path) -> anyhow::Result<String> {
 }
 
 /// `text` into `path`, or onto standard output.
-fn write_or_print(path: Option<&Path>, text: &str) -> anyhow::Result<()> {
+pub(crate) fn write_or_print(path: Option<&Path>, text: &str) -> anyhow::Result<()> {
     match path {
         Some(p) => std::fs::write(p, text)
             .map_err(|e| anyhow::Error::new(e).context(format!("cannot write {}", p.display()))),
@@ -276,105 +280,4 @@ fn print_report(
         );
     }
     Ok(())
-}
-
-/// What `identify dynamics` is asked for.
-#[derive(Debug, clap::Args)]
-pub(crate) struct DynamicsRequest {
-    /// The log: a `run --csv` file (its engine rows) or a robot's log with the columns `t`,
-    /// `x`, `y`[, `psi`], `tau_1..tau_N`, evenly sampled.
-    log: PathBuf,
-    /// The scene whose robot made the log: its kinematics are taken as known (its
-    /// `[estimate]`, or its `[robot]`), its dynamics are the nominal values reported beside.
-    #[arg(long)]
-    scene: String,
-    /// Half-width of the zero-phase derivative window, samples (a window of 2K + 1).
-    #[arg(long, default_value_t = 10, allow_negative_numbers = true)]
-    window: usize,
-    /// The last fraction of the log held out of the fit and predicted.
-    #[arg(long, default_value_t = 0.25, allow_negative_numbers = true, value_parser = crate::finite)]
-    hold_out: f64,
-    /// Print the report as JSON.
-    #[arg(long)]
-    json: bool,
-}
-
-/// `identify dynamics LOG --scene SCENE`.
-pub(crate) fn identify_dynamics(req: DynamicsRequest) -> anyhow::Result<i32> {
-    let p = load(&req.scene)?;
-    parallel_npd::for_any_scene!(&p, p => dynamics_scene(p, &req))
-}
-
-fn dynamics_scene<R: SceneRobot<D>, const D: usize>(
-    p: &Prepared<R, D>,
-    req: &DynamicsRequest,
-) -> anyhow::Result<i32> {
-    if !(0.0..0.9).contains(&req.hold_out) {
-        anyhow::bail!("--hold-out: a fraction in [0, 0.9), got {}", req.hold_out);
-    }
-    let text = read_data(&req.log)?;
-    let name = req.log.display().to_string();
-    let log = parallel_npd::calibrate::Log::<D>::from_csv(&text, p.robot().n())
-        .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
-    let samples = log
-        .samples(req.window)
-        .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
-    let split = ((1.0 - req.hold_out) * samples.len() as f64) as usize;
-    let (train, test) = samples.split_at(split);
-    let test = (!test.is_empty()).then_some(test);
-    let id = parallel_npd::calibrate::identify_dynamics(p.estimated(), train, test)?;
-    if req.json {
-        out!("{}", serde_json::to_string_pretty(&id)?);
-        return Ok(crate::exit::OK);
-    }
-    out!(
-        "identified from {} samples: {} parameters, {} base (rank), condition {:.3e}",
-        train.len(),
-        id.parameters,
-        id.rank,
-        id.condition
-    );
-    out!(
-        "{:<28} {:>12} {:>12} {:>10}   absorbs",
-        "base parameter",
-        "nominal",
-        "fitted",
-        "std error"
-    );
-    for b in &id.base {
-        let absorbs: Vec<String> = b
-            .absorbs
-            .iter()
-            .skip(1)
-            .map(|(n, w)| format!("{w:+.3} {n}"))
-            .collect();
-        out!(
-            "{:<28} {:>12.5e} {:>12.5e} {:>10.2e}   {}",
-            b.name,
-            b.nominal,
-            b.value,
-            b.std_error,
-            absorbs.join(" ")
-        );
-    }
-    out!(
-        "enter only through the base parameters: {}",
-        id.dependent.join(", ")
-    );
-    out!("residual of S^T tau RMS: fitted {:.4e}", id.train_rms);
-    if let (Some(h), Some(t)) = (id.held_out_rms, test) {
-        out!(
-            "                         {} held-out samples {:.4e}",
-            t.len(),
-            h
-        );
-    }
-    if id.inconsistent.is_empty() {
-        out!(
-            "physically consistent: no negative mass, inertia or damping among the base parameters"
-        );
-    } else {
-        out!("NOT physically consistent: {}", id.inconsistent.join("; "));
-    }
-    Ok(crate::exit::OK)
 }

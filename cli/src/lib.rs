@@ -18,6 +18,8 @@ macro_rules! out {
 }
 
 mod calibrate;
+mod dynamics;
+mod excite;
 mod exit;
 mod inspect;
 mod progress;
@@ -206,6 +208,19 @@ enum Command {
         #[command(flatten)]
         request: calibrate::CollectRequest,
     },
+    /// Design an excitation trajectory for dynamic identification: a finite Fourier series
+    /// about X(t0), its coefficients chosen for the base regressor's condition number (or
+    /// D-optimality) on the scene's estimate, within a region, a distance from singularities
+    /// and a torque limit; written as a scene that follows it and logs every step.
+    #[command(
+        after_help = "Example:\n  parallel-npd excite tuned --period 2 --torque-limit 1 --out excite.toml\n  parallel-npd run excite.toml --model engine --csv log.csv --no-outputs\n  parallel-npd identify dynamics log.csv --scene excite.toml"
+    )]
+    Excite {
+        /// Scene file, or the name of a shipped scene.
+        scene: String,
+        #[command(flatten)]
+        request: excite::ExciteRequest,
+    },
     /// Identify a model from measurements: `identify kinematics DATA.csv --scene SCENE`.
     Identify {
         #[command(subcommand)]
@@ -250,7 +265,7 @@ enum Identify {
     #[command(
         after_help = "Example:\n  parallel-npd run circle --model engine --record-every 1 --csv log.csv --no-outputs\n  parallel-npd identify dynamics log.csv --scene circle"
     )]
-    Dynamics(calibrate::DynamicsRequest),
+    Dynamics(dynamics::DynamicsRequest),
 }
 
 /// A number argument: finite (a NaN or an infinity is refused, not carried into a run).
@@ -421,12 +436,13 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
             suite::suite(&file, model, threads, format, &allow_root, stop)
         }
         Some(Command::Collect { scene, request }) => calibrate::collect_command(&scene, request),
+        Some(Command::Excite { scene, request }) => excite::excite(&scene, request, stop),
         Some(Command::Identify {
             what: Identify::Kinematics(req),
         }) => calibrate::identify_kinematics(req),
         Some(Command::Identify {
             what: Identify::Dynamics(req),
-        }) => calibrate::identify_dynamics(req),
+        }) => dynamics::identify_dynamics(req),
         Some(Command::Merge {
             out,
             shards,

@@ -182,6 +182,7 @@ def identify_dynamics(
     log: str | PathLike[str] | Mapping[str, Any],
     window: int = 10,
     hold_out: float = 0.25,
+    torque: Literal["held", "held_from", "sampled"] = "held",
 ) -> dict[str, Any]: ...
 def read_measurements(
     scene: Scene | str | PathLike[str] | Mapping[str, Any], path: str | PathLike[str]

@@ -198,18 +198,32 @@ pub fn write_measurements(
 /// Identifies `scene`'s base dynamic parameters from a log, as `parallel-npd identify
 /// dynamics`: `log` a CSV path (a `run --csv` file's engine rows, or a robot's log with `t`,
 /// `x`, `y`[, `psi`], `tau_1..`) or a dict `{"t": (n,), "x": (n, D), "tau": (n, N)}`;
-/// derivatives over windows of `2 window + 1` samples; the last `hold_out` fraction predicted.
-/// Returns the report as a dict (`base` with what each absorbs, `dependent`, `rank`,
+/// derivatives over windows of `2 window + 1` samples; the last `hold_out` fraction predicted;
+/// `torque` "held" (a command held over the step that ends at its row, as `run --csv` writes
+/// it), "held_from" (held from its row on) or "sampled" (measured at the instant). Returns the report as a dict (`base` with what each absorbs, `dependent`, `rank`,
 /// `train_rms`, `held_out_rms`, `inconsistent`).
 #[pyfunction]
-#[pyo3(signature = (scene, log, window = 10, hold_out = 0.25))]
+#[pyo3(signature = (scene, log, window = 10, hold_out = 0.25, torque = "held"))]
 pub fn identify_dynamics(
     py: Python<'_>,
     scene: &Bound<'_, PyAny>,
     log: &Bound<'_, PyAny>,
     window: usize,
     hold_out: f64,
+    torque: &str,
 ) -> PyResult<Py<PyAny>> {
+    use parallel_npd::calibrate::LogTorque;
+    let torque = match torque {
+        "held" => LogTorque::Held,
+        "sampled" => LogTorque::Sampled,
+        "held_from" => LogTorque::HeldFrom,
+        other => {
+            return Err(errors::argument(
+                "torque",
+                format!("\"held\", \"held_from\" or \"sampled\", got {other:?}"),
+            ));
+        }
+    };
     if !(0.0..0.9).contains(&hold_out) {
         return Err(errors::argument(
             "hold_out",
@@ -217,14 +231,14 @@ pub fn identify_dynamics(
         ));
     }
     let any = Scene::argument(scene)?;
-    parallel_npd::for_any_scene!(&any, p => dynamics_for(py, p, log, (window, hold_out)))
+    parallel_npd::for_any_scene!(&any, p => dynamics_for(py, p, log, (window, hold_out, torque)))
 }
 
 fn dynamics_for<R: SceneRobot<D>, const D: usize>(
     py: Python<'_>,
     p: &Prepared<R, D>,
     log: &Bound<'_, PyAny>,
-    (window, hold_out): (usize, f64),
+    (window, hold_out, torque): (usize, f64, parallel_npd::calibrate::LogTorque),
 ) -> PyResult<Py<PyAny>> {
     use parallel_npd::calibrate::{Log, identify_dynamics};
     let n = p.robot().n();
@@ -262,7 +276,7 @@ fn dynamics_for<R: SceneRobot<D>, const D: usize>(
         }
     };
     let samples = log
-        .samples(window)
+        .samples(window, torque)
         .map_err(|e| errors::argument("log", e))?;
     let split = ((1.0 - hold_out) * samples.len() as f64) as usize;
     let (train, test) = samples.split_at(split);

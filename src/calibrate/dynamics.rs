@@ -96,7 +96,7 @@ fn nominal<R: Mechanism<D>, const D: usize>(robot: &R) -> Vec<f64> {
 }
 
 /// The stacked regressor (D rows per sample) and `S^T tau`.
-fn stacked<R: Mechanism<D>, const D: usize>(
+pub(crate) fn stacked<R: Mechanism<D>, const D: usize>(
     robot: &R,
     data: &[DynamicSample<D>],
 ) -> Result<(DMatrix<f64>, DVector<f64>), CalibrationError> {
@@ -113,30 +113,51 @@ fn stacked<R: Mechanism<D>, const D: usize>(
                 s.tau.len()
             )));
         }
-        robot
-            .motions(&s.x, &s.xdot, &mut motions[..n])
-            .map_err(|e| CalibrationError::Candidates(format!("sample {}: {e}", k + 1)))?;
-        let reg = Regressor::at(robot, (&s.x, &s.xdot), &motions[..n], (&s.xdot, &s.xddot));
-        let mut active = SVector::<f64, D>::zeros();
-        let mut passive = SVector::<f64, D>::zeros();
+        sample_rows(
+            robot,
+            (&s.x, &s.xdot, &s.xddot),
+            &mut motions,
+            &mut y,
+            D * k,
+        )
+        .map_err(|e| CalibrationError::Candidates(format!("sample {}: {e}", k + 1)))?;
         let mut st_tau = SVector::<f64, D>::zeros();
         for (mo, t) in motions[..n].iter().zip(&s.tau) {
-            let wt = mo.w.transpose();
-            active += wt * nalgebra::Vector2::new(mo.theta_dot, 0.0);
-            passive += wt * nalgebra::Vector2::new(0.0, mo.phi_dot);
             st_tau += *t * mo.w.row(0).transpose();
         }
-        for r in 0..D {
-            let row = D * k + r;
-            for (c, col) in reg.columns().iter().enumerate() {
-                y[(row, c)] = col[r];
-            }
-            y[(row, cols - 2)] = active[r];
-            y[(row, cols - 1)] = passive[r];
-            f[row] = st_tau[r];
-        }
+        f.rows_mut(D * k, D).copy_from(&st_tau);
     }
     Ok((y, f))
+}
+
+/// One sample's `D` rows of the regressor with the damping's two columns, into `y` from row
+/// `row`; `motions` left holding the branches' motions there.
+pub(crate) fn sample_rows<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    (x, xdot, xddot): (&SVector<f64, D>, &SVector<f64, D>, &SVector<f64, D>),
+    motions: &mut [BranchMotion<D>; MAX_BRANCHES],
+    y: &mut DMatrix<f64>,
+    row: usize,
+) -> Result<(), crate::robot::ModelError> {
+    let n = robot.n();
+    let cols = y.ncols();
+    robot.motions(x, xdot, &mut motions[..n])?;
+    let reg = Regressor::at(robot, (x, xdot), &motions[..n], (xdot, xddot));
+    let mut active = SVector::<f64, D>::zeros();
+    let mut passive = SVector::<f64, D>::zeros();
+    for mo in &motions[..n] {
+        let wt = mo.w.transpose();
+        active += wt * nalgebra::Vector2::new(mo.theta_dot, 0.0);
+        passive += wt * nalgebra::Vector2::new(0.0, mo.phi_dot);
+    }
+    for r in 0..D {
+        for (c, col) in reg.columns().iter().enumerate() {
+            y[(row + r, c)] = col[r];
+        }
+        y[(row + r, cols - 2)] = active[r];
+        y[(row + r, cols - 1)] = passive[r];
+    }
+    Ok(())
 }
 
 /// Identifies `robot`'s base dynamic parameters (its kinematics taken as known) from `data`;
@@ -188,7 +209,7 @@ pub fn identify_dynamics<R: Mechanism<D>, const D: usize>(
 }
 
 /// `y` with each column scaled to unit norm (a zero column left zero).
-fn unit_columns(y: &DMatrix<f64>) -> DMatrix<f64> {
+pub(crate) fn unit_columns(y: &DMatrix<f64>) -> DMatrix<f64> {
     let mut normed = y.clone();
     for mut c in normed.column_iter_mut() {
         let n = c.norm();
@@ -201,7 +222,7 @@ fn unit_columns(y: &DMatrix<f64>) -> DMatrix<f64> {
 
 /// The base columns (column-pivoted QR's first `rank`, rank at [`super::RANK_TOLERANCE`] of the
 /// largest singular value) and the dependent ones, each in the model's order.
-fn base_columns(normed: &DMatrix<f64>) -> (Vec<usize>, Vec<usize>) {
+pub(crate) fn base_columns(normed: &DMatrix<f64>) -> (Vec<usize>, Vec<usize>) {
     let s = normed.singular_values();
     let rank = s
         .iter()
@@ -222,20 +243,13 @@ struct Fit {
     std: Vec<f64>,
 }
 
-/// Least squares in two steps: each task coordinate's equations weighted by the inverse of its
-/// residual's standard deviation in the ordinary fit (a platform's moment equations are in
-/// N m, its force equations in N, and their noise differs); standard errors from the weighted
-/// residuals.
-fn weighted_fit<const D: usize>(
+/// The rows of `yb` and `f` weighted per task coordinate by the inverse of its residual's
+/// standard deviation in the ordinary fit (a platform's moment equations are in N m, its force
+/// equations in N, and their noise differs).
+pub(crate) fn weighted_rows<const D: usize>(
     yb: &DMatrix<f64>,
     f: &DVector<f64>,
-) -> Result<Fit, CalibrationError> {
-    let solve = |a: &DMatrix<f64>, b: &DVector<f64>| {
-        a.clone()
-            .svd(true, true)
-            .solve(b, 1e-12)
-            .map_err(|e| CalibrationError::Candidates(e.to_string()))
-    };
+) -> Result<(DMatrix<f64>, DVector<f64>), CalibrationError> {
     let ordinary = f - yb * solve(yb, f)?;
     let weights = coordinate_weights::<D>(&ordinary);
     let mut ybw = yb.clone();
@@ -244,6 +258,24 @@ fn weighted_fit<const D: usize>(
         ybw.row_mut(r).scale_mut(weights[r % D]);
         fw[r] *= weights[r % D];
     }
+    Ok((ybw, fw))
+}
+
+/// The least-squares solution of `a x = b` by SVD (rank-deficient `a` allowed).
+fn solve(a: &DMatrix<f64>, b: &DVector<f64>) -> Result<DVector<f64>, CalibrationError> {
+    a.clone()
+        .svd(true, true)
+        .solve(b, 1e-12)
+        .map_err(|e| CalibrationError::Candidates(e.to_string()))
+}
+
+/// Least squares in two steps ([`weighted_rows`], then the weighted fit); standard errors from
+/// the weighted residuals.
+fn weighted_fit<const D: usize>(
+    yb: &DMatrix<f64>,
+    f: &DVector<f64>,
+) -> Result<Fit, CalibrationError> {
+    let (ybw, fw) = weighted_rows::<D>(yb, f)?;
     let theta = solve(&ybw, &fw)?;
     let weighted = &fw - &ybw * &theta;
     let dof = (f.len() - yb.ncols()) as f64;
@@ -334,6 +366,24 @@ fn consistency(base: &[BaseEstimate]) -> Vec<String> {
         .collect()
 }
 
+/// What a log's torque at a sample time stands for.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LogTorque {
+    /// A command held over the step that ends at its row's time (a zero-order hold logged
+    /// with the state it produced, as `run --csv` writes it): at a row's time the robot felt
+    /// the mean of its torque and the next row's. Taken as sampled, the half-step lag fits as
+    /// a negative damping and biases every parameter (on the shipped excitation, the median
+    /// error of the base parameters goes from 0.06 % to 1 %).
+    #[default]
+    Held,
+    /// A command held from its row's time to the next (logged when sent): the mean of the
+    /// previous row's torque and its own.
+    HeldFrom,
+    /// The torque measured at that instant (a torque sensor).
+    Sampled,
+}
+
 /// A log of a run: evenly sampled task coordinates and actuator torques (the engine's rows of a
 /// `run --csv` file, or a real robot's log in its columns).
 #[derive(Debug, Clone, PartialEq)]
@@ -418,9 +468,13 @@ impl<const D: usize> Log<D> {
     }
 
     /// The samples of eq. (8): velocities and accelerations by [`super::derivatives`] over
-    /// windows of `2k + 1` samples, the torques of the window's centre. The log must be evenly
-    /// sampled (within 1e-6 of its first step).
-    pub fn samples(&self, k: usize) -> Result<Vec<DynamicSample<D>>, super::DataError> {
+    /// windows of `2k + 1` samples, the torques of the window's centre as `torque` says they
+    /// were applied. The log must be evenly sampled (within 1e-6 of its first step).
+    pub fn samples(
+        &self,
+        k: usize,
+        torque: LogTorque,
+    ) -> Result<Vec<DynamicSample<D>>, super::DataError> {
         use super::DataError;
         if k == 0 {
             return Err(DataError::new(
@@ -460,13 +514,23 @@ impl<const D: usize> Log<D> {
         }
         let d = super::derivatives::differentiate(&self.x, dt, k);
         Ok(d.into_iter()
-            .zip(&self.tau[k..])
-            .map(|([x, xdot, xddot], tau)| DynamicSample {
+            .enumerate()
+            .map(|(j, [x, xdot, xddot])| DynamicSample {
                 x,
                 xdot,
                 xddot,
-                tau: tau.clone(),
+                tau: self.torque_at(k + j, torque),
             })
             .collect())
+    }
+
+    /// The torque the robot felt at sample `c` (`1 <= c < len - 1`).
+    fn torque_at(&self, c: usize, torque: LogTorque) -> Vec<f64> {
+        let mean = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| 0.5 * (a + b)).collect();
+        match torque {
+            LogTorque::Sampled => self.tau[c].clone(),
+            LogTorque::Held => mean(&self.tau[c], &self.tau[c + 1]),
+            LogTorque::HeldFrom => mean(&self.tau[c - 1], &self.tau[c]),
+        }
     }
 }

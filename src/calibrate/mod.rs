@@ -8,11 +8,15 @@
 //!   ([`kinematic`]), Levenberg-Marquardt, the identifiable set named, standard errors, the
 //!   error on held-out poses, and the observability indices ([`observability`]);
 //! - [`select_poses`]: the pose set from a candidate grid that maximises an index;
-//! - [`identify_dynamics`]: the base dynamic parameters of eq. (8) from `(X, X', X'', tau)`.
+//! - [`identify_dynamics`]: the base dynamic parameters of eq. (8) from `(X, X', X'', tau)`;
+//! - [`identify_consistent`]: the physical parameters behind them, consistent by construction;
+//! - [`design_excitation`]: the Fourier-series trajectory that excites them best.
 
 pub mod collect;
+pub mod consistent;
 pub mod derivatives;
 pub mod dynamics;
+pub mod excitation;
 mod fit;
 pub mod kinematic;
 mod lm;
@@ -21,8 +25,14 @@ pub mod observability;
 mod select;
 
 pub use collect::{Rig, collect, workspace_poses};
+pub use consistent::{ConsistentDynamics, LinkDynamics, PhysicalEstimate, identify_consistent};
 pub use dynamics::{
-    BaseEstimate, DynamicIdentification, DynamicSample, Log, identify_dynamics, parameter_names,
+    BaseEstimate, DynamicIdentification, DynamicSample, Log, LogTorque, identify_dynamics,
+    parameter_names,
+};
+pub use excitation::{
+    Criterion, Excitation, ExcitationDesign, ExcitationLimits, design_excitation,
+    excitation_condition,
 };
 pub use fit::{Calibration, Estimate, RANK_TOLERANCE, Undetermined, calibrate};
 pub use kinematic::{Geometry, Parameter, Quantity};
@@ -103,6 +113,17 @@ pub enum CalibrationError {
     /// The candidate poses of a selection cannot be used.
     #[error("candidate poses: {0}")]
     Candidates(String),
+    /// Stopped before it finished (a signal).
+    #[error("stopped before the search finished")]
+    Interrupted,
+    /// An excitation design that cannot be made.
+    #[error("`{field}`: {reason}")]
+    Excitation {
+        /// The setting.
+        field: &'static str,
+        /// Why.
+        reason: String,
+    },
     /// Fewer residuals than parameters to fit.
     #[error(
         "{poses} poses give {residuals} loop residuals for {parameters} parameters: measure more poses"

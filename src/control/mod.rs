@@ -36,7 +36,7 @@ pub use observation::Observation;
 pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};
 pub use slotine_li::SlotineLi;
 
-pub use target::{Heading, Reference, Target, TargetError, TargetPoint, Trajectory};
+pub use target::{Heading, MAX_HARMONICS, Reference, Target, TargetError, TargetPoint, Trajectory};
 
 use crate::robot::ModelError;
 use thiserror::Error;

@@ -78,17 +78,18 @@ pub struct Heading {
 
 /// A path the task coordinates should follow, with their velocity and acceleration in closed
 /// form: a circle or a figure-eight of the end effector (a platform's origin, its orientation
-/// following a [`Heading`]), or a minimum-jerk move between two points (poses). Made only by
-/// its checked constructors ([`Trajectory::circle`], [`Trajectory::lemniscate`],
-/// [`Trajectory::min_jerk`]), so every one in a program has finite, positive sizes and times.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// following a [`Heading`]), a minimum-jerk move between two points (poses), or a finite
+/// Fourier series of every coordinate (an excitation trajectory). Made only by its checked
+/// constructors ([`Trajectory::circle`], [`Trajectory::lemniscate`], [`Trajectory::min_jerk`],
+/// [`Trajectory::fourier`]), so every one in a program has finite, positive sizes and times.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Trajectory<const D: usize = 2> {
     shape: Shape<D>,
     /// The orientation along a planar shape (a platform's third coordinate).
     heading: Option<Heading>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 enum Shape<const D: usize> {
     Circle {
         centre: Vector2<f64>,
@@ -107,6 +108,40 @@ enum Shape<const D: usize> {
         start: f64,
         duration: f64,
     },
+    /// Boxed: its coefficients are most of a target's size.
+    Fourier(Box<Fourier<D>>),
+}
+
+/// The most harmonics of a [`Trajectory::fourier`].
+pub const MAX_HARMONICS: usize = 8;
+
+/// `offset + sum_l (sine_l sin(l w t) + cosine_l cos(l w t))`, `w = 2 pi / period`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Fourier<const D: usize> {
+    offset: SVector<f64, D>,
+    sine: [SVector<f64, D>; MAX_HARMONICS],
+    cosine: [SVector<f64, D>; MAX_HARMONICS],
+    harmonics: usize,
+    period: f64,
+}
+
+impl<const D: usize> Fourier<D> {
+    fn at(&self, t: f64) -> Reference<D> {
+        let w = std::f64::consts::TAU / self.period;
+        let mut r = Reference {
+            x: self.offset,
+            ..Reference::default()
+        };
+        for l in 0..self.harmonics {
+            let lw = (l + 1) as f64 * w;
+            let (s, c) = (lw * t).sin_cos();
+            let (a, b) = (self.sine[l], self.cosine[l]);
+            r.x += a * s + b * c;
+            r.xdot += (a * c - b * s) * lw;
+            r.xddot -= (a * s + b * c) * (lw * lw);
+        }
+        r
+    }
 }
 
 /// `v` if finite and positive, else the error naming `field` (with its unit).
@@ -211,6 +246,46 @@ impl<const D: usize> Trajectory<D> {
         })
     }
 
+    /// The finite Fourier series `offset + sum_{l=1}^{L} (sine_l sin(l w t) + cosine_l cos(l w
+    /// t))`, `w = 2 pi / period`, in every task coordinate (m, and rad for a platform's
+    /// orientation): the periodic excitation trajectory of dynamic identification (Swevers,
+    /// Ganseman, Tukel, De Schutter and Van Brussel 1997), with `1..=`[`MAX_HARMONICS`]
+    /// harmonics, as many sine as cosine coefficients, all finite, and a period > 0 s.
+    pub fn fourier(
+        offset: SVector<f64, D>,
+        sine: &[SVector<f64, D>],
+        cosine: &[SVector<f64, D>],
+        period: f64,
+    ) -> Result<Self, TargetError> {
+        let harmonics = sine.len();
+        if harmonics == 0 || harmonics > MAX_HARMONICS || cosine.len() != harmonics {
+            return Err(TargetError::Trajectory {
+                field: "sine",
+                reason: format!(
+                    "1 to {MAX_HARMONICS} harmonics, as many `sine` as `cosine` rows; got {} \
+                     and {}",
+                    sine.len(),
+                    cosine.len()
+                ),
+            });
+        }
+        let mut f = Fourier {
+            offset: finite_point("offset", offset)?,
+            sine: [SVector::zeros(); MAX_HARMONICS],
+            cosine: [SVector::zeros(); MAX_HARMONICS],
+            harmonics,
+            period: positive("period", period, "s")?,
+        };
+        for l in 0..harmonics {
+            f.sine[l] = finite_point("sine", sine[l])?;
+            f.cosine[l] = finite_point("cosine", cosine[l])?;
+        }
+        Ok(Self {
+            shape: Shape::Fourier(Box::new(f)),
+            heading: None,
+        })
+    }
+
     /// A circle or figure-eight of a platform's origin with its orientation following
     /// `heading` (finite angles, rad; period > 0 s). Only for three task coordinates: a point
     /// robot has no orientation, and a minimum-jerk move carries its own.
@@ -222,11 +297,11 @@ impl<const D: usize> Trajectory<D> {
                 format!("a heading needs 3 task coordinates, this path has {D}"),
             );
         }
-        if matches!(self.shape, Shape::MinJerk { .. }) {
+        if matches!(self.shape, Shape::MinJerk { .. } | Shape::Fourier(_)) {
             return bad(
                 "psi",
-                "a minimum-jerk move goes from one pose to another: its `from` and `to` hold \
-                 the orientation"
+                "a minimum-jerk move or a Fourier series holds the orientation in its own \
+                 coefficients"
                     .into(),
             );
         }
@@ -253,6 +328,9 @@ impl<const D: usize> Trajectory<D> {
         } = self.shape
         {
             return min_jerk_at(t, (from, to), start, duration);
+        }
+        if let Shape::Fourier(f) = &self.shape {
+            return f.at(t);
         }
         let (p, v, a) = self.planar(t);
         let (hp, hv, ha) = self.heading.map_or((0.0, 0.0, 0.0), |h| heading_at(&h, t));
@@ -298,7 +376,9 @@ impl<const D: usize> Trajectory<D> {
                     -a * w * w * Vector2::new(s, 2.0 * s2),
                 )
             }
-            Shape::MinJerk { .. } => (Vector2::zeros(), Vector2::zeros(), Vector2::zeros()),
+            Shape::MinJerk { .. } | Shape::Fourier(_) => {
+                (Vector2::zeros(), Vector2::zeros(), Vector2::zeros())
+            }
         }
     }
 
@@ -314,6 +394,7 @@ impl<const D: usize> Trajectory<D> {
             Shape::MinJerk {
                 start, duration, ..
             } => start + duration,
+            Shape::Fourier(ref f) => f.period,
         }
     }
 }

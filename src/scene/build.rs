@@ -466,11 +466,14 @@ fn path_target<const D: usize>(p: &PathSpec, kind: RobotKind) -> Result<Target<D
         }
     }
     let turning = p.psi.is_some() || p.psi_amplitude.is_some() || p.psi_period.is_some();
-    if turning && (D < 3 || p.kind == PathKind::MinJerk) {
+    let holds_pose = matches!(p.kind, PathKind::MinJerk | PathKind::Fourier);
+    if turning && (D < 3 || holds_pose) {
         let why = if D < 3 {
             format!("a {kind} robot has no orientation to turn")
         } else {
-            "a minimum-jerk move's `from` and `to` hold the orientation".into()
+            "a minimum-jerk move's `from` and `to` (a Fourier series' coefficients) hold the \
+             orientation"
+                .into()
         };
         return Err(field("target.path.psi", why));
     }
@@ -492,13 +495,31 @@ fn path_target<const D: usize>(p: &PathSpec, kind: RobotKind) -> Result<Target<D
             p.start.unwrap_or(0.0),
             need(p.duration, "duration")?,
         ),
+        PathKind::Fourier => {
+            let rows = |v: &Option<Vec<Vec<f64>>>, name: &str| {
+                need(v.as_ref().map(|_| 0.0), name)?;
+                v.iter()
+                    .flatten()
+                    .enumerate()
+                    .map(|(l, row)| {
+                        task_vector::<D>(row, &format!("target.path.{name}[{l}]"), kind)
+                    })
+                    .collect::<Result<Vec<_>, SceneError>>()
+            };
+            Trajectory::fourier(
+                pose(&p.offset, "offset")?,
+                &rows(&p.sine, "sine")?,
+                &rows(&p.cosine, "cosine")?,
+                need(p.period, "period")?,
+            )
+        }
     };
     let path_error = |e: TargetError| match e {
         TargetError::Trajectory { field: f, reason } => field(format!("target.path.{f}"), reason),
         e => field("target.path", e.to_string()),
     };
     let mut path = path.map_err(path_error)?;
-    if D > 2 && p.kind != PathKind::MinJerk {
+    if D > 2 && !holds_pose {
         let heading = Heading {
             psi0: p.psi.unwrap_or(0.0),
             amplitude: p.psi_amplitude.unwrap_or(0.0),

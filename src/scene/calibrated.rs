@@ -49,6 +49,55 @@ pub fn estimate_toml(geometry: &Geometry) -> String {
     out
 }
 
+/// The `[estimate]` that describes `robot`'s kinematics (its base points, lengths, a platform's
+/// attachment points, and `offsets`) with the physical parameters a consistent identification
+/// fitted: every branch's masses, inertias and centres of mass, the payload or the platform,
+/// the damping. What computed torque or Slotine-Li then use as their model.
+pub fn dynamics_estimate<R: SceneRobot<D>, const D: usize>(
+    robot: &R,
+    dynamics: &crate::calibrate::ConsistentDynamics,
+    offsets: Option<Vec<f64>>,
+) -> EstimateSpec {
+    let written = robot.write_out();
+    let branches = written
+        .branches
+        .unwrap_or_default()
+        .into_iter()
+        .zip(&dynamics.links)
+        .map(|(b, l)| crate::robot::BranchSpec {
+            m1: l.m1,
+            m2: l.m2,
+            i1: l.i1,
+            i2: l.i2,
+            a_c: l.a_c,
+            b_c: l.b_c,
+            ..b
+        })
+        .collect();
+    EstimateSpec {
+        branches: Some(branches),
+        payload: dynamics
+            .payload_mass
+            .filter(|m| *m > 0.0)
+            .map(|mass| crate::robot::Payload { mass }),
+        platform: dynamics
+            .platform
+            .map(|(mass, com, inertia)| crate::robot::Platform { mass, com, inertia }),
+        damping: Some(dynamics.damping),
+        encoder_offsets: offsets,
+        ..EstimateSpec::default()
+    }
+}
+
+/// An `[estimate]` table as TOML text.
+pub fn estimate_spec_toml(estimate: &EstimateSpec) -> Result<String, SceneError> {
+    #[derive(serde::Serialize)]
+    struct Table<'a> {
+        estimate: &'a EstimateSpec,
+    }
+    toml::to_string(&Table { estimate }).map_err(|e| super::build::field("estimate", e.to_string()))
+}
+
 /// What a collection on a scene's robot is asked for (`parallel-npd collect`).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct CollectOptions {

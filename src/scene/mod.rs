@@ -15,6 +15,8 @@ mod calibrated;
 mod catalog;
 mod compare;
 mod controllers;
+#[cfg(feature = "calibrate")]
+mod excitation;
 mod outputs;
 mod registry;
 mod robots;
@@ -28,8 +30,11 @@ pub use any::AnyScene;
 pub use build::{MAX_STEPS, Prepared, SceneError};
 #[cfg(feature = "calibrate")]
 pub use calibrated::{
-    Calibrated, CollectOptions, Collected, estimate_of, estimate_toml, with_geometry,
+    Calibrated, CollectOptions, Collected, dynamics_estimate, estimate_of, estimate_spec_toml,
+    estimate_toml, with_geometry,
 };
+#[cfg(feature = "calibrate")]
+pub use excitation::ExciteOptions;
 
 pub use catalog::{Kind, Shipped, Source};
 pub use compare::{Comparison, Verdict};

@@ -243,6 +243,9 @@ impl SceneRobot<2> for Robot {
             est.payload = spec.payload.clone();
         }
         estimated_links(&mut est.branches, spec)?;
+        if let Some(d) = spec.damping {
+            est.damping = d;
+        }
         Robot::new(est).map_err(|e| model_error("estimate", e))
     }
 
@@ -337,6 +340,9 @@ impl SceneRobot<3> for PlatformRobot {
                 Some(a) => a[i],
                 None => [br.attach[0] * scale, br.attach[1] * scale],
             };
+        }
+        if let Some(d) = spec.damping {
+            desc.damping = d;
         }
         let robot = PlatformRobot::new(desc).map_err(|e| model_error("estimate", e))?;
         match &spec.payload {

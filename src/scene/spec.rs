@@ -211,6 +211,8 @@ pub struct EstimateSpec {
     /// The encoder zero offsets the controller corrects its readings by, rad, one per branch
     /// (a calibration's estimate of `[robot] encoder_offsets`; default: none).
     pub encoder_offsets: Option<Vec<f64>>,
+    /// The joints' viscous damping the estimate assumes (default: the true robot's).
+    pub damping: Option<JointDamping>,
 }
 
 /// Which robot description the PD + gravity law computes `S` and `G` from.
@@ -262,7 +264,8 @@ pub struct TargetPointSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PathSpec {
-    /// `circle`, `lemniscate` (figure-eight) or `min_jerk` (point to point).
+    /// `circle`, `lemniscate` (figure-eight), `min_jerk` (point to point) or `fourier` (a
+    /// finite Fourier series of every coordinate: an excitation trajectory).
     pub kind: PathKind,
     /// Centre (a platform's origin's), m (`circle`, `lemniscate`).
     #[serde(default, deserialize_with = "exact::option")]
@@ -273,7 +276,7 @@ pub struct PathSpec {
     /// Half width, m (`lemniscate`).
     #[serde(default)]
     pub half_width: Option<f64>,
-    /// Time per turn, s (`circle`, `lemniscate`).
+    /// Time per turn, s (`circle`, `lemniscate`, `fourier`).
     #[serde(default)]
     pub period: Option<f64>,
     /// Angle at t = 0, rad (`circle`, default 0).
@@ -300,6 +303,39 @@ pub struct PathSpec {
     /// The time of one swing, s (default: the path's period).
     #[serde(default)]
     pub psi_period: Option<f64>,
+    /// The series' constant term, as `initial.x` (`fourier`).
+    #[serde(default)]
+    pub offset: Option<Vec<f64>>,
+    /// The sine coefficients, one row per harmonic `l = 1..L`, as `initial.x` (`fourier`).
+    #[serde(default)]
+    pub sine: Option<Vec<Vec<f64>>>,
+    /// The cosine coefficients, as many rows as `sine` (`fourier`).
+    #[serde(default)]
+    pub cosine: Option<Vec<Vec<f64>>>,
+}
+
+impl PathSpec {
+    /// A path of `kind` with none of its fields given yet.
+    pub fn of_kind(kind: PathKind) -> Self {
+        Self {
+            kind,
+            centre: None,
+            radius: None,
+            half_width: None,
+            period: None,
+            phase: None,
+            from: None,
+            to: None,
+            start: None,
+            duration: None,
+            psi: None,
+            psi_amplitude: None,
+            psi_period: None,
+            offset: None,
+            sine: None,
+            cosine: None,
+        }
+    }
 }
 
 /// The shape of a path target.
@@ -313,6 +349,8 @@ pub enum PathKind {
     Lemniscate,
     /// Minimum-jerk point-to-point motion.
     MinJerk,
+    /// A finite Fourier series of every task coordinate.
+    Fourier,
 }
 
 /// A gain: one number for every diagonal entry, or the diagonal itself. Written by hand rather

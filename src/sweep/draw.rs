@@ -422,6 +422,7 @@ fn write_robots(scene: &mut Scene, truth: &RobotSpec, estimated: &RobotSpec) {
         .estimate
         .as_ref()
         .and_then(|e| e.encoder_offsets.clone());
+    let estimated_damping = scene.estimate.as_ref().and_then(|e| e.damping);
     scene.robot = RobotSpec {
         base_pose,
         encoder_offsets,
@@ -433,6 +434,8 @@ fn write_robots(scene: &mut Scene, truth: &RobotSpec, estimated: &RobotSpec) {
         platform: estimated.platform.clone(),
         payload: estimated.payload.clone(),
         encoder_offsets: estimated_offsets,
+        // An estimate's own damping stays; without one it follows the drawn truth's.
+        damping: estimated_damping.and(estimated.damping),
         ..EstimateSpec::default()
     });
 }

@@ -8,6 +8,8 @@ mod common;
 #[cfg(feature = "calibrate")]
 mod calibration;
 mod dynamics;
+#[cfg(feature = "calibrate")]
+mod excitation;
 mod identities;
 mod inverse_dynamics;
 mod kinematics;
