@@ -183,6 +183,21 @@ def identify_dynamics(
     window: int = 10,
     hold_out: float = 0.25,
     torque: Literal["held", "held_from", "sampled"] = "held",
+    consistent: bool = False,
+) -> dict[str, Any]: ...
+def excite(
+    scene: Scene | str | PathLike[str] | Mapping[str, Any],
+    harmonics: int = 5,
+    period: float = 2.0,
+    criterion: Literal["condition", "d_optimal"] = "condition",
+    region: Sequence[float] | None = None,
+    margin: float = 0.1,
+    torque_limit: float | None = None,
+    samples: int = 100,
+    starts: int = 4,
+    iterations: int = 3000,
+    seed: int = 1,
+    duration: float | None = None,
 ) -> dict[str, Any]: ...
 def read_measurements(
     scene: Scene | str | PathLike[str] | Mapping[str, Any], path: str | PathLike[str]

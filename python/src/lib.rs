@@ -4,6 +4,7 @@
 
 mod calibrate;
 mod convert;
+mod dynamics;
 mod errors;
 mod laws;
 mod robot;
@@ -34,7 +35,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(calibrate::calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::read_measurements, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate::write_measurements, m)?)?;
-    m.add_function(wrap_pyfunction!(calibrate::identify_dynamics, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::identify_dynamics, m)?)?;
+    m.add_function(wrap_pyfunction!(dynamics::excite, m)?)?;
     m.add_function(wrap_pyfunction!(build_info, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -76,16 +76,34 @@ def test_identify_dynamics_from_a_run_log_and_from_arrays(tmp_path):
     scene = npd.Scene.open("excitation")
     log = tmp_path / "log.csv"
     scene.run(model="analytic", duration=5.0, csv=log)
-    report = npd.identify_dynamics(scene, log)
-    assert report["rank"] == 13 and report["inconsistent"] == []
+    report = npd.identify_dynamics(scene, log, consistent=True)
+    assert report["rank"] == 13
     rel = sorted(
         abs(b["value"] - b["nominal"]) / max(abs(b["nominal"]), 1e-3)
         for b in report["base"]
         if not b["name"].startswith("damping")
     )
-    assert rel[len(rel) // 2] < 0.054
+    # Measured: median 0.10 %; the unconstrained passive damping -2e-5, the consistent one 0.
+    assert 4e-4 < rel[len(rel) // 2] < 3e-3
+    assert "damping.passive" in " ".join(report["inconsistent"])
+    assert report["consistent"]["damping"]["passive"] >= 0.0
+    rerun = scene.with_estimate(report["estimate"]).run(model="analytic", duration=1.0)
+    assert rerun["stop"] is None
     trace = scene.run(model="analytic", duration=5.0, every_sample=True)["traces"]["analytic"]
     again = npd.identify_dynamics(scene, {"t": trace["t"], "x": trace["x"], "tau": trace["tau"]})
     assert again["rank"] == 13
     with pytest.raises(npd.SceneError, match="tau"):
         npd.identify_dynamics(scene, {"t": [0.0], "x": [[0.1, 0.2]]})
+
+
+def test_excite_designs_a_trajectory_and_the_scene_that_follows_it():
+    report = npd.excite("tuned", harmonics=3, period=2.0, starts=1, iterations=300, samples=40)
+    assert report["condition"] < report["start_condition"]
+    assert np.asarray(report["sine"]).shape == (3, 2)
+    assert report["peak_torque"] > 0.0 and report["least_distance"] > 0.1
+    scene = npd.Scene.from_dict(report["scene"])
+    assert scene.to_dict()["target"]["path"]["kind"] == "fourier"
+    with pytest.raises(npd.SceneError, match="harmonics"):
+        npd.excite("tuned", harmonics=0)
+    with pytest.raises(npd.SceneError, match="criterion"):
+        npd.excite("tuned", criterion="best")

@@ -137,9 +137,9 @@ fn check<const D: usize>(
         let reason = format!("1 to {MAX_HARMONICS}, got {}", design.harmonics);
         return Err(excitation("harmonics", reason));
     }
-    if !(design.period.is_finite() && design.period > 0.0 && design.period <= 3600.0) {
+    if !(design.period.is_finite() && (0.01..=3600.0).contains(&design.period)) {
         let reason = format!(
-            "finite, > 0 and <= 3600 s, got {}",
+            "a time in [0.01, 3600] s, got {}",
             crate::robot::readable(design.period)
         );
         return Err(excitation("period", reason));
@@ -219,11 +219,8 @@ pub fn design_excitation<R: Mechanism<D>, const D: usize>(
     if eval.violation > 0.0 || !eval.condition.is_finite() {
         return Err(excitation(
             "region",
-            format!(
-                "no trajectory found within the limits (the best leaves them by {:.3}): widen \
-                 the region, lower the margin or raise the torque limit",
-                eval.violation
-            ),
+            "no trajectory found within the limits: widen `region`, lower `margin` or raise \
+             `torque_limit`",
         ));
     }
     let (sine, cosine) = problem.coefficients(&p);

@@ -45,6 +45,20 @@ pub fn readable(v: f64) -> String {
     }
 }
 
+/// A measured value as a person reads it: four significant digits, plain for everyday
+/// magnitudes (`1.341`, `0.0213`), in exponent form beyond (`3.200e-7`).
+pub fn measured(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    if (1e-4..1e6).contains(&v.abs()) {
+        let decimals = (3 - v.abs().log10().floor() as i32).max(0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
 /// Largest number of branches any fixed-size buffer in the crate is sized for.
 pub const MAX_BRANCHES: usize = 8;
 
@@ -438,4 +452,20 @@ fn validate(desc: &RobotDescription) -> Result<(), ModelError> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{measured, readable};
+
+    #[test]
+    fn numbers_read_as_a_person_writes_them() {
+        assert_eq!(readable(10.0), "10");
+        assert_eq!(readable(1e-9), "1e-9");
+        assert_eq!(measured(1.3412825016997347), "1.341");
+        assert_eq!(measured(0.021346), "0.02135");
+        assert_eq!(measured(1234.5678), "1235");
+        assert_eq!(measured(3.2e-7), "3.200e-7");
+        assert_eq!(measured(0.0), "0");
+    }
 }

@@ -32,6 +32,11 @@ impl FaultMonitor {
         Ok(Self { limits })
     }
 
+    /// The limits it checks against.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
     /// The commanded torque before it is applied.
     pub fn check_torque(&self, tau: &[f64], t: f64) -> Result<(), Fault> {
         check_finite(tau, "torque", t)

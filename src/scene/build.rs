@@ -341,11 +341,16 @@ impl<R: Mechanism<D>, const D: usize> PointCheck<'_, R, D> {
             .check_singularity(&measure, 0.0)
             .map(|_| ())
             .map_err(|_| {
+                let (limits, r) = (self.monitor.limits(), crate::robot::readable);
                 field(
                     path,
                     format!(
-                        "too near a singularity: cond(S) = {:.3e}, min |sin phi| = {:.3e}",
-                        measure.cond_s, measure.min_abs_sin_phi
+                        "too near a singularity: cond(S) = {} (limits.max_cond_s = {}), min |sin \
+                         phi| = {} (limits.min_sin_phi = {})",
+                        crate::robot::measured(measure.cond_s),
+                        r(limits.max_cond_s),
+                        crate::robot::measured(measure.min_abs_sin_phi),
+                        r(limits.min_sin_phi)
                     ),
                 )
             })

@@ -40,7 +40,7 @@ impl<R: SceneRobot<D>, const D: usize> super::Prepared<R, D> {
         };
         let e = design_excitation(self.estimated(), &limits, &o.design, stop)
             .map_err(|e| super::build::field("excite", e.to_string()))?;
-        let scene = excitation_scene(self.scene(), &e, o.duration)?;
+        let scene = excitation_scene::<R, D>(self.scene(), &e, o.duration)?;
         Ok((e, scene))
     }
 
@@ -56,7 +56,7 @@ impl<R: SceneRobot<D>, const D: usize> super::Prepared<R, D> {
 }
 
 /// `base` following `e` from the series' own state at t = 0, every step recorded, a CSV log.
-fn excitation_scene<const D: usize>(
+fn excitation_scene<R: SceneRobot<D>, const D: usize>(
     base: &Scene,
     e: &Excitation<D>,
     duration: Option<f64>,
@@ -96,6 +96,8 @@ fn excitation_scene<const D: usize>(
     if scene.outputs.csv.is_none() {
         scene.outputs.csv = Some("out/{scene}.csv".into());
     }
+    // Refused here, not when the user runs it: a duration the scene cannot take, say.
+    super::Prepared::<R, D>::new(scene.clone())?;
     Ok(scene)
 }
 

@@ -73,8 +73,16 @@ pub fn kind_of(spec: &RobotSpec) -> Result<RobotKind, SceneError> {
 
 /// The base pose, finite and within a turn.
 fn check_base_pose(base: &BasePose) -> Result<(), SceneError> {
-    BasePose::new(base.translation, base.angle)
-        .map_err(|_| field("robot.base_pose", "must be finite"))?;
+    BasePose::new(base.translation, base.angle).map_err(|_| {
+        let which = match base.angle.is_finite() {
+            true => "translation",
+            false => "angle",
+        };
+        field(
+            format!("robot.base_pose.{which}"),
+            "must be finite (m, rad)",
+        )
+    })?;
     super::build::radians("robot.base_pose.angle", base.angle)
 }
 

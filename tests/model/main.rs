@@ -7,6 +7,8 @@ mod common;
 
 #[cfg(feature = "calibrate")]
 mod calibration;
+#[cfg(feature = "calibrate")]
+mod consistent;
 mod dynamics;
 #[cfg(feature = "calibrate")]
 mod excitation;

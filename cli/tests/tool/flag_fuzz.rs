@@ -196,8 +196,39 @@ fn every_subcommand_survives_hostile_flags_on_both_kinds() {
             &dir,
             &dynamics,
             &["--window", "--hold-out"],
-            &[],
+            &["--write"],
             "log.csv",
+        ));
+        let excite = [
+            "excite",
+            "scene.toml",
+            "--harmonics",
+            "2",
+            "--starts",
+            "1",
+            "--iterations",
+            "30",
+            "--samples",
+            "20",
+            "--out",
+            "excite.toml",
+        ];
+        failures.extend(fuzz(
+            &dir,
+            &excite,
+            &[
+                "--harmonics",
+                "--period",
+                "--region",
+                "--margin",
+                "--torque-limit",
+                "--samples",
+                "--starts",
+                "--iterations",
+                "--duration",
+            ],
+            &["--out"],
+            "scene.toml",
         ));
     }
     let dir = common::scratch("flag_fuzz", "sweep");

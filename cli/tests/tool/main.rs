@@ -8,6 +8,7 @@ mod behaves;
 mod calibrate;
 mod cli;
 mod custom_law;
+mod dynamics;
 mod flag_fuzz;
 mod integrity;
 mod interrupt;
