@@ -38,6 +38,11 @@ pub(crate) struct CollectRequest {
     /// Candidates for `--select`.
     #[arg(long, default_value_t = 200, allow_negative_numbers = true)]
     candidates: usize,
+    /// Measure on the engine: each pose a set point the scene's law drives the rapier
+    /// multibody to from X(t0) in this many seconds, read where it comes to rest (default: the
+    /// true robot's exact kinematics at each pose).
+    #[arg(long, allow_negative_numbers = true, value_parser = crate::finite)]
+    settle: Option<f64>,
     /// Write the measurements here (default: standard output).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -85,8 +90,9 @@ fn collect_scene<R: SceneRobot<D>, const D: usize>(
         encoder_noise: req.encoder_noise,
         encoder_offsets: (!req.encoder_offsets.is_empty()).then(|| req.encoder_offsets.clone()),
         select: req.select.as_deref().map(|s| (index_of(s), req.candidates)),
+        engine_settle: req.settle,
     };
-    let (data, selection) = p.collect(&options)?;
+    let (data, selection, skipped) = p.collect(&options)?;
     if let (Some(s), Some(name)) = (&selection, &req.select) {
         let index = index_of(name);
         eprintln!(
@@ -98,8 +104,16 @@ fn collect_scene<R: SceneRobot<D>, const D: usize>(
     }
     write_or_print(req.out.as_deref(), &data.to_csv())?;
     let noise = p.sensor_noise(req.camera_noise, req.encoder_noise);
+    let on = match req.settle {
+        Some(s) => format!(
+            "on the engine, at rest after {} s under the scene's law ({skipped} drawn poses \
+             skipped: it did not come to rest there)",
+            parallel_npd::scene::readable(s)
+        ),
+        None => "at its exact kinematics".into(),
+    };
     eprintln!(
-        "{} poses of {} measured (ground truth: its [robot]; camera {} m, encoders {} rad)",
+        "{} poses of {} measured {on} (ground truth: its [robot]; camera {} m, encoders {} rad)",
         data.len(),
         p.name(),
         parallel_npd::scene::readable(noise.camera),

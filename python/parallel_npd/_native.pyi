@@ -169,6 +169,7 @@ def collect(
     encoder_offsets: Sequence[float] | None = None,
     select: Literal["o1", "o2", "o3", "o4", "o5"] | None = None,
     candidates: int = 200,
+    settle: float | None = None,
 ) -> dict[str, Array]: ...
 def calibrate(
     scene: Scene | str | PathLike[str] | Mapping[str, Any],

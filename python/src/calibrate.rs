@@ -82,9 +82,10 @@ fn index_of(name: &str) -> PyResult<Index> {
 /// Measures `scene`'s true robot at `poses` seeded poses around X(t0) with the scene's sensor
 /// noise (or `camera_noise` m, `encoder_noise` rad) and encoder offsets (or
 /// `encoder_offsets`); `region` the half-widths (m, m[, rad]); `select = "o4"` chooses the
-/// poses among `candidates` by that observability index. Returns `{"pose", "theta", "x"}`.
+/// poses among `candidates` by that observability index; `settle` s: measured on the engine,
+/// each pose reached by the scene's law and read at rest. Returns `{"pose", "theta", "x"}`.
 #[pyfunction]
-#[pyo3(signature = (scene, poses, seed = 1, region = None, camera_noise = None, encoder_noise = None, encoder_offsets = None, select = None, candidates = 200))]
+#[pyo3(signature = (scene, poses, seed = 1, region = None, camera_noise = None, encoder_noise = None, encoder_offsets = None, select = None, candidates = 200, settle = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn collect(
     py: Python<'_>,
@@ -97,6 +98,7 @@ pub fn collect(
     encoder_offsets: Option<Vec<f64>>,
     select: Option<&str>,
     candidates: usize,
+    settle: Option<f64>,
 ) -> PyResult<Py<PyAny>> {
     let options = CollectOptions {
         poses,
@@ -106,10 +108,11 @@ pub fn collect(
         encoder_noise,
         encoder_offsets,
         select: select.map(index_of).transpose()?.map(|i| (i, candidates)),
+        engine_settle: settle,
     };
     let any = Scene::argument(scene)?;
     parallel_npd::for_any_scene!(&any, p => {
-        let (data, _) = p.collect(&options).map_err(errors::scene)?;
+        let (data, _, _) = p.collect(&options).map_err(errors::scene)?;
         Ok(to_py(py, &data)?.into_any().unbind())
     })
 }

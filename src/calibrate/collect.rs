@@ -116,7 +116,28 @@ pub fn collect<R: Mechanism<D>, const D: usize>(
     rig: &Rig,
     seed: u64,
 ) -> Result<MeasurementSet<D>, DataError> {
-    let n = truth.n();
+    let states = poses
+        .iter()
+        .enumerate()
+        .map(|(k, x)| {
+            let theta = actuated_angles(truth, x).map_err(|e| {
+                DataError::new(Some(k + 1), "pose", format!("cannot be reached: {e}"))
+            })?;
+            Ok((theta, *x))
+        })
+        .collect::<Result<Vec<_>, DataError>>()?;
+    read_states(&states, truth.n(), rig, seed)
+}
+
+/// What the rig reads at true states `(theta, X)` of a robot with `n` actuated joints (a
+/// simulation's, where the robot came to rest): the encoders' angles less the offsets plus
+/// noise, the camera's pose plus noise, seeded.
+pub fn read_states<const D: usize>(
+    states: &[(Vec<f64>, SVector<f64, D>)],
+    n: usize,
+    rig: &Rig,
+    seed: u64,
+) -> Result<MeasurementSet<D>, DataError> {
     if !rig.encoder_offsets.is_empty() && rig.encoder_offsets.len() != n {
         let reason = format!(
             "{} offsets for {n} actuated joints",
@@ -127,10 +148,8 @@ pub fn collect<R: Mechanism<D>, const D: usize>(
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut gauss =
         move || <StandardNormal as Distribution<f64>>::sample(&StandardNormal, &mut rng);
-    let mut rows = Vec::with_capacity(poses.len());
-    for (k, x) in poses.iter().enumerate() {
-        let theta = actuated_angles(truth, x)
-            .map_err(|e| DataError::new(Some(k + 1), "pose", format!("cannot be reached: {e}")))?;
+    let mut rows = Vec::with_capacity(states.len());
+    for (k, (theta, x)) in states.iter().enumerate() {
         let theta = theta
             .iter()
             .enumerate()

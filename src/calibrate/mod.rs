@@ -24,7 +24,7 @@ pub mod measurement;
 pub mod observability;
 mod select;
 
-pub use collect::{Rig, collect, workspace_poses};
+pub use collect::{Rig, collect, read_states, workspace_poses};
 pub use consistent::{ConsistentDynamics, LinkDynamics, PhysicalEstimate, identify_consistent};
 pub use dynamics::{
     BaseEstimate, DynamicIdentification, DynamicSample, Log, LogTorque, identify_dynamics,

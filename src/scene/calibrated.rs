@@ -116,13 +116,22 @@ pub struct CollectOptions {
     /// Choose the poses among this many drawn candidates by this index (default: the first
     /// drawn).
     pub select: Option<(crate::calibrate::Index, usize)>,
+    /// Measure on the engine: each pose a set point the scene's law drives the rapier
+    /// multibody to from X(t0) for this many seconds, read where it came to rest (its joint
+    /// angles and pose). Default: the true robot's exact kinematics at the pose.
+    pub engine_settle: Option<f64>,
 }
 
-/// What a collection gave: the measurements, and the selection when one was asked for.
+/// What a collection gave: the measurements, the selection when one was asked for, and how
+/// many drawn poses the engine skipped (the law did not bring it to rest there).
 pub type Collected<const D: usize> = (
     crate::calibrate::MeasurementSet<D>,
     Option<crate::calibrate::Selection<D>>,
+    usize,
 );
+
+/// The true actuated angles (rad) and pose where the engine came to rest.
+type RestState<const D: usize> = (Vec<f64>, nalgebra::SVector<f64, D>);
 
 /// A calibration and how many poses it fitted and held out.
 pub type Calibrated = (crate::calibrate::Calibration, usize, Option<usize>);
@@ -176,7 +185,13 @@ impl<R: SceneRobot<D>, const D: usize> super::Prepared<R, D> {
         let rig = Rig::new(noise.camera, noise.camera_angle, noise.encoder, offsets)
             .map_err(data_error("collect"))?;
         let half = region::<D>(o.region.as_deref())?;
-        let drawn = o.select.map_or(o.poses, |(_, c)| c.max(o.poses));
+        // On the engine, spares for the poses its law cannot bring it to rest at.
+        let spares = if o.engine_settle.is_some() {
+            2 * o.poses
+        } else {
+            0
+        };
+        let drawn = o.select.map_or(o.poses + spares, |(_, c)| c.max(o.poses));
         let truth = self.robot();
         let candidates = workspace_poses(truth, &self.x0(), &half, (drawn, 0.05), o.seed)
             .map_err(data_error("region"))?;
@@ -188,9 +203,103 @@ impl<R: SceneRobot<D>, const D: usize> super::Prepared<R, D> {
             None => None,
         };
         let poses = selection.as_ref().map_or(&candidates, |s| &s.poses);
-        let data =
-            collect(truth, poses, &rig, o.seed.wrapping_add(1)).map_err(data_error("collect"))?;
-        Ok((data, selection))
+        let seed = o.seed.wrapping_add(1);
+        let (data, skipped) = match o.engine_settle {
+            Some(settle) => {
+                // A selection is measured whole; drawn poses are taken while they settle.
+                let wanted = if selection.is_some() {
+                    poses.len()
+                } else {
+                    o.poses
+                };
+                let (states, skipped) = self.settled_on_engine(poses, wanted, settle)?;
+                let data = crate::calibrate::read_states(&states, truth.n(), &rig, seed);
+                (data, skipped)
+            }
+            None => (
+                collect(truth, &poses[..o.poses.min(poses.len())], &rig, seed),
+                0,
+            ),
+        };
+        Ok((data.map_err(data_error("collect"))?, selection, skipped))
+    }
+
+    /// Where the scene's law brings the engine to rest at the first `wanted` of `poses` it can
+    /// (a set point each, from X(t0), for `settle` s): the true actuated angles and pose, and
+    /// how many poses it skipped (the run stopped on a fault, or did not come to rest). At rest
+    /// means slower than 1 mm/s (the law's own sensing noise keeps it trembling at about 0.3
+    /// mm/s).
+    fn settled_on_engine(
+        &self,
+        poses: &[nalgebra::SVector<f64, D>],
+        wanted: usize,
+        settle: f64,
+    ) -> Result<(Vec<RestState<D>>, usize), SceneError> {
+        if !(settle.is_finite() && (0.01..=60.0).contains(&settle)) {
+            return Err(super::build::field(
+                "settle",
+                format!(
+                    "a time in [0.01, 60] s, got {}",
+                    crate::robot::readable(settle)
+                ),
+            ));
+        }
+        let (mut states, mut skipped, mut last_reason) = (Vec::new(), 0, String::new());
+        for (k, x) in poses.iter().enumerate() {
+            if states.len() == wanted {
+                break;
+            }
+            match self.rest_at(x, settle)? {
+                Ok(state) => states.push(state),
+                Err(reason) => {
+                    skipped += 1;
+                    last_reason = format!("pose {}: {reason}", k + 1);
+                }
+            }
+        }
+        if states.len() < wanted {
+            return Err(super::build::field(
+                "poses",
+                format!(
+                    "the engine came to rest at {} of the {wanted} poses (of {} drawn; the last \
+                     skipped: {last_reason}): a smaller region or a longer settle",
+                    states.len(),
+                    poses.len()
+                ),
+            ));
+        }
+        Ok((states, skipped))
+    }
+
+    /// The engine at rest at `x` under the scene's law from X(t0) after `settle` s, or why not.
+    fn rest_at(
+        &self,
+        x: &nalgebra::SVector<f64, D>,
+        settle: f64,
+    ) -> Result<Result<RestState<D>, String>, SceneError> {
+        let mut scene = self.scene().clone();
+        scene.target = super::spec::TargetSpec {
+            x: Some(x.iter().copied().collect()),
+            ..Default::default()
+        };
+        scene.simulation.duration = settle;
+        let run =
+            super::Prepared::<R, D>::new(scene)?.run(crate::runner::ModelKind::Engine, settle)?;
+        if let Some(f) = run.fault() {
+            return Ok(Err(format!("the engine stopped: {f}")));
+        }
+        let Some(last) = run.trace.samples.last() else {
+            return Ok(Err("no sample".into()));
+        };
+        let speed = last.xdot.norm();
+        if speed > 1e-3 {
+            return Ok(Err(format!(
+                "still moving after {} s (|X'| = {} m/s)",
+                crate::robot::readable(settle),
+                crate::robot::measured(speed)
+            )));
+        }
+        Ok(Ok((last.q[..self.robot().n()].to_vec(), last.x)))
     }
 
     /// The scene's estimate calibrated from `data`: every `hold_out`-th pose held out of the

@@ -285,7 +285,7 @@ impl Bases {
             seed: (s.seed.wrapping_mul(7919)).wrapping_add(s.poses as u64 + (s.sigma * 1e9) as u64),
             ..Default::default()
         };
-        let (data, _): (MeasurementSet<2>, _) = p.collect(&options)?;
+        let (data, _, _): (MeasurementSet<2>, _, _) = p.collect(&options)?;
         let (c, _, _) = p.calibrate(&data, &p.sensor_noise(None, None), 5)?;
         let mut cal = truth_scene;
         cal.estimate = Some(scene::estimate_of(&c.geometry));

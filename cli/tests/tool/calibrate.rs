@@ -227,3 +227,77 @@ fn a_sweep_runs_on_a_calibrated_estimate_resumes_and_merges_with_it() {
     assert_eq!(code, 0, "{err}");
     assert_eq!(rows("merged"), rows("cal"));
 }
+
+/// `collect --settle` measures on the engine, where the scene's law brings the multibody to
+/// rest at each pose: the calibration from it is as good as from the exact kinematics (the
+/// weighted residual scale about 1: the engine adds nothing the noise does not cover; measured
+/// 1.040 against 1.028), every encoder offset and link length within three standard errors of
+/// the truth.
+#[test]
+fn collect_on_the_engine_calibrates_as_well_as_exact_kinematics() {
+    let d = scratch("calibrate", "engine");
+    let (code, _, err) = tool(
+        &d,
+        &[
+            "collect",
+            "uncalibrated",
+            "--poses",
+            "30",
+            "--settle",
+            "1.5",
+            "--out",
+            "rig.csv",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("on the engine"), "{err}");
+    let (code, out, err) = tool(
+        &d,
+        &[
+            "identify",
+            "kinematics",
+            "rig.csv",
+            "--scene",
+            "uncalibrated",
+            "--json",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let report: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let scale = report["residual_scale"].as_f64().unwrap();
+    assert!((0.5..2.0).contains(&scale), "{scale}");
+    let truth = [
+        ("branches[0].encoder_offset", 0.02),
+        ("branches[1].encoder_offset", -0.015),
+        ("branches[2].encoder_offset", 0.01),
+        ("branches[0].b", 0.1),
+        ("branches[1].a", 0.1),
+    ];
+    for (name, value) in truth {
+        let e = report["estimates"]
+            .as_array()
+            .and_then(|a| a.iter().find(|e| e["name"] == name))
+            .unwrap_or_else(|| panic!("no {name}"));
+        let (v, s) = (
+            e["value"].as_f64().unwrap(),
+            e["std_error"].as_f64().unwrap(),
+        );
+        assert!(
+            (v - value).abs() < 3.0 * s,
+            "{name}: {v} +- {s}, truth {value}"
+        );
+    }
+    let (code, _, err) = tool(
+        &d,
+        &[
+            "collect",
+            "uncalibrated",
+            "--poses",
+            "3",
+            "--settle",
+            "1e-9",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("settle"), "{err}");
+}

@@ -151,6 +151,7 @@ fn every_subcommand_survives_hostile_flags_on_both_kinds() {
                 "--encoder-noise",
                 "--candidates",
                 "--region",
+                "--settle",
             ],
             &["--out"],
             "scene.toml",
