@@ -44,6 +44,15 @@ pub enum Index {
 impl Observability {
     /// The indices of Jacobian `j` (zero when it has fewer rows than columns, or none).
     pub fn of(j: &DMatrix<f64>) -> Self {
+        if j.ncols() == 0 || j.nrows() < j.ncols() {
+            return Self::of_singular_values(&[], j.nrows());
+        }
+        Self::of_singular_values(j.singular_values().as_slice(), j.nrows())
+    }
+
+    /// The indices of a Jacobian of `rows` residuals with singular values `s` (zero when there
+    /// are none).
+    pub fn of_singular_values(s: &[f64], rows: usize) -> Self {
         let zero = Self {
             o1: 0.0,
             o2: 0.0,
@@ -51,18 +60,18 @@ impl Observability {
             o4: 0.0,
             o5: 0.0,
         };
-        if j.ncols() == 0 || j.nrows() < j.ncols() {
+        if s.is_empty() || rows < s.len() {
             return zero;
         }
-        let s = j.singular_values();
-        let (max, min) = (s.max(), s.min());
+        let max = s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let min = s.iter().copied().fold(f64::INFINITY, f64::min);
         if !(max > 0.0 && max.is_finite()) {
             return zero;
         }
         let l = s.len() as f64;
         let log_mean = s.iter().map(|v| v.max(f64::MIN_POSITIVE).ln()).sum::<f64>() / l;
         Self {
-            o1: log_mean.exp() / (j.nrows() as f64).sqrt(),
+            o1: log_mean.exp() / (rows as f64).sqrt(),
             o2: min / max,
             o3: min,
             o4: min * min / max,

@@ -3,7 +3,10 @@
 //! observability index. Greedy forward selection (a D-optimal surrogate, `log det(J^T J + e I)`,
 //! until the set determines every parameter, then the index itself), followed by exchange
 //! passes that swap a chosen pose for a candidate while the index grows (Sun and Hollerbach's
-//! comparison uses such a search; the index is the choice).
+//! comparison uses such a search; the index is the choice). Every index is a function of the
+//! Jacobian's singular values, the square roots of the eigenvalues of `J^T J`, which is the sum
+//! of the poses' own: a candidate is scored by adding its small Gram matrix to the set's, never
+//! by stacking and decomposing the whole Jacobian.
 
 use super::fit::{identifiable, normalised, weights};
 use super::kinematic::{Geometry, Parameter, residuals_and_jacobian};
@@ -53,8 +56,9 @@ pub fn select_poses<R: Mechanism<D>, const D: usize>(
             parameters: free.len(),
         });
     }
-    let mut chosen = greedy(&blocks, count, index);
-    exchange(&blocks, &mut chosen, index);
+    let grams: Vec<Gram> = blocks.iter().map(Gram::of).collect();
+    let mut chosen = greedy(&grams, count, index);
+    exchange(&grams, &mut chosen, index);
     Ok(Selection {
         poses: chosen.iter().map(|&c| candidates[c]).collect(),
         observability: Observability::of(&stack(&blocks, &chosen)),
@@ -119,32 +123,79 @@ fn stack(blocks: &[DMatrix<f64>], chosen: &[usize]) -> DMatrix<f64> {
     out
 }
 
+/// A set of poses as the scores see it: `J^T J` and the number of residual rows.
+#[derive(Clone)]
+struct Gram {
+    matrix: DMatrix<f64>,
+    rows: usize,
+}
+
+impl Gram {
+    fn empty(cols: usize) -> Self {
+        Self {
+            matrix: DMatrix::zeros(cols, cols),
+            rows: 0,
+        }
+    }
+
+    fn of(block: &DMatrix<f64>) -> Self {
+        Self {
+            matrix: block.transpose() * block,
+            rows: block.nrows(),
+        }
+    }
+
+    fn plus(&self, other: &Gram) -> Gram {
+        Gram {
+            matrix: &self.matrix + &other.matrix,
+            rows: self.rows + other.rows,
+        }
+    }
+
+    fn minus(&self, other: &Gram) -> Gram {
+        Gram {
+            matrix: &self.matrix - &other.matrix,
+            rows: self.rows - other.rows,
+        }
+    }
+
+    /// The set's Jacobian's singular values, from the eigenvalues of `J^T J`.
+    fn singular_values(&self) -> Vec<f64> {
+        let eig = self.matrix.clone().symmetric_eigenvalues();
+        eig.iter().map(|l| l.max(0.0).sqrt()).collect()
+    }
+}
+
 /// The score of a set: the index once it determines every parameter, before that
 /// `log det(J^T J + e I)` shifted below every index value (so full rank always wins).
-fn score(j: &DMatrix<f64>, index: Index) -> f64 {
-    let s = j.singular_values();
-    let full = j.nrows() >= j.ncols() && s.min() > 1e-9 * s.max();
+fn score(g: &Gram, index: Index) -> f64 {
+    let s = g.singular_values();
+    let max = s.iter().copied().fold(0.0, f64::max);
+    let min = s.iter().copied().fold(f64::INFINITY, f64::min);
+    // 1e-7 in the singular values: 1e-14 in the eigenvalues, above the Gram matrix's round-off.
+    let full = g.rows >= s.len() && min > 1e-7 * max;
     if full {
-        return Observability::of(j).get(index);
+        return Observability::of_singular_values(&s, g.rows).get(index);
     }
     let logdet: f64 = s.iter().map(|v| (v * v + 1e-12).ln()).sum();
     -1e6 + logdet.max(-1e5)
 }
 
 /// Forward selection: each step adds the candidate that scores best with the set.
-fn greedy(blocks: &[DMatrix<f64>], count: usize, index: Index) -> Vec<usize> {
+fn greedy(grams: &[Gram], count: usize, index: Index) -> Vec<usize> {
+    let cols = grams.first().map_or(0, |g| g.matrix.ncols());
+    let mut set = Gram::empty(cols);
     let mut chosen: Vec<usize> = Vec::with_capacity(count);
     while chosen.len() < count {
-        let best = (0..blocks.len())
+        let best = (0..grams.len())
             .filter(|c| !chosen.contains(c))
-            .map(|c| {
-                let mut with = chosen.clone();
-                with.push(c);
-                (c, score(&stack(blocks, &with), index))
-            })
+            .map(|c| (c, score(&set.plus(&grams[c]), index)))
             .max_by(|a, b| a.1.total_cmp(&b.1));
         match best {
-            Some((c, _)) => chosen.push(c),
+            Some((c, _)) => {
+                set = set.plus(&grams[c]);
+                chosen.push(c);
+            }
             None => break,
         }
     }
@@ -152,23 +203,26 @@ fn greedy(blocks: &[DMatrix<f64>], count: usize, index: Index) -> Vec<usize> {
 }
 
 /// Swaps a chosen pose for an unchosen one while that raises the score.
-fn exchange(blocks: &[DMatrix<f64>], chosen: &mut [usize], index: Index) {
-    let mut current = score(&stack(blocks, chosen), index);
+fn exchange(grams: &[Gram], chosen: &mut [usize], index: Index) {
+    let cols = grams.first().map_or(0, |g| g.matrix.ncols());
+    let mut set = chosen
+        .iter()
+        .fold(Gram::empty(cols), |s, &c| s.plus(&grams[c]));
+    let mut current = score(&set, index);
     for _ in 0..PASSES {
         let mut improved = false;
         for slot in 0..chosen.len() {
-            for c in 0..blocks.len() {
+            for c in 0..grams.len() {
                 if chosen.contains(&c) {
                     continue;
                 }
-                let old = chosen[slot];
-                chosen[slot] = c;
-                let s = score(&stack(blocks, chosen), index);
+                let swapped = set.minus(&grams[chosen[slot]]).plus(&grams[c]);
+                let s = score(&swapped, index);
                 if s > current * (1.0 + 1e-9) {
                     current = s;
+                    set = swapped;
+                    chosen[slot] = c;
                     improved = true;
-                } else {
-                    chosen[slot] = old;
                 }
             }
         }
