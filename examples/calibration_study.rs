@@ -6,7 +6,7 @@
 //! medians as a Markdown table (docs/findings.md).
 
 use clap::Parser;
-use parallel_npd::sweep::{StudyPlan, run_study};
+use parallel_npd::sweep::{StudyPlan, read_study_rows, run_study};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -61,27 +61,23 @@ type Key = (String, String, String, String);
 /// set-point error and circle RMS on both estimates (mm).
 pub fn print_table(text: &str) {
     let mut cells: BTreeMap<Key, Vec<(f64, f64, f64)>> = BTreeMap::new();
-    let rows: Vec<Vec<&str>> = text
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').collect())
-        .collect();
+    let rows = read_study_rows(text);
     let offset = rows
         .iter()
-        .filter_map(|c| c[2].parse::<f64>().ok())
+        .map(|r| r.offset)
+        .filter(|o| o.is_finite())
         .fold(0.0, f64::max);
-    for c in rows
-        .iter()
-        .filter(|c| c.len() == 13 && c[2].parse::<f64>().ok() == Some(offset))
-    {
-        let n = |i: usize| c[i].parse::<f64>().unwrap_or(f64::NAN);
+    for r in rows.iter().filter(|r| r.offset == offset) {
         let key = (
-            c[0].to_string(),
-            format!("{:>3}", c[1]),
-            c[4].to_string(),
-            c[5].to_string(),
+            format!("{}", r.sigma),
+            format!("{:>3}", r.poses),
+            r.law.clone(),
+            r.estimate.clone(),
         );
-        cells.entry(key).or_default().push((n(10), n(11), n(6)));
+        cells
+            .entry(key)
+            .or_default()
+            .push((r.final_error, r.circle_rms, r.kinematic_error));
     }
     let median = |mut v: Vec<f64>| {
         v.retain(|x| x.is_finite());

@@ -133,6 +133,50 @@ impl StudyPlan {
 pub const STUDY_COLUMNS: &str = "sigma_m,poses,offset_rad,seed,law,estimate,kinematic_error_m,\
 offset_error_rad,held_out_rms_m,settle_s,final_error_m,circle_rms_m,stop";
 
+/// One row of a study's `rows.csv` as its readers take it (the figure, a table).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyRow {
+    /// Camera noise, m.
+    pub sigma: f64,
+    /// Poses measured.
+    pub poses: f64,
+    /// Encoder offsets' size, rad.
+    pub offset: f64,
+    /// The law.
+    pub law: String,
+    /// `calibrated` or `uncalibrated`.
+    pub estimate: String,
+    /// The estimate's kinematic error, m.
+    pub kinematic_error: f64,
+    /// Final set-point error, m.
+    pub final_error: f64,
+    /// Circle tracking RMS, m.
+    pub circle_rms: f64,
+}
+
+/// The rows of a study's `rows.csv` text (whole rows of [`STUDY_COLUMNS`] only; a cell that is
+/// not a number reads as NaN).
+pub fn read_study_rows(text: &str) -> Vec<StudyRow> {
+    let columns = STUDY_COLUMNS.split(',').count();
+    let num = |c: &str| c.parse::<f64>().unwrap_or(f64::NAN);
+    text.lines()
+        .skip(1)
+        .filter_map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            (c.len() == columns).then(|| StudyRow {
+                sigma: num(c[0]),
+                poses: num(c[1]),
+                offset: num(c[2]),
+                law: c[4].to_string(),
+                estimate: c[5].to_string(),
+                kinematic_error: num(c[6]),
+                final_error: num(c[10]),
+                circle_rms: num(c[11]),
+            })
+        })
+        .collect()
+}
+
 /// Runs the study into `out` (`rows.csv`, `calibration_study.png`) on `threads` threads,
 /// skipping the samples `rows.csv` already holds; `stop` is polled between samples.
 pub fn run_study(

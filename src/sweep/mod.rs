@@ -23,7 +23,7 @@ mod store;
 mod summary;
 
 #[cfg(feature = "calibrate")]
-pub use calibration::{STUDY_COLUMNS, StudyPlan, run_study};
+pub use calibration::{STUDY_COLUMNS, StudyPlan, StudyRow, read_study_rows, run_study};
 pub use draw::{Draw, MAX_TRIES, Rejection};
 pub use exec::{
     DirLock, MAX_THREADS, RunOptions, Shard, execute, finalize, finalize_observed, thread_pool,

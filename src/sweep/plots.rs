@@ -296,41 +296,6 @@ fn workspace_figure(
     save_figure(&dir.join(format!("workspace.{ext}")), (width, 560), &fig).map_err(output)
 }
 
-/// One study row, as the figure reads it.
-#[cfg(feature = "calibrate")]
-struct StudyPoint {
-    sigma: f64,
-    poses: f64,
-    offset: f64,
-    law: String,
-    estimate: String,
-    final_error: f64,
-    circle_rms: f64,
-}
-
-#[cfg(feature = "calibrate")]
-fn study_points(rows: &Path) -> Result<Vec<StudyPoint>, SweepError> {
-    let text = std::fs::read_to_string(rows)
-        .map_err(|e| SweepError::field("out", format!("{}: {e}", rows.display())))?;
-    let num = |c: &str| c.parse::<f64>().unwrap_or(f64::NAN);
-    Ok(text
-        .lines()
-        .skip(1)
-        .filter_map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            (c.len() == 13).then(|| StudyPoint {
-                sigma: num(c[0]),
-                poses: num(c[1]),
-                offset: num(c[2]),
-                law: c[4].to_string(),
-                estimate: c[5].to_string(),
-                final_error: num(c[10]),
-                circle_rms: num(c[11]),
-            })
-        })
-        .collect())
-}
-
 /// The median of finite values (NaN when there are none).
 #[cfg(feature = "calibrate")]
 fn median(mut v: Vec<f64>) -> f64 {
@@ -348,7 +313,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// at the largest encoder offset.
 #[cfg(feature = "calibrate")]
 struct StudyFigure {
-    points: Vec<StudyPoint>,
+    points: Vec<super::calibration::StudyRow>,
 }
 
 #[cfg(feature = "calibrate")]
@@ -377,8 +342,9 @@ impl StudyFigure {
         offset: f64,
         circle: bool,
     ) -> Result<(), RecordError> {
-        let metric = |p: &StudyPoint| if circle { p.circle_rms } else { p.final_error };
-        let mine = |p: &&StudyPoint| p.sigma == sigma && p.offset == offset;
+        let metric =
+            |p: &super::calibration::StudyRow| if circle { p.circle_rms } else { p.final_error };
+        let mine = |p: &&super::calibration::StudyRow| p.sigma == sigma && p.offset == offset;
         let ys = self
             .points
             .iter()
@@ -458,7 +424,11 @@ impl StudyFigure {
 #[cfg(feature = "calibrate")]
 pub(crate) fn calibration_figure(rows: &Path, file: &Path) -> Result<(), SweepError> {
     let figure = StudyFigure {
-        points: study_points(rows)?,
+        points: {
+            let text = std::fs::read_to_string(rows)
+                .map_err(|e| SweepError::field("out", format!("{}: {e}", rows.display())))?;
+            super::calibration::read_study_rows(&text)
+        },
     };
     let columns = figure
         .points
