@@ -1,18 +1,7 @@
 //! `collect` -> `identify kinematics` -> `run --estimate` on a point and a platform robot, and
 //! the refusals of bad measurement files.
 
-use super::common::{command_in, scratch};
-use std::path::Path;
-
-/// Runs the tool in `dir`: (exit code, stdout, stderr).
-fn tool(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out = command_in(Some(dir)).args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
+use super::common::{scratch, tool};
 
 /// The fitted value of `name` in a JSON report.
 fn fitted(report: &serde_json::Value, name: &str) -> f64 {

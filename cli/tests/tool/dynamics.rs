@@ -2,18 +2,7 @@
 //! trajectory designed, logged, identified (base parameters and a consistent physical fit) and
 //! the fit used by computed torque; the refusals of bad logs and settings.
 
-use super::common::{command_in, scratch};
-use std::path::Path;
-
-/// Runs the tool in `dir`: (exit code, stdout, stderr).
-fn tool(dir: &Path, args: &[&str]) -> (i32, String, String) {
-    let out = command_in(Some(dir)).args(args).output().unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into(),
-        String::from_utf8_lossy(&out.stderr).into(),
-    )
-}
+use super::common::{scratch, tool};
 
 /// The relative errors of the base parameters but the dampings (true value 0), sorted.
 fn relative_errors(id: &serde_json::Value) -> Vec<f64> {

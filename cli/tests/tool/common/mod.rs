@@ -17,6 +17,16 @@ pub fn command_in(dir: Option<&std::path::Path>) -> Command {
     c
 }
 
+/// Runs the tool in `dir`: (exit code, stdout, stderr).
+pub fn tool(dir: &std::path::Path, args: &[&str]) -> (i32, String, String) {
+    let out = command_in(Some(dir)).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
 /// The repository root (the workspace, where `scenes/` and `sweeps/` are).
 pub fn repo() -> PathBuf {
     let cli = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
