@@ -12,10 +12,13 @@ mod task_space;
 
 pub use branch_dynamics::{BranchDynamics, branch_dynamics, branch_potential};
 pub use integrate::{Dopri5, Dopri5Error, OdeSystem, Rk4};
+#[cfg(feature = "calibrate")]
+pub(crate) use inverse_dynamics::force_from;
+pub(crate) use inverse_dynamics::s_of_motions;
 pub use inverse_dynamics::{InverseDynamicsError, inverse_dynamics, required_force};
-pub(crate) use inverse_dynamics::{force_from, s_of_motions};
 pub use open_loop::OpenLoop;
 pub use redundancy::{Resolution, ResolutionError};
+#[cfg(feature = "calibrate")]
 pub(crate) use regressor::branch_parameters;
 pub use regressor::{
     DynamicParameters, MAX_PARAMETERS, PARAMETERS_PER_BRANCH, Regressor, parameter_count,
