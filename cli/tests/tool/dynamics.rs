@@ -231,3 +231,64 @@ fn excite_refuses_bad_settings() {
     let (code, _, err) = tool(&d, &["excite", "tuned.toml", "--out", "tuned.toml"]);
     assert_eq!(code, 2, "{err}");
 }
+
+/// The 4-RRR under computed torque, excited and logged on the analytic model: its 21 base
+/// parameters of 26 within a per cent (measured: median 0.04 %, largest 0.4 %; on the engine
+/// 0.28 % and 1.2 %). Under the scene's own neural PD, which follows the same path 8 mm off, the
+/// motion has what the derivative window cannot follow, and the fit is far off (median 84 %):
+/// an excitation wants a law that tracks it.
+#[test]
+fn a_platform_is_identified_from_its_excitation_under_computed_torque() {
+    let d = scratch("dynamics", "platform");
+    let text = std::fs::read_to_string(super::common::repo().join("scenes/platform/four_rrr.toml"))
+        .unwrap();
+    let (head, rest) = text.split_once("[controller]").unwrap();
+    let (_, tail) = rest.split_once("[simulation]").unwrap();
+    let law = "[controller]\nlaw = \"computed_torque\"\nomega = 28.0\nzeta = 1.0\n\n";
+    std::fs::write(d.join("ct.toml"), format!("{head}{law}[simulation]{tail}")).unwrap();
+    let excite = [
+        "excite",
+        "ct.toml",
+        "--harmonics",
+        "3",
+        "--starts",
+        "1",
+        "--iterations",
+        "500",
+        "--samples",
+        "50",
+        "--duration",
+        "6",
+        "--out",
+        "excite.toml",
+    ];
+    let (code, _, err) = tool(&d, &excite);
+    assert_eq!(code, 0, "{err}");
+    let run = [
+        "run",
+        "excite.toml",
+        "--model",
+        "analytic",
+        "--no-outputs",
+        "--csv",
+        "log.csv",
+    ];
+    let (code, _, err) = tool(&d, &run);
+    assert_eq!(code, 0, "{err}");
+    let identify = [
+        "identify",
+        "dynamics",
+        "log.csv",
+        "--scene",
+        "excite.toml",
+        "--json",
+    ];
+    let (code, out, err) = tool(&d, &identify);
+    assert_eq!(code, 0, "{err}");
+    let id: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(id["rank"], 21, "{id}");
+    let rel = relative_errors(&id);
+    let (median, largest) = (rel[rel.len() / 2], rel[rel.len() - 1]);
+    assert!((1.5e-4..1.2e-3).contains(&median), "median {median}");
+    assert!((1.3e-3..0.012).contains(&largest), "largest {largest}");
+}
