@@ -118,6 +118,19 @@ fn excite_scene<R: SceneRobot<D>, const D: usize>(
         e.least_distance,
         e.evaluations
     );
+    use parallel_npd::scene::Law;
+    let law = &p.scene().controller.law;
+    if !matches!(law, Law::ComputedTorque | Law::AugmentedPd | Law::SlotineLi) {
+        let name = serde_json::to_value(law)
+            .ok()
+            .and_then(|v| v.as_str().map(String::from))
+            .unwrap_or_else(|| "a registered law".into());
+        eprintln!(
+            "note: the scene follows the trajectory with its own law ({name}); a law that \
+             tracks it closely (computed_torque) gives the identification a motion its \
+             derivative window can follow (docs/calibration.md)"
+        );
+    }
     if let Some(out) = &req.out {
         eprintln!(
             "scene written to {} (log it: parallel-npd run {} --model engine --csv log.csv; \
