@@ -53,6 +53,9 @@ fn log_torque(name: &str) -> parallel_npd::calibrate::LogTorque {
 
 /// `identify dynamics LOG --scene SCENE`.
 pub(crate) fn identify_dynamics(req: DynamicsRequest) -> anyhow::Result<i32> {
+    let log = req.log.display().to_string();
+    let inputs = [("log", log.as_str()), ("scene file", req.scene.as_str())];
+    not_over_inputs("--write", req.write.as_deref(), &inputs)?;
     let p = load(&req.scene)?;
     parallel_npd::for_any_scene!(&p, p => dynamics_scene(p, &req))
 }
