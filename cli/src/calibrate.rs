@@ -31,6 +31,16 @@ pub(crate) struct CollectRequest {
     /// `theta_i - offset_i`); default: the scene's `[robot] encoder_offsets`, else none.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_parser = crate::finite)]
     encoder_offsets: Vec<f64>,
+    /// Read the passive (elbow) joints' encoders too: the set gets `phi_1..phi_N` columns.
+    #[arg(long)]
+    elbows: bool,
+    /// The elbows' encoder noise, rad (default: the actuated encoders'); with `--elbows`.
+    #[arg(long, allow_negative_numbers = true, value_parser = crate::finite, requires = "elbows")]
+    elbow_noise: Option<f64>,
+    /// The elbows' encoder zero offsets, rad, one per branch (the rig reads `phi_i -
+    /// offset_i`); default none; with `--elbows`.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_parser = crate::finite, requires = "elbows")]
+    elbow_offsets: Vec<f64>,
     /// Choose the poses among `--candidates` drawn ones by an observability index (o1..o5;
     /// o4 is the noise amplification index) instead of taking the first drawn.
     #[arg(long, value_parser = ["o1", "o2", "o3", "o4", "o5"])]
@@ -89,6 +99,9 @@ fn collect_scene<R: SceneRobot<D>, const D: usize>(
         camera_noise: req.camera_noise,
         encoder_noise: req.encoder_noise,
         encoder_offsets: (!req.encoder_offsets.is_empty()).then(|| req.encoder_offsets.clone()),
+        elbows: req.elbows,
+        elbow_noise: req.elbow_noise,
+        elbow_offsets: (!req.elbow_offsets.is_empty()).then(|| req.elbow_offsets.clone()),
         select: req.select.as_deref().map(|s| (index_of(s), req.candidates)),
         engine_settle: req.settle,
     };
@@ -103,7 +116,15 @@ fn collect_scene<R: SceneRobot<D>, const D: usize>(
         );
     }
     write_or_print(req.out.as_deref(), &data.to_csv())?;
-    let noise = p.sensor_noise(req.camera_noise, req.encoder_noise);
+    let noise = p.sensor_noise(req.camera_noise, req.encoder_noise, req.elbow_noise);
+    let elbows = if req.elbows {
+        format!(
+            ", elbows {} rad",
+            parallel_npd::scene::readable(noise.elbow)
+        )
+    } else {
+        String::new()
+    };
     let on = match req.settle {
         Some(s) => format!(
             "on the engine, at rest after {} s under the scene's law ({skipped} drawn poses \
@@ -113,7 +134,8 @@ fn collect_scene<R: SceneRobot<D>, const D: usize>(
         None => "at its exact kinematics".into(),
     };
     eprintln!(
-        "{} poses of {} measured {on} (ground truth: its [robot]; camera {} m, encoders {} rad)",
+        "{} poses of {} measured {on} (ground truth: its [robot]; camera {} m, encoders {} \
+         rad{elbows})",
         data.len(),
         p.name(),
         parallel_npd::scene::readable(noise.camera),
@@ -159,7 +181,7 @@ pub(crate) fn write_or_print(path: Option<&Path>, text: &str) -> anyhow::Result<
 /// What `identify kinematics` is asked for.
 #[derive(Debug, clap::Args)]
 pub(crate) struct IdentifyRequest {
-    /// The measurement set (CSV: pose, theta_1..theta_N, x, y[, psi]).
+    /// The measurement set (CSV: pose, theta_1..theta_N[, phi_1..phi_N], x, y[, psi]).
     data: PathBuf,
     /// The scene whose robot was measured: its `[estimate]` (or its `[robot]`) is where the
     /// fit starts, and what the calibrated estimate replaces.
@@ -174,6 +196,9 @@ pub(crate) struct IdentifyRequest {
     /// The encoders' noise, rad (default: the scene's sensing).
     #[arg(long, allow_negative_numbers = true, value_parser = crate::finite)]
     encoder_noise: Option<f64>,
+    /// The elbows' encoder noise, rad, where the set reads them (default: the encoders').
+    #[arg(long, allow_negative_numbers = true, value_parser = crate::finite)]
+    elbow_noise: Option<f64>,
     /// Write the calibrated `[estimate]` here (for `run --estimate FILE`, or to paste).
     #[arg(long)]
     write: Option<PathBuf>,
@@ -202,7 +227,7 @@ fn identify_scene<R: SceneRobot<D>, const D: usize>(
     let name = req.data.display().to_string();
     let data = MeasurementSet::<D>::from_csv(&text, p.robot().n())
         .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
-    let noise = p.sensor_noise(req.camera_noise, req.encoder_noise);
+    let noise = p.sensor_noise(req.camera_noise, req.encoder_noise, req.elbow_noise);
     let (c, fitted, held) = p.calibrate(&data, &noise, req.hold_out)?;
     if let Some(path) = &req.write {
         let toml = parallel_npd::scene::estimate_toml(&c.geometry);
@@ -292,6 +317,12 @@ fn print_report(
             p.display(),
             p.display()
         );
+        if c.estimates.iter().any(|e| e.name.ends_with("elbow_offset")) {
+            out!(
+                "(the elbows' zero offsets belong to their encoders, which no law reads: \
+                 reported, not written)"
+            );
+        }
     }
     Ok(())
 }

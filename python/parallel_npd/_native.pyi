@@ -170,6 +170,9 @@ def collect(
     select: Literal["o1", "o2", "o3", "o4", "o5"] | None = None,
     candidates: int = 200,
     settle: float | None = None,
+    elbows: bool = False,
+    elbow_noise: float | None = None,
+    elbow_offsets: Sequence[float] | None = None,
 ) -> dict[str, Array]: ...
 def calibrate(
     scene: Scene | str | PathLike[str] | Mapping[str, Any],
@@ -177,6 +180,7 @@ def calibrate(
     hold_out: int = 5,
     camera_noise: float | None = None,
     encoder_noise: float | None = None,
+    elbow_noise: float | None = None,
 ) -> dict[str, Any]: ...
 def identify_dynamics(
     scene: Scene | str | PathLike[str] | Mapping[str, Any],

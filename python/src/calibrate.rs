@@ -14,7 +14,8 @@ use pyo3::types::PyDict;
 use std::path::PathBuf;
 
 /// A measurement set as a dict: `pose` (P), `theta` (P x N, rad: the encoders' readings),
-/// `x` (P x D: the measured pose).
+/// `phi` (P x N, rad: the elbows' readings) where they are measured, `x` (P x D: the measured
+/// pose).
 fn to_py<'py, const D: usize>(
     py: Python<'py>,
     data: &MeasurementSet<D>,
@@ -25,12 +26,17 @@ fn to_py<'py, const D: usize>(
     d.set_item("pose", PyArray1::from_vec(py, pose))?;
     let theta: Vec<Vec<f64>> = rows.iter().map(|r| r.theta.clone()).collect();
     d.set_item("theta", matrix(py, theta, data.n()))?;
+    if rows.iter().all(|r| r.phi.is_some()) {
+        let phi: Vec<Vec<f64>> = rows.iter().flat_map(|r| r.phi.clone()).collect();
+        d.set_item("phi", matrix(py, phi, data.n()))?;
+    }
     let x: Vec<Vec<f64>> = rows.iter().map(|r| r.x.iter().copied().collect()).collect();
     d.set_item("x", matrix(py, x, D))?;
     Ok(d)
 }
 
-/// A measurement set from a dict of `theta` (P x N) and `x` (P x D), `pose` optional.
+/// A measurement set from a dict of `theta` (P x N) and `x` (P x D), `phi` (P x N) and
+/// `pose` optional.
 fn from_py<const D: usize>(data: &Bound<'_, PyAny>, n: usize) -> PyResult<MeasurementSet<D>> {
     let get = |key: &str| -> PyResult<Vec<Vec<f64>>> {
         data.get_item(key)
@@ -47,6 +53,16 @@ fn from_py<const D: usize>(data: &Bound<'_, PyAny>, n: usize) -> PyResult<Measur
         Ok(p) => Some(p.extract().map_err(|e| errors::argument("data.pose", e))?),
         Err(_) => None,
     };
+    let phi = match data.get_item("phi") {
+        Ok(p) if !p.is_none() => Some(get("phi")?),
+        _ => None,
+    };
+    if let Some(phi) = &phi
+        && phi.len() != x.len()
+    {
+        let reason = format!("{} rows of phi against {} of x", phi.len(), x.len());
+        return Err(errors::argument("data", reason));
+    }
     let mut rows = Vec::with_capacity(x.len());
     for (k, (t, xk)) in theta.into_iter().zip(x).enumerate() {
         if xk.len() != D {
@@ -59,6 +75,7 @@ fn from_py<const D: usize>(data: &Bound<'_, PyAny>, n: usize) -> PyResult<Measur
                 .and_then(|p| p.get(k).copied())
                 .unwrap_or(k as f64),
             theta: t,
+            phi: phi.as_ref().map(|p| p[k].clone()),
             x: nalgebra::SVector::from_column_slice(&xk),
         });
     }
@@ -83,9 +100,11 @@ fn index_of(name: &str) -> PyResult<Index> {
 /// noise (or `camera_noise` m, `encoder_noise` rad) and encoder offsets (or
 /// `encoder_offsets`); `region` the half-widths (m, m[, rad]); `select = "o4"` chooses the
 /// poses among `candidates` by that observability index; `settle` s: measured on the engine,
-/// each pose reached by the scene's law and read at rest. Returns `{"pose", "theta", "x"}`.
+/// each pose reached by the scene's law and read at rest; `elbows`: the passive joints read
+/// too (with `elbow_noise`, default the encoders', and `elbow_offsets`). Returns `{"pose",
+/// "theta", "x"}`, and `"phi"` with `elbows`.
 #[pyfunction]
-#[pyo3(signature = (scene, poses, seed = 1, region = None, camera_noise = None, encoder_noise = None, encoder_offsets = None, select = None, candidates = 200, settle = None))]
+#[pyo3(signature = (scene, poses, seed = 1, region = None, camera_noise = None, encoder_noise = None, encoder_offsets = None, select = None, candidates = 200, settle = None, elbows = false, elbow_noise = None, elbow_offsets = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn collect(
     py: Python<'_>,
@@ -99,6 +118,9 @@ pub fn collect(
     select: Option<&str>,
     candidates: usize,
     settle: Option<f64>,
+    elbows: bool,
+    elbow_noise: Option<f64>,
+    elbow_offsets: Option<Vec<f64>>,
 ) -> PyResult<Py<PyAny>> {
     let options = CollectOptions {
         poses,
@@ -107,6 +129,9 @@ pub fn collect(
         camera_noise,
         encoder_noise,
         encoder_offsets,
+        elbows,
+        elbow_noise,
+        elbow_offsets,
         select: select.map(index_of).transpose()?.map(|i| (i, candidates)),
         engine_settle: settle,
     };
@@ -119,11 +144,12 @@ pub fn collect(
 
 /// Calibrates `scene`'s estimate from `data` (a dict from `collect` or `read_measurements`),
 /// as `parallel-npd identify kinematics`: every `hold_out`-th pose held out (0: none),
-/// residuals weighted by the scene's (or the given) noise. Returns the report as a dict
+/// residuals weighted by the scene's (or the given) noise (`elbow_noise` for a set that reads
+/// the elbows; default the encoders'). Returns the report as a dict
 /// (`estimates` with standard errors, `fixed`, `undetermined`, `train_rms_m`,
 /// `held_out_rms_m`, `observability`, ...) and `estimate`, the calibrated `[estimate]` table.
 #[pyfunction]
-#[pyo3(signature = (scene, data, hold_out = 5, camera_noise = None, encoder_noise = None))]
+#[pyo3(signature = (scene, data, hold_out = 5, camera_noise = None, encoder_noise = None, elbow_noise = None))]
 pub fn calibrate(
     py: Python<'_>,
     scene: &Bound<'_, PyAny>,
@@ -131,9 +157,11 @@ pub fn calibrate(
     hold_out: usize,
     camera_noise: Option<f64>,
     encoder_noise: Option<f64>,
+    elbow_noise: Option<f64>,
 ) -> PyResult<Py<PyAny>> {
     let any = Scene::argument(scene)?;
-    parallel_npd::for_any_scene!(&any, p => calibrate_scene(py, p, data, hold_out, (camera_noise, encoder_noise)))
+    let noise = (camera_noise, encoder_noise, elbow_noise);
+    parallel_npd::for_any_scene!(&any, p => calibrate_scene(py, p, data, hold_out, noise))
 }
 
 fn calibrate_scene<R: SceneRobot<D>, const D: usize>(
@@ -141,10 +169,10 @@ fn calibrate_scene<R: SceneRobot<D>, const D: usize>(
     p: &Prepared<R, D>,
     data: &Bound<'_, PyAny>,
     hold_out: usize,
-    (camera, encoder): (Option<f64>, Option<f64>),
+    (camera, encoder, elbow): (Option<f64>, Option<f64>, Option<f64>),
 ) -> PyResult<Py<PyAny>> {
     let set = from_py::<D>(data, p.robot().n())?;
-    let noise = p.sensor_noise(camera, encoder);
+    let noise = p.sensor_noise(camera, encoder, elbow);
     let (c, fitted, held) = p.calibrate(&set, &noise, hold_out).map_err(errors::scene)?;
     let mut report = serde_json::to_value(&c).map_err(errors::internal)?;
     let estimate = parallel_npd::scene::estimate_of(&c.geometry);
@@ -154,8 +182,9 @@ fn calibrate_scene<R: SceneRobot<D>, const D: usize>(
     json_to_py(py, &report)
 }
 
-/// Reads a measurement CSV (`pose, theta_1..theta_N, x, y[, psi]`) for `scene`'s robot, refused
-/// by row and column when it does not fit: `{"pose", "theta", "x"}`.
+/// Reads a measurement CSV (`pose, theta_1..theta_N[, phi_1..phi_N], x, y[, psi]`) for
+/// `scene`'s robot, refused by row and column when it does not fit: `{"pose", "theta", "x"}`
+/// (and `"phi"`).
 #[pyfunction]
 pub fn read_measurements(
     py: Python<'_>,
@@ -186,7 +215,7 @@ fn csv_for<R: SceneRobot<D>, const D: usize>(
     Ok(from_py::<D>(data, p.robot().n())?.to_csv())
 }
 
-/// Writes `data` (`{"theta", "x"[, "pose"]}`) for `scene`'s robot as a measurement CSV.
+/// Writes `data` (`{"theta", "x"[, "phi", "pose"]}`) for `scene`'s robot as a measurement CSV.
 #[pyfunction]
 pub fn write_measurements(
     scene: &Bound<'_, PyAny>,

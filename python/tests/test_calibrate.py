@@ -58,6 +58,30 @@ def test_measurements_round_trip_through_csv(tmp_path):
     np.testing.assert_array_equal(back["x"], data["x"])
 
 
+def test_the_elbows_read_too_calibrate_their_offsets_and_round_trip(tmp_path):
+    scene = _offset_scene("four_rrr", [0.01, -0.02, 0.005, 0.0])
+    elbows = [0.02, 0.0, -0.01, 0.005]
+    data = npd.collect(
+        scene, poses=12, seed=4, camera_noise=0.0, encoder_noise=0.0, elbows=True,
+        elbow_offsets=elbows,
+    )
+    assert data["phi"].shape == (12, 4)
+    report = npd.calibrate(scene, data, hold_out=0)
+    fitted = {e["name"]: e["value"] for e in report["estimates"]}
+    for i, o in enumerate(elbows):
+        assert abs(fitted[f"branches[{i}].elbow_offset"] - o) < 1e-9
+    path = tmp_path / "elbows.csv"
+    npd.write_measurements(scene, data, path)
+    assert path.read_text().startswith("pose,theta_1,theta_2,theta_3,theta_4,phi_1,")
+    back = npd.read_measurements(scene, path)
+    np.testing.assert_array_equal(back["phi"], data["phi"])
+    assert "phi" not in npd.collect(scene, poses=3, seed=4)
+    with pytest.raises(npd.SceneError, match="phi"):
+        npd.calibrate(scene, {**data, "phi": data["phi"][:5]})
+    with pytest.raises(npd.SceneError, match="elbows"):
+        npd.collect(scene, poses=3, elbow_noise=1e-3)
+
+
 def test_bad_data_is_refused_by_name(tmp_path):
     scene = npd.Scene.open("tuned")
     with pytest.raises(npd.SceneError, match="theta"):

@@ -1,8 +1,8 @@
 //! A simulated rig: seeded poses in the workspace, and what encoders and a camera read there
 //! on a robot whose geometry is known (the ground truth a calibration is checked against).
 
-use super::measurement::{DataError, Measurement, MeasurementSet, actuated_angles};
-use crate::robot::Mechanism;
+use super::measurement::{DataError, MeasuredJoints, Measurement, MeasurementSet};
+use crate::robot::{Configuration, Mechanism};
 use nalgebra::SVector;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -10,13 +10,33 @@ use rand_distr::{Distribution, StandardNormal};
 
 /// How the rig measures: Gaussian noise of the camera (position, m; orientation, rad) and of
 /// the encoders (rad), and the encoders' zero offsets (rad: an encoder reads
-/// `theta_i - offset_i`).
+/// `theta_i - offset_i`); where it reads the elbows too, their encoders' noise and offsets.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rig {
     camera_noise: f64,
     camera_angle_noise: f64,
     encoder_noise: f64,
     encoder_offsets: Vec<f64>,
+    elbows: Option<Encoders>,
+}
+
+/// The elbows' encoders: noise (rad) and zero offsets (rad, none: all zero).
+#[derive(Debug, Clone, PartialEq)]
+struct Encoders {
+    noise: f64,
+    offsets: Vec<f64>,
+}
+
+/// Every offset finite, rad.
+fn finite_offsets(offsets: &[f64], field: &str) -> Result<(), DataError> {
+    match offsets.iter().find(|o| !o.is_finite()) {
+        Some(o) => Err(DataError::new(
+            None,
+            field,
+            format!("must be finite (rad), got {o}"),
+        )),
+        None => Ok(()),
+    }
 }
 
 impl Rig {
@@ -31,20 +51,44 @@ impl Rig {
             camera: camera_noise,
             camera_angle: camera_angle_noise,
             encoder: encoder_noise,
+            elbow: 0.0,
         };
         if let Err(super::CalibrationError::Noise { field, reason }) = noise.checked() {
             return Err(DataError::new(None, field, reason));
         }
-        if let Some(o) = encoder_offsets.iter().find(|o| !o.is_finite()) {
-            let reason = format!("must be finite (rad), got {o}");
-            return Err(DataError::new(None, "encoder_offsets", reason));
-        }
+        finite_offsets(&encoder_offsets, "encoder_offsets")?;
         Ok(Self {
             camera_noise,
             camera_angle_noise,
             encoder_noise,
             encoder_offsets,
+            elbows: None,
         })
+    }
+
+    /// The rig reading the passive (elbow) joints too, with encoders of this noise (rad) and
+    /// zero offsets (rad: an elbow encoder reads `phi_i - offset_i`; none: all zero).
+    pub fn with_elbows(self, noise: f64, offsets: Vec<f64>) -> Result<Self, DataError> {
+        let check = super::Noise {
+            elbow: noise,
+            ..super::Noise::default()
+        };
+        if let Err(super::CalibrationError::Noise { field, reason }) = check.checked() {
+            return Err(DataError::new(None, field, reason));
+        }
+        finite_offsets(&offsets, "elbow_offsets")?;
+        Ok(Self {
+            elbows: Some(Encoders { noise, offsets }),
+            ..self
+        })
+    }
+
+    /// Which joints it reads.
+    pub fn joints(&self) -> MeasuredJoints {
+        match self.elbows {
+            Some(_) => MeasuredJoints::All,
+            None => MeasuredJoints::Actuated,
+        }
     }
 
     /// A rig without noise or offsets.
@@ -54,6 +98,7 @@ impl Rig {
             camera_angle_noise: 0.0,
             encoder_noise: 0.0,
             encoder_offsets: Vec::new(),
+            elbows: None,
         }
     }
 
@@ -63,6 +108,7 @@ impl Rig {
             camera: self.camera_noise,
             camera_angle: self.camera_angle_noise,
             encoder: self.encoder_noise,
+            elbow: self.elbows.as_ref().map_or(0.0, |e| e.noise),
         }
     }
 
@@ -120,55 +166,68 @@ pub fn collect<R: Mechanism<D>, const D: usize>(
         .iter()
         .enumerate()
         .map(|(k, x)| {
-            let theta = actuated_angles(truth, x).map_err(|e| {
+            let q = truth.ik(x).map_err(|e| {
                 DataError::new(Some(k + 1), "pose", format!("cannot be reached: {e}"))
             })?;
-            Ok((theta, *x))
+            Ok((q, *x))
         })
         .collect::<Result<Vec<_>, DataError>>()?;
     read_states(&states, truth.n(), rig, seed)
 }
 
-/// What the rig reads at true states `(theta, X)` of a robot with `n` actuated joints (a
-/// simulation's, where the robot came to rest): the encoders' angles less the offsets plus
-/// noise, the camera's pose plus noise, seeded.
+/// What the rig reads at true states `(q, X)` of a robot with `n` branches (a simulation's,
+/// where the robot came to rest): the encoders' angles less the offsets plus noise, the
+/// camera's pose plus noise, seeded.
 pub fn read_states<const D: usize>(
-    states: &[(Vec<f64>, SVector<f64, D>)],
+    states: &[(Configuration, SVector<f64, D>)],
     n: usize,
     rig: &Rig,
     seed: u64,
 ) -> Result<MeasurementSet<D>, DataError> {
-    if !rig.encoder_offsets.is_empty() && rig.encoder_offsets.len() != n {
-        let reason = format!(
-            "{} offsets for {n} actuated joints",
-            rig.encoder_offsets.len()
-        );
-        return Err(DataError::new(None, "encoder_offsets", reason));
+    let no_offsets = Vec::new();
+    let elbow_offsets = rig.elbows.as_ref().map_or(&no_offsets, |e| &e.offsets);
+    for (offsets, field) in [
+        (&rig.encoder_offsets, "encoder_offsets"),
+        (elbow_offsets, "elbow_offsets"),
+    ] {
+        if !offsets.is_empty() && offsets.len() != n {
+            let reason = format!("{} offsets for {n} joints", offsets.len());
+            return Err(DataError::new(None, field, reason));
+        }
+    }
+    if let Some(k) = states.iter().position(|(q, _)| q.n() != n) {
+        let reason = format!("{} branches where the robot has {n}", states[k].0.n());
+        return Err(DataError::new(Some(k + 1), "q", reason));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut gauss =
         move || <StandardNormal as Distribution<f64>>::sample(&StandardNormal, &mut rng);
+    let mut read = |angle: f64, offsets: &[f64], i: usize, noise: f64| {
+        angle - offsets.get(i).copied().unwrap_or(0.0) + noise * gauss()
+    };
     let mut rows = Vec::with_capacity(states.len());
-    for (k, (theta, x)) in states.iter().enumerate() {
-        let theta = theta
-            .iter()
-            .enumerate()
-            .map(|(i, t)| {
-                let offset = rig.encoder_offsets.get(i).copied().unwrap_or(0.0);
-                t - offset + rig.encoder_noise * gauss()
-            })
+    for (k, (q, x)) in states.iter().enumerate() {
+        let (offsets, noise) = (&rig.encoder_offsets, rig.encoder_noise);
+        let theta = (0..n)
+            .map(|i| read(q.theta(i), offsets, i, noise))
             .collect();
+        let phi = rig.elbows.as_ref().map(|e| {
+            (0..n)
+                .map(|i| read(q.phi(i), &e.offsets, i, e.noise))
+                .collect()
+        });
         let measured = SVector::<f64, D>::from_fn(|c, _| {
             let sigma = if c < 2 {
                 rig.camera_noise
             } else {
                 rig.camera_angle_noise
             };
-            x[c] + sigma * gauss()
+            read(x[c], &[], 0, sigma)
         });
         rows.push(Measurement {
             pose: k as f64,
             theta,
+            phi,
             x: measured,
         });
     }

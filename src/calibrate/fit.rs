@@ -1,7 +1,7 @@
 //! The calibration: which parameters the data determine, the fit, its uncertainty, and its
 //! error on poses it did not see.
 
-use super::kinematic::{Geometry, Parameter, branch_residual, residuals_and_jacobian};
+use super::kinematic::{Geometry, Parameter, pose_residuals, residuals_and_jacobian};
 use super::measurement::MeasurementSet;
 use super::observability::Observability;
 use super::{CalibrationError, Noise};
@@ -86,16 +86,16 @@ pub(crate) fn weights<R: Mechanism<D>, const D: usize>(
     data: &MeasurementSet<D>,
     noise: &Noise,
 ) -> Vec<f64> {
-    let mut w = Vec::with_capacity(data.len() * data.n());
+    let mut w = Vec::with_capacity(data.residual_count());
     for m in data.rows() {
-        for i in 0..data.n() {
-            let b = branch_residual(robot, g, i, m);
+        for (i, b) in pose_residuals(robot, g, m) {
             let camera: f64 = super::kinematic::x_gradient(robot, g, i, &m.x, &b.u)
                 .iter()
                 .enumerate()
                 .map(|(k, d)| (d * noise.of_coordinate(k)).powi(2))
                 .sum();
-            let var = camera + (b.d_theta * noise.encoder).powi(2);
+            let var =
+                camera + (b.d_theta * noise.encoder).powi(2) + (b.d_phi * noise.elbow).powi(2);
             w.push(if var > 0.0 { 1.0 / var.sqrt() } else { 1.0 });
         }
     }
@@ -199,7 +199,7 @@ pub fn calibrate<R: Mechanism<D>, const D: usize>(
 ) -> Result<Calibration, CalibrationError> {
     check_branches(nominal, data, held_out)?;
     let noise = &noise.checked()?;
-    let start = Geometry::of(nominal);
+    let start = Geometry::of(nominal).measured_by(data.joints());
     let params = start.parameters();
     let w = weights(nominal, &start, data, noise);
     let (_, j0) = residuals_and_jacobian(nominal, &start, data.rows(), &params);
@@ -207,10 +207,10 @@ pub fn calibrate<R: Mechanism<D>, const D: usize>(
     if free.is_empty() {
         return Err(CalibrationError::NothingDetermined);
     }
-    if data.len() * data.n() <= free.len() {
+    if data.residual_count() <= free.len() {
         return Err(CalibrationError::TooFewPoses {
             poses: data.len(),
-            residuals: data.len() * data.n(),
+            residuals: data.residual_count(),
             parameters: free.len(),
         });
     }

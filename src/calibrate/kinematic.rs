@@ -6,8 +6,13 @@
 //! platform), so each measured pose gives one residual per branch,
 //! `r_i = |P_i(X) - E_i| - b_i` (m): the implicit loop method of parallel-robot calibration
 //! (Wampler, Hollerbach and Arai, 1995), which needs no forward kinematics.
+//!
+//! Where the elbow's encoder is read too (`phi_i`, with its own zero offset `gamma_i`), link 2
+//! points along `w_i = e(theta_i + delta_i + phi_i + gamma_i)` and the loop's direction gives
+//! a second residual, `s_i = w_i^perp . (P_i(X) - E_i)` (m, about `b_i` times the angle
+//! error): the loop closes as a vector, `P_i - E_i = b_i w_i`, both components measured.
 
-use super::measurement::Measurement;
+use super::measurement::{MeasuredJoints, Measurement};
 use crate::robot::Mechanism;
 use nalgebra::{DMatrix, DVector, SVector, Vector2};
 
@@ -29,6 +34,9 @@ pub enum Quantity {
     AttachX,
     /// The attachment point's y in the platform frame, m.
     AttachY,
+    /// The passive (elbow) joint's encoder zero offset `gamma_i`, rad (true angle = read +
+    /// offset); a parameter only where the elbows are measured.
+    ElbowOffset,
 }
 
 /// One parameter: a quantity of a branch.
@@ -51,6 +59,7 @@ impl Parameter {
             Quantity::Offset => "encoder_offset",
             Quantity::AttachX => "attach.x",
             Quantity::AttachY => "attach.y",
+            Quantity::ElbowOffset => "elbow_offset",
         };
         format!("branches[{}].{q}", self.branch)
     }
@@ -58,7 +67,7 @@ impl Parameter {
     /// Its unit.
     pub fn unit(&self) -> &'static str {
         match self.quantity {
-            Quantity::Offset => "rad",
+            Quantity::Offset | Quantity::ElbowOffset => "rad",
             _ => "m",
         }
     }
@@ -75,6 +84,8 @@ pub struct Geometry {
     pub attach: Option<Vec<[f64; 2]>>,
     /// Encoder zero offsets `delta_i`, rad.
     pub offsets: Vec<f64>,
+    /// The elbow encoders' zero offsets `gamma_i`, rad, where the elbows are measured.
+    pub elbow_offsets: Option<Vec<f64>>,
 }
 
 impl Geometry {
@@ -90,7 +101,18 @@ impl Geometry {
             lengths: b.iter().map(|br| [br.a, br.b]).collect(),
             attach,
             offsets: vec![0.0; b.len()],
+            elbow_offsets: None,
         }
+    }
+
+    /// The geometry a set measuring `joints` calibrates: with zero elbow offsets as parameters
+    /// where the elbows are read, without them where not.
+    pub fn measured_by(mut self, joints: MeasuredJoints) -> Self {
+        self.elbow_offsets = match joints {
+            MeasuredJoints::All => Some(vec![0.0; self.bases.len()]),
+            MeasuredJoints::Actuated => None,
+        };
+        self
     }
 
     /// Every parameter, branch by branch.
@@ -99,6 +121,9 @@ impl Geometry {
         let mut quantities = vec![BaseX, BaseY, A, B, Offset];
         if self.attach.is_some() {
             quantities.extend([AttachX, AttachY]);
+        }
+        if self.elbow_offsets.is_some() {
+            quantities.push(ElbowOffset);
         }
         (0..self.bases.len())
             .flat_map(|branch| {
@@ -121,6 +146,7 @@ impl Geometry {
             Quantity::Offset => self.offsets[i],
             Quantity::AttachX => attach(0),
             Quantity::AttachY => attach(1),
+            Quantity::ElbowOffset => self.elbow_offsets.as_ref().map_or(0.0, |g| g[i]),
         }
     }
 
@@ -139,19 +165,24 @@ impl Geometry {
                     a[i][k] = v;
                 }
             }
+            Quantity::ElbowOffset => {
+                if let Some(g) = self.elbow_offsets.as_mut() {
+                    g[i] = v;
+                }
+            }
         }
     }
 }
 
-/// Branch `i`'s loop residual at one pose and its gradients: with respect to the branch's
-/// parameters (in [`Geometry::parameters`]' order for one branch) and to the measured angle
-/// `theta_i` (the one with respect to the measured `X`, needed only for the weights, is
-/// [`x_gradient`]'s).
-pub(crate) struct BranchResidual {
+/// One loop residual at one pose and its gradients: with respect to the branch's parameters
+/// (in [`slot`]'s order), to the measured angles `theta_i` and `phi_i`, and the direction `u`
+/// whose projection of the tip's motion gives the one with respect to the measured `X`
+/// ([`x_gradient`]; needed only for the weights).
+pub(crate) struct Residual {
     pub r: f64,
-    pub d_params: [f64; 7],
+    pub d_params: [f64; 8],
     pub d_theta: f64,
-    /// The unit vector from the elbow to the tip.
+    pub d_phi: f64,
     pub u: Vector2<f64>,
 }
 
@@ -170,34 +201,95 @@ fn tip<R: Mechanism<D>, const D: usize>(
     }
 }
 
-/// The residual of branch `i` at measurement `m` under geometry `g` (see the module).
-pub(crate) fn branch_residual<R: Mechanism<D>, const D: usize>(
+/// The length residual of branch `i` at measurement `m` under geometry `g` (see the module).
+fn length_residual<R: Mechanism<D>, const D: usize>(
     robot: &R,
     g: &Geometry,
     i: usize,
     m: &Measurement<D>,
-) -> BranchResidual {
+) -> Residual {
     let a = g.lengths[i][0];
-    let angle = m.theta[i] + g.offsets[i];
-    let (s, c) = angle.sin_cos();
-    let (e, e_perp) = (Vector2::new(c, s), Vector2::new(-s, c));
+    let (e, e_perp) = unit_and_normal(m.theta[i] + g.offsets[i]);
     let elbow = Vector2::from(g.bases[i]) + a * e;
     let d = tip(robot, g, i, &m.x) - elbow;
     let norm = d.norm().max(f64::MIN_POSITIVE);
     let u = d / norm;
     let d_theta = -a * u.dot(&e_perp);
-    let mut d_params = [-u[0], -u[1], -u.dot(&e), -1.0, d_theta, 0.0, 0.0];
+    let mut d_params = [-u[0], -u[1], -u.dot(&e), -1.0, d_theta, 0.0, 0.0, 0.0];
     if let Some((_, dp_dc)) = robot.attachment(i, &m.x) {
         let du = dp_dc.transpose() * u;
         d_params[5] = du[0];
         d_params[6] = du[1];
     }
-    BranchResidual {
+    Residual {
         r: norm - g.lengths[i][1],
         d_params,
         d_theta,
+        d_phi: 0.0,
         u,
     }
+}
+
+/// The direction residual `s_i` of branch `i` at measurement `m` (its elbow's angle measured)
+/// under geometry `g` (see the module).
+fn direction_residual<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    g: &Geometry,
+    i: usize,
+    (m, phi): (&Measurement<D>, f64),
+) -> Residual {
+    let a = g.lengths[i][0];
+    let alpha = m.theta[i] + g.offsets[i];
+    let gamma = g.elbow_offsets.as_ref().map_or(0.0, |o| o[i]);
+    let (e, e_perp) = unit_and_normal(alpha);
+    let (w, w_perp) = unit_and_normal(alpha + phi + gamma);
+    let d = tip(robot, g, i, &m.x) - (Vector2::from(g.bases[i]) + a * e);
+    // d w_perp / d(angle) = -w: the offsets and the measured angles turn link 2's direction.
+    let d_phi = -w.dot(&d);
+    let d_theta = -a * w_perp.dot(&e_perp) + d_phi;
+    let mut d_params = [
+        -w_perp[0],
+        -w_perp[1],
+        -w_perp.dot(&e),
+        0.0,
+        d_theta,
+        0.0,
+        0.0,
+        d_phi,
+    ];
+    if let Some((_, dp_dc)) = robot.attachment(i, &m.x) {
+        let dw = dp_dc.transpose() * w_perp;
+        d_params[5] = dw[0];
+        d_params[6] = dw[1];
+    }
+    Residual {
+        r: w_perp.dot(&d),
+        d_params,
+        d_theta,
+        d_phi,
+        u: w_perp,
+    }
+}
+
+/// `e(t) = (cos t, sin t)` and its normal `(-sin t, cos t)`.
+fn unit_and_normal(t: f64) -> (Vector2<f64>, Vector2<f64>) {
+    let (s, c) = t.sin_cos();
+    (Vector2::new(c, s), Vector2::new(-s, c))
+}
+
+/// The residuals of one pose in row order, each with its branch: every branch's length, then,
+/// where the elbows are measured, every branch's direction.
+pub(crate) fn pose_residuals<R: Mechanism<D>, const D: usize>(
+    robot: &R,
+    g: &Geometry,
+    m: &Measurement<D>,
+) -> Vec<(usize, Residual)> {
+    let n = g.bases.len();
+    let lengths = (0..n).map(|i| (i, length_residual(robot, g, i, m)));
+    let directions = m.phi.iter().flat_map(move |phi| {
+        (0..n).map(move |i| (i, direction_residual(robot, g, i, (m, phi[i]))))
+    });
+    lengths.chain(directions).collect()
 }
 
 /// The residual's gradient with respect to the measured `X`, `u^T dP_i/dX`, by central
@@ -219,32 +311,34 @@ pub(crate) fn x_gradient<R: Mechanism<D>, const D: usize>(
     })
 }
 
-/// Every residual (pose by pose, branch by branch) and the Jacobian's columns of `free`.
+/// Every residual (pose by pose, in [`pose_residuals`]' order) and the Jacobian's columns of
+/// `free`.
 pub(crate) fn residuals_and_jacobian<R: Mechanism<D>, const D: usize>(
     robot: &R,
     g: &Geometry,
     data: &[Measurement<D>],
     free: &[Parameter],
 ) -> (DVector<f64>, DMatrix<f64>) {
-    let n = g.bases.len();
-    let mut r = DVector::zeros(data.len() * n);
-    let mut j = DMatrix::zeros(data.len() * n, free.len());
-    for (k, m) in data.iter().enumerate() {
-        for i in 0..n {
-            let row = k * n + i;
-            let b = branch_residual(robot, g, i, m);
+    let per_pose = |m: &Measurement<D>| g.bases.len() * (1 + usize::from(m.phi.is_some()));
+    let rows = data.iter().map(per_pose).sum();
+    let mut r = DVector::zeros(rows);
+    let mut j = DMatrix::zeros(rows, free.len());
+    let mut row = 0;
+    for m in data {
+        for (i, b) in pose_residuals(robot, g, m) {
             r[row] = b.r;
             for (col, p) in free.iter().enumerate() {
                 if p.branch == i {
                     j[(row, col)] = b.d_params[slot(p.quantity)];
                 }
             }
+            row += 1;
         }
     }
     (r, j)
 }
 
-/// Where a quantity's derivative sits in [`BranchResidual::d_params`].
+/// Where a quantity's derivative sits in [`Residual::d_params`].
 fn slot(q: Quantity) -> usize {
     match q {
         Quantity::BaseX => 0,
@@ -254,5 +348,94 @@ fn slot(q: Quantity) -> usize {
         Quantity::Offset => 4,
         Quantity::AttachX => 5,
         Quantity::AttachY => 6,
+        Quantity::ElbowOffset => 7,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::{PlatformRobot, Robot};
+
+    /// A measurement with its elbows read, off the robot's own loop by a few milliradians and
+    /// millimetres, so that no residual is zero and every gradient is exercised.
+    fn measurement<R: Mechanism<D>, const D: usize>(
+        robot: &R,
+        x: SVector<f64, D>,
+    ) -> Measurement<D> {
+        let q = robot.ik(&x).expect("reachable");
+        let n = robot.n();
+        Measurement {
+            pose: 0.0,
+            theta: (0..n)
+                .map(|i| q.theta(i) + 3e-3 * (i as f64 + 1.0))
+                .collect(),
+            phi: Some((0..n).map(|i| q.phi(i) - 2e-3 * (i as f64 + 1.0)).collect()),
+            x: x.add_scalar(1e-3),
+        }
+    }
+
+    /// The largest difference between the Jacobian and central differences of the residuals,
+    /// over every parameter, and between `d_theta`, `d_phi` and differences in the readings.
+    fn worst_gradient_error<R: Mechanism<D>, const D: usize>(robot: &R, x: SVector<f64, D>) -> f64 {
+        const H: f64 = 1e-6;
+        let m = measurement(robot, x);
+        let mut g = Geometry::of(robot).measured_by(MeasuredJoints::All);
+        for (k, o) in g.elbow_offsets.iter_mut().flatten().enumerate() {
+            *o = 0.01 * k as f64;
+        }
+        let params = g.parameters();
+        let data = std::slice::from_ref(&m);
+        let (_, j) = residuals_and_jacobian(robot, &g, data, &params);
+        let mut worst: f64 = 0.0;
+        for (c, p) in params.iter().enumerate() {
+            let (mut plus, mut minus) = (g.clone(), g.clone());
+            plus.set(*p, g.get(*p) + H);
+            minus.set(*p, g.get(*p) - H);
+            let (rp, _) = residuals_and_jacobian(robot, &plus, data, &[]);
+            let (rm, _) = residuals_and_jacobian(robot, &minus, data, &[]);
+            let fd = (rp - rm) / (2.0 * H);
+            worst = worst.max((fd - j.column(c)).amax());
+        }
+        let residuals = pose_residuals(robot, &g, &m);
+        let reading = |change: &dyn Fn(&mut Measurement<D>)| {
+            let mut moved = m.clone();
+            change(&mut moved);
+            pose_residuals(robot, &g, &moved)
+        };
+        for i in 0..robot.n() {
+            let theta = |h: f64| reading(&|m: &mut Measurement<D>| m.theta[i] += h);
+            let phi = |h: f64| {
+                reading(&|m: &mut Measurement<D>| {
+                    if let Some(p) = m.phi.as_mut() {
+                        p[i] += h;
+                    }
+                })
+            };
+            for (row, (branch, r)) in residuals.iter().enumerate() {
+                let d = |f: &dyn Fn(f64) -> Vec<(usize, Residual)>| {
+                    (f(H)[row].1.r - f(-H)[row].1.r) / (2.0 * H)
+                };
+                let own = *branch == i;
+                worst = worst.max((d(&theta) - if own { r.d_theta } else { 0.0 }).abs());
+                worst = worst.max((d(&phi) - if own { r.d_phi } else { 0.0 }).abs());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn every_gradient_agrees_with_central_differences_on_both_kinds() {
+        let paper = Robot::preset("paper").expect("preset");
+        let home = Robot::preset_home("paper").expect("preset");
+        let point = worst_gradient_error(&paper, home);
+        let platform = worst_gradient_error(
+            &PlatformRobot::four_rrr(),
+            SVector::from([0.01, -0.005, 0.1]),
+        );
+        eprintln!("worst gradient error: point {point:e}, platform {platform:e}");
+        // Central differences with h = 1e-6 carry about 1e-16 / 1e-6 of round-off (measured
+        // 4e-11 and 2e-11); a wrong term would be off by the size of a link, 0.1 m.
+        assert!(point < 2e-10 && platform < 2e-10, "{point:e} {platform:e}");
     }
 }

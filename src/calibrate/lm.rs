@@ -39,8 +39,9 @@ impl<R: Mechanism<D>, const D: usize> LeastSquaresProblem<f64, Dyn, Dyn> for Pro
 
     fn residuals(&self) -> Option<LmVector<f64>> {
         let (r, _) = residuals_and_jacobian(self.robot, &self.geometry, self.data, &[]);
+        let rows = r.len();
         let r = r.iter().zip(self.weights).map(|(r, w)| r * w);
-        Some(LmVector::from_iterator(self.data.len() * self.robot.n(), r))
+        Some(LmVector::from_iterator(rows, r))
     }
 
     fn jacobian(&self) -> Option<LmMatrix<f64>> {

@@ -1,7 +1,7 @@
 //! From a robot's measurements to its model (feature `calibrate`).
 //!
-//! - [`measurement`]: a measurement set (actuated angles and the measured pose at each pose),
-//!   its CSV form, checked by row and column;
+//! - [`measurement`]: a measurement set (actuated angles, the elbows' where they are read, and
+//!   the measured pose at each pose), its CSV form, checked by row and column;
 //! - [`collect`](mod@collect): a simulated rig (seeded poses in the workspace, encoders and
 //!   camera with noise and zero offsets) on a robot of known geometry;
 //! - [`calibrate`](fn@calibrate): kinematic calibration by the loop residuals of every branch
@@ -37,13 +37,13 @@ pub use excitation::{
 pub use fit::{Calibration, Estimate, RANK_TOLERANCE, Undetermined, calibrate};
 pub use kinematic::{Geometry, Parameter, Quantity};
 pub use lm::Minimisation;
-pub use measurement::{DataError, Measurement, MeasurementSet};
+pub use measurement::{DataError, MeasuredJoints, Measurement, MeasurementSet};
 pub use observability::{Index, Observability};
 pub use select::{Selection, select_poses};
 
 /// The sensors' noise a calibration weights its residuals with: standard deviations of the
-/// camera's position (m) and orientation (rad) and of the encoders (rad). All zero: every
-/// residual weighs the same.
+/// camera's position (m) and orientation (rad), of the actuated joints' encoders and of the
+/// elbows' (rad, where they are read). All zero: every residual weighs the same.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct Noise {
     /// Camera position noise, m.
@@ -52,6 +52,8 @@ pub struct Noise {
     pub camera_angle: f64,
     /// Encoder noise, rad.
     pub encoder: f64,
+    /// The passive (elbow) joints' encoder noise, rad (used where a set measures them).
+    pub elbow: f64,
 }
 
 impl Noise {
@@ -63,6 +65,7 @@ impl Noise {
             (self.camera, "camera_noise", 1.0, "[0, 1] m"),
             (self.camera_angle, "camera_angle_noise", PI, "[0, pi] rad"),
             (self.encoder, "encoder_noise", PI, "[0, pi] rad"),
+            (self.elbow, "elbow_noise", PI, "[0, pi] rad"),
         ] {
             if !(v.is_finite() && (0.0..=most).contains(&v)) {
                 return Err(CalibrationError::Noise {
@@ -131,7 +134,7 @@ pub enum CalibrationError {
     TooFewPoses {
         /// Poses.
         poses: usize,
-        /// Residuals (poses x branches).
+        /// Residuals (poses x branches, twice where the elbows are measured).
         residuals: usize,
         /// Parameters the data determine.
         parameters: usize,

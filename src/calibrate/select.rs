@@ -10,7 +10,7 @@
 
 use super::fit::{identifiable, normalised, weights};
 use super::kinematic::{Geometry, Parameter, residuals_and_jacobian};
-use super::measurement::{Measurement, MeasurementSet, actuated_angles};
+use super::measurement::{MeasuredJoints, Measurement, MeasurementSet};
 use super::observability::{Index, Observability};
 use super::{CalibrationError, Noise};
 use crate::robot::Mechanism;
@@ -32,16 +32,18 @@ pub struct Selection<const D: usize> {
 /// Exchange passes at most.
 const PASSES: usize = 3;
 
-/// Chooses `count` of `candidates` for calibrating `nominal` with `noise`, maximising `index`.
+/// Chooses `count` of `candidates` for calibrating `nominal` with `noise` from encoders that
+/// read `joints`, maximising `index`.
 pub fn select_poses<R: Mechanism<D>, const D: usize>(
     nominal: &R,
     candidates: &[SVector<f64, D>],
     count: usize,
     (index, noise): (Index, &Noise),
+    joints: MeasuredJoints,
 ) -> Result<Selection<D>, CalibrationError> {
     let noise = &noise.checked()?;
-    let g = Geometry::of(nominal);
-    let rows = predicted(nominal, candidates)?;
+    let g = Geometry::of(nominal).measured_by(joints);
+    let rows = predicted(nominal, candidates, joints)?;
     let all = MeasurementSet::new(rows.clone(), nominal.n())
         .map_err(|e| CalibrationError::Candidates(e.to_string()))?;
     let params = g.parameters();
@@ -49,10 +51,11 @@ pub fn select_poses<R: Mechanism<D>, const D: usize>(
     let (_, j) = residuals_and_jacobian(nominal, &g, all.rows(), &params);
     let (free, _, _) = identifiable(&normalised(&j, &w), &params);
     let blocks = pose_blocks(nominal, &g, &rows, &w, &free);
-    if count > blocks.len() || count * nominal.n() <= free.len() {
+    let per_pose = nominal.n() * joints.residuals_per_branch();
+    if count > blocks.len() || count * per_pose <= free.len() {
         return Err(CalibrationError::TooFewPoses {
             poses: count.min(blocks.len()),
-            residuals: count.min(blocks.len()) * nominal.n(),
+            residuals: count.min(blocks.len()) * per_pose,
             parameters: free.len(),
         });
     }
@@ -71,24 +74,20 @@ pub fn select_poses<R: Mechanism<D>, const D: usize>(
 fn predicted<R: Mechanism<D>, const D: usize>(
     nominal: &R,
     candidates: &[SVector<f64, D>],
+    joints: MeasuredJoints,
 ) -> Result<Vec<Measurement<D>>, CalibrationError> {
     candidates
         .iter()
         .enumerate()
         .map(|(k, x)| {
-            let theta = actuated_angles(nominal, x).map_err(|e| {
+            super::measurement::predicted(nominal, x, k as f64, joints).map_err(|e| {
                 CalibrationError::Candidates(format!("candidate {k} cannot be reached: {e}"))
-            })?;
-            Ok(Measurement {
-                pose: k as f64,
-                theta,
-                x: *x,
             })
         })
         .collect()
 }
 
-/// Each candidate's weighted Jacobian rows (one per branch) over `free`.
+/// Each candidate's weighted Jacobian rows (one per residual) over `free`.
 fn pose_blocks<R: Mechanism<D>, const D: usize>(
     nominal: &R,
     g: &Geometry,
@@ -96,14 +95,14 @@ fn pose_blocks<R: Mechanism<D>, const D: usize>(
     w: &[f64],
     free: &[Parameter],
 ) -> Vec<DMatrix<f64>> {
-    let n = nominal.n();
+    let mut first = 0;
     rows.iter()
-        .enumerate()
-        .map(|(k, m)| {
+        .map(|m| {
             let (_, mut j) = residuals_and_jacobian(nominal, g, std::slice::from_ref(m), free);
-            for i in 0..n {
-                j.row_mut(i).scale_mut(w[k * n + i]);
+            for r in 0..j.nrows() {
+                j.row_mut(r).scale_mut(w[first + r]);
             }
+            first += j.nrows();
             j
         })
         .collect()

@@ -113,6 +113,12 @@ pub struct CollectOptions {
     pub encoder_noise: Option<f64>,
     /// The encoders' zero offsets, rad (default: the scene's `[robot] encoder_offsets`).
     pub encoder_offsets: Option<Vec<f64>>,
+    /// Read the passive (elbow) joints too (the set's `phi_i` columns).
+    pub elbows: bool,
+    /// The elbows' encoder noise, rad (default: the actuated encoders').
+    pub elbow_noise: Option<f64>,
+    /// The elbows' encoder zero offsets, rad (default: none).
+    pub elbow_offsets: Option<Vec<f64>>,
     /// Choose the poses among this many drawn candidates by this index (default: the first
     /// drawn).
     pub select: Option<(crate::calibrate::Index, usize)>,
@@ -130,8 +136,8 @@ pub type Collected<const D: usize> = (
     usize,
 );
 
-/// The true actuated angles (rad) and pose where the engine came to rest.
-type RestState<const D: usize> = (Vec<f64>, nalgebra::SVector<f64, D>);
+/// The true joint angles and pose where the engine came to rest.
+type RestState<const D: usize> = (crate::robot::Configuration, nalgebra::SVector<f64, D>);
 
 /// A calibration and how many poses it fitted and held out.
 pub type Calibrated = (crate::calibrate::Calibration, usize, Option<usize>);
@@ -147,11 +153,13 @@ fn data_error(name: &str) -> impl Fn(crate::calibrate::DataError) -> SceneError 
 impl<R: SceneRobot<D>, const D: usize> super::Prepared<R, D> {
     /// The sensors' noise as a calibration weights its residuals: `camera` (m) and `encoder`
     /// (rad), else the scene's `[sensing]` (0 where it has none); a platform's orientation
-    /// noise is the camera's over the robot's characteristic length.
+    /// noise is the camera's over the robot's characteristic length; the elbows' encoders
+    /// `elbow` (rad), else the actuated ones'.
     pub fn sensor_noise(
         &self,
         camera: Option<f64>,
         encoder: Option<f64>,
+        elbow: Option<f64>,
     ) -> crate::calibrate::Noise {
         let sensing = self.scene().sensing.as_ref();
         let channel = |c: Option<&super::ChannelSpec>| c.map_or(0.0, |c| c.noise);
@@ -166,24 +174,19 @@ impl<R: SceneRobot<D>, const D: usize> super::Prepared<R, D> {
             camera,
             camera_angle: angle,
             encoder,
+            elbow: elbow.unwrap_or(encoder),
         }
     }
 
     /// The scene's true robot measured at seeded poses around X(t0) by a rig with the scene's
     /// (or `o`'s) noise and encoder offsets: the ground truth is the scene's `[robot]`.
     pub fn collect(&self, o: &CollectOptions) -> Result<Collected<D>, SceneError> {
-        use crate::calibrate::{Rig, collect, select_poses, workspace_poses};
+        use crate::calibrate::{collect, select_poses, workspace_poses};
         if o.poses == 0 {
             return Err(super::build::field("poses", "at least one pose"));
         }
-        let noise = self.sensor_noise(o.camera_noise, o.encoder_noise);
-        let offsets = o
-            .encoder_offsets
-            .clone()
-            .or_else(|| self.scene().robot.encoder_offsets.clone())
-            .unwrap_or_default();
-        let rig = Rig::new(noise.camera, noise.camera_angle, noise.encoder, offsets)
-            .map_err(data_error("collect"))?;
+        let noise = self.sensor_noise(o.camera_noise, o.encoder_noise, o.elbow_noise);
+        let rig = self.rig(o, &noise).map_err(data_error("collect"))?;
         let half = region::<D>(o.region.as_deref())?;
         // On the engine, spares for the poses its law cannot bring it to rest at.
         let spares = if o.engine_settle.is_some() {
@@ -197,8 +200,14 @@ impl<R: SceneRobot<D>, const D: usize> super::Prepared<R, D> {
             .map_err(data_error("region"))?;
         let selection = match o.select {
             Some((index, _)) => Some(
-                select_poses(self.estimated(), &candidates, o.poses, (index, &noise))
-                    .map_err(calibration_error("poses"))?,
+                select_poses(
+                    self.estimated(),
+                    &candidates,
+                    o.poses,
+                    (index, &noise),
+                    rig.joints(),
+                )
+                .map_err(calibration_error("poses"))?,
             ),
             None => None,
         };
@@ -222,6 +231,30 @@ impl<R: SceneRobot<D>, const D: usize> super::Prepared<R, D> {
             ),
         };
         Ok((data.map_err(data_error("collect"))?, selection, skipped))
+    }
+
+    /// The rig `o` asks for: `noise`, the encoder offsets given or the scene's, the elbows'
+    /// encoders where asked for.
+    fn rig(
+        &self,
+        o: &CollectOptions,
+        noise: &crate::calibrate::Noise,
+    ) -> Result<crate::calibrate::Rig, crate::calibrate::DataError> {
+        let offsets = o
+            .encoder_offsets
+            .clone()
+            .or_else(|| self.scene().robot.encoder_offsets.clone())
+            .unwrap_or_default();
+        let rig =
+            crate::calibrate::Rig::new(noise.camera, noise.camera_angle, noise.encoder, offsets)?;
+        if !o.elbows {
+            if o.elbow_noise.is_some() || o.elbow_offsets.is_some() {
+                let reason = "an elbow encoder's noise or offsets without reading the elbows";
+                return Err(crate::calibrate::DataError::new(None, "elbows", reason));
+            }
+            return Ok(rig);
+        }
+        rig.with_elbows(noise.elbow, o.elbow_offsets.clone().unwrap_or_default())
     }
 
     /// Where the scene's law brings the engine to rest at the first `wanted` of `poses` it can
@@ -299,7 +332,11 @@ impl<R: SceneRobot<D>, const D: usize> super::Prepared<R, D> {
                 crate::robot::measured(speed)
             )));
         }
-        Ok(Ok((last.q[..self.robot().n()].to_vec(), last.x)))
+        let n = self.robot().n();
+        match crate::robot::Configuration::from_slice(&last.q[..2 * n]) {
+            Ok(q) => Ok(Ok((q, last.x))),
+            Err(e) => Ok(Err(e.to_string())),
+        }
     }
 
     /// The scene's estimate calibrated from `data`: every `hold_out`-th pose held out of the

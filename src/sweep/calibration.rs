@@ -330,7 +330,7 @@ impl Bases {
             ..Default::default()
         };
         let (data, _, _): (MeasurementSet<2>, _, _) = p.collect(&options)?;
-        let (c, _, _) = p.calibrate(&data, &p.sensor_noise(None, None), 5)?;
+        let (c, _, _) = p.calibrate(&data, &p.sensor_noise(None, None, None), 5)?;
         let mut cal = truth_scene;
         cal.estimate = Some(scene::estimate_of(&c.geometry));
         let held = c.held_out_rms_m.map_or(f64::NAN, |h| h.1);

@@ -233,7 +233,7 @@ fn held_out_poses_are_predicted_by_the_fit() {
 /// as many drawn at random from the same candidates: a larger index, smaller standard errors.
 #[test]
 fn selected_poses_beat_random_ones_of_the_same_candidates() {
-    use parallel_npd::calibrate::{Index, Observability, select_poses};
+    use parallel_npd::calibrate::{Index, MeasuredJoints, Observability, select_poses};
     let nominal = paper();
     let (centre, half) = paper_region();
     let candidates = workspace_poses(&nominal, &centre, &half, (200, 0.1), 4).unwrap();
@@ -241,8 +241,16 @@ fn selected_poses_beat_random_ones_of_the_same_candidates() {
         camera: 1e-4,
         camera_angle: 0.0,
         encoder: 2e-4,
+        elbow: 0.0,
     };
-    let chosen = select_poses(&nominal, &candidates, 12, (Index::O4, &noise)).unwrap();
+    let chosen = select_poses(
+        &nominal,
+        &candidates,
+        12,
+        (Index::O4, &noise),
+        MeasuredJoints::Actuated,
+    )
+    .unwrap();
     let g0 = Geometry::of(&nominal);
     let truth = perturbed(&g0, 31);
     let rig = rig_with_offsets(&truth, (1e-4, 0.0, 2e-4));

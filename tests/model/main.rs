@@ -11,6 +11,8 @@ mod calibration;
 mod consistent;
 mod dynamics;
 #[cfg(feature = "calibrate")]
+mod elbow_calibration;
+#[cfg(feature = "calibrate")]
 mod excitation;
 mod identities;
 mod inverse_dynamics;

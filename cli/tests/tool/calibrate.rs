@@ -290,3 +290,88 @@ fn collect_on_the_engine_calibrates_as_well_as_exact_kinematics() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("settle"), "{err}");
 }
+
+/// The elbows read too, on the engine at rest: the elbows' zero offsets come back with the
+/// rest, within their intervals, and the weighted residuals are at the noise given.
+#[test]
+fn the_elbows_read_on_the_engine_calibrate_with_their_offsets() {
+    let d = scratch("calibrate", "elbows");
+    let (code, _, err) = tool(
+        &d,
+        &[
+            "collect",
+            "uncalibrated",
+            "--poses",
+            "20",
+            "--settle",
+            "1.5",
+            "--elbows",
+            "--elbow-noise",
+            "5e-4",
+            "--elbow-offsets",
+            "0.03,0,-0.02",
+            "--out",
+            "rig.csv",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("elbows 0.0005 rad"), "{err}");
+    let csv = std::fs::read_to_string(d.join("rig.csv")).unwrap();
+    assert!(csv.starts_with("pose,theta_1,theta_2,theta_3,phi_1,phi_2,phi_3,x,y\n"));
+    let args = [
+        "identify",
+        "kinematics",
+        "rig.csv",
+        "--scene",
+        "uncalibrated",
+        "--elbow-noise",
+        "5e-4",
+    ];
+    let (code, out, err) = tool(&d, &[&args[..], &["--json"]].concat());
+    assert_eq!(code, 0, "{err}");
+    let report: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let scale = report["residual_scale"].as_f64().unwrap();
+    eprintln!("weighted scale {scale}");
+    assert!((0.5..2.0).contains(&scale), "{scale}");
+    let truth = [
+        ("branches[0].elbow_offset", 0.03),
+        ("branches[1].elbow_offset", 0.0),
+        ("branches[2].elbow_offset", -0.02),
+        ("branches[1].encoder_offset", -0.015),
+        ("branches[2].a", 0.1),
+    ];
+    for (name, value) in truth {
+        let e = report["estimates"]
+            .as_array()
+            .and_then(|a| a.iter().find(|e| e["name"] == name))
+            .unwrap_or_else(|| panic!("no {name}"));
+        let (v, s) = (
+            e["value"].as_f64().unwrap(),
+            e["std_error"].as_f64().unwrap(),
+        );
+        assert!(
+            (v - value).abs() < 3.0 * s,
+            "{name}: {v} +- {s}, truth {value}"
+        );
+    }
+    // Written: the estimate the laws read, without the elbows' offsets.
+    let (code, out, err) = tool(&d, &[&args[..], &["--write", "cal.toml"]].concat());
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("reported, not written"), "{out}");
+    let written = std::fs::read_to_string(d.join("cal.toml")).unwrap();
+    assert!(!written.contains("elbow"), "{written}");
+    // Elbow settings without reading the elbows are a usage error.
+    let (code, _, err) = tool(
+        &d,
+        &[
+            "collect",
+            "uncalibrated",
+            "--poses",
+            "3",
+            "--elbow-noise",
+            "1e-3",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--elbows"), "{err}");
+}

@@ -156,20 +156,45 @@ fn every_subcommand_survives_hostile_flags_on_both_kinds() {
             &["--out"],
             "scene.toml",
         ));
-        let collected = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
-            .current_dir(&dir)
-            .args(collect)
-            .output()
-            .unwrap();
-        assert!(collected.status.success());
-        let identify = ["identify", "kinematics", "rig.csv", "--scene", "scene.toml"];
+        let elbows = [
+            "collect",
+            "scene.toml",
+            "--poses",
+            "12",
+            "--elbows",
+            "--out",
+            "rig.csv",
+        ];
         failures.extend(fuzz(
             &dir,
-            &identify,
-            &["--hold-out", "--camera-noise", "--encoder-noise"],
-            &["--write"],
-            "rig.csv",
+            &elbows,
+            &["--elbow-noise", "--elbow-offsets"],
+            &["--out"],
+            "scene.toml",
         ));
+        for (made, data) in [(&collect[..], "rig.csv"), (&elbows[..], "elbows.csv")] {
+            let mut made = made.to_vec();
+            *made.last_mut().unwrap() = data;
+            let collected = Command::new(env!("CARGO_BIN_EXE_parallel-npd"))
+                .current_dir(&dir)
+                .args(&made)
+                .output()
+                .unwrap();
+            assert!(collected.status.success());
+            let identify = ["identify", "kinematics", data, "--scene", "scene.toml"];
+            failures.extend(fuzz(
+                &dir,
+                &identify,
+                &[
+                    "--hold-out",
+                    "--camera-noise",
+                    "--encoder-noise",
+                    "--elbow-noise",
+                ],
+                &["--write"],
+                data,
+            ));
+        }
         let log = [
             "run",
             "scene.toml",
