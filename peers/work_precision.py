@@ -1,28 +1,35 @@
 #!/usr/bin/env python3
 """Work-precision diagrams: error against cost for every simulator over its step sizes and
-settings, on the same robot, from the same state, under the same joint-space law.
+settings, on the same robot, from the same state, under the same sampled law.
+
+The law is digital, as on a real controller and in the scenes: sampled every control period Tc
+and held in between. Every simulator integrates the same sampled loop, so a point's error is how
+well it integrates the robot between samples, not how the sampling changes the loop.
 
 What it does, in one run on one machine:
   1. runs `examples/work_precision.rs` on each case: the converged reference (our analytic
-     model, RK4 at dt = 1/32 ms with the law at every stage), our analytic RK4 over dt
-     0.25-4 ms (law continuous, and held over each step), our engine with multibody and with
-     impulse joints over dt 0.25-2 ms x solver iterations 1/2/4/8; each point's largest
-     end-effector error from the reference on a 4 ms grid and its wall time per simulated ms;
+     model, RK4 at dt = 1/32 ms), our analytic RK4 over dt 0.25-4 ms, our engine with
+     multibody and with impulse joints over dt 0.25-2 ms x solver iterations 1/2/4/8 (each dt
+     a whole fraction of Tc); each point's largest end-effector error from the reference on a
+     4 ms grid and its wall time per simulated ms (the whole run: built, stepped, recorded);
   2. builds the robot in MuJoCo (`peers/mujoco/compare.py`'s MJCF: hinges, the loops closed by
-     `connect` constraints) with the scene's joint PD as MuJoCo's own joint springs and dampers
-     (the same continuous-time law), and runs Euler, RK4 and implicitfast over dt 0.25-4 ms in
-     its C rollout: the same error against the same reference, and its cost per simulated ms
-     (best of five rollouts);
-  3. writes the points as JSON, a table, and one log-log figure per case.
+     `connect` constraints) under the scene's joint PD (`compare.py`'s), sampled every Tc, and
+     runs Euler, RK4 and implicitfast over the same step sizes, the loop closures at MuJoCo's
+     default softness (`--solref`, "0.02 1") and at the stiffest it advises (a time constant
+     of two steps, "solref 2dt"): the same error against the same reference, and the cost of
+     its C rollout replaying the closed loop's torques per simulated ms (best of five; the
+     law's Python is not counted);
+  3. writes the points as JSON, a Markdown table and one log-log figure per case.
 
-The cases are `scenes/swing.toml` (a weak spring about X(t0): the robot sags and swings) and
-`scenes/baseline_joint_pd.toml` (a set point held by a stiffer joint PD). MuJoCo runs the law
-as joint springs, so only joint-space laws can be compared this way; the neural PD's set point
-(`scenes/tuned.toml`) runs on our simulators only (`--ours-only CASE`).
+The cases: `scenes/swing.toml` (a weak spring about X(t0); the robot sags and swings; Tc = 4
+ms, so every step size fits) and `scenes/baseline_joint_pd.toml` (a set point under a stiffer
+joint PD at the scenes' Tc = 1 ms). MuJoCo runs joint-space laws only here; the neural PD's set
+points (`scenes/tuned.toml` and the 4-RRR platform's `scenes/platform/four_rrr.toml`, Tc = 1
+ms) run on our simulators alone.
 
 Usage (from the repository root, after `pip install mujoco==4.0.1 matplotlib`):
     python3 peers/work_precision.py [--duration 2] [--out out/work_precision]
-        [--ours-only scenes/tuned.toml] [--solref "0.02 1"]
+        [--solref "0.02 1"]
 """
 
 import argparse
@@ -43,9 +50,12 @@ except ImportError:
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "peers", "mujoco"))
-from compare import mjcf  # noqa: E402  (the MJCF of the robot, shared with compare.py)
+from compare import joint_pd, mjcf  # noqa: E402  (shared with compare.py)
 
-MUJOCO_DTS = [0.25e-3, 0.5e-3, 1e-3, 2e-3, 4e-3]
+DTS = [0.25e-3, 0.5e-3, 1e-3, 2e-3, 4e-3]
+# (scene, control period s, whether MuJoCo runs it)
+CASES = [("scenes/swing.toml", 4e-3, True), ("scenes/baseline_joint_pd.toml", 1e-3, True),
+         ("scenes/tuned.toml", 1e-3, False), ("scenes/platform/four_rrr.toml", 1e-3, False)]
 INTEGRATORS = [("mujoco_euler", mujoco.mjtIntegrator.mjINT_EULER),
                ("mujoco_rk4", mujoco.mjtIntegrator.mjINT_RK4),
                ("mujoco_implicitfast", mujoco.mjtIntegrator.mjINT_IMPLICITFAST)]
@@ -58,75 +68,86 @@ def cargo(args):
     return out.stdout
 
 
-def ours(scene, duration):
+def ours(scene, duration, period):
     """Our series and the reference, from the example."""
     return json.loads(cargo(["run", "--release", "--quiet", "-p", "parallel_npd", "--example",
-                             "work_precision", "--", scene, "--duration", str(duration)]))
+                             "work_precision", "--", scene, "--duration", str(duration),
+                             "--control-period", str(period)]))
 
 
-def springs(scene, desc):
-    """The scene's joint PD (`control::JointPd`, gains per joint) as MuJoCo joint springs:
-    stiffness kq, rest angle at the target's joint angle (offset from q(t0)), damping kd."""
-    with open(os.path.join(ROOT, scene), "rb") as f:
-        ctrl = tomllib.load(f)["controller"]
-    if ctrl.get("law") != "joint_pd":
-        sys.exit(f"{scene}: MuJoCo runs joint_pd laws only (as joint springs); "
-                 f"use --ours-only for {ctrl.get('law')!r}")
+def closed_loop(model, desc, law, period, grid, duration):
+    """MuJoCo under `law` sampled every `period` and held, from our X(t0) at rest: the end
+    effector on the grid (from its first point after t = 0), the torque of every step, or the
+    reason it failed."""
+    data = mujoco.MjData(model)
+    dt = model.opt.timestep
     n = len(desc["robot"]["branches"])
-    kq = np.broadcast_to(np.asarray(ctrl["kq"], float), (n,))
-    kd = np.broadcast_to(np.asarray(ctrl["kd"], float), (n,))
-    if len(desc["targets"]) != 1:
-        sys.exit(f"{scene}: one fixed target only")
-    q_des = np.array(desc["targets"][0]["q_estimated"][:n])
     q0 = np.array(desc["q0"][:n])
-    return [(kq[i], q_des[i] - q0[i], kd[i]) for i in range(n)]
+    adr = [model.joint(f"b{k}_theta").qposadr[0] for k in range(1, n + 1)]
+    dof = [model.joint(f"b{k}_theta").dofadr[0] for k in range(1, n + 1)]
+    tip = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "b1_tip")
+    hold, every = round(period / dt), round(grid / dt)
+    steps = round(duration / dt)
+    torques = np.zeros((steps, model.nu))
+    ee = []
+    mujoco.mj_forward(model, data)
+    tau = np.zeros(model.nu)
+    for k in range(steps):
+        if k % hold == 0:
+            tau = law(k * dt, q0 + data.qpos[adr], data.qvel[dof])
+        torques[k] = tau
+        data.ctrl[:] = tau
+        mujoco.mj_step(model, data)
+        if (k + 1) % every == 0:
+            mujoco.mj_kinematics(model, data)
+            x = data.site_xpos[tip][:2].copy()
+            if not np.all(np.isfinite(x)) or np.linalg.norm(x) > 10.0:
+                return None, torques, f"diverged at t = {(k + 1) * dt:g} s"
+            ee.append(x)
+    return np.array(ee), torques, None
 
 
-def mujoco_point(model, ref, duration, repeats=5):
-    """One MuJoCo setting: the largest end-effector error on the reference's grid and the
-    rollout's wall time per simulated ms (best of `repeats`), or the reason it failed."""
-    nstep = int(round(duration / model.opt.timestep))
-    every = int(round(ref["grid_s"] / model.opt.timestep))
+def rollout_cost(model, torques, duration, repeats=5):
+    """Wall time per simulated ms of MuJoCo's C rollout replaying `torques`, us (best of
+    `repeats`)."""
     data = mujoco.MjData(model)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state0 = np.zeros(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, state0, spec)
-    ctrl = np.zeros((1, nstep, model.nu))
-    states = np.zeros((1, nstep, state0.size))
+    ctrl = np.ascontiguousarray(torques[None, :, :])
+    out = np.zeros((1, len(torques), state0.size))
     best = float("inf")
     for _ in range(repeats):
         t0 = time.perf_counter()
-        rollout.rollout(model, data, state0[None, :], ctrl, state=states)
+        rollout.rollout(model, data, state0[None, :], ctrl, state=out)
         best = min(best, time.perf_counter() - t0)
-    tip = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "b1_tip")
-    x_ref = np.asarray(ref["reference"]["x"])
-    worst = 0.0
-    for g in range(1, min(len(x_ref), nstep // every + 1)):
-        mujoco.mj_setState(model, data, states[0, g * every - 1], spec)
-        mujoco.mj_kinematics(model, data)
-        x = data.site_xpos[tip][:2]
-        if not np.all(np.isfinite(x)):
-            return None, 1e3 * best / (duration * 1e3), "not finite"
-        worst = max(worst, float(np.linalg.norm(x - x_ref[g])))
-    return worst, 1e6 * best / (duration * 1e3), None
+    return 1e6 * best / (duration * 1e3)
 
 
-def mujoco_series(scene, ref, duration, solref):
-    """Every MuJoCo integrator over its step sizes on `scene`."""
+def mujoco_series(scene, case, solref):
+    """Every MuJoCo integrator over the step sizes that fit the case's control period."""
     desc = json.loads(cargo(["run", "--release", "--quiet", "--bin", "parallel-npd", "--",
                              "describe", scene]))
-    law = springs(scene, desc)
+    law = joint_pd(scene, desc)
+    period, grid, duration = case["control_period_s"], case["grid_s"], case["duration_s"]
+    x_ref = np.asarray(case["reference"]["x"])[1:]
     points = []
-    for name, integ in INTEGRATORS:
-        for dt in MUJOCO_DTS:
-            model = mujoco.MjModel.from_xml_string(mjcf(desc, solref, law))
+    for (name, integ), stiff in [(i, s) for s in (False, True) for i in INTEGRATORS]:
+        for dt in [d for d in DTS if d <= period * (1 + 1e-9)]:
+            # The stiffest loop closures MuJoCo advises: a time constant of two steps.
+            ref = f"{2 * dt:g} 1" if stiff else solref
+            model = mujoco.MjModel.from_xml_string(mjcf(desc, ref))
             model.opt.integrator = integ
             model.opt.timestep = dt
-            err, cost, fault = mujoco_point(model, ref, duration)
-            if err is not None and err > 1.0:
-                err, fault = None, f"diverged ({err:.3g} m)"
-            points.append({"method": name, "dt_s": dt, "iterations": None, "max_dx_m": err,
-                           "us_per_sim_ms": cost, "fault": fault})
+            ee, torques, fault = closed_loop(model, desc, law, period, grid, duration)
+            err = None
+            if ee is not None:
+                err = float(np.max(np.linalg.norm(ee - x_ref[: len(ee)], axis=1)))
+            points.append({"method": name + (" solref 2dt" if stiff else ""), "dt_s": dt,
+                           "control_period_s": period,
+                           "iterations": None, "max_dx_m": err,
+                           "us_per_sim_ms": rollout_cost(model, torques, duration),
+                           "fault": fault})
             print(".", end="", file=sys.stderr, flush=True)
     print(file=sys.stderr)
     return points
@@ -143,14 +164,16 @@ def series_of(points):
 
 def table(case):
     """The case as a Markdown table: per series, error and cost at each dt."""
-    lines = [f"{case['scene']}, {case['duration_s']} s: error (max |dX|, m) / cost (us per "
-             f"simulated ms); reference self-error {case['reference']['self_error_m']:.1e} m",
-             "", "| series | " + " | ".join(f"dt {1e3 * d:g} ms" for d in MUJOCO_DTS) + " |",
-             "|---|" + "---|" * len(MUJOCO_DTS)]
+    dts = [d for d in DTS if d <= case["control_period_s"] * (1 + 1e-9)]
+    lines = [f"{case['scene']}, {case['duration_s']} s, law held over "
+             f"{1e3 * case['control_period_s']:g} ms: error (max |dX|, m) / cost (us per "
+             f"simulated ms); the reference's own error {case['reference']['self_error_m']:.1e} m",
+             "", "| series | " + " | ".join(f"dt {1e3 * d:g} ms" for d in dts) + " |",
+             "|---|" + "---|" * len(dts)]
     for name, pts in series_of(case["series"]).items():
         by_dt = {round(p["dt_s"] * 1e6): p for p in pts}
         cells = []
-        for d in MUJOCO_DTS:
+        for d in dts:
             p = by_dt.get(round(d * 1e6))
             if p is None:
                 cells.append("")
@@ -162,31 +185,49 @@ def table(case):
     return "\n".join(lines)
 
 
+def front(points):
+    """The points no other beats on both error and cost, cheapest first."""
+    pts = sorted(points, key=lambda p: (p["us_per_sim_ms"], p["max_dx_m"]))
+    out, best = [], float("inf")
+    for p in pts:
+        if p["max_dx_m"] < best:
+            out.append(p)
+            best = p["max_dx_m"]
+    return out
+
+
 def figure(case, path):
-    """The log-log diagram of one case."""
+    """The log-log diagram of one case: a line per method over dt (the engine's: its front
+    over dt x iterations, every setting a faint point)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(8, 5.5))
     styles = {"analytic": ("tab:blue", "o"), "engine_multibody": ("tab:green", "s"),
-              "engine_impulse": ("tab:olive", "D"), "mujoco": ("tab:red", "^")}
-    for name, pts in series_of(case["series"]).items():
-        pts = [p for p in pts if p["max_dx_m"] is not None and p["max_dx_m"] > 0]
-        if not pts:
-            continue
-        family = next((k for k in styles if name.startswith(k)), "mujoco")
-        color, marker = styles[family]
-        dashed = "zoh" in name or "implicit" in name or "(1 it.)" in name or "(2 it.)" in name
-        ax.loglog([p["us_per_sim_ms"] for p in pts], [p["max_dx_m"] for p in pts],
-                  marker=marker, color=color, linestyle="--" if dashed else "-",
-                  alpha=0.55 if "it.)" in name and "(4 it.)" not in name else 1.0,
-                  label=name.replace("_", " "))
+              "engine_impulse": ("tab:olive", "D"), "mujoco_euler": ("tab:red", "^"),
+              "mujoco_rk4": ("tab:purple", "v"), "mujoco_implicitfast": ("tab:orange", "<")}
+    done = [p for p in case["series"] if p["max_dx_m"] is not None and p["max_dx_m"] > 0]
+    methods = dict.fromkeys(p["method"] for p in done)
+    for method in methods:
+        pts = [p for p in done if p["method"] == method]
+        color, marker = styles[next(k for k in styles if method.startswith(k))]
+        cost = lambda ps: [p["us_per_sim_ms"] for p in ps]  # noqa: E731
+        err = lambda ps: [p["max_dx_m"] for p in ps]  # noqa: E731
+        label = method.replace("_", " ")
+        if method.startswith("engine"):
+            ax.scatter(cost(pts), err(pts), color=color, marker=marker, alpha=0.25, s=18)
+            pts, label = front(pts), label + " (front over dt x iterations)"
+        else:
+            pts = sorted(pts, key=lambda p: -p["dt_s"])
+        ax.loglog(cost(pts), err(pts), marker=marker, color=color,
+                  linestyle="--" if "2dt" in method else "-", label=label)
     ax.set_xlabel("cost: wall time per simulated ms (us)")
     ax.set_ylabel("error: max |dX| from the converged reference (m)")
-    ax.set_title(f"{os.path.basename(case['scene'])}: work-precision "
-                 f"({case['machine']}, {case['date']})")
+    ax.set_title(f"{os.path.basename(case['scene'])}, law held over "
+                 f"{1e3 * case['control_period_s']:g} ms ({case['machine']}, {case['date']})",
+                 fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -196,9 +237,6 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration", type=float, default=2.0)
     ap.add_argument("--out", default="out/work_precision")
-    ap.add_argument("--cases", nargs="*",
-                    default=["scenes/swing.toml", "scenes/baseline_joint_pd.toml"])
-    ap.add_argument("--ours-only", nargs="*", default=["scenes/tuned.toml"])
     ap.add_argument("--solref", default="0.02 1",
                     help="MuJoCo solref of the loop closures (default: MuJoCo's own)")
     args = ap.parse_args()
@@ -206,20 +244,23 @@ def main():
     machine = f"{platform.machine()}, {os.cpu_count()} cores"
     report = {"mujoco_version": mujoco.__version__, "solref": args.solref, "machine": machine,
               "date": time.strftime("%Y-%m-%d"), "cases": []}
-    for scene in args.cases + args.ours_only:
-        case = ours(scene, args.duration)
-        if scene in args.cases:
-            case["series"] += mujoco_series(scene, case, args.duration, args.solref)
+    tables = []
+    for scene, period, with_mujoco in CASES:
+        case = ours(scene, args.duration, period)
+        if with_mujoco:
+            case["series"] += mujoco_series(scene, case, args.solref)
         case.update(machine=machine, date=report["date"])
-        report["cases"].append(case)
         name = os.path.splitext(os.path.basename(scene))[0]
         figure(case, os.path.join(args.out, f"{name}.png"))
-        print(table(case) + "\n")
-    for case in report["cases"]:
+        tables.append(table(case))
+        print(tables[-1] + "\n", flush=True)
         del case["reference"]["t"], case["reference"]["x"]
+        report["cases"].append(case)
     with open(os.path.join(args.out, "work_precision.json"), "w") as f:
         json.dump(report, f, indent=1)
-    print(f"written: {args.out}/work_precision.json and one PNG per case")
+    with open(os.path.join(args.out, "work_precision.md"), "w") as f:
+        f.write("\n\n".join(tables) + "\n")
+    print(f"written: {args.out}/work_precision.json, work_precision.md and one PNG per case")
 
 
 if __name__ == "__main__":

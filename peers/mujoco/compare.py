@@ -54,23 +54,15 @@ def cargo(args, capture=True):
     return out.stdout
 
 
-def mjcf(desc, solref, springs=None):
+def mjcf(desc, solref):
     """The robot as MJCF. Body frames are placed at the initial configuration, so qpos = 0 is
     the assembled robot (the `connect` anchors are found there) and MuJoCo's joint angles are
-    offsets from our q(t0). `springs`, when given, is a joint-space PD on the actuated joints
-    as MuJoCo's own joint springs and dampers, one `(stiffness, springref, damping)` per branch
-    (the law in continuous time, integrated with the robot)."""
+    offsets from our q(t0)."""
     robot, q0 = desc["robot"], desc["q0"]
     n = len(robot["branches"])
     theta, phi = q0[:n], q0[n:]
     g = robot["gravity"]
     bodies, equalities, motors = [], [], []
-
-    def spring(i):
-        if springs is None:
-            return ""
-        k, ref, d = springs[i]
-        return f' stiffness="{k}" springref="{ref}" damping="{d}"'
     for i, br in enumerate(robot["branches"]):
         k = i + 1
         payload = ""
@@ -79,7 +71,7 @@ def mjcf(desc, solref, springs=None):
                        f'mass="{robot["payload"]["mass"]}" diaginertia="1e-12 1e-12 1e-12"/></body>')
         bodies.append(f"""
     <body name="b{k}_l1" pos="{br['base'][0]} {br['base'][1]} 0" euler="0 0 {theta[i]}">
-      <joint name="b{k}_theta" type="hinge" axis="0 0 1"{spring(i)}/>
+      <joint name="b{k}_theta" type="hinge" axis="0 0 1"/>
       <inertial pos="{br['a_c']} 0 0" mass="{br['m1']}" diaginertia="{1e-3 * br['i1']} {br['i1']} {br['i1']}"/>
       <body name="b{k}_l2" pos="{br['a']} 0 0" euler="0 0 {phi[i]}">
         <joint name="b{k}_phi" type="hinge" axis="0 0 1"/>

@@ -115,3 +115,48 @@ fn the_calibration_study_calibrates_runs_and_resumes() -> anyhow::Result<()> {
     let _ = std::fs::remove_dir_all(&out);
     Ok(())
 }
+
+#[path = "../../examples/work_precision.rs"]
+#[allow(dead_code)]
+mod work_precision;
+
+/// The work-precision study on the swing, briefly: the reference converged to round-off, the
+/// analytic model's RK4 of fourth order (halving dt divides the error by about 16), the
+/// engine of first order in its substep (doubling the iterations halves the error).
+#[test]
+fn the_work_precision_study_finds_each_methods_order() -> anyhow::Result<()> {
+    let scene = parallel_npd::scene::load(std::path::Path::new(&format!(
+        "{}/scenes/swing.toml",
+        env!("CARGO_MANIFEST_DIR")
+    )))?;
+    let study = work_precision::Study {
+        duration: 0.4,
+        period: 4e-3,
+        repeats: 1,
+    };
+    let (reference, points) = parallel_npd::for_any_scene!(&scene, p => study.of(p))?;
+    let own = reference["self_error_m"].as_f64().unwrap_or(f64::NAN);
+    assert!(own < 1e-13, "{own:e}");
+    let error = |method: &str, dt: f64, iterations: Option<usize>| {
+        points
+            .iter()
+            .find(|p| {
+                p.method == method && (p.dt_s - dt).abs() < 1e-12 && p.iterations == iterations
+            })
+            .and_then(|p| p.max_dx_m)
+            .unwrap_or(f64::NAN)
+    };
+    let rk4 = error("analytic_rk4", 2e-3, None) / error("analytic_rk4", 1e-3, None);
+    let engine = error("engine_impulse", 1e-3, Some(4)) / error("engine_impulse", 1e-3, Some(8));
+    eprintln!(
+        "error ratios: RK4 over a halved dt {rk4:.2}, the engine over doubled iterations {engine:.2}"
+    );
+    assert!((8.0..32.0).contains(&rk4), "{rk4}");
+    assert!((1.4..2.8).contains(&engine), "{engine}");
+    assert!(
+        points
+            .iter()
+            .all(|p| p.fault.is_none() && p.us_per_sim_ms > 0.0)
+    );
+    Ok(())
+}
