@@ -9,7 +9,7 @@
 //! - the reference: the analytic model, RK4 at dt = 1/32 ms, checked against dt = 1/64 ms;
 //! - `analytic_rk4` over dt = 0.25-4 ms;
 //! - `engine_multibody` and `engine_impulse` (the rapier multibody, the open chain in reduced
-//!   coordinates or as impulse joints) over dt = 0.25-2 ms x solver iterations 1, 2, 4, 8;
+//!   coordinates or as impulse joints) over dt = 0.25-2 ms x solver iterations 1-32;
 //!
 //! each dt a whole fraction of `Tc` (which must divide 4 ms). Error is the largest `|dX|` from
 //! the reference on a 4 ms grid over the run (m; a platform's position only); cost is the wall
@@ -124,7 +124,7 @@ fn settings(period: f64) -> Vec<Setting> {
             .into_iter()
             .filter(|d| fits(*d))
         {
-            for iterations in [1, 2, 4, 8] {
+            for iterations in [1, 2, 4, 8, 16, 32] {
                 out.push(Setting {
                     method,
                     model: ModelKind::Engine,

@@ -43,14 +43,6 @@ pub(crate) struct DynamicsRequest {
     json: bool,
 }
 
-fn log_torque(name: &str) -> parallel_npd::calibrate::LogTorque {
-    match name {
-        "sampled" => parallel_npd::calibrate::LogTorque::Sampled,
-        "held-from" => parallel_npd::calibrate::LogTorque::HeldFrom,
-        _ => parallel_npd::calibrate::LogTorque::Held,
-    }
-}
-
 /// `identify dynamics LOG --scene SCENE`.
 pub(crate) fn identify_dynamics(req: DynamicsRequest) -> anyhow::Result<i32> {
     let log = req.log.display().to_string();
@@ -77,7 +69,7 @@ fn dynamics_scene<R: SceneRobot<D>, const D: usize>(
     let log = parallel_npd::calibrate::Log::<D>::from_csv(&text, p.robot().n())
         .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
     let samples = log
-        .samples(req.window, log_torque(&req.torque))
+        .samples(req.window, req.torque.parse().map_err(anyhow::Error::msg)?)
         .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
     let split = ((1.0 - req.hold_out) * samples.len() as f64) as usize;
     let (train, test) = samples.split_at(split);

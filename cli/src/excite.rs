@@ -3,7 +3,7 @@
 //! the report, the file.
 
 use super::load;
-use parallel_npd::calibrate::{Criterion, ExcitationDesign, excitation_condition};
+use parallel_npd::calibrate::{ExcitationDesign, excitation_condition};
 use parallel_npd::scene::{ExciteOptions, Prepared, SceneRobot};
 use std::path::PathBuf;
 
@@ -72,10 +72,7 @@ fn excite_scene<R: SceneRobot<D>, const D: usize>(
     }
     let options = ExciteOptions {
         design: ExcitationDesign {
-            criterion: match req.criterion.as_str() {
-                "d-optimal" => Criterion::DOptimal,
-                _ => Criterion::Condition,
-            },
+            criterion: req.criterion.parse().map_err(anyhow::Error::msg)?,
             harmonics: req.harmonics,
             period: req.period,
             samples: req.samples,

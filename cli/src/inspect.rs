@@ -232,6 +232,8 @@ fn described<R: SceneRobot<D>, const D: usize>(
         }).collect::<Vec<_>>(),
         "dt": sim.dt,
         "solver_iterations": sim.solver_iterations,
+        "joints": sim.joints,
+        "accuracy": sim.accuracy,
         "control_period": p.control_period(),
         "duration": sim.duration,
     }))

@@ -32,17 +32,9 @@ pub fn identify_dynamics(
     consistent: bool,
 ) -> PyResult<Py<PyAny>> {
     use parallel_npd::calibrate::LogTorque;
-    let torque = match torque {
-        "held" => LogTorque::Held,
-        "sampled" => LogTorque::Sampled,
-        "held_from" => LogTorque::HeldFrom,
-        other => {
-            return Err(errors::argument(
-                "torque",
-                format!("\"held\", \"held_from\" or \"sampled\", got {other:?}"),
-            ));
-        }
-    };
+    let torque: LogTorque = torque
+        .parse()
+        .map_err(|e: String| errors::argument("torque", e))?;
     if !(0.0..0.9).contains(&hold_out) {
         return Err(errors::argument(
             "hold_out",
@@ -143,16 +135,9 @@ pub fn excite(
     seed: u64,
     duration: Option<f64>,
 ) -> PyResult<Py<PyAny>> {
-    let criterion = match criterion {
-        "condition" => Criterion::Condition,
-        "d_optimal" => Criterion::DOptimal,
-        other => {
-            return Err(errors::argument(
-                "criterion",
-                format!("\"condition\" or \"d_optimal\", got {other:?}"),
-            ));
-        }
-    };
+    let criterion: Criterion = criterion
+        .parse()
+        .map_err(|e: String| errors::argument("criterion", e))?;
     let options = ExciteOptions {
         design: ExcitationDesign {
             criterion,

@@ -384,6 +384,21 @@ pub enum LogTorque {
     Sampled,
 }
 
+impl std::str::FromStr for LogTorque {
+    type Err = String;
+    /// `held`, `held-from` (or `held_from`, as Python spells it) or `sampled`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.replace('_', "-").as_str() {
+            "held" => Ok(LogTorque::Held),
+            "held-from" => Ok(LogTorque::HeldFrom),
+            "sampled" => Ok(LogTorque::Sampled),
+            _ => Err(format!(
+                "`{s}` is not a torque alignment: expected `held`, `held-from` or `sampled`"
+            )),
+        }
+    }
+}
+
 /// A log of a run: evenly sampled task coordinates and actuator torques (the engine's rows of a
 /// `run --csv` file, or a real robot's log in its columns).
 #[derive(Debug, Clone, PartialEq)]

@@ -52,6 +52,20 @@ pub enum Criterion {
     DOptimal,
 }
 
+impl std::str::FromStr for Criterion {
+    type Err = String;
+    /// `condition` or `d-optimal` (or `d_optimal`, as Python spells it).
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.replace('_', "-").as_str() {
+            "condition" => Ok(Criterion::Condition),
+            "d-optimal" => Ok(Criterion::DOptimal),
+            _ => Err(format!(
+                "`{s}` is not a criterion: expected `condition` or `d-optimal`"
+            )),
+        }
+    }
+}
+
 /// How the trajectory is made and searched for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExcitationDesign {

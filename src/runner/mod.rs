@@ -3,6 +3,7 @@
 //! ([`AnalyticSim`] on eq. 8, [`EngineSim`] on rapier), each written once for every kind of
 //! robot ([`crate::robot::Mechanism`]; `D` the dimension of its task coordinates).
 
+mod accuracy;
 mod analytic;
 mod disturbance;
 mod engine_sim;
@@ -11,6 +12,7 @@ mod monitor;
 mod outcome;
 mod trace;
 
+pub use accuracy::Accuracy;
 pub use analytic::{AnalyticSim, ControlSampling};
 pub use disturbance::{Disturbance, DisturbanceKind, Disturbances};
 pub use engine_sim::{EngineConfig, EngineSim, MAX_SOLVER_ITERATIONS};

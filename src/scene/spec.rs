@@ -654,34 +654,123 @@ impl std::str::FromStr for ModelChoice {
 
 /// Simulation settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "RawSimulation", into = "RawSimulation")]
 pub struct SimulationSpec {
     /// Which model(s).
     pub model: ModelChoice,
     /// Physics (and RK4) step, s.
     pub dt: f64,
+    /// An accuracy preset of the engine: it sets `solver_iterations` and `joints` (a scene
+    /// gives the preset or those keys, not both; see [`crate::runner::Accuracy`]).
+    pub accuracy: Option<crate::runner::Accuracy>,
     /// rapier solver iterations.
-    #[serde(default = "default_iterations")]
     pub solver_iterations: usize,
     /// How the robot's base and elbow joints enter rapier: `multibody` (default) or `impulse`
     /// (about half the engine step; see [`crate::engine::JointModel`]).
-    #[serde(default)]
     pub joints: crate::engine::JointModel,
     /// rapier's stabilization iterations per solver iteration (default 1, rapier's).
-    #[serde(default = "default_stabilization")]
     pub stabilization_iterations: usize,
     /// Control period, s (a multiple of dt; default dt: the law at every step).
-    #[serde(default)]
     pub control_period: Option<f64>,
     /// Duration, s.
     pub duration: f64,
     /// Record one sample every this many steps (default: every 10 ms).
-    #[serde(default)]
     pub record_every: Option<usize>,
     /// How the analytic model samples the law: `zoh` (default: held over each control
     /// period, like the engine) or `continuous` (re-evaluated at every RK4 stage).
-    #[serde(default)]
     pub control: ControlSampling,
+}
+
+impl SimulationSpec {
+    /// The settings with `preset`'s iterations and joints (`None`: the preset dropped, its
+    /// values kept as explicit settings).
+    pub fn with_accuracy(self, preset: Option<crate::runner::Accuracy>) -> Self {
+        match preset {
+            Some(a) => Self {
+                accuracy: Some(a),
+                solver_iterations: a.solver_iterations(),
+                joints: a.joints(),
+                ..self
+            },
+            None => Self {
+                accuracy: None,
+                ..self
+            },
+        }
+    }
+}
+
+/// `[simulation]` as written: the engine's settings either from a preset or given one by one.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSimulation {
+    model: ModelChoice,
+    dt: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    accuracy: Option<crate::runner::Accuracy>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    solver_iterations: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    joints: Option<crate::engine::JointModel>,
+    #[serde(default = "default_stabilization")]
+    stabilization_iterations: usize,
+    #[serde(default)]
+    control_period: Option<f64>,
+    duration: f64,
+    #[serde(default)]
+    record_every: Option<usize>,
+    #[serde(default)]
+    control: ControlSampling,
+}
+
+impl TryFrom<RawSimulation> for SimulationSpec {
+    type Error = String;
+    fn try_from(r: RawSimulation) -> Result<Self, String> {
+        if let Some(preset) = r.accuracy {
+            let given = [
+                ("solver_iterations", r.solver_iterations.is_some()),
+                ("joints", r.joints.is_some()),
+            ];
+            if let Some((key, _)) = given.iter().find(|(_, g)| *g) {
+                return Err(format!(
+                    "`accuracy = \"{}\"` sets `solver_iterations` and `joints`; give the preset \
+                     or `{key}`, not both",
+                    preset.as_str()
+                ));
+            }
+        }
+        let spec = SimulationSpec {
+            model: r.model,
+            dt: r.dt,
+            accuracy: None,
+            solver_iterations: r.solver_iterations.unwrap_or_else(default_iterations),
+            joints: r.joints.unwrap_or_default(),
+            stabilization_iterations: r.stabilization_iterations,
+            control_period: r.control_period,
+            duration: r.duration,
+            record_every: r.record_every,
+            control: r.control,
+        };
+        Ok(spec.with_accuracy(r.accuracy))
+    }
+}
+
+impl From<SimulationSpec> for RawSimulation {
+    fn from(s: SimulationSpec) -> Self {
+        let explicit = s.accuracy.is_none();
+        RawSimulation {
+            model: s.model,
+            dt: s.dt,
+            accuracy: s.accuracy,
+            solver_iterations: explicit.then_some(s.solver_iterations),
+            joints: explicit.then_some(s.joints),
+            stabilization_iterations: s.stabilization_iterations,
+            control_period: s.control_period,
+            duration: s.duration,
+            record_every: s.record_every,
+            control: s.control,
+        }
+    }
 }
 
 fn default_iterations() -> usize {

@@ -262,3 +262,23 @@ fn bad_settings_are_refused_by_name() {
         "no trajectory within 1 uN m"
     );
 }
+
+/// The tool's and Python's spellings of the criterion and of a log's torque alignment parse to
+/// the same values; anything else is refused with the choices.
+#[test]
+fn the_criterion_and_the_torque_alignment_parse_from_either_spelling() {
+    use parallel_npd::calibrate::{Criterion, LogTorque};
+    for s in ["d-optimal", "d_optimal"] {
+        assert_eq!(s.parse::<Criterion>(), Ok(Criterion::DOptimal));
+    }
+    assert_eq!("condition".parse::<Criterion>(), Ok(Criterion::Condition));
+    for s in ["held-from", "held_from"] {
+        assert_eq!(s.parse::<LogTorque>(), Ok(LogTorque::HeldFrom));
+    }
+    assert_eq!("held".parse::<LogTorque>(), Ok(LogTorque::Held));
+    assert_eq!("sampled".parse::<LogTorque>(), Ok(LogTorque::Sampled));
+    let e = "optimal".parse::<Criterion>().unwrap_err();
+    assert!(e.contains("`condition` or `d-optimal`"), "{e}");
+    let e = "late".parse::<LogTorque>().unwrap_err();
+    assert!(e.contains("`held`, `held-from` or `sampled`"), "{e}");
+}

@@ -5,6 +5,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod accuracy;
 mod api_map;
 mod csv_rows;
 mod encoder_offsets;
