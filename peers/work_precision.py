@@ -19,7 +19,11 @@ What it does, in one run on one machine:
      of two steps, "solref 2dt"): the same error against the same reference, and the cost of
      its C rollout replaying the closed loop's torques per simulated ms (best of five; the
      law's Python is not counted);
-  3. writes the points as JSON, a Markdown table and one log-log figure per case.
+  3. where Pinocchio is installed (`pip install pin==4.1.0`), its constraint dynamics
+     (`peers/pinocchio/swing.py`'s model: the loops as rigid point constraints) under the same
+     sampled law, RK4 over the same step sizes in a Python loop (so its cost includes Python
+     between Pinocchio's C++ calls);
+  4. writes the points as JSON, a Markdown table and one log-log figure per case.
 
 The cases: `scenes/swing.toml` (a weak spring about X(t0); the robot sags and swings; Tc = 4
 ms, so every step size fits) and `scenes/baseline_joint_pd.toml` (a set point under a stiffer
@@ -27,7 +31,7 @@ joint PD at the scenes' Tc = 1 ms). MuJoCo runs joint-space laws only here; the 
 points (`scenes/tuned.toml` and the 4-RRR platform's `scenes/platform/four_rrr.toml`, Tc = 1
 ms) run on our simulators alone.
 
-Usage (from the repository root, after `pip install mujoco==4.0.1 matplotlib`):
+Usage (from the repository root, after `pip install mujoco==4.0.1 matplotlib==3.11.2`):
     python3 peers/work_precision.py [--duration 2] [--out out/work_precision]
         [--solref "0.02 1"]
 """
@@ -46,7 +50,7 @@ try:
     import numpy as np
     from mujoco import rollout
 except ImportError:
-    sys.exit("needs MuJoCo: pip install mujoco==4.0.1 matplotlib")
+    sys.exit("needs MuJoCo: pip install mujoco==4.0.1 matplotlib==3.11.2")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "peers", "mujoco"))
@@ -56,6 +60,12 @@ DTS = [0.25e-3, 0.5e-3, 1e-3, 2e-3, 4e-3]
 # (scene, control period s, whether MuJoCo runs it)
 CASES = [("scenes/swing.toml", 4e-3, True), ("scenes/baseline_joint_pd.toml", 1e-3, True),
          ("scenes/tuned.toml", 1e-3, False), ("scenes/platform/four_rrr.toml", 1e-3, False)]
+try:
+    import pinocchio as pin
+    sys.path.insert(0, os.path.join(ROOT, "peers", "pinocchio"))
+    from swing import build as pinocchio_model  # noqa: E402  (shared with swing.py)
+except ImportError:
+    pin = None
 INTEGRATORS = [("mujoco_euler", mujoco.mjtIntegrator.mjINT_EULER),
                ("mujoco_rk4", mujoco.mjtIntegrator.mjINT_RK4),
                ("mujoco_implicitfast", mujoco.mjtIntegrator.mjINT_IMPLICITFAST)]
@@ -153,6 +163,72 @@ def mujoco_series(scene, case, solref):
     return points
 
 
+def pinocchio_run(desc, law, dt, case):
+    """Pinocchio's constraint dynamics (the loops as rigid 3-D point constraints, a small
+    proximal regularisation; `peers/pinocchio/swing.py`'s model) under `law` sampled every
+    control period, integrated by RK4 in a Python loop: its end effector on the grid and its
+    wall time per simulated ms (the whole loop: Pinocchio's C++ calls and the Python between
+    them)."""
+    model, tips, constraints = pinocchio_model(desc)
+    data = model.createData()
+    cmodels, cdatas = pin.StdVec_RigidConstraintModel(), pin.StdVec_RigidConstraintData()
+    for c in constraints:
+        cmodels.append(c)
+        cdatas.append(c.createData())
+    pin.initConstraintDynamics(model, data, cmodels, cdatas)
+    prox = pin.ProximalSettings(1e-12, 1e-10, 10)
+    n = len(desc["robot"]["branches"])
+    q0 = np.array(desc["q0"][:n])
+    iq = [model.joints[model.getJointId(f"b{i}_theta")].idx_q for i in range(n)]
+    iv = [model.joints[model.getJointId(f"b{i}_theta")].idx_v for i in range(n)]
+
+    def accel(q, v, tau):
+        return pin.constraintDynamics(model, data, q, v, tau, cmodels, cdatas, prox)
+
+    hold = round(case["control_period_s"] / dt)
+    every = round(case["grid_s"] / dt)
+    steps = round(case["duration_s"] / dt)
+    q, v, tau = np.zeros(model.nq), np.zeros(model.nv), np.zeros(model.nv)
+    ee = []
+    start = time.perf_counter()
+    for k in range(steps):
+        if k % hold == 0:
+            tau = np.zeros(model.nv)
+            tau[iv] = law(k * dt, q0 + q[iq], v[iv])
+        k1a = accel(q, v, tau)
+        k2v, k2a = v + 0.5 * dt * k1a, accel(q + 0.5 * dt * v, v + 0.5 * dt * k1a, tau)
+        k3v, k3a = v + 0.5 * dt * k2a, accel(q + 0.5 * dt * k2v, v + 0.5 * dt * k2a, tau)
+        k4v, k4a = v + dt * k3a, accel(q + dt * k3v, v + dt * k3a, tau)
+        q = q + dt / 6 * (v + 2 * k2v + 2 * k3v + k4v)
+        v = v + dt / 6 * (k1a + 2 * k2a + 2 * k3a + k4a)
+        if (k + 1) % every == 0:
+            pin.forwardKinematics(model, data, q)
+            j, p = tips[0]
+            ee.append((data.oMi[j] * p).translation[:2].copy())
+    wall = time.perf_counter() - start
+    return np.array(ee), 1e6 * wall / (case["duration_s"] * 1e3)
+
+
+def pinocchio_series(scene, case):
+    """Pinocchio RK4 over the step sizes that fit the case's control period, where installed."""
+    if pin is None:
+        return []
+    desc = json.loads(cargo(["run", "--release", "--quiet", "--bin", "parallel-npd", "--",
+                             "describe", scene]))
+    law = joint_pd(scene, desc)
+    x_ref = np.asarray(case["reference"]["x"])[1:]
+    points = []
+    for dt in [d for d in DTS if d <= case["control_period_s"] * (1 + 1e-9)]:
+        ee, cost = pinocchio_run(desc, law, dt, case)
+        err = float(np.max(np.linalg.norm(ee - x_ref[: len(ee)], axis=1)))
+        points.append({"method": "pinocchio_rk4", "dt_s": dt,
+                       "control_period_s": case["control_period_s"], "iterations": None,
+                       "max_dx_m": err, "us_per_sim_ms": cost, "fault": None})
+        print(".", end="", file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    return points
+
+
 def series_of(points):
     """Points grouped by method (and, for the engine, iterations), ordered by dt."""
     groups = {}
@@ -202,10 +278,11 @@ def figure(case, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(8, 5.5))
+    fig, ax = plt.subplots(figsize=(10.5, 5.5))
     styles = {"analytic": ("tab:blue", "o"), "engine_multibody": ("tab:green", "s"),
               "engine_impulse": ("tab:olive", "D"), "mujoco_euler": ("tab:red", "^"),
-              "mujoco_rk4": ("tab:purple", "v"), "mujoco_implicitfast": ("tab:orange", "<")}
+              "mujoco_rk4": ("tab:purple", "v"), "mujoco_implicitfast": ("tab:orange", "<"),
+              "pinocchio_rk4": ("tab:brown", "P")}
     done = [p for p in case["series"] if p["max_dx_m"] is not None and p["max_dx_m"] > 0]
     methods = dict.fromkeys(p["method"] for p in done)
     for method in methods:
@@ -227,7 +304,7 @@ def figure(case, path):
                  f"{1e3 * case['control_period_s']:g} ms ({case['machine']}, {case['date']})",
                  fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -243,12 +320,14 @@ def main():
     os.makedirs(args.out, exist_ok=True)
     machine = f"{platform.machine()}, {os.cpu_count()} cores"
     report = {"mujoco_version": mujoco.__version__, "solref": args.solref, "machine": machine,
+              "pinocchio_version": pin.__version__ if pin else None,
               "date": time.strftime("%Y-%m-%d"), "cases": []}
     tables = []
     for scene, period, with_mujoco in CASES:
         case = ours(scene, args.duration, period)
         if with_mujoco:
             case["series"] += mujoco_series(scene, case, args.solref)
+            case["series"] += pinocchio_series(scene, case)
         case.update(machine=machine, date=report["date"])
         name = os.path.splitext(os.path.basename(scene))[0]
         figure(case, os.path.join(args.out, f"{name}.png"))
