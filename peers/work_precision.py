@@ -23,6 +23,9 @@ What it does, in one run on one machine:
      (`peers/pinocchio/swing.py`'s model: the loops as rigid point constraints) under the same
      sampled law, RK4 over the same step sizes in a Python loop (so its cost includes Python
      between Pinocchio's C++ calls);
+     and where Drake is installed (`pip install drake==1.58.0`, Python >= 3.12), its discrete
+     plant with SAP (`peers/drake/swing.py`'s: the loops closed by ball constraints) over the
+     same step sizes, the law applied between `AdvanceTo` calls;
   4. writes the points as JSON, a Markdown table and one log-log figure per case.
 
 The cases: `scenes/swing.toml` (a weak spring about X(t0); the robot sags and swings; Tc = 4
@@ -60,12 +63,24 @@ DTS = [0.25e-3, 0.5e-3, 1e-3, 2e-3, 4e-3]
 # (scene, control period s, whether MuJoCo runs it)
 CASES = [("scenes/swing.toml", 4e-3, True), ("scenes/baseline_joint_pd.toml", 1e-3, True),
          ("scenes/tuned.toml", 1e-3, False), ("scenes/platform/four_rrr.toml", 1e-3, False)]
-try:
+
+
+def peer(path, name):
+    """A peer's script as a module (its model builder), or None where the peer is missing."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(name, os.path.join(ROOT, "peers", path))
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except ImportError:
+        return None
+    return module
+
+
+PINOCCHIO = peer("pinocchio/swing.py", "pinocchio_swing")
+DRAKE = peer("drake/swing.py", "drake_swing")
+if PINOCCHIO:
     import pinocchio as pin
-    sys.path.insert(0, os.path.join(ROOT, "peers", "pinocchio"))
-    from swing import build as pinocchio_model  # noqa: E402  (shared with swing.py)
-except ImportError:
-    pin = None
 INTEGRATORS = [("mujoco_euler", mujoco.mjtIntegrator.mjINT_EULER),
                ("mujoco_rk4", mujoco.mjtIntegrator.mjINT_RK4),
                ("mujoco_implicitfast", mujoco.mjtIntegrator.mjINT_IMPLICITFAST)]
@@ -169,7 +184,7 @@ def pinocchio_run(desc, law, dt, case):
     control period, integrated by RK4 in a Python loop: its end effector on the grid and its
     wall time per simulated ms (the whole loop: Pinocchio's C++ calls and the Python between
     them)."""
-    model, tips, constraints = pinocchio_model(desc)
+    model, tips, constraints = PINOCCHIO.build(desc)
     data = model.createData()
     cmodels, cdatas = pin.StdVec_RigidConstraintModel(), pin.StdVec_RigidConstraintData()
     for c in constraints:
@@ -211,7 +226,7 @@ def pinocchio_run(desc, law, dt, case):
 
 def pinocchio_series(scene, case):
     """Pinocchio RK4 over the step sizes that fit the case's control period, where installed."""
-    if pin is None:
+    if PINOCCHIO is None:
         return []
     desc = json.loads(cargo(["run", "--release", "--quiet", "--bin", "parallel-npd", "--",
                              "describe", scene]))
@@ -222,6 +237,50 @@ def pinocchio_series(scene, case):
         ee, cost = pinocchio_run(desc, law, dt, case)
         err = float(np.max(np.linalg.norm(ee - x_ref[: len(ee)], axis=1)))
         points.append({"method": "pinocchio_rk4", "dt_s": dt,
+                       "control_period_s": case["control_period_s"], "iterations": None,
+                       "max_dx_m": err, "us_per_sim_ms": cost, "fault": None})
+        print(".", end="", file=sys.stderr, flush=True)
+    print(file=sys.stderr)
+    return points
+
+
+def drake_run(desc, law, dt, case):
+    """Drake's discrete plant of step `dt` (SAP; `peers/drake/swing.py`'s: the loops closed by
+    ball constraints) under `law` sampled every control period: its end effector on the grid
+    and its wall time per simulated ms (the Python loop over control periods included)."""
+    plant, context, simulator, thetas, tips = DRAKE.build(desc, dt)
+    actuation = plant.get_actuation_input_port()
+    n = len(desc["robot"]["branches"])
+    period, grid = case["control_period_s"], case["grid_s"]
+    periods, every = round(case["duration_s"] / period), round(grid / period)
+    body, point = tips[0]
+    ee = []
+    start = time.perf_counter()
+    for k in range(periods):
+        q_a = np.array([thetas[i].get_angle(context) for i in range(n)])
+        qd_a = np.array([thetas[i].get_angular_rate(context) for i in range(n)])
+        actuation.FixValue(context, law(k * period, q_a, qd_a))
+        simulator.AdvanceTo((k + 1) * period)
+        if (k + 1) % every == 0:
+            x = plant.CalcPointsPositions(context, body.body_frame(), point, plant.world_frame())
+            ee.append(x[:2, 0].copy())
+    wall = time.perf_counter() - start
+    return np.array(ee), 1e6 * wall / (case["duration_s"] * 1e3)
+
+
+def drake_series(scene, case):
+    """Drake SAP over the step sizes that fit the case's control period, where installed."""
+    if DRAKE is None:
+        return []
+    desc = json.loads(cargo(["run", "--release", "--quiet", "--bin", "parallel-npd", "--",
+                             "describe", scene]))
+    law = joint_pd(scene, desc)
+    x_ref = np.asarray(case["reference"]["x"])[1:]
+    points = []
+    for dt in [d for d in DTS if d <= case["control_period_s"] * (1 + 1e-9)]:
+        ee, cost = drake_run(desc, law, dt, case)
+        err = float(np.max(np.linalg.norm(ee - x_ref[: len(ee)], axis=1)))
+        points.append({"method": "drake_sap", "dt_s": dt,
                        "control_period_s": case["control_period_s"], "iterations": None,
                        "max_dx_m": err, "us_per_sim_ms": cost, "fault": None})
         print(".", end="", file=sys.stderr, flush=True)
@@ -282,7 +341,7 @@ def figure(case, path):
     styles = {"analytic": ("tab:blue", "o"), "engine_multibody": ("tab:green", "s"),
               "engine_impulse": ("tab:olive", "D"), "mujoco_euler": ("tab:red", "^"),
               "mujoco_rk4": ("tab:purple", "v"), "mujoco_implicitfast": ("tab:orange", "<"),
-              "pinocchio_rk4": ("tab:brown", "P")}
+              "pinocchio_rk4": ("tab:brown", "P"), "drake_sap": ("tab:gray", "X")}
     done = [p for p in case["series"] if p["max_dx_m"] is not None and p["max_dx_m"] > 0]
     methods = dict.fromkeys(p["method"] for p in done)
     for method in methods:
@@ -320,7 +379,8 @@ def main():
     os.makedirs(args.out, exist_ok=True)
     machine = f"{platform.machine()}, {os.cpu_count()} cores"
     report = {"mujoco_version": mujoco.__version__, "solref": args.solref, "machine": machine,
-              "pinocchio_version": pin.__version__ if pin else None,
+              "pinocchio_version": pin.__version__ if PINOCCHIO else None,
+              "drake": DRAKE is not None,
               "date": time.strftime("%Y-%m-%d"), "cases": []}
     tables = []
     for scene, period, with_mujoco in CASES:
@@ -328,6 +388,7 @@ def main():
         if with_mujoco:
             case["series"] += mujoco_series(scene, case, args.solref)
             case["series"] += pinocchio_series(scene, case)
+            case["series"] += drake_series(scene, case)
         case.update(machine=machine, date=report["date"])
         name = os.path.splitext(os.path.basename(scene))[0]
         figure(case, os.path.join(args.out, f"{name}.png"))

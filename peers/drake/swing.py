@@ -27,12 +27,12 @@ def link(plant, name, mass, com, izz):
     return plant.AddRigidBody(name, inertia)
 
 
-def main():
-    desc = json.load(open(sys.argv[1]))
-    duration = float(sys.argv[2])
+def build(desc, dt):
+    """The robot as a discrete plant of step `dt` (SAP), assembled at q0: the plant, its
+    context, a simulator on it, the actuated and elbow joints and every branch's tip (a body
+    and the point on it)."""
     robot, q0 = desc["robot"], desc["q0"]
     n = len(robot["branches"])
-    dt = desc["dt"]
     plant = MultibodyPlant(time_step=dt)
     plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
     plant.mutable_gravity_field().set_gravity_vector([*robot["gravity"], 0.0])
@@ -60,6 +60,16 @@ def main():
         phis[i].set_angle(context, q0[n + i])
     simulator = Simulator(plant, context)
     simulator.Initialize()
+    return plant, context, simulator, thetas, tips
+
+
+def main():
+    desc = json.load(open(sys.argv[1]))
+    duration = float(sys.argv[2])
+    q0 = desc["q0"]
+    n = len(desc["robot"]["branches"])
+    dt = desc["dt"]
+    plant, context, simulator, thetas, tips = build(desc, dt)
     kq, kd = desc["law"]["kq"], desc["law"]["kd"]
     actuation = plant.get_actuation_input_port()
 
