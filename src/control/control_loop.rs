@@ -54,6 +54,8 @@ pub struct ControlLoop<const D: usize = 2> {
     sampled_q: Option<crate::robot::Configuration>,
     sampled_x: Option<SVector<f64, D>>,
     sensing: Option<Box<dyn super::sensing::Sensing<D>>>,
+    /// What `sensing` measured at the last sample (its buffer, written in place).
+    measured: Option<Observation<D>>,
     drives: Option<super::drives::Drives>,
     applied: Vec<f64>,
 }
@@ -185,6 +187,7 @@ impl<const D: usize> ControlLoop<D> {
             sampled_q: None,
             sampled_x: None,
             sensing: None,
+            measured: None,
             drives: None,
             applied: vec![0.0; m],
         })
@@ -271,8 +274,14 @@ impl<const D: usize> ControlLoop<D> {
     /// Evaluates the law at `obs` with the current internal state; the saturated torque is held
     /// in [`ControlLoop::tau`] and the state's rate is kept for [`ControlLoop::advance`].
     pub fn sample(&mut self, truth: &Observation<D>) -> Result<&[f64], ControlError> {
-        let measured = self.sensing.as_mut().map(|s| s.measure(truth));
-        let obs = measured.as_ref().unwrap_or(truth);
+        let obs = match self.sensing.as_mut() {
+            Some(s) => {
+                let out = self.measured.get_or_insert(*truth);
+                s.measure_into(truth, out);
+                &*out
+            }
+            None => truth,
+        };
         self.controller
             .evaluate(obs, &self.state, &mut self.tau, &mut self.rate)?;
         if let Some(p) = &self.preload {

@@ -15,6 +15,13 @@ use super::Observation;
 pub trait Sensing<const D: usize = 2>: Send {
     /// The measured observation at this control sample (called once per sample, in order).
     fn measure(&mut self, truth: &Observation<D>) -> Observation<D>;
+
+    /// As [`Sensing::measure`], written into `out` (the control loop's own buffer): an
+    /// observation is about a kilobyte, and a model that overrides this spares the copy of
+    /// its return at every control sample.
+    fn measure_into(&mut self, truth: &Observation<D>, out: &mut Observation<D>) {
+        *out = self.measure(truth);
+    }
 }
 
 /// A sensor setting that cannot be used: the field (`camera.noise`, ...) and why.

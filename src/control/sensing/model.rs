@@ -200,6 +200,12 @@ impl<const D: usize> SensorModel<D> {
 impl<const D: usize> Sensing<D> for SensorModel<D> {
     fn measure(&mut self, truth: &Observation<D>) -> Observation<D> {
         let mut obs = *truth;
+        self.measure_into(truth, &mut obs);
+        obs
+    }
+
+    fn measure_into(&mut self, truth: &Observation<D>, obs: &mut Observation<D>) {
+        *obs = *truth;
         let planar = 2.min(D);
         let (x, xdot) = self.camera.sample(
             &truth.x.as_slice()[..planar],
@@ -220,6 +226,5 @@ impl<const D: usize> Sensing<D> for SensorModel<D> {
             .sample(truth.q.as_slice(), truth.qdot.as_slice());
         obs.q.as_mut_slice().copy_from_slice(q);
         obs.qdot.as_mut_slice().copy_from_slice(qdot);
-        obs
     }
 }
