@@ -17,7 +17,7 @@ impl parallel_npd::runner::Observer for Signals<'_> {
 }
 
 pub(crate) fn compare(
-    scene: &str,
+    (scene, accuracy): (&str, Option<parallel_npd::runner::Accuracy>),
     duration: Option<f64>,
     (json, max_dx): (bool, f64),
     rrd: Option<&Path>,
@@ -27,7 +27,10 @@ pub(crate) fn compare(
         max_dx.is_finite() && max_dx > 0.0,
         "--max-dx: must be finite and > 0 m, got {max_dx}"
     );
-    let p = load(scene)?;
+    let mut p = load(scene)?;
+    if let Some(a) = accuracy {
+        p = p.with_accuracy(a);
+    }
     parallel_npd::for_any_scene!(&p, p => compare_scene(p, duration, (json, max_dx), rrd, stop))
 }
 

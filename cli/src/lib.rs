@@ -29,7 +29,7 @@ mod suite;
 mod sweep;
 
 use clap::{Parser, Subcommand};
-use parallel_npd::runner::{ModelKind, Stop};
+use parallel_npd::runner::{Accuracy, ModelKind, Stop};
 use parallel_npd::scene::{self, AnyScene, Kind, ModelChoice, Source};
 use std::path::PathBuf;
 
@@ -100,6 +100,10 @@ enum Command {
         /// Record every N steps (default: the scene's, or every 10 ms).
         #[arg(long, allow_negative_numbers = true)]
         record_every: Option<usize>,
+        /// The engine's accuracy preset instead of the scene's iterations and joints: fast,
+        /// balanced or precise (docs/performance.md).
+        #[arg(long, value_parser = clap::builder::ValueParser::new(str::parse::<Accuracy>))]
+        accuracy: Option<Accuracy>,
         /// Largest estimated size of all outputs together, bytes; a run past it does not start.
         #[arg(long, default_value_t = 2e9, allow_negative_numbers = true, value_parser = crate::finite)]
         max_output: f64,
@@ -120,6 +124,10 @@ enum Command {
         /// Override the duration, s.
         #[arg(long, allow_negative_numbers = true, value_parser = crate::finite)]
         duration: Option<f64>,
+        /// The engine's accuracy preset instead of the scene's iterations and joints: fast,
+        /// balanced or precise.
+        #[arg(long, value_parser = clap::builder::ValueParser::new(str::parse::<Accuracy>))]
+        accuracy: Option<Accuracy>,
         /// JSON output.
         #[arg(long)]
         json: bool,
@@ -382,6 +390,7 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
                 model: None,
                 duration: None,
                 record_every: None,
+                accuracy: None,
                 max_output: 2e9,
                 estimate: None,
             };
@@ -392,6 +401,7 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
             model,
             duration,
             record_every,
+            accuracy,
             max_output,
             estimate,
             out,
@@ -400,6 +410,7 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
                 model,
                 duration,
                 record_every,
+                accuracy,
                 max_output,
                 estimate,
             };
@@ -408,10 +419,17 @@ fn dispatch(command: Option<Command>, stop: &signals::Interrupts) -> anyhow::Res
         Some(Command::Compare {
             scene,
             duration,
+            accuracy,
             json,
             rrd,
             max_dx,
-        }) => inspect::compare(&scene, duration, (json, max_dx), rrd.as_deref(), stop),
+        }) => inspect::compare(
+            (&scene, accuracy),
+            duration,
+            (json, max_dx),
+            rrd.as_deref(),
+            stop,
+        ),
         Some(Command::Check { scene, duration }) => inspect::check(&scene, duration, stop),
         Some(Command::Describe { scene }) => inspect::describe(&scene),
         Some(Command::List) => inspect::list(),

@@ -15,6 +15,7 @@ pub(crate) struct Request {
     pub model: Option<ModelChoice>,
     pub duration: Option<f64>,
     pub record_every: Option<usize>,
+    pub accuracy: Option<parallel_npd::runner::Accuracy>,
     pub max_output: f64,
     pub estimate: Option<std::path::PathBuf>,
 }
@@ -50,6 +51,9 @@ pub(crate) fn run(
     };
     if let Some(n) = req.record_every {
         p = p.with_record_every(n)?;
+    }
+    if let Some(a) = req.accuracy {
+        p = p.with_accuracy(a);
     }
     parallel_npd::for_any_scene!(&p, p => run_scene(p, &req, &out, stop))
 }

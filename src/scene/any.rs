@@ -64,6 +64,14 @@ impl AnyScene {
         })
     }
 
+    /// With the engine's accuracy preset `a` (see [`Prepared::with_accuracy`]).
+    pub fn with_accuracy(self, a: crate::runner::Accuracy) -> Self {
+        match self {
+            AnyScene::Point(p) => AnyScene::Point(p.with_accuracy(a)),
+            AnyScene::Platform(p) => AnyScene::Platform(p.with_accuracy(a)),
+        }
+    }
+
     /// The kind of robot.
     pub fn kind(&self) -> RobotKind {
         match self {

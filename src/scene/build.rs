@@ -261,6 +261,13 @@ impl<R: SceneRobot<D>, const D: usize> Prepared<R, D> {
         Ok(self)
     }
 
+    /// With the engine's accuracy preset `a` instead of the scene's solver iterations and
+    /// joints (both always valid, so nothing else changes).
+    pub fn with_accuracy(mut self, a: crate::runner::Accuracy) -> Self {
+        self.scene.simulation = self.scene.simulation.clone().with_accuracy(Some(a));
+        self
+    }
+
     /// The scene as parsed (every field as written, defaults filled in).
     pub fn scene(&self) -> &Scene {
         &self.scene

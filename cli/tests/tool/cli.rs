@@ -306,3 +306,47 @@ fn a_shipped_sweep_runs_from_an_empty_directory_and_merge_finds_it_again() {
     assert!(dir.join("merged/samples.csv").is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--accuracy` puts the scene's engine on a preset: on the joint PD set point, `precise` brings
+/// the engine within 1.3e-5 m of the analytic model where the scene's own settings (multibody,
+/// 4 iterations) give 2.4e-4 m; `run` takes it too; an unknown preset is a usage error.
+#[test]
+fn accuracy_presets_from_the_command_line() {
+    let max_dx = |extra: &[&str]| -> f64 {
+        let mut args = vec!["compare", "baseline_joint_pd", "--duration", "2", "--json"];
+        args.extend_from_slice(extra);
+        let o = bin().args(&args).output().unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let json: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        json["max_dx_m"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{json}"))
+    };
+    let (own, precise) = (max_dx(&[]), max_dx(&["--accuracy", "precise"]));
+    eprintln!("engine against analytic: the scene's {own:e} m, precise {precise:e} m");
+    assert!((1.0e-4..6.0e-4).contains(&own), "{own:e}");
+    assert!((5.0e-6..3.0e-5).contains(&precise), "{precise:e}");
+    let o = bin()
+        .args([
+            "run",
+            "tuned",
+            "--accuracy",
+            "fast",
+            "--no-outputs",
+            "--duration",
+            "0.2",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = bin()
+        .args(["run", "tuned", "--accuracy", "exact", "--no-outputs"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("expected `fast`, `balanced` or `precise`"),
+        "{}",
+        stderr(&o)
+    );
+}

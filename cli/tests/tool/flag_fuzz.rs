@@ -126,7 +126,7 @@ fn every_subcommand_survives_hostile_flags_on_both_kinds() {
         failures.extend(fuzz(
             &dir,
             &run,
-            &["--duration", "--record-every", "--max-output"],
+            &["--duration", "--record-every", "--max-output", "--accuracy"],
             &["--csv", "--rrd", "--plots"],
             "scene.toml",
         ));
@@ -134,7 +134,7 @@ fn every_subcommand_survives_hostile_flags_on_both_kinds() {
         failures.extend(fuzz(
             &dir,
             &compare,
-            &["--duration", "--max-dx"],
+            &["--duration", "--max-dx", "--accuracy"],
             &["--rrd"],
             "scene.toml",
         ));
