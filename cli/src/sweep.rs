@@ -23,6 +23,10 @@ pub(crate) struct Request {
     /// Which model runs the samples: analytic or engine.
     #[arg(long, value_parser = crate::parse_model_kind)]
     pub model: Option<ModelKind>,
+    /// The engine's accuracy preset for every sample (fast, balanced or precise) instead of
+    /// the base scene's iterations and joints; a resume must name it again.
+    #[arg(long, value_parser = clap::builder::ValueParser::new(str::parse::<parallel_npd::runner::Accuracy>))]
+    pub accuracy: Option<parallel_npd::runner::Accuracy>,
     /// Length of each run, s (overrides the file's).
     #[arg(long, allow_negative_numbers = true, value_parser = crate::finite)]
     pub duration: Option<f64>,
@@ -140,6 +144,9 @@ fn plan_for(arg: &str, req: &Request) -> Result<SweepPlan, SweepError> {
     }
     if let Some(m) = req.model {
         plan = plan.with_model(m);
+    }
+    if let Some(a) = req.accuracy {
+        plan = plan.with_accuracy(a);
     }
     if let Some(e) = &req.estimate {
         plan = plan.with_estimate(&Source::File(e.clone()))?;

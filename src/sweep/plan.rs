@@ -283,6 +283,16 @@ impl SweepPlan {
         Ok(self)
     }
 
+    /// With the engine's accuracy preset `a` in place of the base scene's solver iterations and
+    /// joints (`--accuracy`); it enters the fingerprint, so a resume or merge must name the
+    /// same one.
+    pub fn with_accuracy(mut self, a: crate::runner::Accuracy) -> Self {
+        self.base = self.base.with_accuracy(a);
+        let setting = format!("simulation.accuracy = {}", a.as_str());
+        self.fingerprint = fnv1a(self.fingerprint, setting.as_bytes());
+        self
+    }
+
     /// With another run length (`--duration`); `field` names the setting in errors.
     pub fn with_duration(mut self, duration: f64, field: &str) -> Result<Self, SweepError> {
         self.base.check_duration(duration).map_err(|e| match e {

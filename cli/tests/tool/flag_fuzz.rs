@@ -278,6 +278,7 @@ fn every_subcommand_survives_hostile_flags_on_both_kinds() {
             "--record-worst",
             "--max-output",
             "--seed",
+            "--accuracy",
         ],
         &["--out"],
         "payload",

@@ -489,3 +489,73 @@ fn a_sweep_runs_on_the_engine_too() {
     let manifest = std::fs::read_to_string(out.join("sweep.json")).unwrap();
     assert!(manifest.contains("\"model\": \"engine\""), "{manifest}");
 }
+
+/// `sweep --accuracy` runs every sample on the engine preset; the preset enters the
+/// fingerprint, so a resume without it is refused and one with it finds the sweep done.
+#[test]
+fn a_sweep_on_an_accuracy_preset_resumes_only_with_it() {
+    let d = tmp("accuracy");
+    let out = d.join("out").display().to_string();
+    let args = |extra: &[&str]| -> (i32, String, String) {
+        let mut a = vec![
+            "sweep",
+            "payload",
+            "--samples",
+            "2",
+            "--duration",
+            "0.2",
+            "--model",
+            "engine",
+            "--threads",
+            "1",
+            "--out",
+            &out,
+        ];
+        a.extend_from_slice(extra);
+        cli::tool(&d, &a)
+    };
+    let (code, _, err) = args(&["--accuracy", "fast"]);
+    assert_eq!(code, 0, "{err}");
+    let rows = std::fs::read_to_string(d.join("out/samples.csv")).unwrap();
+    let (code, _, err) = args(&["--resume"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("holds another sweep"), "{err}");
+    let (code, _, err) = args(&["--accuracy", "fast", "--resume"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        std::fs::read_to_string(d.join("out/samples.csv")).unwrap(),
+        rows
+    );
+    // On another preset the same draws give other rows.
+    let other = d.join("other").display().to_string();
+    let (code, _, err) = cli::tool(
+        &d,
+        &[
+            "sweep",
+            "payload",
+            "--samples",
+            "2",
+            "--duration",
+            "0.2",
+            "--model",
+            "engine",
+            "--threads",
+            "1",
+            "--out",
+            &other,
+            "--accuracy",
+            "precise",
+        ],
+    );
+    assert_eq!(code, 0, "{err}");
+    let final_errors = |text: &str| -> Vec<String> {
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let c = header.iter().position(|h| *h == "final_error_m").unwrap();
+        lines
+            .map(|l| l.split(',').nth(c).unwrap().to_string())
+            .collect()
+    };
+    let precise = std::fs::read_to_string(d.join("other/samples.csv")).unwrap();
+    assert_ne!(final_errors(&precise), final_errors(&rows));
+}
