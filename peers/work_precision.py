@@ -149,11 +149,8 @@ def rollout_cost(model, torques, duration, repeats=5):
     return 1e6 * best / (duration * 1e3)
 
 
-def mujoco_series(scene, case, solref):
+def mujoco_series(desc, law, case, solref):
     """Every MuJoCo integrator over the step sizes that fit the case's control period."""
-    desc = json.loads(cargo(["run", "--release", "--quiet", "--bin", "parallel-npd", "--",
-                             "describe", scene]))
-    law = joint_pd(scene, desc)
     period, grid, duration = case["control_period_s"], case["grid_s"], case["duration_s"]
     x_ref = np.asarray(case["reference"]["x"])[1:]
     points = []
@@ -224,26 +221,6 @@ def pinocchio_run(desc, law, dt, case):
     return np.array(ee), 1e6 * wall / (case["duration_s"] * 1e3)
 
 
-def pinocchio_series(scene, case):
-    """Pinocchio RK4 over the step sizes that fit the case's control period, where installed."""
-    if PINOCCHIO is None:
-        return []
-    desc = json.loads(cargo(["run", "--release", "--quiet", "--bin", "parallel-npd", "--",
-                             "describe", scene]))
-    law = joint_pd(scene, desc)
-    x_ref = np.asarray(case["reference"]["x"])[1:]
-    points = []
-    for dt in [d for d in DTS if d <= case["control_period_s"] * (1 + 1e-9)]:
-        ee, cost = pinocchio_run(desc, law, dt, case)
-        err = float(np.max(np.linalg.norm(ee - x_ref[: len(ee)], axis=1)))
-        points.append({"method": "pinocchio_rk4", "dt_s": dt,
-                       "control_period_s": case["control_period_s"], "iterations": None,
-                       "max_dx_m": err, "us_per_sim_ms": cost, "fault": None})
-        print(".", end="", file=sys.stderr, flush=True)
-    print(file=sys.stderr)
-    return points
-
-
 def drake_run(desc, law, dt, case):
     """Drake's discrete plant of step `dt` (SAP; `peers/drake/swing.py`'s: the loops closed by
     ball constraints) under `law` sampled every control period: its end effector on the grid
@@ -268,19 +245,15 @@ def drake_run(desc, law, dt, case):
     return np.array(ee), 1e6 * wall / (case["duration_s"] * 1e3)
 
 
-def drake_series(scene, case):
-    """Drake SAP over the step sizes that fit the case's control period, where installed."""
-    if DRAKE is None:
-        return []
-    desc = json.loads(cargo(["run", "--release", "--quiet", "--bin", "parallel-npd", "--",
-                             "describe", scene]))
-    law = joint_pd(scene, desc)
+def loop_series(method, run, desc, law, case):
+    """A peer driven from Python (`run(desc, law, dt, case)` -> end effector on the grid and
+    cost) over the step sizes that fit the case's control period."""
     x_ref = np.asarray(case["reference"]["x"])[1:]
     points = []
     for dt in [d for d in DTS if d <= case["control_period_s"] * (1 + 1e-9)]:
-        ee, cost = drake_run(desc, law, dt, case)
+        ee, cost = run(desc, law, dt, case)
         err = float(np.max(np.linalg.norm(ee - x_ref[: len(ee)], axis=1)))
-        points.append({"method": "drake_sap", "dt_s": dt,
+        points.append({"method": method, "dt_s": dt,
                        "control_period_s": case["control_period_s"], "iterations": None,
                        "max_dx_m": err, "us_per_sim_ms": cost, "fault": None})
         print(".", end="", file=sys.stderr, flush=True)
@@ -386,9 +359,14 @@ def main():
     for scene, period, with_mujoco in CASES:
         case = ours(scene, args.duration, period)
         if with_mujoco:
-            case["series"] += mujoco_series(scene, case, args.solref)
-            case["series"] += pinocchio_series(scene, case)
-            case["series"] += drake_series(scene, case)
+            desc = json.loads(cargo(["run", "--release", "--quiet", "--bin", "parallel-npd",
+                                     "--", "describe", scene]))
+            law = joint_pd(scene, desc)
+            case["series"] += mujoco_series(desc, law, case, args.solref)
+            if PINOCCHIO:
+                case["series"] += loop_series("pinocchio_rk4", pinocchio_run, desc, law, case)
+            if DRAKE:
+                case["series"] += loop_series("drake_sap", drake_run, desc, law, case)
         case.update(machine=machine, date=report["date"])
         name = os.path.splitext(os.path.basename(scene))[0]
         figure(case, os.path.join(args.out, f"{name}.png"))

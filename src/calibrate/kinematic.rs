@@ -278,18 +278,19 @@ fn unit_and_normal(t: f64) -> (Vector2<f64>, Vector2<f64>) {
 }
 
 /// The residuals of one pose in row order, each with its branch: every branch's length, then,
-/// where the elbows are measured, every branch's direction.
-pub(crate) fn pose_residuals<R: Mechanism<D>, const D: usize>(
-    robot: &R,
-    g: &Geometry,
-    m: &Measurement<D>,
-) -> Vec<(usize, Residual)> {
+/// where the elbows are measured, every branch's direction (an iterator: the minimisation
+/// walks them at every evaluation, and nothing is allocated for them).
+pub(crate) fn pose_residuals<'a, R: Mechanism<D>, const D: usize>(
+    robot: &'a R,
+    g: &'a Geometry,
+    m: &'a Measurement<D>,
+) -> impl Iterator<Item = (usize, Residual)> + 'a {
     let n = g.bases.len();
-    let lengths = (0..n).map(|i| (i, length_residual(robot, g, i, m)));
+    let lengths = (0..n).map(move |i| (i, length_residual(robot, g, i, m)));
     let directions = m.phi.iter().flat_map(move |phi| {
         (0..n).map(move |i| (i, direction_residual(robot, g, i, (m, phi[i]))))
     });
-    lengths.chain(directions).collect()
+    lengths.chain(directions)
 }
 
 /// The residual's gradient with respect to the measured `X`, `u^T dP_i/dX`, by central
@@ -362,24 +363,27 @@ mod tests {
     fn measurement<R: Mechanism<D>, const D: usize>(
         robot: &R,
         x: SVector<f64, D>,
-    ) -> Measurement<D> {
-        let q = robot.ik(&x).expect("reachable");
+    ) -> Result<Measurement<D>, crate::robot::ModelError> {
+        let q = robot.ik(&x)?;
         let n = robot.n();
-        Measurement {
+        Ok(Measurement {
             pose: 0.0,
             theta: (0..n)
                 .map(|i| q.theta(i) + 3e-3 * (i as f64 + 1.0))
                 .collect(),
             phi: Some((0..n).map(|i| q.phi(i) - 2e-3 * (i as f64 + 1.0)).collect()),
             x: x.add_scalar(1e-3),
-        }
+        })
     }
 
     /// The largest difference between the Jacobian and central differences of the residuals,
     /// over every parameter, and between `d_theta`, `d_phi` and differences in the readings.
-    fn worst_gradient_error<R: Mechanism<D>, const D: usize>(robot: &R, x: SVector<f64, D>) -> f64 {
+    fn worst_gradient_error<R: Mechanism<D>, const D: usize>(
+        robot: &R,
+        x: SVector<f64, D>,
+    ) -> Result<f64, crate::robot::ModelError> {
         const H: f64 = 1e-6;
-        let m = measurement(robot, x);
+        let m = measurement(robot, x)?;
         let mut g = Geometry::of(robot).measured_by(MeasuredJoints::All);
         for (k, o) in g.elbow_offsets.iter_mut().flatten().enumerate() {
             *o = 0.01 * k as f64;
@@ -397,11 +401,11 @@ mod tests {
             let fd = (rp - rm) / (2.0 * H);
             worst = worst.max((fd - j.column(c)).amax());
         }
-        let residuals = pose_residuals(robot, &g, &m);
-        let reading = |change: &dyn Fn(&mut Measurement<D>)| {
+        let residuals: Vec<_> = pose_residuals(robot, &g, &m).collect();
+        let reading = |change: &dyn Fn(&mut Measurement<D>)| -> Vec<(usize, Residual)> {
             let mut moved = m.clone();
             change(&mut moved);
-            pose_residuals(robot, &g, &moved)
+            pose_residuals(robot, &g, &moved).collect()
         };
         for i in 0..robot.n() {
             let theta = |h: f64| reading(&|m: &mut Measurement<D>| m.theta[i] += h);
@@ -421,21 +425,25 @@ mod tests {
                 worst = worst.max((d(&phi) - if own { r.d_phi } else { 0.0 }).abs());
             }
         }
-        worst
+        Ok(worst)
     }
 
     #[test]
-    fn every_gradient_agrees_with_central_differences_on_both_kinds() {
-        let paper = Robot::preset("paper").expect("preset");
-        let home = Robot::preset_home("paper").expect("preset");
-        let point = worst_gradient_error(&paper, home);
+    fn every_gradient_agrees_with_central_differences_on_both_kinds()
+    -> Result<(), Box<dyn std::error::Error>> {
+        let (Some(paper), Some(home)) = (Robot::preset("paper"), Robot::preset_home("paper"))
+        else {
+            return Err("the paper preset is shipped".into());
+        };
+        let point = worst_gradient_error(&paper, home)?;
         let platform = worst_gradient_error(
             &PlatformRobot::four_rrr(),
             SVector::from([0.01, -0.005, 0.1]),
-        );
+        )?;
         eprintln!("worst gradient error: point {point:e}, platform {platform:e}");
         // Central differences with h = 1e-6 carry about 1e-16 / 1e-6 of round-off (measured
         // 4e-11 and 2e-11); a wrong term would be off by the size of a link, 0.1 m.
         assert!(point < 2e-10 && platform < 2e-10, "{point:e} {platform:e}");
+        Ok(())
     }
 }

@@ -18,7 +18,6 @@
 //!
 //! against the scenes' default (multibody, 4 iterations) at 2.4e-4 m, 7.0e-4 m and 12 us.
 
-use super::EngineConfig;
 use crate::engine::JointModel;
 
 /// An accuracy preset of the engine (`[simulation] accuracy` in a scene).
@@ -57,15 +56,6 @@ impl Accuracy {
             Accuracy::Fast => "fast",
             Accuracy::Balanced => "balanced",
             Accuracy::Precise => "precise",
-        }
-    }
-
-    /// `config` with this preset's joints and iterations (its step and the rest kept).
-    pub fn apply(self, config: EngineConfig) -> EngineConfig {
-        EngineConfig {
-            joints: self.joints(),
-            solver_iterations: self.solver_iterations(),
-            ..config
         }
     }
 }

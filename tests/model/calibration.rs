@@ -10,7 +10,7 @@ use parallel_npd::robot::{Mechanism, PlatformRobot, Robot};
 use parallel_npd::scene::{SceneRobot, with_geometry};
 
 /// The nominal geometry moved by a few millimetres and milliradians, seeded: the truth.
-fn perturbed(nominal: &Geometry, seed: u64) -> Geometry {
+pub(super) fn perturbed(nominal: &Geometry, seed: u64) -> Geometry {
     let mut rng = super::common::Rng::new(seed);
     let mut g = nominal.clone();
     for p in nominal.parameters() {
@@ -21,7 +21,7 @@ fn perturbed(nominal: &Geometry, seed: u64) -> Geometry {
 }
 
 /// The truth's measurements at `count` poses near `centre`, read with `rig`.
-fn measured<R: SceneRobot<D>, const D: usize>(
+pub(super) fn measured<R: SceneRobot<D>, const D: usize>(
     nominal: &R,
     truth_geometry: &Geometry,
     (centre, half): (SVector<f64, D>, SVector<f64, D>),
@@ -36,18 +36,18 @@ fn rig_with_offsets(g: &Geometry, noise: (f64, f64, f64)) -> Rig {
     Rig::new(noise.0, noise.1, noise.2, g.offsets.clone()).unwrap()
 }
 
-fn paper() -> Robot {
+pub(super) fn paper() -> Robot {
     Robot::preset("paper").unwrap()
 }
 
-fn paper_region() -> (Vector2<f64>, Vector2<f64>) {
+pub(super) fn paper_region() -> (Vector2<f64>, Vector2<f64>) {
     (
         Robot::preset_home("paper").unwrap(),
         Vector2::new(0.04, 0.04),
     )
 }
 
-fn platform_region() -> (Vector3<f64>, Vector3<f64>) {
+pub(super) fn platform_region() -> (Vector3<f64>, Vector3<f64>) {
     (Vector3::zeros(), Vector3::new(0.03, 0.03, 0.3))
 }
 
@@ -82,19 +82,19 @@ fn exact_data_give_the_true_geometry_to_round_off() {
     assert!(platform < 1e-13, "platform robot: {platform:e}");
 }
 
-/// Of every parameter of `trials` seeded calibrations with noise, the fraction whose 95 %
-/// interval holds the truth.
-fn coverage<R: SceneRobot<D>, const D: usize>(
+/// Of every parameter of `trials` seeded calibrations, the fraction whose 95 % interval holds
+/// the truth: trial `k` measures `draw(k)`'s truth with its rig at `poses` poses (seeded from
+/// `seed + k`).
+pub(super) fn covered<R: SceneRobot<D>, const D: usize>(
     nominal: &R,
     region: (SVector<f64, D>, SVector<f64, D>),
-    trials: u64,
+    (trials, poses, seed): (u64, usize, u64),
+    draw: impl Fn(u64) -> (Geometry, Rig),
 ) -> f64 {
-    let g0 = Geometry::of(nominal);
     let (mut inside, mut total) = (0usize, 0usize);
-    for seed in 0..trials {
-        let truth = perturbed(&g0, 100 + seed);
-        let rig = rig_with_offsets(&truth, (1e-4, 1e-3, 2e-4));
-        let data = measured(nominal, &truth, region, (30, &rig, 1000 + seed));
+    for k in 0..trials {
+        let (truth, rig) = draw(k);
+        let data = measured(nominal, &truth, region, (poses, &rig, seed + k));
         let c = calibrate::calibrate(nominal, &data, &rig.noise(), None).unwrap();
         for e in &c.estimates {
             let (lo, hi) = e.interval_95();
@@ -104,6 +104,20 @@ fn coverage<R: SceneRobot<D>, const D: usize>(
         }
     }
     inside as f64 / total as f64
+}
+
+/// [`covered`] with camera and encoder noise and the truth's encoder offsets.
+fn coverage<R: SceneRobot<D>, const D: usize>(
+    nominal: &R,
+    region: (SVector<f64, D>, SVector<f64, D>),
+    trials: u64,
+) -> f64 {
+    let g0 = Geometry::of(nominal);
+    covered(nominal, region, (trials, 30, 1000), |k| {
+        let truth = perturbed(&g0, 100 + k);
+        let rig = rig_with_offsets(&truth, (1e-4, 1e-3, 2e-4));
+        (truth, rig)
+    })
 }
 
 #[test]

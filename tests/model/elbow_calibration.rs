@@ -4,25 +4,13 @@
 //! intervals that cover the truth; the elbows determine the geometry better than the actuated
 //! angles alone and from fewer poses; bad elbow columns are refused by row and column.
 
-use nalgebra::{SVector, Vector2, Vector3};
+use super::calibration::{covered, measured, paper, paper_region, perturbed, platform_region};
+use nalgebra::{SVector, Vector2};
 use parallel_npd::calibrate::{
     self, Calibration, CalibrationError, Geometry, MeasuredJoints, MeasurementSet, Noise, Rig,
-    collect, workspace_poses,
 };
-use parallel_npd::robot::{PlatformRobot, Robot};
-use parallel_npd::scene::{SceneRobot, with_geometry};
-
-/// The nominal geometry (with elbow offsets) moved by a few millimetres and milliradians,
-/// seeded: the truth.
-fn perturbed(nominal: &Geometry, seed: u64) -> Geometry {
-    let mut rng = super::common::Rng::new(seed);
-    let mut g = nominal.clone();
-    for p in nominal.parameters() {
-        let size = if p.unit() == "rad" { 0.01 } else { 0.003 };
-        g.set(p, nominal.get(p) + rng.uniform(-size, size));
-    }
-    g
-}
+use parallel_npd::robot::PlatformRobot;
+use parallel_npd::scene::SceneRobot;
 
 /// The rig reading `truth`'s offsets on every encoder, with noise `(camera m, camera rad,
 /// encoders rad)`, the elbows' as the actuated ones', or not reading the elbows at all.
@@ -35,33 +23,6 @@ fn rig(truth: &Geometry, noise: (f64, f64, f64), joints: MeasuredJoints) -> Rig 
         }
         _ => rig,
     }
-}
-
-/// The truth's measurements at `count` poses near `centre`.
-fn measured<R: SceneRobot<D>, const D: usize>(
-    nominal: &R,
-    truth: &Geometry,
-    (centre, half): (SVector<f64, D>, SVector<f64, D>),
-    (count, rig, seed): (usize, &Rig, u64),
-) -> MeasurementSet<D> {
-    let robot = with_geometry(nominal, truth).unwrap();
-    let poses = workspace_poses(&robot, &centre, &half, (count, 0.1), seed).unwrap();
-    collect(&robot, &poses, rig, seed + 1).unwrap()
-}
-
-fn paper() -> Robot {
-    Robot::preset("paper").unwrap()
-}
-
-fn paper_region() -> (Vector2<f64>, Vector2<f64>) {
-    (
-        Robot::preset_home("paper").unwrap(),
-        Vector2::new(0.04, 0.04),
-    )
-}
-
-fn platform_region() -> (Vector3<f64>, Vector3<f64>) {
-    (Vector3::zeros(), Vector3::new(0.03, 0.03, 0.3))
 }
 
 fn nominal_with_elbows<R: SceneRobot<D>, const D: usize>(robot: &R) -> Geometry {
@@ -97,28 +58,18 @@ fn exact_data_with_elbows_give_every_parameter_to_round_off() {
     assert!(platform < 1e-13, "platform robot: {platform:e}");
 }
 
-/// Of every parameter of `trials` seeded calibrations from noisy elbow-reading sets, the
-/// fraction whose 95 % interval holds the truth.
+/// [`covered`] from noisy elbow-reading sets.
 fn coverage<R: SceneRobot<D>, const D: usize>(
     nominal: &R,
     region: (SVector<f64, D>, SVector<f64, D>),
     trials: u64,
 ) -> f64 {
     let g0 = nominal_with_elbows(nominal);
-    let (mut inside, mut total) = (0usize, 0usize);
-    for seed in 0..trials {
-        let truth = perturbed(&g0, 300 + seed);
+    covered(nominal, region, (trials, 20, 2000), |k| {
+        let truth = perturbed(&g0, 300 + k);
         let noisy = rig(&truth, (1e-4, 1e-3, 2e-4), MeasuredJoints::All);
-        let data = measured(nominal, &truth, region, (20, &noisy, 2000 + seed));
-        let c = calibrate::calibrate(nominal, &data, &noisy.noise(), None).unwrap();
-        for e in &c.estimates {
-            let (lo, hi) = e.interval_95();
-            let t = truth.get(e.parameter);
-            inside += usize::from(lo <= t && t <= hi);
-            total += 1;
-        }
-    }
-    inside as f64 / total as f64
+        (truth, noisy)
+    })
 }
 
 #[test]

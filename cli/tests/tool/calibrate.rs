@@ -12,6 +12,24 @@ fn fitted(report: &serde_json::Value, name: &str) -> f64 {
         .unwrap_or_else(|| panic!("no {name} in {report}"))
 }
 
+/// Every `(parameter, truth)` within three of its standard errors of the fit in a JSON report.
+fn within_three_sigma(report: &serde_json::Value, truth: &[(&str, f64)]) {
+    for (name, value) in truth {
+        let e = report["estimates"]
+            .as_array()
+            .and_then(|a| a.iter().find(|e| e["name"] == *name))
+            .unwrap_or_else(|| panic!("no {name}"));
+        let (v, s) = (
+            e["value"].as_f64().unwrap(),
+            e["std_error"].as_f64().unwrap(),
+        );
+        assert!(
+            (v - value).abs() < 3.0 * s,
+            "{name}: {v} +- {s}, truth {value}"
+        );
+    }
+}
+
 /// The scene with its encoders' zero offsets set, measured, calibrated, and run with the
 /// calibrated estimate: every check `(parameter, truth)` comes back from exact sensors.
 fn round_trip(scene: &str, offsets: &str, checks: &[(&str, f64)]) {
@@ -262,20 +280,7 @@ fn collect_on_the_engine_calibrates_as_well_as_exact_kinematics() {
         ("branches[0].b", 0.1),
         ("branches[1].a", 0.1),
     ];
-    for (name, value) in truth {
-        let e = report["estimates"]
-            .as_array()
-            .and_then(|a| a.iter().find(|e| e["name"] == name))
-            .unwrap_or_else(|| panic!("no {name}"));
-        let (v, s) = (
-            e["value"].as_f64().unwrap(),
-            e["std_error"].as_f64().unwrap(),
-        );
-        assert!(
-            (v - value).abs() < 3.0 * s,
-            "{name}: {v} +- {s}, truth {value}"
-        );
-    }
+    within_three_sigma(&report, &truth);
     let (code, _, err) = tool(
         &d,
         &[
@@ -340,20 +345,7 @@ fn the_elbows_read_on_the_engine_calibrate_with_their_offsets() {
         ("branches[1].encoder_offset", -0.015),
         ("branches[2].a", 0.1),
     ];
-    for (name, value) in truth {
-        let e = report["estimates"]
-            .as_array()
-            .and_then(|a| a.iter().find(|e| e["name"] == name))
-            .unwrap_or_else(|| panic!("no {name}"));
-        let (v, s) = (
-            e["value"].as_f64().unwrap(),
-            e["std_error"].as_f64().unwrap(),
-        );
-        assert!(
-            (v - value).abs() < 3.0 * s,
-            "{name}: {v} +- {s}, truth {value}"
-        );
-    }
+    within_three_sigma(&report, &truth);
     // Written: the estimate the laws read, without the elbows' offsets.
     let (code, out, err) = tool(&d, &[&args[..], &["--write", "cal.toml"]].concat());
     assert_eq!(code, 0, "{err}");

@@ -495,8 +495,7 @@ fn a_sweep_runs_on_the_engine_too() {
 #[test]
 fn a_sweep_on_an_accuracy_preset_resumes_only_with_it() {
     let d = tmp("accuracy");
-    let out = d.join("out").display().to_string();
-    let args = |extra: &[&str]| -> (i32, String, String) {
+    let sweep = |out: &str, extra: &[&str]| -> (i32, String, String) {
         let mut a = vec![
             "sweep",
             "payload",
@@ -509,44 +508,25 @@ fn a_sweep_on_an_accuracy_preset_resumes_only_with_it() {
             "--threads",
             "1",
             "--out",
-            &out,
+            out,
         ];
         a.extend_from_slice(extra);
         cli::tool(&d, &a)
     };
-    let (code, _, err) = args(&["--accuracy", "fast"]);
+    let (code, _, err) = sweep("out", &["--accuracy", "fast"]);
     assert_eq!(code, 0, "{err}");
     let rows = std::fs::read_to_string(d.join("out/samples.csv")).unwrap();
-    let (code, _, err) = args(&["--resume"]);
+    let (code, _, err) = sweep("out", &["--resume"]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("holds another sweep"), "{err}");
-    let (code, _, err) = args(&["--accuracy", "fast", "--resume"]);
+    let (code, _, err) = sweep("out", &["--accuracy", "fast", "--resume"]);
     assert_eq!(code, 0, "{err}");
     assert_eq!(
         std::fs::read_to_string(d.join("out/samples.csv")).unwrap(),
         rows
     );
     // On another preset the same draws give other rows.
-    let other = d.join("other").display().to_string();
-    let (code, _, err) = cli::tool(
-        &d,
-        &[
-            "sweep",
-            "payload",
-            "--samples",
-            "2",
-            "--duration",
-            "0.2",
-            "--model",
-            "engine",
-            "--threads",
-            "1",
-            "--out",
-            &other,
-            "--accuracy",
-            "precise",
-        ],
-    );
+    let (code, _, err) = sweep("other", &["--accuracy", "precise"]);
     assert_eq!(code, 0, "{err}");
     let final_errors = |text: &str| -> Vec<String> {
         let mut lines = text.lines();
