@@ -287,12 +287,39 @@ impl<const D: usize> ControlLoop<D> {
         if let Some(p) = &self.preload {
             p.add(obs, &mut self.tau)?;
         }
-        // The torque acts on the true robot: its internal part is taken at the true angles.
-        self.sampled_q = Some(truth.q);
-        self.sampled_x = Some(truth.x);
         if let Some(d) = self.drives.as_mut() {
             d.sampled(obs.qdot.active());
         }
+        Ok(self.count_sample(&truth.q, &truth.x))
+    }
+
+    /// Whether the law sees the true state and its torque acts unchanged (no sensor model,
+    /// drive model or preload): what a law evaluated in SIMD lanes needs
+    /// ([`ControlLoop::sample_evaluated`]).
+    pub fn is_direct(&self) -> bool {
+        self.sensing.is_none() && self.drives.is_none() && self.preload.is_none()
+    }
+
+    /// A sample whose law was evaluated elsewhere on the true angles `q` at `x` (a loop that
+    /// [`ControlLoop::is_direct`]; four laws in the lanes of one core): its torque `tau` and
+    /// its state's rate `rate` as the law gave them, then this loop's own bookkeeping, as
+    /// [`ControlLoop::sample`]'s (the sampled angles, the torque limits, the counts).
+    pub fn sample_evaluated(
+        &mut self,
+        (q, x): (&crate::robot::Configuration, &SVector<f64, D>),
+        tau: &[f64],
+        rate: &[f64],
+    ) -> &[f64] {
+        self.tau.copy_from_slice(tau);
+        self.rate.copy_from_slice(rate);
+        self.count_sample(q, x)
+    }
+
+    /// After the law: the sampled angles, the torque limits and the counts.
+    fn count_sample(&mut self, q: &crate::robot::Configuration, x: &SVector<f64, D>) -> &[f64] {
+        // The torque acts on the true robot: its internal part is taken at the true angles.
+        self.sampled_q = Some(*q);
+        self.sampled_x = Some(*x);
         self.stats.samples += 1;
         if saturate(self.limits.as_ref(), &mut self.tau, Some(&mut self.clamped)) {
             self.stats.saturated_samples += 1;
@@ -300,7 +327,7 @@ impl<const D: usize> ControlLoop<D> {
         for (count, c) in self.stats.per_actuator.iter_mut().zip(&self.clamped) {
             *count += u64::from(*c);
         }
-        Ok(&self.tau)
+        &self.tau
     }
 
     /// Explicit Euler step of the internal state over one control period (the engine's scheme).

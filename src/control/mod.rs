@@ -16,6 +16,7 @@ mod drives;
 mod gains;
 mod model_based;
 mod neural_pd;
+mod neural_pd_lanes;
 mod observation;
 mod rbf;
 pub mod sensing;
@@ -31,9 +32,10 @@ pub(crate) use gains::finite_positive;
 pub use gains::{GainError, GainProblem};
 pub use model_based::GainRule;
 pub use neural_pd::{NeuralPd, NeuralPdGains, NeuralPdTerms};
+pub use neural_pd_lanes::{LaneObservation, NeuralPdLanes};
 pub(crate) use observation::JointTrig;
 pub use observation::Observation;
-pub use rbf::{MAX_NEURONS, RbfError, RbfNetwork};
+pub use rbf::{MAX_NEURONS, RbfError, RbfLanes, RbfNetwork};
 pub use slotine_li::SlotineLi;
 
 pub use target::{Heading, MAX_HARMONICS, Reference, Target, TargetError, TargetPoint, Trajectory};
@@ -105,6 +107,11 @@ pub trait AdaptiveLaw<const D: usize = 2>: Send {
         let mut tau = [0.0; crate::robot::MAX_BRANCHES];
         let m = self.actuators().min(tau.len());
         self.evaluate(obs, state, &mut tau[..m], rate)
+    }
+    /// The law as [`std::any::Any`], for a runner that evaluates some laws in SIMD lanes
+    /// (the neural PD); none by default.
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        None
     }
 }
 

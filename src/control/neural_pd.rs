@@ -16,7 +16,7 @@
 
 use super::gains::{scalar, spd_matrix, spd_task_matrix};
 use super::{AdaptiveLaw, ControlError, MAX_NEURONS, Observation, RbfNetwork, subtract_gain_times};
-use crate::robot::{ActuationJacobian, MAX_BRANCHES, Mechanism, Robot};
+use crate::robot::{ActuationJacobian, MAX_BRANCHES, Mechanism, Real, Robot};
 use nalgebra::{
     DMatrix, DMatrixView, DMatrixViewMut, DVectorView, DVectorViewMut, SMatrix, SVector,
 };
@@ -146,6 +146,15 @@ impl<R: Mechanism<D>, const D: usize> NeuralPd<R, D> {
         self.estimated.n()
     }
 
+    /// `Kv`'s diagonal when `Kv` is diagonal.
+    pub(super) fn kv_diagonal(&self) -> Option<&[f64]> {
+        self.kv_diagonal.as_deref()
+    }
+    /// The task metric's scale ([`Mechanism::task_scale`] of the estimated robot).
+    pub(super) fn scale(&self) -> &SVector<f64, D> {
+        &self.scale
+    }
+
     /// What both equations need from one observation, computed once: `S-hat(q)`, `X~`, and
     /// `sigma(q)` into `sigma` (length N2 + 1).
     fn measure(
@@ -226,21 +235,12 @@ impl<R: Mechanism<D>, const D: usize> NeuralPd<R, D> {
         let m = self.m();
         let g = &self.gains;
         let x_tilde = &ms.x_tilde;
-        let size = x_tilde.component_mul(&self.scale).norm();
-        let speed = obs.xdot.component_mul(&self.scale).norm();
-        let f = x_tilde / (1.0 + size);
+        let (f, leak) = drive_and_leak(x_tilde, &obs.xdot, &self.scale, (g.kappa1, g.kappa2));
         let mut r = [0.0; MAX_BRANCHES];
-        ms.s_hat.mul(&(obs.xdot - g.mu * f), &mut r[..m]);
+        ms.s_hat.mul(&(obs.xdot - f * g.mu), &mut r[..m]);
         let rows = sigma.len();
-        let leak = g.kappa1 * size * speed + g.kappa2 * speed;
         if let Some(kv) = &self.kv_diagonal {
-            // A diagonal Kv (every shipped scene): -kv_j (sigma_j r_k + leak v_jk), no products.
-            let columns = rate.chunks_exact_mut(rows).zip(v_hat.chunks_exact(rows));
-            for ((out, v), rk) in columns.zip(&r[..m]) {
-                for (((o, vj), kj), sj) in out.iter_mut().zip(v).zip(kv).zip(sigma) {
-                    *o = -kj * (sj * rk + leak * vj);
-                }
-            }
+            diagonal_weight_rate(kv, sigma, &r[..m], leak, v_hat, rate);
             return;
         }
         let v = DMatrixView::from_slice(v_hat, rows, m);
@@ -255,6 +255,39 @@ impl<R: Mechanism<D>, const D: usize> NeuralPd<R, D> {
                 }
             }
         });
+    }
+}
+
+/// Eq. (20)'s drive `f(X~) = X~ / (1 + |X~|)` and leakage factor
+/// `kappa_1 |X~| |X'| + kappa_2 |X'|`, the sizes in the task metric `scale`; for any scalar.
+pub(super) fn drive_and_leak<T: Real, const D: usize>(
+    x_tilde: &SVector<T, D>,
+    xdot: &SVector<T, D>,
+    scale: &SVector<T, D>,
+    (kappa1, kappa2): (T, T),
+) -> (SVector<T, D>, T) {
+    let size = x_tilde.component_mul(scale).norm();
+    let speed = xdot.component_mul(scale).norm();
+    let f = x_tilde / (T::one() + size);
+    (f, kappa1 * size * speed + kappa2 * speed)
+}
+
+/// Eq. (20) with a diagonal `Kv` (every shipped scene), no products:
+/// `V-hat'_jk = -kv_j (sigma_j r_k + leak V-hat_jk)` with `r = S-hat (X' - mu f)`; any scalar.
+pub(super) fn diagonal_weight_rate<T: Real>(
+    kv: &[T],
+    sigma: &[T],
+    r: &[T],
+    leak: T,
+    v_hat: &[T],
+    rate: &mut [T],
+) {
+    let rows = sigma.len();
+    let columns = rate.chunks_exact_mut(rows).zip(v_hat.chunks_exact(rows));
+    for ((out, v), rk) in columns.zip(r) {
+        for (((o, vj), kj), sj) in out.iter_mut().zip(v).zip(kv).zip(sigma) {
+            *o = -*kj * (*sj * *rk + leak * *vj);
+        }
     }
 }
 
@@ -312,5 +345,8 @@ impl<R: Mechanism<D>, const D: usize> AdaptiveLaw<D> for NeuralPd<R, D> {
         rate: &mut [f64],
     ) -> Result<(), ControlError> {
         self.weight_rate(obs, state, rate)
+    }
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
     }
 }

@@ -2,7 +2,9 @@
 //! `sigma = [1, sigma_1(x), .., sigma_N2(x)]` and Gaussian neurons
 //! `sigma_j(x) = prod_i exp(-(x_i - c_ji)^2 / (2 p_ji^2))`.
 
+use crate::robot::Real;
 use nalgebra::DMatrix;
+use simba::simd::SimdBool;
 
 /// Largest number of neurons (fixed-size buffers on the stack).
 pub const MAX_NEURONS: usize = 256;
@@ -25,15 +27,15 @@ pub struct RbfNetwork {
 /// `w = 1 / (2 p^2)`, `sigma_j = exp(-w |u - j d|^2) = A B^j C_j` where `A = exp(-w |u|^2)`,
 /// `B = exp(2 w d.u)` and `C_j = exp(-j^2 w |d|^2)` depends on the network alone.
 #[derive(Debug, Clone, PartialEq)]
-struct Line {
+struct Line<T = f64> {
     /// `c_0`.
-    origin: Vec<f64>,
+    origin: Vec<T>,
     /// `d`.
-    step: Vec<f64>,
+    step: Vec<T>,
     /// `w`.
-    w: f64,
+    w: T,
     /// `C_j`, one per neuron.
-    c: Vec<f64>,
+    c: Vec<T>,
 }
 
 /// Largest exponent magnitude the factored form may meet: the factors stay far from overflow
@@ -70,26 +72,53 @@ impl Line {
             .collect();
         Some(Self { origin, step, w, c })
     }
+}
 
-    /// `sigma_1..sigma_N2` into `out` by the factored form; `false` (nothing written) when `x`
-    /// is so far from the centres that a factor would leave the safe range.
-    fn activations(&self, x: &[f64], out: &mut [f64]) -> bool {
-        let (mut u2, mut du) = (0.0, 0.0);
+impl<T: Real> Line<T> {
+    /// `sigma_1..sigma_N2` into `out` by the factored form, and the lanes where `x` is so far
+    /// from the centres that a factor would leave the safe range (their values are not to be
+    /// used).
+    fn activations(&self, x: &[T], out: &mut [T]) -> T::SimdBool {
+        let (mut u2, mut du) = (T::zero(), T::zero());
         for ((xi, o), d) in x.iter().zip(&self.origin).zip(&self.step) {
-            let u = xi - o;
+            let u = *xi - *o;
             u2 += u * u;
-            du += d * u;
+            du += *d * u;
         }
-        let (a, b) = (self.w * u2, 2.0 * self.w * du);
-        if a > LINE_MAX_EXPONENT || b.abs() * (self.c.len() - 1) as f64 > LINE_MAX_EXPONENT {
-            return false;
+        let (a, b) = (self.w * u2, T::of(2.0) * self.w * du);
+        let limit = T::of(LINE_MAX_EXPONENT);
+        let last = T::of((self.c.len() - 1) as f64);
+        let outside = a.simd_gt(limit) | (b.simd_abs() * last).simd_gt(limit);
+        if outside.all() {
+            return outside;
         }
-        let (mut head, ratio) = ((-a).exp(), b.exp());
+        let (mut head, ratio) = ((-a).simd_exp(), b.simd_exp());
         for (o, c) in out.iter_mut().zip(&self.c) {
-            *o = head * c;
+            *o = head * *c;
             head *= ratio;
         }
-        true
+        outside
+    }
+
+    /// The lines of several networks of one shape, network `l` in lane `l` (`None` unless
+    /// every one is a line).
+    fn pack(lines: &[Option<&Line>]) -> Option<Self> {
+        let lines: Vec<&Line> = lines.iter().copied().collect::<Option<_>>()?;
+        let first = *lines.first()?;
+        if lines.iter().any(|l| l.c.len() != first.c.len()) {
+            return None;
+        }
+        let of = |f: fn(&Line) -> &[f64]| -> Vec<T> {
+            (0..f(first).len())
+                .map(|k| T::from_lanes(|l| f(lines[l.min(lines.len() - 1)])[k]))
+                .collect()
+        };
+        Some(Self {
+            origin: of(|l| &l.origin),
+            step: of(|l| &l.step),
+            w: T::from_lanes(|l| lines[l.min(lines.len() - 1)].w),
+            c: of(|l| &l.c),
+        })
     }
 }
 
@@ -269,7 +298,7 @@ impl RbfNetwork {
         let n1 = self.inputs();
         let x = &x[..n1];
         if let Some(line) = &self.line
-            && line.activations(x, &mut out[1..=self.neurons()])
+            && !line.activations(x, &mut out[1..=self.neurons()])
         {
             return;
         }
@@ -278,25 +307,105 @@ impl RbfNetwork {
 
     /// Eq. (9) neuron by neuron, one `exp` each, into `out[1..=N2]`.
     pub fn activations_direct(&self, x: &[f64], out: &mut [f64]) {
-        out[0] = 1.0;
-        let n1 = self.inputs();
-        let x = &x[..n1];
-        for (o, row) in out[1..].iter_mut().zip(self.rows.chunks_exact(2 * n1)) {
-            let (centre, two_p2) = row.split_at(n1);
-            let mut e = 0.0;
-            for ((xi, c), w) in x.iter().zip(centre).zip(two_p2) {
-                let d = xi - c;
-                e += d * d / w;
-            }
-            *o = (-e).exp();
-        }
+        direct_activations(&self.rows, self.inputs(), x, out);
     }
 
     /// `y = V^T sigma` (eq. 10) into `out[..N3]`.
     pub fn output(&self, weights: &[f64], sigma: &[f64], out: &mut [f64]) {
-        let rows = self.neurons() + 1;
-        for (o, column) in out.iter_mut().zip(weights.chunks_exact(rows)) {
-            *o = column.iter().zip(sigma).map(|(v, s)| v * s).sum();
+        network_output(weights, sigma, out);
+    }
+}
+
+/// Eq. (9) neuron by neuron into `out[1..=N2]` (`out[0] = 1`), for any scalar; `rows` as
+/// [`RbfNetwork`] keeps them.
+fn direct_activations<T: Real>(rows: &[T], n1: usize, x: &[T], out: &mut [T]) {
+    out[0] = T::one();
+    let x = &x[..n1];
+    for (o, row) in out[1..].iter_mut().zip(rows.chunks_exact(2 * n1)) {
+        let (centre, two_p2) = row.split_at(n1);
+        let mut e = T::zero();
+        for ((xi, c), w) in x.iter().zip(centre).zip(two_p2) {
+            let d = *xi - *c;
+            e += d * d / *w;
         }
+        *o = (-e).simd_exp();
+    }
+}
+
+/// `y = V^T sigma` (eq. 10) into `out`, `V` column-major with `sigma.len()` rows.
+fn network_output<T: Real>(weights: &[T], sigma: &[T], out: &mut [T]) {
+    for (o, column) in out.iter_mut().zip(weights.chunks_exact(sigma.len())) {
+        *o = column
+            .iter()
+            .zip(sigma)
+            .fold(T::zero(), |acc, (v, s)| acc + *v * *s);
+    }
+}
+
+/// Several networks of one shape in the lanes of `T` (network `l` in lane `l`): eq. (9) and
+/// (10) for four samples at once, by the same code as [`RbfNetwork`]'s.
+#[derive(Debug, Clone)]
+pub struct RbfLanes<T> {
+    inputs: usize,
+    neurons: usize,
+    rows: Vec<T>,
+    line: Option<Line<T>>,
+}
+
+impl<T: Real> RbfLanes<T> {
+    /// `networks[l]` in lane `l` (the last repeated into lanes beyond): `None` when they differ
+    /// in shape or only some are on a line.
+    pub fn pack(networks: &[&RbfNetwork]) -> Option<Self> {
+        let first = *networks.first()?;
+        let same = |n: &&RbfNetwork| {
+            n.centres.shape() == first.centres.shape()
+                && n.outputs == first.outputs
+                && n.line.is_some() == first.line.is_some()
+        };
+        if !networks.iter().all(same) {
+            return None;
+        }
+        let at = |l: usize| networks[l.min(networks.len() - 1)];
+        let lines: Vec<Option<&Line>> = networks.iter().map(|n| n.line.as_ref()).collect();
+        let line = match first.line {
+            Some(_) => Some(Line::pack(&lines)?),
+            None => None,
+        };
+        Some(Self {
+            inputs: first.inputs(),
+            neurons: first.neurons(),
+            rows: (0..first.rows.len())
+                .map(|k| T::from_lanes(|l| at(l).rows[k]))
+                .collect(),
+            line,
+        })
+    }
+    /// N2.
+    pub fn neurons(&self) -> usize {
+        self.neurons
+    }
+    /// As [`RbfNetwork::activations`] in every lane: the factored form where the lane's own
+    /// input allows it, the direct one elsewhere, so a lane's values never depend on the
+    /// others'.
+    pub fn activations(&self, x: &[T], out: &mut [T]) {
+        out[0] = T::one();
+        let x = &x[..self.inputs];
+        let n = self.neurons;
+        let Some(line) = &self.line else {
+            return direct_activations(&self.rows, self.inputs, x, out);
+        };
+        let outside = line.activations(x, &mut out[1..=n]);
+        if outside.none() {
+            return;
+        }
+        let mut direct = [T::zero(); MAX_NEURONS + 1];
+        direct_activations(&self.rows, self.inputs, x, &mut direct[..=n]);
+        for (o, d) in out[1..=n].iter_mut().zip(&direct[1..=n]) {
+            *o = d.select(outside, *o);
+        }
+    }
+    /// As [`RbfNetwork::output`].
+    pub fn output(&self, weights: &[T], sigma: &[T], out: &mut [T]) {
+        network_output(weights, sigma, out);
     }
 }

@@ -3,70 +3,74 @@
 //! weights of eq. 20) integrates together with the robot. Work buffers are allocated once, at
 //! construction; a step never allocates.
 
-/// A first-order system `y' = f(t, y)`.
-pub trait OdeSystem {
+use crate::robot::Real;
+
+/// A first-order system `y' = f(t, y)`, its state of scalars `T` (`f64`, or four systems in
+/// SIMD lanes: see [`crate::robot::Real`]).
+pub trait OdeSystem<T = f64> {
     /// Error a right-hand side may report (a singular configuration, a non-finite value).
     type Error;
     /// Writes `f(t, y)` into `dy`.
-    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Self::Error>;
+    fn rhs(&mut self, t: f64, y: &[T], dy: &mut [T]) -> Result<(), Self::Error>;
 }
 
 /// Classic fourth-order Runge-Kutta with preallocated stages.
 #[derive(Debug, Clone)]
-pub struct Rk4 {
-    k: [Vec<f64>; 4],
-    tmp: Vec<f64>,
+pub struct Rk4<T = f64> {
+    k: [Vec<T>; 4],
+    tmp: Vec<T>,
 }
 
-impl Rk4 {
-    /// Buffers for a state of `dim` components.
+impl<T: Real> Rk4<T> {
+    /// Buffers for a state of dimension `dim`.
     pub fn new(dim: usize) -> Self {
         Self {
-            k: std::array::from_fn(|_| vec![0.0; dim]),
-            tmp: vec![0.0; dim],
+            k: std::array::from_fn(|_| vec![T::zero(); dim]),
+            tmp: vec![T::zero(); dim],
         }
     }
 
-    /// Advances `y` from `t` to `t + h`.
-    pub fn step<S: OdeSystem>(
+    /// One step of size `h` from `(t, y)`; `y` is updated in place.
+    pub fn step<S: OdeSystem<T>>(
         &mut self,
         sys: &mut S,
         t: f64,
-        y: &mut [f64],
+        y: &mut [T],
         h: f64,
     ) -> Result<(), S::Error> {
         self.step_with_first(sys, t, y, h, |sys, y, k1| sys.rhs(t, y, k1))
     }
 
-    /// As [`Rk4::step`], with the first stage `f(t, y)` written into its buffer by `first`:
-    /// a caller that has already evaluated the right-hand side at `(t, y)` saves one evaluation.
-    pub fn step_with_first<S: OdeSystem>(
+    /// As [`Rk4::step`] with the first stage `k1 = f(t, y)` written by `first` (a caller that
+    /// already knows it, or part of it, saves an evaluation).
+    pub fn step_with_first<S: OdeSystem<T>>(
         &mut self,
         sys: &mut S,
         t: f64,
-        y: &mut [f64],
+        y: &mut [T],
         h: f64,
-        first: impl FnOnce(&mut S, &[f64], &mut [f64]) -> Result<(), S::Error>,
+        first: impl FnOnce(&mut S, &[T], &mut [T]) -> Result<(), S::Error>,
     ) -> Result<(), S::Error> {
         let [k1, k2, k3, k4] = &mut self.k;
         let tmp = &mut self.tmp;
         first(sys, y, k1)?;
-        axpy_into(tmp, y, 0.5 * h, k1);
+        axpy_into(tmp, y, T::of(0.5 * h), k1);
         sys.rhs(t + 0.5 * h, tmp, k2)?;
-        axpy_into(tmp, y, 0.5 * h, k2);
+        axpy_into(tmp, y, T::of(0.5 * h), k2);
         sys.rhs(t + 0.5 * h, tmp, k3)?;
-        axpy_into(tmp, y, h, k3);
+        axpy_into(tmp, y, T::of(h), k3);
         sys.rhs(t + h, tmp, k4)?;
+        let (sixth, two) = (T::of(h / 6.0), T::of(2.0));
         for i in 0..y.len() {
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            y[i] += sixth * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
         }
         Ok(())
     }
 }
 
-fn axpy_into(out: &mut [f64], y: &[f64], a: f64, k: &[f64]) {
+fn axpy_into<T: Real>(out: &mut [T], y: &[T], a: T, k: &[T]) {
     for ((o, yi), ki) in out.iter_mut().zip(y).zip(k) {
-        *o = yi + a * ki;
+        *o = *yi + a * *ki;
     }
 }
 

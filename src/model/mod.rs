@@ -24,6 +24,7 @@ pub use regressor::{
     DynamicParameters, MAX_PARAMETERS, PARAMETERS_PER_BRANCH, Regressor, parameter_count,
 };
 pub use task_space::{
-    TaskSpace, forward_dynamics, forward_dynamics_from, forward_dynamics_with, gravity_at,
-    mechanical_energy, potential_energy, task_space, task_space_at,
+    TaskSpace, forward_dynamics, forward_dynamics_from, forward_dynamics_lanes,
+    forward_dynamics_with, gravity_at, mechanical_energy, potential_energy, task_space,
+    task_space_at,
 };

@@ -7,20 +7,23 @@
 //! products with the branch's `2 x D` block `W_i`, and nothing here allocates.
 
 use super::branch_dynamics::{branch_dynamics_trig, branch_potential};
-use crate::robot::{BranchMotion, Configuration, MAX_BRANCHES, Mechanism, ModelError, trig_of};
+use crate::robot::{
+    BranchMotion, BranchParams, Configuration, EndEffectorTerms, LANES, LaneFaults, MAX_BRANCHES,
+    Mechanism, ModelError, PointLanes, Real, trig_of,
+};
 use nalgebra::{SMatrix, SVector, Vector2};
 
 /// `M`, `C`, `G` of eq. (8) at one state, plus the generalized force of the joint damping.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TaskSpace<const D: usize = 2> {
+pub struct TaskSpace<const D: usize = 2, T = f64> {
     /// Task-space inertia (Property 1: symmetric positive definite).
-    pub m: SMatrix<f64, D, D>,
+    pub m: SMatrix<T, D, D>,
     /// Task-space Coriolis matrix (Property 2: `M' = C + C^T`).
-    pub c: SMatrix<f64, D, D>,
+    pub c: SMatrix<T, D, D>,
     /// Task-space gravity `G_e + W^T G-bar` (the end effector's and the branches' weight).
-    pub g: SVector<f64, D>,
+    pub g: SVector<T, D>,
     /// `W^T tau_damping` of the robot's viscous joint damping (zero without damping).
-    pub damping_force: SVector<f64, D>,
+    pub damping_force: SVector<T, D>,
 }
 
 /// Eq. (8) at `(X, X')` from the branch motions there (see [`Mechanism::motions`]).
@@ -30,21 +33,36 @@ pub fn task_space<R: Mechanism<D>, const D: usize>(
     xdot: &SVector<f64, D>,
     motions: &[BranchMotion<D>],
 ) -> TaskSpace<D> {
-    let g_vec = robot.gravity_vec();
-    let end = robot.end_effector(x, xdot);
+    let damping = robot.damping();
+    assemble(
+        robot.branches(),
+        &robot.gravity_vec(),
+        (damping.active, damping.passive),
+        robot.end_effector(x, xdot),
+        motions,
+    )
+}
+
+/// Eq. (8)'s terms from the branches' solved motions, for any scalar: the end effector's own
+/// terms `end` plus each branch's `W_i^T M-bar_i W_i`, `W_i^T (M-bar_i W_i' + C-bar_i W_i)`,
+/// `W_i^T G-bar_i`, and the joints' viscous damping `(active, passive)` (N m s/rad) through
+/// `W_i^T`.
+pub(crate) fn assemble<T: Real, const D: usize>(
+    branches: &[impl BranchParams<T>],
+    gravity: &Vector2<T>,
+    (active, passive): (T, T),
+    end: EndEffectorTerms<D, T>,
+    motions: &[BranchMotion<D, T>],
+) -> TaskSpace<D, T> {
     let (mut m, mut c, mut g) = (end.m, end.c, end.g);
     let mut damping_force = SVector::zeros();
-    let damping = robot.damping();
-    for (br, mo) in robot.branches().iter().zip(motions) {
-        let d = branch_dynamics_trig(br, &mo.trig, mo.theta_dot, mo.phi_dot, &g_vec);
+    for (br, mo) in branches.iter().zip(motions) {
+        let d = branch_dynamics_trig(br, &mo.trig, mo.theta_dot, mo.phi_dot, gravity);
         let wt = mo.w.transpose();
         m += wt * d.m * mo.w;
         c += wt * (d.m * mo.w_dot + d.c * mo.w);
         g += wt * d.g;
-        let tau_damp = Vector2::new(
-            -damping.active * mo.theta_dot,
-            -damping.passive * mo.phi_dot,
-        );
+        let tau_damp = Vector2::new(-active * mo.theta_dot, -passive * mo.phi_dot);
         damping_force += wt * tau_damp;
     }
     TaskSpace {
@@ -116,6 +134,55 @@ pub fn forward_dynamics_with<R: Mechanism<D>, const D: usize>(
         });
     }
     Ok(a)
+}
+
+/// [`forward_dynamics_with`] for up to four point robots in SIMD lanes: the same terms
+/// ([`assemble`]) and the same Cholesky solve (nalgebra's, whose unchecked form takes lanes),
+/// with the scalar path's refusals (an inertia not positive definite, a non-finite `X''`) made
+/// lane by lane into `faults`.
+pub fn forward_dynamics_lanes<T: Real>(
+    robot: &PointLanes<T>,
+    motions: &[BranchMotion<2, T>],
+    xdot: &Vector2<T>,
+    tau_a: &[T],
+    f_ext: &Vector2<T>,
+    faults: &mut LaneFaults<ModelError>,
+) -> Vector2<T> {
+    let ts = assemble(
+        robot.branches(),
+        robot.gravity(),
+        robot.damping(),
+        robot.end_effector(),
+        motions,
+    );
+    let st_tau: Vector2<T> = motions
+        .iter()
+        .zip(tau_a)
+        .map(|(mo, t)| mo.w.row(0).transpose() * *t)
+        .sum();
+    let rhs = st_tau + f_ext + ts.damping_force - ts.c * xdot - ts.g;
+    let chol = nalgebra::Cholesky::new_unchecked(ts.m);
+    let a = chol.solve(&rhs);
+    let l = chol.l_dirty();
+    for lane in 0..LANES.min(T::LANES) {
+        let pivots = [l[(0, 0)].lane(lane), l[(1, 1)].lane(lane)];
+        if !pivots.iter().all(|p| *p > 0.0) {
+            faults.set(
+                lane,
+                ModelError::NonFinite {
+                    what: "task-space inertia M (not positive definite)",
+                },
+            );
+        } else if !(a[0].lane(lane).is_finite() && a[1].lane(lane).is_finite()) {
+            faults.set(
+                lane,
+                ModelError::NonFinite {
+                    what: "acceleration X'' (is the description valid?)",
+                },
+            );
+        }
+    }
+    a
 }
 
 /// The potential energy of the branches and the end effector at `X`, J.

@@ -6,27 +6,43 @@
 //! constraint is `P_i = X` for every branch. With `J_i = dP_i / d(theta_i, phi_i)`, eq. (4) reads
 //! `[theta_i', phi_i'] = J_i^-1 X'`.
 
-use super::{Branch, ModelError};
+use super::{Branch, ModelError, Real};
 use nalgebra::{Matrix2, SMatrix, Vector2};
 
 /// Sines and cosines of one branch's angles: `theta_i`, `theta_i + phi_i` and `phi_i`. The
 /// inverse kinematics produces them algebraically (no trigonometric call), and every Jacobian
 /// and dynamics term is written in them, so a forward-dynamics evaluation needs two `atan2`
 /// per branch and nothing else transcendental.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct BranchTrig {
+///
+/// `T` is the scalar: `f64`, or the same branch of four samples in SIMD lanes ([`Real`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BranchTrig<T = f64> {
     /// `sin theta`.
-    pub s1: f64,
+    pub s1: T,
     /// `cos theta`.
-    pub c1: f64,
+    pub c1: T,
     /// `sin(theta + phi)`.
-    pub s12: f64,
+    pub s12: T,
     /// `cos(theta + phi)`.
-    pub c12: f64,
+    pub c12: T,
     /// `sin phi`.
-    pub sp: f64,
+    pub sp: T,
     /// `cos phi`.
-    pub cp: f64,
+    pub cp: T,
+}
+
+impl<T: Real> Default for BranchTrig<T> {
+    fn default() -> Self {
+        let z = T::zero();
+        Self {
+            s1: z,
+            c1: z,
+            s12: z,
+            c12: z,
+            sp: z,
+            cp: z,
+        }
+    }
 }
 
 impl BranchTrig {
@@ -90,26 +106,26 @@ fn small_atan2(y: f64, x: f64) -> f64 {
 
 /// The state of one branch along the task motion `(X, X')`, for a task of dimension `D`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BranchMotion<const D: usize = 2> {
+pub struct BranchMotion<const D: usize = 2, T = f64> {
     /// `theta_i'`.
-    pub theta_dot: f64,
+    pub theta_dot: T,
     /// `phi_i'`.
-    pub phi_dot: f64,
+    pub phi_dot: T,
     /// `W_i`, this branch's two rows of `W` (eq. 5): `J_i^-1` for a point robot,
     /// `J_i^-1 G_i` with the tip's Jacobian `G_i` for a platform.
-    pub w: SMatrix<f64, 2, D>,
+    pub w: SMatrix<T, 2, D>,
     /// `W_i'` in closed form: `-W_i J_i' W_i` for a point robot, `J_i^-1 (G_i' - J_i' W_i)`
     /// in general.
-    pub w_dot: SMatrix<f64, 2, D>,
+    pub w_dot: SMatrix<T, 2, D>,
     /// Sines and cosines of the angles (the cache the model's terms are written in).
-    pub trig: BranchTrig,
+    pub trig: BranchTrig<T>,
 }
 
-impl<const D: usize> Default for BranchMotion<D> {
+impl<const D: usize, T: Real> Default for BranchMotion<D, T> {
     fn default() -> Self {
         Self {
-            theta_dot: 0.0,
-            phi_dot: 0.0,
+            theta_dot: T::zero(),
+            phi_dot: T::zero(),
             w: SMatrix::zeros(),
             w_dot: SMatrix::zeros(),
             trig: BranchTrig::default(),
@@ -150,13 +166,7 @@ impl Branch {
 
     /// `J_i` from the angles' sines and cosines.
     pub fn jacobian_trig(&self, t: &BranchTrig) -> Matrix2<f64> {
-        let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
-        Matrix2::new(
-            -self.a * s1 - self.b * s12,
-            -self.b * s12,
-            self.a * c1 + self.b * c12,
-            self.b * c12,
-        )
+        jacobian(self, t)
     }
 
     /// `W_i = J_i^-1` in closed form (`det J_i = a b sin phi`), or the singularity.
@@ -175,29 +185,13 @@ impl Branch {
         t: &BranchTrig,
         index: usize,
     ) -> Result<Matrix2<f64>, ModelError> {
-        let sp = t.sp;
-        if sp.is_nan() || sp.abs() <= BRANCH_SINGULAR_EPS {
-            return Err(ModelError::BranchSingular {
-                branch: index + 1,
-                sin_phi: sp.abs(),
-            });
-        }
-        let j = self.jacobian_trig(t);
-        let det = self.a * self.b * sp;
-        Ok(Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / det)
+        check_regular(t.sp, index)?;
+        Ok(inverse_jacobian(self, t))
     }
 
     /// `J_i'` moving at `(theta', phi')`: `dJ/dtheta theta' + dJ/dphi phi'`.
     pub fn jacobian_rate_trig(&self, t: &BranchTrig, td: f64, pd: f64) -> Matrix2<f64> {
-        let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
-        let (a, b) = (self.a, self.b);
-        let w12 = td + pd;
-        Matrix2::new(
-            -a * c1 * td - b * c12 * w12,
-            -b * c12 * w12,
-            -a * s1 * td - b * s12 * w12,
-            -b * s12 * w12,
-        )
+        jacobian_rate(self, t, td, pd)
     }
 
     /// Inverse kinematics in the branch's working mode: `X -> (theta_i, phi_i)`, principal values.
@@ -211,50 +205,9 @@ impl Branch {
     /// The angles themselves are [`BranchTrig::angles`] (two `atan2`), left to the callers that
     /// need them.
     pub fn ik_trig(&self, x: &Vector2<f64>, index: usize) -> Result<BranchTrig, ModelError> {
-        if !(x[0].is_finite() && x[1].is_finite()) {
-            return Err(ModelError::NonFinite {
-                what: "end-effector position",
-            });
-        }
-        let d = x - self.base_point();
-        let r2 = d.norm_squared();
-        let c = (r2 - self.a * self.a - self.b * self.b) / (2.0 * self.a * self.b);
-        let unreachable = |reason| ModelError::Unreachable {
-            branch: index + 1,
-            x: x[0],
-            y: x[1],
-            reason,
-        };
-        if !c.is_finite() {
-            // Only an invalid description gets here (`Robot::validate` rejects it first).
-            return Err(ModelError::NonFinite {
-                what: "inverse kinematics (link lengths or base point not finite and positive)",
-            });
-        }
-        if c > 1.0 {
-            return Err(unreachable("farther than a + b from the base"));
-        }
-        if c < -1.0 {
-            return Err(unreachable("nearer than |a - b| to the base"));
-        }
-        if r2 <= f64::EPSILON * (self.a * self.a + self.b * self.b) {
-            return Err(unreachable("on the base point, where theta is undefined"));
-        }
-        let (a, b) = (self.a, self.b);
-        let cp = c;
-        let sp = self.elbow.sign() * (1.0 - c * c).max(0.0).sqrt();
-        // (a I + b R(phi))^-1 = (a I + b R(phi))^T / r^2, since (a + b cp)^2 + (b sp)^2 = r^2.
-        let (p, q) = (a + b * cp, b * sp);
-        let (c1, s1) = ((p * d[0] + q * d[1]) / r2, (-q * d[0] + p * d[1]) / r2);
-        let (c12, s12) = (cp * c1 - sp * s1, sp * c1 + cp * s1);
-        Ok(BranchTrig {
-            s1,
-            c1,
-            s12,
-            c12,
-            sp,
-            cp,
-        })
+        let reach = reach(self, x);
+        check_reach(self, x, &reach, index)?;
+        Ok(trig_at(self, &reach))
     }
 
     /// Joint angles, rates, `W_i` and `W_i'` of this branch along `(X, X')`.
@@ -274,18 +227,253 @@ impl Branch {
         xdot: &Vector2<f64>,
         index: usize,
     ) -> Result<BranchMotion, ModelError> {
-        let w = self.inverse_jacobian_trig(trig, index)?;
-        let rates = w * xdot;
-        let (td, pd) = (rates[0], rates[1]);
-        let j_dot = self.jacobian_rate_trig(trig, td, pd);
-        let w_dot = -w * j_dot * w;
-        Ok(BranchMotion {
-            theta_dot: td,
-            phi_dot: pd,
-            w,
-            w_dot,
-            trig: *trig,
-        })
+        check_regular(trig.sp, index)?;
+        Ok(motion(self, trig, xdot))
+    }
+}
+
+/// A branch's constants as the kernels read them: one [`Branch`] (`T = f64`), or the same
+/// branch of up to four robots in SIMD lanes ([`BranchLanes`]).
+pub trait BranchParams<T: Real> {
+    /// Base point `A_i`, m.
+    fn base_at(&self) -> Vector2<T>;
+    /// Link lengths `(a_i, b_i)`, m.
+    fn lengths(&self) -> (T, T);
+    /// Centre-of-mass distances `(a_ci, b_ci)`, m.
+    fn com(&self) -> (T, T);
+    /// Link masses `(m_1i, m_2i)`, kg.
+    fn masses(&self) -> (T, T);
+    /// Link inertias about their centres `(I_1i, I_2i)`, kg m^2.
+    fn inertias(&self) -> (T, T);
+    /// `+1` or `-1`: the sign of `sin phi` in the working mode.
+    fn elbow_sign(&self) -> T;
+}
+
+impl BranchParams<f64> for Branch {
+    fn base_at(&self) -> Vector2<f64> {
+        self.base_point()
+    }
+    fn lengths(&self) -> (f64, f64) {
+        (self.a, self.b)
+    }
+    fn com(&self) -> (f64, f64) {
+        (self.a_c, self.b_c)
+    }
+    fn masses(&self) -> (f64, f64) {
+        (self.m1, self.m2)
+    }
+    fn inertias(&self) -> (f64, f64) {
+        (self.i1, self.i2)
+    }
+    fn elbow_sign(&self) -> f64 {
+        self.elbow.sign()
+    }
+}
+
+/// The same branch of several robots, one per lane of `T` (see [`Real`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BranchLanes<T> {
+    base: Vector2<T>,
+    lengths: (T, T),
+    com: (T, T),
+    masses: (T, T),
+    inertias: (T, T),
+    elbow_sign: T,
+}
+
+impl<T: Real> BranchLanes<T> {
+    /// Lane `l` holds `branch(l)`: valid branches, as every robot's are.
+    pub fn pack<'a>(branch: impl Fn(usize) -> &'a Branch) -> Self {
+        let lanes = |f: fn(&Branch) -> f64| T::from_lanes(|l| f(branch(l)));
+        Self {
+            base: Vector2::new(lanes(|b| b.base[0]), lanes(|b| b.base[1])),
+            lengths: (lanes(|b| b.a), lanes(|b| b.b)),
+            com: (lanes(|b| b.a_c), lanes(|b| b.b_c)),
+            masses: (lanes(|b| b.m1), lanes(|b| b.m2)),
+            inertias: (lanes(|b| b.i1), lanes(|b| b.i2)),
+            elbow_sign: lanes(|b| b.elbow.sign()),
+        }
+    }
+}
+
+impl<T: Real> BranchParams<T> for BranchLanes<T> {
+    fn base_at(&self) -> Vector2<T> {
+        self.base
+    }
+    fn lengths(&self) -> (T, T) {
+        self.lengths
+    }
+    fn com(&self) -> (T, T) {
+        self.com
+    }
+    fn masses(&self) -> (T, T) {
+        self.masses
+    }
+    fn inertias(&self) -> (T, T) {
+        self.inertias
+    }
+    fn elbow_sign(&self) -> T {
+        self.elbow_sign
+    }
+}
+
+/// `J_i` (eq. 4) from the angles' sines and cosines.
+pub(crate) fn jacobian<T: Real>(br: &impl BranchParams<T>, t: &BranchTrig<T>) -> Matrix2<T> {
+    let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
+    let (a, b) = br.lengths();
+    Matrix2::new(-a * s1 - b * s12, -b * s12, a * c1 + b * c12, b * c12)
+}
+
+/// `W_i = J_i^-1` in closed form (`det J_i = a b sin phi`), unchecked: see [`check_regular`].
+pub(crate) fn inverse_jacobian<T: Real>(
+    br: &impl BranchParams<T>,
+    t: &BranchTrig<T>,
+) -> Matrix2<T> {
+    let j = jacobian(br, t);
+    let (a, b) = br.lengths();
+    let det = a * b * t.sp;
+    Matrix2::new(j[(1, 1)], -j[(0, 1)], -j[(1, 0)], j[(0, 0)]) / det
+}
+
+/// Refuses a branch at (or within [`BRANCH_SINGULAR_EPS`] of) its singularity, `index` 0-based.
+pub(crate) fn check_regular(sp: f64, index: usize) -> Result<(), ModelError> {
+    if sp.is_nan() || sp.abs() <= BRANCH_SINGULAR_EPS {
+        return Err(ModelError::BranchSingular {
+            branch: index + 1,
+            sin_phi: sp.abs(),
+        });
+    }
+    Ok(())
+}
+
+/// `J_i'` moving at `(theta', phi')`: `dJ/dtheta theta' + dJ/dphi phi'`.
+pub(crate) fn jacobian_rate<T: Real>(
+    br: &impl BranchParams<T>,
+    t: &BranchTrig<T>,
+    td: T,
+    pd: T,
+) -> Matrix2<T> {
+    let (s1, c1, s12, c12) = (t.s1, t.c1, t.s12, t.c12);
+    let (a, b) = br.lengths();
+    let w12 = td + pd;
+    Matrix2::new(
+        -a * c1 * td - b * c12 * w12,
+        -b * c12 * w12,
+        -a * s1 * td - b * s12 * w12,
+        -b * s12 * w12,
+    )
+}
+
+/// The law of cosines at a tip position: `X - A_i`, `r^2 = |X - A_i|^2` and `cos phi_i`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Reach<T> {
+    d: Vector2<T>,
+    r2: T,
+    cos_phi: T,
+}
+
+impl<T: Real> Reach<T> {
+    /// `cos phi` by the law of cosines.
+    pub(crate) fn cos_phi(&self) -> T {
+        self.cos_phi
+    }
+    /// `|X - A_i|^2`, m^2.
+    pub(crate) fn r2(&self) -> T {
+        self.r2
+    }
+    /// Lane `l`'s values.
+    pub(crate) fn lane(&self, l: usize) -> Reach<f64> {
+        Reach {
+            d: Vector2::new(self.d[0].lane(l), self.d[1].lane(l)),
+            r2: self.r2.lane(l),
+            cos_phi: self.cos_phi.lane(l),
+        }
+    }
+}
+
+/// [`Reach`] of the tip position `x`, unchecked: see [`check_reach`].
+pub(crate) fn reach<T: Real>(br: &impl BranchParams<T>, x: &Vector2<T>) -> Reach<T> {
+    let (a, b) = br.lengths();
+    let d = x - br.base_at();
+    let r2 = d.norm_squared();
+    let cos_phi = (r2 - a * a - b * b) / (T::of(2.0) * a * b);
+    Reach { d, r2, cos_phi }
+}
+
+/// Refuses a tip position `x` the branch cannot reach (or a non-finite one); `index` 0-based.
+pub(crate) fn check_reach(
+    br: &Branch,
+    x: &Vector2<f64>,
+    reach: &Reach<f64>,
+    index: usize,
+) -> Result<(), ModelError> {
+    if !(x[0].is_finite() && x[1].is_finite()) {
+        return Err(ModelError::NonFinite {
+            what: "end-effector position",
+        });
+    }
+    let c = reach.cos_phi;
+    let unreachable = |reason| ModelError::Unreachable {
+        branch: index + 1,
+        x: x[0],
+        y: x[1],
+        reason,
+    };
+    if !c.is_finite() {
+        // Only an invalid description gets here (`Robot::validate` rejects it first).
+        return Err(ModelError::NonFinite {
+            what: "inverse kinematics (link lengths or base point not finite and positive)",
+        });
+    }
+    if c > 1.0 {
+        return Err(unreachable("farther than a + b from the base"));
+    }
+    if c < -1.0 {
+        return Err(unreachable("nearer than |a - b| to the base"));
+    }
+    if reach.r2 <= f64::EPSILON * (br.a * br.a + br.b * br.b) {
+        return Err(unreachable("on the base point, where theta is undefined"));
+    }
+    Ok(())
+}
+
+/// The angles' sines and cosines of a checked [`Reach`] (see [`Branch::ik_trig`]).
+pub(crate) fn trig_at<T: Real>(br: &impl BranchParams<T>, reach: &Reach<T>) -> BranchTrig<T> {
+    let (a, b) = br.lengths();
+    let Reach { d, r2, cos_phi: cp } = *reach;
+    let sp = br.elbow_sign() * (T::one() - cp * cp).simd_max(T::zero()).simd_sqrt();
+    // (a I + b R(phi))^-1 = (a I + b R(phi))^T / r^2, since (a + b cp)^2 + (b sp)^2 = r^2.
+    let (p, q) = (a + b * cp, b * sp);
+    let (c1, s1) = ((p * d[0] + q * d[1]) / r2, (-q * d[0] + p * d[1]) / r2);
+    let (c12, s12) = (cp * c1 - sp * s1, sp * c1 + cp * s1);
+    BranchTrig {
+        s1,
+        c1,
+        s12,
+        c12,
+        sp,
+        cp,
+    }
+}
+
+/// Joint rates (eq. 4), `W_i` and `W_i'` of a regular branch moving at `X'` (unchecked: see
+/// [`check_regular`]).
+pub(crate) fn motion<T: Real>(
+    br: &impl BranchParams<T>,
+    trig: &BranchTrig<T>,
+    xdot: &Vector2<T>,
+) -> BranchMotion<2, T> {
+    let w = inverse_jacobian(br, trig);
+    let rates = w * xdot;
+    let (td, pd) = (rates[0], rates[1]);
+    let j_dot = jacobian_rate(br, trig, td, pd);
+    let w_dot = -w * j_dot * w;
+    BranchMotion {
+        theta_dot: td,
+        phi_dot: pd,
+        w,
+        w_dot,
+        trig: *trig,
     }
 }
 

@@ -4,6 +4,7 @@
 //! closed forms of the small sizes, so a point robot computes exactly what its 2 x 2 formulas
 //! always did.
 
+use super::Real;
 use nalgebra::{Matrix2, Matrix3, SMatrix};
 
 /// Symmetric 2x2 eigenvalues `(min, max)`.
@@ -44,9 +45,10 @@ pub fn sym_eigen_range<const D: usize>(m: &SMatrix<f64, D, D>) -> (f64, f64) {
 /// decomposition otherwise.
 pub fn small_inverse<const D: usize>(m: &SMatrix<f64, D, D>) -> Option<SMatrix<f64, D, D>> {
     match D {
-        2 => Matrix2::from_fn(|i, j| m[(i, j)])
-            .try_inverse()
-            .map(|inv| SMatrix::from_fn(|i, j| inv[(i, j)])),
+        2 => {
+            let (inv, det) = inverse2(&Matrix2::from_fn(|i, j| m[(i, j)]));
+            (det != 0.0).then(|| SMatrix::from_fn(|i, j| inv[(i, j)]))
+        }
         3 => Matrix3::from_fn(|i, j| m[(i, j)])
             .try_inverse()
             .map(|inv| SMatrix::from_fn(|i, j| inv[(i, j)])),
@@ -54,6 +56,17 @@ pub fn small_inverse<const D: usize>(m: &SMatrix<f64, D, D>) -> Option<SMatrix<f
             .try_inverse()
             .map(|inv| SMatrix::from_fn(|i, j| inv[(i, j)])),
     }
+}
+
+/// `(m^-1, det m)` of a 2 x 2 matrix for any scalar, in nalgebra's closed form (operation for
+/// operation); unchecked: a lane with `det m = 0` gets infinities.
+pub(crate) fn inverse2<T: Real>(m: &Matrix2<T>) -> (Matrix2<T>, T) {
+    let (m11, m12, m21, m22) = (m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+    let det = m11 * m22 - m21 * m12;
+    (
+        Matrix2::new(m22 / det, -m12 / det, -m21 / det, m11 / det),
+        det,
+    )
 }
 
 /// `det m`: nalgebra's closed forms for `D` of 2 and 3, its LU decomposition otherwise.

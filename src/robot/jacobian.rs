@@ -2,8 +2,8 @@
 //! the controllers need (eqs. 7, 13, 14), and the distance to a singularity: written once for
 //! any task dimension `D` (2 for a point robot, 3 for a platform).
 
-use super::dim::{small_inverse, sym_eigen_range};
-use super::{MAX_BRANCHES, ModelError};
+use super::dim::{inverse2, small_inverse, sym_eigen_range};
+use super::{LANES, LaneFaults, MAX_BRANCHES, ModelError, Real};
 use nalgebra::{DMatrix, SMatrix, SVector};
 
 /// How far a configuration is from a singularity.
@@ -75,7 +75,7 @@ impl<const D: usize> ActuationJacobian<D> {
     }
     /// `S^T S`.
     pub fn sts(&self) -> SMatrix<f64, D, D> {
-        self.rows[..self.n].iter().map(|r| r.transpose() * r).sum()
+        sts_of(&self.rows[..self.n])
     }
     /// `S^T K S` for an `m x m` gain `K` (the damping terms of eq. 21).
     pub fn st_k_s(&self, k: &DMatrix<f64>) -> SMatrix<f64, D, D> {
@@ -97,9 +97,7 @@ impl<const D: usize> ActuationJacobian<D> {
     }
     /// `S v` into `out` (the active joint rates for `v = X'`, eq. 4).
     pub fn mul(&self, v: &SVector<f64, D>, out: &mut [f64]) {
-        for (o, r) in out.iter_mut().zip(&self.rows[..self.n]) {
-            *o = r.dot(&v.transpose());
-        }
+        mul_of(&self.rows[..self.n], v, out);
     }
     /// `(S^T)^+ u = S (S^T S)^-1 u` (eq. 13) into `out`; fails when S has rank < D.
     pub fn pinv_t_mul(&self, u: &SVector<f64, D>, out: &mut [f64]) -> Result<(), ModelError> {
@@ -216,4 +214,45 @@ fn normalise(v: &mut [f64]) -> bool {
         v.iter_mut().for_each(|x| *x /= norm);
     }
     ok
+}
+
+/// `S^T S` of rows `S_i`, for any scalar.
+pub(crate) fn sts_of<T: Real, const D: usize>(rows: &[SMatrix<T, 1, D>]) -> SMatrix<T, D, D> {
+    rows.iter().map(|r| r.transpose() * r).sum()
+}
+
+/// `S v` of rows `S_i` into `out`, for any scalar.
+pub(crate) fn mul_of<T: Real, const D: usize>(
+    rows: &[SMatrix<T, 1, D>],
+    v: &SVector<T, D>,
+    out: &mut [T],
+) {
+    for (o, r) in out.iter_mut().zip(rows) {
+        *o = r.dot(&v.transpose());
+    }
+}
+
+/// `(S^T)^+ u = S (S^T S)^-1 u` (eq. 18's first term) for point robots in lanes; a lane whose
+/// `S^T S` is singular gets the scalar path's error ([`ActuationJacobian::pinv_t_mul`]).
+pub(crate) fn pinv_t_mul_lanes<T: Real>(
+    rows: &[SMatrix<T, 1, 2>],
+    u: &SVector<T, 2>,
+    out: &mut [T],
+    faults: &mut LaneFaults<ModelError>,
+) {
+    let (inv, det) = inverse2(&sts_of(rows));
+    for l in 0..LANES.min(T::LANES) {
+        if det.lane(l) == 0.0 {
+            let lane: Vec<_> = rows.iter().map(|r| r.map(|v| v.lane(l))).collect();
+            let cond = ActuationJacobian::from_rows(&lane).map_or(f64::INFINITY, |s| s.cond());
+            faults.set(
+                l,
+                ModelError::SingularS {
+                    cond,
+                    limit: f64::INFINITY,
+                },
+            );
+        }
+    }
+    mul_of(rows, &(inv * u), out);
 }

@@ -66,13 +66,13 @@ impl std::fmt::Display for RobotKind {
 /// Coriolis matrix and weight in task coordinates (a point payload's `m_p I`, `0`, `-m_p g`;
 /// a platform's `M_p`, `C_p`, `G_p`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EndEffectorTerms<const D: usize> {
+pub struct EndEffectorTerms<const D: usize, T = f64> {
     /// Inertia.
-    pub m: SMatrix<f64, D, D>,
+    pub m: SMatrix<T, D, D>,
     /// Coriolis matrix (with `M' = C + C^T`).
-    pub c: SMatrix<f64, D, D>,
+    pub c: SMatrix<T, D, D>,
     /// Weight (gravity force).
-    pub g: SVector<f64, D>,
+    pub g: SVector<T, D>,
 }
 
 /// The most dynamic parameters the end effector of any kind adds to the regressor.

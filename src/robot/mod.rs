@@ -11,17 +11,27 @@ mod dim;
 pub mod exact;
 mod jacobian;
 mod kinematics;
+mod lanes;
 mod mechanism;
 mod platform;
 mod presets;
+mod real;
 pub use presets::{PRESET_NAMES, STANDARD_GRAVITY, table_i_branch};
 
-pub use branch_kinematics::{BRANCH_SINGULAR_EPS, BranchMotion, BranchTrig};
+pub use branch_kinematics::{
+    BRANCH_SINGULAR_EPS, BranchLanes, BranchMotion, BranchParams, BranchTrig,
+};
+#[allow(unused_imports)]
+pub(crate) use branch_kinematics::{
+    check_reach, check_regular, inverse_jacobian, jacobian, jacobian_rate, motion, reach, trig_at,
+};
 pub use configuration::Configuration;
 pub(crate) use configuration::wrap_to_pi;
 pub(crate) use dim::{small_determinant, small_inverse, sym_eigen_range};
 pub use jacobian::{ActuationJacobian, SingularityMeasure};
+pub(crate) use jacobian::{mul_of, pinv_t_mul_lanes};
 pub use kinematics::{AssemblyMode, POINT_FK_TOLERANCE};
+pub use lanes::{PointLanes, check_regular_lanes, lane_of, trig_lane};
 pub(crate) use mechanism::trig_of;
 pub use mechanism::{
     EndEffectorList, EndEffectorTerms, MAX_END_EFFECTOR_PARAMETERS, Mechanism, RobotKind,
@@ -30,6 +40,7 @@ pub use platform::{
     FK_MAX_ITERATIONS, FK_TOLERANCE, Platform, PlatformBranch, PlatformDescription, PlatformPose,
     PlatformRobot,
 };
+pub use real::{F64x4, LANES, LaneFaults, Real};
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};

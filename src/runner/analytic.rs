@@ -34,28 +34,28 @@ pub enum ControlSampling {
 
 /// The analytic model in closed loop with one controller.
 pub struct AnalyticSim<R = Robot, const D: usize = 2> {
-    robot: R,
-    control: ControlLoop<D>,
-    y: Vec<f64>,
-    q_ref: Configuration,
+    pub(super) robot: R,
+    pub(super) control: ControlLoop<D>,
+    pub(super) y: Vec<f64>,
+    pub(super) q_ref: Configuration,
     /// The branches' sines and cosines at the current `X` and the principal angles they give,
     /// from the step's own inverse kinematics: the next sample starts from them.
-    trig: [BranchTrig; MAX_BRANCHES],
-    raw_q: Configuration,
-    rk: Rk4,
-    dt: f64,
-    substeps: u64,
-    step_count: u64,
-    motions: [BranchMotion<D>; MAX_BRANCHES],
-    sampling: ControlSampling,
-    monitor: FaultMonitor,
+    pub(super) trig: [BranchTrig; MAX_BRANCHES],
+    pub(super) raw_q: Configuration,
+    pub(super) rk: Rk4,
+    pub(super) dt: f64,
+    pub(super) substeps: u64,
+    pub(super) step_count: u64,
+    pub(super) motions: [BranchMotion<D>; MAX_BRANCHES],
+    pub(super) sampling: ControlSampling,
+    pub(super) monitor: FaultMonitor,
     /// cond(S) at the current state, from the step's own singularity check.
-    cond_s: f64,
-    disturbances: Disturbances,
+    pub(super) cond_s: f64,
+    pub(super) disturbances: Disturbances,
     /// The robot as described (before any payload picked up).
-    unloaded: R,
+    pub(super) unloaded: R,
     /// The payload picked up so far, kg.
-    carried: f64,
+    pub(super) carried: f64,
 }
 
 struct ClosedLoop<'a, R, const D: usize> {
@@ -233,7 +233,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
 
     /// The payload picked up by `t` onto the description's (a point mass moving with the end
     /// effector: no impulse).
-    fn pick_up(&mut self, t: f64) -> Result<(), Fault> {
+    pub(super) fn pick_up(&mut self, t: f64) -> Result<(), Fault> {
         let mass = self.disturbances.payload_at(t);
         if mass != self.carried {
             self.robot = self
@@ -290,15 +290,14 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
 
     /// The branch motions at the current state into `self.motions`, from the step's own
     /// inverse kinematics, and what the law sees there.
-    fn observe_now(&mut self, t: f64) -> Result<Observation<D>, Fault> {
+    pub(super) fn observe_now(&mut self, t: f64) -> Result<Observation<D>, Fault> {
         let n = self.robot.n();
         let model = |source| Fault::Model { t, source };
         let (x, v) = (self.x(), self.xdot());
         self.robot
             .motions_from_trig(&self.trig[..n], &x, &v, &mut self.motions[..n])
             .map_err(model)?;
-        let mut q = self.raw_q;
-        q.unwrap_near(&self.q_ref);
+        let q = self.sampled_q();
         let mut qdot = Configuration::zeros(n).map_err(model)?;
         for (i, mo) in self.motions[..n].iter().enumerate() {
             qdot.set(i, mo.theta_dot, mo.phi_dot);
@@ -320,13 +319,30 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
 
     /// After a step: one inverse kinematics gives the new angles and the distance to
     /// singularity, then the shared checks.
-    fn after_step(&mut self, t: f64) -> Result<(), Fault> {
+    pub(super) fn after_step(&mut self, t: f64) -> Result<(), Fault> {
         let n = self.robot.n();
         let x = self.x();
-        let model = |source| Fault::Model { t, source };
         super::check_finite(&self.y[..2 * D], "state", t)?;
-        let mut q = Configuration::zeros(n).map_err(model)?;
-        self.robot.ik_trig(&x, &mut self.trig[..n]).map_err(model)?;
+        self.robot
+            .ik_trig(&x, &mut self.trig[..n])
+            .map_err(|source| Fault::Model { t, source })?;
+        self.after_ik(t)
+    }
+
+    /// The angles the law sees at a sample: the step's principal angles continued from the
+    /// last continuous ones.
+    pub(super) fn sampled_q(&self) -> Configuration {
+        let mut q = self.raw_q;
+        q.unwrap_near(&self.q_ref);
+        q
+    }
+
+    /// After the step's inverse kinematics (its sines and cosines in `self.trig`): the angles,
+    /// the distance to singularity, and the shared checks.
+    pub(super) fn after_ik(&mut self, t: f64) -> Result<(), Fault> {
+        let n = self.robot.n();
+        let x = self.x();
+        let mut q = Configuration::zeros(n).map_err(|source| Fault::Model { t, source })?;
         for (i, tr) in self.trig[..n].iter().enumerate() {
             let (theta, phi) = tr.angles();
             q.set(i, theta, phi);
@@ -343,7 +359,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
         Ok(())
     }
 
-    fn state(&self) -> RobotState<D> {
+    pub(super) fn state(&self) -> RobotState<D> {
         RobotState {
             x: self.x(),
             xdot: self.xdot(),

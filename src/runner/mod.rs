@@ -8,6 +8,7 @@ mod analytic;
 mod disturbance;
 mod engine_sim;
 mod error;
+mod lanes;
 mod monitor;
 mod outcome;
 mod trace;
@@ -17,6 +18,7 @@ pub use analytic::{AnalyticSim, ControlSampling};
 pub use disturbance::{Disturbance, DisturbanceKind, Disturbances};
 pub use engine_sim::{EngineConfig, EngineSim, MAX_SOLVER_ITERATIONS};
 pub use error::{Fault, Limits, SetupError};
+pub use lanes::AnalyticLanes;
 pub(crate) use monitor::{FaultMonitor, RobotState, check_finite, record_sample};
 pub use outcome::{RunOutcome, Stop};
 pub use trace::{
@@ -204,7 +206,7 @@ pub trait Simulation<const D: usize = 2> {
 }
 
 /// The steps of a run of `duration` s at `dt`, or why there is no such run.
-fn steps_of(duration: f64, dt: f64, record_every: usize) -> Result<u64, SetupError> {
+pub(super) fn steps_of(duration: f64, dt: f64, record_every: usize) -> Result<u64, SetupError> {
     if !(duration.is_finite() && duration >= 0.0) {
         return Err(error::setting(
             "duration",

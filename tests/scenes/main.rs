@@ -14,6 +14,7 @@ mod field_fuzz;
 mod format_doc;
 mod fuzz;
 mod golden;
+mod lanes;
 #[cfg(all(feature = "record", feature = "rerun"))]
 mod outputs;
 mod platform_scenes;

@@ -1,0 +1,498 @@
+//! Four analytic closed loops in the SIMD lanes of one core ([`AnalyticLanes`]): the neural PD
+//! law (eqs. 18, 20) on point robots, eq. (8) integrated by RK4 with the law sampled and held,
+//! as [`AnalyticSim`] does it for one, by the same kernels (the branch kinematics, eq. 8's
+//! assembly and solve, the law's terms) with `T` four `f64` in lanes.
+//!
+//! Each lane keeps its own [`AnalyticSim`] for everything that is bookkeeping (the control
+//! loop's limits and counts, the continuous angles, the fault monitor, the samples), so every
+//! check and every recorded value is the scalar runner's own; a lane that faults stops alone,
+//! with the scalar run's fault, and the others go on. A lane's values never depend on its
+//! neighbours', so a sample gives the same numbers whichever samples share its core.
+
+use super::analytic::AnalyticSim;
+use super::{ControlSampling, Fault, RunOutcome, SampleSink, SetupError, Simulation, Stop};
+use crate::control::{ControlError, Controller, LaneObservation, NeuralPd, NeuralPdLanes};
+use crate::model::{OdeSystem, Rk4, forward_dynamics_lanes};
+use crate::robot::{
+    BranchMotion, BranchTrig, Configuration, F64x4, LANES, LaneFaults, MAX_BRANCHES, ModelError,
+    PointLanes, Real, Robot, trig_lane,
+};
+use nalgebra::Vector2;
+
+type Lane = F64x4;
+
+/// Up to [`LANES`] analytic runs of the neural PD on point robots, integrated together.
+pub struct AnalyticLanes {
+    sims: Vec<AnalyticSim<Robot, 2>>,
+    robot: PointLanes<Lane>,
+    law: NeuralPdLanes<Lane>,
+    y: Vec<Lane>,
+    rk: Rk4<Lane>,
+    motions: [BranchMotion<2, Lane>; MAX_BRANCHES],
+    /// The branches' sines and cosines at the current `X` (the step's own inverse kinematics).
+    trig: [BranchTrig<Lane>; MAX_BRANCHES],
+    rate: Vec<Lane>,
+    live: [bool; LANES],
+}
+
+/// The neural PD law of a run, when the runner can take it into a lane.
+fn lane_law(sim: &AnalyticSim<Robot, 2>) -> Option<&NeuralPd<Robot, 2>> {
+    let direct = sim.control.is_direct()
+        && sim.sampling == ControlSampling::Zoh
+        && sim.disturbances.is_empty()
+        && sim.step_count == 0;
+    match sim.control.controller() {
+        Controller::Adaptive(law) if direct => law.as_any()?.downcast_ref(),
+        _ => None,
+    }
+}
+
+impl AnalyticLanes {
+    /// Runs `sims` (1 to [`LANES`], not yet stepped) in lanes, or gives them back when they
+    /// cannot share them: a law other than the neural PD with a diagonal `Kv`, a sensor or
+    /// drive model, a preload, disturbances, `continuous` sampling, or runs that differ in
+    /// step, control period, branches or network shape.
+    pub fn pack(sims: Vec<AnalyticSim<Robot, 2>>) -> Result<Self, Vec<AnalyticSim<Robot, 2>>> {
+        match Self::lanes_of(&sims) {
+            Some((robot, law)) => Ok(Self::new(sims, robot, law)),
+            None => Err(sims),
+        }
+    }
+
+    fn lanes_of(sims: &[AnalyticSim<Robot, 2>]) -> Option<(PointLanes<Lane>, NeuralPdLanes<Lane>)> {
+        let first = sims.first()?;
+        let same = |s: &AnalyticSim<Robot, 2>| {
+            s.dt == first.dt && s.substeps == first.substeps && s.y.len() == first.y.len()
+        };
+        if sims.len() > LANES || !sims.iter().all(same) {
+            return None;
+        }
+        let laws: Vec<&NeuralPd<Robot, 2>> = sims.iter().map(lane_law).collect::<Option<_>>()?;
+        let robots: Vec<&Robot> = sims.iter().map(|s| &s.robot).collect();
+        let robot = PointLanes::pack(&robots)?;
+        let law = NeuralPdLanes::pack(&laws)?;
+        Some((robot, law))
+    }
+
+    fn new(
+        sims: Vec<AnalyticSim<Robot, 2>>,
+        robot: PointLanes<Lane>,
+        law: NeuralPdLanes<Lane>,
+    ) -> Self {
+        let dim = sims[0].y.len();
+        let mut live = [false; LANES];
+        live[..sims.len()].fill(true);
+        let mut lanes = Self {
+            y: vec![Lane::of(0.0); dim],
+            rk: Rk4::new(dim),
+            motions: [BranchMotion::default(); MAX_BRANCHES],
+            trig: [BranchTrig::default(); MAX_BRANCHES],
+            rate: vec![Lane::of(0.0); dim - 4],
+            sims,
+            robot,
+            law,
+            live,
+        };
+        lanes.load_state();
+        lanes.trig = lanes.trig_lanes();
+        lanes
+    }
+
+    /// The runs, lane by lane (each with its state, control loop and counts).
+    pub fn sims(&self) -> &[AnalyticSim<Robot, 2>] {
+        &self.sims
+    }
+
+    /// The lane a lane index reads: itself while live, else the first live one (a stopped or
+    /// padding lane computes a live lane's values, which nobody reads).
+    fn source(&self, l: usize) -> usize {
+        match l < self.sims.len() && self.live[l] {
+            true => l,
+            false => (0..self.sims.len()).find(|k| self.live[*k]).unwrap_or(0),
+        }
+    }
+
+    /// `y` in lanes from the runs' own states.
+    fn load_state(&mut self) {
+        let src: [usize; LANES] = std::array::from_fn(|l| self.source(l));
+        for (k, v) in self.y.iter_mut().enumerate() {
+            *v = Lane::from_lanes(|l| self.sims[src[l]].y[k]);
+        }
+    }
+
+    /// A lane's value of a lane vector.
+    fn trig_lanes(&self) -> [BranchTrig<Lane>; MAX_BRANCHES] {
+        let src: [usize; LANES] = std::array::from_fn(|l| self.source(l));
+        let mut out = [BranchTrig::<Lane>::default(); MAX_BRANCHES];
+        for (i, t) in out.iter_mut().enumerate().take(self.robot.n()) {
+            let of =
+                |f: fn(&BranchTrig) -> f64| Lane::from_lanes(|l| f(&self.sims[src[l]].trig[i]));
+            *t = BranchTrig {
+                s1: of(|t| t.s1),
+                c1: of(|t| t.c1),
+                s12: of(|t| t.s12),
+                c12: of(|t| t.c12),
+                sp: of(|t| t.sp),
+                cp: of(|t| t.cp),
+            };
+        }
+        out
+    }
+}
+
+/// Records lane `l`'s first fault.
+fn fault_once(faults: &mut [Option<Fault>; LANES], l: usize, fault: impl FnOnce() -> Fault) {
+    if faults[l].is_none() {
+        faults[l] = Some(fault());
+    }
+}
+
+/// Each lane's `X_d` at `t` from its run's target.
+fn references(sims: &[AnalyticSim<Robot, 2>], src: &[usize; LANES], t: f64) -> Vector2<Lane> {
+    let x_d: [Vector2<f64>; LANES] =
+        std::array::from_fn(|l| sims[src[l]].control.target().reference(t).x);
+    Vector2::new(
+        Lane::from_lanes(|l| x_d[l][0]),
+        Lane::from_lanes(|l| x_d[l][1]),
+    )
+}
+
+impl AnalyticLanes {
+    /// Time, s (of the lanes still running).
+    fn time(&self) -> f64 {
+        self.sims[self.source(0)].time()
+    }
+
+    fn sources(&self) -> [usize; LANES] {
+        std::array::from_fn(|l| self.source(l))
+    }
+
+    /// At a control-period boundary: the branch motions at the current state and the law in
+    /// lanes (each run's angles, as its own sample takes them), then each run's control-loop
+    /// bookkeeping and torque check.
+    fn sample_control(&mut self, t: f64, faults: &mut [Option<Fault>; LANES]) {
+        let n = self.robot.n();
+        let (x, v) = (
+            Vector2::new(self.y[0], self.y[1]),
+            Vector2::new(self.y[2], self.y[3]),
+        );
+        let mut model = LaneFaults::default();
+        self.robot
+            .motions_from_trig(&self.trig[..n], &v, &mut self.motions[..n], &mut model);
+        let src = self.sources();
+        let sampled: [Configuration; LANES] =
+            std::array::from_fn(|l| self.sims[src[l]].sampled_q());
+        let mut q = [Lane::of(0.0); 2 * MAX_BRANCHES];
+        for (k, qk) in q.iter_mut().enumerate().take(2 * n) {
+            *qk = Lane::from_lanes(|l| sampled[l].as_slice()[k]);
+        }
+        let obs = LaneObservation {
+            x,
+            xdot: v,
+            x_d: references(&self.sims, &src, t),
+            q: &q[..2 * n],
+            motions: &self.motions[..n],
+        };
+        let mut tau = [Lane::of(0.0); MAX_BRANCHES];
+        let mut law = LaneFaults::default();
+        self.law
+            .evaluate(&obs, &self.y[4..], &mut tau[..n], &mut self.rate, &mut law);
+        let (model, law) = (model.into_array(), law.into_array());
+        let mut tau_l = [0.0; MAX_BRANCHES];
+        let mut rate_l = vec![0.0; self.rate.len()];
+        for l in 0..self.sims.len() {
+            if !self.live[l] {
+                continue;
+            }
+            if let Some(e) = &model[l] {
+                fault_once(faults, l, || Fault::Model {
+                    t,
+                    source: e.clone(),
+                });
+                continue;
+            }
+            if let Some(e) = &law[l] {
+                fault_once(faults, l, || Fault::Control {
+                    t,
+                    source: ControlError::from(e.clone()),
+                });
+                continue;
+            }
+            for (o, v) in tau_l.iter_mut().zip(&tau[..n]) {
+                *o = v.lane(l);
+            }
+            for (o, v) in rate_l.iter_mut().zip(&self.rate) {
+                *o = v.lane(l);
+            }
+            let sim = &mut self.sims[l];
+            let x_l = sim.x();
+            let applied = sim
+                .control
+                .sample_evaluated((&sampled[l], &x_l), &tau_l[..n], &rate_l);
+            if let Err(f) = sim.monitor.check_torque(applied, t) {
+                faults[l] = Some(f);
+            }
+        }
+    }
+}
+
+/// Eq. (8) with the law's weights in lanes, under held torques: [`AnalyticSim`]'s closed loop.
+struct ClosedLoopLanes<'a> {
+    robot: &'a PointLanes<Lane>,
+    law: &'a NeuralPdLanes<Lane>,
+    sims: &'a [AnalyticSim<Robot, 2>],
+    src: [usize; LANES],
+    held: &'a [Lane],
+    motions: &'a mut [BranchMotion<2, Lane>],
+    faults: &'a mut [Option<Fault>; LANES],
+}
+
+impl ClosedLoopLanes<'_> {
+    /// Each lane's faults of a stage at `t` as the scalar runner's (`as_fault`).
+    fn record(&mut self, faults: LaneFaults<ModelError>, as_fault: impl Fn(ModelError) -> Fault) {
+        for (l, e) in faults
+            .into_array()
+            .into_iter()
+            .enumerate()
+            .take(self.sims.len())
+        {
+            if let Some(e) = e {
+                fault_once(self.faults, l, || as_fault(e));
+            }
+        }
+    }
+
+    /// The angles the law sees at a stage into `q`: each lane's continued from its run's step
+    /// start (as [`AnalyticSim`]'s stages take them).
+    fn stage_angles(&self, q: &mut [Lane]) {
+        let n = self.robot.n();
+        let mut angles = [[(0.0, 0.0); MAX_BRANCHES]; LANES];
+        for (l, lane) in angles.iter_mut().enumerate() {
+            let sim = &self.sims[self.src[l]];
+            for (i, a) in lane.iter_mut().enumerate().take(n) {
+                let at = trig_lane(&self.motions[i].trig, l);
+                *a = at.angles_near(&sim.trig[i], (sim.q_ref.theta(i), sim.q_ref.phi(i)));
+            }
+        }
+        for i in 0..n {
+            q[i] = Lane::from_lanes(|l| angles[l][i].0);
+            q[n + i] = Lane::from_lanes(|l| angles[l][i].1);
+        }
+    }
+
+    /// `X'` and `X''` (eq. 8) under the held torques into `dy[..4]`.
+    fn dynamics(&mut self, t: f64, y: &[Lane], dy: &mut [Lane]) {
+        let n = self.robot.n();
+        let v = Vector2::new(y[2], y[3]);
+        let mut faults = LaneFaults::default();
+        let a = forward_dynamics_lanes(
+            self.robot,
+            &self.motions[..n],
+            &v,
+            self.held,
+            &Vector2::zeros(),
+            &mut faults,
+        );
+        self.record(faults, |source| Fault::Model { t, source });
+        dy[..2].copy_from_slice(&[y[2], y[3]]);
+        dy[2..4].copy_from_slice(&[a[0], a[1]]);
+    }
+
+    /// The first stage of a step that began with a control sample: the sample's motions and
+    /// weight rate (as the scalar runner's).
+    fn first_from_sample(&mut self, t: f64, y: &[Lane], dy: &mut [Lane], rate: &[Lane]) {
+        dy[4..].copy_from_slice(rate);
+        self.dynamics(t, y, dy);
+    }
+}
+
+impl OdeSystem<Lane> for ClosedLoopLanes<'_> {
+    type Error = std::convert::Infallible;
+    fn rhs(&mut self, t: f64, y: &[Lane], dy: &mut [Lane]) -> Result<(), Self::Error> {
+        let n = self.robot.n();
+        let (x, v) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+        let mut faults = LaneFaults::default();
+        self.robot
+            .motions(&x, &v, &mut self.motions[..n], &mut faults);
+        self.record(faults, |source| Fault::Model { t, source });
+        let mut q = [Lane::of(0.0); 2 * MAX_BRANCHES];
+        self.stage_angles(&mut q[..2 * n]);
+        let obs = LaneObservation {
+            x,
+            xdot: v,
+            x_d: references(self.sims, &self.src, t),
+            q: &q[..2 * n],
+            motions: &self.motions[..n],
+        };
+        let mut faults = LaneFaults::default();
+        self.law.rate(&obs, &y[4..], &mut dy[4..], &mut faults);
+        self.record(faults, |e| Fault::Control {
+            t,
+            source: ControlError::from(e),
+        });
+        self.dynamics(t, y, dy);
+        Ok(())
+    }
+}
+
+impl AnalyticLanes {
+    /// One step of `dt` for every live lane; each lane's fault, if it met one (a lane with a
+    /// fault keeps its state before the step, or after it for a fault of the after-step
+    /// checks, as [`AnalyticSim::step`]).
+    fn step(&mut self) -> [Option<Fault>; LANES] {
+        let mut faults: [Option<Fault>; LANES] = Default::default();
+        let t = self.time();
+        let n = self.robot.n();
+        let (dt, substeps) = (self.sims[0].dt, self.sims[0].substeps);
+        let src = self.sources();
+        let sampled = self.sims[src[0]].step_count.is_multiple_of(substeps);
+        if sampled {
+            self.sample_control(t, &mut faults);
+        }
+        let mut applied = [[0.0; MAX_BRANCHES]; LANES];
+        for (a, sim) in applied.iter_mut().zip(self.sims.iter_mut()) {
+            a[..n].copy_from_slice(sim.control.actuate(None, dt));
+        }
+        let mut held = [Lane::of(0.0); MAX_BRANCHES];
+        for (i, h) in held.iter_mut().enumerate().take(n) {
+            *h = Lane::from_lanes(|l| applied[src[l]][i]);
+        }
+        let mut sys = ClosedLoopLanes {
+            robot: &self.robot,
+            law: &self.law,
+            sims: &self.sims,
+            src,
+            held: &held[..n],
+            motions: &mut self.motions,
+            faults: &mut faults,
+        };
+        let rate = &self.rate;
+        let _ = match sampled {
+            true => self
+                .rk
+                .step_with_first(&mut sys, t, &mut self.y, dt, |sys, y, k1| {
+                    sys.first_from_sample(t, y, k1, rate);
+                    Ok(())
+                }),
+            false => self.rk.step(&mut sys, t, &mut self.y, dt),
+        };
+        self.finish_step(&mut faults);
+        faults
+    }
+
+    /// After the step: the inverse kinematics in lanes, then each live lane without a fault
+    /// takes its state and its runner's checks (as [`AnalyticSim`]'s own after a step).
+    fn finish_step(&mut self, faults: &mut [Option<Fault>; LANES]) {
+        let n = self.robot.n();
+        let x = Vector2::new(self.y[0], self.y[1]);
+        let mut ik = LaneFaults::default();
+        self.robot.ik_trig(&x, &mut self.trig[..n], &mut ik);
+        let ik = ik.into_array();
+        let lanes = self.sims.iter_mut().zip(faults.iter_mut()).zip(self.live);
+        for (l, ((sim, fault), live)) in lanes.enumerate() {
+            if !live || fault.is_some() {
+                continue;
+            }
+            for (s, v) in sim.y.iter_mut().zip(&self.y) {
+                *s = v.lane(l);
+            }
+            sim.step_count += 1;
+            let t = sim.time();
+            *fault = super::check_finite(&sim.y[..4], "state", t)
+                .and_then(|()| match &ik[l] {
+                    Some(e) => Err(Fault::Model {
+                        t,
+                        source: e.clone(),
+                    }),
+                    None => Ok(()),
+                })
+                .and_then(|()| {
+                    for (i, tr) in sim.trig[..n].iter_mut().enumerate() {
+                        *tr = trig_lane(&self.trig[i], l);
+                    }
+                    sim.after_ik(t)
+                })
+                .err();
+        }
+    }
+
+    /// Runs every lane for `duration` s into its own sink, recording as
+    /// [`Simulation::run_into`] does (the start, every `record_every` steps, the last, and
+    /// the state a fault or an interruption left); each lane's outcome.
+    pub fn run_into(
+        &mut self,
+        duration: f64,
+        record_every: usize,
+        sinks: &mut [&mut dyn SampleSink<2>],
+    ) -> Result<Vec<RunOutcome<()>>, SetupError> {
+        if sinks.len() != self.sims.len() {
+            return Err(super::error::setting(
+                "sinks",
+                format!(
+                    "needs one per lane ({}), got {}",
+                    self.sims.len(),
+                    sinks.len()
+                ),
+            ));
+        }
+        let steps = super::steps_of(duration, self.sims[0].dt, record_every)?;
+        let mut stops: Vec<Stop> = vec![Stop::Finished; self.sims.len()];
+        let mut recorded = [f64::NAN; LANES];
+        let every = record_every as u64;
+        for k in 0..steps {
+            let before: Vec<_> = self
+                .sims
+                .iter()
+                .map(|s| (s.step_count == 0).then(|| s.sample()))
+                .collect();
+            let faults = self.step();
+            for l in 0..self.sims.len() {
+                if !self.live[l] {
+                    continue;
+                }
+                let (sim, sink) = (&self.sims[l], &mut *sinks[l]);
+                if let Some(mut s0) = before[l].clone() {
+                    s0.tau = sim.commanded_tau().to_vec();
+                    sink.record(&s0);
+                    recorded[l] = s0.t;
+                }
+                if let Some(f) = faults[l].clone() {
+                    let s = sim.sample();
+                    if s.t != recorded[l] {
+                        sink.record(&s);
+                    }
+                    (stops[l], self.live[l]) = (Stop::Fault(f), false);
+                    continue;
+                }
+                let last = k + 1 == steps;
+                if (k + 1) % every == 0 || last {
+                    let s = sim.sample();
+                    recorded[l] = s.t;
+                    sink.record(&s);
+                }
+                if (k + 1) % super::PROGRESS_EVERY == 0 || last {
+                    sink.progress(k + 1, steps);
+                }
+                if !last && sink.stop_requested() {
+                    let s = sim.sample();
+                    if (k + 1) % every != 0 {
+                        sink.record(&s);
+                    }
+                    (stops[l], self.live[l]) = (Stop::Interrupted { t: s.t }, false);
+                }
+            }
+            if !self.live.iter().any(|l| *l) {
+                break;
+            }
+        }
+        Ok(stops
+            .into_iter()
+            .zip(&self.sims)
+            .map(|(stop, sim)| RunOutcome {
+                trace: (),
+                stop,
+                saturation: sim.control.stats().clone(),
+            })
+            .collect())
+    }
+}

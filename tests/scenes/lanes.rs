@@ -1,0 +1,107 @@
+//! Four analytic runs in SIMD lanes (`AnalyticLanes`) against the same runs one at a time:
+//! every recorded value equal within 1e-12 (m, rad, N m), faults per lane with the scalar
+//! run's kind and time, and runs the lanes cannot take given back.
+
+use parallel_npd::robot::Robot;
+use parallel_npd::runner::{AnalyticLanes, AnalyticSim, Collector, ModelKind, Simulation, Stop};
+use parallel_npd::runner::{SampleSink, Trace};
+use parallel_npd::scene::{AnyScene, Prepared, parse};
+
+/// The tuned neural PD (`scenes/tuned.toml`) believing its links `err` longer and starting at
+/// `x0`, with `controller` added to its `[controller]`.
+fn tuned(err: f64, x0: [f64; 2], controller: &str) -> Prepared<Robot, 2> {
+    let text = format!(
+        "description = \"lanes\"\n[robot]\npreset = \"paper\"\n[estimate]\nrelative_error = {err}\n\
+         [initial]\nx = [{}, {}]\n[target]\nx = [0.1, 0.24]\n[controller]\nlaw = \"neural_pd\"\n\
+         kp = 400.0\nkd = 0.5\nkv = 20.0\nkappa1 = 0.1\nkappa2 = 0.3\nmu = 2.0\n\
+         network = {{ layout = \"diagonal\", neurons = 8, span = 10.0, width = 5.0 }}\n{controller}\n\
+         [simulation]\nmodel = \"analytic\"\ndt = 0.001\nduration = 2.0\n",
+        x0[0], x0[1]
+    );
+    match parse(&text, "lanes.toml").unwrap() {
+        AnyScene::Point(p) => p,
+        _ => panic!("a point robot"),
+    }
+}
+
+fn scalar(scene: &Prepared<Robot, 2>, duration: f64, every: usize) -> (Trace, Stop) {
+    let mut sim = scene.analytic().unwrap();
+    let mut sink = Collector::new(ModelKind::Analytic);
+    let end = sim.run_into(duration, every, &mut sink).unwrap();
+    (sink.into_trace(), end.stop)
+}
+
+fn in_lanes(scenes: &[&Prepared<Robot, 2>], duration: f64, every: usize) -> Vec<(Trace, Stop)> {
+    let sims: Vec<AnalyticSim> = scenes.iter().map(|s| s.analytic().unwrap()).collect();
+    let mut lanes = AnalyticLanes::pack(sims)
+        .ok()
+        .expect("the lanes take these runs");
+    let mut sinks: Vec<Collector> = scenes
+        .iter()
+        .map(|_| Collector::new(ModelKind::Analytic))
+        .collect();
+    let mut refs: Vec<&mut dyn SampleSink<2>> = sinks
+        .iter_mut()
+        .map(|s| s as &mut dyn SampleSink<2>)
+        .collect();
+    let ends = lanes.run_into(duration, every, &mut refs).unwrap();
+    sinks
+        .into_iter()
+        .map(|s| s.into_trace())
+        .zip(ends.into_iter().map(|e| e.stop))
+        .collect()
+}
+
+/// The largest difference between two traces' recorded values (they must record the same
+/// times).
+fn largest_difference(a: &Trace, b: &Trace) -> f64 {
+    assert_eq!(a.samples.len(), b.samples.len(), "as many records");
+    let mut worst = 0.0_f64;
+    for (s, r) in a.samples.iter().zip(&b.samples) {
+        assert_eq!(s.t, r.t);
+        let pairs =
+            s.x.iter()
+                .zip(r.x.iter())
+                .chain(s.xdot.iter().zip(r.xdot.iter()))
+                .chain(s.tau.iter().zip(&r.tau))
+                .chain(s.q.iter().zip(&r.q))
+                .chain(s.weights.iter().zip(&r.weights))
+                .chain([
+                    (&s.cond_s, &r.cond_s),
+                    (&s.internal_force, &r.internal_force),
+                ]);
+        for (u, v) in pairs {
+            worst = worst.max((u - v).abs());
+        }
+        assert_eq!(s.saturated, r.saturated);
+    }
+    worst
+}
+
+#[test]
+fn four_runs_in_lanes_record_what_each_records_alone() {
+    let scenes = [
+        tuned(0.0, [0.147, 0.218], ""),
+        tuned(0.05, [0.147, 0.218], ""),
+        tuned(-0.1, [0.13, 0.2], ""),
+        tuned(0.2, [0.16, 0.23], "torque_limit = [0.4, 0.4, 0.4]"),
+    ];
+    let refs: Vec<&Prepared<Robot, 2>> = scenes.iter().collect();
+    let lanes = in_lanes(&refs, 2.0, 10);
+    for (scene, (trace, stop)) in scenes.iter().zip(&lanes) {
+        let (alone, alone_stop) = scalar(scene, 2.0, 10);
+        assert_eq!(stop, &alone_stop, "the same end");
+        let d = largest_difference(trace, &alone);
+        eprintln!("difference {d:e}");
+        assert!(d <= 1e-12, "lanes and scalar differ by {d:e}");
+    }
+    // Fewer runs than lanes, and one run's lanes as another's neighbour: the same values.
+    let (two, _) = (in_lanes(&refs[2..], 2.0, 10), ());
+    for (a, b) in two.iter().zip(&lanes[2..]) {
+        assert_eq!(
+            largest_difference(&a.0, &b.0),
+            0.0,
+            "a lane's values are its own"
+        );
+    }
+}
