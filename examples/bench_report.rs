@@ -58,9 +58,15 @@ struct Report {
     /// Engine closed-loop step over the analytic closed-loop step.
     engine_over_analytic: f64,
     /// Simulated seconds per wall second of `sweeps/throughput.toml` (neural PD, analytic
-    /// model, dt = 1 ms, outputs included) on 1 thread and on 2.
+    /// model, dt = 1 ms, outputs included) on 1 thread and on 2, four samples per core in SIMD
+    /// lanes (the default).
     sweep_sim_s_per_wall_s_1t: f64,
     sweep_sim_s_per_wall_s_2t: f64,
+    /// The same sweeps one sample at a time (`sweep --no-lanes`), and the lanes' gain on 1
+    /// thread.
+    sweep_scalar_sim_s_per_wall_s_1t: f64,
+    sweep_scalar_sim_s_per_wall_s_2t: f64,
+    sweep_lanes_over_scalar_1t: f64,
     /// Wall time of the whole 1,000-draw sweep on 2 threads, s.
     sweep_1000_draws_2t_s: f64,
     /// The 4-RRR platform robot (`scenes/platform/four_rrr.toml`): one RK4 step of the robot
@@ -81,10 +87,12 @@ struct Report {
 
 /// Runs `samples` draws of `sweeps/throughput.toml` on `threads` threads: (simulated seconds
 /// per wall second, wall seconds).
-fn sweep_rate(samples: u64, threads: usize) -> anyhow::Result<(f64, f64)> {
+fn sweep_rate(samples: u64, threads: usize, lanes: bool) -> anyhow::Result<(f64, f64)> {
     use parallel_npd::sweep::{RunOptions, Shard, SweepPlan, execute};
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/throughput.toml");
-    let plan = SweepPlan::load(&path)?.with_samples(samples, "samples")?;
+    let plan = SweepPlan::load(&path)?
+        .with_samples(samples, "samples")?
+        .with_lanes(lanes);
     let out = std::env::temp_dir().join(format!("bench_sweep_{}_{threads}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let opts = RunOptions {
@@ -171,8 +179,11 @@ fn main() -> anyhow::Result<()> {
         us.insert(w.name(), 1e6 * time(w, args.seconds)?);
     }
     let dt_us = 1e3;
-    let one = sweep_rate((100.0 * args.seconds) as u64, 1)?.0;
-    let (two, full) = sweep_rate(1000, 2)?;
+    let samples = (100.0 * args.seconds) as u64;
+    let one = sweep_rate(samples, 1, true)?.0;
+    let scalar_one = sweep_rate(samples, 1, false)?.0;
+    let scalar_two = sweep_rate(1000, 2, false)?.0;
+    let (two, full) = sweep_rate(1000, 2, true)?;
     let r = Report {
         analytic_rk4_step_us: us["analytic_rk4_step"],
         analytic_sim_step_us: us["analytic_sim_step"],
@@ -196,6 +207,9 @@ fn main() -> anyhow::Result<()> {
         engine_over_analytic: us["engine_step"] / us["analytic_closed_loop_step"],
         sweep_sim_s_per_wall_s_1t: one,
         sweep_sim_s_per_wall_s_2t: two,
+        sweep_scalar_sim_s_per_wall_s_1t: scalar_one,
+        sweep_scalar_sim_s_per_wall_s_2t: scalar_two,
+        sweep_lanes_over_scalar_1t: one / scalar_one,
         sweep_1000_draws_2t_s: full,
         platform_rk4_step_us: us["platform_rk4_step"],
         platform_npd_eval_us: us["platform_npd_eval"],
@@ -239,6 +253,16 @@ fn print_table(r: &Report) {
     let sweep_rows = [
         ("sweep sim s / wall s, 1 thread", one, 250.0),
         ("sweep sim s / wall s, 2 threads", two, 1.8 * one),
+        (
+            "  one sample at a time, 1 thread",
+            r.sweep_scalar_sim_s_per_wall_s_1t,
+            250.0,
+        ),
+        (
+            "  one sample at a time, 2 threads",
+            r.sweep_scalar_sim_s_per_wall_s_2t,
+            1.8 * r.sweep_scalar_sim_s_per_wall_s_1t,
+        ),
     ];
     for (name, v, t) in sweep_rows {
         println!(

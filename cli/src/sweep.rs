@@ -30,6 +30,10 @@ pub(crate) struct Request {
     /// Length of each run, s (overrides the file's).
     #[arg(long, allow_negative_numbers = true, value_parser = crate::finite)]
     pub duration: Option<f64>,
+    /// Run the analytic model's samples one at a time instead of four to a core in SIMD lanes
+    /// (the rows are the same; only slower).
+    #[arg(long)]
+    pub no_lanes: bool,
     /// Output directory (default: out/sweeps/NAME).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -154,7 +158,7 @@ fn plan_for(arg: &str, req: &Request) -> Result<SweepPlan, SweepError> {
     if let Some(d) = req.duration {
         plan = plan.with_duration(d, "--duration")?;
     }
-    Ok(plan)
+    Ok(plan.with_lanes(!req.no_lanes))
 }
 
 /// `parallel-npd sweep SWEEP.toml ...`

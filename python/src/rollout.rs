@@ -83,6 +83,7 @@ fn plan(base: &AnyScene, vary: &[serde_json::Value], seed: u64, n: u64) -> PyRes
         fingerprint: 0,
         roots: parallel_npd::scene::Roots::none(),
         estimate: None,
+        lanes: true,
     })
 }
 

@@ -336,10 +336,10 @@ impl OdeSystem<Lane> for ClosedLoopLanes<'_> {
 }
 
 impl AnalyticLanes {
-    /// One step of `dt` for every live lane; each lane's fault, if it met one (a lane with a
-    /// fault keeps its state before the step, or after it for a fault of the after-step
-    /// checks, as [`AnalyticSim::step`]).
-    fn step(&mut self) -> [Option<Fault>; LANES] {
+    /// One step of `dt` for every running lane; each lane's fault, if it met one. A lane with a
+    /// fault stops there (keeping its state before the step, or after it for a fault of the
+    /// after-step checks, as [`AnalyticSim::step`] leaves it); the others go on.
+    pub fn step(&mut self) -> [Option<Fault>; LANES] {
         let mut faults: [Option<Fault>; LANES] = Default::default();
         let t = self.time();
         let n = self.robot.n();
@@ -377,7 +377,15 @@ impl AnalyticLanes {
             false => self.rk.step(&mut sys, t, &mut self.y, dt),
         };
         self.finish_step(&mut faults);
+        for (live, fault) in self.live.iter_mut().zip(&faults) {
+            *live &= fault.is_none();
+        }
         faults
+    }
+
+    /// Whether lane `l` is still running (no fault, not interrupted).
+    pub fn running(&self, l: usize) -> bool {
+        self.live.get(l).copied().unwrap_or(false) && l < self.sims.len()
     }
 
     /// After the step: the inverse kinematics in lanes, then each live lane without a fault
@@ -445,9 +453,10 @@ impl AnalyticLanes {
                 .iter()
                 .map(|s| (s.step_count == 0).then(|| s.sample()))
                 .collect();
+            let running = self.live;
             let faults = self.step();
             for l in 0..self.sims.len() {
-                if !self.live[l] {
+                if !running[l] {
                     continue;
                 }
                 let (sim, sink) = (&self.sims[l], &mut *sinks[l]);
@@ -461,7 +470,7 @@ impl AnalyticLanes {
                     if s.t != recorded[l] {
                         sink.record(&s);
                     }
-                    (stops[l], self.live[l]) = (Stop::Fault(f), false);
+                    stops[l] = Stop::Fault(f);
                     continue;
                 }
                 let last = k + 1 == steps;

@@ -4,7 +4,6 @@
 use super::SweepError;
 use super::digest::Digest;
 use super::index::RowIndex;
-use super::outcome::Outcome;
 use super::plan::SweepPlan;
 use super::store::{Appender, Manifest, write_rows};
 use super::summary::SweepSummary;
@@ -306,21 +305,6 @@ fn preflight(plan: &SweepPlan) -> Result<(), SweepError> {
     Ok(())
 }
 
-/// The rows of sample `id` (`None` when stopped mid-way).
-fn sample_rows(
-    plan: &SweepPlan,
-    id: u64,
-    stop: &(dyn Fn() -> bool + Sync),
-) -> Option<Vec<Outcome>> {
-    let draw = match plan.draw(id) {
-        Ok(d) => d,
-        Err(_) => return Some(plan.rejected_rows(id)),
-    };
-    (0..plan.laws.len())
-        .map(|k| plan.run_law(&draw, k, stop))
-        .collect()
-}
-
 fn run_pending(
     plan: &SweepPlan,
     opts: &RunOptions,
@@ -338,23 +322,22 @@ fn run_pending(
     let pool = thread_pool(opts.threads)?;
     observer.progress(already, total);
     pool.install(|| {
-        pending.par_iter().for_each(|id| {
+        pending.par_chunks(plan.group_size()).for_each(|ids| {
             if stop() {
                 return;
             }
-            let Some(rows) = sample_rows(plan, *id, &stop) else {
-                return;
-            };
-            let written = appender
-                .lock()
-                .map_err(|_| poisoned())
-                .and_then(|mut a| a.append(&rows));
-            match written {
-                Ok(()) => observer.progress(done.fetch_add(1, Ordering::Relaxed) + 1, total),
-                Err(e) => {
-                    halt.store(true, Ordering::Relaxed);
-                    if let Ok(mut f) = failure.lock() {
-                        f.get_or_insert(e);
+            for rows in plan.group_rows(ids, &stop).into_iter().flatten() {
+                let written = appender
+                    .lock()
+                    .map_err(|_| poisoned())
+                    .and_then(|mut a| a.append(&rows));
+                match written {
+                    Ok(()) => observer.progress(done.fetch_add(1, Ordering::Relaxed) + 1, total),
+                    Err(e) => {
+                        halt.store(true, Ordering::Relaxed);
+                        if let Ok(mut f) = failure.lock() {
+                            f.get_or_insert(e);
+                        }
                     }
                 }
             }

@@ -13,6 +13,7 @@ mod digest;
 mod draw;
 mod exec;
 mod index;
+mod lanes;
 mod merge;
 mod outcome;
 mod params;

@@ -152,7 +152,7 @@ impl SweepPlan {
     }
 
     /// [`SweepPlan::run_law`] on the typed scene.
-    fn run_scene_law<R: SceneRobot<D>, const D: usize>(
+    pub(super) fn run_scene_law<R: SceneRobot<D>, const D: usize>(
         &self,
         draw: &Draw,
         law: usize,
@@ -161,7 +161,27 @@ impl SweepPlan {
     ) -> Option<Outcome> {
         let start = Instant::now();
         let mut sink = OutcomeSink::<D>::new((self.tolerance, self.angle_tolerance), stop);
-        let (saturation, fault) = match self.run_scene(scene, &mut sink) {
+        let end = self.run_scene(scene, &mut sink);
+        self.outcome(
+            draw,
+            law,
+            scene,
+            (&sink, end),
+            start.elapsed().as_secs_f64(),
+        )
+    }
+
+    /// The row of a run of law `law` on `draw` that streamed into `sink` and ended as `end`
+    /// (`None` when interrupted), `wall_s` its wall time.
+    pub(super) fn outcome<R: SceneRobot<D>, const D: usize>(
+        &self,
+        draw: &Draw,
+        law: usize,
+        scene: &Prepared<R, D>,
+        (sink, end): (&OutcomeSink<D>, Result<RunOutcome<()>, String>),
+        wall_s: f64,
+    ) -> Option<Outcome> {
+        let (saturation, fault) = match end {
             Ok(end) => match end.stop {
                 Stop::Interrupted { .. } => return None,
                 Stop::Fault(f) => (end.saturation, Some((f.kind(), f.time()))),
@@ -194,7 +214,7 @@ impl SweepPlan {
             mu_bound_worst: worst.as_ref().map(|r| r.mu_bound),
             eq21_xd: at_xd.map(|r| r.mu_satisfies_21),
             eq21_worst: worst.map(|r| r.mu_satisfies_21),
-            wall_s: start.elapsed().as_secs_f64(),
+            wall_s,
         })
     }
 
@@ -203,7 +223,7 @@ impl SweepPlan {
         scene.record_every() as f64 * scene.scene().simulation.dt
     }
 
-    fn run_scene<R: SceneRobot<D>, const D: usize>(
+    pub(super) fn run_scene<R: SceneRobot<D>, const D: usize>(
         &self,
         scene: &Prepared<R, D>,
         sink: &mut OutcomeSink<D>,

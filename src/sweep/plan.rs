@@ -46,6 +46,9 @@ pub struct SweepPlan {
     /// The file whose `[estimate]` replaced the base scene's ([`SweepPlan::with_estimate`]),
     /// as a source key.
     pub estimate: Option<String>,
+    /// Runs the analytic model's samples four to a core, in SIMD lanes, where they can share
+    /// them (the default; the rows are the same bit for bit either way, only faster).
+    pub lanes: bool,
 }
 
 /// FNV-1a: a hash that stays the same across Rust versions and machines.
@@ -159,6 +162,7 @@ impl SweepPlan {
             path: String::new(),
             roots: scene::Roots::none(),
             estimate: None,
+            lanes: true,
             seed: sweep.seed,
             model,
             duration: sweep.duration.unwrap_or(base.scene().simulation.duration),
@@ -290,6 +294,14 @@ impl SweepPlan {
         self.base = self.base.with_accuracy(a);
         let setting = format!("simulation.accuracy = {}", a.as_str());
         self.fingerprint = fnv1a(self.fingerprint, setting.as_bytes());
+        self
+    }
+
+    /// With the analytic model's samples in SIMD lanes (`true`, the default) or one at a time
+    /// (`false`: the scalar baseline; `sweep --no-lanes`). Not in the fingerprint: the rows
+    /// are the same.
+    pub fn with_lanes(mut self, lanes: bool) -> Self {
+        self.lanes = lanes;
         self
     }
 

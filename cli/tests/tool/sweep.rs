@@ -1,4 +1,5 @@
-//! Sweeps: identical results for any thread count and any shard split, a killed sweep resumed
+//! Sweeps: identical results for any thread count, any shard split and with or without SIMD
+//! lanes, a killed sweep resumed
 //! equals an uninterrupted one, the Wilson interval, and every bad input a clear error (exit 2).
 
 use parallel_npd::prelude::*;
@@ -95,6 +96,11 @@ fn results_do_not_depend_on_threads_or_shards() {
     let reference = results(&one);
     assert_eq!(reference.lines().count(), 1 + 8 * 2);
     assert_eq!(reference, results(&two));
+    // Four samples per core in SIMD lanes or one at a time: the same rows, bit for bit.
+    let scalar = dir.join("scalar");
+    let one_by_one = plan.clone().with_lanes(false);
+    sweep::execute(&one_by_one, &options(&scalar, 2, Shard::ALL), &()).unwrap();
+    assert_eq!(reference, results(&scalar));
     let shards: Vec<PathBuf> = (1..=3)
         .map(|k| {
             let d = dir.join(format!("shard{k}"));
@@ -147,11 +153,13 @@ fn a_killed_sweep_resumed_equals_an_uninterrupted_one() {
     let SweepError::Interrupted { done, total } = err else {
         panic!("{err}")
     };
-    assert_eq!((done, total), (3, 8));
+    // The analytic model runs four samples per core: a request seen after the third lands
+    // after its group of four, whose finished rows are all kept.
+    assert_eq!((done, total), (4, 8));
     // A kill in the middle of a write leaves half a line behind.
     let partial = cut.join("samples.partial.csv");
     let kept = std::fs::read_to_string(&partial).unwrap();
-    assert_eq!(kept.lines().count(), 1 + 3 * 2, "{kept}");
+    assert_eq!(kept.lines().count(), 1 + 4 * 2, "{kept}");
     std::fs::write(&partial, kept + "5,neural_pd,0,0.1").unwrap();
     let mut again = options(&cut, 2, Shard::ALL);
     // Without --resume the directory is refused, not overwritten.
