@@ -1,16 +1,18 @@
 //! `rollout`: many simulations of one scene (of either kind) at once on rayon, the GIL
 //! released, each with its own parameters drawn like a sweep's `[[vary]]` (the same seeded
-//! streams: the same draws for any thread count), returning `[n, steps, ...]` arrays.
+//! streams: the same draws for any thread count), returning `[n, steps, ...]` arrays. The
+//! analytic model's neural PD on point robots runs four simulations per core in SIMD lanes,
+//! with the same numbers as one at a time.
 
 use crate::convert::py_to_json;
 use crate::errors;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayMethods};
 use parallel_npd::control::{ControlError, ControlLoop, Controller, Observation, StaticLaw};
 use parallel_npd::for_any_scene;
-use parallel_npd::robot::Mechanism;
-use parallel_npd::runner::{ModelKind, Simulation};
+use parallel_npd::robot::{LANES, Mechanism, Robot};
+use parallel_npd::runner::{AnalyticLanes, AnalyticSim, ModelKind, Sample, Simulation};
 use parallel_npd::scene::{AnyScene, Prepared, SceneRobot};
-use parallel_npd::sweep::{SweepFile, SweepPlan, Vary, thread_pool};
+use parallel_npd::sweep::{Draw, SweepFile, SweepPlan, Vary, thread_pool};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
@@ -23,6 +25,29 @@ struct Record {
     q: Vec<f64>,
     tau: Vec<f64>,
     fault: Option<String>,
+}
+
+impl Record {
+    /// NaN everywhere, for `steps` control steps of a robot with `m` branches in `d` task
+    /// coordinates.
+    fn empty(d: usize, m: usize, steps: usize) -> Self {
+        Self {
+            x: vec![f64::NAN; d * steps],
+            xdot: vec![f64::NAN; d * steps],
+            q: vec![f64::NAN; 2 * m * steps],
+            tau: vec![f64::NAN; m * steps],
+            fault: None,
+        }
+    }
+
+    /// Control step `k`'s state and commanded torque.
+    fn write<const D: usize>(&mut self, k: usize, s: &Sample<D>, tau: &[f64]) {
+        let (nq, m) = (s.q.len(), tau.len());
+        self.x[D * k..D * (k + 1)].copy_from_slice(s.x.as_slice());
+        self.xdot[D * k..D * (k + 1)].copy_from_slice(s.xdot.as_slice());
+        self.q[nq * k..nq * (k + 1)].copy_from_slice(&s.q);
+        self.tau[m * k..m * (k + 1)].copy_from_slice(tau);
+    }
 }
 
 /// The torques of one simulation, one row of `m` per control step.
@@ -110,14 +135,7 @@ fn run_one<R: SceneRobot<D>, const D: usize>(
         _ => Box::new(p.analytic_with(control).map_err(|e| e.to_string())?),
     };
     let substeps = p.substeps();
-    let nq = 2 * m;
-    let mut r = Record {
-        x: vec![f64::NAN; D * steps],
-        xdot: vec![f64::NAN; D * steps],
-        q: vec![f64::NAN; nq * steps],
-        tau: vec![f64::NAN; m * steps],
-        fault: None,
-    };
+    let mut r = Record::empty(D, m, steps);
     for k in 0..steps {
         for _ in 0..substeps {
             if let Err(e) = sim.step() {
@@ -125,11 +143,7 @@ fn run_one<R: SceneRobot<D>, const D: usize>(
                 return Ok(r);
             }
         }
-        let s = sim.sample();
-        r.x[D * k..D * (k + 1)].copy_from_slice(s.x.as_slice());
-        r.xdot[D * k..D * (k + 1)].copy_from_slice(s.xdot.as_slice());
-        r.q[nq * k..nq * (k + 1)].copy_from_slice(&s.q[..nq]);
-        r.tau[m * k..m * (k + 1)].copy_from_slice(&sim.commanded_tau()[..m]);
+        r.write(k, &sim.sample(), &sim.commanded_tau()[..m]);
     }
     Ok(r)
 }
@@ -196,25 +210,99 @@ pub fn rollout<'py>(
         ));
     }
     let pool = thread_pool(threads).map_err(errors::sweep)?;
-    let results: Vec<Result<(Vec<f64>, Record), String>> = py.detach(|| {
+    // The scene's own law on the analytic model: four simulations per core in SIMD lanes.
+    let group = match (model, &schedules) {
+        (ModelKind::Analytic, None) => LANES,
+        _ => 1,
+    };
+    let ids: Vec<usize> = (0..n).collect();
+    let groups: Vec<Vec<Outcome>> = py.detach(|| {
         pool.install(|| {
-            (0..n)
-                .into_par_iter()
-                .map(|i| {
-                    let draw = plan.draw(i as u64).map_err(|e| e.to_string())?;
-                    let scene = draw.scenes.first().ok_or("no scene drawn")?;
-                    let tau = schedules.as_ref().map(|s| s[i].clone());
-                    let run = for_any_scene!(scene, p => run_one(p, model, steps, tau));
-                    run.map(|r| (draw.values, r))
-                })
+            ids.par_chunks(group)
+                .map(|chunk| run_group(&plan, chunk, model, steps, schedules.as_deref()))
                 .collect()
         })
     });
+    let results = groups.into_iter().flatten();
     let mut records = Vec::with_capacity(n);
     for r in results {
         records.push(r.map_err(|e| errors::argument("rollout", e))?);
     }
     output(py, &records, steps, period, &plan)
+}
+
+/// One simulation's drawn values and record, or why it could not run.
+type Outcome = Result<(Vec<f64>, Record), String>;
+
+/// Simulations `ids`: in the SIMD lanes of one core when they can share them (the analytic
+/// model's neural PD on point robots; the same numbers as alone), one at a time otherwise.
+fn run_group(
+    plan: &SweepPlan,
+    ids: &[usize],
+    model: ModelKind,
+    steps: usize,
+    schedules: Option<&[Vec<f64>]>,
+) -> Vec<Outcome> {
+    let draws: Vec<Result<Draw, String>> = ids
+        .iter()
+        .map(|i| plan.draw(*i as u64).map_err(|e| e.to_string()))
+        .collect();
+    let valid: Option<Vec<&Draw>> = draws.iter().map(|d| d.as_ref().ok()).collect();
+    if let Some(records) = valid
+        .filter(|v| v.len() > 1)
+        .and_then(|v| in_lanes(&v, steps))
+    {
+        return draws
+            .into_iter()
+            .zip(records)
+            .map(|(d, r)| d.map(|d| (d.values, r)))
+            .collect();
+    }
+    ids.iter()
+        .zip(draws)
+        .map(|(i, draw)| {
+            let draw = draw?;
+            let scene = draw.scenes.first().ok_or("no scene drawn")?;
+            let tau = schedules.map(|s| s[*i].clone());
+            let run = for_any_scene!(scene, p => run_one(p, model, steps, tau));
+            run.map(|r| (draw.values, r))
+        })
+        .collect()
+}
+
+/// The scene's law on `draws` in the lanes of one core ([`AnalyticLanes`]), recorded as
+/// [`run_one`] records; `None` when the lanes cannot take them.
+fn in_lanes(draws: &[&Draw], steps: usize) -> Option<Vec<Record>> {
+    let scenes: Vec<&Prepared<Robot, 2>> = draws
+        .iter()
+        .map(|d| match d.scenes.first() {
+            Some(AnyScene::Point(p)) => Some(p),
+            _ => None,
+        })
+        .collect::<Option<_>>()?;
+    let sims: Vec<AnalyticSim> = scenes
+        .iter()
+        .map(|p| p.analytic().ok())
+        .collect::<Option<_>>()?;
+    let mut lanes = AnalyticLanes::pack(sims).ok()?;
+    let (m, substeps) = (scenes[0].robot().n(), scenes[0].substeps());
+    let mut records: Vec<Record> = scenes.iter().map(|_| Record::empty(2, m, steps)).collect();
+    for k in 0..steps {
+        for _ in 0..substeps {
+            for (r, f) in records.iter_mut().zip(lanes.step()) {
+                if let Some(f) = f {
+                    r.fault = Some(f.to_string());
+                }
+            }
+        }
+        for (l, r) in records.iter_mut().enumerate() {
+            if lanes.running(l) {
+                let sim = &lanes.sims()[l];
+                r.write(k, &sim.sample(), sim.commanded_tau());
+            }
+        }
+    }
+    Some(records)
 }
 
 /// `base` with the `[controller]` table `law` (a dict).

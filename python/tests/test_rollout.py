@@ -21,6 +21,15 @@ def test_rollout_gives_n_by_steps_arrays_the_same_on_any_thread_count():
     np.testing.assert_allclose(one["t"][-1], 0.1)
 
 
+def test_four_simulations_per_core_give_the_numbers_of_one_at_a_time():
+    # n = 1 runs its draw alone; n = 4 runs the same first draw in SIMD lanes beside three.
+    alone = npd.rollout("tuned", 1, steps=200, vary=VARY, seed=4)
+    lanes = npd.rollout("tuned", 4, steps=200, vary=VARY, seed=4)
+    for k in ("x", "xdot", "q", "tau", "values"):
+        np.testing.assert_array_equal(lanes[k][:1], alone[k])
+    assert not np.isnan(lanes["x"]).any()
+
+
 def test_given_torques_roll_out_as_the_stepped_simulation():
     rng = np.random.default_rng(0)
     tau = rng.uniform(-0.5, 0.5, size=(2, 50, 3))
