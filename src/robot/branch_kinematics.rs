@@ -8,6 +8,7 @@
 
 use super::{Branch, ModelError, Real};
 use nalgebra::{Matrix2, SMatrix, Vector2};
+use simba::simd::SimdBool;
 
 /// Sines and cosines of one branch's angles: `theta_i`, `theta_i + phi_i` and `phi_i`. The
 /// inverse kinematics produces them algebraically (no trigonometric call), and every Jacobian
@@ -31,6 +32,24 @@ pub struct BranchTrig<T = f64> {
     pub cp: T,
 }
 
+impl<T: Real> BranchTrig<T> {
+    /// `(theta, phi)` continued from a nearby configuration whose angles are `reference`
+    /// and whose sines and cosines are `at`: those angles plus the rotations from there. A
+    /// rotation under ~7 degrees (an RK4 stage from the start of its step) needs no `atan2`;
+    /// the result equals `angles()` continued by whole turns to ~1 ulp. For any scalar.
+    pub fn angles_near(&self, at: &BranchTrig<T>, reference: (T, T)) -> (T, T) {
+        let d_theta = small_atan2(
+            self.s1 * at.c1 - self.c1 * at.s1,
+            self.c1 * at.c1 + self.s1 * at.s1,
+        );
+        let d_phi = small_atan2(
+            self.sp * at.cp - self.cp * at.sp,
+            self.cp * at.cp + self.sp * at.sp,
+        );
+        (reference.0 + d_theta, reference.1 + d_phi)
+    }
+}
+
 impl<T: Real> Default for BranchTrig<T> {
     fn default() -> Self {
         let z = T::zero();
@@ -51,22 +70,6 @@ impl BranchTrig {
         (self.s1.atan2(self.c1), self.sp.atan2(self.cp))
     }
 
-    /// `(theta, phi)` continued from a nearby configuration whose angles are `reference`
-    /// and whose sines and cosines are `at`: those angles plus the rotations from there. A
-    /// rotation under ~7 degrees (an RK4 stage from the start of its step) needs no `atan2`;
-    /// the result equals `angles()` continued by whole turns to ~1 ulp.
-    pub fn angles_near(&self, at: &BranchTrig, reference: (f64, f64)) -> (f64, f64) {
-        let d_theta = small_atan2(
-            self.s1 * at.c1 - self.c1 * at.s1,
-            self.c1 * at.c1 + self.s1 * at.s1,
-        );
-        let d_phi = small_atan2(
-            self.sp * at.cp - self.cp * at.sp,
-            self.cp * at.cp + self.sp * at.sp,
-        );
-        (reference.0 + d_theta, reference.1 + d_phi)
-    }
-
     /// From the angles (two `sin_cos` calls; `phi`'s by the difference formulas).
     pub fn of(theta: f64, phi: f64) -> Self {
         let (s1, c1) = theta.sin_cos();
@@ -84,7 +87,7 @@ impl BranchTrig {
 
 /// `atan2(y, x)` for an angle of at most `atan(1/8)` by the odd Taylor series of `atan(y/x)`
 /// to `z^17` (truncation below 3e-18 relative), `atan2` itself otherwise.
-fn small_atan2(y: f64, x: f64) -> f64 {
+fn small_atan2<T: Real>(y: T, x: T) -> T {
     const SERIES: [f64; 9] = [
         1.0,
         -1.0 / 3.0,
@@ -96,12 +99,21 @@ fn small_atan2(y: f64, x: f64) -> f64 {
         -1.0 / 15.0,
         1.0 / 17.0,
     ];
-    if !(x > 0.0 && y.abs() <= 0.125 * x) {
-        return y.atan2(x);
+    // Lanes by lane: the series where the rotation is small, `atan2` elsewhere.
+    let small = x.simd_gt(T::zero()) & y.simd_abs().simd_le(T::of(0.125) * x);
+    if small.none() {
+        return y.simd_atan2(x);
     }
     let z = y / x;
     let z2 = z * z;
-    z * SERIES.iter().rev().fold(0.0, |acc, c| acc * z2 + c)
+    let series = z * SERIES
+        .iter()
+        .rev()
+        .fold(T::zero(), |acc, c| acc * z2 + T::of(*c));
+    if small.all() {
+        return series;
+    }
+    series.select(small, y.simd_atan2(x))
 }
 
 /// The state of one branch along the task motion `(X, X')`, for a task of dimension `D`.

@@ -7,13 +7,14 @@
 use super::Real;
 use nalgebra::{Matrix2, Matrix3, SMatrix};
 
-/// Symmetric 2x2 eigenvalues `(min, max)`.
-pub(crate) fn sym2_eigenvalues(m: &Matrix2<f64>) -> (f64, f64) {
+/// Symmetric 2x2 eigenvalues `(min, max)`, for any scalar.
+pub(crate) fn sym2_eigenvalues<T: Real>(m: &Matrix2<T>) -> (T, T) {
+    let (half, quarter) = (T::of(0.5), T::of(0.25));
     let tr = m[(0, 0)] + m[(1, 1)];
     let d = m[(0, 0)] - m[(1, 1)];
-    let off = 0.5 * (m[(0, 1)] + m[(1, 0)]);
-    let r = (0.25 * d * d + off * off).sqrt();
-    (0.5 * tr - r, 0.5 * tr + r)
+    let off = half * (m[(0, 1)] + m[(1, 0)]);
+    let r = (quarter * d * d + off * off).simd_sqrt();
+    (half * tr - r, half * tr + r)
 }
 
 /// The smallest and largest eigenvalue `(min, max)` of the symmetric part of `m`: the closed

@@ -221,6 +221,14 @@ pub(crate) fn sts_of<T: Real, const D: usize>(rows: &[SMatrix<T, 1, D>]) -> SMat
     rows.iter().map(|r| r.transpose() * r).sum()
 }
 
+/// cond(S) of a point robot's rows `S_i` in lanes ([`ActuationJacobian::cond`], operation for
+/// operation: the closed-form eigenvalues of `S^T S`, infinite where the smaller is not
+/// positive).
+pub(crate) fn cond2_of<T: Real>(rows: &[SMatrix<T, 1, 2>]) -> T {
+    let (lo, hi) = super::dim::sym2_eigenvalues(&sts_of(rows));
+    T::of(f64::INFINITY).select(lo.simd_le(T::zero()), (hi / lo).simd_sqrt())
+}
+
 /// `S v` of rows `S_i` into `out`, for any scalar.
 pub(crate) fn mul_of<T: Real, const D: usize>(
     rows: &[SMatrix<T, 1, D>],

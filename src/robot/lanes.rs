@@ -2,10 +2,13 @@
 //! kinematics and branch motions of eqs. (4)-(5) for four states at once, by the same kernels
 //! as [`Robot`]'s own (`branch_kinematics`), with the scalar path's checks made lane by lane.
 
-use super::branch_kinematics::{check_reach, check_regular, motion, reach, trig_at};
+use super::branch_kinematics::{
+    check_reach, check_regular, inverse_jacobian, motion, reach, trig_at,
+};
+use super::jacobian::cond2_of;
 use super::{
     BranchLanes, BranchMotion, BranchTrig, EndEffectorTerms, LANES, LaneFaults, MAX_BRANCHES,
-    Mechanism, ModelError, Real, Robot,
+    Mechanism, ModelError, Real, Robot, SingularityMeasure,
 };
 use nalgebra::{Matrix2, Vector2};
 use simba::simd::SimdBool;
@@ -149,6 +152,32 @@ impl<T: Real> PointLanes<T> {
         let n = self.n();
         self.ik_trig(x, &mut trig[..n], faults);
         self.motions_from_trig(&trig[..n], xdot, out, faults);
+    }
+}
+
+impl<T: Real> PointLanes<T> {
+    /// Each lane's distance to a singularity at the branches' sines and cosines `trig`
+    /// ([`Mechanism::singularity_from_trig`] of its robot, value for value: cond(S), infinite
+    /// where a branch is singular, and the smallest `|sin phi|`).
+    pub fn singularity_from_trig(&self, trig: &[BranchTrig<T>]) -> [SingularityMeasure; LANES] {
+        let n = self.n();
+        let mut rows = [nalgebra::RowVector2::<T>::zeros(); MAX_BRANCHES];
+        for (r, (br, t)) in rows.iter_mut().zip(self.branches.iter().zip(trig)) {
+            *r = inverse_jacobian(br, t).row(0).into_owned();
+        }
+        // A point robot's task metric is the identity: S needs no scaling.
+        let cond = cond2_of(&rows[..n]);
+        std::array::from_fn(|l| {
+            let sp = trig[..n].iter().map(|t| t.sp.lane(l));
+            let regular = sp
+                .clone()
+                .enumerate()
+                .all(|(i, s)| check_regular(s, i).is_ok());
+            SingularityMeasure {
+                cond_s: if regular { cond.lane(l) } else { f64::INFINITY },
+                min_abs_sin_phi: sp.map(f64::abs).fold(f64::INFINITY, f64::min),
+            }
+        })
     }
 }
 

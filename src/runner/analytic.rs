@@ -17,6 +17,7 @@ use crate::control::{ControlLoop, JointTrig, Observation};
 use crate::model::{OdeSystem, Rk4, forward_dynamics_with};
 use crate::robot::{
     BranchMotion, BranchTrig, Configuration, MAX_BRANCHES, Mechanism, ModelError, Robot,
+    SingularityMeasure,
 };
 use nalgebra::{SVector, Vector2};
 
@@ -341,7 +342,17 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
     /// the distance to singularity, and the shared checks.
     pub(super) fn after_ik(&mut self, t: f64) -> Result<(), Fault> {
         let n = self.robot.n();
-        let x = self.x();
+        let measure = self.robot.singularity_from_trig(&self.trig[..n], &self.x());
+        self.after_ik_with(t, measure)
+    }
+
+    /// [`AnalyticSim::after_ik`] with the distance to singularity at `self.trig` given.
+    pub(super) fn after_ik_with(
+        &mut self,
+        t: f64,
+        measure: SingularityMeasure,
+    ) -> Result<(), Fault> {
+        let n = self.robot.n();
         let mut q = Configuration::zeros(n).map_err(|source| Fault::Model { t, source })?;
         for (i, tr) in self.trig[..n].iter().enumerate() {
             let (theta, phi) = tr.angles();
@@ -352,7 +363,6 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
         self.q_ref = q;
         self.control.state_mut().copy_from_slice(&self.y[2 * D..]);
         let state = self.state();
-        let measure = self.robot.singularity_from_trig(&self.trig[..n], &x);
         self.cond_s = measure.cond_s;
         self.monitor
             .check_step(&state, &measure, self.control.state(), t)?;

@@ -242,6 +242,9 @@ struct ClosedLoopLanes<'a> {
     law: &'a NeuralPdLanes<Lane>,
     sims: &'a [AnalyticSim<Robot, 2>],
     src: [usize; LANES],
+    /// The sines and cosines at the step's start and the continuous angles there, in lanes:
+    /// each stage's angles continue from them.
+    start: (&'a [BranchTrig<Lane>], [Lane; 2 * MAX_BRANCHES]),
     held: &'a [Lane],
     motions: &'a mut [BranchMotion<2, Lane>],
     faults: &'a mut [Option<Fault>; LANES],
@@ -266,17 +269,10 @@ impl ClosedLoopLanes<'_> {
     /// start (as [`AnalyticSim`]'s stages take them).
     fn stage_angles(&self, q: &mut [Lane]) {
         let n = self.robot.n();
-        let mut angles = [[(0.0, 0.0); MAX_BRANCHES]; LANES];
-        for (l, lane) in angles.iter_mut().enumerate() {
-            let sim = &self.sims[self.src[l]];
-            for (i, a) in lane.iter_mut().enumerate().take(n) {
-                let at = trig_lane(&self.motions[i].trig, l);
-                *a = at.angles_near(&sim.trig[i], (sim.q_ref.theta(i), sim.q_ref.phi(i)));
-            }
-        }
+        let (trig, q_ref) = &self.start;
         for i in 0..n {
-            q[i] = Lane::from_lanes(|l| angles[l][i].0);
-            q[n + i] = Lane::from_lanes(|l| angles[l][i].1);
+            let at = (q_ref[i], q_ref[n + i]);
+            (q[i], q[n + i]) = self.motions[i].trig.angles_near(&trig[i], at);
         }
     }
 
@@ -357,11 +353,16 @@ impl AnalyticLanes {
         for (i, h) in held.iter_mut().enumerate().take(n) {
             *h = Lane::from_lanes(|l| applied[src[l]][i]);
         }
+        let mut q_ref = [Lane::of(0.0); 2 * MAX_BRANCHES];
+        for (k, q) in q_ref.iter_mut().enumerate().take(2 * n) {
+            *q = Lane::from_lanes(|l| self.sims[src[l]].q_ref.as_slice()[k]);
+        }
         let mut sys = ClosedLoopLanes {
             robot: &self.robot,
             law: &self.law,
             sims: &self.sims,
             src,
+            start: (&self.trig[..n], q_ref),
             held: &held[..n],
             motions: &mut self.motions,
             faults: &mut faults,
@@ -396,6 +397,7 @@ impl AnalyticLanes {
         let mut ik = LaneFaults::default();
         self.robot.ik_trig(&x, &mut self.trig[..n], &mut ik);
         let ik = ik.into_array();
+        let measures = self.robot.singularity_from_trig(&self.trig[..n]);
         let lanes = self.sims.iter_mut().zip(faults.iter_mut()).zip(self.live);
         for (l, ((sim, fault), live)) in lanes.enumerate() {
             if !live || fault.is_some() {
@@ -418,7 +420,7 @@ impl AnalyticLanes {
                     for (i, tr) in sim.trig[..n].iter_mut().enumerate() {
                         *tr = trig_lane(&self.trig[i], l);
                     }
-                    sim.after_ik(t)
+                    sim.after_ik_with(t, measures[l])
                 })
                 .err();
         }
