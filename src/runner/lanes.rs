@@ -10,7 +10,8 @@
 //! neighbours', so a sample gives the same numbers whichever samples share its core.
 
 use super::analytic::AnalyticSim;
-use super::{ControlSampling, Fault, RunOutcome, SampleSink, SetupError, Simulation, Stop};
+use super::recording::Recording;
+use super::{ControlSampling, Fault, RunOutcome, SampleSink, SetupError, Stop};
 use crate::control::{ControlError, Controller, LaneObservation, NeuralPd, NeuralPdLanes};
 use crate::model::{OdeSystem, Rk4, forward_dynamics_lanes};
 use crate::robot::{
@@ -427,7 +428,7 @@ impl AnalyticLanes {
     }
 
     /// Runs every lane for `duration` s into its own sink, recording as
-    /// [`Simulation::run_into`] does (the start, every `record_every` steps, the last, and
+    /// [`super::Simulation::run_into`] does (the start, every `record_every` steps, the last, and
     /// the state a fault or an interruption left); each lane's outcome.
     pub fn run_into(
         &mut self,
@@ -447,49 +448,25 @@ impl AnalyticLanes {
         }
         let steps = super::steps_of(duration, self.sims[0].dt, record_every)?;
         let mut stops: Vec<Stop> = vec![Stop::Finished; self.sims.len()];
-        let mut recorded = [f64::NAN; LANES];
-        let every = record_every as u64;
+        let mut recordings: Vec<Recording> = (0..self.sims.len())
+            .map(|_| Recording::new(steps, record_every as u64))
+            .collect();
         for k in 0..steps {
-            let before: Vec<_> = self
-                .sims
-                .iter()
-                .map(|s| (s.step_count == 0).then(|| s.sample()))
-                .collect();
             let running = self.live;
+            let before: Vec<_> = self.sims.iter().map(Recording::before).collect();
             let faults = self.step();
-            for l in 0..self.sims.len() {
+            let lanes = recordings.iter_mut().zip(before).zip(faults);
+            for (l, ((recording, before), fault)) in lanes.enumerate() {
                 if !running[l] {
                     continue;
                 }
                 let (sim, sink) = (&self.sims[l], &mut *sinks[l]);
-                if let Some(mut s0) = before[l].clone() {
-                    s0.tau = sim.commanded_tau().to_vec();
-                    sink.record(&s0);
-                    recorded[l] = s0.t;
-                }
-                if let Some(f) = faults[l].clone() {
-                    let s = sim.sample();
-                    if s.t != recorded[l] {
-                        sink.record(&s);
-                    }
-                    stops[l] = Stop::Fault(f);
-                    continue;
-                }
-                let last = k + 1 == steps;
-                if (k + 1) % every == 0 || last {
-                    let s = sim.sample();
-                    recorded[l] = s.t;
-                    sink.record(&s);
-                }
-                if (k + 1) % super::PROGRESS_EVERY == 0 || last {
-                    sink.progress(k + 1, steps);
-                }
-                if !last && sink.stop_requested() {
-                    let s = sim.sample();
-                    if (k + 1) % every != 0 {
-                        sink.record(&s);
-                    }
-                    (stops[l], self.live[l]) = (Stop::Interrupted { t: s.t }, false);
+                let result = fault.map_or(Ok(()), Err);
+                let stop = recording
+                    .stepped(before, result, sim, sink)
+                    .or_else(|| recording.due(k, sim, sink));
+                if let Some(stop) = stop {
+                    (stops[l], self.live[l]) = (stop, false);
                 }
             }
             if !self.live.iter().any(|l| *l) {

@@ -11,6 +11,7 @@ mod error;
 mod lanes;
 mod monitor;
 mod outcome;
+mod recording;
 mod trace;
 
 pub use accuracy::Accuracy;
@@ -244,41 +245,16 @@ fn record_steps<S: Simulation<D> + ?Sized, const D: usize>(
     sink: &mut dyn SampleSink<D>,
     after_step: &mut dyn FnMut(&S),
 ) -> Stop {
-    // The time of the last sample recorded: a fault that leaves the state of a recorded
-    // sample (a model that keeps its last good state) adds no second row of it.
-    let mut recorded = f64::NAN;
+    let mut recording = recording::Recording::new(steps, every);
     for k in 0..steps {
-        let before = (sim.steps_done() == 0).then(|| sim.sample());
+        let before = recording::Recording::before(sim);
         let result = sim.step();
-        if let Some(mut s0) = before {
-            // The state at t = 0 with the torque commanded there.
-            s0.tau = sim.commanded_tau().to_vec();
-            sink.record(&s0);
-            recorded = s0.t;
-        }
-        if let Err(e) = result {
-            let s = sim.sample();
-            if s.t != recorded {
-                sink.record(&s);
-            }
-            return Stop::Fault(e);
+        if let Some(stop) = recording.stepped(before, result, sim, sink) {
+            return stop;
         }
         after_step(sim);
-        let last = k + 1 == steps;
-        if (k + 1) % every == 0 || last {
-            let s = sim.sample();
-            recorded = s.t;
-            sink.record(&s);
-        }
-        if (k + 1) % PROGRESS_EVERY == 0 || last {
-            sink.progress(k + 1, steps);
-        }
-        if !last && sink.stop_requested() {
-            let s = sim.sample();
-            if (k + 1) % every != 0 {
-                sink.record(&s);
-            }
-            return Stop::Interrupted { t: s.t };
+        if let Some(stop) = recording.due(k, sim, sink) {
+            return stop;
         }
     }
     Stop::Finished
