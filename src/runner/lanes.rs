@@ -141,6 +141,14 @@ impl AnalyticLanes {
     }
 }
 
+/// A control sample evaluated in lanes: each lane's angles, the torques, and the lanes'
+/// refusals (of the branch motions, of the law).
+struct Evaluated<'a> {
+    q: &'a [Configuration; LANES],
+    tau: &'a [Lane],
+    faults: (LaneFaults<ModelError>, LaneFaults<ModelError>),
+}
+
 /// Records lane `l`'s first fault.
 fn fault_once(faults: &mut [Option<Fault>; LANES], l: usize, fault: impl FnOnce() -> Fault) {
     if faults[l].is_none() {
@@ -198,7 +206,18 @@ impl AnalyticLanes {
         let mut law = LaneFaults::default();
         self.law
             .evaluate(&obs, &self.y[4..], &mut tau[..n], &mut self.rate, &mut law);
-        let (model, law) = (model.into_array(), law.into_array());
+        let sample = Evaluated {
+            q: &sampled,
+            tau: &tau[..n],
+            faults: (model, law),
+        };
+        self.hand_out(t, sample, faults);
+    }
+
+    /// Each live lane's sample to its run: the law's fault, or its torque and weight rate into
+    /// the run's control loop (its limits and counts) and the torque check.
+    fn hand_out(&mut self, t: f64, sample: Evaluated, faults: &mut [Option<Fault>; LANES]) {
+        let (model, law) = (sample.faults.0.into_array(), sample.faults.1.into_array());
         let mut tau_l = [0.0; MAX_BRANCHES];
         let mut rate_l = vec![0.0; self.rate.len()];
         for l in 0..self.sims.len() {
@@ -219,7 +238,7 @@ impl AnalyticLanes {
                 });
                 continue;
             }
-            for (o, v) in tau_l.iter_mut().zip(&tau[..n]) {
+            for (o, v) in tau_l.iter_mut().zip(sample.tau) {
                 *o = v.lane(l);
             }
             for (o, v) in rate_l.iter_mut().zip(&self.rate) {
@@ -227,9 +246,10 @@ impl AnalyticLanes {
             }
             let sim = &mut self.sims[l];
             let x_l = sim.x();
+            let m = sample.tau.len();
             let applied = sim
                 .control
-                .sample_evaluated((&sampled[l], &x_l), &tau_l[..n], &rate_l);
+                .sample_evaluated((&sample.q[l], &x_l), &tau_l[..m], &rate_l);
             if let Err(f) = sim.monitor.check_torque(applied, t) {
                 faults[l] = Some(f);
             }
