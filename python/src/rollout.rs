@@ -150,7 +150,9 @@ fn run_one<R: SceneRobot<D>, const D: usize>(
 
 /// `n` simulations of `scene` (a `Scene`, path, shipped name or dict) for `steps` control
 /// periods each (default: the scene's duration), on `model` ("analytic" or "engine"), in
-/// parallel on `threads` threads (0: one per core) with the GIL released.
+/// parallel on `threads` threads (0: one per core) with the GIL released. On the analytic
+/// model the scene's neural PD on a point robot runs four simulations per core in SIMD lanes,
+/// with the numbers each gives alone.
 ///
 /// `torques` (array `[n, steps, m]`, N m) drives each simulation open loop, one row held over
 /// each control period; without it the scene's law runs, or `law`: a `[controller]` table as a
