@@ -33,6 +33,8 @@ pub struct AnalyticLanes {
     /// The branches' sines and cosines at the current `X` (the step's own inverse kinematics).
     trig: [BranchTrig<Lane>; MAX_BRANCHES],
     rate: Vec<Lane>,
+    /// One lane's weight rate, handed to its run at a sample.
+    rate_lane: Vec<f64>,
     live: [bool; LANES],
 }
 
@@ -89,6 +91,7 @@ impl AnalyticLanes {
             motions: [BranchMotion::default(); MAX_BRANCHES],
             trig: [BranchTrig::default(); MAX_BRANCHES],
             rate: vec![Lane::of(0.0); dim - 4],
+            rate_lane: vec![0.0; dim - 4],
             sims,
             robot,
             law,
@@ -219,7 +222,6 @@ impl AnalyticLanes {
     fn hand_out(&mut self, t: f64, sample: Evaluated, faults: &mut [Option<Fault>; LANES]) {
         let (model, law) = (sample.faults.0.into_array(), sample.faults.1.into_array());
         let mut tau_l = [0.0; MAX_BRANCHES];
-        let mut rate_l = vec![0.0; self.rate.len()];
         for l in 0..self.sims.len() {
             if !self.live[l] {
                 continue;
@@ -241,15 +243,15 @@ impl AnalyticLanes {
             for (o, v) in tau_l.iter_mut().zip(sample.tau) {
                 *o = v.lane(l);
             }
-            for (o, v) in rate_l.iter_mut().zip(&self.rate) {
+            for (o, v) in self.rate_lane.iter_mut().zip(&self.rate) {
                 *o = v.lane(l);
             }
             let sim = &mut self.sims[l];
             let x_l = sim.x();
             let m = sample.tau.len();
-            let applied = sim
-                .control
-                .sample_evaluated((&sample.q[l], &x_l), &tau_l[..m], &rate_l);
+            let applied =
+                sim.control
+                    .sample_evaluated((&sample.q[l], &x_l), &tau_l[..m], &self.rate_lane);
             if let Err(f) = sim.monitor.check_torque(applied, t) {
                 faults[l] = Some(f);
             }
@@ -473,10 +475,14 @@ impl AnalyticLanes {
             .collect();
         for k in 0..steps {
             let running = self.live;
-            let before: Vec<_> = self.sims.iter().map(Recording::before).collect();
+            // The start's samples, before the first step only (no allocation per step).
+            let mut first: Vec<_> = match k {
+                0 => self.sims.iter().map(Recording::before).collect(),
+                _ => Vec::new(),
+            };
             let faults = self.step();
-            let lanes = recordings.iter_mut().zip(before).zip(faults);
-            for (l, ((recording, before), fault)) in lanes.enumerate() {
+            for (l, (recording, fault)) in recordings.iter_mut().zip(faults).enumerate() {
+                let before = first.get_mut(l).and_then(Option::take);
                 if !running[l] {
                     continue;
                 }
