@@ -76,6 +76,12 @@ struct Report {
     platform_engine_step_us: f64,
     /// The platform's engine step over the point robot's.
     platform_engine_over_point: f64,
+    /// Simulated seconds per wall second of `sweeps/platform_four_rrr.toml` (the 4-RRR's
+    /// neural PD on the analytic model) on 1 thread, in SIMD lanes and one sample at a time,
+    /// and the lanes' gain.
+    platform_sweep_sim_s_per_wall_s_1t: f64,
+    platform_sweep_scalar_sim_s_per_wall_s_1t: f64,
+    platform_sweep_lanes_over_scalar_1t: f64,
     /// Kinematic calibration of the paper robot from 50 poses (camera 0.1 mm, encoders
     /// 0.2 mrad, the estimate 10 % off): the median of 15 fits, ms.
     calibrate_50_poses_ms: f64,
@@ -88,8 +94,18 @@ struct Report {
 /// Runs `samples` draws of `sweeps/throughput.toml` on `threads` threads: (simulated seconds
 /// per wall second, wall seconds).
 fn sweep_rate(samples: u64, threads: usize, lanes: bool) -> anyhow::Result<(f64, f64)> {
+    sweep_rate_of("sweeps/throughput.toml", samples, threads, lanes)
+}
+
+/// As [`sweep_rate`] for the sweep at `file` (in the repository).
+fn sweep_rate_of(
+    file: &str,
+    samples: u64,
+    threads: usize,
+    lanes: bool,
+) -> anyhow::Result<(f64, f64)> {
     use parallel_npd::sweep::{RunOptions, Shard, SweepPlan, execute};
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/throughput.toml");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(file);
     let plan = SweepPlan::load(&path)?
         .with_samples(samples, "samples")?
         .with_lanes(lanes);
@@ -184,6 +200,10 @@ fn main() -> anyhow::Result<()> {
     let scalar_one = sweep_rate(samples, 1, false)?.0;
     let scalar_two = sweep_rate(1000, 2, false)?.0;
     let (two, full) = sweep_rate(1000, 2, true)?;
+    let platform_samples = 4 * ((10.0 * args.seconds) as u64).max(2);
+    let platform = "sweeps/platform_four_rrr.toml";
+    let platform_one = sweep_rate_of(platform, platform_samples, 1, true)?.0;
+    let platform_scalar = sweep_rate_of(platform, platform_samples, 1, false)?.0;
     let r = Report {
         analytic_rk4_step_us: us["analytic_rk4_step"],
         analytic_sim_step_us: us["analytic_sim_step"],
@@ -215,6 +235,9 @@ fn main() -> anyhow::Result<()> {
         platform_npd_eval_us: us["platform_npd_eval"],
         platform_engine_step_us: us["platform_engine_step"],
         platform_engine_over_point: us["platform_engine_step"] / us["engine_step"],
+        platform_sweep_sim_s_per_wall_s_1t: platform_one,
+        platform_sweep_scalar_sim_s_per_wall_s_1t: platform_scalar,
+        platform_sweep_lanes_over_scalar_1t: platform_one / platform_scalar,
         calibrate_50_poses_ms: calibration_ms()?,
         identify_dynamics_10s_ms: identification_ms()?,
         optimized_build: !cfg!(debug_assertions),
@@ -302,6 +325,14 @@ fn print_table(r: &Report) {
     println!(
         "{:<36} {:>10.2}",
         "engine / analytic closed loop", r.engine_over_analytic
+    );
+    println!(
+        "{:<36} {:>10.1}",
+        "4-RRR sweep sim s / wall s, 1 thread", r.platform_sweep_sim_s_per_wall_s_1t
+    );
+    println!(
+        "{:<36} {:>10.1}",
+        "  one sample at a time, 1 thread", r.platform_sweep_scalar_sim_s_per_wall_s_1t
     );
 }
 

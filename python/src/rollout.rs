@@ -1,7 +1,7 @@
 //! `rollout`: many simulations of one scene (of either kind) at once on rayon, the GIL
 //! released, each with its own parameters drawn like a sweep's `[[vary]]` (the same seeded
 //! streams: the same draws for any thread count), returning `[n, steps, ...]` arrays. The
-//! analytic model's neural PD on point robots runs four simulations per core in SIMD lanes,
+//! analytic model's neural PD (either kind) runs four simulations per core in SIMD lanes,
 //! with the same numbers as one at a time.
 
 use crate::convert::py_to_json;
@@ -9,7 +9,7 @@ use crate::errors;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayMethods};
 use parallel_npd::control::{ControlError, ControlLoop, Controller, Observation, StaticLaw};
 use parallel_npd::for_any_scene;
-use parallel_npd::robot::{LANES, Mechanism, Robot};
+use parallel_npd::robot::{LANES, Mechanism, PlatformRobot, Robot};
 use parallel_npd::runner::{AnalyticLanes, AnalyticSim, ModelKind, Sample, Simulation};
 use parallel_npd::scene::{AnyScene, Prepared, SceneRobot};
 use parallel_npd::sweep::{Draw, SweepFile, SweepPlan, Vary, thread_pool};
@@ -151,7 +151,7 @@ fn run_one<R: SceneRobot<D>, const D: usize>(
 /// `n` simulations of `scene` (a `Scene`, path, shipped name or dict) for `steps` control
 /// periods each (default: the scene's duration), on `model` ("analytic" or "engine"), in
 /// parallel on `threads` threads (0: one per core) with the GIL released. On the analytic
-/// model the scene's neural PD on a point robot runs four simulations per core in SIMD lanes,
+/// model the scene's neural PD (either kind) runs four simulations per core in SIMD lanes,
 /// with the numbers each gives alone.
 ///
 /// `torques` (array `[n, steps, m]`, N m) drives each simulation open loop, one row held over
@@ -237,7 +237,7 @@ pub fn rollout<'py>(
 type Outcome = Result<(Vec<f64>, Record), String>;
 
 /// Simulations `ids`: in the SIMD lanes of one core when they can share them (the analytic
-/// model's neural PD on point robots; the same numbers as alone), one at a time otherwise.
+/// model's neural PD; the same numbers as alone), one at a time otherwise.
 fn run_group(
     plan: &SweepPlan,
     ids: &[usize],
@@ -275,20 +275,28 @@ fn run_group(
 /// The scene's law on `draws` in the lanes of one core ([`AnalyticLanes`]), recorded as
 /// [`run_one`] records; `None` when the lanes cannot take them.
 fn in_lanes(draws: &[&Draw], steps: usize) -> Option<Vec<Record>> {
-    let scenes: Vec<&Prepared<Robot, 2>> = draws
+    match draws.first()?.scenes.first()? {
+        AnyScene::Point(_) => kind_in_lanes::<Robot, 2>(draws, steps),
+        AnyScene::Platform(_) => kind_in_lanes::<PlatformRobot, 3>(draws, steps),
+    }
+}
+
+/// [`in_lanes`] on scenes of one kind.
+fn kind_in_lanes<R: SceneRobot<D>, const D: usize>(
+    draws: &[&Draw],
+    steps: usize,
+) -> Option<Vec<Record>> {
+    let scenes: Vec<&Prepared<R, D>> = draws
         .iter()
-        .map(|d| match d.scenes.first() {
-            Some(AnyScene::Point(p)) => Some(p),
-            _ => None,
-        })
+        .map(|d| R::of_any(d.scenes.first()?))
         .collect::<Option<_>>()?;
-    let sims: Vec<AnalyticSim> = scenes
+    let sims: Vec<AnalyticSim<R, D>> = scenes
         .iter()
         .map(|p| p.analytic().ok())
         .collect::<Option<_>>()?;
     let mut lanes = AnalyticLanes::pack(sims).ok()?;
     let (m, substeps) = (scenes[0].robot().n(), scenes[0].substeps());
-    let mut records: Vec<Record> = scenes.iter().map(|_| Record::empty(2, m, steps)).collect();
+    let mut records: Vec<Record> = scenes.iter().map(|_| Record::empty(D, m, steps)).collect();
     for k in 0..steps {
         for _ in 0..substeps {
             for (r, f) in records.iter_mut().zip(lanes.step()) {

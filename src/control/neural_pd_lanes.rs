@@ -1,54 +1,54 @@
-//! The neural PD law (eqs. 18 and 20) for up to four point robots in SIMD lanes
+//! The neural PD law (eqs. 18 and 20) for up to four robots of one kind in SIMD lanes
 //! ([`NeuralPdLanes`]): each lane one [`NeuralPd`] (its gains, network and estimated
-//! kinematics), evaluated by the scalar law's own kernels (`drive_and_leak`,
+//! kinematics, in lanes by the kind's [`MechanismLanes`]), evaluated by the scalar law's own kernels (`drive_and_leak`,
 //! `diagonal_weight_rate`, the network's activations and output, `S-hat`'s products) with the
 //! scalar law's refusals made lane by lane.
 
 use super::neural_pd::{diagonal_weight_rate, drive_and_leak};
 use super::{MAX_NEURONS, NeuralPd, RbfLanes};
 use crate::robot::{
-    BranchMotion, LaneFaults, MAX_BRANCHES, ModelError, PointLanes, Real, Robot,
-    check_regular_lanes, inverse_jacobian, mul_of, pinv_t_mul_lanes,
+    BranchMotion, LaneFaults, MAX_BRANCHES, Mechanism, MechanismLanes, ModelError, Real, Robot,
+    mul_of, pinv_t_mul_lanes,
 };
-use nalgebra::{Matrix2, RowVector2, Vector2};
+use nalgebra::{SMatrix, SVector};
 
 /// What the law sees in each lane: the state, the reference, the joint angles (for the
 /// network), and the branches' motions there (their sines and cosines, the active joints'
 /// rates).
 #[derive(Debug, Clone, Copy)]
-pub struct LaneObservation<'a, T> {
-    /// `X`, m.
-    pub x: Vector2<T>,
-    /// `X'`, m/s.
-    pub xdot: Vector2<T>,
-    /// `X_d`, m.
-    pub x_d: Vector2<T>,
+pub struct LaneObservation<'a, T, const D: usize = 2> {
+    /// `X`, m (a platform's `psi` in rad).
+    pub x: SVector<T, D>,
+    /// `X'`, m/s (rad/s).
+    pub xdot: SVector<T, D>,
+    /// `X_d`, m (rad).
+    pub x_d: SVector<T, D>,
     /// `q = [theta_1..theta_N, phi_1..phi_N]` (continuous), rad.
     pub q: &'a [T],
     /// The branches' motions at `(X, X')` (eqs. 4-5).
-    pub motions: &'a [BranchMotion<2, T>],
+    pub motions: &'a [BranchMotion<D, T>],
 }
 
-/// Up to four neural PD laws on point robots of one shape, law `l` in lane `l`.
+/// Up to four neural PD laws on robots of one kind and shape, law `l` in lane `l`.
 #[derive(Debug, Clone)]
-pub struct NeuralPdLanes<T> {
+pub struct NeuralPdLanes<T: Real, R: Mechanism<D> = Robot, const D: usize = 2> {
     m: usize,
-    kp: Matrix2<T>,
+    kp: SMatrix<T, D, D>,
     /// `Kd`, row-major `m x m`.
     kd: Vec<T>,
     /// `Kv`'s diagonal.
     kv: Vec<T>,
     kappa: (T, T),
     mu: T,
-    scale: Vector2<T>,
+    scale: SVector<T, D>,
     network: RbfLanes<T>,
-    estimated: PointLanes<T>,
+    estimated: R::Lanes<T>,
 }
 
-impl<T: Real> NeuralPdLanes<T> {
+impl<T: Real, R: Mechanism<D>, const D: usize> NeuralPdLanes<T, R, D> {
     /// `laws[l]` in lane `l` (the last repeated beyond): `None` unless every `Kv` is diagonal,
     /// the networks share a shape and the estimated robots their number of branches.
-    pub fn pack(laws: &[&NeuralPd<Robot, 2>]) -> Option<Self> {
+    pub fn pack(laws: &[&NeuralPd<R, D>]) -> Option<Self> {
         let first = *laws.first()?;
         let m = first.gains().kd.nrows();
         let at = |l: usize| laws[l.min(laws.len() - 1)];
@@ -57,11 +57,11 @@ impl<T: Real> NeuralPdLanes<T> {
             .map(|l| l.kv_diagonal())
             .collect::<Option<_>>()?;
         let networks: Vec<_> = laws.iter().map(|l| l.network()).collect();
-        let estimated: Vec<&Robot> = laws.iter().map(|l| l.estimated()).collect();
-        let lanes = |f: &dyn Fn(&NeuralPd<Robot, 2>) -> f64| T::from_lanes(|l| f(at(l)));
+        let estimated: Vec<&R> = laws.iter().map(|l| l.estimated()).collect();
+        let lanes = |f: &dyn Fn(&NeuralPd<R, D>) -> f64| T::from_lanes(|l| f(at(l)));
         Some(Self {
             m,
-            kp: Matrix2::from_fn(|i, j| lanes(&|law| law.gains().kp[(i, j)])),
+            kp: SMatrix::from_fn(|i, j| lanes(&|law| law.gains().kp[(i, j)])),
             kd: (0..m * m)
                 .map(|k| lanes(&|law| law.gains().kd[(k / m, k % m)]))
                 .collect(),
@@ -70,30 +70,23 @@ impl<T: Real> NeuralPdLanes<T> {
                 .collect(),
             kappa: (lanes(&|l| l.gains().kappa1), lanes(&|l| l.gains().kappa2)),
             mu: lanes(&|l| l.gains().mu),
-            scale: Vector2::new(lanes(&|l| l.scale()[0]), lanes(&|l| l.scale()[1])),
+            scale: SVector::from_fn(|k, _| lanes(&|l| l.scale()[k])),
             network: RbfLanes::pack(&networks)?,
-            estimated: PointLanes::pack(&estimated).filter(|e| e.n() == m)?,
+            estimated: R::Lanes::<T>::pack(&estimated).filter(|e| e.n() == m)?,
         })
     }
 
     /// `S-hat` (eq. 6 on the estimated kinematics) at the measured angles, and `sigma(q)`.
     fn measure(
         &self,
-        obs: &LaneObservation<T>,
+        obs: &LaneObservation<T, D>,
         sigma: &mut [T],
         faults: &mut LaneFaults<ModelError>,
-    ) -> [RowVector2<T>; MAX_BRANCHES] {
-        let mut s_hat = [RowVector2::zeros(); MAX_BRANCHES];
-        for (i, (br, mo)) in self
-            .estimated
-            .branches()
-            .iter()
-            .zip(obs.motions)
-            .enumerate()
-        {
-            check_regular_lanes(mo.trig.sp, i, faults);
-            s_hat[i] = inverse_jacobian(br, &mo.trig).row(0).into_owned();
-        }
+    ) -> [SMatrix<T, 1, D>; MAX_BRANCHES] {
+        let mut s_hat = [SMatrix::zeros(); MAX_BRANCHES];
+        let m = self.m;
+        self.estimated
+            .s_rows(&obs.motions[..m], &obs.x, &mut s_hat[..m], faults);
         self.network.activations(&obs.q[..2 * self.m], sigma);
         s_hat
     }
@@ -102,7 +95,7 @@ impl<T: Real> NeuralPdLanes<T> {
     /// `v_hat` (as [`NeuralPd`]'s `evaluate`).
     pub fn evaluate(
         &self,
-        obs: &LaneObservation<T>,
+        obs: &LaneObservation<T, D>,
         v_hat: &[T],
         tau: &mut [T],
         rate: &mut [T],
@@ -115,7 +108,7 @@ impl<T: Real> NeuralPdLanes<T> {
 
     fn evaluate_with(
         &self,
-        obs: &LaneObservation<T>,
+        obs: &LaneObservation<T, D>,
         v_hat: &[T],
         (tau, rate): (&mut [T], &mut [T]),
         sigma: &mut [T],
@@ -145,7 +138,7 @@ impl<T: Real> NeuralPdLanes<T> {
     /// Eq. (20)'s weight rate alone (as [`NeuralPd`]'s `rate`).
     pub fn rate(
         &self,
-        obs: &LaneObservation<T>,
+        obs: &LaneObservation<T, D>,
         v_hat: &[T],
         rate: &mut [T],
         faults: &mut LaneFaults<ModelError>,
@@ -158,9 +151,9 @@ impl<T: Real> NeuralPdLanes<T> {
 
     fn weight_rate_at(
         &self,
-        obs: &LaneObservation<T>,
+        obs: &LaneObservation<T, D>,
         v_hat: &[T],
-        (s_hat, sigma): (&[RowVector2<T>], &[T]),
+        (s_hat, sigma): (&[SMatrix<T, 1, D>], &[T]),
         rate: &mut [T],
     ) {
         let x_tilde = obs.x_d - obs.x;

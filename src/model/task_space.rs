@@ -9,7 +9,7 @@
 use super::branch_dynamics::{branch_dynamics_trig, branch_potential};
 use crate::robot::{
     BranchMotion, BranchParams, Configuration, EndEffectorTerms, LANES, LaneFaults, MAX_BRANCHES,
-    Mechanism, ModelError, PointLanes, Real, trig_of,
+    Mechanism, MechanismLanes, ModelError, Real, trig_of,
 };
 use nalgebra::{SMatrix, SVector, Vector2};
 
@@ -136,26 +136,26 @@ pub fn forward_dynamics_with<R: Mechanism<D>, const D: usize>(
     Ok(a)
 }
 
-/// [`forward_dynamics_with`] for up to four point robots in SIMD lanes: the same terms
+/// [`forward_dynamics_with`] for up to four robots of one kind in SIMD lanes: the same terms
 /// ([`assemble`]) and the same Cholesky solve (nalgebra's, whose unchecked form takes lanes),
 /// with the scalar path's refusals (an inertia not positive definite, a non-finite `X''`) made
 /// lane by lane into `faults`.
-pub fn forward_dynamics_lanes<T: Real>(
-    robot: &PointLanes<T>,
-    motions: &[BranchMotion<2, T>],
-    xdot: &Vector2<T>,
+pub fn forward_dynamics_lanes<L: MechanismLanes<D, T>, T: Real, const D: usize>(
+    robot: &L,
+    motions: &[BranchMotion<D, T>],
+    (x, xdot): (&SVector<T, D>, &SVector<T, D>),
     tau_a: &[T],
-    f_ext: &Vector2<T>,
+    f_ext: &SVector<T, D>,
     faults: &mut LaneFaults<ModelError>,
-) -> Vector2<T> {
+) -> SVector<T, D> {
     let ts = assemble(
         robot.branches(),
         robot.gravity(),
         robot.damping(),
-        robot.end_effector(),
+        robot.end_effector(x, xdot),
         motions,
     );
-    let st_tau: Vector2<T> = motions
+    let st_tau: SVector<T, D> = motions
         .iter()
         .zip(tau_a)
         .map(|(mo, t)| mo.w.row(0).transpose() * *t)
@@ -165,15 +165,14 @@ pub fn forward_dynamics_lanes<T: Real>(
     let a = chol.solve(&rhs);
     let l = chol.l_dirty();
     for lane in 0..LANES.min(T::LANES) {
-        let pivots = [l[(0, 0)].lane(lane), l[(1, 1)].lane(lane)];
-        if !pivots.iter().all(|p| *p > 0.0) {
+        if !(0..D).all(|k| l[(k, k)].lane(lane) > 0.0) {
             faults.set(
                 lane,
                 ModelError::NonFinite {
                     what: "task-space inertia M (not positive definite)",
                 },
             );
-        } else if !(a[0].lane(lane).is_finite() && a[1].lane(lane).is_finite()) {
+        } else if !a.iter().all(|v| v.lane(lane).is_finite()) {
             faults.set(
                 lane,
                 ModelError::NonFinite {

@@ -50,9 +50,10 @@ pub fn small_inverse<const D: usize>(m: &SMatrix<f64, D, D>) -> Option<SMatrix<f
             let (inv, det) = inverse2(&Matrix2::from_fn(|i, j| m[(i, j)]));
             (det != 0.0).then(|| SMatrix::from_fn(|i, j| inv[(i, j)]))
         }
-        3 => Matrix3::from_fn(|i, j| m[(i, j)])
-            .try_inverse()
-            .map(|inv| SMatrix::from_fn(|i, j| inv[(i, j)])),
+        3 => {
+            let (inv, det) = inverse3(&Matrix3::from_fn(|i, j| m[(i, j)]));
+            (det != 0.0).then(|| SMatrix::from_fn(|i, j| inv[(i, j)]))
+        }
         _ => nalgebra::DMatrix::from_fn(D, D, |i, j| m[(i, j)])
             .try_inverse()
             .map(|inv| SMatrix::from_fn(|i, j| inv[(i, j)])),
@@ -68,6 +69,43 @@ pub(crate) fn inverse2<T: Real>(m: &Matrix2<T>) -> (Matrix2<T>, T) {
         Matrix2::new(m22 / det, -m12 / det, -m21 / det, m11 / det),
         det,
     )
+}
+
+/// `(m^-1, det m)` of a 3 x 3 matrix for any scalar, in nalgebra's closed form (its cofactors,
+/// operation for operation); unchecked: a lane with `det m = 0` gets infinities or NaNs.
+pub(crate) fn inverse3<T: Real>(m: &Matrix3<T>) -> (Matrix3<T>, T) {
+    let [m11, m12, m13] = [m[(0, 0)], m[(0, 1)], m[(0, 2)]];
+    let [m21, m22, m23] = [m[(1, 0)], m[(1, 1)], m[(1, 2)]];
+    let [m31, m32, m33] = [m[(2, 0)], m[(2, 1)], m[(2, 2)]];
+    let minor_m12_m23 = m22 * m33 - m32 * m23;
+    let minor_m11_m23 = m21 * m33 - m31 * m23;
+    let minor_m11_m22 = m21 * m32 - m31 * m22;
+    let det = m11 * minor_m12_m23 - m12 * minor_m11_m23 + m13 * minor_m11_m22;
+    #[rustfmt::skip]
+    let inv = Matrix3::new(
+        minor_m12_m23 / det, (m13 * m32 - m33 * m12) / det, (m12 * m23 - m22 * m13) / det,
+        -minor_m11_m23 / det, (m11 * m33 - m31 * m13) / det, (m13 * m21 - m23 * m11) / det,
+        minor_m11_m22 / det, (m12 * m31 - m32 * m11) / det, (m11 * m22 - m21 * m12) / det,
+    );
+    (inv, det)
+}
+
+/// `(m^-1, det m)` for any scalar and `D` of 2 or 3 ([`inverse2`], [`inverse3`]; a lane
+/// with `det m = 0` gets infinities); `None` for a larger `D`.
+pub(crate) fn inverse_lanes<T: Real, const D: usize>(
+    m: &SMatrix<T, D, D>,
+) -> Option<(SMatrix<T, D, D>, T)> {
+    match D {
+        2 => {
+            let (inv, det) = inverse2(&Matrix2::from_fn(|i, j| m[(i, j)]));
+            Some((SMatrix::from_fn(|i, j| inv[(i, j)]), det))
+        }
+        3 => {
+            let (inv, det) = inverse3(&Matrix3::from_fn(|i, j| m[(i, j)]));
+            Some((SMatrix::from_fn(|i, j| inv[(i, j)]), det))
+        }
+        _ => None,
+    }
 }
 
 /// `det m`: nalgebra's closed forms for `D` of 2 and 3, its LU decomposition otherwise.
@@ -104,6 +142,9 @@ mod tests {
         assert_eq!(sym_eigen_range(&m), sym2_eigenvalues(&m));
         let inv = small_inverse(&m);
         assert_eq!(inv, m.try_inverse());
+        let m3 = Matrix3::new(4.0, 1.0, 0.5, 1.0, 3.0, -0.2, 0.5, -0.2, 1.0);
+        assert_eq!(small_inverse(&m3), m3.try_inverse());
+        assert_eq!(small_inverse(&Matrix3::<f64>::from_element(1.0)), None);
         assert_eq!(small_inverse(&Matrix2::new(1.0, 2.0, 2.0, 4.0)), None);
     }
 }

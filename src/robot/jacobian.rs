@@ -2,7 +2,7 @@
 //! the controllers need (eqs. 7, 13, 14), and the distance to a singularity: written once for
 //! any task dimension `D` (2 for a point robot, 3 for a platform).
 
-use super::dim::{inverse2, small_inverse, sym_eigen_range};
+use super::dim::{inverse_lanes, small_inverse, sym_eigen_range};
 use super::{LANES, LaneFaults, MAX_BRANCHES, ModelError, Real};
 use nalgebra::{DMatrix, SMatrix, SVector};
 
@@ -240,15 +240,17 @@ pub(crate) fn mul_of<T: Real, const D: usize>(
     }
 }
 
-/// `(S^T)^+ u = S (S^T S)^-1 u` (eq. 18's first term) for point robots in lanes; a lane whose
+/// `(S^T)^+ u = S (S^T S)^-1 u` (eq. 18's first term) in lanes, for `D` of 2 or 3; a lane whose
 /// `S^T S` is singular gets the scalar path's error ([`ActuationJacobian::pinv_t_mul`]).
-pub(crate) fn pinv_t_mul_lanes<T: Real>(
-    rows: &[SMatrix<T, 1, 2>],
-    u: &SVector<T, 2>,
+pub(crate) fn pinv_t_mul_lanes<T: Real, const D: usize>(
+    rows: &[SMatrix<T, 1, D>],
+    u: &SVector<T, D>,
     out: &mut [T],
     faults: &mut LaneFaults<ModelError>,
 ) {
-    let (inv, det) = inverse2(&sts_of(rows));
+    let Some((inv, det)) = inverse_lanes(&sts_of(rows)) else {
+        return;
+    };
     for l in 0..LANES.min(T::LANES) {
         if det.lane(l) == 0.0 {
             let lane: Vec<_> = rows.iter().map(|r| r.map(|v| v.lane(l))).collect();

@@ -132,6 +132,7 @@ pub const POINT_FK_TOLERANCE: f64 = 1e-9;
 /// `W_i = J_i^-1`), and the end effector carries the payload as a point mass.
 impl Mechanism<2> for Robot {
     const KIND: RobotKind = RobotKind::Point;
+    type Lanes<T: super::Real> = super::PointLanes<T>;
 
     fn branches(&self) -> &[Branch] {
         &self.description().branches

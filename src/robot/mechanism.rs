@@ -102,6 +102,9 @@ pub trait Mechanism<const D: usize>:
 {
     /// Which kind this is.
     const KIND: RobotKind;
+    /// Up to [`super::LANES`] robots of this kind in the SIMD lanes of `T` (four samples per
+    /// core: [`super::PointLanes`], [`super::PlatformLanes`]).
+    type Lanes<T: super::Real>: super::MechanismLanes<D, T, Robot = Self>;
 
     /// The branches: links, base points, working modes.
     fn branches(&self) -> &[Branch];

@@ -14,6 +14,8 @@ mod kinematics;
 mod lanes;
 mod mechanism;
 mod platform;
+mod platform_kinematics;
+mod platform_lanes;
 mod presets;
 mod real;
 pub use presets::{PRESET_NAMES, STANDARD_GRAVITY, table_i_branch};
@@ -31,7 +33,7 @@ pub(crate) use dim::{small_determinant, small_inverse, sym_eigen_range};
 pub use jacobian::{ActuationJacobian, SingularityMeasure};
 pub(crate) use jacobian::{mul_of, pinv_t_mul_lanes};
 pub use kinematics::{AssemblyMode, POINT_FK_TOLERANCE};
-pub use lanes::{PointLanes, check_regular_lanes, lane_of, trig_lane};
+pub use lanes::{MechanismLanes, PointLanes, check_regular_lanes, lane_of, trig_lane};
 pub(crate) use mechanism::trig_of;
 pub use mechanism::{
     EndEffectorList, EndEffectorTerms, MAX_END_EFFECTOR_PARAMETERS, Mechanism, RobotKind,
@@ -40,6 +42,7 @@ pub use platform::{
     FK_MAX_ITERATIONS, FK_TOLERANCE, Platform, PlatformBranch, PlatformDescription, PlatformPose,
     PlatformRobot,
 };
+pub use platform_lanes::PlatformLanes;
 pub use real::{F64x4, LANES, LaneFaults, Real};
 
 use nalgebra::Vector2;

@@ -10,11 +10,16 @@
 //! `W_i' = J_i^-1 (G_i' - J_i' W_i)`. This is the platform's [`Mechanism`]: `S`, the joint
 //! rates, the task-space model and every law are the crate's generic ones at `D = 3`.
 
+use super::branch_kinematics::check_regular;
+use super::platform_kinematics::{
+    PlatformMass, platform_motion, platform_s_row, platform_terms_of, point_at, quarter_turn,
+    rotation_of,
+};
 use super::{
     ActuationJacobian, Branch, BranchMotion, BranchTrig, EndEffectorList, EndEffectorTerms,
     JointDamping, MAX_BRANCHES, Mechanism, ModelError, RobotKind,
 };
-use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix2, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// A platform pose `(x, y, psi)`: m, m, rad.
@@ -98,14 +103,9 @@ pub const FK_MAX_ITERATIONS: usize = 50;
 /// [`PlatformRobot::fk_gauss_newton`] stops when the actuated angles agree to this, rad.
 pub const FK_TOLERANCE: f64 = 1e-12;
 
-fn rotation(psi: f64) -> Matrix2<f64> {
-    let (s, c) = psi.sin_cos();
-    Matrix2::new(c, -s, s, c)
-}
-
-/// The quarter turn `E` applied to `v`.
-fn quarter_turn(v: Vector2<f64>) -> Vector2<f64> {
-    Vector2::new(-v[1], v[0])
+/// `R(psi)`, its sine and cosine by libm (as every lane of [`super::PlatformLanes`] finds them).
+pub(crate) fn rotation(psi: f64) -> Matrix2<f64> {
+    rotation_of(psi.sin_cos())
 }
 
 impl PlatformRobot {
@@ -175,7 +175,7 @@ impl PlatformRobot {
 
     /// The platform's centre of mass in the world at pose `x`, m.
     pub fn platform_com(&self, x: &PlatformPose) -> Vector2<f64> {
-        Vector2::new(x[0], x[1]) + rotation(x[2]) * Vector2::from(self.desc.platform.com)
+        point_at(x, &rotation(x[2]), &Vector2::from(self.desc.platform.com))
     }
 
     /// The world velocity of a point fixed on the platform at `r` (platform frame, m) under the
@@ -191,15 +191,26 @@ impl PlatformRobot {
 
     /// Branch i's attachment point in the world at pose `x`: `(x, y) + R(psi) c_i`.
     pub fn attachment_point(&self, i: usize, x: &PlatformPose) -> Vector2<f64> {
-        let c = Vector2::from(self.desc.branches[i].attach);
-        Vector2::new(x[0], x[1]) + rotation(x[2]) * c
+        point_at(
+            x,
+            &rotation(x[2]),
+            &Vector2::from(self.desc.branches[i].attach),
+        )
     }
 
-    /// `G_i = [I_2 | E R(psi) c_i]`: branch i's tip velocity from the platform's twist, with
-    /// the rotation `rot = R(psi)` computed once for every branch.
-    fn g_matrix(&self, i: usize, rot: &Matrix2<f64>) -> Matrix2x3<f64> {
-        let arm = quarter_turn(rot * Vector2::from(self.desc.branches[i].attach));
-        Matrix2x3::new(1.0, 0.0, arm[0], 0.0, 1.0, arm[1])
+    /// Branch i's attachment point `c_i` in the platform's frame, m.
+    fn attach(&self, i: usize) -> Vector2<f64> {
+        Vector2::from(self.desc.branches[i].attach)
+    }
+
+    /// The platform's mass properties as the kernels read them.
+    pub(crate) fn mass_properties(&self) -> PlatformMass<f64> {
+        let p = &self.desc.platform;
+        PlatformMass {
+            mass: p.mass,
+            com: Vector2::from(p.com),
+            inertia: p.inertia,
+        }
     }
 
     /// The length that makes the task coordinates commensurable: the mean distance of the
@@ -268,39 +279,18 @@ impl PlatformRobot {
     }
 }
 
-/// The platform's own `M_p`, `C_p`, `G_p` (mass `m`, centre of mass `r` in its frame, inertia
-/// `I` about it; `a = E R(psi) r` the centre of mass's velocity per unit `psi'`):
-/// `M_p = m [[I_2, a], [a^T, |r|^2]] + I e_3 e_3^T`, `C_p = m [[0, a'], [0, 0]]` with
-/// `a' = -R(psi) r psi'` (so `M_p' = C_p + C_p^T`, Property 2), `G_p = -m [g; g . a]`.
+/// The platform's own `M_p`, `C_p`, `G_p` at `(x, xdot)` (see [`platform_terms_of`]).
 fn platform_terms(
     robot: &PlatformRobot,
     x: &PlatformPose,
     xdot: &Vector3<f64>,
 ) -> EndEffectorTerms<3> {
-    let p = robot.platform();
-    let r = Vector2::from(p.com);
-    let rr = rotation(x[2]) * r;
-    let a = quarter_turn(rr);
-    let a_dot = -rr * xdot[2];
-    let m = p.mass;
-    #[rustfmt::skip]
-    let mp = Matrix3::new(
-        m, 0.0, m * a[0],
-        0.0, m, m * a[1],
-        m * a[0], m * a[1], m * r.norm_squared() + p.inertia,
-    );
-    #[rustfmt::skip]
-    let cp = Matrix3::new(
-        0.0, 0.0, m * a_dot[0],
-        0.0, 0.0, m * a_dot[1],
-        0.0, 0.0, 0.0,
-    );
-    let g = robot.gravity_vec();
-    EndEffectorTerms {
-        m: mp,
-        c: cp,
-        g: -m * Vector3::new(g[0], g[1], g.dot(&a)),
-    }
+    platform_terms_of(
+        &robot.mass_properties(),
+        &rotation(x[2]),
+        xdot[2],
+        &robot.gravity_vec(),
+    )
 }
 
 /// The platform's four regressor columns at orientation `psi` turning at `psi_dot`: with
@@ -330,6 +320,7 @@ fn platform_columns(
 /// platform's mass, centre of mass and inertia in the end effector's terms.
 impl Mechanism<3> for PlatformRobot {
     const KIND: RobotKind = RobotKind::Platform;
+    type Lanes<T: super::Real> = super::PlatformLanes<T>;
 
     fn branches(&self) -> &[Branch] {
         &self.links
@@ -356,19 +347,8 @@ impl Mechanism<3> for PlatformRobot {
     ) -> Result<(), ModelError> {
         let rot = rotation(x[2]);
         for (i, (br, t)) in self.links.iter().zip(trig).enumerate() {
-            let j_inv = br.inverse_jacobian_trig(t, i)?;
-            let w = j_inv * self.g_matrix(i, &rot);
-            let rates = w * xdot;
-            let j_dot = br.jacobian_rate_trig(t, rates[0], rates[1]);
-            let arm = rot * Vector2::from(self.desc.branches[i].attach);
-            let g_dot = Matrix2x3::new(0.0, 0.0, -arm[0], 0.0, 0.0, -arm[1]) * xdot[2];
-            out[i] = BranchMotion {
-                theta_dot: rates[0],
-                phi_dot: rates[1],
-                w,
-                w_dot: j_inv * (g_dot - j_dot * w),
-                trig: *t,
-            };
+            check_regular(t.sp, i)?;
+            out[i] = platform_motion(br, t, (&rot, &self.attach(i)), xdot);
         }
         Ok(())
     }
@@ -380,8 +360,8 @@ impl Mechanism<3> for PlatformRobot {
         let rot = rotation(x[2]);
         let mut s = ActuationJacobian::zeros(self.n());
         for (i, (br, t)) in self.links.iter().zip(trig).enumerate() {
-            let w = br.inverse_jacobian_trig(t, i)? * self.g_matrix(i, &rot);
-            s.rows[i] = w.row(0).into_owned();
+            check_regular(t.sp, i)?;
+            s.rows[i] = platform_s_row(br, t, (&rot, &self.attach(i)));
         }
         Ok(s)
     }

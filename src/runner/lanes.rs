@@ -1,5 +1,5 @@
 //! Four analytic closed loops in the SIMD lanes of one core ([`AnalyticLanes`]): the neural PD
-//! law (eqs. 18, 20) on point robots, eq. (8) integrated by RK4 with the law sampled and held,
+//! law (eqs. 18, 20) on robots of any kind, eq. (8) integrated by RK4 with the law sampled and held,
 //! as [`AnalyticSim`] does it for one, by the same kernels (the branch kinematics, eq. 8's
 //! assembly and solve, the law's terms) with `T` four `f64` in lanes.
 //!
@@ -15,21 +15,21 @@ use super::{ControlSampling, Fault, RunOutcome, SampleSink, SetupError, Stop};
 use crate::control::{ControlError, Controller, LaneObservation, NeuralPd, NeuralPdLanes};
 use crate::model::{OdeSystem, Rk4, forward_dynamics_lanes};
 use crate::robot::{
-    BranchMotion, BranchTrig, Configuration, F64x4, LANES, LaneFaults, MAX_BRANCHES, ModelError,
-    PointLanes, Real, Robot, trig_lane,
+    BranchMotion, BranchTrig, Configuration, F64x4, LANES, LaneFaults, MAX_BRANCHES, Mechanism,
+    MechanismLanes, ModelError, Real, Robot, trig_lane,
 };
-use nalgebra::Vector2;
+use nalgebra::SVector;
 
 type Lane = F64x4;
 
-/// Up to [`LANES`] analytic runs of the neural PD on point robots, integrated together.
-pub struct AnalyticLanes {
-    sims: Vec<AnalyticSim<Robot, 2>>,
-    robot: PointLanes<Lane>,
-    law: NeuralPdLanes<Lane>,
+/// Up to [`LANES`] analytic runs of the neural PD on robots of one kind, integrated together.
+pub struct AnalyticLanes<R: Mechanism<D> = Robot, const D: usize = 2> {
+    sims: Vec<AnalyticSim<R, D>>,
+    robot: R::Lanes<Lane>,
+    law: NeuralPdLanes<Lane, R, D>,
     y: Vec<Lane>,
     rk: Rk4<Lane>,
-    motions: [BranchMotion<2, Lane>; MAX_BRANCHES],
+    motions: [BranchMotion<D, Lane>; MAX_BRANCHES],
     /// The branches' sines and cosines at the current `X` (the step's own inverse kinematics).
     trig: [BranchTrig<Lane>; MAX_BRANCHES],
     rate: Vec<Lane>,
@@ -39,7 +39,7 @@ pub struct AnalyticLanes {
 }
 
 /// The neural PD law of a run, when the runner can take it into a lane.
-fn lane_law(sim: &AnalyticSim<Robot, 2>) -> Option<&NeuralPd<Robot, 2>> {
+fn lane_law<R: Mechanism<D>, const D: usize>(sim: &AnalyticSim<R, D>) -> Option<&NeuralPd<R, D>> {
     let direct = sim.control.is_direct()
         && sim.sampling == ControlSampling::Zoh
         && sim.disturbances.is_empty()
@@ -50,37 +50,43 @@ fn lane_law(sim: &AnalyticSim<Robot, 2>) -> Option<&NeuralPd<Robot, 2>> {
     }
 }
 
-impl AnalyticLanes {
+/// The task-space vector `v[offset..offset + D]` of every lane.
+fn task_lanes<const D: usize>(v: &[Lane], offset: usize) -> SVector<Lane, D> {
+    SVector::from_fn(|k, _| v[offset + k])
+}
+
+impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
     /// Runs `sims` (1 to [`LANES`], not yet stepped) in lanes, or gives them back when they
     /// cannot share them: a law other than the neural PD with a diagonal `Kv`, a sensor or
     /// drive model, a preload, disturbances, `continuous` sampling, or runs that differ in
     /// step, control period, branches or network shape.
-    pub fn pack(sims: Vec<AnalyticSim<Robot, 2>>) -> Result<Self, Vec<AnalyticSim<Robot, 2>>> {
+    pub fn pack(sims: Vec<AnalyticSim<R, D>>) -> Result<Self, Vec<AnalyticSim<R, D>>> {
         match Self::lanes_of(&sims) {
             Some((robot, law)) => Ok(Self::new(sims, robot, law)),
             None => Err(sims),
         }
     }
 
-    fn lanes_of(sims: &[AnalyticSim<Robot, 2>]) -> Option<(PointLanes<Lane>, NeuralPdLanes<Lane>)> {
+    #[allow(clippy::type_complexity)]
+    fn lanes_of(sims: &[AnalyticSim<R, D>]) -> Option<(R::Lanes<Lane>, NeuralPdLanes<Lane, R, D>)> {
         let first = sims.first()?;
-        let same = |s: &AnalyticSim<Robot, 2>| {
+        let same = |s: &AnalyticSim<R, D>| {
             s.dt == first.dt && s.substeps == first.substeps && s.y.len() == first.y.len()
         };
         if sims.len() > LANES || !sims.iter().all(same) {
             return None;
         }
-        let laws: Vec<&NeuralPd<Robot, 2>> = sims.iter().map(lane_law).collect::<Option<_>>()?;
-        let robots: Vec<&Robot> = sims.iter().map(|s| &s.robot).collect();
-        let robot = PointLanes::pack(&robots)?;
+        let laws: Vec<&NeuralPd<R, D>> = sims.iter().map(lane_law).collect::<Option<_>>()?;
+        let robots: Vec<&R> = sims.iter().map(|s| &s.robot).collect();
+        let robot = R::Lanes::<Lane>::pack(&robots)?;
         let law = NeuralPdLanes::pack(&laws)?;
         Some((robot, law))
     }
 
     fn new(
-        sims: Vec<AnalyticSim<Robot, 2>>,
-        robot: PointLanes<Lane>,
-        law: NeuralPdLanes<Lane>,
+        sims: Vec<AnalyticSim<R, D>>,
+        robot: R::Lanes<Lane>,
+        law: NeuralPdLanes<Lane, R, D>,
     ) -> Self {
         let dim = sims[0].y.len();
         let mut live = [false; LANES];
@@ -90,8 +96,8 @@ impl AnalyticLanes {
             rk: Rk4::new(dim),
             motions: [BranchMotion::default(); MAX_BRANCHES],
             trig: [BranchTrig::default(); MAX_BRANCHES],
-            rate: vec![Lane::of(0.0); dim - 4],
-            rate_lane: vec![0.0; dim - 4],
+            rate: vec![Lane::of(0.0); dim - 2 * D],
+            rate_lane: vec![0.0; dim - 2 * D],
             sims,
             robot,
             law,
@@ -103,7 +109,7 @@ impl AnalyticLanes {
     }
 
     /// The runs, lane by lane (each with its state, control loop and counts).
-    pub fn sims(&self) -> &[AnalyticSim<Robot, 2>] {
+    pub fn sims(&self) -> &[AnalyticSim<R, D>] {
         &self.sims
     }
 
@@ -160,16 +166,17 @@ fn fault_once(faults: &mut [Option<Fault>; LANES], l: usize, fault: impl FnOnce(
 }
 
 /// Each lane's `X_d` at `t` from its run's target.
-fn references(sims: &[AnalyticSim<Robot, 2>], src: &[usize; LANES], t: f64) -> Vector2<Lane> {
-    let x_d: [Vector2<f64>; LANES] =
+fn references<R: Mechanism<D>, const D: usize>(
+    sims: &[AnalyticSim<R, D>],
+    src: &[usize; LANES],
+    t: f64,
+) -> SVector<Lane, D> {
+    let x_d: [SVector<f64, D>; LANES] =
         std::array::from_fn(|l| sims[src[l]].control.target().reference(t).x);
-    Vector2::new(
-        Lane::from_lanes(|l| x_d[l][0]),
-        Lane::from_lanes(|l| x_d[l][1]),
-    )
+    SVector::from_fn(|k, _| Lane::from_lanes(|l| x_d[l][k]))
 }
 
-impl AnalyticLanes {
+impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
     /// Time, s (of the lanes still running).
     fn time(&self) -> f64 {
         self.sims[self.source(0)].time()
@@ -184,13 +191,11 @@ impl AnalyticLanes {
     /// bookkeeping and torque check.
     fn sample_control(&mut self, t: f64, faults: &mut [Option<Fault>; LANES]) {
         let n = self.robot.n();
-        let (x, v) = (
-            Vector2::new(self.y[0], self.y[1]),
-            Vector2::new(self.y[2], self.y[3]),
-        );
+        let (x, v) = (task_lanes(&self.y, 0), task_lanes(&self.y, D));
         let mut model = LaneFaults::default();
+        let motions = &mut self.motions[..n];
         self.robot
-            .motions_from_trig(&self.trig[..n], &v, &mut self.motions[..n], &mut model);
+            .motions_from_trig(&self.trig[..n], &x, &v, motions, &mut model);
         let src = self.sources();
         let sampled: [Configuration; LANES] =
             std::array::from_fn(|l| self.sims[src[l]].sampled_q());
@@ -207,8 +212,13 @@ impl AnalyticLanes {
         };
         let mut tau = [Lane::of(0.0); MAX_BRANCHES];
         let mut law = LaneFaults::default();
-        self.law
-            .evaluate(&obs, &self.y[4..], &mut tau[..n], &mut self.rate, &mut law);
+        self.law.evaluate(
+            &obs,
+            &self.y[2 * D..],
+            &mut tau[..n],
+            &mut self.rate,
+            &mut law,
+        );
         let sample = Evaluated {
             q: &sampled,
             tau: &tau[..n],
@@ -260,20 +270,20 @@ impl AnalyticLanes {
 }
 
 /// Eq. (8) with the law's weights in lanes, under held torques: [`AnalyticSim`]'s closed loop.
-struct ClosedLoopLanes<'a> {
-    robot: &'a PointLanes<Lane>,
-    law: &'a NeuralPdLanes<Lane>,
-    sims: &'a [AnalyticSim<Robot, 2>],
+struct ClosedLoopLanes<'a, R: Mechanism<D>, const D: usize> {
+    robot: &'a R::Lanes<Lane>,
+    law: &'a NeuralPdLanes<Lane, R, D>,
+    sims: &'a [AnalyticSim<R, D>],
     src: [usize; LANES],
     /// The sines and cosines at the step's start and the continuous angles there, in lanes:
     /// each stage's angles continue from them.
     start: (&'a [BranchTrig<Lane>], [Lane; 2 * MAX_BRANCHES]),
     held: &'a [Lane],
-    motions: &'a mut [BranchMotion<2, Lane>],
+    motions: &'a mut [BranchMotion<D, Lane>],
     faults: &'a mut [Option<Fault>; LANES],
 }
 
-impl ClosedLoopLanes<'_> {
+impl<R: Mechanism<D>, const D: usize> ClosedLoopLanes<'_, R, D> {
     /// Each lane's faults of a stage at `t` as the scalar runner's (`as_fault`).
     fn record(&mut self, faults: LaneFaults<ModelError>, as_fault: impl Fn(ModelError) -> Fault) {
         for (l, e) in faults
@@ -299,37 +309,37 @@ impl ClosedLoopLanes<'_> {
         }
     }
 
-    /// `X'` and `X''` (eq. 8) under the held torques into `dy[..4]`.
+    /// `X'` and `X''` (eq. 8) under the held torques into `dy[..2D]`.
     fn dynamics(&mut self, t: f64, y: &[Lane], dy: &mut [Lane]) {
         let n = self.robot.n();
-        let v = Vector2::new(y[2], y[3]);
+        let (x, v) = (task_lanes(y, 0), task_lanes(y, D));
         let mut faults = LaneFaults::default();
         let a = forward_dynamics_lanes(
             self.robot,
             &self.motions[..n],
-            &v,
+            (&x, &v),
             self.held,
-            &Vector2::zeros(),
+            &SVector::zeros(),
             &mut faults,
         );
         self.record(faults, |source| Fault::Model { t, source });
-        dy[..2].copy_from_slice(&[y[2], y[3]]);
-        dy[2..4].copy_from_slice(&[a[0], a[1]]);
+        dy[..D].copy_from_slice(&y[D..2 * D]);
+        dy[D..2 * D].copy_from_slice(a.as_slice());
     }
 
     /// The first stage of a step that began with a control sample: the sample's motions and
     /// weight rate (as the scalar runner's).
     fn first_from_sample(&mut self, t: f64, y: &[Lane], dy: &mut [Lane], rate: &[Lane]) {
-        dy[4..].copy_from_slice(rate);
+        dy[2 * D..].copy_from_slice(rate);
         self.dynamics(t, y, dy);
     }
 }
 
-impl OdeSystem<Lane> for ClosedLoopLanes<'_> {
+impl<R: Mechanism<D>, const D: usize> OdeSystem<Lane> for ClosedLoopLanes<'_, R, D> {
     type Error = std::convert::Infallible;
     fn rhs(&mut self, t: f64, y: &[Lane], dy: &mut [Lane]) -> Result<(), Self::Error> {
         let n = self.robot.n();
-        let (x, v) = (Vector2::new(y[0], y[1]), Vector2::new(y[2], y[3]));
+        let (x, v) = (task_lanes(y, 0), task_lanes(y, D));
         let mut faults = LaneFaults::default();
         self.robot
             .motions(&x, &v, &mut self.motions[..n], &mut faults);
@@ -344,7 +354,8 @@ impl OdeSystem<Lane> for ClosedLoopLanes<'_> {
             motions: &self.motions[..n],
         };
         let mut faults = LaneFaults::default();
-        self.law.rate(&obs, &y[4..], &mut dy[4..], &mut faults);
+        let w = 2 * D;
+        self.law.rate(&obs, &y[w..], &mut dy[w..], &mut faults);
         self.record(faults, |e| Fault::Control {
             t,
             source: ControlError::from(e),
@@ -354,7 +365,7 @@ impl OdeSystem<Lane> for ClosedLoopLanes<'_> {
     }
 }
 
-impl AnalyticLanes {
+impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
     /// One step of `dt` for every running lane; each lane's fault, if it met one. A lane with a
     /// fault stops there (keeping its state before the step, or after it for a fault of the
     /// after-step checks, as [`AnalyticSim::step`] leaves it); the others go on.
@@ -380,7 +391,7 @@ impl AnalyticLanes {
         for (k, q) in q_ref.iter_mut().enumerate().take(2 * n) {
             *q = Lane::from_lanes(|l| self.sims[src[l]].q_ref.as_slice()[k]);
         }
-        let mut sys = ClosedLoopLanes {
+        let mut sys = ClosedLoopLanes::<R, D> {
             robot: &self.robot,
             law: &self.law,
             sims: &self.sims,
@@ -416,11 +427,11 @@ impl AnalyticLanes {
     /// takes its state and its runner's checks (as [`AnalyticSim`]'s own after a step).
     fn finish_step(&mut self, faults: &mut [Option<Fault>; LANES]) {
         let n = self.robot.n();
-        let x = Vector2::new(self.y[0], self.y[1]);
+        let x = task_lanes(&self.y, 0);
         let mut ik = LaneFaults::default();
         self.robot.ik_trig(&x, &mut self.trig[..n], &mut ik);
         let ik = ik.into_array();
-        let measures = self.robot.singularity_from_trig(&self.trig[..n]);
+        let measures = self.robot.singularity_from_trig(&self.trig[..n], &x);
         let lanes = self.sims.iter_mut().zip(faults.iter_mut()).zip(self.live);
         for (l, ((sim, fault), live)) in lanes.enumerate() {
             if !live || fault.is_some() {
@@ -431,7 +442,7 @@ impl AnalyticLanes {
             }
             sim.step_count += 1;
             let t = sim.time();
-            *fault = super::check_finite(&sim.y[..4], "state", t)
+            *fault = super::check_finite(&sim.y[..2 * D], "state", t)
                 .and_then(|()| match &ik[l] {
                     Some(e) => Err(Fault::Model {
                         t,
@@ -456,7 +467,7 @@ impl AnalyticLanes {
         &mut self,
         duration: f64,
         record_every: usize,
-        sinks: &mut [&mut dyn SampleSink<2>],
+        sinks: &mut [&mut dyn SampleSink<D>],
     ) -> Result<Vec<RunOutcome<()>>, SetupError> {
         if sinks.len() != self.sims.len() {
             return Err(super::error::setting(

@@ -28,6 +28,8 @@ pub trait SceneRobot<const D: usize>: EngineRobot<D> + super::registry::Registry
     fn write_out(&self) -> RobotSpec;
     /// The scene of this kind inside `scene`, or the kind it is of instead.
     fn from_any(scene: super::AnyScene) -> Result<super::Prepared<Self, D>, RobotKind>;
+    /// The scene of this kind `scene` is, if it is of this kind.
+    fn of_any(scene: &super::AnyScene) -> Option<&super::Prepared<Self, D>>;
 }
 
 /// The kind of robot `[robot]` describes: `kind` when given (checked against the preset and
@@ -268,6 +270,13 @@ impl SceneRobot<2> for Robot {
         }
     }
 
+    fn of_any(scene: &super::AnyScene) -> Option<&super::Prepared<Self, 2>> {
+        match scene {
+            super::AnyScene::Point(p) => Some(p),
+            super::AnyScene::Platform(_) => None,
+        }
+    }
+
     fn write_out(&self) -> RobotSpec {
         let d = self.description();
         written(
@@ -369,6 +378,13 @@ impl SceneRobot<3> for PlatformRobot {
         match scene {
             super::AnyScene::Platform(p) => Ok(p),
             other => Err(other.kind()),
+        }
+    }
+
+    fn of_any(scene: &super::AnyScene) -> Option<&super::Prepared<Self, 3>> {
+        match scene {
+            super::AnyScene::Platform(p) => Some(p),
+            super::AnyScene::Point(_) => None,
         }
     }
 

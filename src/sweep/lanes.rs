@@ -1,6 +1,7 @@
 //! Four samples per core: on the analytic model a shard's samples run in groups of
 //! [`LANES`], each law's runs of a group in the SIMD lanes of one core where
-//! [`AnalyticLanes`] takes them (the neural PD on point robots), one at a time otherwise. A
+//! [`AnalyticLanes`] takes them (the neural PD, on robots of either kind), one at a time
+//! otherwise. A
 //! lane computes exactly what its run alone computes, so the rows are the same either way,
 //! whichever samples share a group (only `wall_s`, the group's wall time shared out, differs);
 //! [`SweepPlan::with_lanes`] turns the lanes off.
@@ -8,17 +9,17 @@
 use super::draw::Draw;
 use super::outcome::{Outcome, OutcomeSink};
 use super::plan::SweepPlan;
-use crate::robot::{LANES, Robot};
+use crate::robot::{LANES, PlatformRobot, Robot};
 use crate::runner::{AnalyticLanes, AnalyticSim, ModelKind, SampleSink};
-use crate::scene::{AnyScene, Prepared};
+use crate::scene::{AnyScene, Prepared, SceneRobot};
 use std::time::Instant;
 
 impl SweepPlan {
-    /// How many samples a worker takes at once: [`LANES`] on the analytic model of point
-    /// robots, one otherwise (an engine sweep keeps its finest grain).
+    /// How many samples a worker takes at once: [`LANES`] on the analytic model, one
+    /// otherwise (an engine sweep keeps its finest grain).
     pub(super) fn group_size(&self) -> usize {
-        match (self.lanes, self.model, &self.base) {
-            (true, ModelKind::Analytic, AnyScene::Point(_)) => LANES,
+        match (self.lanes, self.model) {
+            (true, ModelKind::Analytic) => LANES,
             _ => 1,
         }
     }
@@ -68,35 +69,44 @@ impl SweepPlan {
         law: usize,
         stop: &(dyn Fn() -> bool + Sync),
     ) -> Option<Vec<Option<Outcome>>> {
-        let scenes: Vec<&Prepared<Robot, 2>> = draws
+        if !self.lanes || self.model != ModelKind::Analytic || draws.len() < 2 {
+            return None;
+        }
+        match &draws.first()?.scenes[law] {
+            AnyScene::Point(_) => self.kind_lane_rows::<Robot, 2>(draws, law, stop),
+            AnyScene::Platform(_) => self.kind_lane_rows::<PlatformRobot, 3>(draws, law, stop),
+        }
+    }
+
+    /// [`SweepPlan::lane_rows`] on scenes of one kind.
+    fn kind_lane_rows<R: SceneRobot<D>, const D: usize>(
+        &self,
+        draws: &[&Draw],
+        law: usize,
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Option<Vec<Option<Outcome>>> {
+        let scenes: Vec<&Prepared<R, D>> = draws
             .iter()
-            .map(|d| match &d.scenes[law] {
-                AnyScene::Point(p) => Some(p),
-                AnyScene::Platform(_) => None,
-            })
+            .map(|d| R::of_any(&d.scenes[law]))
             .collect::<Option<_>>()?;
         let every = scenes.first()?.record_every();
-        if !self.lanes
-            || self.model != ModelKind::Analytic
-            || scenes.len() < 2
-            || scenes.iter().any(|s| s.record_every() != every)
-        {
+        if scenes.iter().any(|s| s.record_every() != every) {
             return None;
         }
         let start = Instant::now();
-        let sims: Vec<AnalyticSim> = scenes
+        let sims: Vec<AnalyticSim<R, D>> = scenes
             .iter()
             .map(|s| s.analytic().ok())
             .collect::<Option<_>>()?;
         let mut lanes = AnalyticLanes::pack(sims).ok()?;
         let tolerances = (self.tolerance, self.angle_tolerance);
-        let mut sinks: Vec<OutcomeSink<2>> = scenes
+        let mut sinks: Vec<OutcomeSink<D>> = scenes
             .iter()
             .map(|_| OutcomeSink::new(tolerances, stop))
             .collect();
-        let mut refs: Vec<&mut dyn SampleSink<2>> = sinks
+        let mut refs: Vec<&mut dyn SampleSink<D>> = sinks
             .iter_mut()
-            .map(|s| s as &mut dyn SampleSink<2>)
+            .map(|s| s as &mut dyn SampleSink<D>)
             .collect();
         let ends = lanes.run_into(self.duration, every, &mut refs).ok()?;
         let wall_s = start.elapsed().as_secs_f64() / scenes.len() as f64;

@@ -1,11 +1,12 @@
-//! Four analytic runs in SIMD lanes (`AnalyticLanes`) against the same runs one at a time:
-//! every recorded value equal within 1e-12 (m, rad, N m), faults per lane with the scalar
-//! run's kind and time, and runs the lanes cannot take given back.
+//! Four analytic runs in SIMD lanes (`AnalyticLanes`) against the same runs one at a time, on
+//! point robots and on platforms: every recorded value equal within 1e-12 (m, rad, N m),
+//! faults per lane with the scalar run's kind and time, and a lane's values its own whichever
+//! runs share its core.
 
-use parallel_npd::robot::Robot;
+use parallel_npd::robot::{PlatformRobot, Robot};
 use parallel_npd::runner::{AnalyticLanes, AnalyticSim, Collector, ModelKind, Simulation, Stop};
 use parallel_npd::runner::{SampleSink, Trace};
-use parallel_npd::scene::{AnyScene, Prepared, parse};
+use parallel_npd::scene::{AnyScene, Prepared, SceneRobot, parse};
 
 /// The tuned neural PD (`scenes/tuned.toml`) believing its links `err` longer and starting at
 /// `x0`, with `controller` added to its `[controller]`.
@@ -24,25 +25,51 @@ fn tuned(err: f64, x0: [f64; 2], controller: &str) -> Prepared<Robot, 2> {
     }
 }
 
-fn scalar(scene: &Prepared<Robot, 2>, duration: f64, every: usize) -> (Trace, Stop) {
+/// The tuned 4-RRR (`scenes/platform/four_rrr_step.toml`) believing its links `err` longer
+/// and starting at `x0`, with `controller` added to its `[controller]`.
+fn platform(err: f64, x0: [f64; 3], controller: &str) -> Prepared<PlatformRobot, 3> {
+    let text = format!(
+        "description = \"lanes\"\n[robot]\npreset = \"four_rrr\"\n[estimate]\nrelative_error = {err}\n\
+         [initial]\nx = [{}, {}, {}]\n[target]\nx = [0.01, 0.01, 0.1]\n[controller]\n\
+         law = \"neural_pd\"\nkp = [2000.0, 2000.0, 4.0]\nkd = 1.0\nkv = 200.0\nkappa1 = 0.001\n\
+         kappa2 = 0.001\nmu = 5.0\n\
+         network = {{ layout = \"diagonal\", neurons = 8, span = 10.0, width = 5.0 }}\n{controller}\n\
+         [simulation]\nmodel = \"analytic\"\ndt = 0.001\nduration = 1.0\n",
+        x0[0], x0[1], x0[2]
+    );
+    match parse(&text, "lanes.toml").unwrap() {
+        AnyScene::Platform(p) => p,
+        _ => panic!("a platform robot"),
+    }
+}
+
+fn scalar<R: SceneRobot<D>, const D: usize>(
+    scene: &Prepared<R, D>,
+    duration: f64,
+    every: usize,
+) -> (Trace<D>, Stop) {
     let mut sim = scene.analytic().unwrap();
-    let mut sink = Collector::new(ModelKind::Analytic);
+    let mut sink = Collector::<D>::new(ModelKind::Analytic);
     let end = sim.run_into(duration, every, &mut sink).unwrap();
     (sink.into_trace(), end.stop)
 }
 
-fn in_lanes(scenes: &[&Prepared<Robot, 2>], duration: f64, every: usize) -> Vec<(Trace, Stop)> {
-    let sims: Vec<AnalyticSim> = scenes.iter().map(|s| s.analytic().unwrap()).collect();
+fn in_lanes<R: SceneRobot<D>, const D: usize>(
+    scenes: &[&Prepared<R, D>],
+    duration: f64,
+    every: usize,
+) -> Vec<(Trace<D>, Stop)> {
+    let sims: Vec<AnalyticSim<R, D>> = scenes.iter().map(|s| s.analytic().unwrap()).collect();
     let mut lanes = AnalyticLanes::pack(sims)
         .ok()
         .expect("the lanes take these runs");
-    let mut sinks: Vec<Collector> = scenes
+    let mut sinks: Vec<Collector<D>> = scenes
         .iter()
         .map(|_| Collector::new(ModelKind::Analytic))
         .collect();
-    let mut refs: Vec<&mut dyn SampleSink<2>> = sinks
+    let mut refs: Vec<&mut dyn SampleSink<D>> = sinks
         .iter_mut()
-        .map(|s| s as &mut dyn SampleSink<2>)
+        .map(|s| s as &mut dyn SampleSink<D>)
         .collect();
     let ends = lanes.run_into(duration, every, &mut refs).unwrap();
     sinks
@@ -54,7 +81,7 @@ fn in_lanes(scenes: &[&Prepared<Robot, 2>], duration: f64, every: usize) -> Vec<
 
 /// The largest difference between two traces' recorded values (they must record the same
 /// times).
-fn largest_difference(a: &Trace, b: &Trace) -> f64 {
+fn largest_difference<const D: usize>(a: &Trace<D>, b: &Trace<D>) -> f64 {
     assert_eq!(a.samples.len(), b.samples.len(), "as many records");
     let mut worst = 0.0_f64;
     for (s, r) in a.samples.iter().zip(&b.samples) {
@@ -78,6 +105,33 @@ fn largest_difference(a: &Trace, b: &Trace) -> f64 {
     worst
 }
 
+/// Runs `scenes` in lanes and alone for `duration` s: the same ends, the same records (within
+/// 1e-12), and the last two runs beside other neighbours the same bit for bit; the ends.
+fn lanes_match_alone<R: SceneRobot<D>, const D: usize>(
+    scenes: &[Prepared<R, D>],
+    duration: f64,
+) -> Vec<Stop> {
+    let refs: Vec<&Prepared<R, D>> = scenes.iter().collect();
+    let lanes = in_lanes(&refs, duration, 10);
+    for (scene, (trace, stop)) in scenes.iter().zip(&lanes) {
+        let (alone, alone_stop) = scalar(scene, duration, 10);
+        assert_eq!(stop, &alone_stop, "the same end");
+        let d = largest_difference(trace, &alone);
+        eprintln!("difference {d:e}, {stop:?}");
+        assert!(d <= 1e-12, "lanes and scalar differ by {d:e}");
+    }
+    // Fewer runs than lanes, and one run's lanes as another's neighbour: the same values.
+    let two = in_lanes(&refs[2..], duration, 10);
+    for (a, b) in two.iter().zip(&lanes[2..]) {
+        assert_eq!(
+            largest_difference(&a.0, &b.0),
+            0.0,
+            "a lane's values are its own"
+        );
+    }
+    lanes.into_iter().map(|(_, stop)| stop).collect()
+}
+
 #[test]
 fn four_runs_in_lanes_record_what_each_records_alone() {
     let scenes = [
@@ -86,22 +140,25 @@ fn four_runs_in_lanes_record_what_each_records_alone() {
         tuned(-0.1, [0.13, 0.2], ""),
         tuned(0.2, [0.16, 0.23], "torque_limit = [0.4, 0.4, 0.4]"),
     ];
-    let refs: Vec<&Prepared<Robot, 2>> = scenes.iter().collect();
-    let lanes = in_lanes(&refs, 2.0, 10);
-    for (scene, (trace, stop)) in scenes.iter().zip(&lanes) {
-        let (alone, alone_stop) = scalar(scene, 2.0, 10);
-        assert_eq!(stop, &alone_stop, "the same end");
-        let d = largest_difference(trace, &alone);
-        eprintln!("difference {d:e}");
-        assert!(d <= 1e-12, "lanes and scalar differ by {d:e}");
-    }
-    // Fewer runs than lanes, and one run's lanes as another's neighbour: the same values.
-    let (two, _) = (in_lanes(&refs[2..], 2.0, 10), ());
-    for (a, b) in two.iter().zip(&lanes[2..]) {
-        assert_eq!(
-            largest_difference(&a.0, &b.0),
-            0.0,
-            "a lane's values are its own"
-        );
-    }
+    let stops = lanes_match_alone(&scenes, 2.0);
+    assert!(matches!(stops[3], Stop::Fault(_)), "the limited run faults");
+    assert!(stops[..3].iter().all(|s| matches!(s, Stop::Finished)));
+}
+
+#[test]
+fn four_platform_runs_in_lanes_record_what_each_records_alone() {
+    let scenes = [
+        platform(0.0, [0.0, 0.0, 0.0], ""),
+        platform(0.05, [0.0, 0.0, 0.0], ""),
+        platform(-0.1, [0.005, -0.004, 0.05], ""),
+        platform(
+            0.2,
+            [0.0, 0.0, 0.0],
+            "torque_limit = [0.05, 0.05, 0.05, 0.05]",
+        ),
+    ];
+    // The starved run nears a singularity (cond S past 200 at t = 0.127 s): stopped alone.
+    let stops = lanes_match_alone(&scenes, 1.0);
+    assert!(matches!(stops[3], Stop::Fault(_)), "the limited run faults");
+    assert!(stops[..3].iter().all(|s| matches!(s, Stop::Finished)));
 }

@@ -167,6 +167,8 @@ fn compare_check_and_describe_take_scenes_of_both_kinds() {
     }
 }
 
+/// A platform sweep runs, resumes, splits into shards and gives the same rows in SIMD lanes as
+/// one sample at a time.
 #[test]
 fn a_platform_sweep_runs_resumes_and_splits_into_shards() {
     let dir = common::scratch("kinds", "sweep");
@@ -211,6 +213,14 @@ fn a_platform_sweep_runs_resumes_and_splits_into_shards() {
     assert_eq!(o.status.code(), Some(0), "{}", text(&o).1);
     assert_eq!(
         common::samples_without_wall_time(&merged),
+        common::samples_without_wall_time(&whole)
+    );
+    // Four samples per core in SIMD lanes (the default) or one at a time: the same rows.
+    let scalar = dir.join("scalar");
+    let o = sweep(&scalar, &["--no-lanes"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o).1);
+    assert_eq!(
+        common::samples_without_wall_time(&scalar),
         common::samples_without_wall_time(&whole)
     );
 }

@@ -1,0 +1,111 @@
+//! Up to four platform robots in the SIMD lanes of one core ([`PlatformLanes`]): the
+//! platform's kernels (`platform_kinematics`) on four poses at once. Each lane's `R(psi)` is
+//! found by libm's `sin_cos` on the lane's own `psi`, as the scalar robot finds it, so every
+//! lane computes the scalar path's bits.
+
+use super::lanes::{MechanismLanes, Packed, check_regular_lanes};
+use super::platform::rotation;
+use super::platform_kinematics::{
+    PlatformMass, platform_motion, platform_s_row, platform_terms_of, point_at,
+};
+use super::{
+    BranchLanes, BranchMotion, BranchTrig, EndEffectorTerms, LANES, LaneFaults, ModelError,
+    PlatformRobot, Real,
+};
+use nalgebra::{Matrix2, RowVector3, Vector2, Vector3};
+
+/// Platform robots with the same number of branches, robot `l` in lane `l`.
+#[derive(Debug, Clone)]
+pub struct PlatformLanes<T> {
+    packed: Packed<PlatformRobot, T>,
+    /// Each branch's attachment point `c_i` in the platform's frame, m.
+    attach: Vec<Vector2<T>>,
+    mass: PlatformMass<T>,
+}
+
+impl<T: Real> PlatformLanes<T> {
+    /// Each lane's `R(psi)` (libm's sine and cosine of the lane's `psi`).
+    fn rotation(&self, psi: T) -> Matrix2<T> {
+        let rot: [Matrix2<f64>; LANES] =
+            std::array::from_fn(|l| rotation(psi.lane(l.min(T::LANES - 1))));
+        Matrix2::from_fn(|i, j| T::from_lanes(|l| rot[l][(i, j)]))
+    }
+}
+
+impl<T: Real> MechanismLanes<3, T> for PlatformLanes<T> {
+    type Robot = PlatformRobot;
+
+    fn pack(robots: &[&PlatformRobot]) -> Option<Self> {
+        let packed = Packed::pack(robots)?;
+        let lanes = |f: &dyn Fn(&PlatformMass<f64>) -> f64| {
+            T::from_lanes(|l| f(&packed.robot(l).mass_properties()))
+        };
+        let mass = PlatformMass {
+            mass: lanes(&|p| p.mass),
+            com: Vector2::new(lanes(&|p| p.com[0]), lanes(&|p| p.com[1])),
+            inertia: lanes(&|p| p.inertia),
+        };
+        let attach = (0..packed.branches.len())
+            .map(|i| {
+                let c =
+                    |k: usize| T::from_lanes(|l| packed.robot(l).platform_branches()[i].attach[k]);
+                Vector2::new(c(0), c(1))
+            })
+            .collect();
+        Some(Self {
+            packed,
+            attach,
+            mass,
+        })
+    }
+    fn robot(&self, l: usize) -> &PlatformRobot {
+        self.packed.robot(l)
+    }
+    fn branches(&self) -> &[BranchLanes<T>] {
+        &self.packed.branches
+    }
+    fn gravity(&self) -> &Vector2<T> {
+        &self.packed.gravity
+    }
+    fn damping(&self) -> (T, T) {
+        self.packed.damping
+    }
+    fn tips(&self, x: &Vector3<T>, out: &mut [Vector2<T>]) {
+        let rot = self.rotation(x[2]);
+        for (o, c) in out.iter_mut().zip(&self.attach) {
+            *o = point_at(x, &rot, c);
+        }
+    }
+    fn motions_from_trig(
+        &self,
+        trig: &[BranchTrig<T>],
+        x: &Vector3<T>,
+        xdot: &Vector3<T>,
+        out: &mut [BranchMotion<3, T>],
+        faults: &mut LaneFaults<ModelError>,
+    ) {
+        let rot = self.rotation(x[2]);
+        let branches = self.branches().iter().zip(&self.attach).zip(trig);
+        for (i, ((br, c), t)) in branches.enumerate() {
+            check_regular_lanes(t.sp, i, faults);
+            out[i] = platform_motion(br, t, (&rot, c), xdot);
+        }
+    }
+    fn s_rows(
+        &self,
+        motions: &[BranchMotion<3, T>],
+        x: &Vector3<T>,
+        out: &mut [RowVector3<T>],
+        faults: &mut LaneFaults<ModelError>,
+    ) {
+        let rot = self.rotation(x[2]);
+        let branches = self.branches().iter().zip(&self.attach).zip(motions);
+        for (i, (((br, c), mo), row)) in branches.zip(out.iter_mut()).enumerate() {
+            check_regular_lanes(mo.trig.sp, i, faults);
+            *row = platform_s_row(br, &mo.trig, (&rot, c));
+        }
+    }
+    fn end_effector(&self, x: &Vector3<T>, xdot: &Vector3<T>) -> EndEffectorTerms<3, T> {
+        platform_terms_of(&self.mass, &self.rotation(x[2]), xdot[2], self.gravity())
+    }
+}
