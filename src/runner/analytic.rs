@@ -309,7 +309,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
     }
 
     /// At a control-period boundary: the law sampled on the current state.
-    fn sample_control(&mut self, t: f64) -> Result<(), Fault> {
+    pub(super) fn sample_control(&mut self, t: f64) -> Result<(), Fault> {
         let obs = self.observe_now(t)?;
         let tau = self
             .control

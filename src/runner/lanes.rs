@@ -22,11 +22,11 @@ use nalgebra::SVector;
 
 type Lane = F64x4;
 
-/// Up to [`LANES`] analytic runs of the neural PD on robots of one kind, integrated together.
+/// Up to [`LANES`] analytic runs of one law on robots of one kind, integrated together.
 pub struct AnalyticLanes<R: Mechanism<D> = Robot, const D: usize = 2> {
     sims: Vec<AnalyticSim<R, D>>,
     robot: R::Lanes<Lane>,
-    law: NeuralPdLanes<Lane, R, D>,
+    law: LaneLaw<R, D>,
     y: Vec<Lane>,
     rk: Rk4<Lane>,
     motions: [BranchMotion<D, Lane>; MAX_BRANCHES],
@@ -36,6 +36,28 @@ pub struct AnalyticLanes<R: Mechanism<D> = Robot, const D: usize = 2> {
     /// One lane's weight rate, handed to its run at a sample.
     rate_lane: Vec<f64>,
     live: [bool; LANES],
+}
+
+/// How the lanes' law is evaluated.
+// One per runner, read at every stage: boxing the large variant would only add an indirection.
+#[allow(clippy::large_enum_variant)]
+enum LaneLaw<R: Mechanism<D>, const D: usize> {
+    /// The neural PD in lanes (eqs. 18, 20), at the samples and, for its weights, at every
+    /// stage.
+    NeuralPd(NeuralPdLanes<Lane, R, D>),
+    /// A law without state, sampled once per control period by each lane's own control loop
+    /// (the scalar code: its sensors, drives and preload too); between samples there is
+    /// nothing to evaluate, and the stages are the robot's alone.
+    Static,
+}
+
+/// Whether a run's law has no state and the runner can sample it lane by lane.
+fn static_lane<R: Mechanism<D>, const D: usize>(sim: &AnalyticSim<R, D>) -> bool {
+    matches!(sim.control.controller(), Controller::Static(_))
+        && sim.sampling == ControlSampling::Zoh
+        && sim.disturbances.is_empty()
+        && sim.step_count == 0
+        && sim.y.len() == 2 * D
 }
 
 /// The neural PD law of a run, when the runner can take it into a lane.
@@ -57,9 +79,11 @@ fn task_lanes<const D: usize>(v: &[Lane], offset: usize) -> SVector<Lane, D> {
 
 impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
     /// Runs `sims` (1 to [`LANES`], not yet stepped) in lanes, or gives them back when they
-    /// cannot share them: a law other than the neural PD with a diagonal `Kv`, a sensor or
-    /// drive model, a preload, disturbances, `continuous` sampling, or runs that differ in
-    /// step, control period, branches or network shape.
+    /// cannot share them. The lanes take the neural PD with a diagonal `Kv` (without a sensor
+    /// or drive model or a preload) and every law without state (with all of them: each lane
+    /// samples it by its own control loop); they give back another adaptive law, a mix of
+    /// laws, disturbances, `continuous` sampling, and runs that differ in step, control period,
+    /// branches or network shape.
     pub fn pack(sims: Vec<AnalyticSim<R, D>>) -> Result<Self, Vec<AnalyticSim<R, D>>> {
         match Self::lanes_of(&sims) {
             Some((robot, law)) => Ok(Self::new(sims, robot, law)),
@@ -68,7 +92,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
     }
 
     #[allow(clippy::type_complexity)]
-    fn lanes_of(sims: &[AnalyticSim<R, D>]) -> Option<(R::Lanes<Lane>, NeuralPdLanes<Lane, R, D>)> {
+    fn lanes_of(sims: &[AnalyticSim<R, D>]) -> Option<(R::Lanes<Lane>, LaneLaw<R, D>)> {
         let first = sims.first()?;
         let same = |s: &AnalyticSim<R, D>| {
             s.dt == first.dt && s.substeps == first.substeps && s.y.len() == first.y.len()
@@ -76,18 +100,18 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         if sims.len() > LANES || !sims.iter().all(same) {
             return None;
         }
-        let laws: Vec<&NeuralPd<R, D>> = sims.iter().map(lane_law).collect::<Option<_>>()?;
+        let laws: Option<Vec<&NeuralPd<R, D>>> = sims.iter().map(lane_law).collect();
+        let law = match laws {
+            Some(laws) => LaneLaw::NeuralPd(NeuralPdLanes::pack(&laws)?),
+            None if sims.iter().all(static_lane) => LaneLaw::Static,
+            None => return None,
+        };
         let robots: Vec<&R> = sims.iter().map(|s| &s.robot).collect();
         let robot = R::Lanes::<Lane>::pack(&robots)?;
-        let law = NeuralPdLanes::pack(&laws)?;
         Some((robot, law))
     }
 
-    fn new(
-        sims: Vec<AnalyticSim<R, D>>,
-        robot: R::Lanes<Lane>,
-        law: NeuralPdLanes<Lane, R, D>,
-    ) -> Self {
+    fn new(sims: Vec<AnalyticSim<R, D>>, robot: R::Lanes<Lane>, law: LaneLaw<R, D>) -> Self {
         let dim = sims[0].y.len();
         let mut live = [false; LANES];
         live[..sims.len()].fill(true);
@@ -186,9 +210,10 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         std::array::from_fn(|l| self.source(l))
     }
 
-    /// At a control-period boundary: the branch motions at the current state and the law in
-    /// lanes (each run's angles, as its own sample takes them), then each run's control-loop
-    /// bookkeeping and torque check.
+    /// At a control-period boundary: the branch motions at the current state in lanes (the
+    /// step's first stage starts from them), then the neural PD in lanes, or each live lane's
+    /// law by its own control loop (as [`AnalyticSim`]'s sample: the observation, the law, the
+    /// torque check).
     fn sample_control(&mut self, t: f64, faults: &mut [Option<Fault>; LANES]) {
         let n = self.robot.n();
         let (x, v) = (task_lanes(&self.y, 0), task_lanes(&self.y, D));
@@ -196,6 +221,33 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         let motions = &mut self.motions[..n];
         self.robot
             .motions_from_trig(&self.trig[..n], &x, &v, motions, &mut model);
+        match &self.law {
+            LaneLaw::NeuralPd(_) => self.sample_neural_pd(t, model, faults),
+            LaneLaw::Static => {
+                let lanes = self.sims.iter_mut().zip(faults.iter_mut()).zip(self.live);
+                for ((sim, fault), live) in lanes {
+                    if live {
+                        *fault = sim.sample_control(t).err();
+                    }
+                }
+            }
+        }
+    }
+
+    /// The neural PD's sample at the branch motions in `self.motions` (`model`: their
+    /// refusals): the law in lanes (each run's angles, as its own sample takes them), then each
+    /// run's control-loop bookkeeping and torque check.
+    fn sample_neural_pd(
+        &mut self,
+        t: f64,
+        model: LaneFaults<ModelError>,
+        faults: &mut [Option<Fault>; LANES],
+    ) {
+        let LaneLaw::NeuralPd(law_lanes) = &self.law else {
+            return;
+        };
+        let n = self.robot.n();
+        let (x, v) = (task_lanes(&self.y, 0), task_lanes(&self.y, D));
         let src = self.sources();
         let sampled: [Configuration; LANES] =
             std::array::from_fn(|l| self.sims[src[l]].sampled_q());
@@ -212,7 +264,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         };
         let mut tau = [Lane::of(0.0); MAX_BRANCHES];
         let mut law = LaneFaults::default();
-        self.law.evaluate(
+        law_lanes.evaluate(
             &obs,
             &self.y[2 * D..],
             &mut tau[..n],
@@ -272,7 +324,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
 /// Eq. (8) with the law's weights in lanes, under held torques: [`AnalyticSim`]'s closed loop.
 struct ClosedLoopLanes<'a, R: Mechanism<D>, const D: usize> {
     robot: &'a R::Lanes<Lane>,
-    law: &'a NeuralPdLanes<Lane, R, D>,
+    law: &'a LaneLaw<R, D>,
     sims: &'a [AnalyticSim<R, D>],
     src: [usize; LANES],
     /// The sines and cosines at the step's start and the continuous angles there, in lanes:
@@ -344,24 +396,41 @@ impl<R: Mechanism<D>, const D: usize> OdeSystem<Lane> for ClosedLoopLanes<'_, R,
         self.robot
             .motions(&x, &v, &mut self.motions[..n], &mut faults);
         self.record(faults, |source| Fault::Model { t, source });
+        // A held law without state has nothing to evaluate between samples.
+        if let LaneLaw::NeuralPd(law) = self.law {
+            self.weight_rate(law, t, (x, v), &y[2 * D..], &mut dy[2 * D..]);
+        }
+        self.dynamics(t, y, dy);
+        Ok(())
+    }
+}
+
+impl<R: Mechanism<D>, const D: usize> ClosedLoopLanes<'_, R, D> {
+    /// The neural PD's weight rate (eq. 20) at a stage into `rate`.
+    fn weight_rate(
+        &mut self,
+        law: &NeuralPdLanes<Lane, R, D>,
+        t: f64,
+        (x, xdot): (SVector<Lane, D>, SVector<Lane, D>),
+        v_hat: &[Lane],
+        rate: &mut [Lane],
+    ) {
+        let n = self.robot.n();
         let mut q = [Lane::of(0.0); 2 * MAX_BRANCHES];
         self.stage_angles(&mut q[..2 * n]);
         let obs = LaneObservation {
             x,
-            xdot: v,
+            xdot,
             x_d: references(self.sims, &self.src, t),
             q: &q[..2 * n],
             motions: &self.motions[..n],
         };
         let mut faults = LaneFaults::default();
-        let w = 2 * D;
-        self.law.rate(&obs, &y[w..], &mut dy[w..], &mut faults);
+        law.rate(&obs, v_hat, rate, &mut faults);
         self.record(faults, |e| Fault::Control {
             t,
             source: ControlError::from(e),
         });
-        self.dynamics(t, y, dy);
-        Ok(())
     }
 }
 
@@ -379,10 +448,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         if sampled {
             self.sample_control(t, &mut faults);
         }
-        let mut applied = [[0.0; MAX_BRANCHES]; LANES];
-        for (a, sim) in applied.iter_mut().zip(self.sims.iter_mut()) {
-            a[..n].copy_from_slice(sim.control.actuate(None, dt));
-        }
+        let applied = self.actuate(t, dt, &mut faults);
         let mut held = [Lane::of(0.0); MAX_BRANCHES];
         for (i, h) in held.iter_mut().enumerate().take(n) {
             *h = Lane::from_lanes(|l| applied[src[l]][i]);
@@ -416,6 +482,37 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
             *live &= fault.is_none();
         }
         faults
+    }
+
+    /// Each running lane's torque over the step from its control loop (its drives, as
+    /// [`AnalyticSim`]'s step, with the joint rates when they need them); none for a lane
+    /// that met a fault at its sample.
+    fn actuate(
+        &mut self,
+        t: f64,
+        dt: f64,
+        faults: &mut [Option<Fault>; LANES],
+    ) -> [[f64; MAX_BRANCHES]; LANES] {
+        let n = self.robot.n();
+        let mut applied = [[0.0; MAX_BRANCHES]; LANES];
+        let lanes = self.sims.iter_mut().zip(faults.iter_mut()).zip(self.live);
+        for (((sim, fault), live), a) in lanes.zip(applied.iter_mut()) {
+            if !live || fault.is_some() {
+                continue;
+            }
+            let rates = match sim.control.drives_need_rates() {
+                true => match sim.observe_now(t) {
+                    Ok(obs) => Some(obs.qdot),
+                    Err(f) => {
+                        *fault = Some(f);
+                        continue;
+                    }
+                },
+                false => None,
+            };
+            a[..n].copy_from_slice(sim.control.actuate(rates.as_ref().map(|q| q.active()), dt));
+        }
+        applied
     }
 
     /// Whether lane `l` is still running (no fault, not interrupted).

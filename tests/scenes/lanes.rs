@@ -162,3 +162,115 @@ fn four_platform_runs_in_lanes_record_what_each_records_alone() {
     assert!(matches!(stops[3], Stop::Fault(_)), "the limited run faults");
     assert!(stops[..3].iter().all(|s| matches!(s, Stop::Finished)));
 }
+
+/// The paper robot from `x0` to `[0.1, 0.24]` under `controller` (its `[controller]` table and
+/// whatever follows it), its estimate `err` off.
+fn point_law(err: f64, x0: [f64; 2], controller: &str) -> Prepared<Robot, 2> {
+    let text = format!(
+        "description = \"lanes\"\n[robot]\npreset = \"paper\"\n[estimate]\nrelative_error = {err}\n\
+         [initial]\nx = [{}, {}]\n[target]\nx = [0.1, 0.24]\n[simulation]\nmodel = \"analytic\"\n\
+         dt = 0.001\nduration = 1.0\n[controller]\n{controller}\n",
+        x0[0], x0[1]
+    );
+    match parse(&text, "lanes.toml").unwrap() {
+        AnyScene::Point(p) => p,
+        _ => panic!("a point robot"),
+    }
+}
+
+#[test]
+fn laws_without_state_run_in_lanes_each_lane_sampling_its_own() {
+    // Four different laws in one pack, one behind a camera and a lagging drive with the inner
+    // damping loop (its sensor, drive and preload are its own control loop's).
+    let scenes = [
+        point_law(
+            0.05,
+            [0.147, 0.218],
+            "law = \"pd_gravity\"\nkp = 400.0\nkd = 0.5",
+        ),
+        point_law(0.0, [0.13, 0.2], "law = \"joint_pd\"\nkq = 15.0\nkd = 0.5"),
+        point_law(
+            -0.1,
+            [0.147, 0.218],
+            "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0\ntorque_limit = [0.5, 0.5, 0.5]",
+        ),
+        point_law(
+            0.1,
+            [0.16, 0.23],
+            "law = \"pd_gravity\"\nkp = 400.0\nkd = 0.5\n[sensing]\nseed = 3\n\
+             camera = { period = 0.005, latency = 2, noise = 1e-4, velocity = { kind = \"difference\", cutoff_hz = 20.0 } }\n\
+             [actuation]\nlag = 0.004\ninner_damping = true",
+        ),
+    ];
+    let sims: Vec<AnalyticSim> = scenes.iter().map(|s| s.analytic().unwrap()).collect();
+    assert!(
+        AnalyticLanes::pack(sims).is_ok(),
+        "the lanes take laws without state"
+    );
+    // Computed torque held to 0.5 N m lets the robot drift until its model (10 % short)
+    // cannot reach: a fault of the law at t = 0.113 s, in its lane alone.
+    let stops = lanes_match_alone(&scenes, 1.0);
+    assert!(matches!(stops[2], Stop::Fault(_)), "{stops:?}");
+    assert!(
+        [0, 1, 3]
+            .iter()
+            .all(|&k| matches!(stops[k], Stop::Finished)),
+        "{stops:?}"
+    );
+    // A law with state other than the neural PD is given back.
+    let slotine = point_law(
+        0.0,
+        [0.147, 0.218],
+        "law = \"slotine_li\"\nomega = 28.0\nzeta = 1.0\ngamma = 5.0",
+    );
+    let mixed = vec![scenes[0].analytic().unwrap(), slotine.analytic().unwrap()];
+    assert!(
+        AnalyticLanes::pack(mixed).is_err(),
+        "an adaptive law beside a static one"
+    );
+}
+
+/// The 4-RRR from `x0` to `[0.01, 0.01, 0.1]` under `controller`, its estimate `err` off.
+fn platform_law(err: f64, x0: [f64; 3], controller: &str) -> Prepared<PlatformRobot, 3> {
+    let text = format!(
+        "description = \"lanes\"\n[robot]\npreset = \"four_rrr\"\n[estimate]\nrelative_error = {err}\n\
+         [initial]\nx = [{}, {}, {}]\n[target]\nx = [0.01, 0.01, 0.1]\n[simulation]\n\
+         model = \"analytic\"\ndt = 0.001\nduration = 1.0\n[controller]\n{controller}\n",
+        x0[0], x0[1], x0[2]
+    );
+    match parse(&text, "lanes.toml").unwrap() {
+        AnyScene::Platform(p) => p,
+        _ => panic!("a platform robot"),
+    }
+}
+
+#[test]
+fn platform_laws_without_state_run_in_lanes() {
+    let scenes = [
+        platform_law(
+            0.05,
+            [0.0; 3],
+            "law = \"pd_gravity\"\nkp = [2000.0, 2000.0, 4.0]\nkd = 1.0",
+        ),
+        platform_law(
+            0.0,
+            [0.005, 0.0, 0.05],
+            "law = \"joint_pd\"\nkq = 50.0\nkd = 0.5",
+        ),
+        platform_law(
+            -0.05,
+            [0.0; 3],
+            "law = \"computed_torque\"\nomega = 28.0\nzeta = 1.0",
+        ),
+        platform_law(
+            0.1,
+            [0.0; 3],
+            "law = \"augmented_pd\"\nomega = 28.0\nzeta = 1.0",
+        ),
+    ];
+    let stops = lanes_match_alone(&scenes, 1.0);
+    assert!(
+        stops.iter().all(|s| matches!(s, Stop::Finished)),
+        "{stops:?}"
+    );
+}
