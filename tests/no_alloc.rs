@@ -237,3 +237,36 @@ fn rapier_allocates_in_its_step_and_the_plugin_only_through_rapier_change_tracki
         );
     }
 }
+
+/// Allocations in 1000 steps of four runs of `p` in SIMD lanes, after a warm-up.
+fn lanes_step_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) -> u64 {
+    let sims = (0..4).map(|_| p.analytic().unwrap()).collect();
+    let Ok(mut lanes) = parallel_npd::runner::AnalyticLanes::pack(sims) else {
+        panic!("{}: the lanes take these runs", p.name());
+    };
+    for _ in 0..10 {
+        lanes.step();
+    }
+    allocations_in(|| {
+        for _ in 0..1000 {
+            lanes.step();
+        }
+    })
+}
+
+#[test]
+fn four_runs_in_simd_lanes_step_without_allocating() {
+    // The neural PD in lanes on both kinds, and a law each lane evaluates by its own loop.
+    let mut all = scenes();
+    let pd_gravity = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/baseline_pd_gravity.toml");
+    all.push(parallel_npd::scene::load(&pd_gravity).unwrap());
+    for s in all {
+        let n = parallel_npd::for_any_scene!(&s, p => lanes_step_allocations(p));
+        assert_eq!(
+            n,
+            0,
+            "{}: 1000 steps in lanes allocated {n} times",
+            s.name()
+        );
+    }
+}
