@@ -1,7 +1,7 @@
 //! `rollout`: many simulations of one scene (of either kind) at once on rayon, the GIL
 //! released, each with its own parameters drawn like a sweep's `[[vary]]` (the same seeded
 //! streams: the same draws for any thread count), returning `[n, steps, ...]` arrays. The
-//! analytic model runs the scene's law four simulations per core in SIMD lanes,
+//! analytic model runs the neural PD, or a law without state, four simulations per core in SIMD lanes,
 //! with the same numbers as one at a time.
 
 use crate::convert::py_to_json;
@@ -151,7 +151,7 @@ fn run_one<R: SceneRobot<D>, const D: usize>(
 /// `n` simulations of `scene` (a `Scene`, path, shipped name or dict) for `steps` control
 /// periods each (default: the scene's duration), on `model` ("analytic" or "engine"), in
 /// parallel on `threads` threads (0: one per core) with the GIL released. On the analytic
-/// model the scene's law (any kind of robot) runs four simulations per core in SIMD lanes,
+/// model the neural PD or a law without state (either kind) runs four simulations per core in SIMD lanes,
 /// with the numbers each gives alone.
 ///
 /// `torques` (array `[n, steps, m]`, N m) drives each simulation open loop, one row held over
@@ -237,7 +237,8 @@ pub fn rollout<'py>(
 type Outcome = Result<(Vec<f64>, Record), String>;
 
 /// Simulations `ids`: in the SIMD lanes of one core when they can share them (the analytic
-/// model, a law sampled and held; the same numbers as alone), one at a time otherwise.
+/// model's neural PD or a law without state; the same numbers as alone), one at a time
+/// otherwise.
 fn run_group(
     plan: &SweepPlan,
     ids: &[usize],

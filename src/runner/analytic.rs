@@ -96,7 +96,7 @@ fn joint_state<const D: usize>(
 }
 
 /// What the law sees at `(t, X, X')` given the solved branch motions.
-pub(super) fn observe<const D: usize>(
+fn observe<const D: usize>(
     control: &ControlLoop<D>,
     motions: &[BranchMotion<D>],
     (q_ref, ref_trig): (&Configuration, &[BranchTrig]),

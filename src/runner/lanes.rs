@@ -1,5 +1,5 @@
 //! Four analytic closed loops in the SIMD lanes of one core ([`AnalyticLanes`]): the neural PD
-//! law (eqs. 18, 20) or any other law on robots of any kind, eq. (8) integrated by RK4 with the law sampled and held,
+//! law (eqs. 18, 20) or a law without state on robots of any kind, eq. (8) integrated by RK4 with the law sampled and held,
 //! as [`AnalyticSim`] does it for one, by the same kernels (the branch kinematics, eq. 8's
 //! assembly and solve, the law's terms) with `T` four `f64` in lanes.
 //!
@@ -9,17 +9,16 @@
 //! with the scalar run's fault, and the others go on. A lane's values never depend on its
 //! neighbours', so a sample gives the same numbers whichever samples share its core.
 
-use super::analytic::{AnalyticSim, observe};
+use super::analytic::AnalyticSim;
 use super::recording::Recording;
 use super::{ControlSampling, Fault, RunOutcome, SampleSink, SetupError, Stop};
 use crate::control::{ControlError, Controller, LaneObservation, NeuralPd, NeuralPdLanes};
 use crate::model::{OdeSystem, Rk4, forward_dynamics_lanes};
 use crate::robot::{
     BranchMotion, BranchTrig, Configuration, F64x4, LANES, LaneFaults, MAX_BRANCHES, Mechanism,
-    MechanismLanes, ModelError, Real, Robot, lane_of, trig_lane,
+    MechanismLanes, ModelError, Real, Robot, trig_lane,
 };
 use nalgebra::SVector;
-use simba::simd::SimdValue;
 
 type Lane = F64x4;
 
@@ -36,8 +35,6 @@ pub struct AnalyticLanes<R: Mechanism<D> = Robot, const D: usize = 2> {
     rate: Vec<Lane>,
     /// One lane's weight rate, handed to its run at a sample.
     rate_lane: Vec<f64>,
-    /// One lane's law state, for a law evaluated lane by lane.
-    state_lane: Vec<f64>,
     live: [bool; LANES],
 }
 
@@ -48,27 +45,22 @@ enum LaneLaw<R: Mechanism<D>, const D: usize> {
     /// The neural PD in lanes (eqs. 18, 20), at the samples and, for its weights, at every
     /// stage.
     NeuralPd(NeuralPdLanes<Lane, R, D>),
-    /// Any other law, each lane's evaluated by its own control loop (the scalar code: its
-    /// sensors, drives and preload too) at the samples and, for a law with state, its rate at
-    /// every stage; the robot's dynamics in lanes.
+    /// A law without state, sampled once per control period by each lane's own control loop
+    /// (the scalar code: its sensors, drives and preload too); between samples there is
+    /// nothing to evaluate, and the stages are the robot's alone, in lanes. (A law with state
+    /// other than the lane neural PD runs one at a time: its rate at every stage, lane by lane,
+    /// was measured slower than alone.)
     EachLane,
 }
 
-/// Whether the runner can take a run whose law it evaluates lane by lane: sampled and held,
-/// without disturbances, not yet stepped.
+/// Whether the runner can take a run whose law it samples lane by lane: a law without state,
+/// sampled and held, without disturbances, not yet stepped.
 fn each_lane<R: Mechanism<D>, const D: usize>(sim: &AnalyticSim<R, D>) -> bool {
-    sim.sampling == ControlSampling::Zoh && sim.disturbances.is_empty() && sim.step_count == 0
-}
-
-/// Lane `l`'s branch motion.
-fn motion_lane<const D: usize>(mo: &BranchMotion<D, Lane>, l: usize) -> BranchMotion<D> {
-    BranchMotion {
-        theta_dot: mo.theta_dot.lane(l),
-        phi_dot: mo.phi_dot.lane(l),
-        w: mo.w.map(|v| v.lane(l)),
-        w_dot: mo.w_dot.map(|v| v.lane(l)),
-        trig: trig_lane(&mo.trig, l),
-    }
+    matches!(sim.control.controller(), Controller::Static(_))
+        && sim.sampling == ControlSampling::Zoh
+        && sim.disturbances.is_empty()
+        && sim.step_count == 0
+        && sim.y.len() == 2 * D
 }
 
 /// The neural PD law of a run, when the runner can take it into a lane.
@@ -91,10 +83,10 @@ fn task_lanes<const D: usize>(v: &[Lane], offset: usize) -> SVector<Lane, D> {
 impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
     /// Runs `sims` (1 to [`LANES`], not yet stepped) in lanes, or gives them back when they
     /// cannot share them. The neural PD with a diagonal `Kv` (without a sensor or drive model
-    /// or a preload) runs in lanes, law and all; any other law (with its sensors, drives and
-    /// preload) is evaluated lane by lane by each run's own control loop, the dynamics in
-    /// lanes. They give back disturbances, `continuous` sampling, and runs that differ in step,
-    /// control period, branches, law-state size or network shape.
+    /// or a preload) runs in lanes, law and all; a law without state (with its sensors, drives
+    /// and preload) is sampled lane by lane by each run's own control loop, the dynamics in
+    /// lanes. They give back another law with state, disturbances, `continuous` sampling, and
+    /// runs that differ in step, control period, branches or network shape.
     pub fn pack(sims: Vec<AnalyticSim<R, D>>) -> Result<Self, Vec<AnalyticSim<R, D>>> {
         match Self::lanes_of(&sims) {
             Some((robot, law)) => Ok(Self::new(sims, robot, law)),
@@ -133,7 +125,6 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
             trig: [BranchTrig::default(); MAX_BRANCHES],
             rate: vec![Lane::of(0.0); dim - 2 * D],
             rate_lane: vec![0.0; dim - 2 * D],
-            state_lane: vec![0.0; dim - 2 * D],
             sims,
             robot,
             law,
@@ -242,11 +233,6 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
                         *fault = sim.sample_control(t).err();
                     }
                 }
-                // The first stage's state rate is the sample's, as the scalar runner's.
-                let src = self.sources();
-                for (k, r) in self.rate.iter_mut().enumerate() {
-                    *r = Lane::from_lanes(|l| self.sims[src[l]].control.rate()[k]);
-                }
             }
         }
     }
@@ -350,8 +336,6 @@ struct ClosedLoopLanes<'a, R: Mechanism<D>, const D: usize> {
     held: &'a [Lane],
     motions: &'a mut [BranchMotion<D, Lane>],
     faults: &'a mut [Option<Fault>; LANES],
-    /// Scratch for one lane's law state and its rate (a law evaluated lane by lane).
-    lane: (&'a mut [f64], &'a mut [f64]),
 }
 
 impl<R: Mechanism<D>, const D: usize> ClosedLoopLanes<'_, R, D> {
@@ -415,14 +399,9 @@ impl<R: Mechanism<D>, const D: usize> OdeSystem<Lane> for ClosedLoopLanes<'_, R,
         self.robot
             .motions(&x, &v, &mut self.motions[..n], &mut faults);
         self.record(faults, |source| Fault::Model { t, source });
-        // A held law without state has nothing to evaluate between samples; another law's
-        // rate is each lane's own.
-        match self.law {
-            LaneLaw::NeuralPd(law) => {
-                self.weight_rate(law, t, (x, v), &y[2 * D..], &mut dy[2 * D..]);
-            }
-            LaneLaw::EachLane if y.len() > 2 * D => self.each_lane_rate(t, y, &mut dy[2 * D..]),
-            LaneLaw::EachLane => {}
+        // A held law without state has nothing to evaluate between samples.
+        if let LaneLaw::NeuralPd(law) = self.law {
+            self.weight_rate(law, t, (x, v), &y[2 * D..], &mut dy[2 * D..]);
         }
         self.dynamics(t, y, dy);
         Ok(())
@@ -430,54 +409,6 @@ impl<R: Mechanism<D>, const D: usize> OdeSystem<Lane> for ClosedLoopLanes<'_, R,
 }
 
 impl<R: Mechanism<D>, const D: usize> ClosedLoopLanes<'_, R, D> {
-    /// Each running lane's law-state rate at a stage by its own control loop, into `rate`: as
-    /// the scalar runner's stage (the lane's motions and angles, or behind a sensor model the
-    /// rate held from the sample).
-    fn each_lane_rate(&mut self, t: f64, y: &[Lane], rate: &mut [Lane]) {
-        let (n, w) = (self.robot.n(), 2 * D);
-        let (x, v) = (task_lanes::<D>(y, 0), task_lanes::<D>(y, D));
-        for l in 0..self.sims.len() {
-            if self.src[l] != l || self.faults[l].is_some() {
-                continue;
-            }
-            let sim = &self.sims[l];
-            let (state, out) = (&mut *self.lane.0, &mut *self.lane.1);
-            if sim.control.has_sensing() {
-                out.copy_from_slice(sim.control.rate());
-            } else {
-                let mut motions = [BranchMotion::<D>::default(); MAX_BRANCHES];
-                for (o, mo) in motions.iter_mut().zip(&self.motions[..n]) {
-                    *o = motion_lane(mo, l);
-                }
-                for (s, value) in state.iter_mut().zip(&y[w..]) {
-                    *s = value.lane(l);
-                }
-                let start = (&sim.q_ref, &sim.trig[..n]);
-                let seen = observe(
-                    &sim.control,
-                    &motions[..n],
-                    start,
-                    t,
-                    lane_of(&x, l),
-                    lane_of(&v, l),
-                )
-                .map_err(|source| Fault::Model { t, source })
-                .and_then(|obs| {
-                    sim.control
-                        .rate_at(&obs, state, out)
-                        .map_err(|source| Fault::Control { t, source })
-                });
-                if let Err(f) = seen {
-                    fault_once(self.faults, l, || f);
-                    continue;
-                }
-            }
-            for (r, value) in rate.iter_mut().zip(out.iter()) {
-                r.replace(l, *value);
-            }
-        }
-    }
-
     /// The neural PD's weight rate (eq. 20) at a stage into `rate`.
     fn weight_rate(
         &mut self,
@@ -538,7 +469,6 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
             held: &held[..n],
             motions: &mut self.motions,
             faults: &mut faults,
-            lane: (&mut self.state_lane, &mut self.rate_lane),
         };
         let rate = &self.rate;
         let _ = match sampled {

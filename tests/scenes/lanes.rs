@@ -220,48 +220,31 @@ fn laws_without_state_run_in_lanes_each_lane_sampling_its_own() {
 }
 
 #[test]
-fn laws_with_state_run_in_lanes_each_lane_evaluating_its_own() {
-    // Slotine-Li (its parameter estimates integrated at every stage), once behind a camera
-    // (its rate held from the sample) and once with a null-space preload; then the neural PD
-    // behind a camera and with a preload beside two plain ones: each lane's law by its own
-    // control loop (runs of one state size share a core).
-    let camera = "[sensing]\nseed = 3\ncamera = { period = 0.005, latency = 2, noise = 1e-4, \
-                  velocity = { kind = \"difference\", cutoff_hz = 20.0 } }";
-    let slotine = "law = \"slotine_li\"\nomega = 28.0\nzeta = 1.0\ngamma = 5.0";
-    let slotine_li = [
-        point_law(0.05, [0.147, 0.218], slotine),
-        point_law(0.1, [0.147, 0.218], &format!("{slotine}\n{camera}")),
-        point_law(-0.05, [0.13, 0.2], &format!("{slotine}\npreload = 0.2")),
-        point_law(-0.1, [0.16, 0.23], &slotine.replace("28.0", "20.0")),
-    ];
+fn laws_with_state_other_than_the_lane_neural_pd_are_given_back() {
+    // Slotine-Li, the neural PD behind a camera, and a law sampled at every RK4 stage: each
+    // runs one at a time (their rate at every stage, lane by lane, gains nothing).
+    let camera = "[sensing]\nseed = 3\ncamera = { period = 0.005, latency = 2, noise = 1e-4 }";
     let npd = "law = \"neural_pd\"\nkp = 400.0\nkd = 0.5\nkv = 20.0\nkappa1 = 0.1\nkappa2 = 0.3\n\
                mu = 2.0\nnetwork = { layout = \"diagonal\", neurons = 8, span = 10.0, width = 5.0 }";
-    let neural_pd = [
-        point_law(0.1, [0.147, 0.218], &format!("{npd}\n{camera}")),
-        point_law(-0.05, [0.13, 0.2], &format!("{npd}\npreload = 0.2")),
-        point_law(0.0, [0.147, 0.218], npd),
-        point_law(0.2, [0.16, 0.23], npd),
+    let slotine = "law = \"slotine_li\"\nomega = 28.0\nzeta = 1.0\ngamma = 5.0";
+    let plain = point_law(0.0, [0.147, 0.218], npd).analytic().unwrap();
+    let given_back = [
+        point_law(0.0, [0.147, 0.218], slotine).analytic().unwrap(),
+        point_law(0.0, [0.147, 0.218], &format!("{npd}\n{camera}"))
+            .analytic()
+            .unwrap(),
+        point_law(0.0, [0.147, 0.218], npd)
+            .analytic()
+            .unwrap()
+            .with_sampling(parallel_npd::runner::ControlSampling::Continuous)
+            .unwrap(),
     ];
-    for scenes in [&slotine_li, &neural_pd] {
-        let sims: Vec<AnalyticSim> = scenes.iter().map(|s| s.analytic().unwrap()).collect();
-        assert!(
-            AnalyticLanes::pack(sims).is_ok(),
-            "the lanes take every law"
-        );
-        // Slotine-Li behind the camera leaves the workspace at t = 0.1675 s and with its model
-        // 10 % short fails to reach at t = 0.0065 s, in their lanes alone, as alone.
-        let stops = lanes_match_alone(scenes, 1.0);
-        assert!(matches!(stops[0], Stop::Finished), "{stops:?}");
-        assert!(matches!(stops[2], Stop::Finished), "{stops:?}");
+    for sim in given_back {
+        let pair = vec![sim, point_law(0.0, [0.147, 0.218], npd).analytic().unwrap()];
+        let back = AnalyticLanes::pack(pair).err().expect("given back");
+        assert_eq!(back.len(), 2, "both runs returned");
     }
-    // The law at every RK4 stage (`continuous`) is given back.
-    let continuous = point_law(0.0, [0.147, 0.218], slotine)
-        .analytic()
-        .unwrap()
-        .with_sampling(parallel_npd::runner::ControlSampling::Continuous)
-        .unwrap();
-    let pair = vec![slotine_li[0].analytic().unwrap(), continuous];
-    assert!(AnalyticLanes::pack(pair).is_err(), "a continuous law");
+    assert!(AnalyticLanes::pack(vec![plain]).is_ok());
 }
 
 /// The 4-RRR from `x0` to `[0.01, 0.01, 0.1]` under `controller`, its estimate `err` off.
