@@ -28,14 +28,8 @@ pub trait MechanismLanes<const D: usize, T: Real>:
     /// `robots[l]` in lane `l`, the last repeated into the lanes beyond: `None` for no robot,
     /// more than the lanes, or robots with different numbers of branches.
     fn pack(robots: &[&Self::Robot]) -> Option<Self>;
-    /// Lane `l`'s robot.
-    fn robot(&self, l: usize) -> &Self::Robot;
-    /// The branches in lanes.
-    fn branches(&self) -> &[BranchLanes<T>];
-    /// Gravity, m/s^2.
-    fn gravity(&self) -> &Vector2<T>;
-    /// Viscous joint damping `(active, passive)`, N m s/rad.
-    fn damping(&self) -> (T, T);
+    /// What every kind packs alike: the robots, the branches, gravity, damping.
+    fn packed(&self) -> &Packed<Self::Robot, T>;
     /// Where each branch's tip must be at `x` ([`Mechanism::tip`]), into `out[..N]`.
     fn tips(&self, x: &SVector<T, D>, out: &mut [Vector2<T>]);
     /// Every branch's rates, `W_i` and `W_i'` along `(x, xdot)` from its sines and cosines
@@ -60,6 +54,22 @@ pub trait MechanismLanes<const D: usize, T: Real>:
     /// The end effector's own terms of eq. (8) at `(x, xdot)` ([`Mechanism::end_effector`]).
     fn end_effector(&self, x: &SVector<T, D>, xdot: &SVector<T, D>) -> EndEffectorTerms<D, T>;
 
+    /// Lane `l`'s robot.
+    fn robot(&self, l: usize) -> &Self::Robot {
+        self.packed().robot(l)
+    }
+    /// The branches in lanes.
+    fn branches(&self) -> &[BranchLanes<T>] {
+        &self.packed().branches
+    }
+    /// Gravity, m/s^2.
+    fn gravity(&self) -> &Vector2<T> {
+        &self.packed().gravity
+    }
+    /// Viscous joint damping `(active, passive)`, N m s/rad.
+    fn damping(&self) -> (T, T) {
+        self.packed().damping
+    }
     /// Branches N.
     fn n(&self) -> usize {
         self.branches().len()
@@ -144,16 +154,16 @@ pub fn trig_lane<T: Real>(t: &BranchTrig<T>, l: usize) -> BranchTrig {
 
 /// What every kind packs alike: robot `l` in lane `l`, the branches, gravity and damping.
 #[derive(Debug, Clone)]
-pub(crate) struct Packed<R, T> {
-    pub(crate) robots: Vec<R>,
-    pub(crate) branches: Vec<BranchLanes<T>>,
-    pub(crate) gravity: Vector2<T>,
-    pub(crate) damping: (T, T),
+pub struct Packed<R, T> {
+    robots: Vec<R>,
+    branches: Vec<BranchLanes<T>>,
+    gravity: Vector2<T>,
+    damping: (T, T),
 }
 
 impl<R, T: Real> Packed<R, T> {
     /// `robots[l]` in lane `l`, the last repeated beyond (see [`MechanismLanes::pack`]).
-    pub(crate) fn pack<const D: usize>(robots: &[&R]) -> Option<Self>
+    pub fn pack<const D: usize>(robots: &[&R]) -> Option<Self>
     where
         R: Mechanism<D>,
     {
@@ -180,7 +190,7 @@ impl<R, T: Real> Packed<R, T> {
     }
 
     /// Lane `l`'s robot.
-    pub(crate) fn robot(&self, l: usize) -> &R {
+    pub fn robot(&self, l: usize) -> &R {
         &self.robots[l.min(self.robots.len() - 1)]
     }
 }
@@ -200,17 +210,8 @@ impl<T: Real> MechanismLanes<2, T> for PointLanes<T> {
         let payload = T::from_lanes(|l| packed.robot(l).payload_mass());
         Some(Self { packed, payload })
     }
-    fn robot(&self, l: usize) -> &Robot {
-        self.packed.robot(l)
-    }
-    fn branches(&self) -> &[BranchLanes<T>] {
-        &self.packed.branches
-    }
-    fn gravity(&self) -> &Vector2<T> {
-        &self.packed.gravity
-    }
-    fn damping(&self) -> (T, T) {
-        self.packed.damping
+    fn packed(&self) -> &Packed<Robot, T> {
+        &self.packed
     }
     fn tips(&self, x: &Vector2<T>, out: &mut [Vector2<T>]) {
         out.fill(*x);
@@ -247,7 +248,7 @@ impl<T: Real> MechanismLanes<2, T> for PointLanes<T> {
         EndEffectorTerms {
             m: Matrix2::identity() * mp,
             c: Matrix2::zeros(),
-            g: self.packed.gravity * (-mp),
+            g: *self.gravity() * (-mp),
         }
     }
 

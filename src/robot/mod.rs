@@ -33,7 +33,7 @@ pub(crate) use dim::{small_determinant, small_inverse, sym_eigen_range};
 pub use jacobian::{ActuationJacobian, SingularityMeasure};
 pub(crate) use jacobian::{mul_of, pinv_t_mul_lanes};
 pub use kinematics::{AssemblyMode, POINT_FK_TOLERANCE};
-pub use lanes::{MechanismLanes, PointLanes, check_regular_lanes, lane_of, trig_lane};
+pub use lanes::{MechanismLanes, Packed, PointLanes, check_regular_lanes, lane_of, trig_lane};
 pub(crate) use mechanism::trig_of;
 pub use mechanism::{
     EndEffectorList, EndEffectorTerms, MAX_END_EFFECTOR_PARAMETERS, Mechanism, RobotKind,

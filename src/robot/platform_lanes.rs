@@ -9,8 +9,7 @@ use super::platform_kinematics::{
     PlatformMass, platform_motion, platform_s_row, platform_terms_of, point_at,
 };
 use super::{
-    BranchLanes, BranchMotion, BranchTrig, EndEffectorTerms, LANES, LaneFaults, ModelError,
-    PlatformRobot, Real,
+    BranchMotion, BranchTrig, EndEffectorTerms, LANES, LaneFaults, ModelError, PlatformRobot, Real,
 };
 use nalgebra::{Matrix2, RowVector3, Vector2, Vector3};
 
@@ -45,7 +44,7 @@ impl<T: Real> MechanismLanes<3, T> for PlatformLanes<T> {
             com: Vector2::new(lanes(&|p| p.com[0]), lanes(&|p| p.com[1])),
             inertia: lanes(&|p| p.inertia),
         };
-        let attach = (0..packed.branches.len())
+        let attach = (0..packed.robot(0).platform_branches().len())
             .map(|i| {
                 let c =
                     |k: usize| T::from_lanes(|l| packed.robot(l).platform_branches()[i].attach[k]);
@@ -58,17 +57,8 @@ impl<T: Real> MechanismLanes<3, T> for PlatformLanes<T> {
             mass,
         })
     }
-    fn robot(&self, l: usize) -> &PlatformRobot {
-        self.packed.robot(l)
-    }
-    fn branches(&self) -> &[BranchLanes<T>] {
-        &self.packed.branches
-    }
-    fn gravity(&self) -> &Vector2<T> {
-        &self.packed.gravity
-    }
-    fn damping(&self) -> (T, T) {
-        self.packed.damping
+    fn packed(&self) -> &Packed<PlatformRobot, T> {
+        &self.packed
     }
     fn tips(&self, x: &Vector3<T>, out: &mut [Vector2<T>]) {
         let rot = self.rotation(x[2]);
