@@ -1,8 +1,8 @@
 //! `rollout`: many simulations of one scene (of either kind) at once on rayon, the GIL
 //! released, each with its own parameters drawn like a sweep's `[[vary]]` (the same seeded
 //! streams: the same draws for any thread count), returning `[n, steps, ...]` arrays. The
-//! analytic model runs the neural PD, or a law without state, four simulations per core in SIMD lanes,
-//! with the same numbers as one at a time.
+//! analytic model runs the neural PD, or a law without state, four simulations per core in
+//! SIMD lanes, with the same numbers as one at a time.
 
 use crate::convert::py_to_json;
 use crate::errors;
@@ -151,8 +151,8 @@ fn run_one<R: SceneRobot<D>, const D: usize>(
 /// `n` simulations of `scene` (a `Scene`, path, shipped name or dict) for `steps` control
 /// periods each (default: the scene's duration), on `model` ("analytic" or "engine"), in
 /// parallel on `threads` threads (0: one per core) with the GIL released. On the analytic
-/// model the neural PD or a law without state (either kind) runs four simulations per core in SIMD lanes,
-/// with the numbers each gives alone.
+/// model the neural PD or a law without state (either kind) runs four simulations per core in
+/// SIMD lanes, with the numbers each gives alone.
 ///
 /// `torques` (array `[n, steps, m]`, N m) drives each simulation open loop, one row held over
 /// each control period; without it the scene's law runs, or `law`: a `[controller]` table as a

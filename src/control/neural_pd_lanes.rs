@@ -1,8 +1,8 @@
 //! The neural PD law (eqs. 18 and 20) for up to four robots of one kind in SIMD lanes
 //! ([`NeuralPdLanes`]): each lane one [`NeuralPd`] (its gains, network and estimated
-//! kinematics, in lanes by the kind's [`MechanismLanes`]), evaluated by the scalar law's own kernels (`drive_and_leak`,
-//! `diagonal_weight_rate`, the network's activations and output, `S-hat`'s products) with the
-//! scalar law's refusals made lane by lane.
+//! kinematics, in lanes by the kind's [`MechanismLanes`]), evaluated by the scalar law's own
+//! kernels (`drive_and_leak`, `diagonal_weight_rate`, the network's activations and output,
+//! `S-hat`'s products) with the scalar law's refusals made lane by lane.
 
 use super::neural_pd::{diagonal_weight_rate, drive_and_leak};
 use super::{MAX_NEURONS, NeuralPd, RbfLanes};

@@ -1,7 +1,8 @@
 //! Four analytic closed loops in the SIMD lanes of one core ([`AnalyticLanes`]): the neural PD
-//! law (eqs. 18, 20) or a law without state on robots of any kind, eq. (8) integrated by RK4 with the law sampled and held,
-//! as [`AnalyticSim`] does it for one, by the same kernels (the branch kinematics, eq. 8's
-//! assembly and solve, the law's terms) with `T` four `f64` in lanes.
+//! law (eqs. 18, 20) or a law without state on robots of any kind, eq. (8) integrated by RK4
+//! with the law sampled and held, as [`AnalyticSim`] does it for one, by the same kernels (the
+//! branch kinematics, eq. 8's assembly and solve, the neural PD's terms) with `T` four `f64`
+//! in lanes.
 //!
 //! Each lane keeps its own [`AnalyticSim`] for everything that is bookkeeping (the control
 //! loop's limits and counts, the continuous angles, the fault monitor, the samples), so every
