@@ -58,18 +58,18 @@ enum LaneLaw<R: Mechanism<D>, const D: usize> {
 /// sampled and held, without disturbances, not yet stepped.
 fn each_lane<R: Mechanism<D>, const D: usize>(sim: &AnalyticSim<R, D>) -> bool {
     matches!(sim.control.controller(), Controller::Static(_))
-        && sim.sampling == ControlSampling::Zoh
-        && sim.disturbances.is_empty()
-        && sim.step_count == 0
+        && held_and_fresh(sim)
         && sim.y.len() == 2 * D
+}
+
+/// What every run in lanes needs: its law sampled and held, no disturbances, not yet stepped.
+fn held_and_fresh<R: Mechanism<D>, const D: usize>(sim: &AnalyticSim<R, D>) -> bool {
+    sim.sampling == ControlSampling::Zoh && sim.disturbances.is_empty() && sim.step_count == 0
 }
 
 /// The neural PD law of a run, when the runner can take it into a lane.
 fn lane_law<R: Mechanism<D>, const D: usize>(sim: &AnalyticSim<R, D>) -> Option<&NeuralPd<R, D>> {
-    let direct = sim.control.is_direct()
-        && sim.sampling == ControlSampling::Zoh
-        && sim.disturbances.is_empty()
-        && sim.step_count == 0;
+    let direct = sim.control.is_direct() && held_and_fresh(sim);
     match sim.control.controller() {
         Controller::Adaptive(law) if direct => law.as_any()?.downcast_ref(),
         _ => None,
