@@ -256,10 +256,15 @@ fn lanes_step_allocations<R: SceneRobot<D>, const D: usize>(p: &Prepared<R, D>) 
 
 #[test]
 fn four_runs_in_simd_lanes_step_without_allocating() {
-    // The neural PD in lanes on both kinds, and a law each lane evaluates by its own loop.
+    // The neural PD in lanes on both kinds, Slotine-Li in lanes, and a law each lane
+    // evaluates by its own loop.
     let mut all = scenes();
-    let pd_gravity = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/baseline_pd_gravity.toml");
-    all.push(parallel_npd::scene::load(&pd_gravity).unwrap());
+    for name in ["baseline_slotine_li.toml", "baseline_pd_gravity.toml"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes")
+            .join(name);
+        all.push(parallel_npd::scene::load(&path).unwrap());
+    }
     for s in all {
         let n = parallel_npd::for_any_scene!(&s, p => lanes_step_allocations(p));
         assert_eq!(

@@ -27,11 +27,13 @@ def test_rollout_gives_n_by_steps_arrays_the_same_on_any_thread_count():
         ("tuned", None),
         ("four_rrr", None),
         ("tuned", {"law": "computed_torque", "omega": 28.0, "zeta": 1.0}),
+        ("tuned", {"law": "slotine_li", "omega": 28.0, "zeta": 1.0, "gamma": 5.0}),
     ],
 )
 def test_four_simulations_per_core_give_the_numbers_of_one_at_a_time(scene, law):
     # n = 1 runs its draw alone; n = 4 runs the same first draw in SIMD lanes beside three
-    # (the neural PD in lanes on both kinds; a law without state sampled lane by lane).
+    # (the neural PD in lanes on both kinds, Slotine-Li in lanes; a law without state sampled
+    # lane by lane).
     vary = [{"param": "estimate.relative_error", "dist": "uniform", "lo": -0.05, "hi": 0.05}]
     alone = npd.rollout(scene, 1, steps=200, vary=vary, seed=4, law=law)
     lanes = npd.rollout(scene, 4, steps=200, vary=vary, seed=4, law=law)

@@ -21,6 +21,7 @@ mod observation;
 mod rbf;
 pub mod sensing;
 mod slotine_li;
+mod slotine_li_lanes;
 mod target;
 
 pub use augmented_pd::AugmentedPd;
@@ -37,6 +38,7 @@ pub(crate) use observation::JointTrig;
 pub use observation::Observation;
 pub use rbf::{MAX_NEURONS, RbfError, RbfLanes, RbfNetwork};
 pub use slotine_li::SlotineLi;
+pub use slotine_li_lanes::SlotineLiLanes;
 
 pub use target::{Heading, MAX_HARMONICS, Reference, Target, TargetError, TargetPoint, Trajectory};
 

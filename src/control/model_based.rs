@@ -152,6 +152,11 @@ impl<R: Mechanism<D>, const D: usize> Estimated<R, D> {
         }
     }
 
+    /// How it resolves forces.
+    pub(crate) fn resolution(&self) -> &Resolution {
+        &self.resolution
+    }
+
     /// Number of actuators.
     pub(crate) fn m(&self) -> usize {
         self.robot.n()

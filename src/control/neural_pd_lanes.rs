@@ -12,8 +12,8 @@ use crate::robot::{
 };
 use nalgebra::{SMatrix, SVector};
 
-/// What the law sees in each lane: the state, the reference, the joint angles (for the
-/// network), and the branches' motions there (their sines and cosines, the active joints'
+/// What a law sees in each lane: the state, the reference, the joint angles (for the neural
+/// PD's network), and the branches' motions there (their sines and cosines, the active joints'
 /// rates).
 #[derive(Debug, Clone, Copy)]
 pub struct LaneObservation<'a, T, const D: usize = 2> {
@@ -23,6 +23,10 @@ pub struct LaneObservation<'a, T, const D: usize = 2> {
     pub xdot: SVector<T, D>,
     /// `X_d`, m (rad).
     pub x_d: SVector<T, D>,
+    /// `X_d'`, m/s (rad/s).
+    pub xd_dot: SVector<T, D>,
+    /// `X_d''`, m/s^2 (rad/s^2).
+    pub xd_ddot: SVector<T, D>,
     /// `q = [theta_1..theta_N, phi_1..phi_N]` (continuous), rad.
     pub q: &'a [T],
     /// The branches' motions at `(X, X')` (eqs. 4-5).
@@ -74,6 +78,11 @@ impl<T: Real, R: Mechanism<D>, const D: usize> NeuralPdLanes<T, R, D> {
             network: RbfLanes::pack(&networks)?,
             estimated: R::Lanes::<T>::pack(&estimated).filter(|e| e.n() == m)?,
         })
+    }
+
+    /// Number of actuators m.
+    pub fn actuators(&self) -> usize {
+        self.m
     }
 
     /// `S-hat` (eq. 6 on the estimated kinematics) at the measured angles, and `sigma(q)`.

@@ -22,11 +22,11 @@ use nalgebra::{SMatrix, SVector};
 /// Slotine-Li adaptive control with the estimated kinematics.
 #[derive(Debug, Clone)]
 pub struct SlotineLi<R = Robot, const D: usize = 2> {
-    model: Estimated<R, D>,
-    k_d: SMatrix<f64, D, D>,
-    lambda: f64,
+    pub(super) model: Estimated<R, D>,
+    pub(super) k_d: SMatrix<f64, D, D>,
+    pub(super) lambda: f64,
     /// `Gamma`'s diagonal, one per parameter.
-    gamma: Vec<f64>,
+    pub(super) gamma: Vec<f64>,
     initial: Vec<f64>,
 }
 
@@ -71,7 +71,7 @@ fn adaptation_gains(initial: &[f64], gamma: f64) -> Result<Vec<f64>, ControlErro
         .collect())
 }
 
-impl<R: Mechanism<D>, const D: usize> AdaptiveLaw<D> for SlotineLi<R, D> {
+impl<R: Mechanism<D> + 'static, const D: usize> AdaptiveLaw<D> for SlotineLi<R, D> {
     fn actuators(&self) -> usize {
         self.model.m()
     }
@@ -107,5 +107,8 @@ impl<R: Mechanism<D>, const D: usize> AdaptiveLaw<D> for SlotineLi<R, D> {
             *out = g * col.dot(&s);
         }
         self.model.resolve(&at.s, &f, tau)
+    }
+    fn as_any(&self) -> Option<&dyn std::any::Any> {
+        Some(self)
     }
 }

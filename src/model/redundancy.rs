@@ -17,6 +17,8 @@
 
 mod dual;
 
+pub(crate) use dual::least_norm_lanes;
+
 use crate::robot::{ActuationJacobian, MAX_BRANCHES};
 use nalgebra::SVector;
 

@@ -13,7 +13,9 @@
 //! five in branch order, then the end effector's (`5 N + 1` for a point robot, `5 N + 4` for
 //! a platform). Written once for every kind.
 
-use crate::robot::{BranchMotion, MAX_BRANCHES, MAX_END_EFFECTOR_PARAMETERS, Mechanism};
+use crate::robot::{
+    BranchMotion, BranchTrig, MAX_BRANCHES, MAX_END_EFFECTOR_PARAMETERS, Mechanism, Real,
+};
 use nalgebra::{SVector, Vector2};
 
 /// Parameters per branch.
@@ -89,26 +91,18 @@ impl<const D: usize> Regressor<D> {
         robot: &R,
         (x, xdot): (&SVector<f64, D>, &SVector<f64, D>),
         motions: &[BranchMotion<D>],
-        (xr_dot, xr_ddot): (&SVector<f64, D>, &SVector<f64, D>),
+        xr: (&SVector<f64, D>, &SVector<f64, D>),
     ) -> Self {
-        let g = robot.gravity_vec();
         let mut columns = [SVector::zeros(); MAX_PARAMETERS];
-        for (mo, cols) in motions
-            .iter()
-            .take(robot.n())
-            .zip(columns.chunks_exact_mut(PARAMETERS_PER_BRANCH))
-        {
-            let qr1 = mo.w * xr_dot;
-            let qr2 = mo.w * xr_ddot + mo.w_dot * xr_dot;
-            let rates = (mo.theta_dot, mo.phi_dot);
-            let [row_1, row_2] = branch_regressor(&mo.trig, rates, &qr1, &qr2, &g);
-            let wt = mo.w.transpose();
-            for ((col, r1), r2) in cols.iter_mut().zip(row_1).zip(row_2) {
-                *col = wt * Vector2::new(r1, r2);
-            }
-        }
-        let start = PARAMETERS_PER_BRANCH * robot.n();
-        let end = robot.end_effector_columns(x, xdot, (xr_dot, xr_ddot));
+        let n = robot.n();
+        branch_columns(
+            &motions[..n.min(motions.len())],
+            xr,
+            &robot.gravity_vec(),
+            &mut columns,
+        );
+        let start = PARAMETERS_PER_BRANCH * n;
+        let end = robot.end_effector_columns(x, xdot, xr);
         columns[start..start + end.count].copy_from_slice(end.as_slice());
         Self {
             columns,
@@ -130,23 +124,49 @@ impl<const D: usize> Regressor<D> {
     }
 }
 
+/// The branches' columns of `Y` (`W_i^T Y_i`, five per branch in branch order) at their
+/// motions, for the reference rates `(X_r', X_r'')` under gravity `g`, into `columns`; for any
+/// scalar (the Slotine-Li law in SIMD lanes computes them with four robots at once).
+pub(crate) fn branch_columns<T: Real, const D: usize>(
+    motions: &[BranchMotion<D, T>],
+    (xr_dot, xr_ddot): (&SVector<T, D>, &SVector<T, D>),
+    g: &Vector2<T>,
+    columns: &mut [SVector<T, D>],
+) {
+    for (mo, cols) in motions
+        .iter()
+        .zip(columns.chunks_exact_mut(PARAMETERS_PER_BRANCH))
+    {
+        let qr1 = mo.w * xr_dot;
+        let qr2 = mo.w * xr_ddot + mo.w_dot * xr_dot;
+        let rates = (mo.theta_dot, mo.phi_dot);
+        let [row_1, row_2] = branch_regressor(&mo.trig, rates, &qr1, &qr2, g);
+        let wt = mo.w.transpose();
+        for ((col, r1), r2) in cols.iter_mut().zip(row_1).zip(row_2) {
+            *col = wt * Vector2::new(r1, r2);
+        }
+    }
+}
+
 /// One branch's joint-space regressor `Y_i` (2 x 5) at its angles' sines and cosines `t` and
 /// rates `(theta', phi')`, for the reference joint rates `qr1` and accelerations `qr2`, under
-/// gravity `g`.
-pub(crate) fn branch_regressor(
-    t: &crate::robot::BranchTrig,
-    (td, pd): (f64, f64),
-    qr1: &Vector2<f64>,
-    qr2: &Vector2<f64>,
-    g: &Vector2<f64>,
-) -> [[f64; PARAMETERS_PER_BRANCH]; 2] {
+/// gravity `g`; for any scalar.
+pub(crate) fn branch_regressor<T: Real>(
+    t: &BranchTrig<T>,
+    (td, pd): (T, T),
+    qr1: &Vector2<T>,
+    qr2: &Vector2<T>,
+    g: &Vector2<T>,
+) -> [[T; PARAMETERS_PER_BRANCH]; 2] {
     let (sp, cp) = (t.sp, t.cp);
     let g1 = -g.dot(&Vector2::new(-t.s1, t.c1));
     let g12 = -g.dot(&Vector2::new(-t.s12, t.c12));
-    let beta_1 = 2.0 * cp * qr2[0] + cp * qr2[1] - sp * pd * qr1[0] - sp * (td + pd) * qr1[1];
+    let two = T::of(2.0);
+    let beta_1 = two * cp * qr2[0] + cp * qr2[1] - sp * pd * qr1[0] - sp * (td + pd) * qr1[1];
     let beta_2 = cp * qr2[0] + sp * td * qr1[0];
+    let zero = T::zero();
     [
         [qr2[0], beta_1, qr2[1], g1, g12],
-        [0.0, beta_2, qr2[0] + qr2[1], 0.0, g12],
+        [zero, beta_2, qr2[0] + qr2[1], zero, g12],
     ]
 }

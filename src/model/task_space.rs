@@ -55,22 +55,32 @@ pub(crate) fn assemble<T: Real, const D: usize>(
     motions: &[BranchMotion<D, T>],
 ) -> TaskSpace<D, T> {
     let (mut m, mut c, mut g) = (end.m, end.c, end.g);
-    let mut damping_force = SVector::zeros();
     for (br, mo) in branches.iter().zip(motions) {
         let d = branch_dynamics_trig(br, &mo.trig, mo.theta_dot, mo.phi_dot, gravity);
         let wt = mo.w.transpose();
         m += wt * d.m * mo.w;
         c += wt * (d.m * mo.w_dot + d.c * mo.w);
         g += wt * d.g;
-        let tau_damp = Vector2::new(-active * mo.theta_dot, -passive * mo.phi_dot);
-        damping_force += wt * tau_damp;
     }
+    let n = branches.len().min(motions.len());
     TaskSpace {
         m,
         c,
         g,
-        damping_force,
+        damping_force: damping_force_of(&motions[..n], (active, passive)),
     }
+}
+
+/// `W^T tau_damping`: the joints' viscous damping `(active, passive)` (N m s/rad) at the
+/// branches' rates, through each `W_i^T`; for any scalar.
+pub(crate) fn damping_force_of<T: Real, const D: usize>(
+    motions: &[BranchMotion<D, T>],
+    (active, passive): (T, T),
+) -> SVector<T, D> {
+    motions.iter().fold(SVector::zeros(), |f, mo| {
+        let tau_damp = Vector2::new(-active * mo.theta_dot, -passive * mo.phi_dot);
+        f + mo.w.transpose() * tau_damp
+    })
 }
 
 /// Eq. (8) at `(X, X')`, solving the inverse kinematics of every branch; the motions come along.

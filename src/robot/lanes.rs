@@ -9,8 +9,8 @@ use super::branch_kinematics::{
 };
 use super::jacobian::cond2_of;
 use super::{
-    BranchLanes, BranchMotion, BranchTrig, EndEffectorTerms, LANES, LaneFaults, MAX_BRANCHES,
-    Mechanism, ModelError, Real, Robot, SingularityMeasure,
+    BranchLanes, BranchMotion, BranchTrig, EndEffectorList, EndEffectorTerms, LANES, LaneFaults,
+    MAX_BRANCHES, Mechanism, ModelError, Real, Robot, SingularityMeasure,
 };
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 use simba::simd::SimdBool;
@@ -53,6 +53,14 @@ pub trait MechanismLanes<const D: usize, T: Real>:
     );
     /// The end effector's own terms of eq. (8) at `(x, xdot)` ([`Mechanism::end_effector`]).
     fn end_effector(&self, x: &SVector<T, D>, xdot: &SVector<T, D>) -> EndEffectorTerms<D, T>;
+    /// The end effector's columns of the regressor at `(x, xdot)` for the reference rates
+    /// `xr = (X_r', X_r'')` ([`Mechanism::end_effector_columns`]).
+    fn end_effector_columns(
+        &self,
+        x: &SVector<T, D>,
+        xdot: &SVector<T, D>,
+        xr: (&SVector<T, D>, &SVector<T, D>),
+    ) -> EndEffectorList<SVector<T, D>>;
 
     /// Lane `l`'s robot.
     fn robot(&self, l: usize) -> &Self::Robot {
@@ -250,6 +258,17 @@ impl<T: Real> MechanismLanes<2, T> for PointLanes<T> {
             c: Matrix2::zeros(),
             g: *self.gravity() * (-mp),
         }
+    }
+    /// The payload's column `X_r'' - g` (as [`Robot`]'s).
+    fn end_effector_columns(
+        &self,
+        _x: &Vector2<T>,
+        _xdot: &Vector2<T>,
+        (_, xr_ddot): (&Vector2<T>, &Vector2<T>),
+    ) -> EndEffectorList<Vector2<T>> {
+        let mut values = [Vector2::zeros(); super::MAX_END_EFFECTOR_PARAMETERS];
+        values[0] = xr_ddot - self.gravity();
+        EndEffectorList { values, count: 1 }
     }
 
     /// cond(S), infinite where a branch is singular, and the smallest `|sin phi|`, in lanes

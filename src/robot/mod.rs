@@ -29,7 +29,7 @@ pub(crate) use branch_kinematics::{
 };
 pub use configuration::Configuration;
 pub(crate) use configuration::wrap_to_pi;
-pub(crate) use dim::{small_determinant, small_inverse, sym_eigen_range};
+pub(crate) use dim::{inverse_lanes, small_determinant, small_inverse, sym_eigen_range};
 pub use jacobian::{ActuationJacobian, SingularityMeasure};
 pub(crate) use jacobian::{mul_of, pinv_t_mul_lanes};
 pub use kinematics::{AssemblyMode, POINT_FK_TOLERANCE};

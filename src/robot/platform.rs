@@ -12,8 +12,8 @@
 
 use super::branch_kinematics::check_regular;
 use super::platform_kinematics::{
-    PlatformMass, platform_motion, platform_s_row, platform_terms_of, point_at, quarter_turn,
-    rotation_of,
+    PlatformMass, platform_columns_of, platform_motion, platform_s_row, platform_terms_of,
+    point_at, quarter_turn, rotation_of,
 };
 use super::{
     ActuationJacobian, Branch, BranchMotion, BranchTrig, EndEffectorList, EndEffectorTerms,
@@ -293,29 +293,6 @@ fn platform_terms(
     )
 }
 
-/// The platform's four regressor columns at orientation `psi` turning at `psi_dot`: with
-/// `u = E R e_x`, `v = E R e_y` (the centre of mass's velocity per unit `psi'` is
-/// `u r_x + v r_y`), `M_p X_r'' + C_p X_r' + G_p` split by `m`, `m r_x`, `m r_y`, `J`.
-fn platform_columns(
-    psi: f64,
-    psi_dot: f64,
-    (xr_dot, xr_ddot): (&Vector3<f64>, &Vector3<f64>),
-    g: &Vector2<f64>,
-) -> [Vector3<f64>; 4] {
-    let (s, c) = psi.sin_cos();
-    let a = Vector2::new(xr_ddot[0], xr_ddot[1]);
-    let moment = |u: Vector2<f64>, u_dot: Vector2<f64>| {
-        let f = u * xr_ddot[2] + u_dot * xr_dot[2];
-        Vector3::new(f[0], f[1], u.dot(&a) - g.dot(&u))
-    };
-    [
-        Vector3::new(a[0] - g[0], a[1] - g[1], 0.0),
-        moment(Vector2::new(-s, c), -Vector2::new(c, s) * psi_dot),
-        moment(Vector2::new(-c, -s), Vector2::new(s, -c) * psi_dot),
-        Vector3::new(0.0, 0.0, xr_ddot[2]),
-    ]
-}
-
 /// The platform robot: branch i's tip at its attachment point `(x, y) + R(psi) c_i`, the
 /// platform's mass, centre of mass and inertia in the end effector's terms.
 impl Mechanism<3> for PlatformRobot {
@@ -418,7 +395,7 @@ impl Mechanism<3> for PlatformRobot {
         xr: (&Vector3<f64>, &Vector3<f64>),
     ) -> EndEffectorList<Vector3<f64>> {
         EndEffectorList {
-            values: platform_columns(x[2], xdot[2], xr, &self.gravity_vec()),
+            values: platform_columns_of(&rotation(x[2]), xdot[2], xr, &self.gravity_vec()),
             count: 4,
         }
     }

@@ -108,3 +108,27 @@ pub(crate) fn platform_terms_of<T: Real>(
         g: Vector3::new(g[0], g[1], g.dot(&a)) * (-m),
     }
 }
+
+/// The platform's four regressor columns at the rotation `rot = R(psi)` turning at `psi_dot`:
+/// with `u = E R e_x`, `v = E R e_y` (the centre of mass's velocity per unit `psi'` is
+/// `u r_x + v r_y`), `M_p X_r'' + C_p X_r' + G_p` split by `m`, `m r_x`, `m r_y`, `J`.
+pub(crate) fn platform_columns_of<T: Real>(
+    rot: &Matrix2<T>,
+    psi_dot: T,
+    (xr_dot, xr_ddot): (&Vector3<T>, &Vector3<T>),
+    g: &Vector2<T>,
+) -> [Vector3<T>; 4] {
+    let (s, c) = (rot[(1, 0)], rot[(0, 0)]);
+    let a = Vector2::new(xr_ddot[0], xr_ddot[1]);
+    let moment = |u: Vector2<T>, u_dot: Vector2<T>| {
+        let f = u * xr_ddot[2] + u_dot * xr_dot[2];
+        Vector3::new(f[0], f[1], u.dot(&a) - g.dot(&u))
+    };
+    let zero = T::zero();
+    [
+        Vector3::new(a[0] - g[0], a[1] - g[1], zero),
+        moment(Vector2::new(-s, c), -Vector2::new(c, s) * psi_dot),
+        moment(Vector2::new(-c, -s), Vector2::new(s, -c) * psi_dot),
+        Vector3::new(zero, zero, xr_ddot[2]),
+    ]
+}

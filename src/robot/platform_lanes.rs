@@ -6,10 +6,11 @@
 use super::lanes::{MechanismLanes, Packed, check_regular_lanes};
 use super::platform::rotation;
 use super::platform_kinematics::{
-    PlatformMass, platform_motion, platform_s_row, platform_terms_of, point_at,
+    PlatformMass, platform_columns_of, platform_motion, platform_s_row, platform_terms_of, point_at,
 };
 use super::{
-    BranchMotion, BranchTrig, EndEffectorTerms, LANES, LaneFaults, ModelError, PlatformRobot, Real,
+    BranchMotion, BranchTrig, EndEffectorList, EndEffectorTerms, LANES, LaneFaults, ModelError,
+    PlatformRobot, Real,
 };
 use nalgebra::{Matrix2, RowVector3, Vector2, Vector3};
 
@@ -97,5 +98,17 @@ impl<T: Real> MechanismLanes<3, T> for PlatformLanes<T> {
     }
     fn end_effector(&self, x: &Vector3<T>, xdot: &Vector3<T>) -> EndEffectorTerms<3, T> {
         platform_terms_of(&self.mass, &self.rotation(x[2]), xdot[2], self.gravity())
+    }
+    fn end_effector_columns(
+        &self,
+        x: &Vector3<T>,
+        xdot: &Vector3<T>,
+        xr: (&Vector3<T>, &Vector3<T>),
+    ) -> EndEffectorList<Vector3<T>> {
+        let rot = self.rotation(x[2]);
+        EndEffectorList {
+            values: platform_columns_of(&rot, xdot[2], xr, self.gravity()),
+            count: 4,
+        }
     }
 }

@@ -74,4 +74,16 @@ impl<E> LaneFaults<E> {
     pub fn into_array(self) -> [Option<E>; LANES] {
         self.faults
     }
+    /// Records every lane's error of `other`, as another kind of error, after this one's (the
+    /// first error of a lane stands).
+    pub fn merge<F>(&mut self, other: LaneFaults<F>)
+    where
+        E: From<F>,
+    {
+        for (l, e) in other.faults.into_iter().enumerate() {
+            if let Some(e) = e {
+                self.set(l, E::from(e));
+            }
+        }
+    }
 }

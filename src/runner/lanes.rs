@@ -1,8 +1,8 @@
 //! Four analytic closed loops in the SIMD lanes of one core ([`AnalyticLanes`]): the neural PD
-//! law (eqs. 18, 20) or a law without state on robots of any kind, eq. (8) integrated by RK4
-//! with the law sampled and held, as [`AnalyticSim`] does it for one, by the same kernels (the
-//! branch kinematics, eq. 8's assembly and solve, the neural PD's terms) with `T` four `f64`
-//! in lanes.
+//! law (eqs. 18, 20), Slotine-Li's adaptive law or a law without state on robots of any kind,
+//! eq. (8) integrated by RK4 with the law sampled and held, as [`AnalyticSim`] does it for
+//! one, by the same kernels (the branch kinematics, eq. 8's assembly and solve, the laws'
+//! terms) with `T` four `f64` in lanes.
 //!
 //! Each lane keeps its own [`AnalyticSim`] for everything that is bookkeeping (the control
 //! loop's limits and counts, the continuous angles, the fault monitor, the samples), so every
@@ -13,7 +13,9 @@
 use super::analytic::AnalyticSim;
 use super::recording::Recording;
 use super::{ControlSampling, Fault, RunOutcome, SampleSink, SetupError, Stop};
-use crate::control::{ControlError, Controller, LaneObservation, NeuralPd, NeuralPdLanes};
+use crate::control::{
+    ControlError, Controller, LaneObservation, NeuralPd, NeuralPdLanes, SlotineLi, SlotineLiLanes,
+};
 use crate::model::{OdeSystem, Rk4, forward_dynamics_lanes};
 use crate::robot::{
     BranchMotion, BranchTrig, Configuration, F64x4, LANES, LaneFaults, MAX_BRANCHES, Mechanism,
@@ -46,12 +48,101 @@ enum LaneLaw<R: Mechanism<D>, const D: usize> {
     /// The neural PD in lanes (eqs. 18, 20), at the samples and, for its weights, at every
     /// stage.
     NeuralPd(NeuralPdLanes<Lane, R, D>),
+    /// Slotine-Li in lanes, at the samples and, for its estimates, at every stage.
+    SlotineLi(SlotineLiLanes<Lane, R, D>),
     /// A law without state, sampled once per control period by each lane's own control loop
     /// (the scalar code: its sensors, drives and preload too); between samples there is
-    /// nothing to evaluate, and the stages are the robot's alone, in lanes. (A law with state
-    /// other than the lane neural PD runs one at a time: its rate at every stage, lane by lane,
-    /// was measured slower than alone.)
+    /// nothing to evaluate, and the stages are the robot's alone, in lanes. (Any other law
+    /// with state runs one at a time: its rate at every stage, lane by lane, was measured
+    /// slower than alone.)
     EachLane,
+}
+
+/// A law with state that has a lane form.
+enum StateLaw<'a, R: Mechanism<D>, const D: usize> {
+    NeuralPd(&'a NeuralPd<R, D>),
+    SlotineLi(&'a SlotineLi<R, D>),
+}
+
+impl<R: Mechanism<D>, const D: usize> LaneLaw<R, D> {
+    /// The lane form of `laws` (all of one law), or `None`.
+    fn of(laws: &[StateLaw<R, D>]) -> Option<Self> {
+        let npd: Option<Vec<_>> = laws
+            .iter()
+            .map(|l| match l {
+                StateLaw::NeuralPd(law) => Some(*law),
+                StateLaw::SlotineLi(_) => None,
+            })
+            .collect();
+        if let Some(npd) = npd {
+            return Some(LaneLaw::NeuralPd(NeuralPdLanes::pack(&npd)?));
+        }
+        let slotine: Vec<_> = laws
+            .iter()
+            .map(|l| match l {
+                StateLaw::SlotineLi(law) => Some(*law),
+                StateLaw::NeuralPd(_) => None,
+            })
+            .collect::<Option<_>>()?;
+        Some(LaneLaw::SlotineLi(SlotineLiLanes::pack(&slotine)?))
+    }
+
+    /// The law's torque into `tau` and its state's rate into `rate` at `obs` (nothing for a
+    /// law sampled lane by lane).
+    fn evaluate(
+        &self,
+        obs: &LaneObservation<Lane, D>,
+        state: &[Lane],
+        (tau, rate): (&mut [Lane], &mut [Lane]),
+        faults: &mut LaneFaults<ControlError>,
+    ) {
+        match self {
+            LaneLaw::NeuralPd(law) => {
+                let mut model = LaneFaults::default();
+                law.evaluate(obs, state, tau, rate, &mut model);
+                faults.merge(model);
+            }
+            LaneLaw::SlotineLi(law) => law.evaluate(obs, state, tau, rate, faults),
+            LaneLaw::EachLane => {}
+        }
+    }
+
+    /// The state's rate alone into `rate` at a stage's `obs` (as the scalar law's `rate`).
+    fn rate(
+        &self,
+        obs: &LaneObservation<Lane, D>,
+        state: &[Lane],
+        rate: &mut [Lane],
+        faults: &mut LaneFaults<ControlError>,
+    ) {
+        match self {
+            LaneLaw::NeuralPd(law) => {
+                let mut model = LaneFaults::default();
+                law.rate(obs, state, rate, &mut model);
+                faults.merge(model);
+            }
+            LaneLaw::SlotineLi(law) => {
+                let mut tau = [Lane::of(0.0); MAX_BRANCHES];
+                let m = self.actuators();
+                law.evaluate(obs, state, &mut tau[..m], rate, faults);
+            }
+            LaneLaw::EachLane => {}
+        }
+    }
+
+    /// Number of actuators of a law in lanes.
+    fn actuators(&self) -> usize {
+        match self {
+            LaneLaw::NeuralPd(law) => law.actuators(),
+            LaneLaw::SlotineLi(law) => law.actuators(),
+            LaneLaw::EachLane => 0,
+        }
+    }
+
+    /// Whether the law reads the joint angles (the neural PD's network).
+    fn reads_angles(&self) -> bool {
+        matches!(self, LaneLaw::NeuralPd(_))
+    }
 }
 
 /// Whether the runner can take a run whose law it samples lane by lane: a law without state,
@@ -67,12 +158,18 @@ fn held_and_fresh<R: Mechanism<D>, const D: usize>(sim: &AnalyticSim<R, D>) -> b
     sim.sampling == ControlSampling::Zoh && sim.disturbances.is_empty() && sim.step_count == 0
 }
 
-/// The neural PD law of a run, when the runner can take it into a lane.
-fn lane_law<R: Mechanism<D>, const D: usize>(sim: &AnalyticSim<R, D>) -> Option<&NeuralPd<R, D>> {
+/// The law with state of a run, when the runner can take it into a lane.
+fn lane_law<R: Mechanism<D>, const D: usize>(
+    sim: &AnalyticSim<R, D>,
+) -> Option<StateLaw<'_, R, D>> {
     let direct = sim.control.is_direct() && held_and_fresh(sim);
-    match sim.control.controller() {
-        Controller::Adaptive(law) if direct => law.as_any()?.downcast_ref(),
-        _ => None,
+    let any = match sim.control.controller() {
+        Controller::Adaptive(law) if direct => law.as_any()?,
+        _ => return None,
+    };
+    match any.downcast_ref() {
+        Some(law) => Some(StateLaw::NeuralPd(law)),
+        None => any.downcast_ref().map(StateLaw::SlotineLi),
     }
 }
 
@@ -83,11 +180,12 @@ fn task_lanes<const D: usize>(v: &[Lane], offset: usize) -> SVector<Lane, D> {
 
 impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
     /// Runs `sims` (1 to [`LANES`], not yet stepped) in lanes, or gives them back when they
-    /// cannot share them. The neural PD with a diagonal `Kv` (without a sensor or drive model
-    /// or a preload) runs in lanes, law and all; a law without state (with its sensors, drives
-    /// and preload) is sampled lane by lane by each run's own control loop, the dynamics in
-    /// lanes. They give back another law with state, disturbances, `continuous` sampling, and
-    /// runs that differ in step, control period, branches or network shape.
+    /// cannot share them. The neural PD with a diagonal `Kv` and Slotine-Li resolving by least
+    /// norm (either without a sensor or drive model or a preload) run in lanes, law and all; a
+    /// law without state (with its sensors, drives and preload) is sampled lane by lane by each
+    /// run's own control loop, the dynamics in lanes. They give back another law with state,
+    /// runs of different laws with state, disturbances, `continuous` sampling, and runs that
+    /// differ in step, control period, branches, network shape or parameter count.
     pub fn pack(sims: Vec<AnalyticSim<R, D>>) -> Result<Self, Vec<AnalyticSim<R, D>>> {
         match Self::lanes_of(&sims) {
             Some((robot, law)) => Ok(Self::new(sims, robot, law)),
@@ -104,9 +202,9 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         if sims.len() > LANES || !sims.iter().all(same) {
             return None;
         }
-        let laws: Option<Vec<&NeuralPd<R, D>>> = sims.iter().map(lane_law).collect();
+        let laws: Option<Vec<StateLaw<R, D>>> = sims.iter().map(lane_law).collect();
         let law = match laws {
-            Some(laws) => LaneLaw::NeuralPd(NeuralPdLanes::pack(&laws)?),
+            Some(laws) => LaneLaw::of(&laws)?,
             None if sims.iter().all(each_lane) => LaneLaw::EachLane,
             None => return None,
         };
@@ -183,7 +281,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
 struct Evaluated<'a> {
     q: &'a [Configuration; LANES],
     tau: &'a [Lane],
-    faults: (LaneFaults<ModelError>, LaneFaults<ModelError>),
+    faults: (LaneFaults<ModelError>, LaneFaults<ControlError>),
 }
 
 /// Records lane `l`'s first fault.
@@ -193,15 +291,18 @@ fn fault_once(faults: &mut [Option<Fault>; LANES], l: usize, fault: impl FnOnce(
     }
 }
 
-/// Each lane's `X_d` at `t` from its run's target.
+/// Each lane's `X_d`, `X_d'` and `X_d''` at `t` from its run's target.
 fn references<R: Mechanism<D>, const D: usize>(
     sims: &[AnalyticSim<R, D>],
     src: &[usize; LANES],
     t: f64,
-) -> SVector<Lane, D> {
-    let x_d: [SVector<f64, D>; LANES] =
-        std::array::from_fn(|l| sims[src[l]].control.target().reference(t).x);
-    SVector::from_fn(|k, _| Lane::from_lanes(|l| x_d[l][k]))
+) -> [SVector<Lane, D>; 3] {
+    let r: [crate::control::Reference<D>; LANES] =
+        std::array::from_fn(|l| sims[src[l]].control.target().reference(t));
+    let lanes = |f: fn(&crate::control::Reference<D>) -> &SVector<f64, D>| {
+        SVector::from_fn(|k, _| Lane::from_lanes(|l| f(&r[l])[k]))
+    };
+    [lanes(|r| &r.x), lanes(|r| &r.xdot), lanes(|r| &r.xddot)]
 }
 
 impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
@@ -226,7 +327,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         self.robot
             .motions_from_trig(&self.trig[..n], &x, &v, motions, &mut model);
         match &self.law {
-            LaneLaw::NeuralPd(_) => self.sample_neural_pd(t, model, faults),
+            LaneLaw::NeuralPd(_) | LaneLaw::SlotineLi(_) => self.sample_law(t, model, faults),
             LaneLaw::EachLane => {
                 let lanes = self.sims.iter_mut().zip(faults.iter_mut()).zip(self.live);
                 for ((sim, fault), live) in lanes {
@@ -238,18 +339,15 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         }
     }
 
-    /// The neural PD's sample at the branch motions in `self.motions` (`model`: their
+    /// The sample of a law in lanes at the branch motions in `self.motions` (`model`: their
     /// refusals): the law in lanes (each run's angles, as its own sample takes them), then each
     /// run's control-loop bookkeeping and torque check.
-    fn sample_neural_pd(
+    fn sample_law(
         &mut self,
         t: f64,
         model: LaneFaults<ModelError>,
         faults: &mut [Option<Fault>; LANES],
     ) {
-        let LaneLaw::NeuralPd(law_lanes) = &self.law else {
-            return;
-        };
         let n = self.robot.n();
         let (x, v) = (task_lanes(&self.y, 0), task_lanes(&self.y, D));
         let src = self.sources();
@@ -259,22 +357,20 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         for (k, qk) in q.iter_mut().enumerate().take(2 * n) {
             *qk = Lane::from_lanes(|l| sampled[l].as_slice()[k]);
         }
+        let [x_d, xd_dot, xd_ddot] = references(&self.sims, &src, t);
         let obs = LaneObservation {
             x,
             xdot: v,
-            x_d: references(&self.sims, &src, t),
+            x_d,
+            xd_dot,
+            xd_ddot,
             q: &q[..2 * n],
             motions: &self.motions[..n],
         };
         let mut tau = [Lane::of(0.0); MAX_BRANCHES];
         let mut law = LaneFaults::default();
-        law_lanes.evaluate(
-            &obs,
-            &self.y[2 * D..],
-            &mut tau[..n],
-            &mut self.rate,
-            &mut law,
-        );
+        let out = (&mut tau[..n], &mut self.rate[..]);
+        self.law.evaluate(&obs, &self.y[2 * D..], out, &mut law);
         let sample = Evaluated {
             q: &sampled,
             tau: &tau[..n],
@@ -302,7 +398,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
             if let Some(e) = &law[l] {
                 fault_once(faults, l, || Fault::Control {
                     t,
-                    source: ControlError::from(e.clone()),
+                    source: e.clone(),
                 });
                 continue;
             }
@@ -341,7 +437,7 @@ struct ClosedLoopLanes<'a, R: Mechanism<D>, const D: usize> {
 
 impl<R: Mechanism<D>, const D: usize> ClosedLoopLanes<'_, R, D> {
     /// Each lane's faults of a stage at `t` as the scalar runner's (`as_fault`).
-    fn record(&mut self, faults: LaneFaults<ModelError>, as_fault: impl Fn(ModelError) -> Fault) {
+    fn record<E>(&mut self, faults: LaneFaults<E>, as_fault: impl Fn(E) -> Fault) {
         for (l, e) in faults
             .into_array()
             .into_iter()
@@ -401,8 +497,8 @@ impl<R: Mechanism<D>, const D: usize> OdeSystem<Lane> for ClosedLoopLanes<'_, R,
             .motions(&x, &v, &mut self.motions[..n], &mut faults);
         self.record(faults, |source| Fault::Model { t, source });
         // A held law without state has nothing to evaluate between samples.
-        if let LaneLaw::NeuralPd(law) = self.law {
-            self.weight_rate(law, t, (x, v), &y[2 * D..], &mut dy[2 * D..]);
+        if !matches!(self.law, LaneLaw::EachLane) {
+            self.state_rate(t, (x, v), &y[2 * D..], &mut dy[2 * D..]);
         }
         self.dynamics(t, y, dy);
         Ok(())
@@ -410,31 +506,33 @@ impl<R: Mechanism<D>, const D: usize> OdeSystem<Lane> for ClosedLoopLanes<'_, R,
 }
 
 impl<R: Mechanism<D>, const D: usize> ClosedLoopLanes<'_, R, D> {
-    /// The neural PD's weight rate (eq. 20) at a stage into `rate`.
-    fn weight_rate(
+    /// The law's state rate (the neural PD's weights, eq. 20; Slotine-Li's estimates) at a
+    /// stage into `rate`.
+    fn state_rate(
         &mut self,
-        law: &NeuralPdLanes<Lane, R, D>,
         t: f64,
         (x, xdot): (SVector<Lane, D>, SVector<Lane, D>),
-        v_hat: &[Lane],
+        state: &[Lane],
         rate: &mut [Lane],
     ) {
         let n = self.robot.n();
         let mut q = [Lane::of(0.0); 2 * MAX_BRANCHES];
-        self.stage_angles(&mut q[..2 * n]);
+        if self.law.reads_angles() {
+            self.stage_angles(&mut q[..2 * n]);
+        }
+        let [x_d, xd_dot, xd_ddot] = references(self.sims, &self.src, t);
         let obs = LaneObservation {
             x,
             xdot,
-            x_d: references(self.sims, &self.src, t),
+            x_d,
+            xd_dot,
+            xd_ddot,
             q: &q[..2 * n],
             motions: &self.motions[..n],
         };
         let mut faults = LaneFaults::default();
-        law.rate(&obs, v_hat, rate, &mut faults);
-        self.record(faults, |e| Fault::Control {
-            t,
-            source: ControlError::from(e),
-        });
+        self.law.rate(&obs, state, rate, &mut faults);
+        self.record(faults, |source| Fault::Control { t, source });
     }
 }
 

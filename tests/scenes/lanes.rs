@@ -166,9 +166,14 @@ fn four_platform_runs_in_lanes_record_what_each_records_alone() {
 /// The paper robot from `x0` to `[0.1, 0.24]` under `controller` (its `[controller]` table and
 /// whatever follows it), its estimate `err` off.
 fn point_law(err: f64, x0: [f64; 2], controller: &str) -> Prepared<Robot, 2> {
+    point_scene(err, x0, "x = [0.1, 0.24]", controller)
+}
+
+/// As [`point_law`] with `target` the `[target]` table's contents.
+fn point_scene(err: f64, x0: [f64; 2], target: &str, controller: &str) -> Prepared<Robot, 2> {
     let text = format!(
         "description = \"lanes\"\n[robot]\npreset = \"paper\"\n[estimate]\nrelative_error = {err}\n\
-         [initial]\nx = [{}, {}]\n[target]\nx = [0.1, 0.24]\n[simulation]\nmodel = \"analytic\"\n\
+         [initial]\nx = [{}, {}]\n[target]\n{target}\n[simulation]\nmodel = \"analytic\"\n\
          dt = 0.001\nduration = 1.0\n[controller]\n{controller}\n",
         x0[0], x0[1]
     );
@@ -219,17 +224,69 @@ fn laws_without_state_run_in_lanes_each_lane_sampling_its_own() {
     );
 }
 
+/// Slotine-Li's law as the suite and `scenes/baseline_slotine_li.toml` set it.
+const SLOTINE_LI: &str = "law = \"slotine_li\"\nomega = 28.0\nzeta = 1.0\ngamma = 5.0";
+
 #[test]
-fn laws_with_state_other_than_the_lane_neural_pd_are_given_back() {
-    // Slotine-Li, the neural PD behind a camera, and a law sampled at every RK4 stage: each
-    // runs one at a time (their rate at every stage, lane by lane, gains nothing).
+fn slotine_li_runs_in_lanes_as_alone() {
+    // A set point, a circle (the law's reference rates and accelerations), another start and
+    // adaptation gain, and a run whose estimate adapts without bound.
+    let circle =
+        "path = { kind = \"circle\", centre = [0.125, 0.23], radius = 0.015, period = 1.0 }";
+    let scenes = [
+        point_scene(0.0, [0.147, 0.218], "x = [0.1, 0.24]", SLOTINE_LI),
+        point_scene(0.05, [0.14, 0.23], circle, SLOTINE_LI),
+        point_scene(
+            -0.1,
+            [0.13, 0.2],
+            "x = [0.1, 0.24]",
+            "law = \"slotine_li\"\nomega = 20.0\nzeta = 0.8\ngamma = 50.0",
+        ),
+        point_scene(
+            0.1,
+            [0.147, 0.218],
+            "x = [0.1, 0.24]",
+            "law = \"slotine_li\"\nomega = 28.0\nzeta = 1.0\ngamma = 1e6",
+        ),
+    ];
+    let sims: Vec<AnalyticSim> = scenes.iter().map(|s| s.analytic().unwrap()).collect();
+    assert!(
+        AnalyticLanes::pack(sims).is_ok(),
+        "the lanes take Slotine-Li"
+    );
+    // The unbounded adaptation throws the robot out of reach at t = 0.0025 s, in its lane
+    // alone.
+    let stops = lanes_match_alone(&scenes, 1.0);
+    assert!(matches!(stops[3], Stop::Fault(_)), "{stops:?}");
+    assert!(stops[..3].iter().all(|s| matches!(s, Stop::Finished)));
+}
+
+#[test]
+fn platform_slotine_li_runs_in_lanes_as_alone() {
+    let scenes = [
+        platform_law(0.0, [0.0; 3], SLOTINE_LI),
+        platform_law(0.05, [0.005, 0.0, 0.05], SLOTINE_LI),
+        platform_law(-0.05, [0.0; 3], SLOTINE_LI),
+        platform_law(-0.12, [0.0; 3], SLOTINE_LI),
+    ];
+    let stops = lanes_match_alone(&scenes, 1.0);
+    assert!(
+        stops.iter().all(|s| matches!(s, Stop::Finished)),
+        "{stops:?}"
+    );
+}
+
+#[test]
+fn laws_with_state_without_a_lane_form_are_given_back() {
+    // Slotine-Li resolving within torque limits (an iterative solve), the neural PD behind a
+    // camera, and a law sampled at every RK4 stage: each runs one at a time.
     let camera = "[sensing]\nseed = 3\ncamera = { period = 0.005, latency = 2, noise = 1e-4 }";
     let npd = "law = \"neural_pd\"\nkp = 400.0\nkd = 0.5\nkv = 20.0\nkappa1 = 0.1\nkappa2 = 0.3\n\
                mu = 2.0\nnetwork = { layout = \"diagonal\", neurons = 8, span = 10.0, width = 5.0 }";
-    let slotine = "law = \"slotine_li\"\nomega = 28.0\nzeta = 1.0\ngamma = 5.0";
+    let slotine = format!("{SLOTINE_LI}\ntorque_limit = [0.5, 0.5, 0.5]");
     let plain = point_law(0.0, [0.147, 0.218], npd).analytic().unwrap();
     let given_back = [
-        point_law(0.0, [0.147, 0.218], slotine).analytic().unwrap(),
+        point_law(0.0, [0.147, 0.218], &slotine).analytic().unwrap(),
         point_law(0.0, [0.147, 0.218], &format!("{npd}\n{camera}"))
             .analytic()
             .unwrap(),

@@ -123,6 +123,46 @@ fn results_do_not_depend_on_threads_or_shards() {
     }
 }
 
+/// Slotine-Li beside the neural PD, in SIMD lanes or one sample at a time: the same rows, bit
+/// for bit (six draws: a group of four and one of two).
+#[test]
+fn slotine_li_sweeps_the_same_in_lanes() {
+    let dir = tmp("slotine");
+    let text = r#"
+description = "Slotine-Li in lanes"
+scene = "tuned.toml"
+samples = 6
+seed = 3
+duration = 1.0
+
+[[laws]]
+name = "neural_pd"
+
+[[laws]]
+name = "slotine_li"
+controller = { law = "slotine_li", omega = 28.0, zeta = 1.0, gamma = 5.0 }
+
+[[vary]]
+param = "estimate.lengths"
+dist = "uniform"
+lo = 0.0
+hi = 0.3
+"#;
+    std::fs::copy(format!("{}/tuned.toml", scenes()), dir.join("tuned.toml")).unwrap();
+    let path = dir.join("slotine.toml");
+    std::fs::write(&path, text).unwrap();
+    let plan = SweepPlan::load(&path).unwrap();
+    let lanes = dir.join("lanes");
+    let scalar = dir.join("scalar");
+    sweep::execute(&plan, &options(&lanes, 1, Shard::ALL), &()).unwrap();
+    let one_by_one = plan.clone().with_lanes(false);
+    sweep::execute(&one_by_one, &options(&scalar, 1, Shard::ALL), &()).unwrap();
+    let rows = results(&lanes);
+    assert_eq!(rows.lines().count(), 1 + 6 * 2);
+    assert!(rows.contains("slotine_li"), "{rows}");
+    assert_eq!(rows, results(&scalar));
+}
+
 /// Stops after `after` samples, like a SIGINT.
 struct StopAfter {
     after: u64,

@@ -5,7 +5,10 @@
 //! where its step is exact).
 
 use super::{Resolution, ResolutionError, setting};
-use crate::robot::{ActuationJacobian, MAX_BRANCHES, small_determinant, small_inverse};
+use crate::robot::{
+    ActuationJacobian, LANES, LaneFaults, MAX_BRANCHES, Real, inverse_lanes, small_determinant,
+    small_inverse,
+};
 use nalgebra::{SMatrix, SVector};
 
 impl Resolution {
@@ -30,9 +33,8 @@ impl Resolution {
     ) -> Result<(), ResolutionError> {
         self.check_rows(s.count(), tau)?;
         let lambda = self.least_norm_multipliers(s, f)?;
-        for (i, t) in tau.iter_mut().enumerate().take(self.m) {
-            *t = s.row(i).dot(&lambda) / self.weights[i];
-        }
+        let rows = (0..self.m).map(|i| (s.row(i), self.weights[i]));
+        torques_of(rows, &lambda, tau);
         Ok(())
     }
 
@@ -49,12 +51,16 @@ impl Resolution {
 
     /// `sum over the free drives of s_i s_i^T / w_i`: the dual's curvature.
     fn gram<const D: usize>(&self, s: &impl ForceRows<D>, free: &[bool]) -> SMatrix<f64, D, D> {
-        let mut g = SMatrix::<f64, D, D>::zeros();
-        for i in (0..self.m).filter(|i| free[*i]) {
-            let r = s.row(i);
-            g += r * r.transpose() / self.weights[i];
-        }
-        g
+        let free = (0..self.m).filter(|i| free[*i]);
+        weighted_gram(free.map(|i| (s.row(i), self.weights[i])))
+    }
+
+    /// `W`'s diagonal when this resolution is the closed-form least norm (no limits, no
+    /// preload), the form [`least_norm_lanes`] computes; `None` otherwise.
+    pub(crate) fn unbounded_weights(&self) -> Option<&[f64]> {
+        let unbounded =
+            self.preload.is_none() && self.limits[..self.m].iter().all(|l| l.is_infinite());
+        unbounded.then_some(&self.weights[..self.m])
     }
 
     /// `S^T tau`.
@@ -232,6 +238,58 @@ impl Resolution {
 }
 
 /// The rows of `S`, one per drive, each `D` values (`s_i`, the drive's share of the force).
+/// `sum_i s_i s_i^T / w_i` over the rows `s_i` with their weights `w_i`; for any scalar.
+fn weighted_gram<T: Real, const D: usize>(
+    rows: impl Iterator<Item = (SVector<T, D>, T)>,
+) -> SMatrix<T, D, D> {
+    let mut g = SMatrix::<T, D, D>::zeros();
+    for (r, w) in rows {
+        g += r * r.transpose() / w;
+    }
+    g
+}
+
+/// `tau_i = s_i . lambda / w_i` into `tau` for the rows `s_i` with their weights `w_i`: the
+/// torques of the multipliers `lambda`; for any scalar.
+fn torques_of<T: Real, const D: usize>(
+    rows: impl Iterator<Item = (SVector<T, D>, T)>,
+    lambda: &SVector<T, D>,
+    tau: &mut [T],
+) {
+    for (t, (r, w)) in tau.iter_mut().zip(rows) {
+        *t = r.dot(lambda) / w;
+    }
+}
+
+/// The unbounded weighted least norm `tau = W^-1 S (S^T W^-1 S)^-1 F` ([`Resolution::solve`]
+/// of a resolution without limits or preload) for up to four robots in SIMD lanes, from the
+/// rows of `S` and `W`'s diagonal in lanes, into `tau`: each lane computes what its scalar
+/// solve computes, and a lane the scalar solve refuses (a non-finite force, a singular `S`)
+/// gets its error in `faults`. `D` of 2 or 3.
+pub(crate) fn least_norm_lanes<T: Real, const D: usize>(
+    rows: &[SVector<T, D>],
+    weights: &[T],
+    f: &SVector<T, D>,
+    tau: &mut [T],
+    faults: &mut LaneFaults<ResolutionError>,
+) {
+    for l in 0..LANES.min(T::LANES) {
+        if !f.iter().all(|v| v.lane(l).is_finite()) {
+            faults.set(l, setting("force", "must be finite"));
+        }
+    }
+    let weighted = || rows.iter().copied().zip(weights.iter().copied());
+    let Some((inverse, det)) = inverse_lanes(&weighted_gram(weighted())) else {
+        return;
+    };
+    for l in 0..LANES.min(T::LANES) {
+        if det.lane(l) == 0.0 {
+            faults.set(l, ResolutionError::Singular);
+        }
+    }
+    torques_of(weighted(), &(inverse * f), tau);
+}
+
 pub(super) trait ForceRows<const D: usize> {
     /// Number of rows.
     fn count(&self) -> usize;
