@@ -50,10 +50,11 @@ enum LaneLaw<R: Mechanism<D>, const D: usize> {
     NeuralPd(NeuralPdLanes<Lane, R, D>),
     /// Slotine-Li in lanes, at the samples and, for its estimates, at every stage.
     SlotineLi(SlotineLiLanes<Lane, R, D>),
-    /// A law without state, sampled once per control period by each lane's own control loop
-    /// (the scalar code: its sensors, drives and preload too); between samples there is
-    /// nothing to evaluate, and the stages are the robot's alone, in lanes. (Any other law
-    /// with state runs one at a time: its rate at every stage, lane by lane, was measured
+    /// A law without state, or a law with state behind a sensor model (whose state's rate is
+    /// held from the sample, as its torque), sampled once per control period by each lane's
+    /// own control loop (the scalar code: its sensors, drives and preload too); between samples
+    /// there is nothing to evaluate, and the stages are the robot's alone, in lanes. (Any other
+    /// law with state runs one at a time: its rate at every stage, lane by lane, was measured
     /// slower than alone.)
     EachLane,
 }
@@ -146,11 +147,14 @@ impl<R: Mechanism<D>, const D: usize> LaneLaw<R, D> {
 }
 
 /// Whether the runner can take a run whose law it samples lane by lane: a law without state,
-/// sampled and held, without disturbances, not yet stepped.
+/// or with state behind a sensor model (its rate held between samples), sampled and held,
+/// without disturbances, not yet stepped.
 fn each_lane<R: Mechanism<D>, const D: usize>(sim: &AnalyticSim<R, D>) -> bool {
-    matches!(sim.control.controller(), Controller::Static(_))
-        && held_and_fresh(sim)
-        && sim.y.len() == 2 * D
+    let held = match sim.control.controller() {
+        Controller::Static(_) => true,
+        _ => sim.control.has_sensing(),
+    };
+    held && held_and_fresh(sim)
 }
 
 /// What every run in lanes needs: its law sampled and held, no disturbances, not yet stepped.
@@ -248,6 +252,14 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         }
     }
 
+    /// The state's rate each run's control loop holds from its sample, in lanes.
+    fn load_held_rate(&mut self) {
+        let src: [usize; LANES] = std::array::from_fn(|l| self.source(l));
+        for (k, v) in self.rate.iter_mut().enumerate() {
+            *v = Lane::from_lanes(|l| self.sims[src[l]].control.rate()[k]);
+        }
+    }
+
     /// `y` in lanes from the runs' own states.
     fn load_state(&mut self) {
         let src: [usize; LANES] = std::array::from_fn(|l| self.source(l));
@@ -335,6 +347,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
                         *fault = sim.sample_control(t).err();
                     }
                 }
+                self.load_held_rate();
             }
         }
     }
@@ -431,6 +444,8 @@ struct ClosedLoopLanes<'a, R: Mechanism<D>, const D: usize> {
     /// each stage's angles continue from them.
     start: (&'a [BranchTrig<Lane>], [Lane; 2 * MAX_BRANCHES]),
     held: &'a [Lane],
+    /// The state's rate held from the sample (a law sampled lane by lane).
+    held_rate: &'a [Lane],
     motions: &'a mut [BranchMotion<D, Lane>],
     faults: &'a mut [Option<Fault>; LANES],
 }
@@ -496,9 +511,10 @@ impl<R: Mechanism<D>, const D: usize> OdeSystem<Lane> for ClosedLoopLanes<'_, R,
         self.robot
             .motions(&x, &v, &mut self.motions[..n], &mut faults);
         self.record(faults, |source| Fault::Model { t, source });
-        // A held law without state has nothing to evaluate between samples.
-        if !matches!(self.law, LaneLaw::EachLane) {
-            self.state_rate(t, (x, v), &y[2 * D..], &mut dy[2 * D..]);
+        match self.law {
+            // A law sampled lane by lane has nothing to evaluate between samples.
+            LaneLaw::EachLane => dy[2 * D..].copy_from_slice(self.held_rate),
+            _ => self.state_rate(t, (x, v), &y[2 * D..], &mut dy[2 * D..]),
         }
         self.dynamics(t, y, dy);
         Ok(())
@@ -566,6 +582,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
             src,
             start: (&self.trig[..n], q_ref),
             held: &held[..n],
+            held_rate: &self.rate,
             motions: &mut self.motions,
             faults: &mut faults,
         };

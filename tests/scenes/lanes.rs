@@ -277,32 +277,65 @@ fn platform_slotine_li_runs_in_lanes_as_alone() {
 }
 
 #[test]
+fn laws_with_state_behind_a_sensor_run_in_lanes_each_lane_sampling_its_own() {
+    // The neural PD behind cameras of different noise, latency and rate (one with a lagging
+    // drive): each lane's law sees its own measurement, its weights' rate held from the
+    // sample as alone.
+    let camera = |seed: u32, period: f64, latency: u32, noise: f64| {
+        format!(
+            "{NPD}\n[sensing]\nseed = {seed}\ncamera = {{ period = {period}, latency = {latency}, \
+             noise = {noise}, velocity = {{ kind = \"difference\", cutoff_hz = 20.0 }} }}"
+        )
+    };
+    let scenes = [
+        point_law(0.0, [0.147, 0.218], &camera(3, 0.005, 2, 1e-4)),
+        point_law(0.05, [0.13, 0.2], &camera(4, 0.005, 0, 0.0)),
+        point_law(-0.1, [0.147, 0.218], &camera(5, 0.002, 1, 3e-5)),
+        point_law(
+            0.1,
+            [0.16, 0.23],
+            &format!("{}\n[actuation]\nlag = 0.004", camera(6, 0.005, 4, 1e-4)),
+        ),
+    ];
+    // The lagging, latest camera lets the robot out of reach at t = 0.3485 s, in its lane alone.
+    let stops = lanes_match_alone(&scenes, 1.0);
+    assert!(matches!(stops[3], Stop::Fault(_)), "{stops:?}");
+    assert!(stops[..3].iter().all(|s| matches!(s, Stop::Finished)));
+}
+
+#[test]
 fn laws_with_state_without_a_lane_form_are_given_back() {
-    // Slotine-Li resolving within torque limits (an iterative solve), the neural PD behind a
-    // camera, and a law sampled at every RK4 stage: each runs one at a time.
-    let camera = "[sensing]\nseed = 3\ncamera = { period = 0.005, latency = 2, noise = 1e-4 }";
-    let npd = "law = \"neural_pd\"\nkp = 400.0\nkd = 0.5\nkv = 20.0\nkappa1 = 0.1\nkappa2 = 0.3\n\
-               mu = 2.0\nnetwork = { layout = \"diagonal\", neurons = 8, span = 10.0, width = 5.0 }";
+    // Slotine-Li resolving within torque limits (an iterative solve), the neural PD with a
+    // lagging drive (its rate at every stage, lane by lane, gains nothing), and a law sampled
+    // at every RK4 stage: each runs one at a time.
     let slotine = format!("{SLOTINE_LI}\ntorque_limit = [0.5, 0.5, 0.5]");
-    let plain = point_law(0.0, [0.147, 0.218], npd).analytic().unwrap();
+    let plain = point_law(0.0, [0.147, 0.218], NPD).analytic().unwrap();
     let given_back = [
         point_law(0.0, [0.147, 0.218], &slotine).analytic().unwrap(),
-        point_law(0.0, [0.147, 0.218], &format!("{npd}\n{camera}"))
-            .analytic()
-            .unwrap(),
-        point_law(0.0, [0.147, 0.218], npd)
+        point_law(
+            0.0,
+            [0.147, 0.218],
+            &format!("{NPD}\n[actuation]\nlag = 0.004"),
+        )
+        .analytic()
+        .unwrap(),
+        point_law(0.0, [0.147, 0.218], NPD)
             .analytic()
             .unwrap()
             .with_sampling(parallel_npd::runner::ControlSampling::Continuous)
             .unwrap(),
     ];
     for sim in given_back {
-        let pair = vec![sim, point_law(0.0, [0.147, 0.218], npd).analytic().unwrap()];
+        let pair = vec![sim, point_law(0.0, [0.147, 0.218], NPD).analytic().unwrap()];
         let back = AnalyticLanes::pack(pair).err().expect("given back");
         assert_eq!(back.len(), 2, "both runs returned");
     }
     assert!(AnalyticLanes::pack(vec![plain]).is_ok());
 }
+
+/// The tuned neural PD's `[controller]` table.
+const NPD: &str = "law = \"neural_pd\"\nkp = 400.0\nkd = 0.5\nkv = 20.0\nkappa1 = 0.1\nkappa2 = 0.3\n\
+                   mu = 2.0\nnetwork = { layout = \"diagonal\", neurons = 8, span = 10.0, width = 5.0 }";
 
 /// The 4-RRR from `x0` to `[0.01, 0.01, 0.1]` under `controller`, its estimate `err` off.
 fn platform_law(err: f64, x0: [f64; 3], controller: &str) -> Prepared<PlatformRobot, 3> {
