@@ -1,8 +1,9 @@
 //! Four analytic closed loops in the SIMD lanes of one core ([`AnalyticLanes`]): the neural PD
-//! law (eqs. 18, 20), Slotine-Li's adaptive law or a law without state on robots of any kind,
-//! eq. (8) integrated by RK4 with the law sampled and held, as [`AnalyticSim`] does it for
-//! one, by the same kernels (the branch kinematics, eq. 8's assembly and solve, the laws'
-//! terms) with `T` four `f64` in lanes.
+//! law (eqs. 18, 20), Slotine-Li's adaptive law or a law each lane samples by its own control
+//! loop on robots of any kind, eq. (8) integrated by RK4 with the law sampled and held, as
+//! [`AnalyticSim`] does it for one, by the same kernels (the branch kinematics, eq. 8's
+//! assembly and solve, the laws' terms) with `T` four `f64` in lanes. Which law and how
+//! (`law`), the stages between samples (`stages`), the step and its bookkeeping (here).
 //!
 //! Each lane keeps its own [`AnalyticSim`] for everything that is bookkeeping (the control
 //! loop's limits and counts, the continuous angles, the fault monitor, the samples), so every
@@ -10,13 +11,17 @@
 //! with the scalar run's fault, and the others go on. A lane's values never depend on its
 //! neighbours', so a sample gives the same numbers whichever samples share its core.
 
+mod law;
+mod stages;
+
+use law::{LaneLaw, StateLaw, each_lane, lane_law};
+use stages::ClosedLoopLanes;
+
 use super::analytic::AnalyticSim;
 use super::recording::Recording;
-use super::{ControlSampling, Fault, RunOutcome, SampleSink, SetupError, Stop};
-use crate::control::{
-    ControlError, Controller, LaneObservation, NeuralPd, NeuralPdLanes, SlotineLi, SlotineLiLanes,
-};
-use crate::model::{OdeSystem, Rk4, forward_dynamics_lanes};
+use super::{Fault, RunOutcome, SampleSink, SetupError, Stop};
+use crate::control::{ControlError, LaneObservation};
+use crate::model::Rk4;
 use crate::robot::{
     BranchMotion, BranchTrig, Configuration, F64x4, LANES, LaneFaults, MAX_BRANCHES, Mechanism,
     MechanismLanes, ModelError, Real, Robot, trig_lane,
@@ -39,142 +44,6 @@ pub struct AnalyticLanes<R: Mechanism<D> = Robot, const D: usize = 2> {
     /// One lane's weight rate, handed to its run at a sample.
     rate_lane: Vec<f64>,
     live: [bool; LANES],
-}
-
-/// How the lanes' law is evaluated.
-// One per runner, read at every stage: boxing the large variant would only add an indirection.
-#[allow(clippy::large_enum_variant)]
-enum LaneLaw<R: Mechanism<D>, const D: usize> {
-    /// The neural PD in lanes (eqs. 18, 20), at the samples and, for its weights, at every
-    /// stage.
-    NeuralPd(NeuralPdLanes<Lane, R, D>),
-    /// Slotine-Li in lanes, at the samples and, for its estimates, at every stage.
-    SlotineLi(SlotineLiLanes<Lane, R, D>),
-    /// A law without state, or a law with state behind a sensor model (whose state's rate is
-    /// held from the sample, as its torque), sampled once per control period by each lane's
-    /// own control loop (the scalar code: its sensors, drives and preload too); between samples
-    /// there is nothing to evaluate, and the stages are the robot's alone, in lanes. (Any other
-    /// law with state runs one at a time: its rate at every stage, lane by lane, was measured
-    /// slower than alone.)
-    EachLane,
-}
-
-/// A law with state that has a lane form.
-enum StateLaw<'a, R: Mechanism<D>, const D: usize> {
-    NeuralPd(&'a NeuralPd<R, D>),
-    SlotineLi(&'a SlotineLi<R, D>),
-}
-
-impl<R: Mechanism<D>, const D: usize> LaneLaw<R, D> {
-    /// The lane form of `laws` (all of one law), or `None`.
-    fn of(laws: &[StateLaw<R, D>]) -> Option<Self> {
-        let npd: Option<Vec<_>> = laws
-            .iter()
-            .map(|l| match l {
-                StateLaw::NeuralPd(law) => Some(*law),
-                StateLaw::SlotineLi(_) => None,
-            })
-            .collect();
-        if let Some(npd) = npd {
-            return Some(LaneLaw::NeuralPd(NeuralPdLanes::pack(&npd)?));
-        }
-        let slotine: Vec<_> = laws
-            .iter()
-            .map(|l| match l {
-                StateLaw::SlotineLi(law) => Some(*law),
-                StateLaw::NeuralPd(_) => None,
-            })
-            .collect::<Option<_>>()?;
-        Some(LaneLaw::SlotineLi(SlotineLiLanes::pack(&slotine)?))
-    }
-
-    /// The law's torque into `tau` and its state's rate into `rate` at `obs` (nothing for a
-    /// law sampled lane by lane).
-    fn evaluate(
-        &self,
-        obs: &LaneObservation<Lane, D>,
-        state: &[Lane],
-        (tau, rate): (&mut [Lane], &mut [Lane]),
-        faults: &mut LaneFaults<ControlError>,
-    ) {
-        match self {
-            LaneLaw::NeuralPd(law) => {
-                let mut model = LaneFaults::default();
-                law.evaluate(obs, state, tau, rate, &mut model);
-                faults.merge(model);
-            }
-            LaneLaw::SlotineLi(law) => law.evaluate(obs, state, tau, rate, faults),
-            LaneLaw::EachLane => {}
-        }
-    }
-
-    /// The state's rate alone into `rate` at a stage's `obs` (as the scalar law's `rate`).
-    fn rate(
-        &self,
-        obs: &LaneObservation<Lane, D>,
-        state: &[Lane],
-        rate: &mut [Lane],
-        faults: &mut LaneFaults<ControlError>,
-    ) {
-        match self {
-            LaneLaw::NeuralPd(law) => {
-                let mut model = LaneFaults::default();
-                law.rate(obs, state, rate, &mut model);
-                faults.merge(model);
-            }
-            LaneLaw::SlotineLi(law) => {
-                let mut tau = [Lane::of(0.0); MAX_BRANCHES];
-                let m = self.actuators();
-                law.evaluate(obs, state, &mut tau[..m], rate, faults);
-            }
-            LaneLaw::EachLane => {}
-        }
-    }
-
-    /// Number of actuators of a law in lanes.
-    fn actuators(&self) -> usize {
-        match self {
-            LaneLaw::NeuralPd(law) => law.actuators(),
-            LaneLaw::SlotineLi(law) => law.actuators(),
-            LaneLaw::EachLane => 0,
-        }
-    }
-
-    /// Whether the law reads the joint angles (the neural PD's network).
-    fn reads_angles(&self) -> bool {
-        matches!(self, LaneLaw::NeuralPd(_))
-    }
-}
-
-/// Whether the runner can take a run whose law it samples lane by lane: a law without state,
-/// or with state behind a sensor model (its rate held between samples), sampled and held,
-/// without disturbances, not yet stepped.
-fn each_lane<R: Mechanism<D>, const D: usize>(sim: &AnalyticSim<R, D>) -> bool {
-    let held = match sim.control.controller() {
-        Controller::Static(_) => true,
-        _ => sim.control.has_sensing(),
-    };
-    held && held_and_fresh(sim)
-}
-
-/// What every run in lanes needs: its law sampled and held, no disturbances, not yet stepped.
-fn held_and_fresh<R: Mechanism<D>, const D: usize>(sim: &AnalyticSim<R, D>) -> bool {
-    sim.sampling == ControlSampling::Zoh && sim.disturbances.is_empty() && sim.step_count == 0
-}
-
-/// The law with state of a run, when the runner can take it into a lane.
-fn lane_law<R: Mechanism<D>, const D: usize>(
-    sim: &AnalyticSim<R, D>,
-) -> Option<StateLaw<'_, R, D>> {
-    let direct = sim.control.is_direct() && held_and_fresh(sim);
-    let any = match sim.control.controller() {
-        Controller::Adaptive(law) if direct => law.as_any()?,
-        _ => return None,
-    };
-    match any.downcast_ref() {
-        Some(law) => Some(StateLaw::NeuralPd(law)),
-        None => any.downcast_ref().map(StateLaw::SlotineLi),
-    }
 }
 
 /// The task-space vector `v[offset..offset + D]` of every lane.
@@ -431,124 +300,6 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
                 faults[l] = Some(f);
             }
         }
-    }
-}
-
-/// Eq. (8) with the law's weights in lanes, under held torques: [`AnalyticSim`]'s closed loop.
-struct ClosedLoopLanes<'a, R: Mechanism<D>, const D: usize> {
-    robot: &'a R::Lanes<Lane>,
-    law: &'a LaneLaw<R, D>,
-    sims: &'a [AnalyticSim<R, D>],
-    src: [usize; LANES],
-    /// The sines and cosines at the step's start and the continuous angles there, in lanes:
-    /// each stage's angles continue from them.
-    start: (&'a [BranchTrig<Lane>], [Lane; 2 * MAX_BRANCHES]),
-    held: &'a [Lane],
-    /// The state's rate held from the sample (a law sampled lane by lane).
-    held_rate: &'a [Lane],
-    motions: &'a mut [BranchMotion<D, Lane>],
-    faults: &'a mut [Option<Fault>; LANES],
-}
-
-impl<R: Mechanism<D>, const D: usize> ClosedLoopLanes<'_, R, D> {
-    /// Each lane's faults of a stage at `t` as the scalar runner's (`as_fault`).
-    fn record<E>(&mut self, faults: LaneFaults<E>, as_fault: impl Fn(E) -> Fault) {
-        for (l, e) in faults
-            .into_array()
-            .into_iter()
-            .enumerate()
-            .take(self.sims.len())
-        {
-            if let Some(e) = e {
-                fault_once(self.faults, l, || as_fault(e));
-            }
-        }
-    }
-
-    /// The angles the law sees at a stage into `q`: each lane's continued from its run's step
-    /// start (as [`AnalyticSim`]'s stages take them).
-    fn stage_angles(&self, q: &mut [Lane]) {
-        let n = self.robot.n();
-        let (trig, q_ref) = &self.start;
-        for i in 0..n {
-            let at = (q_ref[i], q_ref[n + i]);
-            (q[i], q[n + i]) = self.motions[i].trig.angles_near(&trig[i], at);
-        }
-    }
-
-    /// `X'` and `X''` (eq. 8) under the held torques into `dy[..2D]`.
-    fn dynamics(&mut self, t: f64, y: &[Lane], dy: &mut [Lane]) {
-        let n = self.robot.n();
-        let (x, v) = (task_lanes(y, 0), task_lanes(y, D));
-        let mut faults = LaneFaults::default();
-        let a = forward_dynamics_lanes(
-            self.robot,
-            &self.motions[..n],
-            (&x, &v),
-            self.held,
-            &SVector::zeros(),
-            &mut faults,
-        );
-        self.record(faults, |source| Fault::Model { t, source });
-        dy[..D].copy_from_slice(&y[D..2 * D]);
-        dy[D..2 * D].copy_from_slice(a.as_slice());
-    }
-
-    /// The first stage of a step that began with a control sample: the sample's motions and
-    /// weight rate (as the scalar runner's).
-    fn first_from_sample(&mut self, t: f64, y: &[Lane], dy: &mut [Lane], rate: &[Lane]) {
-        dy[2 * D..].copy_from_slice(rate);
-        self.dynamics(t, y, dy);
-    }
-}
-
-impl<R: Mechanism<D>, const D: usize> OdeSystem<Lane> for ClosedLoopLanes<'_, R, D> {
-    type Error = std::convert::Infallible;
-    fn rhs(&mut self, t: f64, y: &[Lane], dy: &mut [Lane]) -> Result<(), Self::Error> {
-        let n = self.robot.n();
-        let (x, v) = (task_lanes(y, 0), task_lanes(y, D));
-        let mut faults = LaneFaults::default();
-        self.robot
-            .motions(&x, &v, &mut self.motions[..n], &mut faults);
-        self.record(faults, |source| Fault::Model { t, source });
-        match self.law {
-            // A law sampled lane by lane has nothing to evaluate between samples.
-            LaneLaw::EachLane => dy[2 * D..].copy_from_slice(self.held_rate),
-            _ => self.state_rate(t, (x, v), &y[2 * D..], &mut dy[2 * D..]),
-        }
-        self.dynamics(t, y, dy);
-        Ok(())
-    }
-}
-
-impl<R: Mechanism<D>, const D: usize> ClosedLoopLanes<'_, R, D> {
-    /// The law's state rate (the neural PD's weights, eq. 20; Slotine-Li's estimates) at a
-    /// stage into `rate`.
-    fn state_rate(
-        &mut self,
-        t: f64,
-        (x, xdot): (SVector<Lane, D>, SVector<Lane, D>),
-        state: &[Lane],
-        rate: &mut [Lane],
-    ) {
-        let n = self.robot.n();
-        let mut q = [Lane::of(0.0); 2 * MAX_BRANCHES];
-        if self.law.reads_angles() {
-            self.stage_angles(&mut q[..2 * n]);
-        }
-        let [x_d, xd_dot, xd_ddot] = references(self.sims, &self.src, t);
-        let obs = LaneObservation {
-            x,
-            xdot,
-            x_d,
-            xd_dot,
-            xd_ddot,
-            q: &q[..2 * n],
-            motions: &self.motions[..n],
-        };
-        let mut faults = LaneFaults::default();
-        self.law.rate(&obs, state, rate, &mut faults);
-        self.record(faults, |source| Fault::Control { t, source });
     }
 }
 
