@@ -237,7 +237,6 @@ impl Resolution {
     }
 }
 
-/// The rows of `S`, one per drive, each `D` values (`s_i`, the drive's share of the force).
 /// `sum_i s_i s_i^T / w_i` over the rows `s_i` with their weights `w_i`; for any scalar.
 fn weighted_gram<T: Real, const D: usize>(
     rows: impl Iterator<Item = (SVector<T, D>, T)>,
@@ -290,6 +289,7 @@ pub(crate) fn least_norm_lanes<T: Real, const D: usize>(
     torques_of(weighted(), &(inverse * f), tau);
 }
 
+/// The rows of `S`, one per drive, each `D` values (`s_i`, the drive's share of the force).
 pub(super) trait ForceRows<const D: usize> {
     /// Number of rows.
     fn count(&self) -> usize;
