@@ -17,13 +17,14 @@ pub(crate) use inverse_dynamics::force_from;
 pub(crate) use inverse_dynamics::s_of_motions;
 pub use inverse_dynamics::{InverseDynamicsError, inverse_dynamics, required_force};
 pub use open_loop::OpenLoop;
-#[cfg(feature = "calibrate")]
 pub(crate) use redundancy::least_norm_lanes;
 pub use redundancy::{Resolution, ResolutionError};
+pub(crate) use regressor::branch_columns;
+#[cfg(feature = "calibrate")]
+pub(crate) use regressor::branch_parameters;
 pub use regressor::{
     DynamicParameters, MAX_PARAMETERS, PARAMETERS_PER_BRANCH, Regressor, parameter_count,
 };
-pub(crate) use regressor::{branch_columns, branch_parameters};
 pub(crate) use task_space::damping_force_of;
 pub use task_space::{
     TaskSpace, forward_dynamics, forward_dynamics_from, forward_dynamics_lanes,
