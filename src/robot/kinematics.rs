@@ -210,8 +210,16 @@ impl Mechanism<2> for Robot {
         _xdot: &Vector2<f64>,
         (_, xr_ddot): (&Vector2<f64>, &Vector2<f64>),
     ) -> EndEffectorList<Vector2<f64>> {
-        let mut values = [Vector2::zeros(); super::MAX_END_EFFECTOR_PARAMETERS];
-        values[0] = xr_ddot - self.gravity_vec();
-        EndEffectorList { values, count: 1 }
+        payload_columns(xr_ddot, &self.gravity_vec())
     }
+}
+
+/// A point payload's regressor column `X_r'' - g` (its mass the parameter), for any scalar.
+pub(crate) fn payload_columns<T: super::Real>(
+    xr_ddot: &Vector2<T>,
+    g: &Vector2<T>,
+) -> EndEffectorList<Vector2<T>> {
+    let mut values = [Vector2::zeros(); super::MAX_END_EFFECTOR_PARAMETERS];
+    values[0] = xr_ddot - g;
+    EndEffectorList { values, count: 1 }
 }

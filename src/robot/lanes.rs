@@ -266,9 +266,7 @@ impl<T: Real> MechanismLanes<2, T> for PointLanes<T> {
         _xdot: &Vector2<T>,
         (_, xr_ddot): (&Vector2<T>, &Vector2<T>),
     ) -> EndEffectorList<Vector2<T>> {
-        let mut values = [Vector2::zeros(); super::MAX_END_EFFECTOR_PARAMETERS];
-        values[0] = xr_ddot - self.gravity();
-        EndEffectorList { values, count: 1 }
+        super::kinematics::payload_columns(xr_ddot, self.gravity())
     }
 
     /// cond(S), infinite where a branch is singular, and the smallest `|sin phi|`, in lanes
