@@ -92,19 +92,10 @@ impl<R: Mechanism<D>, const D: usize> LaneLaw<R, D> {
             }
             LaneLaw::SlotineLi(law) => {
                 let mut tau = [Lane::of(0.0); MAX_BRANCHES];
-                let m = self.actuators();
+                let m = law.actuators();
                 law.evaluate(obs, state, &mut tau[..m], rate, faults);
             }
             LaneLaw::EachLane => {}
-        }
-    }
-
-    /// Number of actuators of a law in lanes.
-    fn actuators(&self) -> usize {
-        match self {
-            LaneLaw::NeuralPd(law) => law.actuators(),
-            LaneLaw::SlotineLi(law) => law.actuators(),
-            LaneLaw::EachLane => 0,
         }
     }
 

@@ -236,8 +236,10 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         let sampled: [Configuration; LANES] =
             std::array::from_fn(|l| self.sims[src[l]].sampled_q());
         let mut q = [Lane::of(0.0); 2 * MAX_BRANCHES];
-        for (k, qk) in q.iter_mut().enumerate().take(2 * n) {
-            *qk = Lane::from_lanes(|l| sampled[l].as_slice()[k]);
+        if self.law.reads_angles() {
+            for (k, qk) in q.iter_mut().enumerate().take(2 * n) {
+                *qk = Lane::from_lanes(|l| sampled[l].as_slice()[k]);
+            }
         }
         let [x_d, xd_dot, xd_ddot] = references(&self.sims, &src, t);
         let obs = LaneObservation {
