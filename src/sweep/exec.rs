@@ -203,7 +203,8 @@ impl DirLock {
 /// Takes the lock on `file`, or says who holds it (`None`: taken; `Some(None)`: held by a
 /// process that has not written its id yet). A child process forked by
 /// another thread of this process holds a copy of the descriptor until it executes its
-/// program: when the holder named is this process, the lock is tried again for a moment.
+/// program, even after this process let go and cleared its id: when the holder named is this
+/// process or none, the lock is tried again for a moment.
 fn lock_or_holder(file: &mut std::fs::File) -> std::io::Result<Option<Option<String>>> {
     use std::io::{Read as _, Seek as _};
     let ours = std::process::id().to_string();
@@ -217,7 +218,7 @@ fn lock_or_holder(file: &mut std::fs::File) -> std::io::Result<Option<Option<Str
         file.rewind()?;
         let _ = file.read_to_string(&mut holder);
         let holder = holder.trim();
-        if holder != ours || attempt == 99 {
+        if !(holder.is_empty() || holder == ours) || attempt == 99 {
             return Ok(Some((!holder.is_empty()).then(|| holder.to_string())));
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
