@@ -16,25 +16,33 @@ pub const LANES: usize = 4;
 
 /// A real scalar of the kernels: `f64` (one lane) or [`F64x4`] (four).
 pub trait Real: SimdRealField<Element = f64> + Copy {
-    /// Lane `i`'s value.
-    fn lane(self, i: usize) -> f64 {
-        self.extract(i)
-    }
-    /// The scalar of lanes `f(0), f(1), ..`.
-    fn from_lanes(f: impl Fn(usize) -> f64) -> Self {
-        let mut v = Self::splat(f(0));
-        for i in 1..Self::LANES {
-            v.replace(i, f(i));
-        }
-        v
-    }
+    /// Lane `i`'s value (read in place: no round trip of the whole vector through memory).
+    fn lane(&self, i: usize) -> f64;
+    /// The scalar of lanes `f(0), f(1), ..` (built from one array, not lane by lane).
+    fn from_lanes(f: impl Fn(usize) -> f64) -> Self;
     /// `c` in every lane.
     fn of(c: f64) -> Self {
         Self::splat(c)
     }
 }
 
-impl<T: SimdRealField<Element = f64> + Copy> Real for T {}
+impl Real for f64 {
+    fn lane(&self, _: usize) -> f64 {
+        *self
+    }
+    fn from_lanes(f: impl Fn(usize) -> f64) -> Self {
+        f(0)
+    }
+}
+
+impl Real for F64x4 {
+    fn lane(&self, i: usize) -> f64 {
+        self.0.as_array()[i]
+    }
+    fn from_lanes(f: impl Fn(usize) -> f64) -> Self {
+        Self::from([f(0), f(1), f(2), f(3)])
+    }
+}
 
 /// Which lanes of a lane computation met a check that the scalar path would have stopped at,
 /// and the first such error of each (the lane's other results are then meaningless).
