@@ -6,6 +6,7 @@
 
 use super::Real;
 use nalgebra::{Matrix2, Matrix3, SMatrix};
+use simba::simd::SimdBool;
 
 /// Symmetric 2x2 eigenvalues `(min, max)`, for any scalar.
 pub(crate) fn sym2_eigenvalues<T: Real>(m: &Matrix2<T>) -> (T, T) {
@@ -17,9 +18,81 @@ pub(crate) fn sym2_eigenvalues<T: Real>(m: &Matrix2<T>) -> (T, T) {
     (half * tr - r, half * tr + r)
 }
 
+/// The most cyclic Jacobi sweeps [`sym3_eigenvalues`] makes; a symmetric 3 x 3 matrix meets
+/// the zero test in four or five (the convergence is quadratic), a NaN never.
+const JACOBI_SWEEPS: usize = 12;
+
+/// The Jacobi rotation that zeroes `a_pq` of a symmetric matrix, `(t, c, s)` (tan, cos, sin of
+/// the angle; Rutishauser's form, Golub and Van Loan, Matrix Computations, sec. 8.5.2): none
+/// (`t = 0`) where `a_pq` is already zero or negligible against both diagonal entries (set to
+/// zero there, as Rutishauser does, so that a converged lane turns by exactly nothing).
+fn jacobi_rotation<T: Real>(a_pp: T, a_qq: T, a_pq: &mut T) -> (T, T, T) {
+    let (zero, one) = (T::zero(), T::one());
+    let g = T::of(100.0) * a_pq.simd_abs();
+    let negligible = (a_pp.simd_abs() + g).simd_eq(a_pp.simd_abs())
+        & (a_qq.simd_abs() + g).simd_eq(a_qq.simd_abs());
+    *a_pq = zero.select(negligible, *a_pq);
+    let theta = (a_qq - a_pp) / (T::of(2.0) * *a_pq);
+    let sign = one.select(theta.simd_ge(zero), -one);
+    let t = sign / (theta.simd_abs() + (theta * theta + one).simd_sqrt());
+    // No rotation where a_pq is zero (theta is infinite or 0/0); where theta^2 overflows, t
+    // is already zero.
+    let t = zero.select(a_pq.simd_eq(zero), t);
+    let c = one / (t * t + one).simd_sqrt();
+    (t, c, t * c)
+}
+
+/// The smallest and largest eigenvalue `(min, max)` of the symmetric part of a 3 x 3 matrix by
+/// cyclic Jacobi rotations (Golub and Van Loan, sec. 8.5), for any scalar: every operation is a
+/// correctly rounded one (no library sine or cosine), so four matrices in lanes give each
+/// lane's scalar bits, and a lane's rotations never depend on its neighbours' (a converged
+/// lane's are exact identities). Jacobi keeps a positive definite matrix's small eigenvalues
+/// to high relative accuracy (Demmel and Veselic 1992), which cond(S) near a singularity needs.
+/// A NaN gives NaNs.
+pub(crate) fn sym3_eigenvalues<T: Real>(m: &Matrix3<T>) -> (T, T) {
+    let half = T::of(0.5);
+    let mut a = Matrix3::from_fn(|i, j| half * (m[(i, j)] + m[(j, i)]));
+    let zero = T::zero();
+    for _ in 0..JACOBI_SWEEPS {
+        for (p, q, r) in [(0, 1, 2), (0, 2, 1), (1, 2, 0)] {
+            let mut a_pq = a[(p, q)];
+            let (t, c, s) = jacobi_rotation(a[(p, p)], a[(q, q)], &mut a_pq);
+            let h = t * a_pq;
+            a[(p, p)] -= h;
+            a[(q, q)] += h;
+            let (g, k) = (a[(r, p)], a[(r, q)]);
+            let (rp, rq) = (c * g - s * k, s * g + c * k);
+            (a[(r, p)], a[(p, r)], a[(r, q)], a[(q, r)]) = (rp, rp, rq, rq);
+            (a[(p, q)], a[(q, p)]) = (zero, zero);
+        }
+        let off = a[(0, 1)].simd_eq(zero) & a[(0, 2)].simd_eq(zero) & a[(1, 2)].simd_eq(zero);
+        if off.all() {
+            break;
+        }
+    }
+    let d = [a[(0, 0)], a[(1, 1)], a[(2, 2)]];
+    let lo = d[0].simd_min(d[1]).simd_min(d[2]);
+    let hi = d[0].simd_max(d[1]).simd_max(d[2]);
+    // simd_min and simd_max drop a NaN (and differ in which); the contract is NaNs.
+    let numbers = d[0].simd_eq(d[0]) & d[1].simd_eq(d[1]) & d[2].simd_eq(d[2]);
+    let nan = T::of(f64::NAN);
+    (lo.select(numbers, nan), hi.select(numbers, nan))
+}
+
+/// The extreme eigenvalues `(min, max)` of a symmetric `D x D` matrix for any scalar, for `D`
+/// of 2 or 3 (the closed form, [`sym3_eigenvalues`]); NaNs for another `D`.
+pub(crate) fn sym_eigen_range_lanes<T: Real, const D: usize>(m: &SMatrix<T, D, D>) -> (T, T) {
+    match D {
+        2 => sym2_eigenvalues(&Matrix2::from_fn(|i, j| m[(i, j)])),
+        3 => sym3_eigenvalues(&Matrix3::from_fn(|i, j| m[(i, j)])),
+        _ => (T::of(f64::NAN), T::of(f64::NAN)),
+    }
+}
+
 /// The smallest and largest eigenvalue `(min, max)` of the symmetric part of `m`: the closed
-/// form for `D = 2`, nalgebra's symmetric eigen-decomposition otherwise (at most 200
-/// iterations: a matrix with a NaN gives NaNs, never a hang).
+/// form for `D = 2`, cyclic Jacobi for `D = 3` ([`sym3_eigenvalues`], the same bits as in
+/// lanes), nalgebra's symmetric eigen-decomposition otherwise (at most 200 iterations: a
+/// matrix with a NaN gives NaNs, never a hang).
 pub fn sym_eigen_range<const D: usize>(m: &SMatrix<f64, D, D>) -> (f64, f64) {
     if D == 2 {
         return sym2_eigenvalues(&Matrix2::from_fn(|i, j| m[(i, j)]));
@@ -35,8 +108,7 @@ pub fn sym_eigen_range<const D: usize>(m: &SMatrix<f64, D, D>) -> (f64, f64) {
     };
     let sym = |i: usize, j: usize| 0.5 * (m[(i, j)] + m[(j, i)]);
     if D == 3 {
-        return nalgebra::SymmetricEigen::try_new(Matrix3::from_fn(sym), f64::EPSILON, 200)
-            .map_or(nan, |e| range(e.eigenvalues.as_slice()));
+        return sym3_eigenvalues(&Matrix3::from_fn(|i, j| m[(i, j)]));
     }
     nalgebra::SymmetricEigen::try_new(nalgebra::DMatrix::from_fn(D, D, sym), f64::EPSILON, 200)
         .map_or(nan, |e| range(e.eigenvalues.as_slice()))
@@ -134,6 +206,61 @@ mod tests {
         assert_eq!(sym_eigen_range(&diagonal), (-1.0, 5.0));
         let (lo, hi) = sym_eigen_range(&Matrix3::from_element(f64::NAN));
         assert!(lo.is_nan() && hi.is_nan());
+    }
+
+    /// `Q diag(l) Q^T` for the rotation `Q` of three angles: a symmetric matrix of known
+    /// eigenvalues.
+    fn with_eigenvalues(l: [f64; 3], angles: [f64; 3]) -> Matrix3<f64> {
+        use nalgebra::{Rotation3, Vector3};
+        let q = Rotation3::from_euler_angles(angles[0], angles[1], angles[2]).into_inner();
+        q * Matrix3::from_diagonal(&Vector3::from(l)) * q.transpose()
+    }
+
+    #[test]
+    fn jacobi_keeps_the_smallest_eigenvalue_to_relative_accuracy() {
+        // cond(S)^2 up to 1e12: the smallest eigenvalue of S^T S near a singularity, against
+        // nalgebra's iterative solver (which cond(S) used before) on the same matrices.
+        for (k, small) in [1e-2, 1e-4, 1e-6, 1e-9, 1e-12].into_iter().enumerate() {
+            let a = 0.3 + k as f64;
+            let m = with_eigenvalues([2.0, 0.5, small], [a, 0.7 * a, -1.1 * a]);
+            let (lo, hi) = sym3_eigenvalues(&m);
+            let ours = ((lo - small) / small).abs();
+            let theirs = ((m.symmetric_eigenvalues().min() - small) / small).abs();
+            // Measured: 0.4 to 1.5 times nalgebra's error (1e-2 to 1e-12; at 1e-6 4e-13
+            // against 4e-11); both are the matrix's own rounding at 1e-9 and 1e-12.
+            assert!(
+                ours <= 2.0 * theirs.max(f64::EPSILON),
+                "{small:e}: {ours:e} {theirs:e}"
+            );
+            assert!((hi - 2.0).abs() <= 2.0 * f64::EPSILON, "{hi}");
+        }
+        let identity = Matrix3::<f64>::identity();
+        assert_eq!(sym3_eigenvalues(&identity), (1.0, 1.0));
+        let repeated = Matrix3::new(2.0, 1.0, 1.0, 1.0, 2.0, 1.0, 1.0, 1.0, 2.0);
+        let (lo, hi) = sym3_eigenvalues(&repeated);
+        assert!(
+            (lo - 1.0).abs() < 4e-16 && (hi - 4.0).abs() < 1e-15,
+            "{lo} {hi}"
+        );
+    }
+
+    #[test]
+    fn jacobi_in_lanes_gives_each_lane_its_scalar_bits() {
+        use crate::robot::F64x4;
+        let ms = [
+            with_eigenvalues([3.0, 1.0, 1e-6], [0.1, 0.2, 0.3]),
+            Matrix3::from_diagonal(&nalgebra::Vector3::new(2.0, -1.0, 5.0)),
+            Matrix3::from_element(f64::NAN),
+            with_eigenvalues([1.0, 1.0, 0.25], [1.0, -0.4, 2.0]),
+        ];
+        let lanes = Matrix3::from_fn(|i, j| F64x4::from_lanes(|l| ms[l][(i, j)]));
+        let (lo, hi) = sym3_eigenvalues(&lanes);
+        for (l, m) in ms.iter().enumerate() {
+            let (want_lo, want_hi) = sym3_eigenvalues(m);
+            assert_eq!(lo.lane(l).to_bits(), want_lo.to_bits(), "lane {l}");
+            assert_eq!(hi.lane(l).to_bits(), want_hi.to_bits(), "lane {l}");
+        }
+        assert!(lo.lane(2).is_nan() && hi.lane(2).is_nan());
     }
 
     #[test]

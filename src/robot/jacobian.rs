@@ -221,11 +221,11 @@ pub(crate) fn sts_of<T: Real, const D: usize>(rows: &[SMatrix<T, 1, D>]) -> SMat
     rows.iter().map(|r| r.transpose() * r).sum()
 }
 
-/// cond(S) of a point robot's rows `S_i` in lanes ([`ActuationJacobian::cond`], operation for
-/// operation: the closed-form eigenvalues of `S^T S`, infinite where the smaller is not
+/// cond(S) of rows `S_i` in lanes, for `D` of 2 or 3 ([`ActuationJacobian::cond`], operation
+/// for operation: the extreme eigenvalues of `S^T S`, infinite where the smaller is not
 /// positive).
-pub(crate) fn cond2_of<T: Real>(rows: &[SMatrix<T, 1, 2>]) -> T {
-    let (lo, hi) = super::dim::sym2_eigenvalues(&sts_of(rows));
+pub(crate) fn cond_of<T: Real, const D: usize>(rows: &[SMatrix<T, 1, D>]) -> T {
+    let (lo, hi) = super::dim::sym_eigen_range_lanes(&sts_of(rows));
     T::of(f64::INFINITY).select(lo.simd_le(T::zero()), (hi / lo).simd_sqrt())
 }
 

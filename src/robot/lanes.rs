@@ -7,7 +7,7 @@
 use super::branch_kinematics::{
     check_reach, check_regular, inverse_jacobian, motion, reach, trig_at,
 };
-use super::jacobian::cond2_of;
+use super::jacobian::cond_of;
 use super::{
     BranchLanes, BranchMotion, BranchTrig, EndEffectorList, EndEffectorTerms, LANES, LaneFaults,
     MAX_BRANCHES, Mechanism, ModelError, Real, Robot, SingularityMeasure,
@@ -282,19 +282,25 @@ impl<T: Real> MechanismLanes<2, T> for PointLanes<T> {
             *r = inverse_jacobian(br, t).row(0).into_owned();
         }
         // A point robot's task metric is the identity: S needs no scaling.
-        let cond = cond2_of(&rows[..n]);
-        std::array::from_fn(|l| {
-            let sp = trig[..n].iter().map(|t| t.sp.lane(l));
-            let regular = sp
-                .clone()
-                .enumerate()
-                .all(|(i, s)| check_regular(s, i).is_ok());
-            SingularityMeasure {
-                cond_s: if regular { cond.lane(l) } else { f64::INFINITY },
-                min_abs_sin_phi: sp.map(f64::abs).fold(f64::INFINITY, f64::min),
-            }
-        })
+        measures(cond_of(&rows[..n]), trig)
     }
+}
+
+/// Each lane's distance to a singularity from its cond(S) in lanes and the branches' sines and
+/// cosines (as [`Mechanism::singularity_from_trig`]: an infinite cond(S) where a branch is
+/// singular, and the smallest `|sin phi_i|`).
+pub(crate) fn measures<T: Real>(cond: T, trig: &[BranchTrig<T>]) -> [SingularityMeasure; LANES] {
+    std::array::from_fn(|l| {
+        let sp = trig.iter().map(|t| t.sp.lane(l));
+        let regular = sp
+            .clone()
+            .enumerate()
+            .all(|(i, s)| check_regular(s, i).is_ok());
+        SingularityMeasure {
+            cond_s: if regular { cond.lane(l) } else { f64::INFINITY },
+            min_abs_sin_phi: sp.map(f64::abs).fold(f64::INFINITY, f64::min),
+        }
+    })
 }
 
 /// The scalar path's singularity check ([`check_regular`]) on every lane of `sp`.

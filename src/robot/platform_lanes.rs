@@ -3,14 +3,15 @@
 //! found by libm's `sin_cos` on the lane's own `psi`, as the scalar robot finds it, so every
 //! lane computes the scalar path's bits.
 
-use super::lanes::{MechanismLanes, Packed, check_regular_lanes};
+use super::jacobian::cond_of;
+use super::lanes::{MechanismLanes, Packed, check_regular_lanes, measures};
 use super::platform::rotation;
 use super::platform_kinematics::{
     PlatformMass, platform_columns_of, platform_motion, platform_s_row, platform_terms_of, point_at,
 };
 use super::{
-    BranchMotion, BranchTrig, EndEffectorList, EndEffectorTerms, LANES, LaneFaults, ModelError,
-    PlatformRobot, Real,
+    BranchMotion, BranchTrig, EndEffectorList, EndEffectorTerms, LANES, LaneFaults, MAX_BRANCHES,
+    Mechanism, ModelError, PlatformRobot, Real, SingularityMeasure,
 };
 use nalgebra::{Matrix2, RowVector3, Vector2, Vector3};
 
@@ -21,6 +22,8 @@ pub struct PlatformLanes<T> {
     /// Each branch's attachment point `c_i` in the platform's frame, m.
     attach: Vec<Vector2<T>>,
     mass: PlatformMass<T>,
+    /// The task metric's scale `(1, 1, L)` ([`Mechanism::task_scale`]).
+    scale: Vector3<T>,
 }
 
 impl<T: Real> PlatformLanes<T> {
@@ -52,10 +55,12 @@ impl<T: Real> MechanismLanes<3, T> for PlatformLanes<T> {
                 Vector2::new(c(0), c(1))
             })
             .collect();
+        let scale = Vector3::from_fn(|k, _| T::from_lanes(|l| packed.robot(l).task_scale()[k]));
         Some(Self {
             packed,
             attach,
             mass,
+            scale,
         })
     }
     fn packed(&self) -> &Packed<PlatformRobot, T> {
@@ -95,6 +100,23 @@ impl<T: Real> MechanismLanes<3, T> for PlatformLanes<T> {
             check_regular_lanes(mo.trig.sp, i, faults);
             *row = platform_s_row(br, &mo.trig, (&rot, c));
         }
+    }
+    /// cond(S) in the task metric, infinite where a branch is singular, and the smallest
+    /// `|sin phi|`, in lanes (the scalar robot's `S` rows, scaled, and the Jacobi eigenvalues of
+    /// `S^T S`, operation for operation).
+    fn singularity_from_trig(
+        &self,
+        trig: &[BranchTrig<T>],
+        x: &Vector3<T>,
+    ) -> [SingularityMeasure; LANES] {
+        let rot = self.rotation(x[2]);
+        let mut rows = [RowVector3::<T>::zeros(); MAX_BRANCHES];
+        let branches = self.branches().iter().zip(&self.attach).zip(trig);
+        for (row, ((br, c), t)) in rows.iter_mut().zip(branches) {
+            let s = platform_s_row(br, t, (&rot, c));
+            *row = RowVector3::from_fn(|_, j| s[j] / self.scale[j]);
+        }
+        measures(cond_of(&rows[..trig.len()]), trig)
     }
     fn end_effector(&self, x: &Vector3<T>, xdot: &Vector3<T>) -> EndEffectorTerms<3, T> {
         platform_terms_of(&self.mass, &self.rotation(x[2]), xdot[2], self.gravity())
