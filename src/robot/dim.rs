@@ -46,7 +46,7 @@ fn jacobi_rotation<T: Real>(a_pp: T, a_qq: T, a_pq: &mut T) -> (T, T, T) {
 /// cyclic Jacobi rotations (Golub and Van Loan, sec. 8.5), for any scalar: every operation is a
 /// correctly rounded one (no library sine or cosine), so four matrices in lanes give each
 /// lane's scalar bits, and a lane's rotations never depend on its neighbours' (a converged
-/// lane's are exact identities). Jacobi keeps a positive definite matrix's small eigenvalues
+/// lane's are exact identities, a zero's sign aside). Jacobi keeps a positive definite matrix's small eigenvalues
 /// to high relative accuracy (Demmel and Veselic 1992), which cond(S) near a singularity needs.
 /// A NaN gives NaNs.
 pub(crate) fn sym3_eigenvalues<T: Real>(m: &Matrix3<T>) -> (T, T) {
