@@ -19,7 +19,7 @@ pub(crate) fn sym2_eigenvalues<T: Real>(m: &Matrix2<T>) -> (T, T) {
 }
 
 /// The most cyclic Jacobi sweeps [`sym3_eigenvalues`] makes; a symmetric 3 x 3 matrix meets
-/// the zero test in four or five (the convergence is quadratic), a NaN never.
+/// the zero test within a few (the convergence is quadratic), a NaN never.
 const JACOBI_SWEEPS: usize = 12;
 
 /// The Jacobi rotation that zeroes `a_pq` of a symmetric matrix, `(t, c, s)` (tan, cos, sin of
