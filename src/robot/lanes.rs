@@ -126,21 +126,13 @@ pub trait MechanismLanes<const D: usize, T: Real>:
     }
 
     /// Each lane's distance to a singularity at the branches' sines and cosines `trig` and
-    /// `x` ([`Mechanism::singularity_from_trig`] of its robot on the lane's values).
+    /// `x` ([`Mechanism::singularity_from_trig`] of its robot on the lane's values, bit for bit;
+    /// each kind computes cond(S) in lanes and hands it to [`measures`]).
     fn singularity_from_trig(
         &self,
         trig: &[BranchTrig<T>],
         x: &SVector<T, D>,
-    ) -> [SingularityMeasure; LANES] {
-        std::array::from_fn(|l| {
-            let mut lane = [BranchTrig::default(); MAX_BRANCHES];
-            for (o, t) in lane.iter_mut().zip(trig) {
-                *o = trig_lane(t, l);
-            }
-            self.robot(l)
-                .singularity_from_trig(&lane[..trig.len()], &lane_of(x, l))
-        })
-    }
+    ) -> [SingularityMeasure; LANES];
 }
 
 /// Lane `l`'s value of a lane vector.
