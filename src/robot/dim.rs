@@ -94,8 +94,8 @@ pub(crate) fn sym_eigen_range_lanes<T: Real, const D: usize>(m: &SMatrix<T, D, D
 /// lanes), nalgebra's symmetric eigen-decomposition otherwise (at most 200 iterations: a
 /// matrix with a NaN gives NaNs, never a hang).
 pub fn sym_eigen_range<const D: usize>(m: &SMatrix<f64, D, D>) -> (f64, f64) {
-    if D == 2 {
-        return sym2_eigenvalues(&Matrix2::from_fn(|i, j| m[(i, j)]));
+    if D == 2 || D == 3 {
+        return sym_eigen_range_lanes(m);
     }
     let nan = (f64::NAN, f64::NAN);
     let range = |e: &[f64]| match e.iter().any(|v| v.is_nan()) {
@@ -107,9 +107,6 @@ pub fn sym_eigen_range<const D: usize>(m: &SMatrix<f64, D, D>) -> (f64, f64) {
             }),
     };
     let sym = |i: usize, j: usize| 0.5 * (m[(i, j)] + m[(j, i)]);
-    if D == 3 {
-        return sym3_eigenvalues(&Matrix3::from_fn(|i, j| m[(i, j)]));
-    }
     nalgebra::SymmetricEigen::try_new(nalgebra::DMatrix::from_fn(D, D, sym), f64::EPSILON, 200)
         .map_or(nan, |e| range(e.eigenvalues.as_slice()))
 }
