@@ -9,7 +9,7 @@
 use super::branch_dynamics::{branch_dynamics_trig, branch_potential};
 use crate::robot::{
     BranchMotion, BranchParams, Configuration, EndEffectorTerms, LANES, LaneFaults, MAX_BRANCHES,
-    Mechanism, MechanismLanes, ModelError, Real, trig_of,
+    Mechanism, MechanismLanes, ModelError, Real, mul, trig_of,
 };
 use nalgebra::{SMatrix, SVector, Vector2};
 
@@ -58,9 +58,9 @@ pub(crate) fn assemble<T: Real, const D: usize>(
     for (br, mo) in branches.iter().zip(motions) {
         let d = branch_dynamics_trig(br, &mo.trig, mo.theta_dot, mo.phi_dot, gravity);
         let wt = mo.w.transpose();
-        m += wt * d.m * mo.w;
-        c += wt * (d.m * mo.w_dot + d.c * mo.w);
-        g += wt * d.g;
+        m += mul(&mul(&wt, &d.m), &mo.w);
+        c += mul(&wt, &(mul(&d.m, &mo.w_dot) + mul(&d.c, &mo.w)));
+        g += mul(&wt, &d.g);
     }
     let n = branches.len().min(motions.len());
     TaskSpace {
@@ -79,7 +79,7 @@ pub(crate) fn damping_force_of<T: Real, const D: usize>(
 ) -> SVector<T, D> {
     motions.iter().fold(SVector::zeros(), |f, mo| {
         let tau_damp = Vector2::new(-active * mo.theta_dot, -passive * mo.phi_dot);
-        f + mo.w.transpose() * tau_damp
+        f + mul(&mo.w.transpose(), &tau_damp)
     })
 }
 
@@ -132,7 +132,7 @@ pub fn forward_dynamics_with<R: Mechanism<D>, const D: usize>(
         .zip(tau_a)
         .map(|(mo, t)| *t * mo.w.row(0).transpose())
         .sum();
-    let rhs = st_tau + f_ext + ts.damping_force - ts.c * xdot - ts.g;
+    let rhs = st_tau + f_ext + ts.damping_force - mul(&ts.c, xdot) - ts.g;
     let chol = ts.m.cholesky().ok_or(ModelError::NonFinite {
         what: "task-space inertia M (not positive definite)",
     })?;
@@ -170,7 +170,7 @@ pub fn forward_dynamics_lanes<L: MechanismLanes<D, T>, T: Real, const D: usize>(
         .zip(tau_a)
         .map(|(mo, t)| mo.w.row(0).transpose() * *t)
         .sum();
-    let rhs = st_tau + f_ext + ts.damping_force - ts.c * xdot - ts.g;
+    let rhs = st_tau + f_ext + ts.damping_force - mul(&ts.c, xdot) - ts.g;
     let chol = nalgebra::Cholesky::new_unchecked(ts.m);
     let a = chol.solve(&rhs);
     let l = chol.l_dirty();

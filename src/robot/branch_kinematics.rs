@@ -6,7 +6,7 @@
 //! constraint is `P_i = X` for every branch. With `J_i = dP_i / d(theta_i, phi_i)`, eq. (4) reads
 //! `[theta_i', phi_i'] = J_i^-1 X'`.
 
-use super::{Branch, ModelError, Real};
+use super::{Branch, ModelError, Real, atan2_of, mul};
 use nalgebra::{Matrix2, SMatrix, Vector2};
 use simba::simd::SimdBool;
 
@@ -33,6 +33,12 @@ pub struct BranchTrig<T = f64> {
 }
 
 impl<T: Real> BranchTrig<T> {
+    /// `(theta, phi)`, principal values, in `(-pi, pi]` ([`atan2_of`]: lanes have the scalar's
+    /// bits).
+    pub fn principal_angles(&self) -> (T, T) {
+        (atan2_of(self.s1, self.c1), atan2_of(self.sp, self.cp))
+    }
+
     /// `(theta, phi)` continued from a nearby configuration whose angles are `reference`
     /// and whose sines and cosines are `at`: those angles plus the rotations from there. A
     /// rotation under ~7 degrees (an RK4 stage from the start of its step) needs no `atan2`;
@@ -65,9 +71,9 @@ impl<T: Real> Default for BranchTrig<T> {
 }
 
 impl BranchTrig {
-    /// `(theta, phi)`, principal values.
+    /// `(theta, phi)`, principal values ([`BranchTrig::principal_angles`]).
     pub fn angles(&self) -> (f64, f64) {
-        (self.s1.atan2(self.c1), self.sp.atan2(self.cp))
+        self.principal_angles()
     }
 
     /// From the angles (two `sin_cos` calls; `phi`'s by the difference formulas).
@@ -86,7 +92,7 @@ impl BranchTrig {
 }
 
 /// `atan2(y, x)` for an angle of at most `atan(1/8)` by the odd Taylor series of `atan(y/x)`
-/// to `z^17` (truncation below 3e-18 relative), `atan2` itself otherwise.
+/// to `z^17` (truncation below 3e-18 relative), [`atan2_of`] otherwise.
 fn small_atan2<T: Real>(y: T, x: T) -> T {
     const SERIES: [f64; 9] = [
         1.0,
@@ -102,7 +108,7 @@ fn small_atan2<T: Real>(y: T, x: T) -> T {
     // Lanes by lane: the series where the rotation is small, `atan2` elsewhere.
     let small = x.simd_gt(T::zero()) & y.simd_abs().simd_le(T::of(0.125) * x);
     if small.none() {
-        return y.simd_atan2(x);
+        return atan2_of(y, x);
     }
     let z = y / x;
     let z2 = z * z;
@@ -113,7 +119,7 @@ fn small_atan2<T: Real>(y: T, x: T) -> T {
     if small.all() {
         return series;
     }
-    series.select(small, y.simd_atan2(x))
+    series.select(small, atan2_of(y, x))
 }
 
 /// The state of one branch along the task motion `(X, X')`, for a task of dimension `D`.
@@ -476,10 +482,10 @@ pub(crate) fn motion<T: Real>(
     xdot: &Vector2<T>,
 ) -> BranchMotion<2, T> {
     let w = inverse_jacobian(br, trig);
-    let rates = w * xdot;
+    let rates = mul(&w, xdot);
     let (td, pd) = (rates[0], rates[1]);
     let j_dot = jacobian_rate(br, trig, td, pd);
-    let w_dot = -w * j_dot * w;
+    let w_dot = mul(&mul(&-w, &j_dot), &w);
     BranchMotion {
         theta_dot: td,
         phi_dot: pd,

@@ -1,7 +1,8 @@
 //! Joint-space bookkeeping: the configuration `q = [theta_1..theta_N, phi_1..phi_N]` in a
 //! fixed-size buffer, and the angle wrapping every reading uses.
 
-use super::{MAX_BRANCHES, ModelError};
+use super::{MAX_BRANCHES, ModelError, Real};
+use simba::simd::SimdBool;
 use std::f64::consts::PI;
 
 /// The angle equal to `a` modulo 2 pi in `[-pi, pi)`: principal values, and the shortest
@@ -11,6 +12,16 @@ pub(crate) fn wrap_to_pi(a: f64) -> f64 {
         return a;
     }
     (a + PI).rem_euclid(2.0 * PI) - PI
+}
+
+/// [`wrap_to_pi`] lane by lane, with the lanes' own fast path: angles already in `[-pi, pi)`
+/// (a step's rotation continued from the last angles) are returned as they are.
+pub(crate) fn wrap_to_pi_of<T: Real>(a: T) -> T {
+    let inside = a.simd_ge(T::of(-PI)) & a.simd_lt(T::of(PI));
+    if inside.all() {
+        return a;
+    }
+    T::from_lanes(|l| wrap_to_pi(a.lane(l)))
 }
 
 /// Joint angles of every branch, `q = [theta_1..theta_N, phi_1..phi_N]`, in a fixed-size buffer.

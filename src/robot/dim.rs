@@ -8,6 +8,22 @@ use super::Real;
 use nalgebra::{Matrix2, Matrix3, SMatrix};
 use simba::simd::SimdBool;
 
+/// The product `a b` of small fixed-size matrices, for any scalar: nalgebra's own order of
+/// operations (`c_ij = a_i0 b_0j`, then `+ a_ik b_kj` for k = 1, 2, .., as its column by column
+/// `gemv`), so every product is the same bits as `a * b`, written where the compiler inlines it
+/// (on four lanes nalgebra's generic loops stayed calls: a twentieth of a lane step).
+#[inline]
+pub(crate) fn mul<T: Real, const R: usize, const K: usize, const C: usize>(
+    a: &SMatrix<T, R, K>,
+    b: &SMatrix<T, K, C>,
+) -> SMatrix<T, R, C> {
+    const { assert!(K > 0, "a product of matrices with no inner dimension") };
+    SMatrix::from_fn(|i, j| {
+        let term = |k: usize| a[(i, k)] * b[(k, j)];
+        (1..K).fold(term(0), |acc, k| term(k) + acc)
+    })
+}
+
 /// Symmetric 2x2 eigenvalues `(min, max)`, for any scalar.
 pub(crate) fn sym2_eigenvalues<T: Real>(m: &Matrix2<T>) -> (T, T) {
     let (half, quarter) = (T::of(0.5), T::of(0.25));

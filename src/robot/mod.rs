@@ -5,6 +5,7 @@
 //! Conventions follow Section IV of the paper: `q = [theta_1..theta_N, phi_1..phi_N]`, where
 //! `theta_i` is link 1's angle from +x and `phi_i` is link 2's angle relative to link 1.
 
+mod atan2;
 mod branch_kinematics;
 mod configuration;
 mod dim;
@@ -20,6 +21,7 @@ mod presets;
 mod real;
 pub use presets::{PRESET_NAMES, STANDARD_GRAVITY, table_i_branch};
 
+pub(crate) use atan2::atan2_of;
 pub use branch_kinematics::{
     BRANCH_SINGULAR_EPS, BranchLanes, BranchMotion, BranchParams, BranchTrig,
 };
@@ -28,8 +30,8 @@ pub(crate) use branch_kinematics::{
     check_reach, check_regular, inverse_jacobian, jacobian, jacobian_rate, motion, reach, trig_at,
 };
 pub use configuration::Configuration;
-pub(crate) use configuration::wrap_to_pi;
-pub(crate) use dim::{inverse_lanes, small_determinant, small_inverse, sym_eigen_range};
+pub(crate) use configuration::{wrap_to_pi, wrap_to_pi_of};
+pub(crate) use dim::{inverse_lanes, mul, small_determinant, small_inverse, sym_eigen_range};
 pub use jacobian::{ActuationJacobian, SingularityMeasure};
 pub(crate) use jacobian::{mul_of, pinv_t_mul_lanes};
 pub use kinematics::{AssemblyMode, POINT_FK_TOLERANCE};

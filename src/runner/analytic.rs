@@ -347,19 +347,28 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
     }
 
     /// [`AnalyticSim::after_ik`] with the distance to singularity at `self.trig` given.
-    pub(super) fn after_ik_with(
-        &mut self,
-        t: f64,
-        measure: SingularityMeasure,
-    ) -> Result<(), Fault> {
+    fn after_ik_with(&mut self, t: f64, measure: SingularityMeasure) -> Result<(), Fault> {
         let n = self.robot.n();
-        let mut q = Configuration::zeros(n).map_err(|source| Fault::Model { t, source })?;
+        let mut raw = Configuration::zeros(n).map_err(|source| Fault::Model { t, source })?;
         for (i, tr) in self.trig[..n].iter().enumerate() {
             let (theta, phi) = tr.angles();
-            q.set(i, theta, phi);
+            raw.set(i, theta, phi);
         }
-        self.raw_q = q;
+        let mut q = raw;
         q.unwrap_near(&self.q_ref);
+        self.after_angles(t, (raw, q), measure)
+    }
+
+    /// After the step's angles (`raw`: principal values; `q`: continued from the last ones, as
+    /// [`Configuration::unwrap_near`] continues them) and distance to singularity: the shared
+    /// checks.
+    pub(super) fn after_angles(
+        &mut self,
+        t: f64,
+        (raw, q): (Configuration, Configuration),
+        measure: SingularityMeasure,
+    ) -> Result<(), Fault> {
+        self.raw_q = raw;
         self.q_ref = q;
         self.control.state_mut().copy_from_slice(&self.y[2 * D..]);
         let state = self.state();

@@ -24,7 +24,7 @@ use crate::control::{ControlError, LaneObservation};
 use crate::model::Rk4;
 use crate::robot::{
     BranchMotion, BranchTrig, Configuration, F64x4, LANES, LaneFaults, MAX_BRANCHES, Mechanism,
-    MechanismLanes, ModelError, Real, Robot, trig_lane,
+    MechanismLanes, ModelError, Real, Robot, trig_lane, wrap_to_pi_of,
 };
 use nalgebra::SVector;
 
@@ -163,6 +163,25 @@ struct Evaluated<'a> {
     q: &'a [Configuration; LANES],
     tau: &'a [Lane],
     faults: (LaneFaults<ModelError>, LaneFaults<ControlError>),
+}
+
+/// The principal angles at the branches' sines and cosines `trig`, and the same continued
+/// from `q_ref` (as [`Configuration::unwrap_near`]), in lanes: `[theta.., phi..]` each.
+#[allow(clippy::type_complexity)]
+fn continued_angles(
+    trig: &[BranchTrig<Lane>],
+    q_ref: &[Lane],
+) -> ([Lane; 2 * MAX_BRANCHES], [Lane; 2 * MAX_BRANCHES]) {
+    let n = trig.len();
+    let mut raw = [Lane::of(0.0); 2 * MAX_BRANCHES];
+    for (i, t) in trig.iter().enumerate() {
+        (raw[i], raw[n + i]) = t.principal_angles();
+    }
+    let mut q = raw;
+    for (v, r) in q[..2 * n].iter_mut().zip(q_ref) {
+        *v = *r + wrap_to_pi_of(*v - *r);
+    }
+    (raw, q)
 }
 
 /// Records lane `l`'s first fault.
@@ -349,7 +368,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
                 }),
             false => self.rk.step(&mut sys, t, &mut self.y, dt),
         };
-        self.finish_step(&mut faults);
+        self.finish_step(&q_ref, &mut faults);
         for (live, fault) in self.live.iter_mut().zip(&faults) {
             *live &= fault.is_none();
         }
@@ -392,15 +411,17 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
         self.live.get(l).copied().unwrap_or(false) && l < self.sims.len()
     }
 
-    /// After the step: the inverse kinematics in lanes, then each live lane without a fault
-    /// takes its state and its runner's checks (as [`AnalyticSim`]'s own after a step).
-    fn finish_step(&mut self, faults: &mut [Option<Fault>; LANES]) {
+    /// After the step: the inverse kinematics, the principal angles and their continuation
+    /// from the step's start (`q_ref`) in lanes, then each live lane without a fault takes its
+    /// state and its runner's checks (as [`AnalyticSim`]'s own after a step).
+    fn finish_step(&mut self, q_ref: &[Lane], faults: &mut [Option<Fault>; LANES]) {
         let n = self.robot.n();
         let x = task_lanes(&self.y, 0);
         let mut ik = LaneFaults::default();
         self.robot.ik_trig(&x, &mut self.trig[..n], &mut ik);
         let ik = ik.into_array();
         let measures = self.robot.singularity_from_trig(&self.trig[..n], &x);
+        let angles = continued_angles(&self.trig[..n], &q_ref[..2 * n]);
         let lanes = self.sims.iter_mut().zip(faults.iter_mut()).zip(self.live);
         for (l, ((sim, fault), live)) in lanes.enumerate() {
             if !live || fault.is_some() {
@@ -423,7 +444,12 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
                     for (i, tr) in sim.trig[..n].iter_mut().enumerate() {
                         *tr = trig_lane(&self.trig[i], l);
                     }
-                    sim.after_ik_with(t, measures[l])
+                    let lane = |v: &[Lane]| {
+                        let q: [f64; 2 * MAX_BRANCHES] = std::array::from_fn(|k| v[k].lane(l));
+                        Configuration::from_slice(&q[..2 * n])
+                    };
+                    let of = |v| lane(v).map_err(|source| Fault::Model { t, source });
+                    sim.after_angles(t, (of(&angles.0)?, of(&angles.1)?), measures[l])
                 })
                 .err();
         }
