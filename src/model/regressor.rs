@@ -14,7 +14,7 @@
 //! a platform). Written once for every kind.
 
 use crate::robot::{
-    BranchMotion, BranchTrig, MAX_BRANCHES, MAX_END_EFFECTOR_PARAMETERS, Mechanism, Real,
+    BranchMotion, BranchTrig, MAX_BRANCHES, MAX_END_EFFECTOR_PARAMETERS, Mechanism, Real, mul,
 };
 use nalgebra::{SVector, Vector2};
 
@@ -137,13 +137,13 @@ pub(crate) fn branch_columns<T: Real, const D: usize>(
         .iter()
         .zip(columns.chunks_exact_mut(PARAMETERS_PER_BRANCH))
     {
-        let qr1 = mo.w * xr_dot;
-        let qr2 = mo.w * xr_ddot + mo.w_dot * xr_dot;
+        let qr1 = mul(&mo.w, xr_dot);
+        let qr2 = mul(&mo.w, xr_ddot) + mul(&mo.w_dot, xr_dot);
         let rates = (mo.theta_dot, mo.phi_dot);
         let [row_1, row_2] = branch_regressor(&mo.trig, rates, &qr1, &qr2, g);
         let wt = mo.w.transpose();
         for ((col, r1), r2) in cols.iter_mut().zip(row_1).zip(row_2) {
-            *col = wt * Vector2::new(r1, r2);
+            *col = mul(&wt, &Vector2::new(r1, r2));
         }
     }
 }

@@ -2,7 +2,7 @@
 //! the controllers need (eqs. 7, 13, 14), and the distance to a singularity: written once for
 //! any task dimension `D` (2 for a point robot, 3 for a platform).
 
-use super::dim::{inverse_lanes, small_inverse, sym_eigen_range};
+use super::dim::{inverse_lanes, mul, small_inverse, sym_eigen_range};
 use super::{LANES, LaneFaults, MAX_BRANCHES, ModelError, Real};
 use nalgebra::{DMatrix, SMatrix, SVector};
 
@@ -218,7 +218,7 @@ fn normalise(v: &mut [f64]) -> bool {
 
 /// `S^T S` of rows `S_i`, for any scalar.
 pub(crate) fn sts_of<T: Real, const D: usize>(rows: &[SMatrix<T, 1, D>]) -> SMatrix<T, D, D> {
-    rows.iter().map(|r| r.transpose() * r).sum()
+    rows.iter().map(|r| mul(&r.transpose(), r)).sum()
 }
 
 /// cond(S) of rows `S_i` in lanes, for `D` of 2 or 3 ([`ActuationJacobian::cond`], operation

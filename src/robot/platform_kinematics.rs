@@ -5,7 +5,7 @@
 //! caller (libm's `sin_cos`, lane by lane, so every lane has the scalar path's bits).
 
 use super::branch_kinematics::{inverse_jacobian, jacobian_rate};
-use super::{BranchMotion, BranchParams, BranchTrig, EndEffectorTerms, Real};
+use super::{BranchMotion, BranchParams, BranchTrig, EndEffectorTerms, Real, mul};
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
 
 /// `R(psi)` from `(sin psi, cos psi)`.
@@ -21,12 +21,12 @@ pub(crate) fn quarter_turn<T: Real>(v: Vector2<T>) -> Vector2<T> {
 /// A point fixed on the platform at `c` (its frame) in the world at pose `x`:
 /// `(x, y) + R(psi) c`.
 pub(crate) fn point_at<T: Real>(x: &Vector3<T>, rot: &Matrix2<T>, c: &Vector2<T>) -> Vector2<T> {
-    Vector2::new(x[0], x[1]) + rot * c
+    Vector2::new(x[0], x[1]) + mul(rot, c)
 }
 
 /// `G_i = [I_2 | E R(psi) c_i]`: branch i's tip velocity from the platform's twist.
 pub(crate) fn g_matrix_of<T: Real>(rot: &Matrix2<T>, c: &Vector2<T>) -> Matrix2x3<T> {
-    let arm = quarter_turn(rot * c);
+    let arm = quarter_turn(mul(rot, c));
     let (one, zero) = (T::one(), T::zero());
     Matrix2x3::new(one, zero, arm[0], zero, one, arm[1])
 }
@@ -40,17 +40,17 @@ pub(crate) fn platform_motion<T: Real>(
     xdot: &Vector3<T>,
 ) -> BranchMotion<3, T> {
     let j_inv = inverse_jacobian(br, t);
-    let w = j_inv * g_matrix_of(rot, c);
-    let rates = w * xdot;
+    let w = mul(&j_inv, &g_matrix_of(rot, c));
+    let rates = mul(&w, xdot);
     let j_dot = jacobian_rate(br, t, rates[0], rates[1]);
-    let arm = rot * c;
+    let arm = mul(rot, c);
     let zero = T::zero();
     let g_dot = Matrix2x3::new(zero, zero, -arm[0], zero, zero, -arm[1]) * xdot[2];
     BranchMotion {
         theta_dot: rates[0],
         phi_dot: rates[1],
         w,
-        w_dot: j_inv * (g_dot - j_dot * w),
+        w_dot: mul(&j_inv, &(g_dot - mul(&j_dot, &w))),
         trig: *t,
     }
 }
@@ -85,7 +85,7 @@ pub(crate) fn platform_terms_of<T: Real>(
     psi_dot: T,
     g: &Vector2<T>,
 ) -> EndEffectorTerms<3, T> {
-    let rr = rot * p.com;
+    let rr = mul(rot, &p.com);
     let a = quarter_turn(rr);
     let a_dot = -rr * psi_dot;
     let m = p.mass;

@@ -40,6 +40,8 @@ pub struct AnalyticLanes<R: Mechanism<D> = Robot, const D: usize = 2> {
     motions: [BranchMotion<D, Lane>; MAX_BRANCHES],
     /// The branches' sines and cosines at the current `X` (the step's own inverse kinematics).
     trig: [BranchTrig<Lane>; MAX_BRANCHES],
+    /// The RK4 stages' sines and cosines (a buffer).
+    stage_trig: [BranchTrig<Lane>; MAX_BRANCHES],
     rate: Vec<Lane>,
     /// One lane's weight rate, handed to its run at a sample.
     rate_lane: Vec<f64>,
@@ -95,6 +97,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
             rk: Rk4::new(dim),
             motions: [BranchMotion::default(); MAX_BRANCHES],
             trig: [BranchTrig::default(); MAX_BRANCHES],
+            stage_trig: [BranchTrig::default(); MAX_BRANCHES],
             rate: vec![Lane::of(0.0); dim - 2 * D],
             rate_lane: vec![0.0; dim - 2 * D],
             sims,
@@ -356,6 +359,7 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
             held: &held[..n],
             held_rate: &self.rate,
             motions: &mut self.motions,
+            stage_trig: &mut self.stage_trig,
             faults: &mut faults,
         };
         let rate = &self.rate;

@@ -26,6 +26,9 @@ pub(super) struct ClosedLoopLanes<'a, R: Mechanism<D>, const D: usize> {
     /// The state's rate held from the sample (a law sampled lane by lane).
     pub(super) held_rate: &'a [Lane],
     pub(super) motions: &'a mut [BranchMotion<D, Lane>],
+    /// A stage's sines and cosines (the runner's buffer: zeroing one per stage was a fiftieth
+    /// of a lane step).
+    pub(super) stage_trig: &'a mut [BranchTrig<Lane>],
     pub(super) faults: &'a mut [Option<Fault>; LANES],
 }
 
@@ -87,8 +90,10 @@ impl<R: Mechanism<D>, const D: usize> OdeSystem<Lane> for ClosedLoopLanes<'_, R,
         let n = self.robot.n();
         let (x, v) = (task_lanes(y, 0), task_lanes(y, D));
         let mut faults = LaneFaults::default();
+        let trig = &mut self.stage_trig[..n];
+        self.robot.ik_trig(&x, trig, &mut faults);
         self.robot
-            .motions(&x, &v, &mut self.motions[..n], &mut faults);
+            .motions_from_trig(trig, &x, &v, &mut self.motions[..n], &mut faults);
         self.record(faults, |source| Fault::Model { t, source });
         match self.law {
             // A law sampled lane by lane has nothing to evaluate between samples.
