@@ -205,7 +205,44 @@ pub fn small_determinant<const D: usize>(m: &SMatrix<f64, D, D>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::robot::{F64x4, LANES};
     use nalgebra::Matrix3;
+
+    /// `mul` against nalgebra's `*`, bit for bit, in `f64` and in lanes.
+    fn products_agree<const R: usize, const K: usize, const C: usize>(seed: u64) {
+        let mut state = seed;
+        let mut draw = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let a = SMatrix::<f64, R, K>::from_fn(|_, _| draw() * 1e3);
+        let b = SMatrix::<f64, K, C>::from_fn(|_, _| draw() / 7.0);
+        let bits = |m: &SMatrix<f64, R, C>| m.map(f64::to_bits);
+        assert_eq!(bits(&mul(&a, &b)), bits(&(a * b)), "{R}x{K} by {K}x{C}");
+        let lanes = |m: &SMatrix<f64, R, K>| m.map(|v| F64x4::from_lanes(|l| v * (l + 1) as f64));
+        let lb = b.map(F64x4::of);
+        let (ours, theirs) = (mul(&lanes(&a), &lb), lanes(&a) * lb);
+        for l in 0..LANES {
+            assert_eq!(
+                ours.map(|v| v.lane(l).to_bits()),
+                theirs.map(|v| v.lane(l).to_bits())
+            );
+        }
+    }
+
+    #[test]
+    fn the_inlined_product_is_nalgebras_bit_for_bit() {
+        for seed in 1..50 {
+            products_agree::<2, 2, 2>(seed);
+            products_agree::<2, 2, 1>(seed);
+            products_agree::<3, 2, 2>(seed);
+            products_agree::<2, 2, 3>(seed);
+            products_agree::<2, 3, 1>(seed);
+            products_agree::<3, 1, 3>(seed);
+        }
+    }
 
     #[test]
     fn the_extreme_eigenvalues_of_symmetric_three_by_three_matrices() {
