@@ -293,25 +293,29 @@ impl<const D: usize> ControlLoop<D> {
         Ok(self.count_sample(&truth.q, &truth.x))
     }
 
-    /// Whether the law sees the true state and its torque acts unchanged (no sensor model,
-    /// drive model or preload): what a law evaluated in SIMD lanes needs
-    /// ([`ControlLoop::sample_evaluated`]).
+    /// Whether the law sees the true state and its torque reaches the drives unchanged (no
+    /// sensor model or preload; a drive model is this loop's own, after the law): what a law
+    /// evaluated in SIMD lanes needs ([`ControlLoop::sample_evaluated`]).
     pub fn is_direct(&self) -> bool {
-        self.sensing.is_none() && self.drives.is_none() && self.preload.is_none()
+        self.sensing.is_none() && self.preload.is_none()
     }
 
-    /// A sample whose law was evaluated elsewhere on the true angles `q` at `x` (a loop that
-    /// [`ControlLoop::is_direct`]; four laws in the lanes of one core): its torque `tau` and
-    /// its state's rate `rate` as the law gave them, then this loop's own bookkeeping, as
-    /// [`ControlLoop::sample`]'s (the sampled angles, the torque limits, the counts).
+    /// A sample whose law was evaluated elsewhere on the true angles `q` at `x`, the active
+    /// joints moving at `qdot_active` (a loop that [`ControlLoop::is_direct`]; four laws in the
+    /// lanes of one core): its torque `tau` and its state's rate `rate` as the law gave them,
+    /// then this loop's own bookkeeping, as [`ControlLoop::sample`]'s (the drives' sampled
+    /// rates, the sampled angles, the torque limits, the counts).
     pub fn sample_evaluated(
         &mut self,
         (q, x): (&crate::robot::Configuration, &SVector<f64, D>),
-        tau: &[f64],
-        rate: &[f64],
+        qdot_active: &[f64],
+        (tau, rate): (&[f64], &[f64]),
     ) -> &[f64] {
         self.tau.copy_from_slice(tau);
         self.rate.copy_from_slice(rate);
+        if let Some(d) = self.drives.as_mut() {
+            d.sampled(qdot_active);
+        }
         self.count_sample(q, x)
     }
 

@@ -304,21 +304,54 @@ fn laws_with_state_behind_a_sensor_run_in_lanes_each_lane_sampling_its_own() {
 }
 
 #[test]
+fn laws_with_state_behind_drives_run_in_lanes_law_and_all() {
+    // The neural PD through drive models of different lags, a rate limit and the inner
+    // damping loop (the drives are each lane's own, after the law in lanes), and Slotine-Li
+    // through a lag: each lane as alone.
+    let drives = |law: &str, actuation: &str| format!("{law}\n[actuation]\n{actuation}");
+    let npd = [
+        point_law(0.0, [0.147, 0.218], &drives(NPD, "lag = 0.004")),
+        point_law(
+            0.05,
+            [0.13, 0.2],
+            &drives(NPD, "lag = 0.002\nrate_limit = 20.0"),
+        ),
+        point_law(
+            -0.1,
+            [0.147, 0.218],
+            &drives(NPD, "lag = 0.003\ninner_damping = true"),
+        ),
+        point_law(0.1, [0.16, 0.23], NPD),
+    ];
+    let slotine = [
+        point_law(0.0, [0.147, 0.218], &drives(SLOTINE_LI, "lag = 0.002")),
+        point_law(0.05, [0.14, 0.23], &drives(SLOTINE_LI, "lag = 0.004")),
+        point_law(-0.1, [0.13, 0.2], SLOTINE_LI),
+    ];
+    // The rate-limited drive lets the robot out of reach at t = 0.3245 s, in its lane alone.
+    for (scenes, faulting) in [(&npd[..], Some(1)), (&slotine[..], None)] {
+        let sims: Vec<AnalyticSim> = scenes.iter().map(|s| s.analytic().unwrap()).collect();
+        assert!(AnalyticLanes::pack(sims).is_ok(), "the lanes take them");
+        let stops = lanes_match_alone(scenes, 1.0);
+        for (l, stop) in stops.iter().enumerate() {
+            let fault = matches!(stop, Stop::Fault(_));
+            assert_eq!(fault, faulting == Some(l), "lane {l}: {stop:?}");
+        }
+    }
+}
+
+#[test]
 fn laws_with_state_without_a_lane_form_are_given_back() {
     // Slotine-Li resolving within torque limits (an iterative solve), the neural PD with a
-    // lagging drive (its rate at every stage, lane by lane, gains nothing), and a law sampled
-    // at every RK4 stage: each runs one at a time.
+    // preload and no sensor (its torque's null-space part added to the law's by the scalar
+    // loop at the sample), and a law sampled at every RK4 stage: each runs one at a time.
     let slotine = format!("{SLOTINE_LI}\ntorque_limit = [0.5, 0.5, 0.5]");
     let plain = point_law(0.0, [0.147, 0.218], NPD).analytic().unwrap();
     let given_back = [
         point_law(0.0, [0.147, 0.218], &slotine).analytic().unwrap(),
-        point_law(
-            0.0,
-            [0.147, 0.218],
-            &format!("{NPD}\n[actuation]\nlag = 0.004"),
-        )
-        .analytic()
-        .unwrap(),
+        point_law(0.0, [0.147, 0.218], &format!("{NPD}\npreload = 0.2"))
+            .analytic()
+            .unwrap(),
         point_law(0.0, [0.147, 0.218], NPD)
             .analytic()
             .unwrap()

@@ -56,7 +56,8 @@ fn task_lanes<const D: usize>(v: &[Lane], offset: usize) -> SVector<Lane, D> {
 impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
     /// Runs `sims` (1 to [`LANES`], not yet stepped) in lanes, or gives them back when they
     /// cannot share them. The neural PD with a diagonal `Kv` and Slotine-Li resolving by least
-    /// norm (either without a sensor or drive model or a preload) run in lanes, law and all; a
+    /// norm (either without a sensor model or a preload; a drive model is each run's own) run in
+    /// lanes, law and all; a
     /// law without state (with its sensors, drives and preload) is sampled lane by lane by each
     /// run's own control loop, the dynamics in lanes. They give back another law with state,
     /// runs of different laws with state, disturbances, `continuous` sampling, and runs that
@@ -289,7 +290,8 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
     /// the run's control loop (its limits and counts) and the torque check.
     fn hand_out(&mut self, t: f64, sample: Evaluated, faults: &mut [Option<Fault>; LANES]) {
         let (model, law) = (sample.faults.0.into_array(), sample.faults.1.into_array());
-        let mut tau_l = [0.0; MAX_BRANCHES];
+        let (mut tau_l, mut rates_l) = ([0.0; MAX_BRANCHES], [0.0; MAX_BRANCHES]);
+        let m = sample.tau.len();
         for l in 0..self.sims.len() {
             if !self.live[l] {
                 continue;
@@ -314,12 +316,16 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
             for (o, v) in self.rate_lane.iter_mut().zip(&self.rate) {
                 *o = v.lane(l);
             }
+            for (o, mo) in rates_l.iter_mut().zip(&self.motions[..m]) {
+                *o = mo.theta_dot.lane(l);
+            }
             let sim = &mut self.sims[l];
             let x_l = sim.x();
-            let m = sample.tau.len();
-            let applied =
-                sim.control
-                    .sample_evaluated((&sample.q[l], &x_l), &tau_l[..m], &self.rate_lane);
+            let applied = sim.control.sample_evaluated(
+                (&sample.q[l], &x_l),
+                &rates_l[..m],
+                (&tau_l[..m], &self.rate_lane),
+            );
             if let Err(f) = sim.monitor.check_torque(applied, t) {
                 faults[l] = Some(f);
             }
