@@ -237,7 +237,7 @@ pub fn rollout<'py>(
 type Outcome = Result<(Vec<f64>, Record), String>;
 
 /// Simulations `ids`: in the SIMD lanes of one core when they can share them (the analytic
-/// model's neural PD or a law without state; the same numbers as alone), one at a time
+/// model's neural PD, Slotine-Li or a law without state; the same numbers as alone), one at a time
 /// otherwise.
 fn run_group(
     plan: &SweepPlan,

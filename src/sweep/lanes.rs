@@ -1,8 +1,7 @@
 //! Four samples per core: on the analytic model a shard's samples run in groups of
 //! [`LANES`], each law's runs of a group in the SIMD lanes of one core where
-//! [`AnalyticLanes`] takes them (the neural PD, or a law without state, on robots of either
-//! kind), one at a time otherwise. A
-//! lane computes exactly what its run alone computes, so the rows are the same either way,
+//! [`AnalyticLanes`] takes them (the neural PD, Slotine-Li, or a law without state, on robots
+//! of either kind), one at a time otherwise. A lane computes exactly what its run alone computes, so the rows are the same either way,
 //! whichever samples share a group (only `wall_s`, the group's wall time shared out, differs);
 //! [`SweepPlan::with_lanes`] turns the lanes off.
 
