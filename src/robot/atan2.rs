@@ -4,7 +4,7 @@
 //! lane step).
 //!
 //! The method is Cephes' `atan` (S. L. Moshier, *Methods and Programs for Mathematical
-//! Functions*, 1989): the argument reduced to `|t| <= tan(pi/8)`-ish by `atan z = pi/4 +
+//! Functions*, 1989): the argument reduced to `|t| <= 0.66` by `atan z = pi/4 +
 //! atan((z - 1)/(z + 1))` or `pi/2 - atan(1/z)`, then a (4, 5) rational approximation of
 //! `(atan t - t)/t^3` in `t^2`, the reduction's constant carried in two parts. Here the
 //! reduced argument is formed from `y` and `x` directly (one division, not a division of the

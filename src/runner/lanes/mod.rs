@@ -57,9 +57,8 @@ impl<R: Mechanism<D>, const D: usize> AnalyticLanes<R, D> {
     /// Runs `sims` (1 to [`LANES`], not yet stepped) in lanes, or gives them back when they
     /// cannot share them. The neural PD with a diagonal `Kv` and Slotine-Li resolving by least
     /// norm (either without a sensor model or a preload; a drive model is each run's own) run in
-    /// lanes, law and all; a
-    /// law without state (with its sensors, drives and preload) is sampled lane by lane by each
-    /// run's own control loop, the dynamics in lanes. They give back another law with state,
+    /// lanes, law and all; a law without state (with its sensors, drives and preload) is sampled
+    /// lane by lane by each run's own control loop, the dynamics in lanes. They give back another law with state,
     /// runs of different laws with state, disturbances, `continuous` sampling, and runs that
     /// differ in step, control period, branches, network shape or parameter count.
     pub fn pack(sims: Vec<AnalyticSim<R, D>>) -> Result<Self, Vec<AnalyticSim<R, D>>> {
