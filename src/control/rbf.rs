@@ -2,7 +2,7 @@
 //! `sigma = [1, sigma_1(x), .., sigma_N2(x)]` and Gaussian neurons
 //! `sigma_j(x) = prod_i exp(-(x_i - c_ji)^2 / (2 p_ji^2))`.
 
-use crate::robot::Real;
+use crate::robot::{Real, exp_of};
 use nalgebra::DMatrix;
 use simba::simd::SimdBool;
 
@@ -92,7 +92,7 @@ impl<T: Real> Line<T> {
         if outside.all() {
             return outside;
         }
-        let (mut head, ratio) = ((-a).simd_exp(), b.simd_exp());
+        let (mut head, ratio) = (exp_of(-a), exp_of(b));
         for (o, c) in out.iter_mut().zip(&self.c) {
             *o = head * *c;
             head *= ratio;
@@ -328,7 +328,7 @@ fn direct_activations<T: Real>(rows: &[T], n1: usize, x: &[T], out: &mut [T]) {
             let d = *xi - *c;
             e += d * d / *w;
         }
-        *o = (-e).simd_exp();
+        *o = exp_of(-e);
     }
 }
 

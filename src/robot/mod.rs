@@ -10,6 +10,7 @@ mod branch_kinematics;
 mod configuration;
 mod dim;
 pub mod exact;
+mod exp;
 mod jacobian;
 mod kinematics;
 mod lanes;
@@ -32,6 +33,7 @@ pub(crate) use branch_kinematics::{
 pub use configuration::Configuration;
 pub(crate) use configuration::{wrap_to_pi, wrap_to_pi_of};
 pub(crate) use dim::{inverse_lanes, mul, small_determinant, small_inverse, sym_eigen_range};
+pub(crate) use exp::exp_of;
 pub use jacobian::{ActuationJacobian, SingularityMeasure};
 pub(crate) use jacobian::{mul_of, pinv_t_mul_lanes};
 pub use kinematics::{AssemblyMode, POINT_FK_TOLERANCE};

@@ -7,8 +7,9 @@
 //! changed round-off only: eq. (9) in a factored form (two `exp` instead of eight, equal to the
 //! direct form to ~1e-14 relative) and the RK4 stages' angles continued from the step's start
 //! without `atan2` (equal to one ulp); that moved figures in their last digit, and so did the
-//! principal angles by the crate's own `atan2` (within one ulp of libm's, so that four samples
-//! in SIMD lanes compute them together). `NOW` pins today's values bit for bit; `BEFORE` still
+//! principal angles and the network's activations by the crate's own `atan2` and `exp`
+//! (within one and two ulp of libm's, so that four samples in SIMD lanes compute them
+//! together). `NOW` pins today's values bit for bit; `BEFORE` still
 //! agrees to round-off.
 
 use parallel_npd::robot::Robot;
@@ -29,7 +30,6 @@ const ANALYTIC_BEFORE: Golden = Golden {
 };
 const ANALYTIC_NOW: Golden = Golden {
     peak_torque_nm: [0.7869786045368476, 0.4189851135634344, 0.7762209417199049],
-    torque_share_0: 0.37288911576889444,
     ..ANALYTIC_BEFORE
 };
 #[cfg(not(feature = "f64"))]
@@ -94,9 +94,9 @@ fn the_engine_paper_trace_is_unchanged() {
 /// The platform robot's trace pinned the same way: the 4-RRR scene's first 2 s (its first jump
 /// and the start of the second), final position and orientation errors, peak torques and
 /// actuator 1's share, bit for bit, as `parallel-npd run four_rrr --duration 2 --json` printed
-/// them when the two kinds of robot came to run on one code path (the analytic run's since the
-/// crate's own `atan2`: the orientation error, 1e-7 rad, moved by 6e-12 relative, the others
-/// by round-off).
+/// them when the two kinds of robot came to run on one code path (since the crate's own `atan2`
+/// and `exp`: the analytic run's orientation error, 1e-7 rad, moved by 4e-12 relative, the
+/// other figures of both runs by round-off).
 fn platform_figures(model: ModelKind) -> Vec<f64> {
     let p = scene::load_as::<parallel_npd::robot::PlatformRobot, 3>(std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -120,12 +120,12 @@ fn the_analytic_platform_trace_is_unchanged() {
     assert_eq!(
         platform_figures(ModelKind::Analytic),
         [
-            5.188495532518865e-7,
-            1.0707712709981891e-7,
-            0.4516351230788349,
-            1.5380540983701283,
+            5.188495532518842e-7,
+            1.0707712709953029e-7,
+            0.45163512307883497,
+            1.5380540983701279,
             0.9773028406427469,
-            1.5532140910214756,
+            1.5532140910214758,
             0.9773028406427469,
         ]
     );
@@ -139,7 +139,7 @@ fn the_engine_platform_trace_is_unchanged() {
         [
             3.987836392780453e-6,
             1.3783574104309082e-5,
-            0.45012966306531793,
+            0.4501296630653179,
             1.6707430700380648,
             0.977302813409006,
             1.686486612403629,
