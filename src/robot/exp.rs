@@ -12,9 +12,6 @@
 
 use super::Real;
 
-/// `log2(e)`.
-#[allow(clippy::excessive_precision)]
-const LOG2_E: f64 = 1.4426950408889634073599;
 /// `ln 2` in two parts: `C1` exact in few bits, `C1 + C2` to double precision (Cephes).
 #[allow(clippy::excessive_precision)]
 const LN2_HI: f64 = 6.93145751953125E-1;
@@ -50,7 +47,7 @@ pub fn exp_of<T: Real>(x: T) -> T {
     let underflow = x.simd_lt(T::of(MIN_ARGUMENT));
     // Arguments kept finite and in range for the reduction (selections, so NaN stays NaN).
     let v = T::of(MAX_ARGUMENT).select(overflow, T::of(MIN_ARGUMENT).select(underflow, x));
-    let n = (v * T::of(LOG2_E) + T::of(ROUNDER)) - T::of(ROUNDER);
+    let n = (v * T::of(std::f64::consts::LOG2_E) + T::of(ROUNDER)) - T::of(ROUNDER);
     let r = (v - n * T::of(LN2_HI)) - n * T::of(LN2_LO);
     let rr = r * r;
     let p = r * P.iter().fold(T::zero(), |acc, c| acc * rr + T::of(*c));
