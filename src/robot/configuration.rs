@@ -1,7 +1,7 @@
 //! Joint-space bookkeeping: the configuration `q = [theta_1..theta_N, phi_1..phi_N]` in a
 //! fixed-size buffer, and the angle wrapping every reading uses.
 
-use super::{MAX_BRANCHES, ModelError, Real};
+use super::{BranchTrig, MAX_BRANCHES, ModelError, Real};
 use simba::simd::SimdBool;
 use std::f64::consts::PI;
 
@@ -22,6 +22,26 @@ pub(crate) fn wrap_to_pi_of<T: Real>(a: T) -> T {
         return a;
     }
     T::from_lanes(|l| wrap_to_pi(a.lane(l)))
+}
+
+/// The principal angles at the branches' sines and cosines `trig`, and the same continued
+/// from `q_ref` (as [`Configuration::unwrap_near`]), for any scalar: `[theta.., phi..]` each (the
+/// analytic runner's angles after a step, one run or four in lanes).
+#[allow(clippy::type_complexity)]
+pub(crate) fn continued_angles<T: Real>(
+    trig: &[BranchTrig<T>],
+    q_ref: &[T],
+) -> ([T; 2 * MAX_BRANCHES], [T; 2 * MAX_BRANCHES]) {
+    let n = trig.len();
+    let mut raw = [T::zero(); 2 * MAX_BRANCHES];
+    for (i, t) in trig.iter().enumerate() {
+        (raw[i], raw[n + i]) = t.principal_angles();
+    }
+    let mut q = raw;
+    for (v, r) in q[..2 * n].iter_mut().zip(q_ref) {
+        *v = *r + wrap_to_pi_of(*v - *r);
+    }
+    (raw, q)
 }
 
 /// Joint angles of every branch, `q = [theta_1..theta_N, phi_1..phi_N]`, in a fixed-size buffer.

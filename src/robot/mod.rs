@@ -31,7 +31,7 @@ pub(crate) use branch_kinematics::{
     check_reach, check_regular, inverse_jacobian, jacobian, jacobian_rate, motion, reach, trig_at,
 };
 pub use configuration::Configuration;
-pub(crate) use configuration::{wrap_to_pi, wrap_to_pi_of};
+pub(crate) use configuration::{continued_angles, wrap_to_pi};
 pub(crate) use dim::{inverse_lanes, mul, small_determinant, small_inverse, sym_eigen_range};
 pub(crate) use exp::exp_of;
 pub use jacobian::{ActuationJacobian, SingularityMeasure};

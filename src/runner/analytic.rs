@@ -17,7 +17,7 @@ use crate::control::{ControlLoop, JointTrig, Observation};
 use crate::model::{OdeSystem, Rk4, forward_dynamics_with};
 use crate::robot::{
     BranchMotion, BranchTrig, Configuration, MAX_BRANCHES, Mechanism, ModelError, Robot,
-    SingularityMeasure,
+    SingularityMeasure, continued_angles,
 };
 use nalgebra::{SVector, Vector2};
 
@@ -349,14 +349,11 @@ impl<R: Mechanism<D>, const D: usize> AnalyticSim<R, D> {
     /// [`AnalyticSim::after_ik`] with the distance to singularity at `self.trig` given.
     fn after_ik_with(&mut self, t: f64, measure: SingularityMeasure) -> Result<(), Fault> {
         let n = self.robot.n();
-        let mut raw = Configuration::zeros(n).map_err(|source| Fault::Model { t, source })?;
-        for (i, tr) in self.trig[..n].iter().enumerate() {
-            let (theta, phi) = tr.angles();
-            raw.set(i, theta, phi);
-        }
-        let mut q = raw;
-        q.unwrap_near(&self.q_ref);
-        self.after_angles(t, (raw, q), measure)
+        let (raw, q) = continued_angles(&self.trig[..n], self.q_ref.as_slice());
+        let of = |v: &[f64]| {
+            Configuration::from_slice(&v[..2 * n]).map_err(|source| Fault::Model { t, source })
+        };
+        self.after_angles(t, (of(&raw)?, of(&q)?), measure)
     }
 
     /// After the step's angles (`raw`: principal values; `q`: continued from the last ones, as

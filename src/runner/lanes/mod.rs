@@ -24,7 +24,7 @@ use crate::control::{ControlError, LaneObservation};
 use crate::model::Rk4;
 use crate::robot::{
     BranchMotion, BranchTrig, Configuration, F64x4, LANES, LaneFaults, MAX_BRANCHES, Mechanism,
-    MechanismLanes, ModelError, Real, Robot, trig_lane, wrap_to_pi_of,
+    MechanismLanes, ModelError, Real, Robot, continued_angles, trig_lane,
 };
 use nalgebra::SVector;
 
@@ -166,25 +166,6 @@ struct Evaluated<'a> {
     q: &'a [Configuration; LANES],
     tau: &'a [Lane],
     faults: (LaneFaults<ModelError>, LaneFaults<ControlError>),
-}
-
-/// The principal angles at the branches' sines and cosines `trig`, and the same continued
-/// from `q_ref` (as [`Configuration::unwrap_near`]), in lanes: `[theta.., phi..]` each.
-#[allow(clippy::type_complexity)]
-fn continued_angles(
-    trig: &[BranchTrig<Lane>],
-    q_ref: &[Lane],
-) -> ([Lane; 2 * MAX_BRANCHES], [Lane; 2 * MAX_BRANCHES]) {
-    let n = trig.len();
-    let mut raw = [Lane::of(0.0); 2 * MAX_BRANCHES];
-    for (i, t) in trig.iter().enumerate() {
-        (raw[i], raw[n + i]) = t.principal_angles();
-    }
-    let mut q = raw;
-    for (v, r) in q[..2 * n].iter_mut().zip(q_ref) {
-        *v = *r + wrap_to_pi_of(*v - *r);
-    }
-    (raw, q)
 }
 
 /// Records lane `l`'s first fault.
